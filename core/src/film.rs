@@ -1,0 +1,170 @@
+//! Tiles and the film. A tile holds per-pixel sums of radiance samples and
+//! their filter weights (box filter: one sample, weight one, in its own pixel),
+//! so tiles rendered anywhere merge by addition. The film is the one place
+//! where non-finite or negative samples are rejected and counted.
+
+use crate::Rgb;
+use serde::{Deserialize, Serialize};
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub struct TileRect {
+    pub x0: u32,
+    pub y0: u32,
+    pub width: u32,
+    pub height: u32,
+}
+
+impl TileRect {
+    pub fn pixel_count(&self) -> usize {
+        self.width as usize * self.height as usize
+    }
+}
+
+/// Cuts a `width`×`height` image into row-major tiles of at most `size`×`size`.
+pub fn tiles(width: u32, height: u32, size: u32) -> Vec<TileRect> {
+    let size = size.max(1);
+    let mut out = Vec::new();
+    for y0 in (0..height).step_by(size as usize) {
+        for x0 in (0..width).step_by(size as usize) {
+            out.push(TileRect { x0, y0, width: size.min(width - x0), height: size.min(height - y0) });
+        }
+    }
+    out
+}
+
+/// Counters a tile reports; they add up across tiles.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct TileStats {
+    pub camera_rays: u64,
+    pub shadow_rays: u64,
+    pub bounce_rays: u64,
+    pub samples: u64,
+    /// Samples that were NaN, infinite or negative and were dropped.
+    pub rejected_samples: u64,
+    pub photon_lookups: u64,
+    pub seconds: f64,
+}
+
+impl TileStats {
+    pub fn rays(&self) -> u64 {
+        self.camera_rays + self.shadow_rays + self.bounce_rays
+    }
+    pub fn add(&mut self, o: &TileStats) {
+        self.camera_rays += o.camera_rays;
+        self.shadow_rays += o.shadow_rays;
+        self.bounce_rays += o.bounce_rays;
+        self.samples += o.samples;
+        self.rejected_samples += o.rejected_samples;
+        self.photon_lookups += o.photon_lookups;
+        self.seconds += o.seconds;
+    }
+}
+
+/// A rendered tile: sums and weights per pixel, row-major within the rect.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Tile {
+    pub rect: TileRect,
+    pub sums: Vec<[f32; 3]>,
+    pub weights: Vec<f32>,
+    pub stats: TileStats,
+}
+
+/// Accumulates one pixel's samples in f64 so the sum is exact enough and order-fixed.
+#[derive(Clone, Copy, Default)]
+pub struct PixelAccumulator {
+    sum: glam::DVec3,
+    weight: f64,
+}
+
+impl PixelAccumulator {
+    /// Adds one sample; returns false (and adds only its weight) if the sample is not finite and non-negative.
+    pub fn add(&mut self, l: Rgb) -> bool {
+        self.weight += 1.0;
+        if l.is_finite() && l.min_element() >= 0.0 {
+            self.sum += l.as_dvec3();
+            true
+        } else {
+            false
+        }
+    }
+    pub fn sum(&self) -> [f32; 3] {
+        self.sum.as_vec3().to_array()
+    }
+    pub fn weight(&self) -> f32 {
+        self.weight as f32
+    }
+}
+
+/// The whole image being assembled from tiles.
+#[derive(Clone, Debug)]
+pub struct Film {
+    pub width: u32,
+    pub height: u32,
+    sums: Vec<[f32; 3]>,
+    weights: Vec<f32>,
+}
+
+impl Film {
+    pub fn new(width: u32, height: u32) -> Film {
+        let n = width as usize * height as usize;
+        Film { width, height, sums: vec![[0.0; 3]; n], weights: vec![0.0; n] }
+    }
+
+    /// Adds a tile's sums and weights into the film (tiles may overlap; they add).
+    pub fn merge(&mut self, tile: &Tile) {
+        let r = tile.rect;
+        for y in 0..r.height {
+            for x in 0..r.width {
+                let src = (y * r.width + x) as usize;
+                let dst = ((r.y0 + y) * self.width + r.x0 + x) as usize;
+                for c in 0..3 {
+                    self.sums[dst][c] += tile.sums[src][c];
+                }
+                self.weights[dst] += tile.weights[src];
+            }
+        }
+    }
+
+    /// Final pixel values: sum / weight, row-major, row 0 at the top. Never NaN or negative.
+    pub fn pixels(&self) -> Vec<Rgb> {
+        self.sums
+            .iter()
+            .zip(&self.weights)
+            .map(|(s, &w)| {
+                let v = if w > 0.0 { Rgb::from_array(*s) / w } else { Rgb::ZERO };
+                if v.is_finite() { v.max(Rgb::ZERO) } else { Rgb::ZERO }
+            })
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn tiles_cover_image_exactly_once() {
+        for (w, h, s) in [(256, 256, 32), (100, 37, 16), (1, 1, 32), (1, 4096, 32), (33, 65, 32)] {
+            let mut cover = vec![0u8; (w * h) as usize];
+            for t in tiles(w, h, s) {
+                for y in t.y0..t.y0 + t.height {
+                    for x in t.x0..t.x0 + t.width {
+                        cover[(y * w + x) as usize] += 1;
+                    }
+                }
+            }
+            assert!(cover.iter().all(|&c| c == 1), "{w}x{h}/{s}");
+        }
+    }
+
+    #[test]
+    fn accumulator_rejects_bad_samples() {
+        let mut a = PixelAccumulator::default();
+        assert!(a.add(Rgb::splat(1.0)));
+        assert!(!a.add(Rgb::new(f32::NAN, 0.0, 0.0)));
+        assert!(!a.add(Rgb::new(f32::INFINITY, 0.0, 0.0)));
+        assert!(!a.add(Rgb::new(-1.0, 0.0, 0.0)));
+        assert_eq!(a.sum(), [1.0, 1.0, 1.0]);
+        assert_eq!(a.weight(), 4.0);
+    }
+}

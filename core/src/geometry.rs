@@ -1,0 +1,290 @@
+//! Primitives (triangles and analytic spheres), robust ray intersection and
+//! surface interactions with floating-point error bounds.
+
+use crate::math::{gamma, offset_ray_origin};
+use glam::{Vec2, Vec3};
+
+#[derive(Clone, Copy, Debug)]
+pub struct Ray {
+    pub o: Vec3,
+    pub d: Vec3,
+    pub t_max: f32,
+}
+
+impl Ray {
+    pub fn new(o: Vec3, d: Vec3) -> Self {
+        Ray { o, d, t_max: f32::INFINITY }
+    }
+    pub fn at(&self, t: f32) -> Vec3 {
+        self.o + self.d * t
+    }
+}
+
+/// One primitive of the scene, in world space.
+#[derive(Clone, Copy, Debug)]
+pub enum Shape {
+    Triangle { p: [Vec3; 3], n: Option<[Vec3; 3]> },
+    Sphere { center: Vec3, radius: f32 },
+}
+
+/// A primitive and the object (material, emission, sidedness) it belongs to.
+#[derive(Clone, Copy, Debug)]
+pub struct Primitive {
+    pub shape: Shape,
+    pub object: u32,
+}
+
+/// Result of a ray–primitive test that has not yet been turned into an interaction.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct HitRecord {
+    pub t: f32,
+    /// Barycentrics (b1, b2) for triangles; unused for spheres.
+    pub b: Vec2,
+}
+
+impl Shape {
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        match *self {
+            Shape::Triangle { p, .. } => (p[0].min(p[1]).min(p[2]), p[0].max(p[1]).max(p[2])),
+            Shape::Sphere { center, radius } => {
+                // Pad by the rounding of center ± radius so the box surely contains the surface.
+                let r = Vec3::splat(radius) * (1.0 + 2.0 * gamma(3)) + center.abs() * gamma(3);
+                (center - r, center + r)
+            }
+        }
+    }
+
+    pub fn area(&self) -> f32 {
+        match *self {
+            Shape::Triangle { p, .. } => 0.5 * (p[1] - p[0]).cross(p[2] - p[0]).length(),
+            Shape::Sphere { radius, .. } => 4.0 * std::f32::consts::PI * radius * radius,
+        }
+    }
+
+    #[inline]
+    pub fn intersect(&self, ray: &Ray) -> Option<HitRecord> {
+        match *self {
+            Shape::Triangle { p, .. } => intersect_triangle(ray, p),
+            Shape::Sphere { center, radius } => intersect_sphere(ray, center, radius),
+        }
+    }
+}
+
+/// Watertight ray–triangle intersection (Woop, Benthin, Wald 2013, as in pbrt-v4):
+/// rays through a shared edge or vertex hit at least one of the triangles.
+#[inline]
+pub fn intersect_triangle(ray: &Ray, p: [Vec3; 3]) -> Option<HitRecord> {
+    let mut p0t = p[0] - ray.o;
+    let mut p1t = p[1] - ray.o;
+    let mut p2t = p[2] - ray.o;
+    let ad = ray.d.abs();
+    let kz = if ad.x > ad.y { if ad.x > ad.z { 0 } else { 2 } } else if ad.y > ad.z { 1 } else { 2 };
+    let kx = if kz == 2 { 0 } else { kz + 1 };
+    let ky = if kx == 2 { 0 } else { kx + 1 };
+    let perm = |v: Vec3| Vec3::new(v[kx], v[ky], v[kz]);
+    let d = perm(ray.d);
+    p0t = perm(p0t);
+    p1t = perm(p1t);
+    p2t = perm(p2t);
+    let sx = -d.x / d.z;
+    let sy = -d.y / d.z;
+    let sz = 1.0 / d.z;
+    p0t.x += sx * p0t.z;
+    p0t.y += sy * p0t.z;
+    p1t.x += sx * p1t.z;
+    p1t.y += sy * p1t.z;
+    p2t.x += sx * p2t.z;
+    p2t.y += sy * p2t.z;
+
+    let mut e0 = p1t.x * p2t.y - p1t.y * p2t.x;
+    let mut e1 = p2t.x * p0t.y - p2t.y * p0t.x;
+    let mut e2 = p0t.x * p1t.y - p0t.y * p1t.x;
+    if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+        // Fall back to double precision on edges exactly through the ray.
+        let f = |ax: f32, ay: f32, bx: f32, by: f32| (ax as f64 * by as f64 - ay as f64 * bx as f64) as f32;
+        e0 = f(p1t.x, p1t.y, p2t.x, p2t.y);
+        e1 = f(p2t.x, p2t.y, p0t.x, p0t.y);
+        e2 = f(p0t.x, p0t.y, p1t.x, p1t.y);
+    }
+    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+        return None;
+    }
+    let det = e0 + e1 + e2;
+    if det == 0.0 {
+        return None;
+    }
+    p0t.z *= sz;
+    p1t.z *= sz;
+    p2t.z *= sz;
+    let t_scaled = e0 * p0t.z + e1 * p1t.z + e2 * p2t.z;
+    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < ray.t_max * det) {
+        return None;
+    }
+    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > ray.t_max * det) {
+        return None;
+    }
+    let inv_det = 1.0 / det;
+    let b0 = e0 * inv_det;
+    let b1 = e1 * inv_det;
+    let b2 = e2 * inv_det;
+    let t = t_scaled * inv_det;
+    if !t.is_finite() {
+        return None;
+    }
+
+    // Conservative bound on t's error: reject hits too close to be sure t > 0.
+    let max_zt = Vec3::new(p0t.z, p1t.z, p2t.z).abs().max_element();
+    let delta_z = gamma(3) * max_zt;
+    let max_xt = Vec3::new(p0t.x, p1t.x, p2t.x).abs().max_element();
+    let max_yt = Vec3::new(p0t.y, p1t.y, p2t.y).abs().max_element();
+    let delta_x = gamma(5) * (max_xt + max_zt);
+    let delta_y = gamma(5) * (max_yt + max_zt);
+    let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+    let max_e = Vec3::new(e0, e1, e2).abs().max_element();
+    let delta_t =
+        3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
+    if t <= delta_t {
+        return None;
+    }
+    let _ = b0;
+    Some(HitRecord { t, b: Vec2::new(b1, b2) })
+}
+
+/// Ray–sphere intersection with the discriminant computed as in Ray Tracing Gems ch. 7,
+/// which stays accurate for small spheres far from the ray origin.
+#[inline]
+pub fn intersect_sphere(ray: &Ray, center: Vec3, radius: f32) -> Option<HitRecord> {
+    let f = ray.o - center;
+    let a = ray.d.length_squared();
+    let b_half = -f.dot(ray.d);
+    let l = f + (b_half / a) * ray.d;
+    let disc = a * (radius * radius - l.length_squared());
+    if disc < 0.0 {
+        return None;
+    }
+    let sq = disc.sqrt();
+    let q = if b_half > 0.0 { b_half + sq } else { b_half - sq };
+    let c = f.length_squared() - radius * radius;
+    let (mut t0, mut t1) = (q / a, c / q);
+    if t0 > t1 {
+        std::mem::swap(&mut t0, &mut t1);
+    }
+    // Reject hits within the error of t (a ray leaving the surface).
+    let eps = gamma(7) * (f.abs().max_element() + radius) / ray.d.length();
+    let t = if t0 > eps { t0 } else if t1 > eps { t1 } else { return None };
+    if t >= ray.t_max || !t.is_finite() {
+        return None;
+    }
+    Some(HitRecord { t, b: Vec2::ZERO })
+}
+
+/// A point on a surface with its frame and error bound.
+#[derive(Clone, Copy, Debug)]
+pub struct SurfacePoint {
+    pub p: Vec3,
+    /// Absolute error bound of `p`, per component.
+    pub p_err: Vec3,
+    /// Geometric normal, the shape's orientation (outward for spheres, right-handed winding for triangles).
+    pub ng: Vec3,
+    /// Shading normal, on the same side as `ng`.
+    pub ns: Vec3,
+}
+
+impl SurfacePoint {
+    /// A ray from this point in direction `w` that cannot re-hit this surface.
+    pub fn spawn_ray(&self, w: Vec3) -> Ray {
+        Ray::new(offset_ray_origin(self.p, self.p_err, self.ng, w), w)
+    }
+
+    /// A shadow ray from this point to `to`, which ends just short of `to`.
+    pub fn spawn_ray_to(&self, to: &SurfacePoint) -> Ray {
+        let o = offset_ray_origin(self.p, self.p_err, self.ng, to.p - self.p);
+        let pt = offset_ray_origin(to.p, to.p_err, to.ng, o - to.p);
+        Ray { o, d: pt - o, t_max: 1.0 - 1e-4 }
+    }
+}
+
+/// Point and frame at a ray's hit.
+pub fn surface_point(shape: &Shape, ray: &Ray, hit: &HitRecord) -> SurfacePoint {
+    match *shape {
+        Shape::Triangle { p, n } => {
+            let (b1, b2) = (hit.b.x, hit.b.y);
+            let b0 = 1.0 - b1 - b2;
+            triangle_point(p, n, [b0, b1, b2], 7)
+        }
+        Shape::Sphere { center, radius } => {
+            let _ = ray;
+            let ng = (ray.at(hit.t) - center).normalize();
+            sphere_point(center, radius, ng)
+        }
+    }
+}
+
+pub fn triangle_point(p: [Vec3; 3], n: Option<[Vec3; 3]>, b: [f32; 3], err_ops: i32) -> SurfacePoint {
+    let pos = b[0] * p[0] + b[1] * p[1] + b[2] * p[2];
+    let p_err = gamma(err_ops) * ((b[0] * p[0]).abs() + (b[1] * p[1]).abs() + (b[2] * p[2]).abs());
+    let ng = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
+    let ns = match n {
+        Some(n) => {
+            let s = (b[0] * n[0] + b[1] * n[1] + b[2] * n[2]).normalize_or_zero();
+            if s == Vec3::ZERO {
+                ng
+            } else if s.dot(ng) < 0.0 {
+                -s
+            } else {
+                s
+            }
+        }
+        None => ng,
+    };
+    SurfacePoint { p: pos, p_err, ng, ns }
+}
+
+pub fn sphere_point(center: Vec3, radius: f32, ng: Vec3) -> SurfacePoint {
+    // Reprojecting onto the surface bounds the error by a few ulps of |p|.
+    let p = center + radius * ng;
+    let p_err = gamma(5) * (center.abs() + (radius * ng).abs());
+    SurfacePoint { p, p_err, ng, ns: ng }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn triangle_hit_and_miss() {
+        let tri = [Vec3::ZERO, Vec3::X, Vec3::Y];
+        let r = Ray::new(Vec3::new(0.25, 0.25, 1.0), -Vec3::Z);
+        let h = intersect_triangle(&r, tri).unwrap();
+        assert!((h.t - 1.0).abs() < 1e-6);
+        assert!((h.b - Vec2::new(0.25, 0.25)).length() < 1e-6);
+        let r = Ray::new(Vec3::new(0.75, 0.75, 1.0), -Vec3::Z);
+        assert!(intersect_triangle(&r, tri).is_none());
+    }
+
+    #[test]
+    fn shared_edge_is_watertight() {
+        // Two triangles sharing the diagonal x = y; rays along the diagonal must hit one.
+        let a = [Vec3::ZERO, Vec3::X, Vec3::new(1.0, 1.0, 0.0)];
+        let b = [Vec3::ZERO, Vec3::new(1.0, 1.0, 0.0), Vec3::Y];
+        for i in 1..1000 {
+            let s = i as f32 / 1000.0;
+            let r = Ray::new(Vec3::new(s, s, 2.0), Vec3::new(0.0, 0.0, -1.0));
+            assert!(intersect_triangle(&r, a).is_some() || intersect_triangle(&r, b).is_some(), "slipped at {s}");
+        }
+    }
+
+    #[test]
+    fn sphere_hits_from_outside_and_inside() {
+        let r = Ray::new(Vec3::new(0.0, 0.0, 5.0), -Vec3::Z);
+        let h = intersect_sphere(&r, Vec3::ZERO, 1.0).unwrap();
+        assert!((h.t - 4.0).abs() < 1e-5);
+        let r = Ray::new(Vec3::ZERO, Vec3::X);
+        let h = intersect_sphere(&r, Vec3::ZERO, 1.0).unwrap();
+        assert!((h.t - 1.0).abs() < 1e-6);
+        // Tiny sphere far away.
+        let r = Ray::new(Vec3::new(0.0, 0.0, 1e4), -Vec3::Z);
+        let h = intersect_sphere(&r, Vec3::ZERO, 1e-3).unwrap();
+        assert!((h.t - (1e4 - 1e-3)).abs() < 1e-2);
+    }
+}

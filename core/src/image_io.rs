@@ -1,0 +1,69 @@
+//! Image files: linear float OpenEXR (via `exr`) and a tone-mapped sRGB PNG preview.
+
+use crate::Rgb;
+use std::path::Path;
+
+#[derive(Debug, thiserror::Error)]
+pub enum ImageError {
+    #[error("{path}: {message}")]
+    Io { path: String, message: String },
+}
+
+fn io_err(path: &Path, e: impl std::fmt::Display) -> ImageError {
+    ImageError::Io { path: path.display().to_string(), message: e.to_string() }
+}
+
+/// Writes linear RGB as 32-bit float EXR; row 0 is the top of the image.
+pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result<(), ImageError> {
+    assert_eq!(pixels.len(), width as usize * height as usize);
+    exr::prelude::write_rgb_file(path, width as usize, height as usize, |x, y| {
+        let p = pixels[y * width as usize + x];
+        (p.x, p.y, p.z)
+    })
+    .map_err(|e| io_err(path, e))
+}
+
+/// Reads the first RGB(A) layer of an EXR as linear RGB.
+pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>), ImageError> {
+    let img = exr::prelude::read_first_rgba_layer_from_file(
+        path,
+        |res, _| (res.width(), res.height(), vec![Rgb::ZERO; res.width() * res.height()]),
+        |(w, _, px): &mut (usize, usize, Vec<Rgb>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
+            px[pos.y() * *w + pos.x()] = Rgb::new(r, g, b);
+        },
+    )
+    .map_err(|e| io_err(path, e))?;
+    let (w, h, px) = img.layer_data.channel_data.pixels;
+    Ok((w as u32, h as u32, px))
+}
+
+fn srgb_encode(v: f32) -> u8 {
+    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
+    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    (s * 255.0 + 0.5) as u8
+}
+
+/// Writes an 8-bit sRGB PNG after scaling by 2^exposure and clamping.
+pub fn write_png(path: &Path, width: u32, height: u32, pixels: &[Rgb], exposure: f32) -> Result<(), ImageError> {
+    let scale = 2f32.powf(exposure);
+    let bytes: Vec<u8> = pixels
+        .iter()
+        .flat_map(|p| {
+            let q = *p * scale;
+            [srgb_encode(q.x), srgb_encode(q.y), srgb_encode(q.z)]
+        })
+        .collect();
+    image::save_buffer(path, &bytes, width, height, image::ColorType::Rgb8).map_err(|e| io_err(path, e))
+}
+
+/// Root-mean-square difference over all pixels and channels.
+pub fn rmse(a: &[Rgb], b: &[Rgb]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    let s: f64 = a.iter().zip(b).map(|(x, y)| (*x - *y).as_dvec3().length_squared()).sum();
+    (s / (3 * a.len()) as f64).sqrt()
+}
+
+/// Mean of all pixels.
+pub fn mean(a: &[Rgb]) -> glam::DVec3 {
+    a.iter().map(|p| p.as_dvec3()).sum::<glam::DVec3>() / a.len().max(1) as f64
+}

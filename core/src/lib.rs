@@ -1,0 +1,21 @@
+//! photonfarm's renderer: scenes, geometry, BVH, materials, lights, films and
+//! integrators. No networking and no wire types live here; the service crates
+//! convert at their edge.
+
+pub mod accel;
+pub mod bsdf;
+pub mod camera;
+pub mod film;
+pub mod geometry;
+pub mod image_io;
+pub mod integrator;
+pub mod light;
+pub mod math;
+pub mod render;
+pub mod rng;
+pub mod scene;
+
+pub use glam::Vec3;
+
+/// Linear RGB radiometric quantity (radiance, flux, reflectance).
+pub type Rgb = glam::Vec3;

@@ -1,0 +1,328 @@
+//! Lights with physical units: point and spot lights by intensity (W/sr),
+//! diffuse area emitters by radiance (W m⁻² sr⁻¹), directional lights by
+//! irradiance (W/m²). Each reports its power `phi` and samples emission
+//! (`sample_le`) for the photon pass, and incident light (`sample_li`) for
+//! direct lighting.
+
+use crate::geometry::{sphere_point, triangle_point, Primitive, Ray, Shape, SurfacePoint};
+use crate::math::{
+    sample_cosine_hemisphere, sample_uniform_cone, sample_uniform_disk_concentric, sample_uniform_sphere,
+    sample_uniform_triangle, smoothstep, uniform_cone_pdf, Distribution1D, Frame,
+};
+use crate::rng::Rng;
+use crate::Rgb;
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
+
+#[derive(Clone, Debug)]
+pub struct AreaLight {
+    pub radiance: Rgb,
+    pub two_sided: bool,
+    /// Indices into the BVH's primitive array.
+    pub prims: Vec<u32>,
+    pub distr: Distribution1D,
+    pub area: f32,
+}
+
+#[derive(Clone, Debug)]
+pub enum Light {
+    Point { p: Vec3, intensity: Rgb },
+    Spot { p: Vec3, frame: Frame, intensity: Rgb, cos_total: f32, cos_falloff_start: f32 },
+    Area(AreaLight),
+    /// `w` is the direction light travels; the scene's bounding sphere sizes the emitting disk.
+    Directional { w: Vec3, irradiance: Rgb, center: Vec3, radius: f32 },
+}
+
+/// Incident light at a reference point from one light sample.
+#[derive(Clone, Copy, Debug)]
+pub struct LightSample {
+    pub wi: Vec3,
+    pub li: Rgb,
+    /// Solid-angle pdf (1 for delta lights).
+    pub pdf: f32,
+    /// Where the shadow ray ends.
+    pub p_light: SurfacePoint,
+    pub delta: bool,
+}
+
+/// A photon's start: its ray, the surface normal there, and its flux.
+#[derive(Clone, Copy, Debug)]
+pub struct EmissionSample {
+    pub ray: Ray,
+    pub p: SurfacePoint,
+    /// Le |cos| / (pdf_pos pdf_dir): the flux of one photon times the number shot from this light.
+    pub beta: Rgb,
+}
+
+impl AreaLight {
+    fn sample_point(&self, prims: &[Primitive], u_prim: f32, u: Vec2) -> Option<SurfacePoint> {
+        let (i, _, _) = self.distr.sample(u_prim)?;
+        let prim = &prims[self.prims[i] as usize];
+        Some(match prim.shape {
+            Shape::Triangle { p, n } => triangle_point(p, n, sample_uniform_triangle(u), 6),
+            Shape::Sphere { center, radius } => sphere_point(center, radius, sample_uniform_sphere(u)),
+        })
+    }
+
+    /// Emitted radiance leaving a point with geometric normal `n` toward `w`.
+    pub fn le(&self, n: Vec3, w: Vec3) -> Rgb {
+        if self.two_sided || n.dot(w) > 0.0 {
+            self.radiance
+        } else {
+            Rgb::ZERO
+        }
+    }
+}
+
+impl Light {
+    pub fn is_delta(&self) -> bool {
+        !matches!(self, Light::Area(_))
+    }
+
+    /// Total emitted power Φ in watts, per channel.
+    pub fn phi(&self) -> Rgb {
+        match self {
+            Light::Point { intensity, .. } => *intensity * (4.0 * PI),
+            Light::Spot { intensity, cos_total, cos_falloff_start, .. } => {
+                // ∫ smoothstep falloff over the cone, in closed form (pbrt-v4).
+                *intensity * (2.0 * PI * ((1.0 - cos_falloff_start) + (cos_falloff_start - cos_total) / 2.0))
+            }
+            Light::Area(a) => a.radiance * (PI * a.area * if a.two_sided { 2.0 } else { 1.0 }),
+            Light::Directional { irradiance, radius, .. } => *irradiance * (PI * radius * radius),
+        }
+    }
+
+    /// Radiant intensity toward world direction `w`, for point and spot lights.
+    pub fn intensity(&self, w: Vec3) -> Rgb {
+        match self {
+            Light::Point { intensity, .. } => *intensity,
+            Light::Spot { frame, intensity, cos_total, cos_falloff_start, .. } => {
+                *intensity * smoothstep(*cos_total, *cos_falloff_start, frame.z.dot(w))
+            }
+            _ => Rgb::ZERO,
+        }
+    }
+
+    /// Samples incident light at `r`.
+    pub fn sample_li(&self, r: &SurfacePoint, u_prim: f32, u: Vec2, prims: &[Primitive]) -> Option<LightSample> {
+        match self {
+            Light::Point { p, .. } | Light::Spot { p, .. } => {
+                let d = *p - r.p;
+                let d2 = d.length_squared();
+                if d2 <= 0.0 {
+                    return None;
+                }
+                let wi = d / d2.sqrt();
+                let li = self.intensity(-wi) / d2;
+                if li == Rgb::ZERO {
+                    return None;
+                }
+                let p_light = SurfacePoint { p: *p, p_err: Vec3::ZERO, ng: -wi, ns: -wi };
+                Some(LightSample { wi, li, pdf: 1.0, p_light, delta: true })
+            }
+            Light::Area(a) => {
+                let ps = a.sample_point(prims, u_prim, u)?;
+                let d = ps.p - r.p;
+                let d2 = d.length_squared();
+                if d2 <= 0.0 {
+                    return None;
+                }
+                let wi = d / d2.sqrt();
+                let cos_l = ps.ng.dot(-wi).abs();
+                let li = a.le(ps.ng, -wi);
+                if li == Rgb::ZERO || cos_l <= 0.0 {
+                    return None;
+                }
+                let pdf = d2 / (cos_l * a.area);
+                if !pdf.is_finite() {
+                    return None;
+                }
+                Some(LightSample { wi, li, pdf, p_light: ps, delta: false })
+            }
+            Light::Directional { w, irradiance, radius, .. } => {
+                let wi = -*w;
+                let far = r.p + wi * (2.0 * radius + r.p.abs().max_element());
+                let p_light = SurfacePoint { p: far, p_err: Vec3::ZERO, ng: *w, ns: *w };
+                Some(LightSample { wi, li: *irradiance, pdf: 1.0, p_light, delta: true })
+            }
+        }
+    }
+
+    /// Solid-angle density with which `sample_li` at `r_p` would pick the point `hit` of this area light.
+    pub fn pdf_li(&self, r_p: Vec3, hit: &SurfacePoint) -> f32 {
+        match self {
+            Light::Area(a) => {
+                let d = hit.p - r_p;
+                let d2 = d.length_squared();
+                let cos_l = hit.ng.dot(d).abs() / d2.sqrt();
+                if cos_l <= 0.0 || a.area <= 0.0 {
+                    return 0.0;
+                }
+                d2 / (cos_l * a.area)
+            }
+            _ => 0.0,
+        }
+    }
+
+    /// Samples an emitted ray with the emission distribution. Spot falloff is sampled by
+    /// rejection so that every photon of a spot carries the same flux.
+    pub fn sample_le(&self, rng: &mut Rng, prims: &[Primitive]) -> Option<EmissionSample> {
+        let phi = self.phi();
+        match self {
+            Light::Point { p, .. } => {
+                let w = sample_uniform_sphere(rng.vec2());
+                let sp = SurfacePoint { p: *p, p_err: Vec3::ZERO, ng: w, ns: w };
+                Some(EmissionSample { ray: Ray::new(*p, w), p: sp, beta: phi })
+            }
+            Light::Spot { p, frame, cos_total, cos_falloff_start, .. } => {
+                for _ in 0..64 {
+                    let wl = sample_uniform_cone(rng.vec2(), *cos_total);
+                    let accept = smoothstep(*cos_total, *cos_falloff_start, wl.z);
+                    if rng.f32() < accept {
+                        let w = frame.to_world(wl);
+                        let sp = SurfacePoint { p: *p, p_err: Vec3::ZERO, ng: w, ns: w };
+                        return Some(EmissionSample { ray: Ray::new(*p, w), p: sp, beta: phi });
+                    }
+                }
+                // Acceptance is ≥ 1/2 on average; 64 rejections in a row do not happen in practice.
+                let _ = uniform_cone_pdf(*cos_total);
+                None
+            }
+            Light::Area(a) => {
+                let ps = a.sample_point(prims, rng.f32(), rng.vec2())?;
+                let mut n = ps.ng;
+                if a.two_sided && rng.f32() < 0.5 {
+                    n = -n;
+                }
+                let w = Frame::from_z(n).to_world(sample_cosine_hemisphere(rng.vec2()));
+                Some(EmissionSample { ray: ps.spawn_ray(w), p: ps, beta: phi })
+            }
+            Light::Directional { w, center, radius, .. } => {
+                let d = sample_uniform_disk_concentric(rng.vec2()) * *radius;
+                let f = Frame::from_z(*w);
+                let o = *center - *w * *radius + f.x * d.x + f.y * d.y;
+                let sp = SurfacePoint { p: o, p_err: Vec3::ZERO, ng: *w, ns: *w };
+                Some(EmissionSample { ray: Ray::new(o, *w), p: sp, beta: phi })
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::Domain;
+
+    /// ∫ I(ω) dω over the sphere by midpoint quadrature in (cos θ, φ).
+    fn integrate_intensity(light: &Light) -> Rgb {
+        let (nt, np) = (2000, 64);
+        let mut sum = Rgb::ZERO.as_dvec3();
+        for i in 0..nt {
+            let z = -1.0 + 2.0 * (i as f32 + 0.5) / nt as f32;
+            for j in 0..np {
+                let phi = 2.0 * PI * (j as f32 + 0.5) / np as f32;
+                let r = (1.0 - z * z).sqrt();
+                let w = Vec3::new(r * phi.cos(), r * phi.sin(), z);
+                sum += light.intensity(w).as_dvec3();
+            }
+        }
+        (sum * (4.0 * PI as f64 / (nt * np) as f64)).as_vec3()
+    }
+
+    fn close(a: Rgb, b: Rgb, rel: f32) -> bool {
+        (a - b).abs().max_element() <= rel * b.abs().max_element()
+    }
+
+    #[test]
+    fn point_and_spot_phi_match_numeric_integral() {
+        let point = Light::Point { p: Vec3::ZERO, intensity: Rgb::new(1.0, 2.0, 3.0) };
+        assert!(close(point.phi(), integrate_intensity(&point), 1e-4));
+        let spot = Light::Spot {
+            p: Vec3::ZERO,
+            frame: Frame::from_z(Vec3::new(0.3, 0.2, 0.9).normalize()),
+            intensity: Rgb::splat(5.0),
+            cos_total: 40f32.to_radians().cos(),
+            cos_falloff_start: 25f32.to_radians().cos(),
+        };
+        let num = integrate_intensity(&spot);
+        assert!(close(spot.phi(), num, 2e-3), "spot phi {} vs numeric {}", spot.phi(), num);
+    }
+
+    #[test]
+    fn area_phi_matches_numeric_integral() {
+        // Unit square emitter: ∫_A ∫_H L cosθ dω dA by quadrature over θ.
+        let prims = [Primitive {
+            shape: Shape::Triangle { p: [Vec3::ZERO, Vec3::X, Vec3::Y], n: None },
+            object: 0,
+        }];
+        for two_sided in [false, true] {
+            let light = Light::Area(AreaLight {
+                radiance: Rgb::new(2.0, 1.0, 0.5),
+                two_sided,
+                prims: vec![0],
+                distr: Distribution1D::new(&[0.5]),
+                area: 0.5,
+            });
+            let Light::Area(a) = &light else { unreachable!() };
+            let n = 4000;
+            let mut sum = Rgb::ZERO;
+            for i in 0..n {
+                let theta = PI * (i as f32 + 0.5) / n as f32; // over the full sphere of directions
+                let w = Vec3::new(theta.sin(), 0.0, theta.cos());
+                let band = 2.0 * PI * theta.sin() * (PI / n as f32);
+                sum += a.le(Vec3::Z, w) * theta.cos().abs() * band;
+            }
+            let num = sum * a.area;
+            assert!(close(light.phi(), num, 1e-3), "two_sided={two_sided}: {} vs {}", light.phi(), num);
+            // Emission sampling carries exactly phi per sample and leaves the front side.
+            let mut rng = Rng::new(0, Domain::Test, 0, 0);
+            for _ in 0..100 {
+                let e = light.sample_le(&mut rng, &prims).unwrap();
+                assert_eq!(e.beta, light.phi());
+                assert!(two_sided || e.ray.d.z > 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn directional_phi_is_irradiance_times_disk() {
+        let l = Light::Directional { w: -Vec3::Y, irradiance: Rgb::splat(3.0), center: Vec3::ZERO, radius: 2.0 };
+        // Numeric: the emitting disk's area by quadrature, times E.
+        let n = 1000;
+        let mut inside = 0usize;
+        for i in 0..n {
+            for j in 0..n {
+                let x = -2.0 + 4.0 * (i as f32 + 0.5) / n as f32;
+                let y = -2.0 + 4.0 * (j as f32 + 0.5) / n as f32;
+                inside += (x * x + y * y <= 4.0) as usize;
+            }
+        }
+        let area = 16.0 * inside as f32 / (n * n) as f32;
+        assert!(close(l.phi(), Rgb::splat(3.0 * area), 1e-3));
+        // Sampled origins lie on the disk behind the scene.
+        let mut rng = Rng::new(0, Domain::Test, 1, 0);
+        for _ in 0..100 {
+            let e = l.sample_le(&mut rng, &[]).unwrap();
+            assert!((e.ray.o.y - 2.0).abs() < 1e-5 && e.ray.o.x.hypot(e.ray.o.z) <= 2.0 + 1e-5);
+        }
+    }
+
+    #[test]
+    fn spot_emission_follows_falloff() {
+        let spot = Light::Spot {
+            p: Vec3::ZERO,
+            frame: Frame::from_z(Vec3::Z),
+            intensity: Rgb::ONE,
+            cos_total: 30f32.to_radians().cos(),
+            cos_falloff_start: 10f32.to_radians().cos(),
+        };
+        // The fraction of photons inside the falloff-free core equals its share of phi.
+        let mut rng = Rng::new(0, Domain::Test, 2, 0);
+        let n = 200_000;
+        let core = (0..n)
+            .filter(|_| spot.sample_le(&mut rng, &[]).unwrap().ray.d.z >= 10f32.to_radians().cos())
+            .count();
+        let share = 2.0 * PI * (1.0 - 10f32.to_radians().cos()) / spot.phi().x;
+        assert!((core as f32 / n as f32 - share).abs() < 0.01);
+    }
+}

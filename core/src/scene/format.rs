@@ -1,0 +1,203 @@
+//! The scene file as written by people: JSON, parsed by serde into these typed
+//! structs (`deny_unknown_fields` everywhere), then validated by `load` into a
+//! render-ready [`crate::scene::Scene`]. See docs/scene-format.md.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeMap;
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SceneDesc {
+    pub camera: CameraDesc,
+    #[serde(default)]
+    pub render: RenderDesc,
+    pub materials: BTreeMap<String, MaterialDesc>,
+    pub objects: Vec<ObjectDesc>,
+    #[serde(default)]
+    pub lights: Vec<LightDesc>,
+    /// Radiance of rays that leave the scene.
+    #[serde(default)]
+    pub background: Option<Vec3>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CameraDesc {
+    pub eye: Vec3,
+    pub target: Vec3,
+    #[serde(default = "default_up")]
+    pub up: Vec3,
+    /// Vertical field of view in degrees.
+    pub fov_deg: f32,
+    pub width: u32,
+    pub height: u32,
+}
+
+fn default_up() -> Vec3 {
+    Vec3::Y
+}
+
+/// Render settings that travel with the scene. Every field has a default and
+/// can be overridden on the command line.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct RenderDesc {
+    /// Samples per pixel.
+    pub spp: u32,
+    /// Longest camera path (specular bounces count; 1 = direct light only).
+    pub max_depth: u32,
+    pub seed: u64,
+    pub tile_size: u32,
+}
+
+impl Default for RenderDesc {
+    fn default() -> Self {
+        RenderDesc { spp: 16, max_depth: 8, seed: 0, tile_size: 32 }
+    }
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum MaterialDesc {
+    Diffuse {
+        albedo: Vec3,
+    },
+    Mirror {
+        #[serde(default = "one3")]
+        reflectance: Vec3,
+    },
+    Dielectric {
+        ior: f32,
+        #[serde(default = "one3")]
+        tint: Vec3,
+    },
+    Conductor {
+        /// Reflectance at normal incidence (Schlick).
+        f0: Vec3,
+        /// Perceptual roughness in [0, 1]; GGX α = roughness².
+        roughness: f32,
+    },
+    Plastic {
+        diffuse: Vec3,
+        #[serde(default = "one3")]
+        specular: Vec3,
+        #[serde(default = "default_plastic_ior")]
+        ior: f32,
+        roughness: f32,
+    },
+    Phong {
+        kd: Vec3,
+        ks: Vec3,
+        exponent: f32,
+    },
+}
+
+fn one3() -> Vec3 {
+    Vec3::ONE
+}
+fn default_plastic_ior() -> f32 {
+    1.5
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ObjectDesc {
+    #[serde(default)]
+    pub name: Option<String>,
+    pub shape: ShapeDesc,
+    /// Name of an entry of `materials`.
+    pub material: String,
+    /// Emitted radiance (W·m⁻²·sr⁻¹) of a diffuse area emitter; makes this object a light.
+    #[serde(default)]
+    pub emission: Option<Vec3>,
+    /// Two-sided surfaces reflect (and emit) on both sides; one-sided ones are black from behind.
+    #[serde(default)]
+    pub two_sided: bool,
+    #[serde(default)]
+    pub transform: Option<TransformDesc>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum ShapeDesc {
+    Sphere {
+        #[serde(default)]
+        center: Vec3,
+        radius: f32,
+    },
+    /// Four corners, counter-clockwise seen from the front: normal = (c1-c0)×(c2-c0).
+    Quad { corners: [Vec3; 4] },
+    Triangle { vertices: [Vec3; 3] },
+    /// Axis-aligned box with outward normals, before the object's transform.
+    Box {
+        #[serde(default = "neg_one3")]
+        min: Vec3,
+        #[serde(default = "one3")]
+        max: Vec3,
+    },
+    Disk {
+        #[serde(default)]
+        center: Vec3,
+        #[serde(default = "default_up")]
+        normal: Vec3,
+        radius: f32,
+        #[serde(default = "default_segments")]
+        segments: u32,
+    },
+    /// A Wavefront OBJ file, relative to the scene file's folder.
+    Mesh {
+        file: String,
+        /// Use the file's vertex normals for shading when it has them.
+        #[serde(default = "yes")]
+        smooth: bool,
+    },
+}
+
+fn neg_one3() -> Vec3 {
+    -Vec3::ONE
+}
+fn default_segments() -> u32 {
+    64
+}
+fn yes() -> bool {
+    true
+}
+
+/// Applied as scale, then rotate, then translate; or a full row-major matrix.
+#[derive(Clone, Debug, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TransformDesc {
+    #[serde(default)]
+    pub matrix: Option<[[f32; 4]; 4]>,
+    #[serde(default)]
+    pub scale: Option<Vec3>,
+    #[serde(default)]
+    pub rotate: Option<RotateDesc>,
+    #[serde(default)]
+    pub translate: Option<Vec3>,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RotateDesc {
+    pub axis: Vec3,
+    pub angle_deg: f32,
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum LightDesc {
+    /// Isotropic point light; `intensity` in W·sr⁻¹.
+    Point { position: Vec3, intensity: Vec3 },
+    /// Spot light: `intensity` (W·sr⁻¹) on its axis, smooth falloff from `falloff_start_deg` to `cone_deg` (half-angles).
+    Spot {
+        position: Vec3,
+        target: Vec3,
+        intensity: Vec3,
+        cone_deg: f32,
+        falloff_start_deg: f32,
+    },
+    /// Distant light travelling along `direction`; `irradiance` in W·m⁻² on a surface facing it.
+    Directional { direction: Vec3, irradiance: Vec3 },
+}
