@@ -457,7 +457,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                 }
             }
             ShapeDesc::Mesh { file: mf, smooth } => {
-                tris = load_mesh(&ctx, &sf, mf, *smooth, assets)?;
+                tris = load_mesh(&ctx, &format!("{sf}.mesh"), mf, *smooth, assets)?;
             }
         }
         for (p, n) in tris {

@@ -1,0 +1,107 @@
+//! Renderer-core behaviour: determinism across threads and tile order, scale
+//! invariance, and direct lighting against analytic values.
+
+mod common;
+use common::*;
+use photonfarm_core::film::{tiles, Film};
+use photonfarm_core::image_io::{mean, rmse};
+use photonfarm_core::integrator::NoPhotons;
+use photonfarm_core::render::{render_tile, RenderSettings};
+use photonfarm_core::rng::{mix64, Domain, Rng};
+use photonfarm_core::scene::parse;
+use photonfarm_core::Rgb;
+use glam::Vec3;
+
+#[test]
+fn image_is_bit_identical_for_any_thread_count_and_tile_order() {
+    let s = scene(&bundled("cornell-spheres.json", 48));
+    let mut settings = RenderSettings::from_scene(&s);
+    settings.spp = 4;
+    settings.tile_size = 8;
+    let one = pool(1).install(|| render(&s, 4));
+    let two = pool(2).install(|| render(&s, 4));
+    let five = pool(5).install(|| render(&s, 4));
+    assert_eq!(one, two);
+    assert_eq!(one, five);
+    // Shuffled tile order, serially, merged into a film: same image to the bit.
+    let mut rects = tiles(48, 48, 8);
+    let mut rng = Rng::new(42, Domain::Test, 0, 0);
+    for i in (1..rects.len()).rev() {
+        let j = (rng.next_u64() % (i as u64 + 1)) as usize;
+        rects.swap(i, j);
+    }
+    let mut film = Film::new(48, 48);
+    for r in rects {
+        film.merge(&render_tile(&s, &NoPhotons, &settings, r));
+    }
+    let shuffled = film.pixels();
+    // The same image with tile size 8 as with 32: tiles do not change pixels.
+    let whole = pool(2).install(|| render(&s, 4));
+    assert_eq!(shuffled, whole);
+    let bits = |px: &[Rgb]| px.iter().fold(0u64, |h, p| mix64(h ^ p.x.to_bits() as u64 ^ (p.y.to_bits() as u64) << 32));
+    assert_eq!(bits(&one), bits(&shuffled));
+    assert!(mean(&one).max_element() > 0.01, "image must not be black");
+}
+
+#[test]
+fn scaled_scene_renders_the_same_image() {
+    let base = bundled("cornell-spheres.json", 32);
+    let reference = render(&scene(&base), 8);
+    let m = mean(&reference).max_element();
+    for (s, t) in [(1e-3, Vec3::ZERO), (1e4, Vec3::ZERO), (1.0, Vec3::new(1e3, -2e3, 5e2))] {
+        let img = render(&scene(&base.scaled(s, t)), 8);
+        let e = rmse(&reference, &img);
+        // Same random numbers, so only rounding differs: a few pixels at edges may change.
+        assert!(e < 0.02 * m, "scale {s} translate {t}: rmse {e} (mean {m})");
+    }
+}
+
+const PLANE: &str = r#"{
+  "camera": { "eye": [0, 0.001, 1], "target": [0, 0, 0], "up": [0, 1, 0], "fov_deg": 0.5, "width": 4, "height": 4 },
+  "render": { "spp": 64, "max_depth": 1 },
+  "materials": {
+    "grey": { "diffuse": { "albedo": [0.5, 0.25, 0.8] } },
+    "black": { "diffuse": { "albedo": [0, 0, 0] } }
+  },
+  "objects": [
+    { "shape": { "quad": { "corners": [[-10, -10, 0], [10, -10, 0], [10, 10, 0], [-10, 10, 0]] } }, "material": "grey" }
+  ],
+  "lights": [ LIGHT ]
+}"#;
+
+#[test]
+fn point_light_on_plane_matches_inverse_square_law() {
+    // Light at height h, offset x: E = I cos θ / d² = I h / d³; L = ρ/π E.
+    let light = r#"{ "point": { "position": [0.3, 0, 0.5], "intensity": [2, 2, 2] } }"#;
+    let desc = parse(&PLANE.replace("LIGHT", light), "plane").unwrap();
+    let img = render(&scene(&desc), 1);
+    let d = (0.3f32 * 0.3 + 0.25).sqrt();
+    let e = 2.0 * 0.5 / (d * d * d);
+    let expect = Rgb::new(0.5, 0.25, 0.8) * (e / std::f32::consts::PI);
+    let got = mean(&img).as_vec3();
+    assert!((got - expect).abs().max_element() < 1e-3 * expect.max_element(), "{got} vs {expect}");
+}
+
+#[test]
+fn disk_area_light_irradiance_matches_closed_form() {
+    // A two-sided emitting disk of radius r at height h above the point seen: E = π L r² / (r² + h²).
+    let light = r#"{ "directional": { "direction": [0, 0, -1], "irradiance": [0, 0, 0] } }"#;
+    let mut desc = parse(&PLANE.replace("LIGHT", light), "plane").unwrap();
+    desc.lights.clear();
+    let disk = r#"{ "shape": { "disk": { "center": [0, 0, 0.5], "normal": [0, 0, -1], "radius": 0.4, "segments": 256 } },
+                   "material": "black", "emission": [3, 3, 3] }"#;
+    desc.objects.push(serde_json::from_str(disk).unwrap());
+    // The camera looks through the disk's hole-free back: put it below the plane looking up? Instead
+    // move the camera to the side with a tiny FOV aimed at the origin.
+    desc.camera.eye = Vec3::new(2.0, 0.0, 0.2);
+    desc.camera.up = Vec3::Z;
+    let s = scene(&desc);
+    let img = render(&s, 256);
+    let (r, h) = (0.4f32, 0.5f32);
+    // A 256-gon has area (n/2) sin(2π/n) r²; its irradiance at the centre is that of a disk of equal
+    // solid angle to within 1e-4 relative.
+    let e = std::f32::consts::PI * 3.0 * r * r / (r * r + h * h);
+    let expect = Rgb::new(0.5, 0.25, 0.8) * (e / std::f32::consts::PI);
+    let got = mean(&img).as_vec3();
+    assert!((got - expect).abs().max_element() < 0.02 * expect.max_element(), "{got} vs {expect}");
+}

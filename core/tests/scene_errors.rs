@@ -1,0 +1,139 @@
+//! Every class of scene error names the file, the field and (from the parser) the line.
+
+use photonfarm_core::scene::{build, parse, DirAssets, Scene, SceneError};
+use std::path::Path;
+
+const GOOD: &str = r#"{
+  "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "fov_deg": 40, "width": 8, "height": 8 },
+  "materials": { "white": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } } },
+  "objects": [
+    { "shape": { "sphere": { "radius": 1 } }, "material": "white" }
+  ],
+  "lights": [ { "point": { "position": [0, 2, 2], "intensity": [1, 1, 1] } } ]
+}"#;
+
+fn load(src: &str) -> Result<Scene, SceneError> {
+    let desc = parse(src, "test.json")?;
+    build(&desc, "test.json", &DirAssets(std::env::temp_dir()))
+}
+
+fn err(src: &str) -> SceneError {
+    match load(src) {
+        Ok(_) => panic!("scene should have been rejected:\n{src}"),
+        Err(e) => e,
+    }
+}
+
+#[test]
+fn good_scene_loads() {
+    let s = load(GOOD).unwrap();
+    assert_eq!(s.lights.len(), 1);
+    assert_eq!(s.bvh.prims.len(), 1);
+}
+
+#[test]
+fn misspelled_key_names_line_and_field() {
+    let e = err(&GOOD.replace("\"albedo\"", "\"albedoo\""));
+    assert_eq!(e.file, "test.json");
+    assert_eq!(e.line, Some(3));
+    assert!(e.field.starts_with("materials.white.diffuse"), "{e}");
+    assert!(e.message.contains("albedoo"), "{e}");
+    let shown = e.to_string();
+    assert!(shown.starts_with("test.json:3:"), "{shown}");
+}
+
+#[test]
+fn unknown_variant_is_rejected() {
+    let e = err(&GOOD.replace("\"diffuse\"", "\"difuse\""));
+    assert!(e.message.contains("difuse") && e.message.contains("diffuse"), "{e}");
+    assert_eq!(e.line, Some(3));
+}
+
+#[test]
+fn syntax_error_has_line_and_column() {
+    let e = err(&GOOD.replace("\"fov_deg\": 40,", "\"fov_deg\": 40"));
+    assert_eq!(e.line, Some(2));
+    assert!(e.column.is_some());
+}
+
+#[test]
+fn negative_radius_names_field() {
+    let e = err(&GOOD.replace("\"radius\": 1", "\"radius\": -1"));
+    assert_eq!(e.field, "objects[0].shape.sphere.radius");
+    assert!(e.message.contains("radius") && e.message.contains("-1"), "{e}");
+}
+
+#[test]
+fn ior_must_be_positive() {
+    for ior in ["0", "-1.5"] {
+        let src = GOOD.replace(
+            r#""white": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } }"#,
+            &format!(r#""white": {{ "dielectric": {{ "ior": {ior} }} }}"#),
+        );
+        let e = err(&src);
+        assert_eq!(e.field, "materials.white.dielectric.ior", "{e}");
+    }
+}
+
+#[test]
+fn missing_mesh_file_names_field_and_path() {
+    let src = GOOD.replace(r#"{ "sphere": { "radius": 1 } }"#, r#"{ "mesh": { "file": "no-such-mesh.obj" } }"#);
+    let e = err(&src);
+    assert_eq!(e.field, "objects[0].shape.mesh.file");
+    assert!(e.message.contains("no-such-mesh.obj"), "{e}");
+}
+
+#[test]
+fn non_finite_vector_is_rejected() {
+    // JSON has no NaN literal; a value beyond f32's range becomes infinite and must be caught.
+    let e = err(&GOOD.replace("\"eye\": [0, 0, 3]", "\"eye\": [0, 1e39, 3]"));
+    assert_eq!(e.field, "camera.eye");
+    assert!(e.message.contains("not finite"), "{e}");
+}
+
+#[test]
+fn unknown_material_lists_defined_ones() {
+    let e = err(&GOOD.replace("\"material\": \"white\"", "\"material\": \"whte\""));
+    assert_eq!(e.field, "objects[0].material");
+    assert!(e.message.contains("whte") && e.message.contains("white"), "{e}");
+}
+
+#[test]
+fn reflectance_above_one_is_rejected() {
+    let e = err(&GOOD.replace("[0.5, 0.5, 0.5]", "[1.5, 0.5, 0.5]"));
+    assert_eq!(e.field, "materials.white.diffuse.albedo");
+}
+
+#[test]
+fn degenerate_camera_is_rejected() {
+    let e = err(&GOOD.replace("\"target\": [0, 0, 0]", "\"target\": [0, 0, 3]"));
+    assert_eq!(e.field, "camera.target");
+    let e = err(&GOOD.replace("\"fov_deg\": 40", "\"fov_deg\": 180"));
+    assert_eq!(e.field, "camera.fov_deg");
+}
+
+#[test]
+fn obj_mesh_loads_and_bad_obj_is_rejected() {
+    let dir = std::env::temp_dir().join(format!("pf-scene-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("tri.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nf 1//1 2//2 3//3\n").unwrap();
+    std::fs::write(dir.join("nan.obj"), "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
+    let src = GOOD.replace(r#"{ "sphere": { "radius": 1 } }"#, r#"{ "mesh": { "file": "tri.obj" } }"#);
+    let path = dir.join("scene.json");
+    std::fs::write(&path, &src).unwrap();
+    let s = Scene::load(&path).unwrap();
+    assert_eq!(s.bvh.prims.len(), 1);
+    std::fs::write(&path, src.replace("tri.obj", "nan.obj")).unwrap();
+    let e = Scene::load(&path).err().expect("NaN vertex must be rejected");
+    assert!(e.message.contains("not finite"), "{e}");
+    assert!(e.file.ends_with("scene.json"));
+    std::fs::remove_dir_all(&dir).ok();
+}
+
+#[test]
+fn bundled_scenes_load() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes");
+    for f in ["cornell-box.json", "cornell-spheres.json"] {
+        Scene::load(&root.join(f)).unwrap_or_else(|e| panic!("{e}"));
+    }
+}
