@@ -1,1 +1,141 @@
-fn main(){}
+//! BVH build and ray casting: `cargo bench -p photonfarm-core --bench trace`.
+//! Figures go to docs/PERFORMANCE.md.
+
+use divan::counter::ItemsCount;
+use glam::Vec3;
+use photonfarm_core::accel::Bvh;
+use photonfarm_core::geometry::{Primitive, Ray, Shape};
+use photonfarm_core::math::sample_uniform_sphere;
+use photonfarm_core::rng::{Domain, Rng};
+use photonfarm_core::scene::Scene;
+use std::path::Path;
+use std::sync::OnceLock;
+
+fn main() {
+    divan::main();
+}
+
+fn cornell() -> &'static Scene {
+    static S: OnceLock<Scene> = OnceLock::new();
+    S.get_or_init(|| {
+        Scene::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../scenes/cornell-box.json"))
+            .unwrap()
+    })
+}
+
+/// A procedural terrain of 2·n² triangles (n = 710 → 1.0M).
+fn terrain(n: usize) -> Vec<Primitive> {
+    let h = |i: usize, j: usize| {
+        let (x, z) = (i as f32 / n as f32 * 8.0, j as f32 / n as f32 * 8.0);
+        0.3 * (x * 1.7).sin() * (z * 1.3).cos() + 0.1 * (x * 5.1 + z * 3.3).sin()
+    };
+    let p = |i: usize, j: usize| {
+        Vec3::new(
+            i as f32 / n as f32 * 2.0 - 1.0,
+            h(i, j),
+            j as f32 / n as f32 * 2.0 - 1.0,
+        )
+    };
+    let mut prims = Vec::with_capacity(2 * n * n);
+    for i in 0..n {
+        for j in 0..n {
+            let (a, b, c, d) = (p(i, j), p(i + 1, j), p(i + 1, j + 1), p(i, j + 1));
+            prims.push(Primitive {
+                shape: Shape::Triangle {
+                    p: [a, c, b],
+                    n: None,
+                },
+                object: 0,
+            });
+            prims.push(Primitive {
+                shape: Shape::Triangle {
+                    p: [a, d, c],
+                    n: None,
+                },
+                object: 0,
+            });
+        }
+    }
+    prims
+}
+
+fn terrain_bvh() -> &'static Bvh {
+    static B: OnceLock<Bvh> = OnceLock::new();
+    B.get_or_init(|| Bvh::build(terrain(710)))
+}
+
+const RAYS: usize = 100_000;
+
+/// Rays from random points inside the box in uniform random directions (incoherent, like bounces).
+fn box_rays() -> Vec<Ray> {
+    let mut rng = Rng::new(1, Domain::Test, 0, 0);
+    (0..RAYS)
+        .map(|_| {
+            let o = Vec3::new(
+                rng.f32() * 1.8 - 0.9,
+                rng.f32() * 1.8 - 0.9,
+                rng.f32() * 1.8 - 0.9,
+            );
+            Ray::new(o, sample_uniform_sphere(rng.vec2()))
+        })
+        .collect()
+}
+
+fn terrain_rays() -> Vec<Ray> {
+    let mut rng = Rng::new(2, Domain::Test, 0, 0);
+    (0..RAYS)
+        .map(|_| {
+            let o = Vec3::new(rng.f32() * 2.0 - 1.0, 1.0, rng.f32() * 2.0 - 1.0);
+            let mut d = sample_uniform_sphere(rng.vec2());
+            d.y = -d.y.abs();
+            Ray::new(o, d)
+        })
+        .collect()
+}
+
+#[divan::bench]
+fn build_cornell(bencher: divan::Bencher) {
+    let prims = cornell().bvh.prims.clone();
+    bencher.bench(|| Bvh::build(prims.clone()));
+}
+
+#[divan::bench(sample_count = 3)]
+fn build_terrain_1m(bencher: divan::Bencher) {
+    let prims = terrain(710);
+    bencher
+        .counter(ItemsCount::new(prims.len()))
+        .bench(|| Bvh::build(prims.clone()));
+}
+
+#[divan::bench]
+fn closest_hit_cornell(bencher: divan::Bencher) {
+    let s = cornell();
+    let rays = box_rays();
+    bencher
+        .counter(ItemsCount::new(RAYS))
+        .bench(|| rays.iter().filter(|r| s.intersect(r).is_some()).count());
+}
+
+#[divan::bench]
+fn shadow_cornell(bencher: divan::Bencher) {
+    let s = cornell();
+    let rays: Vec<Ray> = box_rays()
+        .into_iter()
+        .map(|mut r| {
+            r.t_max = 1.0;
+            r
+        })
+        .collect();
+    bencher
+        .counter(ItemsCount::new(RAYS))
+        .bench(|| rays.iter().filter(|r| s.occluded(r)).count());
+}
+
+#[divan::bench(sample_count = 10)]
+fn closest_hit_terrain_1m(bencher: divan::Bencher) {
+    let b = terrain_bvh();
+    let rays = terrain_rays();
+    bencher
+        .counter(ItemsCount::new(RAYS))
+        .bench(|| rays.iter().filter(|r| b.intersect(r).is_some()).count());
+}

@@ -4,7 +4,7 @@
 
 use crate::geometry::{HitRecord, Primitive, Ray};
 use glam::Vec3A;
-use obvhs::{aabb::Aabb, cwbvh::CwBvh, BvhBuildParams, Boundable};
+use obvhs::{aabb::Aabb, cwbvh::CwBvh, Boundable, BvhBuildParams};
 use std::time::Duration;
 
 struct PrimBounds(Aabb);
@@ -32,7 +32,11 @@ pub struct Hit {
 impl Bvh {
     pub fn build(prims: Vec<Primitive>) -> Bvh {
         if prims.is_empty() {
-            return Bvh { bvh: None, prims, original_index: Vec::new() };
+            return Bvh {
+                bvh: None,
+                prims,
+                original_index: Vec::new(),
+            };
         }
         let bounds: Vec<PrimBounds> = prims
             .iter()
@@ -42,11 +46,19 @@ impl Bvh {
             })
             .collect();
         let mut t = Duration::default();
-        let bvh = obvhs::cwbvh::builder::build_cwbvh(&bounds, BvhBuildParams::medium_build(), &mut t);
-        let reordered: Vec<Primitive> =
-            bvh.primitive_indices.iter().map(|&i| prims[i as usize]).collect();
+        let bvh =
+            obvhs::cwbvh::builder::build_cwbvh(&bounds, BvhBuildParams::medium_build(), &mut t);
+        let reordered: Vec<Primitive> = bvh
+            .primitive_indices
+            .iter()
+            .map(|&i| prims[i as usize])
+            .collect();
         let original_index = bvh.primitive_indices.clone();
-        Bvh { bvh: Some(bvh), prims: reordered, original_index }
+        Bvh {
+            bvh: Some(bvh),
+            prims: reordered,
+            original_index,
+        }
     }
 
     fn obvhs_ray(ray: &Ray) -> obvhs::ray::Ray {
@@ -60,10 +72,17 @@ impl Bvh {
         let mut hit = obvhs::ray::RayHit::none();
         let prims = &self.prims;
         bvh.ray_traverse(Self::obvhs_ray(ray), &mut hit, |r, id| {
-            let local = Ray { o: ray.o, d: ray.d, t_max: r.tmax };
+            let local = Ray {
+                o: ray.o,
+                d: ray.d,
+                t_max: r.tmax,
+            };
             match prims[id].shape.intersect(&local) {
                 Some(rec) if rec.t < r.tmax => {
-                    best = Some(Hit { prim: id as u32, rec });
+                    best = Some(Hit {
+                        prim: id as u32,
+                        rec,
+                    });
                     rec.t
                 }
                 _ => f32::INFINITY,
@@ -74,7 +93,9 @@ impl Bvh {
 
     /// True when something blocks the ray before `ray.t_max`.
     pub fn occluded(&self, ray: &Ray) -> bool {
-        let Some(bvh) = self.bvh.as_ref() else { return false };
+        let Some(bvh) = self.bvh.as_ref() else {
+            return false;
+        };
         let prims = &self.prims;
         !bvh.ray_traverse_miss(Self::obvhs_ray(ray), |_, id| {
             match prims[id].shape.intersect(ray) {

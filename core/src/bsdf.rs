@@ -3,9 +3,7 @@
 //! the cosine term. Reflection-only materials expect `wo.z > 0` (the caller
 //! orients the frame and enforces sidedness); the dielectric takes either side.
 
-use crate::math::{
-    cosine_hemisphere_pdf, luminance, sample_cosine_hemisphere, Frame, INV_PI,
-};
+use crate::math::{cosine_hemisphere_pdf, luminance, sample_cosine_hemisphere, Frame, INV_PI};
 use crate::Rgb;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
@@ -20,15 +18,34 @@ pub enum TransportMode {
 
 #[derive(Clone, Debug, PartialEq)]
 pub enum Material {
-    Diffuse { albedo: Rgb },
-    Mirror { reflectance: Rgb },
-    Dielectric { ior: f32, tint: Rgb },
+    Diffuse {
+        albedo: Rgb,
+    },
+    Mirror {
+        reflectance: Rgb,
+    },
+    Dielectric {
+        ior: f32,
+        tint: Rgb,
+    },
     /// GGX microfacet conductor with Schlick Fresnel from the normal-incidence colour.
-    Conductor { f0: Rgb, alpha: f32 },
+    Conductor {
+        f0: Rgb,
+        alpha: f32,
+    },
     /// Diffuse base under a GGX dielectric coat.
-    Plastic { diffuse: Rgb, specular: Rgb, ior: f32, alpha: f32 },
+    Plastic {
+        diffuse: Rgb,
+        specular: Rgb,
+        ior: f32,
+        alpha: f32,
+    },
     /// Normalised modified Phong (Lafortune–Willems): kd/π + ks (n+2)/(2π) cos^n α.
-    Phong { kd: Rgb, ks: Rgb, exponent: f32 },
+    Phong {
+        kd: Rgb,
+        ks: Rgb,
+        exponent: f32,
+    },
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -135,7 +152,18 @@ impl Ggx {
     }
     fn sample_wm(&self, w: Vec3, u: Vec2) -> Vec3 {
         let wh = Vec3::new(self.alpha * w.x, self.alpha * w.y, w.z).normalize();
-        let frame = Frame::from_z(wh);
+        // T1 must be horizontal: the warp of t2 below assumes it (Heitz 2018).
+        let len2 = wh.x * wh.x + wh.y * wh.y;
+        let t1v = if len2 > 0.0 {
+            Vec3::new(-wh.y, wh.x, 0.0) / len2.sqrt()
+        } else {
+            Vec3::X
+        };
+        let frame = Frame {
+            x: t1v,
+            y: wh.cross(t1v),
+            z: wh,
+        };
         let r = u.x.sqrt();
         let phi = 2.0 * PI * u.y;
         let (t1, mut t2) = (r * phi.cos(), r * phi.sin());
@@ -184,7 +212,9 @@ impl Material {
             Material::Mirror { reflectance } => *reflectance,
             Material::Dielectric { tint, .. } => *tint,
             Material::Conductor { f0, .. } => *f0,
-            Material::Plastic { diffuse, specular, .. } => (*diffuse + *specular * 0.04).min(Rgb::ONE),
+            Material::Plastic {
+                diffuse, specular, ..
+            } => (*diffuse + *specular * 0.04).min(Rgb::ONE),
             Material::Phong { kd, ks, .. } => *kd + *ks,
         }
     }
@@ -203,12 +233,19 @@ impl Material {
                 Some((f, _, wm)) => schlick(f0, wo.dot(wm)) * f,
                 None => Rgb::ZERO,
             },
-            Material::Plastic { diffuse, specular, ior, alpha } => {
+            Material::Plastic {
+                diffuse,
+                specular,
+                ior,
+                alpha,
+            } => {
                 if wo.z <= 0.0 || wi.z <= 0.0 {
                     return Rgb::ZERO;
                 }
                 let mut f = diffuse
-                    * (INV_PI * (1.0 - fresnel_dielectric(wo.z, ior)) * (1.0 - fresnel_dielectric(wi.z, ior)));
+                    * (INV_PI
+                        * (1.0 - fresnel_dielectric(wo.z, ior))
+                        * (1.0 - fresnel_dielectric(wi.z, ior)));
                 if let Some((fs, _, wm)) = (Ggx { alpha }).reflection(wo, wi) {
                     f += specular * (fresnel_dielectric(wo.dot(wm), ior) * fs);
                 }
@@ -235,15 +272,22 @@ impl Material {
                 }
             }
             Material::Mirror { .. } | Material::Dielectric { .. } => 0.0,
-            Material::Conductor { alpha, .. } => {
-                (Ggx { alpha }).reflection(wo, wi).map_or(0.0, |(_, pdf, _)| pdf)
-            }
-            Material::Plastic { diffuse, ior, alpha, .. } => {
+            Material::Conductor { alpha, .. } => (Ggx { alpha })
+                .reflection(wo, wi)
+                .map_or(0.0, |(_, pdf, _)| pdf),
+            Material::Plastic {
+                diffuse,
+                ior,
+                alpha,
+                ..
+            } => {
                 if wo.z <= 0.0 || wi.z <= 0.0 {
                     return 0.0;
                 }
                 let ps = self.plastic_spec_prob(wo.z, diffuse, ior);
-                let spec = (Ggx { alpha }).reflection(wo, wi).map_or(0.0, |(_, pdf, _)| pdf);
+                let spec = (Ggx { alpha })
+                    .reflection(wo, wi)
+                    .map_or(0.0, |(_, pdf, _)| pdf);
                 ps * spec + (1.0 - ps) * cosine_hemisphere_pdf(wi.z)
             }
             Material::Phong { kd, ks, exponent } => {
@@ -253,7 +297,8 @@ impl Material {
                 let pd = phong_diffuse_prob(kd, ks);
                 let r = reflect(wo, Vec3::Z);
                 let cos_a = r.dot(wi).max(0.0);
-                pd * cosine_hemisphere_pdf(wi.z) + (1.0 - pd) * (exponent + 1.0) * 0.5 * INV_PI * cos_a.powf(exponent)
+                pd * cosine_hemisphere_pdf(wi.z)
+                    + (1.0 - pd) * (exponent + 1.0) * 0.5 * INV_PI * cos_a.powf(exponent)
             }
         }
     }
@@ -266,7 +311,13 @@ impl Material {
     }
 
     /// Samples wi given wo. `u_lobe` picks a lobe, `u` the direction.
-    pub fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
+    pub fn sample(
+        &self,
+        wo: Vec3,
+        u_lobe: f32,
+        u: Vec2,
+        mode: TransportMode,
+    ) -> Option<BsdfSample> {
         match *self {
             Material::Diffuse { albedo } => {
                 if wo.z <= 0.0 {
@@ -274,14 +325,26 @@ impl Material {
                 }
                 let wi = sample_cosine_hemisphere(u);
                 let pdf = cosine_hemisphere_pdf(wi.z);
-                (pdf > 0.0).then(|| BsdfSample { f: albedo * INV_PI, wi, pdf, delta: false, eta: 1.0 })
+                (pdf > 0.0).then(|| BsdfSample {
+                    f: albedo * INV_PI,
+                    wi,
+                    pdf,
+                    delta: false,
+                    eta: 1.0,
+                })
             }
             Material::Mirror { reflectance } => {
                 let wi = Vec3::new(-wo.x, -wo.y, wo.z);
                 if wi.z == 0.0 {
                     return None;
                 }
-                Some(BsdfSample { f: reflectance / wi.z.abs(), wi, pdf: 1.0, delta: true, eta: 1.0 })
+                Some(BsdfSample {
+                    f: reflectance / wi.z.abs(),
+                    wi,
+                    pdf: 1.0,
+                    delta: true,
+                    eta: 1.0,
+                })
             }
             Material::Dielectric { ior, tint } => {
                 let r = fresnel_dielectric(wo.z, ior);
@@ -292,7 +355,13 @@ impl Material {
                         return None;
                     }
                     let pdf = r / (r + t);
-                    Some(BsdfSample { f: tint * (r / wi.z.abs()), wi, pdf, delta: true, eta: 1.0 })
+                    Some(BsdfSample {
+                        f: tint * (r / wi.z.abs()),
+                        wi,
+                        pdf,
+                        delta: true,
+                        eta: 1.0,
+                    })
                 } else {
                     let n = if wo.z > 0.0 { Vec3::Z } else { -Vec3::Z };
                     let eta = if wo.z > 0.0 { ior } else { 1.0 / ior };
@@ -305,7 +374,13 @@ impl Material {
                         ft /= eta * eta;
                     }
                     let pdf = t / (r + t);
-                    Some(BsdfSample { f: tint * ft, wi, pdf, delta: true, eta })
+                    Some(BsdfSample {
+                        f: tint * ft,
+                        wi,
+                        pdf,
+                        delta: true,
+                        eta,
+                    })
                 }
             }
             Material::Conductor { f0, alpha } => {
@@ -316,9 +391,20 @@ impl Material {
                 let wm = ggx.sample_wm(wo, u);
                 let wi = reflect(wo, wm);
                 let (f, pdf, wm) = ggx.reflection(wo, wi)?;
-                (pdf > 0.0).then(|| BsdfSample { f: schlick(f0, wo.dot(wm)) * f, wi, pdf, delta: false, eta: 1.0 })
+                (pdf > 0.0).then(|| BsdfSample {
+                    f: schlick(f0, wo.dot(wm)) * f,
+                    wi,
+                    pdf,
+                    delta: false,
+                    eta: 1.0,
+                })
             }
-            Material::Plastic { diffuse, ior, alpha, .. } => {
+            Material::Plastic {
+                diffuse,
+                ior,
+                alpha,
+                ..
+            } => {
                 if wo.z <= 0.0 {
                     return None;
                 }
@@ -342,7 +428,11 @@ impl Material {
                     let sin_a = (1.0 - cos_a * cos_a).max(0.0).sqrt();
                     let phi = 2.0 * PI * u.y;
                     let r = reflect(wo, Vec3::Z);
-                    Frame::from_z(r).to_world(Vec3::new(sin_a * phi.cos(), sin_a * phi.sin(), cos_a))
+                    Frame::from_z(r).to_world(Vec3::new(
+                        sin_a * phi.cos(),
+                        sin_a * phi.sin(),
+                        cos_a,
+                    ))
                 };
                 self.sample_from(wo, wi)
             }
@@ -356,7 +446,13 @@ impl Material {
         }
         let pdf = self.pdf(wo, wi);
         let f = self.eval(wo, wi);
-        (pdf > 0.0).then_some(BsdfSample { f, wi, pdf, delta: false, eta: 1.0 })
+        (pdf > 0.0).then_some(BsdfSample {
+            f,
+            wi,
+            pdf,
+            delta: false,
+            eta: 1.0,
+        })
     }
 }
 
@@ -377,11 +473,28 @@ mod tests {
 
     fn materials() -> Vec<Material> {
         vec![
-            Material::Diffuse { albedo: Rgb::new(0.8, 0.5, 0.2) },
-            Material::Conductor { f0: Rgb::new(0.9, 0.6, 0.3), alpha: 0.3 },
-            Material::Conductor { f0: Rgb::splat(0.9), alpha: 0.05 },
-            Material::Plastic { diffuse: Rgb::splat(0.5), specular: Rgb::ONE, ior: 1.5, alpha: 0.2 },
-            Material::Phong { kd: Rgb::splat(0.3), ks: Rgb::splat(0.6), exponent: 20.0 },
+            Material::Diffuse {
+                albedo: Rgb::new(0.8, 0.5, 0.2),
+            },
+            Material::Conductor {
+                f0: Rgb::new(0.9, 0.6, 0.3),
+                alpha: 0.3,
+            },
+            Material::Conductor {
+                f0: Rgb::splat(0.9),
+                alpha: 0.05,
+            },
+            Material::Plastic {
+                diffuse: Rgb::splat(0.5),
+                specular: Rgb::ONE,
+                ior: 1.5,
+                alpha: 0.2,
+            },
+            Material::Phong {
+                kd: Rgb::splat(0.3),
+                ks: Rgb::splat(0.6),
+                exponent: 20.0,
+            },
         ]
     }
 
@@ -390,25 +503,40 @@ mod tests {
     #[test]
     fn pdf_integrates_to_one_and_sampling_matches_eval() {
         for m in materials() {
-            for wo in [Vec3::new(0.3, 0.1, 0.9).normalize(), Vec3::new(0.8, 0.0, 0.2).normalize()] {
+            for wo in [
+                Vec3::new(0.3, 0.1, 0.9).normalize(),
+                Vec3::new(0.8, 0.0, 0.2).normalize(),
+            ] {
                 let mut rng = Rng::new(3, Domain::Test, 0, 0);
+                // Jittered-stratified directions resolve narrow lobes that plain Monte Carlo misses.
+                let k = 1000;
                 let n = 400_000;
                 let mut pdf_int = 0.0f64;
                 let mut albedo_eval = Rgb::ZERO.as_dvec3();
-                for _ in 0..n {
-                    let wi = sample_uniform_sphere(rng.vec2());
-                    pdf_int += m.pdf(wo, wi) as f64 * 4.0 * PI as f64;
-                    albedo_eval += (m.eval(wo, wi) * wi.z.max(0.0) * 4.0 * PI).as_dvec3();
+                for i in 0..k {
+                    for j in 0..k {
+                        let u = Vec2::new(
+                            (i as f32 + rng.f32()) / k as f32,
+                            (j as f32 + rng.f32()) / k as f32,
+                        );
+                        let wi = sample_uniform_sphere(u);
+                        pdf_int += m.pdf(wo, wi) as f64 * 4.0 * PI as f64;
+                        albedo_eval += (m.eval(wo, wi) * wi.z.max(0.0) * 4.0 * PI).as_dvec3();
+                    }
                 }
-                pdf_int /= n as f64;
-                albedo_eval /= n as f64;
+                pdf_int /= (k * k) as f64;
+                albedo_eval /= (k * k) as f64;
                 let mut albedo_sampled = Rgb::ZERO.as_dvec3();
                 for _ in 0..n {
                     if let Some(s) = m.sample(wo, rng.f32(), rng.vec2(), TransportMode::Radiance) {
                         assert!((s.wi.length() - 1.0).abs() < 1e-4);
                         assert!(s.pdf > 0.0);
                         let pdf = m.pdf(wo, s.wi);
-                        assert!((pdf - s.pdf).abs() <= 1e-3 * pdf.max(1.0), "{m:?} pdf {pdf} vs {}", s.pdf);
+                        assert!(
+                            (pdf - s.pdf).abs() <= 1e-3 * pdf.max(1.0),
+                            "{m:?} pdf {pdf} vs {}",
+                            s.pdf
+                        );
                         albedo_sampled += s.weight().as_dvec3();
                     }
                 }
@@ -416,8 +544,14 @@ mod tests {
                 // Lobes whose mass leaves the hemisphere integrate to < 1.
                 assert!(pdf_int < 1.03 && pdf_int > 0.5, "{m:?}: ∫pdf = {pdf_int}");
                 let diff = (albedo_eval - albedo_sampled).abs().max_element();
-                assert!(diff < 0.03, "{m:?} wo {wo}: eval {albedo_eval} sampled {albedo_sampled}");
-                assert!(albedo_eval.max_element() <= 1.02, "{m:?} gains energy: {albedo_eval}");
+                assert!(
+                    diff < 0.03,
+                    "{m:?} wo {wo}: eval {albedo_eval} sampled {albedo_sampled}"
+                );
+                assert!(
+                    albedo_eval.max_element() <= 1.02,
+                    "{m:?} gains energy: {albedo_eval}"
+                );
             }
         }
     }
@@ -431,23 +565,39 @@ mod tests {
                 let b = sample_cosine_hemisphere(rng.vec2());
                 let fab = m.eval(a, b);
                 let fba = m.eval(b, a);
-                assert!((fab - fba).abs().max_element() <= 1e-3 * fab.max_element().max(1.0), "{m:?}");
+                assert!(
+                    (fab - fba).abs().max_element() <= 1e-3 * fab.max_element().max(1.0),
+                    "{m:?}"
+                );
             }
         }
     }
 
     #[test]
     fn dielectric_conserves_energy_and_handles_tir() {
-        let glass = Material::Dielectric { ior: 1.5, tint: Rgb::ONE };
+        let glass = Material::Dielectric {
+            ior: 1.5,
+            tint: Rgb::ONE,
+        };
         let mut rng = Rng::new(1, Domain::Test, 2, 0);
-        for wo in [Vec3::new(0.0, 0.0, 1.0), Vec3::new(0.6, 0.0, 0.8), Vec3::new(0.9, 0.0, -0.43589).normalize()] {
+        for wo in [
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(0.6, 0.0, 0.8),
+            Vec3::new(0.9, 0.0, -0.43589).normalize(),
+        ] {
             let n = 100_000;
             let mut sum = 0.0;
             for _ in 0..n {
-                let s = glass.sample(wo, rng.f32(), rng.vec2(), TransportMode::Importance).unwrap();
+                let s = glass
+                    .sample(wo, rng.f32(), rng.vec2(), TransportMode::Importance)
+                    .unwrap();
                 sum += s.weight().x as f64;
             }
-            assert!((sum / n as f64 - 1.0).abs() < 1e-3, "wo {wo}: {}", sum / n as f64);
+            assert!(
+                (sum / n as f64 - 1.0).abs() < 1e-3,
+                "wo {wo}: {}",
+                sum / n as f64
+            );
         }
         // Beyond the critical angle inside glass everything reflects.
         assert_eq!(fresnel_dielectric(-0.3, 1.5), 1.0);

@@ -17,11 +17,26 @@ pub struct Camera {
 
 impl Camera {
     /// `fov_deg` is the vertical field of view. Callers validate that `up` is not parallel to the view.
-    pub fn look_at(eye: Vec3, target: Vec3, up: Vec3, fov_deg: f32, width: u32, height: u32) -> Camera {
+    pub fn look_at(
+        eye: Vec3,
+        target: Vec3,
+        up: Vec3,
+        fov_deg: f32,
+        width: u32,
+        height: u32,
+    ) -> Camera {
         let forward = (target - eye).normalize();
         let right = forward.cross(up).normalize();
         let up = right.cross(forward);
-        Camera { eye, forward, right, up, tan_half_fov: (fov_deg.to_radians() * 0.5).tan(), width, height }
+        Camera {
+            eye,
+            forward,
+            right,
+            up,
+            tan_half_fov: (fov_deg.to_radians() * 0.5).tan(),
+            width,
+            height,
+        }
     }
 
     /// Primary ray through raster position (x + u.x, y + u.y).

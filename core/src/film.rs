@@ -26,7 +26,12 @@ pub fn tiles(width: u32, height: u32, size: u32) -> Vec<TileRect> {
     let mut out = Vec::new();
     for y0 in (0..height).step_by(size as usize) {
         for x0 in (0..width).step_by(size as usize) {
-            out.push(TileRect { x0, y0, width: size.min(width - x0), height: size.min(height - y0) });
+            out.push(TileRect {
+                x0,
+                y0,
+                width: size.min(width - x0),
+                height: size.min(height - y0),
+            });
         }
     }
     out
@@ -107,7 +112,12 @@ pub struct Film {
 impl Film {
     pub fn new(width: u32, height: u32) -> Film {
         let n = width as usize * height as usize;
-        Film { width, height, sums: vec![[0.0; 3]; n], weights: vec![0.0; n] }
+        Film {
+            width,
+            height,
+            sums: vec![[0.0; 3]; n],
+            weights: vec![0.0; n],
+        }
     }
 
     /// Adds a tile's sums and weights into the film (tiles may overlap; they add).
@@ -131,8 +141,16 @@ impl Film {
             .iter()
             .zip(&self.weights)
             .map(|(s, &w)| {
-                let v = if w > 0.0 { Rgb::from_array(*s) / w } else { Rgb::ZERO };
-                if v.is_finite() { v.max(Rgb::ZERO) } else { Rgb::ZERO }
+                let v = if w > 0.0 {
+                    Rgb::from_array(*s) / w
+                } else {
+                    Rgb::ZERO
+                };
+                if v.is_finite() {
+                    v.max(Rgb::ZERO)
+                } else {
+                    Rgb::ZERO
+                }
             })
             .collect()
     }
@@ -144,7 +162,13 @@ mod tests {
 
     #[test]
     fn tiles_cover_image_exactly_once() {
-        for (w, h, s) in [(256, 256, 32), (100, 37, 16), (1, 1, 32), (1, 4096, 32), (33, 65, 32)] {
+        for (w, h, s) in [
+            (256, 256, 32),
+            (100, 37, 16),
+            (1, 1, 32),
+            (1, 4096, 32),
+            (33, 65, 32),
+        ] {
             let mut cover = vec![0u8; (w * h) as usize];
             for t in tiles(w, h, s) {
                 for y in t.y0..t.y0 + t.height {

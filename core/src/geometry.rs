@@ -13,7 +13,11 @@ pub struct Ray {
 
 impl Ray {
     pub fn new(o: Vec3, d: Vec3) -> Self {
-        Ray { o, d, t_max: f32::INFINITY }
+        Ray {
+            o,
+            d,
+            t_max: f32::INFINITY,
+        }
     }
     pub fn at(&self, t: f32) -> Vec3 {
         self.o + self.d * t
@@ -78,7 +82,17 @@ pub fn intersect_triangle(ray: &Ray, p: [Vec3; 3]) -> Option<HitRecord> {
     let mut p1t = p[1] - ray.o;
     let mut p2t = p[2] - ray.o;
     let ad = ray.d.abs();
-    let kz = if ad.x > ad.y { if ad.x > ad.z { 0 } else { 2 } } else if ad.y > ad.z { 1 } else { 2 };
+    let kz = if ad.x > ad.y {
+        if ad.x > ad.z {
+            0
+        } else {
+            2
+        }
+    } else if ad.y > ad.z {
+        1
+    } else {
+        2
+    };
     let kx = if kz == 2 { 0 } else { kz + 1 };
     let ky = if kx == 2 { 0 } else { kx + 1 };
     let perm = |v: Vec3| Vec3::new(v[kx], v[ky], v[kz]);
@@ -101,7 +115,9 @@ pub fn intersect_triangle(ray: &Ray, p: [Vec3; 3]) -> Option<HitRecord> {
     let mut e2 = p0t.x * p1t.y - p0t.y * p1t.x;
     if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
         // Fall back to double precision on edges exactly through the ray.
-        let f = |ax: f32, ay: f32, bx: f32, by: f32| (ax as f64 * by as f64 - ay as f64 * bx as f64) as f32;
+        let f = |ax: f32, ay: f32, bx: f32, by: f32| {
+            (ax as f64 * by as f64 - ay as f64 * bx as f64) as f32
+        };
         e0 = f(p1t.x, p1t.y, p2t.x, p2t.y);
         e1 = f(p2t.x, p2t.y, p0t.x, p0t.y);
         e2 = f(p0t.x, p0t.y, p1t.x, p1t.y);
@@ -147,7 +163,10 @@ pub fn intersect_triangle(ray: &Ray, p: [Vec3; 3]) -> Option<HitRecord> {
         return None;
     }
     let _ = b0;
-    Some(HitRecord { t, b: Vec2::new(b1, b2) })
+    Some(HitRecord {
+        t,
+        b: Vec2::new(b1, b2),
+    })
 }
 
 /// Ray–sphere intersection with the discriminant computed as in Ray Tracing Gems ch. 7,
@@ -163,7 +182,11 @@ pub fn intersect_sphere(ray: &Ray, center: Vec3, radius: f32) -> Option<HitRecor
         return None;
     }
     let sq = disc.sqrt();
-    let q = if b_half > 0.0 { b_half + sq } else { b_half - sq };
+    let q = if b_half > 0.0 {
+        b_half + sq
+    } else {
+        b_half - sq
+    };
     let c = f.length_squared() - radius * radius;
     let (mut t0, mut t1) = (q / a, c / q);
     if t0 > t1 {
@@ -171,7 +194,13 @@ pub fn intersect_sphere(ray: &Ray, center: Vec3, radius: f32) -> Option<HitRecor
     }
     // Reject hits within the error of t (a ray leaving the surface).
     let eps = gamma(7) * (f.abs().max_element() + radius) / ray.d.length();
-    let t = if t0 > eps { t0 } else if t1 > eps { t1 } else { return None };
+    let t = if t0 > eps {
+        t0
+    } else if t1 > eps {
+        t1
+    } else {
+        return None;
+    };
     if t >= ray.t_max || !t.is_finite() {
         return None;
     }
@@ -200,7 +229,11 @@ impl SurfacePoint {
     pub fn spawn_ray_to(&self, to: &SurfacePoint) -> Ray {
         let o = offset_ray_origin(self.p, self.p_err, self.ng, to.p - self.p);
         let pt = offset_ray_origin(to.p, to.p_err, to.ng, o - to.p);
-        Ray { o, d: pt - o, t_max: 1.0 - 1e-4 }
+        Ray {
+            o,
+            d: pt - o,
+            t_max: 1.0 - 1e-4,
+        }
     }
 }
 
@@ -220,7 +253,12 @@ pub fn surface_point(shape: &Shape, ray: &Ray, hit: &HitRecord) -> SurfacePoint 
     }
 }
 
-pub fn triangle_point(p: [Vec3; 3], n: Option<[Vec3; 3]>, b: [f32; 3], err_ops: i32) -> SurfacePoint {
+pub fn triangle_point(
+    p: [Vec3; 3],
+    n: Option<[Vec3; 3]>,
+    b: [f32; 3],
+    err_ops: i32,
+) -> SurfacePoint {
     let pos = b[0] * p[0] + b[1] * p[1] + b[2] * p[2];
     let p_err = gamma(err_ops) * ((b[0] * p[0]).abs() + (b[1] * p[1]).abs() + (b[2] * p[2]).abs());
     let ng = (p[1] - p[0]).cross(p[2] - p[0]).normalize_or_zero();
@@ -237,14 +275,24 @@ pub fn triangle_point(p: [Vec3; 3], n: Option<[Vec3; 3]>, b: [f32; 3], err_ops: 
         }
         None => ng,
     };
-    SurfacePoint { p: pos, p_err, ng, ns }
+    SurfacePoint {
+        p: pos,
+        p_err,
+        ng,
+        ns,
+    }
 }
 
 pub fn sphere_point(center: Vec3, radius: f32, ng: Vec3) -> SurfacePoint {
     // Reprojecting onto the surface bounds the error by a few ulps of |p|.
     let p = center + radius * ng;
     let p_err = gamma(5) * (center.abs() + (radius * ng).abs());
-    SurfacePoint { p, p_err, ng, ns: ng }
+    SurfacePoint {
+        p,
+        p_err,
+        ng,
+        ns: ng,
+    }
 }
 
 #[cfg(test)]
@@ -270,7 +318,10 @@ mod tests {
         for i in 1..1000 {
             let s = i as f32 / 1000.0;
             let r = Ray::new(Vec3::new(s, s, 2.0), Vec3::new(0.0, 0.0, -1.0));
-            assert!(intersect_triangle(&r, a).is_some() || intersect_triangle(&r, b).is_some(), "slipped at {s}");
+            assert!(
+                intersect_triangle(&r, a).is_some() || intersect_triangle(&r, b).is_some(),
+                "slipped at {s}"
+            );
         }
     }
 

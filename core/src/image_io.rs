@@ -10,7 +10,10 @@ pub enum ImageError {
 }
 
 fn io_err(path: &Path, e: impl std::fmt::Display) -> ImageError {
-    ImageError::Io { path: path.display().to_string(), message: e.to_string() }
+    ImageError::Io {
+        path: path.display().to_string(),
+        message: e.to_string(),
+    }
 }
 
 /// Writes linear RGB as 32-bit float EXR; row 0 is the top of the image.
@@ -27,7 +30,13 @@ pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result
 pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>), ImageError> {
     let img = exr::prelude::read_first_rgba_layer_from_file(
         path,
-        |res, _| (res.width(), res.height(), vec![Rgb::ZERO; res.width() * res.height()]),
+        |res, _| {
+            (
+                res.width(),
+                res.height(),
+                vec![Rgb::ZERO; res.width() * res.height()],
+            )
+        },
         |(w, _, px): &mut (usize, usize, Vec<Rgb>), pos, (r, g, b, _a): (f32, f32, f32, f32)| {
             px[pos.y() * *w + pos.x()] = Rgb::new(r, g, b);
         },
@@ -38,13 +47,27 @@ pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>), ImageError> {
 }
 
 fn srgb_encode(v: f32) -> u8 {
-    let v = if v.is_finite() { v.clamp(0.0, 1.0) } else { 0.0 };
-    let s = if v <= 0.003_130_8 { 12.92 * v } else { 1.055 * v.powf(1.0 / 2.4) - 0.055 };
+    let v = if v.is_finite() {
+        v.clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let s = if v <= 0.003_130_8 {
+        12.92 * v
+    } else {
+        1.055 * v.powf(1.0 / 2.4) - 0.055
+    };
     (s * 255.0 + 0.5) as u8
 }
 
 /// Writes an 8-bit sRGB PNG after scaling by 2^exposure and clamping.
-pub fn write_png(path: &Path, width: u32, height: u32, pixels: &[Rgb], exposure: f32) -> Result<(), ImageError> {
+pub fn write_png(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[Rgb],
+    exposure: f32,
+) -> Result<(), ImageError> {
     let scale = 2f32.powf(exposure);
     let bytes: Vec<u8> = pixels
         .iter()
@@ -53,13 +76,18 @@ pub fn write_png(path: &Path, width: u32, height: u32, pixels: &[Rgb], exposure:
             [srgb_encode(q.x), srgb_encode(q.y), srgb_encode(q.z)]
         })
         .collect();
-    image::save_buffer(path, &bytes, width, height, image::ColorType::Rgb8).map_err(|e| io_err(path, e))
+    image::save_buffer(path, &bytes, width, height, image::ColorType::Rgb8)
+        .map_err(|e| io_err(path, e))
 }
 
 /// Root-mean-square difference over all pixels and channels.
 pub fn rmse(a: &[Rgb], b: &[Rgb]) -> f64 {
     assert_eq!(a.len(), b.len());
-    let s: f64 = a.iter().zip(b).map(|(x, y)| (*x - *y).as_dvec3().length_squared()).sum();
+    let s: f64 = a
+        .iter()
+        .zip(b)
+        .map(|(x, y)| (*x - *y).as_dvec3().length_squared())
+        .sum();
     (s / (3 * a.len()) as f64).sqrt()
 }
 

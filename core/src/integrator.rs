@@ -38,7 +38,13 @@ impl<'a> Shading<'a> {
         }
         let frame = Frame::from_z(sp.ns);
         let wo_local = frame.to_local(wo);
-        Some(Shading { sp, frame, wo, wo_local, material })
+        Some(Shading {
+            sp,
+            frame,
+            wo,
+            wo_local,
+            material,
+        })
     }
 
     /// f(wo, wi) |cos θi| for a world-space wi, zero for reflectors when wi is below the geometric surface.
@@ -67,7 +73,9 @@ pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut T
     let mut l = Rgb::ZERO;
     let (u_sel, u_prim, u_light) = (rng.f32(), rng.f32(), rng.vec2());
     let (u_lobe, u_bsdf) = (rng.f32(), rng.vec2());
-    let Some((li, pmf, _)) = scene.light_distr.sample(u_sel) else { return l };
+    let Some((li, pmf, _)) = scene.light_distr.sample(u_sel) else {
+        return l;
+    };
     let light = &scene.lights[li];
     let prims = &scene.bvh.prims;
     if let Some(ls) = light.sample_li(&sh.sp, u_prim, u_light, prims) {
@@ -89,7 +97,12 @@ pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut T
     if light.is_delta() && scene.lights.iter().all(Light::is_delta) {
         return l;
     }
-    let Some(bs) = sh.material.sample(sh.wo_local, u_lobe, u_bsdf, TransportMode::Radiance) else { return l };
+    let Some(bs) = sh
+        .material
+        .sample(sh.wo_local, u_lobe, u_bsdf, TransportMode::Radiance)
+    else {
+        return l;
+    };
     if bs.delta {
         return l;
     }
@@ -104,7 +117,8 @@ pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut T
         if let Some(k) = scene.objects[hit.object as usize].light {
             let le = emitted(scene, &hit, -wi);
             if le != Rgb::ZERO {
-                let pdf_light = scene.light_distr.pmf(k as usize) * scene.lights[k as usize].pdf_li(sh.sp.p, &hit.sp);
+                let pdf_light = scene.light_distr.pmf(k as usize)
+                    * scene.lights[k as usize].pdf_li(sh.sp.p, &hit.sp);
                 l += f * le * (power_heuristic(bs.pdf, pdf_light) / bs.pdf);
             }
         }
@@ -117,7 +131,14 @@ pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut T
 pub trait SurfaceEstimates: Sync {
     /// Radiance toward `wo` at a non-specular camera-path hit beyond direct lighting
     /// (caustics, indirect diffuse). `bounces` scatterings happened before this hit.
-    fn indirect(&self, scene: &Scene, sh: &Shading, bounces: u32, rng: &mut Rng, stats: &mut TileStats) -> Rgb;
+    fn indirect(
+        &self,
+        scene: &Scene,
+        sh: &Shading,
+        bounces: u32,
+        rng: &mut Rng,
+        stats: &mut TileStats,
+    ) -> Rgb;
 }
 
 pub struct NoPhotons;
@@ -151,9 +172,14 @@ pub fn li(
         if bounces >= max_depth {
             break;
         }
-        let Some(sh) = Shading::new(scene, &hit, wo) else { break };
+        let Some(sh) = Shading::new(scene, &hit, wo) else {
+            break;
+        };
         if sh.material.is_delta() {
-            let Some(bs) = sh.material.sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance) else {
+            let Some(bs) =
+                sh.material
+                    .sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance)
+            else {
                 break;
             };
             let wi = sh.frame.to_world(bs.wi);

@@ -6,8 +6,9 @@
 
 use crate::geometry::{sphere_point, triangle_point, Primitive, Ray, Shape, SurfacePoint};
 use crate::math::{
-    sample_cosine_hemisphere, sample_uniform_cone, sample_uniform_disk_concentric, sample_uniform_sphere,
-    sample_uniform_triangle, smoothstep, uniform_cone_pdf, Distribution1D, Frame,
+    sample_cosine_hemisphere, sample_uniform_cone, sample_uniform_disk_concentric,
+    sample_uniform_sphere, sample_uniform_triangle, smoothstep, uniform_cone_pdf, Distribution1D,
+    Frame,
 };
 use crate::rng::Rng;
 use crate::Rgb;
@@ -26,11 +27,25 @@ pub struct AreaLight {
 
 #[derive(Clone, Debug)]
 pub enum Light {
-    Point { p: Vec3, intensity: Rgb },
-    Spot { p: Vec3, frame: Frame, intensity: Rgb, cos_total: f32, cos_falloff_start: f32 },
+    Point {
+        p: Vec3,
+        intensity: Rgb,
+    },
+    Spot {
+        p: Vec3,
+        frame: Frame,
+        intensity: Rgb,
+        cos_total: f32,
+        cos_falloff_start: f32,
+    },
     Area(AreaLight),
     /// `w` is the direction light travels; the scene's bounding sphere sizes the emitting disk.
-    Directional { w: Vec3, irradiance: Rgb, center: Vec3, radius: f32 },
+    Directional {
+        w: Vec3,
+        irradiance: Rgb,
+        center: Vec3,
+        radius: f32,
+    },
 }
 
 /// Incident light at a reference point from one light sample.
@@ -60,7 +75,9 @@ impl AreaLight {
         let prim = &prims[self.prims[i] as usize];
         Some(match prim.shape {
             Shape::Triangle { p, n } => triangle_point(p, n, sample_uniform_triangle(u), 6),
-            Shape::Sphere { center, radius } => sphere_point(center, radius, sample_uniform_sphere(u)),
+            Shape::Sphere { center, radius } => {
+                sphere_point(center, radius, sample_uniform_sphere(u))
+            }
         })
     }
 
@@ -83,12 +100,22 @@ impl Light {
     pub fn phi(&self) -> Rgb {
         match self {
             Light::Point { intensity, .. } => *intensity * (4.0 * PI),
-            Light::Spot { intensity, cos_total, cos_falloff_start, .. } => {
+            Light::Spot {
+                intensity,
+                cos_total,
+                cos_falloff_start,
+                ..
+            } => {
                 // ∫ smoothstep falloff over the cone, in closed form (pbrt-v4).
-                *intensity * (2.0 * PI * ((1.0 - cos_falloff_start) + (cos_falloff_start - cos_total) / 2.0))
+                *intensity
+                    * (2.0
+                        * PI
+                        * ((1.0 - cos_falloff_start) + (cos_falloff_start - cos_total) / 2.0))
             }
             Light::Area(a) => a.radiance * (PI * a.area * if a.two_sided { 2.0 } else { 1.0 }),
-            Light::Directional { irradiance, radius, .. } => *irradiance * (PI * radius * radius),
+            Light::Directional {
+                irradiance, radius, ..
+            } => *irradiance * (PI * radius * radius),
         }
     }
 
@@ -96,15 +123,25 @@ impl Light {
     pub fn intensity(&self, w: Vec3) -> Rgb {
         match self {
             Light::Point { intensity, .. } => *intensity,
-            Light::Spot { frame, intensity, cos_total, cos_falloff_start, .. } => {
-                *intensity * smoothstep(*cos_total, *cos_falloff_start, frame.z.dot(w))
-            }
+            Light::Spot {
+                frame,
+                intensity,
+                cos_total,
+                cos_falloff_start,
+                ..
+            } => *intensity * smoothstep(*cos_total, *cos_falloff_start, frame.z.dot(w)),
             _ => Rgb::ZERO,
         }
     }
 
     /// Samples incident light at `r`.
-    pub fn sample_li(&self, r: &SurfacePoint, u_prim: f32, u: Vec2, prims: &[Primitive]) -> Option<LightSample> {
+    pub fn sample_li(
+        &self,
+        r: &SurfacePoint,
+        u_prim: f32,
+        u: Vec2,
+        prims: &[Primitive],
+    ) -> Option<LightSample> {
         match self {
             Light::Point { p, .. } | Light::Spot { p, .. } => {
                 let d = *p - r.p;
@@ -117,8 +154,19 @@ impl Light {
                 if li == Rgb::ZERO {
                     return None;
                 }
-                let p_light = SurfacePoint { p: *p, p_err: Vec3::ZERO, ng: -wi, ns: -wi };
-                Some(LightSample { wi, li, pdf: 1.0, p_light, delta: true })
+                let p_light = SurfacePoint {
+                    p: *p,
+                    p_err: Vec3::ZERO,
+                    ng: -wi,
+                    ns: -wi,
+                };
+                Some(LightSample {
+                    wi,
+                    li,
+                    pdf: 1.0,
+                    p_light,
+                    delta: true,
+                })
             }
             Light::Area(a) => {
                 let ps = a.sample_point(prims, u_prim, u)?;
@@ -137,13 +185,35 @@ impl Light {
                 if !pdf.is_finite() {
                     return None;
                 }
-                Some(LightSample { wi, li, pdf, p_light: ps, delta: false })
+                Some(LightSample {
+                    wi,
+                    li,
+                    pdf,
+                    p_light: ps,
+                    delta: false,
+                })
             }
-            Light::Directional { w, irradiance, radius, .. } => {
+            Light::Directional {
+                w,
+                irradiance,
+                radius,
+                ..
+            } => {
                 let wi = -*w;
                 let far = r.p + wi * (2.0 * radius + r.p.abs().max_element());
-                let p_light = SurfacePoint { p: far, p_err: Vec3::ZERO, ng: *w, ns: *w };
-                Some(LightSample { wi, li: *irradiance, pdf: 1.0, p_light, delta: true })
+                let p_light = SurfacePoint {
+                    p: far,
+                    p_err: Vec3::ZERO,
+                    ng: *w,
+                    ns: *w,
+                };
+                Some(LightSample {
+                    wi,
+                    li: *irradiance,
+                    pdf: 1.0,
+                    p_light,
+                    delta: true,
+                })
             }
         }
     }
@@ -171,17 +241,41 @@ impl Light {
         match self {
             Light::Point { p, .. } => {
                 let w = sample_uniform_sphere(rng.vec2());
-                let sp = SurfacePoint { p: *p, p_err: Vec3::ZERO, ng: w, ns: w };
-                Some(EmissionSample { ray: Ray::new(*p, w), p: sp, beta: phi })
+                let sp = SurfacePoint {
+                    p: *p,
+                    p_err: Vec3::ZERO,
+                    ng: w,
+                    ns: w,
+                };
+                Some(EmissionSample {
+                    ray: Ray::new(*p, w),
+                    p: sp,
+                    beta: phi,
+                })
             }
-            Light::Spot { p, frame, cos_total, cos_falloff_start, .. } => {
+            Light::Spot {
+                p,
+                frame,
+                cos_total,
+                cos_falloff_start,
+                ..
+            } => {
                 for _ in 0..64 {
                     let wl = sample_uniform_cone(rng.vec2(), *cos_total);
                     let accept = smoothstep(*cos_total, *cos_falloff_start, wl.z);
                     if rng.f32() < accept {
                         let w = frame.to_world(wl);
-                        let sp = SurfacePoint { p: *p, p_err: Vec3::ZERO, ng: w, ns: w };
-                        return Some(EmissionSample { ray: Ray::new(*p, w), p: sp, beta: phi });
+                        let sp = SurfacePoint {
+                            p: *p,
+                            p_err: Vec3::ZERO,
+                            ng: w,
+                            ns: w,
+                        };
+                        return Some(EmissionSample {
+                            ray: Ray::new(*p, w),
+                            p: sp,
+                            beta: phi,
+                        });
                     }
                 }
                 // Acceptance is ≥ 1/2 on average; 64 rejections in a row do not happen in practice.
@@ -195,14 +289,29 @@ impl Light {
                     n = -n;
                 }
                 let w = Frame::from_z(n).to_world(sample_cosine_hemisphere(rng.vec2()));
-                Some(EmissionSample { ray: ps.spawn_ray(w), p: ps, beta: phi })
+                Some(EmissionSample {
+                    ray: ps.spawn_ray(w),
+                    p: ps,
+                    beta: phi,
+                })
             }
-            Light::Directional { w, center, radius, .. } => {
+            Light::Directional {
+                w, center, radius, ..
+            } => {
                 let d = sample_uniform_disk_concentric(rng.vec2()) * *radius;
                 let f = Frame::from_z(*w);
                 let o = *center - *w * *radius + f.x * d.x + f.y * d.y;
-                let sp = SurfacePoint { p: o, p_err: Vec3::ZERO, ng: *w, ns: *w };
-                Some(EmissionSample { ray: Ray::new(o, *w), p: sp, beta: phi })
+                let sp = SurfacePoint {
+                    p: o,
+                    p_err: Vec3::ZERO,
+                    ng: *w,
+                    ns: *w,
+                };
+                Some(EmissionSample {
+                    ray: Ray::new(o, *w),
+                    p: sp,
+                    beta: phi,
+                })
             }
         }
     }
@@ -235,7 +344,10 @@ mod tests {
 
     #[test]
     fn point_and_spot_phi_match_numeric_integral() {
-        let point = Light::Point { p: Vec3::ZERO, intensity: Rgb::new(1.0, 2.0, 3.0) };
+        let point = Light::Point {
+            p: Vec3::ZERO,
+            intensity: Rgb::new(1.0, 2.0, 3.0),
+        };
         assert!(close(point.phi(), integrate_intensity(&point), 1e-4));
         let spot = Light::Spot {
             p: Vec3::ZERO,
@@ -245,14 +357,22 @@ mod tests {
             cos_falloff_start: 25f32.to_radians().cos(),
         };
         let num = integrate_intensity(&spot);
-        assert!(close(spot.phi(), num, 2e-3), "spot phi {} vs numeric {}", spot.phi(), num);
+        assert!(
+            close(spot.phi(), num, 2e-3),
+            "spot phi {} vs numeric {}",
+            spot.phi(),
+            num
+        );
     }
 
     #[test]
     fn area_phi_matches_numeric_integral() {
         // Unit square emitter: ∫_A ∫_H L cosθ dω dA by quadrature over θ.
         let prims = [Primitive {
-            shape: Shape::Triangle { p: [Vec3::ZERO, Vec3::X, Vec3::Y], n: None },
+            shape: Shape::Triangle {
+                p: [Vec3::ZERO, Vec3::X, Vec3::Y],
+                n: None,
+            },
             object: 0,
         }];
         for two_sided in [false, true] {
@@ -263,7 +383,9 @@ mod tests {
                 distr: Distribution1D::new(&[0.5]),
                 area: 0.5,
             });
-            let Light::Area(a) = &light else { unreachable!() };
+            let Light::Area(a) = &light else {
+                unreachable!()
+            };
             let n = 4000;
             let mut sum = Rgb::ZERO;
             for i in 0..n {
@@ -273,7 +395,12 @@ mod tests {
                 sum += a.le(Vec3::Z, w) * theta.cos().abs() * band;
             }
             let num = sum * a.area;
-            assert!(close(light.phi(), num, 1e-3), "two_sided={two_sided}: {} vs {}", light.phi(), num);
+            assert!(
+                close(light.phi(), num, 1e-3),
+                "two_sided={two_sided}: {} vs {}",
+                light.phi(),
+                num
+            );
             // Emission sampling carries exactly phi per sample and leaves the front side.
             let mut rng = Rng::new(0, Domain::Test, 0, 0);
             for _ in 0..100 {
@@ -286,7 +413,12 @@ mod tests {
 
     #[test]
     fn directional_phi_is_irradiance_times_disk() {
-        let l = Light::Directional { w: -Vec3::Y, irradiance: Rgb::splat(3.0), center: Vec3::ZERO, radius: 2.0 };
+        let l = Light::Directional {
+            w: -Vec3::Y,
+            irradiance: Rgb::splat(3.0),
+            center: Vec3::ZERO,
+            radius: 2.0,
+        };
         // Numeric: the emitting disk's area by quadrature, times E.
         let n = 1000;
         let mut inside = 0usize;

@@ -187,7 +187,11 @@ impl Distribution1D {
             acc += w.max(0.0) as f64;
             cdf.push(acc);
         }
-        Distribution1D { cdf, weights: weights.to_vec(), total: acc }
+        Distribution1D {
+            cdf,
+            weights: weights.to_vec(),
+            total: acc,
+        }
     }
     pub fn total(&self) -> f64 {
         self.total
@@ -211,12 +215,21 @@ impl Distribution1D {
             return None;
         }
         let target = u as f64 * self.total;
-        let i = self.cdf.partition_point(|&c| c <= target).min(self.cdf.len() - 1);
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= target)
+            .min(self.cdf.len() - 1);
         // Skip zero-weight buckets that partition_point may land on at the end.
-        let i = (i..self.cdf.len()).find(|&j| self.weights[j] > 0.0).unwrap_or(i);
+        let i = (i..self.cdf.len())
+            .find(|&j| self.weights[j] > 0.0)
+            .unwrap_or(i);
         let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
         let w = self.cdf[i] - lo;
-        let u_rem = if w > 0.0 { ((target - lo) / w).clamp(0.0, 0.999_999_94) as f32 } else { 0.0 };
+        let u_rem = if w > 0.0 {
+            ((target - lo) / w).clamp(0.0, 0.999_999_94) as f32
+        } else {
+            0.0
+        };
         Some((i, self.pmf(i), u_rem))
     }
 }
@@ -227,7 +240,12 @@ mod tests {
 
     #[test]
     fn frame_is_orthonormal() {
-        for n in [Vec3::Z, -Vec3::Z, Vec3::X, Vec3::new(0.3, -0.5, 0.81).normalize()] {
+        for n in [
+            Vec3::Z,
+            -Vec3::Z,
+            Vec3::X,
+            Vec3::new(0.3, -0.5, 0.81).normalize(),
+        ] {
             let f = Frame::from_z(n);
             assert!((f.x.dot(f.y)).abs() < 1e-6 && (f.x.dot(f.z)).abs() < 1e-6);
             assert!((f.x.length() - 1.0).abs() < 1e-6 && (f.y.length() - 1.0).abs() < 1e-6);

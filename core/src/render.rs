@@ -20,11 +20,21 @@ pub struct RenderSettings {
 impl RenderSettings {
     pub fn from_scene(scene: &Scene) -> Self {
         let r = &scene.render;
-        RenderSettings { spp: r.spp, max_depth: r.max_depth, seed: r.seed, tile_size: r.tile_size }
+        RenderSettings {
+            spp: r.spp,
+            max_depth: r.max_depth,
+            seed: r.seed,
+            tile_size: r.tile_size,
+        }
     }
 }
 
-pub fn render_tile(scene: &Scene, est: &dyn SurfaceEstimates, settings: &RenderSettings, rect: TileRect) -> Tile {
+pub fn render_tile(
+    scene: &Scene,
+    est: &dyn SurfaceEstimates,
+    settings: &RenderSettings,
+    rect: TileRect,
+) -> Tile {
     let t0 = Instant::now();
     let mut stats = TileStats::default();
     let mut sums = Vec::with_capacity(rect.pixel_count());
@@ -49,7 +59,12 @@ pub fn render_tile(scene: &Scene, est: &dyn SurfaceEstimates, settings: &RenderS
         }
     }
     stats.seconds = t0.elapsed().as_secs_f64();
-    Tile { rect, sums, weights, stats }
+    Tile {
+        rect,
+        sums,
+        weights,
+        stats,
+    }
 }
 
 pub struct RenderOutput {
@@ -82,5 +97,10 @@ pub fn render_image(
         film.merge(t);
         stats.add(&t.stats);
     }
-    RenderOutput { film, stats, seconds: t0.elapsed().as_secs_f64(), tiles: rendered.len() }
+    RenderOutput {
+        film,
+        stats,
+        seconds: t0.elapsed().as_secs_f64(),
+        tiles: rendered.len(),
+    }
 }

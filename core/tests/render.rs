@@ -3,6 +3,7 @@
 
 mod common;
 use common::*;
+use glam::Vec3;
 use photonfarm_core::film::{tiles, Film};
 use photonfarm_core::image_io::{mean, rmse};
 use photonfarm_core::integrator::NoPhotons;
@@ -10,7 +11,6 @@ use photonfarm_core::render::{render_tile, RenderSettings};
 use photonfarm_core::rng::{mix64, Domain, Rng};
 use photonfarm_core::scene::parse;
 use photonfarm_core::Rgb;
-use glam::Vec3;
 
 #[test]
 fn image_is_bit_identical_for_any_thread_count_and_tile_order() {
@@ -38,7 +38,11 @@ fn image_is_bit_identical_for_any_thread_count_and_tile_order() {
     // The same image with tile size 8 as with 32: tiles do not change pixels.
     let whole = pool(2).install(|| render(&s, 4));
     assert_eq!(shuffled, whole);
-    let bits = |px: &[Rgb]| px.iter().fold(0u64, |h, p| mix64(h ^ p.x.to_bits() as u64 ^ (p.y.to_bits() as u64) << 32));
+    let bits = |px: &[Rgb]| {
+        px.iter().fold(0u64, |h, p| {
+            mix64(h ^ p.x.to_bits() as u64 ^ (p.y.to_bits() as u64) << 32)
+        })
+    };
     assert_eq!(bits(&one), bits(&shuffled));
     assert!(mean(&one).max_element() > 0.01, "image must not be black");
 }
@@ -48,7 +52,11 @@ fn scaled_scene_renders_the_same_image() {
     let base = bundled("cornell-spheres.json", 32);
     let reference = render(&scene(&base), 8);
     let m = mean(&reference).max_element();
-    for (s, t) in [(1e-3, Vec3::ZERO), (1e4, Vec3::ZERO), (1.0, Vec3::new(1e3, -2e3, 5e2))] {
+    for (s, t) in [
+        (1e-3, Vec3::ZERO),
+        (1e4, Vec3::ZERO),
+        (1.0, Vec3::new(1e3, -2e3, 5e2)),
+    ] {
         let img = render(&scene(&base.scaled(s, t)), 8);
         let e = rmse(&reference, &img);
         // Same random numbers, so only rounding differs: a few pixels at edges may change.
@@ -79,7 +87,10 @@ fn point_light_on_plane_matches_inverse_square_law() {
     let e = 2.0 * 0.5 / (d * d * d);
     let expect = Rgb::new(0.5, 0.25, 0.8) * (e / std::f32::consts::PI);
     let got = mean(&img).as_vec3();
-    assert!((got - expect).abs().max_element() < 1e-3 * expect.max_element(), "{got} vs {expect}");
+    assert!(
+        (got - expect).abs().max_element() < 1e-3 * expect.max_element(),
+        "{got} vs {expect}"
+    );
 }
 
 #[test]
@@ -103,5 +114,8 @@ fn disk_area_light_irradiance_matches_closed_form() {
     let e = std::f32::consts::PI * 3.0 * r * r / (r * r + h * h);
     let expect = Rgb::new(0.5, 0.25, 0.8) * (e / std::f32::consts::PI);
     let got = mean(&img).as_vec3();
-    assert!((got - expect).abs().max_element() < 0.02 * expect.max_element(), "{got} vs {expect}");
+    assert!(
+        (got - expect).abs().max_element() < 0.02 * expect.max_element(),
+        "{got} vs {expect}"
+    );
 }

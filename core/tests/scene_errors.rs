@@ -45,7 +45,10 @@ fn misspelled_key_names_line_and_field() {
 #[test]
 fn unknown_variant_is_rejected() {
     let e = err(&GOOD.replace("\"diffuse\"", "\"difuse\""));
-    assert!(e.message.contains("difuse") && e.message.contains("diffuse"), "{e}");
+    assert!(
+        e.message.contains("difuse") && e.message.contains("diffuse"),
+        "{e}"
+    );
     assert_eq!(e.line, Some(3));
 }
 
@@ -60,7 +63,10 @@ fn syntax_error_has_line_and_column() {
 fn negative_radius_names_field() {
     let e = err(&GOOD.replace("\"radius\": 1", "\"radius\": -1"));
     assert_eq!(e.field, "objects[0].shape.sphere.radius");
-    assert!(e.message.contains("radius") && e.message.contains("-1"), "{e}");
+    assert!(
+        e.message.contains("radius") && e.message.contains("-1"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -77,7 +83,10 @@ fn ior_must_be_positive() {
 
 #[test]
 fn missing_mesh_file_names_field_and_path() {
-    let src = GOOD.replace(r#"{ "sphere": { "radius": 1 } }"#, r#"{ "mesh": { "file": "no-such-mesh.obj" } }"#);
+    let src = GOOD.replace(
+        r#"{ "sphere": { "radius": 1 } }"#,
+        r#"{ "mesh": { "file": "no-such-mesh.obj" } }"#,
+    );
     let e = err(&src);
     assert_eq!(e.field, "objects[0].shape.mesh.file");
     assert!(e.message.contains("no-such-mesh.obj"), "{e}");
@@ -95,7 +104,10 @@ fn non_finite_vector_is_rejected() {
 fn unknown_material_lists_defined_ones() {
     let e = err(&GOOD.replace("\"material\": \"white\"", "\"material\": \"whte\""));
     assert_eq!(e.field, "objects[0].material");
-    assert!(e.message.contains("whte") && e.message.contains("white"), "{e}");
+    assert!(
+        e.message.contains("whte") && e.message.contains("white"),
+        "{e}"
+    );
 }
 
 #[test]
@@ -116,15 +128,28 @@ fn degenerate_camera_is_rejected() {
 fn obj_mesh_loads_and_bad_obj_is_rejected() {
     let dir = std::env::temp_dir().join(format!("pf-scene-test-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
-    std::fs::write(dir.join("tri.obj"), "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nf 1//1 2//2 3//3\n").unwrap();
-    std::fs::write(dir.join("nan.obj"), "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n").unwrap();
-    let src = GOOD.replace(r#"{ "sphere": { "radius": 1 } }"#, r#"{ "mesh": { "file": "tri.obj" } }"#);
+    std::fs::write(
+        dir.join("tri.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nvn 0 0 1\nvn 0 0 1\nvn 0 0 1\nf 1//1 2//2 3//3\n",
+    )
+    .unwrap();
+    std::fs::write(
+        dir.join("nan.obj"),
+        "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let src = GOOD.replace(
+        r#"{ "sphere": { "radius": 1 } }"#,
+        r#"{ "mesh": { "file": "tri.obj" } }"#,
+    );
     let path = dir.join("scene.json");
     std::fs::write(&path, &src).unwrap();
     let s = Scene::load(&path).unwrap();
     assert_eq!(s.bvh.prims.len(), 1);
     std::fs::write(&path, src.replace("tri.obj", "nan.obj")).unwrap();
-    let e = Scene::load(&path).err().expect("NaN vertex must be rejected");
+    let e = Scene::load(&path)
+        .err()
+        .expect("NaN vertex must be rejected");
     assert!(e.message.contains("not finite"), "{e}");
     assert!(e.file.ends_with("scene.json"));
     std::fs::remove_dir_all(&dir).ok();

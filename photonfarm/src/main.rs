@@ -6,7 +6,11 @@ use clap::{Parser, Subcommand};
 use std::process::ExitCode;
 
 #[derive(Parser)]
-#[command(name = "photonfarm", version, about = "Distributed photon-mapping renderer")]
+#[command(
+    name = "photonfarm",
+    version,
+    about = "Distributed photon-mapping renderer"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -80,11 +80,16 @@ pub struct RenderStats {
 }
 
 pub fn run(args: RenderArgs) -> Result<()> {
-    let threads = args.threads.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let threads = args
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
     if threads == 0 {
         bail!("--threads must be at least 1");
     }
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().context("creating thread pool")?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("creating thread pool")?;
 
     let t0 = Instant::now();
     let mut desc = {
@@ -126,11 +131,17 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
     let (w, h) = (scene.camera.width, scene.camera.height);
     let n_tiles = photonfarm_core::film::tiles(w, h, settings.tile_size).len();
-    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(n_tiles as u64) };
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(n_tiles as u64)
+    };
     bar.set_style(
-        ProgressStyle::with_template("{spinner} render [{bar:40}] {pos}/{len} tiles {elapsed} (eta {eta})")
-            .expect("static template")
-            .progress_chars("=> "),
+        ProgressStyle::with_template(
+            "{spinner} render [{bar:40}] {pos}/{len} tiles {elapsed} (eta {eta})",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
     );
     let out = pool.install(|| render_image(&scene, &NoPhotons, &settings, &|| bar.inc(1)));
     bar.finish_and_clear();
@@ -167,21 +178,38 @@ pub fn run(args: RenderArgs) -> Result<()> {
     print_summary(&stats, &args);
     if let Some(path) = &args.stats_json {
         let json = serde_json::to_string_pretty(&stats)?;
-        std::fs::write(path, json + "\n").with_context(|| format!("cannot write {}", path.display()))?;
+        std::fs::write(path, json + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
 }
 
 fn print_summary(s: &RenderStats, args: &RenderArgs) {
-    println!("scene      {} ({} primitives, {} lights)", s.scene, s.primitives, s.lights);
-    println!("image      {}x{}, {} spp, max depth {}, seed {}, {} tiles, {} threads", s.width, s.height, s.spp, s.max_depth, s.seed, s.tiles, s.threads);
-    println!("load       {:.3} s (BVH build {:.3} s)", s.scene_load_seconds, s.bvh_build_seconds);
+    println!(
+        "scene      {} ({} primitives, {} lights)",
+        s.scene, s.primitives, s.lights
+    );
+    println!(
+        "image      {}x{}, {} spp, max depth {}, seed {}, {} tiles, {} threads",
+        s.width, s.height, s.spp, s.max_depth, s.seed, s.tiles, s.threads
+    );
+    println!(
+        "load       {:.3} s (BVH build {:.3} s)",
+        s.scene_load_seconds, s.bvh_build_seconds
+    );
     println!("render     {:.3} s", s.render_seconds);
     println!(
         "rays       {} ({} camera, {} shadow, {} bounce), {:.2} M rays/s",
-        s.rays, s.camera_rays, s.shadow_rays, s.bounce_rays, s.rays_per_second / 1e6
+        s.rays,
+        s.camera_rays,
+        s.shadow_rays,
+        s.bounce_rays,
+        s.rays_per_second / 1e6
     );
-    println!("rejected   {} non-finite or negative samples of {}", s.rejected_samples, s.samples);
+    println!(
+        "rejected   {} non-finite or negative samples of {}",
+        s.rejected_samples, s.samples
+    );
     print!("wrote      {}", args.output.display());
     if let Some(p) = &args.png {
         print!(", {}", p.display());

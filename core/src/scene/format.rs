@@ -53,7 +53,12 @@ pub struct RenderDesc {
 
 impl Default for RenderDesc {
     fn default() -> Self {
-        RenderDesc { spp: 16, max_depth: 8, seed: 0, tile_size: 32 }
+        RenderDesc {
+            spp: 16,
+            max_depth: 8,
+            seed: 0,
+            tile_size: 32,
+        }
     }
 }
 
@@ -127,8 +132,12 @@ pub enum ShapeDesc {
         radius: f32,
     },
     /// Four corners, counter-clockwise seen from the front: normal = (c1-c0)×(c2-c0).
-    Quad { corners: [Vec3; 4] },
-    Triangle { vertices: [Vec3; 3] },
+    Quad {
+        corners: [Vec3; 4],
+    },
+    Triangle {
+        vertices: [Vec3; 3],
+    },
     /// Axis-aligned box with outward normals, before the object's transform.
     Box {
         #[serde(default = "neg_one3")]

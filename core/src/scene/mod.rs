@@ -98,7 +98,12 @@ impl Scene {
         let Hit { prim, rec } = self.bvh.intersect(ray)?;
         let p = &self.bvh.prims[prim as usize];
         let sp = surface_point(&p.shape, ray, &rec);
-        Some(Intersection { sp, t: rec.t, object: p.object, prim })
+        Some(Intersection {
+            sp,
+            t: rec.t,
+            object: p.object,
+            prim,
+        })
     }
 
     pub fn occluded(&self, ray: &Ray) -> bool {
@@ -112,7 +117,10 @@ impl Scene {
     /// Centre and radius of the scene's bounding sphere.
     pub fn bounding_sphere(&self) -> (Vec3, f32) {
         let c = 0.5 * (self.bounds.0 + self.bounds.1);
-        (c, (0.5 * (self.bounds.1 - self.bounds.0).length()).max(1e-30))
+        (
+            c,
+            (0.5 * (self.bounds.1 - self.bounds.0).length()).max(1e-30),
+        )
     }
 
     /// Total power of all lights (luminance).
@@ -165,7 +173,13 @@ struct Ctx<'a> {
 
 impl Ctx<'_> {
     fn err(&self, field: impl Into<String>, message: impl Into<String>) -> SceneError {
-        SceneError { file: self.file.to_string(), line: None, column: None, field: field.into(), message: message.into() }
+        SceneError {
+            file: self.file.to_string(),
+            line: None,
+            column: None,
+            field: field.into(),
+            message: message.into(),
+        }
     }
     fn finite(&self, field: &str, v: Vec3) -> Result<Vec3, SceneError> {
         if v.is_finite() {
@@ -184,7 +198,10 @@ impl Ctx<'_> {
     fn reflectance(&self, field: &str, v: Vec3) -> Result<Vec3, SceneError> {
         self.colour(field, v)?;
         if v.max_element() > 1.0 {
-            return Err(self.err(field, format!("reflectance {v} exceeds 1 (the surface would create energy)")));
+            return Err(self.err(
+                field,
+                format!("reflectance {v} exceeds 1 (the surface would create energy)"),
+            ));
         }
         Ok(v)
     }
@@ -192,7 +209,10 @@ impl Ctx<'_> {
         if x.is_finite() && x > 0.0 {
             Ok(x)
         } else {
-            Err(self.err(field, format!("{what} must be a finite number > 0 (got {x})")))
+            Err(self.err(
+                field,
+                format!("{what} must be a finite number > 0 (got {x})"),
+            ))
         }
     }
     fn direction(&self, field: &str, v: Vec3) -> Result<Vec3, SceneError> {
@@ -211,17 +231,20 @@ const MAX_COORD: f32 = 1e18;
 fn material(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneError> {
     let alpha = |name: &str, r: f32| -> Result<f32, SceneError> {
         if !(0.0..=1.0).contains(&r) {
-            return Err(ctx.err(format!("{field}.{name}"), format!("roughness must be in [0, 1] (got {r})")));
+            return Err(ctx.err(
+                format!("{field}.{name}"),
+                format!("roughness must be in [0, 1] (got {r})"),
+            ));
         }
         Ok((r * r).max(MIN_ALPHA))
     };
     Ok(match m {
-        MaterialDesc::Diffuse { albedo } => {
-            Material::Diffuse { albedo: ctx.reflectance(&format!("{field}.diffuse.albedo"), *albedo)? }
-        }
-        MaterialDesc::Mirror { reflectance } => {
-            Material::Mirror { reflectance: ctx.reflectance(&format!("{field}.mirror.reflectance"), *reflectance)? }
-        }
+        MaterialDesc::Diffuse { albedo } => Material::Diffuse {
+            albedo: ctx.reflectance(&format!("{field}.diffuse.albedo"), *albedo)?,
+        },
+        MaterialDesc::Mirror { reflectance } => Material::Mirror {
+            reflectance: ctx.reflectance(&format!("{field}.mirror.reflectance"), *reflectance)?,
+        },
         MaterialDesc::Dielectric { ior, tint } => {
             let f = format!("{field}.dielectric.ior");
             Material::Dielectric {
@@ -233,7 +256,12 @@ fn material(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneE
             f0: ctx.reflectance(&format!("{field}.conductor.f0"), *f0)?,
             alpha: alpha("conductor.roughness", *roughness)?,
         },
-        MaterialDesc::Plastic { diffuse, specular, ior, roughness } => Material::Plastic {
+        MaterialDesc::Plastic {
+            diffuse,
+            specular,
+            ior,
+            roughness,
+        } => Material::Plastic {
             diffuse: ctx.reflectance(&format!("{field}.plastic.diffuse"), *diffuse)?,
             specular: ctx.reflectance(&format!("{field}.plastic.specular"), *specular)?,
             ior: ctx.positive(&format!("{field}.plastic.ior"), *ior, "ior")?,
@@ -243,21 +271,36 @@ fn material(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneE
             let kd = ctx.reflectance(&format!("{field}.phong.kd"), *kd)?;
             let ks = ctx.reflectance(&format!("{field}.phong.ks"), *ks)?;
             if (kd + ks).max_element() > 1.0 {
-                return Err(ctx.err(format!("{field}.phong"), "kd + ks exceeds 1 (the lobe would create energy)"));
+                return Err(ctx.err(
+                    format!("{field}.phong"),
+                    "kd + ks exceeds 1 (the lobe would create energy)",
+                ));
             }
             if !(exponent.is_finite() && *exponent >= 0.0) {
-                return Err(ctx.err(format!("{field}.phong.exponent"), format!("exponent must be ≥ 0 (got {exponent})")));
+                return Err(ctx.err(
+                    format!("{field}.phong.exponent"),
+                    format!("exponent must be ≥ 0 (got {exponent})"),
+                ));
             }
-            Material::Phong { kd, ks, exponent: *exponent }
+            Material::Phong {
+                kd,
+                ks,
+                exponent: *exponent,
+            }
         }
     })
 }
 
 fn transform(ctx: &Ctx, field: &str, t: &Option<TransformDesc>) -> Result<Mat4, SceneError> {
-    let Some(t) = t else { return Ok(Mat4::IDENTITY) };
+    let Some(t) = t else {
+        return Ok(Mat4::IDENTITY);
+    };
     let m = if let Some(rows) = t.matrix {
         if t.scale.is_some() || t.rotate.is_some() || t.translate.is_some() {
-            return Err(ctx.err(field, "give either `matrix` or scale/rotate/translate, not both"));
+            return Err(ctx.err(
+                field,
+                "give either `matrix` or scale/rotate/translate, not both",
+            ));
         }
         let m = Mat4::from_cols(
             Vec4::from(rows[0]),
@@ -267,7 +310,10 @@ fn transform(ctx: &Ctx, field: &str, t: &Option<TransformDesc>) -> Result<Mat4, 
         )
         .transpose();
         if m.row(3) != Vec4::new(0.0, 0.0, 0.0, 1.0) {
-            return Err(ctx.err(format!("{field}.matrix"), "the last row must be [0, 0, 0, 1] (no projective transforms)"));
+            return Err(ctx.err(
+                format!("{field}.matrix"),
+                "the last row must be [0, 0, 0, 1] (no projective transforms)",
+            ));
         }
         m
     } else {
@@ -282,7 +328,10 @@ fn transform(ctx: &Ctx, field: &str, t: &Option<TransformDesc>) -> Result<Mat4, 
             }
             None => glam::Quat::IDENTITY,
         };
-        let tr = ctx.finite(&format!("{field}.translate"), t.translate.unwrap_or(Vec3::ZERO))?;
+        let tr = ctx.finite(
+            &format!("{field}.translate"),
+            t.translate.unwrap_or(Vec3::ZERO),
+        )?;
         Mat4::from_scale_rotation_translation(s, r, tr)
     };
     if !m.is_finite() || m.determinant().abs() < 1e-30 || !m.determinant().is_finite() {
@@ -298,21 +347,45 @@ fn quad(c: [Vec3; 4]) -> Vec<[Vec3; 3]> {
 /// Triangles (with optional vertex normals) of a shape in object space; spheres are separate.
 type Tri = ([Vec3; 3], Option<[Vec3; 3]>);
 
-fn load_mesh(ctx: &Ctx, field: &str, file: &str, smooth: bool, assets: &dyn AssetSource) -> Result<Vec<Tri>, SceneError> {
-    let bytes = assets.read(file).map_err(|e| ctx.err(format!("{field}.file"), e))?;
-    let opts = tobj::LoadOptions { triangulate: true, single_index: true, ..Default::default() };
+fn load_mesh(
+    ctx: &Ctx,
+    field: &str,
+    file: &str,
+    smooth: bool,
+    assets: &dyn AssetSource,
+) -> Result<Vec<Tri>, SceneError> {
+    let bytes = assets
+        .read(file)
+        .map_err(|e| ctx.err(format!("{field}.file"), e))?;
+    let opts = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ..Default::default()
+    };
     let (models, _) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &opts, |_| {
         Ok((Vec::new(), Default::default()))
     })
-    .map_err(|e| ctx.err(format!("{field}.file"), format!("{file}: not a valid OBJ mesh: {e}")))?;
+    .map_err(|e| {
+        ctx.err(
+            format!("{field}.file"),
+            format!("{file}: not a valid OBJ mesh: {e}"),
+        )
+    })?;
     let mut tris = Vec::new();
     for m in &models {
         let mesh = &m.mesh;
         let pos = |i: u32| -> Result<Vec3, SceneError> {
             let i = i as usize;
-            let v = Vec3::new(mesh.positions[3 * i], mesh.positions[3 * i + 1], mesh.positions[3 * i + 2]);
+            let v = Vec3::new(
+                mesh.positions[3 * i],
+                mesh.positions[3 * i + 1],
+                mesh.positions[3 * i + 2],
+            );
             if !v.is_finite() || v.abs().max_element() > MAX_COORD {
-                return Err(ctx.err(format!("{field}.file"), format!("{file}: vertex {} is not finite or too large: {v}", i + 1)));
+                return Err(ctx.err(
+                    format!("{field}.file"),
+                    format!("{file}: vertex {} is not finite or too large: {v}", i + 1),
+                ));
             }
             Ok(v)
         };
@@ -322,7 +395,11 @@ fn load_mesh(ctx: &Ctx, field: &str, file: &str, smooth: bool, assets: &dyn Asse
             let n = has_n.then(|| {
                 let n = |i: u32| {
                     let i = i as usize;
-                    Vec3::new(mesh.normals[3 * i], mesh.normals[3 * i + 1], mesh.normals[3 * i + 2])
+                    Vec3::new(
+                        mesh.normals[3 * i],
+                        mesh.normals[3 * i + 1],
+                        mesh.normals[3 * i + 2],
+                    )
                 };
                 [n(f[0]), n(f[1]), n(f[2])]
             });
@@ -331,7 +408,10 @@ fn load_mesh(ctx: &Ctx, field: &str, file: &str, smooth: bool, assets: &dyn Asse
         }
     }
     if tris.is_empty() {
-        return Err(ctx.err(format!("{field}.file"), format!("{file}: mesh has no triangles")));
+        return Err(ctx.err(
+            format!("{field}.file"),
+            format!("{file}: mesh has no triangles"),
+        ));
     }
     Ok(tris)
 }
@@ -352,7 +432,13 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         return Err(ctx.err("camera.up", "up is parallel to the viewing direction"));
     }
     if !(c.fov_deg.is_finite() && c.fov_deg > 0.0 && c.fov_deg < 180.0) {
-        return Err(ctx.err("camera.fov_deg", format!("field of view must be in (0, 180) degrees (got {})", c.fov_deg)));
+        return Err(ctx.err(
+            "camera.fov_deg",
+            format!(
+                "field of view must be in (0, 180) degrees (got {})",
+                c.fov_deg
+            ),
+        ));
     }
     if c.width == 0 || c.height == 0 {
         return Err(ctx.err("camera", "width and height must be ≥ 1"));
@@ -384,7 +470,14 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         let field = format!("objects[{i}]");
         let material = *material_index.get(&o.material).ok_or_else(|| {
             let known: Vec<&str> = desc.materials.keys().map(String::as_str).collect();
-            ctx.err(format!("{field}.material"), format!("unknown material `{}` (defined: {})", o.material, known.join(", ")))
+            ctx.err(
+                format!("{field}.material"),
+                format!(
+                    "unknown material `{}` (defined: {})",
+                    o.material,
+                    known.join(", ")
+                ),
+            )
         })?;
         let m = transform(&ctx, &format!("{field}.transform"), &o.transform)?;
         let n_m = Mat3::from_mat4(m).inverse().transpose();
@@ -397,12 +490,20 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                 let radius = ctx.positive(&format!("{sf}.sphere.radius"), *radius, "radius")?;
                 let l = Mat3::from_mat4(m);
                 let (a, b, cc) = (l.x_axis.length(), l.y_axis.length(), l.z_axis.length());
-                let ortho = l.x_axis.dot(l.y_axis).abs() + l.y_axis.dot(l.z_axis).abs() + l.x_axis.dot(l.z_axis).abs();
+                let ortho = l.x_axis.dot(l.y_axis).abs()
+                    + l.y_axis.dot(l.z_axis).abs()
+                    + l.x_axis.dot(l.z_axis).abs();
                 if (a - b).abs() > 1e-4 * a || (a - cc).abs() > 1e-4 * a || ortho > 1e-4 * a * a {
-                    return Err(ctx.err(format!("{field}.transform"), "a sphere's transform must be a uniform scale, rotation and translation"));
+                    return Err(ctx.err(
+                        format!("{field}.transform"),
+                        "a sphere's transform must be a uniform scale, rotation and translation",
+                    ));
                 }
                 prims.push(Primitive {
-                    shape: Shape::Sphere { center: m.transform_point3(center), radius: radius * a },
+                    shape: Shape::Sphere {
+                        center: m.transform_point3(center),
+                        radius: radius * a,
+                    },
                     object,
                 });
             }
@@ -422,7 +523,10 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                 let lo = ctx.finite(&format!("{sf}.box.min"), *min)?;
                 let hi = ctx.finite(&format!("{sf}.box.max"), *max)?;
                 if hi.cmple(lo).any() {
-                    return Err(ctx.err(format!("{sf}.box"), format!("max {hi} must exceed min {lo} on every axis")));
+                    return Err(ctx.err(
+                        format!("{sf}.box"),
+                        format!("max {hi} must exceed min {lo} on every axis"),
+                    ));
                 }
                 let v = |x: usize, y: usize, z: usize| {
                     Vec3::new([lo.x, hi.x][x], [lo.y, hi.y][y], [lo.z, hi.z][z])
@@ -440,12 +544,20 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                     tris.extend(quad(f).into_iter().map(|t| (t, None)));
                 }
             }
-            ShapeDesc::Disk { center, normal, radius, segments } => {
+            ShapeDesc::Disk {
+                center,
+                normal,
+                radius,
+                segments,
+            } => {
                 let center = ctx.finite(&format!("{sf}.disk.center"), *center)?;
                 let normal = ctx.direction(&format!("{sf}.disk.normal"), *normal)?;
                 let radius = ctx.positive(&format!("{sf}.disk.radius"), *radius, "radius")?;
                 if *segments < 3 {
-                    return Err(ctx.err(format!("{sf}.disk.segments"), "a disk needs at least 3 segments"));
+                    return Err(ctx.err(
+                        format!("{sf}.disk.segments"),
+                        "a disk needs at least 3 segments",
+                    ));
                 }
                 let f = Frame::from_z(normal);
                 let pt = |k: u32| {
@@ -462,8 +574,13 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         }
         for (p, n) in tris {
             let p = p.map(|v| m.transform_point3(v));
-            if p.iter().any(|v| !v.is_finite() || v.abs().max_element() > MAX_COORD) {
-                return Err(ctx.err(&sf, "a vertex is not finite or too large after the transform"));
+            if p.iter()
+                .any(|v| !v.is_finite() || v.abs().max_element() > MAX_COORD)
+            {
+                return Err(ctx.err(
+                    &sf,
+                    "a vertex is not finite or too large after the transform",
+                ));
             }
             let n = n.map(|n| n.map(|v| (n_m * v).normalize_or_zero()));
             // Zero-area triangles can never be hit; drop them rather than divide by their area.
@@ -512,7 +629,10 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         if ids.is_empty() {
             continue;
         }
-        let areas: Vec<f32> = ids.iter().map(|&i| bvh.prims[i as usize].shape.area()).collect();
+        let areas: Vec<f32> = ids
+            .iter()
+            .map(|&i| bvh.prims[i as usize].shape.area())
+            .collect();
         let area: f32 = areas.iter().sum();
         objects[oi].light = Some(lights.len() as u32);
         lights.push(Light::Area(AreaLight {
@@ -530,19 +650,34 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     for (i, l) in desc.lights.iter().enumerate() {
         let f = format!("lights[{i}]");
         lights.push(match l {
-            LightDesc::Point { position, intensity } => Light::Point {
+            LightDesc::Point {
+                position,
+                intensity,
+            } => Light::Point {
                 p: ctx.finite(&format!("{f}.point.position"), *position)?,
                 intensity: ctx.colour(&format!("{f}.point.intensity"), *intensity)?,
             },
-            LightDesc::Spot { position, target, intensity, cone_deg, falloff_start_deg } => {
+            LightDesc::Spot {
+                position,
+                target,
+                intensity,
+                cone_deg,
+                falloff_start_deg,
+            } => {
                 let p = ctx.finite(&format!("{f}.spot.position"), *position)?;
                 let t = ctx.finite(&format!("{f}.spot.target"), *target)?;
                 let dir = ctx.direction(&format!("{f}.spot.target"), t - p)?;
                 if !(*cone_deg > 0.0 && *cone_deg <= 180.0) {
-                    return Err(ctx.err(format!("{f}.spot.cone_deg"), format!("cone half-angle must be in (0, 180] (got {cone_deg})")));
+                    return Err(ctx.err(
+                        format!("{f}.spot.cone_deg"),
+                        format!("cone half-angle must be in (0, 180] (got {cone_deg})"),
+                    ));
                 }
                 if !(*falloff_start_deg >= 0.0 && falloff_start_deg <= cone_deg) {
-                    return Err(ctx.err(format!("{f}.spot.falloff_start_deg"), "falloff start must be in [0, cone_deg]"));
+                    return Err(ctx.err(
+                        format!("{f}.spot.falloff_start_deg"),
+                        "falloff start must be in [0, cone_deg]",
+                    ));
                 }
                 Light::Spot {
                     p,
@@ -552,7 +687,10 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                     cos_falloff_start: falloff_start_deg.to_radians().cos(),
                 }
             }
-            LightDesc::Directional { direction, irradiance } => Light::Directional {
+            LightDesc::Directional {
+                direction,
+                irradiance,
+            } => Light::Directional {
                 w: ctx.direction(&format!("{f}.directional.direction"), *direction)?,
                 irradiance: ctx.colour(&format!("{f}.directional.irradiance"), *irradiance)?,
                 center,
@@ -560,7 +698,10 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
             },
         });
     }
-    let powers: Vec<f32> = lights.iter().map(|l| crate::math::luminance(l.phi())).collect();
+    let powers: Vec<f32> = lights
+        .iter()
+        .map(|l| crate::math::luminance(l.phi()))
+        .collect();
     let light_distr = Distribution1D::new(&powers);
     let background = ctx.colour("background", desc.background.unwrap_or(Vec3::ZERO))?;
 
@@ -592,15 +733,26 @@ impl SceneDesc {
             let inner = transform(&Ctx { file: "" }, "", &o.transform).unwrap_or(Mat4::IDENTITY);
             let total = m * inner;
             let rows = total.transpose().to_cols_array_2d();
-            o.transform = Some(TransformDesc { matrix: Some(rows), ..Default::default() });
+            o.transform = Some(TransformDesc {
+                matrix: Some(rows),
+                ..Default::default()
+            });
         }
         for l in &mut d.lights {
             match l {
-                LightDesc::Point { position, intensity } => {
+                LightDesc::Point {
+                    position,
+                    intensity,
+                } => {
                     fix(position);
                     *intensity *= s * s;
                 }
-                LightDesc::Spot { position, target, intensity, .. } => {
+                LightDesc::Spot {
+                    position,
+                    target,
+                    intensity,
+                    ..
+                } => {
                     fix(position);
                     fix(target);
                     *intensity *= s * s;

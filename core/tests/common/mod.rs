@@ -34,5 +34,8 @@ pub fn render(scene: &Scene, spp: u32) -> Vec<Rgb> {
 }
 
 pub fn pool(n: usize) -> rayon::ThreadPool {
-    rayon::ThreadPoolBuilder::new().num_threads(n).build().unwrap()
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build()
+        .unwrap()
 }
