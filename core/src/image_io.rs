@@ -95,3 +95,31 @@ pub fn rmse(a: &[Rgb], b: &[Rgb]) -> f64 {
 pub fn mean(a: &[Rgb]) -> glam::DVec3 {
     a.iter().map(|p| p.as_dvec3()).sum::<glam::DVec3>() / a.len().max(1) as f64
 }
+
+/// Error of an image against a reference.
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct ErrorFigures {
+    pub rmse: f64,
+    /// Mean over pixels and channels of (a − b)² / (b² + 0.01).
+    pub rel_mse: f64,
+    /// Mean of (a − b) per channel.
+    pub bias: [f64; 3],
+    pub mean: [f64; 3],
+    pub ref_mean: [f64; 3],
+}
+
+impl ErrorFigures {
+    pub fn new(a: &[Rgb], reference: &[Rgb]) -> Self {
+        assert_eq!(a.len(), reference.len());
+        let n = a.len().max(1) as f64;
+        let mut rel = 0.0;
+        for (x, y) in a.iter().zip(reference) {
+            let (x, y) = (x.as_dvec3(), y.as_dvec3());
+            let d = x - y;
+            rel += (d * d / (y * y + glam::DVec3::splat(0.01))).element_sum();
+        }
+        let m = mean(a);
+        let r = mean(reference);
+        ErrorFigures { rmse: rmse(a, reference), rel_mse: rel / (3.0 * n), bias: (m - r).to_array(), mean: m.to_array(), ref_mean: r.to_array() }
+    }
+}

@@ -5,12 +5,14 @@
 pub mod accel;
 pub mod bsdf;
 pub mod camera;
+pub mod effects;
 pub mod film;
 pub mod geometry;
 pub mod image_io;
 pub mod integrator;
 pub mod light;
 pub mod math;
+pub mod photon;
 pub mod render;
 pub mod rng;
 pub mod scene;

@@ -20,12 +20,18 @@ struct Cli {
 enum Command {
     /// Render a scene file on this machine to EXR (and optionally PNG).
     Render(render_cmd::RenderArgs),
+    /// Compare two EXR images: RMSE, relative MSE and mean bias per channel.
+    Compare {
+        image: std::path::PathBuf,
+        reference: std::path::PathBuf,
+    },
 }
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render_cmd::run(args),
+        Command::Compare { image, reference } => render_cmd::compare(&image, &reference),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

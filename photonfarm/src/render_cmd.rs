@@ -4,7 +4,8 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use photonfarm_core::image_io;
-use photonfarm_core::integrator::NoPhotons;
+use photonfarm_core::integrator::{NoPhotons, SurfaceEstimates};
+use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
 use photonfarm_core::render::{render_image, RenderSettings};
 use photonfarm_core::scene::Scene;
 use serde::Serialize;
@@ -45,6 +46,27 @@ pub struct RenderArgs {
     /// Tile edge in pixels.
     #[arg(long)]
     pub tile: Option<u32>,
+    /// Stored photons in the global map (overrides render.photons; 0 disables final gathering).
+    #[arg(long)]
+    pub photons: Option<u32>,
+    /// Stored photons in the caustic map (overrides render.caustic_photons).
+    #[arg(long)]
+    pub caustic_photons: Option<u32>,
+    /// Nearest photons per global-map estimate.
+    #[arg(long)]
+    pub k: Option<u32>,
+    /// Nearest photons per caustic estimate.
+    #[arg(long)]
+    pub caustic_k: Option<u32>,
+    /// Final-gather rays per camera hit.
+    #[arg(long)]
+    pub gather_rays: Option<u32>,
+    /// Precomputed radiance at gather hits: on or off.
+    #[arg(long, value_parser = ["on", "off"])]
+    pub precomputed: Option<String>,
+    /// Direct and specular light only: no photon maps at all.
+    #[arg(long)]
+    pub no_photons: bool,
     /// Write the summary figures as JSON (keys in docs/cli.md).
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
@@ -77,6 +99,28 @@ pub struct RenderStats {
     pub samples: u64,
     pub rejected_samples: u64,
     pub mean_rgb: [f64; 3],
+    pub photons: Option<PhotonStats>,
+    pub effects: Vec<photonfarm_core::effects::Decision>,
+}
+
+#[derive(Serialize, Debug)]
+pub struct PhotonStats {
+    pub global_emitted: u64,
+    pub global_stored: u64,
+    pub caustic_emitted: u64,
+    pub caustic_stored: u64,
+    pub global_bytes: u64,
+    pub caustic_bytes: u64,
+    pub shoot_seconds: f64,
+    pub kdtree_build_seconds: f64,
+    pub precompute_seconds: f64,
+    pub precomputed_photons: u64,
+    pub photon_lookups: u64,
+    pub gather_rays: u32,
+    pub global_k: u32,
+    pub caustic_k: u32,
+    pub precomputed_radiance: bool,
+    pub warnings: Vec<String>,
 }
 
 pub fn run(args: RenderArgs) -> Result<()> {
@@ -129,6 +173,74 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if settings.spp == 0 || settings.tile_size == 0 {
         bail!("--spp and --tile must be at least 1");
     }
+    let mut ps = PhotonSettings::from_scene(&scene);
+    if let Some(n) = args.photons {
+        ps.global_photons = n as usize;
+    }
+    if let Some(n) = args.caustic_photons {
+        ps.caustic_photons = n as usize;
+    }
+    if let Some(k) = args.k {
+        ps.global_k = k as usize;
+    }
+    if let Some(k) = args.caustic_k {
+        ps.caustic_k = k as usize;
+    }
+    if let Some(g) = args.gather_rays {
+        ps.gather_rays = g;
+    }
+    if let Some(p) = &args.precomputed {
+        ps.precomputed_radiance = p == "on";
+    }
+    if args.no_photons {
+        ps.global_photons = 0;
+        ps.caustic_photons = 0;
+    }
+    let effects = photonfarm_core::effects::analyze(&scene, &mut ps, settings.max_depth);
+    let mut photon_stats = None;
+    let maps = if ps.global_photons + ps.caustic_photons > 0 {
+        let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new_spinner() };
+        bar.set_message("shooting photons");
+        bar.enable_steady_tick(std::time::Duration::from_millis(100));
+        let t = Instant::now();
+        let pass = pool.install(|| shoot_maps(&scene, &ps, settings.seed));
+        let shoot_seconds = t.elapsed().as_secs_f64();
+        bar.set_message("building kD-trees");
+        let mut st = PhotonStats {
+            global_emitted: pass.global_stats.emitted,
+            global_stored: pass.global.len() as u64,
+            caustic_emitted: pass.caustic_stats.emitted,
+            caustic_stored: pass.caustic.len() as u64,
+            global_bytes: (pass.global.len() * std::mem::size_of::<photonfarm_core::photon::record::Photon>()) as u64,
+            caustic_bytes: (pass.caustic.len() * std::mem::size_of::<photonfarm_core::photon::record::Photon>()) as u64,
+            shoot_seconds,
+            kdtree_build_seconds: 0.0,
+            precompute_seconds: 0.0,
+            precomputed_photons: 0,
+            photon_lookups: 0,
+            gather_rays: ps.gather_rays,
+            global_k: ps.global_k as u32,
+            caustic_k: ps.caustic_k as u32,
+            precomputed_radiance: ps.precomputed_radiance,
+            warnings: [pass.global_stats.warning.clone(), pass.caustic_stats.warning.clone()].into_iter().flatten().collect(),
+        };
+        for w in &st.warnings {
+            eprintln!("warning: {w}");
+        }
+        let maps = pool.install(|| PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth));
+        bar.finish_and_clear();
+        st.kdtree_build_seconds = maps.build_seconds;
+        st.precompute_seconds = maps.precompute_seconds;
+        st.precomputed_photons = maps.precomputed.len() as u64;
+        photon_stats = Some(st);
+        Some(maps)
+    } else {
+        None
+    };
+    let est: &dyn SurfaceEstimates = match &maps {
+        Some(m) => m,
+        None => &NoPhotons,
+    };
     let (w, h) = (scene.camera.width, scene.camera.height);
     let n_tiles = photonfarm_core::film::tiles(w, h, settings.tile_size).len();
     let bar = if args.quiet {
@@ -143,7 +255,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         .expect("static template")
         .progress_chars("=> "),
     );
-    let out = pool.install(|| render_image(&scene, &NoPhotons, &settings, &|| bar.inc(1)));
+    let out = pool.install(|| render_image(&scene, est, &settings, &|| bar.inc(1)));
     bar.finish_and_clear();
 
     let pixels = out.film.pixels();
@@ -174,6 +286,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
         samples: out.stats.samples,
         rejected_samples: out.stats.rejected_samples,
         mean_rgb: m.to_array(),
+        photons: photon_stats.map(|mut p| {
+            p.photon_lookups = out.stats.photon_lookups;
+            p
+        }),
+        effects,
     };
     print_summary(&stats, &args);
     if let Some(path) = &args.stats_json {
@@ -197,7 +314,24 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
         "load       {:.3} s (BVH build {:.3} s)",
         s.scene_load_seconds, s.bvh_build_seconds
     );
-    println!("render     {:.3} s", s.render_seconds);
+    for d in &s.effects {
+        println!("effect     {:<30} {:<3}  ({})", d.effect, if d.enabled { "on" } else { "off" }, d.reason);
+    }
+    if let Some(p) = &s.photons {
+        println!(
+            "photons    global {} stored / {} emitted ({} KiB), caustic {} / {} ({} KiB)",
+            p.global_stored, p.global_emitted, p.global_bytes / 1024, p.caustic_stored, p.caustic_emitted, p.caustic_bytes / 1024
+        );
+        println!(
+            "           shoot {:.3} s, kD-trees {:.3} s, precompute {:.3} s ({} radiance photons), {} lookups",
+            p.shoot_seconds, p.kdtree_build_seconds, p.precompute_seconds, p.precomputed_photons, p.photon_lookups
+        );
+        println!(
+            "           k {} / caustic k {}, {} gather rays, precomputed radiance {}",
+            p.global_k, p.caustic_k, p.gather_rays, if p.precomputed_radiance { "on" } else { "off" }
+        );
+    }
+    println!("render     {:.3} s (final gather included)", s.render_seconds);
     println!(
         "rays       {} ({} camera, {} shadow, {} bounce), {:.2} M rays/s",
         s.rays,
@@ -215,4 +349,24 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
         print!(", {}", p.display());
     }
     println!();
+}
+
+/// `photonfarm compare`: error figures of an image against a reference.
+pub fn compare(image: &std::path::Path, reference: &std::path::Path) -> Result<()> {
+    let (w, h, a) = image_io::read_exr(image)?;
+    let (rw, rh, b) = image_io::read_exr(reference)?;
+    if (w, h) != (rw, rh) {
+        bail!("{} is {w}x{h} but {} is {rw}x{rh}", image.display(), reference.display());
+    }
+    let e = image_io::ErrorFigures::new(&a, &b);
+    println!("rmse {:.6}  relmse {:.6}  bias [{:.6}, {:.6}, {:.6}]  mean [{:.5}, {:.5}, {:.5}] vs [{:.5}, {:.5}, {:.5}]",
+        e.rmse, e.rel_mse, e.bias[0], e.bias[1], e.bias[2], e.mean[0], e.mean[1], e.mean[2], e.ref_mean[0], e.ref_mean[1], e.ref_mean[2]);
+    if std::env::var_os("PHOTONFARM_WORST").is_some() {
+        let mut idx: Vec<usize> = (0..a.len()).collect();
+        idx.sort_by(|&i, &j| (a[j] - b[j]).length().total_cmp(&(a[i] - b[i]).length()));
+        for &i in idx.iter().take(10) {
+            println!("  pixel ({}, {}): {} vs {}", i as u32 % w, i as u32 / w, a[i], b[i]);
+        }
+    }
+    Ok(())
 }

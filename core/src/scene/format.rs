@@ -49,6 +49,20 @@ pub struct RenderDesc {
     pub max_depth: u32,
     pub seed: u64,
     pub tile_size: u32,
+    /// Stored photons in the global map (0 = no indirect diffuse light).
+    pub photons: u32,
+    /// Stored photons in the caustic map (0 = no caustics).
+    pub caustic_photons: u32,
+    /// Nearest photons per estimate.
+    pub global_k: u32,
+    pub caustic_k: u32,
+    /// Largest search radius; default 0.1 (global) and 0.03 (caustic) × the scene's bounding radius.
+    pub global_radius: Option<f32>,
+    pub caustic_radius: Option<f32>,
+    /// Final-gather rays per camera sample (0 = no final gathering); per pixel: spp × gather_rays.
+    pub gather_rays: u32,
+    /// Look up precomputed irradiance at gather hits (Christensen) instead of k-nearest estimates.
+    pub precomputed_radiance: bool,
 }
 
 impl Default for RenderDesc {
@@ -58,6 +72,14 @@ impl Default for RenderDesc {
             max_depth: 8,
             seed: 0,
             tile_size: 32,
+            photons: 200_000,
+            caustic_photons: 100_000,
+            global_k: 50,
+            caustic_k: 50,
+            global_radius: None,
+            caustic_radius: None,
+            gather_rays: 4,
+            precomputed_radiance: true,
         }
     }
 }

@@ -1,0 +1,244 @@
+//! A balanced kD-tree over photons in one flat array, no per-node allocation:
+//! the implicit median-split layout. For a range [lo, hi) the node is element
+//! m = (lo + hi) / 2, its split axis sits in the photon's flag bits, the left
+//! subtree is [lo, m) and the right one (m, hi). Built by nth-element
+//! partitioning on the axis of largest extent; subtrees build in parallel, and
+//! the result does not depend on the thread count.
+
+use super::record::Photon;
+use glam::Vec3;
+use std::cmp::Ordering;
+
+/// Below this many photons a subtree builds on the current thread.
+const PARALLEL_CUTOFF: usize = 16_384;
+
+pub struct KdTree {
+    pub photons: Vec<Photon>,
+}
+
+/// One result of a query: squared distance and index into `KdTree::photons`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Neighbor {
+    pub d2: f32,
+    pub index: u32,
+}
+
+fn build_range(p: &mut [Photon]) {
+    if p.len() <= 1 {
+        if let Some(x) = p.first_mut() {
+            x.set_axis(0);
+        }
+        return;
+    }
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for x in p.iter() {
+        let v = x.position();
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    let e = hi - lo;
+    let axis = if e.x >= e.y && e.x >= e.z { 0 } else if e.y >= e.z { 1 } else { 2 };
+    let m = p.len() / 2;
+    p.select_nth_unstable_by(m, |a, b| a.pos[axis].total_cmp(&b.pos[axis]));
+    p[m].set_axis(axis);
+    let (left, rest) = p.split_at_mut(m);
+    let right = &mut rest[1..];
+    if left.len() + right.len() > PARALLEL_CUTOFF {
+        rayon::join(|| build_range(left), || build_range(right));
+    } else {
+        build_range(left);
+        build_range(right);
+    }
+}
+
+/// A bounded max-heap of the k best neighbours so far.
+struct KBest<'a> {
+    k: usize,
+    heap: &'a mut Vec<Neighbor>,
+}
+
+impl KBest<'_> {
+    fn cmp(a: &Neighbor, b: &Neighbor) -> Ordering {
+        a.d2.total_cmp(&b.d2)
+    }
+    fn push(&mut self, n: Neighbor, r2: &mut f32) {
+        let h = &mut *self.heap;
+        if h.len() < self.k {
+            h.push(n);
+            let mut i = h.len() - 1;
+            while i > 0 {
+                let parent = (i - 1) / 2;
+                if Self::cmp(&h[i], &h[parent]) == Ordering::Greater {
+                    h.swap(i, parent);
+                    i = parent;
+                } else {
+                    break;
+                }
+            }
+            if h.len() == self.k {
+                *r2 = h[0].d2;
+            }
+        } else if n.d2 < h[0].d2 {
+            h[0] = n;
+            let mut i = 0;
+            loop {
+                let (l, r) = (2 * i + 1, 2 * i + 2);
+                let mut big = i;
+                if l < h.len() && Self::cmp(&h[l], &h[big]) == Ordering::Greater {
+                    big = l;
+                }
+                if r < h.len() && Self::cmp(&h[r], &h[big]) == Ordering::Greater {
+                    big = r;
+                }
+                if big == i {
+                    break;
+                }
+                h.swap(i, big);
+                i = big;
+            }
+            *r2 = h[0].d2;
+        }
+    }
+}
+
+impl KdTree {
+    pub fn build(mut photons: Vec<Photon>) -> KdTree {
+        build_range(&mut photons);
+        KdTree { photons }
+    }
+
+    pub fn len(&self) -> usize {
+        self.photons.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.photons.is_empty()
+    }
+
+    /// The k nearest photons within `max_radius` of `p`, written to `out` (unordered; a max-heap).
+    /// Returns the squared search radius: the k-th distance if k were found, else max_radius².
+    pub fn knn(&self, p: Vec3, k: usize, max_radius: f32, out: &mut Vec<Neighbor>) -> f32 {
+        out.clear();
+        let mut r2 = max_radius * max_radius;
+        if k == 0 || self.photons.is_empty() || !(r2 >= 0.0) {
+            return r2;
+        }
+        let mut best = KBest { k, heap: out };
+        self.knn_range(0, self.photons.len(), p.to_array(), &mut best, &mut r2);
+        r2
+    }
+
+    fn knn_range(&self, lo: usize, hi: usize, p: [f32; 3], best: &mut KBest, r2: &mut f32) {
+        if lo >= hi {
+            return;
+        }
+        let m = (lo + hi) / 2;
+        let node = &self.photons[m];
+        let axis = node.axis();
+        let diff = p[axis] - node.pos[axis];
+        let (near, far) = if diff < 0.0 { ((lo, m), (m + 1, hi)) } else { ((m + 1, hi), (lo, m)) };
+        self.knn_range(near.0, near.1, p, best, r2);
+        let d = Vec3::from_array(node.pos) - Vec3::from_array(p);
+        let d2 = d.length_squared();
+        if d2 <= *r2 {
+            best.push(Neighbor { d2, index: m as u32 }, r2);
+        }
+        if diff * diff <= *r2 {
+            self.knn_range(far.0, far.1, p, best, r2);
+        }
+    }
+
+    /// Every photon within `radius` of `p`.
+    pub fn within(&self, p: Vec3, radius: f32, out: &mut Vec<Neighbor>) {
+        out.clear();
+        let r2 = radius * radius;
+        if self.photons.is_empty() || !(r2 >= 0.0) {
+            return;
+        }
+        let mut stack = vec![(0usize, self.photons.len())];
+        while let Some((lo, hi)) = stack.pop() {
+            if lo >= hi {
+                continue;
+            }
+            let m = (lo + hi) / 2;
+            let node = &self.photons[m];
+            let axis = node.axis();
+            let diff = p[axis] - node.pos[axis];
+            let d2 = (node.position() - p).length_squared();
+            if d2 <= r2 {
+                out.push(Neighbor { d2, index: m as u32 });
+            }
+            if diff <= 0.0 || diff * diff <= r2 {
+                stack.push((lo, m));
+            }
+            if diff >= 0.0 || diff * diff <= r2 {
+                stack.push((m + 1, hi));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{Domain, Rng};
+
+    fn cloud(n: usize, seed: u64, kind: u32) -> Vec<Photon> {
+        let mut rng = Rng::new(seed, Domain::Test, kind as u64, 0);
+        (0..n)
+            .map(|i| {
+                let p = match kind {
+                    0 => Vec3::new(rng.f32(), rng.f32(), rng.f32()),
+                    1 => Vec3::splat(0.5),                                                 // all at one point
+                    2 => Vec3::new((i % 7) as f32, (i % 3) as f32, 0.0),                  // duplicates on a grid
+                    _ => Vec3::new(rng.f32(), 0.25, 0.0) * Vec3::new(1.0, 1.0, 0.0),     // a line: ties in y, z
+                };
+                Photon::new(p, Vec3::Z, Vec3::ONE, Vec3::Z).unwrap()
+            })
+            .collect()
+    }
+
+    fn brute(ps: &[Photon], q: Vec3, k: usize, r: f32) -> Vec<f32> {
+        let mut d: Vec<f32> =
+            ps.iter().map(|p| (p.position() - q).length_squared()).filter(|&d2| d2 <= r * r).collect();
+        d.sort_by(f32::total_cmp);
+        d.truncate(k);
+        d
+    }
+
+    #[test]
+    fn knn_and_within_match_brute_force() {
+        for kind in 0..4 {
+            for n in [0usize, 1, 2, 3, 10, 1000, 20_000] {
+                let ps = cloud(n, 11, kind);
+                let tree = KdTree::build(ps.clone());
+                let mut rng = Rng::new(12, Domain::Test, n as u64, kind as u64);
+                let mut out = Vec::new();
+                for _ in 0..50 {
+                    let q = Vec3::new(rng.f32() * 1.2 - 0.1, rng.f32(), rng.f32() * 0.5);
+                    for (k, r) in [(1, 10.0), (8, 0.2), (50, 1.0), (n + 5, 0.3), (10, 0.0)] {
+                        tree.knn(q, k, r, &mut out);
+                        let mut got: Vec<f32> = out.iter().map(|x| x.d2).collect();
+                        got.sort_by(f32::total_cmp);
+                        assert_eq!(got, brute(&ps, q, k, r), "kind {kind} n {n} k {k} r {r}");
+                        for nb in out.iter() {
+                            assert_eq!((tree.photons[nb.index as usize].position() - q).length_squared(), nb.d2);
+                        }
+                        tree.within(q, r, &mut out);
+                        let mut got: Vec<f32> = out.iter().map(|x| x.d2).collect();
+                        got.sort_by(f32::total_cmp);
+                        assert_eq!(got, brute(&ps, q, usize::MAX, r), "within: kind {kind} n {n} r {r}");
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn build_is_independent_of_thread_count() {
+        let ps = cloud(100_000, 3, 0);
+        let a = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| KdTree::build(ps.clone()));
+        let b = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap().install(|| KdTree::build(ps.clone()));
+        assert_eq!(a.photons, b.photons);
+    }
+}

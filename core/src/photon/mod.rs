@@ -1,0 +1,259 @@
+//! Photon mapping (Jensen): the photon pass (`shoot`), the compressed photon
+//! record (`record`), the kD-tree (`kdtree`), radiance estimates, precomputed
+//! radiance photons (Christensen) and final gathering, wired into the camera
+//! integrator through [`PhotonEstimates`].
+
+pub mod kdtree;
+pub mod record;
+pub mod shoot;
+
+use crate::bsdf::{Material, TransportMode};
+use crate::film::TileStats;
+use crate::integrator::{Shading, SurfaceEstimates};
+use crate::math::INV_PI;
+use crate::rng::Rng;
+use crate::scene::Scene;
+use crate::Rgb;
+use glam::Vec3;
+use kdtree::{KdTree, Neighbor};
+use rayon::prelude::*;
+use record::Photon;
+use std::cell::RefCell;
+use std::f32::consts::PI;
+
+/// Photon-mapping settings; every one is in the scene's `render` section and on the CLI.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PhotonSettings {
+    pub global_photons: usize,
+    pub caustic_photons: usize,
+    pub global_k: usize,
+    pub caustic_k: usize,
+    pub global_radius: f32,
+    pub caustic_radius: f32,
+    pub gather_rays: u32,
+    pub precomputed_radiance: bool,
+    /// Most perfect-specular bounces a gather ray follows before it gives up.
+    pub gather_specular_bounces: u32,
+}
+
+impl PhotonSettings {
+    /// Defaults from the scene's render section; radii default to fractions of the scene's size.
+    pub fn from_scene(scene: &Scene) -> Self {
+        let r = &scene.render;
+        let (_, radius) = scene.bounding_sphere();
+        PhotonSettings {
+            global_photons: r.photons as usize,
+            caustic_photons: r.caustic_photons as usize,
+            global_k: r.global_k as usize,
+            caustic_k: r.caustic_k as usize,
+            global_radius: r.global_radius.unwrap_or(0.1 * radius),
+            caustic_radius: r.caustic_radius.unwrap_or(0.03 * radius),
+            gather_rays: r.gather_rays,
+            precomputed_radiance: r.precomputed_radiance,
+            gather_specular_bounces: 2,
+        }
+    }
+}
+
+/// Minimum cosine between a query's normal and a photon's surface normal for the photon to count.
+const NORMAL_COMPAT: f32 = 0.7;
+/// Precomputed photons examined per gather lookup for one with a compatible normal.
+const PRECOMPUTED_CANDIDATES: usize = 4;
+/// Cone filter constant (Jensen): weights fall from 1 at the centre to 1 - 1/K at radius r.
+const CONE_K: f32 = 1.1;
+
+/// Built maps, ready for lookups (rebuilt on each worker from the photon arrays).
+pub struct PhotonMaps {
+    pub settings: PhotonSettings,
+    pub max_depth: u32,
+    pub global: KdTree,
+    pub caustic: KdTree,
+    /// Irradiance at every 4th global photon (flux field = irradiance, same normal).
+    pub precomputed: KdTree,
+    pub build_seconds: f64,
+    pub precompute_seconds: f64,
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Vec<Neighbor>> = const { RefCell::new(Vec::new()) };
+}
+
+fn compatible(p: &Photon, n: Vec3) -> bool {
+    p.normal().dot(n) >= NORMAL_COMPAT && p.wi().dot(n) > 0.0
+}
+
+impl PhotonMaps {
+    pub fn build(global: Vec<Photon>, caustic: Vec<Photon>, settings: PhotonSettings, max_depth: u32) -> PhotonMaps {
+        let t0 = std::time::Instant::now();
+        let (global, caustic) = rayon::join(|| KdTree::build(global), || KdTree::build(caustic));
+        let build_seconds = t0.elapsed().as_secs_f64();
+        let t1 = std::time::Instant::now();
+        let mut maps = PhotonMaps {
+            settings,
+            max_depth,
+            global,
+            caustic,
+            precomputed: KdTree::build(Vec::new()),
+            build_seconds,
+            precompute_seconds: 0.0,
+        };
+        if settings.precomputed_radiance {
+            let pre: Vec<Photon> = maps
+                .global
+                .photons
+                .par_iter()
+                .enumerate()
+                .filter(|(i, _)| i % 4 == 0)
+                .filter_map(|(_, p)| {
+                    let e = maps.irradiance(p.position(), p.normal());
+                    record::rgbe_encode(e).ok().map(|rgbe| Photon { rgbe, ..*p })
+                })
+                .collect();
+            maps.precomputed = KdTree::build(pre);
+        }
+        maps.precompute_seconds = t1.elapsed().as_secs_f64();
+        maps
+    }
+
+    /// Irradiance E at `p` with normal `n` from the k nearest global photons.
+    pub fn irradiance(&self, p: Vec3, n: Vec3) -> Rgb {
+        let s = &self.settings;
+        SCRATCH.with_borrow_mut(|nb| {
+            let r2 = self.global.knn(p, s.global_k, s.global_radius, nb);
+            if nb.is_empty() || r2 <= 0.0 {
+                return Rgb::ZERO;
+            }
+            let mut sum = Rgb::ZERO;
+            for x in nb.iter() {
+                let ph = &self.global.photons[x.index as usize];
+                if compatible(ph, n) {
+                    sum += ph.flux();
+                }
+            }
+            sum / (PI * r2)
+        })
+    }
+
+    /// Radiance estimate L = Σ f Φ / (π r²) from the k nearest photons of `tree`, with the cone filter if `cone`.
+    fn radiance_estimate(&self, tree: &KdTree, k: usize, max_r: f32, sh: &Shading, cone: bool) -> Rgb {
+        SCRATCH.with_borrow_mut(|nb| {
+            let r2 = tree.knn(sh.sp.p, k, max_r, nb);
+            if nb.is_empty() || r2 <= 0.0 {
+                return Rgb::ZERO;
+            }
+            let r = r2.sqrt();
+            let mut sum = Rgb::ZERO;
+            for x in nb.iter() {
+                let ph = &tree.photons[x.index as usize];
+                if !compatible(ph, sh.sp.ng) {
+                    continue;
+                }
+                let f = sh.material.eval(sh.wo_local, sh.frame.to_local(ph.wi()));
+                let w = if cone { 1.0 - x.d2.sqrt() / (CONE_K * r) } else { 1.0 };
+                sum += f * ph.flux() * w;
+            }
+            let norm = if cone { 1.0 - 2.0 / (3.0 * CONE_K) } else { 1.0 };
+            sum / (norm * PI * r2)
+        })
+    }
+
+    /// Outgoing radiance at a gather hit: the nearest precomputed irradiance photon with a
+    /// compatible normal times the diffuse reflectance, or the k-nearest estimate.
+    fn gather_hit_radiance(&self, sh: &Shading, stats: &mut TileStats) -> Rgb {
+        stats.photon_lookups += 1;
+        if !self.settings.precomputed_radiance {
+            return self.radiance_estimate(&self.global, self.settings.global_k, self.settings.global_radius, sh, false);
+        }
+        SCRATCH.with_borrow_mut(|nb| {
+            self.precomputed.knn(sh.sp.p, PRECOMPUTED_CANDIDATES, self.settings.global_radius, nb);
+            // The nearest candidate with a compatible normal; ties broken by index for determinism.
+            let best = nb
+                .iter()
+                .filter(|x| self.precomputed.photons[x.index as usize].normal().dot(sh.sp.ng) >= NORMAL_COMPAT)
+                .min_by(|a, b| a.d2.total_cmp(&b.d2).then(a.index.cmp(&b.index)));
+            match best {
+                Some(x) => diffuse_reflectance(sh.material) * INV_PI * self.precomputed.photons[x.index as usize].flux(),
+                None => Rgb::ZERO,
+            }
+        })
+    }
+
+    fn final_gather(&self, scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut TileStats) -> Rgb {
+        let n = self.settings.gather_rays;
+        let mut sum = Rgb::ZERO;
+        for _ in 0..n {
+            let Some(bs) = sh.material.sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance) else {
+                continue;
+            };
+            if bs.delta {
+                continue;
+            }
+            let wi = sh.frame.to_world(bs.wi);
+            let f = sh.f_cos(wi);
+            if f == Rgb::ZERO {
+                continue;
+            }
+            let mut w = f / bs.pdf;
+            let mut ray = sh.sp.spawn_ray(wi);
+            for _ in 0..=self.settings.gather_specular_bounces {
+                stats.bounce_rays += 1;
+                let Some(hit) = scene.intersect(&ray) else {
+                    sum += w * scene.background;
+                    break;
+                };
+                let wo = -ray.d.normalize();
+                let Some(sh2) = Shading::new(scene, &hit, wo) else { break };
+                if !sh2.material.is_delta() {
+                    sum += w * self.gather_hit_radiance(&sh2, stats);
+                    break;
+                }
+                let Some(b2) = sh2.material.sample(sh2.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance) else {
+                    break;
+                };
+                w *= b2.weight();
+                ray = sh2.sp.spawn_ray(sh2.frame.to_world(b2.wi));
+            }
+        }
+        sum / n.max(1) as f32
+    }
+}
+
+/// The Lambertian part of a material, used with precomputed irradiance at gather hits.
+fn diffuse_reflectance(m: &Material) -> Rgb {
+    match m {
+        Material::Diffuse { albedo } => *albedo,
+        Material::Plastic { diffuse, .. } => *diffuse,
+        Material::Phong { kd, ks, .. } => *kd + *ks,
+        other => other.albedo(),
+    }
+}
+
+impl SurfaceEstimates for PhotonMaps {
+    fn indirect(&self, scene: &Scene, sh: &Shading, bounces: u32, rng: &mut Rng, stats: &mut TileStats) -> Rgb {
+        let mut l = Rgb::ZERO;
+        let s = &self.settings;
+        if !self.caustic.is_empty() {
+            stats.photon_lookups += 1;
+            l += self.radiance_estimate(&self.caustic, s.caustic_k, s.caustic_radius, sh, true);
+        }
+        if !self.global.is_empty() && s.gather_rays > 0 && bounces + 1 < self.max_depth {
+            l += self.final_gather(scene, sh, rng, stats);
+        }
+        l
+    }
+}
+
+/// Everything the photon pass produced for one render.
+pub struct PhotonPass {
+    pub global: Vec<Photon>,
+    pub caustic: Vec<Photon>,
+    pub global_stats: shoot::ShootStats,
+    pub caustic_stats: shoot::ShootStats,
+}
+
+/// Shoots both maps with the scene's seed.
+pub fn shoot_maps(scene: &Scene, settings: &PhotonSettings, seed: u64) -> PhotonPass {
+    let (global, global_stats) = shoot::shoot(scene, shoot::MapKind::Global, settings.global_photons, seed);
+    let (caustic, caustic_stats) = shoot::shoot(scene, shoot::MapKind::Caustic, settings.caustic_photons, seed);
+    PhotonPass { global, caustic, global_stats, caustic_stats }
+}

@@ -1,0 +1,151 @@
+//! The photon pass. Photon path i of a map draws only from the stream
+//! (seed, map domain, i); paths run in fixed-size batches on rayon and are
+//! collected in path order, so the map is the same for any thread count.
+
+use super::record::Photon;
+use crate::bsdf::TransportMode;
+use crate::integrator::Shading;
+use crate::math::luminance;
+use crate::rng::{Domain, Rng};
+use crate::scene::Scene;
+use crate::Rgb;
+use rayon::prelude::*;
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum MapKind {
+    /// Every photon that lands on a non-specular surface.
+    Global,
+    /// Photons whose path from the light is one or more perfect specular bounces, then this hit.
+    Caustic,
+}
+
+impl MapKind {
+    fn domain(self) -> Domain {
+        match self {
+            MapKind::Global => Domain::GlobalPhotons,
+            MapKind::Caustic => Domain::CausticPhotons,
+        }
+    }
+}
+
+/// What one map's pass did.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ShootStats {
+    pub emitted: u64,
+    pub stored: u64,
+    pub seconds: f64,
+    /// Set when the pass gave up because photons found nowhere to land.
+    pub warning: Option<String>,
+}
+
+const BATCH: u64 = 8192;
+const MAX_BOUNCES: u32 = 64;
+/// Give up when fewer than 1 photon per `GIVE_UP_RATIO` paths was stored after `GIVE_UP_AFTER` paths.
+const GIVE_UP_AFTER: u64 = 100_000;
+const GIVE_UP_RATIO: u64 = 1024;
+
+/// Traces photon path `index`; stores photons (with unnormalised flux: the caller divides by paths emitted).
+/// A photon before compression; flux not yet divided by the number of paths emitted.
+#[derive(Clone, Copy)]
+struct RawPhoton {
+    p: glam::Vec3,
+    wi: glam::Vec3,
+    flux: Rgb,
+    n: glam::Vec3,
+}
+
+fn trace_path(scene: &Scene, kind: MapKind, seed: u64, index: u64, out: &mut Vec<RawPhoton>) {
+    let mut rng = Rng::new(seed, kind.domain(), index, 0);
+    let Some((li, pmf, _)) = scene.light_distr.sample(rng.f32()) else { return };
+    let light = &scene.lights[li];
+    let Some(e) = light.sample_le(&mut rng, &scene.bvh.prims) else { return };
+    let mut beta: Rgb = e.beta / pmf;
+    let mut ray = e.ray;
+    let mut specular_chain = true;
+    for bounce in 0..MAX_BOUNCES {
+        let Some(hit) = scene.intersect(&ray) else { return };
+        let wo = -ray.d.normalize();
+        let Some(sh) = Shading::new(scene, &hit, wo) else { return };
+        let delta = sh.material.is_delta();
+        if !delta {
+            let store = match kind {
+                MapKind::Global => true,
+                MapKind::Caustic => specular_chain && bounce > 0,
+            };
+            if store {
+                out.push(RawPhoton { p: sh.sp.p, wi: wo, flux: beta, n: sh.sp.ng });
+            }
+            if kind == MapKind::Caustic {
+                return;
+            }
+            specular_chain = false;
+        }
+        let Some(bs) = sh.material.sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Importance) else {
+            return;
+        };
+        let wi = sh.frame.to_world(bs.wi);
+        let reflected = bs.wi.z * sh.wo_local.z > 0.0;
+        if reflected && (wi.dot(sh.sp.ng) > 0.0) != (wo.dot(sh.sp.ng) > 0.0) {
+            return;
+        }
+        let new_beta = beta * bs.weight();
+        // Russian roulette with survival ∝ the throughput change, so surviving flux stays constant.
+        let q = (luminance(new_beta) / luminance(beta).max(1e-30)).min(1.0);
+        if !(q > 0.0) || rng.f32() >= q {
+            return;
+        }
+        beta = new_beta / q;
+        ray = sh.sp.spawn_ray(wi);
+    }
+}
+
+/// Shoots photons until `budget` are stored. Returns the map (flux normalised by paths emitted).
+pub fn shoot(scene: &Scene, kind: MapKind, budget: usize, seed: u64) -> (Vec<Photon>, ShootStats) {
+    let t0 = std::time::Instant::now();
+    let mut stats = ShootStats::default();
+    if budget == 0 || scene.light_distr.is_empty() {
+        return (Vec::new(), stats);
+    }
+    // Per path: the photons it stored, in order.
+    let mut paths: Vec<Vec<RawPhoton>> = Vec::new();
+    let mut stored = 0usize;
+    let mut next = 0u64;
+    while stored < budget {
+        let batch: Vec<Vec<RawPhoton>> = (next..next + BATCH)
+            .into_par_iter()
+            .map(|i| {
+                let mut v = Vec::new();
+                trace_path(scene, kind, seed, i, &mut v);
+                v
+            })
+            .collect();
+        next += BATCH;
+        for v in batch {
+            if stored >= budget {
+                break;
+            }
+            stored += v.len();
+            paths.push(v);
+        }
+        if next >= GIVE_UP_AFTER && (stored as u64) * GIVE_UP_RATIO < next {
+            stats.warning = Some(format!(
+                "{kind:?} map: only {stored} photons stored after {next} emitted; photons have nowhere to land, stopping"
+            ));
+            break;
+        }
+    }
+    // Emitted = the paths up to the one that stored the last photon (Jensen).
+    let emitted = paths.len() as u64;
+    let scale = 1.0 / emitted.max(1) as f32;
+    let mut photons = Vec::with_capacity(stored);
+    for r in paths.into_iter().flatten() {
+        // Non-finite photons are rejected here, before they are stored.
+        if let Ok(p) = Photon::new(r.p, r.wi, r.flux * scale, r.n) {
+            photons.push(p);
+        }
+    }
+    stats.emitted = emitted;
+    stats.stored = photons.len() as u64;
+    stats.seconds = t0.elapsed().as_secs_f64();
+    (photons, stats)
+}
