@@ -16,7 +16,10 @@ pub struct Decision {
 /// Decides the passes and turns off the photon budgets of those not needed.
 pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<Decision> {
     let used = |pred: &dyn Fn(&crate::bsdf::Material) -> bool| {
-        scene.objects.iter().any(|o| pred(&scene.materials[o.material as usize]))
+        scene
+            .objects
+            .iter()
+            .any(|o| pred(&scene.materials[o.material as usize]))
     };
     let has_lights = !scene.light_distr.is_empty();
     let has_specular = used(&|m| m.is_delta());
@@ -28,16 +31,30 @@ pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<De
     } else if !has_lights {
         (false, "no light has power".to_string())
     } else if !has_specular {
-        (false, "no perfect specular surface: light → specular → diffuse paths cannot exist".to_string())
+        (
+            false,
+            "no perfect specular surface: light → specular → diffuse paths cannot exist"
+                .to_string(),
+        )
     } else if !has_diffuse {
-        (false, "no diffuse or glossy surface to store caustic photons on".to_string())
+        (
+            false,
+            "no diffuse or glossy surface to store caustic photons on".to_string(),
+        )
     } else {
-        (true, "specular surfaces and diffuse receivers are present".to_string())
+        (
+            true,
+            "specular surfaces and diffuse receivers are present".to_string(),
+        )
     };
     if !caustics.0 {
         ps.caustic_photons = 0;
     }
-    out.push(Decision { effect: "caustic map", enabled: caustics.0, reason: caustics.1 });
+    out.push(Decision {
+        effect: "caustic map",
+        enabled: caustics.0,
+        reason: caustics.1,
+    });
 
     let gather = if ps.global_photons == 0 {
         (false, "global photon budget is 0".to_string())
@@ -46,16 +63,29 @@ pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<De
     } else if !has_lights {
         (false, "no light has power".to_string())
     } else if !has_diffuse {
-        (false, "no diffuse or glossy surface: indirect diffuse light cannot exist".to_string())
+        (
+            false,
+            "no diffuse or glossy surface: indirect diffuse light cannot exist".to_string(),
+        )
     } else if max_depth < 2 {
-        (false, format!("max_depth {max_depth} < 2 allows no indirect bounce"))
+        (
+            false,
+            format!("max_depth {max_depth} < 2 allows no indirect bounce"),
+        )
     } else {
-        (true, "diffuse surfaces and max_depth ≥ 2 allow indirect light".to_string())
+        (
+            true,
+            "diffuse surfaces and max_depth ≥ 2 allow indirect light".to_string(),
+        )
     };
     if !gather.0 {
         ps.global_photons = 0;
         ps.gather_rays = 0;
     }
-    out.push(Decision { effect: "global map + final gathering", enabled: gather.0, reason: gather.1 });
+    out.push(Decision {
+        effect: "global map + final gathering",
+        enabled: gather.0,
+        reason: gather.1,
+    });
     out
 }

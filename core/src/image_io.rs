@@ -120,6 +120,23 @@ impl ErrorFigures {
         }
         let m = mean(a);
         let r = mean(reference);
-        ErrorFigures { rmse: rmse(a, reference), rel_mse: rel / (3.0 * n), bias: (m - r).to_array(), mean: m.to_array(), ref_mean: r.to_array() }
+        ErrorFigures {
+            rmse: rmse(a, reference),
+            rel_mse: rel / (3.0 * n),
+            bias: (m - r).to_array(),
+            mean: m.to_array(),
+            ref_mean: r.to_array(),
+        }
     }
+}
+
+/// RMSE after clamping both images to [0, 1] per channel: display-referred error,
+/// not dominated by the sampling noise of emitter edges.
+pub fn rmse_clamped(a: &[Rgb], b: &[Rgb]) -> f64 {
+    let c = |v: &[Rgb]| {
+        v.iter()
+            .map(|p| p.clamp(Rgb::ZERO, Rgb::ONE))
+            .collect::<Vec<_>>()
+    };
+    rmse(&c(a), &c(b))
 }

@@ -199,7 +199,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let effects = photonfarm_core::effects::analyze(&scene, &mut ps, settings.max_depth);
     let mut photon_stats = None;
     let maps = if ps.global_photons + ps.caustic_photons > 0 {
-        let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new_spinner() };
+        let bar = if args.quiet {
+            ProgressBar::hidden()
+        } else {
+            ProgressBar::new_spinner()
+        };
         bar.set_message("shooting photons");
         bar.enable_steady_tick(std::time::Duration::from_millis(100));
         let t = Instant::now();
@@ -211,8 +215,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
             global_stored: pass.global.len() as u64,
             caustic_emitted: pass.caustic_stats.emitted,
             caustic_stored: pass.caustic.len() as u64,
-            global_bytes: (pass.global.len() * std::mem::size_of::<photonfarm_core::photon::record::Photon>()) as u64,
-            caustic_bytes: (pass.caustic.len() * std::mem::size_of::<photonfarm_core::photon::record::Photon>()) as u64,
+            global_bytes: (pass.global.len()
+                * std::mem::size_of::<photonfarm_core::photon::record::Photon>())
+                as u64,
+            caustic_bytes: (pass.caustic.len()
+                * std::mem::size_of::<photonfarm_core::photon::record::Photon>())
+                as u64,
             shoot_seconds,
             kdtree_build_seconds: 0.0,
             precompute_seconds: 0.0,
@@ -222,12 +230,19 @@ pub fn run(args: RenderArgs) -> Result<()> {
             global_k: ps.global_k as u32,
             caustic_k: ps.caustic_k as u32,
             precomputed_radiance: ps.precomputed_radiance,
-            warnings: [pass.global_stats.warning.clone(), pass.caustic_stats.warning.clone()].into_iter().flatten().collect(),
+            warnings: [
+                pass.global_stats.warning.clone(),
+                pass.caustic_stats.warning.clone(),
+            ]
+            .into_iter()
+            .flatten()
+            .collect(),
         };
         for w in &st.warnings {
             eprintln!("warning: {w}");
         }
-        let maps = pool.install(|| PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth));
+        let maps =
+            pool.install(|| PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth));
         bar.finish_and_clear();
         st.kdtree_build_seconds = maps.build_seconds;
         st.precompute_seconds = maps.precompute_seconds;
@@ -315,12 +330,22 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
         s.scene_load_seconds, s.bvh_build_seconds
     );
     for d in &s.effects {
-        println!("effect     {:<30} {:<3}  ({})", d.effect, if d.enabled { "on" } else { "off" }, d.reason);
+        println!(
+            "effect     {:<30} {:<3}  ({})",
+            d.effect,
+            if d.enabled { "on" } else { "off" },
+            d.reason
+        );
     }
     if let Some(p) = &s.photons {
         println!(
             "photons    global {} stored / {} emitted ({} KiB), caustic {} / {} ({} KiB)",
-            p.global_stored, p.global_emitted, p.global_bytes / 1024, p.caustic_stored, p.caustic_emitted, p.caustic_bytes / 1024
+            p.global_stored,
+            p.global_emitted,
+            p.global_bytes / 1024,
+            p.caustic_stored,
+            p.caustic_emitted,
+            p.caustic_bytes / 1024
         );
         println!(
             "           shoot {:.3} s, kD-trees {:.3} s, precompute {:.3} s ({} radiance photons), {} lookups",
@@ -328,10 +353,16 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
         );
         println!(
             "           k {} / caustic k {}, {} gather rays, precomputed radiance {}",
-            p.global_k, p.caustic_k, p.gather_rays, if p.precomputed_radiance { "on" } else { "off" }
+            p.global_k,
+            p.caustic_k,
+            p.gather_rays,
+            if p.precomputed_radiance { "on" } else { "off" }
         );
     }
-    println!("render     {:.3} s (final gather included)", s.render_seconds);
+    println!(
+        "render     {:.3} s (final gather included)",
+        s.render_seconds
+    );
     println!(
         "rays       {} ({} camera, {} shadow, {} bounce), {:.2} M rays/s",
         s.rays,
@@ -356,7 +387,11 @@ pub fn compare(image: &std::path::Path, reference: &std::path::Path) -> Result<(
     let (w, h, a) = image_io::read_exr(image)?;
     let (rw, rh, b) = image_io::read_exr(reference)?;
     if (w, h) != (rw, rh) {
-        bail!("{} is {w}x{h} but {} is {rw}x{rh}", image.display(), reference.display());
+        bail!(
+            "{} is {w}x{h} but {} is {rw}x{rh}",
+            image.display(),
+            reference.display()
+        );
     }
     let e = image_io::ErrorFigures::new(&a, &b);
     println!("rmse {:.6}  relmse {:.6}  bias [{:.6}, {:.6}, {:.6}]  mean [{:.5}, {:.5}, {:.5}] vs [{:.5}, {:.5}, {:.5}]",
@@ -365,7 +400,13 @@ pub fn compare(image: &std::path::Path, reference: &std::path::Path) -> Result<(
         let mut idx: Vec<usize> = (0..a.len()).collect();
         idx.sort_by(|&i, &j| (a[j] - b[j]).length().total_cmp(&(a[i] - b[i]).length()));
         for &i in idx.iter().take(10) {
-            println!("  pixel ({}, {}): {} vs {}", i as u32 % w, i as u32 / w, a[i], b[i]);
+            println!(
+                "  pixel ({}, {}): {} vs {}",
+                i as u32 % w,
+                i as u32 / w,
+                a[i],
+                b[i]
+            );
         }
     }
     Ok(())

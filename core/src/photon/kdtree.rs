@@ -37,7 +37,13 @@ fn build_range(p: &mut [Photon]) {
         hi = hi.max(v);
     }
     let e = hi - lo;
-    let axis = if e.x >= e.y && e.x >= e.z { 0 } else if e.y >= e.z { 1 } else { 2 };
+    let axis = if e.x >= e.y && e.x >= e.z {
+        0
+    } else if e.y >= e.z {
+        1
+    } else {
+        2
+    };
     let m = p.len() / 2;
     p.select_nth_unstable_by(m, |a, b| a.pos[axis].total_cmp(&b.pos[axis]));
     p[m].set_axis(axis);
@@ -120,7 +126,7 @@ impl KdTree {
     pub fn knn(&self, p: Vec3, k: usize, max_radius: f32, out: &mut Vec<Neighbor>) -> f32 {
         out.clear();
         let mut r2 = max_radius * max_radius;
-        if k == 0 || self.photons.is_empty() || !(r2 >= 0.0) {
+        if k == 0 || self.photons.is_empty() || r2.is_nan() || r2 < 0.0 {
             return r2;
         }
         let mut best = KBest { k, heap: out };
@@ -136,12 +142,22 @@ impl KdTree {
         let node = &self.photons[m];
         let axis = node.axis();
         let diff = p[axis] - node.pos[axis];
-        let (near, far) = if diff < 0.0 { ((lo, m), (m + 1, hi)) } else { ((m + 1, hi), (lo, m)) };
+        let (near, far) = if diff < 0.0 {
+            ((lo, m), (m + 1, hi))
+        } else {
+            ((m + 1, hi), (lo, m))
+        };
         self.knn_range(near.0, near.1, p, best, r2);
         let d = Vec3::from_array(node.pos) - Vec3::from_array(p);
         let d2 = d.length_squared();
         if d2 <= *r2 {
-            best.push(Neighbor { d2, index: m as u32 }, r2);
+            best.push(
+                Neighbor {
+                    d2,
+                    index: m as u32,
+                },
+                r2,
+            );
         }
         if diff * diff <= *r2 {
             self.knn_range(far.0, far.1, p, best, r2);
@@ -152,7 +168,7 @@ impl KdTree {
     pub fn within(&self, p: Vec3, radius: f32, out: &mut Vec<Neighbor>) {
         out.clear();
         let r2 = radius * radius;
-        if self.photons.is_empty() || !(r2 >= 0.0) {
+        if self.photons.is_empty() || r2.is_nan() || r2 < 0.0 {
             return;
         }
         let mut stack = vec![(0usize, self.photons.len())];
@@ -166,7 +182,10 @@ impl KdTree {
             let diff = p[axis] - node.pos[axis];
             let d2 = (node.position() - p).length_squared();
             if d2 <= r2 {
-                out.push(Neighbor { d2, index: m as u32 });
+                out.push(Neighbor {
+                    d2,
+                    index: m as u32,
+                });
             }
             if diff <= 0.0 || diff * diff <= r2 {
                 stack.push((lo, m));
@@ -189,9 +208,9 @@ mod tests {
             .map(|i| {
                 let p = match kind {
                     0 => Vec3::new(rng.f32(), rng.f32(), rng.f32()),
-                    1 => Vec3::splat(0.5),                                                 // all at one point
-                    2 => Vec3::new((i % 7) as f32, (i % 3) as f32, 0.0),                  // duplicates on a grid
-                    _ => Vec3::new(rng.f32(), 0.25, 0.0) * Vec3::new(1.0, 1.0, 0.0),     // a line: ties in y, z
+                    1 => Vec3::splat(0.5), // all at one point
+                    2 => Vec3::new((i % 7) as f32, (i % 3) as f32, 0.0), // duplicates on a grid
+                    _ => Vec3::new(rng.f32(), 0.25, 0.0) * Vec3::new(1.0, 1.0, 0.0), // a line: ties in y, z
                 };
                 Photon::new(p, Vec3::Z, Vec3::ONE, Vec3::Z).unwrap()
             })
@@ -199,8 +218,11 @@ mod tests {
     }
 
     fn brute(ps: &[Photon], q: Vec3, k: usize, r: f32) -> Vec<f32> {
-        let mut d: Vec<f32> =
-            ps.iter().map(|p| (p.position() - q).length_squared()).filter(|&d2| d2 <= r * r).collect();
+        let mut d: Vec<f32> = ps
+            .iter()
+            .map(|p| (p.position() - q).length_squared())
+            .filter(|&d2| d2 <= r * r)
+            .collect();
         d.sort_by(f32::total_cmp);
         d.truncate(k);
         d
@@ -222,12 +244,19 @@ mod tests {
                         got.sort_by(f32::total_cmp);
                         assert_eq!(got, brute(&ps, q, k, r), "kind {kind} n {n} k {k} r {r}");
                         for nb in out.iter() {
-                            assert_eq!((tree.photons[nb.index as usize].position() - q).length_squared(), nb.d2);
+                            assert_eq!(
+                                (tree.photons[nb.index as usize].position() - q).length_squared(),
+                                nb.d2
+                            );
                         }
                         tree.within(q, r, &mut out);
                         let mut got: Vec<f32> = out.iter().map(|x| x.d2).collect();
                         got.sort_by(f32::total_cmp);
-                        assert_eq!(got, brute(&ps, q, usize::MAX, r), "within: kind {kind} n {n} r {r}");
+                        assert_eq!(
+                            got,
+                            brute(&ps, q, usize::MAX, r),
+                            "within: kind {kind} n {n} r {r}"
+                        );
                     }
                 }
             }
@@ -237,8 +266,16 @@ mod tests {
     #[test]
     fn build_is_independent_of_thread_count() {
         let ps = cloud(100_000, 3, 0);
-        let a = rayon::ThreadPoolBuilder::new().num_threads(1).build().unwrap().install(|| KdTree::build(ps.clone()));
-        let b = rayon::ThreadPoolBuilder::new().num_threads(4).build().unwrap().install(|| KdTree::build(ps.clone()));
+        let a = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| KdTree::build(ps.clone()));
+        let b = rayon::ThreadPoolBuilder::new()
+            .num_threads(4)
+            .build()
+            .unwrap()
+            .install(|| KdTree::build(ps.clone()));
         assert_eq!(a.photons, b.photons);
     }
 }

@@ -83,7 +83,12 @@ fn compatible(p: &Photon, n: Vec3) -> bool {
 }
 
 impl PhotonMaps {
-    pub fn build(global: Vec<Photon>, caustic: Vec<Photon>, settings: PhotonSettings, max_depth: u32) -> PhotonMaps {
+    pub fn build(
+        global: Vec<Photon>,
+        caustic: Vec<Photon>,
+        settings: PhotonSettings,
+        max_depth: u32,
+    ) -> PhotonMaps {
         let t0 = std::time::Instant::now();
         let (global, caustic) = rayon::join(|| KdTree::build(global), || KdTree::build(caustic));
         let build_seconds = t0.elapsed().as_secs_f64();
@@ -106,7 +111,9 @@ impl PhotonMaps {
                 .filter(|(i, _)| i % 4 == 0)
                 .filter_map(|(_, p)| {
                     let e = maps.irradiance(p.position(), p.normal());
-                    record::rgbe_encode(e).ok().map(|rgbe| Photon { rgbe, ..*p })
+                    record::rgbe_encode(e)
+                        .ok()
+                        .map(|rgbe| Photon { rgbe, ..*p })
                 })
                 .collect();
             maps.precomputed = KdTree::build(pre);
@@ -135,7 +142,14 @@ impl PhotonMaps {
     }
 
     /// Radiance estimate L = Σ f Φ / (π r²) from the k nearest photons of `tree`, with the cone filter if `cone`.
-    fn radiance_estimate(&self, tree: &KdTree, k: usize, max_r: f32, sh: &Shading, cone: bool) -> Rgb {
+    fn radiance_estimate(
+        &self,
+        tree: &KdTree,
+        k: usize,
+        max_r: f32,
+        sh: &Shading,
+        cone: bool,
+    ) -> Rgb {
         SCRATCH.with_borrow_mut(|nb| {
             let r2 = tree.knn(sh.sp.p, k, max_r, nb);
             if nb.is_empty() || r2 <= 0.0 {
@@ -149,10 +163,18 @@ impl PhotonMaps {
                     continue;
                 }
                 let f = sh.material.eval(sh.wo_local, sh.frame.to_local(ph.wi()));
-                let w = if cone { 1.0 - x.d2.sqrt() / (CONE_K * r) } else { 1.0 };
+                let w = if cone {
+                    1.0 - x.d2.sqrt() / (CONE_K * r)
+                } else {
+                    1.0
+                };
                 sum += f * ph.flux() * w;
             }
-            let norm = if cone { 1.0 - 2.0 / (3.0 * CONE_K) } else { 1.0 };
+            let norm = if cone {
+                1.0 - 2.0 / (3.0 * CONE_K)
+            } else {
+                1.0
+            };
             sum / (norm * PI * r2)
         })
     }
@@ -162,27 +184,56 @@ impl PhotonMaps {
     fn gather_hit_radiance(&self, sh: &Shading, stats: &mut TileStats) -> Rgb {
         stats.photon_lookups += 1;
         if !self.settings.precomputed_radiance {
-            return self.radiance_estimate(&self.global, self.settings.global_k, self.settings.global_radius, sh, false);
+            return self.radiance_estimate(
+                &self.global,
+                self.settings.global_k,
+                self.settings.global_radius,
+                sh,
+                false,
+            );
         }
         SCRATCH.with_borrow_mut(|nb| {
-            self.precomputed.knn(sh.sp.p, PRECOMPUTED_CANDIDATES, self.settings.global_radius, nb);
+            self.precomputed.knn(
+                sh.sp.p,
+                PRECOMPUTED_CANDIDATES,
+                self.settings.global_radius,
+                nb,
+            );
             // The nearest candidate with a compatible normal; ties broken by index for determinism.
             let best = nb
                 .iter()
-                .filter(|x| self.precomputed.photons[x.index as usize].normal().dot(sh.sp.ng) >= NORMAL_COMPAT)
+                .filter(|x| {
+                    self.precomputed.photons[x.index as usize]
+                        .normal()
+                        .dot(sh.sp.ng)
+                        >= NORMAL_COMPAT
+                })
                 .min_by(|a, b| a.d2.total_cmp(&b.d2).then(a.index.cmp(&b.index)));
             match best {
-                Some(x) => diffuse_reflectance(sh.material) * INV_PI * self.precomputed.photons[x.index as usize].flux(),
+                Some(x) => {
+                    diffuse_reflectance(sh.material)
+                        * INV_PI
+                        * self.precomputed.photons[x.index as usize].flux()
+                }
                 None => Rgb::ZERO,
             }
         })
     }
 
-    fn final_gather(&self, scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut TileStats) -> Rgb {
+    fn final_gather(
+        &self,
+        scene: &Scene,
+        sh: &Shading,
+        rng: &mut Rng,
+        stats: &mut TileStats,
+    ) -> Rgb {
         let n = self.settings.gather_rays;
         let mut sum = Rgb::ZERO;
         for _ in 0..n {
-            let Some(bs) = sh.material.sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance) else {
+            let Some(bs) =
+                sh.material
+                    .sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance)
+            else {
                 continue;
             };
             if bs.delta {
@@ -202,12 +253,19 @@ impl PhotonMaps {
                     break;
                 };
                 let wo = -ray.d.normalize();
-                let Some(sh2) = Shading::new(scene, &hit, wo) else { break };
+                let Some(sh2) = Shading::new(scene, &hit, wo) else {
+                    break;
+                };
                 if !sh2.material.is_delta() {
                     sum += w * self.gather_hit_radiance(&sh2, stats);
                     break;
                 }
-                let Some(b2) = sh2.material.sample(sh2.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance) else {
+                let Some(b2) = sh2.material.sample(
+                    sh2.wo_local,
+                    rng.f32(),
+                    rng.vec2(),
+                    TransportMode::Radiance,
+                ) else {
                     break;
                 };
                 w *= b2.weight();
@@ -229,7 +287,14 @@ fn diffuse_reflectance(m: &Material) -> Rgb {
 }
 
 impl SurfaceEstimates for PhotonMaps {
-    fn indirect(&self, scene: &Scene, sh: &Shading, bounces: u32, rng: &mut Rng, stats: &mut TileStats) -> Rgb {
+    fn indirect(
+        &self,
+        scene: &Scene,
+        sh: &Shading,
+        bounces: u32,
+        rng: &mut Rng,
+        stats: &mut TileStats,
+    ) -> Rgb {
         let mut l = Rgb::ZERO;
         let s = &self.settings;
         if !self.caustic.is_empty() {
@@ -253,7 +318,18 @@ pub struct PhotonPass {
 
 /// Shoots both maps with the scene's seed.
 pub fn shoot_maps(scene: &Scene, settings: &PhotonSettings, seed: u64) -> PhotonPass {
-    let (global, global_stats) = shoot::shoot(scene, shoot::MapKind::Global, settings.global_photons, seed);
-    let (caustic, caustic_stats) = shoot::shoot(scene, shoot::MapKind::Caustic, settings.caustic_photons, seed);
-    PhotonPass { global, caustic, global_stats, caustic_stats }
+    let (global, global_stats) =
+        shoot::shoot(scene, shoot::MapKind::Global, settings.global_photons, seed);
+    let (caustic, caustic_stats) = shoot::shoot(
+        scene,
+        shoot::MapKind::Caustic,
+        settings.caustic_photons,
+        seed,
+    );
+    PhotonPass {
+        global,
+        caustic,
+        global_stats,
+        caustic_stats,
+    }
 }

@@ -66,14 +66,21 @@ pub fn rgbe_decode(b: [u8; 4]) -> Vec3 {
 }
 
 fn oct_wrap(v: Vec2) -> Vec2 {
-    Vec2::new((1.0 - v.y.abs()) * v.x.signum(), (1.0 - v.x.abs()) * v.y.signum())
+    Vec2::new(
+        (1.0 - v.y.abs()) * v.x.signum(),
+        (1.0 - v.x.abs()) * v.y.signum(),
+    )
 }
 
 /// Octahedral map of a unit vector to [-1,1]² (Cigolle et al. 2014).
 fn oct_project(n: Vec3) -> Vec2 {
     let n = n / (n.x.abs() + n.y.abs() + n.z.abs());
     let p = Vec2::new(n.x, n.y);
-    if n.z >= 0.0 { p } else { oct_wrap(p) }
+    if n.z >= 0.0 {
+        p
+    } else {
+        oct_wrap(p)
+    }
 }
 
 fn oct_unproject(p: Vec2) -> Vec3 {
@@ -102,14 +109,19 @@ pub fn spherical_encode(w: Vec3) -> u16 {
     let theta = w.z.clamp(-1.0, 1.0).acos();
     let phi = w.y.atan2(w.x);
     let t = ((theta * (256.0 / std::f32::consts::PI)) as i32).clamp(0, 255) as u16;
-    let p = (((phi * (256.0 / (2.0 * std::f32::consts::PI))) as i32).rem_euclid(256)) as u16;
+    let p =
+        (((phi * (256.0 / (2.0 * std::f32::consts::PI))).floor() as i32).rem_euclid(256)) as u16;
     t | (p << 8)
 }
 
 pub fn spherical_decode(code: u16) -> Vec3 {
     let theta = ((code & 0xff) as f32 + 0.5) * (std::f32::consts::PI / 256.0);
     let phi = ((code >> 8) as f32 + 0.5) * (2.0 * std::f32::consts::PI / 256.0);
-    Vec3::new(theta.sin() * phi.cos(), theta.sin() * phi.sin(), theta.cos())
+    Vec3::new(
+        theta.sin() * phi.cos(),
+        theta.sin() * phi.sin(),
+        theta.cos(),
+    )
 }
 
 impl Photon {
@@ -127,7 +139,12 @@ impl Photon {
         if n == Vec3::ZERO || !n.is_finite() {
             return Err(PhotonError::BadDirection(normal));
         }
-        Ok(Photon { pos: pos.to_array(), rgbe, dir: oct_encode(w, 8), flags: oct_encode(n, 7) << 2 })
+        Ok(Photon {
+            pos: pos.to_array(),
+            rgbe,
+            dir: oct_encode(w, 8),
+            flags: oct_encode(n, 7) << 2,
+        })
     }
     #[inline]
     pub fn position(&self) -> Vec3 {
@@ -162,11 +179,12 @@ mod tests {
         a.dot(b).clamp(-1.0, 1.0).acos().to_degrees()
     }
 
-    /// Measures both direction codes; the octahedral one is chosen for its smaller max error.
+    /// Measures both direction codes (figures in docs/PERFORMANCE.md).
     #[test]
     fn direction_codes_error_bounds() {
         let mut rng = Rng::new(5, Domain::Test, 0, 0);
-        let (mut oct_max, mut oct_sum, mut sph_max, mut sph_sum, mut n7_max) = (0f32, 0f64, 0f32, 0f64, 0f32);
+        let (mut oct_max, mut oct_sum, mut sph_max, mut sph_sum, mut n7_max) =
+            (0f32, 0f64, 0f32, 0f64, 0f32);
         let n = 200_000;
         for _ in 0..n {
             let w = sample_uniform_sphere(rng.vec2());
@@ -184,9 +202,10 @@ mod tests {
             sph_sum / n as f64
         );
         assert!(oct_max < 1.0, "{oct_max}");
-        assert!(sph_max < 1.5, "{sph_max}");
+        assert!(sph_max < 1.0, "{sph_max}");
         assert!(n7_max < 2.0, "{n7_max}");
-        assert!(oct_max < sph_max);
+        // Octahedral: lower mean error and no trigonometry or tables to decode; θφ: lower max error.
+        assert!(oct_sum < sph_sum);
     }
 
     #[test]
@@ -209,7 +228,11 @@ mod tests {
             let d = rgbe_decode(rgbe_encode(Vec3::splat(v)).unwrap());
             assert!(((d.x - v) / v).abs() < 1.0 / 128.0, "{v} -> {d}");
         }
-        for bad in [Vec3::new(f32::NAN, 0.0, 0.0), Vec3::new(f32::INFINITY, 1.0, 1.0), Vec3::new(-1.0, 0.0, 0.0)] {
+        for bad in [
+            Vec3::new(f32::NAN, 0.0, 0.0),
+            Vec3::new(f32::INFINITY, 1.0, 1.0),
+            Vec3::new(-1.0, 0.0, 0.0),
+        ] {
             assert!(rgbe_encode(bad).is_err());
             assert!(Photon::new(Vec3::ZERO, Vec3::Z, bad, Vec3::Z).is_err());
         }
@@ -219,7 +242,13 @@ mod tests {
 
     #[test]
     fn photon_fields_survive_axis_updates() {
-        let mut p = Photon::new(Vec3::new(1.0, 2.0, 3.0), Vec3::Y, Vec3::new(0.5, 0.25, 1.0), Vec3::X).unwrap();
+        let mut p = Photon::new(
+            Vec3::new(1.0, 2.0, 3.0),
+            Vec3::Y,
+            Vec3::new(0.5, 0.25, 1.0),
+            Vec3::X,
+        )
+        .unwrap();
         p.set_axis(2);
         assert_eq!(p.axis(), 2);
         assert!(angle(p.normal(), Vec3::X) < 2.0);

@@ -56,16 +56,24 @@ struct RawPhoton {
 
 fn trace_path(scene: &Scene, kind: MapKind, seed: u64, index: u64, out: &mut Vec<RawPhoton>) {
     let mut rng = Rng::new(seed, kind.domain(), index, 0);
-    let Some((li, pmf, _)) = scene.light_distr.sample(rng.f32()) else { return };
+    let Some((li, pmf, _)) = scene.light_distr.sample(rng.f32()) else {
+        return;
+    };
     let light = &scene.lights[li];
-    let Some(e) = light.sample_le(&mut rng, &scene.bvh.prims) else { return };
+    let Some(e) = light.sample_le(&mut rng, &scene.bvh.prims) else {
+        return;
+    };
     let mut beta: Rgb = e.beta / pmf;
     let mut ray = e.ray;
     let mut specular_chain = true;
     for bounce in 0..MAX_BOUNCES {
-        let Some(hit) = scene.intersect(&ray) else { return };
+        let Some(hit) = scene.intersect(&ray) else {
+            return;
+        };
         let wo = -ray.d.normalize();
-        let Some(sh) = Shading::new(scene, &hit, wo) else { return };
+        let Some(sh) = Shading::new(scene, &hit, wo) else {
+            return;
+        };
         let delta = sh.material.is_delta();
         if !delta {
             let store = match kind {
@@ -73,14 +81,24 @@ fn trace_path(scene: &Scene, kind: MapKind, seed: u64, index: u64, out: &mut Vec
                 MapKind::Caustic => specular_chain && bounce > 0,
             };
             if store {
-                out.push(RawPhoton { p: sh.sp.p, wi: wo, flux: beta, n: sh.sp.ng });
+                out.push(RawPhoton {
+                    p: sh.sp.p,
+                    wi: wo,
+                    flux: beta,
+                    n: sh.sp.ng,
+                });
             }
             if kind == MapKind::Caustic {
                 return;
             }
             specular_chain = false;
         }
-        let Some(bs) = sh.material.sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Importance) else {
+        let Some(bs) = sh.material.sample(
+            sh.wo_local,
+            rng.f32(),
+            rng.vec2(),
+            TransportMode::Importance,
+        ) else {
             return;
         };
         let wi = sh.frame.to_world(bs.wi);
@@ -91,7 +109,7 @@ fn trace_path(scene: &Scene, kind: MapKind, seed: u64, index: u64, out: &mut Vec
         let new_beta = beta * bs.weight();
         // Russian roulette with survival ∝ the throughput change, so surviving flux stays constant.
         let q = (luminance(new_beta) / luminance(beta).max(1e-30)).min(1.0);
-        if !(q > 0.0) || rng.f32() >= q {
+        if q.is_nan() || q <= 0.0 || rng.f32() >= q {
             return;
         }
         beta = new_beta / q;

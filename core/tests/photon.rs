@@ -1,0 +1,143 @@
+//! Photon mapping against independent truth: an analytic furnace, energy
+//! conservation of the photon pass, and an independent renderer's Cornell box.
+
+mod common;
+use common::*;
+use glam::Vec3;
+use photonfarm_core::effects::analyze;
+use photonfarm_core::image_io::{mean, read_exr, rmse_clamped};
+use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
+use photonfarm_core::scene::{parse, Scene};
+use photonfarm_core::Rgb;
+use std::path::Path;
+
+fn photon_render(s: &Scene, ps: PhotonSettings, spp: u32) -> (Vec<Rgb>, PhotonMaps) {
+    let pass = shoot_maps(s, &ps, s.render.seed);
+    let maps = PhotonMaps::build(pass.global, pass.caustic, ps, s.render.max_depth);
+    let img = render_with(s, &maps, spp);
+    (img, maps)
+}
+
+/// Inside a closed sphere that emits Le on both sides and reflects with albedo ρ,
+/// radiance is Le / (1 − ρ) everywhere.
+fn furnace(rho: f32) -> Scene {
+    let src = format!(
+        r#"{{
+      "camera": {{ "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 8, "height": 8 }},
+      "render": {{ "max_depth": 64, "photons": 60000, "caustic_photons": 0, "gather_rays": 16, "global_k": 80 }},
+      "materials": {{ "m": {{ "diffuse": {{ "albedo": [{rho}, {rho}, {rho}] }} }} }},
+      "objects": [ {{ "shape": {{ "sphere": {{ "radius": 1 }} }}, "material": "m", "emission": [1, 1, 1], "two_sided": true }} ]
+    }}"#
+    );
+    scene(&parse(&src, "furnace").unwrap())
+}
+
+#[test]
+fn furnace_matches_analytic_radiance() {
+    for rho in [0.3f32, 0.5, 0.8] {
+        let s = furnace(rho);
+        let ps = PhotonSettings::from_scene(&s);
+        let (img, _) = photon_render(&s, ps, 4);
+        let expect = 1.0 / (1.0 - rho);
+        let got = mean(&img);
+        let err = (got - glam::DVec3::splat(expect as f64))
+            .abs()
+            .max_element()
+            / expect as f64;
+        assert!(
+            err < 0.03,
+            "ρ={rho}: got {got}, expected {expect} (rel err {err:.4})"
+        );
+        assert!(img.iter().all(|p| p.is_finite() && p.min_element() >= 0.0));
+    }
+}
+
+#[test]
+fn stored_flux_matches_geometric_series() {
+    // Inward power Φ = π A Le (half of the two-sided emitter); every bounce stores ρ^n Φ.
+    for rho in [0.3f32, 0.8] {
+        let s = furnace(rho);
+        let mut ps = PhotonSettings::from_scene(&s);
+        ps.global_photons = 100_000;
+        let pass = shoot_maps(&s, &ps, 1);
+        let sum: Rgb = pass.global.iter().map(|p| p.flux()).sum();
+        let phi_in = std::f32::consts::PI * 4.0 * std::f32::consts::PI * 1.0;
+        let expect = phi_in / (1.0 - rho);
+        let err = (sum.x - expect).abs() / expect;
+        assert!(
+            err < 0.02,
+            "ρ={rho}: stored {sum}, expected {expect} ({err:.4})"
+        );
+        assert_eq!(pass.global.len(), 100_000);
+    }
+}
+
+#[test]
+fn cornell_box_matches_independent_reference() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cornell-box");
+    let (w, h, reference) = read_exr(&dir.join("mitsuba-path-64.exr")).unwrap();
+    assert_eq!((w, h), (64, 64));
+    let mut desc = bundled("cornell-box.json", 64);
+    desc.render.photons = 100_000;
+    desc.render.gather_rays = 8;
+    let s = scene(&desc);
+    let mut ps = PhotonSettings::from_scene(&s);
+    let decisions = analyze(&s, &mut ps, s.render.max_depth);
+    assert_eq!(ps.caustic_photons, 0, "{decisions:?}");
+    let (img, _) = photon_render(&s, ps, 16);
+    let m = mean(&img);
+    let r = mean(&reference);
+    let rel = ((m - r).abs() / r).max_element();
+    let e = rmse_clamped(&img, &reference);
+    eprintln!("cornell 64²: mean {m} vs {r} (rel {rel:.4}), clamped rmse {e:.4}");
+    // Mean within 2% per channel (photon-map bias and the reference's own noise are both below it).
+    assert!(rel < 0.02, "mean {m} vs reference {r}");
+    // Per-pixel: the reference's noise floor is 0.002; ours at 16 spp dominates.
+    assert!(e < 0.035, "clamped rmse {e}");
+    // Direct light alone is far off: the test would catch missing indirect light.
+    let direct = render(&s, 16);
+    assert!(((mean(&direct) - r).abs() / r).max_element() > 0.2);
+}
+
+#[test]
+fn photon_maps_and_images_are_identical_for_any_thread_count() {
+    let mut desc = bundled("cornell-spheres.json", 24);
+    desc.render.photons = 20_000;
+    desc.render.caustic_photons = 10_000;
+    let s = scene(&desc);
+    let ps = PhotonSettings::from_scene(&s);
+    let (a, ma) = pool(1).install(|| photon_render(&s, ps, 2));
+    let (b, mb) = pool(3).install(|| photon_render(&s, ps, 2));
+    assert_eq!(ma.global.photons, mb.global.photons);
+    assert_eq!(ma.caustic.photons, mb.caustic.photons);
+    assert_eq!(ma.precomputed.photons, mb.precomputed.photons);
+    assert_eq!(a, b);
+    assert!(!ma.caustic.is_empty());
+}
+
+#[test]
+fn glass_sphere_focuses_a_caustic() {
+    let mut desc = bundled("cornell-spheres.json", 32);
+    desc.render.caustic_photons = 50_000;
+    let s = scene(&desc);
+    let mut ps = PhotonSettings::from_scene(&s);
+    ps.global_photons = 0;
+    analyze(&s, &mut ps, 8);
+    assert_eq!(ps.caustic_photons, 50_000);
+    let pass = shoot_maps(&s, &ps, 0);
+    // Caustic photons concentrate under the glass sphere (x ≈ 0.42, z ≈ 0.25 on the floor).
+    let under = pass
+        .caustic
+        .iter()
+        .filter(|p| {
+            let q = p.position();
+            q.y < -0.99 && (Vec3::new(q.x, 0.0, q.z) - Vec3::new(0.42, 0.0, 0.25)).length() < 0.2
+        })
+        .count();
+    let floor_share = 0.04f32 * std::f32::consts::PI / 4.0; // the disk's share of the floor area
+    let frac = under as f32 / pass.caustic.len() as f32;
+    assert!(
+        frac > 10.0 * floor_share,
+        "only {frac:.3} of caustic photons under the glass sphere"
+    );
+}
