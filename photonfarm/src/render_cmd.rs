@@ -274,6 +274,19 @@ pub fn run(args: RenderArgs) -> Result<()> {
     bar.finish_and_clear();
 
     let pixels = out.film.pixels();
+    for path in [
+        Some(&args.output),
+        args.png.as_ref(),
+        args.stats_json.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create folder {}", dir.display()))?;
+        }
+    }
     image_io::write_exr(&args.output, w, h, &pixels)?;
     if let Some(png) = &args.png {
         image_io::write_png(png, w, h, &pixels, args.exposure)?;

@@ -2,7 +2,8 @@
 //! the implicit median-split layout. For a range [lo, hi) the node is element
 //! m = (lo + hi) / 2, its split axis sits in the photon's flag bits, the left
 //! subtree is [lo, m) and the right one (m, hi). Built by nth-element
-//! partitioning on the axis of largest extent; subtrees build in parallel, and
+//! partitioning on the axis of largest extent, down to leaf buckets of at most
+//! `LEAF` photons that queries scan linearly; subtrees build in parallel, and
 //! the result does not depend on the thread count.
 
 use super::record::Photon;
@@ -11,6 +12,9 @@ use std::cmp::Ordering;
 
 /// Below this many photons a subtree builds on the current thread.
 const PARALLEL_CUTOFF: usize = 16_384;
+/// Ranges of at most this many photons are leaf buckets: not partitioned, scanned linearly
+/// (contiguous in memory, so cheaper than descending further).
+const LEAF: usize = 24;
 
 pub struct KdTree {
     pub photons: Vec<Photon>,
@@ -24,8 +28,8 @@ pub struct Neighbor {
 }
 
 fn build_range(p: &mut [Photon]) {
-    if p.len() <= 1 {
-        if let Some(x) = p.first_mut() {
+    if p.len() <= LEAF {
+        for x in p.iter_mut() {
             x.set_axis(0);
         }
         return;
@@ -135,7 +139,20 @@ impl KdTree {
     }
 
     fn knn_range(&self, lo: usize, hi: usize, p: [f32; 3], best: &mut KBest, r2: &mut f32) {
-        if lo >= hi {
+        if hi - lo <= LEAF {
+            let q = Vec3::from_array(p);
+            for (i, ph) in self.photons[lo..hi].iter().enumerate() {
+                let d2 = (Vec3::from_array(ph.pos) - q).length_squared();
+                if d2 <= *r2 {
+                    best.push(
+                        Neighbor {
+                            d2,
+                            index: (lo + i) as u32,
+                        },
+                        r2,
+                    );
+                }
+            }
             return;
         }
         let m = (lo + hi) / 2;
@@ -173,7 +190,16 @@ impl KdTree {
         }
         let mut stack = vec![(0usize, self.photons.len())];
         while let Some((lo, hi)) = stack.pop() {
-            if lo >= hi {
+            if hi - lo <= LEAF {
+                for (i, ph) in self.photons[lo..hi].iter().enumerate() {
+                    let d2 = (ph.position() - p).length_squared();
+                    if d2 <= r2 {
+                        out.push(Neighbor {
+                            d2,
+                            index: (lo + i) as u32,
+                        });
+                    }
+                }
                 continue;
             }
             let m = (lo + hi) / 2;
