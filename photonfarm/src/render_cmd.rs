@@ -47,11 +47,17 @@ pub struct RenderArgs {
     #[arg(long)]
     pub tile: Option<u32>,
     /// Stored photons in the global map (overrides render.photons; 0 disables final gathering).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_count)]
     pub photons: Option<u32>,
     /// Stored photons in the caustic map (overrides render.caustic_photons).
-    #[arg(long)]
+    #[arg(long, value_parser = parse_count)]
     pub caustic_photons: Option<u32>,
+    /// Largest search radius of global-map estimates (scene units).
+    #[arg(long)]
+    pub global_radius: Option<f32>,
+    /// Largest search radius of caustic estimates (scene units).
+    #[arg(long)]
+    pub caustic_radius: Option<f32>,
     /// Nearest photons per global-map estimate.
     #[arg(long)]
     pub k: Option<u32>,
@@ -116,6 +122,8 @@ pub struct PhotonStats {
     pub precompute_seconds: f64,
     pub precomputed_photons: u64,
     pub photon_lookups: u64,
+    /// Thread-seconds spent in final gathering, summed over tiles.
+    pub gather_thread_seconds: f64,
     pub gather_rays: u32,
     pub global_k: u32,
     pub caustic_k: u32,
@@ -180,6 +188,19 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(n) = args.caustic_photons {
         ps.caustic_photons = n as usize;
     }
+    if let Some(r) = args.global_radius {
+        ps.global_radius = r;
+    }
+    if let Some(r) = args.caustic_radius {
+        ps.caustic_radius = r;
+    }
+    if !(ps.global_radius > 0.0
+        && ps.caustic_radius > 0.0
+        && ps.global_radius.is_finite()
+        && ps.caustic_radius.is_finite())
+    {
+        bail!("search radii must be finite and > 0");
+    }
     if let Some(k) = args.k {
         ps.global_k = k as usize;
     }
@@ -226,6 +247,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             precompute_seconds: 0.0,
             precomputed_photons: 0,
             photon_lookups: 0,
+            gather_thread_seconds: 0.0,
             gather_rays: ps.gather_rays,
             global_k: ps.global_k as u32,
             caustic_k: ps.caustic_k as u32,
@@ -316,6 +338,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         mean_rgb: m.to_array(),
         photons: photon_stats.map(|mut p| {
             p.photon_lookups = out.stats.photon_lookups;
+            p.gather_thread_seconds = out.stats.gather_seconds;
             p
         }),
         effects,
@@ -372,10 +395,13 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
             if p.precomputed_radiance { "on" } else { "off" }
         );
     }
-    println!(
-        "render     {:.3} s (final gather included)",
-        s.render_seconds
-    );
+    println!("render     {:.3} s", s.render_seconds);
+    if let Some(p) = &s.photons {
+        println!(
+            "gather     {:.3} thread-seconds of final gathering (within the render time)",
+            p.gather_thread_seconds
+        );
+    }
     println!(
         "rays       {} ({} camera, {} shadow, {} bounce), {:.2} M rays/s",
         s.rays,
@@ -423,4 +449,38 @@ pub fn compare(image: &std::path::Path, reference: &std::path::Path) -> Result<(
         }
     }
     Ok(())
+}
+
+/// A photon count: plain digits, or with a k/M suffix (`200k`, `1.5M`).
+fn parse_count(s: &str) -> Result<u32, String> {
+    let t = s.trim();
+    let (num, mult) = match t.chars().last() {
+        Some('k' | 'K') => (&t[..t.len() - 1], 1e3),
+        Some('m' | 'M') => (&t[..t.len() - 1], 1e6),
+        _ => (t, 1.0),
+    };
+    let v: f64 = num
+        .parse()
+        .map_err(|_| format!("`{s}` is not a count (like 200000, 200k or 1.5M)"))?;
+    let n = v * mult;
+    if !(0.0..=u32::MAX as f64).contains(&n) || n.fract() != 0.0 {
+        return Err(format!(
+            "`{s}` is not a whole count between 0 and {}",
+            u32::MAX
+        ));
+    }
+    Ok(n as u32)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn counts_take_suffixes() {
+        assert_eq!(super::parse_count("200k"), Ok(200_000));
+        assert_eq!(super::parse_count("1.5M"), Ok(1_500_000));
+        assert_eq!(super::parse_count("12"), Ok(12));
+        assert!(super::parse_count("-3").is_err());
+        assert!(super::parse_count("1.5").is_err());
+        assert!(super::parse_count("lots").is_err());
+    }
 }

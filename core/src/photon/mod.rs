@@ -302,7 +302,9 @@ impl SurfaceEstimates for PhotonMaps {
             l += self.radiance_estimate(&self.caustic, s.caustic_k, s.caustic_radius, sh, true);
         }
         if !self.global.is_empty() && s.gather_rays > 0 && bounces + 1 < self.max_depth {
+            let t0 = std::time::Instant::now();
             l += self.final_gather(scene, sh, rng, stats);
+            stats.gather_seconds += t0.elapsed().as_secs_f64();
         }
         l
     }
