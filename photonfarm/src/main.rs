@@ -19,7 +19,7 @@ struct Cli {
 #[derive(Subcommand)]
 enum Command {
     /// Render a scene file on this machine to EXR (and optionally PNG).
-    Render(render_cmd::RenderArgs),
+    Render(Box<render_cmd::RenderArgs>),
     /// Compare two EXR images: RMSE, relative MSE and mean bias per channel.
     Compare {
         image: std::path::PathBuf,
@@ -30,7 +30,7 @@ enum Command {
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
-        Command::Render(args) => render_cmd::run(args),
+        Command::Render(args) => render_cmd::run(*args),
         Command::Compare { image, reference } => render_cmd::compare(&image, &reference),
     };
     match result {
