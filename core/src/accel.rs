@@ -1,10 +1,15 @@
-//! The scene's one acceleration structure: an obvhs CWBVH (8-wide compressed BVH)
-//! over triangles and analytic spheres. Primitives are reordered once by the
-//! builder's index mapping so leaves index the primitive array directly.
+//! The scene's one acceleration structure: an obvhs BVH2 (PLOC build with
+//! reinsertion) over triangles and analytic spheres. Primitives are reordered
+//! once by the builder's index mapping so leaves index the primitive array directly.
+//!
+//! Not obvhs's CWBVH: its node test clamps the entry distance to an absolute
+//! 1e-4, which culls geometry closer than that along a ray — photons escaped
+//! through the corners of a scene scaled by 1e-4 (tests/hard_cases.rs). The
+//! BVH2's slab test has no absolute epsilon. docs/PERFORMANCE.md has both speeds.
 
 use crate::geometry::{HitRecord, Primitive, Ray};
 use glam::Vec3A;
-use obvhs::{aabb::Aabb, cwbvh::CwBvh, Boundable, BvhBuildParams};
+use obvhs::{aabb::Aabb, bvh2::Bvh2, Boundable, BvhBuildParams};
 use std::time::Duration;
 
 struct PrimBounds(Aabb);
@@ -16,7 +21,7 @@ impl Boundable for PrimBounds {
 }
 
 pub struct Bvh {
-    bvh: Option<CwBvh>,
+    bvh: Option<Bvh2>,
     /// Primitives in BVH leaf order.
     pub prims: Vec<Primitive>,
     /// For each reordered primitive, its index in the input order.
@@ -42,12 +47,13 @@ impl Bvh {
             .iter()
             .map(|p| {
                 let (lo, hi) = p.shape.bounds();
-                PrimBounds(Aabb::new(Vec3A::from(lo), Vec3A::from(hi)))
+                // Pad by a few ulps of the coordinates so the unpadded slab test stays conservative.
+                let pad = (lo.abs().max(hi.abs()) + (hi - lo)) * (4.0 * f32::EPSILON);
+                PrimBounds(Aabb::new(Vec3A::from(lo - pad), Vec3A::from(hi + pad)))
             })
             .collect();
         let mut t = Duration::default();
-        let bvh =
-            obvhs::cwbvh::builder::build_cwbvh(&bounds, BvhBuildParams::medium_build(), &mut t);
+        let bvh = obvhs::bvh2::builder::build_bvh2(&bounds, BvhBuildParams::medium_build(), &mut t);
         let reordered: Vec<Primitive> = bvh
             .primitive_indices
             .iter()
@@ -61,21 +67,39 @@ impl Bvh {
         }
     }
 
+    /// The ray with a unit direction (t rescaled) and its direction's length. obvhs clamps
+    /// direction components below f32::EPSILON when inverting them, which loses hits for the
+    /// short unnormalised shadow rays of small scenes; unit directions keep that clamp harmless.
+    fn unit(ray: &Ray) -> Option<(Ray, f32)> {
+        let len = ray.d.length();
+        if !(len > 0.0 && len.is_finite()) {
+            return None;
+        }
+        Some((
+            Ray {
+                o: ray.o,
+                d: ray.d / len,
+                t_max: ray.t_max * len,
+            },
+            len,
+        ))
+    }
+
     fn obvhs_ray(ray: &Ray) -> obvhs::ray::Ray {
         obvhs::ray::Ray::new(Vec3A::from(ray.o), Vec3A::from(ray.d), 0.0, ray.t_max)
     }
 
-    /// Closest hit along the ray, if any.
+    /// Closest hit along the ray, if any; `rec.t` is in the caller's ray parameter.
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
+        let (unit, len) = Self::unit(ray)?;
         let mut best: Option<Hit> = None;
         let mut hit = obvhs::ray::RayHit::none();
         let prims = &self.prims;
-        bvh.ray_traverse(Self::obvhs_ray(ray), &mut hit, |r, id| {
+        bvh.ray_traverse(Self::obvhs_ray(&unit), &mut hit, |r, id| {
             let local = Ray {
-                o: ray.o,
-                d: ray.d,
                 t_max: r.tmax,
+                ..unit
             };
             match prims[id].shape.intersect(&local) {
                 Some(rec) if rec.t < r.tmax => {
@@ -88,7 +112,10 @@ impl Bvh {
                 _ => f32::INFINITY,
             }
         });
-        best
+        best.map(|mut h| {
+            h.rec.t /= len;
+            h
+        })
     }
 
     /// True when something blocks the ray before `ray.t_max`.
@@ -96,9 +123,12 @@ impl Bvh {
         let Some(bvh) = self.bvh.as_ref() else {
             return false;
         };
+        let Some((unit, _)) = Self::unit(ray) else {
+            return false;
+        };
         let prims = &self.prims;
-        !bvh.ray_traverse_miss(Self::obvhs_ray(ray), |_, id| {
-            match prims[id].shape.intersect(ray) {
+        !bvh.ray_traverse_miss(Self::obvhs_ray(&unit), |_, id| {
+            match prims[id].shape.intersect(&unit) {
                 Some(rec) => rec.t,
                 None => f32::INFINITY,
             }

@@ -229,10 +229,12 @@ impl SurfacePoint {
     pub fn spawn_ray_to(&self, to: &SurfacePoint) -> Ray {
         let o = offset_ray_origin(self.p, self.p_err, self.ng, to.p - self.p);
         let pt = offset_ray_origin(to.p, to.p_err, to.ng, o - to.p);
+        // Both ends are already offset off their surfaces, so the ray may run (almost) all the way:
+        // a relative shadow epsilon would skip occluders near the light at small scales.
         Ray {
             o,
             d: pt - o,
-            t_max: 1.0 - 1e-4,
+            t_max: 1.0 - 4.0 * f32::EPSILON,
         }
     }
 }

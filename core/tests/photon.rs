@@ -68,7 +68,12 @@ fn stored_flux_matches_geometric_series() {
             err < 0.02,
             "ρ={rho}: stored {sum}, expected {expect} ({err:.4})"
         );
-        assert_eq!(pass.global.len(), 100_000);
+        // Whole paths are kept, so the budget may be exceeded by one path's photons.
+        assert!(
+            (100_000..100_100).contains(&pass.global.len()),
+            "{}",
+            pass.global.len()
+        );
     }
 }
 
@@ -126,11 +131,12 @@ fn glass_sphere_focuses_a_caustic() {
     assert_eq!(ps.caustic_photons, 50_000);
     let pass = shoot_maps(&s, &ps, 0);
     // Caustic photons concentrate under the glass sphere (x ≈ 0.42, z ≈ 0.25 on the floor).
+    let origin = s.world_origin.as_vec3();
     let under = pass
         .caustic
         .iter()
         .filter(|p| {
-            let q = p.position();
+            let q = p.position() + origin;
             q.y < -0.99 && (Vec3::new(q.x, 0.0, q.z) - Vec3::new(0.42, 0.0, 0.25)).length() < 0.2
         })
         .count();

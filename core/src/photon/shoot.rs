@@ -39,7 +39,8 @@ pub struct ShootStats {
 }
 
 const BATCH: u64 = 8192;
-const MAX_BOUNCES: u32 = 64;
+/// Safety cap for albedo-1 loops; high enough that ρ^MAX_BOUNCES is negligible for ρ ≤ 0.99.
+const MAX_BOUNCES: u32 = 4096;
 /// Give up when fewer than 1 photon per `GIVE_UP_RATIO` paths was stored after `GIVE_UP_AFTER` paths.
 const GIVE_UP_AFTER: u64 = 100_000;
 const GIVE_UP_RATIO: u64 = 1024;
@@ -117,7 +118,9 @@ fn trace_path(scene: &Scene, kind: MapKind, seed: u64, index: u64, out: &mut Vec
     }
 }
 
-/// Shoots photons until `budget` are stored. Returns the map (flux normalised by paths emitted).
+/// Shoots photons until `budget` are stored. Paths are kept whole, so the map holds the budget
+/// plus at most the photons of the last path (truncating it would bias its deeper bounces).
+/// Returns the map (flux normalised by paths emitted).
 pub fn shoot(scene: &Scene, kind: MapKind, budget: usize, seed: u64) -> (Vec<Photon>, ShootStats) {
     let t0 = std::time::Instant::now();
     let mut stats = ShootStats::default();

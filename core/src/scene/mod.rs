@@ -82,6 +82,8 @@ pub struct Scene {
     pub background: Rgb,
     pub bounds: (Vec3, Vec3),
     pub bvh_build_seconds: f64,
+    /// World position of the render-space origin (the camera's eye): render space = world − origin.
+    pub world_origin: glam::DVec3,
 }
 
 /// A ray's hit, resolved to its surface point and object.
@@ -443,7 +445,18 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     if c.width == 0 || c.height == 0 {
         return Err(ctx.err("camera", "width and height must be ≥ 1"));
     }
-    let camera = Camera::look_at(eye, target, up, c.fov_deg, c.width, c.height);
+    // Camera-relative rendering: world positions are computed in f64 and stored relative to
+    // the eye, so a scene far from the world origin keeps full f32 precision where it is seen.
+    let origin = eye.as_dvec3();
+    let to_render = |p: glam::DVec3| (p - origin).as_vec3();
+    let camera = Camera::look_at(
+        Vec3::ZERO,
+        to_render(target.as_dvec3()),
+        up,
+        c.fov_deg,
+        c.width,
+        c.height,
+    );
     let r = &desc.render;
     if r.spp == 0 {
         return Err(ctx.err("render.spp", "spp must be ≥ 1"));
@@ -501,7 +514,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                 }
                 prims.push(Primitive {
                     shape: Shape::Sphere {
-                        center: m.transform_point3(center),
+                        center: to_render(m.as_dmat4().transform_point3(center.as_dvec3())),
                         radius: radius * a,
                     },
                     object,
@@ -565,7 +578,8 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                     center + radius * (f.x * a.cos() + f.y * a.sin())
                 };
                 for k in 0..*segments {
-                    tris.push(([center, pt(k), pt(k + 1)], None));
+                    // Close the fan on the very same vertex: pt(segments) differs from pt(0) by rounding.
+                    tris.push(([center, pt(k), pt((k + 1) % segments)], None));
                 }
             }
             ShapeDesc::Mesh { file: mf, smooth } => {
@@ -573,7 +587,8 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
             }
         }
         for (p, n) in tris {
-            let p = p.map(|v| m.transform_point3(v));
+            let m64 = m.as_dmat4();
+            let p = p.map(|v| to_render(m64.transform_point3(v.as_dvec3())));
             if p.iter()
                 .any(|v| !v.is_finite() || v.abs().max_element() > MAX_COORD)
             {
@@ -611,7 +626,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         bounds = (bounds.0.min(lo), bounds.1.max(hi));
     }
     if prims.is_empty() {
-        bounds = (eye, eye);
+        bounds = (Vec3::ZERO, Vec3::ZERO);
     }
     let t0 = std::time::Instant::now();
     let bvh = Bvh::build(prims);
@@ -654,7 +669,10 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                 position,
                 intensity,
             } => Light::Point {
-                p: ctx.finite(&format!("{f}.point.position"), *position)?,
+                p: to_render(
+                    ctx.finite(&format!("{f}.point.position"), *position)?
+                        .as_dvec3(),
+                ),
                 intensity: ctx.colour(&format!("{f}.point.intensity"), *intensity)?,
             },
             LightDesc::Spot {
@@ -667,6 +685,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                 let p = ctx.finite(&format!("{f}.spot.position"), *position)?;
                 let t = ctx.finite(&format!("{f}.spot.target"), *target)?;
                 let dir = ctx.direction(&format!("{f}.spot.target"), t - p)?;
+                let p = to_render(p.as_dvec3());
                 if !(*cone_deg > 0.0 && *cone_deg <= 180.0) {
                     return Err(ctx.err(
                         format!("{f}.spot.cone_deg"),
@@ -717,6 +736,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         background,
         bounds,
         bvh_build_seconds,
+        world_origin: origin,
     })
 }
 

@@ -1,0 +1,763 @@
+//! Hard cases stay numerically stable: `cargo test hard_cases` runs exactly this suite.
+//! Every case builds a small scene or input in code and asserts no panic, every pixel
+//! finite and non-negative, no sample rejected by the film, and where there is one,
+//! agreement with an analytic value or the same scene in a benign configuration.
+//! docs/TESTING.md lists the cases.
+
+mod common;
+
+mod hard_cases {
+    use super::common::*;
+    use glam::Vec3;
+    use photonfarm_core::effects::analyze;
+    use photonfarm_core::film::TileStats;
+    use photonfarm_core::geometry::Ray;
+    use photonfarm_core::image_io::{mean, rmse};
+    use photonfarm_core::integrator::{NoPhotons, SurfaceEstimates};
+    use photonfarm_core::math::sample_uniform_sphere;
+    use photonfarm_core::photon::kdtree::KdTree;
+    use photonfarm_core::photon::record::Photon;
+    use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
+    use photonfarm_core::render::{render_image, RenderSettings};
+    use photonfarm_core::rng::{Domain, Rng};
+    use photonfarm_core::scene::format::SceneDesc;
+    use photonfarm_core::scene::{parse, Scene};
+    use photonfarm_core::Rgb;
+    use std::f32::consts::PI;
+
+    struct Out {
+        px: Vec<Rgb>,
+        stats: TileStats,
+        maps: Option<PhotonMaps>,
+    }
+
+    fn desc(src: &str) -> SceneDesc {
+        parse(src, "hard-case").unwrap_or_else(|e| panic!("{e}"))
+    }
+
+    /// Renders with photon maps (as the analysis decides) and checks the film's guarantees.
+    fn run(d: &SceneDesc, photons: bool) -> Out {
+        let s = scene(d);
+        let mut settings = RenderSettings::from_scene(&s);
+        settings.spp = d.render.spp;
+        let maps = photons.then(|| {
+            let mut ps = PhotonSettings::from_scene(&s);
+            analyze(&s, &mut ps, settings.max_depth);
+            let pass = shoot_maps(&s, &ps, settings.seed);
+            PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth)
+        });
+        let est: &dyn SurfaceEstimates = match &maps {
+            Some(m) => m,
+            None => &NoPhotons,
+        };
+        let out = render_image(&s, est, &settings, &|| {});
+        let px = out.film.pixels();
+        assert!(
+            px.iter().all(|p| p.is_finite() && p.min_element() >= 0.0),
+            "non-finite or negative pixel"
+        );
+        assert_eq!(out.stats.rejected_samples, 0, "the film rejected samples");
+        Out {
+            px,
+            stats: out.stats,
+            maps,
+        }
+    }
+
+    fn small_cornell(res: u32) -> SceneDesc {
+        let mut d = bundled("cornell-spheres.json", res);
+        d.render.spp = 4;
+        d.render.photons = 20_000;
+        d.render.caustic_photons = 10_000;
+        d.render.gather_rays = 4;
+        d
+    }
+
+    fn max_mean(px: &[Rgb]) -> f64 {
+        mean(px).max_element()
+    }
+
+    fn assert_same_image(base: &[Rgb], other: &[Rgb], rel: f64, what: &str) {
+        let e = rmse(base, other);
+        let m = max_mean(base);
+        eprintln!("{what}: rmse {e:.6} (mean {m:.4})");
+        assert!(e <= rel * m, "{what}: rmse {e:.5} > {rel} × mean {m:.4}");
+    }
+
+    // ---- Scale ----
+
+    fn scale_case(s: f32, t: Vec3, rel: f64) {
+        let base = small_cornell(24);
+        let reference = run(&base, true).px;
+        let moved = run(&base.scaled(s, t), true).px;
+        assert_same_image(
+            &reference,
+            &moved,
+            rel,
+            &format!("scale {s}, translate {t}"),
+        );
+    }
+
+    #[test]
+    fn scale_1e_minus_4() {
+        scale_case(1e-4, Vec3::ZERO, 0.02);
+    }
+
+    #[test]
+    fn scale_1e4() {
+        scale_case(1e4, Vec3::ZERO, 0.02);
+    }
+
+    #[test]
+    fn translated_1e5_from_origin() {
+        // Camera-relative rendering keeps full precision: the image is the same to rounding.
+        scale_case(1.0, Vec3::new(1e5, 0.0, 0.0), 1e-3);
+    }
+
+    /// A closed one-sided room lit only from outside: nothing may leak in at its junctions.
+    fn sealed_room(scale: f32) -> SceneDesc {
+        let mut d = desc(
+            r#"{
+          "camera": { "eye": [0, 0, 0.8], "target": [0, 0, 0], "fov_deg": 100, "width": 16, "height": 16 },
+          "render": { "spp": 4, "photons": 20000, "caustic_photons": 0, "gather_rays": 4 },
+          "materials": { "w": { "diffuse": { "albedo": [0.8, 0.8, 0.8] } } },
+          "objects": [ { "shape": { "box": {} }, "material": "w", "transform": { "scale": [-1, 1, 1] } },
+                       { "shape": { "quad": { "corners": [[-0.5, 1.5, -0.5], [0.5, 1.5, -0.5], [0.5, 1.5, 0.5], [-0.5, 1.5, 0.5]] } },
+                         "material": "w", "emission": [50, 50, 50], "two_sided": true } ],
+          "lights": [ { "point": { "position": [0, 0, 1.0001], "intensity": [100, 100, 100] } } ]
+        }"#,
+        );
+        if scale != 1.0 {
+            d = d.scaled(scale, Vec3::ZERO);
+        }
+        d
+    }
+
+    #[test]
+    fn no_light_leaks_at_wall_junctions() {
+        // The box is mirrored (scale -1 on x) so its faces wind inward: one-sided walls facing in.
+        for s in [1e-4f32, 1.0, 1e4] {
+            let out = run(&sealed_room(s), true);
+            assert_eq!(
+                max_mean(&out.px),
+                0.0,
+                "light leaked into the sealed room at scale {s}"
+            );
+            // Outside faces are back sides: no photon may land anywhere, inside least of all.
+            assert!(
+                out.maps.unwrap().global.is_empty(),
+                "photons got into the sealed room at scale {s}"
+            );
+        }
+    }
+
+    // ---- Grazing ----
+
+    #[test]
+    fn grazing_light_and_camera() {
+        // Point light and camera at 89.9° from the normal of a large plane.
+        let theta = 89.9f32.to_radians();
+        let (lx, lz) = (theta.sin() * 2.0, theta.cos() * 2.0);
+        let src = format!(
+            r#"{{
+          "camera": {{ "eye": [-{lx}, 0, {lz}], "target": [0, 0, 0], "up": [0, 0, 1], "fov_deg": 0.01, "width": 2, "height": 2 }},
+          "render": {{ "spp": 8, "max_depth": 1 }},
+          "materials": {{ "g": {{ "diffuse": {{ "albedo": [0.5, 0.5, 0.5] }} }} }},
+          "objects": [ {{ "shape": {{ "quad": {{ "corners": [[-100, -100, 0], [100, -100, 0], [100, 100, 0], [-100, 100, 0]] }} }}, "material": "g" }} ],
+          "lights": [ {{ "point": {{ "position": [{lx}, 0, {lz}], "intensity": [1000, 1000, 1000] }} }} ]
+        }}"#
+        );
+        let out = run(&desc(&src), false);
+        // L = ρ/π · I cos θ / d²
+        let expect = 0.5 / PI * 1000.0 * theta.cos() / 4.0;
+        let got = mean(&out.px).x as f32;
+        assert!(
+            (got - expect).abs() < 0.02 * expect,
+            "grazing: {got} vs {expect}"
+        );
+    }
+
+    #[test]
+    fn rays_along_edges_and_through_vertices_hit_closed_mesh() {
+        let d = desc(
+            r#"{
+          "camera": { "eye": [0, 0, 5], "target": [0, 0, 0], "fov_deg": 30, "width": 1, "height": 1 },
+          "materials": { "w": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } } },
+          "objects": [ { "shape": { "box": {} }, "material": "w", "transform": { "rotate": { "axis": [1, 1, 0], "angle_deg": 33 } } } ]
+        }"#,
+        );
+        let s = scene(&d);
+        // Rays through the shared diagonal of each face's two triangles, and through points a hair
+        // inside the box's corners and edges (exactly on the silhouette a miss would be legitimate).
+        let mut centre = Vec3::ZERO;
+        for prim in &s.bvh.prims {
+            if let photonfarm_core::geometry::Shape::Triangle { p, .. } = prim.shape {
+                centre += (p[0] + p[1] + p[2]) / (3.0 * s.bvh.prims.len() as f32);
+            }
+        }
+        let mut rng = Rng::new(1, Domain::Test, 0, 0);
+        let mut shot = 0;
+        for prim in &s.bvh.prims {
+            let photonfarm_core::geometry::Shape::Triangle { p, .. } = prim.shape else {
+                continue;
+            };
+            let inward = |v: Vec3| v + (centre - v) * 1e-5;
+            let mut targets = vec![inward(p[0]), inward(p[1]), inward(p[2])];
+            // A square face's two triangles share its diagonal, each triangle's longest edge.
+            let edges = [(p[0], p[1]), (p[1], p[2]), (p[2], p[0])];
+            let (a, b) = edges
+                .into_iter()
+                .max_by(|x, y| (x.0 - x.1).length().total_cmp(&(y.0 - y.1).length()))
+                .unwrap();
+            for k in 1..10 {
+                targets.push(a.lerp(b, k as f32 / 10.0));
+            }
+            for target in targets {
+                for _ in 0..20 {
+                    let dir = sample_uniform_sphere(rng.vec2());
+                    let ray = Ray::new(target - dir * 4.0, dir);
+                    assert!(
+                        s.intersect(&ray).is_some(),
+                        "ray toward {target} from {} slipped through",
+                        ray.o
+                    );
+                    shot += 1;
+                }
+            }
+        }
+        assert_eq!(shot, 12 * 12 * 20);
+
+        // A disk is a fan of triangles around one shared vertex: rays through that vertex and
+        // along the shared spokes hit.
+        let d = desc(
+            r#"{
+          "camera": { "eye": [0, 0, 5], "target": [0, 0, 0], "fov_deg": 30, "width": 1, "height": 1 },
+          "materials": { "w": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } } },
+          "objects": [ { "shape": { "disk": { "center": [0.3, 0.1, 0], "normal": [0.2, 0.3, 1], "radius": 1, "segments": 32 } }, "material": "w" } ]
+        }"#,
+        );
+        let s = scene(&d);
+        let photonfarm_core::geometry::Shape::Triangle { p, .. } = s.bvh.prims[0].shape else {
+            unreachable!()
+        };
+        let hub = p[0];
+        for prim in &s.bvh.prims {
+            let photonfarm_core::geometry::Shape::Triangle { p, .. } = prim.shape else {
+                continue;
+            };
+            for k in 0..10 {
+                let target = hub.lerp(p[1], k as f32 / 10.0);
+                for _ in 0..20 {
+                    let dir = sample_uniform_sphere(rng.vec2());
+                    let ray = Ray::new(target - dir * 4.0, dir);
+                    assert!(
+                        s.intersect(&ray).is_some(),
+                        "ray toward spoke point {target} along {dir:?} slipped through"
+                    );
+                }
+            }
+        }
+    }
+
+    // ---- Degenerate geometry ----
+
+    #[test]
+    fn degenerate_triangles_render_cleanly() {
+        let d = desc(
+            r#"{
+          "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "fov_deg": 50, "width": 12, "height": 12 },
+          "render": { "spp": 4, "photons": 5000, "caustic_photons": 0, "gather_rays": 2 },
+          "materials": { "w": { "diffuse": { "albedo": [0.7, 0.7, 0.7] } } },
+          "objects": [
+            { "shape": { "triangle": { "vertices": [[0, 0, 0], [1, 1, 0], [2, 2, 0]] } }, "material": "w" },
+            { "shape": { "triangle": { "vertices": [[0, 0, 0], [0, 0, 0], [0, 0, 0]] } }, "material": "w" },
+            { "shape": { "triangle": { "vertices": [[-1, -1, 0], [1, -1, 0], [0, -0.999999, 0]] } }, "material": "w" },
+            { "shape": { "quad": { "corners": [[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]] } }, "material": "w" },
+            { "shape": { "quad": { "corners": [[-1, -1, 0], [1, -1, 0], [1, 1, 0], [-1, 1, 0]] } }, "material": "w" }
+          ],
+          "lights": [ { "point": { "position": [0, 0, 2], "intensity": [5, 5, 5] } } ]
+        }"#,
+        );
+        let s = scene(&d);
+        // The zero-area triangles are dropped at load; the sliver and the duplicates stay.
+        assert_eq!(s.bvh.prims.len(), 1 + 2 + 2);
+        let out = run(&d, true);
+        assert!(max_mean(&out.px) > 0.0);
+    }
+
+    #[test]
+    fn nan_and_huge_mesh_coordinates_are_rejected() {
+        let dir = std::env::temp_dir().join(format!("pf-hard-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        for (name, v) in [("nan.obj", "nan"), ("inf.obj", "inf"), ("huge.obj", "1e30")] {
+            std::fs::write(
+                dir.join(name),
+                format!("v 0 0 0\nv {v} 0 0\nv 0 1 0\nf 1 2 3\n"),
+            )
+            .unwrap();
+            let src = format!(
+                r#"{{ "camera": {{ "eye": [0, 0, 3], "target": [0, 0, 0], "fov_deg": 50, "width": 4, "height": 4 }},
+                   "materials": {{ "w": {{ "diffuse": {{ "albedo": [0.5, 0.5, 0.5] }} }} }},
+                   "objects": [ {{ "shape": {{ "mesh": {{ "file": "{name}" }} }}, "material": "w" }} ] }}"#
+            );
+            let path = dir.join("s.json");
+            std::fs::write(&path, src).unwrap();
+            let e = Scene::load(&path)
+                .err()
+                .unwrap_or_else(|| panic!("{name} must be rejected"));
+            assert_eq!(e.field, "objects[0].shape.mesh.file", "{e}");
+            assert!(e.message.contains(name), "{e}");
+        }
+        std::fs::remove_dir_all(&dir).ok();
+    }
+
+    #[test]
+    fn inverted_normals_are_black_unless_two_sided() {
+        let src = |two_sided: bool| {
+            format!(
+                r#"{{ "camera": {{ "eye": [0, 0, 3], "target": [0, 0, 0], "fov_deg": 0.5, "width": 4, "height": 4 }},
+                   "render": {{ "spp": 2, "max_depth": 1 }},
+                   "materials": {{ "w": {{ "diffuse": {{ "albedo": [0.5, 0.5, 0.5] }} }} }},
+                   "objects": [ {{ "shape": {{ "quad": {{ "corners": [[-1, -1, 0], [-1, 1, 0], [1, 1, 0], [1, -1, 0]] }} }},
+                                  "material": "w", "two_sided": {two_sided} }} ],
+                   "lights": [ {{ "point": {{ "position": [0, 0, 2], "intensity": [4, 4, 4] }} }} ] }}"#
+            )
+        };
+        let one = run(&desc(&src(false)), false);
+        assert_eq!(
+            max_mean(&one.px),
+            0.0,
+            "back of a one-sided surface must be black"
+        );
+        let two = run(&desc(&src(true)), false);
+        let expect = 0.5 / PI * 4.0 / 4.0;
+        assert!(
+            (mean(&two.px).x as f32 - expect).abs() < 1e-3,
+            "two-sided: {}",
+            mean(&two.px)
+        );
+    }
+
+    #[test]
+    fn open_mesh_renders_from_inside_and_outside() {
+        // A box with its top missing: light enters, photons land inside.
+        let d = desc(
+            r#"{
+          "camera": { "eye": [0, 3, 0.01], "target": [0, 0, 0], "fov_deg": 60, "width": 12, "height": 12 },
+          "render": { "spp": 4, "photons": 10000, "caustic_photons": 0, "gather_rays": 4 },
+          "materials": { "w": { "diffuse": { "albedo": [0.7, 0.7, 0.7] } } },
+          "objects": [
+            { "shape": { "quad": { "corners": [[-1, -1, -1], [1, -1, -1], [1, -1, 1], [-1, -1, 1]] } }, "material": "w", "two_sided": true },
+            { "shape": { "quad": { "corners": [[-1, -1, -1], [-1, 1, -1], [1, 1, -1], [1, -1, -1]] } }, "material": "w", "two_sided": true }
+          ],
+          "lights": [ { "point": { "position": [0, 2, 0], "intensity": [5, 5, 5] } } ]
+        }"#,
+        );
+        let out = run(&d, true);
+        assert!(max_mean(&out.px) > 0.0);
+    }
+
+    // ---- Lights ----
+
+    #[test]
+    fn light_inside_closed_glass_sphere() {
+        let mut d = small_cornell(16);
+        d.objects
+            .retain(|o| o.name.as_deref() != Some("light") && o.material != "glass");
+        d.objects.push(
+            serde_json::from_str(r#"{ "shape": { "sphere": { "center": [0, 0, 0], "radius": 0.3 } }, "material": "glass" }"#)
+                .unwrap(),
+        );
+        d.lights.push(
+            serde_json::from_str(
+                r#"{ "point": { "position": [0, 0, 0], "intensity": [2, 2, 2] } }"#,
+            )
+            .unwrap(),
+        );
+        let out = run(&d, true);
+        let maps = out.maps.unwrap();
+        // Every photon leaves through the glass: all light reaching diffuse surfaces first is caustic.
+        assert!(
+            maps.caustic.len() > 1000,
+            "caustic photons: {}",
+            maps.caustic.len()
+        );
+        assert!(max_mean(&out.px) > 0.0);
+    }
+
+    fn room_with(light: &str, extra: &str) -> SceneDesc {
+        desc(&format!(
+            r#"{{
+          "camera": {{ "eye": [0, 0, 0.9], "target": [0, 0, 0], "fov_deg": 90, "width": 12, "height": 12 }},
+          "render": {{ "spp": 4, "photons": 10000, "caustic_photons": 0, "gather_rays": 4 }},
+          "materials": {{ "w": {{ "diffuse": {{ "albedo": [0.6, 0.6, 0.6] }} }}, "black": {{ "diffuse": {{ "albedo": [0, 0, 0] }} }} }},
+          "objects": [ {{ "shape": {{ "box": {{}} }}, "material": "w", "transform": {{ "scale": [-1, 1, 1] }} }} {extra} ],
+          "lights": [ {light} ]
+        }}"#
+        ))
+    }
+
+    #[test]
+    fn light_touching_a_wall() {
+        let extra = r#", { "shape": { "quad": { "corners": [[-0.2, 0.9999999, -0.2], [0.2, 0.9999999, -0.2], [0.2, 0.9999999, 0.2], [-0.2, 0.9999999, 0.2]] } },
+                          "material": "black", "emission": [10, 10, 10], "two_sided": true }"#;
+        let out = run(&room_with("", extra).clone_without_lights(), true);
+        assert!(max_mean(&out.px) > 0.0);
+    }
+
+    #[test]
+    fn point_light_exactly_on_a_surface() {
+        let out = run(
+            &room_with(
+                r#"{ "point": { "position": [0, 1, 0], "intensity": [3, 3, 3] } }"#,
+                "",
+            ),
+            true,
+        );
+        // Half the light's power enters the room; the floor below is lit.
+        assert!(max_mean(&out.px) > 0.0);
+    }
+
+    #[test]
+    fn zero_power_light_renders_black_without_hanging() {
+        let out = run(
+            &room_with(
+                r#"{ "point": { "position": [0, 0, 0], "intensity": [0, 0, 0] } }"#,
+                "",
+            ),
+            true,
+        );
+        assert_eq!(max_mean(&out.px), 0.0);
+        let maps = out.maps.unwrap();
+        assert!(maps.global.is_empty() && maps.caustic.is_empty());
+    }
+
+    #[test]
+    fn light_power_ratio_of_1e9() {
+        let both = r#"{ "point": { "position": [0, 0.5, 0], "intensity": [1e4, 1e4, 1e4] } },
+                      { "point": { "position": [0.5, 0, 0], "intensity": [1e-5, 1e-5, 1e-5] } }"#;
+        let strong = r#"{ "point": { "position": [0, 0.5, 0], "intensity": [1e4, 1e4, 1e4] } }"#;
+        let a = run(&room_with(both, ""), true);
+        let b = run(&room_with(strong, ""), true);
+        // The weak light is invisible next to the strong one; the image must not be disturbed.
+        let m = max_mean(&b.px);
+        assert!(m > 0.0);
+        assert!(
+            (max_mean(&a.px) - m).abs() < 0.05 * m,
+            "{} vs {m}",
+            max_mean(&a.px)
+        );
+    }
+
+    #[test]
+    fn tiny_area_light_of_huge_radiance_matches_point_light() {
+        // A 1e-3 × 1e-3 two-sided quad (1e-6 of a wall) emitting L has Φ = 2πAL; a point light
+        // of equal power has I = Φ/(4π). Direct light on the floor agrees at this distance.
+        let side = 1e-3f32;
+        let l = 1e6f32;
+        let phi = 2.0 * PI * side * side * l;
+        let i = phi / (4.0 * PI);
+        let h = side / 2.0;
+        let quad = format!(
+            r#", {{ "shape": {{ "quad": {{ "corners": [[-{h}, 0.5, -{h}], [{h}, 0.5, -{h}], [{h}, 0.5, {h}], [-{h}, 0.5, {h}]] }} }},
+                  "material": "black", "emission": [{l}, {l}, {l}], "two_sided": true }}"#
+        );
+        let mut a = room_with("", &quad).clone_without_lights();
+        let mut b = room_with(
+            &format!(
+                r#"{{ "point": {{ "position": [0, 0.5, 0], "intensity": [{i}, {i}, {i}] }} }}"#
+            ),
+            "",
+        );
+        for d in [&mut a, &mut b] {
+            d.render.max_depth = 1;
+            d.render.spp = 16;
+        }
+        let pa = run(&a, false).px;
+        let pb = run(&b, false).px;
+        // A disk-like emitter is not isotropic: compare only where cos θ at the light ≈ 1 matters less;
+        // the mean over the lit floor agrees within the lobe difference (Lambertian vs isotropic ≤ 2×).
+        let (ma, mb) = (max_mean(&pa), max_mean(&pb));
+        assert!(
+            ma > 0.3 * mb && ma < 2.5 * mb,
+            "tiny area light {ma} vs point light {mb}"
+        );
+    }
+
+    // ---- Materials ----
+
+    fn sphere_room(material: &str) -> SceneDesc {
+        let mut d = small_cornell(16);
+        d.materials
+            .insert("test".into(), serde_json::from_str(material).unwrap());
+        for o in &mut d.objects {
+            if o.material == "glass" || o.material == "mirror" {
+                o.material = "test".into();
+            }
+        }
+        d
+    }
+
+    #[test]
+    fn ior_1_glass_is_invisible() {
+        let glass = run(&sphere_room(r#"{ "dielectric": { "ior": 1.0 } }"#), false).px;
+        let mut empty = small_cornell(16);
+        empty
+            .objects
+            .retain(|o| o.material != "glass" && o.material != "mirror");
+        let none = run(&empty, false).px;
+        // Same light paths, different random numbers: equal within noise.
+        assert_same_image(&none, &glass, 0.5, "ior 1");
+        let (a, b) = (mean(&glass), mean(&none));
+        assert!(((a - b) / b).abs().max_element() < 0.05, "{a} vs {b}");
+    }
+
+    #[test]
+    fn ior_3_glass() {
+        let out = run(&sphere_room(r#"{ "dielectric": { "ior": 3.0 } }"#), true);
+        assert!(!out.maps.unwrap().caustic.is_empty());
+    }
+
+    #[test]
+    fn total_internal_reflection_loop_terminates() {
+        // A point light inside a glass slab: most photons are trapped by TIR and must still end.
+        let d = room_with(
+            r#"{ "point": { "position": [0, -0.5, 0], "intensity": [1, 1, 1] } }"#,
+            r#", { "shape": { "box": { "min": [-0.8, -0.55, -0.8], "max": [0.8, -0.45, 0.8] } }, "material": "glass" }"#,
+        );
+        let mut d = d;
+        d.materials.insert(
+            "glass".into(),
+            serde_json::from_str(r#"{ "dielectric": { "ior": 2.4 } }"#).unwrap(),
+        );
+        d.render.caustic_photons = 5000;
+        let t = std::time::Instant::now();
+        let out = run(&d, true);
+        assert!(t.elapsed().as_secs() < 60);
+        assert!(!out.maps.unwrap().caustic.is_empty());
+    }
+
+    #[test]
+    fn glossy_roughness_0_and_1() {
+        for r in [0.0, 1.0] {
+            for m in [
+                format!(r#"{{ "conductor": {{ "f0": [0.9, 0.9, 0.9], "roughness": {r} }} }}"#),
+                format!(r#"{{ "plastic": {{ "diffuse": [0.5, 0.5, 0.5], "roughness": {r} }} }}"#),
+            ] {
+                let out = run(&sphere_room(&m), true);
+                assert!(max_mean(&out.px) > 0.0, "{m}");
+            }
+        }
+    }
+
+    #[test]
+    fn albedo_1_furnace_does_not_blow_up() {
+        // Closed white room, albedo 1: Russian roulette never ends a path, the bounce cap does;
+        // every stored photon still carries exactly Φ / emitted (no flux growth along a path).
+        let mut d = room_with(
+            r#"{ "point": { "position": [0, 0, 0], "intensity": [1, 1, 1] } }"#,
+            "",
+        );
+        d.materials.insert(
+            "w".into(),
+            serde_json::from_str(r#"{ "diffuse": { "albedo": [1, 1, 1] } }"#).unwrap(),
+        );
+        d.render.photons = 20_000;
+        let s = scene(&d);
+        let ps = PhotonSettings::from_scene(&s);
+        let t = std::time::Instant::now();
+        let pass = shoot_maps(&s, &ps, 0);
+        assert!(
+            t.elapsed().as_secs() < 30,
+            "photon pass did not terminate promptly"
+        );
+        // The budget is met with whole paths: at most one path (≤ 4096 bounces) over it.
+        assert!(
+            (20_000..20_000 + 4096).contains(&pass.global.len()),
+            "{}",
+            pass.global.len()
+        );
+        let expect = 4.0 * PI / pass.global_stats.emitted as f32;
+        for p in &pass.global {
+            assert!(
+                (p.flux().x - expect).abs() <= expect / 128.0,
+                "{} vs {expect}",
+                p.flux().x
+            );
+        }
+        let out = run(&d, true);
+        assert!(max_mean(&out.px) > 0.0);
+    }
+
+    #[test]
+    fn albedo_0_reflects_nothing() {
+        let mut d = room_with(
+            r#"{ "point": { "position": [0, 0, 0], "intensity": [1, 1, 1] } }"#,
+            "",
+        );
+        d.materials.insert(
+            "w".into(),
+            serde_json::from_str(r#"{ "diffuse": { "albedo": [0, 0, 0] } }"#).unwrap(),
+        );
+        let out = run(&d, true);
+        assert_eq!(max_mean(&out.px), 0.0);
+    }
+
+    // ---- Photon maps ----
+
+    fn photons_at(points: &[Vec3], flux: f32) -> Vec<Photon> {
+        points
+            .iter()
+            .map(|&p| Photon::new(p, Vec3::Y, Vec3::splat(flux), Vec3::Y).unwrap())
+            .collect()
+    }
+
+    fn maps_of(global: Vec<Photon>, radius: f32) -> PhotonMaps {
+        let ps = PhotonSettings {
+            global_photons: 0,
+            caustic_photons: 0,
+            global_k: 50,
+            caustic_k: 50,
+            global_radius: radius,
+            caustic_radius: radius,
+            gather_rays: 4,
+            precomputed_radiance: true,
+            gather_specular_bounces: 2,
+        };
+        PhotonMaps::build(global, Vec::new(), ps, 8)
+    }
+
+    #[test]
+    fn all_photons_at_one_point() {
+        let m = maps_of(photons_at(&[Vec3::ZERO; 1000], 0.5), 0.1);
+        // k = 50 photons all at distance 0: r is 0, the estimate must be 0, not NaN or Inf.
+        let e = m.irradiance(Vec3::ZERO, Vec3::Y);
+        assert!(e.is_finite());
+        let e = m.irradiance(Vec3::new(0.05, 0.0, 0.0), Vec3::Y);
+        let expect = 50.0 * 0.5 / (PI * 0.05 * 0.05);
+        assert!((e.x - expect).abs() < 0.01 * expect, "{e} vs {expect}");
+    }
+
+    #[test]
+    fn k_larger_than_map_and_one_photon_map() {
+        let m = maps_of(photons_at(&[Vec3::ZERO, Vec3::X * 0.01], 1.0), 0.1);
+        // Fewer than k photons: the radius is the max radius.
+        let e = m.irradiance(Vec3::ZERO, Vec3::Y);
+        let expect = 2.0 / (PI * 0.01);
+        assert!((e.x - expect).abs() < 0.01 * expect, "{e} vs {expect}");
+        let one = maps_of(photons_at(&[Vec3::ZERO], 1.0), 0.1);
+        assert!((one.irradiance(Vec3::ZERO, Vec3::Y).x - 1.0 / (PI * 0.01)).abs() < 0.5);
+    }
+
+    #[test]
+    fn empty_map_and_far_query() {
+        let empty = maps_of(Vec::new(), 0.1);
+        assert_eq!(empty.irradiance(Vec3::ZERO, Vec3::Y), Rgb::ZERO);
+        let m = maps_of(photons_at(&[Vec3::ZERO], 1.0), 0.1);
+        assert_eq!(m.irradiance(Vec3::splat(1e6), Vec3::Y), Rgb::ZERO);
+    }
+
+    #[test]
+    fn flux_at_rgbe_limits() {
+        for flux in [1e-30f32, 1e30] {
+            let pts: Vec<Vec3> = (0..100)
+                .map(|i| Vec3::new(i as f32 * 1e-3, 0.0, 0.0))
+                .collect();
+            let m = maps_of(photons_at(&pts, flux), 1.0);
+            let e = m.irradiance(Vec3::ZERO, Vec3::Y);
+            assert!(e.is_finite() && e.x > 0.0, "flux {flux}: {e}");
+            let r = 49e-3f32; // the 50th nearest is at 49 mm
+            let expect = 50.0 * flux / (PI * r * r);
+            assert!(
+                ((e.x - expect) / expect).abs() < 0.02,
+                "flux {flux}: {e} vs {expect}"
+            );
+        }
+    }
+
+    #[test]
+    fn zero_max_radius() {
+        let m = maps_of(photons_at(&[Vec3::ZERO; 10], 1.0), 0.0);
+        assert_eq!(m.irradiance(Vec3::ZERO, Vec3::Y), Rgb::ZERO);
+        let tree = KdTree::build(photons_at(&[Vec3::ZERO; 10], 1.0));
+        let mut out = Vec::new();
+        tree.knn(Vec3::ZERO, 5, 0.0, &mut out);
+        assert_eq!(
+            out.len(),
+            5,
+            "photons exactly at the query are within radius 0"
+        );
+    }
+
+    // ---- Camera ----
+
+    #[test]
+    fn camera_inside_an_object() {
+        let mut d = small_cornell(12);
+        d.camera.eye = Vec3::new(-0.42, -0.65, -0.35); // centre of the mirror sphere
+        d.camera.target = Vec3::new(0.0, -0.65, -0.35);
+        let out = run(&d, true);
+        // From inside a reflector, every ray sees its black back side.
+        assert_eq!(max_mean(&out.px), 0.0);
+    }
+
+    #[test]
+    fn camera_inside_glass_sphere() {
+        let mut d = small_cornell(12);
+        d.camera.eye = Vec3::new(0.42, -0.65, 0.25);
+        d.camera.target = Vec3::new(0.0, 0.0, -1.0);
+        let out = run(&d, true);
+        assert!(max_mean(&out.px) > 0.0);
+    }
+
+    #[test]
+    fn fov_1_and_170_degrees() {
+        for fov in [1.0, 170.0] {
+            let mut d = small_cornell(12);
+            d.camera.fov_deg = fov;
+            let out = run(&d, true);
+            assert!(max_mean(&out.px) > 0.0, "fov {fov}");
+        }
+    }
+
+    #[test]
+    fn resolution_1x1_and_1x4096() {
+        for (w, h) in [(1, 1), (1, 4096)] {
+            let mut d = small_cornell(1);
+            d.camera.width = w;
+            d.camera.height = h;
+            d.render.spp = 1;
+            let out = run(&d, true);
+            assert_eq!(out.px.len(), (w * h) as usize);
+            assert_eq!(out.stats.samples, (w * h) as u64);
+        }
+    }
+
+    // ---- Estimators ----
+
+    #[test]
+    fn furnace_at_albedo_0_99() {
+        let src = r#"{
+          "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 8, "height": 8 },
+          "render": { "spp": 4, "max_depth": 64, "photons": 100000, "caustic_photons": 0, "gather_rays": 16, "global_k": 100 },
+          "materials": { "m": { "diffuse": { "albedo": [0.99, 0.99, 0.99] } } },
+          "objects": [ { "shape": { "sphere": { "radius": 1 } }, "material": "m", "emission": [1, 1, 1], "two_sided": true } ]
+        }"#;
+        let out = run(&desc(src), true);
+        let got = mean(&out.px).x;
+        // L = Le / (1 − ρ) = 100. Bias from truncated paths would show as a shortfall.
+        assert!((got - 100.0).abs() < 4.0, "furnace ρ=0.99: {got} vs 100");
+    }
+
+    trait WithoutLights {
+        fn clone_without_lights(&self) -> SceneDesc;
+    }
+
+    impl WithoutLights for SceneDesc {
+        fn clone_without_lights(&self) -> SceneDesc {
+            let mut d = self.clone();
+            d.lights.clear();
+            d
+        }
+    }
+}
