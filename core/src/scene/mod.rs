@@ -229,6 +229,8 @@ impl Ctx<'_> {
 
 /// Largest coordinate accepted; beyond it f32 products overflow.
 const MAX_COORD: f32 = 1e18;
+/// Most triangles a tessellated disk may have.
+const MAX_SEGMENTS: u32 = 1 << 16;
 
 fn material(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneError> {
     let alpha = |name: &str, r: f32| -> Result<f32, SceneError> {
@@ -512,11 +514,19 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                         "a sphere's transform must be a uniform scale, rotation and translation",
                     ));
                 }
+                let center = to_render(m.as_dmat4().transform_point3(center.as_dvec3()));
+                let radius = radius * a;
+                if !(center.is_finite()
+                    && radius.is_finite()
+                    && center.abs().max_element() + radius <= MAX_COORD)
+                {
+                    return Err(ctx.err(
+                        &sf,
+                        format!("sphere is not finite or extends beyond ±{MAX_COORD:e}"),
+                    ));
+                }
                 prims.push(Primitive {
-                    shape: Shape::Sphere {
-                        center: to_render(m.as_dmat4().transform_point3(center.as_dvec3())),
-                        radius: radius * a,
-                    },
+                    shape: Shape::Sphere { center, radius },
                     object,
                 });
             }
@@ -566,10 +576,10 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
                 let center = ctx.finite(&format!("{sf}.disk.center"), *center)?;
                 let normal = ctx.direction(&format!("{sf}.disk.normal"), *normal)?;
                 let radius = ctx.positive(&format!("{sf}.disk.radius"), *radius, "radius")?;
-                if *segments < 3 {
+                if !(3..=MAX_SEGMENTS).contains(segments) {
                     return Err(ctx.err(
                         format!("{sf}.disk.segments"),
-                        "a disk needs at least 3 segments",
+                        format!("a disk needs 3 to {MAX_SEGMENTS} segments (got {segments})"),
                     ));
                 }
                 let f = Frame::from_z(normal);

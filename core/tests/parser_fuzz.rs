@@ -1,0 +1,87 @@
+//! The scene parser and validator return errors, never panic, on any input: random bytes,
+//! random edits of a valid scene, and extreme numbers in every numeric slot. (The deeper,
+//! coverage-guided run is `cargo fuzz run scene_parser`, see docs/TESTING.md.)
+
+use photonfarm_core::scene::{build, parse, AssetSource};
+use proptest::prelude::*;
+
+struct NoAssets;
+impl AssetSource for NoAssets {
+    fn read(&self, path: &str) -> Result<Vec<u8>, String> {
+        if path == "tri.obj" {
+            Ok(b"v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n".to_vec())
+        } else {
+            Err(format!("no asset {path}"))
+        }
+    }
+}
+
+const SCENE: &str = r#"{
+  "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "up": [0, 1, 0], "fov_deg": 40, "width": 8, "height": 8 },
+  "render": { "spp": 2, "max_depth": 4, "photons": 100, "gather_rays": 2 },
+  "materials": { "a": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } }, "g": { "dielectric": { "ior": 1.5 } },
+                 "p": { "phong": { "kd": [0.2, 0.2, 0.2], "ks": [0.3, 0.3, 0.3], "exponent": 10 } } },
+  "objects": [
+    { "shape": { "sphere": { "center": [0, 0, 0], "radius": 1 } }, "material": "g", "transform": { "scale": [2, 2, 2] } },
+    { "shape": { "disk": { "center": [0, -1, 0], "normal": [0, 1, 0], "radius": 3, "segments": 16 } }, "material": "a" },
+    { "shape": { "box": { "min": [-1, -1, -1], "max": [1, 1, 1] } }, "material": "p", "emission": [1, 1, 1] },
+    { "shape": { "mesh": { "file": "tri.obj" } }, "material": "a", "transform": { "rotate": { "axis": [0, 1, 0], "angle_deg": 30 } } }
+  ],
+  "lights": [ { "spot": { "position": [0, 3, 0], "target": [0, 0, 0], "intensity": [5, 5, 5], "cone_deg": 30, "falloff_start_deg": 20 } } ]
+}"#;
+
+fn check(src: &str) {
+    if let Ok(desc) = parse(src, "fuzz.json") {
+        let _ = build(&desc, "fuzz.json", &NoAssets);
+    }
+}
+
+#[test]
+fn the_base_scene_is_valid() {
+    build(&parse(SCENE, "fuzz.json").unwrap(), "fuzz.json", &NoAssets).unwrap();
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3000, .. ProptestConfig::default() })]
+
+    #[test]
+    fn random_bytes(bytes in prop::collection::vec(any::<u8>(), 0..400)) {
+        check(&String::from_utf8_lossy(&bytes));
+    }
+
+    #[test]
+    fn random_edits(start in 0usize..SCENE.len(), len in 0usize..20, insert in "[\\[\\]{}:,\"0-9a-z. -]{0,12}") {
+        let mut s = SCENE.as_bytes().to_vec();
+        let end = (start + len).min(s.len());
+        s.splice(start..end, insert.bytes());
+        check(&String::from_utf8_lossy(&s));
+    }
+
+    #[test]
+    fn extreme_numbers(slot in 0usize..80, value in prop_oneof![
+        Just("0".to_string()), Just("-0".to_string()), Just("1e38".to_string()), Just("-1e38".to_string()),
+        Just("3e38".to_string()), Just("1e-45".to_string()), Just("4294967295".to_string()), Just("-1".to_string()),
+        Just("18446744073709551615".to_string()), Just("1e308".to_string()), any::<f32>().prop_map(|f| format!("{f:e}"))]) {
+        // Replace the slot-th number of the scene.
+        let mut out = String::new();
+        let mut n = 0;
+        let mut chars = SCENE.char_indices().peekable();
+        let mut last = 0;
+        while let Some((i, c)) = chars.next() {
+            if c.is_ascii_digit() && !SCENE[..i].ends_with(|p: char| p.is_ascii_alphanumeric() || p == '.' || p == '-') {
+                let mut j = i;
+                while let Some(&(k, d)) = chars.peek() {
+                    if d.is_ascii_digit() || d == '.' || d == 'e' { j = k; chars.next(); } else { break; }
+                }
+                if n == slot {
+                    out.push_str(&SCENE[last..i]);
+                    out.push_str(&value);
+                    last = j + 1;
+                }
+                n += 1;
+            }
+        }
+        out.push_str(&SCENE[last..]);
+        check(&out);
+    }
+}
