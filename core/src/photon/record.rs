@@ -169,6 +169,18 @@ impl Photon {
     }
 }
 
+/// A photon array as bytes (the wire format), without copying.
+pub fn as_bytes(p: &[Photon]) -> &[u8] {
+    bytemuck::cast_slice(p)
+}
+
+/// Photons from bytes (length must be a multiple of 20); copies, so any alignment works.
+pub fn from_bytes(b: &[u8]) -> Vec<Photon> {
+    b.chunks_exact(std::mem::size_of::<Photon>())
+        .map(bytemuck::pod_read_unaligned)
+        .collect()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

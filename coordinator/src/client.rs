@@ -1,0 +1,145 @@
+//! Client side of the job service, used by the CLI and the tests: bundle a scene
+//! file with its assets, submit it, watch it, fetch the result.
+
+use photonfarm_core::scene::format::{SceneDesc, ShapeDesc};
+use photonfarm_core::scene::parse;
+use photonfarm_proto::convert::{check_asset_path, SceneBundle};
+use photonfarm_proto::v1::{self, coordinator_client::CoordinatorClient};
+use photonfarm_proto::{CHUNK_BYTES, MAX_MESSAGE_BYTES};
+use photonfarm_worker::auth::SendToken;
+use std::collections::BTreeMap;
+use std::path::Path;
+use std::time::Duration;
+use tokio_stream::StreamExt;
+use tonic::service::interceptor::InterceptedService;
+use tonic::transport::Channel;
+
+pub type Client = CoordinatorClient<InterceptedService<Channel, SendToken>>;
+
+pub async fn connect(addr: &str, token: Option<&str>) -> Result<Client, String> {
+    let url = if addr.starts_with("http://") {
+        addr.to_string()
+    } else {
+        format!("http://{addr}")
+    };
+    let ch = Channel::from_shared(url.clone())
+        .map_err(|e| format!("{addr}: {e}"))?
+        .connect_timeout(Duration::from_secs(5))
+        .connect()
+        .await
+        .map_err(|e| format!("cannot reach the coordinator at {addr}: {e}"))?;
+    Ok(
+        CoordinatorClient::with_interceptor(ch, SendToken::new(token)?)
+            .max_decoding_message_size(MAX_MESSAGE_BYTES)
+            .max_encoding_message_size(MAX_MESSAGE_BYTES),
+    )
+}
+
+/// Bundles a parsed scene (as it will render, overrides applied) with the mesh files it
+/// names, read relative to `dir`. Asset paths must stay inside `dir`.
+pub fn bundle(desc: &SceneDesc, name: &str, dir: &Path) -> Result<SceneBundle, String> {
+    let mut assets = BTreeMap::new();
+    for (i, o) in desc.objects.iter().enumerate() {
+        if let ShapeDesc::Mesh { file, .. } = &o.shape {
+            check_asset_path(file).map_err(|e| format!("objects[{i}].shape.mesh.file: {e}"))?;
+            let data = std::fs::read(dir.join(file))
+                .map_err(|e| format!("objects[{i}].shape.mesh.file: cannot read {file}: {e}"))?;
+            assets.insert(file.clone(), data);
+        }
+    }
+    let scene_json = serde_json::to_string_pretty(desc).map_err(|e| e.to_string())?;
+    Ok(SceneBundle {
+        scene_name: name.to_string(),
+        scene_json,
+        assets,
+    })
+}
+
+/// Reads and parses a scene file and bundles it.
+pub fn bundle_file(path: &Path, edit: impl FnOnce(&mut SceneDesc)) -> Result<SceneBundle, String> {
+    let name = path.display().to_string();
+    let src =
+        std::fs::read_to_string(path).map_err(|e| format!("cannot read scene file {name}: {e}"))?;
+    let mut desc = parse(&src, &name).map_err(|e| e.to_string())?;
+    edit(&mut desc);
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    bundle(&desc, &name, &dir)
+}
+
+pub async fn submit_bytes(
+    client: &mut Client,
+    name: &str,
+    priority: i32,
+    data: Vec<u8>,
+) -> Result<v1::JobInfo, String> {
+    let mut chunks: Vec<v1::SubmitChunk> = data
+        .chunks(CHUNK_BYTES)
+        .map(|c| v1::SubmitChunk {
+            priority: 0,
+            name: String::new(),
+            data: c.to_vec().into(),
+        })
+        .collect();
+    if chunks.is_empty() {
+        chunks.push(v1::SubmitChunk::default());
+    }
+    chunks[0].priority = priority;
+    chunks[0].name = name.to_string();
+    client
+        .submit(tokio_stream::iter(chunks))
+        .await
+        .map(|r| r.into_inner())
+        .map_err(|e| e.message().to_string())
+}
+
+pub async fn submit(
+    client: &mut Client,
+    b: &SceneBundle,
+    priority: i32,
+) -> Result<v1::JobInfo, String> {
+    submit_bytes(client, &b.scene_name, priority, b.encode()).await
+}
+
+/// Follows a job until it ends, calling `on_event` for each change.
+pub async fn wait(
+    client: &mut Client,
+    id: &str,
+    mut on_event: impl FnMut(&v1::JobInfo),
+) -> Result<v1::JobInfo, String> {
+    let mut stream = client
+        .watch(v1::JobRef { id: id.to_string() })
+        .await
+        .map_err(|e| e.message().to_string())?
+        .into_inner();
+    let mut last = None;
+    while let Some(ev) = stream.next().await {
+        let ev = ev.map_err(|e| e.message().to_string())?;
+        on_event(&ev);
+        last = Some(ev);
+    }
+    // The stream ends with the terminal state; ask once more in case it was cut short.
+    match last {
+        Some(l) if matches!(l.state.as_str(), "done" | "failed" | "cancelled") => Ok(l),
+        _ => client
+            .get(v1::JobRef { id: id.to_string() })
+            .await
+            .map(|r| r.into_inner())
+            .map_err(|e| e.message().to_string()),
+    }
+}
+
+pub async fn fetch(client: &mut Client, id: &str, format: &str) -> Result<Vec<u8>, String> {
+    let mut s = client
+        .fetch(v1::FetchRequest {
+            id: id.to_string(),
+            format: format.to_string(),
+        })
+        .await
+        .map_err(|e| e.message().to_string())?
+        .into_inner();
+    let mut out = Vec::new();
+    while let Some(c) = s.next().await {
+        out.extend_from_slice(&c.map_err(|e| e.message().to_string())?.data);
+    }
+    Ok(out)
+}

@@ -1,0 +1,13 @@
+//! photonfarm's wire types: generated from `proto/photonfarm.proto`, plus the
+//! limits every service applies. Only this crate and the service crates know them.
+
+#![allow(clippy::all)]
+pub mod v1 {
+    tonic::include_proto!("photonfarm.v1");
+}
+
+/// Largest chunk of any byte stream.
+pub const CHUNK_BYTES: usize = 1 << 20;
+/// Decode limit for messages: above a full chunk plus headers, below tonic's 4 MiB default.
+pub const MAX_MESSAGE_BYTES: usize = 2 << 20;
+pub mod convert;

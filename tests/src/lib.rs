@@ -1,0 +1,60 @@
+//! Helpers shared by the end-to-end tests: scenes, the single-process reference render,
+//! temporary folders.
+
+use photonfarm_core::effects::analyze;
+use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
+use photonfarm_core::render::{render_image, RenderSettings};
+use photonfarm_core::scene::format::SceneDesc;
+use photonfarm_core::scene::{build, parse, Scene};
+use photonfarm_core::Rgb;
+use photonfarm_proto::convert::SceneBundle;
+use std::path::{Path, PathBuf};
+
+pub fn root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
+}
+
+/// The glass-and-mirror Cornell box at a test resolution with small photon budgets.
+pub fn small_scene(res: u32) -> SceneDesc {
+    let src = std::fs::read_to_string(root().join("scenes/cornell-spheres.json")).unwrap();
+    let mut d = parse(&src, "cornell-spheres.json").unwrap();
+    d.camera.width = res;
+    d.camera.height = res;
+    d.render.spp = 2;
+    d.render.photons = 20_000;
+    d.render.caustic_photons = 10_000;
+    d.render.gather_rays = 2;
+    d.render.tile_size = 8;
+    d
+}
+
+pub fn bundle_of(desc: &SceneDesc) -> SceneBundle {
+    photonfarm_coordinator::client::bundle(desc, "test-scene.json", &root().join("scenes")).unwrap()
+}
+
+/// The single-process render of exactly what the farm receives (the bundle's JSON).
+pub fn reference_render(b: &SceneBundle) -> (u32, u32, Vec<Rgb>) {
+    let desc = parse(&b.scene_json, &b.scene_name).unwrap();
+    let scene: Scene = build(&desc, &b.scene_name, b).unwrap();
+    let settings = RenderSettings::from_scene(&scene);
+    let mut ps = PhotonSettings::from_scene(&scene);
+    analyze(&scene, &mut ps, settings.max_depth);
+    let pass = shoot_maps(&scene, &ps, settings.seed);
+    let maps = PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth);
+    let out = render_image(&scene, &maps, &settings, &|| {});
+    (scene.camera.width, scene.camera.height, out.film.pixels())
+}
+
+/// A fresh temporary folder for one test.
+pub fn temp_dir(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("photonfarm-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+pub fn decode_exr(bytes: &[u8], dir: &Path) -> (u32, u32, Vec<Rgb>) {
+    let p = dir.join("fetched.exr");
+    std::fs::write(&p, bytes).unwrap();
+    photonfarm_core::image_io::read_exr(&p).unwrap()
+}

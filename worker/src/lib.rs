@@ -1,0 +1,348 @@
+//! The worker: a gRPC server that caches scene bundles by content hash, receives a
+//! job's photon maps and rebuilds their kD-trees, and renders tiles on its rayon
+//! pool. Stateless between jobs except bounded caches.
+
+pub mod auth;
+
+use photonfarm_core::film::TileRect;
+use photonfarm_core::photon::PhotonMaps;
+use photonfarm_core::render::{render_tile, RenderSettings};
+use photonfarm_core::scene::{build, parse, Scene};
+use photonfarm_proto::convert::{self, BundleLimits, SceneBundle};
+use photonfarm_proto::v1::{self, worker_server::WorkerServer};
+use photonfarm_proto::MAX_MESSAGE_BYTES;
+use std::collections::{HashMap, VecDeque};
+use std::sync::{Arc, Mutex};
+use std::time::Instant;
+use tokio::sync::Semaphore;
+use tokio_stream::StreamExt;
+use tonic::{Request, Response, Status, Streaming};
+
+/// Scenes kept by hash; jobs (scene + maps) kept by id. A new job evicts the oldest.
+const SCENE_CACHE: usize = 4;
+const JOB_CACHE: usize = 2;
+
+#[derive(Clone, Debug)]
+pub struct WorkerConfig {
+    pub threads: usize,
+    pub token: Option<String>,
+    /// Tiles rendering or queued at once; default 3 × threads.
+    pub max_inflight: usize,
+}
+
+impl WorkerConfig {
+    pub fn new(threads: usize, token: Option<String>) -> Self {
+        let threads = threads.max(1);
+        WorkerConfig {
+            threads,
+            token,
+            max_inflight: 3 * threads,
+        }
+    }
+}
+
+struct Job {
+    scene: Arc<Scene>,
+    maps: Arc<PhotonMaps>,
+}
+
+/// A small insertion-ordered cache with a size bound.
+struct Bounded<V> {
+    order: VecDeque<String>,
+    map: HashMap<String, V>,
+    cap: usize,
+}
+
+impl<V: Clone> Bounded<V> {
+    fn new(cap: usize) -> Self {
+        Bounded {
+            order: VecDeque::new(),
+            map: HashMap::new(),
+            cap,
+        }
+    }
+    fn get(&self, k: &str) -> Option<V> {
+        self.map.get(k).cloned()
+    }
+    fn insert(&mut self, k: String, v: V) {
+        if self.map.insert(k.clone(), v).is_none() {
+            self.order.push_back(k);
+        }
+        while self.order.len() > self.cap {
+            if let Some(old) = self.order.pop_front() {
+                self.map.remove(&old);
+            }
+        }
+    }
+}
+
+pub struct WorkerService {
+    cfg: WorkerConfig,
+    pool: Arc<rayon::ThreadPool>,
+    scenes: Mutex<Bounded<Arc<Scene>>>,
+    jobs: Mutex<Bounded<Arc<Job>>>,
+    inflight: Arc<Semaphore>,
+}
+
+impl WorkerService {
+    pub fn new(cfg: WorkerConfig) -> Result<Self, String> {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(cfg.threads)
+            .thread_name(|i| format!("pf-worker-{i}"))
+            .build()
+            .map_err(|e| e.to_string())?;
+        Ok(WorkerService {
+            inflight: Arc::new(Semaphore::new(cfg.max_inflight.max(1))),
+            cfg,
+            pool: Arc::new(pool),
+            scenes: Mutex::new(Bounded::new(SCENE_CACHE)),
+            jobs: Mutex::new(Bounded::new(JOB_CACHE)),
+        })
+    }
+
+    /// Runs CPU work on the rayon pool without blocking the async runtime.
+    async fn on_pool<T: Send + 'static>(
+        &self,
+        f: impl FnOnce() -> T + Send + 'static,
+    ) -> Result<T, Status> {
+        let (tx, rx) = tokio::sync::oneshot::channel();
+        self.pool.spawn(move || {
+            let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+            let _ = tx.send(r);
+        });
+        match rx.await {
+            Ok(Ok(v)) => Ok(v),
+            Ok(Err(_)) => Err(Status::internal("worker task panicked")),
+            Err(_) => Err(Status::internal("worker pool went away")),
+        }
+    }
+}
+
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|p| p.into_inner())
+}
+
+/// Collects a chunked byte stream, enforcing the announced size.
+async fn collect_chunks(
+    mut s: Streaming<v1::DataChunk>,
+    limit: usize,
+) -> Result<(String, Vec<u8>), Status> {
+    let mut hash = String::new();
+    let mut data = Vec::new();
+    let mut total = None;
+    while let Some(c) = s.next().await {
+        let c = c?;
+        if total.is_none() {
+            hash = c.hash.clone();
+            if c.total_bytes as usize > limit {
+                return Err(Status::resource_exhausted(format!(
+                    "{} bytes exceed the limit of {limit}",
+                    c.total_bytes
+                )));
+            }
+            total = Some(c.total_bytes as usize);
+            data.reserve(c.total_bytes as usize);
+        }
+        data.extend_from_slice(&c.data);
+        if data.len() > total.unwrap_or(0) {
+            return Err(Status::invalid_argument("more bytes than announced"));
+        }
+    }
+    if Some(data.len()) != total {
+        return Err(Status::invalid_argument(
+            "stream ended before the announced size",
+        ));
+    }
+    Ok((hash, data))
+}
+
+/// Builds a scene from bundle bytes, exactly as the coordinator does.
+pub fn scene_from_bundle(bytes: &[u8], limits: &BundleLimits) -> Result<Scene, String> {
+    let b = SceneBundle::decode(bytes, limits).map_err(|e| e.to_string())?;
+    let desc = parse(&b.scene_json, &b.scene_name).map_err(|e| e.to_string())?;
+    build(&desc, &b.scene_name, &b).map_err(|e| e.to_string())
+}
+
+#[tonic::async_trait]
+impl v1::worker_server::Worker for WorkerService {
+    async fn capacity(
+        &self,
+        _: Request<v1::CapacityRequest>,
+    ) -> Result<Response<v1::CapacityReply>, Status> {
+        Ok(Response::new(v1::CapacityReply {
+            cores: self.cfg.threads as u32,
+            memory_bytes: memory_bytes(),
+            version: env!("CARGO_PKG_VERSION").to_string(),
+        }))
+    }
+
+    async fn has_scene(
+        &self,
+        req: Request<v1::SceneRef>,
+    ) -> Result<Response<v1::HasSceneReply>, Status> {
+        let present = lock(&self.scenes).get(&req.get_ref().hash).is_some();
+        Ok(Response::new(v1::HasSceneReply { present }))
+    }
+
+    async fn put_scene(
+        &self,
+        req: Request<Streaming<v1::DataChunk>>,
+    ) -> Result<Response<v1::PutSceneReply>, Status> {
+        let limits = BundleLimits::default();
+        let (hash, data) = collect_chunks(req.into_inner(), limits.max_bytes).await?;
+        let actual = convert::sha256_hex(&data);
+        if actual != hash {
+            return Err(Status::invalid_argument(
+                "bundle hash does not match its bytes",
+            ));
+        }
+        let scene = self
+            .on_pool(move || scene_from_bundle(&data, &limits))
+            .await?
+            .map_err(Status::invalid_argument)?;
+        lock(&self.scenes).insert(hash.clone(), Arc::new(scene));
+        Ok(Response::new(v1::PutSceneReply { hash }))
+    }
+
+    async fn put_maps(
+        &self,
+        req: Request<Streaming<v1::MapChunk>>,
+    ) -> Result<Response<v1::MapsAck>, Status> {
+        let mut s = req.into_inner();
+        let Some(first) = s.next().await else {
+            return Err(Status::invalid_argument("empty map stream"));
+        };
+        let first = first?;
+        let h = first
+            .header
+            .ok_or_else(|| Status::invalid_argument("first map chunk has no header"))?;
+        if h.compressed_bytes > 4 << 30 {
+            return Err(Status::resource_exhausted("photon maps over 4 GiB"));
+        }
+        let mut data = Vec::with_capacity(h.compressed_bytes as usize);
+        data.extend_from_slice(&first.data);
+        while let Some(c) = s.next().await {
+            data.extend_from_slice(&c?.data);
+            if data.len() as u64 > h.compressed_bytes {
+                return Err(Status::invalid_argument("more map bytes than announced"));
+            }
+        }
+        if data.len() as u64 != h.compressed_bytes || convert::sha256_hex(&data) != h.maps_hash {
+            return Err(Status::invalid_argument(
+                "photon maps are truncated or do not match their hash",
+            ));
+        }
+        let scene = lock(&self.scenes)
+            .get(&h.scene_hash)
+            .ok_or_else(|| Status::failed_precondition("scene not loaded on this worker"))?;
+        let settings = convert::settings_from_wire(&h.settings.unwrap_or_default());
+        let (g, c, max_depth) = (h.global_photons, h.caustic_photons, h.max_depth);
+        let t0 = Instant::now();
+        let maps = self
+            .on_pool(move || {
+                let (global, caustic) =
+                    convert::decode_maps(&data, g, c).map_err(|e| e.to_string())?;
+                Ok::<_, String>(PhotonMaps::build(global, caustic, settings, max_depth))
+            })
+            .await?
+            .map_err(Status::invalid_argument)?;
+        let build_seconds = t0.elapsed().as_secs_f64();
+        lock(&self.jobs).insert(
+            h.job_id.clone(),
+            Arc::new(Job {
+                scene,
+                maps: Arc::new(maps),
+            }),
+        );
+        Ok(Response::new(v1::MapsAck {
+            maps_hash: h.maps_hash,
+            build_seconds,
+        }))
+    }
+
+    async fn render_tile(
+        &self,
+        req: Request<v1::TileRequest>,
+    ) -> Result<Response<v1::TileReply>, Status> {
+        let r = req.into_inner();
+        let job = lock(&self.jobs).get(&r.job_id).ok_or_else(|| {
+            Status::failed_precondition(format!("job {} is not loaded on this worker", r.job_id))
+        })?;
+        let (w, h) = (job.scene.camera.width, job.scene.camera.height);
+        if r.width == 0
+            || r.height == 0
+            || r.x0 as u64 + r.width as u64 > w as u64
+            || r.y0 as u64 + r.height as u64 > h as u64
+        {
+            return Err(Status::invalid_argument("tile lies outside the image"));
+        }
+        if r.spp == 0 || r.width as u64 * r.height as u64 * r.spp as u64 > 1 << 32 {
+            return Err(Status::invalid_argument("tile sample count out of range"));
+        }
+        let _permit = self
+            .inflight
+            .clone()
+            .acquire_owned()
+            .await
+            .map_err(|_| Status::unavailable("shutting down"))?;
+        let rect = TileRect {
+            x0: r.x0,
+            y0: r.y0,
+            width: r.width,
+            height: r.height,
+        };
+        let settings = RenderSettings {
+            spp: r.spp,
+            max_depth: r.max_depth,
+            seed: r.seed,
+            tile_size: r.width.max(r.height),
+        };
+        let tile = self
+            .on_pool(move || render_tile(&job.scene, job.maps.as_ref(), &settings, rect))
+            .await?;
+        Ok(Response::new(convert::tile_to_wire(&tile)))
+    }
+}
+
+fn memory_bytes() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("MemTotal:"))
+                .map(str::to_string)
+        })
+        .and_then(|l| {
+            l.split_whitespace()
+                .nth(1)
+                .and_then(|kb| kb.parse::<u64>().ok())
+        })
+        .map_or(0, |kb| kb * 1024)
+}
+
+/// Serves a worker on `listener` until `shutdown` resolves.
+pub async fn serve(
+    listener: tokio::net::TcpListener,
+    cfg: WorkerConfig,
+    shutdown: impl std::future::Future<Output = ()> + Send + 'static,
+) -> Result<(), String> {
+    let token = cfg.token.clone().map(|t| Arc::<str>::from(t.as_str()));
+    let svc = WorkerService::new(cfg)?;
+    let (reporter, health) = tonic_health::server::health_reporter();
+    reporter.set_serving::<WorkerServer<WorkerService>>().await;
+    let server = WorkerServer::new(svc)
+        .max_decoding_message_size(MAX_MESSAGE_BYTES)
+        .max_encoding_message_size(64 << 20);
+    tonic::transport::Server::builder()
+        .add_service(health)
+        .add_service(tonic::service::interceptor::InterceptedService::new(
+            server,
+            auth::RequireToken(token),
+        ))
+        .serve_with_incoming_shutdown(
+            tokio_stream::wrappers::TcpListenerStream::new(listener),
+            shutdown,
+        )
+        .await
+        .map_err(|e| e.to_string())
+}
