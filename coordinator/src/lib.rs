@@ -288,7 +288,6 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
                 if changed && tx.send(Ok(info(&row))).await.is_err() {
                     break;
                 }
-                }
                 if row.state.is_terminal() {
                     break;
                 }
@@ -309,7 +308,9 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
             .map_err(db_err)?
             .ok_or_else(|| Status::not_found(format!("no job {id}")))?;
         let queued_cancelled = !row.state.is_terminal()
-            && db.transition(id, &[JobState::Queued], JobState::Cancelled).map_err(db_err)?;
+            && db
+                .transition(id, &[JobState::Queued], JobState::Cancelled)
+                .map_err(db_err)?;
         if !row.state.is_terminal() && !queued_cancelled {
             lock(&self.inner.cancel).insert(id);
         }
