@@ -621,6 +621,7 @@ impl Inner {
             done: HashMap::new(),
             total,
         }));
+        let board_failures = Arc::new(AtomicU32::new(0));
         let mut transitioned = false;
         let mut ship_seconds = 0.0;
         let t_render = Instant::now();
@@ -661,7 +662,12 @@ impl Inner {
                 for _ in 0..lanes {
                     let (w, board, inner) = (w.clone(), board.clone(), self.clone());
                     let job_id = payload.job_id.clone();
-                    set.spawn(async move { inner.lane(id, &job_id, &w, &board, &settings).await });
+                    let failures = board_failures.clone();
+                    set.spawn(async move {
+                        inner
+                            .lane(id, &job_id, &w, &board, &settings, &failures)
+                            .await
+                    });
                 }
             }
             while set.join_next().await.is_some() {}
@@ -694,6 +700,7 @@ impl Inner {
             "render": render_seconds,
             "total": t_start.elapsed().as_secs_f64(),
             "rejected_samples": rejected,
+            "tile_failures": board_failures.load(Ordering::Relaxed),
         });
         self.db.finish(
             id,
@@ -713,6 +720,7 @@ impl Inner {
         w: &LoadedWorker,
         board: &Mutex<TileBoard>,
         s: &RenderSettings,
+        job_failures: &AtomicU32,
     ) {
         loop {
             if self.cancelled(id)
@@ -751,6 +759,7 @@ impl Inner {
                 }
                 Err(e) => {
                     let n = w.failures.fetch_add(1, Ordering::Relaxed) + 1;
+                    job_failures.fetch_add(1, Ordering::Relaxed);
                     tracing::warn!(job = id, worker = %w.addr, failures = n, "tile {rect:?} failed: {e}");
                     lock(board).fail(rect);
                 }

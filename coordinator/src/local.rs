@@ -9,10 +9,17 @@ use std::path::Path;
 use tokio::sync::oneshot;
 use tokio::task::JoinHandle;
 
+enum Runner {
+    /// A task on the caller's runtime.
+    Task(JoinHandle<Result<(), String>>),
+    /// A server on a runtime of its own, so that a kill drops every connection at once.
+    Thread(std::thread::JoinHandle<()>, std::sync::mpsc::Sender<()>),
+}
+
 pub struct Handle {
     pub addr: SocketAddr,
     stop: Option<oneshot::Sender<()>>,
-    task: JoinHandle<Result<(), String>>,
+    runner: Runner,
 }
 
 impl Handle {
@@ -21,11 +28,26 @@ impl Handle {
         if let Some(s) = self.stop.take() {
             let _ = s.send(());
         }
-        let _ = self.task.await;
+        match self.runner {
+            Runner::Task(t) => {
+                let _ = t.await;
+            }
+            Runner::Thread(t, _kill) => {
+                let _ = tokio::task::spawn_blocking(move || t.join()).await;
+            }
+        }
     }
-    /// Aborts the server task at once, as a crash would.
+
+    /// Ends the server at once, as a crash would: for a worker on its own runtime, every
+    /// open connection and in-flight request is dropped.
     pub fn kill(self) {
-        self.task.abort();
+        match self.runner {
+            Runner::Task(t) => t.abort(),
+            Runner::Thread(t, kill) => {
+                let _ = kill.send(());
+                let _ = t.join();
+            }
+        }
     }
 }
 
@@ -35,28 +57,49 @@ async fn bind() -> Result<tokio::net::TcpListener, String> {
         .map_err(|e| format!("cannot bind loopback: {e}"))
 }
 
+/// Starts a worker on a loopback port, on a runtime (thread) of its own.
 pub async fn start_worker(threads: usize, token: Option<String>) -> Result<Handle, String> {
-    start_worker_on(bind().await?, threads, token)
-}
-
-pub fn start_worker_on(
-    l: tokio::net::TcpListener,
-    threads: usize,
-    token: Option<String>,
-) -> Result<Handle, String> {
-    let addr = l.local_addr().map_err(|e| e.to_string())?;
-    let (tx, rx) = oneshot::channel();
-    let task = tokio::spawn(photonfarm_worker::serve(
-        l,
-        WorkerConfig::new(threads, token),
-        async {
-            let _ = rx.await;
-        },
-    ));
+    let std_listener = std::net::TcpListener::bind("127.0.0.1:0")
+        .map_err(|e| format!("cannot bind loopback: {e}"))?;
+    std_listener
+        .set_nonblocking(true)
+        .map_err(|e| e.to_string())?;
+    let addr = std_listener.local_addr().map_err(|e| e.to_string())?;
+    let (tx, rx) = oneshot::channel::<()>();
+    let (kill_tx, kill_rx) = std::sync::mpsc::channel::<()>();
+    let thread = std::thread::Builder::new()
+        .name(format!("pf-local-worker-{}", addr.port()))
+        .spawn(move || {
+            let rt = match tokio::runtime::Builder::new_multi_thread()
+                .worker_threads(2)
+                .enable_all()
+                .build()
+            {
+                Ok(rt) => rt,
+                Err(_) => return,
+            };
+            let server = rt.spawn(async move {
+                let l =
+                    tokio::net::TcpListener::from_std(std_listener).map_err(|e| e.to_string())?;
+                photonfarm_worker::serve(l, WorkerConfig::new(threads, token), async {
+                    let _ = rx.await;
+                })
+                .await
+            });
+            // Either a graceful end (the server returns) or a kill (drop the runtime now).
+            loop {
+                if server.is_finished() || kill_rx.try_recv().is_ok() {
+                    break;
+                }
+                std::thread::sleep(std::time::Duration::from_millis(5));
+            }
+            rt.shutdown_timeout(std::time::Duration::ZERO);
+        })
+        .map_err(|e| e.to_string())?;
     Ok(Handle {
         addr,
         stop: Some(tx),
-        task,
+        runner: Runner::Thread(thread, kill_tx),
     })
 }
 
@@ -76,7 +119,7 @@ pub fn start_coordinator_on(
     Ok(Handle {
         addr,
         stop: Some(tx),
-        task,
+        runner: Runner::Task(task),
     })
 }
 

@@ -1,5 +1,6 @@
 //! `photonfarm`: one binary for every role (render locally, coordinator, worker, client).
 
+mod farm_cmd;
 mod render_cmd;
 
 use clap::{Parser, Subcommand};
@@ -20,6 +21,20 @@ struct Cli {
 enum Command {
     /// Render a scene file on this machine to EXR (and optionally PNG).
     Render(Box<render_cmd::RenderArgs>),
+    /// Serve tiles to a coordinator.
+    Worker(farm_cmd::WorkerArgs),
+    /// Run the job queue and schedule tiles on workers.
+    Coordinator(farm_cmd::CoordinatorArgs),
+    /// Queue a scene on the coordinator; prints the job id.
+    Submit(farm_cmd::SubmitArgs),
+    /// Show one job or all jobs.
+    Status(farm_cmd::StatusArgs),
+    /// Follow a job's progress until it ends.
+    Watch(farm_cmd::JobArgs),
+    /// Cancel a queued or running job.
+    Cancel(farm_cmd::JobArgs),
+    /// Download a finished job's image.
+    Fetch(farm_cmd::FetchArgs),
     /// Compare two EXR images: RMSE, relative MSE and mean bias per channel.
     Compare {
         image: std::path::PathBuf,
@@ -31,6 +46,13 @@ fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render_cmd::run(*args),
+        Command::Worker(a) => farm_cmd::worker(a),
+        Command::Coordinator(a) => farm_cmd::coordinator(a),
+        Command::Submit(a) => farm_cmd::submit(a),
+        Command::Status(a) => farm_cmd::status(a),
+        Command::Watch(a) => farm_cmd::watch(a),
+        Command::Cancel(a) => farm_cmd::cancel(a),
+        Command::Fetch(a) => farm_cmd::fetch(a),
         Command::Compare { image, reference } => render_cmd::compare(&image, &reference),
     };
     match result {

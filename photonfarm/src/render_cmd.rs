@@ -73,6 +73,9 @@ pub struct RenderArgs {
     /// Direct and specular light only: no photon maps at all.
     #[arg(long)]
     pub no_photons: bool,
+    /// Render on a farm of N workers started in this process over loopback (the farm's code path).
+    #[arg(long)]
+    pub workers: Option<usize>,
     /// Write the summary figures as JSON (keys in docs/cli.md).
     #[arg(long)]
     pub stats_json: Option<PathBuf>,
@@ -149,11 +152,20 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .with_context(|| format!("cannot read scene file {}", args.scene.display()))?;
         photonfarm_core::scene::parse(&src, &args.scene.display().to_string())?
     };
-    if let Some(w) = args.width {
-        desc.camera.width = w;
-    }
-    if let Some(h) = args.height {
-        desc.camera.height = h;
+    apply_overrides(&mut desc, &args);
+    if let Some(workers) = args.workers {
+        if workers == 0 {
+            bail!("--workers must be at least 1");
+        }
+        return crate::farm_cmd::render_on_local_farm(
+            &args.scene,
+            |d| *d = desc.clone(),
+            workers,
+            threads,
+            &args.output,
+            args.png.as_deref(),
+            args.quiet,
+        );
     }
     let dir = args.scene.parent().map(PathBuf::from).unwrap_or_default();
     let scene: Scene = pool.install(|| {
@@ -164,59 +176,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
         )
     })?;
     let scene_load_seconds = t0.elapsed().as_secs_f64();
-
-    let mut settings = RenderSettings::from_scene(&scene);
-    if let Some(s) = args.spp {
-        settings.spp = s;
-    }
-    if let Some(d) = args.max_depth {
-        settings.max_depth = d;
-    }
-    if let Some(s) = args.seed {
-        settings.seed = s;
-    }
-    if let Some(t) = args.tile {
-        settings.tile_size = t;
-    }
-    if settings.spp == 0 || settings.tile_size == 0 {
-        bail!("--spp and --tile must be at least 1");
-    }
+    let settings = RenderSettings::from_scene(&scene);
     let mut ps = PhotonSettings::from_scene(&scene);
-    if let Some(n) = args.photons {
-        ps.global_photons = n as usize;
-    }
-    if let Some(n) = args.caustic_photons {
-        ps.caustic_photons = n as usize;
-    }
-    if let Some(r) = args.global_radius {
-        ps.global_radius = r;
-    }
-    if let Some(r) = args.caustic_radius {
-        ps.caustic_radius = r;
-    }
-    if !(ps.global_radius > 0.0
-        && ps.caustic_radius > 0.0
-        && ps.global_radius.is_finite()
-        && ps.caustic_radius.is_finite())
-    {
-        bail!("search radii must be finite and > 0");
-    }
-    if let Some(k) = args.k {
-        ps.global_k = k as usize;
-    }
-    if let Some(k) = args.caustic_k {
-        ps.caustic_k = k as usize;
-    }
-    if let Some(g) = args.gather_rays {
-        ps.gather_rays = g;
-    }
-    if let Some(p) = &args.precomputed {
-        ps.precomputed_radiance = p == "on";
-    }
-    if args.no_photons {
-        ps.global_photons = 0;
-        ps.caustic_photons = 0;
-    }
     let effects = photonfarm_core::effects::analyze(&scene, &mut ps, settings.max_depth);
     let mut photon_stats = None;
     let maps = if ps.global_photons + ps.caustic_photons > 0 {
@@ -470,6 +431,45 @@ fn parse_count(s: &str) -> Result<u32, String> {
         ));
     }
     Ok(n as u32)
+}
+
+/// Command-line overrides go into the scene description itself, so the local renderer
+/// and the farm (which receives the description) render exactly the same thing.
+fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &RenderArgs) {
+    let r = &mut d.render;
+    if let Some(w) = a.width {
+        d.camera.width = w;
+    }
+    if let Some(h) = a.height {
+        d.camera.height = h;
+    }
+    macro_rules! set {
+        ($($field:ident = $value:expr),*) => { $(if let Some(v) = $value { r.$field = v; })* };
+    }
+    set!(
+        spp = a.spp,
+        max_depth = a.max_depth,
+        seed = a.seed,
+        tile_size = a.tile,
+        photons = a.photons,
+        caustic_photons = a.caustic_photons,
+        global_k = a.k,
+        caustic_k = a.caustic_k,
+        gather_rays = a.gather_rays
+    );
+    if a.global_radius.is_some() {
+        r.global_radius = a.global_radius;
+    }
+    if a.caustic_radius.is_some() {
+        r.caustic_radius = a.caustic_radius;
+    }
+    if let Some(p) = &a.precomputed {
+        r.precomputed_radiance = p == "on";
+    }
+    if a.no_photons {
+        r.photons = 0;
+        r.caustic_photons = 0;
+    }
 }
 
 #[cfg(test)]

@@ -96,3 +96,161 @@ fn bad_input_fails_with_one_line_and_no_panic() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("bad.json:2:"));
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// Kills its child process when dropped, so a failing test leaves nothing running.
+struct Proc(std::process::Child);
+impl Drop for Proc {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+        let _ = self.0.wait();
+    }
+}
+
+fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .unwrap()
+        .local_addr()
+        .unwrap()
+        .port()
+}
+
+fn wait_listening(port: u16) {
+    let t0 = std::time::Instant::now();
+    while std::net::TcpStream::connect(("127.0.0.1", port)).is_err() {
+        assert!(t0.elapsed().as_secs() < 30, "port {port} never opened");
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+}
+
+#[test]
+fn real_processes_coordinator_two_workers_and_submit_wait() {
+    let dir = std::env::temp_dir().join(format!("pf-procs-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let token = dir.join("token");
+    std::fs::write(&token, "s3cret-token\n").unwrap();
+    let (w1, w2, cp) = (free_port(), free_port(), free_port());
+    let spawn = |args: &[&str]| {
+        Proc(
+            bin()
+                .args(args)
+                .arg("--token-file")
+                .arg(&token)
+                .env("PHOTONFARM_LOG", "warn")
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .unwrap(),
+        )
+    };
+    let _w1 = spawn(&[
+        "worker",
+        "--listen",
+        &format!("127.0.0.1:{w1}"),
+        "--threads",
+        "1",
+    ]);
+    let _w2 = spawn(&[
+        "worker",
+        "--listen",
+        &format!("127.0.0.1:{w2}"),
+        "--threads",
+        "1",
+    ]);
+    let db = dir.join("jobs.sqlite");
+    let out_dir = dir.join("out");
+    let _c = spawn(&[
+        "coordinator",
+        "--listen",
+        &format!("127.0.0.1:{cp}"),
+        "--workers",
+        &format!("127.0.0.1:{w1},127.0.0.1:{w2}"),
+        "--db",
+        db.to_str().unwrap(),
+        "--output-dir",
+        out_dir.to_str().unwrap(),
+    ]);
+    for p in [w1, w2, cp] {
+        wait_listening(p);
+    }
+    // A small scene file next to the test's temp folder.
+    let mut desc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(scene()).unwrap()).unwrap();
+    desc["camera"]["width"] = 24.into();
+    desc["camera"]["height"] = 24.into();
+    desc["render"] = serde_json::json!({ "spp": 2, "photons": 5000, "caustic_photons": 2000, "gather_rays": 2, "tile_size": 8 });
+    let scene_path = dir.join("scene.json");
+    std::fs::write(&scene_path, serde_json::to_string(&desc).unwrap()).unwrap();
+    let out = dir.join("result.exr");
+    let submit = bin()
+        .args([
+            "submit",
+            scene_path.to_str().unwrap(),
+            "--wait",
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .args([
+            "--coordinator",
+            &format!("127.0.0.1:{cp}"),
+            "--token-file",
+            token.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        submit.status.success(),
+        "submit failed: {}",
+        String::from_utf8_lossy(&submit.stderr)
+    );
+    let id = String::from_utf8_lossy(&submit.stdout)
+        .lines()
+        .next()
+        .unwrap()
+        .trim()
+        .to_string();
+    assert!(id.parse::<u64>().is_ok(), "submit printed `{id}`");
+    // Same image as a local render of the same file.
+    let local = dir.join("local.exr");
+    let r = bin()
+        .args([
+            "render",
+            scene_path.to_str().unwrap(),
+            "-q",
+            "-o",
+            local.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(r.status.success());
+    assert_eq!(
+        std::fs::read(&out).unwrap(),
+        std::fs::read(&local).unwrap(),
+        "farm EXR differs from local EXR"
+    );
+    // status --json is machine-readable.
+    let st = bin()
+        .args([
+            "status",
+            &id,
+            "--json",
+            "--coordinator",
+            &format!("127.0.0.1:{cp}"),
+            "--token-file",
+            token.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
+    assert_eq!(v["state"], "done");
+    assert_eq!(v["tiles_done"], 9);
+    // Without the token: refused.
+    let st = bin()
+        .args(["status", "--coordinator", &format!("127.0.0.1:{cp}")])
+        .env_remove("PHOTONFARM_TOKEN")
+        .output()
+        .unwrap();
+    assert!(!st.status.success());
+    assert!(String::from_utf8_lossy(&st.stderr).contains("token"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

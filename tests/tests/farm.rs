@@ -48,3 +48,340 @@ async fn two_workers_match_single_process() {
 async fn three_workers_match_single_process() {
     render_on_farm(3, "three").await;
 }
+
+async fn wait_for(
+    c: &mut client::Client,
+    id: &str,
+    pred: impl Fn(&photonfarm_proto::v1::JobInfo) -> bool,
+) {
+    let t0 = std::time::Instant::now();
+    loop {
+        let j = c
+            .get(photonfarm_proto::v1::JobRef { id: id.into() })
+            .await
+            .unwrap()
+            .into_inner();
+        if pred(&j) {
+            return;
+        }
+        assert!(
+            t0.elapsed() < LIMIT,
+            "timed out waiting; job is {} ({}/{})",
+            j.state,
+            j.tiles_done,
+            j.tiles_total
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+fn bigger_scene() -> photonfarm_core::scene::format::SceneDesc {
+    let mut d = small_scene(48);
+    d.render.spp = 6;
+    d.render.tile_size = 4;
+    d
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn killed_worker_mid_job_still_gives_identical_image() {
+    let dir = temp_dir("kill");
+    let b = bundle_of(&bigger_scene());
+    let expect = reference_render(&b);
+    let mut farm = LocalFarm::start(2, 1, None, &dir).await.unwrap();
+    let mut c = client::connect(&farm.coordinator.addr.to_string(), None)
+        .await
+        .unwrap();
+    let job = client::submit(&mut c, &b, 0).await.unwrap();
+    wait_for(&mut c, &job.id, |j| j.tiles_done >= 10).await;
+    // Crash one worker: its server task is aborted, connections drop mid-request.
+    farm.workers.remove(0).kill();
+    let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &job.id, |_| {}))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(end.state, "done", "{}", end.error);
+    let phases: serde_json::Value = serde_json::from_str(&end.phase_seconds_json).unwrap();
+    assert!(
+        phases["tile_failures"].as_u64().unwrap() >= 1,
+        "the kill must have cost tiles: {phases}"
+    );
+    let got = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
+    assert_eq!(got, expect);
+    farm.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn no_workers_fails_with_a_clear_message() {
+    let dir = temp_dir("noworkers");
+    let mut cfg = photonfarm_coordinator::CoordinatorConfig::new(
+        dir.join("db"),
+        dir.join("out"),
+        vec!["127.0.0.1:9".into()],
+        None,
+    );
+    cfg.no_worker_timeout = Duration::from_millis(500);
+    let coord = photonfarm_coordinator::local::start_coordinator(cfg)
+        .await
+        .unwrap();
+    let mut c = client::connect(&coord.addr.to_string(), None)
+        .await
+        .unwrap();
+    let job = client::submit(&mut c, &bundle_of(&small_scene(8)), 0)
+        .await
+        .unwrap();
+    let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &job.id, |_| {}))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(end.state, "failed");
+    assert!(
+        end.error.contains("no workers available") && end.error.contains("127.0.0.1:9"),
+        "{}",
+        end.error
+    );
+    coord.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn coordinator_restart_completes_running_and_queued_jobs() {
+    let dir = temp_dir("restart");
+    let w = photonfarm_coordinator::local::start_worker(1, None)
+        .await
+        .unwrap();
+    let cfg = photonfarm_coordinator::CoordinatorConfig::new(
+        dir.join("jobs.sqlite"),
+        dir.join("out"),
+        vec![w.addr.to_string()],
+        None,
+    );
+    let first = photonfarm_coordinator::local::start_coordinator(cfg.clone())
+        .await
+        .unwrap();
+    let b1 = bundle_of(&bigger_scene());
+    let mut small = small_scene(16);
+    small.render.seed = 7;
+    let b2 = bundle_of(&small);
+    let (e1, e2) = (reference_render(&b1), reference_render(&b2));
+    let mut c = client::connect(&first.addr.to_string(), None)
+        .await
+        .unwrap();
+    let j1 = client::submit(&mut c, &b1, 5).await.unwrap();
+    let j2 = client::submit(&mut c, &b2, 0).await.unwrap();
+    wait_for(&mut c, &j1.id, |j| {
+        j.state == "rendering" && j.tiles_done >= 2
+    })
+    .await;
+    let j2_now = c
+        .get(photonfarm_proto::v1::JobRef { id: j2.id.clone() })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(j2_now.state, "queued", "the lower-priority job waits");
+    drop(c);
+    first.stop().await;
+
+    // A new coordinator on the same database picks both up: the interrupted one restarts.
+    let second = photonfarm_coordinator::local::start_coordinator(cfg)
+        .await
+        .unwrap();
+    let mut c = client::connect(&second.addr.to_string(), None)
+        .await
+        .unwrap();
+    for (id, expect) in [(&j1.id, &e1), (&j2.id, &e2)] {
+        let end = tokio::time::timeout(LIMIT, client::wait(&mut c, id, |_| {}))
+            .await
+            .unwrap()
+            .unwrap();
+        assert_eq!(end.state, "done", "{}", end.error);
+        assert_eq!(
+            &decode_exr(&client::fetch(&mut c, id, "exr").await.unwrap(), &dir),
+            expect
+        );
+    }
+    let jobs = c
+        .list(photonfarm_proto::v1::ListRequest {})
+        .await
+        .unwrap()
+        .into_inner()
+        .jobs;
+    assert_eq!(jobs.len(), 2, "nothing lost, nothing duplicated");
+    drop(c);
+    second.stop().await;
+    w.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn auth_rejects_missing_and_wrong_tokens_but_not_health() {
+    let dir = temp_dir("auth");
+    let farm = LocalFarm::start(1, 1, Some("right-token".into()), &dir)
+        .await
+        .unwrap();
+    let addr = farm.coordinator.addr.to_string();
+    for token in [None, Some("wrong-token")] {
+        let mut c = client::connect(&addr, token).await.unwrap();
+        let e = c
+            .list(photonfarm_proto::v1::ListRequest {})
+            .await
+            .unwrap_err();
+        assert_eq!(e.code(), tonic::Code::Unauthenticated, "token {token:?}");
+    }
+    // Workers too.
+    let ch = tonic::transport::Channel::from_shared(format!("http://{}", farm.workers[0].addr))
+        .unwrap()
+        .connect()
+        .await
+        .unwrap();
+    let mut w = photonfarm_proto::v1::worker_client::WorkerClient::new(ch.clone());
+    let e = w
+        .capacity(photonfarm_proto::v1::CapacityRequest {})
+        .await
+        .unwrap_err();
+    assert_eq!(e.code(), tonic::Code::Unauthenticated);
+    // Health needs no token.
+    let mut h = tonic_health::pb::health_client::HealthClient::new(ch);
+    let r = h
+        .check(tonic_health::pb::HealthCheckRequest {
+            service: String::new(),
+        })
+        .await
+        .unwrap();
+    assert_eq!(
+        r.into_inner().status,
+        tonic_health::pb::health_check_response::ServingStatus::Serving as i32
+    );
+    let mut c = client::connect(&addr, Some("right-token")).await.unwrap();
+    assert!(c.list(photonfarm_proto::v1::ListRequest {}).await.is_ok());
+    farm.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn bad_input_is_rejected_and_the_coordinator_keeps_serving() {
+    use photonfarm_proto::convert::SceneBundle;
+    let dir = temp_dir("bad");
+    let mut ws = vec![photonfarm_coordinator::local::start_worker(1, None)
+        .await
+        .unwrap()];
+    let mut cfg = photonfarm_coordinator::CoordinatorConfig::new(
+        dir.join("db"),
+        dir.join("out"),
+        vec![ws[0].addr.to_string()],
+        None,
+    );
+    cfg.limits.bundle.max_bytes = 1 << 20;
+    cfg.limits.max_pixels = 1 << 20;
+    let coord = photonfarm_coordinator::local::start_coordinator(cfg)
+        .await
+        .unwrap();
+    let mut c = client::connect(&coord.addr.to_string(), None)
+        .await
+        .unwrap();
+    let good = bundle_of(&small_scene(8));
+
+    // Malformed scene: a failed job carrying the parser's message (file, line, field).
+    let mut bad = good.clone();
+    bad.scene_json = bad.scene_json.replacen("\"camera\"", "\"camra\"", 1);
+    let j = client::submit(&mut c, &bad, 0).await.unwrap();
+    assert_eq!(j.state, "failed");
+    assert!(
+        j.error.contains("camra") && j.error.contains("test-scene.json:"),
+        "{}",
+        j.error
+    );
+
+    // Missing asset.
+    let mut bad = good.clone();
+    let mut desc = photonfarm_core::scene::parse(&bad.scene_json, "x").unwrap();
+    desc.objects.push(
+        serde_json::from_str(
+            r#"{ "shape": { "mesh": { "file": "missing.obj" } }, "material": "white" }"#,
+        )
+        .unwrap(),
+    );
+    bad.scene_json = serde_json::to_string(&desc).unwrap();
+    let j = client::submit(&mut c, &bad, 0).await.unwrap();
+    assert_eq!(j.state, "failed");
+    assert!(
+        j.error.contains("missing.obj") && j.error.contains("not in the bundle"),
+        "{}",
+        j.error
+    );
+
+    // A `..` asset path: rejected before a job exists.
+    let mut bad = good.clone();
+    bad.assets
+        .insert("../escape.obj".into(), b"v 0 0 0".to_vec());
+    let e = client::submit(&mut c, &bad, 0).await.unwrap_err();
+    assert!(
+        e.contains("../escape.obj") && e.contains("inside the bundle"),
+        "{e}"
+    );
+
+    // Oversize bundle.
+    let mut bad = good.clone();
+    bad.assets.insert("big.bin".into(), vec![0u8; 2 << 20]);
+    let e = client::submit(&mut c, &bad, 0).await.unwrap_err();
+    assert!(e.contains("limit"), "{e}");
+
+    // Absurd resolution.
+    let mut desc = small_scene(8);
+    desc.camera.width = 100_000;
+    desc.camera.height = 100_000;
+    let j = client::submit(&mut c, &bundle_of(&desc), 0).await.unwrap();
+    assert_eq!(j.state, "failed");
+    assert!(
+        j.error.contains("resolution") && j.error.contains("limit"),
+        "{}",
+        j.error
+    );
+
+    // Not a bundle at all.
+    let e = client::submit_bytes(&mut c, "junk", 0, b"\xff\xff\xff".to_vec())
+        .await
+        .unwrap_err();
+    assert!(e.contains("bundle"), "{e}");
+
+    // And a good job still renders.
+    let j = client::submit(&mut c, &good, 0).await.unwrap();
+    let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &j.id, |_| {}))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(end.state, "done", "{}", end.error);
+    let _ = SceneBundle::decode(&good.encode(), &Default::default()).unwrap();
+    drop(c);
+    coord.stop().await;
+    ws.remove(0).stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn cancel_stops_a_job() {
+    let dir = temp_dir("cancel");
+    let farm = LocalFarm::start(1, 1, None, &dir).await.unwrap();
+    let mut c = client::connect(&farm.coordinator.addr.to_string(), None)
+        .await
+        .unwrap();
+    let mut d = bigger_scene();
+    d.render.spp = 64;
+    let j1 = client::submit(&mut c, &bundle_of(&d), 0).await.unwrap();
+    let j2 = client::submit(&mut c, &bundle_of(&small_scene(8)), 0)
+        .await
+        .unwrap();
+    // Cancel the queued one, then the running one.
+    let r = c
+        .cancel(photonfarm_proto::v1::JobRef { id: j2.id.clone() })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(r.state, "cancelled");
+    wait_for(&mut c, &j1.id, |j| j.state == "rendering").await;
+    c.cancel(photonfarm_proto::v1::JobRef { id: j1.id.clone() })
+        .await
+        .unwrap();
+    let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &j1.id, |_| {}))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(end.state, "cancelled");
+    drop(c);
+    farm.stop().await;
+}

@@ -463,6 +463,19 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     if r.spp == 0 {
         return Err(ctx.err("render.spp", "spp must be ≥ 1"));
     }
+    for (name, v) in [
+        ("global_radius", r.global_radius),
+        ("caustic_radius", r.caustic_radius),
+    ] {
+        if let Some(v) = v {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ctx.err(
+                    format!("render.{name}"),
+                    format!("search radius must be finite and > 0 (got {v})"),
+                ));
+            }
+        }
+    }
     if r.tile_size == 0 {
         return Err(ctx.err("render.tile_size", "tile_size must be ≥ 1"));
     }

@@ -1,0 +1,419 @@
+//! Farm subcommands: `worker`, `coordinator`, and the clients `submit`, `status`,
+//! `watch`, `cancel`, `fetch`.
+
+use anyhow::{anyhow, bail, Context, Result};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use photonfarm_coordinator::client;
+use photonfarm_coordinator::{CoordinatorConfig, Limits};
+use photonfarm_proto::v1::JobInfo;
+use photonfarm_worker::auth::load_token;
+use photonfarm_worker::WorkerConfig;
+use std::path::PathBuf;
+use std::time::Duration;
+
+const TOKEN_ENV: &str = "PHOTONFARM_TOKEN";
+
+#[derive(Args, Debug, Clone)]
+pub struct TokenArgs {
+    /// File holding the shared bearer token (else $PHOTONFARM_TOKEN; neither: no authentication).
+    #[arg(long, global = true)]
+    pub token_file: Option<PathBuf>,
+}
+
+impl TokenArgs {
+    fn token(&self) -> Result<Option<String>> {
+        load_token(self.token_file.as_deref(), TOKEN_ENV).map_err(|e| anyhow!(e))
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct WorkerArgs {
+    /// Address to listen on.
+    #[arg(long, default_value = "127.0.0.1:7701")]
+    pub listen: String,
+    /// Render threads (default: all cores).
+    #[arg(long)]
+    pub threads: Option<usize>,
+    #[command(flatten)]
+    pub token: TokenArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct CoordinatorArgs {
+    /// Address the job service listens on.
+    #[arg(long, default_value = "127.0.0.1:7700")]
+    pub listen: String,
+    /// Worker addresses, comma-separated host:port.
+    #[arg(long, value_delimiter = ',', env = "PHOTONFARM_WORKERS")]
+    pub workers: Vec<String>,
+    /// SQLite job database (created if missing).
+    #[arg(long, default_value = "photonfarm-jobs.sqlite")]
+    pub db: PathBuf,
+    /// Where finished images go (one folder per job).
+    #[arg(long, default_value = "photonfarm-output")]
+    pub output_dir: PathBuf,
+    /// Largest image a job may ask for, in pixels.
+    #[arg(long, default_value_t = 8192 * 8192)]
+    pub max_pixels: u64,
+    /// Largest samples per pixel a job may ask for.
+    #[arg(long, default_value_t = 65_536)]
+    pub max_spp: u32,
+    /// Largest total photon budget a job may ask for.
+    #[arg(long, default_value_t = 50_000_000)]
+    pub max_photons: u64,
+    /// Largest bundle (scene + assets) accepted, in MiB.
+    #[arg(long, default_value_t = 256)]
+    pub max_bundle_mib: usize,
+    /// Seconds before an unanswered tile goes to another worker.
+    #[arg(long, default_value_t = 120)]
+    pub tile_timeout: u64,
+    #[command(flatten)]
+    pub token: TokenArgs,
+}
+
+#[derive(Args, Debug, Clone)]
+pub struct ClientArgs {
+    /// Coordinator address.
+    #[arg(long, env = "PHOTONFARM_COORDINATOR", default_value = "127.0.0.1:7700")]
+    pub coordinator: String,
+    #[command(flatten)]
+    pub token: TokenArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct SubmitArgs {
+    pub scene: PathBuf,
+    /// Higher runs first; FIFO within a priority.
+    #[arg(long, default_value_t = 0)]
+    pub priority: i32,
+    /// Wait for the job and show its progress.
+    #[arg(long)]
+    pub wait: bool,
+    /// With --wait: fetch the EXR here when done.
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub client: ClientArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct StatusArgs {
+    /// A job id; all jobs when omitted.
+    pub job: Option<String>,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub client: ClientArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct JobArgs {
+    pub job: String,
+    #[command(flatten)]
+    pub client: ClientArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct FetchArgs {
+    pub job: String,
+    /// Output file; `.png` fetches the PNG preview, anything else the EXR.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    #[command(flatten)]
+    pub client: ClientArgs,
+}
+
+fn runtime() -> Result<tokio::runtime::Runtime> {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .context("starting the async runtime")
+}
+
+fn init_logging() {
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(
+            tracing_subscriber::EnvFilter::try_from_env("PHOTONFARM_LOG")
+                .unwrap_or_else(|_| "info".into()),
+        )
+        .with_target(false)
+        .try_init();
+}
+
+async fn shutdown_signal() {
+    let _ = tokio::signal::ctrl_c().await;
+}
+
+pub fn worker(a: WorkerArgs) -> Result<()> {
+    init_logging();
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let cfg = WorkerConfig::new(threads, a.token.token()?);
+    runtime()?.block_on(async {
+        let l = tokio::net::TcpListener::bind(&a.listen)
+            .await
+            .with_context(|| format!("cannot listen on {}", a.listen))?;
+        tracing::info!(
+            "worker listening on {} with {threads} threads",
+            l.local_addr()?
+        );
+        photonfarm_worker::serve(l, cfg, shutdown_signal())
+            .await
+            .map_err(|e| anyhow!(e))
+    })
+}
+
+pub fn coordinator(a: CoordinatorArgs) -> Result<()> {
+    init_logging();
+    if a.workers.is_empty() {
+        bail!("no workers: pass --workers host:port,... (or set PHOTONFARM_WORKERS)");
+    }
+    let mut cfg = CoordinatorConfig::new(
+        a.db.clone(),
+        a.output_dir.clone(),
+        a.workers.clone(),
+        a.token.token()?,
+    );
+    cfg.limits = Limits {
+        max_pixels: a.max_pixels,
+        max_spp: a.max_spp,
+        max_photons: a.max_photons,
+        bundle: photonfarm_proto::convert::BundleLimits {
+            max_bytes: a.max_bundle_mib << 20,
+            ..Default::default()
+        },
+        ..Limits::default()
+    };
+    cfg.tile_timeout = Duration::from_secs(a.tile_timeout.max(1));
+    runtime()?.block_on(async {
+        let l = tokio::net::TcpListener::bind(&a.listen)
+            .await
+            .with_context(|| format!("cannot listen on {}", a.listen))?;
+        tracing::info!(
+            "coordinator listening on {}, workers {:?}, db {}",
+            l.local_addr()?,
+            a.workers,
+            a.db.display()
+        );
+        photonfarm_coordinator::serve(l, cfg, shutdown_signal())
+            .await
+            .map_err(|e| anyhow!(e))
+    })
+}
+
+async fn connect(c: &ClientArgs) -> Result<client::Client> {
+    client::connect(&c.coordinator, c.token.token()?.as_deref())
+        .await
+        .map_err(|e| anyhow!(e))
+}
+
+fn progress_bar(total: u64) -> ProgressBar {
+    let bar = ProgressBar::new(total.max(1));
+    bar.set_style(
+        ProgressStyle::with_template("{spinner} {msg:>10} [{bar:40}] {pos}/{len} tiles {elapsed}")
+            .expect("static template")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+async fn follow(c: &mut client::Client, id: &str, show: bool) -> Result<JobInfo> {
+    let bar = if show {
+        progress_bar(1)
+    } else {
+        ProgressBar::hidden()
+    };
+    let end = client::wait(c, id, |ev| {
+        bar.set_length(ev.tiles_total.max(1) as u64);
+        bar.set_position(ev.tiles_done as u64);
+        bar.set_message(ev.state.clone());
+    })
+    .await
+    .map_err(|e| anyhow!(e))?;
+    bar.finish_and_clear();
+    Ok(end)
+}
+
+fn ended(j: &JobInfo) -> Result<()> {
+    match j.state.as_str() {
+        "done" => Ok(()),
+        "failed" => bail!("job {} failed: {}", j.id, j.error),
+        other => bail!("job {} ended {other}", j.id),
+    }
+}
+
+pub fn submit(a: SubmitArgs) -> Result<()> {
+    let bundle = client::bundle_file(&a.scene, |_| {}).map_err(|e| anyhow!(e))?;
+    runtime()?.block_on(async {
+        let mut c = connect(&a.client).await?;
+        let job = client::submit(&mut c, &bundle, a.priority)
+            .await
+            .map_err(|e| anyhow!(e))?;
+        println!("{}", job.id);
+        if job.state == "failed" {
+            bail!("job {} failed: {}", job.id, job.error);
+        }
+        if a.wait {
+            let end = follow(&mut c, &job.id, true).await?;
+            ended(&end)?;
+            if let Some(out) = &a.output {
+                fetch_to(&mut c, &job.id, out).await?;
+            }
+        }
+        Ok(())
+    })
+}
+
+async fn fetch_to(c: &mut client::Client, id: &str, out: &std::path::Path) -> Result<()> {
+    let format = if out
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+    {
+        "png"
+    } else {
+        "exr"
+    };
+    let bytes = client::fetch(c, id, format).await.map_err(|e| anyhow!(e))?;
+    if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {
+        std::fs::create_dir_all(d).with_context(|| format!("cannot create {}", d.display()))?;
+    }
+    std::fs::write(out, bytes).with_context(|| format!("cannot write {}", out.display()))?;
+    eprintln!("wrote {}", out.display());
+    Ok(())
+}
+
+fn job_json(j: &JobInfo) -> serde_json::Value {
+    serde_json::json!({
+        "id": j.id, "name": j.name, "priority": j.priority, "state": j.state, "error": j.error,
+        "tiles_done": j.tiles_done, "tiles_total": j.tiles_total,
+        "created_unix": j.created_unix, "updated_unix": j.updated_unix,
+        "phase_seconds": serde_json::from_str::<serde_json::Value>(&j.phase_seconds_json).unwrap_or_default(),
+        "effects": serde_json::from_str::<serde_json::Value>(&j.effects_json).unwrap_or_default(),
+    })
+}
+
+pub fn status(a: StatusArgs) -> Result<()> {
+    runtime()?.block_on(async {
+        let mut c = connect(&a.client).await?;
+        let jobs = match &a.job {
+            Some(id) => vec![c
+                .get(photonfarm_proto::v1::JobRef { id: id.clone() })
+                .await
+                .map_err(|e| anyhow!("{}", e.message()))?
+                .into_inner()],
+            None => {
+                c.list(photonfarm_proto::v1::ListRequest {})
+                    .await
+                    .map_err(|e| anyhow!("{}", e.message()))?
+                    .into_inner()
+                    .jobs
+            }
+        };
+        if a.json {
+            let v: Vec<_> = jobs.iter().map(job_json).collect();
+            let out = if a.job.is_some() {
+                v.into_iter().next().unwrap_or_default()
+            } else {
+                serde_json::Value::Array(v)
+            };
+            println!("{}", serde_json::to_string_pretty(&out)?);
+        } else {
+            println!(
+                "{:>5}  {:>4}  {:<10}  {:>11}  name / error",
+                "id", "prio", "state", "tiles"
+            );
+            for j in &jobs {
+                let detail = if j.error.is_empty() {
+                    j.name.clone()
+                } else {
+                    format!("{}: {}", j.name, j.error)
+                };
+                println!(
+                    "{:>5}  {:>4}  {:<10}  {:>5}/{:<5}  {detail}",
+                    j.id, j.priority, j.state, j.tiles_done, j.tiles_total
+                );
+            }
+        }
+        Ok(())
+    })
+}
+
+pub fn watch(a: JobArgs) -> Result<()> {
+    runtime()?.block_on(async {
+        let mut c = connect(&a.client).await?;
+        let end = follow(&mut c, &a.job, true).await?;
+        println!("job {} {}", end.id, end.state);
+        ended(&end)
+    })
+}
+
+pub fn cancel(a: JobArgs) -> Result<()> {
+    runtime()?.block_on(async {
+        let mut c = connect(&a.client).await?;
+        let j = c
+            .cancel(photonfarm_proto::v1::JobRef { id: a.job.clone() })
+            .await
+            .map_err(|e| anyhow!("{}", e.message()))?
+            .into_inner();
+        println!("job {} {}", j.id, j.state);
+        Ok(())
+    })
+}
+
+pub fn fetch(a: FetchArgs) -> Result<()> {
+    runtime()?.block_on(async {
+        let mut c = connect(&a.client).await?;
+        fetch_to(&mut c, &a.job, &a.output).await
+    })
+}
+
+/// `render --workers N`: a loopback farm in this process renders the scene.
+pub fn render_on_local_farm(
+    scene: &std::path::Path,
+    edit: impl FnOnce(&mut photonfarm_core::scene::format::SceneDesc),
+    workers: usize,
+    threads: usize,
+    output: &std::path::Path,
+    png: Option<&std::path::Path>,
+    quiet: bool,
+) -> Result<()> {
+    let bundle = client::bundle_file(scene, edit).map_err(|e| anyhow!(e))?;
+    let dir = std::env::temp_dir().join(format!("photonfarm-local-{}", std::process::id()));
+    let threads_each = (threads / workers.max(1)).max(1);
+    let result = runtime()?.block_on(async {
+        let farm =
+            photonfarm_coordinator::local::LocalFarm::start(workers, threads_each, None, &dir)
+                .await
+                .map_err(|e| anyhow!(e))?;
+        let run = async {
+            let mut c = client::connect(&farm.coordinator.addr.to_string(), None)
+                .await
+                .map_err(|e| anyhow!(e))?;
+            let job = client::submit(&mut c, &bundle, 0)
+                .await
+                .map_err(|e| anyhow!(e))?;
+            if job.state == "failed" {
+                bail!("{}", job.error);
+            }
+            let end = follow(&mut c, &job.id, !quiet).await?;
+            ended(&end)?;
+            fetch_to(&mut c, &job.id, output).await?;
+            if let Some(p) = png {
+                fetch_to(&mut c, &job.id, p).await?;
+            }
+            println!(
+                "farm       {workers} workers × {threads_each} threads on loopback; phases {}",
+                end.phase_seconds_json
+            );
+            Ok(())
+        };
+        let r = run.await;
+        farm.stop().await;
+        r
+    });
+    let _ = std::fs::remove_dir_all(&dir);
+    result
+}
