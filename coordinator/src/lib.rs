@@ -14,7 +14,7 @@ use db::{Db, JobRow, JobState};
 use photonfarm_core::effects::analyze;
 use photonfarm_core::film::{tiles, Film, Tile, TileRect};
 use photonfarm_core::image_io;
-use photonfarm_core::photon::{shoot_maps, PhotonSettings};
+use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
 use photonfarm_core::render::RenderSettings;
 use photonfarm_core::scene::Scene;
 use photonfarm_proto::convert::{self, BundleLimits, SceneBundle};
@@ -571,12 +571,27 @@ impl Inner {
         // Photon pass and compression.
         let t_shoot = Instant::now();
         let s2 = scene.clone();
-        let (maps_blob, n_global, n_caustic) = tokio::task::spawn_blocking(move || {
+        let (maps_blob, n_global, n_caustic, n_pre) = tokio::task::spawn_blocking(move || {
             let pass = shoot_maps(&s2, &ps, settings.seed);
+            // Precomputed irradiance once here, with all cores, instead of on every worker.
+            let pre = if ps.precomputed_radiance {
+                PhotonMaps::from_parts(
+                    pass.global.clone(),
+                    Vec::new(),
+                    Some(Vec::new()),
+                    ps,
+                    settings.max_depth,
+                )
+                .precomputed_input()
+            } else {
+                Vec::new()
+            };
+            let blob = convert::encode_maps(&[&pass.global, &pass.caustic, &pre]);
             (
-                convert::encode_maps(&pass.global, &pass.caustic),
+                blob,
                 pass.global.len() as u64,
                 pass.caustic.len() as u64,
+                pre.len() as u64,
             )
         })
         .await?;
@@ -595,6 +610,7 @@ impl Inner {
                 max_depth: settings.max_depth,
                 global_photons: n_global,
                 caustic_photons: n_caustic,
+                precomputed_photons: n_pre,
                 compressed_bytes: maps_blob.len() as u64,
                 maps_hash: convert::sha256_hex(&maps_blob),
             },

@@ -162,12 +162,13 @@ pub fn settings_from_wire(w: &v1::PhotonSettings) -> PhotonSettings {
     }
 }
 
-/// Photon maps on the wire: the 20-byte records of both maps, concatenated, zstd level 3.
-pub fn encode_maps(global: &[Photon], caustic: &[Photon]) -> Vec<u8> {
-    let mut raw =
-        Vec::with_capacity((global.len() + caustic.len()) * std::mem::size_of::<Photon>());
-    raw.extend_from_slice(bytemuck_bytes(global));
-    raw.extend_from_slice(bytemuck_bytes(caustic));
+/// Photon arrays on the wire: their 20-byte records concatenated, zstd level 3.
+pub fn encode_maps(arrays: &[&[Photon]]) -> Vec<u8> {
+    let n: usize = arrays.iter().map(|a| a.len()).sum();
+    let mut raw = Vec::with_capacity(n * std::mem::size_of::<Photon>());
+    for a in arrays {
+        raw.extend_from_slice(bytemuck_bytes(a));
+    }
     zstd::bulk::compress(&raw, 3).expect("zstd compression of an in-memory buffer")
 }
 
@@ -175,12 +176,12 @@ fn bytemuck_bytes(p: &[Photon]) -> &[u8] {
     photonfarm_core::photon::record::as_bytes(p)
 }
 
-pub fn decode_maps(
-    data: &[u8],
-    global: u64,
-    caustic: u64,
-) -> Result<(Vec<Photon>, Vec<Photon>), WireError> {
-    let n = (global + caustic) as usize;
+/// Decodes `counts.len()` photon arrays of the given lengths.
+pub fn decode_maps(data: &[u8], counts: &[u64]) -> Result<Vec<Vec<Photon>>, WireError> {
+    let n = counts
+        .iter()
+        .try_fold(0u64, |a, &c| a.checked_add(c))
+        .ok_or_else(|| WireError::Maps("photon count overflows".into()))? as usize;
     let size = std::mem::size_of::<Photon>();
     let expect = n
         .checked_mul(size)
@@ -204,8 +205,14 @@ pub fn decode_maps(
             return Err(WireError::Maps("a photon is not finite".into()));
         }
     }
-    let (g, c) = all.split_at(global as usize);
-    Ok((g.to_vec(), c.to_vec()))
+    let mut out = Vec::with_capacity(counts.len());
+    let mut rest = &all[..];
+    for &c in counts {
+        let (a, b) = rest.split_at(c as usize);
+        out.push(a.to_vec());
+        rest = b;
+    }
+    Ok(out)
 }
 
 pub fn stats_to_wire(s: &TileStats) -> v1::TileStats {
@@ -323,11 +330,10 @@ mod tests {
             })
             .collect();
         let c = g[..10].to_vec();
-        let blob = encode_maps(&g, &c);
-        let (g2, c2) = decode_maps(&blob, 1000, 10).unwrap();
-        assert_eq!(g, g2);
-        assert_eq!(c, c2);
-        assert!(decode_maps(&blob, 1000, 11).is_err());
-        assert!(decode_maps(b"garbage", 1, 0).is_err());
+        let blob = encode_maps(&[&g, &c]);
+        let out = decode_maps(&blob, &[1000, 10]).unwrap();
+        assert_eq!(out, vec![g, c]);
+        assert!(decode_maps(&blob, &[1000, 11]).is_err());
+        assert!(decode_maps(b"garbage", &[1, 0]).is_err());
     }
 }

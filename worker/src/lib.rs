@@ -236,13 +236,21 @@ impl v1::worker_server::Worker for WorkerService {
             .get(&h.scene_hash)
             .ok_or_else(|| Status::failed_precondition("scene not loaded on this worker"))?;
         let settings = convert::settings_from_wire(&h.settings.unwrap_or_default());
-        let (g, c, max_depth) = (h.global_photons, h.caustic_photons, h.max_depth);
+        let counts = [h.global_photons, h.caustic_photons, h.precomputed_photons];
+        let max_depth = h.max_depth;
         let t0 = Instant::now();
         let maps = self
             .on_pool(move || {
-                let (global, caustic) =
-                    convert::decode_maps(&data, g, c).map_err(|e| e.to_string())?;
-                Ok::<_, String>(PhotonMaps::build(global, caustic, settings, max_depth))
+                let mut arrays = convert::decode_maps(&data, &counts)
+                    .map_err(|e| e.to_string())?
+                    .into_iter();
+                let global = arrays.next().unwrap_or_default();
+                let caustic = arrays.next().unwrap_or_default();
+                // Precomputed irradiance comes from the coordinator when it computed it.
+                let pre = arrays.next().filter(|p| !p.is_empty());
+                Ok::<_, String>(PhotonMaps::from_parts(
+                    global, caustic, pre, settings, max_depth,
+                ))
             })
             .await?
             .map_err(Status::invalid_argument)?;

@@ -83,9 +83,23 @@ fn compatible(p: &Photon, n: Vec3) -> bool {
 }
 
 impl PhotonMaps {
+    /// Builds the kD-trees and, if enabled, computes the precomputed irradiance photons.
     pub fn build(
         global: Vec<Photon>,
         caustic: Vec<Photon>,
+        settings: PhotonSettings,
+        max_depth: u32,
+    ) -> PhotonMaps {
+        Self::from_parts(global, caustic, None, settings, max_depth)
+    }
+
+    /// Like `build`, but with precomputed irradiance photons already computed (by
+    /// [`PhotonMaps::precomputed_input`] elsewhere, e.g. once on the coordinator): the
+    /// result is identical to `build`'s.
+    pub fn from_parts(
+        global: Vec<Photon>,
+        caustic: Vec<Photon>,
+        precomputed: Option<Vec<Photon>>,
         settings: PhotonSettings,
         max_depth: u32,
     ) -> PhotonMaps {
@@ -103,23 +117,27 @@ impl PhotonMaps {
             precompute_seconds: 0.0,
         };
         if settings.precomputed_radiance {
-            let pre: Vec<Photon> = maps
-                .global
-                .photons
-                .par_iter()
-                .enumerate()
-                .filter(|(i, _)| i % 4 == 0)
-                .filter_map(|(_, p)| {
-                    let e = maps.irradiance(p.position(), p.normal());
-                    record::rgbe_encode(e)
-                        .ok()
-                        .map(|rgbe| Photon { rgbe, ..*p })
-                })
-                .collect();
+            let pre = precomputed.unwrap_or_else(|| maps.precomputed_input());
             maps.precomputed = KdTree::build(pre);
         }
         maps.precompute_seconds = t1.elapsed().as_secs_f64();
         maps
+    }
+
+    /// Irradiance at every 4th global photon (in tree order), before its own tree is built.
+    pub fn precomputed_input(&self) -> Vec<Photon> {
+        self.global
+            .photons
+            .par_iter()
+            .enumerate()
+            .filter(|(i, _)| i % 4 == 0)
+            .filter_map(|(_, p)| {
+                let e = self.irradiance(p.position(), p.normal());
+                record::rgbe_encode(e)
+                    .ok()
+                    .map(|rgbe| Photon { rgbe, ..*p })
+            })
+            .collect()
     }
 
     /// Irradiance E at `p` with normal `n` from the k nearest global photons.
