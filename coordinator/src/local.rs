@@ -59,8 +59,17 @@ async fn bind() -> Result<tokio::net::TcpListener, String> {
 
 /// Starts a worker on a loopback port, on a runtime (thread) of its own.
 pub async fn start_worker(threads: usize, token: Option<String>) -> Result<Handle, String> {
-    let std_listener = std::net::TcpListener::bind("127.0.0.1:0")
-        .map_err(|e| format!("cannot bind loopback: {e}"))?;
+    start_worker_at("127.0.0.1:0", threads, token).await
+}
+
+/// Starts a worker on the given address, on a runtime (thread) of its own.
+pub async fn start_worker_at(
+    addr: &str,
+    threads: usize,
+    token: Option<String>,
+) -> Result<Handle, String> {
+    let std_listener =
+        std::net::TcpListener::bind(addr).map_err(|e| format!("cannot bind {addr}: {e}"))?;
     std_listener
         .set_nonblocking(true)
         .map_err(|e| e.to_string())?;

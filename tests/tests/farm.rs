@@ -385,3 +385,59 @@ async fn cancel_stops_a_job() {
     drop(c);
     farm.stop().await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn job_waits_for_workers_and_uses_one_that_comes_up() {
+    let dir = temp_dir("comeback");
+    let b = bundle_of(&bigger_scene());
+    let expect = reference_render(&b);
+    let first = photonfarm_coordinator::local::start_worker(1, None)
+        .await
+        .unwrap();
+    // A second address with nothing listening yet.
+    let spare = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let spare_addr = spare.local_addr().unwrap().to_string();
+    drop(spare);
+    let cfg = photonfarm_coordinator::CoordinatorConfig::new(
+        dir.join("db"),
+        dir.join("out"),
+        vec![first.addr.to_string(), spare_addr.clone()],
+        None,
+    );
+    let coord = photonfarm_coordinator::local::start_coordinator(cfg)
+        .await
+        .unwrap();
+    let mut c = client::connect(&coord.addr.to_string(), None)
+        .await
+        .unwrap();
+    let job = client::submit(&mut c, &b, 0).await.unwrap();
+    wait_for(&mut c, &job.id, |j| j.tiles_done >= 5).await;
+    first.kill();
+    // With no worker left the job waits, then picks up the worker that appears.
+    tokio::time::sleep(Duration::from_millis(700)).await;
+    let j = c
+        .get(photonfarm_proto::v1::JobRef { id: job.id.clone() })
+        .await
+        .unwrap()
+        .into_inner();
+    assert_eq!(
+        j.state, "rendering",
+        "the job waits for workers: {}",
+        j.error
+    );
+    let second = photonfarm_coordinator::local::start_worker_at(&spare_addr, 1, None)
+        .await
+        .unwrap();
+    let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &job.id, |_| {}))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(end.state, "done", "{}", end.error);
+    assert_eq!(
+        decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir),
+        expect
+    );
+    drop(c);
+    coord.stop().await;
+    second.stop().await;
+}
