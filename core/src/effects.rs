@@ -3,6 +3,7 @@
 //! later passes (media, subsurface) add rows.
 
 use crate::photon::PhotonSettings;
+use crate::scene::format::Toggle;
 use crate::scene::Scene;
 use serde::Serialize;
 
@@ -26,6 +27,12 @@ pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<De
     let has_diffuse = used(&|m| m.has_diffuse_component());
     let mut out = Vec::new();
 
+    let forced = |t: Toggle, auto: (bool, String)| match t {
+        Toggle::Auto => auto,
+        Toggle::On => (true, format!("forced on (the analysis says: {})", auto.1)),
+        Toggle::Off => (false, "forced off".to_string()),
+    };
+    let overrides = scene.render.effects;
     let caustics = if ps.caustic_photons == 0 {
         (false, "caustic photon budget is 0".to_string())
     } else if !has_lights {
@@ -46,6 +53,11 @@ pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<De
             true,
             "specular surfaces and diffuse receivers are present".to_string(),
         )
+    };
+    let caustics = if ps.caustic_photons == 0 {
+        caustics
+    } else {
+        forced(overrides.caustics, caustics)
     };
     if !caustics.0 {
         ps.caustic_photons = 0;
@@ -78,6 +90,11 @@ pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<De
             "diffuse surfaces and max_depth ≥ 2 allow indirect light".to_string(),
         )
     };
+    let gather = if ps.global_photons == 0 || ps.gather_rays == 0 {
+        gather
+    } else {
+        forced(overrides.final_gather, gather)
+    };
     if !gather.0 {
         ps.global_photons = 0;
         ps.gather_rays = 0;
@@ -88,4 +105,60 @@ pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<De
         reason: gather.1,
     });
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::{build, parse, DirAssets};
+
+    fn scene(specular: bool, effects: &str) -> Scene {
+        let extra = if specular {
+            r#", { "shape": { "sphere": { "center": [0, 0, 0], "radius": 0.2 } }, "material": "glass" }"#
+        } else {
+            ""
+        };
+        let src = format!(
+            r#"{{ "camera": {{ "eye": [0, 0, 0.9], "target": [0, 0, 0], "fov_deg": 60, "width": 4, "height": 4 }},
+               "render": {{ "effects": {effects} }},
+               "materials": {{ "w": {{ "diffuse": {{ "albedo": [0.5, 0.5, 0.5] }} }}, "glass": {{ "dielectric": {{ "ior": 1.5 }} }} }},
+               "objects": [ {{ "shape": {{ "box": {{}} }}, "material": "w", "transform": {{ "scale": [-1, 1, 1] }} }} {extra} ],
+               "lights": [ {{ "point": {{ "position": [0, 0.5, 0], "intensity": [1, 1, 1] }} }} ] }}"#
+        );
+        build(&parse(&src, "t").unwrap(), "t", &DirAssets(".".into())).unwrap()
+    }
+
+    #[test]
+    fn analysis_follows_the_scene_and_the_overrides() {
+        let s = scene(false, "{}");
+        let mut ps = PhotonSettings::from_scene(&s);
+        let d = analyze(&s, &mut ps, 8);
+        assert_eq!(ps.caustic_photons, 0);
+        assert!(!d[0].enabled && d[0].reason.contains("specular"));
+        assert!(d[1].enabled);
+
+        let s = scene(true, "{}");
+        let mut ps = PhotonSettings::from_scene(&s);
+        assert!(analyze(&s, &mut ps, 8)[0].enabled);
+        assert!(ps.caustic_photons > 0);
+
+        let s = scene(true, r#"{ "caustics": "off", "final_gather": "off" }"#);
+        let mut ps = PhotonSettings::from_scene(&s);
+        let d = analyze(&s, &mut ps, 8);
+        assert!(!d[0].enabled && !d[1].enabled && d[0].reason == "forced off");
+        assert_eq!(
+            (ps.caustic_photons, ps.global_photons, ps.gather_rays),
+            (0, 0, 0)
+        );
+
+        let s = scene(false, r#"{ "caustics": "on" }"#);
+        let mut ps = PhotonSettings::from_scene(&s);
+        let d = analyze(&s, &mut ps, 8);
+        assert!(d[0].enabled && d[0].reason.starts_with("forced on"));
+
+        // max_depth 1: no indirect light possible.
+        let s = scene(false, "{}");
+        let mut ps = PhotonSettings::from_scene(&s);
+        assert!(!analyze(&s, &mut ps, 1)[1].enabled);
+    }
 }

@@ -73,6 +73,18 @@ pub struct RenderArgs {
     /// Direct and specular light only: no photon maps at all.
     #[arg(long)]
     pub no_photons: bool,
+    /// Caustic map: auto (the scene analysis decides), on or off.
+    #[arg(long, value_parser = ["auto", "on", "off"])]
+    pub caustics: Option<String>,
+    /// Final gathering (global map): auto, on or off.
+    #[arg(long, value_parser = ["auto", "on", "off"])]
+    pub final_gather: Option<String>,
+    /// Same as --caustics off.
+    #[arg(long)]
+    pub no_caustics: bool,
+    /// Same as --final-gather off.
+    #[arg(long)]
+    pub no_final_gather: bool,
     /// Render on a farm of N workers started in this process over loopback (the farm's code path).
     #[arg(long)]
     pub workers: Option<usize>,
@@ -469,6 +481,24 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
     if a.no_photons {
         r.photons = 0;
         r.caustic_photons = 0;
+    }
+    use photonfarm_core::scene::format::Toggle;
+    let toggle = |s: &str| match s {
+        "on" => Toggle::On,
+        "off" => Toggle::Off,
+        _ => Toggle::Auto,
+    };
+    if let Some(c) = &a.caustics {
+        r.effects.caustics = toggle(c);
+    }
+    if let Some(f) = &a.final_gather {
+        r.effects.final_gather = toggle(f);
+    }
+    if a.no_caustics {
+        r.effects.caustics = Toggle::Off;
+    }
+    if a.no_final_gather {
+        r.effects.final_gather = Toggle::Off;
     }
 }
 

@@ -63,6 +63,25 @@ pub struct RenderDesc {
     pub gather_rays: u32,
     /// Look up precomputed irradiance at gather hits (Christensen) instead of k-nearest estimates.
     pub precomputed_radiance: bool,
+    /// Per-effect overrides of the scene analysis.
+    pub effects: EffectOverrides,
+}
+
+/// `auto` lets the scene analysis decide; `on` and `off` force a pass.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum Toggle {
+    #[default]
+    Auto,
+    On,
+    Off,
+}
+
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(deny_unknown_fields, default)]
+pub struct EffectOverrides {
+    pub caustics: Toggle,
+    pub final_gather: Toggle,
 }
 
 impl Default for RenderDesc {
@@ -80,6 +99,7 @@ impl Default for RenderDesc {
             caustic_radius: None,
             gather_rays: 4,
             precomputed_radiance: true,
+            effects: EffectOverrides::default(),
         }
     }
 }
