@@ -140,3 +140,49 @@ pub fn rmse_clamped(a: &[Rgb], b: &[Rgb]) -> f64 {
     };
     rmse(&c(a), &c(b))
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_figures_of_a_known_perturbation() {
+        let original: Vec<Rgb> = (0..100)
+            .map(|i| Rgb::new(i as f32 / 100.0, 0.5, 2.0))
+            .collect();
+        // +0.1 on red everywhere, −0.2 on blue on every other pixel.
+        let perturbed: Vec<Rgb> = original
+            .iter()
+            .enumerate()
+            .map(|(i, p)| *p + Rgb::new(0.1, 0.0, if i % 2 == 0 { -0.2 } else { 0.0 }))
+            .collect();
+        let e = ErrorFigures::new(&perturbed, &original);
+        assert!(
+            (e.bias[0] - 0.1).abs() < 1e-6
+                && e.bias[1].abs() < 1e-9
+                && (e.bias[2] + 0.1).abs() < 1e-6
+        );
+        // MSE = (0.01 + 0 + 0.5·0.04) / 3 = 0.01
+        assert!((e.rmse - 0.1).abs() < 1e-6, "{}", e.rmse);
+        let rel_expect: f64 = original
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let r = p.as_dvec3();
+                0.01 / (r.x * r.x + 0.01)
+                    + if i % 2 == 0 {
+                        0.04 / (r.z * r.z + 0.01)
+                    } else {
+                        0.0
+                    }
+            })
+            .sum::<f64>()
+            / 300.0;
+        assert!(
+            (e.rel_mse - rel_expect).abs() < 1e-6,
+            "{} vs {rel_expect}",
+            e.rel_mse
+        );
+        assert_eq!(ErrorFigures::new(&original, &original).rmse, 0.0);
+    }
+}

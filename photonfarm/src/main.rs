@@ -2,6 +2,7 @@
 
 mod farm_cmd;
 mod render_cmd;
+mod sweep_cmd;
 
 use clap::{Parser, Subcommand};
 use std::process::ExitCode;
@@ -35,6 +36,8 @@ enum Command {
     Cancel(farm_cmd::JobArgs),
     /// Download a finished job's image.
     Fetch(farm_cmd::FetchArgs),
+    /// Render a grid of settings and measure error against a reference and time per phase.
+    Sweep(Box<sweep_cmd::SweepArgs>),
     /// Compare two EXR images: RMSE, relative MSE and mean bias per channel.
     Compare {
         image: std::path::PathBuf,
@@ -53,6 +56,7 @@ fn main() -> ExitCode {
         Command::Watch(a) => farm_cmd::watch(a),
         Command::Cancel(a) => farm_cmd::cancel(a),
         Command::Fetch(a) => farm_cmd::fetch(a),
+        Command::Sweep(a) => sweep_cmd::run(*a),
         Command::Compare { image, reference } => render_cmd::compare(&image, &reference),
     };
     match result {

@@ -254,3 +254,98 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
     assert!(String::from_utf8_lossy(&st.stderr).contains("token"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sweep_runs_end_to_end_with_right_error_figures() {
+    let dir = std::env::temp_dir().join(format!("pf-sweep-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    // The reference is this renderer at one setting; the sweep includes that setting, whose
+    // error must be exactly zero (determinism), and another, whose error must not.
+    let reference = dir.join("ref.exr");
+    let common = [
+        "--width",
+        "16",
+        "--height",
+        "16",
+        "--spp",
+        "2",
+        "--gather-rays",
+        "2",
+        "--caustic-photons",
+        "1000",
+    ];
+    let r = bin()
+        .args([
+            "render",
+            scene().to_str().unwrap(),
+            "-q",
+            "-o",
+            reference.to_str().unwrap(),
+            "--photons",
+            "3000",
+        ])
+        .args(common)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = dir.join("sweep");
+    let s = bin()
+        .args([
+            "sweep",
+            scene().to_str().unwrap(),
+            "--reference",
+            reference.to_str().unwrap(),
+            "-o",
+            out.to_str().unwrap(),
+        ])
+        .args([
+            "--width",
+            "16",
+            "--height",
+            "16",
+            "--spp",
+            "2",
+            "--gather-rays",
+            "2",
+            "--caustic-photons",
+            "1k",
+        ])
+        .args(["--photons", "3000,500", "--repeat", "2"])
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 4, "2 configurations × 2 repeats");
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    for row in &rows {
+        let rmse: f64 = row[col("rmse")].parse().unwrap();
+        if row[col("photons")] == "3000" {
+            assert_eq!(
+                rmse, 0.0,
+                "the reference's own settings must reproduce it exactly"
+            );
+        } else {
+            assert!(rmse > 0.0);
+        }
+        assert!(row[col("total_s")].parse::<f64>().unwrap() > 0.0);
+    }
+    for f in [
+        "sweep.md",
+        "sweep.svg",
+        "run000.exr",
+        "run000-error.png",
+        "run001.exr",
+    ] {
+        assert!(out.join(f).exists(), "missing {f}");
+    }
+    let svg = std::fs::read_to_string(out.join("sweep.svg")).unwrap();
+    assert!(svg.starts_with("<svg") && svg.contains("Pareto"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

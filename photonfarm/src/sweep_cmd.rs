@@ -1,0 +1,461 @@
+//! `photonfarm sweep`: what accuracy costs in time. Renders every combination of the
+//! given settings, times each phase, measures the error against a reference image, and
+//! writes a CSV, a Markdown table, an SVG plot of error against time with the Pareto
+//! front, each run's image and a false-colour error image.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use photonfarm_core::effects::analyze;
+use photonfarm_core::image_io::{self, ErrorFigures};
+use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
+use photonfarm_core::render::{render_image, RenderSettings};
+use photonfarm_core::scene::{build, parse, DirAssets};
+use photonfarm_core::Rgb;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    pub scene: PathBuf,
+    /// Reference image (linear EXR of the same resolution).
+    #[arg(long)]
+    pub reference: PathBuf,
+    /// Output folder.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Global photon counts, comma-separated (1e5 and 100k both work).
+    #[arg(long, value_delimiter = ',')]
+    pub photons: Vec<String>,
+    #[arg(long, value_delimiter = ',')]
+    pub caustic_photons: Vec<String>,
+    /// Nearest photons per estimate (both maps).
+    #[arg(long, value_delimiter = ',')]
+    pub k: Vec<u32>,
+    #[arg(long, value_delimiter = ',')]
+    pub gather_rays: Vec<u32>,
+    /// on, off or both.
+    #[arg(long, value_delimiter = ',')]
+    pub precomputed: Vec<String>,
+    #[arg(long, value_delimiter = ',')]
+    pub spp: Vec<u32>,
+    /// Runs per combination (timings are averaged; images are identical by determinism).
+    #[arg(long, default_value_t = 1)]
+    pub repeat: u32,
+    /// Override the resolution (must match the reference).
+    #[arg(long)]
+    pub width: Option<u32>,
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// A named grid instead of the lists: `quick` or `photons`.
+    #[arg(long)]
+    pub preset: Option<String>,
+}
+
+#[derive(Clone, Debug)]
+struct Config {
+    photons: u32,
+    caustic_photons: u32,
+    k: u32,
+    gather_rays: u32,
+    precomputed: bool,
+    spp: u32,
+}
+
+#[derive(Clone, Debug)]
+pub struct Run {
+    config_index: usize,
+    cfg: Config,
+    shoot: f64,
+    build: f64,
+    gather: f64,
+    render: f64,
+    total: f64,
+    err: ErrorFigures,
+    rmse_clamped: f64,
+}
+
+fn count(s: &str) -> Result<u32> {
+    let t = s.trim().to_ascii_lowercase();
+    let (num, mult) = if let Some(n) = t.strip_suffix('k') {
+        (n.to_string(), 1e3)
+    } else if let Some(n) = t.strip_suffix('m') {
+        (n.to_string(), 1e6)
+    } else {
+        (t.clone(), 1.0)
+    };
+    let v: f64 = num
+        .parse()
+        .with_context(|| format!("`{s}` is not a count"))?;
+    let n = v * mult;
+    if !(0.0..=u32::MAX as f64).contains(&n) || n.fract() != 0.0 {
+        bail!("`{s}` is not a whole count");
+    }
+    Ok(n as u32)
+}
+
+fn grid(a: &SweepArgs, base: &photonfarm_core::scene::format::RenderDesc) -> Result<Vec<Config>> {
+    let (mut photons, mut caustic, mut ks, mut gathers, mut pre, mut spps) = (
+        a.photons
+            .iter()
+            .map(|s| count(s))
+            .collect::<Result<Vec<_>>>()?,
+        a.caustic_photons
+            .iter()
+            .map(|s| count(s))
+            .collect::<Result<Vec<_>>>()?,
+        a.k.clone(),
+        a.gather_rays.clone(),
+        a.precomputed
+            .iter()
+            .map(|s| match s.as_str() {
+                "on" => Ok(vec![true]),
+                "off" => Ok(vec![false]),
+                "both" => Ok(vec![true, false]),
+                other => bail!("--precomputed takes on, off or both, not `{other}`"),
+            })
+            .collect::<Result<Vec<_>>>()?
+            .concat(),
+        a.spp.clone(),
+    );
+    match a.preset.as_deref() {
+        None => {}
+        Some("quick") => {
+            photons = vec![10_000, 100_000];
+            gathers = vec![2, 8];
+            pre = vec![true, false];
+        }
+        Some("photons") => {
+            photons = vec![10_000, 30_000, 100_000, 300_000, 1_000_000];
+        }
+        Some(other) => bail!("unknown preset `{other}` (quick, photons)"),
+    }
+    let or = |v: &mut Vec<u32>, d: u32| {
+        if v.is_empty() {
+            v.push(d)
+        }
+    };
+    or(&mut photons, base.photons);
+    or(&mut caustic, base.caustic_photons);
+    or(&mut ks, base.global_k);
+    or(&mut gathers, base.gather_rays);
+    or(&mut spps, base.spp);
+    if pre.is_empty() {
+        pre.push(base.precomputed_radiance);
+    }
+    let mut out = Vec::new();
+    for &p in &photons {
+        for &c in &caustic {
+            for &k in &ks {
+                for &g in &gathers {
+                    for &pr in &pre {
+                        for &s in &spps {
+                            out.push(Config {
+                                photons: p,
+                                caustic_photons: c,
+                                k,
+                                gather_rays: g,
+                                precomputed: pr,
+                                spp: s,
+                            });
+                        }
+                    }
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// A false-colour map of |a − b| (luminance), 0 black → `scale` and above white, through blue, red, yellow.
+fn false_colour(a: &[Rgb], b: &[Rgb], scale: f32) -> Vec<Rgb> {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let e = (photonfarm_core::math::luminance((*x - *y).abs()) / scale).clamp(0.0, 1.0);
+            let stops = [
+                Rgb::ZERO,
+                Rgb::new(0.0, 0.0, 1.0),
+                Rgb::new(1.0, 0.0, 0.0),
+                Rgb::new(1.0, 1.0, 0.0),
+                Rgb::ONE,
+            ];
+            let t = e * 4.0;
+            let i = (t.floor() as usize).min(3);
+            stops[i].lerp(stops[i + 1], t - i as f32)
+        })
+        .collect()
+}
+
+pub fn run(a: SweepArgs) -> Result<()> {
+    let name = a.scene.display().to_string();
+    let src = std::fs::read_to_string(&a.scene)
+        .with_context(|| format!("cannot read scene file {name}"))?;
+    let mut desc = parse(&src, &name)?;
+    if let Some(w) = a.width {
+        desc.camera.width = w;
+    }
+    if let Some(h) = a.height {
+        desc.camera.height = h;
+    }
+    let (rw, rh, reference) = image_io::read_exr(&a.reference)?;
+    if (rw, rh) != (desc.camera.width, desc.camera.height) {
+        bail!(
+            "the reference is {rw}x{rh} but the scene renders {}x{} (use --width/--height)",
+            desc.camera.width,
+            desc.camera.height
+        );
+    }
+    let configs = grid(&a, &desc.render)?;
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("cannot create {}", a.output.display()))?;
+    let dir = a.scene.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut runs = Vec::new();
+    eprintln!(
+        "sweep: {} configurations × {} repeats",
+        configs.len(),
+        a.repeat.max(1)
+    );
+    for (ci, cfg) in configs.iter().enumerate() {
+        for rep in 0..a.repeat.max(1) {
+            let mut d = desc.clone();
+            let r = &mut d.render;
+            r.photons = cfg.photons;
+            r.caustic_photons = cfg.caustic_photons;
+            r.global_k = cfg.k;
+            r.caustic_k = cfg.k;
+            r.gather_rays = cfg.gather_rays;
+            r.precomputed_radiance = cfg.precomputed;
+            r.spp = cfg.spp;
+            let t0 = Instant::now();
+            let scene = build(&d, &name, &DirAssets(dir.clone()))?;
+            let settings = RenderSettings::from_scene(&scene);
+            let mut ps = PhotonSettings::from_scene(&scene);
+            analyze(&scene, &mut ps, settings.max_depth);
+            let t_shoot = Instant::now();
+            let pass = shoot_maps(&scene, &ps, settings.seed);
+            let shoot = t_shoot.elapsed().as_secs_f64();
+            let t_build = Instant::now();
+            let maps = PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth);
+            let build_s = t_build.elapsed().as_secs_f64();
+            let out = render_image(&scene, &maps, &settings, &|| {});
+            let total = t0.elapsed().as_secs_f64();
+            let px = out.film.pixels();
+            let err = ErrorFigures::new(&px, &reference);
+            let rmse_clamped = image_io::rmse_clamped(&px, &reference);
+            if rep == 0 {
+                let stem = format!("run{ci:03}");
+                image_io::write_exr(&a.output.join(format!("{stem}.exr")), rw, rh, &px)?;
+                let fc = false_colour(&px, &reference, 0.1);
+                image_io::write_png(
+                    &a.output.join(format!("{stem}-error.png")),
+                    rw,
+                    rh,
+                    &fc,
+                    0.0,
+                )?;
+            }
+            eprintln!(
+                "  run {ci:3}.{rep}: photons {:>8} k {:>4} gather {:>4} pre {:<3} spp {:>4}: {:.3} s, rmse {:.5}",
+                cfg.photons, cfg.k, cfg.gather_rays, if cfg.precomputed { "on" } else { "off" }, cfg.spp, total, err.rmse
+            );
+            runs.push(Run {
+                config_index: ci,
+                cfg: cfg.clone(),
+                shoot,
+                build: build_s,
+                gather: out.stats.gather_seconds,
+                render: out.seconds,
+                total,
+                err,
+                rmse_clamped,
+            });
+        }
+    }
+    write_outputs(&a.output, &runs)?;
+    eprintln!(
+        "wrote {}/{{sweep.csv, sweep.md, sweep.svg, run*.exr, run*-error.png}}",
+        a.output.display()
+    );
+    Ok(())
+}
+
+/// Per-configuration means over repeats.
+fn summarise(runs: &[Run]) -> Vec<Run> {
+    let mut out: Vec<Run> = Vec::new();
+    let mut counts: Vec<f64> = Vec::new();
+    for r in runs {
+        match out.iter().position(|o| o.config_index == r.config_index) {
+            Some(i) => {
+                let o = &mut out[i];
+                o.shoot += r.shoot;
+                o.build += r.build;
+                o.gather += r.gather;
+                o.render += r.render;
+                o.total += r.total;
+                counts[i] += 1.0;
+            }
+            None => {
+                out.push(r.clone());
+                counts.push(1.0);
+            }
+        }
+    }
+    for (o, n) in out.iter_mut().zip(counts) {
+        o.shoot /= n;
+        o.build /= n;
+        o.gather /= n;
+        o.render /= n;
+        o.total /= n;
+    }
+    out
+}
+
+/// The error the plot and the Pareto front use: RMSE of images clamped to [0, 1], which the
+/// noise of the emitters' edge pixels (radiance ≫ 1) does not dominate.
+fn plotted_error(r: &Run) -> f64 {
+    r.rmse_clamped
+}
+
+/// Indices of runs that no other run beats in both time and error.
+fn pareto(runs: &[Run]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..runs.len()).collect();
+    idx.sort_by(|&a, &b| runs[a].total.total_cmp(&runs[b].total));
+    let mut best = f64::INFINITY;
+    let mut front = Vec::new();
+    for i in idx {
+        if plotted_error(&runs[i]) < best {
+            best = plotted_error(&runs[i]);
+            front.push(i);
+        }
+    }
+    front
+}
+
+pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
+    let mut csv = String::from(
+        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b\n",
+    );
+    for r in runs {
+        let c = &r.cfg;
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+            r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build,
+            r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2]
+        );
+    }
+    std::fs::write(dir.join("sweep.csv"), csv)?;
+    let s = summarise(runs);
+    let front = pareto(&s);
+    let mut md = String::from(
+        "| run | photons | caustic (requested) | k | gather | precomputed | spp | shoot s | build s | render s | total s | RMSE | RMSE [0,1] | relMSE | bias (R,G,B) | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for (i, r) in s.iter().enumerate() {
+        let c = &r.cfg;
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} |",
+            r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" }, c.spp,
+            r.shoot, r.build, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
+            if front.contains(&i) { "★" } else { "" }
+        );
+    }
+    std::fs::write(dir.join("sweep.md"), md)?;
+    std::fs::write(dir.join("sweep.svg"), svg(&s, &front))?;
+    Ok(())
+}
+
+/// Error (clamped RMSE, log) against total time (log), Pareto front as a line. Plain SVG, no fonts shipped.
+fn svg(runs: &[Run], front: &[usize]) -> String {
+    let (w, h, m) = (640.0, 420.0, 60.0);
+    let xs: Vec<f64> = runs.iter().map(|r| r.total.max(1e-6).log10()).collect();
+    let ys: Vec<f64> = runs
+        .iter()
+        .map(|r| plotted_error(r).max(1e-9).log10())
+        .collect();
+    let (x0, x1) = bounds(&xs);
+    let (y0, y1) = bounds(&ys);
+    let px = |x: f64| m + (x - x0) / (x1 - x0) * (w - 1.5 * m);
+    let py = |y: f64| h - m - (y - y0) / (y1 - y0) * (h - 1.5 * m);
+    let mut s = format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="11">
+<rect width="100%" height="100%" fill="white"/>
+<line x1="{m}" y1="{b}" x2="{r}" y2="{b}" stroke="black"/><line x1="{m}" y1="{b}" x2="{m}" y2="{t}" stroke="black"/>
+<text x="{cx}" y="{lx}" text-anchor="middle">total time (s, log)</text>
+<text x="14" y="{cy}" text-anchor="middle" transform="rotate(-90 14 {cy})">RMSE of [0,1]-clamped images vs reference (log)</text>
+"#,
+        b = h - m,
+        r = w - m / 2.0,
+        t = m / 2.0,
+        cx = w / 2.0,
+        lx = h - 15.0,
+        cy = h / 2.0
+    );
+    for (v, horizontal) in [(x0, true), (x1, true), (y0, false), (y1, false)] {
+        let label = format!("{:.3}", 10f64.powf(v));
+        if horizontal {
+            let _ = writeln!(
+                s,
+                r#"<text x="{}" y="{}" text-anchor="middle">{label}</text>"#,
+                px(v),
+                h - m + 16.0
+            );
+        } else {
+            let _ = writeln!(
+                s,
+                r#"<text x="{}" y="{}" text-anchor="end">{label}</text>"#,
+                m - 4.0,
+                py(v) + 4.0
+            );
+        }
+    }
+    let mut pts: Vec<usize> = front.to_vec();
+    pts.sort_by(|&a, &b| xs[a].total_cmp(&xs[b]));
+    let line: Vec<String> = pts
+        .iter()
+        .map(|&i| format!("{:.1},{:.1}", px(xs[i]), py(ys[i])))
+        .collect();
+    let _ = writeln!(
+        s,
+        r#"<polyline points="{}" fill="none" stroke="crimson" stroke-width="1.5"/>"#,
+        line.join(" ")
+    );
+    for (i, r) in runs.iter().enumerate() {
+        let colour = if front.contains(&i) {
+            "crimson"
+        } else {
+            "steelblue"
+        };
+        let _ = writeln!(
+            s,
+            r#"<circle cx="{:.1}" cy="{:.1}" r="4" fill="{colour}"/>"#,
+            px(xs[i]),
+            py(ys[i])
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" fill="dimgray">{}</text>"#,
+            px(xs[i]) + 6.0,
+            py(ys[i]) - 6.0,
+            r.config_index
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="20" fill="crimson">— Pareto front</text></svg>"#,
+        w - 160.0
+    );
+    s
+}
+
+fn bounds(v: &[f64]) -> (f64, f64) {
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if hi.is_nan() || lo.is_nan() || hi <= lo {
+        (lo - 0.5, lo + 0.5)
+    } else {
+        let pad = 0.05 * (hi - lo);
+        (lo - pad, hi + pad)
+    }
+}
