@@ -184,6 +184,16 @@ pub struct CoordinatorService {
     inner: Arc<Inner>,
 }
 
+impl CoordinatorService {
+    fn row(&self, id: i64) -> Result<JobRow, Status> {
+        self.inner
+            .db
+            .get(id)
+            .map_err(db_err)?
+            .ok_or_else(|| Status::not_found(format!("no job {id}")))
+    }
+}
+
 #[tonic::async_trait]
 impl v1::coordinator_server::Coordinator for CoordinatorService {
     async fn submit(
@@ -255,12 +265,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
 
     async fn get(&self, req: Request<v1::JobRef>) -> Result<Response<v1::JobInfo>, Status> {
         let id = parse_id(&req.get_ref().id)?;
-        let row = self
-            .inner
-            .db
-            .get(id)
-            .map_err(db_err)?
-            .ok_or_else(|| Status::not_found(format!("no job {id}")))?;
+        let row = self.row(id)?;
         Ok(Response::new(info(&row)))
     }
 
@@ -268,11 +273,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
 
     async fn watch(&self, req: Request<v1::JobRef>) -> Result<Response<Self::WatchStream>, Status> {
         let id = parse_id(&req.get_ref().id)?;
-        self.inner
-            .db
-            .get(id)
-            .map_err(db_err)?
-            .ok_or_else(|| Status::not_found(format!("no job {id}")))?;
+        self.row(id)?;
         let (tx, rx) = tokio::sync::mpsc::channel(16);
         let inner = self.inner.clone();
         tokio::spawn(async move {
@@ -303,10 +304,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
     async fn cancel(&self, req: Request<v1::JobRef>) -> Result<Response<v1::JobInfo>, Status> {
         let id = parse_id(&req.get_ref().id)?;
         let db = &self.inner.db;
-        let row = db
-            .get(id)
-            .map_err(db_err)?
-            .ok_or_else(|| Status::not_found(format!("no job {id}")))?;
+        let row = self.row(id)?;
         let queued_cancelled = !row.state.is_terminal()
             && db
                 .transition(id, &[JobState::Queued], JobState::Cancelled)
@@ -314,10 +312,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         if !row.state.is_terminal() && !queued_cancelled {
             lock(&self.inner.cancel).insert(id);
         }
-        let row = db
-            .get(id)
-            .map_err(db_err)?
-            .ok_or_else(|| Status::not_found(format!("no job {id}")))?;
+        let row = self.row(id)?;
         Ok(Response::new(info(&row)))
     }
 
@@ -328,12 +323,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         req: Request<v1::FetchRequest>,
     ) -> Result<Response<Self::FetchStream>, Status> {
         let id = parse_id(&req.get_ref().id)?;
-        let row = self
-            .inner
-            .db
-            .get(id)
-            .map_err(db_err)?
-            .ok_or_else(|| Status::not_found(format!("no job {id}")))?;
+        let row = self.row(id)?;
         if row.state != JobState::Done {
             return Err(Status::failed_precondition(format!(
                 "job {id} is {}, not done",
