@@ -17,13 +17,16 @@ use tonic::transport::Channel;
 pub type Client = CoordinatorClient<InterceptedService<Channel, SendToken>>;
 
 pub async fn connect(addr: &str, token: Option<&str>) -> Result<Client, String> {
-    let url = if addr.starts_with("http://") {
-        addr.to_string()
-    } else {
-        format!("http://{addr}")
-    };
-    let ch = Channel::from_shared(url.clone())
-        .map_err(|e| format!("{addr}: {e}"))?
+    connect_tls(addr, token, None).await
+}
+
+/// Connects over TLS when `tls` is given (the CA to trust and the server name).
+pub async fn connect_tls(
+    addr: &str,
+    token: Option<&str>,
+    tls: Option<&photonfarm_worker::tls::ClientTls>,
+) -> Result<Client, String> {
+    let ch = photonfarm_worker::tls::endpoint(addr, tls)?
         .connect_timeout(Duration::from_secs(5))
         .connect()
         .await

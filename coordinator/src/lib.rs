@@ -69,6 +69,10 @@ pub struct CoordinatorConfig {
     pub max_worker_failures: u32,
     /// How long a job waits for workers to come back before it fails.
     pub no_worker_timeout: Duration,
+    /// Serve the job service over TLS with this certificate.
+    pub tls: Option<photonfarm_worker::tls::ServerTls>,
+    /// Connect to workers over TLS, trusting this CA.
+    pub worker_tls: Option<photonfarm_worker::tls::ClientTls>,
 }
 
 impl CoordinatorConfig {
@@ -87,6 +91,8 @@ impl CoordinatorConfig {
             tile_timeout: Duration::from_secs(120),
             max_worker_failures: 3,
             no_worker_timeout: Duration::from_secs(60),
+            tls: None,
+            worker_tls: None,
         }
     }
 }
@@ -369,9 +375,12 @@ struct LoadedWorker {
     failures: AtomicU32,
 }
 
-async fn connect(addr: &str, token: Option<&str>) -> Result<(Client, u32), String> {
-    let ep = Channel::from_shared(format!("http://{addr}"))
-        .map_err(|e| format!("{addr}: {e}"))?
+async fn connect(
+    addr: &str,
+    token: Option<&str>,
+    tls: Option<&photonfarm_worker::tls::ClientTls>,
+) -> Result<(Client, u32), String> {
+    let ep = photonfarm_worker::tls::endpoint(addr, tls)?
         .connect_timeout(Duration::from_secs(2))
         .tcp_nodelay(true);
     let ch = ep.connect().await.map_err(|e| format!("{addr}: {e}"))?;
@@ -400,9 +409,10 @@ struct JobPayload {
 async fn load_worker(
     addr: &str,
     token: Option<&str>,
+    tls: Option<&photonfarm_worker::tls::ClientTls>,
     p: &JobPayload,
 ) -> Result<LoadedWorker, String> {
-    let (mut client, cores) = connect(addr, token).await?;
+    let (mut client, cores) = connect(addr, token, tls).await?;
     let has = client
         .has_scene(v1::SceneRef {
             hash: p.bundle_hash.clone(),
@@ -454,8 +464,13 @@ async fn load_all(
 ) -> (Vec<Arc<LoadedWorker>>, Vec<String>) {
     let mut set = tokio::task::JoinSet::new();
     for addr in &cfg.workers {
-        let (addr, token, p) = (addr.clone(), cfg.token.clone(), p.clone());
-        set.spawn(async move { load_worker(&addr, token.as_deref(), &p).await });
+        let (addr, token, tls, p) = (
+            addr.clone(),
+            cfg.token.clone(),
+            cfg.worker_tls.clone(),
+            p.clone(),
+        );
+        set.spawn(async move { load_worker(&addr, token.as_deref(), tls.as_ref(), &p).await });
     }
     let mut ok = Vec::new();
     let mut errs = Vec::new();
@@ -786,6 +801,7 @@ pub async fn serve(
     let db = Db::open(&cfg.db)
         .map_err(|e| format!("cannot open job database {}: {e}", cfg.db.display()))?;
     let token = cfg.token.clone().map(|t| Arc::<str>::from(t.as_str()));
+    let server_tls = cfg.tls.clone();
     let inner = Arc::new(Inner {
         db,
         cfg,
@@ -816,7 +832,13 @@ pub async fn serve(
     let svc = CoordinatorServer::new(CoordinatorService { inner })
         .max_decoding_message_size(MAX_MESSAGE_BYTES)
         .max_encoding_message_size(MAX_MESSAGE_BYTES);
-    let result = tonic::transport::Server::builder()
+    let mut builder = tonic::transport::Server::builder();
+    if let Some(t) = &server_tls {
+        builder = builder
+            .tls_config(t.config())
+            .map_err(|e| format!("TLS: {e}"))?;
+    }
+    let result = builder
         .add_service(health)
         .add_service(InterceptedService::new(svc, RequireToken(token)))
         .serve_with_incoming_shutdown(

@@ -27,6 +27,28 @@ impl TokenArgs {
     }
 }
 
+/// A server certificate: both flags or neither.
+#[derive(Args, Debug, Clone)]
+pub struct ServerTlsArgs {
+    /// Serve over TLS with this certificate chain (PEM); needs --tls-key.
+    #[arg(long, requires = "tls_key")]
+    pub tls_cert: Option<PathBuf>,
+    /// Private key (PEM) of --tls-cert.
+    #[arg(long, requires = "tls_cert")]
+    pub tls_key: Option<PathBuf>,
+}
+
+impl ServerTlsArgs {
+    fn load(&self) -> Result<Option<photonfarm_worker::tls::ServerTls>> {
+        match (&self.tls_cert, &self.tls_key) {
+            (Some(c), Some(k)) => Ok(Some(
+                photonfarm_worker::tls::ServerTls::load(c, k).map_err(|e| anyhow!(e))?,
+            )),
+            _ => Ok(None),
+        }
+    }
+}
+
 #[derive(Args, Debug)]
 pub struct WorkerArgs {
     /// Address to listen on.
@@ -37,6 +59,8 @@ pub struct WorkerArgs {
     pub threads: Option<usize>,
     #[command(flatten)]
     pub token: TokenArgs,
+    #[command(flatten)]
+    pub tls: ServerTlsArgs,
 }
 
 #[derive(Args, Debug)]
@@ -70,6 +94,14 @@ pub struct CoordinatorArgs {
     pub tile_timeout: u64,
     #[command(flatten)]
     pub token: TokenArgs,
+    #[command(flatten)]
+    pub tls: ServerTlsArgs,
+    /// Connect to workers over TLS, trusting this CA certificate (PEM).
+    #[arg(long)]
+    pub worker_ca: Option<PathBuf>,
+    /// Name the workers' certificates carry (default: the host part of each address).
+    #[arg(long, requires = "worker_ca")]
+    pub worker_tls_domain: Option<String>,
 }
 
 #[derive(Args, Debug, Clone)]
@@ -79,6 +111,12 @@ pub struct ClientArgs {
     pub coordinator: String,
     #[command(flatten)]
     pub token: TokenArgs,
+    /// Connect over TLS, trusting this CA certificate (PEM).
+    #[arg(long)]
+    pub tls_ca: Option<PathBuf>,
+    /// Name the coordinator's certificate carries (default: the host part of --coordinator).
+    #[arg(long, requires = "tls_ca")]
+    pub tls_domain: Option<String>,
 }
 
 #[derive(Args, Debug)]
@@ -151,7 +189,8 @@ pub fn worker(a: WorkerArgs) -> Result<()> {
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let cfg = WorkerConfig::new(threads, a.token.token()?);
+    let mut cfg = WorkerConfig::new(threads, a.token.token()?);
+    cfg.tls = a.tls.load()?;
     runtime()?.block_on(async {
         let l = tokio::net::TcpListener::bind(&a.listen)
             .await
@@ -188,6 +227,13 @@ pub fn coordinator(a: CoordinatorArgs) -> Result<()> {
         ..Limits::default()
     };
     cfg.tile_timeout = Duration::from_secs(a.tile_timeout.max(1));
+    cfg.tls = a.tls.load()?;
+    if let Some(ca) = &a.worker_ca {
+        cfg.worker_tls = Some(
+            photonfarm_worker::tls::ClientTls::load(ca, a.worker_tls_domain.clone())
+                .map_err(|e| anyhow!(e))?,
+        );
+    }
     runtime()?.block_on(async {
         let l = tokio::net::TcpListener::bind(&a.listen)
             .await

@@ -441,3 +441,79 @@ async fn job_waits_for_workers_and_uses_one_that_comes_up() {
     coord.stop().await;
     second.stop().await;
 }
+
+/// A CA and a certificate it signed for `localhost`, all PEM: (ca, cert, key).
+fn test_certificates() -> (String, String, String) {
+    use rcgen::{BasicConstraints, CertificateParams, CertifiedIssuer, IsCa, KeyPair};
+    let mut ca_params = CertificateParams::new(Vec::<String>::new()).unwrap();
+    ca_params.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+    let ca = CertifiedIssuer::self_signed(ca_params, KeyPair::generate().unwrap()).unwrap();
+    let key = KeyPair::generate().unwrap();
+    let cert = CertificateParams::new(vec!["localhost".to_string()])
+        .unwrap()
+        .signed_by(&key, &ca)
+        .unwrap();
+    (ca.pem(), cert.pem(), key.serialize_pem())
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn tls_on_both_services() {
+    use photonfarm_worker::tls::{ClientTls, ServerTls};
+    let dir = temp_dir("tls");
+    let (ca, cert, key) = test_certificates();
+    let server = ServerTls {
+        cert_pem: cert.into_bytes(),
+        key_pem: key.into_bytes(),
+    };
+    let client_tls = ClientTls {
+        ca_pem: ca.into_bytes(),
+        domain: Some("localhost".into()),
+    };
+    // A TLS worker, on this runtime.
+    let l = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let waddr = l.local_addr().unwrap();
+    let mut wcfg = photonfarm_worker::WorkerConfig::new(1, Some("t".into()));
+    wcfg.tls = Some(server.clone());
+    let (wstop, wrx) = tokio::sync::oneshot::channel::<()>();
+    let wtask = tokio::spawn(photonfarm_worker::serve(l, wcfg, async {
+        let _ = wrx.await;
+    }));
+    let mut cfg = photonfarm_coordinator::CoordinatorConfig::new(
+        dir.join("db"),
+        dir.join("out"),
+        vec![waddr.to_string()],
+        Some("t".into()),
+    );
+    cfg.tls = Some(server);
+    cfg.worker_tls = Some(client_tls.clone());
+    let coord = photonfarm_coordinator::local::start_coordinator(cfg)
+        .await
+        .unwrap();
+    let addr = coord.addr.to_string();
+    // Plain-text clients cannot talk to a TLS coordinator.
+    if let Ok(mut plain) = client::connect(&addr, Some("t")).await {
+        assert!(plain
+            .list(photonfarm_proto::v1::ListRequest {})
+            .await
+            .is_err());
+    }
+    let mut c = client::connect_tls(&addr, Some("t"), Some(&client_tls))
+        .await
+        .unwrap();
+    let b = bundle_of(&small_scene(16));
+    let expect = reference_render(&b);
+    let job = client::submit(&mut c, &b, 0).await.unwrap();
+    let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &job.id, |_| {}))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(end.state, "done", "{}", end.error);
+    assert_eq!(
+        decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir),
+        expect
+    );
+    drop(c);
+    coord.stop().await;
+    let _ = wstop.send(());
+    let _ = wtask.await;
+}

@@ -3,6 +3,7 @@
 //! pool. Stateless between jobs except bounded caches.
 
 pub mod auth;
+pub mod tls;
 
 use photonfarm_core::film::TileRect;
 use photonfarm_core::photon::PhotonMaps;
@@ -26,6 +27,8 @@ const JOB_CACHE: usize = 2;
 pub struct WorkerConfig {
     pub threads: usize,
     pub token: Option<String>,
+    /// Serve over TLS with this certificate.
+    pub tls: Option<tls::ServerTls>,
     /// Tiles rendering or queued at once; default 3 × threads.
     pub max_inflight: usize,
 }
@@ -36,6 +39,7 @@ impl WorkerConfig {
         WorkerConfig {
             threads,
             token,
+            tls: None,
             max_inflight: 3 * threads,
         }
     }
@@ -335,13 +339,20 @@ pub async fn serve(
     shutdown: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> Result<(), String> {
     let token = cfg.token.clone().map(|t| Arc::<str>::from(t.as_str()));
+    let tls = cfg.tls.clone();
     let svc = WorkerService::new(cfg)?;
     let (reporter, health) = tonic_health::server::health_reporter();
     reporter.set_serving::<WorkerServer<WorkerService>>().await;
     let server = WorkerServer::new(svc)
         .max_decoding_message_size(MAX_MESSAGE_BYTES)
         .max_encoding_message_size(64 << 20);
-    tonic::transport::Server::builder()
+    let mut builder = tonic::transport::Server::builder();
+    if let Some(t) = &tls {
+        builder = builder
+            .tls_config(t.config())
+            .map_err(|e| format!("TLS: {e}"))?;
+    }
+    builder
         .add_service(health)
         .add_service(tonic::service::interceptor::InterceptedService::new(
             server,
