@@ -24,8 +24,6 @@ pub struct Bvh {
     bvh: Option<Bvh2>,
     /// Primitives in BVH leaf order.
     pub prims: Vec<Primitive>,
-    /// For each reordered primitive, its index in the input order.
-    pub original_index: Vec<u32>,
 }
 
 #[derive(Clone, Copy, Debug)]
@@ -37,11 +35,7 @@ pub struct Hit {
 impl Bvh {
     pub fn build(prims: Vec<Primitive>) -> Bvh {
         if prims.is_empty() {
-            return Bvh {
-                bvh: None,
-                prims,
-                original_index: Vec::new(),
-            };
+            return Bvh { bvh: None, prims };
         }
         let bounds: Vec<PrimBounds> = prims
             .iter()
@@ -59,11 +53,9 @@ impl Bvh {
             .iter()
             .map(|&i| prims[i as usize])
             .collect();
-        let original_index = bvh.primitive_indices.clone();
         Bvh {
             bvh: Some(bvh),
             prims: reordered,
-            original_index,
         }
     }
 

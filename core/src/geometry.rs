@@ -140,7 +140,6 @@ pub fn intersect_triangle(ray: &Ray, p: [Vec3; 3]) -> Option<HitRecord> {
         return None;
     }
     let inv_det = 1.0 / det;
-    let b0 = e0 * inv_det;
     let b1 = e1 * inv_det;
     let b2 = e2 * inv_det;
     let t = t_scaled * inv_det;
@@ -162,7 +161,6 @@ pub fn intersect_triangle(ray: &Ray, p: [Vec3; 3]) -> Option<HitRecord> {
     if t <= delta_t {
         return None;
     }
-    let _ = b0;
     Some(HitRecord {
         t,
         b: Vec2::new(b1, b2),
@@ -248,7 +246,6 @@ pub fn surface_point(shape: &Shape, ray: &Ray, hit: &HitRecord) -> SurfacePoint 
             triangle_point(p, n, [b0, b1, b2], 7)
         }
         Shape::Sphere { center, radius } => {
-            let _ = ray;
             let ng = (ray.at(hit.t) - center).normalize();
             sphere_point(center, radius, ng)
         }

@@ -7,8 +7,7 @@
 use crate::geometry::{sphere_point, triangle_point, Primitive, Ray, Shape, SurfacePoint};
 use crate::math::{
     sample_cosine_hemisphere, sample_uniform_cone, sample_uniform_disk_concentric,
-    sample_uniform_sphere, sample_uniform_triangle, smoothstep, uniform_cone_pdf, Distribution1D,
-    Frame,
+    sample_uniform_sphere, sample_uniform_triangle, smoothstep, Distribution1D, Frame,
 };
 use crate::rng::Rng;
 use crate::Rgb;
@@ -279,7 +278,6 @@ impl Light {
                     }
                 }
                 // Acceptance is ≥ 1/2 on average; 64 rejections in a row do not happen in practice.
-                let _ = uniform_cone_pdf(*cos_total);
                 None
             }
             Light::Area(a) => {

@@ -469,18 +469,23 @@ mod hard_cases {
             ),
             "",
         );
+        // Look straight down at the floor point below the light: there the quad's intensity per
+        // side is L·A (cos θ = 1) = Φ/(2π), twice the point light's Φ/(4π), so the floor is exactly
+        // twice as bright (to within the quad's 1e-3 extent and the sample noise).
         for d in [&mut a, &mut b] {
             d.render.max_depth = 1;
             d.render.spp = 16;
+            d.camera.eye = Vec3::new(0.0, 0.3, 0.0);
+            d.camera.target = Vec3::new(0.0, -1.0, 0.0);
+            d.camera.up = Vec3::Z;
+            d.camera.fov_deg = 0.5;
         }
-        let pa = run(&a, false).px;
-        let pb = run(&b, false).px;
-        // A disk-like emitter is not isotropic: compare only where cos θ at the light ≈ 1 matters less;
-        // the mean over the lit floor agrees within the lobe difference (Lambertian vs isotropic ≤ 2×).
-        let (ma, mb) = (max_mean(&pa), max_mean(&pb));
+        let (ma, mb) = (max_mean(&run(&a, false).px), max_mean(&run(&b, false).px));
+        assert!(mb > 0.0);
         assert!(
-            ma > 0.3 * mb && ma < 2.5 * mb,
-            "tiny area light {ma} vs point light {mb}"
+            (ma / mb - 2.0).abs() < 0.02,
+            "tiny area light {ma} vs point light {mb}: ratio {}",
+            ma / mb
         );
     }
 
