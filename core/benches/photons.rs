@@ -6,7 +6,7 @@ use glam::Vec3;
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use photonfarm_core::photon::kdtree::KdTree;
 use photonfarm_core::photon::record::Photon;
-use photonfarm_core::photon::shoot::{shoot, MapKind};
+use photonfarm_core::photon::shoot::{shoot, Emission, MapKind};
 use photonfarm_core::rng::{Domain, Rng};
 use photonfarm_core::scene::Scene;
 use std::num::NonZero;
@@ -28,7 +28,7 @@ fn cornell() -> &'static Scene {
 /// One million photons from a real photon pass on the Cornell box (surface-distributed, as in use).
 fn photons() -> &'static Vec<Photon> {
     static P: OnceLock<Vec<Photon>> = OnceLock::new();
-    P.get_or_init(|| shoot(cornell(), MapKind::Global, 1_000_000, 7).0)
+    P.get_or_init(|| shoot(cornell(), MapKind::Global, Emission::Full, 1_000_000, 7).0)
 }
 
 fn queries() -> Vec<Vec3> {
@@ -48,7 +48,7 @@ fn shoot_cornell_200k_stored(bencher: divan::Bencher) {
     let s = cornell();
     bencher
         .counter(ItemsCount::new(200_000usize))
-        .bench(|| shoot(s, MapKind::Global, 200_000, 1));
+        .bench(|| shoot(s, MapKind::Global, Emission::Full, 200_000, 1));
 }
 
 #[divan::bench(sample_count = 5)]

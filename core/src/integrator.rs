@@ -129,8 +129,10 @@ pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut T
 /// Hooks for estimates that need more than the scene (photon maps); the
 /// renderer-core integrator uses `NoPhotons`.
 pub trait SurfaceEstimates: Sync {
-    /// Radiance toward `wo` at a non-specular camera-path hit beyond direct lighting
-    /// (caustics, indirect diffuse). `bounces` scatterings happened before this hit.
+    /// Caustic radiance toward `wo` at a non-specular camera-path hit (light → specular+ → here).
+    fn caustic(&self, scene: &Scene, sh: &Shading, stats: &mut TileStats) -> Rgb;
+    /// Indirect radiance toward `wo` at a non-specular camera-path hit: light that reached a
+    /// non-specular surface before this one. `bounces` scatterings happened before this hit.
     fn indirect(
         &self,
         scene: &Scene,
@@ -144,9 +146,46 @@ pub trait SurfaceEstimates: Sync {
 pub struct NoPhotons;
 
 impl SurfaceEstimates for NoPhotons {
+    fn caustic(&self, _: &Scene, _: &Shading, _: &mut TileStats) -> Rgb {
+        Rgb::ZERO
+    }
     fn indirect(&self, _: &Scene, _: &Shading, _: u32, _: &mut Rng, _: &mut TileStats) -> Rgb {
         Rgb::ZERO
     }
+}
+
+/// Which terms of the estimate at the first non-specular hit a render adds up. A full render
+/// uses all; the sweep renders terms alone to measure each one's error against a reference
+/// split the same way (tools/reference/).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Terms {
+    /// Emission seen through specular chains and direct lighting.
+    pub direct: bool,
+    pub caustic: bool,
+    pub indirect: bool,
+}
+
+impl Terms {
+    pub const ALL: Terms = Terms {
+        direct: true,
+        caustic: true,
+        indirect: true,
+    };
+    pub const DIRECT: Terms = Terms {
+        direct: true,
+        caustic: false,
+        indirect: false,
+    };
+    pub const CAUSTIC: Terms = Terms {
+        direct: false,
+        caustic: true,
+        indirect: false,
+    };
+    pub const INDIRECT: Terms = Terms {
+        direct: false,
+        caustic: false,
+        indirect: true,
+    };
 }
 
 /// Radiance along a camera ray. `max_depth` bounds the number of scattering events.
@@ -155,6 +194,7 @@ pub fn li(
     estimates: &dyn SurfaceEstimates,
     mut ray: Ray,
     max_depth: u32,
+    terms: Terms,
     rng: &mut Rng,
     stats: &mut TileStats,
 ) -> Rgb {
@@ -163,12 +203,16 @@ pub fn li(
     let mut bounces = 0u32;
     loop {
         let Some(hit) = scene.intersect(&ray) else {
-            l += beta * scene.background;
+            if terms.direct {
+                l += beta * scene.background;
+            }
             break;
         };
         let wo = -ray.d.normalize();
         // Reached directly or through perfect specular bounces only: no MIS partner.
-        l += beta * emitted(scene, &hit, wo);
+        if terms.direct {
+            l += beta * emitted(scene, &hit, wo);
+        }
         if bounces >= max_depth {
             break;
         }
@@ -197,8 +241,15 @@ pub fn li(
             ray = sh.sp.spawn_ray(wi);
             continue;
         }
-        l += beta * direct_lighting(scene, &sh, rng, stats);
-        l += beta * estimates.indirect(scene, &sh, bounces, rng, stats);
+        if terms.direct {
+            l += beta * direct_lighting(scene, &sh, rng, stats);
+        }
+        if terms.caustic {
+            l += beta * estimates.caustic(scene, &sh, stats);
+        }
+        if terms.indirect {
+            l += beta * estimates.indirect(scene, &sh, bounces, rng, stats);
+        }
         break;
     }
     l

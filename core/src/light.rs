@@ -69,7 +69,13 @@ pub struct EmissionSample {
 }
 
 impl AreaLight {
-    fn sample_point(&self, prims: &[Primitive], u_prim: f32, u: Vec2) -> Option<SurfacePoint> {
+    /// A point uniform over the light's area (pdf 1 / area).
+    pub(crate) fn sample_point(
+        &self,
+        prims: &[Primitive],
+        u_prim: f32,
+        u: Vec2,
+    ) -> Option<SurfacePoint> {
         let (i, _, _) = self.distr.sample(u_prim)?;
         let prim = &prims[self.prims[i] as usize];
         Some(match prim.shape {

@@ -3,7 +3,7 @@
 //! stream keyed by (seed, Camera, y·width + x, s), whatever thread renders it.
 
 use crate::film::{tiles, Film, PixelAccumulator, Tile, TileRect, TileStats};
-use crate::integrator::{li, SurfaceEstimates};
+use crate::integrator::{li, SurfaceEstimates, Terms};
 use crate::rng::{Domain, Rng};
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -15,6 +15,8 @@ pub struct RenderSettings {
     pub max_depth: u32,
     pub seed: u64,
     pub tile_size: u32,
+    /// Terms of the estimate to add up; `Terms::ALL` but when measuring one term's error.
+    pub terms: Terms,
 }
 
 impl RenderSettings {
@@ -25,6 +27,7 @@ impl RenderSettings {
             max_depth: r.max_depth,
             seed: r.seed,
             tile_size: r.tile_size,
+            terms: Terms::ALL,
         }
     }
 }
@@ -48,7 +51,15 @@ pub fn render_tile(
                 let mut rng = Rng::new(settings.seed, Domain::Camera, pixel, s as u64);
                 let ray = scene.camera.generate_ray(x, y, rng.vec2());
                 stats.camera_rays += 1;
-                let l = li(scene, est, ray, settings.max_depth, &mut rng, &mut stats);
+                let l = li(
+                    scene,
+                    est,
+                    ray,
+                    settings.max_depth,
+                    settings.terms,
+                    &mut rng,
+                    &mut stats,
+                );
                 stats.samples += 1;
                 if !acc.add(l) {
                     stats.rejected_samples += 1;

@@ -1,5 +1,6 @@
 //! `photonfarm`: one binary for every role (render locally, coordinator, worker, client).
 
+mod export_cmd;
 mod farm_cmd;
 mod render_cmd;
 mod sweep_cmd;
@@ -38,6 +39,8 @@ enum Command {
     Fetch(farm_cmd::FetchArgs),
     /// Render a grid of settings and measure error against a reference and time per phase.
     Sweep(Box<sweep_cmd::SweepArgs>),
+    /// Write the built scene in world space as JSON (triangles, spheres, materials, lights).
+    Export(export_cmd::ExportArgs),
     /// Compare two EXR images: RMSE, relative MSE and mean bias per channel.
     Compare {
         image: std::path::PathBuf,
@@ -57,6 +60,7 @@ fn main() -> ExitCode {
         Command::Cancel(a) => farm_cmd::cancel(a),
         Command::Fetch(a) => farm_cmd::fetch(a),
         Command::Sweep(a) => sweep_cmd::run(*a),
+        Command::Export(a) => export_cmd::run(a),
         Command::Compare { image, reference } => render_cmd::compare(&image, &reference),
     };
     match result {

@@ -70,6 +70,9 @@ pub struct RenderArgs {
     /// Precomputed radiance at gather hits: on or off.
     #[arg(long, value_parser = ["on", "off"])]
     pub precomputed: Option<String>,
+    /// Projection maps: emit caustic photons toward specular objects only (on) or everywhere (off).
+    #[arg(long, value_parser = ["on", "off"])]
+    pub projection: Option<String>,
     /// Direct and specular light only: no photon maps at all.
     #[arg(long)]
     pub no_photons: bool,
@@ -130,6 +133,10 @@ pub struct PhotonStats {
     pub global_stored: u64,
     pub caustic_emitted: u64,
     pub caustic_stored: u64,
+    /// Emitted caustic paths that stored a caustic photon (the caustic yield).
+    pub caustic_yield: f64,
+    /// Caustic photons were emitted through projection maps.
+    pub caustic_projection: bool,
     pub global_bytes: u64,
     pub caustic_bytes: u64,
     pub shoot_seconds: f64,
@@ -209,6 +216,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
             global_stored: pass.global.len() as u64,
             caustic_emitted: pass.caustic_stats.emitted,
             caustic_stored: pass.caustic.len() as u64,
+            caustic_yield: pass.caustic_stats.yield_fraction(),
+            caustic_projection: pass.caustic_stats.projected,
             global_bytes: (pass.global.len()
                 * std::mem::size_of::<photonfarm_core::photon::record::Photon>())
                 as u64,
@@ -356,6 +365,17 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
             p.caustic_emitted,
             p.caustic_bytes / 1024
         );
+        if p.caustic_emitted > 0 {
+            println!(
+                "           caustic yield {:.2}% of emitted paths ({})",
+                100.0 * p.caustic_yield,
+                if p.caustic_projection {
+                    "projection maps: emitted toward specular objects only"
+                } else {
+                    "no projection maps"
+                }
+            );
+        }
         println!(
             "           shoot {:.3} s, kD-trees {:.3} s, precompute {:.3} s ({} radiance photons), {} lookups",
             p.shoot_seconds, p.kdtree_build_seconds, p.precompute_seconds, p.precomputed_photons, p.photon_lookups
@@ -477,6 +497,9 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
     }
     if let Some(p) = &a.precomputed {
         r.precomputed_radiance = p == "on";
+    }
+    if let Some(p) = &a.projection {
+        r.caustic_projection = p == "on";
     }
     if a.no_photons {
         r.photons = 0;

@@ -7,6 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use photonfarm_core::effects::analyze;
 use photonfarm_core::image_io::{self, ErrorFigures};
+use photonfarm_core::integrator::Terms;
 use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
 use photonfarm_core::render::{render_image, RenderSettings};
 use photonfarm_core::scene::{build, parse, DirAssets};
@@ -47,6 +48,10 @@ pub struct SweepArgs {
     pub width: Option<u32>,
     #[arg(long)]
     pub height: Option<u32>,
+    /// Skip the per-term errors even when the reference has its terms
+    /// (REF.caustic.exr, REF.indirect.exr beside REF.exr, as tools/reference/ writes them).
+    #[arg(long)]
+    pub no_terms: bool,
     /// A named grid instead of the lists: `quick` or `photons`.
     #[arg(long)]
     pub preset: Option<String>,
@@ -73,6 +78,49 @@ pub struct Run {
     total: f64,
     err: ErrorFigures,
     rmse_clamped: f64,
+    caustic: Option<TermError>,
+    indirect: Option<TermError>,
+}
+
+/// One term rendered alone against the reference's same term.
+#[derive(Clone, Copy, Debug)]
+struct TermError {
+    rmse: f64,
+    /// mean(term) / mean(reference term) − 1, on luminance.
+    rel_bias: f64,
+}
+
+impl TermError {
+    fn new(image: &[Rgb], reference: &[Rgb]) -> TermError {
+        let e = ErrorFigures::new(image, reference);
+        let lum = |m: [f64; 3]| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2];
+        let r = lum(e.ref_mean);
+        TermError {
+            rmse: e.rmse,
+            rel_bias: if r > 0.0 {
+                lum(e.mean) / r - 1.0
+            } else {
+                f64::NAN
+            },
+        }
+    }
+}
+
+/// The reference's terms, if present beside it: REF.caustic.exr and REF.indirect.exr.
+fn reference_terms(reference: &Path, w: u32, h: u32) -> Result<[Option<Vec<Rgb>>; 2]> {
+    let stem = reference.with_extension("");
+    let mut out = [None, None];
+    for (slot, term) in out.iter_mut().zip(["caustic", "indirect"]) {
+        let p = PathBuf::from(format!("{}.{term}.exr", stem.display()));
+        if p.exists() {
+            let (tw, th, px) = image_io::read_exr(&p)?;
+            if (tw, th) != (w, h) {
+                bail!("{} is {tw}x{th}, the reference {w}x{h}", p.display());
+            }
+            *slot = Some(px);
+        }
+    }
+    Ok(out)
 }
 
 fn count(s: &str) -> Result<u32> {
@@ -206,6 +254,14 @@ pub fn run(a: SweepArgs) -> Result<()> {
             desc.camera.height
         );
     }
+    let ref_terms = if a.no_terms {
+        [None, None]
+    } else {
+        reference_terms(&a.reference, rw, rh)?
+    };
+    if ref_terms.iter().any(Option::is_some) {
+        eprintln!("sweep: the reference has its terms; caustic and indirect terms are rendered alone too (untimed)");
+    }
     let configs = grid(&a, &desc.render)?;
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
@@ -243,6 +299,20 @@ pub fn run(a: SweepArgs) -> Result<()> {
             let px = out.film.pixels();
             let err = ErrorFigures::new(&px, &reference);
             let rmse_clamped = image_io::rmse_clamped(&px, &reference);
+            let mut term_errors = [None, None];
+            if rep == 0 {
+                for ((slot, r), terms) in term_errors
+                    .iter_mut()
+                    .zip(&ref_terms)
+                    .zip([Terms::CAUSTIC, Terms::INDIRECT])
+                {
+                    if let Some(r) = r {
+                        let s = RenderSettings { terms, ..settings };
+                        let t = render_image(&scene, &maps, &s, &|| {}).film.pixels();
+                        *slot = Some(TermError::new(&t, r));
+                    }
+                }
+            }
             if rep == 0 {
                 let stem = format!("run{ci:03}");
                 image_io::write_exr(&a.output.join(format!("{stem}.exr")), rw, rh, &px)?;
@@ -269,6 +339,8 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 total,
                 err,
                 rmse_clamped,
+                caustic: term_errors[0],
+                indirect: term_errors[1],
             });
         }
     }
@@ -334,36 +406,52 @@ fn pareto(runs: &[Run]) -> Vec<usize> {
 
 pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
     let mut csv = String::from(
-        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b\n",
+        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias\n",
     );
     for r in runs {
         let c = &r.cfg;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6}",
+            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{}",
             r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build,
-            r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2]
+            r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
+            term_csv(r.caustic), term_csv(r.indirect)
         );
     }
     std::fs::write(dir.join("sweep.csv"), csv)?;
     let s = summarise(runs);
     let front = pareto(&s);
     let mut md = String::from(
-        "| run | photons | caustic (requested) | k | gather | precomputed | spp | shoot s | build s | render s | total s | RMSE | RMSE [0,1] | relMSE | bias (R,G,B) | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | photons | caustic (requested) | k | gather | precomputed | spp | shoot s | build s | render s | total s | RMSE | RMSE [0,1] | relMSE | bias (R,G,B) | caustic RMSE (bias) | indirect RMSE (bias) | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for (i, r) in s.iter().enumerate() {
         let c = &r.cfg;
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
             r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" }, c.spp,
             r.shoot, r.build, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
+            term_md(r.caustic), term_md(r.indirect),
             if front.contains(&i) { "★" } else { "" }
         );
     }
     std::fs::write(dir.join("sweep.md"), md)?;
     std::fs::write(dir.join("sweep.svg"), svg(&s, &front))?;
     Ok(())
+}
+
+fn term_csv(t: Option<TermError>) -> String {
+    t.map_or_else(
+        || ",".into(),
+        |t| format!("{:.6},{:.6}", t.rmse, t.rel_bias),
+    )
+}
+
+fn term_md(t: Option<TermError>) -> String {
+    t.map_or_else(
+        || "–".into(),
+        |t| format!("{:.5} ({:+.1}%)", t.rmse, 100.0 * t.rel_bias),
+    )
 }
 
 /// Error (clamped RMSE, log) against total time (log), Pareto front as a line. Plain SVG, no fonts shipped.

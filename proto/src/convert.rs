@@ -159,6 +159,8 @@ pub fn settings_from_wire(w: &v1::PhotonSettings) -> PhotonSettings {
         gather_rays: w.gather_rays,
         precomputed_radiance: w.precomputed_radiance,
         gather_specular_bounces: w.gather_specular_bounces,
+        // The photon pass runs on the coordinator; workers only look photons up.
+        caustic_projection: false,
     }
 }
 

@@ -308,6 +308,7 @@ impl v1::worker_server::Worker for WorkerService {
             max_depth: r.max_depth,
             seed: r.seed,
             tile_size: r.width.max(r.height),
+            terms: photonfarm_core::integrator::Terms::ALL,
         };
         let tile = self
             .on_pool(move || render_tile(&job.scene, job.maps.as_ref(), &settings, rect))

@@ -4,6 +4,7 @@
 //! integrator through [`PhotonEstimates`].
 
 pub mod kdtree;
+pub mod projection;
 pub mod record;
 pub mod shoot;
 
@@ -34,6 +35,8 @@ pub struct PhotonSettings {
     pub precomputed_radiance: bool,
     /// Most perfect-specular bounces a gather ray follows before it gives up.
     pub gather_specular_bounces: u32,
+    /// Emit caustic photons toward specular objects only (projection maps).
+    pub caustic_projection: bool,
 }
 
 impl PhotonSettings {
@@ -51,6 +54,7 @@ impl PhotonSettings {
             gather_rays: r.gather_rays,
             precomputed_radiance: r.precomputed_radiance,
             gather_specular_bounces: 2,
+            caustic_projection: r.caustic_projection,
         }
     }
 }
@@ -305,6 +309,15 @@ fn diffuse_reflectance(m: &Material) -> Rgb {
 }
 
 impl SurfaceEstimates for PhotonMaps {
+    fn caustic(&self, _: &Scene, sh: &Shading, stats: &mut TileStats) -> Rgb {
+        if self.caustic.is_empty() {
+            return Rgb::ZERO;
+        }
+        stats.photon_lookups += 1;
+        let s = &self.settings;
+        self.radiance_estimate(&self.caustic, s.caustic_k, s.caustic_radius, sh, true)
+    }
+
     fn indirect(
         &self,
         scene: &Scene,
@@ -313,17 +326,13 @@ impl SurfaceEstimates for PhotonMaps {
         rng: &mut Rng,
         stats: &mut TileStats,
     ) -> Rgb {
-        let mut l = Rgb::ZERO;
-        let s = &self.settings;
-        if !self.caustic.is_empty() {
-            stats.photon_lookups += 1;
-            l += self.radiance_estimate(&self.caustic, s.caustic_k, s.caustic_radius, sh, true);
+        if self.global.is_empty() || self.settings.gather_rays == 0 || bounces + 1 >= self.max_depth
+        {
+            return Rgb::ZERO;
         }
-        if !self.global.is_empty() && s.gather_rays > 0 && bounces + 1 < self.max_depth {
-            let t0 = std::time::Instant::now();
-            l += self.final_gather(scene, sh, rng, stats);
-            stats.gather_seconds += t0.elapsed().as_secs_f64();
-        }
+        let t0 = std::time::Instant::now();
+        let l = self.final_gather(scene, sh, rng, stats);
+        stats.gather_seconds += t0.elapsed().as_secs_f64();
         l
     }
 }
@@ -338,11 +347,22 @@ pub struct PhotonPass {
 
 /// Shoots both maps with the scene's seed.
 pub fn shoot_maps(scene: &Scene, settings: &PhotonSettings, seed: u64) -> PhotonPass {
-    let (global, global_stats) =
-        shoot::shoot(scene, shoot::MapKind::Global, settings.global_photons, seed);
+    let (global, global_stats) = shoot::shoot(
+        scene,
+        shoot::MapKind::Global,
+        shoot::Emission::Full,
+        settings.global_photons,
+        seed,
+    );
+    let caustic_emission = if settings.caustic_projection {
+        shoot::Emission::Projected
+    } else {
+        shoot::Emission::Full
+    };
     let (caustic, caustic_stats) = shoot::shoot(
         scene,
         shoot::MapKind::Caustic,
+        caustic_emission,
         settings.caustic_photons,
         seed,
     );

@@ -2,6 +2,7 @@
 //! (seed, map domain, i); paths run in fixed-size batches on rayon and are
 //! collected in path order, so the map is the same for any thread count.
 
+use super::projection::Projection;
 use super::record::Photon;
 use crate::bsdf::TransportMode;
 use crate::integrator::Shading;
@@ -34,8 +35,21 @@ pub struct ShootStats {
     pub emitted: u64,
     pub stored: u64,
     pub seconds: f64,
+    /// Emitted through projection maps (toward specular objects only).
+    pub projected: bool,
     /// Set when the pass gave up because photons found nowhere to land.
     pub warning: Option<String>,
+}
+
+impl ShootStats {
+    /// Fraction of emitted paths that stored a photon (for the caustic map: the caustic yield).
+    pub fn yield_fraction(&self) -> f64 {
+        if self.emitted == 0 {
+            0.0
+        } else {
+            self.stored as f64 / self.emitted as f64
+        }
+    }
 }
 
 const BATCH: u64 = 8192;
@@ -55,13 +69,24 @@ struct RawPhoton {
     n: glam::Vec3,
 }
 
-fn trace_path(scene: &Scene, kind: MapKind, seed: u64, index: u64, out: &mut Vec<RawPhoton>) {
+fn trace_path(
+    scene: &Scene,
+    kind: MapKind,
+    projection: Option<&Projection>,
+    seed: u64,
+    index: u64,
+    out: &mut Vec<RawPhoton>,
+) {
     let mut rng = Rng::new(seed, kind.domain(), index, 0);
     let Some((li, pmf, _)) = scene.light_distr.sample(rng.f32()) else {
         return;
     };
     let light = &scene.lights[li];
-    let Some(e) = light.sample_le(&mut rng, &scene.bvh.prims) else {
+    let e = match projection {
+        Some(pm) => pm.sample_le(light, &mut rng, &scene.bvh.prims),
+        None => light.sample_le(&mut rng, &scene.bvh.prims),
+    };
+    let Some(e) = e else {
         return;
     };
     let mut beta: Rgb = e.beta / pmf;
@@ -118,15 +143,40 @@ fn trace_path(scene: &Scene, kind: MapKind, seed: u64, index: u64, out: &mut Vec
     }
 }
 
+/// How a map's photons leave the lights.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Emission {
+    /// By each light's own emission distribution.
+    Full,
+    /// Toward perfect specular objects only (projection maps); caustic map only, where every
+    /// stored path starts with a specular hit. Falls back to `Full` without specular objects.
+    Projected,
+}
+
 /// Shoots photons until `budget` are stored. Paths are kept whole, so the map holds the budget
 /// plus at most the photons of the last path (truncating it would bias its deeper bounces).
 /// Returns the map (flux normalised by paths emitted).
-pub fn shoot(scene: &Scene, kind: MapKind, budget: usize, seed: u64) -> (Vec<Photon>, ShootStats) {
+pub fn shoot(
+    scene: &Scene,
+    kind: MapKind,
+    emission: Emission,
+    budget: usize,
+    seed: u64,
+) -> (Vec<Photon>, ShootStats) {
     let t0 = std::time::Instant::now();
+    assert!(
+        kind == MapKind::Caustic || emission == Emission::Full,
+        "projection maps would bias the global map"
+    );
     let mut stats = ShootStats::default();
     if budget == 0 || scene.light_distr.is_empty() {
         return (Vec::new(), stats);
     }
+    let projection = match emission {
+        Emission::Projected => Projection::new(scene),
+        Emission::Full => None,
+    };
+    stats.projected = projection.is_some();
     // Per path: the photons it stored, in order.
     let mut paths: Vec<Vec<RawPhoton>> = Vec::new();
     let mut stored = 0usize;
@@ -136,7 +186,7 @@ pub fn shoot(scene: &Scene, kind: MapKind, budget: usize, seed: u64) -> (Vec<Pho
             .into_par_iter()
             .map(|i| {
                 let mut v = Vec::new();
-                trace_path(scene, kind, seed, i, &mut v);
+                trace_path(scene, kind, projection.as_ref(), seed, i, &mut v);
                 v
             })
             .collect();

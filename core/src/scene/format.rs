@@ -63,6 +63,8 @@ pub struct RenderDesc {
     pub gather_rays: u32,
     /// Look up precomputed irradiance at gather hits (Christensen) instead of k-nearest estimates.
     pub precomputed_radiance: bool,
+    /// Emit caustic photons toward perfect specular objects only (projection maps).
+    pub caustic_projection: bool,
     /// Per-effect overrides of the scene analysis.
     pub effects: EffectOverrides,
 }
@@ -99,6 +101,7 @@ impl Default for RenderDesc {
             caustic_radius: None,
             gather_rays: 4,
             precomputed_radiance: true,
+            caustic_projection: true,
             effects: EffectOverrides::default(),
         }
     }

@@ -1,0 +1,242 @@
+//! Projection maps (Jensen) for the caustic map: caustic photons are emitted only toward
+//! perfect specular objects. A caustic path's first hit must be specular, so only directions
+//! toward specular geometry can store a caustic photon; emitting into the union of those
+//! directions and dividing by its pdf keeps the map unbiased while far fewer paths are wasted.
+//!
+//! Instead of Jensen's cell grid over each light's directions, the map is exact: each specular
+//! object is bounded by a sphere, which subtends a cone from the emission point (point, spot
+//! and area lights) or projects to a disk (directional lights). A sample picks a cone in
+//! proportion to its solid angle (disk by its area) and a direction uniformly inside it; the
+//! pdf is the mixture over all cones containing that direction, so overlapping objects count
+//! once. An emission point inside a bounding sphere falls back to the uniform sphere.
+
+use crate::geometry::{Primitive, Ray, Shape, SurfacePoint};
+use crate::light::{EmissionSample, Light};
+use crate::math::{sample_uniform_disk_concentric, sample_uniform_sphere, smoothstep, Frame};
+use crate::rng::Rng;
+use crate::scene::Scene;
+use crate::Rgb;
+use glam::{Vec2, Vec3};
+use std::f32::consts::PI;
+
+/// A bounding sphere of one perfect specular object.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Target {
+    pub center: Vec3,
+    pub radius: f32,
+}
+
+#[derive(Clone, Debug)]
+pub struct Projection {
+    pub targets: Vec<Target>,
+}
+
+/// The cone a target subtends from an emission point.
+#[derive(Clone, Copy)]
+struct Cone {
+    axis: Vec3,
+    /// 1 − cos θmax, kept separately so tiny cones keep their precision.
+    one_minus_cos: f32,
+}
+
+impl Cone {
+    fn solid_angle(&self) -> f32 {
+        2.0 * PI * self.one_minus_cos
+    }
+    fn contains(&self, w: Vec3) -> bool {
+        w.dot(self.axis) >= 1.0 - self.one_minus_cos
+    }
+    fn sample(&self, u: Vec2) -> Vec3 {
+        let omc = u.x * self.one_minus_cos;
+        let cos_theta = 1.0 - omc;
+        let sin_theta = (omc * (2.0 - omc)).max(0.0).sqrt();
+        let phi = 2.0 * PI * u.y;
+        Frame::from_z(self.axis).to_world(Vec3::new(
+            sin_theta * phi.cos(),
+            sin_theta * phi.sin(),
+            cos_theta,
+        ))
+    }
+}
+
+impl Projection {
+    /// One target per object with a perfect specular material; None when there is none.
+    pub fn new(scene: &Scene) -> Option<Projection> {
+        let n = scene.objects.len();
+        let mut lo = vec![Vec3::splat(f32::INFINITY); n];
+        let mut hi = vec![Vec3::splat(f32::NEG_INFINITY); n];
+        let mut single_sphere: Vec<Option<Target>> = vec![None; n];
+        let mut prim_count = vec![0usize; n];
+        for prim in &scene.bvh.prims {
+            let o = prim.object as usize;
+            if !scene.material(prim.object).is_delta() {
+                continue;
+            }
+            prim_count[o] += 1;
+            match prim.shape {
+                Shape::Triangle { p, .. } => {
+                    for v in p {
+                        lo[o] = lo[o].min(v);
+                        hi[o] = hi[o].max(v);
+                    }
+                }
+                Shape::Sphere { center, radius } => {
+                    single_sphere[o] = Some(Target { center, radius });
+                    lo[o] = lo[o].min(center - Vec3::splat(radius));
+                    hi[o] = hi[o].max(center + Vec3::splat(radius));
+                }
+            }
+        }
+        let targets: Vec<Target> = (0..n)
+            .filter(|&o| prim_count[o] > 0)
+            .map(|o| match single_sphere[o] {
+                Some(t) if prim_count[o] == 1 => t,
+                _ => Target {
+                    center: 0.5 * (lo[o] + hi[o]),
+                    radius: 0.5 * (hi[o] - lo[o]).length(),
+                },
+            })
+            // A little slack so rounding never puts a specular surface outside its sphere.
+            .map(|t| Target {
+                center: t.center,
+                radius: t.radius * (1.0 + 1e-4) + 1e-6 * t.center.abs().max_element(),
+            })
+            .collect();
+        (!targets.is_empty()).then_some(Projection { targets })
+    }
+
+    fn cones(&self, o: Vec3) -> Option<Vec<Cone>> {
+        let mut cones = Vec::with_capacity(self.targets.len());
+        for t in &self.targets {
+            let d = t.center - o;
+            let dist2 = d.length_squared();
+            if dist2 <= t.radius * t.radius {
+                return None;
+            }
+            let sin2 = t.radius * t.radius / dist2;
+            let cos = (1.0 - sin2).max(0.0).sqrt();
+            cones.push(Cone {
+                axis: d / dist2.sqrt(),
+                one_minus_cos: sin2 / (1.0 + cos),
+            });
+        }
+        Some(cones)
+    }
+
+    /// A direction from `o` toward the targets and its solid-angle pdf; the uniform sphere
+    /// when `o` lies inside a target.
+    fn sample_direction(&self, o: Vec3, rng: &mut Rng) -> (Vec3, f32) {
+        let u_pick = rng.f32();
+        let u = rng.vec2();
+        let Some(cones) = self.cones(o) else {
+            return (sample_uniform_sphere(u), 1.0 / (4.0 * PI));
+        };
+        let total: f32 = cones.iter().map(Cone::solid_angle).sum();
+        let mut pick = u_pick * total;
+        let mut j = cones.len() - 1;
+        for (i, c) in cones.iter().enumerate() {
+            if pick < c.solid_angle() {
+                j = i;
+                break;
+            }
+            pick -= c.solid_angle();
+        }
+        let w = cones[j].sample(u);
+        // pdf = Σ_k (Ω_k / Ω) · [w ∈ cone k] / Ω_k = (cones containing w) / Ω.
+        let containing = 1 + cones
+            .iter()
+            .enumerate()
+            .filter(|&(k, c)| k != j && c.contains(w))
+            .count();
+        (w, containing as f32 / total)
+    }
+
+    /// Like `Light::sample_le`, but emitting toward the targets only. `beta` is the photon's
+    /// flux times the number of paths shot from this light, as there.
+    pub fn sample_le(
+        &self,
+        light: &Light,
+        rng: &mut Rng,
+        prims: &[Primitive],
+    ) -> Option<EmissionSample> {
+        let point = |p: Vec3, w: Vec3, beta: Rgb| EmissionSample {
+            ray: Ray::new(p, w),
+            p: SurfacePoint {
+                p,
+                p_err: Vec3::ZERO,
+                ng: w,
+                ns: w,
+            },
+            beta,
+        };
+        match light {
+            Light::Point { p, intensity } => {
+                let (w, pdf) = self.sample_direction(*p, rng);
+                Some(point(*p, w, *intensity / pdf))
+            }
+            Light::Spot {
+                p,
+                frame,
+                intensity,
+                cos_total,
+                cos_falloff_start,
+            } => {
+                let (w, pdf) = self.sample_direction(*p, rng);
+                let cos = frame.to_local(w).z;
+                let falloff = smoothstep(*cos_total, *cos_falloff_start, cos);
+                (falloff > 0.0).then(|| point(*p, w, *intensity * (falloff / pdf)))
+            }
+            Light::Area(a) => {
+                let ps = a.sample_point(prims, rng.f32(), rng.vec2())?;
+                let (w, pdf) = self.sample_direction(ps.p, rng);
+                let le = a.le(ps.ng, w);
+                let cos = ps.ng.dot(w).abs();
+                if le == Rgb::ZERO || cos == 0.0 {
+                    return None;
+                }
+                // pdf_pos = 1 / area: points are uniform over the light's surface.
+                Some(EmissionSample {
+                    ray: ps.spawn_ray(w),
+                    p: ps,
+                    beta: le * (cos * a.area / pdf),
+                })
+            }
+            Light::Directional {
+                w,
+                irradiance,
+                center,
+                radius,
+            } => {
+                let f = Frame::from_z(*w);
+                // Each target's shadow on the emitting disk's plane, in the disk's frame.
+                let disks: Vec<(Vec2, f32)> = self
+                    .targets
+                    .iter()
+                    .map(|t| {
+                        let d = t.center - *center;
+                        (Vec2::new(d.dot(f.x), d.dot(f.y)), t.radius)
+                    })
+                    .collect();
+                let total: f32 = disks.iter().map(|(_, r)| PI * r * r).sum();
+                let mut pick = rng.f32() * total;
+                let mut j = disks.len() - 1;
+                for (i, (_, r)) in disks.iter().enumerate() {
+                    if pick < PI * r * r {
+                        j = i;
+                        break;
+                    }
+                    pick -= PI * r * r;
+                }
+                let x = disks[j].0 + sample_uniform_disk_concentric(rng.vec2()) * disks[j].1;
+                let containing = 1 + disks
+                    .iter()
+                    .enumerate()
+                    .filter(|&(k, (c, r))| k != j && (x - *c).length_squared() <= r * r)
+                    .count();
+                let pdf_area = containing as f32 / total;
+                let o = *center - *w * *radius + f.x * x.x + f.y * x.y;
+                Some(point(o, *w, *irradiance / pdf_area))
+            }
+        }
+    }
+}

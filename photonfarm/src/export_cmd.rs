@@ -1,0 +1,138 @@
+//! `photonfarm export`: the built scene in world space as JSON (every triangle after
+//! transforms and tessellation, spheres, materials, lights, camera), so that another
+//! renderer sees exactly the geometry photonfarm traces. tools/reference/ reads it.
+
+use anyhow::{Context, Result};
+use clap::Args;
+use photonfarm_core::bsdf::Material;
+use photonfarm_core::geometry::Shape;
+use photonfarm_core::light::Light;
+use photonfarm_core::scene::{build, parse, DirAssets};
+use serde_json::{json, Value};
+use std::path::{Path, PathBuf};
+
+#[derive(Args, Debug)]
+pub struct ExportArgs {
+    pub scene: PathBuf,
+    /// Output file (default: standard output).
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+}
+
+fn rgb(c: photonfarm_core::Rgb) -> Value {
+    json!([c.x, c.y, c.z])
+}
+
+fn material(m: &Material) -> Value {
+    match m {
+        Material::Diffuse { albedo } => json!({"diffuse": {"albedo": rgb(*albedo)}}),
+        Material::Mirror { reflectance } => json!({"mirror": {"reflectance": rgb(*reflectance)}}),
+        Material::Dielectric { ior, tint } => {
+            json!({"dielectric": {"ior": ior, "tint": rgb(*tint)}})
+        }
+        Material::Conductor { f0, alpha } => {
+            json!({"conductor": {"f0": rgb(*f0), "alpha": alpha}})
+        }
+        Material::Plastic {
+            diffuse,
+            specular,
+            ior,
+            alpha,
+        } => {
+            json!({"plastic": {"diffuse": rgb(*diffuse), "specular": rgb(*specular), "ior": ior, "alpha": alpha}})
+        }
+        Material::Phong { kd, ks, exponent } => {
+            json!({"phong": {"kd": rgb(*kd), "ks": rgb(*ks), "exponent": exponent}})
+        }
+    }
+}
+
+pub fn run(a: ExportArgs) -> Result<()> {
+    let name = a.scene.display().to_string();
+    let src = std::fs::read_to_string(&a.scene)
+        .with_context(|| format!("cannot read scene file {name}"))?;
+    let desc = parse(&src, &name)?;
+    let dir = a.scene.parent().map(Path::to_path_buf).unwrap_or_default();
+    let scene = build(&desc, &name, &DirAssets(dir))?;
+    let o = scene.world_origin;
+    let world = |p: photonfarm_core::Vec3| {
+        let w = o + p.as_dvec3();
+        json!([w.x, w.y, w.z])
+    };
+    let mut triangles: Vec<Vec<Value>> = vec![Vec::new(); scene.objects.len()];
+    let mut normals: Vec<Vec<Value>> = vec![Vec::new(); scene.objects.len()];
+    let mut spheres: Vec<Vec<Value>> = vec![Vec::new(); scene.objects.len()];
+    for prim in &scene.bvh.prims {
+        let i = prim.object as usize;
+        match prim.shape {
+            Shape::Triangle { p, n } => {
+                triangles[i].push(json!([world(p[0]), world(p[1]), world(p[2])]));
+                if let Some(n) = n {
+                    normals[i].push(json!(n.map(|v| [v.x, v.y, v.z])));
+                }
+            }
+            Shape::Sphere { center, radius } => {
+                spheres[i].push(json!({"center": world(center), "radius": radius}))
+            }
+        }
+    }
+    let objects: Vec<Value> = scene
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(i, ob)| {
+            let emission = ob.light.and_then(|l| match &scene.lights[l as usize] {
+                Light::Area(a) => Some(rgb(a.radiance)),
+                _ => None,
+            });
+            json!({
+                "name": ob.name,
+                "material": scene.material_names[ob.material as usize],
+                "two_sided": ob.two_sided,
+                "emission": emission,
+                "triangles": triangles[i],
+                "vertex_normals": if normals[i].len() == triangles[i].len() && !normals[i].is_empty() { Value::Array(normals[i].clone()) } else { Value::Null },
+                "spheres": spheres[i],
+            })
+        })
+        .collect();
+    let lights: Vec<Value> = scene
+        .lights
+        .iter()
+        .filter_map(|l| match l {
+            Light::Point { p, intensity } => {
+                Some(json!({"point": {"position": world(*p), "intensity": rgb(*intensity)}}))
+            }
+            Light::Spot { p, .. } => Some(json!({"spot": {"position": world(*p)}})),
+            Light::Directional { w, irradiance, .. } => Some(
+                json!({"directional": {"direction": [w.x, w.y, w.z], "irradiance": rgb(*irradiance)}}),
+            ),
+            Light::Area(_) => None,
+        })
+        .collect();
+    let materials: serde_json::Map<String, Value> = scene
+        .material_names
+        .iter()
+        .zip(&scene.materials)
+        .map(|(n, m)| (n.clone(), material(m)))
+        .collect();
+    let c = &desc.camera;
+    let out = json!({
+        "source": name,
+        "camera": {"eye": c.eye, "target": c.target, "up": c.up, "fov_deg": c.fov_deg,
+                   "width": c.width, "height": c.height},
+        "max_depth": scene.render.max_depth,
+        "background": rgb(scene.background),
+        "materials": materials,
+        "objects": objects,
+        "lights": lights,
+    });
+    let text = serde_json::to_string_pretty(&out)?;
+    match &a.output {
+        Some(p) => std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display())),
+        None => {
+            println!("{text}");
+            Ok(())
+        }
+    }
+}
