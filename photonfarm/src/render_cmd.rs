@@ -4,6 +4,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use photonfarm_core::image_io;
+use photonfarm_core::integrator::Terms;
 use photonfarm_core::integrator::{NoPhotons, SurfaceEstimates};
 use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
 use photonfarm_core::render::{render_image, RenderSettings};
@@ -73,6 +74,10 @@ pub struct RenderArgs {
     /// Projection maps: emit caustic photons toward specular objects only (on) or everywhere (off).
     #[arg(long, value_parser = ["on", "off"])]
     pub projection: Option<String>,
+    /// Render one term of the estimate alone: direct (emission + direct light), caustic or
+    /// indirect (final gathering). Local renders only.
+    #[arg(long, value_parser = ["direct", "caustic", "indirect"])]
+    pub term: Option<String>,
     /// Direct and specular light only: no photon maps at all.
     #[arg(long)]
     pub no_photons: bool,
@@ -173,6 +178,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
     };
     apply_overrides(&mut desc, &args);
     if let Some(workers) = args.workers {
+        if args.term.is_some() {
+            bail!("--term renders locally only; drop --workers");
+        }
         if workers == 0 {
             bail!("--workers must be at least 1");
         }
@@ -195,7 +203,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
         )
     })?;
     let scene_load_seconds = t0.elapsed().as_secs_f64();
-    let settings = RenderSettings::from_scene(&scene);
+    let mut settings = RenderSettings::from_scene(&scene);
+    settings.terms = match args.term.as_deref() {
+        Some("direct") => Terms::DIRECT,
+        Some("caustic") => Terms::CAUSTIC,
+        Some("indirect") => Terms::INDIRECT,
+        _ => Terms::ALL,
+    };
     let mut ps = PhotonSettings::from_scene(&scene);
     let effects = photonfarm_core::effects::analyze(&scene, &mut ps, settings.max_depth);
     let mut photon_stats = None;

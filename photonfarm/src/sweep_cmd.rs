@@ -273,6 +273,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
         a.repeat.max(1)
     );
     for (ci, cfg) in configs.iter().enumerate() {
+        let mut term_errors = [None, None];
         for rep in 0..a.repeat.max(1) {
             let mut d = desc.clone();
             let r = &mut d.render;
@@ -299,8 +300,9 @@ pub fn run(a: SweepArgs) -> Result<()> {
             let px = out.film.pixels();
             let err = ErrorFigures::new(&px, &reference);
             let rmse_clamped = image_io::rmse_clamped(&px, &reference);
-            let mut term_errors = [None, None];
+            // Images are identical across repeats (determinism): terms are measured once.
             if rep == 0 {
+                term_errors = [None, None];
                 for ((slot, r), terms) in term_errors
                     .iter_mut()
                     .zip(&ref_terms)

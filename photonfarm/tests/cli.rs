@@ -289,6 +289,24 @@ fn sweep_runs_end_to_end_with_right_error_figures() {
         .output()
         .unwrap();
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    // Its terms, rendered alone with the same settings, sit beside it as the sweep expects.
+    for term in ["caustic", "indirect"] {
+        let t = bin()
+            .args([
+                "render",
+                scene().to_str().unwrap(),
+                "-q",
+                "--term",
+                term,
+                "-o",
+            ])
+            .arg(dir.join(format!("ref.{term}.exr")))
+            .args(["--photons", "3000"])
+            .args(common)
+            .output()
+            .unwrap();
+        assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
+    }
     let out = dir.join("sweep");
     let s = bin()
         .args([
@@ -326,13 +344,23 @@ fn sweep_runs_end_to_end_with_right_error_figures() {
     let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
     for row in &rows {
         let rmse: f64 = row[col("rmse")].parse().unwrap();
+        let caustic: f64 = row[col("caustic_rmse")].parse().unwrap();
+        let indirect: f64 = row[col("indirect_rmse")].parse().unwrap();
         if row[col("photons")] == "3000" {
             assert_eq!(
                 rmse, 0.0,
                 "the reference's own settings must reproduce it exactly"
             );
+            assert_eq!(
+                (caustic, indirect),
+                (0.0, 0.0),
+                "terms at the reference's settings"
+            );
         } else {
             assert!(rmse > 0.0);
+            // 500 global photons change the indirect term; the caustic map is the same.
+            assert!(indirect > 0.0);
+            assert_eq!(caustic, 0.0);
         }
         assert!(row[col("total_s")].parse::<f64>().unwrap() > 0.0);
     }

@@ -1,0 +1,162 @@
+//! Projection maps: caustic photons emitted toward specular objects only must carry the same
+//! flux as photons emitted everywhere, raise the caustic yield, and leave the image unchanged.
+
+mod common;
+
+use common::{bundled, scene};
+use photonfarm_core::image_io::{read_exr, rmse};
+use photonfarm_core::integrator::Terms;
+use photonfarm_core::light::{EmissionSample, Light};
+use photonfarm_core::photon::projection::{Projection, Target};
+use photonfarm_core::photon::shoot::{shoot, Emission, MapKind};
+use photonfarm_core::photon::{PhotonMaps, PhotonSettings};
+use photonfarm_core::render::{render_image, RenderSettings};
+use photonfarm_core::rng::{Domain, Rng};
+use photonfarm_core::scene::{build, parse, DirAssets};
+use photonfarm_core::Rgb;
+use std::path::Path;
+
+fn hits(t: &Target, e: &EmissionSample) -> bool {
+    let d = e.ray.d.normalize();
+    let oc = t.center - e.ray.o;
+    let b = oc.dot(d);
+    b > 0.0 && oc.length_squared() - b * b <= t.radius * t.radius
+}
+
+/// Two overlapping mirror spheres, a small one apart, and one light of each kind.
+const SCENE: &str = r#"{
+  "camera": {"eye": [0, 0, 5], "target": [0, 0, 0], "fov_deg": 40, "width": 8, "height": 8},
+  "materials": {"m": {"mirror": {}}, "d": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}},
+  "objects": [
+    {"shape": {"sphere": {"center": [0, -0.5, 0], "radius": 0.4}}, "material": "m"},
+    {"shape": {"sphere": {"center": [0.3, -0.4, 0.1], "radius": 0.3}}, "material": "m"},
+    {"shape": {"sphere": {"center": [-0.8, -0.8, -0.5], "radius": 0.05}}, "material": "m"},
+    {"shape": {"quad": {"corners": [[-2,-1,2],[2,-1,2],[2,-1,-2],[-2,-1,-2]]}}, "material": "d"},
+    {"shape": {"quad": {"corners": [[-0.3,1.5,-0.3],[0.3,1.5,-0.3],[0.3,1.5,0.3],[-0.3,1.5,0.3]]}},
+     "material": "d", "emission": [5, 5, 5]}
+  ],
+  "lights": [
+    {"point": {"position": [1, 1, 1], "intensity": [2, 2, 2]}},
+    {"spot": {"position": [-1, 1.2, 0.5], "target": [0, -0.5, 0], "intensity": [3, 3, 3],
+              "cone_deg": 25, "falloff_start_deg": 10}},
+    {"directional": {"direction": [0.3, -1, 0.2], "irradiance": [1, 1, 1]}}
+  ]
+}"#;
+
+/// Mean and standard error of the flux a light sends into each target, over `n` samples.
+fn flux_into_targets(
+    n: u64,
+    targets: &[Target],
+    mut sample: impl FnMut(&mut Rng) -> Option<EmissionSample>,
+) -> Vec<(f64, f64)> {
+    let mut sums = vec![(0.0f64, 0.0f64); targets.len()];
+    for i in 0..n {
+        let mut rng = Rng::new(11, Domain::CausticPhotons, i, 0);
+        if let Some(e) = sample(&mut rng) {
+            for (s, t) in sums.iter_mut().zip(targets) {
+                if hits(t, &e) {
+                    let f = e.beta.x as f64;
+                    s.0 += f;
+                    s.1 += f * f;
+                }
+            }
+        }
+    }
+    sums.iter()
+        .map(|&(s, s2)| {
+            let mean = s / n as f64;
+            let var = (s2 / n as f64 - mean * mean).max(0.0);
+            (mean, (var / n as f64).sqrt())
+        })
+        .collect()
+}
+
+#[test]
+fn projected_emission_carries_the_same_flux_into_every_specular_object() {
+    let desc = parse(SCENE, "projection.json").unwrap();
+    let scene = build(&desc, "projection.json", &DirAssets(".".into())).unwrap();
+    let pm = Projection::new(&scene).expect("three mirror spheres are targets");
+    assert_eq!(pm.targets.len(), 3);
+    for (li, light) in scene.lights.iter().enumerate() {
+        let n = 200_000;
+        let full = flux_into_targets(n, &pm.targets, |r| light.sample_le(r, &scene.bvh.prims));
+        let proj = flux_into_targets(n, &pm.targets, |r| pm.sample_le(light, r, &scene.bvh.prims));
+        for (k, (f, p)) in full.iter().zip(&proj).enumerate() {
+            let sigma = (f.1 * f.1 + p.1 * p.1).sqrt();
+            assert!(
+                (f.0 - p.0).abs() <= 4.0 * sigma + 1e-9,
+                "light {li}, target {k}: full {:.5} ± {:.5}, projected {:.5} ± {:.5}",
+                f.0,
+                f.1,
+                p.0,
+                p.1
+            );
+            // Projection wastes nothing: its estimate is far less noisy.
+            if f.0 > 0.0 {
+                assert!(
+                    p.1 < f.1,
+                    "light {li}, target {k}: projection did not reduce noise"
+                );
+            }
+        }
+    }
+    // A point light's flux into one sphere is I·Ω exactly: every projected sample carries it.
+    let point = scene
+        .lights
+        .iter()
+        .find(|l| matches!(l, Light::Point { .. }))
+        .unwrap();
+    let Light::Point { p, intensity } = *point else {
+        unreachable!()
+    };
+    let i = intensity.x as f64;
+    let t = pm.targets[2];
+    let sin2 = (t.radius as f64).powi(2) / (t.center - p).length_squared() as f64;
+    let omega = 2.0 * std::f64::consts::PI * (1.0 - (1.0 - sin2).sqrt());
+    let proj = flux_into_targets(100_000, &pm.targets, |r| {
+        pm.sample_le(point, r, &scene.bvh.prims)
+    });
+    let (mean, sigma) = proj[2];
+    assert!(
+        (mean - i * omega).abs() <= 4.0 * sigma && sigma < 0.05 * mean,
+        "tiny sphere: {mean} ± {sigma} vs I·Ω {}",
+        i * omega
+    );
+}
+
+fn caustic_map(emission: Emission, budget: usize) -> (f64, f64, Vec<Rgb>) {
+    let desc = bundled("cornell-spheres.json", 128);
+    let s = scene(&desc);
+    let (photons, stats) = shoot(&s, MapKind::Caustic, emission, budget, 5);
+    let total: f64 = photons.iter().map(|p| p.flux().x as f64).sum();
+    let mut ps = PhotonSettings::from_scene(&s);
+    ps.gather_rays = 0;
+    let maps = PhotonMaps::build(Vec::new(), photons, ps, s.render.max_depth);
+    let mut settings = RenderSettings::from_scene(&s);
+    settings.spp = 4;
+    settings.terms = Terms::CAUSTIC;
+    let img = render_image(&s, &maps, &settings, &|| {}).film.pixels();
+    (stats.yield_fraction(), total, img)
+}
+
+#[test]
+fn projection_maps_raise_caustic_yield_and_leave_the_caustics_unchanged() {
+    let budget = 40_000;
+    let (yield_full, flux_full, img_full) = caustic_map(Emission::Full, budget);
+    let (yield_proj, flux_proj, img_proj) = caustic_map(Emission::Projected, budget);
+    // Measured: 7.1% → 90.4% on this scene (12.8×).
+    assert!(
+        yield_proj > 8.0 * yield_full,
+        "yield {yield_full:.4} → {yield_proj:.4}"
+    );
+    let rel = (flux_proj - flux_full).abs() / flux_full;
+    assert!(rel < 0.03, "caustic map flux {flux_full} vs {flux_proj}");
+    // Against Mitsuba's caustic term (independent): not worse with projection.
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cornell-spheres");
+    let (_, _, reference) = read_exr(&data.join("mitsuba-128.caustic.exr")).unwrap();
+    let (e_full, e_proj) = (rmse(&img_full, &reference), rmse(&img_proj, &reference));
+    assert!(
+        e_proj <= 1.05 * e_full,
+        "caustic RMSE {e_full:.5} without projection, {e_proj:.5} with"
+    );
+}
