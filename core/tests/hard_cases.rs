@@ -628,6 +628,7 @@ mod hard_cases {
             gather_rays: 4,
             precomputed_radiance: true,
             gather_specular_bounces: 2,
+            caustic_projection: false,
         };
         PhotonMaps::build(global, Vec::new(), ps, 8)
     }
@@ -639,7 +640,8 @@ mod hard_cases {
         let e = m.irradiance(Vec3::ZERO, Vec3::Y);
         assert!(e.is_finite());
         let e = m.irradiance(Vec3::new(0.05, 0.0, 0.0), Vec3::Y);
-        let expect = 50.0 * 0.5 / (PI * 0.05 * 0.05);
+        // 49: the 50th photon set the radius and is left out (k/(k−1) bias otherwise).
+        let expect = 49.0 * 0.5 / (PI * 0.05 * 0.05);
         assert!((e.x - expect).abs() < 0.01 * expect, "{e} vs {expect}");
     }
 
@@ -672,7 +674,7 @@ mod hard_cases {
             let e = m.irradiance(Vec3::ZERO, Vec3::Y);
             assert!(e.is_finite() && e.x > 0.0, "flux {flux}: {e}");
             let r = 49e-3f32; // the 50th nearest is at 49 mm
-            let expect = 50.0 * flux / (PI * r * r);
+            let expect = 49.0 * flux / (PI * r * r); // the 50th sets r and is left out
             assert!(
                 ((e.x - expect) / expect).abs() < 0.02,
                 "flux {flux}: {e} vs {expect}"
@@ -744,13 +746,15 @@ mod hard_cases {
     fn furnace_at_albedo_0_99() {
         let src = r#"{
           "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 8, "height": 8 },
-          "render": { "spp": 4, "max_depth": 64, "photons": 100000, "caustic_photons": 0, "gather_rays": 16, "global_k": 100 },
+          "render": { "spp": 4, "max_depth": 64, "photons": 1000000, "caustic_photons": 0, "gather_rays": 16, "global_k": 100 },
           "materials": { "m": { "diffuse": { "albedo": [0.99, 0.99, 0.99] } } },
           "objects": [ { "shape": { "sphere": { "radius": 1 } }, "material": "m", "emission": [1, 1, 1], "two_sided": true } ]
         }"#;
         let out = run(&desc(src), true);
         let got = mean(&out.px).x;
-        // L = Le / (1 − ρ) = 100. Bias from truncated paths would show as a shortfall.
+        // L = Le / (1 − ρ) = 100. Bias from truncated paths would show as a shortfall. A path
+        // stores ~100 photons here, so 1M photons are ~10k paths: the map's total flux has ~1%
+        // noise (geometric path lengths); 100k photons (1k paths) gave ±3% and could not tell.
         assert!((got - 100.0).abs() < 4.0, "furnace ρ=0.99: {got} vs 100");
     }
 

@@ -147,3 +147,56 @@ fn glass_sphere_focuses_a_caustic() {
         "only {frac:.3} of caustic photons under the glass sphere"
     );
 }
+
+/// Uniform photons of equal flux on a unit square: irradiance is exactly 1 everywhere. The
+/// k-nearest estimate Σ Φ / (π r_k²) over all k photons overestimates it by k/(k−1), because
+/// the k-th photon sits on the disk's edge; the estimator must not.
+#[test]
+fn k_nearest_irradiance_is_unbiased_on_uniform_photons() {
+    let n = 200_000u64;
+    let mut rng =
+        photonfarm_core::rng::Rng::new(3, photonfarm_core::rng::Domain::GlobalPhotons, 0, 0);
+    let photons: Vec<_> = (0..n)
+        .map(|_| {
+            let u = rng.vec2();
+            photonfarm_core::photon::record::Photon::new(
+                Vec3::new(u.x, u.y, 0.0),
+                Vec3::Z,
+                Vec3::splat(1.0 / n as f32),
+                Vec3::Z,
+            )
+            .unwrap()
+        })
+        .collect();
+    for k in [8usize, 50] {
+        let settings = PhotonSettings {
+            global_photons: n as usize,
+            caustic_photons: 0,
+            global_k: k,
+            caustic_k: k,
+            global_radius: 1.0,
+            caustic_radius: 1.0,
+            gather_rays: 0,
+            precomputed_radiance: false,
+            gather_specular_bounces: 2,
+            caustic_projection: false,
+        };
+        let maps = PhotonMaps::build(photons.clone(), Vec::new(), settings, 8);
+        let queries = 4000;
+        let mut sum = 0.0f64;
+        for i in 0..queries {
+            let mut q =
+                photonfarm_core::rng::Rng::new(4, photonfarm_core::rng::Domain::Camera, i, 0);
+            let u = q.vec2() * 0.6 + glam::Vec2::splat(0.2);
+            sum += maps.irradiance(Vec3::new(u.x, u.y, 0.0), Vec3::Z).x as f64;
+        }
+        let mean = sum / queries as f64;
+        // One estimate's relative noise is ~1/√(k−1); 4000 queries bring the mean's to < 0.6% at k = 8.
+        let tol = 4.0 / ((k as f64 - 1.0) * queries as f64).sqrt();
+        assert!(
+            (mean - 1.0).abs() < tol,
+            "k = {k}: mean irradiance {mean:.4}, expected 1 ± {tol:.4} (k/(k−1) = {:.4})",
+            k as f64 / (k as f64 - 1.0)
+        );
+    }
+}

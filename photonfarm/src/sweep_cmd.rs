@@ -117,7 +117,10 @@ fn reference_terms(reference: &Path, w: u32, h: u32) -> Result<[Option<Vec<Rgb>>
             if (tw, th) != (w, h) {
                 bail!("{} is {tw}x{th}, the reference {w}x{h}", p.display());
             }
-            *slot = Some(px);
+            // A black term (no caustics in the scene) has no error to measure.
+            if px.iter().any(|c| c.max_element() > 0.0) {
+                *slot = Some(px);
+            }
         }
     }
     Ok(out)

@@ -82,6 +82,19 @@ thread_local! {
     static SCRATCH: RefCell<Vec<Neighbor>> = const { RefCell::new(Vec::new()) };
 }
 
+/// The neighbour that set the search radius, when the query found all k: it lies on the disk's
+/// edge, and counting it biases Σ Φ / (π r²) by k/(k−1) (for Poisson photons, the k−1 inside
+/// are uniform over the disk). None when the radius was the maximum radius.
+fn boundary_photon(nb: &[Neighbor], k: usize) -> Option<usize> {
+    if nb.len() < k {
+        return None;
+    }
+    nb.iter()
+        .enumerate()
+        .max_by(|a, b| a.1.d2.total_cmp(&b.1.d2))
+        .map(|(i, _)| i)
+}
+
 fn compatible(p: &Photon, n: Vec3) -> bool {
     p.normal().dot(n) >= NORMAL_COMPAT && p.wi().dot(n) > 0.0
 }
@@ -152,10 +165,11 @@ impl PhotonMaps {
             if nb.is_empty() || r2 <= 0.0 {
                 return Rgb::ZERO;
             }
+            let edge = boundary_photon(nb, s.global_k);
             let mut sum = Rgb::ZERO;
-            for x in nb.iter() {
+            for (i, x) in nb.iter().enumerate() {
                 let ph = &self.global.photons[x.index as usize];
-                if compatible(ph, n) {
+                if Some(i) != edge && compatible(ph, n) {
                     sum += ph.flux();
                 }
             }
@@ -178,10 +192,11 @@ impl PhotonMaps {
                 return Rgb::ZERO;
             }
             let r = r2.sqrt();
+            let edge = boundary_photon(nb, k);
             let mut sum = Rgb::ZERO;
-            for x in nb.iter() {
+            for (i, x) in nb.iter().enumerate() {
                 let ph = &tree.photons[x.index as usize];
-                if !compatible(ph, sh.sp.ng) {
+                if Some(i) == edge || !compatible(ph, sh.sp.ng) {
                     continue;
                 }
                 let f = sh.material.eval(sh.wo_local, sh.frame.to_local(ph.wi()));
