@@ -570,36 +570,40 @@ impl Inner {
         let scene = Arc::new(scene);
         let settings = RenderSettings::from_scene(&scene);
         let mut ps = PhotonSettings::from_scene(&scene);
-        let effects = analyze(&scene, &mut ps, settings.max_depth);
+        let mut effects = analyze(&scene, &mut ps, settings.max_depth);
         self.db.set_effects(id, &serde_json::to_string(&effects)?)?;
 
         // Photon pass and compression.
         let t_shoot = Instant::now();
         let s2 = scene.clone();
-        let (maps_blob, n_global, n_caustic, n_pre) = tokio::task::spawn_blocking(move || {
-            let pass = shoot_maps(&s2, &ps, settings.seed);
-            // Precomputed irradiance once here, with all cores, instead of on every worker.
-            let pre = if ps.precomputed_radiance {
-                PhotonMaps::from_parts(
-                    pass.global.clone(),
-                    Vec::new(),
-                    Some(Vec::new()),
-                    ps,
-                    settings.max_depth,
+        let (maps_blob, n_global, n_caustic, n_pre, caustic_stats) =
+            tokio::task::spawn_blocking(move || {
+                let pass = shoot_maps(&s2, &ps, settings.seed);
+                // Precomputed irradiance once here, with all cores, instead of on every worker.
+                let pre = if ps.precomputed_radiance {
+                    PhotonMaps::from_parts(
+                        pass.global.clone(),
+                        Vec::new(),
+                        Some(Vec::new()),
+                        ps,
+                        settings.max_depth,
+                    )
+                    .precomputed_input()
+                } else {
+                    Vec::new()
+                };
+                let blob = convert::encode_maps(&[&pass.global, &pass.caustic, &pre]);
+                (
+                    blob,
+                    pass.global.len() as u64,
+                    pass.caustic.len() as u64,
+                    pre.len() as u64,
+                    pass.caustic_stats,
                 )
-                .precomputed_input()
-            } else {
-                Vec::new()
-            };
-            let blob = convert::encode_maps(&[&pass.global, &pass.caustic, &pre]);
-            (
-                blob,
-                pass.global.len() as u64,
-                pass.caustic.len() as u64,
-                pre.len() as u64,
-            )
-        })
-        .await?;
+            })
+            .await?;
+        photonfarm_core::effects::note_caustic_yield(&mut effects, &caustic_stats);
+        self.db.set_effects(id, &serde_json::to_string(&effects)?)?;
         let shoot_seconds = t_shoot.elapsed().as_secs_f64();
         if self.cancelled(id) {
             return Err(JobError::Cancelled);

@@ -14,6 +14,21 @@ pub struct Decision {
     pub reason: String,
 }
 
+const PROJECTION: &str = "caustic projection maps";
+
+/// Adds the caustic pass's yield (stored / emitted paths) to the projection-map decision, so
+/// the render summary and the job record show what projection bought.
+pub fn note_caustic_yield(effects: &mut [Decision], stats: &crate::photon::shoot::ShootStats) {
+    if let Some(d) = effects.iter_mut().find(|d| d.effect == PROJECTION) {
+        d.reason = format!(
+            "{}; {:.1}% of {} emitted paths stored a caustic photon",
+            d.reason,
+            100.0 * stats.yield_fraction(),
+            stats.emitted
+        );
+    }
+}
+
 /// Decides the passes and turns off the photon budgets of those not needed.
 pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<Decision> {
     let used = |pred: &dyn Fn(&crate::bsdf::Material) -> bool| {
@@ -104,6 +119,17 @@ pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<De
         enabled: gather.0,
         reason: gather.1,
     });
+    if caustics.0 {
+        out.push(Decision {
+            effect: PROJECTION,
+            enabled: ps.caustic_projection,
+            reason: if ps.caustic_projection {
+                "caustic photons are emitted toward perfect specular objects only".to_string()
+            } else {
+                "turned off (render.caustic_projection or --projection off)".to_string()
+            },
+        });
+    }
     out
 }
 
@@ -139,8 +165,20 @@ mod tests {
 
         let s = scene(true, "{}");
         let mut ps = PhotonSettings::from_scene(&s);
-        assert!(analyze(&s, &mut ps, 8)[0].enabled);
+        let d = analyze(&s, &mut ps, 8);
+        assert!(d[0].enabled);
         assert!(ps.caustic_photons > 0);
+        assert!(d[2].effect == PROJECTION && d[2].enabled);
+        let stats = crate::photon::shoot::ShootStats {
+            emitted: 1000,
+            stored: 905,
+            ..Default::default()
+        };
+        let mut d = d;
+        note_caustic_yield(&mut d, &stats);
+        assert!(d[2]
+            .reason
+            .ends_with("90.5% of 1000 emitted paths stored a caustic photon"));
 
         let s = scene(true, r#"{ "caustics": "off", "final_gather": "off" }"#);
         let mut ps = PhotonSettings::from_scene(&s);

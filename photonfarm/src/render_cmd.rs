@@ -211,7 +211,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         _ => Terms::ALL,
     };
     let mut ps = PhotonSettings::from_scene(&scene);
-    let effects = photonfarm_core::effects::analyze(&scene, &mut ps, settings.max_depth);
+    let mut effects = photonfarm_core::effects::analyze(&scene, &mut ps, settings.max_depth);
     let mut photon_stats = None;
     let maps = if ps.global_photons + ps.caustic_photons > 0 {
         let bar = if args.quiet {
@@ -223,6 +223,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         bar.enable_steady_tick(std::time::Duration::from_millis(100));
         let t = Instant::now();
         let pass = pool.install(|| shoot_maps(&scene, &ps, settings.seed));
+        photonfarm_core::effects::note_caustic_yield(&mut effects, &pass.caustic_stats);
         let shoot_seconds = t.elapsed().as_secs_f64();
         bar.set_message("building kD-trees");
         let mut st = PhotonStats {

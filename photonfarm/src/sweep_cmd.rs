@@ -277,29 +277,32 @@ pub fn run(a: SweepArgs) -> Result<()> {
     );
     for (ci, cfg) in configs.iter().enumerate() {
         let mut term_errors = [None, None];
-        for rep in 0..a.repeat.max(1) {
-            let mut d = desc.clone();
-            let r = &mut d.render;
-            r.photons = cfg.photons;
-            r.caustic_photons = cfg.caustic_photons;
-            r.global_k = cfg.k;
-            r.caustic_k = cfg.k;
-            r.gather_rays = cfg.gather_rays;
-            r.precomputed_radiance = cfg.precomputed;
-            r.spp = cfg.spp;
-            let t0 = Instant::now();
-            let scene = build(&d, &name, &DirAssets(dir.clone()))?;
-            let settings = RenderSettings::from_scene(&scene);
-            let mut ps = PhotonSettings::from_scene(&scene);
-            analyze(&scene, &mut ps, settings.max_depth);
-            let t_shoot = Instant::now();
-            let pass = shoot_maps(&scene, &ps, settings.seed);
-            let shoot = t_shoot.elapsed().as_secs_f64();
-            let t_build = Instant::now();
-            let maps = PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth);
-            let build_s = t_build.elapsed().as_secs_f64();
-            let out = render_image(&scene, &maps, &settings, &|| {});
-            let total = t0.elapsed().as_secs_f64();
+        // The first render also pays for page faults and the thread pool's start: it is done
+        // once more, untimed, before the timed runs.
+        let warmup = u32::from(ci == 0);
+        let mut d = desc.clone();
+        let r = &mut d.render;
+        r.photons = cfg.photons;
+        r.caustic_photons = cfg.caustic_photons;
+        r.global_k = cfg.k;
+        r.caustic_k = cfg.k;
+        r.gather_rays = cfg.gather_rays;
+        r.precomputed_radiance = cfg.precomputed;
+        r.spp = cfg.spp;
+        for pass_index in 0..a.repeat.max(1) + warmup {
+            let timed = render_config(&d, &name, &dir)?;
+            let Some(rep) = pass_index.checked_sub(warmup) else {
+                continue;
+            };
+            let Timed {
+                scene,
+                maps,
+                settings,
+                out,
+                shoot,
+                build: build_s,
+                total,
+            } = timed;
             let px = out.film.pixels();
             let err = ErrorFigures::new(&px, &reference);
             let rmse_clamped = image_io::rmse_clamped(&px, &reference);
@@ -355,6 +358,45 @@ pub fn run(a: SweepArgs) -> Result<()> {
         a.output.display()
     );
     Ok(())
+}
+
+/// One configuration rendered from scratch, with its phase times.
+struct Timed {
+    scene: photonfarm_core::scene::Scene,
+    maps: PhotonMaps,
+    settings: RenderSettings,
+    out: photonfarm_core::render::RenderOutput,
+    shoot: f64,
+    build: f64,
+    total: f64,
+}
+
+fn render_config(
+    d: &photonfarm_core::scene::format::SceneDesc,
+    name: &str,
+    dir: &Path,
+) -> Result<Timed> {
+    let t0 = Instant::now();
+    let scene = build(d, name, &DirAssets(dir.to_path_buf()))?;
+    let settings = RenderSettings::from_scene(&scene);
+    let mut ps = PhotonSettings::from_scene(&scene);
+    analyze(&scene, &mut ps, settings.max_depth);
+    let t_shoot = Instant::now();
+    let pass = shoot_maps(&scene, &ps, settings.seed);
+    let shoot = t_shoot.elapsed().as_secs_f64();
+    let t_build = Instant::now();
+    let maps = PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth);
+    let build = t_build.elapsed().as_secs_f64();
+    let out = render_image(&scene, &maps, &settings, &|| {});
+    Ok(Timed {
+        scene,
+        maps,
+        settings,
+        out,
+        shoot,
+        build,
+        total: t0.elapsed().as_secs_f64(),
+    })
 }
 
 /// Per-configuration means over repeats.
