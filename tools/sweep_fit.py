@@ -1,10 +1,12 @@
 #!/usr/bin/env python3
 """Power-law fits of a sweep's error against photon count: error ≈ c · N^slope.
 
-    python3 tools/sweep_fit.py DIR/sweep.csv --n photons --y indirect_rmse [--by gather_rays,precomputed]
+    python3 tools/sweep_fit.py DIR/sweep.csv --n photons --y indirect_rmse [--by gather_rays,precomputed] [--floor F]
 
 Fits log(|y|) against log(N) by least squares within each group of the --by columns (rows
-differing only in N), and prints the slope per group. Standard library only.
+differing only in N), and prints the slope per group. `--floor F` first removes a reference's own
+per-pixel noise F from an RMSE in quadrature (sqrt(y² − F²)), leaving this renderer's error.
+Standard library only.
 """
 import argparse, csv, math
 from collections import defaultdict
@@ -26,13 +28,17 @@ def main():
     ap.add_argument("--n", default="photons", help="the photon-count column")
     ap.add_argument("--y", required=True, help="the error column, e.g. indirect_rmse, caustic_rel_bias, bias_r")
     ap.add_argument("--by", default="", help="comma-separated columns that define a group")
+    ap.add_argument("--floor", type=float, default=0.0, help="reference noise to remove in quadrature")
     a = ap.parse_args()
     groups = defaultdict(dict)
     for row in csv.DictReader(open(a.csv)):
         if row.get(a.y, "") in ("", "NaN", "nan"):
             continue
         key = tuple((c, row[c]) for c in a.by.split(",") if c)
-        groups[key][int(row[a.n])] = float(row[a.y])  # repeats: identical images, same error
+        y = float(row[a.y])
+        if a.floor:
+            y = math.sqrt(max(y * y - a.floor * a.floor, 0.0))
+        groups[key][int(row[a.n])] = y  # repeats: identical images, same error
     for key, pts in sorted(groups.items()):
         ns = sorted(pts)
         ys = [pts[n] for n in ns]
