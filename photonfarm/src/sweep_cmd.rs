@@ -52,6 +52,13 @@ pub struct SweepArgs {
     /// (REF.caustic.exr, REF.indirect.exr beside REF.exr, as tools/reference/ writes them).
     #[arg(long)]
     pub no_terms: bool,
+    /// Render every configuration on an in-process loopback farm of N workers (the farm's code
+    /// path); times are then the job's phases as the coordinator records them.
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Threads in all (default: all cores); shared among the workers with --workers.
+    #[arg(long)]
+    pub threads: Option<usize>,
     /// A named grid instead of the lists: `quick` or `photons`.
     #[arg(long)]
     pub preset: Option<String>,
@@ -268,6 +275,14 @@ pub fn run(a: SweepArgs) -> Result<()> {
     let configs = grid(&a, &desc.render)?;
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("creating thread pool")?;
+    let mut farm = a.workers.map(|n| Farm::start(n, threads)).transpose()?;
     let dir = a.scene.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut runs = Vec::new();
     eprintln!(
@@ -290,24 +305,34 @@ pub fn run(a: SweepArgs) -> Result<()> {
         r.precomputed_radiance = cfg.precomputed;
         r.spp = cfg.spp;
         for pass_index in 0..a.repeat.max(1) + warmup {
-            let timed = render_config(&d, &name, &dir)?;
+            let timed = match &mut farm {
+                Some(f) => f.render(&a.scene, &d, &a.output)?,
+                None => pool.install(|| render_config(&d, &name, &dir))?,
+            };
             let Some(rep) = pass_index.checked_sub(warmup) else {
                 continue;
             };
             let Timed {
-                scene,
-                maps,
-                settings,
-                out,
+                px,
                 shoot,
                 build: build_s,
+                gather,
+                render,
                 total,
+                ..
             } = timed;
-            let px = out.film.pixels();
             let err = ErrorFigures::new(&px, &reference);
             let rmse_clamped = image_io::rmse_clamped(&px, &reference);
             // Images are identical across repeats (determinism): terms are measured once.
-            if rep == 0 {
+            if rep == 0 && ref_terms.iter().any(Option::is_some) {
+                // Terms render locally (the farm renders whole images); same maps, same seeds.
+                let local = match timed.local {
+                    Some(l) => l,
+                    None => pool
+                        .install(|| render_config(&d, &name, &dir))?
+                        .local
+                        .expect("a local render keeps its maps"),
+                };
                 term_errors = [None, None];
                 for ((slot, r), terms) in term_errors
                     .iter_mut()
@@ -315,8 +340,14 @@ pub fn run(a: SweepArgs) -> Result<()> {
                     .zip([Terms::CAUSTIC, Terms::INDIRECT])
                 {
                     if let Some(r) = r {
-                        let s = RenderSettings { terms, ..settings };
-                        let t = render_image(&scene, &maps, &s, &|| {}).film.pixels();
+                        let s = RenderSettings {
+                            terms,
+                            ..local.settings
+                        };
+                        let t = pool
+                            .install(|| render_image(&local.scene, &local.maps, &s, &|| {}))
+                            .film
+                            .pixels();
                         *slot = Some(TermError::new(&t, r));
                     }
                 }
@@ -342,8 +373,8 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 cfg: cfg.clone(),
                 shoot,
                 build: build_s,
-                gather: out.stats.gather_seconds,
-                render: out.seconds,
+                gather,
+                render,
                 total,
                 err,
                 rmse_clamped,
@@ -362,13 +393,22 @@ pub fn run(a: SweepArgs) -> Result<()> {
 
 /// One configuration rendered from scratch, with its phase times.
 struct Timed {
+    px: Vec<Rgb>,
+    shoot: f64,
+    /// kD-trees and precomputed irradiance (local), or shipping the maps to workers (farm).
+    build: f64,
+    /// Thread-seconds of final gathering (local only; 0 on the farm).
+    gather: f64,
+    render: f64,
+    total: f64,
+    /// What a local render keeps, to render terms alone with the same maps.
+    local: Option<Local>,
+}
+
+struct Local {
     scene: photonfarm_core::scene::Scene,
     maps: PhotonMaps,
     settings: RenderSettings,
-    out: photonfarm_core::render::RenderOutput,
-    shoot: f64,
-    build: f64,
-    total: f64,
 }
 
 fn render_config(
@@ -389,14 +429,107 @@ fn render_config(
     let build = t_build.elapsed().as_secs_f64();
     let out = render_image(&scene, &maps, &settings, &|| {});
     Ok(Timed {
-        scene,
-        maps,
-        settings,
-        out,
+        px: out.film.pixels(),
         shoot,
         build,
+        gather: out.stats.gather_seconds,
+        render: out.seconds,
         total: t0.elapsed().as_secs_f64(),
+        local: Some(Local {
+            scene,
+            maps,
+            settings,
+        }),
     })
+}
+
+/// `--workers N`: a loopback farm started once for the whole sweep.
+struct Farm {
+    rt: tokio::runtime::Runtime,
+    farm: Option<photonfarm_coordinator::local::LocalFarm>,
+    client: photonfarm_coordinator::client::Client,
+    dir: PathBuf,
+}
+
+impl Farm {
+    fn start(workers: usize, threads: usize) -> Result<Farm> {
+        if workers == 0 {
+            bail!("--workers must be at least 1");
+        }
+        let rt = crate::farm_cmd::runtime()?;
+        let dir = std::env::temp_dir().join(format!("photonfarm-sweep-{}", std::process::id()));
+        let threads_each = (threads / workers).max(1);
+        let (farm, client) = rt.block_on(async {
+            let farm =
+                photonfarm_coordinator::local::LocalFarm::start(workers, threads_each, None, &dir)
+                    .await
+                    .map_err(|e| anyhow::anyhow!(e))?;
+            let client =
+                photonfarm_coordinator::client::connect(&farm.coordinator.addr.to_string(), None)
+                    .await
+                    .map_err(|e| anyhow::anyhow!(e))?;
+            anyhow::Ok((farm, client))
+        })?;
+        eprintln!("sweep: on a loopback farm of {workers} workers × {threads_each} threads");
+        Ok(Farm {
+            rt,
+            farm: Some(farm),
+            client,
+            dir,
+        })
+    }
+
+    fn render(
+        &mut self,
+        scene: &Path,
+        d: &photonfarm_core::scene::format::SceneDesc,
+        out_dir: &Path,
+    ) -> Result<Timed> {
+        use photonfarm_coordinator::client;
+        let bundle =
+            client::bundle_file(scene, |x| *x = d.clone()).map_err(|e| anyhow::anyhow!(e))?;
+        let c = &mut self.client;
+        let (job, bytes) = self.rt.block_on(async {
+            let job = client::submit(c, &bundle, 0)
+                .await
+                .map_err(|e| anyhow::anyhow!(e))?;
+            let end = client::wait(c, &job.id, |_| {})
+                .await
+                .map_err(|e| anyhow::anyhow!(e))?;
+            if end.state != "done" {
+                bail!("job {} ended {}: {}", end.id, end.state, end.error);
+            }
+            let bytes = client::fetch(c, &job.id, "exr")
+                .await
+                .map_err(|e| anyhow::anyhow!(e))?;
+            anyhow::Ok((end, bytes))
+        })?;
+        let tmp = out_dir.join(".farm-image.exr");
+        std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+        let (_, _, px) = image_io::read_exr(&tmp)?;
+        let _ = std::fs::remove_file(&tmp);
+        let phases: serde_json::Value = serde_json::from_str(&job.phase_seconds_json)
+            .with_context(|| format!("job {} has no phase times", job.id))?;
+        let phase = |k: &str| phases[k].as_f64().unwrap_or(0.0);
+        Ok(Timed {
+            px,
+            shoot: phase("shoot"),
+            build: phase("ship"),
+            gather: 0.0,
+            render: phase("render"),
+            total: phase("total"),
+            local: None,
+        })
+    }
+}
+
+impl Drop for Farm {
+    fn drop(&mut self) {
+        if let Some(f) = self.farm.take() {
+            self.rt.block_on(f.stop());
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
 }
 
 /// Per-configuration means over repeats.

@@ -377,3 +377,62 @@ fn sweep_runs_end_to_end_with_right_error_figures() {
     assert!(svg.starts_with("<svg") && svg.contains("Pareto"));
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn sweep_on_a_loopback_farm_reproduces_the_local_reference_exactly() {
+    let dir = std::env::temp_dir().join(format!("pf-sweep-farm-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let reference = dir.join("ref.exr");
+    let common = [
+        "--width",
+        "16",
+        "--height",
+        "16",
+        "--spp",
+        "2",
+        "--gather-rays",
+        "2",
+        "--caustic-photons",
+        "1000",
+    ];
+    let r = bin()
+        .args(["render", scene().to_str().unwrap(), "-q", "-o"])
+        .arg(&reference)
+        .args(["--photons", "3000"])
+        .args(common)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = dir.join("sweep");
+    let s = bin()
+        .args(["sweep", scene().to_str().unwrap(), "--reference"])
+        .arg(&reference)
+        .arg("-o")
+        .arg(&out)
+        .args(common)
+        .args(["--photons", "3000,500", "--workers", "2"])
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 2);
+    for row in &rows {
+        let rmse: f64 = row[col("rmse")].parse().unwrap();
+        // The farm's image is bit-identical to the local render at the reference's settings.
+        if row[col("photons")] == "3000" {
+            assert_eq!(rmse, 0.0);
+        } else {
+            assert!(rmse > 0.0);
+        }
+        assert!(row[col("total_s")].parse::<f64>().unwrap() > 0.0);
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
