@@ -255,6 +255,33 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// Settings shared by the sweep tests' reference and grid: tiny and fast.
+const SWEEP_COMMON: [&str; 10] = [
+    "--width",
+    "16",
+    "--height",
+    "16",
+    "--spp",
+    "2",
+    "--gather-rays",
+    "2",
+    "--caustic-photons",
+    "1000",
+];
+
+/// Renders the reference of a sweep test (3000 global photons) to `out`, with `extra` flags.
+fn render_sweep_reference(out: &Path, extra: &[&str]) {
+    let r = bin()
+        .args(["render", scene().to_str().unwrap(), "-q", "-o"])
+        .arg(out)
+        .args(["--photons", "3000"])
+        .args(SWEEP_COMMON)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+}
+
 #[test]
 fn sweep_runs_end_to_end_with_right_error_figures() {
     let dir = std::env::temp_dir().join(format!("pf-sweep-{}", std::process::id()));
@@ -263,49 +290,10 @@ fn sweep_runs_end_to_end_with_right_error_figures() {
     // The reference is this renderer at one setting; the sweep includes that setting, whose
     // error must be exactly zero (determinism), and another, whose error must not.
     let reference = dir.join("ref.exr");
-    let common = [
-        "--width",
-        "16",
-        "--height",
-        "16",
-        "--spp",
-        "2",
-        "--gather-rays",
-        "2",
-        "--caustic-photons",
-        "1000",
-    ];
-    let r = bin()
-        .args([
-            "render",
-            scene().to_str().unwrap(),
-            "-q",
-            "-o",
-            reference.to_str().unwrap(),
-            "--photons",
-            "3000",
-        ])
-        .args(common)
-        .output()
-        .unwrap();
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    render_sweep_reference(&reference, &[]);
     // Its terms, rendered alone with the same settings, sit beside it as the sweep expects.
     for term in ["caustic", "indirect"] {
-        let t = bin()
-            .args([
-                "render",
-                scene().to_str().unwrap(),
-                "-q",
-                "--term",
-                term,
-                "-o",
-            ])
-            .arg(dir.join(format!("ref.{term}.exr")))
-            .args(["--photons", "3000"])
-            .args(common)
-            .output()
-            .unwrap();
-        assert!(t.status.success(), "{}", String::from_utf8_lossy(&t.stderr));
+        render_sweep_reference(&dir.join(format!("ref.{term}.exr")), &["--term", term]);
     }
     let out = dir.join("sweep");
     let s = bin()
@@ -317,19 +305,9 @@ fn sweep_runs_end_to_end_with_right_error_figures() {
             "-o",
             out.to_str().unwrap(),
         ])
-        .args([
-            "--width",
-            "16",
-            "--height",
-            "16",
-            "--spp",
-            "2",
-            "--gather-rays",
-            "2",
-            "--caustic-photons",
-            "1k",
-        ])
-        .args(["--photons", "3000,500", "--repeat", "2"])
+        .args(SWEEP_COMMON)
+        // `3k`: counts take suffixes.
+        .args(["--photons", "3k,500", "--repeat", "2"])
         .output()
         .unwrap();
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
@@ -384,33 +362,14 @@ fn sweep_on_a_loopback_farm_reproduces_the_local_reference_exactly() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let reference = dir.join("ref.exr");
-    let common = [
-        "--width",
-        "16",
-        "--height",
-        "16",
-        "--spp",
-        "2",
-        "--gather-rays",
-        "2",
-        "--caustic-photons",
-        "1000",
-    ];
-    let r = bin()
-        .args(["render", scene().to_str().unwrap(), "-q", "-o"])
-        .arg(&reference)
-        .args(["--photons", "3000"])
-        .args(common)
-        .output()
-        .unwrap();
-    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    render_sweep_reference(&reference, &[]);
     let out = dir.join("sweep");
     let s = bin()
         .args(["sweep", scene().to_str().unwrap(), "--reference"])
         .arg(&reference)
         .arg("-o")
         .arg(&out)
-        .args(common)
+        .args(SWEEP_COMMON)
         .args(["--photons", "3000,500", "--workers", "2"])
         .output()
         .unwrap();
