@@ -160,3 +160,34 @@ fn projection_maps_raise_caustic_yield_and_leave_the_caustics_unchanged() {
         "caustic RMSE {e_full:.5} without projection, {e_proj:.5} with"
     );
 }
+
+/// Two lights of similar power, one a point light just above the mirror sphere: projected
+/// photons pick lights by the power they aim at specular objects, not by power alone. The map
+/// must carry the same flux as full emission, and the yield must still rise.
+#[test]
+fn projected_light_selection_keeps_the_caustic_flux() {
+    let mut desc = bundled("cornell-spheres.json", 16);
+    desc.lights
+        .push(photonfarm_core::scene::format::LightDesc::Point {
+            position: glam::Vec3::new(-0.42, -0.23, -0.35),
+            intensity: glam::Vec3::splat(0.5),
+        });
+    let s = scene(&desc);
+    let pm = Projection::new(&s).unwrap();
+    // Selection differs from power: the point light gets a larger share than its power's.
+    let point = s
+        .lights
+        .iter()
+        .position(|l| matches!(l, Light::Point { .. }))
+        .unwrap();
+    assert!(pm.light_distr.pmf(point) > 1.5 * s.light_distr.pmf(point));
+    let budget = 40_000;
+    let (full, full_stats) = shoot(&s, MapKind::Caustic, Emission::Full, budget, 9);
+    let (proj, proj_stats) = shoot(&s, MapKind::Caustic, Emission::Projected, budget, 9);
+    let flux = |m: &[photonfarm_core::photon::record::Photon]| -> f64 {
+        m.iter().map(|p| p.flux().x as f64).sum()
+    };
+    let (f, p) = (flux(&full), flux(&proj));
+    assert!((f - p).abs() / f < 0.03, "caustic flux {f} vs {p}");
+    assert!(proj_stats.yield_fraction() > 5.0 * full_stats.yield_fraction());
+}

@@ -8,11 +8,16 @@
 //! and area lights) or projects to a disk (directional lights). A sample picks a cone in
 //! proportion to its solid angle (disk by its area) and a direction uniformly inside it; the
 //! pdf is the mixture over all cones containing that direction, so overlapping objects count
-//! once. An emission point inside a bounding sphere falls back to the uniform sphere.
+//! once. An emission point inside a bounding sphere falls back to the uniform sphere. Lights are
+//! chosen by power times the fraction of it aimed at the targets; the photon's flux divides by
+//! that choice's probability, so the choice changes noise, never the expected map.
 
 use crate::geometry::{Primitive, Ray, Shape, SurfacePoint};
 use crate::light::{EmissionSample, Light};
-use crate::math::{sample_uniform_disk_concentric, sample_uniform_sphere, smoothstep, Frame};
+use crate::math::{
+    luminance, sample_uniform_disk_concentric, sample_uniform_sphere, smoothstep, Distribution1D,
+    Frame,
+};
 use crate::rng::Rng;
 use crate::scene::Scene;
 use crate::Rgb;
@@ -29,6 +34,9 @@ pub struct Target {
 #[derive(Clone, Debug)]
 pub struct Projection {
     pub targets: Vec<Target>,
+    /// Light selection for projected photons: power × the fraction of it aimed at the targets,
+    /// so lights that barely see a specular object shoot few caustic paths.
+    pub light_distr: Distribution1D,
 }
 
 /// The cone a target subtends from an emission point.
@@ -102,7 +110,47 @@ impl Projection {
                 radius: t.radius * (1.0 + 1e-4) + 1e-6 * t.center.abs().max_element(),
             })
             .collect();
-        (!targets.is_empty()).then_some(Projection { targets })
+        if targets.is_empty() {
+            return None;
+        }
+        let mut pm = Projection {
+            targets,
+            light_distr: Distribution1D::new(&[]),
+        };
+        let weights: Vec<f32> = scene
+            .lights
+            .iter()
+            .map(|l| luminance(l.phi()) * pm.aimed_fraction(l, &scene.bvh.prims).max(1e-3))
+            .collect();
+        pm.light_distr = Distribution1D::new(&weights);
+        Some(pm)
+    }
+
+    /// Roughly the fraction of a light's power its projection map emits: the targets' solid
+    /// angle against the light's emission, seen from a few points of an area light. Used only
+    /// to choose lights (with a floor, so no light is excluded), never in a photon's flux.
+    fn aimed_fraction(&self, light: &Light, prims: &[Primitive]) -> f32 {
+        let cone_fraction = |o: Vec3, of: f32| match self.cones(o) {
+            Some(c) => (c.iter().map(Cone::solid_angle).sum::<f32>() / of).min(1.0),
+            None => 1.0,
+        };
+        match light {
+            Light::Point { p, .. } => cone_fraction(*p, 4.0 * PI),
+            Light::Spot { p, cos_total, .. } => cone_fraction(*p, 2.0 * PI * (1.0 - cos_total)),
+            Light::Area(a) => {
+                let mut rng = Rng::new(0, crate::rng::Domain::Test, 0, 0);
+                let n = 16;
+                let sum: f32 = (0..n)
+                    .filter_map(|_| a.sample_point(prims, rng.f32(), rng.vec2()))
+                    .map(|ps| cone_fraction(ps.p, if a.two_sided { 2.0 * PI } else { PI }))
+                    .sum();
+                sum / n as f32
+            }
+            Light::Directional { radius, .. } => {
+                let covered: f32 = self.targets.iter().map(|t| t.radius * t.radius).sum();
+                (covered / (radius * radius)).min(1.0)
+            }
+        }
     }
 
     fn cones(&self, o: Vec3) -> Option<Vec<Cone>> {

@@ -78,7 +78,8 @@ fn trace_path(
     out: &mut Vec<RawPhoton>,
 ) {
     let mut rng = Rng::new(seed, kind.domain(), index, 0);
-    let Some((li, pmf, _)) = scene.light_distr.sample(rng.f32()) else {
+    let distr = projection.map_or(&scene.light_distr, |p| &p.light_distr);
+    let Some((li, pmf, _)) = distr.sample(rng.f32()) else {
         return;
     };
     let light = &scene.lights[li];
