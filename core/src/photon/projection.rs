@@ -48,6 +48,21 @@ struct Cone {
 }
 
 impl Cone {
+    /// The cone target `t` subtends from `o`; None when `o` lies inside its sphere.
+    fn toward(t: &Target, o: Vec3) -> Option<Cone> {
+        let d = t.center - o;
+        let dist2 = d.length_squared();
+        if dist2 <= t.radius * t.radius {
+            return None;
+        }
+        let sin2 = t.radius * t.radius / dist2;
+        let cos = (1.0 - sin2).max(0.0).sqrt();
+        Some(Cone {
+            axis: d / dist2.sqrt(),
+            one_minus_cos: sin2 / (1.0 + cos),
+        })
+    }
+
     fn solid_angle(&self) -> f32 {
         2.0 * PI * self.one_minus_cos
     }
@@ -130,8 +145,8 @@ impl Projection {
     /// angle against the light's emission, seen from a few points of an area light. Used only
     /// to choose lights (with a floor, so no light is excluded), never in a photon's flux.
     fn aimed_fraction(&self, light: &Light, prims: &[Primitive]) -> f32 {
-        let cone_fraction = |o: Vec3, of: f32| match self.cones(o) {
-            Some(c) => (c.iter().map(Cone::solid_angle).sum::<f32>() / of).min(1.0),
+        let cone_fraction = |o: Vec3, of: f32| match self.total_solid_angle(o) {
+            Some(omega) => (omega / of).min(1.0),
             None => 1.0,
         };
         match light {
@@ -153,46 +168,36 @@ impl Projection {
         }
     }
 
-    fn cones(&self, o: Vec3) -> Option<Vec<Cone>> {
-        let mut cones = Vec::with_capacity(self.targets.len());
-        for t in &self.targets {
-            let d = t.center - o;
-            let dist2 = d.length_squared();
-            if dist2 <= t.radius * t.radius {
-                return None;
-            }
-            let sin2 = t.radius * t.radius / dist2;
-            let cos = (1.0 - sin2).max(0.0).sqrt();
-            cones.push(Cone {
-                axis: d / dist2.sqrt(),
-                one_minus_cos: sin2 / (1.0 + cos),
-            });
-        }
-        Some(cones)
+    /// The total solid angle of the targets' cones from `o`; None when `o` is inside one.
+    fn total_solid_angle(&self, o: Vec3) -> Option<f32> {
+        self.targets
+            .iter()
+            .map(|t| Cone::toward(t, o).map(|c| c.solid_angle()))
+            .sum()
     }
 
     /// A direction from `o` toward the targets and its solid-angle pdf; the uniform sphere
-    /// when `o` lies inside a target.
+    /// when `o` lies inside a target. No allocation: cones are recomputed per pass.
     fn sample_direction(&self, o: Vec3, rng: &mut Rng) -> (Vec3, f32) {
         let u_pick = rng.f32();
         let u = rng.vec2();
-        let Some(cones) = self.cones(o) else {
+        let Some(total) = self.total_solid_angle(o) else {
             return (sample_uniform_sphere(u), 1.0 / (4.0 * PI));
         };
-        let total: f32 = cones.iter().map(Cone::solid_angle).sum();
+        let cones = || self.targets.iter().filter_map(|t| Cone::toward(t, o));
         let mut pick = u_pick * total;
-        let mut j = cones.len() - 1;
-        for (i, c) in cones.iter().enumerate() {
+        let mut chosen = None;
+        for (i, c) in cones().enumerate() {
+            chosen = Some((i, c));
             if pick < c.solid_angle() {
-                j = i;
                 break;
             }
             pick -= c.solid_angle();
         }
-        let w = cones[j].sample(u);
+        let (j, cone) = chosen.expect("Projection::new keeps at least one target");
+        let w = cone.sample(u);
         // pdf = Σ_k (Ω_k / Ω) · [w ∈ cone k] / Ω_k = (cones containing w) / Ω.
-        let containing = 1 + cones
-            .iter()
+        let containing = 1 + cones()
             .enumerate()
             .filter(|&(k, c)| k != j && c.contains(w))
             .count();
@@ -257,29 +262,27 @@ impl Projection {
             } => {
                 let f = Frame::from_z(*w);
                 // Each target's shadow on the emitting disk's plane, in the disk's frame.
-                let disks: Vec<(Vec2, f32)> = self
-                    .targets
-                    .iter()
-                    .map(|t| {
+                let disks = || {
+                    self.targets.iter().map(|t| {
                         let d = t.center - *center;
                         (Vec2::new(d.dot(f.x), d.dot(f.y)), t.radius)
                     })
-                    .collect();
-                let total: f32 = disks.iter().map(|(_, r)| PI * r * r).sum();
+                };
+                let total: f32 = disks().map(|(_, r)| PI * r * r).sum();
                 let mut pick = rng.f32() * total;
-                let mut j = disks.len() - 1;
-                for (i, (_, r)) in disks.iter().enumerate() {
+                let mut chosen = None;
+                for (i, (c, r)) in disks().enumerate() {
+                    chosen = Some((i, c, r));
                     if pick < PI * r * r {
-                        j = i;
                         break;
                     }
                     pick -= PI * r * r;
                 }
-                let x = disks[j].0 + sample_uniform_disk_concentric(rng.vec2()) * disks[j].1;
-                let containing = 1 + disks
-                    .iter()
+                let (j, c, r) = chosen.expect("Projection::new keeps at least one target");
+                let x = c + sample_uniform_disk_concentric(rng.vec2()) * r;
+                let containing = 1 + disks()
                     .enumerate()
-                    .filter(|&(k, (c, r))| k != j && (x - *c).length_squared() <= r * r)
+                    .filter(|&(k, (c, r))| k != j && (x - c).length_squared() <= r * r)
                     .count();
                 let pdf_area = containing as f32 / total;
                 let o = *center - *w * *radius + f.x * x.x + f.y * x.y;
