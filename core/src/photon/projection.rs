@@ -82,6 +82,20 @@ impl Cone {
     }
 }
 
+/// The item whose weight interval holds `pick` (in [0, Σ weights)), with its index; the last
+/// item when rounding puts `pick` past the end.
+fn pick_by_weight<T>(items: impl Iterator<Item = (T, f32)>, mut pick: f32) -> (usize, T) {
+    let mut chosen = None;
+    for (i, (item, weight)) in items.enumerate() {
+        chosen = Some((i, item));
+        if pick < weight {
+            break;
+        }
+        pick -= weight;
+    }
+    chosen.expect("Projection::new keeps at least one target")
+}
+
 impl Projection {
     /// One target per object with a perfect specular material; None when there is none.
     pub fn new(scene: &Scene) -> Option<Projection> {
@@ -185,16 +199,7 @@ impl Projection {
             return (sample_uniform_sphere(u), 1.0 / (4.0 * PI));
         };
         let cones = || self.targets.iter().filter_map(|t| Cone::toward(t, o));
-        let mut pick = u_pick * total;
-        let mut chosen = None;
-        for (i, c) in cones().enumerate() {
-            chosen = Some((i, c));
-            if pick < c.solid_angle() {
-                break;
-            }
-            pick -= c.solid_angle();
-        }
-        let (j, cone) = chosen.expect("Projection::new keeps at least one target");
+        let (j, cone) = pick_by_weight(cones().map(|c| (c, c.solid_angle())), u_pick * total);
         let w = cone.sample(u);
         // pdf = Σ_k (Ω_k / Ω) · [w ∈ cone k] / Ω_k = (cones containing w) / Ω.
         let containing = 1 + cones()
@@ -269,16 +274,8 @@ impl Projection {
                     })
                 };
                 let total: f32 = disks().map(|(_, r)| PI * r * r).sum();
-                let mut pick = rng.f32() * total;
-                let mut chosen = None;
-                for (i, (c, r)) in disks().enumerate() {
-                    chosen = Some((i, c, r));
-                    if pick < PI * r * r {
-                        break;
-                    }
-                    pick -= PI * r * r;
-                }
-                let (j, c, r) = chosen.expect("Projection::new keeps at least one target");
+                let (j, (c, r)) =
+                    pick_by_weight(disks().map(|d| (d, PI * d.1 * d.1)), rng.f32() * total);
                 let x = c + sample_uniform_disk_concentric(rng.vec2()) * r;
                 let containing = 1 + disks()
                     .enumerate()
