@@ -311,15 +311,9 @@ fn sweep_runs_end_to_end_with_right_error_figures() {
         .output()
         .unwrap();
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
-    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
-    let rows: Vec<Vec<&str>> = csv
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').collect())
-        .collect();
+    let (header, rows) = read_sweep_csv(&out);
     assert_eq!(rows.len(), 4, "2 configurations × 2 repeats");
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     for row in &rows {
         let rmse: f64 = row[col("rmse")].parse().unwrap();
         let caustic: f64 = row[col("caustic_rmse")].parse().unwrap();
@@ -374,14 +368,8 @@ fn sweep_on_a_loopback_farm_reproduces_the_local_reference_exactly() {
         .output()
         .unwrap();
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
-    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
-    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
-    let rows: Vec<Vec<&str>> = csv
-        .lines()
-        .skip(1)
-        .map(|l| l.split(',').collect())
-        .collect();
+    let (header, rows) = read_sweep_csv(&out);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     assert_eq!(rows.len(), 2);
     for row in &rows {
         let rmse: f64 = row[col("rmse")].parse().unwrap();
@@ -393,5 +381,67 @@ fn sweep_on_a_loopback_farm_reproduces_the_local_reference_exactly() {
         }
         assert!(row[col("total_s")].parse::<f64>().unwrap() > 0.0);
     }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The sweep's CSV as (header, rows).
+fn read_sweep_csv(out: &Path) -> (Vec<String>, Vec<Vec<String>>) {
+    let csv = std::fs::read_to_string(out.join("sweep.csv")).unwrap();
+    let split = |l: &str| l.split(',').map(str::to_string).collect::<Vec<_>>();
+    let mut lines = csv.lines();
+    let header = split(lines.next().unwrap());
+    (header, lines.map(split).collect())
+}
+
+#[test]
+fn sweep_reports_a_known_perturbation_of_its_reference() {
+    use photonfarm_core::image_io::{read_exr, write_exr};
+    use photonfarm_core::Rgb;
+    let dir = std::env::temp_dir().join(format!("pf-sweep-perturbed-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    // The sweep at the reference's own settings renders the original exactly (determinism), so
+    // against the original + δ its figures must be exactly those of −δ.
+    let original = dir.join("original.exr");
+    render_sweep_reference(&original, &[]);
+    let (w, h, pixels) = read_exr(&original).unwrap();
+    let delta = Rgb::new(0.05, 0.0, 0.02);
+    let perturbed: Vec<Rgb> = pixels.iter().map(|p| *p + delta).collect();
+    let reference = dir.join("perturbed.exr");
+    write_exr(&reference, w, h, &perturbed).unwrap();
+    let out = dir.join("sweep");
+    let s = bin()
+        .args(["sweep", scene().to_str().unwrap(), "--reference"])
+        .arg(&reference)
+        .arg("-o")
+        .arg(&out)
+        .args(SWEEP_COMMON)
+        .args(["--photons", "3000"])
+        .output()
+        .unwrap();
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let (header, rows) = read_sweep_csv(&out);
+    let col = |name: &str| -> f64 {
+        let i = header.iter().position(|h| h == name).unwrap();
+        rows[0][i].parse().unwrap()
+    };
+    assert_eq!(rows.len(), 1);
+    // RMSE = √((0.05² + 0 + 0.02²) / 3); bias is image − reference.
+    let close = |name: &str, want: f64| {
+        let got = col(name);
+        assert!((got - want).abs() < 2e-6, "{name}: {got} vs {want}");
+    };
+    close("rmse", ((0.05f64.powi(2) + 0.02f64.powi(2)) / 3.0).sqrt());
+    close("bias_r", -0.05);
+    close("bias_g", 0.0);
+    close("bias_b", -0.02);
+    // relMSE: mean over pixels and channels of δ² / (reference² + 0.01).
+    let rel: f64 = perturbed
+        .iter()
+        .flat_map(|p| p.to_array().into_iter().zip(delta.to_array()))
+        .map(|(r, d)| f64::from(d).powi(2) / (f64::from(r).powi(2) + 0.01))
+        .sum::<f64>()
+        / (3 * perturbed.len()) as f64;
+    close("rel_mse", rel);
     let _ = std::fs::remove_dir_all(&dir);
 }
