@@ -66,6 +66,8 @@ pub struct JobRow {
 
 pub struct Db {
     conn: Mutex<Connection>,
+    /// Bumped after every write, so watchers wait for a change instead of polling.
+    changes: tokio::sync::watch::Sender<u64>,
 }
 
 pub fn now() -> f64 {
@@ -124,11 +126,24 @@ impl Db {
         )?;
         Ok(Db {
             conn: Mutex::new(conn),
+            changes: tokio::sync::watch::Sender::new(0),
         })
     }
 
     fn c(&self) -> std::sync::MutexGuard<'_, Connection> {
         self.conn.lock().unwrap_or_else(|p| p.into_inner())
+    }
+
+    /// Runs one write and tells the watchers; returns the rows changed.
+    fn write(&self, sql: &str, params: impl rusqlite::Params) -> rusqlite::Result<usize> {
+        let n = self.c().execute(sql, params)?;
+        self.changes.send_modify(|v| *v = v.wrapping_add(1));
+        Ok(n)
+    }
+
+    /// A receiver that sees a change after each write to the queue.
+    pub fn subscribe(&self) -> tokio::sync::watch::Receiver<u64> {
+        self.changes.subscribe()
     }
 
     pub fn insert(
@@ -139,13 +154,16 @@ impl Db {
         state: JobState,
         error: &str,
     ) -> rusqlite::Result<i64> {
-        let c = self.c();
-        let t = now();
-        c.execute(
-            "INSERT INTO jobs (name, priority, state, error, created, updated, bundle) VALUES (?1, ?2, ?3, ?4, ?5, ?5, ?6)",
-            params![name, priority, state.as_str(), error, t, bundle],
-        )?;
-        Ok(c.last_insert_rowid())
+        let id = {
+            let c = self.c();
+            c.execute(
+                "INSERT INTO jobs (name, priority, state, error, created, updated, bundle) VALUES (?1, ?2, ?3, ?4, ?5, ?5, ?6)",
+                params![name, priority, state.as_str(), error, now(), bundle],
+            )?;
+            c.last_insert_rowid()
+        };
+        self.changes.send_modify(|v| *v = v.wrapping_add(1));
+        Ok(id)
     }
 
     pub fn get(&self, id: i64) -> rusqlite::Result<Option<JobRow>> {
@@ -184,7 +202,7 @@ impl Db {
     }
 
     pub fn set_state(&self, id: i64, state: JobState, error: &str) -> rusqlite::Result<()> {
-        self.c().execute(
+        self.write(
             "UPDATE jobs SET state = ?2, error = ?3, updated = ?4 WHERE id = ?1",
             params![id, state.as_str(), error, now()],
         )?;
@@ -193,9 +211,8 @@ impl Db {
 
     /// Moves a job from `from` to `to` only if it is still in `from` (cancellation races).
     pub fn transition(&self, id: i64, from: &[JobState], to: JobState) -> rusqlite::Result<bool> {
-        let c = self.c();
         let list: Vec<String> = from.iter().map(|s| format!("'{}'", s.as_str())).collect();
-        let n = c.execute(
+        let n = self.write(
             &format!(
                 "UPDATE jobs SET state = ?2, updated = ?3 WHERE id = ?1 AND state IN ({})",
                 list.join(",")
@@ -206,7 +223,7 @@ impl Db {
     }
 
     pub fn set_progress(&self, id: i64, done: u32, total: u32) -> rusqlite::Result<()> {
-        self.c().execute(
+        self.write(
             "UPDATE jobs SET tiles_done = ?2, tiles_total = ?3, updated = ?4 WHERE id = ?1",
             params![id, done, total, now()],
         )?;
@@ -214,7 +231,7 @@ impl Db {
     }
 
     pub fn set_effects(&self, id: i64, effects_json: &str) -> rusqlite::Result<()> {
-        self.c().execute(
+        self.write(
             "UPDATE jobs SET effects = ?2 WHERE id = ?1",
             params![id, effects_json],
         )?;
@@ -222,10 +239,47 @@ impl Db {
     }
 
     pub fn finish(&self, id: i64, phase_json: &str, exr: &str, png: &str) -> rusqlite::Result<()> {
-        self.c().execute(
+        self.write(
             "UPDATE jobs SET state = 'done', phase_seconds = ?2, output_exr = ?3, output_png = ?4, updated = ?5 WHERE id = ?1",
             params![id, phase_json, exr, png, now()],
         )?;
         Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_write_notifies_the_watchers_and_reads_do_not() {
+        let dir = std::env::temp_dir().join(format!("pf-db-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let db = Db::open(&dir.join("jobs.sqlite")).unwrap();
+        let mut rx = db.subscribe();
+        fn seen(rx: &mut tokio::sync::watch::Receiver<u64>, what: &str) {
+            assert!(rx.has_changed().unwrap(), "{what} did not notify");
+            rx.borrow_and_update();
+        }
+        let id = db.insert("a", 0, b"bundle", JobState::Queued, "").unwrap();
+        seen(&mut rx, "insert");
+        db.get(id).unwrap();
+        db.list().unwrap();
+        db.next_queued().unwrap();
+        assert!(!rx.has_changed().unwrap(), "a read notified");
+        assert!(db
+            .transition(id, &[JobState::Queued], JobState::Shooting)
+            .unwrap());
+        seen(&mut rx, "transition");
+        db.set_progress(id, 1, 4).unwrap();
+        seen(&mut rx, "set_progress");
+        db.set_effects(id, "[]").unwrap();
+        seen(&mut rx, "set_effects");
+        db.set_state(id, JobState::Rendering, "").unwrap();
+        seen(&mut rx, "set_state");
+        db.finish(id, "{}", "a.exr", "a.png").unwrap();
+        seen(&mut rx, "finish");
+        drop(db);
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }

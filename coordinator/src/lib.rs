@@ -283,8 +283,11 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         let (tx, rx) = tokio::sync::mpsc::channel(16);
         let inner = self.inner.clone();
         tokio::spawn(async move {
+            let mut changes = inner.db.subscribe();
             let mut last: Option<JobRow> = None;
             loop {
+                // Marked seen before the read, so a write after it wakes the wait below.
+                changes.borrow_and_update();
                 let row = match inner.db.get(id) {
                     Ok(Some(r)) => r,
                     _ => break,
@@ -299,7 +302,8 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
                     break;
                 }
                 last = Some(row);
-                tokio::time::sleep(Duration::from_millis(100)).await;
+                // Every write to the queue notifies; the timeout is only a safety net.
+                let _ = tokio::time::timeout(Duration::from_secs(5), changes.changed()).await;
             }
         });
         Ok(Response::new(tokio_stream::wrappers::ReceiverStream::new(

@@ -517,3 +517,47 @@ async fn tls_on_both_services() {
     let _ = wstop.send(());
     let _ = wtask.await;
 }
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn watch_sees_a_change_as_soon_as_it_is_written() {
+    let dir = temp_dir("watch");
+    let farm = LocalFarm::start(1, 1, None, &dir).await.unwrap();
+    let mut c = client::connect(&farm.coordinator.addr.to_string(), None)
+        .await
+        .unwrap();
+    // A long job holds the runner, so the second stays queued until it is cancelled.
+    let mut d = bigger_scene();
+    d.render.spp = 64;
+    let j1 = client::submit(&mut c, &bundle_of(&d), 0).await.unwrap();
+    let j2 = client::submit(&mut c, &bundle_of(&small_scene(8)), 0)
+        .await
+        .unwrap();
+    wait_for(&mut c, &j1.id, |j| j.state == "rendering").await;
+    let (tx, mut events) = tokio::sync::mpsc::unbounded_channel();
+    let (mut w, id) = (c.clone(), j2.id.clone());
+    let watcher = tokio::spawn(async move {
+        client::wait(&mut w, &id, move |e| {
+            let _ = tx.send(e.state.clone());
+        })
+        .await
+    });
+    assert_eq!(events.recv().await.unwrap(), "queued");
+    let t0 = std::time::Instant::now();
+    c.cancel(photonfarm_proto::v1::JobRef { id: j2.id.clone() })
+        .await
+        .unwrap();
+    let end = tokio::time::timeout(LIMIT, watcher)
+        .await
+        .unwrap()
+        .unwrap()
+        .unwrap();
+    let dt = t0.elapsed();
+    assert_eq!(end.state, "cancelled");
+    // The watcher's safety-net re-read comes after 5 s; sooner means the write notified it.
+    assert!(dt < Duration::from_secs(2), "watch took {dt:?}");
+    c.cancel(photonfarm_proto::v1::JobRef { id: j1.id.clone() })
+        .await
+        .unwrap();
+    drop(c);
+    farm.stop().await;
+}
