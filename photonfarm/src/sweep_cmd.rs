@@ -18,6 +18,7 @@ use std::time::Instant;
 
 #[derive(Args, Debug)]
 pub struct SweepArgs {
+    /// Scene file (JSON).
     pub scene: PathBuf,
     /// Reference image (linear EXR of the same resolution).
     #[arg(long)]
@@ -28,16 +29,19 @@ pub struct SweepArgs {
     /// Global photon counts, comma-separated (1e5 and 100k both work).
     #[arg(long, value_delimiter = ',')]
     pub photons: Vec<String>,
+    /// Caustic photon counts, comma-separated.
     #[arg(long, value_delimiter = ',')]
     pub caustic_photons: Vec<String>,
     /// Nearest photons per estimate (both maps).
     #[arg(long, value_delimiter = ',')]
     pub k: Vec<u32>,
+    /// Final-gather rays per camera hit, comma-separated.
     #[arg(long, value_delimiter = ',')]
     pub gather_rays: Vec<u32>,
     /// on, off or both.
     #[arg(long, value_delimiter = ',')]
     pub precomputed: Vec<String>,
+    /// Samples per pixel, comma-separated.
     #[arg(long, value_delimiter = ',')]
     pub spp: Vec<u32>,
     /// Runs per combination (timings are averaged; images are identical by determinism).
@@ -46,6 +50,7 @@ pub struct SweepArgs {
     /// Override the resolution (must match the reference).
     #[arg(long)]
     pub width: Option<u32>,
+    /// Override the resolution (must match the reference).
     #[arg(long)]
     pub height: Option<u32>,
     /// Skip the per-term errors even when the reference has its terms
@@ -245,6 +250,21 @@ fn false_colour(a: &[Rgb], b: &[Rgb], scale: f32) -> Vec<Rgb> {
         .collect()
 }
 
+/// REF.exr.json: the settings tools/reference/ records beside a reference.
+fn settings_path(reference: &Path) -> PathBuf {
+    let mut p = reference.as_os_str().to_owned();
+    p.push(".json");
+    PathBuf::from(p)
+}
+
+/// The scene the reference's settings name, when its file name is not the sweep's scene's.
+fn reference_scene_mismatch(reference: &Path, scene: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(settings_path(reference)).ok()?;
+    let json: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let recorded = json.get("scene")?.as_str()?;
+    (Path::new(recorded).file_name() != scene.file_name()).then(|| recorded.to_string())
+}
+
 pub fn run(a: SweepArgs) -> Result<()> {
     let name = a.scene.display().to_string();
     let src = std::fs::read_to_string(&a.scene)
@@ -262,6 +282,12 @@ pub fn run(a: SweepArgs) -> Result<()> {
             "the reference is {rw}x{rh} but the scene renders {}x{} (use --width/--height)",
             desc.camera.width,
             desc.camera.height
+        );
+    }
+    if let Some(other) = reference_scene_mismatch(&a.reference, &a.scene) {
+        eprintln!(
+            "warning: {} says it was rendered from {other}, not {name}",
+            settings_path(&a.reference).display()
         );
     }
     let ref_terms = if a.no_terms {

@@ -409,6 +409,12 @@ fn sweep_reports_a_known_perturbation_of_its_reference() {
     let perturbed: Vec<Rgb> = pixels.iter().map(|p| *p + delta).collect();
     let reference = dir.join("perturbed.exr");
     write_exr(&reference, w, h, &perturbed).unwrap();
+    // Settings beside it that name another scene: the sweep warns, and still measures.
+    std::fs::write(
+        dir.join("perturbed.exr.json"),
+        r#"{"scene": "scenes/thin-wall.json"}"#,
+    )
+    .unwrap();
     let out = dir.join("sweep");
     let s = bin()
         .args(["sweep", scene().to_str().unwrap(), "--reference"])
@@ -419,7 +425,12 @@ fn sweep_reports_a_known_perturbation_of_its_reference() {
         .args(["--photons", "3000"])
         .output()
         .unwrap();
-    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let stderr = String::from_utf8_lossy(&s.stderr);
+    assert!(s.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("warning:") && stderr.contains("scenes/thin-wall.json"),
+        "{stderr}"
+    );
     let (header, rows) = read_sweep_csv(&out);
     let col = |name: &str| -> f64 {
         let i = header.iter().position(|h| h == name).unwrap();
