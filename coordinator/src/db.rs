@@ -222,10 +222,21 @@ impl Db {
         Ok(n == 1)
     }
 
-    pub fn set_progress(&self, id: i64, done: u32, total: u32) -> rusqlite::Result<()> {
+    /// Starts a job's tile count at 0 of `total`.
+    pub fn start_progress(&self, id: i64, total: u32) -> rusqlite::Result<()> {
         self.write(
-            "UPDATE jobs SET tiles_done = ?2, tiles_total = ?3, updated = ?4 WHERE id = ?1",
-            params![id, done, total, now()],
+            "UPDATE jobs SET tiles_done = 0, tiles_total = ?2, updated = ?3 WHERE id = ?1",
+            params![id, total, now()],
+        )?;
+        Ok(())
+    }
+
+    /// Raises a job's finished-tile count to `done`, never lowers it: lanes finishing
+    /// tiles concurrently may report their counts out of order.
+    pub fn raise_progress(&self, id: i64, done: u32) -> rusqlite::Result<()> {
+        self.write(
+            "UPDATE jobs SET tiles_done = MAX(tiles_done, ?2), updated = ?3 WHERE id = ?1",
+            params![id, done, now()],
         )?;
         Ok(())
     }
@@ -252,7 +263,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_write_notifies_the_watchers_and_reads_do_not() {
+    fn every_write_notifies_the_watchers_reads_do_not_and_progress_never_falls() {
         let dir = std::env::temp_dir().join(format!("pf-db-{}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let db = Db::open(&dir.join("jobs.sqlite")).unwrap();
@@ -271,8 +282,16 @@ mod tests {
             .transition(id, &[JobState::Queued], JobState::Shooting)
             .unwrap());
         seen(&mut rx, "transition");
-        db.set_progress(id, 1, 4).unwrap();
-        seen(&mut rx, "set_progress");
+        db.start_progress(id, 4).unwrap();
+        seen(&mut rx, "start_progress");
+        db.raise_progress(id, 3).unwrap();
+        seen(&mut rx, "raise_progress");
+        db.raise_progress(id, 2).unwrap();
+        assert_eq!(
+            db.get(id).unwrap().unwrap().tiles_done,
+            3,
+            "progress went down"
+        );
         db.set_effects(id, "[]").unwrap();
         seen(&mut rx, "set_effects");
         db.set_state(id, JobState::Rendering, "").unwrap();

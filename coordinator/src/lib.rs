@@ -642,7 +642,7 @@ impl Inner {
         let t_ship = Instant::now();
         let rects = tiles(scene.camera.width, scene.camera.height, settings.tile_size);
         let total = rects.len();
-        self.db.set_progress(id, 0, total as u32)?;
+        self.db.start_progress(id, total as u32)?;
         let board = Arc::new(Mutex::new(TileBoard {
             queue: rects.into_iter().collect(),
             in_flight: HashSet::new(),
@@ -782,9 +782,9 @@ impl Inner {
                     let done = {
                         let mut b = lock(board);
                         b.complete(t);
-                        (b.done.len(), b.total)
+                        b.done.len()
                     };
-                    let _ = self.db.set_progress(id, done.0 as u32, done.1 as u32);
+                    let _ = self.db.raise_progress(id, done as u32);
                 }
                 Err(e) => {
                     let n = w.failures.fetch_add(1, Ordering::Relaxed) + 1;
