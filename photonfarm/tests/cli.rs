@@ -269,6 +269,14 @@ const SWEEP_COMMON: [&str; 10] = [
     "1000",
 ];
 
+/// An empty folder for one test.
+fn fresh_dir(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("pf-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
 /// Renders the reference of a sweep test (3000 global photons) to `out`, with `extra` flags.
 fn render_sweep_reference(out: &Path, extra: &[&str]) {
     let r = bin()
@@ -284,9 +292,7 @@ fn render_sweep_reference(out: &Path, extra: &[&str]) {
 
 #[test]
 fn sweep_runs_end_to_end_with_right_error_figures() {
-    let dir = std::env::temp_dir().join(format!("pf-sweep-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = fresh_dir("sweep");
     // The reference is this renderer at one setting; the sweep includes that setting, whose
     // error must be exactly zero (determinism), and another, whose error must not.
     let reference = dir.join("ref.exr");
@@ -352,9 +358,7 @@ fn sweep_runs_end_to_end_with_right_error_figures() {
 
 #[test]
 fn sweep_on_a_loopback_farm_reproduces_the_local_reference_exactly() {
-    let dir = std::env::temp_dir().join(format!("pf-sweep-farm-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = fresh_dir("sweep-farm");
     let reference = dir.join("ref.exr");
     render_sweep_reference(&reference, &[]);
     let out = dir.join("sweep");
@@ -397,9 +401,7 @@ fn read_sweep_csv(out: &Path) -> (Vec<String>, Vec<Vec<String>>) {
 fn sweep_reports_a_known_perturbation_of_its_reference() {
     use photonfarm_core::image_io::{read_exr, write_exr};
     use photonfarm_core::Rgb;
-    let dir = std::env::temp_dir().join(format!("pf-sweep-perturbed-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
+    let dir = fresh_dir("sweep-perturbed");
     // The sweep at the reference's own settings renders the original exactly (determinism), so
     // against the original + δ its figures must be exactly those of −δ.
     let original = dir.join("original.exr");

@@ -353,19 +353,31 @@ async fn bad_input_is_rejected_and_the_coordinator_keeps_serving() {
     ws.remove(0).stop().await;
 }
 
-#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
-async fn cancel_stops_a_job() {
-    let dir = temp_dir("cancel");
-    let farm = LocalFarm::start(1, 1, None, &dir).await.unwrap();
+/// A one-worker farm running a long job, with a second job queued behind it.
+async fn long_job_and_a_queued_one(
+    name: &str,
+) -> (
+    LocalFarm,
+    client::Client,
+    photonfarm_proto::v1::JobInfo,
+    photonfarm_proto::v1::JobInfo,
+) {
+    let farm = LocalFarm::start(1, 1, None, &temp_dir(name)).await.unwrap();
     let mut c = client::connect(&farm.coordinator.addr.to_string(), None)
         .await
         .unwrap();
     let mut d = bigger_scene();
     d.render.spp = 64;
-    let j1 = client::submit(&mut c, &bundle_of(&d), 0).await.unwrap();
-    let j2 = client::submit(&mut c, &bundle_of(&small_scene(8)), 0)
+    let long = client::submit(&mut c, &bundle_of(&d), 0).await.unwrap();
+    let queued = client::submit(&mut c, &bundle_of(&small_scene(8)), 0)
         .await
         .unwrap();
+    (farm, c, long, queued)
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn cancel_stops_a_job() {
+    let (farm, mut c, j1, j2) = long_job_and_a_queued_one("cancel").await;
     // Cancel the queued one, then the running one.
     let r = c
         .cancel(photonfarm_proto::v1::JobRef { id: j2.id.clone() })
@@ -520,18 +532,7 @@ async fn tls_on_both_services() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn watch_sees_a_change_as_soon_as_it_is_written() {
-    let dir = temp_dir("watch");
-    let farm = LocalFarm::start(1, 1, None, &dir).await.unwrap();
-    let mut c = client::connect(&farm.coordinator.addr.to_string(), None)
-        .await
-        .unwrap();
-    // A long job holds the runner, so the second stays queued until it is cancelled.
-    let mut d = bigger_scene();
-    d.render.spp = 64;
-    let j1 = client::submit(&mut c, &bundle_of(&d), 0).await.unwrap();
-    let j2 = client::submit(&mut c, &bundle_of(&small_scene(8)), 0)
-        .await
-        .unwrap();
+    let (farm, mut c, j1, j2) = long_job_and_a_queued_one("watch").await;
     wait_for(&mut c, &j1.id, |j| j.state == "rendering").await;
     let (tx, mut events) = tokio::sync::mpsc::unbounded_channel();
     let (mut w, id) = (c.clone(), j2.id.clone());
