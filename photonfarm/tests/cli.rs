@@ -269,6 +269,20 @@ const SWEEP_COMMON: [&str; 10] = [
     "1000",
 ];
 
+/// `photonfarm sweep` of the test scene against `reference` into `out`, with the tiny common
+/// settings and `grid`.
+fn run_sweep(reference: &Path, out: &Path, grid: &[&str]) -> std::process::Output {
+    bin()
+        .args(["sweep", scene().to_str().unwrap(), "--reference"])
+        .arg(reference)
+        .arg("-o")
+        .arg(out)
+        .args(SWEEP_COMMON)
+        .args(grid)
+        .output()
+        .unwrap()
+}
+
 /// An empty folder for one test.
 fn fresh_dir(name: &str) -> std::path::PathBuf {
     let dir = std::env::temp_dir().join(format!("pf-{name}-{}", std::process::id()));
@@ -302,20 +316,8 @@ fn sweep_runs_end_to_end_with_right_error_figures() {
         render_sweep_reference(&dir.join(format!("ref.{term}.exr")), &["--term", term]);
     }
     let out = dir.join("sweep");
-    let s = bin()
-        .args([
-            "sweep",
-            scene().to_str().unwrap(),
-            "--reference",
-            reference.to_str().unwrap(),
-            "-o",
-            out.to_str().unwrap(),
-        ])
-        .args(SWEEP_COMMON)
-        // `3k`: counts take suffixes.
-        .args(["--photons", "3k,500", "--repeat", "2"])
-        .output()
-        .unwrap();
+    // `3k`: counts take suffixes.
+    let s = run_sweep(&reference, &out, &["--photons", "3k,500", "--repeat", "2"]);
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
     let (header, rows) = read_sweep_csv(&out);
     assert_eq!(rows.len(), 4, "2 configurations × 2 repeats");
@@ -362,15 +364,11 @@ fn sweep_on_a_loopback_farm_reproduces_the_local_reference_exactly() {
     let reference = dir.join("ref.exr");
     render_sweep_reference(&reference, &[]);
     let out = dir.join("sweep");
-    let s = bin()
-        .args(["sweep", scene().to_str().unwrap(), "--reference"])
-        .arg(&reference)
-        .arg("-o")
-        .arg(&out)
-        .args(SWEEP_COMMON)
-        .args(["--photons", "3000,500", "--workers", "2"])
-        .output()
-        .unwrap();
+    let s = run_sweep(
+        &reference,
+        &out,
+        &["--photons", "3000,500", "--workers", "2"],
+    );
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
     let (header, rows) = read_sweep_csv(&out);
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
@@ -418,15 +416,7 @@ fn sweep_reports_a_known_perturbation_of_its_reference() {
     )
     .unwrap();
     let out = dir.join("sweep");
-    let s = bin()
-        .args(["sweep", scene().to_str().unwrap(), "--reference"])
-        .arg(&reference)
-        .arg("-o")
-        .arg(&out)
-        .args(SWEEP_COMMON)
-        .args(["--photons", "3000"])
-        .output()
-        .unwrap();
+    let s = run_sweep(&reference, &out, &["--photons", "3000"]);
     let stderr = String::from_utf8_lossy(&s.stderr);
     assert!(s.status.success(), "{stderr}");
     assert!(
