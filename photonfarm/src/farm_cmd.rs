@@ -425,7 +425,7 @@ pub fn render_on_local_farm(
     output: &std::path::Path,
     png: Option<&std::path::Path>,
     quiet: bool,
-) -> Result<()> {
+) -> Result<JobInfo> {
     let bundle = client::bundle_file(scene, edit).map_err(|e| anyhow!(e))?;
     let dir = std::env::temp_dir().join(format!("photonfarm-local-{}", std::process::id()));
     let threads_each = (threads / workers.max(1)).max(1);
@@ -454,7 +454,7 @@ pub fn render_on_local_farm(
                 "farm       {workers} workers × {threads_each} threads on loopback; phases {}",
                 end.phase_seconds_json
             );
-            Ok(())
+            Ok(end)
         };
         let r = run.await;
         farm.stop().await;

@@ -10,7 +10,7 @@ use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
 use photonfarm_core::render::{render_image, RenderSettings};
 use photonfarm_core::scene::Scene;
 use serde::Serialize;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 #[derive(Args, Debug)]
@@ -184,7 +184,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
         if workers == 0 {
             bail!("--workers must be at least 1");
         }
-        return crate::farm_cmd::render_on_local_farm(
+        if let Some(dir) = args.stats_json.as_ref().and_then(|p| p.parent()) {
+            if !dir.as_os_str().is_empty() {
+                std::fs::create_dir_all(dir)
+                    .with_context(|| format!("cannot create folder {}", dir.display()))?;
+            }
+        }
+        let end = crate::farm_cmd::render_on_local_farm(
             &args.scene,
             |d| *d = desc.clone(),
             workers,
@@ -192,7 +198,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
             &args.output,
             args.png.as_deref(),
             args.quiet,
-        );
+        )?;
+        if let Some(path) = &args.stats_json {
+            write_farm_stats(path, &args, &desc, workers, threads, &end)?;
+        }
+        return Ok(());
     }
     let dir = args.scene.parent().map(PathBuf::from).unwrap_or_default();
     let scene: Scene = pool.install(|| {
@@ -347,6 +357,44 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .with_context(|| format!("cannot write {}", path.display()))?;
     }
     Ok(())
+}
+
+/// `--stats-json` of a render on the loopback farm: the settings, the job's phases and effects
+/// as the coordinator recorded them, and the mean of the fetched image.
+fn write_farm_stats(
+    path: &Path,
+    args: &RenderArgs,
+    desc: &photonfarm_core::scene::format::SceneDesc,
+    workers: usize,
+    threads: usize,
+    end: &photonfarm_proto::v1::JobInfo,
+) -> Result<()> {
+    let parse = |what: &str, json: &str| -> Result<serde_json::Value> {
+        serde_json::from_str(json).with_context(|| format!("the job's {what} are not JSON"))
+    };
+    let phases = parse("phase seconds", &end.phase_seconds_json)?;
+    let (_, _, pixels) = image_io::read_exr(&args.output)?;
+    let stats = serde_json::json!({
+        "scene": args.scene.display().to_string(),
+        "width": desc.camera.width,
+        "height": desc.camera.height,
+        "spp": desc.render.spp,
+        "max_depth": desc.render.max_depth,
+        "seed": desc.render.seed,
+        "threads": threads,
+        "tiles": end.tiles_total,
+        "render_seconds": phases["render"],
+        "rejected_samples": phases["rejected_samples"],
+        "mean_rgb": image_io::mean(&pixels).to_array(),
+        "effects": parse("effects", &end.effects_json)?,
+        "farm": {
+            "workers": workers,
+            "threads_per_worker": (threads / workers).max(1),
+            "phase_seconds": phases,
+        },
+    });
+    let json = serde_json::to_string_pretty(&stats)?;
+    std::fs::write(path, json + "\n").with_context(|| format!("cannot write {}", path.display()))
 }
 
 fn print_summary(s: &RenderStats, args: &RenderArgs) {

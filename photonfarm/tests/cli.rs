@@ -67,6 +67,51 @@ fn render_writes_exr_png_and_stats() {
 }
 
 #[test]
+fn render_on_the_loopback_farm_writes_stats_json_with_the_job_figures() {
+    let dir = fresh_dir("cli-farm-stats");
+    let render = |extra: &[&str], name: &str| {
+        let out = bin()
+            .args(["render", scene().to_str().unwrap(), "-q", "-o"])
+            .arg(dir.join(format!("{name}.exr")))
+            .arg("--stats-json")
+            .arg(dir.join(format!("stats/{name}.json")))
+            .args(SWEEP_COMMON)
+            .args(["--photons", "3000"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = std::fs::read(dir.join(format!("stats/{name}.json"))).unwrap();
+        serde_json::from_slice::<serde_json::Value>(&text).unwrap()
+    };
+    let local = render(&[], "local");
+    let farm = render(&["--workers", "2"], "farm");
+    // The farm's image is bit-identical, so its mean is the local render's to the last bit.
+    assert_eq!(farm["mean_rgb"], local["mean_rgb"]);
+    assert_eq!(farm["effects"], local["effects"]);
+    for key in [
+        "width",
+        "height",
+        "spp",
+        "seed",
+        "tiles",
+        "rejected_samples",
+    ] {
+        assert_eq!(farm[key], local[key], "{key}");
+    }
+    assert_eq!(farm["farm"]["workers"], 2);
+    for phase in ["shoot", "ship", "render", "total"] {
+        let t = farm["farm"]["phase_seconds"][phase].as_f64();
+        assert!(t.is_some_and(|t| t >= 0.0), "phase {phase}: {farm}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+#[test]
 fn bad_input_fails_with_one_line_and_no_panic() {
     let dir = std::env::temp_dir().join(format!("pf-cli-bad-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
