@@ -16,14 +16,24 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> ImageError {
     }
 }
 
-/// Writes linear RGB as 32-bit float EXR; row 0 is the top of the image.
+/// Writes linear RGB as 32-bit float EXR (RLE, 64² tiles); row 0 is the top of the image.
+/// Tiles are written in increasing order: the exr crate's default order is whichever
+/// parallel compression finishes first, so equal images would give unequal files.
 pub fn write_exr(path: &Path, width: u32, height: u32, pixels: &[Rgb]) -> Result<(), ImageError> {
+    use exr::prelude::*;
     assert_eq!(pixels.len(), width as usize * height as usize);
-    exr::prelude::write_rgb_file(path, width as usize, height as usize, |x, y| {
+    let channels = SpecificChannels::rgb(|Vec2(x, y): Vec2<usize>| {
         let p = pixels[y * width as usize + x];
         (p.x, p.y, p.z)
-    })
-    .map_err(|e| io_err(path, e))
+    });
+    let encoding = Encoding {
+        line_order: LineOrder::Increasing,
+        ..Encoding::FAST_LOSSLESS
+    };
+    Image::from_encoded_channels((width as usize, height as usize), encoding, channels)
+        .write()
+        .to_file(path)
+        .map_err(|e| io_err(path, e))
 }
 
 /// Reads the first RGB(A) layer of an EXR as linear RGB.
@@ -144,6 +154,30 @@ pub fn rmse_clamped(a: &[Rgb], b: &[Rgb]) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exr_files_are_byte_identical_for_identical_pixels() {
+        // 9 × 5 tiles of 64² (edge tiles partial), enough for parallel compression to finish
+        // them out of order.
+        let (w, h) = (520u32, 300u32);
+        let mut rng = crate::rng::Rng::new(7, crate::rng::Domain::Test, 0, 0);
+        let pixels: Vec<Rgb> = (0..w * h)
+            .map(|_| Rgb::new(rng.f32(), rng.f32() * 4.0, rng.f32() * 0.01))
+            .collect();
+        let dir = std::env::temp_dir().join(format!("pf-exr-bytes-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let mut files = Vec::new();
+        for i in 0..4 {
+            let path = dir.join(format!("{i}.exr"));
+            write_exr(&path, w, h, &pixels).unwrap();
+            files.push(std::fs::read(&path).unwrap());
+        }
+        assert!(files.iter().all(|f| *f == files[0]), "EXR bytes differ");
+        let (rw, rh, back) = read_exr(&dir.join("0.exr")).unwrap();
+        assert_eq!((rw, rh), (w, h));
+        assert!(back == pixels, "pixels changed in the round trip");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 
     #[test]
     fn error_figures_of_a_known_perturbation() {
