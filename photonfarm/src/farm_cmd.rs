@@ -417,6 +417,11 @@ pub fn fetch(a: FetchArgs) -> Result<()> {
 }
 
 /// `render --workers N`: a loopback farm in this process renders the scene.
+/// Each in-process worker's share of `threads` (at least 1).
+pub fn threads_per_worker(threads: usize, workers: usize) -> usize {
+    (threads / workers.max(1)).max(1)
+}
+
 pub fn render_on_local_farm(
     scene: &std::path::Path,
     edit: impl FnOnce(&mut photonfarm_core::scene::format::SceneDesc),
@@ -428,7 +433,7 @@ pub fn render_on_local_farm(
 ) -> Result<JobInfo> {
     let bundle = client::bundle_file(scene, edit).map_err(|e| anyhow!(e))?;
     let dir = std::env::temp_dir().join(format!("photonfarm-local-{}", std::process::id()));
-    let threads_each = (threads / workers.max(1)).max(1);
+    let threads_each = threads_per_worker(threads, workers);
     let result = runtime()?.block_on(async {
         let farm =
             photonfarm_coordinator::local::LocalFarm::start(workers, threads_each, None, &dir)

@@ -177,18 +177,26 @@ pub fn run(args: RenderArgs) -> Result<()> {
         photonfarm_core::scene::parse(&src, &args.scene.display().to_string())?
     };
     apply_overrides(&mut desc, &args);
+    // Output folders are created up front, for local and farm renders alike.
+    for path in [
+        Some(&args.output),
+        args.png.as_ref(),
+        args.stats_json.as_ref(),
+    ]
+    .into_iter()
+    .flatten()
+    {
+        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
+            std::fs::create_dir_all(dir)
+                .with_context(|| format!("cannot create folder {}", dir.display()))?;
+        }
+    }
     if let Some(workers) = args.workers {
         if args.term.is_some() {
             bail!("--term renders locally only; drop --workers");
         }
         if workers == 0 {
             bail!("--workers must be at least 1");
-        }
-        if let Some(dir) = args.stats_json.as_ref().and_then(|p| p.parent()) {
-            if !dir.as_os_str().is_empty() {
-                std::fs::create_dir_all(dir)
-                    .with_context(|| format!("cannot create folder {}", dir.display()))?;
-            }
         }
         let end = crate::farm_cmd::render_on_local_farm(
             &args.scene,
@@ -303,19 +311,6 @@ pub fn run(args: RenderArgs) -> Result<()> {
     bar.finish_and_clear();
 
     let pixels = out.film.pixels();
-    for path in [
-        Some(&args.output),
-        args.png.as_ref(),
-        args.stats_json.as_ref(),
-    ]
-    .into_iter()
-    .flatten()
-    {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create folder {}", dir.display()))?;
-        }
-    }
     image_io::write_exr(&args.output, w, h, &pixels)?;
     if let Some(png) = &args.png {
         image_io::write_png(png, w, h, &pixels, args.exposure)?;
@@ -389,7 +384,7 @@ fn write_farm_stats(
         "effects": parse("effects", &end.effects_json)?,
         "farm": {
             "workers": workers,
-            "threads_per_worker": (threads / workers).max(1),
+            "threads_per_worker": crate::farm_cmd::threads_per_worker(threads, workers),
             "phase_seconds": phases,
         },
     });

@@ -484,7 +484,7 @@ impl Farm {
         }
         let rt = crate::farm_cmd::runtime()?;
         let dir = std::env::temp_dir().join(format!("photonfarm-sweep-{}", std::process::id()));
-        let threads_each = (threads / workers).max(1);
+        let threads_each = crate::farm_cmd::threads_per_worker(threads, workers);
         let (farm, client) = rt.block_on(async {
             let farm =
                 photonfarm_coordinator::local::LocalFarm::start(workers, threads_each, None, &dir)
