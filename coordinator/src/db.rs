@@ -1,5 +1,5 @@
 //! The persistent job queue (SQLite). Jobs and their bundles survive a restart;
-//! a job that was shooting or rendering when the coordinator stopped is queued
+//! a job that was preparing or rendering when the coordinator stopped is queued
 //! again on start and re-run from the photon pass (deterministic, so the image is
 //! the same); its finished tiles are not kept.
 
@@ -11,7 +11,7 @@ use std::time::{SystemTime, UNIX_EPOCH};
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum JobState {
     Queued,
-    Shooting,
+    Preparing,
     Rendering,
     Done,
     Failed,
@@ -22,7 +22,7 @@ impl JobState {
     pub fn as_str(self) -> &'static str {
         match self {
             JobState::Queued => "queued",
-            JobState::Shooting => "shooting",
+            JobState::Preparing => "preparing",
             JobState::Rendering => "rendering",
             JobState::Done => "done",
             JobState::Failed => "failed",
@@ -32,7 +32,7 @@ impl JobState {
     pub fn parse(s: &str) -> JobState {
         match s {
             "queued" => JobState::Queued,
-            "shooting" => JobState::Shooting,
+            "preparing" => JobState::Preparing,
             "rendering" => JobState::Rendering,
             "done" => JobState::Done,
             "cancelled" => JobState::Cancelled,
@@ -121,7 +121,7 @@ impl Db {
         )?;
         // Jobs interrupted by a stop start over.
         conn.execute(
-            "UPDATE jobs SET state = 'queued', tiles_done = 0, updated = ?1 WHERE state IN ('shooting', 'rendering')",
+            "UPDATE jobs SET state = 'queued', tiles_done = 0, updated = ?1 WHERE state IN ('preparing', 'rendering')",
             params![now()],
         )?;
         Ok(Db {
@@ -279,7 +279,7 @@ mod tests {
         db.next_queued().unwrap();
         assert!(!rx.has_changed().unwrap(), "a read notified");
         assert!(db
-            .transition(id, &[JobState::Queued], JobState::Shooting)
+            .transition(id, &[JobState::Queued], JobState::Preparing)
             .unwrap());
         seen(&mut rx, "transition");
         db.start_progress(id, 4).unwrap();

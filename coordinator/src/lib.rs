@@ -11,11 +11,9 @@ pub mod db;
 pub mod local;
 
 use db::{Db, JobRow, JobState};
-use photonfarm_core::effects::analyze;
 use photonfarm_core::film::{tiles, Film, Tile, TileRect};
 use photonfarm_core::image_io;
-use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
-use photonfarm_core::render::RenderSettings;
+use photonfarm_core::integrators::{prepare, IntegratorSettings, RenderSettings};
 use photonfarm_core::scene::Scene;
 use photonfarm_proto::convert::{self, BundleLimits, SceneBundle};
 use photonfarm_proto::v1::{
@@ -23,7 +21,7 @@ use photonfarm_proto::v1::{
 };
 use photonfarm_proto::{CHUNK_BYTES, MAX_MESSAGE_BYTES};
 use photonfarm_worker::auth::{RequireToken, SendToken};
-use std::collections::{HashMap, HashSet, VecDeque};
+use std::collections::{BTreeMap, HashSet, VecDeque};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
@@ -149,7 +147,7 @@ impl<E: std::fmt::Display> From<E> for JobError {
 }
 
 /// Checks a scene against the operator's limits; the message names the setting.
-fn check_limits(scene: &Scene, l: &Limits) -> Result<(), String> {
+fn check_limits(scene: &Scene, settings: &RenderSettings, l: &Limits) -> Result<(), String> {
     let px = scene.camera.width as u64 * scene.camera.height as u64;
     if px > l.max_pixels {
         return Err(format!(
@@ -157,25 +155,30 @@ fn check_limits(scene: &Scene, l: &Limits) -> Result<(), String> {
             scene.camera.width, scene.camera.height, l.max_pixels
         ));
     }
-    let r = &scene.render;
+    let r = settings;
     if r.spp > l.max_spp {
         return Err(format!(
             "render.spp {} exceeds the limit of {}",
             r.spp, l.max_spp
         ));
     }
-    if r.photons as u64 + r.caustic_photons as u64 > l.max_photons {
-        return Err(format!(
-            "{} photons exceed the limit of {}",
-            r.photons as u64 + r.caustic_photons as u64,
-            l.max_photons
-        ));
-    }
-    if r.gather_rays > l.max_gather_rays {
-        return Err(format!(
-            "render.gather_rays {} exceeds the limit of {}",
-            r.gather_rays, l.max_gather_rays
-        ));
+    match &r.integrator {
+        IntegratorSettings::Pm(pm) => {
+            let ps = &pm.photons;
+            let photons = ps.global_photons as u64 + ps.caustic_photons as u64;
+            if photons > l.max_photons {
+                return Err(format!(
+                    "{photons} photons exceed the limit of {}",
+                    l.max_photons
+                ));
+            }
+            if ps.gather_rays > l.max_gather_rays {
+                return Err(format!(
+                    "render.integrator.pm.gather_rays {} exceeds the limit of {}",
+                    ps.gather_rays, l.max_gather_rays
+                ));
+            }
+        }
     }
     if r.tile_size > 256 {
         return Err(format!(
@@ -233,8 +236,8 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         // Validate before any work; an invalid scene becomes a failed job with the parser's message.
         let bytes = data.clone();
         let check = tokio::task::spawn_blocking(move || {
-            photonfarm_worker::scene_from_bundle(&bytes, &limits.bundle)
-                .and_then(|s| check_limits(&s, &limits))
+            photonfarm_worker::job_from_bundle(&bytes, &limits.bundle)
+                .and_then(|(scene, settings)| check_limits(&scene, &settings, &limits))
         })
         .await
         .map_err(|e| Status::internal(e.to_string()))?;
@@ -406,8 +409,8 @@ struct JobPayload {
     job_id: String,
     bundle: Arc<Vec<u8>>,
     bundle_hash: String,
-    maps: Arc<Vec<u8>>,
-    header: v1::MapHeader,
+    prepared: Arc<Vec<u8>>,
+    header: v1::PreparedHeader,
 }
 
 async fn load_worker(
@@ -439,20 +442,20 @@ async fn load_worker(
             .await
             .map_err(|e| format!("{addr}: scene: {}", e.message()))?;
     }
-    let mut chunks: Vec<v1::MapChunk> = convert::chunks(&p.maps)
-        .map(|c| v1::MapChunk {
+    let mut chunks: Vec<v1::PreparedChunk> = convert::chunks(&p.prepared)
+        .map(|c| v1::PreparedChunk {
             header: None,
             data: c.to_vec().into(),
         })
         .collect();
     if chunks.is_empty() {
-        chunks.push(v1::MapChunk::default());
+        chunks.push(v1::PreparedChunk::default());
     }
     chunks[0].header = Some(p.header.clone());
     client
-        .put_maps(tokio_stream::iter(chunks))
+        .put_prepared(tokio_stream::iter(chunks))
         .await
-        .map_err(|e| format!("{addr}: maps: {}", e.message()))?;
+        .map_err(|e| format!("{addr}: prepared data: {}", e.message()))?;
     Ok(LoadedWorker {
         addr: addr.to_string(),
         client,
@@ -490,37 +493,48 @@ async fn load_all(
     (ok, errs)
 }
 
-/// Shared tile bookkeeping of one job.
+/// Shared tile bookkeeping of one job; tiles are known by their index in `rects`.
 struct TileBoard {
-    queue: VecDeque<TileRect>,
-    in_flight: HashSet<TileRect>,
-    duplicated: HashSet<TileRect>,
-    done: HashMap<TileRect, Tile>,
-    total: usize,
+    rects: Vec<TileRect>,
+    queue: VecDeque<usize>,
+    in_flight: HashSet<usize>,
+    duplicated: HashSet<usize>,
+    /// Finished tiles by index: assembly walks them in index order.
+    done: BTreeMap<usize, Tile>,
 }
 
 impl TileBoard {
+    fn new(rects: Vec<TileRect>) -> Self {
+        TileBoard {
+            queue: (0..rects.len()).collect(),
+            rects,
+            in_flight: HashSet::new(),
+            duplicated: HashSet::new(),
+            done: BTreeMap::new(),
+        }
+    }
     /// The next tile to render: a queued one, or else a straggler still in flight elsewhere.
-    fn take(&mut self) -> Option<TileRect> {
+    fn take(&mut self) -> Option<(usize, TileRect)> {
         if let Some(t) = self.queue.pop_front() {
             self.in_flight.insert(t);
-            return Some(t);
+            return Some((t, self.rects[t]));
         }
         let straggler = self
             .in_flight
             .iter()
             .copied()
-            .find(|t| !self.duplicated.contains(t) && !self.done.contains_key(t));
+            .filter(|t| !self.duplicated.contains(t) && !self.done.contains_key(t))
+            .min();
         if let Some(t) = straggler {
             self.duplicated.insert(t);
         }
-        straggler
+        straggler.map(|t| (t, self.rects[t]))
     }
-    fn complete(&mut self, tile: Tile) {
-        self.in_flight.remove(&tile.rect);
-        self.done.entry(tile.rect).or_insert(tile);
+    fn complete(&mut self, index: usize, tile: Tile) {
+        self.in_flight.remove(&index);
+        self.done.entry(index).or_insert(tile);
     }
-    fn fail(&mut self, t: TileRect) {
+    fn fail(&mut self, t: usize) {
         if !self.done.contains_key(&t) {
             self.in_flight.remove(&t);
             self.duplicated.remove(&t);
@@ -528,7 +542,7 @@ impl TileBoard {
         }
     }
     fn finished(&self) -> bool {
-        self.done.len() == self.total
+        self.done.len() == self.rects.len()
     }
 }
 
@@ -540,7 +554,7 @@ impl Inner {
     async fn run_job(self: &Arc<Self>, id: i64) {
         if !self
             .db
-            .transition(id, &[JobState::Queued], JobState::Shooting)
+            .transition(id, &[JobState::Queued], JobState::Preparing)
             .unwrap_or(false)
         {
             return;
@@ -565,91 +579,53 @@ impl Inner {
         let limits = self.cfg.limits;
         let bundle = Arc::new(self.db.bundle(id)?);
         let b2 = bundle.clone();
-        let scene = tokio::task::spawn_blocking(move || {
-            photonfarm_worker::scene_from_bundle(&b2, &limits.bundle)
+        let (scene, settings) = tokio::task::spawn_blocking(move || {
+            photonfarm_worker::job_from_bundle(&b2, &limits.bundle)
         })
         .await?
         .map_err(JobError::Failed)?;
-        check_limits(&scene, &limits).map_err(JobError::Failed)?;
+        check_limits(&scene, &settings, &limits).map_err(JobError::Failed)?;
         let scene = Arc::new(scene);
-        let settings = RenderSettings::from_scene(&scene);
-        let mut ps = PhotonSettings::from_scene(&scene);
-        let mut effects = analyze(&scene, &mut ps, settings.max_depth);
-        self.db.set_effects(id, &serde_json::to_string(&effects)?)?;
+        let tile_size = settings.tile_size;
 
-        // Photon pass and compression.
-        let t_shoot = Instant::now();
+        // The light pass (for pm: photon maps and precomputed irradiance, once, here) and
+        // its compression.
+        let t_prepare = Instant::now();
         let s2 = scene.clone();
-        let (maps_blob, n_global, n_caustic, n_pre, caustic_stats) =
-            tokio::task::spawn_blocking(move || {
-                let pass = shoot_maps(&s2, &ps, settings.seed);
-                // Precomputed irradiance once here, with all cores, instead of on every worker.
-                let pre = if ps.precomputed_radiance {
-                    PhotonMaps::from_parts(
-                        pass.global.clone(),
-                        Vec::new(),
-                        Some(Vec::new()),
-                        ps,
-                        settings.max_depth,
-                    )
-                    .precomputed_input()
-                } else {
-                    Vec::new()
-                };
-                let blob = convert::encode_maps(&[&pass.global, &pass.caustic, &pre]);
-                (
-                    blob,
-                    pass.global.len() as u64,
-                    pass.caustic.len() as u64,
-                    pre.len() as u64,
-                    pass.caustic_stats,
-                )
-            })
-            .await?;
-        photonfarm_core::effects::note_caustic_yield(&mut effects, &caustic_stats);
+        let (blob, raw_bytes, effects) = tokio::task::spawn_blocking(move || {
+            let (prepared, report) = prepare(&s2, &settings, 0);
+            let (blob, raw) = convert::encode_prepared(&prepared);
+            (blob, raw, report.effects)
+        })
+        .await?;
         self.db.set_effects(id, &serde_json::to_string(&effects)?)?;
-        let shoot_seconds = t_shoot.elapsed().as_secs_f64();
+        let prepare_seconds = t_prepare.elapsed().as_secs_f64();
         if self.cancelled(id) {
             return Err(JobError::Cancelled);
         }
-        let payload = JobPayload {
-            job_id: format!("{id}-{}", convert::sha256_hex(&maps_blob)[..12].to_owned()),
-            bundle_hash: convert::sha256_hex(&bundle),
-            bundle,
-            header: v1::MapHeader {
-                job_id: String::new(),
-                scene_hash: String::new(),
-                settings: Some(convert::settings_to_wire(&ps)),
-                max_depth: settings.max_depth,
-                global_photons: n_global,
-                caustic_photons: n_caustic,
-                precomputed_photons: n_pre,
-                compressed_bytes: maps_blob.len() as u64,
-                maps_hash: convert::sha256_hex(&maps_blob),
-            },
-            maps: Arc::new(maps_blob),
-        };
+        let hash = convert::sha256_hex(&blob);
+        let job_id = format!("{id}-{}", &hash[..12]);
+        let bundle_hash = convert::sha256_hex(&bundle);
         let payload = Arc::new(JobPayload {
-            header: v1::MapHeader {
-                job_id: payload.job_id.clone(),
-                scene_hash: payload.bundle_hash.clone(),
-                ..payload.header.clone()
+            header: v1::PreparedHeader {
+                job_id: job_id.clone(),
+                scene_hash: bundle_hash.clone(),
+                iteration: 0,
+                raw_bytes,
+                compressed_bytes: blob.len() as u64,
+                hash,
             },
-            ..payload
+            job_id,
+            bundle_hash,
+            bundle,
+            prepared: Arc::new(blob),
         });
 
         // Ship and render; workers that drop out are replaced by any that come back.
         let t_ship = Instant::now();
-        let rects = tiles(scene.camera.width, scene.camera.height, settings.tile_size);
-        let total = rects.len();
-        self.db.start_progress(id, total as u32)?;
-        let board = Arc::new(Mutex::new(TileBoard {
-            queue: rects.into_iter().collect(),
-            in_flight: HashSet::new(),
-            duplicated: HashSet::new(),
-            done: HashMap::new(),
-            total,
-        }));
+        let rects = tiles(scene.camera.width, scene.camera.height, tile_size);
+        self.db.start_progress(id, rects.len() as u32)?;
+        let board = Arc::new(Mutex::new(TileBoard::new(rects)));
         let board_failures = Arc::new(AtomicU32::new(0));
         let mut transitioned = false;
         let mut ship_seconds = 0.0;
@@ -682,7 +658,7 @@ impl Inner {
             waiting_since = None;
             if !transitioned {
                 self.db
-                    .transition(id, &[JobState::Shooting], JobState::Rendering)?;
+                    .transition(id, &[JobState::Preparing], JobState::Rendering)?;
                 transitioned = true;
             }
             let mut set = tokio::task::JoinSet::new();
@@ -692,11 +668,7 @@ impl Inner {
                     let (w, board, inner) = (w.clone(), board.clone(), self.clone());
                     let job_id = payload.job_id.clone();
                     let failures = board_failures.clone();
-                    set.spawn(async move {
-                        inner
-                            .lane(id, &job_id, &w, &board, &settings, &failures)
-                            .await
-                    });
+                    set.spawn(async move { inner.lane(id, &job_id, &w, &board, &failures).await });
                 }
             }
             while set.join_next().await.is_some() {}
@@ -704,13 +676,16 @@ impl Inner {
         let render_seconds = t_render.elapsed().as_secs_f64();
 
         // Assemble and write.
-        let mut film = Film::new(scene.camera.width, scene.camera.height);
-        let mut rejected = 0;
-        for t in lock(&board).done.values() {
-            film.merge(t);
-            rejected += t.stats.rejected_samples;
-        }
-        let pixels = film.pixels();
+        let (pixels, rejected) = {
+            let b = lock(&board);
+            let film = Film::from_tiles(
+                scene.camera.width,
+                scene.camera.height,
+                b.done.iter().map(|(&i, t)| ((0, i), t)),
+            );
+            let rejected: u64 = b.done.values().map(|t| t.stats.rejected_samples).sum();
+            (film.pixels(), rejected)
+        };
         let dir = self.cfg.output_dir.join(format!("job-{id}"));
         let (w, h) = (scene.camera.width, scene.camera.height);
         let d2 = dir.clone();
@@ -724,7 +699,9 @@ impl Inner {
         .await?
         .map_err(JobError::Failed)?;
         let phases = serde_json::json!({
-            "shoot": shoot_seconds,
+            "prepare": prepare_seconds,
+            // The same figure under its name before integrators other than pm existed.
+            "shoot": prepare_seconds,
             "ship": ship_seconds,
             "render": render_seconds,
             "total": t_start.elapsed().as_secs_f64(),
@@ -748,7 +725,6 @@ impl Inner {
         job_id: &str,
         w: &LoadedWorker,
         board: &Mutex<TileBoard>,
-        s: &RenderSettings,
         job_failures: &AtomicU32,
     ) {
         loop {
@@ -757,7 +733,7 @@ impl Inner {
             {
                 return;
             }
-            let Some(rect) = lock(board).take() else {
+            let Some((index, rect)) = lock(board).take() else {
                 return;
             };
             let req = v1::TileRequest {
@@ -766,9 +742,6 @@ impl Inner {
                 y0: rect.y0,
                 width: rect.width,
                 height: rect.height,
-                spp: s.spp,
-                max_depth: s.max_depth,
-                seed: s.seed,
             };
             let mut client = w.client.clone();
             let reply = tokio::time::timeout(self.cfg.tile_timeout, client.render_tile(req)).await;
@@ -781,7 +754,7 @@ impl Inner {
                 Ok(t) => {
                     let done = {
                         let mut b = lock(board);
-                        b.complete(t);
+                        b.complete(index, t);
                         b.done.len()
                     };
                     let _ = self.db.raise_progress(id, done as u32);
@@ -790,7 +763,7 @@ impl Inner {
                     let n = w.failures.fetch_add(1, Ordering::Relaxed) + 1;
                     job_failures.fetch_add(1, Ordering::Relaxed);
                     tracing::warn!(job = id, worker = %w.addr, failures = n, "tile {rect:?} failed: {e}");
-                    lock(board).fail(rect);
+                    lock(board).fail(index);
                 }
             }
         }

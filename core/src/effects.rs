@@ -3,7 +3,7 @@
 //! later passes (media, subsurface) add rows.
 
 use crate::photon::PhotonSettings;
-use crate::scene::format::Toggle;
+use crate::scene::format::{EffectOverrides, Toggle};
 use crate::scene::Scene;
 use serde::Serialize;
 
@@ -30,7 +30,12 @@ pub fn note_caustic_yield(effects: &mut [Decision], stats: &crate::photon::shoot
 }
 
 /// Decides the passes and turns off the photon budgets of those not needed.
-pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<Decision> {
+pub fn analyze(
+    scene: &Scene,
+    ps: &mut PhotonSettings,
+    max_depth: u32,
+    overrides: EffectOverrides,
+) -> Vec<Decision> {
     let used = |pred: &dyn Fn(&crate::bsdf::Material) -> bool| {
         scene
             .objects
@@ -47,7 +52,6 @@ pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<De
         Toggle::On => (true, format!("forced on (the analysis says: {})", auto.1)),
         Toggle::Off => (false, "forced off".to_string()),
     };
-    let overrides = scene.render.effects;
     let caustics = if ps.caustic_photons == 0 {
         (false, "caustic photon budget is 0".to_string())
     } else if !has_lights {
@@ -126,7 +130,8 @@ pub fn analyze(scene: &Scene, ps: &mut PhotonSettings, max_depth: u32) -> Vec<De
             reason: if ps.caustic_projection {
                 "caustic photons are emitted toward perfect specular objects only".to_string()
             } else {
-                "turned off (render.caustic_projection or --projection off)".to_string()
+                "turned off (render.integrator.pm.caustic_projection or --projection off)"
+                    .to_string()
             },
         });
     }
@@ -138,7 +143,7 @@ mod tests {
     use super::*;
     use crate::scene::{build, parse, DirAssets};
 
-    fn scene(specular: bool, effects: &str) -> Scene {
+    fn scene(specular: bool, effects: &str) -> (Scene, PhotonSettings, EffectOverrides) {
         let extra = if specular {
             r#", { "shape": { "sphere": { "center": [0, 0, 0], "radius": 0.2 } }, "material": "glass" }"#
         } else {
@@ -151,21 +156,23 @@ mod tests {
                "objects": [ {{ "shape": {{ "box": {{}} }}, "material": "w", "transform": {{ "scale": [-1, 1, 1] }} }} {extra} ],
                "lights": [ {{ "point": {{ "position": [0, 0.5, 0], "intensity": [1, 1, 1] }} }} ] }}"#
         );
-        build(&parse(&src, "t").unwrap(), "t", &DirAssets(".".into())).unwrap()
+        let desc = parse(&src, "t").unwrap();
+        let scene = build(&desc, "t", &DirAssets(".".into())).unwrap();
+        let mut pm = crate::scene::format::IntegratorDesc::default();
+        let ps = PhotonSettings::from_desc(pm.pm_mut().unwrap(), &scene);
+        (scene, ps, desc.render.effects)
     }
 
     #[test]
     fn analysis_follows_the_scene_and_the_overrides() {
-        let s = scene(false, "{}");
-        let mut ps = PhotonSettings::from_scene(&s);
-        let d = analyze(&s, &mut ps, 8);
+        let (s, mut ps, o) = scene(false, "{}");
+        let d = analyze(&s, &mut ps, 8, o);
         assert_eq!(ps.caustic_photons, 0);
         assert!(!d[0].enabled && d[0].reason.contains("specular"));
         assert!(d[1].enabled);
 
-        let s = scene(true, "{}");
-        let mut ps = PhotonSettings::from_scene(&s);
-        let d = analyze(&s, &mut ps, 8);
+        let (s, mut ps, o) = scene(true, "{}");
+        let d = analyze(&s, &mut ps, 8, o);
         assert!(d[0].enabled);
         assert!(ps.caustic_photons > 0);
         assert!(d[2].effect == PROJECTION && d[2].enabled);
@@ -180,23 +187,20 @@ mod tests {
             .reason
             .ends_with("90.5% of 1000 emitted paths stored a caustic photon"));
 
-        let s = scene(true, r#"{ "caustics": "off", "final_gather": "off" }"#);
-        let mut ps = PhotonSettings::from_scene(&s);
-        let d = analyze(&s, &mut ps, 8);
+        let (s, mut ps, o) = scene(true, r#"{ "caustics": "off", "final_gather": "off" }"#);
+        let d = analyze(&s, &mut ps, 8, o);
         assert!(!d[0].enabled && !d[1].enabled && d[0].reason == "forced off");
         assert_eq!(
             (ps.caustic_photons, ps.global_photons, ps.gather_rays),
             (0, 0, 0)
         );
 
-        let s = scene(false, r#"{ "caustics": "on" }"#);
-        let mut ps = PhotonSettings::from_scene(&s);
-        let d = analyze(&s, &mut ps, 8);
+        let (s, mut ps, o) = scene(false, r#"{ "caustics": "on" }"#);
+        let d = analyze(&s, &mut ps, 8, o);
         assert!(d[0].enabled && d[0].reason.starts_with("forced on"));
 
         // max_depth 1: no indirect light possible.
-        let s = scene(false, "{}");
-        let mut ps = PhotonSettings::from_scene(&s);
-        assert!(!analyze(&s, &mut ps, 1)[1].enabled);
+        let (s, mut ps, o) = scene(false, "{}");
+        assert!(!analyze(&s, &mut ps, 1, o)[1].enabled);
     }
 }

@@ -103,13 +103,19 @@ impl PixelAccumulator {
     }
 }
 
-/// The whole image being assembled from tiles.
+/// The whole image being assembled: tile sums and weights, and a splat image (light paths
+/// that land on pixels outside any tile, e.g. light tracing), all in f64. Addition of floats
+/// is not associative, so everything that lands on one pixel more than once (iterations,
+/// splats) must be added in one fixed order: `from_tiles` sorts by (iteration, tile index).
 #[derive(Clone, Debug)]
 pub struct Film {
     pub width: u32,
     pub height: u32,
-    sums: Vec<[f32; 3]>,
-    weights: Vec<f32>,
+    sums: Vec<glam::DVec3>,
+    weights: Vec<f64>,
+    splats: Vec<glam::DVec3>,
+    /// Splat sums are divided by this (light paths per pixel sample, set by the integrator).
+    splat_scale: f64,
 }
 
 impl Film {
@@ -118,9 +124,27 @@ impl Film {
         Film {
             width,
             height,
-            sums: vec![[0.0; 3]; n],
+            sums: vec![glam::DVec3::ZERO; n],
             weights: vec![0.0; n],
+            splats: vec![glam::DVec3::ZERO; n],
+            splat_scale: 1.0,
         }
+    }
+
+    /// A film from tiles keyed by (iteration, tile index), merged in key order whatever the
+    /// order they arrive in.
+    pub fn from_tiles<'t>(
+        width: u32,
+        height: u32,
+        tiles: impl IntoIterator<Item = ((u32, usize), &'t Tile)>,
+    ) -> Film {
+        let mut keyed: Vec<_> = tiles.into_iter().collect();
+        keyed.sort_by_key(|(k, _)| *k);
+        let mut film = Film::new(width, height);
+        for (_, t) in keyed {
+            film.merge(t);
+        }
+        film
     }
 
     /// Adds a tile's sums and weights into the film (tiles may overlap; they add).
@@ -130,25 +154,40 @@ impl Film {
             for x in 0..r.width {
                 let src = (y * r.width + x) as usize;
                 let dst = ((r.y0 + y) * self.width + r.x0 + x) as usize;
-                for c in 0..3 {
-                    self.sums[dst][c] += tile.sums[src][c];
-                }
-                self.weights[dst] += tile.weights[src];
+                self.sums[dst] += Rgb::from_array(tile.sums[src]).as_dvec3();
+                self.weights[dst] += tile.weights[src] as f64;
             }
         }
     }
 
-    /// Final pixel values: sum / weight, row-major, row 0 at the top. Never NaN or negative.
+    /// Adds one light-path contribution at raster pixel (x, y); non-finite or negative
+    /// contributions are dropped and reported as false.
+    pub fn splat(&mut self, x: u32, y: u32, l: Rgb) -> bool {
+        if !(l.is_finite() && l.min_element() >= 0.0) || x >= self.width || y >= self.height {
+            return false;
+        }
+        self.splats[(y * self.width + x) as usize] += l.as_dvec3();
+        true
+    }
+
+    /// Splat sums count once per `n` (the number of light paths traced per pixel sample).
+    pub fn set_splat_scale(&mut self, n: f64) {
+        self.splat_scale = 1.0 / n;
+    }
+
+    /// Final pixel values: sum / weight + splats, row-major, row 0 at the top. Never NaN or
+    /// negative.
     pub fn pixels(&self) -> Vec<Rgb> {
         self.sums
             .iter()
             .zip(&self.weights)
-            .map(|(s, &w)| {
-                let v = if w > 0.0 {
-                    Rgb::from_array(*s) / w
-                } else {
-                    Rgb::ZERO
-                };
+            .zip(&self.splats)
+            .map(|((s, &w), sp)| {
+                let mut v = if w > 0.0 { *s / w } else { glam::DVec3::ZERO };
+                if *sp != glam::DVec3::ZERO {
+                    v += *sp * self.splat_scale;
+                }
+                let v = v.as_vec3();
                 if v.is_finite() {
                     v.max(Rgb::ZERO)
                 } else {
@@ -193,5 +232,43 @@ mod tests {
         assert!(!a.add(Rgb::new(-1.0, 0.0, 0.0)));
         assert_eq!(a.sum(), [1.0, 1.0, 1.0]);
         assert_eq!(a.weight(), 4.0);
+    }
+
+    /// Tiles added in any order give the same film as tiles added in key order.
+    #[test]
+    fn film_merges_in_key_order() {
+        let rect = TileRect {
+            x0: 0,
+            y0: 0,
+            width: 1,
+            height: 1,
+        };
+        // In f64, 1e16 + 1 + 1 = 1e16 but 1 + 1 + 1e16 = 1e16 + 2: the order shows.
+        let tiles: Vec<Tile> = [1e16f32, 1.0, 1.0]
+            .iter()
+            .map(|&v| Tile {
+                rect,
+                sums: vec![[v; 3]],
+                weights: vec![1.0],
+                stats: TileStats::default(),
+            })
+            .collect();
+        let keyed = |order: &[usize]| {
+            Film::from_tiles(1, 1, order.iter().map(|&i| ((0, i), &tiles[i]))).sums[0]
+        };
+        let in_order = keyed(&[0, 1, 2]);
+        assert_eq!(in_order, keyed(&[2, 1, 0]));
+        assert_eq!(in_order, keyed(&[1, 2, 0]));
+        let mut unsorted = Film::new(1, 1);
+        for i in [1, 2, 0] {
+            unsorted.merge(&tiles[i]);
+        }
+        assert_ne!(in_order, unsorted.sums[0], "the test must be able to fail");
+        let mut splatted = Film::new(2, 1);
+        assert!(splatted.splat(1, 0, Rgb::splat(2.0)));
+        assert!(!splatted.splat(0, 0, Rgb::splat(f32::NAN)));
+        assert!(!splatted.splat(2, 0, Rgb::ONE));
+        splatted.set_splat_scale(4.0);
+        assert_eq!(splatted.pixels(), vec![Rgb::ZERO, Rgb::splat(0.5)]);
     }
 }

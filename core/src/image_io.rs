@@ -16,6 +16,48 @@ fn io_err(path: &Path, e: impl std::fmt::Display) -> ImageError {
     }
 }
 
+/// The output formats, chosen by a file's extension.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ImageFormat {
+    /// Linear 32-bit float OpenEXR.
+    Exr,
+    /// Tone-mapped 8-bit sRGB preview.
+    Png,
+}
+
+impl ImageFormat {
+    /// `.exr` or `.png` (any case); anything else is refused, so that no file gets bytes of
+    /// another format than its name says.
+    pub fn from_path(path: &Path) -> Result<ImageFormat, ImageError> {
+        let ext = path
+            .extension()
+            .and_then(|e| e.to_str())
+            .map(str::to_ascii_lowercase);
+        match ext.as_deref() {
+            Some("exr") => Ok(ImageFormat::Exr),
+            Some("png") => Ok(ImageFormat::Png),
+            _ => Err(io_err(
+                path,
+                "unknown image format: the file name must end in .exr or .png",
+            )),
+        }
+    }
+}
+
+/// Writes an image in the format its extension names (PNG with `exposure` in stops).
+pub fn write_image(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pixels: &[Rgb],
+    exposure: f32,
+) -> Result<(), ImageError> {
+    match ImageFormat::from_path(path)? {
+        ImageFormat::Exr => write_exr(path, width, height, pixels),
+        ImageFormat::Png => write_png(path, width, height, pixels, exposure),
+    }
+}
+
 /// Writes linear RGB as 32-bit float EXR (RLE, 64² tiles); row 0 is the top of the image.
 /// Tiles are written in increasing order: the exr crate's default order is whichever
 /// parallel compression finishes first, so equal images would give unequal files.

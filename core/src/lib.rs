@@ -9,11 +9,11 @@ pub mod effects;
 pub mod film;
 pub mod geometry;
 pub mod image_io;
-pub mod integrator;
+pub mod integrators;
 pub mod light;
 pub mod math;
+pub mod path;
 pub mod photon;
-pub mod render;
 pub mod rng;
 pub mod scene;
 

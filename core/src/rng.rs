@@ -28,8 +28,17 @@ pub struct Rng {
 
 impl Rng {
     pub fn new(seed: u64, domain: Domain, index: u64, sample: u64) -> Self {
+        Self::keyed(seed, domain, 0, index, sample)
+    }
+
+    /// The stream of (seed, domain, iteration, index, sample). Iteration 0 is `new`'s stream,
+    /// so one-iteration renders keep the images they had before iterations existed.
+    pub fn keyed(seed: u64, domain: Domain, iteration: u32, index: u64, sample: u64) -> Self {
         let mut k = mix64(seed ^ 0x9e37_79b9_7f4a_7c15);
         k = mix64(k ^ (domain as u64).wrapping_mul(0xd6e8_feb8_6659_fd93));
+        if iteration > 0 {
+            k = mix64(k ^ (iteration as u64).wrapping_mul(0xe703_7ed1_a0b4_28db));
+        }
         k = mix64(k ^ index);
         k = mix64(k ^ sample.wrapping_mul(0xa076_1d64_78bd_642f));
         Rng { state: k }
@@ -67,6 +76,11 @@ mod tests {
         let x3: Vec<u64> = (0..4).map(|_| r3.next_u64()).collect();
         assert_eq!(x1, x2);
         assert_ne!(x1, x3);
+        // Iterations are distinct streams; iteration 0 is `new`'s.
+        let mut r4 = Rng::keyed(1, Domain::Camera, 0, 5, 0);
+        let mut r5 = Rng::keyed(1, Domain::Camera, 1, 5, 0);
+        assert_eq!(x1, (0..4).map(|_| r4.next_u64()).collect::<Vec<_>>());
+        assert_ne!(x1, (0..4).map(|_| r5.next_u64()).collect::<Vec<_>>());
         // Mean and variance of U[0,1): 1/2 and 1/12.
         let mut r = Rng::new(7, Domain::Test, 0, 0);
         let n = 200_000;

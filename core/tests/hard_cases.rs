@@ -9,16 +9,14 @@ mod common;
 mod hard_cases {
     use super::common::*;
     use glam::Vec3;
-    use photonfarm_core::effects::analyze;
     use photonfarm_core::film::TileStats;
     use photonfarm_core::geometry::Ray;
     use photonfarm_core::image_io::{mean, rmse};
-    use photonfarm_core::integrator::{NoPhotons, SurfaceEstimates};
+    use photonfarm_core::integrators::PreparedData;
     use photonfarm_core::math::sample_uniform_sphere;
     use photonfarm_core::photon::kdtree::KdTree;
     use photonfarm_core::photon::record::Photon;
     use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
-    use photonfarm_core::render::{render_image, RenderSettings};
     use photonfarm_core::rng::{Domain, Rng};
     use photonfarm_core::scene::format::SceneDesc;
     use photonfarm_core::scene::{parse, Scene};
@@ -35,41 +33,31 @@ mod hard_cases {
         parse(src, "hard-case").unwrap_or_else(|e| panic!("{e}"))
     }
 
-    /// Renders with photon maps (as the analysis decides) and checks the film's guarantees.
+    /// Renders through the pipeline, with photon maps (as the analysis decides) or direct
+    /// light only, and checks the film's guarantees.
     fn run(d: &SceneDesc, photons: bool) -> Out {
-        let s = scene(d);
-        let mut settings = RenderSettings::from_scene(&s);
-        settings.spp = d.render.spp;
-        let maps = photons.then(|| {
-            let mut ps = PhotonSettings::from_scene(&s);
-            analyze(&s, &mut ps, settings.max_depth);
-            let pass = shoot_maps(&s, &ps, settings.seed);
-            PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth)
-        });
-        let est: &dyn SurfaceEstimates = match &maps {
-            Some(m) => m,
-            None => &NoPhotons,
-        };
-        let out = render_image(&s, est, &settings, &|| {});
+        let d = if photons { d.clone() } else { direct_only(d) };
+        let (out, prepared, _) = render_pipeline(&d, d.render.spp);
         let px = out.film.pixels();
         assert!(
             px.iter().all(|p| p.is_finite() && p.min_element() >= 0.0),
             "non-finite or negative pixel"
         );
         assert_eq!(out.stats.rejected_samples, 0, "the film rejected samples");
+        let PreparedData::Pm(data) = prepared.data;
         Out {
             px,
             stats: out.stats,
-            maps,
+            maps: data.maps,
         }
     }
 
     fn small_cornell(res: u32) -> SceneDesc {
         let mut d = bundled("cornell-spheres.json", res);
         d.render.spp = 4;
-        d.render.photons = 20_000;
-        d.render.caustic_photons = 10_000;
-        d.render.gather_rays = 4;
+        pm(&mut d).photons = 20_000;
+        pm(&mut d).caustic_photons = 10_000;
+        pm(&mut d).gather_rays = 4;
         d
     }
 
@@ -119,7 +107,7 @@ mod hard_cases {
         let mut d = desc(
             r#"{
           "camera": { "eye": [0, 0, 0.8], "target": [0, 0, 0], "fov_deg": 100, "width": 16, "height": 16 },
-          "render": { "spp": 4, "photons": 20000, "caustic_photons": 0, "gather_rays": 4 },
+          "render": { "spp": 4, "integrator": { "pm": { "photons": 20000, "caustic_photons": 0, "gather_rays": 4 } } },
           "materials": { "w": { "diffuse": { "albedo": [0.8, 0.8, 0.8] } } },
           "objects": [ { "shape": { "box": {} }, "material": "w", "transform": { "scale": [-1, 1, 1] } },
                        { "shape": { "quad": { "corners": [[-0.5, 1.5, -0.5], [0.5, 1.5, -0.5], [0.5, 1.5, 0.5], [-0.5, 1.5, 0.5]] } },
@@ -266,7 +254,7 @@ mod hard_cases {
         let d = desc(
             r#"{
           "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "fov_deg": 50, "width": 12, "height": 12 },
-          "render": { "spp": 4, "photons": 5000, "caustic_photons": 0, "gather_rays": 2 },
+          "render": { "spp": 4, "integrator": { "pm": { "photons": 5000, "caustic_photons": 0, "gather_rays": 2 } } },
           "materials": { "w": { "diffuse": { "albedo": [0.7, 0.7, 0.7] } } },
           "objects": [
             { "shape": { "triangle": { "vertices": [[0, 0, 0], [1, 1, 0], [2, 2, 0]] } }, "material": "w" },
@@ -344,7 +332,7 @@ mod hard_cases {
         let d = desc(
             r#"{
           "camera": { "eye": [0, 3, 0.01], "target": [0, 0, 0], "fov_deg": 60, "width": 12, "height": 12 },
-          "render": { "spp": 4, "photons": 10000, "caustic_photons": 0, "gather_rays": 4 },
+          "render": { "spp": 4, "integrator": { "pm": { "photons": 10000, "caustic_photons": 0, "gather_rays": 4 } } },
           "materials": { "w": { "diffuse": { "albedo": [0.7, 0.7, 0.7] } } },
           "objects": [
             { "shape": { "quad": { "corners": [[-1, -1, -1], [1, -1, -1], [1, -1, 1], [-1, -1, 1]] } }, "material": "w", "two_sided": true },
@@ -389,7 +377,7 @@ mod hard_cases {
         desc(&format!(
             r#"{{
           "camera": {{ "eye": [0, 0, 0.9], "target": [0, 0, 0], "fov_deg": 90, "width": 12, "height": 12 }},
-          "render": {{ "spp": 4, "photons": 10000, "caustic_photons": 0, "gather_rays": 4 }},
+          "render": {{ "spp": 4, "integrator": {{ "pm": {{ "photons": 10000, "caustic_photons": 0, "gather_rays": 4 }} }} }},
           "materials": {{ "w": {{ "diffuse": {{ "albedo": [0.6, 0.6, 0.6] }} }}, "black": {{ "diffuse": {{ "albedo": [0, 0, 0] }} }} }},
           "objects": [ {{ "shape": {{ "box": {{}} }}, "material": "w", "transform": {{ "scale": [-1, 1, 1] }} }} {extra} ],
           "lights": [ {light} ]
@@ -428,8 +416,8 @@ mod hard_cases {
             true,
         );
         assert_eq!(max_mean(&out.px), 0.0);
-        let maps = out.maps.unwrap();
-        assert!(maps.global.is_empty() && maps.caustic.is_empty());
+        // No light has power: the analysis turns every photon pass off.
+        assert!(out.maps.is_none());
     }
 
     #[test]
@@ -535,7 +523,7 @@ mod hard_cases {
             "glass".into(),
             serde_json::from_str(r#"{ "dielectric": { "ior": 2.4 } }"#).unwrap(),
         );
-        d.render.caustic_photons = 5000;
+        pm(&mut d).caustic_photons = 5000;
         let t = std::time::Instant::now();
         let out = run(&d, true);
         assert!(t.elapsed().as_secs() < 60);
@@ -567,9 +555,9 @@ mod hard_cases {
             "w".into(),
             serde_json::from_str(r#"{ "diffuse": { "albedo": [1, 1, 1] } }"#).unwrap(),
         );
-        d.render.photons = 20_000;
+        pm(&mut d).photons = 20_000;
         let s = scene(&d);
-        let ps = PhotonSettings::from_scene(&s);
+        let ps = PhotonSettings::from_desc(pm(&mut d), &s);
         let t = std::time::Instant::now();
         let pass = shoot_maps(&s, &ps, 0);
         assert!(
@@ -746,7 +734,7 @@ mod hard_cases {
     fn furnace_at_albedo_0_99() {
         let src = r#"{
           "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 8, "height": 8 },
-          "render": { "spp": 4, "max_depth": 64, "photons": 1000000, "caustic_photons": 0, "gather_rays": 16, "global_k": 100 },
+          "render": { "spp": 4, "max_depth": 64, "integrator": { "pm": { "photons": 1000000, "caustic_photons": 0, "gather_rays": 16, "global_k": 100 } } },
           "materials": { "m": { "diffuse": { "albedo": [0.99, 0.99, 0.99] } } },
           "objects": [ { "shape": { "sphere": { "radius": 1 } }, "material": "m", "emission": [1, 1, 1], "two_sided": true } ]
         }"#;

@@ -18,7 +18,7 @@ impl AssetSource for NoAssets {
 
 const SCENE: &str = r#"{
   "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "up": [0, 1, 0], "fov_deg": 40, "width": 8, "height": 8 },
-  "render": { "spp": 2, "max_depth": 4, "photons": 100, "gather_rays": 2 },
+  "render": { "spp": 2, "max_depth": 4, "integrator": { "pm": { "photons": 100, "gather_rays": 2 } } },
   "materials": { "a": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } }, "g": { "dielectric": { "ior": 1.5 } },
                  "p": { "phong": { "kd": [0.2, 0.2, 0.2], "ks": [0.3, 0.3, 0.3], "exponent": 10 } } },
   "objects": [

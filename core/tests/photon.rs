@@ -4,40 +4,48 @@
 mod common;
 use common::*;
 use glam::Vec3;
-use photonfarm_core::effects::analyze;
 use photonfarm_core::image_io::{mean, read_exr, rmse_clamped};
+use photonfarm_core::integrators::pm::PmData;
+use photonfarm_core::integrators::{Prepared, PreparedData};
 use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
-use photonfarm_core::scene::{parse, Scene};
+use photonfarm_core::scene::format::SceneDesc;
+use photonfarm_core::scene::parse;
 use photonfarm_core::Rgb;
 use std::path::Path;
 
-fn photon_render(s: &Scene, ps: PhotonSettings, spp: u32) -> (Vec<Rgb>, PhotonMaps) {
-    let pass = shoot_maps(s, &ps, s.render.seed);
-    let maps = PhotonMaps::build(pass.global, pass.caustic, ps, s.render.max_depth);
-    let img = render_with(s, &maps, spp);
-    (img, maps)
+/// The pipeline's render and the data it prepared.
+fn photon_render(d: &SceneDesc, spp: u32) -> (Vec<Rgb>, Prepared) {
+    let (out, prepared, _) = render_pipeline(d, spp);
+    (out.film.pixels(), prepared)
+}
+
+fn pm_data(p: &Prepared) -> &PmData {
+    let PreparedData::Pm(d) = &p.data;
+    d
+}
+
+fn maps(p: &Prepared) -> &PhotonMaps {
+    pm_data(p).maps.as_ref().expect("photon maps")
 }
 
 /// Inside a closed sphere that emits Le on both sides and reflects with albedo ρ,
 /// radiance is Le / (1 − ρ) everywhere.
-fn furnace(rho: f32) -> Scene {
+fn furnace(rho: f32) -> SceneDesc {
     let src = format!(
         r#"{{
       "camera": {{ "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 8, "height": 8 }},
-      "render": {{ "max_depth": 64, "photons": 60000, "caustic_photons": 0, "gather_rays": 16, "global_k": 80 }},
+      "render": {{ "max_depth": 64, "integrator": {{ "pm": {{ "photons": 60000, "caustic_photons": 0, "gather_rays": 16, "global_k": 80 }} }} }},
       "materials": {{ "m": {{ "diffuse": {{ "albedo": [{rho}, {rho}, {rho}] }} }} }},
       "objects": [ {{ "shape": {{ "sphere": {{ "radius": 1 }} }}, "material": "m", "emission": [1, 1, 1], "two_sided": true }} ]
     }}"#
     );
-    scene(&parse(&src, "furnace").unwrap())
+    parse(&src, "furnace").unwrap()
 }
 
 #[test]
 fn furnace_matches_analytic_radiance() {
     for rho in [0.3f32, 0.5, 0.8] {
-        let s = furnace(rho);
-        let ps = PhotonSettings::from_scene(&s);
-        let (img, _) = photon_render(&s, ps, 4);
+        let (img, _) = photon_render(&furnace(rho), 4);
         let expect = 1.0 / (1.0 - rho);
         let got = mean(&img);
         let err = (got - glam::DVec3::splat(expect as f64))
@@ -56,8 +64,9 @@ fn furnace_matches_analytic_radiance() {
 fn stored_flux_matches_geometric_series() {
     // Inward power Φ = π A Le (half of the two-sided emitter); every bounce stores ρ^n Φ.
     for rho in [0.3f32, 0.8] {
-        let s = furnace(rho);
-        let mut ps = PhotonSettings::from_scene(&s);
+        let d = furnace(rho);
+        let s = scene(&d);
+        let mut ps = PhotonSettings::from_desc(pm(&mut d.clone()), &s);
         ps.global_photons = 100_000;
         let pass = shoot_maps(&s, &ps, 1);
         let sum: Rgb = pass.global.iter().map(|p| p.flux()).sum();
@@ -83,13 +92,11 @@ fn cornell_box_matches_independent_reference() {
     let (w, h, reference) = read_exr(&dir.join("mitsuba-path-64.exr")).unwrap();
     assert_eq!((w, h), (64, 64));
     let mut desc = bundled("cornell-box.json", 64);
-    desc.render.photons = 100_000;
-    desc.render.gather_rays = 8;
-    let s = scene(&desc);
-    let mut ps = PhotonSettings::from_scene(&s);
-    let decisions = analyze(&s, &mut ps, s.render.max_depth);
-    assert_eq!(ps.caustic_photons, 0, "{decisions:?}");
-    let (img, _) = photon_render(&s, ps, 16);
+    pm(&mut desc).photons = 100_000;
+    pm(&mut desc).gather_rays = 8;
+    let (img, prepared) = photon_render(&desc, 16);
+    // The analysis turns the caustic map off: the box has no specular surface.
+    assert!(pm_data(&prepared).caustic.is_empty());
     let m = mean(&img);
     let r = mean(&reference);
     let rel = ((m - r).abs() / r).max_element();
@@ -100,19 +107,19 @@ fn cornell_box_matches_independent_reference() {
     // Per-pixel: the reference's noise floor is 0.002; ours at 16 spp dominates.
     assert!(e < 0.035, "clamped rmse {e}");
     // Direct light alone is far off: the test would catch missing indirect light.
-    let direct = render(&s, 16);
+    let direct = render(&desc, 16);
     assert!(((mean(&direct) - r).abs() / r).max_element() > 0.2);
 }
 
 #[test]
 fn photon_maps_and_images_are_identical_for_any_thread_count() {
     let mut desc = bundled("cornell-spheres.json", 24);
-    desc.render.photons = 20_000;
-    desc.render.caustic_photons = 10_000;
-    let s = scene(&desc);
-    let ps = PhotonSettings::from_scene(&s);
-    let (a, ma) = pool(1).install(|| photon_render(&s, ps, 2));
-    let (b, mb) = pool(3).install(|| photon_render(&s, ps, 2));
+    pm(&mut desc).photons = 20_000;
+    pm(&mut desc).caustic_photons = 10_000;
+    let (a, pa) = pool(1).install(|| photon_render(&desc, 2));
+    let (b, pb) = pool(3).install(|| photon_render(&desc, 2));
+    let (ma, mb) = (maps(&pa), maps(&pb));
+    assert_eq!(pa.to_bytes(), pb.to_bytes());
     assert_eq!(ma.global.photons, mb.global.photons);
     assert_eq!(ma.caustic.photons, mb.caustic.photons);
     assert_eq!(ma.precomputed.photons, mb.precomputed.photons);
@@ -123,11 +130,11 @@ fn photon_maps_and_images_are_identical_for_any_thread_count() {
 #[test]
 fn glass_sphere_focuses_a_caustic() {
     let mut desc = bundled("cornell-spheres.json", 32);
-    desc.render.caustic_photons = 50_000;
+    pm(&mut desc).caustic_photons = 50_000;
     let s = scene(&desc);
-    let mut ps = PhotonSettings::from_scene(&s);
+    let mut ps = PhotonSettings::from_desc(pm(&mut desc), &s);
     ps.global_photons = 0;
-    analyze(&s, &mut ps, 8);
+    photonfarm_core::effects::analyze(&s, &mut ps, 8, desc.render.effects);
     assert_eq!(ps.caustic_photons, 50_000);
     let pass = shoot_maps(&s, &ps, 0);
     // Caustic photons concentrate under the glass sphere (x ≈ 0.42, z ≈ 0.25 on the floor).

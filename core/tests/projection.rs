@@ -3,14 +3,13 @@
 
 mod common;
 
-use common::{bundled, scene};
+use common::{bundled, pm_prepared, scene, settings};
 use photonfarm_core::image_io::{read_exr, rmse};
-use photonfarm_core::integrator::Terms;
+use photonfarm_core::integrators::pm::Terms;
+use photonfarm_core::integrators::render_image;
 use photonfarm_core::light::{EmissionSample, Light};
 use photonfarm_core::photon::projection::{Projection, Target};
 use photonfarm_core::photon::shoot::{shoot, Emission, MapKind};
-use photonfarm_core::photon::{PhotonMaps, PhotonSettings};
-use photonfarm_core::render::{render_image, RenderSettings};
 use photonfarm_core::rng::{Domain, Rng};
 use photonfarm_core::scene::{build, parse, DirAssets};
 use photonfarm_core::Rgb;
@@ -129,13 +128,13 @@ fn caustic_map(emission: Emission, budget: usize) -> (f64, f64, Vec<Rgb>) {
     let s = scene(&desc);
     let (photons, stats) = shoot(&s, MapKind::Caustic, emission, budget, 5);
     let total: f64 = photons.iter().map(|p| p.flux().x as f64).sum();
-    let mut ps = PhotonSettings::from_scene(&s);
-    ps.gather_rays = 0;
-    let maps = PhotonMaps::build(Vec::new(), photons, ps, s.render.max_depth);
-    let mut settings = RenderSettings::from_scene(&s);
+    let mut settings = settings(&desc, &s);
     settings.spp = 4;
-    settings.terms = Terms::CAUSTIC;
-    let img = render_image(&s, &maps, &settings, &|| {}).film.pixels();
+    let pm = settings.pm_mut().unwrap();
+    pm.photons.gather_rays = 0;
+    pm.terms = Terms::CAUSTIC;
+    let prepared = pm_prepared(&settings, Vec::new(), photons);
+    let img = render_image(&s, &prepared, &|| {}).film.pixels();
     (stats.yield_fraction(), total, img)
 }
 

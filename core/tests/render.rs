@@ -6,21 +6,21 @@ use common::*;
 use glam::Vec3;
 use photonfarm_core::film::{tiles, Film};
 use photonfarm_core::image_io::{mean, rmse};
-use photonfarm_core::integrator::NoPhotons;
-use photonfarm_core::render::{render_tile, RenderSettings};
+use photonfarm_core::integrators::{prepare, render_tile};
 use photonfarm_core::rng::{mix64, Domain, Rng};
 use photonfarm_core::scene::parse;
 use photonfarm_core::Rgb;
 
 #[test]
 fn image_is_bit_identical_for_any_thread_count_and_tile_order() {
-    let s = scene(&bundled("cornell-spheres.json", 48));
-    let mut settings = RenderSettings::from_scene(&s);
-    settings.spp = 4;
-    settings.tile_size = 8;
-    let one = pool(1).install(|| render(&s, 4));
-    let two = pool(2).install(|| render(&s, 4));
-    let five = pool(5).install(|| render(&s, 4));
+    let mut d = direct_only(&bundled("cornell-spheres.json", 48));
+    d.render.spp = 4;
+    let s = scene(&d);
+    let one = pool(1).install(|| render(&d, 4));
+    let two = pool(2).install(|| render(&d, 4));
+    let five = pool(5).install(|| render(&d, 4));
+    d.render.tile_size = 8;
+    let (prepared, _) = prepare(&s, &settings(&d, &s), 0);
     assert_eq!(one, two);
     assert_eq!(one, five);
     // Shuffled tile order, serially, merged into a film: same image to the bit.
@@ -32,11 +32,11 @@ fn image_is_bit_identical_for_any_thread_count_and_tile_order() {
     }
     let mut film = Film::new(48, 48);
     for r in rects {
-        film.merge(&render_tile(&s, &NoPhotons, &settings, r));
+        film.merge(&render_tile(&s, &prepared, r));
     }
     let shuffled = film.pixels();
     // The same image with tile size 8 as with 32: tiles do not change pixels.
-    let whole = pool(2).install(|| render(&s, 4));
+    let whole = pool(2).install(|| render(&d, 4));
     assert_eq!(shuffled, whole);
     let bits = |px: &[Rgb]| {
         px.iter().fold(0u64, |h, p| {
@@ -50,14 +50,14 @@ fn image_is_bit_identical_for_any_thread_count_and_tile_order() {
 #[test]
 fn scaled_scene_renders_the_same_image() {
     let base = bundled("cornell-spheres.json", 32);
-    let reference = render(&scene(&base), 8);
+    let reference = render(&base, 8);
     let m = mean(&reference).max_element();
     for (s, t) in [
         (1e-3, Vec3::ZERO),
         (1e4, Vec3::ZERO),
         (1.0, Vec3::new(1e3, -2e3, 5e2)),
     ] {
-        let img = render(&scene(&base.scaled(s, t)), 8);
+        let img = render(&base.scaled(s, t), 8);
         let e = rmse(&reference, &img);
         // Same random numbers, so only rounding differs: a few pixels at edges may change.
         assert!(e < 0.02 * m, "scale {s} translate {t}: rmse {e} (mean {m})");
@@ -82,7 +82,7 @@ fn point_light_on_plane_matches_inverse_square_law() {
     // Light at height h, offset x: E = I cos θ / d² = I h / d³; L = ρ/π E.
     let light = r#"{ "point": { "position": [0.3, 0, 0.5], "intensity": [2, 2, 2] } }"#;
     let desc = parse(&PLANE.replace("LIGHT", light), "plane").unwrap();
-    let img = render(&scene(&desc), 1);
+    let img = render(&desc, 1);
     let d = (0.3f32 * 0.3 + 0.25).sqrt();
     let e = 2.0 * 0.5 / (d * d * d);
     let expect = Rgb::new(0.5, 0.25, 0.8) * (e / std::f32::consts::PI);
@@ -106,8 +106,7 @@ fn disk_area_light_irradiance_matches_closed_form() {
     // move the camera to the side with a tiny FOV aimed at the origin.
     desc.camera.eye = Vec3::new(2.0, 0.0, 0.2);
     desc.camera.up = Vec3::Z;
-    let s = scene(&desc);
-    let img = render(&s, 256);
+    let img = render(&desc, 256);
     let (r, h) = (0.4f32, 0.5f32);
     // A 256-gon has area (n/2) sin(2π/n) r²; its irradiance at the centre is that of a disk of equal
     // solid angle to within 1e-4 relative.

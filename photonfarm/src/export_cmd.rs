@@ -121,7 +121,7 @@ pub fn run(a: ExportArgs) -> Result<()> {
         "source": name,
         "camera": {"eye": c.eye, "target": c.target, "up": c.up, "fov_deg": c.fov_deg,
                    "width": c.width, "height": c.height},
-        "max_depth": scene.render.max_depth,
+        "max_depth": desc.render.max_depth,
         "background": rgb(scene.background),
         "materials": materials,
         "objects": objects,

@@ -6,6 +6,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use photonfarm_coordinator::client;
 use photonfarm_coordinator::{CoordinatorConfig, Limits};
+use photonfarm_core::image_io;
 use photonfarm_proto::v1::JobInfo;
 use photonfarm_worker::auth::load_token;
 use photonfarm_worker::WorkerConfig;
@@ -314,13 +315,9 @@ pub fn submit(a: SubmitArgs) -> Result<()> {
 }
 
 async fn fetch_to(c: &mut client::Client, id: &str, out: &std::path::Path) -> Result<()> {
-    let format = if out
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
-    {
-        "png"
-    } else {
-        "exr"
+    let format = match image_io::ImageFormat::from_path(out)? {
+        image_io::ImageFormat::Png => "png",
+        image_io::ImageFormat::Exr => "exr",
     };
     let bytes = client::fetch(c, id, format).await.map_err(|e| anyhow!(e))?;
     if let Some(d) = out.parent().filter(|d| !d.as_os_str().is_empty()) {

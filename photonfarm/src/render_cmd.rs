@@ -4,11 +4,8 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use photonfarm_core::image_io;
-use photonfarm_core::integrator::Terms;
-use photonfarm_core::integrator::{NoPhotons, SurfaceEstimates};
-use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
-use photonfarm_core::render::{render_image, RenderSettings};
-use photonfarm_core::scene::Scene;
+use photonfarm_core::integrators::pm::Terms;
+use photonfarm_core::integrators::{prepare, render_image, RenderSettings};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -118,6 +115,9 @@ pub struct RenderStats {
     pub scene_load_seconds: f64,
     pub bvh_build_seconds: f64,
     pub render_seconds: f64,
+    /// Thread-seconds of the tile pass in which a thread had no tile to render.
+    pub idle_thread_seconds: f64,
+    pub integrator: &'static str,
     pub primitives: usize,
     pub lights: usize,
     pub camera_rays: u64,
@@ -158,6 +158,32 @@ pub struct PhotonStats {
     pub warnings: Vec<String>,
 }
 
+impl PhotonStats {
+    fn from_report(r: photonfarm_core::integrators::pm::PmReport) -> Self {
+        PhotonStats {
+            global_emitted: r.global_emitted,
+            global_stored: r.global_stored,
+            caustic_emitted: r.caustic_emitted,
+            caustic_stored: r.caustic_stored,
+            caustic_yield: r.caustic_yield,
+            caustic_projection: r.caustic_projection,
+            global_bytes: r.global_bytes,
+            caustic_bytes: r.caustic_bytes,
+            shoot_seconds: r.shoot_seconds,
+            kdtree_build_seconds: r.kdtree_build_seconds,
+            precompute_seconds: r.precompute_seconds,
+            precomputed_photons: r.precomputed_photons,
+            photon_lookups: 0,
+            gather_thread_seconds: 0.0,
+            gather_rays: r.gather_rays,
+            global_k: r.global_k,
+            caustic_k: r.caustic_k,
+            precomputed_radiance: r.precomputed_radiance,
+            warnings: r.warnings,
+        }
+    }
+}
+
 pub fn run(args: RenderArgs) -> Result<()> {
     let threads = args
         .threads
@@ -170,6 +196,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
         .build()
         .context("creating thread pool")?;
 
+    // Refuse an unknown output format before any work.
+    image_io::ImageFormat::from_path(&args.output)?;
+    if let Some(png) = &args.png {
+        if image_io::ImageFormat::from_path(png)? != image_io::ImageFormat::Png {
+            bail!("--png {} must name a .png file", png.display());
+        }
+    }
     let t0 = Instant::now();
     let mut desc = {
         let src = std::fs::read_to_string(&args.scene)
@@ -213,88 +246,40 @@ pub fn run(args: RenderArgs) -> Result<()> {
         return Ok(());
     }
     let dir = args.scene.parent().map(PathBuf::from).unwrap_or_default();
-    let scene: Scene = pool.install(|| {
-        photonfarm_core::scene::build(
-            &desc,
-            &args.scene.display().to_string(),
-            &photonfarm_core::scene::DirAssets(dir),
-        )
+    let file = args.scene.display().to_string();
+    let (scene, mut settings) = pool.install(|| -> Result<_> {
+        let scene =
+            photonfarm_core::scene::build(&desc, &file, &photonfarm_core::scene::DirAssets(dir))?;
+        let settings = RenderSettings::from_desc(&desc.render, &scene, &file)?;
+        Ok((scene, settings))
     })?;
     let scene_load_seconds = t0.elapsed().as_secs_f64();
-    let mut settings = RenderSettings::from_scene(&scene);
-    settings.terms = match args.term.as_deref() {
-        Some("direct") => Terms::DIRECT,
-        Some("caustic") => Terms::CAUSTIC,
-        Some("indirect") => Terms::INDIRECT,
-        _ => Terms::ALL,
+    if let Some(pm) = settings.pm_mut() {
+        pm.terms = match args.term.as_deref() {
+            Some("direct") => Terms::DIRECT,
+            Some("caustic") => Terms::CAUSTIC,
+            Some("indirect") => Terms::INDIRECT,
+            _ => Terms::ALL,
+        };
+    }
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new_spinner()
     };
-    let mut ps = PhotonSettings::from_scene(&scene);
-    let mut effects = photonfarm_core::effects::analyze(&scene, &mut ps, settings.max_depth);
-    let mut photon_stats = None;
-    let maps = if ps.global_photons + ps.caustic_photons > 0 {
-        let bar = if args.quiet {
-            ProgressBar::hidden()
-        } else {
-            ProgressBar::new_spinner()
-        };
-        bar.set_message("shooting photons");
-        bar.enable_steady_tick(std::time::Duration::from_millis(100));
-        let t = Instant::now();
-        let pass = pool.install(|| shoot_maps(&scene, &ps, settings.seed));
-        photonfarm_core::effects::note_caustic_yield(&mut effects, &pass.caustic_stats);
-        let shoot_seconds = t.elapsed().as_secs_f64();
-        bar.set_message("building kD-trees");
-        let mut st = PhotonStats {
-            global_emitted: pass.global_stats.emitted,
-            global_stored: pass.global.len() as u64,
-            caustic_emitted: pass.caustic_stats.emitted,
-            caustic_stored: pass.caustic.len() as u64,
-            caustic_yield: pass.caustic_stats.yield_fraction(),
-            caustic_projection: pass.caustic_stats.projected,
-            global_bytes: (pass.global.len()
-                * std::mem::size_of::<photonfarm_core::photon::record::Photon>())
-                as u64,
-            caustic_bytes: (pass.caustic.len()
-                * std::mem::size_of::<photonfarm_core::photon::record::Photon>())
-                as u64,
-            shoot_seconds,
-            kdtree_build_seconds: 0.0,
-            precompute_seconds: 0.0,
-            precomputed_photons: 0,
-            photon_lookups: 0,
-            gather_thread_seconds: 0.0,
-            gather_rays: ps.gather_rays,
-            global_k: ps.global_k as u32,
-            caustic_k: ps.caustic_k as u32,
-            precomputed_radiance: ps.precomputed_radiance,
-            warnings: [
-                pass.global_stats.warning.clone(),
-                pass.caustic_stats.warning.clone(),
-            ]
-            .into_iter()
-            .flatten()
-            .collect(),
-        };
-        for w in &st.warnings {
+    bar.set_message(format!("{}: light pass", settings.integrator.name()));
+    bar.enable_steady_tick(std::time::Duration::from_millis(100));
+    let (prepared, report) = pool.install(|| prepare(&scene, &settings, 0));
+    bar.finish_and_clear();
+    let photon_stats = report.pm.clone().map(PhotonStats::from_report);
+    if let Some(p) = &photon_stats {
+        for w in &p.warnings {
             eprintln!("warning: {w}");
         }
-        let maps =
-            pool.install(|| PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth));
-        bar.finish_and_clear();
-        st.kdtree_build_seconds = maps.build_seconds;
-        st.precompute_seconds = maps.precompute_seconds;
-        st.precomputed_photons = maps.precomputed.len() as u64;
-        photon_stats = Some(st);
-        Some(maps)
-    } else {
-        None
-    };
-    let est: &dyn SurfaceEstimates = match &maps {
-        Some(m) => m,
-        None => &NoPhotons,
-    };
+    }
+    let effects = report.effects;
     let (w, h) = (scene.camera.width, scene.camera.height);
-    let n_tiles = photonfarm_core::film::tiles(w, h, settings.tile_size).len();
+    let n_tiles = photonfarm_core::film::tiles(w, h, prepared.settings.tile_size).len();
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -307,11 +292,12 @@ pub fn run(args: RenderArgs) -> Result<()> {
         .expect("static template")
         .progress_chars("=> "),
     );
-    let out = pool.install(|| render_image(&scene, est, &settings, &|| bar.inc(1)));
+    let out = pool.install(|| render_image(&scene, &prepared, &|| bar.inc(1)));
     bar.finish_and_clear();
+    let settings = &prepared.settings;
 
     let pixels = out.film.pixels();
-    image_io::write_exr(&args.output, w, h, &pixels)?;
+    image_io::write_image(&args.output, w, h, &pixels, args.exposure)?;
     if let Some(png) = &args.png {
         image_io::write_png(png, w, h, &pixels, args.exposure)?;
     }
@@ -328,6 +314,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
         scene_load_seconds,
         bvh_build_seconds: scene.bvh_build_seconds,
         render_seconds: out.seconds,
+        idle_thread_seconds: out.idle_thread_seconds,
+        integrator: settings.integrator.name(),
         primitives: scene.bvh.prims.len(),
         lights: scene.lights.len(),
         camera_rays: out.stats.camera_rays,
@@ -368,19 +356,26 @@ fn write_farm_stats(
         serde_json::from_str(json).with_context(|| format!("the job's {what} are not JSON"))
     };
     let phases = parse("phase seconds", &end.phase_seconds_json)?;
-    let (_, _, pixels) = image_io::read_exr(&args.output)?;
+    let mean = match image_io::ImageFormat::from_path(&args.output)? {
+        image_io::ImageFormat::Exr => {
+            let (_, _, pixels) = image_io::read_exr(&args.output)?;
+            Some(image_io::mean(&pixels).to_array())
+        }
+        image_io::ImageFormat::Png => None,
+    };
     let stats = serde_json::json!({
         "scene": args.scene.display().to_string(),
         "width": desc.camera.width,
         "height": desc.camera.height,
         "spp": desc.render.spp,
+        "integrator": match desc.render.integrator { photonfarm_core::scene::format::IntegratorDesc::Pm(_) => "pm" },
         "max_depth": desc.render.max_depth,
         "seed": desc.render.seed,
         "threads": threads,
         "tiles": end.tiles_total,
         "render_seconds": phases["render"],
         "rejected_samples": phases["rejected_samples"],
-        "mean_rgb": image_io::mean(&pixels).to_array(),
+        "mean_rgb": mean,
         "effects": parse("effects", &end.effects_json)?,
         "farm": {
             "workers": workers,
@@ -446,7 +441,10 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
             if p.precomputed_radiance { "on" } else { "off" }
         );
     }
-    println!("render     {:.3} s", s.render_seconds);
+    println!(
+        "render     {:.3} s ({}; {:.2} idle thread-seconds)",
+        s.render_seconds, s.integrator, s.idle_thread_seconds
+    );
     if let Some(p) = &s.photons {
         println!(
             "gather     {:.3} thread-seconds of final gathering (within the render time)",
@@ -534,35 +532,9 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
         d.camera.height = h;
     }
     macro_rules! set {
-        ($($field:ident = $value:expr),*) => { $(if let Some(v) = $value { r.$field = v; })* };
+        ($target:expr; $($field:ident = $value:expr),*) => { $(if let Some(v) = $value { $target.$field = v; })* };
     }
-    set!(
-        spp = a.spp,
-        max_depth = a.max_depth,
-        seed = a.seed,
-        tile_size = a.tile,
-        photons = a.photons,
-        caustic_photons = a.caustic_photons,
-        global_k = a.k,
-        caustic_k = a.caustic_k,
-        gather_rays = a.gather_rays
-    );
-    if a.global_radius.is_some() {
-        r.global_radius = a.global_radius;
-    }
-    if a.caustic_radius.is_some() {
-        r.caustic_radius = a.caustic_radius;
-    }
-    if let Some(p) = &a.precomputed {
-        r.precomputed_radiance = p == "on";
-    }
-    if let Some(p) = &a.projection {
-        r.caustic_projection = p == "on";
-    }
-    if a.no_photons {
-        r.photons = 0;
-        r.caustic_photons = 0;
-    }
+    set!(r; spp = a.spp, max_depth = a.max_depth, seed = a.seed, tile_size = a.tile);
     use photonfarm_core::scene::format::Toggle;
     let toggle = |s: &str| match s {
         "on" => Toggle::On,
@@ -580,6 +552,31 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
     }
     if a.no_final_gather {
         r.effects.final_gather = Toggle::Off;
+    }
+    if let Some(pm) = r.integrator.pm_mut() {
+        set!(pm;
+            photons = a.photons,
+            caustic_photons = a.caustic_photons,
+            global_k = a.k,
+            caustic_k = a.caustic_k,
+            gather_rays = a.gather_rays
+        );
+        if a.global_radius.is_some() {
+            pm.global_radius = a.global_radius;
+        }
+        if a.caustic_radius.is_some() {
+            pm.caustic_radius = a.caustic_radius;
+        }
+        if let Some(p) = &a.precomputed {
+            pm.precomputed_radiance = p == "on";
+        }
+        if let Some(p) = &a.projection {
+            pm.caustic_projection = p == "on";
+        }
+        if a.no_photons {
+            pm.photons = 0;
+            pm.caustic_photons = 0;
+        }
     }
 }
 

@@ -5,11 +5,9 @@
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use photonfarm_core::effects::analyze;
 use photonfarm_core::image_io::{self, ErrorFigures};
-use photonfarm_core::integrator::Terms;
-use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
-use photonfarm_core::render::{render_image, RenderSettings};
+use photonfarm_core::integrators::pm::Terms;
+use photonfarm_core::integrators::{prepare, render_image, Prepared, RenderSettings};
 use photonfarm_core::scene::{build, parse, DirAssets};
 use photonfarm_core::Rgb;
 use std::fmt::Write as _;
@@ -85,6 +83,7 @@ pub struct Run {
     cfg: Config,
     shoot: f64,
     build: f64,
+    ship: f64,
     gather: f64,
     render: f64,
     total: f64,
@@ -157,7 +156,8 @@ fn count(s: &str) -> Result<u32> {
     Ok(n as u32)
 }
 
-fn grid(a: &SweepArgs, base: &photonfarm_core::scene::format::RenderDesc) -> Result<Vec<Config>> {
+fn grid(a: &SweepArgs, render: &photonfarm_core::scene::format::RenderDesc) -> Result<Vec<Config>> {
+    let photonfarm_core::scene::format::IntegratorDesc::Pm(base) = &render.integrator;
     let (mut photons, mut caustic, mut ks, mut gathers, mut pre, mut spps) = (
         a.photons
             .iter()
@@ -202,7 +202,7 @@ fn grid(a: &SweepArgs, base: &photonfarm_core::scene::format::RenderDesc) -> Res
     or(&mut caustic, base.caustic_photons);
     or(&mut ks, base.global_k);
     or(&mut gathers, base.gather_rays);
-    or(&mut spps, base.spp);
+    or(&mut spps, render.spp);
     if pre.is_empty() {
         pre.push(base.precomputed_radiance);
     }
@@ -270,16 +270,13 @@ pub fn run(a: SweepArgs) -> Result<()> {
     let src = std::fs::read_to_string(&a.scene)
         .with_context(|| format!("cannot read scene file {name}"))?;
     let mut desc = parse(&src, &name)?;
-    if let Some(w) = a.width {
-        desc.camera.width = w;
-    }
-    if let Some(h) = a.height {
-        desc.camera.height = h;
-    }
     let (rw, rh, reference) = image_io::read_exr(&a.reference)?;
+    // The reference's resolution, unless told otherwise; then they must agree.
+    desc.camera.width = a.width.unwrap_or(rw);
+    desc.camera.height = a.height.unwrap_or(rh);
     if (rw, rh) != (desc.camera.width, desc.camera.height) {
         bail!(
-            "the reference is {rw}x{rh} but the scene renders {}x{} (use --width/--height)",
+            "the reference is {rw}x{rh} but --width/--height ask for {}x{}",
             desc.camera.width,
             desc.camera.height
         );
@@ -322,14 +319,18 @@ pub fn run(a: SweepArgs) -> Result<()> {
         // once more, untimed, before the timed runs.
         let warmup = u32::from(ci == 0);
         let mut d = desc.clone();
-        let r = &mut d.render;
+        d.render.spp = cfg.spp;
+        let r = d
+            .render
+            .integrator
+            .pm_mut()
+            .context("the sweep's grid is of pm settings")?;
         r.photons = cfg.photons;
         r.caustic_photons = cfg.caustic_photons;
         r.global_k = cfg.k;
         r.caustic_k = cfg.k;
         r.gather_rays = cfg.gather_rays;
         r.precomputed_radiance = cfg.precomputed;
-        r.spp = cfg.spp;
         for pass_index in 0..a.repeat.max(1) + warmup {
             let timed = match &mut farm {
                 Some(f) => f.render(&a.scene, &d, &a.output)?,
@@ -342,6 +343,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 px,
                 shoot,
                 build: build_s,
+                ship,
                 gather,
                 render,
                 total,
@@ -352,7 +354,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
             // Images are identical across repeats (determinism): terms are measured once.
             if rep == 0 && ref_terms.iter().any(Option::is_some) {
                 // Terms render locally (the farm renders whole images); same maps, same seeds.
-                let local = match timed.local {
+                let mut local = match timed.local {
                     Some(l) => l,
                     None => pool
                         .install(|| render_config(&d, &name, &dir))?
@@ -366,12 +368,9 @@ pub fn run(a: SweepArgs) -> Result<()> {
                     .zip([Terms::CAUSTIC, Terms::INDIRECT])
                 {
                     if let Some(r) = r {
-                        let s = RenderSettings {
-                            terms,
-                            ..local.settings
-                        };
+                        local.prepared.set_terms(terms);
                         let t = pool
-                            .install(|| render_image(&local.scene, &local.maps, &s, &|| {}))
+                            .install(|| render_image(&local.scene, &local.prepared, &|| {}))
                             .film
                             .pixels();
                         *slot = Some(TermError::new(&t, r));
@@ -399,6 +398,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 cfg: cfg.clone(),
                 shoot,
                 build: build_s,
+                ship,
                 gather,
                 render,
                 total,
@@ -420,9 +420,14 @@ pub fn run(a: SweepArgs) -> Result<()> {
 /// One configuration rendered from scratch, with its phase times.
 struct Timed {
     px: Vec<Rgb>,
+    /// The photon pass: locally the shooting alone; on the farm the coordinator's whole
+    /// light pass (shooting and precomputed irradiance).
     shoot: f64,
-    /// kD-trees and precomputed irradiance (local), or shipping the maps to workers (farm).
+    /// kD-trees and precomputed irradiance (local only; on the farm workers build while
+    /// the maps ship).
     build: f64,
+    /// Shipping the maps to the workers, their kD-trees included (farm only).
+    ship: f64,
     /// Thread-seconds of final gathering (local only; 0 on the farm).
     gather: f64,
     render: f64,
@@ -433,8 +438,7 @@ struct Timed {
 
 struct Local {
     scene: photonfarm_core::scene::Scene,
-    maps: PhotonMaps,
-    settings: RenderSettings,
+    prepared: Prepared,
 }
 
 fn render_config(
@@ -444,28 +448,24 @@ fn render_config(
 ) -> Result<Timed> {
     let t0 = Instant::now();
     let scene = build(d, name, &DirAssets(dir.to_path_buf()))?;
-    let settings = RenderSettings::from_scene(&scene);
-    let mut ps = PhotonSettings::from_scene(&scene);
-    analyze(&scene, &mut ps, settings.max_depth);
-    let t_shoot = Instant::now();
-    let pass = shoot_maps(&scene, &ps, settings.seed);
-    let shoot = t_shoot.elapsed().as_secs_f64();
-    let t_build = Instant::now();
-    let maps = PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth);
-    let build = t_build.elapsed().as_secs_f64();
-    let out = render_image(&scene, &maps, &settings, &|| {});
+    let settings = RenderSettings::from_desc(&d.render, &scene, name)?;
+    let (prepared, report) = prepare(&scene, &settings, 0);
+    let (shoot, build) = report.pm.as_ref().map_or((0.0, 0.0), |p| {
+        (
+            p.shoot_seconds,
+            p.kdtree_build_seconds + p.precompute_seconds,
+        )
+    });
+    let out = render_image(&scene, &prepared, &|| {});
     Ok(Timed {
         px: out.film.pixels(),
         shoot,
         build,
+        ship: 0.0,
         gather: out.stats.gather_seconds,
         render: out.seconds,
         total: t0.elapsed().as_secs_f64(),
-        local: Some(Local {
-            scene,
-            maps,
-            settings,
-        }),
+        local: Some(Local { scene, prepared }),
     })
 }
 
@@ -539,8 +539,9 @@ impl Farm {
         let phase = |k: &str| phases[k].as_f64().unwrap_or(0.0);
         Ok(Timed {
             px,
-            shoot: phase("shoot"),
-            build: phase("ship"),
+            shoot: phase("prepare"),
+            build: 0.0,
+            ship: phase("ship"),
             gather: 0.0,
             render: phase("render"),
             total: phase("total"),
@@ -568,6 +569,7 @@ fn summarise(runs: &[Run]) -> Vec<Run> {
                 let o = &mut out[i];
                 o.shoot += r.shoot;
                 o.build += r.build;
+                o.ship += r.ship;
                 o.gather += r.gather;
                 o.render += r.render;
                 o.total += r.total;
@@ -582,6 +584,7 @@ fn summarise(runs: &[Run]) -> Vec<Run> {
     for (o, n) in out.iter_mut().zip(counts) {
         o.shoot /= n;
         o.build /= n;
+        o.ship /= n;
         o.gather /= n;
         o.render /= n;
         o.total /= n;
@@ -612,14 +615,14 @@ fn pareto(runs: &[Run]) -> Vec<usize> {
 
 pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
     let mut csv = String::from(
-        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias\n",
+        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias\n",
     );
     for r in runs {
         let c = &r.cfg;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{}",
-            r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build,
+            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{}",
+            r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build, r.ship,
             r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
             term_csv(r.caustic), term_csv(r.indirect)
         );
@@ -628,15 +631,15 @@ pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
     let s = summarise(runs);
     let front = pareto(&s);
     let mut md = String::from(
-        "| run | photons | caustic (requested) | k | gather | precomputed | spp | shoot s | build s | render s | total s | RMSE | RMSE [0,1] | relMSE | bias (R,G,B) | caustic RMSE (bias) | indirect RMSE (bias) | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | photons | caustic (requested) | k | gather | precomputed | spp | shoot s | build s | ship s | render s | total s | RMSE | RMSE [0,1] | relMSE | bias (R,G,B) | caustic RMSE (bias) | indirect RMSE (bias) | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for (i, r) in s.iter().enumerate() {
         let c = &r.cfg;
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
             r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" }, c.spp,
-            r.shoot, r.build, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
+            r.shoot, r.build, r.ship, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
             term_md(r.caustic), term_md(r.indirect),
             if front.contains(&i) { "★" } else { "" }
         );

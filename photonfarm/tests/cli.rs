@@ -104,7 +104,7 @@ fn render_on_the_loopback_farm_writes_stats_json_with_the_job_figures() {
         assert_eq!(farm[key], local[key], "{key}");
     }
     assert_eq!(farm["farm"]["workers"], 2);
-    for phase in ["shoot", "ship", "render", "total"] {
+    for phase in ["prepare", "shoot", "ship", "render", "total"] {
         let t = farm["farm"]["phase_seconds"][phase].as_f64();
         assert!(t.is_some_and(|t| t >= 0.0), "phase {phase}: {farm}");
     }
@@ -223,7 +223,8 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
         serde_json::from_str(&std::fs::read_to_string(scene()).unwrap()).unwrap();
     desc["camera"]["width"] = 24.into();
     desc["camera"]["height"] = 24.into();
-    desc["render"] = serde_json::json!({ "spp": 2, "photons": 5000, "caustic_photons": 2000, "gather_rays": 2, "tile_size": 8 });
+    desc["render"] = serde_json::json!({ "spp": 2, "tile_size": 8,
+        "integrator": { "pm": { "photons": 5000, "caustic_photons": 2000, "gather_rays": 2 } } });
     let scene_path = dir.join("scene.json");
     std::fs::write(&scene_path, serde_json::to_string(&desc).unwrap()).unwrap();
     let out = dir.join("result.exr");

@@ -1,10 +1,9 @@
 //! Conversions between wire types and core types, and the byte formats that ride in
-//! `bytes` fields: scene bundles, zstd-compressed photon arrays, tile sums.
+//! `bytes` fields: scene bundles, zstd-compressed prepared data (photon arrays), tile sums.
 
 use crate::v1;
 use photonfarm_core::film::{Tile, TileRect, TileStats};
-use photonfarm_core::photon::record::Photon;
-use photonfarm_core::photon::PhotonSettings;
+use photonfarm_core::integrators::Prepared;
 use photonfarm_core::scene::AssetSource;
 use prost::Message;
 use sha2::{Digest, Sha256};
@@ -14,8 +13,8 @@ use std::collections::BTreeMap;
 pub enum WireError {
     #[error("bundle: {0}")]
     Bundle(String),
-    #[error("photon maps: {0}")]
-    Maps(String),
+    #[error("prepared data: {0}")]
+    Prepared(String),
     #[error("tile: {0}")]
     Tile(String),
 }
@@ -136,85 +135,33 @@ impl AssetSource for SceneBundle {
     }
 }
 
-pub fn settings_to_wire(s: &PhotonSettings) -> v1::PhotonSettings {
-    v1::PhotonSettings {
-        global_k: s.global_k as u32,
-        caustic_k: s.caustic_k as u32,
-        global_radius: s.global_radius,
-        caustic_radius: s.caustic_radius,
-        gather_rays: s.gather_rays,
-        precomputed_radiance: s.precomputed_radiance,
-        gather_specular_bounces: s.gather_specular_bounces,
-    }
+/// A job's prepared data on the wire: core's byte image, zstd level 3.
+pub fn encode_prepared(p: &Prepared) -> (Vec<u8>, u64) {
+    let raw = p.to_bytes();
+    let compressed =
+        zstd::bulk::compress(&raw, 3).expect("zstd compression of an in-memory buffer");
+    (compressed, raw.len() as u64)
 }
 
-pub fn settings_from_wire(w: &v1::PhotonSettings) -> PhotonSettings {
-    PhotonSettings {
-        global_photons: 0,
-        caustic_photons: 0,
-        global_k: w.global_k as usize,
-        caustic_k: w.caustic_k as usize,
-        global_radius: w.global_radius,
-        caustic_radius: w.caustic_radius,
-        gather_rays: w.gather_rays,
-        precomputed_radiance: w.precomputed_radiance,
-        gather_specular_bounces: w.gather_specular_bounces,
-        // The photon pass runs on the coordinator; workers only look photons up.
-        caustic_projection: false,
-    }
-}
+/// Largest prepared-data image a worker accepts.
+pub const MAX_PREPARED_BYTES: u64 = 4 << 30;
 
-/// Photon arrays on the wire: their 20-byte records concatenated, zstd level 3.
-pub fn encode_maps(arrays: &[&[Photon]]) -> Vec<u8> {
-    let n: usize = arrays.iter().map(|a| a.len()).sum();
-    let mut raw = Vec::with_capacity(n * std::mem::size_of::<Photon>());
-    for a in arrays {
-        raw.extend_from_slice(bytemuck_bytes(a));
-    }
-    zstd::bulk::compress(&raw, 3).expect("zstd compression of an in-memory buffer")
-}
-
-fn bytemuck_bytes(p: &[Photon]) -> &[u8] {
-    photonfarm_core::photon::record::as_bytes(p)
-}
-
-/// Decodes `counts.len()` photon arrays of the given lengths.
-pub fn decode_maps(data: &[u8], counts: &[u64]) -> Result<Vec<Vec<Photon>>, WireError> {
-    let n = counts
-        .iter()
-        .try_fold(0u64, |a, &c| a.checked_add(c))
-        .ok_or_else(|| WireError::Maps("photon count overflows".into()))? as usize;
-    let size = std::mem::size_of::<Photon>();
-    let expect = n
-        .checked_mul(size)
-        .ok_or_else(|| WireError::Maps("photon count overflows".into()))?;
-    if expect > 4 << 30 {
-        return Err(WireError::Maps(format!(
-            "{n} photons exceed the 4 GiB limit"
+/// Decodes and rebuilds prepared data (search structures included).
+pub fn decode_prepared(data: &[u8], raw_bytes: u64) -> Result<Prepared, WireError> {
+    if raw_bytes > MAX_PREPARED_BYTES {
+        return Err(WireError::Prepared(format!(
+            "{raw_bytes} bytes exceed the 4 GiB limit"
         )));
     }
-    let raw =
-        zstd::bulk::decompress(data, expect).map_err(|e| WireError::Maps(format!("zstd: {e}")))?;
-    if raw.len() != expect {
-        return Err(WireError::Maps(format!(
-            "{} bytes decoded, {expect} expected",
+    let raw = zstd::bulk::decompress(data, raw_bytes as usize)
+        .map_err(|e| WireError::Prepared(format!("zstd: {e}")))?;
+    if raw.len() as u64 != raw_bytes {
+        return Err(WireError::Prepared(format!(
+            "{} bytes decoded, {raw_bytes} announced",
             raw.len()
         )));
     }
-    let all = photonfarm_core::photon::record::from_bytes(&raw);
-    for p in &all {
-        if !p.position().is_finite() || !p.flux().is_finite() {
-            return Err(WireError::Maps("a photon is not finite".into()));
-        }
-    }
-    let mut out = Vec::with_capacity(counts.len());
-    let mut rest = &all[..];
-    for &c in counts {
-        let (a, b) = rest.split_at(c as usize);
-        out.push(a.to_vec());
-        rest = b;
-    }
-    Ok(out)
+    Prepared::from_bytes(&raw).map_err(|e| WireError::Prepared(e.to_string()))
 }
 
 pub fn stats_to_wire(s: &TileStats) -> v1::TileStats {
@@ -299,7 +246,6 @@ pub fn chunks(data: &[u8]) -> impl Iterator<Item = &[u8]> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use glam::Vec3;
 
     #[test]
     fn asset_paths_are_confined() {
@@ -318,24 +264,39 @@ mod tests {
         }
     }
 
+    /// Compressed prepared data decodes to the same tiles; damaged bytes are refused.
     #[test]
-    fn maps_round_trip_losslessly() {
-        let g: Vec<Photon> = (0..1000)
-            .map(|i| {
-                Photon::new(
-                    Vec3::splat(i as f32 * 0.01),
-                    Vec3::Y,
-                    Vec3::ONE * 0.001,
-                    Vec3::Y,
-                )
-                .unwrap()
-            })
-            .collect();
-        let c = g[..10].to_vec();
-        let blob = encode_maps(&[&g, &c]);
-        let out = decode_maps(&blob, &[1000, 10]).unwrap();
-        assert_eq!(out, vec![g, c]);
-        assert!(decode_maps(&blob, &[1000, 11]).is_err());
-        assert!(decode_maps(b"garbage", &[1, 0]).is_err());
+    fn prepared_round_trips_losslessly() {
+        use photonfarm_core::integrators::{prepare, render_tile, RenderSettings};
+        let src = r#"{ "camera": { "eye": [0, 0, 0.9], "target": [0, 0, 0], "fov_deg": 60, "width": 8, "height": 8 },
+            "render": { "spp": 2, "integrator": { "pm": { "photons": 2000, "caustic_photons": 500, "gather_rays": 2 } } },
+            "materials": { "w": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } }, "g": { "dielectric": { "ior": 1.5 } } },
+            "objects": [ { "shape": { "box": {} }, "material": "w", "transform": { "scale": [-1, 1, 1] } },
+                         { "shape": { "sphere": { "radius": 0.3 } }, "material": "g" } ],
+            "lights": [ { "point": { "position": [0, 0.5, 0], "intensity": [1, 1, 1] } } ] }"#;
+        let desc = photonfarm_core::scene::parse(src, "t").unwrap();
+        let dir = photonfarm_core::scene::DirAssets(".".into());
+        let scene = photonfarm_core::scene::build(&desc, "t", &dir).unwrap();
+        let settings = RenderSettings::from_desc(&desc.render, &scene, "t").unwrap();
+        let (p, _) = prepare(&scene, &settings, 0);
+        let (blob, raw) = encode_prepared(&p);
+        let q = decode_prepared(&blob, raw).unwrap();
+        assert_eq!(q.settings, p.settings);
+        assert_eq!(q.to_bytes(), p.to_bytes());
+        let rect = TileRect {
+            x0: 0,
+            y0: 0,
+            width: 8,
+            height: 8,
+        };
+        assert_eq!(
+            render_tile(&scene, &q, rect).sums,
+            render_tile(&scene, &p, rect).sums
+        );
+        assert!(decode_prepared(&blob, raw + 1).is_err());
+        assert!(decode_prepared(b"garbage", 10).is_err());
+        let mut raw_bytes = p.to_bytes();
+        raw_bytes.pop();
+        assert!(Prepared::from_bytes(&raw_bytes).is_err());
     }
 }

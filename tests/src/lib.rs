@@ -1,10 +1,8 @@
 //! Helpers shared by the end-to-end tests: scenes, the single-process reference render,
 //! temporary folders.
 
-use photonfarm_core::effects::analyze;
-use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
-use photonfarm_core::render::{render_image, RenderSettings};
-use photonfarm_core::scene::format::SceneDesc;
+use photonfarm_core::integrators::{render_scene, RenderSettings};
+use photonfarm_core::scene::format::{IntegratorDesc, PmDesc, SceneDesc};
 use photonfarm_core::scene::{build, parse, Scene};
 use photonfarm_core::Rgb;
 use photonfarm_proto::convert::SceneBundle;
@@ -14,6 +12,12 @@ pub fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
 
+/// The `pm` section of a test scene.
+pub fn pm(d: &mut SceneDesc) -> &mut PmDesc {
+    let IntegratorDesc::Pm(p) = &mut d.render.integrator;
+    p
+}
+
 /// The glass-and-mirror Cornell box at a test resolution with small photon budgets.
 pub fn small_scene(res: u32) -> SceneDesc {
     let src = std::fs::read_to_string(root().join("scenes/cornell-spheres.json")).unwrap();
@@ -21,9 +25,9 @@ pub fn small_scene(res: u32) -> SceneDesc {
     d.camera.width = res;
     d.camera.height = res;
     d.render.spp = 2;
-    d.render.photons = 20_000;
-    d.render.caustic_photons = 10_000;
-    d.render.gather_rays = 2;
+    pm(&mut d).photons = 20_000;
+    pm(&mut d).caustic_photons = 10_000;
+    pm(&mut d).gather_rays = 2;
     d.render.tile_size = 8;
     d
 }
@@ -36,12 +40,8 @@ pub fn bundle_of(desc: &SceneDesc) -> SceneBundle {
 pub fn reference_render(b: &SceneBundle) -> (u32, u32, Vec<Rgb>) {
     let desc = parse(&b.scene_json, &b.scene_name).unwrap();
     let scene: Scene = build(&desc, &b.scene_name, b).unwrap();
-    let settings = RenderSettings::from_scene(&scene);
-    let mut ps = PhotonSettings::from_scene(&scene);
-    analyze(&scene, &mut ps, settings.max_depth);
-    let pass = shoot_maps(&scene, &ps, settings.seed);
-    let maps = PhotonMaps::build(pass.global, pass.caustic, ps, settings.max_depth);
-    let out = render_image(&scene, &maps, &settings, &|| {});
+    let settings = RenderSettings::from_desc(&desc.render, &scene, &b.scene_name).unwrap();
+    let (out, _) = render_scene(&scene, &settings);
     (scene.camera.width, scene.camera.height, out.film.pixels())
 }
 

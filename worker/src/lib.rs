@@ -1,13 +1,13 @@
 //! The worker: a gRPC server that caches scene bundles by content hash, receives a
-//! job's photon maps and rebuilds their kD-trees, and renders tiles on its rayon
-//! pool. Stateless between jobs except bounded caches.
+//! job's prepared data (for `pm`: the photon maps) and rebuilds its search structures,
+//! and renders tiles on its rayon pool with core's `render_tile`, whatever the
+//! integrator. Stateless between jobs except bounded caches.
 
 pub mod auth;
 pub mod tls;
 
 use photonfarm_core::film::TileRect;
-use photonfarm_core::photon::PhotonMaps;
-use photonfarm_core::render::{render_tile, RenderSettings};
+use photonfarm_core::integrators::{render_tile, Prepared, RenderSettings};
 use photonfarm_core::scene::{build, parse, Scene};
 use photonfarm_proto::convert::{self, BundleLimits, SceneBundle};
 use photonfarm_proto::v1::{self, worker_server::WorkerServer};
@@ -19,7 +19,7 @@ use tokio::sync::Semaphore;
 use tokio_stream::StreamExt;
 use tonic::{Request, Response, Status, Streaming};
 
-/// Scenes kept by hash; jobs (scene + maps) kept by id. A new job evicts the oldest.
+/// Scenes kept by hash; jobs (scene + prepared data) kept by id. A new job evicts the oldest.
 const SCENE_CACHE: usize = 4;
 const JOB_CACHE: usize = 2;
 
@@ -47,7 +47,7 @@ impl WorkerConfig {
 
 struct Job {
     scene: Arc<Scene>,
-    maps: Arc<PhotonMaps>,
+    prepared: Prepared,
 }
 
 /// A small insertion-ordered cache with a size bound.
@@ -162,9 +162,20 @@ async fn collect_chunks(
 
 /// Builds a scene from bundle bytes, exactly as the coordinator does.
 pub fn scene_from_bundle(bytes: &[u8], limits: &BundleLimits) -> Result<Scene, String> {
+    job_from_bundle(bytes, limits).map(|(scene, _)| scene)
+}
+
+/// The scene and its resolved render settings from bundle bytes.
+pub fn job_from_bundle(
+    bytes: &[u8],
+    limits: &BundleLimits,
+) -> Result<(Scene, RenderSettings), String> {
     let b = SceneBundle::decode(bytes, limits).map_err(|e| e.to_string())?;
     let desc = parse(&b.scene_json, &b.scene_name).map_err(|e| e.to_string())?;
-    build(&desc, &b.scene_name, &b).map_err(|e| e.to_string())
+    let scene = build(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
+    let settings = RenderSettings::from_desc(&desc.render, &scene, &b.scene_name)
+        .map_err(|e| e.to_string())?;
+    Ok((scene, settings))
 }
 
 #[tonic::async_trait]
@@ -208,66 +219,58 @@ impl v1::worker_server::Worker for WorkerService {
         Ok(Response::new(v1::PutSceneReply { hash }))
     }
 
-    async fn put_maps(
+    async fn put_prepared(
         &self,
-        req: Request<Streaming<v1::MapChunk>>,
-    ) -> Result<Response<v1::MapsAck>, Status> {
+        req: Request<Streaming<v1::PreparedChunk>>,
+    ) -> Result<Response<v1::PreparedAck>, Status> {
         let mut s = req.into_inner();
         let Some(first) = s.next().await else {
-            return Err(Status::invalid_argument("empty map stream"));
+            return Err(Status::invalid_argument("empty prepared-data stream"));
         };
         let first = first?;
         let h = first
             .header
-            .ok_or_else(|| Status::invalid_argument("first map chunk has no header"))?;
-        if h.compressed_bytes > 4 << 30 {
-            return Err(Status::resource_exhausted("photon maps over 4 GiB"));
+            .ok_or_else(|| Status::invalid_argument("first prepared-data chunk has no header"))?;
+        if h.compressed_bytes > convert::MAX_PREPARED_BYTES {
+            return Err(Status::resource_exhausted("prepared data over 4 GiB"));
         }
         let mut data = Vec::with_capacity(h.compressed_bytes as usize);
         data.extend_from_slice(&first.data);
         while let Some(c) = s.next().await {
             data.extend_from_slice(&c?.data);
             if data.len() as u64 > h.compressed_bytes {
-                return Err(Status::invalid_argument("more map bytes than announced"));
+                return Err(Status::invalid_argument(
+                    "more prepared-data bytes than announced",
+                ));
             }
         }
-        if data.len() as u64 != h.compressed_bytes || convert::sha256_hex(&data) != h.maps_hash {
+        if data.len() as u64 != h.compressed_bytes || convert::sha256_hex(&data) != h.hash {
             return Err(Status::invalid_argument(
-                "photon maps are truncated or do not match their hash",
+                "prepared data is truncated or does not match its hash",
             ));
         }
         let scene = lock(&self.scenes)
             .get(&h.scene_hash)
             .ok_or_else(|| Status::failed_precondition("scene not loaded on this worker"))?;
-        let settings = convert::settings_from_wire(&h.settings.unwrap_or_default());
-        let counts = [h.global_photons, h.caustic_photons, h.precomputed_photons];
-        let max_depth = h.max_depth;
+        let raw_bytes = h.raw_bytes;
         let t0 = Instant::now();
-        let maps = self
-            .on_pool(move || {
-                let mut arrays = convert::decode_maps(&data, &counts)
-                    .map_err(|e| e.to_string())?
-                    .into_iter();
-                let global = arrays.next().unwrap_or_default();
-                let caustic = arrays.next().unwrap_or_default();
-                // Precomputed irradiance comes from the coordinator when it computed it.
-                let pre = arrays.next().filter(|p| !p.is_empty());
-                Ok::<_, String>(PhotonMaps::from_parts(
-                    global, caustic, pre, settings, max_depth,
-                ))
-            })
+        let prepared = self
+            .on_pool(move || convert::decode_prepared(&data, raw_bytes).map_err(|e| e.to_string()))
             .await?
             .map_err(Status::invalid_argument)?;
+        if prepared.iteration != h.iteration {
+            return Err(Status::invalid_argument(
+                "prepared data is of another iteration than its header says",
+            ));
+        }
+        let s = &prepared.settings;
+        if s.spp == 0 || s.spp as u64 * 256 * 256 > 1 << 32 {
+            return Err(Status::invalid_argument("sample count out of range"));
+        }
         let build_seconds = t0.elapsed().as_secs_f64();
-        lock(&self.jobs).insert(
-            h.job_id.clone(),
-            Arc::new(Job {
-                scene,
-                maps: Arc::new(maps),
-            }),
-        );
-        Ok(Response::new(v1::MapsAck {
-            maps_hash: h.maps_hash,
+        lock(&self.jobs).insert(h.job_id.clone(), Arc::new(Job { scene, prepared }));
+        Ok(Response::new(v1::PreparedAck {
+            hash: h.hash,
             build_seconds,
         }))
     }
@@ -288,8 +291,8 @@ impl v1::worker_server::Worker for WorkerService {
         {
             return Err(Status::invalid_argument("tile lies outside the image"));
         }
-        if r.spp == 0 || r.width as u64 * r.height as u64 * r.spp as u64 > 1 << 32 {
-            return Err(Status::invalid_argument("tile sample count out of range"));
+        if r.width > 256 || r.height > 256 {
+            return Err(Status::invalid_argument("tiles are at most 256×256"));
         }
         let _permit = self
             .inflight
@@ -303,15 +306,8 @@ impl v1::worker_server::Worker for WorkerService {
             width: r.width,
             height: r.height,
         };
-        let settings = RenderSettings {
-            spp: r.spp,
-            max_depth: r.max_depth,
-            seed: r.seed,
-            tile_size: r.width.max(r.height),
-            terms: photonfarm_core::integrator::Terms::ALL,
-        };
         let tile = self
-            .on_pool(move || render_tile(&job.scene, job.maps.as_ref(), &settings, rect))
+            .on_pool(move || render_tile(&job.scene, &job.prepared, rect))
             .await?;
         Ok(Response::new(convert::tile_to_wire(&tile)))
     }

@@ -8,11 +8,10 @@ pub mod projection;
 pub mod record;
 pub mod shoot;
 
-use crate::bsdf::{Material, TransportMode};
+use crate::bsdf::Material;
 use crate::film::TileStats;
-use crate::integrator::{Shading, SurfaceEstimates};
+use crate::integrators::shading::Shading;
 use crate::math::INV_PI;
-use crate::rng::Rng;
 use crate::scene::Scene;
 use crate::Rgb;
 use glam::Vec3;
@@ -22,8 +21,8 @@ use record::Photon;
 use std::cell::RefCell;
 use std::f32::consts::PI;
 
-/// Photon-mapping settings; every one is in the scene's `render` section and on the CLI.
-#[derive(Clone, Copy, Debug, PartialEq)]
+/// Photon-mapping settings; every one is in the scene's `render.integrator.pm` section and on the CLI.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct PhotonSettings {
     pub global_photons: usize,
     pub caustic_photons: usize,
@@ -40,9 +39,8 @@ pub struct PhotonSettings {
 }
 
 impl PhotonSettings {
-    /// Defaults from the scene's render section; radii default to fractions of the scene's size.
-    pub fn from_scene(scene: &Scene) -> Self {
-        let r = &scene.render;
+    /// From the scene's `pm` section; radii default to fractions of the scene's size.
+    pub fn from_desc(r: &crate::scene::format::PmDesc, scene: &Scene) -> Self {
         let (_, radius) = scene.bounding_sphere();
         PhotonSettings {
             global_photons: r.photons as usize,
@@ -107,7 +105,29 @@ impl PhotonMaps {
         settings: PhotonSettings,
         max_depth: u32,
     ) -> PhotonMaps {
-        Self::from_parts(global, caustic, None, settings, max_depth)
+        Self::build_with_input(global, caustic, settings, max_depth).0
+    }
+
+    /// Like `build`, and also returns the precomputed irradiance photons before their tree
+    /// reorders them: the array a worker's `from_parts` takes to rebuild the same maps.
+    pub fn build_with_input(
+        global: Vec<Photon>,
+        caustic: Vec<Photon>,
+        settings: PhotonSettings,
+        max_depth: u32,
+    ) -> (PhotonMaps, Vec<Photon>) {
+        let t0 = std::time::Instant::now();
+        let mut maps = Self::from_parts(global, caustic, Some(Vec::new()), settings, max_depth);
+        let t1 = std::time::Instant::now();
+        let pre = if settings.precomputed_radiance {
+            maps.precomputed_input()
+        } else {
+            Vec::new()
+        };
+        maps.precomputed = KdTree::build(pre.clone());
+        maps.build_seconds = (t1 - t0).as_secs_f64();
+        maps.precompute_seconds = t1.elapsed().as_secs_f64();
+        (maps, pre)
     }
 
     /// Like `build`, but with precomputed irradiance photons already computed (by
@@ -178,7 +198,7 @@ impl PhotonMaps {
     }
 
     /// Radiance estimate L = Σ f Φ / (π r²) from the k nearest photons of `tree`, with the cone filter if `cone`.
-    fn radiance_estimate(
+    pub fn radiance_estimate(
         &self,
         tree: &KdTree,
         k: usize,
@@ -218,7 +238,7 @@ impl PhotonMaps {
 
     /// Outgoing radiance at a gather hit: the nearest precomputed irradiance photon with a
     /// compatible normal times the diffuse reflectance, or the k-nearest estimate.
-    fn gather_hit_radiance(&self, sh: &Shading, stats: &mut TileStats) -> Rgb {
+    pub fn gather_hit_radiance(&self, sh: &Shading, stats: &mut TileStats) -> Rgb {
         stats.photon_lookups += 1;
         if !self.settings.precomputed_radiance {
             return self.radiance_estimate(
@@ -256,61 +276,6 @@ impl PhotonMaps {
             }
         })
     }
-
-    fn final_gather(
-        &self,
-        scene: &Scene,
-        sh: &Shading,
-        rng: &mut Rng,
-        stats: &mut TileStats,
-    ) -> Rgb {
-        let n = self.settings.gather_rays;
-        let mut sum = Rgb::ZERO;
-        for _ in 0..n {
-            let Some(bs) =
-                sh.material
-                    .sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance)
-            else {
-                continue;
-            };
-            if bs.delta {
-                continue;
-            }
-            let wi = sh.frame.to_world(bs.wi);
-            let f = sh.f_cos(wi);
-            if f == Rgb::ZERO {
-                continue;
-            }
-            let mut w = f / bs.pdf;
-            let mut ray = sh.sp.spawn_ray(wi);
-            for _ in 0..=self.settings.gather_specular_bounces {
-                stats.bounce_rays += 1;
-                let Some(hit) = scene.intersect(&ray) else {
-                    sum += w * scene.background;
-                    break;
-                };
-                let wo = -ray.d.normalize();
-                let Some(sh2) = Shading::new(scene, &hit, wo) else {
-                    break;
-                };
-                if !sh2.material.is_delta() {
-                    sum += w * self.gather_hit_radiance(&sh2, stats);
-                    break;
-                }
-                let Some(b2) = sh2.material.sample(
-                    sh2.wo_local,
-                    rng.f32(),
-                    rng.vec2(),
-                    TransportMode::Radiance,
-                ) else {
-                    break;
-                };
-                w *= b2.weight();
-                ray = sh2.sp.spawn_ray(sh2.frame.to_world(b2.wi));
-            }
-        }
-        sum / n.max(1) as f32
-    }
 }
 
 /// The Lambertian part of a material, used with precomputed irradiance at gather hits.
@@ -320,35 +285,6 @@ fn diffuse_reflectance(m: &Material) -> Rgb {
         Material::Plastic { diffuse, .. } => *diffuse,
         Material::Phong { kd, ks, .. } => *kd + *ks,
         other => other.albedo(),
-    }
-}
-
-impl SurfaceEstimates for PhotonMaps {
-    fn caustic(&self, _: &Scene, sh: &Shading, stats: &mut TileStats) -> Rgb {
-        if self.caustic.is_empty() {
-            return Rgb::ZERO;
-        }
-        stats.photon_lookups += 1;
-        let s = &self.settings;
-        self.radiance_estimate(&self.caustic, s.caustic_k, s.caustic_radius, sh, true)
-    }
-
-    fn indirect(
-        &self,
-        scene: &Scene,
-        sh: &Shading,
-        bounces: u32,
-        rng: &mut Rng,
-        stats: &mut TileStats,
-    ) -> Rgb {
-        if self.global.is_empty() || self.settings.gather_rays == 0 || bounces + 1 >= self.max_depth
-        {
-            return Rgb::ZERO;
-        }
-        let t0 = std::time::Instant::now();
-        let l = self.final_gather(scene, sh, rng, stats);
-        stats.gather_seconds += t0.elapsed().as_secs_f64();
-        l
     }
 }
 

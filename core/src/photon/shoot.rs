@@ -5,8 +5,7 @@
 use super::projection::Projection;
 use super::record::Photon;
 use crate::bsdf::TransportMode;
-use crate::integrator::Shading;
-use crate::math::luminance;
+use crate::path::{walk, Event, Step, Walk};
 use crate::rng::{Domain, Rng};
 use crate::scene::Scene;
 use crate::Rgb;
@@ -90,58 +89,48 @@ fn trace_path(
     let Some(e) = e else {
         return;
     };
-    let mut beta: Rgb = e.beta / pmf;
-    let mut ray = e.ray;
+    let cfg = Walk {
+        mode: TransportMode::Importance,
+        max_vertices: MAX_BOUNCES,
+        roulette: true,
+    };
     let mut specular_chain = true;
-    for bounce in 0..MAX_BOUNCES {
-        let Some(hit) = scene.intersect(&ray) else {
-            return;
-        };
-        let wo = -ray.d.normalize();
-        let Some(sh) = Shading::new(scene, &hit, wo) else {
-            return;
-        };
-        let delta = sh.material.is_delta();
-        if !delta {
-            let store = match kind {
-                MapKind::Global => true,
-                MapKind::Caustic => specular_chain && bounce > 0,
+    walk(
+        scene,
+        e.ray,
+        e.beta / pmf,
+        0.0,
+        &cfg,
+        &mut rng,
+        None,
+        |ev, _| {
+            let Event::Vertex(v) = ev else {
+                return Step::Stop;
             };
-            if store {
-                out.push(RawPhoton {
-                    p: sh.sp.p,
-                    wi: wo,
-                    flux: beta,
-                    n: sh.sp.ng,
-                });
+            let Some(sh) = &v.sh else {
+                return Step::Stop;
+            };
+            if !v.delta {
+                let store = match kind {
+                    MapKind::Global => true,
+                    MapKind::Caustic => specular_chain && v.bounces > 0,
+                };
+                if store {
+                    out.push(RawPhoton {
+                        p: sh.sp.p,
+                        wi: v.wo,
+                        flux: v.beta,
+                        n: sh.sp.ng,
+                    });
+                }
+                if kind == MapKind::Caustic {
+                    return Step::Stop;
+                }
+                specular_chain = false;
             }
-            if kind == MapKind::Caustic {
-                return;
-            }
-            specular_chain = false;
-        }
-        let Some(bs) = sh.material.sample(
-            sh.wo_local,
-            rng.f32(),
-            rng.vec2(),
-            TransportMode::Importance,
-        ) else {
-            return;
-        };
-        let wi = sh.frame.to_world(bs.wi);
-        let reflected = bs.wi.z * sh.wo_local.z > 0.0;
-        if reflected && (wi.dot(sh.sp.ng) > 0.0) != (wo.dot(sh.sp.ng) > 0.0) {
-            return;
-        }
-        let new_beta = beta * bs.weight();
-        // Russian roulette with survival ∝ the throughput change, so surviving flux stays constant.
-        let q = (luminance(new_beta) / luminance(beta).max(1e-30)).min(1.0);
-        if q.is_nan() || q <= 0.0 || rng.f32() >= q {
-            return;
-        }
-        beta = new_beta / q;
-        ray = sh.sp.spawn_ray(wi);
-    }
+            Step::Scatter
+        },
+    );
 }
 
 /// How a map's photons leave the lights.

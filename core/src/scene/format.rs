@@ -38,8 +38,9 @@ fn default_up() -> Vec3 {
     Vec3::Y
 }
 
-/// Render settings that travel with the scene. Every field has a default and
-/// can be overridden on the command line.
+/// Render settings that travel with the scene: what every integrator shares, and the
+/// integrator with its own parameters. Every field has a default and can be overridden on
+/// the command line.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct RenderDesc {
@@ -49,6 +50,39 @@ pub struct RenderDesc {
     pub max_depth: u32,
     pub seed: u64,
     pub tile_size: u32,
+    /// Per-effect overrides of the scene analysis.
+    pub effects: EffectOverrides,
+    /// The integrator and its parameters: `{"pm": {...}}`.
+    pub integrator: IntegratorDesc,
+}
+
+/// One variant per integrator (externally tagged, so parse errors keep their line and path).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, rename_all = "snake_case")]
+pub enum IntegratorDesc {
+    /// Two-pass photon mapping (Jensen): caustic map + final gathering into the global map.
+    Pm(PmDesc),
+}
+
+impl Default for IntegratorDesc {
+    fn default() -> Self {
+        IntegratorDesc::Pm(PmDesc::default())
+    }
+}
+
+impl IntegratorDesc {
+    /// The photon-mapping parameters, if this is `pm`.
+    pub fn pm_mut(&mut self) -> Option<&mut PmDesc> {
+        match self {
+            IntegratorDesc::Pm(p) => Some(p),
+        }
+    }
+}
+
+/// Parameters of `pm`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PmDesc {
     /// Stored photons in the global map (0 = no indirect diffuse light).
     pub photons: u32,
     /// Stored photons in the caustic map (0 = no caustics).
@@ -65,8 +99,22 @@ pub struct RenderDesc {
     pub precomputed_radiance: bool,
     /// Emit caustic photons toward perfect specular objects only (projection maps).
     pub caustic_projection: bool,
-    /// Per-effect overrides of the scene analysis.
-    pub effects: EffectOverrides,
+}
+
+impl Default for PmDesc {
+    fn default() -> Self {
+        PmDesc {
+            photons: 200_000,
+            caustic_photons: 100_000,
+            global_k: 50,
+            caustic_k: 50,
+            global_radius: None,
+            caustic_radius: None,
+            gather_rays: 4,
+            precomputed_radiance: true,
+            caustic_projection: true,
+        }
+    }
 }
 
 /// `auto` lets the scene analysis decide; `on` and `off` force a pass.
@@ -93,16 +141,8 @@ impl Default for RenderDesc {
             max_depth: 8,
             seed: 0,
             tile_size: 32,
-            photons: 200_000,
-            caustic_photons: 100_000,
-            global_k: 50,
-            caustic_k: 50,
-            global_radius: None,
-            caustic_radius: None,
-            gather_rays: 4,
-            precomputed_radiance: true,
-            caustic_projection: true,
             effects: EffectOverrides::default(),
+            integrator: IntegratorDesc::default(),
         }
     }
 }

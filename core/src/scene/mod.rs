@@ -71,7 +71,6 @@ pub struct Object {
 /// A render-ready scene: validated, in world space, with its BVH built.
 pub struct Scene {
     pub camera: Camera,
-    pub render: RenderDesc,
     pub materials: Vec<Material>,
     pub material_names: Vec<String>,
     pub objects: Vec<Object>,
@@ -459,27 +458,6 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         c.width,
         c.height,
     );
-    let r = &desc.render;
-    if r.spp == 0 {
-        return Err(ctx.err("render.spp", "spp must be ≥ 1"));
-    }
-    for (name, v) in [
-        ("global_radius", r.global_radius),
-        ("caustic_radius", r.caustic_radius),
-    ] {
-        if let Some(v) = v {
-            if !(v.is_finite() && v > 0.0) {
-                return Err(ctx.err(
-                    format!("render.{name}"),
-                    format!("search radius must be finite and > 0 (got {v})"),
-                ));
-            }
-        }
-    }
-    if r.tile_size == 0 {
-        return Err(ctx.err("render.tile_size", "tile_size must be ≥ 1"));
-    }
-
     // Materials.
     let mut material_index = BTreeMap::new();
     let mut materials = Vec::new();
@@ -749,7 +727,6 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
 
     Ok(Scene {
         camera,
-        render: desc.render.clone(),
         materials,
         material_names,
         objects,

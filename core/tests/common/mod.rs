@@ -1,6 +1,11 @@
 #![allow(dead_code)]
-use photonfarm_core::integrator::{NoPhotons, SurfaceEstimates};
-use photonfarm_core::render::{render_image, RenderSettings};
+use photonfarm_core::integrators::pm::PmData;
+use photonfarm_core::integrators::{
+    prepare, render_image, IntegratorSettings, PrepareReport, Prepared, PreparedData, RenderOutput,
+    RenderSettings,
+};
+use photonfarm_core::photon::record::Photon;
+use photonfarm_core::scene::format::IntegratorDesc;
 use photonfarm_core::scene::{build, format::SceneDesc, parse, DirAssets, Scene};
 use photonfarm_core::Rgb;
 use std::path::{Path, PathBuf};
@@ -23,14 +28,59 @@ pub fn scene(desc: &SceneDesc) -> Scene {
     build(desc, "test", &DirAssets(scenes_dir())).unwrap_or_else(|e| panic!("{e}"))
 }
 
-pub fn render_with(scene: &Scene, est: &dyn SurfaceEstimates, spp: u32) -> Vec<Rgb> {
-    let mut s = RenderSettings::from_scene(scene);
-    s.spp = spp;
-    render_image(scene, est, &s, &|| {}).film.pixels()
+/// The scene's resolved render settings.
+pub fn settings(desc: &SceneDesc, scene: &Scene) -> RenderSettings {
+    RenderSettings::from_desc(&desc.render, scene, "test").unwrap_or_else(|e| panic!("{e}"))
 }
 
-pub fn render(scene: &Scene, spp: u32) -> Vec<Rgb> {
-    render_with(scene, &NoPhotons, spp)
+/// The `pm` section of a test scene.
+pub fn pm(d: &mut SceneDesc) -> &mut photonfarm_core::scene::format::PmDesc {
+    let IntegratorDesc::Pm(p) = &mut d.render.integrator;
+    p
+}
+
+/// `desc` with the photon passes off: direct and specular light only.
+pub fn direct_only(desc: &SceneDesc) -> SceneDesc {
+    let mut d = desc.clone();
+    let IntegratorDesc::Pm(p) = &mut d.render.integrator;
+    p.photons = 0;
+    p.caustic_photons = 0;
+    d
+}
+
+/// The pipeline's render of `desc` (all its passes) at `spp`.
+pub fn render_pipeline(desc: &SceneDesc, spp: u32) -> (RenderOutput, Prepared, PrepareReport) {
+    let mut d = desc.clone();
+    d.render.spp = spp;
+    let s = scene(&d);
+    let (prepared, report) = prepare(&s, &settings(&d, &s), 0);
+    let out = render_image(&s, &prepared, &|| {});
+    (out, prepared, report)
+}
+
+/// Direct and specular light only (no photon maps), at `spp`.
+pub fn render(desc: &SceneDesc, spp: u32) -> Vec<Rgb> {
+    render_pipeline(&direct_only(desc), spp).0.film.pixels()
+}
+
+/// `pm` prepared data from given photon arrays (no shooting), for estimator tests.
+pub fn pm_prepared(
+    settings: &RenderSettings,
+    global: Vec<Photon>,
+    caustic: Vec<Photon>,
+) -> Prepared {
+    let IntegratorSettings::Pm(pm) = settings.integrator;
+    Prepared {
+        settings: settings.clone(),
+        iteration: 0,
+        data: PreparedData::Pm(PmData::from_arrays(
+            pm,
+            settings.max_depth,
+            global,
+            caustic,
+            None,
+        )),
+    }
 }
 
 pub fn pool(n: usize) -> rayon::ThreadPool {

@@ -1,0 +1,386 @@
+//! The render pipeline, once, and the integrators that plug into it (one file each).
+//!
+//! Every caller — `photonfarm render`, the sweep, the coordinator, the worker and the
+//! tests — renders through the same three steps:
+//!
+//! 1. [`RenderSettings::from_desc`]: the scene's `render` section (and CLI overrides,
+//!    already applied to it) resolved against the built scene.
+//! 2. [`prepare`]`(scene, settings, iteration) →` [`Prepared`]: the scene analysis and the
+//!    light-side pass of one iteration (for `pm`: the photon maps). `Prepared` is what a
+//!    worker needs besides the scene; [`Prepared::to_bytes`] / [`Prepared::from_bytes`]
+//!    move it losslessly, and a worker's rebuilt copy renders the same tiles.
+//! 3. [`render_tile`]`(scene, &Prepared, rect) →` [`Tile`], a pure function; tiles (and, for
+//!    integrators that splat, the light pass's splat image) merge into a [`Film`] in a fixed
+//!    order. [`render_image`] does steps 3 on all cores with dynamic work distribution.
+
+pub mod pm;
+pub mod shading;
+
+use crate::effects::Decision;
+use crate::film::{tiles, Film, PixelAccumulator, Tile, TileRect, TileStats};
+use crate::photon::record::{self, Photon};
+use crate::rng::{Domain, Rng};
+use crate::scene::format::{EffectOverrides, IntegratorDesc, RenderDesc};
+use crate::scene::{Scene, SceneError};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// An integrator with its resolved parameters.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum IntegratorSettings {
+    Pm(pm::PmSettings),
+}
+
+impl IntegratorSettings {
+    pub fn name(&self) -> &'static str {
+        match self {
+            IntegratorSettings::Pm(_) => "pm",
+        }
+    }
+}
+
+/// Everything a render is told, resolved: what all integrators share, and the integrator.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct RenderSettings {
+    pub spp: u32,
+    pub max_depth: u32,
+    pub seed: u64,
+    pub tile_size: u32,
+    pub effects: EffectOverrides,
+    pub integrator: IntegratorSettings,
+}
+
+impl RenderSettings {
+    /// Validates the scene's `render` section; defaults that depend on the scene's size
+    /// (search radii) are resolved here. Errors name `file` and the field.
+    pub fn from_desc(r: &RenderDesc, scene: &Scene, file: &str) -> Result<Self, SceneError> {
+        let err = |field: &str, message: String| SceneError {
+            file: file.to_string(),
+            line: None,
+            column: None,
+            field: field.to_string(),
+            message,
+        };
+        if r.spp == 0 {
+            return Err(err("render.spp", "spp must be ≥ 1".into()));
+        }
+        if r.tile_size == 0 {
+            return Err(err("render.tile_size", "tile_size must be ≥ 1".into()));
+        }
+        let integrator = match &r.integrator {
+            IntegratorDesc::Pm(p) => {
+                for (name, v) in [
+                    ("global_radius", p.global_radius),
+                    ("caustic_radius", p.caustic_radius),
+                ] {
+                    if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                        return Err(err(
+                            &format!("render.integrator.pm.{name}"),
+                            format!("search radius must be finite and > 0 (got {v})"),
+                        ));
+                    }
+                }
+                IntegratorSettings::Pm(pm::PmSettings::from_desc(p, scene))
+            }
+        };
+        Ok(RenderSettings {
+            spp: r.spp,
+            max_depth: r.max_depth,
+            seed: r.seed,
+            tile_size: r.tile_size,
+            effects: r.effects,
+            integrator,
+        })
+    }
+
+    /// The `pm` settings, if this render uses `pm`.
+    pub fn pm_mut(&mut self) -> Option<&mut pm::PmSettings> {
+        match &mut self.integrator {
+            IntegratorSettings::Pm(p) => Some(p),
+        }
+    }
+}
+
+/// The integrator-specific part of [`Prepared`].
+pub enum PreparedData {
+    Pm(pm::PmData),
+}
+
+/// One iteration's light-side data, ready for tiles. The settings are those after the scene
+/// analysis (passes it turned off have zero budgets), so a worker renders exactly this.
+pub struct Prepared {
+    pub settings: RenderSettings,
+    pub iteration: u32,
+    pub data: PreparedData,
+}
+
+/// What preparing did, for summaries and `--stats-json`.
+#[derive(Clone, Debug, Default)]
+pub struct PrepareReport {
+    pub effects: Vec<Decision>,
+    pub seconds: f64,
+    pub pm: Option<pm::PmReport>,
+}
+
+/// Step 2 of the pipeline: the analysis and the light pass of `iteration`.
+pub fn prepare(
+    scene: &Scene,
+    settings: &RenderSettings,
+    iteration: u32,
+) -> (Prepared, PrepareReport) {
+    let t0 = Instant::now();
+    let mut settings = settings.clone();
+    let (data, effects, pm_report) = match &mut settings.integrator {
+        IntegratorSettings::Pm(p) => {
+            let (data, effects, report) = pm::prepare(
+                scene,
+                p,
+                settings.effects,
+                settings.max_depth,
+                settings.seed,
+            );
+            *p = data.settings;
+            (PreparedData::Pm(data), effects, report)
+        }
+    };
+    let prepared = Prepared {
+        settings,
+        iteration,
+        data,
+    };
+    let report = PrepareReport {
+        effects,
+        seconds: t0.elapsed().as_secs_f64(),
+        pm: pm_report,
+    };
+    (prepared, report)
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PreparedError {
+    #[error("prepared data is malformed: {0}")]
+    Malformed(String),
+}
+
+/// The header of [`Prepared::to_bytes`]: JSON, then the Pod arrays it counts.
+#[derive(Serialize, Deserialize)]
+struct BytesHeader {
+    format: u32,
+    settings: RenderSettings,
+    iteration: u32,
+    /// Element counts of the arrays that follow, in order.
+    arrays: Vec<u64>,
+}
+
+const BYTES_MAGIC: &[u8; 8] = b"PFPREP\0\x01";
+
+impl Prepared {
+    /// A self-describing byte image: magic, header length (u32 LE), JSON header, then the
+    /// 20-byte photon records of each array. Lossless: `from_bytes` rebuilds the same data.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let arrays: Vec<&[Photon]> = match &self.data {
+            PreparedData::Pm(d) => vec![&d.global, &d.caustic, &d.precomputed],
+        };
+        let header = BytesHeader {
+            format: 1,
+            settings: self.settings.clone(),
+            iteration: self.iteration,
+            arrays: arrays.iter().map(|a| a.len() as u64).collect(),
+        };
+        let json = serde_json::to_vec(&header).expect("settings serialise");
+        let body: usize = arrays.iter().map(|a| std::mem::size_of_val(*a)).sum();
+        let mut out = Vec::with_capacity(12 + json.len() + body);
+        out.extend_from_slice(BYTES_MAGIC);
+        out.extend_from_slice(&(json.len() as u32).to_le_bytes());
+        out.extend_from_slice(&json);
+        for a in arrays {
+            out.extend_from_slice(record::as_bytes(a));
+        }
+        out
+    }
+
+    /// Renders only `terms` of `pm`'s estimate from now on (the sweep's per-term errors);
+    /// the light-side data stays as it is.
+    pub fn set_terms(&mut self, terms: pm::Terms) {
+        let PreparedData::Pm(d) = &mut self.data;
+        d.settings.terms = terms;
+        if let Some(p) = self.settings.pm_mut() {
+            p.terms = terms;
+        }
+    }
+
+    /// Rebuilds what `to_bytes` wrote (search structures included) for `scene`.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Prepared, PreparedError> {
+        let bad = |m: &str| PreparedError::Malformed(m.to_string());
+        if bytes.len() < 12 || &bytes[..8] != BYTES_MAGIC {
+            return Err(bad("not a photonfarm prepared-data image"));
+        }
+        let n = u32::from_le_bytes(bytes[8..12].try_into().expect("4 bytes")) as usize;
+        let json = bytes
+            .get(12..12 + n)
+            .ok_or_else(|| bad("header runs past the end"))?;
+        let h: BytesHeader =
+            serde_json::from_slice(json).map_err(|e| bad(&format!("header: {e}")))?;
+        if h.format != 1 {
+            return Err(bad(&format!("format {} is not 1", h.format)));
+        }
+        let size = std::mem::size_of::<Photon>() as u64;
+        let mut rest = &bytes[12 + n..];
+        let mut arrays = Vec::new();
+        for &count in &h.arrays {
+            let len = count
+                .checked_mul(size)
+                .filter(|&l| l <= rest.len() as u64)
+                .ok_or_else(|| bad("an array runs past the end"))? as usize;
+            let photons = record::from_bytes(&rest[..len]);
+            if photons
+                .iter()
+                .any(|p| !p.position().is_finite() || !p.flux().is_finite())
+            {
+                return Err(bad("a photon is not finite"));
+            }
+            arrays.push(photons);
+            rest = &rest[len..];
+        }
+        if !rest.is_empty() {
+            return Err(bad("trailing bytes"));
+        }
+        let data = match &h.settings.integrator {
+            IntegratorSettings::Pm(p) => {
+                let [global, caustic, precomputed]: [Vec<Photon>; 3] = arrays
+                    .try_into()
+                    .map_err(|_| bad("pm takes 3 photon arrays"))?;
+                PreparedData::Pm(pm::PmData::from_arrays(
+                    *p,
+                    h.settings.max_depth,
+                    global,
+                    caustic,
+                    Some(precomputed),
+                ))
+            }
+        };
+        Ok(Prepared {
+            settings: h.settings,
+            iteration: h.iteration,
+            data,
+        })
+    }
+}
+
+/// Step 3: one tile, a pure function of (scene, prepared, rect). Pixel (x, y)'s sample s
+/// draws from the stream keyed by (seed, Camera, iteration, y·width + x, s).
+pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
+    let t0 = Instant::now();
+    let s = &prepared.settings;
+    let mut stats = TileStats::default();
+    let mut sums = Vec::with_capacity(rect.pixel_count());
+    let mut weights = Vec::with_capacity(rect.pixel_count());
+    let width = scene.camera.width as u64;
+    for y in rect.y0..rect.y0 + rect.height {
+        for x in rect.x0..rect.x0 + rect.width {
+            let pixel = y as u64 * width + x as u64;
+            let mut acc = PixelAccumulator::default();
+            for sample in 0..s.spp {
+                let mut rng = Rng::keyed(
+                    s.seed,
+                    Domain::Camera,
+                    prepared.iteration,
+                    pixel,
+                    sample as u64,
+                );
+                let ray = scene.camera.generate_ray(x, y, rng.vec2());
+                stats.camera_rays += 1;
+                let l = match &prepared.data {
+                    PreparedData::Pm(d) => {
+                        let terms = d.settings.terms;
+                        pm::li(
+                            scene,
+                            d.estimates(),
+                            ray,
+                            s.max_depth,
+                            terms,
+                            &mut rng,
+                            &mut stats,
+                        )
+                    }
+                };
+                stats.samples += 1;
+                if !acc.add(l) {
+                    stats.rejected_samples += 1;
+                }
+            }
+            sums.push(acc.sum());
+            weights.push(acc.weight());
+        }
+    }
+    stats.seconds = t0.elapsed().as_secs_f64();
+    Tile {
+        rect,
+        sums,
+        weights,
+        stats,
+    }
+}
+
+pub struct RenderOutput {
+    pub film: Film,
+    pub stats: TileStats,
+    pub seconds: f64,
+    pub tiles: usize,
+    /// Thread-seconds the pool's threads spent without a tile while others still rendered.
+    pub idle_thread_seconds: f64,
+}
+
+/// Renders every tile of `prepared` on the current rayon pool, one tile per task so idle
+/// threads steal single tiles; `progress` is called once per finished tile. Tiles merge in
+/// tile order.
+pub fn render_image(
+    scene: &Scene,
+    prepared: &Prepared,
+    progress: &(dyn Fn() + Sync),
+) -> RenderOutput {
+    let t0 = Instant::now();
+    let rects = tiles(
+        scene.camera.width,
+        scene.camera.height,
+        prepared.settings.tile_size,
+    );
+    let rendered: Vec<Tile> = rects
+        .par_iter()
+        .with_max_len(1)
+        .map(|&r| {
+            let t = render_tile(scene, prepared, r);
+            progress();
+            t
+        })
+        .collect();
+    let seconds = t0.elapsed().as_secs_f64();
+    let mut stats = TileStats::default();
+    for t in &rendered {
+        stats.add(&t.stats);
+    }
+    let film = Film::from_tiles(
+        scene.camera.width,
+        scene.camera.height,
+        rendered
+            .iter()
+            .enumerate()
+            .map(|(i, t)| ((prepared.iteration, i), t)),
+    );
+    let threads = rayon::current_num_threads() as f64;
+    RenderOutput {
+        film,
+        stats,
+        seconds,
+        tiles: rendered.len(),
+        idle_thread_seconds: (threads * seconds - stats.seconds).max(0.0),
+    }
+}
+
+/// The whole pipeline on the current rayon pool: settings, prepare, render (one iteration).
+pub fn render_scene(scene: &Scene, settings: &RenderSettings) -> (RenderOutput, PrepareReport) {
+    let (prepared, report) = prepare(scene, settings, 0);
+    (render_image(scene, &prepared, &|| {}), report)
+}

@@ -1,0 +1,399 @@
+//! `pm`: two-pass photon mapping (Jensen). The light pass shoots a global and a caustic
+//! map (and, with precomputed radiance, irradiance at every 4th global photon); camera
+//! paths follow perfect specular bounces to the first non-specular hit, where direct light
+//! comes from shadow rays (MIS with BSDF sampling), caustics from the caustic map and the
+//! rest from final gathering into the global map. Gather rays ignore emitters, so no path
+//! is counted twice.
+
+use super::shading::{direct_lighting, emitted, Shading};
+use crate::bsdf::TransportMode;
+use crate::effects::{self, Decision};
+use crate::film::TileStats;
+use crate::geometry::Ray;
+use crate::path::{walk, Event, Step, Walk};
+use crate::photon::record::Photon;
+use crate::photon::{shoot_maps, PhotonMaps, PhotonSettings};
+use crate::rng::Rng;
+use crate::scene::format::{EffectOverrides, PmDesc};
+use crate::scene::Scene;
+use crate::Rgb;
+use serde::{Deserialize, Serialize};
+use std::time::Instant;
+
+/// Which terms of the estimate at the first non-specular hit a render adds up. A full render
+/// uses all; the sweep renders terms alone to measure each one's error against a reference
+/// split the same way (tools/reference/).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Terms {
+    /// Emission seen through specular chains and direct lighting.
+    pub direct: bool,
+    pub caustic: bool,
+    pub indirect: bool,
+}
+
+impl Terms {
+    pub const ALL: Terms = Terms {
+        direct: true,
+        caustic: true,
+        indirect: true,
+    };
+    pub const DIRECT: Terms = Terms {
+        direct: true,
+        caustic: false,
+        indirect: false,
+    };
+    pub const CAUSTIC: Terms = Terms {
+        direct: false,
+        caustic: true,
+        indirect: false,
+    };
+    pub const INDIRECT: Terms = Terms {
+        direct: false,
+        caustic: false,
+        indirect: true,
+    };
+}
+
+impl Default for Terms {
+    fn default() -> Self {
+        Terms::ALL
+    }
+}
+
+/// Resolved settings of `pm` (radii in scene units).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct PmSettings {
+    pub photons: PhotonSettings,
+    pub terms: Terms,
+}
+
+impl PmSettings {
+    pub fn from_desc(d: &PmDesc, scene: &Scene) -> PmSettings {
+        PmSettings {
+            photons: PhotonSettings::from_desc(d, scene),
+            terms: Terms::ALL,
+        }
+    }
+}
+
+/// Photon-map estimates at a non-specular camera hit; `NoPhotons` renders direct light only.
+pub trait SurfaceEstimates: Sync {
+    /// Caustic radiance toward `wo` (light → specular+ → here).
+    fn caustic(&self, scene: &Scene, sh: &Shading, stats: &mut TileStats) -> Rgb;
+    /// Indirect radiance toward `wo`: light that reached a non-specular surface before this
+    /// one. `bounces` scatterings happened before this hit.
+    fn indirect(
+        &self,
+        scene: &Scene,
+        sh: &Shading,
+        bounces: u32,
+        rng: &mut Rng,
+        stats: &mut TileStats,
+    ) -> Rgb;
+}
+
+pub struct NoPhotons;
+
+impl SurfaceEstimates for NoPhotons {
+    fn caustic(&self, _: &Scene, _: &Shading, _: &mut TileStats) -> Rgb {
+        Rgb::ZERO
+    }
+    fn indirect(&self, _: &Scene, _: &Shading, _: u32, _: &mut Rng, _: &mut TileStats) -> Rgb {
+        Rgb::ZERO
+    }
+}
+
+impl SurfaceEstimates for PhotonMaps {
+    fn caustic(&self, _: &Scene, sh: &Shading, stats: &mut TileStats) -> Rgb {
+        if self.caustic.is_empty() {
+            return Rgb::ZERO;
+        }
+        stats.photon_lookups += 1;
+        let s = &self.settings;
+        self.radiance_estimate(&self.caustic, s.caustic_k, s.caustic_radius, sh, true)
+    }
+
+    fn indirect(
+        &self,
+        scene: &Scene,
+        sh: &Shading,
+        bounces: u32,
+        rng: &mut Rng,
+        stats: &mut TileStats,
+    ) -> Rgb {
+        if self.global.is_empty() || self.settings.gather_rays == 0 || bounces + 1 >= self.max_depth
+        {
+            return Rgb::ZERO;
+        }
+        let t0 = Instant::now();
+        let l = final_gather(self, scene, sh, rng, stats);
+        stats.gather_seconds += t0.elapsed().as_secs_f64();
+        l
+    }
+}
+
+/// Final gathering: BSDF-sampled rays from the camera hit, through at most
+/// `gather_specular_bounces` perfect specular bounces, to a non-specular hit whose outgoing
+/// radiance comes from the global map.
+fn final_gather(
+    maps: &PhotonMaps,
+    scene: &Scene,
+    sh: &Shading,
+    rng: &mut Rng,
+    stats: &mut TileStats,
+) -> Rgb {
+    let n = maps.settings.gather_rays;
+    let cfg = Walk {
+        mode: TransportMode::Radiance,
+        max_vertices: maps.settings.gather_specular_bounces + 1,
+        roulette: false,
+    };
+    let mut sum = Rgb::ZERO;
+    for _ in 0..n {
+        let Some(bs) =
+            sh.material
+                .sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance)
+        else {
+            continue;
+        };
+        if bs.delta {
+            continue;
+        }
+        let wi = sh.frame.to_world(bs.wi);
+        let f = sh.f_cos(wi);
+        if f == Rgb::ZERO {
+            continue;
+        }
+        let ray = sh.sp.spawn_ray(wi);
+        walk(scene, ray, f / bs.pdf, bs.pdf, &cfg, rng, None, |ev, _| {
+            stats.bounce_rays += 1;
+            match ev {
+                Event::Escaped { beta, .. } => {
+                    sum += beta * scene.background;
+                    Step::Stop
+                }
+                Event::Vertex(v) => match &v.sh {
+                    Some(sh2) if !v.delta => {
+                        sum += v.beta * maps.gather_hit_radiance(sh2, stats);
+                        Step::Stop
+                    }
+                    Some(_) => Step::Scatter,
+                    None => Step::Stop,
+                },
+            }
+        });
+    }
+    sum / n.max(1) as f32
+}
+
+/// Radiance along a camera ray: emission reached directly or through perfect specular
+/// bounces (no MIS partner), then at the first non-specular hit direct light, caustics and
+/// indirect light. `max_depth` bounds the number of scattering events.
+pub fn li(
+    scene: &Scene,
+    estimates: &dyn SurfaceEstimates,
+    ray: Ray,
+    max_depth: u32,
+    terms: Terms,
+    rng: &mut Rng,
+    stats: &mut TileStats,
+) -> Rgb {
+    let mut l = Rgb::ZERO;
+    let cfg = Walk {
+        mode: TransportMode::Radiance,
+        max_vertices: u32::MAX,
+        roulette: false,
+    };
+    walk(
+        scene,
+        ray,
+        Rgb::ONE,
+        0.0,
+        &cfg,
+        rng,
+        None,
+        |ev, rng| match ev {
+            Event::Escaped { beta, bounces, .. } => {
+                stats.bounce_rays += (bounces > 0) as u64;
+                if terms.direct {
+                    l += beta * scene.background;
+                }
+                Step::Stop
+            }
+            Event::Vertex(v) => {
+                stats.bounce_rays += (v.bounces > 0) as u64;
+                if terms.direct {
+                    l += v.beta * emitted(scene, &v.hit, v.wo);
+                }
+                if v.bounces >= max_depth {
+                    return Step::Stop;
+                }
+                let Some(sh) = &v.sh else {
+                    return Step::Stop;
+                };
+                if v.delta {
+                    return Step::Scatter;
+                }
+                if terms.direct {
+                    l += v.beta * direct_lighting(scene, sh, rng, stats);
+                }
+                if terms.caustic {
+                    l += v.beta * estimates.caustic(scene, sh, stats);
+                }
+                if terms.indirect {
+                    l += v.beta * estimates.indirect(scene, sh, v.bounces, rng, stats);
+                }
+                Step::Stop
+            }
+        },
+    );
+    l
+}
+
+/// What `pm` prepares per iteration: the built maps, and the photon arrays they were built
+/// from (shoot order), which are what goes to a worker.
+pub struct PmData {
+    pub settings: PmSettings,
+    pub max_depth: u32,
+    /// None when the analysis turned every photon pass off (direct light only).
+    pub maps: Option<PhotonMaps>,
+    pub global: Vec<Photon>,
+    pub caustic: Vec<Photon>,
+    /// Precomputed irradiance photons, computed once where the light pass ran.
+    pub precomputed: Vec<Photon>,
+}
+
+/// Figures of `pm`'s light pass, for summaries and `--stats-json`.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct PmReport {
+    pub global_emitted: u64,
+    pub global_stored: u64,
+    pub caustic_emitted: u64,
+    pub caustic_stored: u64,
+    /// Emitted caustic paths that stored a caustic photon (the caustic yield).
+    pub caustic_yield: f64,
+    /// Caustic photons were emitted through projection maps.
+    pub caustic_projection: bool,
+    pub global_bytes: u64,
+    pub caustic_bytes: u64,
+    pub shoot_seconds: f64,
+    pub kdtree_build_seconds: f64,
+    pub precompute_seconds: f64,
+    pub precomputed_photons: u64,
+    pub gather_rays: u32,
+    pub global_k: u32,
+    pub caustic_k: u32,
+    pub precomputed_radiance: bool,
+    pub warnings: Vec<String>,
+}
+
+/// The light pass of iteration `iteration` (pm has one): analysis, shooting, maps.
+pub fn prepare(
+    scene: &Scene,
+    settings: &PmSettings,
+    overrides: EffectOverrides,
+    max_depth: u32,
+    seed: u64,
+) -> (PmData, Vec<Decision>, Option<PmReport>) {
+    let mut settings = *settings;
+    let ps = &mut settings.photons;
+    let mut decisions = effects::analyze(scene, ps, max_depth, overrides);
+    let ps = *ps;
+    if ps.global_photons + ps.caustic_photons == 0 {
+        let data = PmData {
+            settings,
+            max_depth,
+            maps: None,
+            global: Vec::new(),
+            caustic: Vec::new(),
+            precomputed: Vec::new(),
+        };
+        return (data, decisions, None);
+    }
+    let t = Instant::now();
+    let pass = shoot_maps(scene, &ps, seed);
+    effects::note_caustic_yield(&mut decisions, &pass.caustic_stats);
+    let size = std::mem::size_of::<Photon>() as u64;
+    let mut report = PmReport {
+        global_emitted: pass.global_stats.emitted,
+        global_stored: pass.global.len() as u64,
+        caustic_emitted: pass.caustic_stats.emitted,
+        caustic_stored: pass.caustic.len() as u64,
+        caustic_yield: pass.caustic_stats.yield_fraction(),
+        caustic_projection: pass.caustic_stats.projected,
+        global_bytes: pass.global.len() as u64 * size,
+        caustic_bytes: pass.caustic.len() as u64 * size,
+        shoot_seconds: t.elapsed().as_secs_f64(),
+        gather_rays: ps.gather_rays,
+        global_k: ps.global_k as u32,
+        caustic_k: ps.caustic_k as u32,
+        precomputed_radiance: ps.precomputed_radiance,
+        warnings: [pass.global_stats.warning, pass.caustic_stats.warning]
+            .into_iter()
+            .flatten()
+            .collect(),
+        ..Default::default()
+    };
+    let (maps, precomputed) =
+        PhotonMaps::build_with_input(pass.global.clone(), pass.caustic.clone(), ps, max_depth);
+    report.kdtree_build_seconds = maps.build_seconds;
+    report.precompute_seconds = maps.precompute_seconds;
+    report.precomputed_photons = precomputed.len() as u64;
+    let data = PmData {
+        settings,
+        max_depth,
+        maps: Some(maps),
+        global: pass.global,
+        caustic: pass.caustic,
+        precomputed,
+    };
+    (data, decisions, Some(report))
+}
+
+impl PmData {
+    /// Builds the maps from photon arrays: with `precomputed` given (shipped from where the
+    /// light pass ran) identical to what `prepare` built; with None, computed here.
+    pub fn from_arrays(
+        settings: PmSettings,
+        max_depth: u32,
+        global: Vec<Photon>,
+        caustic: Vec<Photon>,
+        precomputed: Option<Vec<Photon>>,
+    ) -> PmData {
+        let ps = settings.photons;
+        if global.is_empty() && caustic.is_empty() {
+            return PmData {
+                settings,
+                max_depth,
+                maps: None,
+                global,
+                caustic,
+                precomputed: Vec::new(),
+            };
+        }
+        let (maps, precomputed) = match precomputed {
+            Some(pre) => {
+                let pre_in = ps.precomputed_radiance.then(|| pre.clone());
+                let maps =
+                    PhotonMaps::from_parts(global.clone(), caustic.clone(), pre_in, ps, max_depth);
+                (maps, pre)
+            }
+            None => PhotonMaps::build_with_input(global.clone(), caustic.clone(), ps, max_depth),
+        };
+        PmData {
+            settings,
+            max_depth,
+            maps: Some(maps),
+            global,
+            caustic,
+            precomputed,
+        }
+    }
+
+    pub fn estimates(&self) -> &dyn SurfaceEstimates {
+        match &self.maps {
+            Some(m) => m,
+            None => &NoPhotons,
+        }
+    }
+}

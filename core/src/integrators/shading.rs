@@ -1,0 +1,126 @@
+//! What every integrator does at a hit: orient it for shading (`Shading`), read an area
+//! light's emission, and estimate direct lighting by light sampling and BSDF sampling
+//! combined by MIS.
+
+use crate::bsdf::{Material, TransportMode};
+use crate::film::TileStats;
+use crate::geometry::SurfacePoint;
+use crate::light::Light;
+use crate::math::{power_heuristic, Frame};
+use crate::rng::Rng;
+use crate::scene::{Intersection, Scene};
+use crate::Rgb;
+use glam::Vec3;
+
+/// A hit prepared for shading: oriented normals, local frame, outgoing direction.
+#[derive(Clone)]
+pub struct Shading<'a> {
+    pub sp: SurfacePoint,
+    pub frame: Frame,
+    pub wo: Vec3,
+    pub wo_local: Vec3,
+    pub material: &'a Material,
+}
+
+impl<'a> Shading<'a> {
+    /// Orients the hit toward `wo`. Returns None when a one-sided reflector is seen from behind (black).
+    pub fn new(scene: &'a Scene, hit: &Intersection, wo: Vec3) -> Option<Shading<'a>> {
+        let material = scene.material(hit.object);
+        let two_sided = scene.objects[hit.object as usize].two_sided;
+        let mut sp = hit.sp;
+        if !material.is_transmissive() && sp.ng.dot(wo) < 0.0 {
+            if !two_sided {
+                return None;
+            }
+            sp.ng = -sp.ng;
+            sp.ns = -sp.ns;
+        }
+        let frame = Frame::from_z(sp.ns);
+        let wo_local = frame.to_local(wo);
+        Some(Shading {
+            sp,
+            frame,
+            wo,
+            wo_local,
+            material,
+        })
+    }
+
+    /// f(wo, wi) |cos θi| for a world-space wi, zero for reflectors when wi is below the geometric surface.
+    pub fn f_cos(&self, wi: Vec3) -> Rgb {
+        if !self.material.is_transmissive() && wi.dot(self.sp.ng) <= 0.0 {
+            return Rgb::ZERO;
+        }
+        let wi_l = self.frame.to_local(wi);
+        self.material.eval(self.wo_local, wi_l) * wi_l.z.abs()
+    }
+}
+
+/// Emitted radiance toward `wo` at a hit, if its object is an area light.
+pub fn emitted(scene: &Scene, hit: &Intersection, wo: Vec3) -> Rgb {
+    match scene.objects[hit.object as usize].light {
+        Some(li) => match &scene.lights[li as usize] {
+            Light::Area(a) => a.le(hit.sp.ng, wo),
+            _ => Rgb::ZERO,
+        },
+        None => Rgb::ZERO,
+    }
+}
+
+/// Direct lighting at a non-specular hit: one light sample and one BSDF sample, MIS-weighted.
+pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut TileStats) -> Rgb {
+    let mut l = Rgb::ZERO;
+    let (u_sel, u_prim, u_light) = (rng.f32(), rng.f32(), rng.vec2());
+    let (u_lobe, u_bsdf) = (rng.f32(), rng.vec2());
+    let Some((li, pmf, _)) = scene.light_distr.sample(u_sel) else {
+        return l;
+    };
+    let light = &scene.lights[li];
+    let prims = &scene.bvh.prims;
+    if let Some(ls) = light.sample_li(&sh.sp, u_prim, u_light, prims) {
+        let f = sh.f_cos(ls.wi);
+        if f != Rgb::ZERO {
+            stats.shadow_rays += 1;
+            if !scene.occluded(&sh.sp.spawn_ray_to(&ls.p_light)) {
+                if ls.delta {
+                    l += f * ls.li / pmf;
+                } else {
+                    let pdf_light = pmf * ls.pdf;
+                    let pdf_bsdf = sh.material.pdf(sh.wo_local, sh.frame.to_local(ls.wi));
+                    l += f * ls.li * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light);
+                }
+            }
+        }
+    }
+    // BSDF sampling finds area lights the light sample would reach only with low density.
+    if light.is_delta() && scene.lights.iter().all(Light::is_delta) {
+        return l;
+    }
+    let Some(bs) = sh
+        .material
+        .sample(sh.wo_local, u_lobe, u_bsdf, TransportMode::Radiance)
+    else {
+        return l;
+    };
+    if bs.delta {
+        return l;
+    }
+    let wi = sh.frame.to_world(bs.wi);
+    let f = sh.f_cos(wi);
+    if f == Rgb::ZERO {
+        return l;
+    }
+    stats.bounce_rays += 1;
+    let ray = sh.sp.spawn_ray(wi);
+    if let Some(hit) = scene.intersect(&ray) {
+        if let Some(k) = scene.objects[hit.object as usize].light {
+            let le = emitted(scene, &hit, -wi);
+            if le != Rgb::ZERO {
+                let pdf_light = scene.light_distr.pmf(k as usize)
+                    * scene.lights[k as usize].pdf_li(sh.sp.p, &hit.sp);
+                l += f * le * (power_heuristic(bs.pdf, pdf_light) / bs.pdf);
+            }
+        }
+    }
+    l
+}
