@@ -126,7 +126,10 @@ impl Ggx {
             return 0.0;
         }
         let a2 = self.alpha * self.alpha;
-        let t = cos2 * (a2 - 1.0) + 1.0;
+        // cos²θ (α² − 1) + 1 written as cos²θ α² + sin²θ, with sin²θ from x and y: the first
+        // form cancels catastrophically in f32 near the lobe's peak when α is small (at
+        // α = 1e-3, 1 − cos²θ carries ~6% error relative to α²).
+        let t = cos2 * a2 + (wm.x * wm.x + wm.y * wm.y);
         a2 / (PI * t * t)
     }
     fn lambda(&self, w: Vec3) -> f32 {

@@ -11,7 +11,7 @@ mod hard_cases {
     use glam::Vec3;
     use photonfarm_core::film::TileStats;
     use photonfarm_core::geometry::Ray;
-    use photonfarm_core::image_io::{mean, rmse};
+    use photonfarm_core::image_io::{mean, rmse, rmse_clamped};
     use photonfarm_core::integrators::PreparedData;
     use photonfarm_core::math::sample_uniform_sphere;
     use photonfarm_core::photon::kdtree::KdTree;
@@ -328,11 +328,11 @@ mod hard_cases {
 
     #[test]
     fn open_mesh_renders_from_inside_and_outside() {
-        // A box with its top missing: light enters, photons land inside.
-        let d = desc(
+        // A floor and one wall, both two-sided, open everywhere else; a point light above.
+        let mut d = desc(
             r#"{
-          "camera": { "eye": [0, 3, 0.01], "target": [0, 0, 0], "fov_deg": 60, "width": 12, "height": 12 },
-          "render": { "spp": 4, "integrator": { "pm": { "photons": 10000, "caustic_photons": 0, "gather_rays": 4 } } },
+          "camera": { "eye": [0, 3, 0.0001], "target": [0, -1, 0], "fov_deg": 0.5, "width": 4, "height": 4 },
+          "render": { "spp": 16, "integrator": { "pm": { "photons": 10000, "caustic_photons": 0, "gather_rays": 4 } } },
           "materials": { "w": { "diffuse": { "albedo": [0.7, 0.7, 0.7] } } },
           "objects": [
             { "shape": { "quad": { "corners": [[-1, -1, -1], [1, -1, -1], [1, -1, 1], [-1, -1, 1]] } }, "material": "w", "two_sided": true },
@@ -341,8 +341,35 @@ mod hard_cases {
           "lights": [ { "point": { "position": [0, 2, 0], "intensity": [5, 5, 5] } } ]
         }"#,
         );
-        let out = run(&d, true);
-        assert!(max_mean(&out.px) > 0.0);
+        d.render.max_depth = 1;
+        // Inside: the floor under the light has L = ρ/π · I / h² (h = 3); the 0.5° view varies
+        // cos³ by < 1e-4, and a point light has no sampling noise.
+        let inside = mean(&run(&d, false).px).x;
+        let expect = 0.7 / std::f64::consts::PI * 5.0 / 9.0;
+        assert!(
+            (inside - expect).abs() < 1e-3 * expect,
+            "{inside} vs {expect}"
+        );
+        // Outside, under the floor: its two-sided back faces away from the light and must
+        // stay black (the shadow ray crosses the floor itself).
+        d.camera.eye = Vec3::new(0.0, -3.0, 0.0001);
+        assert_eq!(mean(&run(&d, false).px).max_element(), 0.0);
+        // Photons land on the two quads only, and on both.
+        d.render.max_depth = 8;
+        let maps = run(&d, true).maps.unwrap();
+        let origin = scene(&d).world_origin.as_vec3();
+        let (mut floor, mut wall) = (0, 0);
+        for p in &maps.global.photons {
+            let q = p.position() + origin;
+            if (q.y + 1.0).abs() < 1e-4 {
+                floor += 1;
+            } else if (q.z + 1.0).abs() < 1e-4 {
+                wall += 1;
+            } else {
+                panic!("photon off the mesh at {q}");
+            }
+        }
+        assert!(floor > 0 && wall > 0, "floor {floor}, wall {wall}");
     }
 
     // ---- Lights ----
@@ -385,25 +412,68 @@ mod hard_cases {
         ))
     }
 
+    /// Looks straight down at the floor's centre (0, −1, 0) with a 0.5° view, direct light only.
+    fn look_at_floor_centre(d: &mut SceneDesc, spp: u32) {
+        d.render.max_depth = 1;
+        d.render.spp = spp;
+        d.camera.eye = Vec3::new(0.0, 0.0, 0.0);
+        d.camera.target = Vec3::new(0.0, -1.0, 0.0);
+        d.camera.up = Vec3::Z;
+        d.camera.fov_deg = 0.5;
+        d.camera.width = 4;
+        d.camera.height = 4;
+    }
+
     #[test]
     fn light_touching_a_wall() {
+        // A 0.4 × 0.4 two-sided emitter 1e-7 below the ceiling.
         let extra = r#", { "shape": { "quad": { "corners": [[-0.2, 0.9999999, -0.2], [0.2, 0.9999999, -0.2], [0.2, 0.9999999, 0.2], [-0.2, 0.9999999, 0.2]] } },
                           "material": "black", "emission": [10, 10, 10], "two_sided": true }"#;
-        let out = run(&room_with("", extra).clone_without_lights(), true);
+        let mut d = room_with("", extra).clone_without_lights();
+        let out = run(&d, true);
         assert!(max_mean(&out.px) > 0.0);
+        // The floor below it (h = 2) gets E = π L F, with F the form factor of four 0.2 × 0.2
+        // corner rectangles: F = 4/(2π) · 2 X/√(1+X²) atan(X/√(1+X²)), X = 0.1.
+        look_at_floor_centre(&mut d, 256);
+        let x = 0.1f64;
+        let r = (1.0 + x * x).sqrt();
+        let f = 4.0 / (2.0 * std::f64::consts::PI) * 2.0 * x / r * (x / r).atan();
+        let expect = 0.6 / std::f64::consts::PI * std::f64::consts::PI * 10.0 * f;
+        let got = mean(&run(&d, false).px).x;
+        // Area sampling of a small square 2 away: cos²/d² varies by < 6% over it, so 4096
+        // samples leave < 0.1% noise; the 1e-7 gap to the ceiling must not lose light.
+        assert!((got - expect).abs() < 5e-3 * expect, "{got} vs {expect}");
     }
 
     #[test]
     fn point_light_exactly_on_a_surface() {
-        let out = run(
-            &room_with(
-                r#"{ "point": { "position": [0, 1, 0], "intensity": [3, 3, 3] } }"#,
-                "",
-            ),
-            true,
+        // On the one-sided ceiling: photons leaving upward meet its back and die, so exactly
+        // half the power Φ = 4πI enters, and a closed room of albedo ρ stores Φ/2 · 1/(1 − ρ).
+        let mut d = room_with(
+            r#"{ "point": { "position": [0, 1, 0], "intensity": [3, 3, 3] } }"#,
+            "",
         );
-        // Half the light's power enters the room; the floor below is lit.
-        assert!(max_mean(&out.px) > 0.0);
+        pm(&mut d).photons = 40_000;
+        let out = run(&d, true);
+        let maps = out.maps.unwrap();
+        let stored: f64 = maps.global.photons.iter().map(|p| p.flux().x as f64).sum();
+        let rho = 0.6f64;
+        let expect = 4.0 * std::f64::consts::PI * 3.0 / 2.0 / (1.0 - rho);
+        // Per emitted path the stores are B·K: B ~ Bernoulli(1/2) (enters), K geometric with
+        // mean 1/(1−ρ) and variance ρ/(1−ρ)², so the relative variance per path is 1 + 2ρ and
+        // N ≈ stored · 2(1−ρ) paths were emitted: 4σ = 4 √((1 + 2ρ)/N) ≈ 3.3% here; a light
+        // whose whole power entered would be off by 100%.
+        let paths = maps.global.photons.len() as f64 * 2.0 * (1.0 - rho);
+        let tol = 4.0 * ((1.0 + 2.0 * rho) / paths).sqrt();
+        assert!(
+            (stored / expect - 1.0).abs() < tol,
+            "stored {stored} vs {expect} (tol {tol:.4})"
+        );
+        // The floor straight below: L = ρ/π · I / h², h = 2.
+        look_at_floor_centre(&mut d, 16);
+        let got = mean(&run(&d, false).px).x;
+        let expect = rho / std::f64::consts::PI * 3.0 / 4.0;
+        assert!((got - expect).abs() < 1e-3 * expect, "{got} vs {expect}");
     }
 
     #[test]
@@ -493,16 +563,37 @@ mod hard_cases {
 
     #[test]
     fn ior_1_glass_is_invisible() {
-        let glass = run(&sphere_room(r#"{ "dielectric": { "ior": 1.0 } }"#), false).px;
+        // Index-1 glass bends nothing; the shadow its shadow rays still cast (they stop at any
+        // primitive) is filled by the caustic map, whose photons pass straight through.
+        let mut glass = sphere_room(r#"{ "dielectric": { "ior": 1.0 } }"#);
         let mut empty = small_cornell(16);
         empty
             .objects
             .retain(|o| o.material != "glass" && o.material != "mirror");
-        let none = run(&empty, false).px;
-        // Same light paths, different random numbers: equal within noise.
-        assert_same_image(&none, &glass, 0.5, "ior 1");
-        let (a, b) = (mean(&glass), mean(&none));
-        assert!(((a - b) / b).abs().max_element() < 0.05, "{a} vs {b}");
+        glass.render.spp = 256;
+        empty.render.spp = 256;
+        let reseed = |d: &SceneDesc| {
+            let mut d = d.clone();
+            d.render.seed = 1;
+            d
+        };
+        // Clamped to [0, 1]: the light's own edge pixels (radiance ≫ 1) would dominate.
+        let (g0, g1) = (run(&glass, true).px, run(&reseed(&glass), true).px);
+        let (e0, e1) = (run(&empty, true).px, run(&reseed(&empty), true).px);
+        // Seed-to-seed RMSE is √2 σ of one image; if glass is invisible, glass − empty has
+        // variance σ_g² + σ_e² at most (less where they share random numbers). The RMSE of
+        // 768 values is itself uncertain by ~2.5%: 1.2 leaves 4σ of that and the caustic
+        // estimate's blur at the shadow's edge.
+        let (ng, ne) = (rmse_clamped(&g0, &g1), rmse_clamped(&e0, &e1));
+        let bound = 1.2 * ((ng * ng + ne * ne) / 2.0).sqrt();
+        let e = rmse_clamped(&g0, &e0);
+        let shadowed = rmse_clamped(&run(&glass, false).px, &run(&empty, false).px);
+        eprintln!("ior 1: rmse {e:.5}, bound {bound:.5}, without the caustic map {shadowed:.5}");
+        assert!(e < bound, "ior 1: rmse {e:.5} > {bound:.5}");
+        assert!(
+            shadowed > 2.0 * bound,
+            "the shadow must show without the caustic map"
+        );
     }
 
     #[test]
@@ -530,16 +621,89 @@ mod hard_cases {
         assert!(!out.maps.unwrap().caustic.is_empty());
     }
 
+    /// A sphere of `material` (radius 0.3) inside a uniform two-sided emitter of radiance 1 and
+    /// albedo 0, seen head-on through a 0.5° view: the image is the directional albedo a(n).
+    fn furnace_sphere(material: &str, spp: u32) -> SceneDesc {
+        desc(&format!(
+            r#"{{
+          "camera": {{ "eye": [0, 0, 1.5], "target": [0, 0, 0], "fov_deg": 0.5, "width": 4, "height": 4 }},
+          "render": {{ "spp": {spp}, "integrator": {{ "pm": {{ "photons": 2000, "caustic_photons": 2000, "gather_rays": 2 }} }} }},
+          "materials": {{ "m": {material}, "black": {{ "diffuse": {{ "albedo": [0, 0, 0] }} }} }},
+          "objects": [ {{ "shape": {{ "sphere": {{ "radius": 0.3 }} }}, "material": "m" }},
+                       {{ "shape": {{ "sphere": {{ "radius": 3 }} }}, "material": "black", "emission": [1, 1, 1], "two_sided": true }} ]
+        }}"#
+        ))
+    }
+
+    /// ∫ f(n, wi) cos θi dωi by stratified quadrature over the hemisphere.
+    fn directional_albedo(f: impl Fn(Vec3) -> f32) -> f64 {
+        let k = 1500;
+        let mut sum = 0.0f64;
+        for i in 0..k {
+            for j in 0..k {
+                let u = glam::Vec2::new((i as f32 + 0.5) / k as f32, (j as f32 + 0.5) / k as f32);
+                let wi = sample_uniform_sphere(u);
+                if wi.z > 0.0 {
+                    sum += (f(wi) * wi.z) as f64;
+                }
+            }
+        }
+        sum * 4.0 * PI as f64 / (k * k) as f64
+    }
+
     #[test]
     fn glossy_roughness_0_and_1() {
-        for r in [0.0, 1.0] {
-            for m in [
-                format!(r#"{{ "conductor": {{ "f0": [0.9, 0.9, 0.9], "roughness": {r} }} }}"#),
-                format!(r#"{{ "plastic": {{ "diffuse": [0.5, 0.5, 0.5], "roughness": {r} }} }}"#),
-            ] {
-                let out = run(&sphere_room(&m), true);
-                assert!(max_mean(&out.px) > 0.0, "{m}");
-            }
+        use photonfarm_core::bsdf::{fresnel_dielectric, Material};
+        let n = Vec3::Z;
+        let plastic = |alpha: f32| Material::Plastic {
+            diffuse: Rgb::splat(0.5),
+            specular: Rgb::ONE,
+            ior: 1.5,
+            alpha,
+        };
+        // Roughness 0 is clamped to α = 1e-3, a lobe too narrow for quadrature: its specular
+        // albedo is F(1) · G ≈ F(1) (G = 1 − O(α²)); the diffuse part is smooth.
+        let f0 = ((1.5f64 - 1.0) / 2.5).powi(2);
+        let plastic_diffuse = directional_albedo(|wi| {
+            0.5 / PI * (1.0 - fresnel_dielectric(1.0, 1.5)) * (1.0 - fresnel_dielectric(wi.z, 1.5))
+        });
+        let cases = [
+            (
+                r#"{ "conductor": { "f0": [1, 1, 1], "roughness": 0 } }"#.to_string(),
+                1.0,
+            ),
+            (
+                r#"{ "conductor": { "f0": [1, 1, 1], "roughness": 1 } }"#.to_string(),
+                directional_albedo(|wi| {
+                    Material::Conductor {
+                        f0: Rgb::ONE,
+                        alpha: 1.0,
+                    }
+                    .eval(n, wi)
+                    .x
+                }),
+            ),
+            (
+                r#"{ "plastic": { "diffuse": [0.5, 0.5, 0.5], "roughness": 0 } }"#.to_string(),
+                f0 + plastic_diffuse,
+            ),
+            (
+                r#"{ "plastic": { "diffuse": [0.5, 0.5, 0.5], "roughness": 1 } }"#.to_string(),
+                directional_albedo(|wi| plastic(1.0).eval(n, wi).x),
+            ),
+        ];
+        for (m, expect) in cases {
+            let out = run(&furnace_sphere(&m, 256), true);
+            let px: Vec<f64> = out.px.iter().map(|p| p.x as f64).collect();
+            let got = px.iter().sum::<f64>() / px.len() as f64;
+            // 4σ of the mean of 16 pixels, from their spread, plus 1e-3 for the quadrature and
+            // the O(α²) of the clamped lobe.
+            let var = px.iter().map(|v| (v - got).powi(2)).sum::<f64>() / (px.len() - 1) as f64;
+            let tol = 4.0 * (var / px.len() as f64).sqrt() + 1e-3;
+            assert!(
+                (got - expect).abs() < tol,
+                "{m}: {got} vs {expect} (tol {tol:.4})"
+            );
         }
     }
 
@@ -698,20 +862,85 @@ mod hard_cases {
 
     #[test]
     fn camera_inside_glass_sphere() {
-        let mut d = small_cornell(12);
-        d.camera.eye = Vec3::new(0.42, -0.65, 0.25);
-        d.camera.target = Vec3::new(0.0, 0.0, -1.0);
+        // At the centre of a glass sphere in a uniform emitter every ray meets the surface
+        // head-on; reflections keep weight 1 and the way out multiplies radiance by η², so the
+        // image is exactly η² (radiance L/η² is invariant), at zero variance.
+        let mut d = furnace_sphere(r#"{ "dielectric": { "ior": 1.5 } }"#, 4);
+        d.camera.eye = Vec3::ZERO;
+        d.camera.target = Vec3::new(0.3, 0.2, -1.0);
+        d.camera.fov_deg = 90.0;
+        d.camera.width = 8;
+        d.camera.height = 8;
+        d.render.max_depth = 32;
         let out = run(&d, true);
-        assert!(max_mean(&out.px) > 0.0);
+        for p in &out.px {
+            assert!((p.x - 2.25).abs() < 1e-4, "{p} vs η² = 2.25");
+        }
+    }
+
+    #[test]
+    fn glass_and_mirror_spheres_in_a_furnace() {
+        // Seen from outside, glass in a uniform emitter is invisible (exactly 1: the η² in and
+        // out cancel); a mirror of reflectance 0.7 shows 0.7.
+        for (m, expect) in [
+            (r#"{ "dielectric": { "ior": 1.5 } }"#, 1.0f32),
+            (r#"{ "mirror": { "reflectance": [0.7, 0.7, 0.7] } }"#, 0.7),
+        ] {
+            let mut d = furnace_sphere(m, 4);
+            d.render.max_depth = 32;
+            let out = run(&d, true);
+            for p in &out.px {
+                assert!((p.x - expect).abs() < 1e-4, "{m}: {p} vs {expect}");
+            }
+        }
     }
 
     #[test]
     fn fov_1_and_170_degrees() {
-        for fov in [1.0, 170.0] {
-            let mut d = small_cornell(12);
+        // A headlight (point light at the eye) on a plane at distance 1: a ray θ off the axis
+        // sees L = ρ/π · I cos³θ. Each pixel's expected value is that averaged over the pixel,
+        // by quadrature through the camera's raster → direction map written out here.
+        for fov in [1.0f32, 170.0] {
+            let spp = 64;
+            let mut d = desc(
+                r#"{
+              "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 12, "height": 12 },
+              "render": { "spp": 64, "max_depth": 1 },
+              "materials": { "w": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } } },
+              "objects": [ { "shape": { "quad": { "corners": [[-100, -100, -1], [100, -100, -1], [100, 100, -1], [-100, 100, -1]] } }, "material": "w" } ],
+              "lights": [ { "point": { "position": [0, 0, 0], "intensity": [1, 1, 1] } } ]
+            }"#,
+            );
             d.camera.fov_deg = fov;
-            let out = run(&d, true);
-            assert!(max_mean(&out.px) > 0.0, "fov {fov}");
+            let out = run(&d, false);
+            let t = (fov.to_radians() * 0.5).tan() as f64;
+            let q = 32;
+            for y in 0..12 {
+                for x in 0..12 {
+                    let (mut m, mut m2) = (0.0f64, 0.0f64);
+                    for i in 0..q {
+                        for j in 0..q {
+                            let sx =
+                                (2.0 * (x as f64 + (i as f64 + 0.5) / q as f64) / 12.0 - 1.0) * t;
+                            let sy =
+                                (1.0 - 2.0 * (y as f64 + (j as f64 + 0.5) / q as f64) / 12.0) * t;
+                            let cos = 1.0 / (1.0 + sx * sx + sy * sy).sqrt();
+                            let l = 0.5 / std::f64::consts::PI * cos.powi(3);
+                            m += l;
+                            m2 += l * l;
+                        }
+                    }
+                    let n = (q * q) as f64;
+                    let (m, var) = (m / n, (m2 / n - (m / n).powi(2)).max(0.0));
+                    // 4σ of a 64-sample mean of the jittered pixel, plus f32 rounding.
+                    let tol = 4.0 * (var / spp as f64).sqrt() + 1e-5 * m + 1e-7;
+                    let got = out.px[y * 12 + x].x as f64;
+                    assert!(
+                        (got - m).abs() < tol,
+                        "fov {fov} pixel ({x}, {y}): {got} vs {m} ± {tol}"
+                    );
+                }
+            }
         }
     }
 
@@ -744,6 +973,117 @@ mod hard_cases {
         // stores ~100 photons here, so 1M photons are ~10k paths: the map's total flux has ~1%
         // noise (geometric path lengths); 100k photons (1k paths) gave ±3% and could not tell.
         assert!((got - 100.0).abs() < 4.0, "furnace ρ=0.99: {got} vs 100");
+    }
+
+    // ---- Degenerate settings and inputs ----
+
+    #[test]
+    fn max_depth_0_shows_emitters_only() {
+        // Depth 0: emission seen directly, nothing else. The uniform emitter is 1 everywhere
+        // around the sphere, and the diffuse sphere in front of it is black.
+        let mut d = furnace_sphere(r#"{ "diffuse": { "albedo": [0.8, 0.8, 0.8] } }"#, 4);
+        d.render.max_depth = 0;
+        d.camera.fov_deg = 60.0;
+        d.camera.width = 16;
+        d.camera.height = 16;
+        let out = run(&d, true);
+        // Pixels on the sphere's silhouette are partly covered: between 0 and 1.
+        assert!(out.px.iter().all(|p| (0.0..=1.0).contains(&p.x)));
+        assert!(out.px[0].x == 1.0 && out.px[8 * 16 + 8].x == 0.0);
+    }
+
+    #[test]
+    fn tile_larger_than_the_image_gives_the_same_image() {
+        let mut d = small_cornell(12);
+        d.render.tile_size = 5;
+        let small = run(&d, true).px;
+        d.render.tile_size = 4096;
+        assert_eq!(small, run(&d, true).px);
+    }
+
+    #[test]
+    fn zero_area_emitter_renders_black() {
+        // A degenerate (collinear) emitting triangle has no area and no power.
+        let extra = r#", { "shape": { "triangle": { "vertices": [[0, 0.5, 0], [0.1, 0.5, 0], [0.2, 0.5, 0]] } },
+                          "material": "black", "emission": [1e6, 1e6, 1e6] }"#;
+        let out = run(&room_with("", extra).clone_without_lights(), true);
+        assert_eq!(max_mean(&out.px), 0.0);
+    }
+
+    #[test]
+    fn directional_light_parallel_to_the_floor() {
+        // Light travelling exactly along the floor: cos θ = 0 on it, so the floor stays black;
+        // the wall facing the light is lit.
+        let mut d = room_with(
+            r#"{ "directional": { "direction": [1, 0, 0], "irradiance": [2, 2, 2] } }"#,
+            "",
+        );
+        d.objects.clear();
+        d.objects.push(
+            serde_json::from_str(r#"{ "shape": { "quad": { "corners": [[-1, -1, 1], [1, -1, 1], [1, -1, -1], [-1, -1, -1]] } }, "material": "w" }"#)
+                .unwrap(),
+        );
+        look_at_floor_centre(&mut d, 4);
+        assert_eq!(max_mean(&run(&d, true).px), 0.0);
+    }
+
+    #[test]
+    fn spot_light_of_a_tiny_cone() {
+        // A 0.5° spot aimed at the floor's centre: Φ ≈ I · π θ² is tiny but direct light on
+        // its axis is the full I / h². (Below ~0.03° cos θ rounds to 1 in f32 and the cone
+        // closes: a known limit of the cosine form.)
+        let mut d = room_with(
+            r#"{ "spot": { "position": [0, 1, 0], "target": [0, -1, 0], "intensity": [3, 3, 3], "cone_deg": 0.5, "falloff_start_deg": 0.25 } }"#,
+            "",
+        );
+        let out = run(&d, true);
+        assert!(out.px.iter().all(|p| p.is_finite()));
+        look_at_floor_centre(&mut d, 4);
+        d.camera.fov_deg = 1e-4;
+        let got = mean(&run(&d, false).px).x;
+        let expect = 0.6 / std::f64::consts::PI * 3.0 / 4.0;
+        assert!((got - expect).abs() < 1e-3 * expect, "{got} vs {expect}");
+    }
+
+    #[test]
+    fn sphere_of_radius_1e_minus_6() {
+        // A sphere far below a pixel's footprint: hit rarely, and never with a NaN normal.
+        let mut d = small_cornell(12);
+        d.objects.push(
+            serde_json::from_str(r#"{ "shape": { "sphere": { "center": [0, 0, 0], "radius": 1e-6 } }, "material": "glass" }"#)
+                .unwrap(),
+        );
+        let with = run(&d, true);
+        assert!(max_mean(&with.px) > 0.0);
+    }
+
+    #[test]
+    fn prepared_data_of_a_hard_scene_round_trips() {
+        // The TIR slab (long photon paths) through bytes: the worker's rebuilt copy renders the
+        // same tile as the original.
+        use photonfarm_core::integrators::{prepare, render_tile, Prepared};
+        let mut d = room_with(
+            r#"{ "point": { "position": [0, -0.5, 0], "intensity": [1, 1, 1] } }"#,
+            r#", { "shape": { "box": { "min": [-0.8, -0.55, -0.8], "max": [0.8, -0.45, 0.8] } }, "material": "glass" }"#,
+        );
+        d.materials.insert(
+            "glass".into(),
+            serde_json::from_str(r#"{ "dielectric": { "ior": 2.4 } }"#).unwrap(),
+        );
+        pm(&mut d).caustic_photons = 3000;
+        let s = scene(&d);
+        let (p, _) = prepare(&s, &settings(&d, &s), 0);
+        let q = Prepared::from_bytes(&p.to_bytes()).unwrap();
+        let rect = photonfarm_core::film::TileRect {
+            x0: 0,
+            y0: 0,
+            width: 12,
+            height: 12,
+        };
+        assert_eq!(
+            render_tile(&s, &p, rect).sums,
+            render_tile(&s, &q, rect).sums
+        );
     }
 
     trait WithoutLights {
