@@ -1,0 +1,16 @@
+#!/usr/bin/env bash
+# Renders the bundled scenes under several settings and prints each EXR's SHA-256 prefix, to
+# check that a change keeps images bit-identical: run with the old and the new binary, diff.
+#   tools/exr_hashes.sh target/release/photonfarm /tmp/hashes-new > new.txt
+set -u
+B=$1; O=$2; mkdir -p "$O"; cd "$(dirname "$0")/.."
+run() { name=$1; shift; "$B" render "$@" -o "$O/$name.exr" -q > "$O/$name.log" 2>&1; echo "$name $(sha256sum < "$O/$name.exr" | cut -c1-16)"; }
+for s in cornell-box cornell-spheres thin-wall; do run "$s" "scenes/$s.json"; done
+run spheres-pre-off scenes/cornell-spheres.json --precomputed off --spp 4
+run spheres-nophotons scenes/cornell-spheres.json --no-photons
+run spheres-caustic scenes/cornell-spheres.json --term caustic --spp 4
+run spheres-indirect scenes/cornell-spheres.json --term indirect --spp 4
+run box-g1 scenes/cornell-box.json --spp 8 --gather-rays 1 --k 20 --threads 1
+run spheres-proj-off scenes/cornell-spheres.json --projection off --spp 4
+run thin-farm scenes/thin-wall.json --spp 4 --workers 2
+run thin-local4 scenes/thin-wall.json --spp 4
