@@ -132,54 +132,22 @@ pub struct RenderStats {
     pub effects: Vec<photonfarm_core::effects::Decision>,
 }
 
+/// `pm`'s light-pass figures (keys in docs/cli.md) and what the tile pass adds to them.
 #[derive(Serialize, Debug)]
 pub struct PhotonStats {
-    pub global_emitted: u64,
-    pub global_stored: u64,
-    pub caustic_emitted: u64,
-    pub caustic_stored: u64,
-    /// Emitted caustic paths that stored a caustic photon (the caustic yield).
-    pub caustic_yield: f64,
-    /// Caustic photons were emitted through projection maps.
-    pub caustic_projection: bool,
-    pub global_bytes: u64,
-    pub caustic_bytes: u64,
-    pub shoot_seconds: f64,
-    pub kdtree_build_seconds: f64,
-    pub precompute_seconds: f64,
-    pub precomputed_photons: u64,
+    #[serde(flatten)]
+    pub pass: photonfarm_core::integrators::pm::PmReport,
     pub photon_lookups: u64,
     /// Thread-seconds spent in final gathering, summed over tiles.
     pub gather_thread_seconds: f64,
-    pub gather_rays: u32,
-    pub global_k: u32,
-    pub caustic_k: u32,
-    pub precomputed_radiance: bool,
-    pub warnings: Vec<String>,
 }
 
 impl PhotonStats {
-    fn from_report(r: photonfarm_core::integrators::pm::PmReport) -> Self {
+    fn from_report(pass: photonfarm_core::integrators::pm::PmReport) -> Self {
         PhotonStats {
-            global_emitted: r.global_emitted,
-            global_stored: r.global_stored,
-            caustic_emitted: r.caustic_emitted,
-            caustic_stored: r.caustic_stored,
-            caustic_yield: r.caustic_yield,
-            caustic_projection: r.caustic_projection,
-            global_bytes: r.global_bytes,
-            caustic_bytes: r.caustic_bytes,
-            shoot_seconds: r.shoot_seconds,
-            kdtree_build_seconds: r.kdtree_build_seconds,
-            precompute_seconds: r.precompute_seconds,
-            precomputed_photons: r.precomputed_photons,
+            pass,
             photon_lookups: 0,
             gather_thread_seconds: 0.0,
-            gather_rays: r.gather_rays,
-            global_k: r.global_k,
-            caustic_k: r.caustic_k,
-            precomputed_radiance: r.precomputed_radiance,
-            warnings: r.warnings,
         }
     }
 }
@@ -273,7 +241,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     bar.finish_and_clear();
     let photon_stats = report.pm.clone().map(PhotonStats::from_report);
     if let Some(p) = &photon_stats {
-        for w in &p.warnings {
+        for w in &p.pass.warnings {
             eprintln!("warning: {w}");
         }
     }
@@ -408,7 +376,7 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
             d.reason
         );
     }
-    if let Some(p) = &s.photons {
+    if let Some(p) = s.photons.as_ref().map(|p| &p.pass) {
         println!(
             "photons    global {} stored / {} emitted ({} KiB), caustic {} / {} ({} KiB)",
             p.global_stored,
@@ -431,7 +399,7 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
         }
         println!(
             "           shoot {:.3} s, kD-trees {:.3} s, precompute {:.3} s ({} radiance photons), {} lookups",
-            p.shoot_seconds, p.kdtree_build_seconds, p.precompute_seconds, p.precomputed_photons, p.photon_lookups
+            p.shoot_seconds, p.kdtree_build_seconds, p.precompute_seconds, p.precomputed_photons, s.photons.as_ref().map_or(0, |q| q.photon_lookups)
         );
         println!(
             "           k {} / caustic k {}, {} gather rays, precomputed radiance {}",

@@ -211,7 +211,7 @@ impl Prepared {
         }
     }
 
-    /// Rebuilds what `to_bytes` wrote (search structures included) for `scene`.
+    /// Rebuilds what `to_bytes` wrote, search structures included.
     pub fn from_bytes(bytes: &[u8]) -> Result<Prepared, PreparedError> {
         let bad = |m: &str| PreparedError::Malformed(m.to_string());
         if bytes.len() < 12 || &bytes[..8] != BYTES_MAGIC {
