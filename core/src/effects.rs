@@ -36,7 +36,7 @@ pub fn analyze(
     max_depth: u32,
     overrides: EffectOverrides,
 ) -> Vec<Decision> {
-    let used = |pred: &dyn Fn(&crate::bsdf::Material) -> bool| {
+    let used = |pred: &dyn Fn(&crate::materials::Material) -> bool| {
         scene
             .objects
             .iter()

@@ -3,7 +3,6 @@
 //! convert at their edge.
 
 pub mod accel;
-pub mod bsdf;
 pub mod camera;
 pub mod effects;
 pub mod film;
@@ -11,6 +10,7 @@ pub mod geometry;
 pub mod image_io;
 pub mod integrators;
 pub mod light;
+pub mod materials;
 pub mod math;
 pub mod path;
 pub mod photon;

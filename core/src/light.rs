@@ -2,12 +2,19 @@
 //! diffuse area emitters by radiance (W m⁻² sr⁻¹), directional lights by
 //! irradiance (W/m²). Each reports its power `phi` and samples emission
 //! (`sample_le`) for the photon pass, and incident light (`sample_li`) for
-//! direct lighting.
+//! direct lighting. Bidirectional methods also need the densities of an emitted
+//! ray given after the fact (`pdf_le`) and of a point on an area light
+//! (`AreaLight::pdf_point`).
+//!
+//! Emission densities are split as pbrt's: `pdf_pos` per unit area on the light
+//! and `pdf_dir` per unit solid angle. A delta in position (point, spot) has
+//! `pdf_pos = 1`, a delta in direction (directional) `pdf_dir = 1`; the flags in
+//! `EmissionSample` say which.
 
 use crate::geometry::{sphere_point, triangle_point, Primitive, Ray, Shape, SurfacePoint};
 use crate::math::{
     sample_cosine_hemisphere, sample_uniform_cone, sample_uniform_disk_concentric,
-    sample_uniform_sphere, sample_uniform_triangle, smoothstep, Distribution1D, Frame,
+    sample_uniform_sphere, sample_uniform_triangle, smoothstep, Distribution1D, Frame, INV_PI,
 };
 use crate::rng::Rng;
 use crate::Rgb;
@@ -66,6 +73,12 @@ pub struct EmissionSample {
     pub p: SurfacePoint,
     /// Le |cos| / (pdf_pos pdf_dir): the flux of one photon times the number shot from this light.
     pub beta: Rgb,
+    /// Area density of the ray's origin (1 for a delta position).
+    pub pdf_pos: f32,
+    /// Solid-angle density of its direction (1 for a delta direction).
+    pub pdf_dir: f32,
+    pub delta_pos: bool,
+    pub delta_dir: bool,
 }
 
 impl AreaLight {
@@ -84,6 +97,28 @@ impl AreaLight {
                 sphere_point(center, radius, sample_uniform_sphere(u))
             }
         })
+    }
+
+    /// Area density of `sample_point`: points are uniform over the light's surface.
+    pub fn pdf_point(&self) -> f32 {
+        if self.area > 0.0 {
+            1.0 / self.area
+        } else {
+            0.0
+        }
+    }
+
+    /// Solid-angle density of emitting toward `w` from a point with geometric normal `n`:
+    /// cosine-weighted about the side picked (each side with probability ½ if two-sided).
+    pub fn pdf_dir(&self, n: Vec3, w: Vec3) -> f32 {
+        let cos = n.dot(w);
+        if self.two_sided {
+            0.5 * cos.abs() * INV_PI
+        } else if cos > 0.0 {
+            cos * INV_PI
+        } else {
+            0.0
+        }
     }
 
     /// Emitted radiance leaving a point with geometric normal `n` toward `w`.
@@ -239,6 +274,22 @@ impl Light {
         }
     }
 
+    /// Densities `(pdf_pos, pdf_dir)` with which `sample_le` emits `ray`, leaving a point with
+    /// geometric normal `n` (area lights; ignored by the others).
+    pub fn pdf_le(&self, ray: &Ray, n: Vec3) -> (f32, f32) {
+        match self {
+            Light::Point { .. } => (1.0, 1.0 / (4.0 * PI)),
+            Light::Spot { .. } => {
+                // Rejection sampling makes the direction density I(ω) / Φ.
+                let phi = self.phi().max_element();
+                let i = self.intensity(ray.d.normalize()).max_element();
+                (1.0, if phi > 0.0 { i / phi } else { 0.0 })
+            }
+            Light::Area(a) => (a.pdf_point(), a.pdf_dir(n, ray.d.normalize())),
+            Light::Directional { radius, .. } => (1.0 / (PI * radius * radius), 1.0),
+        }
+    }
+
     /// Samples an emitted ray with the emission distribution. Spot falloff is sampled by
     /// rejection so that every photon of a spot carries the same flux.
     pub fn sample_le(&self, rng: &mut Rng, prims: &[Primitive]) -> Option<EmissionSample> {
@@ -256,6 +307,10 @@ impl Light {
                     ray: Ray::new(*p, w),
                     p: sp,
                     beta: phi,
+                    pdf_pos: 1.0,
+                    pdf_dir: 1.0 / (4.0 * PI),
+                    delta_pos: true,
+                    delta_dir: false,
                 })
             }
             Light::Spot {
@@ -276,10 +331,15 @@ impl Light {
                             ng: w,
                             ns: w,
                         };
+                        let i = self.intensity(w).max_element();
                         return Some(EmissionSample {
                             ray: Ray::new(*p, w),
                             p: sp,
                             beta: phi,
+                            pdf_pos: 1.0,
+                            pdf_dir: i / phi.max_element(),
+                            delta_pos: true,
+                            delta_dir: false,
                         });
                     }
                 }
@@ -297,6 +357,10 @@ impl Light {
                     ray: ps.spawn_ray(w),
                     p: ps,
                     beta: phi,
+                    pdf_pos: a.pdf_point(),
+                    pdf_dir: a.pdf_dir(ps.ng, w),
+                    delta_pos: false,
+                    delta_dir: false,
                 })
             }
             Light::Directional {
@@ -315,6 +379,10 @@ impl Light {
                     ray: Ray::new(o, *w),
                     p: sp,
                     beta: phi,
+                    pdf_pos: 1.0 / (PI * radius * radius),
+                    pdf_dir: 1.0,
+                    delta_pos: false,
+                    delta_dir: true,
                 })
             }
         }
@@ -405,14 +473,167 @@ mod tests {
                 light.phi(),
                 num
             );
-            // Emission sampling carries exactly phi per sample and leaves the front side.
+            // Emission leaves the front side only, unless two-sided.
             let mut rng = Rng::new(0, Domain::Test, 0, 0);
             for _ in 0..100 {
                 let e = light.sample_le(&mut rng, &prims).unwrap();
-                assert_eq!(e.beta, light.phi());
                 assert!(two_sided || e.ray.d.z > 0.0);
             }
         }
+    }
+
+    fn lights() -> (Vec<Light>, Vec<Primitive>) {
+        let tri = |p: [Vec3; 3]| Primitive {
+            shape: Shape::Triangle { p, n: None },
+            object: 0,
+        };
+        // Two triangles of areas 0.5 and 2, so that picking by area matters.
+        let prims = vec![
+            tri([Vec3::ZERO, Vec3::X, Vec3::Y]),
+            tri([
+                Vec3::new(0.0, 0.0, 1.0),
+                Vec3::new(2.0, 0.0, 1.0),
+                Vec3::new(0.0, 2.0, 1.0),
+            ]),
+        ];
+        let area = |two_sided| {
+            Light::Area(AreaLight {
+                radiance: Rgb::new(2.0, 1.0, 0.5),
+                two_sided,
+                prims: vec![0, 1],
+                distr: Distribution1D::new(&[0.5, 2.0]),
+                area: 2.5,
+            })
+        };
+        let lights = vec![
+            Light::Point {
+                p: Vec3::new(0.1, 0.2, 0.3),
+                intensity: Rgb::new(1.0, 2.0, 3.0),
+            },
+            Light::Spot {
+                p: Vec3::ZERO,
+                frame: Frame::from_z(Vec3::new(0.3, 0.2, 0.9).normalize()),
+                intensity: Rgb::splat(5.0),
+                cos_total: 40f32.to_radians().cos(),
+                cos_falloff_start: 25f32.to_radians().cos(),
+            },
+            area(false),
+            area(true),
+            Light::Directional {
+                w: Vec3::new(0.0, -0.6, -0.8),
+                irradiance: Rgb::splat(3.0),
+                center: Vec3::ZERO,
+                radius: 2.0,
+            },
+        ];
+        (lights, prims)
+    }
+
+    /// The emitted radiance (or intensity, or irradiance) of a sampled ray, computed from
+    /// the light's parameters, not from `sample_le`.
+    fn emitted(l: &Light, e: &EmissionSample) -> Rgb {
+        match l {
+            Light::Point { .. } | Light::Spot { .. } => l.intensity(e.ray.d),
+            Light::Area(a) => a.le(e.p.ng, e.ray.d) * e.p.ng.dot(e.ray.d).abs(),
+            Light::Directional { irradiance, .. } => *irradiance,
+        }
+    }
+
+    /// `pdf_le` against quadrature and against what `sample_le` does:
+    /// - ∫ pdf_dir dω = 1 over the sphere, by midpoint quadrature in (cos θ, φ): each kink
+    ///   (the cosine at the horizon, the cone's edge) costs at most one band, h = 5e-4 in cos θ;
+    /// - the densities reported with each sample equal `pdf_le` of the sampled ray;
+    /// - sampled directions follow pdf_dir: the mean of g/pdf_dir over samples estimates
+    ///   ∫ g dω over pdf_dir's support (a smooth g), within 4σ of the samples' spread;
+    /// - beta = Le |cos| / (pdf_pos pdf_dir), with Le from the light's parameters.
+    #[test]
+    fn emission_densities_match_quadrature_and_sampling() {
+        let (lights, prims) = lights();
+        let axis = Vec3::new(0.2, -0.5, 0.8).normalize();
+        let g = |w: Vec3| (1.0 + w.dot(axis)).powi(2) as f64;
+        let (nt, np) = (4000, 128);
+        for l in &lights {
+            let n_area = Vec3::Z; // every area-light triangle faces +z
+            let dir_pdf = |w: Vec3| l.pdf_le(&Ray::new(Vec3::ZERO, w), n_area).1;
+            let (mut pdf_int, mut g_int) = (0.0f64, 0.0f64);
+            for i in 0..nt {
+                let z = -1.0 + 2.0 * (i as f64 + 0.5) / nt as f64;
+                for j in 0..np {
+                    let phi = 2.0 * std::f64::consts::PI * (j as f64 + 0.5) / np as f64;
+                    let r = (1.0 - z * z).sqrt();
+                    let w = Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32);
+                    let d = dir_pdf(w) as f64;
+                    pdf_int += d;
+                    g_int += if d > 0.0 { g(w) } else { 0.0 };
+                }
+            }
+            let dw = 4.0 * std::f64::consts::PI / (nt * np) as f64;
+            let (pdf_int, g_int) = (pdf_int * dw, g_int * dw);
+            let delta_dir = matches!(l, Light::Directional { .. });
+            if !delta_dir {
+                assert!((pdf_int - 1.0).abs() < 2e-3, "{l:?}: ∫pdf_dir = {pdf_int}");
+            }
+            let mut rng = Rng::new(0, Domain::Test, 4, 0);
+            let n = 200_000;
+            let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+            for _ in 0..n {
+                let e = l.sample_le(&mut rng, &prims).unwrap();
+                let (pos, dir) = l.pdf_le(&e.ray, e.p.ng);
+                // 1e-4: pdf_le renormalises the ray's direction, and near the cone's edge the
+                // falloff's slope (~1/(cos_falloff − cos_total) ≈ 7) amplifies that rounding.
+                assert!(
+                    (pos - e.pdf_pos).abs() <= 1e-4 * pos && (dir - e.pdf_dir).abs() <= 1e-4 * dir,
+                    "{l:?}: pdf_le ({pos}, {dir}) vs sampled ({}, {})",
+                    e.pdf_pos,
+                    e.pdf_dir
+                );
+                assert_eq!(
+                    (e.delta_pos, e.delta_dir),
+                    (l.is_delta() && !delta_dir, delta_dir)
+                );
+                let beta = emitted(l, &e) / (e.pdf_pos * e.pdf_dir);
+                assert!(
+                    (beta - e.beta).abs().max_element() <= 1e-4 * beta.max_element(),
+                    "{l:?}"
+                );
+                let x = g(e.ray.d) / e.pdf_dir as f64;
+                sum += x;
+                sum2 += x * x;
+            }
+            if !delta_dir {
+                let mean = sum / n as f64;
+                let se = ((sum2 / n as f64 - mean * mean) / n as f64).sqrt();
+                assert!(
+                    (mean - g_int).abs() <= 4.0 * se + 1e-3 * g_int,
+                    "{l:?}: {mean} ± {se} vs {g_int}"
+                );
+            }
+        }
+    }
+
+    /// Points on an area light are uniform by area across its triangles: the mean of
+    /// h(p) / pdf_point over samples estimates ∫ h dA, which for a linear h is Σ A_i h(centroid_i).
+    #[test]
+    fn area_light_points_follow_pdf_point() {
+        let (lights, prims) = lights();
+        let Light::Area(a) = &lights[2] else {
+            unreachable!()
+        };
+        let h = |p: Vec3| 1.0 + p.x as f64 + 2.0 * p.y as f64 + 3.0 * p.z as f64;
+        let exact =
+            0.5 * h(Vec3::new(1.0, 1.0, 0.0) / 3.0) + 2.0 * h(Vec3::new(2.0, 2.0, 3.0) / 3.0);
+        let mut rng = Rng::new(0, Domain::Test, 5, 0);
+        let n = 200_000;
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        for _ in 0..n {
+            let p = a.sample_point(&prims, rng.f32(), rng.vec2()).unwrap();
+            let x = h(p.p) / a.pdf_point() as f64;
+            sum += x;
+            sum2 += x * x;
+        }
+        let mean = sum / n as f64;
+        let se = ((sum2 / n as f64 - mean * mean) / n as f64).sqrt();
+        assert!((mean - exact).abs() <= 4.0 * se, "{mean} ± {se} vs {exact}");
     }
 
     #[test]

@@ -10,9 +10,9 @@
 //! densities (pbrt-v4's `pdfFwd`/`pdfRev`; 0 with `delta` set for a perfect specular
 //! scattering), which bidirectional methods need for their MIS weights.
 
-use crate::bsdf::TransportMode;
 use crate::geometry::Ray;
 use crate::integrators::shading::Shading;
+use crate::materials::TransportMode;
 use crate::math::luminance;
 use crate::rng::Rng;
 use crate::scene::{Intersection, Scene};
@@ -165,7 +165,7 @@ pub fn walk<'a>(
         // The reverse density of the previous vertex: sampling wo from wi here.
         if let (Some(r), Some(i)) = (record.as_deref_mut(), index) {
             if i > 0 && !bs.delta {
-                let pdf_rev = sh.material.pdf(bs.wi, sh.wo_local);
+                let pdf_rev = sh.material.pdf_rev(sh.wo_local, bs.wi, cfg.mode);
                 let prev = r[i - 1].hit;
                 r[i - 1].pdf_rev = solid_angle_to_area(pdf_rev, sh.sp.p, &prev);
             }

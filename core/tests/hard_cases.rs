@@ -653,13 +653,17 @@ mod hard_cases {
 
     #[test]
     fn glossy_roughness_0_and_1() {
-        use photonfarm_core::bsdf::{fresnel_dielectric, Material};
+        use photonfarm_core::materials::{
+            fresnel_dielectric, Conductor, Material, Plastic, TransportMode,
+        };
         let n = Vec3::Z;
-        let plastic = |alpha: f32| Material::Plastic {
-            diffuse: Rgb::splat(0.5),
-            specular: Rgb::ONE,
-            ior: 1.5,
-            alpha,
+        let plastic = |alpha: f32| {
+            Material::Plastic(Plastic {
+                diffuse: Rgb::splat(0.5),
+                specular: Rgb::ONE,
+                ior: 1.5,
+                alpha,
+            })
         };
         // Roughness 0 is clamped to α = 1e-3, a lobe too narrow for quadrature: its specular
         // albedo is F(1) · G ≈ F(1) (G = 1 − O(α²)); the diffuse part is smooth.
@@ -675,11 +679,11 @@ mod hard_cases {
             (
                 r#"{ "conductor": { "f0": [1, 1, 1], "roughness": 1 } }"#.to_string(),
                 directional_albedo(|wi| {
-                    Material::Conductor {
+                    Material::Conductor(Conductor {
                         f0: Rgb::ONE,
                         alpha: 1.0,
-                    }
-                    .eval(n, wi)
+                    })
+                    .eval(n, wi, TransportMode::Radiance)
                     .x
                 }),
             ),
@@ -689,7 +693,7 @@ mod hard_cases {
             ),
             (
                 r#"{ "plastic": { "diffuse": [0.5, 0.5, 0.5], "roughness": 1 } }"#.to_string(),
-                directional_albedo(|wi| plastic(1.0).eval(n, wi).x),
+                directional_albedo(|wi| plastic(1.0).eval(n, wi, TransportMode::Radiance).x),
             ),
         ];
         for (m, expect) in cases {

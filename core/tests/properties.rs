@@ -2,8 +2,8 @@
 //! hold for all inputs in their domains, not just hand-picked ones.
 
 use glam::{Vec2, Vec3};
-use photonfarm_core::bsdf::{Material, TransportMode};
 use photonfarm_core::geometry::{intersect_triangle, Ray};
+use photonfarm_core::materials::{Conductor, Diffuse, Material, Phong, Plastic, TransportMode};
 use photonfarm_core::photon::kdtree::KdTree;
 use photonfarm_core::photon::record::{oct_decode, oct_encode, rgbe_decode, rgbe_encode, Photon};
 use photonfarm_core::Rgb;
@@ -23,22 +23,25 @@ fn upper_hemisphere() -> impl Strategy<Value = Vec3> {
 fn material() -> impl Strategy<Value = Material> {
     let c = (0f32..1.0, 0f32..1.0, 0f32..1.0).prop_map(|(r, g, b)| Rgb::new(r, g, b));
     prop_oneof![
-        c.clone().prop_map(|albedo| Material::Diffuse { albedo }),
-        (c.clone(), 0.001f32..1.0).prop_map(|(f0, a)| Material::Conductor {
+        c.clone()
+            .prop_map(|albedo| Material::Diffuse(Diffuse { albedo })),
+        (c.clone(), 0.001f32..1.0).prop_map(|(f0, a)| Material::Conductor(Conductor {
             f0,
             alpha: a.max(1e-3)
-        }),
-        (c.clone(), 1.01f32..3.0, 0.001f32..1.0).prop_map(|(d, ior, a)| Material::Plastic {
-            diffuse: d,
-            specular: Rgb::ONE,
-            ior,
-            alpha: a
-        }),
-        (0f32..0.5, 0f32..0.5, 0f32..200.0).prop_map(|(d, s, n)| Material::Phong {
+        })),
+        (c.clone(), 1.01f32..3.0, 0.001f32..1.0).prop_map(|(d, ior, a)| Material::Plastic(
+            Plastic {
+                diffuse: d,
+                specular: Rgb::ONE,
+                ior,
+                alpha: a
+            }
+        )),
+        (0f32..0.5, 0f32..0.5, 0f32..200.0).prop_map(|(d, s, n)| Material::Phong(Phong {
             kd: Rgb::splat(d),
             ks: Rgb::splat(s),
             exponent: n
-        }),
+        })),
     ]
 }
 
@@ -77,15 +80,18 @@ proptest! {
             prop_assert!((s.wi.length() - 1.0).abs() < 1e-3);
             prop_assert!(s.pdf > 0.0 && s.pdf.is_finite());
             prop_assert!(s.f.is_finite() && s.f.min_element() >= 0.0);
-            let pdf = m.pdf(wo, s.wi);
-            prop_assert!((pdf - s.pdf).abs() <= 1e-2 * pdf.max(1.0), "pdf {pdf} vs sampled {}", s.pdf);
+            // The density `sample` reports is `pdf` at the same wi. Each material here computes
+            // both through one function, so they agree to the bit; 1e-5 relative (~100 ulp)
+            // leaves room for a material whose sampling path computes it another way.
+            let pdf = m.pdf(wo, s.wi, TransportMode::Radiance);
+            prop_assert!((pdf - s.pdf).abs() <= 1e-5 * pdf, "pdf {pdf} vs sampled {}", s.pdf);
         }
-        let f = m.eval(wo, wi);
+        let f = m.eval(wo, wi, TransportMode::Radiance);
         prop_assert!(f.is_finite() && f.min_element() >= 0.0);
         if f.max_element() > 0.0 {
-            prop_assert!(m.pdf(wo, wi) > 0.0, "f > 0 but pdf = 0 for {m:?}");
+            prop_assert!(m.pdf(wo, wi, TransportMode::Radiance) > 0.0, "f > 0 but pdf = 0 for {m:?}");
         }
-        let g = m.eval(wi, wo);
+        let g = m.eval(wi, wo, TransportMode::Importance);
         prop_assert!((f - g).abs().max_element() <= 1e-3 * f.max_element().max(1.0), "not reciprocal: {f} vs {g}");
     }
 

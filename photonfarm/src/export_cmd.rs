@@ -4,9 +4,11 @@
 
 use anyhow::{Context, Result};
 use clap::Args;
-use photonfarm_core::bsdf::Material;
 use photonfarm_core::geometry::Shape;
 use photonfarm_core::light::Light;
+use photonfarm_core::materials::{
+    Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic,
+};
 use photonfarm_core::scene::{build, parse, DirAssets};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -25,23 +27,25 @@ fn rgb(c: photonfarm_core::Rgb) -> Value {
 
 fn material(m: &Material) -> Value {
     match m {
-        Material::Diffuse { albedo } => json!({"diffuse": {"albedo": rgb(*albedo)}}),
-        Material::Mirror { reflectance } => json!({"mirror": {"reflectance": rgb(*reflectance)}}),
-        Material::Dielectric { ior, tint } => {
+        Material::Diffuse(Diffuse { albedo }) => json!({"diffuse": {"albedo": rgb(*albedo)}}),
+        Material::Mirror(Mirror { reflectance }) => {
+            json!({"mirror": {"reflectance": rgb(*reflectance)}})
+        }
+        Material::Dielectric(Dielectric { ior, tint }) => {
             json!({"dielectric": {"ior": ior, "tint": rgb(*tint)}})
         }
-        Material::Conductor { f0, alpha } => {
+        Material::Conductor(Conductor { f0, alpha }) => {
             json!({"conductor": {"f0": rgb(*f0), "alpha": alpha}})
         }
-        Material::Plastic {
+        Material::Plastic(Plastic {
             diffuse,
             specular,
             ior,
             alpha,
-        } => {
+        }) => {
             json!({"plastic": {"diffuse": rgb(*diffuse), "specular": rgb(*specular), "ior": ior, "alpha": alpha}})
         }
-        Material::Phong { kd, ks, exponent } => {
+        Material::Phong(Phong { kd, ks, exponent }) => {
             json!({"phong": {"kd": rgb(*kd), "ks": rgb(*ks), "exponent": exponent}})
         }
     }

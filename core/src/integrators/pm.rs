@@ -6,10 +6,10 @@
 //! is counted twice.
 
 use super::shading::{direct_lighting, emitted, Shading};
-use crate::bsdf::TransportMode;
 use crate::effects::{self, Decision};
 use crate::film::TileStats;
 use crate::geometry::Ray;
+use crate::materials::TransportMode;
 use crate::path::{walk, Event, Step, Walk};
 use crate::photon::record::Photon;
 use crate::photon::{shoot_maps, PhotonMaps, PhotonSettings};

@@ -2,10 +2,10 @@
 //! light's emission, and estimate direct lighting by light sampling and BSDF sampling
 //! combined by MIS.
 
-use crate::bsdf::{Material, TransportMode};
 use crate::film::TileStats;
 use crate::geometry::SurfacePoint;
 use crate::light::Light;
+use crate::materials::{Material, TransportMode};
 use crate::math::{power_heuristic, Frame};
 use crate::rng::Rng;
 use crate::scene::{Intersection, Scene};
@@ -52,7 +52,9 @@ impl<'a> Shading<'a> {
             return Rgb::ZERO;
         }
         let wi_l = self.frame.to_local(wi);
-        self.material.eval(self.wo_local, wi_l) * wi_l.z.abs()
+        self.material
+            .eval(self.wo_local, wi_l, TransportMode::Radiance)
+            * wi_l.z.abs()
     }
 }
 
@@ -86,7 +88,11 @@ pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut T
                     l += f * ls.li / pmf;
                 } else {
                     let pdf_light = pmf * ls.pdf;
-                    let pdf_bsdf = sh.material.pdf(sh.wo_local, sh.frame.to_local(ls.wi));
+                    let pdf_bsdf = sh.material.pdf(
+                        sh.wo_local,
+                        sh.frame.to_local(ls.wi),
+                        TransportMode::Radiance,
+                    );
                     l += f * ls.li * (power_heuristic(pdf_light, pdf_bsdf) / pdf_light);
                 }
             }

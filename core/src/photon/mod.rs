@@ -8,9 +8,9 @@ pub mod projection;
 pub mod record;
 pub mod shoot;
 
-use crate::bsdf::Material;
 use crate::film::TileStats;
 use crate::integrators::shading::Shading;
+use crate::materials::TransportMode;
 use crate::math::INV_PI;
 use crate::scene::Scene;
 use crate::Rgb;
@@ -219,7 +219,11 @@ impl PhotonMaps {
                 if Some(i) == edge || !compatible(ph, sh.sp.ng) {
                     continue;
                 }
-                let f = sh.material.eval(sh.wo_local, sh.frame.to_local(ph.wi()));
+                let f = sh.material.eval(
+                    sh.wo_local,
+                    sh.frame.to_local(ph.wi()),
+                    TransportMode::Radiance,
+                );
                 let w = if cone {
                     1.0 - x.d2.sqrt() / (CONE_K * r)
                 } else {
@@ -268,23 +272,13 @@ impl PhotonMaps {
                 .min_by(|a, b| a.d2.total_cmp(&b.d2).then(a.index.cmp(&b.index)));
             match best {
                 Some(x) => {
-                    diffuse_reflectance(sh.material)
+                    sh.material.diffuse_reflectance()
                         * INV_PI
                         * self.precomputed.photons[x.index as usize].flux()
                 }
                 None => Rgb::ZERO,
             }
         })
-    }
-}
-
-/// The Lambertian part of a material, used with precomputed irradiance at gather hits.
-fn diffuse_reflectance(m: &Material) -> Rgb {
-    match m {
-        Material::Diffuse { albedo } => *albedo,
-        Material::Plastic { diffuse, .. } => *diffuse,
-        Material::Phong { kd, ks, .. } => *kd + *ks,
-        other => other.albedo(),
     }
 }
 

@@ -217,7 +217,7 @@ impl Projection {
         rng: &mut Rng,
         prims: &[Primitive],
     ) -> Option<EmissionSample> {
-        let point = |p: Vec3, w: Vec3, beta: Rgb| EmissionSample {
+        let point = |p: Vec3, w: Vec3, beta: Rgb, pdf_dir: f32| EmissionSample {
             ray: Ray::new(p, w),
             p: SurfacePoint {
                 p,
@@ -226,11 +226,15 @@ impl Projection {
                 ns: w,
             },
             beta,
+            pdf_pos: 1.0,
+            pdf_dir,
+            delta_pos: true,
+            delta_dir: false,
         };
         match light {
             Light::Point { p, intensity } => {
                 let (w, pdf) = self.sample_direction(*p, rng);
-                Some(point(*p, w, *intensity / pdf))
+                Some(point(*p, w, *intensity / pdf, pdf))
             }
             Light::Spot {
                 p,
@@ -242,7 +246,7 @@ impl Projection {
                 let (w, pdf) = self.sample_direction(*p, rng);
                 let cos = frame.to_local(w).z;
                 let falloff = smoothstep(*cos_total, *cos_falloff_start, cos);
-                (falloff > 0.0).then(|| point(*p, w, *intensity * (falloff / pdf)))
+                (falloff > 0.0).then(|| point(*p, w, *intensity * (falloff / pdf), pdf))
             }
             Light::Area(a) => {
                 let ps = a.sample_point(prims, rng.f32(), rng.vec2())?;
@@ -257,6 +261,10 @@ impl Projection {
                     ray: ps.spawn_ray(w),
                     p: ps,
                     beta: le * (cos * a.area / pdf),
+                    pdf_pos: a.pdf_point(),
+                    pdf_dir: pdf,
+                    delta_pos: false,
+                    delta_dir: false,
                 })
             }
             Light::Directional {
@@ -283,7 +291,10 @@ impl Projection {
                     .count();
                 let pdf_area = containing as f32 / total;
                 let o = *center - *w * *radius + f.x * x.x + f.y * x.y;
-                Some(point(o, *w, *irradiance / pdf_area))
+                let mut e = point(o, *w, *irradiance / pdf_area, 1.0);
+                e.pdf_pos = pdf_area;
+                (e.delta_pos, e.delta_dir) = (false, true);
+                Some(e)
             }
         }
     }

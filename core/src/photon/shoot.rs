@@ -4,7 +4,7 @@
 
 use super::projection::Projection;
 use super::record::Photon;
-use crate::bsdf::TransportMode;
+use crate::materials::TransportMode;
 use crate::path::{walk, Event, Step, Walk};
 use crate::rng::{Domain, Rng};
 use crate::scene::Scene;

@@ -4,10 +4,12 @@
 pub mod format;
 
 use crate::accel::{Bvh, Hit};
-use crate::bsdf::{Material, MIN_ALPHA};
 use crate::camera::Camera;
 use crate::geometry::{surface_point, Primitive, Ray, Shape, SurfacePoint};
 use crate::light::{AreaLight, Light};
+use crate::materials::{
+    Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic, MIN_ALPHA,
+};
 use crate::math::{Distribution1D, Frame};
 use crate::Rgb;
 use format::*;
@@ -242,34 +244,34 @@ fn material(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneE
         Ok((r * r).max(MIN_ALPHA))
     };
     Ok(match m {
-        MaterialDesc::Diffuse { albedo } => Material::Diffuse {
+        MaterialDesc::Diffuse { albedo } => Material::Diffuse(Diffuse {
             albedo: ctx.reflectance(&format!("{field}.diffuse.albedo"), *albedo)?,
-        },
-        MaterialDesc::Mirror { reflectance } => Material::Mirror {
+        }),
+        MaterialDesc::Mirror { reflectance } => Material::Mirror(Mirror {
             reflectance: ctx.reflectance(&format!("{field}.mirror.reflectance"), *reflectance)?,
-        },
+        }),
         MaterialDesc::Dielectric { ior, tint } => {
             let f = format!("{field}.dielectric.ior");
-            Material::Dielectric {
+            Material::Dielectric(Dielectric {
                 ior: ctx.positive(&f, *ior, "ior")?,
                 tint: ctx.reflectance(&format!("{field}.dielectric.tint"), *tint)?,
-            }
+            })
         }
-        MaterialDesc::Conductor { f0, roughness } => Material::Conductor {
+        MaterialDesc::Conductor { f0, roughness } => Material::Conductor(Conductor {
             f0: ctx.reflectance(&format!("{field}.conductor.f0"), *f0)?,
             alpha: alpha("conductor.roughness", *roughness)?,
-        },
+        }),
         MaterialDesc::Plastic {
             diffuse,
             specular,
             ior,
             roughness,
-        } => Material::Plastic {
+        } => Material::Plastic(Plastic {
             diffuse: ctx.reflectance(&format!("{field}.plastic.diffuse"), *diffuse)?,
             specular: ctx.reflectance(&format!("{field}.plastic.specular"), *specular)?,
             ior: ctx.positive(&format!("{field}.plastic.ior"), *ior, "ior")?,
             alpha: alpha("plastic.roughness", *roughness)?,
-        },
+        }),
         MaterialDesc::Phong { kd, ks, exponent } => {
             let kd = ctx.reflectance(&format!("{field}.phong.kd"), *kd)?;
             let ks = ctx.reflectance(&format!("{field}.phong.ks"), *ks)?;
@@ -285,11 +287,11 @@ fn material(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneE
                     format!("exponent must be ≥ 0 (got {exponent})"),
                 ));
             }
-            Material::Phong {
+            Material::Phong(Phong {
                 kd,
                 ks,
                 exponent: *exponent,
-            }
+            })
         }
     })
 }

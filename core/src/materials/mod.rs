@@ -1,0 +1,191 @@
+//! Materials as BSDFs in the local shading frame (z = shading normal), one file per
+//! material; adding one means a file here, a variant of [`Material`] and its scene entry.
+//!
+//! Conventions every material keeps:
+//! - `f` excludes the cosine term. Reflection-only materials expect `wo.z > 0` (the caller
+//!   orients the frame and enforces sidedness); the dielectric takes either side.
+//! - `eval` and `pdf` cover the non-delta lobes only. A delta lobe has no density with
+//!   respect to solid angle, so both return 0 for every direction of a delta material.
+//! - `sample` of a delta lobe returns `delta: true` with `pdf` the discrete probability of
+//!   choosing that lobe (the lobe probabilities of a material sum to 1) and `f` such that
+//!   `weight() = f |cos θi| / pdf` is the lobe's throughput, exactly as for a non-delta lobe.
+//!   That probability is the same for the reverse choice (wi → wo): Fresnel reflectance is
+//!   reciprocal across an interface, so MIS may cancel it at delta vertices.
+//! - `pdf_rev(wo, wi)` is the density of sampling `wo` given `wi`, with the opposite
+//!   transport mode: what a path built from the other end needs.
+//! - Radiance and importance differ only through refraction: crossing into a medium of
+//!   relative index η scales radiance by 1/η², not photon flux (Veach 1997, §5.2).
+
+mod conductor;
+mod dielectric;
+mod diffuse;
+pub(crate) mod fresnel;
+pub(crate) mod microfacet;
+mod mirror;
+mod phong;
+mod plastic;
+
+pub use conductor::Conductor;
+pub use dielectric::Dielectric;
+pub use diffuse::Diffuse;
+pub use fresnel::fresnel_dielectric;
+pub use microfacet::MIN_ALPHA;
+pub use mirror::Mirror;
+pub use phong::Phong;
+pub use plastic::Plastic;
+
+use crate::Rgb;
+use glam::{Vec2, Vec3};
+
+/// Whether a path carries radiance (camera paths) or importance/flux (photons, light paths).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TransportMode {
+    Radiance,
+    Importance,
+}
+
+impl TransportMode {
+    /// The mode of the same path traced from its other end.
+    pub fn flip(self) -> TransportMode {
+        match self {
+            TransportMode::Radiance => TransportMode::Importance,
+            TransportMode::Importance => TransportMode::Radiance,
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct BsdfSample {
+    pub f: Rgb,
+    pub wi: Vec3,
+    /// Solid-angle density, or for a delta lobe the probability of choosing it.
+    pub pdf: f32,
+    pub delta: bool,
+    /// Relative index of refraction crossed (1 for reflection).
+    pub eta: f32,
+}
+
+impl BsdfSample {
+    /// f |cos θi| / pdf: the throughput weight of this sample.
+    pub fn weight(&self) -> Rgb {
+        if self.pdf > 0.0 {
+            self.f * self.wi.z.abs() / self.pdf
+        } else {
+            Rgb::ZERO
+        }
+    }
+}
+
+/// What a material does, in the local frame. See the module header for the conventions.
+pub trait Bsdf {
+    /// f(wo, wi) of the non-delta lobes, without the cosine.
+    fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb;
+    /// Solid-angle density with which `sample` returns `wi` from the non-delta lobes.
+    fn pdf(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32;
+    /// Samples wi given wo: `u_lobe` picks a lobe, `u` the direction.
+    fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample>;
+    /// A reflectance estimate, for Russian roulette and the effect analysis.
+    fn albedo(&self) -> Rgb;
+    /// The reflectance precomputed radiance multiplies irradiance by (`(ρ/π) E`).
+    fn diffuse_reflectance(&self) -> Rgb {
+        self.albedo()
+    }
+    /// True if every lobe is a Dirac delta (no light sampling, no photon storage).
+    fn is_delta(&self) -> bool {
+        false
+    }
+    /// True if the material transmits (it has no "back side").
+    fn is_transmissive(&self) -> bool {
+        false
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum Material {
+    Diffuse(Diffuse),
+    Mirror(Mirror),
+    Dielectric(Dielectric),
+    Conductor(Conductor),
+    Plastic(Plastic),
+    Phong(Phong),
+}
+
+macro_rules! dispatch {
+    ($self:expr, $m:ident => $e:expr) => {
+        match $self {
+            Material::Diffuse($m) => $e,
+            Material::Mirror($m) => $e,
+            Material::Dielectric($m) => $e,
+            Material::Conductor($m) => $e,
+            Material::Plastic($m) => $e,
+            Material::Phong($m) => $e,
+        }
+    };
+}
+
+impl Material {
+    pub fn eval(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> Rgb {
+        dispatch!(self, m => m.eval(wo, wi, mode))
+    }
+    pub fn pdf(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
+        dispatch!(self, m => m.pdf(wo, wi, mode))
+    }
+    /// Density of sampling `wo` given `wi` on the path traced from the other end.
+    pub fn pdf_rev(&self, wo: Vec3, wi: Vec3, mode: TransportMode) -> f32 {
+        self.pdf(wi, wo, mode.flip())
+    }
+    pub fn sample(
+        &self,
+        wo: Vec3,
+        u_lobe: f32,
+        u: Vec2,
+        mode: TransportMode,
+    ) -> Option<BsdfSample> {
+        dispatch!(self, m => m.sample(wo, u_lobe, u, mode))
+    }
+    pub fn albedo(&self) -> Rgb {
+        dispatch!(self, m => m.albedo())
+    }
+    pub fn diffuse_reflectance(&self) -> Rgb {
+        dispatch!(self, m => m.diffuse_reflectance())
+    }
+    pub fn is_delta(&self) -> bool {
+        dispatch!(self, m => m.is_delta())
+    }
+    pub fn is_transmissive(&self) -> bool {
+        dispatch!(self, m => m.is_transmissive())
+    }
+    /// Whether photons are stored and radiance estimates are made here.
+    pub fn has_diffuse_component(&self) -> bool {
+        !self.is_delta()
+    }
+}
+
+#[inline]
+pub(crate) fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
+    -wo + 2.0 * wo.dot(n) * n
+}
+
+/// Completes a sample of a multi-lobe material from a chosen direction.
+pub(crate) fn sample_from(
+    m: &impl Bsdf,
+    wo: Vec3,
+    wi: Vec3,
+    mode: TransportMode,
+) -> Option<BsdfSample> {
+    if wi.z <= 0.0 {
+        return None;
+    }
+    let pdf = m.pdf(wo, wi, mode);
+    let f = m.eval(wo, wi, mode);
+    (pdf > 0.0).then_some(BsdfSample {
+        f,
+        wi,
+        pdf,
+        delta: false,
+        eta: 1.0,
+    })
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,325 @@
+//! Every material against computations independent of its own `sample`: quadrature of
+//! `pdf` and `eval`, a χ² test of the sampled directions against `pdf`, and closed-form
+//! Fresnel optics for the delta lobes.
+
+use super::*;
+use crate::math::{sample_cosine_hemisphere, sample_uniform_sphere};
+use crate::rng::{Domain, Rng};
+use std::f64::consts::PI;
+
+fn glossy() -> Vec<Material> {
+    vec![
+        Material::Diffuse(Diffuse {
+            albedo: Rgb::new(0.8, 0.5, 0.2),
+        }),
+        Material::Conductor(Conductor {
+            f0: Rgb::new(0.9, 0.6, 0.3),
+            alpha: 0.3,
+        }),
+        Material::Conductor(Conductor {
+            f0: Rgb::splat(0.9),
+            alpha: 0.05,
+        }),
+        Material::Plastic(Plastic {
+            diffuse: Rgb::splat(0.5),
+            specular: Rgb::ONE,
+            ior: 1.5,
+            alpha: 0.2,
+        }),
+        Material::Phong(Phong {
+            kd: Rgb::splat(0.3),
+            ks: Rgb::splat(0.6),
+            exponent: 20.0,
+        }),
+    ]
+}
+
+const WOS: [Vec3; 2] = [Vec3::new(0.3, 0.1, 0.9), Vec3::new(0.8, 0.0, 0.2)];
+const R: TransportMode = TransportMode::Radiance;
+
+/// Jittered-stratified quadrature over the sphere of `g(wi)`, in `reps` independent
+/// replicates of k² points: (mean, standard error of the mean from the replicates' spread).
+fn quadrature(k: u32, reps: u32, seed: u64, g: impl Fn(Vec3) -> f64) -> (f64, f64) {
+    let mut rng = Rng::new(seed, Domain::Test, 0, 0);
+    let vals: Vec<f64> = (0..reps)
+        .map(|_| {
+            let mut s = 0.0;
+            for i in 0..k {
+                for j in 0..k {
+                    let u = Vec2::new(
+                        (i as f32 + rng.f32()) / k as f32,
+                        (j as f32 + rng.f32()) / k as f32,
+                    );
+                    s += g(sample_uniform_sphere(u));
+                }
+            }
+            s * 4.0 * PI / (k * k) as f64
+        })
+        .collect();
+    let n = reps as f64;
+    let mean = vals.iter().sum::<f64>() / n;
+    let var = vals.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
+/// `sample` succeeds exactly when the direction it draws from its lobes lies above the
+/// surface, so the fraction of successes estimates ∫ pdf dω (a binomial proportion), and
+/// the mean sample weight estimates the directional albedo ∫ f cos dω. Both are compared
+/// with the quadrature of `pdf` and `eval`, at 4σ of the combined errors.
+#[test]
+fn pdf_and_eval_integrals_match_sampling() {
+    for m in glossy() {
+        for wo in WOS.map(Vec3::normalize) {
+            let (pdf_int, pdf_se) = quadrature(600, 4, 3, |wi| m.pdf(wo, wi, R) as f64);
+            let (alb, alb_se) =
+                quadrature(600, 4, 4, |wi| (m.eval(wo, wi, R).x * wi.z.max(0.0)) as f64);
+            let n = 400_000;
+            let mut rng = Rng::new(5, Domain::Test, 1, 0);
+            let (mut ok, mut sum, mut sum2) = (0u32, 0.0f64, 0.0f64);
+            for _ in 0..n {
+                if let Some(s) = m.sample(wo, rng.f32(), rng.vec2(), R) {
+                    assert!((s.wi.length() - 1.0).abs() < 1e-4 && s.pdf > 0.0);
+                    // The reported density is `pdf` at the same wi (see properties.rs).
+                    let pdf = m.pdf(wo, s.wi, R);
+                    assert!(
+                        (pdf - s.pdf).abs() <= 1e-5 * pdf,
+                        "{m:?}: {pdf} vs {}",
+                        s.pdf
+                    );
+                    ok += 1;
+                    let w = s.weight().x as f64;
+                    sum += w;
+                    sum2 += w * w;
+                }
+            }
+            let p = ok as f64 / n as f64;
+            let p_se = (p * (1.0 - p) / n as f64).sqrt();
+            let tol = 4.0 * (p_se * p_se + pdf_se * pdf_se).sqrt() + 1e-4;
+            assert!(
+                (pdf_int - p).abs() <= tol,
+                "{m:?} wo {wo}: ∫pdf {pdf_int} vs success {p} (tol {tol})"
+            );
+            let mean = sum / n as f64;
+            let w_se = ((sum2 / n as f64 - mean * mean) / n as f64).sqrt();
+            let tol = 4.0 * (w_se * w_se + alb_se * alb_se).sqrt() + 1e-4;
+            assert!(
+                (alb - mean).abs() <= tol,
+                "{m:?} wo {wo}: ∫f cos {alb} vs sampled {mean} (tol {tol})"
+            );
+            assert!(alb <= 1.0 + 4.0 * alb_se, "{m:?} gains energy: {alb}");
+        }
+    }
+}
+
+/// Wilson–Hilferty: the normal deviate of a χ² statistic with `dof` degrees of freedom.
+fn chi2_z(chi2: f64, dof: f64) -> f64 {
+    let a = 2.0 / (9.0 * dof);
+    ((chi2 / dof).powf(1.0 / 3.0) - (1.0 - a)) / a.sqrt()
+}
+
+/// The directions `sample` draws are distributed as `pdf` says: a χ² test on a grid of
+/// equal-solid-angle bins (cos θ, φ), expected counts by quadrature of `pdf` in each bin,
+/// bins with fewer than 5 expected merged (as pbrt's tests do). This checks plastic's and
+/// Phong's lobe mixtures, whose reported density comes from `pdf` itself.
+#[test]
+fn sampled_directions_follow_pdf() {
+    let (nt, np, sub) = (24usize, 48usize, 12usize);
+    for m in glossy() {
+        for wo in WOS.map(Vec3::normalize) {
+            let n = 500_000usize;
+            let mut expected = vec![0.0f64; nt * np];
+            for (b, e) in expected.iter_mut().enumerate() {
+                let (it, ip) = (b / np, b % np);
+                let mut s = 0.0;
+                for a in 0..sub {
+                    for c in 0..sub {
+                        let z = (it as f64 + (a as f64 + 0.5) / sub as f64) / nt as f64;
+                        let phi =
+                            2.0 * PI * (ip as f64 + (c as f64 + 0.5) / sub as f64) / np as f64;
+                        let r = (1.0 - z * z).max(0.0).sqrt();
+                        let wi =
+                            Vec3::new((r * phi.cos()) as f32, (r * phi.sin()) as f32, z as f32);
+                        s += m.pdf(wo, wi, R) as f64;
+                    }
+                }
+                *e = s / (sub * sub) as f64 * (2.0 * PI / (nt * np) as f64) * n as f64;
+            }
+            let mut observed = vec![0u32; nt * np];
+            let mut rng = Rng::new(7, Domain::Test, 2, 0);
+            for _ in 0..n {
+                if let Some(s) = m.sample(wo, rng.f32(), rng.vec2(), R) {
+                    let it = ((s.wi.z.clamp(0.0, 1.0) * nt as f32) as usize).min(nt - 1);
+                    let phi = s.wi.y.atan2(s.wi.x).rem_euclid(2.0 * std::f32::consts::PI);
+                    let ip =
+                        ((phi / (2.0 * std::f32::consts::PI) * np as f32) as usize).min(np - 1);
+                    observed[it * np + ip] += 1;
+                }
+            }
+            let mut order: Vec<usize> = (0..expected.len()).collect();
+            order.sort_by(|&a, &b| expected[a].total_cmp(&expected[b]));
+            let (mut chi2, mut dof, mut pool_e, mut pool_o) = (0.0, 0usize, 0.0, 0.0);
+            for b in order {
+                pool_e += expected[b];
+                pool_o += observed[b] as f64;
+                if pool_e >= 5.0 {
+                    chi2 += (pool_o - pool_e).powi(2) / pool_e;
+                    dof += 1;
+                    (pool_e, pool_o) = (0.0, 0.0);
+                }
+            }
+            let z = chi2_z(chi2, (dof - 1) as f64);
+            // z > 5 happens by chance with probability 3e-7 per test.
+            assert!(
+                z < 5.0,
+                "{m:?} wo {wo}: χ² {chi2:.0} on {dof} bins (z {z:.1})"
+            );
+        }
+    }
+}
+
+#[test]
+fn eval_is_reciprocal_in_both_modes() {
+    let mut rng = Rng::new(9, Domain::Test, 1, 0);
+    for m in glossy() {
+        for mode in [TransportMode::Radiance, TransportMode::Importance] {
+            for _ in 0..1000 {
+                let a = sample_cosine_hemisphere(rng.vec2());
+                let b = sample_cosine_hemisphere(rng.vec2());
+                let (fab, fba) = (m.eval(a, b, mode), m.eval(b, a, mode.flip()));
+                assert!(
+                    (fab - fba).abs().max_element() <= 1e-3 * fab.max_element().max(1.0),
+                    "{m:?}"
+                );
+                assert_eq!(m.pdf_rev(a, b, mode), m.pdf(b, a, mode.flip()));
+            }
+        }
+    }
+}
+
+/// Fresnel reflectance from the angle form (Hecht, Optics §4.6), in f64: independent of the
+/// cosine form `fresnel_dielectric` uses.
+fn fresnel_hecht(cos_i: f64, eta: f64) -> f64 {
+    let ti = cos_i.acos();
+    let st = ti.sin() / eta;
+    if st >= 1.0 {
+        return 1.0;
+    }
+    if ti == 0.0 {
+        return ((eta - 1.0) / (eta + 1.0)).powi(2);
+    }
+    let tt = st.asin();
+    let rs = (ti - tt).sin() / (ti + tt).sin();
+    let rp = (ti - tt).tan() / (ti + tt).tan();
+    0.5 * (rs * rs + rp * rp)
+}
+
+/// Glass in both transport modes against closed-form optics: the reflected fraction is R,
+/// refracted directions obey Snell's law, importance weights are 1 (flux is conserved) and
+/// radiance weights are 1/η² on refraction (radiance is compressed into a smaller solid
+/// angle), so the mean radiance weight is R + (1 − R)/η².
+#[test]
+fn dielectric_follows_fresnel_snell_and_the_radiance_scaling() {
+    let ior = 1.5f32;
+    let glass = Dielectric {
+        ior,
+        tint: Rgb::ONE,
+    };
+    let mut rng = Rng::new(1, Domain::Test, 2, 0);
+    for wo in [
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(0.6, 0.0, 0.8),
+        Vec3::new(0.3, 0.0, -0.95).normalize(),
+    ] {
+        // η crossed: into the glass from outside (wo.z > 0), out of it from inside.
+        let eta = if wo.z > 0.0 {
+            ior as f64
+        } else {
+            1.0 / ior as f64
+        };
+        let r = fresnel_hecht(wo.z.abs() as f64, eta);
+        let n = 200_000;
+        let (mut reflected, mut radiance) = (0u32, 0.0f64);
+        for _ in 0..n {
+            let (u, u2) = (rng.f32(), rng.vec2());
+            let s = glass.sample(wo, u, u2, TransportMode::Importance).unwrap();
+            let sr = glass.sample(wo, u, u2, TransportMode::Radiance).unwrap();
+            assert!(
+                s.delta && glass.eval(wo, s.wi, R) == Rgb::ZERO && glass.pdf(wo, s.wi, R) == 0.0
+            );
+            assert!(
+                (s.weight().x - 1.0).abs() < 1e-5,
+                "importance weight {}",
+                s.weight()
+            );
+            radiance += sr.weight().x as f64;
+            if s.wi.z * wo.z > 0.0 {
+                reflected += 1;
+                assert!((s.wi - Vec3::new(-wo.x, -wo.y, wo.z)).length() < 1e-6);
+            } else {
+                // Snell: sin θt = sin θi / η, in the plane of incidence, on the other side.
+                let (si, st) = (
+                    wo.truncate().length() as f64,
+                    s.wi.truncate().length() as f64,
+                );
+                assert!((st - si / eta).abs() < 1e-5, "sin θt {st} vs {}", si / eta);
+                assert!(s.wi.truncate().dot(wo.truncate()) <= 0.0);
+                assert!((sr.weight().x as f64 - 1.0 / (eta * eta)).abs() < 1e-5);
+            }
+        }
+        let p = reflected as f64 / n as f64;
+        let se = (r * (1.0 - r) / n as f64).sqrt();
+        assert!(
+            (p - r).abs() <= 4.0 * se + 1e-6,
+            "wo {wo}: reflected {p}, R {r}"
+        );
+        let expect = r + (1.0 - r) / (eta * eta);
+        let se = ((1.0 - 1.0 / (eta * eta)).abs() * se).max(1e-9);
+        let mean = radiance / n as f64;
+        assert!(
+            (mean - expect).abs() <= 4.0 * se + 1e-6,
+            "wo {wo}: radiance weight {mean} vs {expect}"
+        );
+    }
+    // Beyond the critical angle inside the glass everything reflects, with weight 1.
+    let wo = Vec3::new(0.9, 0.0, -0.43589).normalize();
+    assert_eq!(fresnel_hecht(wo.z.abs() as f64, 1.0 / 1.5), 1.0);
+    for _ in 0..1000 {
+        let s = glass.sample(wo, rng.f32(), rng.vec2(), R).unwrap();
+        assert!(s.wi.z < 0.0 && (s.weight().x - 1.0).abs() < 1e-6);
+    }
+    // IOR 1 is invisible: no reflection.
+    assert!(fresnel_dielectric(0.5, 1.0) < 1e-7);
+}
+
+/// The delta conventions of the module header: no density for delta lobes, lobe
+/// probabilities that sum to one, and the same lobe probability for the reverse choice.
+#[test]
+fn delta_lobes_agree_about_their_pdf() {
+    let mirror = Mirror {
+        reflectance: Rgb::new(0.9, 0.5, 0.1),
+    };
+    let glass = Dielectric {
+        ior: 1.33,
+        tint: Rgb::ONE,
+    };
+    let mut rng = Rng::new(2, Domain::Test, 3, 0);
+    for _ in 0..1000 {
+        let wo = sample_cosine_hemisphere(rng.vec2());
+        let s = mirror.sample(wo, rng.f32(), rng.vec2(), R).unwrap();
+        assert!(s.delta && s.pdf == 1.0 && mirror.pdf(wo, s.wi, R) == 0.0);
+        assert!((s.weight() - mirror.reflectance).abs().max_element() < 1e-6);
+        let refl = glass.sample(wo, 0.0, Vec2::ZERO, R).unwrap();
+        let refr = glass.sample(wo, 1.0 - 1e-7, Vec2::ZERO, R).unwrap();
+        assert!(refl.wi.z > 0.0 && refr.wi.z < 0.0);
+        assert!((refl.pdf + refr.pdf - 1.0).abs() < 1e-6);
+        // Reverse: from the refracted direction the same lobe is picked with the same probability.
+        let back = glass.sample(refr.wi, 1.0 - 1e-7, Vec2::ZERO, R).unwrap();
+        assert!(
+            (back.pdf - refr.pdf).abs() < 1e-4,
+            "{} vs {}",
+            back.pdf,
+            refr.pdf
+        );
+        assert!((back.wi - wo).length() < 1e-4);
+    }
+}
