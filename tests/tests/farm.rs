@@ -25,6 +25,19 @@ async fn render_on_farm(workers: usize, name: &str) {
         .unwrap();
     assert_eq!(end.state, "done", "{}", end.error);
     assert_eq!(end.tiles_done, 16);
+    // Every worker took part: each one's lanes start together, so each takes a tile first.
+    let phases: serde_json::Value = serde_json::from_str(&end.phase_seconds_json).unwrap();
+    let by_worker = phases["tiles_by_worker"].as_object().unwrap();
+    for w in &farm.workers {
+        let n = by_worker.get(&w.addr.to_string()).and_then(|n| n.as_u64());
+        assert!(
+            n.unwrap_or(0) >= 1,
+            "worker {} rendered no tile: {phases}",
+            w.addr
+        );
+    }
+    let total: u64 = by_worker.values().filter_map(|n| n.as_u64()).sum();
+    assert_eq!(total, 16, "{phases}");
     let exr = client::fetch(&mut c, &job.id, "exr").await.unwrap();
     let got = decode_exr(&exr, &dir);
     assert_eq!(
