@@ -1,0 +1,176 @@
+//! Renders against the Mitsuba 3 references in `tests/data/<scene>/` (16384 spp, path
+//! tracer with the terms split at the first non-specular vertex, `tools/reference/`).
+//!
+//! Tolerances come from the noise of both sides, compared on 8×8 block means (a z-test per
+//! block and channel):
+//! - the reference's: its `.exr.json` records the RMS standard error per pixel of each term;
+//!   a block mean of 64 independent pixels has 1/8 of it;
+//! - ours: K renders with independent seeds give each pixel's variance; a block's is the sum
+//!   of its pixels' over 64², scaled by the ratio `c` of the block means' spread across seeds
+//!   to that sum, measured over all blocks (photon maps are shared by the pixels of a render,
+//!   so their errors correlate; for direct light alone c ≈ 1).
+
+mod common;
+use common::*;
+use glam::DVec3;
+use photonfarm_core::image_io::read_exr;
+use photonfarm_core::scene::format::SceneDesc;
+use std::path::Path;
+
+const B: usize = 8;
+const RES: u32 = 128;
+
+struct Reference {
+    img: Vec<DVec3>,
+    /// RMS standard error per pixel and channel.
+    stderr: f64,
+}
+
+fn reference(scene: &str, term: Option<&str>) -> Reference {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(scene);
+    let file = match term {
+        Some(t) => format!("mitsuba-128.{t}.exr"),
+        None => "mitsuba-128.exr".to_string(),
+    };
+    let (w, h, img) = read_exr(&dir.join(file)).unwrap();
+    assert_eq!((w, h), (RES, RES));
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("mitsuba-128.exr.json")).unwrap())
+            .unwrap();
+    let key = match term {
+        Some(t) => format!("{t}_stderr_rms"),
+        None => "stderr_rms".to_string(),
+    };
+    Reference {
+        img: img.iter().map(|p| p.as_dvec3()).collect(),
+        stderr: json[&key].as_f64().unwrap(),
+    }
+}
+
+fn block_means(img: &[DVec3]) -> Vec<DVec3> {
+    let n = RES as usize / B;
+    let mut out = vec![DVec3::ZERO; n * n];
+    for y in 0..RES as usize {
+        for x in 0..RES as usize {
+            out[(y / B) * n + x / B] += img[y * RES as usize + x] / (B * B) as f64;
+        }
+    }
+    out
+}
+
+/// Our block means over `seeds` renders and their standard errors.
+struct Ours {
+    blocks: Vec<DVec3>,
+    se: Vec<DVec3>,
+    correlation: f64,
+}
+
+fn ours(desc: &SceneDesc, spp: u32, seeds: u64) -> Ours {
+    let renders: Vec<Vec<DVec3>> = (0..seeds)
+        .map(|s| {
+            let mut d = desc.clone();
+            d.render.seed = 1000 + s;
+            let (out, _, _) = render_pipeline(&d, spp);
+            let px = out.film.pixels();
+            assert!(px.iter().all(|p| p.is_finite() && p.min_element() >= 0.0));
+            px.iter().map(|p| p.as_dvec3()).collect()
+        })
+        .collect();
+    let k = seeds as f64;
+    let npx = renders[0].len();
+    let mean_px: Vec<DVec3> = (0..npx)
+        .map(|i| renders.iter().map(|r| r[i]).sum::<DVec3>() / k)
+        .collect();
+    // Per-pixel variance of one render, pooled into blocks as if pixels were independent.
+    let var_px: Vec<DVec3> = (0..npx)
+        .map(|i| {
+            renders
+                .iter()
+                .map(|r| (r[i] - mean_px[i]).powf(2.0))
+                .sum::<DVec3>()
+                / (k - 1.0)
+        })
+        .collect();
+    let indep = block_means(&var_px)
+        .into_iter()
+        .map(|v| v / (B * B) as f64)
+        .collect::<Vec<_>>();
+    // The block means' own spread across seeds.
+    let per_render: Vec<Vec<DVec3>> = renders.iter().map(|r| block_means(r)).collect();
+    let blocks = block_means(&mean_px);
+    let spread: Vec<DVec3> = (0..blocks.len())
+        .map(|b| {
+            per_render
+                .iter()
+                .map(|r| (r[b] - blocks[b]).powf(2.0))
+                .sum::<DVec3>()
+                / (k - 1.0)
+        })
+        .collect();
+    let sum = |v: &[DVec3]| v.iter().map(|x| x.element_sum()).sum::<f64>();
+    let correlation = (sum(&spread) / sum(&indep).max(1e-300)).max(1.0);
+    let se = indep
+        .iter()
+        .map(|v| (*v * correlation / k).powf(0.5))
+        .collect();
+    Ours {
+        blocks,
+        se,
+        correlation,
+    }
+}
+
+/// Per block and channel z = (ours − ref) / σ; every |z| < 5 (chance 6e-7 each,
+/// 4e-4 over the 768 of an image) and the mean z² within 5 standard errors of 1.
+fn assert_matches(name: &str, ours: &Ours, reference: &Reference) {
+    let refb = block_means(&reference.img);
+    let se_ref = reference.stderr / B as f64;
+    let (mut z2, mut worst, mut n) = (0.0, (0.0f64, 0usize), 0usize);
+    for b in 0..refb.len() {
+        let d = (ours.blocks[b] - refb[b]).abs();
+        let sigma = (ours.se[b].powf(2.0) + DVec3::splat(se_ref * se_ref)).powf(0.5);
+        for c in 0..3 {
+            let z = d[c] / sigma[c];
+            z2 += z * z;
+            n += 1;
+            if z > worst.0 {
+                worst = (z, b);
+            }
+        }
+    }
+    let mean_z2 = z2 / n as f64;
+    let (wz, wb) = worst;
+    eprintln!(
+        "{name}: mean z² {mean_z2:.3}, worst z {wz:.2} at block {wb} (ours {} vs ref {}), correlation {:.2}",
+        ours.blocks[wb], refb[wb], ours.correlation
+    );
+    assert!(wz < 5.0, "{name}: block {wb} off by {wz:.1}σ");
+    // E[z²] = 1 for normal errors; the standard error of its mean over n is √(2/n).
+    assert!(
+        mean_z2 < 1.0 + 5.0 * (2.0 / n as f64).sqrt(),
+        "{name}: mean z² {mean_z2}"
+    );
+}
+
+/// Emitted and direct light (E S* L and E S* D L) against the reference's direct term. No
+/// photons: this checks the camera paths, the BSDFs, the lights and MIS on their own.
+///
+/// Samples per pixel: the z-test needs block means close to normal. In cornell-spheres the
+/// light is also seen through chains of reflections inside the glass sphere (E S* L): rare,
+/// bright samples. At 64 samples per pixel its block (14, 11) reads 0.0093 against the
+/// reference's 0.0125 with a spread that hides the tail; at 4096 it reads 0.0131 ± 0.0006. At
+/// 512 (8 seeds × 64) the tail is sampled well enough; the diffuse scenes need far fewer.
+#[test]
+fn direct_term_matches_mitsuba() {
+    for (name, spp) in [
+        ("cornell-box", 8),
+        ("thin-wall", 8),
+        ("cornell-spheres", 64),
+    ] {
+        let desc = direct_only(&bundled(&format!("{name}.json"), RES));
+        let ours = ours(&desc, spp, 8);
+        assert_matches(name, &ours, &reference(name, Some("direct")));
+    }
+}
