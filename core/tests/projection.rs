@@ -123,11 +123,23 @@ fn projected_emission_carries_the_same_flux_into_every_specular_object() {
     );
 }
 
-fn caustic_map(emission: Emission, budget: usize) -> (f64, f64, Vec<Rgb>) {
+/// A map's total flux and its standard error. Each emitted path is one sample X of the flux
+/// it stored (0 for most under full emission); the total is Σ X over the N paths, with
+/// variance N Var(X) ≈ Σ X² − (Σ X)² / N. Caustic paths store at most one photon (they end
+/// at the first diffuse surface), so X² is a photon's flux squared.
+fn total_flux(photons: &[photonfarm_core::photon::record::Photon], emitted: u64) -> (f64, f64) {
+    let (s, s2) = photons.iter().fold((0.0f64, 0.0f64), |(s, s2), p| {
+        let f = p.flux().x as f64;
+        (s + f, s2 + f * f)
+    });
+    (s, (s2 - s * s / emitted as f64).max(0.0).sqrt())
+}
+
+fn caustic_map(emission: Emission, budget: usize) -> (f64, (f64, f64), Vec<Rgb>) {
     let desc = bundled("cornell-spheres.json", 128);
     let s = scene(&desc);
     let (photons, stats) = shoot(&s, MapKind::Caustic, emission, budget, 5);
-    let total: f64 = photons.iter().map(|p| p.flux().x as f64).sum();
+    let total = total_flux(&photons, stats.emitted);
     let mut settings = settings(&desc, &s);
     settings.spp = 4;
     let pm = settings.pm_mut().unwrap();
@@ -148,8 +160,12 @@ fn projection_maps_raise_caustic_yield_and_leave_the_caustics_unchanged() {
         yield_proj > 8.0 * yield_full,
         "yield {yield_full:.4} → {yield_proj:.4}"
     );
-    let rel = (flux_proj - flux_full).abs() / flux_full;
-    assert!(rel < 0.03, "caustic map flux {flux_full} vs {flux_proj}");
+    // The same flux within 4σ of the two maps' Monte Carlo errors.
+    let ((f, se_f), (p, se_p)) = (flux_full, flux_proj);
+    assert!(
+        (f - p).abs() <= 4.0 * se_f.hypot(se_p),
+        "caustic map flux {f} ± {se_f} vs {p} ± {se_p}"
+    );
     // Against Mitsuba's caustic term (independent): not worse with projection.
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cornell-spheres");
     let (_, _, reference) = read_exr(&data.join("mitsuba-128.caustic.exr")).unwrap();
@@ -183,10 +199,11 @@ fn projected_light_selection_keeps_the_caustic_flux() {
     let budget = 40_000;
     let (full, full_stats) = shoot(&s, MapKind::Caustic, Emission::Full, budget, 9);
     let (proj, proj_stats) = shoot(&s, MapKind::Caustic, Emission::Projected, budget, 9);
-    let flux = |m: &[photonfarm_core::photon::record::Photon]| -> f64 {
-        m.iter().map(|p| p.flux().x as f64).sum()
-    };
-    let (f, p) = (flux(&full), flux(&proj));
-    assert!((f - p).abs() / f < 0.03, "caustic flux {f} vs {p}");
+    let (f, se_f) = total_flux(&full, full_stats.emitted);
+    let (p, se_p) = total_flux(&proj, proj_stats.emitted);
+    assert!(
+        (f - p).abs() <= 4.0 * se_f.hypot(se_p),
+        "caustic flux {f} ± {se_f} vs {p} ± {se_p}"
+    );
     assert!(proj_stats.yield_fraction() > 5.0 * full_stats.yield_fraction());
 }

@@ -128,8 +128,8 @@ fn assert_matches(name: &str, ours: &Ours, reference: &Reference) {
     let refb = block_means(&reference.img);
     let se_ref = reference.stderr / B as f64;
     let (mut z2, mut worst, mut n) = (0.0, (0.0f64, 0usize), 0usize);
-    for b in 0..refb.len() {
-        let d = (ours.blocks[b] - refb[b]).abs();
+    for (b, r) in refb.iter().enumerate() {
+        let d = (ours.blocks[b] - *r).abs();
         let sigma = (ours.se[b].powf(2.0) + DVec3::splat(se_ref * se_ref)).powf(0.5);
         for c in 0..3 {
             let z = d[c] / sigma[c];
