@@ -124,7 +124,8 @@ fn ours(desc: &SceneDesc, spp: u32, seeds: u64) -> Ours {
 
 /// Per block and channel z = (ours − ref) / σ; every |z| < 5 (chance 6e-7 each,
 /// 4e-4 over the 768 of an image) and the mean z² within 5 standard errors of 1.
-fn assert_matches(name: &str, ours: &Ours, reference: &Reference) {
+/// Mean z² over blocks and channels, and the worst z with its block.
+fn z_stats(ours: &Ours, reference: &Reference) -> (f64, f64, usize) {
     let refb = block_means(&reference.img);
     let se_ref = reference.stderr / B as f64;
     let (mut z2, mut worst, mut n) = (0.0, (0.0f64, 0usize), 0usize);
@@ -140,8 +141,13 @@ fn assert_matches(name: &str, ours: &Ours, reference: &Reference) {
             }
         }
     }
-    let mean_z2 = z2 / n as f64;
-    let (wz, wb) = worst;
+    (z2 / n as f64, worst.0, worst.1)
+}
+
+fn assert_matches(name: &str, ours: &Ours, reference: &Reference) {
+    let refb = block_means(&reference.img);
+    let n = 3 * refb.len();
+    let (mean_z2, wz, wb) = z_stats(ours, reference);
     eprintln!(
         "{name}: mean z² {mean_z2:.3}, worst z {wz:.2} at block {wb} (ours {} vs ref {}), correlation {:.2}",
         ours.blocks[wb], refb[wb], ours.correlation
@@ -172,5 +178,31 @@ fn direct_term_matches_mitsuba() {
         let desc = direct_only(&bundled(&format!("{name}.json"), RES));
         let ours = ours(&desc, spp, 8);
         assert_matches(name, &ours, &reference(name, Some("direct")));
+    }
+}
+
+/// The full image with photon maps: `pm` is biased (k-nearest estimates blur and darken corners
+/// and gradients) but consistent, so its image must converge to the reference as the global
+/// map grows. The bias shows as mean z² above 1 (z over our noise and the reference's); from
+/// 100k to 1.6M photons the radius of k photons shrinks 4×, and a density estimate's bias falls
+/// as r (at edges) to r² (where smooth), the squared bias by 16–256×. Require the excess
+/// mean z² to fall at least by half, beyond 5 standard errors of a mean z² (√(2/n)).
+#[test]
+fn full_image_converges_to_mitsuba() {
+    for name in ["thin-wall", "cornell-spheres"] {
+        let reference = reference(name, None);
+        let excess = |photons: u32| {
+            let mut desc = bundled(&format!("{name}.json"), RES);
+            pm(&mut desc).photons = photons;
+            let (m, wz, wb) = z_stats(&ours(&desc, 8, 4), &reference);
+            eprintln!("{name}, {photons} photons: mean z² {m:.2}, worst z {wz:.1} at block {wb}");
+            m - 1.0
+        };
+        let (lo, hi) = (excess(100_000), excess(1_600_000));
+        let n = 3.0 * (RES as f64 / B as f64).powi(2);
+        assert!(
+            hi <= 0.5 * lo.max(0.0) + 5.0 * (2.0 / n).sqrt(),
+            "{name}: excess mean z² {lo:.2} at 100k photons, {hi:.2} at 1.6M"
+        );
     }
 }

@@ -128,22 +128,52 @@ impl KdTree {
     /// The k nearest photons within `max_radius` of `p`, written to `out` (unordered; a max-heap).
     /// Returns the squared search radius: the k-th distance if k were found, else max_radius².
     pub fn knn(&self, p: Vec3, k: usize, max_radius: f32, out: &mut Vec<Neighbor>) -> f32 {
+        self.knn_where(p, k, max_radius, |_| true, out)
+    }
+
+    /// Like `knn`, counting only photons that `accept`: the k nearest accepted ones. (The
+    /// density estimates keep `knn` and drop incompatible photons from the sum instead: a
+    /// radius set by all photons keeps the estimate of the compatible ones' density unbiased
+    /// where both sides of a thin wall are lit, and smaller at corners.)
+    pub fn knn_where(
+        &self,
+        p: Vec3,
+        k: usize,
+        max_radius: f32,
+        accept: impl Fn(&Photon) -> bool,
+        out: &mut Vec<Neighbor>,
+    ) -> f32 {
         out.clear();
         let mut r2 = max_radius * max_radius;
         if k == 0 || self.photons.is_empty() || r2.is_nan() || r2 < 0.0 {
             return r2;
         }
         let mut best = KBest { k, heap: out };
-        self.knn_range(0, self.photons.len(), p.to_array(), &mut best, &mut r2);
+        self.knn_range(
+            0,
+            self.photons.len(),
+            p.to_array(),
+            &accept,
+            &mut best,
+            &mut r2,
+        );
         r2
     }
 
-    fn knn_range(&self, lo: usize, hi: usize, p: [f32; 3], best: &mut KBest, r2: &mut f32) {
+    fn knn_range(
+        &self,
+        lo: usize,
+        hi: usize,
+        p: [f32; 3],
+        accept: &impl Fn(&Photon) -> bool,
+        best: &mut KBest,
+        r2: &mut f32,
+    ) {
         if hi - lo <= LEAF {
             let q = Vec3::from_array(p);
             for (i, ph) in self.photons[lo..hi].iter().enumerate() {
                 let d2 = (Vec3::from_array(ph.pos) - q).length_squared();
-                if d2 <= *r2 {
+                if d2 <= *r2 && accept(ph) {
                     best.push(
                         Neighbor {
                             d2,
@@ -164,10 +194,10 @@ impl KdTree {
         } else {
             ((m + 1, hi), (lo, m))
         };
-        self.knn_range(near.0, near.1, p, best, r2);
+        self.knn_range(near.0, near.1, p, accept, best, r2);
         let d = Vec3::from_array(node.pos) - Vec3::from_array(p);
         let d2 = d.length_squared();
-        if d2 <= *r2 {
+        if d2 <= *r2 && accept(node) {
             best.push(
                 Neighbor {
                     d2,
@@ -177,7 +207,7 @@ impl KdTree {
             );
         }
         if diff * diff <= *r2 {
-            self.knn_range(far.0, far.1, p, best, r2);
+            self.knn_range(far.0, far.1, p, accept, best, r2);
         }
     }
 

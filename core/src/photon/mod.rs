@@ -59,8 +59,6 @@ impl PhotonSettings {
 
 /// Minimum cosine between a query's normal and a photon's surface normal for the photon to count.
 const NORMAL_COMPAT: f32 = 0.7;
-/// Precomputed photons examined per gather lookup for one with a compatible normal.
-const PRECOMPUTED_CANDIDATES: usize = 4;
 /// Cone filter constant (Jensen): weights fall from 1 at the centre to 1 - 1/K at radius r.
 const CONE_K: f32 = 1.1;
 
@@ -254,22 +252,18 @@ impl PhotonMaps {
             );
         }
         SCRATCH.with_borrow_mut(|nb| {
-            self.precomputed.knn(
+            // The nearest one with a compatible normal, however many incompatible ones are
+            // nearer: giving up (black) when the few nearest lay on another surface (a corner,
+            // the far side of a thin wall) darkened such regions by up to 30%.
+            let n = sh.sp.ng;
+            self.precomputed.knn_where(
                 sh.sp.p,
-                PRECOMPUTED_CANDIDATES,
+                1,
                 self.settings.global_radius,
+                |ph| ph.normal().dot(n) >= NORMAL_COMPAT,
                 nb,
             );
-            // The nearest candidate with a compatible normal; ties broken by index for determinism.
-            let best = nb
-                .iter()
-                .filter(|x| {
-                    self.precomputed.photons[x.index as usize]
-                        .normal()
-                        .dot(sh.sp.ng)
-                        >= NORMAL_COMPAT
-                })
-                .min_by(|a, b| a.d2.total_cmp(&b.d2).then(a.index.cmp(&b.index)));
+            let best = nb.first();
             match best {
                 Some(x) => {
                     sh.material.diffuse_reflectance()
