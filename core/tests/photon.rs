@@ -102,10 +102,13 @@ fn cornell_box_matches_independent_reference() {
     let rel = ((m - r).abs() / r).max_element();
     let e = rmse_clamped(&img, &reference);
     eprintln!("cornell 64²: mean {m} vs {r} (rel {rel:.4}), clamped rmse {e:.4}");
-    // Mean within 2% per channel (photon-map bias and the reference's own noise are both below it).
+    // Mean within 2% per channel: the indirect term is a quarter of the image and its photon-map
+    // bias at 100k photons is −3…−4% (docs/ACCURACY.md), ≈ −1% of the total; the reference's
+    // noise on the mean is 0.0025/64 per channel, ours at 16 spp below 0.1%.
     assert!(rel < 0.02, "mean {m} vs reference {r}");
-    // Per-pixel: the reference's noise floor is 0.002; ours at 16 spp dominates.
-    assert!(e < 0.035, "clamped rmse {e}");
+    // Per pixel and per block the comparison is core/tests/reference.rs's (tolerances from both
+    // sides' noise); here only a gross-error bound: RMSE below 10% of the mean.
+    assert!(e < 0.1 * r.max_element(), "clamped rmse {e}");
     // Direct light alone is far off: the test would catch missing indirect light.
     let direct = render(&desc, 16);
     assert!(((mean(&direct) - r).abs() / r).max_element() > 0.2);
