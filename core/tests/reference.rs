@@ -187,9 +187,14 @@ fn direct_term_matches_mitsuba() {
 /// 100k to 1.6M photons the radius of k photons shrinks 4×, and a density estimate's bias falls
 /// as r (at edges) to r² (where smooth), the squared bias by 16–256×. Require the excess
 /// mean z² to fall at least by half, beyond 5 standard errors of a mean z² (√(2/n)).
+///
+/// glossy-floor (a rough white conductor floor under a point light) is the case where
+/// precomputed radiance treated glossy surfaces as Lambertian at gather hits: there the mean
+/// z² was 49.6 at 200k photons and 57.0 at 1.6M, rising with the map (a bias that does not
+/// converge; walls lit by the floor's reflection read up to 3× the reference).
 #[test]
 fn full_image_converges_to_mitsuba() {
-    for name in ["thin-wall", "cornell-spheres"] {
+    for name in ["thin-wall", "cornell-spheres", "glossy-floor"] {
         let reference = reference(name, None);
         let excess = |photons: u32| {
             let mut desc = bundled(&format!("{name}.json"), RES);

@@ -118,3 +118,31 @@ fn disk_area_light_irradiance_matches_closed_form() {
         "{got} vs {expect}"
     );
 }
+
+/// `--time` plans by changing a prepared render's sampling: the result must be the image a
+/// fresh prepare with those settings gives (so the recorded settings repeat it), and the
+/// pilot must leave the prepared data as it found it.
+#[test]
+fn a_time_budget_changes_only_spp_and_gather_rays() {
+    use photonfarm_core::integrators::{budget, render_image};
+    let mut d = bundled("cornell-spheres.json", 24);
+    pm(&mut d).photons = 20_000;
+    pm(&mut d).caustic_photons = 5_000;
+    pm(&mut d).gather_rays = 4;
+    d.render.spp = 2;
+    let s = scene(&d);
+    let (mut p, _) = prepare(&s, &settings(&d, &s), 0);
+    let before = render_image(&s, &p, &|| {}).film.pixels();
+    let plan = budget::plan(&s, &mut p, 0.5, None);
+    assert!(plan.spp >= 1 && (1..=64).contains(&plan.gather_rays), "{plan:?}");
+    assert!(plan.variance_a > 0.0 && plan.cost_c0 > 0.0 && plan.cost_c1 > 0.0, "{plan:?}");
+    assert_eq!(render_image(&s, &p, &|| {}).film.pixels(), before, "the pilot changed the render");
+    p.set_sampling(3, 2);
+    let changed = render_image(&s, &p, &|| {}).film.pixels();
+    let mut fresh = d.clone();
+    fresh.render.spp = 3;
+    pm(&mut fresh).gather_rays = 2;
+    let (q, _) = prepare(&s, &settings(&fresh, &s), 0);
+    assert_eq!(changed, render_image(&s, &q, &|| {}).film.pixels());
+    assert_ne!(changed, before);
+}

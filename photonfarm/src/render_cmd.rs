@@ -30,8 +30,13 @@ pub struct RenderArgs {
     #[arg(long)]
     pub height: Option<u32>,
     /// Samples per pixel (overrides the scene's render.spp).
-    #[arg(long)]
+    #[arg(long, conflicts_with = "time")]
     pub spp: Option<u32>,
+    /// Time budget in wall seconds for the whole render: a short pilot measures cost and
+    /// noise, then spp and gather rays are chosen to fill it (see the summary's `budget` line;
+    /// `--stats-json` records the choice, and `--spp`/`--gather-rays` with it repeat the image).
+    #[arg(long, value_parser = parse_seconds)]
+    pub time: Option<f64>,
     /// Maximum number of scattering events per camera path.
     #[arg(long)]
     pub max_depth: Option<u32>,
@@ -130,6 +135,8 @@ pub struct RenderStats {
     pub mean_rgb: [f64; 3],
     pub photons: Option<PhotonStats>,
     pub effects: Vec<photonfarm_core::effects::Decision>,
+    /// What `--time` measured and chose.
+    pub budget: Option<photonfarm_core::integrators::budget::Plan>,
 }
 
 /// `pm`'s light-pass figures (keys in docs/cli.md) and what the tile pass adds to them.
@@ -199,6 +206,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
         if workers == 0 {
             bail!("--workers must be at least 1");
         }
+        if args.time.is_some() {
+            bail!(
+                "--time plans a local render; on a farm, pass the --spp and --gather-rays it chose"
+            );
+        }
         let end = crate::farm_cmd::render_on_local_farm(
             &args.scene,
             |d| *d = desc.clone(),
@@ -237,9 +249,25 @@ pub fn run(args: RenderArgs) -> Result<()> {
     };
     bar.set_message(format!("{}: light pass", settings.integrator.name()));
     bar.enable_steady_tick(std::time::Duration::from_millis(100));
-    let (prepared, report) = pool.install(|| prepare(&scene, &settings, 0));
+    let (mut prepared, report) = pool.install(|| prepare(&scene, &settings, 0));
     bar.finish_and_clear();
-    let photon_stats = report.pm.clone().map(PhotonStats::from_report);
+    let mut photon_stats = report.pm.clone().map(PhotonStats::from_report);
+    let budget = args.time.map(|seconds| {
+        let left = seconds - t0.elapsed().as_secs_f64();
+        let plan = pool.install(|| {
+            photonfarm_core::integrators::budget::plan(
+                &scene,
+                &mut prepared,
+                left,
+                args.gather_rays,
+            )
+        });
+        prepared.set_sampling(plan.spp, plan.gather_rays);
+        if let Some(p) = &mut photon_stats {
+            p.pass.gather_rays = plan.gather_rays;
+        }
+        plan
+    });
     if let Some(p) = &photon_stats {
         for w in &p.pass.warnings {
             eprintln!("warning: {w}");
@@ -300,6 +328,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             p
         }),
         effects,
+        budget,
     };
     print_summary(&stats, &args);
     if let Some(path) = &args.stats_json {
@@ -368,6 +397,17 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
         "load       {:.3} s (BVH build {:.3} s)",
         s.scene_load_seconds, s.bvh_build_seconds
     );
+    if let Some(b) = &s.budget {
+        println!(
+            "budget     {:.1} s: chose {} spp × {} gather rays (predicted render {:.1} s; pilot {:.2} s); {}",
+            args.time.unwrap_or(0.0),
+            b.spp,
+            b.gather_rays,
+            b.predicted_seconds,
+            b.pilot_seconds,
+            b.reason
+        );
+    }
     for d in &s.effects {
         println!(
             "effect     {:<30} {:<3}  ({})",
@@ -548,6 +588,24 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
     }
 }
 
+/// A duration: seconds, optionally with `s` or `m` (`15`, `90s`, `2m`).
+fn parse_seconds(v: &str) -> Result<f64, String> {
+    let v = v.trim();
+    let (num, scale) = if let Some(n) = v.strip_suffix('m') {
+        (n, 60.0)
+    } else if let Some(n) = v.strip_suffix('s') {
+        (n, 1.0)
+    } else {
+        (v, 1.0)
+    };
+    match num.parse::<f64>() {
+        Ok(x) if x.is_finite() && x > 0.0 => Ok(x * scale),
+        _ => Err(format!(
+            "`{v}` is not a duration (seconds, or with s / m: 15, 90s, 2m)"
+        )),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     #[test]
@@ -558,5 +616,14 @@ mod tests {
         assert!(super::parse_count("-3").is_err());
         assert!(super::parse_count("1.5").is_err());
         assert!(super::parse_count("lots").is_err());
+    }
+
+    #[test]
+    fn durations_take_s_and_m() {
+        assert_eq!(super::parse_seconds("15"), Ok(15.0));
+        assert_eq!(super::parse_seconds("90s"), Ok(90.0));
+        assert_eq!(super::parse_seconds("1.5m"), Ok(90.0));
+        assert!(super::parse_seconds("0").is_err());
+        assert!(super::parse_seconds("soon").is_err());
     }
 }

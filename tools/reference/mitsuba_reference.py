@@ -55,8 +55,17 @@ def bsdf(name, m, two_sided):
         # photonfarm's tint scales reflection and transmission alike; outside is vacuum (ior 1).
         return {"type": "dielectric", "int_ior": float(p["ior"]), "ext_ior": 1.0,
                 "specular_reflectance": rgb(p["tint"]), "specular_transmittance": rgb(p["tint"])}
+    if kind == "conductor" and all(float(x) == 1.0 for x in p["f0"]):
+        if two_sided:
+            raise Unmatched(f"material `{name}`: a two-sided conductor has no Mitsuba equivalent")
+        # Schlick from f0 = 1 is F = 1 at every angle: Mitsuba's perfect conductor (material
+        # "none") with the same GGX α and visible-normal sampling. Mitsuba's Smith G is the
+        # separable G1·G1, photonfarm's the height-correlated one: they differ by
+        # Λo Λi / (1 + Λo + Λi), below 1e-3 away from grazing angles at α ≤ 0.2.
+        return {"type": "roughconductor", "material": "none", "distribution": "ggx",
+                "alpha": float(p["alpha"]), "sample_visible": True}
     reasons = {
-        "conductor": "photonfarm's conductor uses Schlick's Fresnel from an f0 colour; Mitsuba's uses a complex IOR",
+        "conductor": "photonfarm's conductor uses Schlick's Fresnel from an f0 colour; Mitsuba's uses a complex IOR (f0 = 1, F = 1, is exported)",
         "plastic": "photonfarm's plastic (diffuse base under a GGX coat, no internal scattering) differs from Mitsuba's roughplastic",
         "phong": "Mitsuba 3 has no modified-Phong BSDF",
     }

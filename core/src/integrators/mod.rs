@@ -13,6 +13,7 @@
 //!    integrators that splat, the light pass's splat image) merge into a [`Film`] in a fixed
 //!    order. [`render_image`] does steps 3 on all cores with dynamic work distribution.
 
+pub mod budget;
 pub mod pm;
 pub mod shading;
 
@@ -209,6 +210,25 @@ impl Prepared {
         if let Some(p) = self.settings.pm_mut() {
             p.terms = terms;
         }
+    }
+
+    /// Camera samples per pixel and final-gather rays per sample from now on. Neither enters
+    /// the light pass, so the result renders exactly as a fresh `prepare` with these settings.
+    pub fn set_sampling(&mut self, spp: u32, gather_rays: u32) {
+        self.settings.spp = spp;
+        let PreparedData::Pm(d) = &mut self.data;
+        d.settings.photons.gather_rays = gather_rays;
+        if let Some(m) = &mut d.maps {
+            m.settings.gather_rays = gather_rays;
+        }
+        if let Some(p) = self.settings.pm_mut() {
+            p.photons.gather_rays = gather_rays;
+        }
+    }
+
+    pub fn gather_rays(&self) -> u32 {
+        let PreparedData::Pm(d) = &self.data;
+        d.settings.photons.gather_rays
     }
 
     /// Rebuilds what `to_bytes` wrote, search structures included.

@@ -42,4 +42,10 @@ impl Bsdf for Diffuse {
     fn albedo(&self) -> Rgb {
         self.albedo
     }
+    fn lambertian(&self) -> Rgb {
+        self.albedo
+    }
+    fn is_lambertian(&self) -> bool {
+        true
+    }
 }

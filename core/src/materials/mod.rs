@@ -86,9 +86,14 @@ pub trait Bsdf {
     fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample>;
     /// A reflectance estimate, for Russian roulette and the effect analysis.
     fn albedo(&self) -> Rgb;
-    /// The reflectance precomputed radiance multiplies irradiance by (`(ρ/π) E`).
-    fn diffuse_reflectance(&self) -> Rgb {
-        self.albedo()
+    /// ρ of the exactly Lambertian part of f: f = ρ/π + (a rest ≥ 0). Its outgoing radiance
+    /// is (ρ/π) E, so precomputed irradiance serves it; the rest needs the BSDF.
+    fn lambertian(&self) -> Rgb {
+        Rgb::ZERO
+    }
+    /// True if f is ρ/π and nothing else.
+    fn is_lambertian(&self) -> bool {
+        false
     }
     /// True if every lobe is a Dirac delta (no light sampling, no photon storage).
     fn is_delta(&self) -> bool {
@@ -146,8 +151,11 @@ impl Material {
     pub fn albedo(&self) -> Rgb {
         dispatch!(self, m => m.albedo())
     }
-    pub fn diffuse_reflectance(&self) -> Rgb {
-        dispatch!(self, m => m.diffuse_reflectance())
+    pub fn lambertian(&self) -> Rgb {
+        dispatch!(self, m => m.lambertian())
+    }
+    pub fn is_lambertian(&self) -> bool {
+        dispatch!(self, m => m.is_lambertian())
     }
     pub fn is_delta(&self) -> bool {
         dispatch!(self, m => m.is_delta())

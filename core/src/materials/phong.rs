@@ -64,8 +64,7 @@ impl Bsdf for Phong {
     fn albedo(&self) -> Rgb {
         self.kd + self.ks
     }
-    fn diffuse_reflectance(&self) -> Rgb {
-        // The whole lobe, as if Lambertian: wrong for the glossy part (issue #11 replaces it).
-        self.kd + self.ks
+    fn lambertian(&self) -> Rgb {
+        self.kd
     }
 }

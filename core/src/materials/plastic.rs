@@ -65,7 +65,4 @@ impl Bsdf for Plastic {
     fn albedo(&self) -> Rgb {
         (self.diffuse + self.specular * 0.04).min(Rgb::ONE)
     }
-    fn diffuse_reflectance(&self) -> Rgb {
-        self.diffuse
-    }
 }

@@ -204,6 +204,21 @@ impl PhotonMaps {
         sh: &Shading,
         cone: bool,
     ) -> Rgb {
+        self.estimate_with(tree, k, max_r, sh, cone, |wi| {
+            sh.material.eval(sh.wo_local, wi, TransportMode::Radiance)
+        })
+    }
+
+    /// Σ f(wi) Φ / (π r²) for a given `f` of the photon's local incident direction.
+    fn estimate_with(
+        &self,
+        tree: &KdTree,
+        k: usize,
+        max_r: f32,
+        sh: &Shading,
+        cone: bool,
+        f: impl Fn(Vec3) -> Rgb,
+    ) -> Rgb {
         SCRATCH.with_borrow_mut(|nb| {
             let r2 = tree.knn(sh.sp.p, k, max_r, nb);
             if nb.is_empty() || r2 <= 0.0 {
@@ -217,11 +232,7 @@ impl PhotonMaps {
                 if Some(i) == edge || !compatible(ph, sh.sp.ng) {
                     continue;
                 }
-                let f = sh.material.eval(
-                    sh.wo_local,
-                    sh.frame.to_local(ph.wi()),
-                    TransportMode::Radiance,
-                );
+                let f = f(sh.frame.to_local(ph.wi()));
                 let w = if cone {
                     1.0 - x.d2.sqrt() / (CONE_K * r)
                 } else {
@@ -238,8 +249,11 @@ impl PhotonMaps {
         })
     }
 
-    /// Outgoing radiance at a gather hit: the nearest precomputed irradiance photon with a
-    /// compatible normal times the diffuse reflectance, or the k-nearest estimate.
+    /// Outgoing radiance at a gather hit: for the Lambertian part of the material, the nearest
+    /// precomputed irradiance photon with a compatible normal times ρ/π; for the rest (glossy
+    /// lobes, Fresnel-weighted bases) a k-nearest estimate with the BSDF, since precomputed
+    /// radiance only holds for diffuse surfaces. Without precomputed radiance, the k-nearest
+    /// estimate with the whole BSDF.
     pub fn gather_hit_radiance(&self, sh: &Shading, stats: &mut TileStats) -> Rgb {
         stats.photon_lookups += 1;
         if !self.settings.precomputed_radiance {
@@ -251,6 +265,25 @@ impl PhotonMaps {
                 false,
             );
         }
+        let lambertian = sh.material.lambertian();
+        let diffuse = if lambertian == Rgb::ZERO {
+            Rgb::ZERO
+        } else {
+            self.precomputed_lookup(sh, lambertian)
+        };
+        if sh.material.is_lambertian() {
+            return diffuse;
+        }
+        let rho = lambertian * INV_PI;
+        let s = &self.settings;
+        diffuse
+            + self.estimate_with(&self.global, s.global_k, s.global_radius, sh, false, |wi| {
+                (sh.material.eval(sh.wo_local, wi, TransportMode::Radiance) - rho).max(Rgb::ZERO)
+            })
+    }
+
+    /// (ρ/π) E from the nearest precomputed irradiance photon with a compatible normal.
+    fn precomputed_lookup(&self, sh: &Shading, lambertian: Rgb) -> Rgb {
         SCRATCH.with_borrow_mut(|nb| {
             // The nearest one with a compatible normal, however many incompatible ones are
             // nearer: giving up (black) when the few nearest lay on another surface (a corner,
@@ -265,11 +298,7 @@ impl PhotonMaps {
             );
             let best = nb.first();
             match best {
-                Some(x) => {
-                    sh.material.diffuse_reflectance()
-                        * INV_PI
-                        * self.precomputed.photons[x.index as usize].flux()
-                }
+                Some(x) => lambertian * INV_PI * self.precomputed.photons[x.index as usize].flux(),
                 None => Rgb::ZERO,
             }
         })
