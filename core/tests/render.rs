@@ -134,9 +134,19 @@ fn a_time_budget_changes_only_spp_and_gather_rays() {
     let (mut p, _) = prepare(&s, &settings(&d, &s), 0);
     let before = render_image(&s, &p, &|| {}).film.pixels();
     let plan = budget::plan(&s, &mut p, 0.5, None);
-    assert!(plan.spp >= 1 && (1..=64).contains(&plan.gather_rays), "{plan:?}");
-    assert!(plan.variance_a > 0.0 && plan.cost_c0 > 0.0 && plan.cost_c1 > 0.0, "{plan:?}");
-    assert_eq!(render_image(&s, &p, &|| {}).film.pixels(), before, "the pilot changed the render");
+    assert!(
+        plan.spp >= 1 && (1..=64).contains(&plan.gather_rays),
+        "{plan:?}"
+    );
+    assert!(
+        plan.variance_a > 0.0 && plan.cost_c0 > 0.0 && plan.cost_c1 > 0.0,
+        "{plan:?}"
+    );
+    assert_eq!(
+        render_image(&s, &p, &|| {}).film.pixels(),
+        before,
+        "the pilot changed the render"
+    );
     p.set_sampling(3, 2);
     let changed = render_image(&s, &p, &|| {}).film.pixels();
     let mut fresh = d.clone();

@@ -302,6 +302,7 @@ pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
         for x in rect.x0..rect.x0 + rect.width {
             let pixel = y as u64 * width + x as u64;
             let mut acc = PixelAccumulator::default();
+            let mut memo = pm::CausticMemo::default();
             for sample in 0..s.spp {
                 let mut rng = Rng::keyed(
                     s.seed,
@@ -322,6 +323,7 @@ pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
                             s.max_depth,
                             terms,
                             &mut rng,
+                            &mut memo,
                             &mut stats,
                         )
                     }

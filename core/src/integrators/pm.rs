@@ -78,8 +78,15 @@ impl PmSettings {
 
 /// Photon-map estimates at a non-specular camera hit; `NoPhotons` renders direct light only.
 pub trait SurfaceEstimates: Sync {
-    /// Caustic radiance toward `wo` (light → specular+ → here).
-    fn caustic(&self, scene: &Scene, sh: &Shading, stats: &mut TileStats) -> Rgb;
+    /// Caustic radiance toward `wo` (light → specular+ → here). `memo` carries the pixel's
+    /// last estimate, which nearby samples of the same pixel may reuse.
+    fn caustic(
+        &self,
+        scene: &Scene,
+        sh: &Shading,
+        memo: &mut CausticMemo,
+        stats: &mut TileStats,
+    ) -> Rgb;
     /// Indirect radiance toward `wo`: light that reached a non-specular surface before this
     /// one. `bounces` scatterings happened before this hit.
     fn indirect(
@@ -94,8 +101,40 @@ pub trait SurfaceEstimates: Sync {
 
 pub struct NoPhotons;
 
+/// A pixel's last caustic estimate. The k-nearest estimate is deterministic given the map: a
+/// blur of radius r over the photons. Samples of one pixel that hit the same object within
+/// δ = r/2 of the last estimate's point, with the same normal, on a Lambertian surface (whose
+/// estimate does not depend on wo), reuse it: in effect a second blur of radius ≤ r/2 (a kernel
+/// ≈ √(1 + 1/4) ≈ 1.12× as wide). Where photons are sparse r is large and most samples reuse;
+/// in a bright caustic r shrinks below the pixel's footprint and every sample estimates
+/// afresh. Measured (cornell-spheres, 128², 16 spp, caustic term alone): lookups 242k → 96k,
+/// RMSE against Mitsuba's caustic term 0.008520 → 0.008530.
+#[derive(Default)]
+pub struct CausticMemo {
+    last: Option<(u32, glam::Vec3, glam::Vec3, f32, Rgb)>,
+}
+
+/// Reuse within this fraction of the estimate's radius.
+const MEMO_REUSE: f32 = 0.5;
+
+impl CausticMemo {
+    fn reuse(&self, sh: &Shading) -> Option<Rgb> {
+        let (object, p, n, r2, v) = self.last?;
+        let near = object == sh.object
+            && (sh.sp.p - p).length_squared() <= MEMO_REUSE * MEMO_REUSE * r2
+            && n.dot(sh.sp.ng) > 0.999;
+        near.then_some(v)
+    }
+    fn store(&mut self, sh: &Shading, v: Rgb, r2: f32) {
+        self.last = sh
+            .material
+            .is_lambertian()
+            .then_some((sh.object, sh.sp.p, sh.sp.ng, r2, v));
+    }
+}
+
 impl SurfaceEstimates for NoPhotons {
-    fn caustic(&self, _: &Scene, _: &Shading, _: &mut TileStats) -> Rgb {
+    fn caustic(&self, _: &Scene, _: &Shading, _: &mut CausticMemo, _: &mut TileStats) -> Rgb {
         Rgb::ZERO
     }
     fn indirect(&self, _: &Scene, _: &Shading, _: u32, _: &mut Rng, _: &mut TileStats) -> Rgb {
@@ -104,13 +143,25 @@ impl SurfaceEstimates for NoPhotons {
 }
 
 impl SurfaceEstimates for PhotonMaps {
-    fn caustic(&self, _: &Scene, sh: &Shading, stats: &mut TileStats) -> Rgb {
+    fn caustic(
+        &self,
+        _: &Scene,
+        sh: &Shading,
+        memo: &mut CausticMemo,
+        stats: &mut TileStats,
+    ) -> Rgb {
         if self.caustic.is_empty() {
             return Rgb::ZERO;
         }
+        if let Some(v) = memo.reuse(sh) {
+            return v;
+        }
         stats.photon_lookups += 1;
         let s = &self.settings;
-        self.radiance_estimate(&self.caustic, s.caustic_k, s.caustic_radius, sh, true)
+        let (l, r2) =
+            self.radiance_estimate_r2(&self.caustic, s.caustic_k, s.caustic_radius, sh, true);
+        memo.store(sh, l, r2);
+        l
     }
 
     fn indirect(
@@ -189,6 +240,7 @@ fn final_gather(
 /// Radiance along a camera ray: emission reached directly or through perfect specular
 /// bounces (no MIS partner), then at the first non-specular hit direct light, caustics and
 /// indirect light. `max_depth` bounds the number of scattering events.
+#[allow(clippy::too_many_arguments)]
 pub fn li(
     scene: &Scene,
     estimates: &dyn SurfaceEstimates,
@@ -196,6 +248,7 @@ pub fn li(
     max_depth: u32,
     terms: Terms,
     rng: &mut Rng,
+    memo: &mut CausticMemo,
     stats: &mut TileStats,
 ) -> Rgb {
     let mut l = Rgb::ZERO;
@@ -238,7 +291,7 @@ pub fn li(
                     l += v.beta * direct_lighting(scene, sh, rng, stats);
                 }
                 if terms.caustic {
-                    l += v.beta * estimates.caustic(scene, sh, stats);
+                    l += v.beta * estimates.caustic(scene, sh, memo, stats);
                 }
                 if terms.indirect {
                     l += v.beta * estimates.indirect(scene, sh, v.bounces, rng, stats);

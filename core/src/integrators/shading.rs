@@ -20,6 +20,8 @@ pub struct Shading<'a> {
     pub wo: Vec3,
     pub wo_local: Vec3,
     pub material: &'a Material,
+    /// The scene object hit.
+    pub object: u32,
 }
 
 impl<'a> Shading<'a> {
@@ -43,6 +45,7 @@ impl<'a> Shading<'a> {
             wo,
             wo_local,
             material,
+            object: hit.object,
         })
     }
 

@@ -204,6 +204,18 @@ impl PhotonMaps {
         sh: &Shading,
         cone: bool,
     ) -> Rgb {
+        self.radiance_estimate_r2(tree, k, max_r, sh, cone).0
+    }
+
+    /// `radiance_estimate` and the squared radius it used.
+    pub fn radiance_estimate_r2(
+        &self,
+        tree: &KdTree,
+        k: usize,
+        max_r: f32,
+        sh: &Shading,
+        cone: bool,
+    ) -> (Rgb, f32) {
         self.estimate_with(tree, k, max_r, sh, cone, |wi| {
             sh.material.eval(sh.wo_local, wi, TransportMode::Radiance)
         })
@@ -218,11 +230,11 @@ impl PhotonMaps {
         sh: &Shading,
         cone: bool,
         f: impl Fn(Vec3) -> Rgb,
-    ) -> Rgb {
+    ) -> (Rgb, f32) {
         SCRATCH.with_borrow_mut(|nb| {
             let r2 = tree.knn(sh.sp.p, k, max_r, nb);
             if nb.is_empty() || r2 <= 0.0 {
-                return Rgb::ZERO;
+                return (Rgb::ZERO, r2);
             }
             let r = r2.sqrt();
             let edge = boundary_photon(nb, k);
@@ -245,7 +257,7 @@ impl PhotonMaps {
             } else {
                 1.0
             };
-            sum / (norm * PI * r2)
+            (sum / (norm * PI * r2), r2)
         })
     }
 
@@ -277,9 +289,12 @@ impl PhotonMaps {
         let rho = lambertian * INV_PI;
         let s = &self.settings;
         diffuse
-            + self.estimate_with(&self.global, s.global_k, s.global_radius, sh, false, |wi| {
-                (sh.material.eval(sh.wo_local, wi, TransportMode::Radiance) - rho).max(Rgb::ZERO)
-            })
+            + self
+                .estimate_with(&self.global, s.global_k, s.global_radius, sh, false, |wi| {
+                    (sh.material.eval(sh.wo_local, wi, TransportMode::Radiance) - rho)
+                        .max(Rgb::ZERO)
+                })
+                .0
     }
 
     /// (ρ/π) E from the nearest precomputed irradiance photon with a compatible normal.
