@@ -138,8 +138,11 @@ fn a_time_budget_changes_only_spp_and_gather_rays() {
         plan.spp >= 1 && (1..=64).contains(&plan.gather_rays),
         "{plan:?}"
     );
+    assert_eq!(plan.candidates.len(), 4, "{plan:?}");
     assert!(
-        plan.variance_a > 0.0 && plan.cost_c0 > 0.0 && plan.cost_c1 > 0.0,
+        plan.candidates
+            .iter()
+            .all(|c| c.variance > 0.0 && c.seconds_per_sample > 0.0),
         "{plan:?}"
     );
     assert_eq!(

@@ -67,6 +67,7 @@ def main():
     if a.mitsuba_render:
         mitsuba_render(a.scene, a.res, int(a.mitsuba_render[0]), a.mitsuba_render[1], a.photonfarm)
         return
+    os.makedirs(a.out, exist_ok=True)
     me = [sys.executable, os.path.abspath(__file__), a.scene, "--res", str(a.res),
           "--reference", a.reference, "--photonfarm", a.photonfarm, "--mitsuba-render"]
     # Calibrate: wall(spp) = start-up + spp × slope.

@@ -1,14 +1,20 @@
-//! A time budget for `pm`: a short pilot measures what a camera sample costs and how noisy it
-//! is at two gather-ray counts, and the plan spends the rest of the budget on the most
-//! efficient count.
+//! A time budget for `pm`: a short pilot measures, for a few gather-ray counts, what a camera
+//! sample costs and how much error a pixel keeps, and the plan spends the rest of the budget
+//! on the most efficient count.
 //!
-//! Model, per pixel and camera sample: variance V(g) = A + B/g (A: what gathering does not
-//! average — direct light, caustics, the choice of camera ray; B: the gather rays' own
-//! spread) and cost c(g) = c₀ + c₁ g. At a fixed time the error of a pixel is V(g) c(g) / T,
-//! minimised at g* = √(B c₀ / (A c₁)) (the classic splitting rule). Variance is of pixel
-//! values clamped to [0, 1], the error the equal-time comparisons rank by (RMSE[0,1]), so
-//! that a light's edge does not decide for the whole image. Measured from two independent
-//! 1-spp renders of a subset of tiles per gather count: Var = mean (a − b)² / 2.
+//! The error that equal-time comparisons rank by is the RMSE of pixel values clamped to
+//! [0, 1] (so that a light's edge does not decide for the whole image). It is not linear in
+//! per-sample variance: clamping single samples cuts tails that averaging keeps, and
+//! unclamped samples count a light's edge at full radiance. So the pilot measures what the
+//! render will be judged by: for each candidate g, two independent renders of the pilot tiles
+//! at `PILOT_SPP` samples, Var = mean (a − b)² / 2 scaled to one sample (× PILOT_SPP), counted
+//! in full where the pixel's value is below 1 (the final clamp will not act on its mean) and
+//! clamped where above, and wall seconds per pixel-sample. The plan picks the g with the smallest
+//! variance × cost (the error at a fixed time is proportional to it) and the spp that fills
+//! the budget. The maps' own error is the same for every (spp, g) and the pilot shares them.
+//!
+//! Fitting V = a + b/g through two 1-spp points instead was wrong by 3–7× on cornell-box, and
+//! picking every 8th tile in raster order picked one column of an 8-tile-wide image.
 //!
 //! k is not chosen here: it trades noise for blur, and blur (bias) is not visible in a pilot
 //! without a reference; `photonfarm sweep` measures it against one.
@@ -18,22 +24,27 @@
 //! the image exactly.
 
 use super::{render_tile, Prepared, PreparedData};
-use crate::film::tiles;
+use crate::film::TileRect;
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::time::Instant;
 
-/// The measured model and the choice made from it.
+/// One pilot measurement.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Candidate {
+    pub gather_rays: u32,
+    /// Variance of a clamped pixel mean, scaled to one sample.
+    pub variance: f64,
+    /// Wall seconds per pixel-sample on this pool.
+    pub seconds_per_sample: f64,
+}
+
+/// What the pilot measured and the choice made from it.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Plan {
     pub spp: u32,
     pub gather_rays: u32,
-    /// Per pixel-sample variance model V(g) = a + b / g (clamped pixel values).
-    pub variance_a: f64,
-    pub variance_b: f64,
-    /// Wall seconds per pixel-sample on this pool: c0 + c1 g.
-    pub cost_c0: f64,
-    pub cost_c1: f64,
+    pub candidates: Vec<Candidate>,
     pub pilot_seconds: f64,
     /// Wall seconds the planned render is predicted to take.
     pub predicted_seconds: f64,
@@ -41,12 +52,13 @@ pub struct Plan {
     pub reason: String,
 }
 
-/// Gather-ray counts the pilot measures; the plan interpolates and extrapolates between them.
-const PILOT_GATHER: [u32; 2] = [1, 4];
-/// Largest gather-ray count a plan picks.
-const MAX_GATHER: u32 = 64;
-/// Pilot tiles: every `PILOT_STRIDE`-th tile of the image (at least one).
-const PILOT_STRIDE: usize = 8;
+/// Gather-ray counts the pilot measures.
+const PILOT_GATHER: [u32; 4] = [1, 2, 4, 8];
+/// Samples per pixel of each pilot render: enough that clamping acts on means as in the render.
+const PILOT_SPP: u32 = 4;
+/// Pilot patches of PILOT_PATCH² pixels every PILOT_GRID pixels: 1/16 of the image.
+const PILOT_PATCH: u32 = 4;
+const PILOT_GRID: u32 = 16;
 
 /// Plans a render of `prepared` that takes about `seconds` on the current rayon pool.
 /// `fixed_gather`: keep this gather-ray count and choose only spp.
@@ -63,23 +75,38 @@ pub fn plan(
     let gathers = match &prepared.data {
         PreparedData::Pm(d) => d.maps.as_ref().is_some_and(|m| !m.global.is_empty()),
     };
-    let rects = tiles(
-        scene.camera.width,
-        scene.camera.height,
-        prepared.settings.tile_size,
-    );
-    let pilot: Vec<_> = rects.iter().copied().step_by(PILOT_STRIDE).collect();
-    let pixels: u64 = pilot.iter().map(|r| r.pixel_count() as u64).sum();
+    // Small patches on a regular grid over the whole image (a few whole tiles can miss the
+    // light: every 8th tile in raster order was one column of an 8-tile-wide image).
+    let (w, h) = (scene.camera.width, scene.camera.height);
+    let mut pilot = Vec::new();
+    for y0 in (0..h).step_by(PILOT_GRID as usize) {
+        for x0 in (0..w).step_by(PILOT_GRID as usize) {
+            pilot.push(TileRect {
+                x0,
+                y0,
+                width: PILOT_PATCH.min(w - x0),
+                height: PILOT_PATCH.min(h - y0),
+            });
+        }
+    }
+    let pixels = pilot
+        .iter()
+        .map(|r| r.pixel_count() as f64)
+        .sum::<f64>()
+        .max(1.0);
     let counts: Vec<u32> = match (gathers, fixed_gather) {
-        (false, _) => vec![0],
+        (false, _) => vec![gather0],
         (true, Some(g)) => vec![g],
         (true, None) => PILOT_GATHER.to_vec(),
     };
-    // (gather rays, variance per pixel-sample, seconds per pixel-sample)
-    let measured: Vec<(u32, f64, f64)> = counts
+    let candidates: Vec<Candidate> = counts
         .iter()
         .map(|&g| {
-            prepared.set_sampling(1, g);
+            prepared.set_sampling(PILOT_SPP, g);
+            // Warm-up (thread pool, caches) outside the timing.
+            pilot.par_iter().take(2).for_each(|&r| {
+                render_tile(scene, prepared, r);
+            });
             let t = Instant::now();
             let runs: Vec<Vec<[f32; 3]>> = (0..2u64)
                 .map(|k| {
@@ -95,75 +122,74 @@ pub fn plan(
                             tile.sums
                                 .into_iter()
                                 .zip(tile.weights)
-                                .map(|(s, w)| {
-                                    s.map(|c| {
-                                        if w > 0.0 {
-                                            (c / w).clamp(0.0, 1.0)
-                                        } else {
-                                            0.0
-                                        }
-                                    })
-                                })
+                                .map(|(s, w)| s.map(|c| if w > 0.0 { c / w } else { 0.0 }))
                                 .collect::<Vec<_>>()
                         })
                         .collect()
                 })
                 .collect();
-            let secs = t.elapsed().as_secs_f64() / (2 * pixels.max(1)) as f64;
-            let var = runs[0]
+            let samples = 2.0 * pixels * PILOT_SPP as f64;
+            // Where the pixel's value is below 1 the final clamp will not act on its mean, so
+            // its spread counts in full; where it is above, the clamp removes it.
+            let spread = |a: f32, b: f32| {
+                if 0.5 * (a + b) < 1.0 {
+                    ((a - b) as f64).powi(2)
+                } else {
+                    ((a.clamp(0.0, 1.0) - b.clamp(0.0, 1.0)) as f64).powi(2)
+                }
+            };
+            let variance = runs[0]
                 .iter()
                 .zip(&runs[1])
-                .map(|(a, b)| (0..3).map(|c| ((a[c] - b[c]) as f64).powi(2)).sum::<f64>() / 3.0)
+                .map(|(a, b)| (0..3).map(|c| spread(a[c], b[c])).sum::<f64>() / 3.0)
                 .sum::<f64>()
-                / (2 * pixels.max(1)) as f64;
-            (g, var, secs)
+                / (2.0 * pixels)
+                * PILOT_SPP as f64;
+            Candidate {
+                gather_rays: g,
+                variance,
+                seconds_per_sample: t.elapsed().as_secs_f64() / samples,
+            }
         })
         .collect();
     prepared.set_sampling(spp0, gather0);
     prepared.settings.seed = seed0;
     let pilot_seconds = t0.elapsed().as_secs_f64();
-    let left = (seconds - pilot_seconds).max(0.0);
-    let n_px = scene.camera.width as f64 * scene.camera.height as f64;
-    let (gather_rays, a, b, c0, c1, reason) = if measured.len() == 2 {
-        let ((g1, v1, t1), (g4, v4, t4)) = (measured[0], measured[1]);
-        let (g1, g4) = (g1 as f64, g4 as f64);
-        // V = a + b/g and c = c0 + c1 g through the two points.
-        let b = ((v1 - v4) / (1.0 / g1 - 1.0 / g4)).max(0.0);
-        let a = (v1 - b / g1).max(1e-12);
-        let c1 = ((t4 - t1) / (g4 - g1)).max(1e-12);
-        let c0 = (t1 - c1 * g1).max(1e-12);
-        let g_star = (b * c0 / (a * c1)).sqrt();
-        let efficiency = |g: u32| (a + b / g as f64) * (c0 + c1 * g as f64);
-        let lo = (g_star.floor() as u32).clamp(1, MAX_GATHER);
-        let hi = (g_star.ceil() as u32).clamp(1, MAX_GATHER);
-        let g = if efficiency(lo) <= efficiency(hi) {
-            lo
-        } else {
-            hi
-        };
-        let reason = format!(
-            "gather noise b = {b:.2e} against the rest a = {a:.2e}, a gather ray costs {:.2}× the rest of a sample: √(b c0 / (a c1)) = {g_star:.2}",
-            c1 / c0
-        );
-        (g, a, b, c0, c1, reason)
+    let best = candidates
+        .iter()
+        .min_by(|a, b| {
+            (a.variance * a.seconds_per_sample).total_cmp(&(b.variance * b.seconds_per_sample))
+        })
+        .expect("at least one candidate")
+        .clone();
+    let reason = if candidates.len() > 1 {
+        let list: Vec<String> = candidates
+            .iter()
+            .map(|c| {
+                format!(
+                    "{}: {:.2e}",
+                    c.gather_rays,
+                    c.variance * c.seconds_per_sample * 1e6
+                )
+            })
+            .collect();
+        format!(
+            "variance × µs per sample by gather rays: {} (smallest wins)",
+            list.join(", ")
+        )
+    } else if gathers {
+        format!("gather rays fixed at {}", best.gather_rays)
     } else {
-        let (g, v, t) = measured[0];
-        let why = if gathers {
-            format!("gather rays fixed at {g}")
-        } else {
-            "no final gathering in this render".to_string()
-        };
-        (g, v, 0.0, t, 0.0, why)
+        "no final gathering in this render".to_string()
     };
-    let per_spp = n_px * (c0 + c1 * gather_rays as f64);
+    let n_px = scene.camera.width as f64 * scene.camera.height as f64;
+    let left = (seconds - pilot_seconds).max(0.0);
+    let per_spp = n_px * best.seconds_per_sample;
     let spp = ((left / per_spp).floor() as u32).max(1);
     Plan {
         spp,
-        gather_rays,
-        variance_a: a,
-        variance_b: b,
-        cost_c0: c0,
-        cost_c1: c1,
+        gather_rays: best.gather_rays,
+        candidates,
         pilot_seconds,
         predicted_seconds: spp as f64 * per_spp,
         reason,
