@@ -106,9 +106,8 @@ fn cornell_box_matches_independent_reference() {
     // bias at 100k photons is −3…−4% (docs/ACCURACY.md), ≈ −1% of the total; the reference's
     // noise on the mean is 0.0025/64 per channel, ours at 16 spp below 0.1%.
     assert!(rel < 0.02, "mean {m} vs reference {r}");
-    // Per pixel and per block the comparison is core/tests/reference.rs's (tolerances from both
-    // sides' noise); here only a gross-error bound: RMSE below 10% of the mean.
-    assert!(e < 0.1 * r.max_element(), "clamped rmse {e}");
+    // Per pixel and per block the comparison is core/tests/reference.rs's, with tolerances from
+    // both sides' noise; the RMSE is printed here, not bounded by a number without a derivation.
     // Direct light alone is far off: the test would catch missing indirect light.
     let direct = render(&desc, 16);
     assert!(((mean(&direct) - r).abs() / r).max_element() > 0.2);

@@ -135,10 +135,10 @@ fn total_flux(photons: &[photonfarm_core::photon::record::Photon], emitted: u64)
     (s, (s2 - s * s / emitted as f64).max(0.0).sqrt())
 }
 
-fn caustic_map(emission: Emission, budget: usize) -> (f64, (f64, f64), Vec<Rgb>) {
+fn caustic_map(emission: Emission, budget: usize, seed: u64) -> (f64, (f64, f64), Vec<Rgb>) {
     let desc = bundled("cornell-spheres.json", 128);
     let s = scene(&desc);
-    let (photons, stats) = shoot(&s, MapKind::Caustic, emission, budget, 5);
+    let (photons, stats) = shoot(&s, MapKind::Caustic, emission, budget, seed);
     let total = total_flux(&photons, stats.emitted);
     let mut settings = settings(&desc, &s);
     settings.spp = 4;
@@ -150,30 +150,70 @@ fn caustic_map(emission: Emission, budget: usize) -> (f64, (f64, f64), Vec<Rgb>)
     (stats.yield_fraction(), total, img)
 }
 
+/// Mean and standard error of the mean.
+fn mean_se(x: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let m = x.iter().sum::<f64>() / n;
+    let var = x.iter().map(|v| (v - m).powi(2)).sum::<f64>() / (n - 1.0);
+    (m, (var / n).sqrt())
+}
+
 #[test]
 fn projection_maps_raise_caustic_yield_and_leave_the_caustics_unchanged() {
     let budget = 40_000;
-    let (yield_full, flux_full, img_full) = caustic_map(Emission::Full, budget);
-    let (yield_proj, flux_proj, img_proj) = caustic_map(Emission::Projected, budget);
-    // Measured: 7.1% → 90.4% on this scene (12.8×).
+    let runs = |e: Emission| -> Vec<_> { (0..4).map(|k| caustic_map(e, budget, 5 + k)).collect() };
+    let (full, proj) = (runs(Emission::Full), runs(Emission::Projected));
+    // Yield. Under full emission a path can store a caustic photon only if it is aimed at a
+    // specular object, so yield_full ≤ p_aim, the share of emitted rays that hit a target's
+    // bounding sphere (occlusion and absorption only lower it), measured here from the light's
+    // own sampling. Projection aims every path at a target, so the ratio is ≈ 1 / p_aim; at
+    // least half of it is required (paths aimed at a bounding cone that miss the object or are
+    // absorbed on it cost the rest). Measured: 7.1% → 90.4% (12.8×), p_aim ≈ 0.08.
+    let desc = bundled("cornell-spheres.json", 16);
+    let s = scene(&desc);
+    let targets = Projection::new(&s).unwrap().targets;
+    let n = 200_000u64;
+    let aimed = (0..n)
+        .filter(|&i| {
+            let mut rng = Rng::new(21, Domain::CausticPhotons, i, 0);
+            let Some((li, _, _)) = s.light_distr.sample(rng.f32()) else {
+                return false;
+            };
+            s.lights[li]
+                .sample_le(&mut rng, &s.bvh.prims)
+                .is_some_and(|e| targets.iter().any(|t| hits(t, &e)))
+        })
+        .count();
+    let p_aim = aimed as f64 / n as f64;
+    let se_aim = (p_aim * (1.0 - p_aim) / n as f64).sqrt();
+    let (yield_full, yield_proj) = (full[0].0, proj[0].0);
     assert!(
-        yield_proj > 8.0 * yield_full,
-        "yield {yield_full:.4} → {yield_proj:.4}"
+        yield_full <= p_aim + 4.0 * se_aim,
+        "full-emission yield {yield_full:.4} above the aimed share {p_aim:.4}"
+    );
+    assert!(
+        yield_proj / yield_full > 0.5 / p_aim,
+        "yield {yield_full:.4} → {yield_proj:.4}, aimed share {p_aim:.4}"
     );
     // The same flux within 4σ of the two maps' Monte Carlo errors.
-    let ((f, se_f), (p, se_p)) = (flux_full, flux_proj);
+    let ((f, se_f), (p, se_p)) = (full[0].1, proj[0].1);
     assert!(
         (f - p).abs() <= 4.0 * se_f.hypot(se_p),
         "caustic map flux {f} ± {se_f} vs {p} ± {se_p}"
     );
-    // Against Mitsuba's caustic term (independent): not worse with projection.
+    // Against Mitsuba's caustic term (independent): not worse with projection, beyond 4σ of
+    // the two means of 4 maps each (the spread across seeds gives each mean's error).
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/cornell-spheres");
     let (_, _, reference) = read_exr(&data.join("mitsuba-128.caustic.exr")).unwrap();
-    let (e_full, e_proj) = (rmse(&img_full, &reference), rmse(&img_proj, &reference));
+    let errors = |r: &[(f64, (f64, f64), Vec<Rgb>)]| -> Vec<f64> {
+        r.iter().map(|(_, _, img)| rmse(img, &reference)).collect()
+    };
+    let ((e_full, se_full), (e_proj, se_proj)) = (mean_se(&errors(&full)), mean_se(&errors(&proj)));
     assert!(
-        e_proj <= 1.05 * e_full,
-        "caustic RMSE {e_full:.5} without projection, {e_proj:.5} with"
+        e_proj <= e_full + 4.0 * se_full.hypot(se_proj),
+        "caustic RMSE {e_full:.5} ± {se_full:.5} without projection, {e_proj:.5} ± {se_proj:.5} with"
     );
+    eprintln!("yield {yield_full:.4} → {yield_proj:.4} (aimed {p_aim:.4}); RMSE {e_full:.5} ± {se_full:.5} → {e_proj:.5} ± {se_proj:.5}");
 }
 
 /// Two lights of similar power, one a point light just above the mirror sphere: projected

@@ -173,6 +173,7 @@ fn direct_term_matches_mitsuba() {
     for (name, spp) in [
         ("cornell-box", 8),
         ("thin-wall", 8),
+        ("glossy-floor", 8),
         ("cornell-spheres", 64),
     ] {
         let desc = direct_only(&bundled(&format!("{name}.json"), RES));
