@@ -54,6 +54,7 @@ pub(crate) fn check_limits(
                 ));
             }
         }
+        IntegratorSettings::Pt(_) => {}
     }
     if r.tile_size > 256 {
         return Err(format!(

@@ -44,7 +44,9 @@ mod hard_cases {
             "non-finite or negative pixel"
         );
         assert_eq!(out.stats.rejected_samples, 0, "the film rejected samples");
-        let PreparedData::Pm(data) = prepared.data;
+        let PreparedData::Pm(data) = prepared.data else {
+            panic!("not pm data")
+        };
         Out {
             px,
             stats: out.stats,

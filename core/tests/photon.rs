@@ -20,7 +20,9 @@ fn photon_render(d: &SceneDesc, spp: u32) -> (Vec<Rgb>, Prepared) {
 }
 
 fn pm_data(p: &Prepared) -> &PmData {
-    let PreparedData::Pm(d) = &p.data;
+    let PreparedData::Pm(d) = &p.data else {
+        panic!("not pm data")
+    };
     d
 }
 

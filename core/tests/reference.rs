@@ -212,3 +212,20 @@ fn full_image_converges_to_mitsuba() {
         );
     }
 }
+
+/// `pt` is unbiased, so its full image must match the reference within the noise alone: every
+/// block within 5σ, mean z² within 5 standard errors of 1, at a depth (64) where the
+/// truncation of Mitsuba's unbounded paths leaves < 1e-9 of the energy (albedo ≤ 0.89: 0.89⁶⁴).
+/// cornell-spheres is left out: its caustics reach pt's camera paths only by rare BSDF samples
+/// that hit the light through glass, heavy tails that 8 × 16 samples do not make normal.
+#[test]
+fn pt_matches_mitsuba() {
+    for name in ["cornell-box", "thin-wall", "glossy-floor"] {
+        let mut desc = bundled(&format!("{name}.json"), RES);
+        desc.render.integrator =
+            photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
+        desc.render.max_depth = 64;
+        let ours = ours(&desc, 16, 8);
+        assert_matches(&format!("{name} (pt)"), &ours, &reference(name, None));
+    }
+}

@@ -32,6 +32,9 @@ pub struct RenderArgs {
     /// Samples per pixel (overrides the scene's render.spp).
     #[arg(long, conflicts_with = "time")]
     pub spp: Option<u32>,
+    /// The integrator: pm (photon mapping, the default) or pt (path tracing).
+    #[arg(long, value_parser = ["pm", "pt"])]
+    pub integrator: Option<String>,
     /// Time budget in wall seconds for the whole render: a short pilot measures cost and
     /// noise, then spp and gather rays are chosen to fill it (see the summary's `budget` line;
     /// `--stats-json` records the choice, and `--spp`/`--gather-rays` with it repeat the image).
@@ -184,6 +187,32 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .with_context(|| format!("cannot read scene file {}", args.scene.display()))?;
         photonfarm_core::scene::parse(&src, &args.scene.display().to_string())?
     };
+    use photonfarm_core::scene::format::{IntegratorDesc, PmDesc, PtDesc};
+    match args.integrator.as_deref() {
+        Some("pt") => desc.render.integrator = IntegratorDesc::Pt(PtDesc::default()),
+        Some("pm") if desc.render.integrator.pm_mut().is_none() => {
+            desc.render.integrator = IntegratorDesc::Pm(PmDesc::default())
+        }
+        _ => {}
+    }
+    if desc.render.integrator.pm_mut().is_none() {
+        let pm_only = [
+            ("--photons", args.photons.is_some()),
+            ("--caustic-photons", args.caustic_photons.is_some()),
+            ("--global-radius", args.global_radius.is_some()),
+            ("--caustic-radius", args.caustic_radius.is_some()),
+            ("--k", args.k.is_some()),
+            ("--caustic-k", args.caustic_k.is_some()),
+            ("--gather-rays", args.gather_rays.is_some()),
+            ("--precomputed", args.precomputed.is_some()),
+            ("--projection", args.projection.is_some()),
+            ("--term", args.term.is_some()),
+            ("--no-photons", args.no_photons),
+        ];
+        if let Some((flag, _)) = pm_only.iter().find(|(_, given)| *given) {
+            bail!("{flag} is a photon-mapping setting; this render uses --integrator pt");
+        }
+    }
     apply_overrides(&mut desc, &args);
     // Output folders are created up front, for local and farm renders alike.
     for path in [
@@ -365,7 +394,10 @@ fn write_farm_stats(
         "width": desc.camera.width,
         "height": desc.camera.height,
         "spp": desc.render.spp,
-        "integrator": match desc.render.integrator { photonfarm_core::scene::format::IntegratorDesc::Pm(_) => "pm" },
+        "integrator": match desc.render.integrator {
+            photonfarm_core::scene::format::IntegratorDesc::Pm(_) => "pm",
+            photonfarm_core::scene::format::IntegratorDesc::Pt(_) => "pt",
+        },
         "max_depth": desc.render.max_depth,
         "seed": desc.render.seed,
         "threads": threads,

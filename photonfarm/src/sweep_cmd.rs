@@ -157,7 +157,9 @@ fn count(s: &str) -> Result<u32> {
 }
 
 fn grid(a: &SweepArgs, render: &photonfarm_core::scene::format::RenderDesc) -> Result<Vec<Config>> {
-    let photonfarm_core::scene::format::IntegratorDesc::Pm(base) = &render.integrator;
+    let photonfarm_core::scene::format::IntegratorDesc::Pm(base) = &render.integrator else {
+        bail!("sweep varies photon-mapping settings: the scene's integrator must be pm");
+    };
     let (mut photons, mut caustic, mut ks, mut gathers, mut pre, mut spps) = (
         a.photons
             .iter()

@@ -14,7 +14,9 @@ pub fn root() -> PathBuf {
 
 /// The `pm` section of a test scene.
 pub fn pm(d: &mut SceneDesc) -> &mut PmDesc {
-    let IntegratorDesc::Pm(p) = &mut d.render.integrator;
+    let IntegratorDesc::Pm(p) = &mut d.render.integrator else {
+        panic!("not a pm scene")
+    };
     p
 }
 

@@ -8,8 +8,16 @@ use std::time::Duration;
 const LIMIT: Duration = Duration::from_secs(120);
 
 async fn render_on_farm(workers: usize, name: &str) {
+    render_desc_on_farm(workers, name, small_scene(32)).await;
+}
+
+async fn render_desc_on_farm(
+    workers: usize,
+    name: &str,
+    desc: photonfarm_core::scene::format::SceneDesc,
+) {
     let dir = temp_dir(name);
-    let b = bundle_of(&small_scene(32));
+    let b = bundle_of(&desc);
     let expect = reference_render(&b);
     let farm = LocalFarm::start(workers, 1, Some("secret".into()), &dir)
         .await
@@ -60,6 +68,14 @@ async fn two_workers_match_single_process() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn three_workers_match_single_process() {
     render_on_farm(3, "three").await;
+}
+
+/// A second integrator runs on the farm through the same prepared-data path.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn path_tracing_on_two_workers_matches_single_process() {
+    let mut d = small_scene(32);
+    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
+    render_desc_on_farm(2, "pt-two", d).await;
 }
 
 async fn wait_for(

@@ -15,6 +15,7 @@
 
 pub mod budget;
 pub mod pm;
+pub mod pt;
 pub mod shading;
 
 use crate::effects::Decision;
@@ -32,12 +33,14 @@ use std::time::Instant;
 #[serde(rename_all = "snake_case")]
 pub enum IntegratorSettings {
     Pm(pm::PmSettings),
+    Pt(pt::PtSettings),
 }
 
 impl IntegratorSettings {
     pub fn name(&self) -> &'static str {
         match self {
             IntegratorSettings::Pm(_) => "pm",
+            IntegratorSettings::Pt(_) => "pt",
         }
     }
 }
@@ -85,6 +88,7 @@ impl RenderSettings {
                 }
                 IntegratorSettings::Pm(pm::PmSettings::from_desc(p, scene))
             }
+            IntegratorDesc::Pt(_) => IntegratorSettings::Pt(pt::PtSettings::default()),
         };
         Ok(RenderSettings {
             spp: r.spp,
@@ -100,13 +104,18 @@ impl RenderSettings {
     pub fn pm_mut(&mut self) -> Option<&mut pm::PmSettings> {
         match &mut self.integrator {
             IntegratorSettings::Pm(p) => Some(p),
+            IntegratorSettings::Pt(_) => None,
         }
     }
 }
 
-/// The integrator-specific part of [`Prepared`].
+/// The integrator-specific part of [`Prepared`]. (One exists per render and worker job, so the
+/// variants' size difference costs nothing worth a box.)
+#[allow(clippy::large_enum_variant)]
 pub enum PreparedData {
     Pm(pm::PmData),
+    /// Path tracing prepares nothing.
+    Pt,
 }
 
 /// One iteration's light-side data, ready for tiles. The settings are those after the scene
@@ -145,6 +154,7 @@ pub fn prepare(
             *p = data.settings;
             (PreparedData::Pm(data), effects, report)
         }
+        IntegratorSettings::Pt(_) => (PreparedData::Pt, Vec::new(), None),
     };
     let prepared = Prepared {
         settings,
@@ -183,6 +193,7 @@ impl Prepared {
     pub fn to_bytes(&self) -> Vec<u8> {
         let arrays: Vec<&[Photon]> = match &self.data {
             PreparedData::Pm(d) => vec![&d.global, &d.caustic, &d.precomputed],
+            PreparedData::Pt => Vec::new(),
         };
         let header = BytesHeader {
             format: 1,
@@ -205,7 +216,9 @@ impl Prepared {
     /// Renders only `terms` of `pm`'s estimate from now on (the sweep's per-term errors);
     /// the light-side data stays as it is.
     pub fn set_terms(&mut self, terms: pm::Terms) {
-        let PreparedData::Pm(d) = &mut self.data;
+        let PreparedData::Pm(d) = &mut self.data else {
+            return;
+        };
         d.settings.terms = terms;
         if let Some(p) = self.settings.pm_mut() {
             p.terms = terms;
@@ -216,7 +229,9 @@ impl Prepared {
     /// the light pass, so the result renders exactly as a fresh `prepare` with these settings.
     pub fn set_sampling(&mut self, spp: u32, gather_rays: u32) {
         self.settings.spp = spp;
-        let PreparedData::Pm(d) = &mut self.data;
+        let PreparedData::Pm(d) = &mut self.data else {
+            return;
+        };
         d.settings.photons.gather_rays = gather_rays;
         if let Some(m) = &mut d.maps {
             m.settings.gather_rays = gather_rays;
@@ -226,9 +241,12 @@ impl Prepared {
         }
     }
 
+    /// Final-gather rays per camera sample (0 for integrators without final gathering).
     pub fn gather_rays(&self) -> u32 {
-        let PreparedData::Pm(d) = &self.data;
-        d.settings.photons.gather_rays
+        match &self.data {
+            PreparedData::Pm(d) => d.settings.photons.gather_rays,
+            PreparedData::Pt => 0,
+        }
     }
 
     /// Rebuilds what `to_bytes` wrote, search structures included.
@@ -280,6 +298,12 @@ impl Prepared {
                     Some(precomputed),
                 ))
             }
+            IntegratorSettings::Pt(_) => {
+                if !arrays.is_empty() {
+                    return Err(bad("pt takes no arrays"));
+                }
+                PreparedData::Pt
+            }
         };
         Ok(Prepared {
             settings: h.settings,
@@ -327,6 +351,7 @@ pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
                             &mut stats,
                         )
                     }
+                    PreparedData::Pt => pt::li(scene, ray, s.max_depth, &mut rng, &mut stats),
                 };
                 stats.samples += 1;
                 if !acc.add(l) {

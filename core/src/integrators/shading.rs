@@ -72,13 +72,18 @@ pub fn emitted(scene: &Scene, hit: &Intersection, wo: Vec3) -> Rgb {
     }
 }
 
-/// Direct lighting at a non-specular hit: one light sample and one BSDF sample, MIS-weighted.
-pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut TileStats) -> Rgb {
+/// The light-sampling half of direct lighting: one light picked by power, one point on it,
+/// a shadow ray, weighted by the power heuristic against BSDF sampling of the same direction
+/// (delta lights take weight 1). Returns the estimate and the light picked.
+pub fn light_sample_mis(
+    scene: &Scene,
+    sh: &Shading,
+    (u_sel, u_prim, u_light): (f32, f32, glam::Vec2),
+    stats: &mut TileStats,
+) -> (Rgb, Option<usize>) {
     let mut l = Rgb::ZERO;
-    let (u_sel, u_prim, u_light) = (rng.f32(), rng.f32(), rng.vec2());
-    let (u_lobe, u_bsdf) = (rng.f32(), rng.vec2());
     let Some((li, pmf, _)) = scene.light_distr.sample(u_sel) else {
-        return l;
+        return (l, None);
     };
     let light = &scene.lights[li];
     let prims = &scene.bvh.prims;
@@ -101,7 +106,31 @@ pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut T
             }
         }
     }
+    (l, Some(li))
+}
+
+/// The density with which light sampling at `from` picks the point `hit` of an area light
+/// (0 for hits on anything else): the MIS partner of a BSDF-sampled ray that found a light.
+pub fn light_pdf(scene: &Scene, from: glam::Vec3, hit: &Intersection) -> f32 {
+    match scene.objects[hit.object as usize].light {
+        Some(k) => {
+            scene.light_distr.pmf(k as usize) * scene.lights[k as usize].pdf_li(from, &hit.sp)
+        }
+        None => 0.0,
+    }
+}
+
+/// Direct lighting at a non-specular hit: one light sample and one BSDF sample, MIS-weighted.
+pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut TileStats) -> Rgb {
+    let u = (rng.f32(), rng.f32(), rng.vec2());
+    let (u_lobe, u_bsdf) = (rng.f32(), rng.vec2());
+    let (l, picked) = light_sample_mis(scene, sh, u, stats);
+    let Some(li) = picked else {
+        return l;
+    };
+    let light = &scene.lights[li];
     // BSDF sampling finds area lights the light sample would reach only with low density.
+    let mut l = l;
     if light.is_delta() && scene.lights.iter().all(Light::is_delta) {
         return l;
     }

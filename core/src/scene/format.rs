@@ -62,7 +62,14 @@ pub struct RenderDesc {
 pub enum IntegratorDesc {
     /// Two-pass photon mapping (Jensen): caustic map + final gathering into the global map.
     Pm(PmDesc),
+    /// Unidirectional path tracing with next-event estimation and MIS.
+    Pt(PtDesc),
 }
+
+/// Parameters of `pt` (none yet: `"integrator": {"pt": {}}`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PtDesc {}
 
 impl Default for IntegratorDesc {
     fn default() -> Self {
@@ -75,6 +82,7 @@ impl IntegratorDesc {
     pub fn pm_mut(&mut self) -> Option<&mut PmDesc> {
         match self {
             IntegratorDesc::Pm(p) => Some(p),
+            IntegratorDesc::Pt(_) => None,
         }
     }
 }

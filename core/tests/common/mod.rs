@@ -35,14 +35,18 @@ pub fn settings(desc: &SceneDesc, scene: &Scene) -> RenderSettings {
 
 /// The `pm` section of a test scene.
 pub fn pm(d: &mut SceneDesc) -> &mut photonfarm_core::scene::format::PmDesc {
-    let IntegratorDesc::Pm(p) = &mut d.render.integrator;
+    let IntegratorDesc::Pm(p) = &mut d.render.integrator else {
+        panic!("not a pm scene")
+    };
     p
 }
 
 /// `desc` with the photon passes off: direct and specular light only.
 pub fn direct_only(desc: &SceneDesc) -> SceneDesc {
     let mut d = desc.clone();
-    let IntegratorDesc::Pm(p) = &mut d.render.integrator;
+    let IntegratorDesc::Pm(p) = &mut d.render.integrator else {
+        panic!("not a pm scene")
+    };
     p.photons = 0;
     p.caustic_photons = 0;
     d
@@ -69,7 +73,9 @@ pub fn pm_prepared(
     global: Vec<Photon>,
     caustic: Vec<Photon>,
 ) -> Prepared {
-    let IntegratorSettings::Pm(pm) = settings.integrator;
+    let IntegratorSettings::Pm(pm) = settings.integrator else {
+        panic!("not pm settings")
+    };
     Prepared {
         settings: settings.clone(),
         iteration: 0,

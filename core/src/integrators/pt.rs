@@ -1,0 +1,84 @@
+//! `pt`: unidirectional path tracing with next-event estimation and multiple importance
+//! sampling (power heuristic), Russian roulette on throughput. The unbiased baseline every
+//! other integrator is compared with.
+//!
+//! At every non-specular vertex one light sample (weighted against BSDF sampling of its
+//! direction); the path continues by BSDF sampling, and emission it finds is weighted against
+//! light sampling from the previous vertex. Emission after a specular bounce, or seen from the
+//! camera, has no light-sampling partner and counts in full. `max_depth` bounds the scattering
+//! events of a path as in `pm`: a vertex after `max_depth` events adds only its emission.
+
+use super::shading::{emitted, light_pdf, light_sample_mis};
+use crate::film::TileStats;
+use crate::geometry::Ray;
+use crate::materials::TransportMode;
+use crate::math::power_heuristic;
+use crate::path::{walk, Event, Step, Walk};
+use crate::rng::Rng;
+use crate::scene::Scene;
+use crate::Rgb;
+use glam::Vec3;
+
+/// `pt` has no parameters of its own yet; the struct keeps the scene section and the wire
+/// format ready for them.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PtSettings {}
+
+/// Radiance along a camera ray.
+pub fn li(scene: &Scene, ray: Ray, max_depth: u32, rng: &mut Rng, stats: &mut TileStats) -> Rgb {
+    let mut l = Rgb::ZERO;
+    let cfg = Walk {
+        mode: TransportMode::Radiance,
+        max_vertices: max_depth.saturating_add(1),
+        roulette: true,
+    };
+    // The previous vertex: its position and whether it scattered by a delta lobe.
+    let mut prev: Option<(Vec3, bool)> = None;
+    walk(
+        scene,
+        ray,
+        Rgb::ONE,
+        0.0,
+        &cfg,
+        rng,
+        None,
+        |ev, rng| match ev {
+            Event::Escaped { beta, bounces, .. } => {
+                stats.bounce_rays += (bounces > 0) as u64;
+                l += beta * scene.background;
+                Step::Stop
+            }
+            Event::Vertex(v) => {
+                stats.bounce_rays += (v.bounces > 0) as u64;
+                let le = emitted(scene, &v.hit, v.wo);
+                if le != Rgb::ZERO {
+                    let w = match prev {
+                        Some((p, false)) => {
+                            // The BSDF's solid-angle density, back from the walk's area density.
+                            let d = v.hit.sp.p - p;
+                            let d2 = d.length_squared();
+                            let cos = v.hit.sp.ng.dot(d).abs() / d2.sqrt();
+                            let pdf_bsdf = if cos > 0.0 { v.pdf_fwd * d2 / cos } else { 0.0 };
+                            power_heuristic(pdf_bsdf, light_pdf(scene, p, &v.hit))
+                        }
+                        _ => 1.0,
+                    };
+                    l += v.beta * le * w;
+                }
+                if v.bounces >= max_depth {
+                    return Step::Stop;
+                }
+                let Some(sh) = &v.sh else {
+                    return Step::Stop;
+                };
+                if !v.delta {
+                    let u = (rng.f32(), rng.f32(), rng.vec2());
+                    l += v.beta * light_sample_mis(scene, sh, u, stats).0;
+                }
+                prev = Some((sh.sp.p, v.delta));
+                Step::Scatter
+            }
+        },
+    );
+    l
+}
