@@ -44,6 +44,23 @@ mod hard_cases {
             "non-finite or negative pixel"
         );
         assert_eq!(out.stats.rejected_samples, 0, "the film rejected samples");
+        // The same scene by path tracing: the film's guarantees hold for every integrator.
+        let mut pt = d.clone();
+        pt.render.integrator =
+            photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
+        let (pt_out, _, _) = render_pipeline(&pt, pt.render.spp);
+        assert!(
+            pt_out
+                .film
+                .pixels()
+                .iter()
+                .all(|p| p.is_finite() && p.min_element() >= 0.0),
+            "pt: non-finite or negative pixel"
+        );
+        assert_eq!(
+            pt_out.stats.rejected_samples, 0,
+            "pt: the film rejected samples"
+        );
         let PreparedData::Pm(data) = prepared.data else {
             panic!("not pm data")
         };
