@@ -430,11 +430,15 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
         s.scene_load_seconds, s.bvh_build_seconds
     );
     if let Some(b) = &s.budget {
+        let gather = if b.gather_rays > 0 {
+            format!(" × {} gather rays", b.gather_rays)
+        } else {
+            String::new()
+        };
         println!(
-            "budget     {:.1} s: chose {} spp × {} gather rays (predicted render {:.1} s; pilot {:.2} s); {}",
+            "budget     {:.1} s: chose {} spp{gather} (predicted render {:.1} s; pilot {:.2} s); {}",
             args.time.unwrap_or(0.0),
             b.spp,
-            b.gather_rays,
             b.predicted_seconds,
             b.pilot_seconds,
             b.reason

@@ -187,6 +187,11 @@ pub fn plan(
     let left = (seconds - pilot_seconds).max(0.0);
     let per_spp = n_px * best.seconds_per_sample;
     let spp = ((left / per_spp).floor() as u32).max(1);
+    let reason = if left < per_spp {
+        format!("{reason}; the light pass and pilot left no time for more than 1 spp")
+    } else {
+        reason
+    };
     Plan {
         spp,
         gather_rays: best.gather_rays,
