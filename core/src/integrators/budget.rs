@@ -24,7 +24,7 @@
 //! the image exactly.
 
 use super::{render_tile, Prepared, PreparedData};
-use crate::film::TileRect;
+use crate::film::{tiles, TileRect};
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::time::Instant;
@@ -78,18 +78,14 @@ pub fn plan(
     };
     // Small patches on a regular grid over the whole image (a few whole tiles can miss the
     // light: every 8th tile in raster order was one column of an 8-tile-wide image).
-    let (w, h) = (scene.camera.width, scene.camera.height);
-    let mut pilot = Vec::new();
-    for y0 in (0..h).step_by(PILOT_GRID as usize) {
-        for x0 in (0..w).step_by(PILOT_GRID as usize) {
-            pilot.push(TileRect {
-                x0,
-                y0,
-                width: PILOT_PATCH.min(w - x0),
-                height: PILOT_PATCH.min(h - y0),
-            });
-        }
-    }
+    let pilot: Vec<TileRect> = tiles(scene.camera.width, scene.camera.height, PILOT_GRID)
+        .into_iter()
+        .map(|r| TileRect {
+            width: r.width.min(PILOT_PATCH),
+            height: r.height.min(PILOT_PATCH),
+            ..r
+        })
+        .collect();
     let pixels = pilot
         .iter()
         .map(|r| r.pixel_count() as f64)

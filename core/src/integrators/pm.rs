@@ -159,7 +159,7 @@ impl SurfaceEstimates for PhotonMaps {
         stats.photon_lookups += 1;
         let s = &self.settings;
         let (l, r2) =
-            self.radiance_estimate_r2(&self.caustic, s.caustic_k, s.caustic_radius, sh, true);
+            self.radiance_estimate(&self.caustic, s.caustic_k, s.caustic_radius, sh, true);
         memo.store(sh, l, r2);
         l
     }

@@ -111,7 +111,7 @@ pub fn light_sample_mis(
 
 /// The density with which light sampling at `from` picks the point `hit` of an area light
 /// (0 for hits on anything else): the MIS partner of a BSDF-sampled ray that found a light.
-pub fn light_pdf(scene: &Scene, from: glam::Vec3, hit: &Intersection) -> f32 {
+pub fn light_pdf(scene: &Scene, from: Vec3, hit: &Intersection) -> f32 {
     match scene.objects[hit.object as usize].light {
         Some(k) => {
             scene.light_distr.pmf(k as usize) * scene.lights[k as usize].pdf_li(from, &hit.sp)
@@ -151,13 +151,10 @@ pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut T
     stats.bounce_rays += 1;
     let ray = sh.sp.spawn_ray(wi);
     if let Some(hit) = scene.intersect(&ray) {
-        if let Some(k) = scene.objects[hit.object as usize].light {
-            let le = emitted(scene, &hit, -wi);
-            if le != Rgb::ZERO {
-                let pdf_light = scene.light_distr.pmf(k as usize)
-                    * scene.lights[k as usize].pdf_li(sh.sp.p, &hit.sp);
-                l += f * le * (power_heuristic(bs.pdf, pdf_light) / bs.pdf);
-            }
+        let le = emitted(scene, &hit, -wi);
+        if le != Rgb::ZERO {
+            let pdf_light = light_pdf(scene, sh.sp.p, &hit);
+            l += f * le * (power_heuristic(bs.pdf, pdf_light) / bs.pdf);
         }
     }
     l

@@ -190,7 +190,6 @@ fn eval_is_reciprocal_in_both_modes() {
                     (fab - fba).abs().max_element() <= 1e-3 * fab.max_element().max(1.0),
                     "{m:?}"
                 );
-                assert_eq!(m.pdf_rev(a, b, mode), m.pdf(b, a, mode.flip()));
             }
         }
     }

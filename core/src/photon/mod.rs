@@ -195,20 +195,9 @@ impl PhotonMaps {
         })
     }
 
-    /// Radiance estimate L = Σ f Φ / (π r²) from the k nearest photons of `tree`, with the cone filter if `cone`.
+    /// Radiance estimate L = Σ f Φ / (π r²) from the k nearest photons of `tree`, with the cone
+    /// filter if `cone`, and the squared search radius it used.
     pub fn radiance_estimate(
-        &self,
-        tree: &KdTree,
-        k: usize,
-        max_r: f32,
-        sh: &Shading,
-        cone: bool,
-    ) -> Rgb {
-        self.radiance_estimate_r2(tree, k, max_r, sh, cone).0
-    }
-
-    /// `radiance_estimate` and the squared radius it used.
-    pub fn radiance_estimate_r2(
         &self,
         tree: &KdTree,
         k: usize,
@@ -269,13 +258,15 @@ impl PhotonMaps {
     pub fn gather_hit_radiance(&self, sh: &Shading, stats: &mut TileStats) -> Rgb {
         stats.photon_lookups += 1;
         if !self.settings.precomputed_radiance {
-            return self.radiance_estimate(
-                &self.global,
-                self.settings.global_k,
-                self.settings.global_radius,
-                sh,
-                false,
-            );
+            return self
+                .radiance_estimate(
+                    &self.global,
+                    self.settings.global_k,
+                    self.settings.global_radius,
+                    sh,
+                    false,
+                )
+                .0;
         }
         let lambertian = sh.material.lambertian();
         let diffuse = if lambertian == Rgb::ZERO {
