@@ -28,7 +28,17 @@ fn cornell() -> &'static Scene {
 /// One million photons from a real photon pass on the Cornell box (surface-distributed, as in use).
 fn photons() -> &'static Vec<Photon> {
     static P: OnceLock<Vec<Photon>> = OnceLock::new();
-    P.get_or_init(|| shoot(cornell(), MapKind::Global, Emission::Full, 1_000_000, 7).0)
+    P.get_or_init(|| {
+        shoot(
+            cornell(),
+            MapKind::Global,
+            Emission::Full,
+            1_000_000,
+            7,
+            u32::MAX,
+        )
+        .0
+    })
 }
 
 fn queries() -> Vec<Vec3> {
@@ -48,7 +58,7 @@ fn shoot_cornell_200k_stored(bencher: divan::Bencher) {
     let s = cornell();
     bencher
         .counter(ItemsCount::new(200_000usize))
-        .bench(|| shoot(s, MapKind::Global, Emission::Full, 200_000, 1));
+        .bench(|| shoot(s, MapKind::Global, Emission::Full, 200_000, 1, u32::MAX));
 }
 
 #[divan::bench(sample_count = 5)]

@@ -137,6 +137,8 @@ pub fn walk<'a>(
         if step == Step::Stop {
             return;
         }
+        // One event per bounce: lobe, direction, roulette.
+        rng.begin_event();
         let Some(bs) = sh
             .material
             .sample(sh.wo_local, rng.f32(), rng.vec2(), cfg.mode)

@@ -746,7 +746,7 @@ mod hard_cases {
         let s = scene(&d);
         let ps = PhotonSettings::from_desc(pm(&mut d), &s);
         let t = std::time::Instant::now();
-        let pass = shoot_maps(&s, &ps, 0);
+        let pass = shoot_maps(&s, &ps, 0, d.render.max_depth);
         assert!(
             t.elapsed().as_secs() < 30,
             "photon pass did not terminate promptly"
@@ -986,13 +986,14 @@ mod hard_cases {
     fn furnace_at_albedo_0_99() {
         let src = r#"{
           "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 8, "height": 8 },
-          "render": { "spp": 4, "max_depth": 64, "integrator": { "pm": { "photons": 1000000, "caustic_photons": 0, "gather_rays": 16, "global_k": 100 } } },
+          "render": { "spp": 4, "max_depth": 4096, "integrator": { "pm": { "photons": 1000000, "caustic_photons": 0, "gather_rays": 16, "global_k": 100 } } },
           "materials": { "m": { "diffuse": { "albedo": [0.99, 0.99, 0.99] } } },
           "objects": [ { "shape": { "sphere": { "radius": 1 } }, "material": "m", "emission": [1, 1, 1], "two_sided": true } ]
         }"#;
         let out = run(&desc(src), true);
         let got = mean(&out.px).x;
-        // L = Le / (1 − ρ) = 100. Bias from truncated paths would show as a shortfall. A path
+        // L = Le / (1 − ρ) = 100. Bias from truncated paths would show as a shortfall: max_depth
+        // bounds photon paths too, and 64 would give Σ_{n≤65} ρⁿ = 48; at 4096, ρ^4096 ≈ 1e-18. A path
         // stores ~100 photons here, so 1M photons are ~10k paths: the map's total flux has ~1%
         // noise (geometric path lengths); 100k photons (1k paths) gave ±3% and could not tell.
         assert!((got - 100.0).abs() < 4.0, "furnace ρ=0.99: {got} vs 100");

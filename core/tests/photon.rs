@@ -70,7 +70,7 @@ fn stored_flux_matches_geometric_series() {
         let s = scene(&d);
         let mut ps = PhotonSettings::from_desc(pm(&mut d.clone()), &s);
         ps.global_photons = 100_000;
-        let pass = shoot_maps(&s, &ps, 1);
+        let pass = shoot_maps(&s, &ps, 1, u32::MAX);
         let sum: Rgb = pass.global.iter().map(|p| p.flux()).sum();
         let phi_in = std::f32::consts::PI * 4.0 * std::f32::consts::PI * 1.0;
         let expect = phi_in / (1.0 - rho);
@@ -84,6 +84,37 @@ fn stored_flux_matches_geometric_series() {
             (100_000..100_100).contains(&pass.global.len()),
             "{}",
             pass.global.len()
+        );
+    }
+}
+
+/// `max_depth` bounds photon paths: under max_depth D a global photon has at most D − 1
+/// segments (it is first used two segments from the eye), and each depth n stores ρ^(n−1) Φ,
+/// the terms of the truncated series.
+#[test]
+fn photon_depths_follow_the_truncated_geometric_series() {
+    let rho = 0.8f32;
+    let d = furnace(rho);
+    let s = scene(&d);
+    let mut ps = PhotonSettings::from_desc(pm(&mut d.clone()), &s);
+    ps.global_photons = 100_000;
+    let max_depth = 4;
+    let pass = shoot_maps(&s, &ps, 1, max_depth);
+    let phi_in = std::f32::consts::PI * 4.0 * std::f32::consts::PI * 1.0;
+    let mut by_depth = [0f32; 8];
+    for p in &pass.global {
+        by_depth[p.depth() as usize] += p.flux().x;
+    }
+    assert_eq!(by_depth[0], 0.0);
+    for (n, &sum) in by_depth.iter().enumerate().skip(1) {
+        let expect = if n < max_depth as usize {
+            phi_in * rho.powi(n as i32 - 1)
+        } else {
+            0.0
+        };
+        assert!(
+            (sum - expect).abs() <= 0.03 * phi_in,
+            "depth {n}: stored {sum}, expected {expect}"
         );
     }
 }
@@ -140,7 +171,7 @@ fn glass_sphere_focuses_a_caustic() {
     ps.global_photons = 0;
     photonfarm_core::effects::analyze(&s, &mut ps, 8, desc.render.effects);
     assert_eq!(ps.caustic_photons, 50_000);
-    let pass = shoot_maps(&s, &ps, 0);
+    let pass = shoot_maps(&s, &ps, 0, desc.render.max_depth);
     // Caustic photons concentrate under the glass sphere (x ≈ 0.42, z ≈ 0.25 on the floor).
     let origin = s.world_origin.as_vec3();
     let under = pass

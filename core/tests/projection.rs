@@ -138,7 +138,7 @@ fn total_flux(photons: &[photonfarm_core::photon::record::Photon], emitted: u64)
 fn caustic_map(emission: Emission, budget: usize, seed: u64) -> (f64, (f64, f64), Vec<Rgb>) {
     let desc = bundled("cornell-spheres.json", 128);
     let s = scene(&desc);
-    let (photons, stats) = shoot(&s, MapKind::Caustic, emission, budget, seed);
+    let (photons, stats) = shoot(&s, MapKind::Caustic, emission, budget, seed, u32::MAX);
     let total = total_flux(&photons, stats.emitted);
     let mut settings = settings(&desc, &s);
     settings.spp = 4;
@@ -237,8 +237,15 @@ fn projected_light_selection_keeps_the_caustic_flux() {
         .unwrap();
     assert!(pm.light_distr.pmf(point) > 1.5 * s.light_distr.pmf(point));
     let budget = 40_000;
-    let (full, full_stats) = shoot(&s, MapKind::Caustic, Emission::Full, budget, 9);
-    let (proj, proj_stats) = shoot(&s, MapKind::Caustic, Emission::Projected, budget, 9);
+    let (full, full_stats) = shoot(&s, MapKind::Caustic, Emission::Full, budget, 9, u32::MAX);
+    let (proj, proj_stats) = shoot(
+        &s,
+        MapKind::Caustic,
+        Emission::Projected,
+        budget,
+        9,
+        u32::MAX,
+    );
     let (f, se_f) = total_flux(&full, full_stats.emitted);
     let (p, se_p) = total_flux(&proj, proj_stats.emitted);
     assert!(

@@ -27,18 +27,21 @@ struct Reference {
 }
 
 fn reference(scene: &str, term: Option<&str>) -> Reference {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(scene);
     let file = match term {
         Some(t) => format!("mitsuba-128.{t}.exr"),
         None => "mitsuba-128.exr".to_string(),
     };
+    reference_file(scene, &file, "mitsuba-128.exr.json", term)
+}
+
+fn reference_file(scene: &str, file: &str, json: &str, term: Option<&str>) -> Reference {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(scene);
     let (w, h, img) = read_exr(&dir.join(file)).unwrap();
     assert_eq!((w, h), (RES, RES));
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("mitsuba-128.exr.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join(json)).unwrap()).unwrap();
     let key = match term {
         Some(t) => format!("{t}_stderr_rms"),
         None => "stderr_rms".to_string(),
@@ -211,6 +214,45 @@ fn full_image_converges_to_mitsuba() {
             "{name}: excess mean z² {lo:.2} at 100k photons, {hi:.2} at 1.6M"
         );
     }
+}
+
+/// `max_depth` bounds whole paths, photon paths included: at max_depth 2 (at most three
+/// segments: direct light, and one indirect bounce) against Mitsuba's `max_depth` 3. `pt` must
+/// match within noise; `pm` must converge as its map grows, as in the test above. Before
+/// photon paths were bounded, pm's gather lookups counted photons of any depth: its image was
+/// brighter than the reference by all the light of paths longer than three segments (the
+/// reference's mean is 19% below the unbounded one), a bias no map size removes.
+#[test]
+fn max_depth_bounds_photon_paths_as_mitsuba_bounds_its_paths() {
+    let reference = reference_file(
+        "cornell-box",
+        "mitsuba-128-depth2.exr",
+        "mitsuba-128-depth2.exr.json",
+        None,
+    );
+    let mut desc = bundled("cornell-box.json", RES);
+    desc.render.max_depth = 2;
+    let mut pt_desc = desc.clone();
+    pt_desc.render.integrator =
+        photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
+    assert_matches(
+        "cornell-box, max_depth 2 (pt)",
+        &ours(&pt_desc, 16, 8),
+        &reference,
+    );
+    let excess = |photons: u32| {
+        let mut d = desc.clone();
+        pm(&mut d).photons = photons;
+        let (m, wz, wb) = z_stats(&ours(&d, 8, 4), &reference);
+        eprintln!("max_depth 2, {photons} photons: mean z² {m:.2}, worst z {wz:.1} at block {wb}");
+        m - 1.0
+    };
+    let (lo, hi) = (excess(100_000), excess(1_600_000));
+    let n = 3.0 * (RES as f64 / B as f64).powi(2);
+    assert!(
+        hi <= 0.5 * lo.max(0.0) + 5.0 * (2.0 / n).sqrt(),
+        "excess mean z² {lo:.2} at 100k photons, {hi:.2} at 1.6M"
+    );
 }
 
 /// `pt` is unbiased, so its full image must match the reference within the noise alone: every

@@ -52,6 +52,10 @@ pub struct RenderArgs {
     /// Tile edge in pixels.
     #[arg(long)]
     pub tile: Option<u32>,
+    /// Camera sample numbers: sobol (padded Owen-scrambled Sobol per pixel, the default) or
+    /// independent (hash streams).
+    #[arg(long, value_parser = ["sobol", "independent"])]
+    pub sampler: Option<String>,
     /// Stored photons in the global map (overrides render.photons; 0 disables final gathering).
     #[arg(long, value_parser = parse_count)]
     pub photons: Option<u32>,
@@ -126,6 +130,8 @@ pub struct RenderStats {
     /// Thread-seconds of the tile pass in which a thread had no tile to render.
     pub idle_thread_seconds: f64,
     pub integrator: &'static str,
+    /// Camera sample numbers: "sobol" or "independent".
+    pub sampler: photonfarm_core::rng::SamplerKind,
     pub primitives: usize,
     pub lights: usize,
     pub camera_rays: u64,
@@ -341,6 +347,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         render_seconds: out.seconds,
         idle_thread_seconds: out.idle_thread_seconds,
         integrator: settings.integrator.name(),
+        sampler: settings.sampler,
         primitives: scene.bvh.prims.len(),
         lights: scene.lights.len(),
         camera_rays: out.stats.camera_rays,
@@ -526,8 +533,8 @@ pub fn compare(image: &std::path::Path, reference: &std::path::Path) -> Result<(
         );
     }
     let e = image_io::ErrorFigures::new(&a, &b);
-    println!("rmse {:.6}  relmse {:.6}  bias [{:.6}, {:.6}, {:.6}]  mean [{:.5}, {:.5}, {:.5}] vs [{:.5}, {:.5}, {:.5}]",
-        e.rmse, e.rel_mse, e.bias[0], e.bias[1], e.bias[2], e.mean[0], e.mean[1], e.mean[2], e.ref_mean[0], e.ref_mean[1], e.ref_mean[2]);
+    println!("rmse {:.6}  rmse[0,1] {:.6}  relmse {:.6}  bias [{:.6}, {:.6}, {:.6}]  mean [{:.5}, {:.5}, {:.5}] vs [{:.5}, {:.5}, {:.5}]",
+        e.rmse, image_io::rmse_clamped(&a, &b), e.rel_mse, e.bias[0], e.bias[1], e.bias[2], e.mean[0], e.mean[1], e.mean[2], e.ref_mean[0], e.ref_mean[1], e.ref_mean[2]);
     if std::env::var_os("PHOTONFARM_WORST").is_some() {
         let mut idx: Vec<usize> = (0..a.len()).collect();
         idx.sort_by(|&i, &j| (a[j] - b[j]).length().total_cmp(&(a[i] - b[i]).length()));
@@ -579,6 +586,14 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
         ($target:expr; $($field:ident = $value:expr),*) => { $(if let Some(v) = $value { $target.$field = v; })* };
     }
     set!(r; spp = a.spp, max_depth = a.max_depth, seed = a.seed, tile_size = a.tile);
+    if let Some(s) = &a.sampler {
+        use photonfarm_core::rng::SamplerKind;
+        r.sampler = if s == "independent" {
+            SamplerKind::Independent
+        } else {
+            SamplerKind::Sobol
+        };
+    }
     use photonfarm_core::scene::format::Toggle;
     let toggle = |s: &str| match s {
         "on" => Toggle::On,

@@ -27,14 +27,14 @@ def timed(cmd):
     return wall, cpu
 
 
-def mitsuba_render(scene, res, spp, out, photonfarm):
+def mitsuba_render(scene, res, spp, out, photonfarm, sampler):
     """One Mitsuba `path` render of the exported scene (run in its own process)."""
     sys.path.insert(0, HERE)
     import mitsuba_reference as ref  # sets the llvm variant
     import mitsuba as mi
     ex = json.loads(subprocess.run([photonfarm, "export", scene], check=True, capture_output=True).stdout)
     with tempfile.TemporaryDirectory() as tmp:
-        d = ref.to_mitsuba(ex, tmp, res, spp)
+        d = ref.to_mitsuba(ex, tmp, res, spp, sampler)
         d["integrator"] = {"type": "path", "max_depth": -1}
         img = mi.render(mi.load_dict(d))
         mi.util.write_bitmap(out, img)
@@ -62,14 +62,16 @@ def main():
     ap.add_argument("--reference", required=True)
     ap.add_argument("--photonfarm", default=os.path.join(ROOT, "target", "release", "photonfarm"))
     ap.add_argument("--out", default=tempfile.mkdtemp(prefix="equal-time-"))
+    ap.add_argument("--sampler", default="independent", help="Mitsuba's sampler (its default: independent)")
     ap.add_argument("--mitsuba-render", nargs=2, metavar=("SPP", "OUT"), help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.mitsuba_render:
-        mitsuba_render(a.scene, a.res, int(a.mitsuba_render[0]), a.mitsuba_render[1], a.photonfarm)
+        mitsuba_render(a.scene, a.res, int(a.mitsuba_render[0]), a.mitsuba_render[1], a.photonfarm, a.sampler)
         return
     os.makedirs(a.out, exist_ok=True)
     me = [sys.executable, os.path.abspath(__file__), a.scene, "--res", str(a.res),
-          "--reference", a.reference, "--photonfarm", a.photonfarm, "--mitsuba-render"]
+          "--reference", a.reference, "--photonfarm", a.photonfarm, "--sampler", a.sampler,
+          "--mitsuba-render"]
     # Calibrate: wall(spp) = start-up + spp × slope.
     s1, s2 = 16, 128
     w1, _ = timed(me + [str(s1), os.path.join(a.out, "cal1.exr")])
@@ -84,10 +86,18 @@ def main():
                            "--time", str(a.time), "-q", "-o", p_out, "--stats-json", stats])
     ref = read(a.reference)
     m_err, p_err = errors(read(m_out), ref), errors(read(p_out), ref)
-    chosen = json.load(open(stats)).get("budget") or {}
-    print(f"| {os.path.basename(a.scene)} | {a.res}² | Mitsuba path, {spp} spp | {m_wall:.1f} | {m_cpu:.1f} "
+    # The reference's own noise adds its variance to both MSEs; without it (an unbiased
+    # estimate of the MSE against the truth): sqrt(MSE − stderr²).
+    meta = a.reference + ".json" if os.path.exists(a.reference + ".json") else os.path.splitext(a.reference)[0] + ".json"
+    se = json.load(open(meta))["stderr_rms"]
+    net = lambda e: max(e * e - se * se, 0.0) ** 0.5
+    print(f"reference stderr_rms {se:.5f}; RMSE without it: Mitsuba {net(m_err[0]):.5f}, "
+          f"photonfarm {net(p_err[0]):.5f} ({net(p_err[0]) / max(net(m_err[0]), 1e-12):.2f}×)")
+    st = json.load(open(stats))
+    chosen = st.get("budget") or {}
+    print(f"| {os.path.basename(a.scene)} | {a.res}² | Mitsuba path ({a.sampler}), {spp} spp | {m_wall:.1f} | {m_cpu:.1f} "
           f"| {m_err[0]:.5f} | {m_err[1]:.5f} |")
-    print(f"| | | photonfarm pm --time {a.time:g} ({chosen.get('spp')} spp × {chosen.get('gather_rays')} gather) "
+    print(f"| | | photonfarm pm --time {a.time:g}, {st.get('sampler')} ({chosen.get('spp')} spp × {chosen.get('gather_rays')} gather) "
           f"| {p_wall:.1f} | {p_cpu:.1f} | {p_err[0]:.5f} ({p_err[0] / m_err[0]:.2f}×) | {p_err[1]:.5f} ({p_err[1] / m_err[1]:.2f}×) |")
 
 

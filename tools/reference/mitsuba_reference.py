@@ -94,7 +94,7 @@ def write_ply(path, tris, normals):
         f.write(rec.tobytes())
 
 
-def to_mitsuba(ex, tmp, res, spp):
+def to_mitsuba(ex, tmp, res, spp, sampler="independent"):
     cam = ex["camera"]
     width = res or cam["width"]
     height = res * cam["height"] // cam["width"] if res else cam["height"]
@@ -106,7 +106,7 @@ def to_mitsuba(ex, tmp, res, spp):
             "to_world": mi.ScalarTransform4f().look_at(origin=cam["eye"], target=cam["target"], up=cam["up"]),
             "film": {"type": "hdrfilm", "width": width, "height": height,
                      "rfilter": {"type": "box"}, "pixel_format": "rgb"},
-            "sampler": {"type": "independent", "sample_count": spp},
+            "sampler": {"type": sampler, "sample_count": spp},
         },
     }
     if any(ex["background"]):
@@ -241,19 +241,23 @@ def main():
     ap.add_argument("--spp", type=int, default=4096)
     ap.add_argument("--passes", type=int, default=8, help="independent passes; their spread gives the noise floor")
     ap.add_argument("--no-components", action="store_true")
+    ap.add_argument("--max-depth", type=int, default=-1,
+                    help="Mitsuba max_depth (path segments) = photonfarm max_depth + 1; -1 unbounded")
+    ap.add_argument("--sampler", default="independent",
+                    help="Mitsuba sampler (independent, multijitter, ldsampler, ...); passes stay independent")
     ap.add_argument("--photonfarm", default=os.path.join(ROOT, "target", "release", "photonfarm"))
     a = ap.parse_args()
     ex = json.loads(subprocess.run([a.photonfarm, "export", a.scene], check=True, capture_output=True).stdout)
     spp_pass = max(1, a.spp // a.passes)
     info = {"renderer": f"mitsuba {mi.__version__} llvm_ad_rgb", "scene": a.scene,
-            "integrator": "path, max_depth -1 (unbounded), rr_depth 5", "pixel_filter": "box (1 px)",
-            "spp": spp_pass * a.passes, "passes": a.passes}
+            "integrator": f"path, max_depth {a.max_depth}" + (" (unbounded)" if a.max_depth < 0 else "") + ", rr_depth 5", "pixel_filter": "box (1 px)",
+            "sampler": a.sampler, "spp": spp_pass * a.passes, "passes": a.passes}
     with tempfile.TemporaryDirectory() as tmp:
         try:
-            d = to_mitsuba(ex, tmp, a.res, spp_pass)
+            d = to_mitsuba(ex, tmp, a.res, spp_pass, a.sampler)
         except Unmatched as e:
             sys.exit(f"cannot match in Mitsuba: {e}")
-        d["integrator"] = {"type": "path", "max_depth": -1}
+        d["integrator"] = {"type": "path", "max_depth": a.max_depth}
         t = time.time()
         full, err = render_passes(mi.load_dict(d), a.passes, 0)
         full = full[:, :, :3]

@@ -21,7 +21,7 @@ pub mod shading;
 use crate::effects::Decision;
 use crate::film::{tiles, Film, PixelAccumulator, Tile, TileRect, TileStats};
 use crate::photon::record::{self, Photon};
-use crate::rng::{Domain, Rng};
+use crate::rng::Rng;
 use crate::scene::format::{EffectOverrides, IntegratorDesc, RenderDesc};
 use crate::scene::{Scene, SceneError};
 use rayon::prelude::*;
@@ -52,6 +52,8 @@ pub struct RenderSettings {
     pub max_depth: u32,
     pub seed: u64,
     pub tile_size: u32,
+    #[serde(default)]
+    pub sampler: crate::rng::SamplerKind,
     pub effects: EffectOverrides,
     pub integrator: IntegratorSettings,
 }
@@ -95,6 +97,7 @@ impl RenderSettings {
             max_depth: r.max_depth,
             seed: r.seed,
             tile_size: r.tile_size,
+            sampler: r.sampler,
             effects: r.effects,
             integrator,
         })
@@ -314,7 +317,7 @@ impl Prepared {
 }
 
 /// Step 3: one tile, a pure function of (scene, prepared, rect). Pixel (x, y)'s sample s
-/// draws from the stream keyed by (seed, Camera, iteration, y·width + x, s).
+/// draws from [`Rng::camera`] of (sampler, seed, iteration, y·width + x, s).
 pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
     let t0 = Instant::now();
     let s = &prepared.settings;
@@ -328,13 +331,8 @@ pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
             let mut acc = PixelAccumulator::default();
             let mut memo = pm::CausticMemo::default();
             for sample in 0..s.spp {
-                let mut rng = Rng::keyed(
-                    s.seed,
-                    Domain::Camera,
-                    prepared.iteration,
-                    pixel,
-                    sample as u64,
-                );
+                let mut rng =
+                    Rng::camera(s.sampler, s.seed, prepared.iteration, pixel, sample, s.spp);
                 let ray = scene.camera.generate_ray(x, y, rng.vec2());
                 stats.camera_rays += 1;
                 let l = match &prepared.data {

@@ -79,11 +79,13 @@ impl PmSettings {
 /// Photon-map estimates at a non-specular camera hit; `NoPhotons` renders direct light only.
 pub trait SurfaceEstimates: Sync {
     /// Caustic radiance toward `wo` (light → specular+ → here). `memo` carries the pixel's
-    /// last estimate, which nearby samples of the same pixel may reuse.
+    /// last estimate, which nearby samples of the same pixel may reuse. `bounces` scatterings
+    /// happened before this hit.
     fn caustic(
         &self,
         scene: &Scene,
         sh: &Shading,
+        bounces: u32,
         memo: &mut CausticMemo,
         stats: &mut TileStats,
     ) -> Rgb;
@@ -111,30 +113,39 @@ pub struct NoPhotons;
 /// RMSE against Mitsuba's caustic term 0.008520 → 0.008530.
 #[derive(Default)]
 pub struct CausticMemo {
-    last: Option<(u32, glam::Vec3, glam::Vec3, f32, Rgb)>,
+    /// (object, point, normal, r², photon depth limit, estimate).
+    last: Option<(u32, glam::Vec3, glam::Vec3, f32, u32, Rgb)>,
 }
 
 /// Reuse within this fraction of the estimate's radius.
 const MEMO_REUSE: f32 = 0.5;
 
 impl CausticMemo {
-    fn reuse(&self, sh: &Shading) -> Option<Rgb> {
-        let (object, p, n, r2, v) = self.last?;
+    fn reuse(&self, sh: &Shading, limit: u32) -> Option<Rgb> {
+        let (object, p, n, r2, l, v) = self.last?;
         let near = object == sh.object
+            && l == limit
             && (sh.sp.p - p).length_squared() <= MEMO_REUSE * MEMO_REUSE * r2
             && n.dot(sh.sp.ng) > 0.999;
         near.then_some(v)
     }
-    fn store(&mut self, sh: &Shading, v: Rgb, r2: f32) {
+    fn store(&mut self, sh: &Shading, limit: u32, v: Rgb, r2: f32) {
         self.last = sh
             .material
             .is_lambertian()
-            .then_some((sh.object, sh.sp.p, sh.sp.ng, r2, v));
+            .then_some((sh.object, sh.sp.p, sh.sp.ng, r2, limit, v));
     }
 }
 
 impl SurfaceEstimates for NoPhotons {
-    fn caustic(&self, _: &Scene, _: &Shading, _: &mut CausticMemo, _: &mut TileStats) -> Rgb {
+    fn caustic(
+        &self,
+        _: &Scene,
+        _: &Shading,
+        _: u32,
+        _: &mut CausticMemo,
+        _: &mut TileStats,
+    ) -> Rgb {
         Rgb::ZERO
     }
     fn indirect(&self, _: &Scene, _: &Shading, _: u32, _: &mut Rng, _: &mut TileStats) -> Rgb {
@@ -147,20 +158,29 @@ impl SurfaceEstimates for PhotonMaps {
         &self,
         _: &Scene,
         sh: &Shading,
+        bounces: u32,
         memo: &mut CausticMemo,
         stats: &mut TileStats,
     ) -> Rgb {
-        if self.caustic.is_empty() {
+        // Camera segments so far: bounces + 1; the whole path has at most max_depth + 1.
+        let limit = self.max_depth.saturating_sub(bounces);
+        if self.caustic.is_empty() || limit == 0 {
             return Rgb::ZERO;
         }
-        if let Some(v) = memo.reuse(sh) {
+        if let Some(v) = memo.reuse(sh, limit) {
             return v;
         }
         stats.photon_lookups += 1;
         let s = &self.settings;
-        let (l, r2) =
-            self.radiance_estimate(&self.caustic, s.caustic_k, s.caustic_radius, sh, true);
-        memo.store(sh, l, r2);
+        let (l, r2) = self.radiance_estimate(
+            &self.caustic,
+            s.caustic_k,
+            s.caustic_radius,
+            sh,
+            true,
+            limit,
+        );
+        memo.store(sh, limit, l, r2);
         l
     }
 
@@ -177,7 +197,9 @@ impl SurfaceEstimates for PhotonMaps {
             return Rgb::ZERO;
         }
         let t0 = Instant::now();
-        let l = final_gather(self, scene, sh, rng, stats);
+        // Segments at a gather hit: bounces + 2 (+ the gather's specular bounces).
+        let limit = self.max_depth.saturating_sub(bounces + 1);
+        let l = final_gather(self, scene, sh, limit, rng, stats);
         stats.gather_seconds += t0.elapsed().as_secs_f64();
         l
     }
@@ -185,11 +207,13 @@ impl SurfaceEstimates for PhotonMaps {
 
 /// Final gathering: BSDF-sampled rays from the camera hit, through at most
 /// `gather_specular_bounces` perfect specular bounces, to a non-specular hit whose outgoing
-/// radiance comes from the global map.
+/// radiance comes from the global map, from photons of at most `max_photon_depth` segments
+/// (less one per specular bounce of the gather ray).
 fn final_gather(
     maps: &PhotonMaps,
     scene: &Scene,
     sh: &Shading,
+    max_photon_depth: u32,
     rng: &mut Rng,
     stats: &mut TileStats,
 ) -> Rgb {
@@ -201,6 +225,7 @@ fn final_gather(
     };
     let mut sum = Rgb::ZERO;
     for _ in 0..n {
+        rng.begin_event();
         let Some(bs) =
             sh.material
                 .sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance)
@@ -225,7 +250,8 @@ fn final_gather(
                 }
                 Event::Vertex(v) => match &v.sh {
                     Some(sh2) if !v.delta => {
-                        sum += v.beta * maps.gather_hit_radiance(sh2, stats);
+                        let limit = max_photon_depth.saturating_sub(v.bounces);
+                        sum += v.beta * maps.gather_hit_radiance(sh2, limit, stats);
                         Step::Stop
                     }
                     Some(_) => Step::Scatter,
@@ -291,7 +317,7 @@ pub fn li(
                     l += v.beta * direct_lighting(scene, sh, rng, stats);
                 }
                 if terms.caustic {
-                    l += v.beta * estimates.caustic(scene, sh, memo, stats);
+                    l += v.beta * estimates.caustic(scene, sh, v.bounces, memo, stats);
                 }
                 if terms.indirect {
                     l += v.beta * estimates.indirect(scene, sh, v.bounces, rng, stats);
@@ -364,7 +390,7 @@ pub fn prepare(
         return (data, decisions, None);
     }
     let t = Instant::now();
-    let pass = shoot_maps(scene, &ps, seed);
+    let pass = shoot_maps(scene, &ps, seed, max_depth);
     effects::note_caustic_yield(&mut decisions, &pass.caustic_stats);
     let size = std::mem::size_of::<Photon>() as u64;
     let mut report = PmReport {

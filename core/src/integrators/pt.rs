@@ -72,6 +72,7 @@ pub fn li(scene: &Scene, ray: Ray, max_depth: u32, rng: &mut Rng, stats: &mut Ti
                     return Step::Stop;
                 };
                 if !v.delta {
+                    rng.begin_event();
                     let u = (rng.f32(), rng.f32(), rng.vec2());
                     l += v.beta * light_sample_mis(scene, sh, u, stats).0;
                 }

@@ -122,7 +122,9 @@ pub fn light_pdf(scene: &Scene, from: Vec3, hit: &Intersection) -> f32 {
 
 /// Direct lighting at a non-specular hit: one light sample and one BSDF sample, MIS-weighted.
 pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut TileStats) -> Rgb {
+    rng.begin_event();
     let u = (rng.f32(), rng.f32(), rng.vec2());
+    rng.begin_event();
     let (u_lobe, u_bsdf) = (rng.f32(), rng.vec2());
     let (l, picked) = light_sample_mis(scene, sh, u, stats);
     let Some(li) = picked else {

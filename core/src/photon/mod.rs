@@ -70,6 +70,11 @@ pub struct PhotonMaps {
     pub caustic: KdTree,
     /// Irradiance at every 4th global photon (flux field = irradiance, same normal).
     pub precomputed: KdTree,
+    /// Deepest photon in each map (segments from the light): a lookup whose depth limit is at
+    /// least this needs no depth test, and the precomputed irradiance (which counts every
+    /// global photon) holds for it.
+    pub global_max_depth: u32,
+    pub caustic_max_depth: u32,
     pub build_seconds: f64,
     pub precompute_seconds: f64,
 }
@@ -142,9 +147,12 @@ impl PhotonMaps {
         let (global, caustic) = rayon::join(|| KdTree::build(global), || KdTree::build(caustic));
         let build_seconds = t0.elapsed().as_secs_f64();
         let t1 = std::time::Instant::now();
+        let deepest = |t: &KdTree| t.photons.par_iter().map(Photon::depth).max().unwrap_or(0);
         let mut maps = PhotonMaps {
             settings,
             max_depth,
+            global_max_depth: deepest(&global),
+            caustic_max_depth: deepest(&caustic),
             global,
             caustic,
             precomputed: KdTree::build(Vec::new()),
@@ -196,7 +204,10 @@ impl PhotonMaps {
     }
 
     /// Radiance estimate L = Σ f Φ / (π r²) from the k nearest photons of `tree`, with the cone
-    /// filter if `cone`, and the squared search radius it used.
+    /// filter if `cone`, and the squared search radius it used. Photons deeper than
+    /// `max_photon_depth` segments are left out of the sum (as incompatible ones are): their
+    /// paths with the camera's would exceed `max_depth`.
+    #[allow(clippy::too_many_arguments)]
     pub fn radiance_estimate(
         &self,
         tree: &KdTree,
@@ -204,13 +215,15 @@ impl PhotonMaps {
         max_r: f32,
         sh: &Shading,
         cone: bool,
+        max_photon_depth: u32,
     ) -> (Rgb, f32) {
-        self.estimate_with(tree, k, max_r, sh, cone, |wi| {
+        self.estimate_with(tree, k, max_r, sh, cone, max_photon_depth, |wi| {
             sh.material.eval(sh.wo_local, wi, TransportMode::Radiance)
         })
     }
 
     /// Σ f(wi) Φ / (π r²) for a given `f` of the photon's local incident direction.
+    #[allow(clippy::too_many_arguments)]
     fn estimate_with(
         &self,
         tree: &KdTree,
@@ -218,6 +231,7 @@ impl PhotonMaps {
         max_r: f32,
         sh: &Shading,
         cone: bool,
+        max_photon_depth: u32,
         f: impl Fn(Vec3) -> Rgb,
     ) -> (Rgb, f32) {
         SCRATCH.with_borrow_mut(|nb| {
@@ -230,7 +244,7 @@ impl PhotonMaps {
             let mut sum = Rgb::ZERO;
             for (i, x) in nb.iter().enumerate() {
                 let ph = &tree.photons[x.index as usize];
-                if Some(i) == edge || !compatible(ph, sh.sp.ng) {
+                if Some(i) == edge || !compatible(ph, sh.sp.ng) || ph.depth() > max_photon_depth {
                     continue;
                 }
                 let f = f(sh.frame.to_local(ph.wi()));
@@ -254,10 +268,20 @@ impl PhotonMaps {
     /// precomputed irradiance photon with a compatible normal times ρ/π; for the rest (glossy
     /// lobes, Fresnel-weighted bases) a k-nearest estimate with the BSDF, since precomputed
     /// radiance only holds for diffuse surfaces. Without precomputed radiance, the k-nearest
-    /// estimate with the whole BSDF.
-    pub fn gather_hit_radiance(&self, sh: &Shading, stats: &mut TileStats) -> Rgb {
+    /// estimate with the whole BSDF. `max_photon_depth` as in `radiance_estimate`; below the
+    /// map's deepest photon the precomputed irradiance (which counts all) does not hold, so
+    /// the k-nearest estimate takes over.
+    pub fn gather_hit_radiance(
+        &self,
+        sh: &Shading,
+        max_photon_depth: u32,
+        stats: &mut TileStats,
+    ) -> Rgb {
+        if max_photon_depth == 0 {
+            return Rgb::ZERO;
+        }
         stats.photon_lookups += 1;
-        if !self.settings.precomputed_radiance {
+        if !self.settings.precomputed_radiance || max_photon_depth < self.global_max_depth {
             return self
                 .radiance_estimate(
                     &self.global,
@@ -265,6 +289,7 @@ impl PhotonMaps {
                     self.settings.global_radius,
                     sh,
                     false,
+                    max_photon_depth,
                 )
                 .0;
         }
@@ -281,10 +306,18 @@ impl PhotonMaps {
         let s = &self.settings;
         diffuse
             + self
-                .estimate_with(&self.global, s.global_k, s.global_radius, sh, false, |wi| {
-                    (sh.material.eval(sh.wo_local, wi, TransportMode::Radiance) - rho)
-                        .max(Rgb::ZERO)
-                })
+                .estimate_with(
+                    &self.global,
+                    s.global_k,
+                    s.global_radius,
+                    sh,
+                    false,
+                    max_photon_depth,
+                    |wi| {
+                        (sh.material.eval(sh.wo_local, wi, TransportMode::Radiance) - rho)
+                            .max(Rgb::ZERO)
+                    },
+                )
                 .0
     }
 
@@ -319,14 +352,23 @@ pub struct PhotonPass {
     pub caustic_stats: shoot::ShootStats,
 }
 
-/// Shoots both maps with the scene's seed.
-pub fn shoot_maps(scene: &Scene, settings: &PhotonSettings, seed: u64) -> PhotonPass {
+/// Shoots both maps with the scene's seed. Under `max_depth` (scattering events of a whole
+/// path, as for camera paths: a path has at most `max_depth + 1` segments), a caustic photon
+/// (first used one camera segment from the eye) can use `max_depth` segments and a global
+/// photon (first used at a gather hit, two segments from the eye) `max_depth - 1`.
+pub fn shoot_maps(
+    scene: &Scene,
+    settings: &PhotonSettings,
+    seed: u64,
+    max_depth: u32,
+) -> PhotonPass {
     let (global, global_stats) = shoot::shoot(
         scene,
         shoot::MapKind::Global,
         shoot::Emission::Full,
         settings.global_photons,
         seed,
+        max_depth.saturating_sub(1),
     );
     let caustic_emission = if settings.caustic_projection {
         shoot::Emission::Projected
@@ -339,6 +381,7 @@ pub fn shoot_maps(scene: &Scene, settings: &PhotonSettings, seed: u64) -> Photon
         caustic_emission,
         settings.caustic_photons,
         seed,
+        max_depth,
     );
     PhotonPass {
         global,

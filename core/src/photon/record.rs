@@ -2,13 +2,18 @@
 //!
 //! | bytes | field |
 //! |---|---|
-//! | 0..12 | position, 3 × f32 |
+//! | 0..12 | position, 3 × f32; the two low mantissa bits of each carry the path depth |
 //! | 12..16 | flux, RGBE shared exponent (Ward) |
 //! | 16..18 | incoming direction (toward where the photon came from), octahedral 2 × 8 bit |
 //! | 18..20 | flags: bits 0–1 kD-tree split axis, bits 2–15 surface normal, octahedral 2 × 7 bit |
 //!
 //! The normal rides in the flag bits because Christensen's precomputed radiance and the
 //! other-side rejection both need it; 7 bits per axis bound its error to ~1.7°.
+//!
+//! The depth (segments from the light to the photon, 1 = direct, saturating at 63) lets a
+//! lookup keep only photons whose path fits in `max_depth` together with the camera path's.
+//! It takes 2 bits of each coordinate's 23-bit mantissa: the position moves by at most
+//! 3 ulp, a relative 3.6e-7, far below any search radius.
 
 use bytemuck::{Pod, Zeroable};
 use glam::{Vec2, Vec3};
@@ -23,6 +28,9 @@ pub struct Photon {
 }
 
 const _: () = assert!(std::mem::size_of::<Photon>() == 20);
+
+/// Depths at and beyond this read as this (6 bits).
+pub const MAX_STORED_DEPTH: u32 = 63;
 
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum PhotonError {
@@ -144,7 +152,23 @@ impl Photon {
             rgbe,
             dir: oct_encode(w, 8),
             flags: oct_encode(n, 7) << 2,
-        })
+        }
+        .with_depth(1))
+    }
+    /// Stores the path depth (segments from the light), saturating at [`MAX_STORED_DEPTH`].
+    pub fn with_depth(mut self, depth: u32) -> Photon {
+        let d = depth.min(MAX_STORED_DEPTH);
+        for (axis, c) in self.pos.iter_mut().enumerate() {
+            let bits = (d >> (2 * axis)) & 3;
+            *c = f32::from_bits((c.to_bits() & !3) | bits);
+        }
+        self
+    }
+    /// Segments from the light to this photon (1 = direct), saturated at [`MAX_STORED_DEPTH`].
+    #[inline]
+    pub fn depth(&self) -> u32 {
+        let b = |axis: usize| (self.pos[axis].to_bits() & 3) << (2 * axis);
+        b(0) | b(1) | b(2)
     }
     #[inline]
     pub fn position(&self) -> Vec3 {
@@ -266,5 +290,23 @@ mod tests {
         assert!(angle(p.normal(), Vec3::X) < 2.0);
         assert!(angle(p.wi(), Vec3::Y) < 1.0);
         assert_eq!(bytemuck::bytes_of(&p).len(), 20);
+    }
+
+    #[test]
+    fn depth_round_trips_and_moves_the_position_by_at_most_3_ulp() {
+        let mut rng = Rng::new(8, Domain::Test, 0, 0);
+        for i in 0..10_000u32 {
+            let p = (Vec3::new(rng.f32(), rng.f32(), rng.f32()) - 0.5)
+                * 2f32.powi((i % 40) as i32 - 20);
+            let depth = i % 70;
+            let ph = Photon::new(p, Vec3::Z, Vec3::ONE, Vec3::Z)
+                .unwrap()
+                .with_depth(depth);
+            assert_eq!(ph.depth(), depth.min(MAX_STORED_DEPTH));
+            for (a, b) in ph.pos.iter().zip(p.to_array()) {
+                let ulp = (a.to_bits() as i64 - b.to_bits() as i64).abs();
+                assert!(ulp <= 3, "{a} vs {b}");
+            }
+        }
     }
 }

@@ -66,6 +66,8 @@ struct RawPhoton {
     wi: glam::Vec3,
     flux: Rgb,
     n: glam::Vec3,
+    /// Segments from the light (1 = direct).
+    depth: u32,
 }
 
 fn trace_path(
@@ -74,6 +76,7 @@ fn trace_path(
     projection: Option<&Projection>,
     seed: u64,
     index: u64,
+    max_segments: u32,
     out: &mut Vec<RawPhoton>,
 ) {
     let mut rng = Rng::new(seed, kind.domain(), index, 0);
@@ -110,6 +113,10 @@ fn trace_path(
             let Some(sh) = &v.sh else {
                 return Step::Stop;
             };
+            let depth = v.bounces + 1;
+            if depth > max_segments {
+                return Step::Stop;
+            }
             if !v.delta {
                 let store = match kind {
                     MapKind::Global => true,
@@ -121,12 +128,16 @@ fn trace_path(
                         wi: v.wo,
                         flux: v.beta,
                         n: sh.sp.ng,
+                        depth,
                     });
                 }
                 if kind == MapKind::Caustic {
                     return Step::Stop;
                 }
                 specular_chain = false;
+            }
+            if depth == max_segments {
+                return Step::Stop;
             }
             Step::Scatter
         },
@@ -145,13 +156,15 @@ pub enum Emission {
 
 /// Shoots photons until `budget` are stored. Paths are kept whole, so the map holds the budget
 /// plus at most the photons of the last path (truncating it would bias its deeper bounces).
-/// Returns the map (flux normalised by paths emitted).
+/// Paths end after `max_segments` segments from the light (the longest photon path a lookup
+/// under the render's `max_depth` can use). Returns the map (flux normalised by paths emitted).
 pub fn shoot(
     scene: &Scene,
     kind: MapKind,
     emission: Emission,
     budget: usize,
     seed: u64,
+    max_segments: u32,
 ) -> (Vec<Photon>, ShootStats) {
     let t0 = std::time::Instant::now();
     assert!(
@@ -176,7 +189,15 @@ pub fn shoot(
             .into_par_iter()
             .map(|i| {
                 let mut v = Vec::new();
-                trace_path(scene, kind, projection.as_ref(), seed, i, &mut v);
+                trace_path(
+                    scene,
+                    kind,
+                    projection.as_ref(),
+                    seed,
+                    i,
+                    max_segments,
+                    &mut v,
+                );
                 v
             })
             .collect();
@@ -202,7 +223,7 @@ pub fn shoot(
     for r in paths.into_iter().flatten() {
         // Non-finite photons are rejected here, before they are stored.
         if let Ok(p) = Photon::new(r.p, r.wi, r.flux * scale, r.n) {
-            photons.push(p);
+            photons.push(p.with_depth(r.depth));
         }
     }
     stats.emitted = emitted;

@@ -50,6 +50,9 @@ pub struct RenderDesc {
     pub max_depth: u32,
     pub seed: u64,
     pub tile_size: u32,
+    /// How camera samples draw their numbers: `sobol` (padded Owen-scrambled Sobol per pixel,
+    /// the default) or `independent`.
+    pub sampler: crate::rng::SamplerKind,
     /// Per-effect overrides of the scene analysis.
     pub effects: EffectOverrides,
     /// The integrator and its parameters: `{"pm": {...}}`.
@@ -146,9 +149,10 @@ impl Default for RenderDesc {
     fn default() -> Self {
         RenderDesc {
             spp: 16,
-            max_depth: 8,
+            max_depth: 64,
             seed: 0,
             tile_size: 32,
+            sampler: crate::rng::SamplerKind::default(),
             effects: EffectOverrides::default(),
             integrator: IntegratorDesc::default(),
         }
