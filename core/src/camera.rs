@@ -66,6 +66,12 @@ impl Camera {
         self.width as f32 / self.height as f32
     }
 
+    /// The edge of a pixel's footprint at `p`, on a plane facing the camera.
+    pub fn pixel_footprint(&self, p: Vec3) -> f32 {
+        let depth = (p - self.eye).dot(self.forward).abs();
+        depth * 2.0 * self.tan_half_fov / self.height as f32
+    }
+
     /// Area of the image plane at distance 1 from the pinhole.
     pub fn image_plane_area(&self) -> f32 {
         4.0 * self.aspect() * self.tan_half_fov * self.tan_half_fov

@@ -135,6 +135,34 @@ pub fn analyze(
             },
         });
     }
+    let lambertian = used(&|m| m.is_lambertian());
+    let cache = if !gather.0 {
+        (false, "no final gathering to cache".to_string())
+    } else if !lambertian {
+        (
+            false,
+            "no Lambertian surface: records hold irradiance, which only those reflect".to_string(),
+        )
+    } else {
+        match ps.ic.requested {
+            Toggle::On => (
+                true,
+                "requested; Lambertian surfaces interpolate cached irradiance".to_string(),
+            ),
+            Toggle::Off => (false, "turned off".to_string()),
+            Toggle::Auto => (
+                false,
+                "not requested (render.integrator.pm.irradiance_cache or --irradiance-cache on)"
+                    .to_string(),
+            ),
+        }
+    };
+    ps.ic.enabled = cache.0;
+    out.push(Decision {
+        effect: "irradiance cache",
+        enabled: cache.0,
+        reason: cache.1,
+    });
     out
 }
 

@@ -47,6 +47,8 @@ pub struct TileStats {
     /// Samples that were NaN, infinite or negative and were dropped.
     pub rejected_samples: u64,
     pub photon_lookups: u64,
+    /// Lambertian camera hits no irradiance record covered (gathered afresh).
+    pub ic_misses: u64,
     /// Time spent in final gathering (included in `seconds`).
     pub gather_seconds: f64,
     pub seconds: f64,
@@ -63,6 +65,7 @@ impl TileStats {
         self.samples += o.samples;
         self.rejected_samples += o.rejected_samples;
         self.photon_lookups += o.photon_lookups;
+        self.ic_misses += o.ic_misses;
         self.gather_seconds += o.gather_seconds;
         self.seconds += o.seconds;
     }

@@ -17,6 +17,7 @@ pub enum Domain {
     Camera = 1,
     GlobalPhotons = 2,
     CausticPhotons = 3,
+    IrradianceCache = 4,
     Test = 99,
 }
 

@@ -804,6 +804,7 @@ mod hard_cases {
             precomputed_radiance: true,
             gather_specular_bounces: 2,
             caustic_projection: false,
+            ic: Default::default(),
         };
         PhotonMaps::build(global, Vec::new(), ps, 8)
     }

@@ -222,6 +222,7 @@ fn k_nearest_irradiance_is_unbiased_on_uniform_photons() {
             precomputed_radiance: false,
             gather_specular_bounces: 2,
             caustic_projection: false,
+            ic: Default::default(),
         };
         let maps = PhotonMaps::build(photons.clone(), Vec::new(), settings, 8);
         let queries = 4000;

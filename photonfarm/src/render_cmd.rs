@@ -83,6 +83,13 @@ pub struct RenderArgs {
     /// Projection maps: emit caustic photons toward specular objects only (on) or everywhere (off).
     #[arg(long, value_parser = ["on", "off"])]
     pub projection: Option<String>,
+    /// Irradiance caching of final gathering on Lambertian surfaces: on, off or auto (the
+    /// scene analysis decides; today it leaves the cache off unless asked).
+    #[arg(long, value_parser = ["on", "off", "auto"])]
+    pub irradiance_cache: Option<String>,
+    /// Ward's error bound a of the irradiance cache (smaller: more records, less error).
+    #[arg(long)]
+    pub ic_error: Option<f32>,
     /// Render one term of the estimate alone: direct (emission + direct light), caustic or
     /// indirect (final gathering). Local renders only.
     #[arg(long, value_parser = ["direct", "caustic", "indirect"])]
@@ -141,6 +148,8 @@ pub struct RenderStats {
     pub rays_per_second: f64,
     pub samples: u64,
     pub rejected_samples: u64,
+    /// Lambertian camera hits that no irradiance record covered (gathered afresh).
+    pub ic_misses: u64,
     pub mean_rgb: [f64; 3],
     pub photons: Option<PhotonStats>,
     pub effects: Vec<photonfarm_core::effects::Decision>,
@@ -212,6 +221,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
             ("--gather-rays", args.gather_rays.is_some()),
             ("--precomputed", args.precomputed.is_some()),
             ("--projection", args.projection.is_some()),
+            ("--irradiance-cache", args.irradiance_cache.is_some()),
+            ("--ic-error", args.ic_error.is_some()),
             ("--term", args.term.is_some()),
             ("--no-photons", args.no_photons),
         ];
@@ -357,6 +368,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         rays_per_second: out.stats.rays() as f64 / out.seconds.max(1e-9),
         samples: out.stats.samples,
         rejected_samples: out.stats.rejected_samples,
+        ic_misses: out.stats.ic_misses,
         mean_rgb: m.to_array(),
         photons: photon_stats.map(|mut p| {
             p.photon_lookups = out.stats.photon_lookups;
@@ -491,6 +503,16 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
             p.gather_rays,
             if p.precomputed_radiance { "on" } else { "off" }
         );
+        if let Some(c) = &p.irradiance_cache {
+            println!(
+                "           irradiance cache: {} records from {} candidates, {} gather rays, {:.3} s; {} camera hits uncovered",
+                c.records,
+                c.candidates,
+                c.gather_rays,
+                c.seconds,
+                s.ic_misses
+            );
+        }
     }
     println!(
         "render     {:.3} s ({}; {:.2} idle thread-seconds)",
@@ -631,6 +653,12 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
         }
         if let Some(p) = &a.projection {
             pm.caustic_projection = p == "on";
+        }
+        if let Some(c) = &a.irradiance_cache {
+            pm.irradiance_cache = toggle(c);
+        }
+        if let Some(e) = a.ic_error {
+            pm.ic_error = e;
         }
         if a.no_photons {
             pm.photons = 0;

@@ -172,6 +172,7 @@ pub fn stats_to_wire(s: &TileStats) -> v1::TileStats {
         samples: s.samples,
         rejected_samples: s.rejected_samples,
         photon_lookups: s.photon_lookups,
+        ic_misses: s.ic_misses,
         gather_seconds: s.gather_seconds,
         seconds: s.seconds,
     }
@@ -185,6 +186,7 @@ pub fn stats_from_wire(w: &v1::TileStats) -> TileStats {
         samples: w.samples,
         rejected_samples: w.rejected_samples,
         photon_lookups: w.photon_lookups,
+        ic_misses: w.ic_misses,
         gather_seconds: w.gather_seconds,
         seconds: w.seconds,
     }

@@ -20,6 +20,7 @@ pub mod shading;
 
 use crate::effects::Decision;
 use crate::film::{tiles, Film, PixelAccumulator, Tile, TileRect, TileStats};
+use crate::photon::irradiance_cache::IrradianceRecord;
 use crate::photon::record::{self, Photon};
 use crate::rng::Rng;
 use crate::scene::format::{EffectOverrides, IntegratorDesc, RenderDesc};
@@ -186,6 +187,9 @@ struct BytesHeader {
     iteration: u32,
     /// Element counts of the arrays that follow, in order.
     arrays: Vec<u64>,
+    /// Irradiance-cache records (112 bytes each) after the photon arrays.
+    #[serde(default)]
+    ic_records: u64,
 }
 
 const BYTES_MAGIC: &[u8; 8] = b"PFPREP\0\x01";
@@ -194,15 +198,16 @@ impl Prepared {
     /// A self-describing byte image: magic, header length (u32 LE), JSON header, then the
     /// 20-byte photon records of each array. Lossless: `from_bytes` rebuilds the same data.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let arrays: Vec<&[Photon]> = match &self.data {
-            PreparedData::Pm(d) => vec![&d.global, &d.caustic, &d.precomputed],
-            PreparedData::Pt => Vec::new(),
+        let (arrays, records): (Vec<&[Photon]>, &[IrradianceRecord]) = match &self.data {
+            PreparedData::Pm(d) => (vec![&d.global, &d.caustic, &d.precomputed], &d.records),
+            PreparedData::Pt => (Vec::new(), &[]),
         };
         let header = BytesHeader {
             format: 1,
             settings: self.settings.clone(),
             iteration: self.iteration,
             arrays: arrays.iter().map(|a| a.len() as u64).collect(),
+            ic_records: records.len() as u64,
         };
         let json = serde_json::to_vec(&header).expect("settings serialise");
         let body: usize = arrays.iter().map(|a| std::mem::size_of_val(*a)).sum();
@@ -213,6 +218,7 @@ impl Prepared {
         for a in arrays {
             out.extend_from_slice(record::as_bytes(a));
         }
+        out.extend_from_slice(bytemuck::cast_slice(records));
         out
     }
 
@@ -285,6 +291,25 @@ impl Prepared {
             arrays.push(photons);
             rest = &rest[len..];
         }
+        let size = std::mem::size_of::<IrradianceRecord>() as u64;
+        let len = h
+            .ic_records
+            .checked_mul(size)
+            .filter(|&l| l <= rest.len() as u64)
+            .ok_or_else(|| bad("the irradiance records run past the end"))?
+            as usize;
+        let records: Vec<IrradianceRecord> = rest[..len]
+            .chunks_exact(size as usize)
+            .map(bytemuck::pod_read_unaligned)
+            .collect();
+        if records.iter().any(|r| {
+            !bytemuck::cast_slice::<IrradianceRecord, f32>(std::slice::from_ref(r))
+                .iter()
+                .all(|x| x.is_finite())
+        }) {
+            return Err(bad("an irradiance record is not finite"));
+        }
+        rest = &rest[len..];
         if !rest.is_empty() {
             return Err(bad("trailing bytes"));
         }
@@ -299,6 +324,7 @@ impl Prepared {
                     global,
                     caustic,
                     Some(precomputed),
+                    records,
                 ))
             }
             IntegratorSettings::Pt(_) => {

@@ -11,6 +11,7 @@ use crate::film::TileStats;
 use crate::geometry::Ray;
 use crate::materials::TransportMode;
 use crate::path::{walk, Event, Step, Walk};
+use crate::photon::irradiance_cache::{IcReport, IrradianceCache, IrradianceRecord};
 use crate::photon::record::Photon;
 use crate::photon::{shoot_maps, PhotonMaps, PhotonSettings};
 use crate::rng::Rng;
@@ -199,6 +200,17 @@ impl SurfaceEstimates for PhotonMaps {
         let t0 = Instant::now();
         // Segments at a gather hit: bounces + 2 (+ the gather's specular bounces).
         let limit = self.max_depth.saturating_sub(bounces + 1);
+        // Records were gathered for hits seen directly; through specular bounces they hold
+        // while the depth limit still admits every photon.
+        if let Some(cache) = &self.cache {
+            if sh.material.is_lambertian() && (bounces == 0 || limit >= self.global_max_depth) {
+                if let Some(e) = cache.interpolate(sh.sp.p, sh.frame.z) {
+                    stats.gather_seconds += t0.elapsed().as_secs_f64();
+                    return sh.material.lambertian() * crate::math::INV_PI * e;
+                }
+                stats.ic_misses += 1;
+            }
+        }
         let l = final_gather(self, scene, sh, limit, rng, stats);
         stats.gather_seconds += t0.elapsed().as_secs_f64();
         l
@@ -340,6 +352,8 @@ pub struct PmData {
     pub caustic: Vec<Photon>,
     /// Precomputed irradiance photons, computed once where the light pass ran.
     pub precomputed: Vec<Photon>,
+    /// Irradiance-cache records, computed once where the light pass ran (empty when off).
+    pub records: Vec<IrradianceRecord>,
 }
 
 /// Figures of `pm`'s light pass, for summaries and `--stats-json`.
@@ -363,6 +377,8 @@ pub struct PmReport {
     pub global_k: u32,
     pub caustic_k: u32,
     pub precomputed_radiance: bool,
+    /// The irradiance cache's pre-pass, when it ran.
+    pub irradiance_cache: Option<IcReport>,
     pub warnings: Vec<String>,
 }
 
@@ -386,6 +402,7 @@ pub fn prepare(
             global: Vec::new(),
             caustic: Vec::new(),
             precomputed: Vec::new(),
+            records: Vec::new(),
         };
         return (data, decisions, None);
     }
@@ -413,11 +430,19 @@ pub fn prepare(
             .collect(),
         ..Default::default()
     };
-    let (maps, precomputed) =
+    let (mut maps, precomputed) =
         PhotonMaps::build_with_input(pass.global.clone(), pass.caustic.clone(), ps, max_depth);
     report.kdtree_build_seconds = maps.build_seconds;
     report.precompute_seconds = maps.precompute_seconds;
     report.precomputed_photons = precomputed.len() as u64;
+    let mut records = Vec::new();
+    if ps.ic.enabled && !maps.global.is_empty() {
+        let (cache, ic) =
+            IrradianceCache::build(scene, &maps, ps.ic, seed, 0, max_depth.saturating_sub(1));
+        records = cache.records.clone();
+        maps.cache = Some(cache);
+        report.irradiance_cache = Some(ic);
+    }
     let data = PmData {
         settings,
         max_depth,
@@ -425,6 +450,7 @@ pub fn prepare(
         global: pass.global,
         caustic: pass.caustic,
         precomputed,
+        records,
     };
     (data, decisions, Some(report))
 }
@@ -438,6 +464,7 @@ impl PmData {
         global: Vec<Photon>,
         caustic: Vec<Photon>,
         precomputed: Option<Vec<Photon>>,
+        records: Vec<IrradianceRecord>,
     ) -> PmData {
         let ps = settings.photons;
         if global.is_empty() && caustic.is_empty() {
@@ -448,6 +475,7 @@ impl PmData {
                 global,
                 caustic,
                 precomputed: Vec::new(),
+                records: Vec::new(),
             };
         }
         let (maps, precomputed) = match precomputed {
@@ -459,6 +487,10 @@ impl PmData {
             }
             None => PhotonMaps::build_with_input(global.clone(), caustic.clone(), ps, max_depth),
         };
+        let mut maps = maps;
+        if ps.ic.enabled && !maps.global.is_empty() {
+            maps.cache = Some(IrradianceCache::from_records(ps.ic, records.clone()));
+        }
         PmData {
             settings,
             max_depth,
@@ -466,6 +498,7 @@ impl PmData {
             global,
             caustic,
             precomputed,
+            records,
         }
     }
 

@@ -3,6 +3,7 @@
 //! radiance photons (Christensen) and final gathering, wired into the camera
 //! integrator through [`PhotonEstimates`].
 
+pub mod irradiance_cache;
 pub mod kdtree;
 pub mod projection;
 pub mod record;
@@ -36,6 +37,9 @@ pub struct PhotonSettings {
     pub gather_specular_bounces: u32,
     /// Emit caustic photons toward specular objects only (projection maps).
     pub caustic_projection: bool,
+    /// Irradiance caching of final gathering (`enabled` as the scene analysis decided).
+    #[serde(default)]
+    pub ic: irradiance_cache::IcSettings,
 }
 
 impl PhotonSettings {
@@ -53,6 +57,15 @@ impl PhotonSettings {
             precomputed_radiance: r.precomputed_radiance,
             gather_specular_bounces: 2,
             caustic_projection: r.caustic_projection,
+            ic: irradiance_cache::IcSettings {
+                requested: r.irradiance_cache,
+                enabled: r.irradiance_cache == crate::scene::format::Toggle::On,
+                error: r.ic_error,
+                min_spacing: r.ic_min_spacing,
+                max_spacing: r.ic_max_spacing,
+                rays: r.ic_rays,
+                ..Default::default()
+            },
         }
     }
 }
@@ -75,6 +88,8 @@ pub struct PhotonMaps {
     /// global photon) holds for it.
     pub global_max_depth: u32,
     pub caustic_max_depth: u32,
+    /// Irradiance records for final gathering at Lambertian camera hits, when enabled.
+    pub cache: Option<irradiance_cache::IrradianceCache>,
     pub build_seconds: f64,
     pub precompute_seconds: f64,
 }
@@ -152,6 +167,7 @@ impl PhotonMaps {
             settings,
             max_depth,
             global_max_depth: deepest(&global),
+            cache: None,
             caustic_max_depth: deepest(&caustic),
             global,
             caustic,

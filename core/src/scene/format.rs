@@ -110,6 +110,16 @@ pub struct PmDesc {
     pub precomputed_radiance: bool,
     /// Emit caustic photons toward perfect specular objects only (projection maps).
     pub caustic_projection: bool,
+    /// Irradiance caching of final gathering on Lambertian surfaces (`auto` lets the analysis
+    /// decide).
+    pub irradiance_cache: Toggle,
+    /// Ward's error bound a of the irradiance cache.
+    pub ic_error: f32,
+    /// A record's validity radius stays within [min, max] pixels.
+    pub ic_min_spacing: f32,
+    pub ic_max_spacing: f32,
+    /// Gather rays per irradiance record.
+    pub ic_rays: u32,
 }
 
 impl Default for PmDesc {
@@ -124,6 +134,11 @@ impl Default for PmDesc {
             gather_rays: 4,
             precomputed_radiance: true,
             caustic_projection: true,
+            irradiance_cache: Toggle::Auto,
+            ic_error: 0.2,
+            ic_min_spacing: 1.5,
+            ic_max_spacing: 32.0,
+            ic_rays: 256,
         }
     }
 }

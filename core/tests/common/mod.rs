@@ -85,6 +85,7 @@ pub fn pm_prepared(
             global,
             caustic,
             None,
+            Vec::new(),
         )),
     }
 }

@@ -1,0 +1,216 @@
+//! The irradiance cache against independent truth: its gradients against finite differences
+//! of brute-force gathers, its images against uncached final gathering, and the leak check.
+
+mod common;
+use common::*;
+use glam::Vec3;
+use photonfarm_core::geometry::Ray;
+use photonfarm_core::integrators::shading::Shading;
+use photonfarm_core::photon::irradiance_cache::{gather_irradiance, IcSettings, IrradianceCache};
+use photonfarm_core::photon::{PhotonMaps, PhotonSettings};
+use photonfarm_core::scene::format::{PmDesc, SceneDesc};
+use photonfarm_core::scene::Scene;
+
+/// A floor (rotated by `tilt_deg` about the z axis through the origin) under a uniform white
+/// sky, with a black block at x ∈ [0.3, 1.3] standing on it: E on the floor is π times the
+/// unoccluded projected solid angle, smooth, and falls toward the block. No photons are needed
+/// (escaped gather rays see the sky), so a gather is exact up to its own sampling noise.
+fn sky_scene(tilt_deg: f32) -> Scene {
+    let src = format!(
+        r#"{{
+      "camera": {{ "eye": [0, 3, 3], "target": [0, 0, 0], "fov_deg": 40, "width": 8, "height": 8 }},
+      "background": [1, 1, 1],
+      "materials": {{ "w": {{ "diffuse": {{ "albedo": [0.5, 0.5, 0.5] }} }}, "black": {{ "diffuse": {{ "albedo": [0, 0, 0] }} }} }},
+      "objects": [
+        {{ "shape": {{ "quad": {{ "corners": [[-20, 0, 20], [20, 0, 20], [20, 0, -20], [-20, 0, -20]] }} }}, "material": "w",
+           "transform": {{ "rotate": {{ "axis": [0, 0, 1], "angle_deg": {tilt_deg} }} }} }},
+        {{ "shape": {{ "box": {{}} }}, "material": "black",
+           "transform": {{ "scale": [0.5, 0.5, 2], "translate": [0.8, 0.5, 0] }} }}
+      ],
+      "lights": [ {{ "point": {{ "position": [0, -5, 0], "intensity": [1, 1, 1] }} }} ]
+    }}"#
+    );
+    let desc: SceneDesc = serde_json::from_str(&src).unwrap();
+    scene(&desc)
+}
+
+fn empty_maps() -> PhotonMaps {
+    let s = sky_scene(0.0);
+    let ps = PhotonSettings::from_desc(&PmDesc::default(), &s);
+    PhotonMaps::build(Vec::new(), Vec::new(), ps, 64)
+}
+
+/// The floor's shading point at x (straight above, looking down).
+fn floor_at<'a>(scene: &'a Scene, x: f32) -> Shading<'a> {
+    let o = Vec3::new(x, 0.2, 0.0) + scene_offset(scene);
+    let hit = scene
+        .intersect(&Ray::new(o, -Vec3::Y))
+        .expect("floor below");
+    Shading::new(scene, &hit, Vec3::Y).expect("lit side")
+}
+
+/// Render space is camera-relative: world points move by −eye.
+fn scene_offset(scene: &Scene) -> Vec3 {
+    -scene.world_origin.as_vec3()
+}
+
+fn ic(rays: u32) -> IcSettings {
+    IcSettings {
+        enabled: true,
+        rays,
+        ..Default::default()
+    }
+}
+
+/// The translational gradient along x against a central difference of two brute-force gathers
+/// (δ = 0.05; 65k rays each), and the rotational gradient about z against floors tilted by
+/// ±2°. Five records with independent rays give the spread that sets the tolerance.
+#[test]
+fn gradients_match_finite_differences() {
+    let maps = empty_maps();
+    let flat = sky_scene(0.0);
+    let x0 = -0.2;
+    let d = 0.05;
+    let brute = |scene: &Scene, x: f32| {
+        let sh = floor_at(scene, x);
+        gather_irradiance(&maps, scene, &sh, &ic(65536), 1).e[0]
+    };
+    let fd_t = (brute(&flat, x0 + d) - brute(&flat, x0 - d)) / (2.0 * d);
+    let a = 2f32.to_radians();
+    let (plus, minus) = (sky_scene(2.0), sky_scene(-2.0));
+    let fd_r = (brute(&plus, x0) - brute(&minus, x0)) / (2.0 * a);
+    let e0 = brute(&flat, x0);
+    let sh = floor_at(&flat, x0);
+    let recs: Vec<_> = (0..5)
+        .map(|s| gather_irradiance(&maps, &flat, &sh, &ic(4096), 100 + s))
+        .collect();
+    let gt: Vec<f32> = recs.iter().map(|r| r.grad_t[0][0]).collect();
+    let gr: Vec<f32> = recs.iter().map(|r| r.grad_r[0][2]).collect();
+    let stats = |v: &[f32]| {
+        let m = v.iter().sum::<f32>() / v.len() as f32;
+        let sd = (v.iter().map(|x| (x - m).powi(2)).sum::<f32>() / (v.len() - 1) as f32).sqrt();
+        (m, sd)
+    };
+    let (mt, st) = stats(&gt);
+    let (mr, sr) = stats(&gr);
+    eprintln!("E {e0}: ∂E/∂x fd {fd_t} vs {mt} ± {st}; ∂E/∂θz fd {fd_r} vs {mr} ± {sr}");
+    // Both differences are large (the block takes a growing share of the sky toward +x).
+    assert!(fd_t < -0.2 && fd_r.abs() > 0.2, "fd {fd_t} {fd_r}");
+    // Within 10% of the difference plus 4 standard errors of the records' mean: the discrete
+    // gradient formulas are first order in the cell size, not exact.
+    for (name, fd, m, s) in [("translation", fd_t, mt, st), ("rotation", fd_r, mr, sr)] {
+        assert!(
+            (m - fd).abs() <= 0.1 * fd.abs() + 4.0 * s / 5f32.sqrt(),
+            "{name}: gradient {m} ± {s} vs finite difference {fd}"
+        );
+    }
+}
+
+/// First-order interpolation beats zeroth order: over the floor between records, the cache
+/// with gradients is closer to brute-force gathers than the same records without them.
+#[test]
+fn gradients_reduce_interpolation_error() {
+    let maps = empty_maps();
+    let flat = sky_scene(0.0);
+    let spacing = 0.25;
+    let xs: Vec<f32> = (0..8).map(|i| -1.6 + spacing * i as f32).collect();
+    let records: Vec<_> = xs
+        .iter()
+        .map(|&x| {
+            let mut r = gather_irradiance(&maps, &flat, &floor_at(&flat, x), &ic(4096), 7);
+            // Valid across the gap to the next record.
+            r.r = 2.0 * spacing / ic(1).error;
+            r
+        })
+        .collect();
+    let err = |gradients: bool| {
+        let s = IcSettings { gradients, ..ic(1) };
+        let cache = IrradianceCache::from_records(s, records.clone());
+        let mut se = 0.0f64;
+        let mut n = 0;
+        for i in 0..28 {
+            let x = -1.5 + 0.05 * i as f32;
+            let sh = floor_at(&flat, x);
+            let truth = gather_irradiance(&maps, &flat, &sh, &ic(16384), 3).e[0];
+            let got = cache.interpolate(sh.sp.p, sh.frame.z).expect("covered")[0];
+            se += ((got - truth) as f64).powi(2);
+            n += 1;
+        }
+        (se / n as f64).sqrt()
+    };
+    let (with, without) = (err(true), err(false));
+    eprintln!("interpolation RMSE: with gradients {with:.4}, without {without:.4}");
+    // Measured: 0.0094 against 0.0164 (1.74×); part of both is the records' and the truth's
+    // own noise (4096 and 16384 rays), which gradients cannot remove.
+    assert!(with < 0.75 * without, "with {with} vs without {without}");
+}
+
+/// Counts uses of records, at the pixel centres' first hits, that leak: the record lies behind
+/// an occluder as seen from the point (across thin-wall's partition), or on a surface turned
+/// more than 60° from the point's (past a room corner). Records made with `ablate` applied.
+fn leaks(name: &str, ablate: impl Fn(&mut IcSettings)) -> (usize, usize) {
+    let mut desc = bundled(&format!("{name}.json"), 64);
+    pm(&mut desc).irradiance_cache = photonfarm_core::scene::format::Toggle::On;
+    pm(&mut desc).photons = 50_000;
+    let s = scene(&desc);
+    let (prepared, _) = photonfarm_core::integrators::prepare(&s, &settings(&desc, &s), 0);
+    let photonfarm_core::integrators::PreparedData::Pm(d) = &prepared.data else {
+        panic!("pm")
+    };
+    let maps = d.maps.as_ref().unwrap();
+    let mut ic = maps.cache.as_ref().expect("cache on").settings;
+    ablate(&mut ic);
+    let (cache, _) = IrradianceCache::build(&s, maps, ic, 0, 0, 63);
+    let (mut uses, mut bad) = (0, 0);
+    for y in 0..64 {
+        for x in 0..64 {
+            let ray = s.camera.generate_ray(x, y, glam::Vec2::splat(0.5));
+            let Some(hit) = s.intersect(&ray) else {
+                continue;
+            };
+            let Some(sh) = Shading::new(&s, &hit, -ray.d) else {
+                continue;
+            };
+            if !sh.material.is_lambertian() {
+                continue;
+            }
+            let (p, n) = (sh.sp.p, sh.frame.z);
+            cache.valid(p, n, |i, _| {
+                uses += 1;
+                let r = &cache.records[i as usize];
+                let (q, nq) = (Vec3::from_array(r.p), Vec3::from_array(r.n));
+                let o = p + n * 1e-3;
+                let to = q + nq * 1e-3 - o;
+                let blocked = s
+                    .intersect(&Ray::new(o, to.normalize()))
+                    .is_some_and(|h| h.t < to.length() * 0.999);
+                if blocked || n.dot(nq) < 0.5 {
+                    bad += 1;
+                }
+            });
+        }
+    }
+    (uses, bad)
+}
+
+/// With every safeguard no use leaks; without neighbour clamping, records beside thin-wall's
+/// partition reach across it; without the normal test, records on the boxes' tops reach over
+/// their edges (the gather never saw the side faces, so its nearest hit does not bound them).
+#[test]
+fn no_record_is_used_across_the_partition_or_past_a_corner() {
+    let mut without = [0usize; 2];
+    for name in ["thin-wall", "cornell-box"] {
+        let (uses, bad) = leaks(name, |_| {});
+        let (_, bad_normal) = leaks(name, |s| s.normal_test = false);
+        let (_, bad_clamp) = leaks(name, |s| s.neighbour_clamping = false);
+        eprintln!("{name}: {uses} uses, {bad} leak; without the normal test {bad_normal}, without neighbour clamping {bad_clamp}");
+        assert_eq!(bad, 0, "{name}: {bad} of {uses} record uses leak");
+        without[0] += bad_normal;
+        without[1] += bad_clamp;
+    }
+    assert!(without[0] > 0, "the check does not see leaks past corners");
+    assert!(
+        without[1] > 0,
+        "the check does not see leaks across the partition"
+    );
+}
