@@ -983,6 +983,43 @@ mod hard_cases {
 
     // ---- Estimators ----
 
+    /// Irradiance-cache records where every gather ray escapes (a lone floor under a black sky:
+    /// E = 0, no hit distance, so no harmonic mean) and in the furnace (every ray hits, at the
+    /// same distance): finite records, finite radii, no NaN in the image.
+    #[test]
+    fn irradiance_cache_degenerate_gathers() {
+        let lone = r#"{
+          "camera": { "eye": [0, 2, 2], "target": [0, 0, 0], "fov_deg": 50, "width": 16, "height": 16 },
+          "render": { "spp": 2, "integrator": { "pm": { "photons": 5000, "caustic_photons": 0, "irradiance_cache": "on" } } },
+          "materials": { "w": { "diffuse": { "albedo": [0.8, 0.8, 0.8] } } },
+          "objects": [ { "shape": { "quad": { "corners": [[-1, 0, 1], [1, 0, 1], [1, 0, -1], [-1, 0, -1]] } }, "material": "w" } ],
+          "lights": [ { "point": { "position": [0, 1, 0], "intensity": [1, 1, 1] } } ]
+        }"#;
+        let furnace = r#"{
+          "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 8, "height": 8 },
+          "render": { "spp": 2, "integrator": { "pm": { "photons": 20000, "caustic_photons": 0, "irradiance_cache": "on" } } },
+          "materials": { "m": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } } },
+          "objects": [ { "shape": { "sphere": { "radius": 1 } }, "material": "m", "emission": [1, 1, 1], "two_sided": true } ]
+        }"#;
+        for (name, src) in [("lone floor", lone), ("furnace", furnace)] {
+            let out = run(&desc(src), true);
+            let cache = out.maps.as_ref().and_then(|m| m.cache.as_ref());
+            let cache = cache.unwrap_or_else(|| panic!("{name}: no cache"));
+            assert!(!cache.records.is_empty(), "{name}: no records");
+            for r in &cache.records {
+                assert!(r.r.is_finite() && r.r > 0.0, "{name}: radius {}", r.r);
+                let all: &[f32] = bytemuck::cast_slice(std::slice::from_ref(r));
+                assert!(all.iter().all(|x| x.is_finite()), "{name}: {r:?}");
+            }
+            if name == "lone floor" {
+                assert!(
+                    cache.records.iter().all(|r| r.e == [0.0; 3]),
+                    "light from nowhere"
+                );
+            }
+        }
+    }
+
     #[test]
     fn furnace_at_albedo_0_99() {
         let src = r#"{

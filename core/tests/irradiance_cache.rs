@@ -214,3 +214,77 @@ fn no_record_is_used_across_the_partition_or_past_a_corner() {
         "the check does not see leaks across the partition"
     );
 }
+
+/// 8×8 block means of `seeds` renders at 64²: their mean and standard error per block.
+fn blocks(desc: &SceneDesc, spp: u32, seeds: u64) -> (Vec<Vec3>, Vec<Vec3>) {
+    let per: Vec<Vec<Vec3>> = (0..seeds)
+        .map(|k| {
+            let mut d = desc.clone();
+            d.render.seed = 500 + k;
+            let px = render_pipeline(&d, spp).0.film.pixels();
+            assert!(px.iter().all(|p| p.is_finite() && p.min_element() >= 0.0));
+            let mut b = vec![Vec3::ZERO; 64];
+            for (i, p) in px.iter().enumerate() {
+                let (x, y) = (i % 64, i / 64);
+                b[(y / 8) * 8 + x / 8] += *p / 64.0;
+            }
+            b
+        })
+        .collect();
+    let k = seeds as f32;
+    let mean: Vec<Vec3> = (0..64)
+        .map(|b| per.iter().map(|r| r[b]).sum::<Vec3>() / k)
+        .collect();
+    let se = (0..64)
+        .map(|b| {
+            let var = per.iter().map(|r| (r[b] - mean[b]).powf(2.0)).sum::<Vec3>() / (k - 1.0);
+            (var / k).powf(0.5)
+        })
+        .collect();
+    (mean, se)
+}
+
+/// With gradients and a small error bound, the cached image is the uncached final-gather image
+/// within noise: every 8×8 block within 5σ and the mean z² within 5 standard errors of 1,
+/// σ from 6 seeds of each (the seeds' photon maps are shared by both, so σ overstates the
+/// difference's noise a little: the test is conservative only there).
+#[test]
+fn cached_image_matches_uncached_final_gathering() {
+    for name in ["cornell-box", "thin-wall", "cornell-spheres"] {
+        let mut desc = bundled(&format!("{name}.json"), 64);
+        pm(&mut desc).photons = 100_000;
+        pm(&mut desc).caustic_photons = 20_000;
+        let (u, su) = blocks(&desc, 16, 6);
+        pm(&mut desc).irradiance_cache = photonfarm_core::scene::format::Toggle::On;
+        pm(&mut desc).ic_error = 0.1;
+        let (c, sc) = blocks(&desc, 16, 6);
+        let (mut z2, mut worst) = (0.0f32, (0.0f32, 0usize));
+        for b in 0..64 {
+            let sigma = (su[b].powf(2.0) + sc[b].powf(2.0))
+                .powf(0.5)
+                .max(Vec3::splat(1e-6));
+            let z = ((c[b] - u[b]).abs() / sigma).to_array();
+            for zc in z {
+                z2 += zc * zc;
+                if zc > worst.0 {
+                    worst = (zc, b);
+                }
+            }
+        }
+        let mean_z2 = z2 / 192.0;
+        eprintln!(
+            "{name}: mean z² {mean_z2:.2}, worst z {:.2} at block {} ({} vs {})",
+            worst.0, worst.1, c[worst.1], u[worst.1]
+        );
+        assert!(
+            worst.0 < 5.0,
+            "{name}: block {} off by {:.1}σ",
+            worst.1,
+            worst.0
+        );
+        assert!(
+            mean_z2 < 1.0 + 5.0 * (2.0f32 / 192.0).sqrt(),
+            "{name}: mean z² {mean_z2}"
+        );
+    }
+}

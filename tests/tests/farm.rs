@@ -78,6 +78,17 @@ async fn path_tracing_on_two_workers_matches_single_process() {
     render_desc_on_farm(2, "pt-two", d).await;
 }
 
+/// The irradiance cache's records are computed once on the coordinator and shipped; tiles on
+/// two workers read them and give the single-process image.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn irradiance_cache_on_two_workers_matches_single_process() {
+    let mut d = small_scene(32);
+    if let photonfarm_core::scene::format::IntegratorDesc::Pm(p) = &mut d.render.integrator {
+        p.irradiance_cache = photonfarm_core::scene::format::Toggle::On;
+    }
+    render_desc_on_farm(2, "ic-two", d).await;
+}
+
 async fn wait_for(
     c: &mut client::Client,
     id: &str,
