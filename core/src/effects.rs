@@ -151,8 +151,8 @@ pub fn analyze(
             ),
             Toggle::Off => (false, "turned off".to_string()),
             Toggle::Auto => (
-                false,
-                "not requested (render.integrator.pm.irradiance_cache or --irradiance-cache on)"
+                true,
+                "Lambertian surfaces and final gathering: records interpolate irradiance between gathers"
                     .to_string(),
             ),
         }

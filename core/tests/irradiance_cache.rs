@@ -254,6 +254,7 @@ fn cached_image_matches_uncached_final_gathering() {
         let mut desc = bundled(&format!("{name}.json"), 64);
         pm(&mut desc).photons = 100_000;
         pm(&mut desc).caustic_photons = 20_000;
+        pm(&mut desc).irradiance_cache = photonfarm_core::scene::format::Toggle::Off;
         let (u, su) = blocks(&desc, 16, 6);
         pm(&mut desc).irradiance_cache = photonfarm_core::scene::format::Toggle::On;
         pm(&mut desc).ic_error = 0.1;

@@ -35,9 +35,10 @@ pub struct RenderArgs {
     /// The integrator: pm (photon mapping, the default) or pt (path tracing).
     #[arg(long, value_parser = ["pm", "pt"])]
     pub integrator: Option<String>,
-    /// Time budget in wall seconds for the whole render: a short pilot measures cost and
-    /// noise, then spp and gather rays are chosen to fill it (see the summary's `budget` line;
-    /// `--stats-json` records the choice, and `--spp`/`--gather-rays` with it repeat the image).
+    /// Time budget in wall seconds for the whole render: the global map grows with it (64k
+    /// photons per second, unless --photons), a short pilot measures cost and noise, then spp
+    /// and gather rays are chosen to fill it (see the summary's `budget` line; `--stats-json`
+    /// records the choice, and `--spp`/`--gather-rays`/`--photons` with it repeat the image).
     #[arg(long, value_parser = parse_seconds)]
     pub time: Option<f64>,
     /// Maximum number of scattering events per camera path.
@@ -293,6 +294,18 @@ pub fn run(args: RenderArgs) -> Result<()> {
     } else {
         ProgressBar::new_spinner()
     };
+    // A time budget sizes the global map too (unless --photons says otherwise).
+    let mut budget_photons = None;
+    if let (Some(seconds), None) = (args.time, args.photons) {
+        if let Some(pm) = settings.pm_mut() {
+            let n = photonfarm_core::integrators::budget::photons_for(
+                seconds,
+                pm.photons.global_photons as u32,
+            );
+            pm.photons.global_photons = n as usize;
+            budget_photons = Some(n);
+        }
+    }
     bar.set_message(format!("{}: light pass", settings.integrator.name()));
     bar.enable_steady_tick(std::time::Duration::from_millis(100));
     let (mut prepared, report) = pool.install(|| prepare(&scene, &settings, 0));
@@ -312,7 +325,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
         if let Some(p) = &mut photon_stats {
             p.pass.gather_rays = plan.gather_rays;
         }
-        plan
+        photonfarm_core::integrators::budget::Plan {
+            photons: budget_photons,
+            ..plan
+        }
     });
     if let Some(p) = &photon_stats {
         for w in &p.pass.warnings {
@@ -449,11 +465,14 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
         s.scene_load_seconds, s.bvh_build_seconds
     );
     if let Some(b) = &s.budget {
-        let gather = if b.gather_rays > 0 {
+        let mut gather = if b.gather_rays > 0 {
             format!(" × {} gather rays", b.gather_rays)
         } else {
             String::new()
         };
+        if let Some(n) = b.photons {
+            gather += &format!(", {n} global photons (64k per second of budget)");
+        }
         println!(
             "budget     {:.1} s: chose {} spp{gather} (predicted render {:.1} s; pilot {:.2} s); {}",
             args.time.unwrap_or(0.0),
@@ -555,13 +574,16 @@ pub fn compare(image: &std::path::Path, reference: &std::path::Path) -> Result<(
         );
     }
     let e = image_io::ErrorFigures::new(&a, &b);
-    println!("rmse {:.6}  rmse[0,1] {:.6}  relmse {:.6}  bias [{:.6}, {:.6}, {:.6}]  mean [{:.5}, {:.5}, {:.5}] vs [{:.5}, {:.5}, {:.5}]",
+    use std::fmt::Write as _;
+    let mut out = String::new();
+    let _ = writeln!(out, "rmse {:.6}  rmse[0,1] {:.6}  relmse {:.6}  bias [{:.6}, {:.6}, {:.6}]  mean [{:.5}, {:.5}, {:.5}] vs [{:.5}, {:.5}, {:.5}]",
         e.rmse, image_io::rmse_clamped(&a, &b), e.rel_mse, e.bias[0], e.bias[1], e.bias[2], e.mean[0], e.mean[1], e.mean[2], e.ref_mean[0], e.ref_mean[1], e.ref_mean[2]);
     if std::env::var_os("PHOTONFARM_WORST").is_some() {
         let mut idx: Vec<usize> = (0..a.len()).collect();
         idx.sort_by(|&i, &j| (a[j] - b[j]).length().total_cmp(&(a[i] - b[i]).length()));
         for &i in idx.iter().take(10) {
-            println!(
+            let _ = writeln!(
+                out,
                 "  pixel ({}, {}): {} vs {}",
                 i as u32 % w,
                 i as u32 / w,
@@ -570,7 +592,11 @@ pub fn compare(image: &std::path::Path, reference: &std::path::Path) -> Result<(
             );
         }
     }
-    Ok(())
+    // A closed pipe (`| head`) is the reader's choice, not an error worth a panic.
+    match std::io::Write::write_all(&mut std::io::stdout(), out.as_bytes()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(e.into()),
+        _ => Ok(()),
+    }
 }
 
 /// A photon count: plain digits, or with a k/M suffix (`200k`, `1.5M`).

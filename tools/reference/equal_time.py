@@ -62,6 +62,7 @@ def main():
     ap.add_argument("--reference", required=True)
     ap.add_argument("--photonfarm", default=os.path.join(ROOT, "target", "release", "photonfarm"))
     ap.add_argument("--out", default=tempfile.mkdtemp(prefix="equal-time-"))
+    ap.add_argument("--pf-args", default="", help="extra photonfarm render flags, e.g. '--irradiance-cache on'")
     ap.add_argument("--sampler", default="independent", help="Mitsuba's sampler (its default: independent)")
     ap.add_argument("--mitsuba-render", nargs=2, metavar=("SPP", "OUT"), help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -83,7 +84,7 @@ def main():
     p_out = os.path.join(a.out, "photonfarm.exr")
     stats = os.path.join(a.out, "photonfarm.json")
     p_wall, p_cpu = timed([a.photonfarm, "render", a.scene, "--width", str(a.res), "--height", str(a.res),
-                           "--time", str(a.time), "-q", "-o", p_out, "--stats-json", stats])
+                           "--time", str(a.time), "-q", "-o", p_out, "--stats-json", stats] + a.pf_args.split())
     ref = read(a.reference)
     m_err, p_err = errors(read(m_out), ref), errors(read(p_out), ref)
     # The reference's own noise adds its variance to both MSEs; without it (an unbiased
@@ -97,7 +98,7 @@ def main():
     chosen = st.get("budget") or {}
     print(f"| {os.path.basename(a.scene)} | {a.res}² | Mitsuba path ({a.sampler}), {spp} spp | {m_wall:.1f} | {m_cpu:.1f} "
           f"| {m_err[0]:.5f} | {m_err[1]:.5f} |")
-    print(f"| | | photonfarm pm --time {a.time:g}, {st.get('sampler')} ({chosen.get('spp')} spp × {chosen.get('gather_rays')} gather) "
+    print(f"| | | photonfarm pm --time {a.time:g} {a.pf_args}, {st.get('sampler')} ({chosen.get('spp')} spp × {chosen.get('gather_rays')} gather) "
           f"| {p_wall:.1f} | {p_cpu:.1f} | {p_err[0]:.5f} ({p_err[0] / m_err[0]:.2f}×) | {p_err[1]:.5f} ({p_err[1] / m_err[1]:.2f}×) |")
 
 

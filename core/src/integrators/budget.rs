@@ -44,12 +44,33 @@ pub struct Candidate {
 pub struct Plan {
     pub spp: u32,
     pub gather_rays: u32,
+    /// Global photons chosen for the budget (by [`photons_for`]), when the caller let it choose.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub photons: Option<u32>,
     pub candidates: Vec<Candidate>,
     pub pilot_seconds: f64,
     /// Wall seconds the planned render is predicted to take.
     pub predicted_seconds: f64,
     /// One line on why.
     pub reason: String,
+}
+
+/// Global photons per second of budget; see [`photons_for`].
+const PHOTONS_PER_SECOND: f64 = 64_000.0;
+const MAX_BUDGET_PHOTONS: f64 = 4_000_000.0;
+
+/// Global photons for a render of `seconds`. With the irradiance cache and Sobol sampling the
+/// sampling noise of a long render falls below the map's own error (the map-to-map spread of
+/// the image and the density estimates' bias), so the map grows with the budget: 64k photons
+/// per second, which keeps the light pass near a tenth of the budget (1M photons shoot and
+/// precompute in ≈ 1.4 s on the project's 2-core machine), never below the scene's own count
+/// and at most 4M. A scene with 0 photons (no gathering) keeps 0.
+pub fn photons_for(seconds: f64, scene_photons: u32) -> u32 {
+    if scene_photons == 0 || !seconds.is_finite() {
+        return scene_photons;
+    }
+    let n = (seconds * PHOTONS_PER_SECOND).min(MAX_BUDGET_PHOTONS) as u32;
+    n.max(scene_photons)
 }
 
 /// Gather-ray counts the pilot measures.
@@ -191,6 +212,7 @@ pub fn plan(
     Plan {
         spp,
         gather_rays: best.gather_rays,
+        photons: None,
         candidates,
         pilot_seconds,
         predicted_seconds: spp as f64 * per_spp,
