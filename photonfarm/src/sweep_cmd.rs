@@ -42,6 +42,12 @@ pub struct SweepArgs {
     /// Samples per pixel, comma-separated.
     #[arg(long, value_delimiter = ',')]
     pub spp: Vec<u32>,
+    /// Irradiance cache: on, off or both.
+    #[arg(long, value_delimiter = ',')]
+    pub irradiance_cache: Vec<String>,
+    /// Irradiance-cache error bounds a, comma-separated (with the cache on).
+    #[arg(long, value_delimiter = ',')]
+    pub ic_error: Vec<f32>,
     /// Runs per combination (timings are averaged; images are identical by determinism).
     #[arg(long, default_value_t = 1)]
     pub repeat: u32,
@@ -75,6 +81,8 @@ struct Config {
     gather_rays: u32,
     precomputed: bool,
     spp: u32,
+    irradiance_cache: bool,
+    ic_error: f32,
 }
 
 #[derive(Clone, Debug)]
@@ -208,6 +216,38 @@ fn grid(a: &SweepArgs, render: &photonfarm_core::scene::format::RenderDesc) -> R
     if pre.is_empty() {
         pre.push(base.precomputed_radiance);
     }
+    let mut caches = a
+        .irradiance_cache
+        .iter()
+        .map(|s| match s.as_str() {
+            "on" => Ok(vec![true]),
+            "off" => Ok(vec![false]),
+            "both" => Ok(vec![true, false]),
+            other => bail!("--irradiance-cache takes on, off or both, not `{other}`"),
+        })
+        .collect::<Result<Vec<_>>>()?
+        .concat();
+    if caches.is_empty() {
+        caches.push(base.irradiance_cache != photonfarm_core::scene::format::Toggle::Off);
+    }
+    let mut errors = a.ic_error.clone();
+    if let Some(e) = errors.iter().find(|e| !(e.is_finite() && **e > 0.0)) {
+        bail!("--ic-error takes positive bounds, not {e}");
+    }
+    if errors.is_empty() {
+        errors.push(base.ic_error);
+    }
+    // (irradiance cache, error) pairs: the error only varies with the cache on.
+    let ic: Vec<(bool, f32)> = caches
+        .iter()
+        .flat_map(|&on| {
+            if on {
+                errors.iter().map(|&e| (true, e)).collect::<Vec<_>>()
+            } else {
+                vec![(false, base.ic_error)]
+            }
+        })
+        .collect();
     let mut out = Vec::new();
     for &p in &photons {
         for &c in &caustic {
@@ -215,14 +255,18 @@ fn grid(a: &SweepArgs, render: &photonfarm_core::scene::format::RenderDesc) -> R
                 for &g in &gathers {
                     for &pr in &pre {
                         for &s in &spps {
-                            out.push(Config {
-                                photons: p,
-                                caustic_photons: c,
-                                k,
-                                gather_rays: g,
-                                precomputed: pr,
-                                spp: s,
-                            });
+                            for &(on, e) in &ic {
+                                out.push(Config {
+                                    photons: p,
+                                    caustic_photons: c,
+                                    k,
+                                    gather_rays: g,
+                                    precomputed: pr,
+                                    spp: s,
+                                    irradiance_cache: on,
+                                    ic_error: e,
+                                });
+                            }
                         }
                     }
                 }
@@ -333,6 +377,12 @@ pub fn run(a: SweepArgs) -> Result<()> {
         r.caustic_k = cfg.k;
         r.gather_rays = cfg.gather_rays;
         r.precomputed_radiance = cfg.precomputed;
+        r.irradiance_cache = if cfg.irradiance_cache {
+            photonfarm_core::scene::format::Toggle::On
+        } else {
+            photonfarm_core::scene::format::Toggle::Off
+        };
+        r.ic_error = cfg.ic_error;
         for pass_index in 0..a.repeat.max(1) + warmup {
             let timed = match &mut farm {
                 Some(f) => f.render(&a.scene, &d, &a.output)?,
@@ -392,8 +442,9 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 )?;
             }
             eprintln!(
-                "  run {ci:3}.{rep}: photons {:>8} k {:>4} gather {:>4} pre {:<3} spp {:>4}: {:.3} s, rmse {:.5}",
-                cfg.photons, cfg.k, cfg.gather_rays, if cfg.precomputed { "on" } else { "off" }, cfg.spp, total, err.rmse
+                "  run {ci:3}.{rep}: photons {:>8} k {:>4} gather {:>4} pre {:<3} cache {:<3} spp {:>4}: {:.3} s, rmse {:.5}",
+                cfg.photons, cfg.k, cfg.gather_rays, if cfg.precomputed { "on" } else { "off" },
+                if cfg.irradiance_cache { format!("{}", cfg.ic_error) } else { "off".into() }, cfg.spp, total, err.rmse
             );
             runs.push(Run {
                 config_index: ci,
@@ -617,30 +668,31 @@ fn pareto(runs: &[Run]) -> Vec<usize> {
 
 pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
     let mut csv = String::from(
-        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias\n",
+        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias,irradiance_cache,ic_error\n",
     );
     for r in runs {
         let c = &r.cfg;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{}",
+            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{}",
             r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build, r.ship,
             r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
-            term_csv(r.caustic), term_csv(r.indirect)
+            term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error
         );
     }
     std::fs::write(dir.join("sweep.csv"), csv)?;
     let s = summarise(runs);
     let front = pareto(&s);
     let mut md = String::from(
-        "| run | photons | caustic (requested) | k | gather | precomputed | spp | shoot s | build s | ship s | render s | total s | RMSE | RMSE [0,1] | relMSE | bias (R,G,B) | caustic RMSE (bias) | indirect RMSE (bias) | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | photons | caustic (requested) | k | gather | precomputed | cache (a) | spp | shoot s | build s | ship s | render s | total s | RMSE | RMSE [0,1] | relMSE | bias (R,G,B) | caustic RMSE (bias) | indirect RMSE (bias) | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for (i, r) in s.iter().enumerate() {
         let c = &r.cfg;
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
-            r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" }, c.spp,
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
+            r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" },
+            if c.irradiance_cache { format!("on ({})", c.ic_error) } else { "off".into() }, c.spp,
             r.shoot, r.build, r.ship, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
             term_md(r.caustic), term_md(r.indirect),
             if front.contains(&i) { "★" } else { "" }
