@@ -91,6 +91,9 @@ pub struct RenderArgs {
     /// Ward's error bound a of the irradiance cache (smaller: more records, less error).
     #[arg(long)]
     pub ic_error: Option<f32>,
+    /// Gather rays per irradiance record (default: the scene's, or with --time 64 per second).
+    #[arg(long)]
+    pub ic_rays: Option<u32>,
     /// Render one term of the estimate alone: direct (emission + direct light), caustic or
     /// indirect (final gathering). Local renders only.
     #[arg(long, value_parser = ["direct", "caustic", "indirect"])]
@@ -224,6 +227,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             ("--projection", args.projection.is_some()),
             ("--irradiance-cache", args.irradiance_cache.is_some()),
             ("--ic-error", args.ic_error.is_some()),
+            ("--ic-rays", args.ic_rays.is_some()),
             ("--term", args.term.is_some()),
             ("--no-photons", args.no_photons),
         ];
@@ -295,15 +299,20 @@ pub fn run(args: RenderArgs) -> Result<()> {
         ProgressBar::new_spinner()
     };
     // A time budget sizes the global map too (unless --photons says otherwise).
-    let mut budget_photons = None;
-    if let (Some(seconds), None) = (args.time, args.photons) {
-        if let Some(pm) = settings.pm_mut() {
+    let (mut budget_photons, mut budget_ic_rays) = (None, None);
+    if let (Some(seconds), Some(pm)) = (args.time, settings.pm_mut()) {
+        if args.photons.is_none() {
             let n = photonfarm_core::integrators::budget::photons_for(
                 seconds,
                 pm.photons.global_photons as u32,
             );
             pm.photons.global_photons = n as usize;
             budget_photons = Some(n);
+        }
+        if args.ic_rays.is_none() {
+            let n = photonfarm_core::integrators::budget::ic_rays_for(seconds, pm.photons.ic.rays);
+            pm.photons.ic.rays = n;
+            budget_ic_rays = Some(n);
         }
     }
     bar.set_message(format!("{}: light pass", settings.integrator.name()));
@@ -327,6 +336,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
         photonfarm_core::integrators::budget::Plan {
             photons: budget_photons,
+            ic_rays: budget_ic_rays,
             ..plan
         }
     });
@@ -472,6 +482,9 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
         };
         if let Some(n) = b.photons {
             gather += &format!(", {n} global photons (64k per second of budget)");
+        }
+        if let Some(n) = b.ic_rays {
+            gather += &format!(", {n} rays per irradiance record");
         }
         println!(
             "budget     {:.1} s: chose {} spp{gather} (predicted render {:.1} s; pilot {:.2} s); {}",
@@ -685,6 +698,9 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
         }
         if let Some(e) = a.ic_error {
             pm.ic_error = e;
+        }
+        if let Some(n) = a.ic_rays {
+            pm.ic_rays = n;
         }
         if a.no_photons {
             pm.photons = 0;

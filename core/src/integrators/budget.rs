@@ -47,6 +47,9 @@ pub struct Plan {
     /// Global photons chosen for the budget (by [`photons_for`]), when the caller let it choose.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub photons: Option<u32>,
+    /// Gather rays per irradiance record chosen for the budget (by [`ic_rays_for`]).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ic_rays: Option<u32>,
     pub candidates: Vec<Candidate>,
     pub pilot_seconds: f64,
     /// Wall seconds the planned render is predicted to take.
@@ -71,6 +74,18 @@ pub fn photons_for(seconds: f64, scene_photons: u32) -> u32 {
     }
     let n = (seconds * PHOTONS_PER_SECOND).min(MAX_BUDGET_PHOTONS) as u32;
     n.max(scene_photons)
+}
+
+/// Gather rays per irradiance record for a render of `seconds`: record noise shows as smooth
+/// blotches that camera samples do not average away, so records gather more the longer the
+/// render: 64 rays per second of budget, never below the scene's count, at most 4096. On the
+/// Cornell box at 256² and 15 s, RMSE[0,1] against the reference was 0.00204 with 256 rays,
+/// 0.00182 with 512 and 0.00170 with 1024 (the pre-pass then takes ≈ 3 s of the 15).
+pub fn ic_rays_for(seconds: f64, scene_rays: u32) -> u32 {
+    if !seconds.is_finite() {
+        return scene_rays;
+    }
+    ((seconds * 64.0).min(4096.0) as u32).max(scene_rays)
 }
 
 /// Gather-ray counts the pilot measures.
@@ -213,6 +228,7 @@ pub fn plan(
         spp,
         gather_rays: best.gather_rays,
         photons: None,
+        ic_rays: None,
         candidates,
         pilot_seconds,
         predicted_seconds: spp as f64 * per_spp,

@@ -89,6 +89,27 @@ impl RenderSettings {
                         ));
                     }
                 }
+                for (name, v) in [
+                    ("ic_error", p.ic_error),
+                    ("ic_min_spacing", p.ic_min_spacing),
+                    ("ic_max_spacing", p.ic_max_spacing),
+                ] {
+                    if !(v.is_finite() && v > 0.0) {
+                        return Err(err(
+                            &format!("render.integrator.pm.{name}"),
+                            format!("must be finite and > 0 (got {v})"),
+                        ));
+                    }
+                }
+                if p.ic_max_spacing < p.ic_min_spacing {
+                    return Err(err(
+                        "render.integrator.pm.ic_max_spacing",
+                        format!(
+                            "must be at least ic_min_spacing ({} < {})",
+                            p.ic_max_spacing, p.ic_min_spacing
+                        ),
+                    ));
+                }
                 IntegratorSettings::Pm(pm::PmSettings::from_desc(p, scene))
             }
             IntegratorDesc::Pt(_) => IntegratorSettings::Pt(pt::PtSettings::default()),
