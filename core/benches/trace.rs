@@ -3,7 +3,7 @@
 
 use divan::counter::ItemsCount;
 use glam::Vec3;
-use photonfarm_core::accel::Bvh;
+use photonfarm_core::accel::{Bvh, TreeKind};
 use photonfarm_core::geometry::{Primitive, Ray, Shape};
 use photonfarm_core::math::sample_uniform_sphere;
 use photonfarm_core::rng::{Domain, Rng};
@@ -59,10 +59,16 @@ fn terrain(n: usize) -> Vec<Primitive> {
     prims
 }
 
-fn terrain_bvh() -> &'static Bvh {
+fn terrain_bvh(kind: TreeKind) -> &'static Bvh {
     static B: OnceLock<Bvh> = OnceLock::new();
-    B.get_or_init(|| Bvh::build(terrain(710)))
+    static C: OnceLock<Bvh> = OnceLock::new();
+    match kind {
+        TreeKind::Bvh2 => B.get_or_init(|| Bvh::build_kind(terrain(710), kind)),
+        TreeKind::Cwbvh => C.get_or_init(|| Bvh::build_kind(terrain(710), kind)),
+    }
 }
+
+const KINDS: [TreeKind; 2] = [TreeKind::Bvh2, TreeKind::Cwbvh];
 
 const RAYS: usize = 100_000;
 
@@ -131,9 +137,19 @@ fn shadow_cornell(bencher: divan::Bencher) {
         .bench(|| rays.iter().filter(|r| s.occluded(r)).count());
 }
 
-#[divan::bench(sample_count = 10)]
-fn closest_hit_terrain_1m(bencher: divan::Bencher) {
-    let b = terrain_bvh();
+/// The Cornell box's primitives in each kind of tree (the renderer picks BVH2 at this size).
+#[divan::bench(args = KINDS)]
+fn closest_hit_cornell_tree(bencher: divan::Bencher, kind: TreeKind) {
+    let b = Bvh::build_kind(cornell().bvh.prims.clone(), kind);
+    let rays = box_rays();
+    bencher
+        .counter(ItemsCount::new(RAYS))
+        .bench(|| rays.iter().filter(|r| b.intersect(r).is_some()).count());
+}
+
+#[divan::bench(sample_count = 10, args = KINDS)]
+fn closest_hit_terrain_1m(bencher: divan::Bencher, kind: TreeKind) {
+    let b = terrain_bvh(kind);
     let rays = terrain_rays();
     bencher
         .counter(ItemsCount::new(RAYS))

@@ -1,15 +1,19 @@
-//! The scene's one acceleration structure: an obvhs BVH2 (PLOC build with
-//! reinsertion) over triangles and analytic spheres. Primitives are reordered
-//! once by the builder's index mapping so leaves index the primitive array directly.
+//! The scene's one acceleration structure over triangles and analytic spheres, from obvhs's
+//! PLOC build with reinsertion: a BVH2 for small scenes, where it is 4× faster, and the
+//! compressed wide BVH (CWBVH: 8-wide nodes with quantised child boxes) from
+//! [`CWBVH_FROM`] primitives on, where it is 2.2× faster (docs/PERFORMANCE.md). Primitives are
+//! reordered once by the builder's index mapping so leaves index the primitive array directly.
 //!
-//! Not obvhs's CWBVH: its node test clamps the entry distance to an absolute
-//! 1e-4, which culls geometry closer than that along a ray — photons escaped
-//! through the corners of a scene scaled by 1e-4 (tests/hard_cases.rs). The
-//! BVH2's slab test has no absolute epsilon. docs/PERFORMANCE.md has both speeds.
+//! obvhs's CWBVH node test clamps a child's entry distance to an absolute 1e-4, which culls
+//! geometry closer than that along a ray (photons escaped through the corners of a scene
+//! scaled by 1e-4, tests/hard_cases.rs). The traversal here hands obvhs rays whose parameter
+//! is scaled by 2^40: the node test's arithmetic is the same up to that exact power-of-two
+//! factor, so the clamp acts at 1e-4 · 2^-40 ≈ 9e-17 of a unit direction, below the f32
+//! spacing of any coordinate ≥ 1e-9. Primitive tests run on the unscaled ray.
 
 use crate::geometry::{HitRecord, Primitive, Ray};
 use glam::Vec3A;
-use obvhs::{aabb::Aabb, bvh2::Bvh2, Boundable, BvhBuildParams};
+use obvhs::{aabb::Aabb, bvh2::Bvh2, cwbvh::CwBvh, Boundable, BvhBuildParams};
 use std::time::Duration;
 
 struct PrimBounds(Aabb);
@@ -20,8 +24,26 @@ impl Boundable for PrimBounds {
     }
 }
 
+/// 2^40: obvhs's ray parameter per unit of ours.
+const T_SCALE: f32 = (1u64 << 40) as f32;
+
+/// Scenes with at least this many primitives get the CWBVH.
+pub const CWBVH_FROM: usize = 100_000;
+
+/// Which tree a [`Bvh`] holds.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum TreeKind {
+    Bvh2,
+    Cwbvh,
+}
+
+enum Tree {
+    Bvh2(Bvh2),
+    Cwbvh(CwBvh),
+}
+
 pub struct Bvh {
-    bvh: Option<Bvh2>,
+    bvh: Option<Tree>,
     /// Primitives in BVH leaf order.
     pub prims: Vec<Primitive>,
 }
@@ -34,6 +56,23 @@ pub struct Hit {
 
 impl Bvh {
     pub fn build(prims: Vec<Primitive>) -> Bvh {
+        let kind = if prims.len() >= CWBVH_FROM {
+            TreeKind::Cwbvh
+        } else {
+            TreeKind::Bvh2
+        };
+        Self::build_kind(prims, kind)
+    }
+
+    pub fn kind(&self) -> Option<TreeKind> {
+        self.bvh.as_ref().map(|t| match t {
+            Tree::Bvh2(_) => TreeKind::Bvh2,
+            Tree::Cwbvh(_) => TreeKind::Cwbvh,
+        })
+    }
+
+    /// Builds the given kind of tree (benchmarks and tests compare them).
+    pub fn build_kind(prims: Vec<Primitive>, kind: TreeKind) -> Bvh {
         if prims.is_empty() {
             return Bvh { bvh: None, prims };
         }
@@ -47,14 +86,22 @@ impl Bvh {
             })
             .collect();
         let mut t = Duration::default();
-        let bvh = obvhs::bvh2::builder::build_bvh2(&bounds, BvhBuildParams::medium_build(), &mut t);
-        let reordered: Vec<Primitive> = bvh
-            .primitive_indices
-            .iter()
-            .map(|&i| prims[i as usize])
-            .collect();
+        let params = BvhBuildParams::medium_build();
+        let (tree, order) = match kind {
+            TreeKind::Bvh2 => {
+                let b = obvhs::bvh2::builder::build_bvh2(&bounds, params, &mut t);
+                let order = b.primitive_indices.clone();
+                (Tree::Bvh2(b), order)
+            }
+            TreeKind::Cwbvh => {
+                let b = obvhs::cwbvh::builder::build_cwbvh(&bounds, params, &mut t);
+                let order = b.primitive_indices.clone();
+                (Tree::Cwbvh(b), order)
+            }
+        };
+        let reordered: Vec<Primitive> = order.iter().map(|&i| prims[i as usize]).collect();
         Bvh {
-            bvh: Some(bvh),
+            bvh: Some(tree),
             prims: reordered,
         }
     }
@@ -77,8 +124,12 @@ impl Bvh {
         ))
     }
 
-    fn obvhs_ray(ray: &Ray) -> obvhs::ray::Ray {
-        obvhs::ray::Ray::new(Vec3A::from(ray.o), Vec3A::from(ray.d), 0.0, ray.t_max)
+    /// The obvhs ray of a unit-direction `ray`, its parameter scaled by `scale` (module docs).
+    fn obvhs_ray(ray: &Ray, scale: f32) -> obvhs::ray::Ray {
+        let mut r = obvhs::ray::Ray::new(Vec3A::from(ray.o), Vec3A::from(ray.d), 0.0, ray.t_max);
+        r.inv_direction *= scale;
+        r.tmax = ray.t_max * scale;
+        r
     }
 
     /// Closest hit along the ray, if any; `rec.t` is in the caller's ray parameter.
@@ -88,22 +139,32 @@ impl Bvh {
         let mut best: Option<Hit> = None;
         let mut hit = obvhs::ray::RayHit::none();
         let prims = &self.prims;
-        bvh.ray_traverse(Self::obvhs_ray(&unit), &mut hit, |r, id| {
+        // The BVH2's slab test has no epsilon: no scaling needed.
+        let scale = match bvh {
+            Tree::Bvh2(_) => 1.0,
+            Tree::Cwbvh(_) => T_SCALE,
+        };
+        let closest = |r: &obvhs::ray::Ray, id: usize| {
             let local = Ray {
-                t_max: r.tmax,
+                t_max: r.tmax / scale,
                 ..unit
             };
             match prims[id].shape.intersect(&local) {
-                Some(rec) if rec.t < r.tmax => {
+                Some(rec) if rec.t < local.t_max => {
                     best = Some(Hit {
                         prim: id as u32,
                         rec,
                     });
-                    rec.t
+                    rec.t * scale
                 }
                 _ => f32::INFINITY,
             }
-        });
+        };
+        let ray = Self::obvhs_ray(&unit, scale);
+        match bvh {
+            Tree::Bvh2(b) => b.ray_traverse(ray, &mut hit, closest),
+            Tree::Cwbvh(b) => b.ray_traverse(ray, &mut hit, closest),
+        };
         best.map(|mut h| {
             h.rec.t /= len;
             h
@@ -119,11 +180,152 @@ impl Bvh {
             return false;
         };
         let prims = &self.prims;
-        !bvh.ray_traverse_miss(Self::obvhs_ray(&unit), |_, id| {
-            match prims[id].shape.intersect(&unit) {
-                Some(rec) => rec.t,
-                None => f32::INFINITY,
+        let scale = match bvh {
+            Tree::Bvh2(_) => 1.0,
+            Tree::Cwbvh(_) => T_SCALE,
+        };
+        let any = |_: &obvhs::ray::Ray, id: usize| match prims[id].shape.intersect(&unit) {
+            Some(rec) => rec.t * scale,
+            None => f32::INFINITY,
+        };
+        let ray = Self::obvhs_ray(&unit, scale);
+        !match bvh {
+            Tree::Bvh2(b) => b.ray_traverse_miss(ray, any),
+            Tree::Cwbvh(b) => b.ray_traverse_miss(ray, any),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::Shape;
+    use crate::rng::{Domain, Rng};
+    use glam::Vec3;
+
+    /// A closed box of 12 triangles and a few spheres, at `scale`.
+    fn room(scale: f32) -> Vec<Primitive> {
+        let c = |x: f32, y: f32, z: f32| Vec3::new(x, y, z) * scale;
+        let quads = [
+            [
+                c(-1., -1., -1.),
+                c(1., -1., -1.),
+                c(1., -1., 1.),
+                c(-1., -1., 1.),
+            ],
+            [
+                c(-1., 1., -1.),
+                c(-1., 1., 1.),
+                c(1., 1., 1.),
+                c(1., 1., -1.),
+            ],
+            [
+                c(-1., -1., -1.),
+                c(-1., 1., -1.),
+                c(1., 1., -1.),
+                c(1., -1., -1.),
+            ],
+            [
+                c(-1., -1., 1.),
+                c(1., -1., 1.),
+                c(1., 1., 1.),
+                c(-1., 1., 1.),
+            ],
+            [
+                c(-1., -1., -1.),
+                c(-1., -1., 1.),
+                c(-1., 1., 1.),
+                c(-1., 1., -1.),
+            ],
+            [
+                c(1., -1., -1.),
+                c(1., 1., -1.),
+                c(1., 1., 1.),
+                c(1., -1., 1.),
+            ],
+        ];
+        let mut out = Vec::new();
+        for (i, q) in quads.iter().enumerate() {
+            for t in [[q[0], q[1], q[2]], [q[0], q[2], q[3]]] {
+                out.push(Primitive {
+                    shape: Shape::Triangle { p: t, n: None },
+                    object: i as u32,
+                });
             }
-        })
+        }
+        for (k, s) in [(-0.5f32, 0.3f32), (0.4, 0.2), (0.0, 0.05)]
+            .iter()
+            .enumerate()
+        {
+            out.push(Primitive {
+                shape: Shape::Sphere {
+                    center: c(s.0, -1.0 + s.1, 0.2 * k as f32),
+                    radius: s.1 * scale,
+                },
+                object: 6 + k as u32,
+            });
+        }
+        out
+    }
+
+    fn brute(prims: &[Primitive], ray: &Ray) -> Option<f32> {
+        prims
+            .iter()
+            .filter_map(|p| p.shape.intersect(ray).map(|r| r.t))
+            .filter(|&t| t < ray.t_max)
+            .min_by(f32::total_cmp)
+    }
+
+    /// Both trees give the brute-force closest hit and occlusion, at scale 1 and at 1e-4 where
+    /// obvhs's own CWBVH node test (absolute 1e-4 entry clamp) loses hits near the origin of
+    /// rays that start on a wall.
+    #[test]
+    fn both_trees_match_brute_force_at_any_scale() {
+        for scale in [1.0f32, 1e-4, 1e4] {
+            let prims = room(scale);
+            for kind in [TreeKind::Bvh2, TreeKind::Cwbvh] {
+                let bvh = Bvh::build_kind(prims.clone(), kind);
+                let mut rng = Rng::new(3, Domain::Test, 0, 0);
+                let mut n_hits = 0;
+                for i in 0..4000 {
+                    // From inside the room, or from a point on the floor (a bounce ray).
+                    let o = if i % 2 == 0 {
+                        (Vec3::new(rng.f32(), rng.f32(), rng.f32()) * 1.8 - 0.9) * scale
+                    } else {
+                        Vec3::new(rng.f32() * 1.8 - 0.9, -1.0, rng.f32() * 1.8 - 0.9) * scale
+                    };
+                    let d = crate::math::sample_uniform_sphere(rng.vec2());
+                    let d = if i % 2 == 1 {
+                        Vec3::new(d.x, d.y.abs(), d.z)
+                    } else {
+                        d
+                    };
+                    let mut ray = Ray::new(o, d);
+                    if i % 2 == 1 {
+                        ray.o += Vec3::Y * (scale * 1e-5);
+                    }
+                    let want = brute(&bvh.prims, &ray);
+                    let got = bvh.intersect(&ray).map(|h| h.rec.t);
+                    // The trees see the ray with a unit direction: t agrees to rounding.
+                    let same = match (got, want) {
+                        (Some(a), Some(b)) => (a - b).abs() <= 1e-5 * b,
+                        (a, b) => a == b,
+                    };
+                    assert!(
+                        same,
+                        "{kind:?} at scale {scale}, ray {i}: {got:?} vs {want:?}, {ray:?}"
+                    );
+                    n_hits += want.is_some() as usize;
+                    let mut shadow = ray;
+                    shadow.t_max = want.map_or(1.0, |t| t * 1.001);
+                    assert_eq!(
+                        bvh.occluded(&shadow),
+                        want.is_some(),
+                        "{kind:?} occlusion, ray {i}"
+                    );
+                }
+                assert!(n_hits > 3900, "{kind:?}: {n_hits}");
+            }
+        }
     }
 }
