@@ -259,7 +259,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
         if args.time.is_some() {
             bail!(
-                "--time plans a local render; on a farm, pass the --spp and --gather-rays it chose"
+                "--time plans a local render; on a farm, pass the --spp, --gather-rays, --photons and --ic-rays it chose"
             );
         }
         let end = crate::farm_cmd::render_on_local_farm(
