@@ -203,6 +203,10 @@ fn full_image_converges_to_mitsuba() {
         let excess = |photons: u32| {
             let mut desc = bundled(&format!("{name}.json"), RES);
             pm(&mut desc).photons = photons;
+            // The maps' convergence alone: the irradiance cache adds an interpolation error
+            // that no map size removes (tested against uncached gathering in
+            // irradiance_cache.rs).
+            pm(&mut desc).irradiance_cache = photonfarm_core::scene::format::Toggle::Off;
             let (m, wz, wb) = z_stats(&ours(&desc, 8, 4), &reference);
             eprintln!("{name}, {photons} photons: mean z² {m:.2}, worst z {wz:.1} at block {wb}");
             m - 1.0
