@@ -106,6 +106,60 @@ fn gradients_match_finite_differences() {
     }
 }
 
+/// A floor and a back wall lit by a point light at grazing angle (0.05 above the floor, 1.5 in
+/// front of the wall): the floor's indirect irradiance, from the wall, falls smoothly with the
+/// distance to it. Records every 0.25 along the floor (gathered through the photon map), against
+/// 16k-ray gathers between them: first-order interpolation must beat zeroth order.
+#[test]
+fn gradients_reduce_interpolation_error_under_a_grazing_point_light() {
+    let src = r#"{
+      "camera": { "eye": [0, 1.5, 2.5], "target": [0, 0, 0], "fov_deg": 50, "width": 16, "height": 16 },
+      "render": { "spp": 1, "integrator": { "pm": { "photons": 400000, "caustic_photons": 0, "irradiance_cache": "off" } } },
+      "materials": { "w": { "diffuse": { "albedo": [0.8, 0.8, 0.8] } } },
+      "objects": [
+        { "shape": { "quad": { "corners": [[-3, 0, 3], [3, 0, 3], [3, 0, -1], [-3, 0, -1]] } }, "material": "w" },
+        { "shape": { "quad": { "corners": [[-3, 0, -1], [3, 0, -1], [3, 3, -1], [-3, 3, -1]] } }, "material": "w" }
+      ],
+      "lights": [ { "point": { "position": [0, 0.05, 0.5], "intensity": [5, 5, 5] } } ]
+    }"#;
+    let desc: SceneDesc = serde_json::from_str(src).unwrap();
+    let s = scene(&desc);
+    let (prepared, _) = photonfarm_core::integrators::prepare(&s, &settings(&desc, &s), 0);
+    let photonfarm_core::integrators::PreparedData::Pm(d) = &prepared.data else {
+        panic!("pm")
+    };
+    let maps = d.maps.as_ref().expect("maps");
+    let at = |z: f32| {
+        let o = Vec3::new(0.0, 0.2, z) + scene_offset(&s);
+        let hit = s.intersect(&Ray::new(o, -Vec3::Y)).expect("floor");
+        Shading::new(&s, &hit, Vec3::Y).expect("lit side")
+    };
+    let zs: Vec<f32> = (0..9).map(|i| -0.9 + 0.25 * i as f32).collect();
+    let records: Vec<_> = zs
+        .iter()
+        .map(|&z| {
+            let mut r = gather_irradiance(maps, &s, &at(z), &ic(4096), 11);
+            r.r = 2.0 * 0.25 / ic(1).error;
+            r
+        })
+        .collect();
+    let err = |gradients: bool| {
+        let cache =
+            IrradianceCache::from_records(IcSettings { gradients, ..ic(1) }, records.clone());
+        let mut se = 0.0f64;
+        for i in 0..30 {
+            let sh = at(-0.85 + 0.06 * i as f32);
+            let truth = gather_irradiance(maps, &s, &sh, &ic(16384), 5).e[0];
+            let got = cache.interpolate(sh.sp.p, sh.frame.z).expect("covered")[0];
+            se += ((got - truth) as f64).powi(2);
+        }
+        (se / 30.0).sqrt()
+    };
+    let (with, without) = (err(true), err(false));
+    eprintln!("grazing light: interpolation RMSE with gradients {with:.5}, without {without:.5}");
+    assert!(with < 0.75 * without, "with {with} vs without {without}");
+}
+
 /// First-order interpolation beats zeroth order: over the floor between records, the cache
 /// with gradients is closer to brute-force gathers than the same records without them.
 #[test]
