@@ -64,13 +64,6 @@ impl Bvh {
         Self::build_kind(prims, kind)
     }
 
-    pub fn kind(&self) -> Option<TreeKind> {
-        self.bvh.as_ref().map(|t| match t {
-            Tree::Bvh2(_) => TreeKind::Bvh2,
-            Tree::Cwbvh(_) => TreeKind::Cwbvh,
-        })
-    }
-
     /// Builds the given kind of tree (benchmarks and tests compare them).
     pub fn build_kind(prims: Vec<Primitive>, kind: TreeKind) -> Bvh {
         if prims.is_empty() {

@@ -189,8 +189,7 @@ fn direct_term_matches_mitsuba() {
 /// and gradients) but consistent, so its image must converge to the reference as the global
 /// map grows. The bias shows as mean z² above 1 (z over our noise and the reference's); from
 /// 100k to 1.6M photons the radius of k photons shrinks 4×, and a density estimate's bias falls
-/// as r (at edges) to r² (where smooth), the squared bias by 16–256×. Require the excess
-/// mean z² to fall at least by half, beyond 5 standard errors of a mean z² (√(2/n)).
+/// as r (at edges) to r² (where smooth), the squared bias by 16–256× (`assert_converges`).
 ///
 /// glossy-floor (a rough white conductor floor under a point light) is the case where
 /// precomputed radiance treated glossy surfaces as Lambertian at gather hits: there the mean
@@ -199,25 +198,30 @@ fn direct_term_matches_mitsuba() {
 #[test]
 fn full_image_converges_to_mitsuba() {
     for name in ["thin-wall", "cornell-spheres", "glossy-floor"] {
-        let reference = reference(name, None);
-        let excess = |photons: u32| {
-            let mut desc = bundled(&format!("{name}.json"), RES);
-            pm(&mut desc).photons = photons;
-            // The maps' convergence alone: the irradiance cache adds an interpolation error
-            // that no map size removes (tested against uncached gathering in
-            // irradiance_cache.rs).
-            pm(&mut desc).irradiance_cache = photonfarm_core::scene::format::Toggle::Off;
-            let (m, wz, wb) = z_stats(&ours(&desc, 8, 4), &reference);
-            eprintln!("{name}, {photons} photons: mean z² {m:.2}, worst z {wz:.1} at block {wb}");
-            m - 1.0
-        };
-        let (lo, hi) = (excess(100_000), excess(1_600_000));
-        let n = 3.0 * (RES as f64 / B as f64).powi(2);
-        assert!(
-            hi <= 0.5 * lo.max(0.0) + 5.0 * (2.0 / n).sqrt(),
-            "{name}: excess mean z² {lo:.2} at 100k photons, {hi:.2} at 1.6M"
-        );
+        let desc = bundled(&format!("{name}.json"), RES);
+        assert_converges(name, &desc, &reference(name, None));
     }
+}
+
+/// pm's image of `desc` must converge to `reference` as the global map grows from 100k to 1.6M
+/// photons: the excess mean z² at least halves, beyond 5 standard errors of a mean z² (√(2/n)).
+/// The irradiance cache is off: it adds an interpolation error that no map size removes
+/// (tested against uncached gathering in irradiance_cache.rs).
+fn assert_converges(name: &str, desc: &SceneDesc, reference: &Reference) {
+    let excess = |photons: u32| {
+        let mut d = desc.clone();
+        pm(&mut d).photons = photons;
+        pm(&mut d).irradiance_cache = photonfarm_core::scene::format::Toggle::Off;
+        let (m, wz, wb) = z_stats(&ours(&d, 8, 4), reference);
+        eprintln!("{name}, {photons} photons: mean z² {m:.2}, worst z {wz:.1} at block {wb}");
+        m - 1.0
+    };
+    let (lo, hi) = (excess(100_000), excess(1_600_000));
+    let n = 3.0 * (RES as f64 / B as f64).powi(2);
+    assert!(
+        hi <= 0.5 * lo.max(0.0) + 5.0 * (2.0 / n).sqrt(),
+        "{name}: excess mean z² {lo:.2} at 100k photons, {hi:.2} at 1.6M"
+    );
 }
 
 /// `max_depth` bounds whole paths, photon paths included: at max_depth 2 (at most three
@@ -244,19 +248,7 @@ fn max_depth_bounds_photon_paths_as_mitsuba_bounds_its_paths() {
         &ours(&pt_desc, 16, 8),
         &reference,
     );
-    let excess = |photons: u32| {
-        let mut d = desc.clone();
-        pm(&mut d).photons = photons;
-        let (m, wz, wb) = z_stats(&ours(&d, 8, 4), &reference);
-        eprintln!("max_depth 2, {photons} photons: mean z² {m:.2}, worst z {wz:.1} at block {wb}");
-        m - 1.0
-    };
-    let (lo, hi) = (excess(100_000), excess(1_600_000));
-    let n = 3.0 * (RES as f64 / B as f64).powi(2);
-    assert!(
-        hi <= 0.5 * lo.max(0.0) + 5.0 * (2.0 / n).sqrt(),
-        "excess mean z² {lo:.2} at 100k photons, {hi:.2} at 1.6M"
-    );
+    assert_converges("cornell-box, max_depth 2", &desc, &reference);
 }
 
 /// `pt` is unbiased, so its full image must match the reference within the noise alone: every

@@ -145,6 +145,20 @@ fn reference_terms(reference: &Path, w: u32, h: u32) -> Result<[Option<Vec<Rgb>>
     Ok(out)
 }
 
+/// The values of an on/off axis: each of `on`, `off`, `both` (on, then off).
+fn on_off_both(flag: &str, values: &[String]) -> Result<Vec<bool>> {
+    let mut out = Vec::new();
+    for v in values {
+        match v.as_str() {
+            "on" => out.push(true),
+            "off" => out.push(false),
+            "both" => out.extend([true, false]),
+            other => bail!("{flag} takes on, off or both, not `{other}`"),
+        }
+    }
+    Ok(out)
+}
+
 fn count(s: &str) -> Result<u32> {
     let t = s.trim().to_ascii_lowercase();
     let (num, mult) = if let Some(n) = t.strip_suffix('k') {
@@ -179,16 +193,7 @@ fn grid(a: &SweepArgs, render: &photonfarm_core::scene::format::RenderDesc) -> R
             .collect::<Result<Vec<_>>>()?,
         a.k.clone(),
         a.gather_rays.clone(),
-        a.precomputed
-            .iter()
-            .map(|s| match s.as_str() {
-                "on" => Ok(vec![true]),
-                "off" => Ok(vec![false]),
-                "both" => Ok(vec![true, false]),
-                other => bail!("--precomputed takes on, off or both, not `{other}`"),
-            })
-            .collect::<Result<Vec<_>>>()?
-            .concat(),
+        on_off_both("--precomputed", &a.precomputed)?,
         a.spp.clone(),
     );
     match a.preset.as_deref() {
@@ -216,17 +221,7 @@ fn grid(a: &SweepArgs, render: &photonfarm_core::scene::format::RenderDesc) -> R
     if pre.is_empty() {
         pre.push(base.precomputed_radiance);
     }
-    let mut caches = a
-        .irradiance_cache
-        .iter()
-        .map(|s| match s.as_str() {
-            "on" => Ok(vec![true]),
-            "off" => Ok(vec![false]),
-            "both" => Ok(vec![true, false]),
-            other => bail!("--irradiance-cache takes on, off or both, not `{other}`"),
-        })
-        .collect::<Result<Vec<_>>>()?
-        .concat();
+    let mut caches = on_off_both("--irradiance-cache", &a.irradiance_cache)?;
     if caches.is_empty() {
         caches.push(base.irradiance_cache != photonfarm_core::scene::format::Toggle::Off);
     }

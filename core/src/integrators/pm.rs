@@ -230,11 +230,6 @@ fn final_gather(
     stats: &mut TileStats,
 ) -> Rgb {
     let n = maps.settings.gather_rays;
-    let cfg = Walk {
-        mode: TransportMode::Radiance,
-        max_vertices: maps.settings.gather_specular_bounces + 1,
-        roulette: false,
-    };
     let mut sum = Rgb::ZERO;
     for _ in 0..n {
         rng.begin_event();
@@ -252,25 +247,8 @@ fn final_gather(
         if f == Rgb::ZERO {
             continue;
         }
-        let ray = sh.sp.spawn_ray(wi);
-        walk(scene, ray, f / bs.pdf, bs.pdf, &cfg, rng, None, |ev, _| {
-            stats.bounce_rays += 1;
-            match ev {
-                Event::Escaped { beta, .. } => {
-                    sum += beta * scene.background;
-                    Step::Stop
-                }
-                Event::Vertex(v) => match &v.sh {
-                    Some(sh2) if !v.delta => {
-                        let limit = max_photon_depth.saturating_sub(v.bounces);
-                        sum += v.beta * maps.gather_hit_radiance(sh2, limit, stats);
-                        Step::Stop
-                    }
-                    Some(_) => Step::Scatter,
-                    None => Step::Stop,
-                },
-            }
-        });
+        let (l, _) = maps.gather_ray(scene, sh, wi, max_photon_depth, rng, stats);
+        sum += f / bs.pdf * l;
     }
     sum / n.max(1) as f32
 }

@@ -32,9 +32,7 @@
 use super::PhotonMaps;
 use crate::film::TileStats;
 use crate::integrators::shading::Shading;
-use crate::materials::TransportMode;
 use crate::math::luminance;
-use crate::path::{walk, Event, Step, Walk};
 use crate::rng::{Domain, Rng};
 use crate::scene::Scene;
 use crate::Rgb;
@@ -160,7 +158,7 @@ impl IrradianceCache {
         self.cell = (2.0 * reach[reach.len() / 2]).max(1e-12);
         let cell = self.cell;
         for (i, r) in self.records.iter().enumerate() {
-            let reach = self.settings.error * r.r;
+            let reach = self.reach(r);
             let lo = ((r.pos() - reach) / cell).floor().as_ivec3();
             let hi = ((r.pos() + reach) / cell).floor().as_ivec3();
             for z in lo.z..=hi.z {
@@ -366,51 +364,6 @@ pub struct IcReport {
     pub seconds: f64,
 }
 
-/// Radiance along one gather ray from `sh` in direction `wi` (cosine-weighted, so the caller
-/// multiplies by π/count), and the distance to its first hit (∞ if it escaped).
-fn gather_ray(
-    maps: &PhotonMaps,
-    scene: &Scene,
-    sh: &Shading,
-    wi: Vec3,
-    max_photon_depth: u32,
-    rng: &mut Rng,
-    stats: &mut TileStats,
-) -> (Rgb, f32) {
-    let cfg = Walk {
-        mode: TransportMode::Radiance,
-        max_vertices: maps.settings.gather_specular_bounces + 1,
-        roulette: false,
-    };
-    let mut l = Rgb::ZERO;
-    let mut dist = f32::INFINITY;
-    let ray = sh.sp.spawn_ray(wi);
-    walk(scene, ray, Rgb::ONE, 0.0, &cfg, rng, None, |ev, _| {
-        stats.bounce_rays += 1;
-        match ev {
-            Event::Escaped { beta, .. } => {
-                l += beta * scene.background;
-                Step::Stop
-            }
-            Event::Vertex(v) => {
-                if v.bounces == 0 {
-                    dist = v.hit.sp.p.distance(sh.sp.p);
-                }
-                match &v.sh {
-                    Some(sh2) if !v.delta => {
-                        let limit = max_photon_depth.saturating_sub(v.bounces);
-                        l += v.beta * maps.gather_hit_radiance(sh2, limit, stats);
-                        Step::Stop
-                    }
-                    Some(_) => Step::Scatter,
-                    None => Step::Stop,
-                }
-            }
-        }
-    });
-    (l, dist)
-}
-
 /// One record at a Lambertian hit: a stratified gather, its gradients, its clamped radius.
 fn record(
     maps: &PhotonMaps,
@@ -433,8 +386,7 @@ fn record(
             let (sin_t, cos_t) = (u1.sqrt(), (1.0 - u1).max(0.0).sqrt());
             let phi = 2.0 * PI * u2;
             let local = Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t);
-            let (lj, rj) = gather_ray(
-                maps,
+            let (lj, rj) = maps.gather_ray(
                 scene,
                 sh,
                 frame.to_world(local),

@@ -59,7 +59,8 @@ impl PhotonSettings {
             caustic_projection: r.caustic_projection,
             ic: irradiance_cache::IcSettings {
                 requested: r.irradiance_cache,
-                enabled: r.irradiance_cache == crate::scene::format::Toggle::On,
+                // The scene analysis decides (effects::analyze).
+                enabled: false,
                 error: r.ic_error,
                 min_spacing: r.ic_min_spacing,
                 max_spacing: r.ic_max_spacing,
@@ -335,6 +336,63 @@ impl PhotonMaps {
                     },
                 )
                 .0
+    }
+
+    /// Radiance along one final-gather ray from `sh` in direction `wi` (throughput 1), through
+    /// at most `gather_specular_bounces` perfect specular bounces to a non-specular hit, whose
+    /// outgoing radiance comes from the global map (photons of at most `max_photon_depth`
+    /// segments, less one per specular bounce); gather rays ignore emitters. Also returns the
+    /// distance to the first hit (∞ if the ray escaped), which irradiance records need.
+    pub fn gather_ray(
+        &self,
+        scene: &Scene,
+        sh: &Shading,
+        wi: Vec3,
+        max_photon_depth: u32,
+        rng: &mut crate::rng::Rng,
+        stats: &mut TileStats,
+    ) -> (Rgb, f32) {
+        use crate::path::{walk, Event, Step, Walk};
+        let cfg = Walk {
+            mode: TransportMode::Radiance,
+            max_vertices: self.settings.gather_specular_bounces + 1,
+            roulette: false,
+        };
+        let mut l = Rgb::ZERO;
+        let mut dist = f32::INFINITY;
+        walk(
+            scene,
+            sh.sp.spawn_ray(wi),
+            Rgb::ONE,
+            0.0,
+            &cfg,
+            rng,
+            None,
+            |ev, _| {
+                stats.bounce_rays += 1;
+                match ev {
+                    Event::Escaped { beta, .. } => {
+                        l += beta * scene.background;
+                        Step::Stop
+                    }
+                    Event::Vertex(v) => {
+                        if v.bounces == 0 {
+                            dist = v.hit.sp.p.distance(sh.sp.p);
+                        }
+                        match &v.sh {
+                            Some(sh2) if !v.delta => {
+                                let limit = max_photon_depth.saturating_sub(v.bounces);
+                                l += v.beta * self.gather_hit_radiance(sh2, limit, stats);
+                                Step::Stop
+                            }
+                            Some(_) => Step::Scatter,
+                            None => Step::Stop,
+                        }
+                    }
+                }
+            },
+        );
+        (l, dist)
     }
 
     /// (ρ/π) E from the nearest precomputed irradiance photon with a compatible normal.
