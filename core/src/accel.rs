@@ -11,7 +11,7 @@
 //! factor, so the clamp acts at 1e-4 · 2^-40 ≈ 9e-17 of a unit direction, below the f32
 //! spacing of any coordinate ≥ 1e-9. Primitive tests run on the unscaled ray.
 
-use crate::geometry::{HitRecord, Primitive, Ray};
+use crate::geometry::{HitRecord, Primitive, Ray, TriangleRay};
 use glam::Vec3A;
 use obvhs::{aabb::Aabb, bvh2::Bvh2, cwbvh::CwBvh, Boundable, BvhBuildParams};
 use std::time::Duration;
@@ -137,12 +137,13 @@ impl Bvh {
             Tree::Bvh2(_) => 1.0,
             Tree::Cwbvh(_) => T_SCALE,
         };
+        let tri = TriangleRay::new(&unit);
         let closest = |r: &obvhs::ray::Ray, id: usize| {
             let local = Ray {
                 t_max: r.tmax / scale,
                 ..unit
             };
-            match prims[id].shape.intersect(&local) {
+            match prims[id].shape.intersect_with(&local, &tri) {
                 Some(rec) if rec.t < local.t_max => {
                     best = Some(Hit {
                         prim: id as u32,
@@ -177,7 +178,9 @@ impl Bvh {
             Tree::Bvh2(_) => 1.0,
             Tree::Cwbvh(_) => T_SCALE,
         };
-        let any = |_: &obvhs::ray::Ray, id: usize| match prims[id].shape.intersect(&unit) {
+        let tri = TriangleRay::new(&unit);
+        let any = |_: &obvhs::ray::Ray, id: usize| match prims[id].shape.intersect_with(&unit, &tri)
+        {
             Some(rec) => rec.t * scale,
             None => f32::INFINITY,
         };

@@ -67,9 +67,68 @@ impl Shape {
 
     #[inline]
     pub fn intersect(&self, ray: &Ray) -> Option<HitRecord> {
+        self.intersect_with(ray, &TriangleRay::new(ray))
+    }
+
+    /// `intersect` with the ray's triangle set-up done once (`tri` is `TriangleRay::new(ray)`,
+    /// whose `t_max` is ignored for `ray.t_max`): traversals test many primitives per ray.
+    #[inline]
+    pub fn intersect_with(&self, ray: &Ray, tri: &TriangleRay) -> Option<HitRecord> {
         match *self {
-            Shape::Triangle { p, .. } => intersect_triangle(ray, p),
+            Shape::Triangle { p, .. } => intersect_triangle_with(tri, ray.t_max, p),
             Shape::Sphere { center, radius } => intersect_sphere(ray, center, radius),
+        }
+    }
+}
+
+/// The per-ray part of the watertight triangle test: the axis permutation that makes the
+/// direction's largest component z, and the shear that maps the direction to +z.
+#[derive(Clone, Copy, Debug)]
+pub struct TriangleRay {
+    o: Vec3,
+    /// The permutation, by the index of the direction's largest component (kz).
+    kz: u8,
+    sx: f32,
+    sy: f32,
+    sz: f32,
+}
+
+impl TriangleRay {
+    #[inline]
+    pub fn new(ray: &Ray) -> TriangleRay {
+        let ad = ray.d.abs();
+        let kz = if ad.x > ad.y {
+            if ad.x > ad.z {
+                0
+            } else {
+                2
+            }
+        } else if ad.y > ad.z {
+            1
+        } else {
+            2
+        };
+        let mut t = TriangleRay {
+            o: ray.o,
+            kz,
+            sx: 0.0,
+            sy: 0.0,
+            sz: 0.0,
+        };
+        let d = t.perm(ray.d);
+        t.sx = -d.x / d.z;
+        t.sy = -d.y / d.z;
+        t.sz = 1.0 / d.z;
+        t
+    }
+
+    /// (v[kx], v[ky], v[kz]) with kx = kz + 1, ky = kx + 1 (mod 3).
+    #[inline]
+    fn perm(&self, v: Vec3) -> Vec3 {
+        match self.kz {
+            0 => Vec3::new(v.y, v.z, v.x),
+            1 => Vec3::new(v.z, v.x, v.y),
+            _ => v,
         }
     }
 }
@@ -78,31 +137,16 @@ impl Shape {
 /// rays through a shared edge or vertex hit at least one of the triangles.
 #[inline]
 pub fn intersect_triangle(ray: &Ray, p: [Vec3; 3]) -> Option<HitRecord> {
-    let mut p0t = p[0] - ray.o;
-    let mut p1t = p[1] - ray.o;
-    let mut p2t = p[2] - ray.o;
-    let ad = ray.d.abs();
-    let kz = if ad.x > ad.y {
-        if ad.x > ad.z {
-            0
-        } else {
-            2
-        }
-    } else if ad.y > ad.z {
-        1
-    } else {
-        2
-    };
-    let kx = if kz == 2 { 0 } else { kz + 1 };
-    let ky = if kx == 2 { 0 } else { kx + 1 };
-    let perm = |v: Vec3| Vec3::new(v[kx], v[ky], v[kz]);
-    let d = perm(ray.d);
-    p0t = perm(p0t);
-    p1t = perm(p1t);
-    p2t = perm(p2t);
-    let sx = -d.x / d.z;
-    let sy = -d.y / d.z;
-    let sz = 1.0 / d.z;
+    intersect_triangle_with(&TriangleRay::new(ray), ray.t_max, p)
+}
+
+/// `intersect_triangle` with the ray's set-up done (`TriangleRay::new`).
+#[inline]
+pub fn intersect_triangle_with(tri: &TriangleRay, t_max: f32, p: [Vec3; 3]) -> Option<HitRecord> {
+    let mut p0t = tri.perm(p[0] - tri.o);
+    let mut p1t = tri.perm(p[1] - tri.o);
+    let mut p2t = tri.perm(p[2] - tri.o);
+    let (sx, sy, sz) = (tri.sx, tri.sy, tri.sz);
     p0t.x += sx * p0t.z;
     p0t.y += sy * p0t.z;
     p1t.x += sx * p1t.z;
@@ -133,10 +177,10 @@ pub fn intersect_triangle(ray: &Ray, p: [Vec3; 3]) -> Option<HitRecord> {
     p1t.z *= sz;
     p2t.z *= sz;
     let t_scaled = e0 * p0t.z + e1 * p1t.z + e2 * p2t.z;
-    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < ray.t_max * det) {
+    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
         return None;
     }
-    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > ray.t_max * det) {
+    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > t_max * det) {
         return None;
     }
     let inv_det = 1.0 / det;

@@ -314,6 +314,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
             pm.photons.ic.rays = n;
             budget_ic_rays = Some(n);
         }
+        // The caustic k from the caustic map itself (photon::bandwidth), unless given.
+        pm.photons.choose_caustic_k = args.caustic_k.is_none();
     }
     bar.set_message(format!("{}: light pass", settings.integrator.name()));
     bar.enable_steady_tick(std::time::Duration::from_millis(100));
@@ -535,6 +537,20 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
             p.gather_rays,
             if p.precomputed_radiance { "on" } else { "off" }
         );
+        if let Some(c) = &p.k_choice {
+            let list: Vec<String> = c
+                .choice
+                .candidates
+                .iter()
+                .map(|e| format!("{} {:.1}%/{:.1}%", e.k, 100.0 * e.bias, 100.0 * e.noise))
+                .collect();
+            println!(
+                "           caustic k {} chosen from the map in {:.3} s: blur/noise by k: {} (smallest √(blur² + noise²) wins; the global k stays, it is seen through gathering)",
+                c.choice.k,
+                c.seconds,
+                list.join(", ")
+            );
+        }
         if let Some(c) = &p.irradiance_cache {
             println!(
                 "           irradiance cache: {} records from {} candidates, {} gather rays, {:.3} s; {} camera hits uncovered",

@@ -11,6 +11,7 @@ use crate::film::TileStats;
 use crate::geometry::Ray;
 use crate::materials::TransportMode;
 use crate::path::{walk, Event, Step, Walk};
+use crate::photon::bandwidth::{self, KChoice};
 use crate::photon::irradiance_cache::{IcReport, IrradianceCache, IrradianceRecord};
 use crate::photon::record::Photon;
 use crate::photon::{shoot_maps, PhotonMaps, PhotonSettings};
@@ -357,7 +358,21 @@ pub struct PmReport {
     pub precomputed_radiance: bool,
     /// The irradiance cache's pre-pass, when it ran.
     pub irradiance_cache: Option<IcReport>,
+    /// How the caustic k was chosen from the map, when the light pass chose it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub k_choice: Option<KChoiceReport>,
     pub warnings: Vec<String>,
+}
+
+/// The caustic map's k, chosen from the map (`bandwidth::choose`). The global map's k is not
+/// chosen: it is seen through final gathering, which averages the map's noise over the
+/// gather rays' footprints but not its blur, so the map's own error is the wrong measure
+/// (on the Cornell box it picked k = 320, and image RMSE rose with k from 25 on).
+#[derive(Clone, Debug, Serialize)]
+pub struct KChoiceReport {
+    #[serde(flatten)]
+    pub choice: KChoice,
+    pub seconds: f64,
 }
 
 /// The light pass of iteration `iteration` (pm has one): analysis, shooting, maps.
@@ -371,7 +386,7 @@ pub fn prepare(
     let mut settings = *settings;
     let ps = &mut settings.photons;
     let mut decisions = effects::analyze(scene, ps, max_depth, overrides);
-    let ps = *ps;
+    let mut ps = *ps;
     if ps.global_photons + ps.caustic_photons == 0 {
         let data = PmData {
             settings,
@@ -408,8 +423,27 @@ pub fn prepare(
             .collect(),
         ..Default::default()
     };
-    let (mut maps, precomputed) =
-        PhotonMaps::build_with_input(pass.global.clone(), pass.caustic.clone(), ps, max_depth);
+    let mut maps = PhotonMaps::from_parts(
+        pass.global.clone(),
+        pass.caustic.clone(),
+        Some(Vec::new()),
+        ps,
+        max_depth,
+    );
+    if ps.choose_caustic_k {
+        let t = Instant::now();
+        let choice = bandwidth::choose(&maps.caustic, ps.caustic_radius);
+        ps.caustic_k = choice.as_ref().map_or(ps.caustic_k, |c| c.k);
+        ps.choose_caustic_k = false;
+        maps.settings = ps;
+        settings.photons = ps;
+        report.caustic_k = ps.caustic_k as u32;
+        report.k_choice = choice.map(|choice| KChoiceReport {
+            choice,
+            seconds: t.elapsed().as_secs_f64(),
+        });
+    }
+    let precomputed = maps.precompute();
     report.kdtree_build_seconds = maps.build_seconds;
     report.precompute_seconds = maps.precompute_seconds;
     report.precomputed_photons = precomputed.len() as u64;

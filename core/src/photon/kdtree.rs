@@ -61,6 +61,25 @@ fn build_range(p: &mut [Photon]) {
     }
 }
 
+/// What a search keeps of the photons it visits; `push` may shrink the search radius.
+trait Collect {
+    fn push(&mut self, n: Neighbor, r2: &mut f32);
+}
+
+/// The nearest photon so far (k = 1 without a heap; the first of equally near ones wins, as
+/// with a heap of one).
+struct Nearest(Option<Neighbor>);
+
+impl Collect for Nearest {
+    #[inline]
+    fn push(&mut self, n: Neighbor, r2: &mut f32) {
+        if self.0.is_none_or(|b| n.d2 < b.d2) {
+            *r2 = n.d2;
+            self.0 = Some(n);
+        }
+    }
+}
+
 /// A bounded max-heap of the k best neighbours so far.
 struct KBest<'a> {
     k: usize,
@@ -71,6 +90,9 @@ impl KBest<'_> {
     fn cmp(a: &Neighbor, b: &Neighbor) -> Ordering {
         a.d2.total_cmp(&b.d2)
     }
+}
+
+impl Collect for KBest<'_> {
     fn push(&mut self, n: Neighbor, r2: &mut f32) {
         let h = &mut *self.heap;
         if h.len() < self.k {
@@ -160,13 +182,37 @@ impl KdTree {
         r2
     }
 
+    /// The nearest photon within `max_radius` of `p` that `accept`s, and its squared
+    /// distance: the same as `knn_where` with k = 1, without the heap.
+    pub fn nearest_where(
+        &self,
+        p: Vec3,
+        max_radius: f32,
+        accept: impl Fn(&Photon) -> bool,
+    ) -> Option<Neighbor> {
+        let mut r2 = max_radius * max_radius;
+        if self.photons.is_empty() || r2.is_nan() || r2 < 0.0 {
+            return None;
+        }
+        let mut best = Nearest(None);
+        self.knn_range(
+            0,
+            self.photons.len(),
+            p.to_array(),
+            &accept,
+            &mut best,
+            &mut r2,
+        );
+        best.0
+    }
+
     fn knn_range(
         &self,
         lo: usize,
         hi: usize,
         p: [f32; 3],
         accept: &impl Fn(&Photon) -> bool,
-        best: &mut KBest,
+        best: &mut impl Collect,
         r2: &mut f32,
     ) {
         if hi - lo <= LEAF {
@@ -312,6 +358,35 @@ mod tests {
                             got,
                             brute(&ps, q, usize::MAX, r),
                             "within: kind {kind} n {n} r {r}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    /// `nearest_where` returns the very photon `knn_where` with k = 1 keeps (ties included),
+    /// at the brute-force distance, with a predicate that rejects half the photons.
+    #[test]
+    fn nearest_matches_knn_of_one_and_brute_force() {
+        for kind in 0..4 {
+            for n in [0usize, 1, 2, 10, 1000, 20_000] {
+                let ps = cloud(n, 5, kind);
+                let tree = KdTree::build(ps.clone());
+                let accept = |p: &Photon| p.pos[0].to_bits() % 2 == 0;
+                let mut rng = Rng::new(6, Domain::Test, n as u64, kind as u64);
+                let mut out = Vec::new();
+                for _ in 0..50 {
+                    let q = Vec3::new(rng.f32() * 1.2 - 0.1, rng.f32(), rng.f32() * 0.5);
+                    for r in [10.0, 0.2, 0.0] {
+                        let got = tree.nearest_where(q, r, accept);
+                        tree.knn_where(q, 1, r, accept, &mut out);
+                        assert_eq!(got.map(|x| x.index), out.first().map(|x| x.index));
+                        let kept: Vec<Photon> = ps.iter().copied().filter(accept).collect();
+                        assert_eq!(
+                            got.map(|x| x.d2).into_iter().collect::<Vec<_>>(),
+                            brute(&kept, q, 1, r),
+                            "kind {kind} n {n} r {r}"
                         );
                     }
                 }

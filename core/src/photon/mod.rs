@@ -3,6 +3,7 @@
 //! radiance photons (Christensen) and final gathering, wired into the camera
 //! integrator through [`PhotonEstimates`].
 
+pub mod bandwidth;
 pub mod irradiance_cache;
 pub mod kdtree;
 pub mod projection;
@@ -40,6 +41,11 @@ pub struct PhotonSettings {
     /// Irradiance caching of final gathering (`enabled` as the scene analysis decided).
     #[serde(default)]
     pub ic: irradiance_cache::IcSettings,
+    /// Choose `caustic_k` from the shot caustic map (`bandwidth::choose`) before anything is
+    /// estimated from it; the light pass then records the chosen value here and clears the
+    /// flag (a time budget sets it, see `integrators::budget`).
+    #[serde(default)]
+    pub choose_caustic_k: bool,
 }
 
 impl PhotonSettings {
@@ -67,6 +73,7 @@ impl PhotonSettings {
                 rays: r.ic_rays,
                 ..Default::default()
             },
+            choose_caustic_k: false,
         }
     }
 }
@@ -135,18 +142,23 @@ impl PhotonMaps {
         settings: PhotonSettings,
         max_depth: u32,
     ) -> (PhotonMaps, Vec<Photon>) {
-        let t0 = std::time::Instant::now();
         let mut maps = Self::from_parts(global, caustic, Some(Vec::new()), settings, max_depth);
+        let pre = maps.precompute();
+        (maps, pre)
+    }
+
+    /// Computes the precomputed irradiance photons (if enabled) of maps built with an empty
+    /// list, and returns them before their tree reorders them.
+    pub fn precompute(&mut self) -> Vec<Photon> {
         let t1 = std::time::Instant::now();
-        let pre = if settings.precomputed_radiance {
-            maps.precomputed_input()
+        let pre = if self.settings.precomputed_radiance {
+            self.precomputed_input()
         } else {
             Vec::new()
         };
-        maps.precomputed = KdTree::build(pre.clone());
-        maps.build_seconds = (t1 - t0).as_secs_f64();
-        maps.precompute_seconds = t1.elapsed().as_secs_f64();
-        (maps, pre)
+        self.precomputed = KdTree::build(pre.clone());
+        self.precompute_seconds = t1.elapsed().as_secs_f64();
+        pre
     }
 
     /// Like `build`, but with precomputed irradiance photons already computed (by
@@ -397,24 +409,19 @@ impl PhotonMaps {
 
     /// (ρ/π) E from the nearest precomputed irradiance photon with a compatible normal.
     fn precomputed_lookup(&self, sh: &Shading, lambertian: Rgb) -> Rgb {
-        SCRATCH.with_borrow_mut(|nb| {
-            // The nearest one with a compatible normal, however many incompatible ones are
-            // nearer: giving up (black) when the few nearest lay on another surface (a corner,
-            // the far side of a thin wall) darkened such regions by up to 30%.
-            let n = sh.sp.ng;
-            self.precomputed.knn_where(
-                sh.sp.p,
-                1,
-                self.settings.global_radius,
-                |ph| ph.normal().dot(n) >= NORMAL_COMPAT,
-                nb,
-            );
-            let best = nb.first();
-            match best {
-                Some(x) => lambertian * INV_PI * self.precomputed.photons[x.index as usize].flux(),
-                None => Rgb::ZERO,
-            }
-        })
+        // The nearest one with a compatible normal, however many incompatible ones are
+        // nearer: giving up (black) when the few nearest lay on another surface (a corner,
+        // the far side of a thin wall) darkened such regions by up to 30%.
+        let n = sh.sp.ng;
+        let best = self
+            .precomputed
+            .nearest_where(sh.sp.p, self.settings.global_radius, |ph| {
+                ph.normal().dot(n) >= NORMAL_COMPAT
+            });
+        match best {
+            Some(x) => lambertian * INV_PI * self.precomputed.photons[x.index as usize].flux(),
+            None => Rgb::ZERO,
+        }
     }
 }
 
