@@ -198,20 +198,20 @@ impl SurfaceEstimates for PhotonMaps {
         {
             return Rgb::ZERO;
         }
-        let t0 = Instant::now();
         // Segments at a gather hit: bounces + 2 (+ the gather's specular bounces).
         let limit = self.max_depth.saturating_sub(bounces + 1);
         // Records were gathered for hits seen directly; through specular bounces they hold
         // while the depth limit still admits every photon.
         if let Some(cache) = &self.cache {
             if sh.material.is_lambertian() && (bounces == 0 || limit >= self.global_max_depth) {
+                // Not timed: two clock reads cost more than most interpolations.
                 if let Some(e) = cache.interpolate(sh.sp.p, sh.frame.z) {
-                    stats.gather_seconds += t0.elapsed().as_secs_f64();
                     return sh.material.lambertian() * crate::math::INV_PI * e;
                 }
                 stats.ic_misses += 1;
             }
         }
+        let t0 = Instant::now();
         let l = final_gather(self, scene, sh, limit, rng, stats);
         stats.gather_seconds += t0.elapsed().as_secs_f64();
         l

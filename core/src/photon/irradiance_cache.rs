@@ -39,7 +39,7 @@ use crate::Rgb;
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;
 use rayon::prelude::*;
-use std::collections::HashMap;
+use rustc_hash::FxHashMap as HashMap;
 use std::f32::consts::PI;
 
 /// Resolved irradiance-cache settings (`render.integrator.pm.irradiance_cache` and `ic_*`).
@@ -138,7 +138,7 @@ impl IrradianceCache {
             settings,
             records,
             cell: 1.0,
-            grid: HashMap::new(),
+            grid: HashMap::default(),
         };
         c.index();
         c
@@ -315,7 +315,7 @@ impl IrradianceCache {
         let mut radii: Vec<f32> = self.records.iter().map(|r| r.r).collect();
         radii.sort_by(f32::total_cmp);
         let cell = radii[n / 2].max(1e-12);
-        let mut grid: HashMap<[i32; 3], Vec<u32>> = HashMap::new();
+        let mut grid: HashMap<[i32; 3], Vec<u32>> = HashMap::default();
         for (i, r) in self.records.iter().enumerate() {
             let k = (r.pos() / cell).floor().as_ivec3().to_array();
             grid.entry(k).or_default().push(i as u32);

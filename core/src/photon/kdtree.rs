@@ -80,55 +80,40 @@ impl Collect for Nearest {
     }
 }
 
-/// A bounded max-heap of the k best neighbours so far.
-struct KBest<'a> {
+/// The k best neighbours so far, kept lazily: candidates collect unsorted up to 2k, then a
+/// selection keeps the k nearest and shrinks the radius to the k-th distance. Ties at the
+/// k-th distance keep the lower photon index.
+struct KLazy<'a> {
     k: usize,
-    heap: &'a mut Vec<Neighbor>,
+    buf: &'a mut Vec<Neighbor>,
 }
 
-impl KBest<'_> {
-    fn cmp(a: &Neighbor, b: &Neighbor) -> Ordering {
-        a.d2.total_cmp(&b.d2)
+impl KLazy<'_> {
+    fn order(a: &Neighbor, b: &Neighbor) -> Ordering {
+        a.d2.total_cmp(&b.d2).then(a.index.cmp(&b.index))
+    }
+    /// Keeps the k nearest; returns the k-th distance squared when there are k.
+    fn shrink(&mut self) -> Option<f32> {
+        let k = self.k;
+        if self.buf.len() < k {
+            return None;
+        }
+        if self.buf.len() > k {
+            self.buf.select_nth_unstable_by(k - 1, Self::order);
+            self.buf.truncate(k);
+        }
+        self.buf.iter().map(|n| n.d2).max_by(f32::total_cmp)
     }
 }
 
-impl Collect for KBest<'_> {
+impl Collect for KLazy<'_> {
+    #[inline]
     fn push(&mut self, n: Neighbor, r2: &mut f32) {
-        let h = &mut *self.heap;
-        if h.len() < self.k {
-            h.push(n);
-            let mut i = h.len() - 1;
-            while i > 0 {
-                let parent = (i - 1) / 2;
-                if Self::cmp(&h[i], &h[parent]) == Ordering::Greater {
-                    h.swap(i, parent);
-                    i = parent;
-                } else {
-                    break;
-                }
+        self.buf.push(n);
+        if self.buf.len() >= 2 * self.k.max(8) {
+            if let Some(d2) = self.shrink() {
+                *r2 = d2;
             }
-            if h.len() == self.k {
-                *r2 = h[0].d2;
-            }
-        } else if n.d2 < h[0].d2 {
-            h[0] = n;
-            let mut i = 0;
-            loop {
-                let (l, r) = (2 * i + 1, 2 * i + 2);
-                let mut big = i;
-                if l < h.len() && Self::cmp(&h[l], &h[big]) == Ordering::Greater {
-                    big = l;
-                }
-                if r < h.len() && Self::cmp(&h[r], &h[big]) == Ordering::Greater {
-                    big = r;
-                }
-                if big == i {
-                    break;
-                }
-                h.swap(i, big);
-                i = big;
-            }
-            *r2 = h[0].d2;
         }
     }
 }
@@ -170,7 +155,7 @@ impl KdTree {
         if k == 0 || self.photons.is_empty() || r2.is_nan() || r2 < 0.0 {
             return r2;
         }
-        let mut best = KBest { k, heap: out };
+        let mut best = KLazy { k, buf: out };
         self.knn_range(
             0,
             self.photons.len(),
@@ -179,7 +164,10 @@ impl KdTree {
             &mut best,
             &mut r2,
         );
-        r2
+        match best.shrink() {
+            Some(d2) => d2,
+            None => r2,
+        }
     }
 
     /// The nearest photon within `max_radius` of `p` that `accept`s, and its squared
