@@ -17,7 +17,9 @@
 //! picking every 8th tile in raster order picked one column of an 8-tile-wide image.
 //!
 //! k is not chosen here: it trades noise for blur, and blur (bias) is not visible in a pilot
-//! without a reference; `photonfarm sweep` measures it against one.
+//! that shares one map. The caustic map chooses its own k in the light pass when asked
+//! (`PhotonSettings::choose_caustic_k`, `photon::bandwidth`); `photonfarm sweep` measures the
+//! global k against a reference.
 //!
 //! The plan is settings only: rendering with them is the ordinary pipeline, deterministic
 //! given (spp, gather rays), so a re-run or a farm render with the recorded settings repeats
