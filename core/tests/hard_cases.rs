@@ -805,6 +805,7 @@ mod hard_cases {
             gather_specular_bounces: 2,
             caustic_projection: false,
             ic: Default::default(),
+            choose_caustic_k: false,
         };
         PhotonMaps::build(global, Vec::new(), ps, 8)
     }

@@ -223,6 +223,7 @@ fn k_nearest_irradiance_is_unbiased_on_uniform_photons() {
             gather_specular_bounces: 2,
             caustic_projection: false,
             ic: Default::default(),
+            choose_caustic_k: false,
         };
         let maps = PhotonMaps::build(photons.clone(), Vec::new(), settings, 8);
         let queries = 4000;

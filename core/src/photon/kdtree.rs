@@ -361,7 +361,7 @@ mod tests {
             for n in [0usize, 1, 2, 10, 1000, 20_000] {
                 let ps = cloud(n, 5, kind);
                 let tree = KdTree::build(ps.clone());
-                let accept = |p: &Photon| p.pos[0].to_bits() % 2 == 0;
+                let accept = |p: &Photon| p.pos[0].to_bits().is_multiple_of(2);
                 let mut rng = Rng::new(6, Domain::Test, n as u64, kind as u64);
                 let mut out = Vec::new();
                 for _ in 0..50 {
