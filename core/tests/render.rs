@@ -159,3 +159,51 @@ fn a_time_budget_changes_only_spp_and_gather_rays() {
     assert_eq!(changed, render_image(&s, &q, &|| {}).film.pixels());
     assert_ne!(changed, before);
 }
+
+/// Direct lighting skips tracing a BSDF-sampled ray that misses every area light's box: the
+/// test must never skip a ray that hits an emitter. Brute force over random rays from random
+/// points of every bundled scene (axis-parallel directions included), against the scene's own
+/// closest hit; it must also reject most rays, or it buys nothing.
+#[test]
+fn emitter_box_test_never_misses_an_emitter() {
+    use photonfarm_core::geometry::Ray;
+    for name in [
+        "cornell-box",
+        "cornell-spheres",
+        "thin-wall",
+        "glossy-floor",
+    ] {
+        let scene = common::scene(&common::bundled(&format!("{name}.json"), 16));
+        let (lo, hi) = scene.bounds;
+        let (mut hits, mut rejected, n) = (0, 0, 200_000u64);
+        for i in 0..n {
+            let mut rng = Rng::new(3, Domain::Test, i, 0);
+            let o = lo + (hi - lo) * Vec3::new(rng.f32(), rng.f32(), rng.f32());
+            let mut d = Vec3::new(rng.f32(), rng.f32(), rng.f32()) * 2.0 - 1.0;
+            if i % 7 == 0 {
+                // Axis-parallel rays: zero components make the slab arithmetic 0 × ∞.
+                d = [Vec3::X, Vec3::NEG_Y, Vec3::Z][(i / 7 % 3) as usize];
+            }
+            let ray = Ray {
+                o,
+                d,
+                t_max: f32::INFINITY,
+            };
+            let may = scene.may_hit_emitter(&ray);
+            rejected += u64::from(!may);
+            if let Some(hit) = scene.intersect(&ray) {
+                if scene.objects[hit.object as usize].light.is_some() {
+                    hits += 1;
+                    assert!(may, "{name}: ray {i} hits a light the box test rejected");
+                }
+            }
+        }
+        if scene.emitter_bounds.is_empty() {
+            // Point lights only (glossy-floor): nothing to find, every ray skips its trace.
+            assert_eq!((hits, rejected), (0, n), "{name}");
+            continue;
+        }
+        assert!(hits > 100, "{name}: only {hits} rays hit a light");
+        assert!(rejected > n / 2, "{name}: rejected only {rejected} of {n}");
+    }
+}

@@ -150,8 +150,11 @@ pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut T
     if f == Rgb::ZERO {
         return l;
     }
-    stats.bounce_rays += 1;
     let ray = sh.sp.spawn_ray(wi);
+    if !scene.may_hit_emitter(&ray) {
+        return l;
+    }
+    stats.bounce_rays += 1;
     if let Some(hit) = scene.intersect(&ray) {
         let le = emitted(scene, &hit, -wi);
         if le != Rgb::ZERO {

@@ -357,6 +357,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     let light_distr = Distribution1D::new(&powers);
     let background = ctx.colour("background", desc.background.unwrap_or(Vec3::ZERO))?;
 
+    let emitter_bounds = emitter_bounds(&bvh, &lights);
     Ok(Scene {
         camera,
         materials,
@@ -365,6 +366,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         bvh,
         lights,
         light_distr,
+        emitter_bounds,
         background,
         bounds,
         bvh_build_seconds,
@@ -571,6 +573,28 @@ fn area_lights(bvh: &Bvh, objects: &mut [Object], emissions: &[Option<Rgb>]) -> 
         }));
     }
     lights
+}
+
+/// One box around each area light's primitives, padded so that a slab test against it is
+/// conservative (see `Scene::may_hit_emitter`).
+fn emitter_bounds(bvh: &Bvh, lights: &[Light]) -> Vec<(Vec3, Vec3)> {
+    lights
+        .iter()
+        .filter_map(|l| match l {
+            Light::Area(a) => Some(a.prims.iter().fold(
+                (Vec3::INFINITY, Vec3::NEG_INFINITY),
+                |(lo, hi), &i| {
+                    let (plo, phi) = bvh.prims[i as usize].shape.bounds();
+                    (lo.min(plo), hi.max(phi))
+                },
+            )),
+            _ => None,
+        })
+        .map(|(lo, hi)| {
+            let pad = (lo.abs().max(hi.abs()) + (hi - lo)) * 1e-4;
+            (lo - pad, hi + pad)
+        })
+        .collect()
 }
 
 /// One light of the scene's `lights` list. Directional lights cover the scene's bounding

@@ -81,6 +81,8 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// Light selection by power (luminance of phi), shared by photon emission and direct lighting.
     pub light_distr: Distribution1D,
+    /// A padded box around each area light (`may_hit_emitter`).
+    pub emitter_bounds: Vec<(Vec3, Vec3)>,
     pub background: Rgb,
     pub bounds: (Vec3, Vec3),
     pub bvh_build_seconds: f64,
@@ -107,6 +109,27 @@ impl Scene {
             t: rec.t,
             object: p.object,
             prim,
+        })
+    }
+
+    /// False only if the ray (t ≥ 0, unbounded) misses every area light's box, so that it
+    /// cannot hit an emitter: direct lighting's BSDF-sampled rays skip their trace then.
+    /// Conservative: boxes are padded by 1e-4 of their coordinates, and an axis whose slab
+    /// arithmetic is undefined (0 × ∞) does not constrain.
+    pub fn may_hit_emitter(&self, ray: &Ray) -> bool {
+        let inv = ray.d.recip();
+        self.emitter_bounds.iter().any(|&(lo, hi)| {
+            let (mut t_near, mut t_far) = (f32::NEG_INFINITY, f32::INFINITY);
+            for a in 0..3 {
+                let t0 = (lo[a] - ray.o[a]) * inv[a];
+                let t1 = (hi[a] - ray.o[a]) * inv[a];
+                if t0.is_nan() || t1.is_nan() {
+                    continue;
+                }
+                t_near = t_near.max(t0.min(t1));
+                t_far = t_far.min(t0.max(t1));
+            }
+            t_near <= t_far * (1.0 + 4.0 * f32::EPSILON) && t_far >= 0.0
         })
     }
 
