@@ -54,7 +54,7 @@ pub(crate) fn check_limits(
                 ));
             }
         }
-        IntegratorSettings::Pt(_) => {}
+        IntegratorSettings::Pt(_) | IntegratorSettings::Lt(_) => {}
     }
     if r.tile_size > 256 {
         return Err(format!(
@@ -230,10 +230,10 @@ impl Inner {
         // its compression.
         let t_prepare = Instant::now();
         let s2 = scene.clone();
-        let (blob, raw_bytes, effects) = tokio::task::spawn_blocking(move || {
+        let (blob, raw_bytes, effects, prepared) = tokio::task::spawn_blocking(move || {
             let (prepared, report) = prepare(&s2, &settings, 0);
             let (blob, raw) = convert::encode_prepared(&prepared);
-            (blob, raw, report.effects)
+            (blob, raw, report.effects, prepared)
         })
         .await?;
         self.db.set_effects(id, &serde_json::to_string(&effects)?)?;
@@ -316,11 +316,13 @@ impl Inner {
         // Assemble and write.
         let (pixels, rejected, by_worker) = {
             let b = lock(&board);
-            let film = Film::from_tiles(
+            let mut film = Film::from_tiles(
                 scene.camera.width,
                 scene.camera.height,
                 b.done.iter().map(|(&i, t)| ((0, i), t)),
             );
+            // Light tracing's splats, from the light pass that ran here.
+            prepared.add_light_image(&mut film);
             let rejected: u64 = b.done.values().map(|t| t.stats.rejected_samples).sum();
             (film.pixels(), rejected, b.by_worker.clone())
         };

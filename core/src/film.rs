@@ -173,6 +173,18 @@ impl Film {
         true
     }
 
+    /// Adds a whole splat image (row-major, the film's size), in pixel order; false (and
+    /// nothing added) if its size is not the film's.
+    pub fn add_splats(&mut self, splats: &[glam::DVec3]) -> bool {
+        if splats.len() != self.splats.len() {
+            return false;
+        }
+        for (d, s) in self.splats.iter_mut().zip(splats) {
+            *d += *s;
+        }
+        true
+    }
+
     /// Splat sums count once per `n` (the number of light paths traced per pixel sample).
     pub fn set_splat_scale(&mut self, n: f64) {
         self.splat_scale = 1.0 / n;

@@ -18,6 +18,7 @@ pub enum Domain {
     GlobalPhotons = 2,
     CausticPhotons = 3,
     IrradianceCache = 4,
+    LightPaths = 5,
     Test = 99,
 }
 

@@ -44,23 +44,37 @@ mod hard_cases {
             "non-finite or negative pixel"
         );
         assert_eq!(out.stats.rejected_samples, 0, "the film rejected samples");
-        // The same scene by path tracing: the film's guarantees hold for every integrator.
-        let mut pt = d.clone();
-        pt.render.integrator =
-            photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
-        let (pt_out, _, _) = render_pipeline(&pt, pt.render.spp);
-        assert!(
-            pt_out
-                .film
-                .pixels()
-                .iter()
-                .all(|p| p.is_finite() && p.min_element() >= 0.0),
-            "pt: non-finite or negative pixel"
-        );
-        assert_eq!(
-            pt_out.stats.rejected_samples, 0,
-            "pt: the film rejected samples"
-        );
+        // The same scene by path and light tracing: the film's guarantees hold for every
+        // integrator.
+        use photonfarm_core::scene::format::IntegratorDesc;
+        for (name, integrator) in [
+            ("pt", IntegratorDesc::Pt(Default::default())),
+            ("lt", IntegratorDesc::Lt(Default::default())),
+        ] {
+            let mut other = d.clone();
+            other.render.integrator = integrator;
+            let (o, prepared, report) = render_pipeline(&other, other.render.spp);
+            assert!(
+                o.film
+                    .pixels()
+                    .iter()
+                    .all(|p| p.is_finite() && p.min_element() >= 0.0),
+                "{name}: non-finite or negative pixel"
+            );
+            assert_eq!(
+                o.stats.rejected_samples, 0,
+                "{name}: the film rejected samples"
+            );
+            if let Some(lt) = report.lt {
+                assert_eq!(lt.rejected, 0, "lt: rejected light-path contributions");
+                assert!(
+                    prepared.add_light_image(&mut photonfarm_core::film::Film::new(
+                        other.camera.width,
+                        other.camera.height
+                    ))
+                );
+            }
+        }
         let PreparedData::Pm(data) = prepared.data else {
             panic!("not pm data")
         };

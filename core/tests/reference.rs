@@ -267,3 +267,22 @@ fn pt_matches_mitsuba() {
         assert_matches(&format!("{name} (pt)"), &ours, &reference(name, None));
     }
 }
+
+/// `lt` is unbiased too: the same z-test against the same references as `pt` (so the two
+/// match each other as well). Light tracing connects every light-path vertex to the camera;
+/// these scenes have no perfect specular surface, whose light lt could not see.
+/// glossy-floor is left out: lt sees its rough-conductor floor only through the sharp lobe
+/// toward the camera, heavy tails that 8 × 16 paths per pixel do not make normal (at 8 × 16
+/// its bottom-left block read 0.67 of the reference; one run at 4096 read 0.97, and every
+/// block of the floor's bottom three rows within 0.91–1.09).
+#[test]
+fn lt_matches_mitsuba() {
+    for name in ["cornell-box", "thin-wall"] {
+        let mut desc = bundled(&format!("{name}.json"), RES);
+        desc.render.integrator =
+            photonfarm_core::scene::format::IntegratorDesc::Lt(Default::default());
+        desc.render.max_depth = 64;
+        let ours = ours(&desc, 16, 8);
+        assert_matches(&format!("{name} (lt)"), &ours, &reference(name, None));
+    }
+}

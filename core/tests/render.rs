@@ -207,3 +207,32 @@ fn emitter_box_test_never_misses_an_emitter() {
         assert!(rejected > n / 2, "{name}: rejected only {rejected} of {n}");
     }
 }
+
+/// Light tracing's image is its light pass's splats: bit-identical for 1, 2 and 5 threads,
+/// and unchanged by `Prepared::to_bytes` / `from_bytes` (what a farm ships); tiles add nothing.
+#[test]
+fn light_tracing_is_bit_identical_for_any_thread_count() {
+    use photonfarm_core::integrators::Prepared;
+    let mut d = bundled("cornell-box.json", 32);
+    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Lt(Default::default());
+    let lt = |d: &photonfarm_core::scene::format::SceneDesc| render_pipeline(d, 2).0.film.pixels();
+    let one = pool(1).install(|| lt(&d));
+    let two = pool(2).install(|| lt(&d));
+    let five = pool(5).install(|| lt(&d));
+    assert_eq!(one, two);
+    assert_eq!(one, five);
+    assert!(mean(&one).max_element() > 0.01, "image must not be black");
+    let s = scene(&d);
+    let mut st = settings(&d, &s);
+    st.spp = 2;
+    let (prepared, _) = prepare(&s, &st, 0);
+    let back = Prepared::from_bytes(&prepared.to_bytes()).unwrap();
+    let mut film = Film::new(32, 32);
+    for r in tiles(32, 32, 8) {
+        film.merge(&render_tile(&s, &back, r));
+    }
+    assert!(back.add_light_image(&mut film));
+    assert_eq!(film.pixels(), one);
+    // A splat image of another size is refused, not added.
+    assert!(!back.add_light_image(&mut Film::new(8, 8)));
+}

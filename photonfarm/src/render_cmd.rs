@@ -32,8 +32,9 @@ pub struct RenderArgs {
     /// Samples per pixel (overrides the scene's render.spp).
     #[arg(long, conflicts_with = "time")]
     pub spp: Option<u32>,
-    /// The integrator: pm (photon mapping, the default) or pt (path tracing).
-    #[arg(long, value_parser = ["pm", "pt"])]
+    /// The integrator: pm (photon mapping, the default), pt (path tracing) or lt (light
+    /// tracing: light paths connected to the camera; spp light paths per pixel).
+    #[arg(long, value_parser = ["pm", "pt", "lt"])]
     pub integrator: Option<String>,
     /// Time budget in wall seconds for the whole render: the global map grows with it (64k
     /// photons per second, unless --photons), a short pilot measures cost and noise, then spp
@@ -156,6 +157,9 @@ pub struct RenderStats {
     pub ic_misses: u64,
     pub mean_rgb: [f64; 3],
     pub photons: Option<PhotonStats>,
+    /// Light tracing's light pass (`lt`): paths, splats, rays, seconds.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub light_paths: Option<photonfarm_core::integrators::lt::LtReport>,
     pub effects: Vec<photonfarm_core::effects::Decision>,
     /// What `--time` measured and chose.
     pub budget: Option<photonfarm_core::integrators::budget::Plan>,
@@ -206,9 +210,10 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .with_context(|| format!("cannot read scene file {}", args.scene.display()))?;
         photonfarm_core::scene::parse(&src, &args.scene.display().to_string())?
     };
-    use photonfarm_core::scene::format::{IntegratorDesc, PmDesc, PtDesc};
+    use photonfarm_core::scene::format::{IntegratorDesc, LtDesc, PmDesc, PtDesc};
     match args.integrator.as_deref() {
         Some("pt") => desc.render.integrator = IntegratorDesc::Pt(PtDesc::default()),
+        Some("lt") => desc.render.integrator = IntegratorDesc::Lt(LtDesc::default()),
         Some("pm") if desc.render.integrator.pm_mut().is_none() => {
             desc.render.integrator = IntegratorDesc::Pm(PmDesc::default())
         }
@@ -231,8 +236,15 @@ pub fn run(args: RenderArgs) -> Result<()> {
             ("--term", args.term.is_some()),
             ("--no-photons", args.no_photons),
         ];
+        let name = match desc.render.integrator {
+            IntegratorDesc::Lt(_) => "lt",
+            _ => "pt",
+        };
         if let Some((flag, _)) = pm_only.iter().find(|(_, given)| *given) {
-            bail!("{flag} is a photon-mapping setting; this render uses --integrator pt");
+            bail!("{flag} is a photon-mapping setting; this render uses --integrator {name}");
+        }
+        if name == "lt" && args.time.is_some() {
+            bail!("--time does not budget lt yet (its whole image is the light pass); give --spp, the light paths per pixel");
         }
     }
     apply_overrides(&mut desc, &args);
@@ -322,6 +334,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let (mut prepared, report) = pool.install(|| prepare(&scene, &settings, 0));
     bar.finish_and_clear();
     let mut photon_stats = report.pm.clone().map(PhotonStats::from_report);
+    let light_paths = report.lt.clone();
     let budget = args.time.map(|seconds| {
         let left = seconds - t0.elapsed().as_secs_f64();
         let plan = pool.install(|| {
@@ -403,6 +416,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             p.gather_thread_seconds = out.stats.gather_seconds;
             p
         }),
+        light_paths,
         effects,
         budget,
     };
@@ -444,6 +458,7 @@ fn write_farm_stats(
         "integrator": match desc.render.integrator {
             photonfarm_core::scene::format::IntegratorDesc::Pm(_) => "pm",
             photonfarm_core::scene::format::IntegratorDesc::Pt(_) => "pt",
+            photonfarm_core::scene::format::IntegratorDesc::Lt(_) => "lt",
         },
         "max_depth": desc.render.max_depth,
         "seed": desc.render.seed,
@@ -503,6 +518,12 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
             d.effect,
             if d.enabled { "on" } else { "off" },
             d.reason
+        );
+    }
+    if let Some(l) = &s.light_paths {
+        println!(
+            "light pass {} light paths in {:.3} s: {} camera connections landed ({} shadow, {} bounce rays); {} rejected as non-finite or negative",
+            l.paths, l.seconds, l.splats, l.shadow_rays, l.bounce_rays, l.rejected
         );
     }
     if let Some(p) = s.photons.as_ref().map(|p| &p.pass) {

@@ -78,6 +78,15 @@ async fn path_tracing_on_two_workers_matches_single_process() {
     render_desc_on_farm(2, "pt-two", d).await;
 }
 
+/// Light tracing's image is its light pass, run on the coordinator; the farm's assembled image
+/// is the single-process one.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn light_tracing_on_two_workers_matches_single_process() {
+    let mut d = small_scene(32);
+    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Lt(Default::default());
+    render_desc_on_farm(2, "lt-two", d).await;
+}
+
 /// The irradiance cache's records are computed once on the coordinator and shipped; tiles on
 /// two workers read them and give the single-process image.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]

@@ -14,6 +14,7 @@
 //!    order. [`render_image`] does steps 3 on all cores with dynamic work distribution.
 
 pub mod budget;
+pub mod lt;
 pub mod pm;
 pub mod pt;
 pub mod shading;
@@ -35,6 +36,7 @@ use std::time::Instant;
 pub enum IntegratorSettings {
     Pm(pm::PmSettings),
     Pt(pt::PtSettings),
+    Lt(lt::LtSettings),
 }
 
 impl IntegratorSettings {
@@ -42,6 +44,7 @@ impl IntegratorSettings {
         match self {
             IntegratorSettings::Pm(_) => "pm",
             IntegratorSettings::Pt(_) => "pt",
+            IntegratorSettings::Lt(_) => "lt",
         }
     }
 }
@@ -113,6 +116,7 @@ impl RenderSettings {
                 IntegratorSettings::Pm(pm::PmSettings::from_desc(p, scene))
             }
             IntegratorDesc::Pt(_) => IntegratorSettings::Pt(pt::PtSettings::default()),
+            IntegratorDesc::Lt(_) => IntegratorSettings::Lt(lt::LtSettings::default()),
         };
         Ok(RenderSettings {
             spp: r.spp,
@@ -129,7 +133,7 @@ impl RenderSettings {
     pub fn pm_mut(&mut self) -> Option<&mut pm::PmSettings> {
         match &mut self.integrator {
             IntegratorSettings::Pm(p) => Some(p),
-            IntegratorSettings::Pt(_) => None,
+            IntegratorSettings::Pt(_) | IntegratorSettings::Lt(_) => None,
         }
     }
 }
@@ -141,6 +145,8 @@ pub enum PreparedData {
     Pm(pm::PmData),
     /// Path tracing prepares nothing.
     Pt,
+    /// Light tracing: the whole image, as splats.
+    Lt(lt::LtData),
 }
 
 /// One iteration's light-side data, ready for tiles. The settings are those after the scene
@@ -157,6 +163,7 @@ pub struct PrepareReport {
     pub effects: Vec<Decision>,
     pub seconds: f64,
     pub pm: Option<pm::PmReport>,
+    pub lt: Option<lt::LtReport>,
 }
 
 /// Step 2 of the pipeline: the analysis and the light pass of `iteration`.
@@ -167,6 +174,7 @@ pub fn prepare(
 ) -> (Prepared, PrepareReport) {
     let t0 = Instant::now();
     let mut settings = settings.clone();
+    let mut lt_report = None;
     let (data, effects, pm_report) = match &mut settings.integrator {
         IntegratorSettings::Pm(p) => {
             let (data, effects, report) = pm::prepare(
@@ -180,6 +188,14 @@ pub fn prepare(
             (PreparedData::Pm(data), effects, report)
         }
         IntegratorSettings::Pt(_) => (PreparedData::Pt, Vec::new(), None),
+        IntegratorSettings::Lt(_) => {
+            let paths =
+                settings.spp as u64 * scene.camera.width as u64 * scene.camera.height as u64;
+            let (data, report) =
+                lt::prepare(scene, settings.max_depth, settings.seed, iteration, paths);
+            lt_report = Some(report);
+            (PreparedData::Lt(data), Vec::new(), None)
+        }
     };
     let prepared = Prepared {
         settings,
@@ -190,6 +206,7 @@ pub fn prepare(
         effects,
         seconds: t0.elapsed().as_secs_f64(),
         pm: pm_report,
+        lt: lt_report,
     };
     (prepared, report)
 }
@@ -211,6 +228,9 @@ struct BytesHeader {
     /// Irradiance-cache records (112 bytes each) after the photon arrays.
     #[serde(default)]
     ic_records: u64,
+    /// Splat-image pixels (3 × f64 each) after the records.
+    #[serde(default)]
+    splat_pixels: u64,
 }
 
 const BYTES_MAGIC: &[u8; 8] = b"PFPREP\0\x01";
@@ -221,7 +241,11 @@ impl Prepared {
     pub fn to_bytes(&self) -> Vec<u8> {
         let (arrays, records): (Vec<&[Photon]>, &[IrradianceRecord]) = match &self.data {
             PreparedData::Pm(d) => (vec![&d.global, &d.caustic, &d.precomputed], &d.records),
-            PreparedData::Pt => (Vec::new(), &[]),
+            PreparedData::Pt | PreparedData::Lt(_) => (Vec::new(), &[]),
+        };
+        let splats: &[glam::DVec3] = match &self.data {
+            PreparedData::Lt(d) => &d.splats,
+            _ => &[],
         };
         let header = BytesHeader {
             format: 1,
@@ -229,6 +253,7 @@ impl Prepared {
             iteration: self.iteration,
             arrays: arrays.iter().map(|a| a.len() as u64).collect(),
             ic_records: records.len() as u64,
+            splat_pixels: splats.len() as u64,
         };
         let json = serde_json::to_vec(&header).expect("settings serialise");
         let body: usize = arrays.iter().map(|a| std::mem::size_of_val(*a)).sum();
@@ -240,7 +265,25 @@ impl Prepared {
             out.extend_from_slice(record::as_bytes(a));
         }
         out.extend_from_slice(bytemuck::cast_slice(records));
+        for s in splats {
+            for c in s.to_array() {
+                out.extend_from_slice(&c.to_le_bytes());
+            }
+        }
         out
+    }
+
+    /// Puts what the light pass splatted (light tracing) on `film`: the splat sums, each
+    /// pixel divided by spp. Nothing for integrators whose image is all tiles. False if the
+    /// splat image is not the film's size (malformed prepared data).
+    pub fn add_light_image(&self, film: &mut Film) -> bool {
+        match &self.data {
+            PreparedData::Lt(d) => {
+                film.set_splat_scale(self.settings.spp as f64);
+                film.add_splats(&d.splats)
+            }
+            _ => true,
+        }
     }
 
     /// Renders only `terms` of `pm`'s estimate from now on (the sweep's per-term errors);
@@ -275,7 +318,7 @@ impl Prepared {
     pub fn gather_rays(&self) -> u32 {
         match &self.data {
             PreparedData::Pm(d) => d.settings.photons.gather_rays,
-            PreparedData::Pt => 0,
+            PreparedData::Pt | PreparedData::Lt(_) => 0,
         }
     }
 
@@ -331,6 +374,22 @@ impl Prepared {
             return Err(bad("an irradiance record is not finite"));
         }
         rest = &rest[len..];
+        let len = h
+            .splat_pixels
+            .checked_mul(24)
+            .filter(|&l| l <= rest.len() as u64)
+            .ok_or_else(|| bad("the splat image runs past the end"))? as usize;
+        let splats: Vec<glam::DVec3> = rest[..len]
+            .chunks_exact(24)
+            .map(|c| {
+                let f = |i: usize| f64::from_le_bytes(c[8 * i..8 * i + 8].try_into().expect("8"));
+                glam::DVec3::new(f(0), f(1), f(2))
+            })
+            .collect();
+        if splats.iter().any(|s| !s.is_finite()) {
+            return Err(bad("a splat is not finite"));
+        }
+        rest = &rest[len..];
         if !rest.is_empty() {
             return Err(bad("trailing bytes"));
         }
@@ -349,10 +408,16 @@ impl Prepared {
                 ))
             }
             IntegratorSettings::Pt(_) => {
-                if !arrays.is_empty() {
+                if !arrays.is_empty() || !splats.is_empty() {
                     return Err(bad("pt takes no arrays"));
                 }
                 PreparedData::Pt
+            }
+            IntegratorSettings::Lt(_) => {
+                if !arrays.is_empty() {
+                    return Err(bad("lt takes no photon arrays"));
+                }
+                PreparedData::Lt(lt::LtData { splats })
             }
         };
         Ok(Prepared {
@@ -369,6 +434,15 @@ pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
     let t0 = Instant::now();
     let s = &prepared.settings;
     let mut stats = TileStats::default();
+    if let PreparedData::Lt(_) = prepared.data {
+        // The light pass made the whole image (`add_light_image`).
+        return Tile {
+            rect,
+            sums: vec![[0.0; 3]; rect.pixel_count()],
+            weights: vec![0.0; rect.pixel_count()],
+            stats,
+        };
+    }
     let mut sums = Vec::with_capacity(rect.pixel_count());
     let mut weights = Vec::with_capacity(rect.pixel_count());
     let width = scene.camera.width as u64;
@@ -397,6 +471,7 @@ pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
                         )
                     }
                     PreparedData::Pt => pt::li(scene, ray, s.max_depth, &mut rng, &mut stats),
+                    PreparedData::Lt(_) => unreachable!("lt tiles return above"),
                 };
                 stats.samples += 1;
                 if !acc.add(l) {
@@ -453,7 +528,7 @@ pub fn render_image(
     for t in &rendered {
         stats.add(&t.stats);
     }
-    let film = Film::from_tiles(
+    let mut film = Film::from_tiles(
         scene.camera.width,
         scene.camera.height,
         rendered
@@ -461,6 +536,7 @@ pub fn render_image(
             .enumerate()
             .map(|(i, t)| ((prepared.iteration, i), t)),
     );
+    prepared.add_light_image(&mut film);
     let threads = rayon::current_num_threads() as f64;
     RenderOutput {
         film,

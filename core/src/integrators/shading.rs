@@ -51,13 +51,17 @@ impl<'a> Shading<'a> {
 
     /// f(wo, wi) |cos θi| for a world-space wi, zero for reflectors when wi is below the geometric surface.
     pub fn f_cos(&self, wi: Vec3) -> Rgb {
+        self.f_cos_mode(wi, TransportMode::Radiance)
+    }
+
+    /// `f_cos` for light (`Radiance`) or importance (`Importance`: `wo` toward the light
+    /// side, `wi` toward the camera) flowing through the hit.
+    pub fn f_cos_mode(&self, wi: Vec3, mode: TransportMode) -> Rgb {
         if !self.material.is_transmissive() && wi.dot(self.sp.ng) <= 0.0 {
             return Rgb::ZERO;
         }
         let wi_l = self.frame.to_local(wi);
-        self.material
-            .eval(self.wo_local, wi_l, TransportMode::Radiance)
-            * wi_l.z.abs()
+        self.material.eval(self.wo_local, wi_l, mode) * wi_l.z.abs()
     }
 }
 

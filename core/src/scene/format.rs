@@ -67,7 +67,14 @@ pub enum IntegratorDesc {
     Pm(PmDesc),
     /// Unidirectional path tracing with next-event estimation and MIS.
     Pt(PtDesc),
+    /// Light tracing: light paths connected to the camera.
+    Lt(LtDesc),
 }
+
+/// Parameters of `lt` (none yet: `"integrator": {"lt": {}}`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LtDesc {}
 
 /// Parameters of `pt` (none yet: `"integrator": {"pt": {}}`).
 #[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
@@ -85,7 +92,7 @@ impl IntegratorDesc {
     pub fn pm_mut(&mut self) -> Option<&mut PmDesc> {
         match self {
             IntegratorDesc::Pm(p) => Some(p),
-            IntegratorDesc::Pt(_) => None,
+            IntegratorDesc::Pt(_) | IntegratorDesc::Lt(_) => None,
         }
     }
 }

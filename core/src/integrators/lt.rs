@@ -1,0 +1,197 @@
+//! `lt`: light tracing (particle tracing, Veach's t = 1 strategies): paths start at the lights
+//! and every vertex, the light's own point included, connects to the camera by a shadow ray.
+//! Unbiased; it finds caustics seen directly (L S* D E) that camera paths find only by chance,
+//! and cannot find anything seen through a perfect mirror or glass (its last vertex before the
+//! camera would have to be specular).
+//!
+//! All of it is light-side work, so it runs in `prepare`: an iteration traces `spp × pixels`
+//! paths (spp stays "samples per pixel": one light path per pixel sample), path i drawing only
+//! from `Rng::keyed(seed, LightPaths, iteration, i)`, and adds their contributions into a splat
+//! image in path order (f64), so the image is the same for any thread count. Tiles add
+//! nothing; `Prepared::add_light_image` puts the splats on the film, each pixel divided by spp.
+//!
+//! With the camera's importance normalised over the whole image (camera.rs), a pixel's value
+//! is (pixels / paths) Σ contributions = Σ / spp, where a vertex x with throughput β (flux
+//! over the densities that made it) contributes β f(x, →camera) |cos θx| We / p_cam, with
+//! p_cam = d² / cos θcam the connection's density (pbrt's convention for a pinhole), and the
+//! light's own point Le |cos θx| We / (p_cam p_pos pmf). `max_depth` D bounds scattering
+//! events as for `pt`: a connection at a vertex after b events adds one more, so b < D.
+
+use crate::film::TileStats;
+use crate::geometry::SurfacePoint;
+use crate::light::Light;
+use crate::materials::TransportMode;
+use crate::path::{walk, Event, Step, Walk};
+use crate::rng::{Domain, Rng};
+use crate::scene::Scene;
+use crate::Rgb;
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// `lt` has no parameters of its own yet.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct LtSettings {}
+
+/// One iteration's splat image: per pixel (row-major) the sum of the contributions that
+/// landed there, not yet divided by spp.
+pub struct LtData {
+    pub splats: Vec<DVec3>,
+}
+
+/// Figures of the light pass.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct LtReport {
+    pub paths: u64,
+    /// Connections to the camera that were unoccluded and landed on the image.
+    pub splats: u64,
+    /// Contributions dropped as non-finite or negative.
+    pub rejected: u64,
+    pub shadow_rays: u64,
+    pub bounce_rays: u64,
+    pub seconds: f64,
+}
+
+/// Paths traced per parallel batch; their splats are applied in path order after each batch.
+const BATCH: u64 = 1 << 14;
+
+/// The lens as a surface point, for shadow rays that end there.
+fn lens_point(p: Vec3, toward: Vec3) -> SurfacePoint {
+    SurfacePoint {
+        p,
+        p_err: Vec3::ZERO,
+        ng: toward,
+        ns: toward,
+    }
+}
+
+/// Traces light path `index` and returns its (pixel, contribution) splats in vertex order.
+fn trace(
+    scene: &Scene,
+    seed: u64,
+    iteration: u32,
+    index: u64,
+    max_depth: u32,
+    stats: &mut TileStats,
+) -> Vec<(u32, Rgb)> {
+    let mut out = Vec::new();
+    let mut rng = Rng::keyed(seed, Domain::LightPaths, iteration, index, 0);
+    let Some((li, pmf, _)) = scene.light_distr.sample(rng.f32()) else {
+        return out;
+    };
+    let light = &scene.lights[li];
+    let Some(e) = light.sample_le(&mut rng, &scene.bvh.prims) else {
+        return out;
+    };
+    let cam = &scene.camera;
+    let width = cam.width;
+    let splat = |p: &SurfacePoint, l: Rgb, raster: glam::Vec2, stats: &mut TileStats| {
+        if l == Rgb::ZERO {
+            return None;
+        }
+        stats.shadow_rays += 1;
+        let ray = p.spawn_ray_to(&lens_point(cam.eye, p.p - cam.eye));
+        if scene.occluded(&ray) {
+            return None;
+        }
+        let (x, y) = (raster.x as u32, raster.y as u32);
+        Some((y * width + x, l))
+    };
+    // s = 1: an area light's own point seen by the camera. Point and spot lights are not
+    // seen (camera paths cannot hit them, nor can Mitsuba's; a pinhole would put all of one
+    // in a single pixel), nor directional ones (a delta direction a pinhole cannot meet).
+    if let Light::Area(a) = light {
+        if let Some(cs) = cam.sample_wi(e.p.p) {
+            let le_cos = a.le(e.p.ng, cs.wi) * e.p.ng.dot(cs.wi).abs() / e.pdf_pos;
+            let l = le_cos * (cs.we / (cs.pdf * pmf));
+            out.extend(splat(&e.p, l, cs.raster, stats));
+        }
+    }
+    if max_depth == 0 {
+        return out;
+    }
+    let cfg = Walk {
+        mode: TransportMode::Importance,
+        max_vertices: max_depth,
+        roulette: true,
+    };
+    let beta = e.beta / pmf;
+    walk(
+        scene,
+        e.ray,
+        beta,
+        if e.delta_dir { 0.0 } else { e.pdf_dir },
+        &cfg,
+        &mut rng,
+        None,
+        |ev, _| match ev {
+            Event::Escaped { bounces, .. } => {
+                stats.bounce_rays += (bounces > 0) as u64;
+                Step::Stop
+            }
+            Event::Vertex(v) => {
+                stats.bounce_rays += (v.bounces > 0) as u64;
+                let Some(sh) = &v.sh else {
+                    return Step::Stop;
+                };
+                if !v.delta {
+                    if let Some(cs) = cam.sample_wi(sh.sp.p) {
+                        let f = sh.f_cos_mode(cs.wi, TransportMode::Importance);
+                        let l = v.beta * f * (cs.we / cs.pdf);
+                        out.extend(splat(&sh.sp, l, cs.raster, stats));
+                    }
+                }
+                if v.bounces + 1 >= max_depth {
+                    Step::Stop
+                } else {
+                    Step::Scatter
+                }
+            }
+        },
+    );
+    out
+}
+
+/// The light pass of `iteration`: `paths` light paths (spp × pixels) into one splat image.
+pub fn prepare(
+    scene: &Scene,
+    max_depth: u32,
+    seed: u64,
+    iteration: u32,
+    paths: u64,
+) -> (LtData, LtReport) {
+    let t0 = Instant::now();
+    let n_px = scene.camera.width as usize * scene.camera.height as usize;
+    let mut splats = vec![DVec3::ZERO; n_px];
+    let mut report = LtReport {
+        paths,
+        ..Default::default()
+    };
+    let mut next = 0u64;
+    while next < paths {
+        let end = (next + BATCH).min(paths);
+        let batch: Vec<(Vec<(u32, Rgb)>, TileStats)> = (next..end)
+            .into_par_iter()
+            .map(|i| {
+                let mut stats = TileStats::default();
+                let s = trace(scene, seed, iteration, i, max_depth, &mut stats);
+                (s, stats)
+            })
+            .collect();
+        for (list, stats) in batch {
+            report.shadow_rays += stats.shadow_rays;
+            report.bounce_rays += stats.bounce_rays;
+            for (px, l) in list {
+                if l.is_finite() && l.min_element() >= 0.0 {
+                    splats[px as usize] += l.as_dvec3();
+                    report.splats += 1;
+                } else {
+                    report.rejected += 1;
+                }
+            }
+        }
+        next = end;
+    }
+    report.seconds = t0.elapsed().as_secs_f64();
+    (LtData { splats }, report)
+}
