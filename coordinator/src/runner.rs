@@ -54,7 +54,21 @@ pub(crate) fn check_limits(
                 ));
             }
         }
+        IntegratorSettings::Ppm(p) => {
+            if p.photons as u64 > l.max_photons {
+                return Err(format!(
+                    "{} photons per iteration exceed the limit of {}",
+                    p.photons, l.max_photons
+                ));
+            }
+        }
         IntegratorSettings::Pt(_) | IntegratorSettings::Lt(_) => {}
+    }
+    if r.iterations > 1 {
+        return Err(format!(
+            "render.iterations {}: progressive jobs do not run on the farm yet; render them with `photonfarm render` (one machine)",
+            r.iterations
+        ));
     }
     if r.tile_size > 256 {
         return Err(format!(

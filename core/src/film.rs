@@ -173,6 +173,21 @@ impl Film {
         true
     }
 
+    /// Adds another film of the same size (another iteration): sums, weights and splats, in
+    /// pixel order. The splat scale is the caller's to set for the total.
+    pub fn add_film(&mut self, o: &Film) -> bool {
+        if (o.width, o.height) != (self.width, self.height) {
+            return false;
+        }
+        for (d, s) in self.sums.iter_mut().zip(&o.sums) {
+            *d += *s;
+        }
+        for (d, s) in self.weights.iter_mut().zip(&o.weights) {
+            *d += *s;
+        }
+        self.add_splats(&o.splats)
+    }
+
     /// Adds a whole splat image (row-major, the film's size), in pixel order; false (and
     /// nothing added) if its size is not the film's.
     pub fn add_splats(&mut self, splats: &[glam::DVec3]) -> bool {

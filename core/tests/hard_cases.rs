@@ -44,12 +44,19 @@ mod hard_cases {
             "non-finite or negative pixel"
         );
         assert_eq!(out.stats.rejected_samples, 0, "the film rejected samples");
-        // The same scene by path and light tracing: the film's guarantees hold for every
-        // integrator.
+        // The same scene by path tracing, light tracing and progressive photon mapping: the
+        // film's guarantees hold for every integrator.
         use photonfarm_core::scene::format::IntegratorDesc;
         for (name, integrator) in [
             ("pt", IntegratorDesc::Pt(Default::default())),
             ("lt", IntegratorDesc::Lt(Default::default())),
+            (
+                "ppm",
+                IntegratorDesc::Ppm(photonfarm_core::scene::format::PpmDesc {
+                    photons: 2000,
+                    ..Default::default()
+                }),
+            ),
         ] {
             let mut other = d.clone();
             other.render.integrator = integrator;

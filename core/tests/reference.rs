@@ -286,3 +286,53 @@ fn lt_matches_mitsuba() {
         assert_matches(&format!("{name} (lt)"), &ours, &reference(name, None));
     }
 }
+
+/// `ppm` is consistent: each iteration is a fresh map merged with a radius that shrinks as
+/// i^((α−1)/2), so the average's error against the reference falls with the iterations, and
+/// so does its bias part (the error of 8×8 block means, where the noise of 64 pixels averages
+/// down). K&Z predict, at α = 0.75, noise ∝ N^−0.375 and bias ∝ N^−0.25: from 1 to 16
+/// iterations at least a factor 2 and 1.5 (measured: see the eprintln).
+#[test]
+fn ppm_error_and_bias_fall_as_iterations_grow() {
+    use photonfarm_core::integrators::render_progressive;
+    use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
+    let mut desc = bundled("cornell-box.json", RES);
+    desc.render.integrator = IntegratorDesc::Ppm(PpmDesc {
+        photons: 50_000,
+        ..Default::default()
+    });
+    desc.render.spp = 4;
+    let reference = reference("cornell-box", None);
+    let refb = block_means(&reference.img);
+    let s = scene(&desc);
+    let st = settings(&desc, &s);
+    let rms = |a: &[DVec3], b: &[DVec3]| {
+        (a.iter()
+            .zip(b)
+            .map(|(x, y)| (*x - *y).length_squared() / 3.0)
+            .sum::<f64>()
+            / a.len() as f64)
+            .sqrt()
+    };
+    let errors: Vec<(f64, f64)> = [1u32, 4, 16]
+        .iter()
+        .map(|&n| {
+            let p = render_progressive(&s, &st, &|done, _| done >= n);
+            assert_eq!(p.iterations, n);
+            let px: Vec<DVec3> = p
+                .output
+                .film
+                .pixels()
+                .iter()
+                .map(|v| v.as_dvec3())
+                .collect();
+            (rms(&px, &reference.img), rms(&block_means(&px), &refb))
+        })
+        .collect();
+    eprintln!("ppm at 1, 4, 16 iterations: (pixel RMSE, block RMSE) {errors:?}");
+    for w in errors.windows(2) {
+        assert!(w[1].0 < w[0].0 && w[1].1 < w[0].1, "{errors:?}");
+    }
+    assert!(errors[2].0 < 0.5 * errors[0].0, "{errors:?}");
+    assert!(errors[2].1 < 0.67 * errors[0].1, "{errors:?}");
+}

@@ -236,3 +236,33 @@ fn light_tracing_is_bit_identical_for_any_thread_count() {
     // A splat image of another size is refused, not added.
     assert!(!back.add_light_image(&mut Film::new(8, 8)));
 }
+
+/// A progressive render (ppm: a fresh map per iteration) is bit-identical for any thread
+/// count, and its first iteration is the one-iteration render.
+#[test]
+fn progressive_render_is_bit_identical_for_any_thread_count() {
+    use photonfarm_core::integrators::render_progressive;
+    use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
+    let mut d = bundled("cornell-spheres.json", 32);
+    d.render.integrator = IntegratorDesc::Ppm(PpmDesc {
+        photons: 5000,
+        ..Default::default()
+    });
+    d.render.spp = 2;
+    let s = scene(&d);
+    let st = settings(&d, &s);
+    let run = |threads: usize, n: u32| {
+        pool(threads).install(|| {
+            render_progressive(&s, &st, &|done, _| done >= n)
+                .output
+                .film
+                .pixels()
+        })
+    };
+    let one = run(1, 3);
+    assert_eq!(one, run(2, 3));
+    assert_eq!(one, run(5, 3));
+    assert_ne!(one, run(2, 1), "iterations must add fresh light passes");
+    assert_eq!(run(2, 1), render_pipeline(&d, 2).0.film.pixels());
+    assert!(mean(&one).max_element() > 0.01, "image must not be black");
+}

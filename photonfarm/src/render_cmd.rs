@@ -29,13 +29,26 @@ pub struct RenderArgs {
     /// Override the image height.
     #[arg(long)]
     pub height: Option<u32>,
-    /// Samples per pixel (overrides the scene's render.spp).
-    #[arg(long, conflicts_with = "time")]
+    /// Samples per pixel (overrides the scene's render.spp); per iteration for progressive
+    /// renders. With --time only for lt and ppm (for pm and pt the budget picks spp).
+    #[arg(long)]
     pub spp: Option<u32>,
-    /// The integrator: pm (photon mapping, the default), pt (path tracing) or lt (light
-    /// tracing: light paths connected to the camera; spp light paths per pixel).
-    #[arg(long, value_parser = ["pm", "pt", "lt"])]
+    /// The integrator: pm (photon mapping, the default), pt (path tracing), lt (light
+    /// tracing: light paths connected to the camera; spp light paths per pixel) or ppm
+    /// (progressive photon mapping: a fresh map per iteration, shrinking radius).
+    #[arg(long, value_parser = ["pm", "pt", "lt", "ppm"])]
     pub integrator: Option<String>,
+    /// Iterations of a progressive render (overrides render.iterations): independent light
+    /// passes whose images average. With pt, lt and ppm, --time instead runs iterations until
+    /// the budget is crossed (the summary says how many ran).
+    #[arg(long, conflicts_with = "time")]
+    pub iterations: Option<u32>,
+    /// ppm: the first iteration's merge radius (scene units).
+    #[arg(long)]
+    pub radius: Option<f32>,
+    /// ppm: α of the radius schedule rᵢ = r₁ · i^((α−1)/2), in (0, 1).
+    #[arg(long)]
+    pub alpha: Option<f32>,
     /// Time budget in wall seconds for the whole render: the global map grows with it (64k
     /// photons per second, unless --photons), a short pilot measures cost and noise, then spp
     /// and gather rays are chosen to fill it (see the summary's `budget` line; `--stats-json`
@@ -157,7 +170,12 @@ pub struct RenderStats {
     pub ic_misses: u64,
     pub mean_rgb: [f64; 3],
     pub photons: Option<PhotonStats>,
-    /// Light tracing's light pass (`lt`): paths, splats, rays, seconds.
+    /// Iterations that ran (progressive renders; 1 otherwise).
+    pub iterations: u32,
+    /// `ppm`: the last iteration's light pass (photons, radius).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ppm: Option<photonfarm_core::integrators::ppm::PpmReport>,
+    /// Light tracing's light pass (`lt`): paths, splats, rays, seconds (all iterations).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub light_paths: Option<photonfarm_core::integrators::lt::LtReport>,
     pub effects: Vec<photonfarm_core::effects::Decision>,
@@ -210,18 +228,22 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .with_context(|| format!("cannot read scene file {}", args.scene.display()))?;
         photonfarm_core::scene::parse(&src, &args.scene.display().to_string())?
     };
-    use photonfarm_core::scene::format::{IntegratorDesc, LtDesc, PmDesc, PtDesc};
+    use photonfarm_core::scene::format::{IntegratorDesc, LtDesc, PmDesc, PpmDesc, PtDesc};
     match args.integrator.as_deref() {
         Some("pt") => desc.render.integrator = IntegratorDesc::Pt(PtDesc::default()),
         Some("lt") => desc.render.integrator = IntegratorDesc::Lt(LtDesc::default()),
+        Some("ppm") if !matches!(desc.render.integrator, IntegratorDesc::Ppm(_)) => {
+            desc.render.integrator = IntegratorDesc::Ppm(PpmDesc::default())
+        }
         Some("pm") if desc.render.integrator.pm_mut().is_none() => {
             desc.render.integrator = IntegratorDesc::Pm(PmDesc::default())
         }
         _ => {}
     }
     if desc.render.integrator.pm_mut().is_none() {
+        let is_ppm = matches!(desc.render.integrator, IntegratorDesc::Ppm(_));
         let pm_only = [
-            ("--photons", args.photons.is_some()),
+            ("--photons", args.photons.is_some() && !is_ppm),
             ("--caustic-photons", args.caustic_photons.is_some()),
             ("--global-radius", args.global_radius.is_some()),
             ("--caustic-radius", args.caustic_radius.is_some()),
@@ -238,14 +260,46 @@ pub fn run(args: RenderArgs) -> Result<()> {
         ];
         let name = match desc.render.integrator {
             IntegratorDesc::Lt(_) => "lt",
+            IntegratorDesc::Ppm(_) => "ppm",
             _ => "pt",
         };
         if let Some((flag, _)) = pm_only.iter().find(|(_, given)| *given) {
-            bail!("{flag} is a photon-mapping setting; this render uses --integrator {name}");
+            bail!("{flag} is a setting of pm (two-pass photon mapping); this render uses --integrator {name}");
         }
-        if name == "lt" && args.time.is_some() {
-            bail!("--time does not budget lt yet (its whole image is the light pass); give --spp, the light paths per pixel");
+    }
+    match &mut desc.render.integrator {
+        IntegratorDesc::Ppm(p) => {
+            if let Some(r) = args.radius {
+                p.radius = Some(r);
+            }
+            if let Some(a) = args.alpha {
+                p.alpha = a;
+            }
+            if let Some(n) = args.photons {
+                p.photons = n;
+            }
         }
+        _ => {
+            if let Some((flag, _)) = [
+                ("--radius", args.radius.is_some()),
+                ("--alpha", args.alpha.is_some()),
+            ]
+            .iter()
+            .find(|(_, given)| *given)
+            {
+                bail!("{flag} is a ppm setting; this render does not use --integrator ppm");
+            }
+        }
+    }
+    if let Some(n) = args.iterations {
+        desc.render.iterations = n;
+    }
+    let iterates = matches!(
+        desc.render.integrator,
+        IntegratorDesc::Lt(_) | IntegratorDesc::Ppm(_)
+    );
+    if args.time.is_some() && args.spp.is_some() && !iterates {
+        bail!("--spp and --time: for pm and pt the budget picks spp; drop one of them");
     }
     apply_overrides(&mut desc, &args);
     // Output folders are created up front, for local and farm renders alike.
@@ -334,8 +388,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let (mut prepared, report) = pool.install(|| prepare(&scene, &settings, 0));
     bar.finish_and_clear();
     let mut photon_stats = report.pm.clone().map(PhotonStats::from_report);
-    let light_paths = report.lt.clone();
-    let budget = args.time.map(|seconds| {
+    let mut light_paths = report.lt.clone();
+    use photonfarm_core::integrators::IntegratorSettings as IS;
+    // lt and ppm spend a time budget on iterations (each a fresh light pass), not on spp.
+    let iterate_for = args
+        .time
+        .filter(|_| matches!(settings.integrator, IS::Lt(_) | IS::Ppm(_)));
+    let budget = args.time.filter(|_| iterate_for.is_none()).map(|seconds| {
         let left = seconds - t0.elapsed().as_secs_f64();
         let plan = pool.install(|| {
             photonfarm_core::integrators::budget::plan(
@@ -375,7 +434,43 @@ pub fn run(args: RenderArgs) -> Result<()> {
         .expect("static template")
         .progress_chars("=> "),
     );
-    let out = pool.install(|| render_image(&scene, &prepared, &|| bar.inc(1)));
+    let mut out = pool.install(|| render_image(&scene, &prepared, &|| bar.inc(1)));
+    bar.finish_and_clear();
+    // Further iterations of a progressive render: each a fresh light pass, films added in
+    // iteration order (render_progressive's loop, continuing from the first iteration above).
+    let mut last_ppm = report.ppm.clone();
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new_spinner()
+    };
+    bar.enable_steady_tick(std::time::Duration::from_millis(100));
+    let iterations = pool.install(|| {
+        photonfarm_core::integrators::add_iterations(
+            &scene,
+            &settings,
+            &mut out,
+            1,
+            &|done| {
+                bar.set_message(format!("iteration {}", done + 1));
+                match iterate_for {
+                    Some(seconds) => t0.elapsed().as_secs_f64() >= seconds,
+                    None => done >= settings.iterations,
+                }
+            },
+            &mut |r| {
+                if let (Some(l), Some(rl)) = (&mut light_paths, &r.lt) {
+                    l.paths += rl.paths;
+                    l.splats += rl.splats;
+                    l.rejected += rl.rejected;
+                    l.shadow_rays += rl.shadow_rays;
+                    l.bounce_rays += rl.bounce_rays;
+                    l.seconds += rl.seconds;
+                }
+                last_ppm = r.ppm.or(last_ppm.take());
+            },
+        )
+    });
     bar.finish_and_clear();
     let settings = &prepared.settings;
 
@@ -417,6 +512,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
             p
         }),
         light_paths,
+        iterations,
+        ppm: last_ppm,
         effects,
         budget,
     };
@@ -459,6 +556,7 @@ fn write_farm_stats(
             photonfarm_core::scene::format::IntegratorDesc::Pm(_) => "pm",
             photonfarm_core::scene::format::IntegratorDesc::Pt(_) => "pt",
             photonfarm_core::scene::format::IntegratorDesc::Lt(_) => "lt",
+            photonfarm_core::scene::format::IntegratorDesc::Ppm(_) => "ppm",
         },
         "max_depth": desc.render.max_depth,
         "seed": desc.render.seed,
@@ -518,6 +616,24 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
             d.effect,
             if d.enabled { "on" } else { "off" },
             d.reason
+        );
+    }
+    if s.iterations > 1 {
+        println!(
+            "iterations {} (each a fresh light pass; the image is their average){}",
+            s.iterations,
+            match &s.ppm {
+                Some(p) => format!(
+                    "; last: {} photons, merge radius {:.4}",
+                    p.photons, p.radius
+                ),
+                None => String::new(),
+            }
+        );
+    } else if let Some(p) = &s.ppm {
+        println!(
+            "photons    {} stored / {} emitted, merge radius {:.4}",
+            p.photons, p.emitted, p.radius
         );
     }
     if let Some(l) = &s.light_paths {

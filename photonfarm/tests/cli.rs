@@ -494,3 +494,55 @@ fn sweep_reports_a_known_perturbation_of_its_reference() {
     close("rel_mse", rel);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--time` runs ppm iterations until the budget is crossed and says how many; the same
+/// number given as `--iterations` repeats the image bit for bit (the image depends only on
+/// it). lt runs by iterations too.
+#[test]
+fn progressive_time_budget_reports_iterations_that_repeat_the_image() {
+    let dir = fresh_dir("cli-progressive");
+    let render = |extra: &[&str], name: &str| {
+        let out = bin()
+            .args(["render", scene().to_str().unwrap(), "-q", "-o"])
+            .arg(dir.join(format!("{name}.exr")))
+            .arg("--stats-json")
+            .arg(dir.join(format!("{name}.json")))
+            .args(["--width", "16", "--height", "16", "--spp", "1"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let stats: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join(format!("{name}.json"))).unwrap())
+                .unwrap();
+        (
+            std::fs::read(dir.join(format!("{name}.exr"))).unwrap(),
+            stats,
+        )
+    };
+    let ppm = ["--integrator", "ppm", "--photons", "2000"];
+    let (timed, stats) = render(&[&ppm[..], &["--time", "1"]].concat(), "timed");
+    let n = stats["iterations"].as_u64().unwrap();
+    assert!(
+        n >= 2,
+        "a 1 s budget at 16² runs more than one iteration: {n}"
+    );
+    assert_eq!(stats["integrator"], "ppm");
+    assert!(stats["ppm"]["radius"].as_f64().unwrap() > 0.0);
+    let (again, _) = render(
+        &[&ppm[..], &["--iterations", &n.to_string()]].concat(),
+        "again",
+    );
+    assert_eq!(
+        timed, again,
+        "--iterations {n} must repeat the timed render"
+    );
+    let (_, lt) = render(&["--integrator", "lt", "--iterations", "3"], "lt");
+    assert_eq!(lt["iterations"], 3);
+    assert_eq!(lt["light_paths"]["paths"], 3 * 16 * 16);
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -112,7 +112,7 @@ pub fn plan(
     let gather0 = prepared.gather_rays();
     let gathers = match &prepared.data {
         PreparedData::Pm(d) => d.maps.as_ref().is_some_and(|m| !m.global.is_empty()),
-        PreparedData::Pt | PreparedData::Lt(_) => false,
+        _ => false,
     };
     // Small patches on a regular grid over the whole image (a few whole tiles can miss the
     // light: every 8th tile in raster order was one column of an 8-tile-wide image).

@@ -16,6 +16,7 @@
 pub mod budget;
 pub mod lt;
 pub mod pm;
+pub mod ppm;
 pub mod pt;
 pub mod shading;
 
@@ -37,6 +38,7 @@ pub enum IntegratorSettings {
     Pm(pm::PmSettings),
     Pt(pt::PtSettings),
     Lt(lt::LtSettings),
+    Ppm(ppm::PpmSettings),
 }
 
 impl IntegratorSettings {
@@ -45,6 +47,7 @@ impl IntegratorSettings {
             IntegratorSettings::Pm(_) => "pm",
             IntegratorSettings::Pt(_) => "pt",
             IntegratorSettings::Lt(_) => "lt",
+            IntegratorSettings::Ppm(_) => "ppm",
         }
     }
 }
@@ -53,6 +56,9 @@ impl IntegratorSettings {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct RenderSettings {
     pub spp: u32,
+    /// Iterations of a progressive render (`render_iterations`); 1 renders once.
+    #[serde(default = "one")]
+    pub iterations: u32,
     pub max_depth: u32,
     pub seed: u64,
     pub tile_size: u32,
@@ -60,6 +66,10 @@ pub struct RenderSettings {
     pub sampler: crate::rng::SamplerKind,
     pub effects: EffectOverrides,
     pub integrator: IntegratorSettings,
+}
+
+fn one() -> u32 {
+    1
 }
 
 impl RenderSettings {
@@ -75,6 +85,9 @@ impl RenderSettings {
         };
         if r.spp == 0 {
             return Err(err("render.spp", "spp must be ≥ 1".into()));
+        }
+        if r.iterations == 0 {
+            return Err(err("render.iterations", "iterations must be ≥ 1".into()));
         }
         if r.tile_size == 0 {
             return Err(err("render.tile_size", "tile_size must be ≥ 1".into()));
@@ -117,9 +130,31 @@ impl RenderSettings {
             }
             IntegratorDesc::Pt(_) => IntegratorSettings::Pt(pt::PtSettings::default()),
             IntegratorDesc::Lt(_) => IntegratorSettings::Lt(lt::LtSettings::default()),
+            IntegratorDesc::Ppm(p) => {
+                if let Some(v) = p.radius.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                    return Err(err(
+                        "render.integrator.ppm.radius",
+                        format!("merge radius must be finite and > 0 (got {v})"),
+                    ));
+                }
+                if !(p.alpha > 0.0 && p.alpha < 1.0) {
+                    return Err(err(
+                        "render.integrator.ppm.alpha",
+                        format!("alpha must lie in (0, 1) (got {})", p.alpha),
+                    ));
+                }
+                if p.photons == 0 {
+                    return Err(err(
+                        "render.integrator.ppm.photons",
+                        "photons per iteration must be ≥ 1".into(),
+                    ));
+                }
+                IntegratorSettings::Ppm(ppm::PpmSettings::from_desc(p, scene))
+            }
         };
         Ok(RenderSettings {
             spp: r.spp,
+            iterations: r.iterations,
             max_depth: r.max_depth,
             seed: r.seed,
             tile_size: r.tile_size,
@@ -133,7 +168,7 @@ impl RenderSettings {
     pub fn pm_mut(&mut self) -> Option<&mut pm::PmSettings> {
         match &mut self.integrator {
             IntegratorSettings::Pm(p) => Some(p),
-            IntegratorSettings::Pt(_) | IntegratorSettings::Lt(_) => None,
+            _ => None,
         }
     }
 }
@@ -147,6 +182,8 @@ pub enum PreparedData {
     Pt,
     /// Light tracing: the whole image, as splats.
     Lt(lt::LtData),
+    /// Progressive photon mapping: this iteration's photons.
+    Ppm(ppm::PpmData),
 }
 
 /// One iteration's light-side data, ready for tiles. The settings are those after the scene
@@ -164,6 +201,7 @@ pub struct PrepareReport {
     pub seconds: f64,
     pub pm: Option<pm::PmReport>,
     pub lt: Option<lt::LtReport>,
+    pub ppm: Option<ppm::PpmReport>,
 }
 
 /// Step 2 of the pipeline: the analysis and the light pass of `iteration`.
@@ -174,7 +212,7 @@ pub fn prepare(
 ) -> (Prepared, PrepareReport) {
     let t0 = Instant::now();
     let mut settings = settings.clone();
-    let mut lt_report = None;
+    let (mut lt_report, mut ppm_report) = (None, None);
     let (data, effects, pm_report) = match &mut settings.integrator {
         IntegratorSettings::Pm(p) => {
             let (data, effects, report) = pm::prepare(
@@ -183,6 +221,7 @@ pub fn prepare(
                 settings.effects,
                 settings.max_depth,
                 settings.seed,
+                iteration,
             );
             *p = data.settings;
             (PreparedData::Pm(data), effects, report)
@@ -196,6 +235,12 @@ pub fn prepare(
             lt_report = Some(report);
             (PreparedData::Lt(data), Vec::new(), None)
         }
+        IntegratorSettings::Ppm(p) => {
+            let (data, report) =
+                ppm::prepare(scene, p, settings.max_depth, settings.seed, iteration);
+            ppm_report = Some(report);
+            (PreparedData::Ppm(data), Vec::new(), None)
+        }
     };
     let prepared = Prepared {
         settings,
@@ -207,6 +252,7 @@ pub fn prepare(
         seconds: t0.elapsed().as_secs_f64(),
         pm: pm_report,
         lt: lt_report,
+        ppm: ppm_report,
     };
     (prepared, report)
 }
@@ -241,6 +287,7 @@ impl Prepared {
     pub fn to_bytes(&self) -> Vec<u8> {
         let (arrays, records): (Vec<&[Photon]>, &[IrradianceRecord]) = match &self.data {
             PreparedData::Pm(d) => (vec![&d.global, &d.caustic, &d.precomputed], &d.records),
+            PreparedData::Ppm(d) => (vec![&d.photons], &[]),
             PreparedData::Pt | PreparedData::Lt(_) => (Vec::new(), &[]),
         };
         let splats: &[glam::DVec3] = match &self.data {
@@ -318,7 +365,7 @@ impl Prepared {
     pub fn gather_rays(&self) -> u32 {
         match &self.data {
             PreparedData::Pm(d) => d.settings.photons.gather_rays,
-            PreparedData::Pt | PreparedData::Lt(_) => 0,
+            _ => 0,
         }
     }
 
@@ -419,6 +466,12 @@ impl Prepared {
                 }
                 PreparedData::Lt(lt::LtData { splats })
             }
+            IntegratorSettings::Ppm(p) => {
+                let [photons]: [Vec<Photon>; 1] = arrays
+                    .try_into()
+                    .map_err(|_| bad("ppm takes 1 photon array"))?;
+                PreparedData::Ppm(ppm::PpmData::from_photons(*p, h.iteration, photons))
+            }
         };
         Ok(Prepared {
             settings: h.settings,
@@ -471,6 +524,9 @@ pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
                         )
                     }
                     PreparedData::Pt => pt::li(scene, ray, s.max_depth, &mut rng, &mut stats),
+                    PreparedData::Ppm(d) => {
+                        ppm::li(scene, d, ray, s.max_depth, &mut rng, &mut stats)
+                    }
                     PreparedData::Lt(_) => unreachable!("lt tiles return above"),
                 };
                 stats.samples += 1;
@@ -545,6 +601,71 @@ pub fn render_image(
         tiles: rendered.len(),
         idle_thread_seconds: (threads * seconds - stats.seconds).max(0.0),
     }
+}
+
+/// What a progressive render did.
+pub struct Progressive {
+    /// The film of all iterations, added in iteration order; stats and seconds summed.
+    pub output: RenderOutput,
+    pub iterations: u32,
+    /// Each iteration's light pass.
+    pub reports: Vec<PrepareReport>,
+}
+
+/// The progressive pipeline: iterations 0, 1, … each prepared (a fresh light pass) and
+/// rendered, their films added in iteration order, until `stop(iterations done, seconds
+/// since the start)` says so (asked after each iteration, so at least one runs). Pixels
+/// average over every iteration's samples; splats (light tracing) count once per
+/// spp × iterations. The image depends only on the number of iterations that ran.
+pub fn render_progressive(
+    scene: &Scene,
+    settings: &RenderSettings,
+    stop: &dyn Fn(u32, f64) -> bool,
+) -> Progressive {
+    let t0 = Instant::now();
+    let (prepared, report) = prepare(scene, settings, 0);
+    let mut output = render_image(scene, &prepared, &|| {});
+    let mut reports = vec![report];
+    let iterations = add_iterations(
+        scene,
+        settings,
+        &mut output,
+        1,
+        &|done| stop(done, t0.elapsed().as_secs_f64()),
+        &mut |r| reports.push(r),
+    );
+    Progressive {
+        output,
+        iterations,
+        reports,
+    }
+}
+
+/// Continues a progressive render whose first `done` iterations are in `out`: prepares and
+/// renders iteration `done`, `done + 1`, … adding each film (in iteration order) until
+/// `stop(iterations done)`, handing each light pass's report to `on_report`. Returns the
+/// iterations now in `out` and sets its splat scale for them.
+pub fn add_iterations(
+    scene: &Scene,
+    settings: &RenderSettings,
+    out: &mut RenderOutput,
+    mut done: u32,
+    stop: &dyn Fn(u32) -> bool,
+    on_report: &mut dyn FnMut(PrepareReport),
+) -> u32 {
+    while !stop(done) {
+        let (prepared, report) = prepare(scene, settings, done);
+        on_report(report);
+        let o = render_image(scene, &prepared, &|| {});
+        out.film.add_film(&o.film);
+        out.stats.add(&o.stats);
+        out.seconds += o.seconds;
+        out.idle_thread_seconds += o.idle_thread_seconds;
+        out.tiles += o.tiles;
+        done += 1;
+    }
+    out.film.set_splat_scale(settings.spp as f64 * done as f64);
+    done
 }
 
 /// The whole pipeline on the current rayon pool: settings, prepare, render (one iteration).

@@ -14,7 +14,7 @@ use crate::path::{walk, Event, Step, Walk};
 use crate::photon::bandwidth::{self, KChoice};
 use crate::photon::irradiance_cache::{IcReport, IrradianceCache, IrradianceRecord};
 use crate::photon::record::Photon;
-use crate::photon::{shoot_maps, PhotonMaps, PhotonSettings};
+use crate::photon::{shoot_maps_iteration, PhotonMaps, PhotonSettings};
 use crate::rng::Rng;
 use crate::scene::format::{EffectOverrides, PmDesc};
 use crate::scene::Scene;
@@ -375,13 +375,14 @@ pub struct KChoiceReport {
     pub seconds: f64,
 }
 
-/// The light pass of iteration `iteration` (pm has one): analysis, shooting, maps.
+/// The light pass of iteration `iteration`: analysis, shooting (paths keyed by the iteration), maps.
 pub fn prepare(
     scene: &Scene,
     settings: &PmSettings,
     overrides: EffectOverrides,
     max_depth: u32,
     seed: u64,
+    iteration: u32,
 ) -> (PmData, Vec<Decision>, Option<PmReport>) {
     let mut settings = *settings;
     let ps = &mut settings.photons;
@@ -400,7 +401,7 @@ pub fn prepare(
         return (data, decisions, None);
     }
     let t = Instant::now();
-    let pass = shoot_maps(scene, &ps, seed, max_depth);
+    let pass = shoot_maps_iteration(scene, &ps, seed, iteration, max_depth);
     effects::note_caustic_yield(&mut decisions, &pass.caustic_stats);
     let size = std::mem::size_of::<Photon>() as u64;
     let mut report = PmReport {
@@ -449,8 +450,14 @@ pub fn prepare(
     report.precomputed_photons = precomputed.len() as u64;
     let mut records = Vec::new();
     if ps.ic.enabled && !maps.global.is_empty() {
-        let (cache, ic) =
-            IrradianceCache::build(scene, &maps, ps.ic, seed, 0, max_depth.saturating_sub(1));
+        let (cache, ic) = IrradianceCache::build(
+            scene,
+            &maps,
+            ps.ic,
+            seed,
+            iteration,
+            max_depth.saturating_sub(1),
+        );
         records = cache.records.clone();
         maps.cache = Some(cache);
         report.irradiance_cache = Some(ic);

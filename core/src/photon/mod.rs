@@ -119,7 +119,7 @@ fn boundary_photon(nb: &[Neighbor], k: usize) -> Option<usize> {
         .map(|(i, _)| i)
 }
 
-fn compatible(p: &Photon, n: Vec3) -> bool {
+pub(crate) fn compatible(p: &Photon, n: Vec3) -> bool {
     p.normal().dot(n) >= NORMAL_COMPAT && p.wi().dot(n) > 0.0
 }
 
@@ -443,12 +443,24 @@ pub fn shoot_maps(
     seed: u64,
     max_depth: u32,
 ) -> PhotonPass {
-    let (global, global_stats) = shoot::shoot(
+    shoot_maps_iteration(scene, settings, seed, 0, max_depth)
+}
+
+/// `shoot_maps` for iteration `iteration` of a progressive render (iteration 0 is `shoot_maps`).
+pub fn shoot_maps_iteration(
+    scene: &Scene,
+    settings: &PhotonSettings,
+    seed: u64,
+    iteration: u32,
+    max_depth: u32,
+) -> PhotonPass {
+    let (global, global_stats) = shoot::shoot_iteration(
         scene,
         shoot::MapKind::Global,
         shoot::Emission::Full,
         settings.global_photons,
         seed,
+        iteration,
         max_depth.saturating_sub(1),
     );
     let caustic_emission = if settings.caustic_projection {
@@ -456,12 +468,13 @@ pub fn shoot_maps(
     } else {
         shoot::Emission::Full
     };
-    let (caustic, caustic_stats) = shoot::shoot(
+    let (caustic, caustic_stats) = shoot::shoot_iteration(
         scene,
         shoot::MapKind::Caustic,
         caustic_emission,
         settings.caustic_photons,
         seed,
+        iteration,
         max_depth,
     );
     PhotonPass {

@@ -74,12 +74,12 @@ fn trace_path(
     scene: &Scene,
     kind: MapKind,
     projection: Option<&Projection>,
-    seed: u64,
+    (seed, iteration): (u64, u32),
     index: u64,
     max_segments: u32,
     out: &mut Vec<RawPhoton>,
 ) {
-    let mut rng = Rng::new(seed, kind.domain(), index, 0);
+    let mut rng = Rng::keyed(seed, kind.domain(), iteration, index, 0);
     let distr = projection.map_or(&scene.light_distr, |p| &p.light_distr);
     let Some((li, pmf, _)) = distr.sample(rng.f32()) else {
         return;
@@ -166,6 +166,20 @@ pub fn shoot(
     seed: u64,
     max_segments: u32,
 ) -> (Vec<Photon>, ShootStats) {
+    shoot_iteration(scene, kind, emission, budget, seed, 0, max_segments)
+}
+
+/// `shoot` for iteration `iteration` of a progressive render: path i draws from the stream
+/// (seed, map domain, iteration, i); iteration 0 is `shoot`'s map.
+pub fn shoot_iteration(
+    scene: &Scene,
+    kind: MapKind,
+    emission: Emission,
+    budget: usize,
+    seed: u64,
+    iteration: u32,
+    max_segments: u32,
+) -> (Vec<Photon>, ShootStats) {
     let t0 = std::time::Instant::now();
     assert!(
         kind == MapKind::Caustic || emission == Emission::Full,
@@ -193,7 +207,7 @@ pub fn shoot(
                     scene,
                     kind,
                     projection.as_ref(),
-                    seed,
+                    (seed, iteration),
                     i,
                     max_segments,
                     &mut v,

@@ -44,8 +44,11 @@ fn default_up() -> Vec3 {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct RenderDesc {
-    /// Samples per pixel.
+    /// Samples per pixel (for `lt`: light paths per pixel), per iteration.
     pub spp: u32,
+    /// Iterations of a progressive render: independent light passes (fresh photons or light
+    /// paths each) whose images average. 1 renders once.
+    pub iterations: u32,
     /// Longest camera path (specular bounces count; 1 = direct light only).
     pub max_depth: u32,
     pub seed: u64,
@@ -69,6 +72,32 @@ pub enum IntegratorDesc {
     Pt(PtDesc),
     /// Light tracing: light paths connected to the camera.
     Lt(LtDesc),
+    /// Progressive photon mapping (Knaus & Zwicker): a fresh map per iteration, merged at the
+    /// first non-specular camera vertex with a shrinking radius.
+    Ppm(PpmDesc),
+}
+
+/// Parameters of `ppm`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpmDesc {
+    /// Photons stored per iteration.
+    pub photons: u32,
+    /// The first iteration's merge radius in scene units; default: the radius whose disk
+    /// would hold 20 photons if the map covered every surface evenly.
+    pub radius: Option<f32>,
+    /// The radius schedule's α in (0, 1): rᵢ = r₁ · i^((α−1)/2).
+    pub alpha: f32,
+}
+
+impl Default for PpmDesc {
+    fn default() -> Self {
+        PpmDesc {
+            photons: 100_000,
+            radius: None,
+            alpha: 0.75,
+        }
+    }
 }
 
 /// Parameters of `lt` (none yet: `"integrator": {"lt": {}}`).
@@ -92,7 +121,7 @@ impl IntegratorDesc {
     pub fn pm_mut(&mut self) -> Option<&mut PmDesc> {
         match self {
             IntegratorDesc::Pm(p) => Some(p),
-            IntegratorDesc::Pt(_) | IntegratorDesc::Lt(_) => None,
+            _ => None,
         }
     }
 }
@@ -171,6 +200,7 @@ impl Default for RenderDesc {
     fn default() -> Self {
         RenderDesc {
             spp: 16,
+            iterations: 1,
             max_depth: 64,
             seed: 0,
             tile_size: 32,

@@ -1,0 +1,201 @@
+//! `ppm`: progressive photon mapping in the probabilistic formulation of Knaus & Zwicker
+//! (2011). Every iteration shoots a fresh photon map (each photon's path from its own stream,
+//! keyed by the iteration) and renders an ordinary image: camera paths pass through perfect
+//! specular surfaces and, at their first non-specular vertex, estimate all light arriving
+//! there (direct included) from the photons within radius rᵢ:
+//!
+//! L = Σ f(wo, wp) Φp / (π rᵢ²),   rᵢ = r₁ · i^((α−1)/2),  i = 1, 2, …
+//!
+//! The iterations' images average (the film's weights do it). With α ∈ (0, 1) the radius
+//! shrinks slowly enough that variance still falls as 1/N while the bias (∝ rᵢ²) vanishes:
+//! the average converges to the true image. Emission is counted where a camera path meets it
+//! before its first non-specular vertex (E S* L); the merge supplies the rest.
+//!
+//! Photons are the global map's (stored at every non-specular hit, the first one too), with
+//! their depth: a merge after b specular camera bounces counts photons of depth ≤ D − b, so
+//! that merged paths respect `max_depth` D as `pt`'s do. Photons count only on surfaces whose
+//! normal agrees with the query's (as `pm`'s estimates), which keeps light from leaking
+//! through thin walls and around corners.
+
+use super::shading::{emitted, Shading};
+use crate::film::TileStats;
+use crate::geometry::Ray;
+use crate::materials::TransportMode;
+use crate::path::{walk, Event, Step, Walk};
+use crate::photon::kdtree::{KdTree, Neighbor};
+use crate::photon::record::Photon;
+use crate::photon::shoot::{shoot_iteration, Emission, MapKind};
+use crate::rng::Rng;
+use crate::scene::format::PpmDesc;
+use crate::scene::Scene;
+use crate::Rgb;
+use std::cell::RefCell;
+use std::f32::consts::PI;
+use std::time::Instant;
+
+/// Resolved `ppm` parameters.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PpmSettings {
+    /// Photons stored per iteration.
+    pub photons: u32,
+    /// r₁, the first iteration's merge radius.
+    pub radius: f32,
+    /// α of the radius schedule.
+    pub alpha: f32,
+}
+
+/// Photons a first-iteration disk holds on average under the default radius.
+const DEFAULT_DISK_PHOTONS: f32 = 20.0;
+
+impl PpmSettings {
+    /// The default r₁ puts about 20 photons in a disk if the map spread evenly over every
+    /// surface: π r₁² · photons / area = 20.
+    pub fn from_desc(d: &PpmDesc, scene: &Scene) -> PpmSettings {
+        let area: f32 = scene.bvh.prims.iter().map(|p| p.shape.area()).sum();
+        let radius = d.radius.unwrap_or_else(|| {
+            (DEFAULT_DISK_PHOTONS * area / (PI * d.photons.max(1) as f32)).sqrt()
+        });
+        PpmSettings {
+            photons: d.photons,
+            radius,
+            alpha: d.alpha,
+        }
+    }
+
+    /// rᵢ for iteration `iteration` (0-based).
+    pub fn radius_at(&self, iteration: u32) -> f32 {
+        self.radius * ((iteration + 1) as f32).powf(0.5 * (self.alpha - 1.0))
+    }
+}
+
+/// One iteration's photons (shoot order, what a worker rebuilds the tree from) and tree.
+pub struct PpmData {
+    pub settings: PpmSettings,
+    pub photons: Vec<Photon>,
+    pub tree: KdTree,
+    /// This iteration's merge radius.
+    pub radius: f32,
+}
+
+impl PpmData {
+    pub fn from_photons(settings: PpmSettings, iteration: u32, photons: Vec<Photon>) -> PpmData {
+        PpmData {
+            settings,
+            tree: KdTree::build(photons.clone()),
+            photons,
+            radius: settings.radius_at(iteration),
+        }
+    }
+}
+
+/// Figures of one iteration's light pass.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct PpmReport {
+    pub photons: u64,
+    pub emitted: u64,
+    pub radius: f32,
+    pub seconds: f64,
+    pub warnings: Vec<String>,
+}
+
+/// The light pass of `iteration`: a fresh map of `photons` photons.
+pub fn prepare(
+    scene: &Scene,
+    s: &PpmSettings,
+    max_depth: u32,
+    seed: u64,
+    iteration: u32,
+) -> (PpmData, PpmReport) {
+    let t0 = Instant::now();
+    let (photons, stats) = shoot_iteration(
+        scene,
+        MapKind::Global,
+        Emission::Full,
+        s.photons as usize,
+        seed,
+        iteration,
+        max_depth,
+    );
+    let data = PpmData::from_photons(*s, iteration, photons);
+    let report = PpmReport {
+        photons: data.photons.len() as u64,
+        emitted: stats.emitted,
+        radius: data.radius,
+        seconds: t0.elapsed().as_secs_f64(),
+        warnings: stats.warning.into_iter().collect(),
+    };
+    (data, report)
+}
+
+thread_local! {
+    static SCRATCH: RefCell<Vec<Neighbor>> = const { RefCell::new(Vec::new()) };
+}
+
+/// Σ f Φ / (π r²) over the photons within r of the hit, of depth ≤ `max_photon_depth`.
+fn merge(data: &PpmData, sh: &Shading, max_photon_depth: u32, stats: &mut TileStats) -> Rgb {
+    let r = data.radius;
+    stats.photon_lookups += 1;
+    SCRATCH.with_borrow_mut(|nb| {
+        data.tree.within(sh.sp.p, r, nb);
+        let mut sum = Rgb::ZERO;
+        for x in nb.iter() {
+            let ph = &data.tree.photons[x.index as usize];
+            if ph.depth() > max_photon_depth || !crate::photon::compatible(ph, sh.sp.ng) {
+                continue;
+            }
+            let wi = sh.frame.to_local(ph.wi());
+            sum += sh.material.eval(sh.wo_local, wi, TransportMode::Radiance) * ph.flux();
+        }
+        sum / (PI * r * r)
+    })
+}
+
+/// Radiance along a camera ray.
+pub fn li(
+    scene: &Scene,
+    data: &PpmData,
+    ray: Ray,
+    max_depth: u32,
+    rng: &mut Rng,
+    stats: &mut TileStats,
+) -> Rgb {
+    let mut l = Rgb::ZERO;
+    let cfg = Walk {
+        mode: TransportMode::Radiance,
+        max_vertices: max_depth.saturating_add(1),
+        roulette: true,
+    };
+    walk(
+        scene,
+        ray,
+        Rgb::ONE,
+        0.0,
+        &cfg,
+        rng,
+        None,
+        |ev, _| match ev {
+            Event::Escaped { beta, bounces, .. } => {
+                stats.bounce_rays += (bounces > 0) as u64;
+                l += beta * scene.background;
+                Step::Stop
+            }
+            Event::Vertex(v) => {
+                stats.bounce_rays += (v.bounces > 0) as u64;
+                // Every vertex so far followed only specular bounces: emission counts in full.
+                l += v.beta * emitted(scene, &v.hit, v.wo);
+                let Some(sh) = &v.sh else {
+                    return Step::Stop;
+                };
+                if v.bounces >= max_depth {
+                    return Step::Stop;
+                }
+                if v.delta {
+                    return Step::Scatter;
+                }
+                l += v.beta * merge(data, sh, max_depth - v.bounces, stats);
+                Step::Stop
+            }
+        },
+    );
+    l
+}
