@@ -62,7 +62,11 @@ pub(crate) fn check_limits(
                 ));
             }
         }
-        IntegratorSettings::Pt(_) | IntegratorSettings::Lt(_) => {}
+        IntegratorSettings::Pt(_)
+        | IntegratorSettings::Lt(_)
+        | IntegratorSettings::Bpt(_)
+        | IntegratorSettings::Bpm(_)
+        | IntegratorSettings::Vcm(_) => {}
     }
     if r.iterations > 1 {
         return Err(format!(

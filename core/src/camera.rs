@@ -118,6 +118,17 @@ impl Camera {
         }
     }
 
+    /// The image density of direction `d` (as `pdf_we`) without the image-bounds check, for
+    /// rays `generate_ray` made (whose raster position may round onto the image's edge).
+    pub fn pdf_dir(&self, d: Vec3) -> f32 {
+        let cos = d.dot(self.forward) / d.length();
+        if cos > 0.0 {
+            1.0 / (self.image_plane_area() * cos * cos * cos)
+        } else {
+            0.0
+        }
+    }
+
     /// Connects a scene point to the lens. None if the point is behind the camera or outside
     /// the image.
     pub fn sample_wi(&self, p: Vec3) -> Option<CameraSample> {

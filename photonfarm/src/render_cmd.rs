@@ -30,23 +30,26 @@ pub struct RenderArgs {
     #[arg(long)]
     pub height: Option<u32>,
     /// Samples per pixel (overrides the scene's render.spp); per iteration for progressive
-    /// renders. With --time only for lt and ppm (for pm and pt the budget picks spp).
+    /// renders. With --time only for the progressive integrators (for pm and pt the budget
+    /// picks spp).
     #[arg(long)]
     pub spp: Option<u32>,
     /// The integrator: pm (photon mapping, the default), pt (path tracing), lt (light
-    /// tracing: light paths connected to the camera; spp light paths per pixel) or ppm
-    /// (progressive photon mapping: a fresh map per iteration, shrinking radius).
-    #[arg(long, value_parser = ["pm", "pt", "lt", "ppm"])]
+    /// tracing: light paths connected to the camera; spp light paths per pixel), ppm
+    /// (progressive photon mapping: a fresh map per iteration, shrinking radius), bpt
+    /// (bidirectional path tracing), bpm (bidirectional photon mapping: merging at every
+    /// camera vertex) or vcm (vertex connection and merging: bpt and bpm in one MIS).
+    #[arg(long, value_parser = ["pm", "pt", "lt", "ppm", "bpt", "bpm", "vcm"])]
     pub integrator: Option<String>,
     /// Iterations of a progressive render (overrides render.iterations): independent light
-    /// passes whose images average. With pt, lt and ppm, --time instead runs iterations until
-    /// the budget is crossed (the summary says how many ran).
+    /// passes whose images average. With lt, ppm, bpt, bpm and vcm, --time instead runs
+    /// iterations until the budget is crossed (the summary says how many ran).
     #[arg(long, conflicts_with = "time")]
     pub iterations: Option<u32>,
-    /// ppm: the first iteration's merge radius (scene units).
+    /// ppm, bpm, vcm: the first iteration's merge radius (scene units).
     #[arg(long)]
     pub radius: Option<f32>,
-    /// ppm: α of the radius schedule rᵢ = r₁ · i^((α−1)/2), in (0, 1).
+    /// ppm, bpm, vcm: α of the radius schedule rᵢ = r₁ · i^((α−1)/2), in (0, 1).
     #[arg(long)]
     pub alpha: Option<f32>,
     /// Time budget in wall seconds for the whole render: the global map grows with it (64k
@@ -175,6 +178,9 @@ pub struct RenderStats {
     /// `ppm`: the last iteration's light pass (photons, radius).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ppm: Option<photonfarm_core::integrators::ppm::PpmReport>,
+    /// `bpt`, `bpm`, `vcm`: the last iteration's light pass (paths, vertices, radius, seconds).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub light_vertices: Option<photonfarm_core::integrators::vcm::VcmReport>,
     /// Light tracing's light pass (`lt`): paths, splats, rays, seconds (all iterations).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub light_paths: Option<photonfarm_core::integrators::lt::LtReport>,
@@ -228,10 +234,25 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .with_context(|| format!("cannot read scene file {}", args.scene.display()))?;
         photonfarm_core::scene::parse(&src, &args.scene.display().to_string())?
     };
-    use photonfarm_core::scene::format::{IntegratorDesc, LtDesc, PmDesc, PpmDesc, PtDesc};
+    use photonfarm_core::scene::format::{
+        BptDesc, IntegratorDesc, LtDesc, PmDesc, PpmDesc, PtDesc, VcmDesc,
+    };
     match args.integrator.as_deref() {
         Some("pt") => desc.render.integrator = IntegratorDesc::Pt(PtDesc::default()),
         Some("lt") => desc.render.integrator = IntegratorDesc::Lt(LtDesc::default()),
+        Some("bpt") => desc.render.integrator = IntegratorDesc::Bpt(BptDesc::default()),
+        Some("bpm") => {
+            desc.render.integrator = IntegratorDesc::Bpm(match &desc.render.integrator {
+                IntegratorDesc::Vcm(v) | IntegratorDesc::Bpm(v) => v.clone(),
+                _ => VcmDesc::default(),
+            })
+        }
+        Some("vcm") => {
+            desc.render.integrator = IntegratorDesc::Vcm(match &desc.render.integrator {
+                IntegratorDesc::Vcm(v) | IntegratorDesc::Bpm(v) => v.clone(),
+                _ => VcmDesc::default(),
+            })
+        }
         Some("ppm") if !matches!(desc.render.integrator, IntegratorDesc::Ppm(_)) => {
             desc.render.integrator = IntegratorDesc::Ppm(PpmDesc::default())
         }
@@ -258,11 +279,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             ("--term", args.term.is_some()),
             ("--no-photons", args.no_photons),
         ];
-        let name = match desc.render.integrator {
-            IntegratorDesc::Lt(_) => "lt",
-            IntegratorDesc::Ppm(_) => "ppm",
-            _ => "pt",
-        };
+        let name = desc.render.integrator.name();
         if let Some((flag, _)) = pm_only.iter().find(|(_, given)| *given) {
             bail!("{flag} is a setting of pm (two-pass photon mapping); this render uses --integrator {name}");
         }
@@ -279,6 +296,14 @@ pub fn run(args: RenderArgs) -> Result<()> {
                 p.photons = n;
             }
         }
+        IntegratorDesc::Bpm(p) | IntegratorDesc::Vcm(p) => {
+            if let Some(r) = args.radius {
+                p.radius = Some(r);
+            }
+            if let Some(a) = args.alpha {
+                p.alpha = a;
+            }
+        }
         _ => {
             if let Some((flag, _)) = [
                 ("--radius", args.radius.is_some()),
@@ -287,17 +312,17 @@ pub fn run(args: RenderArgs) -> Result<()> {
             .iter()
             .find(|(_, given)| *given)
             {
-                bail!("{flag} is a ppm setting; this render does not use --integrator ppm");
+                bail!(
+                    "{flag} is a setting of the merging integrators (ppm, bpm, vcm); this render uses --integrator {}",
+                    desc.render.integrator.name()
+                );
             }
         }
     }
     if let Some(n) = args.iterations {
         desc.render.iterations = n;
     }
-    let iterates = matches!(
-        desc.render.integrator,
-        IntegratorDesc::Lt(_) | IntegratorDesc::Ppm(_)
-    );
+    let iterates = desc.render.integrator.iterates();
     if args.time.is_some() && args.spp.is_some() && !iterates {
         bail!("--spp and --time: for pm and pt the budget picks spp; drop one of them");
     }
@@ -390,10 +415,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let mut photon_stats = report.pm.clone().map(PhotonStats::from_report);
     let mut light_paths = report.lt.clone();
     use photonfarm_core::integrators::IntegratorSettings as IS;
-    // lt and ppm spend a time budget on iterations (each a fresh light pass), not on spp.
+    // The progressive integrators spend a time budget on iterations (each a fresh light
+    // pass), not on spp.
     let iterate_for = args
         .time
-        .filter(|_| matches!(settings.integrator, IS::Lt(_) | IS::Ppm(_)));
+        .filter(|_| !matches!(settings.integrator, IS::Pm(_) | IS::Pt(_)));
     let budget = args.time.filter(|_| iterate_for.is_none()).map(|seconds| {
         let left = seconds - t0.elapsed().as_secs_f64();
         let plan = pool.install(|| {
@@ -439,6 +465,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     // Further iterations of a progressive render: each a fresh light pass, films added in
     // iteration order (render_progressive's loop, continuing from the first iteration above).
     let mut last_ppm = report.ppm.clone();
+    let mut last_vcm = report.vcm.clone();
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -468,6 +495,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
                     l.seconds += rl.seconds;
                 }
                 last_ppm = r.ppm.or(last_ppm.take());
+                last_vcm = r.vcm.or(last_vcm.take());
             },
         )
     });
@@ -514,6 +542,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         light_paths,
         iterations,
         ppm: last_ppm,
+        light_vertices: last_vcm,
         effects,
         budget,
     };
@@ -552,12 +581,7 @@ fn write_farm_stats(
         "width": desc.camera.width,
         "height": desc.camera.height,
         "spp": desc.render.spp,
-        "integrator": match desc.render.integrator {
-            photonfarm_core::scene::format::IntegratorDesc::Pm(_) => "pm",
-            photonfarm_core::scene::format::IntegratorDesc::Pt(_) => "pt",
-            photonfarm_core::scene::format::IntegratorDesc::Lt(_) => "lt",
-            photonfarm_core::scene::format::IntegratorDesc::Ppm(_) => "ppm",
-        },
+        "integrator": desc.render.integrator.name(),
         "max_depth": desc.render.max_depth,
         "seed": desc.render.seed,
         "threads": threads,
@@ -640,6 +664,26 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
         println!(
             "light pass {} light paths in {:.3} s: {} camera connections landed ({} shadow, {} bounce rays); {} rejected as non-finite or negative",
             l.paths, l.seconds, l.splats, l.shadow_rays, l.bounce_rays, l.rejected
+        );
+    }
+    if let Some(v) = &s.light_vertices {
+        let merge = if v.build_seconds > 0.0 || s.integrator != "bpt" {
+            format!(
+                ", merge radius {:.4} (grid {:.3} s)",
+                v.radius, v.build_seconds
+            )
+        } else {
+            String::new()
+        };
+        println!(
+            "light pass {}{} light paths, {} vertices ({} KiB) in {:.3} s{merge}; {} camera connections landed, {} rejected",
+            if s.iterations > 1 { "(last iteration) " } else { "" },
+            v.light_paths,
+            v.vertices,
+            v.vertices * 92 / 1024,
+            v.trace_seconds,
+            v.splats,
+            v.rejected
         );
     }
     if let Some(p) = s.photons.as_ref().map(|p| &p.pass) {

@@ -15,10 +15,12 @@
 
 pub mod budget;
 pub mod lt;
+pub mod mis;
 pub mod pm;
 pub mod ppm;
 pub mod pt;
 pub mod shading;
+pub mod vcm;
 
 use crate::effects::Decision;
 use crate::film::{tiles, Film, PixelAccumulator, Tile, TileRect, TileStats};
@@ -39,6 +41,9 @@ pub enum IntegratorSettings {
     Pt(pt::PtSettings),
     Lt(lt::LtSettings),
     Ppm(ppm::PpmSettings),
+    Bpt(vcm::VcmSettings),
+    Bpm(vcm::VcmSettings),
+    Vcm(vcm::VcmSettings),
 }
 
 impl IntegratorSettings {
@@ -48,6 +53,9 @@ impl IntegratorSettings {
             IntegratorSettings::Pt(_) => "pt",
             IntegratorSettings::Lt(_) => "lt",
             IntegratorSettings::Ppm(_) => "ppm",
+            IntegratorSettings::Bpt(_) => "bpt",
+            IntegratorSettings::Bpm(_) => "bpm",
+            IntegratorSettings::Vcm(_) => "vcm",
         }
     }
 }
@@ -151,6 +159,35 @@ impl RenderSettings {
                 }
                 IntegratorSettings::Ppm(ppm::PpmSettings::from_desc(p, scene))
             }
+            IntegratorDesc::Bpt(_) => IntegratorSettings::Bpt(vcm::VcmSettings::from_desc(
+                vcm::Mode::Bpt,
+                &Default::default(),
+                scene,
+                r.spp,
+            )),
+            IntegratorDesc::Bpm(p) | IntegratorDesc::Vcm(p) => {
+                let (name, mode) = match &r.integrator {
+                    IntegratorDesc::Bpm(_) => ("bpm", vcm::Mode::Bpm),
+                    _ => ("vcm", vcm::Mode::Vcm),
+                };
+                if let Some(v) = p.radius.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                    return Err(err(
+                        &format!("render.integrator.{name}.radius"),
+                        format!("merge radius must be finite and > 0 (got {v})"),
+                    ));
+                }
+                if !(p.alpha > 0.0 && p.alpha < 1.0) {
+                    return Err(err(
+                        &format!("render.integrator.{name}.alpha"),
+                        format!("alpha must lie in (0, 1) (got {})", p.alpha),
+                    ));
+                }
+                let s = vcm::VcmSettings::from_desc(mode, p, scene, r.spp);
+                match mode {
+                    vcm::Mode::Bpm => IntegratorSettings::Bpm(s),
+                    _ => IntegratorSettings::Vcm(s),
+                }
+            }
         };
         Ok(RenderSettings {
             spp: r.spp,
@@ -184,6 +221,8 @@ pub enum PreparedData {
     Lt(lt::LtData),
     /// Progressive photon mapping: this iteration's photons.
     Ppm(ppm::PpmData),
+    /// `bpt`, `bpm`, `vcm`: this iteration's light vertices (and light tracing's splats).
+    Vcm(vcm::VcmData),
 }
 
 /// One iteration's light-side data, ready for tiles. The settings are those after the scene
@@ -202,6 +241,7 @@ pub struct PrepareReport {
     pub pm: Option<pm::PmReport>,
     pub lt: Option<lt::LtReport>,
     pub ppm: Option<ppm::PpmReport>,
+    pub vcm: Option<vcm::VcmReport>,
 }
 
 /// Step 2 of the pipeline: the analysis and the light pass of `iteration`.
@@ -212,7 +252,7 @@ pub fn prepare(
 ) -> (Prepared, PrepareReport) {
     let t0 = Instant::now();
     let mut settings = settings.clone();
-    let (mut lt_report, mut ppm_report) = (None, None);
+    let (mut lt_report, mut ppm_report, mut vcm_report) = (None, None, None);
     let (data, effects, pm_report) = match &mut settings.integrator {
         IntegratorSettings::Pm(p) => {
             let (data, effects, report) = pm::prepare(
@@ -241,6 +281,18 @@ pub fn prepare(
             ppm_report = Some(report);
             (PreparedData::Ppm(data), Vec::new(), None)
         }
+        IntegratorSettings::Bpt(v) | IntegratorSettings::Bpm(v) | IntegratorSettings::Vcm(v) => {
+            let (data, report) = vcm::prepare(
+                scene,
+                v,
+                settings.spp,
+                settings.max_depth,
+                settings.seed,
+                iteration,
+            );
+            vcm_report = Some(report);
+            (PreparedData::Vcm(data), Vec::new(), None)
+        }
     };
     let prepared = Prepared {
         settings,
@@ -253,6 +305,7 @@ pub fn prepare(
         pm: pm_report,
         lt: lt_report,
         ppm: ppm_report,
+        vcm: vcm_report,
     };
     (prepared, report)
 }
@@ -277,6 +330,12 @@ struct BytesHeader {
     /// Splat-image pixels (3 × f64 each) after the records.
     #[serde(default)]
     splat_pixels: u64,
+    /// Light vertices (92 bytes each) after the splats, then `light_vertex_paths + 1` path
+    /// starts (u32) when there are light paths.
+    #[serde(default)]
+    light_vertices: u64,
+    #[serde(default)]
+    light_vertex_paths: u64,
 }
 
 const BYTES_MAGIC: &[u8; 8] = b"PFPREP\0\x01";
@@ -288,11 +347,16 @@ impl Prepared {
         let (arrays, records): (Vec<&[Photon]>, &[IrradianceRecord]) = match &self.data {
             PreparedData::Pm(d) => (vec![&d.global, &d.caustic, &d.precomputed], &d.records),
             PreparedData::Ppm(d) => (vec![&d.photons], &[]),
-            PreparedData::Pt | PreparedData::Lt(_) => (Vec::new(), &[]),
+            PreparedData::Pt | PreparedData::Lt(_) | PreparedData::Vcm(_) => (Vec::new(), &[]),
         };
         let splats: &[glam::DVec3] = match &self.data {
             PreparedData::Lt(d) => &d.splats,
+            PreparedData::Vcm(d) => &d.splats,
             _ => &[],
+        };
+        let (vertices, path_starts): (&[vcm::LightVertex], &[u32]) = match &self.data {
+            PreparedData::Vcm(d) => (&d.vertices, &d.path_starts),
+            _ => (&[], &[]),
         };
         let header = BytesHeader {
             format: 1,
@@ -301,6 +365,8 @@ impl Prepared {
             arrays: arrays.iter().map(|a| a.len() as u64).collect(),
             ic_records: records.len() as u64,
             splat_pixels: splats.len() as u64,
+            light_vertices: vertices.len() as u64,
+            light_vertex_paths: path_starts.len().saturating_sub(1) as u64,
         };
         let json = serde_json::to_vec(&header).expect("settings serialise");
         let body: usize = arrays.iter().map(|a| std::mem::size_of_val(*a)).sum();
@@ -317,6 +383,8 @@ impl Prepared {
                 out.extend_from_slice(&c.to_le_bytes());
             }
         }
+        out.extend_from_slice(bytemuck::cast_slice(vertices));
+        out.extend_from_slice(bytemuck::cast_slice(path_starts));
         out
     }
 
@@ -326,6 +394,10 @@ impl Prepared {
     pub fn add_light_image(&self, film: &mut Film) -> bool {
         match &self.data {
             PreparedData::Lt(d) => {
+                film.set_splat_scale(self.settings.spp as f64);
+                film.add_splats(&d.splats)
+            }
+            PreparedData::Vcm(d) if !d.splats.is_empty() => {
                 film.set_splat_scale(self.settings.spp as f64);
                 film.add_splats(&d.splats)
             }
@@ -437,6 +509,45 @@ impl Prepared {
             return Err(bad("a splat is not finite"));
         }
         rest = &rest[len..];
+        let size = std::mem::size_of::<vcm::LightVertex>() as u64;
+        let len = h
+            .light_vertices
+            .checked_mul(size)
+            .filter(|&l| l <= rest.len() as u64)
+            .ok_or_else(|| bad("the light vertices run past the end"))? as usize;
+        let vertices: Vec<vcm::LightVertex> = rest[..len]
+            .chunks_exact(size as usize)
+            .map(bytemuck::pod_read_unaligned)
+            .collect();
+        if !vertices.iter().all(vcm::LightVertex::is_finite) {
+            return Err(bad("a light vertex is not finite"));
+        }
+        rest = &rest[len..];
+        let starts = if h.light_vertex_paths > 0 {
+            h.light_vertex_paths + 1
+        } else {
+            0
+        };
+        let len = starts
+            .checked_mul(4)
+            .filter(|&l| l <= rest.len() as u64)
+            .ok_or_else(|| bad("the light paths' starts run past the end"))?
+            as usize;
+        let path_starts: Vec<u32> = rest[..len]
+            .chunks_exact(4)
+            .map(|c| u32::from_le_bytes(c.try_into().expect("4 bytes")))
+            .collect();
+        rest = &rest[len..];
+        if path_starts.first().is_some_and(|&s| s != 0)
+            || path_starts.windows(2).any(|w| w[0] > w[1])
+            || path_starts
+                .last()
+                .is_some_and(|&s| s as usize != vertices.len())
+        {
+            return Err(bad(
+                "the light paths' starts are not a partition of the vertices",
+            ));
+        }
         if !rest.is_empty() {
             return Err(bad("trailing bytes"));
         }
@@ -471,6 +582,24 @@ impl Prepared {
                     .try_into()
                     .map_err(|_| bad("ppm takes 1 photon array"))?;
                 PreparedData::Ppm(ppm::PpmData::from_photons(*p, h.iteration, photons))
+            }
+            IntegratorSettings::Bpt(v)
+            | IntegratorSettings::Bpm(v)
+            | IntegratorSettings::Vcm(v) => {
+                if !arrays.is_empty() {
+                    return Err(bad("bpt, bpm and vcm take no photon arrays"));
+                }
+                if path_starts.is_empty() && !vertices.is_empty() {
+                    return Err(bad("light vertices without their paths' starts"));
+                }
+                PreparedData::Vcm(vcm::VcmData::from_parts(
+                    *v,
+                    h.iteration,
+                    h.light_vertex_paths,
+                    vertices,
+                    path_starts,
+                    splats,
+                ))
             }
         };
         Ok(Prepared {
@@ -527,6 +656,17 @@ pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
                     PreparedData::Ppm(d) => {
                         ppm::li(scene, d, ray, s.max_depth, &mut rng, &mut stats)
                     }
+                    PreparedData::Vcm(d) => vcm::li(
+                        scene,
+                        d,
+                        ray,
+                        pixel,
+                        sample,
+                        s.spp,
+                        s.max_depth,
+                        &mut rng,
+                        &mut stats,
+                    ),
                     PreparedData::Lt(_) => unreachable!("lt tiles return above"),
                 };
                 stats.samples += 1;

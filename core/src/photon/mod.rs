@@ -4,6 +4,7 @@
 //! integrator through [`PhotonEstimates`].
 
 pub mod bandwidth;
+pub mod hash_grid;
 pub mod irradiance_cache;
 pub mod kdtree;
 pub mod projection;

@@ -75,7 +75,41 @@ pub enum IntegratorDesc {
     /// Progressive photon mapping (Knaus & Zwicker): a fresh map per iteration, merged at the
     /// first non-specular camera vertex with a shrinking radius.
     Ppm(PpmDesc),
+    /// Bidirectional path tracing (Veach): every connection strategy, MIS-weighted.
+    Bpt(BptDesc),
+    /// Bidirectional photon mapping (Vorba): merging at every non-specular camera vertex,
+    /// MIS-weighted.
+    Bpm(VcmDesc),
+    /// Vertex connection and merging (Georgiev et al.): `bpt`'s connections and `bpm`'s
+    /// merges in one MIS.
+    Vcm(VcmDesc),
 }
+
+/// Parameters of `bpm` and `vcm`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct VcmDesc {
+    /// The first iteration's merge radius in scene units; default: the radius whose disk
+    /// would hold 20 light vertices if every light path left one, spread evenly over every
+    /// surface.
+    pub radius: Option<f32>,
+    /// The radius schedule's α in (0, 1): rᵢ = r₁ · i^((α−1)/2).
+    pub alpha: f32,
+}
+
+impl Default for VcmDesc {
+    fn default() -> Self {
+        VcmDesc {
+            radius: None,
+            alpha: 0.75,
+        }
+    }
+}
+
+/// Parameters of `bpt` (none yet: `"integrator": {"bpt": {}}`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BptDesc {}
 
 /// Parameters of `ppm`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -117,6 +151,24 @@ impl Default for IntegratorDesc {
 }
 
 impl IntegratorDesc {
+    /// The name the scene and `--integrator` use.
+    pub fn name(&self) -> &'static str {
+        match self {
+            IntegratorDesc::Pm(_) => "pm",
+            IntegratorDesc::Pt(_) => "pt",
+            IntegratorDesc::Lt(_) => "lt",
+            IntegratorDesc::Ppm(_) => "ppm",
+            IntegratorDesc::Bpt(_) => "bpt",
+            IntegratorDesc::Bpm(_) => "bpm",
+            IntegratorDesc::Vcm(_) => "vcm",
+        }
+    }
+
+    /// True for the integrators whose `--time` runs iterations (each a fresh light pass).
+    pub fn iterates(&self) -> bool {
+        !matches!(self, IntegratorDesc::Pm(_) | IntegratorDesc::Pt(_))
+    }
+
     /// The photon-mapping parameters, if this is `pm`.
     pub fn pm_mut(&mut self) -> Option<&mut PmDesc> {
         match self {

@@ -1,0 +1,764 @@
+//! `vcm`: vertex connection and merging (Georgiev, Křivánek, Davidovič, Slusallek 2012), and
+//! the two integrators that are its halves: `bpt` (Veach's bidirectional path tracing: the
+//! connections only) and `bpm` (Vorba's bidirectional photon mapping: merging at every
+//! non-specular camera vertex, the merges weighted against each other). One engine, three
+//! modes, as in SmallVCM; the weights are `mis.rs`'s recursive ones.
+//!
+//! An iteration i:
+//! - light pass (`prepare`): one light path per camera sample (spp × pixels), path j drawing
+//!   only from `Rng::keyed(seed, LightPaths, i, j)`. Every non-specular vertex is stored as a
+//!   [`LightVertex`] (flat, in path order, with each path's start) and, when connecting,
+//!   joined to the eye by a shadow ray (light tracing); those splats go into an image in path
+//!   order, so it is the same for any thread count. Merging grids the vertices
+//!   (`HashGrid`, cell 2rᵢ).
+//! - camera pass (tiles): camera sample s of pixel p follows its path; at each non-specular
+//!   vertex it samples a light (connecting), connects to every vertex of light path
+//!   p·spp + s (connecting) and merges with the vertices within rᵢ (merging), each
+//!   contribution weighted by its MIS weight. Emission a camera path finds is weighted
+//!   against light sampling and connections; in `bpm`, which has neither, only purely
+//!   specular camera paths (E S* L) count what they find, the rest is merging's.
+//!
+//! The radius shrinks as in `ppm`: rᵢ = r₁ · i^((α−1)/2). `max_depth` D bounds the scattering
+//! vertices of every path (as in `pt`): a light vertex after c light bounces connected to a
+//! camera vertex after b camera bounces makes b + c + 2 of them, merged b + c + 1.
+
+use super::mis::{self, Emission, MisFactors, SubpathMis};
+use super::shading::{emitted, Shading};
+use crate::film::TileStats;
+use crate::geometry::{Ray, SurfacePoint};
+use crate::light::Light;
+use crate::materials::TransportMode;
+use crate::math::Frame;
+use crate::path::{walk, Event, PathVertex, Step, Walk};
+use crate::photon::hash_grid::HashGrid;
+use crate::rng::{Domain, Rng};
+use crate::scene::format::VcmDesc;
+use crate::scene::Scene;
+use crate::Rgb;
+use bytemuck::{Pod, Zeroable};
+use glam::{DVec3, Vec3};
+use rayon::prelude::*;
+use std::f32::consts::PI;
+use std::time::Instant;
+
+/// Which strategies run.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Mode {
+    /// Connections: light sampling, light vertex to camera vertex, light vertex to eye.
+    Bpt,
+    /// Merging at every non-specular camera vertex.
+    Bpm,
+    /// Both.
+    Vcm,
+}
+
+impl Mode {
+    pub fn connects(self) -> bool {
+        matches!(self, Mode::Bpt | Mode::Vcm)
+    }
+    pub fn merges(self) -> bool {
+        matches!(self, Mode::Bpm | Mode::Vcm)
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            Mode::Bpt => "bpt",
+            Mode::Bpm => "bpm",
+            Mode::Vcm => "vcm",
+        }
+    }
+}
+
+/// Resolved parameters of `bpt`, `bpm` and `vcm`.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct VcmSettings {
+    pub mode: Mode,
+    /// r₁, the first iteration's merge radius (unused by `bpt`).
+    pub radius: f32,
+    pub alpha: f32,
+}
+
+/// Light vertices a first-iteration disk holds on average under the default radius, if
+/// every light path left one vertex on an even spread over all surfaces.
+const DEFAULT_DISK_VERTICES: f32 = 20.0;
+
+impl VcmSettings {
+    /// The default r₁: π r₁² · light paths / surface area = 20.
+    pub fn from_desc(mode: Mode, d: &VcmDesc, scene: &Scene, spp: u32) -> VcmSettings {
+        let area: f32 = scene.bvh.prims.iter().map(|p| p.shape.area()).sum();
+        let paths = light_paths(scene, spp) as f32;
+        let radius = d
+            .radius
+            .unwrap_or_else(|| (DEFAULT_DISK_VERTICES * area / (PI * paths.max(1.0))).sqrt());
+        VcmSettings {
+            mode,
+            radius,
+            alpha: d.alpha,
+        }
+    }
+
+    /// rᵢ for iteration `iteration` (0-based).
+    pub fn radius_at(&self, iteration: u32) -> f32 {
+        self.radius * ((iteration + 1) as f32).powf(0.5 * (self.alpha - 1.0))
+    }
+}
+
+/// Light paths per iteration: one per camera sample.
+pub fn light_paths(scene: &Scene, spp: u32) -> u64 {
+    spp as u64 * scene.camera.width as u64 * scene.camera.height as u64
+}
+
+/// A stored light-path vertex: what a camera vertex needs to connect to it or merge it, in
+/// full f32 (the MIS quantities feed sums of squared density ratios; positions and normals
+/// spawn shadow rays). 92 bytes, little-endian f32/u32, no padding:
+///
+/// | bytes | field |
+/// |---|---|
+/// | 0–11 | p |
+/// | 12–23 | p_err (the intersection's error bound) |
+/// | 24–35 | ng, oriented as `Shading` oriented it |
+/// | 36–47 | ns, likewise |
+/// | 48–59 | wo, toward the previous vertex of the light path |
+/// | 60–71 | beta, flux over the densities so far (not including scattering here) |
+/// | 72–83 | d_vcm, d_vc, d_vm |
+/// | 84–87 | object |
+/// | 88–91 | bounces (light bounces before this vertex) |
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct LightVertex {
+    pub p: [f32; 3],
+    pub p_err: [f32; 3],
+    pub ng: [f32; 3],
+    pub ns: [f32; 3],
+    pub wo: [f32; 3],
+    pub beta: [f32; 3],
+    pub d_vcm: f32,
+    pub d_vc: f32,
+    pub d_vm: f32,
+    pub object: u32,
+    pub bounces: u32,
+}
+
+const _: () = assert!(std::mem::size_of::<LightVertex>() == 92);
+
+impl LightVertex {
+    fn new(sh: &Shading, beta: Rgb, mis: &SubpathMis, bounces: u32) -> LightVertex {
+        LightVertex {
+            p: sh.sp.p.to_array(),
+            p_err: sh.sp.p_err.to_array(),
+            ng: sh.sp.ng.to_array(),
+            ns: sh.sp.ns.to_array(),
+            wo: sh.wo.to_array(),
+            beta: beta.to_array(),
+            d_vcm: mis.d_vcm,
+            d_vc: mis.d_vc,
+            d_vm: mis.d_vm,
+            object: sh.object,
+            bounces,
+        }
+    }
+
+    pub fn mis(&self) -> SubpathMis {
+        SubpathMis {
+            d_vcm: self.d_vcm,
+            d_vc: self.d_vc,
+            d_vm: self.d_vm,
+        }
+    }
+
+    /// The vertex prepared for shading again, exactly as the light pass shaded it.
+    fn shading<'a>(&self, scene: &'a Scene) -> Shading<'a> {
+        let sp = SurfacePoint {
+            p: self.p.into(),
+            p_err: self.p_err.into(),
+            ng: self.ng.into(),
+            ns: self.ns.into(),
+        };
+        let frame = Frame::from_z(sp.ns);
+        let wo = Vec3::from(self.wo);
+        Shading {
+            sp,
+            frame,
+            wo,
+            wo_local: frame.to_local(wo),
+            material: scene.material(self.object),
+            object: self.object,
+        }
+    }
+
+    /// Every float finite (prepared data from the wire; the object index is checked where
+    /// the scene is known).
+    pub fn is_finite(&self) -> bool {
+        let f: &[f32] = &bytemuck::cast_slice::<LightVertex, f32>(std::slice::from_ref(self))[..21];
+        f.iter().all(|x| x.is_finite())
+    }
+}
+
+/// One iteration's light pass, ready for tiles.
+pub struct VcmData {
+    pub settings: VcmSettings,
+    pub radius: f32,
+    pub factors: MisFactors,
+    pub light_paths: u64,
+    /// Stored vertices, path after path.
+    pub vertices: Vec<LightVertex>,
+    /// Path j's vertices are `vertices[path_starts[j]..path_starts[j + 1]]`.
+    pub path_starts: Vec<u32>,
+    /// Light tracing's splats (empty for `bpm`).
+    pub splats: Vec<DVec3>,
+    positions: Vec<Vec3>,
+    grid: Option<HashGrid>,
+}
+
+impl VcmData {
+    /// Rebuilds the search structure from the vertex arrays.
+    pub fn from_parts(
+        settings: VcmSettings,
+        iteration: u32,
+        light_paths: u64,
+        vertices: Vec<LightVertex>,
+        path_starts: Vec<u32>,
+        splats: Vec<DVec3>,
+    ) -> VcmData {
+        let radius = settings.radius_at(iteration);
+        let positions: Vec<Vec3> = vertices.iter().map(|v| Vec3::from(v.p)).collect();
+        let grid = settings
+            .mode
+            .merges()
+            .then(|| HashGrid::build(&positions, radius));
+        VcmData {
+            factors: MisFactors::new(
+                radius,
+                light_paths,
+                settings.mode.connects(),
+                settings.mode.merges(),
+            ),
+            settings,
+            radius,
+            light_paths,
+            vertices,
+            path_starts,
+            splats,
+            positions,
+            grid,
+        }
+    }
+
+    fn path(&self, j: u64) -> &[LightVertex] {
+        match (
+            self.path_starts.get(j as usize),
+            self.path_starts.get(j as usize + 1),
+        ) {
+            (Some(&a), Some(&b)) if a <= b && b as usize <= self.vertices.len() => {
+                &self.vertices[a as usize..b as usize]
+            }
+            _ => &[],
+        }
+    }
+}
+
+/// Figures of one iteration's light pass.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct VcmReport {
+    pub light_paths: u64,
+    pub vertices: u64,
+    pub splats: u64,
+    /// Light-tracing contributions dropped as non-finite or negative.
+    pub rejected: u64,
+    pub shadow_rays: u64,
+    pub bounce_rays: u64,
+    pub radius: f32,
+    /// Tracing the light paths.
+    pub trace_seconds: f64,
+    /// Building the merge grid.
+    pub build_seconds: f64,
+}
+
+/// Paths traced per parallel batch; results are applied in path order after each batch.
+const BATCH: u64 = 1 << 14;
+
+/// The previous vertex of a walk, for the MIS update at the next one.
+enum Prev<'a> {
+    /// The path's start: the eye or the light's point; `infinite` for a directional light.
+    Start {
+        p: Vec3,
+        infinite: bool,
+    },
+    Scattered {
+        sh: Shading<'a>,
+        delta: bool,
+    },
+}
+
+/// Updates `mis` for arriving at `v` from `prev`; false if the density of the step there
+/// cannot be evaluated (the path ends).
+fn arrive(
+    mis: &mut SubpathMis,
+    prev: &Prev,
+    v: &PathVertex,
+    mode: TransportMode,
+    f: &MisFactors,
+) -> bool {
+    let from = match prev {
+        Prev::Start { p, .. } => *p,
+        Prev::Scattered { sh, .. } => sh.sp.p,
+    };
+    let d = v.p() - from;
+    let d2 = d.length_squared();
+    if d2.is_nan() || d2 <= 0.0 {
+        return false;
+    }
+    let dir = d / d2.sqrt();
+    let cos_in = v.hit.sp.ng.dot(dir).abs();
+    match prev {
+        Prev::Start { infinite, .. } => {
+            mis.arrive((!infinite).then_some(d2), cos_in);
+            return cos_in > 0.0;
+        }
+        Prev::Scattered { sh, delta } => {
+            let cos_out = sh.sp.ng.dot(dir).abs();
+            if *delta {
+                mis.scatter_delta(cos_out);
+            } else {
+                let wi = sh.frame.to_local(dir);
+                let pdf_fwd = sh.material.pdf(sh.wo_local, wi, mode);
+                if pdf_fwd.is_nan() || pdf_fwd <= 0.0 {
+                    return false;
+                }
+                let pdf_rev = sh.material.pdf_rev(sh.wo_local, wi, mode);
+                mis.scatter(cos_out, pdf_fwd, pdf_rev, f);
+            }
+        }
+    }
+    mis.arrive(Some(d2), cos_in);
+    cos_in > 0.0
+}
+
+/// The lens as a surface point, for shadow rays that end there.
+fn lens_point(p: Vec3, toward: Vec3) -> SurfacePoint {
+    SurfacePoint {
+        p,
+        p_err: Vec3::ZERO,
+        ng: toward,
+        ns: toward,
+    }
+}
+
+/// What tracing one light path left: its vertices and its splats (pixel, contribution).
+#[derive(Default)]
+struct LightPath {
+    vertices: Vec<LightVertex>,
+    splats: Vec<(u32, Rgb)>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn trace_light(
+    scene: &Scene,
+    s: &VcmSettings,
+    f: &MisFactors,
+    seed: u64,
+    iteration: u32,
+    index: u64,
+    max_depth: u32,
+    stats: &mut TileStats,
+) -> LightPath {
+    let mut out = LightPath::default();
+    if max_depth == 0 {
+        return out;
+    }
+    let mut rng = Rng::keyed(seed, Domain::LightPaths, iteration, index, 0);
+    let Some((li, pmf, _)) = scene.light_distr.sample(rng.f32()) else {
+        return out;
+    };
+    let light = &scene.lights[li];
+    let Some(e) = light.sample_le(&mut rng, &scene.bvh.prims) else {
+        return out;
+    };
+    let w = e.ray.d.normalize();
+    let emission = Emission {
+        pdf_direct: pmf * if light.is_delta() { 1.0 } else { e.pdf_pos },
+        pdf_emit: pmf
+            * if e.delta_pos { 1.0 } else { e.pdf_pos }
+            * if e.delta_dir { 1.0 } else { e.pdf_dir },
+        cos_light: if light.is_delta() {
+            1.0
+        } else {
+            e.p.ng.dot(w).abs()
+        },
+        hittable: matches!(light, Light::Area(_)),
+    };
+    if !(emission.pdf_emit > 0.0 && emission.pdf_direct > 0.0) {
+        return out;
+    }
+    let mut state = SubpathMis::light(&emission, f);
+    let mut prev = Prev::Start {
+        p: e.p.p,
+        infinite: matches!(light, Light::Directional { .. }),
+    };
+    let cam = &scene.camera;
+    let connects = s.mode.connects();
+    let cfg = Walk {
+        mode: TransportMode::Importance,
+        max_vertices: max_depth,
+        roulette: true,
+    };
+    walk(
+        scene,
+        e.ray,
+        e.beta / pmf,
+        if e.delta_dir { 0.0 } else { e.pdf_dir },
+        &cfg,
+        &mut rng,
+        None,
+        |ev, _| {
+            let v = match ev {
+                Event::Escaped { bounces, .. } => {
+                    stats.bounce_rays += (bounces > 0) as u64;
+                    return Step::Stop;
+                }
+                Event::Vertex(v) => v,
+            };
+            stats.bounce_rays += (v.bounces > 0) as u64;
+            let Some(sh) = &v.sh else {
+                return Step::Stop;
+            };
+            if !arrive(&mut state, &prev, v, TransportMode::Importance, f) {
+                return Step::Stop;
+            }
+            if !v.delta {
+                out.vertices
+                    .push(LightVertex::new(sh, v.beta, &state, v.bounces));
+                if connects {
+                    if let Some(cs) = cam.sample_wi(sh.sp.p) {
+                        let fc = sh.f_cos_mode(cs.wi, TransportMode::Importance);
+                        if fc != Rgb::ZERO {
+                            let wi = sh.frame.to_local(cs.wi);
+                            let rev =
+                                sh.material
+                                    .pdf_rev(sh.wo_local, wi, TransportMode::Importance);
+                            let d2 = (cam.eye - sh.sp.p).length_squared();
+                            let pdf_cam = cam.pdf_dir(-cs.wi) * sh.sp.ng.dot(cs.wi).abs() / d2;
+                            let w = mis::camera_weight(&state, pdf_cam, rev, f);
+                            let l = v.beta * fc * (cs.we / cs.pdf * w);
+                            stats.shadow_rays += 1;
+                            let ray = sh.sp.spawn_ray_to(&lens_point(cam.eye, sh.sp.p - cam.eye));
+                            if l != Rgb::ZERO && !scene.occluded(&ray) {
+                                let (x, y) = (cs.raster.x as u32, cs.raster.y as u32);
+                                out.splats.push((y * cam.width + x, l));
+                            }
+                        }
+                    }
+                }
+            }
+            prev = Prev::Scattered {
+                sh: sh.clone(),
+                delta: v.delta,
+            };
+            if v.bounces + 1 >= max_depth {
+                Step::Stop
+            } else {
+                Step::Scatter
+            }
+        },
+    );
+    out
+}
+
+/// The light pass of `iteration`.
+pub fn prepare(
+    scene: &Scene,
+    s: &VcmSettings,
+    spp: u32,
+    max_depth: u32,
+    seed: u64,
+    iteration: u32,
+) -> (VcmData, VcmReport) {
+    let t0 = Instant::now();
+    let paths = light_paths(scene, spp);
+    let radius = s.radius_at(iteration);
+    let f = MisFactors::new(radius, paths, s.mode.connects(), s.mode.merges());
+    let n_px = scene.camera.width as usize * scene.camera.height as usize;
+    let mut splats = if s.mode.connects() {
+        vec![DVec3::ZERO; n_px]
+    } else {
+        Vec::new()
+    };
+    let mut vertices = Vec::new();
+    let mut path_starts = Vec::with_capacity(paths as usize + 1);
+    path_starts.push(0u32);
+    let mut report = VcmReport {
+        light_paths: paths,
+        radius,
+        ..Default::default()
+    };
+    let mut next = 0u64;
+    while next < paths {
+        let end = (next + BATCH).min(paths);
+        let batch: Vec<(LightPath, TileStats)> = (next..end)
+            .into_par_iter()
+            .map(|i| {
+                let mut stats = TileStats::default();
+                let p = trace_light(scene, s, &f, seed, iteration, i, max_depth, &mut stats);
+                (p, stats)
+            })
+            .collect();
+        for (path, stats) in batch {
+            report.shadow_rays += stats.shadow_rays;
+            report.bounce_rays += stats.bounce_rays;
+            vertices.extend_from_slice(&path.vertices);
+            path_starts.push(vertices.len() as u32);
+            for (px, l) in path.splats {
+                if l.is_finite() && l.min_element() >= 0.0 {
+                    splats[px as usize] += l.as_dvec3();
+                    report.splats += 1;
+                } else {
+                    report.rejected += 1;
+                }
+            }
+        }
+        next = end;
+    }
+    report.vertices = vertices.len() as u64;
+    report.trace_seconds = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let data = VcmData::from_parts(*s, iteration, paths, vertices, path_starts, splats);
+    report.build_seconds = t1.elapsed().as_secs_f64();
+    (data, report)
+}
+
+/// Light sampling at a camera vertex, MIS-weighted against the other strategies.
+fn direct(
+    scene: &Scene,
+    sh: &Shading,
+    cam: &SubpathMis,
+    f: &MisFactors,
+    rng: &mut Rng,
+    stats: &mut TileStats,
+) -> Rgb {
+    rng.begin_event();
+    let (u_sel, u_prim, u) = (rng.f32(), rng.f32(), rng.vec2());
+    let Some((li, pmf, _)) = scene.light_distr.sample(u_sel) else {
+        return Rgb::ZERO;
+    };
+    let light = &scene.lights[li];
+    let Some(ls) = light.sample_li(&sh.sp, u_prim, u, &scene.bvh.prims) else {
+        return Rgb::ZERO;
+    };
+    let fc = sh.f_cos(ls.wi);
+    if fc == Rgb::ZERO {
+        return Rgb::ZERO;
+    }
+    let wi = sh.frame.to_local(ls.wi);
+    let pdf_bsdf = sh.material.pdf(sh.wo_local, wi, TransportMode::Radiance);
+    let pdf_rev = sh
+        .material
+        .pdf_rev(sh.wo_local, wi, TransportMode::Radiance);
+    let cos_x = sh.sp.ng.dot(ls.wi).abs();
+    let (pdf_pos, pdf_dir) = light.pdf_le(&Ray::new(ls.p_light.p, -ls.wi), ls.p_light.ng);
+    let emit_ratio = match light {
+        Light::Directional { .. } => pdf_pos * cos_x,
+        _ => pdf_dir * cos_x / (ls.p_light.p - sh.sp.p).length_squared(),
+    };
+    let pdf_light = (!ls.delta).then_some(pmf * ls.pdf);
+    let w = mis::direct_weight(cam, pdf_bsdf, pdf_rev, pdf_light, emit_ratio, f);
+    stats.shadow_rays += 1;
+    if scene.occluded(&sh.sp.spawn_ray_to(&ls.p_light)) {
+        return Rgb::ZERO;
+    }
+    fc * ls.li * (w / pdf_light.unwrap_or(pmf))
+}
+
+/// Connections of a camera vertex (after `bounces` camera bounces) to a light path's vertices.
+#[allow(clippy::too_many_arguments)]
+fn connect(
+    scene: &Scene,
+    sh: &Shading,
+    cam: &SubpathMis,
+    bounces: u32,
+    light_path: &[LightVertex],
+    max_depth: u32,
+    f: &MisFactors,
+    stats: &mut TileStats,
+) -> Rgb {
+    let mut sum = Rgb::ZERO;
+    for lv in light_path {
+        if bounces + lv.bounces + 2 > max_depth || lv.object as usize >= scene.objects.len() {
+            continue;
+        }
+        let lsh = lv.shading(scene);
+        let d = lsh.sp.p - sh.sp.p;
+        let d2 = d.length_squared();
+        if d2.is_nan() || d2 <= 0.0 {
+            continue;
+        }
+        let dir = d / d2.sqrt();
+        let f_cam = sh.f_cos(dir);
+        if f_cam == Rgb::ZERO {
+            continue;
+        }
+        let f_light = lsh.f_cos_mode(-dir, TransportMode::Importance);
+        if f_light == Rgb::ZERO {
+            continue;
+        }
+        let wc = sh.frame.to_local(dir);
+        let wl = lsh.frame.to_local(-dir);
+        let cam_pdf = sh.material.pdf(sh.wo_local, wc, TransportMode::Radiance);
+        let cam_rev = sh
+            .material
+            .pdf_rev(sh.wo_local, wc, TransportMode::Radiance);
+        let light_pdf = lsh
+            .material
+            .pdf(lsh.wo_local, wl, TransportMode::Importance);
+        let light_rev = lsh
+            .material
+            .pdf_rev(lsh.wo_local, wl, TransportMode::Importance);
+        let cam_pdf_a = cam_pdf * lsh.sp.ng.dot(dir).abs() / d2;
+        let light_pdf_a = light_pdf * sh.sp.ng.dot(dir).abs() / d2;
+        let w = mis::connect_weight(
+            cam,
+            &lv.mis(),
+            (cam_pdf_a, cam_rev),
+            (light_pdf_a, light_rev),
+            f,
+        );
+        stats.shadow_rays += 1;
+        if scene.occluded(&sh.sp.spawn_ray_to(&lsh.sp)) {
+            continue;
+        }
+        sum += f_cam * f_light * Rgb::from(lv.beta) * (w / d2);
+    }
+    sum
+}
+
+/// Minimum cosine between a camera vertex's normal and a light vertex's for a merge, as for
+/// photons (keeps light from leaking through thin walls and around corners).
+const NORMAL_COMPAT: f32 = 0.7;
+
+/// Merges at a camera vertex (after `bounces` camera bounces): Σ w f β / (π r² N).
+#[allow(clippy::too_many_arguments)]
+fn merge(
+    scene: &Scene,
+    data: &VcmData,
+    grid: &HashGrid,
+    sh: &Shading,
+    cam: &SubpathMis,
+    bounces: u32,
+    max_depth: u32,
+    stats: &mut TileStats,
+) -> Rgb {
+    stats.photon_lookups += 1;
+    let mut sum = Rgb::ZERO;
+    let f = &data.factors;
+    grid.query(&data.positions, sh.sp.p, |i| {
+        let lv = &data.vertices[i as usize];
+        if bounces + lv.bounces + 1 > max_depth || lv.object as usize >= scene.objects.len() {
+            return;
+        }
+        let wi = Vec3::from(lv.wo);
+        if Vec3::from(lv.ng).dot(sh.sp.ng) < NORMAL_COMPAT || wi.dot(sh.sp.ng) <= 0.0 {
+            return;
+        }
+        let wi_l = sh.frame.to_local(wi);
+        let fv = sh.material.eval(sh.wo_local, wi_l, TransportMode::Radiance);
+        if fv == Rgb::ZERO {
+            return;
+        }
+        let cam_pdf = sh.material.pdf(sh.wo_local, wi_l, TransportMode::Radiance);
+        let cam_rev = sh
+            .material
+            .pdf_rev(sh.wo_local, wi_l, TransportMode::Radiance);
+        let w = mis::merge_weight(cam, &lv.mis(), cam_pdf, cam_rev, f);
+        sum += fv * Rgb::from(lv.beta) * w;
+    });
+    let r = data.radius;
+    sum / (PI * r * r * data.light_paths as f32)
+}
+
+/// Radiance along camera ray `ray` of sample `sample` of pixel `pixel`.
+#[allow(clippy::too_many_arguments)]
+pub fn li(
+    scene: &Scene,
+    data: &VcmData,
+    ray: Ray,
+    pixel: u64,
+    sample: u32,
+    spp: u32,
+    max_depth: u32,
+    rng: &mut Rng,
+    stats: &mut TileStats,
+) -> Rgb {
+    let mode = data.settings.mode;
+    let f = &data.factors;
+    let light_path = data.path(pixel * spp as u64 + sample as u64);
+    let mut l = Rgb::ZERO;
+    let mut state = SubpathMis::camera(scene.camera.pdf_dir(ray.d));
+    let mut prev = Prev::Start {
+        p: ray.o,
+        infinite: false,
+    };
+    let mut specular_path = true;
+    let cfg = Walk {
+        mode: TransportMode::Radiance,
+        max_vertices: max_depth.saturating_add(1),
+        roulette: true,
+    };
+    walk(scene, ray, Rgb::ONE, 0.0, &cfg, rng, None, |ev, rng| {
+        let v = match ev {
+            Event::Escaped { beta, bounces, .. } => {
+                stats.bounce_rays += (bounces > 0) as u64;
+                // The background is no light: only camera paths find it.
+                l += beta * scene.background;
+                return Step::Stop;
+            }
+            Event::Vertex(v) => v,
+        };
+        stats.bounce_rays += (v.bounces > 0) as u64;
+        if !arrive(&mut state, &prev, v, TransportMode::Radiance, f) {
+            return Step::Stop;
+        }
+        let le = emitted(scene, &v.hit, v.wo);
+        if le != Rgb::ZERO {
+            let w = if v.bounces == 0 || (!mode.connects() && specular_path) {
+                1.0
+            } else if !mode.connects() {
+                0.0
+            } else {
+                let k = scene.objects[v.hit.object as usize]
+                    .light
+                    .expect("emission comes from a light") as usize;
+                let Light::Area(a) = &scene.lights[k] else {
+                    unreachable!("only area lights are hit")
+                };
+                let pdf_direct = scene.light_distr.pmf(k) * a.pdf_point();
+                let pdf_emit = pdf_direct * a.pdf_dir(v.hit.sp.ng, v.wo);
+                mis::emission_weight(&state, pdf_direct, pdf_emit)
+            };
+            l += v.beta * le * w;
+        }
+        let Some(sh) = &v.sh else {
+            return Step::Stop;
+        };
+        if v.bounces >= max_depth {
+            return Step::Stop;
+        }
+        if !v.delta {
+            if mode.connects() {
+                l += v.beta * direct(scene, sh, &state, f, rng, stats);
+                l += v.beta
+                    * connect(
+                        scene, sh, &state, v.bounces, light_path, max_depth, f, stats,
+                    );
+            }
+            if let Some(grid) = &data.grid {
+                l += v.beta * merge(scene, data, grid, sh, &state, v.bounces, max_depth, stats);
+            }
+        }
+        specular_path &= v.delta;
+        prev = Prev::Scattered {
+            sh: sh.clone(),
+            delta: v.delta,
+        };
+        Step::Scatter
+    });
+    l
+}

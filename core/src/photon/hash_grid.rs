@@ -1,0 +1,133 @@
+//! A hashed uniform grid for fixed-radius queries (vertex merging at one radius per
+//! iteration). Cells are 2r wide, so a query's ball of radius r overlaps at most 2 cells per
+//! axis: 8 cells, looked up by a spatial hash into buckets that a counting sort lays out
+//! contiguously. Build is O(n) with two passes; a query visits the 8 buckets (deduplicated, so
+//! a hash collision among them never counts a point twice) and checks distances. Points come
+//! out of a bucket in index order, so sums over a query are deterministic.
+
+use glam::Vec3;
+
+pub struct HashGrid {
+    radius: f32,
+    inv_cell: f32,
+    min: Vec3,
+    mask: u32,
+    /// Bucket b holds `indices[starts[b]..starts[b + 1]]`.
+    starts: Vec<u32>,
+    indices: Vec<u32>,
+}
+
+impl HashGrid {
+    /// Grids `points` for queries of radius `radius` (> 0).
+    pub fn build(points: &[Vec3], radius: f32) -> HashGrid {
+        let min = points
+            .iter()
+            .fold(Vec3::splat(f32::INFINITY), |m, p| m.min(*p));
+        let buckets = points.len().max(1).next_power_of_two() as u32;
+        let mut grid = HashGrid {
+            radius,
+            inv_cell: 1.0 / (2.0 * radius),
+            min: if min.is_finite() { min } else { Vec3::ZERO },
+            mask: buckets - 1,
+            starts: vec![0; buckets as usize + 1],
+            indices: vec![0; points.len()],
+        };
+        let keys: Vec<u32> = points.iter().map(|p| grid.bucket_of(*p)).collect();
+        for &k in &keys {
+            grid.starts[k as usize + 1] += 1;
+        }
+        for b in 0..buckets as usize {
+            grid.starts[b + 1] += grid.starts[b];
+        }
+        let mut fill = grid.starts.clone();
+        for (i, &k) in keys.iter().enumerate() {
+            grid.indices[fill[k as usize] as usize] = i as u32;
+            fill[k as usize] += 1;
+        }
+        grid
+    }
+
+    pub fn radius(&self) -> f32 {
+        self.radius
+    }
+
+    fn cell_of(&self, p: Vec3) -> [i32; 3] {
+        let c = ((p - self.min) * self.inv_cell).floor();
+        [c.x as i32, c.y as i32, c.z as i32]
+    }
+
+    fn hash(&self, c: [i32; 3]) -> u32 {
+        let h = (c[0] as u32).wrapping_mul(73_856_093)
+            ^ (c[1] as u32).wrapping_mul(19_349_663)
+            ^ (c[2] as u32).wrapping_mul(83_492_791);
+        h & self.mask
+    }
+
+    fn bucket_of(&self, p: Vec3) -> u32 {
+        self.hash(self.cell_of(p))
+    }
+
+    /// Calls `visit(index)` for every point within the radius of `p` (in `points`, the slice
+    /// the grid was built from), bucket by bucket.
+    pub fn query(&self, points: &[Vec3], p: Vec3, mut visit: impl FnMut(u32)) {
+        let r2 = self.radius * self.radius;
+        let lo = self.cell_of(p - Vec3::splat(self.radius));
+        let hi = self.cell_of(p + Vec3::splat(self.radius));
+        let mut buckets = [u32::MAX; 8];
+        let mut n = 0;
+        for x in lo[0]..=hi[0] {
+            for y in lo[1]..=hi[1] {
+                for z in lo[2]..=hi[2] {
+                    let b = self.hash([x, y, z]);
+                    if !buckets[..n].contains(&b) {
+                        buckets[n] = b;
+                        n += 1;
+                    }
+                }
+            }
+        }
+        buckets[..n].sort_unstable();
+        for &b in &buckets[..n] {
+            let range = self.starts[b as usize] as usize..self.starts[b as usize + 1] as usize;
+            for &i in &self.indices[range] {
+                if points[i as usize].distance_squared(p) <= r2 {
+                    visit(i);
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{Domain, Rng};
+
+    /// Every query returns exactly the points a brute-force scan finds, each once.
+    #[test]
+    fn queries_match_brute_force() {
+        let mut rng = Rng::new(7, Domain::Test, 0, 0);
+        for (n, radius) in [
+            (0usize, 0.1f32),
+            (1, 0.5),
+            (500, 0.05),
+            (5000, 0.02),
+            (300, 3.0),
+        ] {
+            let points: Vec<Vec3> = (0..n)
+                .map(|_| Vec3::new(rng.f32(), rng.f32(), rng.f32() * 0.1))
+                .collect();
+            let grid = HashGrid::build(&points, radius);
+            for _ in 0..200 {
+                let q = Vec3::new(rng.f32() * 1.2 - 0.1, rng.f32(), rng.f32() * 0.1);
+                let mut got = Vec::new();
+                grid.query(&points, q, |i| got.push(i));
+                got.sort_unstable();
+                let want: Vec<u32> = (0..n as u32)
+                    .filter(|&i| points[i as usize].distance_squared(q) <= radius * radius)
+                    .collect();
+                assert_eq!(got, want, "n {n} radius {radius} query {q}");
+            }
+        }
+    }
+}
