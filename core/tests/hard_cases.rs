@@ -44,8 +44,7 @@ mod hard_cases {
             "non-finite or negative pixel"
         );
         assert_eq!(out.stats.rejected_samples, 0, "the film rejected samples");
-        // The same scene by path tracing, light tracing and progressive photon mapping: the
-        // film's guarantees hold for every integrator.
+        // The same scene by every other integrator: the film's guarantees hold for each.
         use photonfarm_core::scene::format::IntegratorDesc;
         for (name, integrator) in [
             ("pt", IntegratorDesc::Pt(Default::default())),
@@ -57,6 +56,9 @@ mod hard_cases {
                     ..Default::default()
                 }),
             ),
+            ("bpt", IntegratorDesc::Bpt(Default::default())),
+            ("bpm", IntegratorDesc::Bpm(Default::default())),
+            ("vcm", IntegratorDesc::Vcm(Default::default())),
         ] {
             let mut other = d.clone();
             other.render.integrator = integrator;
@@ -72,6 +74,13 @@ mod hard_cases {
                 o.stats.rejected_samples, 0,
                 "{name}: the film rejected samples"
             );
+            if let Some(v) = &report.vcm {
+                assert_eq!(v.rejected, 0, "{name}: rejected light-tracing contributions");
+                assert!(prepared.add_light_image(&mut photonfarm_core::film::Film::new(
+                    other.camera.width,
+                    other.camera.height
+                )));
+            }
             if let Some(lt) = report.lt {
                 assert_eq!(lt.rejected, 0, "lt: rejected light-path contributions");
                 assert!(

@@ -287,25 +287,38 @@ fn lt_matches_mitsuba() {
     }
 }
 
-/// `ppm` is consistent: each iteration is a fresh map merged with a radius that shrinks as
-/// i^((α−1)/2), so the average's error against the reference falls with the iterations, and
-/// so does its bias part (the error of 8×8 block means, where the noise of 64 pixels averages
-/// down). K&Z predict, at α = 0.75, noise ∝ N^−0.375 and bias ∝ N^−0.25: from 1 to 16
-/// iterations at least a factor 2 and 1.5 (measured: see the eprintln).
+/// `bpt` is unbiased: the same z-test as `pt` and `lt`, on the same three scenes (so the
+/// three match each other too). cornell-spheres is left out for the reason pt is: the
+/// caustics seen through the glass sphere (E S D S L) reach bpt only by camera paths that hit
+/// the light by chance, heavy tails at 8 × 16 samples (its block 197, inside the sphere, read
+/// 0.97 of the reference at 6.7σ; at 1024 spp every block reads 0.96–1.04 and that one 0.99).
 #[test]
-fn ppm_error_and_bias_fall_as_iterations_grow() {
+fn bpt_matches_mitsuba() {
+    for name in ["cornell-box", "thin-wall", "glossy-floor"] {
+        let mut desc = bundled(&format!("{name}.json"), RES);
+        desc.render.integrator =
+            photonfarm_core::scene::format::IntegratorDesc::Bpt(Default::default());
+        desc.render.max_depth = 64;
+        let ours = ours(&desc, 16, 8);
+        assert_matches(&format!("{name} (bpt)"), &ours, &reference(name, None));
+    }
+}
+
+/// A consistent integrator's average over `iterations` must approach the reference: the pixel
+/// RMSE and the RMSE of 8×8 block means (where noise averages down and bias stays) both fall
+/// from each count to the next, overall by at least `noise_drop` and `bias_drop`. Returns the
+/// errors.
+fn assert_consistent(
+    name: &str,
+    desc: &SceneDesc,
+    iterations: &[u32],
+    (noise_drop, bias_drop): (f64, f64),
+) -> Vec<(f64, f64)> {
     use photonfarm_core::integrators::render_progressive;
-    use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
-    let mut desc = bundled("cornell-box.json", RES);
-    desc.render.integrator = IntegratorDesc::Ppm(PpmDesc {
-        photons: 50_000,
-        ..Default::default()
-    });
-    desc.render.spp = 4;
-    let reference = reference("cornell-box", None);
+    let reference = reference(name, None);
     let refb = block_means(&reference.img);
-    let s = scene(&desc);
-    let st = settings(&desc, &s);
+    let s = scene(desc);
+    let st = settings(desc, &s);
     let rms = |a: &[DVec3], b: &[DVec3]| {
         (a.iter()
             .zip(b)
@@ -314,7 +327,7 @@ fn ppm_error_and_bias_fall_as_iterations_grow() {
             / a.len() as f64)
             .sqrt()
     };
-    let errors: Vec<(f64, f64)> = [1u32, 4, 16]
+    let errors: Vec<(f64, f64)> = iterations
         .iter()
         .map(|&n| {
             let p = render_progressive(&s, &st, &|done, _| done >= n);
@@ -329,10 +342,49 @@ fn ppm_error_and_bias_fall_as_iterations_grow() {
             (rms(&px, &reference.img), rms(&block_means(&px), &refb))
         })
         .collect();
-    eprintln!("ppm at 1, 4, 16 iterations: (pixel RMSE, block RMSE) {errors:?}");
+    let label = desc.render.integrator.name();
+    eprintln!("{name} ({label}) at {iterations:?} iterations: (pixel RMSE, block RMSE) {errors:?}");
     for w in errors.windows(2) {
-        assert!(w[1].0 < w[0].0 && w[1].1 < w[0].1, "{errors:?}");
+        assert!(w[1].0 < w[0].0 && w[1].1 < w[0].1, "{label}: {errors:?}");
     }
-    assert!(errors[2].0 < 0.5 * errors[0].0, "{errors:?}");
-    assert!(errors[2].1 < 0.67 * errors[0].1, "{errors:?}");
+    let (first, last) = (errors[0], errors[errors.len() - 1]);
+    assert!(last.0 < noise_drop * first.0, "{label}: {errors:?}");
+    assert!(last.1 < bias_drop * first.1, "{label}: {errors:?}");
+    errors
+}
+
+/// `ppm` is consistent: each iteration is a fresh map merged with a radius that shrinks as
+/// i^((α−1)/2), so the average's error against the reference falls with the iterations, and
+/// so does its bias part. K&Z predict, at α = 0.75, noise ∝ N^−0.375 and bias ∝ N^−0.25: from
+/// 1 to 16 iterations at least a factor 2 and 1.5 (measured: see the eprintln).
+#[test]
+fn ppm_error_and_bias_fall_as_iterations_grow() {
+    use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
+    let mut desc = bundled("cornell-box.json", RES);
+    desc.render.integrator = IntegratorDesc::Ppm(PpmDesc {
+        photons: 50_000,
+        ..Default::default()
+    });
+    desc.render.spp = 4;
+    assert_consistent("cornell-box", &desc, &[1, 4, 16], (0.5, 0.67));
+}
+
+/// `bpm` and `vcm` are consistent in the same way (their merges shrink as ppm's), on the
+/// scene with caustics (where merging matters) and on the plain box. One light path per pixel
+/// per iteration.
+#[test]
+fn bpm_and_vcm_error_and_bias_fall_as_iterations_grow() {
+    use photonfarm_core::scene::format::IntegratorDesc;
+    for name in ["cornell-spheres", "cornell-box"] {
+        for integrator in [
+            IntegratorDesc::Bpm(Default::default()),
+            IntegratorDesc::Vcm(Default::default()),
+        ] {
+            let mut desc = bundled(&format!("{name}.json"), RES);
+            desc.render.integrator = integrator;
+            desc.render.max_depth = 64;
+            desc.render.spp = 1;
+            assert_consistent(name, &desc, &[1, 4, 16], (0.5, 0.67));
+        }
+    }
 }

@@ -266,3 +266,43 @@ fn progressive_render_is_bit_identical_for_any_thread_count() {
     assert_eq!(run(2, 1), render_pipeline(&d, 2).0.film.pixels());
     assert!(mean(&one).max_element() > 0.01, "image must not be black");
 }
+
+/// `bpt`, `bpm` and `vcm` over three iterations are bit-identical for 1, 2 and 5 threads,
+/// and a light pass shipped through `Prepared::to_bytes` / `from_bytes` renders the same
+/// tiles and splats.
+#[test]
+fn bidirectional_renders_are_bit_identical_for_any_thread_count() {
+    use photonfarm_core::integrators::{render_progressive, Prepared};
+    use photonfarm_core::scene::format::IntegratorDesc;
+    for integrator in [
+        IntegratorDesc::Bpt(Default::default()),
+        IntegratorDesc::Bpm(Default::default()),
+        IntegratorDesc::Vcm(Default::default()),
+    ] {
+        let mut d = bundled("cornell-spheres.json", 24);
+        d.render.integrator = integrator;
+        d.render.spp = 2;
+        let s = scene(&d);
+        let st = settings(&d, &s);
+        let run = |threads: usize, n: u32| {
+            pool(threads).install(|| {
+                render_progressive(&s, &st, &|done, _| done >= n)
+                    .output
+                    .film
+                    .pixels()
+            })
+        };
+        let one = run(1, 3);
+        assert_eq!(one, run(2, 3));
+        assert_eq!(one, run(5, 3));
+        assert!(mean(&one).max_element() > 0.01, "image must not be black");
+        let (prepared, _) = prepare(&s, &st, 0);
+        let back = Prepared::from_bytes(&prepared.to_bytes()).unwrap();
+        let mut film = Film::new(24, 24);
+        for r in tiles(24, 24, 8) {
+            film.merge(&render_tile(&s, &back, r));
+        }
+        assert!(back.add_light_image(&mut film));
+        assert_eq!(film.pixels(), run(2, 1));
+    }
+}

@@ -26,14 +26,14 @@ use super::mis::{self, Emission, MisFactors, SubpathMis};
 use super::shading::{emitted, Shading};
 use crate::film::TileStats;
 use crate::geometry::{Ray, SurfacePoint};
-use crate::light::Light;
+use crate::light::{Light, LightSample};
 use crate::materials::TransportMode;
 use crate::math::Frame;
 use crate::path::{walk, Event, PathVertex, Step, Walk};
 use crate::photon::hash_grid::HashGrid;
 use crate::rng::{Domain, Rng};
 use crate::scene::format::VcmDesc;
-use crate::scene::Scene;
+use crate::scene::{Intersection, Scene};
 use crate::Rgb;
 use bytemuck::{Pod, Zeroable};
 use glam::{DVec3, Vec3};
@@ -167,7 +167,7 @@ impl LightVertex {
     }
 
     /// The vertex prepared for shading again, exactly as the light pass shaded it.
-    fn shading<'a>(&self, scene: &'a Scene) -> Shading<'a> {
+    pub fn shading<'a>(&self, scene: &'a Scene) -> Shading<'a> {
         let sp = SurfacePoint {
             p: self.p.into(),
             p_err: self.p_err.into(),
@@ -278,7 +278,7 @@ pub struct VcmReport {
 const BATCH: u64 = 1 << 14;
 
 /// The previous vertex of a walk, for the MIS update at the next one.
-enum Prev<'a> {
+pub enum Prev<'a> {
     /// The path's start: the eye or the light's point; `infinite` for a directional light.
     Start {
         p: Vec3,
@@ -292,7 +292,7 @@ enum Prev<'a> {
 
 /// Updates `mis` for arriving at `v` from `prev`; false if the density of the step there
 /// cannot be evaluated (the path ends).
-fn arrive(
+pub fn arrive(
     mis: &mut SubpathMis,
     prev: &Prev,
     v: &PathVertex,
@@ -374,19 +374,7 @@ fn trace_light(
     let Some(e) = light.sample_le(&mut rng, &scene.bvh.prims) else {
         return out;
     };
-    let w = e.ray.d.normalize();
-    let emission = Emission {
-        pdf_direct: pmf * if light.is_delta() { 1.0 } else { e.pdf_pos },
-        pdf_emit: pmf
-            * if e.delta_pos { 1.0 } else { e.pdf_pos }
-            * if e.delta_dir { 1.0 } else { e.pdf_dir },
-        cos_light: if light.is_delta() {
-            1.0
-        } else {
-            e.p.ng.dot(w).abs()
-        },
-        hittable: matches!(light, Light::Area(_)),
-    };
+    let emission = emission(light, pmf, &e.p, e.ray.d.normalize());
     if !(emission.pdf_emit > 0.0 && emission.pdf_direct > 0.0) {
         return out;
     }
@@ -432,13 +420,7 @@ fn trace_light(
                     if let Some(cs) = cam.sample_wi(sh.sp.p) {
                         let fc = sh.f_cos_mode(cs.wi, TransportMode::Importance);
                         if fc != Rgb::ZERO {
-                            let wi = sh.frame.to_local(cs.wi);
-                            let rev =
-                                sh.material
-                                    .pdf_rev(sh.wo_local, wi, TransportMode::Importance);
-                            let d2 = (cam.eye - sh.sp.p).length_squared();
-                            let pdf_cam = cam.pdf_dir(-cs.wi) * sh.sp.ng.dot(cs.wi).abs() / d2;
-                            let w = mis::camera_weight(&state, pdf_cam, rev, f);
+                            let w = weight_camera(cam, sh, &state, f);
                             let l = v.beta * fc * (cs.we / cs.pdf * w);
                             stats.shadow_rays += 1;
                             let ray = sh.sp.spawn_ray_to(&lens_point(cam.eye, sh.sp.p - cam.eye));
@@ -526,6 +508,133 @@ pub fn prepare(
     (data, report)
 }
 
+// The MIS weight of each strategy as the integrator computes it: the densities of the two
+// vertices it joins, in the conventions of `mis.rs`. Public for the tests that check the
+// weights of all strategies of a path sum to one.
+
+/// A camera path (state `cam` on arrival) hits area light emission at `hit`, leaving toward `wo`.
+pub fn weight_emission(scene: &Scene, hit: &Intersection, wo: Vec3, cam: &SubpathMis) -> f32 {
+    let Some(k) = scene.objects[hit.object as usize].light else {
+        return 0.0;
+    };
+    let Light::Area(a) = &scene.lights[k as usize] else {
+        return 0.0;
+    };
+    let pdf_direct = scene.light_distr.pmf(k as usize) * a.pdf_point();
+    let pdf_emit = pdf_direct * a.pdf_dir(hit.sp.ng, wo);
+    mis::emission_weight(cam, pdf_direct, pdf_emit)
+}
+
+/// Light sample `ls` of `light` (picked with probability `pmf`) at camera vertex `sh`.
+pub fn weight_direct(
+    light: &Light,
+    pmf: f32,
+    ls: &LightSample,
+    sh: &Shading,
+    cam: &SubpathMis,
+    f: &MisFactors,
+) -> f32 {
+    let wi = sh.frame.to_local(ls.wi);
+    let pdf_bsdf = sh.material.pdf(sh.wo_local, wi, TransportMode::Radiance);
+    let pdf_rev = sh
+        .material
+        .pdf_rev(sh.wo_local, wi, TransportMode::Radiance);
+    let cos_x = sh.sp.ng.dot(ls.wi).abs();
+    let (pdf_pos, pdf_dir) = light.pdf_le(&Ray::new(ls.p_light.p, -ls.wi), ls.p_light.ng);
+    let emit_ratio = match light {
+        Light::Directional { .. } => pdf_pos * cos_x,
+        _ => pdf_dir * cos_x / (ls.p_light.p - sh.sp.p).length_squared(),
+    };
+    let pdf_light = (!ls.delta).then_some(pmf * ls.pdf);
+    mis::direct_weight(cam, pdf_bsdf, pdf_rev, pdf_light, emit_ratio, f)
+}
+
+/// Camera vertex `sh` (state `cam`) connected to light vertex `lsh` (state `light`).
+pub fn weight_connect(
+    sh: &Shading,
+    cam: &SubpathMis,
+    lsh: &Shading,
+    light: &SubpathMis,
+    f: &MisFactors,
+) -> f32 {
+    let d = lsh.sp.p - sh.sp.p;
+    let d2 = d.length_squared();
+    let dir = d / d2.sqrt();
+    let wc = sh.frame.to_local(dir);
+    let wl = lsh.frame.to_local(-dir);
+    let cam_pdf = sh.material.pdf(sh.wo_local, wc, TransportMode::Radiance);
+    let cam_rev = sh
+        .material
+        .pdf_rev(sh.wo_local, wc, TransportMode::Radiance);
+    let light_pdf = lsh
+        .material
+        .pdf(lsh.wo_local, wl, TransportMode::Importance);
+    let light_rev = lsh
+        .material
+        .pdf_rev(lsh.wo_local, wl, TransportMode::Importance);
+    let cam_pdf_a = cam_pdf * lsh.sp.ng.dot(dir).abs() / d2;
+    let light_pdf_a = light_pdf * sh.sp.ng.dot(dir).abs() / d2;
+    mis::connect_weight(
+        cam,
+        light,
+        (cam_pdf_a, cam_rev),
+        (light_pdf_a, light_rev),
+        f,
+    )
+}
+
+/// Light vertex `sh` (state `light`) connected to the eye.
+pub fn weight_camera(
+    camera: &crate::camera::Camera,
+    sh: &Shading,
+    light: &SubpathMis,
+    f: &MisFactors,
+) -> f32 {
+    let d = camera.eye - sh.sp.p;
+    let d2 = d.length_squared();
+    let wi = d / d2.sqrt();
+    let rev = sh.material.pdf_rev(
+        sh.wo_local,
+        sh.frame.to_local(wi),
+        TransportMode::Importance,
+    );
+    let pdf_cam = camera.pdf_dir(-wi) * sh.sp.ng.dot(wi).abs() / d2;
+    mis::camera_weight(light, pdf_cam, rev, f)
+}
+
+/// A light vertex that arrived from direction `wi` (state `light`) merged at camera vertex `sh`.
+pub fn weight_merge(
+    sh: &Shading,
+    cam: &SubpathMis,
+    wi: Vec3,
+    light: &SubpathMis,
+    f: &MisFactors,
+) -> f32 {
+    let wi_l = sh.frame.to_local(wi);
+    let cam_pdf = sh.material.pdf(sh.wo_local, wi_l, TransportMode::Radiance);
+    let cam_rev = sh
+        .material
+        .pdf_rev(sh.wo_local, wi_l, TransportMode::Radiance);
+    mis::merge_weight(cam, light, cam_pdf, cam_rev, f)
+}
+
+/// The densities of a light path that leaves `light` (picked with probability `pmf`) at `p`
+/// in direction `w`.
+pub fn emission(light: &Light, pmf: f32, p: &SurfacePoint, w: Vec3) -> Emission {
+    // Delta positions and directions have density 1 here (pdf_le says so).
+    let (pdf_pos, pdf_dir) = light.pdf_le(&Ray::new(p.p, w), p.ng);
+    Emission {
+        pdf_direct: pmf * if light.is_delta() { 1.0 } else { pdf_pos },
+        pdf_emit: pmf * pdf_pos * pdf_dir,
+        cos_light: if light.is_delta() {
+            1.0
+        } else {
+            p.ng.dot(w).abs()
+        },
+        hittable: matches!(light, Light::Area(_)),
+    }
+}
+
 /// Light sampling at a camera vertex, MIS-weighted against the other strategies.
 fn direct(
     scene: &Scene,
@@ -548,19 +657,8 @@ fn direct(
     if fc == Rgb::ZERO {
         return Rgb::ZERO;
     }
-    let wi = sh.frame.to_local(ls.wi);
-    let pdf_bsdf = sh.material.pdf(sh.wo_local, wi, TransportMode::Radiance);
-    let pdf_rev = sh
-        .material
-        .pdf_rev(sh.wo_local, wi, TransportMode::Radiance);
-    let cos_x = sh.sp.ng.dot(ls.wi).abs();
-    let (pdf_pos, pdf_dir) = light.pdf_le(&Ray::new(ls.p_light.p, -ls.wi), ls.p_light.ng);
-    let emit_ratio = match light {
-        Light::Directional { .. } => pdf_pos * cos_x,
-        _ => pdf_dir * cos_x / (ls.p_light.p - sh.sp.p).length_squared(),
-    };
+    let w = weight_direct(light, pmf, &ls, sh, cam, f);
     let pdf_light = (!ls.delta).then_some(pmf * ls.pdf);
-    let w = mis::direct_weight(cam, pdf_bsdf, pdf_rev, pdf_light, emit_ratio, f);
     stats.shadow_rays += 1;
     if scene.occluded(&sh.sp.spawn_ray_to(&ls.p_light)) {
         return Rgb::ZERO;
@@ -600,27 +698,7 @@ fn connect(
         if f_light == Rgb::ZERO {
             continue;
         }
-        let wc = sh.frame.to_local(dir);
-        let wl = lsh.frame.to_local(-dir);
-        let cam_pdf = sh.material.pdf(sh.wo_local, wc, TransportMode::Radiance);
-        let cam_rev = sh
-            .material
-            .pdf_rev(sh.wo_local, wc, TransportMode::Radiance);
-        let light_pdf = lsh
-            .material
-            .pdf(lsh.wo_local, wl, TransportMode::Importance);
-        let light_rev = lsh
-            .material
-            .pdf_rev(lsh.wo_local, wl, TransportMode::Importance);
-        let cam_pdf_a = cam_pdf * lsh.sp.ng.dot(dir).abs() / d2;
-        let light_pdf_a = light_pdf * sh.sp.ng.dot(dir).abs() / d2;
-        let w = mis::connect_weight(
-            cam,
-            &lv.mis(),
-            (cam_pdf_a, cam_rev),
-            (light_pdf_a, light_rev),
-            f,
-        );
+        let w = weight_connect(sh, cam, &lsh, &lv.mis(), f);
         stats.shadow_rays += 1;
         if scene.occluded(&sh.sp.spawn_ray_to(&lsh.sp)) {
             continue;
@@ -663,11 +741,7 @@ fn merge(
         if fv == Rgb::ZERO {
             return;
         }
-        let cam_pdf = sh.material.pdf(sh.wo_local, wi_l, TransportMode::Radiance);
-        let cam_rev = sh
-            .material
-            .pdf_rev(sh.wo_local, wi_l, TransportMode::Radiance);
-        let w = mis::merge_weight(cam, &lv.mis(), cam_pdf, cam_rev, f);
+        let w = weight_merge(sh, cam, wi, &lv.mis(), f);
         sum += fv * Rgb::from(lv.beta) * w;
     });
     let r = data.radius;
@@ -723,15 +797,7 @@ pub fn li(
             } else if !mode.connects() {
                 0.0
             } else {
-                let k = scene.objects[v.hit.object as usize]
-                    .light
-                    .expect("emission comes from a light") as usize;
-                let Light::Area(a) = &scene.lights[k] else {
-                    unreachable!("only area lights are hit")
-                };
-                let pdf_direct = scene.light_distr.pmf(k) * a.pdf_point();
-                let pdf_emit = pdf_direct * a.pdf_dir(v.hit.sp.ng, v.wo);
-                mis::emission_weight(&state, pdf_direct, pdf_emit)
+                weight_emission(scene, &v.hit, v.wo, &state)
             };
             l += v.beta * le * w;
         }
