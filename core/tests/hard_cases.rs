@@ -75,11 +75,16 @@ mod hard_cases {
                 "{name}: the film rejected samples"
             );
             if let Some(v) = &report.vcm {
-                assert_eq!(v.rejected, 0, "{name}: rejected light-tracing contributions");
-                assert!(prepared.add_light_image(&mut photonfarm_core::film::Film::new(
-                    other.camera.width,
-                    other.camera.height
-                )));
+                assert_eq!(
+                    v.rejected, 0,
+                    "{name}: rejected light-tracing contributions"
+                );
+                assert!(
+                    prepared.add_light_image(&mut photonfarm_core::film::Film::new(
+                        other.camera.width,
+                        other.camera.height
+                    ))
+                );
             }
             if let Some(lt) = report.lt {
                 assert_eq!(lt.rejected, 0, "lt: rejected light-path contributions");

@@ -37,10 +37,19 @@ fn camera_vertices<'a>(scene: &'a Scene, rng: &mut Rng, max: u32) -> Vec<PathVer
         max_vertices: max,
         roulette: false,
     };
-    walk(scene, ray, Rgb::ONE, 0.0, &cfg, rng, Some(&mut verts), |ev, _| match ev {
-        Event::Vertex(v) if v.sh.is_some() && !v.delta => Step::Scatter,
-        _ => Step::Stop,
-    });
+    walk(
+        scene,
+        ray,
+        Rgb::ONE,
+        0.0,
+        &cfg,
+        rng,
+        Some(&mut verts),
+        |ev, _| match ev {
+            Event::Vertex(v) if v.sh.is_some() && !v.delta => Step::Scatter,
+            _ => Step::Stop,
+        },
+    );
     verts.retain(|v| v.sh.is_some());
     while verts.last().is_some_and(|v| v.delta) {
         verts.pop();
@@ -53,13 +62,23 @@ fn camera_vertices<'a>(scene: &'a Scene, rng: &mut Rng, max: u32) -> Vec<PathVer
 
 /// The weights of every strategy of `mode` for the path (z_k … z_1 in `cam_verts`, z_0
 /// from light sampling at z_1); None if the path is degenerate (no light sample).
-fn weight_sum(scene: &Scene, cam_verts: &[PathVertex], mode: Mode, rng: &mut Rng) -> Option<(f32, usize)> {
+fn weight_sum(
+    scene: &Scene,
+    cam_verts: &[PathVertex],
+    mode: Mode,
+    rng: &mut Rng,
+) -> Option<(f32, usize)> {
     let k = cam_verts.len();
     let z = |j: usize| &cam_verts[k - j];
     let z1 = z(1).sh.as_ref().unwrap();
     let (li, pmf, _) = scene.light_distr.sample(rng.f32())?;
     let light = &scene.lights[li];
-    let ls = light.sample_li(&z1.sp, rng.f32(), Vec2::new(rng.f32(), rng.f32()), &scene.bvh.prims)?;
+    let ls = light.sample_li(
+        &z1.sp,
+        rng.f32(),
+        Vec2::new(rng.f32(), rng.f32()),
+        &scene.bvh.prims,
+    )?;
     let z0 = ls.p_light;
     let f = MisFactors::new(0.05, 1 << 16, mode.connects(), mode.merges());
     let object = scene
@@ -158,7 +177,12 @@ fn weight_sum(scene: &Scene, cam_verts: &[PathVertex], mode: Mode, rng: &mut Rng
 
 #[test]
 fn weights_of_all_strategies_sum_to_one() {
-    for name in ["cornell-box", "cornell-spheres", "glossy-floor", "thin-wall"] {
+    for name in [
+        "cornell-box",
+        "cornell-spheres",
+        "glossy-floor",
+        "thin-wall",
+    ] {
         let desc = bundled(&format!("{name}.json"), 64);
         let s = scene(&desc);
         let mut rng = Rng::new(3, Domain::Test, 0, 0);
@@ -184,6 +208,9 @@ fn weights_of_all_strategies_sum_to_one() {
             rng.next_u64();
         }
         eprintln!("{name}: paths checked by length {checked:?}, worst |sum − 1| {worst:e}");
-        assert!(checked[1] > 0 && checked[2] > 0 && checked[3] > 0, "{name}: {checked:?}");
+        assert!(
+            checked[1] > 0 && checked[2] > 0 && checked[3] > 0,
+            "{name}: {checked:?}"
+        );
     }
 }

@@ -1,6 +1,6 @@
 //! A hashed uniform grid for fixed-radius queries (vertex merging at one radius per
-//! iteration). Cells are 2r wide, so a query's ball of radius r overlaps at most 2 cells per
-//! axis: 8 cells, looked up by a spatial hash into buckets that a counting sort lays out
+//! iteration). Cells are 2r wide, so a query's ball of radius r overlaps 2 cells per axis (3
+//! where rounding lands on a cell's edge): 8 cells, looked up by a spatial hash into buckets that a counting sort lays out
 //! contiguously. Build is O(n) with two passes; a query visits the 8 buckets (deduplicated, so
 //! a hash collision among them never counts a point twice) and checks distances. Points come
 //! out of a bucket in index order, so sums over a query are deterministic.
@@ -73,7 +73,8 @@ impl HashGrid {
         let r2 = self.radius * self.radius;
         let lo = self.cell_of(p - Vec3::splat(self.radius));
         let hi = self.cell_of(p + Vec3::splat(self.radius));
-        let mut buckets = [u32::MAX; 8];
+        // 2 cells per axis, 3 where rounding puts p ± r on a cell's edge.
+        let mut buckets = [u32::MAX; 27];
         let mut n = 0;
         for x in lo[0]..=hi[0] {
             for y in lo[1]..=hi[1] {
@@ -128,6 +129,20 @@ mod tests {
                     .collect();
                 assert_eq!(got, want, "n {n} radius {radius} query {q}");
             }
+        }
+        // A lattice at multiples of r: p ± r lands on cell edges, where rounding spans 3 cells.
+        let points: Vec<Vec3> = (0..512)
+            .map(|i| Vec3::new((i % 8) as f32, ((i / 8) % 8) as f32, (i / 64) as f32) * 0.1)
+            .collect();
+        let grid = HashGrid::build(&points, 0.1);
+        for q in &points {
+            let mut got = Vec::new();
+            grid.query(&points, *q, |i| got.push(i));
+            got.sort_unstable();
+            let want: Vec<u32> = (0..512u32)
+                .filter(|&i| points[i as usize].distance_squared(*q) <= 0.1 * 0.1)
+                .collect();
+            assert_eq!(got, want, "lattice query {q}");
         }
     }
 }
