@@ -1073,6 +1073,59 @@ mod hard_cases {
         assert!((got - 100.0).abs() < 4.0, "furnace ρ=0.99: {got} vs 100");
     }
 
+    /// The furnace for every integrator: inside a closed sphere that emits Le = 1 and reflects
+    /// diffusely with ρ = 0.5, radiance is Le / (1 − ρ) = 2 everywhere (max_depth 64 leaves
+    /// ρ⁶⁵ ≈ 3e-20 out). Each integrator's image mean over 4 seeds must be within 4 standard
+    /// errors of 2 (the seeds' spread) plus 0.5% for the consistent ones (their merge disks lie
+    /// on a curved surface: the disk's area is off by O(r²) of the sphere's radius).
+    #[test]
+    fn furnace_for_every_integrator() {
+        use photonfarm_core::integrators::render_progressive;
+        use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
+        let src = r#"{
+          "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 16, "height": 16 },
+          "render": { "spp": 16, "max_depth": 64, "integrator": { "pm": { "photons": 100000, "caustic_photons": 0 } } },
+          "materials": { "m": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } } },
+          "objects": [ { "shape": { "sphere": { "radius": 1 } }, "material": "m", "emission": [1, 1, 1], "two_sided": true } ]
+        }"#;
+        let base = desc(src);
+        for (name, integrator, consistent) in [
+            ("pm", base.render.integrator.clone(), true),
+            ("pt", IntegratorDesc::Pt(Default::default()), false),
+            ("lt", IntegratorDesc::Lt(Default::default()), false),
+            (
+                "ppm",
+                IntegratorDesc::Ppm(PpmDesc {
+                    photons: 20_000,
+                    ..Default::default()
+                }),
+                true,
+            ),
+            ("bpt", IntegratorDesc::Bpt(Default::default()), false),
+            ("bpm", IntegratorDesc::Bpm(Default::default()), true),
+            ("vcm", IntegratorDesc::Vcm(Default::default()), true),
+        ] {
+            let means: Vec<f64> = (0..4u64)
+                .map(|seed| {
+                    let mut d = base.clone();
+                    d.render.integrator = integrator.clone();
+                    d.render.seed = seed;
+                    let s = scene(&d);
+                    let st = settings(&d, &s);
+                    let p = render_progressive(&s, &st, &|done, _| done >= 8);
+                    let px = p.output.film.pixels();
+                    assert!(px.iter().all(|v| v.is_finite()), "{name}: non-finite pixel");
+                    mean(&px).x as f64
+                })
+                .collect();
+            let m = means.iter().sum::<f64>() / 4.0;
+            let var = means.iter().map(|v| (v - m).powi(2)).sum::<f64>() / 3.0;
+            let tol = 4.0 * (var / 4.0).sqrt() + if consistent { 0.01 } else { 0.0 } + 1e-4;
+            eprintln!("furnace {name}: {m:.5} (seeds {means:.4?}), tolerance {tol:.4}");
+            assert!((m - 2.0).abs() < tol, "furnace {name}: {m} vs 2 (tol {tol:.4})");
+        }
+    }
+
     // ---- Degenerate settings and inputs ----
 
     #[test]
