@@ -1122,7 +1122,10 @@ mod hard_cases {
             let var = means.iter().map(|v| (v - m).powi(2)).sum::<f64>() / 3.0;
             let tol = 4.0 * (var / 4.0).sqrt() + if consistent { 0.01 } else { 0.0 } + 1e-4;
             eprintln!("furnace {name}: {m:.5} (seeds {means:.4?}), tolerance {tol:.4}");
-            assert!((m - 2.0).abs() < tol, "furnace {name}: {m} vs 2 (tol {tol:.4})");
+            assert!(
+                (m - 2.0).abs() < tol,
+                "furnace {name}: {m} vs 2 (tol {tol:.4})"
+            );
         }
     }
 

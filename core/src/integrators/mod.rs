@@ -163,7 +163,6 @@ impl RenderSettings {
                 vcm::Mode::Bpt,
                 &Default::default(),
                 scene,
-                r.spp,
             )),
             IntegratorDesc::Bpm(p) | IntegratorDesc::Vcm(p) => {
                 let (name, mode) = match &r.integrator {
@@ -182,7 +181,7 @@ impl RenderSettings {
                         format!("alpha must lie in (0, 1) (got {})", p.alpha),
                     ));
                 }
-                let s = vcm::VcmSettings::from_desc(mode, p, scene, r.spp);
+                let s = vcm::VcmSettings::from_desc(mode, p, scene);
                 match mode {
                     vcm::Mode::Bpm => IntegratorSettings::Bpm(s),
                     _ => IntegratorSettings::Vcm(s),

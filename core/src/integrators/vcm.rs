@@ -78,18 +78,30 @@ pub struct VcmSettings {
     pub alpha: f32,
 }
 
-/// Light vertices a first-iteration disk holds on average under the default radius, if
-/// every light path left one vertex on an even spread over all surfaces.
-const DEFAULT_DISK_VERTICES: f32 = 20.0;
+/// The default r₁ as a fraction of the scene's bounding-box diagonal. Merges that are wider
+/// blur corners and contact shadows (at 32² a radius sized to hold 20 light vertices per disk
+/// darkened the corners of sds-lamp by 10–15%); MIS hands the paths that connections find well
+/// to connections anyway, so merging only needs to be wide where nothing else works.
+const DEFAULT_RADIUS_FRACTION: f32 = 0.01;
 
 impl VcmSettings {
-    /// The default r₁: π r₁² · light paths / surface area = 20.
-    pub fn from_desc(mode: Mode, d: &VcmDesc, scene: &Scene, spp: u32) -> VcmSettings {
-        let area: f32 = scene.bvh.prims.iter().map(|p| p.shape.area()).sum();
-        let paths = light_paths(scene, spp) as f32;
+    /// The default r₁: 1% of the scene's bounding-box diagonal.
+    pub fn from_desc(mode: Mode, d: &VcmDesc, scene: &Scene) -> VcmSettings {
+        let (lo, hi) = scene.bvh.prims.iter().fold(
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+            |(lo, hi), p| {
+                let (a, b) = p.shape.bounds();
+                (lo.min(a), hi.max(b))
+            },
+        );
+        let diagonal = (hi - lo).length();
         let radius = d
             .radius
-            .unwrap_or_else(|| (DEFAULT_DISK_VERTICES * area / (PI * paths.max(1.0))).sqrt());
+            .unwrap_or(if diagonal.is_finite() && diagonal > 0.0 {
+                DEFAULT_RADIUS_FRACTION * diagonal
+            } else {
+                1e-3
+            });
         VcmSettings {
             mode,
             radius,

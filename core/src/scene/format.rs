@@ -89,9 +89,8 @@ pub enum IntegratorDesc {
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
 pub struct VcmDesc {
-    /// The first iteration's merge radius in scene units; default: the radius whose disk
-    /// would hold 20 light vertices if every light path left one, spread evenly over every
-    /// surface.
+    /// The first iteration's merge radius in scene units; default: 1% of the scene's
+    /// bounding-box diagonal.
     pub radius: Option<f32>,
     /// The radius schedule's α in (0, 1): rᵢ = r₁ · i^((α−1)/2).
     pub alpha: f32,
