@@ -71,10 +71,19 @@ pub struct SweepArgs {
     /// A named grid instead of the lists: `quick` or `photons`.
     #[arg(long)]
     pub preset: Option<String>,
+    /// Integrators, comma-separated (pm, pt, lt, ppm, bpt, bpm, vcm; default the scene's). The
+    /// pm axes apply to pm only (`--photons` also to ppm, per iteration).
+    #[arg(long, value_delimiter = ',', value_parser = ["pm", "pt", "lt", "ppm", "bpt", "bpm", "vcm"])]
+    pub integrator: Vec<String>,
+    /// Iterations, comma-separated (each a fresh light pass; local only above 1).
+    #[arg(long, value_delimiter = ',')]
+    pub iterations: Vec<u32>,
 }
 
 #[derive(Clone, Debug)]
 struct Config {
+    integrator: String,
+    iterations: u32,
     photons: u32,
     caustic_photons: u32,
     k: u32,
@@ -179,9 +188,24 @@ fn count(s: &str) -> Result<u32> {
 }
 
 fn grid(a: &SweepArgs, render: &photonfarm_core::scene::format::RenderDesc) -> Result<Vec<Config>> {
-    let photonfarm_core::scene::format::IntegratorDesc::Pm(base) = &render.integrator else {
-        bail!("sweep varies photon-mapping settings: the scene's integrator must be pm");
+    use photonfarm_core::scene::format::IntegratorDesc;
+    let default_pm = photonfarm_core::scene::format::PmDesc::default();
+    let base = match &render.integrator {
+        IntegratorDesc::Pm(p) => p,
+        _ => &default_pm,
     };
+    let integrators = if a.integrator.is_empty() {
+        vec![render.integrator.name().to_string()]
+    } else {
+        a.integrator.clone()
+    };
+    let mut iterations = a.iterations.clone();
+    if iterations.contains(&0) {
+        bail!("--iterations takes counts of at least 1");
+    }
+    if iterations.is_empty() {
+        iterations.push(render.iterations);
+    }
     let (mut photons, mut caustic, mut ks, mut gathers, mut pre, mut spps) = (
         a.photons
             .iter()
@@ -243,24 +267,63 @@ fn grid(a: &SweepArgs, render: &photonfarm_core::scene::format::RenderDesc) -> R
             }
         })
         .collect();
+    let ppm_photons = match &render.integrator {
+        IntegratorDesc::Ppm(p) => p.photons,
+        _ => photonfarm_core::scene::format::PpmDesc::default().photons,
+    };
     let mut out = Vec::new();
-    for &p in &photons {
-        for &c in &caustic {
-            for &k in &ks {
-                for &g in &gathers {
-                    for &pr in &pre {
-                        for &s in &spps {
-                            for &(on, e) in &ic {
-                                out.push(Config {
-                                    photons: p,
-                                    caustic_photons: c,
-                                    k,
-                                    gather_rays: g,
-                                    precomputed: pr,
-                                    spp: s,
-                                    irradiance_cache: on,
-                                    ic_error: e,
-                                });
+    for integrator in &integrators {
+        for &n in &iterations {
+            if integrator != "pm" {
+                // The pm axes do not apply; ppm takes --photons per iteration.
+                let ps: Vec<u32> = if integrator == "ppm" {
+                    if a.photons.is_empty() {
+                        vec![ppm_photons]
+                    } else {
+                        photons.clone()
+                    }
+                } else {
+                    vec![0]
+                };
+                for &p in &ps {
+                    for &s in &spps {
+                        out.push(Config {
+                            integrator: integrator.clone(),
+                            iterations: n,
+                            photons: p,
+                            caustic_photons: 0,
+                            k: 0,
+                            gather_rays: 0,
+                            precomputed: false,
+                            spp: s,
+                            irradiance_cache: false,
+                            ic_error: 0.0,
+                        });
+                    }
+                }
+                continue;
+            }
+            for &p in &photons {
+                for &c in &caustic {
+                    for &k in &ks {
+                        for &g in &gathers {
+                            for &pr in &pre {
+                                for &s in &spps {
+                                    for &(on, e) in &ic {
+                                        out.push(Config {
+                                            integrator: integrator.clone(),
+                                            iterations: n,
+                                            photons: p,
+                                            caustic_photons: c,
+                                            k,
+                                            gather_rays: g,
+                                            precomputed: pr,
+                                            spp: s,
+                                            irradiance_cache: on,
+                                            ic_error: e,
+                                        });
+                                    }
+                                }
                             }
                         }
                     }
@@ -361,23 +424,39 @@ pub fn run(a: SweepArgs) -> Result<()> {
         let warmup = u32::from(ci == 0);
         let mut d = desc.clone();
         d.render.spp = cfg.spp;
-        let r = d
-            .render
-            .integrator
-            .pm_mut()
-            .context("the sweep's grid is of pm settings")?;
-        r.photons = cfg.photons;
-        r.caustic_photons = cfg.caustic_photons;
-        r.global_k = cfg.k;
-        r.caustic_k = cfg.k;
-        r.gather_rays = cfg.gather_rays;
-        r.precomputed_radiance = cfg.precomputed;
-        r.irradiance_cache = if cfg.irradiance_cache {
-            photonfarm_core::scene::format::Toggle::On
-        } else {
-            photonfarm_core::scene::format::Toggle::Off
-        };
-        r.ic_error = cfg.ic_error;
+        d.render.iterations = cfg.iterations;
+        if cfg.iterations > 1 && farm.is_some() {
+            bail!("--iterations above 1 renders locally only (the farm runs one iteration); drop --workers");
+        }
+        if cfg.integrator != d.render.integrator.name() {
+            use photonfarm_core::scene::format::IntegratorDesc as I;
+            d.render.integrator = match cfg.integrator.as_str() {
+                "pm" => I::Pm(Default::default()),
+                "pt" => I::Pt(Default::default()),
+                "lt" => I::Lt(Default::default()),
+                "ppm" => I::Ppm(Default::default()),
+                "bpt" => I::Bpt(Default::default()),
+                "bpm" => I::Bpm(Default::default()),
+                _ => I::Vcm(Default::default()),
+            };
+        }
+        if let photonfarm_core::scene::format::IntegratorDesc::Ppm(p) = &mut d.render.integrator {
+            p.photons = cfg.photons;
+        }
+        if let Some(r) = d.render.integrator.pm_mut() {
+            r.photons = cfg.photons;
+            r.caustic_photons = cfg.caustic_photons;
+            r.global_k = cfg.k;
+            r.caustic_k = cfg.k;
+            r.gather_rays = cfg.gather_rays;
+            r.precomputed_radiance = cfg.precomputed;
+            r.irradiance_cache = if cfg.irradiance_cache {
+                photonfarm_core::scene::format::Toggle::On
+            } else {
+                photonfarm_core::scene::format::Toggle::Off
+            };
+            r.ic_error = cfg.ic_error;
+        }
         for pass_index in 0..a.repeat.max(1) + warmup {
             let timed = match &mut farm {
                 Some(f) => f.render(&a.scene, &d, &a.output)?,
@@ -399,7 +478,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
             let err = ErrorFigures::new(&px, &reference);
             let rmse_clamped = image_io::rmse_clamped(&px, &reference);
             // Images are identical across repeats (determinism): terms are measured once.
-            if rep == 0 && ref_terms.iter().any(Option::is_some) {
+            if rep == 0 && cfg.integrator == "pm" && ref_terms.iter().any(Option::is_some) {
                 // Terms render locally (the farm renders whole images); same maps, same seeds.
                 let mut local = match timed.local {
                     Some(l) => l,
@@ -437,8 +516,8 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 )?;
             }
             eprintln!(
-                "  run {ci:3}.{rep}: photons {:>8} k {:>4} gather {:>4} pre {:<3} cache {:<3} spp {:>4}: {:.3} s, rmse {:.5}",
-                cfg.photons, cfg.k, cfg.gather_rays, if cfg.precomputed { "on" } else { "off" },
+                "  run {ci:3}.{rep}: {:<3} × {:>3} photons {:>8} k {:>4} gather {:>4} pre {:<3} cache {:<3} spp {:>4}: {:.3} s, rmse {:.5}",
+                cfg.integrator, cfg.iterations, cfg.photons, cfg.k, cfg.gather_rays, if cfg.precomputed { "on" } else { "off" },
                 if cfg.irradiance_cache { format!("{}", cfg.ic_error) } else { "off".into() }, cfg.spp, total, err.rmse
             );
             runs.push(Run {
@@ -498,13 +577,22 @@ fn render_config(
     let scene = build(d, name, &DirAssets(dir.to_path_buf()))?;
     let settings = RenderSettings::from_desc(&d.render, &scene, name)?;
     let (prepared, report) = prepare(&scene, &settings, 0);
-    let (shoot, build) = report.pm.as_ref().map_or((0.0, 0.0), |p| {
+    let (mut shoot, build) = report.pm.as_ref().map_or((report.seconds, 0.0), |p| {
         (
             p.shoot_seconds,
             p.kdtree_build_seconds + p.precompute_seconds,
         )
     });
-    let out = render_image(&scene, &prepared, &|| {});
+    let mut out = render_image(&scene, &prepared, &|| {});
+    // Further iterations: each a fresh light pass (its time counted as shooting).
+    photonfarm_core::integrators::add_iterations(
+        &scene,
+        &settings,
+        &mut out,
+        1,
+        &|done| done >= settings.iterations,
+        &mut |r| shoot += r.seconds,
+    );
     Ok(Timed {
         px: out.film.pixels(),
         shoot,
@@ -663,30 +751,30 @@ fn pareto(runs: &[Run]) -> Vec<usize> {
 
 pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
     let mut csv = String::from(
-        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias,irradiance_cache,ic_error\n",
+        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias,irradiance_cache,ic_error,integrator,iterations\n",
     );
     for r in runs {
         let c = &r.cfg;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{}",
+            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{}",
             r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build, r.ship,
             r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
-            term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error
+            term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error, c.integrator, c.iterations
         );
     }
     std::fs::write(dir.join("sweep.csv"), csv)?;
     let s = summarise(runs);
     let front = pareto(&s);
     let mut md = String::from(
-        "| run | photons | caustic (requested) | k | gather | precomputed | cache (a) | spp | shoot s | build s | ship s | render s | total s | RMSE | RMSE [0,1] | relMSE | bias (R,G,B) | caustic RMSE (bias) | indirect RMSE (bias) | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        "| run | integrator × iterations | photons | caustic (requested) | k | gather | precomputed | cache (a) | spp | shoot s | build s | ship s | render s | total s | RMSE | RMSE [0,1] | relMSE | bias (R,G,B) | caustic RMSE (bias) | indirect RMSE (bias) | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for (i, r) in s.iter().enumerate() {
         let c = &r.cfg;
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
-            r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" },
+            "| {} | {} × {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
+            r.config_index, c.integrator, c.iterations, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" },
             if c.irradiance_cache { format!("on ({})", c.ic_error) } else { "off".into() }, c.spp,
             r.shoot, r.build, r.ship, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
             term_md(r.caustic), term_md(r.indirect),

@@ -404,6 +404,44 @@ fn sweep_runs_end_to_end_with_right_error_figures() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// `--integrator` and `--iterations` are axes: the sweep's vcm × 2 iterations reproduces
+/// `render --integrator vcm --iterations 2` exactly, the other three configurations do not.
+#[test]
+fn sweep_varies_integrators_and_iterations() {
+    let dir = fresh_dir("sweep-integrators");
+    let reference = dir.join("ref.exr");
+    let r = bin()
+        .args(["render", scene().to_str().unwrap(), "-q", "-o"])
+        .arg(&reference)
+        .args(["--integrator", "vcm", "--iterations", "2"])
+        .args(&SWEEP_COMMON[..6])
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let out = dir.join("sweep");
+    let s = run_sweep(
+        &reference,
+        &out,
+        &["--integrator", "pt,vcm", "--iterations", "1,2"],
+    );
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let (header, rows) = read_sweep_csv(&out);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    let mut seen: Vec<(String, String)> = Vec::new();
+    for row in &rows {
+        let key = (row[col("integrator")].clone(), row[col("iterations")].clone());
+        let rmse: f64 = row[col("rmse")].parse().unwrap();
+        if key == ("vcm".to_string(), "2".to_string()) {
+            assert_eq!(rmse, 0.0, "vcm × 2 must reproduce the reference exactly");
+        } else {
+            assert!(rmse > 0.0, "{key:?}");
+        }
+        seen.push(key);
+    }
+    assert_eq!(seen.len(), 4, "{seen:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn sweep_on_a_loopback_farm_reproduces_the_local_reference_exactly() {
     let dir = fresh_dir("sweep-farm");
