@@ -101,3 +101,59 @@ fn knn_kiddo(bencher: divan::Bencher, k: usize) {
         acc
     });
 }
+
+/// The light vertices of one `vcm` iteration on the Cornell box (256², 1 spp: 65,536 light
+/// paths) and camera-side query points near them, with vcm's default merge radius.
+fn light_vertices() -> &'static (Vec<Vec3>, Vec<Vec3>, f32) {
+    use photonfarm_core::integrators::vcm::{self, Mode, VcmSettings};
+    static V: OnceLock<(Vec<Vec3>, Vec<Vec3>, f32)> = OnceLock::new();
+    V.get_or_init(|| {
+        let s = cornell();
+        let settings = VcmSettings::from_desc(Mode::Vcm, &Default::default(), s);
+        let (data, _) = vcm::prepare(s, &settings, 1, 64, 7, 0);
+        let points: Vec<Vec3> = data.vertices.iter().map(|v| Vec3::from(v.p)).collect();
+        let mut rng = Rng::new(5, Domain::Test, 0, 0);
+        let queries = (0..100_000)
+            .map(|_| {
+                points[(rng.next_u64() % points.len() as u64) as usize]
+                    + (rng.vec2().extend(rng.f32()) - 0.5) * settings.radius
+            })
+            .collect();
+        (points, queries, settings.radius)
+    })
+}
+
+/// The merge structure is rebuilt every iteration: build plus one iteration's worth of
+/// fixed-radius queries, hashed grid against the kD-tree (`within`).
+#[divan::bench(sample_count = 5)]
+fn merge_iteration_grid(bencher: divan::Bencher) {
+    use photonfarm_core::photon::hash_grid::HashGrid;
+    let (points, queries, r) = light_vertices();
+    bencher.bench(|| {
+        let grid = HashGrid::build(points, *r);
+        let mut n = 0usize;
+        for q in queries {
+            grid.query(points, *q, |_| n += 1);
+        }
+        n
+    });
+}
+
+#[divan::bench(sample_count = 5)]
+fn merge_iteration_kdtree(bencher: divan::Bencher) {
+    let (points, queries, r) = light_vertices();
+    let photons: Vec<Photon> = points
+        .iter()
+        .map(|p| Photon::new(*p, Vec3::Z, Vec3::ONE, Vec3::Z).unwrap())
+        .collect();
+    let mut out = Vec::new();
+    bencher.bench_local(|| {
+        let tree = KdTree::build(photons.clone());
+        let mut n = 0usize;
+        for q in queries {
+            tree.within(*q, *r, &mut out);
+            n += out.len();
+        }
+        n
+    });
+}

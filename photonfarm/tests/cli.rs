@@ -429,7 +429,10 @@ fn sweep_varies_integrators_and_iterations() {
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
     let mut seen: Vec<(String, String)> = Vec::new();
     for row in &rows {
-        let key = (row[col("integrator")].clone(), row[col("iterations")].clone());
+        let key = (
+            row[col("integrator")].clone(),
+            row[col("iterations")].clone(),
+        );
         let rmse: f64 = row[col("rmse")].parse().unwrap();
         if key == ("vcm".to_string(), "2".to_string()) {
             assert_eq!(rmse, 0.0, "vcm × 2 must reproduce the reference exactly");

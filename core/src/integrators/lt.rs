@@ -56,7 +56,7 @@ pub struct LtReport {
 const BATCH: u64 = 1 << 14;
 
 /// The lens as a surface point, for shadow rays that end there.
-fn lens_point(p: Vec3, toward: Vec3) -> SurfacePoint {
+pub(crate) fn lens_point(p: Vec3, toward: Vec3) -> SurfacePoint {
     SurfacePoint {
         p,
         p_err: Vec3::ZERO,
@@ -152,6 +152,46 @@ fn trace(
     out
 }
 
+/// Traces paths 0..`paths` in parallel batches and hands each result, with its ray counts,
+/// to `apply` in path order: what keeps a light pass the same for any thread count.
+pub(crate) fn in_path_order<T: Send>(
+    paths: u64,
+    trace: impl Fn(u64, &mut TileStats) -> T + Sync,
+    mut apply: impl FnMut(T, TileStats),
+) {
+    let mut next = 0u64;
+    while next < paths {
+        let end = (next + BATCH).min(paths);
+        let batch: Vec<(T, TileStats)> = (next..end)
+            .into_par_iter()
+            .map(|i| {
+                let mut stats = TileStats::default();
+                let t = trace(i, &mut stats);
+                (t, stats)
+            })
+            .collect();
+        for (t, stats) in batch {
+            apply(t, stats);
+        }
+        next = end;
+    }
+}
+
+/// Adds one path's (pixel, contribution) splats to the image; returns how many landed and
+/// how many were dropped as non-finite or negative.
+pub(crate) fn add_splats(image: &mut [DVec3], list: &[(u32, Rgb)]) -> (u64, u64) {
+    let (mut landed, mut rejected) = (0, 0);
+    for &(px, l) in list {
+        if l.is_finite() && l.min_element() >= 0.0 {
+            image[px as usize] += l.as_dvec3();
+            landed += 1;
+        } else {
+            rejected += 1;
+        }
+    }
+    (landed, rejected)
+}
+
 /// The light pass of `iteration`: `paths` light paths (spp × pixels) into one splat image.
 pub fn prepare(
     scene: &Scene,
@@ -167,31 +207,17 @@ pub fn prepare(
         paths,
         ..Default::default()
     };
-    let mut next = 0u64;
-    while next < paths {
-        let end = (next + BATCH).min(paths);
-        let batch: Vec<(Vec<(u32, Rgb)>, TileStats)> = (next..end)
-            .into_par_iter()
-            .map(|i| {
-                let mut stats = TileStats::default();
-                let s = trace(scene, seed, iteration, i, max_depth, &mut stats);
-                (s, stats)
-            })
-            .collect();
-        for (list, stats) in batch {
+    in_path_order(
+        paths,
+        |i, stats| trace(scene, seed, iteration, i, max_depth, stats),
+        |list, stats| {
             report.shadow_rays += stats.shadow_rays;
             report.bounce_rays += stats.bounce_rays;
-            for (px, l) in list {
-                if l.is_finite() && l.min_element() >= 0.0 {
-                    splats[px as usize] += l.as_dvec3();
-                    report.splats += 1;
-                } else {
-                    report.rejected += 1;
-                }
-            }
-        }
-        next = end;
-    }
+            let (landed, rejected) = add_splats(&mut splats, &list);
+            report.splats += landed;
+            report.rejected += rejected;
+        },
+    );
     report.seconds = t0.elapsed().as_secs_f64();
     (LtData { splats }, report)
 }

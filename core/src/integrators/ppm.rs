@@ -44,6 +44,12 @@ pub struct PpmSettings {
     pub alpha: f32,
 }
 
+/// Knaus & Zwicker's radius for (0-based) `iteration`: rᵢ = r₁ · i^((α−1)/2), i = iteration + 1.
+/// `ppm`, `bpm` and `vcm` share it.
+pub fn merge_radius(r1: f32, alpha: f32, iteration: u32) -> f32 {
+    r1 * ((iteration + 1) as f32).powf(0.5 * (alpha - 1.0))
+}
+
 /// Photons a first-iteration disk holds on average under the default radius.
 const DEFAULT_DISK_PHOTONS: f32 = 20.0;
 
@@ -64,7 +70,7 @@ impl PpmSettings {
 
     /// rᵢ for iteration `iteration` (0-based).
     pub fn radius_at(&self, iteration: u32) -> f32 {
-        self.radius * ((iteration + 1) as f32).powf(0.5 * (self.alpha - 1.0))
+        merge_radius(self.radius, self.alpha, iteration)
     }
 }
 

@@ -22,6 +22,7 @@
 //! vertices of every path (as in `pt`): a light vertex after c light bounces connected to a
 //! camera vertex after b camera bounces makes b + c + 2 of them, merged b + c + 1.
 
+use super::lt::{add_splats, in_path_order, lens_point};
 use super::mis::{self, Emission, MisFactors, SubpathMis};
 use super::shading::{emitted, Shading};
 use crate::film::TileStats;
@@ -37,7 +38,6 @@ use crate::scene::{Intersection, Scene};
 use crate::Rgb;
 use bytemuck::{Pod, Zeroable};
 use glam::{DVec3, Vec3};
-use rayon::prelude::*;
 use std::f32::consts::PI;
 use std::time::Instant;
 
@@ -111,7 +111,7 @@ impl VcmSettings {
 
     /// rᵢ for iteration `iteration` (0-based).
     pub fn radius_at(&self, iteration: u32) -> f32 {
-        self.radius * ((iteration + 1) as f32).powf(0.5 * (self.alpha - 1.0))
+        super::ppm::merge_radius(self.radius, self.alpha, iteration)
     }
 }
 
@@ -286,9 +286,6 @@ pub struct VcmReport {
     pub build_seconds: f64,
 }
 
-/// Paths traced per parallel batch; results are applied in path order after each batch.
-const BATCH: u64 = 1 << 14;
-
 /// The previous vertex of a walk, for the MIS update at the next one.
 pub enum Prev<'a> {
     /// The path's start: the eye or the light's point; `infinite` for a directional light.
@@ -344,16 +341,6 @@ pub fn arrive(
     }
     mis.arrive(Some(d2), cos_in);
     cos_in > 0.0
-}
-
-/// The lens as a surface point, for shadow rays that end there.
-fn lens_point(p: Vec3, toward: Vec3) -> SurfacePoint {
-    SurfacePoint {
-        p,
-        p_err: Vec3::ZERO,
-        ng: toward,
-        ns: toward,
-    }
 }
 
 /// What tracing one light path left: its vertices and its splats (pixel, contribution).
@@ -485,33 +472,19 @@ pub fn prepare(
         radius,
         ..Default::default()
     };
-    let mut next = 0u64;
-    while next < paths {
-        let end = (next + BATCH).min(paths);
-        let batch: Vec<(LightPath, TileStats)> = (next..end)
-            .into_par_iter()
-            .map(|i| {
-                let mut stats = TileStats::default();
-                let p = trace_light(scene, s, &f, seed, iteration, i, max_depth, &mut stats);
-                (p, stats)
-            })
-            .collect();
-        for (path, stats) in batch {
+    in_path_order(
+        paths,
+        |i, stats| trace_light(scene, s, &f, seed, iteration, i, max_depth, stats),
+        |path, stats| {
             report.shadow_rays += stats.shadow_rays;
             report.bounce_rays += stats.bounce_rays;
             vertices.extend_from_slice(&path.vertices);
             path_starts.push(vertices.len() as u32);
-            for (px, l) in path.splats {
-                if l.is_finite() && l.min_element() >= 0.0 {
-                    splats[px as usize] += l.as_dvec3();
-                    report.splats += 1;
-                } else {
-                    report.rejected += 1;
-                }
-            }
-        }
-        next = end;
-    }
+            let (landed, rejected) = add_splats(&mut splats, &path.splats);
+            report.splats += landed;
+            report.rejected += rejected;
+        },
+    );
     report.vertices = vertices.len() as u64;
     report.trace_seconds = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
