@@ -193,6 +193,27 @@ pub fn rmse_clamped(a: &[Rgb], b: &[Rgb]) -> f64 {
     rmse(&c(a), &c(b))
 }
 
+/// RMSE of the means of `block`×`block` pixel blocks of both images clamped to [0, 1]
+/// (`width` pixels per row; partial edge blocks average what they hold): the part of the
+/// error that pixel noise does not explain, where a consistent estimator's bias shows.
+pub fn block_rmse_clamped(a: &[Rgb], b: &[Rgb], width: usize, block: usize) -> f64 {
+    let means = |v: &[Rgb]| {
+        let height = v.len() / width.max(1);
+        let (nx, ny) = (width.div_ceil(block), height.div_ceil(block));
+        let mut sums = vec![(glam::DVec3::ZERO, 0.0f64); nx * ny];
+        for (i, p) in v.iter().enumerate() {
+            let (x, y) = (i % width, i / width);
+            let s = &mut sums[(y / block) * nx + x / block];
+            s.0 += p.clamp(Rgb::ZERO, Rgb::ONE).as_dvec3();
+            s.1 += 1.0;
+        }
+        sums.into_iter()
+            .map(|(s, n)| (s / n.max(1.0)).as_vec3())
+            .collect::<Vec<_>>()
+    };
+    rmse(&means(a), &means(b))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

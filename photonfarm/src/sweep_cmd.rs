@@ -106,6 +106,8 @@ pub struct Run {
     total: f64,
     err: ErrorFigures,
     rmse_clamped: f64,
+    /// RMSE of 8×8 block means (clamped): the bias part of the error.
+    block_rmse: f64,
     caustic: Option<TermError>,
     indirect: Option<TermError>,
 }
@@ -477,6 +479,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
             } = timed;
             let err = ErrorFigures::new(&px, &reference);
             let rmse_clamped = image_io::rmse_clamped(&px, &reference);
+            let block_rmse = image_io::block_rmse_clamped(&px, &reference, rw as usize, 8);
             // Images are identical across repeats (determinism): terms are measured once.
             if rep == 0 && cfg.integrator == "pm" && ref_terms.iter().any(Option::is_some) {
                 // Terms render locally (the farm renders whole images); same maps, same seeds.
@@ -531,6 +534,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 total,
                 err,
                 rmse_clamped,
+                block_rmse,
                 caustic: term_errors[0],
                 indirect: term_errors[1],
             });
@@ -751,16 +755,16 @@ fn pareto(runs: &[Run]) -> Vec<usize> {
 
 pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
     let mut csv = String::from(
-        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias,irradiance_cache,ic_error,integrator,iterations\n",
+        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias,irradiance_cache,ic_error,integrator,iterations,block_rmse\n",
     );
     for r in runs {
         let c = &r.cfg;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{:.6}",
             r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build, r.ship,
             r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
-            term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error, c.integrator, c.iterations
+            term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error, c.integrator, c.iterations, r.block_rmse
         );
     }
     std::fs::write(dir.join("sweep.csv"), csv)?;

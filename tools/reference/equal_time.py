@@ -62,7 +62,9 @@ def main():
     ap.add_argument("--reference", required=True)
     ap.add_argument("--photonfarm", default=os.path.join(ROOT, "target", "release", "photonfarm"))
     ap.add_argument("--out", default=tempfile.mkdtemp(prefix="equal-time-"))
-    ap.add_argument("--pf-args", default="", help="extra photonfarm render flags, e.g. '--irradiance-cache on'")
+    ap.add_argument("--pf-args", action="append", default=None,
+                    help="extra photonfarm render flags, e.g. '--integrator vcm --spp 1'; repeat it to time "
+                         "several photonfarm configurations against the same Mitsuba run")
     ap.add_argument("--sampler", default="independent", help="Mitsuba's sampler (its default: independent)")
     ap.add_argument("--mitsuba-render", nargs=2, metavar=("SPP", "OUT"), help=argparse.SUPPRESS)
     a = ap.parse_args()
@@ -81,25 +83,31 @@ def main():
     spp = max(1, int((a.time - (w1 - s1 * slope)) / slope))
     m_out = os.path.join(a.out, "mitsuba.exr")
     m_wall, m_cpu = timed(me + [str(spp), m_out])
-    p_out = os.path.join(a.out, "photonfarm.exr")
-    stats = os.path.join(a.out, "photonfarm.json")
-    p_wall, p_cpu = timed([a.photonfarm, "render", a.scene, "--width", str(a.res), "--height", str(a.res),
-                           "--time", str(a.time), "-q", "-o", p_out, "--stats-json", stats] + a.pf_args.split())
     ref = read(a.reference)
-    m_err, p_err = errors(read(m_out), ref), errors(read(p_out), ref)
+    m_err = errors(read(m_out), ref)
     # The reference's own noise adds its variance to both MSEs; without it (an unbiased
-    # estimate of the MSE against the truth): sqrt(MSE − stderr²).
+    # estimate of the MSE against the truth): sqrt(MSE − stderr²). References without a
+    # recorded stderr (photonfarm's own long runs) count as noiseless.
     meta = a.reference + ".json" if os.path.exists(a.reference + ".json") else os.path.splitext(a.reference)[0] + ".json"
-    se = json.load(open(meta))["stderr_rms"]
+    se = json.load(open(meta)).get("stderr_rms", 0.0) if os.path.exists(meta) else 0.0
     net = lambda e: max(e * e - se * se, 0.0) ** 0.5
-    print(f"reference stderr_rms {se:.5f}; RMSE without it: Mitsuba {net(m_err[0]):.5f}, "
-          f"photonfarm {net(p_err[0]):.5f} ({net(p_err[0]) / max(net(m_err[0]), 1e-12):.2f}×)")
-    st = json.load(open(stats))
-    chosen = st.get("budget") or {}
-    print(f"| {os.path.basename(a.scene)} | {a.res}² | Mitsuba path ({a.sampler}), {spp} spp | {m_wall:.1f} | {m_cpu:.1f} "
-          f"| {m_err[0]:.5f} | {m_err[1]:.5f} |")
-    print(f"| | | photonfarm pm --time {a.time:g} {a.pf_args}, {st.get('sampler')} ({chosen.get('spp')} spp × {chosen.get('gather_rays')} gather) "
-          f"| {p_wall:.1f} | {p_cpu:.1f} | {p_err[0]:.5f} ({p_err[0] / m_err[0]:.2f}×) | {p_err[1]:.5f} ({p_err[1] / m_err[1]:.2f}×) |")
+    rows = [f"| {os.path.basename(a.scene)} | {a.res}² | Mitsuba path ({a.sampler}), {spp} spp | {m_wall:.1f} | {m_cpu:.1f} "
+            f"| {m_err[0]:.5f} | {m_err[1]:.5f} |"]
+    for k, extra in enumerate(a.pf_args or [""]):
+        p_out = os.path.join(a.out, f"photonfarm{k}.exr")
+        stats = os.path.join(a.out, f"photonfarm{k}.json")
+        p_wall, p_cpu = timed([a.photonfarm, "render", a.scene, "--width", str(a.res), "--height", str(a.res),
+                               "--time", str(a.time), "-q", "-o", p_out, "--stats-json", stats] + extra.split())
+        p_err = errors(read(p_out), ref)
+        print(f"reference stderr_rms {se:.5f}; RMSE without it: Mitsuba {net(m_err[0]):.5f}, "
+              f"photonfarm [{extra}] {net(p_err[0]):.5f} ({net(p_err[0]) / max(net(m_err[0]), 1e-12):.2f}×)")
+        st = json.load(open(stats))
+        chosen = st.get("budget") or {}
+        what = (f"{chosen.get('spp')} spp × {chosen.get('gather_rays')} gather" if chosen
+                else f"{st.get('iterations')} iterations × {st.get('spp')} spp")
+        rows.append(f"| | | photonfarm {st.get('integrator')} --time {a.time:g} {extra}, {st.get('sampler')} ({what}) "
+                    f"| {p_wall:.1f} | {p_cpu:.1f} | {p_err[0]:.5f} ({p_err[0] / m_err[0]:.2f}×) | {p_err[1]:.5f} ({p_err[1] / m_err[1]:.2f}×) |")
+    print("\n".join(rows))
 
 
 if __name__ == "__main__":
