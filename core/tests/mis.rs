@@ -214,3 +214,62 @@ fn weights_of_all_strategies_sum_to_one() {
         );
     }
 }
+
+/// Each strategy's weighted contribution rendered alone (the others computed but not kept, so
+/// random numbers and weights are unchanged), added up, gives the full image: the integrator
+/// adds every strategy once and nothing else. Strategies a mode does not run add nothing.
+#[test]
+fn strategies_rendered_alone_add_up_to_the_full_image() {
+    use photonfarm_core::integrators::render_progressive;
+    use photonfarm_core::integrators::vcm::Strategies;
+    use photonfarm_core::integrators::IntegratorSettings as IS;
+    use photonfarm_core::scene::format::IntegratorDesc;
+    for integrator in [
+        IntegratorDesc::Bpt(Default::default()),
+        IntegratorDesc::Bpm(Default::default()),
+        IntegratorDesc::Vcm(Default::default()),
+    ] {
+        let mut d = bundled("cornell-spheres.json", 24);
+        d.render.integrator = integrator;
+        d.render.spp = 2;
+        let s = scene(&d);
+        let base = settings(&d, &s);
+        let render = |mask: Strategies| {
+            let mut st = base.clone();
+            match &mut st.integrator {
+                IS::Bpt(v) | IS::Bpm(v) | IS::Vcm(v) => v.strategies = mask,
+                _ => unreachable!(),
+            }
+            render_progressive(&s, &st, &|done, _| done >= 2)
+                .output
+                .film
+                .pixels()
+        };
+        let name = base.integrator.name();
+        let full = render(Strategies::ALL);
+        let mut sum = vec![Rgb::ZERO; full.len()];
+        for strategy in Strategies::EACH {
+            let img = render(strategy);
+            let total: f32 = img.iter().map(|p| p.element_sum()).sum();
+            let runs = match strategy {
+                Strategies::MERGE => name != "bpt",
+                Strategies::DIRECT | Strategies::CONNECT | Strategies::CAMERA => name != "bpm",
+                _ => true,
+            };
+            assert_eq!(
+                total > 0.0,
+                runs,
+                "{name}: strategy {strategy:?} adds {total}"
+            );
+            for (a, b) in sum.iter_mut().zip(&img) {
+                *a += *b;
+            }
+        }
+        for (i, (a, b)) in sum.iter().zip(&full).enumerate() {
+            assert!(
+                (*a - *b).abs().max_element() <= 1e-4 * b.max_element().max(1.0),
+                "{name}: pixel {i}: strategies add to {a}, the full image has {b}"
+            );
+        }
+    }
+}

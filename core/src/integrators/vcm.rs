@@ -76,6 +76,50 @@ pub struct VcmSettings {
     /// r₁, the first iteration's merge radius (unused by `bpt`).
     pub radius: f32,
     pub alpha: f32,
+    /// Which strategies' weighted contributions the image keeps (all but in tests). The others
+    /// are still computed, so the random numbers and the weights do not change.
+    #[serde(default)]
+    pub strategies: Strategies,
+}
+
+/// A set of strategies, for rendering each one's weighted contribution alone.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub struct Strategies(pub u8);
+
+impl Strategies {
+    /// Camera paths that reach emission (or the background).
+    pub const EMISSION: Strategies = Strategies(1);
+    /// Light sampling at camera vertices.
+    pub const DIRECT: Strategies = Strategies(2);
+    /// Camera vertex to light vertex.
+    pub const CONNECT: Strategies = Strategies(4);
+    /// Light vertex to the eye (light tracing).
+    pub const CAMERA: Strategies = Strategies(8);
+    /// Merges.
+    pub const MERGE: Strategies = Strategies(16);
+    pub const ALL: Strategies = Strategies(31);
+    pub const EACH: [Strategies; 5] = [
+        Self::EMISSION,
+        Self::DIRECT,
+        Self::CONNECT,
+        Self::CAMERA,
+        Self::MERGE,
+    ];
+
+    /// 1 if `self` keeps `s`, else 0 (a factor, so that nothing else changes).
+    fn keep(self, s: Strategies) -> f32 {
+        if self.0 & s.0 != 0 {
+            1.0
+        } else {
+            0.0
+        }
+    }
+}
+
+impl Default for Strategies {
+    fn default() -> Self {
+        Strategies::ALL
+    }
 }
 
 /// The default r₁ as a fraction of the scene's bounding-box diagonal. Merges that are wider
@@ -106,6 +150,7 @@ impl VcmSettings {
             mode,
             radius,
             alpha: d.alpha,
+            strategies: Strategies::ALL,
         }
     }
 
@@ -420,7 +465,9 @@ fn trace_light(
                         let fc = sh.f_cos_mode(cs.wi, TransportMode::Importance);
                         if fc != Rgb::ZERO {
                             let w = weight_camera(cam, sh, &state, f);
-                            let l = v.beta * fc * (cs.we / cs.pdf * w);
+                            let l = v.beta
+                                * fc
+                                * (cs.we / cs.pdf * w * s.strategies.keep(Strategies::CAMERA));
                             stats.shadow_rays += 1;
                             let ray = sh.sp.spawn_ray_to(&lens_point(cam.eye, sh.sp.p - cam.eye));
                             if l != Rgb::ZERO && !scene.occluded(&ray) {
@@ -747,6 +794,7 @@ pub fn li(
     stats: &mut TileStats,
 ) -> Rgb {
     let mode = data.settings.mode;
+    let keep = |s: Strategies| data.settings.strategies.keep(s);
     let f = &data.factors;
     let light_path = data.path(pixel * spp as u64 + sample as u64);
     let mut l = Rgb::ZERO;
@@ -766,7 +814,7 @@ pub fn li(
             Event::Escaped { beta, bounces, .. } => {
                 stats.bounce_rays += (bounces > 0) as u64;
                 // The background is no light: only camera paths find it.
-                l += beta * scene.background;
+                l += beta * scene.background * keep(Strategies::EMISSION);
                 return Step::Stop;
             }
             Event::Vertex(v) => v,
@@ -784,7 +832,7 @@ pub fn li(
             } else {
                 weight_emission(scene, &v.hit, v.wo, &state)
             };
-            l += v.beta * le * w;
+            l += v.beta * le * (w * keep(Strategies::EMISSION));
         }
         let Some(sh) = &v.sh else {
             return Step::Stop;
@@ -794,14 +842,17 @@ pub fn li(
         }
         if !v.delta {
             if mode.connects() {
-                l += v.beta * direct(scene, sh, &state, f, rng, stats);
+                l += v.beta * direct(scene, sh, &state, f, rng, stats) * keep(Strategies::DIRECT);
                 l += v.beta
+                    * keep(Strategies::CONNECT)
                     * connect(
                         scene, sh, &state, v.bounces, light_path, max_depth, f, stats,
                     );
             }
             if let Some(grid) = &data.grid {
-                l += v.beta * merge(scene, data, grid, sh, &state, v.bounces, max_depth, stats);
+                l += v.beta
+                    * keep(Strategies::MERGE)
+                    * merge(scene, data, grid, sh, &state, v.bounces, max_depth, stats);
             }
         }
         specular_path &= v.delta;

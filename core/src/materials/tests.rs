@@ -111,6 +111,42 @@ fn pdf_and_eval_integrals_match_sampling() {
     }
 }
 
+/// The reverse densities the bidirectional MIS uses: `pdf_rev(wo, wi, mode)`, as a density
+/// over `wo` for a fixed `wi`, is the density of sampling `wo` from `wi` on the path traced
+/// from the other end. Its quadrature over `wo` must match the success fraction of `sample`
+/// from `wi` in the flipped mode, and each sample's reported density must equal `pdf_rev` at
+/// it, in both transport modes.
+#[test]
+fn reverse_pdfs_match_sampling_from_the_other_end() {
+    for m in glossy() {
+        for mode in [TransportMode::Radiance, TransportMode::Importance] {
+            for wi in WOS.map(Vec3::normalize) {
+                let (int, se) = quadrature(600, 4, 7, |wo| m.pdf_rev(wo, wi, mode) as f64);
+                let n = 200_000;
+                let mut rng = Rng::new(9, Domain::Test, 2, 0);
+                let mut ok = 0u32;
+                for _ in 0..n {
+                    if let Some(s) = m.sample(wi, rng.f32(), rng.vec2(), mode.flip()) {
+                        let rev = m.pdf_rev(s.wi, wi, mode);
+                        assert!(
+                            (rev - s.pdf).abs() <= 1e-5 * rev,
+                            "{m:?} {mode:?}: pdf_rev {rev} vs sampled {}",
+                            s.pdf
+                        );
+                        ok += 1;
+                    }
+                }
+                let p = ok as f64 / n as f64;
+                let tol = 4.0 * ((p * (1.0 - p) / n as f64) + se * se).sqrt() + 1e-4;
+                assert!(
+                    (int - p).abs() <= tol,
+                    "{m:?} {mode:?} wi {wi}: ∫pdf_rev {int} vs success {p} (tol {tol})"
+                );
+            }
+        }
+    }
+}
+
 /// Wilson–Hilferty: the normal deviate of a χ² statistic with `dof` degrees of freedom.
 fn chi2_z(chi2: f64, dof: f64) -> f64 {
     let a = 2.0 / (9.0 * dof);
