@@ -108,6 +108,8 @@ pub struct Run {
     rmse_clamped: f64,
     /// RMSE of 8×8 block means (clamped): the bias part of the error.
     block_rmse: f64,
+    /// Irradiance-cache records the light pass made (0 without the cache, or on the farm).
+    ic_records: u64,
     caustic: Option<TermError>,
     indirect: Option<TermError>,
 }
@@ -469,6 +471,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
             };
             let Timed {
                 px,
+                ic_records,
                 shoot,
                 build: build_s,
                 ship,
@@ -535,6 +538,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 err,
                 rmse_clamped,
                 block_rmse,
+                ic_records,
                 caustic: term_errors[0],
                 indirect: term_errors[1],
             });
@@ -565,6 +569,8 @@ struct Timed {
     total: f64,
     /// What a local render keeps, to render terms alone with the same maps.
     local: Option<Local>,
+    /// Irradiance-cache records (local only).
+    ic_records: u64,
 }
 
 struct Local {
@@ -581,6 +587,11 @@ fn render_config(
     let scene = build(d, name, &DirAssets(dir.to_path_buf()))?;
     let settings = RenderSettings::from_desc(&d.render, &scene, name)?;
     let (prepared, report) = prepare(&scene, &settings, 0);
+    let ic_records = report
+        .pm
+        .as_ref()
+        .and_then(|p| p.irradiance_cache.as_ref())
+        .map_or(0, |c| c.records);
     let (mut shoot, build) = report.pm.as_ref().map_or((report.seconds, 0.0), |p| {
         (
             p.shoot_seconds,
@@ -606,6 +617,7 @@ fn render_config(
         render: out.seconds,
         total: t0.elapsed().as_secs_f64(),
         local: Some(Local { scene, prepared }),
+        ic_records,
     })
 }
 
@@ -686,6 +698,7 @@ impl Farm {
             render: phase("render"),
             total: phase("total"),
             local: None,
+            ic_records: 0,
         })
     }
 }
@@ -755,16 +768,16 @@ fn pareto(runs: &[Run]) -> Vec<usize> {
 
 pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
     let mut csv = String::from(
-        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias,irradiance_cache,ic_error,integrator,iterations,block_rmse\n",
+        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias,irradiance_cache,ic_error,integrator,iterations,block_rmse,ic_records\n",
     );
     for r in runs {
         let c = &r.cfg;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{:.6}",
+            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{:.6},{}",
             r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build, r.ship,
             r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
-            term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error, c.integrator, c.iterations, r.block_rmse
+            term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error, c.integrator, c.iterations, r.block_rmse, r.ic_records
         );
     }
     std::fs::write(dir.join("sweep.csv"), csv)?;
@@ -779,7 +792,7 @@ pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
             md,
             "| {} | {} × {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
             r.config_index, c.integrator, c.iterations, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" },
-            if c.irradiance_cache { format!("on ({})", c.ic_error) } else { "off".into() }, c.spp,
+            if c.irradiance_cache { format!("on ({}, {} records)", c.ic_error, r.ic_records) } else { "off".into() }, c.spp,
             r.shoot, r.build, r.ship, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
             term_md(r.caustic), term_md(r.indirect),
             if front.contains(&i) { "★" } else { "" }
