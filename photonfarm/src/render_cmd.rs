@@ -237,6 +237,19 @@ pub fn run(args: RenderArgs) -> Result<()> {
     use photonfarm_core::scene::format::{
         BptDesc, IntegratorDesc, LtDesc, PmDesc, PpmDesc, PtDesc, VcmDesc,
     };
+    // A scene's spp is meant for its own integrator. bpt, bpm and vcm trace one light path per
+    // camera sample and merge against all of an iteration's paths, so an iteration's cost grows
+    // with the square of its spp: chosen on the command line, they take 1 spp per iteration
+    // unless --spp says otherwise.
+    let bidirectional = |d: &IntegratorDesc| {
+        matches!(
+            d,
+            IntegratorDesc::Bpt(_) | IntegratorDesc::Bpm(_) | IntegratorDesc::Vcm(_)
+        )
+    };
+    let switched_to_bidirectional =
+        matches!(args.integrator.as_deref(), Some("bpt" | "bpm" | "vcm"))
+            && !bidirectional(&desc.render.integrator);
     match args.integrator.as_deref() {
         Some("pt") => desc.render.integrator = IntegratorDesc::Pt(PtDesc::default()),
         Some("lt") => desc.render.integrator = IntegratorDesc::Lt(LtDesc::default()),
@@ -325,6 +338,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let iterates = desc.render.integrator.iterates();
     if args.time.is_some() && args.spp.is_some() && !iterates {
         bail!("--spp and --time: for pm and pt the budget picks spp; drop one of them");
+    }
+    if switched_to_bidirectional && args.spp.is_none() {
+        desc.render.spp = 1;
     }
     apply_overrides(&mut desc, &args);
     // Output folders are created up front, for local and farm renders alike.

@@ -539,6 +539,45 @@ fn sweep_reports_a_known_perturbation_of_its_reference() {
 /// `--time` runs ppm iterations until the budget is crossed and says how many; the same
 /// number given as `--iterations` repeats the image bit for bit (the image depends only on
 /// it). lt runs by iterations too.
+/// `--integrator vcm` on a pm scene takes 1 spp per iteration (its cost grows with the square
+/// of an iteration's spp), unless `--spp` is given.
+#[test]
+fn bidirectional_integrators_default_to_one_spp_per_iteration() {
+    let dir = fresh_dir("cli-vcm-spp");
+    for (extra, spp) in [(&[][..], 1), (&["--spp", "3"][..], 3)] {
+        let json = dir.join("s.json");
+        let out = bin()
+            .args(["render", scene().to_str().unwrap(), "-q", "-o"])
+            .arg(dir.join("x.exr"))
+            .arg("--stats-json")
+            .arg(&json)
+            .args([
+                "--width",
+                "8",
+                "--height",
+                "8",
+                "--integrator",
+                "vcm",
+                "--iterations",
+                "2",
+            ])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let stats: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(&json).unwrap()).unwrap();
+        assert_eq!(stats["spp"], spp, "{extra:?}");
+        assert_eq!(stats["iterations"], 2);
+        assert_eq!(stats["integrator"], "vcm");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn progressive_time_budget_reports_iterations_that_repeat_the_image() {
     let dir = fresh_dir("cli-progressive");
