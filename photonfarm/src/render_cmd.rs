@@ -503,12 +503,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             },
             &mut |r| {
                 if let (Some(l), Some(rl)) = (&mut light_paths, &r.lt) {
-                    l.paths += rl.paths;
-                    l.splats += rl.splats;
-                    l.rejected += rl.rejected;
-                    l.shadow_rays += rl.shadow_rays;
-                    l.bounce_rays += rl.bounce_rays;
-                    l.seconds += rl.seconds;
+                    l.add(rl);
                 }
                 last_ppm = r.ppm.or(last_ppm.take());
                 last_vcm = r.vcm.or(last_vcm.take());

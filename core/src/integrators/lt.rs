@@ -65,6 +65,34 @@ pub(crate) fn lens_point(p: Vec3, toward: Vec3) -> SurfacePoint {
     }
 }
 
+/// The start of light path `index` of `iteration`: its stream, the light picked by power (and
+/// the pick's probability) and the emitted ray. Every integrator that traces light paths starts
+/// them here, so path j of an iteration is the same stream for all of them.
+pub(crate) fn start_light_path(
+    scene: &Scene,
+    seed: u64,
+    iteration: u32,
+    index: u64,
+) -> Option<(Rng, &Light, f32, crate::light::EmissionSample)> {
+    let mut rng = Rng::keyed(seed, Domain::LightPaths, iteration, index, 0);
+    let (li, pmf, _) = scene.light_distr.sample(rng.f32())?;
+    let light = &scene.lights[li];
+    let e = light.sample_le(&mut rng, &scene.bvh.prims)?;
+    Some((rng, light, pmf, e))
+}
+
+impl LtReport {
+    /// Adds another light pass's figures (iterations of one render).
+    pub fn add(&mut self, o: &LtReport) {
+        self.paths += o.paths;
+        self.splats += o.splats;
+        self.rejected += o.rejected;
+        self.shadow_rays += o.shadow_rays;
+        self.bounce_rays += o.bounce_rays;
+        self.seconds += o.seconds;
+    }
+}
+
 /// Traces light path `index` and returns its (pixel, contribution) splats in vertex order.
 fn trace(
     scene: &Scene,
@@ -75,12 +103,7 @@ fn trace(
     stats: &mut TileStats,
 ) -> Vec<(u32, Rgb)> {
     let mut out = Vec::new();
-    let mut rng = Rng::keyed(seed, Domain::LightPaths, iteration, index, 0);
-    let Some((li, pmf, _)) = scene.light_distr.sample(rng.f32()) else {
-        return out;
-    };
-    let light = &scene.lights[li];
-    let Some(e) = light.sample_le(&mut rng, &scene.bvh.prims) else {
+    let Some((mut rng, light, pmf, e)) = start_light_path(scene, seed, iteration, index) else {
         return out;
     };
     let cam = &scene.camera;

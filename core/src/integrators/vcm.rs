@@ -22,7 +22,7 @@
 //! vertices of every path (as in `pt`): a light vertex after c light bounces connected to a
 //! camera vertex after b camera bounces makes b + c + 2 of them, merged b + c + 1.
 
-use super::lt::{add_splats, in_path_order, lens_point};
+use super::lt::{add_splats, in_path_order, lens_point, start_light_path};
 use super::mis::{self, Emission, MisFactors, SubpathMis};
 use super::shading::{emitted, Shading};
 use crate::film::TileStats;
@@ -32,7 +32,7 @@ use crate::materials::TransportMode;
 use crate::math::Frame;
 use crate::path::{walk, Event, PathVertex, Step, Walk};
 use crate::photon::hash_grid::HashGrid;
-use crate::rng::{Domain, Rng};
+use crate::rng::Rng;
 use crate::scene::format::VcmDesc;
 use crate::scene::{Intersection, Scene};
 use crate::Rgb;
@@ -410,12 +410,7 @@ fn trace_light(
     if max_depth == 0 {
         return out;
     }
-    let mut rng = Rng::keyed(seed, Domain::LightPaths, iteration, index, 0);
-    let Some((li, pmf, _)) = scene.light_distr.sample(rng.f32()) else {
-        return out;
-    };
-    let light = &scene.lights[li];
-    let Some(e) = light.sample_le(&mut rng, &scene.bvh.prims) else {
+    let Some((mut rng, light, pmf, e)) = start_light_path(scene, seed, iteration, index) else {
         return out;
     };
     let emission = emission(light, pmf, &e.p, e.ray.d.normalize());
