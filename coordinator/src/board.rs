@@ -49,6 +49,14 @@ impl TileBoard {
             *self.by_worker.entry(worker.to_string()).or_default() += 1;
         }
     }
+    /// A tile finished before a restart (from the store): done, and counted for nobody.
+    pub fn restore(&mut self, index: usize, tile: Tile) {
+        self.queue.retain(|&t| t != index);
+        self.done.insert(index, tile);
+    }
+    pub fn rect(&self, index: usize) -> Option<TileRect> {
+        self.rects.get(index).copied()
+    }
     pub fn fail(&mut self, t: usize) {
         if !self.done.contains_key(&t) {
             self.in_flight.remove(&t);

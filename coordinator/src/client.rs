@@ -69,18 +69,34 @@ pub fn bundle_file(path: &Path, edit: impl FnOnce(&mut SceneDesc)) -> Result<Sce
     bundle(&desc, &name, &dir)
 }
 
+/// A job's budget: the scene's iterations (default), `iterations`, or wall seconds.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Budget {
+    pub iterations: u32,
+    pub time_seconds: f64,
+}
+
 pub async fn submit_bytes(
     client: &mut Client,
     name: &str,
     priority: i32,
     data: Vec<u8>,
 ) -> Result<v1::JobInfo, String> {
+    submit_bytes_with(client, name, priority, Budget::default(), data).await
+}
+
+pub async fn submit_bytes_with(
+    client: &mut Client,
+    name: &str,
+    priority: i32,
+    budget: Budget,
+    data: Vec<u8>,
+) -> Result<v1::JobInfo, String> {
     let mut chunks: Vec<v1::SubmitChunk> = data
         .chunks(CHUNK_BYTES)
         .map(|c| v1::SubmitChunk {
-            priority: 0,
-            name: String::new(),
             data: c.to_vec().into(),
+            ..Default::default()
         })
         .collect();
     if chunks.is_empty() {
@@ -88,6 +104,8 @@ pub async fn submit_bytes(
     }
     chunks[0].priority = priority;
     chunks[0].name = name.to_string();
+    chunks[0].iterations = budget.iterations;
+    chunks[0].time_seconds = budget.time_seconds;
     client
         .submit(tokio_stream::iter(chunks))
         .await
@@ -101,6 +119,25 @@ pub async fn submit(
     priority: i32,
 ) -> Result<v1::JobInfo, String> {
     submit_bytes(client, &b.scene_name, priority, b.encode()).await
+}
+
+/// Submits with a budget (iterations or time) instead of the scene's iterations.
+pub async fn submit_with(
+    client: &mut Client,
+    b: &SceneBundle,
+    priority: i32,
+    budget: Budget,
+) -> Result<v1::JobInfo, String> {
+    submit_bytes_with(client, &b.scene_name, priority, budget, b.encode()).await
+}
+
+/// The workers the coordinator knows.
+pub async fn workers(client: &mut Client) -> Result<Vec<v1::WorkerInfo>, String> {
+    client
+        .workers(v1::WorkersRequest {})
+        .await
+        .map(|r| r.into_inner().workers)
+        .map_err(|e| e.message().to_string())
 }
 
 /// Follows a job until it ends, calling `on_event` for each change.

@@ -1,7 +1,10 @@
-//! The persistent job queue (SQLite). Jobs and their bundles survive a restart;
-//! a job that was preparing or rendering when the coordinator stopped is queued
-//! again on start and re-run from the photon pass (deterministic, so the image is
-//! the same); its finished tiles are not kept.
+//! The persistent job queue (SQLite). Jobs, their bundles and their finished work survive a
+//! restart: every finished tile of the iteration being rendered is stored as it arrives, and
+//! after each completed iteration the job's running sums (the film, exact f64) replace them in
+//! one transaction, so a crash at any point leaves the last checkpoint whole. A job that was
+//! preparing or rendering when the coordinator stopped is queued again on start and resumes
+//! from its checkpoint: it prepares its current iteration again (deterministic) and renders
+//! only the tiles not stored.
 
 use rusqlite::{params, Connection, OptionalExtension};
 use std::path::Path;
@@ -62,6 +65,14 @@ pub struct JobRow {
     pub effects_json: String,
     pub output_exr: String,
     pub output_png: String,
+    pub integrator: String,
+    pub iterations_done: u32,
+    /// The iteration budget (0: the scene's, resolved when the job starts, or a time budget).
+    pub iterations_total: u32,
+    pub time_budget: f64,
+    /// Seconds of rendering spent so far, across restarts (what a time budget counts).
+    pub elapsed: f64,
+    pub radius: f64,
 }
 
 pub struct Db {
@@ -76,7 +87,25 @@ pub fn now() -> f64 {
         .map_or(0.0, |d| d.as_secs_f64())
 }
 
-const COLUMNS: &str = "id, name, priority, state, error, tiles_done, tiles_total, created, updated, phase_seconds, effects, output_exr, output_png";
+const COLUMNS: &str = "id, name, priority, state, error, tiles_done, tiles_total, created, updated, phase_seconds, effects, output_exr, output_png, integrator, iterations_done, iterations_total, time_budget, elapsed, radius";
+
+/// Columns added after the first release, with their definitions: added to older databases.
+const ADDED_COLUMNS: &[(&str, &str)] = &[
+    ("integrator", "TEXT NOT NULL DEFAULT ''"),
+    ("iterations_done", "INTEGER NOT NULL DEFAULT 0"),
+    ("iterations_total", "INTEGER NOT NULL DEFAULT 0"),
+    ("time_budget", "REAL NOT NULL DEFAULT 0"),
+    ("elapsed", "REAL NOT NULL DEFAULT 0"),
+    ("radius", "REAL NOT NULL DEFAULT 0"),
+    ("checkpoint", "BLOB"),
+];
+
+/// A job's last checkpoint: its running film after `iterations_done` iterations.
+pub struct Checkpoint {
+    pub iterations_done: u32,
+    pub elapsed: f64,
+    pub film: Vec<u8>,
+}
 
 fn row(r: &rusqlite::Row) -> rusqlite::Result<JobRow> {
     Ok(JobRow {
@@ -93,12 +122,25 @@ fn row(r: &rusqlite::Row) -> rusqlite::Result<JobRow> {
         effects_json: r.get(10)?,
         output_exr: r.get(11)?,
         output_png: r.get(12)?,
+        integrator: r.get(13)?,
+        iterations_done: r.get(14)?,
+        iterations_total: r.get(15)?,
+        time_budget: r.get(16)?,
+        elapsed: r.get(17)?,
+        radius: r.get(18)?,
     })
 }
 
 impl Db {
     pub fn open(path: &Path) -> rusqlite::Result<Db> {
+        Self::open_limited(path, None)
+    }
+
+    /// Opens the database; with `max_bytes`, writes that would grow the file past it fail
+    /// (SQLite's "database or disk is full"), as a full disk would.
+    pub fn open_limited(path: &Path, max_bytes: Option<u64>) -> rusqlite::Result<Db> {
         let conn = Connection::open(path)?;
+        conn.busy_timeout(std::time::Duration::from_secs(5))?;
         conn.execute_batch(
             "PRAGMA journal_mode = WAL;
              PRAGMA synchronous = NORMAL;
@@ -117,8 +159,32 @@ impl Db {
                output_exr TEXT NOT NULL DEFAULT '',
                output_png TEXT NOT NULL DEFAULT '',
                bundle BLOB NOT NULL
+             );
+             CREATE TABLE IF NOT EXISTS tiles (
+               job INTEGER NOT NULL,
+               iteration INTEGER NOT NULL,
+               tile INTEGER NOT NULL,
+               data BLOB NOT NULL,
+               PRIMARY KEY (job, iteration, tile)
              );",
         )?;
+        let have: Vec<String> = conn
+            .prepare("SELECT name FROM pragma_table_info('jobs')")?
+            .query_map([], |r| r.get(0))?
+            .collect::<rusqlite::Result<_>>()?;
+        for (name, def) in ADDED_COLUMNS {
+            if !have.iter().any(|h| h == name) {
+                conn.execute_batch(&format!("ALTER TABLE jobs ADD COLUMN {name} {def}"))?;
+            }
+        }
+        if let Some(max) = max_bytes {
+            let page: u64 = conn.query_row("PRAGMA page_size", [], |r| r.get(0))?;
+            conn.query_row(
+                &format!("PRAGMA max_page_count = {}", (max / page).max(1)),
+                [],
+                |_| Ok(()),
+            )?;
+        }
         // Jobs interrupted by a stop start over.
         conn.execute(
             "UPDATE jobs SET state = 'queued', tiles_done = 0, updated = ?1 WHERE state IN ('preparing', 'rendering')",
@@ -146,6 +212,7 @@ impl Db {
         self.changes.subscribe()
     }
 
+    #[allow(clippy::too_many_arguments)]
     pub fn insert(
         &self,
         name: &str,
@@ -153,12 +220,14 @@ impl Db {
         bundle: &[u8],
         state: JobState,
         error: &str,
+        iterations: u32,
+        time_budget: f64,
     ) -> rusqlite::Result<i64> {
         let id = {
             let c = self.c();
             c.execute(
-                "INSERT INTO jobs (name, priority, state, error, created, updated, bundle) VALUES (?1, ?2, ?3, ?4, ?5, ?5, ?6)",
-                params![name, priority, state.as_str(), error, now(), bundle],
+                "INSERT INTO jobs (name, priority, state, error, created, updated, bundle, iterations_total, time_budget) VALUES (?1, ?2, ?3, ?4, ?5, ?5, ?6, ?7, ?8)",
+                params![name, priority, state.as_str(), error, now(), bundle, iterations, time_budget],
             )?;
             c.last_insert_rowid()
         };
@@ -251,9 +320,140 @@ impl Db {
 
     pub fn finish(&self, id: i64, phase_json: &str, exr: &str, png: &str) -> rusqlite::Result<()> {
         self.write(
-            "UPDATE jobs SET state = 'done', phase_seconds = ?2, output_exr = ?3, output_png = ?4, updated = ?5 WHERE id = ?1",
+            "UPDATE jobs SET state = 'done', phase_seconds = ?2, output_exr = ?3, output_png = ?4, checkpoint = NULL, updated = ?5 WHERE id = ?1",
             params![id, phase_json, exr, png, now()],
         )?;
+        let _ = self
+            .c()
+            .execute("DELETE FROM tiles WHERE job = ?1", params![id]);
+        Ok(())
+    }
+
+    /// What a starting job resolved: its integrator and iteration budget.
+    pub fn set_plan(
+        &self,
+        id: i64,
+        integrator: &str,
+        iterations_total: u32,
+    ) -> rusqlite::Result<()> {
+        self.write(
+            "UPDATE jobs SET integrator = ?2, iterations_total = ?3, updated = ?4 WHERE id = ?1",
+            params![id, integrator, iterations_total, now()],
+        )?;
+        Ok(())
+    }
+
+    /// The iteration now rendering: its merge radius, and its tile count at `tiles_done`.
+    pub fn start_iteration(
+        &self,
+        id: i64,
+        radius: f64,
+        tiles_done: u32,
+        tiles_total: u32,
+    ) -> rusqlite::Result<()> {
+        self.write(
+            "UPDATE jobs SET radius = ?2, tiles_done = ?3, tiles_total = ?4, updated = ?5 WHERE id = ?1",
+            params![id, radius, tiles_done, tiles_total, now()],
+        )?;
+        Ok(())
+    }
+
+    /// Stores one finished tile of `iteration` (wire bytes); a second copy is ignored.
+    pub fn put_tile(
+        &self,
+        id: i64,
+        iteration: u32,
+        tile: u32,
+        data: &[u8],
+    ) -> rusqlite::Result<()> {
+        self.c().execute(
+            "INSERT OR IGNORE INTO tiles (job, iteration, tile, data) VALUES (?1, ?2, ?3, ?4)",
+            params![id, iteration, tile, data],
+        )?;
+        Ok(())
+    }
+
+    /// The stored tiles of `iteration`, by tile index.
+    pub fn tiles(&self, id: i64, iteration: u32) -> rusqlite::Result<Vec<(u32, Vec<u8>)>> {
+        let c = self.c();
+        let mut st = c.prepare(
+            "SELECT tile, data FROM tiles WHERE job = ?1 AND iteration = ?2 ORDER BY tile",
+        )?;
+        let rows = st
+            .query_map(params![id, iteration], |r| Ok((r.get(0)?, r.get(1)?)))?
+            .collect();
+        rows
+    }
+
+    /// Replaces the job's checkpoint with its film after `iterations_done` iterations and
+    /// drops the tiles that film contains, in one transaction: a crash leaves either the old
+    /// checkpoint with its tiles or the new one.
+    pub fn checkpoint(
+        &self,
+        id: i64,
+        iterations_done: u32,
+        elapsed: f64,
+        film: &[u8],
+    ) -> rusqlite::Result<()> {
+        {
+            let mut c = self.c();
+            let tx = c.transaction()?;
+            tx.execute(
+                "UPDATE jobs SET checkpoint = ?2, iterations_done = ?3, elapsed = ?4, updated = ?5 WHERE id = ?1",
+                params![id, film, iterations_done, elapsed, now()],
+            )?;
+            tx.execute(
+                "DELETE FROM tiles WHERE job = ?1 AND iteration < ?2",
+                params![id, iterations_done],
+            )?;
+            tx.commit()?;
+        }
+        self.changes.send_modify(|v| *v = v.wrapping_add(1));
+        Ok(())
+    }
+
+    /// The job's last checkpoint, if it has completed an iteration.
+    pub fn load_checkpoint(&self, id: i64) -> rusqlite::Result<Option<Checkpoint>> {
+        self.c()
+            .query_row(
+                "SELECT iterations_done, elapsed, checkpoint FROM jobs WHERE id = ?1 AND checkpoint IS NOT NULL",
+                params![id],
+                |r| {
+                    Ok(Checkpoint {
+                        iterations_done: r.get(0)?,
+                        elapsed: r.get(1)?,
+                        film: r.get(2)?,
+                    })
+                },
+            )
+            .optional()
+    }
+
+    /// Where the job's image is, once it has one (after its first iteration).
+    pub fn set_outputs(&self, id: i64, exr: &str, png: &str) -> rusqlite::Result<()> {
+        self.write(
+            "UPDATE jobs SET output_exr = ?2, output_png = ?3 WHERE id = ?1",
+            params![id, exr, png],
+        )?;
+        Ok(())
+    }
+
+    /// Ends a job (failed or cancelled), dropping its stored tiles; the checkpoint stays, so
+    /// a cancelled progressive job's image remains.
+    pub fn end(
+        &self,
+        id: i64,
+        state: JobState,
+        error: &str,
+        phase_json: &str,
+    ) -> rusqlite::Result<()> {
+        self.write(
+            "UPDATE jobs SET state = ?2, error = ?3, phase_seconds = CASE WHEN ?4 = '' THEN phase_seconds ELSE ?4 END, updated = ?5 WHERE id = ?1",
+            params![id, state.as_str(), error, phase_json, now()],
+        )?;
+        let _ = self
+            .c()
+            .execute("DELETE FROM tiles WHERE job = ?1", params![id]);
         Ok(())
     }
 }
@@ -272,7 +472,9 @@ mod tests {
             assert!(rx.has_changed().unwrap(), "{what} did not notify");
             rx.borrow_and_update();
         }
-        let id = db.insert("a", 0, b"bundle", JobState::Queued, "").unwrap();
+        let id = db
+            .insert("a", 0, b"bundle", JobState::Queued, "", 0, 0.0)
+            .unwrap();
         seen(&mut rx, "insert");
         db.get(id).unwrap();
         db.list().unwrap();
@@ -298,6 +500,41 @@ mod tests {
         seen(&mut rx, "set_state");
         db.finish(id, "{}", "a.exr", "a.png").unwrap();
         seen(&mut rx, "finish");
+        drop(db);
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_checkpoint_that_cannot_be_written_leaves_the_previous_one_and_its_tiles() {
+        let dir = std::env::temp_dir().join(format!("pf-db-full-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("jobs.sqlite");
+        let db = Db::open_limited(&path, Some(256 << 10)).unwrap();
+        let id = db
+            .insert("a", 0, b"bundle", JobState::Queued, "", 4, 0.0)
+            .unwrap();
+        db.checkpoint(id, 1, 1.5, &[7u8; 1000]).unwrap();
+        db.put_tile(id, 1, 0, &[1u8; 100]).unwrap();
+        db.put_tile(id, 1, 3, &[2u8; 100]).unwrap();
+        db.put_tile(id, 1, 3, &[9u8; 100]).unwrap(); // a duplicate: the first copy stays
+                                                     // The next checkpoint does not fit (a full disk): the write fails, nothing changes.
+        let e = db.checkpoint(id, 2, 3.0, &vec![8u8; 1 << 20]).unwrap_err();
+        assert!(e.to_string().contains("full"), "{e}");
+        drop(db);
+        // Reopened as after a crash: the old checkpoint and its iteration's tiles are whole.
+        let db = Db::open(&path).unwrap();
+        let c = db.load_checkpoint(id).unwrap().unwrap();
+        assert_eq!((c.iterations_done, c.elapsed), (1, 1.5));
+        assert_eq!(c.film, vec![7u8; 1000]);
+        assert_eq!(
+            db.tiles(id, 1).unwrap(),
+            vec![(0, vec![1u8; 100]), (3, vec![2u8; 100])]
+        );
+        // A checkpoint that fits drops the tiles it contains.
+        db.checkpoint(id, 2, 3.0, &[8u8; 1000]).unwrap();
+        assert!(db.tiles(id, 1).unwrap().is_empty());
+        assert_eq!(db.load_checkpoint(id).unwrap().unwrap().iterations_done, 2);
         drop(db);
         let _ = std::fs::remove_dir_all(&dir);
     }

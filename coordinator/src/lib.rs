@@ -1,15 +1,18 @@
 //! The coordinator: a job service for clients (submit, list, get, watch, cancel,
-//! fetch) over a persistent SQLite queue, and a runner that takes one job at a
-//! time (highest priority, then oldest): validates its scene, shoots and
-//! compresses the photon maps, ships them once to each worker, schedules tiles
-//! dynamically with deadlines, retries and straggler duplication, and assembles
-//! the image. Tiles are pure, so the image is bit-identical to a single-process
+//! fetch, and workers' registration) over a persistent SQLite queue, a registry of
+//! workers (fixed and joined, health-checked), and a runner that takes one job at a
+//! time (highest priority, then oldest) and runs it iteration by iteration: validates
+//! its scene, runs each iteration's light pass (pipelined with the previous iteration's
+//! tiles), ships it to every worker that is up, schedules tiles dynamically with
+//! deadlines, retries and straggler duplication, adds the film to the running sums and
+//! checkpoints them. Tiles are pure, so the image is bit-identical to a single-process
 //! render whatever the workers did.
 
 mod board;
 pub mod client;
 pub mod db;
 pub mod local;
+mod registry;
 mod runner;
 mod service;
 
@@ -18,15 +21,17 @@ pub use service::CoordinatorService;
 use db::{Db, JobRow, JobState};
 use photonfarm_core::film::{tiles, Film, Tile, TileRect};
 use photonfarm_core::image_io;
-use photonfarm_core::integrators::{prepare, IntegratorSettings, RenderSettings};
+use photonfarm_core::integrators::{prepare, IntegratorSettings, Prepared, RenderSettings};
 use photonfarm_core::scene::Scene;
+use photonfarm_core::Rgb;
 use photonfarm_proto::convert::{self, BundleLimits, SceneBundle};
 use photonfarm_proto::v1::{
     self, coordinator_server::CoordinatorServer, worker_client::WorkerClient,
 };
 use photonfarm_proto::{CHUNK_BYTES, MAX_MESSAGE_BYTES};
 use photonfarm_worker::auth::{RequireToken, SendToken};
-use std::collections::{BTreeMap, HashSet, VecDeque};
+use registry::Registry;
+use std::collections::{BTreeMap, HashMap, HashSet, VecDeque};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicU32, Ordering};
 use std::sync::{Arc, Mutex};
@@ -76,6 +81,15 @@ pub struct CoordinatorConfig {
     pub tls: Option<photonfarm_worker::tls::ServerTls>,
     /// Connect to workers over TLS, trusting this CA.
     pub worker_tls: Option<photonfarm_worker::tls::ClientTls>,
+    /// How often every worker is asked whether it is up.
+    pub health_interval: Duration,
+    /// A joined worker lost for this long is dropped from the list.
+    pub forget_after: Duration,
+    /// A progressive job's running sums are stored after an iteration if this long has
+    /// passed since the last time (zero: after every iteration); always after the last.
+    pub checkpoint_every: Duration,
+    /// Largest size of the job database; writes beyond fail the job that makes them.
+    pub db_max_bytes: Option<u64>,
 }
 
 impl CoordinatorConfig {
@@ -96,17 +110,29 @@ impl CoordinatorConfig {
             no_worker_timeout: Duration::from_secs(60),
             tls: None,
             worker_tls: None,
+            health_interval: Duration::from_secs(2),
+            forget_after: Duration::from_secs(600),
+            checkpoint_every: Duration::ZERO,
+            db_max_bytes: None,
         }
     }
 }
 
 type Client = WorkerClient<InterceptedService<Channel, SendToken>>;
 
+/// A running job's image after its last completed iteration: (iterations, width, height, pixels).
+type Latest = (u32, u32, u32, Arc<Vec<Rgb>>);
+
 struct Inner {
     db: Db,
     cfg: CoordinatorConfig,
     wake: tokio::sync::Notify,
     cancel: Mutex<HashSet<i64>>,
+    registry: Registry,
+    latest: Mutex<HashMap<i64, Latest>>,
+    last_checkpoint: Mutex<HashMap<i64, Instant>>,
+    /// Running jobs' clocks: when this run started, and the rendering seconds before it.
+    clocks: Mutex<HashMap<i64, (Instant, f64)>>,
 }
 
 fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
@@ -122,16 +148,21 @@ pub async fn serve(
 ) -> Result<(), String> {
     std::fs::create_dir_all(&cfg.output_dir)
         .map_err(|e| format!("cannot create {}: {e}", cfg.output_dir.display()))?;
-    let db = Db::open(&cfg.db)
+    let db = Db::open_limited(&cfg.db, cfg.db_max_bytes)
         .map_err(|e| format!("cannot open job database {}: {e}", cfg.db.display()))?;
     let token = cfg.token.clone().map(|t| Arc::<str>::from(t.as_str()));
     let server_tls = cfg.tls.clone();
     let inner = Arc::new(Inner {
         db,
-        cfg,
         wake: tokio::sync::Notify::new(),
         cancel: Mutex::new(HashSet::new()),
+        registry: Registry::new(&cfg.workers),
+        latest: Mutex::new(HashMap::new()),
+        last_checkpoint: Mutex::new(HashMap::new()),
+        clocks: Mutex::new(HashMap::new()),
+        cfg,
     });
+    let health_checks = tokio::spawn(registry::health_loop(inner.clone()));
     let runner_inner = inner.clone();
     let runner = tokio::spawn(async move {
         loop {
@@ -172,6 +203,7 @@ pub async fn serve(
         .await
         .map_err(|e| e.to_string());
     runner.abort();
+    health_checks.abort();
     let _ = runner.await;
     result
 }

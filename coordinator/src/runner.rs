@@ -1,6 +1,9 @@
-//! The runner: takes one job at a time, prepares it once, ships the prepared data to every
-//! worker, hands out tiles on request lanes (retries, straggler duplication), assembles the
-//! film in tile order and writes the image.
+//! The runner: takes one job at a time and runs it iteration by iteration (a one-shot job is
+//! one iteration). Each iteration's light pass runs here while the workers render the previous
+//! iteration's tiles (pipelined); its prepared data is shipped to every worker that is up
+//! (workers that come up mid-iteration are loaded and join in), tiles go out on request lanes
+//! (retries, straggler duplication, lost workers' tiles back to the queue), and the film is
+//! assembled in (iteration, tile) order and added to the running sums, which are checkpointed.
 
 use crate::board::TileBoard;
 use crate::*;
@@ -68,12 +71,6 @@ pub(crate) fn check_limits(
         | IntegratorSettings::Bpm(_)
         | IntegratorSettings::Vcm(_) => {}
     }
-    if r.iterations > 1 {
-        return Err(format!(
-            "render.iterations {}: progressive jobs do not run on the farm yet; render them with `photonfarm render` (one machine)",
-            r.iterations
-        ));
-    }
     if r.tile_size > 256 {
         return Err(format!(
             "render.tile_size {} exceeds 256 (tile replies must stay below the message limit)",
@@ -83,67 +80,83 @@ pub(crate) fn check_limits(
     Ok(())
 }
 
-/// A worker loaded with the current job.
+/// A worker loaded with the current iteration.
 struct LoadedWorker {
     addr: String,
     client: Client,
     cores: u32,
+    /// The registry's epoch when loaded: a worker that was lost and came back is reloaded.
+    epoch: u64,
     failures: AtomicU32,
+    lanes: AtomicU32,
 }
 
-async fn connect(
-    addr: &str,
-    token: Option<&str>,
-    tls: Option<&photonfarm_worker::tls::ClientTls>,
-) -> Result<(Client, u32), String> {
-    let ep = photonfarm_worker::tls::endpoint(addr, tls)?
-        .connect_timeout(Duration::from_secs(2))
-        .tcp_nodelay(true);
-    let ch = ep.connect().await.map_err(|e| format!("{addr}: {e}"))?;
-    let mut client = WorkerClient::with_interceptor(ch, SendToken::new(token)?)
-        .max_decoding_message_size(MAX_MESSAGE_BYTES)
-        .max_encoding_message_size(MAX_MESSAGE_BYTES);
-    let cap = tokio::time::timeout(
-        Duration::from_secs(5),
-        client.capacity(v1::CapacityRequest {}),
-    )
-    .await
-    .map_err(|_| format!("{addr}: no answer"))?
-    .map_err(|e| format!("{addr}: {}", e.message()))?;
-    Ok((client, cap.into_inner().cores.max(1)))
-}
-
-/// Everything a worker needs for one job, encoded once.
-struct JobPayload {
-    job_id: String,
+/// What every iteration of a job shares.
+struct JobCommon {
     bundle: Arc<Vec<u8>>,
     bundle_hash: String,
+}
+
+/// One iteration's prepared data, encoded once.
+struct IterationPayload {
+    job_id: String,
+    iteration: u32,
     prepared: Arc<Vec<u8>>,
     header: v1::PreparedHeader,
 }
 
+/// An iteration's light pass, done on the blocking pool.
+struct PreparedIteration {
+    prepared: Prepared,
+    blob: Vec<u8>,
+    raw_bytes: u64,
+    report: photonfarm_core::integrators::PrepareReport,
+    seconds: f64,
+}
+
+fn spawn_prepare(
+    scene: Arc<Scene>,
+    settings: RenderSettings,
+    iteration: u32,
+) -> tokio::task::JoinHandle<PreparedIteration> {
+    tokio::task::spawn_blocking(move || {
+        let t0 = Instant::now();
+        let (prepared, report) = prepare(&scene, &settings, iteration);
+        let (blob, raw_bytes) = convert::encode_prepared(&prepared);
+        PreparedIteration {
+            prepared,
+            blob,
+            raw_bytes,
+            report,
+            seconds: t0.elapsed().as_secs_f64(),
+        }
+    })
+}
+
+/// Ships the scene (unless the worker has it) and the iteration's prepared data.
 async fn load_worker(
+    client: &mut Client,
     addr: &str,
-    token: Option<&str>,
-    tls: Option<&photonfarm_worker::tls::ClientTls>,
-    p: &JobPayload,
-) -> Result<LoadedWorker, String> {
-    let (mut client, cores) = connect(addr, token, tls).await?;
+    c: &JobCommon,
+    p: &IterationPayload,
+) -> Result<(), String> {
     let has = client
         .has_scene(v1::SceneRef {
-            hash: p.bundle_hash.clone(),
+            hash: c.bundle_hash.clone(),
         })
         .await
-        .map_err(|e| e.message().to_string())?;
+        .map_err(|e| format!("{addr}: {}", e.message()))?;
     if !has.into_inner().present {
-        let bundle = p.bundle.clone();
-        let hash = p.bundle_hash.clone();
-        let chunks: Vec<v1::DataChunk> = convert::chunks(&bundle)
+        let chunks: Vec<v1::DataChunk> = convert::chunks(&c.bundle)
             .enumerate()
-            .map(|(i, c)| v1::DataChunk {
-                hash: if i == 0 { hash.clone() } else { String::new() },
-                total_bytes: if i == 0 { bundle.len() as u64 } else { 0 },
-                data: c.to_vec().into(),
+            .map(|(i, d)| v1::DataChunk {
+                hash: if i == 0 {
+                    c.bundle_hash.clone()
+                } else {
+                    String::new()
+                },
+                total_bytes: if i == 0 { c.bundle.len() as u64 } else { 0 },
+                data: d.to_vec().into(),
             })
             .collect();
         client
@@ -152,9 +165,9 @@ async fn load_worker(
             .map_err(|e| format!("{addr}: scene: {}", e.message()))?;
     }
     let mut chunks: Vec<v1::PreparedChunk> = convert::chunks(&p.prepared)
-        .map(|c| v1::PreparedChunk {
+        .map(|d| v1::PreparedChunk {
             header: None,
-            data: c.to_vec().into(),
+            data: d.to_vec().into(),
         })
         .collect();
     if chunks.is_empty() {
@@ -165,41 +178,69 @@ async fn load_worker(
         .put_prepared(tokio_stream::iter(chunks))
         .await
         .map_err(|e| format!("{addr}: prepared data: {}", e.message()))?;
-    Ok(LoadedWorker {
-        addr: addr.to_string(),
-        client,
-        cores,
-        failures: AtomicU32::new(0),
-    })
+    Ok(())
 }
 
-/// Loads the job onto every configured worker at once; returns those that took it.
-async fn load_all(
-    cfg: &CoordinatorConfig,
-    p: &Arc<JobPayload>,
-) -> (Vec<Arc<LoadedWorker>>, Vec<String>) {
-    let mut set = tokio::task::JoinSet::new();
-    for addr in &cfg.workers {
-        let (addr, token, tls, p) = (
-            addr.clone(),
-            cfg.token.clone(),
-            cfg.worker_tls.clone(),
-            p.clone(),
-        );
-        set.spawn(async move { load_worker(&addr, token.as_deref(), tls.as_ref(), &p).await });
+/// Whether a failed tile means the worker stopped answering (rather than refusing the tile).
+fn is_lost(status: Option<&Status>) -> bool {
+    match status {
+        None => true, // deadline
+        Some(s) => matches!(
+            s.code(),
+            tonic::Code::Unavailable | tonic::Code::Cancelled | tonic::Code::Unknown
+        ),
     }
-    let mut ok = Vec::new();
-    let mut errs = Vec::new();
-    while let Some(r) = set.join_next().await {
-        match r {
-            Ok(Ok(w)) => ok.push(Arc::new(w)),
-            Ok(Err(e)) => errs.push(e),
-            Err(e) => errs.push(e.to_string()),
-        }
+}
+
+/// What one iteration's tile phase measured.
+#[derive(Default)]
+struct PhaseStats {
+    ship_seconds: f64,
+    /// Core-seconds the workers spent on tiles that came back.
+    busy_core_seconds: f64,
+    /// Cores of the workers that rendered.
+    cores: u32,
+    tile_failures: u32,
+}
+
+/// Tiles of one iteration: shared between the supervisor and the lanes.
+struct TilePhase {
+    id: i64,
+    iteration: u32,
+    /// The iteration's id on the workers.
+    job_id: String,
+    /// Finished tiles go to the store as they arrive (one-iteration jobs).
+    store_tiles: bool,
+    board: Mutex<TileBoard>,
+    failures: AtomicU32,
+    /// Tile seconds of every reply (duplicates included), in microseconds.
+    busy_micros: std::sync::atomic::AtomicU64,
+    /// The first store error, which fails the job.
+    store_error: Mutex<Option<String>>,
+}
+
+/// Ended (time budget crossed, iterations done) or not.
+fn budget_spent(done: u32, target: u32, time_budget: f64, elapsed: f64) -> bool {
+    if time_budget > 0.0 {
+        elapsed >= time_budget
+    } else {
+        done >= target
     }
-    // A fixed order keeps scheduling reproducible in logs; the image does not depend on it.
-    ok.sort_by(|a, b| a.addr.cmp(&b.addr));
-    (ok, errs)
+}
+
+/// Writes a file through a temporary one and a rename, so a reader never sees half of it.
+fn write_atomically(
+    path: &std::path::Path,
+    write: impl FnOnce(&std::path::Path) -> Result<(), String>,
+) -> Result<(), String> {
+    // The writers pick the format by extension: keep it last.
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".partial-{name}"));
+    write(&tmp)?;
+    std::fs::rename(&tmp, path).map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
 
 impl Inner {
@@ -215,24 +256,36 @@ impl Inner {
         {
             return;
         }
-        let result = self.execute(id).await;
+        let mut phases = serde_json::Map::new();
+        let result = self.execute(id, &mut phases).await;
+        let phases = serde_json::Value::Object(phases).to_string();
         let outcome = match result {
             Ok(()) => Ok(()),
-            Err(JobError::Cancelled) => self.db.set_state(id, JobState::Cancelled, ""),
+            Err(JobError::Cancelled) => self.db.end(id, JobState::Cancelled, "", &phases),
             Err(JobError::Failed(msg)) => {
                 tracing::warn!(job = id, "failed: {msg}");
-                self.db.set_state(id, JobState::Failed, &msg)
+                self.db.end(id, JobState::Failed, &msg, &phases)
             }
         };
         if let Err(e) = outcome {
             tracing::error!(job = id, "cannot record job outcome: {e}");
         }
         lock(&self.cancel).remove(&id);
+        lock(&self.latest).remove(&id);
+        lock(&self.clocks).remove(&id);
     }
 
-    async fn execute(self: &Arc<Self>, id: i64) -> Result<(), JobError> {
+    async fn execute(
+        self: &Arc<Self>,
+        id: i64,
+        phases: &mut serde_json::Map<String, serde_json::Value>,
+    ) -> Result<(), JobError> {
         let t_start = Instant::now();
         let limits = self.cfg.limits;
+        let row = self
+            .db
+            .get(id)?
+            .ok_or_else(|| JobError::Failed("job vanished".into()))?;
         let bundle = Arc::new(self.db.bundle(id)?);
         let b2 = bundle.clone();
         let (scene, settings) = tokio::task::spawn_blocking(move || {
@@ -242,161 +295,456 @@ impl Inner {
         .map_err(JobError::Failed)?;
         check_limits(&scene, &settings, &limits).map_err(JobError::Failed)?;
         let scene = Arc::new(scene);
-        let tile_size = settings.tile_size;
+        let time_budget = row.time_budget;
+        let target = if time_budget > 0.0 {
+            u32::MAX
+        } else if row.iterations_total > 0 {
+            row.iterations_total
+        } else {
+            settings.iterations.max(1)
+        };
+        self.db.set_plan(
+            id,
+            settings.integrator.name(),
+            if time_budget > 0.0 { 0 } else { target },
+        )?;
+        // Tiles are stored one by one only for one-iteration jobs; a progressive job loses at
+        // most the iteration it was rendering.
+        let store_tiles = target == 1;
+        let (w, h) = (scene.camera.width, scene.camera.height);
+        let rects = tiles(w, h, settings.tile_size);
 
-        // The light pass (for pm: photon maps and precomputed irradiance, once, here) and
-        // its compression.
-        let t_prepare = Instant::now();
-        let s2 = scene.clone();
-        let (blob, raw_bytes, effects, prepared) = tokio::task::spawn_blocking(move || {
-            let (prepared, report) = prepare(&s2, &settings, 0);
-            let (blob, raw) = convert::encode_prepared(&prepared);
-            (blob, raw, report.effects, prepared)
-        })
-        .await?;
-        self.db.set_effects(id, &serde_json::to_string(&effects)?)?;
-        let prepare_seconds = t_prepare.elapsed().as_secs_f64();
-        if self.cancelled(id) {
-            return Err(JobError::Cancelled);
+        // Resume from the last checkpoint, if any.
+        let (mut running, first, elapsed_before) = match self.db.load_checkpoint(id)? {
+            Some(c) => {
+                let film = Film::from_bytes(&c.film)
+                    .map_err(|e| JobError::Failed(format!("checkpoint of job {id}: {e}")))?;
+                tracing::info!(job = id, "resuming after iteration {}", c.iterations_done);
+                (Some(film), c.iterations_done, c.elapsed)
+            }
+            None => (None, 0, 0.0),
+        };
+        let elapsed = |t: Instant| elapsed_before + t.elapsed().as_secs_f64();
+        lock(&self.clocks).insert(id, (t_start, elapsed_before));
+        if running.is_some() && budget_spent(first, target, time_budget, elapsed_before) {
+            // Stopped after its last checkpoint, before it was marked done.
+            return self
+                .finish_job(
+                    id,
+                    &scene,
+                    running.take().expect("checked"),
+                    first,
+                    phases,
+                    t_start,
+                )
+                .await;
         }
-        let hash = convert::sha256_hex(&blob);
-        let job_id = format!("{id}-{}", &hash[..12]);
-        let bundle_hash = convert::sha256_hex(&bundle);
-        let payload = Arc::new(JobPayload {
-            header: v1::PreparedHeader {
-                job_id: job_id.clone(),
-                scene_hash: bundle_hash.clone(),
-                iteration: 0,
-                raw_bytes,
-                compressed_bytes: blob.len() as u64,
-                hash,
-            },
-            job_id,
-            bundle_hash,
-            bundle,
-            prepared: Arc::new(blob),
-        });
 
-        // Ship and render; workers that drop out are replaced by any that come back.
-        let t_ship = Instant::now();
-        let rects = tiles(scene.camera.width, scene.camera.height, tile_size);
-        self.db.start_progress(id, rects.len() as u32)?;
-        let board = Arc::new(Mutex::new(TileBoard::new(rects)));
-        let board_failures = Arc::new(AtomicU32::new(0));
-        let mut transitioned = false;
-        let mut ship_seconds = 0.0;
-        let t_render = Instant::now();
-        let mut waiting_since: Option<Instant> = None;
-        while !lock(&board).finished() {
+        let bundle_hash = convert::sha256_hex(&bundle);
+        let common = JobCommon {
+            bundle,
+            bundle_hash,
+        };
+        let spp = settings.spp as f64;
+        let mut pending = Some(spawn_prepare(scene.clone(), settings.clone(), first));
+        let (mut prepare_seconds, mut ship_seconds, mut render_seconds) = (0.0, 0.0, 0.0);
+        let (mut busy, mut available) = (0.0, 0.0);
+        let (mut failures, mut resumed_tiles) = (0u32, 0usize);
+        let mut by_worker: BTreeMap<String, u32> = BTreeMap::new();
+        let mut wire_bytes = Vec::new();
+        let mut rejected = 0u64;
+        let mut rendering = false;
+        let mut prev_phase_end: Option<Instant> = None;
+        let mut iteration = first;
+        loop {
+            let t_wait = Instant::now();
+            let it = pending
+                .take()
+                .expect("one light pass per iteration")
+                .await?;
+            // The part of the light pass the workers waited for.
+            let waited = t_wait.elapsed().as_secs_f64();
+            prepare_seconds += it.seconds;
+            if iteration == first {
+                self.db
+                    .set_effects(id, &serde_json::to_string(&it.report.effects)?)?;
+            }
             if self.cancelled(id) {
                 return Err(JobError::Cancelled);
             }
-            let (workers, errors) = load_all(&self.cfg, &payload).await;
-            if ship_seconds == 0.0 {
-                ship_seconds = t_ship.elapsed().as_secs_f64();
+            // Pipelined: the next light pass runs while this iteration's tiles render.
+            if !budget_spent(iteration + 1, target, 0.0, 0.0) || time_budget > 0.0 {
+                pending = Some(spawn_prepare(
+                    scene.clone(),
+                    settings.clone(),
+                    iteration + 1,
+                ));
             }
-            if workers.is_empty() {
-                let since = *waiting_since.get_or_insert_with(Instant::now);
-                if since.elapsed() > self.cfg.no_worker_timeout {
-                    return Err(JobError::Failed(format!(
-                        "no workers available after waiting {:.0} s: {}",
-                        self.cfg.no_worker_timeout.as_secs_f64(),
-                        if errors.is_empty() {
-                            "none configured".to_string()
-                        } else {
-                            errors.join("; ")
-                        }
-                    )));
+            let hash = convert::sha256_hex(&it.blob);
+            let payload = IterationPayload {
+                job_id: format!("{id}-{iteration}-{}", &hash[..12]),
+                iteration,
+                header: v1::PreparedHeader {
+                    job_id: format!("{id}-{iteration}-{}", &hash[..12]),
+                    scene_hash: common.bundle_hash.clone(),
+                    iteration,
+                    raw_bytes: it.raw_bytes,
+                    compressed_bytes: it.blob.len() as u64,
+                    hash,
+                },
+                prepared: Arc::new(it.blob),
+            };
+            wire_bytes.push(payload.prepared.len() as u64);
+            let (kind, n) = it.prepared.records();
+            let records = (kind.to_string(), n);
+            let phase = Arc::new(TilePhase {
+                id,
+                iteration,
+                job_id: payload.job_id.clone(),
+                store_tiles,
+                board: Mutex::new(TileBoard::new(rects.clone())),
+                failures: AtomicU32::new(0),
+                busy_micros: Default::default(),
+                store_error: Mutex::new(None),
+            });
+            if store_tiles {
+                let mut b = lock(&phase.board);
+                for (index, bytes) in self.db.tiles(id, iteration)? {
+                    let rect = b.rect(index as usize).ok_or_else(|| {
+                        JobError::Failed(format!("stored tile {index} lies outside the job"))
+                    })?;
+                    let reply = <v1::TileReply as prost::Message>::decode(bytes.as_slice())?;
+                    b.restore(index as usize, convert::tile_from_wire(rect, &reply)?);
+                    resumed_tiles += 1;
                 }
-                tokio::time::sleep(Duration::from_millis(500)).await;
-                continue;
             }
-            waiting_since = None;
-            if !transitioned {
+            let done_now = lock(&phase.board).done.len() as u32;
+            self.db.start_iteration(
+                id,
+                it.prepared.merge_radius().unwrap_or(0.0) as f64,
+                done_now,
+                rects.len() as u32,
+            )?;
+            if !rendering {
                 self.db
                     .transition(id, &[JobState::Preparing], JobState::Rendering)?;
-                transitioned = true;
+                rendering = true;
             }
-            let mut set = tokio::task::JoinSet::new();
-            for w in workers {
-                let lanes = (2 * w.cores).clamp(1, 32);
-                for _ in 0..lanes {
-                    let (w, board, inner) = (w.clone(), board.clone(), self.clone());
-                    let job_id = payload.job_id.clone();
-                    let failures = board_failures.clone();
-                    set.spawn(async move { inner.lane(id, &job_id, &w, &board, &failures).await });
-                }
-            }
-            while set.join_next().await.is_some() {}
-        }
-        let render_seconds = t_render.elapsed().as_secs_f64();
+            let t_render = Instant::now();
+            let stats = self.render_iteration(&common, &payload, &phase).await?;
+            render_seconds += t_render.elapsed().as_secs_f64() + waited;
+            ship_seconds += stats.ship_seconds;
+            busy += stats.busy_core_seconds;
+            // The tile phase runs from the end of the previous one (the first: from when its
+            // light pass ended): time the workers spent waiting on the coordinator counts.
+            let phase_end = Instant::now();
+            let phase_start = prev_phase_end.unwrap_or(t_render);
+            prev_phase_end = Some(phase_end);
+            available += stats.cores as f64 * phase_end.duration_since(phase_start).as_secs_f64();
+            failures += stats.tile_failures;
 
-        // Assemble and write.
-        let (pixels, rejected, by_worker) = {
-            let b = lock(&board);
-            let mut film = Film::from_tiles(
-                scene.camera.width,
-                scene.camera.height,
-                b.done.iter().map(|(&i, t)| ((0, i), t)),
+            // Assemble: this iteration's tiles in tile order and its splats, then the sums.
+            let film = {
+                let b = lock(&phase.board);
+                for (k, v) in &b.by_worker {
+                    *by_worker.entry(k.clone()).or_default() += v;
+                }
+                rejected += b
+                    .done
+                    .values()
+                    .map(|t| t.stats.rejected_samples)
+                    .sum::<u64>();
+                let mut film =
+                    Film::from_tiles(w, h, b.done.iter().map(|(&i, t)| ((iteration, i), t)));
+                it.prepared.add_light_image(&mut film);
+                film
+            };
+            let mut total = match running.take() {
+                None => film,
+                Some(mut r) => {
+                    r.add_film(&film);
+                    r
+                }
+            };
+            iteration += 1;
+            total.set_splat_scale(spp * iteration as f64);
+            let pixels = Arc::new(total.pixels());
+            lock(&self.latest).insert(id, (iteration, w, h, pixels));
+            let spent = budget_spent(iteration, target, time_budget, elapsed(t_start));
+            let due = spent
+                || self.cancelled(id)
+                || lock(&self.last_checkpoint)
+                    .get(&id)
+                    .is_none_or(|t| t.elapsed() >= self.cfg.checkpoint_every);
+            if due {
+                let bytes = total.to_bytes();
+                let db_elapsed = elapsed(t_start);
+                let inner = self.clone();
+                tokio::task::spawn_blocking(move || {
+                    inner.db.checkpoint(id, iteration, db_elapsed, &bytes)
+                })
+                .await?
+                .map_err(|e| {
+                    JobError::Failed(format!(
+                        "cannot store the checkpoint after iteration {iteration}: {e}"
+                    ))
+                })?;
+                lock(&self.last_checkpoint).insert(id, Instant::now());
+            }
+            running = Some(total);
+            phases.insert("prepare".into(), prepare_seconds.into());
+            phases.insert("shoot".into(), prepare_seconds.into());
+            phases.insert("ship".into(), ship_seconds.into());
+            phases.insert("render".into(), render_seconds.into());
+            phases.insert("iterations".into(), iteration.into());
+            phases.insert("total".into(), t_start.elapsed().as_secs_f64().into());
+            phases.insert("rejected_samples".into(), rejected.into());
+            phases.insert("tile_failures".into(), failures.into());
+            phases.insert("tiles_resumed".into(), resumed_tiles.into());
+            phases.insert("tiles_by_worker".into(), serde_json::to_value(&by_worker)?);
+            phases.insert(
+                "utilisation".into(),
+                if available > 0.0 {
+                    busy / available
+                } else {
+                    0.0
+                }
+                .into(),
             );
-            // Light tracing's splats, from the light pass that ran here.
-            prepared.add_light_image(&mut film);
-            let rejected: u64 = b.done.values().map(|t| t.stats.rejected_samples).sum();
-            (film.pixels(), rejected, b.by_worker.clone())
-        };
+            phases.insert("busy_core_seconds".into(), busy.into());
+            phases.insert("available_core_seconds".into(), available.into());
+            phases.insert("wire_bytes".into(), serde_json::to_value(&wire_bytes)?);
+            phases.insert(
+                "records".into(),
+                serde_json::json!({"kind": records.0, "count": records.1}),
+            );
+            if spent {
+                break;
+            }
+            if self.cancelled(id) {
+                // Keeps what it has: the image of the iterations done.
+                self.write_images(id, &running.take().expect("just set"))
+                    .await?;
+                return Err(JobError::Cancelled);
+            }
+        }
+        if let Some(p) = pending.take() {
+            p.abort();
+        }
+        self.finish_job(
+            id,
+            &scene,
+            running.take().expect("one iteration ran"),
+            iteration,
+            phases,
+            t_start,
+        )
+        .await
+    }
+
+    /// Writes the job's EXR and PNG (through temporary files) and records where they are.
+    async fn write_images(&self, id: i64, film: &Film) -> Result<(PathBuf, PathBuf), JobError> {
         let dir = self.cfg.output_dir.join(format!("job-{id}"));
-        let (w, h) = (scene.camera.width, scene.camera.height);
-        let d2 = dir.clone();
+        let (w, h) = (film.width, film.height);
+        let pixels = film.pixels();
+        let (exr, png) = (dir.join("image.exr"), dir.join("image.png"));
+        let (e2, p2) = (exr.clone(), png.clone());
         tokio::task::spawn_blocking(move || -> Result<(), String> {
-            std::fs::create_dir_all(&d2)
-                .map_err(|e| format!("cannot create {}: {e}", d2.display()))?;
-            image_io::write_exr(&d2.join("image.exr"), w, h, &pixels).map_err(|e| e.to_string())?;
-            image_io::write_png(&d2.join("image.png"), w, h, &pixels, 0.0)
-                .map_err(|e| e.to_string())
+            std::fs::create_dir_all(&dir)
+                .map_err(|e| format!("cannot create {}: {e}", dir.display()))?;
+            write_atomically(&e2, |p| {
+                image_io::write_exr(p, w, h, &pixels).map_err(|e| e.to_string())
+            })?;
+            write_atomically(&p2, |p| {
+                image_io::write_png(p, w, h, &pixels, 0.0).map_err(|e| e.to_string())
+            })
         })
         .await?
         .map_err(JobError::Failed)?;
-        let phases = serde_json::json!({
-            "prepare": prepare_seconds,
-            // The same figure under its name before integrators other than pm existed.
-            "shoot": prepare_seconds,
-            "ship": ship_seconds,
-            "render": render_seconds,
-            "total": t_start.elapsed().as_secs_f64(),
-            "rejected_samples": rejected,
-            "tile_failures": board_failures.load(Ordering::Relaxed),
-            "tiles_by_worker": by_worker,
-        });
+        self.db
+            .set_outputs(id, &exr.display().to_string(), &png.display().to_string())?;
+        Ok((exr, png))
+    }
+
+    async fn finish_job(
+        &self,
+        id: i64,
+        _scene: &Scene,
+        film: Film,
+        iterations: u32,
+        phases: &mut serde_json::Map<String, serde_json::Value>,
+        t_start: Instant,
+    ) -> Result<(), JobError> {
+        let (exr, png) = self.write_images(id, &film).await?;
+        phases.insert("iterations".into(), iterations.into());
+        phases.insert("total".into(), t_start.elapsed().as_secs_f64().into());
         self.db.finish(
             id,
-            &phases.to_string(),
-            &dir.join("image.exr").display().to_string(),
-            &dir.join("image.png").display().to_string(),
+            &serde_json::Value::Object(phases.clone()).to_string(),
+            &exr.display().to_string(),
+            &png.display().to_string(),
         )?;
+        lock(&self.last_checkpoint).remove(&id);
         Ok(())
     }
 
-    /// One request lane to one worker: takes tiles until none are left, the worker has
-    /// failed too often, or the job is cancelled.
-    async fn lane(
-        &self,
-        id: i64,
-        job_id: &str,
-        w: &LoadedWorker,
-        board: &Mutex<TileBoard>,
-        job_failures: &AtomicU32,
-    ) {
+    /// Renders every tile of one iteration on the workers that are up, loading workers that
+    /// come up (or back) while it runs.
+    async fn render_iteration(
+        self: &Arc<Self>,
+        common: &JobCommon,
+        payload: &IterationPayload,
+        phase: &Arc<TilePhase>,
+    ) -> Result<PhaseStats, JobError> {
+        let mut stats = PhaseStats::default();
+        let mut loaded: HashMap<String, Arc<LoadedWorker>> = HashMap::new();
+        let mut loading: HashSet<String> = HashSet::new();
+        let mut retry_after: HashMap<String, Instant> = HashMap::new();
+        let mut errors: BTreeMap<String, String> = BTreeMap::new();
+        let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
+        let mut lanes = tokio::task::JoinSet::new();
+        let mut waiting_since: Option<Instant> = None;
+        let payload = Arc::new(IterationPayload {
+            job_id: payload.job_id.clone(),
+            iteration: payload.iteration,
+            prepared: payload.prepared.clone(),
+            header: payload.header.clone(),
+        });
+        let common = Arc::new(JobCommon {
+            bundle: common.bundle.clone(),
+            bundle_hash: common.bundle_hash.clone(),
+        });
         loop {
-            if self.cancelled(id)
+            if lock(&phase.board).finished() {
+                break;
+            }
+            if let Some(e) = lock(&phase.store_error).clone() {
+                lanes.abort_all();
+                return Err(JobError::Failed(e));
+            }
+            if self.cancelled(phase.id) {
+                lanes.abort_all();
+                return Err(JobError::Cancelled);
+            }
+            // Load every worker that is up and not rendering this iteration.
+            for (addr, client, cores, epoch) in self.registry.up_workers() {
+                let busy = loaded
+                    .get(&addr)
+                    .is_some_and(|w| w.epoch == epoch && w.lanes.load(Ordering::Relaxed) > 0);
+                if busy
+                    || loading.contains(&addr)
+                    || retry_after.get(&addr).is_some_and(|t| Instant::now() < *t)
+                {
+                    continue;
+                }
+                loading.insert(addr.clone());
+                let (tx, common, payload) = (tx.clone(), common.clone(), payload.clone());
+                tokio::spawn(async move {
+                    let t = Instant::now();
+                    let mut client = client;
+                    let r = load_worker(&mut client, &addr, &common, &payload).await;
+                    let w = r.map(|()| LoadedWorker {
+                        addr: addr.clone(),
+                        client,
+                        cores,
+                        epoch,
+                        failures: AtomicU32::new(0),
+                        lanes: AtomicU32::new(0),
+                    });
+                    let _ = tx.send((addr, w, t.elapsed().as_secs_f64()));
+                });
+            }
+            // Start lanes on the workers that took the data.
+            while let Ok((addr, r, seconds)) = rx.try_recv() {
+                loading.remove(&addr);
+                match r {
+                    Ok(w) => {
+                        stats.ship_seconds = stats.ship_seconds.max(seconds);
+                        let w = Arc::new(w);
+                        let n = (2 * w.cores).clamp(1, 32);
+                        w.lanes.store(n, Ordering::Relaxed);
+                        for _ in 0..n {
+                            let (w, inner, phase) = (w.clone(), self.clone(), phase.clone());
+                            lanes.spawn(async move {
+                                inner.lane(&w, &phase).await;
+                                w.lanes.fetch_sub(1, Ordering::Relaxed);
+                            });
+                        }
+                        loaded.insert(addr.clone(), w);
+                        errors.remove(&addr);
+                    }
+                    Err(e) => {
+                        tracing::warn!(job = phase.id, worker = %addr, "cannot load: {e}");
+                        self.registry.tile_failed(&addr, true, &e);
+                        retry_after.insert(addr.clone(), Instant::now() + self.cfg.health_interval);
+                        errors.insert(addr, e);
+                    }
+                }
+            }
+            let active = loaded.values().any(|w| w.lanes.load(Ordering::Relaxed) > 0);
+            if active || !loading.is_empty() {
+                waiting_since = None;
+            } else {
+                let since = *waiting_since.get_or_insert_with(Instant::now);
+                if since.elapsed() > self.cfg.no_worker_timeout {
+                    lanes.abort_all();
+                    let known = self.registry.list();
+                    let why = if known.is_empty() {
+                        "none configured or registered".to_string()
+                    } else {
+                        known
+                            .iter()
+                            .map(|w| {
+                                format!(
+                                    "{} {}{}",
+                                    w.address,
+                                    w.state,
+                                    if w.error.is_empty() {
+                                        String::new()
+                                    } else {
+                                        format!(" ({})", w.error)
+                                    }
+                                )
+                            })
+                            .chain(errors.values().cloned())
+                            .collect::<Vec<_>>()
+                            .join("; ")
+                    };
+                    return Err(JobError::Failed(format!(
+                        "no workers available after waiting {:.0} s: {why}",
+                        self.cfg.no_worker_timeout.as_secs_f64()
+                    )));
+                }
+            }
+            tokio::select! {
+                _ = tokio::time::sleep(Duration::from_millis(50)) => {}
+                _ = self.registry.up.notified() => {}
+                Some(_) = lanes.join_next(), if !lanes.is_empty() => {}
+            }
+        }
+        // Duplicates of the last stragglers are no longer needed.
+        lanes.abort_all();
+        stats.cores = loaded.values().map(|w| w.cores).sum();
+        stats.busy_core_seconds = phase.busy_micros.load(Ordering::Relaxed) as f64 * 1e-6;
+        stats.tile_failures = phase.failures.load(Ordering::Relaxed);
+        Ok(stats)
+    }
+
+    /// One request lane to one worker: takes tiles until none are left, the worker has
+    /// failed too often or is lost, or the job is cancelled.
+    async fn lane(&self, w: &LoadedWorker, phase: &TilePhase) {
+        loop {
+            if self.cancelled(phase.id)
                 || w.failures.load(Ordering::Relaxed) >= self.cfg.max_worker_failures
+                || !self.registry.is_up(&w.addr, w.epoch)
             {
                 return;
             }
-            let Some((index, rect)) = lock(board).take() else {
+            let Some((index, rect)) = lock(&phase.board).take() else {
                 return;
             };
             let req = v1::TileRequest {
-                job_id: job_id.to_string(),
+                job_id: phase.job_id.clone(),
                 x0: rect.x0,
                 y0: rect.y0,
                 width: rect.width,
@@ -405,24 +753,51 @@ impl Inner {
             let mut client = w.client.clone();
             let reply = tokio::time::timeout(self.cfg.tile_timeout, client.render_tile(req)).await;
             let tile = match reply {
-                Ok(Ok(r)) => convert::tile_from_wire(rect, r.get_ref()).map_err(|e| e.to_string()),
-                Ok(Err(e)) => Err(e.message().to_string()),
-                Err(_) => Err(format!("no answer within {:?}", self.cfg.tile_timeout)),
+                Ok(Ok(r)) => {
+                    let r = r.into_inner();
+                    convert::tile_from_wire(rect, &r)
+                        .map(|t| (t, r))
+                        .map_err(|e| (e.to_string(), false))
+                }
+                Ok(Err(e)) => Err((e.message().to_string(), is_lost(Some(&e)))),
+                Err(_) => Err((
+                    format!("no answer within {:?}", self.cfg.tile_timeout),
+                    is_lost(None),
+                )),
             };
             match tile {
-                Ok(t) => {
-                    let done = {
-                        let mut b = lock(board);
+                Ok((t, reply)) => {
+                    phase
+                        .busy_micros
+                        .fetch_add((t.stats.seconds * 1e6) as u64, Ordering::Relaxed);
+                    let (done, fresh) = {
+                        let mut b = lock(&phase.board);
+                        let fresh = !b.done.contains_key(&index);
                         b.complete(index, t, &w.addr);
-                        b.done.len()
+                        (b.done.len(), fresh)
                     };
-                    let _ = self.db.raise_progress(id, done as u32);
+                    self.registry.tile_done(&w.addr);
+                    if fresh && phase.store_tiles {
+                        let bytes = prost::Message::encode_to_vec(&reply);
+                        if let Err(e) =
+                            self.db
+                                .put_tile(phase.id, phase.iteration, index as u32, &bytes)
+                        {
+                            lock(&phase.store_error)
+                                .get_or_insert_with(|| format!("cannot store tile {index}: {e}"));
+                        }
+                    }
+                    let _ = self.db.raise_progress(phase.id, done as u32);
                 }
-                Err(e) => {
+                Err((e, lost)) => {
                     let n = w.failures.fetch_add(1, Ordering::Relaxed) + 1;
-                    job_failures.fetch_add(1, Ordering::Relaxed);
-                    tracing::warn!(job = id, worker = %w.addr, failures = n, "tile {rect:?} failed: {e}");
-                    lock(board).fail(index);
+                    phase.failures.fetch_add(1, Ordering::Relaxed);
+                    tracing::warn!(job = phase.id, worker = %w.addr, failures = n, "tile {rect:?} failed: {e}");
+                    self.registry.tile_failed(&w.addr, lost, &e);
+                    lock(&phase.board).fail(index);
+                    if lost {
+                        return;
+                    }
                 }
             }
         }

@@ -8,7 +8,8 @@ fn db_err(e: rusqlite::Error) -> Status {
     Status::internal(format!("job database: {e}"))
 }
 
-fn info(r: &JobRow) -> v1::JobInfo {
+/// A job's row as the wire shows it; `elapsed` is its rendering time so far when running.
+fn info_at(r: &JobRow, elapsed: Option<f64>) -> v1::JobInfo {
     v1::JobInfo {
         id: r.id.to_string(),
         name: r.name.clone(),
@@ -21,6 +22,25 @@ fn info(r: &JobRow) -> v1::JobInfo {
         updated_unix: r.updated,
         phase_seconds_json: r.phase_seconds_json.clone(),
         effects_json: r.effects_json.clone(),
+        integrator: r.integrator.clone(),
+        iterations_done: r.iterations_done,
+        iterations_total: r.iterations_total,
+        time_budget_seconds: r.time_budget,
+        seconds_left: if r.time_budget > 0.0 && !r.state.is_terminal() {
+            (r.time_budget - elapsed.unwrap_or(r.elapsed)).max(0.0)
+        } else {
+            0.0
+        },
+        radius: r.radius,
+    }
+}
+
+impl Inner {
+    pub(crate) fn info(&self, r: &JobRow) -> v1::JobInfo {
+        let live = lock(&self.clocks)
+            .get(&r.id)
+            .map(|(t, before)| before + t.elapsed().as_secs_f64());
+        info_at(r, live)
     }
 }
 
@@ -44,8 +64,56 @@ impl CoordinatorService {
     }
 }
 
+/// An image file's bytes, written through a temporary file (the image writers take paths).
+fn encode_image(
+    w: u32,
+    h: u32,
+    pixels: &[photonfarm_core::Rgb],
+    png: bool,
+) -> Result<Vec<u8>, String> {
+    static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
+    let n = NEXT.fetch_add(1, Ordering::Relaxed);
+    let path = std::env::temp_dir().join(format!(
+        "photonfarm-fetch-{}-{n}.{}",
+        std::process::id(),
+        if png { "png" } else { "exr" }
+    ));
+    let written = if png {
+        image_io::write_png(&path, w, h, pixels, 0.0)
+    } else {
+        image_io::write_exr(&path, w, h, pixels)
+    };
+    let r = written
+        .map_err(|e| e.to_string())
+        .and_then(|()| std::fs::read(&path).map_err(|e| e.to_string()));
+    let _ = std::fs::remove_file(&path);
+    r
+}
+
 #[tonic::async_trait]
 impl v1::coordinator_server::Coordinator for CoordinatorService {
+    async fn register(
+        &self,
+        req: Request<v1::RegisterRequest>,
+    ) -> Result<Response<v1::RegisterReply>, Status> {
+        self.inner
+            .registry
+            .register(&self.inner.cfg, req.get_ref())
+            .await?;
+        Ok(Response::new(v1::RegisterReply {
+            heartbeat_seconds: self.inner.cfg.health_interval.as_secs_f64(),
+        }))
+    }
+
+    async fn workers(
+        &self,
+        _: Request<v1::WorkersRequest>,
+    ) -> Result<Response<v1::WorkersReply>, Status> {
+        Ok(Response::new(v1::WorkersReply {
+            workers: self.inner.registry.list(),
+        }))
+    }
+
     async fn submit(
         &self,
         req: Request<Streaming<v1::SubmitChunk>>,
@@ -53,12 +121,15 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         let limits = self.inner.cfg.limits;
         let mut s = req.into_inner();
         let (mut priority, mut name, mut data) = (0, String::new(), Vec::new());
+        let (mut iterations, mut time_seconds) = (0, 0.0);
         let mut first = true;
         while let Some(c) = s.next().await {
             let c = c?;
             if first {
                 priority = c.priority;
                 name = c.name.clone();
+                iterations = c.iterations;
+                time_seconds = c.time_seconds;
                 first = false;
             }
             data.extend_from_slice(&c.data);
@@ -68,6 +139,16 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
                     limits.bundle.max_bytes
                 )));
             }
+        }
+        if !(time_seconds.is_finite() && time_seconds >= 0.0) {
+            return Err(Status::invalid_argument(format!(
+                "time budget {time_seconds} s is not a duration"
+            )));
+        }
+        if iterations > 0 && time_seconds > 0.0 {
+            return Err(Status::invalid_argument(
+                "a job has an iteration budget or a time budget, not both",
+            ));
         }
         let bundle = SceneBundle::decode(&data, &limits.bundle)
             .map_err(|e| Status::invalid_argument(e.to_string()))?;
@@ -89,7 +170,15 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         let id = self
             .inner
             .db
-            .insert(&name, priority, &data, state, &error)
+            .insert(
+                &name,
+                priority,
+                &data,
+                state,
+                &error,
+                iterations,
+                time_seconds,
+            )
             .map_err(db_err)?;
         self.inner.wake.notify_one();
         let row = self
@@ -98,7 +187,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
             .get(id)
             .map_err(db_err)?
             .ok_or_else(|| Status::internal("job vanished"))?;
-        Ok(Response::new(info(&row)))
+        Ok(Response::new(self.inner.info(&row)))
     }
 
     async fn list(&self, _: Request<v1::ListRequest>) -> Result<Response<v1::ListReply>, Status> {
@@ -108,7 +197,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
             .list()
             .map_err(db_err)?
             .iter()
-            .map(info)
+            .map(|r| self.inner.info(r))
             .collect();
         Ok(Response::new(v1::ListReply { jobs }))
     }
@@ -116,7 +205,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
     async fn get(&self, req: Request<v1::JobRef>) -> Result<Response<v1::JobInfo>, Status> {
         let id = parse_id(&req.get_ref().id)?;
         let row = self.row(id)?;
-        Ok(Response::new(info(&row)))
+        Ok(Response::new(self.inner.info(&row)))
     }
 
     type WatchStream = tokio_stream::wrappers::ReceiverStream<Result<v1::JobInfo, Status>>;
@@ -136,10 +225,11 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
                     Ok(Some(r)) => r,
                     _ => break,
                 };
-                let changed = last
-                    .as_ref()
-                    .is_none_or(|l| (l.state, l.tiles_done) != (row.state, row.tiles_done));
-                if changed && tx.send(Ok(info(&row))).await.is_err() {
+                let changed = last.as_ref().is_none_or(|l| {
+                    (l.state, l.tiles_done, l.iterations_done)
+                        != (row.state, row.tiles_done, row.iterations_done)
+                });
+                if changed && tx.send(Ok(inner.info(&row))).await.is_err() {
                     break;
                 }
                 if row.state.is_terminal() {
@@ -167,7 +257,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
             lock(&self.inner.cancel).insert(id);
         }
         let row = self.row(id)?;
-        Ok(Response::new(info(&row)))
+        Ok(Response::new(self.inner.info(&row)))
     }
 
     type FetchStream = tokio_stream::wrappers::ReceiverStream<Result<v1::DataChunk, Status>>;
@@ -178,20 +268,29 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
     ) -> Result<Response<Self::FetchStream>, Status> {
         let id = parse_id(&req.get_ref().id)?;
         let row = self.row(id)?;
-        if row.state != JobState::Done {
-            return Err(Status::failed_precondition(format!(
-                "job {id} is {}, not done",
-                row.state.as_str()
-            )));
-        }
-        let path = if req.get_ref().format == "png" {
-            row.output_png
-        } else {
-            row.output_exr
+        let png = req.get_ref().format == "png";
+        let latest = lock(&self.inner.latest).get(&id).cloned();
+        let data = match (row.state, latest) {
+            // A running job: the estimate after its last completed iteration.
+            (JobState::Preparing | JobState::Rendering, Some((_, w, h, pixels))) => {
+                tokio::task::spawn_blocking(move || encode_image(w, h, &pixels, png))
+                    .await
+                    .map_err(|e| Status::internal(e.to_string()))?
+                    .map_err(Status::internal)?
+            }
+            (JobState::Done | JobState::Cancelled, _) if !row.output_exr.is_empty() => {
+                let path = if png { row.output_png } else { row.output_exr };
+                tokio::fs::read(&path)
+                    .await
+                    .map_err(|e| Status::internal(format!("cannot read {path}: {e}")))?
+            }
+            (state, _) => {
+                return Err(Status::failed_precondition(format!(
+                    "job {id} is {} and has no image yet",
+                    state.as_str()
+                )))
+            }
         };
-        let data = tokio::fs::read(&path)
-            .await
-            .map_err(|e| Status::internal(format!("cannot read {path}: {e}")))?;
         let (tx, rx) = tokio::sync::mpsc::channel(4);
         tokio::spawn(async move {
             let total = data.len() as u64;

@@ -228,9 +228,90 @@ impl Film {
     }
 }
 
+/// First bytes of [`Film::to_bytes`].
+const FILM_MAGIC: &[u8; 8] = b"PFFILM01";
+
+impl Film {
+    /// The film's running sums, exactly: magic, width and height (u32), the splat scale, then
+    /// sums, weights and splats as little-endian f64 — the farm's checkpoint of a progressive
+    /// job, from which a resumed render continues bit for bit.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(24 + self.sums.len() * 7 * 8);
+        out.extend_from_slice(FILM_MAGIC);
+        out.extend_from_slice(&self.width.to_le_bytes());
+        out.extend_from_slice(&self.height.to_le_bytes());
+        out.extend_from_slice(&self.splat_scale.to_le_bytes());
+        out.extend_from_slice(bytemuck::cast_slice(&self.sums));
+        out.extend_from_slice(bytemuck::cast_slice(&self.weights));
+        out.extend_from_slice(bytemuck::cast_slice(&self.splats));
+        out
+    }
+
+    /// The film [`Film::to_bytes`] wrote; an error for anything else (wrong magic, size).
+    pub fn from_bytes(b: &[u8]) -> Result<Film, String> {
+        if b.len() < 24 || &b[..8] != FILM_MAGIC {
+            return Err("not a photonfarm film checkpoint".into());
+        }
+        let u32_at = |i: usize| u32::from_le_bytes(b[i..i + 4].try_into().expect("4 bytes"));
+        let (width, height) = (u32_at(8), u32_at(12));
+        let splat_scale = f64::from_le_bytes(b[16..24].try_into().expect("8 bytes"));
+        let n = width as usize * height as usize;
+        if b.len() != 24 + n * 7 * 8 {
+            return Err(format!(
+                "film checkpoint of {width}x{height} has {} bytes, not {}",
+                b.len(),
+                24 + n * 7 * 8
+            ));
+        }
+        // Copies: the bytes need not be aligned for f64.
+        let f64s: Vec<f64> = b[24..]
+            .chunks_exact(8)
+            .map(|c| f64::from_le_bytes(c.try_into().expect("8 bytes")))
+            .collect();
+        let vec3s = |s: &[f64]| -> Vec<glam::DVec3> {
+            s.chunks_exact(3).map(glam::DVec3::from_slice).collect()
+        };
+        Ok(Film {
+            width,
+            height,
+            sums: vec3s(&f64s[..3 * n]),
+            weights: f64s[3 * n..4 * n].to_vec(),
+            splats: vec3s(&f64s[4 * n..]),
+            splat_scale,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn film_bytes_round_trip_exactly_and_reject_other_bytes() {
+        let mut f = Film::new(3, 2);
+        f.splat(1, 1, Rgb::new(0.1, 1e-30, 3.0e7));
+        f.set_splat_scale(7.0);
+        let mut t = Tile {
+            rect: TileRect {
+                x0: 1,
+                y0: 0,
+                width: 2,
+                height: 2,
+            },
+            sums: vec![[0.3, 0.7, 1.0 / 3.0]; 4],
+            weights: vec![1.5; 4],
+            stats: TileStats::default(),
+        };
+        f.merge(&t);
+        t.sums[2] = [f32::MIN_POSITIVE, 2.0, 5.5];
+        f.merge(&t);
+        let b = f.to_bytes();
+        let g = Film::from_bytes(&b).unwrap();
+        assert_eq!(g.to_bytes(), b);
+        assert_eq!(g.pixels(), f.pixels());
+        assert!(Film::from_bytes(&b[..b.len() - 8]).is_err());
+        assert!(Film::from_bytes(b"PFFILM00________________").is_err());
+    }
 
     #[test]
     fn tiles_cover_image_exactly_once() {

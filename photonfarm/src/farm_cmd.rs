@@ -58,6 +58,17 @@ pub struct WorkerArgs {
     /// Render threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// Register with this coordinator (host:port) and keep doing so as the heartbeat; the
+    /// coordinator then uses this worker for running and later jobs.
+    #[arg(long)]
+    pub join: Option<String>,
+    /// With --join: the host:port the coordinator reaches this worker at (default: --listen,
+    /// which must then not be a wildcard address).
+    #[arg(long, requires = "join")]
+    pub advertise: Option<String>,
+    /// With --join: reach the coordinator over TLS, trusting this CA certificate (PEM).
+    #[arg(long, requires = "join")]
+    pub join_ca: Option<PathBuf>,
     #[command(flatten)]
     pub token: TokenArgs,
     #[command(flatten)]
@@ -69,9 +80,17 @@ pub struct CoordinatorArgs {
     /// Address the job service listens on.
     #[arg(long, default_value = "127.0.0.1:7700")]
     pub listen: String,
-    /// Worker addresses, comma-separated host:port.
+    /// Worker addresses, comma-separated host:port (workers may also join by themselves:
+    /// `photonfarm worker --join`).
     #[arg(long, value_delimiter = ',', env = "PHOTONFARM_WORKERS")]
     pub workers: Vec<String>,
+    /// Seconds a job waits for a worker to be up before it fails.
+    #[arg(long, default_value_t = 60)]
+    pub no_worker_timeout: u64,
+    /// Store a progressive job's running sums at most this often (seconds; 0: after every
+    /// iteration). The last iteration is always stored.
+    #[arg(long, default_value_t = 0.0)]
+    pub checkpoint_every: f64,
     /// SQLite job database (created if missing).
     #[arg(long, default_value = "photonfarm-jobs.sqlite")]
     pub db: PathBuf,
@@ -126,6 +145,13 @@ pub struct SubmitArgs {
     /// Higher runs first; FIFO within a priority.
     #[arg(long, default_value_t = 0)]
     pub priority: i32,
+    /// Iterations of a progressive job (default: the scene's render.iterations).
+    #[arg(long, conflicts_with = "time")]
+    pub iterations: Option<u32>,
+    /// Run iterations until this much wall time has passed (`90s`, `10m`, `1h30m`, or
+    /// seconds); the job stops at the end of the iteration that crosses it.
+    #[arg(long, value_parser = parse_duration)]
+    pub time: Option<f64>,
     /// Wait for the job and show its progress.
     #[arg(long)]
     pub wait: bool,
@@ -140,6 +166,29 @@ pub struct SubmitArgs {
 pub struct StatusArgs {
     /// A job id; all jobs when omitted.
     pub job: Option<String>,
+    /// Machine-readable output.
+    #[arg(long)]
+    pub json: bool,
+    #[command(flatten)]
+    pub client: ClientArgs,
+}
+
+/// Seconds from `90s`, `10m`, `1h30m` or a plain number of seconds.
+pub fn parse_duration(s: &str) -> Result<f64, String> {
+    let secs = match s.trim().parse::<f64>() {
+        Ok(v) => v,
+        Err(_) => humantime::parse_duration(s.trim())
+            .map_err(|e| format!("`{s}` is not a duration (like 90s, 10m, 1h30m): {e}"))?
+            .as_secs_f64(),
+    };
+    if !(secs.is_finite() && secs > 0.0) {
+        return Err(format!("`{s}`: a time budget must be positive"));
+    }
+    Ok(secs)
+}
+
+#[derive(Args, Debug)]
+pub struct WorkersArgs {
     /// Machine-readable output.
     #[arg(long)]
     pub json: bool,
@@ -196,10 +245,29 @@ pub fn worker(a: WorkerArgs) -> Result<()> {
         let l = tokio::net::TcpListener::bind(&a.listen)
             .await
             .with_context(|| format!("cannot listen on {}", a.listen))?;
-        tracing::info!(
-            "worker listening on {} with {threads} threads",
-            l.local_addr()?
-        );
+        let local = l.local_addr()?;
+        if let Some(coordinator) = &a.join {
+            let advertise = match &a.advertise {
+                Some(ad) => ad.clone(),
+                None if local.ip().is_unspecified() => bail!(
+                    "--listen {} is a wildcard address: pass --advertise host:port, the address the coordinator reaches this worker at",
+                    a.listen
+                ),
+                None => local.to_string(),
+            };
+            let tls = match &a.join_ca {
+                Some(ca) => Some(
+                    photonfarm_worker::tls::ClientTls::load(ca, None).map_err(|e| anyhow!(e))?,
+                ),
+                None => None,
+            };
+            cfg.join = Some(photonfarm_worker::JoinConfig {
+                coordinator: coordinator.clone(),
+                advertise,
+                tls,
+            });
+        }
+        tracing::info!("worker listening on {local} with {threads} threads");
         photonfarm_worker::serve(l, cfg, shutdown_signal())
             .await
             .map_err(|e| anyhow!(e))
@@ -209,7 +277,10 @@ pub fn worker(a: WorkerArgs) -> Result<()> {
 pub fn coordinator(a: CoordinatorArgs) -> Result<()> {
     init_logging();
     if a.workers.is_empty() {
-        bail!("no workers: pass --workers host:port,... (or set PHOTONFARM_WORKERS)");
+        tracing::info!(
+            "no --workers: jobs wait for workers that join (photonfarm worker --join {})",
+            a.listen
+        );
     }
     let mut cfg = CoordinatorConfig::new(
         a.db.clone(),
@@ -228,6 +299,11 @@ pub fn coordinator(a: CoordinatorArgs) -> Result<()> {
         ..Limits::default()
     };
     cfg.tile_timeout = Duration::from_secs(a.tile_timeout.max(1));
+    cfg.no_worker_timeout = Duration::from_secs(a.no_worker_timeout.max(1));
+    if !(a.checkpoint_every.is_finite() && a.checkpoint_every >= 0.0) {
+        bail!("--checkpoint-every must be a number of seconds, 0 or more");
+    }
+    cfg.checkpoint_every = Duration::from_secs_f64(a.checkpoint_every);
     cfg.tls = a.tls.load()?;
     if let Some(ca) = &a.worker_ca {
         cfg.worker_tls = Some(
@@ -260,7 +336,7 @@ async fn connect(c: &ClientArgs) -> Result<client::Client> {
 fn progress_bar(total: u64) -> ProgressBar {
     let bar = ProgressBar::new(total.max(1));
     bar.set_style(
-        ProgressStyle::with_template("{spinner} {msg:>10} [{bar:40}] {pos}/{len} tiles {elapsed}")
+        ProgressStyle::with_template("{spinner} {msg} [{bar:30}] {pos}/{len} tiles {elapsed}")
             .expect("static template")
             .progress_chars("=> "),
     );
@@ -276,12 +352,32 @@ async fn follow(c: &mut client::Client, id: &str, show: bool) -> Result<JobInfo>
     let end = client::wait(c, id, |ev| {
         bar.set_length(ev.tiles_total.max(1) as u64);
         bar.set_position(ev.tiles_done as u64);
-        bar.set_message(ev.state.clone());
+        bar.set_message(progress_message(ev));
     })
     .await
     .map_err(|e| anyhow!(e))?;
     bar.finish_and_clear();
     Ok(end)
+}
+
+/// State, and for progressive jobs the iteration, budget left and radius.
+fn progress_message(j: &JobInfo) -> String {
+    let mut m = j.state.clone();
+    if j.iterations_total > 1 || j.time_budget_seconds > 0.0 {
+        let of = if j.iterations_total > 0 {
+            format!("/{}", j.iterations_total)
+        } else {
+            String::new()
+        };
+        m += &format!(" it {}{of}", j.iterations_done);
+        if j.time_budget_seconds > 0.0 {
+            m += &format!(" {:.0}s left", j.seconds_left);
+        }
+        if j.radius > 0.0 {
+            m += &format!(" r {:.3e}", j.radius);
+        }
+    }
+    m
 }
 
 fn ended(j: &JobInfo) -> Result<()> {
@@ -296,7 +392,11 @@ pub fn submit(a: SubmitArgs) -> Result<()> {
     let bundle = client::bundle_file(&a.scene, |_| {}).map_err(|e| anyhow!(e))?;
     runtime()?.block_on(async {
         let mut c = connect(&a.client).await?;
-        let job = client::submit(&mut c, &bundle, a.priority)
+        let budget = client::Budget {
+            iterations: a.iterations.unwrap_or(0),
+            time_seconds: a.time.unwrap_or(0.0),
+        };
+        let job = client::submit_with(&mut c, &bundle, a.priority, budget)
             .await
             .map_err(|e| anyhow!(e))?;
         println!("{}", job.id);
@@ -333,6 +433,9 @@ fn job_json(j: &JobInfo) -> serde_json::Value {
         "id": j.id, "name": j.name, "priority": j.priority, "state": j.state, "error": j.error,
         "tiles_done": j.tiles_done, "tiles_total": j.tiles_total,
         "created_unix": j.created_unix, "updated_unix": j.updated_unix,
+        "integrator": j.integrator, "iterations_done": j.iterations_done,
+        "iterations_total": j.iterations_total, "time_budget_seconds": j.time_budget_seconds,
+        "seconds_left": j.seconds_left, "radius": j.radius,
         "phase_seconds": serde_json::from_str::<serde_json::Value>(&j.phase_seconds_json).unwrap_or_default(),
         "effects": serde_json::from_str::<serde_json::Value>(&j.effects_json).unwrap_or_default(),
     })
@@ -365,8 +468,8 @@ pub fn status(a: StatusArgs) -> Result<()> {
             println!("{}", serde_json::to_string_pretty(&out)?);
         } else {
             println!(
-                "{:>5}  {:>4}  {:<10}  {:>11}  name / error",
-                "id", "prio", "state", "tiles"
+                "{:>5}  {:>4}  {:<10}  {:<4}  {:>11}  {:>9}  {:>8}  {:>9}  name / error",
+                "id", "prio", "state", "int", "tiles", "iter", "left", "radius"
             );
             for j in &jobs {
                 let detail = if j.error.is_empty() {
@@ -374,11 +477,71 @@ pub fn status(a: StatusArgs) -> Result<()> {
                 } else {
                     format!("{}: {}", j.name, j.error)
                 };
+                let iter = match (j.iterations_total, j.time_budget_seconds > 0.0) {
+                    (_, true) | (0, _) => format!("{}", j.iterations_done),
+                    (n, false) => format!("{}/{n}", j.iterations_done),
+                };
+                let left = if j.time_budget_seconds > 0.0 && j.seconds_left > 0.0 {
+                    format!("{:.0}s", j.seconds_left)
+                } else {
+                    "-".into()
+                };
+                let radius = if j.radius > 0.0 {
+                    format!("{:.3e}", j.radius)
+                } else {
+                    "-".into()
+                };
                 println!(
-                    "{:>5}  {:>4}  {:<10}  {:>5}/{:<5}  {detail}",
-                    j.id, j.priority, j.state, j.tiles_done, j.tiles_total
+                    "{:>5}  {:>4}  {:<10}  {:<4}  {:>5}/{:<5}  {iter:>9}  {left:>8}  {radius:>9}  {detail}",
+                    j.id, j.priority, j.state, j.integrator, j.tiles_done, j.tiles_total
                 );
             }
+        }
+        Ok(())
+    })
+}
+
+pub fn workers(a: WorkersArgs) -> Result<()> {
+    runtime()?.block_on(async {
+        let mut c = connect(&a.client).await?;
+        let ws = client::workers(&mut c).await.map_err(|e| anyhow!(e))?;
+        if a.json {
+            let v: Vec<_> = ws
+                .iter()
+                .map(|w| {
+                    serde_json::json!({
+                        "address": w.address, "state": w.state, "cores": w.cores,
+                        "tiles_done": w.tiles_done, "failures": w.failures,
+                        "last_seen_unix": w.last_seen_unix, "version": w.version,
+                        "joined": w.joined, "error": w.error,
+                    })
+                })
+                .collect();
+            println!("{}", serde_json::to_string_pretty(&v)?);
+            return Ok(());
+        }
+        let now = photonfarm_coordinator::db::now();
+        println!(
+            "{:<22}  {:<7}  {:>5}  {:>10}  {:>8}  {:>9}  {:<6}  note",
+            "address", "state", "cores", "tiles done", "failures", "last seen", "how"
+        );
+        for w in &ws {
+            let seen = if w.last_seen_unix > 0.0 {
+                format!("{:.0}s ago", (now - w.last_seen_unix).max(0.0))
+            } else {
+                "never".into()
+            };
+            println!(
+                "{:<22}  {:<7}  {:>5}  {:>10}  {:>8}  {:>9}  {:<6}  {}",
+                w.address,
+                w.state,
+                w.cores,
+                w.tiles_done,
+                w.failures,
+                seen,
+                if w.joined { "joined" } else { "fixed" },
+                w.error
+            );
         }
         Ok(())
     })

@@ -35,8 +35,10 @@ enum Command {
     Watch(farm_cmd::JobArgs),
     /// Cancel a queued or running job.
     Cancel(farm_cmd::JobArgs),
-    /// Download a finished job's image.
+    /// Download a job's image (a running progressive job's: after its last iteration).
     Fetch(farm_cmd::FetchArgs),
+    /// List the coordinator's workers: address, state, cores, tiles done, failures.
+    Workers(farm_cmd::WorkersArgs),
     /// Render a grid of settings and measure error against a reference and time per phase.
     Sweep(Box<sweep_cmd::SweepArgs>),
     /// Write the built scene in world space as JSON (triangles, spheres, materials, lights).
@@ -59,6 +61,7 @@ fn main() -> ExitCode {
         Command::Watch(a) => farm_cmd::watch(a),
         Command::Cancel(a) => farm_cmd::cancel(a),
         Command::Fetch(a) => farm_cmd::fetch(a),
+        Command::Workers(a) => farm_cmd::workers(a),
         Command::Sweep(a) => sweep_cmd::run(*a),
         Command::Export(a) => export_cmd::run(a),
         Command::Compare { image, reference } => render_cmd::compare(&image, &reference),

@@ -11,3 +11,9 @@ pub const CHUNK_BYTES: usize = 1 << 20;
 /// Decode limit for messages: above a full chunk plus headers, below tonic's 4 MiB default.
 pub const MAX_MESSAGE_BYTES: usize = 2 << 20;
 pub mod convert;
+
+/// The wire format's version: bumped whenever a message, the bundle, `Prepared` bytes or tile
+/// bytes change meaning. Workers and coordinators of different wire versions refuse each other.
+pub const WIRE_VERSION: u32 = 2;
+/// The build's version, announced by workers; a coordinator refuses workers of another.
+pub const VERSION: &str = env!("CARGO_PKG_VERSION");

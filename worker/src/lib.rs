@@ -31,6 +31,21 @@ pub struct WorkerConfig {
     pub tls: Option<tls::ServerTls>,
     /// Tiles rendering or queued at once; default 3 × threads.
     pub max_inflight: usize,
+    /// Register with a coordinator (and keep doing so as the heartbeat).
+    pub join: Option<JoinConfig>,
+    /// What the worker announces; the build's own unless a test pretends to be another.
+    pub version: String,
+    pub wire_version: u32,
+}
+
+/// `worker --join`: the coordinator to register with and the address it reaches us at.
+#[derive(Clone, Debug)]
+pub struct JoinConfig {
+    pub coordinator: String,
+    /// host:port the coordinator connects to.
+    pub advertise: String,
+    /// Trust this CA for the coordinator's TLS.
+    pub tls: Option<tls::ClientTls>,
 }
 
 impl WorkerConfig {
@@ -41,6 +56,9 @@ impl WorkerConfig {
             token,
             tls: None,
             max_inflight: 3 * threads,
+            join: None,
+            version: photonfarm_proto::VERSION.to_string(),
+            wire_version: photonfarm_proto::WIRE_VERSION,
         }
     }
 }
@@ -187,7 +205,8 @@ impl v1::worker_server::Worker for WorkerService {
         Ok(Response::new(v1::CapacityReply {
             cores: self.cfg.threads as u32,
             memory_bytes: memory_bytes(),
-            version: env!("CARGO_PKG_VERSION").to_string(),
+            version: self.cfg.version.clone(),
+            wire_version: self.cfg.wire_version,
         }))
     }
 
@@ -337,6 +356,15 @@ pub async fn serve(
 ) -> Result<(), String> {
     let token = cfg.token.clone().map(|t| Arc::<str>::from(t.as_str()));
     let tls = cfg.tls.clone();
+    let join = cfg.join.clone().map(|j| {
+        let r = v1::RegisterRequest {
+            address: j.advertise.clone(),
+            cores: cfg.threads as u32,
+            version: cfg.version.clone(),
+            wire_version: cfg.wire_version,
+        };
+        tokio::spawn(join_loop(j, r, cfg.token.clone()))
+    });
     let svc = WorkerService::new(cfg)?;
     let (reporter, health) = tonic_health::server::health_reporter();
     reporter.set_serving::<WorkerServer<WorkerService>>().await;
@@ -349,7 +377,7 @@ pub async fn serve(
             .tls_config(t.config())
             .map_err(|e| format!("TLS: {e}"))?;
     }
-    builder
+    let server = builder
         .add_service(health)
         .add_service(tonic::service::interceptor::InterceptedService::new(
             server,
@@ -358,7 +386,78 @@ pub async fn serve(
         .serve_with_incoming_shutdown(
             tokio_stream::wrappers::TcpListenerStream::new(listener),
             shutdown,
-        )
-        .await
-        .map_err(|e| e.to_string())
+        );
+    match join {
+        None => server.await.map_err(|e| e.to_string()),
+        Some(mut join) => tokio::select! {
+            r = server => {
+                join.abort();
+                r.map_err(|e| e.to_string())
+            }
+            // Only a refusal ends the loop: this build cannot work for that coordinator.
+            r = &mut join => Err(r.unwrap_or_else(|e| Err(e.to_string())).err().unwrap_or_default()),
+        },
+    }
+}
+
+/// Registers with the coordinator, then again every heartbeat; retries while it cannot be
+/// reached. Returns only when the coordinator refuses this build.
+async fn join_loop(
+    j: JoinConfig,
+    r: v1::RegisterRequest,
+    token: Option<String>,
+) -> Result<(), String> {
+    use v1::coordinator_client::CoordinatorClient;
+    let mut was_registered = false;
+    loop {
+        let attempt = async {
+            let ch = tls::endpoint(&j.coordinator, j.tls.as_ref())?
+                .connect_timeout(std::time::Duration::from_secs(3))
+                .connect()
+                .await
+                .map_err(|e| format!("cannot reach the coordinator at {}: {e}", j.coordinator))?;
+            let mut c =
+                CoordinatorClient::with_interceptor(ch, auth::SendToken::new(token.as_deref())?);
+            loop {
+                let reply =
+                    tokio::time::timeout(std::time::Duration::from_secs(10), c.register(r.clone()))
+                        .await
+                        .map_err(|_| {
+                            "the coordinator did not answer the registration".to_string()
+                        })?;
+                match reply {
+                    Ok(rep) => {
+                        if !was_registered {
+                            tracing::info!("registered with {} as {}", j.coordinator, r.address);
+                            was_registered = true;
+                        }
+                        let beat = rep.into_inner().heartbeat_seconds.clamp(0.2, 60.0);
+                        tokio::time::sleep(std::time::Duration::from_secs_f64(beat)).await;
+                    }
+                    Err(s) if s.code() == tonic::Code::FailedPrecondition => {
+                        return Ok(Err(format!(
+                            "the coordinator at {} refused this worker: {}",
+                            j.coordinator,
+                            s.message()
+                        )));
+                    }
+                    Err(s) => {
+                        return Err(format!(
+                            "registration with {}: {}",
+                            j.coordinator,
+                            s.message()
+                        ))
+                    }
+                }
+            }
+        };
+        match attempt.await {
+            Ok(refused) => return refused,
+            Err(e) => {
+                tracing::warn!("{e}; retrying");
+                was_registered = false;
+                tokio::time::sleep(std::time::Duration::from_secs(2)).await;
+            }
+        }
+    }
 }

@@ -404,6 +404,32 @@ impl Prepared {
         }
     }
 
+    /// The light-side records this iteration ships, by kind, and their count: what the
+    /// farm's wire figures are per.
+    pub fn records(&self) -> (&'static str, usize) {
+        match &self.data {
+            PreparedData::Pm(d) => (
+                "photons",
+                d.global.len() + d.caustic.len() + d.precomputed.len(),
+            ),
+            PreparedData::Pt => ("none", 0),
+            PreparedData::Lt(d) => ("splat pixels", d.splats.len()),
+            PreparedData::Ppm(d) => ("photons", d.photons.len()),
+            PreparedData::Vcm(d) => ("light vertices", d.vertices.len()),
+        }
+    }
+
+    /// The merge radius of this iteration (`ppm`, `bpm`, `vcm`).
+    pub fn merge_radius(&self) -> Option<f32> {
+        match (&self.data, &self.settings.integrator) {
+            (PreparedData::Ppm(d), _) => Some(d.radius),
+            (PreparedData::Vcm(d), IntegratorSettings::Bpm(_) | IntegratorSettings::Vcm(_)) => {
+                Some(d.radius)
+            }
+            _ => None,
+        }
+    }
+
     /// Renders only `terms` of `pm`'s estimate from now on (the sweep's per-term errors);
     /// the light-side data stays as it is.
     pub fn set_terms(&mut self, terms: pm::Terms) {
