@@ -68,6 +68,34 @@ pub async fn start_worker_at(
     threads: usize,
     token: Option<String>,
 ) -> Result<Handle, String> {
+    start_worker_with(addr, move |_| WorkerConfig::new(threads, token)).await
+}
+
+/// Starts a loopback worker that registers itself with the coordinator at `coordinator`.
+pub async fn start_joining_worker(
+    coordinator: &str,
+    threads: usize,
+    token: Option<String>,
+) -> Result<Handle, String> {
+    let coordinator = coordinator.to_string();
+    start_worker_with("127.0.0.1:0", move |addr| {
+        let mut cfg = WorkerConfig::new(threads, token);
+        cfg.join = Some(photonfarm_worker::JoinConfig {
+            coordinator,
+            advertise: addr.to_string(),
+            tls: None,
+        });
+        cfg
+    })
+    .await
+}
+
+/// Starts a worker on `addr` with the configuration `cfg` makes for the bound address, on a
+/// runtime (thread) of its own.
+pub async fn start_worker_with(
+    addr: &str,
+    cfg: impl FnOnce(SocketAddr) -> WorkerConfig + Send + 'static,
+) -> Result<Handle, String> {
     let std_listener =
         std::net::TcpListener::bind(addr).map_err(|e| format!("cannot bind {addr}: {e}"))?;
     std_listener
@@ -90,7 +118,7 @@ pub async fn start_worker_at(
             let server = rt.spawn(async move {
                 let l =
                     tokio::net::TcpListener::from_std(std_listener).map_err(|e| e.to_string())?;
-                photonfarm_worker::serve(l, WorkerConfig::new(threads, token), async {
+                photonfarm_worker::serve(l, cfg(addr), async {
                     let _ = rx.await;
                 })
                 .await
@@ -157,6 +185,33 @@ impl LocalFarm {
             token,
         );
         let coordinator = start_coordinator(cfg).await?;
+        Ok(LocalFarm {
+            coordinator,
+            workers: ws,
+        })
+    }
+
+    /// A coordinator with no fixed workers under `dir`, and `workers` workers of `threads`
+    /// threads that join it by themselves.
+    pub async fn start_joining(
+        workers: usize,
+        threads: usize,
+        token: Option<String>,
+        dir: &Path,
+    ) -> Result<LocalFarm, String> {
+        let cfg = CoordinatorConfig::new(
+            dir.join("jobs.sqlite"),
+            dir.join("out"),
+            Vec::new(),
+            token.clone(),
+        );
+        let coordinator = start_coordinator(cfg).await?;
+        let mut ws = Vec::new();
+        for _ in 0..workers {
+            ws.push(
+                start_joining_worker(&coordinator.addr.to_string(), threads, token.clone()).await?,
+            );
+        }
         Ok(LocalFarm {
             coordinator,
             workers: ws,

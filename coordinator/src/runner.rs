@@ -370,7 +370,7 @@ impl Inner {
                     .set_effects(id, &serde_json::to_string(&it.report.effects)?)?;
             }
             if self.cancelled(id) {
-                return Err(JobError::Cancelled);
+                return Err(self.cancel_keeping(id, running.as_ref()).await);
             }
             // Pipelined: the next light pass runs while this iteration's tiles render.
             if !budget_spent(iteration + 1, target, 0.0, 0.0) || time_budget > 0.0 {
@@ -431,7 +431,12 @@ impl Inner {
                 rendering = true;
             }
             let t_render = Instant::now();
-            let stats = self.render_iteration(&common, &payload, &phase).await?;
+            let stats = match self.render_iteration(&common, &payload, &phase).await {
+                Err(JobError::Cancelled) => {
+                    return Err(self.cancel_keeping(id, running.as_ref()).await)
+                }
+                r => r?,
+            };
             render_seconds += t_render.elapsed().as_secs_f64() + waited;
             ship_seconds += stats.ship_seconds;
             busy += stats.busy_core_seconds;
@@ -522,10 +527,7 @@ impl Inner {
                 break;
             }
             if self.cancelled(id) {
-                // Keeps what it has: the image of the iterations done.
-                self.write_images(id, &running.take().expect("just set"))
-                    .await?;
-                return Err(JobError::Cancelled);
+                return Err(self.cancel_keeping(id, running.as_ref()).await);
             }
         }
         if let Some(p) = pending.take() {
@@ -540,6 +542,17 @@ impl Inner {
             t_start,
         )
         .await
+    }
+
+    /// A cancelled job keeps what it has: the image of the iterations it completed.
+    async fn cancel_keeping(&self, id: i64, running: Option<&Film>) -> JobError {
+        match running {
+            None => JobError::Cancelled,
+            Some(film) => match self.write_images(id, film).await {
+                Ok(_) => JobError::Cancelled,
+                Err(e) => e,
+            },
+        }
     }
 
     /// Writes the job's EXR and PNG (through temporary files) and records where they are.

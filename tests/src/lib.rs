@@ -1,7 +1,7 @@
 //! Helpers shared by the end-to-end tests: scenes, the single-process reference render,
 //! temporary folders.
 
-use photonfarm_core::integrators::{render_scene, RenderSettings};
+use photonfarm_core::integrators::{render_progressive, render_scene, RenderSettings};
 use photonfarm_core::scene::format::{IntegratorDesc, PmDesc, SceneDesc};
 use photonfarm_core::scene::{build, parse, Scene};
 use photonfarm_core::Rgb;
@@ -59,4 +59,43 @@ pub fn decode_exr(bytes: &[u8], dir: &Path) -> (u32, u32, Vec<Rgb>) {
     let p = dir.join("fetched.exr");
     std::fs::write(&p, bytes).unwrap();
     photonfarm_core::image_io::read_exr(&p).unwrap()
+}
+
+/// The single-process render of `iterations` iterations of the bundle's scene (what
+/// `photonfarm render --iterations N` makes).
+pub fn reference_iterations(b: &SceneBundle, iterations: u32) -> (u32, u32, Vec<Rgb>) {
+    let desc = parse(&b.scene_json, &b.scene_name).unwrap();
+    let scene: Scene = build(&desc, &b.scene_name, b).unwrap();
+    let settings = RenderSettings::from_desc(&desc.render, &scene, &b.scene_name).unwrap();
+    let p = render_progressive(&scene, &settings, &|done, _| done >= iterations);
+    assert_eq!(p.iterations, iterations);
+    (
+        scene.camera.width,
+        scene.camera.height,
+        p.output.film.pixels(),
+    )
+}
+
+/// A small test scene rendered by `integrator` (one of the scene format's names), 1 spp
+/// per iteration for the bidirectional ones.
+pub fn progressive_scene(res: u32, integrator: &str) -> SceneDesc {
+    use photonfarm_core::scene::format as f;
+    let mut d = small_scene(res);
+    d.render.integrator = match integrator {
+        "pm" => d.render.integrator.clone(),
+        "pt" => IntegratorDesc::Pt(Default::default()),
+        "lt" => IntegratorDesc::Lt(Default::default()),
+        "ppm" => IntegratorDesc::Ppm(f::PpmDesc {
+            photons: 5_000,
+            ..Default::default()
+        }),
+        "bpt" => IntegratorDesc::Bpt(Default::default()),
+        "bpm" => IntegratorDesc::Bpm(Default::default()),
+        "vcm" => IntegratorDesc::Vcm(Default::default()),
+        other => panic!("no integrator {other}"),
+    };
+    if matches!(integrator, "bpt" | "bpm" | "vcm" | "lt") {
+        d.render.spp = 1;
+    }
+    d
 }

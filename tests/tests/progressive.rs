@@ -1,0 +1,412 @@
+//! Progressive jobs and elastic workers on a loopback farm, bounded in time: every image is
+//! compared bit for bit with the single-process render of the same number of iterations.
+
+use photonfarm_coordinator::client::{self, Budget};
+use photonfarm_coordinator::local::{self, LocalFarm};
+use photonfarm_proto::v1;
+use photonfarm_tests::*;
+use std::time::{Duration, Instant};
+
+const LIMIT: Duration = Duration::from_secs(120);
+
+async fn connect(farm: &LocalFarm) -> client::Client {
+    client::connect(&farm.coordinator.addr.to_string(), None)
+        .await
+        .unwrap()
+}
+
+async fn get(c: &mut client::Client, id: &str) -> v1::JobInfo {
+    c.get(v1::JobRef { id: id.to_string() })
+        .await
+        .unwrap()
+        .into_inner()
+}
+
+/// Polls until `pred` holds (bounded).
+async fn wait_until(
+    c: &mut client::Client,
+    id: &str,
+    pred: impl Fn(&v1::JobInfo) -> bool,
+) -> v1::JobInfo {
+    let t0 = Instant::now();
+    loop {
+        let j = get(c, id).await;
+        if pred(&j) {
+            return j;
+        }
+        assert!(
+            t0.elapsed() < LIMIT && !(j.state == "failed"),
+            "gave up waiting: {j:?}"
+        );
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    }
+}
+
+async fn finish(c: &mut client::Client, id: &str) -> v1::JobInfo {
+    let end = tokio::time::timeout(LIMIT, client::wait(c, id, |_| {}))
+        .await
+        .expect("job within the limit")
+        .unwrap();
+    assert_eq!(end.state, "done", "{}", end.error);
+    end
+}
+
+fn phases(j: &v1::JobInfo) -> serde_json::Value {
+    serde_json::from_str(&j.phase_seconds_json).unwrap()
+}
+
+async fn progressive_on_farm(integrator: &str, workers: usize, iterations: u32) {
+    let name = format!("prog-{integrator}-{workers}");
+    let dir = temp_dir(&name);
+    let b = bundle_of(&progressive_scene(16, integrator));
+    let expect = reference_iterations(&b, iterations);
+    let farm = LocalFarm::start(workers, 1, None, &dir).await.unwrap();
+    let mut c = connect(&farm).await;
+    let budget = Budget {
+        iterations,
+        ..Default::default()
+    };
+    let job = client::submit_with(&mut c, &b, 0, budget).await.unwrap();
+    assert_eq!(job.state, "queued", "{}", job.error);
+    let end = finish(&mut c, &job.id).await;
+    assert_eq!(
+        (end.iterations_done, end.iterations_total),
+        (iterations, iterations)
+    );
+    assert_eq!(end.integrator, integrator);
+    let p = phases(&end);
+    assert_eq!(p["iterations"], iterations);
+    // Light tracing's tiles add nothing (its image is the light pass's), so they take no time.
+    let u = p["utilisation"].as_f64().unwrap();
+    assert!(
+        (u > 0.0 || integrator == "lt") && u <= 1.0 + 1e-9,
+        "utilisation {u}: {p}"
+    );
+    assert_eq!(
+        p["wire_bytes"].as_array().unwrap().len(),
+        iterations as usize
+    );
+    let got = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
+    assert!(
+        got == expect,
+        "{integrator}: {iterations} iterations on {workers} workers differ from the single-process render"
+    );
+    farm.stop().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn vcm_iterations_on_one_two_and_three_workers_match_single_process() {
+    for workers in 1..=3 {
+        progressive_on_farm("vcm", workers, 3).await;
+    }
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn every_integrator_iterates_on_the_farm_as_on_one_machine() {
+    for integrator in ["pm", "pt", "lt", "ppm", "bpt", "bpm"] {
+        progressive_on_farm(integrator, 2, 2).await;
+    }
+}
+
+/// A time budget runs whole iterations until it is crossed; the image is that many
+/// iterations' single-process render.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn time_budget_stops_after_the_iteration_that_crosses_it() {
+    let dir = temp_dir("prog-time");
+    let b = bundle_of(&progressive_scene(16, "ppm"));
+    let farm = LocalFarm::start(2, 1, None, &dir).await.unwrap();
+    let mut c = connect(&farm).await;
+    let budget = Budget {
+        time_seconds: 1.5,
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let job = client::submit_with(&mut c, &b, 0, budget).await.unwrap();
+    let running = wait_until(&mut c, &job.id, |j| j.iterations_done >= 1).await;
+    assert_eq!(running.time_budget_seconds, 1.5);
+    assert_eq!(
+        running.iterations_total, 0,
+        "a time budget has no iteration count"
+    );
+    let end = finish(&mut c, &job.id).await;
+    assert!(t0.elapsed() >= Duration::from_secs_f64(1.5));
+    assert_eq!(end.seconds_left, 0.0);
+    let n = end.iterations_done;
+    assert!(n >= 2, "only {n} iterations in 1.5 s");
+    let got = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
+    assert!(got == reference_iterations(&b, n), "{n} iterations differ");
+    // Both budgets at once is a client error.
+    let both = Budget {
+        iterations: 3,
+        time_seconds: 2.0,
+    };
+    let e = client::submit_with(&mut c, &b, 0, both).await.unwrap_err();
+    assert!(e.contains("not both"), "{e}");
+    farm.stop().await;
+}
+
+/// A running job's image can be fetched (the estimate after its last completed iteration);
+/// a cancelled one keeps its iterations: state cancelled, image fetchable.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn fetch_during_a_run_and_cancel_keep_the_iterations_done() {
+    let dir = temp_dir("prog-cancel");
+    let b = bundle_of(&progressive_scene(16, "vcm"));
+    let farm = LocalFarm::start(1, 1, None, &dir).await.unwrap();
+    let mut c = connect(&farm).await;
+    let budget = Budget {
+        iterations: 100_000,
+        ..Default::default()
+    };
+    let job = client::submit_with(&mut c, &b, 0, budget).await.unwrap();
+    let before = wait_until(&mut c, &job.id, |j| j.iterations_done >= 2).await;
+    assert!(before.radius > 0.0, "vcm reports its merge radius");
+    let mid = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
+    let after = get(&mut c, &job.id).await;
+    let matched = (before.iterations_done..=after.iterations_done)
+        .any(|n| reference_iterations(&b, n) == mid);
+    assert!(
+        matched,
+        "the image fetched mid-run is no iteration count's image ({}..={})",
+        before.iterations_done, after.iterations_done
+    );
+    c.cancel(v1::JobRef { id: job.id.clone() }).await.unwrap();
+    let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &job.id, |_| {}))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(end.state, "cancelled");
+    let n = end.iterations_done;
+    assert!(n >= 2);
+    let kept = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
+    assert!(
+        kept == reference_iterations(&b, n),
+        "the cancelled job's image is not its {n} iterations"
+    );
+    farm.stop().await;
+}
+
+/// Workers that join by themselves; one joining mid-job is used for the job's later
+/// iterations; the list shows them.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn joined_workers_and_one_joining_mid_job_give_the_same_image() {
+    let dir = temp_dir("prog-join");
+    let b = bundle_of(&progressive_scene(16, "vcm"));
+    let expect = reference_iterations(&b, 8);
+    let farm = LocalFarm::start_joining(1, 1, None, &dir).await.unwrap();
+    let addr = farm.coordinator.addr.to_string();
+    let mut c = connect(&farm).await;
+    let budget = Budget {
+        iterations: 8,
+        ..Default::default()
+    };
+    let job = client::submit_with(&mut c, &b, 0, budget).await.unwrap();
+    wait_until(&mut c, &job.id, |j| j.iterations_done >= 2).await;
+    let late = local::start_joining_worker(&addr, 1, None).await.unwrap();
+    let end = finish(&mut c, &job.id).await;
+    let p = phases(&end);
+    let late_tiles = p["tiles_by_worker"][late.addr.to_string()]
+        .as_u64()
+        .unwrap_or(0);
+    assert!(
+        late_tiles > 0,
+        "the worker that joined mid-job rendered nothing: {p}"
+    );
+    let got = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
+    assert!(got == expect, "image with a worker joining mid-job differs");
+    let ws = client::workers(&mut c).await.unwrap();
+    assert_eq!(ws.len(), 2, "{ws:?}");
+    for w in &ws {
+        assert!(w.joined && w.state == "up" && w.cores == 1, "{w:?}");
+        assert_eq!(w.version, photonfarm_proto::VERSION);
+    }
+    let late_info = ws
+        .iter()
+        .find(|w| w.address == late.addr.to_string())
+        .unwrap();
+    // Every tile it answered, straggler copies included, against the copies kept.
+    assert!(late_info.tiles_done >= late_tiles, "{late_info:?}");
+    late.stop().await;
+    farm.stop().await;
+}
+
+/// A worker killed mid-job: it is marked lost, its tiles go back to the queue, the job ends
+/// on the other bit for bit; restarted on the same address it is used again.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_killed_worker_is_lost_and_used_again_when_it_comes_back() {
+    let dir = temp_dir("prog-kill");
+    let mut d = progressive_scene(24, "vcm");
+    d.render.tile_size = 4;
+    let b = bundle_of(&d);
+    let n = 10;
+    let expect = reference_iterations(&b, n);
+    let farm = LocalFarm::start(2, 1, None, &dir).await.unwrap();
+    let mut c = connect(&farm).await;
+    let budget = Budget {
+        iterations: n,
+        ..Default::default()
+    };
+    let job = client::submit_with(&mut c, &b, 0, budget).await.unwrap();
+    wait_until(&mut c, &job.id, |j| {
+        j.iterations_done >= 1 && j.tiles_done >= 4
+    })
+    .await;
+    let mut workers = farm.workers;
+    let victim = workers.remove(1);
+    let victim_addr = victim.addr.to_string();
+    victim.kill();
+    let lost = {
+        let t0 = Instant::now();
+        loop {
+            let ws = client::workers(&mut c).await.unwrap();
+            let w = ws
+                .iter()
+                .find(|w| w.address == victim_addr)
+                .unwrap()
+                .clone();
+            if w.state == "lost" {
+                break w;
+            }
+            assert!(t0.elapsed() < LIMIT, "never marked lost: {w:?}");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    };
+    assert!(!lost.error.is_empty());
+    // Back on the same address: used again for the iterations left.
+    let back = local::start_worker_at(&victim_addr, 1, None).await.unwrap();
+    let done_when_back = get(&mut c, &job.id).await.iterations_done;
+    let end = finish(&mut c, &job.id).await;
+    let got = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
+    assert!(got == expect, "image after a lost worker differs");
+    let ws = client::workers(&mut c).await.unwrap();
+    let w = ws.iter().find(|w| w.address == victim_addr).unwrap();
+    assert_eq!(w.state, "up", "{w:?}");
+    if done_when_back < n - 1 {
+        let p = phases(&end);
+        assert!(p["tiles_by_worker"][&victim_addr].as_u64().unwrap_or(0) > 0);
+    }
+    back.stop().await;
+    for w in workers {
+        w.stop().await;
+    }
+    farm.coordinator.stop().await;
+}
+
+/// A worker of another build is refused with a message on both sides: its registration
+/// fails (and `serve` returns the reason), and a fixed worker of that build is `refused`.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_worker_of_another_build_is_refused_on_both_sides() {
+    let dir = temp_dir("prog-version");
+    let coord = local::start_coordinator(photonfarm_coordinator::CoordinatorConfig::new(
+        dir.join("jobs.sqlite"),
+        dir.join("out"),
+        Vec::new(),
+        None,
+    ))
+    .await
+    .unwrap();
+    let l = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let mut cfg = photonfarm_worker::WorkerConfig::new(1, None);
+    cfg.wire_version = photonfarm_proto::WIRE_VERSION + 1;
+    cfg.join = Some(photonfarm_worker::JoinConfig {
+        coordinator: coord.addr.to_string(),
+        advertise: l.local_addr().unwrap().to_string(),
+        tls: None,
+    });
+    let r = tokio::time::timeout(
+        Duration::from_secs(30),
+        photonfarm_worker::serve(l, cfg, std::future::pending()),
+    )
+    .await
+    .expect("the refused worker stops");
+    let e = r.unwrap_err();
+    assert!(e.contains("refused") && e.contains("wire format"), "{e}");
+    let mut c = client::connect(&coord.addr.to_string(), None)
+        .await
+        .unwrap();
+    assert!(client::workers(&mut c).await.unwrap().is_empty());
+    coord.stop().await;
+
+    // The same build mismatch on a fixed worker: listed as refused, never given a tile.
+    let l = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let waddr = l.local_addr().unwrap().to_string();
+    let mut cfg = photonfarm_worker::WorkerConfig::new(1, None);
+    cfg.version = "0.0.0-elsewhere".into();
+    let (stop_tx, stop_rx) = tokio::sync::oneshot::channel::<()>();
+    let server = tokio::spawn(photonfarm_worker::serve(l, cfg, async {
+        let _ = stop_rx.await;
+    }));
+    let mut ccfg = photonfarm_coordinator::CoordinatorConfig::new(
+        dir.join("jobs2.sqlite"),
+        dir.join("out"),
+        vec![waddr.clone()],
+        None,
+    );
+    ccfg.no_worker_timeout = Duration::from_secs(2);
+    let coord = local::start_coordinator(ccfg).await.unwrap();
+    let mut c = client::connect(&coord.addr.to_string(), None)
+        .await
+        .unwrap();
+    let t0 = Instant::now();
+    let w = loop {
+        let ws = client::workers(&mut c).await.unwrap();
+        if ws[0].state == "refused" {
+            break ws[0].clone();
+        }
+        assert!(t0.elapsed() < LIMIT);
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    };
+    assert!(w.error.contains("0.0.0-elsewhere"), "{w:?}");
+    let job = client::submit(&mut c, &bundle_of(&small_scene(8)), 0)
+        .await
+        .unwrap();
+    let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &job.id, |_| {}))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(end.state, "failed");
+    assert!(end.error.contains("refused"), "{}", end.error);
+    coord.stop().await;
+    let _ = stop_tx.send(());
+    let _ = server.await;
+}
+
+/// A full store fails the job that writes to it with a message, and the coordinator keeps
+/// serving.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_full_job_database_fails_the_job_with_a_message_not_a_panic() {
+    let dir = temp_dir("prog-full");
+    let w = local::start_worker(1, None).await.unwrap();
+    let mut cfg = photonfarm_coordinator::CoordinatorConfig::new(
+        dir.join("jobs.sqlite"),
+        dir.join("out"),
+        vec![w.addr.to_string()],
+        None,
+    );
+    // Room for the bundle, not for a 64x64 film's checkpoint (229 KiB).
+    cfg.db_max_bytes = Some(160 << 10);
+    let coord = local::start_coordinator(cfg).await.unwrap();
+    let mut c = client::connect(&coord.addr.to_string(), None)
+        .await
+        .unwrap();
+    let b = bundle_of(&progressive_scene(64, "ppm"));
+    let budget = Budget {
+        iterations: 2,
+        ..Default::default()
+    };
+    let job = client::submit_with(&mut c, &b, 0, budget).await.unwrap();
+    let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &job.id, |_| {}))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(end.state, "failed");
+    assert!(
+        end.error.contains("checkpoint") && end.error.contains("full"),
+        "{}",
+        end.error
+    );
+    // Still serving.
+    let jobs = c.list(v1::ListRequest {}).await.unwrap().into_inner().jobs;
+    assert_eq!(jobs.len(), 1);
+    coord.stop().await;
+    w.stop().await;
+}
