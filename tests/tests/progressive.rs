@@ -35,7 +35,7 @@ async fn wait_until(
             return j;
         }
         assert!(
-            t0.elapsed() < LIMIT && !(j.state == "failed"),
+            t0.elapsed() < LIMIT && j.state != "failed",
             "gave up waiting: {j:?}"
         );
         tokio::time::sleep(Duration::from_millis(20)).await;
