@@ -506,6 +506,7 @@ impl Inner {
             phases.insert("rejected_samples".into(), rejected.into());
             phases.insert("tile_failures".into(), failures.into());
             phases.insert("tiles_resumed".into(), resumed_tiles.into());
+            phases.insert("resumed_from_iteration".into(), first.into());
             phases.insert("tiles_by_worker".into(), serde_json::to_value(&by_worker)?);
             phases.insert(
                 "utilisation".into(),

@@ -626,3 +626,196 @@ fn progressive_time_budget_reports_iterations_that_repeat_the_image() {
     assert_eq!(lt["light_paths"]["paths"], 3 * 16 * 16);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `status --json` of one job, parsed.
+fn job_status(cp: u16, id: &str) -> serde_json::Value {
+    let st = bin()
+        .args([
+            "status",
+            id,
+            "--json",
+            "--coordinator",
+            &format!("127.0.0.1:{cp}"),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        st.status.success(),
+        "{}",
+        String::from_utf8_lossy(&st.stderr)
+    );
+    serde_json::from_slice(&st.stdout).unwrap()
+}
+
+fn poll_status(
+    cp: u16,
+    id: &str,
+    what: &str,
+    pred: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    let t0 = std::time::Instant::now();
+    loop {
+        let v = job_status(cp, id);
+        if pred(&v) {
+            return v;
+        }
+        assert!(
+            v["state"] != "done" && v["state"] != "failed",
+            "{what}: job ended first: {v}"
+        );
+        assert!(t0.elapsed().as_secs() < 120, "{what}: gave up: {v}");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+}
+
+/// `kill -9` of the coordinator mid-job and a restart on the same database: a one-shot pm job
+/// renders only its missing tiles, a progressive job resumes after its last checkpointed
+/// iteration, and both end with the image of an uninterrupted local render. The worker joins
+/// by itself (`worker --join`) and registers again with the new coordinator.
+#[test]
+fn real_processes_kill_9_coordinator_resumes_from_checkpoints() {
+    let dir = std::env::temp_dir().join(format!("pf-kill9-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let (wp, cp) = (free_port(), free_port());
+    let spawn = |args: &[&str]| {
+        Proc(
+            bin()
+                .args(args)
+                .env("PHOTONFARM_LOG", "warn")
+                .stdout(std::process::Stdio::null())
+                .stderr(std::process::Stdio::null())
+                .spawn()
+                .unwrap(),
+        )
+    };
+    let db = dir.join("jobs.sqlite");
+    let out_dir = dir.join("out");
+    let coordinator = || {
+        spawn(&[
+            "coordinator",
+            "--listen",
+            &format!("127.0.0.1:{cp}"),
+            "--db",
+            db.to_str().unwrap(),
+            "--output-dir",
+            out_dir.to_str().unwrap(),
+        ])
+    };
+    let mut coord = coordinator();
+    wait_listening(cp);
+    let _w = spawn(&[
+        "worker",
+        "--listen",
+        &format!("127.0.0.1:{wp}"),
+        "--threads",
+        "1",
+        "--join",
+        &format!("127.0.0.1:{cp}"),
+    ]);
+    wait_listening(wp);
+    let mut desc: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(scene()).unwrap()).unwrap();
+    desc["camera"]["width"] = 48.into();
+    desc["camera"]["height"] = 48.into();
+    desc["render"] = serde_json::json!({ "spp": 16, "tile_size": 8,
+        "integrator": { "pm": { "photons": 20000, "caustic_photons": 5000, "gather_rays": 16 } } });
+    let pm_path = dir.join("pm.json");
+    std::fs::write(&pm_path, serde_json::to_string(&desc).unwrap()).unwrap();
+    desc["camera"]["width"] = 24.into();
+    desc["camera"]["height"] = 24.into();
+    desc["render"] = serde_json::json!({ "spp": 1, "tile_size": 8, "integrator": { "vcm": {} } });
+    let vcm_path = dir.join("vcm.json");
+    std::fs::write(&vcm_path, serde_json::to_string(&desc).unwrap()).unwrap();
+    let submit = |path: &Path, extra: &[&str]| -> String {
+        let s = bin()
+            .args(["submit", path.to_str().unwrap()])
+            .args(extra)
+            .args(["--coordinator", &format!("127.0.0.1:{cp}")])
+            .output()
+            .unwrap();
+        assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+        String::from_utf8_lossy(&s.stdout).trim().to_string()
+    };
+    let iterations = 40;
+    let pm_id = submit(&pm_path, &["--priority", "1"]);
+    let vcm_id = submit(&vcm_path, &["--iterations", &iterations.to_string()]);
+
+    // The pm job: killed with some of its 36 tiles stored.
+    poll_status(cp, &pm_id, "pm tiles", |v| {
+        v["tiles_done"].as_u64() >= Some(4)
+    });
+    let _ = coord.0.kill();
+    let _ = coord.0.wait();
+    coord = coordinator();
+    wait_listening(cp);
+    // The vcm job starts after the pm job; killed after some iterations.
+    let seen = poll_status(cp, &vcm_id, "vcm iterations", |v| {
+        v["state"] == "rendering" && v["iterations_done"].as_u64() >= Some(3)
+    });
+    let pm = job_status(cp, &pm_id);
+    assert_eq!(pm["state"], "done", "{pm}");
+    let resumed = pm["phase_seconds"]["tiles_resumed"].as_u64().unwrap();
+    assert!(
+        (4..36).contains(&resumed),
+        "pm resumed {resumed} tiles: {pm}"
+    );
+    let _ = coord.0.kill();
+    let _ = coord.0.wait();
+    let _coord = coordinator();
+    wait_listening(cp);
+    let w = bin()
+        .args([
+            "watch",
+            &vcm_id,
+            "--coordinator",
+            &format!("127.0.0.1:{cp}"),
+        ])
+        .output()
+        .unwrap();
+    assert!(w.status.success(), "{}", String::from_utf8_lossy(&w.stderr));
+    let vcm = job_status(cp, &vcm_id);
+    assert_eq!(vcm["iterations_done"], iterations);
+    let from = vcm["phase_seconds"]["resumed_from_iteration"]
+        .as_u64()
+        .unwrap();
+    assert!(
+        from >= seen["iterations_done"].as_u64().unwrap() && from < iterations as u64,
+        "resumed from iteration {from}: {vcm}"
+    );
+    // Both images equal uninterrupted local renders.
+    for (id, path, extra) in [
+        (&pm_id, &pm_path, vec![]),
+        (
+            &vcm_id,
+            &vcm_path,
+            vec!["--iterations".to_string(), iterations.to_string()],
+        ),
+    ] {
+        let farm = dir.join(format!("farm-{id}.exr"));
+        let f = bin()
+            .args(["fetch", id, "-o", farm.to_str().unwrap()])
+            .args(["--coordinator", &format!("127.0.0.1:{cp}")])
+            .output()
+            .unwrap();
+        assert!(f.status.success(), "{}", String::from_utf8_lossy(&f.stderr));
+        let local = dir.join(format!("local-{id}.exr"));
+        let r = bin()
+            .args([
+                "render",
+                path.to_str().unwrap(),
+                "-q",
+                "-o",
+                local.to_str().unwrap(),
+            ])
+            .args(&extra)
+            .output()
+            .unwrap();
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        assert!(
+            std::fs::read(&farm).unwrap() == std::fs::read(&local).unwrap(),
+            "job {id}: the image after kill -9 and resume differs from an uninterrupted render"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
