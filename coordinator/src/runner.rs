@@ -100,7 +100,6 @@ struct JobCommon {
 /// One iteration's prepared data, encoded once.
 struct IterationPayload {
     job_id: String,
-    iteration: u32,
     prepared: Arc<Vec<u8>>,
     header: v1::PreparedHeader,
 }
@@ -131,6 +130,87 @@ fn spawn_prepare(
             seconds: t0.elapsed().as_secs_f64(),
         }
     })
+}
+
+/// An iteration ready to render: its light pass, its payload, and the workers that already
+/// hold it (shipped while the previous iteration rendered).
+struct NextIteration {
+    it: PreparedIteration,
+    payload: Arc<IterationPayload>,
+    preloaded: Vec<(LoadedWorker, f64)>,
+}
+
+/// Runs iteration `iteration`'s light pass, encodes it and ships it to every worker that is
+/// up, all in the background: the coordinator's part of an iteration overlaps the workers'
+/// tiles of the one before.
+fn spawn_next(
+    inner: Arc<Inner>,
+    id: i64,
+    scene: Arc<Scene>,
+    settings: RenderSettings,
+    iteration: u32,
+    common: Arc<JobCommon>,
+) -> tokio::task::JoinHandle<Result<NextIteration, JobError>> {
+    tokio::spawn(async move {
+        let mut it = spawn_prepare(scene, settings, iteration).await?;
+        let blob = std::mem::take(&mut it.blob);
+        let hash = convert::sha256_hex(&blob);
+        let job_id = format!("{id}-{iteration}-{}", &hash[..12]);
+        let payload = Arc::new(IterationPayload {
+            job_id: job_id.clone(),
+            header: v1::PreparedHeader {
+                job_id,
+                scene_hash: common.bundle_hash.clone(),
+                iteration,
+                raw_bytes: it.raw_bytes,
+                compressed_bytes: blob.len() as u64,
+                hash,
+            },
+            prepared: Arc::new(blob),
+        });
+        let mut set = tokio::task::JoinSet::new();
+        for (addr, mut client, cores, epoch) in inner.registry.up_workers() {
+            let (common, payload) = (common.clone(), payload.clone());
+            set.spawn(async move {
+                let t = Instant::now();
+                load_worker(&mut client, &addr, &common, &payload)
+                    .await
+                    .map(|()| {
+                        (
+                            LoadedWorker::new(addr, client, cores, epoch),
+                            t.elapsed().as_secs_f64(),
+                        )
+                    })
+            });
+        }
+        let mut preloaded = Vec::new();
+        while let Some(r) = set.join_next().await {
+            match r {
+                Ok(Ok(w)) => preloaded.push(w),
+                // The tile phase retries it.
+                Ok(Err(e)) => tracing::debug!(job = id, "preloading iteration {iteration}: {e}"),
+                Err(e) => tracing::debug!(job = id, "preloading iteration {iteration}: {e}"),
+            }
+        }
+        Ok(NextIteration {
+            it,
+            payload,
+            preloaded,
+        })
+    })
+}
+
+impl LoadedWorker {
+    fn new(addr: String, client: Client, cores: u32, epoch: u64) -> Self {
+        LoadedWorker {
+            addr,
+            client,
+            cores,
+            epoch,
+            failures: AtomicU32::new(0),
+            lanes: AtomicU32::new(0),
+        }
+    }
 }
 
 /// Ships the scene (unless the worker has it) and the iteration's prepared data.
@@ -346,7 +426,15 @@ impl Inner {
             bundle_hash,
         };
         let spp = settings.spp as f64;
-        let mut pending = Some(spawn_prepare(scene.clone(), settings.clone(), first));
+        let common = Arc::new(common);
+        let mut pending = Some(spawn_next(
+            self.clone(),
+            id,
+            scene.clone(),
+            settings.clone(),
+            first,
+            common.clone(),
+        ));
         let (mut prepare_seconds, mut ship_seconds, mut render_seconds) = (0.0, 0.0, 0.0);
         let (mut busy, mut available) = (0.0, 0.0);
         let (mut failures, mut resumed_tiles) = (0u32, 0usize);
@@ -358,10 +446,14 @@ impl Inner {
         let mut iteration = first;
         loop {
             let t_wait = Instant::now();
-            let it = pending
+            let NextIteration {
+                it,
+                payload,
+                preloaded,
+            } = pending
                 .take()
                 .expect("one light pass per iteration")
-                .await?;
+                .await??;
             // The part of the light pass the workers waited for.
             let waited = t_wait.elapsed().as_secs_f64();
             prepare_seconds += it.seconds;
@@ -374,26 +466,15 @@ impl Inner {
             }
             // Pipelined: the next light pass runs while this iteration's tiles render.
             if !budget_spent(iteration + 1, target, 0.0, 0.0) || time_budget > 0.0 {
-                pending = Some(spawn_prepare(
+                pending = Some(spawn_next(
+                    self.clone(),
+                    id,
                     scene.clone(),
                     settings.clone(),
                     iteration + 1,
+                    common.clone(),
                 ));
             }
-            let hash = convert::sha256_hex(&it.blob);
-            let payload = IterationPayload {
-                job_id: format!("{id}-{iteration}-{}", &hash[..12]),
-                iteration,
-                header: v1::PreparedHeader {
-                    job_id: format!("{id}-{iteration}-{}", &hash[..12]),
-                    scene_hash: common.bundle_hash.clone(),
-                    iteration,
-                    raw_bytes: it.raw_bytes,
-                    compressed_bytes: it.blob.len() as u64,
-                    hash,
-                },
-                prepared: Arc::new(it.blob),
-            };
             wire_bytes.push(payload.prepared.len() as u64);
             let (kind, n) = it.prepared.records();
             let records = (kind.to_string(), n);
@@ -431,7 +512,10 @@ impl Inner {
                 rendering = true;
             }
             let t_render = Instant::now();
-            let stats = match self.render_iteration(&common, &payload, &phase).await {
+            let stats = match self
+                .render_iteration(&common, &payload, preloaded, &phase)
+                .await
+            {
                 Err(JobError::Cancelled) => {
                     return Err(self.cancel_keeping(id, running.as_ref()).await)
                 }
@@ -606,8 +690,9 @@ impl Inner {
     /// come up (or back) while it runs.
     async fn render_iteration(
         self: &Arc<Self>,
-        common: &JobCommon,
-        payload: &IterationPayload,
+        common: &Arc<JobCommon>,
+        payload: &Arc<IterationPayload>,
+        preloaded: Vec<(LoadedWorker, f64)>,
         phase: &Arc<TilePhase>,
     ) -> Result<PhaseStats, JobError> {
         let mut stats = PhaseStats::default();
@@ -618,16 +703,10 @@ impl Inner {
         let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
         let mut lanes = tokio::task::JoinSet::new();
         let mut waiting_since: Option<Instant> = None;
-        let payload = Arc::new(IterationPayload {
-            job_id: payload.job_id.clone(),
-            iteration: payload.iteration,
-            prepared: payload.prepared.clone(),
-            header: payload.header.clone(),
-        });
-        let common = Arc::new(JobCommon {
-            bundle: common.bundle.clone(),
-            bundle_hash: common.bundle_hash.clone(),
-        });
+        // Workers that took the data while the previous iteration rendered start at once.
+        for (w, seconds) in preloaded {
+            let _ = tx.send((w.addr.clone(), Ok(w), seconds));
+        }
         loop {
             if lock(&phase.board).finished() {
                 break;
@@ -657,14 +736,7 @@ impl Inner {
                     let t = Instant::now();
                     let mut client = client;
                     let r = load_worker(&mut client, &addr, &common, &payload).await;
-                    let w = r.map(|()| LoadedWorker {
-                        addr: addr.clone(),
-                        client,
-                        cores,
-                        epoch,
-                        failures: AtomicU32::new(0),
-                        lanes: AtomicU32::new(0),
-                    });
+                    let w = r.map(|()| LoadedWorker::new(addr.clone(), client, cores, epoch));
                     let _ = tx.send((addr, w, t.elapsed().as_secs_f64()));
                 });
             }

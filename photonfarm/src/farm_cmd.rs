@@ -585,6 +585,7 @@ pub fn threads_per_worker(threads: usize, workers: usize) -> usize {
 pub fn render_on_local_farm(
     scene: &std::path::Path,
     edit: impl FnOnce(&mut photonfarm_core::scene::format::SceneDesc),
+    budget: client::Budget,
     workers: usize,
     threads: usize,
     output: &std::path::Path,
@@ -603,7 +604,7 @@ pub fn render_on_local_farm(
             let mut c = client::connect(&farm.coordinator.addr.to_string(), None)
                 .await
                 .map_err(|e| anyhow!(e))?;
-            let job = client::submit(&mut c, &bundle, 0)
+            let job = client::submit_with(&mut c, &bundle, 0, budget)
                 .await
                 .map_err(|e| anyhow!(e))?;
             if job.state == "failed" {

@@ -364,14 +364,19 @@ pub fn run(args: RenderArgs) -> Result<()> {
         if workers == 0 {
             bail!("--workers must be at least 1");
         }
-        if args.time.is_some() {
+        if args.time.is_some() && !iterates {
             bail!(
-                "--time plans a local render; on a farm, pass the --spp, --gather-rays, --photons and --ic-rays it chose"
+                "--time plans a local pm or pt render; on a farm, pass the --spp, --gather-rays, --photons and --ic-rays it chose (the progressive integrators take --time on a farm too)"
             );
         }
+        let budget = photonfarm_coordinator::client::Budget {
+            time_seconds: args.time.unwrap_or(0.0),
+            ..Default::default()
+        };
         let end = crate::farm_cmd::render_on_local_farm(
             &args.scene,
             |d| *d = desc.clone(),
+            budget,
             workers,
             threads,
             &args.output,
