@@ -582,6 +582,7 @@ pub fn threads_per_worker(threads: usize, workers: usize) -> usize {
     (threads / workers.max(1)).max(1)
 }
 
+#[allow(clippy::too_many_arguments)] // the render command's options, passed through
 pub fn render_on_local_farm(
     scene: &std::path::Path,
     edit: impl FnOnce(&mut photonfarm_core::scene::format::SceneDesc),
