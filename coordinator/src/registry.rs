@@ -97,9 +97,15 @@ impl Registry {
             .is_some_and(|e| e.state == WorkerState::Up && e.epoch == epoch)
     }
 
-    /// Every address, for the health loop.
-    fn addresses(&self) -> Vec<String> {
-        lock(&self.workers).keys().cloned().collect()
+    /// Every address, with the client of those that are up, for the health loop.
+    fn addresses(&self) -> Vec<(String, Option<Client>)> {
+        lock(&self.workers)
+            .iter()
+            .map(|(a, e)| {
+                let c = e.client.clone().filter(|_| e.state == WorkerState::Up);
+                (a.clone(), c)
+            })
+            .collect()
     }
 
     pub fn tile_done(&self, addr: &str) {
@@ -152,6 +158,8 @@ impl Registry {
                 if e.state == WorkerState::Up {
                     tracing::warn!(worker = addr, "lost: {err}");
                 }
+                // The next check connects afresh.
+                e.client = None;
                 if e.state != WorkerState::Refused {
                     e.state = WorkerState::Lost;
                 }
@@ -213,6 +221,25 @@ impl Registry {
     }
 }
 
+/// Asks a worker its capacity within a few seconds, on its open channel if it has one.
+async fn check_on(
+    cfg: &CoordinatorConfig,
+    addr: &str,
+    open: Option<Client>,
+) -> Result<(Client, v1::CapacityReply), String> {
+    let Some(mut client) = open else {
+        return check(cfg, addr).await;
+    };
+    let cap = tokio::time::timeout(
+        Duration::from_secs(3),
+        client.capacity(v1::CapacityRequest {}),
+    )
+    .await
+    .map_err(|_| format!("{addr}: no answer"))?
+    .map_err(|e| format!("{addr}: {}", e.message()))?;
+    Ok((client, cap.into_inner()))
+}
+
 /// Connects to a worker and asks its capacity, within a few seconds.
 async fn check(cfg: &CoordinatorConfig, addr: &str) -> Result<(Client, v1::CapacityReply), String> {
     let ep = photonfarm_worker::tls::endpoint(addr, cfg.worker_tls.as_ref())?
@@ -238,10 +265,10 @@ pub(crate) async fn health_loop(inner: Arc<Inner>) {
     loop {
         let addrs = inner.registry.addresses();
         let mut set = tokio::task::JoinSet::new();
-        for a in addrs {
+        for (a, open) in addrs {
             let inner = inner.clone();
             set.spawn(async move {
-                let r = check(&inner.cfg, &a).await;
+                let r = check_on(&inner.cfg, &a, open).await;
                 inner.registry.checked(&a, r);
             });
         }

@@ -8,6 +8,8 @@ use photonfarm_core::Rgb;
 use photonfarm_proto::convert::SceneBundle;
 use std::path::{Path, PathBuf};
 
+pub mod proxy;
+
 pub fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
 }
