@@ -97,7 +97,6 @@ const ADDED_COLUMNS: &[(&str, &str)] = &[
     ("time_budget", "REAL NOT NULL DEFAULT 0"),
     ("elapsed", "REAL NOT NULL DEFAULT 0"),
     ("radius", "REAL NOT NULL DEFAULT 0"),
-    ("checkpoint", "BLOB"),
 ];
 
 /// A job's last checkpoint: its running film after `iterations_done` iterations.
@@ -160,6 +159,16 @@ impl Db {
                output_png TEXT NOT NULL DEFAULT '',
                bundle BLOB NOT NULL
              );
+             -- Large values live in tables of their own: SQLite walks a row's overflow pages
+             -- to reach the columns after a blob, and the jobs row is updated per tile.
+             CREATE TABLE IF NOT EXISTS bundles (
+               job INTEGER PRIMARY KEY,
+               data BLOB NOT NULL
+             );
+             CREATE TABLE IF NOT EXISTS checkpoints (
+               job INTEGER PRIMARY KEY,
+               film BLOB NOT NULL
+             );
              CREATE TABLE IF NOT EXISTS tiles (
                job INTEGER NOT NULL,
                iteration INTEGER NOT NULL,
@@ -177,6 +186,11 @@ impl Db {
                 conn.execute_batch(&format!("ALTER TABLE jobs ADD COLUMN {name} {def}"))?;
             }
         }
+        // Bundles of databases from before the bundles table move there.
+        conn.execute_batch(
+            "INSERT OR IGNORE INTO bundles (job, data) SELECT id, bundle FROM jobs WHERE length(bundle) > 0;
+             UPDATE jobs SET bundle = X'' WHERE length(bundle) > 0;",
+        )?;
         if let Some(max) = max_bytes {
             let page: u64 = conn.query_row("PRAGMA page_size", [], |r| r.get(0))?;
             conn.query_row(
@@ -224,12 +238,19 @@ impl Db {
         time_budget: f64,
     ) -> rusqlite::Result<i64> {
         let id = {
-            let c = self.c();
-            c.execute(
-                "INSERT INTO jobs (name, priority, state, error, created, updated, bundle, iterations_total, time_budget) VALUES (?1, ?2, ?3, ?4, ?5, ?5, ?6, ?7, ?8)",
-                params![name, priority, state.as_str(), error, now(), bundle, iterations, time_budget],
+            let mut c = self.c();
+            let tx = c.transaction()?;
+            tx.execute(
+                "INSERT INTO jobs (name, priority, state, error, created, updated, bundle, iterations_total, time_budget) VALUES (?1, ?2, ?3, ?4, ?5, ?5, X'', ?6, ?7)",
+                params![name, priority, state.as_str(), error, now(), iterations, time_budget],
             )?;
-            c.last_insert_rowid()
+            let id = tx.last_insert_rowid();
+            tx.execute(
+                "INSERT INTO bundles (job, data) VALUES (?1, ?2)",
+                params![id, bundle],
+            )?;
+            tx.commit()?;
+            id
         };
         self.changes.send_modify(|v| *v = v.wrapping_add(1));
         Ok(id)
@@ -253,10 +274,11 @@ impl Db {
     }
 
     pub fn bundle(&self, id: i64) -> rusqlite::Result<Vec<u8>> {
-        self.c()
-            .query_row("SELECT bundle FROM jobs WHERE id = ?1", params![id], |r| {
-                r.get(0)
-            })
+        self.c().query_row(
+            "SELECT data FROM bundles WHERE job = ?1",
+            params![id],
+            |r| r.get(0),
+        )
     }
 
     /// Highest priority first, FIFO within a priority.
@@ -320,12 +342,13 @@ impl Db {
 
     pub fn finish(&self, id: i64, phase_json: &str, exr: &str, png: &str) -> rusqlite::Result<()> {
         self.write(
-            "UPDATE jobs SET state = 'done', phase_seconds = ?2, output_exr = ?3, output_png = ?4, checkpoint = NULL, updated = ?5 WHERE id = ?1",
+            "UPDATE jobs SET state = 'done', phase_seconds = ?2, output_exr = ?3, output_png = ?4, updated = ?5 WHERE id = ?1",
             params![id, phase_json, exr, png, now()],
         )?;
-        let _ = self
-            .c()
-            .execute("DELETE FROM tiles WHERE job = ?1", params![id]);
+        // The image files hold the result now.
+        let _ = self.c().execute_batch(&format!(
+            "DELETE FROM tiles WHERE job = {id}; DELETE FROM checkpoints WHERE job = {id};"
+        ));
         Ok(())
     }
 
@@ -399,8 +422,12 @@ impl Db {
             let mut c = self.c();
             let tx = c.transaction()?;
             tx.execute(
-                "UPDATE jobs SET checkpoint = ?2, iterations_done = ?3, elapsed = ?4, updated = ?5 WHERE id = ?1",
-                params![id, film, iterations_done, elapsed, now()],
+                "INSERT OR REPLACE INTO checkpoints (job, film) VALUES (?1, ?2)",
+                params![id, film],
+            )?;
+            tx.execute(
+                "UPDATE jobs SET iterations_done = ?2, elapsed = ?3, updated = ?4 WHERE id = ?1",
+                params![id, iterations_done, elapsed, now()],
             )?;
             tx.execute(
                 "DELETE FROM tiles WHERE job = ?1 AND iteration < ?2",
@@ -416,7 +443,7 @@ impl Db {
     pub fn load_checkpoint(&self, id: i64) -> rusqlite::Result<Option<Checkpoint>> {
         self.c()
             .query_row(
-                "SELECT iterations_done, elapsed, checkpoint FROM jobs WHERE id = ?1 AND checkpoint IS NOT NULL",
+                "SELECT j.iterations_done, j.elapsed, c.film FROM jobs j JOIN checkpoints c ON c.job = j.id WHERE j.id = ?1",
                 params![id],
                 |r| {
                     Ok(Checkpoint {
@@ -438,8 +465,8 @@ impl Db {
         Ok(())
     }
 
-    /// Ends a job (failed or cancelled), dropping its stored tiles; the checkpoint stays, so
-    /// a cancelled progressive job's image remains.
+    /// Ends a job (failed or cancelled), dropping its stored tiles and checkpoint (a cancelled
+    /// job's image files were written from it).
     pub fn end(
         &self,
         id: i64,
@@ -451,9 +478,9 @@ impl Db {
             "UPDATE jobs SET state = ?2, error = ?3, phase_seconds = CASE WHEN ?4 = '' THEN phase_seconds ELSE ?4 END, updated = ?5 WHERE id = ?1",
             params![id, state.as_str(), error, phase_json, now()],
         )?;
-        let _ = self
-            .c()
-            .execute("DELETE FROM tiles WHERE job = ?1", params![id]);
+        let _ = self.c().execute_batch(&format!(
+            "DELETE FROM tiles WHERE job = {id}; DELETE FROM checkpoints WHERE job = {id};"
+        ));
         Ok(())
     }
 }

@@ -135,11 +135,13 @@ impl AssetSource for SceneBundle {
     }
 }
 
-/// A job's prepared data on the wire: core's byte image, zstd level 3.
+/// A job's prepared data on the wire: core's byte image of what tiles need (the light image
+/// stays with the coordinator, which adds it), zstd level 1 (level 3 made vcm light vertices
+/// only 3% smaller for 25% more encoding time: docs/PERFORMANCE.md).
 pub fn encode_prepared(p: &Prepared) -> (Vec<u8>, u64) {
-    let raw = p.to_bytes();
+    let raw = p.to_tile_bytes();
     let compressed =
-        zstd::bulk::compress(&raw, 3).expect("zstd compression of an in-memory buffer");
+        zstd::bulk::compress(&raw, 1).expect("zstd compression of an in-memory buffer");
     (compressed, raw.len() as u64)
 }
 

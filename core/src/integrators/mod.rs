@@ -343,14 +343,24 @@ impl Prepared {
     /// A self-describing byte image: magic, header length (u32 LE), JSON header, then the
     /// 20-byte photon records of each array. Lossless: `from_bytes` rebuilds the same data.
     pub fn to_bytes(&self) -> Vec<u8> {
+        self.bytes(true)
+    }
+
+    /// [`Prepared::to_bytes`] without the light image (light tracing's splats): what tiles
+    /// need, and so what a farm worker is sent — the image is added where the light pass ran.
+    pub fn to_tile_bytes(&self) -> Vec<u8> {
+        self.bytes(false)
+    }
+
+    fn bytes(&self, light_image: bool) -> Vec<u8> {
         let (arrays, records): (Vec<&[Photon]>, &[IrradianceRecord]) = match &self.data {
             PreparedData::Pm(d) => (vec![&d.global, &d.caustic, &d.precomputed], &d.records),
             PreparedData::Ppm(d) => (vec![&d.photons], &[]),
             PreparedData::Pt | PreparedData::Lt(_) | PreparedData::Vcm(_) => (Vec::new(), &[]),
         };
         let splats: &[glam::DVec3] = match &self.data {
-            PreparedData::Lt(d) => &d.splats,
-            PreparedData::Vcm(d) => &d.splats,
+            PreparedData::Lt(d) if light_image => &d.splats,
+            PreparedData::Vcm(d) if light_image => &d.splats,
             _ => &[],
         };
         let (vertices, path_starts): (&[vcm::LightVertex], &[u32]) = match &self.data {
