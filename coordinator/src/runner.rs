@@ -137,12 +137,64 @@ fn spawn_prepare(
 struct NextIteration {
     it: PreparedIteration,
     payload: Arc<IterationPayload>,
-    preloaded: Vec<(LoadedWorker, f64)>,
+    loads: Loads,
 }
 
-/// Runs iteration `iteration`'s light pass, encodes it and ships it to every worker that is
-/// up, all in the background: the coordinator's part of an iteration overlaps the workers'
-/// tiles of the one before.
+/// A worker's load outcome: its address, the loaded worker (or why not), seconds taken.
+type LoadResult = (String, Result<LoadedWorker, String>, f64);
+
+/// Loads of one iteration's data onto workers, running in the background.
+struct Loads {
+    tx: tokio::sync::mpsc::UnboundedSender<LoadResult>,
+    rx: tokio::sync::mpsc::UnboundedReceiver<LoadResult>,
+    /// Addresses with a load under way.
+    in_flight: HashSet<String>,
+}
+
+impl Loads {
+    fn new() -> Loads {
+        let (tx, rx) = tokio::sync::mpsc::unbounded_channel();
+        Loads {
+            tx,
+            rx,
+            in_flight: HashSet::new(),
+        }
+    }
+
+    /// Ships the iteration to one worker in the background, within `limit`.
+    fn start(
+        &mut self,
+        worker: (String, Client, u32, u64),
+        common: &Arc<JobCommon>,
+        payload: &Arc<IterationPayload>,
+        limit: Duration,
+    ) {
+        let (addr, mut client, cores, epoch) = worker;
+        self.in_flight.insert(addr.clone());
+        let (tx, common, payload) = (self.tx.clone(), common.clone(), payload.clone());
+        tokio::spawn(async move {
+            let t = Instant::now();
+            let r = tokio::time::timeout(limit, load_worker(&mut client, &addr, &common, &payload))
+                .await
+                .unwrap_or_else(|_| {
+                    Err(format!("{addr}: no answer within {limit:?} while loading"))
+                });
+            let w = r.map(|()| LoadedWorker::new(addr.clone(), client, cores, epoch));
+            let _ = tx.send((addr, w, t.elapsed().as_secs_f64()));
+        });
+    }
+}
+
+impl Inner {
+    /// How long shipping `bytes` to a worker may take: the tile deadline plus 10 MB/s.
+    fn load_limit(&self, bytes: usize) -> Duration {
+        self.cfg.tile_timeout + Duration::from_secs_f64(bytes as f64 / 10e6)
+    }
+}
+
+/// Runs iteration `iteration`'s light pass, encodes it and starts shipping it to every worker
+/// that is up, all in the background: the coordinator's part of an iteration overlaps the
+/// workers' tiles of the one before.
 fn spawn_next(
     inner: Arc<Inner>,
     id: i64,
@@ -168,35 +220,12 @@ fn spawn_next(
             },
             prepared: Arc::new(blob),
         });
-        let mut set = tokio::task::JoinSet::new();
-        for (addr, mut client, cores, epoch) in inner.registry.up_workers() {
-            let (common, payload) = (common.clone(), payload.clone());
-            set.spawn(async move {
-                let t = Instant::now();
-                load_worker(&mut client, &addr, &common, &payload)
-                    .await
-                    .map(|()| {
-                        (
-                            LoadedWorker::new(addr, client, cores, epoch),
-                            t.elapsed().as_secs_f64(),
-                        )
-                    })
-            });
+        let mut loads = Loads::new();
+        let limit = inner.load_limit(payload.prepared.len() + common.bundle.len());
+        for w in inner.registry.up_workers() {
+            loads.start(w, &common, &payload, limit);
         }
-        let mut preloaded = Vec::new();
-        while let Some(r) = set.join_next().await {
-            match r {
-                Ok(Ok(w)) => preloaded.push(w),
-                // The tile phase retries it.
-                Ok(Err(e)) => tracing::debug!(job = id, "preloading iteration {iteration}: {e}"),
-                Err(e) => tracing::debug!(job = id, "preloading iteration {iteration}: {e}"),
-            }
-        }
-        Ok(NextIteration {
-            it,
-            payload,
-            preloaded,
-        })
+        Ok(NextIteration { it, payload, loads })
     })
 }
 
@@ -446,11 +475,7 @@ impl Inner {
         let mut iteration = first;
         loop {
             let t_wait = Instant::now();
-            let NextIteration {
-                it,
-                payload,
-                preloaded,
-            } = pending
+            let NextIteration { it, payload, loads } = pending
                 .take()
                 .expect("one light pass per iteration")
                 .await??;
@@ -513,7 +538,7 @@ impl Inner {
             }
             let t_render = Instant::now();
             let stats = match self
-                .render_iteration(&common, &payload, preloaded, &phase)
+                .render_iteration(&common, &payload, loads, &phase)
                 .await
             {
                 Err(JobError::Cancelled) => {
@@ -692,21 +717,16 @@ impl Inner {
         self: &Arc<Self>,
         common: &Arc<JobCommon>,
         payload: &Arc<IterationPayload>,
-        preloaded: Vec<(LoadedWorker, f64)>,
+        mut loads: Loads,
         phase: &Arc<TilePhase>,
     ) -> Result<PhaseStats, JobError> {
         let mut stats = PhaseStats::default();
         let mut loaded: HashMap<String, Arc<LoadedWorker>> = HashMap::new();
-        let mut loading: HashSet<String> = HashSet::new();
         let mut retry_after: HashMap<String, Instant> = HashMap::new();
         let mut errors: BTreeMap<String, String> = BTreeMap::new();
-        let (tx, mut rx) = tokio::sync::mpsc::unbounded_channel();
         let mut lanes = tokio::task::JoinSet::new();
         let mut waiting_since: Option<Instant> = None;
-        // Workers that took the data while the previous iteration rendered start at once.
-        for (w, seconds) in preloaded {
-            let _ = tx.send((w.addr.clone(), Ok(w), seconds));
-        }
+        let limit = self.load_limit(payload.prepared.len() + common.bundle.len());
         loop {
             if lock(&phase.board).finished() {
                 break;
@@ -720,29 +740,23 @@ impl Inner {
                 return Err(JobError::Cancelled);
             }
             // Load every worker that is up and not rendering this iteration.
-            for (addr, client, cores, epoch) in self.registry.up_workers() {
+            for w in self.registry.up_workers() {
+                let (addr, epoch) = (&w.0, w.3);
                 let busy = loaded
-                    .get(&addr)
+                    .get(addr)
                     .is_some_and(|w| w.epoch == epoch && w.lanes.load(Ordering::Relaxed) > 0);
                 if busy
-                    || loading.contains(&addr)
-                    || retry_after.get(&addr).is_some_and(|t| Instant::now() < *t)
+                    || loads.in_flight.contains(addr)
+                    || retry_after.get(addr).is_some_and(|t| Instant::now() < *t)
                 {
                     continue;
                 }
-                loading.insert(addr.clone());
-                let (tx, common, payload) = (tx.clone(), common.clone(), payload.clone());
-                tokio::spawn(async move {
-                    let t = Instant::now();
-                    let mut client = client;
-                    let r = load_worker(&mut client, &addr, &common, &payload).await;
-                    let w = r.map(|()| LoadedWorker::new(addr.clone(), client, cores, epoch));
-                    let _ = tx.send((addr, w, t.elapsed().as_secs_f64()));
-                });
+                loads.start(w, common, payload, limit);
             }
-            // Start lanes on the workers that took the data.
-            while let Ok((addr, r, seconds)) = rx.try_recv() {
-                loading.remove(&addr);
+            // Start lanes on the workers that took the data (some while the previous
+            // iteration rendered).
+            while let Ok((addr, r, seconds)) = loads.rx.try_recv() {
+                loads.in_flight.remove(&addr);
                 match r {
                     Ok(w) => {
                         stats.ship_seconds = stats.ship_seconds.max(seconds);
@@ -768,7 +782,7 @@ impl Inner {
                 }
             }
             let active = loaded.values().any(|w| w.lanes.load(Ordering::Relaxed) > 0);
-            if active || !loading.is_empty() {
+            if active || !loads.in_flight.is_empty() {
                 waiting_since = None;
             } else {
                 let since = *waiting_since.get_or_insert_with(Instant::now);
