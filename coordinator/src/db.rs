@@ -396,6 +396,34 @@ impl Db {
         Ok(())
     }
 
+    /// Stores finished tiles of `iteration` (wire bytes; second copies ignored) and raises the
+    /// finished-tile count to `done`, in one transaction.
+    pub fn store_batch(
+        &self,
+        id: i64,
+        iteration: u32,
+        tiles: &[(u32, Vec<u8>)],
+        done: u32,
+    ) -> rusqlite::Result<()> {
+        {
+            let mut c = self.c();
+            let tx = c.transaction()?;
+            for (tile, data) in tiles {
+                tx.execute(
+                    "INSERT OR IGNORE INTO tiles (job, iteration, tile, data) VALUES (?1, ?2, ?3, ?4)",
+                    params![id, iteration, tile, data],
+                )?;
+            }
+            tx.execute(
+                "UPDATE jobs SET tiles_done = MAX(tiles_done, ?2), updated = ?3 WHERE id = ?1",
+                params![id, done, now()],
+            )?;
+            tx.commit()?;
+        }
+        self.changes.send_modify(|v| *v = v.wrapping_add(1));
+        Ok(())
+    }
+
     /// The stored tiles of `iteration`, by tile index.
     pub fn tiles(&self, id: i64, iteration: u32) -> rusqlite::Result<Vec<(u32, Vec<u8>)>> {
         let c = self.c();

@@ -196,10 +196,7 @@ pub async fn serve(
     let result = builder
         .add_service(health)
         .add_service(InterceptedService::new(svc, RequireToken(token)))
-        .serve_with_incoming_shutdown(
-            tokio_stream::wrappers::TcpListenerStream::new(listener),
-            shutdown,
-        )
+        .serve_with_incoming_shutdown(photonfarm_worker::incoming(listener), shutdown)
         .await
         .map_err(|e| e.to_string());
     runner.abort();

@@ -326,6 +326,43 @@ struct TilePhase {
     busy_micros: std::sync::atomic::AtomicU64,
     /// The first store error, which fails the job.
     store_error: Mutex<Option<String>>,
+    /// To the store writer; taken (closing it) when the phase ends.
+    store: Mutex<Option<std::sync::mpsc::Sender<StoreWrite>>>,
+}
+
+/// What the lanes hand the store writer.
+enum StoreWrite {
+    /// A tile seen for the first time (wire bytes), when tiles are stored.
+    Tile(u32, Vec<u8>),
+    /// The finished-tile count.
+    Progress(u32),
+}
+
+/// Stores finished tiles and the progress count off the lanes' path, on a blocking thread,
+/// one transaction per batch of whatever has arrived: a lane never waits for the disk.
+fn spawn_store_writer(
+    inner: Arc<Inner>,
+    phase: Arc<TilePhase>,
+    rx: std::sync::mpsc::Receiver<StoreWrite>,
+) -> tokio::task::JoinHandle<()> {
+    tokio::task::spawn_blocking(move || {
+        while let Ok(first) = rx.recv() {
+            let (mut tiles, mut done) = (Vec::new(), 0);
+            for w in std::iter::once(first).chain(rx.try_iter()) {
+                match w {
+                    StoreWrite::Tile(i, b) => tiles.push((i, b)),
+                    StoreWrite::Progress(n) => done = done.max(n),
+                }
+            }
+            if let Err(e) = inner
+                .db
+                .store_batch(phase.id, phase.iteration, &tiles, done)
+            {
+                lock(&phase.store_error)
+                    .get_or_insert_with(|| format!("cannot store finished tiles: {e}"));
+            }
+        }
+    })
 }
 
 /// Ended (time budget crossed, iterations done) or not.
@@ -512,6 +549,7 @@ impl Inner {
                 failures: AtomicU32::new(0),
                 busy_micros: Default::default(),
                 store_error: Mutex::new(None),
+                store: Mutex::new(None),
             });
             if store_tiles {
                 let mut b = lock(&phase.board);
@@ -537,10 +575,19 @@ impl Inner {
                 rendering = true;
             }
             let t_render = Instant::now();
-            let stats = match self
+            let (store_tx, store_rx) = std::sync::mpsc::channel();
+            *lock(&phase.store) = Some(store_tx);
+            let writer = spawn_store_writer(self.clone(), phase.clone(), store_rx);
+            let rendered = self
                 .render_iteration(&common, &payload, loads, &phase)
-                .await
-            {
+                .await;
+            // Every finished tile is stored before the iteration's checkpoint replaces them.
+            lock(&phase.store).take();
+            writer.await?;
+            if let Some(e) = lock(&phase.store_error).clone() {
+                return Err(JobError::Failed(e));
+            }
+            let stats = match rendered {
                 Err(JobError::Cancelled) => {
                     return Err(self.cancel_keeping(id, running.as_ref()).await)
                 }
@@ -877,17 +924,13 @@ impl Inner {
                         (b.done.len(), fresh)
                     };
                     self.registry.tile_done(&w.addr);
-                    if fresh && phase.store_tiles {
-                        let bytes = prost::Message::encode_to_vec(&reply);
-                        if let Err(e) =
-                            self.db
-                                .put_tile(phase.id, phase.iteration, index as u32, &bytes)
-                        {
-                            lock(&phase.store_error)
-                                .get_or_insert_with(|| format!("cannot store tile {index}: {e}"));
+                    if let Some(store) = lock(&phase.store).as_ref() {
+                        if fresh && phase.store_tiles {
+                            let bytes = prost::Message::encode_to_vec(&reply);
+                            let _ = store.send(StoreWrite::Tile(index as u32, bytes));
                         }
+                        let _ = store.send(StoreWrite::Progress(done as u32));
                     }
-                    let _ = self.db.raise_progress(phase.id, done as u32);
                 }
                 Err((e, lost)) => {
                     let n = w.failures.fetch_add(1, Ordering::Relaxed) + 1;

@@ -110,7 +110,7 @@ async fn sim(n: usize) {
         tokio::spawn(
             tonic::transport::Server::builder()
                 .add_service(svc)
-                .serve_with_incoming(tokio_stream::wrappers::TcpListenerStream::new(l)),
+                .serve_with_incoming(photonfarm_worker::incoming(l)),
         );
     }
     out.flush().unwrap();

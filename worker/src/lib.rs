@@ -332,6 +332,18 @@ impl v1::worker_server::Worker for WorkerService {
     }
 }
 
+/// Accepted connections with TCP_NODELAY: replies are small messages, and Nagle's algorithm
+/// with delayed ACKs held each tile reply ~40 ms (measured: 55 ms round trips for 15 ms tiles).
+pub fn incoming(
+    listener: tokio::net::TcpListener,
+) -> impl tokio_stream::Stream<Item = std::io::Result<tokio::net::TcpStream>> {
+    tokio_stream::wrappers::TcpListenerStream::new(listener).map(|s| {
+        let s = s?;
+        s.set_nodelay(true)?;
+        Ok(s)
+    })
+}
+
 fn memory_bytes() -> u64 {
     std::fs::read_to_string("/proc/meminfo")
         .ok()
@@ -383,10 +395,7 @@ pub async fn serve(
             server,
             auth::RequireToken(token),
         ))
-        .serve_with_incoming_shutdown(
-            tokio_stream::wrappers::TcpListenerStream::new(listener),
-            shutdown,
-        );
+        .serve_with_incoming_shutdown(incoming(listener), shutdown);
     match join {
         None => server.await.map_err(|e| e.to_string()),
         Some(mut join) => tokio::select! {
