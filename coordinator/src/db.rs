@@ -485,10 +485,17 @@ impl Db {
     }
 
     /// Where the job's image is, once it has one (after its first iteration).
-    pub fn set_outputs(&self, id: i64, exr: &str, png: &str) -> rusqlite::Result<()> {
+    /// Where the job's image of `iterations` iterations is.
+    pub fn set_outputs(
+        &self,
+        id: i64,
+        exr: &str,
+        png: &str,
+        iterations: u32,
+    ) -> rusqlite::Result<()> {
         self.write(
-            "UPDATE jobs SET output_exr = ?2, output_png = ?3 WHERE id = ?1",
-            params![id, exr, png],
+            "UPDATE jobs SET output_exr = ?2, output_png = ?3, iterations_done = ?4 WHERE id = ?1",
+            params![id, exr, png, iterations],
         )?;
         Ok(())
     }

@@ -86,7 +86,8 @@ pub struct CoordinatorConfig {
     /// A joined worker lost for this long is dropped from the list.
     pub forget_after: Duration,
     /// A progressive job's running sums are stored after an iteration if this long has
-    /// passed since the last time (zero: after every iteration); always after the last.
+    /// passed since the last time (zero: after every iteration but the last, whose film goes
+    /// to the image files).
     pub checkpoint_every: Duration,
     /// Largest size of the job database; writes beyond fail the job that makes them.
     pub db_max_bytes: Option<u64>,

@@ -324,8 +324,9 @@ struct TilePhase {
     failures: AtomicU32,
     /// Tile seconds of every reply (duplicates included), in microseconds.
     busy_micros: std::sync::atomic::AtomicU64,
-    /// The first store error, which fails the job.
-    store_error: Mutex<Option<String>>,
+    /// The first store error, which fails the job (shared with the store writer, which must
+    /// not hold the phase: the phase holds the writer's sender, whose drop ends it).
+    store_error: Arc<Mutex<Option<String>>>,
     /// To the store writer; taken (closing it) when the phase ends.
     store: Mutex<Option<std::sync::mpsc::Sender<StoreWrite>>>,
 }
@@ -342,9 +343,10 @@ enum StoreWrite {
 /// one transaction per batch of whatever has arrived: a lane never waits for the disk.
 fn spawn_store_writer(
     inner: Arc<Inner>,
-    phase: Arc<TilePhase>,
+    phase: &TilePhase,
     rx: std::sync::mpsc::Receiver<StoreWrite>,
 ) -> tokio::task::JoinHandle<()> {
+    let (id, iteration, error) = (phase.id, phase.iteration, phase.store_error.clone());
     tokio::task::spawn_blocking(move || {
         while let Ok(first) = rx.recv() {
             let (mut tiles, mut done) = (Vec::new(), 0);
@@ -354,12 +356,8 @@ fn spawn_store_writer(
                     StoreWrite::Progress(n) => done = done.max(n),
                 }
             }
-            if let Err(e) = inner
-                .db
-                .store_batch(phase.id, phase.iteration, &tiles, done)
-            {
-                lock(&phase.store_error)
-                    .get_or_insert_with(|| format!("cannot store finished tiles: {e}"));
+            if let Err(e) = inner.db.store_batch(id, iteration, &tiles, done) {
+                lock(&error).get_or_insert_with(|| format!("cannot store finished tiles: {e}"));
             }
         }
     })
@@ -475,14 +473,7 @@ impl Inner {
         if running.is_some() && budget_spent(first, target, time_budget, elapsed_before) {
             // Stopped after its last checkpoint, before it was marked done.
             return self
-                .finish_job(
-                    id,
-                    &scene,
-                    running.take().expect("checked"),
-                    first,
-                    phases,
-                    t_start,
-                )
+                .finish_job(id, running.take().expect("checked"), first, phases, t_start)
                 .await;
         }
 
@@ -524,7 +515,7 @@ impl Inner {
                     .set_effects(id, &serde_json::to_string(&it.report.effects)?)?;
             }
             if self.cancelled(id) {
-                return Err(self.cancel_keeping(id, running.as_ref()).await);
+                return Err(self.cancel_keeping(id, running.as_ref(), iteration).await);
             }
             // Pipelined: the next light pass runs while this iteration's tiles render.
             if !budget_spent(iteration + 1, target, 0.0, 0.0) || time_budget > 0.0 {
@@ -548,7 +539,7 @@ impl Inner {
                 board: Mutex::new(TileBoard::new(rects.clone())),
                 failures: AtomicU32::new(0),
                 busy_micros: Default::default(),
-                store_error: Mutex::new(None),
+                store_error: Arc::new(Mutex::new(None)),
                 store: Mutex::new(None),
             });
             if store_tiles {
@@ -577,7 +568,7 @@ impl Inner {
             let t_render = Instant::now();
             let (store_tx, store_rx) = std::sync::mpsc::channel();
             *lock(&phase.store) = Some(store_tx);
-            let writer = spawn_store_writer(self.clone(), phase.clone(), store_rx);
+            let writer = spawn_store_writer(self.clone(), &phase, store_rx);
             let rendered = self
                 .render_iteration(&common, &payload, loads, &phase)
                 .await;
@@ -589,7 +580,7 @@ impl Inner {
             }
             let stats = match rendered {
                 Err(JobError::Cancelled) => {
-                    return Err(self.cancel_keeping(id, running.as_ref()).await)
+                    return Err(self.cancel_keeping(id, running.as_ref(), iteration).await)
                 }
                 r => r?,
             };
@@ -632,9 +623,11 @@ impl Inner {
             let pixels = Arc::new(total.pixels());
             lock(&self.latest).insert(id, (iteration, w, h, pixels));
             let spent = budget_spent(iteration, target, time_budget, elapsed(t_start));
-            let due = spent
-                || self.cancelled(id)
-                || lock(&self.last_checkpoint)
+            // The last iteration (and a cancelled job's) goes straight to the image files; a
+            // crash before they are recorded re-renders only that iteration.
+            let due = !spent
+                && !self.cancelled(id)
+                && lock(&self.last_checkpoint)
                     .get(&id)
                     .is_none_or(|t| t.elapsed() >= self.cfg.checkpoint_every);
             if due {
@@ -684,7 +677,7 @@ impl Inner {
                 break;
             }
             if self.cancelled(id) {
-                return Err(self.cancel_keeping(id, running.as_ref()).await);
+                return Err(self.cancel_keeping(id, running.as_ref(), iteration).await);
             }
         }
         if let Some(p) = pending.take() {
@@ -692,7 +685,6 @@ impl Inner {
         }
         self.finish_job(
             id,
-            &scene,
             running.take().expect("one iteration ran"),
             iteration,
             phases,
@@ -702,10 +694,10 @@ impl Inner {
     }
 
     /// A cancelled job keeps what it has: the image of the iterations it completed.
-    async fn cancel_keeping(&self, id: i64, running: Option<&Film>) -> JobError {
+    async fn cancel_keeping(&self, id: i64, running: Option<&Film>, iterations: u32) -> JobError {
         match running {
             None => JobError::Cancelled,
-            Some(film) => match self.write_images(id, film).await {
+            Some(film) => match self.write_images(id, film, iterations).await {
                 Ok(_) => JobError::Cancelled,
                 Err(e) => e,
             },
@@ -713,7 +705,12 @@ impl Inner {
     }
 
     /// Writes the job's EXR and PNG (through temporary files) and records where they are.
-    async fn write_images(&self, id: i64, film: &Film) -> Result<(PathBuf, PathBuf), JobError> {
+    async fn write_images(
+        &self,
+        id: i64,
+        film: &Film,
+        iterations: u32,
+    ) -> Result<(PathBuf, PathBuf), JobError> {
         let dir = self.cfg.output_dir.join(format!("job-{id}"));
         let (w, h) = (film.width, film.height);
         let pixels = film.pixels();
@@ -731,21 +728,24 @@ impl Inner {
         })
         .await?
         .map_err(JobError::Failed)?;
-        self.db
-            .set_outputs(id, &exr.display().to_string(), &png.display().to_string())?;
+        self.db.set_outputs(
+            id,
+            &exr.display().to_string(),
+            &png.display().to_string(),
+            iterations,
+        )?;
         Ok((exr, png))
     }
 
     async fn finish_job(
         &self,
         id: i64,
-        _scene: &Scene,
         film: Film,
         iterations: u32,
         phases: &mut serde_json::Map<String, serde_json::Value>,
         t_start: Instant,
     ) -> Result<(), JobError> {
-        let (exr, png) = self.write_images(id, &film).await?;
+        let (exr, png) = self.write_images(id, &film, iterations).await?;
         phases.insert("iterations".into(), iterations.into());
         phases.insert("total".into(), t_start.elapsed().as_secs_f64().into());
         self.db.finish(

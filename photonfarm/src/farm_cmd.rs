@@ -88,9 +88,13 @@ pub struct CoordinatorArgs {
     #[arg(long, default_value_t = 60)]
     pub no_worker_timeout: u64,
     /// Store a progressive job's running sums at most this often (seconds; 0: after every
-    /// iteration). The last iteration is always stored.
+    /// iteration).
     #[arg(long, default_value_t = 0.0)]
     pub checkpoint_every: f64,
+    /// Largest size of the job database in MiB (no limit by default); a job whose write would
+    /// pass it fails with the reason, the others go on.
+    #[arg(long)]
+    pub max_db_mib: Option<u64>,
     /// SQLite job database (created if missing).
     #[arg(long, default_value = "photonfarm-jobs.sqlite")]
     pub db: PathBuf,
@@ -304,6 +308,7 @@ pub fn coordinator(a: CoordinatorArgs) -> Result<()> {
         bail!("--checkpoint-every must be a number of seconds, 0 or more");
     }
     cfg.checkpoint_every = Duration::from_secs_f64(a.checkpoint_every);
+    cfg.db_max_bytes = a.max_db_mib.map(|m| m << 20);
     cfg.tls = a.tls.load()?;
     if let Some(ca) = &a.worker_ca {
         cfg.worker_tls = Some(

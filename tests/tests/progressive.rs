@@ -237,12 +237,11 @@ async fn a_killed_worker_is_lost_and_used_again_when_it_comes_back() {
     let mut d = progressive_scene(24, "vcm");
     d.render.tile_size = 4;
     let b = bundle_of(&d);
-    let n = 10;
-    let expect = reference_iterations(&b, n);
     let farm = LocalFarm::start(2, 1, None, &dir).await.unwrap();
     let mut c = connect(&farm).await;
+    // Long enough for the loss and the return to be seen (health checks every 2 s).
     let budget = Budget {
-        iterations: n,
+        time_seconds: 8.0,
         ..Default::default()
     };
     let job = client::submit_with(&mut c, &b, 0, budget).await.unwrap();
@@ -273,17 +272,35 @@ async fn a_killed_worker_is_lost_and_used_again_when_it_comes_back() {
     assert!(!lost.error.is_empty());
     // Back on the same address: used again for the iterations left.
     let back = local::start_worker_at(&victim_addr, 1, None).await.unwrap();
-    let done_when_back = get(&mut c, &job.id).await.iterations_done;
-    let end = finish(&mut c, &job.id).await;
+    let (tiles_when_up, done_when_up) = {
+        let t0 = Instant::now();
+        loop {
+            let ws = client::workers(&mut c).await.unwrap();
+            let w = ws.iter().find(|w| w.address == victim_addr).unwrap();
+            if w.state == "up" {
+                break (w.tiles_done, get(&mut c, &job.id).await.iterations_done);
+            }
+            assert!(t0.elapsed() < LIMIT, "never up again: {w:?}");
+            tokio::time::sleep(Duration::from_millis(50)).await;
+        }
+    };
+    let n = finish(&mut c, &job.id).await.iterations_done;
     let got = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
-    assert!(got == expect, "image after a lost worker differs");
+    assert!(
+        got == reference_iterations(&b, n),
+        "image of {n} iterations after a lost worker differs"
+    );
     let ws = client::workers(&mut c).await.unwrap();
     let w = ws.iter().find(|w| w.address == victim_addr).unwrap();
     assert_eq!(w.state, "up", "{w:?}");
-    if done_when_back < n - 1 {
-        let p = phases(&end);
-        assert!(p["tiles_by_worker"][&victim_addr].as_u64().unwrap_or(0) > 0);
-    }
+    assert!(
+        done_when_up + 2 <= n,
+        "the job ended before the worker came back"
+    );
+    assert!(
+        w.tiles_done > tiles_when_up,
+        "the worker that came back rendered nothing: {w:?}"
+    );
     back.stop().await;
     for w in workers {
         w.stop().await;
