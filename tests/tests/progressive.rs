@@ -162,7 +162,8 @@ async fn fetch_during_a_run_and_cancel_keep_the_iterations_done() {
     assert!(before.radius > 0.0, "vcm reports its merge radius");
     let mid = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
     let after = get(&mut c, &job.id).await;
-    let matched = (before.iterations_done..=after.iterations_done)
+    // The in-memory image is updated just before the store records its iteration count.
+    let matched = (before.iterations_done..=after.iterations_done + 1)
         .any(|n| reference_iterations(&b, n) == mid);
     assert!(
         matched,
