@@ -530,27 +530,33 @@ async fn tls_on_both_services() {
         ca_pem: ca.into_bytes(),
         domain: Some("localhost".into()),
     };
-    // A TLS worker, on this runtime.
-    let l = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
-    let waddr = l.local_addr().unwrap();
-    let mut wcfg = photonfarm_worker::WorkerConfig::new(1, Some("t".into()));
-    wcfg.tls = Some(server.clone());
-    let (wstop, wrx) = tokio::sync::oneshot::channel::<()>();
-    let wtask = tokio::spawn(photonfarm_worker::serve(l, wcfg, async {
-        let _ = wrx.await;
-    }));
     let mut cfg = photonfarm_coordinator::CoordinatorConfig::new(
         dir.join("db"),
         dir.join("out"),
-        vec![waddr.to_string()],
+        Vec::new(),
         Some("t".into()),
     );
-    cfg.tls = Some(server);
+    cfg.tls = Some(server.clone());
     cfg.worker_tls = Some(client_tls.clone());
     let coord = photonfarm_coordinator::local::start_coordinator(cfg)
         .await
         .unwrap();
     let addr = coord.addr.to_string();
+    // A TLS worker on this runtime that joins the TLS coordinator with the token; the
+    // coordinator connects back to it over TLS.
+    let l = tokio::net::TcpListener::bind("127.0.0.1:0").await.unwrap();
+    let waddr = l.local_addr().unwrap();
+    let mut wcfg = photonfarm_worker::WorkerConfig::new(1, Some("t".into()));
+    wcfg.tls = Some(server);
+    wcfg.join = Some(photonfarm_worker::JoinConfig {
+        coordinator: addr.clone(),
+        advertise: waddr.to_string(),
+        tls: Some(client_tls.clone()),
+    });
+    let (wstop, wrx) = tokio::sync::oneshot::channel::<()>();
+    let wtask = tokio::spawn(photonfarm_worker::serve(l, wcfg, async {
+        let _ = wrx.await;
+    }));
     // Plain-text clients cannot talk to a TLS coordinator.
     if let Ok(mut plain) = client::connect(&addr, Some("t")).await {
         assert!(plain
