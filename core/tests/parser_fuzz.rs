@@ -85,3 +85,41 @@ proptest! {
         check(&out);
     }
 }
+
+/// A small valid PLY (two quads, binary little-endian) to damage.
+fn ply_base() -> Vec<u8> {
+    let mut b = b"ply\nformat binary_little_endian 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nelement face 2\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
+    for p in [
+        [0.0f32, 0.0, 0.0],
+        [1.0, 0.0, 0.0],
+        [1.0, 1.0, 0.0],
+        [0.0, 1.0, 0.0],
+    ] {
+        for c in p {
+            b.extend(c.to_le_bytes());
+        }
+    }
+    for f in [[0i32, 1, 2, 3], [3, 2, 1, 0]] {
+        b.push(4);
+        for i in f {
+            b.extend(i.to_le_bytes());
+        }
+    }
+    b
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3000, .. ProptestConfig::default() })]
+
+    /// The PLY reader returns a mesh whose indices are in range, or an error; never a panic.
+    #[test]
+    fn ply_edits_never_panic(at in 0usize..200, len in 0usize..8, insert in prop::collection::vec(any::<u8>(), 0..8)) {
+        let mut b = ply_base();
+        let at = at.min(b.len());
+        let end = (at + len).min(b.len());
+        b.splice(at..end, insert);
+        if let Ok(m) = photonfarm_core::scene::ply::parse(&b) {
+            prop_assert!(m.triangles.iter().flatten().all(|&i| (i as usize) < m.positions.len()));
+        }
+    }
+}

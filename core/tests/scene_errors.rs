@@ -162,3 +162,115 @@ fn bundled_scenes_load() {
         Scene::load(&root.join(f)).unwrap_or_else(|e| panic!("{e}"));
     }
 }
+
+/// An octahedron with smooth normals, as OBJ and as PLY in its three formats (quads where PLY
+/// allows, fanned by the reader): the four scenes render the same image bit for bit, and a
+/// damaged PLY is refused naming the file and what is wrong.
+#[test]
+fn ply_meshes_render_as_their_obj_twins_and_bad_ply_is_rejected() {
+    use photonfarm_core::integrators::{render_scene, RenderSettings};
+    let dir = std::env::temp_dir().join(format!("pf-ply-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let v: [[f32; 3]; 6] = [
+        [1.0, 0.0, 0.0],
+        [-1.0, 0.0, 0.0],
+        [0.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0],
+        [0.0, 0.0, 1.0],
+        [0.0, 0.0, -1.0],
+    ];
+    let faces: [[u32; 3]; 8] = [
+        [0, 2, 4],
+        [2, 1, 4],
+        [1, 3, 4],
+        [3, 0, 4],
+        [2, 0, 5],
+        [1, 2, 5],
+        [3, 1, 5],
+        [0, 3, 5],
+    ];
+    let mut obj = String::new();
+    for p in v {
+        obj += &format!(
+            "v {} {} {}\nvn {} {} {}\n",
+            p[0], p[1], p[2], p[0], p[1], p[2]
+        );
+    }
+    for f in faces {
+        let (a, b, c) = (f[0] + 1, f[1] + 1, f[2] + 1);
+        obj += &format!("f {a}//{a} {b}//{b} {c}//{c}\n");
+    }
+    std::fs::write(dir.join("octa.obj"), obj).unwrap();
+    for format in ["ascii", "binary_little_endian", "binary_big_endian"] {
+        let mut ply = format!("ply\nformat {format} 1.0\nelement vertex 6\nproperty double x\nproperty double y\nproperty double z\nproperty float nx\nproperty float ny\nproperty float nz\nelement face 8\nproperty list uchar uint vertex_indices\nend_header\n").into_bytes();
+        let be = format == "binary_big_endian";
+        for p in v {
+            if format == "ascii" {
+                ply.extend(format!("{0} {1} {2} {0} {1} {2}\n", p[0], p[1], p[2]).bytes());
+            } else {
+                for c in p {
+                    let d = c as f64;
+                    ply.extend(if be { d.to_be_bytes() } else { d.to_le_bytes() });
+                }
+                for c in p {
+                    ply.extend(if be { c.to_be_bytes() } else { c.to_le_bytes() });
+                }
+            }
+        }
+        for f in faces {
+            if format == "ascii" {
+                ply.extend(format!("3 {} {} {}\n", f[0], f[1], f[2]).bytes());
+            } else {
+                ply.push(3);
+                for i in f {
+                    ply.extend(if be { i.to_be_bytes() } else { i.to_le_bytes() });
+                }
+            }
+        }
+        std::fs::write(dir.join(format!("octa-{format}.ply")), ply).unwrap();
+    }
+    let render = |mesh: &str| {
+        let src = GOOD
+            .replace(
+                r#"{ "sphere": { "radius": 1 } }"#,
+                &format!(r#"{{ "mesh": {{ "file": "{mesh}" }} }}"#),
+            )
+            .replace(
+                r#""width": 8, "height": 8 },"#,
+                r#""width": 16, "height": 16 },
+                   "render": { "spp": 2, "integrator": { "pt": {} } },"#,
+            );
+        let desc = parse(&src, "test.json").unwrap();
+        let scene = build(&desc, "test.json", &DirAssets(dir.clone())).unwrap();
+        assert_eq!(scene.bvh.prims.len(), 8, "{mesh}");
+        let settings = RenderSettings::from_desc(&desc.render, &scene, "test.json").unwrap();
+        render_scene(&scene, &settings).0.film.pixels()
+    };
+    let obj_image = render("octa.obj");
+    assert!(obj_image.iter().any(|p| p.max_element() > 0.0));
+    for format in ["ascii", "binary_little_endian", "binary_big_endian"] {
+        assert!(
+            render(&format!("octa-{format}.ply")) == obj_image,
+            "the {format} PLY renders differently from the OBJ"
+        );
+    }
+    // Damaged: a face naming a vertex the file does not have.
+    let bad = std::fs::read_to_string(dir.join("octa-ascii.ply"))
+        .unwrap()
+        .replace("3 0 3 5", "3 0 3 7");
+    std::fs::write(dir.join("bad.ply"), bad).unwrap();
+    let src = GOOD.replace(
+        r#"{ "sphere": { "radius": 1 } }"#,
+        r#"{ "mesh": { "file": "bad.ply" } }"#,
+    );
+    let desc = parse(&src, "test.json").unwrap();
+    let e = build(&desc, "test.json", &DirAssets(dir.clone()))
+        .err()
+        .expect("a face with a missing vertex must be rejected");
+    assert_eq!(e.field, "objects[0].shape.mesh.file");
+    assert!(
+        e.message.contains("bad.ply") && e.message.contains("vertex index 7"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -212,6 +212,29 @@ fn load_mesh(
     let bytes = assets
         .read(file)
         .map_err(|e| ctx.err(format!("{field}.file"), e))?;
+    if file.to_ascii_lowercase().ends_with(".ply") {
+        let m = super::ply::parse(&bytes).map_err(|e| {
+            ctx.err(
+                format!("{field}.file"),
+                format!("{file}: not a valid PLY mesh: {e}"),
+            )
+        })?;
+        let positions: Vec<f32> = m.positions.iter().flat_map(|v| v.to_array()).collect();
+        let normals: Vec<f32> = m
+            .normals
+            .iter()
+            .flatten()
+            .flat_map(|v| v.to_array())
+            .collect();
+        let indices: Vec<u32> = m.triangles.iter().flatten().copied().collect();
+        return triangles(
+            ctx,
+            field,
+            file,
+            smooth,
+            &[(&positions, &normals, &indices)],
+        );
+    }
     let opts = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
@@ -226,16 +249,33 @@ fn load_mesh(
             format!("{file}: not a valid OBJ mesh: {e}"),
         )
     })?;
+    let meshes: Vec<_> = models
+        .iter()
+        .map(|m| {
+            (
+                &m.mesh.positions[..],
+                &m.mesh.normals[..],
+                &m.mesh.indices[..],
+            )
+        })
+        .collect();
+    triangles(ctx, field, file, smooth, &meshes)
+}
+
+/// Triangles of meshes given as flat positions, normals (empty, or one per position) and
+/// triangle indices, with every vertex checked.
+fn triangles(
+    ctx: &Ctx,
+    field: &str,
+    file: &str,
+    smooth: bool,
+    meshes: &[(&[f32], &[f32], &[u32])],
+) -> Result<Vec<Tri>, SceneError> {
     let mut tris = Vec::new();
-    for m in &models {
-        let mesh = &m.mesh;
+    for &(positions, normals, indices) in meshes {
         let pos = |i: u32| -> Result<Vec3, SceneError> {
             let i = i as usize;
-            let v = Vec3::new(
-                mesh.positions[3 * i],
-                mesh.positions[3 * i + 1],
-                mesh.positions[3 * i + 2],
-            );
+            let v = Vec3::new(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]);
             if !v.is_finite() || v.abs().max_element() > MAX_COORD {
                 return Err(ctx.err(
                     format!("{field}.file"),
@@ -244,17 +284,13 @@ fn load_mesh(
             }
             Ok(v)
         };
-        let has_n = smooth && mesh.normals.len() == mesh.positions.len();
-        for f in mesh.indices.chunks_exact(3) {
+        let has_n = smooth && normals.len() == positions.len();
+        for f in indices.chunks_exact(3) {
             let p = [pos(f[0])?, pos(f[1])?, pos(f[2])?];
             let n = has_n.then(|| {
                 let n = |i: u32| {
                     let i = i as usize;
-                    Vec3::new(
-                        mesh.normals[3 * i],
-                        mesh.normals[3 * i + 1],
-                        mesh.normals[3 * i + 2],
-                    )
+                    Vec3::new(normals[3 * i], normals[3 * i + 1], normals[3 * i + 2])
                 };
                 [n(f[0]), n(f[1]), n(f[2])]
             });

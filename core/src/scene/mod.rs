@@ -3,6 +3,7 @@
 
 mod build;
 pub mod format;
+pub mod ply;
 
 pub use build::build;
 use build::{transform, Ctx};
