@@ -322,16 +322,6 @@ impl Db {
         Ok(())
     }
 
-    /// Raises a job's finished-tile count to `done`, never lowers it: lanes finishing
-    /// tiles concurrently may report their counts out of order.
-    pub fn raise_progress(&self, id: i64, done: u32) -> rusqlite::Result<()> {
-        self.write(
-            "UPDATE jobs SET tiles_done = MAX(tiles_done, ?2), updated = ?3 WHERE id = ?1",
-            params![id, done, now()],
-        )?;
-        Ok(())
-    }
-
     pub fn set_effects(&self, id: i64, effects_json: &str) -> rusqlite::Result<()> {
         self.write(
             "UPDATE jobs SET effects = ?2 WHERE id = ?1",
@@ -377,21 +367,6 @@ impl Db {
         self.write(
             "UPDATE jobs SET radius = ?2, tiles_done = ?3, tiles_total = ?4, updated = ?5 WHERE id = ?1",
             params![id, radius, tiles_done, tiles_total, now()],
-        )?;
-        Ok(())
-    }
-
-    /// Stores one finished tile of `iteration` (wire bytes); a second copy is ignored.
-    pub fn put_tile(
-        &self,
-        id: i64,
-        iteration: u32,
-        tile: u32,
-        data: &[u8],
-    ) -> rusqlite::Result<()> {
-        self.c().execute(
-            "INSERT OR IGNORE INTO tiles (job, iteration, tile, data) VALUES (?1, ?2, ?3, ?4)",
-            params![id, iteration, tile, data],
         )?;
         Ok(())
     }
@@ -548,9 +523,9 @@ mod tests {
         seen(&mut rx, "transition");
         db.start_progress(id, 4).unwrap();
         seen(&mut rx, "start_progress");
-        db.raise_progress(id, 3).unwrap();
-        seen(&mut rx, "raise_progress");
-        db.raise_progress(id, 2).unwrap();
+        db.store_batch(id, 0, &[], 3).unwrap();
+        seen(&mut rx, "store_batch");
+        db.store_batch(id, 0, &[], 2).unwrap();
         assert_eq!(
             db.get(id).unwrap().unwrap().tiles_done,
             3,
@@ -577,10 +552,10 @@ mod tests {
             .insert("a", 0, b"bundle", JobState::Queued, "", 4, 0.0)
             .unwrap();
         db.checkpoint(id, 1, 1.5, &[7u8; 1000]).unwrap();
-        db.put_tile(id, 1, 0, &[1u8; 100]).unwrap();
-        db.put_tile(id, 1, 3, &[2u8; 100]).unwrap();
-        db.put_tile(id, 1, 3, &[9u8; 100]).unwrap(); // a duplicate: the first copy stays
-                                                     // The next checkpoint does not fit (a full disk): the write fails, nothing changes.
+        db.store_batch(id, 1, &[(0, vec![1u8; 100]), (3, vec![2u8; 100])], 2)
+            .unwrap();
+        db.store_batch(id, 1, &[(3, vec![9u8; 100])], 2).unwrap(); // a duplicate: the first copy stays
+                                                                   // The next checkpoint does not fit (a full disk): the write fails, nothing changes.
         let e = db.checkpoint(id, 2, 3.0, &vec![8u8; 1 << 20]).unwrap_err();
         assert!(e.to_string().contains("full"), "{e}");
         drop(db);

@@ -182,16 +182,14 @@ impl Registry {
         if r.address.trim().is_empty() {
             return Err(Status::invalid_argument("registration without an address"));
         }
-        let known_up = lock(&self.workers)
-            .get(&r.address)
-            .is_some_and(|e| e.state == WorkerState::Up);
-        if known_up {
-            if let Some(e) = lock(&self.workers).get_mut(&r.address) {
-                e.last_seen = db::now();
-            }
+        if let Some(e) = lock(&self.workers)
+            .get_mut(&r.address)
+            .filter(|e| e.state == WorkerState::Up)
+        {
+            e.last_seen = db::now();
             return Ok(());
         }
-        let check = check(cfg, &r.address).await;
+        let check = check_on(cfg, &r.address, None).await;
         if let Err(e) = &check {
             return Err(Status::unavailable(format!(
                 "the coordinator cannot reach this worker at {}: {e} (pass --advertise with an address it can reach)",
@@ -221,34 +219,27 @@ impl Registry {
     }
 }
 
-/// Asks a worker its capacity within a few seconds, on its open channel if it has one.
+/// Asks a worker its capacity within a few seconds, on its open channel if it has one, else
+/// on a new connection.
 async fn check_on(
     cfg: &CoordinatorConfig,
     addr: &str,
     open: Option<Client>,
 ) -> Result<(Client, v1::CapacityReply), String> {
-    let Some(mut client) = open else {
-        return check(cfg, addr).await;
+    let mut client = match open {
+        Some(c) => c,
+        None => {
+            let ch = photonfarm_worker::tls::endpoint(addr, cfg.worker_tls.as_ref())?
+                .connect_timeout(Duration::from_secs(2))
+                .tcp_nodelay(true)
+                .connect()
+                .await
+                .map_err(|e| format!("{addr}: {e}"))?;
+            WorkerClient::with_interceptor(ch, SendToken::new(cfg.token.as_deref())?)
+                .max_decoding_message_size(MAX_MESSAGE_BYTES)
+                .max_encoding_message_size(MAX_MESSAGE_BYTES)
+        }
     };
-    let cap = tokio::time::timeout(
-        Duration::from_secs(3),
-        client.capacity(v1::CapacityRequest {}),
-    )
-    .await
-    .map_err(|_| format!("{addr}: no answer"))?
-    .map_err(|e| format!("{addr}: {}", e.message()))?;
-    Ok((client, cap.into_inner()))
-}
-
-/// Connects to a worker and asks its capacity, within a few seconds.
-async fn check(cfg: &CoordinatorConfig, addr: &str) -> Result<(Client, v1::CapacityReply), String> {
-    let ep = photonfarm_worker::tls::endpoint(addr, cfg.worker_tls.as_ref())?
-        .connect_timeout(Duration::from_secs(2))
-        .tcp_nodelay(true);
-    let ch = ep.connect().await.map_err(|e| format!("{addr}: {e}"))?;
-    let mut client = WorkerClient::with_interceptor(ch, SendToken::new(cfg.token.as_deref())?)
-        .max_decoding_message_size(MAX_MESSAGE_BYTES)
-        .max_encoding_message_size(MAX_MESSAGE_BYTES);
     let cap = tokio::time::timeout(
         Duration::from_secs(3),
         client.capacity(v1::CapacityRequest {}),

@@ -99,7 +99,6 @@ struct JobCommon {
 
 /// One iteration's prepared data, encoded once.
 struct IterationPayload {
-    job_id: String,
     prepared: Arc<Vec<u8>>,
     header: v1::PreparedHeader,
 }
@@ -209,7 +208,6 @@ fn spawn_next(
         let hash = convert::sha256_hex(&blob);
         let job_id = format!("{id}-{iteration}-{}", &hash[..12]);
         let payload = Arc::new(IterationPayload {
-            job_id: job_id.clone(),
             header: v1::PreparedHeader {
                 job_id,
                 scene_hash: common.bundle_hash.clone(),
@@ -518,7 +516,7 @@ impl Inner {
                 return Err(self.cancel_keeping(id, running.as_ref(), iteration).await);
             }
             // Pipelined: the next light pass runs while this iteration's tiles render.
-            if !budget_spent(iteration + 1, target, 0.0, 0.0) || time_budget > 0.0 {
+            if time_budget > 0.0 || iteration + 1 < target {
                 pending = Some(spawn_next(
                     self.clone(),
                     id,
@@ -534,7 +532,7 @@ impl Inner {
             let phase = Arc::new(TilePhase {
                 id,
                 iteration,
-                job_id: payload.job_id.clone(),
+                job_id: payload.header.job_id.clone(),
                 store_tiles,
                 board: Mutex::new(TileBoard::new(rects.clone())),
                 failures: AtomicU32::new(0),

@@ -151,6 +151,19 @@ impl Drop for Proc {
     }
 }
 
+/// The binary with `args` as a background process, quiet, killed when dropped.
+fn spawn_quiet(args: &[&str]) -> Proc {
+    Proc(
+        bin()
+            .args(args)
+            .env("PHOTONFARM_LOG", "warn")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::process::Stdio::null())
+            .spawn()
+            .unwrap(),
+    )
+}
+
 fn free_port() -> u16 {
     std::net::TcpListener::bind("127.0.0.1:0")
         .unwrap()
@@ -175,19 +188,8 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
     let token = dir.join("token");
     std::fs::write(&token, "s3cret-token\n").unwrap();
     let (w1, w2, cp) = (free_port(), free_port(), free_port());
-    let spawn = |args: &[&str]| {
-        Proc(
-            bin()
-                .args(args)
-                .arg("--token-file")
-                .arg(&token)
-                .env("PHOTONFARM_LOG", "warn")
-                .stdout(std::process::Stdio::null())
-                .stderr(std::process::Stdio::null())
-                .spawn()
-                .unwrap(),
-        )
-    };
+    let token_arg = token.to_str().unwrap().to_string();
+    let spawn = |args: &[&str]| spawn_quiet(&[args, &["--token-file", &token_arg]].concat());
     let _w1 = spawn(&[
         "worker",
         "--listen",
@@ -678,17 +680,7 @@ fn real_processes_kill_9_coordinator_resumes_from_checkpoints() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let (wp, cp) = (free_port(), free_port());
-    let spawn = |args: &[&str]| {
-        Proc(
-            bin()
-                .args(args)
-                .env("PHOTONFARM_LOG", "warn")
-                .stdout(std::process::Stdio::null())
-                .stderr(std::process::Stdio::null())
-                .spawn()
-                .unwrap(),
-        )
-    };
+    let spawn = spawn_quiet;
     let db = dir.join("jobs.sqlite");
     let out_dir = dir.join("out");
     let coordinator = || {
