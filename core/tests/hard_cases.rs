@@ -1077,7 +1077,8 @@ mod hard_cases {
     /// diffusely with ρ = 0.5, radiance is Le / (1 − ρ) = 2 everywhere (max_depth 64 leaves
     /// ρ⁶⁵ ≈ 3e-20 out). Each integrator's image mean over 4 seeds must be within 4 standard
     /// errors of 2 (the seeds' spread) plus 0.5% for the consistent ones (their merge disks lie
-    /// on a curved surface: the disk's area is off by O(r²) of the sphere's radius).
+    /// on a curved surface: the disk's area is off by O(r²) of the sphere's radius). Through
+    /// a pinhole and through a thin lens.
     #[test]
     fn furnace_for_every_integrator() {
         use photonfarm_core::integrators::render_progressive;
@@ -1089,7 +1090,7 @@ mod hard_cases {
           "objects": [ { "shape": { "sphere": { "radius": 1 } }, "material": "m", "emission": [1, 1, 1], "two_sided": true } ]
         }"#;
         let base = desc(src);
-        for (name, integrator, consistent) in [
+        for (name, integrator, consistent, lens) in [
             ("pm", base.render.integrator.clone(), true),
             ("pt", IntegratorDesc::Pt(Default::default()), false),
             ("lt", IntegratorDesc::Lt(Default::default()), false),
@@ -1104,10 +1105,17 @@ mod hard_cases {
             ("bpt", IntegratorDesc::Bpt(Default::default()), false),
             ("bpm", IntegratorDesc::Bpm(Default::default()), true),
             ("vcm", IntegratorDesc::Vcm(Default::default()), true),
-        ] {
+        ]
+        .into_iter()
+        .flat_map(|c| [(c.clone(), 0.0), (c, 0.3)])
+        .map(|((name, i, c), lens)| (format!("{name}, lens radius {lens}"), i, c, lens))
+        {
             let means: Vec<f64> = (0..4u64)
                 .map(|seed| {
                     let mut d = base.clone();
+                    // A thin lens focused at 0.5 sees the same uniform radiance.
+                    d.camera.aperture_radius = lens;
+                    d.camera.focus_distance = Some(0.5);
                     d.render.integrator = integrator.clone();
                     d.render.seed = seed;
                     let s = scene(&d);

@@ -218,7 +218,9 @@ fn leaks(name: &str, ablate: impl Fn(&mut IcSettings)) -> (usize, usize) {
     let (mut uses, mut bad) = (0, 0);
     for y in 0..64 {
         for x in 0..64 {
-            let ray = s.camera.generate_ray(x, y, glam::Vec2::splat(0.5));
+            let ray = s
+                .camera
+                .generate_ray(x, y, glam::Vec2::splat(0.5), glam::Vec2::splat(0.5));
             let Some(hit) = s.intersect(&ray) else {
                 continue;
             };

@@ -6,7 +6,7 @@
 //! integrator's own update (`vcm::arrive`) from the eye toward z_0, the light subpath's from
 //! z_0 toward z_k, and each strategy's weight by the integrator's own weight functions:
 //! a camera path hitting the light at z_0, light sampling at z_1, connections z_s–z_{s+1},
-//! light tracing z_k–eye, and merges at z_1 … z_k. Strategies a mode does not run are left
+//! light tracing z_k–lens, and merges at z_1 … z_k. Strategies a mode does not run are left
 //! out (so `bpm`'s merges alone must sum to one), which also checks that each mode's factors
 //! remove exactly what it does not run.
 
@@ -23,14 +23,15 @@ use photonfarm_core::rng::{Domain, Rng};
 use photonfarm_core::scene::{Intersection, Scene};
 use photonfarm_core::Rgb;
 
-/// A camera walk's leading non-specular vertices (camera order), at most `max`.
-fn camera_vertices<'a>(scene: &'a Scene, rng: &mut Rng, max: u32) -> Vec<PathVertex<'a>> {
+/// A camera walk's leading non-specular vertices (camera order), at most `max`, and the lens
+/// point it left from.
+fn camera_vertices<'a>(scene: &'a Scene, rng: &mut Rng, max: u32) -> (Vec3, Vec<PathVertex<'a>>) {
     let cam = &scene.camera;
     let (x, y) = (
         (rng.f32() * cam.width as f32) as u32,
         (rng.f32() * cam.height as f32) as u32,
     );
-    let ray = cam.generate_ray(x, y, rng.vec2());
+    let ray = cam.generate_ray(x, y, rng.vec2(), rng.vec2());
     let mut verts = Vec::new();
     let cfg = Walk {
         mode: TransportMode::Radiance,
@@ -57,13 +58,14 @@ fn camera_vertices<'a>(scene: &'a Scene, rng: &mut Rng, max: u32) -> Vec<PathVer
     if verts.iter().any(|v| v.delta) {
         verts.clear();
     }
-    verts
+    (ray.o, verts)
 }
 
 /// The weights of every strategy of `mode` for the path (z_k … z_1 in `cam_verts`, z_0
 /// from light sampling at z_1); None if the path is degenerate (no light sample).
 fn weight_sum(
     scene: &Scene,
+    p_lens: Vec3,
     cam_verts: &[PathVertex],
     mode: Mode,
     rng: &mut Rng,
@@ -106,9 +108,9 @@ fn weight_sum(
     // Camera states at z_k … z_0.
     let cam = &scene.camera;
     let mut cam_st = vec![SubpathMis::default(); k + 1];
-    let mut st = SubpathMis::camera(cam.pdf_dir(z(k).p() - cam.eye));
+    let mut st = SubpathMis::camera(cam.pdf_dir(z(k).p() - p_lens));
     let mut prev = Prev::Start {
-        p: cam.eye,
+        p: p_lens,
         infinite: false,
     };
     for j in (1..=k).rev() {
@@ -161,7 +163,7 @@ fn weight_sum(
             sum += vcm::weight_connect(cam_sh(s + 1), &cam_st[s + 1], lsh, &light_st[s], &f);
             n += 1;
         }
-        sum += vcm::weight_camera(cam, light_sh[k].as_ref().unwrap(), &light_st[k], &f);
+        sum += vcm::weight_camera(cam, light_sh[k].as_ref().unwrap(), p_lens, &light_st[k], &f);
         n += 1;
     }
     if mode.merges() {
@@ -177,24 +179,26 @@ fn weight_sum(
 
 #[test]
 fn weights_of_all_strategies_sum_to_one() {
-    for name in [
-        "cornell-box",
-        "cornell-spheres",
-        "glossy-floor",
-        "thin-wall",
+    for (name, lens) in [
+        ("cornell-box", 0.0),
+        ("cornell-spheres", 0.0),
+        ("glossy-floor", 0.0),
+        ("thin-wall", 0.0),
+        ("cornell-box", 0.2),
     ] {
-        let desc = bundled(&format!("{name}.json"), 64);
+        let mut desc = bundled(&format!("{name}.json"), 64);
+        desc.camera.aperture_radius = lens;
         let s = scene(&desc);
         let mut rng = Rng::new(3, Domain::Test, 0, 0);
         let mut checked = [0usize; 5];
         let mut worst = 0.0f32;
         for _ in 0..400 {
-            let verts = camera_vertices(&s, &mut rng, 4);
+            let (p_lens, verts) = camera_vertices(&s, &mut rng, 4);
             if verts.is_empty() {
                 continue;
             }
             for mode in [Mode::Bpt, Mode::Bpm, Mode::Vcm] {
-                let Some((sum, n)) = weight_sum(&s, &verts, mode, &mut rng.clone()) else {
+                let Some((sum, n)) = weight_sum(&s, p_lens, &verts, mode, &mut rng.clone()) else {
                     continue;
                 };
                 assert!(

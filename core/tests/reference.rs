@@ -332,7 +332,9 @@ fn blocks_seen_without_specular(s: &photonfarm_core::scene::Scene) -> Vec<bool> 
         for x in 0..res {
             specular[y * res + x] = (0..64).any(|i| {
                 let u = glam::Vec2::new((i % 8) as f32 + 0.5, (i / 8) as f32 + 0.5) / 8.0;
-                let ray = s.camera.generate_ray(x as u32, y as u32, u);
+                let ray = s
+                    .camera
+                    .generate_ray(x as u32, y as u32, u, glam::Vec2::splat(0.5));
                 s.intersect(&ray)
                     .is_some_and(|hit| s.material(hit.object).is_delta())
             });
@@ -373,6 +375,40 @@ fn bpt_matches_mitsuba() {
         desc.render.max_depth = 64;
         let ours = ours(&desc, spp, 8);
         assert_matches(&format!("{name} (bpt)"), &ours, &reference(name, None));
+    }
+}
+
+/// A thin lens (aperture radius 0.12, focused 3.6 ahead: between the boxes' fronts and the
+/// back wall) against Mitsuba's `thinlens` sensor with the same settings
+/// (`mitsuba-128-thinlens.exr`, 16384 spp): pt through `generate_ray`'s lens points, lt through
+/// `sample_wi`'s connections to them, and bpt with both in its MIS (mean z² 0.77, 0.73, 0.55).
+/// The test sees the lens: the pinhole against this reference reads mean z² 3.4 (worst block
+/// 20.7σ), focus at 3.3 instead of 3.6 reads 7.0 (25.9σ).
+#[test]
+fn thin_lens_matches_mitsuba() {
+    use photonfarm_core::scene::format::IntegratorDesc;
+    let reference = reference_file(
+        "cornell-box",
+        "mitsuba-128-thinlens.exr",
+        "mitsuba-128-thinlens.exr.json",
+        None,
+    );
+    for (name, integrator) in [
+        ("pt", IntegratorDesc::Pt(Default::default())),
+        ("lt", IntegratorDesc::Lt(Default::default())),
+        ("bpt", IntegratorDesc::Bpt(Default::default())),
+    ] {
+        let mut desc = bundled("cornell-box.json", RES);
+        desc.camera.aperture_radius = 0.12;
+        desc.camera.focus_distance = Some(3.6);
+        desc.render.integrator = integrator;
+        desc.render.max_depth = 64;
+        let ours = ours(&desc, 16, 8);
+        assert_matches(
+            &format!("cornell-box, thin lens ({name})"),
+            &ours,
+            &reference,
+        );
     }
 }
 

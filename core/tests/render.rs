@@ -269,18 +269,21 @@ fn progressive_render_is_bit_identical_for_any_thread_count() {
 
 /// `bpt`, `bpm` and `vcm` over three iterations are bit-identical for 1, 2 and 5 threads,
 /// and a light pass shipped through `Prepared::to_bytes` / `from_bytes` renders the same
-/// tiles and splats.
+/// tiles and splats. vcm runs again through a thin lens (lens samples on both sides).
 #[test]
 fn bidirectional_renders_are_bit_identical_for_any_thread_count() {
     use photonfarm_core::integrators::{render_progressive, Prepared};
     use photonfarm_core::scene::format::IntegratorDesc;
-    for integrator in [
-        IntegratorDesc::Bpt(Default::default()),
-        IntegratorDesc::Bpm(Default::default()),
-        IntegratorDesc::Vcm(Default::default()),
+    for (integrator, lens) in [
+        (IntegratorDesc::Bpt(Default::default()), 0.0),
+        (IntegratorDesc::Bpm(Default::default()), 0.0),
+        (IntegratorDesc::Vcm(Default::default()), 0.0),
+        (IntegratorDesc::Vcm(Default::default()), 0.1),
     ] {
         let mut d = bundled("cornell-spheres.json", 24);
         d.render.integrator = integrator;
+        d.camera.aperture_radius = lens;
+        d.camera.focus_distance = Some(3.5);
         d.render.spp = 2;
         let s = scene(&d);
         let st = settings(&d, &s);

@@ -122,6 +122,13 @@ fn degenerate_camera_is_rejected() {
     assert_eq!(e.field, "camera.target");
     let e = err(&GOOD.replace("\"fov_deg\": 40", "\"fov_deg\": 180"));
     assert_eq!(e.field, "camera.fov_deg");
+    let e = err(&GOOD.replace(
+        "\"fov_deg\": 40",
+        "\"fov_deg\": 40, \"aperture_radius\": -0.1",
+    ));
+    assert_eq!(e.field, "camera.aperture_radius");
+    let e = err(&GOOD.replace("\"fov_deg\": 40", "\"fov_deg\": 40, \"focus_distance\": 0"));
+    assert_eq!(e.field, "camera.focus_distance");
 }
 
 #[test]

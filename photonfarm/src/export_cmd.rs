@@ -124,7 +124,9 @@ pub fn run(a: ExportArgs) -> Result<()> {
     let out = json!({
         "source": name,
         "camera": {"eye": c.eye, "target": c.target, "up": c.up, "fov_deg": c.fov_deg,
-                   "width": c.width, "height": c.height},
+                   "width": c.width, "height": c.height,
+                   "aperture_radius": c.aperture_radius,
+                   "focus_distance": c.focus_distance.unwrap_or((c.target - c.eye).length())},
         "max_depth": desc.render.max_depth,
         "background": rgb(scene.background),
         "materials": materials,

@@ -98,10 +98,14 @@ def to_mitsuba(ex, tmp, res, spp, sampler="independent"):
     cam = ex["camera"]
     width = res or cam["width"]
     height = res * cam["height"] // cam["width"] if res else cam["height"]
+    # A thin lens focuses on the plane `focus_distance` along the view axis, as Mitsuba's does.
+    lens = {"type": "thinlens", "aperture_radius": float(cam["aperture_radius"]),
+            "focus_distance": float(cam["focus_distance"])} if cam.get("aperture_radius", 0) > 0 \
+        else {"type": "perspective"}
     d = {
         "type": "scene",
         "sensor": {
-            "type": "perspective",
+            **lens,
             "fov": float(cam["fov_deg"]), "fov_axis": "y",
             "to_world": mi.ScalarTransform4f().look_at(origin=cam["eye"], target=cam["target"], up=cam["up"]),
             "film": {"type": "hdrfilm", "width": width, "height": height,
@@ -245,13 +249,20 @@ def main():
                     help="Mitsuba max_depth (path segments) = photonfarm max_depth + 1; -1 unbounded")
     ap.add_argument("--sampler", default="independent",
                     help="Mitsuba sampler (independent, multijitter, ldsampler, ...); passes stay independent")
+    ap.add_argument("--aperture", type=float, help="thin lens: aperture radius (overrides the scene's)")
+    ap.add_argument("--focus", type=float, help="thin lens: focus distance (overrides the scene's)")
     ap.add_argument("--photonfarm", default=os.path.join(ROOT, "target", "release", "photonfarm"))
     a = ap.parse_args()
     ex = json.loads(subprocess.run([a.photonfarm, "export", a.scene], check=True, capture_output=True).stdout)
+    if a.aperture is not None:
+        ex["camera"]["aperture_radius"] = a.aperture
+    if a.focus is not None:
+        ex["camera"]["focus_distance"] = a.focus
     spp_pass = max(1, a.spp // a.passes)
     info = {"renderer": f"mitsuba {mi.__version__} llvm_ad_rgb", "scene": a.scene,
             "integrator": f"path, max_depth {a.max_depth}" + (" (unbounded)" if a.max_depth < 0 else "") + ", rr_depth 5", "pixel_filter": "box (1 px)",
-            "sampler": a.sampler, "spp": spp_pass * a.passes, "passes": a.passes}
+            "sampler": a.sampler, "spp": spp_pass * a.passes, "passes": a.passes,
+            "sensor": {k: ex["camera"].get(k) for k in ("aperture_radius", "focus_distance")}}
     with tempfile.TemporaryDirectory() as tmp:
         try:
             d = to_mitsuba(ex, tmp, a.res, spp_pass, a.sampler)

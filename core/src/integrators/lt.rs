@@ -17,6 +17,8 @@
 //! light's own point Le |cos θx| We / (p_cam p_pos pmf). `max_depth` D bounds scattering
 //! events as for `pt`: a connection at a vertex after b events adds one more, so b < D.
 
+use super::lens_sample;
+use crate::camera::CameraSample;
 use crate::film::TileStats;
 use crate::geometry::SurfacePoint;
 use crate::light::Light;
@@ -108,26 +110,26 @@ fn trace(
     };
     let cam = &scene.camera;
     let width = cam.width;
-    let splat = |p: &SurfacePoint, l: Rgb, raster: glam::Vec2, stats: &mut TileStats| {
+    let splat = |p: &SurfacePoint, l: Rgb, cs: &CameraSample, stats: &mut TileStats| {
         if l == Rgb::ZERO {
             return None;
         }
         stats.shadow_rays += 1;
-        let ray = p.spawn_ray_to(&lens_point(cam.eye, p.p - cam.eye));
+        let ray = p.spawn_ray_to(&lens_point(cs.p_lens, p.p - cs.p_lens));
         if scene.occluded(&ray) {
             return None;
         }
-        let (x, y) = (raster.x as u32, raster.y as u32);
+        let (x, y) = (cs.raster.x as u32, cs.raster.y as u32);
         Some((y * width + x, l))
     };
     // s = 1: an area light's own point seen by the camera. Point and spot lights are not
     // seen (camera paths cannot hit them, nor can Mitsuba's; a pinhole would put all of one
     // in a single pixel), nor directional ones (a delta direction a pinhole cannot meet).
     if let Light::Area(a) = light {
-        if let Some(cs) = cam.sample_wi(e.p.p) {
+        if let Some(cs) = cam.sample_wi(e.p.p, lens_sample(cam, &mut rng)) {
             let le_cos = a.le(e.p.ng, cs.wi) * e.p.ng.dot(cs.wi).abs() / e.pdf_pos;
             let l = le_cos * (cs.we / (cs.pdf * pmf));
-            out.extend(splat(&e.p, l, cs.raster, stats));
+            out.extend(splat(&e.p, l, &cs, stats));
         }
     }
     if max_depth == 0 {
@@ -147,7 +149,7 @@ fn trace(
         &cfg,
         &mut rng,
         None,
-        |ev, _| match ev {
+        |ev, rng| match ev {
             Event::Escaped { bounces, .. } => {
                 stats.bounce_rays += (bounces > 0) as u64;
                 Step::Stop
@@ -158,10 +160,10 @@ fn trace(
                     return Step::Stop;
                 };
                 if !v.delta {
-                    if let Some(cs) = cam.sample_wi(sh.sp.p) {
+                    if let Some(cs) = cam.sample_wi(sh.sp.p, lens_sample(cam, rng)) {
                         let f = sh.f_cos_mode(cs.wi, TransportMode::Importance);
                         let l = v.beta * f * (cs.we / cs.pdf);
-                        out.extend(splat(&sh.sp, l, cs.raster, stats));
+                        out.extend(splat(&sh.sp, l, &cs, stats));
                     }
                 }
                 if v.bounces + 1 >= max_depth {

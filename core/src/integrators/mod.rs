@@ -671,7 +671,7 @@ pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
             for sample in 0..s.spp {
                 let mut rng =
                     Rng::camera(s.sampler, s.seed, prepared.iteration, pixel, sample, s.spp);
-                let ray = scene.camera.generate_ray(x, y, rng.vec2());
+                let ray = primary_ray(&scene.camera, x, y, &mut rng);
                 stats.camera_rays += 1;
                 let l = match &prepared.data {
                     PreparedData::Pm(d) => {
@@ -847,4 +847,26 @@ pub fn add_iterations(
 pub fn render_scene(scene: &Scene, settings: &RenderSettings) -> (RenderOutput, PrepareReport) {
     let (prepared, report) = prepare(scene, settings, 0);
     (render_image(scene, &prepared, &|| {}), report)
+}
+
+/// The camera ray of one sample: pixel position and then, for a thin lens, the lens point,
+/// from the sample's first event (a pinhole draws no lens sample).
+pub(crate) fn primary_ray(
+    camera: &crate::camera::Camera,
+    x: u32,
+    y: u32,
+    rng: &mut Rng,
+) -> crate::geometry::Ray {
+    let u = rng.vec2();
+    let lens = lens_sample(camera, rng);
+    camera.generate_ray(x, y, u, lens)
+}
+
+/// A lens sample for a thin lens; none drawn for a pinhole.
+pub(crate) fn lens_sample(camera: &crate::camera::Camera, rng: &mut Rng) -> glam::Vec2 {
+    if camera.has_lens() {
+        rng.vec2()
+    } else {
+        glam::Vec2::ZERO
+    }
 }

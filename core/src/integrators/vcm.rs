@@ -22,6 +22,7 @@
 //! vertices of every path (as in `pt`): a light vertex after c light bounces connected to a
 //! camera vertex after b camera bounces makes b + c + 2 of them, merged b + c + 1.
 
+use super::lens_sample;
 use super::lt::{add_splats, in_path_order, lens_point, start_light_path};
 use super::mis::{self, Emission, MisFactors, SubpathMis};
 use super::shading::{emitted, Shading};
@@ -437,7 +438,7 @@ fn trace_light(
         &cfg,
         &mut rng,
         None,
-        |ev, _| {
+        |ev, rng| {
             let v = match ev {
                 Event::Escaped { bounces, .. } => {
                     stats.bounce_rays += (bounces > 0) as u64;
@@ -456,15 +457,17 @@ fn trace_light(
                 out.vertices
                     .push(LightVertex::new(sh, v.beta, &state, v.bounces));
                 if connects {
-                    if let Some(cs) = cam.sample_wi(sh.sp.p) {
+                    if let Some(cs) = cam.sample_wi(sh.sp.p, lens_sample(cam, rng)) {
                         let fc = sh.f_cos_mode(cs.wi, TransportMode::Importance);
                         if fc != Rgb::ZERO {
-                            let w = weight_camera(cam, sh, &state, f);
+                            let w = weight_camera(cam, sh, cs.p_lens, &state, f);
                             let l = v.beta
                                 * fc
                                 * (cs.we / cs.pdf * w * s.strategies.keep(Strategies::CAMERA));
                             stats.shadow_rays += 1;
-                            let ray = sh.sp.spawn_ray_to(&lens_point(cam.eye, sh.sp.p - cam.eye));
+                            let ray = sh
+                                .sp
+                                .spawn_ray_to(&lens_point(cs.p_lens, sh.sp.p - cs.p_lens));
                             if l != Rgb::ZERO && !scene.occluded(&ray) {
                                 let (x, y) = (cs.raster.x as u32, cs.raster.y as u32);
                                 out.splats.push((y * cam.width + x, l));
@@ -610,14 +613,15 @@ pub fn weight_connect(
     )
 }
 
-/// Light vertex `sh` (state `light`) connected to the eye.
+/// Light vertex `sh` (state `light`) connected to lens point `p_lens`.
 pub fn weight_camera(
     camera: &crate::camera::Camera,
     sh: &Shading,
+    p_lens: Vec3,
     light: &SubpathMis,
     f: &MisFactors,
 ) -> f32 {
-    let d = camera.eye - sh.sp.p;
+    let d = p_lens - sh.sp.p;
     let d2 = d.length_squared();
     let wi = d / d2.sqrt();
     let rev = sh.material.pdf_rev(

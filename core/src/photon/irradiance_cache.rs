@@ -252,7 +252,8 @@ impl IrradianceCache {
                 .par_iter()
                 .map(|&(x, y)| {
                     let mut stats = TileStats::default();
-                    let ray = cam.generate_ray(x, y, glam::Vec2::splat(0.5));
+                    let ray =
+                        cam.generate_ray(x, y, glam::Vec2::splat(0.5), glam::Vec2::splat(0.5));
                     let Some(hit) = scene.intersect(&ray) else {
                         return (None, stats);
                     };

@@ -434,6 +434,19 @@ fn camera(ctx: &Ctx, c: &CameraDesc) -> Result<(Camera, DVec3), SceneError> {
     if c.width == 0 || c.height == 0 {
         return Err(ctx.err("camera", "width and height must be ≥ 1"));
     }
+    if !(c.aperture_radius.is_finite() && c.aperture_radius >= 0.0) {
+        return Err(ctx.err(
+            "camera.aperture_radius",
+            format!("must be ≥ 0 (got {})", c.aperture_radius),
+        ));
+    }
+    let focus_distance = c.focus_distance.unwrap_or((target - eye).length());
+    if !(focus_distance.is_finite() && focus_distance > 0.0) {
+        return Err(ctx.err(
+            "camera.focus_distance",
+            format!("must be > 0 (got {focus_distance})"),
+        ));
+    }
     // Camera-relative rendering: world positions are computed in f64 and stored relative to
     // the eye, so a scene far from the world origin keeps full f32 precision where it is seen.
     let origin = eye.as_dvec3();
@@ -444,7 +457,8 @@ fn camera(ctx: &Ctx, c: &CameraDesc) -> Result<(Camera, DVec3), SceneError> {
         c.fov_deg,
         c.width,
         c.height,
-    );
+    )
+    .with_lens(c.aperture_radius, focus_distance);
     Ok((camera, origin))
 }
 

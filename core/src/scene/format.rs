@@ -32,6 +32,17 @@ pub struct CameraDesc {
     pub fov_deg: f32,
     pub width: u32,
     pub height: u32,
+    /// Thin-lens aperture radius in scene units; 0 (the default) is a pinhole.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub aperture_radius: f32,
+    /// Distance from the eye to the plane in focus, along the view axis; by default the
+    /// distance to `target`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub focus_distance: Option<f32>,
+}
+
+fn is_zero(x: &f32) -> bool {
+    *x == 0.0
 }
 
 fn default_up() -> Vec3 {
