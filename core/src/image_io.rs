@@ -98,6 +98,74 @@ pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>), ImageError> {
     Ok((w as u32, h as u32, px))
 }
 
+/// Decodes an image file's bytes to linear RGB, row 0 at the top: OpenEXR and Radiance HDR
+/// as stored (linear), PNG and JPEG as sRGB-encoded (decoded to linear). Alpha is dropped.
+pub fn decode_linear(bytes: &[u8]) -> Result<(u32, u32, Vec<Rgb>), String> {
+    if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
+        use exr::prelude::{ReadChannels, ReadLayers};
+        let img = exr::prelude::read()
+            .no_deep_data()
+            .largest_resolution_level()
+            .rgba_channels(
+                |res, _| {
+                    (
+                        res.width(),
+                        res.height(),
+                        vec![Rgb::ZERO; res.width() * res.height()],
+                    )
+                },
+                |(w, _, px): &mut (usize, usize, Vec<Rgb>),
+                 pos,
+                 (r, g, b, _a): (f32, f32, f32, f32)| {
+                    px[pos.y() * *w + pos.x()] = Rgb::new(r, g, b);
+                },
+            )
+            .first_valid_layer()
+            .all_attributes()
+            .from_buffered(std::io::Cursor::new(bytes))
+            .map_err(|e| format!("not a readable OpenEXR image: {e}"))?;
+        let (w, h, px) = img.layer_data.channel_data.pixels;
+        return Ok((w as u32, h as u32, px));
+    }
+    let format = image::guess_format(bytes).map_err(|_| {
+        "not an image this build reads (OpenEXR, Radiance HDR, PNG or JPEG)".to_string()
+    })?;
+    let linear = match format {
+        image::ImageFormat::Hdr => true,
+        image::ImageFormat::Png | image::ImageFormat::Jpeg => false,
+        other => {
+            return Err(format!(
+                "{other:?} images are not read (OpenEXR, Radiance HDR, PNG or JPEG)"
+            ))
+        }
+    };
+    let img = image::load_from_memory_with_format(bytes, format)
+        .map_err(|e| format!("cannot decode the {format:?} image: {e}"))?
+        .to_rgb32f();
+    let (w, h) = img.dimensions();
+    let px = img
+        .pixels()
+        .map(|p| {
+            let c = Rgb::from(p.0);
+            if linear {
+                c
+            } else {
+                Rgb::new(srgb_decode(c.x), srgb_decode(c.y), srgb_decode(c.z))
+            }
+        })
+        .collect();
+    Ok((w, h, px))
+}
+
+/// The sRGB transfer function's inverse, for values in [0, 1].
+pub fn srgb_decode(s: f32) -> f32 {
+    if s <= 0.040_45 {
+        s / 12.92
+    } else {
+        ((s + 0.055) / 1.055).powf(2.4)
+    }
+}
+
 fn srgb_encode(v: f32) -> u8 {
     let v = if v.is_finite() {
         v.clamp(0.0, 1.0)

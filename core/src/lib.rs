@@ -5,6 +5,7 @@
 pub mod accel;
 pub mod camera;
 pub mod effects;
+pub mod envmap;
 pub mod film;
 pub mod geometry;
 pub mod image_io;

@@ -11,6 +11,7 @@
 //! `pdf_pos = 1`, a delta in direction (directional) `pdf_dir = 1`; the flags in
 //! `EmissionSample` say which.
 
+use crate::envmap::EnvMap;
 use crate::geometry::{sphere_point, triangle_point, Primitive, Ray, Shape, SurfacePoint};
 use crate::math::{
     sample_cosine_hemisphere, sample_uniform_cone, sample_uniform_disk_concentric,
@@ -49,6 +50,13 @@ pub enum Light {
     Directional {
         w: Vec3,
         irradiance: Rgb,
+        center: Vec3,
+        radius: f32,
+    },
+    /// Light from infinitely far away in every direction; emission leaves a disk of the scene's
+    /// bounding sphere's radius facing the sampled direction, as for `Directional`.
+    Environment {
+        map: std::sync::Arc<EnvMap>,
         center: Vec3,
         radius: f32,
     },
@@ -133,7 +141,13 @@ impl AreaLight {
 
 impl Light {
     pub fn is_delta(&self) -> bool {
-        !matches!(self, Light::Area(_))
+        !matches!(self, Light::Area(_) | Light::Environment { .. })
+    }
+
+    /// Infinitely far away (directional, environment): light paths start on a disk, and a
+    /// path's first segment has no distance to convert densities by.
+    pub fn is_infinite(&self) -> bool {
+        matches!(self, Light::Directional { .. } | Light::Environment { .. })
     }
 
     /// Total emitted power Φ in watts, per channel.
@@ -156,6 +170,8 @@ impl Light {
             Light::Directional {
                 irradiance, radius, ..
             } => *irradiance * (PI * radius * radius),
+            // Each direction's radiance through the disk facing it: π R² ∫ Le dω.
+            Light::Environment { map, radius, .. } => map.integral() * (PI * radius * radius),
         }
     }
 
@@ -255,6 +271,36 @@ impl Light {
                     delta: true,
                 })
             }
+            Light::Environment { map, radius, .. } => {
+                let (wi, pdf) = map.sample(u)?;
+                let li = map.le(wi);
+                if li == Rgb::ZERO {
+                    return None;
+                }
+                let far = r.p + wi * (2.0 * radius + r.p.abs().max_element());
+                let p_light = SurfacePoint {
+                    p: far,
+                    p_err: Vec3::ZERO,
+                    ng: -wi,
+                    ns: -wi,
+                };
+                Some(LightSample {
+                    wi,
+                    li,
+                    pdf,
+                    p_light,
+                    delta: false,
+                })
+            }
+        }
+    }
+
+    /// The environment's radiance arriving from direction `w` and the solid-angle density
+    /// with which `sample_li` picks that direction; zero for every other light.
+    pub fn environment(&self, w: Vec3) -> (Rgb, f32) {
+        match self {
+            Light::Environment { map, .. } => (map.le(w), map.pdf(w)),
+            _ => (Rgb::ZERO, 0.0),
         }
     }
 
@@ -287,6 +333,9 @@ impl Light {
             }
             Light::Area(a) => (a.pdf_point(), a.pdf_dir(n, ray.d.normalize())),
             Light::Directional { radius, .. } => (1.0 / (PI * radius * radius), 1.0),
+            Light::Environment { map, radius, .. } => {
+                (1.0 / (PI * radius * radius), map.pdf(-ray.d.normalize()))
+            }
         }
     }
 
@@ -385,6 +434,35 @@ impl Light {
                     delta_dir: true,
                 })
             }
+            Light::Environment {
+                map,
+                center,
+                radius,
+            } => {
+                // Direction first (the environment's density), then a point on the disk
+                // facing it, outside the bounding sphere.
+                let (wi, pdf_dir) = map.sample(rng.vec2())?;
+                let w = -wi;
+                let d = sample_uniform_disk_concentric(rng.vec2()) * *radius;
+                let f = Frame::from_z(w);
+                let o = *center - w * *radius + f.x * d.x + f.y * d.y;
+                let sp = SurfacePoint {
+                    p: o,
+                    p_err: Vec3::ZERO,
+                    ng: w,
+                    ns: w,
+                };
+                let pdf_pos = 1.0 / (PI * radius * radius);
+                Some(EmissionSample {
+                    ray: Ray::new(o, w),
+                    p: sp,
+                    beta: map.le(wi) / (pdf_pos * pdf_dir),
+                    pdf_pos,
+                    pdf_dir,
+                    delta_pos: false,
+                    delta_dir: false,
+                })
+            }
         }
     }
 }
@@ -392,6 +470,7 @@ impl Light {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::math::luminance;
     use crate::rng::Domain;
 
     /// ∫ I(ω) dω over the sphere by midpoint quadrature in (cos θ, φ).
@@ -525,8 +604,49 @@ mod tests {
                 center: Vec3::ZERO,
                 radius: 2.0,
             },
+            Light::Environment {
+                map: std::sync::Arc::new(test_env()),
+                center: Vec3::new(0.5, 0.0, 0.0),
+                radius: 2.0,
+            },
         ];
         (lights, prims)
+    }
+
+    /// A 12 × 6 sky: a gradient and a black band, its zenith turned onto +z, where the
+    /// quadrature of `emission_densities_match_quadrature_and_sampling` has its pole (a
+    /// latitude-longitude density grows as 1 / sin θ toward the map's poles, which a grid
+    /// misaligned with them integrates with a 0.4% error; envmap.rs tests rotated maps).
+    fn test_env() -> EnvMap {
+        let (w, h) = (12, 6);
+        let texels = (0..w * h)
+            .map(|k| match (k % w, k / w) {
+                (_, 5) => Rgb::ZERO,
+                (i, j) => Rgb::new(0.3 + 0.1 * i as f32, 0.6, 1.0 - 0.15 * j as f32),
+            })
+            .collect();
+        let rot = glam::Mat3::from_rotation_z(0.4) * glam::Mat3::from_rotation_x(PI / 2.0);
+        EnvMap::image(w, h, texels, Rgb::splat(0.8), rot)
+    }
+
+    /// An environment's power is the mean flux its emitted rays carry: each ray's beta
+    /// (Le / (pdf_pos pdf_dir)) averages to π R² ∫ Le dω, what `phi` says.
+    #[test]
+    fn environment_phi_is_the_mean_photon_flux() {
+        let (lights, prims) = lights();
+        let l = lights.last().unwrap();
+        let mut rng = Rng::new(0, Domain::Test, 8, 0);
+        let n = 400_000;
+        let (mut sum, mut sum2) = (0.0f64, 0.0f64);
+        for _ in 0..n {
+            let x = luminance(l.sample_le(&mut rng, &prims).unwrap().beta) as f64;
+            sum += x;
+            sum2 += x * x;
+        }
+        let mean = sum / n as f64;
+        let se = ((sum2 / n as f64 - mean * mean) / n as f64).sqrt();
+        let phi = luminance(l.phi()) as f64;
+        assert!((mean - phi).abs() <= 4.0 * se, "{mean} ± {se} vs phi {phi}");
     }
 
     /// The emitted radiance (or intensity, or irradiance) of a sampled ray, computed from
@@ -536,6 +656,7 @@ mod tests {
             Light::Point { .. } | Light::Spot { .. } => l.intensity(e.ray.d),
             Light::Area(a) => a.le(e.p.ng, e.ray.d) * e.p.ng.dot(e.ray.d).abs(),
             Light::Directional { irradiance, .. } => *irradiance,
+            Light::Environment { map, .. } => map.le(-e.ray.d),
         }
     }
 

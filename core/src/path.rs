@@ -48,11 +48,15 @@ impl PathVertex<'_> {
 
 /// What the visitor sees.
 pub enum Event<'v, 'a> {
-    /// The ray left the scene carrying `beta`.
+    /// The ray left the scene carrying `beta`. `pdf_dir`: the solid-angle density its
+    /// direction was sampled with (0 for the walk's first ray, whose density the caller
+    /// knows, and after a delta lobe, with `delta` set).
     Escaped {
         ray: &'v Ray,
         beta: Rgb,
         bounces: u32,
+        pdf_dir: f32,
+        delta: bool,
     },
     Vertex(&'v PathVertex<'a>),
 }
@@ -105,6 +109,8 @@ pub fn walk<'a>(
                     ray: &ray,
                     beta,
                     bounces,
+                    pdf_dir: if delta_in { 0.0 } else { pdf_dir },
+                    delta: delta_in,
                 },
                 rng,
             );

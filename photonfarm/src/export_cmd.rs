@@ -9,6 +9,7 @@ use photonfarm_core::light::Light;
 use photonfarm_core::materials::{
     Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic,
 };
+use photonfarm_core::scene::format::LightDesc;
 use photonfarm_core::scene::{build, parse, DirAssets};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
@@ -57,7 +58,7 @@ pub fn run(a: ExportArgs) -> Result<()> {
         .with_context(|| format!("cannot read scene file {name}"))?;
     let desc = parse(&src, &name)?;
     let dir = a.scene.parent().map(Path::to_path_buf).unwrap_or_default();
-    let scene = build(&desc, &name, &DirAssets(dir))?;
+    let scene = build(&desc, &name, &DirAssets(dir.clone()))?;
     let o = scene.world_origin;
     let world = |p: photonfarm_core::Vec3| {
         let w = o + p.as_dvec3();
@@ -111,8 +112,26 @@ pub fn run(a: ExportArgs) -> Result<()> {
             Light::Directional { w, irradiance, .. } => Some(
                 json!({"directional": {"direction": [w.x, w.y, w.z], "irradiance": rgb(*irradiance)}}),
             ),
-            Light::Area(_) => None,
+            // Written from the description below (its file and rotation).
+            Light::Area(_) | Light::Environment { .. } => None,
         })
+        .chain(desc.lights.iter().filter_map(|l| match l {
+            LightDesc::Environment {
+                radiance,
+                map,
+                scale,
+                transform,
+            } => {
+                let m = photonfarm_core::scene::transform_matrix(transform).ok()?;
+                let r = glam::Mat3::from_mat4(m);
+                let map = map.as_ref().map(|f| dir.join(f).display().to_string());
+                Some(json!({"environment": {
+                    "radiance": radiance.map(rgb), "map": map, "scale": rgb(*scale),
+                    "to_world": r.transpose().to_cols_array_2d(),
+                }}))
+            }
+            _ => None,
+        }))
         .collect();
     let materials: serde_json::Map<String, Value> = scene
         .material_names

@@ -283,10 +283,13 @@ pub fn li(
         rng,
         None,
         |ev, rng| match ev {
-            Event::Escaped { beta, bounces, .. } => {
+            Event::Escaped {
+                ray, beta, bounces, ..
+            } => {
                 stats.bounce_rays += (bounces > 0) as u64;
+                // Only the eye and specular bounces come before: the environment in full.
                 if terms.direct {
-                    l += beta * scene.background;
+                    l += beta * (scene.background + scene.escaped(ray.d).0);
                 }
                 Step::Stop
             }

@@ -180,9 +180,12 @@ pub fn li(
         rng,
         None,
         |ev, _| match ev {
-            Event::Escaped { beta, bounces, .. } => {
+            Event::Escaped {
+                ray, beta, bounces, ..
+            } => {
                 stats.bounce_rays += (bounces > 0) as u64;
-                l += beta * scene.background;
+                // Only the eye and specular bounces come before: the environment in full.
+                l += beta * (scene.background + scene.escaped(ray.d).0);
                 Step::Stop
             }
             Event::Vertex(v) => {

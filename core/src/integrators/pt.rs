@@ -43,9 +43,25 @@ pub fn li(scene: &Scene, ray: Ray, max_depth: u32, rng: &mut Rng, stats: &mut Ti
         rng,
         None,
         |ev, rng| match ev {
-            Event::Escaped { beta, bounces, .. } => {
+            Event::Escaped {
+                ray,
+                beta,
+                bounces,
+                pdf_dir,
+                delta,
+            } => {
                 stats.bounce_rays += (bounces > 0) as u64;
                 l += beta * scene.background;
+                // The environment, weighted against the light sample of the previous vertex.
+                let (le, pdf_light) = scene.escaped(ray.d);
+                if le != Rgb::ZERO {
+                    let w = if bounces == 0 || delta {
+                        1.0
+                    } else {
+                        power_heuristic(pdf_dir, pdf_light)
+                    };
+                    l += beta * le * w;
+                }
                 Step::Stop
             }
             Event::Vertex(v) => {

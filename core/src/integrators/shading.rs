@@ -165,6 +165,11 @@ pub fn direct_lighting(scene: &Scene, sh: &Shading, rng: &mut Rng, stats: &mut T
             let pdf_light = light_pdf(scene, sh.sp.p, &hit);
             l += f * le * (power_heuristic(bs.pdf, pdf_light) / bs.pdf);
         }
+    } else {
+        let (le, pdf_light) = scene.escaped(wi);
+        if le != Rgb::ZERO {
+            l += f * le * (power_heuristic(bs.pdf, pdf_light) / bs.pdf);
+        }
     }
     l
 }

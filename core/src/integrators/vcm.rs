@@ -365,28 +365,42 @@ pub fn arrive(
     }
     let dir = d / d2.sqrt();
     let cos_in = v.hit.sp.ng.dot(dir).abs();
-    match prev {
-        Prev::Start { infinite, .. } => {
-            mis.arrive((!infinite).then_some(d2), cos_in);
-            return cos_in > 0.0;
-        }
-        Prev::Scattered { sh, delta } => {
-            let cos_out = sh.sp.ng.dot(dir).abs();
-            if *delta {
-                mis.scatter_delta(cos_out);
-            } else {
-                let wi = sh.frame.to_local(dir);
-                let pdf_fwd = sh.material.pdf(sh.wo_local, wi, mode);
-                if pdf_fwd.is_nan() || pdf_fwd <= 0.0 {
-                    return false;
-                }
-                let pdf_rev = sh.material.pdf_rev(sh.wo_local, wi, mode);
-                mis.scatter(cos_out, pdf_fwd, pdf_rev, f);
-            }
-        }
+    if let Prev::Start { infinite, .. } = prev {
+        mis.arrive((!infinite).then_some(d2), cos_in);
+        return cos_in > 0.0;
+    }
+    if !leave(mis, prev, dir, mode, f) {
+        return false;
     }
     mis.arrive(Some(d2), cos_in);
     cos_in > 0.0
+}
+
+/// The scattering half of `arrive`: updates `mis` for leaving `prev` in direction `dir`
+/// (nothing at the path's start); false if the density of that direction is zero.
+fn leave(
+    mis: &mut SubpathMis,
+    prev: &Prev,
+    dir: Vec3,
+    mode: TransportMode,
+    f: &MisFactors,
+) -> bool {
+    let Prev::Scattered { sh, delta } = prev else {
+        return true;
+    };
+    let cos_out = sh.sp.ng.dot(dir).abs();
+    if *delta {
+        mis.scatter_delta(cos_out);
+    } else {
+        let wi = sh.frame.to_local(dir);
+        let pdf_fwd = sh.material.pdf(sh.wo_local, wi, mode);
+        if pdf_fwd.is_nan() || pdf_fwd <= 0.0 {
+            return false;
+        }
+        let pdf_rev = sh.material.pdf_rev(sh.wo_local, wi, mode);
+        mis.scatter(cos_out, pdf_fwd, pdf_rev, f);
+    }
+    true
 }
 
 /// What tracing one light path left: its vertices and its splats (pixel, contribution).
@@ -421,7 +435,7 @@ fn trace_light(
     let mut state = SubpathMis::light(&emission, f);
     let mut prev = Prev::Start {
         p: e.p.p,
-        infinite: matches!(light, Light::Directional { .. }),
+        infinite: light.is_infinite(),
     };
     let cam = &scene.camera;
     let connects = s.mode.connects();
@@ -571,9 +585,10 @@ pub fn weight_direct(
         .pdf_rev(sh.wo_local, wi, TransportMode::Radiance);
     let cos_x = sh.sp.ng.dot(ls.wi).abs();
     let (pdf_pos, pdf_dir) = light.pdf_le(&Ray::new(ls.p_light.p, -ls.wi), ls.p_light.ng);
-    let emit_ratio = match light {
-        Light::Directional { .. } => pdf_pos * cos_x,
-        _ => pdf_dir * cos_x / (ls.p_light.p - sh.sp.p).length_squared(),
+    let emit_ratio = if light.is_infinite() {
+        pdf_pos * cos_x
+    } else {
+        pdf_dir * cos_x / (ls.p_light.p - sh.sp.p).length_squared()
     };
     let pdf_light = (!ls.delta).then_some(pmf * ls.pdf);
     mis::direct_weight(cam, pdf_bsdf, pdf_rev, pdf_light, emit_ratio, f)
@@ -654,6 +669,16 @@ pub fn weight_merge(
 pub fn emission(light: &Light, pmf: f32, p: &SurfacePoint, w: Vec3) -> Emission {
     // Delta positions and directions have density 1 here (pdf_le says so).
     let (pdf_pos, pdf_dir) = light.pdf_le(&Ray::new(p.p, w), p.ng);
+    if let Light::Environment { .. } = light {
+        // Light sampling picks the environment's direction (solid angle); emission adds the
+        // disk's point. Its disk faces the direction (cos 1), and escaped camera paths hit it.
+        return Emission {
+            pdf_direct: pmf * pdf_dir,
+            pdf_emit: pmf * pdf_pos * pdf_dir,
+            cos_light: 1.0,
+            hittable: true,
+        };
+    }
     Emission {
         pdf_direct: pmf * if light.is_delta() { 1.0 } else { pdf_pos },
         pdf_emit: pmf * pdf_pos * pdf_dir,
@@ -664,6 +689,23 @@ pub fn emission(light: &Light, pmf: f32, p: &SurfacePoint, w: Vec3) -> Emission 
         },
         hittable: matches!(light, Light::Area(_)),
     }
+}
+
+/// A camera path (state `cam` at its last vertex, `prev`) escapes in direction `w` to the
+/// environment: the weight of that strategy against light sampling, connections and merges
+/// of the same path. No arrival update: an infinite light's point has no distance or cosine.
+pub fn weight_escape(scene: &Scene, prev: &Prev, w: Vec3, cam: &SubpathMis, f: &MisFactors) -> f32 {
+    let Some(k) = scene.environment else {
+        return 0.0;
+    };
+    let mut cam = *cam;
+    if !leave(&mut cam, prev, w, TransportMode::Radiance, f) {
+        return 0.0;
+    }
+    let light = &scene.lights[k as usize];
+    let (pdf_pos, pdf_dir) = light.pdf_le(&Ray::new(Vec3::ZERO, -w), -w);
+    let pdf_direct = scene.light_distr.pmf(k as usize) * pdf_dir;
+    mis::emission_weight(&cam, pdf_direct, pdf_direct * pdf_pos)
 }
 
 /// Light sampling at a camera vertex, MIS-weighted against the other strategies.
@@ -810,10 +852,23 @@ pub fn li(
     };
     walk(scene, ray, Rgb::ONE, 0.0, &cfg, rng, None, |ev, rng| {
         let v = match ev {
-            Event::Escaped { beta, bounces, .. } => {
+            Event::Escaped {
+                ray, beta, bounces, ..
+            } => {
                 stats.bounce_rays += (bounces > 0) as u64;
                 // The background is no light: only camera paths find it.
                 l += beta * scene.background * keep(Strategies::EMISSION);
+                let (le, _) = scene.escaped(ray.d);
+                if le != Rgb::ZERO {
+                    let w = if bounces == 0 || (!mode.connects() && specular_path) {
+                        1.0
+                    } else if !mode.connects() {
+                        0.0
+                    } else {
+                        weight_escape(scene, &prev, ray.d.normalize(), &state, f)
+                    };
+                    l += beta * le * (w * keep(Strategies::EMISSION));
+                }
                 return Step::Stop;
             }
             Event::Vertex(v) => v,

@@ -175,11 +175,35 @@ impl Projection {
                     .sum();
                 sum / n as f32
             }
-            Light::Directional { radius, .. } => {
+            Light::Directional { radius, .. } | Light::Environment { radius, .. } => {
                 let covered: f32 = self.targets.iter().map(|t| t.radius * t.radius).sum();
                 (covered / (radius * radius)).min(1.0)
             }
         }
+    }
+
+    /// A point on the emitting disk of an infinite light travelling along `w` (centre
+    /// `center − w·radius`) inside the targets' shadows on it, and its area density.
+    fn disk_point(&self, w: Vec3, center: Vec3, radius: f32, rng: &mut Rng) -> (Vec3, f32) {
+        let f = Frame::from_z(w);
+        // Each target's shadow on the emitting disk's plane, in the disk's frame.
+        let disks = || {
+            self.targets.iter().map(|t| {
+                let d = t.center - center;
+                (Vec2::new(d.dot(f.x), d.dot(f.y)), t.radius)
+            })
+        };
+        let total: f32 = disks().map(|(_, r)| PI * r * r).sum();
+        let (j, (c, r)) = pick_by_weight(disks().map(|d| (d, PI * d.1 * d.1)), rng.f32() * total);
+        let x = c + sample_uniform_disk_concentric(rng.vec2()) * r;
+        let containing = 1 + disks()
+            .enumerate()
+            .filter(|&(k, (c, r))| k != j && (x - c).length_squared() <= r * r)
+            .count();
+        (
+            center - w * radius + f.x * x.x + f.y * x.y,
+            containing as f32 / total,
+        )
     }
 
     /// The total solid angle of the targets' cones from `o`; None when `o` is inside one.
@@ -273,27 +297,23 @@ impl Projection {
                 center,
                 radius,
             } => {
-                let f = Frame::from_z(*w);
-                // Each target's shadow on the emitting disk's plane, in the disk's frame.
-                let disks = || {
-                    self.targets.iter().map(|t| {
-                        let d = t.center - *center;
-                        (Vec2::new(d.dot(f.x), d.dot(f.y)), t.radius)
-                    })
-                };
-                let total: f32 = disks().map(|(_, r)| PI * r * r).sum();
-                let (j, (c, r)) =
-                    pick_by_weight(disks().map(|d| (d, PI * d.1 * d.1)), rng.f32() * total);
-                let x = c + sample_uniform_disk_concentric(rng.vec2()) * r;
-                let containing = 1 + disks()
-                    .enumerate()
-                    .filter(|&(k, (c, r))| k != j && (x - c).length_squared() <= r * r)
-                    .count();
-                let pdf_area = containing as f32 / total;
-                let o = *center - *w * *radius + f.x * x.x + f.y * x.y;
+                let (o, pdf_area) = self.disk_point(*w, *center, *radius, rng);
                 let mut e = point(o, *w, *irradiance / pdf_area, 1.0);
                 e.pdf_pos = pdf_area;
                 (e.delta_pos, e.delta_dir) = (false, true);
+                Some(e)
+            }
+            Light::Environment {
+                map,
+                center,
+                radius,
+            } => {
+                // The environment's direction density, then the disk facing it as above.
+                let (wi, pdf_dir) = map.sample(rng.vec2())?;
+                let (o, pdf_area) = self.disk_point(-wi, *center, *radius, rng);
+                let mut e = point(o, -wi, map.le(wi) / (pdf_area * pdf_dir), pdf_dir);
+                e.pdf_pos = pdf_area;
+                e.delta_pos = false;
                 Some(e)
             }
         }

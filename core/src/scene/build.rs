@@ -6,6 +6,7 @@ use super::format::*;
 use super::{AssetSource, Object, Scene, SceneError};
 use crate::accel::Bvh;
 use crate::camera::Camera;
+use crate::envmap::EnvMap;
 use crate::geometry::{Primitive, Shape};
 use crate::light::{AreaLight, Light};
 use crate::materials::{
@@ -382,8 +383,8 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
             &format!("lights[{i}]"),
             l,
             &to_render,
-            center,
-            radius,
+            (center, radius),
+            assets,
         )?);
     }
     let powers: Vec<f32> = lights
@@ -394,6 +395,19 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     let background = ctx.colour("background", desc.background.unwrap_or(Vec3::ZERO))?;
 
     let emitter_bounds = emitter_bounds(&bvh, &lights);
+    let environments: Vec<usize> = (0..lights.len())
+        .filter(|&k| matches!(lights[k], Light::Environment { .. }))
+        .collect();
+    if environments.len() > 1 {
+        return Err(ctx.err("lights", "more than one environment light"));
+    }
+    let environment = environments.first().map(|&k| k as u32);
+    if environment.is_some() && background != Vec3::ZERO {
+        return Err(ctx.err(
+            "background",
+            "an environment light is what escaped rays see; remove `background`",
+        ));
+    }
     Ok(Scene {
         camera,
         materials,
@@ -403,6 +417,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         lights,
         light_distr,
         emitter_bounds,
+        environment,
         background,
         bounds,
         bvh_build_seconds,
@@ -654,8 +669,8 @@ fn light(
     f: &str,
     l: &LightDesc,
     to_render: &impl Fn(DVec3) -> Vec3,
-    center: Vec3,
-    radius: f32,
+    (center, radius): (Vec3, f32),
+    assets: &dyn AssetSource,
 ) -> Result<Light, SceneError> {
     Ok(match l {
         LightDesc::Point {
@@ -708,5 +723,66 @@ fn light(
             center,
             radius,
         },
+        LightDesc::Environment {
+            radiance,
+            map,
+            scale,
+            transform: t,
+        } => {
+            let f = format!("{f}.environment");
+            let scale = ctx.colour(&format!("{f}.scale"), *scale)?;
+            let m = Mat3::from_mat4(transform(ctx, &format!("{f}.transform"), t)?);
+            // Only a rotation turns a sky: its columns must be orthonormal and right-handed.
+            let err = (m.transpose() * m - Mat3::IDENTITY)
+                .to_cols_array()
+                .iter()
+                .fold(0.0f32, |a, x| a.max(x.abs()));
+            if err > 1e-3 || m.determinant() < 0.0 {
+                return Err(ctx.err(
+                    format!("{f}.transform"),
+                    "an environment can only be rotated (no scale, shear or mirror)",
+                ));
+            }
+            let env = match (radiance, map) {
+                (Some(r), None) => {
+                    EnvMap::constant(ctx.colour(&format!("{f}.radiance"), *r)? * scale)
+                }
+                (None, Some(file)) => {
+                    let field = format!("{f}.map");
+                    let bytes = assets.read(file).map_err(|e| ctx.err(&field, e))?;
+                    let (w, h, texels) = crate::image_io::decode_linear(&bytes)
+                        .map_err(|e| ctx.err(&field, format!("{file}: {e}")))?;
+                    if let Some(k) = texels
+                        .iter()
+                        .position(|t| !t.is_finite() || t.min_element() < 0.0)
+                    {
+                        return Err(ctx.err(
+                            &field,
+                            format!(
+                                "{file}: texel ({}, {}) is {} (must be finite and ≥ 0)",
+                                k % w as usize,
+                                k / w as usize,
+                                texels[k]
+                            ),
+                        ));
+                    }
+                    if w == 0 || h == 0 {
+                        return Err(ctx.err(&field, format!("{file}: the image is empty")));
+                    }
+                    EnvMap::image(w as usize, h as usize, texels, scale, m)
+                }
+                _ => {
+                    return Err(ctx.err(
+                        &f,
+                        "give exactly one of `radiance` (constant) and `map` (an image file)",
+                    ))
+                }
+            };
+            Light::Environment {
+                map: std::sync::Arc::new(env),
+                center,
+                radius,
+            }
+        }
     })
 }

@@ -420,4 +420,21 @@ pub enum LightDesc {
     },
     /// Distant light travelling along `direction`; `irradiance` in W·m⁻² on a surface facing it.
     Directional { direction: Vec3, irradiance: Vec3 },
+    /// Light from every direction, infinitely far away: a constant `radiance`, or an
+    /// equirectangular `map` (OpenEXR, or Radiance `.hdr`; linear) times `scale`, turned by
+    /// the rotation `transform`. At most one per scene.
+    Environment {
+        #[serde(default)]
+        radiance: Option<Vec3>,
+        #[serde(default)]
+        map: Option<String>,
+        #[serde(default = "one_vec")]
+        scale: Vec3,
+        #[serde(default)]
+        transform: Option<TransformDesc>,
+    },
+}
+
+fn one_vec() -> Vec3 {
+    Vec3::ONE
 }

@@ -84,6 +84,8 @@ pub struct Scene {
     pub light_distr: Distribution1D,
     /// A padded box around each area light (`may_hit_emitter`).
     pub emitter_bounds: Vec<(Vec3, Vec3)>,
+    /// The index in `lights` of the environment light, if there is one.
+    pub environment: Option<u32>,
     pub background: Rgb,
     pub bounds: (Vec3, Vec3),
     pub bvh_build_seconds: f64,
@@ -101,6 +103,19 @@ pub struct Intersection {
 }
 
 impl Scene {
+    /// The environment's radiance arriving along an escaped ray's direction `w`, and light
+    /// sampling's solid-angle density of that direction (the light pick included): what a
+    /// BSDF-sampled ray that leaves the scene weighs against. Zero without an environment.
+    pub fn escaped(&self, w: Vec3) -> (Rgb, f32) {
+        match self.environment {
+            Some(k) => {
+                let (le, pdf) = self.lights[k as usize].environment(w.normalize());
+                (le, self.light_distr.pmf(k as usize) * pdf)
+            }
+            None => (Rgb::ZERO, 0.0),
+        }
+    }
+
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
         let Hit { prim, rec } = self.bvh.intersect(ray)?;
         let p = &self.bvh.prims[prim as usize];
@@ -118,6 +133,9 @@ impl Scene {
     /// Conservative: boxes are padded by 1e-4 of their coordinates, and an axis whose slab
     /// arithmetic is undefined (0 × ∞) does not constrain.
     pub fn may_hit_emitter(&self, ray: &Ray) -> bool {
+        if self.environment.is_some() {
+            return true;
+        }
         let inv = ray.d.recip();
         self.emitter_bounds.iter().any(|&(lo, hi)| {
             let (mut t_near, mut t_far) = (f32::NEG_INFINITY, f32::INFINITY);
@@ -170,6 +188,11 @@ impl Scene {
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         build(&desc, &name, &DirAssets(dir))
     }
+}
+
+/// The matrix of a transform description, validated as the scene builder validates it.
+pub fn transform_matrix(t: &Option<format::TransformDesc>) -> Result<Mat4, SceneError> {
+    build::transform(&build::Ctx { file: "" }, "transform", t)
 }
 
 /// Parses scene JSON into its typed description; errors carry line, column and field path.
@@ -232,9 +255,11 @@ impl SceneDesc {
                     fix(target);
                     *intensity *= s * s;
                 }
-                LightDesc::Directional { .. } => {}
+                LightDesc::Directional { .. } | LightDesc::Environment { .. } => {}
             }
         }
+        d.camera.aperture_radius *= s;
+        d.camera.focus_distance = d.camera.focus_distance.map(|f| f * s);
         d
     }
 }
