@@ -4,8 +4,9 @@
 //! Mapping (Mitsuba 3's, so that imported scenes see the same sky): a world direction `w`
 //! (toward the environment) is turned into the map's frame by `to_local`; there, +Y is up and
 //! `u = atan2(x, −z) / 2π` (wrapped to [0, 1)), `v = acos(y) / π`, so row 0 is the zenith and
-//! the image's centre column looks along +Z. Texels are lit areas with their values at their
-//! centres, looked up bilinearly (wrapping in u, clamped in v).
+//! the image's centre column looks along +Z. Lookups are bilinear, as Mitsuba's: column i's
+//! value sits at u = (i + ½) / W (wrapping), row j's at v = j / (H − 1), so the first row is
+//! the zenith's value and the last the nadir's.
 //!
 //! Sampling: a piecewise-constant density over the texel grid, each cell weighted by the
 //! largest luminance that the bilinear lookup can reach inside it (its 3 × 3 neighbourhood) times
@@ -26,6 +27,8 @@ pub struct EnvMap {
     image: Option<Image>,
     /// The radiance of a constant environment; the image's scale otherwise.
     scale: Rgb,
+    /// ∫ Le dω, computed once (light selection and every emitted ray's power need it).
+    integral: Rgb,
 }
 
 #[derive(Clone, Debug)]
@@ -46,6 +49,7 @@ impl EnvMap {
             to_world: Mat3::IDENTITY,
             image: None,
             scale: radiance,
+            integral: radiance * (4.0 * PI),
         }
     }
 
@@ -78,16 +82,18 @@ impl EnvMap {
         }
         let columns: Vec<Distribution1D> = weights.chunks(width).map(Distribution1D::new).collect();
         let row_weights: Vec<f32> = columns.iter().map(|c| c.total() as f32).collect();
+        let image = Image {
+            width,
+            height,
+            texels,
+            rows: Distribution1D::new(&row_weights),
+            columns,
+        };
         EnvMap {
             to_local: to_world.transpose(),
             to_world,
-            image: Some(Image {
-                width,
-                height,
-                texels,
-                rows: Distribution1D::new(&row_weights),
-                columns,
-            }),
+            integral: image.integral() * scale,
+            image: Some(image),
             scale,
         }
     }
@@ -141,13 +147,17 @@ impl EnvMap {
         p_uv / (2.0 * PI * PI * sin_theta)
     }
 
-    /// ∫ Le(ω) dω over the sphere (the power through a unit disk facing each direction, summed),
-    /// by midpoint quadrature over the texels' bilinear lookups (exact for a constant).
+    /// ∫ Le(ω) dω over the sphere (the power through a unit disk facing each direction, summed).
     pub fn integral(&self) -> Rgb {
-        let Some(img) = &self.image else {
-            return self.scale * (4.0 * PI);
-        };
-        // 4 × 4 points per texel: the bilinear lookup varies inside a texel.
+        self.integral
+    }
+}
+
+impl Image {
+    /// ∫ lookup dω by midpoint quadrature, 4 × 4 points per texel (the bilinear lookup varies
+    /// inside a texel).
+    fn integral(&self) -> Rgb {
+        let img = self;
         let (nu, nv) = (img.width * 4, img.height * 4);
         let mut sum = glam::DVec3::ZERO;
         for j in 0..nv {
@@ -161,21 +171,19 @@ impl EnvMap {
             sum += row * sin_theta;
         }
         let du_dv = 1.0 / (nu * nv) as f64;
-        (sum * du_dv * 2.0 * (PI as f64) * (PI as f64)).as_vec3() * self.scale
+        (sum * du_dv * 2.0 * (PI as f64) * (PI as f64)).as_vec3()
     }
-}
 
-impl Image {
     fn texel(&self, i: i64, j: i64) -> Rgb {
         let i = i.rem_euclid(self.width as i64) as usize;
         let j = j.clamp(0, self.height as i64 - 1) as usize;
         self.texels[j * self.width + i]
     }
 
-    /// Bilinear lookup at (u, v) ∈ [0, 1]², texel centres at ((i + ½) / W, (j + ½) / H).
+    /// Bilinear lookup at (u, v) ∈ [0, 1]², texels at ((i + ½) / W, j / (H − 1)).
     fn lookup(&self, uv: Vec2) -> Rgb {
         let x = uv.x * self.width as f32 - 0.5;
-        let y = uv.y * self.height as f32 - 0.5;
+        let y = uv.y * self.height.saturating_sub(1) as f32;
         let (x0, y0) = (x.floor(), y.floor());
         let (fx, fy) = (x - x0, y - y0);
         let (i, j) = (x0 as i64, y0 as i64);

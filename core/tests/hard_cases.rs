@@ -1137,6 +1137,107 @@ mod hard_cases {
         }
     }
 
+    /// A diffuse sphere (ρ = 0.6) under a constant environment L = 1.5 and nothing else: a
+    /// convex surface sees only the sky, so its radiance is ρ L everywhere, and rays that miss
+    /// it read L. Every integrator, through its own use of the environment: light sampling and
+    /// escaped rays with MIS (pt, pm, bpt, vcm), photons shot from the scene-covering disk
+    /// (ppm, bpm, vcm's merges) and light paths connected to the camera (lt, which cannot see
+    /// the sky itself: its misses read 0). Means over the pixels wholly on or off the sphere,
+    /// 4 seeds, within 4 standard errors plus 1% for the consistent ones (merge disks on a
+    /// curved surface).
+    #[test]
+    fn sphere_under_a_constant_sky_for_every_integrator() {
+        use photonfarm_core::integrators::render_progressive;
+        use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
+        let src = r#"{
+          "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "fov_deg": 30, "width": 16, "height": 16 },
+          "render": { "spp": 16, "max_depth": 64, "integrator": { "pm": { "photons": 50000, "caustic_photons": 0 } } },
+          "materials": { "m": { "diffuse": { "albedo": [0.6, 0.6, 0.6] } } },
+          "objects": [ { "shape": { "sphere": { "radius": 0.5 } }, "material": "m" } ],
+          "lights": [ { "environment": { "radiance": [1.5, 1.5, 1.5] } } ]
+        }"#;
+        let base = desc(src);
+        let s0 = scene(&base);
+        // Pixels whose four corners all hit (or all miss) the sphere.
+        let cam = &s0.camera;
+        let corners = |x: u32, y: u32| {
+            [(0.0, 0.0), (1.0, 0.0), (0.0, 1.0), (1.0, 1.0)].map(|(u, v)| {
+                let ray = cam.generate_ray(x, y, glam::Vec2::new(u, v), glam::Vec2::ZERO);
+                s0.intersect(&ray).is_some()
+            })
+        };
+        let class: Vec<Option<bool>> = (0..16 * 16)
+            .map(|i| {
+                let c = corners(i % 16, i / 16);
+                if c.iter().all(|&h| h) {
+                    Some(true)
+                } else if c.iter().all(|&h| !h) {
+                    Some(false)
+                } else {
+                    None
+                }
+            })
+            .collect();
+        assert!(class.iter().filter(|c| **c == Some(true)).count() > 20);
+        for (name, integrator, consistent) in [
+            ("pm", base.render.integrator.clone(), false),
+            ("pt", IntegratorDesc::Pt(Default::default()), false),
+            ("lt", IntegratorDesc::Lt(Default::default()), false),
+            (
+                "ppm",
+                IntegratorDesc::Ppm(PpmDesc {
+                    photons: 20_000,
+                    ..Default::default()
+                }),
+                true,
+            ),
+            ("bpt", IntegratorDesc::Bpt(Default::default()), false),
+            ("bpm", IntegratorDesc::Bpm(Default::default()), true),
+            ("vcm", IntegratorDesc::Vcm(Default::default()), true),
+        ] {
+            let runs: Vec<(f64, f64)> = (0..4u64)
+                .map(|seed| {
+                    let mut d = base.clone();
+                    d.render.integrator = integrator.clone();
+                    d.render.seed = seed;
+                    let s = scene(&d);
+                    let st = settings(&d, &s);
+                    let p = render_progressive(&s, &st, &|done, _| done >= 4);
+                    let px = p.output.film.pixels();
+                    assert!(px.iter().all(|v| v.is_finite()), "{name}: non-finite pixel");
+                    let avg = |on: bool| {
+                        let v: Vec<f64> = px
+                            .iter()
+                            .zip(&class)
+                            .filter(|(_, c)| **c == Some(on))
+                            .map(|(p, _)| p.x as f64)
+                            .collect();
+                        v.iter().sum::<f64>() / v.len() as f64
+                    };
+                    (avg(true), avg(false))
+                })
+                .collect();
+            for (what, want, pick) in [
+                ("sphere", 0.6 * 1.5, 0usize),
+                ("sky", if name == "lt" { 0.0 } else { 1.5 }, 1),
+            ] {
+                let v: Vec<f64> = runs
+                    .iter()
+                    .map(|r| if pick == 0 { r.0 } else { r.1 })
+                    .collect();
+                let m = v.iter().sum::<f64>() / 4.0;
+                let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / 3.0;
+                let tol =
+                    4.0 * (var / 4.0).sqrt() + if consistent { 0.01 * want } else { 0.0 } + 1e-4;
+                eprintln!("constant sky, {name}, {what}: {m:.5} (seeds {v:.4?}), want {want}, tolerance {tol:.4}");
+                assert!(
+                    (m - want).abs() < tol,
+                    "{name} {what}: {m} vs {want} (tol {tol:.4})"
+                );
+            }
+        }
+    }
+
     // ---- Degenerate settings and inputs ----
 
     #[test]

@@ -290,8 +290,8 @@ fn pt_matches_mitsuba() {
 /// `lt` is unbiased too: the same z-test against the same references as `pt` (so the two
 /// match each other as well). Light tracing connects every light-path vertex to the camera, so
 /// it cannot render what the camera sees through a perfect specular surface (E S … L); on
-/// cornell-spheres it is compared on the blocks that see no glass or mirror
-/// (`blocks_seen_without_specular`), and it must render the caustics on the floor there.
+/// cornell-spheres it is compared on the blocks that see no glass or mirror (`blocks_where`),
+/// and it must render the caustics on the floor there.
 ///
 /// glossy-floor takes 4096 paths per pixel: its floor near the camera reflects the red wall,
 /// and a light path reaches that reflection only when its diffuse bounce off the wall lands
@@ -310,7 +310,7 @@ fn lt_matches_mitsuba() {
         desc.render.integrator =
             photonfarm_core::scene::format::IntegratorDesc::Lt(Default::default());
         desc.render.max_depth = 64;
-        let keep = blocks_seen_without_specular(&scene(&desc));
+        let keep = blocks_where(&scene(&desc), |m| !m.is_some_and(|m| m.is_delta()));
         let ours = ours(&desc, spp, seeds);
         assert_matches_on(
             &format!("{name} (lt)"),
@@ -321,39 +321,40 @@ fn lt_matches_mitsuba() {
     }
 }
 
-/// Blocks none of whose pixels sees a perfect specular surface first: 8 × 8 primary rays per
-/// pixel, and a pixel that sees one also marks its 8 neighbours (a sphere's rim can be thinner
-/// than the ray grid's spacing). Blocks with a marked pixel are dropped.
-fn blocks_seen_without_specular(s: &photonfarm_core::scene::Scene) -> Vec<bool> {
+/// Blocks all of whose pixels see only what `keep` accepts first (the material hit, None for
+/// a miss): 8 × 8 primary rays per pixel, and a pixel that sees anything else also marks its 8
+/// neighbours (a sphere's rim can be thinner than the ray grid's spacing). Blocks with a
+/// marked pixel are dropped.
+fn blocks_where(
+    s: &photonfarm_core::scene::Scene,
+    keep: impl Fn(Option<&photonfarm_core::materials::Material>) -> bool,
+) -> Vec<bool> {
     let n = RES as usize / B;
     let res = RES as usize;
-    let mut specular = vec![false; res * res];
+    let mut marked = vec![false; res * res];
     for y in 0..res {
         for x in 0..res {
-            specular[y * res + x] = (0..64).any(|i| {
+            marked[y * res + x] = (0..64).any(|i| {
                 let u = glam::Vec2::new((i % 8) as f32 + 0.5, (i / 8) as f32 + 0.5) / 8.0;
-                let ray = s
-                    .camera
-                    .generate_ray(x as u32, y as u32, u, glam::Vec2::splat(0.5));
-                s.intersect(&ray)
-                    .is_some_and(|hit| s.material(hit.object).is_delta())
+                let ray = s.camera.generate_ray(x as u32, y as u32, u, u);
+                !keep(s.intersect(&ray).map(|hit| s.material(hit.object)))
             });
         }
     }
-    let mut keep = vec![true; n * n];
+    let mut blocks = vec![true; n * n];
     for y in 0..res {
         for x in 0..res {
-            if specular[y * res + x] {
+            if marked[y * res + x] {
                 for (dx, dy) in (-1i64..=1).flat_map(|dx| (-1i64..=1).map(move |dy| (dx, dy))) {
                     let (px, py) = (x as i64 + dx, y as i64 + dy);
                     if (0..res as i64).contains(&px) && (0..res as i64).contains(&py) {
-                        keep[(py as usize / B) * n + px as usize / B] = false;
+                        blocks[(py as usize / B) * n + px as usize / B] = false;
                     }
                 }
             }
         }
     }
-    keep
+    blocks
 }
 
 /// `bpt` is unbiased: the same z-test as `pt` and `lt`, on the same four scenes (so the
@@ -409,6 +410,37 @@ fn thin_lens_matches_mitsuba() {
             &ours,
             &reference,
         );
+    }
+}
+
+/// An equirectangular sky (`tests/data/sky/`: a gradient, a ground and a sun, turned 30° about
+/// +Y; made by `tools/reference/make_sky.py`) over a diffuse floor, a diffuse ball and a rough
+/// conductor, against Mitsuba's `envmap` with the same file and rotation
+/// (`mitsuba-128.exr`, 16384 spp). pt finds the sky by light sampling and escaped rays under
+/// MIS, lt only by light paths shot from the scene-covering disk, bpt by all of them. lt
+/// cannot see the sky itself, and sees the conductor's reflection of the sun only through
+/// rare light paths whose block means are far from normal at 8 × 16 (one read 0.25 of the
+/// reference at 13.6σ; at 256 spp the conductor's blocks read 0.5–1.7 of pt's): it is
+/// compared where the camera sees diffuse surfaces only (122 of the 256 blocks). The test sees
+/// the mapping: the sky turned −30° instead of 30° reads mean z² 56,977 for pt.
+#[test]
+fn environment_map_matches_mitsuba() {
+    use photonfarm_core::scene::format::IntegratorDesc;
+    let reference = reference_file("sky", "mitsuba-128.exr", "mitsuba-128.exr.json", None);
+    for (name, integrator) in [
+        ("pt", IntegratorDesc::Pt(Default::default())),
+        ("lt", IntegratorDesc::Lt(Default::default())),
+        ("bpt", IntegratorDesc::Bpt(Default::default())),
+    ] {
+        let mut desc = data_scene("sky");
+        desc.render.integrator = integrator;
+        let keep = if name == "lt" {
+            blocks_where(&scene(&desc), |m| m.is_some_and(|m| m.is_lambertian()))
+        } else {
+            vec![true; (RES as usize / B).pow(2)]
+        };
+        let ours = ours(&desc, 16, 8);
+        assert_matches_on(&format!("sky ({name})"), &ours, &reference, &keep);
     }
 }
 

@@ -141,6 +141,16 @@ def to_mitsuba(ex, tmp, res, spp, sampler="independent"):
             d[f"light{k}"] = {"type": "point", "position": p["position"], "intensity": rgb(p["intensity"])}
         elif kind == "directional":
             d[f"light{k}"] = {"type": "directional", "direction": p["direction"], "irradiance": rgb(p["irradiance"])}
+        elif kind == "environment":
+            sc = p["scale"]
+            if p["map"] is None:
+                d[f"light{k}"] = {"type": "constant", "radiance": rgb([r * s for r, s in zip(p["radiance"], sc)])}
+            else:
+                if max(sc) != min(sc):
+                    raise Unmatched(f"light {k}: Mitsuba's envmap scale is one number, not {sc}")
+                rot = [list(row) + [0.0] for row in p["to_world"]] + [[0.0, 0.0, 0.0, 1.0]]
+                d[f"light{k}"] = {"type": "envmap", "filename": p["map"], "scale": float(sc[0]),
+                                  "to_world": mi.ScalarTransform4f(rot)}
         else:
             raise Unmatched(f"light {k} ({kind}): Mitsuba's spot falls off linearly, photonfarm's by smoothstep")
     return d

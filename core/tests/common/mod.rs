@@ -24,6 +24,23 @@ pub fn bundled(name: &str, res: u32) -> SceneDesc {
     d
 }
 
+/// The scene `core/tests/data/<dir>/scene.json`, its environment map's path made absolute (so
+/// that `scene` finds it).
+pub fn data_scene(dir: &str) -> SceneDesc {
+    use photonfarm_core::scene::format::LightDesc;
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data")
+        .join(dir);
+    let src = std::fs::read_to_string(dir.join("scene.json")).unwrap();
+    let mut d = parse(&src, "scene.json").unwrap();
+    for l in &mut d.lights {
+        if let LightDesc::Environment { map: Some(m), .. } = l {
+            *m = dir.join(&*m).display().to_string();
+        }
+    }
+    d
+}
+
 pub fn scene(desc: &SceneDesc) -> Scene {
     build(desc, "test", &DirAssets(scenes_dir())).unwrap_or_else(|e| panic!("{e}"))
 }
