@@ -1,7 +1,7 @@
 //! Client side of the job service, used by the CLI and the tests: bundle a scene
 //! file with its assets, submit it, watch it, fetch the result.
 
-use photonfarm_core::scene::format::{SceneDesc, ShapeDesc};
+use photonfarm_core::scene::format::SceneDesc;
 use photonfarm_core::scene::parse;
 use photonfarm_proto::convert::{check_asset_path, SceneBundle};
 use photonfarm_proto::v1::{self, coordinator_client::CoordinatorClient};
@@ -38,17 +38,15 @@ pub async fn connect_tls(
     )
 }
 
-/// Bundles a parsed scene (as it will render, overrides applied) with the mesh files it
-/// names, read relative to `dir`. Asset paths must stay inside `dir`.
+/// Bundles a parsed scene (as it will render, overrides applied) with the files it names
+/// (meshes, environment maps), read relative to `dir`. Asset paths must stay inside `dir`.
 pub fn bundle(desc: &SceneDesc, name: &str, dir: &Path) -> Result<SceneBundle, String> {
     let mut assets = BTreeMap::new();
-    for (i, o) in desc.objects.iter().enumerate() {
-        if let ShapeDesc::Mesh { file, .. } = &o.shape {
-            check_asset_path(file).map_err(|e| format!("objects[{i}].shape.mesh.file: {e}"))?;
-            let data = std::fs::read(dir.join(file))
-                .map_err(|e| format!("objects[{i}].shape.mesh.file: cannot read {file}: {e}"))?;
-            assets.insert(file.clone(), data);
-        }
+    for (field, file) in desc.asset_files() {
+        check_asset_path(file).map_err(|e| format!("{field}: {e}"))?;
+        let data = std::fs::read(dir.join(file))
+            .map_err(|e| format!("{field}: cannot read {file}: {e}"))?;
+        assets.insert(file.to_string(), data);
     }
     let scene_json = serde_json::to_string_pretty(desc).map_err(|e| e.to_string())?;
     Ok(SceneBundle {

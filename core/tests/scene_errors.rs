@@ -281,3 +281,53 @@ fn ply_meshes_render_as_their_obj_twins_and_bad_ply_is_rejected() {
     );
     std::fs::remove_dir_all(&dir).ok();
 }
+
+#[test]
+fn bad_environment_lights_are_refused_with_the_reason() {
+    let dir = std::env::temp_dir().join(format!("pf-env-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("notes.exr"), "this is not an image").unwrap();
+    let sky = dir.join("sky.exr");
+    photonfarm_core::image_io::write_exr(&sky, 4, 2, &[photonfarm_core::Rgb::ONE; 8]).unwrap();
+    let with = |light: &str| {
+        GOOD.replace(
+            r#"{ "point": { "position": [0, 2, 2], "intensity": [1, 1, 1] } }"#,
+            light,
+        )
+    };
+    let build_in = |src: &str| {
+        let desc = parse(src, "test.json").unwrap();
+        build(&desc, "test.json", &DirAssets(dir.clone()))
+    };
+    assert!(build_in(&with(r#"{ "environment": { "map": "sky.exr" } }"#)).is_ok());
+    let e = build_in(&with(r#"{ "environment": { "map": "notes.exr" } }"#))
+        .err()
+        .unwrap();
+    assert_eq!(e.field, "lights[0].environment.map");
+    assert!(
+        e.message.contains("notes.exr") && e.message.contains("not"),
+        "{e}"
+    );
+    let e = build_in(&with(r#"{ "environment": { "map": "missing.hdr" } }"#))
+        .err()
+        .unwrap();
+    assert!(e.message.contains("missing.hdr"), "{e}");
+    let e = build_in(&with(r#"{ "environment": { } }"#)).err().unwrap();
+    assert!(e.message.contains("exactly one"), "{e}");
+    let e = build_in(&with(
+        r#"{ "environment": { "radiance": [1, 1, 1], "transform": { "scale": [2, 2, 2] } } }"#,
+    ))
+    .err()
+    .unwrap();
+    assert_eq!(e.field, "lights[0].environment.transform");
+    let two = r#"{ "environment": { "radiance": [1, 1, 1] } }, { "environment": { "radiance": [1, 1, 1] } }"#;
+    let e = build_in(&with(two)).err().unwrap();
+    assert!(e.message.contains("more than one environment"), "{e}");
+    let e = build_in(
+        &with(r#"{ "environment": { "radiance": [1, 1, 1] } }"#)
+            .replace("\"materials\"", "\"background\": [1, 1, 1], \"materials\""),
+    )
+    .err()
+    .unwrap();
+    assert_eq!(e.field, "background");
+}

@@ -37,7 +37,12 @@ pub fn small_scene(res: u32) -> SceneDesc {
 }
 
 pub fn bundle_of(desc: &SceneDesc) -> SceneBundle {
-    photonfarm_coordinator::client::bundle(desc, "test-scene.json", &root().join("scenes")).unwrap()
+    bundle_in(desc, &root().join("scenes"))
+}
+
+/// A bundle of `desc` with its assets read from `dir`.
+pub fn bundle_in(desc: &SceneDesc, dir: &Path) -> SceneBundle {
+    photonfarm_coordinator::client::bundle(desc, "test-scene.json", dir).unwrap()
 }
 
 /// The single-process render of exactly what the farm receives (the bundle's JSON).

@@ -16,8 +16,15 @@ async fn render_desc_on_farm(
     name: &str,
     desc: photonfarm_core::scene::format::SceneDesc,
 ) {
+    render_bundle_on_farm(workers, name, bundle_of(&desc)).await;
+}
+
+async fn render_bundle_on_farm(
+    workers: usize,
+    name: &str,
+    b: photonfarm_proto::convert::SceneBundle,
+) {
     let dir = temp_dir(name);
-    let b = bundle_of(&desc);
     let expect = reference_render(&b);
     let farm = LocalFarm::start(workers, 1, Some("secret".into()), &dir)
         .await
@@ -85,6 +92,23 @@ async fn light_tracing_on_two_workers_matches_single_process() {
     let mut d = small_scene(32);
     d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Lt(Default::default());
     render_desc_on_farm(2, "lt-two", d).await;
+}
+
+/// An environment map travels in the bundle beside the scene; vcm's light paths start on the
+/// sky's disk, tiles light by it, and two workers give the single-process image.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn environment_map_on_two_workers_matches_single_process() {
+    let dir = root().join("core/tests/data/sky");
+    let src = std::fs::read_to_string(dir.join("scene.json")).unwrap();
+    let mut d = photonfarm_core::scene::parse(&src, "scene.json").unwrap();
+    d.camera.width = 32;
+    d.camera.height = 32;
+    d.render.tile_size = 8;
+    d.render.spp = 2;
+    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Vcm(Default::default());
+    let b = bundle_in(&d, &dir);
+    assert!(b.assets.contains_key("sky.exr"));
+    render_bundle_on_farm(2, "env-two", b).await;
 }
 
 /// The irradiance cache's records are computed once on the coordinator and shipped; tiles on

@@ -219,6 +219,23 @@ pub fn parse(src: &str, file: &str) -> Result<SceneDesc, SceneError> {
 }
 
 impl SceneDesc {
+    /// Every file the scene names (meshes, environment maps), with the field that names it,
+    /// in scene order: what a bundle must carry.
+    pub fn asset_files(&self) -> Vec<(String, &str)> {
+        let mut out = Vec::new();
+        for (i, o) in self.objects.iter().enumerate() {
+            if let format::ShapeDesc::Mesh { file, .. } = &o.shape {
+                out.push((format!("objects[{i}].shape.mesh.file"), file.as_str()));
+            }
+        }
+        for (i, l) in self.lights.iter().enumerate() {
+            if let LightDesc::Environment { map: Some(m), .. } = l {
+                out.push((format!("lights[{i}].environment.map"), m.as_str()));
+            }
+        }
+        out
+    }
+
     /// The same scene with every length scaled by `s` and then moved by `t`; point and
     /// spot intensities scale by s² so that the image stays the same. For scale tests.
     pub fn scaled(&self, s: f32, t: Vec3) -> SceneDesc {
