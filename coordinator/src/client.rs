@@ -2,7 +2,6 @@
 //! file with its assets, submit it, watch it, fetch the result.
 
 use photonfarm_core::scene::format::SceneDesc;
-use photonfarm_core::scene::parse;
 use photonfarm_proto::convert::{check_asset_path, SceneBundle};
 use photonfarm_proto::v1::{self, coordinator_client::CoordinatorClient};
 use photonfarm_proto::{CHUNK_BYTES, MAX_MESSAGE_BYTES};
@@ -59,9 +58,11 @@ pub fn bundle(desc: &SceneDesc, name: &str, dir: &Path) -> Result<SceneBundle, S
 /// Reads and parses a scene file and bundles it.
 pub fn bundle_file(path: &Path, edit: impl FnOnce(&mut SceneDesc)) -> Result<SceneBundle, String> {
     let name = path.display().to_string();
-    let src =
-        std::fs::read_to_string(path).map_err(|e| format!("cannot read scene file {name}: {e}"))?;
-    let mut desc = parse(&src, &name).map_err(|e| e.to_string())?;
+    let loaded = photonfarm_core::scene::load_file(path).map_err(|e| e.to_string())?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
+    let mut desc = loaded.desc;
     edit(&mut desc);
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     bundle(&desc, &name, &dir)

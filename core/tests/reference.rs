@@ -444,6 +444,53 @@ fn environment_map_matches_mitsuba() {
     }
 }
 
+/// Mitsuba 3 XML files imported (`scene::mitsuba`) and rendered by pt, against Mitsuba itself
+/// rendering the same files (`mi.load_file`, 16384 spp; tools/reference/mitsuba_xml_reference.py):
+/// - `xml/cornell-box.xml`: rectangles and cubes placed by rotate/scale/translate, an area
+///   light, `ref`s to BSDFs by id, `$spp`/`$res` defaults, a look-at sensor;
+/// - `xml/glass-metal.xml`: an `include`d file of BSDFs (dielectric, a GGX rough conductor,
+///   a `twosided` diffuse, a uniform spectrum), spheres by centre and by transform, a disk
+///   light, a constant sky, a `thinlens` sensor;
+/// - `sky/scene.xml`: an OBJ mesh (flat: `face_normals`; without it Mitsuba computes smooth
+///   normals for a mesh that has none, and its pyramid read 0.41 of ours at 188σ) and an
+///   `envmap` (the test sky, rotated).
+///
+/// None of them needs a substitute, so the import must give no warning. (This test found that
+/// Mitsuba gives an emitter without a BSDF a black one, not its default diffuse 0.5: with 0.5
+/// the floor of glass-metal read 0.5% bright, mean z² 2.14 at 64 spp.)
+#[test]
+fn xml_scenes_match_mitsuba() {
+    for (dir, file) in [
+        ("xml", "cornell-box"),
+        ("xml", "glass-metal"),
+        ("sky", "scene"),
+    ] {
+        let path = data_dir().join(dir).join(format!("{file}.xml"));
+        let imported = photonfarm_core::scene::mitsuba::import_file(&path, &[])
+            .unwrap_or_else(|e| panic!("{e}"));
+        assert!(
+            imported.warnings.is_empty(),
+            "{file}: {:?}",
+            imported.warnings
+        );
+        let mut desc = imported.desc;
+        absolute_assets(&mut desc, &data_dir().join(dir));
+        assert_eq!((desc.camera.width, desc.camera.height), (RES, RES));
+        desc.render.integrator =
+            photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
+        let reference = reference_file(
+            dir,
+            &format!("{file}.mitsuba.exr"),
+            &format!("{file}.mitsuba.exr.json"),
+            None,
+        );
+        // The glass sphere's caustic reaches pt only through rare BSDF samples: 64 spp.
+        let spp = if file == "glass-metal" { 64 } else { 16 };
+        let ours = ours(&desc, spp, 8);
+        assert_matches(&format!("{dir}/{file}.xml (pt)"), &ours, &reference);
+    }
+}
+
 /// A consistent integrator's average over `iterations` must approach the reference: the pixel
 /// RMSE and the RMSE of 8×8 block means (where noise averages down and bias stays) both fall
 /// from each count to the next, overall by at least `noise_drop` and `bias_drop`. Returns the

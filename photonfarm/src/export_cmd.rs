@@ -10,7 +10,7 @@ use photonfarm_core::materials::{
     Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic,
 };
 use photonfarm_core::scene::format::LightDesc;
-use photonfarm_core::scene::{build, parse, DirAssets};
+use photonfarm_core::scene::{build, DirAssets};
 use serde_json::{json, Value};
 use std::path::{Path, PathBuf};
 
@@ -54,9 +54,7 @@ fn material(m: &Material) -> Value {
 
 pub fn run(a: ExportArgs) -> Result<()> {
     let name = a.scene.display().to_string();
-    let src = std::fs::read_to_string(&a.scene)
-        .with_context(|| format!("cannot read scene file {name}"))?;
-    let desc = parse(&src, &name)?;
+    let desc = photonfarm_core::scene::load_file(&a.scene)?.desc;
     let dir = a.scene.parent().map(Path::to_path_buf).unwrap_or_default();
     let scene = build(&desc, &name, &DirAssets(dir.clone()))?;
     let o = scene.world_origin;

@@ -230,9 +230,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
     let t0 = Instant::now();
     let mut desc = {
-        let src = std::fs::read_to_string(&args.scene)
-            .with_context(|| format!("cannot read scene file {}", args.scene.display()))?;
-        photonfarm_core::scene::parse(&src, &args.scene.display().to_string())?
+        let loaded = photonfarm_core::scene::load_file(&args.scene)?;
+        for w in &loaded.warnings {
+            eprintln!("warning: {w}");
+        }
+        loaded.desc
     };
     use photonfarm_core::scene::format::{
         BptDesc, IntegratorDesc, LtDesc, PmDesc, PpmDesc, PtDesc, VcmDesc,

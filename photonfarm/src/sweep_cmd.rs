@@ -8,7 +8,7 @@ use clap::Args;
 use photonfarm_core::image_io::{self, ErrorFigures};
 use photonfarm_core::integrators::pm::Terms;
 use photonfarm_core::integrators::{prepare, render_image, Prepared, RenderSettings};
-use photonfarm_core::scene::{build, parse, DirAssets};
+use photonfarm_core::scene::{build, DirAssets};
 use photonfarm_core::Rgb;
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -375,9 +375,7 @@ fn reference_scene_mismatch(reference: &Path, scene: &Path) -> Option<String> {
 
 pub fn run(a: SweepArgs) -> Result<()> {
     let name = a.scene.display().to_string();
-    let src = std::fs::read_to_string(&a.scene)
-        .with_context(|| format!("cannot read scene file {name}"))?;
-    let mut desc = parse(&src, &name)?;
+    let mut desc = photonfarm_core::scene::load_file(&a.scene)?.desc;
     let (rw, rh, reference) = image_io::read_exr(&a.reference)?;
     // The reference's resolution, unless told otherwise; then they must agree.
     desc.camera.width = a.width.unwrap_or(rw);

@@ -3,6 +3,7 @@
 
 mod build;
 pub mod format;
+pub mod mitsuba;
 pub mod ply;
 
 pub use build::build;
@@ -188,6 +189,41 @@ impl Scene {
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         build(&desc, &name, &DirAssets(dir))
     }
+}
+
+/// A scene file read by its extension: photonfarm's JSON, or a Mitsuba 3 XML file imported
+/// (`mitsuba.rs`), with the warnings of what the import substituted.
+pub struct LoadedScene {
+    pub desc: SceneDesc,
+    pub warnings: Vec<String>,
+}
+
+/// Reads and parses the scene file at `path` (`.xml`: Mitsuba 3; anything else: JSON).
+/// Files the scene names are relative to its folder in both.
+pub fn load_file(path: &std::path::Path) -> Result<LoadedScene, SceneError> {
+    let name = path.display().to_string();
+    let is_xml = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("xml"));
+    if is_xml {
+        let im = mitsuba::import_file(path, &[])?;
+        return Ok(LoadedScene {
+            desc: im.desc,
+            warnings: im.warnings,
+        });
+    }
+    let src = std::fs::read_to_string(path).map_err(|e| SceneError {
+        file: name.clone(),
+        line: None,
+        column: None,
+        field: String::new(),
+        message: format!("cannot read scene file: {e}"),
+    })?;
+    Ok(LoadedScene {
+        desc: parse(&src, &name)?,
+        warnings: Vec::new(),
+    })
 }
 
 /// The matrix of a transform description, validated as the scene builder validates it.

@@ -24,21 +24,33 @@ pub fn bundled(name: &str, res: u32) -> SceneDesc {
     d
 }
 
-/// The scene `core/tests/data/<dir>/scene.json`, its environment map's path made absolute (so
-/// that `scene` finds it).
+/// The scene `core/tests/data/<dir>/scene.json`, its files' paths made absolute (so that
+/// `scene` finds them).
 pub fn data_scene(dir: &str) -> SceneDesc {
-    use photonfarm_core::scene::format::LightDesc;
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
-        .join("tests/data")
-        .join(dir);
+    let dir = data_dir().join(dir);
     let src = std::fs::read_to_string(dir.join("scene.json")).unwrap();
     let mut d = parse(&src, "scene.json").unwrap();
+    absolute_assets(&mut d, &dir);
+    d
+}
+
+pub fn data_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data")
+}
+
+/// Makes the paths of the files `d` names (meshes, environment maps) absolute, from `dir`.
+pub fn absolute_assets(d: &mut SceneDesc, dir: &Path) {
+    use photonfarm_core::scene::format::{LightDesc, ShapeDesc};
+    for o in &mut d.objects {
+        if let ShapeDesc::Mesh { file, .. } = &mut o.shape {
+            *file = dir.join(&*file).display().to_string();
+        }
+    }
     for l in &mut d.lights {
         if let LightDesc::Environment { map: Some(m), .. } = l {
             *m = dir.join(&*m).display().to_string();
         }
     }
-    d
 }
 
 pub fn scene(desc: &SceneDesc) -> Scene {
