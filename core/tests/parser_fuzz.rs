@@ -123,3 +123,32 @@ proptest! {
         }
     }
 }
+
+fn xml_base() -> String {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/xml");
+    std::fs::read_to_string(dir.join("cornell-box.xml")).unwrap()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 3000, .. ProptestConfig::default() })]
+
+    /// The Mitsuba XML importer returns a scene or an error naming a line, never a panic; an
+    /// imported scene builds or fails with an error, never a panic.
+    #[test]
+    fn xml_edits_never_panic(start in 0usize..4000, len in 0usize..16, insert in "[<>/=\" a-z0-9.,$-]{0,12}") {
+        let src = xml_base();
+        let start = start.min(src.len());
+        let end = (start + len).min(src.len());
+        if !src.is_char_boundary(start) || !src.is_char_boundary(end) {
+            return Ok(());
+        }
+        let edited = format!("{}{}{}", &src[..start], insert, &src[end..]);
+        let dir = std::env::temp_dir();
+        match photonfarm_core::scene::mitsuba::import_str(&edited, "fuzz.xml", &dir, &[]) {
+            Ok(im) => {
+                let _ = build(&im.desc, "fuzz.xml", &NoAssets);
+            }
+            Err(e) => prop_assert!(e.file == "fuzz.xml" || e.file.ends_with(".xml"), "{e}"),
+        }
+    }
+}

@@ -331,3 +331,90 @@ fn bad_environment_lights_are_refused_with_the_reason() {
     .unwrap();
     assert_eq!(e.field, "background");
 }
+
+/// Mitsuba XML: each kind of bad input is one line naming the file, the line and the element.
+#[test]
+fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
+    use photonfarm_core::scene::mitsuba::import_str;
+    let dir = std::env::temp_dir();
+    let scene = |body: &str| {
+        format!(
+            "<scene version=\"3.0.0\">\n<sensor type=\"perspective\"><float name=\"fov\" value=\"40\"/></sensor>\n{body}\n</scene>\n"
+        )
+    };
+    let err = |src: &str| match import_str(src, "bad.xml", &dir, &[]) {
+        Ok(_) => panic!("should have been refused:\n{src}"),
+        Err(e) => e,
+    };
+    // Not well-formed.
+    let e = err("<scene version=\"3.0.0\">\n<shape type=\"sphere\">\n</scene>");
+    assert_eq!((e.file.as_str(), e.line), ("bad.xml", Some(3)), "{e}");
+    assert!(e.message.contains("not well-formed"), "{e}");
+    // An unknown plugin, on its line.
+    let e = err(&scene("<shape type=\"hair\"/>"));
+    assert_eq!(e.line, Some(3));
+    assert!(
+        e.field.contains("<shape type=\"hair\">") && e.message.contains("not supported"),
+        "{e}"
+    );
+    let e = err(&scene("<bsdf type=\"principled\" id=\"p\"/>"));
+    assert!(e.message.contains("principled"), "{e}");
+    // A texture (not yet).
+    let e = err(&scene("<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"bitmap\" name=\"reflectance\"/></bsdf></shape>"));
+    assert!(e.message.contains("textures are not supported"), "{e}");
+    // A parameter without a value, a reference to nothing, a bad number.
+    let e = err(&scene(
+        "<shape type=\"sphere\"><float name=\"radius\" value=\"$r\"/></shape>",
+    ));
+    assert!(e.message.contains("`$r` has no value"), "{e}");
+    let e = err(&scene(
+        "<shape type=\"sphere\"><ref id=\"nothing\"/></shape>",
+    ));
+    assert!(e.message.contains("no BSDF with id `nothing`"), "{e}");
+    let e = err(&scene(
+        "<shape type=\"sphere\"><float name=\"radius\" value=\"one\"/></shape>",
+    ));
+    assert!(e.message.contains("`one` is not a finite number"), "{e}");
+    // A missing include, and a mirrored camera.
+    let e = err(&scene("<include filename=\"no-such-file.xml\"/>"));
+    assert!(e.message.contains("no-such-file.xml"), "{e}");
+    let e = err("<scene version=\"3.0.0\"><sensor type=\"perspective\"><transform name=\"to_world\"><scale x=\"-1\"/></transform></sensor></scene>");
+    assert!(e.message.contains("mirrors"), "{e}");
+    // No camera at all.
+    let e = err("<scene version=\"3.0.0\"><shape type=\"sphere\"/></scene>");
+    assert!(e.message.contains("no <sensor>"), "{e}");
+    // Every message is one line.
+    assert!(!e.to_string().contains('\n'));
+    // A missing mesh is found when the imported scene is built, naming the file.
+    let im = import_str(
+        &scene("<shape type=\"obj\"><string name=\"filename\" value=\"gone.obj\"/><boolean name=\"face_normals\" value=\"true\"/></shape>"),
+        "bad.xml",
+        &dir,
+        &[],
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let e = build(&im.desc, "bad.xml", &DirAssets(dir.clone()))
+        .err()
+        .unwrap();
+    assert!(e.message.contains("gone.obj"), "{e}");
+    // Substitutes are warnings, not errors: a Gaussian filter, Beckmann roughness.
+    let im = import_str(
+        &scene("<shape type=\"sphere\"><bsdf type=\"roughconductor\"/></shape>"),
+        "ok.xml",
+        &dir,
+        &[],
+    )
+    .unwrap();
+    assert!(
+        im.warnings
+            .iter()
+            .any(|w| w.contains("beckmann") && w.starts_with("ok.xml:")),
+        "{:?}",
+        im.warnings
+    );
+    assert!(
+        im.warnings.iter().any(|w| w.contains("Gaussian")),
+        "{:?}",
+        im.warnings
+    );
+}

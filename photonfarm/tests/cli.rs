@@ -142,6 +142,56 @@ fn bad_input_fails_with_one_line_and_no_panic() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// A Mitsuba XML file renders locally and on a loopback farm of two workers, bit-identically
+/// (the bundle carries the imported scene, its mesh and its sky); a malformed one fails
+/// with one line naming the file and the line, on both paths.
+#[test]
+fn mitsuba_xml_renders_locally_and_on_two_workers_identically() {
+    let dir = std::env::temp_dir().join(format!("pf-cli-xml-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let xml = Path::new(env!("CARGO_MANIFEST_DIR")).join("../core/tests/data/sky/scene.xml");
+    let render = |extra: &[&str], out: &str| {
+        let o = bin()
+            .arg("render")
+            .arg(&xml)
+            .args(["--spp", "2", "--width", "32", "--height", "32", "-q", "-o"])
+            .arg(dir.join(out))
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(dir.join(out)).unwrap()
+    };
+    let local = render(&[], "local.exr");
+    let farm = render(&["--workers", "2"], "farm.exr");
+    assert!(local == farm, "the farm's image differs from the local one");
+    let bad = dir.join("bad.xml");
+    std::fs::write(
+        &bad,
+        "<scene version=\"3.0.0\">\n  <shape type=\"sphere\">\n</scene>\n",
+    )
+    .unwrap();
+    for extra in [&[][..], &["--workers", "2"][..]] {
+        let o = bin()
+            .arg("render")
+            .arg(&bad)
+            .args(["-o", "/tmp/never.exr"])
+            .args(extra)
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(1), "{err}");
+        assert!(
+            err.starts_with("error: ")
+                && err.trim().lines().count() == 1
+                && err.contains("bad.xml:3:"),
+            "{err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// Kills its child process when dropped, so a failing test leaves nothing running.
 struct Proc(std::process::Child);
 impl Drop for Proc {

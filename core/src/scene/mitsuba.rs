@@ -39,8 +39,20 @@ pub fn import_file(path: &Path, params: &[(String, String)]) -> Result<Imported,
         field: String::new(),
         message: format!("cannot read: {e}"),
     })?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    import_str(&src, &label, &dir, params)
+}
+
+/// `import_file` of the text `src`, named `label` in messages; includes are read from `dir`.
+pub fn import_str(
+    src: &str,
+    label: &str,
+    dir: &Path,
+    params: &[(String, String)],
+) -> Result<Imported, SceneError> {
+    let label = label.to_string();
     let mut im = Importer {
-        dir: path.parent().map(Path::to_path_buf).unwrap_or_default(),
+        dir: dir.to_path_buf(),
         params: params.iter().cloned().collect(),
         cli_params: params.iter().map(|(k, _)| k.clone()).collect(),
         desc: SceneDesc {
@@ -66,7 +78,7 @@ pub fn import_file(path: &Path, params: &[(String, String)]) -> Result<Imported,
         depth: 0,
     };
     im.desc.render.max_depth = 64;
-    im.document(&src, &label)?;
+    im.document(src, &label)?;
     if !im.have_sensor {
         return Err(SceneError {
             file: label,
@@ -197,14 +209,16 @@ impl Importer {
             let key = &after[..end];
             match self.params.get(key) {
                 Some(val) => out.push_str(val),
-                None => return Err(self.err(
-                    file,
-                    doc,
-                    node,
-                    format!(
+                None => {
+                    return Err(self.err(
+                        file,
+                        doc,
+                        node,
+                        format!(
                         "`${key}` has no value: give it a <default name=\"{key}\" value=\"…\"/>"
                     ),
-                )),
+                    ))
+                }
             }
             rest = &after[end..];
         }
@@ -324,6 +338,12 @@ impl Importer {
         // The film first: the field of view's axis needs the aspect ratio.
         let (mut width, mut height) = (768u32, 576u32);
         let mut spp = 4u32;
+        if !node
+            .children()
+            .any(|c| c.is_element() && c.tag_name().name() == "film")
+        {
+            self.warn(file, doc, node, "no <film>: Mitsuba's default, 768 × 576; its Gaussian pixel filter becomes photonfarm's 1-pixel box");
+        }
         for child in node.children().filter(Node::is_element) {
             match child.tag_name().name() {
                 "film" => {
@@ -700,14 +720,16 @@ impl Importer {
                     "serialized meshes are not supported: convert the mesh to PLY or OBJ",
                 ))
             }
-            other => return Err(self.err(
-                file,
-                doc,
-                node,
-                format!(
+            other => {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    format!(
                     "shape `{other}` is not supported (obj, ply, rectangle, cube, sphere, disk)"
                 ),
-            )),
+                ))
+            }
         };
         if matches!(kind.as_str(), "rectangle" | "disk")
             && p.bool(self, file, doc, "flip_normals")?.unwrap_or(false)
@@ -1044,14 +1066,16 @@ impl Importer {
                         origin.extend(1.0),
                     )
                 }
-                other => return Err(self.err(
-                    file,
-                    doc,
-                    op,
-                    format!(
+                other => {
+                    return Err(self.err(
+                        file,
+                        doc,
+                        op,
+                        format!(
                         "<{other}> is not a transform (translate, rotate, scale, matrix, lookat)"
                     ),
-                )),
+                    ))
+                }
             };
             m = t * m;
         }
