@@ -46,6 +46,7 @@ fn terrain(n: usize) -> Vec<Primitive> {
                     n: None,
                 },
                 object: 0,
+                uv: photonfarm_core::geometry::NO_UV,
             });
             prims.push(Primitive {
                 shape: Shape::Triangle {
@@ -53,6 +54,7 @@ fn terrain(n: usize) -> Vec<Primitive> {
                     n: None,
                 },
                 object: 0,
+                uv: photonfarm_core::geometry::NO_UV,
             });
         }
     }

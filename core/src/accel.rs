@@ -246,6 +246,7 @@ mod tests {
                 out.push(Primitive {
                     shape: Shape::Triangle { p: t, n: None },
                     object: i as u32,
+                    uv: crate::geometry::NO_UV,
                 });
             }
         }
@@ -259,6 +260,7 @@ mod tests {
                     radius: s.1 * scale,
                 },
                 object: 6 + k as u32,
+                uv: crate::geometry::NO_UV,
             });
         }
         out

@@ -36,7 +36,12 @@ pub enum Shape {
 pub struct Primitive {
     pub shape: Shape,
     pub object: u32,
+    /// A triangle's texture coordinates: an index into `Scene::uvs`, or `NO_UV`.
+    pub uv: u32,
 }
+
+/// `Primitive::uv` of a primitive without stored texture coordinates.
+pub const NO_UV: u32 = u32::MAX;
 
 /// Result of a ray–primitive test that has not yet been turned into an interaction.
 #[derive(Clone, Copy, Debug, Default)]

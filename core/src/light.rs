@@ -525,6 +525,7 @@ mod tests {
                 n: None,
             },
             object: 0,
+            uv: crate::geometry::NO_UV,
         }];
         for two_sided in [false, true] {
             let light = Light::Area(AreaLight {
@@ -565,6 +566,7 @@ mod tests {
         let tri = |p: [Vec3; 3]| Primitive {
             shape: Shape::Triangle { p, n: None },
             object: 0,
+            uv: crate::geometry::NO_UV,
         };
         // Two triangles of areas 0.5 and 2, so that picking by area matters.
         let prims = vec![

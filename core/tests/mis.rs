@@ -95,6 +95,7 @@ fn weight_sum(
             t: 1.0,
             object,
             prim: 0,
+            uv: Vec2::ZERO,
         },
         wo: dir(z0.p, z1.sp.p),
         sh: None,

@@ -329,7 +329,7 @@ struct BytesHeader {
     /// Splat-image pixels (3 × f64 each) after the records.
     #[serde(default)]
     splat_pixels: u64,
-    /// Light vertices (92 bytes each) after the splats, then `light_vertex_paths + 1` path
+    /// Light vertices (100 bytes each) after the splats, then `light_vertex_paths + 1` path
     /// starts (u32) when there are light paths.
     #[serde(default)]
     light_vertices: u64,

@@ -19,15 +19,18 @@ pub struct Shading<'a> {
     pub frame: Frame,
     pub wo: Vec3,
     pub wo_local: Vec3,
-    pub material: &'a Material,
+    /// The object's material at this point (a textured albedo looked up).
+    pub material: std::borrow::Cow<'a, Material>,
     /// The scene object hit.
     pub object: u32,
+    /// Texture coordinates of the point.
+    pub uv: glam::Vec2,
 }
 
 impl<'a> Shading<'a> {
     /// Orients the hit toward `wo`. Returns None when a one-sided reflector is seen from behind (black).
     pub fn new(scene: &'a Scene, hit: &Intersection, wo: Vec3) -> Option<Shading<'a>> {
-        let material = scene.material(hit.object);
+        let material = scene.material_at(hit.object, hit.uv);
         let two_sided = scene.objects[hit.object as usize].two_sided;
         let mut sp = hit.sp;
         if !material.is_transmissive() && sp.ng.dot(wo) < 0.0 {
@@ -46,6 +49,7 @@ impl<'a> Shading<'a> {
             wo_local,
             material,
             object: hit.object,
+            uv: hit.uv,
         })
     }
 

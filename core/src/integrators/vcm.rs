@@ -168,7 +168,7 @@ pub fn light_paths(scene: &Scene, spp: u32) -> u64 {
 
 /// A stored light-path vertex: what a camera vertex needs to connect to it or merge it, in
 /// full f32 (the MIS quantities feed sums of squared density ratios; positions and normals
-/// spawn shadow rays). 92 bytes, little-endian f32/u32, no padding:
+/// spawn shadow rays). 100 bytes, little-endian f32/u32, no padding:
 ///
 /// | bytes | field |
 /// |---|---|
@@ -181,6 +181,7 @@ pub fn light_paths(scene: &Scene, spp: u32) -> u64 {
 /// | 72–83 | d_vcm, d_vc, d_vm |
 /// | 84–87 | object |
 /// | 88–91 | bounces (light bounces before this vertex) |
+/// | 92–99 | uv (texture coordinates, for a textured albedo) |
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
 pub struct LightVertex {
@@ -195,9 +196,11 @@ pub struct LightVertex {
     pub d_vm: f32,
     pub object: u32,
     pub bounces: u32,
+    /// Texture coordinates, for a textured material's albedo when the vertex is shaded again.
+    pub uv: [f32; 2],
 }
 
-const _: () = assert!(std::mem::size_of::<LightVertex>() == 92);
+const _: () = assert!(std::mem::size_of::<LightVertex>() == 100);
 
 impl LightVertex {
     fn new(sh: &Shading, beta: Rgb, mis: &SubpathMis, bounces: u32) -> LightVertex {
@@ -213,6 +216,7 @@ impl LightVertex {
             d_vm: mis.d_vm,
             object: sh.object,
             bounces,
+            uv: sh.uv.to_array(),
         }
     }
 
@@ -239,8 +243,9 @@ impl LightVertex {
             frame,
             wo,
             wo_local: frame.to_local(wo),
-            material: scene.material(self.object),
+            material: scene.material_at(self.object, self.uv.into()),
             object: self.object,
+            uv: self.uv.into(),
         }
     }
 

@@ -13,8 +13,9 @@ use crate::materials::{
     Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic, MIN_ALPHA,
 };
 use crate::math::{Distribution1D, Frame};
+use crate::texture::Texture;
 use crate::Rgb;
-use glam::{DVec3, Mat3, Mat4, Vec3, Vec4};
+use glam::{DVec3, Mat3, Mat4, Vec2, Vec3, Vec4};
 use std::collections::BTreeMap;
 
 pub(super) struct Ctx<'a> {
@@ -80,7 +81,56 @@ const MAX_COORD: f32 = 1e18;
 /// Most triangles a tessellated disk may have.
 const MAX_SEGMENTS: u32 = 1 << 16;
 
-fn material(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneError> {
+/// A material and its albedo texture, if it has one (the material's albedo is then the
+/// texture's scale, which the texel at a hit multiplies).
+fn material(
+    ctx: &Ctx,
+    field: &str,
+    m: &MaterialDesc,
+    assets: &dyn AssetSource,
+    textures: &mut Vec<Texture>,
+) -> Result<(Material, Option<u32>), SceneError> {
+    if let MaterialDesc::Diffuse {
+        albedo: Albedo::Texture(t),
+    } = m
+    {
+        let f = format!("{field}.diffuse.albedo");
+        let scale = ctx.reflectance(&format!("{f}.scale"), t.scale)?;
+        let bytes = assets
+            .read(&t.texture)
+            .map_err(|e| ctx.err(format!("{f}.texture"), e))?;
+        let (w, h, texels) = crate::image_io::decode_linear(&bytes)
+            .map_err(|e| ctx.err(format!("{f}.texture"), format!("{}: {e}", t.texture)))?;
+        if w == 0 || h == 0 {
+            return Err(ctx.err(
+                format!("{f}.texture"),
+                format!("{}: the image is empty", t.texture),
+            ));
+        }
+        if let Some(k) = texels.iter().position(|c| {
+            !c.is_finite() || c.min_element() < 0.0 || (*c * scale).max_element() > 1.0
+        }) {
+            return Err(ctx.err(
+                format!("{f}.texture"),
+                format!(
+                    "{}: texel ({}, {}) = {} times scale {scale} is not a reflectance in [0, 1]",
+                    t.texture,
+                    k % w as usize,
+                    k / w as usize,
+                    texels[k]
+                ),
+            ));
+        }
+        textures.push(Texture::new(w as usize, h as usize, texels));
+        return Ok((
+            Material::Diffuse(Diffuse { albedo: scale }),
+            Some((textures.len() - 1) as u32),
+        ));
+    }
+    Ok((material_plain(ctx, field, m)?, None))
+}
+
+fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneError> {
     let alpha = |name: &str, r: f32| -> Result<f32, SceneError> {
         if !(0.0..=1.0).contains(&r) {
             return Err(ctx.err(
@@ -91,9 +141,14 @@ fn material(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneE
         Ok((r * r).max(MIN_ALPHA))
     };
     Ok(match m {
-        MaterialDesc::Diffuse { albedo } => Material::Diffuse(Diffuse {
+        MaterialDesc::Diffuse {
+            albedo: Albedo::Colour(albedo),
+        } => Material::Diffuse(Diffuse {
             albedo: ctx.reflectance(&format!("{field}.diffuse.albedo"), *albedo)?,
         }),
+        MaterialDesc::Diffuse {
+            albedo: Albedo::Texture(_),
+        } => unreachable!("textured diffuse is built by `material`"),
         MaterialDesc::Mirror { reflectance } => Material::Mirror(Mirror {
             reflectance: ctx.reflectance(&format!("{field}.mirror.reflectance"), *reflectance)?,
         }),
@@ -196,12 +251,22 @@ pub(super) fn transform(
     Ok(m)
 }
 
-fn quad(c: [Vec3; 4]) -> Vec<[Vec3; 3]> {
-    vec![[c[0], c[1], c[2]], [c[0], c[2], c[3]]]
+/// A quad's two triangles, its corners at texture coordinates (0, 0), (1, 0), (1, 1), (0, 1).
+fn quad(c: [Vec3; 4]) -> Vec<Tri> {
+    let uv = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
+    vec![
+        ([c[0], c[1], c[2]], None, Some([uv[0], uv[1], uv[2]])),
+        ([c[0], c[2], c[3]], None, Some([uv[0], uv[2], uv[3]])),
+    ]
 }
 
 /// Triangles (with optional vertex normals) of a shape in object space; spheres are separate.
-type Tri = ([Vec3; 3], Option<[Vec3; 3]>);
+/// A mesh's flat arrays: positions (xyz), normals (xyz or empty), texture coordinates (uv or
+/// empty), triangle indices.
+type MeshArrays<'a> = (&'a [f32], &'a [f32], &'a [f32], &'a [u32]);
+
+/// A triangle's vertices, vertex normals and texture coordinates.
+type Tri = ([Vec3; 3], Option<[Vec3; 3]>, Option<[Vec2; 3]>);
 
 fn load_mesh(
     ctx: &Ctx,
@@ -233,7 +298,7 @@ fn load_mesh(
             field,
             file,
             smooth,
-            &[(&positions, &normals, &indices)],
+            &[(&positions, &normals, &[], &indices)],
         );
     }
     let opts = tobj::LoadOptions {
@@ -256,6 +321,7 @@ fn load_mesh(
             (
                 &m.mesh.positions[..],
                 &m.mesh.normals[..],
+                &m.mesh.texcoords[..],
                 &m.mesh.indices[..],
             )
         })
@@ -270,10 +336,10 @@ fn triangles(
     field: &str,
     file: &str,
     smooth: bool,
-    meshes: &[(&[f32], &[f32], &[u32])],
+    meshes: &[MeshArrays],
 ) -> Result<Vec<Tri>, SceneError> {
     let mut tris = Vec::new();
-    for &(positions, normals, indices) in meshes {
+    for &(positions, normals, texcoords, indices) in meshes {
         let pos = |i: u32| -> Result<Vec3, SceneError> {
             let i = i as usize;
             let v = Vec3::new(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]);
@@ -296,7 +362,16 @@ fn triangles(
                 [n(f[0]), n(f[1]), n(f[2])]
             });
             let n = n.filter(|n| n.iter().all(|v| v.is_finite()));
-            tris.push((p, n));
+            // Texture coordinates, one pair per vertex (OBJ `vt`).
+            let uv = (texcoords.len() / 2 == positions.len() / 3).then(|| {
+                let t = |i: u32| {
+                    let i = i as usize;
+                    Vec2::new(texcoords[2 * i], texcoords[2 * i + 1])
+                };
+                [t(f[0]), t(f[1]), t(f[2])]
+            });
+            let uv = uv.filter(|uv| uv.iter().all(|t| t.is_finite()));
+            tris.push((p, n, uv));
         }
     }
     if tris.is_empty() {
@@ -319,14 +394,19 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     let mut material_index = BTreeMap::new();
     let mut materials = Vec::new();
     let mut material_names = Vec::new();
+    let mut textures = Vec::new();
+    let mut material_textures = Vec::new();
     for (name, m) in &desc.materials {
         material_index.insert(name.clone(), materials.len() as u32);
-        materials.push(material(&ctx, &format!("materials.{name}"), m)?);
+        let (mat, tex) = material(&ctx, &format!("materials.{name}"), m, assets, &mut textures)?;
+        materials.push(mat);
+        material_textures.push(tex);
         material_names.push(name.clone());
     }
 
     // Objects → world-space primitives.
     let mut prims = Vec::new();
+    let mut uvs = Vec::new();
     let mut objects = Vec::new();
     let mut emissions = Vec::new();
     for (i, o) in desc.objects.iter().enumerate() {
@@ -343,7 +423,15 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
             )
         })?;
         let object = objects.len() as u32;
-        shape_prims(&ctx, &field, o, object, &to_render, assets, &mut prims)?;
+        shape_prims(
+            &ctx,
+            &field,
+            o,
+            object,
+            &to_render,
+            assets,
+            (&mut prims, &mut uvs),
+        )?;
         let light = match o.emission {
             Some(e) => {
                 let e = ctx.colour(&format!("{field}.emission"), e)?;
@@ -418,6 +506,9 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         light_distr,
         emitter_bounds,
         environment,
+        uvs,
+        textures,
+        material_textures,
         background,
         bounds,
         bvh_build_seconds,
@@ -486,7 +577,7 @@ fn shape_prims(
     object: u32,
     to_render: &impl Fn(DVec3) -> Vec3,
     assets: &dyn AssetSource,
-    prims: &mut Vec<Primitive>,
+    (prims, uvs): (&mut Vec<Primitive>, &mut Vec<[Vec2; 3]>),
 ) -> Result<(), SceneError> {
     let m = transform(ctx, &format!("{field}.transform"), &o.transform)?;
     let n_m = Mat3::from_mat4(m).inverse().transpose();
@@ -521,19 +612,20 @@ fn shape_prims(
             prims.push(Primitive {
                 shape: Shape::Sphere { center, radius },
                 object,
+                uv: crate::geometry::NO_UV,
             });
         }
         ShapeDesc::Quad { corners } => {
             for (k, c) in corners.iter().enumerate() {
                 ctx.finite(&format!("{sf}.quad.corners[{k}]"), *c)?;
             }
-            tris.extend(quad(*corners).into_iter().map(|t| (t, None)));
+            tris.extend(quad(*corners));
         }
         ShapeDesc::Triangle { vertices } => {
             for (k, c) in vertices.iter().enumerate() {
                 ctx.finite(&format!("{sf}.triangle.vertices[{k}]"), *c)?;
             }
-            tris.push((*vertices, None));
+            tris.push((*vertices, None, Some([Vec2::ZERO, Vec2::X, Vec2::Y])));
         }
         ShapeDesc::Box { min, max } => {
             let lo = ctx.finite(&format!("{sf}.box.min"), *min)?;
@@ -557,7 +649,7 @@ fn shape_prims(
                 [v(0, 0, 0), v(0, 1, 0), v(1, 1, 0), v(1, 0, 0)], // -z
             ];
             for f in faces {
-                tris.extend(quad(f).into_iter().map(|t| (t, None)));
+                tris.extend(quad(f));
             }
         }
         ShapeDesc::Disk {
@@ -582,14 +674,14 @@ fn shape_prims(
             };
             for k in 0..*segments {
                 // Close the fan on the very same vertex: pt(segments) differs from pt(0) by rounding.
-                tris.push(([center, pt(k), pt((k + 1) % segments)], None));
+                tris.push(([center, pt(k), pt((k + 1) % segments)], None, None));
             }
         }
         ShapeDesc::Mesh { file: mf, smooth } => {
             tris = load_mesh(ctx, &format!("{sf}.mesh"), mf, *smooth, assets)?;
         }
     }
-    for (p, n) in tris {
+    for (p, n, uv) in tris {
         let m64 = m.as_dmat4();
         let p = p.map(|v| to_render(m64.transform_point3(v.as_dvec3())));
         if p.iter()
@@ -604,7 +696,14 @@ fn shape_prims(
         // Zero-area triangles can never be hit; drop them rather than divide by their area.
         let shape = Shape::Triangle { p, n };
         if shape.area() > 0.0 {
-            prims.push(Primitive { shape, object });
+            let uv = match uv {
+                Some(t) => {
+                    uvs.push(t);
+                    (uvs.len() - 1) as u32
+                }
+                None => crate::geometry::NO_UV,
+            };
+            prims.push(Primitive { shape, object, uv });
         }
     }
     Ok(())

@@ -277,7 +277,7 @@ impl Default for RenderDesc {
 #[serde(deny_unknown_fields, rename_all = "snake_case")]
 pub enum MaterialDesc {
     Diffuse {
-        albedo: Vec3,
+        albedo: Albedo,
     },
     Mirror {
         #[serde(default = "one3")]
@@ -307,6 +307,30 @@ pub enum MaterialDesc {
         ks: Vec3,
         exponent: f32,
     },
+}
+
+/// A reflectance colour, or an image texture times a colour.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum Albedo {
+    Colour(Vec3),
+    Texture(TextureRef),
+}
+
+impl From<Vec3> for Albedo {
+    fn from(c: Vec3) -> Albedo {
+        Albedo::Colour(c)
+    }
+}
+
+/// `{"texture": "wood.png", "scale": [r, g, b]}`: an image file relative to the scene's folder
+/// (PNG/JPEG as sRGB, EXR/HDR linear), looked up at the surface's texture coordinates.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TextureRef {
+    pub texture: String,
+    #[serde(default = "one3")]
+    pub scale: Vec3,
 }
 
 fn one3() -> Vec3 {

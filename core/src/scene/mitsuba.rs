@@ -482,7 +482,7 @@ impl Importer {
         let (material, used): (MaterialDesc, &[&str]) = match kind.as_str() {
             "diffuse" => (
                 MaterialDesc::Diffuse {
-                    albedo: colour(&p, self, "reflectance", 0.5)?,
+                    albedo: colour(&p, self, "reflectance", 0.5)?.into(),
                 },
                 &["reflectance"],
             ),
@@ -770,9 +770,12 @@ impl Importer {
                 // light without a BSDF reflects nothing in Mitsuba 3.9).
                 let albedo = Vec3::splat(if emission.is_some() { 0.0 } else { 0.5 });
                 let name = format!("default{}", self.desc.materials.len());
-                self.desc
-                    .materials
-                    .insert(name.clone(), MaterialDesc::Diffuse { albedo });
+                self.desc.materials.insert(
+                    name.clone(),
+                    MaterialDesc::Diffuse {
+                        albedo: albedo.into(),
+                    },
+                );
                 (name, false)
             }
         };

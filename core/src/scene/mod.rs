@@ -87,6 +87,11 @@ pub struct Scene {
     pub emitter_bounds: Vec<(Vec3, Vec3)>,
     /// The index in `lights` of the environment light, if there is one.
     pub environment: Option<u32>,
+    /// Texture coordinates of triangles that have them (`Primitive::uv` indexes this).
+    pub uvs: Vec<[glam::Vec2; 3]>,
+    pub textures: Vec<crate::texture::Texture>,
+    /// Per material: the texture its albedo comes from.
+    pub material_textures: Vec<Option<u32>>,
     pub background: Rgb,
     pub bounds: (Vec3, Vec3),
     pub bvh_build_seconds: f64,
@@ -101,6 +106,9 @@ pub struct Intersection {
     pub t: f32,
     pub object: u32,
     pub prim: u32,
+    /// Texture coordinates: interpolated for triangles that have them, (0, 0) for those that
+    /// do not; a sphere's (φ / 2π, θ / π) about +z in world axes.
+    pub uv: glam::Vec2,
 }
 
 impl Scene {
@@ -121,11 +129,27 @@ impl Scene {
         let Hit { prim, rec } = self.bvh.intersect(ray)?;
         let p = &self.bvh.prims[prim as usize];
         let sp = surface_point(&p.shape, ray, &rec);
+        let uv = match p.shape {
+            crate::geometry::Shape::Triangle { .. } if p.uv != crate::geometry::NO_UV => {
+                let t = self.uvs[p.uv as usize];
+                t[0] * (1.0 - rec.b.x - rec.b.y) + t[1] * rec.b.x + t[2] * rec.b.y
+            }
+            crate::geometry::Shape::Sphere { center, .. } => {
+                let d = (sp.p - center).normalize_or_zero();
+                let u = d.y.atan2(d.x) * (0.5 * std::f32::consts::FRAC_1_PI);
+                glam::Vec2::new(
+                    if u < 0.0 { u + 1.0 } else { u },
+                    d.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI,
+                )
+            }
+            _ => glam::Vec2::ZERO,
+        };
         Some(Intersection {
             sp,
             t: rec.t,
             object: p.object,
             prim,
+            uv,
         })
     }
 
@@ -159,6 +183,21 @@ impl Scene {
 
     pub fn material(&self, object: u32) -> &Material {
         &self.materials[self.objects[object as usize].material as usize]
+    }
+
+    /// The material of `object` at texture coordinates `uv`: its own, or for a textured
+    /// albedo a copy with the texel (times the albedo's scale) in it.
+    pub fn material_at(&self, object: u32, uv: glam::Vec2) -> std::borrow::Cow<'_, Material> {
+        let k = self.objects[object as usize].material as usize;
+        match (self.material_textures[k], &self.materials[k]) {
+            (Some(t), Material::Diffuse(d)) => {
+                let texel = self.textures[t as usize].lookup(uv);
+                std::borrow::Cow::Owned(Material::Diffuse(crate::materials::Diffuse {
+                    albedo: d.albedo * texel,
+                }))
+            }
+            (_, m) => std::borrow::Cow::Borrowed(m),
+        }
     }
 
     /// Centre and radius of the scene's bounding sphere.
@@ -255,10 +294,21 @@ pub fn parse(src: &str, file: &str) -> Result<SceneDesc, SceneError> {
 }
 
 impl SceneDesc {
-    /// Every file the scene names (meshes, environment maps), with the field that names it,
-    /// in scene order: what a bundle must carry.
+    /// Every file the scene names (textures, meshes, environment maps), with the field that
+    /// names it, in scene order: what a bundle must carry.
     pub fn asset_files(&self) -> Vec<(String, &str)> {
         let mut out = Vec::new();
+        for (name, m) in &self.materials {
+            if let format::MaterialDesc::Diffuse {
+                albedo: format::Albedo::Texture(t),
+            } = m
+            {
+                out.push((
+                    format!("materials.{name}.diffuse.albedo.texture"),
+                    t.texture.as_str(),
+                ));
+            }
+        }
         for (i, o) in self.objects.iter().enumerate() {
             if let format::ShapeDesc::Mesh { file, .. } = &o.shape {
                 out.push((format!("objects[{i}].shape.mesh.file"), file.as_str()));

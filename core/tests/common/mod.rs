@@ -38,9 +38,18 @@ pub fn data_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data")
 }
 
-/// Makes the paths of the files `d` names (meshes, environment maps) absolute, from `dir`.
+/// Makes the paths of the files `d` names (textures, meshes, environment maps) absolute, from
+/// `dir`.
 pub fn absolute_assets(d: &mut SceneDesc, dir: &Path) {
-    use photonfarm_core::scene::format::{LightDesc, ShapeDesc};
+    use photonfarm_core::scene::format::{Albedo, LightDesc, MaterialDesc, ShapeDesc};
+    for m in d.materials.values_mut() {
+        if let MaterialDesc::Diffuse {
+            albedo: Albedo::Texture(t),
+        } = m
+        {
+            t.texture = dir.join(&t.texture).display().to_string();
+        }
+    }
     for o in &mut d.objects {
         if let ShapeDesc::Mesh { file, .. } = &mut o.shape {
             *file = dir.join(&*file).display().to_string();

@@ -1,0 +1,105 @@
+//! Image textures: a colour per surface point from the point's (u, v), bilinear over the
+//! image's texels, repeating outside [0, 1]².
+//!
+//! Convention (OBJ's, glTF's is its mirror): (0, 0) is the image's bottom-left corner and
+//! v grows upward, so texel row 0 (the top row of the file) is at v = 1. Texel centres sit at
+//! ((i + ½) / W, 1 − (j + ½) / H). Images are decoded to linear RGB when loaded
+//! (`image_io::decode_linear`: sRGB PNG/JPEG decoded, EXR/HDR as stored).
+
+use crate::Rgb;
+use glam::Vec2;
+
+#[derive(Clone, Debug)]
+pub struct Texture {
+    width: usize,
+    height: usize,
+    texels: Vec<Rgb>,
+}
+
+impl Texture {
+    /// A `width × height` texture, row 0 at the top. Callers check the size is at least 1 × 1.
+    pub fn new(width: usize, height: usize, texels: Vec<Rgb>) -> Texture {
+        assert_eq!(texels.len(), width * height);
+        Texture {
+            width,
+            height,
+            texels,
+        }
+    }
+
+    fn texel(&self, i: i64, j: i64) -> Rgb {
+        let i = i.rem_euclid(self.width as i64) as usize;
+        let j = j.rem_euclid(self.height as i64) as usize;
+        self.texels[j * self.width + i]
+    }
+
+    /// The bilinear lookup at `uv`.
+    pub fn lookup(&self, uv: Vec2) -> Rgb {
+        if !uv.is_finite() {
+            return self.texels[0];
+        }
+        let x = uv.x * self.width as f32 - 0.5;
+        let y = (1.0 - uv.y) * self.height as f32 - 0.5;
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (i, j) = (x0 as i64, y0 as i64);
+        let top = self.texel(i, j) * (1.0 - fx) + self.texel(i + 1, j) * fx;
+        let bottom = self.texel(i, j + 1) * (1.0 - fx) + self.texel(i + 1, j + 1) * fx;
+        top * (1.0 - fy) + bottom * fy
+    }
+
+    /// The largest component of any texel (a bound on every lookup).
+    pub fn max(&self) -> f32 {
+        self.texels
+            .iter()
+            .map(|t| t.max_element())
+            .fold(0.0, f32::max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn checker() -> Texture {
+        // 2 × 2: top row red, green; bottom row blue, white.
+        Texture::new(
+            2,
+            2,
+            vec![
+                Rgb::new(1.0, 0.0, 0.0),
+                Rgb::new(0.0, 1.0, 0.0),
+                Rgb::new(0.0, 0.0, 1.0),
+                Rgb::ONE,
+            ],
+        )
+    }
+
+    #[test]
+    fn texel_centres_read_their_texels_and_v_grows_upward() {
+        let t = checker();
+        assert_eq!(t.lookup(Vec2::new(0.25, 0.75)), Rgb::new(1.0, 0.0, 0.0));
+        assert_eq!(t.lookup(Vec2::new(0.75, 0.75)), Rgb::new(0.0, 1.0, 0.0));
+        assert_eq!(t.lookup(Vec2::new(0.25, 0.25)), Rgb::new(0.0, 0.0, 1.0));
+        assert_eq!(t.lookup(Vec2::new(0.75, 0.25)), Rgb::ONE);
+        // Repeats: one period over, the same value.
+        assert_eq!(t.lookup(Vec2::new(1.25, -0.25)), Rgb::new(1.0, 0.0, 0.0));
+        assert_eq!(t.lookup(Vec2::new(1.75, 1.25)), Rgb::ONE);
+    }
+
+    #[test]
+    fn between_centres_it_interpolates_and_stays_within_the_texels() {
+        let t = checker();
+        let mid = t.lookup(Vec2::new(0.5, 0.75));
+        assert!((mid - Rgb::new(0.5, 0.5, 0.0)).abs().max_element() < 1e-6);
+        for k in 0..1000 {
+            let uv = Vec2::new(
+                (k as f32 * 0.618).fract() * 3.0 - 1.0,
+                (k as f32 * 0.377).fract(),
+            );
+            let c = t.lookup(uv);
+            assert!(c.min_element() >= 0.0 && c.max_element() <= t.max() + 1e-6);
+        }
+        assert_eq!(t.lookup(Vec2::NAN), Rgb::new(1.0, 0.0, 0.0));
+    }
+}
