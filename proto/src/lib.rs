@@ -14,6 +14,7 @@ pub mod convert;
 
 /// The wire format's version: bumped whenever a message, the bundle, `Prepared` bytes or tile
 /// bytes change meaning. Workers and coordinators of different wire versions refuse each other.
-pub const WIRE_VERSION: u32 = 2;
+// 3: light vertices carry texture coordinates (100 bytes).
+pub const WIRE_VERSION: u32 = 3;
 /// The build's version, announced by workers; a coordinator refuses workers of another.
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");
