@@ -451,6 +451,8 @@ fn environment_map_matches_mitsuba() {
 /// - `xml/glass-metal.xml`: an `include`d file of BSDFs (dielectric, a GGX rough conductor,
 ///   a `twosided` diffuse, a uniform spectrum), spheres by centre and by transform, a disk
 ///   light, a constant sky, a `thinlens` sensor;
+/// - `sky/textured.xml`: a bitmap texture (an sRGB PNG checker) on a rectangle floor and on an
+///   OBJ quad with `vt`, under the sky map;
 /// - `sky/scene.xml`: an OBJ mesh (flat: `face_normals`; without it Mitsuba computes smooth
 ///   normals for a mesh that has none, and its pyramid read 0.41 of ours at 188σ) and an
 ///   `envmap` (the test sky, rotated).
@@ -464,6 +466,7 @@ fn xml_scenes_match_mitsuba() {
         ("xml", "cornell-box"),
         ("xml", "glass-metal"),
         ("sky", "scene"),
+        ("sky", "textured"),
     ] {
         let path = data_dir().join(dir).join(format!("{file}.xml"));
         let imported = photonfarm_core::scene::mitsuba::import_file(&path, &[])

@@ -361,7 +361,9 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
     assert!(e.message.contains("principled"), "{e}");
     // A texture (not yet).
     let e = err(&scene("<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"bitmap\" name=\"reflectance\"/></bsdf></shape>"));
-    assert!(e.message.contains("textures are not supported"), "{e}");
+    assert!(e.message.contains("needs a `filename`"), "{e}");
+    let e = err(&scene("<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"checkerboard\" name=\"reflectance\"/></bsdf></shape>"));
+    assert!(e.message.contains("checkerboard"), "{e}");
     // A parameter without a value, a reference to nothing, a bad number.
     let e = err(&scene(
         "<shape type=\"sphere\"><float name=\"radius\" value=\"$r\"/></shape>",

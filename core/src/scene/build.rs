@@ -615,11 +615,22 @@ fn shape_prims(
                 uv: crate::geometry::NO_UV,
             });
         }
-        ShapeDesc::Quad { corners } => {
+        ShapeDesc::Quad { corners, uvs } => {
             for (k, c) in corners.iter().enumerate() {
                 ctx.finite(&format!("{sf}.quad.corners[{k}]"), *c)?;
             }
-            tris.extend(quad(*corners));
+            let mut q = quad(*corners);
+            if let Some(t) = uvs {
+                if !t.iter().all(|v| v.is_finite()) {
+                    return Err(ctx.err(
+                        format!("{sf}.quad.uvs"),
+                        "texture coordinates are not finite",
+                    ));
+                }
+                q[0].2 = Some([t[0], t[1], t[2]]);
+                q[1].2 = Some([t[0], t[2], t[3]]);
+            }
+            tris.extend(q);
         }
         ShapeDesc::Triangle { vertices } => {
             for (k, c) in vertices.iter().enumerate() {

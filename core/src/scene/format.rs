@@ -369,6 +369,9 @@ pub enum ShapeDesc {
     /// Four corners, counter-clockwise seen from the front: normal = (c1-c0)×(c2-c0).
     Quad {
         corners: [Vec3; 4],
+        /// Texture coordinates of the corners; by default (0, 0), (1, 0), (1, 1), (0, 1).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        uvs: Option<[glam::Vec2; 4]>,
     },
     Triangle {
         vertices: [Vec3; 3],

@@ -482,7 +482,13 @@ impl Importer {
         let (material, used): (MaterialDesc, &[&str]) = match kind.as_str() {
             "diffuse" => (
                 MaterialDesc::Diffuse {
-                    albedo: colour(&p, self, "reflectance", 0.5)?.into(),
+                    albedo: match p.get("reflectance") {
+                        Some(Value::Texture(f)) => super::format::Albedo::Texture(super::format::TextureRef {
+                            texture: f.clone(),
+                            scale: Vec3::ONE,
+                        }),
+                        _ => colour(&p, self, "reflectance", 0.5)?.into(),
+                    },
                 },
                 &["reflectance"],
             ),
@@ -685,6 +691,14 @@ impl Importer {
                         Vec3::new(1.0, 1.0, 0.0),
                         Vec3::new(-1.0, 1.0, 0.0),
                     ],
+                    // Mitsuba's (u, v) at the corners, v flipped: its bitmaps put v = 0 at the
+                    // image's top row, photonfarm's textures at the bottom (measured).
+                    uvs: Some([
+                        glam::Vec2::Y,
+                        glam::Vec2::ONE,
+                        glam::Vec2::X,
+                        glam::Vec2::ZERO,
+                    ]),
                 },
                 &["to_world", "flip_normals"],
             ),
@@ -761,6 +775,17 @@ impl Importer {
                     ep.warn_unused(self, file, doc, &["radiance"]);
                 }
                 _ => {}
+            }
+        }
+        if let Some((name, _)) = &material {
+            let textured = matches!(
+                self.desc.materials.get(name),
+                Some(MaterialDesc::Diffuse {
+                    albedo: super::format::Albedo::Texture(_)
+                })
+            );
+            if textured && !matches!(kind.as_str(), "obj" | "ply" | "rectangle") {
+                self.warn(file, doc, node, "this shape's texture coordinates differ from Mitsuba's (photonfarm matches them on obj and rectangle); the texture lands elsewhere");
             }
         }
         let (material, two_sided) = match material {
@@ -898,7 +923,25 @@ impl Importer {
                 }
                 "point" | "vector" => Value::Vector(self.xyz(file, doc, child)?),
                 "transform" => Value::Transform(self.transform(file, doc, child)?),
-                "texture" => return Err(self.err(file, doc, child, "textures are not supported yet: give a colour (<rgb>) instead")),
+                "texture" => {
+                    let kind = self.need(file, doc, child, "type")?;
+                    if kind != "bitmap" {
+                        return Err(self.err(file, doc, child, format!("texture `{kind}` is not supported (bitmap)")));
+                    }
+                    let tp = self.props(file, doc, child)?;
+                    let filename = tp.string("filename").ok_or_else(|| self.err(file, doc, child, "needs a `filename` string"))?;
+                    if tp.bool(self, file, doc, "raw")?.unwrap_or(false) {
+                        return Err(self.err(file, doc, child, "raw bitmaps are not supported: photonfarm decodes PNG and JPEG as sRGB"));
+                    }
+                    if tp.string("filter_type").is_some_and(|f| f != "bilinear") {
+                        self.warn(file, doc, child, "photonfarm filters textures bilinearly; substituted");
+                    }
+                    if tp.string("wrap_mode").is_some_and(|w| w != "repeat") {
+                        self.warn(file, doc, child, "photonfarm repeats textures; substituted");
+                    }
+                    tp.warn_unused(self, file, doc, &["filename", "raw", "filter_type", "wrap_mode"]);
+                    Value::Texture(filename)
+                }
                 other => return Err(self.err(file, doc, child, format!("<{other}> is not a property type (float, integer, boolean, string, rgb, spectrum, point, vector, transform)"))),
             };
             values.push((name, v, child.id()));
@@ -1097,6 +1140,8 @@ enum Value {
     Colour(Vec3),
     Vector(Vec3),
     Transform(Mat4),
+    /// A bitmap texture's file.
+    Texture(String),
 }
 
 /// A plugin's named properties, and which of them the importer read.
@@ -1171,6 +1216,13 @@ impl Props {
             None => Ok(None),
             Some(Value::Colour(c)) => Ok(Some(*c)),
             Some(Value::Float(x)) => Ok(Some(Vec3::splat(*x))),
+            Some(Value::Texture(_)) => Err(self.type_err(
+                im,
+                file,
+                doc,
+                name,
+                "a colour here (photonfarm reads textures as a diffuse reflectance only)",
+            )),
             Some(_) => Err(self.type_err(
                 im,
                 file,
