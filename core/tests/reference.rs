@@ -448,7 +448,7 @@ fn environment_map_matches_mitsuba() {
 /// rendering the same files (`mi.load_file`, 16384 spp; tools/reference/mitsuba_xml_reference.py):
 /// - `xml/cornell-box.xml`: rectangles and cubes placed by rotate/scale/translate, an area
 ///   light, `ref`s to BSDFs by id, `$spp`/`$res` defaults, a look-at sensor;
-/// - `xml/glass-metal.xml`: an `include`d file of BSDFs (dielectric, a GGX rough conductor,
+/// - `xml/glass-metal.xml`: an `include`d file of BSDFs (dielectric, thindielectric, a GGX rough conductor,
 ///   a `twosided` diffuse, a uniform spectrum), spheres by centre and by transform, a disk
 ///   light, a constant sky, a `thinlens` sensor;
 /// - `sky/textured.xml`: a bitmap texture (an sRGB PNG checker) on a rectangle floor and on an

@@ -7,7 +7,7 @@ use clap::Args;
 use photonfarm_core::geometry::Shape;
 use photonfarm_core::light::Light;
 use photonfarm_core::materials::{
-    Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic,
+    Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic, ThinDielectric,
 };
 use photonfarm_core::scene::format::LightDesc;
 use photonfarm_core::scene::{build, DirAssets};
@@ -31,6 +31,9 @@ fn material(m: &Material) -> Value {
         Material::Diffuse(Diffuse { albedo }) => json!({"diffuse": {"albedo": rgb(*albedo)}}),
         Material::Mirror(Mirror { reflectance }) => {
             json!({"mirror": {"reflectance": rgb(*reflectance)}})
+        }
+        Material::ThinDielectric(ThinDielectric { ior, tint }) => {
+            json!({"thin_dielectric": {"ior": ior, "tint": rgb(*tint)}})
         }
         Material::Dielectric(Dielectric { ior, tint }) => {
             json!({"dielectric": {"ior": ior, "tint": rgb(*tint)}})

@@ -55,6 +55,9 @@ def bsdf(name, m, two_sided):
         # photonfarm's tint scales reflection and transmission alike; outside is vacuum (ior 1).
         return {"type": "dielectric", "int_ior": float(p["ior"]), "ext_ior": 1.0,
                 "specular_reflectance": rgb(p["tint"]), "specular_transmittance": rgb(p["tint"])}
+    if kind == "thin_dielectric":
+        return {"type": "thindielectric", "int_ior": float(p["ior"]), "ext_ior": 1.0,
+                "specular_reflectance": rgb(p["tint"]), "specular_transmittance": rgb(p["tint"])}
     if kind == "conductor" and all(float(x) == 1.0 for x in p["f0"]):
         if two_sided:
             raise Unmatched(f"material `{name}`: a two-sided conductor has no Mitsuba equivalent")

@@ -24,6 +24,7 @@ pub(crate) mod microfacet;
 mod mirror;
 mod phong;
 mod plastic;
+mod thin_dielectric;
 
 pub use conductor::Conductor;
 pub use dielectric::Dielectric;
@@ -33,6 +34,7 @@ pub use microfacet::MIN_ALPHA;
 pub use mirror::Mirror;
 pub use phong::Phong;
 pub use plastic::Plastic;
+pub use thin_dielectric::ThinDielectric;
 
 use crate::Rgb;
 use glam::{Vec2, Vec3};
@@ -110,6 +112,7 @@ pub enum Material {
     Diffuse(Diffuse),
     Mirror(Mirror),
     Dielectric(Dielectric),
+    ThinDielectric(ThinDielectric),
     Conductor(Conductor),
     Plastic(Plastic),
     Phong(Phong),
@@ -121,6 +124,7 @@ macro_rules! dispatch {
             Material::Diffuse($m) => $e,
             Material::Mirror($m) => $e,
             Material::Dielectric($m) => $e,
+            Material::ThinDielectric($m) => $e,
             Material::Conductor($m) => $e,
             Material::Plastic($m) => $e,
             Material::Phong($m) => $e,

@@ -358,3 +358,61 @@ fn delta_lobes_agree_about_their_pdf() {
         assert!((back.wi - wo).length() < 1e-4);
     }
 }
+
+/// The thin sheet against its optics: the reflected fraction is the sum over the light's
+/// bounces between the two faces (R, then T·R·T, T·R³·T, …, summed term by term here from
+/// Hecht's Fresnel equations), transmitted light goes straight through (wi = −wo), weights
+/// are 1 in both transport modes (no η² on the way through: the two refractions cancel), from
+/// either side, and the reverse choice has the same probability.
+#[test]
+fn thin_dielectric_sums_its_inner_reflections_and_passes_light_straight_through() {
+    use super::ThinDielectric;
+    let sheet = ThinDielectric {
+        ior: 1.5,
+        tint: Rgb::ONE,
+    };
+    let mut rng = Rng::new(4, Domain::Test, 5, 0);
+    for wo in [
+        Vec3::new(0.0, 0.0, 1.0),
+        Vec3::new(0.6, 0.0, 0.8),
+        Vec3::new(0.95, 0.1, 0.2).normalize(),
+        Vec3::new(0.3, -0.2, -0.9).normalize(),
+    ] {
+        let r = fresnel_hecht(wo.z.abs() as f64, 1.5);
+        let t = 1.0 - r;
+        let mut series = r;
+        let mut inner = t * t * r;
+        for _ in 0..200 {
+            series += inner;
+            inner *= r * r;
+        }
+        let n = 200_000;
+        let mut reflected = 0u32;
+        for _ in 0..n {
+            let (u, u2) = (rng.f32(), rng.vec2());
+            for mode in [TransportMode::Radiance, TransportMode::Importance] {
+                let s = sheet.sample(wo, u, u2, mode).unwrap();
+                assert!(
+                    s.delta && (s.weight().x - 1.0).abs() < 1e-5,
+                    "{}",
+                    s.weight()
+                );
+                if mode == R && s.wi.z * wo.z > 0.0 {
+                    reflected += 1;
+                    assert!((s.wi - Vec3::new(-wo.x, -wo.y, wo.z)).length() < 1e-6);
+                } else if s.wi.z * wo.z < 0.0 {
+                    assert!((s.wi + wo).length() < 1e-6);
+                    let back = sheet.sample(s.wi, u, u2, mode).unwrap();
+                    assert!((back.pdf - s.pdf).abs() < 1e-5);
+                }
+            }
+        }
+        let p = reflected as f64 / n as f64;
+        let se = (series * (1.0 - series) / n as f64).sqrt();
+        assert!(
+            (p - series).abs() <= 4.0 * se + 1e-6,
+            "wo {wo}: reflected {p}, series {series}"
+        );
+        assert!((sheet.reflectance(wo.z) as f64 - series).abs() < 1e-5);
+    }
+}

@@ -10,7 +10,7 @@ use crate::envmap::EnvMap;
 use crate::geometry::{Primitive, Shape};
 use crate::light::{AreaLight, Light};
 use crate::materials::{
-    Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic, MIN_ALPHA,
+    Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic, ThinDielectric, MIN_ALPHA,
 };
 use crate::math::{Distribution1D, Frame};
 use crate::texture::Texture;
@@ -159,6 +159,10 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
                 tint: ctx.reflectance(&format!("{field}.dielectric.tint"), *tint)?,
             })
         }
+        MaterialDesc::ThinDielectric { ior, tint } => Material::ThinDielectric(ThinDielectric {
+            ior: ctx.positive(&format!("{field}.thin_dielectric.ior"), *ior, "ior")?,
+            tint: ctx.reflectance(&format!("{field}.thin_dielectric.tint"), *tint)?,
+        }),
         MaterialDesc::Conductor { f0, roughness } => Material::Conductor(Conductor {
             f0: ctx.reflectance(&format!("{field}.conductor.f0"), *f0)?,
             alpha: alpha("conductor.roughness", *roughness)?,

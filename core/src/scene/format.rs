@@ -288,6 +288,12 @@ pub enum MaterialDesc {
         #[serde(default = "one3")]
         tint: Vec3,
     },
+    /// Both faces of a thin sheet of glass: reflection, or light straight through.
+    ThinDielectric {
+        ior: f32,
+        #[serde(default = "one3")]
+        tint: Vec3,
+    },
     Conductor {
         /// Reflectance at normal incidence (Schlick).
         f0: Vec3,

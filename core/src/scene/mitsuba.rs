@@ -5,8 +5,8 @@
 //! The subset (docs/scene-format.md has the table): `scene`, `default` and `$name`
 //! substitution, `include`, `transform` (`translate`, `rotate`, `scale`, `matrix`, `lookat`,
 //! composed in order), `ref`/`id`; shapes `obj`, `ply`, `rectangle`, `cube`, `sphere`, `disk`;
-//! BSDFs `diffuse`, `dielectric`, `conductor`, `roughconductor`, `plastic`, `roughplastic`,
-//! `twosided`; emitters `area`, `point`, `spot`, `directional`, `constant`, `envmap`; sensors
+//! BSDFs `diffuse`, `dielectric`, `thindielectric`, `conductor`, `roughconductor`, `plastic`,
+//! `roughplastic`, `twosided`; emitters `area`, `point`, `spot`, `directional`, `constant`, `envmap`; sensors
 //! `perspective` and `thinlens` with `hdrfilm` and a sampler's `sample_count`; an integrator's
 //! `max_depth`. Anything else is an error naming the element and its line; where a safe
 //! substitute exists (a Gaussian pixel filter, a Beckmann distribution, a spot's falloff) the
@@ -543,9 +543,21 @@ impl Importer {
                     &["int_ior", "ext_ior", "diffuse_reflectance", "specular_reflectance", "alpha", "distribution", "nonlinear", "sample_visible"],
                 )
             }
-            "thindielectric" => return Err(self.err(file, doc, node, "thindielectric is not supported yet: model the sheet as a closed dielectric, or use dielectric")),
+            "thindielectric" => {
+                let int = ior(&p, self, "int_ior", 1.5046)?;
+                let ext = ior(&p, self, "ext_ior", 1.000277)?;
+                let r = colour(&p, self, "specular_reflectance", 1.0)?;
+                let t = colour(&p, self, "specular_transmittance", 1.0)?;
+                if r != t {
+                    self.warn(file, doc, node, "photonfarm's thin dielectric tints reflection and transmission alike; specular_transmittance used for both");
+                }
+                (
+                    MaterialDesc::ThinDielectric { ior: int / ext, tint: t },
+                    &["int_ior", "ext_ior", "specular_reflectance", "specular_transmittance"],
+                )
+            }
             "mask" => return Err(self.err(file, doc, node, "mask (alpha cut-outs) is not supported: remove the mask or cut the geometry")),
-            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, conductor, roughconductor, plastic, roughplastic, twosided)"))),
+            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, conductor, roughconductor, plastic, roughplastic, twosided)"))),
         };
         p.warn_unused(self, file, doc, used);
         let name = format!(

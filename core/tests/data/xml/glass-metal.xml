@@ -1,7 +1,7 @@
 <?xml version="1.0" encoding="utf-8"?>
 <!-- Glass and metal through a thin lens, for photonfarm's importer test: an included file of
-     BSDFs, a two-sided floor, a glass sphere, a rough conductor sphere, a cube, a disk light
-     and a dim constant sky; the lens focuses on the glass sphere. -->
+     BSDFs, a two-sided floor, a glass sphere, a thin glass pane, a rough conductor sphere, a
+     cube, a disk light and a dim constant sky; the lens focuses on the glass sphere. -->
 <scene version="3.0.0">
     <default name="spp" value="64"/>
     <include filename="materials.xml"/>
@@ -45,6 +45,14 @@
             <translate x="0.6" y="0.45" z="-0.3"/>
         </transform>
         <ref id="metal"/>
+    </shape>
+    <shape type="rectangle">
+        <transform name="to_world">
+            <scale x="0.5" y="0.4"/>
+            <rotate y="1" angle="-35"/>
+            <translate x="-0.35" y="0.4" z="1.1"/>
+        </transform>
+        <ref id="pane"/>
     </shape>
     <shape type="cube">
         <transform name="to_world">

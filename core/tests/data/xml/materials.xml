@@ -5,6 +5,10 @@
         <float name="int_ior" value="1.5"/>
         <float name="ext_ior" value="1.0"/>
     </bsdf>
+    <bsdf type="thindielectric" id="pane">
+        <float name="int_ior" value="1.5"/>
+        <float name="ext_ior" value="1.0"/>
+    </bsdf>
     <bsdf type="roughconductor" id="metal">
         <string name="material" value="none"/>
         <string name="distribution" value="ggx"/>
