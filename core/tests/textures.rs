@@ -88,7 +88,8 @@ const QUAD_SCENE: &str = r#"{
 /// A plane facing a constant sky of radiance 1 has radiance = its albedo. A 2 × 2 texture
 /// (red, green / blue, white) on a quad whose corners are (0, 0) … (0, 1) counter-clockwise
 /// from the bottom left shows red top left, green top right, blue bottom left, white bottom
-/// right; the same quad as an OBJ with `vt` coordinates renders the same image exactly.
+/// right; the same quad as an OBJ with `vt` coordinates, and as an ASCII PLY with `s t`,
+/// renders the same image exactly.
 #[test]
 fn texels_land_where_their_coordinates_say_on_quads_and_obj_meshes() {
     let dir = temp("quad");
@@ -121,6 +122,19 @@ fn texels_land_where_their_coordinates_say_on_quads_and_obj_meshes() {
     assert_eq!(
         quad, obj,
         "the OBJ's vt coordinates map differently from the quad's"
+    );
+    std::fs::write(
+        dir.join("quad.ply"),
+        "ply\nformat ascii 1.0\nelement vertex 4\nproperty float x\nproperty float y\nproperty float z\nproperty float s\nproperty float t\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n-1 -1 0 0 0\n1 -1 0 1 0\n1 1 0 1 1\n-1 1 0 0 1\n4 0 1 2 3\n",
+    )
+    .unwrap();
+    let ply = render(&format!(
+        r#"{{ "mesh": {{ "file": "{}" }} }}"#,
+        dir.join("quad.ply").display()
+    ));
+    assert_eq!(
+        quad, ply,
+        "the PLY's s t coordinates map differently from the quad's"
     );
     // At distance 3 a 40° view spans ±3 tan 20° = ±1.092: the quadrant centres (±0.5 on the
     // quad, where the lookups are the texel centres) are ±0.458 of the half-image out.

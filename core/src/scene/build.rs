@@ -296,13 +296,14 @@ fn load_mesh(
             .flatten()
             .flat_map(|v| v.to_array())
             .collect();
+        let uvs: Vec<f32> = m.uvs.iter().flatten().flat_map(|v| v.to_array()).collect();
         let indices: Vec<u32> = m.triangles.iter().flatten().copied().collect();
         return triangles(
             ctx,
             field,
             file,
             smooth,
-            &[(&positions, &normals, &[], &indices)],
+            &[(&positions, &normals, &uvs, &indices)],
         );
     }
     let opts = tobj::LoadOptions {

@@ -1,15 +1,18 @@
 //! PLY meshes (Stanford polygon files): ASCII, binary little- and big-endian. Reads the
-//! `vertex` element's `x y z` (and `nx ny nz` when all three are there) and the `face`
+//! `vertex` element's `x y z` (and `nx ny nz` when all three are there, and texture
+//! coordinates as `u v`, `s t`, `texture_u texture_v` or `texture_s texture_t`) and the `face`
 //! element's `vertex_indices` (or `vertex_index`) lists, fanned into triangles; every other
 //! element and property is read past. Counts are checked against the bytes left before
 //! anything is allocated, so a lying header cannot make it reserve gigabytes.
 
 use glam::Vec3;
 
-/// A mesh as the file gives it: positions, optional normals, triangles (fanned faces).
+/// A mesh as the file gives it: positions, optional normals and texture coordinates,
+/// triangles (fanned faces).
 pub struct PlyMesh {
     pub positions: Vec<Vec3>,
     pub normals: Option<Vec<Vec3>>,
+    pub uvs: Option<Vec<glam::Vec2>>,
     pub triangles: Vec<[u32; 3]>,
 }
 
@@ -207,9 +210,11 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
     let mut mesh = PlyMesh {
         positions: Vec::new(),
         normals: None,
+        uvs: None,
         triangles: Vec::new(),
     };
     let mut normals = Vec::new();
+    let mut uvs = Vec::new();
     for e in &elements {
         // Every item takes at least one byte (binary) or two (a value and a separator).
         let min_item = e.properties.len().max(1);
@@ -228,6 +233,15 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
         let xyz = [find("x"), find("y"), find("z")];
         let nxyz = [find("nx"), find("ny"), find("nz")];
         let with_normals = is_vertex && nxyz.iter().all(Option::is_some);
+        let uv = [
+            ("u", "v"),
+            ("s", "t"),
+            ("texture_u", "texture_v"),
+            ("texture_s", "texture_t"),
+        ]
+        .iter()
+        .find_map(|(a, b)| Some((find(a)?, find(b)?)))
+        .filter(|_| is_vertex);
         if is_vertex {
             if xyz.iter().any(Option::is_none) {
                 return Err("the vertex element has no x, y and z".into());
@@ -293,11 +307,17 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
                 if with_normals {
                     normals.push(v(nxyz));
                 }
+                if let Some((a, b)) = uv {
+                    uvs.push(glam::Vec2::new(values[a] as f32, values[b] as f32));
+                }
             }
         }
     }
     if !normals.is_empty() && normals.len() == mesh.positions.len() {
         mesh.normals = Some(normals);
+    }
+    if !uvs.is_empty() && uvs.len() == mesh.positions.len() {
+        mesh.uvs = Some(uvs);
     }
     Ok(mesh)
 }
