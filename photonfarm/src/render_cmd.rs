@@ -17,6 +17,10 @@ pub struct RenderArgs {
     /// Output OpenEXR file (linear RGB, 32-bit float).
     #[arg(short, long)]
     pub output: PathBuf,
+    /// A Mitsuba XML scene's parameter, NAME=VALUE (its `$NAME`, over the file's `default`);
+    /// repeatable.
+    #[arg(short = 'D', long = "define", value_name = "NAME=VALUE")]
+    pub define: Vec<String>,
     /// Also write a tone-mapped sRGB PNG preview here.
     #[arg(long)]
     pub png: Option<PathBuf>,
@@ -230,7 +234,15 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
     let t0 = Instant::now();
     let mut desc = {
-        let loaded = photonfarm_core::scene::load_file(&args.scene)?;
+        let params = args
+            .define
+            .iter()
+            .map(|d| match d.split_once('=') {
+                Some((k, v)) if !k.is_empty() => Ok((k.to_string(), v.to_string())),
+                _ => Err(anyhow::anyhow!("--define {d}: expected NAME=VALUE")),
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let loaded = photonfarm_core::scene::load_file_with(&args.scene, &params)?;
         for w in &loaded.warnings {
             eprintln!("warning: {w}");
         }

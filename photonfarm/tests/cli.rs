@@ -164,6 +164,26 @@ fn mitsuba_xml_renders_locally_and_on_two_workers_identically() {
         std::fs::read(dir.join(out)).unwrap()
     };
     let local = render(&[], "local.exr");
+    // `-D NAME=VALUE` sets a `$NAME` (the Cornell box file's `$res` and `$spp` defaults).
+    let cornell =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../core/tests/data/xml/cornell-box.xml");
+    let o = bin()
+        .arg("render")
+        .arg(&cornell)
+        .args(["-D", "res=12", "--define", "spp=1", "-q", "-o"])
+        .arg(dir.join("defined.exr"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (w, h, _) = photonfarm_core::image_io::read_exr(&dir.join("defined.exr")).unwrap();
+    assert_eq!((w, h), (12, 12));
+    let o = bin()
+        .arg("render")
+        .arg(&cornell)
+        .args(["-D", "res", "-o", "/tmp/never.exr"])
+        .output()
+        .unwrap();
+    assert!(String::from_utf8_lossy(&o.stderr).contains("expected NAME=VALUE"));
     let farm = render(&["--workers", "2"], "farm.exr");
     assert!(local == farm, "the farm's image differs from the local one");
     let bad = dir.join("bad.xml");

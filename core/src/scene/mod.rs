@@ -240,13 +240,32 @@ pub struct LoadedScene {
 /// Reads and parses the scene file at `path` (`.xml`: Mitsuba 3; anything else: JSON).
 /// Files the scene names are relative to its folder in both.
 pub fn load_file(path: &std::path::Path) -> Result<LoadedScene, SceneError> {
+    load_file_with(path, &[])
+}
+
+/// `load_file` with values for a Mitsuba file's `$name` parameters (as Mitsuba's `-D`); a
+/// JSON scene has no parameters, so giving any is an error.
+pub fn load_file_with(
+    path: &std::path::Path,
+    params: &[(String, String)],
+) -> Result<LoadedScene, SceneError> {
     let name = path.display().to_string();
     let is_xml = path
         .extension()
         .and_then(|e| e.to_str())
         .is_some_and(|e| e.eq_ignore_ascii_case("xml"));
+    if !is_xml && !params.is_empty() {
+        return Err(SceneError {
+            file: name,
+            line: None,
+            column: None,
+            field: String::new(),
+            message: "parameters (--define) are for Mitsuba XML scenes; a JSON scene has none"
+                .into(),
+        });
+    }
     if is_xml {
-        let im = mitsuba::import_file(path, &[])?;
+        let im = mitsuba::import_file(path, params)?;
         return Ok(LoadedScene {
             desc: im.desc,
             warnings: im.warnings,
