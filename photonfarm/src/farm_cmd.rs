@@ -590,7 +590,7 @@ pub fn threads_per_worker(threads: usize, workers: usize) -> usize {
 #[allow(clippy::too_many_arguments)] // the render command's options, passed through
 pub fn render_on_local_farm(
     scene: &std::path::Path,
-    edit: impl FnOnce(&mut photonfarm_core::scene::format::SceneDesc),
+    desc: &photonfarm_core::scene::format::SceneDesc,
     budget: client::Budget,
     workers: usize,
     threads: usize,
@@ -598,7 +598,14 @@ pub fn render_on_local_farm(
     png: Option<&std::path::Path>,
     quiet: bool,
 ) -> Result<JobInfo> {
-    let bundle = client::bundle_file(scene, edit).map_err(|e| anyhow!(e))?;
+    // The description as loaded and edited (XML parameters applied), its files read from
+    // the scene's folder.
+    let assets = scene
+        .parent()
+        .map(std::path::Path::to_path_buf)
+        .unwrap_or_default();
+    let bundle =
+        client::bundle(desc, &scene.display().to_string(), &assets).map_err(|e| anyhow!(e))?;
     let dir = std::env::temp_dir().join(format!("photonfarm-local-{}", std::process::id()));
     let threads_each = threads_per_worker(threads, workers);
     let result = runtime()?.block_on(async {

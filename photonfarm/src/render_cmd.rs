@@ -389,7 +389,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
         };
         let end = crate::farm_cmd::render_on_local_farm(
             &args.scene,
-            |d| *d = desc.clone(),
+            &desc,
             budget,
             workers,
             threads,

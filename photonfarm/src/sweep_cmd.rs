@@ -662,8 +662,9 @@ impl Farm {
         out_dir: &Path,
     ) -> Result<Timed> {
         use photonfarm_coordinator::client;
-        let bundle =
-            client::bundle_file(scene, |x| *x = d.clone()).map_err(|e| anyhow::anyhow!(e))?;
+        let dir = scene.parent().map(Path::to_path_buf).unwrap_or_default();
+        let bundle = client::bundle(d, &scene.display().to_string(), &dir)
+            .map_err(|e| anyhow::anyhow!(e))?;
         let c = &mut self.client;
         let (job, bytes) = self.rt.block_on(async {
             let job = client::submit(c, &bundle, 0)

@@ -175,8 +175,29 @@ fn mitsuba_xml_renders_locally_and_on_two_workers_identically() {
         .output()
         .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let (w, h, _) = photonfarm_core::image_io::read_exr(&dir.join("defined.exr")).unwrap();
+    let (w, h, px) = photonfarm_core::image_io::read_exr(&dir.join("defined.exr")).unwrap();
     assert_eq!((w, h), (12, 12));
+    // The farm renders the scene as defined, not the file's defaults.
+    let o = bin()
+        .arg("render")
+        .arg(&cornell)
+        .args([
+            "-D",
+            "res=12",
+            "--define",
+            "spp=1",
+            "--workers",
+            "2",
+            "-q",
+            "-o",
+        ])
+        .arg(dir.join("defined-farm.exr"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (_, _, farm_px) =
+        photonfarm_core::image_io::read_exr(&dir.join("defined-farm.exr")).unwrap();
+    assert_eq!(px, farm_px);
     let o = bin()
         .arg("render")
         .arg(&cornell)
