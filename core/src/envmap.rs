@@ -184,12 +184,7 @@ impl Image {
     fn lookup(&self, uv: Vec2) -> Rgb {
         let x = uv.x * self.width as f32 - 0.5;
         let y = uv.y * self.height.saturating_sub(1) as f32;
-        let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = (x - x0, y - y0);
-        let (i, j) = (x0 as i64, y0 as i64);
-        let top = self.texel(i, j) * (1.0 - fx) + self.texel(i + 1, j) * fx;
-        let bottom = self.texel(i, j + 1) * (1.0 - fx) + self.texel(i + 1, j + 1) * fx;
-        top * (1.0 - fy) + bottom * fy
+        crate::texture::bilinear(x, y, |i, j| self.texel(i, j))
     }
 }
 

@@ -139,6 +139,17 @@ impl AreaLight {
     }
 }
 
+/// Where a shadow ray toward an infinitely distant light (direction `wi` from `r`) ends:
+/// beyond the scene's bounding sphere of `radius`, facing back along `wi`.
+fn far_point(r: &SurfacePoint, wi: Vec3, radius: f32) -> SurfacePoint {
+    SurfacePoint {
+        p: r.p + wi * (2.0 * radius + r.p.abs().max_element()),
+        p_err: Vec3::ZERO,
+        ng: -wi,
+        ns: -wi,
+    }
+}
+
 impl Light {
     pub fn is_delta(&self) -> bool {
         !matches!(self, Light::Area(_) | Light::Environment { .. })
@@ -256,13 +267,7 @@ impl Light {
                 ..
             } => {
                 let wi = -*w;
-                let far = r.p + wi * (2.0 * radius + r.p.abs().max_element());
-                let p_light = SurfacePoint {
-                    p: far,
-                    p_err: Vec3::ZERO,
-                    ng: *w,
-                    ns: *w,
-                };
+                let p_light = far_point(r, wi, *radius);
                 Some(LightSample {
                     wi,
                     li: *irradiance,
@@ -277,13 +282,7 @@ impl Light {
                 if li == Rgb::ZERO {
                     return None;
                 }
-                let far = r.p + wi * (2.0 * radius + r.p.abs().max_element());
-                let p_light = SurfacePoint {
-                    p: far,
-                    p_err: Vec3::ZERO,
-                    ng: -wi,
-                    ns: -wi,
-                };
+                let p_light = far_point(r, wi, *radius);
                 Some(LightSample {
                     wi,
                     li,

@@ -40,12 +40,7 @@ impl Texture {
         }
         let x = uv.x * self.width as f32 - 0.5;
         let y = (1.0 - uv.y) * self.height as f32 - 0.5;
-        let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = (x - x0, y - y0);
-        let (i, j) = (x0 as i64, y0 as i64);
-        let top = self.texel(i, j) * (1.0 - fx) + self.texel(i + 1, j) * fx;
-        let bottom = self.texel(i, j + 1) * (1.0 - fx) + self.texel(i + 1, j + 1) * fx;
-        top * (1.0 - fy) + bottom * fy
+        bilinear(x, y, |i, j| self.texel(i, j))
     }
 
     /// The largest component of any texel (a bound on every lookup).
@@ -55,6 +50,17 @@ impl Texture {
             .map(|t| t.max_element())
             .fold(0.0, f32::max)
     }
+}
+
+/// Bilinear interpolation at continuous texel coordinates (x, y) between the texels
+/// `texel(i, j)` at integer positions (the caller's function wraps or clamps).
+pub(crate) fn bilinear(x: f32, y: f32, texel: impl Fn(i64, i64) -> Rgb) -> Rgb {
+    let (x0, y0) = (x.floor(), y.floor());
+    let (fx, fy) = (x - x0, y - y0);
+    let (i, j) = (x0 as i64, y0 as i64);
+    let top = texel(i, j) * (1.0 - fx) + texel(i + 1, j) * fx;
+    let bottom = texel(i, j + 1) * (1.0 - fx) + texel(i + 1, j + 1) * fx;
+    top * (1.0 - fy) + bottom * fy
 }
 
 #[cfg(test)]

@@ -1073,24 +1073,17 @@ mod hard_cases {
         assert!((got - 100.0).abs() < 4.0, "furnace ρ=0.99: {got} vs 100");
     }
 
-    /// The furnace for every integrator: inside a closed sphere that emits Le = 1 and reflects
-    /// diffusely with ρ = 0.5, radiance is Le / (1 − ρ) = 2 everywhere (max_depth 64 leaves
-    /// ρ⁶⁵ ≈ 3e-20 out). Each integrator's image mean over 4 seeds must be within 4 standard
-    /// errors of 2 (the seeds' spread) plus 0.5% for the consistent ones (their merge disks lie
-    /// on a curved surface: the disk's area is off by O(r²) of the sphere's radius). Through
-    /// a pinhole and through a thin lens.
-    #[test]
-    fn furnace_for_every_integrator() {
-        use photonfarm_core::integrators::render_progressive;
+    /// Every integrator (`base`'s pm settings for pm; ppm with 20k photons per iteration)
+    /// and whether it is only consistent (its merge disks add an O(r²) bias).
+    fn every_integrator(
+        base: &SceneDesc,
+    ) -> Vec<(
+        &'static str,
+        photonfarm_core::scene::format::IntegratorDesc,
+        bool,
+    )> {
         use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
-        let src = r#"{
-          "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 16, "height": 16 },
-          "render": { "spp": 16, "max_depth": 64, "integrator": { "pm": { "photons": 100000, "caustic_photons": 0 } } },
-          "materials": { "m": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } } },
-          "objects": [ { "shape": { "sphere": { "radius": 1 } }, "material": "m", "emission": [1, 1, 1], "two_sided": true } ]
-        }"#;
-        let base = desc(src);
-        for (name, integrator, consistent, lens) in [
+        vec![
             ("pm", base.render.integrator.clone(), true),
             ("pt", IntegratorDesc::Pt(Default::default()), false),
             ("lt", IntegratorDesc::Lt(Default::default()), false),
@@ -1106,9 +1099,28 @@ mod hard_cases {
             ("bpm", IntegratorDesc::Bpm(Default::default()), true),
             ("vcm", IntegratorDesc::Vcm(Default::default()), true),
         ]
-        .into_iter()
-        .flat_map(|c| [(c.clone(), 0.0), (c, 0.3)])
-        .map(|((name, i, c), lens)| (format!("{name}, lens radius {lens}"), i, c, lens))
+    }
+
+    /// The furnace for every integrator: inside a closed sphere that emits Le = 1 and reflects
+    /// diffusely with ρ = 0.5, radiance is Le / (1 − ρ) = 2 everywhere (max_depth 64 leaves
+    /// ρ⁶⁵ ≈ 3e-20 out). Each integrator's image mean over 4 seeds must be within 4 standard
+    /// errors of 2 (the seeds' spread) plus 0.5% for the consistent ones (their merge disks lie
+    /// on a curved surface: the disk's area is off by O(r²) of the sphere's radius). Through
+    /// a pinhole and through a thin lens.
+    #[test]
+    fn furnace_for_every_integrator() {
+        use photonfarm_core::integrators::render_progressive;
+        let src = r#"{
+          "camera": { "eye": [0, 0, 0], "target": [0, 0, -1], "fov_deg": 60, "width": 16, "height": 16 },
+          "render": { "spp": 16, "max_depth": 64, "integrator": { "pm": { "photons": 100000, "caustic_photons": 0 } } },
+          "materials": { "m": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } } },
+          "objects": [ { "shape": { "sphere": { "radius": 1 } }, "material": "m", "emission": [1, 1, 1], "two_sided": true } ]
+        }"#;
+        let base = desc(src);
+        for (name, integrator, consistent, lens) in every_integrator(&base)
+            .into_iter()
+            .flat_map(|c| [(c.clone(), 0.0), (c, 0.3)])
+            .map(|((name, i, c), lens)| (format!("{name}, lens radius {lens}"), i, c, lens))
         {
             let means: Vec<f64> = (0..4u64)
                 .map(|seed| {
@@ -1148,7 +1160,6 @@ mod hard_cases {
     #[test]
     fn sphere_under_a_constant_sky_for_every_integrator() {
         use photonfarm_core::integrators::render_progressive;
-        use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
         let src = r#"{
           "camera": { "eye": [0, 0, 3], "target": [0, 0, 0], "fov_deg": 30, "width": 16, "height": 16 },
           "render": { "spp": 16, "max_depth": 64, "integrator": { "pm": { "photons": 50000, "caustic_photons": 0 } } },
@@ -1179,22 +1190,11 @@ mod hard_cases {
             })
             .collect();
         assert!(class.iter().filter(|c| **c == Some(true)).count() > 20);
-        for (name, integrator, consistent) in [
-            ("pm", base.render.integrator.clone(), false),
-            ("pt", IntegratorDesc::Pt(Default::default()), false),
-            ("lt", IntegratorDesc::Lt(Default::default()), false),
-            (
-                "ppm",
-                IntegratorDesc::Ppm(PpmDesc {
-                    photons: 20_000,
-                    ..Default::default()
-                }),
-                true,
-            ),
-            ("bpt", IntegratorDesc::Bpt(Default::default()), false),
-            ("bpm", IntegratorDesc::Bpm(Default::default()), true),
-            ("vcm", IntegratorDesc::Vcm(Default::default()), true),
-        ] {
+        // pm is exact here (no indirect light reaches a convex sphere): no merge-disk allowance.
+        for (name, integrator, consistent) in every_integrator(&base)
+            .into_iter()
+            .map(|(n, i, c)| (n, i, c && n != "pm"))
+        {
             let runs: Vec<(f64, f64)> = (0..4u64)
                 .map(|seed| {
                     let mut d = base.clone();

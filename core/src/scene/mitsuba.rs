@@ -1031,8 +1031,7 @@ impl Importer {
             let t = match op.tag_name().name() {
                 "translate" => Mat4::from_translation(self.xyz(file, doc, op)?),
                 "scale" => {
-                    let v = if let Some(v) = op.attribute("value") {
-                        let _ = v;
+                    let v = if op.attribute("value").is_some() {
                         self.triple(file, doc, op, "value", true)?
                     } else {
                         let c = |a: &str| -> R<f32> {
