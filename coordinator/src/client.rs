@@ -45,6 +45,18 @@ pub fn bundle(desc: &SceneDesc, name: &str, dir: &Path) -> Result<SceneBundle, S
         check_asset_path(file).map_err(|e| format!("{field}: {e}"))?;
         let data = std::fs::read(dir.join(file))
             .map_err(|e| format!("{field}: cannot read {file}: {e}"))?;
+        // A glTF file's external buffers and images travel with it.
+        let lower = file.to_ascii_lowercase();
+        if lower.ends_with(".gltf") || lower.ends_with(".glb") {
+            let extra = photonfarm_core::scene::gltf::external_files(file, &data)
+                .map_err(|e| format!("{field}: {file}: {e}"))?;
+            for x in extra {
+                check_asset_path(&x).map_err(|e| format!("{field}: {file} names {x}: {e}"))?;
+                let d = std::fs::read(dir.join(&x))
+                    .map_err(|e| format!("{field}: {file} names {x}, which cannot be read: {e}"))?;
+                assets.insert(x, d);
+            }
+        }
         assets.insert(file.to_string(), data);
     }
     let scene_json = serde_json::to_string_pretty(desc).map_err(|e| e.to_string())?;

@@ -152,3 +152,95 @@ proptest! {
         }
     }
 }
+
+/// The glTF test scene's files, with `fuzz.gltf` / `fuzz.glb` replaced by an edited copy.
+struct GltfAssets(Vec<u8>);
+impl AssetSource for GltfAssets {
+    fn read(&self, path: &str) -> Result<Vec<u8>, String> {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/gltf");
+        match path {
+            "fuzz.gltf" | "fuzz.glb" => Ok(self.0.clone()),
+            "scene.bin" | "checker.png" => std::fs::read(dir.join(path)).map_err(|e| e.to_string()),
+            _ => Err(format!("no asset {path}")),
+        }
+    }
+}
+
+fn gltf_base(file: &str) -> Vec<u8> {
+    std::fs::read(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("tests/data/gltf")
+            .join(file),
+    )
+    .unwrap()
+}
+
+fn check_gltf(file: &str, bytes: Vec<u8>) -> Result<(), TestCaseError> {
+    let assets = GltfAssets(bytes);
+    match photonfarm_core::scene::gltf::import(file, file, &assets) {
+        Ok(im) => {
+            let _ = build(&im.desc, file, &assets);
+        }
+        Err(e) => prop_assert!(e.file == file && !e.to_string().contains('\n'), "{e}"),
+    }
+    Ok(())
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 1500, .. ProptestConfig::default() })]
+
+    /// The glTF importer and the builder return a scene or a one-line error, never a panic,
+    /// on edits of the JSON (numbers, indices, structure) ...
+    #[test]
+    fn gltf_edits_never_panic(start in 0usize..9400, len in 0usize..12, insert in "[\\[\\]{}:,\" a-z0-9.-]{0,10}") {
+        let src = gltf_base("scene.gltf");
+        let start = start.min(src.len());
+        let end = (start + len).min(src.len());
+        let mut b = src.clone();
+        b.splice(start..end, insert.bytes());
+        check_gltf("fuzz.gltf", b)?;
+    }
+
+    /// ... on any number of the JSON replaced by an index-, count- or offset-like value or
+    /// an extreme one ...
+    #[test]
+    fn gltf_numbers_never_panic(k in 0usize..2000, value in prop::sample::select(vec![
+        "-1", "0", "1", "2", "3", "5", "7", "9", "99", "4096", "65535", "4294967295",
+        "18446744073709551615", "0.5", "-0.0", "1e30", "-1e30", "1e39", "5120", "5121", "5125",
+    ])) {
+        let src = String::from_utf8(gltf_base("scene.gltf")).unwrap();
+        // Byte ranges of the number tokens.
+        let b = src.as_bytes();
+        let mut numbers = Vec::new();
+        let mut i = 0;
+        while i < b.len() {
+            if b[i] == b'-' || b[i].is_ascii_digit() {
+                let j = i + b[i..].iter().take_while(|c| c.is_ascii_digit() || b"-+.eE".contains(c)).count();
+                numbers.push(i..j);
+                i = j;
+            } else if b[i] == b'"' {
+                i += 1 + b[i + 1..].iter().take_while(|&&c| c != b'"').count() + 1;
+            } else {
+                i += 1;
+            }
+        }
+        let r = numbers[k % numbers.len()].clone();
+        let edited = format!("{}{}{}", &src[..r.start], value, &src[r.end..]);
+        check_gltf("fuzz.gltf", edited.into_bytes())?;
+    }
+
+    /// ... and on byte edits of the binary file's geometry and image, or a cut anywhere.
+    #[test]
+    fn glb_edits_never_panic(at in 0usize..8200, bytes in proptest::collection::vec(any::<u8>(), 1..8), cut in any::<bool>()) {
+        let mut b = gltf_base("scene.glb");
+        let json_end = 20 + u32::from_le_bytes(b[12..16].try_into().unwrap()) as usize;
+        let at = if cut { at.min(b.len()) } else { json_end + at % (b.len() - json_end) };
+        if cut {
+            b.truncate(at);
+        } else {
+            let end = (at + bytes.len()).min(b.len());
+            b.splice(at..end, bytes);
+        }
+        check_gltf("fuzz.glb", b)?;
+    }
+}

@@ -38,6 +38,7 @@ fn a_grey_texture_renders_as_its_grey_for_every_integrator() {
         "white".into(),
         MaterialDesc::Diffuse {
             albedo: Albedo::Texture(TextureRef {
+                image: None,
                 texture: tex.display().to_string(),
                 scale: Rgb::ONE,
             }),

@@ -87,47 +87,65 @@ fn material(
     ctx: &Ctx,
     field: &str,
     m: &MaterialDesc,
-    assets: &dyn AssetSource,
+    gltf: &super::gltf::Cache,
     textures: &mut Vec<Texture>,
 ) -> Result<(Material, Option<u32>), SceneError> {
-    if let MaterialDesc::Diffuse {
-        albedo: Albedo::Texture(t),
-    } = m
-    {
-        let f = format!("{field}.diffuse.albedo");
-        let scale = ctx.reflectance(&format!("{f}.scale"), t.scale)?;
-        let bytes = assets
-            .read(&t.texture)
-            .map_err(|e| ctx.err(format!("{f}.texture"), e))?;
-        let (w, h, texels) = crate::image_io::decode_linear(&bytes)
-            .map_err(|e| ctx.err(format!("{f}.texture"), format!("{}: {e}", t.texture)))?;
-        if w == 0 || h == 0 {
-            return Err(ctx.err(
-                format!("{f}.texture"),
-                format!("{}: the image is empty", t.texture),
-            ));
-        }
-        if let Some(k) = texels.iter().position(|c| {
-            !c.is_finite() || c.min_element() < 0.0 || (*c * scale).max_element() > 1.0
-        }) {
-            return Err(ctx.err(
-                format!("{f}.texture"),
-                format!(
-                    "{}: texel ({}, {}) = {} times scale {scale} is not a reflectance in [0, 1]",
-                    t.texture,
-                    k % w as usize,
-                    k / w as usize,
-                    texels[k]
-                ),
-            ));
-        }
-        textures.push(Texture::new(w as usize, h as usize, texels));
-        return Ok((
-            Material::Diffuse(Diffuse { albedo: scale }),
-            Some((textures.len() - 1) as u32),
+    let (f, t) = match m {
+        MaterialDesc::Diffuse {
+            albedo: Albedo::Texture(t),
+        } => (format!("{field}.diffuse.albedo"), t),
+        MaterialDesc::Plastic {
+            diffuse: Albedo::Texture(t),
+            ..
+        } => (format!("{field}.plastic.diffuse"), t),
+        _ => return Ok((material_plain(ctx, field, m)?, None)),
+    };
+    let scale = ctx.reflectance(&format!("{f}.scale"), t.scale)?;
+    let bytes = match t.image {
+        None => gltf.assets().read(&t.texture),
+        Some(i) => gltf.image(&t.texture, i),
+    }
+    .map_err(|e| ctx.err(format!("{f}.texture"), e))?;
+    let name = match t.image {
+        None => t.texture.clone(),
+        Some(i) => format!("{} image {i}", t.texture),
+    };
+    let (w, h, texels) = crate::image_io::decode_linear(&bytes)
+        .map_err(|e| ctx.err(format!("{f}.texture"), format!("{name}: {e}")))?;
+    if w == 0 || h == 0 {
+        return Err(ctx.err(
+            format!("{f}.texture"),
+            format!("{name}: the image is empty"),
         ));
     }
-    Ok((material_plain(ctx, field, m)?, None))
+    if let Some(k) = texels
+        .iter()
+        .position(|c| !c.is_finite() || c.min_element() < 0.0 || (*c * scale).max_element() > 1.0)
+    {
+        return Err(ctx.err(
+            format!("{f}.texture"),
+            format!(
+                "{name}: texel ({}, {}) = {} times scale {scale} is not a reflectance in [0, 1]",
+                k % w as usize,
+                k / w as usize,
+                texels[k]
+            ),
+        ));
+    }
+    textures.push(Texture::new(w as usize, h as usize, texels));
+    // The untextured material with the scale as its colour: the texel multiplies it at hits.
+    let mut plain = m.clone();
+    match &mut plain {
+        MaterialDesc::Diffuse { albedo }
+        | MaterialDesc::Plastic {
+            diffuse: albedo, ..
+        } => *albedo = Albedo::Colour(scale),
+        _ => unreachable!(),
+    }
+    Ok((
+        material_plain(ctx, field, &plain)?,
+        Some((textures.len() - 1) as u32),
+    ))
 }
 
 fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneError> {
@@ -148,7 +166,11 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
         }),
         MaterialDesc::Diffuse {
             albedo: Albedo::Texture(_),
-        } => unreachable!("textured diffuse is built by `material`"),
+        }
+        | MaterialDesc::Plastic {
+            diffuse: Albedo::Texture(_),
+            ..
+        } => unreachable!("textured materials are built by `material`"),
         MaterialDesc::Mirror { reflectance } => Material::Mirror(Mirror {
             reflectance: ctx.reflectance(&format!("{field}.mirror.reflectance"), *reflectance)?,
         }),
@@ -168,7 +190,7 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             alpha: alpha("conductor.roughness", *roughness)?,
         }),
         MaterialDesc::Plastic {
-            diffuse,
+            diffuse: Albedo::Colour(diffuse),
             specular,
             ior,
             roughness,
@@ -268,6 +290,8 @@ fn quad(c: [Vec3; 4]) -> Vec<Tri> {
 /// A mesh's flat arrays: positions (xyz), normals (xyz or empty), texture coordinates (uv or
 /// empty), triangle indices.
 type MeshArrays<'a> = (&'a [f32], &'a [f32], &'a [f32], &'a [u32]);
+/// The same arrays, owned.
+pub(crate) type OwnedMesh = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>);
 
 /// A triangle's vertices, vertex normals and texture coordinates.
 type Tri = ([Vec3; 3], Option<[Vec3; 3]>, Option<[Vec2; 3]>);
@@ -401,9 +425,10 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     let mut material_names = Vec::new();
     let mut textures = Vec::new();
     let mut material_textures = Vec::new();
+    let gltf = super::gltf::Cache::new(assets);
     for (name, m) in &desc.materials {
         material_index.insert(name.clone(), materials.len() as u32);
-        let (mat, tex) = material(&ctx, &format!("materials.{name}"), m, assets, &mut textures)?;
+        let (mat, tex) = material(&ctx, &format!("materials.{name}"), m, &gltf, &mut textures)?;
         materials.push(mat);
         material_textures.push(tex);
         material_names.push(name.clone());
@@ -434,7 +459,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
             o,
             object,
             &to_render,
-            assets,
+            &gltf,
             (&mut prims, &mut uvs),
         )?;
         let light = match o.emission {
@@ -581,7 +606,7 @@ fn shape_prims(
     o: &ObjectDesc,
     object: u32,
     to_render: &impl Fn(DVec3) -> Vec3,
-    assets: &dyn AssetSource,
+    gltf: &super::gltf::Cache,
     (prims, uvs): (&mut Vec<Primitive>, &mut Vec<[Vec2; 3]>),
 ) -> Result<(), SceneError> {
     let m = transform(ctx, &format!("{field}.transform"), &o.transform)?;
@@ -694,7 +719,36 @@ fn shape_prims(
             }
         }
         ShapeDesc::Mesh { file: mf, smooth } => {
-            tris = load_mesh(ctx, &format!("{sf}.mesh"), mf, *smooth, assets)?;
+            tris = load_mesh(ctx, &format!("{sf}.mesh"), mf, *smooth, gltf.assets())?;
+        }
+        ShapeDesc::Gltf {
+            file,
+            mesh,
+            primitive,
+            smooth,
+        } => {
+            let f = format!("{sf}.gltf");
+            let meshes = gltf
+                .mesh(file, *mesh, *primitive)
+                .map_err(|e| ctx.err(format!("{f}.mesh"), e))?;
+            let arrays: Vec<MeshArrays> = meshes
+                .iter()
+                .map(|(p, n, t, i)| (&p[..], &n[..], &t[..], &i[..]))
+                .collect();
+            tris = triangles(ctx, &f, file, *smooth, &arrays)?;
+        }
+    }
+    // A mirroring transform turns a triangle's winding: swap two corners so that its front
+    // (the side its normal faces) stays the side the file made the front.
+    if m.determinant() < 0.0 {
+        for (p, n, uv) in &mut tris {
+            p.swap(1, 2);
+            if let Some(n) = n {
+                n.swap(1, 2);
+            }
+            if let Some(uv) = uv {
+                uv.swap(1, 2);
+            }
         }
     }
     for (p, n, uv) in tris {

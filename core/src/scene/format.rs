@@ -301,7 +301,7 @@ pub enum MaterialDesc {
         roughness: f32,
     },
     Plastic {
-        diffuse: Vec3,
+        diffuse: Albedo,
         #[serde(default = "one3")]
         specular: Vec3,
         #[serde(default = "default_plastic_ior")]
@@ -337,6 +337,9 @@ pub struct TextureRef {
     pub texture: String,
     #[serde(default = "one3")]
     pub scale: Vec3,
+    /// When `texture` is a glTF file (`.gltf`/`.glb`): the index of the image it holds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image: Option<u32>,
 }
 
 fn one3() -> Vec3 {
@@ -401,6 +404,17 @@ pub enum ShapeDesc {
     /// A Wavefront OBJ file, relative to the scene file's folder.
     Mesh {
         file: String,
+        /// Use the file's vertex normals for shading when it has them.
+        #[serde(default = "yes")]
+        smooth: bool,
+    },
+    /// A mesh of a glTF 2.0 file (`.gltf` or `.glb`, relative to the scene file's folder), in
+    /// the mesh's own space: all its primitives, or only `primitive`.
+    Gltf {
+        file: String,
+        mesh: u32,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        primitive: Option<u32>,
         /// Use the file's vertex normals for shading when it has them.
         #[serde(default = "yes")]
         smooth: bool,

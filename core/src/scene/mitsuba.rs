@@ -486,6 +486,7 @@ impl Importer {
                         Some(Value::Texture(f)) => super::format::Albedo::Texture(super::format::TextureRef {
                             texture: f.clone(),
                             scale: Vec3::ONE,
+                            image: None,
                         }),
                         _ => colour(&p, self, "reflectance", 0.5)?.into(),
                     },
@@ -535,7 +536,7 @@ impl Importer {
                 self.warn(file, doc, node, "photonfarm's plastic (a diffuse base under a GGX coat, no scattering inside the coat) stands in for Mitsuba's; expect small differences in the coat's colour");
                 (
                     MaterialDesc::Plastic {
-                        diffuse: colour(&p, self, "diffuse_reflectance", 0.5)?,
+                        diffuse: colour(&p, self, "diffuse_reflectance", 0.5)?.into(),
                         specular: colour(&p, self, "specular_reflectance", 1.0)?,
                         ior: int / ext,
                         roughness: alpha.sqrt(),

@@ -3,6 +3,7 @@
 
 mod build;
 pub mod format;
+pub mod gltf;
 pub mod mitsuba;
 pub mod ply;
 
@@ -196,6 +197,13 @@ impl Scene {
                     albedo: d.albedo * texel,
                 }))
             }
+            (Some(t), Material::Plastic(p)) => {
+                let texel = self.textures[t as usize].lookup(uv);
+                std::borrow::Cow::Owned(Material::Plastic(crate::materials::Plastic {
+                    diffuse: p.diffuse * texel,
+                    ..p.clone()
+                }))
+            }
             (_, m) => std::borrow::Cow::Borrowed(m),
         }
     }
@@ -271,6 +279,22 @@ pub fn load_file_with(
             warnings: im.warnings,
         });
     }
+    let is_gltf = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("gltf") || e.eq_ignore_ascii_case("glb"));
+    if is_gltf {
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        let file = path
+            .file_name()
+            .map(|f| f.to_string_lossy().into_owned())
+            .unwrap_or_default();
+        let im = gltf::import(&file, &name, &DirAssets(dir))?;
+        return Ok(LoadedScene {
+            desc: im.desc,
+            warnings: im.warnings,
+        });
+    }
     let src = std::fs::read_to_string(path).map_err(|e| SceneError {
         file: name.clone(),
         line: None,
@@ -318,19 +342,32 @@ impl SceneDesc {
     pub fn asset_files(&self) -> Vec<(String, &str)> {
         let mut out = Vec::new();
         for (name, m) in &self.materials {
-            if let format::MaterialDesc::Diffuse {
-                albedo: format::Albedo::Texture(t),
-            } = m
-            {
-                out.push((
+            match m {
+                format::MaterialDesc::Diffuse {
+                    albedo: format::Albedo::Texture(t),
+                } => out.push((
                     format!("materials.{name}.diffuse.albedo.texture"),
                     t.texture.as_str(),
-                ));
+                )),
+                format::MaterialDesc::Plastic {
+                    diffuse: format::Albedo::Texture(t),
+                    ..
+                } => out.push((
+                    format!("materials.{name}.plastic.diffuse.texture"),
+                    t.texture.as_str(),
+                )),
+                _ => {}
             }
         }
         for (i, o) in self.objects.iter().enumerate() {
-            if let format::ShapeDesc::Mesh { file, .. } = &o.shape {
-                out.push((format!("objects[{i}].shape.mesh.file"), file.as_str()));
+            match &o.shape {
+                format::ShapeDesc::Mesh { file, .. } => {
+                    out.push((format!("objects[{i}].shape.mesh.file"), file.as_str()))
+                }
+                format::ShapeDesc::Gltf { file, .. } => {
+                    out.push((format!("objects[{i}].shape.gltf.file"), file.as_str()))
+                }
+                _ => {}
             }
         }
         for (i, l) in self.lights.iter().enumerate() {

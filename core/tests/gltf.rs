@@ -1,0 +1,276 @@
+//! glTF 2.0 import: a glTF scene renders exactly the image of the same scene written by hand
+//! in photonfarm's JSON (tests/data/gltf, from tools/reference/make_gltf.py), as `.gltf` with
+//! external files, as `.glb` with the texture embedded, and as `.gltf` with `data:` URIs; bad
+//! files are refused in one line naming the file and what is wrong.
+
+use photonfarm_core::integrators::{prepare, render_image, RenderSettings};
+use photonfarm_core::scene::format::{IntegratorDesc, PmDesc, SceneDesc};
+use photonfarm_core::scene::{build, load_file, DirAssets, SceneError};
+use photonfarm_core::Rgb;
+use std::path::{Path, PathBuf};
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/gltf")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("pf-gltf-{name}-{}", std::process::id()));
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// The scene in `path`, loaded with no warnings.
+fn load(path: &Path) -> SceneDesc {
+    let l = load_file(path).unwrap_or_else(|e| panic!("{e}"));
+    assert!(
+        l.warnings.is_empty(),
+        "{}: {:?}",
+        path.display(),
+        l.warnings
+    );
+    l.desc
+}
+
+fn image(desc: &SceneDesc, dir: &Path, integrator: &IntegratorDesc) -> Vec<Rgb> {
+    let mut d = desc.clone();
+    d.camera.width = 48;
+    d.camera.height = 32;
+    d.render.spp = 4;
+    d.render.integrator = integrator.clone();
+    let s = build(&d, "test", &DirAssets(dir.to_path_buf())).unwrap_or_else(|e| panic!("{e}"));
+    let settings = RenderSettings::from_desc(&d.render, &s, "test").unwrap();
+    let (prepared, _) = prepare(&s, &settings, 0);
+    render_image(&s, &prepared, &|| {}).film.pixels()
+}
+
+fn bits(img: &[Rgb]) -> Vec<[u32; 3]> {
+    img.iter().map(|c| c.to_array().map(f32::to_bits)).collect()
+}
+
+fn integrators() -> [IntegratorDesc; 2] {
+    [
+        IntegratorDesc::Pm(PmDesc {
+            photons: 20_000,
+            caustic_photons: 10_000,
+            ..Default::default()
+        }),
+        IntegratorDesc::Pt(Default::default()),
+    ]
+}
+
+/// The twin is written from the same numbers as the glTF files, with every mapping
+/// (metallic-roughness → plastic/conductor, transmission without volume → thin dielectric,
+/// emissive strength, KHR point and spot lights, the node hierarchy's matrices, the camera's
+/// yfov and aspect ratio, glTF's v-down texture coordinates) done by hand from
+/// docs/scene-format.md's table. The images agree bit for bit under photon mapping (photons
+/// reach the textured floor) and path tracing.
+#[test]
+fn gltf_renders_the_image_of_its_json_twin() {
+    let dir = data();
+    let twin = load(&dir.join("twin.json"));
+    for integrator in integrators() {
+        let want = image(&twin, &dir, &integrator);
+        let peak = want.iter().map(|c| c.max_element()).fold(0.0, f32::max);
+        assert!(peak > 0.0, "black twin");
+        for file in ["scene.gltf", "scene.glb", "embedded.gltf"] {
+            let got = image(&load(&dir.join(file)), &dir, &integrator);
+            assert!(
+                bits(&got) == bits(&want),
+                "{file} under {}: the image differs from twin.json's",
+                integrator.name()
+            );
+        }
+    }
+}
+
+/// The comparison sees the node hierarchy: the cube composed child · parent (its translation
+/// turned with it) instead of parent · child gives another image.
+#[test]
+fn the_twin_comparison_sees_the_node_order() {
+    let dir = data();
+    let twin = load(&dir.join("twin.json"));
+    let mut swapped = twin.clone();
+    let cube = swapped.objects.last_mut().unwrap();
+    // child · parent: the rotation-scale turns the parent's translation (0.375, 0.5, -0.375).
+    cube.transform.as_mut().unwrap().matrix = Some([
+        [0.0, 0.0, 0.5, -0.1875],
+        [0.0, 0.5, 0.0, 0.25],
+        [-0.5, 0.0, 0.0, -0.1875],
+        [0.0, 0.0, 0.0, 1.0],
+    ]);
+    let pt = IntegratorDesc::Pt(Default::default());
+    assert!(bits(&image(&twin, &dir, &pt)) != bits(&image(&swapped, &dir, &pt)));
+}
+
+/// A copy of the test scene's files in a fresh folder, with `scene.gltf` edited by `edit`.
+fn edited(name: &str, edit: impl FnOnce(&mut serde_json::Value)) -> PathBuf {
+    let d = temp(name);
+    for f in ["scene.bin", "checker.png"] {
+        std::fs::copy(data().join(f), d.join(f)).unwrap();
+    }
+    let mut v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(data().join("scene.gltf")).unwrap()).unwrap();
+    edit(&mut v);
+    let path = d.join("bad.gltf");
+    std::fs::write(&path, serde_json::to_string(&v).unwrap()).unwrap();
+    path
+}
+
+fn import_error(path: &Path) -> SceneError {
+    match load_file(path) {
+        Err(e) => e,
+        Ok(l) => {
+            let dir = path.parent().unwrap().to_path_buf();
+            build(&l.desc, &path.display().to_string(), &DirAssets(dir))
+                .err()
+                .unwrap_or_else(|| panic!("{}: accepted", path.display()))
+        }
+    }
+}
+
+#[test]
+fn bad_gltf_is_refused_with_the_file_and_the_reason() {
+    type Edit = Box<dyn FnOnce(&mut serde_json::Value)>;
+    let cases: Vec<(&str, Edit, &str)> = vec![
+        (
+            "required",
+            Box::new(|v| v["extensionsRequired"] = serde_json::json!(["KHR_texture_transform"])),
+            "requires the extension KHR_texture_transform",
+        ),
+        (
+            "missing-bin",
+            Box::new(|v| v["buffers"][0]["uri"] = "gone.bin".into()),
+            "gone.bin",
+        ),
+        (
+            "short-bin",
+            Box::new(|v| v["buffers"][0]["byteLength"] = 100_000.into()),
+            "fewer than its byteLength",
+        ),
+        (
+            "long-accessor",
+            Box::new(|v| v["accessors"][0]["count"] = 1000.into()),
+            "reaches past the end of bufferView",
+        ),
+        (
+            "index-past-vertices",
+            Box::new(|v| v["accessors"][0]["count"] = 3.into()),
+            "index 3 is past its 3 vertices",
+        ),
+        (
+            "bad-mesh-index",
+            Box::new(|v| v["nodes"][0]["mesh"] = 99.into()),
+            "invalid glTF",
+        ),
+        (
+            "orthographic",
+            Box::new(|v| {
+                v["cameras"][0] = serde_json::json!({"type": "orthographic",
+                    "orthographic": {"xmag": 1, "ymag": 1, "znear": 0.1, "zfar": 10}})
+            }),
+            "orthographic",
+        ),
+        (
+            "texture-not-an-image",
+            Box::new(|v| v["images"][0]["uri"] = "scene.bin".into()),
+            "scene.bin",
+        ),
+        (
+            "no-meshes",
+            Box::new(|v| v["scenes"][0]["nodes"] = serde_json::json!([8])),
+            "no triangle meshes",
+        ),
+    ];
+    for (name, edit, want) in cases {
+        let path = edited(name, edit);
+        let e = import_error(&path).to_string();
+        assert!(e.contains("bad.gltf"), "{name}: {e}");
+        assert!(e.contains(want), "{name}: {e}");
+        assert!(!e.contains('\n'), "{name}: more than one line: {e}");
+    }
+    // Not glTF at all.
+    let d = temp("garbage");
+    std::fs::write(d.join("junk.glb"), b"glTF\x02\0\0\0garbage").unwrap();
+    let e = import_error(&d.join("junk.glb")).to_string();
+    assert!(
+        e.contains("junk.glb") && e.contains("not a glTF 2.0 file"),
+        "{e}"
+    );
+}
+
+/// A texture that is not an image is refused when the scene is built, naming the
+/// material's field.
+#[test]
+fn an_embedded_texture_that_is_not_an_image_names_its_field() {
+    let path = edited("not-png", |v| {
+        v["images"][0] = serde_json::json!({"bufferView": 0, "mimeType": "image/png"})
+    });
+    let e = import_error(&path).to_string();
+    assert!(
+        e.contains("materials.0-floor.plastic.diffuse.texture") && e.contains("image 0"),
+        "{e}"
+    );
+}
+
+/// What the file holds but photonfarm renders differently is said in warnings: a second
+/// camera, a light's range, a non-triangle primitive.
+#[test]
+fn substitutions_are_warned_about() {
+    let path = edited("warn", |v| {
+        v["extensions"]["KHR_lights_punctual"]["lights"][0]["range"] = 5.into();
+        v["meshes"][0]["primitives"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"attributes": {"POSITION": 0}, "mode": 1}));
+        let n = v["nodes"].as_array().unwrap().len();
+        v["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .push(serde_json::json!({"camera": 0, "translation": [0, 0, 9]}));
+        v["scenes"][0]["nodes"]
+            .as_array_mut()
+            .unwrap()
+            .push(n.into());
+    });
+    let l = load_file(&path).unwrap_or_else(|e| panic!("{e}"));
+    let all = l.warnings.join("\n");
+    for want in [
+        "range is ignored",
+        "not triangles; skipped",
+        "more than one camera",
+    ] {
+        assert!(all.contains(want), "no warning `{want}` in:\n{all}");
+    }
+    assert_eq!(l.desc.camera.eye.z, 3.375, "the first camera is the view");
+}
+
+/// A mirroring transform (negative determinant, common in glTF node trees) keeps a
+/// one-sided emitter facing the way the file made it face: a ceiling lamp mirrored in x
+/// still lights the floor below.
+#[test]
+fn a_mirrored_one_sided_lamp_still_faces_down() {
+    let dir = data();
+    let twin = load(&dir.join("twin.json"));
+    let mean = |d: &SceneDesc| {
+        let img = image(d, &dir, &IntegratorDesc::Pt(Default::default()));
+        img.iter().map(|c| c.element_sum() as f64).sum::<f64>() / img.len() as f64
+    };
+    let lamp_only = |mirror: bool| {
+        let mut d = twin.clone();
+        d.lights.clear();
+        let lamp = d.objects.iter_mut().find(|o| o.emission.is_some()).unwrap();
+        if mirror {
+            lamp.transform = Some(photonfarm_core::scene::format::TransformDesc {
+                scale: Some(glam::Vec3::new(-1.0, 1.0, 1.0)),
+                ..Default::default()
+            });
+        }
+        d
+    };
+    let (plain, mirrored) = (mean(&lamp_only(false)), mean(&lamp_only(true)));
+    assert!(plain > 0.0);
+    assert!(
+        (mirrored / plain - 1.0).abs() < 0.05,
+        "mirrored lamp: mean {mirrored} against {plain}"
+    );
+}
