@@ -233,6 +233,65 @@ fn mitsuba_xml_renders_locally_and_on_two_workers_identically() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// `render x.glb` and `render x.gltf` (external buffer and texture, which the farm's bundle
+/// must carry) give the same bytes locally and on two workers; a file the farm can only refuse
+/// after upload (a JSON scene naming a mesh the .glb lacks) fails its job with that message.
+#[test]
+fn gltf_renders_locally_and_on_two_workers_identically() {
+    let dir = std::env::temp_dir().join(format!("pf-cli-gltf-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../core/tests/data/gltf");
+    let render = |scene: &Path, extra: &[&str], out: &str| {
+        let o = bin()
+            .arg("render")
+            .arg(scene)
+            .args(["--spp", "2", "--width", "24", "--height", "16", "-q", "-o"])
+            .arg(dir.join(out))
+            .args(extra)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+            std::fs::read(dir.join(out)).ok(),
+        )
+    };
+    let mut images = Vec::new();
+    for file in ["scene.glb", "scene.gltf"] {
+        for (k, extra) in [&[][..], &["--workers", "2"][..]].into_iter().enumerate() {
+            let (code, err, img) = render(&data.join(file), extra, &format!("{file}-{k}.exr"));
+            assert_eq!(code, Some(0), "{file} {extra:?}: {err}");
+            images.push(img.unwrap());
+        }
+    }
+    assert!(
+        images.iter().all(|i| *i == images[0]),
+        "the glTF images differ"
+    );
+    let bad = dir.join("bad.json");
+    std::fs::copy(data.join("scene.glb"), dir.join("scene.glb")).unwrap();
+    std::fs::write(
+        &bad,
+        r#"{"camera": {"eye": [0, 1, 3], "target": [0, 1, 0], "fov_deg": 40, "width": 8, "height": 8},
+            "materials": {"m": {"diffuse": {"albedo": [0.5, 0.5, 0.5]}}},
+            "objects": [{"shape": {"gltf": {"file": "scene.glb", "mesh": 99}}, "material": "m"}],
+            "lights": [{"point": {"position": [0, 1, 1], "intensity": [1, 1, 1]}}]}"#,
+    )
+    .unwrap();
+    for extra in [&[][..], &["--workers", "2"][..]] {
+        let (code, err, _) = render(&bad, extra, "never.exr");
+        assert_eq!(code, Some(1), "{err}");
+        assert!(
+            err.starts_with("error: ")
+                && err.trim().lines().count() == 1
+                && err.contains("scene.glb has no mesh 99"),
+            "{extra:?}: {err}"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// Kills its child process when dropped, so a failing test leaves nothing running.
 struct Proc(std::process::Child);
 impl Drop for Proc {
