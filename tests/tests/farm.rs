@@ -379,6 +379,54 @@ async fn bad_input_is_rejected_and_the_coordinator_keeps_serving() {
         j.error
     );
 
+    // glTF assets that only the coordinator's build can judge (a client that imports the file
+    // itself refuses them before submitting; another client may not): a file requiring an
+    // extension photonfarm lacks, and a texture that is not an image.
+    let gltf_dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../core/tests/data/gltf");
+    let gltf_json = std::fs::read_to_string(gltf_dir.join("scene.gltf")).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&gltf_json).unwrap();
+    v["extensionsRequired"] = serde_json::json!(["KHR_draco_mesh_compression"]);
+    let required = serde_json::to_vec(&v).unwrap();
+    let mut v: serde_json::Value = serde_json::from_str(&gltf_json).unwrap();
+    v["images"][0]["uri"] = "scene.bin".into();
+    let not_an_image = serde_json::to_vec(&v).unwrap();
+    for (gltf, want) in [
+        (
+            required,
+            "requires the extension KHR_draco_mesh_compression",
+        ),
+        (not_an_image, "m.gltf image 0"),
+    ] {
+        let mut bad = good.clone();
+        let mut desc = photonfarm_core::scene::parse(&bad.scene_json, "x").unwrap();
+        desc.objects.push(
+            serde_json::from_str(
+                r#"{ "shape": { "gltf": { "file": "m.gltf", "mesh": 0 } }, "material": "white" }"#,
+            )
+            .unwrap(),
+        );
+        desc.materials.insert(
+            "textured".into(),
+            serde_json::from_str(
+                r#"{"plastic": {"diffuse": {"texture": "m.gltf", "image": 0}, "roughness": 1}}"#,
+            )
+            .unwrap(),
+        );
+        bad.scene_json = serde_json::to_string(&desc).unwrap();
+        bad.assets.insert("m.gltf".into(), gltf);
+        bad.assets.insert(
+            "scene.bin".into(),
+            std::fs::read(gltf_dir.join("scene.bin")).unwrap(),
+        );
+        let j = client::submit(&mut c, &bad, 0).await.unwrap();
+        assert_eq!(j.state, "failed");
+        assert!(
+            j.error.contains(want) && !j.error.contains('\n'),
+            "{}",
+            j.error
+        );
+    }
+
     // A `..` asset path: rejected before a job exists.
     let mut bad = good.clone();
     bad.assets
