@@ -19,6 +19,7 @@ pub enum Domain {
     CausticPhotons = 3,
     IrradianceCache = 4,
     LightPaths = 5,
+    Subsurface = 6,
     Test = 99,
 }
 

@@ -841,6 +841,8 @@ mod hard_cases {
             caustic_projection: false,
             ic: Default::default(),
             choose_caustic_k: false,
+            subsurface_points: 0,
+            subsurface_error: 0.0,
         };
         PhotonMaps::build(global, Vec::new(), ps, 8)
     }

@@ -224,6 +224,8 @@ fn k_nearest_irradiance_is_unbiased_on_uniform_photons() {
             caustic_projection: false,
             ic: Default::default(),
             choose_caustic_k: false,
+            subsurface_points: 0,
+            subsurface_error: 0.0,
         };
         let maps = PhotonMaps::build(photons.clone(), Vec::new(), settings, 8);
         let queries = 4000;

@@ -52,6 +52,9 @@ fn material(m: &Material) -> Value {
         Material::Phong(Phong { kd, ks, exponent }) => {
             json!({"phong": {"kd": rgb(*kd), "ks": rgb(*ks), "exponent": exponent}})
         }
+        // σs is the reduced coefficient: an isotropic medium (g = 0) with it scatters alike.
+        Material::Subsurface(m) => json!({"subsurface": {"ior": m.ior,
+            "sigma_a": rgb(m.sigma_a), "sigma_s": rgb(m.sigma_s_prime)}}),
     }
 }
 

@@ -335,6 +335,9 @@ struct BytesHeader {
     light_vertices: u64,
     #[serde(default)]
     light_vertex_paths: u64,
+    /// `pm`'s subsurface clouds: (object, point area) of each photon array after the third.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    subsurface: Vec<(u32, f32)>,
 }
 
 const BYTES_MAGIC: &[u8; 8] = b"PFPREP\0\x01";
@@ -354,7 +357,11 @@ impl Prepared {
 
     fn bytes(&self, light_image: bool) -> Vec<u8> {
         let (arrays, records): (Vec<&[Photon]>, &[IrradianceRecord]) = match &self.data {
-            PreparedData::Pm(d) => (vec![&d.global, &d.caustic, &d.precomputed], &d.records),
+            PreparedData::Pm(d) => {
+                let mut a: Vec<&[Photon]> = vec![&d.global, &d.caustic, &d.precomputed];
+                a.extend(d.subsurface.iter().map(|c| &c.points[..]));
+                (a, &d.records)
+            }
             PreparedData::Ppm(d) => (vec![&d.photons], &[]),
             PreparedData::Pt | PreparedData::Lt(_) | PreparedData::Vcm(_) => (Vec::new(), &[]),
         };
@@ -376,6 +383,14 @@ impl Prepared {
             splat_pixels: splats.len() as u64,
             light_vertices: vertices.len() as u64,
             light_vertex_paths: path_starts.len().saturating_sub(1) as u64,
+            subsurface: match &self.data {
+                PreparedData::Pm(d) => d
+                    .subsurface
+                    .iter()
+                    .map(|c| (c.object, c.point_area))
+                    .collect(),
+                _ => Vec::new(),
+            },
         };
         let json = serde_json::to_vec(&header).expect("settings serialise");
         let body: usize = arrays.iter().map(|a| std::mem::size_of_val(*a)).sum();
@@ -588,6 +603,28 @@ impl Prepared {
         }
         let data = match &h.settings.integrator {
             IntegratorSettings::Pm(p) => {
+                if arrays.len() != 3 + h.subsurface.len() {
+                    return Err(bad("pm takes 3 photon arrays and one per subsurface cloud"));
+                }
+                let mut arrays = arrays;
+                let clouds: Vec<_> = arrays
+                    .split_off(3)
+                    .into_iter()
+                    .zip(&h.subsurface)
+                    .map(
+                        |(points, &(object, point_area))| crate::photon::subsurface::CloudArray {
+                            object,
+                            point_area,
+                            points,
+                        },
+                    )
+                    .collect();
+                if clouds
+                    .iter()
+                    .any(|c| !(c.point_area.is_finite() && c.point_area >= 0.0))
+                {
+                    return Err(bad("a subsurface cloud's point area is not finite"));
+                }
                 let [global, caustic, precomputed]: [Vec<Photon>; 3] = arrays
                     .try_into()
                     .map_err(|_| bad("pm takes 3 photon arrays"))?;
@@ -598,6 +635,7 @@ impl Prepared {
                     caustic,
                     Some(precomputed),
                     records,
+                    clouds,
                 ))
             }
             IntegratorSettings::Pt(_) => {

@@ -9,11 +9,12 @@ use super::shading::{direct_lighting, emitted, Shading};
 use crate::effects::{self, Decision};
 use crate::film::TileStats;
 use crate::geometry::Ray;
-use crate::materials::TransportMode;
+use crate::materials::{fresnel_dielectric, Material, TransportMode};
 use crate::path::{walk, Event, Step, Walk};
 use crate::photon::bandwidth::{self, KChoice};
 use crate::photon::irradiance_cache::{IcReport, IrradianceCache, IrradianceRecord};
 use crate::photon::record::Photon;
+use crate::photon::subsurface::{self, Cloud, CloudArray};
 use crate::photon::{shoot_maps_iteration, PhotonMaps, PhotonSettings};
 use crate::rng::Rng;
 use crate::scene::format::{EffectOverrides, PmDesc};
@@ -101,6 +102,11 @@ pub trait SurfaceEstimates: Sync {
         rng: &mut Rng,
         stats: &mut TileStats,
     ) -> Rgb;
+    /// At a translucent surface with a point cloud: the light that scattered under the
+    /// surface and leaves toward `wo` (Ft(wo)/(π(1 − F̄)) Mo); None without a cloud.
+    fn subsurface(&self, _sh: &Shading) -> Option<Rgb> {
+        None
+    }
 }
 
 pub struct NoPhotons;
@@ -156,6 +162,15 @@ impl SurfaceEstimates for NoPhotons {
 }
 
 impl SurfaceEstimates for PhotonMaps {
+    fn subsurface(&self, sh: &Shading) -> Option<Rgb> {
+        let Material::Subsurface(m) = &*sh.material else {
+            return None;
+        };
+        let cloud = self.subsurface.iter().find(|c| c.object == sh.object)?;
+        let mo = cloud.mo(m, sh.sp.p, self.settings.subsurface_error);
+        Some(m.exit_weight(sh.wo_local.z) * mo)
+    }
+
     fn caustic(
         &self,
         _: &Scene,
@@ -307,6 +322,34 @@ pub fn li(
                 if v.delta {
                     return Step::Scatter;
                 }
+                if let (Some(ss), Material::Subsurface(m)) =
+                    (estimates.subsurface(sh), &*sh.material)
+                {
+                    // The BSSRDF's diffusion term (all light entering nearby), and the
+                    // boundary's mirror reflection, traced on.
+                    if terms.direct {
+                        l += v.beta * ss;
+                    }
+                    if v.bounces + 1 < max_depth {
+                        let fr = fresnel_dielectric(sh.wo_local.z, m.ior);
+                        let wl = sh.wo_local;
+                        let wi = sh.frame.to_world(glam::Vec3::new(-wl.x, -wl.y, wl.z));
+                        let rest = max_depth - v.bounces - 1;
+                        l += v.beta
+                            * fr
+                            * li(
+                                scene,
+                                estimates,
+                                sh.sp.spawn_ray(wi),
+                                rest,
+                                terms,
+                                rng,
+                                memo,
+                                stats,
+                            );
+                    }
+                    return Step::Stop;
+                }
                 if terms.direct {
                     l += v.beta * direct_lighting(scene, sh, rng, stats);
                 }
@@ -336,6 +379,8 @@ pub struct PmData {
     pub precomputed: Vec<Photon>,
     /// Irradiance-cache records, computed once where the light pass ran (empty when off).
     pub records: Vec<IrradianceRecord>,
+    /// Translucent objects' irradiance point clouds, computed once where the light pass ran.
+    pub subsurface: Vec<CloudArray>,
 }
 
 /// Figures of `pm`'s light pass, for summaries and `--stats-json`.
@@ -365,6 +410,9 @@ pub struct PmReport {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub k_choice: Option<KChoiceReport>,
     pub warnings: Vec<String>,
+    /// Irradiance points of the subsurface pass and the seconds it took.
+    pub subsurface_points: u64,
+    pub subsurface_seconds: f64,
 }
 
 /// The caustic map's k, chosen from the map (`bandwidth::choose`). The global map's k is not
@@ -400,6 +448,7 @@ pub fn prepare(
             caustic: Vec::new(),
             precomputed: Vec::new(),
             records: Vec::new(),
+            subsurface: Vec::new(),
         };
         return (data, decisions, None);
     }
@@ -465,6 +514,14 @@ pub fn prepare(
         maps.cache = Some(cache);
         report.irradiance_cache = Some(ic);
     }
+    let mut clouds = Vec::new();
+    if ps.subsurface_points > 0 && !maps.global.is_empty() {
+        let t = Instant::now();
+        clouds = subsurface::compute(scene, &maps, ps.subsurface_points, seed, iteration);
+        maps.subsurface = built_clouds(&clouds);
+        report.subsurface_points = clouds.iter().map(|c| c.points.len() as u64).sum();
+        report.subsurface_seconds = t.elapsed().as_secs_f64();
+    }
     let data = PmData {
         settings,
         max_depth,
@@ -473,8 +530,18 @@ pub fn prepare(
         caustic: pass.caustic,
         precomputed,
         records,
+        subsurface: clouds,
     };
     (data, decisions, Some(report))
+}
+
+/// The hierarchies over shipped clouds: built from the arrays as shipped, here and on every
+/// worker alike.
+fn built_clouds(arrays: &[CloudArray]) -> Vec<Cloud> {
+    arrays
+        .iter()
+        .map(|c| Cloud::build(c.object, c.points.clone(), c.point_area))
+        .collect()
 }
 
 impl PmData {
@@ -487,6 +554,7 @@ impl PmData {
         caustic: Vec<Photon>,
         precomputed: Option<Vec<Photon>>,
         records: Vec<IrradianceRecord>,
+        subsurface: Vec<CloudArray>,
     ) -> PmData {
         let ps = settings.photons;
         if global.is_empty() && caustic.is_empty() {
@@ -498,6 +566,7 @@ impl PmData {
                 caustic,
                 precomputed: Vec::new(),
                 records: Vec::new(),
+                subsurface: Vec::new(),
             };
         }
         let (maps, precomputed) = match precomputed {
@@ -513,6 +582,7 @@ impl PmData {
         if ps.ic.enabled && !maps.global.is_empty() {
             maps.cache = Some(IrradianceCache::from_records(ps.ic, records.clone()));
         }
+        maps.subsurface = built_clouds(&subsurface);
         PmData {
             settings,
             max_depth,
@@ -521,6 +591,7 @@ impl PmData {
             caustic,
             precomputed,
             records,
+            subsurface,
         }
     }
 

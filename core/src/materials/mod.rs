@@ -24,6 +24,7 @@ pub(crate) mod microfacet;
 mod mirror;
 mod phong;
 mod plastic;
+pub mod subsurface;
 mod thin_dielectric;
 
 pub use conductor::Conductor;
@@ -34,6 +35,7 @@ pub use microfacet::MIN_ALPHA;
 pub use mirror::Mirror;
 pub use phong::Phong;
 pub use plastic::Plastic;
+pub use subsurface::Subsurface;
 pub use thin_dielectric::ThinDielectric;
 
 use crate::Rgb;
@@ -116,6 +118,8 @@ pub enum Material {
     Conductor(Conductor),
     Plastic(Plastic),
     Phong(Phong),
+    /// Boxed: its dipole is larger than every other material.
+    Subsurface(Box<Subsurface>),
 }
 
 macro_rules! dispatch {
@@ -128,6 +132,7 @@ macro_rules! dispatch {
             Material::Conductor($m) => $e,
             Material::Plastic($m) => $e,
             Material::Phong($m) => $e,
+            Material::Subsurface($m) => $e,
         }
     };
 }

@@ -10,6 +10,7 @@ pub mod kdtree;
 pub mod projection;
 pub mod record;
 pub mod shoot;
+pub mod subsurface;
 
 use crate::film::TileStats;
 use crate::integrators::shading::Shading;
@@ -47,6 +48,12 @@ pub struct PhotonSettings {
     /// flag (a time budget sets it, see `integrators::budget`).
     #[serde(default)]
     pub choose_caustic_k: bool,
+    /// Irradiance points over all translucent objects' surfaces (0: no subsurface pass).
+    #[serde(default)]
+    pub subsurface_points: usize,
+    /// The subsurface hierarchy's error bound ε (a node stands for its points when ΔA/d² < ε).
+    #[serde(default)]
+    pub subsurface_error: f32,
 }
 
 impl PhotonSettings {
@@ -75,6 +82,9 @@ impl PhotonSettings {
                 ..Default::default()
             },
             choose_caustic_k: false,
+            // The scene analysis turns the pass on where a translucent material is seen.
+            subsurface_points: r.subsurface_points as usize,
+            subsurface_error: r.subsurface_error,
         }
     }
 }
@@ -99,6 +109,8 @@ pub struct PhotonMaps {
     pub caustic_max_depth: u32,
     /// Irradiance records for final gathering at Lambertian camera hits, when enabled.
     pub cache: Option<irradiance_cache::IrradianceCache>,
+    /// Translucent objects' point clouds, when the subsurface pass ran.
+    pub subsurface: Vec<subsurface::Cloud>,
     pub build_seconds: f64,
     pub precompute_seconds: f64,
 }
@@ -182,6 +194,7 @@ impl PhotonMaps {
             max_depth,
             global_max_depth: deepest(&global),
             cache: None,
+            subsurface: Vec::new(),
             caustic_max_depth: deepest(&caustic),
             global,
             caustic,
@@ -211,6 +224,27 @@ impl PhotonMaps {
                     .map(|rgbe| Photon { rgbe, ..*p })
             })
             .collect()
+    }
+
+    /// Irradiance at `p` (normal `n`) from the k nearest global photons, each weighted by
+    /// `weight(cos θ)` of its incidence: what enters a translucent surface (weight = Ft).
+    pub fn transmitted_irradiance(&self, p: Vec3, n: Vec3, weight: impl Fn(f32) -> f32) -> Rgb {
+        let s = &self.settings;
+        SCRATCH.with_borrow_mut(|nb| {
+            let r2 = self.global.knn(p, s.global_k, s.global_radius, nb);
+            if nb.is_empty() || r2 <= 0.0 {
+                return Rgb::ZERO;
+            }
+            let edge = boundary_photon(nb, s.global_k);
+            let mut sum = Rgb::ZERO;
+            for (i, x) in nb.iter().enumerate() {
+                let ph = &self.global.photons[x.index as usize];
+                if Some(i) != edge && compatible(ph, n) {
+                    sum += ph.flux() * weight(ph.wi().dot(n));
+                }
+            }
+            sum / (PI * r2)
+        })
     }
 
     /// Irradiance E at `p` with normal `n` from the k nearest global photons.

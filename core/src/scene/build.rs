@@ -200,6 +200,63 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             ior: ctx.positive(&format!("{field}.plastic.ior"), *ior, "ior")?,
             alpha: alpha("plastic.roughness", *roughness)?,
         }),
+        MaterialDesc::Subsurface {
+            ior,
+            sigma_a,
+            sigma_s,
+            g,
+            medium,
+            scale,
+        } => {
+            let f = format!("{field}.subsurface");
+            let ior = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
+            let (sa, ssp) = match (medium, sigma_a, sigma_s) {
+                (Some(name), None, None) => {
+                    let (ssp, sa) =
+                        crate::materials::subsurface::measured(name).ok_or_else(|| {
+                            ctx.err(
+                                format!("{f}.medium"),
+                                format!(
+                                    "unknown medium `{name}` (known: {})",
+                                    crate::materials::subsurface::MEASURED.join(", ")
+                                ),
+                            )
+                        })?;
+                    let mm = ctx.positive(&format!("{f}.scale"), scale.unwrap_or(1.0), "scale")?;
+                    (sa / mm, ssp / mm)
+                }
+                (None, Some(sa), Some(ss)) => {
+                    if scale.is_some() {
+                        return Err(ctx.err(
+                            format!("{f}.scale"),
+                            "`scale` (scene units per millimetre) is for a named `medium`",
+                        ));
+                    }
+                    if !(-1.0 < *g && *g < 1.0) {
+                        return Err(
+                            ctx.err(format!("{f}.g"), format!("g must be in (−1, 1) (got {g})"))
+                        );
+                    }
+                    (
+                        ctx.colour(&format!("{f}.sigma_a"), *sa)?,
+                        ctx.colour(&format!("{f}.sigma_s"), *ss)? * (1.0 - *g),
+                    )
+                }
+                _ => {
+                    return Err(ctx.err(
+                        &f,
+                        "give either `medium` (a measured one) or both `sigma_a` and `sigma_s`",
+                    ))
+                }
+            };
+            if (sa + ssp).min_element() <= 0.0 || !(sa + ssp).is_finite() {
+                return Err(ctx.err(
+                    &f,
+                    "the medium must scatter or absorb in every channel (σa + σs′ > 0)",
+                ));
+            }
+            Material::Subsurface(Box::new(crate::materials::Subsurface::new(ior, sa, ssp)))
+        }
         MaterialDesc::Phong { kd, ks, exponent } => {
             let kd = ctx.reflectance(&format!("{field}.phong.kd"), *kd)?;
             let ks = ctx.reflectance(&format!("{field}.phong.ks"), *ks)?;

@@ -218,6 +218,12 @@ pub struct PmDesc {
     pub ic_max_spacing: f32,
     /// Gather rays per irradiance record.
     pub ic_rays: u32,
+    /// Irradiance points over all translucent (`subsurface`) objects together, spread by
+    /// area (at least 64 per object); used when the scene has a translucent material.
+    pub subsurface_points: u32,
+    /// Error bound ε of the subsurface hierarchy: a node of area ΔA at distance d stands
+    /// for its points when ΔA / d² < ε (0 sums every point).
+    pub subsurface_error: f32,
 }
 
 impl Default for PmDesc {
@@ -237,6 +243,8 @@ impl Default for PmDesc {
             ic_min_spacing: 1.5,
             ic_max_spacing: 32.0,
             ic_rays: 256,
+            subsurface_points: 50_000,
+            subsurface_error: 0.05,
         }
     }
 }
@@ -313,6 +321,29 @@ pub enum MaterialDesc {
         ks: Vec3,
         exponent: f32,
     },
+    /// A translucent object: a smooth dielectric boundary over a homogeneous scattering
+    /// medium (dipole diffusion; `pm` spreads light under the surface, other integrators use
+    /// the profile's local limit). The medium is `sigma_a` + `sigma_s` (inverse scene units)
+    /// with the phase function's mean cosine `g`, or a `medium` of Jensen et al. 2001's table
+    /// with `scale` scene units per millimetre.
+    Subsurface {
+        #[serde(default = "default_subsurface_ior")]
+        ior: f32,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sigma_a: Option<Vec3>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        sigma_s: Option<Vec3>,
+        #[serde(default, skip_serializing_if = "is_zero")]
+        g: f32,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        medium: Option<String>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        scale: Option<f32>,
+    },
+}
+
+fn default_subsurface_ior() -> f32 {
+    1.3
 }
 
 /// A reflectance colour, or an image texture times a colour.

@@ -390,7 +390,7 @@ fn read_primitive(o: &Opened, p: &gltf::Primitive) -> Result<super::build::Owned
     if let Some(i) = indices.iter().find(|&&i| i as usize >= n) {
         return Err(format!("index {i} is past its {n} vertices"));
     }
-    if indices.len() % 3 != 0 {
+    if !indices.len().is_multiple_of(3) {
         return Err(format!(
             "{} indices do not make whole triangles",
             indices.len()

@@ -124,6 +124,7 @@ pub fn pm_prepared(
             caustic,
             None,
             Vec::new(),
+            Vec::new(),
         )),
     }
 }
