@@ -114,8 +114,35 @@ pub fn analyze(
     } else {
         forced(overrides.final_gather, gather)
     };
+    // The subsurface pass lights its point clouds from the global map, with or without
+    // final gathering.
+    let translucent = crate::photon::subsurface::translucent_objects(scene).len();
+    let subsurface = if translucent == 0 {
+        (false, "no translucent (subsurface) material".to_string())
+    } else if ps.subsurface_points == 0 {
+        (false, "subsurface point budget is 0".to_string())
+    } else if ps.global_photons == 0 || !has_lights {
+        (
+            false,
+            "no global photons to light the point cloud: translucent surfaces use the profile's local limit"
+                .to_string(),
+        )
+    } else {
+        (
+            true,
+            format!(
+                "{translucent} translucent object(s): {} irradiance points from the global map, dipole through a hierarchy (ε = {})",
+                ps.subsurface_points, ps.subsurface_error
+            ),
+        )
+    };
+    if !subsurface.0 {
+        ps.subsurface_points = 0;
+    }
     if !gather.0 {
-        ps.global_photons = 0;
+        if !subsurface.0 {
+            ps.global_photons = 0;
+        }
         ps.gather_rays = 0;
     }
     out.push(Decision {
@@ -164,29 +191,6 @@ pub fn analyze(
         reason: cache.1,
     });
 
-    let translucent = crate::photon::subsurface::translucent_objects(scene).len();
-    let subsurface = if translucent == 0 {
-        (false, "no translucent (subsurface) material".to_string())
-    } else if ps.subsurface_points == 0 {
-        (false, "subsurface point budget is 0".to_string())
-    } else if ps.global_photons == 0 || !has_lights {
-        (
-            false,
-            "no global photons to light the point cloud: translucent surfaces use the profile's local limit"
-                .to_string(),
-        )
-    } else {
-        (
-            true,
-            format!(
-                "{translucent} translucent object(s): {} irradiance points, dipole through a hierarchy (ε = {})",
-                ps.subsurface_points, ps.subsurface_error
-            ),
-        )
-    };
-    if !subsurface.0 {
-        ps.subsurface_points = 0;
-    }
     out.push(Decision {
         effect: "subsurface scattering",
         enabled: subsurface.0,

@@ -122,6 +122,23 @@ async fn irradiance_cache_on_two_workers_matches_single_process() {
     render_desc_on_farm(2, "ic-two", d).await;
 }
 
+/// The subsurface point clouds are computed once on the coordinator and shipped with the
+/// photon maps; the hierarchy rebuilt on two workers gives the single-process image.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn subsurface_on_two_workers_matches_single_process() {
+    let src = std::fs::read_to_string(root().join("scenes/subsurface.json")).unwrap();
+    let mut d = photonfarm_core::scene::parse(&src, "subsurface.json").unwrap();
+    d.camera.width = 32;
+    d.camera.height = 32;
+    d.render.tile_size = 8;
+    d.render.spp = 2;
+    if let photonfarm_core::scene::format::IntegratorDesc::Pm(p) = &mut d.render.integrator {
+        p.photons = 20_000;
+        p.subsurface_points = 4_000;
+    }
+    render_desc_on_farm(2, "ss-two", d).await;
+}
+
 async fn wait_for(
     c: &mut client::Client,
     id: &str,

@@ -74,6 +74,17 @@ impl Dipole {
         0.5 * self.alpha * (exp(-self.sigma_tr * self.zr) + exp(-self.sigma_tr * self.zv))
     }
 
+    /// ∫₀^ρ Rd(r) 2πr dr = (α'/2) Σ_z (e^(−σtr z) − z e^(−σtr d) / d), d = √(ρ² + z²):
+    /// what a disk of radius ρ (`rho2` = ρ²) around the exit point sends out per unit
+    /// irradiance. `rd_total` is its limit.
+    pub fn rd_disk(&self, rho2: f32) -> Rgb {
+        let term = |z: Rgb| {
+            let d = (Rgb::splat(rho2) + z * z).powf(0.5);
+            exp(-self.sigma_tr * z) - z * exp(-self.sigma_tr * d) / d
+        };
+        0.5 * self.alpha * (term(self.zr) + term(self.zv))
+    }
+
     /// A distance beyond which Rd has fallen below `fraction` of its peak in every channel.
     pub fn reach(&self) -> f32 {
         // e^(−σtr r) / r² ≤ 1e-4 of the peak; the slowest channel decides.
@@ -233,6 +244,22 @@ mod tests {
                 })
                 .sum();
             let want = d.rd_total().x as f64;
+            // The disk integral at a radius inside the profile's width, numerically.
+            let rho = 2.0 * d.zv.x as f64;
+            let inner: f64 = (0..n)
+                .map(|i| {
+                    let r = (t0 + (i as f64 + 0.5) * h).exp();
+                    if r > rho {
+                        return 0.0;
+                    }
+                    d.rd((r * r) as f32).x as f64 * 2.0 * std::f64::consts::PI * r * r * h
+                })
+                .sum();
+            let disk = d.rd_disk((rho * rho) as f32).x as f64;
+            assert!(
+                (inner - disk).abs() < 2e-3 * disk,
+                "σa {sa} σs' {ss}: ∫ to ρ = {inner}, closed form {disk}"
+            );
             assert!(
                 (sum - want).abs() < 2e-3 * want,
                 "σa {sa} σs' {ss}: ∫ = {sum}, closed form {want}"

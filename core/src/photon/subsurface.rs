@@ -26,6 +26,8 @@ use rayon::prelude::*;
 
 /// Points per leaf.
 const LEAF: usize = 8;
+/// Points expected in the disk around an exit point that is integrated in closed form.
+pub const INNER_POINTS: f32 = 64.0;
 
 #[derive(Clone, Debug)]
 struct Node {
@@ -113,6 +115,11 @@ impl Cloud {
         c
     }
 
+    /// The surface area each point stands for.
+    pub fn point_area(&self) -> f32 {
+        self.point_area
+    }
+
     /// Fills a node's box, flux, area and centre from its points or children.
     fn sum(&mut self, i: usize) {
         let Node {
@@ -151,12 +158,19 @@ impl Cloud {
         (n.lo, n.hi, n.flux, n.area, n.centre) = (lo, hi, flux, area, centre);
     }
 
-    /// Mo(x) = Σ Rd(|x − xi|) Et ΔA over the cloud, nodes standing in for their points where
-    /// ΔA / d² < `error`.
+    /// Mo(x) = ∫ Rd(|x − xi|) Et dA over the cloud, nodes standing in for their points
+    /// where ΔA / d² < `error`.
+    ///
+    /// Rd peaks within a mean free path of x, often closer than the points' spacing; a
+    /// plain sum there is at the mercy of the nearest one or two points. The disk of radius
+    /// ρ around x (where ~16 points are expected) is integrated in closed form instead
+    /// (`rd_disk`), times the mean Et of the points inside it; the sum covers the rest.
     pub fn mo(&self, m: &Subsurface, x: Vec3, error: f32) -> Rgb {
         if self.nodes.is_empty() {
             return Rgb::ZERO;
         }
+        let rho2 = INNER_POINTS / std::f32::consts::PI * self.point_area;
+        let (mut inner, mut inner_n) = (Rgb::ZERO, 0u32);
         let mut sum = Rgb::ZERO;
         let mut stack = [0u32; 64];
         let mut top = 1;
@@ -171,13 +185,23 @@ impl Cloud {
             }
             if node.left == 0 || top + 2 > stack.len() {
                 for k in node.start as usize..(node.start + node.count) as usize {
-                    sum += m.dipole.rd((x - self.pos[k]).length_squared()) * self.flux[k];
+                    let r2 = (x - self.pos[k]).length_squared();
+                    if r2 < rho2 {
+                        inner += self.flux[k];
+                        inner_n += 1;
+                    } else {
+                        sum += m.dipole.rd(r2) * self.flux[k];
+                    }
                 }
             } else {
                 stack[top] = node.left;
                 stack[top + 1] = node.left + 1;
                 top += 2;
             }
+        }
+        if inner_n > 0 {
+            // Mean Et inside the disk (each point carries Et ΔA) times the disk's integral.
+            sum += m.dipole.rd_disk(rho2) * inner / (inner_n as f32 * self.point_area);
         }
         sum
     }

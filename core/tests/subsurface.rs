@@ -1,0 +1,208 @@
+//! Subsurface scattering (dipole + point cloud + hierarchy, `pm`): the hierarchy against the
+//! brute-force sum, energy against closed forms under a uniform sky, and determinism through
+//! the farm's prepared-data bytes.
+
+mod common;
+use common::*;
+use photonfarm_core::film::{tiles, Film};
+use photonfarm_core::integrators::{prepare, render_tile, Prepared, PreparedData};
+use photonfarm_core::materials::{fresnel_dielectric, Material, Subsurface};
+use photonfarm_core::photon::subsurface::INNER_POINTS;
+use photonfarm_core::rng::{Domain, Rng};
+use photonfarm_core::scene::format::{IntegratorDesc, SceneDesc};
+use photonfarm_core::scene::parse;
+use photonfarm_core::Rgb;
+
+fn subsurface_scene(res: u32) -> SceneDesc {
+    let mut d = bundled("subsurface.json", res);
+    d.render.spp = 2;
+    if let IntegratorDesc::Pm(p) = &mut d.render.integrator {
+        p.photons = 50_000;
+        p.subsurface_points = 8_000;
+    }
+    d
+}
+
+/// Mo at points over the marble ball through the hierarchy (ε = 0.05) against the plain sum
+/// over every point of the cloud, computed here from the shipped points and the dipole.
+#[test]
+fn the_hierarchy_matches_the_brute_force_sum() {
+    let d = subsurface_scene(16);
+    let s = scene(&d);
+    let (prepared, _) = prepare(&s, &settings(&d, &s), 0);
+    let PreparedData::Pm(pm) = &prepared.data else {
+        panic!("pm")
+    };
+    let maps = pm.maps.as_ref().unwrap();
+    assert_eq!(maps.subsurface.len(), 2, "two translucent balls");
+    let mut worst = 0.0f32;
+    for cloud in &maps.subsurface {
+        let Material::Subsurface(m) =
+            &s.materials[s.objects[cloud.object as usize].material as usize]
+        else {
+            panic!("not subsurface")
+        };
+        let mut rng = Rng::new(7, Domain::Test, cloud.object as u64, 0);
+        for _ in 0..100 {
+            // Near the cloud's points: a point of the cloud moved a little.
+            let p = cloud.points[(rng.next_u64() % cloud.points.len() as u64) as usize];
+            let x = p.position() + 0.01 * (rng.vec2().extend(rng.f32()) - 0.5);
+            // Every point: the disk of ρ² = INNER_POINTS ΔA / π in closed form (times its
+            // points' mean Et), the rest by Rd.
+            let da = cloud.point_area();
+            let rho2 = INNER_POINTS / std::f32::consts::PI * da;
+            let (mut inner, mut n_in, mut outer) = (Rgb::ZERO, 0, Rgb::ZERO);
+            for q in &cloud.points {
+                let r2 = (x - q.position()).length_squared();
+                if r2 < rho2 {
+                    inner += q.flux();
+                    n_in += 1;
+                } else {
+                    outer += m.dipole.rd(r2) * q.flux();
+                }
+            }
+            assert!(n_in > 0, "no point near a point of the cloud");
+            let brute = outer + m.dipole.rd_disk(rho2) * inner / (n_in as f32 * da);
+            let exact = cloud.mo(m, x, 0.0);
+            assert!(
+                (exact - brute).abs().max_element() <= 1e-4 * brute.max_element(),
+                "ε = 0 is not the full sum: {exact} against {brute}"
+            );
+            let fast = cloud.mo(m, x, 0.05);
+            let e = ((fast - brute).abs() / brute.max(Rgb::splat(1e-12))).max_element();
+            worst = worst.max(e);
+        }
+    }
+    assert!(worst < 0.02, "hierarchy error {worst}");
+    eprintln!("worst relative error of the hierarchy at ε = 0.05: {worst}");
+}
+
+/// A large translucent ball under a uniform sky of radiance 1, seen at its centre (normal
+/// incidence). The sky enters everywhere alike, so Mo = Rd_total · Et on a surface that is
+/// flat over the diffusion length, and Lo = Fr(1) + Ft(1) Rd_total (module header of
+/// materials/subsurface.rs). With no absorption Rd_total = 1 and the ball is as bright as the
+/// sky; with absorption the closed form of Rd_total gives the value.
+#[test]
+fn a_ball_under_a_uniform_sky_returns_what_the_closed_form_says() {
+    for (sigma_a, label) in [(0.0f32, "no absorption"), (2.0, "absorbing")] {
+        let src = format!(
+            r#"{{
+  "camera": {{ "eye": [0, 0, 6], "target": [0, 0, 0], "fov_deg": 4, "width": 8, "height": 8 }},
+  "render": {{ "spp": 4, "max_depth": 16, "seed": SEED, "integrator": {{ "pm": {{ "photons": 400000, "global_k": 200,
+    "caustic_photons": 0, "subsurface_points": 80000, "gather_rays": 0 }} }} }},
+  "materials": {{ "m": {{ "subsurface": {{ "ior": 1.3, "sigma_a": [{sigma_a}, {sigma_a}, {sigma_a}],
+    "sigma_s": [60, 60, 60] }} }} }},
+  "objects": [ {{ "shape": {{ "sphere": {{ "radius": 1 }} }}, "material": "m" }} ],
+  "lights": [ {{ "environment": {{ "radiance": [1, 1, 1] }} }} ]
+}}"#
+        );
+        // Three independent light passes (seeds): one reads within ±2.3% (σ 1.3% over six
+        // seeds), three average to σ ≈ 0.75%, and the bound is 4σ.
+        let mut mean = 0.0;
+        for seed in 0..3 {
+            let d = parse(&src.replace("SEED", &seed.to_string()), "sky-ball").unwrap();
+            let s = scene(&d);
+            let (prepared, _) = prepare(&s, &settings(&d, &s), 0);
+            let mut film = Film::new(8, 8);
+            for r in tiles(8, 8, 8) {
+                film.merge(&render_tile(&s, &prepared, r));
+            }
+            let px = film.pixels();
+            mean += px.iter().map(|c| c.x as f64).sum::<f64>() / px.len() as f64 / 3.0;
+        }
+        let m = Subsurface::new(1.3, Rgb::splat(sigma_a), Rgb::splat(60.0));
+        let fr = fresnel_dielectric(1.0, 1.3) as f64;
+        // On the unit sphere the area at chord distance c is 2πc dc, exactly as on the
+        // plane, but chords end at 2: the profile's tail beyond it is missing,
+        // ∫₂^∞ Rd 2πr dr = (α'/2) Σ_z z e^(−σtr √(4 + z²)) / √(4 + z²).
+        let dp = &m.dipole;
+        let tail: f64 = [dp.zr.x, dp.zv.x]
+            .iter()
+            .map(|&z| {
+                let d = (4.0 + z * z).sqrt() as f64;
+                0.5 * dp.alpha.x as f64 * z as f64 * (-(dp.sigma_tr.x as f64) * d).exp() / d
+            })
+            .sum();
+        let want = fr + (1.0 - fr) * (dp.rd_total().x as f64 - tail);
+        eprintln!("{label}: {mean:.4} against the closed form {want:.4}");
+        assert!(
+            (mean / want - 1.0).abs() < 0.03,
+            "{label}: the ball reads {mean}, the closed form {want}"
+        );
+    }
+}
+
+/// The clouds travel in the prepared data's bytes; tiles rendered from the decoded data, and
+/// by 1 or 3 threads, are the single-process image bit for bit.
+#[test]
+fn subsurface_renders_are_bit_identical_through_the_wire_and_threads() {
+    let d = subsurface_scene(24);
+    let s = scene(&d);
+    let st = settings(&d, &s);
+    let (prepared, _) = prepare(&s, &st, 0);
+    let back = Prepared::from_bytes(&prepared.to_tile_bytes()).unwrap();
+    let image = |p: &Prepared, threads: usize| {
+        pool(threads).install(|| {
+            let mut film = Film::new(24, 24);
+            for r in tiles(24, 24, 8) {
+                film.merge(&render_tile(&s, p, r));
+            }
+            film.pixels()
+        })
+    };
+    let one = image(&prepared, 1);
+    assert_eq!(one, image(&prepared, 3));
+    assert_eq!(one, image(&back, 2));
+    let PreparedData::Pm(pm) = &back.data else {
+        panic!("pm")
+    };
+    assert_eq!(pm.subsurface.len(), 2);
+}
+
+/// Bad subsurface descriptions are refused naming the field.
+#[test]
+fn bad_subsurface_materials_are_refused() {
+    for (m, want) in [
+        (
+            r#"{"subsurface": {"medium": "jelly"}}"#,
+            "unknown medium `jelly`",
+        ),
+        (
+            r#"{"subsurface": {"sigma_a": [1, 1, 1]}}"#,
+            "give either `medium`",
+        ),
+        (
+            r#"{"subsurface": {"medium": "marble", "sigma_a": [1, 1, 1], "sigma_s": [1, 1, 1]}}"#,
+            "give either `medium`",
+        ),
+        (
+            r#"{"subsurface": {"sigma_a": [1, 1, 1], "sigma_s": [1, 1, 1], "g": 1}}"#,
+            "g must be in",
+        ),
+        (
+            r#"{"subsurface": {"sigma_a": [0, 0, 0], "sigma_s": [0, 1, 1]}}"#,
+            "must scatter or absorb",
+        ),
+        (
+            r#"{"subsurface": {"sigma_a": [1, 1, 1], "sigma_s": [1, 1, 1], "scale": 2}}"#,
+            "is for a named `medium`",
+        ),
+        (r#"{"subsurface": {"medium": "marble", "ior": -1}}"#, "ior"),
+    ] {
+        let mut d = subsurface_scene(8);
+        d.materials
+            .insert("marble".into(), serde_json::from_str(m).unwrap());
+        let e = photonfarm_core::scene::build(
+            &d,
+            "t.json",
+            &photonfarm_core::scene::DirAssets(scenes_dir()),
+        )
+        .err()
+        .unwrap_or_else(|| panic!("{m} accepted"))
+        .to_string();
+        assert!(
+            e.contains("materials.marble.subsurface") && e.contains(want),
+            "{m}: {e}"
+        );
+    }
+}
