@@ -85,31 +85,9 @@ fn the_hierarchy_matches_the_brute_force_sum() {
 #[test]
 fn a_ball_under_a_uniform_sky_returns_what_the_closed_form_says() {
     for (sigma_a, label) in [(0.0f32, "no absorption"), (2.0, "absorbing")] {
-        let src = format!(
-            r#"{{
-  "camera": {{ "eye": [0, 0, 6], "target": [0, 0, 0], "fov_deg": 4, "width": 8, "height": 8 }},
-  "render": {{ "spp": 4, "max_depth": 16, "seed": SEED, "integrator": {{ "pm": {{ "photons": 400000, "global_k": 200,
-    "caustic_photons": 0, "subsurface_points": 80000, "gather_rays": 0 }} }} }},
-  "materials": {{ "m": {{ "subsurface": {{ "ior": 1.3, "sigma_a": [{sigma_a}, {sigma_a}, {sigma_a}],
-    "sigma_s": [60, 60, 60] }} }} }},
-  "objects": [ {{ "shape": {{ "sphere": {{ "radius": 1 }} }}, "material": "m" }} ],
-  "lights": [ {{ "environment": {{ "radiance": [1, 1, 1] }} }} ]
-}}"#
-        );
         // Three independent light passes (seeds): one reads within ±2.3% (σ 1.3% over six
         // seeds), three average to σ ≈ 0.75%, and the bound is 4σ.
-        let mut mean = 0.0;
-        for seed in 0..3 {
-            let d = parse(&src.replace("SEED", &seed.to_string()), "sky-ball").unwrap();
-            let s = scene(&d);
-            let (prepared, _) = prepare(&s, &settings(&d, &s), 0);
-            let mut film = Film::new(8, 8);
-            for r in tiles(8, 8, 8) {
-                film.merge(&render_tile(&s, &prepared, r));
-            }
-            let px = film.pixels();
-            mean += px.iter().map(|c| c.x as f64).sum::<f64>() / px.len() as f64 / 3.0;
-        }
+        let mean = sky_ball_mean([sigma_a; 3], [60.0; 3], 3).x as f64;
         let m = Subsurface::new(1.3, Rgb::splat(sigma_a), Rgb::splat(60.0));
         let fr = fresnel_dielectric(1.0, 1.3) as f64;
         // On the unit sphere the area at chord distance c is 2πc dc, exactly as on the
@@ -204,5 +182,86 @@ fn bad_subsurface_materials_are_refused() {
             e.contains("materials.marble.subsurface") && e.contains(want),
             "{m}: {e}"
         );
+    }
+}
+
+/// The mean radiance of the ball under the sky, pm (three seeds) for a medium.
+fn sky_ball_mean(sigma_a: [f32; 3], sigma_s: [f32; 3], seeds: u32) -> Rgb {
+    let v = |a: [f32; 3]| format!("[{}, {}, {}]", a[0], a[1], a[2]);
+    let src = format!(
+        r#"{{
+  "camera": {{ "eye": [0, 0, 6], "target": [0, 0, 0], "fov_deg": 4, "width": 8, "height": 8 }},
+  "render": {{ "spp": 4, "max_depth": 16, "seed": SEED, "integrator": {{ "pm": {{ "photons": 400000, "global_k": 200,
+    "caustic_photons": 0, "subsurface_points": 80000, "gather_rays": 0 }} }} }},
+  "materials": {{ "m": {{ "subsurface": {{ "ior": 1.3, "sigma_a": {}, "sigma_s": {} }} }} }},
+  "objects": [ {{ "shape": {{ "sphere": {{ "radius": 1 }} }}, "material": "m" }} ],
+  "lights": [ {{ "environment": {{ "radiance": [1, 1, 1] }} }} ]
+}}"#,
+        v(sigma_a),
+        v(sigma_s)
+    );
+    let mut mean = Rgb::ZERO;
+    for seed in 0..seeds {
+        let d = parse(&src.replace("SEED", &seed.to_string()), "sky-ball").unwrap();
+        let s = scene(&d);
+        let (prepared, _) = prepare(&s, &settings(&d, &s), 0);
+        let mut film = Film::new(8, 8);
+        for r in tiles(8, 8, 8) {
+            film.merge(&render_tile(&s, &prepared, r));
+        }
+        let px = film.pixels();
+        mean += px.iter().copied().sum::<Rgb>() / px.len() as f32 / seeds as f32;
+    }
+    mean
+}
+
+/// The dipole against brute-force truth: Mitsuba 3's volpath through the same dielectric
+/// sphere and homogeneous medium under the same sky (tools/reference/subsurface_reference.py,
+/// tests/data/subsurface/volpath.json). The dipole is an approximation; its deviation per
+/// medium and channel (pm / volpath − 1) was measured (docs/ACCURACY.md) and is pinned here
+/// within 4σ of the two renders' noise (pm: 1.3% per light pass, three passes averaged;
+/// volpath: its passes' standard error).
+///
+/// What the figures say: the dipole loses energy on high-albedo media (−7.5% with no
+/// absorption: its 1/r³ tail runs past the ball's far side; −10% at albedo 0.95) and on
+/// skin's red channel, whose diffusion length (0.37) is a third of the radius, so that light
+/// crossing the ball is not in a half-space model (−24%); it is exact to noise at albedo 0.8.
+#[test]
+fn the_dipole_deviates_from_volpath_as_measured() {
+    const MEASURED: [(&str, [f32; 3]); 5] = [
+        ("white (no absorption)", [-0.0751, -0.0751, -0.0751]),
+        ("grey (albedo 0.95)", [-0.0994, -0.0994, -0.0994]),
+        ("dark (albedo 0.8)", [0.0008, 0.0008, 0.0008]),
+        ("marble at 0.1 units/mm", [-0.0851, -0.0937, -0.0731]),
+        ("skin1 at 0.1 units/mm", [-0.2390, -0.0993, 0.0210]),
+    ];
+    let j: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(data_dir().join("subsurface/volpath.json")).unwrap(),
+    )
+    .unwrap();
+    let media = j["media"].as_array().unwrap();
+    assert_eq!(media.len(), MEASURED.len());
+    for (m, (name, deviation)) in media.iter().zip(MEASURED) {
+        assert_eq!(m["name"], name);
+        let f = |k: &str| -> [f32; 3] {
+            let a = m[k].as_array().unwrap();
+            [0, 1, 2].map(|i| a[i].as_f64().unwrap() as f32)
+        };
+        let got = sky_ball_mean(f("sigma_a"), f("sigma_s"), 3);
+        let (want, se) = (Rgb::from(f("mean")), Rgb::from(f("stderr")));
+        for c in 0..3 {
+            let d = got[c] / want[c] - 1.0;
+            let sigma = (0.0075f32.powi(2) + (se[c] / want[c]).powi(2)).sqrt();
+            eprintln!(
+                "{name} channel {c}: pm {:.4} volpath {:.4} ± {:.4}: deviation {d:+.4} (measured {:+.4}, 4σ {:.4})",
+                got[c], want[c], se[c], deviation[c], 4.0 * sigma
+            );
+            assert!(
+                (d - deviation[c]).abs() < 4.0 * sigma,
+                "{name} channel {c}: the dipole deviates by {d:+.4} from volpath, measured {:+.4} (4σ = {:.4})",
+                deviation[c],
+                4.0 * sigma
+            );
+        }
     }
 }

@@ -115,6 +115,12 @@ pub struct RenderArgs {
     /// Gather rays per irradiance record (default: the scene's, or with --time 64 per second).
     #[arg(long)]
     pub ic_rays: Option<u32>,
+    /// Irradiance points over the translucent (subsurface) objects.
+    #[arg(long)]
+    pub subsurface_points: Option<u32>,
+    /// Error bound ε of the subsurface hierarchy (0: sum every point).
+    #[arg(long)]
+    pub subsurface_error: Option<f32>,
     /// Render one term of the estimate alone: direct (emission + direct light), caustic or
     /// indirect (final gathering). Local renders only.
     #[arg(long, value_parser = ["direct", "caustic", "indirect"])]
@@ -303,6 +309,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
             ("--irradiance-cache", args.irradiance_cache.is_some()),
             ("--ic-error", args.ic_error.is_some()),
             ("--ic-rays", args.ic_rays.is_some()),
+            ("--subsurface-points", args.subsurface_points.is_some()),
+            ("--subsurface-error", args.subsurface_error.is_some()),
             ("--term", args.term.is_some()),
             ("--no-photons", args.no_photons),
         ];
@@ -928,6 +936,12 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
         }
         if let Some(n) = a.ic_rays {
             pm.ic_rays = n;
+        }
+        if let Some(n) = a.subsurface_points {
+            pm.subsurface_points = n;
+        }
+        if let Some(e) = a.subsurface_error {
+            pm.subsurface_error = e;
         }
         if a.no_photons {
             pm.photons = 0;
