@@ -780,6 +780,12 @@ fn print_summary(s: &RenderStats, args: &RenderArgs) {
                 s.ic_misses
             );
         }
+        if p.subsurface_points > 0 {
+            println!(
+                "           subsurface: {} irradiance points from the global map, {:.3} s",
+                p.subsurface_points, p.subsurface_seconds
+            );
+        }
     }
     println!(
         "render     {:.3} s ({}; {:.2} idle thread-seconds)",
