@@ -219,21 +219,22 @@ fn sky_ball_mean(sigma_a: [f32; 3], sigma_s: [f32; 3], seeds: u32) -> Rgb {
 /// sphere and homogeneous medium under the same sky (tools/reference/subsurface_reference.py,
 /// tests/data/subsurface/volpath.json). The dipole is an approximation; its deviation per
 /// medium and channel (pm / volpath − 1) was measured (docs/ACCURACY.md) and is pinned here
-/// within 4σ of the two renders' noise (pm: 1.3% per light pass, three passes averaged;
-/// volpath: its passes' standard error).
+/// within 4σ of the two renders' noise (pm: 1.3% per light pass, measured with iid cloud
+/// points and an upper bound since the lattice, three passes averaged; volpath: its passes'
+/// standard error).
 ///
-/// What the figures say: the dipole loses energy on high-albedo media (−7.5% with no
-/// absorption: its 1/r³ tail runs past the ball's far side; −10% at albedo 0.95) and on
+/// What the figures say: the dipole loses energy on high-albedo media (−6.9% with no
+/// absorption: its 1/r³ tail runs past the ball's far side; −9.5% at albedo 0.95) and on
 /// skin's red channel, whose diffusion length (0.37) is a third of the radius, so that light
-/// crossing the ball is not in a half-space model (−24%); it is exact to noise at albedo 0.8.
+/// crossing the ball is not in a half-space model (−23%); it is exact to noise at albedo 0.8.
 #[test]
 fn the_dipole_deviates_from_volpath_as_measured() {
     const MEASURED: [(&str, [f32; 3]); 5] = [
-        ("white (no absorption)", [-0.0751, -0.0751, -0.0751]),
-        ("grey (albedo 0.95)", [-0.0994, -0.0994, -0.0994]),
-        ("dark (albedo 0.8)", [0.0008, 0.0008, 0.0008]),
-        ("marble at 0.1 units/mm", [-0.0851, -0.0937, -0.0731]),
-        ("skin1 at 0.1 units/mm", [-0.2390, -0.0993, 0.0210]),
+        ("white (no absorption)", [-0.0688, -0.0688, -0.0688]),
+        ("grey (albedo 0.95)", [-0.0946, -0.0946, -0.0946]),
+        ("dark (albedo 0.8)", [0.0046, 0.0046, 0.0046]),
+        ("marble at 0.1 units/mm", [-0.0789, -0.0880, -0.0676]),
+        ("skin1 at 0.1 units/mm", [-0.2329, -0.0935, 0.0255]),
     ];
     let j: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(data_dir().join("subsurface/volpath.json")).unwrap(),
@@ -263,5 +264,63 @@ fn the_dipole_deviates_from_volpath_as_measured() {
                 4.0 * sigma
             );
         }
+    }
+}
+
+/// The radial profile on a slab lit by a small lamp (tests/data/subsurface/slab.json), against
+/// volpath on the same box (tools/reference/subsurface_slab_reference.py →
+/// slab-volpath.json): mean outgoing radiance per annulus around the lamp's foot. The measured
+/// deviation per annulus is pinned within 4σ (volpath's standard error, 2–6% per annulus; pm's
+/// seed-to-seed spread, 0.6%).
+#[test]
+fn the_slab_profile_deviates_from_volpath_as_measured() {
+    const MEASURED: [f32; 9] = [
+        -0.0670, 0.1090, 0.0647, 0.0268, 0.0216, -0.0794, -0.0314, -0.0881, -0.0432,
+    ];
+    let dir = data_dir().join("subsurface");
+    let j: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("slab-volpath.json")).unwrap())
+            .unwrap();
+    let src = std::fs::read_to_string(dir.join("slab.json")).unwrap();
+    let d = parse(&src, "slab.json").unwrap();
+    let s = scene(&d);
+    let (prepared, _) = prepare(&s, &settings(&d, &s), 0);
+    let n = d.camera.width as usize;
+    let mut film = Film::new(n as u32, n as u32);
+    for r in tiles(n as u32, n as u32, 32) {
+        film.merge(&render_tile(&s, &prepared, r));
+    }
+    let px = film.pixels();
+    let upp = 2.0 * 30.0 * 6f64.to_radians().tan() / n as f64;
+    let bins = j["bins"].as_array().unwrap();
+    for (b, bin) in bins.iter().enumerate() {
+        let (lo, hi) = (bin[0].as_f64().unwrap(), bin[1].as_f64().unwrap());
+        let (mut sum, mut count) = (0.0f64, 0);
+        for y in 0..n {
+            for x in 0..n {
+                let r = ((x as f64 + 0.5 - n as f64 / 2.0).hypot(y as f64 + 0.5 - n as f64 / 2.0))
+                    * upp;
+                if r >= lo && r < hi {
+                    sum += px[y * n + x].element_sum() as f64 / 3.0;
+                    count += 1;
+                }
+            }
+        }
+        let got = sum / count as f64;
+        let want = j["mean"][b].as_f64().unwrap();
+        let se = j["stderr"][b].as_f64().unwrap() / want;
+        let dev = got / want - 1.0;
+        let sigma = (se * se + 0.006f64.powi(2)).sqrt();
+        eprintln!(
+            "r ∈ [{lo}, {hi}): pm {got:.6} volpath {want:.6} ± {:.1}%: deviation {dev:+.4} (measured {:+.4}, 4σ {:.4})",
+            100.0 * se,
+            MEASURED[b],
+            4.0 * sigma
+        );
+        assert!(
+            (dev - MEASURED[b] as f64).abs() < 4.0 * sigma,
+            "r ∈ [{lo}, {hi}): deviation {dev:+.4}, measured {:+.4}",
+            MEASURED[b]
+        );
     }
 }

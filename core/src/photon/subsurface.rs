@@ -270,18 +270,26 @@ pub fn sample_points(
     if total <= 0.0 || n == 0 {
         return Vec::new();
     }
+    let offset =
+        Rng::keyed(seed, Domain::Subsurface, iteration, object as u64, u64::MAX).f32() as f64;
     (0..n)
         .into_par_iter()
         .map(|k| {
             let mut rng = Rng::keyed(seed, Domain::Subsurface, iteration, object as u64, k as u64);
+            // A jittered Fibonacci lattice over the area: (k + ξ)/n along the primitives'
+            // cumulative area, frac(k/φ + offset) across. The cloud sums a peaked irradiance
+            // (a lamp's spot) over ΔA; iid points clump, and a 300-point spot then read ±5%.
             let u = (k as f64 + rng.f32() as f64) / n as f64 * total;
             let i = cdf.partition_point(|&c| c < u).min(prims.len() - 1);
+            let below = if i == 0 { 0.0 } else { cdf[i - 1] };
+            let along =
+                (((u - below) / (cdf[i] - below).max(1e-300)) as f32).clamp(0.0, 0.999_999_94);
+            let across = (k as f64 * 0.618_033_988_749_895 + offset).fract() as f32;
+            let uv = glam::Vec2::new(along, across);
             let sp = match *prims[i] {
-                Shape::Triangle { p, n } => {
-                    triangle_point(p, n, sample_uniform_triangle(rng.vec2()), 6)
-                }
+                Shape::Triangle { p, n } => triangle_point(p, n, sample_uniform_triangle(uv), 6),
                 Shape::Sphere { center, radius } => {
-                    sphere_point(center, radius, sample_uniform_sphere(rng.vec2()))
+                    sphere_point(center, radius, sample_uniform_sphere(uv))
                 }
             };
             (sp.p, sp.ng)
