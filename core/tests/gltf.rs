@@ -244,30 +244,35 @@ fn substitutions_are_warned_about() {
     assert_eq!(l.desc.camera.eye.z, 3.375, "the first camera is the view");
 }
 
-/// A mirroring transform (negative determinant, common in glTF node trees) keeps a
-/// one-sided emitter facing the way the file made it face: a ceiling lamp mirrored in x
-/// still lights the floor below.
+/// A mirroring node (negative determinant, common in glTF node trees) keeps its mesh's front
+/// faces, as the glTF specification says: the ceiling lamp mirrored in x still lights the
+/// room below it. (photonfarm's own shapes turn their front under a mirror instead.)
 #[test]
 fn a_mirrored_one_sided_lamp_still_faces_down() {
-    let dir = data();
-    let twin = load(&dir.join("twin.json"));
-    let mean = |d: &SceneDesc| {
-        let img = image(d, &dir, &IntegratorDesc::Pt(Default::default()));
+    let mean = |mirror: bool| {
+        let path = edited(if mirror { "mirrored" } else { "plain" }, |v| {
+            // Only the lamp lights the room.
+            v["extensions"]["KHR_lights_punctual"]["lights"][0]["intensity"] = 0.into();
+            v["extensions"]["KHR_lights_punctual"]["lights"][1]["intensity"] = 0.into();
+            let lamp = v["nodes"]
+                .as_array_mut()
+                .unwrap()
+                .iter_mut()
+                .find(|n| n["name"] == "lamp")
+                .unwrap();
+            if mirror {
+                lamp["scale"] = serde_json::json!([-1, 1, 1]);
+            }
+        });
+        let d = load_file(&path).unwrap().desc;
+        let img = image(
+            &d,
+            path.parent().unwrap(),
+            &IntegratorDesc::Pt(Default::default()),
+        );
         img.iter().map(|c| c.element_sum() as f64).sum::<f64>() / img.len() as f64
     };
-    let lamp_only = |mirror: bool| {
-        let mut d = twin.clone();
-        d.lights.clear();
-        let lamp = d.objects.iter_mut().find(|o| o.emission.is_some()).unwrap();
-        if mirror {
-            lamp.transform = Some(photonfarm_core::scene::format::TransformDesc {
-                scale: Some(glam::Vec3::new(-1.0, 1.0, 1.0)),
-                ..Default::default()
-            });
-        }
-        d
-    };
-    let (plain, mirrored) = (mean(&lamp_only(false)), mean(&lamp_only(true)));
+    let (plain, mirrored) = (mean(false), mean(true));
     assert!(plain > 0.0);
     assert!(
         (mirrored / plain - 1.0).abs() < 0.05,

@@ -795,9 +795,10 @@ fn shape_prims(
             tris = triangles(ctx, &f, file, *smooth, &arrays)?;
         }
     }
-    // A mirroring transform turns a triangle's winding: swap two corners so that its front
-    // (the side its normal faces) stays the side the file made the front.
-    if m.determinant() < 0.0 {
+    // glTF keeps a mirrored node's front faces (its specification turns the winding back
+    // under a negative determinant). photonfarm's own shapes do not: a mirroring transform
+    // turns their front, which is how a box with scale −1 is a room seen from inside.
+    if m.determinant() < 0.0 && matches!(o.shape, ShapeDesc::Gltf { .. }) {
         for (p, n, uv) in &mut tris {
             p.swap(1, 2);
             if let Some(n) = n {
