@@ -84,14 +84,6 @@ impl Dipole {
         };
         0.5 * self.alpha * (term(self.zr) + term(self.zv))
     }
-
-    /// A distance beyond which Rd has fallen below `fraction` of its peak in every channel.
-    pub fn reach(&self) -> f32 {
-        // e^(−σtr r) / r² ≤ 1e-4 of the peak; the slowest channel decides.
-        let slow = self.sigma_tr.min_element().max(1e-6);
-        let zmax = self.zv.max_element();
-        9.2 / slow + zmax
-    }
 }
 
 fn exp(v: Rgb) -> Rgb {
@@ -235,7 +227,9 @@ mod tests {
         for (sa, ss) in [(0.0021, 2.19), (0.5, 0.5), (1e-4, 7.0), (1.45, 0.03)] {
             let d = Dipole::new(Rgb::splat(sa), Rgb::splat(ss), 1.3);
             // r = e^t, dr = r dt: the profile spans decades.
-            let (t0, t1, n) = (-14.0f64, (d.reach() as f64 * 4.0).ln(), 200_000);
+            // Out to where e^(−σtr r) has fallen by e^(−40), well past both sources' depths.
+            let far = 40.0 / d.sigma_tr.x as f64 + 10.0 * d.zv.x as f64;
+            let (t0, t1, n) = (-14.0f64, far.ln(), 200_000);
             let h = (t1 - t0) / n as f64;
             let sum: f64 = (0..n)
                 .map(|i| {

@@ -249,22 +249,8 @@ impl PhotonMaps {
 
     /// Irradiance E at `p` with normal `n` from the k nearest global photons.
     pub fn irradiance(&self, p: Vec3, n: Vec3) -> Rgb {
-        let s = &self.settings;
-        SCRATCH.with_borrow_mut(|nb| {
-            let r2 = self.global.knn(p, s.global_k, s.global_radius, nb);
-            if nb.is_empty() || r2 <= 0.0 {
-                return Rgb::ZERO;
-            }
-            let edge = boundary_photon(nb, s.global_k);
-            let mut sum = Rgb::ZERO;
-            for (i, x) in nb.iter().enumerate() {
-                let ph = &self.global.photons[x.index as usize];
-                if Some(i) != edge && compatible(ph, n) {
-                    sum += ph.flux();
-                }
-            }
-            sum / (PI * r2)
-        })
+        // × 1.0 is exact: the same sums as ever.
+        self.transmitted_irradiance(p, n, |_| 1.0)
     }
 
     /// Radiance estimate L = Σ f Φ / (π r²) from the k nearest photons of `tree`, with the cone

@@ -43,11 +43,27 @@ struct Node {
     count: u32,
 }
 
+impl Node {
+    /// Points [start, start + count), to be split and summed.
+    fn leaf(start: usize, count: usize) -> Node {
+        Node {
+            lo: Vec3::ZERO,
+            hi: Vec3::ZERO,
+            centre: Vec3::ZERO,
+            flux: Rgb::ZERO,
+            area: 0.0,
+            left: 0,
+            start: start as u32,
+            count: count as u32,
+        }
+    }
+}
+
 /// One translucent object's point cloud and its hierarchy.
 #[derive(Clone, Debug)]
 pub struct Cloud {
     pub object: u32,
-    /// In tree order (as shipped).
+    /// In tree order.
     pub points: Vec<Photon>,
     flux: Vec<Rgb>,
     pos: Vec<Vec3>,
@@ -86,20 +102,11 @@ impl Cloud {
         let pos: Vec<Vec3> = points.iter().map(|p| p.position()).collect();
         let mut nodes = Vec::new();
         if n > 0 {
-            nodes.push(Node {
-                lo: Vec3::ZERO,
-                hi: Vec3::ZERO,
-                centre: Vec3::ZERO,
-                flux: Rgb::ZERO,
-                area: 0.0,
-                left: 0,
-                start: 0,
-                count: n as u32,
-            });
+            nodes.push(Node::leaf(0, n));
             split(&mut nodes, 0, &mut order, &pos);
         }
         let points: Vec<Photon> = order.iter().map(|&i| points[i as usize]).collect();
-        let pos: Vec<Vec3> = points.iter().map(|p| p.position()).collect();
+        let pos: Vec<Vec3> = order.iter().map(|&i| pos[i as usize]).collect();
         let flux: Vec<Rgb> = points.iter().map(|p| p.flux()).collect();
         let mut c = Cloud {
             object,
@@ -230,16 +237,7 @@ fn split(nodes: &mut Vec<Node>, i: usize, order: &mut [u32], pos: &[Vec3]) {
     let half = count / 2;
     let left = nodes.len() as u32;
     for (s, c) in [(start, half), (start + half, count - half)] {
-        nodes.push(Node {
-            lo: Vec3::ZERO,
-            hi: Vec3::ZERO,
-            centre: Vec3::ZERO,
-            flux: Rgb::ZERO,
-            area: 0.0,
-            left: 0,
-            start: s as u32,
-            count: c as u32,
-        });
+        nodes.push(Node::leaf(s, c));
     }
     nodes[i].left = left;
     split(nodes, left as usize, order, pos);
@@ -298,7 +296,7 @@ pub fn sample_points(
 }
 
 /// One translucent object's cloud as shipped: the object, each point's area ΔA, and the
-/// points (Et ΔA as flux) in tree order.
+/// points (Et ΔA as flux) in the order they were sampled.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CloudArray {
     pub object: u32,
@@ -307,7 +305,7 @@ pub struct CloudArray {
 }
 
 /// The point clouds of every translucent object: `points` spread over them by area (at
-/// least 64 each), each point's Et ΔA from the global map; in tree order.
+/// least 64 each), each point's Et ΔA from the global map.
 pub fn compute(
     scene: &Scene,
     maps: &PhotonMaps,
@@ -339,7 +337,7 @@ pub fn compute(
             CloudArray {
                 object: o,
                 point_area: da,
-                points: Cloud::build(o, cloud, da).points,
+                points: cloud,
             }
         })
         .collect()

@@ -461,37 +461,36 @@ pub fn import(file: &str, label: &str, assets: &dyn AssetSource) -> Result<Impor
 impl Importer<'_> {
     fn run(&mut self) -> Result<(), String> {
         let label = self.label;
-        let im = self;
-        let scene = im
+        let scene = self
             .doc
             .default_scene()
-            .or_else(|| im.doc.scenes().next())
+            .or_else(|| self.doc.scenes().next())
             .ok_or("the file has no scene")?;
         for node in scene.nodes() {
-            im.node(&node, Mat4::IDENTITY, 0)?;
+            self.node(&node, Mat4::IDENTITY, 0)?;
         }
-        if im.desc.objects.is_empty() {
+        if self.desc.objects.is_empty() {
             return Err(format!(
                 "scene {} has no triangle meshes to render",
                 scene.index()
             ));
         }
-        match im.camera.take() {
-            Some(c) => im.desc.camera = c,
+        match self.camera.take() {
+            Some(c) => self.desc.camera = c,
             None => {
-                let (lo, hi) = im.bounds;
+                let (lo, hi) = self.bounds;
                 let c = 0.5 * (lo + hi);
                 let r = 0.5 * (hi - lo).length();
                 let d = r / (22.5f32.to_radians().tan()) * 1.1;
-                im.desc.camera.eye = c + Vec3::new(0.0, 0.0, d.max(1e-3));
-                im.desc.camera.target = c;
-                im.warnings.push(format!(
+                self.desc.camera.eye = c + Vec3::new(0.0, 0.0, d.max(1e-3));
+                self.desc.camera.target = c;
+                self.warnings.push(format!(
                     "{label}: the scene has no camera; a 45° view from +z frames the whole scene"
                 ));
             }
         }
-        if im.desc.lights.is_empty() && im.desc.objects.iter().all(|o| o.emission.is_none()) {
-            im.warnings.push(format!(
+        if self.desc.lights.is_empty() && self.desc.objects.iter().all(|o| o.emission.is_none()) {
+            self.warnings.push(format!(
                 "{label}: the scene has no lights (KHR_lights_punctual) and no emissive material; \
              the image will be black"
             ));
