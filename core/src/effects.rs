@@ -131,7 +131,7 @@ pub fn analyze(
         (
             true,
             format!(
-                "{translucent} translucent object(s): {} irradiance points from the global map, dipole through a hierarchy (ε = {})",
+                "{translucent} translucent object(s): {} irradiance points from the global map, diffusion profile through a hierarchy (ε = {})",
                 ps.subsurface_points, ps.subsurface_error
             ),
         )

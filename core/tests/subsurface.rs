@@ -1,12 +1,14 @@
-//! Subsurface scattering (dipole + point cloud + hierarchy, `pm`): the hierarchy against the
-//! brute-force sum, energy against closed forms under a uniform sky, and determinism through
-//! the farm's prepared-data bytes.
+//! Subsurface scattering (diffusion profile + point cloud + hierarchy, `pm`): the hierarchy
+//! against the brute-force sum, energy against the dipole's closed forms under a uniform sky,
+//! the profiles against a brute-force volumetric path tracer, and determinism through the
+//! farm's prepared-data bytes.
 
 mod common;
 use common::*;
 use photonfarm_core::film::{tiles, Film};
 use photonfarm_core::integrators::{prepare, render_tile, Prepared, PreparedData};
-use photonfarm_core::materials::{fresnel_dielectric, Material, Subsurface};
+use photonfarm_core::materials::diffusion::Dipole;
+use photonfarm_core::materials::{fresnel_dielectric, Material};
 use photonfarm_core::photon::subsurface::INNER_POINTS;
 use photonfarm_core::rng::{Domain, Rng};
 use photonfarm_core::scene::format::{IntegratorDesc, SceneDesc};
@@ -24,7 +26,7 @@ fn subsurface_scene(res: u32) -> SceneDesc {
 }
 
 /// Mo at points over the marble ball through the hierarchy (ε = 0.05) against the plain sum
-/// over every point of the cloud, computed here from the shipped points and the dipole.
+/// over every point of the cloud, computed here from the shipped points and the profile.
 #[test]
 fn the_hierarchy_matches_the_brute_force_sum() {
     let d = subsurface_scene(16);
@@ -58,11 +60,11 @@ fn the_hierarchy_matches_the_brute_force_sum() {
                     inner += q.flux();
                     n_in += 1;
                 } else {
-                    outer += m.dipole.rd(r2) * q.flux();
+                    outer += m.profile.rd(r2) * q.flux();
                 }
             }
             assert!(n_in > 0, "no point near a point of the cloud");
-            let brute = outer + m.dipole.rd_disk(rho2) * inner / (n_in as f32 * da);
+            let brute = outer + m.profile.rd_disk(rho2) * inner / (n_in as f32 * da);
             let exact = cloud.mo(m, x, 0.0);
             assert!(
                 (exact - brute).abs().max_element() <= 1e-4 * brute.max_element(),
@@ -87,13 +89,12 @@ fn a_ball_under_a_uniform_sky_returns_what_the_closed_form_says() {
     for (sigma_a, label) in [(0.0f32, "no absorption"), (2.0, "absorbing")] {
         // Three independent light passes (seeds): one reads within ±2.3% (σ 1.3% over six
         // seeds), three average to σ ≈ 0.75%, and the bound is 4σ.
-        let mean = sky_ball_mean([sigma_a; 3], [60.0; 3], 3).x as f64;
-        let m = Subsurface::new(1.3, Rgb::splat(sigma_a), Rgb::splat(60.0));
+        let mean = sky_ball_mean([sigma_a; 3], [60.0; 3], 3, DIPOLE).x as f64;
+        let dp = &Dipole::new(Rgb::splat(sigma_a), Rgb::splat(60.0), 1.3);
         let fr = fresnel_dielectric(1.0, 1.3) as f64;
         // On the unit sphere the area at chord distance c is 2πc dc, exactly as on the
         // plane, but chords end at 2: the profile's tail beyond it is missing,
         // ∫₂^∞ Rd 2πr dr = (α'/2) Σ_z z e^(−σtr √(4 + z²)) / √(4 + z²).
-        let dp = &m.dipole;
         let tail: f64 = [dp.zr.x, dp.zv.x]
             .iter()
             .map(|&z| {
@@ -185,15 +186,28 @@ fn bad_subsurface_materials_are_refused() {
     }
 }
 
-/// The mean radiance of the ball under the sky, pm (three seeds) for a medium.
-fn sky_ball_mean(sigma_a: [f32; 3], sigma_s: [f32; 3], seeds: u32) -> Rgb {
+/// The classical dipole without single scattering (the closed forms' model).
+const DIPOLE: &str = r#", "profile": "dipole", "single_scattering": false"#;
+/// The default: photon beam diffusion plus single scattering.
+const DEFAULT: &str = "";
+/// Every profile, for the comparison table (docs/ACCURACY.md §7).
+const PROFILES: [(&str, &str); 4] = [
+    ("dipole", DIPOLE),
+    ("dipole + single", r#", "profile": "dipole""#),
+    ("beam", r#", "single_scattering": false"#),
+    ("beam + single (default)", DEFAULT),
+];
+
+/// The mean radiance of the ball under the sky, pm (three seeds) for a medium; `profile`
+/// adds fields to the material.
+fn sky_ball_mean(sigma_a: [f32; 3], sigma_s: [f32; 3], seeds: u32, profile: &str) -> Rgb {
     let v = |a: [f32; 3]| format!("[{}, {}, {}]", a[0], a[1], a[2]);
     let src = format!(
         r#"{{
   "camera": {{ "eye": [0, 0, 6], "target": [0, 0, 0], "fov_deg": 4, "width": 8, "height": 8 }},
   "render": {{ "spp": 4, "max_depth": 16, "seed": SEED, "integrator": {{ "pm": {{ "photons": 400000, "global_k": 200,
     "caustic_photons": 0, "subsurface_points": 80000, "gather_rays": 0 }} }} }},
-  "materials": {{ "m": {{ "subsurface": {{ "ior": 1.3, "sigma_a": {}, "sigma_s": {} }} }} }},
+  "materials": {{ "m": {{ "subsurface": {{ "ior": 1.3, "sigma_a": {}, "sigma_s": {}{profile} }} }} }},
   "objects": [ {{ "shape": {{ "sphere": {{ "radius": 1 }} }}, "material": "m" }} ],
   "lights": [ {{ "environment": {{ "radiance": [1, 1, 1] }} }} ]
 }}"#,
@@ -215,53 +229,72 @@ fn sky_ball_mean(sigma_a: [f32; 3], sigma_s: [f32; 3], seeds: u32) -> Rgb {
     mean
 }
 
-/// The dipole against brute-force truth: Mitsuba 3's volpath through the same dielectric
-/// sphere and homogeneous medium under the same sky (tools/reference/subsurface_reference.py,
-/// tests/data/subsurface/volpath.json). The dipole is an approximation; its deviation per
-/// medium and channel (pm / volpath − 1) was measured (docs/ACCURACY.md) and is pinned here
-/// within 4σ of the two renders' noise (pm: 1.3% per light pass, measured with iid cloud
-/// points and an upper bound since the lattice, three passes averaged; volpath: its passes'
+/// Per medium and channel of tests/data/subsurface/volpath.json: (medium, pm / volpath − 1,
+/// the relative σ of the two renders' noise: pm 1.3% per light pass, measured with iid cloud
+/// points and an upper bound since the lattice, three passes averaged; volpath its passes'
 /// standard error).
-///
-/// What the figures say: the dipole loses energy on high-albedo media (−6.9% with no
-/// absorption: its 1/r³ tail runs past the ball's far side; −9.5% at albedo 0.95) and on
-/// skin's red channel, whose diffusion length (0.37) is a third of the radius, so that light
-/// crossing the ball is not in a half-space model (−23%); it is exact to noise at albedo 0.8.
-#[test]
-fn the_dipole_deviates_from_volpath_as_measured() {
-    const MEASURED: [(&str, [f32; 3]); 5] = [
-        ("white (no absorption)", [-0.0688, -0.0688, -0.0688]),
-        ("grey (albedo 0.95)", [-0.0946, -0.0946, -0.0946]),
-        ("dark (albedo 0.8)", [0.0046, 0.0046, 0.0046]),
-        ("marble at 0.1 units/mm", [-0.0789, -0.0880, -0.0676]),
-        ("skin1 at 0.1 units/mm", [-0.2329, -0.0935, 0.0255]),
-    ];
+fn ball_deviations(profile: &str) -> Vec<(String, [f32; 3], [f32; 3])> {
     let j: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(data_dir().join("subsurface/volpath.json")).unwrap(),
     )
     .unwrap();
     let media = j["media"].as_array().unwrap();
-    assert_eq!(media.len(), MEASURED.len());
-    for (m, (name, deviation)) in media.iter().zip(MEASURED) {
-        assert_eq!(m["name"], name);
-        let f = |k: &str| -> [f32; 3] {
-            let a = m[k].as_array().unwrap();
-            [0, 1, 2].map(|i| a[i].as_f64().unwrap() as f32)
-        };
-        let got = sky_ball_mean(f("sigma_a"), f("sigma_s"), 3);
-        let (want, se) = (Rgb::from(f("mean")), Rgb::from(f("stderr")));
+    media
+        .iter()
+        .map(|m| {
+            let f = |k: &str| -> [f32; 3] {
+                let a = m[k].as_array().unwrap();
+                [0, 1, 2].map(|i| a[i].as_f64().unwrap() as f32)
+            };
+            let got = sky_ball_mean(f("sigma_a"), f("sigma_s"), 3, profile);
+            let (want, se) = (Rgb::from(f("mean")), Rgb::from(f("stderr")));
+            let dev = [0, 1, 2].map(|c| got[c] / want[c] - 1.0);
+            let sigma = [0, 1, 2].map(|c| (0.0075f32.powi(2) + (se[c] / want[c]).powi(2)).sqrt());
+            let name = m["name"].as_str().unwrap().to_string();
+            for c in 0..3 {
+                eprintln!(
+                    "{name} channel {c}: pm {:.4} volpath {:.4} ± {:.4}: deviation {:+.4} (σ {:.4})",
+                    got[c], want[c], se[c], dev[c], sigma[c]
+                );
+            }
+            (name, dev, sigma)
+        })
+        .collect()
+}
+
+/// The default profile against brute-force truth: Mitsuba 3's volpath through the same
+/// dielectric sphere and homogeneous medium under the same sky
+/// (tools/reference/subsurface_reference.py, tests/data/subsurface/volpath.json). The model is
+/// an approximation; its deviation per medium and channel (pm / volpath − 1) was measured
+/// (docs/ACCURACY.md §7, beside the classical dipole's) and is pinned here within 4σ of the
+/// two renders' noise.
+///
+/// What the figures say: beam diffusion with single scattering loses 3–4.5% on high-albedo
+/// media (the half-space profile's tail runs past the ball's far side), is exact to noise at
+/// albedo 0.8 and on skin's blue, and loses 19% on skin's red, whose diffusion length (0.37) is
+/// a third of the radius, so that light crossing the ball is not in a half-space model. The
+/// classical dipole lost twice as much on every high-albedo medium (−6.9% white, −9.5% at
+/// albedo 0.95, −23% skin's red).
+#[test]
+fn the_profile_deviates_from_volpath_as_measured() {
+    const MEASURED: [(&str, [f32; 3]); 5] = [
+        ("white (no absorption)", [-0.0303, -0.0303, -0.0303]),
+        ("grey (albedo 0.95)", [-0.0450, -0.0450, -0.0450]),
+        ("dark (albedo 0.8)", [-0.0041, -0.0041, -0.0041]),
+        ("marble at 0.1 units/mm", [-0.0351, -0.0424, -0.0186]),
+        ("skin1 at 0.1 units/mm", [-0.1869, -0.0886, -0.0086]),
+    ];
+    let got = ball_deviations(DEFAULT);
+    assert_eq!(got.len(), MEASURED.len());
+    for ((name, dev, sigma), (want_name, measured)) in got.iter().zip(MEASURED) {
+        assert_eq!(name, want_name);
         for c in 0..3 {
-            let d = got[c] / want[c] - 1.0;
-            let sigma = (0.0075f32.powi(2) + (se[c] / want[c]).powi(2)).sqrt();
-            eprintln!(
-                "{name} channel {c}: pm {:.4} volpath {:.4} ± {:.4}: deviation {d:+.4} (measured {:+.4}, 4σ {:.4})",
-                got[c], want[c], se[c], deviation[c], 4.0 * sigma
-            );
             assert!(
-                (d - deviation[c]).abs() < 4.0 * sigma,
-                "{name} channel {c}: the dipole deviates by {d:+.4} from volpath, measured {:+.4} (4σ = {:.4})",
-                deviation[c],
-                4.0 * sigma
+                (dev[c] - measured[c]).abs() < 4.0 * sigma[c],
+                "{name} channel {c}: the profile deviates by {:+.4} from volpath, measured {:+.4} (4σ = {:.4})",
+                dev[c],
+                measured[c],
+                4.0 * sigma[c]
             );
         }
     }
@@ -269,19 +302,17 @@ fn the_dipole_deviates_from_volpath_as_measured() {
 
 /// The radial profile on a slab lit by a small lamp (tests/data/subsurface/slab.json), against
 /// volpath on the same box (tools/reference/subsurface_slab_reference.py →
-/// slab-volpath.json): mean outgoing radiance per annulus around the lamp's foot. The measured
-/// deviation per annulus is pinned within 4σ (volpath's standard error, 2–6% per annulus; pm's
-/// seed-to-seed spread, 0.6%).
-#[test]
-fn the_slab_profile_deviates_from_volpath_as_measured() {
-    const MEASURED: [f32; 9] = [
-        -0.0670, 0.1090, 0.0647, 0.0268, 0.0216, -0.0794, -0.0314, -0.0881, -0.0432,
-    ];
+/// slab-volpath.json): per annulus around the lamp's foot, (lo, hi, pm / volpath − 1, its σ:
+/// volpath's standard error, 2–6% per annulus, and pm's seed-to-seed spread, 0.6%).
+fn slab_deviations(profile: &str) -> Vec<(f64, f64, f64, f64)> {
     let dir = data_dir().join("subsurface");
     let j: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(dir.join("slab-volpath.json")).unwrap())
             .unwrap();
     let src = std::fs::read_to_string(dir.join("slab.json")).unwrap();
+    let medium = r#""sigma_s": [2, 2, 2]"#;
+    assert!(src.contains(medium));
+    let src = src.replace(medium, &format!("{medium}{profile}"));
     let d = parse(&src, "slab.json").unwrap();
     let s = scene(&d);
     let (prepared, _) = prepare(&s, &settings(&d, &s), 0);
@@ -293,34 +324,74 @@ fn the_slab_profile_deviates_from_volpath_as_measured() {
     let px = film.pixels();
     let upp = 2.0 * 30.0 * 6f64.to_radians().tan() / n as f64;
     let bins = j["bins"].as_array().unwrap();
-    for (b, bin) in bins.iter().enumerate() {
-        let (lo, hi) = (bin[0].as_f64().unwrap(), bin[1].as_f64().unwrap());
-        let (mut sum, mut count) = (0.0f64, 0);
-        for y in 0..n {
-            for x in 0..n {
-                let r = ((x as f64 + 0.5 - n as f64 / 2.0).hypot(y as f64 + 0.5 - n as f64 / 2.0))
-                    * upp;
-                if r >= lo && r < hi {
-                    sum += px[y * n + x].element_sum() as f64 / 3.0;
-                    count += 1;
+    bins.iter()
+        .enumerate()
+        .map(|(b, bin)| {
+            let (lo, hi) = (bin[0].as_f64().unwrap(), bin[1].as_f64().unwrap());
+            let (mut sum, mut count) = (0.0f64, 0);
+            for y in 0..n {
+                for x in 0..n {
+                    let r = ((x as f64 + 0.5 - n as f64 / 2.0)
+                        .hypot(y as f64 + 0.5 - n as f64 / 2.0))
+                        * upp;
+                    if r >= lo && r < hi {
+                        sum += px[y * n + x].element_sum() as f64 / 3.0;
+                        count += 1;
+                    }
                 }
             }
-        }
-        let got = sum / count as f64;
-        let want = j["mean"][b].as_f64().unwrap();
-        let se = j["stderr"][b].as_f64().unwrap() / want;
-        let dev = got / want - 1.0;
-        let sigma = (se * se + 0.006f64.powi(2)).sqrt();
-        eprintln!(
-            "r ∈ [{lo}, {hi}): pm {got:.6} volpath {want:.6} ± {:.1}%: deviation {dev:+.4} (measured {:+.4}, 4σ {:.4})",
-            100.0 * se,
-            MEASURED[b],
+            let got = sum / count as f64;
+            let want = j["mean"][b].as_f64().unwrap();
+            let se = j["stderr"][b].as_f64().unwrap() / want;
+            let dev = got / want - 1.0;
+            let sigma = (se * se + 0.006f64.powi(2)).sqrt();
+            eprintln!(
+                "r ∈ [{lo}, {hi}): pm {got:.6} volpath {want:.6} ± {:.1}%: deviation {dev:+.4} (σ {sigma:.4})",
+                100.0 * se
+            );
+            (lo, hi, dev, sigma)
+        })
+        .collect()
+}
+
+/// The default profile's radial deviation on the slab, pinned within 4σ. Within 0.6 of the
+/// lamp's foot, where its light enters obliquely (the lamp is 0.3 above), the profile's single
+/// scattering — a normal-incidence term re-emitted diffusely — reads 16–22% high; past it the
+/// profile is within ±4.5% (the classical dipole: −6.5% and +11% near, within ±9% past).
+#[test]
+fn the_slab_profile_deviates_from_volpath_as_measured() {
+    const MEASURED: [f64; 9] = [
+        0.2180, 0.1624, 0.0206, -0.0140, 0.0321, -0.0212, 0.0451, -0.0221, 0.0047,
+    ];
+    for ((lo, hi, dev, sigma), measured) in slab_deviations(DEFAULT).into_iter().zip(MEASURED) {
+        assert!(
+            (dev - measured).abs() < 4.0 * sigma,
+            "r ∈ [{lo}, {hi}): deviation {dev:+.4}, measured {measured:+.4} (4σ {:.4})",
             4.0 * sigma
         );
-        assert!(
-            (dev - MEASURED[b] as f64).abs() < 4.0 * sigma,
-            "r ∈ [{lo}, {hi}): deviation {dev:+.4}, measured {:+.4}",
-            MEASURED[b]
-        );
     }
+}
+
+/// The table of docs/ACCURACY.md §7: every profile against volpath, on the ball and the slab.
+/// `cargo test --release -p photonfarm-core --test subsurface -- --ignored --nocapture`
+#[test]
+#[ignore = "a measurement (about 3 minutes in release), not a check"]
+fn every_profile_against_volpath() {
+    let mut out = String::from("| profile | medium | deviation (R, G, B) |\n|---|---|---|\n");
+    for (label, profile) in PROFILES {
+        for (name, dev, _) in ball_deviations(profile) {
+            out += &format!(
+                "| {label} | ball, {name} | {:+.1}%, {:+.1}%, {:+.1}% |\n",
+                100.0 * dev[0],
+                100.0 * dev[1],
+                100.0 * dev[2]
+            );
+        }
+        let slab: Vec<String> = slab_deviations(profile)
+            .iter()
+            .map(|(_, _, d, _)| format!("{:+.1}%", 100.0 * d))
+            .collect();
+        out += &format!("| {label} | slab, per annulus | {} |\n", slab.join(", "));
+    }
+    println!("{out}");
 }

@@ -24,6 +24,7 @@ pub(crate) mod microfacet;
 mod mirror;
 mod phong;
 mod plastic;
+pub mod diffusion;
 pub mod subsurface;
 mod thin_dielectric;
 
@@ -118,7 +119,7 @@ pub enum Material {
     Conductor(Conductor),
     Plastic(Plastic),
     Phong(Phong),
-    /// Boxed: its dipole is larger than every other material.
+    /// Boxed: its profile tables are larger than every other material.
     Subsurface(Box<Subsurface>),
 }
 

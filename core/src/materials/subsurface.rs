@@ -1,15 +1,16 @@
 //! A translucent material: a smooth dielectric boundary over a homogeneous scattering medium,
-//! rendered by the dipole diffusion approximation (Jensen et al. 2001).
+//! rendered through a radial diffusion profile Rd(r) (`diffusion.rs`: photon beam diffusion
+//! with single scattering by default, or the classical dipole of Jensen et al. 2001).
 //!
-//! The BSSRDF's multiple-scattering term is
+//! The BSSRDF is
 //!   S(xi, wi; xo, wo) = Ft(wo) · Rd(|xo − xi|) · Ft(wi) / (π (1 − F̄)),
-//! with Rd the dipole's radial diffuse reflectance and F̄ the boundary's hemispherical mean
-//! Fresnel reflectance from outside (so that ∫ Ft(wi) cos/(π(1 − F̄)) dω = 1: what enters is
-//! what the profile redistributes). Outgoing radiance is
+//! with F̄ the boundary's hemispherical mean Fresnel reflectance from outside (so that
+//! ∫ Ft(wi) cos/(π(1 − F̄)) dω = 1: what enters is what the profile redistributes). Outgoing
+//! radiance is
 //!   Lo(xo, wo) = Ft(wo) / (π (1 − F̄)) · Mo(xo),   Mo(xo) = ∫ Rd(r) E_t(xi) dA(xi),
 //! where E_t is the irradiance transmitted into the surface. On a flat half-space under
-//! uniform light L this gives Lo = Fr L + Ft Rd_total L: with no absorption (Rd_total = 1,
-//! exactly, for the dipole) all light returns.
+//! uniform light L this gives Lo = Fr L + Ft Rd_total L: with no absorption the dipole's
+//! Rd_total is 1, exactly, and all light returns.
 //!
 //! `pm` evaluates Mo from a point cloud of E_t samples through a hierarchy
 //! (`photon/subsurface.rs`). As a BSDF — for photons and for the integrators that have no
@@ -17,78 +18,12 @@
 //! lobe, and a diffuse lobe f = Ft(wo) Ft(wi) Rd_total / (π (1 − F̄)) that re-emits at the
 //! entry point what the profile would spread around it.
 
+use super::diffusion::{Medium, Model, Profile};
 use super::fresnel::fresnel_dielectric;
 use super::{Bsdf, BsdfSample, TransportMode};
 use crate::math::{cosine_hemisphere_pdf, sample_cosine_hemisphere, INV_PI};
 use crate::Rgb;
 use glam::{Vec2, Vec3};
-
-/// The dipole of one medium (per RGB channel), in inverse scene units.
-#[derive(Clone, Debug, PartialEq)]
-pub struct Dipole {
-    /// Reduced albedo α' = σs' / σt'.
-    pub alpha: Rgb,
-    /// Effective transport coefficient σtr = √(3 σa σt').
-    pub sigma_tr: Rgb,
-    /// Depths of the real and the virtual source.
-    pub zr: Rgb,
-    pub zv: Rgb,
-}
-
-/// Internal diffuse Fresnel reflectance of a boundary of relative index η (inside over
-/// outside), Jensen et al. 2001's fit.
-pub fn fdr_internal(eta: f32) -> f32 {
-    -1.440 / (eta * eta) + 0.710 / eta + 0.668 + 0.0636 * eta
-}
-
-impl Dipole {
-    /// `sigma_a` and the reduced scattering `sigma_s_prime` = σs (1 − g).
-    pub fn new(sigma_a: Rgb, sigma_s_prime: Rgb, eta: f32) -> Dipole {
-        let fdr = fdr_internal(eta);
-        let a = (1.0 + fdr) / (1.0 - fdr);
-        let sigma_t = sigma_a + sigma_s_prime;
-        let alpha = sigma_s_prime / sigma_t;
-        let sigma_tr = (3.0 * sigma_a * sigma_t).powf(0.5);
-        let zr = Rgb::ONE / sigma_t;
-        let zv = zr * (1.0 + 4.0 / 3.0 * a);
-        Dipole {
-            alpha,
-            sigma_tr,
-            zr,
-            zv,
-        }
-    }
-
-    /// Rd(r): exitance at distance r per unit flux entering (per area unit²).
-    pub fn rd(&self, r2: f32) -> Rgb {
-        let term = |z: Rgb| {
-            let d = (Rgb::splat(r2) + z * z).powf(0.5);
-            let s = self.sigma_tr * d;
-            z * (Rgb::ONE + s) * exp(-s) / (d * d * d)
-        };
-        self.alpha * (0.25 * INV_PI) * (term(self.zr) + term(self.zv))
-    }
-
-    /// ∫ Rd(r) 2πr dr = (α'/2) (e^(−σtr zr) + e^(−σtr zv)).
-    pub fn rd_total(&self) -> Rgb {
-        0.5 * self.alpha * (exp(-self.sigma_tr * self.zr) + exp(-self.sigma_tr * self.zv))
-    }
-
-    /// ∫₀^ρ Rd(r) 2πr dr = (α'/2) Σ_z (e^(−σtr z) − z e^(−σtr d) / d), d = √(ρ² + z²):
-    /// what a disk of radius ρ (`rho2` = ρ²) around the exit point sends out per unit
-    /// irradiance. `rd_total` is its limit.
-    pub fn rd_disk(&self, rho2: f32) -> Rgb {
-        let term = |z: Rgb| {
-            let d = (Rgb::splat(rho2) + z * z).powf(0.5);
-            exp(-self.sigma_tr * z) - z * exp(-self.sigma_tr * d) / d
-        };
-        0.5 * self.alpha * (term(self.zr) + term(self.zv))
-    }
-}
-
-fn exp(v: Rgb) -> Rgb {
-    Rgb::new(v.x.exp(), v.y.exp(), v.z.exp())
-}
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct Subsurface {
@@ -96,7 +31,9 @@ pub struct Subsurface {
     /// Absorption and reduced scattering σs' = σs (1 − g), in inverse scene units.
     pub sigma_a: Rgb,
     pub sigma_s_prime: Rgb,
-    pub dipole: Dipole,
+    /// The radial profile Rd(r) (multiple scattering by `Model`, with or without single
+    /// scattering).
+    pub profile: Profile,
     /// The boundary's mean reflectance from outside, F̄ = 2 ∫ Fr(μ) μ dμ.
     pub fr_mean: f32,
     /// The local lobe's reflectance Rd_total / (1 − F̄).
@@ -104,8 +41,23 @@ pub struct Subsurface {
 }
 
 impl Subsurface {
-    pub fn new(ior: f32, sigma_a: Rgb, sigma_s_prime: Rgb) -> Subsurface {
-        let dipole = Dipole::new(sigma_a, sigma_s_prime, ior);
+    /// `sigma_s` unreduced, `g` the phase function's mean cosine.
+    pub fn new(
+        ior: f32,
+        sigma_a: Rgb,
+        sigma_s: Rgb,
+        g: f32,
+        model: Model,
+        single_scattering: bool,
+    ) -> Subsurface {
+        let medium = |c: usize| Medium {
+            sigma_a: sigma_a[c] as f64,
+            sigma_s: sigma_s[c] as f64,
+            g: g as f64,
+            eta: ior as f64,
+        };
+        let profile = Profile::new([0, 1, 2].map(medium), model, single_scattering);
+        let sigma_s_prime = sigma_s * (1.0 - g);
         // Midpoint rule in μ: Fr is smooth, 256 points are exact to ~1e-6.
         let n = 256;
         let fr_mean = (0..n)
@@ -114,12 +66,12 @@ impl Subsurface {
                 2.0 * fresnel_dielectric(mu, ior) * mu / n as f32
             })
             .sum::<f32>();
-        let rho = dipole.rd_total() / (1.0 - fr_mean);
+        let rho = profile.rd_total() / (1.0 - fr_mean);
         Subsurface {
             ior,
             sigma_a,
             sigma_s_prime,
-            dipole,
+            profile,
             fr_mean,
             rho,
         }
@@ -177,7 +129,7 @@ impl Bsdf for Subsurface {
         })
     }
     fn albedo(&self) -> Rgb {
-        self.dipole.rd_total().max(Rgb::splat(0.04))
+        self.profile.rd_total().max(Rgb::splat(0.04))
     }
 }
 
@@ -220,53 +172,14 @@ pub const MEASURED: &[&str] = &[
 mod tests {
     use super::*;
 
-    /// The profile's numeric integral ∫ Rd 2πr dr equals the closed form, for media from
-    /// nearly transparent to nearly black.
-    #[test]
-    fn rd_integrates_to_its_total() {
-        for (sa, ss) in [(0.0021, 2.19), (0.5, 0.5), (1e-4, 7.0), (1.45, 0.03)] {
-            let d = Dipole::new(Rgb::splat(sa), Rgb::splat(ss), 1.3);
-            // r = e^t, dr = r dt: the profile spans decades.
-            // Out to where e^(−σtr r) has fallen by e^(−40), well past both sources' depths.
-            let far = 40.0 / d.sigma_tr.x as f64 + 10.0 * d.zv.x as f64;
-            let (t0, t1, n) = (-14.0f64, far.ln(), 200_000);
-            let h = (t1 - t0) / n as f64;
-            let sum: f64 = (0..n)
-                .map(|i| {
-                    let r = (t0 + (i as f64 + 0.5) * h).exp();
-                    d.rd((r * r) as f32).x as f64 * 2.0 * std::f64::consts::PI * r * r * h
-                })
-                .sum();
-            let want = d.rd_total().x as f64;
-            // The disk integral at a radius inside the profile's width, numerically.
-            let rho = 2.0 * d.zv.x as f64;
-            let inner: f64 = (0..n)
-                .map(|i| {
-                    let r = (t0 + (i as f64 + 0.5) * h).exp();
-                    if r > rho {
-                        return 0.0;
-                    }
-                    d.rd((r * r) as f32).x as f64 * 2.0 * std::f64::consts::PI * r * r * h
-                })
-                .sum();
-            let disk = d.rd_disk((rho * rho) as f32).x as f64;
-            assert!(
-                (inner - disk).abs() < 2e-3 * disk,
-                "σa {sa} σs' {ss}: ∫ to ρ = {inner}, closed form {disk}"
-            );
-            assert!(
-                (sum - want).abs() < 2e-3 * want,
-                "σa {sa} σs' {ss}: ∫ = {sum}, closed form {want}"
-            );
-        }
-    }
-
-    /// No absorption: the dipole returns everything (Rd_total = 1), and the local lobe with
-    /// the boundary's reflection conserves energy exactly: ∫ f cos + Fr = Fr + Ft Rd = 1.
+    /// No absorption: the dipole returns everything (Rd_total = 1, its closed form; the table
+    /// reads it within 0.2%), and the local lobe with the boundary's reflection returns what
+    /// the profile does: ∫ f cos + Fr = Fr + Ft Rd_total.
     #[test]
     fn without_absorption_all_light_returns() {
-        let m = Subsurface::new(1.3, Rgb::ZERO, Rgb::splat(1.0));
-        assert!((m.dipole.rd_total().x - 1.0).abs() < 1e-6);
+        let m = Subsurface::new(1.3, Rgb::ZERO, Rgb::splat(1.0), 0.0, Model::Dipole, false);
+        let rd = m.profile.rd_total().x as f64;
+        assert!((rd - 1.0).abs() < 2e-3, "Rd_total {rd}");
         for cos_o in [0.05f32, 0.3, 0.7, 1.0] {
             let wo = Vec3::new((1.0 - cos_o * cos_o).sqrt(), 0.0, cos_o);
             let n = 512;
@@ -282,8 +195,10 @@ mod tests {
                 }
             }
             let diffuse = std::f64::consts::PI * sum / (n * n) as f64;
-            let total = diffuse + fresnel_dielectric(cos_o, 1.3) as f64;
-            assert!((total - 1.0).abs() < 2e-3, "cos θo {cos_o}: {total}");
+            let fr = fresnel_dielectric(cos_o, 1.3) as f64;
+            let total = diffuse + fr;
+            let want = fr + (1.0 - fr) * rd;
+            assert!((total - want).abs() < 2e-3, "cos θo {cos_o}: {total}, want {want}");
         }
     }
 }

@@ -170,7 +170,7 @@ impl Cloud {
     ///
     /// Rd peaks within a mean free path of x, often closer than the points' spacing; a
     /// plain sum there is at the mercy of the nearest one or two points. The disk of radius
-    /// ρ around x (where ~16 points are expected) is integrated in closed form instead
+    /// ρ around x (where `INNER_POINTS` are expected) is integrated in closed form instead
     /// (`rd_disk`), times the mean Et of the points inside it; the sum covers the rest.
     pub fn mo(&self, m: &Subsurface, x: Vec3, error: f32) -> Rgb {
         if self.nodes.is_empty() {
@@ -187,7 +187,7 @@ impl Cloud {
             let d2 = (x - node.centre).length_squared();
             let outside = x.cmplt(node.lo).any() || x.cmpgt(node.hi).any();
             if outside && node.area < error * d2 {
-                sum += m.dipole.rd(d2) * node.flux;
+                sum += m.profile.rd(d2) * node.flux;
                 continue;
             }
             if node.left == 0 || top + 2 > stack.len() {
@@ -197,7 +197,7 @@ impl Cloud {
                         inner += self.flux[k];
                         inner_n += 1;
                     } else {
-                        sum += m.dipole.rd(r2) * self.flux[k];
+                        sum += m.profile.rd(r2) * self.flux[k];
                     }
                 }
             } else {
@@ -208,7 +208,7 @@ impl Cloud {
         }
         if inner_n > 0 {
             // Mean Et inside the disk (each point carries Et ΔA) times the disk's integral.
-            sum += m.dipole.rd_disk(rho2) * inner / (inner_n as f32 * self.point_area);
+            sum += m.profile.rd_disk(rho2) * inner / (inner_n as f32 * self.point_area);
         }
         sum
     }

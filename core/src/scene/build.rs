@@ -207,10 +207,14 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             g,
             medium,
             scale,
+            profile,
+            single_scattering,
         } => {
             let f = format!("{field}.subsurface");
             let ior = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
-            let (sa, ssp) = match (medium, sigma_a, sigma_s) {
+            // Measured media are given by σs′ alone: isotropic (g = 0, σs = σs′), as Jensen
+            // et al. and Mitsuba take them.
+            let (sa, ss, g) = match (medium, sigma_a, sigma_s) {
                 (Some(name), None, None) => {
                     let (ssp, sa) =
                         crate::materials::subsurface::measured(name).ok_or_else(|| {
@@ -223,7 +227,7 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
                             )
                         })?;
                     let mm = ctx.positive(&format!("{f}.scale"), scale.unwrap_or(1.0), "scale")?;
-                    (sa / mm, ssp / mm)
+                    (sa / mm, ssp / mm, 0.0)
                 }
                 (None, Some(sa), Some(ss)) => {
                     if scale.is_some() {
@@ -239,7 +243,8 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
                     }
                     (
                         ctx.colour(&format!("{f}.sigma_a"), *sa)?,
-                        ctx.colour(&format!("{f}.sigma_s"), *ss)? * (1.0 - *g),
+                        ctx.colour(&format!("{f}.sigma_s"), *ss)?,
+                        *g,
                     )
                 }
                 _ => {
@@ -249,13 +254,25 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
                     ))
                 }
             };
+            let ssp = ss * (1.0 - g);
             if (sa + ssp).min_element() <= 0.0 || !(sa + ssp).is_finite() {
                 return Err(ctx.err(
                     &f,
                     "the medium must scatter or absorb in every channel (σa + σs′ > 0)",
                 ));
             }
-            Material::Subsurface(Box::new(crate::materials::Subsurface::new(ior, sa, ssp)))
+            let model = match profile {
+                DiffusionProfile::Beam => crate::materials::diffusion::Model::Beam,
+                DiffusionProfile::Dipole => crate::materials::diffusion::Model::Dipole,
+            };
+            Material::Subsurface(Box::new(crate::materials::Subsurface::new(
+                ior,
+                sa,
+                ss,
+                g,
+                model,
+                *single_scattering,
+            )))
         }
         MaterialDesc::Phong { kd, ks, exponent } => {
             let kd = ctx.reflectance(&format!("{field}.phong.kd"), *kd)?;

@@ -322,7 +322,7 @@ pub enum MaterialDesc {
         exponent: f32,
     },
     /// A translucent object: a smooth dielectric boundary over a homogeneous scattering
-    /// medium (dipole diffusion; `pm` spreads light under the surface, other integrators use
+    /// medium (a diffusion profile; `pm` spreads light under the surface, other integrators use
     /// the profile's local limit). The medium is `sigma_a` + `sigma_s` (inverse scene units)
     /// with the phase function's mean cosine `g`, or a `medium` of Jensen et al. 2001's table
     /// with `scale` scene units per millimetre.
@@ -339,7 +339,32 @@ pub enum MaterialDesc {
         medium: Option<String>,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         scale: Option<f32>,
+        /// The multiple-scattering profile.
+        #[serde(default, skip_serializing_if = "is_default")]
+        profile: DiffusionProfile,
+        /// Add single scattering to the profile.
+        #[serde(default = "yes", skip_serializing_if = "is_true")]
+        single_scattering: bool,
     },
+}
+
+/// A translucent material's multiple-scattering model (materials/diffusion.rs).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum DiffusionProfile {
+    /// Photon beam diffusion (Habel et al. 2013).
+    #[default]
+    Beam,
+    /// The classical dipole (Jensen et al. 2001).
+    Dipole,
+}
+
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
+}
+
+fn is_true(b: &bool) -> bool {
+    *b
 }
 
 fn default_subsurface_ior() -> f32 {
