@@ -7,8 +7,8 @@ mod common;
 use common::*;
 use photonfarm_core::film::{tiles, Film};
 use photonfarm_core::integrators::{prepare, render_tile, Prepared, PreparedData};
-use photonfarm_core::materials::diffusion::Dipole;
-use photonfarm_core::materials::{fresnel_dielectric, Material};
+use photonfarm_core::materials::diffusion::{Dipole, Model};
+use photonfarm_core::materials::{Material, Subsurface};
 use photonfarm_core::photon::subsurface::INNER_POINTS;
 use photonfarm_core::rng::{Domain, Rng};
 use photonfarm_core::scene::format::{IntegratorDesc, SceneDesc};
@@ -83,15 +83,30 @@ fn the_hierarchy_matches_the_brute_force_sum() {
 /// incidence). The sky enters everywhere alike, so Mo = Rd_total · Et on a surface that is
 /// flat over the diffusion length, and Lo = Fr(1) + Ft(1) Rd_total (module header of
 /// materials/subsurface.rs). With no absorption Rd_total = 1 and the ball is as bright as the
-/// sky; with absorption the closed form of Rd_total gives the value.
+/// sky; with absorption the closed form of Rd_total gives the value. A rough boundary
+/// (roughness 0.5) reflects its lobe's albedo R(1) in place of Fr(1) and passes 1 − R.
 #[test]
 fn a_ball_under_a_uniform_sky_returns_what_the_closed_form_says() {
-    for (sigma_a, label) in [(0.0f32, "no absorption"), (2.0, "absorbing")] {
+    for (sigma_a, roughness, label) in [
+        (0.0f32, 0.0f32, "no absorption"),
+        (2.0, 0.0, "absorbing"),
+        (2.0, 0.5, "absorbing, rough boundary"),
+    ] {
         // Three independent light passes (seeds): one reads within ±2.3% (σ 1.3% over six
         // seeds), three average to σ ≈ 0.75%, and the bound is 4σ.
-        let mean = sky_ball_mean([sigma_a; 3], [60.0; 3], 3, DIPOLE).x as f64;
+        let fields = format!(r#"{DIPOLE}, "roughness": {roughness}"#);
+        let mean = sky_ball_mean([sigma_a; 3], [60.0; 3], 3, &fields).x as f64;
         let dp = &Dipole::new(Rgb::splat(sigma_a), Rgb::splat(60.0), 1.3);
-        let fr = fresnel_dielectric(1.0, 1.3) as f64;
+        let boundary = Subsurface::new(
+            1.3,
+            roughness * roughness,
+            Rgb::splat(sigma_a),
+            Rgb::splat(60.0),
+            0.0,
+            Model::Dipole,
+            false,
+        );
+        let fr = boundary.reflectance(1.0) as f64;
         // On the unit sphere the area at chord distance c is 2πc dc, exactly as on the
         // plane, but chords end at 2: the profile's tail beyond it is missing,
         // ∫₂^∞ Rd 2πr dr = (α'/2) Σ_z z e^(−σtr √(4 + z²)) / √(4 + z²).
@@ -167,6 +182,10 @@ fn bad_subsurface_materials_are_refused() {
             "is for a named `medium`",
         ),
         (r#"{"subsurface": {"medium": "marble", "ior": -1}}"#, "ior"),
+        (
+            r#"{"subsurface": {"medium": "marble", "roughness": 1.5}}"#,
+            "roughness must be in [0, 1]",
+        ),
     ] {
         let mut d = subsurface_scene(8);
         d.materials

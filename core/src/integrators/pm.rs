@@ -9,7 +9,7 @@ use super::shading::{direct_lighting, emitted, Shading};
 use crate::effects::{self, Decision};
 use crate::film::TileStats;
 use crate::geometry::Ray;
-use crate::materials::{fresnel_dielectric, Material, TransportMode};
+use crate::materials::{Material, TransportMode};
 use crate::path::{walk, Event, Step, Walk};
 use crate::photon::bandwidth::{self, KChoice};
 use crate::photon::irradiance_cache::{IcReport, IrradianceCache, IrradianceRecord};
@@ -326,17 +326,22 @@ pub fn li(
                     (estimates.subsurface(sh), &*sh.material)
                 {
                     // The BSSRDF's diffusion term (all light entering nearby), and the
-                    // boundary's mirror reflection, traced on.
+                    // boundary's reflection (a mirror, or one sample of a rough lobe),
+                    // traced on.
                     if terms.direct {
                         l += v.beta * ss;
                     }
-                    if v.bounces + 1 < max_depth {
-                        let fr = fresnel_dielectric(sh.wo_local.z, m.ior);
-                        let wl = sh.wo_local;
-                        let wi = sh.frame.to_world(glam::Vec3::new(-wl.x, -wl.y, wl.z));
+                    let u = if m.alpha > 0.0 {
+                        glam::Vec2::new(rng.f32(), rng.f32())
+                    } else {
+                        glam::Vec2::ZERO
+                    };
+                    let reflection = m.sample_reflection(sh.wo_local, u);
+                    if let (Some((wl, weight)), true) = (reflection, v.bounces + 1 < max_depth) {
+                        let wi = sh.frame.to_world(wl);
                         let rest = max_depth - v.bounces - 1;
                         l += v.beta
-                            * fr
+                            * weight
                             * li(
                                 scene,
                                 estimates,

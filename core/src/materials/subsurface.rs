@@ -20,30 +20,41 @@
 
 use super::diffusion::{Medium, Model, Profile};
 use super::fresnel::fresnel_dielectric;
-use super::{Bsdf, BsdfSample, TransportMode};
+use super::microfacet::Ggx;
+use super::{reflect, sample_from, Bsdf, BsdfSample, TransportMode};
 use crate::math::{cosine_hemisphere_pdf, sample_cosine_hemisphere, INV_PI};
 use crate::Rgb;
 use glam::{Vec2, Vec3};
 
+/// Cosines at which a rough boundary's reflectance is tabulated (midpoints in μ).
+const REFLECTANCE_POINTS: usize = 32;
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Subsurface {
     pub ior: f32,
+    /// GGX α of the boundary; 0 for a smooth one (a mirror delta lobe).
+    pub alpha: f32,
     /// Absorption and reduced scattering σs' = σs (1 − g), in inverse scene units.
     pub sigma_a: Rgb,
     pub sigma_s_prime: Rgb,
     /// The radial profile Rd(r) (multiple scattering by `Model`, with or without single
     /// scattering).
     pub profile: Profile,
-    /// The boundary's mean reflectance from outside, F̄ = 2 ∫ Fr(μ) μ dμ.
+    /// The boundary's mean reflectance from outside, F̄ = 2 ∫ R(μ) μ dμ.
     pub fr_mean: f32,
     /// The local lobe's reflectance Rd_total / (1 − F̄).
     rho: Rgb,
+    /// A rough boundary's directional reflectance R(μ) at the midpoints (empty when smooth).
+    reflectance: Vec<f32>,
 }
 
 impl Subsurface {
-    /// `sigma_s` unreduced, `g` the phase function's mean cosine.
+    /// `sigma_s` unreduced, `g` the phase function's mean cosine, `alpha` the boundary's GGX α
+    /// (0: smooth).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         ior: f32,
+        alpha: f32,
         sigma_a: Rgb,
         sigma_s: Rgb,
         g: f32,
@@ -58,34 +69,115 @@ impl Subsurface {
         };
         let profile = Profile::new([0, 1, 2].map(medium), model, single_scattering);
         let sigma_s_prime = sigma_s * (1.0 - g);
-        // Midpoint rule in μ: Fr is smooth, 256 points are exact to ~1e-6.
-        let n = 256;
-        let fr_mean = (0..n)
-            .map(|i| {
-                let mu = (i as f32 + 0.5) / n as f32;
-                2.0 * fresnel_dielectric(mu, ior) * mu / n as f32
-            })
-            .sum::<f32>();
-        let rho = profile.rd_total() / (1.0 - fr_mean);
-        Subsurface {
+        let reflectance = if alpha > 0.0 {
+            rough_reflectance(ior, alpha)
+        } else {
+            Vec::new()
+        };
+        let mut m = Subsurface {
             ior,
+            alpha,
             sigma_a,
             sigma_s_prime,
             profile,
-            fr_mean,
-            rho,
+            fr_mean: 0.0,
+            rho: Rgb::ZERO,
+            reflectance,
+        };
+        // Midpoint rule in μ: R is smooth, 256 points are exact to ~1e-6.
+        let n = 256;
+        m.fr_mean = (0..n)
+            .map(|i| {
+                let mu = (i as f32 + 0.5) / n as f32;
+                2.0 * m.reflectance(mu) * mu / n as f32
+            })
+            .sum::<f32>();
+        m.rho = m.profile.rd_total() / (1.0 - m.fr_mean);
+        m
+    }
+
+    /// The boundary's directional reflectance from outside at `cos`: Fresnel when smooth,
+    /// the GGX lobe's albedo when rough. What is not reflected enters.
+    pub fn reflectance(&self, cos: f32) -> f32 {
+        let cos = cos.abs().min(1.0);
+        if self.reflectance.is_empty() {
+            return fresnel_dielectric(cos, self.ior);
         }
+        let u = (cos * REFLECTANCE_POINTS as f32 - 0.5).clamp(0.0, (REFLECTANCE_POINTS - 1) as f32);
+        let k = (u as usize).min(REFLECTANCE_POINTS - 2);
+        let t = u - k as f32;
+        self.reflectance[k] + t * (self.reflectance[k + 1] - self.reflectance[k])
     }
 
-    /// Ft(wo) / (π (1 − F̄)): outgoing radiance per unit Mo toward `cos_o`.
+    /// T(wo) / (π (1 − F̄)), T = 1 − R: outgoing radiance per unit Mo toward `cos_o`.
     pub fn exit_weight(&self, cos_o: f32) -> f32 {
-        (1.0 - fresnel_dielectric(cos_o.abs(), self.ior)) * INV_PI / (1.0 - self.fr_mean)
+        (1.0 - self.reflectance(cos_o)) * INV_PI / (1.0 - self.fr_mean)
     }
 
-    /// Fraction of irradiance arriving along `cos_i` that enters: Ft(cos θi).
+    /// Fraction of irradiance arriving along `cos_i` that enters: T(cos θi).
     pub fn enter_weight(&self, cos_i: f32) -> f32 {
-        1.0 - fresnel_dielectric(cos_i.abs(), self.ior)
+        1.0 - self.reflectance(cos_i)
     }
+
+    /// The boundary's reflection lobe alone, sampled: (wi, f cos / pdf). The mirror
+    /// direction with weight Fr when smooth; a GGX visible normal when rough.
+    pub fn sample_reflection(&self, wo: Vec3, u: Vec2) -> Option<(Vec3, f32)> {
+        if wo.z <= 0.0 {
+            return None;
+        }
+        if self.alpha <= 0.0 {
+            return Some((
+                Vec3::new(-wo.x, -wo.y, wo.z),
+                fresnel_dielectric(wo.z, self.ior),
+            ));
+        }
+        let ggx = Ggx { alpha: self.alpha };
+        let wi = reflect(wo, ggx.sample_wm(wo, u));
+        let (f, pdf, wm) = ggx.reflection(wo, wi)?;
+        (pdf > 0.0).then(|| (wi, fresnel_dielectric(wo.dot(wm), self.ior) * f * wi.z / pdf))
+    }
+
+    /// The rough reflection lobe's f (no cosine), 0 when smooth.
+    fn rough_f(&self, wo: Vec3, wi: Vec3) -> f32 {
+        if self.alpha <= 0.0 {
+            return 0.0;
+        }
+        (Ggx { alpha: self.alpha })
+            .reflection(wo, wi)
+            .map_or(0.0, |(f, _, wm)| fresnel_dielectric(wo.dot(wm), self.ior) * f)
+    }
+
+    /// Probability of sampling the rough reflection lobe.
+    fn reflection_prob(&self, cos_o: f32) -> f32 {
+        self.reflectance(cos_o).clamp(0.05, 0.95)
+    }
+}
+
+/// R(μ) of a GGX dielectric boundary: E[F(wo·wm) G2 / G1(wo)] over visible normals, on a
+/// stratified 64 × 64 grid per cosine (deterministic, so every machine builds the same
+/// material).
+fn rough_reflectance(ior: f32, alpha: f32) -> Vec<f32> {
+    let ggx = Ggx { alpha };
+    let k = 64;
+    (0..REFLECTANCE_POINTS)
+        .map(|p| {
+            let mu = (p as f32 + 0.5) / REFLECTANCE_POINTS as f32;
+            let wo = Vec3::new((1.0 - mu * mu).sqrt(), 0.0, mu);
+            let mut sum = 0.0f64;
+            for i in 0..k {
+                for j in 0..k {
+                    let u = Vec2::new((i as f32 + 0.5) / k as f32, (j as f32 + 0.5) / k as f32);
+                    let wi = reflect(wo, ggx.sample_wm(wo, u));
+                    if let Some((f, pdf, wm)) = ggx.reflection(wo, wi) {
+                        if pdf > 0.0 {
+                            sum += (fresnel_dielectric(wo.dot(wm), ior) * f * wi.z / pdf) as f64;
+                        }
+                    }
+                }
+            }
+            (sum / (k * k) as f64) as f32
+        })
+        .collect()
 }
 
 impl Bsdf for Subsurface {
@@ -93,19 +185,34 @@ impl Bsdf for Subsurface {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return Rgb::ZERO;
         }
-        let t =
-            (1.0 - fresnel_dielectric(wo.z, self.ior)) * (1.0 - fresnel_dielectric(wi.z, self.ior));
-        self.rho * (t * INV_PI)
+        let t = (1.0 - self.reflectance(wo.z)) * (1.0 - self.reflectance(wi.z));
+        self.rho * (t * INV_PI) + Rgb::splat(self.rough_f(wo, wi))
     }
     fn pdf(&self, wo: Vec3, wi: Vec3, _: TransportMode) -> f32 {
         if wo.z <= 0.0 || wi.z <= 0.0 {
             return 0.0;
         }
-        (1.0 - fresnel_dielectric(wo.z, self.ior)) * cosine_hemisphere_pdf(wi.z)
+        if self.alpha <= 0.0 {
+            // The diffuse lobe is chosen when the mirror is not.
+            return (1.0 - fresnel_dielectric(wo.z, self.ior)) * cosine_hemisphere_pdf(wi.z);
+        }
+        let ps = self.reflection_prob(wo.z);
+        let spec = (Ggx { alpha: self.alpha })
+            .reflection(wo, wi)
+            .map_or(0.0, |(_, pdf, _)| pdf);
+        ps * spec + (1.0 - ps) * cosine_hemisphere_pdf(wi.z)
     }
     fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
+        }
+        if self.alpha > 0.0 {
+            let wi = if u_lobe < self.reflection_prob(wo.z) {
+                reflect(wo, (Ggx { alpha: self.alpha }).sample_wm(wo, u))
+            } else {
+                sample_cosine_hemisphere(u)
+            };
+            return sample_from(self, wo, wi, mode);
         }
         let r = fresnel_dielectric(wo.z, self.ior);
         if u_lobe < r {
@@ -172,12 +279,42 @@ pub const MEASURED: &[&str] = &[
 mod tests {
     use super::*;
 
+    /// A rough boundary: the lobes' integral by quadrature over the hemisphere (independent of
+    /// the visible-normal sampling that tabulated R) is R(θo) + (1 − R(θo)) Rd_total — the
+    /// boundary reflects R and the rest enters and comes back by the profile.
+    #[test]
+    fn a_rough_boundary_reflects_its_tabulated_share_and_passes_the_rest() {
+        let m = Subsurface::new(1.3, 0.25, Rgb::splat(0.3), Rgb::splat(3.0), 0.0, Model::Beam, true);
+        let rd = m.profile.rd_total().x as f64;
+        for cos_o in [0.1f32, 0.4, 0.8, 1.0] {
+            let wo = Vec3::new((1.0 - cos_o * cos_o).sqrt(), 0.0, cos_o);
+            // Uniform in (cos θ, φ): dω = dμ dφ.
+            let (nm, nphi) = (1024, 512);
+            let (mut total, mut lobe) = (0.0f64, 0.0f64);
+            for i in 0..nm {
+                let mu = (i as f32 + 0.5) / nm as f32;
+                let sin = (1.0 - mu * mu).sqrt();
+                for j in 0..nphi {
+                    let phi = 2.0 * std::f32::consts::PI * (j as f32 + 0.5) / nphi as f32;
+                    let wi = Vec3::new(sin * phi.cos(), sin * phi.sin(), mu);
+                    let w = (mu as f64) * 2.0 * std::f64::consts::PI / (nm * nphi) as f64;
+                    total += m.eval(wo, wi, TransportMode::Radiance).x as f64 * w;
+                    lobe += m.rough_f(wo, wi) as f64 * w;
+                }
+            }
+            let r = m.reflectance(cos_o) as f64;
+            assert!((lobe - r).abs() < 5e-3, "cos θo {cos_o}: lobe ∫ {lobe}, table {r}");
+            let want = r + (1.0 - r) * rd;
+            assert!((total - want).abs() < 5e-3, "cos θo {cos_o}: ∫ f cos {total}, want {want}");
+        }
+    }
+
     /// No absorption: the dipole returns everything (Rd_total = 1, its closed form; the table
     /// reads it within 0.2%), and the local lobe with the boundary's reflection returns what
     /// the profile does: ∫ f cos + Fr = Fr + Ft Rd_total.
     #[test]
     fn without_absorption_all_light_returns() {
-        let m = Subsurface::new(1.3, Rgb::ZERO, Rgb::splat(1.0), 0.0, Model::Dipole, false);
+        let m = Subsurface::new(1.3, 0.0, Rgb::ZERO, Rgb::splat(1.0), 0.0, Model::Dipole, false);
         let rd = m.profile.rd_total().x as f64;
         assert!((rd - 1.0).abs() < 2e-3, "Rd_total {rd}");
         for cos_o in [0.05f32, 0.3, 0.7, 1.0] {

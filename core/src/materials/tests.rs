@@ -31,6 +31,15 @@ fn glossy() -> Vec<Material> {
             ks: Rgb::splat(0.6),
             exponent: 20.0,
         }),
+        Material::Subsurface(Box::new(Subsurface::new(
+            1.3,
+            0.2,
+            Rgb::new(0.01, 0.1, 1.0),
+            Rgb::splat(2.0),
+            0.0,
+            diffusion::Model::Beam,
+            true,
+        ))),
     ]
 }
 

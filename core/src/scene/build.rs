@@ -202,6 +202,7 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
         }),
         MaterialDesc::Subsurface {
             ior,
+            roughness,
             sigma_a,
             sigma_s,
             g,
@@ -212,6 +213,8 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
         } => {
             let f = format!("{field}.subsurface");
             let ior = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
+            let rough = alpha("subsurface.roughness", *roughness)?;
+            let rough = if *roughness == 0.0 { 0.0 } else { rough };
             // Measured media are given by σs′ alone: isotropic (g = 0, σs = σs′), as Jensen
             // et al. and Mitsuba take them.
             let (sa, ss, g) = match (medium, sigma_a, sigma_s) {
@@ -267,6 +270,7 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             };
             Material::Subsurface(Box::new(crate::materials::Subsurface::new(
                 ior,
+                rough,
                 sa,
                 ss,
                 g,

@@ -329,6 +329,9 @@ pub enum MaterialDesc {
     Subsurface {
         #[serde(default = "default_subsurface_ior")]
         ior: f32,
+        /// Perceptual roughness of the boundary in [0, 1] (GGX α = roughness²); 0 is smooth.
+        #[serde(default, skip_serializing_if = "is_zero")]
+        roughness: f32,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         sigma_a: Option<Vec3>,
         #[serde(default, skip_serializing_if = "Option::is_none")]
