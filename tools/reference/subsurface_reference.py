@@ -8,6 +8,11 @@ spread of independent passes) to `core/tests/data/subsurface/volpath.json`:
 
     python3 tools/reference/subsurface_reference.py core/tests/data/subsurface/volpath.json
 
+With `--roughness R`, the boundary is a GGX `roughdielectric` of α = R² (photonfarm's
+perceptual roughness) and the media are the white, grey, dark and marble ones:
+
+    python3 tools/reference/subsurface_reference.py core/tests/data/subsurface/volpath-rough.json --roughness 0.5
+
 Needs mitsuba==3.9.1 and numpy (tools/reference/README.md).
 """
 import json
@@ -30,6 +35,18 @@ MEDIA = [
 PASSES, SPP = 32, 512
 
 
+ROUGHNESS = float(sys.argv[sys.argv.index("--roughness") + 1]) if "--roughness" in sys.argv else 0.0
+if ROUGHNESS > 0:
+    MEDIA = [m for m in MEDIA if m[0].startswith(("white", "grey", "dark", "marble"))]
+
+
+def boundary():
+    if ROUGHNESS > 0:
+        return {"type": "roughdielectric", "distribution": "ggx", "alpha": ROUGHNESS ** 2,
+                "int_ior": 1.3, "ext_ior": 1.0}
+    return {"type": "dielectric", "int_ior": 1.3, "ext_ior": 1.0}
+
+
 def scene(sigma_a, sigma_s):
     sa, ss = np.array(sigma_a), np.array(sigma_s)
     st = sa + ss
@@ -45,7 +62,7 @@ def scene(sigma_a, sigma_s):
         "sky": {"type": "constant", "radiance": {"type": "rgb", "value": [1, 1, 1]}},
         "ball": {
             "type": "sphere", "radius": 1,
-            "bsdf": {"type": "dielectric", "int_ior": 1.3, "ext_ior": 1.0},
+            "bsdf": boundary(),
             "interior": {
                 "type": "homogeneous",
                 # RGB values must be ≤ 1 in an RGB variant: the largest becomes `scale`.
@@ -57,7 +74,8 @@ def scene(sigma_a, sigma_s):
     })
 
 
-out = {"integrator": "mitsuba 3.9.1 volpath", "passes": PASSES, "spp_per_pass": SPP, "media": []}
+out = {"integrator": "mitsuba 3.9.1 volpath", "passes": PASSES, "spp_per_pass": SPP, "roughness": ROUGHNESS,
+       "media": []}
 for name, sa, ss in MEDIA:
     sc = scene(sa, ss)
     t0 = time.time()
