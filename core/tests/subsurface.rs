@@ -7,7 +7,7 @@ mod common;
 use common::*;
 use photonfarm_core::film::{tiles, Film};
 use photonfarm_core::integrators::{prepare, render_tile, Prepared, PreparedData};
-use photonfarm_core::materials::diffusion::{Dipole, Model};
+use photonfarm_core::materials::diffusion::{Dipole, Model, Single};
 use photonfarm_core::materials::{Material, Subsurface};
 use photonfarm_core::photon::subsurface::INNER_POINTS;
 use photonfarm_core::rng::{Domain, Rng};
@@ -104,7 +104,7 @@ fn a_ball_under_a_uniform_sky_returns_what_the_closed_form_says() {
             Rgb::splat(60.0),
             0.0,
             Model::Dipole,
-            false,
+            Single::None,
         );
         let fr = boundary.reflectance(1.0) as f64;
         // On the unit sphere the area at chord distance c is 2πc dc, exactly as on the
@@ -206,25 +206,39 @@ fn bad_subsurface_materials_are_refused() {
 }
 
 /// The classical dipole without single scattering (the closed forms' model).
-const DIPOLE: &str = r#", "profile": "dipole", "single_scattering": false"#;
-/// The default: photon beam diffusion plus single scattering.
+const DIPOLE: &str = r#", "profile": "dipole", "single_scattering": "none""#;
+/// The default: photon beam diffusion, single scattering toward the lights.
 const DEFAULT: &str = "";
 /// Every profile, for the comparison table (docs/ACCURACY.md §7).
-const PROFILES: [(&str, &str); 4] = [
+const PROFILES: [(&str, &str); 6] = [
     ("dipole", DIPOLE),
-    ("dipole + single", r#", "profile": "dipole""#),
-    ("beam", r#", "single_scattering": false"#),
-    ("beam + single (default)", DEFAULT),
+    (
+        "dipole + profile single",
+        r#", "profile": "dipole", "single_scattering": "profile""#,
+    ),
+    ("dipole + lights single", r#", "profile": "dipole""#),
+    ("beam", r#", "single_scattering": "none""#),
+    (
+        "beam + profile single",
+        r#", "single_scattering": "profile""#,
+    ),
+    ("beam + lights single (default)", DEFAULT),
 ];
 
 /// The mean radiance of the ball under the sky, pm (three seeds) for a medium; `profile`
 /// adds fields to the material.
 fn sky_ball_mean(sigma_a: [f32; 3], sigma_s: [f32; 3], seeds: u32, profile: &str) -> Rgb {
+    sky_ball(sigma_a, sigma_s, seeds, profile).0
+}
+
+/// The mean radiance of the ball under the sky and the standard error of the camera pass's
+/// own noise (single scattering's light samples), from the spread over pixels and seeds.
+fn sky_ball(sigma_a: [f32; 3], sigma_s: [f32; 3], seeds: u32, profile: &str) -> (Rgb, Rgb) {
     let v = |a: [f32; 3]| format!("[{}, {}, {}]", a[0], a[1], a[2]);
     let src = format!(
         r#"{{
   "camera": {{ "eye": [0, 0, 6], "target": [0, 0, 0], "fov_deg": 4, "width": 8, "height": 8 }},
-  "render": {{ "spp": 4, "max_depth": 16, "seed": SEED, "integrator": {{ "pm": {{ "photons": 400000, "global_k": 200,
+  "render": {{ "spp": 16, "max_depth": 16, "seed": SEED, "integrator": {{ "pm": {{ "photons": 400000, "global_k": 200,
     "caustic_photons": 0, "subsurface_points": 80000, "gather_rays": 0 }} }} }},
   "materials": {{ "m": {{ "subsurface": {{ "ior": 1.3, "sigma_a": {}, "sigma_s": {}{profile} }} }} }},
   "objects": [ {{ "shape": {{ "sphere": {{ "radius": 1 }} }}, "material": "m" }} ],
@@ -233,7 +247,7 @@ fn sky_ball_mean(sigma_a: [f32; 3], sigma_s: [f32; 3], seeds: u32, profile: &str
         v(sigma_a),
         v(sigma_s)
     );
-    let mut mean = Rgb::ZERO;
+    let mut all = Vec::new();
     for seed in 0..seeds {
         let d = parse(&src.replace("SEED", &seed.to_string()), "sky-ball").unwrap();
         let s = scene(&d);
@@ -242,16 +256,79 @@ fn sky_ball_mean(sigma_a: [f32; 3], sigma_s: [f32; 3], seeds: u32, profile: &str
         for r in tiles(8, 8, 8) {
             film.merge(&render_tile(&s, &prepared, r));
         }
-        let px = film.pixels();
-        mean += px.iter().copied().sum::<Rgb>() / px.len() as f32 / seeds as f32;
+        all.extend(film.pixels());
     }
-    mean
+    let n = all.len() as f32;
+    let mean = all.iter().copied().sum::<Rgb>() / n;
+    let var = all.iter().map(|&p| (p - mean) * (p - mean)).sum::<Rgb>() / (n - 1.0);
+    (mean, (var / n).powf(0.5))
+}
+
+/// Single scattering toward the lights against brute force: Mitsuba's volpath through the
+/// same ball limited to one scattering (max_depth 4 minus 3,
+/// tools/reference/subsurface_single_reference.py → volpath-single.json), three media
+/// including a forward-scattering one (g 0.7). pm's term is the difference of the same render
+/// with `"single_scattering": "lights"` and `"none"` (same seed: the cloud and the boundary's
+/// reflection are the same to the bit, so the difference is the term alone); its noise is the
+/// spread of the per-pixel differences. Measured: +1.2%, +1.1%, +1.9%, each within 1.1σ of
+/// zero (ACCURACY.md §7) — Jensen et al.'s refraction approximation is exact to noise here —
+/// so the bound is 4σ.
+#[test]
+fn single_scattering_toward_the_lights_matches_volpath_limited_to_one_scattering() {
+    let j: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(data_dir().join("subsurface/volpath-single.json")).unwrap(),
+    )
+    .unwrap();
+    for m in j["media"].as_array().unwrap() {
+        let f = |k: &str| m[k].as_f64().unwrap() as f32;
+        let (sa, ss, g) = (f("sigma_a"), f("sigma_s"), f("g"));
+        let render = |single: &str| {
+            let src = format!(
+                r#"{{
+  "camera": {{ "eye": [0, 0, 6], "target": [0, 0, 0], "fov_deg": 4, "width": 8, "height": 8 }},
+  "render": {{ "spp": 64, "max_depth": 16, "integrator": {{ "pm": {{ "photons": 2000, "caustic_photons": 0,
+    "subsurface_points": 64, "gather_rays": 0 }} }} }},
+  "materials": {{ "m": {{ "subsurface": {{ "ior": 1.3, "sigma_a": [{sa}, {sa}, {sa}], "sigma_s": [{ss}, {ss}, {ss}],
+    "g": {g}, "single_scattering": "{single}" }} }} }},
+  "objects": [ {{ "shape": {{ "sphere": {{ "radius": 1 }} }}, "material": "m" }} ],
+  "lights": [ {{ "environment": {{ "radiance": [1, 1, 1] }} }} ]
+}}"#
+            );
+            let d = parse(&src, "sky-ball").unwrap();
+            let s = scene(&d);
+            let (prepared, _) = prepare(&s, &settings(&d, &s), 0);
+            let mut film = Film::new(8, 8);
+            for r in tiles(8, 8, 8) {
+                film.merge(&render_tile(&s, &prepared, r));
+            }
+            film.pixels()
+                .iter()
+                .map(|p| p.x as f64)
+                .collect::<Vec<f64>>()
+        };
+        let (with, without) = (render("lights"), render("none"));
+        let diff: Vec<f64> = with.iter().zip(&without).map(|(a, b)| a - b).collect();
+        let n = diff.len() as f64;
+        let got = diff.iter().sum::<f64>() / n;
+        let se = (diff.iter().map(|d| (d - got).powi(2)).sum::<f64>() / (n - 1.0) / n).sqrt();
+        let (want, want_se) = (m["single"].as_f64().unwrap(), m["stderr"].as_f64().unwrap());
+        let name = m["name"].as_str().unwrap();
+        let sigma = (se * se + want_se * want_se).sqrt();
+        eprintln!(
+            "{name}: pm {got:.5} ± {se:.5}, volpath {want:.5} ± {want_se:.5}: {:+.4}",
+            got / want - 1.0
+        );
+        assert!(
+            (got - want).abs() < 4.0 * sigma,
+            "{name}: single scattering {got} against volpath {want} (σ {sigma})"
+        );
+    }
 }
 
 /// Per medium and channel of tests/data/subsurface/volpath.json: (medium, pm / volpath − 1,
-/// the relative σ of the two renders' noise: pm 1.3% per light pass, measured with iid cloud
-/// points and an upper bound since the lattice, three passes averaged; volpath its passes'
-/// standard error).
+/// the relative σ of the two renders' noise: pm's light passes 1.3% each, measured with iid
+/// cloud points and an upper bound since the lattice, three averaged, and its camera pass's
+/// standard error over pixels and seeds; volpath its passes' standard error).
 fn ball_deviations(profile: &str) -> Vec<(String, [f32; 3], [f32; 3])> {
     let j: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(data_dir().join("subsurface/volpath.json")).unwrap(),
@@ -265,10 +342,13 @@ fn ball_deviations(profile: &str) -> Vec<(String, [f32; 3], [f32; 3])> {
                 let a = m[k].as_array().unwrap();
                 [0, 1, 2].map(|i| a[i].as_f64().unwrap() as f32)
             };
-            let got = sky_ball_mean(f("sigma_a"), f("sigma_s"), 3, profile);
+            let (got, got_se) = sky_ball(f("sigma_a"), f("sigma_s"), 3, profile);
             let (want, se) = (Rgb::from(f("mean")), Rgb::from(f("stderr")));
             let dev = [0, 1, 2].map(|c| got[c] / want[c] - 1.0);
-            let sigma = [0, 1, 2].map(|c| (0.0075f32.powi(2) + (se[c] / want[c]).powi(2)).sqrt());
+            let sigma = [0, 1, 2].map(|c| {
+                (0.0075f32.powi(2) + (got_se[c] / got[c]).powi(2) + (se[c] / want[c]).powi(2))
+                    .sqrt()
+            });
             let name = m["name"].as_str().unwrap().to_string();
             for c in 0..3 {
                 eprintln!(
@@ -288,20 +368,20 @@ fn ball_deviations(profile: &str) -> Vec<(String, [f32; 3], [f32; 3])> {
 /// (docs/ACCURACY.md §7, beside the classical dipole's) and is pinned here within 4σ of the
 /// two renders' noise.
 ///
-/// What the figures say: beam diffusion with single scattering loses 3–4.5% on high-albedo
-/// media (the half-space profile's tail runs past the ball's far side), is exact to noise at
-/// albedo 0.8 and on skin's blue, and loses 19% on skin's red, whose diffusion length (0.37) is
-/// a third of the radius, so that light crossing the ball is not in a half-space model. The
-/// classical dipole lost twice as much on every high-albedo medium (−6.9% white, −9.5% at
-/// albedo 0.95, −23% skin's red).
+/// What the figures say: beam diffusion with single scattering toward the lights loses 2.5–4%
+/// on high-albedo media (the half-space profile's tail runs past the ball's far side), is
+/// within 2.5% at albedo 0.8 and on skin's blue, and loses 16% on skin's red, whose diffusion
+/// length (0.37) is a third of the radius, so that light crossing the ball is not in a
+/// half-space model. The classical dipole lost about twice as much on every high-albedo medium
+/// (−6.9% white, −9.5% at albedo 0.95, −23% skin's red).
 #[test]
 fn the_profile_deviates_from_volpath_as_measured() {
     const MEASURED: [(&str, [f32; 3]); 5] = [
-        ("white (no absorption)", [-0.0303, -0.0303, -0.0303]),
-        ("grey (albedo 0.95)", [-0.0450, -0.0450, -0.0450]),
-        ("dark (albedo 0.8)", [-0.0041, -0.0041, -0.0041]),
-        ("marble at 0.1 units/mm", [-0.0351, -0.0424, -0.0186]),
-        ("skin1 at 0.1 units/mm", [-0.1869, -0.0886, -0.0086]),
+        ("white (no absorption)", [-0.0250, -0.0250, -0.0250]),
+        ("grey (albedo 0.95)", [-0.0340, -0.0340, -0.0340]),
+        ("dark (albedo 0.8)", [0.0164, 0.0164, 0.0164]),
+        ("marble at 0.1 units/mm", [-0.0300, -0.0381, -0.0147]),
+        ("skin1 at 0.1 units/mm", [-0.1643, -0.0569, 0.0244]),
     ];
     let got = ball_deviations(DEFAULT);
     assert_eq!(got.len(), MEASURED.len());
@@ -373,14 +453,15 @@ fn slab_deviations(profile: &str) -> Vec<(f64, f64, f64, f64)> {
         .collect()
 }
 
-/// The default profile's radial deviation on the slab, pinned within 4σ. Within 0.6 of the
-/// lamp's foot, where its light enters obliquely (the lamp is 0.3 above), the profile's single
-/// scattering — a normal-incidence term re-emitted diffusely — reads 16–22% high; past it the
-/// profile is within ±4.5% (the classical dipole: −6.5% and +11% near, within ±9% past).
+/// The default's radial deviation on the slab, pinned within 4σ: +10% and +14% within 0.6 of
+/// the lamp's foot, where its light enters obliquely (the lamp is 0.3 above) and beam
+/// diffusion's multiple scattering is the normal-incidence term; within −0.4…+7% past it (the
+/// classical dipole: −6.5% and +11% near, within ±9% past; single scattering from the
+/// profile instead of the lights: +22% and +16% near).
 #[test]
 fn the_slab_profile_deviates_from_volpath_as_measured() {
     const MEASURED: [f64; 9] = [
-        0.2180, 0.1624, 0.0206, -0.0140, 0.0321, -0.0212, 0.0451, -0.0221, 0.0047,
+        0.1036, 0.1353, 0.0434, 0.0245, 0.0723, 0.0090, 0.0697, -0.0040, 0.0199,
     ];
     for ((lo, hi, dev, sigma), measured) in slab_deviations(DEFAULT).into_iter().zip(MEASURED) {
         assert!(

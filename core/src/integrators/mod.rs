@@ -20,6 +20,7 @@ pub mod pm;
 pub mod ppm;
 pub mod pt;
 pub mod shading;
+pub mod subsurface;
 pub mod vcm;
 
 use crate::effects::Decision;

@@ -6,9 +6,11 @@
 //! is counted twice.
 
 use super::shading::{direct_lighting, emitted, Shading};
+use super::subsurface::single_scattering;
 use crate::effects::{self, Decision};
 use crate::film::TileStats;
 use crate::geometry::Ray;
+use crate::materials::diffusion::Single;
 use crate::materials::{Material, TransportMode};
 use crate::path::{walk, Event, Step, Walk};
 use crate::photon::bandwidth::{self, KChoice};
@@ -330,6 +332,9 @@ pub fn li(
                     // traced on.
                     if terms.direct {
                         l += v.beta * ss;
+                        if m.single == Single::Lights {
+                            l += v.beta * single_scattering(scene, sh, m, rng, stats);
+                        }
                     }
                     let u = if m.alpha > 0.0 {
                         glam::Vec2::new(rng.f32(), rng.f32())

@@ -85,6 +85,18 @@ fn exp(v: Rgb) -> Rgb {
     Rgb::new(v.x.exp(), v.y.exp(), v.z.exp())
 }
 
+/// Where single scattering comes from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Single {
+    /// Sampled toward the lights at each camera hit (`pm`); the profile is multiple
+    /// scattering alone.
+    Lights,
+    /// The profile's normal-incidence term, summed over the point cloud.
+    Profile,
+    /// Not added.
+    None,
+}
+
 /// Which multiple-scattering model a profile tabulates.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Model {
@@ -124,6 +136,8 @@ struct Channel {
     ln_rd: Vec<f32>,
     ln_disk: Vec<f32>,
     total: f32,
+    /// ∫ Rss 2πr dr, whether or not the table holds single scattering.
+    single_total: f32,
 }
 
 impl Profile {
@@ -163,6 +177,15 @@ impl Profile {
             self.channels[2].total,
         )
     }
+
+    /// ∫ Rss(r) 2πr dr: single scattering's share at normal incidence, tabulated or not.
+    pub fn single_total(&self) -> Rgb {
+        Rgb::new(
+            self.channels[0].single_total,
+            self.channels[1].single_total,
+            self.channels[2].single_total,
+        )
+    }
 }
 
 impl Channel {
@@ -176,30 +199,35 @@ impl Channel {
             Rgb::splat((m.sigma_s * (1.0 - m.g)) as f32),
             m.eta as f32,
         );
+        let radius = |k: usize| (ln_r0 + k as f64 * step).exp();
+        let ss: Vec<f64> = (0..GRID)
+            .map(|k| single_scattering(&m, radius(k)))
+            .collect();
         let rd: Vec<f64> = (0..GRID)
             .map(|k| {
-                let r = (ln_r0 + k as f64 * step).exp();
+                let r = radius(k);
                 let ms = match model {
                     Model::Dipole => dipole.rd((r * r) as f32).x as f64,
                     Model::Beam => beam_multiple(&m, moments, r),
                 };
-                ms + if single { single_scattering(&m, r) } else { 0.0 }
+                ms + if single { ss[k] } else { 0.0 }
             })
             .collect();
         // Running integral by the trapezoid rule in ln r (dA = 2πr² d ln r); inside the
         // first point Rd is taken as constant.
-        let mut disk = Vec::with_capacity(GRID);
-        let r0 = ln_r0.exp();
-        let mut c = std::f64::consts::PI * r0 * r0 * rd[0];
-        let g = |k: usize| {
-            let r = (ln_r0 + k as f64 * step).exp();
-            rd[k] * 2.0 * std::f64::consts::PI * r * r
+        let running = |rd: &[f64]| {
+            let g = |k: usize| rd[k] * 2.0 * std::f64::consts::PI * radius(k) * radius(k);
+            let mut c = std::f64::consts::PI * radius(0) * radius(0) * rd[0];
+            let mut disk = vec![c];
+            for k in 1..GRID {
+                c += 0.5 * step * (g(k - 1) + g(k));
+                disk.push(c);
+            }
+            disk
         };
-        disk.push(c);
-        for k in 1..GRID {
-            c += 0.5 * step * (g(k - 1) + g(k));
-            disk.push(c);
-        }
+        let disk = running(&rd);
+        let c = disk[GRID - 1];
+        let single_total = running(&ss)[GRID - 1];
         let ln = |v: f64| (v.max(1e-300).ln()) as f32;
         Channel {
             ln_r0: ln_r0 as f32,
@@ -207,6 +235,7 @@ impl Channel {
             ln_rd: rd.iter().map(|&v| ln(v)).collect(),
             ln_disk: disk.iter().map(|&v| ln(v)).collect(),
             total: c as f32,
+            single_total: single_total as f32,
         }
     }
 
@@ -251,7 +280,7 @@ pub fn fresnel_moments(eta: f64) -> (f64, f64) {
 }
 
 /// Henyey–Greenstein phase function of the cosine between the directions of travel.
-fn hg(cos: f64, g: f64) -> f64 {
+pub fn hg(cos: f64, g: f64) -> f64 {
     let denom = 1.0 + g * g - 2.0 * g * cos;
     (1.0 - g * g) / (4.0 * std::f64::consts::PI * denom * denom.sqrt())
 }
@@ -378,7 +407,13 @@ mod tests {
     /// 10⁻⁶ of its peak, the disk integral and the total within 0.2%.
     #[test]
     fn table_matches_the_dipoles_closed_forms() {
-        for (sa, ss) in [(0.0021, 2.19), (0.5, 0.5), (1e-4, 7.0), (1.45, 0.03), (0.0, 20.0)] {
+        for (sa, ss) in [
+            (0.0021, 2.19),
+            (0.5, 0.5),
+            (1e-4, 7.0),
+            (1.45, 0.03),
+            (0.0, 20.0),
+        ] {
             let p = Profile::new(medium(sa, ss, 0.0), Model::Dipole, false);
             let d = Dipole::new(Rgb::splat(sa as f32), Rgb::splat(ss as f32), 1.3);
             let peak = d.rd(0.0).x;
@@ -422,7 +457,11 @@ mod tests {
         for eta in [1.2f32, 1.3, 1.5] {
             let (c1, _) = fresnel_moments(eta as f64);
             let fit = fdr_internal(eta) as f64;
-            assert!((2.0 * c1 - fit).abs() < 0.01, "η {eta}: 2 C1 = {}, fit {fit}", 2.0 * c1);
+            assert!(
+                (2.0 * c1 - fit).abs() < 0.01,
+                "η {eta}: 2 C1 = {}, fit {fit}",
+                2.0 * c1
+            );
         }
     }
 

@@ -19,12 +19,12 @@
 mod conductor;
 mod dielectric;
 mod diffuse;
+pub mod diffusion;
 pub(crate) mod fresnel;
 pub(crate) mod microfacet;
 mod mirror;
 mod phong;
 mod plastic;
-pub mod diffusion;
 pub mod subsurface;
 mod thin_dielectric;
 

@@ -18,7 +18,7 @@
 //! lobe, and a diffuse lobe f = Ft(wo) Ft(wi) Rd_total / (π (1 − F̄)) that re-emits at the
 //! entry point what the profile would spread around it.
 
-use super::diffusion::{Medium, Model, Profile};
+use super::diffusion::{Medium, Model, Profile, Single};
 use super::fresnel::fresnel_dielectric;
 use super::microfacet::Ggx;
 use super::{reflect, sample_from, Bsdf, BsdfSample, TransportMode};
@@ -34,15 +34,19 @@ pub struct Subsurface {
     pub ior: f32,
     /// GGX α of the boundary; 0 for a smooth one (a mirror delta lobe).
     pub alpha: f32,
-    /// Absorption and reduced scattering σs' = σs (1 − g), in inverse scene units.
+    /// Absorption, scattering and reduced scattering σs' = σs (1 − g), in inverse scene units;
+    /// g the phase function's mean cosine.
     pub sigma_a: Rgb,
+    pub sigma_s: Rgb,
     pub sigma_s_prime: Rgb,
-    /// The radial profile Rd(r) (multiple scattering by `Model`, with or without single
-    /// scattering).
+    pub g: f32,
+    /// The radial profile Rd(r) the point cloud is summed with (multiple scattering by
+    /// `Model`, with single scattering when `single` is `Profile`).
     pub profile: Profile,
+    pub single: Single,
     /// The boundary's mean reflectance from outside, F̄ = 2 ∫ R(μ) μ dμ.
     pub fr_mean: f32,
-    /// The local lobe's reflectance Rd_total / (1 − F̄).
+    /// The local lobe's reflectance (Rd_total + single scattering's) / (1 − F̄).
     rho: Rgb,
     /// A rough boundary's directional reflectance R(μ) at the midpoints (empty when smooth).
     reflectance: Vec<f32>,
@@ -59,7 +63,7 @@ impl Subsurface {
         sigma_s: Rgb,
         g: f32,
         model: Model,
-        single_scattering: bool,
+        single: Single,
     ) -> Subsurface {
         let medium = |c: usize| Medium {
             sigma_a: sigma_a[c] as f64,
@@ -67,7 +71,7 @@ impl Subsurface {
             g: g as f64,
             eta: ior as f64,
         };
-        let profile = Profile::new([0, 1, 2].map(medium), model, single_scattering);
+        let profile = Profile::new([0, 1, 2].map(medium), model, single == Single::Profile);
         let sigma_s_prime = sigma_s * (1.0 - g);
         let reflectance = if alpha > 0.0 {
             rough_reflectance(ior, alpha)
@@ -78,8 +82,11 @@ impl Subsurface {
             ior,
             alpha,
             sigma_a,
+            sigma_s,
             sigma_s_prime,
+            g,
             profile,
+            single,
             fr_mean: 0.0,
             rho: Rgb::ZERO,
             reflectance,
@@ -92,7 +99,13 @@ impl Subsurface {
                 2.0 * m.reflectance(mu) * mu / n as f32
             })
             .sum::<f32>();
-        m.rho = m.profile.rd_total() / (1.0 - m.fr_mean);
+        // The local limit returns all the profile does, single scattering included however
+        // `pm` adds it.
+        let single_total = match single {
+            Single::Lights => m.profile.single_total(),
+            Single::Profile | Single::None => Rgb::ZERO,
+        };
+        m.rho = (m.profile.rd_total() + single_total) / (1.0 - m.fr_mean);
         m
     }
 
@@ -134,7 +147,12 @@ impl Subsurface {
         let ggx = Ggx { alpha: self.alpha };
         let wi = reflect(wo, ggx.sample_wm(wo, u));
         let (f, pdf, wm) = ggx.reflection(wo, wi)?;
-        (pdf > 0.0).then(|| (wi, fresnel_dielectric(wo.dot(wm), self.ior) * f * wi.z / pdf))
+        (pdf > 0.0).then(|| {
+            (
+                wi,
+                fresnel_dielectric(wo.dot(wm), self.ior) * f * wi.z / pdf,
+            )
+        })
     }
 
     /// The rough reflection lobe's f (no cosine), 0 when smooth.
@@ -144,7 +162,9 @@ impl Subsurface {
         }
         (Ggx { alpha: self.alpha })
             .reflection(wo, wi)
-            .map_or(0.0, |(f, _, wm)| fresnel_dielectric(wo.dot(wm), self.ior) * f)
+            .map_or(0.0, |(f, _, wm)| {
+                fresnel_dielectric(wo.dot(wm), self.ior) * f
+            })
     }
 
     /// Probability of sampling the rough reflection lobe.
@@ -236,7 +256,7 @@ impl Bsdf for Subsurface {
         })
     }
     fn albedo(&self) -> Rgb {
-        self.profile.rd_total().max(Rgb::splat(0.04))
+        (self.rho * (1.0 - self.fr_mean)).max(Rgb::splat(0.04))
     }
 }
 
@@ -284,7 +304,15 @@ mod tests {
     /// boundary reflects R and the rest enters and comes back by the profile.
     #[test]
     fn a_rough_boundary_reflects_its_tabulated_share_and_passes_the_rest() {
-        let m = Subsurface::new(1.3, 0.25, Rgb::splat(0.3), Rgb::splat(3.0), 0.0, Model::Beam, true);
+        let m = Subsurface::new(
+            1.3,
+            0.25,
+            Rgb::splat(0.3),
+            Rgb::splat(3.0),
+            0.0,
+            Model::Beam,
+            Single::Profile,
+        );
         let rd = m.profile.rd_total().x as f64;
         for cos_o in [0.1f32, 0.4, 0.8, 1.0] {
             let wo = Vec3::new((1.0 - cos_o * cos_o).sqrt(), 0.0, cos_o);
@@ -303,9 +331,15 @@ mod tests {
                 }
             }
             let r = m.reflectance(cos_o) as f64;
-            assert!((lobe - r).abs() < 5e-3, "cos θo {cos_o}: lobe ∫ {lobe}, table {r}");
+            assert!(
+                (lobe - r).abs() < 5e-3,
+                "cos θo {cos_o}: lobe ∫ {lobe}, table {r}"
+            );
             let want = r + (1.0 - r) * rd;
-            assert!((total - want).abs() < 5e-3, "cos θo {cos_o}: ∫ f cos {total}, want {want}");
+            assert!(
+                (total - want).abs() < 5e-3,
+                "cos θo {cos_o}: ∫ f cos {total}, want {want}"
+            );
         }
     }
 
@@ -314,7 +348,15 @@ mod tests {
     /// the profile does: ∫ f cos + Fr = Fr + Ft Rd_total.
     #[test]
     fn without_absorption_all_light_returns() {
-        let m = Subsurface::new(1.3, 0.0, Rgb::ZERO, Rgb::splat(1.0), 0.0, Model::Dipole, false);
+        let m = Subsurface::new(
+            1.3,
+            0.0,
+            Rgb::ZERO,
+            Rgb::splat(1.0),
+            0.0,
+            Model::Dipole,
+            Single::None,
+        );
         let rd = m.profile.rd_total().x as f64;
         assert!((rd - 1.0).abs() < 2e-3, "Rd_total {rd}");
         for cos_o in [0.05f32, 0.3, 0.7, 1.0] {
@@ -335,7 +377,10 @@ mod tests {
             let fr = fresnel_dielectric(cos_o, 1.3) as f64;
             let total = diffuse + fr;
             let want = fr + (1.0 - fr) * rd;
-            assert!((total - want).abs() < 2e-3, "cos θo {cos_o}: {total}, want {want}");
+            assert!(
+                (total - want).abs() < 2e-3,
+                "cos θo {cos_o}: {total}, want {want}"
+            );
         }
     }
 }

@@ -38,7 +38,7 @@ fn glossy() -> Vec<Material> {
             Rgb::splat(2.0),
             0.0,
             diffusion::Model::Beam,
-            true,
+            diffusion::Single::Lights,
         ))),
     ]
 }

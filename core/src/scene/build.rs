@@ -275,7 +275,11 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
                 ss,
                 g,
                 model,
-                *single_scattering,
+                match single_scattering {
+                    SingleScattering::Lights => crate::materials::diffusion::Single::Lights,
+                    SingleScattering::Profile => crate::materials::diffusion::Single::Profile,
+                    SingleScattering::None => crate::materials::diffusion::Single::None,
+                },
             )))
         }
         MaterialDesc::Phong { kd, ks, exponent } => {

@@ -345,9 +345,9 @@ pub enum MaterialDesc {
         /// The multiple-scattering profile.
         #[serde(default, skip_serializing_if = "is_default")]
         profile: DiffusionProfile,
-        /// Add single scattering to the profile.
-        #[serde(default = "yes", skip_serializing_if = "is_true")]
-        single_scattering: bool,
+        /// Where single scattering comes from.
+        #[serde(default, skip_serializing_if = "is_default")]
+        single_scattering: SingleScattering,
     },
 }
 
@@ -362,12 +362,21 @@ pub enum DiffusionProfile {
     Dipole,
 }
 
-fn is_default<T: Default + PartialEq>(v: &T) -> bool {
-    *v == T::default()
+/// A translucent material's single scattering (materials/diffusion.rs).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SingleScattering {
+    /// Sampled toward the lights at each camera hit.
+    #[default]
+    Lights,
+    /// The profile's normal-incidence term, over the point cloud.
+    Profile,
+    /// Not added.
+    None,
 }
 
-fn is_true(b: &bool) -> bool {
-    *b
+fn is_default<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 fn default_subsurface_ior() -> f32 {
