@@ -7,6 +7,11 @@ use std::time::Duration;
 
 const LIMIT: Duration = Duration::from_secs(120);
 
+/// The farm tests run one at a time, so that the ones asserting how tiles spread over the
+/// workers (every worker took part; a kill landed mid-job) do not depend on what 16 other
+/// farms are doing on two cores.
+static SERIAL: tokio::sync::Mutex<()> = tokio::sync::Mutex::const_new(());
+
 async fn render_on_farm(workers: usize, name: &str) {
     render_desc_on_farm(workers, name, small_scene(32)).await;
 }
@@ -14,15 +19,41 @@ async fn render_on_farm(workers: usize, name: &str) {
 async fn render_desc_on_farm(
     workers: usize,
     name: &str,
-    desc: photonfarm_core::scene::format::SceneDesc,
+    mut desc: photonfarm_core::scene::format::SceneDesc,
 ) {
+    desc.render.spp = desc.render.spp.max(FARM_SPP);
     render_bundle_on_farm(workers, name, bundle_of(&desc)).await;
 }
+
+/// Light tracing on the farm: its tiles carry no work (the image is the coordinator's light
+/// pass), so which worker takes them is the order in which the workers loaded; only the
+/// image is compared.
+async fn render_light_tracing_on_farm(name: &str, desc: photonfarm_core::scene::format::SceneDesc) {
+    farm_against_single_process(2, name, bundle_of(&desc), false).await;
+}
+
+/// Samples per pixel of the farm-versus-single-process scenes: enough work per tile that a
+/// worker loading the data later than another still finds tiles left. At 2 spp the 16 tiles
+/// were sometimes all done before the second worker had loaded: run back to back, the farm
+/// tests failed in 1 of 6 runs before this session's changes and in 4 of 6 after them; at 16
+/// spp (and one test at a time) in 0 of 14.
+const FARM_SPP: u32 = 16;
 
 async fn render_bundle_on_farm(
     workers: usize,
     name: &str,
     b: photonfarm_proto::convert::SceneBundle,
+) {
+    farm_against_single_process(workers, name, b, true).await;
+}
+
+/// The farm's image against the single-process render; with `every_worker`, also that each
+/// worker rendered a tile.
+async fn farm_against_single_process(
+    workers: usize,
+    name: &str,
+    b: photonfarm_proto::convert::SceneBundle,
+    every_worker: bool,
 ) {
     let dir = temp_dir(name);
     let expect = reference_render(&b);
@@ -43,7 +74,7 @@ async fn render_bundle_on_farm(
     // Every worker took part: each one's lanes start together, so each takes a tile first.
     let phases: serde_json::Value = serde_json::from_str(&end.phase_seconds_json).unwrap();
     let by_worker = phases["tiles_by_worker"].as_object().unwrap();
-    for w in &farm.workers {
+    for w in farm.workers.iter().filter(|_| every_worker) {
         let n = by_worker.get(&w.addr.to_string()).and_then(|n| n.as_u64());
         assert!(
             n.unwrap_or(0) >= 1,
@@ -64,22 +95,26 @@ async fn render_bundle_on_farm(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn one_worker_matches_single_process() {
+    let _serial = SERIAL.lock().await;
     render_on_farm(1, "one").await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn two_workers_match_single_process() {
+    let _serial = SERIAL.lock().await;
     render_on_farm(2, "two").await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn three_workers_match_single_process() {
+    let _serial = SERIAL.lock().await;
     render_on_farm(3, "three").await;
 }
 
 /// A second integrator runs on the farm through the same prepared-data path.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn path_tracing_on_two_workers_matches_single_process() {
+    let _serial = SERIAL.lock().await;
     let mut d = small_scene(32);
     d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
     render_desc_on_farm(2, "pt-two", d).await;
@@ -89,22 +124,24 @@ async fn path_tracing_on_two_workers_matches_single_process() {
 /// is the single-process one.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn light_tracing_on_two_workers_matches_single_process() {
+    let _serial = SERIAL.lock().await;
     let mut d = small_scene(32);
     d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Lt(Default::default());
-    render_desc_on_farm(2, "lt-two", d).await;
+    render_light_tracing_on_farm("lt-two", d).await;
 }
 
 /// An environment map travels in the bundle beside the scene; vcm's light paths start on the
 /// sky's disk, tiles light by it, and two workers give the single-process image.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn environment_map_on_two_workers_matches_single_process() {
+    let _serial = SERIAL.lock().await;
     let dir = root().join("core/tests/data/sky");
     let src = std::fs::read_to_string(dir.join("scene.json")).unwrap();
     let mut d = photonfarm_core::scene::parse(&src, "scene.json").unwrap();
     d.camera.width = 32;
     d.camera.height = 32;
     d.render.tile_size = 8;
-    d.render.spp = 2;
+    d.render.spp = FARM_SPP;
     d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Vcm(Default::default());
     let b = bundle_in(&d, &dir);
     assert!(b.assets.contains_key("sky.exr"));
@@ -115,6 +152,7 @@ async fn environment_map_on_two_workers_matches_single_process() {
 /// two workers read them and give the single-process image.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn irradiance_cache_on_two_workers_matches_single_process() {
+    let _serial = SERIAL.lock().await;
     let mut d = small_scene(32);
     if let photonfarm_core::scene::format::IntegratorDesc::Pm(p) = &mut d.render.integrator {
         p.irradiance_cache = photonfarm_core::scene::format::Toggle::On;
@@ -126,12 +164,12 @@ async fn irradiance_cache_on_two_workers_matches_single_process() {
 /// photon maps; the hierarchy rebuilt on two workers gives the single-process image.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn subsurface_on_two_workers_matches_single_process() {
+    let _serial = SERIAL.lock().await;
     let src = std::fs::read_to_string(root().join("scenes/subsurface.json")).unwrap();
     let mut d = photonfarm_core::scene::parse(&src, "subsurface.json").unwrap();
     d.camera.width = 32;
     d.camera.height = 32;
     d.render.tile_size = 8;
-    d.render.spp = 2;
     if let photonfarm_core::scene::format::IntegratorDesc::Pm(p) = &mut d.render.integrator {
         p.photons = 20_000;
         p.subsurface_points = 4_000;
@@ -174,6 +212,7 @@ fn bigger_scene() -> photonfarm_core::scene::format::SceneDesc {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn killed_worker_mid_job_still_gives_identical_image() {
+    let _serial = SERIAL.lock().await;
     let dir = temp_dir("kill");
     let b = bundle_of(&bigger_scene());
     let expect = reference_render(&b);
@@ -182,7 +221,9 @@ async fn killed_worker_mid_job_still_gives_identical_image() {
         .await
         .unwrap();
     let job = client::submit(&mut c, &b, 0).await.unwrap();
-    wait_for(&mut c, &job.id, |j| j.tiles_done >= 10).await;
+    // Kill as soon as the job runs: the whole job takes about 0.2 s, and waiting for 10 tiles
+    // let the kill land after the last one under load.
+    wait_for(&mut c, &job.id, |j| j.tiles_done >= 1).await;
     // Crash one worker: its server task is aborted, connections drop mid-request.
     farm.workers.remove(0).kill();
     let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &job.id, |_| {}))
@@ -202,6 +243,7 @@ async fn killed_worker_mid_job_still_gives_identical_image() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn no_workers_fails_with_a_clear_message() {
+    let _serial = SERIAL.lock().await;
     let dir = temp_dir("noworkers");
     let mut cfg = photonfarm_coordinator::CoordinatorConfig::new(
         dir.join("db"),
@@ -234,6 +276,7 @@ async fn no_workers_fails_with_a_clear_message() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn coordinator_restart_completes_running_and_queued_jobs() {
+    let _serial = SERIAL.lock().await;
     let dir = temp_dir("restart");
     let w = photonfarm_coordinator::local::start_worker(1, None)
         .await
@@ -302,6 +345,7 @@ async fn coordinator_restart_completes_running_and_queued_jobs() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn auth_rejects_missing_and_wrong_tokens_but_not_health() {
+    let _serial = SERIAL.lock().await;
     let dir = temp_dir("auth");
     let farm = LocalFarm::start(1, 1, Some("right-token".into()), &dir)
         .await
@@ -346,6 +390,7 @@ async fn auth_rejects_missing_and_wrong_tokens_but_not_health() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn bad_input_is_rejected_and_the_coordinator_keeps_serving() {
+    let _serial = SERIAL.lock().await;
     use photonfarm_proto::convert::SceneBundle;
     let dir = temp_dir("bad");
     let mut ws = vec![photonfarm_coordinator::local::start_worker(1, None)
@@ -515,6 +560,7 @@ async fn long_job_and_a_queued_one(
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn cancel_stops_a_job() {
+    let _serial = SERIAL.lock().await;
     let (farm, mut c, j1, j2) = long_job_and_a_queued_one("cancel").await;
     // Cancel the queued one, then the running one.
     let r = c
@@ -538,6 +584,7 @@ async fn cancel_stops_a_job() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn job_waits_for_workers_and_uses_one_that_comes_up() {
+    let _serial = SERIAL.lock().await;
     let dir = temp_dir("comeback");
     let b = bundle_of(&bigger_scene());
     let expect = reference_render(&b);
@@ -608,6 +655,7 @@ fn test_certificates() -> (String, String, String) {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn tls_on_both_services() {
+    let _serial = SERIAL.lock().await;
     use photonfarm_worker::tls::{ClientTls, ServerTls};
     let dir = temp_dir("tls");
     let (ca, cert, key) = test_certificates();
@@ -676,6 +724,7 @@ async fn tls_on_both_services() {
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn watch_sees_a_change_as_soon_as_it_is_written() {
+    let _serial = SERIAL.lock().await;
     let (farm, mut c, j1, j2) = long_job_and_a_queued_one("watch").await;
     wait_for(&mut c, &j1.id, |j| j.state == "rendering").await;
     let (tx, mut events) = tokio::sync::mpsc::unbounded_channel();

@@ -9,7 +9,10 @@
 //!   dipole for every depth t of the first scattering, weighted by σt′ e^(−σt′ t) along the
 //!   refracted beam, the exitance read from fluence and flux through the Fresnel boundary;
 //! - single scattering, integrated exactly along the refracted beam (its first scattering
-//!   event seen through the boundary from the exit point), added separately from either.
+//!   event seen through the boundary from the exit point), added to either when a material's
+//!   `Single` is `Profile`. The default (`Lights`) leaves it out of the table: `pm` samples
+//!   single scattering toward the lights at its camera hits instead
+//!   (`integrators/subsurface.rs`), which follows the light's incidence.
 //!
 //! The profile is tabulated once per material, per channel, on a logarithmic grid of r
 //! spanning 10⁻⁴ to 10⁴ mean free paths, with its running integral ∫₀^r Rd 2πr dr, so that

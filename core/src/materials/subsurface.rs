@@ -1,6 +1,7 @@
-//! A translucent material: a smooth dielectric boundary over a homogeneous scattering medium,
-//! rendered through a radial diffusion profile Rd(r) (`diffusion.rs`: photon beam diffusion
-//! with single scattering by default, or the classical dipole of Jensen et al. 2001).
+//! A translucent material: a smooth or rough dielectric boundary over a homogeneous scattering
+//! medium, rendered through a radial diffusion profile Rd(r) (`diffusion.rs`: photon beam
+//! diffusion by default, or the classical dipole of Jensen et al. 2001) plus single
+//! scattering (toward the lights at `pm`'s camera hits by default, or the profile's own term).
 //!
 //! The BSSRDF is
 //!   S(xi, wi; xo, wo) = Ft(wo) · Rd(|xo − xi|) · Ft(wi) / (π (1 − F̄)),
