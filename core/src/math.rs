@@ -157,6 +157,12 @@ pub fn power_heuristic(f_pdf: f32, g_pdf: f32) -> f32 {
     f / (f + g)
 }
 
+/// e^v per channel (Beer–Lambert transmittance of an optical depth −v).
+#[inline]
+pub fn exp_rgb(v: Vec3) -> Vec3 {
+    Vec3::new(v.x.exp(), v.y.exp(), v.z.exp())
+}
+
 #[inline]
 pub fn luminance(c: Vec3) -> f32 {
     0.2126 * c.x + 0.7152 * c.y + 0.0722 * c.z

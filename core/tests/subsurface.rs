@@ -270,7 +270,7 @@ fn sky_ball(sigma_a: [f32; 3], sigma_s: [f32; 3], seeds: u32, profile: &str) -> 
 /// including a forward-scattering one (g 0.7). pm's term is the difference of the same render
 /// with `"single_scattering": "lights"` and `"none"` (same seed: the cloud and the boundary's
 /// reflection are the same to the bit, so the difference is the term alone); its noise is the
-/// spread of the per-pixel differences. Measured: +1.2%, +1.1%, +1.9%, each within 1.1σ of
+/// spread of the per-pixel differences. Measured: +1.1%, +1.1%, +1.9%, each within 1.1σ of
 /// zero (ACCURACY.md §7) — Jensen et al.'s refraction approximation is exact to noise here —
 /// so the bound is 4σ.
 #[test]

@@ -35,59 +35,67 @@ MEDIA = [
 PASSES, SPP = 32, 512
 
 
-ROUGHNESS = float(sys.argv[sys.argv.index("--roughness") + 1]) if "--roughness" in sys.argv else 0.0
-if ROUGHNESS > 0:
-    MEDIA = [m for m in MEDIA if m[0].startswith(("white", "grey", "dark", "marble"))]
-
-
-def boundary():
-    if ROUGHNESS > 0:
-        return {"type": "roughdielectric", "distribution": "ggx", "alpha": ROUGHNESS ** 2,
+def boundary(roughness):
+    if roughness > 0:
+        return {"type": "roughdielectric", "distribution": "ggx", "alpha": roughness ** 2,
                 "int_ior": 1.3, "ext_ior": 1.0}
     return {"type": "dielectric", "int_ior": 1.3, "ext_ior": 1.0}
 
 
-def scene(sigma_a, sigma_s):
-    sa, ss = np.array(sigma_a), np.array(sigma_s)
+def scene(sigma_a, sigma_s, roughness=0.0, g=0.0, max_depth=-1, spp=SPP):
+    """The ball under the sky; `sigma_a`, `sigma_s` per channel (inverse scene units)."""
+    sa, ss = np.array(sigma_a, dtype=np.float64), np.array(sigma_s, dtype=np.float64)
     st = sa + ss
+    medium = {
+        "type": "homogeneous",
+        # RGB values must be ≤ 1 in an RGB variant: the largest becomes `scale`.
+        "sigma_t": {"type": "rgb", "value": (st / st.max()).tolist()},
+        "scale": float(st.max()),
+        "albedo": {"type": "rgb", "value": (ss / st).tolist()},
+    }
+    if g != 0.0:
+        medium["phase"] = {"type": "hg", "g": g}
     return mi.load_dict({
         "type": "scene",
-        "integrator": {"type": "volpath", "max_depth": -1, "rr_depth": 1000},
+        "integrator": {"type": "volpath", "max_depth": max_depth, "rr_depth": 1000},
         "sensor": {
             "type": "perspective", "fov": 4, "fov_axis": "y",
             "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 6], target=[0, 0, 0], up=[0, 1, 0]),
             "film": {"type": "hdrfilm", "width": 8, "height": 8, "rfilter": {"type": "box"}},
-            "sampler": {"type": "independent", "sample_count": SPP},
+            "sampler": {"type": "independent", "sample_count": spp},
         },
         "sky": {"type": "constant", "radiance": {"type": "rgb", "value": [1, 1, 1]}},
         "ball": {
             "type": "sphere", "radius": 1,
-            "bsdf": boundary(),
-            "interior": {
-                "type": "homogeneous",
-                # RGB values must be ≤ 1 in an RGB variant: the largest becomes `scale`.
-                "sigma_t": {"type": "rgb", "value": (st / st.max()).tolist()},
-                "scale": float(st.max()),
-                "albedo": {"type": "rgb", "value": (ss / st).tolist()},
-            },
+            "bsdf": boundary(roughness),
+            "interior": medium,
         },
     })
 
 
-out = {"integrator": "mitsuba 3.9.1 volpath", "passes": PASSES, "spp_per_pass": SPP, "roughness": ROUGHNESS,
-       "media": []}
-for name, sa, ss in MEDIA:
-    sc = scene(sa, ss)
-    t0 = time.time()
-    means = []
-    for k in range(PASSES):
-        img = np.array(mi.render(sc, seed=k), dtype=np.float64)[..., :3]
-        means.append(img.reshape(-1, 3).mean(axis=0))
-    means = np.array(means)
-    m = means.mean(axis=0)
-    se = means.std(axis=0, ddof=1) / np.sqrt(PASSES)
-    out["media"].append({"name": name, "sigma_a": sa, "sigma_s": ss, "mean": m.tolist(), "stderr": se.tolist(),
-                         "seconds": time.time() - t0})
-    print(f"{name}: {m} ± {se} ({time.time() - t0:.1f} s)", flush=True)
-with open(sys.argv[1], "w") as f:
-    json.dump(out, f, indent=1)
+def main():
+    roughness = float(sys.argv[sys.argv.index("--roughness") + 1]) if "--roughness" in sys.argv else 0.0
+    media = MEDIA
+    if roughness > 0:
+        media = [m for m in MEDIA if m[0].startswith(("white", "grey", "dark", "marble"))]
+    out = {"integrator": "mitsuba 3.9.1 volpath", "passes": PASSES, "spp_per_pass": SPP, "roughness": roughness,
+           "media": []}
+    for name, sa, ss in media:
+        sc = scene(sa, ss, roughness)
+        t0 = time.time()
+        means = []
+        for k in range(PASSES):
+            img = np.array(mi.render(sc, seed=k), dtype=np.float64)[..., :3]
+            means.append(img.reshape(-1, 3).mean(axis=0))
+        means = np.array(means)
+        m = means.mean(axis=0)
+        se = means.std(axis=0, ddof=1) / np.sqrt(PASSES)
+        out["media"].append({"name": name, "sigma_a": sa, "sigma_s": ss, "mean": m.tolist(), "stderr": se.tolist(),
+                             "seconds": time.time() - t0})
+        print(f"{name}: {m} ± {se} ({time.time() - t0:.1f} s)", flush=True)
+    with open(sys.argv[1], "w") as f:
+        json.dump(out, f, indent=1)
+
+
+if __name__ == "__main__":
+    main()

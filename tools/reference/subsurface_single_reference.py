@@ -13,13 +13,15 @@ Writes, per medium, the mean and standard error of that difference (independent 
 Needs mitsuba==3.9.1 and numpy (tools/reference/README.md).
 """
 import json
+import os
 import sys
 import time
 
 import numpy as np
 import mitsuba as mi
 
-mi.set_variant("llvm_ad_rgb")
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from subsurface_reference import scene  # noqa: E402  (the same ball, sky and camera)
 
 MEDIA = [
     # name, sigma_a, sigma_s (inverse scene units, per channel alike), g
@@ -29,39 +31,12 @@ MEDIA = [
 ]
 PASSES, SPP = 16, 1024
 
-
-def scene(sigma_a, sigma_s, g, depth):
-    st = sigma_a + sigma_s
-    return mi.load_dict({
-        "type": "scene",
-        "integrator": {"type": "volpath", "max_depth": depth, "rr_depth": 1000},
-        "sensor": {
-            "type": "perspective", "fov": 4, "fov_axis": "y",
-            "to_world": mi.ScalarTransform4f().look_at(origin=[0, 0, 6], target=[0, 0, 0], up=[0, 1, 0]),
-            "film": {"type": "hdrfilm", "width": 8, "height": 8, "rfilter": {"type": "box"}},
-            "sampler": {"type": "independent", "sample_count": SPP},
-        },
-        "sky": {"type": "constant", "radiance": {"type": "rgb", "value": [1, 1, 1]}},
-        "ball": {
-            "type": "sphere", "radius": 1,
-            "bsdf": {"type": "dielectric", "int_ior": 1.3, "ext_ior": 1.0},
-            "interior": {
-                "type": "homogeneous",
-                "sigma_t": {"type": "rgb", "value": [1, 1, 1]},
-                "scale": float(st),
-                "albedo": {"type": "rgb", "value": [sigma_s / st] * 3},
-                "phase": {"type": "hg", "g": g},
-            },
-        },
-    })
-
-
 out = {"integrator": "mitsuba 3.9.1 volpath, max_depth 4 minus 3", "passes": PASSES, "spp_per_pass": SPP,
        "media": []}
 for name, sa, ss, g in MEDIA:
     t0 = time.time()
     diffs = []
-    s4, s3 = scene(sa, ss, g, 4), scene(sa, ss, g, 3)
+    s4, s3 = (scene([sa] * 3, [ss] * 3, g=g, max_depth=d, spp=SPP) for d in (4, 3))
     for k in range(PASSES):
         m4 = np.array(mi.render(s4, seed=k), dtype=np.float64)[..., :3].mean()
         m3 = np.array(mi.render(s3, seed=1000 + k), dtype=np.float64)[..., :3].mean()

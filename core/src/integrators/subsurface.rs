@@ -16,6 +16,7 @@ use super::shading::Shading;
 use crate::geometry::{Ray, SurfacePoint};
 use crate::materials::diffusion::hg;
 use crate::materials::Subsurface;
+use crate::math::exp_rgb;
 use crate::rng::Rng;
 use crate::scene::Scene;
 use crate::Rgb;
@@ -106,11 +107,7 @@ pub fn single_scattering(
     // the light inside is Ft L cos θi / cos θt. It leaves ×Ft/η².
     let ft =
         (1.0 - m.reflectance(wo.z)) * (1.0 - m.reflectance(cos_i)) * cos_i / (cos_ti * eta * eta);
-    let tr = Rgb::new(
-        (-sigma_t.x * (s + si)).exp(),
-        (-sigma_t.y * (s + si)).exp(),
-        (-sigma_t.z * (s + si)).exp(),
-    );
+    let tr = exp_rgb(-sigma_t * (s + si));
     let light_pdf = if ls.delta { pmf } else { pmf * ls.pdf };
     m.sigma_s * tr * ls.li * (ft * phase / (pdf_s * light_pdf))
 }

@@ -20,8 +20,9 @@
 //! forms are the table's test (`table_matches_the_dipoles_closed_forms`).
 
 use super::fresnel::fresnel_dielectric;
-use crate::math::INV_PI;
+use crate::math::{exp_rgb, INV_PI};
 use crate::Rgb;
+use serde::{Deserialize, Serialize};
 
 /// The classical dipole of one medium (per RGB channel), in inverse scene units.
 #[derive(Clone, Debug, PartialEq)]
@@ -64,35 +65,33 @@ impl Dipole {
         let term = |z: Rgb| {
             let d = (Rgb::splat(r2) + z * z).powf(0.5);
             let s = self.sigma_tr * d;
-            z * (Rgb::ONE + s) * exp(-s) / (d * d * d)
+            z * (Rgb::ONE + s) * exp_rgb(-s) / (d * d * d)
         };
         self.alpha * (0.25 * INV_PI) * (term(self.zr) + term(self.zv))
     }
 
     /// ∫ Rd(r) 2πr dr = (α'/2) (e^(−σtr zr) + e^(−σtr zv)).
     pub fn rd_total(&self) -> Rgb {
-        0.5 * self.alpha * (exp(-self.sigma_tr * self.zr) + exp(-self.sigma_tr * self.zv))
+        0.5 * self.alpha * (exp_rgb(-self.sigma_tr * self.zr) + exp_rgb(-self.sigma_tr * self.zv))
     }
 
     /// ∫₀^ρ Rd(r) 2πr dr = (α'/2) Σ_z (e^(−σtr z) − z e^(−σtr d) / d), d = √(ρ² + z²).
     pub fn rd_disk(&self, rho2: f32) -> Rgb {
         let term = |z: Rgb| {
             let d = (Rgb::splat(rho2) + z * z).powf(0.5);
-            exp(-self.sigma_tr * z) - z * exp(-self.sigma_tr * d) / d
+            exp_rgb(-self.sigma_tr * z) - z * exp_rgb(-self.sigma_tr * d) / d
         };
         0.5 * self.alpha * (term(self.zr) + term(self.zv))
     }
 }
 
-fn exp(v: Rgb) -> Rgb {
-    Rgb::new(v.x.exp(), v.y.exp(), v.z.exp())
-}
-
-/// Where single scattering comes from.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Where single scattering comes from (a material's `single_scattering`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Single {
     /// Sampled toward the lights at each camera hit (`pm`); the profile is multiple
     /// scattering alone.
+    #[default]
     Lights,
     /// The profile's normal-incidence term, summed over the point cloud.
     Profile,
@@ -100,11 +99,15 @@ pub enum Single {
     None,
 }
 
-/// Which multiple-scattering model a profile tabulates.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Which multiple-scattering model a profile tabulates (a material's `profile`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Model {
-    Dipole,
+    /// Photon beam diffusion (Habel et al. 2013).
+    #[default]
     Beam,
+    /// The classical dipole (Jensen et al. 2001).
+    Dipole,
 }
 
 /// One channel's medium, in inverse scene units (σs unreduced; g the phase function's
@@ -151,43 +154,35 @@ impl Profile {
         }
     }
 
+    fn each(&self, f: impl Fn(&Channel) -> f32) -> Rgb {
+        Rgb::new(
+            f(&self.channels[0]),
+            f(&self.channels[1]),
+            f(&self.channels[2]),
+        )
+    }
+
     /// Rd(r), r² = `r2`: at the grid's first point inside it, zero past its last.
     pub fn rd(&self, r2: f32) -> Rgb {
         let ln_r = 0.5 * r2.max(1e-37).ln();
-        Rgb::new(
-            self.channels[0].rd(ln_r),
-            self.channels[1].rd(ln_r),
-            self.channels[2].rd(ln_r),
-        )
+        self.each(|c| c.rd(ln_r))
     }
 
     /// ∫₀^ρ Rd(r) 2πr dr, ρ² = `rho2`: what a disk of radius ρ around the entry point sends out
     /// per unit flux entering.
     pub fn rd_disk(&self, rho2: f32) -> Rgb {
         let ln_r = 0.5 * rho2.max(1e-37).ln();
-        Rgb::new(
-            self.channels[0].disk(ln_r),
-            self.channels[1].disk(ln_r),
-            self.channels[2].disk(ln_r),
-        )
+        self.each(|c| c.disk(ln_r))
     }
 
     /// ∫ Rd(r) 2πr dr: the medium's total diffuse reflectance at normal incidence.
     pub fn rd_total(&self) -> Rgb {
-        Rgb::new(
-            self.channels[0].total,
-            self.channels[1].total,
-            self.channels[2].total,
-        )
+        self.each(|c| c.total)
     }
 
     /// ∫ Rss(r) 2πr dr: single scattering's share at normal incidence, tabulated or not.
     pub fn single_total(&self) -> Rgb {
-        Rgb::new(
-            self.channels[0].single_total,
-            self.channels[1].single_total,
-            self.channels[2].single_total,
-        )
+        self.each(|c| c.single_total)
     }
 }
 

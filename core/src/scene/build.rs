@@ -264,22 +264,14 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
                     "the medium must scatter or absorb in every channel (σa + σs′ > 0)",
                 ));
             }
-            let model = match profile {
-                DiffusionProfile::Beam => crate::materials::diffusion::Model::Beam,
-                DiffusionProfile::Dipole => crate::materials::diffusion::Model::Dipole,
-            };
             Material::Subsurface(Box::new(crate::materials::Subsurface::new(
                 ior,
                 rough,
                 sa,
                 ss,
                 g,
-                model,
-                match single_scattering {
-                    SingleScattering::Lights => crate::materials::diffusion::Single::Lights,
-                    SingleScattering::Profile => crate::materials::diffusion::Single::Profile,
-                    SingleScattering::None => crate::materials::diffusion::Single::None,
-                },
+                *profile,
+                *single_scattering,
             )))
         }
         MaterialDesc::Phong { kd, ks, exponent } => {

@@ -344,35 +344,11 @@ pub enum MaterialDesc {
         scale: Option<f32>,
         /// The multiple-scattering profile.
         #[serde(default, skip_serializing_if = "is_default")]
-        profile: DiffusionProfile,
+        profile: crate::materials::diffusion::Model,
         /// Where single scattering comes from.
         #[serde(default, skip_serializing_if = "is_default")]
-        single_scattering: SingleScattering,
+        single_scattering: crate::materials::diffusion::Single,
     },
-}
-
-/// A translucent material's multiple-scattering model (materials/diffusion.rs).
-#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum DiffusionProfile {
-    /// Photon beam diffusion (Habel et al. 2013).
-    #[default]
-    Beam,
-    /// The classical dipole (Jensen et al. 2001).
-    Dipole,
-}
-
-/// A translucent material's single scattering (materials/diffusion.rs).
-#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
-#[serde(rename_all = "snake_case")]
-pub enum SingleScattering {
-    /// Sampled toward the lights at each camera hit.
-    #[default]
-    Lights,
-    /// The profile's normal-incidence term, over the point cloud.
-    Profile,
-    /// Not added.
-    None,
 }
 
 fn is_default<T: Default + PartialEq>(v: &T) -> bool {
