@@ -40,37 +40,11 @@ pub(crate) fn check_limits(
             r.spp, l.max_spp
         ));
     }
-    match &r.integrator {
-        IntegratorSettings::Pm(pm) => {
-            let ps = &pm.photons;
-            let photons = ps.global_photons as u64 + ps.caustic_photons as u64;
-            if photons > l.max_photons {
-                return Err(format!(
-                    "{photons} photons exceed the limit of {}",
-                    l.max_photons
-                ));
-            }
-            if ps.gather_rays > l.max_gather_rays {
-                return Err(format!(
-                    "render.integrator.pm.gather_rays {} exceeds the limit of {}",
-                    ps.gather_rays, l.max_gather_rays
-                ));
-            }
-        }
-        IntegratorSettings::Ppm(p) => {
-            if p.photons as u64 > l.max_photons {
-                return Err(format!(
-                    "{} photons per iteration exceed the limit of {}",
-                    p.photons, l.max_photons
-                ));
-            }
-        }
-        IntegratorSettings::Pt(_)
-        | IntegratorSettings::Lt(_)
-        | IntegratorSettings::Bpt(_)
-        | IntegratorSettings::Bpm(_)
-        | IntegratorSettings::Vcm(_) => {}
-    }
+    r.integrator
+        .check_limits(&photonfarm_core::integrators::registry::IntegratorLimits {
+            max_photons: l.max_photons,
+            max_gather_rays: l.max_gather_rays,
+        })?;
     if r.tile_size > 256 {
         return Err(format!(
             "render.tile_size {} exceeds 256 (tile replies must stay below the message limit)",

@@ -219,8 +219,7 @@ mod tests {
         );
         let desc = parse(&src, "t").unwrap();
         let scene = build(&desc, "t", &DirAssets(".".into())).unwrap();
-        let mut pm = crate::scene::format::IntegratorDesc::default();
-        let ps = PhotonSettings::from_desc(pm.pm_mut().unwrap(), &scene);
+        let ps = PhotonSettings::from_desc(&Default::default(), &scene);
         (scene, ps, desc.render.effects)
     }
 

@@ -17,6 +17,7 @@ pub mod path;
 pub mod photon;
 pub mod rng;
 pub mod scene;
+pub mod shading;
 pub mod texture;
 
 pub use glam::Vec3;

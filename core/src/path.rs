@@ -11,11 +11,11 @@
 //! scattering), which bidirectional methods need for their MIS weights.
 
 use crate::geometry::Ray;
-use crate::integrators::shading::Shading;
 use crate::materials::TransportMode;
 use crate::math::luminance;
 use crate::rng::Rng;
 use crate::scene::{Intersection, Scene};
+use crate::shading::Shading;
 use crate::Rgb;
 use glam::Vec3;
 

@@ -49,12 +49,15 @@ fn bits(img: &[Rgb]) -> Vec<[u32; 3]> {
 
 fn integrators() -> [IntegratorDesc; 2] {
     [
-        IntegratorDesc::Pm(PmDesc {
-            photons: 20_000,
-            caustic_photons: 10_000,
-            ..Default::default()
-        }),
-        IntegratorDesc::Pt(Default::default()),
+        IntegratorDesc::new(
+            "pm",
+            &PmDesc {
+                photons: 20_000,
+                caustic_photons: 10_000,
+                ..Default::default()
+            },
+        ),
+        IntegratorDesc::named("pt").unwrap(),
     ]
 }
 
@@ -98,7 +101,7 @@ fn the_twin_comparison_sees_the_node_order() {
         [-0.5, 0.0, 0.0, -0.1875],
         [0.0, 0.0, 0.0, 1.0],
     ]);
-    let pt = IntegratorDesc::Pt(Default::default());
+    let pt = IntegratorDesc::named("pt").unwrap();
     assert!(bits(&image(&twin, &dir, &pt)) != bits(&image(&swapped, &dir, &pt)));
 }
 
@@ -268,7 +271,7 @@ fn a_mirrored_one_sided_lamp_still_faces_down() {
         let img = image(
             &d,
             path.parent().unwrap(),
-            &IntegratorDesc::Pt(Default::default()),
+            &IntegratorDesc::named("pt").unwrap(),
         );
         img.iter().map(|c| c.element_sum() as f64).sum::<f64>() / img.len() as f64
     };

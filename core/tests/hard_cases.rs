@@ -12,7 +12,6 @@ mod hard_cases {
     use photonfarm_core::film::TileStats;
     use photonfarm_core::geometry::Ray;
     use photonfarm_core::image_io::{mean, rmse, rmse_clamped};
-    use photonfarm_core::integrators::PreparedData;
     use photonfarm_core::math::sample_uniform_sphere;
     use photonfarm_core::photon::kdtree::KdTree;
     use photonfarm_core::photon::record::Photon;
@@ -37,7 +36,7 @@ mod hard_cases {
     /// light only, and checks the film's guarantees.
     fn run(d: &SceneDesc, photons: bool) -> Out {
         let d = if photons { d.clone() } else { direct_only(d) };
-        let (out, prepared, _) = render_pipeline(&d, d.render.spp);
+        let (out, mut prepared, _) = render_pipeline(&d, d.render.spp);
         let px = out.film.pixels();
         assert!(
             px.iter().all(|p| p.is_finite() && p.min_element() >= 0.0),
@@ -47,18 +46,21 @@ mod hard_cases {
         // The same scene by every other integrator: the film's guarantees hold for each.
         use photonfarm_core::scene::format::IntegratorDesc;
         for (name, integrator) in [
-            ("pt", IntegratorDesc::Pt(Default::default())),
-            ("lt", IntegratorDesc::Lt(Default::default())),
+            ("pt", IntegratorDesc::named("pt").unwrap()),
+            ("lt", IntegratorDesc::named("lt").unwrap()),
             (
                 "ppm",
-                IntegratorDesc::Ppm(photonfarm_core::scene::format::PpmDesc {
-                    photons: 2000,
-                    ..Default::default()
-                }),
+                IntegratorDesc::new(
+                    "ppm",
+                    &photonfarm_core::scene::format::PpmDesc {
+                        photons: 2000,
+                        ..Default::default()
+                    },
+                ),
             ),
-            ("bpt", IntegratorDesc::Bpt(Default::default())),
-            ("bpm", IntegratorDesc::Bpm(Default::default())),
-            ("vcm", IntegratorDesc::Vcm(Default::default())),
+            ("bpt", IntegratorDesc::named("bpt").unwrap()),
+            ("bpm", IntegratorDesc::named("bpm").unwrap()),
+            ("vcm", IntegratorDesc::named("vcm").unwrap()),
         ] {
             let mut other = d.clone();
             other.render.integrator = integrator;
@@ -74,7 +76,7 @@ mod hard_cases {
                 o.stats.rejected_samples, 0,
                 "{name}: the film rejected samples"
             );
-            if let Some(v) = &report.vcm {
+            if let Some(v) = report.get::<photonfarm_core::integrators::vcm::VcmReport>() {
                 assert_eq!(
                     v.rejected, 0,
                     "{name}: rejected light-tracing contributions"
@@ -86,7 +88,7 @@ mod hard_cases {
                     ))
                 );
             }
-            if let Some(lt) = report.lt {
+            if let Some(lt) = report.get::<photonfarm_core::integrators::lt::LtReport>() {
                 assert_eq!(lt.rejected, 0, "lt: rejected light-path contributions");
                 assert!(
                     prepared.add_light_image(&mut photonfarm_core::film::Film::new(
@@ -96,13 +98,13 @@ mod hard_cases {
                 );
             }
         }
-        let PreparedData::Pm(data) = prepared.data else {
+        let Some(data) = prepared.data_as_mut::<photonfarm_core::integrators::pm::PmData>() else {
             panic!("not pm data")
         };
         Out {
             px,
             stats: out.stats,
-            maps: data.maps,
+            maps: data.maps.take(),
         }
     }
 
@@ -779,7 +781,7 @@ mod hard_cases {
         );
         pm(&mut d).photons = 20_000;
         let s = scene(&d);
-        let ps = PhotonSettings::from_desc(pm(&mut d), &s);
+        let ps = PhotonSettings::from_desc(&pm(&mut d), &s);
         let t = std::time::Instant::now();
         let pass = shoot_maps(&s, &ps, 0, d.render.max_depth);
         assert!(
@@ -1087,19 +1089,22 @@ mod hard_cases {
         use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
         vec![
             ("pm", base.render.integrator.clone(), true),
-            ("pt", IntegratorDesc::Pt(Default::default()), false),
-            ("lt", IntegratorDesc::Lt(Default::default()), false),
+            ("pt", IntegratorDesc::named("pt").unwrap(), false),
+            ("lt", IntegratorDesc::named("lt").unwrap(), false),
             (
                 "ppm",
-                IntegratorDesc::Ppm(PpmDesc {
-                    photons: 20_000,
-                    ..Default::default()
-                }),
+                IntegratorDesc::new(
+                    "ppm",
+                    &PpmDesc {
+                        photons: 20_000,
+                        ..Default::default()
+                    },
+                ),
                 true,
             ),
-            ("bpt", IntegratorDesc::Bpt(Default::default()), false),
-            ("bpm", IntegratorDesc::Bpm(Default::default()), true),
-            ("vcm", IntegratorDesc::Vcm(Default::default()), true),
+            ("bpt", IntegratorDesc::named("bpt").unwrap(), false),
+            ("bpm", IntegratorDesc::named("bpm").unwrap(), true),
+            ("vcm", IntegratorDesc::named("vcm").unwrap(), true),
         ]
     }
 

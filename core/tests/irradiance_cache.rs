@@ -5,11 +5,11 @@ mod common;
 use common::*;
 use glam::Vec3;
 use photonfarm_core::geometry::Ray;
-use photonfarm_core::integrators::shading::Shading;
 use photonfarm_core::photon::irradiance_cache::{gather_irradiance, IcSettings, IrradianceCache};
 use photonfarm_core::photon::{PhotonMaps, PhotonSettings};
 use photonfarm_core::scene::format::{PmDesc, SceneDesc};
 use photonfarm_core::scene::Scene;
+use photonfarm_core::shading::Shading;
 
 /// A floor (rotated by `tilt_deg` about the z axis through the origin) under a uniform white
 /// sky, with a black block at x ∈ [0.3, 1.3] standing on it: E on the floor is π times the
@@ -125,7 +125,7 @@ fn gradients_reduce_interpolation_error_under_a_grazing_point_light() {
     let desc: SceneDesc = serde_json::from_str(src).unwrap();
     let s = scene(&desc);
     let (prepared, _) = photonfarm_core::integrators::prepare(&s, &settings(&desc, &s), 0);
-    let photonfarm_core::integrators::PreparedData::Pm(d) = &prepared.data else {
+    let Some(d) = prepared.data_as::<photonfarm_core::integrators::pm::PmData>() else {
         panic!("pm")
     };
     let maps = d.maps.as_ref().expect("maps");
@@ -208,7 +208,7 @@ fn leaks(name: &str, ablate: impl Fn(&mut IcSettings)) -> (usize, usize) {
     pm(&mut desc).photons = 50_000;
     let s = scene(&desc);
     let (prepared, _) = photonfarm_core::integrators::prepare(&s, &settings(&desc, &s), 0);
-    let photonfarm_core::integrators::PreparedData::Pm(d) = &prepared.data else {
+    let Some(d) = prepared.data_as::<photonfarm_core::integrators::pm::PmData>() else {
         panic!("pm")
     };
     let maps = d.maps.as_ref().unwrap();

@@ -14,13 +14,13 @@ mod common;
 use common::*;
 use glam::{Vec2, Vec3};
 use photonfarm_core::integrators::mis::{MisFactors, SubpathMis};
-use photonfarm_core::integrators::shading::Shading;
-use photonfarm_core::integrators::vcm::{self, Mode, Prev};
+use photonfarm_core::integrators::vcm::{self, Mode, Prev, VcmSettings};
 use photonfarm_core::light::Light;
 use photonfarm_core::materials::TransportMode;
 use photonfarm_core::path::{walk, Event, PathVertex, Step, Walk};
 use photonfarm_core::rng::{Domain, Rng};
 use photonfarm_core::scene::{Intersection, Scene};
+use photonfarm_core::shading::Shading;
 use photonfarm_core::Rgb;
 
 /// A camera walk's leading non-specular vertices (camera order), at most `max`, and the lens
@@ -227,12 +227,11 @@ fn weights_of_all_strategies_sum_to_one() {
 fn strategies_rendered_alone_add_up_to_the_full_image() {
     use photonfarm_core::integrators::render_progressive;
     use photonfarm_core::integrators::vcm::Strategies;
-    use photonfarm_core::integrators::IntegratorSettings as IS;
     use photonfarm_core::scene::format::IntegratorDesc;
     for integrator in [
-        IntegratorDesc::Bpt(Default::default()),
-        IntegratorDesc::Bpm(Default::default()),
-        IntegratorDesc::Vcm(Default::default()),
+        IntegratorDesc::named("bpt").unwrap(),
+        IntegratorDesc::named("bpm").unwrap(),
+        IntegratorDesc::named("vcm").unwrap(),
     ] {
         let mut d = bundled("cornell-spheres.json", 24);
         d.render.integrator = integrator;
@@ -241,10 +240,7 @@ fn strategies_rendered_alone_add_up_to_the_full_image() {
         let base = settings(&d, &s);
         let render = |mask: Strategies| {
             let mut st = base.clone();
-            match &mut st.integrator {
-                IS::Bpt(v) | IS::Bpm(v) | IS::Vcm(v) => v.strategies = mask,
-                _ => unreachable!(),
-            }
+            assert!(st.update_integrator(|v: &mut VcmSettings| v.strategies = mask));
             render_progressive(&s, &st, &|done, _| done >= 2)
                 .output
                 .film

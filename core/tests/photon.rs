@@ -6,7 +6,7 @@ use common::*;
 use glam::Vec3;
 use photonfarm_core::image_io::{mean, read_exr, rmse_clamped};
 use photonfarm_core::integrators::pm::PmData;
-use photonfarm_core::integrators::{Prepared, PreparedData};
+use photonfarm_core::integrators::Prepared;
 use photonfarm_core::photon::{shoot_maps, PhotonMaps, PhotonSettings};
 use photonfarm_core::scene::format::SceneDesc;
 use photonfarm_core::scene::parse;
@@ -20,7 +20,7 @@ fn photon_render(d: &SceneDesc, spp: u32) -> (Vec<Rgb>, Prepared) {
 }
 
 fn pm_data(p: &Prepared) -> &PmData {
-    let PreparedData::Pm(d) = &p.data else {
+    let Some(d) = p.data_as::<photonfarm_core::integrators::pm::PmData>() else {
         panic!("not pm data")
     };
     d
@@ -68,7 +68,7 @@ fn stored_flux_matches_geometric_series() {
     for rho in [0.3f32, 0.8] {
         let d = furnace(rho);
         let s = scene(&d);
-        let mut ps = PhotonSettings::from_desc(pm(&mut d.clone()), &s);
+        let mut ps = PhotonSettings::from_desc(&pm(&mut d.clone()), &s);
         ps.global_photons = 100_000;
         let pass = shoot_maps(&s, &ps, 1, u32::MAX);
         let sum: Rgb = pass.global.iter().map(|p| p.flux()).sum();
@@ -96,7 +96,7 @@ fn photon_depths_follow_the_truncated_geometric_series() {
     let rho = 0.8f32;
     let d = furnace(rho);
     let s = scene(&d);
-    let mut ps = PhotonSettings::from_desc(pm(&mut d.clone()), &s);
+    let mut ps = PhotonSettings::from_desc(&pm(&mut d.clone()), &s);
     ps.global_photons = 100_000;
     let max_depth = 4;
     let pass = shoot_maps(&s, &ps, 1, max_depth);
@@ -167,7 +167,7 @@ fn glass_sphere_focuses_a_caustic() {
     let mut desc = bundled("cornell-spheres.json", 32);
     pm(&mut desc).caustic_photons = 50_000;
     let s = scene(&desc);
-    let mut ps = PhotonSettings::from_desc(pm(&mut desc), &s);
+    let mut ps = PhotonSettings::from_desc(&pm(&mut desc), &s);
     ps.global_photons = 0;
     photonfarm_core::effects::analyze(&s, &mut ps, 8, desc.render.effects);
     assert_eq!(ps.caustic_photons, 50_000);

@@ -142,9 +142,12 @@ fn caustic_map(emission: Emission, budget: usize, seed: u64) -> (f64, (f64, f64)
     let total = total_flux(&photons, stats.emitted);
     let mut settings = settings(&desc, &s);
     settings.spp = 4;
-    let pm = settings.pm_mut().unwrap();
-    pm.photons.gather_rays = 0;
-    pm.terms = Terms::CAUSTIC;
+    assert!(
+        settings.update_integrator(|pm: &mut photonfarm_core::integrators::pm::PmSettings| {
+            pm.photons.gather_rays = 0;
+            pm.terms = Terms::CAUSTIC;
+        })
+    );
     let prepared = pm_prepared(&settings, Vec::new(), photons);
     let img = render_image(&s, &prepared, &|| {}).film.pixels();
     (stats.yield_fraction(), total, img)

@@ -255,7 +255,7 @@ fn max_depth_bounds_photon_paths_as_mitsuba_bounds_its_paths() {
     desc.render.max_depth = 2;
     let mut pt_desc = desc.clone();
     pt_desc.render.integrator =
-        photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
+        photonfarm_core::scene::format::IntegratorDesc::named("pt").unwrap();
     assert_matches(
         "cornell-box, max_depth 2 (pt)",
         &ours(&pt_desc, 16, 8),
@@ -280,7 +280,7 @@ fn pt_matches_mitsuba() {
     ] {
         let mut desc = bundled(&format!("{name}.json"), RES);
         desc.render.integrator =
-            photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
+            photonfarm_core::scene::format::IntegratorDesc::named("pt").unwrap();
         desc.render.max_depth = 64;
         let ours = ours(&desc, spp, 8);
         assert_matches(&format!("{name} (pt)"), &ours, &reference(name, None));
@@ -308,7 +308,7 @@ fn lt_matches_mitsuba() {
     ] {
         let mut desc = bundled(&format!("{name}.json"), RES);
         desc.render.integrator =
-            photonfarm_core::scene::format::IntegratorDesc::Lt(Default::default());
+            photonfarm_core::scene::format::IntegratorDesc::named("lt").unwrap();
         desc.render.max_depth = 64;
         let keep = blocks_where(&scene(&desc), |m| !m.is_some_and(|m| m.is_delta()));
         let ours = ours(&desc, spp, seeds);
@@ -372,7 +372,7 @@ fn bpt_matches_mitsuba() {
     ] {
         let mut desc = bundled(&format!("{name}.json"), RES);
         desc.render.integrator =
-            photonfarm_core::scene::format::IntegratorDesc::Bpt(Default::default());
+            photonfarm_core::scene::format::IntegratorDesc::named("bpt").unwrap();
         desc.render.max_depth = 64;
         let ours = ours(&desc, spp, 8);
         assert_matches(&format!("{name} (bpt)"), &ours, &reference(name, None));
@@ -395,9 +395,9 @@ fn thin_lens_matches_mitsuba() {
         None,
     );
     for (name, integrator) in [
-        ("pt", IntegratorDesc::Pt(Default::default())),
-        ("lt", IntegratorDesc::Lt(Default::default())),
-        ("bpt", IntegratorDesc::Bpt(Default::default())),
+        ("pt", IntegratorDesc::named("pt").unwrap()),
+        ("lt", IntegratorDesc::named("lt").unwrap()),
+        ("bpt", IntegratorDesc::named("bpt").unwrap()),
     ] {
         let mut desc = bundled("cornell-box.json", RES);
         desc.camera.aperture_radius = 0.12;
@@ -428,9 +428,9 @@ fn environment_map_matches_mitsuba() {
     use photonfarm_core::scene::format::IntegratorDesc;
     let reference = reference_file("sky", "mitsuba-128.exr", "mitsuba-128.exr.json", None);
     for (name, integrator) in [
-        ("pt", IntegratorDesc::Pt(Default::default())),
-        ("lt", IntegratorDesc::Lt(Default::default())),
-        ("bpt", IntegratorDesc::Bpt(Default::default())),
+        ("pt", IntegratorDesc::named("pt").unwrap()),
+        ("lt", IntegratorDesc::named("lt").unwrap()),
+        ("bpt", IntegratorDesc::named("bpt").unwrap()),
     ] {
         let mut desc = data_scene("sky");
         desc.render.integrator = integrator;
@@ -480,7 +480,7 @@ fn xml_scenes_match_mitsuba() {
         absolute_assets(&mut desc, &data_dir().join(dir));
         assert_eq!((desc.camera.width, desc.camera.height), (RES, RES));
         desc.render.integrator =
-            photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
+            photonfarm_core::scene::format::IntegratorDesc::named("pt").unwrap();
         let reference = reference_file(
             dir,
             &format!("{file}.mitsuba.exr"),
@@ -551,10 +551,13 @@ fn assert_consistent(
 fn ppm_error_and_bias_fall_as_iterations_grow() {
     use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
     let mut desc = bundled("cornell-box.json", RES);
-    desc.render.integrator = IntegratorDesc::Ppm(PpmDesc {
-        photons: 50_000,
-        ..Default::default()
-    });
+    desc.render.integrator = IntegratorDesc::new(
+        "ppm",
+        &PpmDesc {
+            photons: 50_000,
+            ..Default::default()
+        },
+    );
     desc.render.spp = 4;
     assert_consistent("cornell-box", &desc, &[1, 4, 16], (0.5, 0.67));
 }
@@ -567,8 +570,8 @@ fn bpm_and_vcm_error_and_bias_fall_as_iterations_grow() {
     use photonfarm_core::scene::format::IntegratorDesc;
     for name in ["cornell-spheres", "cornell-box"] {
         for integrator in [
-            IntegratorDesc::Bpm(Default::default()),
-            IntegratorDesc::Vcm(Default::default()),
+            IntegratorDesc::named("bpm").unwrap(),
+            IntegratorDesc::named("vcm").unwrap(),
         ] {
             let mut desc = bundled(&format!("{name}.json"), RES);
             desc.render.integrator = integrator;

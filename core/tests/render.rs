@@ -214,7 +214,7 @@ fn emitter_box_test_never_misses_an_emitter() {
 fn light_tracing_is_bit_identical_for_any_thread_count() {
     use photonfarm_core::integrators::Prepared;
     let mut d = bundled("cornell-box.json", 32);
-    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Lt(Default::default());
+    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::named("lt").unwrap();
     let lt = |d: &photonfarm_core::scene::format::SceneDesc| render_pipeline(d, 2).0.film.pixels();
     let one = pool(1).install(|| lt(&d));
     let two = pool(2).install(|| lt(&d));
@@ -244,10 +244,13 @@ fn progressive_render_is_bit_identical_for_any_thread_count() {
     use photonfarm_core::integrators::render_progressive;
     use photonfarm_core::scene::format::{IntegratorDesc, PpmDesc};
     let mut d = bundled("cornell-spheres.json", 32);
-    d.render.integrator = IntegratorDesc::Ppm(PpmDesc {
-        photons: 5000,
-        ..Default::default()
-    });
+    d.render.integrator = IntegratorDesc::new(
+        "ppm",
+        &PpmDesc {
+            photons: 5000,
+            ..Default::default()
+        },
+    );
     d.render.spp = 2;
     let s = scene(&d);
     let st = settings(&d, &s);
@@ -275,10 +278,10 @@ fn bidirectional_renders_are_bit_identical_for_any_thread_count() {
     use photonfarm_core::integrators::{render_progressive, Prepared};
     use photonfarm_core::scene::format::IntegratorDesc;
     for (integrator, lens) in [
-        (IntegratorDesc::Bpt(Default::default()), 0.0),
-        (IntegratorDesc::Bpm(Default::default()), 0.0),
-        (IntegratorDesc::Vcm(Default::default()), 0.0),
-        (IntegratorDesc::Vcm(Default::default()), 0.1),
+        (IntegratorDesc::named("bpt").unwrap(), 0.0),
+        (IntegratorDesc::named("bpm").unwrap(), 0.0),
+        (IntegratorDesc::named("vcm").unwrap(), 0.0),
+        (IntegratorDesc::named("vcm").unwrap(), 0.1),
     ] {
         let mut d = bundled("cornell-spheres.json", 24);
         d.render.integrator = integrator;

@@ -67,21 +67,24 @@ fn run(desc: &SceneDesc, iterations: u32) -> (Vec<DVec3>, Vec<DVec3>) {
 fn merging_integrators_agree_on_the_sds_scene() {
     let base = bundled("sds-lamp.json", RES);
     let mut vcm = base.clone();
-    vcm.render.integrator = IntegratorDesc::Vcm(Default::default());
+    vcm.render.integrator = IntegratorDesc::named("vcm").unwrap();
     vcm.render.spp = 1;
     let mut ppm = base.clone();
     // ppm's default radius (20 photons per disk on average) darkens the box's corners by ~4%
     // at this length of run; vcm's default r₁ (1% of the diagonal) for both.
-    ppm.render.integrator = IntegratorDesc::Ppm(PpmDesc {
-        photons: 50_000,
-        radius: Some(0.035),
-        ..Default::default()
-    });
+    ppm.render.integrator = IntegratorDesc::new(
+        "ppm",
+        &PpmDesc {
+            photons: 50_000,
+            radius: Some(0.035),
+            ..Default::default()
+        },
+    );
     ppm.render.spp = 4;
     let mut pm = base.clone();
     pm.render.spp = 64;
     let mut pt = base.clone();
-    pt.render.integrator = IntegratorDesc::Pt(Default::default());
+    pt.render.integrator = IntegratorDesc::named("pt").unwrap();
     pt.render.spp = 64;
     let results = [
         ("vcm", run(&vcm, 64)),

@@ -6,19 +6,19 @@
 mod common;
 use common::*;
 use photonfarm_core::film::{tiles, Film};
-use photonfarm_core::integrators::{prepare, render_tile, Prepared, PreparedData};
+use photonfarm_core::integrators::{prepare, render_tile, Prepared};
 use photonfarm_core::materials::diffusion::{Dipole, Model, Single};
 use photonfarm_core::materials::{Material, Subsurface};
 use photonfarm_core::photon::subsurface::INNER_POINTS;
 use photonfarm_core::rng::{Domain, Rng};
-use photonfarm_core::scene::format::{IntegratorDesc, SceneDesc};
+use photonfarm_core::scene::format::SceneDesc;
 use photonfarm_core::scene::parse;
 use photonfarm_core::Rgb;
 
 fn subsurface_scene(res: u32) -> SceneDesc {
     let mut d = bundled("subsurface.json", res);
     d.render.spp = 2;
-    if let IntegratorDesc::Pm(p) = &mut d.render.integrator {
+    if let Some(mut p) = d.render.integrator.pm_mut() {
         p.photons = 50_000;
         p.subsurface_points = 8_000;
     }
@@ -32,7 +32,7 @@ fn the_hierarchy_matches_the_brute_force_sum() {
     let d = subsurface_scene(16);
     let s = scene(&d);
     let (prepared, _) = prepare(&s, &settings(&d, &s), 0);
-    let PreparedData::Pm(pm) = &prepared.data else {
+    let Some(pm) = prepared.data_as::<photonfarm_core::integrators::pm::PmData>() else {
         panic!("pm")
     };
     let maps = pm.maps.as_ref().unwrap();
@@ -147,7 +147,7 @@ fn subsurface_renders_are_bit_identical_through_the_wire_and_threads() {
     let one = image(&prepared, 1);
     assert_eq!(one, image(&prepared, 3));
     assert_eq!(one, image(&back, 2));
-    let PreparedData::Pm(pm) = &back.data else {
+    let Some(pm) = back.data_as::<photonfarm_core::integrators::pm::PmData>() else {
         panic!("pm")
     };
     assert_eq!(pm.subsurface.len(), 2);

@@ -46,14 +46,17 @@ fn a_grey_texture_renders_as_its_grey_for_every_integrator() {
     );
     for integrator in [
         None,
-        Some(IntegratorDesc::Pt(Default::default())),
-        Some(IntegratorDesc::Lt(Default::default())),
-        Some(IntegratorDesc::Ppm(PpmDesc {
-            photons: 20_000,
-            ..Default::default()
-        })),
-        Some(IntegratorDesc::Bpt(Default::default())),
-        Some(IntegratorDesc::Vcm(Default::default())),
+        Some(IntegratorDesc::named("pt").unwrap()),
+        Some(IntegratorDesc::named("lt").unwrap()),
+        Some(IntegratorDesc::new(
+            "ppm",
+            &PpmDesc {
+                photons: 20_000,
+                ..Default::default()
+            },
+        )),
+        Some(IntegratorDesc::named("bpt").unwrap()),
+        Some(IntegratorDesc::named("vcm").unwrap()),
     ] {
         let run = |d: &SceneDesc| {
             let mut d = d.clone();

@@ -4,7 +4,10 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use photonfarm_core::image_io;
-use photonfarm_core::integrators::pm::Terms;
+use photonfarm_core::integrators::lt::LtReport;
+use photonfarm_core::integrators::pm::{PmDesc, PmReport, PmSettings, Terms};
+use photonfarm_core::integrators::ppm::PpmReport;
+use photonfarm_core::integrators::vcm::VcmReport;
 use photonfarm_core::integrators::{prepare, render_image, RenderSettings};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -43,7 +46,7 @@ pub struct RenderArgs {
     /// (progressive photon mapping: a fresh map per iteration, shrinking radius), bpt
     /// (bidirectional path tracing), bpm (bidirectional photon mapping: merging at every
     /// camera vertex) or vcm (vertex connection and merging: bpt and bpm in one MIS).
-    #[arg(long, value_parser = ["pm", "pt", "lt", "ppm", "bpt", "bpm", "vcm"])]
+    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(photonfarm_core::integrators::registry::names()))]
     pub integrator: Option<String>,
     /// Iterations of a progressive render (overrides render.iterations): independent light
     /// passes whose images average. With lt, ppm, bpt, bpm and vcm, --time instead runs
@@ -254,48 +257,25 @@ pub fn run(args: RenderArgs) -> Result<()> {
         }
         loaded.desc
     };
-    use photonfarm_core::scene::format::{
-        BptDesc, IntegratorDesc, LtDesc, PmDesc, PpmDesc, PtDesc, VcmDesc,
-    };
+    use photonfarm_core::integrators::registry;
+    use photonfarm_core::scene::format::{PpmDesc, VcmDesc};
     // A scene's spp is meant for its own integrator. bpt, bpm and vcm trace one light path per
     // camera sample and merge against all of an iteration's paths, so an iteration's cost grows
     // with the square of its spp: chosen on the command line, they take 1 spp per iteration
     // unless --spp says otherwise.
-    let bidirectional = |d: &IntegratorDesc| {
-        matches!(
-            d,
-            IntegratorDesc::Bpt(_) | IntegratorDesc::Bpm(_) | IntegratorDesc::Vcm(_)
-        )
-    };
-    let switched_to_bidirectional =
-        matches!(args.integrator.as_deref(), Some("bpt" | "bpm" | "vcm"))
-            && !bidirectional(&desc.render.integrator);
-    match args.integrator.as_deref() {
-        Some("pt") => desc.render.integrator = IntegratorDesc::Pt(PtDesc::default()),
-        Some("lt") => desc.render.integrator = IntegratorDesc::Lt(LtDesc::default()),
-        Some("bpt") => desc.render.integrator = IntegratorDesc::Bpt(BptDesc::default()),
-        Some("bpm") => {
-            desc.render.integrator = IntegratorDesc::Bpm(match &desc.render.integrator {
-                IntegratorDesc::Vcm(v) | IntegratorDesc::Bpm(v) => v.clone(),
-                _ => VcmDesc::default(),
-            })
-        }
-        Some("vcm") => {
-            desc.render.integrator = IntegratorDesc::Vcm(match &desc.render.integrator {
-                IntegratorDesc::Vcm(v) | IntegratorDesc::Bpm(v) => v.clone(),
-                _ => VcmDesc::default(),
-            })
-        }
-        Some("ppm") if !matches!(desc.render.integrator, IntegratorDesc::Ppm(_)) => {
-            desc.render.integrator = IntegratorDesc::Ppm(PpmDesc::default())
-        }
-        Some("pm") if desc.render.integrator.pm_mut().is_none() => {
-            desc.render.integrator = IntegratorDesc::Pm(PmDesc::default())
-        }
-        _ => {}
+    let per_sample = |name: &str| registry::lookup(name).is_some_and(|r| r.light_path_per_sample);
+    let switched_to_bidirectional = args
+        .integrator
+        .as_deref()
+        .is_some_and(|n| per_sample(n) && !per_sample(desc.render.integrator.name()));
+    if let Some(name) = args.integrator.as_deref() {
+        desc.render
+            .integrator
+            .switch_to(name)
+            .map_err(anyhow::Error::msg)?;
     }
-    if desc.render.integrator.pm_mut().is_none() {
-        let is_ppm = matches!(desc.render.integrator, IntegratorDesc::Ppm(_));
+    if desc.render.integrator.pm().is_none() {
+        let is_ppm = desc.render.integrator.params_as::<PpmDesc>().is_some();
         let pm_only = [
             ("--photons", args.photons.is_some() && !is_ppm),
             ("--caustic-photons", args.caustic_photons.is_some()),
@@ -319,39 +299,36 @@ pub fn run(args: RenderArgs) -> Result<()> {
             bail!("{flag} is a setting of pm (two-pass photon mapping); this render uses --integrator {name}");
         }
     }
-    match &mut desc.render.integrator {
-        IntegratorDesc::Ppm(p) => {
-            if let Some(r) = args.radius {
-                p.radius = Some(r);
-            }
-            if let Some(a) = args.alpha {
-                p.alpha = a;
-            }
-            if let Some(n) = args.photons {
-                p.photons = n;
-            }
+    let merges = desc.render.integrator.update::<PpmDesc>(|p| {
+        if let Some(r) = args.radius {
+            p.radius = Some(r);
         }
-        IntegratorDesc::Bpm(p) | IntegratorDesc::Vcm(p) => {
-            if let Some(r) = args.radius {
-                p.radius = Some(r);
-            }
-            if let Some(a) = args.alpha {
-                p.alpha = a;
-            }
+        if let Some(a) = args.alpha {
+            p.alpha = a;
         }
-        _ => {
-            if let Some((flag, _)) = [
-                ("--radius", args.radius.is_some()),
-                ("--alpha", args.alpha.is_some()),
-            ]
-            .iter()
-            .find(|(_, given)| *given)
-            {
-                bail!(
-                    "{flag} is a setting of the merging integrators (ppm, bpm, vcm); this render uses --integrator {}",
-                    desc.render.integrator.name()
-                );
-            }
+        if let Some(n) = args.photons {
+            p.photons = n;
+        }
+    }) || desc.render.integrator.update::<VcmDesc>(|p| {
+        if let Some(r) = args.radius {
+            p.radius = Some(r);
+        }
+        if let Some(a) = args.alpha {
+            p.alpha = a;
+        }
+    });
+    if !merges {
+        if let Some((flag, _)) = [
+            ("--radius", args.radius.is_some()),
+            ("--alpha", args.alpha.is_some()),
+        ]
+        .iter()
+        .find(|(_, given)| *given)
+        {
+            bail!(
+                "{flag} is a setting of the merging integrators (ppm, bpm, vcm); this render uses --integrator {}",
+                desc.render.integrator.name()
+            );
         }
     }
     if let Some(n) = args.iterations {
@@ -419,14 +396,14 @@ pub fn run(args: RenderArgs) -> Result<()> {
         Ok((scene, settings))
     })?;
     let scene_load_seconds = t0.elapsed().as_secs_f64();
-    if let Some(pm) = settings.pm_mut() {
+    settings.update_integrator::<PmSettings>(|pm| {
         pm.terms = match args.term.as_deref() {
             Some("direct") => Terms::DIRECT,
             Some("caustic") => Terms::CAUSTIC,
             Some("indirect") => Terms::INDIRECT,
             _ => Terms::ALL,
         };
-    }
+    });
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -434,35 +411,39 @@ pub fn run(args: RenderArgs) -> Result<()> {
     };
     // A time budget sizes the global map too (unless --photons says otherwise).
     let (mut budget_photons, mut budget_ic_rays) = (None, None);
-    if let (Some(seconds), Some(pm)) = (args.time, settings.pm_mut()) {
-        if args.photons.is_none() {
-            let n = photonfarm_core::integrators::budget::photons_for(
-                seconds,
-                pm.photons.global_photons as u32,
-            );
-            pm.photons.global_photons = n as usize;
-            budget_photons = Some(n);
-        }
-        if args.ic_rays.is_none() {
-            let n = photonfarm_core::integrators::budget::ic_rays_for(seconds, pm.photons.ic.rays);
-            pm.photons.ic.rays = n;
-            budget_ic_rays = Some(n);
-        }
-        // The caustic k from the caustic map itself (photon::bandwidth), unless given.
-        pm.photons.choose_caustic_k = args.caustic_k.is_none();
+    let is_pm = settings.integrator_as::<PmSettings>().is_some();
+    if let (Some(seconds), true) = (args.time, is_pm) {
+        settings.update_integrator::<PmSettings>(|pm| {
+            if args.photons.is_none() {
+                let n = photonfarm_core::integrators::budget::photons_for(
+                    seconds,
+                    pm.photons.global_photons as u32,
+                );
+                pm.photons.global_photons = n as usize;
+                budget_photons = Some(n);
+            }
+            if args.ic_rays.is_none() {
+                let n =
+                    photonfarm_core::integrators::budget::ic_rays_for(seconds, pm.photons.ic.rays);
+                pm.photons.ic.rays = n;
+                budget_ic_rays = Some(n);
+            }
+            // The caustic k from the caustic map itself (photon::bandwidth), unless given.
+            pm.photons.choose_caustic_k = args.caustic_k.is_none();
+        });
     }
     bar.set_message(format!("{}: light pass", settings.integrator.name()));
     bar.enable_steady_tick(std::time::Duration::from_millis(100));
     let (mut prepared, report) = pool.install(|| prepare(&scene, &settings, 0));
     bar.finish_and_clear();
-    let mut photon_stats = report.pm.clone().map(PhotonStats::from_report);
-    let mut light_paths = report.lt.clone();
-    use photonfarm_core::integrators::IntegratorSettings as IS;
+    let mut photon_stats = report
+        .get::<PmReport>()
+        .cloned()
+        .map(PhotonStats::from_report);
+    let mut light_paths = report.get::<LtReport>().cloned();
     // The progressive integrators spend a time budget on iterations (each a fresh light
     // pass), not on spp.
-    let iterate_for = args
-        .time
-        .filter(|_| !matches!(settings.integrator, IS::Pm(_) | IS::Pt(_)));
+    let iterate_for = args.time.filter(|_| iterates);
     let budget = args.time.filter(|_| iterate_for.is_none()).map(|seconds| {
         let left = seconds - t0.elapsed().as_secs_f64();
         let plan = pool.install(|| {
@@ -488,7 +469,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
             eprintln!("warning: {w}");
         }
     }
-    let effects = report.effects;
+    let effects = report.effects.clone();
     let (w, h) = (scene.camera.width, scene.camera.height);
     let n_tiles = photonfarm_core::film::tiles(w, h, prepared.settings.tile_size).len();
     let bar = if args.quiet {
@@ -507,8 +488,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
     bar.finish_and_clear();
     // Further iterations of a progressive render: each a fresh light pass, films added in
     // iteration order (render_progressive's loop, continuing from the first iteration above).
-    let mut last_ppm = report.ppm.clone();
-    let mut last_vcm = report.vcm.clone();
+    let mut last_ppm = report.get::<PpmReport>().cloned();
+    let mut last_vcm = report.get::<VcmReport>().cloned();
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -529,11 +510,11 @@ pub fn run(args: RenderArgs) -> Result<()> {
                 }
             },
             &mut |r| {
-                if let (Some(l), Some(rl)) = (&mut light_paths, &r.lt) {
+                if let (Some(l), Some(rl)) = (&mut light_paths, r.get::<LtReport>()) {
                     l.add(rl);
                 }
-                last_ppm = r.ppm.or(last_ppm.take());
-                last_vcm = r.vcm.or(last_vcm.take());
+                last_ppm = r.get::<PpmReport>().cloned().or(last_ppm.take());
+                last_vcm = r.get::<VcmReport>().cloned().or(last_vcm.take());
             },
         )
     });
@@ -914,7 +895,7 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
     if a.no_final_gather {
         r.effects.final_gather = Toggle::Off;
     }
-    if let Some(pm) = r.integrator.pm_mut() {
+    r.integrator.update::<PmDesc>(|pm| {
         set!(pm;
             photons = a.photons,
             caustic_photons = a.caustic_photons,
@@ -953,7 +934,7 @@ fn apply_overrides(d: &mut photonfarm_core::scene::format::SceneDesc, a: &Render
             pm.photons = 0;
             pm.caustic_photons = 0;
         }
-    }
+    });
 }
 
 /// A duration: seconds, optionally with `s` or `m` (`15`, `90s`, `2m`).

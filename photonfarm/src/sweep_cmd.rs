@@ -192,12 +192,8 @@ fn count(s: &str) -> Result<u32> {
 }
 
 fn grid(a: &SweepArgs, render: &photonfarm_core::scene::format::RenderDesc) -> Result<Vec<Config>> {
-    use photonfarm_core::scene::format::IntegratorDesc;
-    let default_pm = photonfarm_core::scene::format::PmDesc::default();
-    let base = match &render.integrator {
-        IntegratorDesc::Pm(p) => p,
-        _ => &default_pm,
-    };
+    use photonfarm_core::scene::format::PpmDesc;
+    let base = &render.integrator.pm().unwrap_or_default();
     let integrators = if a.integrator.is_empty() {
         vec![render.integrator.name().to_string()]
     } else {
@@ -271,10 +267,11 @@ fn grid(a: &SweepArgs, render: &photonfarm_core::scene::format::RenderDesc) -> R
             }
         })
         .collect();
-    let ppm_photons = match &render.integrator {
-        IntegratorDesc::Ppm(p) => p.photons,
-        _ => photonfarm_core::scene::format::PpmDesc::default().photons,
-    };
+    let ppm_photons = render
+        .integrator
+        .params_as::<PpmDesc>()
+        .unwrap_or_default()
+        .photons;
     let mut out = Vec::new();
     for integrator in &integrators {
         for &n in &iterations {
@@ -430,35 +427,29 @@ pub fn run(a: SweepArgs) -> Result<()> {
         if cfg.iterations > 1 && farm.is_some() {
             bail!("--iterations above 1 renders locally only (the farm runs one iteration); drop --workers");
         }
-        if cfg.integrator != d.render.integrator.name() {
-            use photonfarm_core::scene::format::IntegratorDesc as I;
-            d.render.integrator = match cfg.integrator.as_str() {
-                "pm" => I::Pm(Default::default()),
-                "pt" => I::Pt(Default::default()),
-                "lt" => I::Lt(Default::default()),
-                "ppm" => I::Ppm(Default::default()),
-                "bpt" => I::Bpt(Default::default()),
-                "bpm" => I::Bpm(Default::default()),
-                _ => I::Vcm(Default::default()),
-            };
-        }
-        if let photonfarm_core::scene::format::IntegratorDesc::Ppm(p) = &mut d.render.integrator {
-            p.photons = cfg.photons;
-        }
-        if let Some(r) = d.render.integrator.pm_mut() {
-            r.photons = cfg.photons;
-            r.caustic_photons = cfg.caustic_photons;
-            r.global_k = cfg.k;
-            r.caustic_k = cfg.k;
-            r.gather_rays = cfg.gather_rays;
-            r.precomputed_radiance = cfg.precomputed;
-            r.irradiance_cache = if cfg.irradiance_cache {
-                photonfarm_core::scene::format::Toggle::On
-            } else {
-                photonfarm_core::scene::format::Toggle::Off
-            };
-            r.ic_error = cfg.ic_error;
-        }
+        d.render
+            .integrator
+            .switch_to(&cfg.integrator)
+            .map_err(anyhow::Error::msg)?;
+        d.render
+            .integrator
+            .update::<photonfarm_core::scene::format::PpmDesc>(|p| p.photons = cfg.photons);
+        d.render
+            .integrator
+            .update::<photonfarm_core::scene::format::PmDesc>(|r| {
+                r.photons = cfg.photons;
+                r.caustic_photons = cfg.caustic_photons;
+                r.global_k = cfg.k;
+                r.caustic_k = cfg.k;
+                r.gather_rays = cfg.gather_rays;
+                r.precomputed_radiance = cfg.precomputed;
+                r.irradiance_cache = if cfg.irradiance_cache {
+                    photonfarm_core::scene::format::Toggle::On
+                } else {
+                    photonfarm_core::scene::format::Toggle::Off
+                };
+                r.ic_error = cfg.ic_error;
+            });
         for pass_index in 0..a.repeat.max(1) + warmup {
             let timed = match &mut farm {
                 Some(f) => f.render(&a.scene, &d, &a.output)?,
@@ -585,12 +576,11 @@ fn render_config(
     let scene = build(d, name, &DirAssets(dir.to_path_buf()))?;
     let settings = RenderSettings::from_desc(&d.render, &scene, name)?;
     let (prepared, report) = prepare(&scene, &settings, 0);
-    let ic_records = report
-        .pm
-        .as_ref()
+    let pm_report = report.get::<photonfarm_core::integrators::pm::PmReport>();
+    let ic_records = pm_report
         .and_then(|p| p.irradiance_cache.as_ref())
         .map_or(0, |c| c.records);
-    let (mut shoot, build) = report.pm.as_ref().map_or((report.seconds, 0.0), |p| {
+    let (mut shoot, build) = pm_report.map_or((report.seconds, 0.0), |p| {
         (
             p.shoot_seconds,
             p.kdtree_build_seconds + p.precompute_seconds,

@@ -19,8 +19,7 @@ async fn main() {
     let settings = RenderSettings::from_desc(&d.render, &scene, "s").unwrap();
     let (prepared, report) = prepare(&scene, &settings, 0);
     let n = report
-        .pm
-        .as_ref()
+        .get::<photonfarm_core::integrators::pm::PmReport>()
         .map_or(0, |p| p.global_stored + p.caustic_stored) as usize;
     let t = Instant::now();
     let (blob, raw_bytes) = convert::encode_prepared(&prepared);

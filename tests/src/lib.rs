@@ -2,7 +2,7 @@
 //! temporary folders.
 
 use photonfarm_core::integrators::{render_progressive, render_scene, RenderSettings};
-use photonfarm_core::scene::format::{IntegratorDesc, PmDesc, SceneDesc};
+use photonfarm_core::scene::format::{IntegratorDesc, ParamsMut, PmDesc, SceneDesc};
 use photonfarm_core::scene::{build, parse, Scene};
 use photonfarm_core::Rgb;
 use photonfarm_proto::convert::SceneBundle;
@@ -15,11 +15,8 @@ pub fn root() -> PathBuf {
 }
 
 /// The `pm` section of a test scene.
-pub fn pm(d: &mut SceneDesc) -> &mut PmDesc {
-    let IntegratorDesc::Pm(p) = &mut d.render.integrator else {
-        panic!("not a pm scene")
-    };
-    p
+pub fn pm(d: &mut SceneDesc) -> ParamsMut<'_, PmDesc> {
+    d.render.integrator.pm_mut().expect("a pm scene")
 }
 
 /// The glass-and-mirror Cornell box at a test resolution with small photon budgets.
@@ -88,19 +85,12 @@ pub fn reference_iterations(b: &SceneBundle, iterations: u32) -> (u32, u32, Vec<
 pub fn progressive_scene(res: u32, integrator: &str) -> SceneDesc {
     use photonfarm_core::scene::format as f;
     let mut d = small_scene(res);
-    d.render.integrator = match integrator {
-        "pm" => d.render.integrator.clone(),
-        "pt" => IntegratorDesc::Pt(Default::default()),
-        "lt" => IntegratorDesc::Lt(Default::default()),
-        "ppm" => IntegratorDesc::Ppm(f::PpmDesc {
-            photons: 5_000,
-            ..Default::default()
-        }),
-        "bpt" => IntegratorDesc::Bpt(Default::default()),
-        "bpm" => IntegratorDesc::Bpm(Default::default()),
-        "vcm" => IntegratorDesc::Vcm(Default::default()),
-        other => panic!("no integrator {other}"),
-    };
+    if integrator != "pm" {
+        d.render.integrator = IntegratorDesc::named(integrator).expect("a registered integrator");
+    }
+    d.render
+        .integrator
+        .update::<f::PpmDesc>(|p| p.photons = 5_000);
     if matches!(integrator, "bpt" | "bpm" | "vcm" | "lt") {
         d.render.spp = 1;
     }

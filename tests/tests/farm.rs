@@ -116,7 +116,7 @@ async fn three_workers_match_single_process() {
 async fn path_tracing_on_two_workers_matches_single_process() {
     let _serial = SERIAL.lock().await;
     let mut d = small_scene(32);
-    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Pt(Default::default());
+    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::named("pt").unwrap();
     render_desc_on_farm(2, "pt-two", d).await;
 }
 
@@ -126,7 +126,7 @@ async fn path_tracing_on_two_workers_matches_single_process() {
 async fn light_tracing_on_two_workers_matches_single_process() {
     let _serial = SERIAL.lock().await;
     let mut d = small_scene(32);
-    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Lt(Default::default());
+    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::named("lt").unwrap();
     render_light_tracing_on_farm("lt-two", d).await;
 }
 
@@ -142,7 +142,7 @@ async fn environment_map_on_two_workers_matches_single_process() {
     d.camera.height = 32;
     d.render.tile_size = 8;
     d.render.spp = FARM_SPP;
-    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::Vcm(Default::default());
+    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::named("vcm").unwrap();
     let b = bundle_in(&d, &dir);
     assert!(b.assets.contains_key("sky.exr"));
     render_bundle_on_farm(2, "env-two", b).await;
@@ -154,7 +154,7 @@ async fn environment_map_on_two_workers_matches_single_process() {
 async fn irradiance_cache_on_two_workers_matches_single_process() {
     let _serial = SERIAL.lock().await;
     let mut d = small_scene(32);
-    if let photonfarm_core::scene::format::IntegratorDesc::Pm(p) = &mut d.render.integrator {
+    if let Some(mut p) = d.render.integrator.pm_mut() {
         p.irradiance_cache = photonfarm_core::scene::format::Toggle::On;
     }
     render_desc_on_farm(2, "ic-two", d).await;
@@ -170,7 +170,7 @@ async fn subsurface_on_two_workers_matches_single_process() {
     d.camera.width = 32;
     d.camera.height = 32;
     d.render.tile_size = 8;
-    if let photonfarm_core::scene::format::IntegratorDesc::Pm(p) = &mut d.render.integrator {
+    if let Some(mut p) = d.render.integrator.pm_mut() {
         p.photons = 20_000;
         p.subsurface_points = 4_000;
     }

@@ -25,7 +25,7 @@
 //! given (spp, gather rays), so a re-run or a farm render with the recorded settings repeats
 //! the image exactly.
 
-use super::{render_tile, Prepared, PreparedData};
+use super::{pm::PmData, render_tile, Prepared};
 use crate::film::{tiles, TileRect};
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -110,10 +110,9 @@ pub fn plan(
     let t0 = Instant::now();
     let (spp0, seed0) = (prepared.settings.spp, prepared.settings.seed);
     let gather0 = prepared.gather_rays();
-    let gathers = match &prepared.data {
-        PreparedData::Pm(d) => d.maps.as_ref().is_some_and(|m| !m.global.is_empty()),
-        _ => false,
-    };
+    let gathers = prepared
+        .data_as::<PmData>()
+        .is_some_and(|d| d.maps.as_ref().is_some_and(|m| !m.global.is_empty()));
     // Small patches on a regular grid over the whole image (a few whole tiles can miss the
     // light: every 8th tile in raster order was one column of an 8-tile-wide image).
     let pilot: Vec<TileRect> = tiles(scene.camera.width, scene.camera.height, PILOT_GRID)

@@ -18,7 +18,11 @@
 //! events as for `pt`: a connection at a vertex after b events adds one more, so b < D.
 
 use super::lens_sample;
+use super::registry::{self, Integrator, IterationData, PixelContext, Prepare, Registration};
+use super::sections::{SectionReader, SectionWriter};
+use super::RenderSettings;
 use crate::camera::CameraSample;
+use crate::film::PixelAccumulator;
 use crate::film::TileStats;
 use crate::geometry::SurfacePoint;
 use crate::light::Light;
@@ -29,11 +33,90 @@ use crate::scene::Scene;
 use crate::Rgb;
 use glam::{DVec3, Vec3};
 use rayon::prelude::*;
+use std::any::Any;
+use std::sync::Arc;
 use std::time::Instant;
+
+/// Parameters of `lt` (none yet: `"integrator": {"lt": {}}`).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct LtDesc {}
 
 /// `lt` has no parameters of its own yet.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct LtSettings {}
+
+pub static REGISTRATION: Registration = Registration {
+    name: "lt",
+    summary: "light tracing: light paths connected to the camera",
+    iterates: true,
+    light_path_per_sample: false,
+    parse: registry::parse_params::<LtDesc>,
+    defaults: registry::default_params::<LtDesc>,
+    resolve: |_, _| Ok(Arc::new(LtSettings {})),
+    from_settings: registry::typed_settings::<LtSettings>,
+};
+
+impl Integrator for LtSettings {
+    fn name(&self) -> &'static str {
+        REGISTRATION.name
+    }
+    fn settings_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("settings serialise")
+    }
+    fn prepare(&self, scene: &Scene, render: &RenderSettings, iteration: u32) -> Prepare {
+        let paths = render.spp as u64 * scene.camera.width as u64 * scene.camera.height as u64;
+        let (data, report) = prepare(scene, render.max_depth, render.seed, iteration, paths);
+        Prepare {
+            integrator: Arc::new(*self),
+            data: Box::new(data),
+            effects: Vec::new(),
+            report: Some(Arc::new(report)),
+        }
+    }
+    fn decode(
+        &self,
+        _: &RenderSettings,
+        _: u32,
+        sections: &mut SectionReader,
+    ) -> Result<Box<dyn IterationData>, String> {
+        let splats: Vec<DVec3> = sections.take(SPLATS)?;
+        if splats.iter().any(|s| !s.is_finite()) {
+            return Err("a splat is not finite".into());
+        }
+        Ok(Box::new(LtData { splats }))
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+}
+
+/// The section of the splat image (3 × f64 per pixel).
+pub(crate) const SPLATS: &str = "splats";
+
+impl IterationData for LtData {
+    /// The light pass made the whole image (`Prepared::add_light_image`): tiles add nothing.
+    fn render_pixel(&self, _: &Scene, _: &PixelContext, _: &mut TileStats) -> PixelAccumulator {
+        PixelAccumulator::default()
+    }
+    fn encode(&self, out: &mut SectionWriter, light_image: bool) {
+        if light_image {
+            out.put(SPLATS, &self.splats);
+        }
+    }
+    fn light_image(&self) -> Option<&[DVec3]> {
+        Some(&self.splats)
+    }
+    fn records(&self) -> (&'static str, usize) {
+        ("splat pixels", self.splats.len())
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+    fn as_any_mut(&mut self) -> &mut dyn Any {
+        self
+    }
+}
 
 /// One iteration's splat image: per pixel (row-major) the sum of the contributions that
 /// landed there, not yet divided by spp.

@@ -5,10 +5,15 @@
 //! rest from final gathering into the global map. Gather rays ignore emitters, so no path
 //! is counted twice.
 
-use super::shading::{direct_lighting, emitted, Shading};
+use super::registry::{
+    self, Integrator, IntegratorLimits, IterationData, ParamError, PixelContext, Prepare,
+    Registration,
+};
+use super::sections::{SectionReader, SectionWriter};
 use super::subsurface::single_scattering;
+use super::{Prepared, RenderSettings};
 use crate::effects::{self, Decision};
-use crate::film::TileStats;
+use crate::film::{PixelAccumulator, TileStats};
 use crate::geometry::Ray;
 use crate::materials::diffusion::Single;
 use crate::materials::{Material, TransportMode};
@@ -19,10 +24,13 @@ use crate::photon::record::Photon;
 use crate::photon::subsurface::{self, Cloud, CloudArray};
 use crate::photon::{shoot_maps_iteration, PhotonMaps, PhotonSettings};
 use crate::rng::Rng;
-use crate::scene::format::{EffectOverrides, PmDesc};
+use crate::scene::format::{EffectOverrides, Toggle};
 use crate::scene::Scene;
+use crate::shading::{direct_lighting, emitted, Shading};
 use crate::Rgb;
 use serde::{Deserialize, Serialize};
+use std::any::Any;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Which terms of the estimate at the first non-specular hit a render adds up. A full render
@@ -65,6 +73,67 @@ impl Default for Terms {
     }
 }
 
+/// Parameters of `pm`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PmDesc {
+    /// Stored photons in the global map (0 = no indirect diffuse light).
+    pub photons: u32,
+    /// Stored photons in the caustic map (0 = no caustics).
+    pub caustic_photons: u32,
+    /// Nearest photons per estimate.
+    pub global_k: u32,
+    pub caustic_k: u32,
+    /// Largest search radius; default 0.1 (global) and 0.03 (caustic) × the scene's bounding radius.
+    pub global_radius: Option<f32>,
+    pub caustic_radius: Option<f32>,
+    /// Final-gather rays per camera sample (0 = no final gathering); per pixel: spp × gather_rays.
+    pub gather_rays: u32,
+    /// Look up precomputed irradiance at gather hits (Christensen) instead of k-nearest estimates.
+    pub precomputed_radiance: bool,
+    /// Emit caustic photons toward perfect specular objects only (projection maps).
+    pub caustic_projection: bool,
+    /// Irradiance caching of final gathering on Lambertian surfaces (`auto` lets the analysis
+    /// decide).
+    pub irradiance_cache: Toggle,
+    /// Ward's error bound a of the irradiance cache.
+    pub ic_error: f32,
+    /// A record's validity radius stays within [min, max] pixels.
+    pub ic_min_spacing: f32,
+    pub ic_max_spacing: f32,
+    /// Gather rays per irradiance record.
+    pub ic_rays: u32,
+    /// Irradiance points over all translucent (`subsurface`) objects together, spread by
+    /// area (at least 64 per object); used when the scene has a translucent material.
+    pub subsurface_points: u32,
+    /// Error bound ε of the subsurface hierarchy: a node of area ΔA at distance d stands
+    /// for its points when ΔA / d² < ε (0 sums every point).
+    pub subsurface_error: f32,
+}
+
+impl Default for PmDesc {
+    fn default() -> Self {
+        PmDesc {
+            photons: 200_000,
+            caustic_photons: 100_000,
+            global_k: 50,
+            caustic_k: 50,
+            global_radius: None,
+            caustic_radius: None,
+            gather_rays: 4,
+            precomputed_radiance: true,
+            caustic_projection: true,
+            irradiance_cache: Toggle::Auto,
+            ic_error: 0.2,
+            ic_min_spacing: 1.5,
+            ic_max_spacing: 32.0,
+            ic_rays: 256,
+            subsurface_points: 50_000,
+            subsurface_error: 0.05,
+        }
+    }
+}
+
 /// Resolved settings of `pm` (radii in scene units).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct PmSettings {
@@ -78,6 +147,249 @@ impl PmSettings {
             photons: PhotonSettings::from_desc(d, scene),
             terms: Terms::ALL,
         }
+    }
+}
+
+pub static REGISTRATION: Registration = Registration {
+    name: "pm",
+    summary: "two-pass photon mapping with final gathering (the default)",
+    iterates: false,
+    light_path_per_sample: false,
+    parse: registry::parse_params::<PmDesc>,
+    defaults: registry::default_params::<PmDesc>,
+    resolve: |params, scene| {
+        let p: PmDesc = registry::typed_params(params)?;
+        for (name, v) in [
+            ("global_radius", p.global_radius),
+            ("caustic_radius", p.caustic_radius),
+        ] {
+            if let Some(v) = v.filter(|v| !(v.is_finite() && *v > 0.0)) {
+                return Err(ParamError::new(
+                    name,
+                    format!("search radius must be finite and > 0 (got {v})"),
+                ));
+            }
+        }
+        for (name, v) in [
+            ("ic_error", p.ic_error),
+            ("ic_min_spacing", p.ic_min_spacing),
+            ("ic_max_spacing", p.ic_max_spacing),
+        ] {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(ParamError::new(
+                    name,
+                    format!("must be finite and > 0 (got {v})"),
+                ));
+            }
+        }
+        if p.ic_max_spacing < p.ic_min_spacing {
+            return Err(ParamError::new(
+                "ic_max_spacing",
+                format!(
+                    "must be at least ic_min_spacing ({} < {})",
+                    p.ic_max_spacing, p.ic_min_spacing
+                ),
+            ));
+        }
+        Ok(Arc::new(PmSettings::from_desc(&p, scene)))
+    },
+    from_settings: registry::typed_settings::<PmSettings>,
+};
+
+impl Integrator for PmSettings {
+    fn name(&self) -> &'static str {
+        REGISTRATION.name
+    }
+    fn settings_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("settings serialise")
+    }
+    fn check_limits(&self, l: &IntegratorLimits) -> Result<(), String> {
+        let ps = &self.photons;
+        let photons = ps.global_photons as u64 + ps.caustic_photons as u64;
+        if photons > l.max_photons {
+            return Err(format!(
+                "{photons} photons exceed the limit of {}",
+                l.max_photons
+            ));
+        }
+        if ps.gather_rays > l.max_gather_rays {
+            return Err(format!(
+                "render.integrator.pm.gather_rays {} exceeds the limit of {}",
+                ps.gather_rays, l.max_gather_rays
+            ));
+        }
+        Ok(())
+    }
+    fn prepare(&self, scene: &Scene, render: &RenderSettings, iteration: u32) -> Prepare {
+        let (data, effects, report) = prepare(
+            scene,
+            self,
+            render.effects,
+            render.max_depth,
+            render.seed,
+            iteration,
+        );
+        Prepare {
+            integrator: Arc::new(data.settings),
+            data: Box::new(data),
+            effects,
+            report: report.map(|r| Arc::new(r) as Arc<dyn registry::Report>),
+        }
+    }
+    fn decode(
+        &self,
+        render: &RenderSettings,
+        _: u32,
+        sections: &mut SectionReader,
+    ) -> Result<Box<dyn IterationData>, String> {
+        let global = sections.take_photons(GLOBAL)?;
+        let caustic = sections.take_photons(CAUSTIC)?;
+        let precomputed = sections.take_photons(PRECOMPUTED)?;
+        let records: Vec<IrradianceRecord> = sections.take(IC_RECORDS)?;
+        if records.iter().any(|r| {
+            !bytemuck::cast_slice::<IrradianceRecord, f32>(std::slice::from_ref(r))
+                .iter()
+                .all(|x| x.is_finite())
+        }) {
+            return Err("an irradiance record is not finite".into());
+        }
+        let mut clouds = Vec::new();
+        for name in sections.names_with_prefix(CLOUD_PREFIX) {
+            let (meta, points) = sections
+                .take_with_meta(&name)?
+                .expect("the section was listed");
+            let meta: CloudMeta =
+                serde_json::from_value(meta).map_err(|e| format!("section {name}: {e}"))?;
+            if !(meta.point_area.is_finite() && meta.point_area >= 0.0) {
+                return Err("a subsurface cloud's point area is not finite".into());
+            }
+            let photons: &[Photon] = &points;
+            if photons
+                .iter()
+                .any(|p| !p.position().is_finite() || !p.flux().is_finite())
+            {
+                return Err(format!("a point of {name} is not finite"));
+            }
+            clouds.push(CloudArray {
+                object: meta.object,
+                point_area: meta.point_area,
+                points,
+            });
+        }
+        Ok(Box::new(PmData::from_arrays(
+            *self,
+            render.max_depth,
+            global,
+            caustic,
+            Some(precomputed),
+            records,
+            clouds,
+        )))
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+}
+
+const GLOBAL: &str = "global";
+const CAUSTIC: &str = "caustic";
+const PRECOMPUTED: &str = "precomputed";
+const IC_RECORDS: &str = "irradiance_records";
+/// One section per translucent object's point cloud: `subsurface.<i>`, with [`CloudMeta`].
+const CLOUD_PREFIX: &str = "subsurface.";
+
+/// What a cloud's section says besides its points.
+#[derive(Serialize, Deserialize)]
+struct CloudMeta {
+    object: u32,
+    point_area: f32,
+}
+
+impl IterationData for PmData {
+    fn render_pixel(
+        &self,
+        scene: &Scene,
+        px: &PixelContext,
+        stats: &mut TileStats,
+    ) -> PixelAccumulator {
+        let max_depth = px.settings.max_depth;
+        let terms = self.settings.terms;
+        let mut memo = CausticMemo::default();
+        px.samples(scene, stats, |ray, rng, _, stats| {
+            li(
+                scene,
+                self.estimates(),
+                ray,
+                max_depth,
+                terms,
+                rng,
+                &mut memo,
+                stats,
+            )
+        })
+    }
+    fn encode(&self, out: &mut SectionWriter, _: bool) {
+        out.put(GLOBAL, &self.global);
+        out.put(CAUSTIC, &self.caustic);
+        out.put(PRECOMPUTED, &self.precomputed);
+        out.put(IC_RECORDS, &self.records);
+        for (i, c) in self.subsurface.iter().enumerate() {
+            let meta = CloudMeta {
+                object: c.object,
+                point_area: c.point_area,
+            };
+            out.put_with_meta(
+                &format!("{CLOUD_PREFIX}{i}"),
+                serde_json::to_value(meta).expect("meta serialises"),
+                &c.points,
+            );
+        }
+    }
+    fn records(&self) -> (&'static str, usize) {
+        (
+            "photons",
+            self.global.len() + self.caustic.len() + self.precomputed.len(),
+        )
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+    fn as_any_mut(&mut self) -> &mut dyn Any {
+        self
+    }
+}
+
+impl Prepared {
+    /// Renders only `terms` of `pm`'s estimate from now on (the sweep's per-term errors);
+    /// the light-side data stays as it is.
+    pub fn set_terms(&mut self, terms: Terms) {
+        let Some(d) = self.data_as_mut::<PmData>() else {
+            return;
+        };
+        d.settings.terms = terms;
+        self.settings
+            .update_integrator::<PmSettings>(|p| p.terms = terms);
+    }
+
+    /// Camera samples per pixel and final-gather rays per sample from now on. Neither enters
+    /// the light pass, so the result renders exactly as a fresh `prepare` with these settings.
+    pub fn set_sampling(&mut self, spp: u32, gather_rays: u32) {
+        self.settings.spp = spp;
+        let Some(d) = self.data_as_mut::<PmData>() else {
+            return;
+        };
+        d.settings.photons.gather_rays = gather_rays;
+        if let Some(m) = &mut d.maps {
+            m.settings.gather_rays = gather_rays;
+        }
+        self.settings
+            .update_integrator::<PmSettings>(|p| p.photons.gather_rays = gather_rays);
+    }
+
+    /// Final-gather rays per camera sample (0 for integrators without final gathering).
+    pub fn gather_rays(&self) -> u32 {
+        self.data_as::<PmData>()
+            .map_or(0, |d| d.settings.photons.gather_rays)
     }
 }
 

@@ -17,8 +17,13 @@
 //! normal agrees with the query's (as `pm`'s estimates), which keeps light from leaking
 //! through thin walls and around corners.
 
-use super::shading::{emitted, Shading};
-use crate::film::TileStats;
+use super::registry::{
+    self, Integrator, IntegratorLimits, IterationData, ParamError, PixelContext, Prepare,
+    Registration,
+};
+use super::sections::{SectionReader, SectionWriter};
+use super::RenderSettings;
+use crate::film::{PixelAccumulator, TileStats};
 use crate::geometry::Ray;
 use crate::materials::TransportMode;
 use crate::path::{walk, Event, Step, Walk};
@@ -26,12 +31,37 @@ use crate::photon::kdtree::{KdTree, Neighbor};
 use crate::photon::record::Photon;
 use crate::photon::shoot::{shoot_iteration, Emission, MapKind};
 use crate::rng::Rng;
-use crate::scene::format::PpmDesc;
 use crate::scene::Scene;
+use crate::shading::{emitted, Shading};
 use crate::Rgb;
+use std::any::Any;
 use std::cell::RefCell;
 use std::f32::consts::PI;
+use std::sync::Arc;
 use std::time::Instant;
+
+/// Parameters of `ppm`.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PpmDesc {
+    /// Photons stored per iteration.
+    pub photons: u32,
+    /// The first iteration's merge radius in scene units; default: the radius whose disk
+    /// would hold 20 photons if the map covered every surface evenly.
+    pub radius: Option<f32>,
+    /// The radius schedule's α in (0, 1): rᵢ = r₁ · i^((α−1)/2).
+    pub alpha: f32,
+}
+
+impl Default for PpmDesc {
+    fn default() -> Self {
+        PpmDesc {
+            photons: 100_000,
+            radius: None,
+            alpha: 0.75,
+        }
+    }
+}
 
 /// Resolved `ppm` parameters.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -91,6 +121,108 @@ impl PpmData {
             photons,
             radius: settings.radius_at(iteration),
         }
+    }
+}
+
+pub static REGISTRATION: Registration = Registration {
+    name: "ppm",
+    summary: "progressive photon mapping: a fresh map per iteration, a shrinking radius",
+    iterates: true,
+    light_path_per_sample: false,
+    parse: registry::parse_params::<PpmDesc>,
+    defaults: registry::default_params::<PpmDesc>,
+    resolve: |params, scene| {
+        let p: PpmDesc = registry::typed_params(params)?;
+        if let Some(v) = p.radius.filter(|v| !(v.is_finite() && *v > 0.0)) {
+            return Err(ParamError::new(
+                "radius",
+                format!("merge radius must be finite and > 0 (got {v})"),
+            ));
+        }
+        if !(p.alpha > 0.0 && p.alpha < 1.0) {
+            return Err(ParamError::new(
+                "alpha",
+                format!("alpha must lie in (0, 1) (got {})", p.alpha),
+            ));
+        }
+        if p.photons == 0 {
+            return Err(ParamError::new(
+                "photons",
+                "photons per iteration must be ≥ 1",
+            ));
+        }
+        Ok(Arc::new(PpmSettings::from_desc(&p, scene)))
+    },
+    from_settings: registry::typed_settings::<PpmSettings>,
+};
+
+impl Integrator for PpmSettings {
+    fn name(&self) -> &'static str {
+        REGISTRATION.name
+    }
+    fn settings_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("settings serialise")
+    }
+    fn check_limits(&self, l: &IntegratorLimits) -> Result<(), String> {
+        if self.photons as u64 > l.max_photons {
+            return Err(format!(
+                "{} photons per iteration exceed the limit of {}",
+                self.photons, l.max_photons
+            ));
+        }
+        Ok(())
+    }
+    fn prepare(&self, scene: &Scene, render: &RenderSettings, iteration: u32) -> Prepare {
+        let (data, report) = prepare(scene, self, render.max_depth, render.seed, iteration);
+        Prepare {
+            integrator: Arc::new(*self),
+            data: Box::new(data),
+            effects: Vec::new(),
+            report: Some(Arc::new(report)),
+        }
+    }
+    fn decode(
+        &self,
+        _: &RenderSettings,
+        iteration: u32,
+        sections: &mut SectionReader,
+    ) -> Result<Box<dyn IterationData>, String> {
+        let photons = sections.take_photons(PHOTONS)?;
+        Ok(Box::new(PpmData::from_photons(*self, iteration, photons)))
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+}
+
+const PHOTONS: &str = "photons";
+
+impl IterationData for PpmData {
+    fn render_pixel(
+        &self,
+        scene: &Scene,
+        px: &PixelContext,
+        stats: &mut TileStats,
+    ) -> PixelAccumulator {
+        let max_depth = px.settings.max_depth;
+        px.samples(scene, stats, |ray, rng, _, stats| {
+            li(scene, self, ray, max_depth, rng, stats)
+        })
+    }
+    fn encode(&self, out: &mut SectionWriter, _: bool) {
+        out.put(PHOTONS, &self.photons);
+    }
+    fn records(&self) -> (&'static str, usize) {
+        ("photons", self.photons.len())
+    }
+    fn merge_radius(&self) -> Option<f32> {
+        Some(self.radius)
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+    fn as_any_mut(&mut self) -> &mut dyn Any {
+        self
     }
 }
 

@@ -8,21 +8,95 @@
 //! camera, has no light-sampling partner and counts in full. `max_depth` bounds the scattering
 //! events of a path as in `pm`: a vertex after `max_depth` events adds only its emission.
 
-use super::shading::{emitted, light_pdf, light_sample_mis};
-use crate::film::TileStats;
+use super::registry::{self, Integrator, IterationData, PixelContext, Prepare, Registration};
+use super::sections::{SectionReader, SectionWriter};
+use super::RenderSettings;
+use crate::film::{PixelAccumulator, TileStats};
 use crate::geometry::Ray;
 use crate::materials::TransportMode;
 use crate::math::power_heuristic;
 use crate::path::{walk, Event, Step, Walk};
 use crate::rng::Rng;
 use crate::scene::Scene;
+use crate::shading::{emitted, light_pdf, light_sample_mis};
 use crate::Rgb;
 use glam::Vec3;
+use serde::{Deserialize, Serialize};
+use std::any::Any;
+use std::sync::Arc;
+
+/// Parameters of `pt` (none yet: `"integrator": {"pt": {}}`).
+#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct PtDesc {}
 
 /// `pt` has no parameters of its own yet; the struct keeps the scene section and the wire
 /// format ready for them.
-#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct PtSettings {}
+
+pub static REGISTRATION: Registration = Registration {
+    name: "pt",
+    summary: "unbiased path tracing with next-event estimation and MIS",
+    iterates: false,
+    light_path_per_sample: false,
+    parse: registry::parse_params::<PtDesc>,
+    defaults: registry::default_params::<PtDesc>,
+    resolve: |_, _| Ok(Arc::new(PtSettings {})),
+    from_settings: registry::typed_settings::<PtSettings>,
+};
+
+impl Integrator for PtSettings {
+    fn name(&self) -> &'static str {
+        REGISTRATION.name
+    }
+    fn settings_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("settings serialise")
+    }
+    fn prepare(&self, _: &Scene, _: &RenderSettings, _: u32) -> Prepare {
+        Prepare {
+            integrator: Arc::new(*self),
+            data: Box::new(PtData),
+            effects: Vec::new(),
+            report: None,
+        }
+    }
+    fn decode(
+        &self,
+        _: &RenderSettings,
+        _: u32,
+        _: &mut SectionReader,
+    ) -> Result<Box<dyn IterationData>, String> {
+        Ok(Box::new(PtData))
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+}
+
+/// Path tracing prepares nothing.
+pub struct PtData;
+
+impl IterationData for PtData {
+    fn render_pixel(
+        &self,
+        scene: &Scene,
+        px: &PixelContext,
+        stats: &mut TileStats,
+    ) -> PixelAccumulator {
+        let max_depth = px.settings.max_depth;
+        px.samples(scene, stats, |ray, rng, _, stats| {
+            li(scene, ray, max_depth, rng, stats)
+        })
+    }
+    fn encode(&self, _: &mut SectionWriter, _: bool) {}
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+    fn as_any_mut(&mut self) -> &mut dyn Any {
+        self
+    }
+}
 
 /// Radiance along a camera ray.
 pub fn li(scene: &Scene, ray: Ray, max_depth: u32, rng: &mut Rng, stats: &mut TileStats) -> Rgb {

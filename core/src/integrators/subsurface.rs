@@ -12,13 +12,13 @@
 //! Only light from emitters is single-scattered here; light that reached the object by a
 //! bounce enters through the point cloud's multiple scattering alone.
 
-use super::shading::Shading;
 use crate::geometry::{Ray, SurfacePoint};
 use crate::materials::diffusion::hg;
 use crate::materials::Subsurface;
 use crate::math::exp_rgb;
 use crate::rng::Rng;
 use crate::scene::Scene;
+use crate::shading::Shading;
 use crate::Rgb;
 use glam::Vec3;
 

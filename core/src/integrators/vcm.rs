@@ -25,8 +25,12 @@
 use super::lens_sample;
 use super::lt::{add_splats, in_path_order, lens_point, start_light_path};
 use super::mis::{self, Emission, MisFactors, SubpathMis};
-use super::shading::{emitted, Shading};
-use crate::film::TileStats;
+use super::registry::{
+    self, Integrator, IterationData, ParamError, PixelContext, Prepare, Registration,
+};
+use super::sections::{SectionReader, SectionWriter};
+use super::RenderSettings;
+use crate::film::{PixelAccumulator, TileStats};
 use crate::geometry::{Ray, SurfacePoint};
 use crate::light::{Light, LightSample};
 use crate::materials::TransportMode;
@@ -34,12 +38,14 @@ use crate::math::Frame;
 use crate::path::{walk, Event, PathVertex, Step, Walk};
 use crate::photon::hash_grid::HashGrid;
 use crate::rng::Rng;
-use crate::scene::format::VcmDesc;
 use crate::scene::{Intersection, Scene};
+use crate::shading::{emitted, Shading};
 use crate::Rgb;
 use bytemuck::{Pod, Zeroable};
 use glam::{DVec3, Vec3};
+use std::any::Any;
 use std::f32::consts::PI;
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Which strategies run.
@@ -69,6 +75,31 @@ impl Mode {
         }
     }
 }
+
+/// Parameters of `bpm` and `vcm`.
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct VcmDesc {
+    /// The first iteration's merge radius in scene units; default: 1% of the scene's
+    /// bounding-box diagonal.
+    pub radius: Option<f32>,
+    /// The radius schedule's α in (0, 1): rᵢ = r₁ · i^((α−1)/2).
+    pub alpha: f32,
+}
+
+impl Default for VcmDesc {
+    fn default() -> Self {
+        VcmDesc {
+            radius: None,
+            alpha: 0.75,
+        }
+    }
+}
+
+/// Parameters of `bpt` (none yet: `"integrator": {"bpt": {}}`).
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
+#[serde(deny_unknown_fields, default)]
+pub struct BptDesc {}
 
 /// Resolved parameters of `bpt`, `bpm` and `vcm`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -158,6 +189,183 @@ impl VcmSettings {
     /// rᵢ for iteration `iteration` (0-based).
     pub fn radius_at(&self, iteration: u32) -> f32 {
         super::ppm::merge_radius(self.radius, self.alpha, iteration)
+    }
+}
+
+fn resolve(
+    mode: Mode,
+    params: &serde_json::Value,
+    scene: &Scene,
+) -> Result<Arc<dyn Integrator>, ParamError> {
+    let p: VcmDesc = match mode {
+        Mode::Bpt => {
+            let _: BptDesc = registry::typed_params(params)?;
+            VcmDesc::default()
+        }
+        _ => registry::typed_params(params)?,
+    };
+    if let Some(v) = p.radius.filter(|v| !(v.is_finite() && *v > 0.0)) {
+        return Err(ParamError::new(
+            "radius",
+            format!("merge radius must be finite and > 0 (got {v})"),
+        ));
+    }
+    if !(p.alpha > 0.0 && p.alpha < 1.0) {
+        return Err(ParamError::new(
+            "alpha",
+            format!("alpha must lie in (0, 1) (got {})", p.alpha),
+        ));
+    }
+    Ok(Arc::new(VcmSettings::from_desc(mode, &p, scene)))
+}
+
+fn from_settings(mode: Mode, v: &serde_json::Value) -> Result<Arc<dyn Integrator>, String> {
+    let s: VcmSettings = serde_json::from_value(v.clone()).map_err(|e| e.to_string())?;
+    if s.mode != mode {
+        return Err(format!(
+            "settings of {} under the name {}",
+            s.mode.name(),
+            mode.name()
+        ));
+    }
+    Ok(Arc::new(s))
+}
+
+pub static BPT: Registration = Registration {
+    name: "bpt",
+    summary: "bidirectional path tracing: every connection strategy, MIS-weighted",
+    iterates: true,
+    light_path_per_sample: true,
+    parse: registry::parse_params::<BptDesc>,
+    defaults: registry::default_params::<BptDesc>,
+    resolve: |p, s| resolve(Mode::Bpt, p, s),
+    from_settings: |v| from_settings(Mode::Bpt, v),
+};
+
+pub static BPM: Registration = Registration {
+    name: "bpm",
+    summary: "bidirectional photon mapping: merging at every camera vertex, MIS-weighted",
+    iterates: true,
+    light_path_per_sample: true,
+    parse: registry::parse_params::<VcmDesc>,
+    defaults: registry::default_params::<VcmDesc>,
+    resolve: |p, s| resolve(Mode::Bpm, p, s),
+    from_settings: |v| from_settings(Mode::Bpm, v),
+};
+
+pub static VCM: Registration = Registration {
+    name: "vcm",
+    summary: "vertex connection and merging: bpt's connections and bpm's merges in one MIS",
+    iterates: true,
+    light_path_per_sample: true,
+    parse: registry::parse_params::<VcmDesc>,
+    defaults: registry::default_params::<VcmDesc>,
+    resolve: |p, s| resolve(Mode::Vcm, p, s),
+    from_settings: |v| from_settings(Mode::Vcm, v),
+};
+
+impl Integrator for VcmSettings {
+    fn name(&self) -> &'static str {
+        self.mode.name()
+    }
+    fn settings_json(&self) -> serde_json::Value {
+        serde_json::to_value(self).expect("settings serialise")
+    }
+    fn prepare(&self, scene: &Scene, render: &RenderSettings, iteration: u32) -> Prepare {
+        let (data, report) = prepare(
+            scene,
+            self,
+            render.spp,
+            render.max_depth,
+            render.seed,
+            iteration,
+        );
+        Prepare {
+            integrator: Arc::new(*self),
+            data: Box::new(data),
+            effects: Vec::new(),
+            report: Some(Arc::new(report)),
+        }
+    }
+    fn decode(
+        &self,
+        _: &RenderSettings,
+        iteration: u32,
+        sections: &mut SectionReader,
+    ) -> Result<Box<dyn IterationData>, String> {
+        let vertices: Vec<LightVertex> = sections.take(LIGHT_VERTICES)?;
+        if !vertices.iter().all(LightVertex::is_finite) {
+            return Err("a light vertex is not finite".into());
+        }
+        let path_starts: Vec<u32> = sections.take(PATH_STARTS)?;
+        if path_starts.is_empty() && !vertices.is_empty() {
+            return Err("light vertices without their paths' starts".into());
+        }
+        if path_starts.first().is_some_and(|&s| s != 0)
+            || path_starts.windows(2).any(|w| w[0] > w[1])
+            || path_starts
+                .last()
+                .is_some_and(|&s| s as usize != vertices.len())
+        {
+            return Err("the light paths' starts are not a partition of the vertices".into());
+        }
+        let splats: Vec<DVec3> = sections.take(super::lt::SPLATS)?;
+        if splats.iter().any(|s| !s.is_finite()) {
+            return Err("a splat is not finite".into());
+        }
+        let paths = path_starts.len().saturating_sub(1) as u64;
+        Ok(Box::new(VcmData::from_parts(
+            *self,
+            iteration,
+            paths,
+            vertices,
+            path_starts,
+            splats,
+        )))
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+}
+
+const LIGHT_VERTICES: &str = "light_vertices";
+const PATH_STARTS: &str = "path_starts";
+
+impl IterationData for VcmData {
+    fn render_pixel(
+        &self,
+        scene: &Scene,
+        px: &PixelContext,
+        stats: &mut TileStats,
+    ) -> PixelAccumulator {
+        let (spp, max_depth) = (px.settings.spp, px.settings.max_depth);
+        px.samples(scene, stats, |ray, rng, sample, stats| {
+            li(
+                scene, self, ray, px.pixel, sample, spp, max_depth, rng, stats,
+            )
+        })
+    }
+    fn encode(&self, out: &mut SectionWriter, light_image: bool) {
+        out.put(LIGHT_VERTICES, &self.vertices);
+        out.put(PATH_STARTS, &self.path_starts);
+        if light_image && !self.splats.is_empty() {
+            out.put(super::lt::SPLATS, &self.splats);
+        }
+    }
+    fn light_image(&self) -> Option<&[DVec3]> {
+        (!self.splats.is_empty()).then_some(&self.splats[..])
+    }
+    fn records(&self) -> (&'static str, usize) {
+        ("light vertices", self.vertices.len())
+    }
+    fn merge_radius(&self) -> Option<f32> {
+        self.settings.mode.merges().then_some(self.radius)
+    }
+    fn as_any(&self) -> &dyn Any {
+        self
+    }
+    fn as_any_mut(&mut self) -> &mut dyn Any {
+        self
     }
 }
 

@@ -31,10 +31,10 @@
 
 use super::PhotonMaps;
 use crate::film::TileStats;
-use crate::integrators::shading::Shading;
 use crate::math::luminance;
 use crate::rng::{Domain, Rng};
 use crate::scene::Scene;
+use crate::shading::Shading;
 use crate::Rgb;
 use bytemuck::{Pod, Zeroable};
 use glam::Vec3;

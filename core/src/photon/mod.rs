@@ -13,10 +13,10 @@ pub mod shoot;
 pub mod subsurface;
 
 use crate::film::TileStats;
-use crate::integrators::shading::Shading;
 use crate::materials::TransportMode;
 use crate::math::INV_PI;
 use crate::scene::Scene;
+use crate::shading::Shading;
 use crate::Rgb;
 use glam::Vec3;
 use kdtree::{KdTree, Neighbor};

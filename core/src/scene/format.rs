@@ -2,6 +2,7 @@
 //! structs (`deny_unknown_fields` everywhere), then validated by `load` into a
 //! render-ready [`crate::scene::Scene`]. See docs/scene-format.md.
 
+use crate::integrators::registry;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -73,179 +74,205 @@ pub struct RenderDesc {
     pub integrator: IntegratorDesc,
 }
 
-/// One variant per integrator (externally tagged, so parse errors keep their line and path).
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub enum IntegratorDesc {
-    /// Two-pass photon mapping (Jensen): caustic map + final gathering into the global map.
-    Pm(PmDesc),
-    /// Unidirectional path tracing with next-event estimation and MIS.
-    Pt(PtDesc),
-    /// Light tracing: light paths connected to the camera.
-    Lt(LtDesc),
-    /// Progressive photon mapping (Knaus & Zwicker): a fresh map per iteration, merged at the
-    /// first non-specular camera vertex with a shrinking radius.
-    Ppm(PpmDesc),
-    /// Bidirectional path tracing (Veach): every connection strategy, MIS-weighted.
-    Bpt(BptDesc),
-    /// Bidirectional photon mapping (Vorba): merging at every non-specular camera vertex,
-    /// MIS-weighted.
-    Bpm(VcmDesc),
-    /// Vertex connection and merging (Georgiev et al.): `bpt`'s connections and `bpm`'s
-    /// merges in one MIS.
-    Vcm(VcmDesc),
+/// The integrator and its parameters, `{"<name>": {...}}`: the name is looked up in the
+/// integrator registry, whose entry reads the parameters typed (so parse errors keep their
+/// line, column and path) and keeps them as canonical JSON with defaults filled in. Read them
+/// back typed with [`IntegratorDesc::params_as`].
+#[derive(Clone, Debug, PartialEq)]
+pub struct IntegratorDesc {
+    name: String,
+    params: serde_json::Value,
 }
 
-/// Parameters of `bpm` and `vcm`.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct VcmDesc {
-    /// The first iteration's merge radius in scene units; default: 1% of the scene's
-    /// bounding-box diagonal.
-    pub radius: Option<f32>,
-    /// The radius schedule's α in (0, 1): rᵢ = r₁ · i^((α−1)/2).
-    pub alpha: f32,
-}
-
-impl Default for VcmDesc {
-    fn default() -> Self {
-        VcmDesc {
-            radius: None,
-            alpha: 0.75,
-        }
-    }
-}
-
-/// Parameters of `bpt` (none yet: `"integrator": {"bpt": {}}`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct BptDesc {}
-
-/// Parameters of `ppm`.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct PpmDesc {
-    /// Photons stored per iteration.
-    pub photons: u32,
-    /// The first iteration's merge radius in scene units; default: the radius whose disk
-    /// would hold 20 photons if the map covered every surface evenly.
-    pub radius: Option<f32>,
-    /// The radius schedule's α in (0, 1): rᵢ = r₁ · i^((α−1)/2).
-    pub alpha: f32,
-}
-
-impl Default for PpmDesc {
-    fn default() -> Self {
-        PpmDesc {
-            photons: 100_000,
-            radius: None,
-            alpha: 0.75,
-        }
-    }
-}
-
-/// Parameters of `lt` (none yet: `"integrator": {"lt": {}}`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct LtDesc {}
-
-/// Parameters of `pt` (none yet: `"integrator": {"pt": {}}`).
-#[derive(Clone, Debug, Default, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct PtDesc {}
+pub use crate::integrators::lt::LtDesc;
+pub use crate::integrators::pm::PmDesc;
+pub use crate::integrators::ppm::PpmDesc;
+pub use crate::integrators::pt::PtDesc;
+pub use crate::integrators::vcm::{BptDesc, VcmDesc};
 
 impl Default for IntegratorDesc {
     fn default() -> Self {
-        IntegratorDesc::Pm(PmDesc::default())
+        IntegratorDesc::named("pm").expect("pm is registered")
     }
 }
 
 impl IntegratorDesc {
-    /// The name the scene and `--integrator` use.
-    pub fn name(&self) -> &'static str {
-        match self {
-            IntegratorDesc::Pm(_) => "pm",
-            IntegratorDesc::Pt(_) => "pt",
-            IntegratorDesc::Lt(_) => "lt",
-            IntegratorDesc::Ppm(_) => "ppm",
-            IntegratorDesc::Bpt(_) => "bpt",
-            IntegratorDesc::Bpm(_) => "bpm",
-            IntegratorDesc::Vcm(_) => "vcm",
+    /// A registered integrator with its default parameters.
+    pub fn named(name: &str) -> Result<IntegratorDesc, String> {
+        let r = registry::lookup(name).ok_or_else(|| {
+            format!(
+                "unknown integrator {name:?} (known: {})",
+                registry::names_list()
+            )
+        })?;
+        Ok(IntegratorDesc {
+            name: r.name.to_string(),
+            params: (r.defaults)(),
+        })
+    }
+
+    /// `name` with typed parameters.
+    pub fn new<T: Serialize>(name: &str, params: &T) -> IntegratorDesc {
+        IntegratorDesc {
+            name: name.to_string(),
+            params: serde_json::to_value(params).expect("parameters serialise"),
         }
+    }
+
+    /// The name the scene and `--integrator` use.
+    pub fn name(&self) -> &str {
+        &self.name
+    }
+
+    /// The parameters as canonical JSON.
+    pub fn params(&self) -> &serde_json::Value {
+        &self.params
+    }
+
+    /// The parameters as type `T`, if they are exactly one (`PmDesc` for `pm`, …): they read
+    /// as a `T` and a `T` writes them back unchanged.
+    pub fn params_as<T: serde::de::DeserializeOwned + Serialize>(&self) -> Option<T> {
+        let t: T = serde_json::from_value(self.params.clone()).ok()?;
+        (serde_json::to_value(&t).ok()? == self.params).then_some(t)
+    }
+
+    /// Switches to integrator `name`, keeping the parameters if the new integrator reads them
+    /// as they are (`bpm` ↔ `vcm`), else taking its defaults.
+    pub fn switch_to(&mut self, name: &str) -> Result<(), String> {
+        if self.name == name {
+            return Ok(());
+        }
+        let mut next = IntegratorDesc::named(name)?;
+        let r = registry::lookup(name).expect("named() found it");
+        let mut de = <dyn erased_serde::Deserializer>::erase(self.params.clone());
+        if let Ok(params) = (r.parse)(&mut de) {
+            if params == self.params {
+                next.params = params;
+            }
+        }
+        *self = next;
+        Ok(())
+    }
+
+    /// Changes the parameters if they are a `T`; false otherwise.
+    pub fn update<T: serde::de::DeserializeOwned + Serialize>(
+        &mut self,
+        f: impl FnOnce(&mut T),
+    ) -> bool {
+        self.params_mut::<T>().map(|mut t| f(&mut t)).is_some()
+    }
+
+    /// The parameters as a `T` to change in place (written back when the guard drops), if
+    /// they are one.
+    pub fn params_mut<T: serde::de::DeserializeOwned + Serialize>(
+        &mut self,
+    ) -> Option<ParamsMut<'_, T>> {
+        let value = self.params_as::<T>()?;
+        Some(ParamsMut { desc: self, value })
+    }
+
+    /// The photon-mapping parameters to change in place, if this is `pm`.
+    pub fn pm_mut(&mut self) -> Option<ParamsMut<'_, PmDesc>> {
+        self.params_mut()
     }
 
     /// True for the integrators whose `--time` runs iterations (each a fresh light pass).
     pub fn iterates(&self) -> bool {
-        !matches!(self, IntegratorDesc::Pm(_) | IntegratorDesc::Pt(_))
+        registry::lookup(&self.name).is_some_and(|r| r.iterates)
     }
 
     /// The photon-mapping parameters, if this is `pm`.
-    pub fn pm_mut(&mut self) -> Option<&mut PmDesc> {
-        match self {
-            IntegratorDesc::Pm(p) => Some(p),
-            _ => None,
-        }
+    pub fn pm(&self) -> Option<PmDesc> {
+        self.params_as()
     }
 }
 
-/// Parameters of `pm`.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields, default)]
-pub struct PmDesc {
-    /// Stored photons in the global map (0 = no indirect diffuse light).
-    pub photons: u32,
-    /// Stored photons in the caustic map (0 = no caustics).
-    pub caustic_photons: u32,
-    /// Nearest photons per estimate.
-    pub global_k: u32,
-    pub caustic_k: u32,
-    /// Largest search radius; default 0.1 (global) and 0.03 (caustic) × the scene's bounding radius.
-    pub global_radius: Option<f32>,
-    pub caustic_radius: Option<f32>,
-    /// Final-gather rays per camera sample (0 = no final gathering); per pixel: spp × gather_rays.
-    pub gather_rays: u32,
-    /// Look up precomputed irradiance at gather hits (Christensen) instead of k-nearest estimates.
-    pub precomputed_radiance: bool,
-    /// Emit caustic photons toward perfect specular objects only (projection maps).
-    pub caustic_projection: bool,
-    /// Irradiance caching of final gathering on Lambertian surfaces (`auto` lets the analysis
-    /// decide).
-    pub irradiance_cache: Toggle,
-    /// Ward's error bound a of the irradiance cache.
-    pub ic_error: f32,
-    /// A record's validity radius stays within [min, max] pixels.
-    pub ic_min_spacing: f32,
-    pub ic_max_spacing: f32,
-    /// Gather rays per irradiance record.
-    pub ic_rays: u32,
-    /// Irradiance points over all translucent (`subsurface`) objects together, spread by
-    /// area (at least 64 per object); used when the scene has a translucent material.
-    pub subsurface_points: u32,
-    /// Error bound ε of the subsurface hierarchy: a node of area ΔA at distance d stands
-    /// for its points when ΔA / d² < ε (0 sums every point).
-    pub subsurface_error: f32,
+/// Typed parameters borrowed from an [`IntegratorDesc`], written back on drop.
+pub struct ParamsMut<'a, T: Serialize> {
+    desc: &'a mut IntegratorDesc,
+    value: T,
 }
 
-impl Default for PmDesc {
-    fn default() -> Self {
-        PmDesc {
-            photons: 200_000,
-            caustic_photons: 100_000,
-            global_k: 50,
-            caustic_k: 50,
-            global_radius: None,
-            caustic_radius: None,
-            gather_rays: 4,
-            precomputed_radiance: true,
-            caustic_projection: true,
-            irradiance_cache: Toggle::Auto,
-            ic_error: 0.2,
-            ic_min_spacing: 1.5,
-            ic_max_spacing: 32.0,
-            ic_rays: 256,
-            subsurface_points: 50_000,
-            subsurface_error: 0.05,
+impl<T: Serialize> std::ops::Deref for ParamsMut<'_, T> {
+    type Target = T;
+    fn deref(&self) -> &T {
+        &self.value
+    }
+}
+
+impl<T: Serialize> std::ops::DerefMut for ParamsMut<'_, T> {
+    fn deref_mut(&mut self) -> &mut T {
+        &mut self.value
+    }
+}
+
+impl<T: Serialize> Drop for ParamsMut<'_, T> {
+    fn drop(&mut self) {
+        self.desc.params = serde_json::to_value(&self.value).expect("parameters serialise");
+    }
+}
+
+impl Serialize for IntegratorDesc {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        use serde::ser::SerializeMap;
+        let mut m = s.serialize_map(Some(1))?;
+        m.serialize_entry(&self.name, &self.params)?;
+        m.end()
+    }
+}
+
+impl<'de> Deserialize<'de> for IntegratorDesc {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        d.deserialize_map(DescVisitor)
+    }
+}
+
+struct DescVisitor;
+
+impl<'de> serde::de::Visitor<'de> for DescVisitor {
+    type Value = IntegratorDesc;
+
+    fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+        write!(
+            f,
+            "one integrator: {{\"<name>\": {{...}}}} with <name> one of {}",
+            registry::names_list()
+        )
+    }
+
+    fn visit_map<A: serde::de::MapAccess<'de>>(
+        self,
+        mut map: A,
+    ) -> Result<IntegratorDesc, A::Error> {
+        use serde::de::Error;
+        let name: String = map
+            .next_key()?
+            .ok_or_else(|| A::Error::custom("an integrator needs a name, e.g. {\"pm\": {}}"))?;
+        let r = registry::lookup(&name).ok_or_else(|| {
+            A::Error::custom(format!(
+                "unknown integrator `{name}`, expected one of {}",
+                registry::names_list()
+            ))
+        })?;
+        let params = map.next_value_seed(ParamsSeed(r))?;
+        if map.next_key::<String>()?.is_some() {
+            return Err(A::Error::custom("give one integrator"));
         }
+        Ok(IntegratorDesc {
+            name: r.name.to_string(),
+            params,
+        })
+    }
+}
+
+/// Reads one integrator's parameters with its registered, typed reader.
+struct ParamsSeed(&'static registry::Registration);
+
+impl<'de> serde::de::DeserializeSeed<'de> for ParamsSeed {
+    type Value = serde_json::Value;
+    fn deserialize<D: serde::Deserializer<'de>>(self, d: D) -> Result<serde_json::Value, D::Error> {
+        let mut erased = <dyn erased_serde::Deserializer>::erase(d);
+        (self.0.parse)(&mut erased).map_err(serde::de::Error::custom)
     }
 }
 

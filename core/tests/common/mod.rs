@@ -1,11 +1,9 @@
 #![allow(dead_code)]
-use photonfarm_core::integrators::pm::PmData;
+use photonfarm_core::integrators::pm::{PmData, PmSettings};
 use photonfarm_core::integrators::{
-    prepare, render_image, IntegratorSettings, PrepareReport, Prepared, PreparedData, RenderOutput,
-    RenderSettings,
+    prepare, render_image, PrepareReport, Prepared, RenderOutput, RenderSettings,
 };
 use photonfarm_core::photon::record::Photon;
-use photonfarm_core::scene::format::IntegratorDesc;
 use photonfarm_core::scene::{build, format::SceneDesc, parse, DirAssets, Scene};
 use photonfarm_core::Rgb;
 use std::path::{Path, PathBuf};
@@ -72,21 +70,19 @@ pub fn settings(desc: &SceneDesc, scene: &Scene) -> RenderSettings {
 }
 
 /// The `pm` section of a test scene.
-pub fn pm(d: &mut SceneDesc) -> &mut photonfarm_core::scene::format::PmDesc {
-    let IntegratorDesc::Pm(p) = &mut d.render.integrator else {
-        panic!("not a pm scene")
-    };
-    p
+pub fn pm(
+    d: &mut SceneDesc,
+) -> photonfarm_core::scene::format::ParamsMut<'_, photonfarm_core::scene::format::PmDesc> {
+    d.render.integrator.pm_mut().expect("a pm scene")
 }
 
 /// `desc` with the photon passes off: direct and specular light only.
 pub fn direct_only(desc: &SceneDesc) -> SceneDesc {
     let mut d = desc.clone();
-    let IntegratorDesc::Pm(p) = &mut d.render.integrator else {
-        panic!("not a pm scene")
-    };
+    let mut p = pm(&mut d);
     p.photons = 0;
     p.caustic_photons = 0;
+    drop(p);
     d
 }
 
@@ -111,13 +107,11 @@ pub fn pm_prepared(
     global: Vec<Photon>,
     caustic: Vec<Photon>,
 ) -> Prepared {
-    let IntegratorSettings::Pm(pm) = settings.integrator else {
-        panic!("not pm settings")
-    };
+    let pm = *settings.integrator_as::<PmSettings>().expect("pm settings");
     Prepared {
         settings: settings.clone(),
         iteration: 0,
-        data: PreparedData::Pm(PmData::from_arrays(
+        data: Box::new(PmData::from_arrays(
             pm,
             settings.max_depth,
             global,

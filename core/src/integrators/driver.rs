@@ -1,0 +1,168 @@
+//! The driver around the pipeline: tiles, one image on all cores, and progressive renders
+//! that add iterations in order. No integrator is named here.
+
+use super::registry::PixelContext;
+use super::{prepare, PrepareReport, Prepared, RenderSettings};
+use crate::film::{tiles, Film, Tile, TileRect, TileStats};
+use crate::scene::Scene;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// Step 3: one tile, a pure function of (scene, prepared, rect). Pixel (x, y)'s sample s
+/// draws from [`Rng::camera`](crate::rng::Rng::camera) of (sampler, seed, iteration,
+/// y·width + x, s).
+pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
+    let t0 = Instant::now();
+    let mut stats = TileStats::default();
+    let mut sums = Vec::with_capacity(rect.pixel_count());
+    let mut weights = Vec::with_capacity(rect.pixel_count());
+    let width = scene.camera.width as u64;
+    for y in rect.y0..rect.y0 + rect.height {
+        for x in rect.x0..rect.x0 + rect.width {
+            let px = PixelContext {
+                settings: &prepared.settings,
+                iteration: prepared.iteration,
+                x,
+                y,
+                pixel: y as u64 * width + x as u64,
+            };
+            let acc = prepared.data.render_pixel(scene, &px, &mut stats);
+            sums.push(acc.sum());
+            weights.push(acc.weight());
+        }
+    }
+    stats.seconds = t0.elapsed().as_secs_f64();
+    Tile {
+        rect,
+        sums,
+        weights,
+        stats,
+    }
+}
+
+pub struct RenderOutput {
+    pub film: Film,
+    pub stats: TileStats,
+    pub seconds: f64,
+    pub tiles: usize,
+    /// Thread-seconds the pool's threads spent without a tile while others still rendered.
+    pub idle_thread_seconds: f64,
+}
+
+/// Renders every tile of `prepared` on the current rayon pool, one tile per task so idle
+/// threads steal single tiles; `progress` is called once per finished tile. Tiles merge in
+/// tile order.
+pub fn render_image(
+    scene: &Scene,
+    prepared: &Prepared,
+    progress: &(dyn Fn() + Sync),
+) -> RenderOutput {
+    let t0 = Instant::now();
+    let rects = tiles(
+        scene.camera.width,
+        scene.camera.height,
+        prepared.settings.tile_size,
+    );
+    let rendered: Vec<Tile> = rects
+        .par_iter()
+        .with_max_len(1)
+        .map(|&r| {
+            let t = render_tile(scene, prepared, r);
+            progress();
+            t
+        })
+        .collect();
+    let seconds = t0.elapsed().as_secs_f64();
+    let mut stats = TileStats::default();
+    for t in &rendered {
+        stats.add(&t.stats);
+    }
+    let mut film = Film::from_tiles(
+        scene.camera.width,
+        scene.camera.height,
+        rendered
+            .iter()
+            .enumerate()
+            .map(|(i, t)| ((prepared.iteration, i), t)),
+    );
+    prepared.add_light_image(&mut film);
+    let threads = rayon::current_num_threads() as f64;
+    RenderOutput {
+        film,
+        stats,
+        seconds,
+        tiles: rendered.len(),
+        idle_thread_seconds: (threads * seconds - stats.seconds).max(0.0),
+    }
+}
+
+/// What a progressive render did.
+pub struct Progressive {
+    /// The film of all iterations, added in iteration order; stats and seconds summed.
+    pub output: RenderOutput,
+    pub iterations: u32,
+    /// Each iteration's light pass.
+    pub reports: Vec<PrepareReport>,
+}
+
+/// The progressive pipeline: iterations 0, 1, … each prepared (a fresh light pass) and
+/// rendered, their films added in iteration order, until `stop(iterations done, seconds
+/// since the start)` says so (asked after each iteration, so at least one runs). Pixels
+/// average over every iteration's samples; splats (light tracing) count once per
+/// spp × iterations. The image depends only on the number of iterations that ran.
+pub fn render_progressive(
+    scene: &Scene,
+    settings: &RenderSettings,
+    stop: &dyn Fn(u32, f64) -> bool,
+) -> Progressive {
+    let t0 = Instant::now();
+    let (prepared, report) = prepare(scene, settings, 0);
+    let mut output = render_image(scene, &prepared, &|| {});
+    let mut reports = vec![report];
+    let iterations = add_iterations(
+        scene,
+        settings,
+        &mut output,
+        1,
+        &|done| stop(done, t0.elapsed().as_secs_f64()),
+        &mut |r| reports.push(r),
+    );
+    Progressive {
+        output,
+        iterations,
+        reports,
+    }
+}
+
+/// Continues a progressive render whose first `done` iterations are in `out`: prepares and
+/// renders iteration `done`, `done + 1`, … adding each film (in iteration order) until
+/// `stop(iterations done)`, handing each light pass's report to `on_report`. Returns the
+/// iterations now in `out` and sets its splat scale for them.
+pub fn add_iterations(
+    scene: &Scene,
+    settings: &RenderSettings,
+    out: &mut RenderOutput,
+    mut done: u32,
+    stop: &dyn Fn(u32) -> bool,
+    on_report: &mut dyn FnMut(PrepareReport),
+) -> u32 {
+    while !stop(done) {
+        let (prepared, report) = prepare(scene, settings, done);
+        on_report(report);
+        let o = render_image(scene, &prepared, &|| {});
+        out.film.add_film(&o.film);
+        out.stats.add(&o.stats);
+        out.seconds += o.seconds;
+        out.idle_thread_seconds += o.idle_thread_seconds;
+        out.tiles += o.tiles;
+        done += 1;
+    }
+    out.film.set_splat_scale(settings.spp as f64 * done as f64);
+    done
+}
+
+/// The whole pipeline on the current rayon pool: settings, prepare, render (one iteration).
+pub fn render_scene(scene: &Scene, settings: &RenderSettings) -> (RenderOutput, PrepareReport) {
+    let (prepared, report) = prepare(scene, settings, 0);
+    (render_image(scene, &prepared, &|| {}), report)
+}
