@@ -2,10 +2,10 @@
 //! file with its assets, submit it, watch it, fetch the result.
 
 use photonfarm_core::scene::format::SceneDesc;
+use photonfarm_proto::auth::SendToken;
 use photonfarm_proto::convert::{check_asset_path, SceneBundle};
 use photonfarm_proto::v1::{self, coordinator_client::CoordinatorClient};
 use photonfarm_proto::{CHUNK_BYTES, MAX_MESSAGE_BYTES};
-use photonfarm_worker::auth::SendToken;
 use std::collections::BTreeMap;
 use std::path::Path;
 use std::time::Duration;
@@ -23,9 +23,9 @@ pub async fn connect(addr: &str, token: Option<&str>) -> Result<Client, String> 
 pub async fn connect_tls(
     addr: &str,
     token: Option<&str>,
-    tls: Option<&photonfarm_worker::tls::ClientTls>,
+    tls: Option<&photonfarm_proto::tls::ClientTls>,
 ) -> Result<Client, String> {
-    let ch = photonfarm_worker::tls::endpoint(addr, tls)?
+    let ch = photonfarm_proto::tls::endpoint(addr, tls)?
         .connect_timeout(Duration::from_secs(5))
         .connect()
         .await

@@ -11,7 +11,6 @@
 mod board;
 pub mod client;
 pub mod db;
-pub mod local;
 mod registry;
 mod runner;
 mod service;
@@ -24,12 +23,12 @@ use photonfarm_core::image_io;
 use photonfarm_core::integrators::{prepare, Prepared, RenderSettings};
 use photonfarm_core::scene::Scene;
 use photonfarm_core::Rgb;
+use photonfarm_proto::auth::{RequireToken, SendToken};
 use photonfarm_proto::convert::{self, BundleLimits, SceneBundle};
 use photonfarm_proto::v1::{
     self, coordinator_server::CoordinatorServer, worker_client::WorkerClient,
 };
 use photonfarm_proto::{CHUNK_BYTES, MAX_MESSAGE_BYTES};
-use photonfarm_worker::auth::{RequireToken, SendToken};
 use registry::Registry;
 use std::collections::{BTreeMap, HashMap, HashSet, VecDeque};
 use std::path::PathBuf;
@@ -78,9 +77,9 @@ pub struct CoordinatorConfig {
     /// How long a job waits for workers to come back before it fails.
     pub no_worker_timeout: Duration,
     /// Serve the job service over TLS with this certificate.
-    pub tls: Option<photonfarm_worker::tls::ServerTls>,
+    pub tls: Option<photonfarm_proto::tls::ServerTls>,
     /// Connect to workers over TLS, trusting this CA.
-    pub worker_tls: Option<photonfarm_worker::tls::ClientTls>,
+    pub worker_tls: Option<photonfarm_proto::tls::ClientTls>,
     /// How often every worker is asked whether it is up.
     pub health_interval: Duration,
     /// A joined worker lost for this long is dropped from the list.
@@ -197,7 +196,7 @@ pub async fn serve(
     let result = builder
         .add_service(health)
         .add_service(InterceptedService::new(svc, RequireToken(token)))
-        .serve_with_incoming_shutdown(photonfarm_worker::incoming(listener), shutdown)
+        .serve_with_incoming_shutdown(photonfarm_proto::net::incoming(listener), shutdown)
         .await
         .map_err(|e| e.to_string());
     runner.abort();

@@ -229,7 +229,7 @@ async fn check_on(
     let mut client = match open {
         Some(c) => c,
         None => {
-            let ch = photonfarm_worker::tls::endpoint(addr, cfg.worker_tls.as_ref())?
+            let ch = photonfarm_proto::tls::endpoint(addr, cfg.worker_tls.as_ref())?
                 .connect_timeout(Duration::from_secs(2))
                 .tcp_nodelay(true)
                 .connect()

@@ -405,7 +405,7 @@ impl Inner {
         let bundle = Arc::new(self.db.bundle(id)?);
         let b2 = bundle.clone();
         let (scene, settings) = tokio::task::spawn_blocking(move || {
-            photonfarm_worker::job_from_bundle(&b2, &limits.bundle)
+            photonfarm_proto::convert::job_from_bundle(&b2, &limits.bundle)
         })
         .await?
         .map_err(JobError::Failed)?;

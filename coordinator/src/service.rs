@@ -158,7 +158,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         // Validate before any work; an invalid scene becomes a failed job with the parser's message.
         let bytes = data.clone();
         let check = tokio::task::spawn_blocking(move || {
-            photonfarm_worker::job_from_bundle(&bytes, &limits.bundle)
+            photonfarm_proto::convert::job_from_bundle(&bytes, &limits.bundle)
                 .and_then(|(scene, settings)| check_limits(&scene, &settings, &limits))
         })
         .await

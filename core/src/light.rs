@@ -345,21 +345,7 @@ impl Light {
         match self {
             Light::Point { p, .. } => {
                 let w = sample_uniform_sphere(rng.vec2());
-                let sp = SurfacePoint {
-                    p: *p,
-                    p_err: Vec3::ZERO,
-                    ng: w,
-                    ns: w,
-                };
-                Some(EmissionSample {
-                    ray: Ray::new(*p, w),
-                    p: sp,
-                    beta: phi,
-                    pdf_pos: 1.0,
-                    pdf_dir: 1.0 / (4.0 * PI),
-                    delta_pos: true,
-                    delta_dir: false,
-                })
+                Some(EmissionSample::from_point(*p, w, phi, 1.0, 1.0 / (4.0 * PI)).delta_pos())
             }
             Light::Spot {
                 p,
@@ -373,22 +359,10 @@ impl Light {
                     let accept = smoothstep(*cos_total, *cos_falloff_start, wl.z);
                     if rng.f32() < accept {
                         let w = frame.to_world(wl);
-                        let sp = SurfacePoint {
-                            p: *p,
-                            p_err: Vec3::ZERO,
-                            ng: w,
-                            ns: w,
-                        };
-                        let i = self.intensity(w).max_element();
-                        return Some(EmissionSample {
-                            ray: Ray::new(*p, w),
-                            p: sp,
-                            beta: phi,
-                            pdf_pos: 1.0,
-                            pdf_dir: i / phi.max_element(),
-                            delta_pos: true,
-                            delta_dir: false,
-                        });
+                        let pdf_dir = self.intensity(w).max_element() / phi.max_element();
+                        return Some(
+                            EmissionSample::from_point(*p, w, phi, 1.0, pdf_dir).delta_pos(),
+                        );
                     }
                 }
                 // Acceptance is ≥ 1/2 on average; 64 rejections in a row do not happen in practice.
@@ -414,24 +388,11 @@ impl Light {
             Light::Directional {
                 w, center, radius, ..
             } => {
-                let d = sample_uniform_disk_concentric(rng.vec2()) * *radius;
-                let f = Frame::from_z(*w);
-                let o = *center - *w * *radius + f.x * d.x + f.y * d.y;
-                let sp = SurfacePoint {
-                    p: o,
-                    p_err: Vec3::ZERO,
-                    ng: *w,
-                    ns: *w,
-                };
-                Some(EmissionSample {
-                    ray: Ray::new(o, *w),
-                    p: sp,
-                    beta: phi,
-                    pdf_pos: 1.0 / (PI * radius * radius),
-                    pdf_dir: 1.0,
-                    delta_pos: false,
-                    delta_dir: true,
-                })
+                let o = disk_origin(*center, *w, *radius, rng.vec2());
+                let pdf_pos = 1.0 / (PI * radius * radius);
+                let mut e = EmissionSample::from_point(o, *w, phi, pdf_pos, 1.0);
+                e.delta_dir = true;
+                Some(e)
             }
             Light::Environment {
                 map,
@@ -442,27 +403,44 @@ impl Light {
                 // facing it, outside the bounding sphere.
                 let (wi, pdf_dir) = map.sample(rng.vec2())?;
                 let w = -wi;
-                let d = sample_uniform_disk_concentric(rng.vec2()) * *radius;
-                let f = Frame::from_z(w);
-                let o = *center - w * *radius + f.x * d.x + f.y * d.y;
-                let sp = SurfacePoint {
-                    p: o,
-                    p_err: Vec3::ZERO,
-                    ng: w,
-                    ns: w,
-                };
+                let o = disk_origin(*center, w, *radius, rng.vec2());
                 let pdf_pos = 1.0 / (PI * radius * radius);
-                Some(EmissionSample {
-                    ray: Ray::new(o, w),
-                    p: sp,
-                    beta: map.le(wi) / (pdf_pos * pdf_dir),
-                    pdf_pos,
-                    pdf_dir,
-                    delta_pos: false,
-                    delta_dir: false,
-                })
+                let beta = map.le(wi) / (pdf_pos * pdf_dir);
+                Some(EmissionSample::from_point(o, w, beta, pdf_pos, pdf_dir))
             }
         }
+    }
+}
+
+/// The origin of a ray along `w` from the disk of `radius` facing `w` behind the bounding
+/// sphere (`center`, `radius`), at the disk's point for `u`.
+fn disk_origin(center: Vec3, w: Vec3, radius: f32, u: glam::Vec2) -> Vec3 {
+    let d = sample_uniform_disk_concentric(u) * radius;
+    let f = Frame::from_z(w);
+    center - w * radius + f.x * d.x + f.y * d.y
+}
+
+impl EmissionSample {
+    /// A ray from `o` along `w` whose surface point faces `w` (point-like and distant lights).
+    fn from_point(o: Vec3, w: Vec3, beta: Rgb, pdf_pos: f32, pdf_dir: f32) -> Self {
+        EmissionSample {
+            ray: Ray::new(o, w),
+            p: SurfacePoint {
+                p: o,
+                p_err: Vec3::ZERO,
+                ng: w,
+                ns: w,
+            },
+            beta,
+            pdf_pos,
+            pdf_dir,
+            delta_pos: false,
+            delta_dir: false,
+        }
+    }
+    fn delta_pos(mut self) -> Self {
+        self.delta_pos = true;
+        self
     }
 }
 

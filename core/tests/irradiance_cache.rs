@@ -5,7 +5,8 @@ mod common;
 use common::*;
 use glam::Vec3;
 use photonfarm_core::geometry::Ray;
-use photonfarm_core::photon::irradiance_cache::{gather_irradiance, IcSettings, IrradianceCache};
+use photonfarm_core::integrators::pm::{build_irradiance_cache, gather_irradiance};
+use photonfarm_core::photon::irradiance_cache::{IcSettings, IrradianceCache};
 use photonfarm_core::photon::{PhotonMaps, PhotonSettings};
 use photonfarm_core::scene::format::{PmDesc, SceneDesc};
 use photonfarm_core::scene::Scene;
@@ -214,7 +215,7 @@ fn leaks(name: &str, ablate: impl Fn(&mut IcSettings)) -> (usize, usize) {
     let maps = d.maps.as_ref().unwrap();
     let mut ic = maps.cache.as_ref().expect("cache on").settings;
     ablate(&mut ic);
-    let (cache, _) = IrradianceCache::build(&s, maps, ic, 0, 0, 63);
+    let (cache, _) = build_irradiance_cache(&s, maps, ic, 0, 0, 63);
     let (mut uses, mut bad) = (0, 0);
     for y in 0..64 {
         for x in 0..64 {

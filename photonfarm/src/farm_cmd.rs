@@ -7,8 +7,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 use photonfarm_coordinator::client;
 use photonfarm_coordinator::{CoordinatorConfig, Limits};
 use photonfarm_core::image_io;
+use photonfarm_proto::auth::load_token;
 use photonfarm_proto::v1::JobInfo;
-use photonfarm_worker::auth::load_token;
 use photonfarm_worker::WorkerConfig;
 use std::path::PathBuf;
 use std::time::Duration;
@@ -40,10 +40,10 @@ pub struct ServerTlsArgs {
 }
 
 impl ServerTlsArgs {
-    fn load(&self) -> Result<Option<photonfarm_worker::tls::ServerTls>> {
+    fn load(&self) -> Result<Option<photonfarm_proto::tls::ServerTls>> {
         match (&self.tls_cert, &self.tls_key) {
             (Some(c), Some(k)) => Ok(Some(
-                photonfarm_worker::tls::ServerTls::load(c, k).map_err(|e| anyhow!(e))?,
+                photonfarm_proto::tls::ServerTls::load(c, k).map_err(|e| anyhow!(e))?,
             )),
             _ => Ok(None),
         }
@@ -261,7 +261,7 @@ pub fn worker(a: WorkerArgs) -> Result<()> {
             };
             let tls = match &a.join_ca {
                 Some(ca) => Some(
-                    photonfarm_worker::tls::ClientTls::load(ca, None).map_err(|e| anyhow!(e))?,
+                    photonfarm_proto::tls::ClientTls::load(ca, None).map_err(|e| anyhow!(e))?,
                 ),
                 None => None,
             };
@@ -312,7 +312,7 @@ pub fn coordinator(a: CoordinatorArgs) -> Result<()> {
     cfg.tls = a.tls.load()?;
     if let Some(ca) = &a.worker_ca {
         cfg.worker_tls = Some(
-            photonfarm_worker::tls::ClientTls::load(ca, a.worker_tls_domain.clone())
+            photonfarm_proto::tls::ClientTls::load(ca, a.worker_tls_domain.clone())
                 .map_err(|e| anyhow!(e))?,
         );
     }
@@ -609,10 +609,9 @@ pub fn render_on_local_farm(
     let dir = std::env::temp_dir().join(format!("photonfarm-local-{}", std::process::id()));
     let threads_each = threads_per_worker(threads, workers);
     let result = runtime()?.block_on(async {
-        let farm =
-            photonfarm_coordinator::local::LocalFarm::start(workers, threads_each, None, &dir)
-                .await
-                .map_err(|e| anyhow!(e))?;
+        let farm = photonfarm_local::LocalFarm::start(workers, threads_each, None, &dir)
+            .await
+            .map_err(|e| anyhow!(e))?;
         let run = async {
             let mut c = client::connect(&farm.coordinator.addr.to_string(), None)
                 .await

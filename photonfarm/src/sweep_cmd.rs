@@ -612,7 +612,7 @@ fn render_config(
 /// `--workers N`: a loopback farm started once for the whole sweep.
 struct Farm {
     rt: tokio::runtime::Runtime,
-    farm: Option<photonfarm_coordinator::local::LocalFarm>,
+    farm: Option<photonfarm_local::LocalFarm>,
     client: photonfarm_coordinator::client::Client,
     dir: PathBuf,
 }
@@ -626,10 +626,9 @@ impl Farm {
         let dir = std::env::temp_dir().join(format!("photonfarm-sweep-{}", std::process::id()));
         let threads_each = crate::farm_cmd::threads_per_worker(threads, workers);
         let (farm, client) = rt.block_on(async {
-            let farm =
-                photonfarm_coordinator::local::LocalFarm::start(workers, threads_each, None, &dir)
-                    .await
-                    .map_err(|e| anyhow::anyhow!(e))?;
+            let farm = photonfarm_local::LocalFarm::start(workers, threads_each, None, &dir)
+                .await
+                .map_err(|e| anyhow::anyhow!(e))?;
             let client =
                 photonfarm_coordinator::client::connect(&farm.coordinator.addr.to_string(), None)
                     .await

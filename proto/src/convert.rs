@@ -304,3 +304,28 @@ mod tests {
         assert!(Prepared::from_bytes(&raw_bytes).is_err());
     }
 }
+
+/// The scene and its resolved render settings from bundle bytes.
+pub fn job_from_bundle(
+    bytes: &[u8],
+    limits: &BundleLimits,
+) -> Result<
+    (
+        photonfarm_core::scene::Scene,
+        photonfarm_core::integrators::RenderSettings,
+    ),
+    String,
+> {
+    let b = SceneBundle::decode(bytes, limits).map_err(|e| e.to_string())?;
+    let desc =
+        photonfarm_core::scene::parse(&b.scene_json, &b.scene_name).map_err(|e| e.to_string())?;
+    let scene =
+        photonfarm_core::scene::build(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
+    let settings = photonfarm_core::integrators::RenderSettings::from_desc(
+        &desc.render,
+        &scene,
+        &b.scene_name,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok((scene, settings))
+}

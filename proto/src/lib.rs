@@ -10,7 +10,10 @@ pub mod v1 {
 pub const CHUNK_BYTES: usize = 1 << 20;
 /// Decode limit for messages: above a full chunk plus headers, below tonic's 4 MiB default.
 pub const MAX_MESSAGE_BYTES: usize = 2 << 20;
+pub mod auth;
 pub mod convert;
+pub mod net;
+pub mod tls;
 
 /// The wire format's version: bumped whenever a message, the bundle, `Prepared` bytes or tile
 /// bytes change meaning. Workers and coordinators of different wire versions refuse each other.

@@ -110,7 +110,7 @@ async fn sim(n: usize) {
         tokio::spawn(
             tonic::transport::Server::builder()
                 .add_service(svc)
-                .serve_with_incoming(photonfarm_worker::incoming(l)),
+                .serve_with_incoming(photonfarm_proto::net::incoming(l)),
         );
     }
     out.flush().unwrap();
@@ -161,9 +161,7 @@ async fn bench(n: usize, width: u32, height: u32) {
         None,
     );
     cfg.health_interval = Duration::from_secs(1);
-    let coord = photonfarm_coordinator::local::start_coordinator(cfg)
-        .await
-        .unwrap();
+    let coord = photonfarm_local::start_coordinator(cfg).await.unwrap();
     let mut c = client::connect(&coord.addr.to_string(), None)
         .await
         .unwrap();

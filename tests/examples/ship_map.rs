@@ -27,9 +27,7 @@ async fn main() {
     println!("photons {n} (+ precomputed), raw {raw_bytes} bytes, zstd-3 {} bytes = {:.2} bytes/photon, encode {:.3} s",
         blob.len(), blob.len() as f64 / n as f64, encode_s);
 
-    let w = photonfarm_coordinator::local::start_worker(2, None)
-        .await
-        .unwrap();
+    let w = photonfarm_local::start_worker(2, None).await.unwrap();
     let ch = tonic::transport::Channel::from_shared(format!("http://{}", w.addr))
         .unwrap()
         .connect()

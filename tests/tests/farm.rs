@@ -1,7 +1,7 @@
 //! The farm end to end on 127.0.0.1 with ephemeral ports, bounded in time.
 
 use photonfarm_coordinator::client;
-use photonfarm_coordinator::local::LocalFarm;
+use photonfarm_local::LocalFarm;
 use photonfarm_tests::*;
 use std::time::Duration;
 
@@ -252,9 +252,7 @@ async fn no_workers_fails_with_a_clear_message() {
         None,
     );
     cfg.no_worker_timeout = Duration::from_millis(500);
-    let coord = photonfarm_coordinator::local::start_coordinator(cfg)
-        .await
-        .unwrap();
+    let coord = photonfarm_local::start_coordinator(cfg).await.unwrap();
     let mut c = client::connect(&coord.addr.to_string(), None)
         .await
         .unwrap();
@@ -278,16 +276,14 @@ async fn no_workers_fails_with_a_clear_message() {
 async fn coordinator_restart_completes_running_and_queued_jobs() {
     let _serial = SERIAL.lock().await;
     let dir = temp_dir("restart");
-    let w = photonfarm_coordinator::local::start_worker(1, None)
-        .await
-        .unwrap();
+    let w = photonfarm_local::start_worker(1, None).await.unwrap();
     let cfg = photonfarm_coordinator::CoordinatorConfig::new(
         dir.join("jobs.sqlite"),
         dir.join("out"),
         vec![w.addr.to_string()],
         None,
     );
-    let first = photonfarm_coordinator::local::start_coordinator(cfg.clone())
+    let first = photonfarm_local::start_coordinator(cfg.clone())
         .await
         .unwrap();
     let b1 = bundle_of(&bigger_scene());
@@ -314,9 +310,7 @@ async fn coordinator_restart_completes_running_and_queued_jobs() {
     first.stop().await;
 
     // A new coordinator on the same database picks both up: the interrupted one restarts.
-    let second = photonfarm_coordinator::local::start_coordinator(cfg)
-        .await
-        .unwrap();
+    let second = photonfarm_local::start_coordinator(cfg).await.unwrap();
     let mut c = client::connect(&second.addr.to_string(), None)
         .await
         .unwrap();
@@ -393,9 +387,7 @@ async fn bad_input_is_rejected_and_the_coordinator_keeps_serving() {
     let _serial = SERIAL.lock().await;
     use photonfarm_proto::convert::SceneBundle;
     let dir = temp_dir("bad");
-    let mut ws = vec![photonfarm_coordinator::local::start_worker(1, None)
-        .await
-        .unwrap()];
+    let mut ws = vec![photonfarm_local::start_worker(1, None).await.unwrap()];
     let mut cfg = photonfarm_coordinator::CoordinatorConfig::new(
         dir.join("db"),
         dir.join("out"),
@@ -404,9 +396,7 @@ async fn bad_input_is_rejected_and_the_coordinator_keeps_serving() {
     );
     cfg.limits.bundle.max_bytes = 1 << 20;
     cfg.limits.max_pixels = 1 << 20;
-    let coord = photonfarm_coordinator::local::start_coordinator(cfg)
-        .await
-        .unwrap();
+    let coord = photonfarm_local::start_coordinator(cfg).await.unwrap();
     let mut c = client::connect(&coord.addr.to_string(), None)
         .await
         .unwrap();
@@ -588,9 +578,7 @@ async fn job_waits_for_workers_and_uses_one_that_comes_up() {
     let dir = temp_dir("comeback");
     let b = bundle_of(&bigger_scene());
     let expect = reference_render(&b);
-    let first = photonfarm_coordinator::local::start_worker(1, None)
-        .await
-        .unwrap();
+    let first = photonfarm_local::start_worker(1, None).await.unwrap();
     // A second address with nothing listening yet.
     let spare = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
     let spare_addr = spare.local_addr().unwrap().to_string();
@@ -601,9 +589,7 @@ async fn job_waits_for_workers_and_uses_one_that_comes_up() {
         vec![first.addr.to_string(), spare_addr.clone()],
         None,
     );
-    let coord = photonfarm_coordinator::local::start_coordinator(cfg)
-        .await
-        .unwrap();
+    let coord = photonfarm_local::start_coordinator(cfg).await.unwrap();
     let mut c = client::connect(&coord.addr.to_string(), None)
         .await
         .unwrap();
@@ -622,7 +608,7 @@ async fn job_waits_for_workers_and_uses_one_that_comes_up() {
         "the job waits for workers: {}",
         j.error
     );
-    let second = photonfarm_coordinator::local::start_worker_at(&spare_addr, 1, None)
+    let second = photonfarm_local::start_worker_at(&spare_addr, 1, None)
         .await
         .unwrap();
     let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &job.id, |_| {}))
@@ -656,7 +642,7 @@ fn test_certificates() -> (String, String, String) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn tls_on_both_services() {
     let _serial = SERIAL.lock().await;
-    use photonfarm_worker::tls::{ClientTls, ServerTls};
+    use photonfarm_proto::tls::{ClientTls, ServerTls};
     let dir = temp_dir("tls");
     let (ca, cert, key) = test_certificates();
     let server = ServerTls {
@@ -675,9 +661,7 @@ async fn tls_on_both_services() {
     );
     cfg.tls = Some(server.clone());
     cfg.worker_tls = Some(client_tls.clone());
-    let coord = photonfarm_coordinator::local::start_coordinator(cfg)
-        .await
-        .unwrap();
+    let coord = photonfarm_local::start_coordinator(cfg).await.unwrap();
     let addr = coord.addr.to_string();
     // A TLS worker on this runtime that joins the TLS coordinator with the token; the
     // coordinator connects back to it over TLS.

@@ -4,7 +4,7 @@
 //! the single-process render; the test prints how much longer it took than without faults.
 
 use photonfarm_coordinator::client::{self, Budget};
-use photonfarm_coordinator::local;
+use photonfarm_local as local;
 use photonfarm_tests::proxy::{self, Faults};
 use photonfarm_tests::*;
 use std::sync::atomic::Ordering;

@@ -2,7 +2,7 @@
 //! compared bit for bit with the single-process render of the same number of iterations.
 
 use photonfarm_coordinator::client::{self, Budget};
-use photonfarm_coordinator::local::{self, LocalFarm};
+use photonfarm_local::{self as local, LocalFarm};
 use photonfarm_proto::v1;
 use photonfarm_tests::*;
 use std::time::{Duration, Instant};

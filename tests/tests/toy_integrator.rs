@@ -10,7 +10,6 @@
 //! AO = P(cos θ < h/D) = P(cos² θ < (h/D)²) = (h/D)².
 
 use photonfarm_coordinator::client;
-use photonfarm_coordinator::local::LocalFarm;
 use photonfarm_core::film::{PixelAccumulator, TileStats};
 use photonfarm_core::integrators::registry::{
     self, Integrator, IterationData, ParamError, PixelContext, Prepare, Registration,
@@ -21,6 +20,7 @@ use photonfarm_core::math::{sample_cosine_hemisphere, Frame};
 use photonfarm_core::rng::{Domain, Rng};
 use photonfarm_core::scene::Scene;
 use photonfarm_core::Rgb;
+use photonfarm_local::LocalFarm;
 use photonfarm_tests::*;
 use serde::{Deserialize, Serialize};
 use std::any::Any;

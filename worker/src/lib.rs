@@ -3,15 +3,12 @@
 //! and renders tiles on its rayon pool with core's `render_tile`, whatever the
 //! integrator. Stateless between jobs except bounded caches.
 
-pub mod auth;
-pub mod tls;
-
 use photonfarm_core::film::TileRect;
-use photonfarm_core::integrators::{render_tile, Prepared, RenderSettings};
-use photonfarm_core::scene::{build, parse, Scene};
-use photonfarm_proto::convert::{self, BundleLimits, SceneBundle};
+use photonfarm_core::integrators::{render_tile, Prepared};
+use photonfarm_core::scene::Scene;
+use photonfarm_proto::convert::{self, BundleLimits};
 use photonfarm_proto::v1::{self, worker_server::WorkerServer};
-use photonfarm_proto::MAX_MESSAGE_BYTES;
+use photonfarm_proto::{auth, tls, MAX_MESSAGE_BYTES};
 use std::collections::{HashMap, VecDeque};
 use std::sync::{Arc, Mutex};
 use std::time::Instant;
@@ -180,20 +177,7 @@ async fn collect_chunks(
 
 /// Builds a scene from bundle bytes, exactly as the coordinator does.
 pub fn scene_from_bundle(bytes: &[u8], limits: &BundleLimits) -> Result<Scene, String> {
-    job_from_bundle(bytes, limits).map(|(scene, _)| scene)
-}
-
-/// The scene and its resolved render settings from bundle bytes.
-pub fn job_from_bundle(
-    bytes: &[u8],
-    limits: &BundleLimits,
-) -> Result<(Scene, RenderSettings), String> {
-    let b = SceneBundle::decode(bytes, limits).map_err(|e| e.to_string())?;
-    let desc = parse(&b.scene_json, &b.scene_name).map_err(|e| e.to_string())?;
-    let scene = build(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
-    let settings = RenderSettings::from_desc(&desc.render, &scene, &b.scene_name)
-        .map_err(|e| e.to_string())?;
-    Ok((scene, settings))
+    convert::job_from_bundle(bytes, limits).map(|(scene, _)| scene)
 }
 
 #[tonic::async_trait]
@@ -332,18 +316,6 @@ impl v1::worker_server::Worker for WorkerService {
     }
 }
 
-/// Accepted connections with TCP_NODELAY: replies are small messages, and Nagle's algorithm
-/// with delayed ACKs held each tile reply ~40 ms (measured: 55 ms round trips for 15 ms tiles).
-pub fn incoming(
-    listener: tokio::net::TcpListener,
-) -> impl tokio_stream::Stream<Item = std::io::Result<tokio::net::TcpStream>> {
-    tokio_stream::wrappers::TcpListenerStream::new(listener).map(|s| {
-        let s = s?;
-        s.set_nodelay(true)?;
-        Ok(s)
-    })
-}
-
 fn memory_bytes() -> u64 {
     std::fs::read_to_string("/proc/meminfo")
         .ok()
@@ -395,7 +367,7 @@ pub async fn serve(
             server,
             auth::RequireToken(token),
         ))
-        .serve_with_incoming_shutdown(incoming(listener), shutdown);
+        .serve_with_incoming_shutdown(photonfarm_proto::net::incoming(listener), shutdown);
     match join {
         None => server.await.map_err(|e| e.to_string()),
         Some(mut join) => tokio::select! {

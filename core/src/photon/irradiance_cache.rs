@@ -29,7 +29,6 @@
 //! not in front of x, weighted 1/ε − 1/a (Ward's weight, faded to 0 at the validity edge), each
 //! extrapolated to first order: E_i + (n_i × n)·∇_r E_i + (x − x_i)·∇_t E_i.
 
-use super::PhotonMaps;
 use crate::film::TileStats;
 use crate::math::luminance;
 use crate::rng::{Domain, Rng};
@@ -218,15 +217,14 @@ impl IrradianceCache {
         (sum_w > 0.0).then(|| (sum / sum_w).max(Rgb::ZERO))
     }
 
-    /// The pre-pass: places and computes the records for the camera's view (module docs).
-    /// `max_photon_depth` is the gather hits' photon depth limit for camera hits seen directly.
+    /// The pre-pass: places and computes the records for the camera's view (module docs),
+    /// each gathered with `gather` (for camera hits seen directly).
     pub fn build(
         scene: &Scene,
-        maps: &PhotonMaps,
         settings: IcSettings,
         seed: u64,
         iteration: u32,
-        max_photon_depth: u32,
+        gather: &Gather,
     ) -> (IrradianceCache, IcReport) {
         let t0 = std::time::Instant::now();
         let mut cache = IrradianceCache::from_records(settings, Vec::new());
@@ -270,15 +268,7 @@ impl IrradianceCache {
                     }
                     let index = (level << 40) | (y as u64 * w as u64 + x as u64);
                     let mut rng = Rng::keyed(seed, Domain::IrradianceCache, iteration, index, 0);
-                    let rec = record(
-                        maps,
-                        scene,
-                        &sh,
-                        &settings,
-                        max_photon_depth,
-                        &mut rng,
-                        &mut stats,
-                    );
+                    let rec = record(gather, scene, &sh, &settings, &mut rng, &mut stats);
                     (Some(rec), stats)
                 })
                 .collect();
@@ -356,6 +346,10 @@ impl IrradianceCache {
     }
 }
 
+/// The radiance along one gather ray from a hit in direction `wi`, and the distance to what it
+/// hit (∞ if it escaped): the estimate the cache interpolates (pm's final gathering).
+pub type Gather<'a> = dyn Fn(&Shading, Vec3, &mut Rng, &mut TileStats) -> (Rgb, f32) + Sync + 'a;
+
 /// Figures of the pre-pass, for summaries and `--stats-json`.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct IcReport {
@@ -366,12 +360,11 @@ pub struct IcReport {
 }
 
 /// One record at a Lambertian hit: a stratified gather, its gradients, its clamped radius.
-fn record(
-    maps: &PhotonMaps,
+pub fn record(
+    gather: &Gather,
     scene: &Scene,
     sh: &Shading,
     ic: &IcSettings,
-    max_photon_depth: u32,
     rng: &mut Rng,
     stats: &mut TileStats,
 ) -> IrradianceRecord {
@@ -387,14 +380,7 @@ fn record(
             let (sin_t, cos_t) = (u1.sqrt(), (1.0 - u1).max(0.0).sqrt());
             let phi = 2.0 * PI * u2;
             let local = Vec3::new(sin_t * phi.cos(), sin_t * phi.sin(), cos_t);
-            let (lj, rj) = maps.gather_ray(
-                scene,
-                sh,
-                frame.to_world(local),
-                max_photon_depth,
-                rng,
-                stats,
-            );
+            let (lj, rj) = gather(sh, frame.to_world(local), rng, stats);
             l[j * n + k] = lj;
             r[j * n + k] = rj;
         }
@@ -484,26 +470,4 @@ fn record(
             [[0.0; 3]; 3]
         },
     }
-}
-
-/// Irradiance at a Lambertian hit by one uncached stratified gather of `rays` rays: what a
-/// record would hold (for tests of the gradients against finite differences).
-pub fn gather_irradiance(
-    maps: &PhotonMaps,
-    scene: &Scene,
-    sh: &Shading,
-    ic: &IcSettings,
-    seed: u64,
-) -> IrradianceRecord {
-    let mut rng = Rng::keyed(seed, Domain::IrradianceCache, 0, u64::MAX, 0);
-    let mut stats = TileStats::default();
-    record(
-        maps,
-        scene,
-        sh,
-        ic,
-        maps.max_depth.saturating_sub(1),
-        &mut rng,
-        &mut stats,
-    )
 }

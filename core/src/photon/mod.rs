@@ -12,7 +12,6 @@ pub mod record;
 pub mod shoot;
 pub mod subsurface;
 
-use crate::film::TileStats;
 use crate::materials::TransportMode;
 use crate::math::INV_PI;
 use crate::scene::Scene;
@@ -54,39 +53,6 @@ pub struct PhotonSettings {
     /// The subsurface hierarchy's error bound ε (a node stands for its points when ΔA/d² < ε).
     #[serde(default)]
     pub subsurface_error: f32,
-}
-
-impl PhotonSettings {
-    /// From the scene's `pm` section; radii default to fractions of the scene's size.
-    pub fn from_desc(r: &crate::scene::format::PmDesc, scene: &Scene) -> Self {
-        let (_, radius) = scene.bounding_sphere();
-        PhotonSettings {
-            global_photons: r.photons as usize,
-            caustic_photons: r.caustic_photons as usize,
-            global_k: r.global_k as usize,
-            caustic_k: r.caustic_k as usize,
-            global_radius: r.global_radius.unwrap_or(0.1 * radius),
-            caustic_radius: r.caustic_radius.unwrap_or(0.03 * radius),
-            gather_rays: r.gather_rays,
-            precomputed_radiance: r.precomputed_radiance,
-            gather_specular_bounces: 2,
-            caustic_projection: r.caustic_projection,
-            ic: irradiance_cache::IcSettings {
-                requested: r.irradiance_cache,
-                // The scene analysis decides (effects::analyze).
-                enabled: false,
-                error: r.ic_error,
-                min_spacing: r.ic_min_spacing,
-                max_spacing: r.ic_max_spacing,
-                rays: r.ic_rays,
-                ..Default::default()
-            },
-            choose_caustic_k: false,
-            // The scene analysis turns the pass on where a translucent material is seen.
-            subsurface_points: r.subsurface_points as usize,
-            subsurface_error: r.subsurface_error,
-        }
-    }
 }
 
 /// Minimum cosine between a query's normal and a photon's surface normal for the photon to count.
@@ -274,7 +240,7 @@ impl PhotonMaps {
 
     /// Σ f(wi) Φ / (π r²) for a given `f` of the photon's local incident direction.
     #[allow(clippy::too_many_arguments)]
-    fn estimate_with(
+    pub fn estimate_with(
         &self,
         tree: &KdTree,
         k: usize,
@@ -314,122 +280,8 @@ impl PhotonMaps {
         })
     }
 
-    /// Outgoing radiance at a gather hit: for the Lambertian part of the material, the nearest
-    /// precomputed irradiance photon with a compatible normal times ρ/π; for the rest (glossy
-    /// lobes, Fresnel-weighted bases) a k-nearest estimate with the BSDF, since precomputed
-    /// radiance only holds for diffuse surfaces. Without precomputed radiance, the k-nearest
-    /// estimate with the whole BSDF. `max_photon_depth` as in `radiance_estimate`; below the
-    /// map's deepest photon the precomputed irradiance (which counts all) does not hold, so
-    /// the k-nearest estimate takes over.
-    pub fn gather_hit_radiance(
-        &self,
-        sh: &Shading,
-        max_photon_depth: u32,
-        stats: &mut TileStats,
-    ) -> Rgb {
-        if max_photon_depth == 0 {
-            return Rgb::ZERO;
-        }
-        stats.photon_lookups += 1;
-        if !self.settings.precomputed_radiance || max_photon_depth < self.global_max_depth {
-            return self
-                .radiance_estimate(
-                    &self.global,
-                    self.settings.global_k,
-                    self.settings.global_radius,
-                    sh,
-                    false,
-                    max_photon_depth,
-                )
-                .0;
-        }
-        let lambertian = sh.material.lambertian();
-        let diffuse = if lambertian == Rgb::ZERO {
-            Rgb::ZERO
-        } else {
-            self.precomputed_lookup(sh, lambertian)
-        };
-        if sh.material.is_lambertian() {
-            return diffuse;
-        }
-        let rho = lambertian * INV_PI;
-        let s = &self.settings;
-        diffuse
-            + self
-                .estimate_with(
-                    &self.global,
-                    s.global_k,
-                    s.global_radius,
-                    sh,
-                    false,
-                    max_photon_depth,
-                    |wi| {
-                        (sh.material.eval(sh.wo_local, wi, TransportMode::Radiance) - rho)
-                            .max(Rgb::ZERO)
-                    },
-                )
-                .0
-    }
-
-    /// Radiance along one final-gather ray from `sh` in direction `wi` (throughput 1), through
-    /// at most `gather_specular_bounces` perfect specular bounces to a non-specular hit, whose
-    /// outgoing radiance comes from the global map (photons of at most `max_photon_depth`
-    /// segments, less one per specular bounce); gather rays ignore emitters. Also returns the
-    /// distance to the first hit (∞ if the ray escaped), which irradiance records need.
-    pub fn gather_ray(
-        &self,
-        scene: &Scene,
-        sh: &Shading,
-        wi: Vec3,
-        max_photon_depth: u32,
-        rng: &mut crate::rng::Rng,
-        stats: &mut TileStats,
-    ) -> (Rgb, f32) {
-        use crate::path::{walk, Event, Step, Walk};
-        let cfg = Walk {
-            mode: TransportMode::Radiance,
-            max_vertices: self.settings.gather_specular_bounces + 1,
-            roulette: false,
-        };
-        let mut l = Rgb::ZERO;
-        let mut dist = f32::INFINITY;
-        walk(
-            scene,
-            sh.sp.spawn_ray(wi),
-            Rgb::ONE,
-            0.0,
-            &cfg,
-            rng,
-            None,
-            |ev, _| {
-                stats.bounce_rays += 1;
-                match ev {
-                    Event::Escaped { beta, .. } => {
-                        l += beta * scene.background;
-                        Step::Stop
-                    }
-                    Event::Vertex(v) => {
-                        if v.bounces == 0 {
-                            dist = v.hit.sp.p.distance(sh.sp.p);
-                        }
-                        match &v.sh {
-                            Some(sh2) if !v.delta => {
-                                let limit = max_photon_depth.saturating_sub(v.bounces);
-                                l += v.beta * self.gather_hit_radiance(sh2, limit, stats);
-                                Step::Stop
-                            }
-                            Some(_) => Step::Scatter,
-                            None => Step::Stop,
-                        }
-                    }
-                }
-            },
-        );
-        (l, dist)
-    }
-
     /// (ρ/π) E from the nearest precomputed irradiance photon with a compatible normal.
-    fn precomputed_lookup(&self, sh: &Shading, lambertian: Rgb) -> Rgb {
+    pub fn precomputed_lookup(&self, sh: &Shading, lambertian: Rgb) -> Rgb {
         // The nearest one with a compatible normal, however many incompatible ones are
         // nearer: giving up (black) when the few nearest lay on another surface (a corner,
         // the far side of a thin wall) darkened such regions by up to 30%.

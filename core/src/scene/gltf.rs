@@ -257,7 +257,7 @@ impl<'a> Cache<'a> {
         file: &str,
         mesh: u32,
         primitive: Option<u32>,
-    ) -> Result<Vec<super::build::OwnedMesh>, String> {
+    ) -> Result<Vec<super::mesh::OwnedMesh>, String> {
         let o = self.get(file)?;
         let m = o
             .doc
@@ -335,7 +335,7 @@ fn check_accessor(
     Ok(())
 }
 
-fn read_primitive(o: &Opened, p: &gltf::Primitive) -> Result<super::build::OwnedMesh, String> {
+fn read_primitive(o: &Opened, p: &gltf::Primitive) -> Result<super::mesh::OwnedMesh, String> {
     use gltf::accessor::{DataType::*, Dimensions::*};
     if p.mode() != gltf::mesh::Mode::Triangles {
         return Err(format!("mode {:?} is not triangles", p.mode()));

@@ -2,13 +2,16 @@
 //! into the render-ready [`Scene`].
 
 mod build;
+mod check;
 pub mod format;
 pub mod gltf;
+mod mesh;
 pub mod mitsuba;
 pub mod ply;
 
 pub use build::build;
-use build::{transform, Ctx};
+use build::transform;
+use check::Ctx;
 
 use crate::accel::{Bvh, Hit};
 use crate::camera::Camera;
@@ -310,7 +313,7 @@ pub fn load_file_with(
 
 /// The matrix of a transform description, validated as the scene builder validates it.
 pub fn transform_matrix(t: &Option<format::TransformDesc>) -> Result<Mat4, SceneError> {
-    build::transform(&build::Ctx { file: "" }, "transform", t)
+    build::transform(&Ctx { file: "" }, "transform", t)
 }
 
 /// Parses scene JSON into its typed description; errors carry line, column and field path.

@@ -2,7 +2,7 @@
 //! coordinator, the same code paths as on separate machines. Used by
 //! `photonfarm render --workers N` and the end-to-end tests.
 
-use crate::CoordinatorConfig;
+use photonfarm_coordinator::CoordinatorConfig;
 use photonfarm_worker::WorkerConfig;
 use std::net::SocketAddr;
 use std::path::Path;
@@ -150,7 +150,7 @@ pub fn start_coordinator_on(
 ) -> Result<Handle, String> {
     let addr = l.local_addr().map_err(|e| e.to_string())?;
     let (tx, rx) = oneshot::channel();
-    let task = tokio::spawn(crate::serve(l, cfg, async {
+    let task = tokio::spawn(photonfarm_coordinator::serve(l, cfg, async {
         let _ = rx.await;
     }));
     Ok(Handle {

@@ -5,33 +5,34 @@
 //! rest from final gathering into the global map. Gather rays ignore emitters, so no path
 //! is counted twice.
 
+mod estimate;
+mod gather;
+mod light_pass;
+
+pub use estimate::{li, CausticMemo, NoPhotons, SurfaceEstimates};
+pub use gather::{
+    build_irradiance_cache, final_gather, gather_hit_radiance, gather_irradiance, gather_ray,
+};
+use light_pass::built_clouds;
+pub use light_pass::prepare;
+
 use super::registry::{
     self, Integrator, IntegratorLimits, IterationData, ParamError, PixelContext, Prepare,
     Registration,
 };
 use super::sections::{SectionReader, SectionWriter};
-use super::subsurface::single_scattering;
 use super::{Prepared, RenderSettings};
-use crate::effects::{self, Decision};
 use crate::film::{PixelAccumulator, TileStats};
-use crate::geometry::Ray;
-use crate::materials::diffusion::Single;
-use crate::materials::{Material, TransportMode};
-use crate::path::{walk, Event, Step, Walk};
-use crate::photon::bandwidth::{self, KChoice};
+use crate::photon::bandwidth::KChoice;
 use crate::photon::irradiance_cache::{IcReport, IrradianceCache, IrradianceRecord};
 use crate::photon::record::Photon;
-use crate::photon::subsurface::{self, Cloud, CloudArray};
-use crate::photon::{shoot_maps_iteration, PhotonMaps, PhotonSettings};
-use crate::rng::Rng;
-use crate::scene::format::{EffectOverrides, Toggle};
+use crate::photon::subsurface::CloudArray;
+use crate::photon::{PhotonMaps, PhotonSettings};
+use crate::scene::format::Toggle;
 use crate::scene::Scene;
-use crate::shading::{direct_lighting, emitted, Shading};
-use crate::Rgb;
 use serde::{Deserialize, Serialize};
 use std::any::Any;
 use std::sync::Arc;
-use std::time::Instant;
 
 /// Which terms of the estimate at the first non-specular hit a render adds up. A full render
 /// uses all; the sweep renders terms alone to measure each one's error against a reference
@@ -393,301 +394,6 @@ impl Prepared {
     }
 }
 
-/// Photon-map estimates at a non-specular camera hit; `NoPhotons` renders direct light only.
-pub trait SurfaceEstimates: Sync {
-    /// Caustic radiance toward `wo` (light → specular+ → here). `memo` carries the pixel's
-    /// last estimate, which nearby samples of the same pixel may reuse. `bounces` scatterings
-    /// happened before this hit.
-    fn caustic(
-        &self,
-        scene: &Scene,
-        sh: &Shading,
-        bounces: u32,
-        memo: &mut CausticMemo,
-        stats: &mut TileStats,
-    ) -> Rgb;
-    /// Indirect radiance toward `wo`: light that reached a non-specular surface before this
-    /// one. `bounces` scatterings happened before this hit.
-    fn indirect(
-        &self,
-        scene: &Scene,
-        sh: &Shading,
-        bounces: u32,
-        rng: &mut Rng,
-        stats: &mut TileStats,
-    ) -> Rgb;
-    /// At a translucent surface with a point cloud: the light that scattered under the
-    /// surface and leaves toward `wo` (Ft(wo)/(π(1 − F̄)) Mo); None without a cloud.
-    fn subsurface(&self, _sh: &Shading) -> Option<Rgb> {
-        None
-    }
-}
-
-pub struct NoPhotons;
-
-/// A pixel's last caustic estimate. The k-nearest estimate is deterministic given the map: a
-/// blur of radius r over the photons. Samples of one pixel that hit the same object within
-/// δ = r/2 of the last estimate's point, with the same normal, on a Lambertian surface (whose
-/// estimate does not depend on wo), reuse it: in effect a second blur of radius ≤ r/2 (a kernel
-/// ≈ √(1 + 1/4) ≈ 1.12× as wide). Where photons are sparse r is large and most samples reuse;
-/// in a bright caustic r shrinks below the pixel's footprint and every sample estimates
-/// afresh. Measured (cornell-spheres, 128², 16 spp, caustic term alone): lookups 242k → 96k,
-/// RMSE against Mitsuba's caustic term 0.008520 → 0.008530.
-#[derive(Default)]
-pub struct CausticMemo {
-    /// (object, point, normal, r², photon depth limit, estimate).
-    last: Option<(u32, glam::Vec3, glam::Vec3, f32, u32, Rgb)>,
-}
-
-/// Reuse within this fraction of the estimate's radius.
-const MEMO_REUSE: f32 = 0.5;
-
-impl CausticMemo {
-    fn reuse(&self, sh: &Shading, limit: u32) -> Option<Rgb> {
-        let (object, p, n, r2, l, v) = self.last?;
-        let near = object == sh.object
-            && l == limit
-            && (sh.sp.p - p).length_squared() <= MEMO_REUSE * MEMO_REUSE * r2
-            && n.dot(sh.sp.ng) > 0.999;
-        near.then_some(v)
-    }
-    fn store(&mut self, sh: &Shading, limit: u32, v: Rgb, r2: f32) {
-        self.last = sh
-            .material
-            .is_lambertian()
-            .then_some((sh.object, sh.sp.p, sh.sp.ng, r2, limit, v));
-    }
-}
-
-impl SurfaceEstimates for NoPhotons {
-    fn caustic(
-        &self,
-        _: &Scene,
-        _: &Shading,
-        _: u32,
-        _: &mut CausticMemo,
-        _: &mut TileStats,
-    ) -> Rgb {
-        Rgb::ZERO
-    }
-    fn indirect(&self, _: &Scene, _: &Shading, _: u32, _: &mut Rng, _: &mut TileStats) -> Rgb {
-        Rgb::ZERO
-    }
-}
-
-impl SurfaceEstimates for PhotonMaps {
-    fn subsurface(&self, sh: &Shading) -> Option<Rgb> {
-        let Material::Subsurface(m) = &*sh.material else {
-            return None;
-        };
-        let cloud = self.subsurface.iter().find(|c| c.object == sh.object)?;
-        let mo = cloud.mo(m, sh.sp.p, self.settings.subsurface_error);
-        Some(m.exit_weight(sh.wo_local.z) * mo)
-    }
-
-    fn caustic(
-        &self,
-        _: &Scene,
-        sh: &Shading,
-        bounces: u32,
-        memo: &mut CausticMemo,
-        stats: &mut TileStats,
-    ) -> Rgb {
-        // Camera segments so far: bounces + 1; the whole path has at most max_depth + 1.
-        let limit = self.max_depth.saturating_sub(bounces);
-        if self.caustic.is_empty() || limit == 0 {
-            return Rgb::ZERO;
-        }
-        if let Some(v) = memo.reuse(sh, limit) {
-            return v;
-        }
-        stats.photon_lookups += 1;
-        let s = &self.settings;
-        let (l, r2) = self.radiance_estimate(
-            &self.caustic,
-            s.caustic_k,
-            s.caustic_radius,
-            sh,
-            true,
-            limit,
-        );
-        memo.store(sh, limit, l, r2);
-        l
-    }
-
-    fn indirect(
-        &self,
-        scene: &Scene,
-        sh: &Shading,
-        bounces: u32,
-        rng: &mut Rng,
-        stats: &mut TileStats,
-    ) -> Rgb {
-        if self.global.is_empty() || self.settings.gather_rays == 0 || bounces + 1 >= self.max_depth
-        {
-            return Rgb::ZERO;
-        }
-        // Segments at a gather hit: bounces + 2 (+ the gather's specular bounces).
-        let limit = self.max_depth.saturating_sub(bounces + 1);
-        // Records were gathered for hits seen directly; through specular bounces they hold
-        // while the depth limit still admits every photon.
-        if let Some(cache) = &self.cache {
-            if sh.material.is_lambertian() && (bounces == 0 || limit >= self.global_max_depth) {
-                // Not timed: two clock reads cost more than most interpolations.
-                if let Some(e) = cache.interpolate(sh.sp.p, sh.frame.z) {
-                    return sh.material.lambertian() * crate::math::INV_PI * e;
-                }
-                stats.ic_misses += 1;
-            }
-        }
-        let t0 = Instant::now();
-        let l = final_gather(self, scene, sh, limit, rng, stats);
-        stats.gather_seconds += t0.elapsed().as_secs_f64();
-        l
-    }
-}
-
-/// Final gathering: BSDF-sampled rays from the camera hit, through at most
-/// `gather_specular_bounces` perfect specular bounces, to a non-specular hit whose outgoing
-/// radiance comes from the global map, from photons of at most `max_photon_depth` segments
-/// (less one per specular bounce of the gather ray).
-fn final_gather(
-    maps: &PhotonMaps,
-    scene: &Scene,
-    sh: &Shading,
-    max_photon_depth: u32,
-    rng: &mut Rng,
-    stats: &mut TileStats,
-) -> Rgb {
-    let n = maps.settings.gather_rays;
-    let mut sum = Rgb::ZERO;
-    for _ in 0..n {
-        rng.begin_event();
-        let Some(bs) =
-            sh.material
-                .sample(sh.wo_local, rng.f32(), rng.vec2(), TransportMode::Radiance)
-        else {
-            continue;
-        };
-        if bs.delta {
-            continue;
-        }
-        let wi = sh.frame.to_world(bs.wi);
-        let f = sh.f_cos(wi);
-        if f == Rgb::ZERO {
-            continue;
-        }
-        let (l, _) = maps.gather_ray(scene, sh, wi, max_photon_depth, rng, stats);
-        sum += f / bs.pdf * l;
-    }
-    sum / n.max(1) as f32
-}
-
-/// Radiance along a camera ray: emission reached directly or through perfect specular
-/// bounces (no MIS partner), then at the first non-specular hit direct light, caustics and
-/// indirect light. `max_depth` bounds the number of scattering events.
-#[allow(clippy::too_many_arguments)]
-pub fn li(
-    scene: &Scene,
-    estimates: &dyn SurfaceEstimates,
-    ray: Ray,
-    max_depth: u32,
-    terms: Terms,
-    rng: &mut Rng,
-    memo: &mut CausticMemo,
-    stats: &mut TileStats,
-) -> Rgb {
-    let mut l = Rgb::ZERO;
-    let cfg = Walk {
-        mode: TransportMode::Radiance,
-        max_vertices: u32::MAX,
-        roulette: false,
-    };
-    walk(
-        scene,
-        ray,
-        Rgb::ONE,
-        0.0,
-        &cfg,
-        rng,
-        None,
-        |ev, rng| match ev {
-            Event::Escaped {
-                ray, beta, bounces, ..
-            } => {
-                stats.bounce_rays += (bounces > 0) as u64;
-                // Only the eye and specular bounces come before: the environment in full.
-                if terms.direct {
-                    l += beta * (scene.background + scene.escaped(ray.d).0);
-                }
-                Step::Stop
-            }
-            Event::Vertex(v) => {
-                stats.bounce_rays += (v.bounces > 0) as u64;
-                if terms.direct {
-                    l += v.beta * emitted(scene, &v.hit, v.wo);
-                }
-                if v.bounces >= max_depth {
-                    return Step::Stop;
-                }
-                let Some(sh) = &v.sh else {
-                    return Step::Stop;
-                };
-                if v.delta {
-                    return Step::Scatter;
-                }
-                if let (Some(ss), Material::Subsurface(m)) =
-                    (estimates.subsurface(sh), &*sh.material)
-                {
-                    // The BSSRDF's diffusion term (all light entering nearby), and the
-                    // boundary's reflection (a mirror, or one sample of a rough lobe),
-                    // traced on.
-                    if terms.direct {
-                        l += v.beta * ss;
-                        if m.single == Single::Lights {
-                            l += v.beta * single_scattering(scene, sh, m, rng, stats);
-                        }
-                    }
-                    let u = if m.alpha > 0.0 {
-                        glam::Vec2::new(rng.f32(), rng.f32())
-                    } else {
-                        glam::Vec2::ZERO
-                    };
-                    let reflection = m.sample_reflection(sh.wo_local, u);
-                    if let (Some((wl, weight)), true) = (reflection, v.bounces + 1 < max_depth) {
-                        let wi = sh.frame.to_world(wl);
-                        let rest = max_depth - v.bounces - 1;
-                        l += v.beta
-                            * weight
-                            * li(
-                                scene,
-                                estimates,
-                                sh.sp.spawn_ray(wi),
-                                rest,
-                                terms,
-                                rng,
-                                memo,
-                                stats,
-                            );
-                    }
-                    return Step::Stop;
-                }
-                if terms.direct {
-                    l += v.beta * direct_lighting(scene, sh, rng, stats);
-                }
-                if terms.caustic {
-                    l += v.beta * estimates.caustic(scene, sh, v.bounces, memo, stats);
-                }
-                if terms.indirect {
-                    l += v.beta * estimates.indirect(scene, sh, v.bounces, rng, stats);
-                }
-                Step::Stop
-            }
-        },
-    );
-    l
-}
-
 /// What `pm` prepares per iteration: the built maps, and the photon arrays they were built
 /// from (shoot order), which are what goes to a worker.
 pub struct PmData {
@@ -746,124 +452,6 @@ pub struct KChoiceReport {
     #[serde(flatten)]
     pub choice: KChoice,
     pub seconds: f64,
-}
-
-/// The light pass of iteration `iteration`: analysis, shooting (paths keyed by the iteration), maps.
-pub fn prepare(
-    scene: &Scene,
-    settings: &PmSettings,
-    overrides: EffectOverrides,
-    max_depth: u32,
-    seed: u64,
-    iteration: u32,
-) -> (PmData, Vec<Decision>, Option<PmReport>) {
-    let mut settings = *settings;
-    let ps = &mut settings.photons;
-    let mut decisions = effects::analyze(scene, ps, max_depth, overrides);
-    let mut ps = *ps;
-    if ps.global_photons + ps.caustic_photons == 0 {
-        let data = PmData {
-            settings,
-            max_depth,
-            maps: None,
-            global: Vec::new(),
-            caustic: Vec::new(),
-            precomputed: Vec::new(),
-            records: Vec::new(),
-            subsurface: Vec::new(),
-        };
-        return (data, decisions, None);
-    }
-    let t = Instant::now();
-    let pass = shoot_maps_iteration(scene, &ps, seed, iteration, max_depth);
-    effects::note_caustic_yield(&mut decisions, &pass.caustic_stats);
-    let size = std::mem::size_of::<Photon>() as u64;
-    let mut report = PmReport {
-        global_emitted: pass.global_stats.emitted,
-        global_stored: pass.global.len() as u64,
-        caustic_emitted: pass.caustic_stats.emitted,
-        caustic_stored: pass.caustic.len() as u64,
-        caustic_yield: pass.caustic_stats.yield_fraction(),
-        caustic_projection: pass.caustic_stats.projected,
-        global_bytes: pass.global.len() as u64 * size,
-        caustic_bytes: pass.caustic.len() as u64 * size,
-        shoot_seconds: t.elapsed().as_secs_f64(),
-        gather_rays: ps.gather_rays,
-        global_k: ps.global_k as u32,
-        caustic_k: ps.caustic_k as u32,
-        precomputed_radiance: ps.precomputed_radiance,
-        warnings: [pass.global_stats.warning, pass.caustic_stats.warning]
-            .into_iter()
-            .flatten()
-            .collect(),
-        ..Default::default()
-    };
-    let mut maps = PhotonMaps::from_parts(
-        pass.global.clone(),
-        pass.caustic.clone(),
-        Some(Vec::new()),
-        ps,
-        max_depth,
-    );
-    if ps.choose_caustic_k {
-        let t = Instant::now();
-        let choice = bandwidth::choose(&maps.caustic, ps.caustic_radius);
-        ps.caustic_k = choice.as_ref().map_or(ps.caustic_k, |c| c.k);
-        ps.choose_caustic_k = false;
-        maps.settings = ps;
-        settings.photons = ps;
-        report.caustic_k = ps.caustic_k as u32;
-        report.k_choice = choice.map(|choice| KChoiceReport {
-            choice,
-            seconds: t.elapsed().as_secs_f64(),
-        });
-    }
-    let precomputed = maps.precompute();
-    report.kdtree_build_seconds = maps.build_seconds;
-    report.precompute_seconds = maps.precompute_seconds;
-    report.precomputed_photons = precomputed.len() as u64;
-    let mut records = Vec::new();
-    if ps.ic.enabled && !maps.global.is_empty() {
-        let (cache, ic) = IrradianceCache::build(
-            scene,
-            &maps,
-            ps.ic,
-            seed,
-            iteration,
-            max_depth.saturating_sub(1),
-        );
-        records = cache.records.clone();
-        maps.cache = Some(cache);
-        report.irradiance_cache = Some(ic);
-    }
-    let mut clouds = Vec::new();
-    if ps.subsurface_points > 0 && !maps.global.is_empty() {
-        let t = Instant::now();
-        clouds = subsurface::compute(scene, &maps, ps.subsurface_points, seed, iteration);
-        maps.subsurface = built_clouds(&clouds);
-        report.subsurface_points = clouds.iter().map(|c| c.points.len() as u64).sum();
-        report.subsurface_seconds = t.elapsed().as_secs_f64();
-    }
-    let data = PmData {
-        settings,
-        max_depth,
-        maps: Some(maps),
-        global: pass.global,
-        caustic: pass.caustic,
-        precomputed,
-        records,
-        subsurface: clouds,
-    };
-    (data, decisions, Some(report))
-}
-
-/// The hierarchies over shipped clouds: built from the arrays as shipped, here and on every
-/// worker alike.
-fn built_clouds(arrays: &[CloudArray]) -> Vec<Cloud> {
-    arrays
-        .iter()
-        .map(|c| Cloud::build(c.object, c.points.clone(), c.point_area))
-        .collect()
 }
 
 impl PmData {

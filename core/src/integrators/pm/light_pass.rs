@@ -1,0 +1,164 @@
+//! `pm`'s light pass: the scene analysis, shooting the maps, the precomputed irradiance,
+//! the irradiance cache's records and the subsurface clouds.
+
+use super::{KChoiceReport, PmData, PmReport, PmSettings};
+use crate::effects::{self, Decision};
+use crate::photon::bandwidth;
+use crate::photon::irradiance_cache::IcSettings;
+use crate::photon::record::Photon;
+use crate::photon::subsurface::{self, Cloud, CloudArray};
+use crate::photon::{shoot_maps_iteration, PhotonMaps, PhotonSettings};
+use crate::scene::format::EffectOverrides;
+use crate::scene::Scene;
+use std::time::Instant;
+
+/// The light pass of iteration `iteration`: analysis, shooting (paths keyed by the iteration), maps.
+pub fn prepare(
+    scene: &Scene,
+    settings: &PmSettings,
+    overrides: EffectOverrides,
+    max_depth: u32,
+    seed: u64,
+    iteration: u32,
+) -> (PmData, Vec<Decision>, Option<PmReport>) {
+    let mut settings = *settings;
+    let ps = &mut settings.photons;
+    let mut decisions = effects::analyze(scene, ps, max_depth, overrides);
+    let mut ps = *ps;
+    if ps.global_photons + ps.caustic_photons == 0 {
+        let data = PmData {
+            settings,
+            max_depth,
+            maps: None,
+            global: Vec::new(),
+            caustic: Vec::new(),
+            precomputed: Vec::new(),
+            records: Vec::new(),
+            subsurface: Vec::new(),
+        };
+        return (data, decisions, None);
+    }
+    let t = Instant::now();
+    let pass = shoot_maps_iteration(scene, &ps, seed, iteration, max_depth);
+    effects::note_caustic_yield(&mut decisions, &pass.caustic_stats);
+    let size = std::mem::size_of::<Photon>() as u64;
+    let mut report = PmReport {
+        global_emitted: pass.global_stats.emitted,
+        global_stored: pass.global.len() as u64,
+        caustic_emitted: pass.caustic_stats.emitted,
+        caustic_stored: pass.caustic.len() as u64,
+        caustic_yield: pass.caustic_stats.yield_fraction(),
+        caustic_projection: pass.caustic_stats.projected,
+        global_bytes: pass.global.len() as u64 * size,
+        caustic_bytes: pass.caustic.len() as u64 * size,
+        shoot_seconds: t.elapsed().as_secs_f64(),
+        gather_rays: ps.gather_rays,
+        global_k: ps.global_k as u32,
+        caustic_k: ps.caustic_k as u32,
+        precomputed_radiance: ps.precomputed_radiance,
+        warnings: [pass.global_stats.warning, pass.caustic_stats.warning]
+            .into_iter()
+            .flatten()
+            .collect(),
+        ..Default::default()
+    };
+    let mut maps = PhotonMaps::from_parts(
+        pass.global.clone(),
+        pass.caustic.clone(),
+        Some(Vec::new()),
+        ps,
+        max_depth,
+    );
+    if ps.choose_caustic_k {
+        let t = Instant::now();
+        let choice = bandwidth::choose(&maps.caustic, ps.caustic_radius);
+        ps.caustic_k = choice.as_ref().map_or(ps.caustic_k, |c| c.k);
+        ps.choose_caustic_k = false;
+        maps.settings = ps;
+        settings.photons = ps;
+        report.caustic_k = ps.caustic_k as u32;
+        report.k_choice = choice.map(|choice| KChoiceReport {
+            choice,
+            seconds: t.elapsed().as_secs_f64(),
+        });
+    }
+    let precomputed = maps.precompute();
+    report.kdtree_build_seconds = maps.build_seconds;
+    report.precompute_seconds = maps.precompute_seconds;
+    report.precomputed_photons = precomputed.len() as u64;
+    let mut records = Vec::new();
+    if ps.ic.enabled && !maps.global.is_empty() {
+        let (cache, ic) = super::gather::build_irradiance_cache(
+            scene,
+            &maps,
+            ps.ic,
+            seed,
+            iteration,
+            max_depth.saturating_sub(1),
+        );
+        records = cache.records.clone();
+        maps.cache = Some(cache);
+        report.irradiance_cache = Some(ic);
+    }
+    let mut clouds = Vec::new();
+    if ps.subsurface_points > 0 && !maps.global.is_empty() {
+        let t = Instant::now();
+        clouds = subsurface::compute(scene, &maps, ps.subsurface_points, seed, iteration);
+        maps.subsurface = built_clouds(&clouds);
+        report.subsurface_points = clouds.iter().map(|c| c.points.len() as u64).sum();
+        report.subsurface_seconds = t.elapsed().as_secs_f64();
+    }
+    let data = PmData {
+        settings,
+        max_depth,
+        maps: Some(maps),
+        global: pass.global,
+        caustic: pass.caustic,
+        precomputed,
+        records,
+        subsurface: clouds,
+    };
+    (data, decisions, Some(report))
+}
+
+/// The hierarchies over shipped clouds: built from the arrays as shipped, here and on every
+/// worker alike.
+pub(super) fn built_clouds(arrays: &[CloudArray]) -> Vec<Cloud> {
+    arrays
+        .iter()
+        .map(|c| Cloud::build(c.object, c.points.clone(), c.point_area))
+        .collect()
+}
+
+impl PhotonSettings {
+    /// From the scene's `pm` section; radii default to fractions of the scene's size.
+    pub fn from_desc(r: &super::PmDesc, scene: &Scene) -> Self {
+        let (_, radius) = scene.bounding_sphere();
+        PhotonSettings {
+            global_photons: r.photons as usize,
+            caustic_photons: r.caustic_photons as usize,
+            global_k: r.global_k as usize,
+            caustic_k: r.caustic_k as usize,
+            global_radius: r.global_radius.unwrap_or(0.1 * radius),
+            caustic_radius: r.caustic_radius.unwrap_or(0.03 * radius),
+            gather_rays: r.gather_rays,
+            precomputed_radiance: r.precomputed_radiance,
+            gather_specular_bounces: 2,
+            caustic_projection: r.caustic_projection,
+            ic: IcSettings {
+                requested: r.irradiance_cache,
+                // The scene analysis decides (effects::analyze).
+                enabled: false,
+                error: r.ic_error,
+                min_spacing: r.ic_min_spacing,
+                max_spacing: r.ic_max_spacing,
+                rays: r.ic_rays,
+                ..Default::default()
+            },
+            choose_caustic_k: false,
+            // The scene analysis turns the pass on where a translucent material is seen.
+            subsurface_points: r.subsurface_points as usize,
+            subsurface_error: r.subsurface_error,
+        }
+    }
+}

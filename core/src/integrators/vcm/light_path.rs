@@ -1,0 +1,315 @@
+//! `vcm`'s light pass: light paths traced and stored as `LightVertex`es (a documented Pod
+//! layout), their splats to the eye, and the MIS quantities each vertex carries.
+
+use super::*;
+
+/// A stored light-path vertex: what a camera vertex needs to connect to it or merge it, in
+/// full f32 (the MIS quantities feed sums of squared density ratios; positions and normals
+/// spawn shadow rays). 100 bytes, little-endian f32/u32, no padding:
+///
+/// | bytes | field |
+/// |---|---|
+/// | 0–11 | p |
+/// | 12–23 | p_err (the intersection's error bound) |
+/// | 24–35 | ng, oriented as `Shading` oriented it |
+/// | 36–47 | ns, likewise |
+/// | 48–59 | wo, toward the previous vertex of the light path |
+/// | 60–71 | beta, flux over the densities so far (not including scattering here) |
+/// | 72–83 | d_vcm, d_vc, d_vm |
+/// | 84–87 | object |
+/// | 88–91 | bounces (light bounces before this vertex) |
+/// | 92–99 | uv (texture coordinates, for a textured albedo) |
+#[repr(C)]
+#[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
+pub struct LightVertex {
+    pub p: [f32; 3],
+    pub p_err: [f32; 3],
+    pub ng: [f32; 3],
+    pub ns: [f32; 3],
+    pub wo: [f32; 3],
+    pub beta: [f32; 3],
+    pub d_vcm: f32,
+    pub d_vc: f32,
+    pub d_vm: f32,
+    pub object: u32,
+    pub bounces: u32,
+    /// Texture coordinates, for a textured material's albedo when the vertex is shaded again.
+    pub uv: [f32; 2],
+}
+
+const _: () = assert!(std::mem::size_of::<LightVertex>() == 100);
+
+impl LightVertex {
+    fn new(sh: &Shading, beta: Rgb, mis: &SubpathMis, bounces: u32) -> LightVertex {
+        LightVertex {
+            p: sh.sp.p.to_array(),
+            p_err: sh.sp.p_err.to_array(),
+            ng: sh.sp.ng.to_array(),
+            ns: sh.sp.ns.to_array(),
+            wo: sh.wo.to_array(),
+            beta: beta.to_array(),
+            d_vcm: mis.d_vcm,
+            d_vc: mis.d_vc,
+            d_vm: mis.d_vm,
+            object: sh.object,
+            bounces,
+            uv: sh.uv.to_array(),
+        }
+    }
+
+    pub fn mis(&self) -> SubpathMis {
+        SubpathMis {
+            d_vcm: self.d_vcm,
+            d_vc: self.d_vc,
+            d_vm: self.d_vm,
+        }
+    }
+
+    /// The vertex prepared for shading again, exactly as the light pass shaded it.
+    pub fn shading<'a>(&self, scene: &'a Scene) -> Shading<'a> {
+        let sp = SurfacePoint {
+            p: self.p.into(),
+            p_err: self.p_err.into(),
+            ng: self.ng.into(),
+            ns: self.ns.into(),
+        };
+        let frame = Frame::from_z(sp.ns);
+        let wo = Vec3::from(self.wo);
+        Shading {
+            sp,
+            frame,
+            wo,
+            wo_local: frame.to_local(wo),
+            material: scene.material_at(self.object, self.uv.into()),
+            object: self.object,
+            uv: self.uv.into(),
+        }
+    }
+
+    /// Every float finite (prepared data from the wire; the object index is checked where
+    /// the scene is known).
+    pub fn is_finite(&self) -> bool {
+        let f: &[f32] = &bytemuck::cast_slice::<LightVertex, f32>(std::slice::from_ref(self))[..21];
+        f.iter().all(|x| x.is_finite())
+    }
+}
+
+/// The previous vertex of a walk, for the MIS update at the next one.
+pub enum Prev<'a> {
+    /// The path's start: the eye or the light's point; `infinite` for a directional light.
+    Start {
+        p: Vec3,
+        infinite: bool,
+    },
+    Scattered {
+        sh: Shading<'a>,
+        delta: bool,
+    },
+}
+
+/// Updates `mis` for arriving at `v` from `prev`; false if the density of the step there
+/// cannot be evaluated (the path ends).
+pub fn arrive(
+    mis: &mut SubpathMis,
+    prev: &Prev,
+    v: &PathVertex,
+    mode: TransportMode,
+    f: &MisFactors,
+) -> bool {
+    let from = match prev {
+        Prev::Start { p, .. } => *p,
+        Prev::Scattered { sh, .. } => sh.sp.p,
+    };
+    let d = v.p() - from;
+    let d2 = d.length_squared();
+    if d2.is_nan() || d2 <= 0.0 {
+        return false;
+    }
+    let dir = d / d2.sqrt();
+    let cos_in = v.hit.sp.ng.dot(dir).abs();
+    if let Prev::Start { infinite, .. } = prev {
+        mis.arrive((!infinite).then_some(d2), cos_in);
+        return cos_in > 0.0;
+    }
+    if !leave(mis, prev, dir, mode, f) {
+        return false;
+    }
+    mis.arrive(Some(d2), cos_in);
+    cos_in > 0.0
+}
+
+/// The scattering half of `arrive`: updates `mis` for leaving `prev` in direction `dir`
+/// (nothing at the path's start); false if the density of that direction is zero.
+pub(super) fn leave(
+    mis: &mut SubpathMis,
+    prev: &Prev,
+    dir: Vec3,
+    mode: TransportMode,
+    f: &MisFactors,
+) -> bool {
+    let Prev::Scattered { sh, delta } = prev else {
+        return true;
+    };
+    let cos_out = sh.sp.ng.dot(dir).abs();
+    if *delta {
+        mis.scatter_delta(cos_out);
+    } else {
+        let wi = sh.frame.to_local(dir);
+        let pdf_fwd = sh.material.pdf(sh.wo_local, wi, mode);
+        if pdf_fwd.is_nan() || pdf_fwd <= 0.0 {
+            return false;
+        }
+        let pdf_rev = sh.material.pdf_rev(sh.wo_local, wi, mode);
+        mis.scatter(cos_out, pdf_fwd, pdf_rev, f);
+    }
+    true
+}
+
+/// What tracing one light path left: its vertices and its splats (pixel, contribution).
+#[derive(Default)]
+struct LightPath {
+    vertices: Vec<LightVertex>,
+    splats: Vec<(u32, Rgb)>,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn trace_light(
+    scene: &Scene,
+    s: &VcmSettings,
+    f: &MisFactors,
+    seed: u64,
+    iteration: u32,
+    index: u64,
+    max_depth: u32,
+    stats: &mut TileStats,
+) -> LightPath {
+    let mut out = LightPath::default();
+    if max_depth == 0 {
+        return out;
+    }
+    let Some((mut rng, light, pmf, e)) = start_light_path(scene, seed, iteration, index) else {
+        return out;
+    };
+    let emission = emission(light, pmf, &e.p, e.ray.d.normalize());
+    if !(emission.pdf_emit > 0.0 && emission.pdf_direct > 0.0) {
+        return out;
+    }
+    let mut state = SubpathMis::light(&emission, f);
+    let mut prev = Prev::Start {
+        p: e.p.p,
+        infinite: light.is_infinite(),
+    };
+    let cam = &scene.camera;
+    let connects = s.mode.connects();
+    let cfg = Walk {
+        mode: TransportMode::Importance,
+        max_vertices: max_depth,
+        roulette: true,
+    };
+    walk(
+        scene,
+        e.ray,
+        e.beta / pmf,
+        if e.delta_dir { 0.0 } else { e.pdf_dir },
+        &cfg,
+        &mut rng,
+        None,
+        |ev, rng| {
+            let v = match ev {
+                Event::Escaped { bounces, .. } => {
+                    stats.bounce_rays += (bounces > 0) as u64;
+                    return Step::Stop;
+                }
+                Event::Vertex(v) => v,
+            };
+            stats.bounce_rays += (v.bounces > 0) as u64;
+            let Some(sh) = &v.sh else {
+                return Step::Stop;
+            };
+            if !arrive(&mut state, &prev, v, TransportMode::Importance, f) {
+                return Step::Stop;
+            }
+            if !v.delta {
+                out.vertices
+                    .push(LightVertex::new(sh, v.beta, &state, v.bounces));
+                if connects {
+                    if let Some(cs) = cam.sample_wi(sh.sp.p, lens_sample(cam, rng)) {
+                        let fc = sh.f_cos_mode(cs.wi, TransportMode::Importance);
+                        if fc != Rgb::ZERO {
+                            let w = weight_camera(cam, sh, cs.p_lens, &state, f);
+                            let l = v.beta
+                                * fc
+                                * (cs.we / cs.pdf * w * s.strategies.keep(Strategies::CAMERA));
+                            stats.shadow_rays += 1;
+                            let ray = sh
+                                .sp
+                                .spawn_ray_to(&lens_point(cs.p_lens, sh.sp.p - cs.p_lens));
+                            if l != Rgb::ZERO && !scene.occluded(&ray) {
+                                let (x, y) = (cs.raster.x as u32, cs.raster.y as u32);
+                                out.splats.push((y * cam.width + x, l));
+                            }
+                        }
+                    }
+                }
+            }
+            prev = Prev::Scattered {
+                sh: sh.clone(),
+                delta: v.delta,
+            };
+            if v.bounces + 1 >= max_depth {
+                Step::Stop
+            } else {
+                Step::Scatter
+            }
+        },
+    );
+    out
+}
+
+/// The light pass of `iteration`.
+pub fn prepare(
+    scene: &Scene,
+    s: &VcmSettings,
+    spp: u32,
+    max_depth: u32,
+    seed: u64,
+    iteration: u32,
+) -> (VcmData, VcmReport) {
+    let t0 = Instant::now();
+    let paths = light_paths(scene, spp);
+    let radius = s.radius_at(iteration);
+    let f = MisFactors::new(radius, paths, s.mode.connects(), s.mode.merges());
+    let n_px = scene.camera.width as usize * scene.camera.height as usize;
+    let mut splats = if s.mode.connects() {
+        vec![DVec3::ZERO; n_px]
+    } else {
+        Vec::new()
+    };
+    let mut vertices = Vec::new();
+    let mut path_starts = Vec::with_capacity(paths as usize + 1);
+    path_starts.push(0u32);
+    let mut report = VcmReport {
+        light_paths: paths,
+        radius,
+        ..Default::default()
+    };
+    in_path_order(
+        paths,
+        |i, stats| trace_light(scene, s, &f, seed, iteration, i, max_depth, stats),
+        |path, stats| {
+            report.shadow_rays += stats.shadow_rays;
+            report.bounce_rays += stats.bounce_rays;
+            vertices.extend_from_slice(&path.vertices);
+            path_starts.push(vertices.len() as u32);
+            let (landed, rejected) = add_splats(&mut splats, &path.splats);
+            report.splats += landed;
+            report.rejected += rejected;
+        },
+    );
+    report.vertices = vertices.len() as u64;
+    report.trace_seconds = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    let data = VcmData::from_parts(*s, iteration, paths, vertices, path_starts, splats);
+    report.build_seconds = t1.elapsed().as_secs_f64();
+    (data, report)
+}

@@ -1,0 +1,184 @@
+//! Lights: area lights from emissive objects, the light list's entries, emitter bounds.
+
+use super::*;
+
+/// Area lights from emissive objects, over their primitives in BVH order.
+pub(super) fn area_lights(
+    bvh: &Bvh,
+    objects: &mut [Object],
+    emissions: &[Option<Rgb>],
+) -> Vec<Light> {
+    let mut lights = Vec::new();
+    let mut per_object: Vec<Vec<u32>> = vec![Vec::new(); objects.len()];
+    for (i, p) in bvh.prims.iter().enumerate() {
+        per_object[p.object as usize].push(i as u32);
+    }
+    for (oi, e) in emissions.iter().enumerate() {
+        let Some(radiance) = e else { continue };
+        let ids = &per_object[oi];
+        if ids.is_empty() {
+            continue;
+        }
+        let areas: Vec<f32> = ids
+            .iter()
+            .map(|&i| bvh.prims[i as usize].shape.area())
+            .collect();
+        let area: f32 = areas.iter().sum();
+        objects[oi].light = Some(lights.len() as u32);
+        lights.push(Light::Area(AreaLight {
+            radiance: *radiance,
+            two_sided: objects[oi].two_sided,
+            prims: ids.clone(),
+            distr: Distribution1D::new(&areas),
+            area,
+        }));
+    }
+    lights
+}
+
+/// One box around each area light's primitives, padded so that a slab test against it is
+/// conservative (see `Scene::may_hit_emitter`).
+pub(super) fn emitter_bounds(bvh: &Bvh, lights: &[Light]) -> Vec<(Vec3, Vec3)> {
+    lights
+        .iter()
+        .filter_map(|l| match l {
+            Light::Area(a) => Some(a.prims.iter().fold(
+                (Vec3::INFINITY, Vec3::NEG_INFINITY),
+                |(lo, hi), &i| {
+                    let (plo, phi) = bvh.prims[i as usize].shape.bounds();
+                    (lo.min(plo), hi.max(phi))
+                },
+            )),
+            _ => None,
+        })
+        .map(|(lo, hi)| {
+            let pad = (lo.abs().max(hi.abs()) + (hi - lo)) * 1e-4;
+            (lo - pad, hi + pad)
+        })
+        .collect()
+}
+
+/// One light of the scene's `lights` list. Directional lights cover the scene's bounding
+/// sphere (`center`, `radius`).
+pub(super) fn light(
+    ctx: &Ctx,
+    f: &str,
+    l: &LightDesc,
+    to_render: &impl Fn(DVec3) -> Vec3,
+    (center, radius): (Vec3, f32),
+    assets: &dyn AssetSource,
+) -> Result<Light, SceneError> {
+    Ok(match l {
+        LightDesc::Point {
+            position,
+            intensity,
+        } => Light::Point {
+            p: to_render(
+                ctx.finite(&format!("{f}.point.position"), *position)?
+                    .as_dvec3(),
+            ),
+            intensity: ctx.colour(&format!("{f}.point.intensity"), *intensity)?,
+        },
+        LightDesc::Spot {
+            position,
+            target,
+            intensity,
+            cone_deg,
+            falloff_start_deg,
+        } => {
+            let p = ctx.finite(&format!("{f}.spot.position"), *position)?;
+            let t = ctx.finite(&format!("{f}.spot.target"), *target)?;
+            let dir = ctx.direction(&format!("{f}.spot.target"), t - p)?;
+            let p = to_render(p.as_dvec3());
+            if !(*cone_deg > 0.0 && *cone_deg <= 180.0) {
+                return Err(ctx.err(
+                    format!("{f}.spot.cone_deg"),
+                    format!("cone half-angle must be in (0, 180] (got {cone_deg})"),
+                ));
+            }
+            if !(*falloff_start_deg >= 0.0 && falloff_start_deg <= cone_deg) {
+                return Err(ctx.err(
+                    format!("{f}.spot.falloff_start_deg"),
+                    "falloff start must be in [0, cone_deg]",
+                ));
+            }
+            Light::Spot {
+                p,
+                frame: Frame::from_z(dir),
+                intensity: ctx.colour(&format!("{f}.spot.intensity"), *intensity)?,
+                cos_total: cone_deg.to_radians().cos(),
+                cos_falloff_start: falloff_start_deg.to_radians().cos(),
+            }
+        }
+        LightDesc::Directional {
+            direction,
+            irradiance,
+        } => Light::Directional {
+            w: ctx.direction(&format!("{f}.directional.direction"), *direction)?,
+            irradiance: ctx.colour(&format!("{f}.directional.irradiance"), *irradiance)?,
+            center,
+            radius,
+        },
+        LightDesc::Environment {
+            radiance,
+            map,
+            scale,
+            transform: t,
+        } => {
+            let f = format!("{f}.environment");
+            let scale = ctx.colour(&format!("{f}.scale"), *scale)?;
+            let m = Mat3::from_mat4(transform(ctx, &format!("{f}.transform"), t)?);
+            // Only a rotation turns a sky: its columns must be orthonormal and right-handed.
+            let err = (m.transpose() * m - Mat3::IDENTITY)
+                .to_cols_array()
+                .iter()
+                .fold(0.0f32, |a, x| a.max(x.abs()));
+            if err > 1e-3 || m.determinant() < 0.0 {
+                return Err(ctx.err(
+                    format!("{f}.transform"),
+                    "an environment can only be rotated (no scale, shear or mirror)",
+                ));
+            }
+            let env = match (radiance, map) {
+                (Some(r), None) => {
+                    EnvMap::constant(ctx.colour(&format!("{f}.radiance"), *r)? * scale)
+                }
+                (None, Some(file)) => {
+                    let field = format!("{f}.map");
+                    let bytes = assets.read(file).map_err(|e| ctx.err(&field, e))?;
+                    let (w, h, texels) = crate::image_io::decode_linear(&bytes)
+                        .map_err(|e| ctx.err(&field, format!("{file}: {e}")))?;
+                    if let Some(k) = texels
+                        .iter()
+                        .position(|t| !t.is_finite() || t.min_element() < 0.0)
+                    {
+                        return Err(ctx.err(
+                            &field,
+                            format!(
+                                "{file}: texel ({}, {}) is {} (must be finite and ≥ 0)",
+                                k % w as usize,
+                                k / w as usize,
+                                texels[k]
+                            ),
+                        ));
+                    }
+                    if w == 0 || h == 0 {
+                        return Err(ctx.err(&field, format!("{file}: the image is empty")));
+                    }
+                    EnvMap::image(w as usize, h as usize, texels, scale, m)
+                }
+                _ => {
+                    return Err(ctx.err(
+                        &f,
+                        "give exactly one of `radiance` (constant) and `map` (an image file)",
+                    ))
+                }
+            };
+            Light::Environment {
+                map: std::sync::Arc::new(env),
+                center,
+                radius,
+            }
+        }
+    })
+}

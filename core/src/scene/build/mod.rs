@@ -1,0 +1,267 @@
+//! Validation of a parsed [`SceneDesc`] into the render-ready [`Scene`]: every error names
+//! the file and the field. Positions are converted to render space (relative to the eye, in
+//! f64 first) here and nowhere else.
+
+mod lights;
+mod material;
+mod shapes;
+
+use super::check::*;
+use super::format::*;
+use super::mesh::*;
+use super::{AssetSource, Object, Scene, SceneError};
+use crate::accel::Bvh;
+use crate::camera::Camera;
+use crate::envmap::EnvMap;
+use crate::geometry::{Primitive, Shape};
+use crate::light::{AreaLight, Light};
+use crate::materials::{
+    Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic, ThinDielectric, MIN_ALPHA,
+};
+use crate::math::{Distribution1D, Frame};
+use crate::texture::Texture;
+use crate::Rgb;
+use glam::{DVec3, Mat3, Mat4, Vec2, Vec3, Vec4};
+use lights::{area_lights, emitter_bounds, light};
+use material::material;
+use shapes::shape_prims;
+use std::collections::BTreeMap;
+
+pub(super) fn transform(
+    ctx: &Ctx,
+    field: &str,
+    t: &Option<TransformDesc>,
+) -> Result<Mat4, SceneError> {
+    let Some(t) = t else {
+        return Ok(Mat4::IDENTITY);
+    };
+    let m = if let Some(rows) = t.matrix {
+        if t.scale.is_some() || t.rotate.is_some() || t.translate.is_some() {
+            return Err(ctx.err(
+                field,
+                "give either `matrix` or scale/rotate/translate, not both",
+            ));
+        }
+        let m = Mat4::from_cols(
+            Vec4::from(rows[0]),
+            Vec4::from(rows[1]),
+            Vec4::from(rows[2]),
+            Vec4::from(rows[3]),
+        )
+        .transpose();
+        if m.row(3) != Vec4::new(0.0, 0.0, 0.0, 1.0) {
+            return Err(ctx.err(
+                format!("{field}.matrix"),
+                "the last row must be [0, 0, 0, 1] (no projective transforms)",
+            ));
+        }
+        m
+    } else {
+        let s = ctx.finite(&format!("{field}.scale"), t.scale.unwrap_or(Vec3::ONE))?;
+        let r = match &t.rotate {
+            Some(r) => {
+                let axis = ctx.direction(&format!("{field}.rotate.axis"), r.axis)?;
+                if !r.angle_deg.is_finite() {
+                    return Err(ctx.err(format!("{field}.rotate.angle_deg"), "angle is not finite"));
+                }
+                glam::Quat::from_axis_angle(axis, r.angle_deg.to_radians())
+            }
+            None => glam::Quat::IDENTITY,
+        };
+        let tr = ctx.finite(
+            &format!("{field}.translate"),
+            t.translate.unwrap_or(Vec3::ZERO),
+        )?;
+        Mat4::from_scale_rotation_translation(s, r, tr)
+    };
+    if !m.is_finite() || m.determinant().abs() < 1e-30 || !m.determinant().is_finite() {
+        return Err(ctx.err(field, "transform is singular or not finite"));
+    }
+    Ok(m)
+}
+
+/// Validates a parsed scene and builds the render-ready scene.
+pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<Scene, SceneError> {
+    let ctx = Ctx { file };
+    let (camera, origin) = camera(&ctx, &desc.camera)?;
+    // Camera-relative rendering: world positions are computed in f64 and stored relative to
+    // the eye, so a scene far from the world origin keeps full f32 precision where it is seen.
+    let to_render = |p: DVec3| (p - origin).as_vec3();
+    // Materials.
+    let mut material_index = BTreeMap::new();
+    let mut materials = Vec::new();
+    let mut material_names = Vec::new();
+    let mut textures = Vec::new();
+    let mut material_textures = Vec::new();
+    let gltf = super::gltf::Cache::new(assets);
+    for (name, m) in &desc.materials {
+        material_index.insert(name.clone(), materials.len() as u32);
+        let (mat, tex) = material(&ctx, &format!("materials.{name}"), m, &gltf, &mut textures)?;
+        materials.push(mat);
+        material_textures.push(tex);
+        material_names.push(name.clone());
+    }
+
+    // Objects → world-space primitives.
+    let mut prims = Vec::new();
+    let mut uvs = Vec::new();
+    let mut objects = Vec::new();
+    let mut emissions = Vec::new();
+    for (i, o) in desc.objects.iter().enumerate() {
+        let field = format!("objects[{i}]");
+        let material = *material_index.get(&o.material).ok_or_else(|| {
+            let known: Vec<&str> = desc.materials.keys().map(String::as_str).collect();
+            ctx.err(
+                format!("{field}.material"),
+                format!(
+                    "unknown material `{}` (defined: {})",
+                    o.material,
+                    known.join(", ")
+                ),
+            )
+        })?;
+        let object = objects.len() as u32;
+        shape_prims(
+            &ctx,
+            &field,
+            o,
+            object,
+            &to_render,
+            &gltf,
+            (&mut prims, &mut uvs),
+        )?;
+        let light = match o.emission {
+            Some(e) => {
+                let e = ctx.colour(&format!("{field}.emission"), e)?;
+                (e != Vec3::ZERO).then_some(e)
+            }
+            None => None,
+        };
+        emissions.push(light);
+        objects.push(Object {
+            name: o.name.clone().unwrap_or_else(|| format!("object{i}")),
+            material,
+            light: None,
+            two_sided: o.two_sided,
+        });
+    }
+
+    let mut bounds = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for p in &prims {
+        let (lo, hi) = p.shape.bounds();
+        bounds = (bounds.0.min(lo), bounds.1.max(hi));
+    }
+    if prims.is_empty() {
+        bounds = (Vec3::ZERO, Vec3::ZERO);
+    }
+    let t0 = std::time::Instant::now();
+    let bvh = Bvh::build(prims);
+    let bvh_build_seconds = t0.elapsed().as_secs_f64();
+
+    let mut lights = area_lights(&bvh, &mut objects, &emissions);
+    let (center, radius) = {
+        let c = 0.5 * (bounds.0 + bounds.1);
+        (c, (0.5 * (bounds.1 - bounds.0).length()).max(1e-30))
+    };
+    for (i, l) in desc.lights.iter().enumerate() {
+        lights.push(light(
+            &ctx,
+            &format!("lights[{i}]"),
+            l,
+            &to_render,
+            (center, radius),
+            assets,
+        )?);
+    }
+    let powers: Vec<f32> = lights
+        .iter()
+        .map(|l| crate::math::luminance(l.phi()))
+        .collect();
+    let light_distr = Distribution1D::new(&powers);
+    let background = ctx.colour("background", desc.background.unwrap_or(Vec3::ZERO))?;
+
+    let emitter_bounds = emitter_bounds(&bvh, &lights);
+    let environments: Vec<usize> = (0..lights.len())
+        .filter(|&k| matches!(lights[k], Light::Environment { .. }))
+        .collect();
+    if environments.len() > 1 {
+        return Err(ctx.err("lights", "more than one environment light"));
+    }
+    let environment = environments.first().map(|&k| k as u32);
+    if environment.is_some() && background != Vec3::ZERO {
+        return Err(ctx.err(
+            "background",
+            "an environment light is what escaped rays see; remove `background`",
+        ));
+    }
+    Ok(Scene {
+        camera,
+        materials,
+        material_names,
+        objects,
+        bvh,
+        lights,
+        light_distr,
+        emitter_bounds,
+        environment,
+        uvs,
+        textures,
+        material_textures,
+        background,
+        bounds,
+        bvh_build_seconds,
+        world_origin: origin,
+    })
+}
+
+/// The camera, placed at the render-space origin, and the eye's world position.
+fn camera(ctx: &Ctx, c: &CameraDesc) -> Result<(Camera, DVec3), SceneError> {
+    let eye = ctx.finite("camera.eye", c.eye)?;
+    let target = ctx.finite("camera.target", c.target)?;
+    let up = ctx.direction("camera.up", c.up)?;
+    let fwd = (target - eye).normalize_or_zero();
+    if fwd == Vec3::ZERO {
+        return Err(ctx.err("camera.target", "target equals eye"));
+    }
+    if fwd.cross(up).length() < 1e-6 {
+        return Err(ctx.err("camera.up", "up is parallel to the viewing direction"));
+    }
+    if !(c.fov_deg.is_finite() && c.fov_deg > 0.0 && c.fov_deg < 180.0) {
+        return Err(ctx.err(
+            "camera.fov_deg",
+            format!(
+                "field of view must be in (0, 180) degrees (got {})",
+                c.fov_deg
+            ),
+        ));
+    }
+    if c.width == 0 || c.height == 0 {
+        return Err(ctx.err("camera", "width and height must be ≥ 1"));
+    }
+    if !(c.aperture_radius.is_finite() && c.aperture_radius >= 0.0) {
+        return Err(ctx.err(
+            "camera.aperture_radius",
+            format!("must be ≥ 0 (got {})", c.aperture_radius),
+        ));
+    }
+    let focus_distance = c.focus_distance.unwrap_or((target - eye).length());
+    if !(focus_distance.is_finite() && focus_distance > 0.0) {
+        return Err(ctx.err(
+            "camera.focus_distance",
+            format!("must be > 0 (got {focus_distance})"),
+        ));
+    }
+    // Camera-relative rendering: world positions are computed in f64 and stored relative to
+    // the eye, so a scene far from the world origin keeps full f32 precision where it is seen.
+    let origin = eye.as_dvec3();
+    let camera = Camera::look_at(
+        Vec3::ZERO,
+        (target.as_dvec3() - origin).as_vec3(),
+        up,
+        c.fov_deg,
+        c.width,
+        c.height,
+    )
+    .with_lens(c.aperture_radius, focus_distance);
+    Ok((camera, origin))
+}

@@ -1,0 +1,185 @@
+//! One object's shape into render-space primitives: built-in shapes, meshes, glTF primitives.
+
+use super::*;
+
+/// The render-space primitives of one object's shape (transformed, validated, zero-area
+/// triangles dropped), appended to `prims`.
+pub(super) fn shape_prims(
+    ctx: &Ctx,
+    field: &str,
+    o: &ObjectDesc,
+    object: u32,
+    to_render: &impl Fn(DVec3) -> Vec3,
+    gltf: &crate::scene::gltf::Cache,
+    (prims, uvs): (&mut Vec<Primitive>, &mut Vec<[Vec2; 3]>),
+) -> Result<(), SceneError> {
+    let m = transform(ctx, &format!("{field}.transform"), &o.transform)?;
+    let n_m = Mat3::from_mat4(m).inverse().transpose();
+    let sf = format!("{field}.shape");
+    let mut tris: Vec<Tri> = Vec::new();
+    match &o.shape {
+        ShapeDesc::Sphere { center, radius } => {
+            let center = ctx.finite(&format!("{sf}.sphere.center"), *center)?;
+            let radius = ctx.positive(&format!("{sf}.sphere.radius"), *radius, "radius")?;
+            let l = Mat3::from_mat4(m);
+            let (a, b, cc) = (l.x_axis.length(), l.y_axis.length(), l.z_axis.length());
+            let ortho = l.x_axis.dot(l.y_axis).abs()
+                + l.y_axis.dot(l.z_axis).abs()
+                + l.x_axis.dot(l.z_axis).abs();
+            if (a - b).abs() > 1e-4 * a || (a - cc).abs() > 1e-4 * a || ortho > 1e-4 * a * a {
+                return Err(ctx.err(
+                    format!("{field}.transform"),
+                    "a sphere's transform must be a uniform scale, rotation and translation",
+                ));
+            }
+            let center = to_render(m.as_dmat4().transform_point3(center.as_dvec3()));
+            let radius = radius * a;
+            if !(center.is_finite()
+                && radius.is_finite()
+                && center.abs().max_element() + radius <= MAX_COORD)
+            {
+                return Err(ctx.err(
+                    &sf,
+                    format!("sphere is not finite or extends beyond ±{MAX_COORD:e}"),
+                ));
+            }
+            prims.push(Primitive {
+                shape: Shape::Sphere { center, radius },
+                object,
+                uv: crate::geometry::NO_UV,
+            });
+        }
+        ShapeDesc::Quad { corners, uvs } => {
+            for (k, c) in corners.iter().enumerate() {
+                ctx.finite(&format!("{sf}.quad.corners[{k}]"), *c)?;
+            }
+            let mut q = quad(*corners);
+            if let Some(t) = uvs {
+                if !t.iter().all(|v| v.is_finite()) {
+                    return Err(ctx.err(
+                        format!("{sf}.quad.uvs"),
+                        "texture coordinates are not finite",
+                    ));
+                }
+                q[0].2 = Some([t[0], t[1], t[2]]);
+                q[1].2 = Some([t[0], t[2], t[3]]);
+            }
+            tris.extend(q);
+        }
+        ShapeDesc::Triangle { vertices } => {
+            for (k, c) in vertices.iter().enumerate() {
+                ctx.finite(&format!("{sf}.triangle.vertices[{k}]"), *c)?;
+            }
+            tris.push((*vertices, None, Some([Vec2::ZERO, Vec2::X, Vec2::Y])));
+        }
+        ShapeDesc::Box { min, max } => {
+            let lo = ctx.finite(&format!("{sf}.box.min"), *min)?;
+            let hi = ctx.finite(&format!("{sf}.box.max"), *max)?;
+            if hi.cmple(lo).any() {
+                return Err(ctx.err(
+                    format!("{sf}.box"),
+                    format!("max {hi} must exceed min {lo} on every axis"),
+                ));
+            }
+            let v = |x: usize, y: usize, z: usize| {
+                Vec3::new([lo.x, hi.x][x], [lo.y, hi.y][y], [lo.z, hi.z][z])
+            };
+            // Faces counter-clockwise seen from outside.
+            let faces = [
+                [v(1, 0, 0), v(1, 1, 0), v(1, 1, 1), v(1, 0, 1)], // +x
+                [v(0, 0, 0), v(0, 0, 1), v(0, 1, 1), v(0, 1, 0)], // -x
+                [v(0, 1, 0), v(0, 1, 1), v(1, 1, 1), v(1, 1, 0)], // +y
+                [v(0, 0, 0), v(1, 0, 0), v(1, 0, 1), v(0, 0, 1)], // -y
+                [v(0, 0, 1), v(1, 0, 1), v(1, 1, 1), v(0, 1, 1)], // +z
+                [v(0, 0, 0), v(0, 1, 0), v(1, 1, 0), v(1, 0, 0)], // -z
+            ];
+            for f in faces {
+                tris.extend(quad(f));
+            }
+        }
+        ShapeDesc::Disk {
+            center,
+            normal,
+            radius,
+            segments,
+        } => {
+            let center = ctx.finite(&format!("{sf}.disk.center"), *center)?;
+            let normal = ctx.direction(&format!("{sf}.disk.normal"), *normal)?;
+            let radius = ctx.positive(&format!("{sf}.disk.radius"), *radius, "radius")?;
+            if !(3..=MAX_SEGMENTS).contains(segments) {
+                return Err(ctx.err(
+                    format!("{sf}.disk.segments"),
+                    format!("a disk needs 3 to {MAX_SEGMENTS} segments (got {segments})"),
+                ));
+            }
+            let f = Frame::from_z(normal);
+            let pt = |k: u32| {
+                let a = 2.0 * std::f32::consts::PI * k as f32 / *segments as f32;
+                center + radius * (f.x * a.cos() + f.y * a.sin())
+            };
+            for k in 0..*segments {
+                // Close the fan on the very same vertex: pt(segments) differs from pt(0) by rounding.
+                tris.push(([center, pt(k), pt((k + 1) % segments)], None, None));
+            }
+        }
+        ShapeDesc::Mesh { file: mf, smooth } => {
+            tris = load_mesh(ctx, &format!("{sf}.mesh"), mf, *smooth, gltf.assets())?;
+        }
+        ShapeDesc::Gltf {
+            file,
+            mesh,
+            primitive,
+            smooth,
+        } => {
+            let f = format!("{sf}.gltf");
+            let meshes = gltf
+                .mesh(file, *mesh, *primitive)
+                .map_err(|e| ctx.err(format!("{f}.mesh"), e))?;
+            let arrays: Vec<MeshArrays> = meshes
+                .iter()
+                .map(|(p, n, t, i)| (&p[..], &n[..], &t[..], &i[..]))
+                .collect();
+            tris = triangles(ctx, &f, file, *smooth, &arrays)?;
+        }
+    }
+    // glTF keeps a mirrored node's front faces (its specification turns the winding back
+    // under a negative determinant). photonfarm's own shapes do not: a mirroring transform
+    // turns their front, which is how a box with scale −1 is a room seen from inside.
+    if m.determinant() < 0.0 && matches!(o.shape, ShapeDesc::Gltf { .. }) {
+        for (p, n, uv) in &mut tris {
+            p.swap(1, 2);
+            if let Some(n) = n {
+                n.swap(1, 2);
+            }
+            if let Some(uv) = uv {
+                uv.swap(1, 2);
+            }
+        }
+    }
+    for (p, n, uv) in tris {
+        let m64 = m.as_dmat4();
+        let p = p.map(|v| to_render(m64.transform_point3(v.as_dvec3())));
+        if p.iter()
+            .any(|v| !v.is_finite() || v.abs().max_element() > MAX_COORD)
+        {
+            return Err(ctx.err(
+                &sf,
+                "a vertex is not finite or too large after the transform",
+            ));
+        }
+        let n = n.map(|n| n.map(|v| (n_m * v).normalize_or_zero()));
+        // Zero-area triangles can never be hit; drop them rather than divide by their area.
+        let shape = Shape::Triangle { p, n };
+        if shape.area() > 0.0 {
+            let uv = match uv {
+                Some(t) => {
+                    uvs.push(t);
+                    (uvs.len() - 1) as u32
+                }
+                None => crate::geometry::NO_UV,
+            };
+            prims.push(Primitive { shape, object, uv });
+        }
+    }
+    Ok(())
+}

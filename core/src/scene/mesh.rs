@@ -1,0 +1,141 @@
+//! Triangle meshes as the importers hand them over (flat arrays), and OBJ/PLY files read into
+//! checked triangles. Shared by the scene builder and the glTF importer.
+
+use super::check::{Ctx, MAX_COORD};
+use super::{AssetSource, SceneError};
+use glam::{Vec2, Vec3};
+
+/// A quad's two triangles, its corners at texture coordinates (0, 0), (1, 0), (1, 1), (0, 1).
+pub(crate) fn quad(c: [Vec3; 4]) -> Vec<Tri> {
+    let uv = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
+    vec![
+        ([c[0], c[1], c[2]], None, Some([uv[0], uv[1], uv[2]])),
+        ([c[0], c[2], c[3]], None, Some([uv[0], uv[2], uv[3]])),
+    ]
+}
+
+/// Triangles (with optional vertex normals) of a shape in object space; spheres are separate.
+/// A mesh's flat arrays: positions (xyz), normals (xyz or empty), texture coordinates (uv or
+/// empty), triangle indices.
+pub(crate) type MeshArrays<'a> = (&'a [f32], &'a [f32], &'a [f32], &'a [u32]);
+/// The same arrays, owned.
+pub(crate) type OwnedMesh = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>);
+
+/// A triangle's vertices, vertex normals and texture coordinates.
+pub(crate) type Tri = ([Vec3; 3], Option<[Vec3; 3]>, Option<[Vec2; 3]>);
+
+pub(crate) fn load_mesh(
+    ctx: &Ctx,
+    field: &str,
+    file: &str,
+    smooth: bool,
+    assets: &dyn AssetSource,
+) -> Result<Vec<Tri>, SceneError> {
+    let bytes = assets
+        .read(file)
+        .map_err(|e| ctx.err(format!("{field}.file"), e))?;
+    if file.to_ascii_lowercase().ends_with(".ply") {
+        let m = super::ply::parse(&bytes).map_err(|e| {
+            ctx.err(
+                format!("{field}.file"),
+                format!("{file}: not a valid PLY mesh: {e}"),
+            )
+        })?;
+        let positions: Vec<f32> = m.positions.iter().flat_map(|v| v.to_array()).collect();
+        let normals: Vec<f32> = m
+            .normals
+            .iter()
+            .flatten()
+            .flat_map(|v| v.to_array())
+            .collect();
+        let uvs: Vec<f32> = m.uvs.iter().flatten().flat_map(|v| v.to_array()).collect();
+        let indices: Vec<u32> = m.triangles.iter().flatten().copied().collect();
+        return triangles(
+            ctx,
+            field,
+            file,
+            smooth,
+            &[(&positions, &normals, &uvs, &indices)],
+        );
+    }
+    let opts = tobj::LoadOptions {
+        triangulate: true,
+        single_index: true,
+        ..Default::default()
+    };
+    let (models, _) = tobj::load_obj_buf(&mut std::io::Cursor::new(bytes), &opts, |_| {
+        Ok((Vec::new(), Default::default()))
+    })
+    .map_err(|e| {
+        ctx.err(
+            format!("{field}.file"),
+            format!("{file}: not a valid OBJ mesh: {e}"),
+        )
+    })?;
+    let meshes: Vec<_> = models
+        .iter()
+        .map(|m| {
+            (
+                &m.mesh.positions[..],
+                &m.mesh.normals[..],
+                &m.mesh.texcoords[..],
+                &m.mesh.indices[..],
+            )
+        })
+        .collect();
+    triangles(ctx, field, file, smooth, &meshes)
+}
+
+/// Triangles of meshes given as flat positions, normals (empty, or one per position) and
+/// triangle indices, with every vertex checked.
+pub(crate) fn triangles(
+    ctx: &Ctx,
+    field: &str,
+    file: &str,
+    smooth: bool,
+    meshes: &[MeshArrays],
+) -> Result<Vec<Tri>, SceneError> {
+    let mut tris = Vec::new();
+    for &(positions, normals, texcoords, indices) in meshes {
+        let pos = |i: u32| -> Result<Vec3, SceneError> {
+            let i = i as usize;
+            let v = Vec3::new(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]);
+            if !v.is_finite() || v.abs().max_element() > MAX_COORD {
+                return Err(ctx.err(
+                    format!("{field}.file"),
+                    format!("{file}: vertex {} is not finite or too large: {v}", i + 1),
+                ));
+            }
+            Ok(v)
+        };
+        let has_n = smooth && normals.len() == positions.len();
+        for f in indices.chunks_exact(3) {
+            let p = [pos(f[0])?, pos(f[1])?, pos(f[2])?];
+            let n = has_n.then(|| {
+                let n = |i: u32| {
+                    let i = i as usize;
+                    Vec3::new(normals[3 * i], normals[3 * i + 1], normals[3 * i + 2])
+                };
+                [n(f[0]), n(f[1]), n(f[2])]
+            });
+            let n = n.filter(|n| n.iter().all(|v| v.is_finite()));
+            // Texture coordinates, one pair per vertex (OBJ `vt`).
+            let uv = (texcoords.len() / 2 == positions.len() / 3).then(|| {
+                let t = |i: u32| {
+                    let i = i as usize;
+                    Vec2::new(texcoords[2 * i], texcoords[2 * i + 1])
+                };
+                [t(f[0]), t(f[1]), t(f[2])]
+            });
+            let uv = uv.filter(|uv| uv.iter().all(|t| t.is_finite()));
+            tris.push((p, n, uv));
+        }
+    }
+    if tris.is_empty() {
+        return Err(ctx.err(
+            format!("{field}.file"),
+            format!("{file}: mesh has no triangles"),
+        ));
+    }
+    Ok(tris)
+}

@@ -1,0 +1,275 @@
+//! Mitsuba's BSDFs into photonfarm's materials, with the named IORs and metals.
+
+use super::*;
+
+impl Importer {
+    /// A BSDF element: its material's name in `desc.materials` and whether it is two-sided.
+    pub(super) fn bsdf(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+    ) -> R<(String, bool)> {
+        let kind = self.need(file, doc, node, "type")?;
+        if kind == "twosided" {
+            let inner: Vec<Node> = node
+                .children()
+                .filter(|c| c.is_element() && matches!(c.tag_name().name(), "bsdf" | "ref"))
+                .collect();
+            let [inner] = inner[..] else {
+                return Err(self.err(file, doc, node, "twosided needs exactly one nested BSDF (two different sides are not supported)"));
+            };
+            let (name, _) = if inner.tag_name().name() == "ref" {
+                self.reference(file, doc, inner)?
+            } else {
+                self.bsdf(file, doc, inner)?
+            };
+            return Ok((name, true));
+        }
+        let p = self.props(file, doc, node)?;
+        let colour = |p: &Props, im: &mut Importer, name: &str, default: f32| -> R<Vec3> {
+            Ok(p.colour(im, file, doc, name)?
+                .unwrap_or(Vec3::splat(default)))
+        };
+        let ior = |p: &Props, im: &mut Importer, name: &str, default: f32| -> R<f32> {
+            match p.get(name) {
+                None => Ok(default),
+                Some(Value::Float(x)) => Ok(*x),
+                Some(Value::Str(s)) => named_ior(s).ok_or_else(|| im.err(file, doc, node, format!("`{name}`: unknown material `{s}` (a number, or one of vacuum, air, water, acrylic glass, bk7, polypropylene, diamond)"))),
+                Some(_) => Err(im.err(file, doc, node, format!("`{name}` must be a float or a material name"))),
+            }
+        };
+        let (material, used): (MaterialDesc, &[&str]) = match kind.as_str() {
+            "diffuse" => (
+                MaterialDesc::Diffuse {
+                    albedo: match p.get("reflectance") {
+                        Some(Value::Texture(f)) => crate::scene::format::Albedo::Texture(crate::scene::format::TextureRef {
+                            texture: f.clone(),
+                            scale: Vec3::ONE,
+                            image: None,
+                        }),
+                        _ => colour(&p, self, "reflectance", 0.5)?.into(),
+                    },
+                },
+                &["reflectance"],
+            ),
+            "dielectric" => {
+                let int = ior(&p, self, "int_ior", 1.5046)?;
+                let ext = ior(&p, self, "ext_ior", 1.000277)?;
+                let r = colour(&p, self, "specular_reflectance", 1.0)?;
+                let t = colour(&p, self, "specular_transmittance", 1.0)?;
+                if r != t {
+                    self.warn(file, doc, node, "photonfarm's dielectric tints reflection and transmission alike; specular_transmittance used for both");
+                }
+                (
+                    MaterialDesc::Dielectric { ior: int / ext, tint: t },
+                    &["int_ior", "ext_ior", "specular_reflectance", "specular_transmittance"],
+                )
+            }
+            "conductor" | "roughconductor" => {
+                let f0 = self.conductor_f0(file, doc, node, &p)?;
+                let tint = colour(&p, self, "specular_reflectance", 1.0)?;
+                if kind == "conductor" {
+                    (
+                        MaterialDesc::Mirror { reflectance: f0 * tint },
+                        &["material", "eta", "k", "specular_reflectance"],
+                    )
+                } else {
+                    let alpha = self.alpha(file, doc, node, &p, &kind)?;
+                    (
+                        MaterialDesc::Conductor {
+                            f0: f0 * tint,
+                            roughness: alpha.sqrt(),
+                        },
+                        &["material", "eta", "k", "specular_reflectance", "alpha", "alpha_u", "alpha_v", "distribution", "sample_visible"],
+                    )
+                }
+            }
+            "plastic" | "roughplastic" => {
+                let int = ior(&p, self, "int_ior", 1.49)?;
+                let ext = ior(&p, self, "ext_ior", 1.000277)?;
+                let alpha = if kind == "roughplastic" {
+                    self.alpha(file, doc, node, &p, &kind)?
+                } else {
+                    0.0
+                };
+                self.warn(file, doc, node, "photonfarm's plastic (a diffuse base under a GGX coat, no scattering inside the coat) stands in for Mitsuba's; expect small differences in the coat's colour");
+                (
+                    MaterialDesc::Plastic {
+                        diffuse: colour(&p, self, "diffuse_reflectance", 0.5)?.into(),
+                        specular: colour(&p, self, "specular_reflectance", 1.0)?,
+                        ior: int / ext,
+                        roughness: alpha.sqrt(),
+                    },
+                    &["int_ior", "ext_ior", "diffuse_reflectance", "specular_reflectance", "alpha", "distribution", "nonlinear", "sample_visible"],
+                )
+            }
+            "thindielectric" => {
+                let int = ior(&p, self, "int_ior", 1.5046)?;
+                let ext = ior(&p, self, "ext_ior", 1.000277)?;
+                let r = colour(&p, self, "specular_reflectance", 1.0)?;
+                let t = colour(&p, self, "specular_transmittance", 1.0)?;
+                if r != t {
+                    self.warn(file, doc, node, "photonfarm's thin dielectric tints reflection and transmission alike; specular_transmittance used for both");
+                }
+                (
+                    MaterialDesc::ThinDielectric { ior: int / ext, tint: t },
+                    &["int_ior", "ext_ior", "specular_reflectance", "specular_transmittance"],
+                )
+            }
+            "mask" => return Err(self.err(file, doc, node, "mask (alpha cut-outs) is not supported: remove the mask or cut the geometry")),
+            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, conductor, roughconductor, plastic, roughplastic, twosided)"))),
+        };
+        p.warn_unused(self, file, doc, used);
+        let name = format!(
+            "{}{}",
+            self.attr(file, doc, node, "id")?
+                .unwrap_or_else(|| kind.clone()),
+            self.desc.materials.len()
+        );
+        self.desc.materials.insert(name.clone(), material);
+        Ok((name, false))
+    }
+
+    pub(super) fn reference(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+    ) -> R<(String, bool)> {
+        let id = self.need(file, doc, node, "id")?;
+        self.bsdfs.get(&id).cloned().ok_or_else(|| {
+            self.err(
+                file,
+                doc,
+                node,
+                format!("no BSDF with id `{id}` is defined before this reference"),
+            )
+        })
+    }
+
+    /// A rough microfacet's α (GGX; Beckmann substituted).
+    pub(super) fn alpha(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        p: &Props,
+        kind: &str,
+    ) -> R<f32> {
+        let dist = p
+            .string("distribution")
+            .unwrap_or_else(|| "beckmann".into());
+        if dist != "ggx" {
+            self.warn(
+                file,
+                doc,
+                node,
+                &format!("{kind}: the `{dist}` distribution is rendered as GGX with the same α"),
+            );
+        }
+        let a = p.float(self, file, doc, "alpha")?;
+        let (au, av) = (
+            p.float(self, file, doc, "alpha_u")?,
+            p.float(self, file, doc, "alpha_v")?,
+        );
+        let alpha = match (a, au, av) {
+            (Some(a), _, _) => a,
+            (None, Some(u), Some(v)) if (u - v).abs() <= 1e-6 * u.abs().max(v.abs()) => u,
+            (None, Some(_), Some(_)) => {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    "anisotropic roughness (alpha_u ≠ alpha_v) is not supported",
+                ))
+            }
+            _ => 0.1,
+        };
+        if !(alpha.is_finite() && (0.0..=1.0).contains(&alpha)) {
+            return Err(self.err(file, doc, node, format!("alpha {alpha} must be in [0, 1]")));
+        }
+        Ok(alpha)
+    }
+
+    /// A conductor's reflectance at normal incidence, from its named metal or `eta`/`k`.
+    pub(super) fn conductor_f0(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        p: &Props,
+    ) -> R<Vec3> {
+        let from_eta_k = |eta: Vec3, k: Vec3| {
+            let f = |n: f32, k: f32| ((n - 1.0).powi(2) + k * k) / ((n + 1.0).powi(2) + k * k);
+            Vec3::new(f(eta.x, k.x), f(eta.y, k.y), f(eta.z, k.z))
+        };
+        let f0 = match (
+            p.colour(self, file, doc, "eta")?,
+            p.colour(self, file, doc, "k")?,
+        ) {
+            (Some(eta), Some(k)) => from_eta_k(eta, k),
+            (Some(_), None) | (None, Some(_)) => {
+                return Err(self.err(file, doc, node, "give both `eta` and `k`, or a `material`"))
+            }
+            (None, None) => {
+                let name = p.string("material").unwrap_or_else(|| "none".into());
+                match named_metal_f0(&name) {
+                    Some(f) => f,
+                    None => return Err(self.err(file, doc, node, format!("conductor material `{name}` is not in photonfarm's table (none, Au, Ag, Cu, Al, Cr, Fe, Ni, Ti); give `eta` and `k` instead"))),
+                }
+            }
+        };
+        if f0 != Vec3::ONE {
+            self.warn(file, doc, node, "photonfarm's conductor uses Schlick's Fresnel from the reflectance at normal incidence; Mitsuba's the full conductor Fresnel (they differ toward grazing angles)");
+        }
+        Ok(f0)
+    }
+}
+
+/// Mitsuba's named indices of refraction (the ones its documentation lists most).
+fn named_ior(name: &str) -> Option<f32> {
+    Some(match name {
+        "vacuum" => 1.0,
+        "helium" => 1.000036,
+        "hydrogen" => 1.000132,
+        "air" => 1.000277,
+        "carbon dioxide" => 1.00045,
+        "water" => 1.333,
+        "acetone" => 1.36,
+        "ethanol" => 1.361,
+        "carbon tetrachloride" => 1.461,
+        "glycerol" => 1.4729,
+        "benzene" => 1.501,
+        "silicone oil" => 1.52045,
+        "bromine" => 1.661,
+        "water ice" => 1.31,
+        "fused quartz" => 1.458,
+        "pyrex" => 1.47,
+        "acrylic glass" => 1.49,
+        "polypropylene" => 1.49,
+        "bk7" => 1.5046,
+        "sodium chloride" => 1.544,
+        "amber" => 1.55,
+        "pet" => 1.575,
+        "diamond" => 2.419,
+        _ => return None,
+    })
+}
+
+/// Reflectance at normal incidence of common metals, linear RGB (from their complex indices
+/// of refraction at 650, 550 and 450 nm); `none` is Mitsuba's perfect conductor.
+fn named_metal_f0(name: &str) -> Option<Vec3> {
+    Some(match name {
+        "none" => Vec3::ONE,
+        "Au" => Vec3::new(0.955, 0.697, 0.365),
+        "Ag" => Vec3::new(0.972, 0.960, 0.915),
+        "Cu" => Vec3::new(0.955, 0.638, 0.538),
+        "Al" => Vec3::new(0.913, 0.922, 0.924),
+        "Cr" => Vec3::new(0.549, 0.556, 0.554),
+        "Fe" => Vec3::new(0.562, 0.565, 0.578),
+        "Ni" => Vec3::new(0.660, 0.609, 0.526),
+        "Ti" => Vec3::new(0.542, 0.497, 0.449),
+        _ => return None,
+    })
+}

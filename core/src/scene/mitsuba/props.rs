@@ -1,0 +1,411 @@
+//! A plugin element's properties (float, integer, boolean, string, colour, vector,
+//! transform) and the transform elements, each type-checked where it is read.
+
+use super::*;
+
+impl Importer {
+    /// The named properties of a plugin element (its nested plugins are read by the caller).
+    pub(super) fn props(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<Props> {
+        let mut values = Vec::new();
+        for child in node.children().filter(Node::is_element) {
+            let tag = child.tag_name().name();
+            if matches!(
+                tag,
+                "bsdf" | "emitter" | "ref" | "film" | "sampler" | "rfilter" | "shape"
+            ) {
+                continue;
+            }
+            let name = self.need(file, doc, child, "name")?;
+            let v = match tag {
+                "float" => Value::Float(self.number(file, doc, child)?),
+                "integer" => {
+                    let s = self.need(file, doc, child, "value")?;
+                    Value::Int(s.trim().parse().map_err(|_| self.err(file, doc, child, format!("`{s}` is not an integer")))?)
+                }
+                "boolean" => {
+                    let s = self.need(file, doc, child, "value")?;
+                    Value::Bool(match s.trim() {
+                        "true" => true,
+                        "false" => false,
+                        _ => return Err(self.err(file, doc, child, format!("`{s}` is not true or false"))),
+                    })
+                }
+                "string" => Value::Str(self.need(file, doc, child, "value")?),
+                "rgb" => Value::Colour(self.triple(file, doc, child, "value", true)?),
+                "spectrum" => {
+                    let s = self.need(file, doc, child, "value")?;
+                    match s.trim().parse::<f32>() {
+                        Ok(x) => Value::Colour(Vec3::splat(x)),
+                        Err(_) => return Err(self.err(file, doc, child, "only a uniform spectrum (one number) is supported; give an <rgb> instead")),
+                    }
+                }
+                "point" | "vector" => Value::Vector(self.xyz(file, doc, child)?),
+                "transform" => Value::Transform(self.transform(file, doc, child)?),
+                "texture" => {
+                    let kind = self.need(file, doc, child, "type")?;
+                    if kind != "bitmap" {
+                        return Err(self.err(file, doc, child, format!("texture `{kind}` is not supported (bitmap)")));
+                    }
+                    let tp = self.props(file, doc, child)?;
+                    let filename = tp.string("filename").ok_or_else(|| self.err(file, doc, child, "needs a `filename` string"))?;
+                    if tp.bool(self, file, doc, "raw")?.unwrap_or(false) {
+                        return Err(self.err(file, doc, child, "raw bitmaps are not supported: photonfarm decodes PNG and JPEG as sRGB"));
+                    }
+                    if tp.string("filter_type").is_some_and(|f| f != "bilinear") {
+                        self.warn(file, doc, child, "photonfarm filters textures bilinearly; substituted");
+                    }
+                    if tp.string("wrap_mode").is_some_and(|w| w != "repeat") {
+                        self.warn(file, doc, child, "photonfarm repeats textures; substituted");
+                    }
+                    tp.warn_unused(self, file, doc, &["filename", "raw", "filter_type", "wrap_mode"]);
+                    Value::Texture(filename)
+                }
+                other => return Err(self.err(file, doc, child, format!("<{other}> is not a property type (float, integer, boolean, string, rgb, spectrum, point, vector, transform)"))),
+            };
+            values.push((name, v, child.id()));
+        }
+        Ok(Props {
+            values,
+            used: Default::default(),
+        })
+    }
+
+    pub(super) fn number(&self, file: &str, doc: &roxmltree::Document, node: Node) -> R<f32> {
+        let s = self.need(file, doc, node, "value")?;
+        s.trim()
+            .parse::<f32>()
+            .ok()
+            .filter(|x| x.is_finite())
+            .ok_or_else(|| self.err(file, doc, node, format!("`{s}` is not a finite number")))
+    }
+
+    /// Three numbers in one attribute ("1 2 3" or "1, 2, 3"); one number means all three if
+    /// `splat`.
+    pub(super) fn triple(
+        &self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        attr: &str,
+        splat: bool,
+    ) -> R<Vec3> {
+        let s = self.need(file, doc, node, attr)?;
+        let nums: Result<Vec<f32>, _> = s
+            .split(|c: char| c == ',' || c.is_whitespace())
+            .filter(|t| !t.is_empty())
+            .map(str::parse::<f32>)
+            .collect();
+        match nums.as_deref() {
+            Ok([x]) if splat && x.is_finite() => Ok(Vec3::splat(*x)),
+            Ok([x, y, z]) if x.is_finite() && y.is_finite() && z.is_finite() => {
+                Ok(Vec3::new(*x, *y, *z))
+            }
+            _ => Err(self.err(
+                file,
+                doc,
+                node,
+                format!("`{attr}=\"{s}\"` is not three numbers"),
+            )),
+        }
+    }
+
+    /// A point or vector: `x`, `y`, `z` attributes or a `value` of three numbers.
+    pub(super) fn xyz(&self, file: &str, doc: &roxmltree::Document, node: Node) -> R<Vec3> {
+        if node.attribute("value").is_some() {
+            return self.triple(file, doc, node, "value", false);
+        }
+        let c = |a: &str| -> R<f32> {
+            match self.attr(file, doc, node, a)? {
+                None => Ok(0.0),
+                Some(s) => s
+                    .trim()
+                    .parse::<f32>()
+                    .ok()
+                    .filter(|x| x.is_finite())
+                    .ok_or_else(|| {
+                        self.err(file, doc, node, format!("`{a}=\"{s}\"` is not a number"))
+                    }),
+            }
+        };
+        Ok(Vec3::new(c("x")?, c("y")?, c("z")?))
+    }
+
+    /// A `<transform>`: its operations applied in order (each after the previous).
+    pub(super) fn transform(&self, file: &str, doc: &roxmltree::Document, node: Node) -> R<Mat4> {
+        let mut m = Mat4::IDENTITY;
+        for op in node.children().filter(Node::is_element) {
+            let t = match op.tag_name().name() {
+                "translate" => Mat4::from_translation(self.xyz(file, doc, op)?),
+                "scale" => {
+                    let v = if op.attribute("value").is_some() {
+                        self.triple(file, doc, op, "value", true)?
+                    } else {
+                        let c = |a: &str| -> R<f32> {
+                            match self.attr(file, doc, op, a)? {
+                                None => Ok(1.0),
+                                Some(s) => s
+                                    .trim()
+                                    .parse::<f32>()
+                                    .ok()
+                                    .filter(|x| x.is_finite())
+                                    .ok_or_else(|| {
+                                        self.err(
+                                            file,
+                                            doc,
+                                            op,
+                                            format!("`{a}=\"{s}\"` is not a number"),
+                                        )
+                                    }),
+                            }
+                        };
+                        Vec3::new(c("x")?, c("y")?, c("z")?)
+                    };
+                    Mat4::from_scale(v)
+                }
+                "rotate" => {
+                    let axis = if op.attribute("value").is_some() {
+                        self.triple(file, doc, op, "value", false)?
+                    } else {
+                        self.xyz(file, doc, op)?
+                    };
+                    let angle = match self.attr(file, doc, op, "angle")? {
+                        Some(s) => s.trim().parse::<f32>().map_err(|_| {
+                            self.err(file, doc, op, format!("angle `{s}` is not a number"))
+                        })?,
+                        None => return Err(self.err(file, doc, op, "needs an `angle` in degrees")),
+                    };
+                    let axis = axis.normalize_or_zero();
+                    if axis == Vec3::ZERO {
+                        return Err(self.err(file, doc, op, "the rotation axis is zero"));
+                    }
+                    Mat4::from_axis_angle(axis, angle.to_radians())
+                }
+                "matrix" => {
+                    let s = self.need(file, doc, op, "value")?;
+                    let nums: Vec<f32> = s
+                        .split(|c: char| c == ',' || c.is_whitespace())
+                        .filter(|t| !t.is_empty())
+                        .map(str::parse::<f32>)
+                        .collect::<Result<_, _>>()
+                        .map_err(|_| {
+                            self.err(file, doc, op, "the matrix has a value that is not a number")
+                        })?;
+                    match nums.len() {
+                        16 => Mat4::from_cols_slice(&nums).transpose(),
+                        9 => Mat4::from_mat3(Mat3::from_cols_slice(&nums).transpose()),
+                        n => {
+                            return Err(self.err(
+                                file,
+                                doc,
+                                op,
+                                format!("a matrix has 16 (or 9) numbers, not {n}"),
+                            ))
+                        }
+                    }
+                }
+                "lookat" => {
+                    let origin = self.triple(file, doc, op, "origin", false)?;
+                    let target = self.triple(file, doc, op, "target", false)?;
+                    let up = if op.attribute("up").is_some() {
+                        self.triple(file, doc, op, "up", false)?
+                    } else {
+                        Vec3::Y
+                    };
+                    let dir = (target - origin).normalize_or_zero();
+                    let left = up.cross(dir).normalize_or_zero();
+                    if dir == Vec3::ZERO || left == Vec3::ZERO {
+                        return Err(self.err(
+                            file,
+                            doc,
+                            op,
+                            "lookat: target equals origin, or up is parallel to the view",
+                        ));
+                    }
+                    let new_up = dir.cross(left);
+                    Mat4::from_cols(
+                        left.extend(0.0),
+                        new_up.extend(0.0),
+                        dir.extend(0.0),
+                        origin.extend(1.0),
+                    )
+                }
+                other => {
+                    return Err(self.err(
+                        file,
+                        doc,
+                        op,
+                        format!(
+                        "<{other}> is not a transform (translate, rotate, scale, matrix, lookat)"
+                    ),
+                    ))
+                }
+            };
+            m = t * m;
+        }
+        if !m.is_finite() {
+            return Err(self.err(file, doc, node, "the transform is not finite"));
+        }
+        Ok(m)
+    }
+}
+
+pub(super) enum Value {
+    Float(f32),
+    Int(i64),
+    Bool(bool),
+    Str(String),
+    Colour(Vec3),
+    Vector(Vec3),
+    Transform(Mat4),
+    /// A bitmap texture's file.
+    Texture(String),
+}
+
+/// A plugin's named properties, and which of them the importer read.
+pub(super) struct Props {
+    values: Vec<(String, Value, roxmltree::NodeId)>,
+    used: std::cell::RefCell<Vec<String>>,
+}
+
+impl Props {
+    pub(super) fn get(&self, name: &str) -> Option<&Value> {
+        self.used.borrow_mut().push(name.to_string());
+        self.values
+            .iter()
+            .rev()
+            .find(|(n, _, _)| n == name)
+            .map(|(_, v, _)| v)
+    }
+    pub(super) fn float(
+        &self,
+        im: &Importer,
+        file: &str,
+        doc: &roxmltree::Document,
+        name: &str,
+    ) -> R<Option<f32>> {
+        match self.get(name) {
+            None => Ok(None),
+            Some(Value::Float(x)) => Ok(Some(*x)),
+            Some(Value::Int(i)) => Ok(Some(*i as f32)),
+            Some(_) => Err(self.type_err(im, file, doc, name, "a float")),
+        }
+    }
+    pub(super) fn int(
+        &self,
+        im: &Importer,
+        file: &str,
+        doc: &roxmltree::Document,
+        name: &str,
+    ) -> R<Option<i64>> {
+        match self.get(name) {
+            None => Ok(None),
+            Some(Value::Int(i)) => Ok(Some(*i)),
+            Some(_) => Err(self.type_err(im, file, doc, name, "an integer")),
+        }
+    }
+    pub(super) fn bool(
+        &self,
+        im: &Importer,
+        file: &str,
+        doc: &roxmltree::Document,
+        name: &str,
+    ) -> R<Option<bool>> {
+        match self.get(name) {
+            None => Ok(None),
+            Some(Value::Bool(b)) => Ok(Some(*b)),
+            Some(_) => Err(self.type_err(im, file, doc, name, "a boolean")),
+        }
+    }
+    pub(super) fn string(&self, name: &str) -> Option<String> {
+        match self.get(name) {
+            Some(Value::Str(s)) => Some(s.clone()),
+            _ => None,
+        }
+    }
+    pub(super) fn colour(
+        &self,
+        im: &Importer,
+        file: &str,
+        doc: &roxmltree::Document,
+        name: &str,
+    ) -> R<Option<Vec3>> {
+        match self.get(name) {
+            None => Ok(None),
+            Some(Value::Colour(c)) => Ok(Some(*c)),
+            Some(Value::Float(x)) => Ok(Some(Vec3::splat(*x))),
+            Some(Value::Texture(_)) => Err(self.type_err(
+                im,
+                file,
+                doc,
+                name,
+                "a colour here (photonfarm reads textures as a diffuse reflectance only)",
+            )),
+            Some(_) => Err(self.type_err(
+                im,
+                file,
+                doc,
+                name,
+                "a colour (<rgb>, <spectrum> or <float>)",
+            )),
+        }
+    }
+    pub(super) fn vector(
+        &self,
+        im: &Importer,
+        file: &str,
+        doc: &roxmltree::Document,
+        name: &str,
+    ) -> R<Option<Vec3>> {
+        match self.get(name) {
+            None => Ok(None),
+            Some(Value::Vector(v)) => Ok(Some(*v)),
+            Some(_) => Err(self.type_err(im, file, doc, name, "a <point> or <vector>")),
+        }
+    }
+    pub(super) fn transform(&self, name: &str) -> Option<Mat4> {
+        match self.get(name) {
+            Some(Value::Transform(m)) => Some(*m),
+            _ => None,
+        }
+    }
+    pub(super) fn type_err(
+        &self,
+        im: &Importer,
+        file: &str,
+        doc: &roxmltree::Document,
+        name: &str,
+        want: &str,
+    ) -> SceneError {
+        let id = self
+            .values
+            .iter()
+            .rev()
+            .find(|(n, _, _)| n == name)
+            .map(|(_, _, id)| *id);
+        let node = id
+            .and_then(|id| doc.get_node(id))
+            .unwrap_or_else(|| doc.root_element());
+        im.err(file, doc, node, format!("`{name}` must be {want}"))
+    }
+    /// Warns of properties none of `known` names, which the import leaves out.
+    pub(super) fn warn_unused(
+        &self,
+        im: &mut Importer,
+        file: &str,
+        doc: &roxmltree::Document,
+        known: &[&str],
+    ) {
+        for (name, _, id) in &self.values {
+            if !known.contains(&name.as_str()) {
+                if let Some(node) = doc.get_node(*id) {
+                    im.warn(
+                        file,
+                        doc,
+                        node,
+                        &format!("property `{name}` is not read by photonfarm; ignored"),
+                    );
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,151 @@
+//! Mitsuba's sensors (`perspective`, `thinlens`) with their film and sampler into the camera.
+
+use super::*;
+
+impl Importer {
+    pub(super) fn sensor(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<()> {
+        let kind = self.need(file, doc, node, "type")?;
+        if !matches!(kind.as_str(), "perspective" | "thinlens") {
+            return Err(self.err(
+                file,
+                doc,
+                node,
+                format!("sensor `{kind}` is not supported (perspective, thinlens)"),
+            ));
+        }
+        if self.have_sensor {
+            return Err(self.err(
+                file,
+                doc,
+                node,
+                "a second <sensor>: photonfarm renders one camera",
+            ));
+        }
+        self.have_sensor = true;
+        let p = self.props(file, doc, node)?;
+        let m = p.transform("to_world").unwrap_or(Mat4::IDENTITY);
+        let eye = m.transform_point3(Vec3::ZERO);
+        let forward = m.transform_vector3(Vec3::Z).normalize_or_zero();
+        let up = m.transform_vector3(Vec3::Y).normalize_or_zero();
+        let left = m.transform_vector3(Vec3::X);
+        if forward == Vec3::ZERO || up == Vec3::ZERO {
+            return Err(self.err(file, doc, node, "the sensor's to_world is singular"));
+        }
+        // Mitsuba's camera looks along +z with +x to the left; a mirrored transform (often a
+        // scale of −1 on x) would flip the image, which photonfarm's camera cannot.
+        if left.dot(up.cross(forward)) <= 0.0 {
+            return Err(self.err(file, doc, node, "the sensor's to_world mirrors the image (e.g. <scale x=\"-1\"/>); photonfarm's camera cannot: remove the mirror"));
+        }
+        // The film first: the field of view's axis needs the aspect ratio.
+        let (mut width, mut height) = (768u32, 576u32);
+        let mut spp = 4u32;
+        if !node
+            .children()
+            .any(|c| c.is_element() && c.tag_name().name() == "film")
+        {
+            self.warn(file, doc, node, "no <film>: Mitsuba's default, 768 × 576; its Gaussian pixel filter becomes photonfarm's 1-pixel box");
+        }
+        for child in node.children().filter(Node::is_element) {
+            match child.tag_name().name() {
+                "film" => {
+                    let fk = self.need(file, doc, child, "type")?;
+                    if fk != "hdrfilm" {
+                        self.warn(file, doc, child, "read as an hdrfilm (width, height)");
+                    }
+                    let fp = self.props(file, doc, child)?;
+                    width = fp.int(self, file, doc, "width")?.unwrap_or(768).max(1) as u32;
+                    height = fp.int(self, file, doc, "height")?.unwrap_or(576).max(1) as u32;
+                    let filter = child
+                        .children()
+                        .find(|c| c.is_element() && c.tag_name().name() == "rfilter");
+                    match filter {
+                        Some(f) if self.attr(file, doc, f, "type")?.as_deref() == Some("box") => {}
+                        Some(f) => self.warn(file, doc, f, "photonfarm filters pixels with a 1-pixel box; substituted"),
+                        None => self.warn(file, doc, child, "Mitsuba's default pixel filter is a Gaussian; photonfarm's is a 1-pixel box (images are slightly sharper)"),
+                    }
+                    fp.warn_unused(
+                        self,
+                        file,
+                        doc,
+                        &[
+                            "width",
+                            "height",
+                            "pixel_format",
+                            "component_format",
+                            "file_format",
+                            "rfilter",
+                        ],
+                    );
+                }
+                "sampler" => {
+                    let sp = self.props(file, doc, child)?;
+                    spp = sp.int(self, file, doc, "sample_count")?.unwrap_or(4).max(1) as u32;
+                }
+                _ => {}
+            }
+        }
+        let fov = p.float(self, file, doc, "fov")?.unwrap_or(90.0);
+        let axis = p.string("fov_axis").unwrap_or_else(|| "x".to_string());
+        let aspect = width as f32 / height as f32;
+        let t = (fov.to_radians() * 0.5).tan();
+        let tan_v = match axis.as_str() {
+            "y" => t,
+            "x" => t / aspect,
+            "diagonal" => t / (1.0 + aspect * aspect).sqrt(),
+            "smaller" => {
+                if aspect >= 1.0 {
+                    t
+                } else {
+                    t / aspect
+                }
+            }
+            "larger" => {
+                if aspect >= 1.0 {
+                    t / aspect
+                } else {
+                    t
+                }
+            }
+            other => {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    format!("fov_axis `{other}` is not x, y, diagonal, smaller or larger"),
+                ))
+            }
+        };
+        let c = &mut self.desc.camera;
+        c.eye = eye;
+        c.target = eye + forward;
+        c.up = up;
+        c.fov_deg = 2.0 * tan_v.atan().to_degrees();
+        c.width = width;
+        c.height = height;
+        self.desc.render.spp = spp;
+        if kind == "thinlens" {
+            let r = p.float(self, file, doc, "aperture_radius")?.unwrap_or(0.0);
+            let f = p.float(self, file, doc, "focus_distance")?.unwrap_or(0.0);
+            let c = &mut self.desc.camera;
+            c.aperture_radius = r;
+            c.focus_distance = Some(f);
+        }
+        p.warn_unused(
+            self,
+            file,
+            doc,
+            &[
+                "to_world",
+                "fov",
+                "fov_axis",
+                "aperture_radius",
+                "focus_distance",
+                "near_clip",
+                "far_clip",
+                "film",
+                "sampler",
+            ],
+        );
+        Ok(())
+    }
+}

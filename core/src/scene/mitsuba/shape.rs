@@ -1,0 +1,238 @@
+//! Mitsuba's shapes and emitters into objects and lights.
+
+use super::*;
+
+impl Importer {
+    pub(super) fn shape(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<()> {
+        let kind = self.need(file, doc, node, "type")?;
+        let p = self.props(file, doc, node)?;
+        let mut transform = p.transform("to_world");
+        let (shape, used): (ShapeDesc, &[&str]) = match kind.as_str() {
+            "obj" | "ply" => {
+                let f = p
+                    .string("filename")
+                    .ok_or_else(|| self.err(file, doc, node, "needs a `filename` string"))?;
+                let face_normals = p.bool(self, file, doc, "face_normals")?;
+                if face_normals.is_none() {
+                    self.warn(file, doc, node, "Mitsuba computes smooth vertex normals for a mesh file that has none; photonfarm shades such a mesh flat (its own normals are used when it has them; face_normals=\"true\" says flat and silences this)");
+                }
+                let face_normals = face_normals.unwrap_or(false);
+                if p.bool(self, file, doc, "flip_normals")?.unwrap_or(false) {
+                    return Err(self.err(
+                        file,
+                        doc,
+                        node,
+                        "flip_normals is not supported: flip the mesh's faces instead",
+                    ));
+                }
+                (
+                    ShapeDesc::Mesh {
+                        file: f,
+                        smooth: !face_normals,
+                    },
+                    &["filename", "face_normals", "flip_normals", "to_world"],
+                )
+            }
+            "rectangle" => (
+                ShapeDesc::Quad {
+                    corners: [
+                        Vec3::new(-1.0, -1.0, 0.0),
+                        Vec3::new(1.0, -1.0, 0.0),
+                        Vec3::new(1.0, 1.0, 0.0),
+                        Vec3::new(-1.0, 1.0, 0.0),
+                    ],
+                    // Mitsuba's (u, v) at the corners, v flipped: its bitmaps put v = 0 at the
+                    // image's top row, photonfarm's textures at the bottom (measured).
+                    uvs: Some([
+                        glam::Vec2::Y,
+                        glam::Vec2::ONE,
+                        glam::Vec2::X,
+                        glam::Vec2::ZERO,
+                    ]),
+                },
+                &["to_world", "flip_normals"],
+            ),
+            "cube" => (
+                ShapeDesc::Box {
+                    min: -Vec3::ONE,
+                    max: Vec3::ONE,
+                },
+                &["to_world"],
+            ),
+            "sphere" => {
+                let center = p.vector(self, file, doc, "center")?.unwrap_or(Vec3::ZERO);
+                let radius = p.float(self, file, doc, "radius")?.unwrap_or(1.0);
+                (
+                    ShapeDesc::Sphere { center, radius },
+                    &["center", "radius", "to_world"],
+                )
+            }
+            "disk" => (
+                ShapeDesc::Disk {
+                    center: Vec3::ZERO,
+                    normal: Vec3::Z,
+                    radius: 1.0,
+                    segments: 256,
+                },
+                &["to_world", "flip_normals"],
+            ),
+            "serialized" => {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    "serialized meshes are not supported: convert the mesh to PLY or OBJ",
+                ))
+            }
+            other => {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    format!(
+                    "shape `{other}` is not supported (obj, ply, rectangle, cube, sphere, disk)"
+                ),
+                ))
+            }
+        };
+        if matches!(kind.as_str(), "rectangle" | "disk")
+            && p.bool(self, file, doc, "flip_normals")?.unwrap_or(false)
+        {
+            // A flipped one-sided surface faces −z: mirror it through its plane.
+            transform = Some(
+                transform.unwrap_or(Mat4::IDENTITY) * Mat4::from_scale(Vec3::new(1.0, 1.0, -1.0)),
+            );
+        }
+        p.warn_unused(self, file, doc, used);
+        let mut material = None;
+        let mut emission = None;
+        for child in node.children().filter(Node::is_element) {
+            match child.tag_name().name() {
+                "bsdf" => material = Some(self.bsdf(file, doc, child)?),
+                "ref" => material = Some(self.reference(file, doc, child)?),
+                "emitter" => {
+                    let ek = self.need(file, doc, child, "type")?;
+                    if ek != "area" {
+                        return Err(self.err(
+                            file,
+                            doc,
+                            child,
+                            format!("a shape's emitter must be `area`, not `{ek}`"),
+                        ));
+                    }
+                    let ep = self.props(file, doc, child)?;
+                    emission = Some(ep.colour(self, file, doc, "radiance")?.unwrap_or(Vec3::ONE));
+                    ep.warn_unused(self, file, doc, &["radiance"]);
+                }
+                _ => {}
+            }
+        }
+        if let Some((name, _)) = &material {
+            let textured = matches!(
+                self.desc.materials.get(name),
+                Some(MaterialDesc::Diffuse {
+                    albedo: crate::scene::format::Albedo::Texture(_)
+                })
+            );
+            if textured && !matches!(kind.as_str(), "obj" | "ply" | "rectangle") {
+                self.warn(file, doc, node, "this shape's texture coordinates differ from Mitsuba's (photonfarm matches them on obj and rectangle); the texture lands elsewhere");
+            }
+        }
+        let (material, two_sided) = match material {
+            Some(m) => m,
+            None => {
+                // Mitsuba's default BSDF: diffuse 0.5, but black on an emitter (measured: a
+                // light without a BSDF reflects nothing in Mitsuba 3.9).
+                let albedo = Vec3::splat(if emission.is_some() { 0.0 } else { 0.5 });
+                let name = format!("default{}", self.desc.materials.len());
+                self.desc.materials.insert(
+                    name.clone(),
+                    MaterialDesc::Diffuse {
+                        albedo: albedo.into(),
+                    },
+                );
+                (name, false)
+            }
+        };
+        self.desc.objects.push(ObjectDesc {
+            name: self.attr(file, doc, node, "id")?,
+            shape,
+            material,
+            emission,
+            two_sided,
+            transform: transform.map(matrix_desc),
+        });
+        Ok(())
+    }
+
+    pub(super) fn emitter(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<()> {
+        let kind = self.need(file, doc, node, "type")?;
+        let p = self.props(file, doc, node)?;
+        let m = p.transform("to_world").unwrap_or(Mat4::IDENTITY);
+        let (light, used): (LightDesc, &[&str]) = match kind.as_str() {
+            "point" => {
+                let position = match p.vector(self, file, doc, "position")? {
+                    Some(v) => v,
+                    None => m.transform_point3(Vec3::ZERO),
+                };
+                (
+                    LightDesc::Point { position, intensity: p.colour(self, file, doc, "intensity")?.unwrap_or(Vec3::ONE) },
+                    &["position", "intensity", "to_world"],
+                )
+            }
+            "spot" => {
+                let cutoff = p.float(self, file, doc, "cutoff_angle")?.unwrap_or(20.0);
+                let beam = p.float(self, file, doc, "beam_width")?.unwrap_or(cutoff * 0.75);
+                self.warn(file, doc, node, "photonfarm's spot falls off by a smoothstep in cos θ between beam_width and cutoff_angle, Mitsuba's linearly in θ");
+                let position = m.transform_point3(Vec3::ZERO);
+                (
+                    LightDesc::Spot {
+                        position,
+                        target: position + m.transform_vector3(Vec3::Z),
+                        intensity: p.colour(self, file, doc, "intensity")?.unwrap_or(Vec3::ONE),
+                        cone_deg: cutoff,
+                        falloff_start_deg: beam.min(cutoff),
+                    },
+                    &["to_world", "intensity", "cutoff_angle", "beam_width"],
+                )
+            }
+            "directional" => {
+                let direction = match p.vector(self, file, doc, "direction")? {
+                    Some(d) => d,
+                    None => m.transform_vector3(Vec3::Z),
+                };
+                (
+                    LightDesc::Directional { direction, irradiance: p.colour(self, file, doc, "irradiance")?.unwrap_or(Vec3::ONE) },
+                    &["direction", "irradiance", "to_world"],
+                )
+            }
+            "constant" => (
+                LightDesc::Environment {
+                    radiance: Some(p.colour(self, file, doc, "radiance")?.unwrap_or(Vec3::ONE)),
+                    map: None,
+                    scale: Vec3::ONE,
+                    transform: None,
+                },
+                &["radiance"],
+            ),
+            "envmap" => {
+                let f = p.string("filename").ok_or_else(|| self.err(file, doc, node, "needs a `filename` string"))?;
+                let s = p.float(self, file, doc, "scale")?.unwrap_or(1.0);
+                (
+                    LightDesc::Environment {
+                        radiance: None,
+                        map: Some(f),
+                        scale: Vec3::splat(s),
+                        transform: p.transform("to_world").map(matrix_desc),
+                    },
+                    &["filename", "scale", "to_world"],
+                )
+            }
+            "area" => return Err(self.err(file, doc, node, "an area emitter belongs inside a <shape>")),
+            other => return Err(self.err(file, doc, node, format!("emitter `{other}` is not supported (area, point, spot, directional, constant, envmap)"))),
+        };
+        p.warn_unused(self, file, doc, used);
+        self.desc.lights.push(light);
+        Ok(())
+    }
+}
