@@ -1,7 +1,6 @@
 #!/usr/bin/env python3
-"""Lists Rust files over 800 lines and functions over 100 lines (the structure's size limits).
-
-Exit status 1 when any is found outside tests and generated code. Function bodies are measured
+"""Lists Rust files over 800 lines (tests too) and functions over 100 lines (outside tests),
+the structure's size limits (ARCHITECTURE.md). Exit status 1 when any is found. Function bodies are measured
 from the `fn` line to its closing brace, skipping braces in strings, chars and comments.
 """
 import re, sys, pathlib
@@ -69,8 +68,8 @@ def main():
         lines = path.read_text().splitlines()
         test = is_test(rel)
         if len(lines) > FILE_LIMIT:
-            print(f'{rel}: {len(lines)} lines' + (' (test)' if test else ''))
-            bad += not test
+            print(f'{rel}: {len(lines)} lines')
+            bad += 1
         in_tests = next((i for i, l in enumerate(lines) if l.startswith('#[cfg(test)]')), len(lines))
         for name, start, length in functions(lines):
             if length > FN_LIMIT:

@@ -20,7 +20,7 @@ pub use service::CoordinatorService;
 use db::{Db, JobRow, JobState};
 use photonfarm_core::film::{tiles, Film, Tile, TileRect};
 use photonfarm_core::image_io;
-use photonfarm_core::integrators::{prepare, Prepared, RenderSettings};
+use photonfarm_core::integrators::{accumulate, iteration_film, prepare, Prepared, RenderSettings};
 use photonfarm_core::scene::Scene;
 use photonfarm_core::Rgb;
 use photonfarm_proto::auth::{RequireToken, SendToken};

@@ -335,6 +335,101 @@ fn spawn_store_writer(
     })
 }
 
+/// A job loaded for running.
+struct LoadedJob {
+    scene: Arc<Scene>,
+    settings: RenderSettings,
+    /// Iterations to run (`u32::MAX` under a time budget).
+    target: u32,
+    time_budget: f64,
+    common: Arc<JobCommon>,
+}
+
+/// The figures of a job's iterations so far, for its `phase_seconds`.
+#[derive(Default)]
+struct Tally {
+    prepare_seconds: f64,
+    ship_seconds: f64,
+    render_seconds: f64,
+    busy: f64,
+    available: f64,
+    failures: u32,
+    resumed_tiles: usize,
+    by_worker: BTreeMap<String, u32>,
+    wire_bytes: Vec<u64>,
+    rejected: u64,
+    records: (String, usize),
+    prev_phase_end: Option<Instant>,
+}
+
+impl Tally {
+    /// A tile phase that began rendering at `t_render` after the workers `waited` for its
+    /// light pass.
+    fn add_phase(&mut self, stats: &PhaseStats, t_render: Instant, waited: f64) {
+        self.render_seconds += t_render.elapsed().as_secs_f64() + waited;
+        self.ship_seconds += stats.ship_seconds;
+        self.busy += stats.busy_core_seconds;
+        // The tile phase runs from the end of the previous one (the first: from when its
+        // light pass ended): time the workers spent waiting on the coordinator counts.
+        let phase_end = Instant::now();
+        let phase_start = self.prev_phase_end.unwrap_or(t_render);
+        self.prev_phase_end = Some(phase_end);
+        self.available += stats.cores as f64 * phase_end.duration_since(phase_start).as_secs_f64();
+        self.failures += stats.tile_failures;
+    }
+
+    /// Who rendered the phase's tiles, and the samples they rejected.
+    fn add_board(&mut self, b: &TileBoard) {
+        for (k, v) in &b.by_worker {
+            *self.by_worker.entry(k.clone()).or_default() += v;
+        }
+        self.rejected += b
+            .done
+            .values()
+            .map(|t| t.stats.rejected_samples)
+            .sum::<u64>();
+    }
+
+    fn write(
+        &self,
+        phases: &mut serde_json::Map<String, serde_json::Value>,
+        iteration: u32,
+        first: u32,
+        t_start: Instant,
+    ) -> Result<(), JobError> {
+        let utilisation = if self.available > 0.0 {
+            self.busy / self.available
+        } else {
+            0.0
+        };
+        let figures = [
+            ("prepare", self.prepare_seconds.into()),
+            ("shoot", self.prepare_seconds.into()),
+            ("ship", self.ship_seconds.into()),
+            ("render", self.render_seconds.into()),
+            ("iterations", iteration.into()),
+            ("total", t_start.elapsed().as_secs_f64().into()),
+            ("rejected_samples", self.rejected.into()),
+            ("tile_failures", self.failures.into()),
+            ("tiles_resumed", self.resumed_tiles.into()),
+            ("resumed_from_iteration", first.into()),
+            ("tiles_by_worker", serde_json::to_value(&self.by_worker)?),
+            ("utilisation", utilisation.into()),
+            ("busy_core_seconds", self.busy.into()),
+            ("available_core_seconds", self.available.into()),
+            ("wire_bytes", serde_json::to_value(&self.wire_bytes)?),
+            (
+                "records",
+                serde_json::json!({"kind": self.records.0, "count": self.records.1}),
+            ),
+        ];
+        for (k, v) in figures {
+            phases.insert(k.into(), v);
+        }
+        Ok(())
+    }
+}
+
 /// Ended (time budget crossed, iterations done) or not.
 fn budget_spent(done: u32, target: u32, time_budget: f64, elapsed: f64) -> bool {
     if time_budget > 0.0 {
@@ -391,42 +486,18 @@ impl Inner {
         lock(&self.clocks).remove(&id);
     }
 
+    /// One job from its bundle (or its checkpoint) to its images: light passes pipelined with
+    /// the previous iteration's tiles, each iteration assembled and added to the running sum,
+    /// checkpointed, until the target or the budget is reached.
     async fn execute(
         self: &Arc<Self>,
         id: i64,
         phases: &mut serde_json::Map<String, serde_json::Value>,
     ) -> Result<(), JobError> {
         let t_start = Instant::now();
-        let limits = self.cfg.limits;
-        let row = self
-            .db
-            .get(id)?
-            .ok_or_else(|| JobError::Failed("job vanished".into()))?;
-        let bundle = Arc::new(self.db.bundle(id)?);
-        let b2 = bundle.clone();
-        let (scene, settings) = tokio::task::spawn_blocking(move || {
-            photonfarm_proto::convert::job_from_bundle(&b2, &limits.bundle)
-        })
-        .await?
-        .map_err(JobError::Failed)?;
-        check_limits(&scene, &settings, &limits).map_err(JobError::Failed)?;
-        let scene = Arc::new(scene);
-        let time_budget = row.time_budget;
-        let target = if time_budget > 0.0 {
-            u32::MAX
-        } else if row.iterations_total > 0 {
-            row.iterations_total
-        } else {
-            settings.iterations.max(1)
-        };
-        self.db.set_plan(
-            id,
-            settings.integrator.name(),
-            if time_budget > 0.0 { 0 } else { target },
-        )?;
-        // Tiles are stored one by one only for one-iteration jobs; a progressive job loses at
-        // most the iteration it was rendering.
-        let store_tiles = target == 1;
+        let job = self.load_job(id).await?;
+        let (scene, settings) = (job.scene.clone(), job.settings.clone());
+        let (target, time_budget) = (job.target, job.time_budget);
         let (w, h) = (scene.camera.width, scene.camera.height);
         let rects = tiles(w, h, settings.tile_size);
 
@@ -448,30 +519,20 @@ impl Inner {
                 .finish_job(id, running.take().expect("checked"), first, phases, t_start)
                 .await;
         }
-
-        let bundle_hash = convert::sha256_hex(&bundle);
-        let common = JobCommon {
-            bundle,
-            bundle_hash,
+        let common = job.common.clone();
+        let next = |iteration| {
+            spawn_next(
+                self.clone(),
+                id,
+                scene.clone(),
+                settings.clone(),
+                iteration,
+                common.clone(),
+            )
         };
-        let spp = settings.spp as f64;
-        let common = Arc::new(common);
-        let mut pending = Some(spawn_next(
-            self.clone(),
-            id,
-            scene.clone(),
-            settings.clone(),
-            first,
-            common.clone(),
-        ));
-        let (mut prepare_seconds, mut ship_seconds, mut render_seconds) = (0.0, 0.0, 0.0);
-        let (mut busy, mut available) = (0.0, 0.0);
-        let (mut failures, mut resumed_tiles) = (0u32, 0usize);
-        let mut by_worker: BTreeMap<String, u32> = BTreeMap::new();
-        let mut wire_bytes = Vec::new();
-        let mut rejected = 0u64;
+        let mut pending = Some(next(first));
+        let mut tally = Tally::default();
         let mut rendering = false;
-        let mut prev_phase_end: Option<Instant> = None;
         let mut iteration = first;
         loop {
             let t_wait = Instant::now();
@@ -481,7 +542,7 @@ impl Inner {
                 .await??;
             // The part of the light pass the workers waited for.
             let waited = t_wait.elapsed().as_secs_f64();
-            prepare_seconds += it.seconds;
+            tally.prepare_seconds += it.seconds;
             if iteration == first {
                 self.db
                     .set_effects(id, &serde_json::to_string(&it.report.effects)?)?;
@@ -491,40 +552,12 @@ impl Inner {
             }
             // Pipelined: the next light pass runs while this iteration's tiles render.
             if time_budget > 0.0 || iteration + 1 < target {
-                pending = Some(spawn_next(
-                    self.clone(),
-                    id,
-                    scene.clone(),
-                    settings.clone(),
-                    iteration + 1,
-                    common.clone(),
-                ));
+                pending = Some(next(iteration + 1));
             }
-            wire_bytes.push(payload.prepared.len() as u64);
+            tally.wire_bytes.push(payload.prepared.len() as u64);
             let (kind, n) = it.prepared.records();
-            let records = (kind.to_string(), n);
-            let phase = Arc::new(TilePhase {
-                id,
-                iteration,
-                job_id: payload.header.job_id.clone(),
-                store_tiles,
-                board: Mutex::new(TileBoard::new(rects.clone())),
-                failures: AtomicU32::new(0),
-                busy_micros: Default::default(),
-                store_error: Arc::new(Mutex::new(None)),
-                store: Mutex::new(None),
-            });
-            if store_tiles {
-                let mut b = lock(&phase.board);
-                for (index, bytes) in self.db.tiles(id, iteration)? {
-                    let rect = b.rect(index as usize).ok_or_else(|| {
-                        JobError::Failed(format!("stored tile {index} lies outside the job"))
-                    })?;
-                    let reply = <v1::TileReply as prost::Message>::decode(bytes.as_slice())?;
-                    b.restore(index as usize, convert::tile_from_wire(rect, &reply)?);
-                    resumed_tiles += 1;
-                }
-            }
+            tally.records = (kind.to_string(), n);
+            let phase = self.new_phase(id, iteration, &payload, target == 1, &rects, &mut tally)?;
             let done_now = lock(&phase.board).done.len() as u32;
             self.db.start_iteration(
                 id,
@@ -538,113 +571,34 @@ impl Inner {
                 rendering = true;
             }
             let t_render = Instant::now();
-            let (store_tx, store_rx) = std::sync::mpsc::channel();
-            *lock(&phase.store) = Some(store_tx);
-            let writer = spawn_store_writer(self.clone(), &phase, store_rx);
-            let rendered = self
-                .render_iteration(&common, &payload, loads, &phase)
-                .await;
-            // Every finished tile is stored before the iteration's checkpoint replaces them.
-            lock(&phase.store).take();
-            writer.await?;
-            if let Some(e) = lock(&phase.store_error).clone() {
-                return Err(JobError::Failed(e));
-            }
-            let stats = match rendered {
+            let stats = match self
+                .render_and_store(&common, &payload, loads, &phase)
+                .await
+            {
                 Err(JobError::Cancelled) => {
                     return Err(self.cancel_keeping(id, running.as_ref(), iteration).await)
                 }
                 r => r?,
             };
-            render_seconds += t_render.elapsed().as_secs_f64() + waited;
-            ship_seconds += stats.ship_seconds;
-            busy += stats.busy_core_seconds;
-            // The tile phase runs from the end of the previous one (the first: from when its
-            // light pass ended): time the workers spent waiting on the coordinator counts.
-            let phase_end = Instant::now();
-            let phase_start = prev_phase_end.unwrap_or(t_render);
-            prev_phase_end = Some(phase_end);
-            available += stats.cores as f64 * phase_end.duration_since(phase_start).as_secs_f64();
-            failures += stats.tile_failures;
+            tally.add_phase(&stats, t_render, waited);
 
             // Assemble: this iteration's tiles in tile order and its splats, then the sums.
             let film = {
                 let b = lock(&phase.board);
-                for (k, v) in &b.by_worker {
-                    *by_worker.entry(k.clone()).or_default() += v;
-                }
-                rejected += b
-                    .done
-                    .values()
-                    .map(|t| t.stats.rejected_samples)
-                    .sum::<u64>();
-                let mut film =
-                    Film::from_tiles(w, h, b.done.iter().map(|(&i, t)| ((iteration, i), t)));
-                it.prepared.add_light_image(&mut film);
-                film
-            };
-            let mut total = match running.take() {
-                None => film,
-                Some(mut r) => {
-                    r.add_film(&film);
-                    r
-                }
+                tally.add_board(&b);
+                iteration_film(w, h, &it.prepared, b.done.iter().map(|(&i, t)| (i, t)))
             };
             iteration += 1;
-            total.set_splat_scale(spp * iteration as f64);
+            let total = accumulate(running.take(), film, iteration, settings.spp);
             let pixels = Arc::new(total.pixels());
             lock(&self.latest).insert(id, (iteration, w, h, pixels));
             let spent = budget_spent(iteration, target, time_budget, elapsed(t_start));
-            // The last iteration (and a cancelled job's) goes straight to the image files; a
-            // crash before they are recorded re-renders only that iteration.
-            let due = !spent
-                && !self.cancelled(id)
-                && lock(&self.last_checkpoint)
-                    .get(&id)
-                    .is_none_or(|t| t.elapsed() >= self.cfg.checkpoint_every);
-            if due {
-                let bytes = total.to_bytes();
-                let db_elapsed = elapsed(t_start);
-                let inner = self.clone();
-                tokio::task::spawn_blocking(move || {
-                    inner.db.checkpoint(id, iteration, db_elapsed, &bytes)
-                })
-                .await?
-                .map_err(|e| {
-                    JobError::Failed(format!(
-                        "cannot store the checkpoint after iteration {iteration}: {e}"
-                    ))
-                })?;
-                lock(&self.last_checkpoint).insert(id, Instant::now());
+            if !spent && !self.cancelled(id) {
+                self.checkpoint_if_due(id, iteration, &total, elapsed(t_start))
+                    .await?;
             }
             running = Some(total);
-            phases.insert("prepare".into(), prepare_seconds.into());
-            phases.insert("shoot".into(), prepare_seconds.into());
-            phases.insert("ship".into(), ship_seconds.into());
-            phases.insert("render".into(), render_seconds.into());
-            phases.insert("iterations".into(), iteration.into());
-            phases.insert("total".into(), t_start.elapsed().as_secs_f64().into());
-            phases.insert("rejected_samples".into(), rejected.into());
-            phases.insert("tile_failures".into(), failures.into());
-            phases.insert("tiles_resumed".into(), resumed_tiles.into());
-            phases.insert("resumed_from_iteration".into(), first.into());
-            phases.insert("tiles_by_worker".into(), serde_json::to_value(&by_worker)?);
-            phases.insert(
-                "utilisation".into(),
-                if available > 0.0 {
-                    busy / available
-                } else {
-                    0.0
-                }
-                .into(),
-            );
-            phases.insert("busy_core_seconds".into(), busy.into());
-            phases.insert("available_core_seconds".into(), available.into());
-            phases.insert("wire_bytes".into(), serde_json::to_value(&wire_bytes)?);
-            phases.insert(
-                "records".into(),
-                serde_json::json!({"kind": records.0, "count": records.1}),
-            );
+            tally.write(phases, iteration, first, t_start)?;
             if spent {
                 break;
             }
@@ -663,6 +617,136 @@ impl Inner {
             t_start,
         )
         .await
+    }
+
+    /// The job's scene and settings from its stored bundle, checked against the limits, and
+    /// its plan (iterations, or a time budget) recorded.
+    async fn load_job(&self, id: i64) -> Result<LoadedJob, JobError> {
+        let limits = self.cfg.limits;
+        let row = self
+            .db
+            .get(id)?
+            .ok_or_else(|| JobError::Failed("job vanished".into()))?;
+        let bundle = Arc::new(self.db.bundle(id)?);
+        let b2 = bundle.clone();
+        let (scene, settings) = tokio::task::spawn_blocking(move || {
+            photonfarm_proto::convert::job_from_bundle(&b2, &limits.bundle)
+        })
+        .await?
+        .map_err(JobError::Failed)?;
+        check_limits(&scene, &settings, &limits).map_err(JobError::Failed)?;
+        let time_budget = row.time_budget;
+        let target = if time_budget > 0.0 {
+            u32::MAX
+        } else if row.iterations_total > 0 {
+            row.iterations_total
+        } else {
+            settings.iterations.max(1)
+        };
+        self.db.set_plan(
+            id,
+            settings.integrator.name(),
+            if time_budget > 0.0 { 0 } else { target },
+        )?;
+        let bundle_hash = convert::sha256_hex(&bundle);
+        Ok(LoadedJob {
+            scene: Arc::new(scene),
+            settings,
+            target,
+            time_budget,
+            common: Arc::new(JobCommon {
+                bundle,
+                bundle_hash,
+            }),
+        })
+    }
+
+    /// The tile phase of one iteration, with the tiles already stored for it restored (tiles
+    /// are stored one by one only for one-iteration jobs; a progressive job loses at most the
+    /// iteration it was rendering).
+    fn new_phase(
+        &self,
+        id: i64,
+        iteration: u32,
+        payload: &IterationPayload,
+        store_tiles: bool,
+        rects: &[TileRect],
+        tally: &mut Tally,
+    ) -> Result<Arc<TilePhase>, JobError> {
+        let phase = Arc::new(TilePhase {
+            id,
+            iteration,
+            job_id: payload.header.job_id.clone(),
+            store_tiles,
+            board: Mutex::new(TileBoard::new(rects.to_vec())),
+            failures: AtomicU32::new(0),
+            busy_micros: Default::default(),
+            store_error: Arc::new(Mutex::new(None)),
+            store: Mutex::new(None),
+        });
+        if store_tiles {
+            let mut b = lock(&phase.board);
+            for (index, bytes) in self.db.tiles(id, iteration)? {
+                let rect = b.rect(index as usize).ok_or_else(|| {
+                    JobError::Failed(format!("stored tile {index} lies outside the job"))
+                })?;
+                let reply = <v1::TileReply as prost::Message>::decode(bytes.as_slice())?;
+                b.restore(index as usize, convert::tile_from_wire(rect, &reply)?);
+                tally.resumed_tiles += 1;
+            }
+        }
+        Ok(phase)
+    }
+
+    /// Renders the phase's tiles with the store writer running beside it; every finished
+    /// tile is stored before the iteration's checkpoint replaces them.
+    async fn render_and_store(
+        self: &Arc<Self>,
+        common: &Arc<JobCommon>,
+        payload: &Arc<IterationPayload>,
+        loads: Loads,
+        phase: &Arc<TilePhase>,
+    ) -> Result<PhaseStats, JobError> {
+        let (store_tx, store_rx) = std::sync::mpsc::channel();
+        *lock(&phase.store) = Some(store_tx);
+        let writer = spawn_store_writer(self.clone(), phase, store_rx);
+        let rendered = self.render_iteration(common, payload, loads, phase).await;
+        lock(&phase.store).take();
+        writer.await?;
+        if let Some(e) = lock(&phase.store_error).clone() {
+            return Err(JobError::Failed(e));
+        }
+        rendered
+    }
+
+    /// Stores the running film after `iteration` iterations when the last checkpoint is
+    /// older than `checkpoint_every`. The last iteration (and a cancelled job's) goes straight
+    /// to the image files instead; a crash before they are recorded re-renders only that
+    /// iteration.
+    async fn checkpoint_if_due(
+        self: &Arc<Self>,
+        id: i64,
+        iteration: u32,
+        total: &Film,
+        elapsed: f64,
+    ) -> Result<(), JobError> {
+        let due = lock(&self.last_checkpoint)
+            .get(&id)
+            .is_none_or(|t| t.elapsed() >= self.cfg.checkpoint_every);
+        if !due {
+            return Ok(());
+        }
+        let bytes = total.to_bytes();
+        let inner = self.clone();
+        tokio::task::spawn_blocking(move || inner.db.checkpoint(id, iteration, elapsed, &bytes))
+            .await?
+            .map_err(|e| {
+                JobError::Failed(format!(
+                    "cannot store the checkpoint after iteration {iteration}: {e}"
+                ))
+            })?;
+        lock(&self.last_checkpoint).insert(id, Instant::now());
+        Ok(())
     }
 
     /// A cancelled job keeps what it has: the image of the iterations it completed.

@@ -29,6 +29,26 @@ pub fn note_caustic_yield(effects: &mut [Decision], stats: &crate::photon::shoot
     }
 }
 
+/// What the scene holds, as far as the passes care.
+struct Facts {
+    has_lights: bool,
+    has_specular: bool,
+    has_diffuse: bool,
+    lambertian: bool,
+    translucent: usize,
+}
+
+type Verdict = (bool, String);
+
+/// An `auto` verdict, or the user's override of it.
+fn forced(t: Toggle, auto: Verdict) -> Verdict {
+    match t {
+        Toggle::Auto => auto,
+        Toggle::On => (true, format!("forced on (the analysis says: {})", auto.1)),
+        Toggle::Off => (false, "forced off".to_string()),
+    }
+}
+
 /// Decides the passes and turns off the photon budgets of those not needed.
 pub fn analyze(
     scene: &Scene,
@@ -42,42 +62,15 @@ pub fn analyze(
             .iter()
             .any(|o| pred(&scene.materials[o.material as usize]))
     };
-    let has_lights = !scene.light_distr.is_empty();
-    let has_specular = used(&|m| m.is_delta());
-    let has_diffuse = used(&|m| m.has_diffuse_component());
+    let facts = Facts {
+        has_lights: !scene.light_distr.is_empty(),
+        has_specular: used(&|m| m.is_delta()),
+        has_diffuse: used(&|m| m.has_diffuse_component()),
+        lambertian: used(&|m| m.is_lambertian()),
+        translucent: crate::photon::subsurface::translucent_objects(scene).len(),
+    };
     let mut out = Vec::new();
-
-    let forced = |t: Toggle, auto: (bool, String)| match t {
-        Toggle::Auto => auto,
-        Toggle::On => (true, format!("forced on (the analysis says: {})", auto.1)),
-        Toggle::Off => (false, "forced off".to_string()),
-    };
-    let caustics = if ps.caustic_photons == 0 {
-        (false, "caustic photon budget is 0".to_string())
-    } else if !has_lights {
-        (false, "no light has power".to_string())
-    } else if !has_specular {
-        (
-            false,
-            "no perfect specular surface: light → specular → diffuse paths cannot exist"
-                .to_string(),
-        )
-    } else if !has_diffuse {
-        (
-            false,
-            "no diffuse or glossy surface to store caustic photons on".to_string(),
-        )
-    } else {
-        (
-            true,
-            "specular surfaces and diffuse receivers are present".to_string(),
-        )
-    };
-    let caustics = if ps.caustic_photons == 0 {
-        caustics
-    } else {
-        forced(overrides.caustics, caustics)
-    };
+    let caustics = caustic_verdict(ps, &facts, overrides.caustics);
     if !caustics.0 {
         ps.caustic_photons = 0;
     }
@@ -86,56 +79,8 @@ pub fn analyze(
         enabled: caustics.0,
         reason: caustics.1,
     });
-
-    let gather = if ps.global_photons == 0 {
-        (false, "global photon budget is 0".to_string())
-    } else if ps.gather_rays == 0 {
-        (false, "gather_rays is 0".to_string())
-    } else if !has_lights {
-        (false, "no light has power".to_string())
-    } else if !has_diffuse {
-        (
-            false,
-            "no diffuse or glossy surface: indirect diffuse light cannot exist".to_string(),
-        )
-    } else if max_depth < 2 {
-        (
-            false,
-            format!("max_depth {max_depth} < 2 allows no indirect bounce"),
-        )
-    } else {
-        (
-            true,
-            "diffuse surfaces and max_depth ≥ 2 allow indirect light".to_string(),
-        )
-    };
-    let gather = if ps.global_photons == 0 || ps.gather_rays == 0 {
-        gather
-    } else {
-        forced(overrides.final_gather, gather)
-    };
-    // The subsurface pass lights its point clouds from the global map, with or without
-    // final gathering.
-    let translucent = crate::photon::subsurface::translucent_objects(scene).len();
-    let subsurface = if translucent == 0 {
-        (false, "no translucent (subsurface) material".to_string())
-    } else if ps.subsurface_points == 0 {
-        (false, "subsurface point budget is 0".to_string())
-    } else if ps.global_photons == 0 || !has_lights {
-        (
-            false,
-            "no global photons to light the point cloud: translucent surfaces use the profile's local limit"
-                .to_string(),
-        )
-    } else {
-        (
-            true,
-            format!(
-                "{translucent} translucent object(s): {} irradiance points from the global map, diffusion profile through a hierarchy (ε = {})",
-                ps.subsurface_points, ps.subsurface_error
-            ),
-        )
-    };
+    let gather = gather_verdict(ps, &facts, max_depth, overrides.final_gather);
+    let subsurface = subsurface_verdict(ps, &facts);
     if !subsurface.0 {
         ps.subsurface_points = 0;
     }
@@ -162,10 +107,103 @@ pub fn analyze(
             },
         });
     }
-    let lambertian = used(&|m| m.is_lambertian());
-    let cache = if !gather.0 {
+    let cache = cache_verdict(ps, &facts, gather.0);
+    ps.ic.enabled = cache.0;
+    out.push(Decision {
+        effect: "irradiance cache",
+        enabled: cache.0,
+        reason: cache.1,
+    });
+    out.push(Decision {
+        effect: "subsurface scattering",
+        enabled: subsurface.0,
+        reason: subsurface.1,
+    });
+    out
+}
+
+/// The caustic map: it needs light → specular → diffuse paths.
+fn caustic_verdict(ps: &PhotonSettings, f: &Facts, toggle: Toggle) -> Verdict {
+    let auto = if ps.caustic_photons == 0 {
+        return (false, "caustic photon budget is 0".to_string());
+    } else if !f.has_lights {
+        (false, "no light has power".to_string())
+    } else if !f.has_specular {
+        (
+            false,
+            "no perfect specular surface: light → specular → diffuse paths cannot exist"
+                .to_string(),
+        )
+    } else if !f.has_diffuse {
+        (
+            false,
+            "no diffuse or glossy surface to store caustic photons on".to_string(),
+        )
+    } else {
+        (
+            true,
+            "specular surfaces and diffuse receivers are present".to_string(),
+        )
+    };
+    forced(toggle, auto)
+}
+
+/// The global map and final gathering: they need an indirect diffuse bounce.
+fn gather_verdict(ps: &PhotonSettings, f: &Facts, max_depth: u32, toggle: Toggle) -> Verdict {
+    let auto = if ps.global_photons == 0 {
+        return (false, "global photon budget is 0".to_string());
+    } else if ps.gather_rays == 0 {
+        return (false, "gather_rays is 0".to_string());
+    } else if !f.has_lights {
+        (false, "no light has power".to_string())
+    } else if !f.has_diffuse {
+        (
+            false,
+            "no diffuse or glossy surface: indirect diffuse light cannot exist".to_string(),
+        )
+    } else if max_depth < 2 {
+        (
+            false,
+            format!("max_depth {max_depth} < 2 allows no indirect bounce"),
+        )
+    } else {
+        (
+            true,
+            "diffuse surfaces and max_depth ≥ 2 allow indirect light".to_string(),
+        )
+    };
+    forced(toggle, auto)
+}
+
+/// The subsurface pass lights its point clouds from the global map, with or without final
+/// gathering.
+fn subsurface_verdict(ps: &PhotonSettings, f: &Facts) -> Verdict {
+    if f.translucent == 0 {
+        (false, "no translucent (subsurface) material".to_string())
+    } else if ps.subsurface_points == 0 {
+        (false, "subsurface point budget is 0".to_string())
+    } else if ps.global_photons == 0 || !f.has_lights {
+        (
+            false,
+            "no global photons to light the point cloud: translucent surfaces use the profile's local limit"
+                .to_string(),
+        )
+    } else {
+        (
+            true,
+            format!(
+                "{} translucent object(s): {} irradiance points from the global map, diffusion profile through a hierarchy (ε = {})",
+                f.translucent, ps.subsurface_points, ps.subsurface_error
+            ),
+        )
+    }
+}
+
+/// The irradiance cache: records of irradiance, which Lambertian surfaces reflect.
+fn cache_verdict(ps: &PhotonSettings, f: &Facts, gather: bool) -> Verdict {
+    if !gather {
         (false, "no final gathering to cache".to_string())
-    } else if !lambertian {
+    } else if !f.lambertian {
         (
             false,
             "no Lambertian surface: records hold irradiance, which only those reflect".to_string(),
@@ -183,20 +221,7 @@ pub fn analyze(
                     .to_string(),
             ),
         }
-    };
-    ps.ic.enabled = cache.0;
-    out.push(Decision {
-        effect: "irradiance cache",
-        enabled: cache.0,
-        reason: cache.1,
-    });
-
-    out.push(Decision {
-        effect: "subsurface scattering",
-        enabled: subsurface.0,
-        reason: subsurface.1,
-    });
-    out
+    }
 }
 
 #[cfg(test)]

@@ -105,7 +105,45 @@ pub fn run(a: ExportArgs) -> Result<()> {
             })
         })
         .collect();
-    let lights: Vec<Value> = scene
+    let lights = lights(&scene, &desc, &dir, &world);
+    let materials: serde_json::Map<String, Value> = scene
+        .material_names
+        .iter()
+        .zip(&scene.materials)
+        .map(|(n, m)| (n.clone(), material(m)))
+        .collect();
+    let c = &desc.camera;
+    let out = json!({
+        "source": name,
+        "camera": {"eye": c.eye, "target": c.target, "up": c.up, "fov_deg": c.fov_deg,
+                   "width": c.width, "height": c.height,
+                   "aperture_radius": c.aperture_radius,
+                   "focus_distance": c.focus_distance.unwrap_or((c.target - c.eye).length())},
+        "max_depth": desc.render.max_depth,
+        "background": rgb(scene.background),
+        "materials": materials,
+        "objects": objects,
+        "lights": lights,
+    });
+    let text = serde_json::to_string_pretty(&out)?;
+    match &a.output {
+        Some(p) => std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display())),
+        None => {
+            println!("{text}");
+            Ok(())
+        }
+    }
+}
+
+/// The scene's point, spot and directional lights, and the environments from the description
+/// (their file and rotation), in world space.
+fn lights(
+    scene: &photonfarm_core::scene::Scene,
+    desc: &photonfarm_core::scene::format::SceneDesc,
+    dir: &Path,
+    world: &dyn Fn(photonfarm_core::Vec3) -> Value,
+) -> Vec<Value> {
+    scene
         .lights
         .iter()
         .filter_map(|l| match l {
@@ -136,32 +174,5 @@ pub fn run(a: ExportArgs) -> Result<()> {
             }
             _ => None,
         }))
-        .collect();
-    let materials: serde_json::Map<String, Value> = scene
-        .material_names
-        .iter()
-        .zip(&scene.materials)
-        .map(|(n, m)| (n.clone(), material(m)))
-        .collect();
-    let c = &desc.camera;
-    let out = json!({
-        "source": name,
-        "camera": {"eye": c.eye, "target": c.target, "up": c.up, "fov_deg": c.fov_deg,
-                   "width": c.width, "height": c.height,
-                   "aperture_radius": c.aperture_radius,
-                   "focus_distance": c.focus_distance.unwrap_or((c.target - c.eye).length())},
-        "max_depth": desc.render.max_depth,
-        "background": rgb(scene.background),
-        "materials": materials,
-        "objects": objects,
-        "lights": lights,
-    });
-    let text = serde_json::to_string_pretty(&out)?;
-    match &a.output {
-        Some(p) => std::fs::write(p, text).with_context(|| format!("cannot write {}", p.display())),
-        None => {
-            println!("{text}");
-            Ok(())
-        }
-    }
+        .collect()
 }

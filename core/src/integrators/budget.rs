@@ -98,6 +98,65 @@ const PILOT_SPP: u32 = 4;
 const PILOT_PATCH: u32 = 4;
 const PILOT_GRID: u32 = 16;
 
+/// One gather-ray count's pilot: two renders of the pilot patches with independent seeds
+/// give the variance per sample (after the final clamp) and the time per sample.
+fn pilot_candidate(
+    scene: &Scene,
+    prepared: &mut Prepared,
+    pilot: &[TileRect],
+    pixels: f64,
+    g: u32,
+    seed0: u64,
+) -> Candidate {
+    prepared.set_sampling(PILOT_SPP, g);
+    // Warm-up (thread pool, caches) outside the timing.
+    pilot.par_iter().take(2).for_each(|&r| {
+        render_tile(scene, prepared, r);
+    });
+    let t = Instant::now();
+    let runs: Vec<Vec<[f32; 3]>> = (0..2u64)
+        .map(|k| {
+            // Pilot streams: seeds no final render uses with this scene's seed.
+            prepared.settings.seed = seed0 ^ 0x9e37_79b9_7f4a_7c15u64.rotate_left(k as u32 + 1);
+            let p = &*prepared;
+            pilot
+                .par_iter()
+                .with_max_len(1)
+                .flat_map_iter(|&r| {
+                    let tile = render_tile(scene, p, r);
+                    tile.sums
+                        .into_iter()
+                        .zip(tile.weights)
+                        .map(|(s, w)| s.map(|c| if w > 0.0 { c / w } else { 0.0 }))
+                        .collect::<Vec<_>>()
+                })
+                .collect()
+        })
+        .collect();
+    let samples = 2.0 * pixels * PILOT_SPP as f64;
+    // Where the pixel's value is below 1 the final clamp will not act on its mean, so
+    // its spread counts in full; where it is above, the clamp removes it.
+    let spread = |a: f32, b: f32| {
+        if 0.5 * (a + b) < 1.0 {
+            ((a - b) as f64).powi(2)
+        } else {
+            ((a.clamp(0.0, 1.0) - b.clamp(0.0, 1.0)) as f64).powi(2)
+        }
+    };
+    let variance = runs[0]
+        .iter()
+        .zip(&runs[1])
+        .map(|(a, b)| (0..3).map(|c| spread(a[c], b[c])).sum::<f64>() / 3.0)
+        .sum::<f64>()
+        / (2.0 * pixels)
+        * PILOT_SPP as f64;
+    Candidate {
+        gather_rays: g,
+        variance,
+        seconds_per_sample: t.elapsed().as_secs_f64() / samples,
+    }
+}
+
 /// Plans a render of `prepared` that takes about `seconds` on the current rayon pool.
 /// `fixed_gather`: keep this gather-ray count and choose only spp.
 /// The pilot renders with `prepared` itself (its sampling and seed changed, then restored).
@@ -135,56 +194,7 @@ pub fn plan(
     };
     let candidates: Vec<Candidate> = counts
         .iter()
-        .map(|&g| {
-            prepared.set_sampling(PILOT_SPP, g);
-            // Warm-up (thread pool, caches) outside the timing.
-            pilot.par_iter().take(2).for_each(|&r| {
-                render_tile(scene, prepared, r);
-            });
-            let t = Instant::now();
-            let runs: Vec<Vec<[f32; 3]>> = (0..2u64)
-                .map(|k| {
-                    // Pilot streams: seeds no final render uses with this scene's seed.
-                    prepared.settings.seed =
-                        seed0 ^ 0x9e37_79b9_7f4a_7c15u64.rotate_left(k as u32 + 1);
-                    let p = &*prepared;
-                    pilot
-                        .par_iter()
-                        .with_max_len(1)
-                        .flat_map_iter(|&r| {
-                            let tile = render_tile(scene, p, r);
-                            tile.sums
-                                .into_iter()
-                                .zip(tile.weights)
-                                .map(|(s, w)| s.map(|c| if w > 0.0 { c / w } else { 0.0 }))
-                                .collect::<Vec<_>>()
-                        })
-                        .collect()
-                })
-                .collect();
-            let samples = 2.0 * pixels * PILOT_SPP as f64;
-            // Where the pixel's value is below 1 the final clamp will not act on its mean, so
-            // its spread counts in full; where it is above, the clamp removes it.
-            let spread = |a: f32, b: f32| {
-                if 0.5 * (a + b) < 1.0 {
-                    ((a - b) as f64).powi(2)
-                } else {
-                    ((a.clamp(0.0, 1.0) - b.clamp(0.0, 1.0)) as f64).powi(2)
-                }
-            };
-            let variance = runs[0]
-                .iter()
-                .zip(&runs[1])
-                .map(|(a, b)| (0..3).map(|c| spread(a[c], b[c])).sum::<f64>() / 3.0)
-                .sum::<f64>()
-                / (2.0 * pixels)
-                * PILOT_SPP as f64;
-            Candidate {
-                gather_rays: g,
-                variance,
-                seconds_per_sample: t.elapsed().as_secs_f64() / samples,
-            }
-        })
+        .map(|&g| pilot_candidate(scene, prepared, &pilot, pixels, g, seed0))
         .collect();
     prepared.set_sampling(spp0, gather0);
     prepared.settings.seed = seed0;
@@ -196,26 +206,7 @@ pub fn plan(
         })
         .expect("at least one candidate")
         .clone();
-    let reason = if candidates.len() > 1 {
-        let list: Vec<String> = candidates
-            .iter()
-            .map(|c| {
-                format!(
-                    "{}: {:.2e}",
-                    c.gather_rays,
-                    c.variance * c.seconds_per_sample * 1e6
-                )
-            })
-            .collect();
-        format!(
-            "variance × µs per sample by gather rays: {} (smallest wins)",
-            list.join(", ")
-        )
-    } else if gathers {
-        format!("gather rays fixed at {}", best.gather_rays)
-    } else {
-        "no final gathering in this render".to_string()
-    };
+    let reason = choice_reason(&candidates, &best, gathers);
     let n_px = scene.camera.width as f64 * scene.camera.height as f64;
     let left = (seconds - pilot_seconds).max(0.0);
     let per_spp = n_px * best.seconds_per_sample;
@@ -234,5 +225,29 @@ pub fn plan(
         pilot_seconds,
         predicted_seconds: spp as f64 * per_spp,
         reason,
+    }
+}
+
+/// Why the plan chose its gather rays, for the summary.
+fn choice_reason(candidates: &[Candidate], best: &Candidate, gathers: bool) -> String {
+    if candidates.len() > 1 {
+        let list: Vec<String> = candidates
+            .iter()
+            .map(|c| {
+                format!(
+                    "{}: {:.2e}",
+                    c.gather_rays,
+                    c.variance * c.seconds_per_sample * 1e6
+                )
+            })
+            .collect();
+        format!(
+            "variance × µs per sample by gather rays: {} (smallest wins)",
+            list.join(", ")
+        )
+    } else if gathers {
+        format!("gather rays fixed at {}", best.gather_rays)
+    } else {
+        "no final gathering in this render".to_string()
     }
 }

@@ -77,15 +77,12 @@ pub fn render_image(
     for t in &rendered {
         stats.add(&t.stats);
     }
-    let mut film = Film::from_tiles(
+    let film = iteration_film(
         scene.camera.width,
         scene.camera.height,
-        rendered
-            .iter()
-            .enumerate()
-            .map(|(i, t)| ((prepared.iteration, i), t)),
+        prepared,
+        rendered.iter().enumerate(),
     );
-    prepared.add_light_image(&mut film);
     let threads = rayon::current_num_threads() as f64;
     RenderOutput {
         film,
@@ -94,6 +91,40 @@ pub fn render_image(
         tiles: rendered.len(),
         idle_thread_seconds: (threads * seconds - stats.seconds).max(0.0),
     }
+}
+
+/// One iteration's film: its tiles merged in tile order (keyed (iteration, tile index), so
+/// arrival order does not matter) and its light pass's image. Local renders and the
+/// coordinator's assembly both make it here.
+pub fn iteration_film<'t>(
+    width: u32,
+    height: u32,
+    prepared: &Prepared,
+    tiles: impl IntoIterator<Item = (usize, &'t Tile)>,
+) -> Film {
+    let iteration = prepared.iteration;
+    let mut film = Film::from_tiles(
+        width,
+        height,
+        tiles.into_iter().map(|(i, t)| ((iteration, i), t)),
+    );
+    prepared.add_light_image(&mut film);
+    film
+}
+
+/// The running sum of a progressive render after `iterations` iterations: `film` (the last
+/// one's) added to the sum of those before (None for the first), splats scaled for
+/// spp × iterations light paths per pixel.
+pub fn accumulate(running: Option<Film>, film: Film, iterations: u32, spp: u32) -> Film {
+    let mut total = match running {
+        None => film,
+        Some(mut r) => {
+            r.add_film(&film);
+            r
+        }
+    };
+    total.set_splat_scale(spp as f64 * iterations as f64);
+    total
 }
 
 /// What a progressive render did.

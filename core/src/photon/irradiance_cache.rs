@@ -385,7 +385,6 @@ pub fn record(
             r[j * n + k] = rj;
         }
     }
-    let cell = |j: usize, k: usize| j * n + k;
     let e = l.iter().copied().sum::<Rgb>() * (PI / (m * n) as f32);
     let inv_sum: f32 = r.iter().map(|&x| if x > 0.0 { 1.0 / x } else { 0.0 }).sum();
     let harmonic = if inv_sum > 0.0 {
@@ -393,45 +392,7 @@ pub fn record(
     } else {
         f32::INFINITY
     };
-    // Gradients in the local frame, one Vec3 per channel.
-    let mut grad_t = [Vec3::ZERO; 3];
-    let mut grad_r = [Vec3::ZERO; 3];
-    let sin_lo = |j: usize| (j as f32 / m as f32).sqrt();
-    for k in 0..n {
-        let phi_c = 2.0 * PI * (k as f32 + 0.5) / n as f32;
-        let phi_lo = 2.0 * PI * k as f32 / n as f32;
-        let u_c = Vec3::new(phi_c.cos(), phi_c.sin(), 0.0);
-        let v_c = Vec3::new(-phi_c.sin(), phi_c.cos(), 0.0);
-        let v_lo = Vec3::new(-phi_lo.sin(), phi_lo.cos(), 0.0);
-        let km = (k + n - 1) % n;
-        for j in 0..m {
-            let lv = l[cell(j, k)];
-            // Rotation: tan θ at the cell's centre.
-            let s2 = (j as f32 + 0.5) / m as f32;
-            let tan_c = (s2 / (1.0 - s2)).sqrt();
-            for c in 0..3 {
-                grad_r[c] += v_c * (lv[c] * tan_c * PI / (m * n) as f32);
-            }
-            // Translation, θ wall (between j−1 and j).
-            if j > 0 {
-                let s = sin_lo(j);
-                let cos2 = 1.0 - s * s;
-                let rmin = r[cell(j, k)].min(r[cell(j - 1, k)]);
-                let dl = lv - l[cell(j - 1, k)];
-                let f = (2.0 * PI / n as f32) * s * cos2 / rmin;
-                for c in 0..3 {
-                    grad_t[c] += u_c * (f * dl[c]);
-                }
-            }
-            // Translation, φ wall (between k−1 and k).
-            let rmin = r[cell(j, k)].min(r[cell(j, km)]);
-            let dl = lv - l[cell(j, km)];
-            let f = (sin_lo(j + 1) - sin_lo(j)) / rmin;
-            for c in 0..3 {
-                grad_t[c] += v_lo * (f * dl[c]);
-            }
-        }
-    }
+    let (grad_t, grad_r) = gradients(&l, &r, m, n);
     let to_world = |g: [Vec3; 3]| g.map(|v| frame.to_world(v).to_array());
     let grad_t_w = to_world(grad_t);
     let grad_r_w = to_world(grad_r);
@@ -470,4 +431,49 @@ pub fn record(
             [[0.0; 3]; 3]
         },
     }
+}
+
+/// The gradients of a record's E (module docs) in the local frame, one Vec3 per channel:
+/// translation, rotation; `l` and `r` are the M × N cells' radiance and hit distance.
+fn gradients(l: &[Rgb], r: &[f32], m: usize, n: usize) -> ([Vec3; 3], [Vec3; 3]) {
+    let cell = |j: usize, k: usize| j * n + k;
+    let mut grad_t = [Vec3::ZERO; 3];
+    let mut grad_r = [Vec3::ZERO; 3];
+    let sin_lo = |j: usize| (j as f32 / m as f32).sqrt();
+    for k in 0..n {
+        let phi_c = 2.0 * PI * (k as f32 + 0.5) / n as f32;
+        let phi_lo = 2.0 * PI * k as f32 / n as f32;
+        let u_c = Vec3::new(phi_c.cos(), phi_c.sin(), 0.0);
+        let v_c = Vec3::new(-phi_c.sin(), phi_c.cos(), 0.0);
+        let v_lo = Vec3::new(-phi_lo.sin(), phi_lo.cos(), 0.0);
+        let km = (k + n - 1) % n;
+        for j in 0..m {
+            let lv = l[cell(j, k)];
+            // Rotation: tan θ at the cell's centre.
+            let s2 = (j as f32 + 0.5) / m as f32;
+            let tan_c = (s2 / (1.0 - s2)).sqrt();
+            for c in 0..3 {
+                grad_r[c] += v_c * (lv[c] * tan_c * PI / (m * n) as f32);
+            }
+            // Translation, θ wall (between j−1 and j).
+            if j > 0 {
+                let s = sin_lo(j);
+                let cos2 = 1.0 - s * s;
+                let rmin = r[cell(j, k)].min(r[cell(j - 1, k)]);
+                let dl = lv - l[cell(j - 1, k)];
+                let f = (2.0 * PI / n as f32) * s * cos2 / rmin;
+                for c in 0..3 {
+                    grad_t[c] += u_c * (f * dl[c]);
+                }
+            }
+            // Translation, φ wall (between k−1 and k).
+            let rmin = r[cell(j, k)].min(r[cell(j, km)]);
+            let dl = lv - l[cell(j, km)];
+            let f = (sin_lo(j + 1) - sin_lo(j)) / rmin;
+            for c in 0..3 {
+                grad_t[c] += v_lo * (f * dl[c]);
+            }
+        }
+    }
+    (grad_t, grad_r)
 }

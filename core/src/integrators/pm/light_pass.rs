@@ -7,7 +7,7 @@ use crate::photon::bandwidth;
 use crate::photon::irradiance_cache::IcSettings;
 use crate::photon::record::Photon;
 use crate::photon::subsurface::{self, Cloud, CloudArray};
-use crate::photon::{shoot_maps_iteration, PhotonMaps, PhotonSettings};
+use crate::photon::{shoot_maps_iteration, PhotonMaps, PhotonPass, PhotonSettings};
 use crate::scene::format::EffectOverrides;
 use crate::scene::Scene;
 use std::time::Instant;
@@ -41,27 +41,7 @@ pub fn prepare(
     let t = Instant::now();
     let pass = shoot_maps_iteration(scene, &ps, seed, iteration, max_depth);
     effects::note_caustic_yield(&mut decisions, &pass.caustic_stats);
-    let size = std::mem::size_of::<Photon>() as u64;
-    let mut report = PmReport {
-        global_emitted: pass.global_stats.emitted,
-        global_stored: pass.global.len() as u64,
-        caustic_emitted: pass.caustic_stats.emitted,
-        caustic_stored: pass.caustic.len() as u64,
-        caustic_yield: pass.caustic_stats.yield_fraction(),
-        caustic_projection: pass.caustic_stats.projected,
-        global_bytes: pass.global.len() as u64 * size,
-        caustic_bytes: pass.caustic.len() as u64 * size,
-        shoot_seconds: t.elapsed().as_secs_f64(),
-        gather_rays: ps.gather_rays,
-        global_k: ps.global_k as u32,
-        caustic_k: ps.caustic_k as u32,
-        precomputed_radiance: ps.precomputed_radiance,
-        warnings: [pass.global_stats.warning, pass.caustic_stats.warning]
-            .into_iter()
-            .flatten()
-            .collect(),
-        ..Default::default()
-    };
+    let mut report = pass_report(&pass, &ps, t.elapsed().as_secs_f64());
     let mut maps = PhotonMaps::from_parts(
         pass.global.clone(),
         pass.caustic.clone(),
@@ -160,5 +140,31 @@ impl PhotonSettings {
             subsurface_points: r.subsurface_points as usize,
             subsurface_error: r.subsurface_error,
         }
+    }
+}
+
+/// The report of a shooting pass, before the maps are built.
+fn pass_report(pass: &PhotonPass, ps: &PhotonSettings, shoot_seconds: f64) -> PmReport {
+    let size = std::mem::size_of::<Photon>() as u64;
+    PmReport {
+        global_emitted: pass.global_stats.emitted,
+        global_stored: pass.global.len() as u64,
+        caustic_emitted: pass.caustic_stats.emitted,
+        caustic_stored: pass.caustic.len() as u64,
+        caustic_yield: pass.caustic_stats.yield_fraction(),
+        caustic_projection: pass.caustic_stats.projected,
+        global_bytes: pass.global.len() as u64 * size,
+        caustic_bytes: pass.caustic.len() as u64 * size,
+        shoot_seconds,
+        gather_rays: ps.gather_rays,
+        global_k: ps.global_k as u32,
+        caustic_k: ps.caustic_k as u32,
+        precomputed_radiance: ps.precomputed_radiance,
+        warnings: [&pass.global_stats.warning, &pass.caustic_stats.warning]
+            .into_iter()
+            .flatten()
+            .cloned()
+            .collect(),
+        ..Default::default()
     }
 }

@@ -103,48 +103,12 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     }
 
     // Objects → world-space primitives.
-    let mut prims = Vec::new();
-    let mut uvs = Vec::new();
-    let mut objects = Vec::new();
-    let mut emissions = Vec::new();
-    for (i, o) in desc.objects.iter().enumerate() {
-        let field = format!("objects[{i}]");
-        let material = *material_index.get(&o.material).ok_or_else(|| {
-            let known: Vec<&str> = desc.materials.keys().map(String::as_str).collect();
-            ctx.err(
-                format!("{field}.material"),
-                format!(
-                    "unknown material `{}` (defined: {})",
-                    o.material,
-                    known.join(", ")
-                ),
-            )
-        })?;
-        let object = objects.len() as u32;
-        shape_prims(
-            &ctx,
-            &field,
-            o,
-            object,
-            &to_render,
-            &gltf,
-            (&mut prims, &mut uvs),
-        )?;
-        let light = match o.emission {
-            Some(e) => {
-                let e = ctx.colour(&format!("{field}.emission"), e)?;
-                (e != Vec3::ZERO).then_some(e)
-            }
-            None => None,
-        };
-        emissions.push(light);
-        objects.push(Object {
-            name: o.name.clone().unwrap_or_else(|| format!("object{i}")),
-            material,
-            light: None,
-            two_sided: o.two_sided,
-        });
-    }
+    let Built {
+        prims,
+        uvs,
+        mut objects,
+        emissions,
+    } = objects(&ctx, desc, &material_index, &to_render, &gltf)?;
 
     let mut bounds = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for p in &prims {
@@ -211,6 +175,74 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         bounds,
         bvh_build_seconds,
         world_origin: origin,
+    })
+}
+
+/// What the objects of a scene file become before the BVH: primitives (object order), their
+/// texture coordinates, the objects and each one's emission.
+struct Built {
+    prims: Vec<Primitive>,
+    uvs: Vec<[Vec2; 3]>,
+    objects: Vec<Object>,
+    emissions: Vec<Option<Rgb>>,
+}
+
+/// The scene file's objects as render-space primitives, each checked (its material known,
+/// its emission a colour).
+fn objects(
+    ctx: &Ctx,
+    desc: &SceneDesc,
+    material_index: &BTreeMap<String, u32>,
+    to_render: &impl Fn(DVec3) -> Vec3,
+    gltf: &super::gltf::Cache,
+) -> Result<Built, SceneError> {
+    let mut prims = Vec::new();
+    let mut uvs = Vec::new();
+    let mut objects = Vec::new();
+    let mut emissions = Vec::new();
+    for (i, o) in desc.objects.iter().enumerate() {
+        let field = format!("objects[{i}]");
+        let material = *material_index.get(&o.material).ok_or_else(|| {
+            let known: Vec<&str> = desc.materials.keys().map(String::as_str).collect();
+            ctx.err(
+                format!("{field}.material"),
+                format!(
+                    "unknown material `{}` (defined: {})",
+                    o.material,
+                    known.join(", ")
+                ),
+            )
+        })?;
+        let object = objects.len() as u32;
+        shape_prims(
+            &ctx,
+            &field,
+            o,
+            object,
+            &to_render,
+            &gltf,
+            (&mut prims, &mut uvs),
+        )?;
+        let light = match o.emission {
+            Some(e) => {
+                let e = ctx.colour(&format!("{field}.emission"), e)?;
+                (e != Vec3::ZERO).then_some(e)
+            }
+            None => None,
+        };
+        emissions.push(light);
+        objects.push(Object {
+            name: o.name.clone().unwrap_or_else(|| format!("object{i}")),
+            material,
+            light: None,
+            two_sided: o.two_sided,
+        });
+    }
+    Ok(Built {
+        prims,
+        uvs,
+        objects,
+        emissions,
     })
 }
 

@@ -1,0 +1,385 @@
+//! `photonfarm sweep`: what accuracy costs in time. Renders every combination of the
+//! given settings, times each phase, measures the error against a reference image, and
+//! writes a CSV, a Markdown table, an SVG plot of error against time with the Pareto
+//! front, each run's image and a false-colour error image.
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use photonfarm_core::image_io::{self, ErrorFigures};
+use photonfarm_core::integrators::pm::Terms;
+use photonfarm_core::integrators::{prepare, render_image, Prepared, RenderSettings};
+use photonfarm_core::scene::{build, DirAssets};
+use photonfarm_core::Rgb;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+mod grid;
+mod output;
+mod render;
+
+use grid::*;
+use output::*;
+use render::*;
+
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Scene file (JSON).
+    pub scene: PathBuf,
+    /// Reference image (linear EXR of the same resolution).
+    #[arg(long)]
+    pub reference: PathBuf,
+    /// Output folder.
+    #[arg(short, long)]
+    pub output: PathBuf,
+    /// Global photon counts, comma-separated (1e5 and 100k both work).
+    #[arg(long, value_delimiter = ',')]
+    pub photons: Vec<String>,
+    /// Caustic photon counts, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub caustic_photons: Vec<String>,
+    /// Nearest photons per estimate (both maps).
+    #[arg(long, value_delimiter = ',')]
+    pub k: Vec<u32>,
+    /// Final-gather rays per camera hit, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub gather_rays: Vec<u32>,
+    /// on, off or both.
+    #[arg(long, value_delimiter = ',')]
+    pub precomputed: Vec<String>,
+    /// Samples per pixel, comma-separated.
+    #[arg(long, value_delimiter = ',')]
+    pub spp: Vec<u32>,
+    /// Irradiance cache: on, off or both.
+    #[arg(long, value_delimiter = ',')]
+    pub irradiance_cache: Vec<String>,
+    /// Irradiance-cache error bounds a, comma-separated (with the cache on).
+    #[arg(long, value_delimiter = ',')]
+    pub ic_error: Vec<f32>,
+    /// Runs per combination (timings are averaged; images are identical by determinism).
+    #[arg(long, default_value_t = 1)]
+    pub repeat: u32,
+    /// Override the resolution (must match the reference).
+    #[arg(long)]
+    pub width: Option<u32>,
+    /// Override the resolution (must match the reference).
+    #[arg(long)]
+    pub height: Option<u32>,
+    /// Skip the per-term errors even when the reference has its terms
+    /// (REF.caustic.exr, REF.indirect.exr beside REF.exr, as tools/reference/ writes them).
+    #[arg(long)]
+    pub no_terms: bool,
+    /// Render every configuration on an in-process loopback farm of N workers (the farm's code
+    /// path); times are then the job's phases as the coordinator records them.
+    #[arg(long)]
+    pub workers: Option<usize>,
+    /// Threads in all (default: all cores); shared among the workers with --workers.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// A named grid instead of the lists: `quick` or `photons`.
+    #[arg(long)]
+    pub preset: Option<String>,
+    /// Integrators, comma-separated (pm, pt, lt, ppm, bpt, bpm, vcm; default the scene's). The
+    /// pm axes apply to pm only (`--photons` also to ppm, per iteration).
+    #[arg(long, value_delimiter = ',', value_parser = ["pm", "pt", "lt", "ppm", "bpt", "bpm", "vcm"])]
+    pub integrator: Vec<String>,
+    /// Iterations, comma-separated (each a fresh light pass; local only above 1).
+    #[arg(long, value_delimiter = ',')]
+    pub iterations: Vec<u32>,
+}
+
+#[derive(Clone, Debug)]
+struct Config {
+    integrator: String,
+    iterations: u32,
+    photons: u32,
+    caustic_photons: u32,
+    k: u32,
+    gather_rays: u32,
+    precomputed: bool,
+    spp: u32,
+    irradiance_cache: bool,
+    ic_error: f32,
+}
+
+#[derive(Clone, Debug)]
+pub struct Run {
+    config_index: usize,
+    cfg: Config,
+    shoot: f64,
+    build: f64,
+    ship: f64,
+    gather: f64,
+    render: f64,
+    total: f64,
+    err: ErrorFigures,
+    rmse_clamped: f64,
+    /// RMSE of 8×8 block means (clamped): the bias part of the error.
+    block_rmse: f64,
+    /// Irradiance-cache records the light pass made (0 without the cache, or on the farm).
+    ic_records: u64,
+    caustic: Option<TermError>,
+    indirect: Option<TermError>,
+}
+
+/// One term rendered alone against the reference's same term.
+#[derive(Clone, Copy, Debug)]
+struct TermError {
+    rmse: f64,
+    /// mean(term) / mean(reference term) − 1, on luminance.
+    rel_bias: f64,
+}
+
+impl TermError {
+    fn new(image: &[Rgb], reference: &[Rgb]) -> TermError {
+        let e = ErrorFigures::new(image, reference);
+        let lum = |m: [f64; 3]| 0.2126 * m[0] + 0.7152 * m[1] + 0.0722 * m[2];
+        let r = lum(e.ref_mean);
+        TermError {
+            rmse: e.rmse,
+            rel_bias: if r > 0.0 {
+                lum(e.mean) / r - 1.0
+            } else {
+                f64::NAN
+            },
+        }
+    }
+}
+
+/// The reference's terms, if present beside it: REF.caustic.exr and REF.indirect.exr.
+fn reference_terms(reference: &Path, w: u32, h: u32) -> Result<[Option<Vec<Rgb>>; 2]> {
+    let stem = reference.with_extension("");
+    let mut out = [None, None];
+    for (slot, term) in out.iter_mut().zip(["caustic", "indirect"]) {
+        let p = PathBuf::from(format!("{}.{term}.exr", stem.display()));
+        if p.exists() {
+            let (tw, th, px) = image_io::read_exr(&p)?;
+            if (tw, th) != (w, h) {
+                bail!("{} is {tw}x{th}, the reference {w}x{h}", p.display());
+            }
+            // A black term (no caustics in the scene) has no error to measure.
+            if px.iter().any(|c| c.max_element() > 0.0) {
+                *slot = Some(px);
+            }
+        }
+    }
+    Ok(out)
+}
+
+/// REF.exr.json: the settings tools/reference/ records beside a reference.
+fn settings_path(reference: &Path) -> PathBuf {
+    let mut p = reference.as_os_str().to_owned();
+    p.push(".json");
+    PathBuf::from(p)
+}
+
+/// The scene the reference's settings name, when its file name is not the sweep's scene's.
+fn reference_scene_mismatch(reference: &Path, scene: &Path) -> Option<String> {
+    let text = std::fs::read_to_string(settings_path(reference)).ok()?;
+    let json: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let recorded = json.get("scene")?.as_str()?;
+    (Path::new(recorded).file_name() != scene.file_name()).then(|| recorded.to_string())
+}
+
+/// The scene of one configuration: the sweep's scene with the configuration's settings.
+fn config_desc(
+    desc: &photonfarm_core::scene::format::SceneDesc,
+    cfg: &Config,
+) -> Result<photonfarm_core::scene::format::SceneDesc> {
+    let mut d = desc.clone();
+    d.render.spp = cfg.spp;
+    d.render.iterations = cfg.iterations;
+    d.render
+        .integrator
+        .switch_to(&cfg.integrator)
+        .map_err(anyhow::Error::msg)?;
+    d.render
+        .integrator
+        .update::<photonfarm_core::scene::format::PpmDesc>(|p| p.photons = cfg.photons);
+    d.render
+        .integrator
+        .update::<photonfarm_core::scene::format::PmDesc>(|r| {
+            r.photons = cfg.photons;
+            r.caustic_photons = cfg.caustic_photons;
+            r.global_k = cfg.k;
+            r.caustic_k = cfg.k;
+            r.gather_rays = cfg.gather_rays;
+            r.precomputed_radiance = cfg.precomputed;
+            r.irradiance_cache = if cfg.irradiance_cache {
+                photonfarm_core::scene::format::Toggle::On
+            } else {
+                photonfarm_core::scene::format::Toggle::Off
+            };
+            r.ic_error = cfg.ic_error;
+        });
+    Ok(d)
+}
+
+/// The caustic and indirect terms of a local render alone, against the reference's terms.
+fn term_errors_of(mut local: Local, ref_terms: &[Option<Vec<Rgb>>; 2]) -> [Option<TermError>; 2] {
+    let mut errors = [None, None];
+    for ((slot, r), terms) in errors
+        .iter_mut()
+        .zip(ref_terms)
+        .zip([Terms::CAUSTIC, Terms::INDIRECT])
+    {
+        if let Some(r) = r {
+            local.prepared.set_terms(terms);
+            let t = render_image(&local.scene, &local.prepared, &|| {})
+                .film
+                .pixels();
+            *slot = Some(TermError::new(&t, r));
+        }
+    }
+    errors
+}
+
+/// The reference image (its size the render's, unless --width/--height say otherwise; then
+/// they must agree) and its caustic and indirect terms where they are beside it.
+#[allow(clippy::type_complexity)]
+fn load_reference(
+    a: &SweepArgs,
+    desc: &mut photonfarm_core::scene::format::SceneDesc,
+    name: &str,
+) -> Result<(u32, u32, Vec<Rgb>, [Option<Vec<Rgb>>; 2])> {
+    let (rw, rh, reference) = image_io::read_exr(&a.reference)?;
+    // The reference's resolution, unless told otherwise; then they must agree.
+    desc.camera.width = a.width.unwrap_or(rw);
+    desc.camera.height = a.height.unwrap_or(rh);
+    if (rw, rh) != (desc.camera.width, desc.camera.height) {
+        bail!(
+            "the reference is {rw}x{rh} but --width/--height ask for {}x{}",
+            desc.camera.width,
+            desc.camera.height
+        );
+    }
+    if let Some(other) = reference_scene_mismatch(&a.reference, &a.scene) {
+        eprintln!(
+            "warning: {} says it was rendered from {other}, not {name}",
+            settings_path(&a.reference).display()
+        );
+    }
+    let ref_terms = if a.no_terms {
+        [None, None]
+    } else {
+        reference_terms(&a.reference, rw, rh)?
+    };
+    if ref_terms.iter().any(Option::is_some) {
+        eprintln!("sweep: the reference has its terms; caustic and indirect terms are rendered alone too (untimed)");
+    }
+    Ok((rw, rh, reference, ref_terms))
+}
+
+/// A run's image and its false-colour error image.
+fn write_run_images(
+    dir: &Path,
+    ci: usize,
+    (rw, rh): (u32, u32),
+    px: &[Rgb],
+    reference: &[Rgb],
+) -> Result<()> {
+    let stem = format!("run{ci:03}");
+    image_io::write_exr(&dir.join(format!("{stem}.exr")), rw, rh, px)?;
+    let fc = false_colour(px, reference, 0.1);
+    image_io::write_png(&dir.join(format!("{stem}-error.png")), rw, rh, &fc, 0.0)?;
+    Ok(())
+}
+
+pub fn run(a: SweepArgs) -> Result<()> {
+    let name = a.scene.display().to_string();
+    let mut desc = photonfarm_core::scene::load_file(&a.scene)?.desc;
+    let (rw, rh, reference, ref_terms) = load_reference(&a, &mut desc, &name)?;
+    let configs = grid(&a, &desc.render)?;
+    std::fs::create_dir_all(&a.output)
+        .with_context(|| format!("cannot create {}", a.output.display()))?;
+    let threads = a
+        .threads
+        .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("creating thread pool")?;
+    let mut farm = a.workers.map(|n| Farm::start(n, threads)).transpose()?;
+    let dir = a.scene.parent().map(Path::to_path_buf).unwrap_or_default();
+    let mut runs = Vec::new();
+    eprintln!(
+        "sweep: {} configurations × {} repeats",
+        configs.len(),
+        a.repeat.max(1)
+    );
+    for (ci, cfg) in configs.iter().enumerate() {
+        let mut term_errors = [None, None];
+        // The first render also pays for page faults and the thread pool's start: it is done
+        // once more, untimed, before the timed runs.
+        let warmup = u32::from(ci == 0);
+        if cfg.iterations > 1 && farm.is_some() {
+            bail!("--iterations above 1 renders locally only (the farm runs one iteration); drop --workers");
+        }
+        let d = config_desc(&desc, cfg)?;
+        for pass_index in 0..a.repeat.max(1) + warmup {
+            let timed = match &mut farm {
+                Some(f) => f.render(&a.scene, &d, &a.output)?,
+                None => pool.install(|| render_config(&d, &name, &dir))?,
+            };
+            let Some(rep) = pass_index.checked_sub(warmup) else {
+                continue;
+            };
+            let Timed {
+                px,
+                ic_records,
+                shoot,
+                build: build_s,
+                ship,
+                gather,
+                render,
+                total,
+                ..
+            } = timed;
+            let err = ErrorFigures::new(&px, &reference);
+            let rmse_clamped = image_io::rmse_clamped(&px, &reference);
+            let block_rmse = image_io::block_rmse_clamped(&px, &reference, rw as usize, 8);
+            // Images are identical across repeats (determinism): terms are measured once.
+            if rep == 0 && cfg.integrator == "pm" && ref_terms.iter().any(Option::is_some) {
+                // Terms render locally (the farm renders whole images); same maps, same seeds.
+                let local = match timed.local {
+                    Some(l) => l,
+                    None => pool
+                        .install(|| render_config(&d, &name, &dir))?
+                        .local
+                        .expect("a local render keeps its maps"),
+                };
+                term_errors = pool.install(|| term_errors_of(local, &ref_terms));
+            }
+            if rep == 0 {
+                write_run_images(&a.output, ci, (rw, rh), &px, &reference)?;
+            }
+            eprintln!(
+                "  run {ci:3}.{rep}: {:<3} × {:>3} photons {:>8} k {:>4} gather {:>4} pre {:<3} cache {:<3} spp {:>4}: {:.3} s, rmse {:.5}",
+                cfg.integrator, cfg.iterations, cfg.photons, cfg.k, cfg.gather_rays, if cfg.precomputed { "on" } else { "off" },
+                if cfg.irradiance_cache { format!("{}", cfg.ic_error) } else { "off".into() }, cfg.spp, total, err.rmse
+            );
+            runs.push(Run {
+                config_index: ci,
+                cfg: cfg.clone(),
+                shoot,
+                build: build_s,
+                ship,
+                gather,
+                render,
+                total,
+                err,
+                rmse_clamped,
+                block_rmse,
+                ic_records,
+                caustic: term_errors[0],
+                indirect: term_errors[1],
+            });
+        }
+    }
+    write_outputs(&a.output, &runs)?;
+    eprintln!(
+        "wrote {}/{{sweep.csv, sweep.md, sweep.svg, run*.exr, run*-error.png}}",
+        a.output.display()
+    );
+    Ok(())
+}

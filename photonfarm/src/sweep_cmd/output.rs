@@ -1,0 +1,223 @@
+//! The sweep's outputs: the CSV, the Markdown table, the SVG plot with its Pareto front and
+//! the false-colour error images.
+
+use super::*;
+
+/// A false-colour map of |a − b| (luminance), 0 black → `scale` and above white, through blue, red, yellow.
+pub(super) fn false_colour(a: &[Rgb], b: &[Rgb], scale: f32) -> Vec<Rgb> {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| {
+            let e = (photonfarm_core::math::luminance((*x - *y).abs()) / scale).clamp(0.0, 1.0);
+            let stops = [
+                Rgb::ZERO,
+                Rgb::new(0.0, 0.0, 1.0),
+                Rgb::new(1.0, 0.0, 0.0),
+                Rgb::new(1.0, 1.0, 0.0),
+                Rgb::ONE,
+            ];
+            let t = e * 4.0;
+            let i = (t.floor() as usize).min(3);
+            stops[i].lerp(stops[i + 1], t - i as f32)
+        })
+        .collect()
+}
+
+/// Per-configuration means over repeats.
+pub(super) fn summarise(runs: &[Run]) -> Vec<Run> {
+    let mut out: Vec<Run> = Vec::new();
+    let mut counts: Vec<f64> = Vec::new();
+    for r in runs {
+        match out.iter().position(|o| o.config_index == r.config_index) {
+            Some(i) => {
+                let o = &mut out[i];
+                o.shoot += r.shoot;
+                o.build += r.build;
+                o.ship += r.ship;
+                o.gather += r.gather;
+                o.render += r.render;
+                o.total += r.total;
+                counts[i] += 1.0;
+            }
+            None => {
+                out.push(r.clone());
+                counts.push(1.0);
+            }
+        }
+    }
+    for (o, n) in out.iter_mut().zip(counts) {
+        o.shoot /= n;
+        o.build /= n;
+        o.ship /= n;
+        o.gather /= n;
+        o.render /= n;
+        o.total /= n;
+    }
+    out
+}
+
+/// The error the plot and the Pareto front use: RMSE of images clamped to [0, 1], which the
+/// noise of the emitters' edge pixels (radiance ≫ 1) does not dominate.
+pub(super) fn plotted_error(r: &Run) -> f64 {
+    r.rmse_clamped
+}
+
+/// Indices of runs that no other run beats in both time and error.
+pub(super) fn pareto(runs: &[Run]) -> Vec<usize> {
+    let mut idx: Vec<usize> = (0..runs.len()).collect();
+    idx.sort_by(|&a, &b| runs[a].total.total_cmp(&runs[b].total));
+    let mut best = f64::INFINITY;
+    let mut front = Vec::new();
+    for i in idx {
+        if plotted_error(&runs[i]) < best {
+            best = plotted_error(&runs[i]);
+            front.push(i);
+        }
+    }
+    front
+}
+
+pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
+    let mut csv = String::from(
+        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias,irradiance_cache,ic_error,integrator,iterations,block_rmse,ic_records\n",
+    );
+    for r in runs {
+        let c = &r.cfg;
+        let _ = writeln!(
+            csv,
+            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{:.6},{}",
+            r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build, r.ship,
+            r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
+            term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error, c.integrator, c.iterations, r.block_rmse, r.ic_records
+        );
+    }
+    std::fs::write(dir.join("sweep.csv"), csv)?;
+    let s = summarise(runs);
+    let front = pareto(&s);
+    let mut md = String::from(
+        "| run | integrator × iterations | photons | caustic (requested) | k | gather | precomputed | cache (a) | spp | shoot s | build s | ship s | render s | total s | RMSE | RMSE [0,1] | relMSE | bias (R,G,B) | caustic RMSE (bias) | indirect RMSE (bias) | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|\n",
+    );
+    for (i, r) in s.iter().enumerate() {
+        let c = &r.cfg;
+        let _ = writeln!(
+            md,
+            "| {} | {} × {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
+            r.config_index, c.integrator, c.iterations, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" },
+            if c.irradiance_cache { format!("on ({}, {} records)", c.ic_error, r.ic_records) } else { "off".into() }, c.spp,
+            r.shoot, r.build, r.ship, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
+            term_md(r.caustic), term_md(r.indirect),
+            if front.contains(&i) { "★" } else { "" }
+        );
+    }
+    std::fs::write(dir.join("sweep.md"), md)?;
+    std::fs::write(dir.join("sweep.svg"), svg(&s, &front))?;
+    Ok(())
+}
+
+pub(super) fn term_csv(t: Option<TermError>) -> String {
+    t.map_or_else(
+        || ",".into(),
+        |t| format!("{:.6},{:.6}", t.rmse, t.rel_bias),
+    )
+}
+
+pub(super) fn term_md(t: Option<TermError>) -> String {
+    t.map_or_else(
+        || "–".into(),
+        |t| format!("{:.5} ({:+.1}%)", t.rmse, 100.0 * t.rel_bias),
+    )
+}
+
+/// Error (clamped RMSE, log) against total time (log), Pareto front as a line. Plain SVG, no fonts shipped.
+pub(super) fn svg(runs: &[Run], front: &[usize]) -> String {
+    let (w, h, m) = (640.0, 420.0, 60.0);
+    let xs: Vec<f64> = runs.iter().map(|r| r.total.max(1e-6).log10()).collect();
+    let ys: Vec<f64> = runs
+        .iter()
+        .map(|r| plotted_error(r).max(1e-9).log10())
+        .collect();
+    let (x0, x1) = bounds(&xs);
+    let (y0, y1) = bounds(&ys);
+    let px = |x: f64| m + (x - x0) / (x1 - x0) * (w - 1.5 * m);
+    let py = |y: f64| h - m - (y - y0) / (y1 - y0) * (h - 1.5 * m);
+    let mut s = format!(
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" font-family="sans-serif" font-size="11">
+<rect width="100%" height="100%" fill="white"/>
+<line x1="{m}" y1="{b}" x2="{r}" y2="{b}" stroke="black"/><line x1="{m}" y1="{b}" x2="{m}" y2="{t}" stroke="black"/>
+<text x="{cx}" y="{lx}" text-anchor="middle">total time (s, log)</text>
+<text x="14" y="{cy}" text-anchor="middle" transform="rotate(-90 14 {cy})">RMSE of [0,1]-clamped images vs reference (log)</text>
+"#,
+        b = h - m,
+        r = w - m / 2.0,
+        t = m / 2.0,
+        cx = w / 2.0,
+        lx = h - 15.0,
+        cy = h / 2.0
+    );
+    for (v, horizontal) in [(x0, true), (x1, true), (y0, false), (y1, false)] {
+        let label = format!("{:.3}", 10f64.powf(v));
+        if horizontal {
+            let _ = writeln!(
+                s,
+                r#"<text x="{}" y="{}" text-anchor="middle">{label}</text>"#,
+                px(v),
+                h - m + 16.0
+            );
+        } else {
+            let _ = writeln!(
+                s,
+                r#"<text x="{}" y="{}" text-anchor="end">{label}</text>"#,
+                m - 4.0,
+                py(v) + 4.0
+            );
+        }
+    }
+    let mut pts: Vec<usize> = front.to_vec();
+    pts.sort_by(|&a, &b| xs[a].total_cmp(&xs[b]));
+    let line: Vec<String> = pts
+        .iter()
+        .map(|&i| format!("{:.1},{:.1}", px(xs[i]), py(ys[i])))
+        .collect();
+    let _ = writeln!(
+        s,
+        r#"<polyline points="{}" fill="none" stroke="crimson" stroke-width="1.5"/>"#,
+        line.join(" ")
+    );
+    for (i, r) in runs.iter().enumerate() {
+        let colour = if front.contains(&i) {
+            "crimson"
+        } else {
+            "steelblue"
+        };
+        let _ = writeln!(
+            s,
+            r#"<circle cx="{:.1}" cy="{:.1}" r="4" fill="{colour}"/>"#,
+            px(xs[i]),
+            py(ys[i])
+        );
+        let _ = writeln!(
+            s,
+            r#"<text x="{:.1}" y="{:.1}" fill="dimgray">{}</text>"#,
+            px(xs[i]) + 6.0,
+            py(ys[i]) - 6.0,
+            r.config_index
+        );
+    }
+    let _ = writeln!(
+        s,
+        r#"<text x="{}" y="20" fill="crimson">— Pareto front</text></svg>"#,
+        w - 160.0
+    );
+    s
+}
+
+pub(super) fn bounds(v: &[f64]) -> (f64, f64) {
+    let lo = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = v.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    if hi.is_nan() || lo.is_nan() || hi <= lo {
+        (lo - 0.5, lo + 0.5)
+    } else {
+        let pad = 0.05 * (hi - lo);
+        (lo - pad, hi + pad)
+    }
+}

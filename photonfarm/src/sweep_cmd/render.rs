@@ -1,0 +1,162 @@
+//! One configuration rendered from scratch, locally or on a loopback farm, with its phase times.
+
+use super::*;
+
+/// One configuration rendered from scratch, with its phase times.
+pub(super) struct Timed {
+    pub(super) px: Vec<Rgb>,
+    /// The photon pass: locally the shooting alone; on the farm the coordinator's whole
+    /// light pass (shooting and precomputed irradiance).
+    pub(super) shoot: f64,
+    /// kD-trees and precomputed irradiance (local only; on the farm workers build while
+    /// the maps ship).
+    pub(super) build: f64,
+    /// Shipping the maps to the workers, their kD-trees included (farm only).
+    pub(super) ship: f64,
+    /// Thread-seconds of final gathering (local only; 0 on the farm).
+    pub(super) gather: f64,
+    pub(super) render: f64,
+    pub(super) total: f64,
+    /// What a local render keeps, to render terms alone with the same maps.
+    pub(super) local: Option<Local>,
+    /// Irradiance-cache records (local only).
+    pub(super) ic_records: u64,
+}
+
+pub(super) struct Local {
+    pub(super) scene: photonfarm_core::scene::Scene,
+    pub(super) prepared: Prepared,
+}
+
+pub(super) fn render_config(
+    d: &photonfarm_core::scene::format::SceneDesc,
+    name: &str,
+    dir: &Path,
+) -> Result<Timed> {
+    let t0 = Instant::now();
+    let scene = build(d, name, &DirAssets(dir.to_path_buf()))?;
+    let settings = RenderSettings::from_desc(&d.render, &scene, name)?;
+    let (prepared, report) = prepare(&scene, &settings, 0);
+    let pm_report = report.get::<photonfarm_core::integrators::pm::PmReport>();
+    let ic_records = pm_report
+        .and_then(|p| p.irradiance_cache.as_ref())
+        .map_or(0, |c| c.records);
+    let (mut shoot, build) = pm_report.map_or((report.seconds, 0.0), |p| {
+        (
+            p.shoot_seconds,
+            p.kdtree_build_seconds + p.precompute_seconds,
+        )
+    });
+    let mut out = render_image(&scene, &prepared, &|| {});
+    // Further iterations: each a fresh light pass (its time counted as shooting).
+    photonfarm_core::integrators::add_iterations(
+        &scene,
+        &settings,
+        &mut out,
+        1,
+        &|done| done >= settings.iterations,
+        &mut |r| shoot += r.seconds,
+    );
+    Ok(Timed {
+        px: out.film.pixels(),
+        shoot,
+        build,
+        ship: 0.0,
+        gather: out.stats.gather_seconds,
+        render: out.seconds,
+        total: t0.elapsed().as_secs_f64(),
+        local: Some(Local { scene, prepared }),
+        ic_records,
+    })
+}
+
+/// `--workers N`: a loopback farm started once for the whole sweep.
+pub(super) struct Farm {
+    pub(super) rt: tokio::runtime::Runtime,
+    pub(super) farm: Option<photonfarm_local::LocalFarm>,
+    pub(super) client: photonfarm_coordinator::client::Client,
+    pub(super) dir: PathBuf,
+}
+
+impl Farm {
+    pub(super) fn start(workers: usize, threads: usize) -> Result<Farm> {
+        if workers == 0 {
+            bail!("--workers must be at least 1");
+        }
+        let rt = crate::farm_cmd::runtime()?;
+        let dir = std::env::temp_dir().join(format!("photonfarm-sweep-{}", std::process::id()));
+        let threads_each = crate::farm_cmd::threads_per_worker(threads, workers);
+        let (farm, client) = rt.block_on(async {
+            let farm = photonfarm_local::LocalFarm::start(workers, threads_each, None, &dir)
+                .await
+                .map_err(|e| anyhow::anyhow!(e))?;
+            let client =
+                photonfarm_coordinator::client::connect(&farm.coordinator.addr.to_string(), None)
+                    .await
+                    .map_err(|e| anyhow::anyhow!(e))?;
+            anyhow::Ok((farm, client))
+        })?;
+        eprintln!("sweep: on a loopback farm of {workers} workers × {threads_each} threads");
+        Ok(Farm {
+            rt,
+            farm: Some(farm),
+            client,
+            dir,
+        })
+    }
+
+    pub(super) fn render(
+        &mut self,
+        scene: &Path,
+        d: &photonfarm_core::scene::format::SceneDesc,
+        out_dir: &Path,
+    ) -> Result<Timed> {
+        use photonfarm_coordinator::client;
+        let dir = scene.parent().map(Path::to_path_buf).unwrap_or_default();
+        let bundle = client::bundle(d, &scene.display().to_string(), &dir)
+            .map_err(|e| anyhow::anyhow!(e))?;
+        let c = &mut self.client;
+        let (job, bytes) = self.rt.block_on(async {
+            let job = client::submit(c, &bundle, 0)
+                .await
+                .map_err(|e| anyhow::anyhow!(e))?;
+            let end = client::wait(c, &job.id, |_| {})
+                .await
+                .map_err(|e| anyhow::anyhow!(e))?;
+            if end.state != "done" {
+                bail!("job {} ended {}: {}", end.id, end.state, end.error);
+            }
+            let bytes = client::fetch(c, &job.id, "exr")
+                .await
+                .map_err(|e| anyhow::anyhow!(e))?;
+            anyhow::Ok((end, bytes))
+        })?;
+        let tmp = out_dir.join(".farm-image.exr");
+        std::fs::write(&tmp, bytes).with_context(|| format!("cannot write {}", tmp.display()))?;
+        let (_, _, px) = image_io::read_exr(&tmp)?;
+        let _ = std::fs::remove_file(&tmp);
+        let phases: serde_json::Value = serde_json::from_str(&job.phase_seconds_json)
+            .with_context(|| format!("job {} has no phase times", job.id))?;
+        let phase = |k: &str| phases[k].as_f64().unwrap_or(0.0);
+        Ok(Timed {
+            px,
+            shoot: phase("prepare"),
+            build: 0.0,
+            ship: phase("ship"),
+            gather: 0.0,
+            render: phase("render"),
+            total: phase("total"),
+            local: None,
+            ic_records: 0,
+        })
+    }
+}
+
+impl Drop for Farm {
+    fn drop(&mut self) {
+        if let Some(f) = self.farm.take() {
+            self.rt.block_on(f.stop());
+        }
+        let _ = std::fs::remove_dir_all(&self.dir);
+    }
+}
