@@ -50,6 +50,9 @@ pub struct IntegratorLimits {
     pub max_gather_rays: u32,
 }
 
+/// Resolves parsed parameters against the scene into the integrator's settings.
+pub type Resolve = fn(&Value, &Scene) -> Result<Arc<dyn Integrator>, ParamError>;
+
 /// One registered integrator.
 pub struct Registration {
     /// The name in scene files (`{"integrator": {"<name>": {...}}}`), on the CLI and on the wire.
@@ -68,7 +71,7 @@ pub struct Registration {
     /// The parameters' defaults: use [`default_params`]`::<YourDesc>`.
     pub defaults: fn() -> Value,
     /// The parameters checked and resolved against the built scene.
-    pub resolve: fn(&Value, &Scene) -> Result<Arc<dyn Integrator>, ParamError>,
+    pub resolve: Resolve,
     /// The resolved settings as [`Integrator::settings_json`] wrote them (the prepared data's
     /// header).
     pub from_settings: fn(&Value) -> Result<Arc<dyn Integrator>, String>,

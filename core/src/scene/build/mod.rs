@@ -215,12 +215,12 @@ fn objects(
         })?;
         let object = objects.len() as u32;
         shape_prims(
-            &ctx,
+            ctx,
             &field,
             o,
             object,
             &to_render,
-            &gltf,
+            gltf,
             (&mut prims, &mut uvs),
         )?;
         let light = match o.emission {
