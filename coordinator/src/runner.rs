@@ -502,15 +502,7 @@ impl Inner {
         let rects = tiles(w, h, settings.tile_size);
 
         // Resume from the last checkpoint, if any.
-        let (mut running, first, elapsed_before) = match self.db.load_checkpoint(id)? {
-            Some(c) => {
-                let film = Film::from_bytes(&c.film)
-                    .map_err(|e| JobError::Failed(format!("checkpoint of job {id}: {e}")))?;
-                tracing::info!(job = id, "resuming after iteration {}", c.iterations_done);
-                (Some(film), c.iterations_done, c.elapsed)
-            }
-            None => (None, 0, 0.0),
-        };
+        let (mut running, first, elapsed_before) = self.resume(id)?;
         let elapsed = |t: Instant| elapsed_before + t.elapsed().as_secs_f64();
         lock(&self.clocks).insert(id, (t_start, elapsed_before));
         if running.is_some() && budget_spent(first, target, time_budget, elapsed_before) {
@@ -558,18 +550,7 @@ impl Inner {
             let (kind, n) = it.prepared.records();
             tally.records = (kind.to_string(), n);
             let phase = self.new_phase(id, iteration, &payload, target == 1, &rects, &mut tally)?;
-            let done_now = lock(&phase.board).done.len() as u32;
-            self.db.start_iteration(
-                id,
-                it.prepared.merge_radius().unwrap_or(0.0) as f64,
-                done_now,
-                rects.len() as u32,
-            )?;
-            if !rendering {
-                self.db
-                    .transition(id, &[JobState::Preparing], JobState::Rendering)?;
-                rendering = true;
-            }
+            self.start_iteration(id, &it.prepared, &phase, rects.len(), &mut rendering)?;
             let t_render = Instant::now();
             let stats = match self
                 .render_and_store(&common, &payload, loads, &phase)
@@ -617,6 +598,20 @@ impl Inner {
             t_start,
         )
         .await
+    }
+
+    /// The running film, the iterations it holds and the seconds spent, from the job's last
+    /// checkpoint (none: a fresh start).
+    fn resume(&self, id: i64) -> Result<(Option<Film>, u32, f64), JobError> {
+        Ok(match self.db.load_checkpoint(id)? {
+            Some(c) => {
+                let film = Film::from_bytes(&c.film)
+                    .map_err(|e| JobError::Failed(format!("checkpoint of job {id}: {e}")))?;
+                tracing::info!(job = id, "resuming after iteration {}", c.iterations_done);
+                (Some(film), c.iterations_done, c.elapsed)
+            }
+            None => (None, 0, 0.0),
+        })
     }
 
     /// The job's scene and settings from its stored bundle, checked against the limits, and
@@ -696,6 +691,30 @@ impl Inner {
             }
         }
         Ok(phase)
+    }
+
+    /// Records that an iteration's tiles start (the job turns to rendering at its first).
+    fn start_iteration(
+        &self,
+        id: i64,
+        prepared: &Prepared,
+        phase: &TilePhase,
+        tiles: usize,
+        rendering: &mut bool,
+    ) -> Result<(), JobError> {
+        let done_now = lock(&phase.board).done.len() as u32;
+        self.db.start_iteration(
+            id,
+            prepared.merge_radius().unwrap_or(0.0) as f64,
+            done_now,
+            tiles as u32,
+        )?;
+        if !*rendering {
+            self.db
+                .transition(id, &[JobState::Preparing], JobState::Rendering)?;
+            *rendering = true;
+        }
+        Ok(())
     }
 
     /// Renders the phase's tiles with the store writer running beside it; every finished
@@ -891,28 +910,7 @@ impl Inner {
                 let since = *waiting_since.get_or_insert_with(Instant::now);
                 if since.elapsed() > self.cfg.no_worker_timeout {
                     lanes.abort_all();
-                    let known = self.registry.list();
-                    let why = if known.is_empty() {
-                        "none configured or registered".to_string()
-                    } else {
-                        known
-                            .iter()
-                            .map(|w| {
-                                format!(
-                                    "{} {}{}",
-                                    w.address,
-                                    w.state,
-                                    if w.error.is_empty() {
-                                        String::new()
-                                    } else {
-                                        format!(" ({})", w.error)
-                                    }
-                                )
-                            })
-                            .chain(errors.values().cloned())
-                            .collect::<Vec<_>>()
-                            .join("; ")
-                    };
+                    let why = self.no_workers_reason(&errors);
                     return Err(JobError::Failed(format!(
                         "no workers available after waiting {:.0} s: {why}",
                         self.cfg.no_worker_timeout.as_secs_f64()
@@ -931,6 +929,27 @@ impl Inner {
         stats.busy_core_seconds = phase.busy_micros.load(Ordering::Relaxed) as f64 * 1e-6;
         stats.tile_failures = phase.failures.load(Ordering::Relaxed);
         Ok(stats)
+    }
+
+    /// Why no worker is rendering: every known worker's state and error, and the load errors.
+    fn no_workers_reason(&self, errors: &BTreeMap<String, String>) -> String {
+        let known = self.registry.list();
+        if known.is_empty() {
+            return "none configured or registered".to_string();
+        }
+        known
+            .iter()
+            .map(|w| {
+                let error = if w.error.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", w.error)
+                };
+                format!("{} {}{error}", w.address, w.state)
+            })
+            .chain(errors.values().cloned())
+            .collect::<Vec<_>>()
+            .join("; ")
     }
 
     /// One request lane to one worker: takes tiles until none are left, the worker has
