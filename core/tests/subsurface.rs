@@ -364,35 +364,35 @@ fn ball_deviations(profile: &str) -> Vec<(String, [f32; 3], [f32; 3])> {
 /// The default profile against brute-force truth: Mitsuba 3's volpath through the same
 /// dielectric sphere and homogeneous medium under the same sky
 /// (tools/reference/subsurface_reference.py, tests/data/subsurface/volpath.json). The model is
-/// an approximation; its deviation per medium and channel (pm / volpath − 1) was measured
-/// (docs/ACCURACY.md §7, beside the classical dipole's) and is pinned here within 4σ of the
-/// two renders' noise.
+/// an approximation; each medium's deviation |pm / volpath − 1| must stay within the accuracy
+/// docs/ACCURACY.md §7 claims for it (plus 4σ of the two renders' noise), so a better model
+/// passes and a worse one fails.
 ///
-/// What the figures say: beam diffusion with single scattering toward the lights loses 2.5–4%
-/// on high-albedo media (the half-space profile's tail runs past the ball's far side), is
-/// within 2.5% at albedo 0.8 and on skin's blue, and loses 16% on skin's red, whose diffusion
-/// length (0.37) is a third of the radius, so that light crossing the ball is not in a
-/// half-space model. The classical dipole lost about twice as much on every high-albedo medium
-/// (−6.9% white, −9.5% at albedo 0.95, −23% skin's red).
+/// What the claims say: beam diffusion with single scattering toward the lights is within 4%
+/// on high-albedo media (the half-space profile's tail runs past the ball's far side; measured
+/// −2.5% to −3.4%), within 2.5% at albedo 0.8 and on skin's green and blue, and within 18% on
+/// skin's red, whose diffusion length (0.37) is a third of the radius, so that light crossing
+/// the ball is not in a half-space model (measured −16%). The classical dipole lost about twice
+/// as much on every high-albedo medium (−6.9% white, −9.5% at albedo 0.95, −23% skin's red).
 #[test]
-fn the_profile_deviates_from_volpath_as_measured() {
-    const MEASURED: [(&str, [f32; 3]); 5] = [
-        ("white (no absorption)", [-0.0250, -0.0250, -0.0250]),
-        ("grey (albedo 0.95)", [-0.0340, -0.0340, -0.0340]),
-        ("dark (albedo 0.8)", [0.0164, 0.0164, 0.0164]),
-        ("marble at 0.1 units/mm", [-0.0300, -0.0381, -0.0147]),
-        ("skin1 at 0.1 units/mm", [-0.1643, -0.0569, 0.0244]),
+fn the_profile_stays_within_its_claimed_accuracy_of_volpath() {
+    const CLAIMED: [(&str, [f32; 3]); 5] = [
+        ("white (no absorption)", [0.04, 0.04, 0.04]),
+        ("grey (albedo 0.95)", [0.04, 0.04, 0.04]),
+        ("dark (albedo 0.8)", [0.025, 0.025, 0.025]),
+        ("marble at 0.1 units/mm", [0.04, 0.05, 0.025]),
+        ("skin1 at 0.1 units/mm", [0.18, 0.07, 0.035]),
     ];
     let got = ball_deviations(DEFAULT);
-    assert_eq!(got.len(), MEASURED.len());
-    for ((name, dev, sigma), (want_name, measured)) in got.iter().zip(MEASURED) {
+    assert_eq!(got.len(), CLAIMED.len());
+    for ((name, dev, sigma), (want_name, claimed)) in got.iter().zip(CLAIMED) {
         assert_eq!(name, want_name);
         for c in 0..3 {
             assert!(
-                (dev[c] - measured[c]).abs() < 4.0 * sigma[c],
-                "{name} channel {c}: the profile deviates by {:+.4} from volpath, measured {:+.4} (4σ = {:.4})",
+                dev[c].abs() < claimed[c] + 4.0 * sigma[c],
+                "{name} channel {c}: the profile deviates by {:+.4} from volpath, more than the claimed {:.3} (+ 4σ = {:.4})",
                 dev[c],
-                measured[c],
+                claimed[c],
                 4.0 * sigma[c]
             );
         }
@@ -453,20 +453,19 @@ fn slab_deviations(profile: &str) -> Vec<(f64, f64, f64, f64)> {
         .collect()
 }
 
-/// The default's radial deviation on the slab, pinned within 4σ: +10% and +14% within 0.6 of
-/// the lamp's foot, where its light enters obliquely (the lamp is 0.3 above) and beam
-/// diffusion's multiple scattering is the normal-incidence term; within −0.4…+7% past it (the
-/// classical dipole: −6.5% and +11% near, within ±9% past; single scattering from the
-/// profile instead of the lights: +22% and +16% near).
+/// The default's radial deviation on the slab against its claimed accuracy (docs/ACCURACY.md
+/// §7), within 4σ: up to +15% within 0.6 of the lamp's foot, where its light enters obliquely
+/// (the lamp is 0.3 above) and beam diffusion's multiple scattering is the normal-incidence
+/// term (measured +10% and +14%); within 8% past it (measured −0.4…+7%). The classical
+/// dipole: −6.5% and +11% near, within ±9% past; single scattering from the profile instead of
+/// the lights: +22% and +16% near.
 #[test]
-fn the_slab_profile_deviates_from_volpath_as_measured() {
-    const MEASURED: [f64; 9] = [
-        0.1036, 0.1353, 0.0434, 0.0245, 0.0723, 0.0090, 0.0697, -0.0040, 0.0199,
-    ];
-    for ((lo, hi, dev, sigma), measured) in slab_deviations(DEFAULT).into_iter().zip(MEASURED) {
+fn the_slab_profile_stays_within_its_claimed_accuracy_of_volpath() {
+    const CLAIMED: [f64; 9] = [0.15, 0.15, 0.08, 0.08, 0.08, 0.08, 0.08, 0.08, 0.08];
+    for ((lo, hi, dev, sigma), claimed) in slab_deviations(DEFAULT).into_iter().zip(CLAIMED) {
         assert!(
-            (dev - measured).abs() < 4.0 * sigma,
-            "r ∈ [{lo}, {hi}): deviation {dev:+.4}, measured {measured:+.4} (4σ {:.4})",
+            dev.abs() < claimed + 4.0 * sigma,
+            "r ∈ [{lo}, {hi}): deviation {dev:+.4} from volpath, more than the claimed {claimed:.2} (+ 4σ {:.4})",
             4.0 * sigma
         );
     }

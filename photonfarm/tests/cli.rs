@@ -51,6 +51,28 @@ fn render_writes_exr_png_and_stats() {
     }
     assert_eq!(stats["rejected_samples"], 0);
     assert_eq!(stats["photons"]["caustic_stored"], 2000);
+    // The image is the scene's: its mean against Mitsuba's (128², 16384 spp, the mean does not
+    // depend on the resolution) within 10% per channel (measured 1.5%; direct light alone is
+    // more than 20% off), and the stats' mean is the file's.
+    let m = photonfarm_core::image_io::mean(&px);
+    let reference = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../core/tests/data/cornell-spheres/mitsuba-128.exr");
+    let (_, _, ref_px) = photonfarm_core::image_io::read_exr(&reference).unwrap();
+    let r = photonfarm_core::image_io::mean(&ref_px);
+    for c in 0..3 {
+        assert!(
+            (m[c] / r[c] - 1.0).abs() < 0.1,
+            "channel {c}: mean {} vs Mitsuba's {}",
+            m[c],
+            r[c]
+        );
+        let said = stats["mean_rgb"][c].as_f64().unwrap();
+        assert!(
+            (said - m[c]).abs() <= 1e-6 * m[c],
+            "stats mean {said} vs {}",
+            m[c]
+        );
+    }
     let summary = String::from_utf8_lossy(&out.stdout);
     assert!(
         summary.contains("effect") && summary.contains("caustic map"),

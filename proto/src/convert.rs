@@ -319,13 +319,5 @@ pub fn job_from_bundle(
     let b = SceneBundle::decode(bytes, limits).map_err(|e| e.to_string())?;
     let desc =
         photonfarm_core::scene::parse(&b.scene_json, &b.scene_name).map_err(|e| e.to_string())?;
-    let scene =
-        photonfarm_core::scene::build(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
-    let settings = photonfarm_core::integrators::RenderSettings::from_desc(
-        &desc.render,
-        &scene,
-        &b.scene_name,
-    )
-    .map_err(|e| e.to_string())?;
-    Ok((scene, settings))
+    photonfarm_core::integrators::job(&desc, &b.scene_name, &b).map_err(|e| e.to_string())
 }

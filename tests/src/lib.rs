@@ -1,9 +1,9 @@
 //! Helpers shared by the end-to-end tests: scenes, the single-process reference render,
 //! temporary folders.
 
-use photonfarm_core::integrators::{render_progressive, render_scene, RenderSettings};
+use photonfarm_core::integrators::{render_progressive, render_scene};
 use photonfarm_core::scene::format::{IntegratorDesc, ParamsMut, PmDesc, SceneDesc};
-use photonfarm_core::scene::{build, parse, Scene};
+use photonfarm_core::scene::parse;
 use photonfarm_core::Rgb;
 use photonfarm_proto::convert::SceneBundle;
 use std::path::{Path, PathBuf};
@@ -45,8 +45,7 @@ pub fn bundle_in(desc: &SceneDesc, dir: &Path) -> SceneBundle {
 /// The single-process render of exactly what the farm receives (the bundle's JSON).
 pub fn reference_render(b: &SceneBundle) -> (u32, u32, Vec<Rgb>) {
     let desc = parse(&b.scene_json, &b.scene_name).unwrap();
-    let scene: Scene = build(&desc, &b.scene_name, b).unwrap();
-    let settings = RenderSettings::from_desc(&desc.render, &scene, &b.scene_name).unwrap();
+    let (scene, settings) = photonfarm_core::integrators::job(&desc, &b.scene_name, b).unwrap();
     let (out, _) = render_scene(&scene, &settings);
     (scene.camera.width, scene.camera.height, out.film.pixels())
 }
@@ -69,8 +68,7 @@ pub fn decode_exr(bytes: &[u8], dir: &Path) -> (u32, u32, Vec<Rgb>) {
 /// `photonfarm render --iterations N` makes).
 pub fn reference_iterations(b: &SceneBundle, iterations: u32) -> (u32, u32, Vec<Rgb>) {
     let desc = parse(&b.scene_json, &b.scene_name).unwrap();
-    let scene: Scene = build(&desc, &b.scene_name, b).unwrap();
-    let settings = RenderSettings::from_desc(&desc.render, &scene, &b.scene_name).unwrap();
+    let (scene, settings) = photonfarm_core::integrators::job(&desc, &b.scene_name, b).unwrap();
     let p = render_progressive(&scene, &settings, &|done, _| done >= iterations);
     assert_eq!(p.iterations, iterations);
     (

@@ -133,6 +133,17 @@ async fn time_budget_stops_after_the_iteration_that_crosses_it() {
     assert_eq!(end.seconds_left, 0.0);
     let n = end.iterations_done;
     assert!(n >= 2, "only {n} iterations in 1.5 s");
+    // It stops after the iteration that crosses the budget: the job's own clock ends past 1.5 s
+    // by less than one iteration and the next one's pipelined light pass (two mean iterations),
+    // plus scheduling slack. A runner that ignored the budget, or checked it late, overshoots.
+    let phases: serde_json::Value = serde_json::from_str(&end.phase_seconds_json).unwrap();
+    let total = phases["total"].as_f64().expect("the job's total seconds");
+    let per_iteration = total / n as f64;
+    let overshoot = total - 1.5;
+    assert!(
+        (0.0..=2.0 * per_iteration + 0.25).contains(&overshoot),
+        "{n} iterations in {total:.3} s: {overshoot:.3} s past the budget, {per_iteration:.3} s per iteration"
+    );
     let got = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
     assert!(got == reference_iterations(&b, n), "{n} iterations differ");
     // Both budgets at once is a client error.

@@ -4,9 +4,23 @@
 use super::registry::PixelContext;
 use super::{prepare, PrepareReport, Prepared, RenderSettings};
 use crate::film::{tiles, Film, Tile, TileRect, TileStats};
-use crate::scene::Scene;
+use crate::scene::format::SceneDesc;
+use crate::scene::{AssetSource, Scene, SceneError};
 use rayon::prelude::*;
 use std::time::Instant;
+
+/// Steps 1 and 2 for every caller (the CLI's render and sweep, the worker, the coordinator,
+/// the tests): a scene description built into the render-ready scene and its `render`
+/// section resolved into settings.
+pub fn job(
+    desc: &SceneDesc,
+    file: &str,
+    assets: &dyn AssetSource,
+) -> Result<(Scene, RenderSettings), SceneError> {
+    let scene = crate::scene::build(desc, file, assets)?;
+    let settings = RenderSettings::from_desc(&desc.render, &scene, file)?;
+    Ok((scene, settings))
+}
 
 /// Step 3: one tile, a pure function of (scene, prepared, rect). Pixel (x, y)'s sample s
 /// draws from [`Rng::camera`](crate::rng::Rng::camera) of (sampler, seed, iteration,

@@ -28,8 +28,8 @@ pub mod subsurface;
 pub mod vcm;
 
 pub use driver::{
-    accumulate, add_iterations, iteration_film, render_image, render_progressive, render_scene,
-    render_tile, Progressive, RenderOutput,
+    accumulate, add_iterations, iteration_film, job, render_image, render_progressive,
+    render_scene, render_tile, Progressive, RenderOutput,
 };
 pub use prepared::{prepare, PrepareReport, Prepared, PreparedError};
 pub use registry::{Integrator, IterationData, PixelContext, Registration};

@@ -225,19 +225,12 @@ impl Scene {
         self.light_distr.total()
     }
 
-    /// Reads, parses and validates a scene file; assets resolve next to it.
+    /// Reads, parses and validates a scene file of any format [`load_file`] reads; assets
+    /// resolve next to it.
     pub fn load(path: &Path) -> Result<Scene, SceneError> {
-        let name = path.display().to_string();
-        let src = std::fs::read_to_string(path).map_err(|e| SceneError {
-            file: name.clone(),
-            line: None,
-            column: None,
-            field: String::new(),
-            message: format!("cannot read scene file: {e}"),
-        })?;
-        let desc = parse(&src, &name)?;
+        let desc = load_file(path)?.desc;
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        build(&desc, &name, &DirAssets(dir))
+        build(&desc, &path.display().to_string(), &DirAssets(dir))
     }
 }
 

@@ -257,41 +257,16 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
             return Err("the face element has no vertex_indices list".into());
         }
         let mut values = vec![0.0f64; e.properties.len()];
-        let mut corners: Vec<u32> = Vec::new();
         for item in 0..e.count {
             let at = |what: String| format!("{} {item}: {what}", e.name);
             for (k, p) in e.properties.iter().enumerate() {
                 match p.list {
                     None => values[k] = body.read(p.item).map_err(at)?,
                     Some(count_type) => {
-                        let n = body.read(count_type).map_err(at)?;
-                        if !(0.0..=1e6).contains(&n) || n.fract() != 0.0 {
-                            return Err(at(format!("list length {n} is not a count")));
-                        }
                         let keep = face_list == Some(Some(k));
-                        if keep {
-                            corners.clear();
-                        }
-                        for _ in 0..n as usize {
-                            let v = body.read(p.item).map_err(at)?;
-                            if keep {
-                                if !(0.0..mesh.positions.len() as f64).contains(&v)
-                                    || v.fract() != 0.0
-                                {
-                                    return Err(at(format!(
-                                        "vertex index {v} is not one of the {} vertices",
-                                        mesh.positions.len()
-                                    )));
-                                }
-                                corners.push(v as u32);
-                            }
-                        }
-                        if keep {
-                            for j in 1..corners.len().saturating_sub(1) {
-                                mesh.triangles
-                                    .push([corners[0], corners[j], corners[j + 1]]);
-                            }
-                        }
+                        let vertices = mesh.positions.len();
+                        let list = read_list(&mut body, count_type, p.item, keep, vertices);
+                        mesh.triangles.extend(list.map_err(at)?);
                     }
                 }
             }
@@ -320,6 +295,36 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
         mesh.uvs = Some(uvs);
     }
     Ok(mesh)
+}
+
+/// One list property: its count, then its items; when `keep` (the face's vertex indices),
+/// the polygon fanned into triangles, every index checked against the `vertices` read so far.
+fn read_list(
+    body: &mut Body,
+    count_type: Scalar,
+    item: Scalar,
+    keep: bool,
+    vertices: usize,
+) -> Result<Vec<[u32; 3]>, String> {
+    let n = body.read(count_type)?;
+    if !(0.0..=1e6).contains(&n) || n.fract() != 0.0 {
+        return Err(format!("list length {n} is not a count"));
+    }
+    let mut corners = Vec::new();
+    for _ in 0..n as usize {
+        let v = body.read(item)?;
+        if keep {
+            if !(0.0..vertices as f64).contains(&v) || v.fract() != 0.0 {
+                return Err(format!(
+                    "vertex index {v} is not one of the {vertices} vertices"
+                ));
+            }
+            corners.push(v as u32);
+        }
+    }
+    Ok((1..corners.len().saturating_sub(1))
+        .map(|j| [corners[0], corners[j], corners[j + 1]])
+        .collect())
 }
 
 #[cfg(test)]

@@ -183,12 +183,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
     }
     let dir = args.scene.parent().map(PathBuf::from).unwrap_or_default();
     let file = args.scene.display().to_string();
-    let (scene, settings) = pool.install(|| -> Result<_> {
-        let scene =
-            photonfarm_core::scene::build(&desc, &file, &photonfarm_core::scene::DirAssets(dir))?;
-        let settings = RenderSettings::from_desc(&desc.render, &scene, &file)?;
-        Ok((scene, settings))
-    })?;
+    let assets = photonfarm_core::scene::DirAssets(dir);
+    let (scene, settings) =
+        pool.install(|| photonfarm_core::integrators::job(&desc, &file, &assets))?;
     let scene_load_seconds = t0.elapsed().as_secs_f64();
     let iterates = desc.render.integrator.iterates();
     let local = pool.install(|| render_locally(&args, &scene, settings, iterates, t0));

@@ -34,8 +34,8 @@ pub(super) fn render_config(
     dir: &Path,
 ) -> Result<Timed> {
     let t0 = Instant::now();
-    let scene = build(d, name, &DirAssets(dir.to_path_buf()))?;
-    let settings = RenderSettings::from_desc(&d.render, &scene, name)?;
+    let (scene, settings) =
+        photonfarm_core::integrators::job(d, name, &DirAssets(dir.to_path_buf()))?;
     let (prepared, report) = prepare(&scene, &settings, 0);
     let pm_report = report.get::<photonfarm_core::integrators::pm::PmReport>();
     let ic_records = pm_report

@@ -124,61 +124,73 @@ pub(super) fn light(
             map,
             scale,
             transform: t,
-        } => {
-            let f = format!("{f}.environment");
-            let scale = ctx.colour(&format!("{f}.scale"), *scale)?;
-            let m = Mat3::from_mat4(transform(ctx, &format!("{f}.transform"), t)?);
-            // Only a rotation turns a sky: its columns must be orthonormal and right-handed.
-            let err = (m.transpose() * m - Mat3::IDENTITY)
-                .to_cols_array()
+        } => environment(ctx, f, (radiance, map, scale, t), (center, radius), assets)?,
+    })
+}
+
+/// An environment light: a constant radiance or an image, turned by a rotation only.
+fn environment(
+    ctx: &Ctx,
+    f: &str,
+    (radiance, map, scale, t): (
+        &Option<Vec3>,
+        &Option<String>,
+        &Vec3,
+        &Option<TransformDesc>,
+    ),
+    (center, radius): (Vec3, f32),
+    assets: &dyn AssetSource,
+) -> Result<Light, SceneError> {
+    let f = format!("{f}.environment");
+    let scale = ctx.colour(&format!("{f}.scale"), *scale)?;
+    let m = Mat3::from_mat4(transform(ctx, &format!("{f}.transform"), t)?);
+    // Only a rotation turns a sky: its columns must be orthonormal and right-handed.
+    let err = (m.transpose() * m - Mat3::IDENTITY)
+        .to_cols_array()
+        .iter()
+        .fold(0.0f32, |a, x| a.max(x.abs()));
+    if err > 1e-3 || m.determinant() < 0.0 {
+        return Err(ctx.err(
+            format!("{f}.transform"),
+            "an environment can only be rotated (no scale, shear or mirror)",
+        ));
+    }
+    let env = match (radiance, map) {
+        (Some(r), None) => EnvMap::constant(ctx.colour(&format!("{f}.radiance"), *r)? * scale),
+        (None, Some(file)) => {
+            let field = format!("{f}.map");
+            let bytes = assets.read(file).map_err(|e| ctx.err(&field, e))?;
+            let (w, h, texels) = crate::image_io::decode_linear(&bytes)
+                .map_err(|e| ctx.err(&field, format!("{file}: {e}")))?;
+            if let Some(k) = texels
                 .iter()
-                .fold(0.0f32, |a, x| a.max(x.abs()));
-            if err > 1e-3 || m.determinant() < 0.0 {
+                .position(|t| !t.is_finite() || t.min_element() < 0.0)
+            {
                 return Err(ctx.err(
-                    format!("{f}.transform"),
-                    "an environment can only be rotated (no scale, shear or mirror)",
+                    &field,
+                    format!(
+                        "{file}: texel ({}, {}) is {} (must be finite and ≥ 0)",
+                        k % w as usize,
+                        k / w as usize,
+                        texels[k]
+                    ),
                 ));
             }
-            let env = match (radiance, map) {
-                (Some(r), None) => {
-                    EnvMap::constant(ctx.colour(&format!("{f}.radiance"), *r)? * scale)
-                }
-                (None, Some(file)) => {
-                    let field = format!("{f}.map");
-                    let bytes = assets.read(file).map_err(|e| ctx.err(&field, e))?;
-                    let (w, h, texels) = crate::image_io::decode_linear(&bytes)
-                        .map_err(|e| ctx.err(&field, format!("{file}: {e}")))?;
-                    if let Some(k) = texels
-                        .iter()
-                        .position(|t| !t.is_finite() || t.min_element() < 0.0)
-                    {
-                        return Err(ctx.err(
-                            &field,
-                            format!(
-                                "{file}: texel ({}, {}) is {} (must be finite and ≥ 0)",
-                                k % w as usize,
-                                k / w as usize,
-                                texels[k]
-                            ),
-                        ));
-                    }
-                    if w == 0 || h == 0 {
-                        return Err(ctx.err(&field, format!("{file}: the image is empty")));
-                    }
-                    EnvMap::image(w as usize, h as usize, texels, scale, m)
-                }
-                _ => {
-                    return Err(ctx.err(
-                        &f,
-                        "give exactly one of `radiance` (constant) and `map` (an image file)",
-                    ))
-                }
-            };
-            Light::Environment {
-                map: std::sync::Arc::new(env),
-                center,
-                radius,
+            if w == 0 || h == 0 {
+                return Err(ctx.err(&field, format!("{file}: the image is empty")));
             }
+            EnvMap::image(w as usize, h as usize, texels, scale, m)
         }
+        _ => {
+            return Err(ctx.err(
+                &f,
+                "give exactly one of `radiance` (constant) and `map` (an image file)",
+            ))
+        }
+    };
+    Ok(Light::Environment {
+        map: std::sync::Arc::new(env),
+        center,
+        radius,
     })
 }

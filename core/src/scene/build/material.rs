@@ -136,48 +136,7 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             let ior = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
             let rough = alpha("subsurface.roughness", *roughness)?;
             let rough = if *roughness == 0.0 { 0.0 } else { rough };
-            // Measured media are given by σs′ alone: isotropic (g = 0, σs = σs′), as Jensen
-            // et al. and Mitsuba take them.
-            let (sa, ss, g) = match (medium, sigma_a, sigma_s) {
-                (Some(name), None, None) => {
-                    let (ssp, sa) =
-                        crate::materials::subsurface::measured(name).ok_or_else(|| {
-                            ctx.err(
-                                format!("{f}.medium"),
-                                format!(
-                                    "unknown medium `{name}` (known: {})",
-                                    crate::materials::subsurface::MEASURED.join(", ")
-                                ),
-                            )
-                        })?;
-                    let mm = ctx.positive(&format!("{f}.scale"), scale.unwrap_or(1.0), "scale")?;
-                    (sa / mm, ssp / mm, 0.0)
-                }
-                (None, Some(sa), Some(ss)) => {
-                    if scale.is_some() {
-                        return Err(ctx.err(
-                            format!("{f}.scale"),
-                            "`scale` (scene units per millimetre) is for a named `medium`",
-                        ));
-                    }
-                    if !(-1.0 < *g && *g < 1.0) {
-                        return Err(
-                            ctx.err(format!("{f}.g"), format!("g must be in (−1, 1) (got {g})"))
-                        );
-                    }
-                    (
-                        ctx.colour(&format!("{f}.sigma_a"), *sa)?,
-                        ctx.colour(&format!("{f}.sigma_s"), *ss)?,
-                        *g,
-                    )
-                }
-                _ => {
-                    return Err(ctx.err(
-                        &f,
-                        "give either `medium` (a measured one) or both `sigma_a` and `sigma_s`",
-                    ))
-                }
-            };
+            let (sa, ss, g) = subsurface_medium(ctx, &f, medium, *sigma_a, *sigma_s, *g, *scale)?;
             let ssp = ss * (1.0 - g);
             if (sa + ssp).min_element() <= 0.0 || !(sa + ssp).is_finite() {
                 return Err(ctx.err(
@@ -195,26 +154,82 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
                 *single_scattering,
             )))
         }
-        MaterialDesc::Phong { kd, ks, exponent } => {
-            let kd = ctx.reflectance(&format!("{field}.phong.kd"), *kd)?;
-            let ks = ctx.reflectance(&format!("{field}.phong.ks"), *ks)?;
-            if (kd + ks).max_element() > 1.0 {
+        MaterialDesc::Phong { kd, ks, exponent } => phong(ctx, field, *kd, *ks, *exponent)?,
+    })
+}
+
+/// A translucent material's medium: σa, σs and g, from a measured medium's name (σs′ alone,
+/// isotropic, as Jensen et al. and Mitsuba take them; `scale` scene units per millimetre) or
+/// given directly.
+fn subsurface_medium(
+    ctx: &Ctx,
+    f: &str,
+    medium: &Option<String>,
+    sigma_a: Option<Vec3>,
+    sigma_s: Option<Vec3>,
+    g: f32,
+    scale: Option<f32>,
+) -> Result<(Vec3, Vec3, f32), SceneError> {
+    Ok(match (medium, sigma_a, sigma_s) {
+        (Some(name), None, None) => {
+            let (ssp, sa) = crate::materials::subsurface::measured(name).ok_or_else(|| {
+                ctx.err(
+                    format!("{f}.medium"),
+                    format!(
+                        "unknown medium `{name}` (known: {})",
+                        crate::materials::subsurface::MEASURED.join(", ")
+                    ),
+                )
+            })?;
+            let mm = ctx.positive(&format!("{f}.scale"), scale.unwrap_or(1.0), "scale")?;
+            (sa / mm, ssp / mm, 0.0)
+        }
+        (None, Some(sa), Some(ss)) => {
+            if scale.is_some() {
                 return Err(ctx.err(
-                    format!("{field}.phong"),
-                    "kd + ks exceeds 1 (the lobe would create energy)",
+                    format!("{f}.scale"),
+                    "`scale` (scene units per millimetre) is for a named `medium`",
                 ));
             }
-            if !(exponent.is_finite() && *exponent >= 0.0) {
-                return Err(ctx.err(
-                    format!("{field}.phong.exponent"),
-                    format!("exponent must be ≥ 0 (got {exponent})"),
-                ));
+            if !(-1.0 < g && g < 1.0) {
+                return Err(ctx.err(format!("{f}.g"), format!("g must be in (−1, 1) (got {g})")));
             }
-            Material::Phong(Phong {
-                kd,
-                ks,
-                exponent: *exponent,
-            })
+            (
+                ctx.colour(&format!("{f}.sigma_a"), sa)?,
+                ctx.colour(&format!("{f}.sigma_s"), ss)?,
+                g,
+            )
+        }
+        _ => {
+            return Err(ctx.err(
+                f,
+                "give either `medium` (a measured one) or both `sigma_a` and `sigma_s`",
+            ))
         }
     })
+}
+
+/// A modified-Phong material: kd + ks ≤ 1 (energy) and a finite exponent ≥ 0.
+fn phong(
+    ctx: &Ctx,
+    field: &str,
+    kd: Vec3,
+    ks: Vec3,
+    exponent: f32,
+) -> Result<Material, SceneError> {
+    let kd = ctx.reflectance(&format!("{field}.phong.kd"), kd)?;
+    let ks = ctx.reflectance(&format!("{field}.phong.ks"), ks)?;
+    if (kd + ks).max_element() > 1.0 {
+        return Err(ctx.err(
+            format!("{field}.phong"),
+            "kd + ks exceeds 1 (the lobe would create energy)",
+        ));
+    }
+    if !(exponent.is_finite() && exponent >= 0.0) {
+        return Err(ctx.err(
+            format!("{field}.phong.exponent"),
+            format!("exponent must be ≥ 0 (got {exponent})"),
+        ));
+    }
+    Ok(Material::Phong(Phong { kd, ks, exponent }))
 }

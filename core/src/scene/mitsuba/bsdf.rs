@@ -12,19 +12,7 @@ impl Importer {
     ) -> R<(String, bool)> {
         let kind = self.need(file, doc, node, "type")?;
         if kind == "twosided" {
-            let inner: Vec<Node> = node
-                .children()
-                .filter(|c| c.is_element() && matches!(c.tag_name().name(), "bsdf" | "ref"))
-                .collect();
-            let [inner] = inner[..] else {
-                return Err(self.err(file, doc, node, "twosided needs exactly one nested BSDF (two different sides are not supported)"));
-            };
-            let (name, _) = if inner.tag_name().name() == "ref" {
-                self.reference(file, doc, inner)?
-            } else {
-                self.bsdf(file, doc, inner)?
-            };
-            return Ok((name, true));
+            return self.twosided(file, doc, node);
         }
         let p = self.props(file, doc, node)?;
         let colour = |p: &Props, im: &mut Importer, name: &str, default: f32| -> R<Vec3> {
@@ -32,12 +20,7 @@ impl Importer {
                 .unwrap_or(Vec3::splat(default)))
         };
         let ior = |p: &Props, im: &mut Importer, name: &str, default: f32| -> R<f32> {
-            match p.get(name) {
-                None => Ok(default),
-                Some(Value::Float(x)) => Ok(*x),
-                Some(Value::Str(s)) => named_ior(s).ok_or_else(|| im.err(file, doc, node, format!("`{name}`: unknown material `{s}` (a number, or one of vacuum, air, water, acrylic glass, bk7, polypropylene, diamond)"))),
-                Some(_) => Err(im.err(file, doc, node, format!("`{name}` must be a float or a material name"))),
-            }
+            im.ior(file, doc, node, p, name, default)
         };
         let (material, used): (MaterialDesc, &[&str]) = match kind.as_str() {
             "diffuse" => (
@@ -53,16 +36,23 @@ impl Importer {
                 },
                 &["reflectance"],
             ),
-            "dielectric" => {
+            "dielectric" | "thindielectric" => {
                 let int = ior(&p, self, "int_ior", 1.5046)?;
                 let ext = ior(&p, self, "ext_ior", 1.000277)?;
                 let r = colour(&p, self, "specular_reflectance", 1.0)?;
                 let t = colour(&p, self, "specular_transmittance", 1.0)?;
+                let thin = kind == "thindielectric";
                 if r != t {
-                    self.warn(file, doc, node, "photonfarm's dielectric tints reflection and transmission alike; specular_transmittance used for both");
+                    let what = if thin { "thin dielectric" } else { "dielectric" };
+                    self.warn(file, doc, node, &format!("photonfarm's {what} tints reflection and transmission alike; specular_transmittance used for both"));
                 }
+                let (ior, tint) = (int / ext, t);
                 (
-                    MaterialDesc::Dielectric { ior: int / ext, tint: t },
+                    if thin {
+                        MaterialDesc::ThinDielectric { ior, tint }
+                    } else {
+                        MaterialDesc::Dielectric { ior, tint }
+                    },
                     &["int_ior", "ext_ior", "specular_reflectance", "specular_transmittance"],
                 )
             }
@@ -104,31 +94,70 @@ impl Importer {
                     &["int_ior", "ext_ior", "diffuse_reflectance", "specular_reflectance", "alpha", "distribution", "nonlinear", "sample_visible"],
                 )
             }
-            "thindielectric" => {
-                let int = ior(&p, self, "int_ior", 1.5046)?;
-                let ext = ior(&p, self, "ext_ior", 1.000277)?;
-                let r = colour(&p, self, "specular_reflectance", 1.0)?;
-                let t = colour(&p, self, "specular_transmittance", 1.0)?;
-                if r != t {
-                    self.warn(file, doc, node, "photonfarm's thin dielectric tints reflection and transmission alike; specular_transmittance used for both");
-                }
-                (
-                    MaterialDesc::ThinDielectric { ior: int / ext, tint: t },
-                    &["int_ior", "ext_ior", "specular_reflectance", "specular_transmittance"],
-                )
-            }
             "mask" => return Err(self.err(file, doc, node, "mask (alpha cut-outs) is not supported: remove the mask or cut the geometry")),
             other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, conductor, roughconductor, plastic, roughplastic, twosided)"))),
         };
         p.warn_unused(self, file, doc, used);
+        Ok((self.add_material(file, doc, node, &kind, material)?, false))
+    }
+
+    /// Adds a material under its element's id (or its kind), numbered to stay unique.
+    fn add_material(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        kind: &str,
+        material: MaterialDesc,
+    ) -> R<String> {
+        let id = self.attr(file, doc, node, "id")?;
         let name = format!(
             "{}{}",
-            self.attr(file, doc, node, "id")?
-                .unwrap_or_else(|| kind.clone()),
+            id.as_deref().unwrap_or(kind),
             self.desc.materials.len()
         );
         self.desc.materials.insert(name.clone(), material);
-        Ok((name, false))
+        Ok(name)
+    }
+
+    /// An index of refraction: a number, or one of Mitsuba's named materials.
+    fn ior(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        p: &Props,
+        name: &str,
+        default: f32,
+    ) -> R<f32> {
+        match p.get(name) {
+            None => Ok(default),
+            Some(Value::Float(x)) => Ok(*x),
+            Some(Value::Str(s)) => named_ior(s).ok_or_else(|| self.err(file, doc, node, format!("`{name}`: unknown material `{s}` (a number, or one of vacuum, air, water, acrylic glass, bk7, polypropylene, diamond)"))),
+            Some(_) => Err(self.err(file, doc, node, format!("`{name}` must be a float or a material name"))),
+        }
+    }
+
+    /// `twosided`: its one nested BSDF (or reference), seen from both sides.
+    fn twosided(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<(String, bool)> {
+        let inner: Vec<Node> = node
+            .children()
+            .filter(|c| c.is_element() && matches!(c.tag_name().name(), "bsdf" | "ref"))
+            .collect();
+        let [inner] = inner[..] else {
+            return Err(self.err(
+                file,
+                doc,
+                node,
+                "twosided needs exactly one nested BSDF (two different sides are not supported)",
+            ));
+        };
+        let (name, _) = if inner.tag_name().name() == "ref" {
+            self.reference(file, doc, inner)?
+        } else {
+            self.bsdf(file, doc, inner)?
+        };
+        Ok((name, true))
     }
 
     pub(super) fn reference(

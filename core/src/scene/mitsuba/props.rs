@@ -130,117 +130,124 @@ impl Importer {
         Ok(Vec3::new(c("x")?, c("y")?, c("z")?))
     }
 
-    /// A `<transform>`: its operations applied in order (each after the previous).
-    pub(super) fn transform(&self, file: &str, doc: &roxmltree::Document, node: Node) -> R<Mat4> {
-        let mut m = Mat4::IDENTITY;
-        for op in node.children().filter(Node::is_element) {
-            let t = match op.tag_name().name() {
-                "translate" => Mat4::from_translation(self.xyz(file, doc, op)?),
-                "scale" => {
-                    let v = if op.attribute("value").is_some() {
-                        self.triple(file, doc, op, "value", true)?
-                    } else {
-                        let c = |a: &str| -> R<f32> {
-                            match self.attr(file, doc, op, a)? {
-                                None => Ok(1.0),
-                                Some(s) => s
-                                    .trim()
-                                    .parse::<f32>()
-                                    .ok()
-                                    .filter(|x| x.is_finite())
-                                    .ok_or_else(|| {
-                                        self.err(
-                                            file,
-                                            doc,
-                                            op,
-                                            format!("`{a}=\"{s}\"` is not a number"),
-                                        )
-                                    }),
-                            }
-                        };
-                        Vec3::new(c("x")?, c("y")?, c("z")?)
-                    };
-                    Mat4::from_scale(v)
-                }
-                "rotate" => {
-                    let axis = if op.attribute("value").is_some() {
-                        self.triple(file, doc, op, "value", false)?
-                    } else {
-                        self.xyz(file, doc, op)?
-                    };
-                    let angle = match self.attr(file, doc, op, "angle")? {
-                        Some(s) => s.trim().parse::<f32>().map_err(|_| {
-                            self.err(file, doc, op, format!("angle `{s}` is not a number"))
-                        })?,
-                        None => return Err(self.err(file, doc, op, "needs an `angle` in degrees")),
-                    };
-                    let axis = axis.normalize_or_zero();
-                    if axis == Vec3::ZERO {
-                        return Err(self.err(file, doc, op, "the rotation axis is zero"));
-                    }
-                    Mat4::from_axis_angle(axis, angle.to_radians())
-                }
-                "matrix" => {
-                    let s = self.need(file, doc, op, "value")?;
-                    let nums: Vec<f32> = s
-                        .split(|c: char| c == ',' || c.is_whitespace())
-                        .filter(|t| !t.is_empty())
-                        .map(str::parse::<f32>)
-                        .collect::<Result<_, _>>()
-                        .map_err(|_| {
-                            self.err(file, doc, op, "the matrix has a value that is not a number")
-                        })?;
-                    match nums.len() {
-                        16 => Mat4::from_cols_slice(&nums).transpose(),
-                        9 => Mat4::from_mat3(Mat3::from_cols_slice(&nums).transpose()),
-                        n => {
-                            return Err(self.err(
-                                file,
-                                doc,
-                                op,
-                                format!("a matrix has 16 (or 9) numbers, not {n}"),
-                            ))
+    /// `<lookat origin target up>`: Mitsuba's camera frame (+z along the view, +x to the left).
+    fn lookat(&self, file: &str, doc: &roxmltree::Document, op: Node) -> R<Mat4> {
+        let origin = self.triple(file, doc, op, "origin", false)?;
+        let target = self.triple(file, doc, op, "target", false)?;
+        let up = if op.attribute("up").is_some() {
+            self.triple(file, doc, op, "up", false)?
+        } else {
+            Vec3::Y
+        };
+        let dir = (target - origin).normalize_or_zero();
+        let left = up.cross(dir).normalize_or_zero();
+        if dir == Vec3::ZERO || left == Vec3::ZERO {
+            return Err(self.err(
+                file,
+                doc,
+                op,
+                "lookat: target equals origin, or up is parallel to the view",
+            ));
+        }
+        let new_up = dir.cross(left);
+        Ok(Mat4::from_cols(
+            left.extend(0.0),
+            new_up.extend(0.0),
+            dir.extend(0.0),
+            origin.extend(1.0),
+        ))
+    }
+
+    /// One operation of a `<transform>` as a matrix.
+    fn transform_op(&self, file: &str, doc: &roxmltree::Document, op: Node) -> R<Mat4> {
+        Ok(match op.tag_name().name() {
+            "translate" => Mat4::from_translation(self.xyz(file, doc, op)?),
+            "scale" => {
+                let v = if op.attribute("value").is_some() {
+                    self.triple(file, doc, op, "value", true)?
+                } else {
+                    let c = |a: &str| -> R<f32> {
+                        match self.attr(file, doc, op, a)? {
+                            None => Ok(1.0),
+                            Some(s) => s
+                                .trim()
+                                .parse::<f32>()
+                                .ok()
+                                .filter(|x| x.is_finite())
+                                .ok_or_else(|| {
+                                    self.err(
+                                        file,
+                                        doc,
+                                        op,
+                                        format!("`{a}=\"{s}\"` is not a number"),
+                                    )
+                                }),
                         }
-                    }
-                }
-                "lookat" => {
-                    let origin = self.triple(file, doc, op, "origin", false)?;
-                    let target = self.triple(file, doc, op, "target", false)?;
-                    let up = if op.attribute("up").is_some() {
-                        self.triple(file, doc, op, "up", false)?
-                    } else {
-                        Vec3::Y
                     };
-                    let dir = (target - origin).normalize_or_zero();
-                    let left = up.cross(dir).normalize_or_zero();
-                    if dir == Vec3::ZERO || left == Vec3::ZERO {
+                    Vec3::new(c("x")?, c("y")?, c("z")?)
+                };
+                Mat4::from_scale(v)
+            }
+            "rotate" => {
+                let axis = if op.attribute("value").is_some() {
+                    self.triple(file, doc, op, "value", false)?
+                } else {
+                    self.xyz(file, doc, op)?
+                };
+                let angle = match self.attr(file, doc, op, "angle")? {
+                    Some(s) => s.trim().parse::<f32>().map_err(|_| {
+                        self.err(file, doc, op, format!("angle `{s}` is not a number"))
+                    })?,
+                    None => return Err(self.err(file, doc, op, "needs an `angle` in degrees")),
+                };
+                let axis = axis.normalize_or_zero();
+                if axis == Vec3::ZERO {
+                    return Err(self.err(file, doc, op, "the rotation axis is zero"));
+                }
+                Mat4::from_axis_angle(axis, angle.to_radians())
+            }
+            "matrix" => {
+                let s = self.need(file, doc, op, "value")?;
+                let nums: Vec<f32> = s
+                    .split(|c: char| c == ',' || c.is_whitespace())
+                    .filter(|t| !t.is_empty())
+                    .map(str::parse::<f32>)
+                    .collect::<Result<_, _>>()
+                    .map_err(|_| {
+                        self.err(file, doc, op, "the matrix has a value that is not a number")
+                    })?;
+                match nums.len() {
+                    16 => Mat4::from_cols_slice(&nums).transpose(),
+                    9 => Mat4::from_mat3(Mat3::from_cols_slice(&nums).transpose()),
+                    n => {
                         return Err(self.err(
                             file,
                             doc,
                             op,
-                            "lookat: target equals origin, or up is parallel to the view",
-                        ));
+                            format!("a matrix has 16 (or 9) numbers, not {n}"),
+                        ))
                     }
-                    let new_up = dir.cross(left);
-                    Mat4::from_cols(
-                        left.extend(0.0),
-                        new_up.extend(0.0),
-                        dir.extend(0.0),
-                        origin.extend(1.0),
-                    )
                 }
-                other => {
-                    return Err(self.err(
-                        file,
-                        doc,
-                        op,
-                        format!(
+            }
+            "lookat" => self.lookat(file, doc, op)?,
+            other => {
+                return Err(self.err(
+                    file,
+                    doc,
+                    op,
+                    format!(
                         "<{other}> is not a transform (translate, rotate, scale, matrix, lookat)"
                     ),
-                    ))
-                }
-            };
-            m = t * m;
+                ))
+            }
+        })
+    }
+
+    /// A `<transform>`: its operations applied in order (each after the previous).
+    pub(super) fn transform(&self, file: &str, doc: &roxmltree::Document, node: Node) -> R<Mat4> {
+        let mut m = Mat4::IDENTITY;
+        for op in node.children().filter(Node::is_element) {
+            m = self.transform_op(file, doc, op)? * m;
         }
         if !m.is_finite() {
             return Err(self.err(file, doc, node, "the transform is not finite"));

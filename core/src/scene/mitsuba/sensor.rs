@@ -37,6 +37,60 @@ impl Importer {
             return Err(self.err(file, doc, node, "the sensor's to_world mirrors the image (e.g. <scale x=\"-1\"/>); photonfarm's camera cannot: remove the mirror"));
         }
         // The film first: the field of view's axis needs the aspect ratio.
+        let (width, height, spp) = self.film_and_sampler(file, doc, node)?;
+        let fov = p.float(self, file, doc, "fov")?.unwrap_or(90.0);
+        let axis = p.string("fov_axis").unwrap_or_else(|| "x".to_string());
+        let aspect = width as f32 / height as f32;
+        let Some(tan_v) = vertical_tan(fov, &axis, aspect) else {
+            return Err(self.err(
+                file,
+                doc,
+                node,
+                format!("fov_axis `{axis}` is not x, y, diagonal, smaller or larger"),
+            ));
+        };
+        let c = &mut self.desc.camera;
+        c.eye = eye;
+        c.target = eye + forward;
+        c.up = up;
+        c.fov_deg = 2.0 * tan_v.atan().to_degrees();
+        c.width = width;
+        c.height = height;
+        self.desc.render.spp = spp;
+        if kind == "thinlens" {
+            let r = p.float(self, file, doc, "aperture_radius")?.unwrap_or(0.0);
+            let f = p.float(self, file, doc, "focus_distance")?.unwrap_or(0.0);
+            let c = &mut self.desc.camera;
+            c.aperture_radius = r;
+            c.focus_distance = Some(f);
+        }
+        p.warn_unused(
+            self,
+            file,
+            doc,
+            &[
+                "to_world",
+                "fov",
+                "fov_axis",
+                "aperture_radius",
+                "focus_distance",
+                "near_clip",
+                "far_clip",
+                "film",
+                "sampler",
+            ],
+        );
+        Ok(())
+    }
+
+    /// The sensor's film (its size; the pixel filter is a 1-pixel box, with a warning
+    /// otherwise) and its sampler's sample count.
+    fn film_and_sampler(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+    ) -> R<(u32, u32, u32)> {
         let (mut width, mut height) = (768u32, 576u32);
         let mut spp = 4u32;
         if !node
@@ -84,68 +138,21 @@ impl Importer {
                 _ => {}
             }
         }
-        let fov = p.float(self, file, doc, "fov")?.unwrap_or(90.0);
-        let axis = p.string("fov_axis").unwrap_or_else(|| "x".to_string());
-        let aspect = width as f32 / height as f32;
-        let t = (fov.to_radians() * 0.5).tan();
-        let tan_v = match axis.as_str() {
-            "y" => t,
-            "x" => t / aspect,
-            "diagonal" => t / (1.0 + aspect * aspect).sqrt(),
-            "smaller" => {
-                if aspect >= 1.0 {
-                    t
-                } else {
-                    t / aspect
-                }
-            }
-            "larger" => {
-                if aspect >= 1.0 {
-                    t / aspect
-                } else {
-                    t
-                }
-            }
-            other => {
-                return Err(self.err(
-                    file,
-                    doc,
-                    node,
-                    format!("fov_axis `{other}` is not x, y, diagonal, smaller or larger"),
-                ))
-            }
-        };
-        let c = &mut self.desc.camera;
-        c.eye = eye;
-        c.target = eye + forward;
-        c.up = up;
-        c.fov_deg = 2.0 * tan_v.atan().to_degrees();
-        c.width = width;
-        c.height = height;
-        self.desc.render.spp = spp;
-        if kind == "thinlens" {
-            let r = p.float(self, file, doc, "aperture_radius")?.unwrap_or(0.0);
-            let f = p.float(self, file, doc, "focus_distance")?.unwrap_or(0.0);
-            let c = &mut self.desc.camera;
-            c.aperture_radius = r;
-            c.focus_distance = Some(f);
-        }
-        p.warn_unused(
-            self,
-            file,
-            doc,
-            &[
-                "to_world",
-                "fov",
-                "fov_axis",
-                "aperture_radius",
-                "focus_distance",
-                "near_clip",
-                "far_clip",
-                "film",
-                "sampler",
-            ],
-        );
-        Ok(())
+        Ok((width, height, spp))
     }
+}
+
+/// tan of half the vertical field of view, from Mitsuba's `fov` along `fov_axis`.
+fn vertical_tan(fov: f32, axis: &str, aspect: f32) -> Option<f32> {
+    let t = (fov.to_radians() * 0.5).tan();
+    Some(match axis {
+        "y" => t,
+        "x" => t / aspect,
+        "diagonal" => t / (1.0 + aspect * aspect).sqrt(),
+        "smaller" if aspect >= 1.0 => t,
+        "smaller" => t / aspect,
+        "larger" if aspect >= 1.0 => t / aspect,
+        "larger" => t,
+        _ => return None,
+    })
 }

@@ -7,7 +7,87 @@ impl Importer {
         let kind = self.need(file, doc, node, "type")?;
         let p = self.props(file, doc, node)?;
         let mut transform = p.transform("to_world");
-        let (shape, used): (ShapeDesc, &[&str]) = match kind.as_str() {
+        let (shape, used) = self.shape_desc(file, doc, node, &kind, &p)?;
+        if matches!(kind.as_str(), "rectangle" | "disk")
+            && p.bool(self, file, doc, "flip_normals")?.unwrap_or(false)
+        {
+            // A flipped one-sided surface faces −z: mirror it through its plane.
+            transform = Some(
+                transform.unwrap_or(Mat4::IDENTITY) * Mat4::from_scale(Vec3::new(1.0, 1.0, -1.0)),
+            );
+        }
+        p.warn_unused(self, file, doc, used);
+        let mut material = None;
+        let mut emission = None;
+        for child in node.children().filter(Node::is_element) {
+            match child.tag_name().name() {
+                "bsdf" => material = Some(self.bsdf(file, doc, child)?),
+                "ref" => material = Some(self.reference(file, doc, child)?),
+                "emitter" => {
+                    let ek = self.need(file, doc, child, "type")?;
+                    if ek != "area" {
+                        return Err(self.err(
+                            file,
+                            doc,
+                            child,
+                            format!("a shape's emitter must be `area`, not `{ek}`"),
+                        ));
+                    }
+                    let ep = self.props(file, doc, child)?;
+                    emission = Some(ep.colour(self, file, doc, "radiance")?.unwrap_or(Vec3::ONE));
+                    ep.warn_unused(self, file, doc, &["radiance"]);
+                }
+                _ => {}
+            }
+        }
+        if let Some((name, _)) = &material {
+            let textured = matches!(
+                self.desc.materials.get(name),
+                Some(MaterialDesc::Diffuse {
+                    albedo: crate::scene::format::Albedo::Texture(_)
+                })
+            );
+            if textured && !matches!(kind.as_str(), "obj" | "ply" | "rectangle") {
+                self.warn(file, doc, node, "this shape's texture coordinates differ from Mitsuba's (photonfarm matches them on obj and rectangle); the texture lands elsewhere");
+            }
+        }
+        let (material, two_sided) = match material {
+            Some(m) => m,
+            None => {
+                // Mitsuba's default BSDF: diffuse 0.5, but black on an emitter (measured: a
+                // light without a BSDF reflects nothing in Mitsuba 3.9).
+                let albedo = Vec3::splat(if emission.is_some() { 0.0 } else { 0.5 });
+                let name = format!("default{}", self.desc.materials.len());
+                self.desc.materials.insert(
+                    name.clone(),
+                    MaterialDesc::Diffuse {
+                        albedo: albedo.into(),
+                    },
+                );
+                (name, false)
+            }
+        };
+        self.desc.objects.push(ObjectDesc {
+            name: self.attr(file, doc, node, "id")?,
+            shape,
+            material,
+            emission,
+            two_sided,
+            transform: transform.map(matrix_desc),
+        });
+        Ok(())
+    }
+
+    /// A shape plugin's geometry, and the properties it reads.
+    fn shape_desc(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        kind: &str,
+        p: &Props,
+    ) -> R<(ShapeDesc, &'static [&'static str])> {
+        Ok(match kind {
             "obj" | "ply" => {
                 let f = p
                     .string("filename")
@@ -94,75 +174,7 @@ impl Importer {
                 ),
                 ))
             }
-        };
-        if matches!(kind.as_str(), "rectangle" | "disk")
-            && p.bool(self, file, doc, "flip_normals")?.unwrap_or(false)
-        {
-            // A flipped one-sided surface faces −z: mirror it through its plane.
-            transform = Some(
-                transform.unwrap_or(Mat4::IDENTITY) * Mat4::from_scale(Vec3::new(1.0, 1.0, -1.0)),
-            );
-        }
-        p.warn_unused(self, file, doc, used);
-        let mut material = None;
-        let mut emission = None;
-        for child in node.children().filter(Node::is_element) {
-            match child.tag_name().name() {
-                "bsdf" => material = Some(self.bsdf(file, doc, child)?),
-                "ref" => material = Some(self.reference(file, doc, child)?),
-                "emitter" => {
-                    let ek = self.need(file, doc, child, "type")?;
-                    if ek != "area" {
-                        return Err(self.err(
-                            file,
-                            doc,
-                            child,
-                            format!("a shape's emitter must be `area`, not `{ek}`"),
-                        ));
-                    }
-                    let ep = self.props(file, doc, child)?;
-                    emission = Some(ep.colour(self, file, doc, "radiance")?.unwrap_or(Vec3::ONE));
-                    ep.warn_unused(self, file, doc, &["radiance"]);
-                }
-                _ => {}
-            }
-        }
-        if let Some((name, _)) = &material {
-            let textured = matches!(
-                self.desc.materials.get(name),
-                Some(MaterialDesc::Diffuse {
-                    albedo: crate::scene::format::Albedo::Texture(_)
-                })
-            );
-            if textured && !matches!(kind.as_str(), "obj" | "ply" | "rectangle") {
-                self.warn(file, doc, node, "this shape's texture coordinates differ from Mitsuba's (photonfarm matches them on obj and rectangle); the texture lands elsewhere");
-            }
-        }
-        let (material, two_sided) = match material {
-            Some(m) => m,
-            None => {
-                // Mitsuba's default BSDF: diffuse 0.5, but black on an emitter (measured: a
-                // light without a BSDF reflects nothing in Mitsuba 3.9).
-                let albedo = Vec3::splat(if emission.is_some() { 0.0 } else { 0.5 });
-                let name = format!("default{}", self.desc.materials.len());
-                self.desc.materials.insert(
-                    name.clone(),
-                    MaterialDesc::Diffuse {
-                        albedo: albedo.into(),
-                    },
-                );
-                (name, false)
-            }
-        };
-        self.desc.objects.push(ObjectDesc {
-            name: self.attr(file, doc, node, "id")?,
-            shape,
-            material,
-            emission,
-            two_sided,
-            transform: transform.map(matrix_desc),
-        });
-        Ok(())
+        })
     }
 
     pub(super) fn emitter(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<()> {

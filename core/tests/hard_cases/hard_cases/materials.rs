@@ -53,6 +53,15 @@ fn ior_1_glass_is_invisible() {
 
 #[test]
 fn ior_3_glass() {
+    // Index 3 reflects a quarter of the light head-on and traps much of the rest for several
+    // bounces; in a uniform emitter of radiance 1 a lossless sphere is still invisible
+    // (exactly 1 at zero variance: every path splits by Fresnel with weight 1, the η² in and
+    // out cancel), and in the room it focuses a caustic.
+    let mut d = furnace_sphere(r#"{ "dielectric": { "ior": 3.0 } }"#, 4);
+    d.render.max_depth = 64;
+    for p in &run(&d, true).px {
+        assert!((p.x - 1.0).abs() < 1e-4, "ior 3 in a furnace: {p} vs 1");
+    }
     let out = run(&sphere_room(r#"{ "dielectric": { "ior": 3.0 } }"#), true);
     assert!(!out.maps.unwrap().caustic.is_empty());
 }
@@ -73,7 +82,17 @@ fn total_internal_reflection_loop_terminates() {
     let t = std::time::Instant::now();
     let out = run(&d, true);
     assert!(t.elapsed().as_secs() < 60);
-    assert!(!out.maps.unwrap().caustic.is_empty());
+    // Energy: the caustic map holds the light that left the slab (every wall is diffuse), at
+    // most the light's power Φ = 4π I and at least the part of the direct escape cones that
+    // Fresnel lets through: 1 − cos θc = 1 − √(1 − 1/2.4²) = 0.091 of Φ, × (1 − R) ≥ 0.8. A
+    // walk that gained energy in the loop, or lost the escaping light, fails.
+    let maps = out.maps.unwrap();
+    let phi = 4.0 * std::f64::consts::PI;
+    let stored: f64 = maps.caustic.photons.iter().map(|p| p.flux().x as f64).sum();
+    assert!(
+        (0.07 * phi..=1.02 * phi).contains(&stored),
+        "caustic flux {stored:.4} vs the light's power {phi:.4}"
+    );
 }
 
 /// A sphere of `material` (radius 0.3) inside a uniform two-sided emitter of radiance 1 and

@@ -74,14 +74,17 @@ fn spot_light_of_a_tiny_cone() {
 
 #[test]
 fn sphere_of_radius_1e_minus_6() {
-    // A sphere far below a pixel's footprint: hit rarely, and never with a NaN normal.
+    // A sphere far below a pixel's footprint: hit rarely, and never with a NaN normal. Its
+    // cross-section is ~1e-12 of the room's, so the image is the room's without it.
     let mut d = small_cornell(12);
     d.objects.push(
         serde_json::from_str(r#"{ "shape": { "sphere": { "center": [0, 0, 0], "radius": 1e-6 } }, "material": "glass" }"#)
             .unwrap(),
     );
     let with = run(&d, true);
+    let without = run(&small_cornell(12), true);
     assert!(max_mean(&with.px) > 0.0);
+    assert_same_image(&without.px, &with.px, 1e-4, "a sphere of radius 1e-6");
 }
 
 #[test]

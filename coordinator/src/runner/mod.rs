@@ -5,8 +5,12 @@
 //! (retries, straggler duplication, lost workers' tiles back to the queue), and the film is
 //! assembled in (iteration, tile) order and added to the running sums, which are checkpointed.
 
+mod tally;
+mod tiles;
+
 use crate::board::TileBoard;
 use crate::*;
+use tally::{LoadedJob, Tally};
 
 /// Why a job did not finish.
 enum JobError {
@@ -335,99 +339,22 @@ fn spawn_store_writer(
     })
 }
 
-/// A job loaded for running.
-struct LoadedJob {
-    scene: Arc<Scene>,
-    settings: RenderSettings,
-    /// Iterations to run (`u32::MAX` under a time budget).
-    target: u32,
-    time_budget: f64,
-    common: Arc<JobCommon>,
-}
-
-/// The figures of a job's iterations so far, for its `phase_seconds`.
-#[derive(Default)]
-struct Tally {
-    prepare_seconds: f64,
-    ship_seconds: f64,
-    render_seconds: f64,
-    busy: f64,
-    available: f64,
-    failures: u32,
-    resumed_tiles: usize,
-    by_worker: BTreeMap<String, u32>,
-    wire_bytes: Vec<u64>,
-    rejected: u64,
-    records: (String, usize),
-    prev_phase_end: Option<Instant>,
-}
-
-impl Tally {
-    /// A tile phase that began rendering at `t_render` after the workers `waited` for its
-    /// light pass.
-    fn add_phase(&mut self, stats: &PhaseStats, t_render: Instant, waited: f64) {
-        self.render_seconds += t_render.elapsed().as_secs_f64() + waited;
-        self.ship_seconds += stats.ship_seconds;
-        self.busy += stats.busy_core_seconds;
-        // The tile phase runs from the end of the previous one (the first: from when its
-        // light pass ended): time the workers spent waiting on the coordinator counts.
-        let phase_end = Instant::now();
-        let phase_start = self.prev_phase_end.unwrap_or(t_render);
-        self.prev_phase_end = Some(phase_end);
-        self.available += stats.cores as f64 * phase_end.duration_since(phase_start).as_secs_f64();
-        self.failures += stats.tile_failures;
-    }
-
-    /// Who rendered the phase's tiles, and the samples they rejected.
-    fn add_board(&mut self, b: &TileBoard) {
-        for (k, v) in &b.by_worker {
-            *self.by_worker.entry(k.clone()).or_default() += v;
-        }
-        self.rejected += b
-            .done
-            .values()
-            .map(|t| t.stats.rejected_samples)
-            .sum::<u64>();
-    }
-
-    fn write(
-        &self,
-        phases: &mut serde_json::Map<String, serde_json::Value>,
-        iteration: u32,
-        first: u32,
-        t_start: Instant,
-    ) -> Result<(), JobError> {
-        let utilisation = if self.available > 0.0 {
-            self.busy / self.available
-        } else {
-            0.0
-        };
-        let figures = [
-            ("prepare", self.prepare_seconds.into()),
-            ("shoot", self.prepare_seconds.into()),
-            ("ship", self.ship_seconds.into()),
-            ("render", self.render_seconds.into()),
-            ("iterations", iteration.into()),
-            ("total", t_start.elapsed().as_secs_f64().into()),
-            ("rejected_samples", self.rejected.into()),
-            ("tile_failures", self.failures.into()),
-            ("tiles_resumed", self.resumed_tiles.into()),
-            ("resumed_from_iteration", first.into()),
-            ("tiles_by_worker", serde_json::to_value(&self.by_worker)?),
-            ("utilisation", utilisation.into()),
-            ("busy_core_seconds", self.busy.into()),
-            ("available_core_seconds", self.available.into()),
-            ("wire_bytes", serde_json::to_value(&self.wire_bytes)?),
-            (
-                "records",
-                serde_json::json!({"kind": self.records.0, "count": self.records.1}),
-            ),
-        ];
-        for (k, v) in figures {
-            phases.insert(k.into(), v);
-        }
-        Ok(())
-    }
+/// An iteration assembled: its tiles in tile order and its splats, added to the running sum of
+/// the iterations before it (`iterations` with it).
+fn assemble(
+    phase: &TilePhase,
+    prepared: &Prepared,
+    running: Option<Film>,
+    iterations: u32,
+    (w, h): (u32, u32),
+    tally: &mut Tally,
+) -> Film {
+    let film = {
+        let b = lock(&phase.board);
+        tally.add_board(&b);
+        iteration_film(w, h, prepared, b.done.iter().map(|(&i, t)| (i, t)))
+    };
+    accumulate(running, film, iterations, prepared.settings.spp)
 }
 
 /// Ended (time budget crossed, iterations done) or not.
@@ -496,10 +423,9 @@ impl Inner {
     ) -> Result<(), JobError> {
         let t_start = Instant::now();
         let job = self.load_job(id).await?;
-        let (scene, settings) = (job.scene.clone(), job.settings.clone());
         let (target, time_budget) = (job.target, job.time_budget);
-        let (w, h) = (scene.camera.width, scene.camera.height);
-        let rects = tiles(w, h, settings.tile_size);
+        let (w, h) = (job.scene.camera.width, job.scene.camera.height);
+        let rects = tiles(w, h, job.settings.tile_size);
 
         // Resume from the last checkpoint, if any.
         let (mut running, first, elapsed_before) = self.resume(id)?;
@@ -512,16 +438,7 @@ impl Inner {
                 .await;
         }
         let common = job.common.clone();
-        let next = |iteration| {
-            spawn_next(
-                self.clone(),
-                id,
-                scene.clone(),
-                settings.clone(),
-                iteration,
-                common.clone(),
-            )
-        };
+        let next = |iteration| job.spawn_next(self.clone(), id, iteration);
         let mut pending = Some(next(first));
         let mut tally = Tally::default();
         let mut rendering = false;
@@ -546,9 +463,7 @@ impl Inner {
             if time_budget > 0.0 || iteration + 1 < target {
                 pending = Some(next(iteration + 1));
             }
-            tally.wire_bytes.push(payload.prepared.len() as u64);
-            let (kind, n) = it.prepared.records();
-            tally.records = (kind.to_string(), n);
+            tally.add_iteration(&payload, &it.prepared);
             let phase = self.new_phase(id, iteration, &payload, target == 1, &rects, &mut tally)?;
             self.start_iteration(id, &it.prepared, &phase, rects.len(), &mut rendering)?;
             let t_render = Instant::now();
@@ -563,14 +478,15 @@ impl Inner {
             };
             tally.add_phase(&stats, t_render, waited);
 
-            // Assemble: this iteration's tiles in tile order and its splats, then the sums.
-            let film = {
-                let b = lock(&phase.board);
-                tally.add_board(&b);
-                iteration_film(w, h, &it.prepared, b.done.iter().map(|(&i, t)| (i, t)))
-            };
             iteration += 1;
-            let total = accumulate(running.take(), film, iteration, settings.spp);
+            let total = assemble(
+                &phase,
+                &it.prepared,
+                running.take(),
+                iteration,
+                (w, h),
+                &mut tally,
+            );
             let pixels = Arc::new(total.pixels());
             lock(&self.latest).insert(id, (iteration, w, h, pixels));
             let spent = budget_spent(iteration, target, time_budget, elapsed(t_start));
@@ -831,193 +747,5 @@ impl Inner {
         )?;
         lock(&self.last_checkpoint).remove(&id);
         Ok(())
-    }
-
-    /// Renders every tile of one iteration on the workers that are up, loading workers that
-    /// come up (or back) while it runs.
-    async fn render_iteration(
-        self: &Arc<Self>,
-        common: &Arc<JobCommon>,
-        payload: &Arc<IterationPayload>,
-        mut loads: Loads,
-        phase: &Arc<TilePhase>,
-    ) -> Result<PhaseStats, JobError> {
-        let mut stats = PhaseStats::default();
-        let mut loaded: HashMap<String, Arc<LoadedWorker>> = HashMap::new();
-        let mut retry_after: HashMap<String, Instant> = HashMap::new();
-        let mut errors: BTreeMap<String, String> = BTreeMap::new();
-        let mut lanes = tokio::task::JoinSet::new();
-        let mut waiting_since: Option<Instant> = None;
-        let limit = self.load_limit(payload.prepared.len() + common.bundle.len());
-        loop {
-            if lock(&phase.board).finished() {
-                break;
-            }
-            if let Some(e) = lock(&phase.store_error).clone() {
-                lanes.abort_all();
-                return Err(JobError::Failed(e));
-            }
-            if self.cancelled(phase.id) {
-                lanes.abort_all();
-                return Err(JobError::Cancelled);
-            }
-            // Load every worker that is up and not rendering this iteration.
-            for w in self.registry.up_workers() {
-                let (addr, epoch) = (&w.0, w.3);
-                let busy = loaded
-                    .get(addr)
-                    .is_some_and(|w| w.epoch == epoch && w.lanes.load(Ordering::Relaxed) > 0);
-                if busy
-                    || loads.in_flight.contains(addr)
-                    || retry_after.get(addr).is_some_and(|t| Instant::now() < *t)
-                {
-                    continue;
-                }
-                loads.start(w, common, payload, limit);
-            }
-            // Start lanes on the workers that took the data (some while the previous
-            // iteration rendered).
-            while let Ok((addr, r, seconds)) = loads.rx.try_recv() {
-                loads.in_flight.remove(&addr);
-                match r {
-                    Ok(w) => {
-                        stats.ship_seconds = stats.ship_seconds.max(seconds);
-                        let w = Arc::new(w);
-                        let n = (2 * w.cores).clamp(1, 32);
-                        w.lanes.store(n, Ordering::Relaxed);
-                        for _ in 0..n {
-                            let (w, inner, phase) = (w.clone(), self.clone(), phase.clone());
-                            lanes.spawn(async move {
-                                inner.lane(&w, &phase).await;
-                                w.lanes.fetch_sub(1, Ordering::Relaxed);
-                            });
-                        }
-                        loaded.insert(addr.clone(), w);
-                        errors.remove(&addr);
-                    }
-                    Err(e) => {
-                        tracing::warn!(job = phase.id, worker = %addr, "cannot load: {e}");
-                        self.registry.tile_failed(&addr, true, &e);
-                        retry_after.insert(addr.clone(), Instant::now() + self.cfg.health_interval);
-                        errors.insert(addr, e);
-                    }
-                }
-            }
-            let active = loaded.values().any(|w| w.lanes.load(Ordering::Relaxed) > 0);
-            if active || !loads.in_flight.is_empty() {
-                waiting_since = None;
-            } else {
-                let since = *waiting_since.get_or_insert_with(Instant::now);
-                if since.elapsed() > self.cfg.no_worker_timeout {
-                    lanes.abort_all();
-                    let why = self.no_workers_reason(&errors);
-                    return Err(JobError::Failed(format!(
-                        "no workers available after waiting {:.0} s: {why}",
-                        self.cfg.no_worker_timeout.as_secs_f64()
-                    )));
-                }
-            }
-            tokio::select! {
-                _ = tokio::time::sleep(Duration::from_millis(50)) => {}
-                _ = self.registry.up.notified() => {}
-                Some(_) = lanes.join_next(), if !lanes.is_empty() => {}
-            }
-        }
-        // Duplicates of the last stragglers are no longer needed.
-        lanes.abort_all();
-        stats.cores = loaded.values().map(|w| w.cores).sum();
-        stats.busy_core_seconds = phase.busy_micros.load(Ordering::Relaxed) as f64 * 1e-6;
-        stats.tile_failures = phase.failures.load(Ordering::Relaxed);
-        Ok(stats)
-    }
-
-    /// Why no worker is rendering: every known worker's state and error, and the load errors.
-    fn no_workers_reason(&self, errors: &BTreeMap<String, String>) -> String {
-        let known = self.registry.list();
-        if known.is_empty() {
-            return "none configured or registered".to_string();
-        }
-        known
-            .iter()
-            .map(|w| {
-                let error = if w.error.is_empty() {
-                    String::new()
-                } else {
-                    format!(" ({})", w.error)
-                };
-                format!("{} {}{error}", w.address, w.state)
-            })
-            .chain(errors.values().cloned())
-            .collect::<Vec<_>>()
-            .join("; ")
-    }
-
-    /// One request lane to one worker: takes tiles until none are left, the worker has
-    /// failed too often or is lost, or the job is cancelled.
-    async fn lane(&self, w: &LoadedWorker, phase: &TilePhase) {
-        loop {
-            if self.cancelled(phase.id)
-                || w.failures.load(Ordering::Relaxed) >= self.cfg.max_worker_failures
-                || !self.registry.is_up(&w.addr, w.epoch)
-            {
-                return;
-            }
-            let Some((index, rect)) = lock(&phase.board).take() else {
-                return;
-            };
-            let req = v1::TileRequest {
-                job_id: phase.job_id.clone(),
-                x0: rect.x0,
-                y0: rect.y0,
-                width: rect.width,
-                height: rect.height,
-            };
-            let mut client = w.client.clone();
-            let reply = tokio::time::timeout(self.cfg.tile_timeout, client.render_tile(req)).await;
-            let tile = match reply {
-                Ok(Ok(r)) => {
-                    let r = r.into_inner();
-                    convert::tile_from_wire(rect, &r)
-                        .map(|t| (t, r))
-                        .map_err(|e| (e.to_string(), false))
-                }
-                Ok(Err(e)) => Err((e.message().to_string(), is_lost(Some(&e)))),
-                Err(_) => Err((
-                    format!("no answer within {:?}", self.cfg.tile_timeout),
-                    is_lost(None),
-                )),
-            };
-            match tile {
-                Ok((t, reply)) => {
-                    phase
-                        .busy_micros
-                        .fetch_add((t.stats.seconds * 1e6) as u64, Ordering::Relaxed);
-                    let (done, fresh) = {
-                        let mut b = lock(&phase.board);
-                        let fresh = !b.done.contains_key(&index);
-                        b.complete(index, t, &w.addr);
-                        (b.done.len(), fresh)
-                    };
-                    self.registry.tile_done(&w.addr);
-                    if let Some(store) = lock(&phase.store).as_ref() {
-                        if fresh && phase.store_tiles {
-                            let bytes = prost::Message::encode_to_vec(&reply);
-                            let _ = store.send(StoreWrite::Tile(index as u32, bytes));
-                        }
-                        let _ = store.send(StoreWrite::Progress(done as u32));
-                    }
-                }
-                Err((e, lost)) => {
-                    let n = w.failures.fetch_add(1, Ordering::Relaxed) + 1;
-                    phase.failures.fetch_add(1, Ordering::Relaxed);
-                    tracing::warn!(job = phase.id, worker = %w.addr, failures = n, "tile {rect:?} failed: {e}");
-                    self.registry.tile_failed(&w.addr, lost, &e);
-                    lock(&phase.board).fail(index);
-                    if lost {
-                        return;
-                    }
-                }
-            }
-        }
     }
 }
