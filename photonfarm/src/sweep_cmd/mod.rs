@@ -79,9 +79,9 @@ pub struct SweepArgs {
     /// A named grid instead of the lists: `quick` or `photons`.
     #[arg(long)]
     pub preset: Option<String>,
-    /// Integrators, comma-separated (pm, pt, lt, ppm, bpt, bpm, vcm; default the scene's). The
+    /// Integrators, comma-separated (any of `render --integrator`'s; default the scene's). The
     /// pm axes apply to pm only (`--photons` also to ppm, per iteration).
-    #[arg(long, value_delimiter = ',', value_parser = ["pm", "pt", "lt", "ppm", "bpt", "bpm", "vcm"])]
+    #[arg(long, value_delimiter = ',', value_parser = clap::builder::PossibleValuesParser::new(photonfarm_core::integrators::registry::names()))]
     pub integrator: Vec<String>,
     /// Iterations, comma-separated (each a fresh light pass; local only above 1).
     #[arg(long, value_delimiter = ',')]
