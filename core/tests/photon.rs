@@ -172,22 +172,146 @@ fn glass_sphere_focuses_a_caustic() {
     photonfarm_core::effects::analyze(&s, &mut ps, 8, desc.render.effects);
     assert_eq!(ps.caustic_photons, 50_000);
     let pass = shoot_maps(&s, &ps, 0, desc.render.max_depth);
-    // Caustic photons concentrate under the glass sphere (x ≈ 0.42, z ≈ 0.25 on the floor).
+    // The caustic map's flux on the floor under the glass sphere (x 0.42, z 0.25, radius 0.35,
+    // resting on the floor) against the ball lens integrated directly. About 22k photons of
+    // equal flux land in the disk: 4σ of their count is 2.7%. The map also holds the few paths
+    // by way of the mirror sphere, which the integral omits (measured together: +0.5%).
+    const RD: f64 = 0.2;
+    const TOLERANCE: f64 = 0.03;
     let origin = s.world_origin.as_vec3();
-    let under = pass
+    let under: Vec<_> = pass
         .caustic
         .iter()
         .filter(|p| {
             let q = p.position() + origin;
-            q.y < -0.99 && (Vec3::new(q.x, 0.0, q.z) - Vec3::new(0.42, 0.0, 0.25)).length() < 0.2
+            q.y < -0.99
+                && (Vec3::new(q.x, 0.0, q.z) - Vec3::new(0.42, 0.0, 0.25)).length() < RD as f32
         })
-        .count();
-    let floor_share = 0.04f32 * std::f32::consts::PI / 4.0; // the disk's share of the floor area
-    let frac = under as f32 / pass.caustic.len() as f32;
-    assert!(
-        frac > 10.0 * floor_share,
-        "only {frac:.3} of caustic photons under the glass sphere"
+        .collect();
+    let stored: f64 = under.iter().map(|p| p.flux().x as f64).sum();
+    let truth = ball_lens_flux_in_disk(RD);
+    eprintln!(
+        "caustic flux under the glass sphere: map {stored:.5} ({} photons), ball lens {truth:.5}",
+        under.len()
     );
+    assert!(
+        (stored / truth - 1.0).abs() < TOLERANCE,
+        "caustic flux under the glass sphere: map {stored:.5} vs the ball lens's {truth:.5}"
+    );
+}
+
+/// The flux through the glass sphere of cornell-spheres that lands on the floor within `rd` of
+/// the sphere's foot, by direct integration, as the caustic map should hold it: lamp points on a
+/// grid, directions stratified over the cone the sphere subtends from each (every one hits it),
+/// each ray split at every interface by Fresnel's equations (reflected rays leave; refracted
+/// ones cross, exit or reflect inside up to 16 times), the leaving rays intersected with the
+/// floor. Independent of the renderer: Snell's and Fresnel's laws and a ray–sphere
+/// intersection written out here, in f64.
+fn ball_lens_flux_in_disk(rd: f64) -> f64 {
+    use glam::DVec3;
+    let (c, r, n_glass) = (DVec3::new(0.42, -0.65, 0.25), 0.35f64, 1.5f64);
+    let foot = DVec3::new(0.42, -1.0, 0.25);
+    let (x0, x1, z0, z1, y_lamp, le) = (-0.23, 0.23, -0.18, 0.2, 0.99, 18.387f64);
+    let fresnel = |cos_i: f64, n_i: f64, n_t: f64| -> f64 {
+        let sin_t = n_i / n_t * (1.0 - cos_i * cos_i).max(0.0).sqrt();
+        if sin_t >= 1.0 {
+            return 1.0;
+        }
+        let cos_t = (1.0 - sin_t * sin_t).sqrt();
+        let rs = (n_i * cos_i - n_t * cos_t) / (n_i * cos_i + n_t * cos_t);
+        let rp = (n_t * cos_i - n_i * cos_t) / (n_t * cos_i + n_i * cos_t);
+        0.5 * (rs * rs + rp * rp)
+    };
+    // Direction d refracted through the surface of normal n (n · d < 0) from index n_i to n_t.
+    let refract = |d: DVec3, n: DVec3, n_i: f64, n_t: f64| -> DVec3 {
+        let eta = n_i / n_t;
+        let cos_i = -n.dot(d);
+        let k = 1.0 - eta * eta * (1.0 - cos_i * cos_i);
+        (eta * d + (eta * cos_i - k.sqrt()) * n).normalize()
+    };
+    let reflect = |d: DVec3, n: DVec3| d - 2.0 * d.dot(n) * n;
+    // Flux `w` leaving the sphere along `d` from `o`: counted where it meets the floor in the disk.
+    let floor = |o: DVec3, d: DVec3, w: f64| -> f64 {
+        if d.y >= 0.0 {
+            return 0.0;
+        }
+        let p = o + d * ((-1.0 - o.y) / d.y);
+        if (p - foot).length() < rd {
+            w
+        } else {
+            0.0
+        }
+    };
+    // The far intersection of a ray from inside the sphere.
+    let exit = |o: DVec3, d: DVec3| -> DVec3 {
+        let oc = o - c;
+        let b = oc.dot(d);
+        let disc = b * b - (oc.length_squared() - r * r);
+        o + d * (-b + disc.max(0.0).sqrt())
+    };
+    let (n_pts, n_dir) = (24, 96);
+    let area = (x1 - x0) * (z1 - z0);
+    let mut total = 0.0;
+    for i in 0..n_pts {
+        for j in 0..n_pts {
+            let p = DVec3::new(
+                x0 + (x1 - x0) * (i as f64 + 0.5) / n_pts as f64,
+                y_lamp,
+                z0 + (z1 - z0) * (j as f64 + 0.5) / n_pts as f64,
+            );
+            let to_c = c - p;
+            let dist = to_c.length();
+            let axis = to_c / dist;
+            let cos_a = (1.0 - (r / dist).powi(2)).sqrt();
+            let omega = 2.0 * std::f64::consts::PI * (1.0 - cos_a);
+            let (t1, t2) = {
+                let t1 = if axis.x.abs() < 0.9 {
+                    DVec3::X
+                } else {
+                    DVec3::Z
+                };
+                let t1 = axis.cross(t1).normalize();
+                (t1, axis.cross(t1))
+            };
+            for u in 0..n_dir {
+                for v in 0..n_dir {
+                    let cos_t = 1.0 - (u as f64 + 0.5) / n_dir as f64 * (1.0 - cos_a);
+                    let sin_t = (1.0 - cos_t * cos_t).sqrt();
+                    let phi = 2.0 * std::f64::consts::PI * (v as f64 + 0.5) / n_dir as f64;
+                    let d = (axis * cos_t + t1 * sin_t * phi.cos() + t2 * sin_t * phi.sin())
+                        .normalize();
+                    // The lamp faces down: dΦ = Le cos θ dω dA.
+                    let w = le * (-d.y) * omega / (n_dir * n_dir) as f64 * area
+                        / (n_pts * n_pts) as f64;
+                    // Entry: the near intersection.
+                    let oc = p - c;
+                    let b = oc.dot(d);
+                    let disc = b * b - (oc.length_squared() - r * r);
+                    if disc < 0.0 {
+                        continue;
+                    }
+                    let hit = p + d * (-b - disc.sqrt());
+                    let n = (hit - c) / r;
+                    let f = fresnel(-n.dot(d), 1.0, n_glass);
+                    total += floor(hit, reflect(d, n), w * f);
+                    let (mut o, mut dir, mut wi) =
+                        (hit, refract(d, n, 1.0, n_glass), w * (1.0 - f));
+                    for _ in 0..16 {
+                        let q = exit(o, dir);
+                        let n_in = -(q - c) / r;
+                        let f = fresnel(-n_in.dot(dir), n_glass, 1.0);
+                        if f < 1.0 {
+                            total += floor(q, refract(dir, n_in, n_glass, 1.0), wi * (1.0 - f));
+                        }
+                        o = q;
+                        dir = reflect(dir, n_in);
+                        wi *= f;
+                    }
+                }
+            }
+        }
+    }
+    total
 }
 
 /// Uniform photons of equal flux on a unit square: irradiance is exactly 1 everywhere. The
