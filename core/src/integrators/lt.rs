@@ -67,12 +67,7 @@ impl Integrator for LtSettings {
     fn prepare(&self, scene: &Scene, render: &RenderSettings, iteration: u32) -> Prepare {
         let paths = render.spp as u64 * scene.camera.width as u64 * scene.camera.height as u64;
         let (data, report) = prepare(scene, render.max_depth, render.seed, iteration, paths);
-        Prepare {
-            integrator: Arc::new(*self),
-            data: Box::new(data),
-            effects: Vec::new(),
-            report: Some(Arc::new(report)),
-        }
+        Prepare::unchanged(Arc::new(*self), data, Some(Arc::new(report)))
     }
     fn decode(
         &self,

@@ -174,12 +174,7 @@ impl Integrator for PpmSettings {
     }
     fn prepare(&self, scene: &Scene, render: &RenderSettings, iteration: u32) -> Prepare {
         let (data, report) = prepare(scene, self, render.max_depth, render.seed, iteration);
-        Prepare {
-            integrator: Arc::new(*self),
-            data: Box::new(data),
-            effects: Vec::new(),
-            report: Some(Arc::new(report)),
-        }
+        Prepare::unchanged(Arc::new(*self), data, Some(Arc::new(report)))
     }
     fn decode(
         &self,

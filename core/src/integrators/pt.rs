@@ -54,12 +54,7 @@ impl Integrator for PtSettings {
         serde_json::to_value(self).expect("settings serialise")
     }
     fn prepare(&self, _: &Scene, _: &RenderSettings, _: u32) -> Prepare {
-        Prepare {
-            integrator: Arc::new(*self),
-            data: Box::new(PtData),
-            effects: Vec::new(),
-            report: None,
-        }
+        Prepare::unchanged(Arc::new(*self), PtData, None)
     }
     fn decode(
         &self,

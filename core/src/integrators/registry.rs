@@ -116,6 +116,22 @@ pub struct Prepare {
     pub report: Option<Arc<dyn Report>>,
 }
 
+impl Prepare {
+    /// A light pass that left the settings as they were and decided no effects.
+    pub fn unchanged(
+        integrator: Arc<dyn Integrator>,
+        data: impl IterationData + 'static,
+        report: Option<Arc<dyn Report>>,
+    ) -> Prepare {
+        Prepare {
+            integrator,
+            data: Box::new(data),
+            effects: Vec::new(),
+            report,
+        }
+    }
+}
+
 /// An integrator with its resolved settings.
 pub trait Integrator: Send + Sync + std::fmt::Debug + Any {
     /// Its [`Registration::name`].

@@ -288,12 +288,7 @@ impl Integrator for VcmSettings {
             render.seed,
             iteration,
         );
-        Prepare {
-            integrator: Arc::new(*self),
-            data: Box::new(data),
-            effects: Vec::new(),
-            report: Some(Arc::new(report)),
-        }
+        Prepare::unchanged(Arc::new(*self), data, Some(Arc::new(report)))
     }
     fn decode(
         &self,
