@@ -67,15 +67,18 @@ pub fn bundle(desc: &SceneDesc, name: &str, dir: &Path) -> Result<SceneBundle, S
     })
 }
 
-/// Reads and parses a scene file and bundles it.
-pub fn bundle_file(path: &Path, edit: impl FnOnce(&mut SceneDesc)) -> Result<SceneBundle, String> {
+/// Reads and parses a scene file, applies `edit` (the command line's flags) and bundles it.
+pub fn bundle_file(
+    path: &Path,
+    edit: impl FnOnce(&mut SceneDesc) -> Result<(), String>,
+) -> Result<SceneBundle, String> {
     let name = path.display().to_string();
     let loaded = photonfarm_core::scene::load_file(path).map_err(|e| e.to_string())?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
     }
     let mut desc = loaded.desc;
-    edit(&mut desc);
+    edit(&mut desc)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
     bundle(&desc, &name, &dir)
 }

@@ -8,7 +8,10 @@
 //! a camera path hitting the light at z_0, light sampling at z_1, connections z_s–z_{s+1},
 //! light tracing z_k–lens, and merges at z_1 … z_k. Strategies a mode does not run are left
 //! out (so `bpm`'s merges alone must sum to one), which also checks that each mode's factors
-//! remove exactly what it does not run.
+//! remove exactly what it does not run. Summing to one is not enough (a density error shared
+//! by both sides of the recurrence still sums to one), so each weight is also checked against
+//! an oracle that builds every strategy's path density from the BSDFs', light's and camera's
+//! densities directly and applies the power heuristic.
 
 mod common;
 use common::*;
@@ -62,14 +65,15 @@ fn camera_vertices<'a>(scene: &'a Scene, rng: &mut Rng, max: u32) -> (Vec3, Vec<
 }
 
 /// The weights of every strategy of `mode` for the path (z_k … z_1 in `cam_verts`, z_0
-/// from light sampling at z_1); None if the path is degenerate (no light sample).
-fn weight_sum(
+/// from light sampling at z_1), as the integrator computes them and as the oracle does, in
+/// the order of [`Oracle::weights`]; None if the path is degenerate (no light sample).
+fn weights(
     scene: &Scene,
     p_lens: Vec3,
     cam_verts: &[PathVertex],
     mode: Mode,
     rng: &mut Rng,
-) -> Option<(f32, usize)> {
+) -> Option<(Vec<f32>, Vec<f64>)> {
     let k = cam_verts.len();
     let z = |j: usize| &cam_verts[k - j];
     let z1 = z(1).sh.as_ref().unwrap();
@@ -150,36 +154,165 @@ fn weight_sum(
     }
 
     let cam_sh = |j: usize| z(j).sh.as_ref().unwrap();
-    let mut sum = 0.0f32;
-    let mut n = 0;
+    let mut w = Vec::new();
     if mode.connects() {
         if e.hittable {
-            sum += vcm::weight_emission(scene, &v0.hit, v0.wo, &cam_st[0]);
-            n += 1;
+            w.push(vcm::weight_emission(scene, &v0.hit, v0.wo, &cam_st[0]));
         }
-        sum += vcm::weight_direct(light, pmf, &ls, cam_sh(1), &cam_st[1], &f);
-        n += 1;
+        w.push(vcm::weight_direct(
+            light,
+            pmf,
+            &ls,
+            cam_sh(1),
+            &cam_st[1],
+            &f,
+        ));
         for s in 1..k {
             let lsh = light_sh[s].as_ref().unwrap();
-            sum += vcm::weight_connect(cam_sh(s + 1), &cam_st[s + 1], lsh, &light_st[s], &f);
-            n += 1;
+            w.push(vcm::weight_connect(
+                cam_sh(s + 1),
+                &cam_st[s + 1],
+                lsh,
+                &light_st[s],
+                &f,
+            ));
         }
-        sum += vcm::weight_camera(cam, light_sh[k].as_ref().unwrap(), p_lens, &light_st[k], &f);
-        n += 1;
+        w.push(vcm::weight_camera(
+            cam,
+            light_sh[k].as_ref().unwrap(),
+            p_lens,
+            &light_st[k],
+            &f,
+        ));
     }
     if mode.merges() {
         for j in 1..=k {
             let from = if j == 1 { z0.p } else { z(j - 1).p() };
             let wi = dir(z(j).p(), from);
-            sum += vcm::weight_merge(cam_sh(j), &cam_st[j], wi, &light_st[j], &f);
-            n += 1;
+            w.push(vcm::weight_merge(
+                cam_sh(j),
+                &cam_st[j],
+                wi,
+                &light_st[j],
+                &f,
+            ));
         }
     }
-    Some((sum, n))
+    let oracle = Oracle::new(scene, p_lens, cam_verts, light, pmf, &ls, &light_sh);
+    Some((w, oracle.weights(mode, e.hittable)))
+}
+
+/// The path's strategies' densities written out from their definitions (Veach's path
+/// densities; Georgiev et al. for merging), with no MIS recurrence: each vertex x_i's area
+/// density from the camera side (p→) and from the light side (p←) from the BSDFs', the
+/// light's and the camera's own densities, a strategy's density their product, weights by
+/// the power heuristic. In path order x_0 = z_0 (on the light) … x_k = z_k (first camera hit).
+struct Oracle {
+    /// p→(x_i): x_i sampled from x_{i+1} by the camera subpath.
+    cam: Vec<f64>,
+    /// p←(x_i): x_i sampled from x_{i−1} by the light subpath (x_0: the emitted point).
+    light: Vec<f64>,
+    /// x_0's density when light sampling at x_1 picks it.
+    direct: f64,
+    /// η = π r² N: merging's density factor against connecting.
+    eta: f64,
+}
+
+impl Oracle {
+    fn new(
+        scene: &Scene,
+        p_lens: Vec3,
+        cam_verts: &[PathVertex],
+        light: &Light,
+        pmf: f32,
+        ls: &photonfarm_core::light::LightSample,
+        light_sh: &[Option<Shading>],
+    ) -> Oracle {
+        let k = cam_verts.len();
+        let mut x: Vec<Vec3> = vec![ls.p_light.p];
+        let mut ng: Vec<Vec3> = vec![ls.p_light.ng];
+        for j in 1..=k {
+            x.push(cam_verts[k - j].p());
+            ng.push(cam_verts[k - j].hit.sp.ng);
+        }
+        let unit = |a: Vec3, b: Vec3| (b - a).normalize();
+        // Solid-angle density at `from` toward `to`, as an area density at `to`.
+        let to_area = |pdf_w: f32, from: usize, to: usize| {
+            let d = x[to] - x[from];
+            pdf_w as f64 * (ng[to].dot(d.normalize()).abs() / d.length_squared()) as f64
+        };
+        let bsdf_pdf = |sh: &Shading, wi: Vec3, mode: TransportMode| {
+            sh.material.pdf(sh.wo_local, sh.frame.to_local(wi), mode)
+        };
+        let cam_sh = |i: usize| cam_verts[k - i].sh.as_ref().unwrap();
+        let mut cam = vec![0.0f64; k + 1];
+        let d = x[k] - p_lens;
+        cam[k] = scene.camera.pdf_dir(d) as f64
+            * (ng[k].dot(d.normalize()).abs() / d.length_squared()) as f64;
+        for i in (0..k).rev() {
+            let p = bsdf_pdf(cam_sh(i + 1), unit(x[i + 1], x[i]), TransportMode::Radiance);
+            cam[i] = to_area(p, i + 1, i);
+        }
+        let (pos, dir) = light.pdf_le(
+            &photonfarm_core::geometry::Ray::new(x[0], unit(x[0], x[1])),
+            ng[0],
+        );
+        let mut lt = vec![0.0f64; k + 1];
+        lt[0] = pmf as f64 * pos as f64;
+        lt[1] = to_area(dir, 0, 1);
+        for i in 2..=k {
+            let sh = light_sh[i - 1].as_ref().unwrap();
+            let p = bsdf_pdf(sh, unit(x[i - 1], x[i]), TransportMode::Importance);
+            lt[i] = to_area(p, i - 1, i);
+        }
+        let direct = pmf as f64 * if ls.delta { 1.0 } else { to_area(ls.pdf, 1, 0) };
+        Oracle {
+            cam,
+            light: lt,
+            direct,
+            eta: std::f64::consts::PI * 0.05f64.powi(2) * (1u64 << 16) as f64,
+        }
+    }
+
+    /// The density of connecting with the first `n_light` vertices from the light.
+    fn connect(&self, n_light: usize) -> f64 {
+        let light: f64 = (0..n_light)
+            .map(|i| {
+                if i == 0 && n_light == 1 {
+                    self.direct
+                } else {
+                    self.light[i]
+                }
+            })
+            .product();
+        light * self.cam[n_light..].iter().product::<f64>()
+    }
+
+    /// The density of merging at x_j: x_j reached from both sides, within the merge disk.
+    fn merge(&self, j: usize) -> f64 {
+        self.eta * self.light[..=j].iter().product::<f64>() * self.cam[j..].iter().product::<f64>()
+    }
+
+    /// The power heuristic's weights of `mode`'s strategies: hitting the light (if it can be
+    /// hit), light sampling, connections with 2 … k light vertices, light tracing, then
+    /// merges at x_1 … x_k.
+    fn weights(&self, mode: Mode, hittable: bool) -> Vec<f64> {
+        let k = self.cam.len() - 1;
+        let mut p = Vec::new();
+        if mode.connects() {
+            let first = if hittable { 0 } else { 1 };
+            p.extend((first..=k + 1).map(|n| self.connect(n)));
+        }
+        if mode.merges() {
+            p.extend((1..=k).map(|j| self.merge(j)));
+        }
+        let sum: f64 = p.iter().map(|p| p * p).sum();
+        p.iter().map(|p| p * p / sum).collect()
+    }
 }
 
 #[test]
-fn weights_of_all_strategies_sum_to_one() {
+fn weights_sum_to_one_and_match_the_power_heuristic_of_explicit_densities() {
     for (name, lens) in [
         ("cornell-box", 0.0),
         ("cornell-spheres", 0.0),
@@ -193,26 +326,42 @@ fn weights_of_all_strategies_sum_to_one() {
         let mut rng = Rng::new(3, Domain::Test, 0, 0);
         let mut checked = [0usize; 5];
         let mut worst = 0.0f32;
+        let mut worst_oracle = 0.0f64;
         for _ in 0..400 {
             let (p_lens, verts) = camera_vertices(&s, &mut rng, 4);
             if verts.is_empty() {
                 continue;
             }
             for mode in [Mode::Bpt, Mode::Bpm, Mode::Vcm] {
-                let Some((sum, n)) = weight_sum(&s, p_lens, &verts, mode, &mut rng.clone()) else {
+                let Some((w, oracle)) = weights(&s, p_lens, &verts, mode, &mut rng.clone()) else {
                     continue;
                 };
+                let sum: f32 = w.iter().sum();
                 assert!(
                     (sum - 1.0).abs() < 1e-3,
-                    "{name} {mode:?}: {n} strategies of a path with {} vertices sum to {sum}",
+                    "{name} {mode:?}: {} strategies of a path with {} vertices sum to {sum}",
+                    w.len(),
                     verts.len()
                 );
+                assert_eq!(w.len(), oracle.len(), "{name} {mode:?}");
+                for (i, (a, b)) in w.iter().zip(&oracle).enumerate() {
+                    assert!(
+                        (*a as f64 - b).abs() < 2e-3,
+                        "{name} {mode:?}, path of {} vertices: strategy {i} weighs {a}, the \
+                         oracle's densities give {b} (all: {w:?} vs {oracle:?})",
+                        verts.len()
+                    );
+                    worst_oracle = worst_oracle.max((*a as f64 - b).abs());
+                }
                 worst = worst.max((sum - 1.0).abs());
                 checked[verts.len()] += 1;
             }
             rng.next_u64();
         }
-        eprintln!("{name}: paths checked by length {checked:?}, worst |sum − 1| {worst:e}");
+        eprintln!(
+            "{name}: paths checked by length {checked:?}, worst |sum − 1| {worst:e}, worst \
+             |weight − oracle's| {worst_oracle:e}"
+        );
         assert!(
             checked[1] > 0 && checked[2] > 0 && checked[3] > 0,
             "{name}: {checked:?}"

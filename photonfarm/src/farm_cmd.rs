@@ -163,6 +163,8 @@ pub struct SubmitArgs {
     #[arg(short, long)]
     pub output: Option<PathBuf>,
     #[command(flatten)]
+    pub edits: crate::scene_edits::SceneEdits,
+    #[command(flatten)]
     pub client: ClientArgs,
 }
 
@@ -394,7 +396,11 @@ fn ended(j: &JobInfo) -> Result<()> {
 }
 
 pub fn submit(a: SubmitArgs) -> Result<()> {
-    let bundle = client::bundle_file(&a.scene, |_| {}).map_err(|e| anyhow!(e))?;
+    // The scene's iterations are edited through the job's budget (below), not the scene.
+    let bundle = client::bundle_file(&a.scene, |d| {
+        a.edits.apply(d, None).map_err(|e| e.to_string())
+    })
+    .map_err(|e| anyhow!(e))?;
     runtime()?.block_on(async {
         let mut c = connect(&a.client).await?;
         let budget = client::Budget {

@@ -3,6 +3,7 @@
 mod export_cmd;
 mod farm_cmd;
 mod render_cmd;
+mod scene_edits;
 mod sweep_cmd;
 
 use clap::{Parser, Subcommand};
@@ -28,7 +29,7 @@ enum Command {
     /// Run the job queue and schedule tiles on workers.
     Coordinator(farm_cmd::CoordinatorArgs),
     /// Queue a scene on the coordinator; prints the job id.
-    Submit(farm_cmd::SubmitArgs),
+    Submit(Box<farm_cmd::SubmitArgs>),
     /// Show one job or all jobs.
     Status(farm_cmd::StatusArgs),
     /// Follow a job's progress until it ends.
@@ -56,7 +57,7 @@ fn main() -> ExitCode {
         Command::Render(args) => render_cmd::run(*args),
         Command::Worker(a) => farm_cmd::worker(a),
         Command::Coordinator(a) => farm_cmd::coordinator(a),
-        Command::Submit(a) => farm_cmd::submit(a),
+        Command::Submit(a) => farm_cmd::submit(*a),
         Command::Status(a) => farm_cmd::status(a),
         Command::Watch(a) => farm_cmd::watch(a),
         Command::Cancel(a) => farm_cmd::cancel(a),

@@ -101,6 +101,80 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
         std::fs::read(&local).unwrap(),
         "farm EXR differs from local EXR"
     );
+    // The scene flags of `render` edit a submitted scene too: the farm's image is the
+    // local render's with the same flags; a flag of another integrator is refused.
+    let flags = [
+        "--integrator",
+        "pt",
+        "--spp",
+        "3",
+        "--width",
+        "16",
+        "--height",
+        "12",
+    ];
+    let edited = dir.join("edited.exr");
+    let submit_edited = bin()
+        .args(["submit", scene_path.to_str().unwrap(), "--wait", "-o"])
+        .arg(&edited)
+        .args(flags)
+        .args([
+            "--coordinator",
+            &format!("127.0.0.1:{cp}"),
+            "--token-file",
+            &token_arg,
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        submit_edited.status.success(),
+        "submit with flags failed: {}",
+        String::from_utf8_lossy(&submit_edited.stderr)
+    );
+    let local_edited = dir.join("local-edited.exr");
+    let r = bin()
+        .args(["render", scene_path.to_str().unwrap(), "-q", "-o"])
+        .arg(&local_edited)
+        .args(flags)
+        .output()
+        .unwrap();
+    assert!(r.status.success());
+    let (farm_px, local_px) = (
+        std::fs::read(&edited).unwrap(),
+        std::fs::read(&local_edited).unwrap(),
+    );
+    assert_eq!(
+        farm_px, local_px,
+        "submit --integrator pt … differs from render with the same flags"
+    );
+    assert_ne!(
+        farm_px,
+        std::fs::read(&out).unwrap(),
+        "the flags changed nothing"
+    );
+    let refused = bin()
+        .args([
+            "submit",
+            scene_path.to_str().unwrap(),
+            "--integrator",
+            "vcm",
+            "--k",
+            "3",
+        ])
+        .args([
+            "--coordinator",
+            &format!("127.0.0.1:{cp}"),
+            "--token-file",
+            &token_arg,
+        ])
+        .output()
+        .unwrap();
+    assert!(!refused.status.success());
+    assert!(
+        String::from_utf8_lossy(&refused.stderr).contains("--k is a setting of pm"),
+        "{}",
+        String::from_utf8_lossy(&refused.stderr)
+    );
     // status --json is machine-readable.
     let st = bin()
         .args([

@@ -150,60 +150,86 @@ pub struct Progressive {
     pub reports: Vec<PrepareReport>,
 }
 
-/// The progressive pipeline: iterations 0, 1, … each prepared (a fresh light pass) and
-/// rendered, their films added in iteration order, until `stop(iterations done, seconds
-/// since the start)` says so (asked after each iteration, so at least one runs). Pixels
-/// average over every iteration's samples; splats (light tracing) count once per
-/// spp × iterations. The image depends only on the number of iterations that ran.
-pub fn render_progressive(
-    scene: &Scene,
-    settings: &RenderSettings,
-    stop: &dyn Fn(u32, f64) -> bool,
-) -> Progressive {
-    let t0 = Instant::now();
-    let (prepared, report) = prepare(scene, settings, 0);
-    let mut output = render_image(scene, &prepared, &|| {});
-    let mut reports = vec![report];
-    let iterations = add_iterations(
-        scene,
-        settings,
-        &mut output,
-        1,
-        &|done| stop(done, t0.elapsed().as_secs_f64()),
-        &mut |r| reports.push(r),
-    );
-    Progressive {
-        output,
-        iterations,
-        reports,
+/// What a caller hangs on the progressive driver: progress display and a time budget's
+/// plan. Only `stop` is required.
+pub trait Progress: Sync {
+    /// Before iteration `iteration`'s light pass.
+    fn preparing(&mut self, _iteration: u32) {}
+    /// After the light pass, before the tiles: the caller may change the iteration's
+    /// sampling (`--time`'s plan for pm and pt does, on iteration 0).
+    fn prepared(&mut self, _scene: &Scene, _prepared: &mut Prepared, _report: &PrepareReport) {}
+    /// After each tile, from the pool's threads.
+    fn tile_done(&self) {}
+    /// The iteration's prepared data once its tiles are done; dropped unless kept here.
+    fn rendered(&mut self, _prepared: Prepared) {}
+    /// After each iteration (so at least one runs): `iterations` done, `seconds` since the
+    /// render started.
+    fn stop(&mut self, iterations: u32, seconds: f64) -> bool;
+}
+
+struct Until<'f>(&'f (dyn Fn(u32, f64) -> bool + Sync));
+
+impl Progress for Until<'_> {
+    fn stop(&mut self, iterations: u32, seconds: f64) -> bool {
+        (self.0)(iterations, seconds)
     }
 }
 
-/// Continues a progressive render whose first `done` iterations are in `out`: prepares and
-/// renders iteration `done`, `done + 1`, … adding each film (in iteration order) until
-/// `stop(iterations done)`, handing each light pass's report to `on_report`. Returns the
-/// iterations now in `out` and sets its splat scale for them.
-pub fn add_iterations(
+/// [`render_progressive_with`] with nothing but a stopping rule.
+pub fn render_progressive(
     scene: &Scene,
     settings: &RenderSettings,
-    out: &mut RenderOutput,
-    mut done: u32,
-    stop: &dyn Fn(u32) -> bool,
-    on_report: &mut dyn FnMut(PrepareReport),
-) -> u32 {
-    while !stop(done) {
-        let (prepared, report) = prepare(scene, settings, done);
-        on_report(report);
-        let o = render_image(scene, &prepared, &|| {});
-        out.film.add_film(&o.film);
-        out.stats.add(&o.stats);
-        out.seconds += o.seconds;
-        out.idle_thread_seconds += o.idle_thread_seconds;
-        out.tiles += o.tiles;
+    stop: &(dyn Fn(u32, f64) -> bool + Sync),
+) -> Progressive {
+    render_progressive_with(scene, settings, &mut Until(stop))
+}
+
+/// The progressive pipeline, the one driver of local renders: iterations 0, 1, … each
+/// prepared (a fresh light pass) and rendered, their films added in iteration order, until
+/// `progress.stop` says so. Pixels average over every iteration's samples; splats (light
+/// tracing) count once per spp × iterations. The image depends only on the number of
+/// iterations that ran (and on what `progress.prepared` changed).
+pub fn render_progressive_with(
+    scene: &Scene,
+    settings: &RenderSettings,
+    progress: &mut dyn Progress,
+) -> Progressive {
+    let t0 = Instant::now();
+    let mut output: Option<RenderOutput> = None;
+    let mut reports = Vec::new();
+    let mut done = 0;
+    loop {
+        progress.preparing(done);
+        let (mut prepared, report) = prepare(scene, settings, done);
+        progress.prepared(scene, &mut prepared, &report);
+        reports.push(report);
+        let progress_ref: &dyn Progress = progress;
+        let o = render_image(scene, &prepared, &|| progress_ref.tile_done());
+        match &mut output {
+            None => output = Some(o),
+            Some(out) => {
+                out.film.add_film(&o.film);
+                out.stats.add(&o.stats);
+                out.seconds += o.seconds;
+                out.idle_thread_seconds += o.idle_thread_seconds;
+                out.tiles += o.tiles;
+            }
+        }
+        progress.rendered(prepared);
         done += 1;
+        if progress.stop(done, t0.elapsed().as_secs_f64()) {
+            break;
+        }
     }
-    out.film.set_splat_scale(settings.spp as f64 * done as f64);
-    done
+    let mut output = output.expect("at least one iteration ran");
+    output
+        .film
+        .set_splat_scale(settings.spp as f64 * done as f64);
+    Progressive {
+        output,
+        iterations: done,
+        reports,
+    }
 }
 
 /// The whole pipeline on the current rayon pool: settings, prepare, render (one iteration).

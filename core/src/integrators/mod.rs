@@ -18,6 +18,7 @@ pub mod budget;
 pub mod driver;
 pub mod lt;
 pub mod mis;
+mod overrides;
 pub mod pm;
 pub mod ppm;
 mod prepared;
@@ -28,9 +29,10 @@ pub mod subsurface;
 pub mod vcm;
 
 pub use driver::{
-    accumulate, add_iterations, iteration_film, job, render_image, render_progressive,
-    render_scene, render_tile, Progressive, RenderOutput,
+    accumulate, iteration_film, job, render_image, render_progressive, render_progressive_with,
+    render_scene, render_tile, Progress, Progressive, RenderOutput,
 };
+pub use overrides::{Overrides, PmOverrides, Unused};
 pub use prepared::{prepare, PrepareReport, Prepared, PreparedError};
 pub use registry::{Integrator, IterationData, PixelContext, Registration};
 

@@ -10,11 +10,11 @@ use photonfarm_core::integrators::pm::{PmReport, PmSettings, Terms};
 use photonfarm_core::integrators::ppm::PpmReport;
 use photonfarm_core::integrators::vcm::VcmReport;
 use photonfarm_core::integrators::{
-    add_iterations, prepare, render_image, RenderOutput, RenderSettings,
+    render_progressive_with, PrepareReport, Prepared, Progress, RenderOutput, RenderSettings,
 };
+use photonfarm_core::scene::Scene;
 use std::path::PathBuf;
 
-mod overrides;
 mod summary;
 
 use std::time::Instant;
@@ -37,119 +37,26 @@ pub struct RenderArgs {
     /// PNG exposure in stops.
     #[arg(long, default_value_t = 0.0)]
     pub exposure: f32,
-    /// Override the image width.
-    #[arg(long)]
-    pub width: Option<u32>,
-    /// Override the image height.
-    #[arg(long)]
-    pub height: Option<u32>,
-    /// Samples per pixel (overrides the scene's render.spp); per iteration for progressive
-    /// renders. With --time only for the progressive integrators (for pm and pt the budget
-    /// picks spp).
-    #[arg(long)]
-    pub spp: Option<u32>,
-    /// The integrator: pm (photon mapping, the default), pt (path tracing), lt (light
-    /// tracing: light paths connected to the camera; spp light paths per pixel), ppm
-    /// (progressive photon mapping: a fresh map per iteration, shrinking radius), bpt
-    /// (bidirectional path tracing), bpm (bidirectional photon mapping: merging at every
-    /// camera vertex) or vcm (vertex connection and merging: bpt and bpm in one MIS).
-    #[arg(long, value_parser = clap::builder::PossibleValuesParser::new(photonfarm_core::integrators::registry::names()))]
-    pub integrator: Option<String>,
     /// Iterations of a progressive render (overrides render.iterations): independent light
     /// passes whose images average. With lt, ppm, bpt, bpm and vcm, --time instead runs
     /// iterations until the budget is crossed (the summary says how many ran).
     #[arg(long, conflicts_with = "time")]
     pub iterations: Option<u32>,
-    /// ppm, bpm, vcm: the first iteration's merge radius (scene units).
-    #[arg(long)]
-    pub radius: Option<f32>,
-    /// ppm, bpm, vcm: α of the radius schedule rᵢ = r₁ · i^((α−1)/2), in (0, 1).
-    #[arg(long)]
-    pub alpha: Option<f32>,
     /// Time budget in wall seconds for the whole render: the global map grows with it (64k
     /// photons per second, unless --photons), a short pilot measures cost and noise, then spp
     /// and gather rays are chosen to fill it (see the summary's `budget` line; `--stats-json`
     /// records the choice, and `--spp`/`--gather-rays`/`--photons` with it repeat the image).
     #[arg(long, value_parser = parse_seconds)]
     pub time: Option<f64>,
-    /// Maximum number of scattering events per camera path.
-    #[arg(long)]
-    pub max_depth: Option<u32>,
     /// Worker threads (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-    /// Random seed (overrides render.seed).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Tile edge in pixels.
-    #[arg(long)]
-    pub tile: Option<u32>,
-    /// Camera sample numbers: sobol (padded Owen-scrambled Sobol per pixel, the default) or
-    /// independent (hash streams).
-    #[arg(long, value_parser = ["sobol", "independent"])]
-    pub sampler: Option<String>,
-    /// Stored photons in the global map (overrides render.photons; 0 disables final gathering).
-    #[arg(long, value_parser = parse_count)]
-    pub photons: Option<u32>,
-    /// Stored photons in the caustic map (overrides render.caustic_photons).
-    #[arg(long, value_parser = parse_count)]
-    pub caustic_photons: Option<u32>,
-    /// Largest search radius of global-map estimates (scene units).
-    #[arg(long)]
-    pub global_radius: Option<f32>,
-    /// Largest search radius of caustic estimates (scene units).
-    #[arg(long)]
-    pub caustic_radius: Option<f32>,
-    /// Nearest photons per global-map estimate.
-    #[arg(long)]
-    pub k: Option<u32>,
-    /// Nearest photons per caustic estimate.
-    #[arg(long)]
-    pub caustic_k: Option<u32>,
-    /// Final-gather rays per camera hit.
-    #[arg(long)]
-    pub gather_rays: Option<u32>,
-    /// Precomputed radiance at gather hits: on or off.
-    #[arg(long, value_parser = ["on", "off"])]
-    pub precomputed: Option<String>,
-    /// Projection maps: emit caustic photons toward specular objects only (on) or everywhere (off).
-    #[arg(long, value_parser = ["on", "off"])]
-    pub projection: Option<String>,
-    /// Irradiance caching of final gathering on Lambertian surfaces: on, off or auto (the
-    /// scene analysis decides; today it leaves the cache off unless asked).
-    #[arg(long, value_parser = ["on", "off", "auto"])]
-    pub irradiance_cache: Option<String>,
-    /// Ward's error bound a of the irradiance cache (smaller: more records, less error).
-    #[arg(long)]
-    pub ic_error: Option<f32>,
-    /// Gather rays per irradiance record (default: the scene's, or with --time 64 per second).
-    #[arg(long)]
-    pub ic_rays: Option<u32>,
-    /// Irradiance points over the translucent (subsurface) objects.
-    #[arg(long)]
-    pub subsurface_points: Option<u32>,
-    /// Error bound ε of the subsurface hierarchy (0: sum every point).
-    #[arg(long)]
-    pub subsurface_error: Option<f32>,
     /// Render one term of the estimate alone: direct (emission + direct light), caustic or
     /// indirect (final gathering). Local renders only.
     #[arg(long, value_parser = ["direct", "caustic", "indirect"])]
     pub term: Option<String>,
-    /// Direct and specular light only: no photon maps at all.
-    #[arg(long)]
-    pub no_photons: bool,
-    /// Caustic map: auto (the scene analysis decides), on or off.
-    #[arg(long, value_parser = ["auto", "on", "off"])]
-    pub caustics: Option<String>,
-    /// Final gathering (global map): auto, on or off.
-    #[arg(long, value_parser = ["auto", "on", "off"])]
-    pub final_gather: Option<String>,
-    /// Same as --caustics off.
-    #[arg(long)]
-    pub no_caustics: bool,
-    /// Same as --final-gather off.
-    #[arg(long)]
-    pub no_final_gather: bool,
+    #[command(flatten)]
+    pub edits: crate::scene_edits::SceneEdits,
     /// Render on a farm of N workers started in this process over loopback (the farm's code path).
     #[arg(long)]
     pub workers: Option<usize>,
@@ -175,8 +82,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     check_output_formats(&args)?;
     let t0 = Instant::now();
     let mut desc = load_scene(&args)?;
-    overrides::apply_integrator_flags(&mut desc, &args)?;
-    overrides::apply_overrides(&mut desc, &args);
+    apply_edits(&mut desc, &args)?;
     create_output_folders(&args)?;
     if let Some(workers) = args.workers {
         return render_on_farm(&args, &desc, workers, threads);
@@ -201,6 +107,23 @@ pub fn run(args: RenderArgs) -> Result<()> {
         let json = serde_json::to_string_pretty(&stats)?;
         std::fs::write(path, json + "\n")
             .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// The command line's edits and the checks that are render's own: `--term` is pm's, and
+/// for pm and pt `--time` picks spp.
+fn apply_edits(
+    desc: &mut photonfarm_core::scene::format::SceneDesc,
+    args: &RenderArgs,
+) -> Result<()> {
+    args.edits.apply(desc, args.iterations)?;
+    let name = desc.render.integrator.name();
+    if args.term.is_some() && desc.render.integrator.pm().is_none() {
+        bail!("--term is a setting of pm (two-pass photon mapping); this render uses --integrator {name}");
+    }
+    if args.time.is_some() && args.edits.spp.is_some() && !desc.render.integrator.iterates() {
+        bail!("--spp and --time: for pm and pt the budget picks spp; drop one of them");
     }
     Ok(())
 }
@@ -327,110 +250,154 @@ fn pm_settings(args: &RenderArgs, settings: &mut RenderSettings) -> (Option<u32>
     let (mut photons, mut ic_rays) = (None, None);
     if let Some(seconds) = args.time {
         settings.update_integrator::<PmSettings>(|pm| {
-            if args.photons.is_none() {
+            if args.edits.photons.is_none() {
                 let n = budget::photons_for(seconds, pm.photons.global_photons as u32);
                 pm.photons.global_photons = n as usize;
                 photons = Some(n);
             }
-            if args.ic_rays.is_none() {
+            if args.edits.ic_rays.is_none() {
                 let n = budget::ic_rays_for(seconds, pm.photons.ic.rays);
                 pm.photons.ic.rays = n;
                 ic_rays = Some(n);
             }
-            pm.photons.choose_caustic_k = args.caustic_k.is_none();
+            pm.photons.choose_caustic_k = args.edits.caustic_k.is_none();
         });
     }
     (photons, ic_rays)
 }
 
-/// The local pipeline on the current pool: the first light pass, `--time`'s plan (pm and pt),
-/// the first iteration's tiles with a progress bar, then the further iterations of a
-/// progressive render (a count, or until `--time` is spent), films added in iteration order.
+/// The progress bars and `--time` of a local render, hung on core's progressive driver: a
+/// spinner over each light pass, a bar over the first iteration's tiles (after `--time`'s
+/// plan for pm and pt), a spinner over the further iterations.
+struct LocalProgress<'a> {
+    args: &'a RenderArgs,
+    name: &'static str,
+    t0: Instant,
+    /// The progressive integrators spend a time budget on iterations, not on spp.
+    iterate_for: Option<f64>,
+    iterations: u32,
+    bar: ProgressBar,
+    budget_photons: Option<u32>,
+    budget_ic_rays: Option<u32>,
+    budget: Option<budget::Plan>,
+    photons: Option<PhotonStats>,
+    /// Iteration 0's settings after the plan.
+    settings: Option<RenderSettings>,
+}
+
+impl Progress for LocalProgress<'_> {
+    fn preparing(&mut self, iteration: u32) {
+        if iteration == 0 {
+            self.bar = spinner(self.args.quiet);
+            self.bar.set_message(format!("{}: light pass", self.name));
+        }
+    }
+
+    fn prepared(&mut self, scene: &Scene, prepared: &mut Prepared, report: &PrepareReport) {
+        if prepared.iteration != 0 {
+            return;
+        }
+        self.bar.finish_and_clear();
+        self.photons = report
+            .get::<PmReport>()
+            .cloned()
+            .map(PhotonStats::from_report);
+        if let Some(seconds) = self.args.time.filter(|_| self.iterate_for.is_none()) {
+            let left = seconds - self.t0.elapsed().as_secs_f64();
+            let plan = budget::plan(scene, prepared, left, self.args.edits.gather_rays);
+            prepared.set_sampling(plan.spp, plan.gather_rays);
+            if let Some(p) = &mut self.photons {
+                p.pass.gather_rays = plan.gather_rays;
+            }
+            self.budget = Some(budget::Plan {
+                photons: self.budget_photons,
+                ic_rays: self.budget_ic_rays,
+                ..plan
+            });
+        }
+        if let Some(p) = &self.photons {
+            for w in &p.pass.warnings {
+                eprintln!("warning: {w}");
+            }
+        }
+        self.settings = Some(prepared.settings.clone());
+        self.bar = tile_bar(self.args.quiet, scene, prepared);
+    }
+
+    fn tile_done(&self) {
+        self.bar.inc(1);
+    }
+
+    fn stop(&mut self, done: u32, _seconds: f64) -> bool {
+        if done == 1 {
+            self.bar.finish_and_clear();
+            self.bar = spinner(self.args.quiet);
+        }
+        self.bar.set_message(format!("iteration {}", done + 1));
+        let stop = match self.iterate_for {
+            Some(seconds) => self.t0.elapsed().as_secs_f64() >= seconds,
+            None => done >= self.iterations,
+        };
+        if stop {
+            self.bar.finish_and_clear();
+        }
+        stop
+    }
+}
+
+/// The local pipeline on the current pool: core's progressive driver (one iteration, a
+/// count, or until `--time` is spent) with [`LocalProgress`], and the light passes'
+/// reports gathered for the summary.
 fn render_locally(
     args: &RenderArgs,
-    scene: &photonfarm_core::scene::Scene,
+    scene: &Scene,
     mut settings: RenderSettings,
     iterates: bool,
     t0: Instant,
 ) -> LocalRender {
     let (budget_photons, budget_ic_rays) = pm_settings(args, &mut settings);
-    let bar = spinner(args.quiet);
-    bar.set_message(format!("{}: light pass", settings.integrator.name()));
-    let (mut prepared, report) = prepare(scene, &settings, 0);
-    bar.finish_and_clear();
-    let mut photons = report
-        .get::<PmReport>()
-        .cloned()
-        .map(PhotonStats::from_report);
-    // The progressive integrators spend a time budget on iterations (each a fresh light
-    // pass), not on spp.
-    let iterate_for = args.time.filter(|_| iterates);
-    let budget = args.time.filter(|_| !iterates).map(|seconds| {
-        let left = seconds - t0.elapsed().as_secs_f64();
-        let plan = budget::plan(scene, &mut prepared, left, args.gather_rays);
-        prepared.set_sampling(plan.spp, plan.gather_rays);
-        if let Some(p) = &mut photons {
-            p.pass.gather_rays = plan.gather_rays;
-        }
-        budget::Plan {
-            photons: budget_photons,
-            ic_rays: budget_ic_rays,
-            ..plan
-        }
-    });
-    if let Some(p) = &photons {
-        for w in &p.pass.warnings {
-            eprintln!("warning: {w}");
+    let mut progress = LocalProgress {
+        args,
+        name: settings.integrator.name(),
+        t0,
+        iterate_for: args.time.filter(|_| iterates),
+        iterations: settings.iterations,
+        bar: ProgressBar::hidden(),
+        budget_photons,
+        budget_ic_rays,
+        budget: None,
+        photons: None,
+        settings: None,
+    };
+    let p = render_progressive_with(scene, &settings, &mut progress);
+    let mut light_paths: Option<LtReport> = None;
+    for r in p.reports.iter().filter_map(|r| r.get::<LtReport>()) {
+        match &mut light_paths {
+            None => light_paths = Some(r.clone()),
+            Some(l) => l.add(r),
         }
     }
-    let mut out = render_first_iteration(args, scene, &prepared);
-    let mut light_paths = report.get::<LtReport>().cloned();
-    let mut ppm = report.get::<PpmReport>().cloned();
-    let mut vcm = report.get::<VcmReport>().cloned();
-    let bar = spinner(args.quiet);
-    let iterations = add_iterations(
-        scene,
-        &settings,
-        &mut out,
-        1,
-        &|done| {
-            bar.set_message(format!("iteration {}", done + 1));
-            match iterate_for {
-                Some(seconds) => t0.elapsed().as_secs_f64() >= seconds,
-                None => done >= settings.iterations,
-            }
-        },
-        &mut |r| {
-            if let (Some(l), Some(rl)) = (&mut light_paths, r.get::<LtReport>()) {
-                l.add(rl);
-            }
-            ppm = r.get::<PpmReport>().cloned().or(ppm.take());
-            vcm = r.get::<VcmReport>().cloned().or(vcm.take());
-        },
-    );
-    bar.finish_and_clear();
+    let last = |f: fn(&PrepareReport) -> bool| p.reports.iter().rev().find(|r| f(r));
+    let ppm = last(|r| r.get::<PpmReport>().is_some()).and_then(|r| r.get::<PpmReport>().cloned());
+    let vcm = last(|r| r.get::<VcmReport>().is_some()).and_then(|r| r.get::<VcmReport>().cloned());
     LocalRender {
-        out,
-        settings: prepared.settings.clone(),
-        iterations,
-        photons,
+        out: p.output,
+        settings: progress.settings.expect("iteration 0 was prepared"),
+        iterations: p.iterations,
+        photons: progress.photons,
         light_paths,
         ppm,
         vcm,
-        effects: report.effects.clone(),
-        budget,
+        effects: p.reports[0].effects.clone(),
+        budget: progress.budget,
     }
 }
 
-/// The first iteration's tiles, with a progress bar over them.
-fn render_first_iteration(
-    args: &RenderArgs,
-    scene: &photonfarm_core::scene::Scene,
-    prepared: &photonfarm_core::integrators::Prepared,
-) -> RenderOutput {
+/// A bar over one iteration's tiles.
+fn tile_bar(quiet: bool, scene: &Scene, prepared: &Prepared) -> ProgressBar {
     let (w, h) = (scene.camera.width, scene.camera.height);
     let n_tiles = photonfarm_core::film::tiles(w, h, prepared.settings.tile_size).len();
-    let bar = if args.quiet {
+    let bar = if quiet {
         ProgressBar::hidden()
     } else {
         ProgressBar::new(n_tiles as u64)
@@ -442,9 +409,7 @@ fn render_first_iteration(
         .expect("static template")
         .progress_chars("=> "),
     );
-    let out = render_image(scene, prepared, &|| bar.inc(1));
-    bar.finish_and_clear();
-    out
+    bar
 }
 
 /// `photonfarm compare`: error figures of an image against a reference.
@@ -484,27 +449,6 @@ pub fn compare(image: &std::path::Path, reference: &std::path::Path) -> Result<(
     }
 }
 
-/// A photon count: plain digits, or with a k/M suffix (`200k`, `1.5M`).
-fn parse_count(s: &str) -> Result<u32, String> {
-    let t = s.trim();
-    let (num, mult) = match t.chars().last() {
-        Some('k' | 'K') => (&t[..t.len() - 1], 1e3),
-        Some('m' | 'M') => (&t[..t.len() - 1], 1e6),
-        _ => (t, 1.0),
-    };
-    let v: f64 = num
-        .parse()
-        .map_err(|_| format!("`{s}` is not a count (like 200000, 200k or 1.5M)"))?;
-    let n = v * mult;
-    if !(0.0..=u32::MAX as f64).contains(&n) || n.fract() != 0.0 {
-        return Err(format!(
-            "`{s}` is not a whole count between 0 and {}",
-            u32::MAX
-        ));
-    }
-    Ok(n as u32)
-}
-
 /// A duration: seconds, optionally with `s` or `m` (`15`, `90s`, `2m`).
 fn parse_seconds(v: &str) -> Result<f64, String> {
     let v = v.trim();
@@ -525,16 +469,6 @@ fn parse_seconds(v: &str) -> Result<f64, String> {
 
 #[cfg(test)]
 mod tests {
-    #[test]
-    fn counts_take_suffixes() {
-        assert_eq!(super::parse_count("200k"), Ok(200_000));
-        assert_eq!(super::parse_count("1.5M"), Ok(1_500_000));
-        assert_eq!(super::parse_count("12"), Ok(12));
-        assert!(super::parse_count("-3").is_err());
-        assert!(super::parse_count("1.5").is_err());
-        assert!(super::parse_count("lots").is_err());
-    }
-
     #[test]
     fn durations_take_s_and_m() {
         assert_eq!(super::parse_seconds("15"), Ok(15.0));

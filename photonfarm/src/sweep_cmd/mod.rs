@@ -7,7 +7,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use photonfarm_core::image_io::{self, ErrorFigures};
 use photonfarm_core::integrators::pm::Terms;
-use photonfarm_core::integrators::{prepare, render_image, Prepared};
+use photonfarm_core::integrators::{render_image, Prepared};
 use photonfarm_core::scene::DirAssets;
 use photonfarm_core::Rgb;
 use std::fmt::Write as _;
@@ -186,32 +186,32 @@ fn config_desc(
     desc: &photonfarm_core::scene::format::SceneDesc,
     cfg: &Config,
 ) -> Result<photonfarm_core::scene::format::SceneDesc> {
+    use photonfarm_core::integrators::{Overrides, PmOverrides};
+    use photonfarm_core::scene::format::Toggle;
     let mut d = desc.clone();
-    d.render.spp = cfg.spp;
-    d.render.iterations = cfg.iterations;
-    d.render
-        .integrator
-        .switch_to(&cfg.integrator)
-        .map_err(anyhow::Error::msg)?;
-    d.render
-        .integrator
-        .update::<photonfarm_core::scene::format::PpmDesc>(|p| p.photons = cfg.photons);
-    d.render
-        .integrator
-        .update::<photonfarm_core::scene::format::PmDesc>(|r| {
-            r.photons = cfg.photons;
-            r.caustic_photons = cfg.caustic_photons;
-            r.global_k = cfg.k;
-            r.caustic_k = cfg.k;
-            r.gather_rays = cfg.gather_rays;
-            r.precomputed_radiance = cfg.precomputed;
-            r.irradiance_cache = if cfg.irradiance_cache {
-                photonfarm_core::scene::format::Toggle::On
+    let overrides = Overrides {
+        integrator: Some(cfg.integrator.clone()),
+        spp: Some(cfg.spp),
+        iterations: Some(cfg.iterations),
+        photons: Some(cfg.photons),
+        pm: PmOverrides {
+            caustic_photons: Some(cfg.caustic_photons),
+            k: Some(cfg.k),
+            caustic_k: Some(cfg.k),
+            gather_rays: Some(cfg.gather_rays),
+            precomputed: Some(cfg.precomputed),
+            irradiance_cache: Some(if cfg.irradiance_cache {
+                Toggle::On
             } else {
-                photonfarm_core::scene::format::Toggle::Off
-            };
-            r.ic_error = cfg.ic_error;
-        });
+                Toggle::Off
+            }),
+            ic_error: Some(cfg.ic_error),
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    // A grid point carries every axis; those of other integrators do not apply to it.
+    let _unused = overrides.apply(&mut d).map_err(anyhow::Error::msg)?;
     Ok(d)
 }
 

@@ -28,6 +28,19 @@ pub(super) struct Local {
     pub(super) prepared: Prepared,
 }
 
+/// Keeps iteration 0's prepared data, to render terms alone with the same maps.
+struct KeepFirst(Option<Prepared>, u32);
+
+impl photonfarm_core::integrators::Progress for KeepFirst {
+    fn rendered(&mut self, prepared: Prepared) {
+        self.0.get_or_insert(prepared);
+    }
+
+    fn stop(&mut self, done: u32, _seconds: f64) -> bool {
+        done >= self.1
+    }
+}
+
 pub(super) fn render_config(
     d: &photonfarm_core::scene::format::SceneDesc,
     name: &str,
@@ -36,27 +49,23 @@ pub(super) fn render_config(
     let t0 = Instant::now();
     let (scene, settings) =
         photonfarm_core::integrators::job(d, name, &DirAssets(dir.to_path_buf()))?;
-    let (prepared, report) = prepare(&scene, &settings, 0);
+    let mut keep = KeepFirst(None, settings.iterations);
+    let p = photonfarm_core::integrators::render_progressive_with(&scene, &settings, &mut keep);
+    let report = &p.reports[0];
     let pm_report = report.get::<photonfarm_core::integrators::pm::PmReport>();
     let ic_records = pm_report
         .and_then(|p| p.irradiance_cache.as_ref())
         .map_or(0, |c| c.records);
-    let (mut shoot, build) = pm_report.map_or((report.seconds, 0.0), |p| {
+    let (first_shoot, build) = pm_report.map_or((report.seconds, 0.0), |p| {
         (
             p.shoot_seconds,
             p.kdtree_build_seconds + p.precompute_seconds,
         )
     });
-    let mut out = render_image(&scene, &prepared, &|| {});
     // Further iterations: each a fresh light pass (its time counted as shooting).
-    photonfarm_core::integrators::add_iterations(
-        &scene,
-        &settings,
-        &mut out,
-        1,
-        &|done| done >= settings.iterations,
-        &mut |r| shoot += r.seconds,
-    );
+    let shoot = first_shoot + p.reports[1..].iter().map(|r| r.seconds).sum::<f64>();
+    let out = p.output;
+    let prepared = keep.0.expect("iteration 0 was rendered");
     Ok(Timed {
         px: out.film.pixels(),
         shoot,

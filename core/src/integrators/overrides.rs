@@ -1,0 +1,324 @@
+//! Edits to a scene description's camera size and `render` section, applied before the
+//! scene is built: the command line's flags (`render`, `submit`) and the sweep's grid points
+//! are all an [`Overrides`]. They edit the description itself, so a local render and a farm
+//! (which receives the description) render the same thing.
+//!
+//! A setting that belongs to another integrator than the one in use is not applied: it comes
+//! back as an [`Unused`], which the command line refuses and the sweep ignores.
+
+use crate::rng::SamplerKind;
+use crate::scene::format::{PmDesc, PpmDesc, SceneDesc, Toggle, VcmDesc};
+
+/// Settings to put over a scene's; `None` keeps the scene's.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Overrides {
+    /// Switch to this integrator (its parameters are reset to its defaults unless the
+    /// description already holds parameters of the same kind, e.g. bpm ↔ vcm).
+    pub integrator: Option<String>,
+    pub width: Option<u32>,
+    pub height: Option<u32>,
+    pub spp: Option<u32>,
+    pub iterations: Option<u32>,
+    pub max_depth: Option<u32>,
+    pub seed: Option<u64>,
+    pub tile_size: Option<u32>,
+    pub sampler: Option<SamplerKind>,
+    pub caustics: Option<Toggle>,
+    pub final_gather: Option<Toggle>,
+    /// Stored photons: pm's global map, or ppm's photons per iteration.
+    pub photons: Option<u32>,
+    /// The merging integrators' (ppm, bpm, vcm) first radius and α.
+    pub radius: Option<f32>,
+    pub alpha: Option<f32>,
+    pub pm: PmOverrides,
+}
+
+/// pm's own settings.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct PmOverrides {
+    pub caustic_photons: Option<u32>,
+    pub global_radius: Option<f32>,
+    pub caustic_radius: Option<f32>,
+    pub k: Option<u32>,
+    pub caustic_k: Option<u32>,
+    pub gather_rays: Option<u32>,
+    pub precomputed: Option<bool>,
+    pub projection: Option<bool>,
+    pub irradiance_cache: Option<Toggle>,
+    pub ic_error: Option<f32>,
+    pub ic_rays: Option<u32>,
+    pub subsurface_points: Option<u32>,
+    pub subsurface_error: Option<f32>,
+    /// No photon maps at all (both counts 0).
+    pub no_photons: bool,
+}
+
+/// A setting given for an integrator other than the one in use. Displays as the command
+/// line's refusal: settings are named by their flags.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Unused {
+    pub setting: &'static str,
+    pub owner: &'static str,
+    pub integrator: String,
+}
+
+impl std::fmt::Display for Unused {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "--{} is a setting of {}; this render uses --integrator {}",
+            self.setting, self.owner, self.integrator
+        )
+    }
+}
+
+const PM: &str = "pm (two-pass photon mapping)";
+const MERGING: &str = "the merging integrators (ppm, bpm, vcm)";
+
+impl PmOverrides {
+    /// The settings given, by flag name.
+    fn given(&self) -> impl Iterator<Item = &'static str> {
+        [
+            ("caustic-photons", self.caustic_photons.is_some()),
+            ("global-radius", self.global_radius.is_some()),
+            ("caustic-radius", self.caustic_radius.is_some()),
+            ("k", self.k.is_some()),
+            ("caustic-k", self.caustic_k.is_some()),
+            ("gather-rays", self.gather_rays.is_some()),
+            ("precomputed", self.precomputed.is_some()),
+            ("projection", self.projection.is_some()),
+            ("irradiance-cache", self.irradiance_cache.is_some()),
+            ("ic-error", self.ic_error.is_some()),
+            ("ic-rays", self.ic_rays.is_some()),
+            ("subsurface-points", self.subsurface_points.is_some()),
+            ("subsurface-error", self.subsurface_error.is_some()),
+            ("no-photons", self.no_photons),
+        ]
+        .into_iter()
+        .filter_map(|(name, given)| given.then_some(name))
+    }
+
+    fn apply(&self, pm: &mut PmDesc) {
+        macro_rules! set {
+            ($($field:ident = $value:expr),*) => { $(if let Some(v) = $value { pm.$field = v; })* };
+        }
+        set!(
+            caustic_photons = self.caustic_photons,
+            global_k = self.k,
+            caustic_k = self.caustic_k,
+            gather_rays = self.gather_rays,
+            precomputed_radiance = self.precomputed,
+            caustic_projection = self.projection,
+            irradiance_cache = self.irradiance_cache,
+            ic_error = self.ic_error,
+            ic_rays = self.ic_rays,
+            subsurface_points = self.subsurface_points,
+            subsurface_error = self.subsurface_error
+        );
+        if self.global_radius.is_some() {
+            pm.global_radius = self.global_radius;
+        }
+        if self.caustic_radius.is_some() {
+            pm.caustic_radius = self.caustic_radius;
+        }
+        if self.no_photons {
+            pm.photons = 0;
+            pm.caustic_photons = 0;
+        }
+    }
+}
+
+impl Overrides {
+    /// Applies every setting that the (possibly switched) integrator takes; returns the
+    /// others, in flag order. An unknown integrator name is an error.
+    pub fn apply(&self, d: &mut SceneDesc) -> Result<Vec<Unused>, String> {
+        use super::registry;
+        // A scene's spp is meant for its own integrator. bpt, bpm and vcm trace one light
+        // path per camera sample and merge against all of an iteration's paths, so an
+        // iteration's cost grows with the square of its spp: switched to, they take 1 spp
+        // per iteration unless spp is given too.
+        let per_sample =
+            |name: &str| registry::lookup(name).is_some_and(|r| r.light_path_per_sample);
+        if let Some(name) = &self.integrator {
+            let to_bidirectional = per_sample(name) && !per_sample(d.render.integrator.name());
+            d.render.integrator.switch_to(name)?;
+            if to_bidirectional {
+                d.render.spp = 1;
+            }
+        }
+        let integrator = d.render.integrator.name().to_string();
+        let mut unused = Vec::new();
+        let mut refuse = |setting, owner| {
+            unused.push(Unused {
+                setting,
+                owner,
+                integrator: integrator.clone(),
+            })
+        };
+        let r = &mut d.render;
+        let pm = r.integrator.update::<PmDesc>(|pm| {
+            self.pm.apply(pm);
+            if let Some(n) = self.photons {
+                if !self.pm.no_photons {
+                    pm.photons = n;
+                }
+            }
+        });
+        let merging = |p: &mut Option<f32>, a: &mut f32| {
+            if self.radius.is_some() {
+                *p = self.radius;
+            }
+            if let Some(alpha) = self.alpha {
+                *a = alpha;
+            }
+        };
+        let ppm = r.integrator.update::<PpmDesc>(|p| {
+            merging(&mut p.radius, &mut p.alpha);
+            if let Some(n) = self.photons {
+                p.photons = n;
+            }
+        });
+        let vcm = !ppm
+            && r.integrator
+                .update::<VcmDesc>(|p| merging(&mut p.radius, &mut p.alpha));
+        if !pm {
+            if self.photons.is_some() && !ppm {
+                refuse("photons", PM);
+            }
+            for setting in self.pm.given() {
+                refuse(setting, PM);
+            }
+        }
+        if !(ppm || vcm) {
+            for (setting, given) in [("radius", self.radius), ("alpha", self.alpha)] {
+                if given.is_some() {
+                    refuse(setting, MERGING);
+                }
+            }
+        }
+        macro_rules! set {
+            ($target:expr; $($field:ident = $value:expr),*) => { $(if let Some(v) = $value { $target.$field = v; })* };
+        }
+        set!(r;
+            spp = self.spp,
+            iterations = self.iterations,
+            max_depth = self.max_depth,
+            seed = self.seed,
+            tile_size = self.tile_size,
+            sampler = self.sampler
+        );
+        set!(r.effects; caustics = self.caustics, final_gather = self.final_gather);
+        set!(d.camera; width = self.width, height = self.height);
+        Ok(unused)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn desc() -> SceneDesc {
+        crate::scene::parse(
+            include_str!("../../../scenes/cornell-box.json"),
+            "cornell-box.json",
+        )
+        .expect("test scene parses")
+    }
+
+    #[test]
+    fn settings_of_another_integrator_come_back_unused_and_are_not_applied() {
+        let mut d = desc();
+        let before = d.clone();
+        let o = Overrides {
+            integrator: Some("vcm".into()),
+            photons: Some(5),
+            radius: Some(0.25),
+            pm: PmOverrides {
+                k: Some(7),
+                ..Default::default()
+            },
+            ..Default::default()
+        };
+        let unused = o.apply(&mut d).unwrap();
+        let names: Vec<_> = unused.iter().map(|u| u.setting).collect();
+        assert_eq!(names, ["photons", "k"]);
+        assert_eq!(
+            unused[1].to_string(),
+            "--k is a setting of pm (two-pass photon mapping); this render uses --integrator vcm"
+        );
+        assert_eq!(d.render.integrator.name(), "vcm");
+        assert_eq!(
+            d.render.integrator.params_as::<VcmDesc>().unwrap().radius,
+            Some(0.25)
+        );
+        // Switched to a per-sample-light-path integrator: 1 spp unless told.
+        assert_eq!((before.render.spp, d.render.spp), (16, 1));
+    }
+
+    #[test]
+    fn pm_settings_apply_to_pm_and_an_explicit_spp_wins() {
+        let mut d = desc();
+        let o = Overrides {
+            spp: Some(3),
+            width: Some(20),
+            photons: Some(1234),
+            pm: PmOverrides {
+                k: Some(7),
+                irradiance_cache: Some(Toggle::Off),
+                ..Default::default()
+            },
+            radius: Some(1.0),
+            ..Default::default()
+        };
+        let unused = o.apply(&mut d).unwrap();
+        assert_eq!(unused.len(), 1, "{unused:?}");
+        assert_eq!(unused[0].setting, "radius");
+        let pm = d.render.integrator.pm().unwrap();
+        assert_eq!(
+            (pm.photons, pm.global_k, pm.irradiance_cache),
+            (1234, 7, Toggle::Off)
+        );
+        assert_eq!(
+            (d.render.spp, d.camera.width, d.camera.height),
+            (3, 20, 256)
+        );
+        let mut v = desc();
+        let o = Overrides {
+            integrator: Some("bpt".into()),
+            spp: Some(4),
+            ..Default::default()
+        };
+        o.apply(&mut v).unwrap();
+        assert_eq!(v.render.spp, 4);
+    }
+
+    #[test]
+    fn bpm_and_vcm_keep_their_parameters_across_a_switch_for_every_caller() {
+        let mut d = desc();
+        Overrides {
+            integrator: Some("vcm".into()),
+            radius: Some(0.125),
+            ..Default::default()
+        }
+        .apply(&mut d)
+        .unwrap();
+        Overrides {
+            integrator: Some("bpm".into()),
+            ..Default::default()
+        }
+        .apply(&mut d)
+        .unwrap();
+        assert_eq!(d.render.integrator.name(), "bpm");
+        assert_eq!(
+            d.render.integrator.params_as::<VcmDesc>().unwrap().radius,
+            Some(0.125)
+        );
+        let err = Overrides {
+            integrator: Some("nope".into()),
+            ..Default::default()
+        }
+        .apply(&mut d)
+        .unwrap_err();
+        assert!(err.contains("unknown integrator"), "{err}");
+    }
+}
