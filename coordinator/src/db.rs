@@ -332,7 +332,9 @@ impl Db {
 
     pub fn finish(&self, id: i64, phase_json: &str, exr: &str, png: &str) -> rusqlite::Result<()> {
         self.write(
-            "UPDATE jobs SET state = 'done', phase_seconds = ?2, output_exr = ?3, output_png = ?4, updated = ?5 WHERE id = ?1",
+            // All tiles are done: the lane that finished the last one may not have reported
+            // it before the phase closed its store.
+            "UPDATE jobs SET state = 'done', tiles_done = tiles_total, phase_seconds = ?2, output_exr = ?3, output_png = ?4, updated = ?5 WHERE id = ?1",
             params![id, phase_json, exr, png, now()],
         )?;
         // The image files hold the result now.

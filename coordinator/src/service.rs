@@ -249,6 +249,12 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         let id = parse_id(&req.get_ref().id)?;
         let db = &self.inner.db;
         let row = self.row(id)?;
+        if row.state.is_terminal() {
+            return Err(Status::failed_precondition(format!(
+                "job {id} is already {}: nothing to cancel",
+                row.state.as_str()
+            )));
+        }
         let queued_cancelled = !row.state.is_terminal()
             && db
                 .transition(id, &[JobState::Queued], JobState::Cancelled)

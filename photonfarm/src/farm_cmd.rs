@@ -159,8 +159,9 @@ pub struct SubmitArgs {
     /// Wait for the job and show its progress.
     #[arg(long)]
     pub wait: bool,
-    /// With --wait: fetch the EXR here when done.
-    #[arg(short, long)]
+    /// With --wait: fetch the image here when done (`.png`: the preview, else the EXR).
+    /// Without --wait, fetch it later with `photonfarm fetch JOB -o FILE`.
+    #[arg(short, long, requires = "wait")]
     pub output: Option<PathBuf>,
     #[command(flatten)]
     pub edits: crate::scene_edits::SceneEdits,
@@ -212,7 +213,7 @@ pub struct JobArgs {
 #[derive(Args, Debug)]
 pub struct FetchArgs {
     pub job: String,
-    /// Output file; `.png` fetches the PNG preview, anything else the EXR.
+    /// Output file: `.exr` fetches the image, `.png` its preview (other extensions are refused).
     #[arg(short, long)]
     pub output: PathBuf,
     #[command(flatten)]
@@ -267,6 +268,7 @@ pub fn worker(a: WorkerArgs) -> Result<()> {
                 ),
                 None => None,
             };
+            photonfarm_proto::net::host_port(coordinator).map_err(|e| anyhow!("--join {e}"))?;
             cfg.join = Some(photonfarm_worker::JoinConfig {
                 coordinator: coordinator.clone(),
                 advertise,
@@ -396,6 +398,10 @@ fn ended(j: &JobInfo) -> Result<()> {
 }
 
 pub fn submit(a: SubmitArgs) -> Result<()> {
+    if let Some(out) = &a.output {
+        image_io::ImageFormat::from_path(out)?;
+        crate::output_paths::check_writable(out)?;
+    }
     // The scene's iterations are edited through the job's budget (below), not the scene.
     let bundle = client::bundle_file(&a.scene, |d| {
         a.edits.apply(d, None).map_err(|e| e.to_string())
@@ -575,12 +581,31 @@ pub fn cancel(a: JobArgs) -> Result<()> {
             .await
             .map_err(|e| anyhow!("{}", e.message()))?
             .into_inner();
-        println!("job {} {}", j.id, j.state);
+        // A running job stops at its next tile or iteration boundary: report the state it
+        // ends in, not the one it had when asked.
+        let end = match tokio::time::timeout(
+            std::time::Duration::from_secs(60),
+            client::wait(&mut c, &j.id, |_| {}),
+        )
+        .await
+        {
+            Ok(end) => end.map_err(|e| anyhow!(e))?,
+            Err(_) => {
+                println!(
+                    "job {} cancel requested; still {} after 60 s",
+                    j.id, j.state
+                );
+                return Ok(());
+            }
+        };
+        println!("job {} {}", end.id, end.state);
         Ok(())
     })
 }
 
 pub fn fetch(a: FetchArgs) -> Result<()> {
+    image_io::ImageFormat::from_path(&a.output)?;
+    crate::output_paths::check_writable(&a.output)?;
     runtime()?.block_on(async {
         let mut c = connect(&a.client).await?;
         fetch_to(&mut c, &a.job, &a.output).await

@@ -2,6 +2,7 @@
 
 mod export_cmd;
 mod farm_cmd;
+mod output_paths;
 mod render_cmd;
 mod scene_edits;
 mod sweep_cmd;

@@ -75,7 +75,7 @@ pub struct SceneEdits {
     #[arg(long, value_parser = ["on", "off"])]
     pub projection: Option<String>,
     /// Irradiance caching of final gathering on Lambertian surfaces: on, off or auto (the
-    /// scene analysis decides; today it leaves the cache off unless asked).
+    /// scene analysis turns it on wherever final gathering meets a Lambertian surface).
     #[arg(long, value_parser = ["on", "off", "auto"])]
     pub irradiance_cache: Option<String>,
     /// Ward's error bound a of the irradiance cache (smaller: more records, less error).

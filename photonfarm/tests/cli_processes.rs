@@ -190,7 +190,57 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
         .unwrap();
     let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     assert_eq!(v["state"], "done");
-    assert_eq!(v["tiles_done"], 9);
+    assert_eq!(v["tiles_done"], 9, "{v}");
+    // A finished job cannot be cancelled; the error says its state.
+    let c = bin()
+        .args([
+            "cancel",
+            &id,
+            "--coordinator",
+            &format!("127.0.0.1:{cp}"),
+            "--token-file",
+            &token_arg,
+        ])
+        .output()
+        .unwrap();
+    assert!(!c.status.success(), "cancel of a done job exited 0");
+    assert!(
+        String::from_utf8_lossy(&c.stderr).contains("is already done: nothing to cancel"),
+        "{}",
+        String::from_utf8_lossy(&c.stderr)
+    );
+    // A worker joining with a wrong token stops with an error instead of retrying forever.
+    let wrong = dir.join("wrong-token");
+    std::fs::write(&wrong, "not-the-token\n").unwrap();
+    let mut joiner = std::process::Command::new(env!("CARGO_BIN_EXE_photonfarm"))
+        .args([
+            "worker",
+            "--listen",
+            "127.0.0.1:0",
+            "--join",
+            &format!("127.0.0.1:{cp}"),
+        ])
+        .arg("--token-file")
+        .arg(&wrong)
+        .stdout(std::process::Stdio::null())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(st) = joiner.try_wait().unwrap() {
+            break st;
+        }
+        if t0.elapsed().as_secs() > 20 {
+            let _ = joiner.kill();
+            panic!("a worker with a wrong token was still running after 20 s");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(100));
+    };
+    let mut err = String::new();
+    std::io::Read::read_to_string(&mut joiner.stderr.take().unwrap(), &mut err).unwrap();
+    assert!(!status.success());
+    assert!(err.contains("refused this worker's token"), "{err}");
     // Without the token: refused.
     let st = bin()
         .args(["status", "--coordinator", &format!("127.0.0.1:{cp}")])

@@ -23,8 +23,30 @@ impl tonic::service::Interceptor for RequireToken {
         if ok {
             Ok(req)
         } else {
+            log_refusal(&req);
             Err(Status::unauthenticated("missing or wrong bearer token"))
         }
+    }
+}
+
+/// A refused request is logged (at most once a second, with the count since the last line),
+/// so a misconfigured worker or client shows in the server's log without flooding it.
+fn log_refusal(req: &Request<()>) {
+    use std::sync::atomic::{AtomicU64, Ordering};
+    static LAST_SECOND: AtomicU64 = AtomicU64::new(0);
+    static SINCE: AtomicU64 = AtomicU64::new(0);
+    let refused = SINCE.fetch_add(1, Ordering::Relaxed) + 1;
+    let now = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_secs());
+    if LAST_SECOND.swap(now, Ordering::Relaxed) != now {
+        SINCE.store(0, Ordering::Relaxed);
+        let peer = req
+            .remote_addr()
+            .map_or_else(|| "an unknown peer".to_string(), |a| a.to_string());
+        tracing::warn!(
+            "refused a request from {peer}: missing or wrong bearer token ({refused} refused since the last such line)"
+        );
     }
 }
 

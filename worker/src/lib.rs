@@ -382,7 +382,7 @@ pub async fn serve(
 }
 
 /// Registers with the coordinator, then again every heartbeat; retries while it cannot be
-/// reached. Returns only when the coordinator refuses this build.
+/// reached. Returns only when the coordinator refuses this build or this worker's token.
 async fn join_loop(
     j: JoinConfig,
     r: v1::RegisterRequest,
@@ -392,11 +392,23 @@ async fn join_loop(
     let mut was_registered = false;
     loop {
         let attempt = async {
-            let ch = tls::endpoint(&j.coordinator, j.tls.as_ref())?
+            let ch = match tls::endpoint(&j.coordinator, j.tls.as_ref())?
                 .connect_timeout(std::time::Duration::from_secs(3))
                 .connect()
                 .await
-                .map_err(|e| format!("cannot reach the coordinator at {}: {e}", j.coordinator))?;
+            {
+                Ok(ch) => ch,
+                Err(e) => {
+                    return Err(photonfarm_proto::net::why_unreachable(
+                        &j.coordinator,
+                        "coordinator",
+                    )
+                    .await
+                    .unwrap_or_else(|| {
+                        format!("cannot reach the coordinator at {}: {e}", j.coordinator)
+                    }))
+                }
+            };
             let mut c =
                 CoordinatorClient::with_interceptor(ch, auth::SendToken::new(token.as_deref())?);
             loop {
@@ -414,6 +426,13 @@ async fn join_loop(
                         }
                         let beat = rep.into_inner().heartbeat_seconds.clamp(0.2, 60.0);
                         tokio::time::sleep(std::time::Duration::from_secs_f64(beat)).await;
+                    }
+                    Err(s) if s.code() == tonic::Code::Unauthenticated => {
+                        return Ok(Err(format!(
+                            "the coordinator at {} refused this worker's token ({}): give the worker the coordinator's --token-file",
+                            j.coordinator,
+                            s.message()
+                        )));
                     }
                     Err(s) if s.code() == tonic::Code::FailedPrecondition => {
                         return Ok(Err(format!(

@@ -22,9 +22,10 @@ pub use summary::PhotonStats;
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
-    /// Scene file (JSON, see docs/scene-format.md).
+    /// Scene file: photonfarm JSON, Mitsuba 3 XML (.xml) or glTF 2.0 (.gltf, .glb); see
+    /// docs/scene-format.md.
     pub scene: PathBuf,
-    /// Output OpenEXR file (linear RGB, 32-bit float).
+    /// Output image: .exr (linear RGB, 32-bit float) or .png (tone-mapped sRGB).
     #[arg(short, long)]
     pub output: PathBuf,
     /// A Mitsuba XML scene's parameter, NAME=VALUE (its `$NAME`, over the file's `default`);
@@ -42,11 +43,11 @@ pub struct RenderArgs {
     /// iterations until the budget is crossed (the summary says how many ran).
     #[arg(long, conflicts_with = "time")]
     pub iterations: Option<u32>,
-    /// Time budget in wall seconds for the whole render: the global map grows with it (64k
+    /// Time budget for the whole render (`15`, `90s`, `2m`, `1h30m`): the global map grows with it (64k
     /// photons per second, unless --photons), a short pilot measures cost and noise, then spp
     /// and gather rays are chosen to fill it (see the summary's `budget` line; `--stats-json`
     /// records the choice, and `--spp`/`--gather-rays`/`--photons` with it repeat the image).
-    #[arg(long, value_parser = parse_seconds)]
+    #[arg(long, value_parser = crate::farm_cmd::parse_duration)]
     pub time: Option<f64>,
     /// Worker threads (default: all cores).
     #[arg(long)]
@@ -83,7 +84,8 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let t0 = Instant::now();
     let mut desc = load_scene(&args)?;
     apply_edits(&mut desc, &args)?;
-    create_output_folders(&args)?;
+    check_image_size(&desc)?;
+    check_outputs(&args)?;
     if let Some(workers) = args.workers {
         return render_on_farm(&args, &desc, workers, threads);
     }
@@ -156,8 +158,37 @@ fn load_scene(args: &RenderArgs) -> Result<photonfarm_core::scene::format::Scene
     Ok(loaded.desc)
 }
 
-/// Output folders are created up front, for local and farm renders alike.
-fn create_output_folders(args: &RenderArgs) -> Result<()> {
+/// Bytes a local render holds per pixel: two films (running sum and the iteration's: f64
+/// sums, weights and splats, 56 B each), the iteration's tiles (16 B), the final pixels and
+/// the encoder's copy (24 B).
+pub const BYTES_PER_PIXEL: u64 = 160;
+
+/// Refuses an image whose render would not fit in the memory this machine has available
+/// (`MemAvailable`; on systems without /proc/meminfo, 1 TiB is assumed), before any work.
+pub fn check_image_size(desc: &photonfarm_core::scene::format::SceneDesc) -> Result<()> {
+    let (w, h) = (desc.camera.width as u64, desc.camera.height as u64);
+    let need = w * h * BYTES_PER_PIXEL;
+    let available = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|m| {
+            m.lines()
+                .find_map(|l| l.strip_prefix("MemAvailable:"))
+                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<u64>().ok())
+        })
+        .map_or(1 << 40, |kib| kib * 1024);
+    if need > available {
+        bail!(
+            "a {w}x{h} image needs about {:.1} GiB ({BYTES_PER_PIXEL} bytes per pixel) but this machine has {:.1} GiB available; lower --width/--height",
+            need as f64 / (1u64 << 30) as f64,
+            available as f64 / (1u64 << 30) as f64
+        );
+    }
+    Ok(())
+}
+
+/// Output files are checked up front (folders created, writable), for local and farm
+/// renders alike.
+fn check_outputs(args: &RenderArgs) -> Result<()> {
     for path in [
         Some(&args.output),
         args.png.as_ref(),
@@ -166,10 +197,7 @@ fn create_output_folders(args: &RenderArgs) -> Result<()> {
     .into_iter()
     .flatten()
     {
-        if let Some(dir) = path.parent().filter(|d| !d.as_os_str().is_empty()) {
-            std::fs::create_dir_all(dir)
-                .with_context(|| format!("cannot create folder {}", dir.display()))?;
-        }
+        crate::output_paths::check_writable(path)?;
     }
     Ok(())
 }
@@ -449,32 +477,16 @@ pub fn compare(image: &std::path::Path, reference: &std::path::Path) -> Result<(
     }
 }
 
-/// A duration: seconds, optionally with `s` or `m` (`15`, `90s`, `2m`).
-fn parse_seconds(v: &str) -> Result<f64, String> {
-    let v = v.trim();
-    let (num, scale) = if let Some(n) = v.strip_suffix('m') {
-        (n, 60.0)
-    } else if let Some(n) = v.strip_suffix('s') {
-        (n, 1.0)
-    } else {
-        (v, 1.0)
-    };
-    match num.parse::<f64>() {
-        Ok(x) if x.is_finite() && x > 0.0 => Ok(x * scale),
-        _ => Err(format!(
-            "`{v}` is not a duration (seconds, or with s / m: 15, 90s, 2m)"
-        )),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     #[test]
-    fn durations_take_s_and_m() {
-        assert_eq!(super::parse_seconds("15"), Ok(15.0));
-        assert_eq!(super::parse_seconds("90s"), Ok(90.0));
-        assert_eq!(super::parse_seconds("1.5m"), Ok(90.0));
-        assert!(super::parse_seconds("0").is_err());
-        assert!(super::parse_seconds("soon").is_err());
+    fn render_and_submit_read_durations_alike() {
+        use crate::farm_cmd::parse_duration;
+        assert_eq!(parse_duration("15"), Ok(15.0));
+        assert_eq!(parse_duration("90s"), Ok(90.0));
+        assert_eq!(parse_duration("2m"), Ok(120.0));
+        assert_eq!(parse_duration("1h30m"), Ok(5400.0));
+        assert!(parse_duration("0").is_err());
+        assert!(parse_duration("soon").is_err());
     }
 }

@@ -122,8 +122,11 @@ pub(super) fn write_farm_stats(
 
 pub(super) fn print_summary(s: &RenderStats, args: &RenderArgs) {
     println!(
-        "scene      {} ({} primitives, {} lights)",
-        s.scene, s.primitives, s.lights
+        "scene      {} ({} primitives, {} light{})",
+        s.scene,
+        s.primitives,
+        s.lights,
+        if s.lights == 1 { "" } else { "s" }
     );
     println!(
         "image      {}x{}, {} spp, max depth {}, seed {}, {} tiles, {} threads",
@@ -265,10 +268,20 @@ fn print_photons(p: &photonfarm_core::integrators::pm::PmReport, lookups: u64, i
         "           shoot {:.3} s, kD-trees {:.3} s, precompute {:.3} s ({} radiance photons), {} lookups",
         p.shoot_seconds, p.kdtree_build_seconds, p.precompute_seconds, p.precomputed_photons, lookups
     );
+    // k of a map that was not built means nothing: name only the maps there are.
+    let mut ks = Vec::new();
+    if p.global_stored > 0 {
+        ks.push(format!("k {}", p.global_k));
+    }
+    if p.caustic_stored > 0 {
+        ks.push(format!("caustic k {}", p.caustic_k));
+    }
+    if ks.is_empty() {
+        ks.push("no photon maps".to_string());
+    }
     println!(
-        "           k {} / caustic k {}, {} gather rays, precomputed radiance {}",
-        p.global_k,
-        p.caustic_k,
+        "           {}, {} gather rays, precomputed radiance {}",
+        ks.join(" / "),
         p.gather_rays,
         if p.precomputed_radiance { "on" } else { "off" }
     );
