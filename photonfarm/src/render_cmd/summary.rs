@@ -122,11 +122,10 @@ pub(super) fn write_farm_stats(
 
 pub(super) fn print_summary(s: &RenderStats, args: &RenderArgs) {
     println!(
-        "scene      {} ({} primitives, {} light{})",
+        "scene      {} ({} primitives, {})",
         s.scene,
         s.primitives,
-        s.lights,
-        if s.lights == 1 { "" } else { "s" }
+        plural(s.lights, "light")
     );
     println!(
         "image      {}x{}, {} spp, max depth {}, seed {}, {} tiles, {} threads",
@@ -172,24 +171,7 @@ pub(super) fn print_summary(s: &RenderStats, args: &RenderArgs) {
         );
     }
     if let Some(v) = &s.light_vertices {
-        let merge = if v.build_seconds > 0.0 || s.integrator != "bpt" {
-            format!(
-                ", merge radius {:.4} (grid {:.3} s)",
-                v.radius, v.build_seconds
-            )
-        } else {
-            String::new()
-        };
-        println!(
-            "light pass {}{} light paths, {} vertices ({} KiB) in {:.3} s{merge}; {} camera connections landed, {} rejected",
-            if s.iterations > 1 { "(last iteration) " } else { "" },
-            v.light_paths,
-            v.vertices,
-            v.vertices * 92 / 1024,
-            v.trace_seconds,
-            v.splats,
-            v.rejected
-        );
+        print_light_vertices(v, s);
     }
     if let Some(p) = &s.photons {
         print_photons(&p.pass, p.photon_lookups, s.ic_misses);
@@ -223,6 +205,28 @@ pub(super) fn print_summary(s: &RenderStats, args: &RenderArgs) {
     println!();
 }
 
+/// The bidirectional family's light pass: paths, vertices, the merge grid.
+fn print_light_vertices(v: &photonfarm_core::integrators::vcm::VcmReport, s: &RenderStats) {
+    let merge = if v.build_seconds > 0.0 || s.integrator != "bpt" {
+        format!(
+            ", merge radius {:.4} (grid {:.3} s)",
+            v.radius, v.build_seconds
+        )
+    } else {
+        String::new()
+    };
+    println!(
+        "light pass {}{} light paths, {} vertices ({} KiB) in {:.3} s{merge}; {} camera connections landed, {} rejected",
+        if s.iterations > 1 { "(last iteration) " } else { "" },
+        v.light_paths,
+        v.vertices,
+        v.vertices * 92 / 1024,
+        v.trace_seconds,
+        v.splats,
+        v.rejected
+    );
+}
+
 /// The `budget` line: what `--time` measured and chose.
 fn print_budget(b: &photonfarm_core::integrators::budget::Plan, seconds: f64) {
     let mut gather = if b.gather_rays > 0 {
@@ -240,6 +244,11 @@ fn print_budget(b: &photonfarm_core::integrators::budget::Plan, seconds: f64) {
         "budget     {:.1} s: chose {} spp{gather} (predicted render {:.1} s; pilot {:.2} s); {}",
         seconds, b.spp, b.predicted_seconds, b.pilot_seconds, b.reason
     );
+}
+
+/// "1 light", "2 lights".
+fn plural(n: usize, word: &str) -> String {
+    format!("{n} {word}{}", if n == 1 { "" } else { "s" })
 }
 
 /// `pm`'s light pass: the maps, the caustic k's choice, the irradiance cache, subsurface.
