@@ -3,6 +3,7 @@
 //! external files, as `.glb` with the texture embedded, and as `.gltf` with `data:` URIs; bad
 //! files are refused in one line naming the file and what is wrong.
 
+use glam::Vec3;
 use photonfarm_core::integrators::{prepare, render_image, RenderSettings};
 use photonfarm_core::scene::format::{IntegratorDesc, PmDesc, SceneDesc};
 use photonfarm_core::scene::{build, load_file, DirAssets, SceneError};
@@ -281,4 +282,81 @@ fn a_mirrored_one_sided_lamp_still_faces_down() {
         (mirrored / plain - 1.0).abs() < 0.05,
         "mirrored lamp: mean {mirrored} against {plain}"
     );
+}
+
+/// Most glTF files have no lights and no camera (a viewer supplies both): photonfarm lights
+/// them with its default sky and frames the whole model from a three-quarter view.
+#[test]
+fn a_file_without_lights_or_camera_gets_the_default_sky_and_a_framing_view() {
+    let path = edited("bare", |v| {
+        v.as_object_mut().unwrap().remove("cameras");
+        v["extensions"]
+            .as_object_mut()
+            .unwrap()
+            .remove("KHR_lights_punctual");
+        for n in v["nodes"].as_array_mut().unwrap() {
+            let n = n.as_object_mut().unwrap();
+            n.remove("camera");
+            n.remove("extensions");
+        }
+        for m in v["materials"].as_array_mut().unwrap() {
+            m.as_object_mut().unwrap().remove("emissiveFactor");
+        }
+    });
+    let l = load_file(&path).unwrap_or_else(|e| panic!("{e}"));
+    let all = l.warnings.join("\n");
+    assert!(all.contains("lit by the default sky"), "{all}");
+    assert!(all.contains("three-quarter view"), "{all}");
+    assert_eq!(
+        serde_json::to_value(&l.desc.lights).unwrap(),
+        serde_json::to_value(vec![photonfarm_core::scene::gltf::default_sky()]).unwrap()
+    );
+    // Every corner of the model's bounding box is in the picture.
+    let dir = path.parent().unwrap().to_path_buf();
+    let scene = build(&l.desc, "bare.gltf", &DirAssets(dir)).unwrap();
+    let (lo, hi) = scene.bvh.prims.iter().map(|p| p.shape.bounds()).fold(
+        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+        |(lo, hi), (a, b)| (lo.min(a), hi.max(b)),
+    );
+    let cam = &scene.camera;
+    for i in 0..8 {
+        let corner = Vec3::new(
+            if i & 1 == 0 { lo.x } else { hi.x },
+            if i & 2 == 0 { lo.y } else { hi.y },
+            if i & 4 == 0 { lo.z } else { hi.z },
+        );
+        let eye = cam.eye;
+        let (raster, _) = cam
+            .raster_of(corner - eye)
+            .unwrap_or_else(|| panic!("corner {corner} is outside the view from {eye}"));
+        assert!(
+            raster.x >= 0.0
+                && raster.y >= 0.0
+                && raster.x <= cam.width as f32
+                && raster.y <= cam.height as f32,
+            "corner {corner} at raster {raster}"
+        );
+    }
+    let view = (l.desc.camera.eye - l.desc.camera.target).normalize();
+    assert!(view.min_element() > 0.3, "not a three-quarter view: {view}");
+}
+
+/// A file cut short (an interrupted copy) says so, for both forms.
+#[test]
+fn a_truncated_file_says_it_is_cut_short() {
+    let d = temp("truncated");
+    let glb = std::fs::read(data().join("scene.glb")).unwrap();
+    for (name, bytes) in [
+        ("half.glb", &glb[..glb.len() / 2]),
+        ("header.glb", &glb[..40]),
+    ] {
+        std::fs::write(d.join(name), bytes).unwrap();
+        let e = import_error(&d.join(name)).to_string();
+        assert!(e.contains(name) && e.contains("cut short"), "{e}");
+        assert!(!e.contains('\n'), "{e}");
+    }
+    let json = std::fs::read(data().join("embedded.gltf")).unwrap();
+    std::fs::write(d.join("half.gltf"), &json[..json.len() / 2]).unwrap();
+    let e = import_error(&d.join("half.gltf")).to_string();
+    assert!(e.contains("half.gltf") && e.contains("cut short"), "{e}");
 }

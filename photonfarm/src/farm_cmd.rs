@@ -404,7 +404,9 @@ pub fn submit(a: SubmitArgs) -> Result<()> {
     }
     // The scene's iterations are edited through the job's budget (below), not the scene.
     let bundle = client::bundle_file(&a.scene, |d| {
-        a.edits.apply(d, None).map_err(|e| e.to_string())
+        a.edits
+            .apply(d, None, &a.scene)
+            .map_err(|e| format!("{e:#}"))
     })
     .map_err(|e| anyhow!(e))?;
     runtime()?.block_on(async {

@@ -4,12 +4,22 @@
 
 use anyhow::{bail, Result};
 use clap::Args;
-use photonfarm_core::integrators::{Overrides, PmOverrides};
+use photonfarm_core::integrators::{Overrides, PmOverrides, Sky, Sun};
 use photonfarm_core::rng::SamplerKind;
 use photonfarm_core::scene::format::{SceneDesc, Toggle};
+use std::path::Path;
 
 #[derive(Args, Debug, Default, Clone)]
 pub struct SceneEdits {
+    /// Light from every direction, replacing the scene's environment: a radiance (`1`, or
+    /// `0.8,0.9,1`; `0` removes the environment) or an equirectangular map (.exr, .hdr).
+    /// A glTF file without lights gets `--sky 1` unless told otherwise.
+    #[arg(long, value_name = "RGB|FILE")]
+    pub sky: Option<String>,
+    /// Sunlight added to the scene: X,Y,Z,R,G,B is the direction it travels (0,-1,0 falls
+    /// straight down) and its irradiance in W/m² on a surface facing it.
+    #[arg(long, value_name = "X,Y,Z,R,G,B", value_parser = parse_sun)]
+    pub sun: Option<Sun>,
     /// Override the image width.
     #[arg(long)]
     pub width: Option<u32>,
@@ -107,6 +117,56 @@ pub struct SceneEdits {
     pub no_final_gather: bool,
 }
 
+/// Comma-separated finite numbers.
+fn numbers(s: &str) -> Option<Vec<f32>> {
+    s.split(',')
+        .map(|v| v.trim().parse::<f32>().ok().filter(|x| x.is_finite()))
+        .collect()
+}
+
+/// `--sky`: one number (grey), three (RGB), or a map file (relative to the scene's folder
+/// when it lies inside it, else absolute).
+fn sky(s: &str, scene: &Path) -> Result<Sky> {
+    if let Some(v) = numbers(s) {
+        return match v[..] {
+            [g] if g >= 0.0 => Ok(Sky::Radiance(glam::Vec3::splat(g))),
+            [r, g, b] if r >= 0.0 && g >= 0.0 && b >= 0.0 => {
+                Ok(Sky::Radiance(glam::Vec3::new(r, g, b)))
+            }
+            _ => bail!("--sky {s}: a radiance is one or three numbers ≥ 0 (1, or 0.8,0.9,1)"),
+        };
+    }
+    let file = Path::new(s);
+    if !file.is_file() {
+        bail!("--sky {s}: neither a radiance (1, or 0.8,0.9,1) nor a map file that exists");
+    }
+    let abs = std::fs::canonicalize(file)?;
+    let dir = scene
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let dir = std::fs::canonicalize(dir)?;
+    Ok(Sky::Map(match abs.strip_prefix(&dir) {
+        Ok(rel) => rel.display().to_string(),
+        Err(_) => abs.display().to_string(),
+    }))
+}
+
+fn parse_sun(s: &str) -> Result<Sun, String> {
+    let ok = |d: glam::Vec3, e: glam::Vec3| d.length() > 0.0 && e.min_element() >= 0.0;
+    match numbers(s).as_deref() {
+        Some(&[x, y, z, r, g, b]) if ok(glam::Vec3::new(x, y, z), glam::Vec3::new(r, g, b)) => {
+            Ok(Sun {
+                direction: glam::Vec3::new(x, y, z).normalize(),
+                irradiance: glam::Vec3::new(r, g, b),
+            })
+        }
+        _ => Err(format!(
+            "`{s}` is not X,Y,Z,R,G,B (a direction of travel, not zero, and an irradiance ≥ 0: 0,-1,0,3,3,3)"
+        )),
+    }
+}
+
 fn toggle(s: &Option<String>) -> Option<Toggle> {
     s.as_deref().map(|s| match s {
         "on" => Toggle::On,
@@ -116,10 +176,12 @@ fn toggle(s: &Option<String>) -> Option<Toggle> {
 }
 
 impl SceneEdits {
-    /// The flags as core's overrides; `iterations` is the command's own flag.
-    pub fn overrides(&self, iterations: Option<u32>) -> Overrides {
+    /// The flags as core's overrides; `iterations` is the command's own flag, `scene` the
+    /// scene file (a sky map is named relative to its folder, where its assets are read).
+    pub fn overrides(&self, iterations: Option<u32>, scene: &Path) -> Result<Overrides> {
         let on = |s: &Option<String>| s.as_deref().map(|s| s == "on");
-        Overrides {
+        let sky = self.sky.as_deref().map(|s| sky(s, scene)).transpose()?;
+        Ok(Overrides {
             integrator: self.integrator.clone(),
             width: self.width,
             height: self.height,
@@ -145,6 +207,8 @@ impl SceneEdits {
             photons: self.photons,
             radius: self.radius,
             alpha: self.alpha,
+            sky,
+            sun: self.sun,
             pm: PmOverrides {
                 caustic_photons: self.caustic_photons,
                 global_radius: self.global_radius,
@@ -161,14 +225,14 @@ impl SceneEdits {
                 subsurface_error: self.subsurface_error,
                 no_photons: self.no_photons,
             },
-        }
+        })
     }
 
     /// Applies the flags to `d`; a flag of another integrator than the one in use is an
     /// error naming both.
-    pub fn apply(&self, d: &mut SceneDesc, iterations: Option<u32>) -> Result<()> {
+    pub fn apply(&self, d: &mut SceneDesc, iterations: Option<u32>, scene: &Path) -> Result<()> {
         let unused = self
-            .overrides(iterations)
+            .overrides(iterations, scene)?
             .apply(d)
             .map_err(anyhow::Error::msg)?;
         if let Some(u) = unused.first() {

@@ -32,7 +32,7 @@ pub use driver::{
     accumulate, iteration_film, job, render_image, render_progressive, render_progressive_with,
     render_scene, render_tile, Progress, Progressive, RenderOutput,
 };
-pub use overrides::{Overrides, PmOverrides, Unused};
+pub use overrides::{Overrides, PmOverrides, Sky, Sun, Unused};
 pub use prepared::{prepare, PrepareReport, Prepared, PreparedError};
 pub use registry::{Integrator, IterationData, PixelContext, Registration};
 

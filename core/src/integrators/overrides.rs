@@ -7,7 +7,8 @@
 //! back as an [`Unused`], which the command line refuses and the sweep ignores.
 
 use crate::rng::SamplerKind;
-use crate::scene::format::{PmDesc, PpmDesc, SceneDesc, Toggle, VcmDesc};
+use crate::scene::format::{LightDesc, PmDesc, PpmDesc, SceneDesc, Toggle, VcmDesc};
+use glam::Vec3;
 
 /// Settings to put over a scene's; `None` keeps the scene's.
 #[derive(Clone, Debug, Default, PartialEq)]
@@ -30,7 +31,26 @@ pub struct Overrides {
     /// The merging integrators' (ppm, bpm, vcm) first radius and α.
     pub radius: Option<f32>,
     pub alpha: Option<f32>,
+    /// Replaces the scene's environment light (a radiance of 0 removes it).
+    pub sky: Option<Sky>,
+    /// Adds a distant light.
+    pub sun: Option<Sun>,
     pub pm: PmOverrides,
+}
+
+/// The light from every direction: constant, or an equirectangular map (a path the scene's
+/// assets resolve).
+#[derive(Clone, Debug, PartialEq)]
+pub enum Sky {
+    Radiance(Vec3),
+    Map(String),
+}
+
+/// Sunlight: travelling along `direction`, `irradiance` W·m⁻² on a surface facing it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Sun {
+    pub direction: Vec3,
+    pub irradiance: Vec3,
 }
 
 /// pm's own settings.
@@ -209,6 +229,28 @@ impl Overrides {
         );
         set!(r.effects; caustics = self.caustics, final_gather = self.final_gather);
         set!(d.camera; width = self.width, height = self.height);
+        if let Some(sky) = &self.sky {
+            d.lights
+                .retain(|l| !matches!(l, LightDesc::Environment { .. }));
+            let (radiance, map) = match sky {
+                Sky::Radiance(r) => (Some(*r), None),
+                Sky::Map(m) => (None, Some(m.clone())),
+            };
+            if radiance != Some(Vec3::ZERO) {
+                d.lights.push(LightDesc::Environment {
+                    radiance,
+                    map,
+                    scale: Vec3::ONE,
+                    transform: None,
+                });
+            }
+        }
+        if let Some(sun) = self.sun {
+            d.lights.push(LightDesc::Directional {
+                direction: sun.direction,
+                irradiance: sun.irradiance,
+            });
+        }
         Ok(unused)
     }
 }
@@ -290,6 +332,40 @@ mod tests {
         };
         o.apply(&mut v).unwrap();
         assert_eq!(v.render.spp, 4);
+    }
+
+    #[test]
+    fn a_sky_replaces_the_environment_and_a_sun_is_added() {
+        let mut d = desc();
+        let lights = d.lights.len();
+        let sky = |r: f32| Overrides {
+            sky: Some(Sky::Radiance(Vec3::splat(r))),
+            ..Default::default()
+        };
+        let envs = |d: &SceneDesc| {
+            d.lights
+                .iter()
+                .filter(|l| matches!(l, LightDesc::Environment { .. }))
+                .count()
+        };
+        sky(2.0).apply(&mut d).unwrap();
+        sky(0.5).apply(&mut d).unwrap();
+        assert_eq!((envs(&d), d.lights.len()), (1, lights + 1));
+        Overrides {
+            sky: Some(Sky::Radiance(Vec3::ZERO)),
+            sun: Some(Sun {
+                direction: -Vec3::Y,
+                irradiance: Vec3::splat(3.0),
+            }),
+            ..Default::default()
+        }
+        .apply(&mut d)
+        .unwrap();
+        assert_eq!(envs(&d), 0);
+        assert!(matches!(
+            d.lights.last(),
+            Some(LightDesc::Directional { direction, .. }) if *direction == -Vec3::Y
+        ));
     }
 
     #[test]

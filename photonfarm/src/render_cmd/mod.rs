@@ -119,7 +119,7 @@ fn apply_edits(
     desc: &mut photonfarm_core::scene::format::SceneDesc,
     args: &RenderArgs,
 ) -> Result<()> {
-    args.edits.apply(desc, args.iterations)?;
+    args.edits.apply(desc, args.iterations, &args.scene)?;
     let name = desc.render.integrator.name();
     if args.term.is_some() && desc.render.integrator.pm().is_none() {
         bail!("--term is a setting of pm (two-pass photon mapping); this render uses --integrator {name}");

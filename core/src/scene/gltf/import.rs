@@ -24,23 +24,51 @@ impl Importer<'_> {
             Some(c) => self.desc.camera = c,
             None => {
                 let (lo, hi) = self.bounds;
-                let c = 0.5 * (lo + hi);
-                let r = 0.5 * (hi - lo).length();
-                let d = r / (22.5f32.to_radians().tan()) * 1.1;
-                self.desc.camera.eye = c + Vec3::new(0.0, 0.0, d.max(1e-3));
-                self.desc.camera.target = c;
+                self.desc.camera = framing_camera(lo, hi, &self.desc.camera);
                 self.warnings.push(format!(
-                    "{label}: the scene has no camera; a 45° view from +z frames the whole scene"
+                    "{label}: the scene has no camera; a three-quarter view from +x +y +z frames the whole model"
                 ));
             }
         }
         if self.desc.lights.is_empty() && self.desc.objects.iter().all(|o| o.emission.is_none()) {
+            self.desc.lights.push(default_sky());
             self.warnings.push(format!(
                 "{label}: the scene has no lights (KHR_lights_punctual) and no emissive material; \
-             the image will be black"
+                 it is lit by the default sky (uniform radiance {DEFAULT_SKY}; --sky and --sun choose others)"
             ));
         }
         Ok(())
+    }
+}
+
+/// The radiance of the default sky of a glTF file without lights: uniform and white, so a
+/// Lambertian surface of albedo ρ seen in it (and not shadowed) has radiance ρ, and the image
+/// needs no exposure change. glTF viewers light such files with their own environment.
+pub const DEFAULT_SKY: f32 = 1.0;
+
+pub fn default_sky() -> LightDesc {
+    LightDesc::Environment {
+        radiance: Some(Vec3::splat(DEFAULT_SKY)),
+        map: None,
+        scale: Vec3::ONE,
+        transform: None,
+    }
+}
+
+/// A camera that sees the whole box `lo`–`hi` from a three-quarter view (from +x, +y, +z, up
+/// +y): its bounding sphere fits the narrower of the two fields of view, with a 5% margin.
+pub fn framing_camera(lo: Vec3, hi: Vec3, like: &CameraDesc) -> CameraDesc {
+    let c = 0.5 * (lo + hi);
+    let r = (0.5 * (hi - lo).length()).max(1e-3);
+    let half_v = (0.5 * like.fov_deg).to_radians();
+    let aspect = like.width as f32 / like.height.max(1) as f32;
+    let half_h = (half_v.tan() * aspect).atan();
+    let d = 1.05 * r / half_v.min(half_h).sin();
+    CameraDesc {
+        eye: c + d * Vec3::new(1.0, 0.6, 1.0).normalize(),
+        target: c,
+        up: Vec3::Y,
+        ..like.clone()
     }
 }
 

@@ -31,6 +31,7 @@ mod import;
 mod read;
 
 use import::*;
+pub use import::{default_sky, framing_camera, DEFAULT_SKY};
 use read::*;
 
 /// Extensions this importer reads (a file that requires any other is refused).

@@ -57,7 +57,57 @@ pub(super) fn guarded<T>(f: impl FnOnce() -> Result<T, String>) -> Result<T, Str
         .unwrap_or_else(|_| Err("malformed glTF (the gltf reader failed on it)".into()))
 }
 
+/// A binary glTF whose header or chunks announce more bytes than the file holds: a copy or
+/// download cut short (the gltf crate says only "could not completely read the object").
+fn truncation(bytes: &[u8]) -> Option<String> {
+    let word = |at: usize| {
+        bytes
+            .get(at..at + 4)
+            .map(|b| u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as usize)
+    };
+    if !bytes.starts_with(b"glTF") {
+        // JSON glTF: serde's "EOF while parsing" is the sign.
+        let text = std::str::from_utf8(bytes).ok()?;
+        let trimmed = text.trim_end();
+        return (trimmed.starts_with('{') && !trimmed.ends_with('}')).then(|| {
+            format!(
+                "the file is cut short: its JSON ends after {} bytes without closing (an incomplete copy or download?)",
+                bytes.len()
+            )
+        });
+    }
+    let cut = |what: &str, need: usize| {
+        format!(
+            "the file is cut short: {what} needs {need} bytes but the file has {} (an incomplete copy or download?)",
+            bytes.len()
+        )
+    };
+    // Only a file that starts as a real GLB does (its first chunk is the JSON) is called cut
+    // short; anything else is left to the reader's own message.
+    if bytes.get(16..20) != Some(b"JSON".as_slice()) {
+        return None;
+    }
+    let total = word(8)?;
+    if total > bytes.len() {
+        return Some(cut("its header", total));
+    }
+    let mut at = 12;
+    while at < total {
+        let Some(len) = word(at) else {
+            return Some(cut("a chunk header", at + 8));
+        };
+        if at + 8 + len > bytes.len() {
+            return Some(cut("a chunk", at + 8 + len));
+        }
+        at += 8 + len;
+    }
+    None
+}
+
 pub(super) fn parse(bytes: &[u8]) -> Result<gltf::Gltf, String> {
+    if let Some(e) = truncation(bytes) {
+        return Err(e);
+    }
     let unchecked = gltf::Gltf::from_slice_without_validation(bytes)
         .map_err(|e| format!("not a glTF 2.0 file: {e}"))?;
     if let Some(ext) = unchecked
