@@ -229,6 +229,12 @@ impl Overrides {
         );
         set!(r.effects; caustics = self.caustics, final_gather = self.final_gather);
         set!(d.camera; width = self.width, height = self.height);
+        self.apply_lights(d);
+        Ok(unused)
+    }
+
+    /// `sky` replaces the environment light (0 removes it); `sun` adds a distant light.
+    fn apply_lights(&self, d: &mut SceneDesc) {
         if let Some(sky) = &self.sky {
             d.lights
                 .retain(|l| !matches!(l, LightDesc::Environment { .. }));
@@ -251,7 +257,6 @@ impl Overrides {
                 irradiance: sun.irradiance,
             });
         }
-        Ok(unused)
     }
 }
 
