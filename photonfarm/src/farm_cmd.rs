@@ -494,7 +494,12 @@ pub fn status(a: StatusArgs) -> Result<()> {
                 let detail = if j.error.is_empty() {
                     j.name.clone()
                 } else {
-                    format!("{}: {}", j.name, j.error)
+                    // Scene errors already begin with the file's name.
+                    if j.error.starts_with(&j.name) {
+                        j.error.clone()
+                    } else {
+                        format!("{}: {}", j.name, j.error)
+                    }
                 };
                 let iter = match (j.iterations_total, j.time_budget_seconds > 0.0) {
                     (_, true) | (0, _) => format!("{}", j.iterations_done),

@@ -191,6 +191,40 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
     let v: serde_json::Value = serde_json::from_slice(&st.stdout).unwrap();
     assert_eq!(v["state"], "done");
     assert_eq!(v["tiles_done"], 9, "{v}");
+    // A malformed scene fails its job with the parser's message, the file named once.
+    let mut bad = desc.clone();
+    bad["objects"][0]["material"] = "nope".into();
+    let bad_path = dir.join("broken.json");
+    std::fs::write(&bad_path, serde_json::to_string(&bad).unwrap()).unwrap();
+    let failed = bin()
+        .args(["submit", bad_path.to_str().unwrap()])
+        .args([
+            "--coordinator",
+            &format!("127.0.0.1:{cp}"),
+            "--token-file",
+            &token_arg,
+        ])
+        .output()
+        .unwrap();
+    assert!(!failed.status.success());
+    let msg = String::from_utf8_lossy(&failed.stderr);
+    assert!(msg.contains("unknown material `nope`"), "{msg}");
+    let table = bin()
+        .args([
+            "status",
+            "--coordinator",
+            &format!("127.0.0.1:{cp}"),
+            "--token-file",
+            &token_arg,
+        ])
+        .output()
+        .unwrap();
+    let table = String::from_utf8_lossy(&table.stdout);
+    let row = table
+        .lines()
+        .find(|l| l.contains("nope"))
+        .unwrap_or_else(|| panic!("{table}"));
+    assert_eq!(row.matches("broken.json").count(), 1, "{row}");
     // A finished job cannot be cancelled; the error says its state.
     let c = bin()
         .args([
