@@ -273,6 +273,22 @@ impl Db {
         rows
     }
 
+    /// A time-budget job planned into a one-iteration job: its scene with the planned
+    /// settings replaces the submitted one, and the time budget is spent.
+    pub fn replan(&self, id: i64, bundle: &[u8]) -> rusqlite::Result<()> {
+        let mut c = self.c();
+        let tx = c.transaction()?;
+        tx.execute(
+            "UPDATE bundles SET data = ?2 WHERE job = ?1",
+            params![id, bundle],
+        )?;
+        tx.execute(
+            "UPDATE jobs SET time_budget = 0, iterations_total = 1, updated = ?2 WHERE id = ?1",
+            params![id, now()],
+        )?;
+        tx.commit()
+    }
+
     pub fn bundle(&self, id: i64) -> rusqlite::Result<Vec<u8>> {
         self.c().query_row(
             "SELECT data FROM bundles WHERE job = ?1",

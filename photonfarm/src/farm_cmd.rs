@@ -152,8 +152,9 @@ pub struct SubmitArgs {
     /// Iterations of a progressive job (default: the scene's render.iterations).
     #[arg(long, conflicts_with = "time")]
     pub iterations: Option<u32>,
-    /// Run iterations until this much wall time has passed (`90s`, `10m`, `1h30m`, or
-    /// seconds); the job stops at the end of the iteration that crosses it.
+    /// A time budget for the job (`90s`, `10m`, `1h30m`, or seconds), as `render --time`:
+    /// for pm and pt the coordinator sizes the photon map, spp and gather rays to it from a
+    /// pilot; the progressive integrators run iterations until the one that crosses it.
     #[arg(long, value_parser = parse_duration)]
     pub time: Option<f64>,
     /// Wait for the job and show its progress.

@@ -156,6 +156,51 @@ async fn time_budget_stops_after_the_iteration_that_crosses_it() {
     farm.stop().await;
 }
 
+/// A time budget for pm (which does not iterate) is spent as `render --time` spends it: the
+/// coordinator's pilot plans spp and gather rays, and the job renders one iteration of that
+/// plan, its stored scene rewritten so a resumed job renders the same. The budget is kept.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn a_pm_time_budget_plans_spp_and_renders_once() {
+    let dir = temp_dir("prog-pm-time");
+    let d = progressive_scene(16, "pm");
+    let b = bundle_of(&d);
+    let farm = LocalFarm::start(2, 1, None, &dir).await.unwrap();
+    let mut c = connect(&farm).await;
+    let seconds = 3.0;
+    let budget = Budget {
+        time_seconds: seconds,
+        ..Default::default()
+    };
+    let t0 = Instant::now();
+    let job = client::submit_with(&mut c, &b, 0, budget).await.unwrap();
+    let end = finish(&mut c, &job.id).await;
+    let wall = t0.elapsed().as_secs_f64();
+    assert_eq!(
+        (
+            end.state.as_str(),
+            end.iterations_done,
+            end.iterations_total
+        ),
+        ("done", 1, 1)
+    );
+    // Spent, not overshot: the plan fills the budget (the pilot predicts the render within a
+    // factor of two on these scenes) and leaves no iterations running past it.
+    assert!(
+        (0.4 * seconds..=1.5 * seconds + 1.0).contains(&wall),
+        "a {seconds} s budget took {wall:.2} s"
+    );
+    let phases: serde_json::Value = serde_json::from_str(&end.phase_seconds_json).unwrap();
+    let spp = phases["budget"]["spp"]
+        .as_u64()
+        .unwrap_or_else(|| panic!("no plan in {phases}"));
+    assert!(
+        spp > d.render.spp as u64,
+        "the plan kept the scene's {} spp in {seconds} s on a 16² image: {phases}",
+        d.render.spp
+    );
+    farm.stop().await;
+}
+
 /// A running job's image can be fetched (the estimate after its last completed iteration);
 /// a cancelled one keeps its iterations: state cancelled, image fetchable.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]

@@ -423,6 +423,9 @@ impl Inner {
     ) -> Result<(), JobError> {
         let t_start = Instant::now();
         let job = self.load_job(id).await?;
+        if let Some(p) = &job.plan {
+            phases.insert("budget".into(), p.clone());
+        }
         let (target, time_budget) = (job.target, job.time_budget);
         let (w, h) = (job.scene.camera.width, job.scene.camera.height);
         let rects = tiles(w, h, job.settings.tile_size);
@@ -532,13 +535,95 @@ impl Inner {
 
     /// The job's scene and settings from its stored bundle, checked against the limits, and
     /// its plan (iterations, or a time budget) recorded.
+    /// A time budget for an integrator that does not iterate (pm, pt) is spent as `render
+    /// --time` spends it: pm's map and irradiance rays grow with the budget, a pilot of the
+    /// first light pass picks spp and gather rays for what is left — scaled by the workers'
+    /// cores over this machine's threads, where the pilot runs —, and the job becomes a
+    /// one-iteration job whose stored scene holds those settings (so a resumed job renders
+    /// the same plan). None for the progressive integrators, which spend it on iterations.
+    async fn plan_time_budget(
+        &self,
+        bundle: Vec<u8>,
+        seconds: f64,
+    ) -> Result<Option<(Vec<u8>, serde_json::Value)>, JobError> {
+        let limits = self.cfg.limits;
+        let farm_cores: u32 = self.registry.up_workers().iter().map(|w| w.2).sum();
+        let t0 = Instant::now();
+        type Planned = Option<(Vec<u8>, serde_json::Value)>;
+        let planned = tokio::task::spawn_blocking(move || -> Result<Planned, String> {
+            use photonfarm_core::integrators::{budget, job};
+            use photonfarm_core::scene::format::PmDesc;
+            let b =
+                convert::SceneBundle::decode(&bundle, &limits.bundle).map_err(|e| e.to_string())?;
+            let mut desc = photonfarm_core::scene::parse(&b.scene_json, &b.scene_name)
+                .map_err(|e| e.to_string())?;
+            if desc.render.integrator.iterates() {
+                return Ok(None);
+            }
+            desc.render.integrator.update::<PmDesc>(|pm| {
+                let max = limits.max_photons.min(u32::MAX as u64) as u32;
+                pm.photons = budget::photons_for(seconds, pm.photons).min(max.max(pm.photons));
+                pm.ic_rays = budget::ic_rays_for(seconds, pm.ic_rays);
+            });
+            let (scene, settings) = job(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
+            let (mut prepared, report) = prepare(&scene, &settings, 0);
+            // The job's own light pass will take as long again.
+            let left = (seconds - t0.elapsed().as_secs_f64() - report.seconds).max(0.05 * seconds);
+            let speedup = farm_cores.max(1) as f64 / rayon::current_num_threads() as f64;
+            let plan = budget::plan(&scene, &mut prepared, left * speedup, None);
+            tracing::info!(
+                "time budget {seconds:.1} s: {} spp, {} gather rays ({})",
+                plan.spp,
+                plan.gather_rays,
+                plan.reason
+            );
+            // Within this coordinator's limits (a budget larger than they allow is spent short).
+            desc.render.spp = plan.spp.clamp(1, limits.max_spp);
+            desc.render.iterations = 1;
+            desc.render.integrator.update::<PmDesc>(|pm| {
+                pm.gather_rays = plan.gather_rays.min(limits.max_gather_rays)
+            });
+            let figures = serde_json::json!({
+                "seconds": seconds,
+                "spp": desc.render.spp,
+                "gather_rays": plan.gather_rays,
+                "photons": desc.render.integrator.pm().map(|pm| pm.photons),
+                "pilot_seconds": plan.pilot_seconds,
+                "predicted_seconds": plan.predicted_seconds,
+                "reason": plan.reason,
+            });
+            let scene_json = serde_json::to_string(&desc).map_err(|e| e.to_string())?;
+            Ok(Some((
+                convert::SceneBundle { scene_json, ..b }.encode(),
+                figures,
+            )))
+        })
+        .await?
+        .map_err(JobError::Failed)?;
+        Ok(planned)
+    }
+
     async fn load_job(&self, id: i64) -> Result<LoadedJob, JobError> {
         let limits = self.cfg.limits;
         let row = self
             .db
             .get(id)?
             .ok_or_else(|| JobError::Failed("job vanished".into()))?;
-        let bundle = Arc::new(self.db.bundle(id)?);
+        let mut bundle = self.db.bundle(id)?;
+        let mut time_budget = row.time_budget;
+        let mut iterations_total = row.iterations_total;
+        let mut plan = None;
+        if time_budget > 0.0 {
+            if let Some((planned, figures)) =
+                self.plan_time_budget(bundle.clone(), time_budget).await?
+            {
+                bundle = planned;
+                plan = Some(figures);
+                (time_budget, iterations_total) = (0.0, 1);
+                self.db.replan(id, &bundle)?;
+            }
+        }
+        let bundle = Arc::new(bundle);
         let b2 = bundle.clone();
         let (scene, settings) = tokio::task::spawn_blocking(move || {
             photonfarm_proto::convert::job_from_bundle(&b2, &limits.bundle)
@@ -546,11 +631,10 @@ impl Inner {
         .await?
         .map_err(JobError::Failed)?;
         check_limits(&scene, &settings, &limits).map_err(JobError::Failed)?;
-        let time_budget = row.time_budget;
         let target = if time_budget > 0.0 {
             u32::MAX
-        } else if row.iterations_total > 0 {
-            row.iterations_total
+        } else if iterations_total > 0 {
+            iterations_total
         } else {
             settings.iterations.max(1)
         };
@@ -569,6 +653,7 @@ impl Inner {
                 bundle,
                 bundle_hash,
             }),
+            plan,
         })
     }
 

@@ -10,6 +10,8 @@ pub(super) struct LoadedJob {
     pub(super) target: u32,
     pub(super) time_budget: f64,
     pub(super) common: Arc<JobCommon>,
+    /// What a pm or pt time budget was planned into (`phase_seconds.budget`).
+    pub(super) plan: Option<serde_json::Value>,
 }
 
 /// The figures of a job's iterations so far, for its `phase_seconds`.

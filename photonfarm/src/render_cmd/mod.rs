@@ -215,11 +215,6 @@ fn render_on_farm(
     if workers == 0 {
         bail!("--workers must be at least 1");
     }
-    if args.time.is_some() && !desc.render.integrator.iterates() {
-        bail!(
-            "--time plans a local pm or pt render; on a farm, pass the --spp, --gather-rays, --photons and --ic-rays it chose (the progressive integrators take --time on a farm too)"
-        );
-    }
     let budget = photonfarm_coordinator::client::Budget {
         time_seconds: args.time.unwrap_or(0.0),
         ..Default::default()
