@@ -180,6 +180,11 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
                 time_seconds,
             )
             .map_err(db_err)?;
+        if error.is_empty() {
+            tracing::info!(job = id, "submitted: {name}, priority {priority}");
+        } else {
+            tracing::warn!(job = id, "submitted and refused: {error}");
+        }
         self.inner.wake.notify_one();
         let row = self
             .inner

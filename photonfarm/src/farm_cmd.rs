@@ -228,8 +228,12 @@ pub fn runtime() -> Result<tokio::runtime::Runtime> {
         .context("starting the async runtime")
 }
 
+/// Logs to stderr; colour only on a terminal (a log file gets plain text).
 fn init_logging() {
+    use std::io::IsTerminal;
     let _ = tracing_subscriber::fmt()
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::stderr().is_terminal())
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_env("PHOTONFARM_LOG")
                 .unwrap_or_else(|_| "info".into()),
@@ -359,10 +363,28 @@ async fn follow(c: &mut client::Client, id: &str, show: bool) -> Result<JobInfo>
     } else {
         ProgressBar::hidden()
     };
+    // Redirected to a file, the bar is not there to read: one line per state, iteration and
+    // tenth of the tiles instead.
+    let lines = show && !std::io::IsTerminal::is_terminal(&std::io::stdout());
+    let mut last: Option<(String, u32, u32)> = None;
     let end = client::wait(c, id, |ev| {
         bar.set_length(ev.tiles_total.max(1) as u64);
         bar.set_position(ev.tiles_done as u64);
         bar.set_message(progress_message(ev));
+        let tenth = (10 * ev.tiles_done)
+            .checked_div(ev.tiles_total)
+            .unwrap_or(0);
+        let now = (ev.state.clone(), ev.iterations_done, tenth);
+        if lines && last.as_ref() != Some(&now) {
+            println!(
+                "job {} {}: tiles {}/{}",
+                ev.id,
+                progress_message(ev),
+                ev.tiles_done,
+                ev.tiles_total
+            );
+            last = Some(now);
+        }
     })
     .await
     .map_err(|e| anyhow!(e))?;

@@ -31,17 +31,23 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
     ]);
     let db = dir.join("jobs.sqlite");
     let out_dir = dir.join("out");
-    let _c = spawn(&[
-        "coordinator",
-        "--listen",
-        &format!("127.0.0.1:{cp}"),
-        "--workers",
-        &format!("127.0.0.1:{w1},127.0.0.1:{w2}"),
-        "--db",
-        db.to_str().unwrap(),
-        "--output-dir",
-        out_dir.to_str().unwrap(),
-    ]);
+    // The coordinator logs to a file, as under systemd or nohup.
+    let log = dir.join("coordinator.log");
+    let _c = Proc(
+        bin()
+            .args(["coordinator", "--listen", &format!("127.0.0.1:{cp}")])
+            .args(["--workers", &format!("127.0.0.1:{w1},127.0.0.1:{w2}")])
+            .arg("--db")
+            .arg(&db)
+            .arg("--output-dir")
+            .arg(&out_dir)
+            .args(["--token-file", &token_arg])
+            .env("PHOTONFARM_LOG", "info")
+            .stdout(std::process::Stdio::null())
+            .stderr(std::fs::File::create(&log).unwrap())
+            .spawn()
+            .unwrap(),
+    );
     for p in [w1, w2, cp] {
         wait_listening(p);
     }
@@ -83,6 +89,21 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
         .trim()
         .to_string();
     assert!(id.parse::<u64>().is_ok(), "submit printed `{id}`");
+    // Into a pipe, --wait's progress is lines (the bar would be invisible).
+    let progress = String::from_utf8_lossy(&submit.stdout);
+    assert!(
+        progress.contains(&format!("job {id} done: tiles 9/9")),
+        "{progress}"
+    );
+    // The coordinator's log names the job's events, in plain text.
+    let logged = std::fs::read_to_string(&log).unwrap();
+    for event in ["submitted: ", "started: ", "done in "] {
+        assert!(logged.contains(event), "no `{event}` in the log:\n{logged}");
+    }
+    assert!(
+        !logged.contains('\x1b'),
+        "colour codes in a log file:\n{logged}"
+    );
     // Same image as a local render of the same file.
     let local = dir.join("local.exr");
     let r = bin()

@@ -198,6 +198,25 @@ async fn a_pm_time_budget_plans_spp_and_renders_once() {
         "the plan kept the scene's {} spp in {seconds} s on a 16² image: {phases}",
         d.render.spp
     );
+    // The plan's light pass is the job's first iteration: its image is that of the planned
+    // scene prepared afresh (what a resumed job would render), bit for bit.
+    let mut planned = d.clone();
+    planned.render.spp = spp as u32;
+    let gather = phases["budget"]["gather_rays"].as_u64().unwrap() as u32;
+    let photons = phases["budget"]["photons"].as_u64().unwrap() as u32;
+    planned
+        .render
+        .integrator
+        .update::<photonfarm_core::scene::format::PmDesc>(|pm| {
+            pm.gather_rays = gather;
+            pm.photons = photons;
+            pm.ic_rays = photonfarm_core::integrators::budget::ic_rays_for(seconds, pm.ic_rays);
+        });
+    let got = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
+    assert!(
+        got == reference_render(&bundle_of(&planned)),
+        "the farm's image is not the plan's"
+    );
     farm.stop().await;
 }
 

@@ -5,11 +5,13 @@
 //! (retries, straggler duplication, lost workers' tiles back to the queue), and the film is
 //! assembled in (iteration, tile) order and added to the running sums, which are checkpointed.
 
+mod budget;
 mod tally;
 mod tiles;
 
 use crate::board::TileBoard;
 use crate::*;
+use budget::ReadyPass;
 use tally::{LoadedJob, Tally};
 
 /// Why a job did not finish.
@@ -94,8 +96,19 @@ fn spawn_prepare(
     scene: Arc<Scene>,
     settings: RenderSettings,
     iteration: u32,
+    ready: Option<ReadyPass>,
 ) -> tokio::task::JoinHandle<PreparedIteration> {
     tokio::task::spawn_blocking(move || {
+        if let Some((prepared, report, seconds)) = ready {
+            let (blob, raw_bytes) = convert::encode_prepared(&prepared);
+            return PreparedIteration {
+                prepared,
+                blob,
+                raw_bytes,
+                report,
+                seconds,
+            };
+        }
         let t0 = Instant::now();
         let (prepared, report) = prepare(&scene, &settings, iteration);
         let (blob, raw_bytes) = convert::encode_prepared(&prepared);
@@ -179,9 +192,10 @@ fn spawn_next(
     settings: RenderSettings,
     iteration: u32,
     common: Arc<JobCommon>,
+    ready: Option<ReadyPass>,
 ) -> tokio::task::JoinHandle<Result<NextIteration, JobError>> {
     tokio::spawn(async move {
-        let mut it = spawn_prepare(scene, settings, iteration).await?;
+        let mut it = spawn_prepare(scene, settings, iteration, ready).await?;
         let blob = std::mem::take(&mut it.blob);
         let hash = convert::sha256_hex(&blob);
         let job_id = format!("{id}-{iteration}-{}", &hash[..12]);
@@ -394,12 +408,27 @@ impl Inner {
         {
             return;
         }
+        let name = self
+            .db
+            .get(id)
+            .ok()
+            .flatten()
+            .map(|r| r.name)
+            .unwrap_or_default();
+        tracing::info!(job = id, "started: {name}");
+        let t0 = Instant::now();
         let mut phases = serde_json::Map::new();
         let result = self.execute(id, &mut phases).await;
         let phases = serde_json::Value::Object(phases).to_string();
         let outcome = match result {
-            Ok(()) => Ok(()),
-            Err(JobError::Cancelled) => self.db.end(id, JobState::Cancelled, "", &phases),
+            Ok(()) => {
+                tracing::info!(job = id, "done in {:.1} s", t0.elapsed().as_secs_f64());
+                Ok(())
+            }
+            Err(JobError::Cancelled) => {
+                tracing::info!(job = id, "cancelled");
+                self.db.end(id, JobState::Cancelled, "", &phases)
+            }
             Err(JobError::Failed(msg)) => {
                 tracing::warn!(job = id, "failed: {msg}");
                 self.db.end(id, JobState::Failed, &msg, &phases)
@@ -423,9 +452,7 @@ impl Inner {
     ) -> Result<(), JobError> {
         let t_start = Instant::now();
         let job = self.load_job(id).await?;
-        if let Some(p) = &job.plan {
-            phases.insert("budget".into(), p.clone());
-        }
+        phases.extend(job.plan.clone().map(|p| ("budget".to_string(), p)));
         let (target, time_budget) = (job.target, job.time_budget);
         let (w, h) = (job.scene.camera.width, job.scene.camera.height);
         let rects = tiles(w, h, job.settings.tile_size);
@@ -535,74 +562,6 @@ impl Inner {
 
     /// The job's scene and settings from its stored bundle, checked against the limits, and
     /// its plan (iterations, or a time budget) recorded.
-    /// A time budget for an integrator that does not iterate (pm, pt) is spent as `render
-    /// --time` spends it: pm's map and irradiance rays grow with the budget, a pilot of the
-    /// first light pass picks spp and gather rays for what is left — scaled by the workers'
-    /// cores over this machine's threads, where the pilot runs —, and the job becomes a
-    /// one-iteration job whose stored scene holds those settings (so a resumed job renders
-    /// the same plan). None for the progressive integrators, which spend it on iterations.
-    async fn plan_time_budget(
-        &self,
-        bundle: Vec<u8>,
-        seconds: f64,
-    ) -> Result<Option<(Vec<u8>, serde_json::Value)>, JobError> {
-        let limits = self.cfg.limits;
-        let farm_cores: u32 = self.registry.up_workers().iter().map(|w| w.2).sum();
-        let t0 = Instant::now();
-        type Planned = Option<(Vec<u8>, serde_json::Value)>;
-        let planned = tokio::task::spawn_blocking(move || -> Result<Planned, String> {
-            use photonfarm_core::integrators::{budget, job};
-            use photonfarm_core::scene::format::PmDesc;
-            let b =
-                convert::SceneBundle::decode(&bundle, &limits.bundle).map_err(|e| e.to_string())?;
-            let mut desc = photonfarm_core::scene::parse(&b.scene_json, &b.scene_name)
-                .map_err(|e| e.to_string())?;
-            if desc.render.integrator.iterates() {
-                return Ok(None);
-            }
-            desc.render.integrator.update::<PmDesc>(|pm| {
-                let max = limits.max_photons.min(u32::MAX as u64) as u32;
-                pm.photons = budget::photons_for(seconds, pm.photons).min(max.max(pm.photons));
-                pm.ic_rays = budget::ic_rays_for(seconds, pm.ic_rays);
-            });
-            let (scene, settings) = job(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
-            let (mut prepared, report) = prepare(&scene, &settings, 0);
-            // The job's own light pass will take as long again.
-            let left = (seconds - t0.elapsed().as_secs_f64() - report.seconds).max(0.05 * seconds);
-            let speedup = farm_cores.max(1) as f64 / rayon::current_num_threads() as f64;
-            let plan = budget::plan(&scene, &mut prepared, left * speedup, None);
-            tracing::info!(
-                "time budget {seconds:.1} s: {} spp, {} gather rays ({})",
-                plan.spp,
-                plan.gather_rays,
-                plan.reason
-            );
-            // Within this coordinator's limits (a budget larger than they allow is spent short).
-            desc.render.spp = plan.spp.clamp(1, limits.max_spp);
-            desc.render.iterations = 1;
-            desc.render.integrator.update::<PmDesc>(|pm| {
-                pm.gather_rays = plan.gather_rays.min(limits.max_gather_rays)
-            });
-            let figures = serde_json::json!({
-                "seconds": seconds,
-                "spp": desc.render.spp,
-                "gather_rays": plan.gather_rays,
-                "photons": desc.render.integrator.pm().map(|pm| pm.photons),
-                "pilot_seconds": plan.pilot_seconds,
-                "predicted_seconds": plan.predicted_seconds,
-                "reason": plan.reason,
-            });
-            let scene_json = serde_json::to_string(&desc).map_err(|e| e.to_string())?;
-            Ok(Some((
-                convert::SceneBundle { scene_json, ..b }.encode(),
-                figures,
-            )))
-        })
-        .await?
-        .map_err(JobError::Failed)?;
-        Ok(planned)
-    }
-
     async fn load_job(&self, id: i64) -> Result<LoadedJob, JobError> {
         let limits = self.cfg.limits;
         let row = self
@@ -612,13 +571,12 @@ impl Inner {
         let mut bundle = self.db.bundle(id)?;
         let mut time_budget = row.time_budget;
         let mut iterations_total = row.iterations_total;
-        let mut plan = None;
+        let (mut plan, mut first) = (None, None);
         if time_budget > 0.0 {
-            if let Some((planned, figures)) =
-                self.plan_time_budget(bundle.clone(), time_budget).await?
-            {
-                bundle = planned;
-                plan = Some(figures);
+            if let Some(p) = self.plan_time_budget(bundle.clone(), time_budget).await? {
+                bundle = p.bundle;
+                plan = Some(p.figures);
+                first = Some(p.first);
                 (time_budget, iterations_total) = (0.0, 1);
                 self.db.replan(id, &bundle)?;
             }
@@ -654,6 +612,7 @@ impl Inner {
                 bundle_hash,
             }),
             plan,
+            first: Mutex::new(first),
         })
     }
 

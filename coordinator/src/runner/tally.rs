@@ -12,6 +12,8 @@ pub(super) struct LoadedJob {
     pub(super) common: Arc<JobCommon>,
     /// What a pm or pt time budget was planned into (`phase_seconds.budget`).
     pub(super) plan: Option<serde_json::Value>,
+    /// Iteration 0's light pass when the plan already ran it.
+    pub(super) first: Mutex<Option<super::ReadyPass>>,
 }
 
 /// The figures of a job's iterations so far, for its `phase_seconds`.
@@ -46,6 +48,9 @@ impl LoadedJob {
             self.settings.clone(),
             iteration,
             self.common.clone(),
+            lock(&self.first)
+                .take()
+                .filter(|r| r.0.iteration == iteration),
         )
     }
 }

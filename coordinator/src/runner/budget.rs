@@ -1,0 +1,89 @@
+//! A time budget for an integrator that does not iterate (pm, pt), planned as `render --time`
+//! plans it, into a one-iteration job.
+
+use super::*;
+
+/// A light pass already run (a time budget's plan ran iteration 0's): the data, its report
+/// and its seconds.
+pub(super) type ReadyPass = (Prepared, photonfarm_core::integrators::PrepareReport, f64);
+
+/// What a pm/pt time budget was planned into: the rewritten bundle, the plan's figures, and
+/// iteration 0's light pass, which the plan ran.
+pub(super) struct Planned {
+    pub(super) bundle: Vec<u8>,
+    pub(super) figures: serde_json::Value,
+    pub(super) first: ReadyPass,
+}
+
+impl Inner {
+    /// A time budget for an integrator that does not iterate (pm, pt) is spent as `render
+    /// --time` spends it: pm's map and irradiance rays grow with the budget, a pilot of the
+    /// first light pass picks spp and gather rays for what is left — scaled by the workers'
+    /// cores over this machine's threads, where the pilot runs —, and the job becomes a
+    /// one-iteration job whose stored scene holds those settings (so a resumed job renders
+    /// the same plan). None for the progressive integrators, which spend it on iterations.
+    pub(super) async fn plan_time_budget(
+        &self,
+        bundle: Vec<u8>,
+        seconds: f64,
+    ) -> Result<Option<Planned>, JobError> {
+        let limits = self.cfg.limits;
+        let farm_cores: u32 = self.registry.up_workers().iter().map(|w| w.2).sum();
+        let t0 = Instant::now();
+        let planned = tokio::task::spawn_blocking(move || -> Result<Option<Planned>, String> {
+            use photonfarm_core::integrators::{budget, job};
+            use photonfarm_core::scene::format::PmDesc;
+            let b =
+                convert::SceneBundle::decode(&bundle, &limits.bundle).map_err(|e| e.to_string())?;
+            let mut desc = photonfarm_core::scene::parse(&b.scene_json, &b.scene_name)
+                .map_err(|e| e.to_string())?;
+            if desc.render.integrator.iterates() {
+                return Ok(None);
+            }
+            desc.render.integrator.update::<PmDesc>(|pm| {
+                let max = limits.max_photons.min(u32::MAX as u64) as u32;
+                pm.photons = budget::photons_for(seconds, pm.photons).min(max.max(pm.photons));
+                pm.ic_rays = budget::ic_rays_for(seconds, pm.ic_rays);
+            });
+            let (scene, settings) = job(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
+            let (mut prepared, report) = prepare(&scene, &settings, 0);
+            // This light pass is the job's first iteration's (the plan changes only sampling),
+            // so what is left is the tiles' time; 5% stays for shipping.
+            let left = (0.95 * (seconds - t0.elapsed().as_secs_f64())).max(0.05 * seconds);
+            let speedup = farm_cores.max(1) as f64 / rayon::current_num_threads() as f64;
+            let plan = budget::plan(&scene, &mut prepared, left * speedup, None);
+            tracing::info!(
+                "time budget {seconds:.1} s: {} spp, {} gather rays ({})",
+                plan.spp,
+                plan.gather_rays,
+                plan.reason
+            );
+            // Within this coordinator's limits (a budget larger than they allow is spent short).
+            desc.render.spp = plan.spp.clamp(1, limits.max_spp);
+            desc.render.iterations = 1;
+            let gather_rays = plan.gather_rays.min(limits.max_gather_rays);
+            desc.render
+                .integrator
+                .update::<PmDesc>(|pm| pm.gather_rays = gather_rays);
+            prepared.set_sampling(desc.render.spp, gather_rays);
+            let figures = serde_json::json!({
+                "seconds": seconds,
+                "spp": desc.render.spp,
+                "gather_rays": plan.gather_rays,
+                "photons": desc.render.integrator.pm().map(|pm| pm.photons),
+                "pilot_seconds": plan.pilot_seconds,
+                "predicted_seconds": plan.predicted_seconds,
+                "reason": plan.reason,
+            });
+            let scene_json = serde_json::to_string(&desc).map_err(|e| e.to_string())?;
+            Ok(Some(Planned {
+                bundle: convert::SceneBundle { scene_json, ..b }.encode(),
+                figures,
+                first: (prepared, report, t0.elapsed().as_secs_f64()),
+            }))
+        })
+        .await?
+        .map_err(JobError::Failed)?;
+        Ok(planned)
+    }
+}
