@@ -357,7 +357,15 @@ fn progress_bar(total: u64) -> ProgressBar {
     bar
 }
 
-async fn follow(c: &mut client::Client, id: &str, show: bool) -> Result<JobInfo> {
+/// Where progress goes as lines when the bar would not be seen: `watch`'s own output
+/// (stdout), or beside `submit`'s job id (stderr, keeping stdout the id alone).
+#[derive(Clone, Copy, PartialEq)]
+enum Lines {
+    Stdout,
+    Stderr,
+}
+
+async fn follow(c: &mut client::Client, id: &str, show: bool, sink: Lines) -> Result<JobInfo> {
     let bar = if show {
         progress_bar(1)
     } else {
@@ -365,7 +373,12 @@ async fn follow(c: &mut client::Client, id: &str, show: bool) -> Result<JobInfo>
     };
     // Redirected to a file, the bar is not there to read: one line per state, iteration and
     // tenth of the tiles instead.
-    let lines = show && !std::io::IsTerminal::is_terminal(&std::io::stdout());
+    use std::io::IsTerminal;
+    let lines = show
+        && match sink {
+            Lines::Stdout => !std::io::stdout().is_terminal(),
+            Lines::Stderr => !std::io::stderr().is_terminal(),
+        };
     let mut last: Option<(String, u32, u32)> = None;
     let end = client::wait(c, id, |ev| {
         bar.set_length(ev.tiles_total.max(1) as u64);
@@ -376,13 +389,17 @@ async fn follow(c: &mut client::Client, id: &str, show: bool) -> Result<JobInfo>
             .unwrap_or(0);
         let now = (ev.state.clone(), ev.iterations_done, tenth);
         if lines && last.as_ref() != Some(&now) {
-            println!(
+            let line = format!(
                 "job {} {}: tiles {}/{}",
                 ev.id,
                 progress_message(ev),
                 ev.tiles_done,
                 ev.tiles_total
             );
+            match sink {
+                Lines::Stdout => println!("{line}"),
+                Lines::Stderr => eprintln!("{line}"),
+            }
             last = Some(now);
         }
     })
@@ -446,7 +463,7 @@ pub fn submit(a: SubmitArgs) -> Result<()> {
             bail!("job {} failed: {}", job.id, job.error);
         }
         if a.wait {
-            let end = follow(&mut c, &job.id, true).await?;
+            let end = follow(&mut c, &job.id, true, Lines::Stderr).await?;
             ended(&end)?;
             if let Some(out) = &a.output {
                 fetch_to(&mut c, &job.id, out).await?;
@@ -597,7 +614,7 @@ pub fn workers(a: WorkersArgs) -> Result<()> {
 pub fn watch(a: JobArgs) -> Result<()> {
     runtime()?.block_on(async {
         let mut c = connect(&a.client).await?;
-        let end = follow(&mut c, &a.job, true).await?;
+        let end = follow(&mut c, &a.job, true, Lines::Stdout).await?;
         println!("job {} {}", end.id, end.state);
         ended(&end)
     })
@@ -683,7 +700,7 @@ pub fn render_on_local_farm(
             if job.state == "failed" {
                 bail!("{}", job.error);
             }
-            let end = follow(&mut c, &job.id, !quiet).await?;
+            let end = follow(&mut c, &job.id, !quiet, Lines::Stderr).await?;
             ended(&end)?;
             fetch_to(&mut c, &job.id, output).await?;
             if let Some(p) = png {

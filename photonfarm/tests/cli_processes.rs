@@ -89,8 +89,10 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
         .trim()
         .to_string();
     assert!(id.parse::<u64>().is_ok(), "submit printed `{id}`");
-    // Into a pipe, --wait's progress is lines (the bar would be invisible).
-    let progress = String::from_utf8_lossy(&submit.stdout);
+    // Into a pipe, --wait's progress is lines on stderr (the bar would be invisible); stdout
+    // stays the job id alone, for scripts.
+    assert_eq!(String::from_utf8_lossy(&submit.stdout).trim(), id);
+    let progress = String::from_utf8_lossy(&submit.stderr);
     assert!(
         progress.contains(&format!("job {id} done: tiles 9/9")),
         "{progress}"
