@@ -25,19 +25,9 @@ pub async fn connect_tls(
     token: Option<&str>,
     tls: Option<&photonfarm_proto::tls::ClientTls>,
 ) -> Result<Client, String> {
-    photonfarm_proto::net::host_port(addr)?;
-    let ch = match photonfarm_proto::tls::endpoint(addr, tls)?
-        .connect_timeout(Duration::from_secs(5))
-        .connect()
-        .await
-    {
-        Ok(ch) => ch,
-        Err(e) => {
-            return Err(photonfarm_proto::net::why_unreachable(addr, "coordinator")
-                .await
-                .unwrap_or_else(|| format!("cannot reach the coordinator at {addr}: {e}")))
-        }
-    };
+    let ep = photonfarm_proto::tls::endpoint(addr, tls)?;
+    let ch =
+        photonfarm_proto::net::connect(ep, addr, "coordinator", Duration::from_secs(5)).await?;
     Ok(
         CoordinatorClient::with_interceptor(ch, SendToken::new(token)?)
             .max_decoding_message_size(MAX_MESSAGE_BYTES)

@@ -51,6 +51,13 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
     for p in [w1, w2, cp] {
         wait_listening(p);
     }
+    let coordinator = format!("127.0.0.1:{cp}");
+    let farm_args = [
+        "--coordinator",
+        coordinator.as_str(),
+        "--token-file",
+        token_arg.as_str(),
+    ];
     // A small scene file next to the test's temp folder.
     let mut desc: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(scene()).unwrap()).unwrap();
@@ -141,12 +148,7 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
         .args(["submit", scene_path.to_str().unwrap(), "--wait", "-o"])
         .arg(&edited)
         .args(flags)
-        .args([
-            "--coordinator",
-            &format!("127.0.0.1:{cp}"),
-            "--token-file",
-            &token_arg,
-        ])
+        .args(&farm_args)
         .output()
         .unwrap();
     assert!(
@@ -184,12 +186,7 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
             "--k",
             "3",
         ])
-        .args([
-            "--coordinator",
-            &format!("127.0.0.1:{cp}"),
-            "--token-file",
-            &token_arg,
-        ])
+        .args(&farm_args)
         .output()
         .unwrap();
     assert!(!refused.status.success());
@@ -221,12 +218,7 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
     std::fs::write(&bad_path, serde_json::to_string(&bad).unwrap()).unwrap();
     let failed = bin()
         .args(["submit", bad_path.to_str().unwrap()])
-        .args([
-            "--coordinator",
-            &format!("127.0.0.1:{cp}"),
-            "--token-file",
-            &token_arg,
-        ])
+        .args(&farm_args)
         .output()
         .unwrap();
     assert!(!failed.status.success());

@@ -29,6 +29,22 @@ pub fn host_port(addr: &str) -> Result<&str, String> {
     }
 }
 
+/// Connects `endpoint` (for `addr`, within `timeout`); a failure says why in words
+/// ([`why_unreachable`]), the transport's error only when TCP itself got through.
+pub async fn connect(
+    endpoint: tonic::transport::Endpoint,
+    addr: &str,
+    what: &str,
+    timeout: std::time::Duration,
+) -> Result<tonic::transport::Channel, String> {
+    match endpoint.connect_timeout(timeout).connect().await {
+        Ok(ch) => Ok(ch),
+        Err(e) => Err(why_unreachable(addr, what)
+            .await
+            .unwrap_or_else(|| format!("cannot reach the {what} at {addr}: {e}"))),
+    }
+}
+
 /// Why `addr` (HOST:PORT) cannot be reached: a malformed address, an unknown host, nothing
 /// listening, or no answer. `None` if a TCP connection does succeed (then the failure was
 /// above TCP: TLS, HTTP/2).

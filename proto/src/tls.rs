@@ -54,9 +54,7 @@ impl ClientTls {
 
 /// An endpoint for `addr`, over TLS when `tls` is given.
 pub fn endpoint(addr: &str, tls: Option<&ClientTls>) -> Result<tonic::transport::Endpoint, String> {
-    let bare = addr
-        .trim_start_matches("http://")
-        .trim_start_matches("https://");
+    let bare = crate::net::host_port(addr)?;
     let scheme = if tls.is_some() { "https" } else { "http" };
     let ep = tonic::transport::Channel::from_shared(format!("{scheme}://{bare}"))
         .map_err(|e| format!("{addr}: {e}"))?;

@@ -392,23 +392,13 @@ async fn join_loop(
     let mut was_registered = false;
     loop {
         let attempt = async {
-            let ch = match tls::endpoint(&j.coordinator, j.tls.as_ref())?
-                .connect_timeout(std::time::Duration::from_secs(3))
-                .connect()
-                .await
-            {
-                Ok(ch) => ch,
-                Err(e) => {
-                    return Err(photonfarm_proto::net::why_unreachable(
-                        &j.coordinator,
-                        "coordinator",
-                    )
-                    .await
-                    .unwrap_or_else(|| {
-                        format!("cannot reach the coordinator at {}: {e}", j.coordinator)
-                    }))
-                }
-            };
+            let ch = photonfarm_proto::net::connect(
+                tls::endpoint(&j.coordinator, j.tls.as_ref())?,
+                &j.coordinator,
+                "coordinator",
+                std::time::Duration::from_secs(3),
+            )
+            .await?;
             let mut c =
                 CoordinatorClient::with_interceptor(ch, auth::SendToken::new(token.as_deref())?);
             loop {

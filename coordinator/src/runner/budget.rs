@@ -69,7 +69,7 @@ impl Inner {
             let figures = serde_json::json!({
                 "seconds": seconds,
                 "spp": desc.render.spp,
-                "gather_rays": plan.gather_rays,
+                "gather_rays": gather_rays,
                 "photons": desc.render.integrator.pm().map(|pm| pm.photons),
                 "pilot_seconds": plan.pilot_seconds,
                 "predicted_seconds": plan.predicted_seconds,
