@@ -148,7 +148,7 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
         .args(["submit", scene_path.to_str().unwrap(), "--wait", "-o"])
         .arg(&edited)
         .args(flags)
-        .args(&farm_args)
+        .args(farm_args)
         .output()
         .unwrap();
     assert!(
@@ -186,7 +186,7 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
             "--k",
             "3",
         ])
-        .args(&farm_args)
+        .args(farm_args)
         .output()
         .unwrap();
     assert!(!refused.status.success());
@@ -218,7 +218,7 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
     std::fs::write(&bad_path, serde_json::to_string(&bad).unwrap()).unwrap();
     let failed = bin()
         .args(["submit", bad_path.to_str().unwrap()])
-        .args(&farm_args)
+        .args(farm_args)
         .output()
         .unwrap();
     assert!(!failed.status.success());
