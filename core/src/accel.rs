@@ -127,6 +127,16 @@ impl Bvh {
 
     /// Closest hit along the ray, if any; `rec.t` is in the caller's ray parameter.
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        self.intersect_filtered(ray, |_, _| true)
+    }
+
+    /// Closest hit that `accept(prim, rec)` keeps (with `rec.t` in the caller's ray
+    /// parameter): candidates it refuses, such as cut-out texels, do not stop the ray.
+    pub fn intersect_filtered(
+        &self,
+        ray: &Ray,
+        accept: impl Fn(u32, &HitRecord) -> bool,
+    ) -> Option<Hit> {
         let bvh = self.bvh.as_ref()?;
         let (unit, len) = Self::unit(ray)?;
         let mut best: Option<Hit> = None;
@@ -144,7 +154,16 @@ impl Bvh {
                 ..unit
             };
             match prims[id].shape.intersect_with(&local, &tri) {
-                Some(rec) if rec.t < local.t_max => {
+                Some(rec)
+                    if rec.t < local.t_max
+                        && accept(
+                            id as u32,
+                            &HitRecord {
+                                t: rec.t / len,
+                                ..rec
+                            },
+                        ) =>
+                {
                     best = Some(Hit {
                         prim: id as u32,
                         rec,
@@ -167,10 +186,15 @@ impl Bvh {
 
     /// True when something blocks the ray before `ray.t_max`.
     pub fn occluded(&self, ray: &Ray) -> bool {
+        self.occluded_filtered(ray, |_, _| true)
+    }
+
+    /// `occluded`, where only candidates that `accept(prim, rec)` keeps block.
+    pub fn occluded_filtered(&self, ray: &Ray, accept: impl Fn(u32, &HitRecord) -> bool) -> bool {
         let Some(bvh) = self.bvh.as_ref() else {
             return false;
         };
-        let Some((unit, _)) = Self::unit(ray) else {
+        let Some((unit, len)) = Self::unit(ray) else {
             return false;
         };
         let prims = &self.prims;
@@ -181,8 +205,18 @@ impl Bvh {
         let tri = TriangleRay::new(&unit);
         let any = |_: &obvhs::ray::Ray, id: usize| match prims[id].shape.intersect_with(&unit, &tri)
         {
-            Some(rec) => rec.t * scale,
-            None => f32::INFINITY,
+            Some(rec)
+                if accept(
+                    id as u32,
+                    &HitRecord {
+                        t: rec.t / len,
+                        ..rec
+                    },
+                ) =>
+            {
+                rec.t * scale
+            }
+            _ => f32::INFINITY,
         };
         let ray = Self::obvhs_ray(&unit, scale);
         !match bvh {

@@ -101,6 +101,13 @@ pub fn read_exr(path: &Path) -> Result<(u32, u32, Vec<Rgb>), ImageError> {
 /// Decodes an image file's bytes to linear RGB, row 0 at the top: OpenEXR and Radiance HDR
 /// as stored (linear), PNG and JPEG as sRGB-encoded (decoded to linear). Alpha is dropped.
 pub fn decode_linear(bytes: &[u8]) -> Result<(u32, u32, Vec<Rgb>), String> {
+    decode(bytes, true).map(|(w, h, px, _)| (w, h, px))
+}
+
+/// Width, height, colour and alpha of an image: with `srgb`, PNG/JPEG colour is decoded from
+/// sRGB (a colour texture); without, it is the stored value scaled to [0, 1] (data: normal
+/// and metallic-roughness maps). Alpha is never sRGB-encoded; it is 1 where the file has none.
+pub fn decode(bytes: &[u8], srgb: bool) -> Result<(u32, u32, Vec<Rgb>, Vec<f32>), String> {
     if bytes.starts_with(&[0x76, 0x2f, 0x31, 0x01]) {
         use exr::prelude::{ReadChannels, ReadLayers};
         let img = exr::prelude::read()
@@ -111,13 +118,13 @@ pub fn decode_linear(bytes: &[u8]) -> Result<(u32, u32, Vec<Rgb>), String> {
                     (
                         res.width(),
                         res.height(),
-                        vec![Rgb::ZERO; res.width() * res.height()],
+                        vec![(Rgb::ZERO, 1.0); res.width() * res.height()],
                     )
                 },
-                |(w, _, px): &mut (usize, usize, Vec<Rgb>),
+                |(w, _, px): &mut (usize, usize, Vec<(Rgb, f32)>),
                  pos,
-                 (r, g, b, _a): (f32, f32, f32, f32)| {
-                    px[pos.y() * *w + pos.x()] = Rgb::new(r, g, b);
+                 (r, g, b, a): (f32, f32, f32, f32)| {
+                    px[pos.y() * *w + pos.x()] = (Rgb::new(r, g, b), a);
                 },
             )
             .first_valid_layer()
@@ -125,7 +132,8 @@ pub fn decode_linear(bytes: &[u8]) -> Result<(u32, u32, Vec<Rgb>), String> {
             .from_buffered(std::io::Cursor::new(bytes))
             .map_err(|e| format!("not a readable OpenEXR image: {e}"))?;
         let (w, h, px) = img.layer_data.channel_data.pixels;
-        return Ok((w as u32, h as u32, px));
+        let (rgb, alpha) = px.into_iter().unzip();
+        return Ok((w as u32, h as u32, rgb, alpha));
     }
     let format = image::guess_format(bytes).map_err(|_| {
         "not an image this build reads (OpenEXR, Radiance HDR, PNG or JPEG)".to_string()
@@ -141,20 +149,22 @@ pub fn decode_linear(bytes: &[u8]) -> Result<(u32, u32, Vec<Rgb>), String> {
     };
     let img = image::load_from_memory_with_format(bytes, format)
         .map_err(|e| format!("cannot decode the {format:?} image: {e}"))?
-        .to_rgb32f();
+        .to_rgba32f();
     let (w, h) = img.dimensions();
-    let px = img
+    let (px, alpha) = img
         .pixels()
         .map(|p| {
-            let c = Rgb::from(p.0);
-            if linear {
+            let [r, g, b, a] = p.0;
+            let c = Rgb::new(r, g, b);
+            let c = if linear || !srgb {
                 c
             } else {
                 Rgb::new(srgb_decode(c.x), srgb_decode(c.y), srgb_decode(c.z))
-            }
+            };
+            (c, a)
         })
-        .collect();
-    Ok((w, h, px))
+        .unzip();
+    Ok((w, h, px, alpha))
 }
 
 /// The sRGB transfer function's inverse, for values in [0, 1].

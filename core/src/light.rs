@@ -30,6 +30,31 @@ pub struct AreaLight {
     pub prims: Vec<u32>,
     pub distr: Distribution1D,
     pub area: f32,
+    /// An image whose texel multiplies `radiance` at each point (glTF's emissive texture).
+    pub texture: Option<std::sync::Arc<EmissionTexture>>,
+}
+
+/// A textured emitter's image. Points are still sampled uniformly over the area (the
+/// densities every integrator's MIS uses stay those of an untextured light); the texel
+/// weights each sample, so photons from one light carry unequal flux where the image varies.
+#[derive(Clone, Debug)]
+pub struct EmissionTexture {
+    pub image: crate::texture::Texture,
+    pub transform: Option<[[f32; 3]; 2]>,
+    /// Texture coordinates of the corners of each entry of `AreaLight::prims`.
+    pub uvs: Vec<[Vec2; 3]>,
+    /// The texel's mean over the light's surface, by area: Φ = radiance × mean × π A.
+    pub mean: Rgb,
+}
+
+impl EmissionTexture {
+    pub fn texel(&self, uv: Vec2) -> Rgb {
+        let slot = crate::texture::TexSlot {
+            texture: 0,
+            transform: self.transform,
+        };
+        self.image.lookup(slot.uv(uv))
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -79,6 +104,8 @@ pub struct LightSample {
 pub struct EmissionSample {
     pub ray: Ray,
     pub p: SurfacePoint,
+    /// Texture coordinates of the origin on a textured area light ((0, 0) otherwise).
+    pub uv: Vec2,
     /// Le |cos| / (pdf_pos pdf_dir): the flux of one photon times the number shot from this light.
     pub beta: Rgb,
     /// Area density of the ray's origin (1 for a delta position).
@@ -90,20 +117,32 @@ pub struct EmissionSample {
 }
 
 impl AreaLight {
-    /// A point uniform over the light's area (pdf 1 / area).
+    /// A point uniform over the light's area (pdf 1 / area), and its texture coordinates
+    /// when the light is textured ((0, 0) otherwise).
     pub(crate) fn sample_point(
         &self,
         prims: &[Primitive],
         u_prim: f32,
         u: Vec2,
-    ) -> Option<SurfacePoint> {
+    ) -> Option<(SurfacePoint, Vec2)> {
         let (i, _, _) = self.distr.sample(u_prim)?;
         let prim = &prims[self.prims[i] as usize];
         Some(match prim.shape {
-            Shape::Triangle { p, n } => triangle_point(p, n, sample_uniform_triangle(u), 6),
-            Shape::Sphere { center, radius } => {
-                sphere_point(center, radius, sample_uniform_sphere(u))
+            Shape::Triangle { p, n } => {
+                let b = sample_uniform_triangle(u);
+                let uv = match &self.texture {
+                    Some(t) => {
+                        let c = t.uvs[i];
+                        c[0] * b[0] + c[1] * b[1] + c[2] * b[2]
+                    }
+                    None => Vec2::ZERO,
+                };
+                (triangle_point(p, n, b, 6), uv)
             }
+            Shape::Sphere { center, radius } => (
+                sphere_point(center, radius, sample_uniform_sphere(u)),
+                Vec2::ZERO,
+            ),
         })
     }
 
@@ -129,12 +168,24 @@ impl AreaLight {
         }
     }
 
-    /// Emitted radiance leaving a point with geometric normal `n` toward `w`.
-    pub fn le(&self, n: Vec3, w: Vec3) -> Rgb {
+    /// Emitted radiance leaving a point with geometric normal `n` and texture coordinates
+    /// `uv` toward `w`.
+    pub fn le(&self, n: Vec3, w: Vec3, uv: Vec2) -> Rgb {
         if self.two_sided || n.dot(w) > 0.0 {
-            self.radiance
+            match &self.texture {
+                Some(t) => self.radiance * t.texel(uv),
+                None => self.radiance,
+            }
         } else {
             Rgb::ZERO
+        }
+    }
+
+    /// The mean radiance over the surface (what the light's power follows).
+    pub fn mean_radiance(&self) -> Rgb {
+        match &self.texture {
+            Some(t) => self.radiance * t.mean,
+            None => self.radiance,
         }
     }
 }
@@ -177,7 +228,9 @@ impl Light {
                         * PI
                         * ((1.0 - cos_falloff_start) + (cos_falloff_start - cos_total) / 2.0))
             }
-            Light::Area(a) => a.radiance * (PI * a.area * if a.two_sided { 2.0 } else { 1.0 }),
+            Light::Area(a) => {
+                a.mean_radiance() * (PI * a.area * if a.two_sided { 2.0 } else { 1.0 })
+            }
             Light::Directional {
                 irradiance, radius, ..
             } => *irradiance * (PI * radius * radius),
@@ -236,7 +289,7 @@ impl Light {
                 })
             }
             Light::Area(a) => {
-                let ps = a.sample_point(prims, u_prim, u)?;
+                let (ps, uv) = a.sample_point(prims, u_prim, u)?;
                 let d = ps.p - r.p;
                 let d2 = d.length_squared();
                 if d2 <= 0.0 {
@@ -244,7 +297,7 @@ impl Light {
                 }
                 let wi = d / d2.sqrt();
                 let cos_l = ps.ng.dot(-wi).abs();
-                let li = a.le(ps.ng, -wi);
+                let li = a.le(ps.ng, -wi, uv);
                 if li == Rgb::ZERO || cos_l <= 0.0 {
                     return None;
                 }
@@ -369,16 +422,25 @@ impl Light {
                 None
             }
             Light::Area(a) => {
-                let ps = a.sample_point(prims, rng.f32(), rng.vec2())?;
+                let (ps, uv) = a.sample_point(prims, rng.f32(), rng.vec2())?;
                 let mut n = ps.ng;
                 if a.two_sided && rng.f32() < 0.5 {
                     n = -n;
                 }
                 let w = Frame::from_z(n).to_world(sample_cosine_hemisphere(rng.vec2()));
+                let beta = match &a.texture {
+                    // Le |cos| / (pdf_pos pdf_dir) = Φ × texel / mean.
+                    Some(t) => {
+                        let mean = t.mean.max(Rgb::splat(1e-30));
+                        phi * t.texel(uv) / mean
+                    }
+                    None => phi,
+                };
                 Some(EmissionSample {
                     ray: ps.spawn_ray(w),
                     p: ps,
-                    beta: phi,
+                    uv,
+                    beta,
                     pdf_pos: a.pdf_point(),
                     pdf_dir: a.pdf_dir(ps.ng, w),
                     delta_pos: false,
@@ -431,6 +493,7 @@ impl EmissionSample {
                 ng: w,
                 ns: w,
             },
+            uv: Vec2::ZERO,
             beta,
             pdf_pos,
             pdf_dir,
@@ -506,6 +569,7 @@ mod tests {
         }];
         for two_sided in [false, true] {
             let light = Light::Area(AreaLight {
+                texture: None,
                 radiance: Rgb::new(2.0, 1.0, 0.5),
                 two_sided,
                 prims: vec![0],
@@ -521,7 +585,7 @@ mod tests {
                 let theta = PI * (i as f32 + 0.5) / n as f32; // over the full sphere of directions
                 let w = Vec3::new(theta.sin(), 0.0, theta.cos());
                 let band = 2.0 * PI * theta.sin() * (PI / n as f32);
-                sum += a.le(Vec3::Z, w) * theta.cos().abs() * band;
+                sum += a.le(Vec3::Z, w, Vec2::ZERO) * theta.cos().abs() * band;
             }
             let num = sum * a.area;
             assert!(
@@ -556,6 +620,7 @@ mod tests {
         ];
         let area = |two_sided| {
             Light::Area(AreaLight {
+                texture: None,
                 radiance: Rgb::new(2.0, 1.0, 0.5),
                 two_sided,
                 prims: vec![0, 1],
@@ -633,7 +698,7 @@ mod tests {
     fn emitted(l: &Light, e: &EmissionSample) -> Rgb {
         match l {
             Light::Point { .. } | Light::Spot { .. } => l.intensity(e.ray.d),
-            Light::Area(a) => a.le(e.p.ng, e.ray.d) * e.p.ng.dot(e.ray.d).abs(),
+            Light::Area(a) => a.le(e.p.ng, e.ray.d, e.uv) * e.p.ng.dot(e.ray.d).abs(),
             Light::Directional { irradiance, .. } => *irradiance,
             Light::Environment { map, .. } => map.le(-e.ray.d),
         }
@@ -726,7 +791,7 @@ mod tests {
         let n = 200_000;
         let (mut sum, mut sum2) = (0.0f64, 0.0f64);
         for _ in 0..n {
-            let p = a.sample_point(&prims, rng.f32(), rng.vec2()).unwrap();
+            let p = a.sample_point(&prims, rng.f32(), rng.vec2()).unwrap().0;
             let x = h(p.p) / a.pdf_point() as f64;
             sum += x;
             sum2 += x * x;

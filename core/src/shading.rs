@@ -25,14 +25,19 @@ pub struct Shading<'a> {
     pub object: u32,
     /// Texture coordinates of the point.
     pub uv: glam::Vec2,
+    /// Its vertex colour (1 where the mesh has none).
+    pub colour: Rgb,
 }
 
 impl<'a> Shading<'a> {
     /// Orients the hit toward `wo`. Returns None when a one-sided reflector is seen from behind (black).
     pub fn new(scene: &'a Scene, hit: &Intersection, wo: Vec3) -> Option<Shading<'a>> {
-        let material = scene.material_at(hit.object, hit.uv);
+        let material = scene.material_at(hit.object, hit.uv, hit.colour);
         let two_sided = scene.objects[hit.object as usize].two_sided;
         let mut sp = hit.sp;
+        if let Some(ns) = scene.mapped_normal(hit) {
+            sp.ns = ns;
+        }
         if !material.is_transmissive() && sp.ng.dot(wo) < 0.0 {
             if !two_sided {
                 return None;
@@ -50,6 +55,7 @@ impl<'a> Shading<'a> {
             material,
             object: hit.object,
             uv: hit.uv,
+            colour: hit.colour,
         })
     }
 
@@ -73,7 +79,7 @@ impl<'a> Shading<'a> {
 pub fn emitted(scene: &Scene, hit: &Intersection, wo: Vec3) -> Rgb {
     match scene.objects[hit.object as usize].light {
         Some(li) => match &scene.lights[li as usize] {
-            Light::Area(a) => a.le(hit.sp.ng, wo),
+            Light::Area(a) => a.le(hit.sp.ng, wo, hit.uv),
             _ => Rgb::ZERO,
         },
         None => Rgb::ZERO,

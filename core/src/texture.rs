@@ -52,6 +52,29 @@ impl Texture {
     }
 }
 
+/// How a material or a light reads a texture: which of the scene's images, after which
+/// affine map of the texture coordinates (`TextureRef::transform`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TexSlot {
+    pub texture: u32,
+    pub transform: Option<[[f32; 3]; 2]>,
+}
+
+impl TexSlot {
+    pub fn uv(&self, uv: Vec2) -> Vec2 {
+        match self.transform {
+            None => uv,
+            Some([a, b]) => Vec2::new(
+                a[0] * uv.x + a[1] * uv.y + a[2],
+                b[0] * uv.x + b[1] * uv.y + b[2],
+            ),
+        }
+    }
+    pub fn lookup(&self, textures: &[Texture], uv: Vec2) -> Rgb {
+        textures[self.texture as usize].lookup(self.uv(uv))
+    }
+}
+
 /// Bilinear interpolation at continuous texel coordinates (x, y) between the texels
 /// `texel(i, j)` at integer positions (the caller's function wraps or clamps).
 pub(crate) fn bilinear(x: f32, y: f32, texel: impl Fn(i64, i64) -> Rgb) -> Rgb {

@@ -138,8 +138,10 @@ fn bad_gltf_is_refused_with_the_file_and_the_reason() {
     let cases: Vec<(&str, Edit, &str)> = vec![
         (
             "required",
-            Box::new(|v| v["extensionsRequired"] = serde_json::json!(["KHR_texture_transform"])),
-            "requires the extension KHR_texture_transform",
+            Box::new(|v| {
+                v["extensionsRequired"] = serde_json::json!(["KHR_draco_mesh_compression"])
+            }),
+            "requires the extension KHR_draco_mesh_compression",
         ),
         (
             "missing-bin",
@@ -211,7 +213,7 @@ fn an_embedded_texture_that_is_not_an_image_names_its_field() {
     });
     let e = import_error(&path).to_string();
     assert!(
-        e.contains("materials.0-floor.plastic.diffuse.texture") && e.contains("image 0"),
+        e.contains("materials.0-floor.pbr.base_colour.texture") && e.contains("image 0"),
         "{e}"
     );
 }

@@ -100,6 +100,7 @@ fn weights(
             object,
             prim: 0,
             uv: Vec2::ZERO,
+            colour: Rgb::ONE,
         },
         wo: dir(z0.p, z1.sp.p),
         sh: None,

@@ -37,11 +37,7 @@ fn a_grey_texture_renders_as_its_grey_for_every_integrator() {
     textured.materials.insert(
         "white".into(),
         MaterialDesc::Diffuse {
-            albedo: Albedo::Texture(TextureRef {
-                image: None,
-                texture: tex.display().to_string(),
-                scale: Rgb::ONE,
-            }),
+            albedo: Albedo::Texture(TextureRef::file(tex.display().to_string())),
         },
     );
     for integrator in [

@@ -52,6 +52,10 @@ fn material(m: &Material) -> Value {
         Material::Phong(Phong { kd, ks, exponent }) => {
             json!({"phong": {"kd": rgb(*kd), "ks": rgb(*ks), "exponent": exponent}})
         }
+        // The factors only: textures are not exported (the reference script refuses pbr).
+        Material::Pbr(p) => json!({"pbr": {"base": rgb(p.base), "metallic": p.metallic,
+            "alpha": p.alpha, "f0": rgb(p.f0), "specular": p.specular,
+            "clearcoat": p.clearcoat, "clearcoat_alpha": p.clearcoat_alpha}}),
         // σs is the reduced coefficient: an isotropic medium (g = 0) with it scatters alike.
         Material::Subsurface(m) => json!({"subsurface": {"ior": m.ior,
             "sigma_a": rgb(m.sigma_a), "sigma_s": rgb(m.sigma_s_prime)}}),

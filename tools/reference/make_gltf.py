@@ -238,12 +238,12 @@ def key(k):
 
 
 twin_materials = {
-    key("floor"): {"plastic": {"diffuse": {"texture": "checker.png", "scale": [0.75, 0.75, 0.75]}, "specular": [1, 1, 1], "ior": 1.5, "roughness": 0.625}},
-    key("wall"): {"plastic": {"diffuse": [0.625, 0.5, 0.375], "specular": [1, 1, 1], "ior": 1.5, "roughness": 1}},
-    key("red"): {"plastic": {"diffuse": [0.625, 0.125, 0.125], "specular": [1, 1, 1], "ior": 1.5, "roughness": 1}},
-    key("lamp"): {"plastic": {"diffuse": [0, 0, 0], "specular": [1, 1, 1], "ior": 1.5, "roughness": 1}},
+    key("floor"): {"pbr": {"base_colour": {"texture": "checker.png", "scale": [0.75, 0.75, 0.75]}, "metallic": 0, "roughness": 0.625}},
+    key("wall"): {"pbr": {"base_colour": [0.625, 0.5, 0.375], "metallic": 0, "roughness": 1}},
+    key("red"): {"pbr": {"base_colour": [0.625, 0.125, 0.125], "metallic": 0, "roughness": 1}},
+    key("lamp"): {"pbr": {"base_colour": [0, 0, 0], "metallic": 0, "roughness": 1}},
     key("glass"): {"thin_dielectric": {"ior": 1.5, "tint": [1, 1, 1]}},
-    key("metal"): {"conductor": {"f0": [0.875, 0.75, 0.5], "roughness": 0.375}},
+    key("metal"): {"pbr": {"base_colour": [0.875, 0.75, 0.5], "metallic": 1, "roughness": 0.375}},
 }
 objects = []
 for name, m, mat in meshes:

@@ -205,7 +205,7 @@ fn trace(
     // in a single pixel), nor directional ones (a delta direction a pinhole cannot meet).
     if let Light::Area(a) = light {
         if let Some(cs) = cam.sample_wi(e.p.p, lens_sample(cam, &mut rng)) {
-            let le_cos = a.le(e.p.ng, cs.wi) * e.p.ng.dot(cs.wi).abs() / e.pdf_pos;
+            let le_cos = a.le(e.p.ng, cs.wi, e.uv) * e.p.ng.dot(cs.wi).abs() / e.pdf_pos;
             let l = le_cos * (cs.we / (cs.pdf * pmf));
             out.extend(splat(&e.p, l, &cs, stats));
         }

@@ -23,6 +23,7 @@ pub mod diffusion;
 pub(crate) mod fresnel;
 pub(crate) mod microfacet;
 mod mirror;
+mod pbr;
 mod phong;
 mod plastic;
 pub mod subsurface;
@@ -34,6 +35,7 @@ pub use diffuse::Diffuse;
 pub use fresnel::fresnel_dielectric;
 pub use microfacet::MIN_ALPHA;
 pub use mirror::Mirror;
+pub use pbr::Pbr;
 pub use phong::Phong;
 pub use plastic::Plastic;
 pub use subsurface::Subsurface;
@@ -119,6 +121,8 @@ pub enum Material {
     Conductor(Conductor),
     Plastic(Plastic),
     Phong(Phong),
+    /// glTF's metallic-roughness material.
+    Pbr(Pbr),
     /// Boxed: its profile tables are larger than every other material.
     Subsurface(Box<Subsurface>),
 }
@@ -133,6 +137,7 @@ macro_rules! dispatch {
             Material::Conductor($m) => $e,
             Material::Plastic($m) => $e,
             Material::Phong($m) => $e,
+            Material::Pbr($m) => $e,
             Material::Subsurface($m) => $e,
         }
     };

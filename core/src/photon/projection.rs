@@ -171,7 +171,7 @@ impl Projection {
                 let n = 16;
                 let sum: f32 = (0..n)
                     .filter_map(|_| a.sample_point(prims, rng.f32(), rng.vec2()))
-                    .map(|ps| cone_fraction(ps.p, if a.two_sided { 2.0 * PI } else { PI }))
+                    .map(|(ps, _)| cone_fraction(ps.p, if a.two_sided { 2.0 * PI } else { PI }))
                     .sum();
                 sum / n as f32
             }
@@ -249,6 +249,7 @@ impl Projection {
                 ng: w,
                 ns: w,
             },
+            uv: glam::Vec2::ZERO,
             beta,
             pdf_pos: 1.0,
             pdf_dir,
@@ -273,9 +274,9 @@ impl Projection {
                 (falloff > 0.0).then(|| point(*p, w, *intensity * (falloff / pdf), pdf))
             }
             Light::Area(a) => {
-                let ps = a.sample_point(prims, rng.f32(), rng.vec2())?;
+                let (ps, uv) = a.sample_point(prims, rng.f32(), rng.vec2())?;
                 let (w, pdf) = self.sample_direction(ps.p, rng);
-                let le = a.le(ps.ng, w);
+                let le = a.le(ps.ng, w, uv);
                 let cos = ps.ng.dot(w).abs();
                 if le == Rgb::ZERO || cos == 0.0 {
                     return None;
@@ -284,6 +285,7 @@ impl Projection {
                 Some(EmissionSample {
                     ray: ps.spawn_ray(w),
                     p: ps,
+                    uv,
                     beta: le * (cos * a.area / pdf),
                     pdf_pos: a.pdf_point(),
                     pdf_dir: pdf,

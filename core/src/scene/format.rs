@@ -376,6 +376,12 @@ pub enum MaterialDesc {
         #[serde(default, skip_serializing_if = "is_default")]
         single_scattering: crate::materials::diffusion::Single,
     },
+    /// glTF 2.0's metallic-roughness material (boxed: it is the largest description).
+    Pbr(Box<PbrDesc>),
+}
+
+fn is_one(x: &f32) -> bool {
+    *x == 1.0
 }
 
 fn is_default<T: Default + PartialEq>(v: &T) -> bool {
@@ -411,6 +417,81 @@ pub struct TextureRef {
     /// When `texture` is a glTF file (`.gltf`/`.glb`): the index of the image it holds.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub image: Option<u32>,
+    /// An affine map of the texture coordinates before the lookup, as two rows
+    /// `[[a, b, c], [d, e, f]]`: u′ = a u + b v + c, v′ = d u + e v + f (photonfarm's v-up
+    /// convention; glTF's KHR_texture_transform is converted to it on import).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transform: Option<[[f32; 3]; 2]>,
+}
+
+impl TextureRef {
+    /// A whole image file, unscaled and untransformed.
+    pub fn file(texture: impl Into<String>) -> TextureRef {
+        TextureRef {
+            texture: texture.into(),
+            scale: Vec3::ONE,
+            image: None,
+            transform: None,
+        }
+    }
+}
+
+/// glTF 2.0's metallic-roughness material (`materials::Pbr` has the formulas). Texture
+/// channels as glTF reads them: `metallic_roughness`'s blue is metallic and green is
+/// roughness (multiplying the factors), `normal_map` is a tangent-space normal map
+/// (x, y scaled by `normal_scale`), all of them linear; `base_colour` is sRGB.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PbrDesc {
+    pub base_colour: Albedo,
+    pub metallic: f32,
+    pub roughness: f32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metallic_roughness: Option<TextureRef>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal_map: Option<TextureRef>,
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub normal_scale: f32,
+    #[serde(default = "default_pbr_ior")]
+    pub ior: f32,
+    /// KHR_materials_specular: the weight of the dielectric's specular layer and its
+    /// colour (multiplying the normal-incidence reflectance).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub specular: f32,
+    #[serde(default = "one3")]
+    pub specular_colour: Vec3,
+    /// KHR_materials_clearcoat: weight and perceptual roughness of the coat.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub clearcoat: f32,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub clearcoat_roughness: f32,
+    /// Alpha coverage (cutout); opaque when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<AlphaDesc>,
+}
+
+/// glTF's alpha coverage: the base colour's alpha (a factor times the A channel of a
+/// texture) against a cutoff. Below it the surface is not there: rays pass through it.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AlphaDesc {
+    #[serde(default = "one")]
+    pub factor: f32,
+    /// An image whose alpha channel (linear, not sRGB-decoded) multiplies `factor`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub texture: Option<TextureRef>,
+    #[serde(default = "half")]
+    pub cutoff: f32,
+}
+
+fn one() -> f32 {
+    1.0
+}
+fn half() -> f32 {
+    0.5
+}
+fn default_pbr_ior() -> f32 {
+    1.5
 }
 
 fn one3() -> Vec3 {
@@ -431,6 +512,9 @@ pub struct ObjectDesc {
     /// Emitted radiance (W·m⁻²·sr⁻¹) of a diffuse area emitter; makes this object a light.
     #[serde(default)]
     pub emission: Option<Vec3>,
+    /// An image (sRGB) whose texel multiplies `emission` at each point.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub emission_texture: Option<TextureRef>,
     /// Two-sided surfaces reflect (and emit) on both sides; one-sided ones are black from behind.
     #[serde(default)]
     pub two_sided: bool,

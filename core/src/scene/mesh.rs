@@ -9,20 +9,25 @@ use glam::{Vec2, Vec3};
 pub(crate) fn quad(c: [Vec3; 4]) -> Vec<Tri> {
     let uv = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
     vec![
-        ([c[0], c[1], c[2]], None, Some([uv[0], uv[1], uv[2]])),
-        ([c[0], c[2], c[3]], None, Some([uv[0], uv[2], uv[3]])),
+        ([c[0], c[1], c[2]], None, Some([uv[0], uv[1], uv[2]]), None),
+        ([c[0], c[2], c[3]], None, Some([uv[0], uv[2], uv[3]]), None),
     ]
 }
 
 /// Triangles (with optional vertex normals) of a shape in object space; spheres are separate.
 /// A mesh's flat arrays: positions (xyz), normals (xyz or empty), texture coordinates (uv or
-/// empty), triangle indices.
-pub(crate) type MeshArrays<'a> = (&'a [f32], &'a [f32], &'a [f32], &'a [u32]);
+/// empty), vertex colours (linear rgb or empty), triangle indices.
+pub(crate) type MeshArrays<'a> = (&'a [f32], &'a [f32], &'a [f32], &'a [f32], &'a [u32]);
 /// The same arrays, owned.
-pub(crate) type OwnedMesh = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>);
+pub(crate) type OwnedMesh = (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>, Vec<u32>);
 
-/// A triangle's vertices, vertex normals and texture coordinates.
-pub(crate) type Tri = ([Vec3; 3], Option<[Vec3; 3]>, Option<[Vec2; 3]>);
+/// A triangle's vertices, vertex normals, texture coordinates and vertex colours.
+pub(crate) type Tri = (
+    [Vec3; 3],
+    Option<[Vec3; 3]>,
+    Option<[Vec2; 3]>,
+    Option<[crate::Rgb; 3]>,
+);
 
 pub(crate) fn load_mesh(
     ctx: &Ctx,
@@ -55,7 +60,7 @@ pub(crate) fn load_mesh(
             field,
             file,
             smooth,
-            &[(&positions, &normals, &uvs, &indices)],
+            &[(&positions, &normals, &uvs, &[], &indices)],
         );
     }
     let opts = tobj::LoadOptions {
@@ -79,6 +84,7 @@ pub(crate) fn load_mesh(
                 &m.mesh.positions[..],
                 &m.mesh.normals[..],
                 &m.mesh.texcoords[..],
+                &[][..],
                 &m.mesh.indices[..],
             )
         })
@@ -96,7 +102,7 @@ pub(crate) fn triangles(
     meshes: &[MeshArrays],
 ) -> Result<Vec<Tri>, SceneError> {
     let mut tris = Vec::new();
-    for &(positions, normals, texcoords, indices) in meshes {
+    for &(positions, normals, texcoords, colours, indices) in meshes {
         let pos = |i: u32| -> Result<Vec3, SceneError> {
             let i = i as usize;
             let v = Vec3::new(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]);
@@ -128,7 +134,15 @@ pub(crate) fn triangles(
                 [t(f[0]), t(f[1]), t(f[2])]
             });
             let uv = uv.filter(|uv| uv.iter().all(|t| t.is_finite()));
-            tris.push((p, n, uv));
+            let colour = (colours.len() == positions.len()).then(|| {
+                [f[0], f[1], f[2]].map(|i| {
+                    let i = 3 * i as usize;
+                    crate::Rgb::new(colours[i], colours[i + 1], colours[i + 2])
+                })
+            });
+            let colour =
+                colour.filter(|c| c.iter().all(|c| c.is_finite() && c.min_element() >= 0.0));
+            tris.push((p, n, uv, colour));
         }
     }
     if tris.is_empty() {

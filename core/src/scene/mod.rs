@@ -15,10 +15,12 @@ use check::Ctx;
 
 use crate::accel::{Bvh, Hit};
 use crate::camera::Camera;
+use crate::geometry::HitRecord;
 use crate::geometry::{surface_point, Ray, SurfacePoint};
 use crate::light::Light;
 use crate::materials::Material;
 use crate::math::Distribution1D;
+use crate::texture::TexSlot;
 use crate::Rgb;
 use format::*;
 use glam::{Mat4, Vec3};
@@ -93,14 +95,38 @@ pub struct Scene {
     pub environment: Option<u32>,
     /// Texture coordinates of triangles that have them (`Primitive::uv` indexes this).
     pub uvs: Vec<[glam::Vec2; 3]>,
+    /// Vertex colours (glTF's COLOR_0), parallel to `uvs`; empty when no mesh has any.
+    pub vertex_colours: Vec<[Rgb; 3]>,
     pub textures: Vec<crate::texture::Texture>,
-    /// Per material: the texture its albedo comes from.
-    pub material_textures: Vec<Option<u32>>,
+    /// Per material: the textures it reads at hits.
+    pub material_maps: Vec<MaterialMaps>,
+    /// Whether any material has alpha coverage (rays then test it at every candidate hit).
+    pub has_cutouts: bool,
     pub background: Rgb,
     pub bounds: (Vec3, Vec3),
     pub bvh_build_seconds: f64,
     /// World position of the render-space origin (the camera's eye): render space = world − origin.
     pub world_origin: glam::DVec3,
+}
+
+/// The textures a material reads at a hit.
+#[derive(Clone, Debug, Default)]
+pub struct MaterialMaps {
+    /// Multiplies the albedo (diffuse, plastic) or base colour (pbr).
+    pub base: Option<TexSlot>,
+    /// glTF's metallic (blue) and roughness (green) with the factors they multiply.
+    pub metallic_roughness: Option<(TexSlot, f32, f32)>,
+    /// A tangent-space normal map and its x, y scale.
+    pub normal: Option<(TexSlot, f32)>,
+    pub cutout: Option<Cutout>,
+}
+
+/// Alpha coverage: the surface is absent where factor × texture alpha < cutoff.
+#[derive(Clone, Copy, Debug)]
+pub struct Cutout {
+    pub factor: f32,
+    pub texture: Option<TexSlot>,
+    pub cutoff: f32,
 }
 
 /// A ray's hit, resolved to its surface point and object.
@@ -113,6 +139,8 @@ pub struct Intersection {
     /// Texture coordinates: interpolated for triangles that have them, (0, 0) for those that
     /// do not; a sphere's (φ / 2π, θ / π) about +z in world axes.
     pub uv: glam::Vec2,
+    /// The interpolated vertex colour (1 where the mesh has none).
+    pub colour: Rgb,
 }
 
 impl Scene {
@@ -130,23 +158,18 @@ impl Scene {
     }
 
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
-        let Hit { prim, rec } = self.bvh.intersect(ray)?;
+        let Hit { prim, rec } = if self.has_cutouts {
+            self.bvh
+                .intersect_filtered(ray, |id, rec| self.opaque(id, ray, rec))?
+        } else {
+            self.bvh.intersect(ray)?
+        };
         let p = &self.bvh.prims[prim as usize];
         let sp = surface_point(&p.shape, ray, &rec);
-        let uv = match p.shape {
-            crate::geometry::Shape::Triangle { .. } if p.uv != crate::geometry::NO_UV => {
-                let t = self.uvs[p.uv as usize];
-                t[0] * (1.0 - rec.b.x - rec.b.y) + t[1] * rec.b.x + t[2] * rec.b.y
-            }
-            crate::geometry::Shape::Sphere { center, .. } => {
-                let d = (sp.p - center).normalize_or_zero();
-                let u = d.y.atan2(d.x) * (0.5 * std::f32::consts::FRAC_1_PI);
-                glam::Vec2::new(
-                    if u < 0.0 { u + 1.0 } else { u },
-                    d.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI,
-                )
-            }
-            _ => glam::Vec2::ZERO,
+        let uv = self.uv_at(p, &rec, sp.p);
+        let colour = match self.vertex_colours.get(p.uv as usize) {
+            Some(c) => c[0] * (1.0 - rec.b.x - rec.b.y) + c[1] * rec.b.x + c[2] * rec.b.y,
+            None => Rgb::ONE,
         };
         Some(Intersection {
             sp,
@@ -154,9 +177,77 @@ impl Scene {
             object: p.object,
             prim,
             uv,
+            colour,
         })
     }
 
+    /// Texture coordinates of a hit on `p` at `pos`.
+    fn uv_at(&self, p: &crate::geometry::Primitive, rec: &HitRecord, pos: Vec3) -> glam::Vec2 {
+        match p.shape {
+            crate::geometry::Shape::Triangle { .. } if p.uv != crate::geometry::NO_UV => {
+                let t = self.uvs[p.uv as usize];
+                t[0] * (1.0 - rec.b.x - rec.b.y) + t[1] * rec.b.x + t[2] * rec.b.y
+            }
+            crate::geometry::Shape::Sphere { center, .. } => {
+                let d = (pos - center).normalize_or_zero();
+                let u = d.y.atan2(d.x) * (0.5 * std::f32::consts::FRAC_1_PI);
+                glam::Vec2::new(
+                    if u < 0.0 { u + 1.0 } else { u },
+                    d.z.clamp(-1.0, 1.0).acos() * std::f32::consts::FRAC_1_PI,
+                )
+            }
+            _ => glam::Vec2::ZERO,
+        }
+    }
+
+    /// False where a candidate hit falls on a cut-out part of its surface.
+    fn opaque(&self, prim: u32, ray: &Ray, rec: &HitRecord) -> bool {
+        let p = &self.bvh.prims[prim as usize];
+        let m = self.objects[p.object as usize].material as usize;
+        let Some(cut) = &self.material_maps[m].cutout else {
+            return true;
+        };
+        let alpha = match &cut.texture {
+            Some(slot) => {
+                let pos = ray.o + ray.d * rec.t;
+                cut.factor * slot.lookup(&self.textures, self.uv_at(p, rec, pos)).x
+            }
+            None => cut.factor,
+        };
+        alpha >= cut.cutoff
+    }
+
+    /// The shading normal of a hit on a normal-mapped material: the map's tangent-space
+    /// normal in the frame (∂p/∂u, ∂p/∂v, ns), ∂p/∂v's sign as the texture coordinates
+    /// give it (mirrored islands stay right). glTF's own tangents (MikkTSpace) are per
+    /// vertex; this frame is per triangle, orthogonalised against the interpolated normal.
+    pub fn mapped_normal(&self, hit: &Intersection) -> Option<Vec3> {
+        let m = self.objects[hit.object as usize].material as usize;
+        let (slot, scale) = self.material_maps[m].normal?;
+        let p = &self.bvh.prims[hit.prim as usize];
+        let crate::geometry::Shape::Triangle { p: v, .. } = p.shape else {
+            return None;
+        };
+        let t = self.uvs.get(p.uv as usize)?;
+        let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
+        let (d1, d2) = (t[1] - t[0], t[2] - t[0]);
+        let det = d1.x * d2.y - d1.y * d2.x;
+        if det.abs() < 1e-20 {
+            return None;
+        }
+        let dpdu = (e1 * d2.y - e2 * d1.y) / det;
+        let dpdv = (e2 * d1.x - e1 * d2.x) / det;
+        let ns = hit.sp.ns;
+        let tangent = (dpdu - ns * ns.dot(dpdu)).try_normalize()?;
+        let mut bitangent = ns.cross(tangent);
+        if bitangent.dot(dpdv) < 0.0 {
+            bitangent = -bitangent;
+        }
+        let c = slot.lookup(&self.textures, hit.uv) * 2.0 - Rgb::ONE;
+        let n = (tangent * (c.x * scale) + bitangent * (c.y * scale) + ns * c.z).try_normalize()?;
+        // A normal at or below the geometric surface has no hemisphere to shade.
+        (n.dot(hit.sp.ng) > 1e-3).then_some(n)
+    }
     /// False only if the ray (t ≥ 0, unbounded) misses every area light's box, so that it
     /// cannot hit an emitter: direct lighting's BSDF-sampled rays skip their trace then.
     /// Conservative: boxes are padded by 1e-4 of their coordinates, and an axis whose slab
@@ -182,32 +273,57 @@ impl Scene {
     }
 
     pub fn occluded(&self, ray: &Ray) -> bool {
-        self.bvh.occluded(ray)
+        if self.has_cutouts {
+            self.bvh
+                .occluded_filtered(ray, |id, rec| self.opaque(id, ray, rec))
+        } else {
+            self.bvh.occluded(ray)
+        }
     }
 
     pub fn material(&self, object: u32) -> &Material {
         &self.materials[self.objects[object as usize].material as usize]
     }
 
-    /// The material of `object` at texture coordinates `uv`: its own, or for a textured
-    /// albedo a copy with the texel (times the albedo's scale) in it.
-    pub fn material_at(&self, object: u32, uv: glam::Vec2) -> std::borrow::Cow<'_, Material> {
+    /// The material of `object` at texture coordinates `uv` with vertex colour `colour`: its
+    /// own, or a copy with its textures' texels (times the material's factors) in it.
+    pub fn material_at(
+        &self,
+        object: u32,
+        uv: glam::Vec2,
+        colour: Rgb,
+    ) -> std::borrow::Cow<'_, Material> {
+        use std::borrow::Cow;
         let k = self.objects[object as usize].material as usize;
-        match (self.material_textures[k], &self.materials[k]) {
-            (Some(t), Material::Diffuse(d)) => {
-                let texel = self.textures[t as usize].lookup(uv);
-                std::borrow::Cow::Owned(Material::Diffuse(crate::materials::Diffuse {
-                    albedo: d.albedo * texel,
-                }))
+        let maps = &self.material_maps[k];
+        let m = &self.materials[k];
+        if maps.base.is_none() && maps.metallic_roughness.is_none() && colour == Rgb::ONE {
+            return Cow::Borrowed(m);
+        }
+        let tint = match maps.base {
+            Some(slot) => slot.lookup(&self.textures, uv) * colour,
+            None => colour,
+        };
+        match m {
+            Material::Diffuse(d) => Cow::Owned(Material::Diffuse(crate::materials::Diffuse {
+                albedo: d.albedo * tint,
+            })),
+            Material::Plastic(p) => Cow::Owned(Material::Plastic(crate::materials::Plastic {
+                diffuse: p.diffuse * tint,
+                ..p.clone()
+            })),
+            Material::Pbr(p) => {
+                let mut q = p.clone();
+                q.base *= tint;
+                if let Some((slot, metallic, roughness)) = maps.metallic_roughness {
+                    let t = slot.lookup(&self.textures, uv);
+                    q.metallic = (metallic * t.z).clamp(0.0, 1.0);
+                    let r = (roughness * t.y).clamp(0.0, 1.0);
+                    q.alpha = (r * r).max(crate::materials::MIN_ALPHA);
+                }
+                Cow::Owned(Material::Pbr(q))
             }
-            (Some(t), Material::Plastic(p)) => {
-                let texel = self.textures[t as usize].lookup(uv);
-                std::borrow::Cow::Owned(Material::Plastic(crate::materials::Plastic {
-                    diffuse: p.diffuse * texel,
-                    ..p.clone()
-                }))
-            }
-            (_, m) => std::borrow::Cow::Borrowed(m),
+            m => Cow::Borrowed(m),
         }
     }
 

@@ -5,7 +5,7 @@ use super::*;
 
 /// A stored light-path vertex: what a camera vertex needs to connect to it or merge it, in
 /// full f32 (the MIS quantities feed sums of squared density ratios; positions and normals
-/// spawn shadow rays). 100 bytes, little-endian f32/u32, no padding:
+/// spawn shadow rays). 112 bytes, little-endian f32/u32, no padding:
 ///
 /// | bytes | field |
 /// |---|---|
@@ -19,6 +19,7 @@ use super::*;
 /// | 84–87 | object |
 /// | 88–91 | bounces (light bounces before this vertex) |
 /// | 92–99 | uv (texture coordinates, for a textured albedo) |
+/// | 100–111 | colour (the vertex colour, 1 where the mesh has none) |
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
 pub struct LightVertex {
@@ -35,9 +36,11 @@ pub struct LightVertex {
     pub bounces: u32,
     /// Texture coordinates, for a textured material's albedo when the vertex is shaded again.
     pub uv: [f32; 2],
+    /// The vertex colour that multiplies the material's base colour.
+    pub colour: [f32; 3],
 }
 
-const _: () = assert!(std::mem::size_of::<LightVertex>() == 100);
+const _: () = assert!(std::mem::size_of::<LightVertex>() == 112);
 
 impl LightVertex {
     fn new(sh: &Shading, beta: Rgb, mis: &SubpathMis, bounces: u32) -> LightVertex {
@@ -54,6 +57,7 @@ impl LightVertex {
             object: sh.object,
             bounces,
             uv: sh.uv.to_array(),
+            colour: sh.colour.to_array(),
         }
     }
 
@@ -80,17 +84,19 @@ impl LightVertex {
             frame,
             wo,
             wo_local: frame.to_local(wo),
-            material: scene.material_at(self.object, self.uv.into()),
+            material: scene.material_at(self.object, self.uv.into(), self.colour.into()),
             object: self.object,
             uv: self.uv.into(),
+            colour: self.colour.into(),
         }
     }
 
     /// Every float finite (prepared data from the wire; the object index is checked where
     /// the scene is known).
     pub fn is_finite(&self) -> bool {
-        let f: &[f32] = &bytemuck::cast_slice::<LightVertex, f32>(std::slice::from_ref(self))[..21];
-        f.iter().all(|x| x.is_finite())
+        let f: &[f32] = bytemuck::cast_slice::<LightVertex, f32>(std::slice::from_ref(self));
+        // Every field but `object` and `bounces` (words 21 and 22) is a float.
+        f[..21].iter().chain(&f[23..]).all(|x| x.is_finite())
     }
 }
 

@@ -6,7 +6,8 @@ use super::*;
 pub(super) fn area_lights(
     bvh: &Bvh,
     objects: &mut [Object],
-    emissions: &[Option<Rgb>],
+    emissions: &[Option<(Rgb, Option<TexSlot>)>],
+    (textures, uvs): (&[Texture], &[[Vec2; 3]]),
 ) -> Vec<Light> {
     let mut lights = Vec::new();
     let mut per_object: Vec<Vec<u32>> = vec![Vec::new(); objects.len()];
@@ -14,7 +15,9 @@ pub(super) fn area_lights(
         per_object[p.object as usize].push(i as u32);
     }
     for (oi, e) in emissions.iter().enumerate() {
-        let Some(radiance) = e else { continue };
+        let Some((radiance, texture)) = e else {
+            continue;
+        };
         let ids = &per_object[oi];
         if ids.is_empty() {
             continue;
@@ -25,15 +28,58 @@ pub(super) fn area_lights(
             .collect();
         let area: f32 = areas.iter().sum();
         objects[oi].light = Some(lights.len() as u32);
+        let texture = texture.map(|slot| {
+            let uvs: Vec<[Vec2; 3]> = ids
+                .iter()
+                .map(|&i| match bvh.prims[i as usize].uv {
+                    crate::geometry::NO_UV => [Vec2::ZERO; 3],
+                    k => uvs[k as usize],
+                })
+                .collect();
+            emission_texture(&textures[slot.texture as usize], slot, uvs, &areas)
+        });
         lights.push(Light::Area(AreaLight {
             radiance: *radiance,
             two_sided: objects[oi].two_sided,
             prims: ids.clone(),
             distr: Distribution1D::new(&areas),
             area,
+            texture,
         }));
     }
     lights
+}
+
+/// A textured emitter's image with its mean over the surface: each triangle's texel mean
+/// by an 8 × 8 stratified midpoint rule in its barycentric square, weighted by its area.
+fn emission_texture(
+    image: &Texture,
+    slot: TexSlot,
+    uvs: Vec<[Vec2; 3]>,
+    areas: &[f32],
+) -> std::sync::Arc<crate::light::EmissionTexture> {
+    let mut t = crate::light::EmissionTexture {
+        image: image.clone(),
+        transform: slot.transform,
+        uvs,
+        mean: Rgb::ZERO,
+    };
+    let (mut sum, mut total) = (glam::DVec3::ZERO, 0.0f64);
+    const K: usize = 8;
+    for (c, &a) in t.uvs.iter().zip(areas) {
+        let mut tri = glam::DVec3::ZERO;
+        for i in 0..K {
+            for j in 0..K {
+                let u = Vec2::new((i as f32 + 0.5) / K as f32, (j as f32 + 0.5) / K as f32);
+                let b = crate::math::sample_uniform_triangle(u);
+                tri += t.texel(c[0] * b[0] + c[1] * b[1] + c[2] * b[2]).as_dvec3();
+            }
+        }
+        sum += tri / (K * K) as f64 * a as f64;
+        total += a as f64;
+    }
+    t.mean = (sum / total.max(1e-300)).as_vec3();
+    std::sync::Arc::new(t)
 }
 
 /// One box around each area light's primitives, padded so that a slab test against it is

@@ -2,70 +2,244 @@
 
 use super::*;
 
-/// A material and its albedo texture, if it has one (the material's albedo is then the
-/// texture's scale, which the texel at a hit multiplies).
+/// How a texture's texels are read.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(super) enum Texels {
+    /// sRGB colour that must stay a reflectance (≤ 1 times its scale).
+    Reflectance,
+    /// sRGB colour, any non-negative value (emission).
+    Colour,
+    /// Stored values in [0, 1], not sRGB-decoded (normal and metallic-roughness maps).
+    Data,
+    /// The alpha channel, in all three components.
+    Alpha,
+}
+
+/// The scene's images, each decoded once per way it is read.
+pub(super) struct TextureLoader<'a> {
+    pub gltf: &'a crate::scene::gltf::Cache<'a>,
+    pub textures: Vec<Texture>,
+    loaded: HashMap<(String, Option<u32>, Texels), u32>,
+}
+
+impl<'a> TextureLoader<'a> {
+    pub fn new(gltf: &'a crate::scene::gltf::Cache<'a>) -> Self {
+        TextureLoader {
+            gltf,
+            textures: Vec::new(),
+            loaded: HashMap::new(),
+        }
+    }
+
+    /// The slot of texture `t` read as `texels` (`f` names the field in errors).
+    pub fn load(
+        &mut self,
+        ctx: &Ctx,
+        f: &str,
+        t: &TextureRef,
+        texels: Texels,
+    ) -> Result<TexSlot, SceneError> {
+        if let Some(m) = t.transform {
+            if !m.iter().flatten().all(|x| x.is_finite()) {
+                return Err(ctx.err(format!("{f}.transform"), "the transform is not finite"));
+            }
+        }
+        let key = (t.texture.clone(), t.image, texels);
+        if let Some(&k) = self.loaded.get(&key) {
+            return Ok(TexSlot {
+                texture: k,
+                transform: t.transform,
+            });
+        }
+        let bytes = match t.image {
+            None => self.gltf.assets().read(&t.texture),
+            Some(i) => self.gltf.image(&t.texture, i),
+        }
+        .map_err(|e| ctx.err(format!("{f}.texture"), e))?;
+        let name = match t.image {
+            None => t.texture.clone(),
+            Some(i) => format!("{} image {i}", t.texture),
+        };
+        let srgb = matches!(texels, Texels::Reflectance | Texels::Colour);
+        let (w, h, rgb, alpha) = crate::image_io::decode(&bytes, srgb)
+            .map_err(|e| ctx.err(format!("{f}.texture"), format!("{name}: {e}")))?;
+        if w == 0 || h == 0 {
+            return Err(ctx.err(
+                format!("{f}.texture"),
+                format!("{name}: the image is empty"),
+            ));
+        }
+        let texels_of = match texels {
+            Texels::Alpha => alpha.iter().map(|&a| Rgb::splat(a)).collect(),
+            _ => rgb,
+        };
+        let scale = t.scale;
+        let bad = |c: &Rgb| {
+            !c.is_finite()
+                || c.min_element() < 0.0
+                || match texels {
+                    Texels::Reflectance => (*c * scale).max_element() > 1.0,
+                    Texels::Colour => false,
+                    Texels::Data | Texels::Alpha => c.max_element() > 1.0,
+                }
+        };
+        if let Some(k) = texels_of.iter().position(bad) {
+            let what = match texels {
+                Texels::Reflectance => {
+                    format!("times scale {scale} is not a reflectance in [0, 1]")
+                }
+                Texels::Colour => "is not a finite non-negative colour".to_string(),
+                Texels::Data | Texels::Alpha => "is not in [0, 1]".to_string(),
+            };
+            return Err(ctx.err(
+                format!("{f}.texture"),
+                format!(
+                    "{name}: texel ({}, {}) = {} {what}",
+                    k % w as usize,
+                    k / w as usize,
+                    texels_of[k]
+                ),
+            ));
+        }
+        self.textures
+            .push(Texture::new(w as usize, h as usize, texels_of));
+        let k = (self.textures.len() - 1) as u32;
+        self.loaded.insert(key, k);
+        Ok(TexSlot {
+            texture: k,
+            transform: t.transform,
+        })
+    }
+}
+
+/// A material and the textures it reads at hits (a textured colour's scale becomes the
+/// material's colour, which the texel multiplies).
 pub(super) fn material(
     ctx: &Ctx,
     field: &str,
     m: &MaterialDesc,
-    gltf: &crate::scene::gltf::Cache,
-    textures: &mut Vec<Texture>,
-) -> Result<(Material, Option<u32>), SceneError> {
-    let (f, t) = match m {
-        MaterialDesc::Diffuse {
-            albedo: Albedo::Texture(t),
-        } => (format!("{field}.diffuse.albedo"), t),
-        MaterialDesc::Plastic {
-            diffuse: Albedo::Texture(t),
-            ..
-        } => (format!("{field}.plastic.diffuse"), t),
-        _ => return Ok((material_plain(ctx, field, m)?, None)),
-    };
-    let scale = ctx.reflectance(&format!("{f}.scale"), t.scale)?;
-    let bytes = match t.image {
-        None => gltf.assets().read(&t.texture),
-        Some(i) => gltf.image(&t.texture, i),
-    }
-    .map_err(|e| ctx.err(format!("{f}.texture"), e))?;
-    let name = match t.image {
-        None => t.texture.clone(),
-        Some(i) => format!("{} image {i}", t.texture),
-    };
-    let (w, h, texels) = crate::image_io::decode_linear(&bytes)
-        .map_err(|e| ctx.err(format!("{f}.texture"), format!("{name}: {e}")))?;
-    if w == 0 || h == 0 {
-        return Err(ctx.err(
-            format!("{f}.texture"),
-            format!("{name}: the image is empty"),
-        ));
-    }
-    if let Some(k) = texels
-        .iter()
-        .position(|c| !c.is_finite() || c.min_element() < 0.0 || (*c * scale).max_element() > 1.0)
-    {
-        return Err(ctx.err(
-            format!("{f}.texture"),
-            format!(
-                "{name}: texel ({}, {}) = {} times scale {scale} is not a reflectance in [0, 1]",
-                k % w as usize,
-                k / w as usize,
-                texels[k]
-            ),
-        ));
-    }
-    textures.push(Texture::new(w as usize, h as usize, texels));
-    // The untextured material with the scale as its colour: the texel multiplies it at hits.
+    loader: &mut TextureLoader,
+) -> Result<(Material, MaterialMaps), SceneError> {
+    let mut maps = MaterialMaps::default();
     let mut plain = m.clone();
     match &mut plain {
-        MaterialDesc::Diffuse { albedo }
-        | MaterialDesc::Plastic {
+        MaterialDesc::Diffuse { albedo } => base_map(
+            ctx,
+            &format!("{field}.diffuse.albedo"),
+            albedo,
+            loader,
+            &mut maps,
+        )?,
+        MaterialDesc::Plastic {
             diffuse: albedo, ..
-        } => *albedo = Albedo::Colour(scale),
-        _ => unreachable!(),
+        } => base_map(
+            ctx,
+            &format!("{field}.plastic.diffuse"),
+            albedo,
+            loader,
+            &mut maps,
+        )?,
+        MaterialDesc::Pbr(p) => return pbr(ctx, field, p, loader),
+        _ => {}
     }
+    Ok((material_plain(ctx, field, &plain)?, maps))
+}
+
+/// A textured colour's texture into `maps.base`, leaving its scale as the colour.
+fn base_map(
+    ctx: &Ctx,
+    f: &str,
+    albedo: &mut Albedo,
+    loader: &mut TextureLoader,
+    maps: &mut MaterialMaps,
+) -> Result<(), SceneError> {
+    if let Albedo::Texture(t) = albedo {
+        let scale = ctx.reflectance(&format!("{f}.scale"), t.scale)?;
+        maps.base = Some(loader.load(ctx, f, t, Texels::Reflectance)?);
+        *albedo = Albedo::Colour(scale);
+    }
+    Ok(())
+}
+
+/// glTF's metallic-roughness material and its maps.
+fn pbr(
+    ctx: &Ctx,
+    field: &str,
+    m: &PbrDesc,
+    loader: &mut TextureLoader,
+) -> Result<(Material, MaterialMaps), SceneError> {
+    let PbrDesc {
+        base_colour,
+        metallic,
+        roughness,
+        metallic_roughness,
+        normal_map,
+        normal_scale,
+        ior,
+        specular,
+        specular_colour,
+        clearcoat,
+        clearcoat_roughness,
+        alpha,
+    } = m;
+    let f = format!("{field}.pbr");
+    let unit = |name: &str, x: f32| -> Result<f32, SceneError> {
+        if !(0.0..=1.0).contains(&x) {
+            return Err(ctx.err(
+                format!("{f}.{name}"),
+                format!("must be in [0, 1] (got {x})"),
+            ));
+        }
+        Ok(x)
+    };
+    let mut maps = MaterialMaps::default();
+    let mut base = base_colour.clone();
+    base_map(
+        ctx,
+        &format!("{f}.base_colour"),
+        &mut base,
+        loader,
+        &mut maps,
+    )?;
+    let Albedo::Colour(base) = base else {
+        unreachable!("base_map leaves a colour")
+    };
+    let (metallic, roughness) = (unit("metallic", *metallic)?, unit("roughness", *roughness)?);
+    if let Some(t) = metallic_roughness {
+        let slot = loader.load(ctx, &format!("{f}.metallic_roughness"), t, Texels::Data)?;
+        maps.metallic_roughness = Some((slot, metallic, roughness));
+    }
+    if let Some(t) = normal_map {
+        let s = ctx.finite(&format!("{f}.normal_scale"), Vec3::splat(*normal_scale))?;
+        let slot = loader.load(ctx, &format!("{f}.normal_map"), t, Texels::Data)?;
+        maps.normal = Some((slot, s.x));
+    }
+    if let Some(a) = alpha {
+        let texture = match &a.texture {
+            Some(t) => Some(loader.load(ctx, &format!("{f}.alpha"), t, Texels::Alpha)?),
+            None => None,
+        };
+        maps.cutout = Some(Cutout {
+            factor: unit("alpha.factor", a.factor)?,
+            texture,
+            cutoff: unit("alpha.cutoff", a.cutoff)?,
+        });
+    }
+    let ior = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
+    let colour = ctx.reflectance(&format!("{f}.specular_colour"), *specular_colour)?;
+    let r0 = ((ior - 1.0) / (ior + 1.0)).powi(2);
+    let rough_alpha = |r: f32| (r * r).max(MIN_ALPHA);
     Ok((
-        material_plain(ctx, field, &plain)?,
-        Some((textures.len() - 1) as u32),
+        Material::Pbr(Pbr {
+            base: ctx.reflectance(&format!("{f}.base_colour"), base)?,
+            metallic,
+            alpha: rough_alpha(roughness),
+            f0: (colour * r0).min(Rgb::ONE),
+            specular: unit("specular", *specular)?,
+            clearcoat: unit("clearcoat", *clearcoat)?,
+            clearcoat_alpha: rough_alpha(unit("clearcoat_roughness", *clearcoat_roughness)?),
+        }),
+        maps,
     ))
 }
 
@@ -91,7 +265,8 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
         | MaterialDesc::Plastic {
             diffuse: Albedo::Texture(_),
             ..
-        } => unreachable!("textured materials are built by `material`"),
+        }
+        | MaterialDesc::Pbr(_) => unreachable!("textured materials are built by `material`"),
         MaterialDesc::Mirror { reflectance } => Material::Mirror(Mirror {
             reflectance: ctx.reflectance(&format!("{field}.mirror.reflectance"), *reflectance)?,
         }),

@@ -9,23 +9,24 @@ mod shapes;
 use super::check::*;
 use super::format::*;
 use super::mesh::*;
-use super::{AssetSource, Object, Scene, SceneError};
+use super::{AssetSource, Cutout, MaterialMaps, Object, Scene, SceneError};
 use crate::accel::Bvh;
 use crate::camera::Camera;
 use crate::envmap::EnvMap;
 use crate::geometry::{Primitive, Shape};
 use crate::light::{AreaLight, Light};
 use crate::materials::{
-    Conductor, Dielectric, Diffuse, Material, Mirror, Phong, Plastic, ThinDielectric, MIN_ALPHA,
+    Conductor, Dielectric, Diffuse, Material, Mirror, Pbr, Phong, Plastic, ThinDielectric,
+    MIN_ALPHA,
 };
 use crate::math::{Distribution1D, Frame};
-use crate::texture::Texture;
+use crate::texture::{TexSlot, Texture};
 use crate::Rgb;
 use glam::{DVec3, Mat3, Mat4, Vec2, Vec3, Vec4};
 use lights::{area_lights, emitter_bounds, light};
-use material::material;
+use material::{material, Texels, TextureLoader};
 use shapes::shape_prims;
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 
 pub(super) fn transform(
     ctx: &Ctx,
@@ -91,14 +92,14 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     let mut material_index = BTreeMap::new();
     let mut materials = Vec::new();
     let mut material_names = Vec::new();
-    let mut textures = Vec::new();
-    let mut material_textures = Vec::new();
+    let mut material_maps = Vec::new();
     let gltf = super::gltf::Cache::new(assets);
+    let mut loader = TextureLoader::new(&gltf);
     for (name, m) in &desc.materials {
         material_index.insert(name.clone(), materials.len() as u32);
-        let (mat, tex) = material(&ctx, &format!("materials.{name}"), m, &gltf, &mut textures)?;
+        let (mat, maps) = material(&ctx, &format!("materials.{name}"), m, &mut loader)?;
         materials.push(mat);
-        material_textures.push(tex);
+        material_maps.push(maps);
         material_names.push(name.clone());
     }
 
@@ -106,9 +107,14 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     let Built {
         prims,
         uvs,
+        mut vertex_colours,
         mut objects,
         emissions,
-    } = objects(&ctx, desc, &material_index, &to_render, &gltf)?;
+    } = objects(&ctx, desc, &material_index, &to_render, &mut loader)?;
+    if vertex_colours.iter().flatten().all(|&c| c == Rgb::ONE) {
+        vertex_colours = Vec::new();
+    }
+    let textures = loader.textures;
 
     let mut bounds = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
     for p in &prims {
@@ -122,7 +128,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     let bvh = Bvh::build(prims);
     let bvh_build_seconds = t0.elapsed().as_secs_f64();
 
-    let mut lights = area_lights(&bvh, &mut objects, &emissions);
+    let mut lights = area_lights(&bvh, &mut objects, &emissions, (&textures, &uvs));
     let (center, radius) = {
         let c = 0.5 * (bounds.0 + bounds.1);
         (c, (0.5 * (bounds.1 - bounds.0).length()).max(1e-30))
@@ -168,9 +174,11 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         light_distr,
         emitter_bounds,
         environment,
+        has_cutouts: material_maps.iter().any(|m| m.cutout.is_some()),
         uvs,
+        vertex_colours,
         textures,
-        material_textures,
+        material_maps,
         background,
         bounds,
         bvh_build_seconds,
@@ -183,8 +191,10 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
 struct Built {
     prims: Vec<Primitive>,
     uvs: Vec<[Vec2; 3]>,
+    vertex_colours: Vec<[Rgb; 3]>,
     objects: Vec<Object>,
-    emissions: Vec<Option<Rgb>>,
+    /// Each object's emitted radiance and the texture that multiplies it.
+    emissions: Vec<Option<(Rgb, Option<TexSlot>)>>,
 }
 
 /// The scene file's objects as render-space primitives, each checked (its material known,
@@ -194,10 +204,11 @@ fn objects(
     desc: &SceneDesc,
     material_index: &BTreeMap<String, u32>,
     to_render: &impl Fn(DVec3) -> Vec3,
-    gltf: &super::gltf::Cache,
+    loader: &mut TextureLoader,
 ) -> Result<Built, SceneError> {
     let mut prims = Vec::new();
     let mut uvs = Vec::new();
+    let mut vertex_colours = Vec::new();
     let mut objects = Vec::new();
     let mut emissions = Vec::new();
     for (i, o) in desc.objects.iter().enumerate() {
@@ -220,13 +231,25 @@ fn objects(
             o,
             object,
             &to_render,
-            gltf,
-            (&mut prims, &mut uvs),
+            loader.gltf,
+            (&mut prims, &mut uvs, &mut vertex_colours),
         )?;
+        let texture = match (&o.emission_texture, o.emission) {
+            (Some(t), Some(_)) => {
+                Some(loader.load(ctx, &format!("{field}.emission_texture"), t, Texels::Colour)?)
+            }
+            (Some(_), None) => {
+                return Err(ctx.err(
+                    format!("{field}.emission_texture"),
+                    "an emission texture multiplies `emission`, which is missing",
+                ))
+            }
+            _ => None,
+        };
         let light = match o.emission {
             Some(e) => {
                 let e = ctx.colour(&format!("{field}.emission"), e)?;
-                (e != Vec3::ZERO).then_some(e)
+                (e != Vec3::ZERO).then_some((e, texture))
             }
             None => None,
         };
@@ -241,6 +264,7 @@ fn objects(
     Ok(Built {
         prims,
         uvs,
+        vertex_colours,
         objects,
         emissions,
     })

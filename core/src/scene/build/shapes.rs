@@ -11,7 +11,11 @@ pub(super) fn shape_prims(
     object: u32,
     to_render: &impl Fn(DVec3) -> Vec3,
     gltf: &crate::scene::gltf::Cache,
-    (prims, uvs): (&mut Vec<Primitive>, &mut Vec<[Vec2; 3]>),
+    (prims, uvs, colours): (
+        &mut Vec<Primitive>,
+        &mut Vec<[Vec2; 3]>,
+        &mut Vec<[crate::Rgb; 3]>,
+    ),
 ) -> Result<(), SceneError> {
     let m = transform(ctx, &format!("{field}.transform"), &o.transform)?;
     let n_m = Mat3::from_mat4(m).inverse().transpose();
@@ -70,7 +74,7 @@ pub(super) fn shape_prims(
             for (k, c) in vertices.iter().enumerate() {
                 ctx.finite(&format!("{sf}.triangle.vertices[{k}]"), *c)?;
             }
-            tris.push((*vertices, None, Some([Vec2::ZERO, Vec2::X, Vec2::Y])));
+            tris.push((*vertices, None, Some([Vec2::ZERO, Vec2::X, Vec2::Y]), None));
         }
         ShapeDesc::Box { min, max } => {
             let lo = ctx.finite(&format!("{sf}.box.min"), *min)?;
@@ -119,7 +123,7 @@ pub(super) fn shape_prims(
             };
             for k in 0..*segments {
                 // Close the fan on the very same vertex: pt(segments) differs from pt(0) by rounding.
-                tris.push(([center, pt(k), pt((k + 1) % segments)], None, None));
+                tris.push(([center, pt(k), pt((k + 1) % segments)], None, None, None));
             }
         }
         ShapeDesc::Mesh { file: mf, smooth } => {
@@ -137,7 +141,7 @@ pub(super) fn shape_prims(
                 .map_err(|e| ctx.err(format!("{f}.mesh"), e))?;
             let arrays: Vec<MeshArrays> = meshes
                 .iter()
-                .map(|(p, n, t, i)| (&p[..], &n[..], &t[..], &i[..]))
+                .map(|(p, n, t, c, i)| (&p[..], &n[..], &t[..], &c[..], &i[..]))
                 .collect();
             tris = triangles(ctx, &f, file, *smooth, &arrays)?;
         }
@@ -146,8 +150,11 @@ pub(super) fn shape_prims(
     // under a negative determinant). photonfarm's own shapes do not: a mirroring transform
     // turns their front, which is how a box with scale −1 is a room seen from inside.
     if m.determinant() < 0.0 && matches!(o.shape, ShapeDesc::Gltf { .. }) {
-        for (p, n, uv) in &mut tris {
+        for (p, n, uv, colour) in &mut tris {
             p.swap(1, 2);
+            if let Some(c) = colour {
+                c.swap(1, 2);
+            }
             if let Some(n) = n {
                 n.swap(1, 2);
             }
@@ -156,7 +163,7 @@ pub(super) fn shape_prims(
             }
         }
     }
-    for (p, n, uv) in tris {
+    for (p, n, uv, colour) in tris {
         let m64 = m.as_dmat4();
         let p = p.map(|v| to_render(m64.transform_point3(v.as_dvec3())));
         if p.iter()
@@ -171,12 +178,15 @@ pub(super) fn shape_prims(
         // Zero-area triangles can never be hit; drop them rather than divide by their area.
         let shape = Shape::Triangle { p, n };
         if shape.area() > 0.0 {
-            let uv = match uv {
-                Some(t) => {
-                    uvs.push(t);
+            // Vertex colours ride on the texture-coordinate slot (`Scene::vertex_colours` is
+            // parallel to `uvs`): a coloured triangle without coordinates gets zeros.
+            let uv = match (uv, colour) {
+                (None, None) => crate::geometry::NO_UV,
+                (uv, colour) => {
+                    uvs.push(uv.unwrap_or([Vec2::ZERO; 3]));
+                    colours.push(colour.unwrap_or([crate::Rgb::ONE; 3]));
                     (uvs.len() - 1) as u32
                 }
-                None => crate::geometry::NO_UV,
             };
             prims.push(Primitive { shape, object, uv });
         }

@@ -30,11 +30,13 @@ impl Importer<'_> {
                 ));
             }
         }
-        if self.desc.lights.is_empty() && self.desc.objects.iter().all(|o| o.emission.is_none()) {
+        // Viewers light a file with their environment unless it brings lights of its own;
+        // emissive materials (a helmet's glowing visor) do not light a model by themselves.
+        if self.desc.lights.is_empty() {
             self.desc.lights.push(default_sky());
             self.warnings.push(format!(
-                "{label}: the scene has no lights (KHR_lights_punctual) and no emissive material; \
-                 it is lit by the default sky (uniform radiance {DEFAULT_SKY}; --sky and --sun choose others)"
+                "{label}: the scene has no lights (KHR_lights_punctual); it is lit by the default \
+                 sky (uniform radiance {DEFAULT_SKY}; --sky and --sun choose others, --sky 0 removes it)"
             ));
         }
         Ok(())
@@ -77,9 +79,8 @@ pub(super) struct Importer<'a> {
     pub(super) file: &'a str,
     pub(super) label: &'a str,
     pub(super) desc: SceneDesc,
-    /// glTF material index (None: the default material) → photonfarm material name,
-    /// emission and two-sidedness.
-    pub(super) materials: HashMap<Option<usize>, (String, Option<Vec3>, bool)>,
+    /// glTF material index (None: the default material) → what the importer made of it.
+    pub(super) materials: HashMap<Option<usize>, MaterialEntry>,
     pub(super) warnings: Vec<String>,
     pub(super) camera: Option<CameraDesc>,
     /// World bounds of every imported vertex (for a default camera).
@@ -158,7 +159,12 @@ impl Importer<'_> {
                     let w = world.transform_point3(c);
                     self.bounds = (self.bounds.0.min(w), self.bounds.1.max(w));
                 }
-                let (material, emission, two_sided) = self.material(p.material())?;
+                let MaterialEntry {
+                    name: material,
+                    emission,
+                    emission_texture,
+                    two_sided,
+                } = self.material(p.material())?;
                 self.desc.objects.push(ObjectDesc {
                     name: Some(match mesh.name() {
                         Some(n) => format!("{n}.{}", p.index()),
@@ -172,6 +178,7 @@ impl Importer<'_> {
                     },
                     material,
                     emission,
+                    emission_texture,
                     two_sided,
                     transform: matrix_desc(world),
                 });
@@ -270,11 +277,9 @@ impl Importer<'_> {
         Ok(())
     }
 
-    /// The photonfarm material (created on first use) of a glTF material.
-    pub(super) fn material(
-        &mut self,
-        m: gltf::Material,
-    ) -> Result<(String, Option<Vec3>, bool), String> {
+    /// The photonfarm material (created on first use) of a glTF material, its emission and
+    /// emission texture, and its two-sidedness.
+    pub(super) fn material(&mut self, m: gltf::Material) -> Result<MaterialEntry, String> {
         if let Some(known) = self.materials.get(&m.index()) {
             return Ok(known.clone());
         }
@@ -287,96 +292,226 @@ impl Importer<'_> {
         let pbr = m.pbr_metallic_roughness();
         let base = pbr.base_color_factor();
         let base_rgb = Vec3::new(base[0], base[1], base[2]);
-        if base[3] < 1.0 || m.alpha_mode() != gltf::material::AlphaMode::Opaque {
-            self.warn(format!(
-                "{what}: alpha (transparency by coverage) is ignored"
-            ));
-        }
         let roughness = pbr.roughness_factor().clamp(0.0, 1.0);
-        let metallic = pbr.metallic_factor().clamp(0.0, 1.0);
-        if pbr.metallic_roughness_texture().is_some() {
-            self.warn(format!(
-                "{what}: the metallic-roughness texture is ignored (its factors are used)"
-            ));
-        }
-        if m.normal_texture().is_some() || m.occlusion_texture().is_some() {
-            self.warn(format!("{what}: normal and occlusion textures are ignored"));
-        }
-        if metallic > 0.0 && metallic < 1.0 {
-            self.warn(format!(
-                "{what}: metallic {metallic} is rounded to {}",
-                if metallic >= 0.5 { 1 } else { 0 }
-            ));
-        }
         let transmission = m.transmission().map_or(0.0, |t| t.transmission_factor());
         let ior = m.ior().unwrap_or(1.5);
-        let desc = if transmission >= 0.5 {
-            if roughness > 0.0 {
-                self.warn(format!(
-                    "{what}: rough transmission is rendered smooth (roughness {roughness})"
-                ));
-            }
-            let thick = m.volume().is_some_and(|v| v.thickness_factor() > 0.0);
-            if thick {
-                MaterialDesc::Dielectric {
-                    ior,
-                    tint: base_rgb,
-                }
-            } else {
-                MaterialDesc::ThinDielectric {
-                    ior,
-                    tint: base_rgb,
-                }
-            }
-        } else if metallic >= 0.5 {
-            if pbr.base_color_texture().is_some() {
-                self.warn(format!(
-                    "{what}: a metal's base colour texture is ignored (its factor is used)"
-                ));
-            }
-            MaterialDesc::Conductor {
-                f0: base_rgb,
-                roughness,
-            }
-        } else {
-            let diffuse = match pbr.base_color_texture() {
-                Some(info) => Albedo::Texture(self.texture(&info, base_rgb, &what)?),
-                None => Albedo::Colour(base_rgb),
-            };
-            MaterialDesc::Plastic {
-                diffuse,
-                specular: Vec3::ONE,
-                ior,
-                roughness,
-            }
-        };
-        if m.emissive_texture().is_some() {
+        if m.occlusion_texture().is_some() {
             self.warn(format!(
-                "{what}: the emissive texture is ignored (its factor is used)"
+                "{what}: the occlusion texture is not used (the renderer computes occlusion itself)"
             ));
         }
+        let ext = |key: &str| m.extensions().and_then(|e| e.get(key)).cloned();
+        if ext("KHR_materials_sheen").is_some() {
+            self.warn(format!("{what}: KHR_materials_sheen is ignored"));
+        }
+        if transmission > 0.0 && transmission < 1.0 {
+            self.warn(format!(
+                "{what}: transmission {transmission} is rounded to {}",
+                if transmission >= 0.5 { 1 } else { 0 }
+            ));
+        }
+        let desc = if transmission >= 0.5 {
+            self.glass(&m, &what, base_rgb, roughness, ior)
+        } else {
+            self.pbr(
+                &m,
+                &what,
+                base,
+                roughness,
+                ior,
+                ext("KHR_materials_clearcoat"),
+            )?
+        };
         let emission = Vec3::from(m.emissive_factor()) * m.emissive_strength().unwrap_or(1.0);
         let emission = (emission != Vec3::ZERO).then_some(emission);
+        let emission_texture = match (m.emissive_texture(), emission) {
+            (Some(info), Some(_)) => Some(self.texture(
+                &info.texture(),
+                info.tex_coord(),
+                info.extensions(),
+                Vec3::ONE,
+                &what,
+            )?),
+            _ => None,
+        };
         self.desc.materials.insert(name.clone(), desc);
-        let entry = (name, emission, m.double_sided());
+        let entry = MaterialEntry {
+            name,
+            emission,
+            emission_texture,
+            two_sided: m.double_sided(),
+        };
         self.materials.insert(m.index(), entry.clone());
         Ok(entry)
     }
 
+    /// A transmissive material: glass, thick (`KHR_materials_volume`) or thin-walled.
+    fn glass(
+        &mut self,
+        m: &gltf::Material,
+        what: &str,
+        tint: Vec3,
+        roughness: f32,
+        ior: f32,
+    ) -> MaterialDesc {
+        if roughness > 0.0 {
+            self.warn(format!(
+                "{what}: rough transmission is rendered smooth (roughness {roughness})"
+            ));
+        }
+        if m.pbr_metallic_roughness().base_color_texture().is_some() {
+            self.warn(format!(
+                "{what}: a transmissive material's base colour texture is ignored (its factor tints)"
+            ));
+        }
+        let volume = m.volume();
+        if volume
+            .as_ref()
+            .is_some_and(|v| v.attenuation_distance().is_finite())
+        {
+            self.warn(format!(
+                "{what}: KHR_materials_volume's attenuation is ignored (the glass is clear inside)"
+            ));
+        }
+        if volume.is_some_and(|v| v.thickness_factor() > 0.0) {
+            MaterialDesc::Dielectric { ior, tint }
+        } else {
+            MaterialDesc::ThinDielectric { ior, tint }
+        }
+    }
+
+    /// The metallic-roughness material with its textures and extensions.
+    fn pbr(
+        &mut self,
+        m: &gltf::Material,
+        what: &str,
+        base: [f32; 4],
+        roughness: f32,
+        ior: f32,
+        clearcoat: Option<serde_json::Value>,
+    ) -> Result<MaterialDesc, String> {
+        let pbr = m.pbr_metallic_roughness();
+        let base_rgb = Vec3::new(base[0], base[1], base[2]);
+        let base_tex = match pbr.base_color_texture() {
+            Some(info) => Some(self.texture(
+                &info.texture(),
+                info.tex_coord(),
+                info.extensions(),
+                base_rgb,
+                what,
+            )?),
+            None => None,
+        };
+        let alpha = match m.alpha_mode() {
+            gltf::material::AlphaMode::Opaque => None,
+            mode => {
+                let cutoff = if mode == gltf::material::AlphaMode::Mask {
+                    m.alpha_cutoff().unwrap_or(0.5)
+                } else {
+                    self.warn(format!(
+                        "{what}: alpha BLEND is rendered as a cutout at alpha ½ (no partial coverage)"
+                    ));
+                    0.5
+                };
+                Some(AlphaDesc {
+                    factor: base[3].clamp(0.0, 1.0),
+                    texture: base_tex.clone(),
+                    cutoff: cutoff.clamp(0.0, 1.0),
+                })
+            }
+        };
+        let metallic_roughness = match pbr.metallic_roughness_texture() {
+            Some(info) => Some(self.texture(
+                &info.texture(),
+                info.tex_coord(),
+                info.extensions(),
+                Vec3::ONE,
+                what,
+            )?),
+            None => None,
+        };
+        let (normal_map, normal_scale) = match m.normal_texture() {
+            Some(n) => (
+                Some(self.texture(&n.texture(), n.tex_coord(), n.extensions(), Vec3::ONE, what)?),
+                n.scale(),
+            ),
+            None => (None, 1.0),
+        };
+        let (specular, specular_colour) = match m.specular() {
+            Some(s) => {
+                if s.specular_texture().is_some() || s.specular_color_texture().is_some() {
+                    self.warn(format!(
+                        "{what}: KHR_materials_specular's textures are ignored (its factors are used)"
+                    ));
+                }
+                (s.specular_factor(), Vec3::from(s.specular_color_factor()))
+            }
+            None => (1.0, Vec3::ONE),
+        };
+        let number = |v: &serde_json::Value, key: &str, default: f64| {
+            v.get(key).and_then(|x| x.as_f64()).unwrap_or(default) as f32
+        };
+        let (clearcoat, clearcoat_roughness) = match &clearcoat {
+            Some(c) => {
+                if [
+                    "clearcoatTexture",
+                    "clearcoatRoughnessTexture",
+                    "clearcoatNormalTexture",
+                ]
+                .iter()
+                .any(|k| c.get(k).is_some())
+                {
+                    self.warn(format!(
+                        "{what}: KHR_materials_clearcoat's textures are ignored (its factors are used)"
+                    ));
+                }
+                (
+                    number(c, "clearcoatFactor", 0.0).clamp(0.0, 1.0),
+                    number(c, "clearcoatRoughnessFactor", 0.0).clamp(0.0, 1.0),
+                )
+            }
+            None => (0.0, 0.0),
+        };
+        Ok(MaterialDesc::Pbr(Box::new(PbrDesc {
+            base_colour: match base_tex {
+                Some(t) => Albedo::Texture(t),
+                None => Albedo::Colour(base_rgb),
+            },
+            metallic: pbr.metallic_factor().clamp(0.0, 1.0),
+            roughness,
+            metallic_roughness,
+            normal_map,
+            normal_scale,
+            ior,
+            specular: specular.clamp(0.0, 1.0),
+            specular_colour: specular_colour.clamp(Vec3::ZERO, Vec3::ONE),
+            clearcoat,
+            clearcoat_roughness,
+            alpha,
+        })))
+    }
+
+    /// A texture reference: the image (by file, or inside the glTF file), its scale, and
+    /// KHR_texture_transform converted to photonfarm's v-up coordinates.
     pub(super) fn texture(
         &mut self,
-        info: &gltf::texture::Info,
+        t: &gltf::Texture,
+        tex_coord: u32,
+        extensions: Option<&serde_json::Map<String, serde_json::Value>>,
         scale: Vec3,
         what: &str,
     ) -> Result<TextureRef, String> {
         use gltf::texture::WrappingMode;
-        if info.tex_coord() != 0 {
+        let transform = extensions.and_then(|e| e.get("KHR_texture_transform"));
+        let tex_coord = transform
+            .and_then(|t| t.get("texCoord"))
+            .and_then(|v| v.as_u64())
+            .map_or(tex_coord, |k| k as u32);
+        if tex_coord != 0 {
             self.warn(format!(
-                "{what}: the base colour texture reads TEXCOORD_{}; TEXCOORD_0 is used",
-                info.tex_coord()
+                "{what}: a texture reads TEXCOORD_{tex_coord}; TEXCOORD_0 is used"
             ));
         }
-        let t = info.texture();
         let s = t.sampler();
         if s.wrap_s() != WrappingMode::Repeat || s.wrap_t() != WrappingMode::Repeat {
             self.warn(format!(
@@ -384,17 +519,45 @@ impl Importer<'_> {
             ));
         }
         let image = t.source();
-        Ok(match image_source(self.doc, image.index())? {
-            ImageSource::Uri(uri) if !uri.starts_with("data:") => TextureRef {
-                texture: sibling(self.file, uri),
-                scale,
-                image: None,
-            },
+        let mut r = match image_source(self.doc, image.index())? {
+            ImageSource::Uri(uri) if !uri.starts_with("data:") => {
+                TextureRef::file(sibling(self.file, uri))
+            }
             _ => TextureRef {
-                texture: self.file.to_string(),
-                scale,
                 image: Some(image.index() as u32),
+                ..TextureRef::file(self.file)
             },
-        })
+        };
+        r.scale = scale;
+        r.transform = transform.map(uv_transform);
+        Ok(r)
     }
+}
+
+/// A glTF material as the importer made it.
+#[derive(Clone, Debug)]
+pub(super) struct MaterialEntry {
+    pub name: String,
+    pub emission: Option<Vec3>,
+    pub emission_texture: Option<TextureRef>,
+    pub two_sided: bool,
+}
+
+/// KHR_texture_transform (uv′ = T R S uv in glTF's v-down coordinates, R as the
+/// extension's GLSL writes it: columns (cos, sin), (−sin, cos)) as the affine map of
+/// photonfarm's coordinates (u, 1 − v): rows [[a, −b, b + oₓ], [−c, d, 1 − d − o_y]] for
+/// the linear part [[a, b], [c, d]] = R S.
+pub fn uv_transform(t: &serde_json::Value) -> [[f32; 3]; 2] {
+    let pair = |key: &str, default: f32| -> [f32; 2] {
+        match t.get(key).and_then(|v| v.as_array()) {
+            Some(a) if a.len() == 2 => [0, 1].map(|i| a[i].as_f64().map_or(default, |x| x as f32)),
+            _ => [default; 2],
+        }
+    };
+    let [ox, oy] = pair("offset", 0.0);
+    let [sx, sy] = pair("scale", 1.0);
+    let r = t.get("rotation").and_then(|v| v.as_f64()).unwrap_or(0.0) as f32;
+    let (sin, cos) = r.sin_cos();
+    let (a, b, c, d) = (cos * sx, -sin * sy, sin * sx, cos * sy);
+    [[a, -b, b + ox], [-c, d, 1.0 - d - oy]]
 }

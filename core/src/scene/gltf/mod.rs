@@ -17,8 +17,8 @@
 //! directional). The first camera in the scene's node tree is the view.
 
 use super::format::{
-    Albedo, CameraDesc, LightDesc, MaterialDesc, ObjectDesc, SceneDesc, ShapeDesc, TextureRef,
-    TransformDesc,
+    Albedo, AlphaDesc, CameraDesc, LightDesc, MaterialDesc, ObjectDesc, PbrDesc, SceneDesc,
+    ShapeDesc, TextureRef, TransformDesc,
 };
 use super::{AssetSource, SceneError};
 use base64::Engine;
@@ -41,6 +41,9 @@ const SUPPORTED: &[&str] = &[
     "KHR_materials_ior",
     "KHR_materials_volume",
     "KHR_materials_emissive_strength",
+    "KHR_materials_specular",
+    "KHR_materials_clearcoat",
+    "KHR_texture_transform",
 ];
 
 /// Deepest node tree accepted (a cycle is invalid glTF; this stops one).

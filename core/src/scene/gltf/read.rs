@@ -138,9 +138,16 @@ pub(super) fn parse(bytes: &[u8]) -> Result<gltf::Gltf, String> {
             }
         }
     }
+    // The crate's validator refuses a required extension it does not parse itself (the
+    // ones photonfarm reads from the raw JSON); they were checked above.
+    let gltf::Gltf { document, blob } = unchecked;
+    let mut json = document.into_json();
+    json.extensions_required.clear();
     // Any other panic of the validator on a malformed file is an error too.
-    match std::panic::catch_unwind(|| gltf::Gltf::from_slice(bytes)) {
-        Ok(r) => r.map_err(|e| format!("invalid glTF: {e}")),
+    match std::panic::catch_unwind(move || gltf::Document::from_json(json)) {
+        Ok(r) => r
+            .map(|document| gltf::Gltf { document, blob })
+            .map_err(|e| format!("invalid glTF: {e}")),
         Err(_) => Err("invalid glTF (the glTF validator failed on it)".into()),
     }
 }
@@ -304,6 +311,17 @@ pub(super) fn read_primitive(
             uvs.clear();
         }
     }
+    let mut colours = Vec::new();
+    if p.get(&gltf::Semantic::Colors(0)).is_some() {
+        // Normalised integers or floats, linear (glTF's COLOR_0 is not sRGB-encoded); the
+        // alpha of RGBA colours is dropped.
+        if let Some(c) = reader.read_colors(0) {
+            colours = c.into_rgb_f32().flatten().collect();
+        }
+        if colours.len() != 3 * n {
+            colours.clear();
+        }
+    }
     let indices: Vec<u32> = match p.indices() {
         Some(a) => {
             check_accessor(&a, "indices", Scalar, &[U8, U16, U32])?;
@@ -324,5 +342,5 @@ pub(super) fn read_primitive(
             indices.len()
         ));
     }
-    Ok((positions, normals, uvs, indices))
+    Ok((positions, normals, uvs, colours, indices))
 }

@@ -26,11 +26,7 @@ impl Importer {
             "diffuse" => (
                 MaterialDesc::Diffuse {
                     albedo: match p.get("reflectance") {
-                        Some(Value::Texture(f)) => crate::scene::format::Albedo::Texture(crate::scene::format::TextureRef {
-                            texture: f.clone(),
-                            scale: Vec3::ONE,
-                            image: None,
-                        }),
+                        Some(Value::Texture(f)) => crate::scene::format::Albedo::Texture(crate::scene::format::TextureRef::file(f.clone())),
                         _ => colour(&p, self, "reflectance", 0.5)?.into(),
                     },
                 },

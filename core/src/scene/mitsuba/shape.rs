@@ -72,6 +72,7 @@ impl Importer {
             shape,
             material,
             emission,
+            emission_texture: None,
             two_sided,
             transform: transform.map(matrix_desc),
         });
