@@ -157,7 +157,10 @@ pub fn walk<'a>(
         if reflected && (wi.dot(sh.sp.ng) > 0.0) != (wo.dot(sh.sp.ng) > 0.0) {
             return;
         }
-        let new_beta = beta * bs.weight();
+        let mut new_beta = beta * bs.weight();
+        if cfg.mode == TransportMode::Importance && sh.sp.ns != sh.sp.ng {
+            new_beta *= sh.shading_normal_correction(wi);
+        }
         if cfg.roulette {
             let q = (luminance(new_beta) / luminance(beta).max(1e-30)).min(1.0);
             if q.is_nan() || q <= 0.0 || rng.f32() >= q {

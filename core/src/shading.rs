@@ -71,7 +71,25 @@ impl<'a> Shading<'a> {
             return Rgb::ZERO;
         }
         let wi_l = self.frame.to_local(wi);
-        self.material.eval(self.wo_local, wi_l, mode) * wi_l.z.abs()
+        let f = self.material.eval(self.wo_local, wi_l, mode);
+        if mode == TransportMode::Importance && self.sp.ns != self.sp.ng {
+            // The adjoint BSDF with shading normals (Veach 1997, §5.3): importance scatters
+            // with |wo·ns| |wi·ng| / |wo·ng| where radiance has |wi·ns|.
+            return f * self.shading_normal_correction(wi) * wi_l.z.abs();
+        }
+        f * wi_l.z.abs()
+    }
+
+    /// |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|): what importance (light paths, photons) carries
+    /// through this point beyond f |wi·ns| when its shading normal is not the surface's
+    /// (Veach 1997, eq. 5.19); 1 where they agree.
+    pub fn shading_normal_correction(&self, wi: Vec3) -> f32 {
+        let (ns, ng) = (self.sp.ns, self.sp.ng);
+        let den = self.wo.dot(ng).abs() * wi.dot(ns).abs();
+        if den <= 0.0 {
+            return 0.0;
+        }
+        self.wo.dot(ns).abs() * wi.dot(ng).abs() / den
     }
 }
 

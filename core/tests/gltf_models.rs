@@ -36,6 +36,11 @@ const H: u32 = 72;
 
 /// The model's scene, its warnings, and two images by the path tracer (seeds 1 and 2).
 fn render(name: &str, spp: u32) -> (Scene, Vec<String>, [Vec<Rgb>; 2]) {
+    render_with(name, spp, "pt")
+}
+
+/// `render` with another integrator.
+fn render_with(name: &str, spp: u32, integrator: &str) -> (Scene, Vec<String>, [Vec<Rgb>; 2]) {
     let path = data().join(name);
     let l = load_file(&path).unwrap_or_else(|e| panic!("{e}"));
     let mut d: SceneDesc = l.desc;
@@ -43,7 +48,7 @@ fn render(name: &str, spp: u32) -> (Scene, Vec<String>, [Vec<Rgb>; 2]) {
     d.camera.height = H;
     d.render.spp = spp;
     d.render.max_depth = 1000;
-    d.render.integrator = IntegratorDesc::named("pt").unwrap();
+    d.render.integrator = IntegratorDesc::named(integrator).unwrap();
     let s = build(&d, name, &DirAssets(data())).unwrap_or_else(|e| panic!("{e}"));
     let img = |seed: u64| {
         let mut r = d.render.clone();
@@ -472,6 +477,43 @@ fn helmet_with_all_five_textures() {
     let oracle = box_oracle(&params, &|i, j| TILT[j][i], &emit, &|u, v| (u, v), 48);
     let groups = check("helmet.glb", &scene, &images, &oracle);
     assert!(groups >= 12, "only {groups} blocks seen whole");
+}
+
+/// The bidirectional path tracer reads the same maps from the light side: light vertices
+/// on the textured, normal-mapped, vertex-coloured surfaces, the textured emitter's own
+/// light paths, connections through the adjoint BSDF with shading normals.
+#[test]
+fn bidirectional_paths_see_the_same_textures() {
+    let (scene, _, images) = render_with("helmet.glb", 32, "bpt");
+    let params = |_: usize, i: usize, j: usize| {
+        Params::plain(
+            srgb_colour(HELMET_BASE[j][i]),
+            byte(METALLIC[j][i]),
+            byte(ROUGHNESS[j][i]),
+        )
+    };
+    let emit = |i: usize, j: usize| {
+        DVec3::splat(srgb_texel(EMISSIVE[j][i])) * DVec3::new(1.0, 0.75, 0.5) * 2.0
+    };
+    let oracle = box_oracle(&params, &|i, j| TILT[j][i], &emit, &|u, v| (u, v), 48);
+    check("helmet.glb (bpt)", &scene, &images, &oracle);
+    let (scene, _, images) = render_with("crate.glb", 32, "bpt");
+    let transform = |u: f64, v: f64| {
+        let (s, c) = (PI / 2.0).sin_cos();
+        (c * u - s * v + 0.25, s * u + c * v + 0.5)
+    };
+    let params = |f: usize, i: usize, j: usize| {
+        let base = srgb_colour(CRATE_COLOURS[j][i]) * DVec3::from(FACE_COLOURS[f]);
+        Params::plain(base, 0.0, 0.6)
+    };
+    let oracle = box_oracle(
+        &params,
+        &|_, _| (0.0, 0.0),
+        &|_, _| DVec3::ZERO,
+        &transform,
+        48,
+    );
+    check("crate.glb (bpt)", &scene, &images, &oracle);
 }
 
 /// KHR_materials_clearcoat and KHR_materials_specular on a uniform box.
