@@ -18,7 +18,7 @@ pub struct SceneEdits {
     pub sky: Option<String>,
     /// Sunlight added to the scene: X,Y,Z,R,G,B is the direction it travels (0,-1,0 falls
     /// straight down) and its irradiance in W/m² on a surface facing it.
-    #[arg(long, value_name = "X,Y,Z,R,G,B", value_parser = parse_sun)]
+    #[arg(long, value_name = "X,Y,Z,R,G,B", value_parser = parse_sun, allow_hyphen_values = true)]
     pub sun: Option<Sun>,
     /// Override the image width.
     #[arg(long)]
