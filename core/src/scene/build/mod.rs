@@ -116,14 +116,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     }
     let textures = loader.textures;
 
-    let mut bounds = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
-    for p in &prims {
-        let (lo, hi) = p.shape.bounds();
-        bounds = (bounds.0.min(lo), bounds.1.max(hi));
-    }
-    if prims.is_empty() {
-        bounds = (Vec3::ZERO, Vec3::ZERO);
-    }
+    let bounds = prim_bounds(&prims);
     let t0 = std::time::Instant::now();
     let bvh = Bvh::build(prims);
     let bvh_build_seconds = t0.elapsed().as_secs_f64();
@@ -184,6 +177,20 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         bvh_build_seconds,
         world_origin: origin,
     })
+}
+
+/// The box around every primitive (empty scenes: the origin).
+fn prim_bounds(prims: &[Primitive]) -> (Vec3, Vec3) {
+    if prims.is_empty() {
+        return (Vec3::ZERO, Vec3::ZERO);
+    }
+    prims.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| {
+            let (a, b) = p.shape.bounds();
+            (lo.min(a), hi.max(b))
+        },
+    )
 }
 
 /// What the objects of a scene file become before the BVH: primitives (object order), their
