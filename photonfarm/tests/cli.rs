@@ -248,6 +248,41 @@ fn mitsuba_xml_renders_locally_and_on_two_workers_identically() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
+/// The plugin scenes (a mesh found through `<path>`, an image on an area light) render on two
+/// workers exactly as locally: the bundle carries the files the import resolved.
+#[test]
+fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
+    let dir = std::env::temp_dir().join(format!("pf-cli-xml-plugins-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../core/tests/data/xml-plugins");
+    for name in ["smooth", "textured-light"] {
+        let render = |extra: &[&str], out: &str| {
+            let o = bin()
+                .arg("render")
+                .arg(data.join(format!("{name}.xml")))
+                .args(["--spp", "2", "--width", "24", "--height", "24", "-q", "-o"])
+                .arg(dir.join(out))
+                .args(extra)
+                .output()
+                .unwrap();
+            assert!(
+                o.status.success(),
+                "{name}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            std::fs::read(dir.join(out)).unwrap()
+        };
+        let local = render(&[], &format!("{name}-local.exr"));
+        let farm = render(&["--workers", "2"], &format!("{name}-farm.exr"));
+        assert!(
+            local == farm,
+            "{name}: the farm's image differs from the local one"
+        );
+    }
+    std::fs::remove_dir_all(&dir).ok();
+}
+
 /// `render x.glb` and `render x.gltf` (external buffer and texture, which the farm's bundle
 /// must carry) give the same bytes locally and on two workers; a file the farm can only refuse
 /// after upload (a JSON scene naming a mesh the .glb lacks) fails its job with that message.

@@ -61,6 +61,7 @@ pub(crate) fn load_mesh(
             file,
             smooth,
             &[(&positions, &normals, &uvs, &[], &indices)],
+            true,
         );
     }
     let opts = tobj::LoadOptions {
@@ -89,7 +90,49 @@ pub(crate) fn load_mesh(
             )
         })
         .collect();
-    triangles(ctx, field, file, smooth, &meshes)
+    triangles(ctx, field, file, smooth, &meshes, true)
+}
+
+/// Vertex normals as Mitsuba computes them for a mesh that has none (Thürmer and Wüthrich
+/// 1998, as Mitsuba 3's `Mesh::recompute_vertex_normals`): the sum over the faces at a vertex
+/// of each face's unit normal times its angle there, normalised. Vertices are the file's
+/// (OBJ's `v/vt/vn` combinations, PLY's vertices), so a seam of split vertices stays a seam.
+pub(crate) fn angle_weighted_normals(positions: &[f32], indices: &[u32]) -> Vec<f32> {
+    let count = positions.len() / 3;
+    let p = |i: u32| {
+        let i = 3 * i as usize;
+        Vec3::new(positions[i], positions[i + 1], positions[i + 2])
+    };
+    let mut sum = vec![Vec3::ZERO; count];
+    for f in indices.chunks_exact(3) {
+        if f.iter().any(|&i| i as usize >= count) {
+            continue;
+        }
+        let v = [p(f[0]), p(f[1]), p(f[2])];
+        let n = (v[1] - v[0]).cross(v[2] - v[0]);
+        let len2 = n.length_squared();
+        if !(len2 > 0.0 && len2.is_finite()) {
+            continue;
+        }
+        let n = n / len2.sqrt();
+        for j in 0..3 {
+            let d0 = (v[(j + 1) % 3] - v[j]).normalize_or_zero();
+            let d1 = (v[(j + 2) % 3] - v[j]).normalize_or_zero();
+            sum[f[j] as usize] += n * unit_angle(d0, d1);
+        }
+    }
+    sum.iter()
+        .flat_map(|n| n.try_normalize().unwrap_or(Vec3::X).to_array())
+        .collect()
+}
+
+/// The angle between unit vectors, accurate near 0 and π (Mitsuba's `unit_angle`).
+fn unit_angle(a: Vec3, b: Vec3) -> f32 {
+    if a.dot(b) < 0.0 {
+        std::f32::consts::PI - 2.0 * (0.5 * (a + b).length()).min(1.0).asin()
+    } else {
+        2.0 * (0.5 * (a - b).length()).min(1.0).asin()
+    }
 }
 
 /// Triangles of meshes given as flat positions, normals (empty, or one per position) and
@@ -100,9 +143,18 @@ pub(crate) fn triangles(
     file: &str,
     smooth: bool,
     meshes: &[MeshArrays],
+    compute_normals: bool,
 ) -> Result<Vec<Tri>, SceneError> {
     let mut tris = Vec::new();
     for &(positions, normals, texcoords, colours, indices) in meshes {
+        // A smooth OBJ or PLY mesh without normals gets Mitsuba's; glTF asks for flat ones.
+        let computed;
+        let normals = if smooth && compute_normals && normals.len() != positions.len() {
+            computed = angle_weighted_normals(positions, indices);
+            &computed[..]
+        } else {
+            normals
+        };
         let pos = |i: u32| -> Result<Vec3, SceneError> {
             let i = i as usize;
             let v = Vec3::new(positions[3 * i], positions[3 * i + 1], positions[3 * i + 2]);

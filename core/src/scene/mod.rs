@@ -468,10 +468,31 @@ impl SceneDesc {
                     format!("materials.{name}.plastic.diffuse.texture"),
                     t.texture.as_str(),
                 )),
+                format::MaterialDesc::Pbr(p) => {
+                    let f = |what: &str| format!("materials.{name}.pbr.{what}.texture");
+                    if let format::Albedo::Texture(t) = &p.base_colour {
+                        out.push((f("base_colour"), t.texture.as_str()));
+                    }
+                    for (what, t) in [
+                        ("metallic_roughness", p.metallic_roughness.as_ref()),
+                        ("normal_map", p.normal_map.as_ref()),
+                        ("alpha", p.alpha.as_ref().and_then(|a| a.texture.as_ref())),
+                    ] {
+                        if let Some(t) = t {
+                            out.push((f(what), t.texture.as_str()));
+                        }
+                    }
+                }
                 _ => {}
             }
         }
         for (i, o) in self.objects.iter().enumerate() {
+            if let Some(t) = &o.emission_texture {
+                out.push((
+                    format!("objects[{i}].emission_texture.texture"),
+                    t.texture.as_str(),
+                ));
+            }
             match &o.shape {
                 format::ShapeDesc::Mesh { file, .. } => {
                     out.push((format!("objects[{i}].shape.mesh.file"), file.as_str()))

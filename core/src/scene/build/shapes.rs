@@ -143,7 +143,7 @@ pub(super) fn shape_prims(
                 .iter()
                 .map(|(p, n, t, c, i)| (&p[..], &n[..], &t[..], &c[..], &i[..]))
                 .collect();
-            tris = triangles(ctx, &f, file, *smooth, &arrays)?;
+            tris = triangles(ctx, &f, file, *smooth, &arrays, false)?;
         }
     }
     // glTF keeps a mirrored node's front faces (its specification turns the winding back

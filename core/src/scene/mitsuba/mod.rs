@@ -3,12 +3,12 @@
 //! same as for a JSON scene.
 //!
 //! The subset (docs/scene-format.md has the table): `scene`, `default` and `$name`
-//! substitution, `include`, `transform` (`translate`, `rotate`, `scale`, `matrix`, `lookat`,
+//! substitution (in `type` too), `include`, `path` search folders, `transform` (`translate`, `rotate`, `scale`, `matrix`, `lookat`,
 //! composed in order), `ref`/`id`; shapes `obj`, `ply`, `rectangle`, `cube`, `sphere`, `disk`;
 //! BSDFs `diffuse`, `dielectric`, `thindielectric`, `conductor`, `roughconductor`, `plastic`,
 //! `roughplastic`, `twosided`; emitters `area`, `point`, `spot`, `directional`, `constant`, `envmap`; sensors
 //! `perspective` and `thinlens` with `hdrfilm` and a sampler's `sample_count`; an integrator's
-//! `max_depth`. Anything else is an error naming the element and its line; where a safe
+//! type (mapped to photonfarm's counterpart) and `max_depth`, `moment`/`aov` unwrapped. Anything else is an error naming the element and its line; where a safe
 //! substitute exists (a Gaussian pixel filter, a Beckmann distribution, a spot's falloff) the
 //! import goes on with a warning that says what was substituted.
 
@@ -83,6 +83,7 @@ pub fn import_str(
         warnings: Vec::new(),
         have_sensor: false,
         depth: 0,
+        search: Vec::new(),
     };
     im.desc.render.max_depth = 64;
     im.document(src, &label)?;
@@ -113,6 +114,8 @@ struct Importer {
     have_sensor: bool,
     /// Include depth, against include cycles.
     depth: u32,
+    /// `<path value>` folders (relative to `dir`), searched in order for the files named.
+    search: Vec<String>,
 }
 
 /// Where an element is, for messages.
@@ -248,7 +251,7 @@ impl Importer {
                 }
             }
             "include" => {
-                let f = self.need(file, doc, node, "filename")?;
+                let f = self.find(&self.need(file, doc, node, "filename")?);
                 if self.depth >= 16 {
                     return Err(self.err(file, doc, node, "includes nest deeper than 16 (a cycle?)"));
                 }
@@ -263,6 +266,10 @@ impl Importer {
                 r?;
             }
             "integrator" => self.integrator(file, doc, node)?,
+            "path" => {
+                let v = self.need(file, doc, node, "value")?;
+                self.search.push(v);
+            }
             "sensor" => self.sensor(file, doc, node)?,
             "bsdf" => {
                 let id = self.attr(file, doc, node, "id")?;
@@ -280,21 +287,70 @@ impl Importer {
                     file,
                     doc,
                     node,
-                    format!("<{other}> is not supported here (scene children: default, include, integrator, sensor, bsdf, shape, emitter)"),
+                    format!("<{other}> is not supported here (scene children: default, path, include, integrator, sensor, bsdf, shape, emitter)"),
                 ))
             }
         }
         Ok(())
     }
 
+    /// A file name as Mitsuba's file resolver finds it: next to the scene file, else in the
+    /// `<path>` folders in order (a name found nowhere stays as given, for the error).
+    fn find(&self, name: &str) -> String {
+        if self.dir.join(name).exists() {
+            return name.to_string();
+        }
+        for p in &self.search {
+            let candidate = format!("{}/{name}", p.trim_end_matches('/'));
+            if self.dir.join(&candidate).exists() {
+                return candidate;
+            }
+        }
+        name.to_string()
+    }
+
     fn integrator(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<()> {
         let kind = self.need(file, doc, node, "type")?;
+        if matches!(kind.as_str(), "moment" | "aov") {
+            let nested: Vec<Node> = node
+                .children()
+                .filter(|c| c.is_element() && c.tag_name().name() == "integrator")
+                .collect();
+            let [inner] = nested[..] else {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    format!(
+                        "a `{kind}` wrapper needs exactly one nested <integrator> (it has {})",
+                        nested.len()
+                    ),
+                ));
+            };
+            self.warn(file, doc, node, &format!(
+                "the `{kind}` wrapper is unwrapped: its nested integrator renders the image, without the wrapper's extra channels"
+            ));
+            return self.integrator(file, doc, inner);
+        }
         let p = self.props(file, doc, node)?;
-        if !matches!(
-            kind.as_str(),
-            "path" | "volpath" | "volpathmis" | "ptracer" | "direct"
-        ) {
-            self.warn(file, doc, node, "photonfarm keeps its own integrator (--integrator chooses one); only max_depth is read");
+        // Mitsuba's integrators with a photonfarm counterpart select it (--integrator
+        // overrides); `direct` is the path tracer limited to emission and direct light.
+        let ours = match kind.as_str() {
+            "path" | "volpath" | "volpathmis" | "direct" => Some("pt"),
+            "ptracer" => Some("lt"),
+            "bdpt" => Some("bpt"),
+            "photonmapper" => Some("pm"),
+            "sppm" => Some("ppm"),
+            _ => None,
+        };
+        match ours {
+            Some(name) => {
+                self.desc.render.integrator = super::format::IntegratorDesc::named(name)
+                    .expect("a registered integrator")
+            }
+            None => self.warn(file, doc, node, &format!(
+                "photonfarm has no counterpart of the `{kind}` integrator: its default renders (--integrator chooses another); only max_depth is read"
+            )),
         }
         if kind == "direct" {
             // Emitted and direct light: two path segments.

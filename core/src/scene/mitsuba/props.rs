@@ -48,6 +48,7 @@ impl Importer {
                     }
                     let tp = self.props(file, doc, child)?;
                     let filename = tp.string("filename").ok_or_else(|| self.err(file, doc, child, "needs a `filename` string"))?;
+                    let filename = self.find(&filename);
                     if tp.bool(self, file, doc, "raw")?.unwrap_or(false) {
                         return Err(self.err(file, doc, child, "raw bitmaps are not supported: photonfarm decodes PNG and JPEG as sRGB"));
                     }

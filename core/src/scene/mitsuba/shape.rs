@@ -19,6 +19,7 @@ impl Importer {
         p.warn_unused(self, file, doc, used);
         let mut material = None;
         let mut emission = None;
+        let mut emission_texture = None;
         for child in node.children().filter(Node::is_element) {
             match child.tag_name().name() {
                 "bsdf" => material = Some(self.bsdf(file, doc, child)?),
@@ -34,7 +35,15 @@ impl Importer {
                         ));
                     }
                     let ep = self.props(file, doc, child)?;
-                    emission = Some(ep.colour(self, file, doc, "radiance")?.unwrap_or(Vec3::ONE));
+                    // A bitmap radiance (sRGB-decoded, as Mitsuba reads an emitter's bitmap)
+                    // multiplies a unit emission.
+                    if let Some(Value::Texture(f)) = ep.get("radiance") {
+                        emission_texture = Some(crate::scene::format::TextureRef::file(f.clone()));
+                        emission = Some(Vec3::ONE);
+                    } else {
+                        emission =
+                            Some(ep.colour(self, file, doc, "radiance")?.unwrap_or(Vec3::ONE));
+                    }
                     ep.warn_unused(self, file, doc, &["radiance"]);
                 }
                 _ => {}
@@ -72,7 +81,7 @@ impl Importer {
             shape,
             material,
             emission,
-            emission_texture: None,
+            emission_texture,
             two_sided,
             transform: transform.map(matrix_desc),
         });
@@ -93,11 +102,9 @@ impl Importer {
                 let f = p
                     .string("filename")
                     .ok_or_else(|| self.err(file, doc, node, "needs a `filename` string"))?;
-                let face_normals = p.bool(self, file, doc, "face_normals")?;
-                if face_normals.is_none() {
-                    self.warn(file, doc, node, "Mitsuba computes smooth vertex normals for a mesh file that has none; photonfarm shades such a mesh flat (its own normals are used when it has them; face_normals=\"true\" says flat and silences this)");
-                }
-                let face_normals = face_normals.unwrap_or(false);
+                let f = self.find(&f);
+                // Without normals in the file, the builder computes Mitsuba's smooth ones.
+                let face_normals = p.bool(self, file, doc, "face_normals")?.unwrap_or(false);
                 if p.bool(self, file, doc, "flip_normals")?.unwrap_or(false) {
                     return Err(self.err(
                         file,
@@ -230,6 +237,7 @@ impl Importer {
             ),
             "envmap" => {
                 let f = p.string("filename").ok_or_else(|| self.err(file, doc, node, "needs a `filename` string"))?;
+                let f = self.find(&f);
                 let s = p.float(self, file, doc, "scale")?.unwrap_or(1.0);
                 (
                     LightDesc::Environment {

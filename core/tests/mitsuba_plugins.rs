@@ -1,0 +1,150 @@
+//! Mitsuba 3 scenes written the way Mitsuba's documentation and users write them
+//! (tests/data/xml-plugins), imported and rendered by photonfarm and judged against Mitsuba's
+//! own render of the same file (tools/reference/mitsuba_render_test.py: its `moment`
+//! integrator gives the reference's per-sample variance) by Mitsuba's render-test criterion:
+//! in CIE XYZ, per pixel and channel z = |ours − reference| · √(spp / max(variance, 1e-4)),
+//! the two-sided p-value erfc(z / √2) against the Šidák-corrected level
+//! 1 − (1 − 0.01)^(1/N) over all N pixel channels; the image passes when at least 99.75% of
+//! pixel channels do.
+
+use glam::DVec3;
+use photonfarm_core::integrators::{prepare, render_image, RenderSettings};
+use photonfarm_core::scene::{build, load_file, DirAssets};
+use std::path::{Path, PathBuf};
+
+fn data() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/xml-plugins")
+}
+
+/// Mitsuba's `srgb_to_xyz` (linear Rec. 709 primaries, D65 white).
+fn xyz(c: DVec3) -> DVec3 {
+    DVec3::new(
+        0.412453 * c.x + 0.357580 * c.y + 0.180423 * c.z,
+        0.212671 * c.x + 0.715160 * c.y + 0.072169 * c.z,
+        0.019334 * c.x + 0.119193 * c.y + 0.950227 * c.z,
+    )
+}
+
+/// The complementary error function, |relative error| < 1.2e-7 (Numerical Recipes' erfcc,
+/// a Chebyshev fit).
+fn erfc(x: f64) -> f64 {
+    let z = x.abs();
+    let t = 1.0 / (1.0 + 0.5 * z);
+    let poly = -z * z - 1.26551223
+        + t * (1.00002368
+            + t * (0.37409196
+                + t * (0.09678418
+                    + t * (-0.18628806
+                        + t * (0.27886807
+                            + t * (-1.13520398
+                                + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277))))))));
+    let r = t * poly.exp();
+    if x >= 0.0 {
+        r
+    } else {
+        2.0 - r
+    }
+}
+
+fn read(path: &Path) -> (u32, u32, Vec<DVec3>) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let (w, h, px) = photonfarm_core::image_io::decode_linear(&bytes).unwrap();
+    (w, h, px.iter().map(|c| c.as_dvec3()).collect())
+}
+
+/// photonfarm's image of `name`.xml at `spp`, with the integrator the file selects, or
+/// `integrator` instead.
+fn ours(name: &str, spp: u32, integrator: Option<&str>) -> (Vec<DVec3>, Vec<String>) {
+    let path = data().join(format!("{name}.xml"));
+    let l = load_file(&path).unwrap_or_else(|e| panic!("{e}"));
+    let mut d = l.desc;
+    d.render.spp = spp;
+    if let Some(i) = integrator {
+        d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::named(i).unwrap();
+    }
+    let s = build(&d, name, &DirAssets(data())).unwrap_or_else(|e| panic!("{e}"));
+    let settings = RenderSettings::from_desc(&d.render, &s, name).unwrap();
+    let (prepared, _) = prepare(&s, &settings, 0);
+    let img = render_image(&s, &prepared, &|| {}).film.pixels();
+    (img.iter().map(|c| c.as_dvec3()).collect(), l.warnings)
+}
+
+/// The fraction of pixel channels that pass Mitsuba's test.
+fn pass_fraction(name: &str, img: &[DVec3], spp: u32) -> f64 {
+    let (w, h, reference) = read(&data().join(format!("{name}.ref.exr")));
+    let (_, _, variance) = read(&data().join(format!("{name}.ref.var.exr")));
+    assert_eq!(img.len(), (w * h) as usize, "{name}: image size");
+    let n = (3 * img.len()) as f64;
+    let alpha = 1.0 - (1.0f64 - 0.01).powf(1.0 / n);
+    let mut pass = 0usize;
+    for (k, ((ours, r), v)) in img.iter().zip(&reference).zip(&variance).enumerate() {
+        let (a, b) = (xyz(*ours), xyz(*r));
+        for c in 0..3 {
+            let z = (a[c] - b[c]).abs() * (spp as f64 / v[c].max(1e-4)).sqrt();
+            if erfc(z / std::f64::consts::SQRT_2) > alpha {
+                pass += 1;
+            } else if std::env::var_os("PF_FAILS").is_some() {
+                eprintln!(
+                    "({}, {}) channel {c}: ours {:.4} reference {:.4} variance {:.4} z {z:.1}",
+                    k as u32 % w,
+                    k as u32 / w,
+                    a[c],
+                    b[c],
+                    v[c]
+                );
+            }
+        }
+    }
+    pass as f64 / n
+}
+
+fn assert_passes(name: &str, spp: u32, integrator: Option<&str>) -> Vec<String> {
+    let (img, warnings) = ours(name, spp, integrator);
+    let f = pass_fraction(name, &img, spp);
+    eprintln!("{name}: {:.4} of pixel channels pass", f);
+    assert!(
+        f >= 0.9975,
+        "{name}.xml: {:.2}% of pixel channels pass Mitsuba's render test (needs 99.75%)",
+        100.0 * f
+    );
+    warnings
+}
+
+#[test]
+fn the_erfc_approximation_is_accurate() {
+    // erfc at 0, 1, 2, 3 and 5 (closed-form values to 10 digits).
+    for (x, want) in [
+        (0.0, 1.0),
+        (1.0, 0.157_299_207_1),
+        (2.0, 0.004_677_734_981),
+        (3.0, 2.209_049_700e-5),
+        (5.0, 1.537_459_794e-12),
+    ] {
+        let got = erfc(x);
+        assert!(
+            ((got - want) / want).abs() < 2e-7,
+            "erfc({x}) = {got}, not {want}"
+        );
+        assert!((erfc(-x) - (2.0 - want)).abs() < 1e-7);
+    }
+}
+
+/// A mirror sphere mesh without normals, found through `<path>`, the integrator chosen by a
+/// `$integrator` parameter inside a `moment` wrapper: Mitsuba computes angle-weighted smooth
+/// vertex normals, and so must the import (flat shading reflects a faceted world).
+#[test]
+fn smooth_normals_path_and_a_wrapped_parameterised_integrator() {
+    let warnings = assert_passes("smooth", 64, None);
+    assert!(
+        warnings
+            .iter()
+            .any(|w| w.contains("`moment` wrapper is unwrapped")),
+        "{warnings:?}"
+    );
+}
+
+/// An area light whose radiance is a bitmap: seen directly and through what it lights.
+#[test]
+fn textured_area_light() {
+    assert_passes("textured-light", 64, None);
+}

@@ -1,0 +1,35 @@
+#!/usr/bin/env python3
+"""Writes the meshes of the Mitsuba plugin scenes in core/tests/data/xml-plugins/ (the XML
+files themselves are written by hand, as users write them):
+
+- `meshes/sphere.obj`: a 24 × 12 UV sphere of radius 0.5 with positions and faces only (no
+  `vn`, no `vt`): Mitsuba computes smooth vertex normals for it.
+
+    python3 tools/reference/make_xml_plugins.py core/tests/data/xml-plugins
+"""
+import math, os, sys
+
+out = sys.argv[1] if len(sys.argv) > 1 else "core/tests/data/xml-plugins"
+os.makedirs(os.path.join(out, "meshes"), exist_ok=True)
+nu, nv, r = 24, 12, 0.5
+lines = ["# UV sphere without normals (make_xml_plugins.py)"]
+lines.append(f"v 0 {r} 0")
+for j in range(1, nv):
+    th = math.pi * j / nv
+    for i in range(nu):
+        ph = 2 * math.pi * i / nu
+        lines.append(f"v {r * math.sin(th) * math.cos(ph):.6f} {r * math.cos(th):.6f} {r * math.sin(th) * math.sin(ph):.6f}")
+lines.append(f"v 0 {-r} 0")
+ring = lambda j, i: 2 + (j - 1) * nu + (i % nu)
+bottom = 2 + (nv - 1) * nu
+for i in range(nu):
+    lines.append(f"f 1 {ring(1, i + 1)} {ring(1, i)}")
+for j in range(1, nv - 1):
+    for i in range(nu):
+        a, b, c, d = ring(j, i), ring(j, i + 1), ring(j + 1, i + 1), ring(j + 1, i)
+        lines.append(f"f {a} {b} {c}")
+        lines.append(f"f {a} {c} {d}")
+for i in range(nu):
+    lines.append(f"f {ring(nv - 1, i)} {ring(nv - 1, i + 1)} {bottom}")
+open(os.path.join(out, "meshes", "sphere.obj"), "w").write("\n".join(lines) + "\n")
+print(f"wrote {out}/meshes/sphere.obj")
