@@ -148,3 +148,10 @@ fn smooth_normals_path_and_a_wrapped_parameterised_integrator() {
 fn textured_area_light() {
     assert_passes("textured-light", 64, None);
 }
+
+/// A PLY mesh's per-vertex colours as the diffuse reflectance (`mesh_attribute`
+/// `vertex_color`), interpolated over each triangle, with Mitsuba's smooth normals.
+#[test]
+fn vertex_colours_from_a_ply_mesh_attribute() {
+    assert_passes("vertex-colours", 64, None);
+}

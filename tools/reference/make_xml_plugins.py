@@ -3,7 +3,9 @@
 files themselves are written by hand, as users write them):
 
 - `meshes/sphere.obj`: a 24 × 12 UV sphere of radius 0.5 with positions and faces only (no
-  `vn`, no `vt`): Mitsuba computes smooth vertex normals for it.
+  `vn`, no `vt`): Mitsuba computes smooth vertex normals for it;
+- `meshes/coloured.ply`: a 9 × 9 height field with float `r g b` per vertex, for the
+  `mesh_attribute` texture.
 
     python3 tools/reference/make_xml_plugins.py core/tests/data/xml-plugins
 """
@@ -32,4 +34,22 @@ for j in range(1, nv - 1):
 for i in range(nu):
     lines.append(f"f {ring(nv - 1, i)} {ring(nv - 1, i + 1)} {bottom}")
 open(os.path.join(out, "meshes", "sphere.obj"), "w").write("\n".join(lines) + "\n")
-print(f"wrote {out}/meshes/sphere.obj")
+
+# A 9 × 9 height field with a colour per vertex (float r g b, as scanners write them).
+n = 9
+verts, faces = [], []
+for j in range(n):
+    for i in range(n):
+        u, v = i / (n - 1), j / (n - 1)
+        x, z = 2 * u - 1, 2 * v - 1
+        y = 0.15 * math.sin(3 * x) * math.cos(2 * z)
+        verts.append(f"{x:.6f} {y:.6f} {z:.6f} {0.1 + 0.8 * u:.4f} {0.2 + 0.6 * v:.4f} {0.9 - 0.7 * u * v:.4f}")
+for j in range(n - 1):
+    for i in range(n - 1):
+        a, b, c, d = j * n + i, j * n + i + 1, (j + 1) * n + i + 1, (j + 1) * n + i
+        faces += [f"3 {a} {d} {c}", f"3 {a} {c} {b}"]
+ply = ["ply", "format ascii 1.0", f"element vertex {len(verts)}", "property float x", "property float y",
+       "property float z", "property float r", "property float g", "property float b",
+       f"element face {len(faces)}", "property list uchar int vertex_indices", "end_header"] + verts + faces
+open(os.path.join(out, "meshes", "coloured.ply"), "w").write("\n".join(ply) + "\n")
+print(f"wrote {out}/meshes/sphere.obj, meshes/coloured.ply")

@@ -559,9 +559,14 @@ pub enum ShapeDesc {
     /// A Wavefront OBJ file, relative to the scene file's folder.
     Mesh {
         file: String,
-        /// Use the file's vertex normals for shading when it has them.
+        /// Use the file's vertex normals for shading when it has them (and compute smooth
+        /// ones, as Mitsuba does, when it has none).
         #[serde(default = "yes")]
         smooth: bool,
+        /// A PLY file's vertex colours multiply the material's albedo (Mitsuba's
+        /// `mesh_attribute` texture `vertex_color`).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        vertex_colours: bool,
     },
     /// A mesh of a glTF 2.0 file (`.gltf` or `.glb`, relative to the scene file's folder), in
     /// the mesh's own space: all its primitives, or only `primitive`.

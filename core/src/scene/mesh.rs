@@ -33,7 +33,7 @@ pub(crate) fn load_mesh(
     ctx: &Ctx,
     field: &str,
     file: &str,
-    smooth: bool,
+    (smooth, vertex_colours): (bool, bool),
     assets: &dyn AssetSource,
 ) -> Result<Vec<Tri>, SceneError> {
     let bytes = assets
@@ -54,15 +54,31 @@ pub(crate) fn load_mesh(
             .flat_map(|v| v.to_array())
             .collect();
         let uvs: Vec<f32> = m.uvs.iter().flatten().flat_map(|v| v.to_array()).collect();
+        let colours: Vec<f32> = match (&m.colours, vertex_colours) {
+            (Some(c), true) => c.iter().flat_map(|v| v.to_array()).collect(),
+            (None, true) => {
+                return Err(ctx.err(
+                    format!("{field}.vertex_colours"),
+                    format!("{file}: the mesh has no vertex colours (r g b or red green blue)"),
+                ))
+            }
+            _ => Vec::new(),
+        };
         let indices: Vec<u32> = m.triangles.iter().flatten().copied().collect();
         return triangles(
             ctx,
             field,
             file,
             smooth,
-            &[(&positions, &normals, &uvs, &[], &indices)],
+            &[(&positions, &normals, &uvs, &colours, &indices)],
             true,
         );
+    }
+    if vertex_colours {
+        return Err(ctx.err(
+            format!("{field}.vertex_colours"),
+            format!("{file}: vertex colours are read from PLY meshes only"),
+        ));
     }
     let opts = tobj::LoadOptions {
         triangulate: true,

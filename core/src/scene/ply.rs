@@ -7,12 +7,14 @@
 
 use glam::Vec3;
 
-/// A mesh as the file gives it: positions, optional normals and texture coordinates,
+/// A mesh as the file gives it: positions, optional normals, texture coordinates and vertex
+/// colours (`r g b` or `red green blue`; integer types scaled from 0–255 to [0, 1]),
 /// triangles (fanned faces).
 pub struct PlyMesh {
     pub positions: Vec<Vec3>,
     pub normals: Option<Vec<Vec3>>,
     pub uvs: Option<Vec<glam::Vec2>>,
+    pub colours: Option<Vec<Vec3>>,
     pub triangles: Vec<[u32; 3]>,
 }
 
@@ -199,6 +201,48 @@ fn header(bytes: &[u8]) -> Result<(Format, Vec<Element>, usize), String> {
     Ok((format, elements, body))
 }
 
+/// Where an element's vertex properties are (indices into its properties).
+struct VertexLayout {
+    xyz: [Option<usize>; 3],
+    nxyz: [Option<usize>; 3],
+    uv: Option<(usize, usize)>,
+    rgb: Option<[usize; 3]>,
+    /// Colours stored as integers run over 0–255.
+    rgb_scale: f64,
+}
+
+impl VertexLayout {
+    fn of(e: &Element) -> VertexLayout {
+        let find = |n: &str| {
+            e.properties
+                .iter()
+                .position(|p| p.name == n && p.list.is_none())
+        };
+        let uv = [
+            ("u", "v"),
+            ("s", "t"),
+            ("texture_u", "texture_v"),
+            ("texture_s", "texture_t"),
+        ]
+        .iter()
+        .find_map(|(a, b)| Some((find(a)?, find(b)?)));
+        let rgb = [("r", "g", "b"), ("red", "green", "blue")]
+            .iter()
+            .find_map(|(r, g, b)| Some([find(r)?, find(g)?, find(b)?]));
+        let rgb_scale = rgb.map_or(1.0, |c| match e.properties[c[0]].item {
+            Scalar::F32 | Scalar::F64 => 1.0,
+            _ => 1.0 / 255.0,
+        });
+        VertexLayout {
+            xyz: [find("x"), find("y"), find("z")],
+            nxyz: [find("nx"), find("ny"), find("nz")],
+            uv,
+            rgb,
+            rgb_scale,
+        }
+    }
+}
+
 /// Parses a PLY file's bytes.
 pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
     let (format, elements, body_start) = header(bytes)?;
@@ -211,10 +255,12 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
         positions: Vec::new(),
         normals: None,
         uvs: None,
+        colours: None,
         triangles: Vec::new(),
     };
     let mut normals = Vec::new();
     let mut uvs = Vec::new();
+    let mut colours = Vec::new();
     for e in &elements {
         // Every item takes at least one byte (binary) or two (a value and a separator).
         let min_item = e.properties.len().max(1);
@@ -224,24 +270,16 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
                 e.name, e.count
             ));
         }
-        let find = |n: &str| {
-            e.properties
-                .iter()
-                .position(|p| p.name == n && p.list.is_none())
-        };
         let is_vertex = e.name == "vertex";
-        let xyz = [find("x"), find("y"), find("z")];
-        let nxyz = [find("nx"), find("ny"), find("nz")];
+        let VertexLayout {
+            xyz,
+            nxyz,
+            uv,
+            rgb,
+            rgb_scale,
+        } = VertexLayout::of(e);
         let with_normals = is_vertex && nxyz.iter().all(Option::is_some);
-        let uv = [
-            ("u", "v"),
-            ("s", "t"),
-            ("texture_u", "texture_v"),
-            ("texture_s", "texture_t"),
-        ]
-        .iter()
-        .find_map(|(a, b)| Some((find(a)?, find(b)?)))
-        .filter(|_| is_vertex);
+        let (uv, rgb) = if is_vertex { (uv, rgb) } else { (None, None) };
         if is_vertex {
             if xyz.iter().any(Option::is_none) {
                 return Err("the vertex element has no x, y and z".into());
@@ -285,6 +323,9 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
                 if let Some((a, b)) = uv {
                     uvs.push(glam::Vec2::new(values[a] as f32, values[b] as f32));
                 }
+                if let Some(c) = rgb {
+                    colours.push(Vec3::from(c.map(|k| (values[k] * rgb_scale) as f32)));
+                }
             }
         }
     }
@@ -293,6 +334,9 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
     }
     if !uvs.is_empty() && uvs.len() == mesh.positions.len() {
         mesh.uvs = Some(uvs);
+    }
+    if !colours.is_empty() && colours.len() == mesh.positions.len() {
+        mesh.colours = Some(colours);
     }
     Ok(mesh)
 }

@@ -126,8 +126,13 @@ pub(super) fn shape_prims(
                 tris.push(([center, pt(k), pt((k + 1) % segments)], None, None, None));
             }
         }
-        ShapeDesc::Mesh { file: mf, smooth } => {
-            tris = load_mesh(ctx, &format!("{sf}.mesh"), mf, *smooth, gltf.assets())?;
+        ShapeDesc::Mesh {
+            file: mf,
+            smooth,
+            vertex_colours,
+        } => {
+            let f = format!("{sf}.mesh");
+            tris = load_mesh(ctx, &f, mf, (*smooth, *vertex_colours), gltf.assets())?;
         }
         ShapeDesc::Gltf {
             file,

@@ -27,6 +27,8 @@ impl Importer {
                 MaterialDesc::Diffuse {
                     albedo: match p.get("reflectance") {
                         Some(Value::Texture(f)) => crate::scene::format::Albedo::Texture(crate::scene::format::TextureRef::file(f.clone())),
+                        // The shape's vertex colours multiply a unit albedo.
+                        Some(Value::VertexColour) => Vec3::ONE.into(),
                         _ => colour(&p, self, "reflectance", 0.5)?.into(),
                     },
                 },
@@ -94,7 +96,13 @@ impl Importer {
             other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, conductor, roughconductor, plastic, roughplastic, twosided)"))),
         };
         p.warn_unused(self, file, doc, used);
-        Ok((self.add_material(file, doc, node, &kind, material)?, false))
+        let vertex_colours =
+            kind == "diffuse" && matches!(p.get("reflectance"), Some(Value::VertexColour));
+        let name = self.add_material(file, doc, node, &kind, material)?;
+        if vertex_colours {
+            self.vertex_colour_materials.insert(name.clone());
+        }
+        Ok((name, false))
     }
 
     /// Adds a material under its element's id (or its kind), numbered to stay unique.

@@ -84,6 +84,7 @@ pub fn import_str(
         have_sensor: false,
         depth: 0,
         search: Vec::new(),
+        vertex_colour_materials: Default::default(),
     };
     im.desc.render.max_depth = 64;
     im.document(src, &label)?;
@@ -116,6 +117,8 @@ struct Importer {
     depth: u32,
     /// `<path value>` folders (relative to `dir`), searched in order for the files named.
     search: Vec<String>,
+    /// Materials whose reflectance is the shape's `vertex_color` mesh attribute.
+    vertex_colour_materials: std::collections::HashSet<String>,
 }
 
 /// Where an element is, for messages.

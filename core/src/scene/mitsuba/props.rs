@@ -43,8 +43,18 @@ impl Importer {
                 "transform" => Value::Transform(self.transform(file, doc, child)?),
                 "texture" => {
                     let kind = self.need(file, doc, child, "type")?;
+                    if kind == "mesh_attribute" {
+                        let tp = self.props(file, doc, child)?;
+                        let attribute = tp.string("name").unwrap_or_default();
+                        if attribute != "vertex_color" {
+                            return Err(self.err(file, doc, child, format!("mesh attribute `{attribute}` is not supported (vertex_color: a PLY mesh's r g b per vertex)")));
+                        }
+                        tp.warn_unused(self, file, doc, &["name"]);
+                        values.push((name, Value::VertexColour, child.id()));
+                        continue;
+                    }
                     if kind != "bitmap" {
-                        return Err(self.err(file, doc, child, format!("texture `{kind}` is not supported (bitmap)")));
+                        return Err(self.err(file, doc, child, format!("texture `{kind}` is not supported (bitmap, mesh_attribute)")));
                     }
                     let tp = self.props(file, doc, child)?;
                     let filename = tp.string("filename").ok_or_else(|| self.err(file, doc, child, "needs a `filename` string"))?;
@@ -267,6 +277,8 @@ pub(super) enum Value {
     Transform(Mat4),
     /// A bitmap texture's file.
     Texture(String),
+    /// A `mesh_attribute` texture reading the shape's `vertex_color`.
+    VertexColour,
 }
 
 /// A plugin's named properties, and which of them the importer read.

@@ -76,6 +76,10 @@ impl Importer {
                 (name, false)
             }
         };
+        let mut shape = shape;
+        if self.vertex_colour_materials.contains(&material) {
+            self.read_vertex_colours(file, doc, node, &mut shape)?;
+        }
         self.desc.objects.push(ObjectDesc {
             name: self.attr(file, doc, node, "id")?,
             shape,
@@ -86,6 +90,33 @@ impl Importer {
             transform: transform.map(matrix_desc),
         });
         Ok(())
+    }
+
+    /// Makes a mesh read its PLY file's vertex colours (its material's reflectance is the
+    /// `vertex_color` mesh attribute).
+    fn read_vertex_colours(
+        &self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        shape: &mut ShapeDesc,
+    ) -> R<()> {
+        match shape {
+            ShapeDesc::Mesh {
+                file: f,
+                vertex_colours,
+                ..
+            } if f.to_ascii_lowercase().ends_with(".ply") => {
+                *vertex_colours = true;
+                Ok(())
+            }
+            _ => Err(self.err(
+                file,
+                doc,
+                node,
+                "a `vertex_color` mesh attribute needs a PLY mesh with r g b per vertex",
+            )),
+        }
     }
 
     /// A shape plugin's geometry, and the properties it reads.
@@ -117,6 +148,7 @@ impl Importer {
                     ShapeDesc::Mesh {
                         file: f,
                         smooth: !face_normals,
+                        vertex_colours: false,
                     },
                     &["filename", "face_normals", "flip_normals", "to_world"],
                 )
