@@ -74,6 +74,20 @@ pub struct Walk {
     pub max_vertices: u32,
     /// Russian roulette with survival ∝ the throughput change (photons: constant flux).
     pub roulette: bool,
+    /// Scattering events before the roulette starts (Mitsuba's `rr_depth`; 0: from the first).
+    pub roulette_from: u32,
+}
+
+impl Walk {
+    /// A walk without Russian roulette (the visitor decides where it ends).
+    pub fn without_roulette(mode: TransportMode, max_vertices: u32) -> Walk {
+        Walk {
+            mode,
+            max_vertices,
+            roulette: false,
+            roulette_from: 0,
+        }
+    }
 }
 
 /// Converts a solid-angle density at `from` into an area density at the hit `to`.
@@ -161,7 +175,7 @@ pub fn walk<'a>(
         if cfg.mode == TransportMode::Importance && sh.sp.ns != sh.sp.ng {
             new_beta *= sh.shading_normal_correction(wi);
         }
-        if cfg.roulette {
+        if cfg.roulette && bounces >= cfg.roulette_from {
             let q = (luminance(new_beta) / luminance(beta).max(1e-30)).min(1.0);
             if q.is_nan() || q <= 0.0 || rng.f32() >= q {
                 return;

@@ -40,6 +40,7 @@ fn camera_vertices<'a>(scene: &'a Scene, rng: &mut Rng, max: u32) -> (Vec3, Vec<
         mode: TransportMode::Radiance,
         max_vertices: max,
         roulette: false,
+        roulette_from: 0,
     };
     walk(
         scene,

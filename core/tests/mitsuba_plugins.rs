@@ -85,7 +85,7 @@ fn pass_fraction(name: &str, img: &[DVec3], spp: u32) -> f64 {
                 pass += 1;
             } else if std::env::var_os("PF_FAILS").is_some() {
                 eprintln!(
-                    "({}, {}) channel {c}: ours {:.4} reference {:.4} variance {:.4} z {z:.1}",
+                    "({}, {}) channel {c}: ours {:.4} reference {:.4} variance {:.4} z {z:.1} rgb {ours:.4} vs {r:.4}",
                     k as u32 % w,
                     k as u32 / w,
                     a[c],
@@ -154,4 +154,12 @@ fn textured_area_light() {
 #[test]
 fn vertex_colours_from_a_ply_mesh_attribute() {
     assert_passes("vertex-colours", 64, None);
+}
+
+/// Conductors with Mitsuba's named materials (smooth gold, rough copper) and an explicit
+/// complex index: the exact conductor Fresnel, not Schlick's from the normal-incidence
+/// colour.
+#[test]
+fn conductors_with_named_metals_and_a_complex_index() {
+    assert_passes("metals", 64, None);
 }

@@ -27,7 +27,8 @@ fn material() -> impl Strategy<Value = Material> {
             .prop_map(|albedo| Material::Diffuse(Diffuse { albedo })),
         (c.clone(), 0.001f32..1.0).prop_map(|(f0, a)| Material::Conductor(Conductor {
             f0,
-            alpha: a.max(1e-3)
+            alpha: a.max(1e-3),
+            eta_k: None,
         })),
         (c.clone(), 1.01f32..3.0, 0.001f32..1.0).prop_map(|(d, ior, a)| Material::Plastic(
             Plastic {

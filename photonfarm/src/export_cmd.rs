@@ -29,8 +29,13 @@ fn rgb(c: photonfarm_core::Rgb) -> Value {
 fn material(m: &Material) -> Value {
     match m {
         Material::Diffuse(Diffuse { albedo }) => json!({"diffuse": {"albedo": rgb(*albedo)}}),
-        Material::Mirror(Mirror { reflectance }) => {
-            json!({"mirror": {"reflectance": rgb(*reflectance)}})
+        Material::Mirror(Mirror { reflectance, eta_k }) => {
+            let mut v = json!({"mirror": {"reflectance": rgb(*reflectance)}});
+            if let Some((eta, k)) = eta_k {
+                v["mirror"]["eta"] = rgb(*eta);
+                v["mirror"]["k"] = rgb(*k);
+            }
+            v
         }
         Material::ThinDielectric(ThinDielectric { ior, tint }) => {
             json!({"thin_dielectric": {"ior": ior, "tint": rgb(*tint)}})
@@ -38,8 +43,13 @@ fn material(m: &Material) -> Value {
         Material::Dielectric(Dielectric { ior, tint }) => {
             json!({"dielectric": {"ior": ior, "tint": rgb(*tint)}})
         }
-        Material::Conductor(Conductor { f0, alpha }) => {
-            json!({"conductor": {"f0": rgb(*f0), "alpha": alpha}})
+        Material::Conductor(Conductor { f0, alpha, eta_k }) => {
+            let mut v = json!({"conductor": {"f0": rgb(*f0), "alpha": alpha}});
+            if let Some((eta, k)) = eta_k {
+                v["conductor"]["eta"] = rgb(*eta);
+                v["conductor"]["k"] = rgb(*k);
+            }
+            v
         }
         Material::Plastic(Plastic {
             diffuse,

@@ -49,7 +49,11 @@ def bsdf(name, m, two_sided):
     if kind == "mirror":
         if two_sided:
             raise Unmatched(f"material `{name}`: a two-sided mirror has no Mitsuba equivalent")
-        # material "none": a perfect conductor (reflectance 1), scaled by the reflectance colour.
+        # material "none": a perfect conductor (reflectance 1), scaled by the reflectance colour;
+        # with a complex index, the same conductor Fresnel.
+        if "eta" in p:
+            return {"type": "conductor", "eta": rgb(p["eta"]), "k": rgb(p["k"]),
+                    "specular_reflectance": rgb(p["reflectance"])}
         return {"type": "conductor", "material": "none", "specular_reflectance": rgb(p["reflectance"])}
     if kind == "dielectric":
         # photonfarm's tint scales reflection and transmission alike; outside is vacuum (ior 1).
@@ -58,6 +62,10 @@ def bsdf(name, m, two_sided):
     if kind == "thin_dielectric":
         return {"type": "thindielectric", "int_ior": float(p["ior"]), "ext_ior": 1.0,
                 "specular_reflectance": rgb(p["tint"]), "specular_transmittance": rgb(p["tint"])}
+    if kind == "conductor" and "eta" in p and not two_sided:
+        # The exact conductor Fresnel of the same complex index, times f0 as a tint.
+        return {"type": "roughconductor", "eta": rgb(p["eta"]), "k": rgb(p["k"]), "distribution": "ggx",
+                "alpha": float(p["alpha"]), "sample_visible": True, "specular_reflectance": rgb(p["f0"])}
     if kind == "conductor" and all(float(x) == 1.0 for x in p["f0"]):
         if two_sided:
             raise Unmatched(f"material `{name}`: a two-sided conductor has no Mitsuba equivalent")

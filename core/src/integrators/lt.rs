@@ -217,6 +217,7 @@ fn trace(
         mode: TransportMode::Importance,
         max_vertices: max_depth,
         roulette: true,
+        roulette_from: 0,
     };
     let beta = e.beta / pmf;
     walk(

@@ -50,6 +50,9 @@ pub struct RenderSettings {
     #[serde(default = "one")]
     pub iterations: u32,
     pub max_depth: u32,
+    /// `pt`'s Russian roulette starts after this many scattering events.
+    #[serde(default)]
+    pub rr_depth: u32,
     pub seed: u64,
     pub tile_size: u32,
     #[serde(default)]
@@ -166,6 +169,7 @@ impl RenderSettings {
             spp: r.spp,
             iterations: r.iterations,
             max_depth: r.max_depth,
+            rr_depth: r.rr_depth,
             seed: r.seed,
             tile_size: r.tile_size,
             sampler: r.sampler,

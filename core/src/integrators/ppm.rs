@@ -297,6 +297,7 @@ pub fn li(
         mode: TransportMode::Radiance,
         max_vertices: max_depth.saturating_add(1),
         roulette: true,
+        roulette_from: 0,
     };
     walk(
         scene,

@@ -79,9 +79,9 @@ impl IterationData for PtData {
         px: &PixelContext,
         stats: &mut TileStats,
     ) -> PixelAccumulator {
-        let max_depth = px.settings.max_depth;
+        let depths = (px.settings.max_depth, px.settings.rr_depth);
         px.samples(scene, stats, |ray, rng, _, stats| {
-            li(scene, ray, max_depth, rng, stats)
+            li(scene, ray, depths, rng, stats)
         })
     }
     fn encode(&self, _: &mut SectionWriter, _: bool) {}
@@ -93,13 +93,20 @@ impl IterationData for PtData {
     }
 }
 
-/// Radiance along a camera ray.
-pub fn li(scene: &Scene, ray: Ray, max_depth: u32, rng: &mut Rng, stats: &mut TileStats) -> Rgb {
+/// Radiance along a camera ray; Russian roulette starts after `rr_depth` scattering events.
+pub fn li(
+    scene: &Scene,
+    ray: Ray,
+    (max_depth, rr_depth): (u32, u32),
+    rng: &mut Rng,
+    stats: &mut TileStats,
+) -> Rgb {
     let mut l = Rgb::ZERO;
     let cfg = Walk {
         mode: TransportMode::Radiance,
         max_vertices: max_depth.saturating_add(1),
         roulette: true,
+        roulette_from: rr_depth,
     };
     // The previous vertex: its position and whether it scattered by a delta lobe.
     let mut prev: Option<(Vec3, bool)> = None;

@@ -1,7 +1,8 @@
-//! A rough conductor: GGX microfacet reflection with Schlick Fresnel from the
-//! normal-incidence colour, sampled by visible normals.
+//! A rough conductor: GGX microfacet reflection, sampled by visible normals, with the exact
+//! conductor Fresnel of a complex index (times `f0` as a tint) or Schlick's from the
+//! normal-incidence colour `f0`.
 
-use super::fresnel::schlick;
+use super::fresnel::{fresnel_conductor, schlick};
 use super::microfacet::Ggx;
 use super::{reflect, Bsdf, BsdfSample, TransportMode};
 use crate::Rgb;
@@ -11,12 +12,23 @@ use glam::{Vec2, Vec3};
 pub struct Conductor {
     pub f0: Rgb,
     pub alpha: f32,
+    /// The complex index (η, k) per channel; None: Schlick from `f0`.
+    pub eta_k: Option<(Rgb, Rgb)>,
+}
+
+impl Conductor {
+    fn fresnel(&self, cos: f32) -> Rgb {
+        match self.eta_k {
+            Some((eta, k)) => fresnel_conductor(cos, eta, k) * self.f0,
+            None => schlick(self.f0, cos),
+        }
+    }
 }
 
 impl Bsdf for Conductor {
     fn eval(&self, wo: Vec3, wi: Vec3, _: TransportMode) -> Rgb {
         match (Ggx { alpha: self.alpha }).reflection(wo, wi) {
-            Some((f, _, wm)) => schlick(self.f0, wo.dot(wm)) * f,
+            Some((f, _, wm)) => self.fresnel(wo.dot(wm)) * f,
             None => Rgb::ZERO,
         }
     }
@@ -34,7 +46,7 @@ impl Bsdf for Conductor {
         let wi = reflect(wo, wm);
         let (f, pdf, wm) = ggx.reflection(wo, wi)?;
         (pdf > 0.0).then(|| BsdfSample {
-            f: schlick(self.f0, wo.dot(wm)) * f,
+            f: self.fresnel(wo.dot(wm)) * f,
             wi,
             pdf,
             delta: false,
@@ -42,6 +54,6 @@ impl Bsdf for Conductor {
         })
     }
     fn albedo(&self) -> Rgb {
-        self.f0
+        self.fresnel(1.0)
     }
 }

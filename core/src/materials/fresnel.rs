@@ -34,6 +34,37 @@ pub(crate) fn refract(wi: Vec3, n: Vec3, eta: f32) -> Option<Vec3> {
     Some((-wi / eta + (cos_i / eta - cos_t) * n).normalize())
 }
 
+/// Unpolarised Fresnel reflectance of a conductor of complex index η + ik, per channel, at
+/// incidence cosine `cos_i` from a medium of index 1 (the exact formula; Moeller, Optics,
+/// 1988, as Mitsuba 3's `fresnel_conductor` and pbrt-v3's `FrConductor` write it):
+/// with a² + b² = √((η² − k² − sin²θ)² + 4η²k²), a = √((a² + b² + η² − k² − sin²θ) / 2),
+/// Rs = (a² + b² + cos²θ − 2a cosθ) / (a² + b² + cos²θ + 2a cosθ),
+/// Rp = Rs (cos²θ (a² + b²) + sin⁴θ − 2a cosθ sin²θ) / (… + 2a cosθ sin²θ), R = (Rs + Rp) / 2.
+pub fn fresnel_conductor(cos_i: f32, eta: Rgb, k: Rgb) -> Rgb {
+    let c = cos_i.clamp(0.0, 1.0);
+    let (c2, s2) = (c * c, 1.0 - c * c);
+    let channel = |eta: f32, k: f32| {
+        let t = eta * eta - k * k - s2;
+        let a2b2 = (t * t + 4.0 * eta * eta * k * k).sqrt();
+        let a = (0.5 * (a2b2 + t)).max(0.0).sqrt();
+        let (t1, t2) = (a2b2 + c2, 2.0 * c * a);
+        let rs = (t1 - t2) / (t1 + t2);
+        let (t3, t4) = (a2b2 * c2 + s2 * s2, t2 * s2);
+        let rp = rs * (t3 - t4) / (t3 + t4);
+        let r = 0.5 * (rs + rp);
+        if r.is_finite() {
+            r.clamp(0.0, 1.0)
+        } else {
+            1.0
+        }
+    };
+    Rgb::new(
+        channel(eta.x, k.x),
+        channel(eta.y, k.y),
+        channel(eta.z, k.z),
+    )
+}
+
 /// Schlick's approximation from the normal-incidence colour.
 pub(crate) fn schlick(f0: Rgb, cos: f32) -> Rgb {
     let m = (1.0 - cos.clamp(0.0, 1.0)).powi(5);

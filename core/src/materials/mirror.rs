@@ -1,4 +1,5 @@
-//! A perfect mirror: one delta lobe, chosen with probability 1.
+//! A perfect mirror: one delta lobe, chosen with probability 1; its reflectance constant, or a
+//! conductor's Fresnel of a complex index times it (Mitsuba's smooth `conductor`).
 
 use super::{Bsdf, BsdfSample, TransportMode};
 use crate::Rgb;
@@ -7,6 +8,17 @@ use glam::{Vec2, Vec3};
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mirror {
     pub reflectance: Rgb,
+    /// The complex index (η, k) per channel; None: `reflectance` at every angle.
+    pub eta_k: Option<(Rgb, Rgb)>,
+}
+
+impl Mirror {
+    fn reflectance_at(&self, cos: f32) -> Rgb {
+        match self.eta_k {
+            Some((eta, k)) => super::fresnel::fresnel_conductor(cos, eta, k) * self.reflectance,
+            None => self.reflectance,
+        }
+    }
 }
 
 impl Bsdf for Mirror {
@@ -22,7 +34,7 @@ impl Bsdf for Mirror {
             return None;
         }
         Some(BsdfSample {
-            f: self.reflectance / wi.z.abs(),
+            f: self.reflectance_at(wo.z.abs()) / wi.z.abs(),
             wi,
             pdf: 1.0,
             delta: true,
@@ -30,7 +42,7 @@ impl Bsdf for Mirror {
         })
     }
     fn albedo(&self) -> Rgb {
-        self.reflectance
+        self.reflectance_at(1.0)
     }
     fn is_delta(&self) -> bool {
         true

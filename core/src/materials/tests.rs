@@ -15,10 +15,17 @@ fn glossy() -> Vec<Material> {
         Material::Conductor(Conductor {
             f0: Rgb::new(0.9, 0.6, 0.3),
             alpha: 0.3,
+            eta_k: None,
+        }),
+        Material::Conductor(Conductor {
+            f0: Rgb::ONE,
+            alpha: 0.2,
+            eta_k: Some((Rgb::new(0.143, 0.375, 1.442), Rgb::new(3.983, 2.386, 1.603))),
         }),
         Material::Conductor(Conductor {
             f0: Rgb::splat(0.9),
             alpha: 0.05,
+            eta_k: None,
         }),
         Material::Plastic(Plastic {
             diffuse: Rgb::splat(0.5),
@@ -359,6 +366,7 @@ fn dielectric_follows_fresnel_snell_and_the_radiance_scaling() {
 fn delta_lobes_agree_about_their_pdf() {
     let mirror = Mirror {
         reflectance: Rgb::new(0.9, 0.5, 0.1),
+        eta_k: None,
     };
     let glass = Dielectric {
         ior: 1.33,

@@ -96,6 +96,7 @@ fn trace_path(
         mode: TransportMode::Importance,
         max_vertices: MAX_BOUNCES,
         roulette: true,
+        roulette_from: 0,
     };
     let mut specular_chain = true;
     walk(

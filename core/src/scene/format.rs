@@ -63,6 +63,11 @@ pub struct RenderDesc {
     pub iterations: u32,
     /// Longest camera path (specular bounces count; 1 = direct light only).
     pub max_depth: u32,
+    /// `pt`: scattering events before Russian roulette starts (0: from the first; Mitsuba's
+    /// `rr_depth`, 5 by its default, for an imported `path` integrator). The expected image
+    /// is the same; the noise is not.
+    #[serde(skip_serializing_if = "is_zero_u32")]
+    pub rr_depth: u32,
     pub seed: u64,
     pub tile_size: u32,
     /// How camera samples draw their numbers: `sobol` (padded Owen-scrambled Sobol per pixel,
@@ -299,6 +304,7 @@ impl Default for RenderDesc {
             spp: 16,
             iterations: 1,
             max_depth: 64,
+            rr_depth: 0,
             seed: 0,
             tile_size: 32,
             sampler: crate::rng::SamplerKind::default(),
@@ -317,6 +323,11 @@ pub enum MaterialDesc {
     Mirror {
         #[serde(default = "one3")]
         reflectance: Vec3,
+        /// A conductor's complex index η + ik per channel: Fresnel × `reflectance`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        eta: Option<Vec3>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        k: Option<Vec3>,
     },
     Dielectric {
         ior: f32,
@@ -330,10 +341,15 @@ pub enum MaterialDesc {
         tint: Vec3,
     },
     Conductor {
-        /// Reflectance at normal incidence (Schlick).
+        /// Reflectance at normal incidence (Schlick), or with `eta` and `k` the tint that
+        /// multiplies the conductor Fresnel.
         f0: Vec3,
         /// Perceptual roughness in [0, 1]; GGX α = roughness².
         roughness: f32,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        eta: Option<Vec3>,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        k: Option<Vec3>,
     },
     Plastic {
         diffuse: Albedo,
@@ -378,6 +394,10 @@ pub enum MaterialDesc {
     },
     /// glTF 2.0's metallic-roughness material (boxed: it is the largest description).
     Pbr(Box<PbrDesc>),
+}
+
+fn is_zero_u32(x: &u32) -> bool {
+    *x == 0
 }
 
 fn is_one(x: &f32) -> bool {

@@ -186,11 +186,7 @@ pub fn li(
     stats: &mut TileStats,
 ) -> Rgb {
     let mut l = Rgb::ZERO;
-    let cfg = Walk {
-        mode: TransportMode::Radiance,
-        max_vertices: u32::MAX,
-        roulette: false,
-    };
+    let cfg = Walk::without_roulette(TransportMode::Radiance, u32::MAX);
     walk(
         scene,
         ray,

@@ -126,6 +126,7 @@ pub fn gather_ray(
         mode: TransportMode::Radiance,
         max_vertices: maps.settings.gather_specular_bounces + 1,
         roulette: false,
+        roulette_from: 0,
     };
     let mut l = Rgb::ZERO;
     let mut dist = f32::INFINITY;

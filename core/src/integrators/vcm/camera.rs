@@ -144,6 +144,7 @@ pub fn li(
         mode: TransportMode::Radiance,
         max_vertices: max_depth.saturating_add(1),
         roulette: true,
+        roulette_from: 0,
     };
     walk(scene, ray, Rgb::ONE, 0.0, &cfg, rng, None, |ev, rng| {
         let v = match ev {

@@ -211,6 +211,7 @@ fn trace_light(
         mode: TransportMode::Importance,
         max_vertices: max_depth,
         roulette: true,
+        roulette_from: 0,
     };
     walk(
         scene,

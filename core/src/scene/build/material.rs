@@ -267,8 +267,13 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             ..
         }
         | MaterialDesc::Pbr(_) => unreachable!("textured materials are built by `material`"),
-        MaterialDesc::Mirror { reflectance } => Material::Mirror(Mirror {
+        MaterialDesc::Mirror {
+            reflectance,
+            eta,
+            k,
+        } => Material::Mirror(Mirror {
             reflectance: ctx.reflectance(&format!("{field}.mirror.reflectance"), *reflectance)?,
+            eta_k: complex_ior(ctx, &format!("{field}.mirror"), *eta, *k)?,
         }),
         MaterialDesc::Dielectric { ior, tint } => {
             let f = format!("{field}.dielectric.ior");
@@ -281,9 +286,15 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             ior: ctx.positive(&format!("{field}.thin_dielectric.ior"), *ior, "ior")?,
             tint: ctx.reflectance(&format!("{field}.thin_dielectric.tint"), *tint)?,
         }),
-        MaterialDesc::Conductor { f0, roughness } => Material::Conductor(Conductor {
+        MaterialDesc::Conductor {
+            f0,
+            roughness,
+            eta,
+            k,
+        } => Material::Conductor(Conductor {
             f0: ctx.reflectance(&format!("{field}.conductor.f0"), *f0)?,
             alpha: alpha("conductor.roughness", *roughness)?,
+            eta_k: complex_ior(ctx, &format!("{field}.conductor"), *eta, *k)?,
         }),
         MaterialDesc::Plastic {
             diffuse: Albedo::Colour(diffuse),
@@ -331,6 +342,23 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
         }
         MaterialDesc::Phong { kd, ks, exponent } => phong(ctx, field, *kd, *ks, *exponent)?,
     })
+}
+
+/// A conductor's complex index: both parts or neither, finite and ≥ 0.
+fn complex_ior(
+    ctx: &Ctx,
+    f: &str,
+    eta: Option<Vec3>,
+    k: Option<Vec3>,
+) -> Result<Option<(Rgb, Rgb)>, SceneError> {
+    match (eta, k) {
+        (None, None) => Ok(None),
+        (Some(eta), Some(k)) => Ok(Some((
+            ctx.colour(&format!("{f}.eta"), eta)?,
+            ctx.colour(&format!("{f}.k"), k)?,
+        ))),
+        _ => Err(ctx.err(f, "give both `eta` and `k` (the complex index), or neither")),
+    }
 }
 
 /// A translucent material's medium: σa, σs and g, from a measured medium's name (σs′ alone,

@@ -54,25 +54,7 @@ impl Importer {
                     &["int_ior", "ext_ior", "specular_reflectance", "specular_transmittance"],
                 )
             }
-            "conductor" | "roughconductor" => {
-                let f0 = self.conductor_f0(file, doc, node, &p)?;
-                let tint = colour(&p, self, "specular_reflectance", 1.0)?;
-                if kind == "conductor" {
-                    (
-                        MaterialDesc::Mirror { reflectance: f0 * tint },
-                        &["material", "eta", "k", "specular_reflectance"],
-                    )
-                } else {
-                    let alpha = self.alpha(file, doc, node, &p, &kind)?;
-                    (
-                        MaterialDesc::Conductor {
-                            f0: f0 * tint,
-                            roughness: alpha.sqrt(),
-                        },
-                        &["material", "eta", "k", "specular_reflectance", "alpha", "alpha_u", "alpha_v", "distribution", "sample_visible"],
-                    )
-                }
-            }
+            "conductor" | "roughconductor" => self.conductor(file, doc, node, &p, &kind)?,
             "plastic" | "roughplastic" => {
                 let int = ior(&p, self, "int_ior", 1.49)?;
                 let ext = ior(&p, self, "ext_ior", 1.000277)?;
@@ -103,6 +85,52 @@ impl Importer {
             self.vertex_colour_materials.insert(name.clone());
         }
         Ok((name, false))
+    }
+
+    /// `conductor` (a mirror) or `roughconductor` with its Fresnel, and the properties read.
+    fn conductor(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        p: &Props,
+        kind: &str,
+    ) -> R<(MaterialDesc, &'static [&'static str])> {
+        let ior = self.conductor_ior(file, doc, node, p)?;
+        let (eta, k) = (ior.map(|c| c.0), ior.map(|c| c.1));
+        let tint = p
+            .colour(self, file, doc, "specular_reflectance")?
+            .unwrap_or(Vec3::ONE);
+        if kind == "conductor" {
+            return Ok((
+                MaterialDesc::Mirror {
+                    reflectance: tint,
+                    eta,
+                    k,
+                },
+                &["material", "eta", "k", "specular_reflectance"],
+            ));
+        }
+        let alpha = self.alpha(file, doc, node, p, kind)?;
+        Ok((
+            MaterialDesc::Conductor {
+                f0: tint,
+                roughness: alpha.sqrt(),
+                eta,
+                k,
+            },
+            &[
+                "material",
+                "eta",
+                "k",
+                "specular_reflectance",
+                "alpha",
+                "alpha_u",
+                "alpha_v",
+                "distribution",
+                "sample_visible",
+            ],
+        ))
     }
 
     /// Adds a material under its element's id (or its kind), numbered to stay unique.
@@ -226,37 +254,48 @@ impl Importer {
     }
 
     /// A conductor's reflectance at normal incidence, from its named metal or `eta`/`k`.
-    pub(super) fn conductor_f0(
+    /// A conductor's complex index (η, k): given, or Mitsuba's named material as its rgb
+    /// variants reduce it (`materials::metals`); None for `none` (reflectance 1).
+    pub(super) fn conductor_ior(
         &mut self,
         file: &str,
         doc: &roxmltree::Document,
         node: Node,
         p: &Props,
-    ) -> R<Vec3> {
-        let from_eta_k = |eta: Vec3, k: Vec3| {
-            let f = |n: f32, k: f32| ((n - 1.0).powi(2) + k * k) / ((n + 1.0).powi(2) + k * k);
-            Vec3::new(f(eta.x, k.x), f(eta.y, k.y), f(eta.z, k.z))
-        };
-        let f0 = match (
-            p.colour(self, file, doc, "eta")?,
-            p.colour(self, file, doc, "k")?,
-        ) {
-            (Some(eta), Some(k)) => from_eta_k(eta, k),
-            (Some(_), None) | (None, Some(_)) => {
-                return Err(self.err(file, doc, node, "give both `eta` and `k`, or a `material`"))
-            }
-            (None, None) => {
-                let name = p.string("material").unwrap_or_else(|| "none".into());
-                match named_metal_f0(&name) {
-                    Some(f) => f,
-                    None => return Err(self.err(file, doc, node, format!("conductor material `{name}` is not in photonfarm's table (none, Au, Ag, Cu, Al, Cr, Fe, Ni, Ti); give `eta` and `k` instead"))),
+    ) -> R<Option<(Vec3, Vec3)>> {
+        Ok(
+            match (
+                p.colour(self, file, doc, "eta")?,
+                p.colour(self, file, doc, "k")?,
+            ) {
+                (Some(eta), Some(k)) => Some((eta, k)),
+                (Some(_), None) | (None, Some(_)) => {
+                    return Err(self.err(
+                        file,
+                        doc,
+                        node,
+                        "give both `eta` and `k`, or a `material`",
+                    ))
                 }
-            }
-        };
-        if f0 != Vec3::ONE {
-            self.warn(file, doc, node, "photonfarm's conductor uses Schlick's Fresnel from the reflectance at normal incidence; Mitsuba's the full conductor Fresnel (they differ toward grazing angles)");
-        }
-        Ok(f0)
+                (None, None) => {
+                    let name = p.string("material").unwrap_or_else(|| "none".into());
+                    if name == "none" {
+                        return Ok(None);
+                    }
+                    let metals = crate::materials::metals::METALS;
+                    match metals.iter().find(|m| m.0 == name) {
+                        Some((_, eta, k)) => Some((Vec3::from(*eta), Vec3::from(*k))),
+                        None => {
+                            let known: Vec<&str> = metals.iter().map(|m| m.0).collect();
+                            return Err(self.err(file, doc, node, format!(
+                            "conductor material `{name}` is not one of Mitsuba's (none, {}); give `eta` and `k` instead",
+                            known.join(", ")
+                        )));
+                        }
+                    }
+                }
+            },
+        )
     }
 }
 
@@ -286,23 +325,6 @@ fn named_ior(name: &str) -> Option<f32> {
         "amber" => 1.55,
         "pet" => 1.575,
         "diamond" => 2.419,
-        _ => return None,
-    })
-}
-
-/// Reflectance at normal incidence of common metals, linear RGB (from their complex indices
-/// of refraction at 650, 550 and 450 nm); `none` is Mitsuba's perfect conductor.
-fn named_metal_f0(name: &str) -> Option<Vec3> {
-    Some(match name {
-        "none" => Vec3::ONE,
-        "Au" => Vec3::new(0.955, 0.697, 0.365),
-        "Ag" => Vec3::new(0.972, 0.960, 0.915),
-        "Cu" => Vec3::new(0.955, 0.638, 0.538),
-        "Al" => Vec3::new(0.913, 0.922, 0.924),
-        "Cr" => Vec3::new(0.549, 0.556, 0.554),
-        "Fe" => Vec3::new(0.562, 0.565, 0.578),
-        "Ni" => Vec3::new(0.660, 0.609, 0.526),
-        "Ti" => Vec3::new(0.542, 0.497, 0.449),
         _ => return None,
     })
 }

@@ -364,6 +364,11 @@ impl Importer {
             // unbounded, which photonfarm's 64 comes as close to as matters.
             self.desc.render.max_depth = if d < 0 { 64 } else { (d.max(1) - 1) as u32 };
         }
+        if ours == Some("pt") {
+            // Mitsuba's path tracers start their roulette at depth 5 unless told.
+            let rr = p.int(self, file, doc, "rr_depth")?.unwrap_or(5);
+            self.desc.render.rr_depth = rr.clamp(0, 1 << 20) as u32;
+        }
         p.warn_unused(self, file, doc, &["max_depth", "rr_depth", "hide_emitters"]);
         Ok(())
     }
