@@ -250,6 +250,53 @@ fn substitutions_are_warned_about() {
     assert_eq!(l.desc.camera.eye.z, 3.375, "the first camera is the view");
 }
 
+/// The approximations are said: alpha BLEND as a cutout at ½, sheen ignored, a fractional
+/// transmission rounded, volume attenuation ignored; BLEND's cutout is in the material.
+#[test]
+fn approximated_material_extensions_are_warned_about() {
+    let path = edited("approx", |v| {
+        let m = &mut v["materials"];
+        m[0]["alphaMode"] = "BLEND".into();
+        m[0]["pbrMetallicRoughness"]["baseColorFactor"] =
+            serde_json::json!([0.75, 0.75, 0.75, 0.4]);
+        m[1]["extensions"] =
+            serde_json::json!({"KHR_materials_sheen": {"sheenColorFactor": [1, 1, 1]}});
+        m[4]["extensions"]["KHR_materials_transmission"]["transmissionFactor"] = 0.7.into();
+        m[4]["extensions"]["KHR_materials_volume"] =
+            serde_json::json!({"thicknessFactor": 0.1, "attenuationDistance": 2.0});
+        v["extensionsUsed"]
+            .as_array_mut()
+            .unwrap()
+            .extend(["KHR_materials_sheen".into(), "KHR_materials_volume".into()]);
+    });
+    let l = load_file(&path).unwrap_or_else(|e| panic!("{e}"));
+    let all = l.warnings.join("\n");
+    for want in [
+        "alpha BLEND is rendered as a cutout at alpha ½",
+        "KHR_materials_sheen is ignored",
+        "transmission 0.7 is rounded to 1",
+        "attenuation is ignored",
+    ] {
+        assert!(all.contains(want), "no warning `{want}` in:\n{all}");
+    }
+    let floor = l
+        .desc
+        .materials
+        .values()
+        .find_map(|m| match m {
+            photonfarm_core::scene::format::MaterialDesc::Pbr(p) if p.alpha.is_some() => {
+                p.alpha.clone()
+            }
+            _ => None,
+        })
+        .expect("the BLEND material has alpha coverage");
+    assert_eq!((floor.factor, floor.cutoff), (0.4, 0.5));
+    assert!(
+        floor.texture.is_some(),
+        "its coverage reads the base colour texture's alpha"
+    );
+}
+
 /// A mirroring node (negative determinant, common in glTF node trees) keeps its mesh's front
 /// faces, as the glTF specification says: the ceiling lamp mirrored in x still lights the
 /// room below it. (photonfarm's own shapes turn their front under a mirror instead.)
