@@ -163,3 +163,10 @@ fn vertex_colours_from_a_ply_mesh_attribute() {
 fn conductors_with_named_metals_and_a_complex_index() {
     assert_passes("metals", 64, None);
 }
+
+/// A `mask` BSDF: a black-and-white opacity bitmap cuts a leaf with holes out of a
+/// rectangle, for camera rays and for the shadow rays that draw its shadow.
+#[test]
+fn mask_opacity_cuts_out_the_surface() {
+    assert_passes("mask", 64, None);
+}

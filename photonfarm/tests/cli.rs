@@ -256,7 +256,13 @@ fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../core/tests/data/xml-plugins");
-    for name in ["smooth", "textured-light", "vertex-colours", "metals"] {
+    for name in [
+        "smooth",
+        "textured-light",
+        "vertex-colours",
+        "metals",
+        "mask",
+    ] {
         let render = |extra: &[&str], out: &str| {
             let o = bin()
                 .arg("render")

@@ -5,11 +5,12 @@ files themselves are written by hand, as users write them):
 - `meshes/sphere.obj`: a 24 × 12 UV sphere of radius 0.5 with positions and faces only (no
   `vn`, no `vt`): Mitsuba computes smooth vertex normals for it;
 - `meshes/coloured.ply`: a 9 × 9 height field with float `r g b` per vertex, for the
-  `mesh_attribute` texture.
+  `mesh_attribute` texture;
+- `mask.png`: a black-and-white opacity mask (an ellipse with two holes) for `mask`.
 
     python3 tools/reference/make_xml_plugins.py core/tests/data/xml-plugins
 """
-import math, os, sys
+import math, os, struct, sys, zlib
 
 out = sys.argv[1] if len(sys.argv) > 1 else "core/tests/data/xml-plugins"
 os.makedirs(os.path.join(out, "meshes"), exist_ok=True)
@@ -52,4 +53,20 @@ ply = ["ply", "format ascii 1.0", f"element vertex {len(verts)}", "property floa
        "property float z", "property float r", "property float g", "property float b",
        f"element face {len(faces)}", "property list uchar int vertex_indices", "end_header"] + verts + faces
 open(os.path.join(out, "meshes", "coloured.ply"), "w").write("\n".join(ply) + "\n")
-print(f"wrote {out}/meshes/sphere.obj, meshes/coloured.ply")
+
+# A black-and-white opacity mask (8-bit grey PNG): a ring of holes in an opaque leaf.
+W = 64
+rows = []
+for y in range(W):
+    row = bytearray([0])
+    for x in range(W):
+        u, v = (x + 0.5) / W - 0.5, (y + 0.5) / W - 0.5
+        inside = (u / 0.45) ** 2 + (v / 0.3) ** 2 < 1
+        hole = math.hypot(u - 0.12, v) < 0.1 or math.hypot(u + 0.18, v + 0.05) < 0.07
+        row.append(255 if inside and not hole else 0)
+    rows.append(bytes(row))
+chunk = lambda k, d: struct.pack(">I", len(d)) + k + d + struct.pack(">I", zlib.crc32(k + d) & 0xFFFFFFFF)
+png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", W, W, 8, 0, 0, 0, 0))
+       + chunk(b"IDAT", zlib.compress(b"".join(rows), 9)) + chunk(b"IEND", b""))
+open(os.path.join(out, "mask.png"), "wb").write(png)
+print(f"wrote {out}/meshes/sphere.obj, meshes/coloured.ply, mask.png")

@@ -394,6 +394,27 @@ pub enum MaterialDesc {
     },
     /// glTF 2.0's metallic-roughness material (boxed: it is the largest description).
     Pbr(Box<PbrDesc>),
+    /// Any material with alpha coverage (Mitsuba's `mask`): `{"cutout": {"alpha": {...},
+    /// "material": {...}}}`; where the coverage is below the cutoff the surface is absent.
+    Cutout(Box<CutoutDesc>),
+}
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CutoutDesc {
+    pub alpha: AlphaDesc,
+    pub material: MaterialDesc,
+}
+
+/// Which value of an alpha texture is the coverage.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum AlphaChannel {
+    /// The alpha channel (glTF).
+    #[default]
+    Alpha,
+    /// The luminance of the sRGB-decoded colour (Mitsuba's opacity bitmaps).
+    Luminance,
 }
 
 fn is_zero_u32(x: &u32) -> bool {
@@ -502,6 +523,9 @@ pub struct AlphaDesc {
     pub texture: Option<TextureRef>,
     #[serde(default = "half")]
     pub cutoff: f32,
+    /// The texture's value read as coverage (`alpha` by default).
+    #[serde(default, skip_serializing_if = "is_default")]
+    pub channel: AlphaChannel,
 }
 
 fn one() -> f32 {

@@ -448,43 +448,56 @@ pub fn parse(src: &str, file: &str) -> Result<SceneDesc, SceneError> {
     })
 }
 
+/// The files a material names (its textures, a cutout's and its inner material's), with the
+/// field that names each, under `prefix`.
+fn material_files<'a>(prefix: &str, m: &'a format::MaterialDesc, out: &mut Vec<(String, &'a str)>) {
+    use format::{Albedo, MaterialDesc};
+    match m {
+        MaterialDesc::Diffuse {
+            albedo: Albedo::Texture(t),
+        } => out.push((
+            format!("{prefix}.diffuse.albedo.texture"),
+            t.texture.as_str(),
+        )),
+        MaterialDesc::Plastic {
+            diffuse: Albedo::Texture(t),
+            ..
+        } => out.push((
+            format!("{prefix}.plastic.diffuse.texture"),
+            t.texture.as_str(),
+        )),
+        MaterialDesc::Pbr(p) => {
+            let f = |what: &str| format!("{prefix}.pbr.{what}.texture");
+            if let Albedo::Texture(t) = &p.base_colour {
+                out.push((f("base_colour"), t.texture.as_str()));
+            }
+            for (what, t) in [
+                ("metallic_roughness", p.metallic_roughness.as_ref()),
+                ("normal_map", p.normal_map.as_ref()),
+                ("alpha", p.alpha.as_ref().and_then(|a| a.texture.as_ref())),
+            ] {
+                if let Some(t) = t {
+                    out.push((f(what), t.texture.as_str()));
+                }
+            }
+        }
+        MaterialDesc::Cutout(c) => {
+            if let Some(t) = &c.alpha.texture {
+                out.push((format!("{prefix}.cutout.alpha.texture"), t.texture.as_str()));
+            }
+            material_files(&format!("{prefix}.cutout.material"), &c.material, out);
+        }
+        _ => {}
+    }
+}
+
 impl SceneDesc {
     /// Every file the scene names (textures, meshes, environment maps), with the field that
     /// names it, in scene order: what a bundle must carry.
     pub fn asset_files(&self) -> Vec<(String, &str)> {
         let mut out = Vec::new();
         for (name, m) in &self.materials {
-            match m {
-                format::MaterialDesc::Diffuse {
-                    albedo: format::Albedo::Texture(t),
-                } => out.push((
-                    format!("materials.{name}.diffuse.albedo.texture"),
-                    t.texture.as_str(),
-                )),
-                format::MaterialDesc::Plastic {
-                    diffuse: format::Albedo::Texture(t),
-                    ..
-                } => out.push((
-                    format!("materials.{name}.plastic.diffuse.texture"),
-                    t.texture.as_str(),
-                )),
-                format::MaterialDesc::Pbr(p) => {
-                    let f = |what: &str| format!("materials.{name}.pbr.{what}.texture");
-                    if let format::Albedo::Texture(t) = &p.base_colour {
-                        out.push((f("base_colour"), t.texture.as_str()));
-                    }
-                    for (what, t) in [
-                        ("metallic_roughness", p.metallic_roughness.as_ref()),
-                        ("normal_map", p.normal_map.as_ref()),
-                        ("alpha", p.alpha.as_ref().and_then(|a| a.texture.as_ref())),
-                    ] {
-                        if let Some(t) = t {
-                            out.push((f(what), t.texture.as_str()));
-                        }
-                    }
-                }
-                _ => {}
-            }
+            material_files(&format!("materials.{name}"), m, &mut out);
         }
         for (i, o) in self.objects.iter().enumerate() {
             if let Some(t) = &o.emission_texture {

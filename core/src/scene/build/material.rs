@@ -13,6 +13,8 @@ pub(super) enum Texels {
     Data,
     /// The alpha channel, in all three components.
     Alpha,
+    /// The Rec. 709 luminance of the sRGB-decoded colour, in all three components.
+    Luminance,
 }
 
 /// The scene's images, each decoded once per way it is read.
@@ -60,7 +62,10 @@ impl<'a> TextureLoader<'a> {
             None => t.texture.clone(),
             Some(i) => format!("{} image {i}", t.texture),
         };
-        let srgb = matches!(texels, Texels::Reflectance | Texels::Colour);
+        let srgb = matches!(
+            texels,
+            Texels::Reflectance | Texels::Colour | Texels::Luminance
+        );
         let (w, h, rgb, alpha) = crate::image_io::decode(&bytes, srgb)
             .map_err(|e| ctx.err(format!("{f}.texture"), format!("{name}: {e}")))?;
         if w == 0 || h == 0 {
@@ -71,6 +76,10 @@ impl<'a> TextureLoader<'a> {
         }
         let texels_of = match texels {
             Texels::Alpha => alpha.iter().map(|&a| Rgb::splat(a)).collect(),
+            Texels::Luminance => rgb
+                .iter()
+                .map(|c| Rgb::splat(crate::math::luminance(*c)))
+                .collect(),
             _ => rgb,
         };
         let scale = t.scale;
@@ -80,7 +89,7 @@ impl<'a> TextureLoader<'a> {
                 || match texels {
                     Texels::Reflectance => (*c * scale).max_element() > 1.0,
                     Texels::Colour => false,
-                    Texels::Data | Texels::Alpha => c.max_element() > 1.0,
+                    Texels::Data | Texels::Alpha | Texels::Luminance => c.max_element() > 1.0,
                 }
         };
         if let Some(k) = texels_of.iter().position(bad) {
@@ -89,7 +98,7 @@ impl<'a> TextureLoader<'a> {
                     format!("times scale {scale} is not a reflectance in [0, 1]")
                 }
                 Texels::Colour => "is not a finite non-negative colour".to_string(),
-                Texels::Data | Texels::Alpha => "is not in [0, 1]".to_string(),
+                Texels::Data | Texels::Alpha | Texels::Luminance => "is not in [0, 1]".to_string(),
             };
             return Err(ctx.err(
                 format!("{f}.texture"),
@@ -140,6 +149,12 @@ pub(super) fn material(
             &mut maps,
         )?,
         MaterialDesc::Pbr(p) => return pbr(ctx, field, p, loader),
+        MaterialDesc::Cutout(c) => {
+            let f = format!("{field}.cutout");
+            let (m, mut maps) = material(ctx, &format!("{f}.material"), &c.material, loader)?;
+            maps.cutout = Some(cutout(ctx, &format!("{f}.alpha"), &c.alpha, loader)?);
+            return Ok((m, maps));
+        }
         _ => {}
     }
     Ok((material_plain(ctx, field, &plain)?, maps))
@@ -159,6 +174,37 @@ fn base_map(
         *albedo = Albedo::Colour(scale);
     }
     Ok(())
+}
+
+/// Alpha coverage: its factor, its texture read as `channel` says, its cutoff.
+fn cutout(
+    ctx: &Ctx,
+    f: &str,
+    a: &AlphaDesc,
+    loader: &mut TextureLoader,
+) -> Result<Cutout, SceneError> {
+    let unit = |name: &str, x: f32| -> Result<f32, SceneError> {
+        if !(0.0..=1.0).contains(&x) {
+            return Err(ctx.err(
+                format!("{f}.{name}"),
+                format!("must be in [0, 1] (got {x})"),
+            ));
+        }
+        Ok(x)
+    };
+    let texels = match a.channel {
+        AlphaChannel::Alpha => Texels::Alpha,
+        AlphaChannel::Luminance => Texels::Luminance,
+    };
+    let texture = match &a.texture {
+        Some(t) => Some(loader.load(ctx, f, t, texels)?),
+        None => None,
+    };
+    Ok(Cutout {
+        factor: unit("factor", a.factor)?,
+        texture,
+        cutoff: unit("cutoff", a.cutoff)?,
+    })
 }
 
 /// glTF's metallic-roughness material and its maps.
@@ -215,15 +261,7 @@ fn pbr(
         maps.normal = Some((slot, s.x));
     }
     if let Some(a) = alpha {
-        let texture = match &a.texture {
-            Some(t) => Some(loader.load(ctx, &format!("{f}.alpha"), t, Texels::Alpha)?),
-            None => None,
-        };
-        maps.cutout = Some(Cutout {
-            factor: unit("alpha.factor", a.factor)?,
-            texture,
-            cutoff: unit("alpha.cutoff", a.cutoff)?,
-        });
+        maps.cutout = Some(cutout(ctx, &format!("{f}.alpha"), a, loader)?);
     }
     let ior = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
     let colour = ctx.reflectance(&format!("{f}.specular_colour"), *specular_colour)?;
@@ -243,16 +281,16 @@ fn pbr(
     ))
 }
 
+/// GGX α of a perceptual roughness in [0, 1] (`f` names the field in errors).
+fn ggx_alpha(ctx: &Ctx, f: String, r: f32) -> Result<f32, SceneError> {
+    if !(0.0..=1.0).contains(&r) {
+        return Err(ctx.err(f, format!("roughness must be in [0, 1] (got {r})")));
+    }
+    Ok((r * r).max(MIN_ALPHA))
+}
+
 fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneError> {
-    let alpha = |name: &str, r: f32| -> Result<f32, SceneError> {
-        if !(0.0..=1.0).contains(&r) {
-            return Err(ctx.err(
-                format!("{field}.{name}"),
-                format!("roughness must be in [0, 1] (got {r})"),
-            ));
-        }
-        Ok((r * r).max(MIN_ALPHA))
-    };
+    let alpha = |name: &str, r: f32| ggx_alpha(ctx, format!("{field}.{name}"), r);
     Ok(match m {
         MaterialDesc::Diffuse {
             albedo: Albedo::Colour(albedo),
@@ -266,7 +304,8 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             diffuse: Albedo::Texture(_),
             ..
         }
-        | MaterialDesc::Pbr(_) => unreachable!("textured materials are built by `material`"),
+        | MaterialDesc::Pbr(_)
+        | MaterialDesc::Cutout(_) => unreachable!("textured materials are built by `material`"),
         MaterialDesc::Mirror {
             reflectance,
             eta,

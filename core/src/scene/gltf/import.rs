@@ -417,6 +417,7 @@ impl Importer<'_> {
                     factor: base[3].clamp(0.0, 1.0),
                     texture: base_tex.clone(),
                     cutoff: cutoff.clamp(0.0, 1.0),
+                    channel: Default::default(),
                 })
             }
         };

@@ -14,6 +14,9 @@ impl Importer {
         if kind == "twosided" {
             return self.twosided(file, doc, node);
         }
+        if kind == "mask" {
+            return self.mask(file, doc, node);
+        }
         let p = self.props(file, doc, node)?;
         let colour = |p: &Props, im: &mut Importer, name: &str, default: f32| -> R<Vec3> {
             Ok(p.colour(im, file, doc, name)?
@@ -74,7 +77,6 @@ impl Importer {
                     &["int_ior", "ext_ior", "diffuse_reflectance", "specular_reflectance", "alpha", "distribution", "nonlinear", "sample_visible"],
                 )
             }
-            "mask" => return Err(self.err(file, doc, node, "mask (alpha cut-outs) is not supported: remove the mask or cut the geometry")),
             other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, conductor, roughconductor, plastic, roughplastic, twosided)"))),
         };
         p.warn_unused(self, file, doc, used);
@@ -190,6 +192,60 @@ impl Importer {
             self.bsdf(file, doc, inner)?
         };
         Ok((name, true))
+    }
+
+    /// `mask`: the nested BSDF with alpha coverage from `opacity` (a number or a bitmap,
+    /// read as its luminance) against ½. Mitsuba passes light with probability 1 − opacity,
+    /// so the two agree exactly where the opacity is 0 or 1 (cut-out masks); grey values are
+    /// rendered all-or-nothing.
+    fn mask(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<(String, bool)> {
+        let p = self.props(file, doc, node)?;
+        let inner: Vec<Node> = node
+            .children()
+            .filter(|c| c.is_element() && matches!(c.tag_name().name(), "bsdf" | "ref"))
+            .collect();
+        let [inner] = inner[..] else {
+            return Err(self.err(file, doc, node, "mask needs exactly one nested BSDF"));
+        };
+        let (name, two_sided) = if inner.tag_name().name() == "ref" {
+            self.reference(file, doc, inner)?
+        } else {
+            self.bsdf(file, doc, inner)?
+        };
+        use crate::scene::format::{AlphaChannel, AlphaDesc, CutoutDesc, TextureRef};
+        let alpha = match p.get("opacity") {
+            Some(Value::Texture(f)) => AlphaDesc {
+                factor: 1.0,
+                texture: Some(TextureRef::file(f.clone())),
+                cutoff: 0.5,
+                channel: AlphaChannel::Luminance,
+            },
+            _ => {
+                let o = p.float(self, file, doc, "opacity")?.unwrap_or(0.5);
+                if o > 0.0 && o < 1.0 {
+                    self.warn(file, doc, node, "a uniform opacity strictly between 0 and 1 is rendered as fully opaque (≥ ½) or absent");
+                }
+                AlphaDesc {
+                    factor: o.clamp(0.0, 1.0),
+                    texture: None,
+                    cutoff: 0.5,
+                    channel: AlphaChannel::Alpha,
+                }
+            }
+        };
+        p.warn_unused(self, file, doc, &["opacity"]);
+        let material = self
+            .desc
+            .materials
+            .get(&name)
+            .cloned()
+            .expect("the nested BSDF was added");
+        let cutout = MaterialDesc::Cutout(Box::new(CutoutDesc { alpha, material }));
+        let masked = self.add_material(file, doc, node, "mask", cutout)?;
+        if self.vertex_colour_materials.contains(&name) {
+            self.vertex_colour_materials.insert(masked.clone());
+        }
+        Ok((masked, two_sided))
     }
 
     pub(super) fn reference(
