@@ -49,11 +49,8 @@ pub struct EmissionTexture {
 
 impl EmissionTexture {
     pub fn texel(&self, uv: Vec2) -> Rgb {
-        let slot = crate::texture::TexSlot {
-            texture: 0,
-            transform: self.transform,
-        };
-        self.image.lookup(slot.uv(uv))
+        self.image
+            .lookup(crate::texture::transform_uv(self.transform, uv))
     }
 }
 

@@ -62,16 +62,21 @@ pub struct TexSlot {
 
 impl TexSlot {
     pub fn uv(&self, uv: Vec2) -> Vec2 {
-        match self.transform {
-            None => uv,
-            Some([a, b]) => Vec2::new(
-                a[0] * uv.x + a[1] * uv.y + a[2],
-                b[0] * uv.x + b[1] * uv.y + b[2],
-            ),
-        }
+        transform_uv(self.transform, uv)
     }
     pub fn lookup(&self, textures: &[Texture], uv: Vec2) -> Rgb {
         textures[self.texture as usize].lookup(self.uv(uv))
+    }
+}
+
+/// Texture coordinates after an optional affine map (`TextureRef::transform`'s two rows).
+pub fn transform_uv(transform: Option<[[f32; 3]; 2]>, uv: Vec2) -> Vec2 {
+    match transform {
+        None => uv,
+        Some([a, b]) => Vec2::new(
+            a[0] * uv.x + a[1] * uv.y + a[2],
+            b[0] * uv.x + b[1] * uv.y + b[2],
+        ),
     }
 }
 

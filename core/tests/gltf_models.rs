@@ -382,22 +382,7 @@ fn crate_base_colour_texture_transform_and_vertex_colours() {
             .all(|w| w.contains("default sky") || w.contains("three-quarter")),
         "{warnings:?}"
     );
-    // uv′ = T R S uv with R's columns (cos, sin), (−sin, cos): offset (¼, ½), a quarter turn.
-    let transform = |u: f64, v: f64| {
-        let (s, c) = (PI / 2.0).sin_cos();
-        (c * u - s * v + 0.25, s * u + c * v + 0.5)
-    };
-    let params = |f: usize, i: usize, j: usize| {
-        let base = srgb_colour(CRATE_COLOURS[j][i]) * DVec3::from(FACE_COLOURS[f]);
-        Params::plain(base, 0.0, 0.6)
-    };
-    let oracle = box_oracle(
-        &params,
-        &|_, _| (0.0, 0.0),
-        &|_, _| DVec3::ZERO,
-        &transform,
-        48,
-    );
+    let oracle = box_oracle(&crate_params, &flat, &dark, &crate_uv, 48);
     let groups = check("crate.glb", &scene, &images, &oracle);
     assert!(groups >= 12, "only {groups} blocks seen whole");
 }
@@ -453,6 +438,48 @@ const HELMET_BASE: [[[f64; 3]; 4]; 4] = [
     ],
 ];
 
+/// The crate's texture coordinates under its KHR_texture_transform: uv′ = T R S uv with R's
+/// columns (cos, sin), (−sin, cos): offset (¼, ½), a quarter turn.
+fn crate_uv(u: f64, v: f64) -> (f64, f64) {
+    let (s, c) = (PI / 2.0).sin_cos();
+    (c * u - s * v + 0.25, s * u + c * v + 0.5)
+}
+
+/// The crate's block colour times its face's COLOR_0, roughness 0.6.
+fn crate_params(f: usize, i: usize, j: usize) -> Params {
+    let base = srgb_colour(CRATE_COLOURS[j][i]) * DVec3::from(FACE_COLOURS[f]);
+    Params::plain(base, 0.0, 0.6)
+}
+
+/// The helmet's block: base colour, metallic (blue) and roughness (green) as quantised.
+fn helmet_params(_: usize, i: usize, j: usize) -> Params {
+    Params::plain(
+        srgb_colour(HELMET_BASE[j][i]),
+        byte(METALLIC[j][i]),
+        byte(ROUGHNESS[j][i]),
+    )
+}
+
+fn helmet_tilt(i: usize, j: usize) -> (f64, f64) {
+    TILT[j][i]
+}
+
+/// The emissive texel × emissiveFactor × KHR_materials_emissive_strength.
+fn helmet_emit(i: usize, j: usize) -> DVec3 {
+    DVec3::splat(srgb_texel(EMISSIVE[j][i])) * DVec3::new(1.0, 0.75, 0.5) * 2.0
+}
+
+/// No normal map, no emission, no texture transform.
+fn flat(_: usize, _: usize) -> (f64, f64) {
+    (0.0, 0.0)
+}
+fn dark(_: usize, _: usize) -> DVec3 {
+    DVec3::ZERO
+}
+fn same_uv(u: f64, v: f64) -> (f64, f64) {
+    (u, v)
+}
+
 /// All five core textures: base colour, metallic-roughness (blue, green), a normal map,
 /// occlusion (noted, not used) and emission × factor × KHR_materials_emissive_strength.
 #[test]
@@ -464,17 +491,7 @@ fn helmet_with_all_five_textures() {
             .any(|w| w.contains("occlusion texture is not used")),
         "{warnings:?}"
     );
-    let params = |_: usize, i: usize, j: usize| {
-        Params::plain(
-            srgb_colour(HELMET_BASE[j][i]),
-            byte(METALLIC[j][i]),
-            byte(ROUGHNESS[j][i]),
-        )
-    };
-    let emit = |i: usize, j: usize| {
-        DVec3::splat(srgb_texel(EMISSIVE[j][i])) * DVec3::new(1.0, 0.75, 0.5) * 2.0
-    };
-    let oracle = box_oracle(&params, &|i, j| TILT[j][i], &emit, &|u, v| (u, v), 48);
+    let oracle = box_oracle(&helmet_params, &helmet_tilt, &helmet_emit, &same_uv, 48);
     let groups = check("helmet.glb", &scene, &images, &oracle);
     assert!(groups >= 12, "only {groups} blocks seen whole");
 }
@@ -485,35 +502,13 @@ fn helmet_with_all_five_textures() {
 #[test]
 fn bidirectional_paths_see_the_same_textures() {
     let (scene, _, images) = render_with("helmet.glb", 32, "bpt");
-    let params = |_: usize, i: usize, j: usize| {
-        Params::plain(
-            srgb_colour(HELMET_BASE[j][i]),
-            byte(METALLIC[j][i]),
-            byte(ROUGHNESS[j][i]),
-        )
-    };
-    let emit = |i: usize, j: usize| {
-        DVec3::splat(srgb_texel(EMISSIVE[j][i])) * DVec3::new(1.0, 0.75, 0.5) * 2.0
-    };
-    let oracle = box_oracle(&params, &|i, j| TILT[j][i], &emit, &|u, v| (u, v), 48);
-    check("helmet.glb (bpt)", &scene, &images, &oracle);
+    let oracle = box_oracle(&helmet_params, &helmet_tilt, &helmet_emit, &same_uv, 48);
+    let groups = check("helmet.glb (bpt)", &scene, &images, &oracle);
+    assert!(groups >= 12, "only {groups} blocks seen whole");
     let (scene, _, images) = render_with("crate.glb", 32, "bpt");
-    let transform = |u: f64, v: f64| {
-        let (s, c) = (PI / 2.0).sin_cos();
-        (c * u - s * v + 0.25, s * u + c * v + 0.5)
-    };
-    let params = |f: usize, i: usize, j: usize| {
-        let base = srgb_colour(CRATE_COLOURS[j][i]) * DVec3::from(FACE_COLOURS[f]);
-        Params::plain(base, 0.0, 0.6)
-    };
-    let oracle = box_oracle(
-        &params,
-        &|_, _| (0.0, 0.0),
-        &|_, _| DVec3::ZERO,
-        &transform,
-        48,
-    );
-    check("crate.glb (bpt)", &scene, &images, &oracle);
+    let oracle = box_oracle(&crate_params, &flat, &dark, &crate_uv, 48);
+    let groups = check("crate.glb (bpt)", &scene, &images, &oracle);
+    assert!(groups >= 12, "only {groups} blocks seen whole");
 }
 
 /// KHR_materials_clearcoat and KHR_materials_specular on a uniform box.
@@ -536,14 +531,9 @@ fn coated_box_clearcoat_and_specular() {
         clearcoat_roughness: 0.5,
     };
     let params = move |_: usize, _: usize, _: usize| p;
-    let oracle = box_oracle(
-        &params,
-        &|_, _| (0.0, 0.0),
-        &|_, _| DVec3::ZERO,
-        &|u, v| (u, v),
-        48,
-    );
-    check("coated.glb", &scene, &images, &oracle);
+    let oracle = box_oracle(&params, &flat, &dark, &same_uv, 48);
+    let groups = check("coated.glb", &scene, &images, &oracle);
+    assert!(groups >= 12, "only {groups} blocks seen whole");
 }
 
 /// Alpha MASK: through the leaf's cut-out the sky (1) is seen; on it, its albedo.

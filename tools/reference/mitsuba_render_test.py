@@ -31,15 +31,14 @@ def main():
     t = time.time()
     mi.render(scene, integrator=integrator, spp=a.spp, seed=7)
     bmp = scene.sensors()[0].film().bitmap()
+    # Channels: R G B (the mean), then the moments of the nested integrator in XYZ.
     channels = dict(bmp.split())
-    rgb = np.array(channels["<root>"], dtype=np.float64)[:, :, :3] if "<root>" in channels else None
+    rgb = np.array(bmp, dtype=np.float64)[:, :, :3]
     m1 = np.array(channels["nested"], dtype=np.float64)
     m2 = np.array(channels["m2_nested"], dtype=np.float64)
-    if rgb is None:
-        rgb = np.array(bmp, dtype=np.float64)[:, :, :3]
     var = np.maximum(m2 - m1 * m1, 0.0)
     info = {"renderer": f"mitsuba {mi.__version__} llvm_ad_rgb", "scene": a.xml, "spp": a.spp,
-            "integrator": str(nested.class_().name()) if hasattr(nested, "class_") else str(type(nested)),
+            "integrator": str(nested),
             "wall_s": round(time.time() - t, 1), "res": [rgb.shape[1], rgb.shape[0]],
             "mean_rgb": rgb.reshape(-1, 3).mean(0).tolist(),
             "mean_variance_xyz": var.reshape(-1, 3).mean(0).tolist()}

@@ -183,15 +183,7 @@ fn cutout(
     a: &AlphaDesc,
     loader: &mut TextureLoader,
 ) -> Result<Cutout, SceneError> {
-    let unit = |name: &str, x: f32| -> Result<f32, SceneError> {
-        if !(0.0..=1.0).contains(&x) {
-            return Err(ctx.err(
-                format!("{f}.{name}"),
-                format!("must be in [0, 1] (got {x})"),
-            ));
-        }
-        Ok(x)
-    };
+    let unit = |name: &str, x: f32| unit_interval(ctx, format!("{f}.{name}"), x);
     let texels = match a.channel {
         AlphaChannel::Alpha => Texels::Alpha,
         AlphaChannel::Luminance => Texels::Luminance,
@@ -229,15 +221,7 @@ fn pbr(
         alpha,
     } = m;
     let f = format!("{field}.pbr");
-    let unit = |name: &str, x: f32| -> Result<f32, SceneError> {
-        if !(0.0..=1.0).contains(&x) {
-            return Err(ctx.err(
-                format!("{f}.{name}"),
-                format!("must be in [0, 1] (got {x})"),
-            ));
-        }
-        Ok(x)
-    };
+    let unit = |name: &str, x: f32| unit_interval(ctx, format!("{f}.{name}"), x);
     let mut maps = MaterialMaps::default();
     let mut base = base_colour.clone();
     base_map(
@@ -279,6 +263,14 @@ fn pbr(
         }),
         maps,
     ))
+}
+
+/// `x` if it is in [0, 1] (`f` names the field in errors).
+fn unit_interval(ctx: &Ctx, f: String, x: f32) -> Result<f32, SceneError> {
+    if !(0.0..=1.0).contains(&x) {
+        return Err(ctx.err(f, format!("must be in [0, 1] (got {x})")));
+    }
+    Ok(x)
 }
 
 /// GGX α of a perceptual roughness in [0, 1] (`f` names the field in errors).

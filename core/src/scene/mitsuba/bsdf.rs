@@ -174,24 +174,35 @@ impl Importer {
 
     /// `twosided`: its one nested BSDF (or reference), seen from both sides.
     fn twosided(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<(String, bool)> {
+        let (name, _) = self.nested_bsdf(
+            file,
+            doc,
+            node,
+            "twosided needs exactly one nested BSDF (two different sides are not supported)",
+        )?;
+        Ok((name, true))
+    }
+
+    /// The one BSDF (or `ref`) a wrapper BSDF holds; `err` when it holds none or several.
+    fn nested_bsdf(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        err: &str,
+    ) -> R<(String, bool)> {
         let inner: Vec<Node> = node
             .children()
             .filter(|c| c.is_element() && matches!(c.tag_name().name(), "bsdf" | "ref"))
             .collect();
         let [inner] = inner[..] else {
-            return Err(self.err(
-                file,
-                doc,
-                node,
-                "twosided needs exactly one nested BSDF (two different sides are not supported)",
-            ));
+            return Err(self.err(file, doc, node, err));
         };
-        let (name, _) = if inner.tag_name().name() == "ref" {
-            self.reference(file, doc, inner)?
+        if inner.tag_name().name() == "ref" {
+            self.reference(file, doc, inner)
         } else {
-            self.bsdf(file, doc, inner)?
-        };
-        Ok((name, true))
+            self.bsdf(file, doc, inner)
+        }
     }
 
     /// `mask`: the nested BSDF with alpha coverage from `opacity` (a number or a bitmap,
@@ -200,18 +211,8 @@ impl Importer {
     /// rendered all-or-nothing.
     fn mask(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<(String, bool)> {
         let p = self.props(file, doc, node)?;
-        let inner: Vec<Node> = node
-            .children()
-            .filter(|c| c.is_element() && matches!(c.tag_name().name(), "bsdf" | "ref"))
-            .collect();
-        let [inner] = inner[..] else {
-            return Err(self.err(file, doc, node, "mask needs exactly one nested BSDF"));
-        };
-        let (name, two_sided) = if inner.tag_name().name() == "ref" {
-            self.reference(file, doc, inner)?
-        } else {
-            self.bsdf(file, doc, inner)?
-        };
+        let (name, two_sided) =
+            self.nested_bsdf(file, doc, node, "mask needs exactly one nested BSDF")?;
         use crate::scene::format::{AlphaChannel, AlphaDesc, CutoutDesc, TextureRef};
         let alpha = match p.get("opacity") {
             Some(Value::Texture(f)) => AlphaDesc {
