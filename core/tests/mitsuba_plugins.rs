@@ -170,3 +170,12 @@ fn conductors_with_named_metals_and_a_complex_index() {
 fn mask_opacity_cuts_out_the_surface() {
     assert_passes("mask", 64, None);
 }
+
+/// Spectra as wavelength:value pairs and an `.spd` file — a reflectance, a spectral area
+/// light, a conductor's η and k — and a uniform spectrum as an emitter's radiance, reduced to
+/// RGB as Mitsuba's rgb variants do (D65-weighted reflectances; unweighted emission, where a
+/// uniform value is equal-energy white).
+#[test]
+fn spectra_as_wavelength_value_pairs_and_files() {
+    assert_passes("spectra", 1024, None);
+}

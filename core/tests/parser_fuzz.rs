@@ -124,9 +124,25 @@ proptest! {
     }
 }
 
-fn xml_base() -> String {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/xml");
-    std::fs::read_to_string(dir.join("cornell-box.xml")).unwrap()
+/// The XML scenes the edits start from: the Cornell box and every plugin scene (each
+/// element the importer reads), with the folder their files are found in.
+fn xml_bases() -> Vec<(String, std::path::PathBuf)> {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data");
+    let mut files = vec![data.join("xml/cornell-box.xml")];
+    let mut plugins: Vec<_> = std::fs::read_dir(data.join("xml-plugins"))
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| p.extension().is_some_and(|x| x == "xml"))
+        .collect();
+    plugins.sort();
+    files.extend(plugins);
+    files
+        .into_iter()
+        .map(|f| {
+            let src = std::fs::read_to_string(&f).unwrap();
+            (src, f.parent().unwrap().to_path_buf())
+        })
+        .collect()
 }
 
 proptest! {
@@ -135,16 +151,16 @@ proptest! {
     /// The Mitsuba XML importer returns a scene or an error naming a line, never a panic; an
     /// imported scene builds or fails with an error, never a panic.
     #[test]
-    fn xml_edits_never_panic(start in 0usize..4000, len in 0usize..16, insert in "[<>/=\" a-z0-9.,$-]{0,12}") {
-        let src = xml_base();
+    fn xml_edits_never_panic(which in any::<prop::sample::Index>(), start in 0usize..4000, len in 0usize..16, insert in "[<>/=\" a-z0-9.,:$-]{0,12}") {
+        let bases = xml_bases();
+        let (src, dir) = &bases[which.index(bases.len())];
         let start = start.min(src.len());
         let end = (start + len).min(src.len());
         if !src.is_char_boundary(start) || !src.is_char_boundary(end) {
             return Ok(());
         }
         let edited = format!("{}{}{}", &src[..start], insert, &src[end..]);
-        let dir = std::env::temp_dir();
-        match photonfarm_core::scene::mitsuba::import_str(&edited, "fuzz.xml", &dir, &[]) {
+        match photonfarm_core::scene::mitsuba::import_str(&edited, "fuzz.xml", dir, &[]) {
             Ok(im) => {
                 let _ = build(&im.desc, "fuzz.xml", &NoAssets);
             }

@@ -13,9 +13,11 @@
 //! import goes on with a warning that says what was substituted.
 
 mod bsdf;
+mod cie;
 mod props;
 mod sensor;
 mod shape;
+mod spectrum;
 
 use props::{Props, Value};
 

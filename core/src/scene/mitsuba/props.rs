@@ -32,13 +32,7 @@ impl Importer {
                 }
                 "string" => Value::Str(self.need(file, doc, child, "value")?),
                 "rgb" => Value::Colour(self.triple(file, doc, child, "value", true)?),
-                "spectrum" => {
-                    let s = self.need(file, doc, child, "value")?;
-                    match s.trim().parse::<f32>() {
-                        Ok(x) => Value::Colour(Vec3::splat(x)),
-                        Err(_) => return Err(self.err(file, doc, child, "only a uniform spectrum (one number) is supported; give an <rgb> instead")),
-                    }
-                }
+                "spectrum" => Value::Colour(self.spectrum(file, doc, child, &name)?),
                 "point" | "vector" => Value::Vector(self.xyz(file, doc, child)?),
                 "transform" => Value::Transform(self.transform(file, doc, child)?),
                 "texture" => {
@@ -79,6 +73,75 @@ impl Importer {
             values,
             used: Default::default(),
         })
+    }
+
+    /// A `<spectrum>` as Mitsuba's rgb variants reduce it: a uniform `value`, wavelength:value
+    /// pairs, or a `filename` of an `.spd` file (see `spectrum.rs` for the rules).
+    fn spectrum(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        name: &str,
+    ) -> R<Vec3> {
+        use super::spectrum::{list_to_srgb, parse_pairs, parse_spd, uniform_to_srgb, Role};
+        let role = if node.ancestors().any(|a| a.tag_name().name() == "emitter") {
+            Role::Emission
+        } else if matches!(name, "eta" | "k") {
+            Role::Index
+        } else {
+            Role::Reflectance
+        };
+        let pairs = match (
+            self.attr(file, doc, node, "value")?,
+            self.attr(file, doc, node, "filename")?,
+        ) {
+            (Some(s), None) => {
+                if let Ok(v) = s.trim().parse::<f32>() {
+                    if !v.is_finite() {
+                        return Err(self.err(
+                            file,
+                            doc,
+                            node,
+                            format!("`{s}` is not a finite number"),
+                        ));
+                    }
+                    return Ok(uniform_to_srgb(v, role));
+                }
+                parse_pairs(&s).map_err(|e| self.err(file, doc, node, e))?
+            }
+            (None, Some(f)) => {
+                let path = self.dir.join(self.find(&f));
+                let text = std::fs::read_to_string(&path).map_err(|e| {
+                    self.err(
+                        file,
+                        doc,
+                        node,
+                        format!("cannot read spectrum file {}: {e}", path.display()),
+                    )
+                })?;
+                parse_spd(&text)
+                    .map_err(|e| self.err(file, doc, node, format!("{}: {e}", path.display())))?
+            }
+            _ => {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    "a spectrum needs either `value` or `filename`",
+                ))
+            }
+        };
+        let (rgb, clamped) = list_to_srgb(&pairs, role);
+        if clamped {
+            self.warn(
+                file,
+                doc,
+                node,
+                &format!("the spectrum's RGB is clamped into [0, 1] ({rgb}), as Mitsuba does"),
+            );
+        }
+        Ok(rgb)
     }
 
     pub(super) fn number(&self, file: &str, doc: &roxmltree::Document, node: Node) -> R<f32> {
