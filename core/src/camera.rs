@@ -32,6 +32,8 @@ pub struct Camera {
     lens_radius: f32,
     /// Distance of the plane of focus along the view axis.
     focus_distance: f32,
+    /// How samples make pixels (the box by default).
+    pub filter: crate::filter::PixelFilter,
 }
 
 /// A connection from a scene point to the lens, for light tracing.
@@ -73,7 +75,14 @@ impl Camera {
             height,
             lens_radius: 0.0,
             focus_distance: 1.0,
+            filter: crate::filter::PixelFilter::Box,
         }
+    }
+
+    /// The same camera with a pixel filter (None: the box).
+    pub fn with_filter(mut self, kind: Option<crate::filter::FilterKind>) -> Camera {
+        self.filter = crate::filter::PixelFilter::new(kind);
+        self
     }
 
     /// The same camera with a thin lens of `radius` focused at `focus_distance` (callers

@@ -7,6 +7,7 @@ pub mod camera;
 pub mod effects;
 pub mod envmap;
 pub mod film;
+pub mod filter;
 pub mod geometry;
 pub mod image_io;
 pub mod integrators;

@@ -179,3 +179,13 @@ fn mask_opacity_cuts_out_the_surface() {
 fn spectra_as_wavelength_value_pairs_and_files() {
     assert_passes("spectra", 1024, None);
 }
+
+/// Mitsuba's default film filter (no `rfilter`: a Gaussian, stddev 0.5, radius 2 pixels),
+/// by photonfarm's filter importance sampling, against Mitsuba's splatting film. (The light
+/// tracers' splat weights are checked against the same pixel integral in `filter.rs`; bpt's
+/// image of this scene agrees with pt's, but its splats spread each firefly over 4 × 4
+/// correlated pixels, which this per-pixel test is not built for.)
+#[test]
+fn the_default_gaussian_pixel_filter() {
+    assert_passes("filter", 1024, None);
+}

@@ -399,7 +399,7 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
         .err()
         .unwrap();
     assert!(e.message.contains("gone.obj"), "{e}");
-    // Substitutes are warnings, not errors: a Gaussian filter, Beckmann roughness.
+    // Substitutes are warnings, not errors: Beckmann roughness, a Mitchell filter.
     let im = import_str(
         &scene("<shape type=\"sphere\"><bsdf type=\"roughconductor\"/></shape>"),
         "ok.xml",
@@ -414,8 +414,24 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
         "{:?}",
         im.warnings
     );
+    // A sensor without a film gets Mitsuba's default film and its Gaussian, as they are.
+    assert_eq!(
+        im.desc.camera.filter,
+        photonfarm_core::scene::format::FilterDesc::Gaussian { stddev: 0.5 }
+    );
+    let mitchell = scene("").replace(
+        "</sensor>",
+        "<film type=\"hdrfilm\"><rfilter type=\"mitchell\"/></film></sensor>",
+    );
     assert!(
-        im.warnings.iter().any(|w| w.contains("Gaussian")),
+        mitchell.contains("mitchell"),
+        "the helper's sensor has a closing tag"
+    );
+    let im = import_str(&mitchell, "ok.xml", &dir, &[]).unwrap();
+    assert!(
+        im.warnings
+            .iter()
+            .any(|w| w.contains("`mitchell` filter") && w.contains("Gaussian")),
         "{:?}",
         im.warnings
     );

@@ -262,6 +262,8 @@ fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
         "vertex-colours",
         "metals",
         "mask",
+        "spectra",
+        "filter",
     ] {
         let render = |extra: &[&str], out: &str| {
             let o = bin()

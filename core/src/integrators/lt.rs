@@ -21,7 +21,7 @@ use super::lens_sample;
 use super::registry::{self, Integrator, IterationData, PixelContext, Prepare, Registration};
 use super::sections::{SectionReader, SectionWriter};
 use super::RenderSettings;
-use crate::camera::CameraSample;
+use crate::camera::{Camera, CameraSample};
 use crate::film::PixelAccumulator;
 use crate::film::TileStats;
 use crate::geometry::SurfacePoint;
@@ -187,18 +187,19 @@ fn trace(
         return out;
     };
     let cam = &scene.camera;
-    let width = cam.width;
-    let splat = |p: &SurfacePoint, l: Rgb, cs: &CameraSample, stats: &mut TileStats| {
+    let splat = |out: &mut Vec<(u32, Rgb)>,
+                 p: &SurfacePoint,
+                 l: Rgb,
+                 cs: &CameraSample,
+                 stats: &mut TileStats| {
         if l == Rgb::ZERO {
-            return None;
+            return;
         }
         stats.shadow_rays += 1;
         let ray = p.spawn_ray_to(&lens_point(cs.p_lens, p.p - cs.p_lens));
-        if scene.occluded(&ray) {
-            return None;
+        if !scene.occluded(&ray) {
+            splat_filtered(cam, cs.raster, l, out);
         }
-        let (x, y) = (cs.raster.x as u32, cs.raster.y as u32);
-        Some((y * width + x, l))
     };
     // s = 1: an area light's own point seen by the camera. Point and spot lights are not
     // seen (camera paths cannot hit them, nor can Mitsuba's; a pinhole would put all of one
@@ -207,7 +208,7 @@ fn trace(
         if let Some(cs) = cam.sample_wi(e.p.p, lens_sample(cam, &mut rng)) {
             let le_cos = a.le(e.p.ng, cs.wi, e.uv) * e.p.ng.dot(cs.wi).abs() / e.pdf_pos;
             let l = le_cos * (cs.we / (cs.pdf * pmf));
-            out.extend(splat(&e.p, l, &cs, stats));
+            splat(&mut out, &e.p, l, &cs, stats);
         }
     }
     if max_depth == 0 {
@@ -242,7 +243,7 @@ fn trace(
                     if let Some(cs) = cam.sample_wi(sh.sp.p, lens_sample(cam, rng)) {
                         let f = sh.f_cos_mode(cs.wi, TransportMode::Importance);
                         let l = v.beta * f * (cs.we / cs.pdf);
-                        out.extend(splat(&sh.sp, l, &cs, stats));
+                        splat(&mut out, &sh.sp, l, &cs, stats);
                     }
                 }
                 if v.bounces + 1 >= max_depth {
@@ -279,6 +280,15 @@ pub(crate) fn in_path_order<T: Send>(
         }
         next = end;
     }
+}
+
+/// A contribution `l` landing at raster point `q`, as (pixel, contribution) pairs through the
+/// camera's pixel filter (one pixel for the box).
+pub(crate) fn splat_filtered(cam: &Camera, q: glam::Vec2, l: Rgb, out: &mut Vec<(u32, Rgb)>) {
+    let width = cam.width;
+    cam.filter.splat(q, width, cam.height, |x, y, w| {
+        out.push((y * width + x, l * w))
+    });
 }
 
 /// Adds one path's (pixel, contribution) splats to the image; returns how many landed and

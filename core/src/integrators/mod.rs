@@ -202,10 +202,12 @@ pub(crate) fn primary_ray(
     x: u32,
     y: u32,
     rng: &mut Rng,
-) -> crate::geometry::Ray {
-    let u = rng.vec2();
+) -> (crate::geometry::Ray, f32) {
+    let (u, weight) = camera
+        .filter
+        .sample(x, y, camera.width, camera.height, rng.vec2());
     let lens = lens_sample(camera, rng);
-    camera.generate_ray(x, y, u, lens)
+    (camera.generate_ray(x, y, u, lens), weight)
 }
 
 /// A lens sample for a thin lens; none drawn for a pinhole.

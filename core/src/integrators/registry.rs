@@ -218,9 +218,9 @@ impl PixelContext<'_> {
         let mut acc = PixelAccumulator::default();
         for sample in 0..s.spp {
             let mut rng = Rng::camera(s.sampler, s.seed, self.iteration, self.pixel, sample, s.spp);
-            let ray = super::primary_ray(&scene.camera, self.x, self.y, &mut rng);
+            let (ray, weight) = super::primary_ray(&scene.camera, self.x, self.y, &mut rng);
             stats.camera_rays += 1;
-            let l = li(ray, &mut rng, sample, stats);
+            let l = li(ray, &mut rng, sample, stats) * weight;
             stats.samples += 1;
             if !acc.add(l) {
                 stats.rejected_samples += 1;

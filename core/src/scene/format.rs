@@ -40,6 +40,37 @@ pub struct CameraDesc {
     /// distance to `target`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub focus_distance: Option<f32>,
+    /// The pixel reconstruction filter: the box (the default: each pixel its own samples),
+    /// or Mitsuba's Gaussian or tent (`filter.rs`).
+    #[serde(default, skip_serializing_if = "FilterDesc::is_box")]
+    pub filter: FilterDesc,
+}
+
+/// A pixel filter of the scene file: `"box"`, `{"gaussian": {"stddev": 0.5}}` (radius 4σ,
+/// Mitsuba's default film filter) or `{"tent": {"radius": 1}}`; radii in pixels, at most 6.
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum FilterDesc {
+    #[default]
+    Box,
+    Gaussian {
+        #[serde(default = "half")]
+        stddev: f32,
+    },
+    Tent {
+        #[serde(default = "one")]
+        radius: f32,
+    },
+}
+
+impl FilterDesc {
+    pub fn is_box(&self) -> bool {
+        *self == FilterDesc::Box
+    }
+}
+
+fn half() -> f32 {
+    0.5
 }
 
 fn is_zero(x: &f32) -> bool {
@@ -530,9 +561,6 @@ pub struct AlphaDesc {
 
 fn one() -> f32 {
     1.0
-}
-fn half() -> f32 {
-    0.5
 }
 fn default_pbr_ior() -> f32 {
     1.5

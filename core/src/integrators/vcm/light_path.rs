@@ -252,8 +252,7 @@ fn trace_light(
                                 .sp
                                 .spawn_ray_to(&lens_point(cs.p_lens, sh.sp.p - cs.p_lens));
                             if l != Rgb::ZERO && !scene.occluded(&ray) {
-                                let (x, y) = (cs.raster.x as u32, cs.raster.y as u32);
-                                out.splats.push((y * cam.width + x, l));
+                                splat_filtered(cam, cs.raster, l, &mut out.splats);
                             }
                         }
                     }

@@ -31,7 +31,7 @@ pub use light_path::*;
 pub use weights::*;
 
 use super::lens_sample;
-use super::lt::{add_splats, in_path_order, lens_point, start_light_path};
+use super::lt::{add_splats, in_path_order, lens_point, splat_filtered, start_light_path};
 use super::mis::{self, Emission, MisFactors, SubpathMis};
 use super::registry::{
     self, Integrator, IterationData, ParamError, PixelContext, Prepare, Registration,

@@ -325,6 +325,37 @@ fn camera(ctx: &Ctx, c: &CameraDesc) -> Result<(Camera, DVec3), SceneError> {
         c.width,
         c.height,
     )
-    .with_lens(c.aperture_radius, focus_distance);
+    .with_lens(c.aperture_radius, focus_distance)
+    .with_filter(filter_kind(ctx, &c.filter)?);
     Ok((camera, origin))
+}
+
+/// The camera's pixel filter, its size checked (None: the box).
+fn filter_kind(
+    ctx: &Ctx,
+    f: &crate::scene::format::FilterDesc,
+) -> Result<Option<crate::filter::FilterKind>, SceneError> {
+    use crate::filter::FilterKind;
+    use crate::scene::format::FilterDesc;
+    let (kind, field, value) = match *f {
+        FilterDesc::Box => return Ok(None),
+        FilterDesc::Gaussian { stddev } => (
+            FilterKind::Gaussian { stddev },
+            "camera.filter.gaussian.stddev",
+            stddev,
+        ),
+        FilterDesc::Tent { radius } => (
+            FilterKind::Tent { radius },
+            "camera.filter.tent.radius",
+            radius,
+        ),
+    };
+    let r = kind.radius();
+    if !(r.is_finite() && (0.05..=6.0).contains(&r)) {
+        return Err(ctx.err(
+            field,
+            format!("{value} gives a radius of {r} pixels; it must be within [0.05, 6]"),
+        ));
+    }
+    Ok(Some(kind))
 }

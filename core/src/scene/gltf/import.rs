@@ -234,6 +234,7 @@ impl Importer<'_> {
             height,
             aperture_radius: 0.0,
             focus_distance: None,
+            filter: Default::default(),
         });
         Ok(())
     }

@@ -171,6 +171,7 @@ pub fn import(file: &str, label: &str, assets: &dyn AssetSource) -> Result<Impor
         label,
         desc: SceneDesc {
             camera: CameraDesc {
+                filter: Default::default(),
                 eye: Vec3::ZERO,
                 target: -Vec3::Z,
                 up: Vec3::Y,

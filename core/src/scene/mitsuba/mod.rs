@@ -7,9 +7,9 @@
 //! composed in order), `ref`/`id`; shapes `obj`, `ply`, `rectangle`, `cube`, `sphere`, `disk`;
 //! BSDFs `diffuse`, `dielectric`, `thindielectric`, `conductor`, `roughconductor`, `plastic`,
 //! `roughplastic`, `twosided`; emitters `area`, `point`, `spot`, `directional`, `constant`, `envmap`; sensors
-//! `perspective` and `thinlens` with `hdrfilm` and a sampler's `sample_count`; an integrator's
+//! `perspective` and `thinlens` with `hdrfilm` (its `rfilter`: box, gaussian, tent) and a sampler's `sample_count`; an integrator's
 //! type (mapped to photonfarm's counterpart) and `max_depth`, `moment`/`aov` unwrapped. Anything else is an error naming the element and its line; where a safe
-//! substitute exists (a Gaussian pixel filter, a Beckmann distribution, a spot's falloff) the
+//! substitute exists (a Mitchell pixel filter, a Beckmann distribution, a spot's falloff) the
 //! import goes on with a warning that says what was substituted.
 
 mod bsdf;
@@ -22,7 +22,8 @@ mod spectrum;
 use props::{Props, Value};
 
 use super::format::{
-    CameraDesc, LightDesc, MaterialDesc, ObjectDesc, SceneDesc, ShapeDesc, TransformDesc,
+    CameraDesc, FilterDesc, LightDesc, MaterialDesc, ObjectDesc, SceneDesc, ShapeDesc,
+    TransformDesc,
 };
 use super::SceneError;
 use glam::{Mat3, Mat4, Vec3};
@@ -66,6 +67,7 @@ pub fn import_str(
         cli_params: params.iter().map(|(k, _)| k.clone()).collect(),
         desc: SceneDesc {
             camera: CameraDesc {
+                filter: Default::default(),
                 eye: Vec3::ZERO,
                 target: -Vec3::Z,
                 up: Vec3::Y,

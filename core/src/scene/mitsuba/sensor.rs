@@ -37,7 +37,7 @@ impl Importer {
             return Err(self.err(file, doc, node, "the sensor's to_world mirrors the image (e.g. <scale x=\"-1\"/>); photonfarm's camera cannot: remove the mirror"));
         }
         // The film first: the field of view's axis needs the aspect ratio.
-        let (width, height, spp) = self.film_and_sampler(file, doc, node)?;
+        let (width, height, spp, filter) = self.film_and_sampler(file, doc, node)?;
         let fov = p.float(self, file, doc, "fov")?.unwrap_or(90.0);
         let axis = p.string("fov_axis").unwrap_or_else(|| "x".to_string());
         let aspect = width as f32 / height as f32;
@@ -56,6 +56,7 @@ impl Importer {
         c.fov_deg = 2.0 * tan_v.atan().to_degrees();
         c.width = width;
         c.height = height;
+        c.filter = filter;
         self.desc.render.spp = spp;
         if kind == "thinlens" {
             let r = p.float(self, file, doc, "aperture_radius")?.unwrap_or(0.0);
@@ -83,22 +84,17 @@ impl Importer {
         Ok(())
     }
 
-    /// The sensor's film (its size; the pixel filter is a 1-pixel box, with a warning
-    /// otherwise) and its sampler's sample count.
+    /// The sensor's film (its size and pixel filter; Mitsuba's default film is 768 × 576 with
+    /// a Gaussian) and its sampler's sample count.
     fn film_and_sampler(
         &mut self,
         file: &str,
         doc: &roxmltree::Document,
         node: Node,
-    ) -> R<(u32, u32, u32)> {
+    ) -> R<(u32, u32, u32, FilterDesc)> {
         let (mut width, mut height) = (768u32, 576u32);
         let mut spp = 4u32;
-        if !node
-            .children()
-            .any(|c| c.is_element() && c.tag_name().name() == "film")
-        {
-            self.warn(file, doc, node, "no <film>: Mitsuba's default, 768 × 576; its Gaussian pixel filter becomes photonfarm's 1-pixel box");
-        }
+        let mut filter = FilterDesc::Gaussian { stddev: 0.5 };
         for child in node.children().filter(Node::is_element) {
             match child.tag_name().name() {
                 "film" => {
@@ -109,13 +105,11 @@ impl Importer {
                     let fp = self.props(file, doc, child)?;
                     width = fp.int(self, file, doc, "width")?.unwrap_or(768).max(1) as u32;
                     height = fp.int(self, file, doc, "height")?.unwrap_or(576).max(1) as u32;
-                    let filter = child
+                    let filter_node = child
                         .children()
                         .find(|c| c.is_element() && c.tag_name().name() == "rfilter");
-                    match filter {
-                        Some(f) if self.attr(file, doc, f, "type")?.as_deref() == Some("box") => {}
-                        Some(f) => self.warn(file, doc, f, "photonfarm filters pixels with a 1-pixel box; substituted"),
-                        None => self.warn(file, doc, child, "Mitsuba's default pixel filter is a Gaussian; photonfarm's is a 1-pixel box (images are slightly sharper)"),
+                    if let Some(f) = filter_node {
+                        filter = self.rfilter(file, doc, f)?;
                     }
                     fp.warn_unused(
                         self,
@@ -138,7 +132,29 @@ impl Importer {
                 _ => {}
             }
         }
-        Ok((width, height, spp))
+        Ok((width, height, spp, filter))
+    }
+
+    /// An `rfilter`: box, gaussian (`stddev`) and tent (`radius`) as Mitsuba's; the filters
+    /// with negative lobes become the Gaussian (warning).
+    fn rfilter(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<FilterDesc> {
+        let kind = self.need(file, doc, node, "type")?;
+        let p = self.props(file, doc, node)?;
+        let filter = match kind.as_str() {
+            "box" => FilterDesc::Box,
+            "gaussian" => FilterDesc::Gaussian {
+                stddev: p.float(self, file, doc, "stddev")?.unwrap_or(0.5),
+            },
+            "tent" => FilterDesc::Tent {
+                radius: p.float(self, file, doc, "radius")?.unwrap_or(1.0),
+            },
+            other => {
+                self.warn(file, doc, node, &format!("the `{other}` filter (negative lobes) is rendered with Mitsuba's Gaussian (stddev 0.5)"));
+                FilterDesc::Gaussian { stddev: 0.5 }
+            }
+        };
+        p.warn_unused(self, file, doc, &["stddev", "radius", "b", "c", "lobes"]);
+        Ok(filter)
     }
 }
 
