@@ -6,6 +6,7 @@
 //! ((i + ½) / W, 1 − (j + ½) / H). Images are decoded to linear RGB when loaded
 //! (`image_io::decode_linear`: sRGB PNG/JPEG decoded, EXR/HDR as stored).
 
+use crate::scene::format::{TexFilter, TexWrap};
 use crate::Rgb;
 use glam::Vec2;
 
@@ -14,33 +15,72 @@ pub struct Texture {
     width: usize,
     height: usize,
     texels: Vec<Rgb>,
+    filter: TexFilter,
+    wrap: TexWrap,
 }
 
 impl Texture {
-    /// A `width × height` texture, row 0 at the top. Callers check the size is at least 1 × 1.
+    /// A `width × height` texture, row 0 at the top, bilinear and repeating. Callers check
+    /// the size is at least 1 × 1.
     pub fn new(width: usize, height: usize, texels: Vec<Rgb>) -> Texture {
         assert_eq!(texels.len(), width * height);
         Texture {
             width,
             height,
             texels,
+            filter: TexFilter::Bilinear,
+            wrap: TexWrap::Repeat,
         }
     }
 
+    /// The same texels looked up with another filter and wrap mode (Mitsuba's bitmap
+    /// `filter_type` and `wrap_mode`).
+    pub fn with_sampling(mut self, filter: TexFilter, wrap: TexWrap) -> Texture {
+        self.filter = filter;
+        self.wrap = wrap;
+        self
+    }
+
+    /// Mitsuba's checkerboard as a 2 × 2 nearest-neighbour texture: `c0` where u mod 1 and
+    /// v mod 1 are both below ½ or both above, `c1` elsewhere.
+    pub fn checkerboard(c0: Rgb, c1: Rgb) -> Texture {
+        // Row 0 is v ∈ (½, 1): (u < ½, v > ½) is c1, (u > ½, v > ½) is c0.
+        Texture::new(2, 2, vec![c1, c0, c0, c1]).with_sampling(TexFilter::Nearest, TexWrap::Repeat)
+    }
+
+    fn wrap_index(&self, i: i64, n: usize) -> usize {
+        let n = n as i64;
+        (match self.wrap {
+            TexWrap::Repeat => i.rem_euclid(n),
+            TexWrap::Clamp => i.clamp(0, n - 1),
+            TexWrap::Mirror => {
+                let m = i.rem_euclid(2 * n);
+                if m < n {
+                    m
+                } else {
+                    2 * n - 1 - m
+                }
+            }
+        }) as usize
+    }
+
     fn texel(&self, i: i64, j: i64) -> Rgb {
-        let i = i.rem_euclid(self.width as i64) as usize;
-        let j = j.rem_euclid(self.height as i64) as usize;
+        let i = self.wrap_index(i, self.width);
+        let j = self.wrap_index(j, self.height);
         self.texels[j * self.width + i]
     }
 
-    /// The bilinear lookup at `uv`.
+    /// The lookup at `uv`: bilinear between texel centres, or the texel `uv` falls in.
     pub fn lookup(&self, uv: Vec2) -> Rgb {
         if !uv.is_finite() {
             return self.texels[0];
         }
-        let x = uv.x * self.width as f32 - 0.5;
-        let y = (1.0 - uv.y) * self.height as f32 - 0.5;
-        bilinear(x, y, |i, j| self.texel(i, j))
+        let x = uv.x * self.width as f32;
+        let y = (1.0 - uv.y) * self.height as f32;
+        match self.filter {
+            TexFilter::Bilinear => bilinear(x - 0.5, y - 0.5, |i, j| self.texel(i, j)),
+            TexFilter::Nearest => self.texel(x.floor() as i64, y.floor() as i64),
+        }
     }
 
     /// The largest component of any texel (a bound on every lookup).
@@ -119,6 +159,37 @@ mod tests {
         // Repeats: one period over, the same value.
         assert_eq!(t.lookup(Vec2::new(1.25, -0.25)), Rgb::new(1.0, 0.0, 0.0));
         assert_eq!(t.lookup(Vec2::new(1.75, 1.25)), Rgb::ONE);
+    }
+
+    /// Mitsuba's checkerboard: colour0 where (u mod 1 > ½) == (v mod 1 > ½).
+    #[test]
+    fn the_checkerboard_follows_mitsubas_rule_and_wrap_modes_fold() {
+        let (c0, c1) = (Rgb::new(0.4, 0.4, 0.4), Rgb::new(0.2, 0.2, 0.2));
+        let t = Texture::checkerboard(c0, c1);
+        for k in 0..2000 {
+            let uv = Vec2::new(
+                (k as f32 * 0.6180339).fract() * 6.0 - 3.0,
+                (k as f32 * 0.381966).fract() * 6.0 - 3.0,
+            );
+            let f = uv - uv.floor();
+            let near = |x: f32| (x - 0.5).abs() < 1e-4 || !(1e-4..=1.0 - 1e-4).contains(&x);
+            if near(f.x) || near(f.y) {
+                continue;
+            }
+            let want = if (f.x > 0.5) == (f.y > 0.5) { c0 } else { c1 };
+            assert_eq!(t.lookup(uv), want, "{uv}");
+        }
+        let row = |wrap| {
+            Texture::new(4, 1, (0..4).map(|i| Rgb::splat(i as f32)).collect())
+                .with_sampling(TexFilter::Nearest, wrap)
+        };
+        let at = |t: &Texture, u: f32| t.lookup(Vec2::new(u, 0.5)).x;
+        assert_eq!(at(&row(TexWrap::Repeat), 1.1), 0.0);
+        assert_eq!(at(&row(TexWrap::Clamp), 1.1), 3.0);
+        assert_eq!(at(&row(TexWrap::Clamp), -0.6), 0.0);
+        assert_eq!(at(&row(TexWrap::Mirror), 1.1), 3.0);
+        assert_eq!(at(&row(TexWrap::Mirror), -0.1), 0.0);
+        assert_eq!(at(&row(TexWrap::Mirror), -0.3), 1.0);
     }
 
     #[test]

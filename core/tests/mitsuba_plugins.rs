@@ -189,3 +189,10 @@ fn spectra_as_wavelength_value_pairs_and_files() {
 fn the_default_gaussian_pixel_filter() {
     assert_passes("filter", 1024, None);
 }
+
+/// A `checkerboard` floor scaled by `to_uv`, and a `bitmap` read `raw`, with `nearest`
+/// lookups, `mirror` wrapping and a `to_uv` map.
+#[test]
+fn checkerboard_and_bitmap_options() {
+    assert_passes("textures", 256, None);
+}

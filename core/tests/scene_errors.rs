@@ -362,8 +362,10 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
     // A texture (not yet).
     let e = err(&scene("<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"bitmap\" name=\"reflectance\"/></bsdf></shape>"));
     assert!(e.message.contains("needs a `filename`"), "{e}");
-    let e = err(&scene("<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"checkerboard\" name=\"reflectance\"/></bsdf></shape>"));
-    assert!(e.message.contains("checkerboard"), "{e}");
+    let e = err(&scene("<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"voronoi\" name=\"reflectance\"/></bsdf></shape>"));
+    assert!(e.message.contains("`voronoi` is not supported"), "{e}");
+    let e = err(&scene("<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"bitmap\" name=\"reflectance\"><string name=\"filename\" value=\"a.png\"/><string name=\"wrap_mode\" value=\"wobble\"/></texture></bsdf></shape>"));
+    assert!(e.message.contains("wrap_mode `wobble`"), "{e}");
     // A parameter without a value, a reference to nothing, a bad number.
     let e = err(&scene(
         "<shape type=\"sphere\"><float name=\"radius\" value=\"$r\"/></shape>",

@@ -264,6 +264,7 @@ fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
         "mask",
         "spectra",
         "filter",
+        "textures",
     ] {
         let render = |extra: &[&str], out: &str| {
             let o = bin()

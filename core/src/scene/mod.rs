@@ -521,6 +521,8 @@ impl SceneDesc {
                 out.push((format!("lights[{i}].environment.map"), m.as_str()));
             }
         }
+        // A checkerboard names no file.
+        out.retain(|(_, f)| !f.is_empty());
         out
     }
 

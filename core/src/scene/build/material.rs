@@ -21,7 +21,8 @@ pub(super) enum Texels {
 pub(super) struct TextureLoader<'a> {
     pub gltf: &'a crate::scene::gltf::Cache<'a>,
     pub textures: Vec<Texture>,
-    loaded: HashMap<(String, Option<u32>, Texels), u32>,
+    /// What was decoded, keyed by everything that makes its texels: source and reading.
+    loaded: HashMap<(String, Texels), u32>,
 }
 
 impl<'a> TextureLoader<'a> {
@@ -46,12 +47,48 @@ impl<'a> TextureLoader<'a> {
                 return Err(ctx.err(format!("{f}.transform"), "the transform is not finite"));
             }
         }
-        let key = (t.texture.clone(), t.image, texels);
+        let key = (
+            format!(
+                "{:?}",
+                (&t.texture, t.image, t.checkerboard, t.raw, t.filter, t.wrap)
+            ),
+            texels,
+        );
         if let Some(&k) = self.loaded.get(&key) {
             return Ok(TexSlot {
                 texture: k,
                 transform: t.transform,
             });
+        }
+        // A checkerboard is its own nearest-neighbour 2 × 2 texture.
+        let texture = match t.checkerboard {
+            Some(c) => checkerboard(ctx, f, t, c, texels)?,
+            None => self
+                .decode(ctx, f, t, texels)?
+                .with_sampling(t.filter, t.wrap),
+        };
+        self.textures.push(texture);
+        let k = (self.textures.len() - 1) as u32;
+        self.loaded.insert(key, k);
+        Ok(TexSlot {
+            texture: k,
+            transform: t.transform,
+        })
+    }
+
+    /// The image file of `t`, decoded and checked as `texels` says.
+    fn decode(
+        &mut self,
+        ctx: &Ctx,
+        f: &str,
+        t: &TextureRef,
+        texels: Texels,
+    ) -> Result<Texture, SceneError> {
+        if t.texture.is_empty() {
+            return Err(ctx.err(
+                format!("{f}.texture"),
+                "give an image file (`texture`) or a `checkerboard`",
+            ));
         }
         let bytes = match t.image {
             None => self.gltf.assets().read(&t.texture),
@@ -62,10 +99,11 @@ impl<'a> TextureLoader<'a> {
             None => t.texture.clone(),
             Some(i) => format!("{} image {i}", t.texture),
         };
-        let srgb = matches!(
-            texels,
-            Texels::Reflectance | Texels::Colour | Texels::Luminance
-        );
+        let srgb = !t.raw
+            && matches!(
+                texels,
+                Texels::Reflectance | Texels::Colour | Texels::Luminance
+            );
         let (w, h, rgb, alpha) = crate::image_io::decode(&bytes, srgb)
             .map_err(|e| ctx.err(format!("{f}.texture"), format!("{name}: {e}")))?;
         if w == 0 || h == 0 {
@@ -110,15 +148,37 @@ impl<'a> TextureLoader<'a> {
                 ),
             ));
         }
-        self.textures
-            .push(Texture::new(w as usize, h as usize, texels_of));
-        let k = (self.textures.len() - 1) as u32;
-        self.loaded.insert(key, k);
-        Ok(TexSlot {
-            texture: k,
-            transform: t.transform,
-        })
+        Ok(Texture::new(w as usize, h as usize, texels_of))
     }
+}
+
+/// Mitsuba's checkerboard of two colours, checked as `texels` says (a reflectance's
+/// colours, times the scale, within [0, 1]).
+fn checkerboard(
+    ctx: &Ctx,
+    f: &str,
+    t: &TextureRef,
+    c: [Vec3; 2],
+    texels: Texels,
+) -> Result<Texture, SceneError> {
+    if !t.texture.is_empty() || t.image.is_some() {
+        return Err(ctx.err(
+            format!("{f}.checkerboard"),
+            "a checkerboard names no image file",
+        ));
+    }
+    for (i, colour) in c.iter().enumerate() {
+        let field = format!("{f}.checkerboard[{i}]");
+        match texels {
+            Texels::Reflectance => {
+                ctx.reflectance(&field, *colour * t.scale)?;
+            }
+            _ => {
+                ctx.colour(&field, *colour)?;
+            }
+        }
+    }
+    Ok(Texture::checkerboard(c[0], c[1]))
 }
 
 /// A material and the textures it reads at hits (a textured colour's scale becomes the

@@ -29,7 +29,7 @@ impl Importer {
             "diffuse" => (
                 MaterialDesc::Diffuse {
                     albedo: match p.get("reflectance") {
-                        Some(Value::Texture(f)) => crate::scene::format::Albedo::Texture(crate::scene::format::TextureRef::file(f.clone())),
+                        Some(Value::Texture(t)) => crate::scene::format::Albedo::Texture((**t).clone()),
                         // The shape's vertex colours multiply a unit albedo.
                         Some(Value::VertexColour) => Vec3::ONE.into(),
                         _ => colour(&p, self, "reflectance", 0.5)?.into(),
@@ -213,11 +213,11 @@ impl Importer {
         let p = self.props(file, doc, node)?;
         let (name, two_sided) =
             self.nested_bsdf(file, doc, node, "mask needs exactly one nested BSDF")?;
-        use crate::scene::format::{AlphaChannel, AlphaDesc, CutoutDesc, TextureRef};
+        use crate::scene::format::{AlphaChannel, AlphaDesc, CutoutDesc};
         let alpha = match p.get("opacity") {
-            Some(Value::Texture(f)) => AlphaDesc {
+            Some(Value::Texture(t)) => AlphaDesc {
                 factor: 1.0,
-                texture: Some(TextureRef::file(f.clone())),
+                texture: Some((**t).clone()),
                 cutoff: 0.5,
                 channel: AlphaChannel::Luminance,
             },

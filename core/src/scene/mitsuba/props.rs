@@ -2,6 +2,7 @@
 //! transform) and the transform elements, each type-checked where it is read.
 
 use super::*;
+use crate::scene::format::TextureRef;
 
 impl Importer {
     /// The named properties of a plugin element (its nested plugins are read by the caller).
@@ -47,23 +48,19 @@ impl Importer {
                         values.push((name, Value::VertexColour, child.id()));
                         continue;
                     }
-                    if kind != "bitmap" {
-                        return Err(self.err(file, doc, child, format!("texture `{kind}` is not supported (bitmap, mesh_attribute)")));
+                    if kind == "rawconstant" {
+                        // A constant read as it is (a float or a vector): a plain colour.
+                        let tp = self.props(file, doc, child)?;
+                        let v = match tp.get("value") {
+                            Some(Value::Float(x)) => Vec3::splat(*x),
+                            Some(Value::Vector(v)) => *v,
+                            _ => return Err(self.err(file, doc, child, "rawconstant needs a `value`: a float or a vector")),
+                        };
+                        tp.warn_unused(self, file, doc, &["value"]);
+                        values.push((name, Value::Colour(v), child.id()));
+                        continue;
                     }
-                    let tp = self.props(file, doc, child)?;
-                    let filename = tp.string("filename").ok_or_else(|| self.err(file, doc, child, "needs a `filename` string"))?;
-                    let filename = self.find(&filename);
-                    if tp.bool(self, file, doc, "raw")?.unwrap_or(false) {
-                        return Err(self.err(file, doc, child, "raw bitmaps are not supported: photonfarm decodes PNG and JPEG as sRGB"));
-                    }
-                    if tp.string("filter_type").is_some_and(|f| f != "bilinear") {
-                        self.warn(file, doc, child, "photonfarm filters textures bilinearly; substituted");
-                    }
-                    if tp.string("wrap_mode").is_some_and(|w| w != "repeat") {
-                        self.warn(file, doc, child, "photonfarm repeats textures; substituted");
-                    }
-                    tp.warn_unused(self, file, doc, &["filename", "raw", "filter_type", "wrap_mode"]);
-                    Value::Texture(filename)
+                    Value::Texture(Box::new(self.texture(file, doc, child, &kind)?))
                 }
                 other => return Err(self.err(file, doc, child, format!("<{other}> is not a property type (float, integer, boolean, string, rgb, spectrum, point, vector, transform)"))),
             };
@@ -73,6 +70,76 @@ impl Importer {
             values,
             used: Default::default(),
         })
+    }
+
+    /// A `bitmap` (filename; `raw`, `filter_type`, `wrap_mode`, `to_uv`) or `checkerboard`
+    /// (`color0`, `color1`, `to_uv`) texture.
+    fn texture(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        kind: &str,
+    ) -> R<TextureRef> {
+        use crate::scene::format::{TexFilter, TexWrap};
+        let tp = self.props(file, doc, node)?;
+        let mut t = match kind {
+            "bitmap" => {
+                let filename = tp
+                    .string("filename")
+                    .ok_or_else(|| self.err(file, doc, node, "needs a `filename` string"))?;
+                let mut t = TextureRef::file(self.find(&filename));
+                t.raw = tp.bool(self, file, doc, "raw")?.unwrap_or(false);
+                t.filter = match tp.string("filter_type").as_deref() {
+                    None | Some("bilinear") => TexFilter::Bilinear,
+                    Some("nearest") => TexFilter::Nearest,
+                    Some(other) => return Err(self.err(file, doc, node, format!("filter_type `{other}` is not bilinear or nearest"))),
+                };
+                t.wrap = match tp.string("wrap_mode").as_deref() {
+                    None | Some("repeat") => TexWrap::Repeat,
+                    Some("mirror") => TexWrap::Mirror,
+                    Some("clamp") => TexWrap::Clamp,
+                    Some(other) => return Err(self.err(file, doc, node, format!("wrap_mode `{other}` is not repeat, mirror or clamp"))),
+                };
+                t
+            }
+            "checkerboard" => {
+                let c0 = tp.colour(self, file, doc, "color0")?.unwrap_or(Vec3::splat(0.4));
+                let c1 = tp.colour(self, file, doc, "color1")?.unwrap_or(Vec3::splat(0.2));
+                // Mitsuba's (u, v) is photonfarm's (u, 1 − v) (see `transform` below), which
+                // swaps the checkerboard's parity.
+                TextureRef {
+                    checkerboard: Some([c1, c0]),
+                    ..TextureRef::file("")
+                }
+            }
+            other => return Err(self.err(file, doc, node, format!("texture `{other}` is not supported (bitmap, checkerboard, rawconstant, mesh_attribute)"))),
+        };
+        if let Some(m) = tp.transform("to_uv") {
+            // Mitsuba's to_uv is an affine map T of its (u, v): u′ = a u + b v + c,
+            // v′ = d u + e v + f. Its v runs down the image where photonfarm's runs up (the
+            // importer gives shapes photonfarm's (u, 1 − v) = F(u, v)), so the map in
+            // photonfarm's coordinates is F ∘ T ∘ F.
+            let (a, b, c) = (m.x_axis.x, m.y_axis.x, m.w_axis.x);
+            let (d, e, f) = (m.x_axis.y, m.y_axis.y, m.w_axis.y);
+            t.transform = Some([[a, -b, b + c], [-d, e, 1.0 - e - f]]);
+        }
+        tp.warn_unused(
+            self,
+            file,
+            doc,
+            &[
+                "filename",
+                "raw",
+                "filter_type",
+                "wrap_mode",
+                "to_uv",
+                "color0",
+                "color1",
+                "format",
+            ],
+        );
+        Ok(t)
     }
 
     /// A `<spectrum>` as Mitsuba's rgb variants reduce it: a uniform `value`, wavelength:value
@@ -338,8 +405,8 @@ pub(super) enum Value {
     Colour(Vec3),
     Vector(Vec3),
     Transform(Mat4),
-    /// A bitmap texture's file.
-    Texture(String),
+    /// A bitmap or checkerboard texture.
+    Texture(Box<TextureRef>),
     /// A `mesh_attribute` texture reading the shape's `vertex_color`.
     VertexColour,
 }

@@ -37,8 +37,8 @@ impl Importer {
                     let ep = self.props(file, doc, child)?;
                     // A bitmap radiance (sRGB-decoded, as Mitsuba reads an emitter's bitmap)
                     // multiplies a unit emission.
-                    if let Some(Value::Texture(f)) = ep.get("radiance") {
-                        emission_texture = Some(crate::scene::format::TextureRef::file(f.clone()));
+                    if let Some(Value::Texture(t)) = ep.get("radiance") {
+                        emission_texture = Some((**t).clone());
                         emission = Some(Vec3::ONE);
                     } else {
                         emission =
