@@ -32,16 +32,25 @@ pub struct Shading<'a> {
 impl<'a> Shading<'a> {
     /// Orients the hit toward `wo`. Returns None when a one-sided reflector is seen from behind (black).
     pub fn new(scene: &'a Scene, hit: &Intersection, wo: Vec3) -> Option<Shading<'a>> {
-        let material = scene.material_at(hit.object, hit.uv, hit.colour);
-        let two_sided = scene.objects[hit.object as usize].two_sided;
-        let mut sp = hit.sp;
-        if let Some(ns) = scene.mapped_normal(hit) {
-            sp.ns = ns;
-        }
-        if !material.is_transmissive() && sp.ng.dot(wo) < 0.0 {
-            if !two_sided {
+        let mut material = scene.material_at(hit.object, hit.uv, hit.colour);
+        let object = &scene.objects[hit.object as usize];
+        let mut hit = *hit;
+        let back = !material.is_transmissive() && hit.sp.ng.dot(wo) < 0.0;
+        if back {
+            if !object.two_sided {
                 return None;
             }
+            if let Some(b) = object.back {
+                // The back side's own material (and its maps), as its own object.
+                hit.object = b;
+                material = scene.material_at(b, hit.uv, hit.colour);
+            }
+        }
+        let mut sp = hit.sp;
+        if let Some(ns) = scene.mapped_normal(&hit) {
+            sp.ns = ns;
+        }
+        if back {
             sp.ng = -sp.ng;
             sp.ns = -sp.ns;
         }

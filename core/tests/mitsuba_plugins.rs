@@ -196,3 +196,13 @@ fn the_default_gaussian_pixel_filter() {
 fn checkerboard_and_bitmap_options() {
     assert_passes("textures", 256, None);
 }
+
+/// `twosided` with two BSDFs (a diffuse front, a rough copper back), one panel seen from each
+/// side, and the front BSDF alone, one-sided, black from behind; under pt, and under pm,
+/// whose photons and final gathers must see the side they land on.
+#[test]
+fn twosided_with_a_different_back() {
+    assert_passes("twosided", 256, None);
+    assert_passes("twosided", 256, Some("pm"));
+    assert_passes("twosided", 256, Some("bpt"));
+}

@@ -438,3 +438,30 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
         im.warnings
     );
 }
+
+#[test]
+fn back_materials_must_exist_and_reflect() {
+    let with_back = |back: &str, extra: &str| {
+        GOOD.replace(
+            r#""material": "white" }"#,
+            &format!(r#""material": "white", "back_material": "{back}" }}"#),
+        )
+        .replace(
+            r#""white": { "diffuse""#,
+            &format!(r#"{extra}"white": {{ "diffuse""#),
+        )
+    };
+    let s = load(&with_back("white", "")).unwrap();
+    assert_eq!(s.objects.len(), 2, "the back side is its own object");
+    assert_eq!(s.objects[0].back, Some(1));
+    assert!(s.objects[0].two_sided && s.objects[1].two_sided);
+    let e = err(&with_back("black", ""));
+    assert_eq!(e.field, "objects[0].back_material");
+    assert!(e.message.contains("unknown material `black`"), "{e}");
+    let e = err(&with_back(
+        "glass",
+        r#""glass": { "dielectric": { "ior": 1.5 } }, "#,
+    ));
+    assert_eq!(e.field, "objects[0].back_material");
+    assert!(e.message.contains("transmits"), "{e}");
+}

@@ -265,6 +265,7 @@ fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
         "spectra",
         "filter",
         "textures",
+        "twosided",
     ] {
         let render = |extra: &[&str], out: &str| {
             let o = bin()

@@ -638,6 +638,10 @@ pub struct ObjectDesc {
     /// Two-sided surfaces reflect (and emit) on both sides; one-sided ones are black from behind.
     #[serde(default)]
     pub two_sided: bool,
+    /// A different material for the back side (Mitsuba's `twosided` with two BSDFs); the
+    /// object is then two-sided. Both must be reflectors (nothing transmissive).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub back_material: Option<String>,
     #[serde(default)]
     pub transform: Option<TransformDesc>,
 }

@@ -77,6 +77,10 @@ pub struct Object {
     pub material: u32,
     pub light: Option<u32>,
     pub two_sided: bool,
+    /// The object standing for this one's back side, when it has its own material: an
+    /// object without primitives whose material is the back's (`Shading::new` switches to
+    /// it, so light vertices and photons keep the side they were on).
+    pub back: Option<u32>,
 }
 
 /// A render-ready scene: validated, in world space, with its BVH built.

@@ -265,9 +265,11 @@ fn objects(
             name: o.name.clone().unwrap_or_else(|| format!("object{i}")),
             material,
             light: None,
-            two_sided: o.two_sided,
+            two_sided: o.two_sided || o.back_material.is_some(),
+            back: None,
         });
     }
+    back_sides(ctx, desc, material_index, &mut objects, &mut emissions)?;
     Ok(Built {
         prims,
         uvs,
@@ -275,6 +277,51 @@ fn objects(
         objects,
         emissions,
     })
+}
+
+/// An object per back material, after all the others (their indices unchanged): no
+/// primitives, no emission, the back material, two-sided.
+fn back_sides(
+    ctx: &Ctx,
+    desc: &SceneDesc,
+    material_index: &BTreeMap<String, u32>,
+    objects: &mut Vec<Object>,
+    emissions: &mut Vec<Option<(Rgb, Option<TexSlot>)>>,
+) -> Result<(), SceneError> {
+    for (i, o) in desc.objects.iter().enumerate() {
+        let Some(back) = &o.back_material else {
+            continue;
+        };
+        let field = format!("objects[{i}].back_material");
+        let k = *material_index
+            .get(back)
+            .ok_or_else(|| ctx.err(&field, format!("unknown material `{back}`")))?;
+        for (name, f) in [(&o.material, "material"), (back, "back_material")] {
+            let m = &desc.materials[name];
+            if matches!(
+                m,
+                MaterialDesc::Dielectric { .. }
+                    | MaterialDesc::ThinDielectric { .. }
+                    | MaterialDesc::Subsurface { .. }
+            ) {
+                return Err(ctx.err(
+                    format!("objects[{i}].{f}"),
+                    format!("`{name}` transmits: a surface with two sides' materials must reflect on both"),
+                ));
+            }
+        }
+        let twin = objects.len() as u32;
+        objects.push(Object {
+            name: format!("{} (back)", objects[i].name),
+            material: k,
+            light: None,
+            two_sided: true,
+            back: None,
+        });
+        emissions.push(None);
+        objects[i].back = Some(twin);
+    }
+    Ok(())
 }
 
 /// The camera, placed at the render-space origin, and the eye's world position.

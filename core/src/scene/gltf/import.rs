@@ -177,6 +177,7 @@ impl Importer<'_> {
                         smooth: true,
                     },
                     material,
+                    back_material: None,
                     emission,
                     emission_texture,
                     two_sided,

@@ -172,15 +172,42 @@ impl Importer {
         }
     }
 
-    /// `twosided`: its one nested BSDF (or reference), seen from both sides.
+    /// `twosided`: its nested BSDF (or reference) seen from both sides, or two: the first on
+    /// the front (the side the normal faces), the second on the back.
     fn twosided(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<(String, bool)> {
-        let (name, _) = self.nested_bsdf(
-            file,
-            doc,
-            node,
-            "twosided needs exactly one nested BSDF (two different sides are not supported)",
-        )?;
-        Ok((name, true))
+        let inner: Vec<Node> = node
+            .children()
+            .filter(|c| c.is_element() && matches!(c.tag_name().name(), "bsdf" | "ref"))
+            .collect();
+        let mut names = Vec::new();
+        for &c in &inner {
+            let (name, _) = if c.tag_name().name() == "ref" {
+                self.reference(file, doc, c)?
+            } else {
+                self.bsdf(file, doc, c)?
+            };
+            names.push(name);
+        }
+        match &names[..] {
+            [one] => Ok((one.clone(), true)),
+            [front, back] => {
+                // The front's own copy carries the back, so other uses of a referenced
+                // front BSDF stay one material.
+                let material = self.desc.materials[front].clone();
+                let copy = self.add_material(file, doc, node, "twosided", material)?;
+                if self.vertex_colour_materials.contains(front) {
+                    self.vertex_colour_materials.insert(copy.clone());
+                }
+                self.back_of.insert(copy.clone(), back.clone());
+                Ok((copy, true))
+            }
+            _ => Err(self.err(
+                file,
+                doc,
+                node,
+                "twosided needs one nested BSDF (both sides) or two (front, back)",
+            )),
+        }
     }
 
     /// The one BSDF (or `ref`) a wrapper BSDF holds; `err` when it holds none or several.

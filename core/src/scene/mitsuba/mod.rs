@@ -84,6 +84,7 @@ pub fn import_str(
             background: None,
         },
         bsdfs: HashMap::new(),
+        back_of: HashMap::new(),
         warnings: Vec::new(),
         have_sensor: false,
         depth: 0,
@@ -115,6 +116,8 @@ struct Importer {
     desc: SceneDesc,
     /// BSDF ids → (material name, two-sided).
     bsdfs: HashMap<String, (String, bool)>,
+    /// The back material of a `twosided` with two BSDFs, by its front material's name.
+    back_of: HashMap<String, String>,
     warnings: Vec<String>,
     have_sensor: bool,
     /// Include depth, against include cycles.

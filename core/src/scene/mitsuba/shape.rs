@@ -83,6 +83,7 @@ impl Importer {
         self.desc.objects.push(ObjectDesc {
             name: self.attr(file, doc, node, "id")?,
             shape,
+            back_material: self.back_of.get(&material).cloned(),
             material,
             emission,
             emission_texture,
