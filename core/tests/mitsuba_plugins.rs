@@ -206,3 +206,10 @@ fn twosided_with_a_different_back() {
     assert_passes("twosided", 256, Some("pm"));
     assert_passes("twosided", 256, Some("bpt"));
 }
+
+/// `cylinder`s by p0/p1 and by `to_world`, diffuse, mirror (its curvature from the exact
+/// radial normals) and with `flip_normals` (lit inside, black outside).
+#[test]
+fn cylinders() {
+    assert_passes("cylinder", 256, None);
+}

@@ -266,6 +266,7 @@ fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
         "filter",
         "textures",
         "twosided",
+        "cylinder",
     ] {
         let render = |extra: &[&str], out: &str| {
             let o = bin()

@@ -680,6 +680,21 @@ pub enum ShapeDesc {
         #[serde(default = "default_segments")]
         segments: u32,
     },
+    /// An open cylinder (no caps) around the axis from `p0` to `p1`, normals outward (inward
+    /// with `flip_normals`), as `segments` flat quads with the exact radial normals for
+    /// shading; texture coordinates (φ / 2π, 1 − t) with t from p0 to p1 (Mitsuba's
+    /// (φ / 2π, t) in photonfarm's v-up convention).
+    Cylinder {
+        #[serde(default)]
+        p0: Vec3,
+        #[serde(default = "unit_z")]
+        p1: Vec3,
+        radius: f32,
+        #[serde(default = "default_cylinder_segments")]
+        segments: u32,
+        #[serde(default)]
+        flip_normals: bool,
+    },
     /// A Wavefront OBJ file, relative to the scene file's folder.
     Mesh {
         file: String,
@@ -710,6 +725,12 @@ fn neg_one3() -> Vec3 {
 }
 fn default_segments() -> u32 {
     64
+}
+fn default_cylinder_segments() -> u32 {
+    256
+}
+fn unit_z() -> Vec3 {
+    Vec3::Z
 }
 fn yes() -> bool {
     true

@@ -126,6 +126,18 @@ pub(super) fn shape_prims(
                 tris.push(([center, pt(k), pt((k + 1) % segments)], None, None, None));
             }
         }
+        ShapeDesc::Cylinder {
+            p0,
+            p1,
+            radius,
+            segments,
+            flip_normals,
+        } => cylinder(
+            ctx,
+            &format!("{sf}.cylinder"),
+            (*p0, *p1, *radius, *segments, *flip_normals),
+            &mut tris,
+        )?,
         ShapeDesc::Mesh {
             file: mf,
             smooth,
@@ -194,6 +206,55 @@ pub(super) fn shape_prims(
                 }
             };
             prims.push(Primitive { shape, object, uv });
+        }
+    }
+    Ok(())
+}
+
+/// An open cylinder as `segments` quads (two triangles each), wound counter-clockwise seen
+/// from outside, with the exact radial vertex normals (turned inward with the winding by
+/// `flip`) and Mitsuba's texture coordinates in photonfarm's convention.
+fn cylinder(
+    ctx: &Ctx,
+    f: &str,
+    (p0, p1, radius, segments, flip): (Vec3, Vec3, f32, u32, bool),
+    tris: &mut Vec<Tri>,
+) -> Result<(), SceneError> {
+    let p0 = ctx.finite(&format!("{f}.p0"), p0)?;
+    let p1 = ctx.finite(&format!("{f}.p1"), p1)?;
+    let axis = ctx.direction(&format!("{f}.p1"), p1 - p0)?;
+    let radius = ctx.positive(&format!("{f}.radius"), radius, "radius")?;
+    if !(3..=MAX_SEGMENTS).contains(&segments) {
+        return Err(ctx.err(
+            format!("{f}.segments"),
+            format!("a cylinder needs 3 to {MAX_SEGMENTS} segments (got {segments})"),
+        ));
+    }
+    let frame = Frame::from_z(axis);
+    // The same vertex closes the ring: pt(segments) would differ from pt(0) by rounding.
+    let dir = |k: u32| {
+        let a = 2.0 * std::f32::consts::PI * (k % segments) as f32 / segments as f32;
+        frame.x * a.cos() + frame.y * a.sin()
+    };
+    let u = |k: u32| k as f32 / segments as f32;
+    let s = if flip { -1.0 } else { 1.0 };
+    for k in 0..segments {
+        let (d0, d1) = (dir(k), dir(k + 1));
+        let (a, b) = (p0 + radius * d0, p0 + radius * d1);
+        let (c, d) = (p1 + radius * d1, p1 + radius * d0);
+        let (ua, ub) = (u(k), u(k + 1));
+        let quad = [
+            ([a, b, c], [d0, d1, d1], [(ua, 1.0), (ub, 1.0), (ub, 0.0)]),
+            ([a, c, d], [d0, d1, d0], [(ua, 1.0), (ub, 0.0), (ua, 0.0)]),
+        ];
+        for (mut p, mut n, t) in quad {
+            let mut uv = t.map(|(x, y)| Vec2::new(x, y));
+            if flip {
+                p.swap(1, 2);
+                n.swap(1, 2);
+                uv.swap(1, 2);
+            }
+            tris.push((p, Some(n.map(|v| v * s)), Some(uv), None));
         }
     }
     Ok(())

@@ -188,6 +188,16 @@ impl Importer {
                     &["center", "radius", "to_world"],
                 )
             }
+            "cylinder" => (
+                ShapeDesc::Cylinder {
+                    p0: p.vector(self, file, doc, "p0")?.unwrap_or(Vec3::ZERO),
+                    p1: p.vector(self, file, doc, "p1")?.unwrap_or(Vec3::Z),
+                    radius: p.float(self, file, doc, "radius")?.unwrap_or(1.0),
+                    segments: 256,
+                    flip_normals: p.bool(self, file, doc, "flip_normals")?.unwrap_or(false),
+                },
+                &["p0", "p1", "radius", "flip_normals", "to_world"],
+            ),
             "disk" => (
                 ShapeDesc::Disk {
                     center: Vec3::ZERO,
@@ -211,7 +221,7 @@ impl Importer {
                     doc,
                     node,
                     format!(
-                    "shape `{other}` is not supported (obj, ply, rectangle, cube, sphere, disk)"
+                    "shape `{other}` is not supported (obj, ply, rectangle, cube, sphere, disk, cylinder)"
                 ),
                 ))
             }
