@@ -66,6 +66,7 @@ pub enum Light {
         intensity: Rgb,
         cos_total: f32,
         cos_falloff_start: f32,
+        falloff: crate::scene::format::SpotFalloff,
     },
     Area(AreaLight),
     /// `w` is the direction light travels; the scene's bounding sphere sizes the emitting disk.
@@ -217,14 +218,9 @@ impl Light {
                 intensity,
                 cos_total,
                 cos_falloff_start,
+                falloff,
                 ..
-            } => {
-                // ∫ smoothstep falloff over the cone, in closed form (pbrt-v4).
-                *intensity
-                    * (2.0
-                        * PI
-                        * ((1.0 - cos_falloff_start) + (cos_falloff_start - cos_total) / 2.0))
-            }
+            } => *intensity * spot_solid_angle(*falloff, *cos_total, *cos_falloff_start),
             Light::Area(a) => {
                 a.mean_radiance() * (PI * a.area * if a.two_sided { 2.0 } else { 1.0 })
             }
@@ -245,8 +241,11 @@ impl Light {
                 intensity,
                 cos_total,
                 cos_falloff_start,
+                falloff,
                 ..
-            } => *intensity * smoothstep(*cos_total, *cos_falloff_start, frame.z.dot(w)),
+            } => {
+                *intensity * spot_falloff(*falloff, *cos_total, *cos_falloff_start, frame.z.dot(w))
+            }
             _ => Rgb::ZERO,
         }
     }
@@ -402,11 +401,12 @@ impl Light {
                 frame,
                 cos_total,
                 cos_falloff_start,
+                falloff,
                 ..
             } => {
                 for _ in 0..64 {
                     let wl = sample_uniform_cone(rng.vec2(), *cos_total);
-                    let accept = smoothstep(*cos_total, *cos_falloff_start, wl.z);
+                    let accept = spot_falloff(*falloff, *cos_total, *cos_falloff_start, wl.z);
                     if rng.f32() < accept {
                         let w = frame.to_world(wl);
                         let pdf_dir = self.intensity(w).max_element() / phi.max_element();
@@ -506,3 +506,52 @@ impl EmissionSample {
 
 #[cfg(test)]
 mod tests;
+
+/// A spot's falloff at cos θ, between the cone (cos θc = `cos_total`) and the beam's start
+/// (cos θb): pbrt-v4's smoothstep in cos θ, or Mitsuba's linear ramp in θ,
+/// (θc − θ) / (θc − θb), zero at and beyond the cone (src/emitters/spot.cpp).
+pub fn spot_falloff(
+    kind: crate::scene::format::SpotFalloff,
+    cos_total: f32,
+    cos_falloff_start: f32,
+    cos: f32,
+) -> f32 {
+    use crate::scene::format::SpotFalloff;
+    match kind {
+        SpotFalloff::Smoothstep => smoothstep(cos_total, cos_falloff_start, cos),
+        SpotFalloff::Linear => {
+            if cos <= cos_total {
+                0.0
+            } else if cos >= cos_falloff_start {
+                1.0
+            } else {
+                let (tc, tb) = (cos_total.acos(), cos_falloff_start.acos());
+                ((tc - cos.clamp(-1.0, 1.0).acos()) / (tc - tb)).clamp(0.0, 1.0)
+            }
+        }
+    }
+}
+
+/// ∫ falloff dω over the cone, in closed form: smoothstep (pbrt-v4)
+/// 2π [(1 − cos θb) + (cos θb − cos θc) / 2]; linear in θ, by parts,
+/// 2π [1 − (sin θc − sin θb) / (θc − θb)].
+fn spot_solid_angle(
+    kind: crate::scene::format::SpotFalloff,
+    cos_total: f32,
+    cos_falloff_start: f32,
+) -> f32 {
+    use crate::scene::format::SpotFalloff;
+    let (ct, cb) = (cos_total as f64, cos_falloff_start as f64);
+    let s = match kind {
+        SpotFalloff::Smoothstep => (1.0 - cb) + (cb - ct) / 2.0,
+        SpotFalloff::Linear => {
+            let (tc, tb) = (ct.acos(), cb.acos());
+            if tc - tb < 1e-6 {
+                1.0 - ct
+            } else {
+                1.0 - (tc.sin() - tb.sin()) / (tc - tb)
+            }
+        }
+    };
+    (2.0 * std::f64::consts::PI * s) as f32
+}

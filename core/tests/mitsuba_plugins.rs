@@ -213,3 +213,12 @@ fn twosided_with_a_different_back() {
 fn cylinders() {
     assert_passes("cylinder", 256, None);
 }
+
+/// Mitsuba's `spot`: linear in angle from `beam_width` to `cutoff_angle` (and the default
+/// beam width), for light sampling (pt), photon emission (pm) and light paths (bpt).
+#[test]
+fn spot_lights_fall_off_as_mitsubas() {
+    assert_passes("spot", 256, None);
+    assert_passes("spot", 256, Some("pm"));
+    assert_passes("spot", 256, Some("bpt"));
+}

@@ -267,6 +267,7 @@ fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
         "textures",
         "twosided",
         "cylinder",
+        "spot",
     ] {
         let render = |extra: &[&str], out: &str| {
             let o = bin()

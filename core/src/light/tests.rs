@@ -2,6 +2,7 @@
 use super::*;
 use crate::math::luminance;
 use crate::rng::Domain;
+use crate::scene::format::SpotFalloff;
 
 /// ∫ I(ω) dω over the sphere by midpoint quadrature in (cos θ, φ).
 fn integrate_intensity(light: &Light) -> Rgb {
@@ -30,20 +31,28 @@ fn point_and_spot_phi_match_numeric_integral() {
         intensity: Rgb::new(1.0, 2.0, 3.0),
     };
     assert!(close(point.phi(), integrate_intensity(&point), 1e-4));
-    let spot = Light::Spot {
-        p: Vec3::ZERO,
-        frame: Frame::from_z(Vec3::new(0.3, 0.2, 0.9).normalize()),
-        intensity: Rgb::splat(5.0),
-        cos_total: 40f32.to_radians().cos(),
-        cos_falloff_start: 25f32.to_radians().cos(),
-    };
-    let num = integrate_intensity(&spot);
-    assert!(
-        close(spot.phi(), num, 2e-3),
-        "spot phi {} vs numeric {}",
-        spot.phi(),
-        num
-    );
+    for (falloff, start) in [
+        (SpotFalloff::Smoothstep, 25f32),
+        (SpotFalloff::Linear, 25.0),
+        (SpotFalloff::Linear, 0.0),
+        (SpotFalloff::Linear, 40.0),
+    ] {
+        let spot = Light::Spot {
+            p: Vec3::ZERO,
+            frame: Frame::from_z(Vec3::new(0.3, 0.2, 0.9).normalize()),
+            intensity: Rgb::splat(5.0),
+            cos_total: 40f32.to_radians().cos(),
+            cos_falloff_start: start.to_radians().cos(),
+            falloff,
+        };
+        let num = integrate_intensity(&spot);
+        assert!(
+            close(spot.phi(), num, 2e-3),
+            "{falloff:?} from {start}°: spot phi {} vs numeric {}",
+            spot.phi(),
+            num
+        );
+    }
 }
 
 #[test]
@@ -129,6 +138,7 @@ fn lights() -> (Vec<Light>, Vec<Primitive>) {
             intensity: Rgb::splat(5.0),
             cos_total: 40f32.to_radians().cos(),
             cos_falloff_start: 25f32.to_radians().cos(),
+            falloff: SpotFalloff::Linear,
         },
         area(false),
         area(true),
@@ -326,6 +336,7 @@ fn spot_emission_follows_falloff() {
         intensity: Rgb::ONE,
         cos_total: 30f32.to_radians().cos(),
         cos_falloff_start: 10f32.to_radians().cos(),
+        falloff: SpotFalloff::Smoothstep,
     };
     // The fraction of photons inside the falloff-free core equals its share of phi.
     let mut rng = Rng::new(0, Domain::Test, 2, 0);

@@ -15,8 +15,7 @@
 use crate::geometry::{Primitive, Ray, Shape, SurfacePoint};
 use crate::light::{EmissionSample, Light};
 use crate::math::{
-    luminance, sample_uniform_disk_concentric, sample_uniform_sphere, smoothstep, Distribution1D,
-    Frame,
+    luminance, sample_uniform_disk_concentric, sample_uniform_sphere, Distribution1D, Frame,
 };
 use crate::rng::Rng;
 use crate::scene::Scene;
@@ -267,10 +266,12 @@ impl Projection {
                 intensity,
                 cos_total,
                 cos_falloff_start,
+                falloff,
             } => {
                 let (w, pdf) = self.sample_direction(*p, rng);
                 let cos = frame.to_local(w).z;
-                let falloff = smoothstep(*cos_total, *cos_falloff_start, cos);
+                let falloff =
+                    crate::light::spot_falloff(*falloff, *cos_total, *cos_falloff_start, cos);
                 (falloff > 0.0).then(|| point(*p, w, *intensity * (falloff / pdf), pdf))
             }
             Light::Area(a) => {

@@ -46,6 +46,21 @@ pub struct CameraDesc {
     pub filter: FilterDesc,
 }
 
+/// A spot light's falloff between its beam and its cone (`light.rs` has the formulas).
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum SpotFalloff {
+    #[default]
+    Smoothstep,
+    Linear,
+}
+
+impl SpotFalloff {
+    pub fn is_smoothstep(&self) -> bool {
+        *self == SpotFalloff::Smoothstep
+    }
+}
+
 /// A pixel filter of the scene file: `"box"`, `{"gaussian": {"stddev": 0.5}}` (radius 4σ,
 /// Mitsuba's default film filter) or `{"tent": {"radius": 1}}`; radii in pixels, at most 6.
 #[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq)]
@@ -769,6 +784,10 @@ pub enum LightDesc {
         intensity: Vec3,
         cone_deg: f32,
         falloff_start_deg: f32,
+        /// How intensity falls from `falloff_start_deg` to `cone_deg`: `"smoothstep"` in
+        /// cos θ (the default, pbrt's) or `"linear"` in θ (Mitsuba's).
+        #[serde(default, skip_serializing_if = "SpotFalloff::is_smoothstep")]
+        falloff: SpotFalloff,
     },
     /// Distant light travelling along `direction`; `irradiance` in W·m⁻² on a surface facing it.
     Directional { direction: Vec3, irradiance: Vec3 },

@@ -131,6 +131,7 @@ pub(super) fn light(
             intensity,
             cone_deg,
             falloff_start_deg,
+            falloff,
         } => {
             let p = ctx.finite(&format!("{f}.spot.position"), *position)?;
             let t = ctx.finite(&format!("{f}.spot.target"), *target)?;
@@ -154,6 +155,7 @@ pub(super) fn light(
                 intensity: ctx.colour(&format!("{f}.spot.intensity"), *intensity)?,
                 cos_total: cone_deg.to_radians().cos(),
                 cos_falloff_start: falloff_start_deg.to_radians().cos(),
+                falloff: *falloff,
             }
         }
         LightDesc::Directional {

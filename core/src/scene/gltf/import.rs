@@ -273,6 +273,7 @@ impl Importer<'_> {
                 intensity: power,
                 cone_deg: outer_cone_angle.to_degrees(),
                 falloff_start_deg: inner_cone_angle.to_degrees(),
+                falloff: Default::default(),
             },
         };
         self.desc.lights.push(l);

@@ -246,7 +246,6 @@ impl Importer {
             "spot" => {
                 let cutoff = p.float(self, file, doc, "cutoff_angle")?.unwrap_or(20.0);
                 let beam = p.float(self, file, doc, "beam_width")?.unwrap_or(cutoff * 0.75);
-                self.warn(file, doc, node, "photonfarm's spot falls off by a smoothstep in cos θ between beam_width and cutoff_angle, Mitsuba's linearly in θ");
                 let position = m.transform_point3(Vec3::ZERO);
                 (
                     LightDesc::Spot {
@@ -255,6 +254,7 @@ impl Importer {
                         intensity: p.colour(self, file, doc, "intensity")?.unwrap_or(Vec3::ONE),
                         cone_deg: cutoff,
                         falloff_start_deg: beam.min(cutoff),
+                        falloff: crate::scene::format::SpotFalloff::Linear,
                     },
                     &["to_world", "intensity", "cutoff_angle", "beam_width"],
                 )
