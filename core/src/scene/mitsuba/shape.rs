@@ -120,6 +120,25 @@ impl Importer {
         }
     }
 
+    /// Mitsuba's open `cylinder` (p0, p1, radius, flip_normals).
+    fn cylinder(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        p: &Props,
+    ) -> R<(ShapeDesc, &'static [&'static str])> {
+        Ok((
+            ShapeDesc::Cylinder {
+                p0: p.vector(self, file, doc, "p0")?.unwrap_or(Vec3::ZERO),
+                p1: p.vector(self, file, doc, "p1")?.unwrap_or(Vec3::Z),
+                radius: p.float(self, file, doc, "radius")?.unwrap_or(1.0),
+                segments: 256,
+                flip_normals: p.bool(self, file, doc, "flip_normals")?.unwrap_or(false),
+            },
+            &["p0", "p1", "radius", "flip_normals", "to_world"],
+        ))
+    }
+
     /// A shape plugin's geometry, and the properties it reads.
     fn shape_desc(
         &mut self,
@@ -188,16 +207,7 @@ impl Importer {
                     &["center", "radius", "to_world"],
                 )
             }
-            "cylinder" => (
-                ShapeDesc::Cylinder {
-                    p0: p.vector(self, file, doc, "p0")?.unwrap_or(Vec3::ZERO),
-                    p1: p.vector(self, file, doc, "p1")?.unwrap_or(Vec3::Z),
-                    radius: p.float(self, file, doc, "radius")?.unwrap_or(1.0),
-                    segments: 256,
-                    flip_normals: p.bool(self, file, doc, "flip_normals")?.unwrap_or(false),
-                },
-                &["p0", "p1", "radius", "flip_normals", "to_world"],
-            ),
+            "cylinder" => self.cylinder(file, doc, p)?,
             "disk" => (
                 ShapeDesc::Disk {
                     center: Vec3::ZERO,

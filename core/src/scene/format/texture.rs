@@ -1,0 +1,83 @@
+//! A texture of the scene file: an image file or Mitsuba's checkerboard, and how it is read.
+
+use super::one3;
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// `{"texture": "wood.png", "scale": [r, g, b]}`: an image file relative to the scene's folder
+/// (PNG/JPEG as sRGB, EXR/HDR linear), looked up at the surface's texture coordinates; or
+/// `{"checkerboard": [colour0, colour1]}`, Mitsuba's procedural checkerboard (colour0 where
+/// u mod 1 and v mod 1 are on the same side of ½).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TextureRef {
+    /// The image file; empty for a checkerboard.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub texture: String,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub checkerboard: Option<[Vec3; 2]>,
+    /// Texel lookup: `"bilinear"` (the default) or `"nearest"`.
+    #[serde(default, skip_serializing_if = "TexFilter::is_bilinear")]
+    pub filter: TexFilter,
+    /// Outside [0, 1]²: `"repeat"` (the default), `"mirror"` or `"clamp"`.
+    #[serde(default, skip_serializing_if = "TexWrap::is_repeat")]
+    pub wrap: TexWrap,
+    /// The file's stored values as they are, not sRGB-decoded (Mitsuba's `raw`).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub raw: bool,
+    #[serde(default = "one3")]
+    pub scale: Vec3,
+    /// When `texture` is a glTF file (`.gltf`/`.glb`): the index of the image it holds.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub image: Option<u32>,
+    /// An affine map of the texture coordinates before the lookup, as two rows
+    /// `[[a, b, c], [d, e, f]]`: u′ = a u + b v + c, v′ = d u + e v + f (photonfarm's v-up
+    /// convention; glTF's KHR_texture_transform is converted to it on import).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transform: Option<[[f32; 3]; 2]>,
+}
+
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum TexFilter {
+    #[default]
+    Bilinear,
+    Nearest,
+}
+
+impl TexFilter {
+    pub fn is_bilinear(&self) -> bool {
+        *self == TexFilter::Bilinear
+    }
+}
+
+#[derive(Clone, Copy, Debug, Default, Serialize, Deserialize, PartialEq, Eq, Hash)]
+#[serde(rename_all = "snake_case")]
+pub enum TexWrap {
+    #[default]
+    Repeat,
+    Mirror,
+    Clamp,
+}
+
+impl TexWrap {
+    pub fn is_repeat(&self) -> bool {
+        *self == TexWrap::Repeat
+    }
+}
+
+impl TextureRef {
+    /// A whole image file, unscaled and untransformed.
+    pub fn file(texture: impl Into<String>) -> TextureRef {
+        TextureRef {
+            texture: texture.into(),
+            checkerboard: None,
+            filter: TexFilter::Bilinear,
+            wrap: TexWrap::Repeat,
+            raw: false,
+            scale: Vec3::ONE,
+            image: None,
+            transform: None,
+        }
+    }
+}
