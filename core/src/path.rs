@@ -36,8 +36,11 @@ pub struct PathVertex<'a> {
     /// Area density of sampling the previous vertex from this one, in the reverse direction;
     /// set once the walk has scattered here (0 until then, and for delta lobes).
     pub pdf_rev: f32,
-    /// The scattering here was (or would be) a Dirac delta.
+    /// Every lobe of the material here is a Dirac delta (no connection or light sample).
     pub delta: bool,
+    /// The previous vertex scattered toward this one by a delta lobe (a mixed material's
+    /// mirror lobe included): what MIS needs, per sample.
+    pub delta_in: bool,
 }
 
 impl PathVertex<'_> {
@@ -139,6 +142,7 @@ pub fn walk<'a>(
             sh,
             beta,
             bounces,
+            delta_in,
             pdf_fwd: if delta_in {
                 0.0
             } else {

@@ -110,6 +110,7 @@ fn weights(
         pdf_fwd: 0.0,
         pdf_rev: 0.0,
         delta: false,
+        delta_in: false,
     };
 
     // Camera states at z_k … z_0.
@@ -127,7 +128,6 @@ fn weights(
         cam_st[j] = st;
         prev = Prev::Scattered {
             sh: z(j).sh.clone().unwrap(),
-            delta: false,
         };
     }
     if !vcm::arrive(&mut st, &prev, &v0, TransportMode::Radiance, &f) {
@@ -152,7 +152,7 @@ fn weights(
         }
         light_st[j] = st;
         light_sh[j] = Some(sh.clone());
-        prev = Prev::Scattered { sh, delta: false };
+        prev = Prev::Scattered { sh };
     }
 
     let cam_sh = |j: usize| z(j).sh.as_ref().unwrap();

@@ -59,6 +59,9 @@ fn material(m: &Material) -> Value {
         }) => {
             json!({"plastic": {"diffuse": rgb(*diffuse), "specular": rgb(*specular), "ior": ior, "alpha": alpha}})
         }
+        Material::SmoothPlastic(p) => {
+            json!({"smooth_plastic": {"diffuse": rgb(p.diffuse), "specular": rgb(p.specular), "ior": p.eta, "nonlinear": p.nonlinear}})
+        }
         Material::Phong(Phong { kd, ks, exponent }) => {
             json!({"phong": {"kd": rgb(*kd), "ks": rgb(*ks), "exponent": exponent}})
         }

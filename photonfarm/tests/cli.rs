@@ -268,6 +268,7 @@ fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
         "twosided",
         "cylinder",
         "spot",
+        "plastic",
     ] {
         let render = |extra: &[&str], out: &str| {
             let o = bin()

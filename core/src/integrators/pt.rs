@@ -108,8 +108,8 @@ pub fn li(
         roulette: true,
         roulette_from: rr_depth,
     };
-    // The previous vertex: its position and whether it scattered by a delta lobe.
-    let mut prev: Option<(Vec3, bool)> = None;
+    // The previous vertex's position.
+    let mut prev: Option<Vec3> = None;
     walk(
         scene,
         ray,
@@ -145,7 +145,7 @@ pub fn li(
                 let le = emitted(scene, &v.hit, v.wo);
                 if le != Rgb::ZERO {
                     let w = match prev {
-                        Some((p, false)) => {
+                        Some(p) if !v.delta_in => {
                             // The BSDF's solid-angle density, back from the walk's area density.
                             let d = v.hit.sp.p - p;
                             let d2 = d.length_squared();
@@ -168,7 +168,7 @@ pub fn li(
                     let u = (rng.f32(), rng.f32(), rng.vec2());
                     l += v.beta * light_sample_mis(scene, sh, u, stats).0;
                 }
-                prev = Some((sh.sp.p, v.delta));
+                prev = Some(sh.sp.p);
                 Step::Scatter
             }
         },

@@ -27,6 +27,7 @@ mod mirror;
 mod pbr;
 mod phong;
 mod plastic;
+mod smooth_plastic;
 pub mod subsurface;
 mod thin_dielectric;
 
@@ -39,6 +40,7 @@ pub use mirror::Mirror;
 pub use pbr::Pbr;
 pub use phong::Phong;
 pub use plastic::Plastic;
+pub use smooth_plastic::{internal_diffuse_reflectance, SmoothPlastic};
 pub use subsurface::Subsurface;
 pub use thin_dielectric::ThinDielectric;
 
@@ -107,6 +109,11 @@ pub trait Bsdf {
     fn is_delta(&self) -> bool {
         false
     }
+    /// True if some lobe is a Dirac delta: with `!is_delta()`, a mixed material, whose delta
+    /// samples the photon-map integrators follow as perfect specular bounces.
+    fn has_delta_lobe(&self) -> bool {
+        self.is_delta()
+    }
     /// True if the material transmits (it has no "back side").
     fn is_transmissive(&self) -> bool {
         false
@@ -121,6 +128,8 @@ pub enum Material {
     ThinDielectric(ThinDielectric),
     Conductor(Conductor),
     Plastic(Plastic),
+    /// Mitsuba's smooth `plastic`.
+    SmoothPlastic(SmoothPlastic),
     Phong(Phong),
     /// glTF's metallic-roughness material.
     Pbr(Pbr),
@@ -137,6 +146,7 @@ macro_rules! dispatch {
             Material::ThinDielectric($m) => $e,
             Material::Conductor($m) => $e,
             Material::Plastic($m) => $e,
+            Material::SmoothPlastic($m) => $e,
             Material::Phong($m) => $e,
             Material::Pbr($m) => $e,
             Material::Subsurface($m) => $e,
@@ -175,6 +185,13 @@ impl Material {
     }
     pub fn is_delta(&self) -> bool {
         dispatch!(self, m => m.is_delta())
+    }
+    pub fn has_delta_lobe(&self) -> bool {
+        dispatch!(self, m => m.has_delta_lobe())
+    }
+    /// Both delta and non-delta lobes (see `Bsdf::has_delta_lobe`).
+    pub fn is_mixed(&self) -> bool {
+        self.has_delta_lobe() && !self.is_delta()
     }
     pub fn is_transmissive(&self) -> bool {
         dispatch!(self, m => m.is_transmissive())

@@ -105,7 +105,7 @@ impl Projection {
         let mut prim_count = vec![0usize; n];
         for prim in &scene.bvh.prims {
             let o = prim.object as usize;
-            if !scene.material(prim.object).is_delta() {
+            if !scene.material(prim.object).has_delta_lobe() {
                 continue;
             }
             prim_count[o] += 1;

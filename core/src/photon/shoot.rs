@@ -99,6 +99,7 @@ fn trace_path(
         roulette_from: 0,
     };
     let mut specular_chain = true;
+    let mut after_mixed = false;
     walk(
         scene,
         e.ray,
@@ -118,6 +119,10 @@ fn trace_path(
             if depth > max_segments {
                 return Step::Stop;
             }
+            // Leaving a mixed material, the chain stays specular only through its delta lobe.
+            if std::mem::take(&mut after_mixed) {
+                specular_chain &= v.delta_in;
+            }
             if !v.delta {
                 let store = match kind {
                     MapKind::Global => true,
@@ -132,10 +137,14 @@ fn trace_path(
                         depth,
                     });
                 }
-                if kind == MapKind::Caustic {
+                if sh.material.is_mixed() {
+                    after_mixed = true;
+                } else {
+                    specular_chain = false;
+                }
+                if kind == MapKind::Caustic && !specular_chain {
                     return Step::Stop;
                 }
-                specular_chain = false;
             }
             if depth == max_segments {
                 return Step::Stop;

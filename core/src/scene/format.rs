@@ -408,6 +408,17 @@ pub enum MaterialDesc {
         ior: f32,
         roughness: f32,
     },
+    /// Mitsuba's `plastic`: a diffuse base under a smooth coat, with the light the coat
+    /// returns to the base (`materials/smooth_plastic.rs`); `nonlinear` as Mitsuba's.
+    SmoothPlastic {
+        diffuse: Albedo,
+        #[serde(default = "one3")]
+        specular: Vec3,
+        #[serde(default = "default_plastic_ior")]
+        ior: f32,
+        #[serde(default)]
+        nonlinear: bool,
+    },
     Phong {
         kd: Vec3,
         ks: Vec3,

@@ -312,6 +312,12 @@ impl Scene {
             Material::Diffuse(d) => Cow::Owned(Material::Diffuse(crate::materials::Diffuse {
                 albedo: d.albedo * tint,
             })),
+            Material::SmoothPlastic(p) => {
+                Cow::Owned(Material::SmoothPlastic(crate::materials::SmoothPlastic {
+                    diffuse: p.diffuse * tint,
+                    ..p.clone()
+                }))
+            }
             Material::Plastic(p) => Cow::Owned(Material::Plastic(crate::materials::Plastic {
                 diffuse: p.diffuse * tint,
                 ..p.clone()
@@ -461,6 +467,13 @@ fn material_files<'a>(prefix: &str, m: &'a format::MaterialDesc, out: &mut Vec<(
             albedo: Albedo::Texture(t),
         } => out.push((
             format!("{prefix}.diffuse.albedo.texture"),
+            t.texture.as_str(),
+        )),
+        MaterialDesc::SmoothPlastic {
+            diffuse: Albedo::Texture(t),
+            ..
+        } => out.push((
+            format!("{prefix}.smooth_plastic.diffuse.texture"),
             t.texture.as_str(),
         )),
         MaterialDesc::Plastic {

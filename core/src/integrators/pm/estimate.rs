@@ -187,6 +187,8 @@ pub fn li(
 ) -> Rgb {
     let mut l = Rgb::ZERO;
     let cfg = Walk::without_roulette(TransportMode::Radiance, u32::MAX);
+    // After a mixed material, only its delta lobe's samples go on (the rest was estimated).
+    let mut delta_only = false;
     walk(
         scene,
         ray,
@@ -197,17 +199,24 @@ pub fn li(
         None,
         |ev, rng| match ev {
             Event::Escaped {
-                ray, beta, bounces, ..
+                ray,
+                beta,
+                bounces,
+                delta,
+                ..
             } => {
                 stats.bounce_rays += (bounces > 0) as u64;
                 // Only the eye and specular bounces come before: the environment in full.
-                if terms.direct {
+                if terms.direct && (delta || !delta_only) {
                     l += beta * (scene.background + scene.escaped(ray.d).0);
                 }
                 Step::Stop
             }
             Event::Vertex(v) => {
                 stats.bounce_rays += (v.bounces > 0) as u64;
+                if std::mem::take(&mut delta_only) && !v.delta_in {
+                    return Step::Stop;
+                }
                 if terms.direct {
                     l += v.beta * emitted(scene, &v.hit, v.wo);
                 }
@@ -223,37 +232,18 @@ pub fn li(
                 if let (Some(ss), Material::Subsurface(m)) =
                     (estimates.subsurface(sh), &*sh.material)
                 {
-                    // The BSSRDF's diffusion term (all light entering nearby), and the
-                    // boundary's reflection (a mirror, or one sample of a rough lobe),
-                    // traced on.
-                    if terms.direct {
-                        l += v.beta * ss;
-                        if m.single == Single::Lights {
-                            l += v.beta * single_scattering(scene, sh, m, rng, stats);
-                        }
-                    }
-                    let u = if m.alpha > 0.0 {
-                        glam::Vec2::new(rng.f32(), rng.f32())
-                    } else {
-                        glam::Vec2::ZERO
-                    };
-                    let reflection = m.sample_reflection(sh.wo_local, u);
-                    if let (Some((wl, weight)), true) = (reflection, v.bounces + 1 < max_depth) {
-                        let wi = sh.frame.to_world(wl);
-                        let rest = max_depth - v.bounces - 1;
-                        l += v.beta
-                            * weight
-                            * li(
-                                scene,
-                                estimates,
-                                sh.sp.spawn_ray(wi),
-                                rest,
-                                terms,
-                                rng,
-                                memo,
-                                stats,
-                            );
-                    }
+                    let sub = Subsurface { ss, m };
+                    let rest = max_depth - v.bounces;
+                    sub.add(
+                        &mut l,
+                        v.beta,
+                        (scene, estimates, sh),
+                        rest,
+                        terms,
+                        rng,
+                        memo,
+                        stats,
+                    );
                     return Step::Stop;
                 }
                 if terms.direct {
@@ -265,9 +255,57 @@ pub fn li(
                 if terms.indirect {
                     l += v.beta * estimates.indirect(scene, sh, v.bounces, rng, stats);
                 }
-                Step::Stop
+                // A mixed material's mirror lobe, traced on like a perfect specular bounce.
+                delta_only = sh.material.is_mixed();
+                if delta_only {
+                    Step::Scatter
+                } else {
+                    Step::Stop
+                }
             }
         },
     );
     l
+}
+
+/// A camera hit on a translucent object with its point cloud's estimate `ss`.
+struct Subsurface<'m> {
+    ss: Rgb,
+    m: &'m crate::materials::Subsurface,
+}
+
+impl Subsurface<'_> {
+    /// Adds to `l`, times `beta`: the BSSRDF's diffusion term (all light entering nearby),
+    /// and the boundary's reflection (a mirror, or one sample of a rough lobe), traced on with
+    /// `rest` scattering events left.
+    #[allow(clippy::too_many_arguments)]
+    fn add(
+        &self,
+        l: &mut Rgb,
+        beta: Rgb,
+        (scene, estimates, sh): (&Scene, &dyn SurfaceEstimates, &crate::shading::Shading),
+        rest: u32,
+        terms: Terms,
+        rng: &mut Rng,
+        memo: &mut CausticMemo,
+        stats: &mut TileStats,
+    ) {
+        let m = self.m;
+        if terms.direct {
+            *l += beta * self.ss;
+            if m.single == Single::Lights {
+                *l += beta * single_scattering(scene, sh, m, rng, stats);
+            }
+        }
+        let u = if m.alpha > 0.0 {
+            glam::Vec2::new(rng.f32(), rng.f32())
+        } else {
+            glam::Vec2::ZERO
+        };
+        if let (Some((wl, weight)), true) = (m.sample_reflection(sh.wo_local, u), rest > 1) {
+            let wi = sh.frame.to_world(wl);
+            let ray = sh.sp.spawn_ray(wi);
+            *l += beta * weight * li(scene, estimates, ray, rest - 1, terms, rng, memo, stats);
+        }
+    }
 }

@@ -149,9 +149,14 @@ pub fn li(
     walk(scene, ray, Rgb::ONE, 0.0, &cfg, rng, None, |ev, rng| {
         let v = match ev {
             Event::Escaped {
-                ray, beta, bounces, ..
+                ray,
+                beta,
+                bounces,
+                delta,
+                ..
             } => {
                 stats.bounce_rays += (bounces > 0) as u64;
+                let specular_path = specular_path && (bounces == 0 || delta);
                 // The background is no light: only camera paths find it.
                 l += beta * scene.background * keep(Strategies::EMISSION);
                 let (le, _) = scene.escaped(ray.d);
@@ -161,7 +166,7 @@ pub fn li(
                     } else if !mode.connects() {
                         0.0
                     } else {
-                        weight_escape(scene, &prev, ray.d.normalize(), &state, f)
+                        weight_escape(scene, &prev, ray.d.normalize(), &state, f, delta)
                     };
                     l += beta * le * (w * keep(Strategies::EMISSION));
                 }
@@ -170,6 +175,9 @@ pub fn li(
             Event::Vertex(v) => v,
         };
         stats.bounce_rays += (v.bounces > 0) as u64;
+        if v.bounces > 0 {
+            specular_path &= v.delta_in;
+        }
         if !arrive(&mut state, &prev, v, TransportMode::Radiance, f) {
             return Step::Stop;
         }
@@ -205,11 +213,7 @@ pub fn li(
                     * merge(scene, data, grid, sh, &state, v.bounces, max_depth, stats);
             }
         }
-        specular_path &= v.delta;
-        prev = Prev::Scattered {
-            sh: sh.clone(),
-            delta: v.delta,
-        };
+        prev = Prev::Scattered { sh: sh.clone() };
         Step::Scatter
     });
     l

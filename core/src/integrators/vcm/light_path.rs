@@ -103,14 +103,10 @@ impl LightVertex {
 /// The previous vertex of a walk, for the MIS update at the next one.
 pub enum Prev<'a> {
     /// The path's start: the eye or the light's point; `infinite` for a directional light.
-    Start {
-        p: Vec3,
-        infinite: bool,
-    },
-    Scattered {
-        sh: Shading<'a>,
-        delta: bool,
-    },
+    Start { p: Vec3, infinite: bool },
+    /// Whether it scattered by a delta lobe is the next vertex's `delta_in` (or the escaped
+    /// ray's `delta`): a mixed material picks per sample.
+    Scattered { sh: Shading<'a> },
 }
 
 /// Updates `mis` for arriving at `v` from `prev`; false if the density of the step there
@@ -137,27 +133,29 @@ pub fn arrive(
         mis.arrive((!infinite).then_some(d2), cos_in);
         return cos_in > 0.0;
     }
-    if !leave(mis, prev, dir, mode, f) {
+    if !leave(mis, prev, dir, mode, f, v.delta_in) {
         return false;
     }
     mis.arrive(Some(d2), cos_in);
     cos_in > 0.0
 }
 
-/// The scattering half of `arrive`: updates `mis` for leaving `prev` in direction `dir`
-/// (nothing at the path's start); false if the density of that direction is zero.
+/// The scattering half of `arrive`: updates `mis` for leaving `prev` in direction `dir`,
+/// by a delta lobe if `delta` (nothing at the path's start); false if the density of that
+/// direction is zero.
 pub(super) fn leave(
     mis: &mut SubpathMis,
     prev: &Prev,
     dir: Vec3,
     mode: TransportMode,
     f: &MisFactors,
+    delta: bool,
 ) -> bool {
-    let Prev::Scattered { sh, delta } = prev else {
+    let Prev::Scattered { sh } = prev else {
         return true;
     };
     let cos_out = sh.sp.ng.dot(dir).abs();
-    if *delta {
+    if delta {
         mis.scatter_delta(cos_out);
     } else {
         let wi = sh.frame.to_local(dir);
@@ -258,10 +256,7 @@ fn trace_light(
                     }
                 }
             }
-            prev = Prev::Scattered {
-                sh: sh.clone(),
-                delta: v.delta,
-            };
+            prev = Prev::Scattered { sh: sh.clone() };
             if v.bounces + 1 >= max_depth {
                 Step::Stop
             } else {

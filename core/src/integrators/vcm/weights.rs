@@ -144,13 +144,21 @@ pub fn emission(light: &Light, pmf: f32, p: &SurfacePoint, w: Vec3) -> Emission 
 
 /// A camera path (state `cam` at its last vertex, `prev`) escapes in direction `w` to the
 /// environment: the weight of that strategy against light sampling, connections and merges
-/// of the same path. No arrival update: an infinite light's point has no distance or cosine.
-pub fn weight_escape(scene: &Scene, prev: &Prev, w: Vec3, cam: &SubpathMis, f: &MisFactors) -> f32 {
+/// of the same path (`delta`: `prev` scattered by a delta lobe). No arrival update: an
+/// infinite light's point has no distance or cosine.
+pub fn weight_escape(
+    scene: &Scene,
+    prev: &Prev,
+    w: Vec3,
+    cam: &SubpathMis,
+    f: &MisFactors,
+    delta: bool,
+) -> f32 {
     let Some(k) = scene.environment else {
         return 0.0;
     };
     let mut cam = *cam;
-    if !leave(&mut cam, prev, w, TransportMode::Radiance, f) {
+    if !leave(&mut cam, prev, w, TransportMode::Radiance, f, delta) {
         return 0.0;
     }
     let light = &scene.lights[k as usize];

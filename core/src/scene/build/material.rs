@@ -208,6 +208,15 @@ pub(super) fn material(
             loader,
             &mut maps,
         )?,
+        MaterialDesc::SmoothPlastic {
+            diffuse: albedo, ..
+        } => base_map(
+            ctx,
+            &format!("{field}.smooth_plastic.diffuse"),
+            albedo,
+            loader,
+            &mut maps,
+        )?,
         MaterialDesc::Pbr(p) => return pbr(ctx, field, p, loader),
         MaterialDesc::Cutout(c) => {
             let f = format!("{field}.cutout");
@@ -325,6 +334,23 @@ fn pbr(
     ))
 }
 
+/// Mitsuba's smooth plastic, its coat's internal diffuse reflectance computed once.
+fn smooth_plastic(
+    ctx: &Ctx,
+    field: &str,
+    (diffuse, specular, ior, nonlinear): (Vec3, Vec3, f32, bool),
+) -> Result<Material, SceneError> {
+    let f = format!("{field}.smooth_plastic");
+    let eta = ctx.positive(&format!("{f}.ior"), ior, "ior")?;
+    Ok(Material::SmoothPlastic(SmoothPlastic {
+        diffuse: ctx.reflectance(&format!("{f}.diffuse"), diffuse)?,
+        specular: ctx.reflectance(&format!("{f}.specular"), specular)?,
+        eta,
+        nonlinear,
+        fdr_int: crate::materials::internal_diffuse_reflectance(eta),
+    }))
+}
+
 /// `x` if it is in [0, 1] (`f` names the field in errors).
 fn unit_interval(ctx: &Ctx, f: String, x: f32) -> Result<f32, SceneError> {
     if !(0.0..=1.0).contains(&x) {
@@ -353,6 +379,10 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             albedo: Albedo::Texture(_),
         }
         | MaterialDesc::Plastic {
+            diffuse: Albedo::Texture(_),
+            ..
+        }
+        | MaterialDesc::SmoothPlastic {
             diffuse: Albedo::Texture(_),
             ..
         }
@@ -398,39 +428,13 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             ior: ctx.positive(&format!("{field}.plastic.ior"), *ior, "ior")?,
             alpha: alpha("plastic.roughness", *roughness)?,
         }),
-        MaterialDesc::Subsurface {
+        MaterialDesc::SmoothPlastic {
+            diffuse: Albedo::Colour(diffuse),
+            specular,
             ior,
-            roughness,
-            sigma_a,
-            sigma_s,
-            g,
-            medium,
-            scale,
-            profile,
-            single_scattering,
-        } => {
-            let f = format!("{field}.subsurface");
-            let ior = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
-            let rough = alpha("subsurface.roughness", *roughness)?;
-            let rough = if *roughness == 0.0 { 0.0 } else { rough };
-            let (sa, ss, g) = subsurface_medium(ctx, &f, medium, *sigma_a, *sigma_s, *g, *scale)?;
-            let ssp = ss * (1.0 - g);
-            if (sa + ssp).min_element() <= 0.0 || !(sa + ssp).is_finite() {
-                return Err(ctx.err(
-                    &f,
-                    "the medium must scatter or absorb in every channel (σa + σs′ > 0)",
-                ));
-            }
-            Material::Subsurface(Box::new(crate::materials::Subsurface::new(
-                ior,
-                rough,
-                sa,
-                ss,
-                g,
-                *profile,
-                *single_scattering,
-            )))
-        }
+            nonlinear,
+        } => smooth_plastic(ctx, field, (*diffuse, *specular, *ior, *nonlinear))?,
+        MaterialDesc::Subsurface { .. } => subsurface(ctx, field, m)?,
         MaterialDesc::Phong { kd, ks, exponent } => phong(ctx, field, *kd, *ks, *exponent)?,
     })
 }
@@ -526,4 +530,38 @@ fn phong(
         ));
     }
     Ok(Material::Phong(Phong { kd, ks, exponent }))
+}
+
+/// The translucent material: its boundary, its medium (given or measured) and its profile.
+fn subsurface(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneError> {
+    let MaterialDesc::Subsurface {
+        ior,
+        roughness,
+        sigma_a,
+        sigma_s,
+        g,
+        medium,
+        scale,
+        profile,
+        single_scattering,
+    } = m
+    else {
+        unreachable!("called for subsurface materials")
+    };
+    let alpha = |name: &str, r: f32| ggx_alpha(ctx, format!("{field}.{name}"), r);
+    let f = format!("{field}.subsurface");
+    let ior = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
+    let rough = alpha("subsurface.roughness", *roughness)?;
+    let rough = if *roughness == 0.0 { 0.0 } else { rough };
+    let (sa, ss, g) = subsurface_medium(ctx, &f, medium, *sigma_a, *sigma_s, *g, *scale)?;
+    let ssp = ss * (1.0 - g);
+    if (sa + ssp).min_element() <= 0.0 || !(sa + ssp).is_finite() {
+        return Err(ctx.err(
+            &f,
+            "the medium must scatter or absorb in every channel (σa + σs′ > 0)",
+        ));
+    }
+    Ok(Material::Subsurface(Box::new(
+        crate::materials::Subsurface::new(ior, rough, sa, ss, g, *profile, *single_scattering),
+    )))
 }

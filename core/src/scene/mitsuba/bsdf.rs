@@ -58,14 +58,27 @@ impl Importer {
                 )
             }
             "conductor" | "roughconductor" => self.conductor(file, doc, node, &p, &kind)?,
-            "plastic" | "roughplastic" => {
+            "plastic" => {
                 let int = ior(&p, self, "int_ior", 1.49)?;
                 let ext = ior(&p, self, "ext_ior", 1.000277)?;
-                let alpha = if kind == "roughplastic" {
-                    self.alpha(file, doc, node, &p, &kind)?
-                } else {
-                    0.0
+                let diffuse = match p.get("diffuse_reflectance") {
+                    Some(Value::Texture(t)) => crate::scene::format::Albedo::Texture((**t).clone()),
+                    _ => colour(&p, self, "diffuse_reflectance", 0.5)?.into(),
                 };
+                (
+                    MaterialDesc::SmoothPlastic {
+                        diffuse,
+                        specular: colour(&p, self, "specular_reflectance", 1.0)?,
+                        ior: int / ext,
+                        nonlinear: p.bool(self, file, doc, "nonlinear")?.unwrap_or(false),
+                    },
+                    &["int_ior", "ext_ior", "diffuse_reflectance", "specular_reflectance", "nonlinear"],
+                )
+            }
+            "roughplastic" => {
+                let int = ior(&p, self, "int_ior", 1.49)?;
+                let ext = ior(&p, self, "ext_ior", 1.000277)?;
+                let alpha = self.alpha(file, doc, node, &p, &kind)?;
                 self.warn(file, doc, node, "photonfarm's plastic (a diffuse base under a GGX coat, no scattering inside the coat) stands in for Mitsuba's; expect small differences in the coat's colour");
                 (
                     MaterialDesc::Plastic {
