@@ -34,6 +34,10 @@ pub struct Camera {
     focus_distance: f32,
     /// How samples make pixels (the box by default).
     pub filter: crate::filter::PixelFilter,
+    /// Orthographic: half the view's height in scene units (rays parallel to the view axis
+    /// from the image plane through the eye); None for the perspective camera. Its direction
+    /// is a delta, so nothing connects to it: only camera-path integrators render with it.
+    ortho_half_height: Option<f32>,
 }
 
 /// A connection from a scene point to the lens, for light tracing.
@@ -76,7 +80,19 @@ impl Camera {
             lens_radius: 0.0,
             focus_distance: 1.0,
             filter: crate::filter::PixelFilter::Box,
+            ortho_half_height: None,
         }
+    }
+
+    /// The same camera made orthographic, the view `height` scene units high (callers check
+    /// it is positive and that there is no lens).
+    pub fn with_orthographic(mut self, height: Option<f32>) -> Camera {
+        self.ortho_half_height = height.map(|h| 0.5 * h);
+        self
+    }
+
+    pub fn is_orthographic(&self) -> bool {
+        self.ortho_half_height.is_some()
     }
 
     /// The same camera with a pixel filter (None: the box).
@@ -123,6 +139,9 @@ impl Camera {
 
     /// The edge of a pixel's footprint at `p`, on a plane facing the camera.
     pub fn pixel_footprint(&self, p: Vec3) -> f32 {
+        if let Some(h) = self.ortho_half_height {
+            return 2.0 * h / self.height as f32;
+        }
         let depth = (p - self.eye).dot(self.forward).abs();
         depth * 2.0 * self.tan_half_fov / self.height as f32
     }
@@ -138,6 +157,13 @@ impl Camera {
         let aspect = self.aspect();
         let sx = (2.0 * (x as f32 + u.x) / self.width as f32 - 1.0) * aspect * self.tan_half_fov;
         let sy = (1.0 - 2.0 * (y as f32 + u.y) / self.height as f32) * self.tan_half_fov;
+        if let Some(h) = self.ortho_half_height {
+            let s = h / self.tan_half_fov;
+            return Ray::new(
+                self.eye + (self.right * sx + self.up * sy) * s,
+                self.forward,
+            );
+        }
         let through = self.forward + self.right * sx + self.up * sy;
         if !self.has_lens() {
             return Ray::new(self.eye, through.normalize());

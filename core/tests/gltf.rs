@@ -172,9 +172,9 @@ fn bad_gltf_is_refused_with_the_file_and_the_reason() {
             "orthographic",
             Box::new(|v| {
                 v["cameras"][0] = serde_json::json!({"type": "orthographic",
-                    "orthographic": {"xmag": 1, "ymag": 1, "znear": 0.1, "zfar": 10}})
+                    "orthographic": {"xmag": 1, "ymag": -1, "znear": 0.1, "zfar": 10}})
             }),
-            "orthographic",
+            "xmag and ymag must be > 0",
         ),
         (
             "texture-not-an-image",
@@ -194,6 +194,17 @@ fn bad_gltf_is_refused_with_the_file_and_the_reason() {
         assert!(e.contains(want), "{name}: {e}");
         assert!(!e.contains('\n'), "{name}: more than one line: {e}");
     }
+    // A valid orthographic camera: its view is 2 ymag high, xmag / ymag wide per unit height.
+    let path = edited("orthographic-ok", |v| {
+        v["cameras"][0] = serde_json::json!({"type": "orthographic",
+            "orthographic": {"xmag": 1.5, "ymag": 0.75, "znear": 0.1, "zfar": 10}})
+    });
+    let c = photonfarm_core::scene::load_file(&path)
+        .unwrap()
+        .desc
+        .camera;
+    assert_eq!(c.ortho_height, Some(1.5));
+    assert_eq!((c.width, c.height), (640, 320));
     // Not glTF at all.
     let d = temp("garbage");
     std::fs::write(d.join("junk.glb"), b"glTF\x02\0\0\0garbage").unwrap();

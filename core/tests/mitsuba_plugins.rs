@@ -256,3 +256,19 @@ fn smooth_plastic() {
         );
     }
 }
+
+/// An `orthographic` sensor sized by its to_world's scale, on a non-square film, under pt and
+/// pm (the integrators that connect light paths to the camera refuse it, with a message).
+#[test]
+fn orthographic_sensor() {
+    assert_passes("orthographic", 256, None);
+    assert_passes("orthographic", 256, Some("pm"));
+    let path = data().join("orthographic.xml");
+    let mut d = load_file(&path).unwrap().desc;
+    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::named("bpt").unwrap();
+    let s = build(&d, "orthographic", &DirAssets(data())).unwrap();
+    let e = RenderSettings::from_desc(&d.render, &s, "orthographic")
+        .err()
+        .unwrap();
+    assert!(e.message.contains("orthographic"), "{e}");
+}

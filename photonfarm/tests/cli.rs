@@ -269,6 +269,7 @@ fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
         "cylinder",
         "spot",
         "plastic",
+        "orthographic",
     ] {
         let render = |extra: &[&str], out: &str| {
             let o = bin()

@@ -57,6 +57,7 @@ static AO: Registration = Registration {
     summary: "ambient occlusion (a test's toy integrator)",
     iterates: true,
     light_path_per_sample: false,
+    connects_to_camera: false,
     parse: registry::parse_params::<AoDesc>,
     defaults: registry::default_params::<AoDesc>,
     resolve: |params, _scene| {

@@ -51,6 +51,7 @@ pub static REGISTRATION: Registration = Registration {
     summary: "light tracing: light paths connected to the camera",
     iterates: true,
     light_path_per_sample: false,
+    connects_to_camera: true,
     parse: registry::parse_params::<LtDesc>,
     defaults: registry::default_params::<LtDesc>,
     resolve: |_, _| Ok(Arc::new(LtSettings {})),

@@ -157,6 +157,12 @@ impl RenderSettings {
                 ),
             )
         })?;
+        if reg.connects_to_camera && scene.camera.is_orthographic() {
+            return Err(err(
+                "render.integrator",
+                format!("{name} connects light paths to the camera, which an orthographic camera's single direction per point rules out; use pt, pm or ppm"),
+            ));
+        }
         let integrator = (reg.resolve)(r.integrator.params(), scene).map_err(|e| {
             let field = if e.field.is_empty() {
                 format!("render.integrator.{name}")

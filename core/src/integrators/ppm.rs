@@ -129,6 +129,7 @@ pub static REGISTRATION: Registration = Registration {
     summary: "progressive photon mapping: a fresh map per iteration, a shrinking radius",
     iterates: true,
     light_path_per_sample: false,
+    connects_to_camera: false,
     parse: registry::parse_params::<PpmDesc>,
     defaults: registry::default_params::<PpmDesc>,
     resolve: |params, scene| {

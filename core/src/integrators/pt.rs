@@ -40,6 +40,7 @@ pub static REGISTRATION: Registration = Registration {
     summary: "unbiased path tracing with next-event estimation and MIS",
     iterates: false,
     light_path_per_sample: false,
+    connects_to_camera: false,
     parse: registry::parse_params::<PtDesc>,
     defaults: registry::default_params::<PtDesc>,
     resolve: |_, _| Ok(Arc::new(PtSettings {})),

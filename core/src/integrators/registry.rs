@@ -65,6 +65,9 @@ pub struct Registration {
     /// against all of them, so that its cost grows with the square of its spp: chosen on the
     /// command line, such an integrator renders 1 spp per iteration unless told otherwise.
     pub light_path_per_sample: bool,
+    /// Whether light paths connect to the camera (its importance `We`, `sample_wi`): such an
+    /// integrator cannot render through a camera whose direction is a delta (orthographic).
+    pub connects_to_camera: bool,
     /// Reads the scene file's parameters (typed, so errors keep line, column and field) into
     /// canonical JSON, defaults filled in: use [`parse_params`]`::<YourDesc>`.
     pub parse: fn(&mut dyn erased_serde::Deserializer) -> Result<Value, erased_serde::Error>,

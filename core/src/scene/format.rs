@@ -43,6 +43,11 @@ pub struct CameraDesc {
     /// distance to `target`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub focus_distance: Option<f32>,
+    /// An orthographic camera whose view is this many scene units high (the width follows
+    /// the aspect ratio); `fov_deg` is then unused. Rendered by the camera-path integrators
+    /// (pt, pm, ppm).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ortho_height: Option<f32>,
     /// The pixel reconstruction filter: the box (the default: each pixel its own samples),
     /// or Mitsuba's Gaussian or tent (`filter.rs`).
     #[serde(default, skip_serializing_if = "FilterDesc::is_box")]

@@ -156,6 +156,7 @@ pub static REGISTRATION: Registration = Registration {
     summary: "two-pass photon mapping with final gathering (the default)",
     iterates: false,
     light_path_per_sample: false,
+    connects_to_camera: false,
     parse: registry::parse_params::<PmDesc>,
     defaults: registry::default_params::<PmDesc>,
     resolve: |params, scene| {

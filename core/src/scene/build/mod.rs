@@ -373,8 +373,26 @@ fn camera(ctx: &Ctx, c: &CameraDesc) -> Result<(Camera, DVec3), SceneError> {
         c.height,
     )
     .with_lens(c.aperture_radius, focus_distance)
-    .with_filter(filter_kind(ctx, &c.filter)?);
+    .with_filter(filter_kind(ctx, &c.filter)?)
+    .with_orthographic(ortho_height(ctx, c)?);
     Ok((camera, origin))
+}
+
+/// The orthographic view's height, checked (> 0, no thin lens).
+fn ortho_height(ctx: &Ctx, c: &CameraDesc) -> Result<Option<f32>, SceneError> {
+    let Some(h) = c.ortho_height else {
+        return Ok(None);
+    };
+    if !(h.is_finite() && h > 0.0) {
+        return Err(ctx.err("camera.ortho_height", format!("must be > 0 (got {h})")));
+    }
+    if c.aperture_radius > 0.0 {
+        return Err(ctx.err(
+            "camera.aperture_radius",
+            "an orthographic camera has no lens",
+        ));
+    }
+    Ok(Some(h))
 }
 
 /// The camera's pixel filter, its size checked (None: the box).

@@ -209,11 +209,19 @@ impl Importer<'_> {
             ));
             return Ok(());
         }
-        let gltf::camera::Projection::Perspective(p) = cam.projection() else {
-            return Err(format!(
-                "{label}: camera {} is orthographic; only perspective cameras are supported",
-                cam.index()
-            ));
+        // glTF's orthographic camera: xmag and ymag are half the view's width and height.
+        let (yfov, aspect, ortho_height) = match cam.projection() {
+            gltf::camera::Projection::Perspective(p) => (p.yfov(), p.aspect_ratio(), None),
+            gltf::camera::Projection::Orthographic(o) => {
+                let (x, y) = (o.xmag(), o.ymag());
+                if !(x.is_finite() && y.is_finite() && x > 0.0 && y > 0.0) {
+                    return Err(format!(
+                        "{label}: orthographic camera {}: xmag and ymag must be > 0",
+                        cam.index()
+                    ));
+                }
+                (1.0, Some(x / y), Some(2.0 * y))
+            }
         };
         let eye = world.transform_point3(Vec3::ZERO);
         let forward = world.transform_vector3(-Vec3::Z).normalize_or_zero();
@@ -222,7 +230,7 @@ impl Importer<'_> {
             return Err(format!("{label}: the camera's transform is singular"));
         }
         let width = 640u32;
-        let height = match p.aspect_ratio() {
+        let height = match aspect {
             Some(a) if a.is_finite() && a > 0.0 => ((width as f32 / a).round() as u32).max(1),
             _ => 480,
         };
@@ -230,12 +238,13 @@ impl Importer<'_> {
             eye,
             target: eye + forward,
             up,
-            fov_deg: p.yfov().to_degrees(),
+            fov_deg: yfov.to_degrees(),
             width,
             height,
             aperture_radius: 0.0,
             focus_distance: None,
             filter: Default::default(),
+            ortho_height,
         });
         Ok(())
     }

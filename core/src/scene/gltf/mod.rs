@@ -172,6 +172,7 @@ pub fn import(file: &str, label: &str, assets: &dyn AssetSource) -> Result<Impor
         desc: SceneDesc {
             camera: CameraDesc {
                 filter: Default::default(),
+                ortho_height: None,
                 eye: Vec3::ZERO,
                 target: -Vec3::Z,
                 up: Vec3::Y,

@@ -69,6 +69,7 @@ pub fn import_str(
         desc: SceneDesc {
             camera: CameraDesc {
                 filter: Default::default(),
+                ortho_height: None,
                 eye: Vec3::ZERO,
                 target: -Vec3::Z,
                 up: Vec3::Y,

@@ -5,12 +5,12 @@ use super::*;
 impl Importer {
     pub(super) fn sensor(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<()> {
         let kind = self.need(file, doc, node, "type")?;
-        if !matches!(kind.as_str(), "perspective" | "thinlens") {
+        if !matches!(kind.as_str(), "perspective" | "thinlens" | "orthographic") {
             return Err(self.err(
                 file,
                 doc,
                 node,
-                format!("sensor `{kind}` is not supported (perspective, thinlens)"),
+                format!("sensor `{kind}` is not supported (perspective, thinlens, orthographic)"),
             ));
         }
         if self.have_sensor {
@@ -28,6 +28,9 @@ impl Importer {
         let forward = m.transform_vector3(Vec3::Z).normalize_or_zero();
         let up = m.transform_vector3(Vec3::Y).normalize_or_zero();
         let left = m.transform_vector3(Vec3::X);
+        // The orthographic view spans x ∈ [−1, 1] and y ∈ [−1/aspect, 1/aspect] of the
+        // sensor's space, scaled by its to_world.
+        let (sx, sy) = (left.length(), m.transform_vector3(Vec3::Y).length());
         if forward == Vec3::ZERO || up == Vec3::ZERO {
             return Err(self.err(file, doc, node, "the sensor's to_world is singular"));
         }
@@ -58,6 +61,17 @@ impl Importer {
         c.height = height;
         c.filter = filter;
         self.desc.render.spp = spp;
+        if kind == "orthographic" {
+            if (sx - sy).abs() > 1e-4 * sx.max(sy) {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    "an orthographic to_world that scales x and y differently is not supported",
+                ));
+            }
+            self.desc.camera.ortho_height = Some(2.0 * sy / aspect);
+        }
         if kind == "thinlens" {
             let r = p.float(self, file, doc, "aperture_radius")?.unwrap_or(0.0);
             let f = p.float(self, file, doc, "focus_distance")?.unwrap_or(0.0);
