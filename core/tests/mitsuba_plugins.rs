@@ -272,3 +272,10 @@ fn orthographic_sensor() {
         .unwrap();
     assert!(e.message.contains("orthographic"), "{e}");
 }
+
+/// `serialized` meshes: the second shape of a two-mesh file (its offset table read), in double
+/// precision with its own normals and texture coordinates under a bitmap, and the first.
+#[test]
+fn serialized_meshes() {
+    assert_passes("serialized", 256, None);
+}

@@ -270,6 +270,7 @@ fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
         "spot",
         "plastic",
         "orthographic",
+        "serialized",
     ] {
         let render = |extra: &[&str], out: &str| {
             let o = bin()

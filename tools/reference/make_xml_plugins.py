@@ -6,7 +6,10 @@ files themselves are written by hand, as users write them):
   `vn`, no `vt`): Mitsuba computes smooth vertex normals for it;
 - `meshes/coloured.ply`: a 9 × 9 height field with float `r g b` per vertex, for the
   `mesh_attribute` texture;
-- `mask.png`: a black-and-white opacity mask (an ellipse with two holes) for `mask`.
+- `mask.png`: a black-and-white opacity mask (an ellipse with two holes) for `mask`;
+- `meshes/two.serialized`: Mitsuba's serialized format (version 4, zlib-compressed) holding
+  two meshes: a triangle (shape 0) and a 32 × 16 torus with normals and texture coordinates in
+  double precision (shape 1), with the offset table that `shape_index` reads.
 
     python3 tools/reference/make_xml_plugins.py core/tests/data/xml-plugins
 """
@@ -69,4 +72,38 @@ chunk = lambda k, d: struct.pack(">I", len(d)) + k + d + struct.pack(">I", zlib.
 png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", W, W, 8, 0, 0, 0, 0))
        + chunk(b"IDAT", zlib.compress(b"".join(rows), 9)) + chunk(b"IEND", b""))
 open(os.path.join(out, "mask.png"), "wb").write(png)
-print(f"wrote {out}/meshes/sphere.obj, meshes/coloured.ply, mask.png")
+
+def serialized_mesh(name, positions, normals, uvs, triangles, double):
+    """One mesh of Mitsuba's serialized format: header, then the zlib-compressed body."""
+    flags = (0x0001 if normals else 0) | (0x0002 if uvs else 0) | (0x2000 if double else 0x1000)
+    f = "d" if double else "f"
+    body = struct.pack("<I", flags) + name.encode() + b"\0"
+    body += struct.pack("<QQ", len(positions), len(triangles))
+    for arr in (positions, normals, uvs):
+        for v in arr or []:
+            body += struct.pack("<" + f * len(v), *v)
+    for t in triangles:
+        body += struct.pack("<3I", *t)
+    return struct.pack("<HH", 0x041C, 4) + zlib.compress(body, 9)
+
+
+tri = serialized_mesh("tri", [(0, 0, 0), (1, 0, 0), (0, 1, 0)], None, None, [(0, 1, 2)], False)
+nu, nv, R, r = 32, 16, 0.35, 0.14
+pos, nor, uv, faces = [], [], [], []
+for j in range(nv + 1):
+    for i in range(nu + 1):
+        a, b = 2 * math.pi * i / nu, 2 * math.pi * j / nv
+        n = (math.cos(a) * math.cos(b), math.sin(b), math.sin(a) * math.cos(b))
+        c = (R * math.cos(a), 0.0, R * math.sin(a))
+        pos.append(tuple(c[k] + r * n[k] for k in range(3)))
+        nor.append(n)
+        uv.append((i / nu, j / nv))
+for j in range(nv):
+    for i in range(nu):
+        k = j * (nu + 1) + i
+        faces += [(k, k + nu + 1, k + 1), (k + 1, k + nu + 1, k + nu + 2)]
+torus = serialized_mesh("torus", pos, nor, uv, faces, True)
+data = tri + torus
+data += struct.pack("<QQ", 0, len(tri)) + struct.pack("<I", 2)
+open(os.path.join(out, "meshes", "two.serialized"), "wb").write(data)
+print(f"wrote {out}/meshes/sphere.obj, meshes/coloured.ply, mask.png, meshes/two.serialized")

@@ -662,6 +662,9 @@ pub enum ShapeDesc {
         /// `mesh_attribute` texture `vertex_color`).
         #[serde(default, skip_serializing_if = "std::ops::Not::not")]
         vertex_colours: bool,
+        /// Which mesh of a Mitsuba `.serialized` file (0, the first, by default).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        shape_index: Option<u32>,
     },
     /// A mesh of a glTF 2.0 file (`.gltf` or `.glb`, relative to the scene file's folder), in
     /// the mesh's own space: all its primitives, or only `primitive`.

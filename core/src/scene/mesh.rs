@@ -33,12 +33,28 @@ pub(crate) fn load_mesh(
     ctx: &Ctx,
     field: &str,
     file: &str,
-    (smooth, vertex_colours): (bool, bool),
+    (smooth, vertex_colours, shape_index): (bool, bool, Option<u32>),
     assets: &dyn AssetSource,
 ) -> Result<Vec<Tri>, SceneError> {
     let bytes = assets
         .read(file)
         .map_err(|e| ctx.err(format!("{field}.file"), e))?;
+    let serialized = file.to_ascii_lowercase().ends_with(".serialized");
+    if shape_index.is_some() && !serialized {
+        return Err(ctx.err(
+            format!("{field}.shape_index"),
+            format!("{file}: shape_index picks a mesh of a .serialized file"),
+        ));
+    }
+    if serialized {
+        return serialized_mesh(
+            ctx,
+            field,
+            file,
+            &bytes,
+            (smooth, vertex_colours, shape_index),
+        );
+    }
     if file.to_ascii_lowercase().ends_with(".ply") {
         let m = super::ply::parse(&bytes).map_err(|e| {
             ctx.err(
@@ -107,6 +123,38 @@ pub(crate) fn load_mesh(
         })
         .collect();
     triangles(ctx, field, file, smooth, &meshes, true)
+}
+
+/// Mesh `shape_index` (0 by default) of a Mitsuba `.serialized` file.
+fn serialized_mesh(
+    ctx: &Ctx,
+    field: &str,
+    file: &str,
+    bytes: &[u8],
+    (smooth, vertex_colours, shape_index): (bool, bool, Option<u32>),
+) -> Result<Vec<Tri>, SceneError> {
+    if vertex_colours {
+        return Err(ctx.err(
+            format!("{field}.vertex_colours"),
+            format!("{file}: vertex colours are read from PLY meshes only"),
+        ));
+    }
+    let m = super::serialized::parse(bytes, shape_index.unwrap_or(0))
+        .map_err(|e| ctx.err(format!("{field}.file"), format!("{file}: {e}")))?;
+    // Mitsuba's (u, v) is photonfarm's (u, 1 − v) (its v runs down the image).
+    let uvs: Vec<f32> = m
+        .uvs
+        .chunks_exact(2)
+        .flat_map(|t| [t[0], 1.0 - t[1]])
+        .collect();
+    let arrays = (
+        &m.positions[..],
+        &m.normals[..],
+        &uvs[..],
+        &[][..],
+        &m.indices[..],
+    );
+    triangles(ctx, field, file, smooth && !m.face_normals, &[arrays], true)
 }
 
 /// Vertex normals as Mitsuba computes them for a mesh that has none (Thürmer and Wüthrich

@@ -8,6 +8,7 @@ pub mod gltf;
 mod mesh;
 pub mod mitsuba;
 pub mod ply;
+pub mod serialized;
 
 pub use build::build;
 use build::transform;

@@ -142,9 +142,11 @@ pub(super) fn shape_prims(
             file: mf,
             smooth,
             vertex_colours,
+            shape_index,
         } => {
             let f = format!("{sf}.mesh");
-            tris = load_mesh(ctx, &f, mf, (*smooth, *vertex_colours), gltf.assets())?;
+            let options = (*smooth, *vertex_colours, *shape_index);
+            tris = load_mesh(ctx, &f, mf, options, gltf.assets())?;
         }
         ShapeDesc::Gltf {
             file,

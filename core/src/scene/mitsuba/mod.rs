@@ -5,10 +5,10 @@
 //! The subset (docs/scene-format.md has the table): `scene`, `default` and `$name`
 //! substitution (in `type` too), `include`, `path` search folders, `transform` (`translate`, `rotate`, `scale`, `matrix`, `lookat`,
 //! composed in order), `ref`/`id`; spectra (`spectrum.rs`); textures `bitmap`, `checkerboard`,
-//! `rawconstant`, `mesh_attribute`; shapes `obj`, `ply`, `rectangle`, `cube`, `sphere`, `disk`,
+//! `rawconstant`, `mesh_attribute`; shapes `obj`, `ply`, `serialized`, `rectangle`, `cube`, `sphere`, `disk`,
 //! `cylinder`; BSDFs `diffuse`, `dielectric`, `thindielectric`, `conductor`, `roughconductor`,
 //! `plastic`, `roughplastic`, `twosided` (one or two sides), `mask`; emitters `area`, `point`, `spot`, `directional`, `constant`, `envmap`; sensors
-//! `perspective` and `thinlens` with `hdrfilm` (its `rfilter`: box, gaussian, tent) and a sampler's `sample_count`; an integrator's
+//! `perspective`, `thinlens` and `orthographic` with `hdrfilm` (its `rfilter`: box, gaussian, tent) and a sampler's `sample_count`; an integrator's
 //! type (mapped to photonfarm's counterpart) and `max_depth`, `moment`/`aov` unwrapped. Anything else is an error naming the element and its line; where a safe
 //! substitute exists (a Mitchell pixel filter, a Beckmann distribution) the
 //! import goes on with a warning that says what was substituted.

@@ -56,7 +56,7 @@ impl Importer {
                     albedo: crate::scene::format::Albedo::Texture(_)
                 })
             );
-            if textured && !matches!(kind.as_str(), "obj" | "ply" | "rectangle") {
+            if textured && !matches!(kind.as_str(), "obj" | "ply" | "serialized" | "rectangle") {
                 self.warn(file, doc, node, "this shape's texture coordinates differ from Mitsuba's (photonfarm matches them on obj and rectangle); the texture lands elsewhere");
             }
         }
@@ -149,7 +149,7 @@ impl Importer {
         p: &Props,
     ) -> R<(ShapeDesc, &'static [&'static str])> {
         Ok(match kind {
-            "obj" | "ply" => {
+            "obj" | "ply" | "serialized" => {
                 let f = p
                     .string("filename")
                     .ok_or_else(|| self.err(file, doc, node, "needs a `filename` string"))?;
@@ -169,8 +169,14 @@ impl Importer {
                         file: f,
                         smooth: !face_normals,
                         vertex_colours: false,
+                        shape_index: match kind {
+                            "serialized" => p
+                                .int(self, file, doc, "shape_index")?
+                                .map(|i| i.clamp(0, u32::MAX as i64) as u32),
+                            _ => None,
+                        },
                     },
-                    &["filename", "face_normals", "flip_normals", "to_world"],
+                    &["filename", "face_normals", "flip_normals", "to_world", "shape_index"],
                 )
             }
             "rectangle" => (
@@ -217,21 +223,13 @@ impl Importer {
                 },
                 &["to_world", "flip_normals"],
             ),
-            "serialized" => {
-                return Err(self.err(
-                    file,
-                    doc,
-                    node,
-                    "serialized meshes are not supported: convert the mesh to PLY or OBJ",
-                ))
-            }
             other => {
                 return Err(self.err(
                     file,
                     doc,
                     node,
                     format!(
-                    "shape `{other}` is not supported (obj, ply, rectangle, cube, sphere, disk, cylinder)"
+                    "shape `{other}` is not supported (obj, ply, serialized, rectangle, cube, sphere, disk, cylinder)"
                 ),
                 ))
             }
