@@ -51,7 +51,7 @@ impl FilterKind {
 /// One axis of a separable filter: its piecewise-constant sampling density and the running
 /// integral of f, both over [−r, r] in `BINS` intervals.
 #[derive(Debug)]
-struct Table {
+pub struct Table {
     kind: FilterKind,
     radius: f32,
     /// cdf[k]: the density's mass below −r + k·h (cdf[0] = 0, cdf[BINS] = 1).
@@ -146,31 +146,22 @@ impl Table {
 pub enum PixelFilter {
     #[default]
     Box,
-    Separable(Arc<Table2>),
-}
-
-/// The same table for both axes.
-#[derive(Debug)]
-pub struct Table2(Table);
-
-impl PartialEq for PixelFilter {
-    fn eq(&self, o: &PixelFilter) -> bool {
-        self.kind() == o.kind()
-    }
+    /// One table for both axes.
+    Separable(Arc<Table>),
 }
 
 impl PixelFilter {
     pub fn new(kind: Option<FilterKind>) -> PixelFilter {
         match kind {
             None => PixelFilter::Box,
-            Some(k) => PixelFilter::Separable(Arc::new(Table2(Table::new(k)))),
+            Some(k) => PixelFilter::Separable(Arc::new(Table::new(k))),
         }
     }
 
     pub fn kind(&self) -> Option<FilterKind> {
         match self {
             PixelFilter::Box => None,
-            PixelFilter::Separable(t) => Some(t.0.kind),
+            PixelFilter::Separable(t) => Some(t.kind),
         }
     }
 
@@ -180,7 +171,6 @@ impl PixelFilter {
         match self {
             PixelFilter::Box => (u, 1.0),
             PixelFilter::Separable(t) => {
-                let t = &t.0;
                 let (cx, cy) = (x as f32 + 0.5, y as f32 + 0.5);
                 let (ax, bx) = t.domain(cx, width);
                 let (ay, by) = t.domain(cy, height);
@@ -202,7 +192,6 @@ impl PixelFilter {
                 }
             }
             PixelFilter::Separable(t) => {
-                let t = &t.0;
                 let mut xs = [(0u32, 0f32); 16];
                 let mut nx = 0;
                 t.weights(q.x, width, |i, w| {

@@ -67,6 +67,9 @@ pub enum Event<'v, 'a> {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Step {
     Scatter,
+    /// Scatter, but go on only if the sample took a delta lobe: a mixed material whose other
+    /// lobes the visitor estimated itself (pm's and ppm's perfect specular bounces).
+    ScatterDelta,
     Stop,
 }
 
@@ -169,6 +172,9 @@ pub fn walk<'a>(
         else {
             return;
         };
+        if step == Step::ScatterDelta && !bs.delta {
+            return;
+        }
         let wi = sh.frame.to_world(bs.wi);
         // Reflection must leave on the side it came from (shading normals can disagree).
         let reflected = bs.wi.z * sh.wo_local.z > 0.0;

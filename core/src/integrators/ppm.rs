@@ -300,8 +300,6 @@ pub fn li(
         roulette: true,
         roulette_from: 0,
     };
-    // After a mixed material, only its delta lobe's samples go on (the rest was merged).
-    let mut delta_only = false;
     walk(
         scene,
         ray,
@@ -312,24 +310,15 @@ pub fn li(
         None,
         |ev, _| match ev {
             Event::Escaped {
-                ray,
-                beta,
-                bounces,
-                delta,
-                ..
+                ray, beta, bounces, ..
             } => {
                 stats.bounce_rays += (bounces > 0) as u64;
                 // Only the eye and specular bounces come before: the environment in full.
-                if delta || !delta_only {
-                    l += beta * (scene.background + scene.escaped(ray.d).0);
-                }
+                l += beta * (scene.background + scene.escaped(ray.d).0);
                 Step::Stop
             }
             Event::Vertex(v) => {
                 stats.bounce_rays += (v.bounces > 0) as u64;
-                if std::mem::take(&mut delta_only) && !v.delta_in {
-                    return Step::Stop;
-                }
                 // Every vertex so far followed only specular bounces: emission counts in full.
                 l += v.beta * emitted(scene, &v.hit, v.wo);
                 let Some(sh) = &v.sh else {
@@ -343,9 +332,8 @@ pub fn li(
                 }
                 l += v.beta * merge(data, sh, max_depth - v.bounces, stats);
                 // A mixed material's mirror lobe, traced on like a perfect specular bounce.
-                delta_only = sh.material.is_mixed();
-                if delta_only {
-                    Step::Scatter
+                if sh.material.is_mixed() {
+                    Step::ScatterDelta
                 } else {
                     Step::Stop
                 }

@@ -12,7 +12,7 @@
 //! (θi = θo on a mirror bounce). f is symmetric in wo and wi, so both transport modes share it.
 
 use super::fresnel::fresnel_dielectric;
-use super::{Bsdf, BsdfSample, TransportMode};
+use super::{sample_from, Bsdf, BsdfSample, TransportMode};
 use crate::math::{sample_cosine_hemisphere, INV_PI};
 use crate::Rgb;
 use glam::{Vec2, Vec3};
@@ -101,15 +101,7 @@ impl Bsdf for SmoothPlastic {
                 eta: 1.0,
             });
         }
-        let wi = sample_cosine_hemisphere(u);
-        let pdf = self.pdf(wo, wi, mode);
-        (pdf > 0.0).then(|| BsdfSample {
-            f: self.eval(wo, wi, mode),
-            wi,
-            pdf,
-            delta: false,
-            eta: 1.0,
-        })
+        sample_from(self, wo, sample_cosine_hemisphere(u), mode)
     }
     fn has_delta_lobe(&self) -> bool {
         true

@@ -98,8 +98,8 @@ fn trace_path(
         roulette: true,
         roulette_from: 0,
     };
-    let mut specular_chain = true;
-    let mut after_mixed = false;
+    // A caustic photon goes on only through delta lobes (below), so every vertex it reaches
+    // ends a specular chain from the light.
     walk(
         scene,
         e.ray,
@@ -119,14 +119,11 @@ fn trace_path(
             if depth > max_segments {
                 return Step::Stop;
             }
-            // Leaving a mixed material, the chain stays specular only through its delta lobe.
-            if std::mem::take(&mut after_mixed) {
-                specular_chain &= v.delta_in;
-            }
+            let mut step = Step::Scatter;
             if !v.delta {
                 let store = match kind {
                     MapKind::Global => true,
-                    MapKind::Caustic => specular_chain && v.bounces > 0,
+                    MapKind::Caustic => v.bounces > 0,
                 };
                 if store {
                     out.push(RawPhoton {
@@ -137,19 +134,18 @@ fn trace_path(
                         depth,
                     });
                 }
-                if sh.material.is_mixed() {
-                    after_mixed = true;
-                } else {
-                    specular_chain = false;
-                }
-                if kind == MapKind::Caustic && !specular_chain {
-                    return Step::Stop;
+                if kind == MapKind::Caustic {
+                    // A mixed material's mirror lobe carries the chain on; nothing else does.
+                    if !sh.material.is_mixed() {
+                        return Step::Stop;
+                    }
+                    step = Step::ScatterDelta;
                 }
             }
             if depth == max_segments {
                 return Step::Stop;
             }
-            Step::Scatter
+            step
         },
     );
 }

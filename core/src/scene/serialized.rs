@@ -3,7 +3,7 @@
 //! normals, 0x0002 texture coordinates, 0x0008 vertex colours, 0x0010 face normals, 0x1000
 //! single or 0x2000 double precision), in version 4 a NUL-terminated name, u64 vertex and u64
 //! triangle counts, the positions, normals, texture coordinates and colours, and the indices
-//! (u32, or u64 past 2³² vertices). A file of several meshes ends with their offsets (u64 in
+//! (u32; u64 only past 2³² vertices, beyond the size this reader accepts). A file of several meshes ends with their offsets (u64 in
 //! version 4, u32 in version 3) and a u32 count, which `shape_index` reads.
 
 use std::io::Read;
@@ -147,14 +147,15 @@ pub fn parse(bytes: &[u8], index: u32) -> Result<SerializedMesh, String> {
     if flags & 0x0008 != 0 {
         r.reals(3 * nv, double)?;
     }
-    let wide = nv as u64 > u32::MAX as u64;
+    // u32 indices: a mesh within MAX_BYTES has far fewer than 2³² vertices (the u64 ones
+    // of larger files cannot occur).
     let mut indices = Vec::with_capacity(3 * nt as usize);
     for _ in 0..3 * nt {
-        let i = if wide { r.u64()? } else { r.u32()? as u64 };
-        if i >= nv as u64 {
+        let i = r.u32()?;
+        if i as usize >= nv {
             return Err(format!("index {i} is past the mesh's {nv} vertices"));
         }
-        indices.push(i as u32);
+        indices.push(i);
     }
     Ok(SerializedMesh {
         positions,

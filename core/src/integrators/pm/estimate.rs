@@ -187,8 +187,6 @@ pub fn li(
 ) -> Rgb {
     let mut l = Rgb::ZERO;
     let cfg = Walk::without_roulette(TransportMode::Radiance, u32::MAX);
-    // After a mixed material, only its delta lobe's samples go on (the rest was estimated).
-    let mut delta_only = false;
     walk(
         scene,
         ray,
@@ -199,24 +197,17 @@ pub fn li(
         None,
         |ev, rng| match ev {
             Event::Escaped {
-                ray,
-                beta,
-                bounces,
-                delta,
-                ..
+                ray, beta, bounces, ..
             } => {
                 stats.bounce_rays += (bounces > 0) as u64;
                 // Only the eye and specular bounces come before: the environment in full.
-                if terms.direct && (delta || !delta_only) {
+                if terms.direct {
                     l += beta * (scene.background + scene.escaped(ray.d).0);
                 }
                 Step::Stop
             }
             Event::Vertex(v) => {
                 stats.bounce_rays += (v.bounces > 0) as u64;
-                if std::mem::take(&mut delta_only) && !v.delta_in {
-                    return Step::Stop;
-                }
                 if terms.direct {
                     l += v.beta * emitted(scene, &v.hit, v.wo);
                 }
@@ -256,9 +247,8 @@ pub fn li(
                     l += v.beta * estimates.indirect(scene, sh, v.bounces, rng, stats);
                 }
                 // A mixed material's mirror lobe, traced on like a perfect specular bounce.
-                delta_only = sh.material.is_mixed();
-                if delta_only {
-                    Step::Scatter
+                if sh.material.is_mixed() {
+                    Step::ScatterDelta
                 } else {
                     Step::Stop
                 }

@@ -130,8 +130,6 @@ pub fn gather_ray(
     };
     let mut l = Rgb::ZERO;
     let mut dist = f32::INFINITY;
-    // After a mixed material, only its delta lobe's samples go on (as in `estimate::li`).
-    let mut delta_only = false;
     walk(
         scene,
         sh.sp.spawn_ray(wi),
@@ -143,26 +141,21 @@ pub fn gather_ray(
         |ev, _| {
             stats.bounce_rays += 1;
             match ev {
-                Event::Escaped { beta, delta, .. } => {
-                    if delta || !delta_only {
-                        l += beta * scene.background;
-                    }
+                Event::Escaped { beta, .. } => {
+                    l += beta * scene.background;
                     Step::Stop
                 }
                 Event::Vertex(v) => {
                     if v.bounces == 0 {
                         dist = v.hit.sp.p.distance(sh.sp.p);
                     }
-                    if std::mem::take(&mut delta_only) && !v.delta_in {
-                        return Step::Stop;
-                    }
                     match &v.sh {
                         Some(sh2) if !v.delta => {
                             let limit = max_photon_depth.saturating_sub(v.bounces);
                             l += v.beta * gather_hit_radiance(maps, sh2, limit, stats);
-                            delta_only = sh2.material.is_mixed();
-                            if delta_only {
-                                Step::Scatter
+                            // A mixed material's mirror lobe, as in `estimate::li`.
+                            if sh2.material.is_mixed() {
+                                Step::ScatterDelta
                             } else {
                                 Step::Stop
                             }
