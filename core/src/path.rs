@@ -169,12 +169,10 @@ pub fn walk<'a>(
         let Some(bs) = sh
             .material
             .sample(sh.wo_local, rng.f32(), rng.vec2(), cfg.mode)
+            .filter(|bs| bs.delta || step != Step::ScatterDelta)
         else {
             return;
         };
-        if step == Step::ScatterDelta && !bs.delta {
-            return;
-        }
         let wi = sh.frame.to_world(bs.wi);
         // Reflection must leave on the side it came from (shading normals can disagree).
         let reflected = bs.wi.z * sh.wo_local.z > 0.0;
