@@ -64,7 +64,7 @@ pub fn analyze(
     };
     let facts = Facts {
         has_lights: !scene.light_distr.is_empty(),
-        has_specular: used(&|m| m.has_delta_lobe()),
+        has_specular: used(&|m| m.has_delta_lobe() || m.is_traced()),
         has_diffuse: used(&|m| m.has_diffuse_component()),
         lambertian: used(&|m| m.is_lambertian()),
         translucent: crate::photon::subsurface::translucent_objects(scene).len(),

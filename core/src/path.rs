@@ -179,7 +179,7 @@ pub fn walk<'a>(
         if reflected && (wi.dot(sh.sp.ng) > 0.0) != (wo.dot(sh.sp.ng) > 0.0) {
             return;
         }
-        let mut new_beta = beta * bs.weight();
+        let mut new_beta = beta * bs.weight() * sh.bump_shadowing_mode(wi, cfg.mode);
         if cfg.mode == TransportMode::Importance && sh.sp.ns != sh.sp.ng {
             new_beta *= sh.shading_normal_correction(wi);
         }

@@ -27,6 +27,25 @@ pub struct Shading<'a> {
     pub uv: glam::Vec2,
     /// Its vertex colour (1 where the mesh has none).
     pub colour: Rgb,
+    /// The bump-terminator shadowing's α² where a normal or bump map set the shading normal
+    /// (`bump_shadowing`), 0 elsewhere.
+    pub bump_alpha2: f32,
+}
+
+/// α² = tan²θd / 8 of Conty Estevez et al. 2019 ("A Microfacet-Based Shadowing Function to
+/// Solve the Bump Terminator Problem", Ray Tracing Gems ch. 12), θd between the geometric
+/// and the mapped normal, where `object`'s material maps its normals Mitsuba's way
+/// (`NormalMap::shadows`); 0 elsewhere.
+pub fn bump_alpha2(scene: &Scene, object: u32, ng: Vec3, ns: Vec3) -> f32 {
+    let m = scene.objects[object as usize].material as usize;
+    if !scene.material_maps[m].normal.is_some_and(|n| n.shadows()) {
+        return 0.0;
+    }
+    let cos_d = ng.dot(ns).abs().min(1.0);
+    if cos_d <= 0.0 {
+        return 1.0;
+    }
+    (0.125 * (1.0 - cos_d * cos_d) / (cos_d * cos_d)).clamp(0.0, 1.0)
 }
 
 impl<'a> Shading<'a> {
@@ -47,8 +66,12 @@ impl<'a> Shading<'a> {
             }
         }
         let mut sp = hit.sp;
-        if let Some(ns) = scene.mapped_normal(&hit) {
-            sp.ns = ns;
+        // A mapped normal the viewer is below shades black, as in pbrt. Mitsuba 3 mirrors it
+        // about the unperturbed normal instead, a rule that depends on the viewing side:
+        // the BSDF would stop being reciprocal, and light paths (lt, bpt, vcm, photons) would
+        // see another surface than camera paths.
+        if let Some(n) = scene.mapped_normal(&hit) {
+            sp.ns = n;
         }
         if back {
             sp.ng = -sp.ng;
@@ -56,6 +79,7 @@ impl<'a> Shading<'a> {
         }
         let frame = Frame::from_z(sp.ns);
         let wo_local = frame.to_local(wo);
+        let bump_alpha2 = bump_alpha2(scene, hit.object, sp.ng, sp.ns);
         Some(Shading {
             sp,
             frame,
@@ -65,7 +89,30 @@ impl<'a> Shading<'a> {
             object: hit.object,
             uv: hit.uv,
             colour: hit.colour,
+            bump_alpha2,
         })
+    }
+
+    /// The shadowing of light arriving from `w_light` on a surface whose mapped normal
+    /// tilts away from the geometric one: 2 / (1 + √(1 + α² tan²θi)), θi from the geometric
+    /// normal (Conty Estevez et al. 2019), as Mitsuba 3's `normalmap` and `bumpmap` weigh
+    /// the light side. 1 without a map. It multiplies f on the light's side in both transport
+    /// modes, so light and camera paths see one BSDF.
+    pub fn bump_shadowing(&self, w_light: Vec3) -> f32 {
+        if self.bump_alpha2 <= 0.0 {
+            return 1.0;
+        }
+        let cos_i = w_light.dot(self.sp.ng).abs().max(1e-6);
+        let tan2_i = (1.0 - cos_i * cos_i).max(0.0) / (cos_i * cos_i);
+        2.0 / (1.0 + (1.0 + self.bump_alpha2 * tan2_i).sqrt())
+    }
+
+    /// `bump_shadowing` of the light's side of the pair (`wo`, `wi`) in `mode`.
+    pub fn bump_shadowing_mode(&self, wi: Vec3, mode: TransportMode) -> f32 {
+        match mode {
+            TransportMode::Radiance => self.bump_shadowing(wi),
+            TransportMode::Importance => self.bump_shadowing(self.wo),
+        }
     }
 
     /// f(wo, wi) |cos θi| for a world-space wi, zero for reflectors when wi is below the geometric surface.
@@ -76,17 +123,23 @@ impl<'a> Shading<'a> {
     /// `f_cos` for light (`Radiance`) or importance (`Importance`: `wo` toward the light
     /// side, `wi` toward the camera) flowing through the hit.
     pub fn f_cos_mode(&self, wi: Vec3, mode: TransportMode) -> Rgb {
-        if !self.material.is_transmissive() && wi.dot(self.sp.ng) <= 0.0 {
+        if !self.arrives_on_shaded_side(wi) {
             return Rgb::ZERO;
         }
         let wi_l = self.frame.to_local(wi);
-        let f = self.material.eval(self.wo_local, wi_l, mode);
+        let f = self.material.eval(self.wo_local, wi_l, mode) * self.bump_shadowing_mode(wi, mode);
         if mode == TransportMode::Importance && self.sp.ns != self.sp.ng {
             // The adjoint BSDF with shading normals (Veach 1997, §5.3): importance scatters
             // with |wo·ns| |wi·ng| / |wo·ng| where radiance has |wi·ns|.
             return f * self.shading_normal_correction(wi) * wi_l.z.abs();
         }
         f * wi_l.z.abs()
+    }
+
+    /// Whether light arriving from `wi` (toward the light) can scatter toward `wo`: from
+    /// the side the geometric normal faces, or either side of a transmissive material.
+    pub fn arrives_on_shaded_side(&self, wi: Vec3) -> bool {
+        self.material.is_transmissive() || wi.dot(self.sp.ng) > 0.0
     }
 
     /// |wo·ns| |wi·ng| / (|wo·ng| |wi·ns|): what importance (light paths, photons) carries

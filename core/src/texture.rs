@@ -83,6 +83,24 @@ impl Texture {
         }
     }
 
+    /// ∂/∂u and ∂/∂v of the first component of `lookup`: the bilinear patch's slope
+    /// (Mitsuba's `eval_1_grad`), zero for nearest-neighbour lookups (piecewise constant).
+    pub fn gradient(&self, uv: Vec2) -> Vec2 {
+        if !uv.is_finite() || self.filter == TexFilter::Nearest {
+            return Vec2::ZERO;
+        }
+        let (w, h) = (self.width as f32, self.height as f32);
+        let (x, y) = (uv.x * w - 0.5, (1.0 - uv.y) * h - 0.5);
+        let (x0, y0) = (x.floor(), y.floor());
+        let (fx, fy) = (x - x0, y - y0);
+        let (i, j) = (x0 as i64, y0 as i64);
+        let t = |a, b| self.texel(i + a, j + b).x;
+        let d_dx = (1.0 - fy) * (t(1, 0) - t(0, 0)) + fy * (t(1, 1) - t(0, 1));
+        let d_dy = (1.0 - fx) * (t(0, 1) - t(0, 0)) + fx * (t(1, 1) - t(1, 0));
+        // x = u W − ½ and y = (1 − v) H − ½.
+        Vec2::new(d_dx * w, -d_dy * h)
+    }
+
     /// The largest component of any texel (a bound on every lookup).
     pub fn max(&self) -> f32 {
         self.texels
@@ -106,6 +124,15 @@ impl TexSlot {
     }
     pub fn lookup(&self, textures: &[Texture], uv: Vec2) -> Rgb {
         textures[self.texture as usize].lookup(self.uv(uv))
+    }
+    /// `Texture::gradient` with respect to the surface's (u, v): through the affine map's
+    /// transpose.
+    pub fn gradient(&self, textures: &[Texture], uv: Vec2) -> Vec2 {
+        let g = textures[self.texture as usize].gradient(self.uv(uv));
+        match self.transform {
+            None => g,
+            Some([a, b]) => Vec2::new(a[0] * g.x + b[0] * g.y, a[1] * g.x + b[1] * g.y),
+        }
     }
 }
 

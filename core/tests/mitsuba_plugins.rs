@@ -9,6 +9,7 @@
 
 use glam::DVec3;
 use photonfarm_core::integrators::{prepare, render_image, RenderSettings};
+use photonfarm_core::scene::format::IntegratorDesc;
 use photonfarm_core::scene::{build, load_file, DirAssets};
 use std::path::{Path, PathBuf};
 
@@ -60,7 +61,7 @@ fn ours(name: &str, spp: u32, integrator: Option<&str>) -> (Vec<DVec3>, Vec<Stri
     let mut d = l.desc;
     d.render.spp = spp;
     if let Some(i) = integrator {
-        d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::named(i).unwrap();
+        d.render.integrator = IntegratorDesc::named(i).unwrap();
     }
     let s = build(&d, name, &DirAssets(data())).unwrap_or_else(|e| panic!("{e}"));
     let settings = RenderSettings::from_desc(&d.render, &s, name).unwrap();
@@ -235,14 +236,28 @@ fn smooth_plastic() {
     // fireflies that a per-pixel z-test against a path tracer's variance counts as failures
     // at any sample count (99.05% at 256 and at 1024 spp), but no bias: the luminance of
     // each region (spheres, floor, sky) is the reference's within 0.5% (measured: ≤ 0.25%).
-    let (img, _) = ours("plastic", 512, Some("bpt"));
-    let (_, _, reference) = read(&data().join("plastic.ref.exr"));
-    for (name, x0, x1, y0, y1) in [
+    let regions = [
         ("red sphere", 8, 28, 30, 50),
         ("blue sphere", 38, 56, 30, 50),
         ("floor", 0, 64, 52, 64),
         ("sky", 0, 64, 0, 20),
-    ] {
+    ];
+    assert_regions_match("plastic", 512, "bpt", &regions, 5e-3);
+}
+
+/// The luminance of each region (name, x0, x1, y0, y1 of a 64-pixel-wide image) of
+/// `integrator`'s image within `tol` of the reference's: where a per-pixel test fails on
+/// fireflies that are no bias.
+fn assert_regions_match(
+    name: &str,
+    spp: u32,
+    integrator: &str,
+    regions: &[(&str, usize, usize, usize, usize)],
+    tol: f64,
+) {
+    let (img, _) = ours(name, spp, Some(integrator));
+    let (_, _, reference) = read(&data().join(format!("{name}.ref.exr")));
+    for &(region, x0, x1, y0, y1) in regions {
         let (mut a, mut b) = (0.0, 0.0);
         for y in y0..y1 {
             for x in x0..x1 {
@@ -251,8 +266,8 @@ fn smooth_plastic() {
             }
         }
         assert!(
-            (a / b - 1.0).abs() < 5e-3,
-            "bpt's {name}: luminance {a:.3} vs Mitsuba's {b:.3}"
+            (a / b - 1.0).abs() < tol,
+            "{integrator}'s {region} in {name}: luminance {a:.3} vs Mitsuba's {b:.3}"
         );
     }
 }
@@ -265,7 +280,7 @@ fn orthographic_sensor() {
     assert_passes("orthographic", 256, Some("pm"));
     let path = data().join("orthographic.xml");
     let mut d = load_file(&path).unwrap().desc;
-    d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::named("bpt").unwrap();
+    d.render.integrator = IntegratorDesc::named("bpt").unwrap();
     let s = build(&d, "orthographic", &DirAssets(data())).unwrap();
     let e = RenderSettings::from_desc(&d.render, &s, "orthographic")
         .err()
@@ -278,4 +293,45 @@ fn orthographic_sensor() {
 #[test]
 fn serialized_meshes() {
     assert_passes("serialized", 256, None);
+}
+
+/// `roughdielectric`: two rough glass spheres (one tinted, its index by name) and a frosted
+/// pane, lit through and reflected; under pt, pm (traced through the interface, the light
+/// it focuses from the caustic map) and bpt (its reverse densities across the interface).
+#[test]
+fn rough_dielectric() {
+    assert_passes("roughdielectric", 256, None);
+    // bpt: fireflies through the spheres' sharp lobes fail the per-pixel test (98.67% at
+    // 256 spp, 98.40% at 1024), never a region's luminance (measured: within 0.6% at 512).
+    let regions = [
+        ("left sphere", 8, 28, 20, 44),
+        ("right sphere", 36, 56, 20, 44),
+        ("pane", 24, 40, 30, 46),
+        ("floor", 0, 64, 50, 64),
+    ];
+    assert_regions_match("roughdielectric", 512, "bpt", &regions, 1.5e-2);
+    // pm traces through the interface (`Material::is_traced`); estimated there from photons
+    // it passed 93.5%.
+    assert_passes("roughdielectric", 256, Some("pm"));
+}
+
+/// `normalmap` (raw, over a rough conductor and a diffuse panel: Mitsuba's tangent frame
+/// (∂p/∂u, n × t, n); the bitangent's sign from the texture coordinates, glTF's rule, passes
+/// 87.6%) and `bumpmap` (an sRGB-decoded height map's bilinear slope on the floor), under
+/// pt and pm (photons and gathers on the perturbed normals) and bpt (the adjoint BSDF with
+/// shading normals on light paths).
+#[test]
+fn normal_and_bump_maps() {
+    assert_passes("normalmap", 256, None);
+    assert_passes("normalmap", 256, Some("pm"));
+    assert_passes("normalmap", 256, Some("bpt"));
+    // Mitsuba weighs the light side of a mapped normal by Conty Estevez et al.'s shadowing
+    // (`Shading::bump_shadowing`); the per-pixel test misses it at this tilt, the panels'
+    // luminance does not (measured at 1024 spp: left −0.6%, right +0.04%; without the
+    // shadowing +1.4% and +2.4%).
+    let regions = [
+        ("left panel", 8, 28, 18, 38),
+        ("right panel", 36, 56, 18, 38),
+    ];
+    assert_regions_match("normalmap", 512, "pt", &regions, 1e-2);
 }

@@ -366,6 +366,21 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
     assert!(e.message.contains("`voronoi` is not supported"), "{e}");
     let e = err(&scene("<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"bitmap\" name=\"reflectance\"><string name=\"filename\" value=\"a.png\"/><string name=\"wrap_mode\" value=\"wobble\"/></texture></bsdf></shape>"));
     assert!(e.message.contains("wrap_mode `wobble`"), "{e}");
+    // A normal map without its texture, a bump map with two, either without a nested BSDF.
+    let e = err(&scene(
+        "<shape type=\"sphere\"><bsdf type=\"normalmap\"><bsdf type=\"diffuse\"/></bsdf></shape>",
+    ));
+    assert!(e.message.contains("needs a `normalmap` texture"), "{e}");
+    let bitmap = "<texture type=\"bitmap\"><string name=\"filename\" value=\"h.png\"/></texture>";
+    let e = err(&scene(&format!("<shape type=\"sphere\"><bsdf type=\"bumpmap\">{bitmap}{bitmap}<bsdf type=\"diffuse\"/></bsdf></shape>")));
+    assert!(e.message.contains("exactly one texture"), "{e}");
+    let e = err(&scene(&format!(
+        "<shape type=\"sphere\"><bsdf type=\"bumpmap\">{bitmap}</bsdf></shape>"
+    )));
+    assert!(
+        e.message.contains("bumpmap needs exactly one nested BSDF"),
+        "{e}"
+    );
     // A parameter without a value, a reference to nothing, a bad number.
     let e = err(&scene(
         "<shape type=\"sphere\"><float name=\"radius\" value=\"$r\"/></shape>",

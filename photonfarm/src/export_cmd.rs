@@ -43,6 +43,9 @@ fn material(m: &Material) -> Value {
         Material::Dielectric(Dielectric { ior, tint }) => {
             json!({"dielectric": {"ior": ior, "tint": rgb(*tint)}})
         }
+        Material::RoughDielectric(m) => {
+            json!({"rough_dielectric": {"ior": m.ior, "alpha": m.alpha, "tint": rgb(m.transmit_tint), "reflect_tint": rgb(m.reflect_tint)}})
+        }
         Material::Conductor(Conductor { f0, alpha, eta_k }) => {
             let mut v = json!({"conductor": {"f0": rgb(*f0), "alpha": alpha}});
             if let Some((eta, k)) = eta_k {

@@ -248,30 +248,24 @@ fn mitsuba_xml_renders_locally_and_on_two_workers_identically() {
     std::fs::remove_dir_all(&dir).ok();
 }
 
-/// The plugin scenes (a mesh found through `<path>`, an image on an area light) render on two
-/// workers exactly as locally: the bundle carries the files the import resolved.
+/// Every plugin scene (a mesh found through `<path>`, an image on an area light, …) renders on
+/// two workers exactly as locally: the bundle carries the files the import resolved.
 #[test]
 fn mitsuba_plugin_scenes_render_on_two_workers_as_locally() {
     let dir = std::env::temp_dir().join(format!("pf-cli-xml-plugins-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     let data = Path::new(env!("CARGO_MANIFEST_DIR")).join("../core/tests/data/xml-plugins");
-    for name in [
-        "smooth",
-        "textured-light",
-        "vertex-colours",
-        "metals",
-        "mask",
-        "spectra",
-        "filter",
-        "textures",
-        "twosided",
-        "cylinder",
-        "spot",
-        "plastic",
-        "orthographic",
-        "serialized",
-    ] {
+    let mut names: Vec<String> = std::fs::read_dir(&data)
+        .unwrap()
+        .filter_map(|e| {
+            let name = e.unwrap().file_name().into_string().unwrap();
+            name.strip_suffix(".xml").map(str::to_string)
+        })
+        .collect();
+    names.sort();
+    assert!(names.len() >= 16, "plugin scenes: {names:?}");
+    for name in &names {
         let render = |extra: &[&str], out: &str| {
             let o = bin()
                 .arg("render")

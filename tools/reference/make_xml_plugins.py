@@ -7,6 +7,9 @@ files themselves are written by hand, as users write them):
 - `meshes/coloured.ply`: a 9 × 9 height field with float `r g b` per vertex, for the
   `mesh_attribute` texture;
 - `mask.png`: a black-and-white opacity mask (an ellipse with two holes) for `mask`;
+- `normals.png`: a tangent-space normal map (8-bit RGB, n = 2c − 1) of four pyramids, each
+  face tilted 25°, for `normalmap`; `height.png`: an 8-bit grey height map of smooth bumps
+  (½ + ½ sin 2πku sin 2πkv, k = 3) for `bumpmap`;
 - `meshes/two.serialized`: Mitsuba's serialized format (version 4, zlib-compressed) holding
   two meshes: a triangle (shape 0) and a 32 × 16 torus with normals and texture coordinates in
   double precision (shape 1), with the offset table that `shape_index` reads.
@@ -73,6 +76,30 @@ png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", W, W, 8, 0,
        + chunk(b"IDAT", zlib.compress(b"".join(rows), 9)) + chunk(b"IEND", b""))
 open(os.path.join(out, "mask.png"), "wb").write(png)
 
+
+def write_png(name, w, h, colour_type, pixel):
+    """An 8-bit PNG (colour type 0: grey, 2: RGB) from pixel(x, y) -> tuple of bytes."""
+    raw = b"".join(b"\0" + b"".join(bytes(pixel(x, y)) for x in range(w)) for y in range(h))
+    data = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", w, h, 8, colour_type, 0, 0, 0))
+            + chunk(b"IDAT", zlib.compress(raw, 9)) + chunk(b"IEND", b""))
+    open(os.path.join(out, name), "wb").write(data)
+
+
+def pyramid_normal(x, y):
+    """Four pyramids in a 2 × 2 grid: each face's normal tilted 25° toward its side."""
+    u, v = ((x + 0.5) / 64 * 2) % 1 - 0.5, ((y + 0.5) / 64 * 2) % 1 - 0.5
+    t = math.tan(math.radians(25))
+    nx, ny = (t if u > 0 else -t, 0.0) if abs(u) > abs(v) else (0.0, t if v < 0 else -t)
+    n = (nx, ny, 1.0)
+    l = math.sqrt(sum(c * c for c in n))
+    return tuple(round(255 * (c / l + 1) / 2) for c in n)
+
+
+write_png("normals.png", 64, 64, 2, pyramid_normal)
+k = 3
+write_png("height.png", 64, 64, 0, lambda x, y: (round(255 * (0.5 + 0.5 * math.sin(2 * math.pi * k * (x + 0.5) / 64)
+                                                                 * math.sin(2 * math.pi * k * (y + 0.5) / 64))),))
+
 def serialized_mesh(name, positions, normals, uvs, triangles, double):
     """One mesh of Mitsuba's serialized format: header, then the zlib-compressed body."""
     flags = (0x0001 if normals else 0) | (0x0002 if uvs else 0) | (0x2000 if double else 0x1000)
@@ -106,4 +133,4 @@ torus = serialized_mesh("torus", pos, nor, uv, faces, True)
 data = tri + torus
 data += struct.pack("<QQ", 0, len(tri)) + struct.pack("<I", 2)
 open(os.path.join(out, "meshes", "two.serialized"), "wb").write(data)
-print(f"wrote {out}/meshes/sphere.obj, meshes/coloured.ply, mask.png, meshes/two.serialized")
+print(f"wrote {out}/meshes/sphere.obj, meshes/coloured.ply, mask.png, normals.png, height.png, meshes/two.serialized")

@@ -32,7 +32,7 @@ use crate::photon::record::Photon;
 use crate::photon::shoot::{shoot_iteration, Emission, MapKind};
 use crate::rng::Rng;
 use crate::scene::Scene;
-use crate::shading::{emitted, Shading};
+use crate::shading::{direct_lighting, emitted, Shading};
 use crate::Rgb;
 use std::any::Any;
 use std::cell::RefCell;
@@ -274,11 +274,12 @@ fn merge(data: &PpmData, sh: &Shading, max_photon_depth: u32, stats: &mut TileSt
         let mut sum = Rgb::ZERO;
         for x in nb.iter() {
             let ph = &data.tree.photons[x.index as usize];
-            if ph.depth() > max_photon_depth || !crate::photon::compatible(ph, sh.sp.ng) {
+            if ph.depth() > max_photon_depth || !crate::photon::compatible_at(ph, sh) {
                 continue;
             }
             let wi = sh.frame.to_local(ph.wi());
-            sum += sh.material.eval(sh.wo_local, wi, TransportMode::Radiance) * ph.flux();
+            let f = sh.material.eval(sh.wo_local, wi, TransportMode::Radiance);
+            sum += f * sh.bump_shadowing(ph.wi()) * ph.flux();
         }
         sum / (PI * r * r)
     })
@@ -294,6 +295,8 @@ pub fn li(
     stats: &mut TileStats,
 ) -> Rgb {
     let mut l = Rgb::ZERO;
+    // As in pm's `li`: direct light at a traced material counted emission by MIS.
+    let mut after_traced = false;
     let cfg = Walk {
         mode: TransportMode::Radiance,
         max_vertices: max_depth.saturating_add(1),
@@ -308,19 +311,23 @@ pub fn li(
         &cfg,
         rng,
         None,
-        |ev, _| match ev {
+        |ev, rng| match ev {
             Event::Escaped {
                 ray, beta, bounces, ..
             } => {
                 stats.bounce_rays += (bounces > 0) as u64;
                 // Only the eye and specular bounces come before: the environment in full.
-                l += beta * (scene.background + scene.escaped(ray.d).0);
+                if !after_traced {
+                    l += beta * (scene.background + scene.escaped(ray.d).0);
+                }
                 Step::Stop
             }
             Event::Vertex(v) => {
                 stats.bounce_rays += (v.bounces > 0) as u64;
                 // Every vertex so far followed only specular bounces: emission counts in full.
-                l += v.beta * emitted(scene, &v.hit, v.wo);
+                if !after_traced {
+                    l += v.beta * emitted(scene, &v.hit, v.wo);
+                }
                 let Some(sh) = &v.sh else {
                     return Step::Stop;
                 };
@@ -328,6 +335,12 @@ pub fn li(
                     return Step::Stop;
                 }
                 if v.delta {
+                    after_traced = false;
+                    return Step::Scatter;
+                }
+                if sh.material.is_traced() {
+                    l += v.beta * direct_lighting(scene, sh, rng, stats);
+                    after_traced = true;
                     return Step::Scatter;
                 }
                 l += v.beta * merge(data, sh, max_depth - v.bounces, stats);

@@ -25,7 +25,7 @@ impl Ggx {
         let t = cos2 * a2 + (wm.x * wm.x + wm.y * wm.y);
         a2 / (PI * t * t)
     }
-    fn lambda(&self, w: Vec3) -> f32 {
+    pub fn lambda(&self, w: Vec3) -> f32 {
         let cos2 = w.z * w.z;
         if cos2 <= 0.0 {
             return 0.0;
@@ -33,14 +33,15 @@ impl Ggx {
         let tan2 = (1.0 - cos2).max(0.0) / cos2;
         ((1.0 + self.alpha * self.alpha * tan2).sqrt() - 1.0) * 0.5
     }
-    fn g1(&self, w: Vec3) -> f32 {
+    pub fn g1(&self, w: Vec3) -> f32 {
         1.0 / (1.0 + self.lambda(w))
     }
-    fn g(&self, wo: Vec3, wi: Vec3) -> f32 {
+    /// Height-correlated masking-shadowing (Heitz 2014), for either side of the surface.
+    pub fn g(&self, wo: Vec3, wi: Vec3) -> f32 {
         1.0 / (1.0 + self.lambda(wo) + self.lambda(wi))
     }
     /// Density of visible normals seen from w.
-    fn pdf_visible(&self, w: Vec3, wm: Vec3) -> f32 {
+    pub fn pdf_visible(&self, w: Vec3, wm: Vec3) -> f32 {
         if w.z <= 0.0 {
             return 0.0;
         }

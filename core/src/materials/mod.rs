@@ -3,7 +3,7 @@
 //!
 //! Conventions every material keeps:
 //! - `f` excludes the cosine term. Reflection-only materials expect `wo.z > 0` (the caller
-//!   orients the frame and enforces sidedness); the dielectric takes either side.
+//!   orients the frame and enforces sidedness); the dielectrics take either side.
 //! - `eval` and `pdf` cover the non-delta lobes only. A delta lobe has no density with
 //!   respect to solid angle, so both return 0 for every direction of a delta material.
 //! - `sample` of a delta lobe returns `delta: true` with `pdf` the discrete probability of
@@ -27,6 +27,7 @@ mod mirror;
 mod pbr;
 mod phong;
 mod plastic;
+mod rough_dielectric;
 mod smooth_plastic;
 pub mod subsurface;
 mod thin_dielectric;
@@ -40,6 +41,7 @@ pub use mirror::Mirror;
 pub use pbr::Pbr;
 pub use phong::Phong;
 pub use plastic::Plastic;
+pub use rough_dielectric::RoughDielectric;
 pub use smooth_plastic::{internal_diffuse_reflectance, SmoothPlastic};
 pub use subsurface::Subsurface;
 pub use thin_dielectric::ThinDielectric;
@@ -126,6 +128,8 @@ pub enum Material {
     Mirror(Mirror),
     Dielectric(Dielectric),
     ThinDielectric(ThinDielectric),
+    /// Mitsuba's `roughdielectric`: frosted glass.
+    RoughDielectric(RoughDielectric),
     Conductor(Conductor),
     Plastic(Plastic),
     /// Mitsuba's smooth `plastic`.
@@ -144,6 +148,7 @@ macro_rules! dispatch {
             Material::Mirror($m) => $e,
             Material::Dielectric($m) => $e,
             Material::ThinDielectric($m) => $e,
+            Material::RoughDielectric($m) => $e,
             Material::Conductor($m) => $e,
             Material::Plastic($m) => $e,
             Material::SmoothPlastic($m) => $e,
@@ -199,6 +204,15 @@ impl Material {
     /// Whether photons are stored and radiance estimates are made here.
     pub fn has_diffuse_component(&self) -> bool {
         !self.is_delta()
+    }
+    /// Whether the photon-map integrators (pm, ppm) trace this material's scattering on by
+    /// sampling it, as they do perfect specular bounces, instead of estimating radiance here
+    /// from photons (none are stored on it; light through it reaches the caustic map): every
+    /// delta material, and the rough dielectric, whose sharp lobes on both sides of the
+    /// interface a density estimate blurs (roughdielectric.xml under pm, 200k photons,
+    /// estimated there: 93.5% of pixel channels pass Mitsuba's test, regions off by 23%).
+    pub fn is_traced(&self) -> bool {
+        self.is_delta() || matches!(self, Material::RoughDielectric(_))
     }
 }
 

@@ -56,6 +56,18 @@ fn glossy() -> Vec<Material> {
             ks: Rgb::splat(0.6),
             exponent: 20.0,
         }),
+        Material::RoughDielectric(RoughDielectric {
+            ior: 1.5,
+            alpha: 0.3,
+            reflect_tint: Rgb::ONE,
+            transmit_tint: Rgb::new(0.9, 0.8, 0.7),
+        }),
+        Material::RoughDielectric(RoughDielectric {
+            ior: 1.33,
+            alpha: 0.08,
+            reflect_tint: Rgb::splat(0.8),
+            transmit_tint: Rgb::ONE,
+        }),
         Material::Subsurface(Box::new(Subsurface::new(
             1.3,
             0.2,
@@ -69,6 +81,26 @@ fn glossy() -> Vec<Material> {
 }
 
 const WOS: [Vec3; 2] = [Vec3::new(0.3, 0.1, 0.9), Vec3::new(0.8, 0.0, 0.2)];
+
+/// The outgoing directions a material is tested from: above the surface, and for a
+/// transmissive one from inside too (where total internal reflection sets in).
+fn wos(m: &Material) -> Vec<Vec3> {
+    let mut v: Vec<Vec3> = WOS.map(Vec3::normalize).to_vec();
+    if m.is_transmissive() {
+        v.extend(WOS.map(|w| (w * Vec3::new(1.0, 1.0, -1.0)).normalize()));
+        v.push(Vec3::new(0.75, 0.0, -0.66).normalize());
+    }
+    v
+}
+
+/// |cos θi| where the material can send light (both sides for a transmissive one).
+fn cos_out(m: &Material, wi: Vec3) -> f32 {
+    if m.is_transmissive() {
+        wi.z.abs()
+    } else {
+        wi.z.max(0.0)
+    }
+}
 const R: TransportMode = TransportMode::Radiance;
 
 /// Jittered-stratified quadrature over the sphere of `g(wi)`, in `reps` independent
@@ -103,10 +135,11 @@ fn quadrature(k: u32, reps: u32, seed: u64, g: impl Fn(Vec3) -> f64) -> (f64, f6
 #[test]
 fn pdf_and_eval_integrals_match_sampling() {
     for m in glossy() {
-        for wo in WOS.map(Vec3::normalize) {
+        for wo in wos(&m) {
             let (pdf_int, pdf_se) = quadrature(600, 4, 3, |wi| m.pdf(wo, wi, R) as f64);
-            let (alb, alb_se) =
-                quadrature(600, 4, 4, |wi| (m.eval(wo, wi, R).x * wi.z.max(0.0)) as f64);
+            let (alb, alb_se) = quadrature(600, 4, 4, |wi| {
+                (m.eval(wo, wi, R).x * cos_out(&m, wi)) as f64
+            });
             let n = 400_000;
             let mut rng = Rng::new(5, Domain::Test, 1, 0);
             let (mut ok, mut sum, mut sum2) = (0u32, 0.0f64, 0.0f64);
@@ -140,6 +173,13 @@ fn pdf_and_eval_integrals_match_sampling() {
                 (alb - mean).abs() <= tol,
                 "{m:?} wo {wo}: ∫f cos {alb} vs sampled {mean} (tol {tol})"
             );
+            // Flux is conserved; radiance refracted out of a denser medium is not.
+            let (alb, alb_se) = match m.is_transmissive() {
+                true => quadrature(600, 4, 4, |wi| {
+                    (m.eval(wo, wi, TransportMode::Importance).x * wi.z.abs()) as f64
+                }),
+                false => (alb, alb_se),
+            };
             assert!(alb <= 1.0 + 4.0 * alb_se, "{m:?} gains energy: {alb}");
         }
     }
@@ -154,7 +194,7 @@ fn pdf_and_eval_integrals_match_sampling() {
 fn reverse_pdfs_match_sampling_from_the_other_end() {
     for m in glossy() {
         for mode in [TransportMode::Radiance, TransportMode::Importance] {
-            for wi in WOS.map(Vec3::normalize) {
+            for wi in wos(&m) {
                 let (int, se) = quadrature(600, 4, 7, |wo| m.pdf_rev(wo, wi, mode) as f64);
                 let n = 200_000;
                 let mut rng = Rng::new(9, Domain::Test, 2, 0);
@@ -193,9 +233,15 @@ fn chi2_z(chi2: f64, dof: f64) -> f64 {
 /// Phong's lobe mixtures, whose reported density comes from `pdf` itself.
 #[test]
 fn sampled_directions_follow_pdf() {
-    let (nt, np, sub) = (24usize, 48usize, 12usize);
+    let (np, sub) = (48usize, 12usize);
     for m in glossy() {
-        for wo in WOS.map(Vec3::normalize) {
+        // Bins over cos θ ∈ [z0, 1]: the whole sphere for a transmissive material.
+        let (z0, nt) = if m.is_transmissive() {
+            (-1.0, 48usize)
+        } else {
+            (0.0, 24usize)
+        };
+        for wo in wos(&m) {
             let n = 500_000usize;
             let mut expected = vec![0.0f64; nt * np];
             for (b, e) in expected.iter_mut().enumerate() {
@@ -203,7 +249,8 @@ fn sampled_directions_follow_pdf() {
                 let mut s = 0.0;
                 for a in 0..sub {
                     for c in 0..sub {
-                        let z = (it as f64 + (a as f64 + 0.5) / sub as f64) / nt as f64;
+                        let z = z0
+                            + (1.0 - z0) * (it as f64 + (a as f64 + 0.5) / sub as f64) / nt as f64;
                         let phi =
                             2.0 * PI * (ip as f64 + (c as f64 + 0.5) / sub as f64) / np as f64;
                         let r = (1.0 - z * z).max(0.0).sqrt();
@@ -212,13 +259,14 @@ fn sampled_directions_follow_pdf() {
                         s += m.pdf(wo, wi, R) as f64;
                     }
                 }
-                *e = s / (sub * sub) as f64 * (2.0 * PI / (nt * np) as f64) * n as f64;
+                *e = s / (sub * sub) as f64 * ((1.0 - z0) * 2.0 * PI / (nt * np) as f64) * n as f64;
             }
             let mut observed = vec![0u32; nt * np];
             let mut rng = Rng::new(7, Domain::Test, 2, 0);
             for _ in 0..n {
                 if let Some(s) = m.sample(wo, rng.f32(), rng.vec2(), R) {
-                    let it = ((s.wi.z.clamp(0.0, 1.0) * nt as f32) as usize).min(nt - 1);
+                    let t = (s.wi.z - z0 as f32) / (1.0 - z0 as f32);
+                    let it = ((t.clamp(0.0, 1.0) * nt as f32) as usize).min(nt - 1);
                     let phi = s.wi.y.atan2(s.wi.x).rem_euclid(2.0 * std::f32::consts::PI);
                     let ip =
                         ((phi / (2.0 * std::f32::consts::PI) * np as f32) as usize).min(np - 1);
@@ -254,7 +302,10 @@ fn eval_is_reciprocal_in_both_modes() {
         for mode in [TransportMode::Radiance, TransportMode::Importance] {
             for _ in 0..1000 {
                 let a = sample_cosine_hemisphere(rng.vec2());
-                let b = sample_cosine_hemisphere(rng.vec2());
+                let mut b = sample_cosine_hemisphere(rng.vec2());
+                if m.is_transmissive() && rng.f32() < 0.5 {
+                    b.z = -b.z;
+                }
                 let (fab, fba) = (m.eval(a, b, mode), m.eval(b, a, mode.flip()));
                 assert!(
                     (fab - fba).abs().max_element() <= 1e-3 * fab.max_element().max(1.0),

@@ -102,6 +102,12 @@ pub(crate) fn compatible(p: &Photon, n: Vec3) -> bool {
     p.normal().dot(n) >= NORMAL_COMPAT && p.wi().dot(n) > 0.0
 }
 
+/// `compatible` for a radiance estimate at `sh`: a transmissive surface also takes the
+/// photons that arrived from its other side (its BSDF carries them through).
+pub(crate) fn compatible_at(p: &Photon, sh: &Shading) -> bool {
+    p.normal().dot(sh.sp.ng) >= NORMAL_COMPAT && sh.arrives_on_shaded_side(p.wi())
+}
+
 impl PhotonMaps {
     /// Builds the kD-trees and, if enabled, computes the precomputed irradiance photons.
     pub fn build(
@@ -260,10 +266,10 @@ impl PhotonMaps {
             let mut sum = Rgb::ZERO;
             for (i, x) in nb.iter().enumerate() {
                 let ph = &tree.photons[x.index as usize];
-                if Some(i) == edge || !compatible(ph, sh.sp.ng) || ph.depth() > max_photon_depth {
+                if Some(i) == edge || !compatible_at(ph, sh) || ph.depth() > max_photon_depth {
                     continue;
                 }
-                let f = f(sh.frame.to_local(ph.wi()));
+                let f = f(sh.frame.to_local(ph.wi())) * sh.bump_shadowing(ph.wi());
                 let w = if cone {
                     1.0 - x.d2.sqrt() / (CONE_K * r)
                 } else {

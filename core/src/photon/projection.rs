@@ -105,7 +105,8 @@ impl Projection {
         let mut prim_count = vec![0usize; n];
         for prim in &scene.bvh.prims {
             let o = prim.object as usize;
-            if !scene.material(prim.object).has_delta_lobe() {
+            let m = scene.material(prim.object);
+            if !m.has_delta_lobe() && !m.is_traced() {
                 continue;
             }
             prim_count[o] += 1;

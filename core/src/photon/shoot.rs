@@ -120,7 +120,8 @@ fn trace_path(
                 return Step::Stop;
             }
             let mut step = Step::Scatter;
-            if !v.delta {
+            // A traced material carries photons on as a specular bounce does.
+            if !sh.material.is_traced() {
                 let store = match kind {
                     MapKind::Global => true,
                     MapKind::Caustic => v.bounces > 0,

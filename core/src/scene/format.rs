@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 mod texture;
-pub use texture::{TexFilter, TexWrap, TextureRef};
+pub use texture::{BumpMappedDesc, NormalMappedDesc, TexFilter, TexWrap, TextureRef};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -394,6 +394,16 @@ pub enum MaterialDesc {
         #[serde(default = "one3")]
         tint: Vec3,
     },
+    /// Frosted glass: a rough interface (GGX α = roughness²) that reflects and refracts,
+    /// `tint` on the transmitted light and `reflect_tint` on the reflected.
+    RoughDielectric {
+        ior: f32,
+        roughness: f32,
+        #[serde(default = "one3")]
+        tint: Vec3,
+        #[serde(default = "one3", skip_serializing_if = "is_one3")]
+        reflect_tint: Vec3,
+    },
     Conductor {
         /// Reflectance at normal incidence (Schlick), or with `eta` and `k` the tint that
         /// multiplies the conductor Fresnel.
@@ -462,6 +472,12 @@ pub enum MaterialDesc {
     /// Any material with alpha coverage (Mitsuba's `mask`): `{"cutout": {"alpha": {...},
     /// "material": {...}}}`; where the coverage is below the cutoff the surface is absent.
     Cutout(Box<CutoutDesc>),
+    /// Any material with its shading normal from a tangent-space normal map (Mitsuba's
+    /// `normalmap`): `{"normal_mapped": {"normal_map": {...}, "material": {...}}}`.
+    NormalMapped(Box<NormalMappedDesc>),
+    /// Any material with its shading normal from a height map's slope (Mitsuba's `bumpmap`):
+    /// `{"bump_mapped": {"height": {...}, "scale": 1, "material": {...}}}`.
+    BumpMapped(Box<BumpMappedDesc>),
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
@@ -572,6 +588,9 @@ fn default_pbr_ior() -> f32 {
 
 fn one3() -> Vec3 {
     Vec3::ONE
+}
+fn is_one3(v: &Vec3) -> bool {
+    *v == Vec3::ONE
 }
 fn default_plastic_ior() -> f32 {
     1.5

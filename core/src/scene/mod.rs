@@ -121,9 +121,31 @@ pub struct MaterialMaps {
     pub base: Option<TexSlot>,
     /// glTF's metallic (blue) and roughness (green) with the factors they multiply.
     pub metallic_roughness: Option<(TexSlot, f32, f32)>,
-    /// A tangent-space normal map and its x, y scale.
-    pub normal: Option<(TexSlot, f32)>,
+    /// The shading normal's map.
+    pub normal: Option<NormalMap>,
     pub cutout: Option<Cutout>,
+}
+
+/// Where a material's shading normal comes from, besides the mesh's normals.
+#[derive(Clone, Copy, Debug)]
+pub enum NormalMap {
+    /// A tangent-space normal map, its x, y scale, and its convention: glTF's (the
+    /// bitangent's sign follows the texture coordinates) or Mitsuba's (the bitangent is
+    /// n × t, and the light side is shadowed: `Shading::bump_shadowing`).
+    Tangent {
+        slot: TexSlot,
+        scale: f32,
+        gltf: bool,
+    },
+    /// A height map (luminance texels) times `scale` (`BumpMappedDesc`), as Mitsuba's.
+    Bump { slot: TexSlot, scale: f32 },
+}
+
+impl NormalMap {
+    /// Whether light arriving at the mapped normal is shadowed as in Mitsuba 3.
+    pub fn shadows(&self) -> bool {
+        !matches!(self, NormalMap::Tangent { gltf: true, .. })
+    }
 }
 
 /// Alpha coverage: the surface is absent where factor × texture alpha < cutoff.
@@ -222,13 +244,17 @@ impl Scene {
         alpha >= cut.cutoff
     }
 
-    /// The shading normal of a hit on a normal-mapped material: the map's tangent-space
-    /// normal in the frame (∂p/∂u, ∂p/∂v, ns), ∂p/∂v's sign as the texture coordinates
-    /// give it (mirrored islands stay right). glTF's own tangents (MikkTSpace) are per
-    /// vertex; this frame is per triangle, orthogonalised against the interpolated normal.
+    /// The shading normal of a hit on a normal- or bump-mapped triangle. A normal map's
+    /// tangent-space normal is in the frame (t, b, ns): t = ∂p/∂u made orthogonal to the
+    /// interpolated normal ns, b = ns × t, its sign flipped to ∂p/∂v's where the map says so
+    /// (glTF: mirrored islands stay right; glTF's own tangents, MikkTSpace, are per vertex,
+    /// this frame is per triangle). A bump map's normal is that of the displaced surface
+    /// (`format::BumpMappedDesc`). None where the triangle has no texture coordinates, and
+    /// where the new normal would lie at or below the geometric surface (no hemisphere to
+    /// shade: the unperturbed normal is kept).
     pub fn mapped_normal(&self, hit: &Intersection) -> Option<Vec3> {
         let m = self.objects[hit.object as usize].material as usize;
-        let (slot, scale) = self.material_maps[m].normal?;
+        let map = self.material_maps[m].normal?;
         let p = &self.bvh.prims[hit.prim as usize];
         let crate::geometry::Shape::Triangle { p: v, .. } = p.shape else {
             return None;
@@ -243,13 +269,28 @@ impl Scene {
         let dpdu = (e1 * d2.y - e2 * d1.y) / det;
         let dpdv = (e2 * d1.x - e1 * d2.x) / det;
         let ns = hit.sp.ns;
-        let tangent = (dpdu - ns * ns.dot(dpdu)).try_normalize()?;
-        let mut bitangent = ns.cross(tangent);
-        if bitangent.dot(dpdv) < 0.0 {
-            bitangent = -bitangent;
-        }
-        let c = slot.lookup(&self.textures, hit.uv) * 2.0 - Rgb::ONE;
-        let n = (tangent * (c.x * scale) + bitangent * (c.y * scale) + ns * c.z).try_normalize()?;
+        let n = match map {
+            NormalMap::Tangent { slot, scale, gltf } => {
+                let tangent = (dpdu - ns * ns.dot(dpdu)).try_normalize()?;
+                let mut bitangent = ns.cross(tangent);
+                if gltf && bitangent.dot(dpdv) < 0.0 {
+                    bitangent = -bitangent;
+                }
+                let c = slot.lookup(&self.textures, hit.uv) * 2.0 - Rgb::ONE;
+                (tangent * (c.x * scale) + bitangent * (c.y * scale) + ns * c.z).try_normalize()?
+            }
+            NormalMap::Bump { slot, scale } => {
+                let g = slot.gradient(&self.textures, hit.uv) * scale;
+                let du = dpdu + ns * (g.x - ns.dot(dpdu));
+                let dv = dpdv + ns * (g.y - ns.dot(dpdv));
+                let n = du.cross(dv).try_normalize()?;
+                if n.dot(hit.sp.ng) < 0.0 {
+                    -n
+                } else {
+                    n
+                }
+            }
+        };
         // A normal at or below the geometric surface has no hemisphere to shade.
         (n.dot(hit.sp.ng) > 1e-3).then_some(n)
     }
@@ -504,6 +545,19 @@ fn material_files<'a>(prefix: &str, m: &'a format::MaterialDesc, out: &mut Vec<(
                 out.push((format!("{prefix}.cutout.alpha.texture"), t.texture.as_str()));
             }
             material_files(&format!("{prefix}.cutout.material"), &c.material, out);
+        }
+        MaterialDesc::NormalMapped(n) => {
+            let f = format!("{prefix}.normal_mapped");
+            out.push((
+                format!("{f}.normal_map.texture"),
+                n.normal_map.texture.as_str(),
+            ));
+            material_files(&format!("{f}.material"), &n.material, out);
+        }
+        MaterialDesc::BumpMapped(b) => {
+            let f = format!("{prefix}.bump_mapped");
+            out.push((format!("{f}.height.texture"), b.height.texture.as_str()));
+            material_files(&format!("{f}.material"), &b.material, out);
         }
         _ => {}
     }

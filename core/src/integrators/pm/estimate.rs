@@ -186,6 +186,9 @@ pub fn li(
     stats: &mut TileStats,
 ) -> Rgb {
     let mut l = Rgb::ZERO;
+    // The last scattering was at a traced material (not a delta one), whose direct lighting
+    // already counted what this ray finds on lights, by MIS.
+    let mut after_traced = false;
     let cfg = Walk::without_roulette(TransportMode::Radiance, u32::MAX);
     walk(
         scene,
@@ -201,14 +204,14 @@ pub fn li(
             } => {
                 stats.bounce_rays += (bounces > 0) as u64;
                 // Only the eye and specular bounces come before: the environment in full.
-                if terms.direct {
+                if terms.direct && !after_traced {
                     l += beta * (scene.background + scene.escaped(ray.d).0);
                 }
                 Step::Stop
             }
             Event::Vertex(v) => {
                 stats.bounce_rays += (v.bounces > 0) as u64;
-                if terms.direct {
+                if terms.direct && !after_traced {
                     l += v.beta * emitted(scene, &v.hit, v.wo);
                 }
                 if v.bounces >= max_depth {
@@ -218,6 +221,14 @@ pub fn li(
                     return Step::Stop;
                 };
                 if v.delta {
+                    after_traced = false;
+                    return Step::Scatter;
+                }
+                if sh.material.is_traced() {
+                    if terms.direct {
+                        l += v.beta * direct_lighting(scene, sh, rng, stats);
+                    }
+                    after_traced = true;
                     return Step::Scatter;
                 }
                 if let (Some(ss), Material::Subsurface(m)) =

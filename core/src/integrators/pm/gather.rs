@@ -150,7 +150,7 @@ pub fn gather_ray(
                         dist = v.hit.sp.p.distance(sh.sp.p);
                     }
                     match &v.sh {
-                        Some(sh2) if !v.delta => {
+                        Some(sh2) if !sh2.material.is_traced() => {
                             let limit = max_photon_depth.saturating_sub(v.bounces);
                             l += v.beta * gather_hit_radiance(maps, sh2, limit, stats);
                             // A mixed material's mirror lobe, as in `estimate::li`.

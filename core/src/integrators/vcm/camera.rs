@@ -101,11 +101,12 @@ fn merge(
             return;
         }
         let wi = Vec3::from(lv.wo);
-        if Vec3::from(lv.ng).dot(sh.sp.ng) < NORMAL_COMPAT || wi.dot(sh.sp.ng) <= 0.0 {
+        if Vec3::from(lv.ng).dot(sh.sp.ng) < NORMAL_COMPAT || !sh.arrives_on_shaded_side(wi) {
             return;
         }
         let wi_l = sh.frame.to_local(wi);
-        let fv = sh.material.eval(sh.wo_local, wi_l, TransportMode::Radiance);
+        let fv =
+            sh.material.eval(sh.wo_local, wi_l, TransportMode::Radiance) * sh.bump_shadowing(wi);
         if fv == Rgb::ZERO {
             return;
         }

@@ -79,6 +79,7 @@ impl LightVertex {
         };
         let frame = Frame::from_z(sp.ns);
         let wo = Vec3::from(self.wo);
+        let bump_alpha2 = crate::shading::bump_alpha2(scene, self.object, sp.ng, sp.ns);
         Shading {
             sp,
             frame,
@@ -88,6 +89,7 @@ impl LightVertex {
             object: self.object,
             uv: self.uv.into(),
             colour: self.colour.into(),
+            bump_alpha2,
         }
     }
 

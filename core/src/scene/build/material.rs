@@ -1,6 +1,7 @@
 //! Materials of the scene file into render materials, their textures through the glTF cache.
 
 use super::*;
+use crate::scene::NormalMap;
 
 /// How a texture's texels are read.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
@@ -224,9 +225,80 @@ pub(super) fn material(
             maps.cutout = Some(cutout(ctx, &format!("{f}.alpha"), &c.alpha, loader)?);
             return Ok((m, maps));
         }
+        MaterialDesc::NormalMapped(n) => {
+            let f = format!("{field}.normal_mapped");
+            let slot = data_map(
+                ctx,
+                &format!("{f}.normal_map"),
+                &n.normal_map,
+                n.srgb,
+                Texels::Colour,
+                loader,
+            )?;
+            let map = NormalMap::Tangent {
+                slot,
+                scale: 1.0,
+                gltf: false,
+            };
+            return mapped(ctx, &f, &n.material, map, loader);
+        }
+        MaterialDesc::BumpMapped(b) => {
+            let f = format!("{field}.bump_mapped");
+            let slot = data_map(
+                ctx,
+                &format!("{f}.height"),
+                &b.height,
+                b.srgb,
+                Texels::Luminance,
+                loader,
+            )?;
+            let scale = ctx.finite(&format!("{f}.scale"), Vec3::splat(b.scale))?.x;
+            return mapped(
+                ctx,
+                &f,
+                &b.material,
+                NormalMap::Bump { slot, scale },
+                loader,
+            );
+        }
         _ => {}
     }
     Ok((material_plain(ctx, field, &plain)?, maps))
+}
+
+/// A normal or height map: its texels as stored, or sRGB-decoded if `srgb`.
+fn data_map(
+    ctx: &Ctx,
+    f: &str,
+    t: &TextureRef,
+    srgb: bool,
+    texels: Texels,
+    loader: &mut TextureLoader,
+) -> Result<TexSlot, SceneError> {
+    let t = TextureRef {
+        raw: !srgb,
+        ..t.clone()
+    };
+    loader.load(ctx, f, &t, texels)
+}
+
+/// The material inside a normal- or bump-mapped one, with `map` as its shading normal.
+fn mapped(
+    ctx: &Ctx,
+    f: &str,
+    inner: &MaterialDesc,
+    map: NormalMap,
+    loader: &mut TextureLoader,
+) -> Result<(Material, MaterialMaps), SceneError> {
+    let (m, mut maps) = material(ctx, &format!("{f}.material"), inner, loader)?;
+    if maps.normal.is_some() {
+        return Err(ctx.err(
+            format!("{f}.material"),
+            "the material already has a normal map",
+        ));
+    }
+    maps.normal = Some(map);
+    Ok((m, maps))
 }
 
 /// A textured colour's texture into `maps.base`, leaving its scale as the colour.
@@ -311,7 +383,11 @@ fn pbr(
     if let Some(t) = normal_map {
         let s = ctx.finite(&format!("{f}.normal_scale"), Vec3::splat(*normal_scale))?;
         let slot = loader.load(ctx, &format!("{f}.normal_map"), t, Texels::Data)?;
-        maps.normal = Some((slot, s.x));
+        maps.normal = Some(NormalMap::Tangent {
+            slot,
+            scale: s.x,
+            gltf: true,
+        });
     }
     if let Some(a) = alpha {
         maps.cutout = Some(cutout(ctx, &format!("{f}.alpha"), a, loader)?);
@@ -387,7 +463,11 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             ..
         }
         | MaterialDesc::Pbr(_)
-        | MaterialDesc::Cutout(_) => unreachable!("textured materials are built by `material`"),
+        | MaterialDesc::Cutout(_)
+        | MaterialDesc::NormalMapped(_)
+        | MaterialDesc::BumpMapped(_) => {
+            unreachable!("textured materials are built by `material`")
+        }
         MaterialDesc::Mirror {
             reflectance,
             eta,
@@ -407,6 +487,20 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             ior: ctx.positive(&format!("{field}.thin_dielectric.ior"), *ior, "ior")?,
             tint: ctx.reflectance(&format!("{field}.thin_dielectric.tint"), *tint)?,
         }),
+        MaterialDesc::RoughDielectric {
+            ior,
+            roughness,
+            tint,
+            reflect_tint,
+        } => {
+            let f = format!("{field}.rough_dielectric");
+            Material::RoughDielectric(RoughDielectric {
+                ior: ctx.positive(&format!("{f}.ior"), *ior, "ior")?,
+                alpha: alpha("rough_dielectric.roughness", *roughness)?,
+                transmit_tint: ctx.reflectance(&format!("{f}.tint"), *tint)?,
+                reflect_tint: ctx.reflectance(&format!("{f}.reflect_tint"), *reflect_tint)?,
+            })
+        }
         MaterialDesc::Conductor {
             f0,
             roughness,

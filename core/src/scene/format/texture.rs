@@ -1,6 +1,6 @@
 //! A texture of the scene file: an image file or Mitsuba's checkerboard, and how it is read.
 
-use super::one3;
+use super::{one, one3, MaterialDesc};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -80,4 +80,32 @@ impl TextureRef {
             transform: None,
         }
     }
+}
+
+/// A normal map's texels n = 2c − 1 in the frame (t, n × t, n), t = ∂p/∂u made orthogonal
+/// to the shading normal n (Mitsuba's frame; glTF's `pbr` takes the bitangent's sign from
+/// the texture coordinates instead).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct NormalMappedDesc {
+    pub normal_map: TextureRef,
+    /// Decode the map's texels as sRGB first (what Mitsuba does unless `raw` is set).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub srgb: bool,
+    pub material: MaterialDesc,
+}
+
+/// The surface displaced along its normal by `scale` × the height map's luminance h(u, v):
+/// the shading normal is ∂p′/∂u × ∂p′/∂v with ∂p′/∂u = ∂p/∂u − n (n·∂p/∂u) + n ∂h/∂u (and
+/// likewise v), turned to the geometric normal's side (Mitsuba's `bumpmap`).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BumpMappedDesc {
+    pub height: TextureRef,
+    #[serde(default = "one")]
+    pub scale: f32,
+    /// Decode the map's texels as sRGB first (what Mitsuba does unless `raw` is set).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub srgb: bool,
+    pub material: MaterialDesc,
 }

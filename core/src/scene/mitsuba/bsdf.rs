@@ -17,6 +17,9 @@ impl Importer {
         if kind == "mask" {
             return self.mask(file, doc, node);
         }
+        if kind == "normalmap" || kind == "bumpmap" {
+            return self.shading_map(file, doc, node, &kind);
+        }
         let p = self.props(file, doc, node)?;
         let colour = |p: &Props, im: &mut Importer, name: &str, default: f32| -> R<Vec3> {
             Ok(p.colour(im, file, doc, name)?
@@ -37,25 +40,8 @@ impl Importer {
                 },
                 &["reflectance"],
             ),
-            "dielectric" | "thindielectric" => {
-                let int = ior(&p, self, "int_ior", 1.5046)?;
-                let ext = ior(&p, self, "ext_ior", 1.000277)?;
-                let r = colour(&p, self, "specular_reflectance", 1.0)?;
-                let t = colour(&p, self, "specular_transmittance", 1.0)?;
-                let thin = kind == "thindielectric";
-                if r != t {
-                    let what = if thin { "thin dielectric" } else { "dielectric" };
-                    self.warn(file, doc, node, &format!("photonfarm's {what} tints reflection and transmission alike; specular_transmittance used for both"));
-                }
-                let (ior, tint) = (int / ext, t);
-                (
-                    if thin {
-                        MaterialDesc::ThinDielectric { ior, tint }
-                    } else {
-                        MaterialDesc::Dielectric { ior, tint }
-                    },
-                    &["int_ior", "ext_ior", "specular_reflectance", "specular_transmittance"],
-                )
+            "dielectric" | "thindielectric" | "roughdielectric" => {
+                self.dielectric(file, doc, node, &p, &kind)?
             }
             "conductor" | "roughconductor" => self.conductor(file, doc, node, &p, &kind)?,
             "plastic" => {
@@ -90,7 +76,7 @@ impl Importer {
                     &["int_ior", "ext_ior", "diffuse_reflectance", "specular_reflectance", "alpha", "distribution", "nonlinear", "sample_visible"],
                 )
             }
-            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, conductor, roughconductor, plastic, roughplastic, twosided)"))),
+            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, roughdielectric, conductor, roughconductor, plastic, roughplastic, twosided, mask, normalmap, bumpmap)"))),
         };
         p.warn_unused(self, file, doc, used);
         let vertex_colours =
@@ -100,6 +86,76 @@ impl Importer {
             self.vertex_colour_materials.insert(name.clone());
         }
         Ok((name, false))
+    }
+
+    /// `dielectric`, `thindielectric` or `roughdielectric`, and the properties read.
+    fn dielectric(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        p: &Props,
+        kind: &str,
+    ) -> R<(MaterialDesc, &'static [&'static str])> {
+        let colour = |im: &mut Importer, name: &str| -> R<Vec3> {
+            Ok(p.colour(im, file, doc, name)?.unwrap_or(Vec3::ONE))
+        };
+        Ok(match kind {
+            "dielectric" | "thindielectric" => {
+                let int = self.ior(file, doc, node, p, "int_ior", 1.5046)?;
+                let ext = self.ior(file, doc, node, p, "ext_ior", 1.000277)?;
+                let r = colour(self, "specular_reflectance")?;
+                let t = colour(self, "specular_transmittance")?;
+                let thin = kind == "thindielectric";
+                if r != t {
+                    let what = if thin {
+                        "thin dielectric"
+                    } else {
+                        "dielectric"
+                    };
+                    self.warn(file, doc, node, &format!("photonfarm's {what} tints reflection and transmission alike; specular_transmittance used for both"));
+                }
+                let (ior, tint) = (int / ext, t);
+                (
+                    if thin {
+                        MaterialDesc::ThinDielectric { ior, tint }
+                    } else {
+                        MaterialDesc::Dielectric { ior, tint }
+                    },
+                    &[
+                        "int_ior",
+                        "ext_ior",
+                        "specular_reflectance",
+                        "specular_transmittance",
+                    ],
+                )
+            }
+            "roughdielectric" => {
+                let int = self.ior(file, doc, node, p, "int_ior", 1.5046)?;
+                let ext = self.ior(file, doc, node, p, "ext_ior", 1.000277)?;
+                let alpha = self.alpha(file, doc, node, p, kind)?;
+                (
+                    MaterialDesc::RoughDielectric {
+                        ior: int / ext,
+                        roughness: alpha.sqrt(),
+                        tint: colour(self, "specular_transmittance")?,
+                        reflect_tint: colour(self, "specular_reflectance")?,
+                    },
+                    &[
+                        "int_ior",
+                        "ext_ior",
+                        "specular_reflectance",
+                        "specular_transmittance",
+                        "alpha",
+                        "alpha_u",
+                        "alpha_v",
+                        "distribution",
+                        "sample_visible",
+                    ],
+                )
+            }
+            _ => unreachable!("the caller matched a dielectric"),
+        })
     }
 
     /// `conductor` (a mirror) or `roughconductor` with its Fresnel, and the properties read.
@@ -287,6 +343,69 @@ impl Importer {
             self.vertex_colour_materials.insert(masked.clone());
         }
         Ok((masked, two_sided))
+    }
+
+    /// `normalmap` (its `normalmap` texture) or `bumpmap` (its one texture, a height map, and
+    /// `scale`): the nested BSDF with the shading normal the map gives. Mitsuba decodes the
+    /// map's texels as sRGB unless the bitmap is `raw`, and so does the import.
+    fn shading_map(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        kind: &str,
+    ) -> R<(String, bool)> {
+        use crate::scene::format::{BumpMappedDesc, NormalMappedDesc};
+        let p = self.props(file, doc, node)?;
+        let (name, two_sided) = self.nested_bsdf(
+            file,
+            doc,
+            node,
+            &format!("{kind} needs exactly one nested BSDF"),
+        )?;
+        let material = self.desc.materials[&name].clone();
+        let textures = p.textures();
+        let wrapped = if kind == "normalmap" {
+            let Some((_, t)) = textures.iter().find(|(n, _)| n == "normalmap") else {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    "normalmap needs a `normalmap` texture (a bitmap, usually raw=\"true\")",
+                ));
+            };
+            MaterialDesc::NormalMapped(Box::new(NormalMappedDesc {
+                normal_map: t.clone(),
+                srgb: !t.raw,
+                material,
+            }))
+        } else {
+            let [(_, t)] = &textures[..] else {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    "bumpmap needs exactly one texture: the height map",
+                ));
+            };
+            MaterialDesc::BumpMapped(Box::new(BumpMappedDesc {
+                height: t.clone(),
+                scale: p.float(self, file, doc, "scale")?.unwrap_or(1.0),
+                srgb: !t.raw,
+                material,
+            }))
+        };
+        let mut known: Vec<&str> = textures.iter().map(|(n, _)| n.as_str()).collect();
+        known.push("scale");
+        p.warn_unused(self, file, doc, &known);
+        let mapped = self.add_material(file, doc, node, kind, wrapped)?;
+        if self.vertex_colour_materials.contains(&name) {
+            self.vertex_colour_materials.insert(mapped.clone());
+        }
+        if let Some(back) = self.back_of.get(&name).cloned() {
+            self.back_of.insert(mapped.clone(), back);
+        }
+        Ok((mapped, two_sided))
     }
 
     pub(super) fn reference(

@@ -16,7 +16,11 @@ impl Importer {
             ) {
                 continue;
             }
-            let name = self.need(file, doc, child, "name")?;
+            // A nested texture may go unnamed (a `bumpmap`'s height map), as in Mitsuba.
+            let name = match tag {
+                "texture" => self.attr(file, doc, child, "name")?.unwrap_or_default(),
+                _ => self.need(file, doc, child, "name")?,
+            };
             let v = match tag {
                 "float" => Value::Float(self.number(file, doc, child)?),
                 "integer" => {
@@ -426,6 +430,21 @@ impl Props {
             .find(|(n, _, _)| n == name)
             .map(|(_, v, _)| v)
     }
+    /// Every texture among the properties, with its name (marked read).
+    pub(super) fn textures(&self) -> Vec<(String, TextureRef)> {
+        let found: Vec<(String, TextureRef)> = self
+            .values
+            .iter()
+            .filter_map(|(n, v, _)| match v {
+                Value::Texture(t) => Some((n.clone(), (**t).clone())),
+                _ => None,
+            })
+            .collect();
+        let mut used = self.used.borrow_mut();
+        used.extend(found.iter().map(|(n, _)| n.clone()));
+        found
+    }
+
     pub(super) fn float(
         &self,
         im: &Importer,
