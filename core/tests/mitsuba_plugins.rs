@@ -335,3 +335,22 @@ fn normal_and_bump_maps() {
     ];
     assert_regions_match("normalmap", 512, "pt", &regions, 1e-2);
 }
+
+/// Textures on parameters other than a reflectance: a checkerboard α and a bitmap
+/// `specular_reflectance` on a rough copper floor, a checkerboard α on a frosted pane (a
+/// scalar checkerboard: Mitsuba's `eval_1` has the opposite parity of its `eval`, 68.2%
+/// without the swap), a checkerboard coat on a smooth plastic panel; under pt, and by
+/// region under pm and bpt, whose sharp glossy floor (α = 0.1) leaves blur (pm's estimates
+/// there: 98.0% pass) and fireflies (bpt: 96.5%); measured regions within 1.3% for both.
+#[test]
+fn textured_roughness_and_specular() {
+    assert_passes("textured-params", 256, None);
+    let regions = [
+        ("pane", 8, 28, 20, 40),
+        ("panel", 36, 56, 20, 40),
+        ("near floor", 0, 64, 48, 64),
+        ("far floor", 0, 64, 40, 48),
+    ];
+    assert_regions_match("textured-params", 256, "pm", &regions, 2e-2);
+    assert_regions_match("textured-params", 512, "bpt", &regions, 2e-2);
+}

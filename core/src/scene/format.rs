@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 mod texture;
-pub use texture::{BumpMappedDesc, NormalMappedDesc, TexFilter, TexWrap, TextureRef};
+pub use texture::{BumpMappedDesc, NormalMappedDesc, TexFilter, TexWrap, TextureRef, TexturedDesc};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -478,6 +478,8 @@ pub enum MaterialDesc {
     /// Any material with its shading normal from a height map's slope (Mitsuba's `bumpmap`):
     /// `{"bump_mapped": {"height": {...}, "scale": 1, "material": {...}}}`.
     BumpMapped(Box<BumpMappedDesc>),
+    /// Any material with its GGX α or specular colour from textures (`TexturedDesc`).
+    Textured(Box<TexturedDesc>),
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

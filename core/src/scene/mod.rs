@@ -123,6 +123,10 @@ pub struct MaterialMaps {
     pub metallic_roughness: Option<(TexSlot, f32, f32)>,
     /// The shading normal's map.
     pub normal: Option<NormalMap>,
+    /// GGX α from the texel's luminance (conductor, rough dielectric, plastic).
+    pub alpha: Option<TexSlot>,
+    /// Multiplies the specular colour (conductor, mirror, rough dielectric, plastics).
+    pub specular: Option<TexSlot>,
     pub cutout: Option<Cutout>,
 }
 
@@ -343,13 +347,34 @@ impl Scene {
         let k = self.objects[object as usize].material as usize;
         let maps = &self.material_maps[k];
         let m = &self.materials[k];
-        if maps.base.is_none() && maps.metallic_roughness.is_none() && colour == Rgb::ONE {
+        if maps.base.is_none()
+            && maps.metallic_roughness.is_none()
+            && maps.alpha.is_none()
+            && maps.specular.is_none()
+            && colour == Rgb::ONE
+        {
             return Cow::Borrowed(m);
         }
         let tint = match maps.base {
             Some(slot) => slot.lookup(&self.textures, uv) * colour,
             None => colour,
         };
+        let tinted = self.tinted(m, maps, uv, tint);
+        if maps.alpha.is_none() && maps.specular.is_none() {
+            return tinted;
+        }
+        Cow::Owned(self.textured_parameters(tinted.into_owned(), maps, uv))
+    }
+
+    /// `m` with its base texture's texel and the vertex colour (`tint`) in it.
+    fn tinted<'a>(
+        &self,
+        m: &'a Material,
+        maps: &MaterialMaps,
+        uv: glam::Vec2,
+        tint: Rgb,
+    ) -> std::borrow::Cow<'a, Material> {
+        use std::borrow::Cow;
         match m {
             Material::Diffuse(d) => Cow::Owned(Material::Diffuse(crate::materials::Diffuse {
                 albedo: d.albedo * tint,
@@ -377,6 +402,41 @@ impl Scene {
             }
             m => Cow::Borrowed(m),
         }
+    }
+
+    /// `m` with its texture-driven α and specular colour at `uv`.
+    fn textured_parameters(
+        &self,
+        mut m: Material,
+        maps: &MaterialMaps,
+        uv: glam::Vec2,
+    ) -> Material {
+        let alpha = maps.alpha.map(|s| {
+            s.lookup(&self.textures, uv)
+                .x
+                .clamp(crate::materials::MIN_ALPHA, 1.0)
+        });
+        let spec = maps
+            .specular
+            .map_or(Rgb::ONE, |s| s.lookup(&self.textures, uv));
+        match &mut m {
+            Material::Conductor(c) => {
+                c.alpha = alpha.unwrap_or(c.alpha);
+                c.f0 *= spec;
+            }
+            Material::Mirror(c) => c.reflectance *= spec,
+            Material::RoughDielectric(d) => {
+                d.alpha = alpha.unwrap_or(d.alpha);
+                d.reflect_tint *= spec;
+            }
+            Material::Plastic(p) => {
+                p.alpha = alpha.unwrap_or(p.alpha);
+                p.specular *= spec;
+            }
+            Material::SmoothPlastic(p) => p.specular *= spec,
+            _ => {}
+        }
+        m
     }
 
     /// Centre and radius of the scene's bounding sphere.
@@ -558,6 +618,15 @@ fn material_files<'a>(prefix: &str, m: &'a format::MaterialDesc, out: &mut Vec<(
             let f = format!("{prefix}.bump_mapped");
             out.push((format!("{f}.height.texture"), b.height.texture.as_str()));
             material_files(&format!("{f}.material"), &b.material, out);
+        }
+        MaterialDesc::Textured(t) => {
+            let f = format!("{prefix}.textured");
+            for (what, tex) in [("alpha", &t.alpha), ("specular", &t.specular)] {
+                if let Some(tex) = tex {
+                    out.push((format!("{f}.{what}.texture"), tex.texture.as_str()));
+                }
+            }
+            material_files(&format!("{f}.material"), &t.material, out);
         }
         _ => {}
     }

@@ -242,6 +242,7 @@ pub(super) fn material(
             };
             return mapped(ctx, &f, &n.material, map, loader);
         }
+        MaterialDesc::Textured(t) => return textured(ctx, field, t, loader),
         MaterialDesc::BumpMapped(b) => {
             let f = format!("{field}.bump_mapped");
             let slot = data_map(
@@ -280,6 +281,39 @@ fn data_map(
         ..t.clone()
     };
     loader.load(ctx, f, &t, texels)
+}
+
+/// A material with its α or specular colour from textures.
+fn textured(
+    ctx: &Ctx,
+    field: &str,
+    t: &TexturedDesc,
+    loader: &mut TextureLoader,
+) -> Result<(Material, MaterialMaps), SceneError> {
+    let f = format!("{field}.textured");
+    let (m, mut maps) = material(ctx, &format!("{f}.material"), &t.material, loader)?;
+    let takes_alpha = matches!(
+        m,
+        Material::Conductor(_) | Material::RoughDielectric(_) | Material::Plastic(_)
+    );
+    let takes_specular =
+        takes_alpha || matches!(m, Material::Mirror(_) | Material::SmoothPlastic(_));
+    if t.alpha.is_some() && !takes_alpha {
+        return Err(ctx.err(
+            format!("{f}.alpha"),
+            "only a conductor, rough dielectric or plastic has an α to texture",
+        ));
+    }
+    if t.specular.is_some() && !takes_specular {
+        return Err(ctx.err(format!("{f}.specular"), "only a conductor, mirror, rough dielectric or plastic has a specular colour to texture"));
+    }
+    if let Some(a) = &t.alpha {
+        maps.alpha = Some(loader.load(ctx, &format!("{f}.alpha"), a, Texels::Luminance)?);
+    }
+    if let Some(s) = &t.specular {
+        maps.specular = Some(loader.load(ctx, &format!("{f}.specular"), s, Texels::Reflectance)?);
+    }
+    Ok((m, maps))
 }
 
 /// The material inside a normal- or bump-mapped one, with `map` as its shading normal.
@@ -465,7 +499,8 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
         | MaterialDesc::Pbr(_)
         | MaterialDesc::Cutout(_)
         | MaterialDesc::NormalMapped(_)
-        | MaterialDesc::BumpMapped(_) => {
+        | MaterialDesc::BumpMapped(_)
+        | MaterialDesc::Textured(_) => {
             unreachable!("textured materials are built by `material`")
         }
         MaterialDesc::Mirror {

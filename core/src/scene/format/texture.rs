@@ -82,6 +82,23 @@ impl TextureRef {
     }
 }
 
+/// Any material with parameters read from textures at each hit (Mitsuba's textured `alpha`
+/// and `specular_reflectance`): `{"textured": {"alpha": {...}, "specular": {...},
+/// "material": {...}}}`.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TexturedDesc {
+    /// GGX α itself (the texel's luminance; Mitsuba's parameter, not a perceptual
+    /// roughness), replacing the material's roughness.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<TextureRef>,
+    /// Multiplies the specular colour: a conductor's or mirror's tint, a plastic's coat, a
+    /// rough dielectric's reflection.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub specular: Option<TextureRef>,
+    pub material: MaterialDesc,
+}
+
 /// A normal map's texels n = 2c − 1 in the frame (t, n × t, n), t = ∂p/∂u made orthogonal
 /// to the shading normal n (Mitsuba's frame; glTF's `pbr` takes the bitangent's sign from
 /// the texture coordinates instead).

@@ -20,7 +20,16 @@ impl Importer {
         if kind == "normalmap" || kind == "bumpmap" {
             return self.shading_map(file, doc, node, &kind);
         }
-        let p = self.props(file, doc, node)?;
+        let mut p = self.props(file, doc, node)?;
+        // Parameters read from a texture at each hit (the material's own value stays the
+        // default): `textured` around the material.
+        let textures = match kind.as_str() {
+            "conductor" | "plastic" => p.take_textures(&["specular_reflectance"]),
+            "roughconductor" | "roughdielectric" | "roughplastic" => {
+                p.take_textures(&["alpha", "specular_reflectance"])
+            }
+            _ => Vec::new(),
+        };
         let colour = |p: &Props, im: &mut Importer, name: &str, default: f32| -> R<Vec3> {
             Ok(p.colour(im, file, doc, name)?
                 .unwrap_or(Vec3::splat(default)))
@@ -79,6 +88,7 @@ impl Importer {
             other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, roughdielectric, conductor, roughconductor, plastic, roughplastic, twosided, mask, normalmap, bumpmap)"))),
         };
         p.warn_unused(self, file, doc, used);
+        let material = with_textures(material, textures);
         let vertex_colours =
             kind == "diffuse" && matches!(p.get("reflectance"), Some(Value::VertexColour));
         let name = self.add_material(file, doc, node, &kind, material)?;
@@ -313,7 +323,7 @@ impl Importer {
         let alpha = match p.get("opacity") {
             Some(Value::Texture(t)) => AlphaDesc {
                 factor: 1.0,
-                texture: Some((**t).clone()),
+                texture: Some(scalar((**t).clone())),
                 cutoff: 0.5,
                 channel: AlphaChannel::Luminance,
             },
@@ -389,7 +399,7 @@ impl Importer {
                 ));
             };
             MaterialDesc::BumpMapped(Box::new(BumpMappedDesc {
-                height: t.clone(),
+                height: scalar(t.clone()),
                 scale: p.float(self, file, doc, "scale")?.unwrap_or(1.0),
                 srgb: !t.raw,
                 material,
@@ -513,6 +523,37 @@ impl Importer {
             },
         )
     }
+}
+
+/// `material` with its textured parameters (by Mitsuba's names), if any.
+fn with_textures(
+    material: MaterialDesc,
+    textures: Vec<(String, crate::scene::format::TextureRef)>,
+) -> MaterialDesc {
+    if textures.is_empty() {
+        return material;
+    }
+    let get = |name: &str| {
+        textures
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, t)| t.clone())
+    };
+    MaterialDesc::Textured(Box::new(crate::scene::format::TexturedDesc {
+        alpha: get("alpha").map(scalar),
+        specular: get("specular_reflectance"),
+        material,
+    }))
+}
+
+/// A texture Mitsuba reads as a scalar (`eval_1`). Its checkerboard's `eval_1` has the
+/// opposite parity of its `eval` (Mitsuba 3.9.1: at uv (¼, ¼) `eval` gives color0 and
+/// `eval_1` color1), so a scalar checkerboard's colours swap once more.
+fn scalar(mut t: crate::scene::format::TextureRef) -> crate::scene::format::TextureRef {
+    if let Some([a, b]) = t.checkerboard {
+        t.checkerboard = Some([b, a]);
+    }
+    t
 }
 
 /// Mitsuba's named indices of refraction (the ones its documentation lists most).

@@ -430,6 +430,20 @@ impl Props {
             .find(|(n, _, _)| n == name)
             .map(|(_, v, _)| v)
     }
+    /// Removes the named properties that are textures and returns them with their names:
+    /// a plugin that reads them as textures, whose other readers then see the default.
+    pub(super) fn take_textures(&mut self, names: &[&str]) -> Vec<(String, TextureRef)> {
+        let mut out = Vec::new();
+        self.values.retain(|(n, v, _)| match v {
+            Value::Texture(t) if names.contains(&n.as_str()) => {
+                out.push((n.clone(), (**t).clone()));
+                false
+            }
+            _ => true,
+        });
+        out
+    }
+
     /// Every texture among the properties, with its name (marked read).
     pub(super) fn textures(&self) -> Vec<(String, TextureRef)> {
         let found: Vec<(String, TextureRef)> = self

@@ -50,12 +50,7 @@ impl Importer {
             }
         }
         if let Some((name, _)) = &material {
-            let textured = matches!(
-                self.desc.materials.get(name),
-                Some(MaterialDesc::Diffuse {
-                    albedo: crate::scene::format::Albedo::Texture(_)
-                })
-            );
+            let textured = self.desc.materials.get(name).is_some_and(reads_textures);
             if textured && !matches!(kind.as_str(), "obj" | "ply" | "serialized" | "rectangle") {
                 self.warn(file, doc, node, "this shape's texture coordinates differ from Mitsuba's (photonfarm matches them on obj and rectangle); the texture lands elsewhere");
             }
@@ -306,5 +301,24 @@ impl Importer {
         p.warn_unused(self, file, doc, used);
         self.desc.lights.push(light);
         Ok(())
+    }
+}
+
+/// Whether a material reads textures at the surface's texture coordinates.
+fn reads_textures(m: &MaterialDesc) -> bool {
+    use crate::scene::format::Albedo;
+    match m {
+        MaterialDesc::Diffuse { albedo }
+        | MaterialDesc::Plastic {
+            diffuse: albedo, ..
+        }
+        | MaterialDesc::SmoothPlastic {
+            diffuse: albedo, ..
+        } => matches!(albedo, Albedo::Texture(_)),
+        MaterialDesc::Textured(_) | MaterialDesc::NormalMapped(_) | MaterialDesc::BumpMapped(_) => {
+            true
+        }
+        MaterialDesc::Cutout(c) => c.alpha.texture.is_some() || reads_textures(&c.material),
+        _ => false,
     }
 }
