@@ -354,3 +354,10 @@ fn textured_roughness_and_specular() {
     assert_regions_match("textured-params", 256, "pm", &regions, 2e-2);
     assert_regions_match("textured-params", 512, "bpt", &regions, 2e-2);
 }
+
+/// A PLY grid whose faces carry their colours (the `face_color` mesh attribute): each face
+/// one colour, not interpolated across its vertices.
+#[test]
+fn face_colours_from_a_ply_mesh_attribute() {
+    assert_passes("face-colours", 256, None);
+}

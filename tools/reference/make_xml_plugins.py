@@ -6,6 +6,8 @@ files themselves are written by hand, as users write them):
   `vn`, no `vt`): Mitsuba computes smooth vertex normals for it;
 - `meshes/coloured.ply`: a 9 × 9 height field with float `r g b` per vertex, for the
   `mesh_attribute` texture;
+- `meshes/faces.ply`: a 6 × 6 grid of quads (two triangle faces each) with a float `r g b`
+  per face, for the `face_color` mesh attribute;
 - `mask.png`: a black-and-white opacity mask (an ellipse with two holes) for `mask`;
 - `normals.png`: a tangent-space normal map (8-bit RGB, n = 2c − 1) of four pyramids, each
   face tilted 25°, for `normalmap`; `height.png`: an 8-bit grey height map of smooth bumps
@@ -59,6 +61,21 @@ ply = ["ply", "format ascii 1.0", f"element vertex {len(verts)}", "property floa
        "property float z", "property float r", "property float g", "property float b",
        f"element face {len(faces)}", "property list uchar int vertex_indices", "end_header"] + verts + faces
 open(os.path.join(out, "meshes", "coloured.ply"), "w").write("\n".join(ply) + "\n")
+
+# A 6 × 6 grid of quad faces, each with its own colour (float r g b on the face element).
+n = 7
+verts = [f"{2 * i / (n - 1) - 1:.6f} 0 {2 * j / (n - 1) - 1:.6f}" for j in range(n) for i in range(n)]
+faces = []
+for j in range(n - 1):
+    for i in range(n - 1):
+        a, b, c, d = j * n + i, j * n + i + 1, (j + 1) * n + i + 1, (j + 1) * n + i
+        r, g, bl = 0.15 + 0.7 * i / (n - 2), 0.15 + 0.7 * j / (n - 2), 0.8 - 0.6 * ((i + j) % 2)
+        # Mitsuba's PLY reader takes triangles only: a quad is two faces of one colour.
+        faces += [f"3 {a} {d} {c} {r:.4f} {g:.4f} {bl:.4f}", f"3 {a} {c} {b} {r:.4f} {g:.4f} {bl:.4f}"]
+ply = ["ply", "format ascii 1.0", f"element vertex {len(verts)}", "property float x", "property float y",
+       "property float z", f"element face {len(faces)}", "property list uchar int vertex_indices",
+       "property float r", "property float g", "property float b", "end_header"] + verts + faces
+open(os.path.join(out, "meshes", "faces.ply"), "w").write("\n".join(ply) + "\n")
 
 # A black-and-white opacity mask (8-bit grey PNG): a ring of holes in an opaque leaf.
 W = 64
@@ -133,4 +150,4 @@ torus = serialized_mesh("torus", pos, nor, uv, faces, True)
 data = tri + torus
 data += struct.pack("<QQ", 0, len(tri)) + struct.pack("<I", 2)
 open(os.path.join(out, "meshes", "two.serialized"), "wb").write(data)
-print(f"wrote {out}/meshes/sphere.obj, meshes/coloured.ply, mask.png, normals.png, height.png, meshes/two.serialized")
+print(f"wrote {out}/meshes/sphere.obj, meshes/coloured.ply, meshes/faces.ply, mask.png, normals.png, height.png, meshes/two.serialized")

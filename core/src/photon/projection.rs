@@ -1,6 +1,7 @@
 //! Projection maps (Jensen) for the caustic map: caustic photons are emitted only toward
-//! perfect specular objects. A caustic path's first hit must be specular, so only directions
-//! toward specular geometry can store a caustic photon; emitting into the union of those
+//! specular objects (perfect specular ones, mixed materials and the materials photon mapping
+//! traces through, `Material::is_traced`). A caustic path's first hit must be one, so only
+//! directions toward such geometry can store a caustic photon; emitting into the union of those
 //! directions and dividing by its pdf keeps the map unbiased while far fewer paths are wasted.
 //!
 //! Instead of Jensen's cell grid over each light's directions, the map is exact: each specular
@@ -23,7 +24,7 @@ use crate::Rgb;
 use glam::{Vec2, Vec3};
 use std::f32::consts::PI;
 
-/// A bounding sphere of one perfect specular object.
+/// A bounding sphere of one specular object.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Target {
     pub center: Vec3,

@@ -683,6 +683,10 @@ pub enum ShapeDesc {
         /// `mesh_attribute` texture `vertex_color`).
         #[serde(default, skip_serializing_if = "std::ops::Not::not")]
         vertex_colours: bool,
+        /// A PLY file's face colours (`r g b` or `red green blue` on its faces) multiply the
+        /// material's albedo over each face (Mitsuba's `face_color` mesh attribute).
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        face_colours: bool,
         /// Which mesh of a Mitsuba `.serialized` file (0, the first, by default).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         shape_index: Option<u32>,

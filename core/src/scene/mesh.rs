@@ -29,11 +29,19 @@ pub(crate) type Tri = (
     Option<[crate::Rgb; 3]>,
 );
 
+/// Which colours of a PLY mesh multiply its material's albedo.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum MeshColours {
+    None,
+    Vertex,
+    Face,
+}
+
 pub(crate) fn load_mesh(
     ctx: &Ctx,
     field: &str,
     file: &str,
-    (smooth, vertex_colours, shape_index): (bool, bool, Option<u32>),
+    (smooth, colours, shape_index): (bool, MeshColours, Option<u32>),
     assets: &dyn AssetSource,
 ) -> Result<Vec<Tri>, SceneError> {
     let bytes = assets
@@ -47,53 +55,15 @@ pub(crate) fn load_mesh(
         ));
     }
     if serialized {
-        return serialized_mesh(
-            ctx,
-            field,
-            file,
-            &bytes,
-            (smooth, vertex_colours, shape_index),
-        );
+        return serialized_mesh(ctx, field, file, &bytes, (smooth, colours, shape_index));
     }
     if file.to_ascii_lowercase().ends_with(".ply") {
-        let m = super::ply::parse(&bytes).map_err(|e| {
-            ctx.err(
-                format!("{field}.file"),
-                format!("{file}: not a valid PLY mesh: {e}"),
-            )
-        })?;
-        let positions: Vec<f32> = m.positions.iter().flat_map(|v| v.to_array()).collect();
-        let normals: Vec<f32> = m
-            .normals
-            .iter()
-            .flatten()
-            .flat_map(|v| v.to_array())
-            .collect();
-        let uvs: Vec<f32> = m.uvs.iter().flatten().flat_map(|v| v.to_array()).collect();
-        let colours: Vec<f32> = match (&m.colours, vertex_colours) {
-            (Some(c), true) => c.iter().flat_map(|v| v.to_array()).collect(),
-            (None, true) => {
-                return Err(ctx.err(
-                    format!("{field}.vertex_colours"),
-                    format!("{file}: the mesh has no vertex colours (r g b or red green blue)"),
-                ))
-            }
-            _ => Vec::new(),
-        };
-        let indices: Vec<u32> = m.triangles.iter().flatten().copied().collect();
-        return triangles(
-            ctx,
-            field,
-            file,
-            smooth,
-            &[(&positions, &normals, &uvs, &colours, &indices)],
-            true,
-        );
+        return ply_mesh(ctx, field, file, &bytes, (smooth, colours));
     }
-    if vertex_colours {
+    if colours != MeshColours::None {
         return Err(ctx.err(
             format!("{field}.vertex_colours"),
-            format!("{file}: vertex colours are read from PLY meshes only"),
+            format!("{file}: vertex and face colours are read from PLY meshes only"),
         ));
     }
     let opts = tobj::LoadOptions {
@@ -125,18 +95,76 @@ pub(crate) fn load_mesh(
     triangles(ctx, field, file, smooth, &meshes, true)
 }
 
+/// A PLY mesh's triangles with the colours `colours` asks for.
+fn ply_mesh(
+    ctx: &Ctx,
+    field: &str,
+    file: &str,
+    bytes: &[u8],
+    (smooth, colours): (bool, MeshColours),
+) -> Result<Vec<Tri>, SceneError> {
+    let m = super::ply::parse(bytes).map_err(|e| {
+        ctx.err(
+            format!("{field}.file"),
+            format!("{file}: not a valid PLY mesh: {e}"),
+        )
+    })?;
+    let positions: Vec<f32> = m.positions.iter().flat_map(|v| v.to_array()).collect();
+    let normals: Vec<f32> = m
+        .normals
+        .iter()
+        .flatten()
+        .flat_map(|v| v.to_array())
+        .collect();
+    let uvs: Vec<f32> = m.uvs.iter().flatten().flat_map(|v| v.to_array()).collect();
+    let wanted = colours;
+    let colours: Vec<f32> = match (&m.colours, wanted) {
+        (Some(c), MeshColours::Vertex) => c.iter().flat_map(|v| v.to_array()).collect(),
+        (None, MeshColours::Vertex) => {
+            return Err(ctx.err(
+                format!("{field}.vertex_colours"),
+                format!("{file}: the mesh has no vertex colours (r g b or red green blue)"),
+            ))
+        }
+        _ => Vec::new(),
+    };
+    let indices: Vec<u32> = m.triangles.iter().flatten().copied().collect();
+    let mut tris = triangles(
+        ctx,
+        field,
+        file,
+        smooth,
+        &[(&positions, &normals, &uvs, &colours, &indices)],
+        true,
+    )?;
+    if wanted == MeshColours::Face {
+        let Some(faces) = &m.face_colours else {
+            return Err(ctx.err(
+                format!("{field}.face_colours"),
+                format!("{file}: the mesh's faces have no colours (r g b or red green blue)"),
+            ));
+        };
+        // `triangles` keeps the file's triangles in order, one each.
+        for (t, c) in tris.iter_mut().zip(faces) {
+            let c = (c.is_finite() && c.min_element() >= 0.0).then_some([*c; 3]);
+            t.3 = c;
+        }
+    }
+    Ok(tris)
+}
+
 /// Mesh `shape_index` (0 by default) of a Mitsuba `.serialized` file.
 fn serialized_mesh(
     ctx: &Ctx,
     field: &str,
     file: &str,
     bytes: &[u8],
-    (smooth, vertex_colours, shape_index): (bool, bool, Option<u32>),
+    (smooth, colours, shape_index): (bool, MeshColours, Option<u32>),
 ) -> Result<Vec<Tri>, SceneError> {
-    if vertex_colours {
+    if colours != MeshColours::None {
         return Err(ctx.err(
             format!("{field}.vertex_colours"),
-            format!("{file}: vertex colours are read from PLY meshes only"),
+            format!("{file}: vertex and face colours are read from PLY meshes only"),
         ));
     }
     let m = super::serialized::parse(bytes, shape_index.unwrap_or(0))

@@ -16,6 +16,8 @@ pub struct PlyMesh {
     pub uvs: Option<Vec<glam::Vec2>>,
     pub colours: Option<Vec<Vec3>>,
     pub triangles: Vec<[u32; 3]>,
+    /// One colour per triangle, its face's (`r g b` or `red green blue` on the faces).
+    pub face_colours: Option<Vec<Vec3>>,
 }
 
 #[derive(Clone, Copy, PartialEq, Debug)]
@@ -257,8 +259,9 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
         uvs: None,
         colours: None,
         triangles: Vec::new(),
+        face_colours: None,
     };
-    let mut normals = Vec::new();
+    let (mut normals, mut face_colours) = (Vec::new(), Vec::new());
     let mut uvs = Vec::new();
     let mut colours = Vec::new();
     for e in &elements {
@@ -279,6 +282,7 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
             rgb_scale,
         } = VertexLayout::of(e);
         let with_normals = is_vertex && nxyz.iter().all(Option::is_some);
+        let face_rgb = if e.name == "face" { rgb } else { None };
         let (uv, rgb) = if is_vertex { (uv, rgb) } else { (None, None) };
         if is_vertex {
             if xyz.iter().any(Option::is_none) {
@@ -297,6 +301,7 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
         let mut values = vec![0.0f64; e.properties.len()];
         for item in 0..e.count {
             let at = |what: String| format!("{} {item}: {what}", e.name);
+            let before = mesh.triangles.len();
             for (k, p) in e.properties.iter().enumerate() {
                 match p.list {
                     None => values[k] = body.read(p.item).map_err(at)?,
@@ -307,6 +312,10 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
                         mesh.triangles.extend(list.map_err(at)?);
                     }
                 }
+            }
+            if let Some(c) = face_rgb {
+                let c = Vec3::from(c.map(|k| (values[k] * rgb_scale) as f32));
+                face_colours.extend(std::iter::repeat_n(c, mesh.triangles.len() - before));
             }
             if is_vertex {
                 let v = |i: [Option<usize>; 3]| {
@@ -329,16 +338,17 @@ pub fn parse(bytes: &[u8]) -> Result<PlyMesh, String> {
             }
         }
     }
-    if !normals.is_empty() && normals.len() == mesh.positions.len() {
-        mesh.normals = Some(normals);
-    }
-    if !uvs.is_empty() && uvs.len() == mesh.positions.len() {
-        mesh.uvs = Some(uvs);
-    }
-    if !colours.is_empty() && colours.len() == mesh.positions.len() {
-        mesh.colours = Some(colours);
-    }
+    let n = mesh.positions.len();
+    mesh.normals = whole(normals, n);
+    mesh.uvs = whole(uvs, n);
+    mesh.colours = whole(colours, n);
+    mesh.face_colours = whole(face_colours, mesh.triangles.len());
     Ok(mesh)
+}
+
+/// `v` if it has an entry for each of `len` items (vertices or triangles), else None.
+fn whole<T>(v: Vec<T>, len: usize) -> Option<Vec<T>> {
+    (!v.is_empty() && v.len() == len).then_some(v)
 }
 
 /// One list property: its count, then its items; when `keep` (the face's vertex indices),

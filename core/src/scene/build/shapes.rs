@@ -142,10 +142,22 @@ pub(super) fn shape_prims(
             file: mf,
             smooth,
             vertex_colours,
+            face_colours,
             shape_index,
         } => {
             let f = format!("{sf}.mesh");
-            let options = (*smooth, *vertex_colours, *shape_index);
+            let colours = match (*vertex_colours, *face_colours) {
+                (false, false) => MeshColours::None,
+                (true, false) => MeshColours::Vertex,
+                (false, true) => MeshColours::Face,
+                (true, true) => {
+                    return Err(ctx.err(
+                        format!("{f}.face_colours"),
+                        "vertex_colours and face_colours: the mesh reads one of them",
+                    ))
+                }
+            };
+            let options = (*smooth, colours, *shape_index);
             tris = load_mesh(ctx, &f, mf, options, gltf.assets())?;
         }
         ShapeDesc::Gltf {

@@ -43,7 +43,7 @@ impl Importer {
                     albedo: match p.get("reflectance") {
                         Some(Value::Texture(t)) => crate::scene::format::Albedo::Texture((**t).clone()),
                         // The shape's vertex colours multiply a unit albedo.
-                        Some(Value::VertexColour) => Vec3::ONE.into(),
+                        Some(Value::MeshColour { .. }) => Vec3::ONE.into(),
                         _ => colour(&p, self, "reflectance", 0.5)?.into(),
                     },
                 },
@@ -89,11 +89,13 @@ impl Importer {
         };
         p.warn_unused(self, file, doc, used);
         let material = with_textures(material, textures);
-        let vertex_colours =
-            kind == "diffuse" && matches!(p.get("reflectance"), Some(Value::VertexColour));
+        let mesh_colours = match p.get("reflectance") {
+            Some(Value::MeshColour { face }) if kind == "diffuse" => Some(*face),
+            _ => None,
+        };
         let name = self.add_material(file, doc, node, &kind, material)?;
-        if vertex_colours {
-            self.vertex_colour_materials.insert(name.clone());
+        if let Some(face) = mesh_colours {
+            self.vertex_colour_materials.insert(name.clone(), face);
         }
         Ok((name, false))
     }
@@ -274,9 +276,7 @@ impl Importer {
                 // front BSDF stay one material.
                 let material = self.desc.materials[front].clone();
                 let copy = self.add_material(file, doc, node, "twosided", material)?;
-                if self.vertex_colour_materials.contains(front) {
-                    self.vertex_colour_materials.insert(copy.clone());
-                }
+                self.inherit_colours(front, &copy);
                 self.back_of.insert(copy.clone(), back.clone());
                 Ok((copy, true))
             }
@@ -349,9 +349,7 @@ impl Importer {
             .expect("the nested BSDF was added");
         let cutout = MaterialDesc::Cutout(Box::new(CutoutDesc { alpha, material }));
         let masked = self.add_material(file, doc, node, "mask", cutout)?;
-        if self.vertex_colour_materials.contains(&name) {
-            self.vertex_colour_materials.insert(masked.clone());
-        }
+        self.inherit_colours(&name, &masked);
         Ok((masked, two_sided))
     }
 
@@ -409,13 +407,18 @@ impl Importer {
         known.push("scale");
         p.warn_unused(self, file, doc, &known);
         let mapped = self.add_material(file, doc, node, kind, wrapped)?;
-        if self.vertex_colour_materials.contains(&name) {
-            self.vertex_colour_materials.insert(mapped.clone());
-        }
+        self.inherit_colours(&name, &mapped);
         if let Some(back) = self.back_of.get(&name).cloned() {
             self.back_of.insert(mapped.clone(), back);
         }
         Ok((mapped, two_sided))
+    }
+
+    /// A wrapper's copy `to` of material `from` reads the mesh colours `from` reads.
+    fn inherit_colours(&mut self, from: &str, to: &str) {
+        if let Some(&face) = self.vertex_colour_materials.get(from) {
+            self.vertex_colour_materials.insert(to.to_string(), face);
+        }
     }
 
     pub(super) fn reference(

@@ -126,8 +126,9 @@ struct Importer {
     depth: u32,
     /// `<path value>` folders (relative to `dir`), searched in order for the files named.
     search: Vec<String>,
-    /// Materials whose reflectance is the shape's `vertex_color` mesh attribute.
-    vertex_colour_materials: std::collections::HashSet<String>,
+    /// Materials whose reflectance is the shape's `vertex_color` mesh attribute (false) or
+    /// its `face_color` (true).
+    vertex_colour_materials: std::collections::HashMap<String, bool>,
 }
 
 /// Where an element is, for messages.

@@ -45,11 +45,13 @@ impl Importer {
                     if kind == "mesh_attribute" {
                         let tp = self.props(file, doc, child)?;
                         let attribute = tp.string("name").unwrap_or_default();
-                        if attribute != "vertex_color" {
-                            return Err(self.err(file, doc, child, format!("mesh attribute `{attribute}` is not supported (vertex_color: a PLY mesh's r g b per vertex)")));
-                        }
+                        let face = match attribute.as_str() {
+                            "vertex_color" => false,
+                            "face_color" => true,
+                            _ => return Err(self.err(file, doc, child, format!("mesh attribute `{attribute}` is not supported (vertex_color or face_color: a PLY mesh's r g b per vertex or per face)"))),
+                        };
                         tp.warn_unused(self, file, doc, &["name"]);
-                        values.push((name, Value::VertexColour, child.id()));
+                        values.push((name, Value::MeshColour { face }, child.id()));
                         continue;
                     }
                     if kind == "rawconstant" {
@@ -411,8 +413,10 @@ pub(super) enum Value {
     Transform(Mat4),
     /// A bitmap or checkerboard texture.
     Texture(Box<TextureRef>),
-    /// A `mesh_attribute` texture reading the shape's `vertex_color`.
-    VertexColour,
+    /// A `mesh_attribute` texture reading the shape's `vertex_color` or `face_color`.
+    MeshColour {
+        face: bool,
+    },
 }
 
 /// A plugin's named properties, and which of them the importer read.

@@ -72,8 +72,8 @@ impl Importer {
             }
         };
         let mut shape = shape;
-        if self.vertex_colour_materials.contains(&material) {
-            self.read_vertex_colours(file, doc, node, &mut shape)?;
+        if let Some(&face) = self.vertex_colour_materials.get(&material) {
+            self.read_vertex_colours(file, doc, node, &mut shape, face)?;
         }
         self.desc.objects.push(ObjectDesc {
             name: self.attr(file, doc, node, "id")?,
@@ -88,29 +88,31 @@ impl Importer {
         Ok(())
     }
 
-    /// Makes a mesh read its PLY file's vertex colours (its material's reflectance is the
-    /// `vertex_color` mesh attribute).
+    /// Makes a mesh read its PLY file's vertex colours, or with `face` its face colours (its
+    /// material's reflectance is the `vertex_color` or `face_color` mesh attribute).
     fn read_vertex_colours(
         &self,
         file: &str,
         doc: &roxmltree::Document,
         node: Node,
         shape: &mut ShapeDesc,
+        face: bool,
     ) -> R<()> {
         match shape {
             ShapeDesc::Mesh {
                 file: f,
                 vertex_colours,
+                face_colours,
                 ..
             } if f.to_ascii_lowercase().ends_with(".ply") => {
-                *vertex_colours = true;
+                *if face { face_colours } else { vertex_colours } = true;
                 Ok(())
             }
             _ => Err(self.err(
                 file,
                 doc,
                 node,
-                "a `vertex_color` mesh attribute needs a PLY mesh with r g b per vertex",
+                "a `vertex_color` or `face_color` mesh attribute needs a PLY mesh with r g b per vertex or per face",
             )),
         }
     }
@@ -164,6 +166,7 @@ impl Importer {
                         file: f,
                         smooth: !face_normals,
                         vertex_colours: false,
+                        face_colours: false,
                         shape_index: match kind {
                             "serialized" => p
                                 .int(self, file, doc, "shape_index")?
