@@ -117,6 +117,9 @@ async fn path_tracing_on_two_workers_matches_single_process() {
     let _serial = SERIAL.lock().await;
     let mut d = small_scene(32);
     d.render.integrator = photonfarm_core::scene::format::IntegratorDesc::named("pt").unwrap();
+    // Enough samples that the job outlasts the workers' lanes starting: at 16 spp its 16
+    // tiles took 26 ms and one worker could take them all before the other's lanes asked.
+    d.render.spp = 512;
     render_desc_on_farm(2, "pt-two", d).await;
 }
 
