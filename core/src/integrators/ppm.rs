@@ -328,6 +328,7 @@ pub fn li(
                 if !after_traced {
                     l += v.beta * emitted(scene, &v.hit, v.wo);
                 }
+                after_traced = false;
                 let Some(sh) = &v.sh else {
                     return Step::Stop;
                 };
@@ -335,7 +336,6 @@ pub fn li(
                     return Step::Stop;
                 }
                 if v.delta {
-                    after_traced = false;
                     return Step::Scatter;
                 }
                 if sh.material.is_traced() {

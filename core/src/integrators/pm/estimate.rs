@@ -214,6 +214,9 @@ pub fn li(
                 if terms.direct && !after_traced {
                     l += v.beta * emitted(scene, &v.hit, v.wo);
                 }
+                // Whatever scatters on from here (a delta or a mixed material's mirror lobe)
+                // reaches emission no light sample here counted, unless set again below.
+                after_traced = false;
                 if v.bounces >= max_depth {
                     return Step::Stop;
                 }
@@ -221,7 +224,6 @@ pub fn li(
                     return Step::Stop;
                 };
                 if v.delta {
-                    after_traced = false;
                     return Step::Scatter;
                 }
                 if sh.material.is_traced() {

@@ -227,13 +227,11 @@ pub(super) fn material(
         }
         MaterialDesc::NormalMapped(n) => {
             let f = format!("{field}.normal_mapped");
-            let slot = data_map(
+            let slot = loader.load(
                 ctx,
                 &format!("{f}.normal_map"),
                 &n.normal_map,
-                n.srgb,
                 Texels::Colour,
-                loader,
             )?;
             let map = NormalMap::Tangent {
                 slot,
@@ -245,14 +243,7 @@ pub(super) fn material(
         MaterialDesc::Textured(t) => return textured(ctx, field, t, loader),
         MaterialDesc::BumpMapped(b) => {
             let f = format!("{field}.bump_mapped");
-            let slot = data_map(
-                ctx,
-                &format!("{f}.height"),
-                &b.height,
-                b.srgb,
-                Texels::Luminance,
-                loader,
-            )?;
+            let slot = loader.load(ctx, &format!("{f}.height"), &b.height, Texels::Luminance)?;
             let scale = ctx.finite(&format!("{f}.scale"), Vec3::splat(b.scale))?.x;
             return mapped(
                 ctx,
@@ -265,22 +256,6 @@ pub(super) fn material(
         _ => {}
     }
     Ok((material_plain(ctx, field, &plain)?, maps))
-}
-
-/// A normal or height map: its texels as stored, or sRGB-decoded if `srgb`.
-fn data_map(
-    ctx: &Ctx,
-    f: &str,
-    t: &TextureRef,
-    srgb: bool,
-    texels: Texels,
-    loader: &mut TextureLoader,
-) -> Result<TexSlot, SceneError> {
-    let t = TextureRef {
-        raw: !srgb,
-        ..t.clone()
-    };
-    loader.load(ctx, f, &t, texels)
 }
 
 /// A material with its α or specular colour from textures.

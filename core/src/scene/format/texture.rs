@@ -101,28 +101,24 @@ pub struct TexturedDesc {
 
 /// A normal map's texels n = 2c − 1 in the frame (t, n × t, n), t = ∂p/∂u made orthogonal
 /// to the shading normal n (Mitsuba's frame; glTF's `pbr` takes the bitangent's sign from
-/// the texture coordinates instead).
+/// the texture coordinates instead). The texels are sRGB-decoded unless the texture is `raw`,
+/// as in Mitsuba.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct NormalMappedDesc {
     pub normal_map: TextureRef,
-    /// Decode the map's texels as sRGB first (what Mitsuba does unless `raw` is set).
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub srgb: bool,
     pub material: MaterialDesc,
 }
 
 /// The surface displaced along its normal by `scale` × the height map's luminance h(u, v):
 /// the shading normal is ∂p′/∂u × ∂p′/∂v with ∂p′/∂u = ∂p/∂u − n (n·∂p/∂u) + n ∂h/∂u (and
-/// likewise v), turned to the geometric normal's side (Mitsuba's `bumpmap`).
+/// likewise v), turned to the geometric normal's side (Mitsuba's `bumpmap`); sRGB-decoded
+/// unless `raw`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BumpMappedDesc {
     pub height: TextureRef,
     #[serde(default = "one")]
     pub scale: f32,
-    /// Decode the map's texels as sRGB first (what Mitsuba does unless `raw` is set).
-    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
-    pub srgb: bool,
     pub material: MaterialDesc,
 }

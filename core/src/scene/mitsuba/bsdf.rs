@@ -354,8 +354,8 @@ impl Importer {
     }
 
     /// `normalmap` (its `normalmap` texture) or `bumpmap` (its one texture, a height map, and
-    /// `scale`): the nested BSDF with the shading normal the map gives. Mitsuba decodes the
-    /// map's texels as sRGB unless the bitmap is `raw`, and so does the import.
+    /// `scale`): the nested BSDF with the shading normal the map gives (its `raw` as given:
+    /// Mitsuba decodes a non-raw map's texels as sRGB, and so does photonfarm).
     fn shading_map(
         &mut self,
         file: &str,
@@ -384,7 +384,6 @@ impl Importer {
             };
             MaterialDesc::NormalMapped(Box::new(NormalMappedDesc {
                 normal_map: t.clone(),
-                srgb: !t.raw,
                 material,
             }))
         } else {
@@ -399,7 +398,6 @@ impl Importer {
             MaterialDesc::BumpMapped(Box::new(BumpMappedDesc {
                 height: scalar(t.clone()),
                 scale: p.float(self, file, doc, "scale")?.unwrap_or(1.0),
-                srgb: !t.raw,
                 material,
             }))
         };
