@@ -265,6 +265,10 @@ fn assert_regions_match(
                 b += xyz(reference[y * 64 + x]).y;
             }
         }
+        eprintln!(
+            "{name} {integrator} {region}: {:+.2}%",
+            (a / b - 1.0) * 100.0
+        );
         assert!(
             (a / b - 1.0).abs() < tol,
             "{integrator}'s {region} in {name}: luminance {a:.3} vs Mitsuba's {b:.3}"
@@ -360,4 +364,22 @@ fn textured_roughness_and_specular() {
 #[test]
 fn face_colours_from_a_ply_mesh_attribute() {
     assert_passes("face-colours", 256, None);
+}
+
+/// `roughplastic` (the coat's rough transmittance tabulated as Mitsuba does, the light it
+/// returns to the base, `nonlinear`, a tinted specular colour, a bitmap under the coat),
+/// under pt, pm (photons on the whole lobe) and bpt.
+#[test]
+fn rough_plastic() {
+    assert_passes("roughplastic", 256, None);
+    assert_passes("roughplastic", 256, Some("pm"));
+    // bpt: fireflies through the coat's sharp lobe, as with the smooth plastic (98.55% of
+    // pixel channels at 256 spp), but each region's luminance is the reference's.
+    let regions = [
+        ("red sphere", 8, 28, 30, 50),
+        ("blue sphere", 38, 56, 30, 50),
+        ("floor", 0, 64, 52, 64),
+        ("sky", 0, 64, 0, 20),
+    ];
+    assert_regions_match("roughplastic", 512, "bpt", &regions, 5e-3);
 }

@@ -28,6 +28,7 @@ mod pbr;
 mod phong;
 mod plastic;
 mod rough_dielectric;
+mod rough_plastic;
 mod smooth_plastic;
 pub mod subsurface;
 mod thin_dielectric;
@@ -42,6 +43,7 @@ pub use pbr::Pbr;
 pub use phong::Phong;
 pub use plastic::Plastic;
 pub use rough_dielectric::RoughDielectric;
+pub use rough_plastic::{CoatTables, RoughPlastic};
 pub use smooth_plastic::{internal_diffuse_reflectance, SmoothPlastic};
 pub use subsurface::Subsurface;
 pub use thin_dielectric::ThinDielectric;
@@ -134,6 +136,8 @@ pub enum Material {
     Plastic(Plastic),
     /// Mitsuba's smooth `plastic`.
     SmoothPlastic(SmoothPlastic),
+    /// Mitsuba's `roughplastic`.
+    RoughPlastic(RoughPlastic),
     Phong(Phong),
     /// glTF's metallic-roughness material.
     Pbr(Pbr),
@@ -152,6 +156,7 @@ macro_rules! dispatch {
             Material::Conductor($m) => $e,
             Material::Plastic($m) => $e,
             Material::SmoothPlastic($m) => $e,
+            Material::RoughPlastic($m) => $e,
             Material::Phong($m) => $e,
             Material::Pbr($m) => $e,
             Material::Subsurface($m) => $e,

@@ -51,6 +51,14 @@ fn glossy() -> Vec<Material> {
             clearcoat: 0.8,
             clearcoat_alpha: 0.05,
         }),
+        Material::RoughPlastic(RoughPlastic {
+            diffuse: Rgb::new(0.6, 0.3, 0.2),
+            specular: Rgb::new(1.0, 0.8, 0.5),
+            eta: 1.5,
+            alpha: 0.25,
+            nonlinear: true,
+            coat: std::sync::Arc::new(CoatTables::new(1.5, 0.25)),
+        }),
         Material::Phong(Phong {
             kd: Rgb::splat(0.3),
             ks: Rgb::splat(0.6),

@@ -434,6 +434,19 @@ pub enum MaterialDesc {
         #[serde(default)]
         nonlinear: bool,
     },
+    /// Mitsuba's `roughplastic`: a diffuse base under a rough (GGX α = roughness²) coat, with
+    /// the coat's rough transmittance and the light it returns to the base
+    /// (`materials/rough_plastic.rs`); `nonlinear` as Mitsuba's.
+    RoughPlastic {
+        diffuse: Albedo,
+        #[serde(default = "one3")]
+        specular: Vec3,
+        #[serde(default = "default_plastic_ior")]
+        ior: f32,
+        roughness: f32,
+        #[serde(default)]
+        nonlinear: bool,
+    },
     Phong {
         kd: Vec3,
         ks: Vec3,

@@ -385,6 +385,12 @@ impl Scene {
                     ..p.clone()
                 }))
             }
+            Material::RoughPlastic(p) => {
+                Cow::Owned(Material::RoughPlastic(crate::materials::RoughPlastic {
+                    diffuse: p.diffuse * tint,
+                    ..p.clone()
+                }))
+            }
             Material::Plastic(p) => Cow::Owned(Material::Plastic(crate::materials::Plastic {
                 diffuse: p.diffuse * tint,
                 ..p.clone()
@@ -434,6 +440,7 @@ impl Scene {
                 p.specular *= spec;
             }
             Material::SmoothPlastic(p) => p.specular *= spec,
+            Material::RoughPlastic(p) => p.specular *= spec,
             _ => {}
         }
         m
@@ -583,6 +590,13 @@ fn material_files<'a>(prefix: &str, m: &'a format::MaterialDesc, out: &mut Vec<(
             ..
         } => out.push((
             format!("{prefix}.plastic.diffuse.texture"),
+            t.texture.as_str(),
+        )),
+        MaterialDesc::RoughPlastic {
+            diffuse: Albedo::Texture(t),
+            ..
+        } => out.push((
+            format!("{prefix}.rough_plastic.diffuse.texture"),
             t.texture.as_str(),
         )),
         MaterialDesc::Pbr(p) => {

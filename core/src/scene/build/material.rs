@@ -218,6 +218,15 @@ pub(super) fn material(
             loader,
             &mut maps,
         )?,
+        MaterialDesc::RoughPlastic {
+            diffuse: albedo, ..
+        } => base_map(
+            ctx,
+            &format!("{field}.rough_plastic.diffuse"),
+            albedo,
+            loader,
+            &mut maps,
+        )?,
         MaterialDesc::Pbr(p) => return pbr(ctx, field, p, loader),
         MaterialDesc::Cutout(c) => {
             let f = format!("{field}.cutout");
@@ -271,8 +280,11 @@ fn textured(
         m,
         Material::Conductor(_) | Material::RoughDielectric(_) | Material::Plastic(_)
     );
-    let takes_specular =
-        takes_alpha || matches!(m, Material::Mirror(_) | Material::SmoothPlastic(_));
+    let takes_specular = takes_alpha
+        || matches!(
+            m,
+            Material::Mirror(_) | Material::SmoothPlastic(_) | Material::RoughPlastic(_)
+        );
     if t.alpha.is_some() && !takes_alpha {
         return Err(ctx.err(
             format!("{f}.alpha"),
@@ -471,6 +483,10 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             diffuse: Albedo::Texture(_),
             ..
         }
+        | MaterialDesc::RoughPlastic {
+            diffuse: Albedo::Texture(_),
+            ..
+        }
         | MaterialDesc::Pbr(_)
         | MaterialDesc::Cutout(_)
         | MaterialDesc::NormalMapped(_)
@@ -538,6 +554,25 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             ior,
             nonlinear,
         } => smooth_plastic(ctx, field, (*diffuse, *specular, *ior, *nonlinear))?,
+        MaterialDesc::RoughPlastic {
+            diffuse: Albedo::Colour(diffuse),
+            specular,
+            ior,
+            roughness,
+            nonlinear,
+        } => {
+            let f = format!("{field}.rough_plastic");
+            let eta = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
+            let alpha = alpha("rough_plastic.roughness", *roughness)?;
+            Material::RoughPlastic(RoughPlastic {
+                diffuse: ctx.reflectance(&format!("{f}.diffuse"), *diffuse)?,
+                specular: ctx.reflectance(&format!("{f}.specular"), *specular)?,
+                eta,
+                alpha,
+                nonlinear: *nonlinear,
+                coat: std::sync::Arc::new(CoatTables::new(eta, alpha)),
+            })
+        }
         MaterialDesc::Subsurface { .. } => subsurface(ctx, field, m)?,
         MaterialDesc::Phong { kd, ks, exponent } => phong(ctx, field, *kd, *ks, *exponent)?,
     })

@@ -16,8 +16,8 @@ use crate::envmap::EnvMap;
 use crate::geometry::{Primitive, Shape};
 use crate::light::{AreaLight, Light};
 use crate::materials::{
-    Conductor, Dielectric, Diffuse, Material, Mirror, Pbr, Phong, Plastic, RoughDielectric,
-    SmoothPlastic, ThinDielectric, MIN_ALPHA,
+    CoatTables, Conductor, Dielectric, Diffuse, Material, Mirror, Pbr, Phong, Plastic,
+    RoughDielectric, RoughPlastic, SmoothPlastic, ThinDielectric, MIN_ALPHA,
 };
 use crate::math::{Distribution1D, Frame};
 use crate::texture::{TexSlot, Texture};

@@ -25,9 +25,11 @@ impl Importer {
         // default): `textured` around the material.
         let textures = match kind.as_str() {
             "conductor" | "plastic" => p.take_textures(&["specular_reflectance"]),
-            "roughconductor" | "roughdielectric" | "roughplastic" => {
+            "roughconductor" | "roughdielectric" => {
                 p.take_textures(&["alpha", "specular_reflectance"])
             }
+            // Its α is a float in Mitsuba too: the coat's tables depend on it.
+            "roughplastic" => p.take_textures(&["specular_reflectance"]),
             _ => Vec::new(),
         };
         let colour = |p: &Props, im: &mut Importer, name: &str, default: f32| -> R<Vec3> {
@@ -74,13 +76,17 @@ impl Importer {
                 let int = ior(&p, self, "int_ior", 1.49)?;
                 let ext = ior(&p, self, "ext_ior", 1.000277)?;
                 let alpha = self.alpha(file, doc, node, &p, &kind)?;
-                self.warn(file, doc, node, "photonfarm's plastic (a diffuse base under a GGX coat, no scattering inside the coat) stands in for Mitsuba's; expect small differences in the coat's colour");
+                let diffuse = match p.get("diffuse_reflectance") {
+                    Some(Value::Texture(t)) => crate::scene::format::Albedo::Texture((**t).clone()),
+                    _ => colour(&p, self, "diffuse_reflectance", 0.5)?.into(),
+                };
                 (
-                    MaterialDesc::Plastic {
-                        diffuse: colour(&p, self, "diffuse_reflectance", 0.5)?.into(),
+                    MaterialDesc::RoughPlastic {
+                        diffuse,
                         specular: colour(&p, self, "specular_reflectance", 1.0)?,
                         ior: int / ext,
                         roughness: alpha.sqrt(),
+                        nonlinear: p.bool(self, file, doc, "nonlinear")?.unwrap_or(false),
                     },
                     &["int_ior", "ext_ior", "diffuse_reflectance", "specular_reflectance", "alpha", "distribution", "nonlinear", "sample_visible"],
                 )

@@ -317,6 +317,9 @@ fn reads_textures(m: &MaterialDesc) -> bool {
         }
         | MaterialDesc::SmoothPlastic {
             diffuse: albedo, ..
+        }
+        | MaterialDesc::RoughPlastic {
+            diffuse: albedo, ..
         } => matches!(albedo, Albedo::Texture(_)),
         MaterialDesc::Textured(_) | MaterialDesc::NormalMapped(_) | MaterialDesc::BumpMapped(_) => {
             true
