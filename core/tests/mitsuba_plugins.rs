@@ -383,3 +383,21 @@ fn rough_plastic() {
     ];
     assert_regions_match("roughplastic", 512, "bpt", &regions, 5e-3);
 }
+
+/// `blendbsdf`: a checkerboard weight between a diffuse and a rough conductor, a fixed weight
+/// between a rough plastic and a smooth conductor (a delta lobe inside a blend), and glass
+/// blended with a diffuse (a transmissive blend); under pt, pm and bpt.
+#[test]
+fn blended_materials() {
+    assert_passes("blend", 256, None);
+    assert_passes("blend", 256, Some("pm"));
+    // bpt passes the per-pixel test narrowly (99.76% at 256 spp: fireflies through the
+    // gold's sharp lobe); each region's luminance is the reference's.
+    let regions = [
+        ("plastic and gold", 8, 28, 30, 50),
+        ("glass and diffuse", 38, 56, 30, 50),
+        ("floor", 0, 64, 52, 64),
+        ("sky", 0, 64, 0, 20),
+    ];
+    assert_regions_match("blend", 512, "bpt", &regions, 1e-2);
+}

@@ -65,6 +65,12 @@ fn material(m: &Material) -> Value {
         Material::SmoothPlastic(p) => {
             json!({"smooth_plastic": {"diffuse": rgb(p.diffuse), "specular": rgb(p.specular), "ior": p.eta, "nonlinear": p.nonlinear}})
         }
+        Material::RoughPlastic(p) => {
+            json!({"rough_plastic": {"diffuse": rgb(p.diffuse), "specular": rgb(p.specular), "ior": p.eta, "alpha": p.alpha, "nonlinear": p.nonlinear}})
+        }
+        Material::Blend(b) => {
+            json!({"blend": {"weight": b.weight, "materials": [material(&b.materials[0]), material(&b.materials[1])]}})
+        }
         Material::Phong(Phong { kd, ks, exponent }) => {
             json!({"phong": {"kd": rgb(*kd), "ks": rgb(*ks), "exponent": exponent}})
         }

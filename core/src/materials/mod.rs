@@ -16,6 +16,7 @@
 //! - Radiance and importance differ only through refraction: crossing into a medium of
 //!   relative index η scales radiance by 1/η², not photon flux (Veach 1997, §5.2).
 
+mod blend;
 mod conductor;
 mod dielectric;
 mod diffuse;
@@ -33,6 +34,7 @@ mod smooth_plastic;
 pub mod subsurface;
 mod thin_dielectric;
 
+pub use blend::Blend;
 pub use conductor::Conductor;
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
@@ -143,6 +145,8 @@ pub enum Material {
     Pbr(Pbr),
     /// Boxed: its profile tables are larger than every other material.
     Subsurface(Box<Subsurface>),
+    /// Mitsuba's `blendbsdf`: two materials mixed.
+    Blend(Box<Blend>),
 }
 
 macro_rules! dispatch {
@@ -160,6 +164,7 @@ macro_rules! dispatch {
             Material::Phong($m) => $e,
             Material::Pbr($m) => $e,
             Material::Subsurface($m) => $e,
+            Material::Blend($m) => $e,
         }
     };
 }
@@ -217,7 +222,11 @@ impl Material {
     /// interface a density estimate blurs (roughdielectric.xml under pm, 200k photons,
     /// estimated there: 93.5% of pixel channels pass Mitsuba's test, regions off by 23%).
     pub fn is_traced(&self) -> bool {
-        self.is_delta() || matches!(self, Material::RoughDielectric(_))
+        match self {
+            Material::RoughDielectric(_) => true,
+            Material::Blend(b) => b.materials.iter().all(Material::is_traced),
+            m => m.is_delta(),
+        }
     }
 }
 

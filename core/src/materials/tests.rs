@@ -86,6 +86,44 @@ fn glossy() -> Vec<Material> {
             diffusion::Single::Lights,
         ))),
     ]
+    .into_iter()
+    .chain(blends())
+    .collect()
+}
+
+/// Blends of reflecting and of transmissive materials.
+fn blends() -> Vec<Material> {
+    vec![
+        Material::Blend(Box::new(Blend {
+            weight: 0.3,
+            materials: [
+                Material::Diffuse(Diffuse {
+                    albedo: Rgb::new(0.2, 0.6, 0.3),
+                }),
+                Material::Conductor(Conductor {
+                    f0: Rgb::new(0.9, 0.7, 0.4),
+                    alpha: 0.15,
+                    eta_k: None,
+                }),
+            ],
+        })),
+        Material::Blend(Box::new(Blend {
+            weight: 0.6,
+            materials: [
+                Material::RoughDielectric(RoughDielectric {
+                    ior: 1.4,
+                    alpha: 0.25,
+                    reflect_tint: Rgb::ONE,
+                    transmit_tint: Rgb::new(0.8, 0.9, 1.0),
+                }),
+                Material::Conductor(Conductor {
+                    f0: Rgb::splat(0.8),
+                    alpha: 0.4,
+                    eta_k: None,
+                }),
+            ],
+        })),
+    ]
 }
 
 const WOS: [Vec3; 2] = [Vec3::new(0.3, 0.1, 0.9), Vec3::new(0.8, 0.0, 0.2)];

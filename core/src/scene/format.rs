@@ -8,7 +8,10 @@ use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
 mod texture;
-pub use texture::{BumpMappedDesc, NormalMappedDesc, TexFilter, TexWrap, TextureRef, TexturedDesc};
+pub use texture::{
+    BlendDesc, BumpMappedDesc, NormalMappedDesc, TexFilter, TexWrap, TextureRef, TexturedDesc,
+    Weight,
+};
 
 #[derive(Clone, Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -493,6 +496,9 @@ pub enum MaterialDesc {
     BumpMapped(Box<BumpMappedDesc>),
     /// Any material with its GGX α or specular colour from textures (`TexturedDesc`).
     Textured(Box<TexturedDesc>),
+    /// Two materials mixed (Mitsuba's `blendbsdf`): `{"blend": {"weight": 0.3, "materials":
+    /// [{...}, {...}]}}`, f = (1 − w) f₀ + w f₁.
+    Blend(Box<BlendDesc>),
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

@@ -128,6 +128,15 @@ pub struct MaterialMaps {
     /// Multiplies the specular colour (conductor, mirror, rough dielectric, plastics).
     pub specular: Option<TexSlot>,
     pub cutout: Option<Cutout>,
+    /// A blend's weight texture and its two materials' maps.
+    pub blend: Option<Box<BlendMaps>>,
+}
+
+#[derive(Clone, Debug, Default)]
+pub struct BlendMaps {
+    /// The weight from the texel's luminance (else the material's own weight).
+    pub weight: Option<TexSlot>,
+    pub materials: [MaterialMaps; 2],
 }
 
 /// Where a material's shading normal comes from, besides the mesh's normals.
@@ -343,10 +352,41 @@ impl Scene {
         uv: glam::Vec2,
         colour: Rgb,
     ) -> std::borrow::Cow<'_, Material> {
-        use std::borrow::Cow;
         let k = self.objects[object as usize].material as usize;
-        let maps = &self.material_maps[k];
-        let m = &self.materials[k];
+        self.resolve(&self.materials[k], &self.material_maps[k], uv, colour)
+    }
+
+    /// `m` with the texels of `maps` at `uv` and the vertex colour in it.
+    fn resolve<'a>(
+        &self,
+        m: &'a Material,
+        maps: &MaterialMaps,
+        uv: glam::Vec2,
+        colour: Rgb,
+    ) -> std::borrow::Cow<'a, Material> {
+        use std::borrow::Cow;
+        if let Material::Blend(b) = m {
+            if maps.blend.is_none() && colour == Rgb::ONE {
+                return Cow::Borrowed(m);
+            }
+            let plain = [MaterialMaps::default(), MaterialMaps::default()];
+            let (weight, child_maps) = match &maps.blend {
+                Some(bm) => (
+                    bm.weight
+                        .map_or(b.weight, |s| s.lookup(&self.textures, uv).x.clamp(0.0, 1.0)),
+                    &bm.materials,
+                ),
+                None => (b.weight, &plain),
+            };
+            let [m0, m1] = &b.materials;
+            return Cow::Owned(Material::Blend(Box::new(crate::materials::Blend {
+                weight,
+                materials: [
+                    self.resolve(m0, &child_maps[0], uv, colour).into_owned(),
+                    self.resolve(m1, &child_maps[1], uv, colour).into_owned(),
+                ],
+            })));
+        }
         if maps.base.is_none()
             && maps.metallic_roughness.is_none()
             && maps.alpha.is_none()
@@ -641,6 +681,15 @@ fn material_files<'a>(prefix: &str, m: &'a format::MaterialDesc, out: &mut Vec<(
                 }
             }
             material_files(&format!("{f}.material"), &t.material, out);
+        }
+        MaterialDesc::Blend(b) => {
+            let f = format!("{prefix}.blend");
+            if let format::Weight::Texture(t) = &b.weight {
+                out.push((format!("{f}.weight.texture"), t.texture.as_str()));
+            }
+            for (i, m) in b.materials.iter().enumerate() {
+                material_files(&format!("{f}.materials[{i}]"), m, out);
+            }
         }
         _ => {}
     }

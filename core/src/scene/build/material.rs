@@ -250,6 +250,7 @@ pub(super) fn material(
             return mapped(ctx, &f, &n.material, map, loader);
         }
         MaterialDesc::Textured(t) => return textured(ctx, field, t, loader),
+        MaterialDesc::Blend(b) => return blend(ctx, field, b, loader),
         MaterialDesc::BumpMapped(b) => {
             let f = format!("{field}.bump_mapped");
             let slot = loader.load(ctx, &format!("{f}.height"), &b.height, Texels::Luminance)?;
@@ -265,6 +266,56 @@ pub(super) fn material(
         _ => {}
     }
     Ok((material_plain(ctx, field, &plain)?, maps))
+}
+
+/// Two materials mixed by a weight or a weight texture.
+fn blend(
+    ctx: &Ctx,
+    field: &str,
+    b: &crate::scene::format::BlendDesc,
+    loader: &mut TextureLoader,
+) -> Result<(Material, MaterialMaps), SceneError> {
+    use crate::scene::format::Weight;
+    let f = format!("{field}.blend");
+    let mut built = Vec::new();
+    for (i, m) in b.materials.iter().enumerate() {
+        let fi = format!("{f}.materials[{i}]");
+        let (m, maps) = material(ctx, &fi, m, loader)?;
+        if maps.normal.is_some() || maps.cutout.is_some() {
+            return Err(ctx.err(fi, "a blended material cannot carry its own normal map, bump map or cutout (put them around the blend)"));
+        }
+        if matches!(m, Material::Subsurface(_)) {
+            return Err(ctx.err(fi, "a translucent (subsurface) material cannot be blended"));
+        }
+        built.push((m, maps));
+    }
+    let [(m0, maps0), (m1, maps1)]: [_; 2] = built.try_into().expect("two materials");
+    let (weight, weight_map) = match &b.weight {
+        Weight::Value(w) => (unit_interval(ctx, format!("{f}.weight"), *w)?, None),
+        Weight::Texture(t) => (
+            0.5,
+            Some(loader.load(ctx, &format!("{f}.weight"), t, Texels::Luminance)?),
+        ),
+    };
+    let reads = |m: &MaterialMaps| {
+        m.base.is_some()
+            || m.metallic_roughness.is_some()
+            || m.alpha.is_some()
+            || m.specular.is_some()
+            || m.blend.is_some()
+    };
+    let mut maps = MaterialMaps::default();
+    if weight_map.is_some() || reads(&maps0) || reads(&maps1) {
+        maps.blend = Some(Box::new(crate::scene::BlendMaps {
+            weight: weight_map,
+            materials: [maps0, maps1],
+        }));
+    }
+    let blend = crate::materials::Blend {
+        weight,
+        materials: [m0, m1],
+    };
+    Ok((Material::Blend(Box::new(blend)), maps))
 }
 
 /// A material with its α or specular colour from textures.
@@ -448,6 +499,25 @@ fn smooth_plastic(
     }))
 }
 
+/// Mitsuba's rough plastic, its coat's tables computed once.
+fn rough_plastic(
+    ctx: &Ctx,
+    field: &str,
+    (diffuse, specular, ior, roughness, nonlinear): (Vec3, Vec3, f32, f32, bool),
+) -> Result<Material, SceneError> {
+    let f = format!("{field}.rough_plastic");
+    let eta = ctx.positive(&format!("{f}.ior"), ior, "ior")?;
+    let alpha = ggx_alpha(ctx, format!("{f}.roughness"), roughness)?;
+    Ok(Material::RoughPlastic(RoughPlastic {
+        diffuse: ctx.reflectance(&format!("{f}.diffuse"), diffuse)?,
+        specular: ctx.reflectance(&format!("{f}.specular"), specular)?,
+        eta,
+        alpha,
+        nonlinear,
+        coat: std::sync::Arc::new(CoatTables::new(eta, alpha)),
+    }))
+}
+
 /// `x` if it is in [0, 1] (`f` names the field in errors).
 fn unit_interval(ctx: &Ctx, f: String, x: f32) -> Result<f32, SceneError> {
     if !(0.0..=1.0).contains(&x) {
@@ -472,28 +542,6 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
         } => Material::Diffuse(Diffuse {
             albedo: ctx.reflectance(&format!("{field}.diffuse.albedo"), *albedo)?,
         }),
-        MaterialDesc::Diffuse {
-            albedo: Albedo::Texture(_),
-        }
-        | MaterialDesc::Plastic {
-            diffuse: Albedo::Texture(_),
-            ..
-        }
-        | MaterialDesc::SmoothPlastic {
-            diffuse: Albedo::Texture(_),
-            ..
-        }
-        | MaterialDesc::RoughPlastic {
-            diffuse: Albedo::Texture(_),
-            ..
-        }
-        | MaterialDesc::Pbr(_)
-        | MaterialDesc::Cutout(_)
-        | MaterialDesc::NormalMapped(_)
-        | MaterialDesc::BumpMapped(_)
-        | MaterialDesc::Textured(_) => {
-            unreachable!("textured materials are built by `material`")
-        }
         MaterialDesc::Mirror {
             reflectance,
             eta,
@@ -560,21 +608,15 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             ior,
             roughness,
             nonlinear,
-        } => {
-            let f = format!("{field}.rough_plastic");
-            let eta = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
-            let alpha = alpha("rough_plastic.roughness", *roughness)?;
-            Material::RoughPlastic(RoughPlastic {
-                diffuse: ctx.reflectance(&format!("{f}.diffuse"), *diffuse)?,
-                specular: ctx.reflectance(&format!("{f}.specular"), *specular)?,
-                eta,
-                alpha,
-                nonlinear: *nonlinear,
-                coat: std::sync::Arc::new(CoatTables::new(eta, alpha)),
-            })
-        }
+        } => rough_plastic(
+            ctx,
+            field,
+            (*diffuse, *specular, *ior, *roughness, *nonlinear),
+        )?,
         MaterialDesc::Subsurface { .. } => subsurface(ctx, field, m)?,
         MaterialDesc::Phong { kd, ks, exponent } => phong(ctx, field, *kd, *ks, *exponent)?,
+        // Textured colours and the wrappers (pbr, cutout, maps, textured, blend).
+        _ => unreachable!("textured materials are built by `material`"),
     })
 }
 

@@ -122,3 +122,24 @@ pub struct BumpMappedDesc {
     pub scale: f32,
     pub material: MaterialDesc,
 }
+
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BlendDesc {
+    /// w, the second material's share: a number in [0, 1] or a texture's luminance.
+    #[serde(default = "half_weight")]
+    pub weight: Weight,
+    pub materials: [MaterialDesc; 2],
+}
+
+/// A number, or a texture read as its luminance (clamped to [0, 1]).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(untagged)]
+pub enum Weight {
+    Value(f32),
+    Texture(TextureRef),
+}
+
+fn half_weight() -> Weight {
+    Weight::Value(0.5)
+}

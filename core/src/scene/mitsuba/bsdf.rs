@@ -17,6 +17,9 @@ impl Importer {
         if kind == "mask" {
             return self.mask(file, doc, node);
         }
+        if kind == "blendbsdf" {
+            return self.blend(file, doc, node);
+        }
         if kind == "normalmap" || kind == "bumpmap" {
             return self.shading_map(file, doc, node, &kind);
         }
@@ -36,9 +39,6 @@ impl Importer {
             Ok(p.colour(im, file, doc, name)?
                 .unwrap_or(Vec3::splat(default)))
         };
-        let ior = |p: &Props, im: &mut Importer, name: &str, default: f32| -> R<f32> {
-            im.ior(file, doc, node, p, name, default)
-        };
         let (material, used): (MaterialDesc, &[&str]) = match kind.as_str() {
             "diffuse" => (
                 MaterialDesc::Diffuse {
@@ -55,43 +55,8 @@ impl Importer {
                 self.dielectric(file, doc, node, &p, &kind)?
             }
             "conductor" | "roughconductor" => self.conductor(file, doc, node, &p, &kind)?,
-            "plastic" => {
-                let int = ior(&p, self, "int_ior", 1.49)?;
-                let ext = ior(&p, self, "ext_ior", 1.000277)?;
-                let diffuse = match p.get("diffuse_reflectance") {
-                    Some(Value::Texture(t)) => crate::scene::format::Albedo::Texture((**t).clone()),
-                    _ => colour(&p, self, "diffuse_reflectance", 0.5)?.into(),
-                };
-                (
-                    MaterialDesc::SmoothPlastic {
-                        diffuse,
-                        specular: colour(&p, self, "specular_reflectance", 1.0)?,
-                        ior: int / ext,
-                        nonlinear: p.bool(self, file, doc, "nonlinear")?.unwrap_or(false),
-                    },
-                    &["int_ior", "ext_ior", "diffuse_reflectance", "specular_reflectance", "nonlinear"],
-                )
-            }
-            "roughplastic" => {
-                let int = ior(&p, self, "int_ior", 1.49)?;
-                let ext = ior(&p, self, "ext_ior", 1.000277)?;
-                let alpha = self.alpha(file, doc, node, &p, &kind)?;
-                let diffuse = match p.get("diffuse_reflectance") {
-                    Some(Value::Texture(t)) => crate::scene::format::Albedo::Texture((**t).clone()),
-                    _ => colour(&p, self, "diffuse_reflectance", 0.5)?.into(),
-                };
-                (
-                    MaterialDesc::RoughPlastic {
-                        diffuse,
-                        specular: colour(&p, self, "specular_reflectance", 1.0)?,
-                        ior: int / ext,
-                        roughness: alpha.sqrt(),
-                        nonlinear: p.bool(self, file, doc, "nonlinear")?.unwrap_or(false),
-                    },
-                    &["int_ior", "ext_ior", "diffuse_reflectance", "specular_reflectance", "alpha", "distribution", "nonlinear", "sample_visible"],
-                )
-            }
-            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, roughdielectric, conductor, roughconductor, plastic, roughplastic, twosided, mask, normalmap, bumpmap)"))),
+            "plastic" | "roughplastic" => self.plastic(file, doc, node, &p, &kind)?,
+            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, roughdielectric, conductor, roughconductor, plastic, roughplastic, twosided, mask, normalmap, bumpmap, blendbsdf)"))),
         };
         p.warn_unused(self, file, doc, used);
         let material = with_textures(material, textures);
@@ -104,6 +69,69 @@ impl Importer {
             self.vertex_colour_materials.insert(name.clone(), face);
         }
         Ok((name, false))
+    }
+
+    /// `plastic` or `roughplastic`, and the properties read.
+    fn plastic(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        p: &Props,
+        kind: &str,
+    ) -> R<(MaterialDesc, &'static [&'static str])> {
+        let int = self.ior(file, doc, node, p, "int_ior", 1.49)?;
+        let ext = self.ior(file, doc, node, p, "ext_ior", 1.000277)?;
+        let diffuse = match p.get("diffuse_reflectance") {
+            Some(Value::Texture(t)) => crate::scene::format::Albedo::Texture((**t).clone()),
+            _ => p
+                .colour(self, file, doc, "diffuse_reflectance")?
+                .unwrap_or(Vec3::splat(0.5))
+                .into(),
+        };
+        let specular = p
+            .colour(self, file, doc, "specular_reflectance")?
+            .unwrap_or(Vec3::ONE);
+        let nonlinear = p.bool(self, file, doc, "nonlinear")?.unwrap_or(false);
+        if kind == "plastic" {
+            let material = MaterialDesc::SmoothPlastic {
+                diffuse,
+                specular,
+                ior: int / ext,
+                nonlinear,
+            };
+            return Ok((
+                material,
+                &[
+                    "int_ior",
+                    "ext_ior",
+                    "diffuse_reflectance",
+                    "specular_reflectance",
+                    "nonlinear",
+                ],
+            ));
+        }
+        let alpha = self.alpha(file, doc, node, p, kind)?;
+        let material = MaterialDesc::RoughPlastic {
+            diffuse,
+            specular,
+            ior: int / ext,
+            roughness: alpha.sqrt(),
+            nonlinear,
+        };
+        Ok((
+            material,
+            &[
+                "int_ior",
+                "ext_ior",
+                "diffuse_reflectance",
+                "specular_reflectance",
+                "alpha",
+                "distribution",
+                "nonlinear",
+                "sample_visible",
+            ],
+        ))
     }
 
     /// `dielectric`, `thindielectric` or `roughdielectric`, and the properties read.
@@ -315,6 +343,42 @@ impl Importer {
         } else {
             self.bsdf(file, doc, inner)
         }
+    }
+
+    /// `blendbsdf`: two nested BSDFs (or references) mixed by `weight` (a number, default ½,
+    /// or a texture read as a scalar), the first where the weight is 0; two-sided if either is.
+    fn blend(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<(String, bool)> {
+        use crate::scene::format::{BlendDesc, Weight};
+        let p = self.props(file, doc, node)?;
+        let inner: Vec<Node> = node
+            .children()
+            .filter(|c| c.is_element() && matches!(c.tag_name().name(), "bsdf" | "ref"))
+            .collect();
+        if inner.len() != 2 {
+            return Err(self.err(file, doc, node, "blendbsdf needs exactly two nested BSDFs"));
+        }
+        let mut two_sided = false;
+        let mut materials = Vec::new();
+        for c in inner {
+            let (name, sides) = if c.tag_name().name() == "ref" {
+                self.reference(file, doc, c)?
+            } else {
+                self.bsdf(file, doc, c)?
+            };
+            two_sided |= sides;
+            materials.push(self.desc.materials[&name].clone());
+        }
+        let weight = match p.get("weight") {
+            Some(Value::Texture(t)) => Weight::Texture(scalar((**t).clone())),
+            _ => Weight::Value(p.float(self, file, doc, "weight")?.unwrap_or(0.5)),
+        };
+        p.warn_unused(self, file, doc, &["weight"]);
+        let materials: [MaterialDesc; 2] = materials.try_into().expect("two BSDFs");
+        let blend = MaterialDesc::Blend(Box::new(BlendDesc { weight, materials }));
+        Ok((
+            self.add_material(file, doc, node, "blendbsdf", blend)?,
+            two_sided,
+        ))
     }
 
     /// `mask`: the nested BSDF with alpha coverage from `opacity` (a number or a bitmap,

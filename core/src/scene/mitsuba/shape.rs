@@ -325,6 +325,10 @@ fn reads_textures(m: &MaterialDesc) -> bool {
             true
         }
         MaterialDesc::Cutout(c) => c.alpha.texture.is_some() || reads_textures(&c.material),
+        MaterialDesc::Blend(b) => {
+            matches!(b.weight, crate::scene::format::Weight::Texture(_))
+                || b.materials.iter().any(reads_textures)
+        }
         _ => false,
     }
 }
