@@ -401,3 +401,19 @@ fn blended_materials() {
     ];
     assert_regions_match("blend", 512, "bpt", &regions, 1e-2);
 }
+
+/// `principled` (Burley's Disney BSDF as Mitsuba writes it): metallic with clearcoat, sheen and
+/// a specular tint; a rough transmissive one (spec_trans, eta); a textured base colour with
+/// flatness and a low specular; under pt, pm (photons on every lobe) and bpt.
+#[test]
+fn principled_bsdf() {
+    assert_passes("principled", 256, None);
+    assert_passes("principled", 256, Some("pm"));
+    let regions = [
+        ("metallic sphere", 8, 28, 30, 50),
+        ("transmissive sphere", 38, 56, 30, 50),
+        ("floor", 0, 64, 52, 64),
+        ("sky", 0, 64, 0, 20),
+    ];
+    assert_regions_match("principled", 512, "bpt", &regions, 1e-2);
+}

@@ -68,6 +68,11 @@ fn material(m: &Material) -> Value {
         Material::RoughPlastic(p) => {
             json!({"rough_plastic": {"diffuse": rgb(p.diffuse), "specular": rgb(p.specular), "ior": p.eta, "alpha": p.alpha, "nonlinear": p.nonlinear}})
         }
+        Material::Principled(p) => json!({"principled": {"base": rgb(p.base),
+            "roughness": p.roughness, "metallic": p.metallic, "spec_trans": p.spec_trans,
+            "eta": p.eta, "spec_tint": p.spec_tint, "sheen": p.sheen, "sheen_tint": p.sheen_tint,
+            "flatness": p.flatness, "clearcoat": p.clearcoat,
+            "clearcoat_gloss": p.clearcoat_gloss}}),
         Material::Blend(b) => {
             json!({"blend": {"weight": b.weight, "materials": [material(&b.materials[0]), material(&b.materials[1])]}})
         }

@@ -28,6 +28,7 @@ mod mirror;
 mod pbr;
 mod phong;
 mod plastic;
+mod principled;
 mod rough_dielectric;
 mod rough_plastic;
 mod smooth_plastic;
@@ -44,6 +45,7 @@ pub use mirror::Mirror;
 pub use pbr::Pbr;
 pub use phong::Phong;
 pub use plastic::Plastic;
+pub use principled::Principled;
 pub use rough_dielectric::RoughDielectric;
 pub use rough_plastic::{CoatTables, RoughPlastic};
 pub use smooth_plastic::{internal_diffuse_reflectance, SmoothPlastic};
@@ -143,6 +145,8 @@ pub enum Material {
     Phong(Phong),
     /// glTF's metallic-roughness material.
     Pbr(Pbr),
+    /// Mitsuba's principled BSDF (Burley's Disney BSDF).
+    Principled(Principled),
     /// Boxed: its profile tables are larger than every other material.
     Subsurface(Box<Subsurface>),
     /// Mitsuba's `blendbsdf`: two materials mixed.
@@ -163,6 +167,7 @@ macro_rules! dispatch {
             Material::RoughPlastic($m) => $e,
             Material::Phong($m) => $e,
             Material::Pbr($m) => $e,
+            Material::Principled($m) => $e,
             Material::Subsurface($m) => $e,
             Material::Blend($m) => $e,
         }
@@ -218,12 +223,16 @@ impl Material {
     /// Whether the photon-map integrators (pm, ppm) trace this material's scattering on by
     /// sampling it, as they do perfect specular bounces, instead of estimating radiance here
     /// from photons (none are stored on it; light through it reaches the caustic map): every
-    /// delta material, and the rough dielectric, whose sharp lobes on both sides of the
+    /// delta material, a blend of traced ones, a transmissive principled BSDF, and the rough
+    /// dielectric, whose sharp lobes on both sides of the
     /// interface a density estimate blurs (roughdielectric.xml under pm, 200k photons,
     /// estimated there: 93.5% of pixel channels pass Mitsuba's test, regions off by 23%).
     pub fn is_traced(&self) -> bool {
         match self {
             Material::RoughDielectric(_) => true,
+            // Its transmission is the rough dielectric's lobe pair (principled.xml under pm,
+            // estimated there from photons: 94.75%, the transmissive sphere +2.8%).
+            Material::Principled(p) => p.is_transmissive(),
             Material::Blend(b) => b.materials.iter().all(Material::is_traced),
             m => m.is_delta(),
         }

@@ -91,9 +91,28 @@ fn glossy() -> Vec<Material> {
     .collect()
 }
 
-/// Blends of reflecting and of transmissive materials.
+/// Blends of reflecting and of transmissive materials, and Mitsuba's principled BSDF.
 fn blends() -> Vec<Material> {
+    let principled = Principled {
+        base: Rgb::new(0.8, 0.3, 0.2),
+        roughness: 0.4,
+        metallic: 0.3,
+        spec_trans: 0.0,
+        eta: 1.6,
+        spec_tint: 0.4,
+        sheen: 0.5,
+        sheen_tint: 0.3,
+        flatness: 0.2,
+        clearcoat: 0.6,
+        clearcoat_gloss: 0.3,
+    };
     vec![
+        Material::Principled(principled.clone()),
+        Material::Principled(Principled {
+            spec_trans: 0.6,
+            roughness: 0.5,
+            ..principled
+        }),
         Material::Blend(Box::new(Blend {
             weight: 0.3,
             materials: [

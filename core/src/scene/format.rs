@@ -7,7 +7,9 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+mod pbr;
 mod texture;
+pub use pbr::{PbrDesc, PrincipledDesc};
 pub use texture::{
     BlendDesc, BumpMappedDesc, NormalMappedDesc, TexFilter, TexWrap, TextureRef, TexturedDesc,
     Weight,
@@ -485,6 +487,8 @@ pub enum MaterialDesc {
     },
     /// glTF 2.0's metallic-roughness material (boxed: it is the largest description).
     Pbr(Box<PbrDesc>),
+    /// Mitsuba's principled BSDF (Burley's Disney BSDF): `PrincipledDesc`.
+    Principled(Box<PrincipledDesc>),
     /// Any material with alpha coverage (Mitsuba's `mask`): `{"cutout": {"alpha": {...},
     /// "material": {...}}}`; where the coverage is below the cutoff the surface is absent.
     Cutout(Box<CutoutDesc>),
@@ -547,40 +551,6 @@ impl From<Vec3> for Albedo {
     fn from(c: Vec3) -> Albedo {
         Albedo::Colour(c)
     }
-}
-
-/// glTF 2.0's metallic-roughness material (`materials::Pbr` has the formulas). Texture
-/// channels as glTF reads them: `metallic_roughness`'s blue is metallic and green is
-/// roughness (multiplying the factors), `normal_map` is a tangent-space normal map
-/// (x, y scaled by `normal_scale`), all of them linear; `base_colour` is sRGB.
-#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct PbrDesc {
-    pub base_colour: Albedo,
-    pub metallic: f32,
-    pub roughness: f32,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub metallic_roughness: Option<TextureRef>,
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub normal_map: Option<TextureRef>,
-    #[serde(default = "one", skip_serializing_if = "is_one")]
-    pub normal_scale: f32,
-    #[serde(default = "default_pbr_ior")]
-    pub ior: f32,
-    /// KHR_materials_specular: the weight of the dielectric's specular layer and its
-    /// colour (multiplying the normal-incidence reflectance).
-    #[serde(default = "one", skip_serializing_if = "is_one")]
-    pub specular: f32,
-    #[serde(default = "one3")]
-    pub specular_colour: Vec3,
-    /// KHR_materials_clearcoat: weight and perceptual roughness of the coat.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub clearcoat: f32,
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub clearcoat_roughness: f32,
-    /// Alpha coverage (cutout); opaque when absent.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub alpha: Option<AlphaDesc>,
 }
 
 /// glTF's alpha coverage: the base colour's alpha (a factor times the A channel of a

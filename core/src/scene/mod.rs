@@ -425,6 +425,12 @@ impl Scene {
                     ..p.clone()
                 }))
             }
+            Material::Principled(p) => {
+                Cow::Owned(Material::Principled(crate::materials::Principled {
+                    base: p.base * tint,
+                    ..p.clone()
+                }))
+            }
             Material::RoughPlastic(p) => {
                 Cow::Owned(Material::RoughPlastic(crate::materials::RoughPlastic {
                     diffuse: p.diffuse * tint,
@@ -639,6 +645,14 @@ fn material_files<'a>(prefix: &str, m: &'a format::MaterialDesc, out: &mut Vec<(
             format!("{prefix}.rough_plastic.diffuse.texture"),
             t.texture.as_str(),
         )),
+        MaterialDesc::Principled(p) => {
+            if let Albedo::Texture(t) = &p.base_colour {
+                out.push((
+                    format!("{prefix}.principled.base_colour.texture"),
+                    t.texture.as_str(),
+                ));
+            }
+        }
         MaterialDesc::Pbr(p) => {
             let f = |what: &str| format!("{prefix}.pbr.{what}.texture");
             if let Albedo::Texture(t) = &p.base_colour {

@@ -1,5 +1,6 @@
 //! Materials of the scene file into render materials, their textures through the glTF cache.
 
+use super::layered::{principled, rough_plastic, smooth_plastic};
 use super::*;
 use crate::scene::NormalMap;
 
@@ -228,6 +229,17 @@ pub(super) fn material(
             &mut maps,
         )?,
         MaterialDesc::Pbr(p) => return pbr(ctx, field, p, loader),
+        MaterialDesc::Principled(p) => {
+            let mut p = (**p).clone();
+            base_map(
+                ctx,
+                &format!("{field}.principled.base_colour"),
+                &mut p.base_colour,
+                loader,
+                &mut maps,
+            )?;
+            return Ok((principled(ctx, field, &p)?, maps));
+        }
         MaterialDesc::Cutout(c) => {
             let f = format!("{field}.cutout");
             let (m, mut maps) = material(ctx, &format!("{f}.material"), &c.material, loader)?;
@@ -482,44 +494,8 @@ fn pbr(
     ))
 }
 
-/// Mitsuba's smooth plastic, its coat's internal diffuse reflectance computed once.
-fn smooth_plastic(
-    ctx: &Ctx,
-    field: &str,
-    (diffuse, specular, ior, nonlinear): (Vec3, Vec3, f32, bool),
-) -> Result<Material, SceneError> {
-    let f = format!("{field}.smooth_plastic");
-    let eta = ctx.positive(&format!("{f}.ior"), ior, "ior")?;
-    Ok(Material::SmoothPlastic(SmoothPlastic {
-        diffuse: ctx.reflectance(&format!("{f}.diffuse"), diffuse)?,
-        specular: ctx.reflectance(&format!("{f}.specular"), specular)?,
-        eta,
-        nonlinear,
-        fdr_int: crate::materials::internal_diffuse_reflectance(eta),
-    }))
-}
-
-/// Mitsuba's rough plastic, its coat's tables computed once.
-fn rough_plastic(
-    ctx: &Ctx,
-    field: &str,
-    (diffuse, specular, ior, roughness, nonlinear): (Vec3, Vec3, f32, f32, bool),
-) -> Result<Material, SceneError> {
-    let f = format!("{field}.rough_plastic");
-    let eta = ctx.positive(&format!("{f}.ior"), ior, "ior")?;
-    let alpha = ggx_alpha(ctx, format!("{f}.roughness"), roughness)?;
-    Ok(Material::RoughPlastic(RoughPlastic {
-        diffuse: ctx.reflectance(&format!("{f}.diffuse"), diffuse)?,
-        specular: ctx.reflectance(&format!("{f}.specular"), specular)?,
-        eta,
-        alpha,
-        nonlinear,
-        coat: std::sync::Arc::new(CoatTables::new(eta, alpha)),
-    }))
-}
-
 /// `x` if it is in [0, 1] (`f` names the field in errors).
-fn unit_interval(ctx: &Ctx, f: String, x: f32) -> Result<f32, SceneError> {
+pub(super) fn unit_interval(ctx: &Ctx, f: String, x: f32) -> Result<f32, SceneError> {
     if !(0.0..=1.0).contains(&x) {
         return Err(ctx.err(f, format!("must be in [0, 1] (got {x})")));
     }
@@ -527,7 +503,7 @@ fn unit_interval(ctx: &Ctx, f: String, x: f32) -> Result<f32, SceneError> {
 }
 
 /// GGX α of a perceptual roughness in [0, 1] (`f` names the field in errors).
-fn ggx_alpha(ctx: &Ctx, f: String, r: f32) -> Result<f32, SceneError> {
+pub(super) fn ggx_alpha(ctx: &Ctx, f: String, r: f32) -> Result<f32, SceneError> {
     if !(0.0..=1.0).contains(&r) {
         return Err(ctx.err(f, format!("roughness must be in [0, 1] (got {r})")));
     }

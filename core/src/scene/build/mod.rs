@@ -2,6 +2,7 @@
 //! the file and the field. Positions are converted to render space (relative to the eye, in
 //! f64 first) here and nowhere else.
 
+mod layered;
 mod lights;
 mod material;
 mod shapes;

@@ -56,7 +56,8 @@ impl Importer {
             }
             "conductor" | "roughconductor" => self.conductor(file, doc, node, &p, &kind)?,
             "plastic" | "roughplastic" => self.plastic(file, doc, node, &p, &kind)?,
-            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, roughdielectric, conductor, roughconductor, plastic, roughplastic, twosided, mask, normalmap, bumpmap, blendbsdf)"))),
+            "principled" => self.principled(file, doc, node, &p)?,
+            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, roughdielectric, conductor, roughconductor, plastic, roughplastic, twosided, mask, normalmap, bumpmap, blendbsdf, principled)"))),
         };
         p.warn_unused(self, file, doc, used);
         let material = with_textures(material, textures);
@@ -69,6 +70,82 @@ impl Importer {
             self.vertex_colour_materials.insert(name.clone(), face);
         }
         Ok((name, false))
+    }
+
+    /// `principled` (isotropic; a texture on `base_color` only), and the properties read.
+    fn principled(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        p: &Props,
+    ) -> R<(MaterialDesc, &'static [&'static str])> {
+        use crate::scene::format::{Albedo, PrincipledDesc};
+        let base_colour = match p.get("base_color") {
+            Some(Value::Texture(t)) => Albedo::Texture((**t).clone()),
+            _ => p
+                .colour(self, file, doc, "base_color")?
+                .unwrap_or(Vec3::splat(0.5))
+                .into(),
+        };
+        if p.get("eta").is_some() && p.get("specular").is_some() {
+            return Err(self.err(
+                file,
+                doc,
+                node,
+                "principled takes `eta` or `specular`, not both",
+            ));
+        }
+        let float = |name: &str, default: f32| -> R<f32> {
+            if let Some(Value::Texture(_)) = p.get(name) {
+                return Err(self.err(file, doc, node, format!("principled: a texture on `{name}` is not supported (only `base_color` may be textured)")));
+            }
+            Ok(p.float(self, file, doc, name)?.unwrap_or(default))
+        };
+        if float("anisotropic", 0.0)? != 0.0 {
+            return Err(self.err(
+                file,
+                doc,
+                node,
+                "principled: anisotropic ≠ 0 is not supported",
+            ));
+        }
+        let desc = PrincipledDesc {
+            base_colour,
+            roughness: float("roughness", 0.5)?,
+            metallic: float("metallic", 0.0)?,
+            spec_trans: float("spec_trans", 0.0)?,
+            eta: p.float(self, file, doc, "eta")?,
+            specular: float("specular", 0.5)?,
+            spec_tint: float("spec_tint", 0.0)?,
+            sheen: float("sheen", 0.0)?,
+            sheen_tint: float("sheen_tint", 0.0)?,
+            flatness: float("flatness", 0.0)?,
+            clearcoat: float("clearcoat", 0.0)?,
+            clearcoat_gloss: float("clearcoat_gloss", 0.0)?,
+        };
+        // The sampling rates change only how Mitsuba samples, not the image.
+        Ok((
+            MaterialDesc::Principled(Box::new(desc)),
+            &[
+                "base_color",
+                "roughness",
+                "metallic",
+                "spec_trans",
+                "eta",
+                "specular",
+                "spec_tint",
+                "sheen",
+                "sheen_tint",
+                "flatness",
+                "clearcoat",
+                "clearcoat_gloss",
+                "anisotropic",
+                "main_specular_sampling_rate",
+                "clearcoat_sampling_rate",
+                "diffuse_reflectance_sampling_rate",
+            ],
+        ))
     }
 
     /// `plastic` or `roughplastic`, and the properties read.

@@ -1,0 +1,82 @@
+//! The scene file's physically based materials: glTF 2.0's `pbr` and Mitsuba 3's
+//! `principled` BSDF (Burley's Disney BSDF) with its parameter names and defaults.
+
+use super::{default_pbr_ior, is_one, is_zero, one, one3, Albedo, AlphaDesc, TextureRef};
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// glTF 2.0's metallic-roughness material (`materials::Pbr` has the formulas). Texture
+/// channels as glTF reads them: `metallic_roughness`'s blue is metallic and green is
+/// roughness (multiplying the factors), `normal_map` is a tangent-space normal map
+/// (x, y scaled by `normal_scale`), all of them linear; `base_colour` is sRGB.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PbrDesc {
+    pub base_colour: Albedo,
+    pub metallic: f32,
+    pub roughness: f32,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub metallic_roughness: Option<TextureRef>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub normal_map: Option<TextureRef>,
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub normal_scale: f32,
+    #[serde(default = "default_pbr_ior")]
+    pub ior: f32,
+    /// KHR_materials_specular: the weight of the dielectric's specular layer and its
+    /// colour (multiplying the normal-incidence reflectance).
+    #[serde(default = "one", skip_serializing_if = "is_one")]
+    pub specular: f32,
+    #[serde(default = "one3")]
+    pub specular_colour: Vec3,
+    /// KHR_materials_clearcoat: weight and perceptual roughness of the coat.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub clearcoat: f32,
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub clearcoat_roughness: f32,
+    /// Alpha coverage (cutout); opaque when absent.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha: Option<AlphaDesc>,
+}
+
+/// Mitsuba's principled BSDF (`materials/principled.rs` has the formulas).
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PrincipledDesc {
+    /// A colour or a texture (Mitsuba's `base_color`; default 0.5).
+    #[serde(default = "grey")]
+    pub base_colour: Albedo,
+    #[serde(default = "half")]
+    pub roughness: f32,
+    #[serde(default)]
+    pub metallic: f32,
+    /// The share of the dielectric lobe that transmits (Mitsuba's `spec_trans`).
+    #[serde(default)]
+    pub spec_trans: f32,
+    /// Interior over exterior index; without it, from `specular`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<f32>,
+    /// Burley's specular: η = 2 / (1 − √(0.08 specular)) − 1 (default 0.5: η ≈ 1.5).
+    #[serde(default = "half")]
+    pub specular: f32,
+    #[serde(default)]
+    pub spec_tint: f32,
+    #[serde(default)]
+    pub sheen: f32,
+    #[serde(default)]
+    pub sheen_tint: f32,
+    #[serde(default)]
+    pub flatness: f32,
+    #[serde(default)]
+    pub clearcoat: f32,
+    #[serde(default)]
+    pub clearcoat_gloss: f32,
+}
+
+fn grey() -> Albedo {
+    Albedo::Colour(Vec3::splat(0.5))
+}
+
+fn half() -> f32 {
+    0.5
+}
