@@ -417,3 +417,19 @@ fn principled_bsdf() {
     ];
     assert_regions_match("principled", 512, "bpt", &regions, 1e-2);
 }
+
+/// `principledthin` (Burley's thin sheet): a leaf that lets diffuse light through, a clear
+/// rough sheet and a textured floor, both sides shaded alike; under pt, pm and bpt.
+#[test]
+fn thin_principled_bsdf() {
+    assert_passes("principledthin", 256, None);
+    assert_passes("principledthin", 256, Some("pm"));
+    let regions = [
+        ("leaf", 10, 26, 26, 44),
+        ("clear sheet", 38, 54, 26, 44),
+        ("floor", 0, 64, 52, 64),
+        ("sky", 0, 64, 0, 20),
+    ];
+    // Measured: the clear sheet −0.92% at 512 spp, −0.27% at 2048 (noise, not bias).
+    assert_regions_match("principledthin", 512, "bpt", &regions, 1.5e-2);
+}

@@ -73,6 +73,10 @@ fn material(m: &Material) -> Value {
             "eta": p.eta, "spec_tint": p.spec_tint, "sheen": p.sheen, "sheen_tint": p.sheen_tint,
             "flatness": p.flatness, "clearcoat": p.clearcoat,
             "clearcoat_gloss": p.clearcoat_gloss}}),
+        Material::PrincipledThin(p) => json!({"principled_thin": {"base": rgb(p.base),
+            "roughness": p.roughness, "spec_trans": p.spec_trans, "diff_trans": p.diff_trans,
+            "eta": p.eta, "spec_tint": p.spec_tint, "sheen": p.sheen, "sheen_tint": p.sheen_tint,
+            "flatness": p.flatness}}),
         Material::Blend(b) => {
             json!({"blend": {"weight": b.weight, "materials": [material(&b.materials[0]), material(&b.materials[1])]}})
         }

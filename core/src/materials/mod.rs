@@ -29,6 +29,7 @@ mod pbr;
 mod phong;
 mod plastic;
 mod principled;
+mod principled_thin;
 mod rough_dielectric;
 mod rough_plastic;
 mod smooth_plastic;
@@ -46,6 +47,7 @@ pub use pbr::Pbr;
 pub use phong::Phong;
 pub use plastic::Plastic;
 pub use principled::Principled;
+pub use principled_thin::PrincipledThin;
 pub use rough_dielectric::RoughDielectric;
 pub use rough_plastic::{CoatTables, RoughPlastic};
 pub use smooth_plastic::{internal_diffuse_reflectance, SmoothPlastic};
@@ -147,6 +149,8 @@ pub enum Material {
     Pbr(Pbr),
     /// Mitsuba's principled BSDF (Burley's Disney BSDF).
     Principled(Principled),
+    /// Mitsuba's `principledthin`.
+    PrincipledThin(PrincipledThin),
     /// Boxed: its profile tables are larger than every other material.
     Subsurface(Box<Subsurface>),
     /// Mitsuba's `blendbsdf`: two materials mixed.
@@ -168,6 +172,7 @@ macro_rules! dispatch {
             Material::Phong($m) => $e,
             Material::Pbr($m) => $e,
             Material::Principled($m) => $e,
+            Material::PrincipledThin($m) => $e,
             Material::Subsurface($m) => $e,
             Material::Blend($m) => $e,
         }

@@ -44,14 +44,14 @@ pub struct Principled {
 }
 
 /// (1 − cos)⁵, clamped.
-fn schlick_weight(cos: f32) -> f32 {
+pub(super) fn schlick_weight(cos: f32) -> f32 {
     let m = (1.0 - cos).clamp(0.0, 1.0);
     m * m * m * m * m
 }
 
 /// Mitsuba's `calc_schlick`: Schlick's Fresnel from R0, at the transmitted angle when the
 /// light leaves the denser side.
-fn schlick(r0: Rgb, cos_i: f32, eta: f32) -> Rgb {
+pub(super) fn schlick(r0: Rgb, cos_i: f32, eta: f32) -> Rgb {
     let eta_it = if cos_i >= 0.0 { eta } else { 1.0 / eta };
     let cos_t = (1.0 - (1.0 - cos_i * cos_i) / (eta_it * eta_it))
         .max(0.0)
@@ -61,7 +61,7 @@ fn schlick(r0: Rgb, cos_i: f32, eta: f32) -> Rgb {
 }
 
 /// Smith's G1 for GGX, zero for a facet seen from behind (Mitsuba's `smith_ggx1`).
-fn smith_g1(v: Vec3, wh: Vec3, alpha: f32) -> f32 {
+pub(super) fn smith_g1(v: Vec3, wh: Vec3, alpha: f32) -> f32 {
     if v.dot(wh) * v.z <= 0.0 {
         return 0.0;
     }
@@ -89,8 +89,36 @@ fn sample_gtr1(u: Vec2, alpha: f32) -> Vec3 {
     Vec3::new(phi.cos() * sin, phi.sin() * sin, cos2.sqrt())
 }
 
-fn luminance(c: Rgb) -> f32 {
+pub(super) fn luminance(c: Rgb) -> f32 {
     0.212671 * c.x + 0.715160 * c.y + 0.072169 * c.z
+}
+
+/// Burley's diffuse with retro-reflection, blended toward the Hanrahan–Krueger fake
+/// subsurface by `flatness`: base / π × shape, for a reflected pair with half vector wh.
+pub(super) fn burley_diffuse(
+    base: Rgb,
+    roughness: f32,
+    flatness: f32,
+    wo: Vec3,
+    wi: Vec3,
+    wh: Vec3,
+) -> Rgb {
+    let (fo, fi) = (schlick_weight(wi.z.abs()), schlick_weight(wo.z.abs()));
+    let f_diff = (1.0 - 0.5 * fi) * (1.0 - 0.5 * fo);
+    let cos_d = wh.dot(wi);
+    let rr = 2.0 * roughness * cos_d * cos_d;
+    let f_retro = rr * (fo + fi + fo * fi * (rr - 1.0));
+    let fss90 = rr / 2.0;
+    let fss = (1.0 + (fss90 - 1.0) * fo) * (1.0 + (fss90 - 1.0) * fi);
+    let f_ss = 1.25 * (fss * (1.0 / (wi.z.abs() + wo.z.abs()) - 0.5) + 0.5);
+    base * (INV_PI * (f_diff + f_retro + (f_ss - f_diff - f_retro) * flatness))
+}
+
+/// Burley's sheen at cos θd, tinted toward the base colour's hue by `tint`.
+pub(super) fn sheen(base: Rgb, tint: f32, cos_d: f32) -> Rgb {
+    let lum = luminance(base);
+    let hue = if lum > 0.0 { base / lum } else { Rgb::ONE };
+    (Rgb::ONE + (hue - Rgb::ONE) * tint) * schlick_weight(cos_d.abs())
 }
 
 /// The pair (wo, wi) resolved against the interface.
@@ -158,21 +186,11 @@ impl Principled {
 
     /// The diffuse, retro-reflection, fake subsurface and sheen of a front-side pair.
     fn diffuse(&self, wo: Vec3, wi: Vec3, wh: Vec3) -> Rgb {
-        let (fo, fi) = (schlick_weight(wi.z.abs()), schlick_weight(wo.z.abs()));
-        let f_diff = (1.0 - 0.5 * fi) * (1.0 - 0.5 * fo);
-        let cos_d = wh.dot(wi);
-        let rr = 2.0 * self.roughness * cos_d * cos_d;
-        let f_retro = rr * (fo + fi + fo * fi * (rr - 1.0));
-        let fss90 = rr / 2.0;
-        let fss = (1.0 + (fss90 - 1.0) * fo) * (1.0 + (fss90 - 1.0) * fi);
-        let f_ss = 1.25 * (fss * (1.0 / (wi.z.abs() + wo.z.abs()) - 0.5) + 0.5);
-        let shape = f_diff + f_retro + (f_ss - f_diff - f_retro) * self.flatness;
-        let mut f = self.base * (self.brdf() * INV_PI * shape);
+        let mut f =
+            burley_diffuse(self.base, self.roughness, self.flatness, wo, wi, wh) * self.brdf();
         if self.sheen > 0.0 && self.metallic < 1.0 {
-            let lum = luminance(self.base);
-            let tint = if lum > 0.0 { self.base / lum } else { Rgb::ONE };
-            let c = Rgb::ONE + (tint - Rgb::ONE) * self.sheen_tint;
-            f += c * (self.sheen * (1.0 - self.metallic) * schlick_weight(cos_d.abs()));
+            f += sheen(self.base, self.sheen_tint, wh.dot(wi))
+                * (self.sheen * (1.0 - self.metallic));
         }
         f
     }

@@ -113,6 +113,17 @@ fn blends() -> Vec<Material> {
             roughness: 0.5,
             ..principled
         }),
+        Material::PrincipledThin(PrincipledThin {
+            base: Rgb::new(0.8, 0.3, 0.2),
+            roughness: 0.4,
+            spec_trans: 0.5,
+            diff_trans: 0.3,
+            eta: 1.4,
+            spec_tint: 0.4,
+            sheen: 0.5,
+            sheen_tint: 0.3,
+            flatness: 0.2,
+        }),
         Material::Blend(Box::new(Blend {
             weight: 0.3,
             materials: [

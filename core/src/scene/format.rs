@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 
 mod pbr;
 mod texture;
-pub use pbr::{PbrDesc, PrincipledDesc};
+pub use pbr::{PbrDesc, PrincipledDesc, PrincipledThinDesc};
 pub use texture::{
     BlendDesc, BumpMappedDesc, NormalMappedDesc, TexFilter, TexWrap, TextureRef, TexturedDesc,
     Weight,
@@ -489,6 +489,8 @@ pub enum MaterialDesc {
     Pbr(Box<PbrDesc>),
     /// Mitsuba's principled BSDF (Burley's Disney BSDF): `PrincipledDesc`.
     Principled(Box<PrincipledDesc>),
+    /// Mitsuba's thin principled BSDF: `PrincipledThinDesc`.
+    PrincipledThin(Box<PrincipledThinDesc>),
     /// Any material with alpha coverage (Mitsuba's `mask`): `{"cutout": {"alpha": {...},
     /// "material": {...}}}`; where the coverage is below the cutoff the surface is absent.
     Cutout(Box<CutoutDesc>),

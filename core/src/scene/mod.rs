@@ -425,6 +425,12 @@ impl Scene {
                     ..p.clone()
                 }))
             }
+            Material::PrincipledThin(p) => {
+                Cow::Owned(Material::PrincipledThin(crate::materials::PrincipledThin {
+                    base: p.base * tint,
+                    ..p.clone()
+                }))
+            }
             Material::Principled(p) => {
                 Cow::Owned(Material::Principled(crate::materials::Principled {
                     base: p.base * tint,
@@ -617,42 +623,20 @@ pub fn parse(src: &str, file: &str) -> Result<SceneDesc, SceneError> {
 /// field that names each, under `prefix`.
 fn material_files<'a>(prefix: &str, m: &'a format::MaterialDesc, out: &mut Vec<(String, &'a str)>) {
     use format::{Albedo, MaterialDesc};
+    // The materials whose one texture is their base colour: its field.
+    let base = match m {
+        MaterialDesc::Diffuse { albedo } => Some(("diffuse.albedo", albedo)),
+        MaterialDesc::SmoothPlastic { diffuse, .. } => Some(("smooth_plastic.diffuse", diffuse)),
+        MaterialDesc::Plastic { diffuse, .. } => Some(("plastic.diffuse", diffuse)),
+        MaterialDesc::RoughPlastic { diffuse, .. } => Some(("rough_plastic.diffuse", diffuse)),
+        MaterialDesc::Principled(p) => Some(("principled.base_colour", &p.base_colour)),
+        MaterialDesc::PrincipledThin(p) => Some(("principled_thin.base_colour", &p.base_colour)),
+        _ => None,
+    };
+    if let Some((field, Albedo::Texture(t))) = base {
+        out.push((format!("{prefix}.{field}.texture"), t.texture.as_str()));
+    }
     match m {
-        MaterialDesc::Diffuse {
-            albedo: Albedo::Texture(t),
-        } => out.push((
-            format!("{prefix}.diffuse.albedo.texture"),
-            t.texture.as_str(),
-        )),
-        MaterialDesc::SmoothPlastic {
-            diffuse: Albedo::Texture(t),
-            ..
-        } => out.push((
-            format!("{prefix}.smooth_plastic.diffuse.texture"),
-            t.texture.as_str(),
-        )),
-        MaterialDesc::Plastic {
-            diffuse: Albedo::Texture(t),
-            ..
-        } => out.push((
-            format!("{prefix}.plastic.diffuse.texture"),
-            t.texture.as_str(),
-        )),
-        MaterialDesc::RoughPlastic {
-            diffuse: Albedo::Texture(t),
-            ..
-        } => out.push((
-            format!("{prefix}.rough_plastic.diffuse.texture"),
-            t.texture.as_str(),
-        )),
-        MaterialDesc::Principled(p) => {
-            if let Albedo::Texture(t) = &p.base_colour {
-                out.push((
-                    format!("{prefix}.principled.base_colour.texture"),
-                    t.texture.as_str(),
-                ));
-            }
-        }
         MaterialDesc::Pbr(p) => {
             let f = |what: &str| format!("{prefix}.pbr.{what}.texture");
             if let Albedo::Texture(t) = &p.base_colour {

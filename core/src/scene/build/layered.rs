@@ -1,7 +1,7 @@
 //! Mitsuba's layered and principled materials from their descriptions: the smooth and the
 //! rough plastic (their coats' tables computed once) and the principled BSDF.
 
-use super::material::{ggx_alpha, unit_interval};
+use super::material::{base_map, ggx_alpha, unit_interval, TextureLoader};
 use super::*;
 
 /// Mitsuba's smooth plastic, its coat's internal diffuse reflectance computed once.
@@ -22,7 +22,7 @@ pub(super) fn smooth_plastic(
 }
 
 /// Mitsuba's principled BSDF: every weight in [0, 1], η from `eta` or `specular`.
-pub(super) fn principled(
+fn principled(
     ctx: &Ctx,
     field: &str,
     p: &crate::scene::format::PrincipledDesc,
@@ -80,4 +80,53 @@ pub(super) fn rough_plastic(
         nonlinear,
         coat: std::sync::Arc::new(CoatTables::new(eta, alpha)),
     }))
+}
+
+/// Mitsuba's thin principled BSDF: every weight in [0, 1], `diff_trans` in [0, 2].
+fn principled_thin(
+    ctx: &Ctx,
+    field: &str,
+    p: &crate::scene::format::PrincipledThinDesc,
+) -> Result<Material, SceneError> {
+    let f = format!("{field}.principled_thin");
+    let unit = |name: &str, x: f32| unit_interval(ctx, format!("{f}.{name}"), x);
+    let Albedo::Colour(base) = p.base_colour else {
+        unreachable!("`material` moved the texture into the maps")
+    };
+    Ok(Material::PrincipledThin(crate::materials::PrincipledThin {
+        base: ctx.reflectance(&format!("{f}.base_colour"), base)?,
+        roughness: unit("roughness", p.roughness)?,
+        spec_trans: unit("spec_trans", p.spec_trans)?,
+        diff_trans: unit("diff_trans", p.diff_trans / 2.0)?,
+        eta: ctx.positive(&format!("{f}.eta"), p.eta, "eta")?,
+        spec_tint: unit("spec_tint", p.spec_tint)?,
+        sheen: unit("sheen", p.sheen)?,
+        sheen_tint: unit("sheen_tint", p.sheen_tint)?,
+        flatness: unit("flatness", p.flatness)?,
+    }))
+}
+
+/// Either principled BSDF, its base colour texture in the maps.
+pub(super) fn principled_any(
+    ctx: &Ctx,
+    field: &str,
+    m: &MaterialDesc,
+    loader: &mut TextureLoader,
+) -> Result<(Material, MaterialMaps), SceneError> {
+    let mut maps = MaterialMaps::default();
+    match m {
+        MaterialDesc::Principled(p) => {
+            let mut p = (**p).clone();
+            let f = format!("{field}.principled.base_colour");
+            base_map(ctx, &f, &mut p.base_colour, loader, &mut maps)?;
+            Ok((principled(ctx, field, &p)?, maps))
+        }
+        MaterialDesc::PrincipledThin(p) => {
+            let mut p = (**p).clone();
+            let f = format!("{field}.principled_thin.base_colour");
+            base_map(ctx, &f, &mut p.base_colour, loader, &mut maps)?;
+            Ok((principled_thin(ctx, field, &p)?, maps))
+        }
+        _ => unreachable!("a principled material"),
+    }
 }

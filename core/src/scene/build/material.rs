@@ -1,6 +1,6 @@
 //! Materials of the scene file into render materials, their textures through the glTF cache.
 
-use super::layered::{principled, rough_plastic, smooth_plastic};
+use super::layered::{principled_any, rough_plastic, smooth_plastic};
 use super::*;
 use crate::scene::NormalMap;
 
@@ -229,16 +229,8 @@ pub(super) fn material(
             &mut maps,
         )?,
         MaterialDesc::Pbr(p) => return pbr(ctx, field, p, loader),
-        MaterialDesc::Principled(p) => {
-            let mut p = (**p).clone();
-            base_map(
-                ctx,
-                &format!("{field}.principled.base_colour"),
-                &mut p.base_colour,
-                loader,
-                &mut maps,
-            )?;
-            return Ok((principled(ctx, field, &p)?, maps));
+        MaterialDesc::Principled(_) | MaterialDesc::PrincipledThin(_) => {
+            return principled_any(ctx, field, m, loader);
         }
         MaterialDesc::Cutout(c) => {
             let f = format!("{field}.cutout");
@@ -386,7 +378,7 @@ fn mapped(
 }
 
 /// A textured colour's texture into `maps.base`, leaving its scale as the colour.
-fn base_map(
+pub(super) fn base_map(
     ctx: &Ctx,
     f: &str,
     albedo: &mut Albedo,

@@ -80,3 +80,33 @@ fn grey() -> Albedo {
 fn half() -> f32 {
     0.5
 }
+
+/// Mitsuba's thin principled BSDF (`materials/principled_thin.rs`), a sheet with no interior.
+#[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct PrincipledThinDesc {
+    #[serde(default = "grey")]
+    pub base_colour: Albedo,
+    #[serde(default = "half")]
+    pub roughness: f32,
+    #[serde(default)]
+    pub spec_trans: f32,
+    /// Diffuse transmission in [0, 2], as Mitsuba's `diff_trans` (1: half the diffuse light
+    /// passes).
+    #[serde(default)]
+    pub diff_trans: f32,
+    #[serde(default = "thin_eta")]
+    pub eta: f32,
+    #[serde(default)]
+    pub spec_tint: f32,
+    #[serde(default)]
+    pub sheen: f32,
+    #[serde(default)]
+    pub sheen_tint: f32,
+    #[serde(default)]
+    pub flatness: f32,
+}
+
+fn thin_eta() -> f32 {
+    1.5
+}

@@ -56,8 +56,8 @@ impl Importer {
             }
             "conductor" | "roughconductor" => self.conductor(file, doc, node, &p, &kind)?,
             "plastic" | "roughplastic" => self.plastic(file, doc, node, &p, &kind)?,
-            "principled" => self.principled(file, doc, node, &p)?,
-            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, roughdielectric, conductor, roughconductor, plastic, roughplastic, twosided, mask, normalmap, bumpmap, blendbsdf, principled)"))),
+            "principled" | "principledthin" => self.principled(file, doc, node, &p, &kind)?,
+            other => return Err(self.err(file, doc, node, format!("BSDF `{other}` is not supported (diffuse, dielectric, thindielectric, roughdielectric, conductor, roughconductor, plastic, roughplastic, twosided, mask, normalmap, bumpmap, blendbsdf, principled, principledthin)"))),
         };
         p.warn_unused(self, file, doc, used);
         let material = with_textures(material, textures);
@@ -69,7 +69,8 @@ impl Importer {
         if let Some(face) = mesh_colours {
             self.vertex_colour_materials.insert(name.clone(), face);
         }
-        Ok((name, false))
+        // A thin sheet has no back: Mitsuba shades both of its sides alike.
+        Ok((name, kind == "principledthin"))
     }
 
     /// `principled` (isotropic; a texture on `base_color` only), and the properties read.
@@ -79,6 +80,7 @@ impl Importer {
         doc: &roxmltree::Document,
         node: Node,
         p: &Props,
+        kind: &str,
     ) -> R<(MaterialDesc, &'static [&'static str])> {
         use crate::scene::format::{Albedo, PrincipledDesc};
         let base_colour = match p.get("base_color") {
@@ -98,7 +100,7 @@ impl Importer {
         }
         let float = |name: &str, default: f32| -> R<f32> {
             if let Some(Value::Texture(_)) = p.get(name) {
-                return Err(self.err(file, doc, node, format!("principled: a texture on `{name}` is not supported (only `base_color` may be textured)")));
+                return Err(self.err(file, doc, node, format!("{kind}: a texture on `{name}` is not supported (only `base_color` may be textured)")));
             }
             Ok(p.float(self, file, doc, name)?.unwrap_or(default))
         };
@@ -107,8 +109,11 @@ impl Importer {
                 file,
                 doc,
                 node,
-                "principled: anisotropic ≠ 0 is not supported",
+                format!("{kind}: anisotropic ≠ 0 is not supported"),
             ));
+        }
+        if kind == "principledthin" {
+            return principled_thin(base_colour, &float);
         }
         let desc = PrincipledDesc {
             base_colour,
@@ -692,6 +697,43 @@ fn with_textures(
         specular: get("specular_reflectance"),
         material,
     }))
+}
+
+/// `principledthin` from its base colour and its float parameters (`float(name, default)`).
+fn principled_thin(
+    base_colour: crate::scene::format::Albedo,
+    float: &dyn Fn(&str, f32) -> R<f32>,
+) -> R<(MaterialDesc, &'static [&'static str])> {
+    let desc = crate::scene::format::PrincipledThinDesc {
+        base_colour,
+        roughness: float("roughness", 0.5)?,
+        spec_trans: float("spec_trans", 0.0)?,
+        diff_trans: float("diff_trans", 0.0)?,
+        eta: float("eta", 1.5)?,
+        spec_tint: float("spec_tint", 0.0)?,
+        sheen: float("sheen", 0.0)?,
+        sheen_tint: float("sheen_tint", 0.0)?,
+        flatness: float("flatness", 0.0)?,
+    };
+    Ok((
+        MaterialDesc::PrincipledThin(Box::new(desc)),
+        &[
+            "base_color",
+            "roughness",
+            "spec_trans",
+            "diff_trans",
+            "eta",
+            "spec_tint",
+            "sheen",
+            "sheen_tint",
+            "flatness",
+            "anisotropic",
+            "spec_refl_sampling_rate",
+            "spec_trans_sampling_rate",
+            "diff_trans_sampling_rate",
+            "diff_refl_sampling_rate",
+        ],
+    ))
 }
 
 /// A texture Mitsuba reads as a scalar (`eval_1`). Its checkerboard's `eval_1` has the

@@ -326,6 +326,7 @@ fn reads_textures(m: &MaterialDesc) -> bool {
         }
         MaterialDesc::Cutout(c) => c.alpha.texture.is_some() || reads_textures(&c.material),
         MaterialDesc::Principled(p) => matches!(p.base_colour, Albedo::Texture(_)),
+        MaterialDesc::PrincipledThin(p) => matches!(p.base_colour, Albedo::Texture(_)),
         MaterialDesc::Blend(b) => {
             matches!(b.weight, crate::scene::format::Weight::Texture(_))
                 || b.materials.iter().any(reads_textures)
