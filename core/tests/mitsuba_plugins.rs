@@ -433,3 +433,12 @@ fn thin_principled_bsdf() {
     // Measured: the clear sheet −0.92% at 512 spp, −0.27% at 2048 (noise, not bias).
     assert_regions_match("principledthin", 512, "bpt", &regions, 1.5e-2);
 }
+
+/// Textures on the principled BSDFs' weights, read as scalars: a floor's roughness
+/// (checkerboard) and metallic (bitmap), a panel's spec_trans, a thin panel's diff_trans;
+/// under pt and pm.
+#[test]
+fn principled_weights_from_textures() {
+    assert_passes("principled-textures", 256, None);
+    assert_passes("principled-textures", 256, Some("pm"));
+}

@@ -9,7 +9,7 @@ use std::collections::BTreeMap;
 
 mod pbr;
 mod texture;
-pub use pbr::{PbrDesc, PrincipledDesc, PrincipledThinDesc};
+pub use pbr::{principled_textures, PbrDesc, PrincipledDesc, PrincipledThinDesc};
 pub use texture::{
     BlendDesc, BumpMappedDesc, NormalMappedDesc, TexFilter, TexWrap, TextureRef, TexturedDesc,
     Weight,

@@ -7,12 +7,14 @@ pub mod format;
 pub mod gltf;
 mod mesh;
 pub mod mitsuba;
+pub mod params;
 pub mod ply;
 pub mod serialized;
 
 pub use build::build;
 use build::transform;
 use check::Ctx;
+pub use params::ScalarParam;
 
 use crate::accel::{Bvh, Hit};
 use crate::camera::Camera;
@@ -128,6 +130,8 @@ pub struct MaterialMaps {
     /// Multiplies the specular colour (conductor, mirror, rough dielectric, plastics).
     pub specular: Option<TexSlot>,
     pub cutout: Option<Cutout>,
+    /// Scalar parameters from textures' luminance (the principled BSDFs' weights).
+    pub params: Vec<(ScalarParam, TexSlot)>,
     /// A blend's weight texture and its two materials' maps.
     pub blend: Option<Box<BlendMaps>>,
 }
@@ -391,6 +395,7 @@ impl Scene {
             && maps.metallic_roughness.is_none()
             && maps.alpha.is_none()
             && maps.specular.is_none()
+            && maps.params.is_empty()
             && colour == Rgb::ONE
         {
             return Cow::Borrowed(m);
@@ -400,7 +405,7 @@ impl Scene {
             None => colour,
         };
         let tinted = self.tinted(m, maps, uv, tint);
-        if maps.alpha.is_none() && maps.specular.is_none() {
+        if maps.alpha.is_none() && maps.specular.is_none() && maps.params.is_empty() {
             return tinted;
         }
         Cow::Owned(self.textured_parameters(tinted.into_owned(), maps, uv))
@@ -494,6 +499,9 @@ impl Scene {
             Material::SmoothPlastic(p) => p.specular *= spec,
             Material::RoughPlastic(p) => p.specular *= spec,
             _ => {}
+        }
+        for (param, slot) in &maps.params {
+            param.apply(&mut m, slot.lookup(&self.textures, uv).x);
         }
         m
     }
@@ -635,6 +643,9 @@ fn material_files<'a>(prefix: &str, m: &'a format::MaterialDesc, out: &mut Vec<(
     };
     if let Some((field, Albedo::Texture(t))) = base {
         out.push((format!("{prefix}.{field}.texture"), t.texture.as_str()));
+    }
+    for (name, t) in format::principled_textures(m) {
+        out.push((format!("{prefix}.{name}.texture"), t.texture.as_str()));
     }
     match m {
         MaterialDesc::Pbr(p) => {

@@ -1,8 +1,9 @@
 //! Mitsuba's layered and principled materials from their descriptions: the smooth and the
 //! rough plastic (their coats' tables computed once) and the principled BSDF.
 
-use super::material::{base_map, ggx_alpha, unit_interval, TextureLoader};
+use super::material::{base_map, ggx_alpha, unit_interval, Texels, TextureLoader};
 use super::*;
+use crate::scene::ScalarParam;
 
 /// Mitsuba's smooth plastic, its coat's internal diffuse reflectance computed once.
 pub(super) fn smooth_plastic(
@@ -21,23 +22,57 @@ pub(super) fn smooth_plastic(
     }))
 }
 
-/// Mitsuba's principled BSDF: every weight in [0, 1], η from `eta` or `specular`.
+/// A weight's value, or for a texture its slot added to `maps` (and ½ until a hit reads it:
+/// nonzero, so a textured `spec_trans` keeps the material transmissive).
+fn weight(
+    ctx: &Ctx,
+    f: &str,
+    (name, w, param): (&str, &Weight, ScalarParam),
+    loader: &mut TextureLoader,
+    maps: &mut MaterialMaps,
+) -> Result<f32, SceneError> {
+    let field = format!("{f}.{name}");
+    match w {
+        Weight::Value(x) if param == ScalarParam::DiffTrans => {
+            Ok(unit_interval(ctx, field, *x / 2.0)? * 2.0)
+        }
+        Weight::Value(x) => unit_interval(ctx, field, *x),
+        Weight::Texture(t) => {
+            maps.params
+                .push((param, loader.load(ctx, &field, t, Texels::Luminance)?));
+            Ok(0.5)
+        }
+    }
+}
+
+/// Mitsuba's principled BSDF: every weight in [0, 1] or a texture, η from `eta` or `specular`.
 fn principled(
     ctx: &Ctx,
     field: &str,
     p: &crate::scene::format::PrincipledDesc,
+    loader: &mut TextureLoader,
+    maps: &mut MaterialMaps,
 ) -> Result<Material, SceneError> {
+    use ScalarParam::*;
     let f = format!("{field}.principled");
-    let unit = |name: &str, x: f32| unit_interval(ctx, format!("{f}.{name}"), x);
+    let mut w = |name, x, param| weight(ctx, &f, (name, x, param), loader, maps);
     let Albedo::Colour(base) = p.base_colour else {
         unreachable!("`material` moved the texture into the maps")
     };
-    let spec_trans = unit("spec_trans", p.spec_trans)?;
+    let roughness = w("roughness", &p.roughness, Roughness)?;
+    let metallic = w("metallic", &p.metallic, Metallic)?;
+    let spec_trans = w("spec_trans", &p.spec_trans, SpecTrans)?;
+    let spec_tint = w("spec_tint", &p.spec_tint, SpecTint)?;
+    let sheen = w("sheen", &p.sheen, Sheen)?;
+    let sheen_tint = w("sheen_tint", &p.sheen_tint, SheenTint)?;
+    let flatness = w("flatness", &p.flatness, Flatness)?;
+    let clearcoat = w("clearcoat", &p.clearcoat, Clearcoat)?;
+    let clearcoat_gloss = w("clearcoat_gloss", &p.clearcoat_gloss, ClearcoatGloss)?;
     let eta = match p.eta {
         Some(eta) => ctx.positive(&format!("{f}.eta"), eta, "eta")?,
         None => {
             // Mitsuba: specular 0 (η = 1) would make transmission meaningless.
-            let mut s = unit("specular", p.specular)?;
+            let mut s = unit_interval(ctx, format!("{f}.specular"), p.specular)?;
             if spec_trans > 0.0 && s == 0.0 {
                 s = 1e-3;
             }
@@ -46,20 +81,20 @@ fn principled(
     };
     Ok(Material::Principled(crate::materials::Principled {
         base: ctx.reflectance(&format!("{f}.base_colour"), base)?,
-        roughness: unit("roughness", p.roughness)?,
-        metallic: unit("metallic", p.metallic)?,
+        roughness,
+        metallic,
         spec_trans,
         eta: if spec_trans > 0.0 && eta == 1.0 {
             1.001
         } else {
             eta
         },
-        spec_tint: unit("spec_tint", p.spec_tint)?,
-        sheen: unit("sheen", p.sheen)?,
-        sheen_tint: unit("sheen_tint", p.sheen_tint)?,
-        flatness: unit("flatness", p.flatness)?,
-        clearcoat: unit("clearcoat", p.clearcoat)?,
-        clearcoat_gloss: unit("clearcoat_gloss", p.clearcoat_gloss)?,
+        spec_tint,
+        sheen,
+        sheen_tint,
+        flatness,
+        clearcoat,
+        clearcoat_gloss,
     }))
 }
 
@@ -82,27 +117,31 @@ pub(super) fn rough_plastic(
     }))
 }
 
-/// Mitsuba's thin principled BSDF: every weight in [0, 1], `diff_trans` in [0, 2].
+/// Mitsuba's thin principled BSDF: every weight in [0, 1] or a texture, `diff_trans` in
+/// [0, 2].
 fn principled_thin(
     ctx: &Ctx,
     field: &str,
     p: &crate::scene::format::PrincipledThinDesc,
+    loader: &mut TextureLoader,
+    maps: &mut MaterialMaps,
 ) -> Result<Material, SceneError> {
+    use ScalarParam::*;
     let f = format!("{field}.principled_thin");
-    let unit = |name: &str, x: f32| unit_interval(ctx, format!("{f}.{name}"), x);
+    let mut w = |name, x, param| weight(ctx, &f, (name, x, param), loader, maps);
     let Albedo::Colour(base) = p.base_colour else {
         unreachable!("`material` moved the texture into the maps")
     };
     Ok(Material::PrincipledThin(crate::materials::PrincipledThin {
+        roughness: w("roughness", &p.roughness, Roughness)?,
+        spec_trans: w("spec_trans", &p.spec_trans, SpecTrans)?,
+        diff_trans: w("diff_trans", &p.diff_trans, DiffTrans)? / 2.0,
+        spec_tint: w("spec_tint", &p.spec_tint, SpecTint)?,
+        sheen: w("sheen", &p.sheen, Sheen)?,
+        sheen_tint: w("sheen_tint", &p.sheen_tint, SheenTint)?,
+        flatness: w("flatness", &p.flatness, Flatness)?,
         base: ctx.reflectance(&format!("{f}.base_colour"), base)?,
-        roughness: unit("roughness", p.roughness)?,
-        spec_trans: unit("spec_trans", p.spec_trans)?,
-        diff_trans: unit("diff_trans", p.diff_trans / 2.0)?,
         eta: ctx.positive(&format!("{f}.eta"), p.eta, "eta")?,
-        spec_tint: unit("spec_tint", p.spec_tint)?,
-        sheen: unit("sheen", p.sheen)?,
-        sheen_tint: unit("sheen_tint", p.sheen_tint)?,
-        flatness: unit("flatness", p.flatness)?,
     }))
 }
 
@@ -119,13 +158,15 @@ pub(super) fn principled_any(
             let mut p = (**p).clone();
             let f = format!("{field}.principled.base_colour");
             base_map(ctx, &f, &mut p.base_colour, loader, &mut maps)?;
-            Ok((principled(ctx, field, &p)?, maps))
+            let m = principled(ctx, field, &p, loader, &mut maps)?;
+            Ok((m, maps))
         }
         MaterialDesc::PrincipledThin(p) => {
             let mut p = (**p).clone();
             let f = format!("{field}.principled_thin.base_colour");
             base_map(ctx, &f, &mut p.base_colour, loader, &mut maps)?;
-            Ok((principled_thin(ctx, field, &p)?, maps))
+            let m = principled_thin(ctx, field, &p, loader, &mut maps)?;
+            Ok((m, maps))
         }
         _ => unreachable!("a principled material"),
     }

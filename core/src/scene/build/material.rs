@@ -306,6 +306,7 @@ fn blend(
             || m.metallic_roughness.is_some()
             || m.alpha.is_some()
             || m.specular.is_some()
+            || !m.params.is_empty()
             || m.blend.is_some()
     };
     let mut maps = MaterialMaps::default();

@@ -1,7 +1,8 @@
 //! The scene file's physically based materials: glTF 2.0's `pbr` and Mitsuba 3's
 //! `principled` BSDF (Burley's Disney BSDF) with its parameter names and defaults.
 
-use super::{default_pbr_ior, is_one, is_zero, one, one3, Albedo, AlphaDesc, TextureRef};
+use super::texture::half_weight;
+use super::{default_pbr_ior, is_one, is_zero, one, one3, Albedo, AlphaDesc, TextureRef, Weight};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -39,20 +40,21 @@ pub struct PbrDesc {
     pub alpha: Option<AlphaDesc>,
 }
 
-/// Mitsuba's principled BSDF (`materials/principled.rs` has the formulas).
+/// Mitsuba's principled BSDF (`materials/principled.rs` has the formulas). Its weights are
+/// numbers in [0, 1] or textures read as their luminance (`Weight`).
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct PrincipledDesc {
     /// A colour or a texture (Mitsuba's `base_color`; default 0.5).
     #[serde(default = "grey")]
     pub base_colour: Albedo,
-    #[serde(default = "half")]
-    pub roughness: f32,
+    #[serde(default = "half_weight")]
+    pub roughness: Weight,
     #[serde(default)]
-    pub metallic: f32,
+    pub metallic: Weight,
     /// The share of the dielectric lobe that transmits (Mitsuba's `spec_trans`).
     #[serde(default)]
-    pub spec_trans: f32,
+    pub spec_trans: Weight,
     /// Interior over exterior index; without it, from `specular`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub eta: Option<f32>,
@@ -60,17 +62,17 @@ pub struct PrincipledDesc {
     #[serde(default = "half")]
     pub specular: f32,
     #[serde(default)]
-    pub spec_tint: f32,
+    pub spec_tint: Weight,
     #[serde(default)]
-    pub sheen: f32,
+    pub sheen: Weight,
     #[serde(default)]
-    pub sheen_tint: f32,
+    pub sheen_tint: Weight,
     #[serde(default)]
-    pub flatness: f32,
+    pub flatness: Weight,
     #[serde(default)]
-    pub clearcoat: f32,
+    pub clearcoat: Weight,
     #[serde(default)]
-    pub clearcoat_gloss: f32,
+    pub clearcoat_gloss: Weight,
 }
 
 fn grey() -> Albedo {
@@ -87,26 +89,65 @@ fn half() -> f32 {
 pub struct PrincipledThinDesc {
     #[serde(default = "grey")]
     pub base_colour: Albedo,
-    #[serde(default = "half")]
-    pub roughness: f32,
+    #[serde(default = "half_weight")]
+    pub roughness: Weight,
     #[serde(default)]
-    pub spec_trans: f32,
+    pub spec_trans: Weight,
     /// Diffuse transmission in [0, 2], as Mitsuba's `diff_trans` (1: half the diffuse light
     /// passes).
     #[serde(default)]
-    pub diff_trans: f32,
+    pub diff_trans: Weight,
     #[serde(default = "thin_eta")]
     pub eta: f32,
     #[serde(default)]
-    pub spec_tint: f32,
+    pub spec_tint: Weight,
     #[serde(default)]
-    pub sheen: f32,
+    pub sheen: Weight,
     #[serde(default)]
-    pub sheen_tint: f32,
+    pub sheen_tint: Weight,
     #[serde(default)]
-    pub flatness: f32,
+    pub flatness: Weight,
 }
 
 fn thin_eta() -> f32 {
     1.5
+}
+
+/// The textured weights of a principled material: (field under the material, texture).
+pub fn principled_textures(m: &super::MaterialDesc) -> Vec<(String, &TextureRef)> {
+    let fields: Vec<(&str, &Weight)> = match m {
+        super::MaterialDesc::Principled(p) => vec![
+            ("roughness", &p.roughness),
+            ("metallic", &p.metallic),
+            ("spec_trans", &p.spec_trans),
+            ("spec_tint", &p.spec_tint),
+            ("sheen", &p.sheen),
+            ("sheen_tint", &p.sheen_tint),
+            ("flatness", &p.flatness),
+            ("clearcoat", &p.clearcoat),
+            ("clearcoat_gloss", &p.clearcoat_gloss),
+        ],
+        super::MaterialDesc::PrincipledThin(p) => vec![
+            ("roughness", &p.roughness),
+            ("spec_trans", &p.spec_trans),
+            ("diff_trans", &p.diff_trans),
+            ("spec_tint", &p.spec_tint),
+            ("sheen", &p.sheen),
+            ("sheen_tint", &p.sheen_tint),
+            ("flatness", &p.flatness),
+        ],
+        _ => Vec::new(),
+    };
+    let kind = if matches!(m, super::MaterialDesc::Principled(_)) {
+        "principled"
+    } else {
+        "principled_thin"
+    };
+    fields
+        .into_iter()
+        .filter_map(|(name, w)| match w {
+            Weight::Texture(t) => Some((format!("{kind}.{name}"), t)),
+            Weight::Value(_) => None,
+        })
+        .collect()
 }

@@ -140,6 +140,12 @@ pub enum Weight {
     Texture(TextureRef),
 }
 
-fn half_weight() -> Weight {
+impl Default for Weight {
+    fn default() -> Weight {
+        Weight::Value(0.0)
+    }
+}
+
+pub(super) fn half_weight() -> Weight {
     Weight::Value(0.5)
 }

@@ -73,7 +73,8 @@ impl Importer {
         Ok((name, kind == "principledthin"))
     }
 
-    /// `principled` (isotropic; a texture on `base_color` only), and the properties read.
+    /// `principled` or `principledthin` (isotropic; textures on the colour and the weights),
+    /// and the properties read.
     fn principled(
         &mut self,
         file: &str,
@@ -82,7 +83,7 @@ impl Importer {
         p: &Props,
         kind: &str,
     ) -> R<(MaterialDesc, &'static [&'static str])> {
-        use crate::scene::format::{Albedo, PrincipledDesc};
+        use crate::scene::format::{Albedo, PrincipledDesc, Weight};
         let base_colour = match p.get("base_color") {
             Some(Value::Texture(t)) => Albedo::Texture((**t).clone()),
             _ => p
@@ -100,9 +101,23 @@ impl Importer {
         }
         let float = |name: &str, default: f32| -> R<f32> {
             if let Some(Value::Texture(_)) = p.get(name) {
-                return Err(self.err(file, doc, node, format!("{kind}: a texture on `{name}` is not supported (only `base_color` may be textured)")));
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    format!("{kind}: a texture on `{name}` is not supported"),
+                ));
             }
             Ok(p.float(self, file, doc, name)?.unwrap_or(default))
+        };
+        // A weight: a number, or a texture read as a scalar (Mitsuba's `eval_1`).
+        let weight = |name: &str, default: f32| -> R<Weight> {
+            match p.get(name) {
+                Some(Value::Texture(t)) => Ok(Weight::Texture(scalar((**t).clone()))),
+                _ => Ok(Weight::Value(
+                    p.float(self, file, doc, name)?.unwrap_or(default),
+                )),
+            }
         };
         if float("anisotropic", 0.0)? != 0.0 {
             return Err(self.err(
@@ -113,21 +128,21 @@ impl Importer {
             ));
         }
         if kind == "principledthin" {
-            return principled_thin(base_colour, &float);
+            return principled_thin(base_colour, &weight, &float);
         }
         let desc = PrincipledDesc {
             base_colour,
-            roughness: float("roughness", 0.5)?,
-            metallic: float("metallic", 0.0)?,
-            spec_trans: float("spec_trans", 0.0)?,
+            roughness: weight("roughness", 0.5)?,
+            metallic: weight("metallic", 0.0)?,
+            spec_trans: weight("spec_trans", 0.0)?,
             eta: p.float(self, file, doc, "eta")?,
             specular: float("specular", 0.5)?,
-            spec_tint: float("spec_tint", 0.0)?,
-            sheen: float("sheen", 0.0)?,
-            sheen_tint: float("sheen_tint", 0.0)?,
-            flatness: float("flatness", 0.0)?,
-            clearcoat: float("clearcoat", 0.0)?,
-            clearcoat_gloss: float("clearcoat_gloss", 0.0)?,
+            spec_tint: weight("spec_tint", 0.0)?,
+            sheen: weight("sheen", 0.0)?,
+            sheen_tint: weight("sheen_tint", 0.0)?,
+            flatness: weight("flatness", 0.0)?,
+            clearcoat: weight("clearcoat", 0.0)?,
+            clearcoat_gloss: weight("clearcoat_gloss", 0.0)?,
         };
         // The sampling rates change only how Mitsuba samples, not the image.
         Ok((
@@ -699,21 +714,22 @@ fn with_textures(
     }))
 }
 
-/// `principledthin` from its base colour and its float parameters (`float(name, default)`).
+/// `principledthin` from its base colour, its weights and its index.
 fn principled_thin(
     base_colour: crate::scene::format::Albedo,
+    weight: &dyn Fn(&str, f32) -> R<crate::scene::format::Weight>,
     float: &dyn Fn(&str, f32) -> R<f32>,
 ) -> R<(MaterialDesc, &'static [&'static str])> {
     let desc = crate::scene::format::PrincipledThinDesc {
         base_colour,
-        roughness: float("roughness", 0.5)?,
-        spec_trans: float("spec_trans", 0.0)?,
-        diff_trans: float("diff_trans", 0.0)?,
+        roughness: weight("roughness", 0.5)?,
+        spec_trans: weight("spec_trans", 0.0)?,
+        diff_trans: weight("diff_trans", 0.0)?,
         eta: float("eta", 1.5)?,
-        spec_tint: float("spec_tint", 0.0)?,
-        sheen: float("sheen", 0.0)?,
-        sheen_tint: float("sheen_tint", 0.0)?,
-        flatness: float("flatness", 0.0)?,
+        spec_tint: weight("spec_tint", 0.0)?,
+        sheen: weight("sheen", 0.0)?,
+        sheen_tint: weight("sheen_tint", 0.0)?,
+        flatness: weight("flatness", 0.0)?,
     };
     Ok((
         MaterialDesc::PrincipledThin(Box::new(desc)),

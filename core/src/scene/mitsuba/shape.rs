@@ -325,8 +325,14 @@ fn reads_textures(m: &MaterialDesc) -> bool {
             true
         }
         MaterialDesc::Cutout(c) => c.alpha.texture.is_some() || reads_textures(&c.material),
-        MaterialDesc::Principled(p) => matches!(p.base_colour, Albedo::Texture(_)),
-        MaterialDesc::PrincipledThin(p) => matches!(p.base_colour, Albedo::Texture(_)),
+        MaterialDesc::Principled(p) => {
+            matches!(p.base_colour, Albedo::Texture(_))
+                || !crate::scene::format::principled_textures(m).is_empty()
+        }
+        MaterialDesc::PrincipledThin(p) => {
+            matches!(p.base_colour, Albedo::Texture(_))
+                || !crate::scene::format::principled_textures(m).is_empty()
+        }
         MaterialDesc::Blend(b) => {
             matches!(b.weight, crate::scene::format::Weight::Texture(_))
                 || b.materials.iter().any(reads_textures)
