@@ -10,7 +10,10 @@
 //! - diffuse reflection (1 − spec_trans)(1 − diff_trans) × Burley's diffuse and sheen;
 //!   diffuse transmission (1 − spec_trans) diff_trans base / π (`diff_trans` ∈ [0, 2] halved).
 //!
-//! No refraction bends the light, so both transport modes share f. Sampling picks a lobe with
+//! No refraction bends the light, so both transport modes share f. One change makes f
+//! reciprocal: Mitsuba asks the turned (transmitted) direction itself to see the facet from
+//! below and masks it by its own G1, which swapping wo and wi does not preserve; here its
+//! reflected twin decides both (the same at every probe below, and in the image). Sampling picks a lobe with
 //! Mitsuba's probabilities (spec_trans / 2 each, then the diffuse pair) and `pdf` is its
 //! exact density.
 
@@ -63,6 +66,13 @@ impl PrincipledThin {
         let wh = (wo + wr).normalize_or_zero();
         (wh != Vec3::ZERO).then_some((wo, wi, wh))
     }
+    /// Whether both directions see the facet h from their side. For transmission Mitsuba
+    /// also asks the turned direction to see −h, which is not reciprocal (swapping wo and wi
+    /// turns the other one): here the reflected twin of wi, whose test is symmetric, decides.
+    fn compatible(wo: Vec3, wi: Vec3, wh: Vec3) -> bool {
+        let wr = Vec3::new(wi.x, wi.y, wi.z.abs());
+        wo.dot(wh) > 0.0 && wr.dot(wh) > 0.0
+    }
     /// Probabilities of specular reflection, specular transmission, diffuse reflection and
     /// diffuse transmission.
     fn lobes(&self) -> [f32; 4] {
@@ -80,7 +90,7 @@ impl Bsdf for PrincipledThin {
         };
         let reflected = wi.z > 0.0;
         let (co, ci) = (wo.z, wi.z.abs());
-        let compatible = wo.dot(wh) > 0.0 && wi.dot(if reflected { wh } else { -wh }) > 0.0;
+        let compatible = Self::compatible(wo, wi, wh);
         let mut f = Rgb::ZERO;
         if self.spec_trans > 0.0 && compatible {
             let fd = fresnel_dielectric(wo.dot(wh), self.eta);
@@ -95,7 +105,9 @@ impl Bsdf for PrincipledThin {
                 f += fr * (self.spec_trans * ggx.d(wh) * g / (4.0 * co * ci));
             } else {
                 let ggx = self.transmission();
-                let g = smith_g1(wo, wh, ggx.alpha) * smith_g1(wi, wh, ggx.alpha);
+                // The turned direction's masking is its reflected twin's (reciprocal).
+                let wr = Vec3::new(wi.x, wi.y, -wi.z);
+                let g = smith_g1(wo, wh, ggx.alpha) * smith_g1(wr, wh, ggx.alpha);
                 f += self.base * (self.spec_trans * (1.0 - fd) * ggx.d(wh) * g / (4.0 * co * ci));
             }
         }
@@ -118,7 +130,7 @@ impl Bsdf for PrincipledThin {
         };
         let [psr, pst, pdr, pdt] = self.lobes();
         let reflected = wi.z > 0.0;
-        let compatible = wo.dot(wh) > 0.0 && wi.dot(if reflected { wh } else { -wh }) > 0.0;
+        let compatible = Self::compatible(wo, wi, wh);
         let jacobian = 1.0 / (4.0 * wo.dot(wh).abs());
         let mut pdf = 0.0;
         if compatible {
@@ -147,8 +159,7 @@ impl Bsdf for PrincipledThin {
             let wm = self.transmission().sample_wm(wo_front, u);
             let r = reflect(wo_front, wm);
             let wi = Vec3::new(r.x, r.y, -r.z);
-            // Mitsuba's rule: the turned direction must see the facet from below.
-            if r.z <= 0.0 || wi.dot(-wm) <= 0.0 {
+            if r.z <= 0.0 {
                 return None;
             }
             wi
