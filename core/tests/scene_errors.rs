@@ -357,8 +357,15 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
         e.field.contains("<shape type=\"hair\">") && e.message.contains("not supported"),
         "{e}"
     );
-    let e = err(&scene("<bsdf type=\"principled\" id=\"p\"/>"));
-    assert!(e.message.contains("principled"), "{e}");
+    let e = err(&scene("<bsdf type=\"measured\" id=\"p\"/>"));
+    assert!(
+        e.message.contains("measured") && e.message.contains("not supported"),
+        "{e}"
+    );
+    let e = err(&scene(
+        "<bsdf type=\"principled\" id=\"p\"><float name=\"anisotropic\" value=\"0.5\"/></bsdf>",
+    ));
+    assert!(e.message.contains("anisotropic"), "{e}");
     // A texture (not yet).
     let e = err(&scene("<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"bitmap\" name=\"reflectance\"/></bsdf></shape>"));
     assert!(e.message.contains("needs a `filename`"), "{e}");
