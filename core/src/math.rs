@@ -75,6 +75,30 @@ impl Frame {
         let y = Vec3::new(b, sign + n.y * n.y * a, -n.y);
         Frame { x, y, z: n }
     }
+    /// `from_z(n)` turned about n by φ (x toward y): a frame whose x follows a surface's
+    /// tangent, rebuilt bit for bit from (n, φ). φ = 0 is `from_z(n)` itself.
+    pub fn from_z_turned(n: Vec3, phi: f32) -> Self {
+        let f = Frame::from_z(n);
+        if phi == 0.0 {
+            return f;
+        }
+        let (s, c) = phi.sin_cos();
+        Frame {
+            x: f.x * c + f.y * s,
+            y: f.y * c - f.x * s,
+            z: n,
+        }
+    }
+    /// The angle φ of `from_z_turned` whose x is `tangent` made perpendicular to n; 0 where
+    /// the tangent is (nearly) parallel to n.
+    pub fn turn_toward(n: Vec3, tangent: Vec3) -> f32 {
+        let f = Frame::from_z(n);
+        let t = tangent - n * n.dot(tangent);
+        if t.length_squared() <= 1e-12 * tangent.length_squared() {
+            return 0.0;
+        }
+        t.dot(f.y).atan2(t.dot(f.x))
+    }
     #[inline]
     pub fn to_local(&self, v: Vec3) -> Vec3 {
         Vec3::new(v.dot(self.x), v.dot(self.y), v.dot(self.z))

@@ -30,6 +30,9 @@ pub struct Shading<'a> {
     /// The bump-terminator shadowing's α² where a normal or bump map set the shading normal
     /// (`bump_shadowing`), 0 elsewhere.
     pub bump_alpha2: f32,
+    /// The frame's turn about the normal (`Frame::from_z_turned`): toward the tangent for
+    /// an anisotropic material, 0 otherwise.
+    pub turn: f32,
 }
 
 /// α² = tan²θd / 8 of Conty Estevez et al. 2019 ("A Microfacet-Based Shadowing Function to
@@ -77,7 +80,14 @@ impl<'a> Shading<'a> {
             sp.ng = -sp.ng;
             sp.ns = -sp.ns;
         }
-        let frame = Frame::from_z(sp.ns);
+        let turn = if material.is_anisotropic() {
+            scene
+                .tangent(&hit)
+                .map_or(0.0, |t| Frame::turn_toward(sp.ns, t))
+        } else {
+            0.0
+        };
+        let frame = Frame::from_z_turned(sp.ns, turn);
         let wo_local = frame.to_local(wo);
         let bump_alpha2 = bump_alpha2(scene, hit.object, sp.ng, sp.ns);
         Some(Shading {
@@ -90,6 +100,7 @@ impl<'a> Shading<'a> {
             uv: hit.uv,
             colour: hit.colour,
             bump_alpha2,
+            turn,
         })
     }
 

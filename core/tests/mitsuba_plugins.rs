@@ -442,3 +442,19 @@ fn principled_weights_from_textures() {
     assert_passes("principled-textures", 256, None);
     assert_passes("principled-textures", 256, Some("pm"));
 }
+
+/// Anisotropic roughness (`alpha_u` ≠ `alpha_v`, principled's `anisotropic`): the lobe
+/// stretched along the tangent Mitsuba orients it by (a sphere's φ, a rectangle's u, the
+/// face basis of a mesh without texture coordinates); under pt, pm and bpt.
+#[test]
+fn anisotropic_roughness() {
+    assert_passes("anisotropic", 256, None);
+    assert_passes("anisotropic", 256, Some("pm"));
+    let regions = [
+        ("gold sphere", 6, 22, 26, 42),
+        ("principled sphere", 24, 40, 24, 40),
+        ("glass sphere", 42, 58, 26, 42),
+        ("floor", 0, 64, 50, 64),
+    ];
+    assert_regions_match("anisotropic", 512, "bpt", &regions, 1e-2);
+}

@@ -25,11 +25,14 @@ fn material() -> impl Strategy<Value = Material> {
     prop_oneof![
         c.clone()
             .prop_map(|albedo| Material::Diffuse(Diffuse { albedo })),
-        (c.clone(), 0.001f32..1.0).prop_map(|(f0, a)| Material::Conductor(Conductor {
-            f0,
-            alpha: a.max(1e-3),
-            eta_k: None,
-        })),
+        (c.clone(), 0.001f32..1.0, 0.001f32..1.0).prop_map(|(f0, a, b)| Material::Conductor(
+            Conductor {
+                f0,
+                alpha: a.max(1e-3),
+                alpha_v: b.max(1e-3),
+                eta_k: None,
+            }
+        )),
         (c.clone(), 1.01f32..3.0, 0.001f32..1.0).prop_map(|(d, ior, a)| Material::Plastic(
             Plastic {
                 diffuse: d,

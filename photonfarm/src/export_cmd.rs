@@ -44,10 +44,15 @@ fn material(m: &Material) -> Value {
             json!({"dielectric": {"ior": ior, "tint": rgb(*tint)}})
         }
         Material::RoughDielectric(m) => {
-            json!({"rough_dielectric": {"ior": m.ior, "alpha": m.alpha, "tint": rgb(m.transmit_tint), "reflect_tint": rgb(m.reflect_tint)}})
+            json!({"rough_dielectric": {"ior": m.ior, "alpha": m.alpha, "alpha_v": m.alpha_v, "tint": rgb(m.transmit_tint), "reflect_tint": rgb(m.reflect_tint)}})
         }
-        Material::Conductor(Conductor { f0, alpha, eta_k }) => {
-            let mut v = json!({"conductor": {"f0": rgb(*f0), "alpha": alpha}});
+        Material::Conductor(Conductor {
+            f0,
+            alpha,
+            alpha_v,
+            eta_k,
+        }) => {
+            let mut v = json!({"conductor": {"f0": rgb(*f0), "alpha": alpha, "alpha_v": alpha_v}});
             if let Some((eta, k)) = eta_k {
                 v["conductor"]["eta"] = rgb(*eta);
                 v["conductor"]["k"] = rgb(*k);
@@ -72,11 +77,11 @@ fn material(m: &Material) -> Value {
             "roughness": p.roughness, "metallic": p.metallic, "spec_trans": p.spec_trans,
             "eta": p.eta, "spec_tint": p.spec_tint, "sheen": p.sheen, "sheen_tint": p.sheen_tint,
             "flatness": p.flatness, "clearcoat": p.clearcoat,
-            "clearcoat_gloss": p.clearcoat_gloss}}),
+            "clearcoat_gloss": p.clearcoat_gloss, "anisotropic": p.anisotropic}}),
         Material::PrincipledThin(p) => json!({"principled_thin": {"base": rgb(p.base),
             "roughness": p.roughness, "spec_trans": p.spec_trans, "diff_trans": p.diff_trans,
             "eta": p.eta, "spec_tint": p.spec_tint, "sheen": p.sheen, "sheen_tint": p.sheen_tint,
-            "flatness": p.flatness}}),
+            "flatness": p.flatness, "anisotropic": p.anisotropic}}),
         Material::Blend(b) => {
             json!({"blend": {"weight": b.weight, "materials": [material(&b.materials[0]), material(&b.materials[1])]}})
         }

@@ -37,6 +37,11 @@ class Unmatched(Exception):
     pass
 
 
+def alphas(p):
+    """GGX α of an exported conductor: along the tangent and across it (`alpha_v`)."""
+    return {"alpha_u": float(p["alpha"]), "alpha_v": float(p.get("alpha_v", p["alpha"]))}
+
+
 def rgb(v):
     return {"type": "rgb", "value": [float(x) for x in v]}
 
@@ -65,7 +70,7 @@ def bsdf(name, m, two_sided):
     if kind == "conductor" and "eta" in p and not two_sided:
         # The exact conductor Fresnel of the same complex index, times f0 as a tint.
         return {"type": "roughconductor", "eta": rgb(p["eta"]), "k": rgb(p["k"]), "distribution": "ggx",
-                "alpha": float(p["alpha"]), "sample_visible": True, "specular_reflectance": rgb(p["f0"])}
+                **alphas(p), "sample_visible": True, "specular_reflectance": rgb(p["f0"])}
     if kind == "conductor" and all(float(x) == 1.0 for x in p["f0"]):
         if two_sided:
             raise Unmatched(f"material `{name}`: a two-sided conductor has no Mitsuba equivalent")
@@ -74,7 +79,7 @@ def bsdf(name, m, two_sided):
         # separable G1·G1, photonfarm's the height-correlated one: they differ by
         # Λo Λi / (1 + Λo + Λi), below 1e-3 away from grazing angles at α ≤ 0.2.
         return {"type": "roughconductor", "material": "none", "distribution": "ggx",
-                "alpha": float(p["alpha"]), "sample_visible": True}
+                **alphas(p), "sample_visible": True}
     reasons = {
         "conductor": "photonfarm's conductor uses Schlick's Fresnel from an f0 colour; Mitsuba's uses a complex IOR (f0 = 1, F = 1, is exported)",
         "plastic": "photonfarm's plastic (diffuse base under a GGX coat, no internal scattering) differs from Mitsuba's roughplastic",

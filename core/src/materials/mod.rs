@@ -221,6 +221,18 @@ impl Material {
     pub fn is_transmissive(&self) -> bool {
         dispatch!(self, m => m.is_transmissive())
     }
+    /// Whether f depends on the azimuth about the normal: its shading frame then follows
+    /// the surface's tangent ∂p/∂u (`Scene::tangent`) instead of an arbitrary basis.
+    pub fn is_anisotropic(&self) -> bool {
+        match self {
+            Material::Conductor(c) => c.alpha != c.alpha_v,
+            Material::RoughDielectric(d) => d.alpha != d.alpha_v,
+            Material::Principled(p) => p.anisotropic != 0.0,
+            Material::PrincipledThin(p) => p.anisotropic != 0.0,
+            Material::Blend(b) => b.materials.iter().any(Material::is_anisotropic),
+            _ => false,
+        }
+    }
     /// Whether photons are stored and radiance estimates are made here.
     pub fn has_diffuse_component(&self) -> bool {
         !self.is_delta()
@@ -228,13 +240,17 @@ impl Material {
     /// Whether the photon-map integrators (pm, ppm) trace this material's scattering on by
     /// sampling it, as they do perfect specular bounces, instead of estimating radiance here
     /// from photons (none are stored on it; light through it reaches the caustic map): every
-    /// delta material, a blend of traced ones, a transmissive principled BSDF, and the rough
-    /// dielectric, whose sharp lobes on both sides of the
+    /// delta material, a blend of traced ones, a transmissive principled BSDF, a sharp
+    /// conductor (Jensen traces glossy reflection too), and the rough dielectric, whose sharp lobes on both sides of the
     /// interface a density estimate blurs (roughdielectric.xml under pm, 200k photons,
     /// estimated there: 93.5% of pixel channels pass Mitsuba's test, regions off by 23%).
     pub fn is_traced(&self) -> bool {
         match self {
             Material::RoughDielectric(_) => true,
+            // A conductor lobe sharper than α = 0.1 along either axis, which a density
+            // estimate blurs as much (anisotropic.xml's brushed floor, α_v = 0.02, estimated
+            // there from photons: 98.43% of pixel channels pass, the glass sphere above it −2.2%).
+            Material::Conductor(c) => c.alpha.min(c.alpha_v) < 0.1,
             // Its transmission is the rough dielectric's lobe pair (principled.xml under pm,
             // estimated there from photons: 94.75%, the transmissive sphere +2.8%).
             Material::Principled(p) => p.is_transmissive(),
@@ -272,3 +288,14 @@ pub(crate) fn sample_from(
 
 #[cfg(test)]
 mod tests;
+
+/// The direction at polar angle θ and azimuth φ in the local frame, as Mitsuba's probes
+/// (the material tests against Mitsuba) give them.
+#[cfg(test)]
+pub(crate) fn dir(theta: f32, phi: f32) -> Vec3 {
+    Vec3::new(
+        theta.sin() * phi.cos(),
+        theta.sin() * phi.sin(),
+        theta.cos(),
+    )
+}

@@ -69,7 +69,7 @@ impl Bsdf for Pbr {
             return Rgb::ZERO;
         };
         let c = wo.dot(wm);
-        let spec = (Ggx { alpha: self.alpha })
+        let spec = (Ggx::new(self.alpha))
             .reflection(wo, wi)
             .map_or(0.0, |(f, _, _)| f);
         let fd = schlick(self.f0, c);
@@ -81,11 +81,9 @@ impl Bsdf for Pbr {
             return base;
         }
         let kc = self.clearcoat * schlick(Rgb::splat(COAT_F0), c).x;
-        let coat = (Ggx {
-            alpha: self.clearcoat_alpha,
-        })
-        .reflection(wo, wi)
-        .map_or(0.0, |(f, _, _)| f);
+        let coat = Ggx::new(self.clearcoat_alpha)
+            .reflection(wo, wi)
+            .map_or(0.0, |(f, _, _)| f);
         base * (1.0 - kc) + Rgb::splat(kc * coat)
     }
     fn pdf(&self, wo: Vec3, wi: Vec3, _: TransportMode) -> f32 {
@@ -94,7 +92,7 @@ impl Bsdf for Pbr {
         }
         let [pd, ps, pc] = self.lobe_probs(wo.z);
         let lobe = |alpha: f32| {
-            (Ggx { alpha })
+            (Ggx::new(alpha))
                 .reflection(wo, wi)
                 .map_or(0.0, |(_, pdf, _)| pdf)
         };
@@ -117,7 +115,7 @@ impl Bsdf for Pbr {
             } else {
                 self.clearcoat_alpha
             };
-            reflect(wo, (Ggx { alpha }).sample_wm(wo, u))
+            reflect(wo, (Ggx::new(alpha)).sample_wm(wo, u))
         };
         sample_from(self, wo, wi, mode)
     }

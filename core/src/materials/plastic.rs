@@ -36,7 +36,7 @@ impl Bsdf for Plastic {
             * (INV_PI
                 * (1.0 - fresnel_dielectric(wo.z, ior))
                 * (1.0 - fresnel_dielectric(wi.z, ior)));
-        if let Some((fs, _, wm)) = (Ggx { alpha: self.alpha }).reflection(wo, wi) {
+        if let Some((fs, _, wm)) = (Ggx::new(self.alpha)).reflection(wo, wi) {
             f += self.specular * (fresnel_dielectric(wo.dot(wm), ior) * fs);
         }
         f
@@ -46,7 +46,7 @@ impl Bsdf for Plastic {
             return 0.0;
         }
         let ps = self.spec_prob(wo.z);
-        let spec = (Ggx { alpha: self.alpha })
+        let spec = (Ggx::new(self.alpha))
             .reflection(wo, wi)
             .map_or(0.0, |(_, pdf, _)| pdf);
         ps * spec + (1.0 - ps) * cosine_hemisphere_pdf(wi.z)
@@ -56,7 +56,7 @@ impl Bsdf for Plastic {
             return None;
         }
         let wi = if u_lobe < self.spec_prob(wo.z) {
-            reflect(wo, (Ggx { alpha: self.alpha }).sample_wm(wo, u))
+            reflect(wo, (Ggx::new(self.alpha)).sample_wm(wo, u))
         } else {
             sample_cosine_hemisphere(u)
         };

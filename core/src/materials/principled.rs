@@ -1,9 +1,10 @@
 //! Mitsuba 3's `principled` BSDF (Burley 2012 and 2015, "Physically Based Shading at
 //! Disney" and "Extending the Disney BRDF to a BSDF with Integrated Subsurface Scattering"),
-//! its f exactly as src/bsdfs/principled.cpp and principledhelpers.h write it (isotropic):
+//! its f exactly as src/bsdfs/principled.cpp and principledhelpers.h write it:
 //!
 //! - weights: brdf = (1 − metallic)(1 − spec_trans), bsdf = (1 − metallic) spec_trans;
-//! - main specular (GGX, α = max(10⁻³, roughness²), separable Smith G):
+//! - main specular (GGX, α = max(10⁻³, roughness²), stretched by `anisotropic` as
+//!   `dist_params` says; separable Smith G):
 //!   reflection F_p D G / (4 |cos θo| |cos θi|), with F_p on the front side
 //!   (1 − m)(1 − spec_tint) F(wo·h, η) + m Schlick(base) + (1 − m) spec_tint Schlick(tint R0),
 //!   on the back side bsdf F; transmission √base × bsdf × Walter et al.'s refraction term;
@@ -41,6 +42,8 @@ pub struct Principled {
     pub flatness: f32,
     pub clearcoat: f32,
     pub clearcoat_gloss: f32,
+    /// Stretches the main lobe along the tangent, in [0, 1].
+    pub anisotropic: f32,
 }
 
 /// (1 − cos)⁵, clamped.
@@ -60,14 +63,31 @@ pub(super) fn schlick(r0: Rgb, cos_i: f32, eta: f32) -> Rgb {
     r0 + (Rgb::ONE - r0) * w
 }
 
-/// Smith's G1 for GGX, zero for a facet seen from behind (Mitsuba's `smith_ggx1`).
-pub(super) fn smith_g1(v: Vec3, wh: Vec3, alpha: f32) -> f32 {
+/// Smith's G1 for GGX, zero for a facet seen from behind (Mitsuba's `smith_g1`), with α
+/// along v's azimuth when anisotropic.
+pub(super) fn smith_g1(v: Vec3, wh: Vec3, ggx: Ggx) -> f32 {
     if v.dot(wh) * v.z <= 0.0 {
         return 0.0;
     }
     let c2 = v.z * v.z;
-    let tan2 = (1.0 - c2).max(0.0) / c2;
-    2.0 / (1.0 + (1.0 + alpha * alpha * tan2).sqrt())
+    let a2_tan2 = if ggx.ax == ggx.ay {
+        let tan2 = (1.0 - c2).max(0.0) / c2;
+        ggx.ax * ggx.ax * tan2
+    } else {
+        ((ggx.ax * v.x).powi(2) + (ggx.ay * v.y).powi(2)) / c2
+    };
+    2.0 / (1.0 + (1.0 + a2_tan2).sqrt())
+}
+
+/// Mitsuba's `calc_dist_params` (Burley 2012): α = max(10⁻³, roughness²) stretched along
+/// the tangent by 1 / aspect and shrunk across it by aspect, aspect = √(1 − 0.9 anisotropic).
+pub(super) fn dist_params(roughness: f32, anisotropic: f32) -> Ggx {
+    let r2 = roughness * roughness;
+    if anisotropic == 0.0 {
+        return Ggx::new(r2.max(1e-3));
+    }
+    let aspect = (1.0 - 0.9 * anisotropic).max(0.0).sqrt();
+    Ggx::anisotropic((r2 / aspect).max(1e-3), (r2 * aspect).max(1e-3))
 }
 
 /// Burley's GTR1 distribution of the clearcoat (normalised over projected area).
@@ -133,8 +153,8 @@ struct Pair {
 }
 
 impl Principled {
-    fn alpha(&self) -> f32 {
-        (self.roughness * self.roughness).max(1e-3)
+    fn ggx(&self) -> Ggx {
+        dist_params(self.roughness, self.anisotropic)
     }
     fn brdf(&self) -> f32 {
         (1.0 - self.metallic) * (1.0 - self.spec_trans)
@@ -236,9 +256,9 @@ impl Bsdf for Principled {
         let front = wo.z > 0.0;
         let (om, im) = (wo.dot(wh), wi.dot(wh));
         let fd = fresnel_dielectric(om, self.eta);
-        let alpha = self.alpha();
-        let d = (Ggx { alpha }).d(wh);
-        let g = smith_g1(wo, wh, alpha) * smith_g1(wi, wh, alpha);
+        let ggx = self.ggx();
+        let d = ggx.d(wh);
+        let g = smith_g1(wo, wh, ggx) * smith_g1(wi, wh, ggx);
         let (co, ci) = (wo.z.abs(), wi.z.abs());
         let mut f = Rgb::ZERO;
         if reflect && compatible && fd > 0.0 {
@@ -259,7 +279,7 @@ impl Bsdf for Principled {
             if compatible && self.clearcoat > 0.0 {
                 let fcc = schlick(Rgb::splat(0.04), om, self.eta).x;
                 let dcc = gtr1(wh.z, self.clearcoat_alpha());
-                let gcc = smith_g1(wo, wh, 0.25) * smith_g1(wi, wh, 0.25);
+                let gcc = smith_g1(wo, wh, Ggx::new(0.25)) * smith_g1(wi, wh, Ggx::new(0.25));
                 f += Rgb::splat(0.25 * self.clearcoat * fcc * dcc * gcc);
             }
             if self.brdf() > 0.0 || self.sheen > 0.0 {
@@ -279,9 +299,7 @@ impl Bsdf for Principled {
             return 0.0;
         };
         let [pr, pt, pc, pd] = self.lobes(wo);
-        let ggx = Ggx {
-            alpha: self.alpha(),
-        };
+        let ggx = self.ggx();
         let visible = ggx.pdf_visible(wo * wo.z.signum(), wh);
         let om = wo.dot(wh).abs();
         let mut pdf = 0.0;
@@ -305,9 +323,7 @@ impl Bsdf for Principled {
         }
         let [pr, pt, pc, _] = self.lobes(wo);
         let side = wo.z.signum();
-        let ggx = Ggx {
-            alpha: self.alpha(),
-        };
+        let ggx = self.ggx();
         let refracted = (pr..pr + pt).contains(&u_lobe);
         let (wi, eta) = if u_lobe < pr {
             (reflect(wo, ggx.sample_wm(wo * side, u)), 1.0)
@@ -348,14 +364,7 @@ impl Bsdf for Principled {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn dir(theta: f32, phi: f32) -> Vec3 {
-        Vec3::new(
-            theta.sin() * phi.cos(),
-            theta.sin() * phi.sin(),
-            theta.cos(),
-        )
-    }
+    use crate::materials::dir;
 
     /// f against Mitsuba 3.9.1's `principled` (scalar_rgb; base (0.8, 0.3, 0.2), roughness
     /// 0.4, metallic 0.3, spec_trans 0.4, specular 0.6, spec_tint 0.4, sheen 0.5, sheen_tint
@@ -376,6 +385,7 @@ mod tests {
             flatness: 0.2,
             clearcoat: 0.6,
             clearcoat_gloss: 0.3,
+            anisotropic: 0.0,
         };
         let pi = std::f32::consts::PI;
         let pairs = [
@@ -414,6 +424,46 @@ mod tests {
                     "pair {k}: {f:?} vs {want:?}"
                 );
             }
+        }
+    }
+
+    /// Anisotropic: f against Mitsuba 3.9.1's `principled` (base (0.8, 0.3, 0.2), roughness
+    /// 0.4, metallic 0.6, anisotropic 0.8, spec_tint 0.2, the rest default), probed with the
+    /// identity frame as `BSDF.eval / |cos θ|`: the lobe stretched along x (the tangent).
+    #[test]
+    fn anisotropic_eval_matches_mitsuba() {
+        let m = Principled {
+            base: Rgb::new(0.8, 0.3, 0.2),
+            roughness: 0.4,
+            metallic: 0.6,
+            spec_trans: 0.0,
+            eta: 1.5,
+            spec_tint: 0.2,
+            sheen: 0.0,
+            sheen_tint: 0.0,
+            flatness: 0.0,
+            clearcoat: 0.0,
+            clearcoat_gloss: 0.0,
+            anisotropic: 0.8,
+        };
+        let pi = std::f32::consts::PI;
+        let cases = [
+            ((0.4, 0.0), (0.4, pi), [1.91681, 0.748229, 0.514512]),
+            (
+                (0.4, pi / 2.0),
+                (0.4, -pi / 2.0),
+                [1.93044, 0.753561, 0.518185],
+            ),
+            ((0.9, 0.3), (0.5, 2.5), [0.113252, 0.0426684, 0.0285517]),
+            ((0.2, 1.0), (1.1, 4.0), [0.115163, 0.0434234, 0.0290756]),
+        ];
+        for (k, ((to, po), (ti, pi_), want)) in cases.into_iter().enumerate() {
+            let f = m.eval(dir(to, po), dir(ti, pi_), TransportMode::Radiance);
+            let want = Rgb::from(want);
+            assert!(
+                ((f - want) / want).abs().max_element() < 2e-3,
+                "pair {k}: {f:?} vs {want:?}"
+            );
         }
     }
 }

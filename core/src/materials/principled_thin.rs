@@ -18,7 +18,7 @@
 //! exact density.
 
 use super::microfacet::Ggx;
-use super::principled::{burley_diffuse, luminance, schlick, sheen, smith_g1};
+use super::principled::{burley_diffuse, dist_params, luminance, schlick, sheen, smith_g1};
 use super::{reflect, Bsdf, BsdfSample, TransportMode};
 use crate::materials::fresnel::fresnel_dielectric;
 use crate::math::{sample_cosine_hemisphere, INV_PI};
@@ -38,22 +38,16 @@ pub struct PrincipledThin {
     pub sheen: f32,
     pub sheen_tint: f32,
     pub flatness: f32,
-}
-
-fn alpha(roughness: f32) -> f32 {
-    (roughness * roughness).max(1e-3)
+    /// Stretches both specular lobes along the tangent, in [0, 1].
+    pub anisotropic: f32,
 }
 
 impl PrincipledThin {
     fn reflection(&self) -> Ggx {
-        Ggx {
-            alpha: alpha(self.roughness),
-        }
+        dist_params(self.roughness, self.anisotropic)
     }
     fn transmission(&self) -> Ggx {
-        Ggx {
-            alpha: alpha((0.65 * self.eta - 0.35) * self.roughness),
-        }
+        dist_params((0.65 * self.eta - 0.35) * self.roughness, self.anisotropic)
     }
     /// (wo, wi) mirrored to wo's side, the reflected wi and the half vector.
     fn frame(wo: Vec3, wi: Vec3) -> Option<(Vec3, Vec3, Vec3)> {
@@ -101,13 +95,13 @@ impl Bsdf for PrincipledThin {
                 let r0 = ((self.eta - 1.0) / (self.eta + 1.0)).powi(2);
                 let tinted = schlick(tint * r0, wo.dot(wh), self.eta);
                 let fr = Rgb::splat(fd) * (1.0 - self.spec_tint) + tinted * self.spec_tint;
-                let g = smith_g1(wo, wh, ggx.alpha) * smith_g1(wi, wh, ggx.alpha);
+                let g = smith_g1(wo, wh, ggx) * smith_g1(wi, wh, ggx);
                 f += fr * (self.spec_trans * ggx.d(wh) * g / (4.0 * co * ci));
             } else {
                 let ggx = self.transmission();
                 // The turned direction's masking is its reflected twin's (reciprocal).
                 let wr = Vec3::new(wi.x, wi.y, -wi.z);
-                let g = smith_g1(wo, wh, ggx.alpha) * smith_g1(wr, wh, ggx.alpha);
+                let g = smith_g1(wo, wh, ggx) * smith_g1(wr, wh, ggx);
                 f += self.base * (self.spec_trans * (1.0 - fd) * ggx.d(wh) * g / (4.0 * co * ci));
             }
         }
@@ -189,14 +183,7 @@ impl Bsdf for PrincipledThin {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn dir(theta: f32, phi: f32) -> Vec3 {
-        Vec3::new(
-            theta.sin() * phi.cos(),
-            theta.sin() * phi.sin(),
-            theta.cos(),
-        )
-    }
+    use crate::materials::dir;
 
     /// f and pdf against Mitsuba 3.9.1's `principledthin` (scalar_rgb; base (0.8, 0.3, 0.2),
     /// roughness 0.4, spec_trans 0.5, diff_trans 0.6, eta 1.4, spec_tint 0.4, sheen 0.5,
@@ -214,6 +201,7 @@ mod tests {
             sheen: 0.5,
             sheen_tint: 0.3,
             flatness: 0.2,
+            anisotropic: 0.0,
         };
         let pi = std::f32::consts::PI;
         let cases = [

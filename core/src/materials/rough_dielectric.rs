@@ -22,7 +22,9 @@ use glam::{Vec2, Vec3};
 pub struct RoughDielectric {
     /// Interior over exterior index (the side the normal points to is the exterior).
     pub ior: f32,
+    /// GGX α along the shading frame's x (the tangent) and along its y.
     pub alpha: f32,
+    pub alpha_v: f32,
     /// Tints of the reflected and of the transmitted light (Mitsuba's
     /// `specular_reflectance`, `specular_transmittance`).
     pub reflect_tint: Rgb,
@@ -40,7 +42,7 @@ struct Pair {
 
 impl RoughDielectric {
     fn ggx(&self) -> Ggx {
-        Ggx { alpha: self.alpha }
+        Ggx::anisotropic(self.alpha, self.alpha_v)
     }
 
     /// The generalised half vector of (wo, wi), or None where no microfacet joins them

@@ -74,7 +74,7 @@ fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 
 impl CoatTables {
     pub fn new(eta: f32, alpha: f32) -> CoatTables {
-        let ggx = Ggx { alpha };
+        let ggx = Ggx::new(alpha);
         // E over visible normals seen from wi of `g(wi, m)`, by quadrature on the square.
         let expect = |wi: Vec3, n: usize, g: &dyn Fn(Vec3, Vec3) -> f32| -> f32 {
             let nodes = gauss_legendre(n);
@@ -125,7 +125,7 @@ impl CoatTables {
 
 impl RoughPlastic {
     fn ggx(&self) -> Ggx {
-        Ggx { alpha: self.alpha }
+        Ggx::new(self.alpha)
     }
 
     /// Probability of the coat lobe at incidence cosine `cos`.
@@ -250,7 +250,7 @@ mod tests {
         // over the hemisphere) stays ≤ 1 and, at α 0.3, within a few percent of 1 at normal
         // incidence (what is lost is G's multiple scattering).
         let wo = Vec3::Z;
-        let ggx = Ggx { alpha: 0.3 };
+        let ggx = Ggx::new(0.3);
         let n = 256;
         let mut r = 0.0f64;
         for i in 0..n {
@@ -273,14 +273,7 @@ mod tests {
 #[cfg(test)]
 mod mitsuba_values {
     use super::*;
-
-    fn dir(theta: f32, phi: f32) -> Vec3 {
-        Vec3::new(
-            theta.sin() * phi.cos(),
-            theta.sin() * phi.sin(),
-            theta.cos(),
-        )
-    }
+    use crate::materials::dir;
 
     /// f (without the cosine) and pdf against Mitsuba 3.9.1's `roughplastic` (scalar_rgb,
     /// GGX α 0.4, int_ior 1.7, nonlinear, diffuse (0.2, 0.5, 0.9), specular (1, 0.8, 0.5)),

@@ -15,16 +15,19 @@ fn glossy() -> Vec<Material> {
         Material::Conductor(Conductor {
             f0: Rgb::new(0.9, 0.6, 0.3),
             alpha: 0.3,
+            alpha_v: 0.1,
             eta_k: None,
         }),
         Material::Conductor(Conductor {
             f0: Rgb::ONE,
             alpha: 0.2,
+            alpha_v: 0.2,
             eta_k: Some((Rgb::new(0.143, 0.375, 1.442), Rgb::new(3.983, 2.386, 1.603))),
         }),
         Material::Conductor(Conductor {
             f0: Rgb::splat(0.9),
             alpha: 0.05,
+            alpha_v: 0.05,
             eta_k: None,
         }),
         Material::Plastic(Plastic {
@@ -67,12 +70,14 @@ fn glossy() -> Vec<Material> {
         Material::RoughDielectric(RoughDielectric {
             ior: 1.5,
             alpha: 0.3,
+            alpha_v: 0.12,
             reflect_tint: Rgb::ONE,
             transmit_tint: Rgb::new(0.9, 0.8, 0.7),
         }),
         Material::RoughDielectric(RoughDielectric {
             ior: 1.33,
             alpha: 0.08,
+            alpha_v: 0.08,
             reflect_tint: Rgb::splat(0.8),
             transmit_tint: Rgb::ONE,
         }),
@@ -105,12 +110,14 @@ fn blends() -> Vec<Material> {
         flatness: 0.2,
         clearcoat: 0.6,
         clearcoat_gloss: 0.3,
+        anisotropic: 0.0,
     };
     vec![
         Material::Principled(principled.clone()),
         Material::Principled(Principled {
             spec_trans: 0.6,
             roughness: 0.5,
+            anisotropic: 0.7,
             ..principled
         }),
         Material::PrincipledThin(PrincipledThin {
@@ -123,6 +130,7 @@ fn blends() -> Vec<Material> {
             sheen: 0.5,
             sheen_tint: 0.3,
             flatness: 0.2,
+            anisotropic: 0.5,
         }),
         Material::Blend(Box::new(Blend {
             weight: 0.3,
@@ -133,6 +141,7 @@ fn blends() -> Vec<Material> {
                 Material::Conductor(Conductor {
                     f0: Rgb::new(0.9, 0.7, 0.4),
                     alpha: 0.15,
+                    alpha_v: 0.15,
                     eta_k: None,
                 }),
             ],
@@ -143,12 +152,14 @@ fn blends() -> Vec<Material> {
                 Material::RoughDielectric(RoughDielectric {
                     ior: 1.4,
                     alpha: 0.25,
+                    alpha_v: 0.25,
                     reflect_tint: Rgb::ONE,
                     transmit_tint: Rgb::new(0.8, 0.9, 1.0),
                 }),
                 Material::Conductor(Conductor {
                     f0: Rgb::splat(0.8),
                     alpha: 0.4,
+                    alpha_v: 0.4,
                     eta_k: None,
                 }),
             ],

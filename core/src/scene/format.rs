@@ -404,6 +404,10 @@ pub enum MaterialDesc {
     RoughDielectric {
         ior: f32,
         roughness: f32,
+        /// Anisotropic: the roughness across the tangent (along ∂p/∂v); `roughness` is then
+        /// the roughness along the tangent ∂p/∂u (Mitsuba's `alpha_u` = roughness²).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        roughness_v: Option<f32>,
         #[serde(default = "one3")]
         tint: Vec3,
         #[serde(default = "one3", skip_serializing_if = "is_one3")]
@@ -415,6 +419,9 @@ pub enum MaterialDesc {
         f0: Vec3,
         /// Perceptual roughness in [0, 1]; GGX α = roughness².
         roughness: f32,
+        /// As the rough dielectric's: anisotropic, across the tangent.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        roughness_v: Option<f32>,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         eta: Option<Vec3>,
         #[serde(default, skip_serializing_if = "Option::is_none")]

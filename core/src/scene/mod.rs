@@ -311,6 +311,33 @@ impl Scene {
         // A normal at or below the geometric surface has no hemisphere to shade.
         (n.dot(hit.sp.ng) > 1e-3).then_some(n)
     }
+    /// The surface's tangent ∂p/∂u at a hit, as Mitsuba 3 orients an anisotropic BSDF's
+    /// frame (`SurfaceInteraction::initialize_sh_frame` orthogonalises it against the shading
+    /// normal): from the texture coordinates of a triangle that has them; for one without
+    /// (or with a degenerate map), the edge p1 − p0, ∂p/∂b1 of the barycentric
+    /// parameterisation (Mitsuba 3.9.1's `si.dp_du` there, probed from Python); a sphere's
+    /// (−y, x, 0) about its centre, along φ. None at a sphere's poles.
+    pub fn tangent(&self, hit: &Intersection) -> Option<Vec3> {
+        let p = &self.bvh.prims[hit.prim as usize];
+        match p.shape {
+            crate::geometry::Shape::Triangle { p: v, .. } => {
+                let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
+                if let Some(t) = self.uvs.get(p.uv as usize) {
+                    let (d1, d2) = (t[1] - t[0], t[2] - t[0]);
+                    let det = d1.x * d2.y - d1.y * d2.x;
+                    if det != 0.0 {
+                        return Some((e1 * d2.y - e2 * d1.y) / det);
+                    }
+                }
+                Some(e1)
+            }
+            crate::geometry::Shape::Sphere { center, .. } => {
+                let d = hit.sp.p - center;
+                let t = Vec3::new(-d.y, d.x, 0.0);
+                (t != Vec3::ZERO).then_some(t)
+            }
+        }
+    }
     /// False only if the ray (t ≥ 0, unbounded) misses every area light's box, so that it
     /// cannot hit an emitter: direct lighting's BSDF-sampled rays skip their trace then.
     /// Conservative: boxes are padded by 1e-4 of their coordinates, and an axis whose slab
@@ -485,11 +512,13 @@ impl Scene {
         match &mut m {
             Material::Conductor(c) => {
                 c.alpha = alpha.unwrap_or(c.alpha);
+                c.alpha_v = alpha.unwrap_or(c.alpha_v);
                 c.f0 *= spec;
             }
             Material::Mirror(c) => c.reflectance *= spec,
             Material::RoughDielectric(d) => {
                 d.alpha = alpha.unwrap_or(d.alpha);
+                d.alpha_v = alpha.unwrap_or(d.alpha_v);
                 d.reflect_tint *= spec;
             }
             Material::Plastic(p) => {

@@ -17,6 +17,7 @@ pub enum ScalarParam {
     Flatness,
     Clearcoat,
     ClearcoatGloss,
+    Anisotropic,
 }
 
 impl ScalarParam {
@@ -35,6 +36,7 @@ impl ScalarParam {
                 Flatness => p.flatness = x,
                 Clearcoat => p.clearcoat = x,
                 ClearcoatGloss => p.clearcoat_gloss = x,
+                Anisotropic => p.anisotropic = x,
                 DiffTrans => {}
             },
             Material::PrincipledThin(p) => match self {
@@ -45,6 +47,7 @@ impl ScalarParam {
                 Sheen => p.sheen = x,
                 SheenTint => p.sheen_tint = x,
                 Flatness => p.flatness = x,
+                Anisotropic => p.anisotropic = x,
                 Metallic | Clearcoat | ClearcoatGloss => {}
             },
             _ => {}

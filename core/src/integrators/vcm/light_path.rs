@@ -5,7 +5,7 @@ use super::*;
 
 /// A stored light-path vertex: what a camera vertex needs to connect to it or merge it, in
 /// full f32 (the MIS quantities feed sums of squared density ratios; positions and normals
-/// spawn shadow rays). 112 bytes, little-endian f32/u32, no padding:
+/// spawn shadow rays). 116 bytes, little-endian f32/u32, no padding:
 ///
 /// | bytes | field |
 /// |---|---|
@@ -20,6 +20,7 @@ use super::*;
 /// | 88–91 | bounces (light bounces before this vertex) |
 /// | 92–99 | uv (texture coordinates, for a textured albedo) |
 /// | 100–111 | colour (the vertex colour, 1 where the mesh has none) |
+/// | 112–115 | turn (the shading frame's, `Shading::turn`: 0 but for anisotropic materials) |
 #[repr(C)]
 #[derive(Clone, Copy, Debug, Pod, Zeroable, PartialEq)]
 pub struct LightVertex {
@@ -38,9 +39,10 @@ pub struct LightVertex {
     pub uv: [f32; 2],
     /// The vertex colour that multiplies the material's base colour.
     pub colour: [f32; 3],
+    pub turn: f32,
 }
 
-const _: () = assert!(std::mem::size_of::<LightVertex>() == 112);
+const _: () = assert!(std::mem::size_of::<LightVertex>() == 116);
 
 impl LightVertex {
     fn new(sh: &Shading, beta: Rgb, mis: &SubpathMis, bounces: u32) -> LightVertex {
@@ -58,6 +60,7 @@ impl LightVertex {
             bounces,
             uv: sh.uv.to_array(),
             colour: sh.colour.to_array(),
+            turn: sh.turn,
         }
     }
 
@@ -77,7 +80,7 @@ impl LightVertex {
             ng: self.ng.into(),
             ns: self.ns.into(),
         };
-        let frame = Frame::from_z(sp.ns);
+        let frame = Frame::from_z_turned(sp.ns, self.turn);
         let wo = Vec3::from(self.wo);
         let bump_alpha2 = crate::shading::bump_alpha2(scene, self.object, sp.ng, sp.ns);
         Shading {
@@ -90,6 +93,7 @@ impl LightVertex {
             uv: self.uv.into(),
             colour: self.colour.into(),
             bump_alpha2,
+            turn: self.turn,
         }
     }
 

@@ -68,6 +68,7 @@ fn principled(
     let flatness = w("flatness", &p.flatness, Flatness)?;
     let clearcoat = w("clearcoat", &p.clearcoat, Clearcoat)?;
     let clearcoat_gloss = w("clearcoat_gloss", &p.clearcoat_gloss, ClearcoatGloss)?;
+    let anisotropic = w("anisotropic", &p.anisotropic, Anisotropic)?;
     let eta = match p.eta {
         Some(eta) => ctx.positive(&format!("{f}.eta"), eta, "eta")?,
         None => {
@@ -95,6 +96,7 @@ fn principled(
         flatness,
         clearcoat,
         clearcoat_gloss,
+        anisotropic,
     }))
 }
 
@@ -140,6 +142,7 @@ fn principled_thin(
         sheen: w("sheen", &p.sheen, Sheen)?,
         sheen_tint: w("sheen_tint", &p.sheen_tint, SheenTint)?,
         flatness: w("flatness", &p.flatness, Flatness)?,
+        anisotropic: w("anisotropic", &p.anisotropic, Anisotropic)?,
         base: ctx.reflectance(&format!("{f}.base_colour"), base)?,
         eta: ctx.positive(&format!("{f}.eta"), p.eta, "eta")?,
     }))

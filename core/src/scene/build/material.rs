@@ -533,6 +533,7 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
         MaterialDesc::RoughDielectric {
             ior,
             roughness,
+            roughness_v,
             tint,
             reflect_tint,
         } => {
@@ -540,6 +541,10 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             Material::RoughDielectric(RoughDielectric {
                 ior: ctx.positive(&format!("{f}.ior"), *ior, "ior")?,
                 alpha: alpha("rough_dielectric.roughness", *roughness)?,
+                alpha_v: alpha(
+                    "rough_dielectric.roughness_v",
+                    roughness_v.unwrap_or(*roughness),
+                )?,
                 transmit_tint: ctx.reflectance(&format!("{f}.tint"), *tint)?,
                 reflect_tint: ctx.reflectance(&format!("{f}.reflect_tint"), *reflect_tint)?,
             })
@@ -547,11 +552,13 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
         MaterialDesc::Conductor {
             f0,
             roughness,
+            roughness_v,
             eta,
             k,
         } => Material::Conductor(Conductor {
             f0: ctx.reflectance(&format!("{field}.conductor.f0"), *f0)?,
             alpha: alpha("conductor.roughness", *roughness)?,
+            alpha_v: alpha("conductor.roughness_v", roughness_v.unwrap_or(*roughness))?,
             eta_k: complex_ior(ctx, &format!("{field}.conductor"), *eta, *k)?,
         }),
         MaterialDesc::Plastic {

@@ -73,6 +73,9 @@ pub struct PrincipledDesc {
     pub clearcoat: Weight,
     #[serde(default)]
     pub clearcoat_gloss: Weight,
+    /// Stretches the specular lobe along the tangent ∂p/∂u (Mitsuba's `anisotropic`).
+    #[serde(default)]
+    pub anisotropic: Weight,
 }
 
 fn grey() -> Albedo {
@@ -107,6 +110,8 @@ pub struct PrincipledThinDesc {
     pub sheen_tint: Weight,
     #[serde(default)]
     pub flatness: Weight,
+    #[serde(default)]
+    pub anisotropic: Weight,
 }
 
 fn thin_eta() -> f32 {
@@ -126,6 +131,7 @@ pub fn principled_textures(m: &super::MaterialDesc) -> Vec<(String, &TextureRef)
             ("flatness", &p.flatness),
             ("clearcoat", &p.clearcoat),
             ("clearcoat_gloss", &p.clearcoat_gloss),
+            ("anisotropic", &p.anisotropic),
         ],
         super::MaterialDesc::PrincipledThin(p) => vec![
             ("roughness", &p.roughness),
@@ -135,6 +141,7 @@ pub fn principled_textures(m: &super::MaterialDesc) -> Vec<(String, &TextureRef)
             ("sheen", &p.sheen),
             ("sheen_tint", &p.sheen_tint),
             ("flatness", &p.flatness),
+            ("anisotropic", &p.anisotropic),
         ],
         _ => Vec::new(),
     };

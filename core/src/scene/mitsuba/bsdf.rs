@@ -119,14 +119,6 @@ impl Importer {
                 )),
             }
         };
-        if float("anisotropic", 0.0)? != 0.0 {
-            return Err(self.err(
-                file,
-                doc,
-                node,
-                format!("{kind}: anisotropic ≠ 0 is not supported"),
-            ));
-        }
         if kind == "principledthin" {
             return principled_thin(base_colour, &weight, &float);
         }
@@ -143,6 +135,7 @@ impl Importer {
             flatness: weight("flatness", 0.0)?,
             clearcoat: weight("clearcoat", 0.0)?,
             clearcoat_gloss: weight("clearcoat_gloss", 0.0)?,
+            anisotropic: weight("anisotropic", 0.0)?,
         };
         // The sampling rates change only how Mitsuba samples, not the image.
         Ok((
@@ -208,7 +201,15 @@ impl Importer {
                 ],
             ));
         }
-        let alpha = self.alpha(file, doc, node, p, kind)?;
+        let (alpha, alpha_v) = self.alpha(file, doc, node, p, kind)?;
+        if alpha != alpha_v {
+            return Err(self.err(
+                file,
+                doc,
+                node,
+                "roughplastic is isotropic in Mitsuba 3: give `alpha`",
+            ));
+        }
         let material = MaterialDesc::RoughPlastic {
             diffuse,
             specular,
@@ -276,11 +277,12 @@ impl Importer {
             "roughdielectric" => {
                 let int = self.ior(file, doc, node, p, "int_ior", 1.5046)?;
                 let ext = self.ior(file, doc, node, p, "ext_ior", 1.000277)?;
-                let alpha = self.alpha(file, doc, node, p, kind)?;
+                let (alpha, alpha_v) = self.alpha(file, doc, node, p, kind)?;
                 (
                     MaterialDesc::RoughDielectric {
                         ior: int / ext,
                         roughness: alpha.sqrt(),
+                        roughness_v: (alpha_v != alpha).then(|| alpha_v.sqrt()),
                         tint: colour(self, "specular_transmittance")?,
                         reflect_tint: colour(self, "specular_reflectance")?,
                     },
@@ -325,11 +327,12 @@ impl Importer {
                 &["material", "eta", "k", "specular_reflectance"],
             ));
         }
-        let alpha = self.alpha(file, doc, node, p, kind)?;
+        let (alpha, alpha_v) = self.alpha(file, doc, node, p, kind)?;
         Ok((
             MaterialDesc::Conductor {
                 f0: tint,
                 roughness: alpha.sqrt(),
+                roughness_v: (alpha_v != alpha).then(|| alpha_v.sqrt()),
                 eta,
                 k,
             },
@@ -603,7 +606,8 @@ impl Importer {
         })
     }
 
-    /// A rough microfacet's α (GGX; Beckmann substituted).
+    /// A rough microfacet's α along the tangent and across it (GGX; Beckmann substituted):
+    /// `alpha`, or both of `alpha_u` and `alpha_v` as Mitsuba requires.
     pub(super) fn alpha(
         &mut self,
         file: &str,
@@ -611,7 +615,7 @@ impl Importer {
         node: Node,
         p: &Props,
         kind: &str,
-    ) -> R<f32> {
+    ) -> R<(f32, f32)> {
         let dist = p
             .string("distribution")
             .unwrap_or_else(|| "beckmann".into());
@@ -628,23 +632,33 @@ impl Importer {
             p.float(self, file, doc, "alpha_u")?,
             p.float(self, file, doc, "alpha_v")?,
         );
-        let alpha = match (a, au, av) {
-            (Some(a), _, _) => a,
-            (None, Some(u), Some(v)) if (u - v).abs() <= 1e-6 * u.abs().max(v.abs()) => u,
-            (None, Some(_), Some(_)) => {
+        let (u, v) = match (a, au, av) {
+            (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
                 return Err(self.err(
                     file,
                     doc,
                     node,
-                    "anisotropic roughness (alpha_u ≠ alpha_v) is not supported",
+                    format!("{kind}: give either `alpha` or `alpha_u` and `alpha_v`"),
                 ))
             }
-            _ => 0.1,
+            (Some(a), None, None) => (a, a),
+            (None, Some(u), Some(v)) => (u, v),
+            (None, None, None) => (0.1, 0.1),
+            (None, _, _) => {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    format!("{kind}: `alpha_u` and `alpha_v` go together"),
+                ))
+            }
         };
-        if !(alpha.is_finite() && (0.0..=1.0).contains(&alpha)) {
-            return Err(self.err(file, doc, node, format!("alpha {alpha} must be in [0, 1]")));
+        for alpha in [u, v] {
+            if !(alpha.is_finite() && (0.0..=1.0).contains(&alpha)) {
+                return Err(self.err(file, doc, node, format!("alpha {alpha} must be in [0, 1]")));
+            }
         }
-        Ok(alpha)
+        Ok((u, v))
     }
 
     /// A conductor's reflectance at normal incidence, from its named metal or `eta`/`k`.
@@ -730,6 +744,7 @@ fn principled_thin(
         sheen: weight("sheen", 0.0)?,
         sheen_tint: weight("sheen_tint", 0.0)?,
         flatness: weight("flatness", 0.0)?,
+        anisotropic: weight("anisotropic", 0.0)?,
     };
     Ok((
         MaterialDesc::PrincipledThin(Box::new(desc)),

@@ -156,6 +156,7 @@ fn glossy_roughness_0_and_1() {
                 Material::Conductor(Conductor {
                     f0: Rgb::ONE,
                     alpha: 1.0,
+                    alpha_v: 1.0,
                     eta_k: None,
                 })
                 .eval(n, wi, TransportMode::Radiance)
