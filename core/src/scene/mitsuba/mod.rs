@@ -15,6 +15,7 @@
 
 mod bsdf;
 mod cie;
+mod principled;
 mod props;
 mod sensor;
 mod shape;
