@@ -37,50 +37,25 @@ pub enum TreeKind {
     Cwbvh,
 }
 
-enum Tree {
+/// A tree over boxes whose leaves index the caller's array (primitives, or instances).
+pub(crate) enum Tree {
     Bvh2(Bvh2),
     Cwbvh(CwBvh),
 }
 
-pub struct Bvh {
-    bvh: Option<Tree>,
-    /// Primitives in BVH leaf order.
-    pub prims: Vec<Primitive>,
-}
-
-#[derive(Clone, Copy, Debug)]
-pub struct Hit {
-    pub prim: u32,
-    pub rec: HitRecord,
-}
-
-impl Bvh {
-    pub fn build(prims: Vec<Primitive>) -> Bvh {
-        let kind = if prims.len() >= CWBVH_FROM {
-            TreeKind::Cwbvh
-        } else {
-            TreeKind::Bvh2
-        };
-        Self::build_kind(prims, kind)
-    }
-
-    /// Builds the given kind of tree (benchmarks and tests compare them).
-    pub fn build_kind(prims: Vec<Primitive>, kind: TreeKind) -> Bvh {
-        if prims.is_empty() {
-            return Bvh { bvh: None, prims };
-        }
-        let bounds: Vec<PrimBounds> = prims
+impl Tree {
+    /// A tree over `bounds` (padded as `build_kind` pads them) and the leaf order it chose.
+    pub(crate) fn build(bounds: &[(glam::Vec3, glam::Vec3)], kind: TreeKind) -> (Tree, Vec<u32>) {
+        let bounds: Vec<PrimBounds> = bounds
             .iter()
-            .map(|p| {
-                let (lo, hi) = p.shape.bounds();
-                // Pad by a few ulps of the coordinates so the unpadded slab test stays conservative.
+            .map(|&(lo, hi)| {
                 let pad = (lo.abs().max(hi.abs()) + (hi - lo)) * (4.0 * f32::EPSILON);
                 PrimBounds(Aabb::new(Vec3A::from(lo - pad), Vec3A::from(hi + pad)))
             })
             .collect();
         let mut t = Duration::default();
         let params = BvhBuildParams::medium_build();
-        let (tree, order) = match kind {
+        match kind {
             TreeKind::Bvh2 => {
                 let b = obvhs::bvh2::builder::build_bvh2(&bounds, params, &mut t);
                 let order = b.primitive_indices.clone();
@@ -91,7 +66,81 @@ impl Bvh {
                 let order = b.primitive_indices.clone();
                 (Tree::Cwbvh(b), order)
             }
+        }
+    }
+
+    fn scale(&self) -> f32 {
+        match self {
+            Tree::Bvh2(_) => 1.0,
+            Tree::Cwbvh(_) => T_SCALE,
+        }
+    }
+
+    /// Closest-hit traversal of a unit-direction ray: `leaf(id, t_max)` tests leaf `id`
+    /// against the ray cut at `t_max` (our parameter) and returns the hit's t, if any.
+    pub(crate) fn closest(&self, unit: &Ray, mut leaf: impl FnMut(usize, f32) -> Option<f32>) {
+        let scale = self.scale();
+        let mut hit = obvhs::ray::RayHit::none();
+        let test = |r: &obvhs::ray::Ray, id: usize| {
+            leaf(id, r.tmax / scale).map_or(f32::INFINITY, |t| t * scale)
         };
+        let ray = Bvh::obvhs_ray(unit, scale);
+        match self {
+            Tree::Bvh2(b) => b.ray_traverse(ray, &mut hit, test),
+            Tree::Cwbvh(b) => b.ray_traverse(ray, &mut hit, test),
+        };
+    }
+
+    /// Any-hit traversal: true as soon as `leaf(id)` returns a hit's t.
+    pub(crate) fn any(&self, unit: &Ray, mut leaf: impl FnMut(usize) -> Option<f32>) -> bool {
+        let scale = self.scale();
+        let test = |_: &obvhs::ray::Ray, id: usize| leaf(id).map_or(f32::INFINITY, |t| t * scale);
+        let ray = Bvh::obvhs_ray(unit, scale);
+        !match self {
+            Tree::Bvh2(b) => b.ray_traverse_miss(ray, test),
+            Tree::Cwbvh(b) => b.ray_traverse_miss(ray, test),
+        }
+    }
+}
+
+/// A BVH over primitives (in BVH leaf order).
+pub struct Bvh {
+    bvh: Option<Tree>,
+    /// Primitives in BVH leaf order.
+    pub prims: Vec<Primitive>,
+}
+
+/// `Hit::instance` of a hit on the scene's own primitives.
+pub const NO_INSTANCE: u32 = u32::MAX;
+
+/// A ray's closest hit: the primitive (of `Bvh::prims`, or of the instance's group), and the
+/// instance it was found in (`NO_INSTANCE` for none).
+#[derive(Clone, Copy, Debug)]
+pub struct Hit {
+    pub instance: u32,
+    pub prim: u32,
+    pub rec: HitRecord,
+}
+
+impl Bvh {
+    /// Builds the tree that suits the primitive count (see [`CWBVH_FROM`]).
+    pub fn build(prims: Vec<Primitive>) -> Bvh {
+        let kind = if prims.len() >= CWBVH_FROM {
+            TreeKind::Cwbvh
+        } else {
+            TreeKind::Bvh2
+        };
+        Self::build_kind(prims, kind)
+    }
+
+    /// Builds the given tree kind; primitive boxes are padded by a few ulps so that a ray
+    /// grazing a box face is not culled by the box test's rounding.
+    pub fn build_kind(prims: Vec<Primitive>, kind: TreeKind) -> Bvh {
+        if prims.is_empty() {
+            return Bvh { bvh: None, prims };
+        }
+        let bounds: Vec<_> = prims.iter().map(|p| p.shape.bounds()).collect();
+        let (tree, order) = Tree::build(&bounds, kind);
         let reordered: Vec<Primitive> = order.iter().map(|&i| prims[i as usize]).collect();
         Bvh {
             bvh: Some(tree),
@@ -99,10 +148,16 @@ impl Bvh {
         }
     }
 
-    /// The ray with a unit direction (t rescaled) and its direction's length. obvhs clamps
-    /// direction components below f32::EPSILON when inverting them, which loses hits for the
-    /// short unnormalised shadow rays of small scenes; unit directions keep that clamp harmless.
-    fn unit(ray: &Ray) -> Option<(Ray, f32)> {
+    /// The box around every primitive; None when there are none.
+    pub fn bounds(&self) -> Option<(glam::Vec3, glam::Vec3)> {
+        self.prims
+            .iter()
+            .map(|p| p.shape.bounds())
+            .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
+    }
+
+    /// The ray with a unit direction (t_max rescaled) and the original direction's length.
+    pub(crate) fn unit(ray: &Ray) -> Option<(Ray, f32)> {
         let len = ray.d.length();
         if !(len > 0.0 && len.is_finite()) {
             return None;
@@ -117,7 +172,7 @@ impl Bvh {
         ))
     }
 
-    /// The obvhs ray of a unit-direction `ray`, its parameter scaled by `scale` (module docs).
+    /// An obvhs ray whose parameter is ours times `scale`.
     fn obvhs_ray(ray: &Ray, scale: f32) -> obvhs::ray::Ray {
         let mut r = obvhs::ray::Ray::new(Vec3A::from(ray.o), Vec3A::from(ray.d), 0.0, ray.t_max);
         r.inv_direction *= scale;
@@ -125,104 +180,66 @@ impl Bvh {
         r
     }
 
-    /// Closest hit along the ray, if any; `rec.t` is in the caller's ray parameter.
+    /// Closest hit along the ray within `ray.t_max` (t in the ray's own parameter).
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         self.intersect_filtered(ray, |_, _| true)
     }
 
-    /// Closest hit that `accept(prim, rec)` keeps (with `rec.t` in the caller's ray
-    /// parameter): candidates it refuses, such as cut-out texels, do not stop the ray.
+    /// Closest hit among the candidates `accept` keeps (it sees the primitive index and the
+    /// record with t in the ray's own parameter): alpha-cutout surfaces are filtered here.
     pub fn intersect_filtered(
         &self,
         ray: &Ray,
         accept: impl Fn(u32, &HitRecord) -> bool,
     ) -> Option<Hit> {
-        let bvh = self.bvh.as_ref()?;
+        let tree = self.bvh.as_ref()?;
         let (unit, len) = Self::unit(ray)?;
         let mut best: Option<Hit> = None;
-        let mut hit = obvhs::ray::RayHit::none();
-        let prims = &self.prims;
-        // The BVH2's slab test has no epsilon: no scaling needed.
-        let scale = match bvh {
-            Tree::Bvh2(_) => 1.0,
-            Tree::Cwbvh(_) => T_SCALE,
-        };
         let tri = TriangleRay::new(&unit);
-        let closest = |r: &obvhs::ray::Ray, id: usize| {
-            let local = Ray {
-                t_max: r.tmax / scale,
-                ..unit
+        tree.closest(&unit, |id, t_max| {
+            let local = Ray { t_max, ..unit };
+            let rec = self.prims[id].shape.intersect_with(&local, &tri)?;
+            let seen = HitRecord {
+                t: rec.t / len,
+                ..rec
             };
-            match prims[id].shape.intersect_with(&local, &tri) {
-                Some(rec)
-                    if rec.t < local.t_max
-                        && accept(
-                            id as u32,
-                            &HitRecord {
-                                t: rec.t / len,
-                                ..rec
-                            },
-                        ) =>
-                {
-                    best = Some(Hit {
-                        prim: id as u32,
-                        rec,
-                    });
-                    rec.t * scale
-                }
-                _ => f32::INFINITY,
-            }
-        };
-        let ray = Self::obvhs_ray(&unit, scale);
-        match bvh {
-            Tree::Bvh2(b) => b.ray_traverse(ray, &mut hit, closest),
-            Tree::Cwbvh(b) => b.ray_traverse(ray, &mut hit, closest),
-        };
+            (rec.t < t_max && accept(id as u32, &seen)).then(|| {
+                best = Some(Hit {
+                    instance: NO_INSTANCE,
+                    prim: id as u32,
+                    rec,
+                });
+                rec.t
+            })
+        });
         best.map(|mut h| {
             h.rec.t /= len;
             h
         })
     }
 
-    /// True when something blocks the ray before `ray.t_max`.
+    /// Whether anything blocks the ray before `ray.t_max`.
     pub fn occluded(&self, ray: &Ray) -> bool {
         self.occluded_filtered(ray, |_, _| true)
     }
 
-    /// `occluded`, where only candidates that `accept(prim, rec)` keeps block.
+    /// `occluded` counting only the candidates `accept` keeps.
     pub fn occluded_filtered(&self, ray: &Ray, accept: impl Fn(u32, &HitRecord) -> bool) -> bool {
-        let Some(bvh) = self.bvh.as_ref() else {
+        let Some(tree) = self.bvh.as_ref() else {
             return false;
         };
         let Some((unit, len)) = Self::unit(ray) else {
             return false;
         };
-        let prims = &self.prims;
-        let scale = match bvh {
-            Tree::Bvh2(_) => 1.0,
-            Tree::Cwbvh(_) => T_SCALE,
-        };
         let tri = TriangleRay::new(&unit);
-        let any = |_: &obvhs::ray::Ray, id: usize| match prims[id].shape.intersect_with(&unit, &tri)
-        {
-            Some(rec)
-                if accept(
-                    id as u32,
-                    &HitRecord {
-                        t: rec.t / len,
-                        ..rec
-                    },
-                ) =>
-            {
-                rec.t * scale
-            }
-            _ => f32::INFINITY,
-        };
-        let ray = Self::obvhs_ray(&unit, scale);
-        !match bvh {
-            Tree::Bvh2(b) => b.ray_traverse_miss(ray, any),
-            Tree::Cwbvh(b) => b.ray_traverse_miss(ray, any),
-        }
+        tree.any(&unit, |id| {
+            let rec = self.prims[id].shape.intersect_with(&unit, &tri)?;
+            let seen = HitRecord {
+                t: rec.t / len,
+                ..rec
+            };
+            accept(id as u32, &seen).then_some(rec.t)
+        })
     }
 }
 

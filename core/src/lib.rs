@@ -10,6 +10,7 @@ pub mod film;
 pub mod filter;
 pub mod geometry;
 pub mod image_io;
+pub mod instance;
 pub mod integrators;
 pub mod light;
 pub mod materials;

@@ -99,6 +99,7 @@ fn weights(
             sp: z0,
             t: 1.0,
             object,
+            instance: photonfarm_core::accel::NO_INSTANCE,
             prim: 0,
             uv: Vec2::ZERO,
             colour: Rgb::ONE,

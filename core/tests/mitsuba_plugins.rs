@@ -458,3 +458,19 @@ fn anisotropic_roughness() {
     ];
     assert_regions_match("anisotropic", 512, "bpt", &regions, 1e-2);
 }
+
+/// `shapegroup` + `instance`: groups built once and placed by transforms (rotated, stretched
+/// unevenly, mirrored; a glass sphere at two uniform scales, its caustics through the
+/// instances), under pt, pm and bpt.
+#[test]
+fn instanced_shape_groups() {
+    assert_passes("instance", 256, None);
+    assert_passes("instance", 256, Some("pm"));
+    let regions = [
+        ("left pair", 6, 22, 24, 40),
+        ("mirrored pair", 44, 60, 24, 40),
+        ("lenses", 16, 48, 38, 56),
+        ("floor", 0, 64, 56, 64),
+    ];
+    assert_regions_match("instance", 512, "bpt", &regions, 1e-2);
+}

@@ -362,10 +362,30 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
         e.message.contains("measured") && e.message.contains("not supported"),
         "{e}"
     );
+    // Anisotropic roughness wants both of alpha_u and alpha_v; roughplastic is isotropic.
     let e = err(&scene(
-        "<bsdf type=\"principled\" id=\"p\"><float name=\"anisotropic\" value=\"0.5\"/></bsdf>",
+        "<bsdf type=\"roughconductor\" id=\"c\"><float name=\"alpha_u\" value=\"0.2\"/></bsdf>",
     ));
-    assert!(e.message.contains("anisotropic"), "{e}");
+    assert!(
+        e.message.contains("`alpha_u` and `alpha_v` go together"),
+        "{e}"
+    );
+    let e = err(&scene(
+        "<bsdf type=\"roughplastic\" id=\"c\"><float name=\"alpha_u\" value=\"0.2\"/><float name=\"alpha_v\" value=\"0.1\"/></bsdf>",
+    ));
+    assert!(e.message.contains("isotropic"), "{e}");
+    // A shapegroup holds no emitters and no groups; an instance names a group defined before.
+    let e = err(&scene(
+        "<shape type=\"shapegroup\" id=\"g\">\n<shape type=\"sphere\"><emitter type=\"area\"/></shape></shape>",
+    ));
+    assert_eq!(e.line, Some(4));
+    assert!(e.message.contains("cannot hold emitters"), "{e}");
+    let e = err(&scene(
+        "<shape type=\"shapegroup\" id=\"g\"><shape type=\"shapegroup\" id=\"h\"/></shape>",
+    ));
+    assert!(e.message.contains("inside a shapegroup"), "{e}");
+    let e = err(&scene("<shape type=\"instance\"><ref id=\"g\"/></shape>"));
+    assert!(e.message.contains("no shapegroup with id `g`"), "{e}");
     // A texture (not yet).
     let e = err(&scene("<shape type=\"sphere\"><bsdf type=\"diffuse\"><texture type=\"bitmap\" name=\"reflectance\"/></bsdf></shape>"));
     assert!(e.message.contains("needs a `filename`"), "{e}");
@@ -486,4 +506,40 @@ fn back_materials_must_exist_and_reflect() {
     ));
     assert_eq!(e.field, "objects[0].back_material");
     assert!(e.message.contains("transmits"), "{e}");
+}
+
+/// Groups and instances: an unknown group, an emitting member, and a sphere placed by a
+/// non-uniform scale are refused with the field that says so.
+#[test]
+fn bad_groups_and_instances_are_refused() {
+    let with = |groups: &str, instances: &str| {
+        GOOD.replacen(
+            "\"objects\"",
+            &format!("\"groups\": {groups}, \"instances\": {instances}, \"objects\""),
+            1,
+        )
+    };
+    let ball = r#"{ "g": [ { "shape": { "sphere": { "radius": 1 } }, "material": "white" } ] }"#;
+    let e = err(&with(ball, r#"[ { "group": "h" } ]"#));
+    assert_eq!(e.field, "instances[0].group");
+    assert!(e.message.contains("unknown group `h` (defined: g)"), "{e}");
+    let e = err(&with(
+        ball,
+        r#"[ { "group": "g", "transform": { "scale": [1, 2, 1] } } ]"#,
+    ));
+    assert_eq!(e.field, "instances[0]");
+    assert!(e.message.contains("holds a sphere"), "{e}");
+    let lit = ball.replace(
+        "\"material\": \"white\"",
+        "\"material\": \"white\", \"emission\": [1, 1, 1]",
+    );
+    let e = err(&with(&lit, "[]"));
+    assert_eq!(e.field, "groups.g[0]");
+    // A well-formed one builds: two instances sharing one sphere.
+    let ok = load(&with(
+        ball,
+        r#"[ { "group": "g", "transform": { "translate": [3, 0, 0] } }, { "group": "g" } ]"#,
+    ))
+    .unwrap();
+    assert_eq!((ok.instances.list.len(), ok.instances.groups.len()), (2, 1));
 }

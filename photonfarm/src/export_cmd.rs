@@ -111,7 +111,13 @@ pub fn run(a: ExportArgs) -> Result<()> {
     let mut triangles: Vec<Vec<Value>> = vec![Vec::new(); scene.objects.len()];
     let mut normals: Vec<Vec<Value>> = vec![Vec::new(); scene.objects.len()];
     let mut spheres: Vec<Vec<Value>> = vec![Vec::new(); scene.objects.len()];
-    for prim in &scene.bvh.prims {
+    // Instances are written out as copies: the reader wants every triangle in world space.
+    let inst = &scene.instances;
+    let placed = inst.list.iter().enumerate().flat_map(|(k, i)| {
+        (0..inst.groups[i.group as usize].prims.len())
+            .map(move |id| inst.world_primitive(k as u32, id as u32))
+    });
+    for prim in scene.bvh.prims.iter().copied().chain(placed) {
         let i = prim.object as usize;
         match prim.shape {
             Shape::Triangle { p, n } => {

@@ -87,7 +87,8 @@ impl PpmSettings {
     /// The default r₁ puts about 20 photons in a disk if the map spread evenly over every
     /// surface: π r₁² · photons / area = 20.
     pub fn from_desc(d: &PpmDesc, scene: &Scene) -> PpmSettings {
-        let area: f32 = scene.bvh.prims.iter().map(|p| p.shape.area()).sum();
+        let area: f32 =
+            scene.bvh.prims.iter().map(|p| p.shape.area()).sum::<f32>() + scene.instances.area();
         let radius = d.radius.unwrap_or_else(|| {
             (DEFAULT_DISK_PHOTONS * area / (PI * d.photons.max(1) as f32)).sqrt()
         });

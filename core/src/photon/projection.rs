@@ -96,42 +96,58 @@ fn pick_by_weight<T>(items: impl Iterator<Item = (T, f32)>, mut pick: f32) -> (u
     chosen.expect("Projection::new keeps at least one target")
 }
 
+/// A target's box, its primitive count and (for a lone sphere) the sphere.
+type TargetBox = (Vec3, Vec3, usize, Option<Target>);
+
 impl Projection {
     /// One target per object with a perfect specular material; None when there is none.
     pub fn new(scene: &Scene) -> Option<Projection> {
-        let n = scene.objects.len();
-        let mut lo = vec![Vec3::splat(f32::INFINITY); n];
-        let mut hi = vec![Vec3::splat(f32::NEG_INFINITY); n];
-        let mut single_sphere: Vec<Option<Target>> = vec![None; n];
-        let mut prim_count = vec![0usize; n];
-        for prim in &scene.bvh.prims {
-            let o = prim.object as usize;
+        // Per (instance + 1, object), 0 for the scene's own primitives: their box, their
+        // count and, for a lone sphere, the sphere itself.
+        let mut boxes: std::collections::BTreeMap<(u32, u32), TargetBox> = Default::default();
+        let mut add = |key: (u32, u32), prim: &crate::geometry::Primitive| {
             let m = scene.material(prim.object);
             if !m.has_delta_lobe() && !m.is_traced() {
-                continue;
+                return;
             }
-            prim_count[o] += 1;
+            let e = boxes.entry(key).or_insert((
+                Vec3::splat(f32::INFINITY),
+                Vec3::splat(f32::NEG_INFINITY),
+                0,
+                None,
+            ));
+            e.2 += 1;
             match prim.shape {
                 Shape::Triangle { p, .. } => {
                     for v in p {
-                        lo[o] = lo[o].min(v);
-                        hi[o] = hi[o].max(v);
+                        e.0 = e.0.min(v);
+                        e.1 = e.1.max(v);
                     }
                 }
                 Shape::Sphere { center, radius } => {
-                    single_sphere[o] = Some(Target { center, radius });
-                    lo[o] = lo[o].min(center - Vec3::splat(radius));
-                    hi[o] = hi[o].max(center + Vec3::splat(radius));
+                    e.3 = Some(Target { center, radius });
+                    e.0 = e.0.min(center - Vec3::splat(radius));
+                    e.1 = e.1.max(center + Vec3::splat(radius));
                 }
             }
+        };
+        for prim in &scene.bvh.prims {
+            add((0, prim.object), prim);
         }
-        let targets: Vec<Target> = (0..n)
-            .filter(|&o| prim_count[o] > 0)
-            .map(|o| match single_sphere[o] {
-                Some(t) if prim_count[o] == 1 => t,
+        let inst = &scene.instances;
+        for (k, i) in inst.list.iter().enumerate() {
+            for id in 0..inst.groups[i.group as usize].prims.len() {
+                let prim = inst.world_primitive(k as u32, id as u32);
+                add((k as u32 + 1, prim.object), &prim);
+            }
+        }
+        let targets: Vec<Target> = boxes
+            .into_values()
+            .map(|(lo, hi, count, sphere)| match sphere {
+                Some(t) if count == 1 => t,
                 _ => Target {
-                    center: 0.5 * (lo[o] + hi[o]),
-                    radius: 0.5 * (hi[o] - lo[o]).length(),
+                    center: 0.5 * (lo + hi),
+                    radius: 0.5 * (hi - lo).length(),
                 },
             })
             // A little slack so rounding never puts a specular surface outside its sphere.

@@ -28,6 +28,21 @@ pub struct SceneDesc {
     /// Radiance of rays that leave the scene.
     #[serde(default)]
     pub background: Option<Vec3>,
+    /// Groups of objects built once, in their own space, and placed by `instances`
+    /// (Mitsuba's `shapegroup`): their geometry is shared, not copied. No emitters.
+    #[serde(default, skip_serializing_if = "BTreeMap::is_empty")]
+    pub groups: BTreeMap<String, Vec<ObjectDesc>>,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub instances: Vec<InstanceDesc>,
+}
+
+/// One placement of a group (Mitsuba's `instance`): the group's space mapped by `transform`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct InstanceDesc {
+    pub group: String,
+    #[serde(default)]
+    pub transform: Option<TransformDesc>,
 }
 
 #[derive(Clone, Debug, Serialize, Deserialize)]

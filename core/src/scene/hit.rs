@@ -3,7 +3,8 @@
 //! differential geometry at a hit (mapped normals, the tangent).
 
 use super::{NormalMap, Scene};
-use crate::accel::Hit;
+use crate::accel::{Hit, NO_INSTANCE};
+use crate::geometry::Primitive;
 use crate::geometry::{surface_point, HitRecord, Ray, SurfacePoint};
 use crate::Rgb;
 use glam::Vec3;
@@ -14,6 +15,9 @@ pub struct Intersection {
     pub sp: SurfacePoint,
     pub t: f32,
     pub object: u32,
+    /// The instance hit (`accel::NO_INSTANCE`: the scene's own primitives) and the primitive
+    /// in it (`Scene::primitive` gives it in render space).
+    pub instance: u32,
     pub prim: u32,
     /// Texture coordinates: interpolated for triangles that have them, (0, 0) for those that
     /// do not; a sphere's (φ / 2π, θ / π) about +z in world axes.
@@ -23,15 +27,41 @@ pub struct Intersection {
 }
 
 impl Scene {
+    /// The closest hit along the ray: the scene's own primitives first, then the instances
+    /// within that distance.
     pub fn intersect(&self, ray: &Ray) -> Option<Intersection> {
-        let Hit { prim, rec } = if self.has_cutouts {
+        let own = if self.has_cutouts {
             self.bvh
-                .intersect_filtered(ray, |id, rec| self.opaque(id, ray, rec))?
+                .intersect_filtered(ray, |id, rec| self.opaque(NO_INSTANCE, id, ray, rec))
         } else {
-            self.bvh.intersect(ray)?
+            self.bvh.intersect(ray)
         };
-        let p = &self.bvh.prims[prim as usize];
-        let sp = surface_point(&p.shape, ray, &rec);
+        let placed = if self.instances.is_empty() {
+            None
+        } else {
+            let cut = Ray {
+                t_max: own.map_or(ray.t_max, |h| h.rec.t),
+                ..*ray
+            };
+            self.instances.intersect_filtered(&cut, |k, id, rec| {
+                !self.has_cutouts || self.opaque(k, id, ray, rec)
+            })
+        };
+        let Hit {
+            instance,
+            prim,
+            rec,
+        } = placed.or(own)?;
+        let p = &self.primitive(instance, prim);
+        let mut sp = surface_point(&p.shape, ray, &rec);
+        if instance != NO_INSTANCE
+            && matches!(p.shape, crate::geometry::Shape::Triangle { .. })
+            && self.instances.mirrors(instance)
+        {
+            // triangle_point turned ns to ng's side: both turn back.
+            sp.ng = -sp.ng;
+            sp.ns = -sp.ns;
+        }
         let uv = self.uv_at(p, &rec, sp.p);
         let colour = match self.vertex_colours.get(p.uv as usize) {
             Some(c) => c[0] * (1.0 - rec.b.x - rec.b.y) + c[1] * rec.b.x + c[2] * rec.b.y,
@@ -41,10 +71,21 @@ impl Scene {
             sp,
             t: rec.t,
             object: p.object,
+            instance,
             prim,
             uv,
             colour,
         })
+    }
+
+    /// Primitive `prim` of instance `instance` (or of the scene's own, `NO_INSTANCE`) in
+    /// render space.
+    pub fn primitive(&self, instance: u32, prim: u32) -> Primitive {
+        if instance == NO_INSTANCE {
+            self.bvh.prims[prim as usize]
+        } else {
+            self.instances.world_primitive(instance, prim)
+        }
     }
 
     /// Texture coordinates of a hit on `p` at `pos`.
@@ -67,8 +108,8 @@ impl Scene {
     }
 
     /// False where a candidate hit falls on a cut-out part of its surface.
-    fn opaque(&self, prim: u32, ray: &Ray, rec: &HitRecord) -> bool {
-        let p = &self.bvh.prims[prim as usize];
+    fn opaque(&self, instance: u32, prim: u32, ray: &Ray, rec: &HitRecord) -> bool {
+        let p = &self.primitive(instance, prim);
         let m = self.objects[p.object as usize].material as usize;
         let Some(cut) = &self.material_maps[m].cutout else {
             return true;
@@ -94,7 +135,7 @@ impl Scene {
     pub fn mapped_normal(&self, hit: &Intersection) -> Option<Vec3> {
         let m = self.objects[hit.object as usize].material as usize;
         let map = self.material_maps[m].normal?;
-        let p = &self.bvh.prims[hit.prim as usize];
+        let p = &self.primitive(hit.instance, hit.prim);
         let crate::geometry::Shape::Triangle { p: v, .. } = p.shape else {
             return None;
         };
@@ -140,7 +181,7 @@ impl Scene {
     /// parameterisation (Mitsuba 3.9.1's `si.dp_du` there, probed from Python); a sphere's
     /// (−y, x, 0) about its centre, along φ. None at a sphere's poles.
     pub fn tangent(&self, hit: &Intersection) -> Option<Vec3> {
-        let p = &self.bvh.prims[hit.prim as usize];
+        let p = &self.primitive(hit.instance, hit.prim);
         match p.shape {
             crate::geometry::Shape::Triangle { p: v, .. } => {
                 let (e1, e2) = (v[1] - v[0], v[2] - v[0]);
@@ -184,12 +225,17 @@ impl Scene {
         })
     }
 
+    /// Whether anything (the scene's own primitives or an instance) blocks the ray.
     pub fn occluded(&self, ray: &Ray) -> bool {
-        if self.has_cutouts {
+        let own = if self.has_cutouts {
             self.bvh
-                .occluded_filtered(ray, |id, rec| self.opaque(id, ray, rec))
+                .occluded_filtered(ray, |id, rec| self.opaque(NO_INSTANCE, id, ray, rec))
         } else {
             self.bvh.occluded(ray)
-        }
+        };
+        own || (!self.instances.is_empty()
+            && self.instances.occluded_filtered(ray, |k, id, rec| {
+                !self.has_cutouts || self.opaque(k, id, ray, rec)
+            }))
     }
 }

@@ -93,6 +93,8 @@ pub struct Scene {
     pub material_names: Vec<String>,
     pub objects: Vec<Object>,
     pub bvh: Bvh,
+    /// Groups placed by instances (the BVH's second level); empty for most scenes.
+    pub instances: crate::instance::Instances,
     pub lights: Vec<Light>,
     /// Light selection by power (luminance of phi), shared by photon emission and direct lighting.
     pub light_distr: Distribution1D,
@@ -557,19 +559,30 @@ impl SceneDesc {
         for (name, m) in &self.materials {
             material_files(&format!("materials.{name}"), m, &mut out);
         }
-        for (i, o) in self.objects.iter().enumerate() {
+        let grouped = self.groups.iter().flat_map(|(g, members)| {
+            members
+                .iter()
+                .enumerate()
+                .map(move |(i, o)| (format!("groups.{g}[{i}]"), o))
+        });
+        let own = self
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| (format!("objects[{i}]"), o));
+        for (field, o) in own.chain(grouped) {
             if let Some(t) = &o.emission_texture {
                 out.push((
-                    format!("objects[{i}].emission_texture.texture"),
+                    format!("{field}.emission_texture.texture"),
                     t.texture.as_str(),
                 ));
             }
             match &o.shape {
                 format::ShapeDesc::Mesh { file, .. } => {
-                    out.push((format!("objects[{i}].shape.mesh.file"), file.as_str()))
+                    out.push((format!("{field}.shape.mesh.file"), file.as_str()))
                 }
                 format::ShapeDesc::Gltf { file, .. } => {
-                    out.push((format!("objects[{i}].shape.gltf.file"), file.as_str()))
+                    out.push((format!("{field}.shape.gltf.file"), file.as_str()))
                 }
                 _ => {}
             }
@@ -592,14 +605,20 @@ impl SceneDesc {
         let fix = |v: &mut Vec3| *v = m.transform_point3(*v);
         fix(&mut d.camera.eye);
         fix(&mut d.camera.target);
-        for o in &mut d.objects {
-            let inner = transform(&Ctx { file: "" }, "", &o.transform).unwrap_or(Mat4::IDENTITY);
-            let total = m * inner;
-            let rows = total.transpose().to_cols_array_2d();
-            o.transform = Some(TransformDesc {
+        let moved = |t: &Option<TransformDesc>| {
+            let inner = transform(&Ctx { file: "" }, "", t).unwrap_or(Mat4::IDENTITY);
+            let rows = (m * inner).transpose().to_cols_array_2d();
+            Some(TransformDesc {
                 matrix: Some(rows),
                 ..Default::default()
-            });
+            })
+        };
+        // Groups stay in their own space: their instances move.
+        for o in &mut d.objects {
+            o.transform = moved(&o.transform);
+        }
+        for i in &mut d.instances {
+            i.transform = moved(&i.transform);
         }
         for l in &mut d.lights {
             match l {

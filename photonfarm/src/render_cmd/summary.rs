@@ -27,6 +27,9 @@ pub struct RenderStats {
     /// Camera sample numbers: "sobol" or "independent".
     pub sampler: photonfarm_core::rng::SamplerKind,
     pub primitives: usize,
+    /// Instances placed, and the primitives of the groups they share (stored once).
+    pub instances: usize,
+    pub group_primitives: usize,
     pub lights: usize,
     pub camera_rays: u64,
     pub shadow_rays: u64,
@@ -121,8 +124,17 @@ pub(super) fn write_farm_stats(
 }
 
 pub(super) fn print_summary(s: &RenderStats, args: &RenderArgs) {
+    let placed = if s.instances > 0 {
+        format!(
+            " + {} placing {} shared",
+            plural(s.instances, "instance"),
+            s.group_primitives
+        )
+    } else {
+        String::new()
+    };
     println!(
-        "scene      {} ({} primitives, {})",
+        "scene      {} ({} primitives{placed}, {})",
         s.scene,
         s.primitives,
         plural(s.lights, "light")
@@ -362,6 +374,8 @@ pub(super) fn render_stats(
         integrator: settings.integrator.name(),
         sampler: settings.sampler,
         primitives: scene.bvh.prims.len(),
+        instances: scene.instances.list.len(),
+        group_primitives: scene.instances.groups.iter().map(|g| g.prims.len()).sum(),
         lights: scene.lights.len(),
         camera_rays: out.stats.camera_rays,
         shadow_rays: out.stats.shadow_rays,

@@ -171,13 +171,12 @@ const DEFAULT_RADIUS_FRACTION: f32 = 0.01;
 impl VcmSettings {
     /// The default r₁: 1% of the scene's bounding-box diagonal.
     pub fn from_desc(mode: Mode, d: &VcmDesc, scene: &Scene) -> VcmSettings {
-        let (lo, hi) = scene.bvh.prims.iter().fold(
-            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-            |(lo, hi), p| {
-                let (a, b) = p.shape.bounds();
-                (lo.min(a), hi.max(b))
-            },
-        );
+        // The box around every primitive, instances included.
+        let (lo, hi) = if scene.bvh.prims.is_empty() && scene.instances.is_empty() {
+            (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY))
+        } else {
+            scene.bounds
+        };
         let diagonal = (hi - lo).length();
         let radius = d
             .radius

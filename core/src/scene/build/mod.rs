@@ -2,6 +2,7 @@
 //! the file and the field. Positions are converted to render space (relative to the eye, in
 //! f64 first) here and nowhere else.
 
+mod instances;
 mod layered;
 mod lights;
 mod material;
@@ -111,13 +112,14 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         mut vertex_colours,
         mut objects,
         emissions,
-    } = objects(&ctx, desc, &material_index, &to_render, &mut loader)?;
+        instances,
+    } = objects(&ctx, desc, &material_index, origin, &mut loader)?;
     if vertex_colours.iter().flatten().all(|&c| c == Rgb::ONE) {
         vertex_colours = Vec::new();
     }
     let textures = loader.textures;
 
-    let bounds = prim_bounds(&prims);
+    let bounds = scene_bounds(&prims, &instances);
     let t0 = std::time::Instant::now();
     let bvh = Bvh::build(prims);
     let bvh_build_seconds = t0.elapsed().as_secs_f64();
@@ -164,6 +166,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         material_names,
         objects,
         bvh,
+        instances,
         lights,
         light_distr,
         emitter_bounds,
@@ -178,6 +181,18 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         bvh_build_seconds,
         world_origin: origin,
     })
+}
+
+/// The box around every primitive, instances included (empty scenes: the origin).
+fn scene_bounds(prims: &[Primitive], instances: &crate::instance::Instances) -> (Vec3, Vec3) {
+    match instances.bounds() {
+        Some(placed) if prims.is_empty() => placed,
+        Some((lo, hi)) => {
+            let (a, b) = prim_bounds(prims);
+            (a.min(lo), b.max(hi))
+        }
+        None => prim_bounds(prims),
+    }
 }
 
 /// The box around every primitive (empty scenes: the origin).
@@ -203,6 +218,8 @@ struct Built {
     objects: Vec<Object>,
     /// Each object's emitted radiance and the texture that multiplies it.
     emissions: Vec<Option<(Rgb, Option<TexSlot>)>>,
+    /// The groups (their objects after the others) and the instances that place them.
+    instances: crate::instance::Instances,
 }
 
 /// The scene file's objects as render-space primitives, each checked (its material known,
@@ -211,9 +228,10 @@ fn objects(
     ctx: &Ctx,
     desc: &SceneDesc,
     material_index: &BTreeMap<String, u32>,
-    to_render: &impl Fn(DVec3) -> Vec3,
+    origin: DVec3,
     loader: &mut TextureLoader,
 ) -> Result<Built, SceneError> {
+    let to_render = |p: DVec3| (p - origin).as_vec3();
     let mut prims = Vec::new();
     let mut uvs = Vec::new();
     let mut vertex_colours = Vec::new();
@@ -271,12 +289,21 @@ fn objects(
         });
     }
     back_sides(ctx, desc, material_index, &mut objects, &mut emissions)?;
+    let instances = instances::instances(
+        ctx,
+        desc,
+        material_index,
+        origin,
+        loader,
+        (&mut objects, &mut uvs, &mut vertex_colours),
+    )?;
     Ok(Built {
         prims,
         uvs,
         vertex_colours,
         objects,
         emissions,
+        instances,
     })
 }
 

@@ -184,6 +184,8 @@ pub fn import(file: &str, label: &str, assets: &dyn AssetSource) -> Result<Impor
             },
             render: Default::default(),
             materials: BTreeMap::new(),
+            groups: BTreeMap::new(),
+            instances: Vec::new(),
             objects: Vec::new(),
             lights: Vec::new(),
             background: None,

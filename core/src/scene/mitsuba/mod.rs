@@ -82,6 +82,8 @@ pub fn import_str(
             },
             render: Default::default(),
             materials: BTreeMap::new(),
+            groups: BTreeMap::new(),
+            instances: Vec::new(),
             objects: Vec::new(),
             lights: Vec::new(),
             background: None,

@@ -5,6 +5,11 @@ use super::*;
 impl Importer {
     pub(super) fn shape(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<()> {
         let kind = self.need(file, doc, node, "type")?;
+        match kind.as_str() {
+            "shapegroup" => return self.shapegroup(file, doc, node),
+            "instance" => return self.instance(file, doc, node),
+            _ => {}
+        }
         let p = self.props(file, doc, node)?;
         let mut transform = p.transform("to_world");
         let (shape, used) = self.shape_desc(file, doc, node, &kind, &p)?;
@@ -85,6 +90,83 @@ impl Importer {
             two_sided,
             transform: transform.map(matrix_desc),
         });
+        Ok(())
+    }
+
+    /// `shapegroup`: its shapes become a group (built once, placed by instances), under the
+    /// group's `id`. No emitters and no nested groups, as in Mitsuba.
+    fn shapegroup(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<()> {
+        let id = self.need(file, doc, node, "id")?;
+        let outside = std::mem::take(&mut self.desc.objects);
+        let mut result = Ok(());
+        for child in node.children().filter(Node::is_element) {
+            let kind = child.attribute("type").unwrap_or_default();
+            result = match child.tag_name().name() {
+                "shape" if matches!(kind, "shapegroup" | "instance") => Err(self.err(
+                    file,
+                    doc,
+                    child,
+                    format!("a `{kind}` inside a shapegroup is not supported (nor by Mitsuba)"),
+                )),
+                "shape" => {
+                    self.shape(file, doc, child)
+                        .and_then(|()| match self.desc.objects.last() {
+                            Some(o) if o.emission.is_some() => Err(self.err(
+                                file,
+                                doc,
+                                child,
+                                "a shapegroup cannot hold emitters (Mitsuba refuses them too)",
+                            )),
+                            _ => Ok(()),
+                        })
+                }
+                other => Err(self.err(
+                    file,
+                    doc,
+                    child,
+                    format!("a shapegroup holds shapes, not `{other}`"),
+                )),
+            };
+            if result.is_err() {
+                break;
+            }
+        }
+        let members = std::mem::replace(&mut self.desc.objects, outside);
+        result?;
+        self.desc.groups.insert(id, members);
+        Ok(())
+    }
+
+    /// `instance`: the referenced shapegroup placed by `to_world`.
+    fn instance(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<()> {
+        let p = self.props(file, doc, node)?;
+        p.warn_unused(self, file, doc, &["to_world"]);
+        let group = node
+            .children()
+            .find(|c| c.is_element() && c.tag_name().name() == "ref")
+            .and_then(|c| c.attribute("id"))
+            .ok_or_else(|| {
+                self.err(
+                    file,
+                    doc,
+                    node,
+                    "an instance needs a `<ref id>` to a shapegroup",
+                )
+            })?;
+        if !self.desc.groups.contains_key(group) {
+            return Err(self.err(
+                file,
+                doc,
+                node,
+                format!("no shapegroup with id `{group}` is defined before this instance"),
+            ));
+        }
+        self.desc
+            .instances
+            .push(crate::scene::format::InstanceDesc {
+                group: group.to_string(),
+                transform: p.transform("to_world").map(matrix_desc),
+            });
         Ok(())
     }
 
