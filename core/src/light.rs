@@ -69,6 +69,8 @@ pub enum Light {
         falloff: crate::scene::format::SpotFalloff,
     },
     Area(AreaLight),
+    /// A pinhole projecting an image (Mitsuba's `projector`; `light/projector.rs`).
+    Projector(Box<Projector>),
     /// `w` is the direction light travels; the scene's bounding sphere sizes the emitting disk.
     Directional {
         w: Vec3,
@@ -224,6 +226,7 @@ impl Light {
             Light::Area(a) => {
                 a.mean_radiance() * (PI * a.area * if a.two_sided { 2.0 } else { 1.0 })
             }
+            Light::Projector(pr) => pr.phi(),
             Light::Directional {
                 irradiance, radius, ..
             } => *irradiance * (PI * radius * radius),
@@ -232,10 +235,20 @@ impl Light {
         }
     }
 
-    /// Radiant intensity toward world direction `w`, for point and spot lights.
+    /// Where a light with a delta position (point, spot, projector) sits.
+    pub fn position(&self) -> Option<Vec3> {
+        match self {
+            Light::Point { p, .. } | Light::Spot { p, .. } => Some(*p),
+            Light::Projector(pr) => Some(pr.p),
+            _ => None,
+        }
+    }
+
+    /// Radiant intensity toward world direction `w`, for point, spot and projector lights.
     pub fn intensity(&self, w: Vec3) -> Rgb {
         match self {
             Light::Point { intensity, .. } => *intensity,
+            Light::Projector(pr) => pr.intensity(w),
             Light::Spot {
                 frame,
                 intensity,
@@ -259,7 +272,8 @@ impl Light {
         prims: &[Primitive],
     ) -> Option<LightSample> {
         match self {
-            Light::Point { p, .. } | Light::Spot { p, .. } => {
+            Light::Point { .. } | Light::Spot { .. } | Light::Projector(_) => {
+                let p = &self.position()?;
                 let d = *p - r.p;
                 let d2 = d.length_squared();
                 if d2 <= 0.0 {
@@ -380,6 +394,7 @@ impl Light {
                 (1.0, if phi > 0.0 { i / phi } else { 0.0 })
             }
             Light::Area(a) => (a.pdf_point(), a.pdf_dir(n, ray.d.normalize())),
+            Light::Projector(pr) => (1.0, pr.pdf_dir(ray.d.normalize())),
             Light::Directional { radius, .. } => (1.0 / (PI * radius * radius), 1.0),
             Light::Environment { map, radius, .. } => {
                 (1.0 / (PI * radius * radius), map.pdf(-ray.d.normalize()))
@@ -417,6 +432,10 @@ impl Light {
                 }
                 // Acceptance is ≥ 1/2 on average; 64 rejections in a row do not happen in practice.
                 None
+            }
+            Light::Projector(pr) => {
+                let (w, beta, pdf_dir) = pr.sample_dir(rng.vec2())?;
+                Some(EmissionSample::from_point(pr.p, w, beta, 1.0, pdf_dir).delta_pos())
             }
             Light::Area(a) => {
                 let (ps, uv) = a.sample_point(prims, rng.f32(), rng.vec2())?;
@@ -503,6 +522,9 @@ impl EmissionSample {
         self
     }
 }
+
+mod projector;
+pub use projector::Projector;
 
 #[cfg(test)]
 mod tests;

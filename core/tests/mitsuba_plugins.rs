@@ -474,3 +474,17 @@ fn instanced_shape_groups() {
     ];
     assert_regions_match("instance", 512, "bpt", &regions, 1e-2);
 }
+
+/// The `projector` emitter: an image projected at an angle onto a floor and a wall, seen in
+/// a rough gold sphere; under pt, pm (photons emitted by the image's luminance) and bpt.
+#[test]
+fn projector_emitter() {
+    assert_passes("projector", 256, None);
+    assert_passes("projector", 256, Some("pm"));
+    let regions = [
+        ("gold sphere", 4, 20, 30, 46),
+        ("wall", 24, 60, 16, 36),
+        ("lit floor", 10, 60, 36, 48),
+    ];
+    assert_regions_match("projector", 512, "bpt", &regions, 1e-2);
+}

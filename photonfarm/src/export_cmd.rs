@@ -197,6 +197,8 @@ fn lights(
                 Some(json!({"point": {"position": world(*p), "intensity": rgb(*intensity)}}))
             }
             Light::Spot { p, .. } => Some(json!({"spot": {"position": world(*p)}})),
+            // The position only, as for spots: the reference script refuses both.
+            Light::Projector(pr) => Some(json!({"projector": {"position": world(pr.p)}})),
             Light::Directional { w, irradiance, .. } => Some(
                 json!({"directional": {"direction": [w.x, w.y, w.z], "irradiance": rgb(*irradiance)}}),
             ),

@@ -4,6 +4,28 @@ use crate::math::luminance;
 use crate::rng::Domain;
 use crate::scene::format::SpotFalloff;
 
+/// A projector of a 4 × 3 image (one black texel, a bright one), 50° × 39° wide, turned.
+fn test_projector() -> Light {
+    let texels = (0..12)
+        .map(|k| match k {
+            5 => Rgb::ZERO,
+            2 => Rgb::new(4.0, 3.0, 1.0),
+            k => Rgb::new(0.2 + 0.05 * k as f32, 0.5, 0.9 - 0.04 * k as f32),
+        })
+        .collect();
+    let tan_x = 25f32.to_radians().tan();
+    let frame = Frame::from_z_turned(Vec3::new(0.2, -0.3, 0.9).normalize(), 0.6);
+    Light::Projector(Box::new(
+        Projector::new(
+            Vec3::new(0.1, 0.2, 0.3),
+            frame,
+            (tan_x, tan_x * 0.75),
+            Rgb::splat(2.0),
+        )
+        .with_image(4, 3, texels),
+    ))
+}
+
 /// ∫ I(ω) dω over the sphere by midpoint quadrature in (cos θ, φ).
 fn integrate_intensity(light: &Light) -> Rgb {
     let (nt, np) = (2000, 64);
@@ -31,6 +53,13 @@ fn point_and_spot_phi_match_numeric_integral() {
         intensity: Rgb::new(1.0, 2.0, 3.0),
     };
     assert!(close(point.phi(), integrate_intensity(&point), 1e-4));
+    let projector = test_projector();
+    let num = integrate_intensity(&projector);
+    assert!(
+        close(projector.phi(), num, 3e-3),
+        "projector phi {} vs numeric {num}",
+        projector.phi()
+    );
     for (falloff, start) in [
         (SpotFalloff::Smoothstep, 25f32),
         (SpotFalloff::Linear, 25.0),
@@ -140,6 +169,7 @@ fn lights() -> (Vec<Light>, Vec<Primitive>) {
             cos_falloff_start: 25f32.to_radians().cos(),
             falloff: SpotFalloff::Linear,
         },
+        test_projector(),
         area(false),
         area(true),
         Light::Directional {
@@ -197,7 +227,7 @@ fn environment_phi_is_the_mean_photon_flux() {
 /// the light's parameters, not from `sample_le`.
 fn emitted(l: &Light, e: &EmissionSample) -> Rgb {
     match l {
-        Light::Point { .. } | Light::Spot { .. } => l.intensity(e.ray.d),
+        Light::Point { .. } | Light::Spot { .. } | Light::Projector(_) => l.intensity(e.ray.d),
         Light::Area(a) => a.le(e.p.ng, e.ray.d, e.uv) * e.p.ng.dot(e.ray.d).abs(),
         Light::Directional { irradiance, .. } => *irradiance,
         Light::Environment { map, .. } => map.le(-e.ray.d),
@@ -281,7 +311,7 @@ fn emission_densities_match_quadrature_and_sampling() {
 #[test]
 fn area_light_points_follow_pdf_point() {
     let (lights, prims) = lights();
-    let Light::Area(a) = &lights[2] else {
+    let Some(Light::Area(a)) = lights.iter().find(|l| matches!(l, Light::Area(_))) else {
         unreachable!()
     };
     let h = |p: Vec3| 1.0 + p.x as f64 + 2.0 * p.y as f64 + 3.0 * p.z as f64;

@@ -183,6 +183,7 @@ impl Projection {
         match light {
             Light::Point { p, .. } => cone_fraction(*p, 4.0 * PI),
             Light::Spot { p, cos_total, .. } => cone_fraction(*p, 2.0 * PI * (1.0 - cos_total)),
+            Light::Projector(pr) => cone_fraction(pr.p, pr.solid_angle()),
             Light::Area(a) => {
                 let mut rng = Rng::new(0, crate::rng::Domain::Test, 0, 0);
                 let n = 16;
@@ -291,6 +292,11 @@ impl Projection {
                 let falloff =
                     crate::light::spot_falloff(*falloff, *cos_total, *cos_falloff_start, cos);
                 (falloff > 0.0).then(|| point(*p, w, *intensity * (falloff / pdf), pdf))
+            }
+            Light::Projector(pr) => {
+                let (w, pdf) = self.sample_direction(pr.p, rng);
+                let i = pr.intensity(w);
+                (i != Rgb::ZERO).then(|| point(pr.p, w, i / pdf, pdf))
             }
             Light::Area(a) => {
                 let (ps, uv) = a.sample_point(prims, rng.f32(), rng.vec2())?;

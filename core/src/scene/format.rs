@@ -7,8 +7,10 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
+mod light;
 mod pbr;
 mod texture;
+pub use light::LightDesc;
 pub use pbr::{principled_textures, PbrDesc, PrincipledDesc, PrincipledThinDesc};
 pub use texture::{
     BlendDesc, BumpMappedDesc, NormalMappedDesc, TexFilter, TexWrap, TextureRef, TexturedDesc,
@@ -752,42 +754,4 @@ pub struct TransformDesc {
 pub struct RotateDesc {
     pub axis: Vec3,
     pub angle_deg: f32,
-}
-
-#[derive(Clone, Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, rename_all = "snake_case")]
-pub enum LightDesc {
-    /// Isotropic point light; `intensity` in W·sr⁻¹.
-    Point { position: Vec3, intensity: Vec3 },
-    /// Spot light: `intensity` (W·sr⁻¹) on its axis, smooth falloff from `falloff_start_deg` to `cone_deg` (half-angles).
-    Spot {
-        position: Vec3,
-        target: Vec3,
-        intensity: Vec3,
-        cone_deg: f32,
-        falloff_start_deg: f32,
-        /// How intensity falls from `falloff_start_deg` to `cone_deg`: `"smoothstep"` in
-        /// cos θ (the default, pbrt's) or `"linear"` in θ (Mitsuba's).
-        #[serde(default, skip_serializing_if = "SpotFalloff::is_smoothstep")]
-        falloff: SpotFalloff,
-    },
-    /// Distant light travelling along `direction`; `irradiance` in W·m⁻² on a surface facing it.
-    Directional { direction: Vec3, irradiance: Vec3 },
-    /// Light from every direction, infinitely far away: a constant `radiance`, or an
-    /// equirectangular `map` (OpenEXR, or Radiance `.hdr`; linear) times `scale`, turned by
-    /// the rotation `transform`. At most one per scene.
-    Environment {
-        #[serde(default)]
-        radiance: Option<Vec3>,
-        #[serde(default)]
-        map: Option<String>,
-        #[serde(default = "one_vec")]
-        scale: Vec3,
-        #[serde(default)]
-        transform: Option<TransformDesc>,
-    },
-}
-
-fn one_vec() -> Vec3 {
-    Vec3::ONE
 }

@@ -588,8 +588,14 @@ impl SceneDesc {
             }
         }
         for (i, l) in self.lights.iter().enumerate() {
-            if let LightDesc::Environment { map: Some(m), .. } = l {
-                out.push((format!("lights[{i}].environment.map"), m.as_str()));
+            match l {
+                LightDesc::Environment { map: Some(m), .. } => {
+                    out.push((format!("lights[{i}].environment.map"), m.as_str()))
+                }
+                LightDesc::Projector { image: Some(m), .. } => {
+                    out.push((format!("lights[{i}].projector.image"), m.as_str()))
+                }
+                _ => {}
             }
         }
         // A checkerboard names no file.
@@ -638,6 +644,18 @@ impl SceneDesc {
                     fix(position);
                     fix(target);
                     *intensity *= s * s;
+                }
+                // A projector's intensity falls as 1 / d² like a point light's; its plane's
+                // irradiance π s E is at distance 1, so it scales by s² as well.
+                LightDesc::Projector {
+                    position,
+                    target,
+                    scale,
+                    ..
+                } => {
+                    fix(position);
+                    fix(target);
+                    *scale *= s * s;
                 }
                 LightDesc::Directional { .. } | LightDesc::Environment { .. } => {}
             }

@@ -1,6 +1,7 @@
 //! Lights: area lights from emissive objects, the light list's entries, emitter bounds.
 
 use super::*;
+use crate::light::Projector;
 
 /// Area lights from emissive objects, over their primitives in BVH order.
 pub(super) fn area_lights(
@@ -158,6 +159,7 @@ pub(super) fn light(
                 falloff: *falloff,
             }
         }
+        LightDesc::Projector { .. } => projector(ctx, f, l, &to_render, assets)?,
         LightDesc::Directional {
             direction,
             irradiance,
@@ -241,4 +243,74 @@ fn environment(
         center,
         radius,
     })
+}
+
+/// A projector, its image decoded and checked.
+fn projector(
+    ctx: &Ctx,
+    f: &str,
+    l: &LightDesc,
+    to_render: &impl Fn(DVec3) -> Vec3,
+    assets: &dyn AssetSource,
+) -> Result<Light, SceneError> {
+    let LightDesc::Projector {
+        position,
+        target,
+        up,
+        fov_deg,
+        image,
+        raw,
+        scale,
+    } = l
+    else {
+        unreachable!("the caller matched a projector")
+    };
+    let f = format!("{f}.projector");
+    let p = ctx.finite(&format!("{f}.position"), *position)?;
+    let t = ctx.finite(&format!("{f}.target"), *target)?;
+    let forward = ctx.direction(&format!("{f}.target"), t - p)?;
+    let right = forward.cross(*up).try_normalize().ok_or_else(|| {
+        ctx.err(
+            format!("{f}.up"),
+            "`up` is parallel to the projector's axis",
+        )
+    })?;
+    if !(*fov_deg > 0.0 && *fov_deg < 180.0) {
+        return Err(ctx.err(
+            format!("{f}.fov_deg"),
+            format!("the field of view must be in (0, 180) degrees (got {fov_deg})"),
+        ));
+    }
+    let frame = Frame {
+        x: right,
+        y: right.cross(forward),
+        z: forward,
+    };
+    let scale = ctx.colour(&format!("{f}.scale"), *scale)?;
+    let tan_x = (fov_deg.to_radians() * 0.5).tan();
+    let light = |aspect: f32| {
+        Projector::new(
+            to_render(p.as_dvec3()),
+            frame,
+            (tan_x, tan_x / aspect),
+            scale,
+        )
+    };
+    let Some(file) = image else {
+        return Ok(Light::Projector(Box::new(light(1.0))));
+    };
+    let field = format!("{f}.image");
+    let bytes = assets.read(file).map_err(|e| ctx.err(&field, e))?;
+    let (w, h, texels, _) = crate::image_io::decode(&bytes, !raw)
+        .map_err(|e| ctx.err(&field, format!("{file}: {e}")))?;
+    if texels
+        .iter()
+        .any(|c| !c.is_finite() || c.min_element() < 0.0)
+    {
+        return Err(ctx.err(&field, format!("{file}: texels must be finite and ≥ 0")));
+    }
+    let (w, h) = (w as usize, h as usize);
+    Ok(Light::Projector(Box::new(
+        light(w as f32 / h as f32).with_image(w, h, texels),
+    )))
 }

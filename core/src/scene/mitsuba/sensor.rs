@@ -173,7 +173,7 @@ impl Importer {
 }
 
 /// tan of half the vertical field of view, from Mitsuba's `fov` along `fov_axis`.
-fn vertical_tan(fov: f32, axis: &str, aspect: f32) -> Option<f32> {
+pub(super) fn vertical_tan(fov: f32, axis: &str, aspect: f32) -> Option<f32> {
     let t = (fov.to_radians() * 0.5).tan();
     Some(match axis {
         "y" => t,

@@ -93,6 +93,77 @@ impl Importer {
         Ok(())
     }
 
+    /// `projector`: Mitsuba's pinhole projector, its `irradiance` a bitmap or a colour.
+    fn projector(
+        &mut self,
+        file: &str,
+        doc: &roxmltree::Document,
+        node: Node,
+        p: &Props,
+        m: Mat4,
+    ) -> R<LightDesc> {
+        let position = m.transform_point3(Vec3::ZERO);
+        let (mut image, mut raw, mut colour) = (None, false, Vec3::ONE);
+        match p.get("irradiance") {
+            Some(Value::Texture(t)) if t.checkerboard.is_none() && t.transform.is_none() => {
+                image = Some(t.texture.clone());
+                raw = t.raw;
+            }
+            Some(Value::Texture(_)) => {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    "a projector's irradiance must be a bitmap without `to_uv`, or a colour",
+                ))
+            }
+            _ => {
+                colour = p
+                    .colour(self, file, doc, "irradiance")?
+                    .unwrap_or(Vec3::ONE)
+            }
+        }
+        let axis = p.string("fov_axis").unwrap_or_else(|| "x".into());
+        if axis != "x" && image.is_some() {
+            return Err(self.err(file, doc, node, format!("a projector's fov_axis `{axis}`: only x is supported with a bitmap (its aspect is read later)")));
+        }
+        let fov = match (p.float(self, file, doc, "fov")?, p.string("focal_length")) {
+            (Some(f), _) => super::sensor::vertical_tan(f, &axis, 1.0)
+                .map(|t| 2.0 * t.atan().to_degrees())
+                .ok_or_else(|| {
+                    self.err(
+                        file,
+                        doc,
+                        node,
+                        format!("fov_axis `{axis}` is not x, y, diagonal, smaller or larger"),
+                    )
+                })?,
+            (None, f) => {
+                // Mitsuba's default focal length, 50 mm on a 36 mm wide film.
+                let mm = f.unwrap_or_else(|| "50mm".into());
+                let v: f32 = mm.trim_end_matches("mm").parse().map_err(|_| {
+                    self.err(
+                        file,
+                        doc,
+                        node,
+                        format!("focal_length `{mm}` is not a length in mm"),
+                    )
+                })?;
+                2.0 * (18.0 / v).atan().to_degrees()
+            }
+        };
+        let scale = p.float(self, file, doc, "scale")?.unwrap_or(1.0);
+        Ok(LightDesc::Projector {
+            position,
+            target: position + m.transform_vector3(Vec3::Z),
+            up: m.transform_vector3(Vec3::Y),
+            fov_deg: fov,
+            image,
+            raw,
+            scale: colour * scale,
+        })
+    }
+
     /// `shapegroup`: its shapes become a group (built once, placed by instances), under the
     /// group's `id`. No emitters and no nested groups, as in Mitsuba.
     fn shapegroup(&mut self, file: &str, doc: &roxmltree::Document, node: Node) -> R<()> {
@@ -380,8 +451,9 @@ impl Importer {
                     &["filename", "scale", "to_world"],
                 )
             }
+            "projector" => (self.projector(file, doc, node, &p, m)?, &["to_world", "irradiance", "scale", "fov", "fov_axis", "focal_length"]),
             "area" => return Err(self.err(file, doc, node, "an area emitter belongs inside a <shape>")),
-            other => return Err(self.err(file, doc, node, format!("emitter `{other}` is not supported (area, point, spot, directional, constant, envmap)"))),
+            other => return Err(self.err(file, doc, node, format!("emitter `{other}` is not supported (area, point, spot, directional, constant, envmap, projector)"))),
         };
         p.warn_unused(self, file, doc, used);
         self.desc.lights.push(light);
