@@ -247,10 +247,12 @@ impl Material {
     pub fn is_traced(&self) -> bool {
         match self {
             Material::RoughDielectric(_) => true,
-            // A conductor lobe sharper than α = 0.1 along either axis, which a density
+            // A conductor lobe sharper than α = 0.05 along either axis, which a density
             // estimate blurs as much (anisotropic.xml's brushed floor, α_v = 0.02, estimated
-            // there from photons: 98.43% of pixel channels pass, the glass sphere above it −2.2%).
-            Material::Conductor(c) => c.alpha.min(c.alpha_v) < 0.1,
+            // there from photons: 98.43% of pixel channels pass, the glass sphere above it
+            // −2.2%). scenes/glossy-floor.json's α = 0.09 is estimated well (its reference
+            // tests), and tracing it would make pm's direct term more than Mitsuba's `direct`.
+            Material::Conductor(c) => c.alpha.min(c.alpha_v) < 0.05,
             // Its transmission is the rough dielectric's lobe pair (principled.xml under pm,
             // estimated there from photons: 94.75%, the transmissive sphere +2.8%).
             Material::Principled(p) => p.is_transmissive(),
