@@ -29,6 +29,8 @@ pub struct Instances {
     tree: Option<Tree>,
     pub groups: Vec<Bvh>,
     pub list: Vec<Instance>,
+    /// The box around every instance, in render space (None without instances).
+    bounds: Option<(Vec3, Vec3)>,
 }
 
 impl Instance {
@@ -58,30 +60,50 @@ impl Instance {
     }
 }
 
+/// The group's candidate filter for instance `k`: `accept` with t in the caller's ray
+/// parameter (the group sees the unit ray, whose direction the caller's had length `len`).
+fn in_ray(
+    accept: &impl Fn(u32, u32, &HitRecord) -> bool,
+    k: usize,
+    len: f32,
+) -> impl Fn(u32, &HitRecord) -> bool + '_ {
+    move |id, rec| {
+        let seen = HitRecord {
+            t: rec.t / len,
+            ..*rec
+        };
+        accept(k as u32, id, &seen)
+    }
+}
+
 impl Instances {
     /// The instances' tree over their render-space boxes (instances of empty groups dropped).
     pub fn build(groups: Vec<Bvh>, list: Vec<Instance>) -> Instances {
-        let list: Vec<Instance> = list
+        // Each group's box once, however many instances place it.
+        let group_bounds: Vec<_> = groups.iter().map(Bvh::bounds).collect();
+        let (list, boxes): (Vec<Instance>, Vec<_>) = list
             .into_iter()
-            .filter(|i| groups[i.group as usize].bounds().is_some())
-            .collect();
+            .filter_map(|i| Some((i, i.bounds(group_bounds[i.group as usize]?))))
+            .unzip();
+        let bounds = boxes
+            .iter()
+            .copied()
+            .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)));
         if list.is_empty() {
             return Instances {
                 tree: None,
                 groups,
                 list,
+                bounds,
             };
         }
-        let bounds: Vec<_> = list
-            .iter()
-            .map(|i| i.bounds(groups[i.group as usize].bounds().expect("filtered")))
-            .collect();
-        let (tree, order) = Tree::build(&bounds, TreeKind::Bvh2);
+        let (tree, order) = Tree::build(&boxes, TreeKind::Bvh2);
         let list = order.iter().map(|&k| list[k as usize]).collect();
         Instances {
             tree: Some(tree),
             groups,
             list,
+            bounds,
         }
     }
 
@@ -91,10 +113,7 @@ impl Instances {
 
     /// The render-space box of every instance; None without instances.
     pub fn bounds(&self) -> Option<(Vec3, Vec3)> {
-        self.list
-            .iter()
-            .filter_map(|i| Some(i.bounds(self.groups[i.group as usize].bounds()?)))
-            .reduce(|(a, b), (c, d)| (a.min(c), b.max(d)))
+        self.bounds
     }
 
     /// Whether instance `k` mirrors its group (a negative determinant). Its triangles'
@@ -129,16 +148,8 @@ impl Instances {
         tree.closest(&unit, |k, t_max| {
             let inst = &self.list[k];
             let group = &self.groups[inst.group as usize];
-            let h = group.intersect_filtered(&inst.local_ray(&unit, t_max), |id, rec| {
-                accept(
-                    k as u32,
-                    id,
-                    &HitRecord {
-                        t: rec.t / len,
-                        ..*rec
-                    },
-                )
-            })?;
+            let local = inst.local_ray(&unit, t_max);
+            let h = group.intersect_filtered(&local, in_ray(&accept, k, len))?;
             best = Some(Hit {
                 instance: k as u32,
                 ..h
@@ -168,16 +179,7 @@ impl Instances {
             let group = &self.groups[inst.group as usize];
             let local = inst.local_ray(&unit, unit.t_max);
             group
-                .occluded_filtered(&local, |id, rec| {
-                    accept(
-                        k as u32,
-                        id,
-                        &HitRecord {
-                            t: rec.t / len,
-                            ..*rec
-                        },
-                    )
-                })
+                .occluded_filtered(&local, in_ray(&accept, k, len))
                 .then_some(0.0)
         })
     }

@@ -56,7 +56,7 @@ fn point_and_spot_phi_match_numeric_integral() {
     let projector = test_projector();
     let num = integrate_intensity(&projector);
     assert!(
-        close(projector.phi(), num, 3e-3),
+        close(projector.phi(), num, 1e-3),
         "projector phi {} vs numeric {num}",
         projector.phi()
     );

@@ -69,14 +69,13 @@ pub(super) fn smith_g1(v: Vec3, wh: Vec3, ggx: Ggx) -> f32 {
     if v.dot(wh) * v.z <= 0.0 {
         return 0.0;
     }
+    if ggx.ax != ggx.ay {
+        return ggx.g1(v);
+    }
+    // Mitsuba's form (the isotropic images stay what they were).
     let c2 = v.z * v.z;
-    let a2_tan2 = if ggx.ax == ggx.ay {
-        let tan2 = (1.0 - c2).max(0.0) / c2;
-        ggx.ax * ggx.ax * tan2
-    } else {
-        ((ggx.ax * v.x).powi(2) + (ggx.ay * v.y).powi(2)) / c2
-    };
-    2.0 / (1.0 + (1.0 + a2_tan2).sqrt())
+    let tan2 = (1.0 - c2).max(0.0) / c2;
+    2.0 / (1.0 + (1.0 + ggx.ax * ggx.ax * tan2).sqrt())
 }
 
 /// Mitsuba's `calc_dist_params` (Burley 2012): α = max(10⁻³, roughness²) stretched along

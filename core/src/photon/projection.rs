@@ -136,9 +136,15 @@ impl Projection {
         }
         let inst = &scene.instances;
         for (k, i) in inst.list.iter().enumerate() {
-            for id in 0..inst.groups[i.group as usize].prims.len() {
-                let prim = inst.world_primitive(k as u32, id as u32);
-                add((k as u32 + 1, prim.object), &prim);
+            for (id, p) in inst.groups[i.group as usize].prims.iter().enumerate() {
+                // Moved only if specular: `add` skips the rest.
+                let m = scene.material(p.object);
+                if m.has_delta_lobe() || m.is_traced() {
+                    add(
+                        (k as u32 + 1, p.object),
+                        &inst.world_primitive(k as u32, id as u32),
+                    );
+                }
             }
         }
         let targets: Vec<Target> = boxes

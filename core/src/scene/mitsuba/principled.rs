@@ -5,7 +5,7 @@ use super::bsdf::scalar;
 use super::*;
 
 impl Importer {
-    /// `principled` or `principledthin` (isotropic; textures on the colour and the weights),
+    /// `principled` or `principledthin` (textures on the colour and the weights),
     /// and the properties read.
     pub(super) fn principled(
         &mut self,
