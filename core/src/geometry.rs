@@ -36,7 +36,8 @@ pub enum Shape {
 pub struct Primitive {
     pub shape: Shape,
     pub object: u32,
-    /// A triangle's texture coordinates: an index into `Scene::uvs`, or `NO_UV`.
+    /// A triangle's texture coordinates: an index into `Scene::uvs`; a sphere's axes for its
+    /// texture coordinates: an index into `Scene::sphere_axes`; or `NO_UV` (world axes).
     pub uv: u32,
 }
 

@@ -488,3 +488,63 @@ fn projector_emitter() {
     ];
     assert_regions_match("projector", 512, "bpt", &regions, 1e-2);
 }
+
+/// Mitsuba's default microfacet distribution, Beckmann (no `distribution` given): a rough
+/// plastic floor, a rough gold sphere, a brushed (anisotropic) aluminium panel and a frosted
+/// glass sphere, imported without a substitution warning; under pt, pm and bpt (by region:
+/// its fireflies through the glass fail the per-pixel test, 99.4% at 1024 spp). Rendered as
+/// GGX with the same α, as before, pt passed 94.3%.
+#[test]
+fn beckmann_distribution() {
+    let warnings = assert_passes("beckmann", 256, None);
+    assert!(
+        !warnings.iter().any(|w| w.contains("distribution")),
+        "{warnings:?}"
+    );
+    assert_passes("beckmann", 256, Some("pm"));
+    let regions = [
+        ("gold sphere", 8, 24, 30, 46),
+        ("aluminium panel", 26, 38, 18, 34),
+        ("glass sphere", 40, 56, 30, 46),
+        ("floor", 0, 64, 50, 64),
+    ];
+    assert_regions_match("beckmann", 1024, "bpt", &regions, 1e-2);
+}
+
+/// Textures on the remaining texturable parameters (alpha_u with alpha_v a number, a
+/// conductor's eta and k, a dielectric's and a thin sheet's specular_transmittance, a thin
+/// principled sheet's eta from an EXR) and a smooth dielectric that reflects and transmits
+/// in different colours; under pt, and by region under pm (its estimates on the glossy
+/// floor beside the frosted pane: 99.0% pass at 512 spp) and bpt (fireflies: 98.0%);
+/// measured regions within 1.2% for both at 512 spp.
+#[test]
+fn textures_on_every_parameter() {
+    assert_passes("textured-more", 256, None);
+    let regions = [
+        ("frosted pane", 4, 20, 20, 40),
+        ("mirror", 22, 34, 19, 28),
+        ("glass sphere", 24, 40, 30, 46),
+        ("thin sheet", 43, 59, 20, 40),
+        ("principled sheet", 35, 46, 11, 22),
+        ("floor", 0, 64, 48, 64),
+    ];
+    assert_regions_match("textured-more", 256, "pm", &regions, 1.5e-2);
+    assert_regions_match("textured-more", 512, "bpt", &regions, 1.5e-2);
+}
+
+/// Texture coordinates of Mitsuba's analytic shapes: a bitmap on a sphere as placed and
+/// turned about two axes, on a cylinder on its side, a turned cube and a tilted disk, and a
+/// brushed conductor on a turned sphere whose tangent follows the sphere's own axes; under
+/// pt. The sphere's v not turned to photonfarm's convention (its z not mirrored): 95.2%.
+#[test]
+fn shape_texture_coordinates() {
+    let warnings = assert_passes("shape-uv", 256, None);
+    assert!(warnings.is_empty(), "{warnings:?}");
+}
+
+/// A projector's `fov` along the image's height (`fov_axis` y): its width follows from the
+/// 8 × 4 bitmap's aspect, read at import; under pt. The fov taken along x: 83.1%.
+#[test]
+fn projector_field_of_view_along_y() {
+    assert_passes("projector-y", 256, None);
+}

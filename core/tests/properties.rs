@@ -3,7 +3,9 @@
 
 use glam::{Vec2, Vec3};
 use photonfarm_core::geometry::{intersect_triangle, Ray};
-use photonfarm_core::materials::{Conductor, Diffuse, Material, Phong, Plastic, TransportMode};
+use photonfarm_core::materials::{
+    Conductor, Diffuse, Distribution, Material, Phong, Plastic, TransportMode,
+};
 use photonfarm_core::photon::kdtree::KdTree;
 use photonfarm_core::photon::record::{oct_decode, oct_encode, rgbe_decode, rgbe_encode, Photon};
 use photonfarm_core::Rgb;
@@ -25,14 +27,19 @@ fn material() -> impl Strategy<Value = Material> {
     prop_oneof![
         c.clone()
             .prop_map(|albedo| Material::Diffuse(Diffuse { albedo })),
-        (c.clone(), 0.001f32..1.0, 0.001f32..1.0).prop_map(|(f0, a, b)| Material::Conductor(
-            Conductor {
+        (c.clone(), 0.001f32..1.0, 0.001f32..1.0, any::<bool>()).prop_map(
+            |(f0, a, b, beckmann)| Material::Conductor(Conductor {
                 f0,
                 alpha: a.max(1e-3),
                 alpha_v: b.max(1e-3),
                 eta_k: None,
-            }
-        )),
+                distribution: if beckmann {
+                    Distribution::Beckmann
+                } else {
+                    Distribution::Ggx
+                },
+            })
+        ),
         (c.clone(), 1.01f32..3.0, 0.001f32..1.0).prop_map(|(d, ior, a)| Material::Plastic(
             Plastic {
                 diffuse: d,

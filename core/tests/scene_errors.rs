@@ -443,7 +443,8 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
         .err()
         .unwrap();
     assert!(e.message.contains("gone.obj"), "{e}");
-    // Substitutes are warnings, not errors: Beckmann roughness, a Mitchell filter.
+    // Substitutes are warnings, not errors (a Mitchell filter, below); Beckmann roughness,
+    // Mitsuba's default, is rendered as such, without one.
     let im = import_str(
         &scene("<shape type=\"sphere\"><bsdf type=\"roughconductor\"/></shape>"),
         "ok.xml",
@@ -451,13 +452,7 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
         &[],
     )
     .unwrap();
-    assert!(
-        im.warnings
-            .iter()
-            .any(|w| w.contains("beckmann") && w.starts_with("ok.xml:")),
-        "{:?}",
-        im.warnings
-    );
+    assert!(im.warnings.is_empty(), "{:?}", im.warnings);
     // A sensor without a film gets Mitsuba's default film and its Gaussian, as they are.
     assert_eq!(
         im.desc.camera.filter,
@@ -478,6 +473,39 @@ fn bad_mitsuba_xml_is_refused_with_file_line_and_element() {
             .any(|w| w.contains("`mitchell` filter") && w.contains("Gaussian")),
         "{:?}",
         im.warnings
+    );
+}
+
+/// Microfacet distributions, complex indices and textured α as Mitsuba takes them: an
+/// unknown distribution, `eta` beside a named `material`, a textured `alpha` beside a
+/// textured `alpha_u`.
+#[test]
+fn bad_mitsuba_microfacet_parameters_are_refused() {
+    use photonfarm_core::scene::mitsuba::import_str;
+    let dir = std::env::temp_dir();
+    let err = |bsdf: &str| {
+        let src = format!(
+            "<scene version=\"3.0.0\">\n<sensor type=\"perspective\"/>\n{bsdf}\n</scene>\n"
+        );
+        match import_str(&src, "bad.xml", &dir, &[]) {
+            Ok(_) => panic!("should have been refused:\n{src}"),
+            Err(e) => {
+                assert_eq!(e.line, Some(3), "{e}");
+                e.message
+            }
+        }
+    };
+    let m = err("<bsdf type=\"roughconductor\" id=\"c\"><string name=\"distribution\" value=\"phong\"/></bsdf>");
+    assert!(
+        m.contains("unknown distribution `phong` (beckmann, ggx)"),
+        "{m}"
+    );
+    let m = err("<bsdf type=\"conductor\" id=\"c\"><string name=\"material\" value=\"Au\"/><rgb name=\"eta\" value=\"0.2, 0.3, 0.4\"/></bsdf>");
+    assert!(m.contains("not both"), "{m}");
+    let m = err("<bsdf type=\"roughdielectric\" id=\"d\"><texture type=\"checkerboard\" name=\"alpha\"/><texture type=\"checkerboard\" name=\"alpha_u\"/><float name=\"alpha_v\" value=\"0.2\"/></bsdf>");
+    assert!(
+        m.contains("give either `alpha` or `alpha_u` and `alpha_v`"),
+        "{m}"
     );
 }
 

@@ -37,22 +37,31 @@ fn material(m: &Material) -> Value {
             }
             v
         }
-        Material::ThinDielectric(ThinDielectric { ior, tint }) => {
-            json!({"thin_dielectric": {"ior": ior, "tint": rgb(*tint)}})
+        Material::ThinDielectric(ThinDielectric {
+            ior,
+            tint,
+            reflect_tint,
+        }) => {
+            json!({"thin_dielectric": {"ior": ior, "tint": rgb(*tint), "reflect_tint": rgb(*reflect_tint)}})
         }
-        Material::Dielectric(Dielectric { ior, tint }) => {
-            json!({"dielectric": {"ior": ior, "tint": rgb(*tint)}})
+        Material::Dielectric(Dielectric {
+            ior,
+            tint,
+            reflect_tint,
+        }) => {
+            json!({"dielectric": {"ior": ior, "tint": rgb(*tint), "reflect_tint": rgb(*reflect_tint)}})
         }
         Material::RoughDielectric(m) => {
-            json!({"rough_dielectric": {"ior": m.ior, "alpha": m.alpha, "alpha_v": m.alpha_v, "tint": rgb(m.transmit_tint), "reflect_tint": rgb(m.reflect_tint)}})
+            json!({"rough_dielectric": {"ior": m.ior, "alpha": m.alpha, "alpha_v": m.alpha_v, "tint": rgb(m.transmit_tint), "reflect_tint": rgb(m.reflect_tint), "distribution": m.distribution}})
         }
         Material::Conductor(Conductor {
             f0,
             alpha,
             alpha_v,
             eta_k,
+            distribution,
         }) => {
-            let mut v = json!({"conductor": {"f0": rgb(*f0), "alpha": alpha, "alpha_v": alpha_v}});
+            let mut v = json!({"conductor": {"f0": rgb(*f0), "alpha": alpha, "alpha_v": alpha_v, "distribution": distribution}});
             if let Some((eta, k)) = eta_k {
                 v["conductor"]["eta"] = rgb(*eta);
                 v["conductor"]["k"] = rgb(*k);
@@ -71,7 +80,7 @@ fn material(m: &Material) -> Value {
             json!({"smooth_plastic": {"diffuse": rgb(p.diffuse), "specular": rgb(p.specular), "ior": p.eta, "nonlinear": p.nonlinear}})
         }
         Material::RoughPlastic(p) => {
-            json!({"rough_plastic": {"diffuse": rgb(p.diffuse), "specular": rgb(p.specular), "ior": p.eta, "alpha": p.alpha, "nonlinear": p.nonlinear}})
+            json!({"rough_plastic": {"diffuse": rgb(p.diffuse), "specular": rgb(p.specular), "ior": p.eta, "alpha": p.alpha, "nonlinear": p.nonlinear, "distribution": p.distribution}})
         }
         Material::Principled(p) => json!({"principled": {"base": rgb(p.base),
             "roughness": p.roughness, "metallic": p.metallic, "spec_trans": p.spec_trans,

@@ -60,16 +60,16 @@ def bsdf(name, m, two_sided):
             return {"type": "conductor", "eta": rgb(p["eta"]), "k": rgb(p["k"]),
                     "specular_reflectance": rgb(p["reflectance"])}
         return {"type": "conductor", "material": "none", "specular_reflectance": rgb(p["reflectance"])}
-    if kind == "dielectric":
-        # photonfarm's tint scales reflection and transmission alike; outside is vacuum (ior 1).
-        return {"type": "dielectric", "int_ior": float(p["ior"]), "ext_ior": 1.0,
-                "specular_reflectance": rgb(p["tint"]), "specular_transmittance": rgb(p["tint"])}
-    if kind == "thin_dielectric":
-        return {"type": "thindielectric", "int_ior": float(p["ior"]), "ext_ior": 1.0,
-                "specular_reflectance": rgb(p["tint"]), "specular_transmittance": rgb(p["tint"])}
+    if kind in ("dielectric", "thin_dielectric"):
+        # Outside is vacuum (ior 1).
+        return {"type": "dielectric" if kind == "dielectric" else "thindielectric",
+                "int_ior": float(p["ior"]), "ext_ior": 1.0,
+                "specular_reflectance": rgb(p.get("reflect_tint", p["tint"])),
+                "specular_transmittance": rgb(p["tint"])}
     if kind == "conductor" and "eta" in p and not two_sided:
         # The exact conductor Fresnel of the same complex index, times f0 as a tint.
-        return {"type": "roughconductor", "eta": rgb(p["eta"]), "k": rgb(p["k"]), "distribution": "ggx",
+        return {"type": "roughconductor", "eta": rgb(p["eta"]), "k": rgb(p["k"]),
+                "distribution": p.get("distribution", "ggx"),
                 **alphas(p), "sample_visible": True, "specular_reflectance": rgb(p["f0"])}
     if kind == "conductor" and all(float(x) == 1.0 for x in p["f0"]):
         if two_sided:
@@ -78,8 +78,8 @@ def bsdf(name, m, two_sided):
         # "none") with the same GGX α and visible-normal sampling. Mitsuba's Smith G is the
         # separable G1·G1, photonfarm's the height-correlated one: they differ by
         # Λo Λi / (1 + Λo + Λi), below 1e-3 away from grazing angles at α ≤ 0.2.
-        return {"type": "roughconductor", "material": "none", "distribution": "ggx",
-                **alphas(p), "sample_visible": True}
+        return {"type": "roughconductor", "material": "none",
+                "distribution": p.get("distribution", "ggx"), **alphas(p), "sample_visible": True}
     reasons = {
         "conductor": "photonfarm's conductor uses Schlick's Fresnel from an f0 colour; Mitsuba's uses a complex IOR (f0 = 1, F = 1, is exported)",
         "plastic": "photonfarm's plastic (diffuse base under a GGX coat, no internal scattering) differs from Mitsuba's roughplastic",

@@ -3,7 +3,7 @@
 //! normal-incidence colour `f0`.
 
 use super::fresnel::{fresnel_conductor, schlick};
-use super::microfacet::Ggx;
+use super::microfacet::{Distribution, Microfacet};
 use super::{reflect, Bsdf, BsdfSample, TransportMode};
 use crate::Rgb;
 use glam::{Vec2, Vec3};
@@ -14,13 +14,14 @@ pub struct Conductor {
     /// GGX α along the shading frame's x (the tangent) and along its y.
     pub alpha: f32,
     pub alpha_v: f32,
+    pub distribution: Distribution,
     /// The complex index (η, k) per channel; None: Schlick from `f0`.
     pub eta_k: Option<(Rgb, Rgb)>,
 }
 
 impl Conductor {
-    fn ggx(&self) -> Ggx {
-        Ggx::anisotropic(self.alpha, self.alpha_v)
+    fn microfacet(&self) -> Microfacet {
+        Microfacet::new(self.distribution, self.alpha, self.alpha_v)
     }
     fn fresnel(&self, cos: f32) -> Rgb {
         match self.eta_k {
@@ -32,19 +33,21 @@ impl Conductor {
 
 impl Bsdf for Conductor {
     fn eval(&self, wo: Vec3, wi: Vec3, _: TransportMode) -> Rgb {
-        match self.ggx().reflection(wo, wi) {
+        match self.microfacet().reflection(wo, wi) {
             Some((f, _, wm)) => self.fresnel(wo.dot(wm)) * f,
             None => Rgb::ZERO,
         }
     }
     fn pdf(&self, wo: Vec3, wi: Vec3, _: TransportMode) -> f32 {
-        self.ggx().reflection(wo, wi).map_or(0.0, |(_, pdf, _)| pdf)
+        self.microfacet()
+            .reflection(wo, wi)
+            .map_or(0.0, |(_, pdf, _)| pdf)
     }
     fn sample(&self, wo: Vec3, _: f32, u: Vec2, _: TransportMode) -> Option<BsdfSample> {
         if wo.z <= 0.0 {
             return None;
         }
-        let ggx = self.ggx();
+        let ggx = self.microfacet();
         let wm = ggx.sample_wm(wo, u);
         let wi = reflect(wo, wm);
         let (f, pdf, wm) = ggx.reflection(wo, wi)?;
@@ -77,6 +80,7 @@ mod tests {
             f0: Rgb::ONE,
             alpha: 0.3,
             alpha_v: 0.08,
+            distribution: Default::default(),
             eta_k: Some((Rgb::ZERO, Rgb::ONE)),
         };
         let pi = std::f32::consts::PI;
@@ -86,7 +90,7 @@ mod tests {
             ((0.9, 0.3), (0.5, 2.5), 0.0196926, 0.017359),
             ((0.2, 1.0), (1.1, 4.0), 0.023065, 0.0108715),
         ];
-        let ggx = m.ggx();
+        let ggx = m.microfacet();
         for (k, ((to, po), (ti, pi_), f_mitsuba, pdf_mitsuba)) in cases.into_iter().enumerate() {
             let (wo, wi) = (dir(to, po), dir(ti, pi_));
             let f = m.eval(wo, wi, TransportMode::Radiance).x / ggx.g(wo, wi);

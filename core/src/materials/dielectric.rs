@@ -9,7 +9,10 @@ use glam::{Vec2, Vec3};
 #[derive(Clone, Debug, PartialEq)]
 pub struct Dielectric {
     pub ior: f32,
+    /// Multiplies the transmitted light (Mitsuba's `specular_transmittance`).
     pub tint: Rgb,
+    /// Multiplies the reflected light (Mitsuba's `specular_reflectance`).
+    pub reflect_tint: Rgb,
 }
 
 impl Bsdf for Dielectric {
@@ -20,7 +23,7 @@ impl Bsdf for Dielectric {
         0.0
     }
     fn sample(&self, wo: Vec3, u_lobe: f32, _: Vec2, mode: TransportMode) -> Option<BsdfSample> {
-        let (ior, tint) = (self.ior, self.tint);
+        let ior = self.ior;
         let r = fresnel_dielectric(wo.z, ior);
         let t = 1.0 - r;
         if u_lobe < r / (r + t) {
@@ -30,7 +33,7 @@ impl Bsdf for Dielectric {
             }
             let pdf = r / (r + t);
             Some(BsdfSample {
-                f: tint * (r / wi.z.abs()),
+                f: self.reflect_tint * (r / wi.z.abs()),
                 wi,
                 pdf,
                 delta: true,
@@ -50,7 +53,7 @@ impl Bsdf for Dielectric {
             }
             let pdf = t / (r + t);
             Some(BsdfSample {
-                f: tint * ft,
+                f: self.tint * ft,
                 wi,
                 pdf,
                 delta: true,

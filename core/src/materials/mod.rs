@@ -41,7 +41,7 @@ pub use conductor::Conductor;
 pub use dielectric::Dielectric;
 pub use diffuse::Diffuse;
 pub use fresnel::{fresnel_conductor, fresnel_dielectric};
-pub use microfacet::MIN_ALPHA;
+pub use microfacet::{Distribution, MIN_ALPHA};
 pub use mirror::Mirror;
 pub use pbr::Pbr;
 pub use phong::Phong;

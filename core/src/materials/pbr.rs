@@ -18,7 +18,7 @@
 //! single-scattering microfacet loss the specification accepts.
 
 use super::fresnel::schlick;
-use super::microfacet::Ggx;
+use super::microfacet::Microfacet;
 use super::{reflect, sample_from, Bsdf, BsdfSample, TransportMode};
 use crate::math::{cosine_hemisphere_pdf, luminance, sample_cosine_hemisphere, INV_PI};
 use crate::Rgb;
@@ -69,7 +69,7 @@ impl Bsdf for Pbr {
             return Rgb::ZERO;
         };
         let c = wo.dot(wm);
-        let spec = (Ggx::new(self.alpha))
+        let spec = (Microfacet::ggx(self.alpha))
             .reflection(wo, wi)
             .map_or(0.0, |(f, _, _)| f);
         let fd = schlick(self.f0, c);
@@ -81,7 +81,7 @@ impl Bsdf for Pbr {
             return base;
         }
         let kc = self.clearcoat * schlick(Rgb::splat(COAT_F0), c).x;
-        let coat = Ggx::new(self.clearcoat_alpha)
+        let coat = Microfacet::ggx(self.clearcoat_alpha)
             .reflection(wo, wi)
             .map_or(0.0, |(f, _, _)| f);
         base * (1.0 - kc) + Rgb::splat(kc * coat)
@@ -92,7 +92,7 @@ impl Bsdf for Pbr {
         }
         let [pd, ps, pc] = self.lobe_probs(wo.z);
         let lobe = |alpha: f32| {
-            (Ggx::new(alpha))
+            (Microfacet::ggx(alpha))
                 .reflection(wo, wi)
                 .map_or(0.0, |(_, pdf, _)| pdf)
         };
@@ -115,7 +115,7 @@ impl Bsdf for Pbr {
             } else {
                 self.clearcoat_alpha
             };
-            reflect(wo, (Ggx::new(alpha)).sample_wm(wo, u))
+            reflect(wo, (Microfacet::ggx(alpha)).sample_wm(wo, u))
         };
         sample_from(self, wo, wi, mode)
     }

@@ -2,7 +2,7 @@
 //! the base is seen through both Fresnel transmittances.
 
 use super::fresnel::fresnel_dielectric;
-use super::microfacet::Ggx;
+use super::microfacet::Microfacet;
 use super::{reflect, sample_from, Bsdf, BsdfSample, TransportMode};
 use crate::math::{cosine_hemisphere_pdf, luminance, sample_cosine_hemisphere, INV_PI};
 use crate::Rgb;
@@ -36,7 +36,7 @@ impl Bsdf for Plastic {
             * (INV_PI
                 * (1.0 - fresnel_dielectric(wo.z, ior))
                 * (1.0 - fresnel_dielectric(wi.z, ior)));
-        if let Some((fs, _, wm)) = (Ggx::new(self.alpha)).reflection(wo, wi) {
+        if let Some((fs, _, wm)) = (Microfacet::ggx(self.alpha)).reflection(wo, wi) {
             f += self.specular * (fresnel_dielectric(wo.dot(wm), ior) * fs);
         }
         f
@@ -46,7 +46,7 @@ impl Bsdf for Plastic {
             return 0.0;
         }
         let ps = self.spec_prob(wo.z);
-        let spec = (Ggx::new(self.alpha))
+        let spec = (Microfacet::ggx(self.alpha))
             .reflection(wo, wi)
             .map_or(0.0, |(_, pdf, _)| pdf);
         ps * spec + (1.0 - ps) * cosine_hemisphere_pdf(wi.z)
@@ -56,7 +56,7 @@ impl Bsdf for Plastic {
             return None;
         }
         let wi = if u_lobe < self.spec_prob(wo.z) {
-            reflect(wo, (Ggx::new(self.alpha)).sample_wm(wo, u))
+            reflect(wo, (Microfacet::ggx(self.alpha)).sample_wm(wo, u))
         } else {
             sample_cosine_hemisphere(u)
         };

@@ -20,7 +20,7 @@
 //! side is divided by η², as for the rough dielectric.
 
 use super::fresnel::{fresnel_dielectric, refract};
-use super::microfacet::Ggx;
+use super::microfacet::{Distribution, Microfacet};
 use super::{reflect, Bsdf, BsdfSample, TransportMode};
 use crate::math::{sample_cosine_hemisphere, INV_PI};
 use crate::Rgb;
@@ -65,7 +65,7 @@ pub(super) fn schlick(r0: Rgb, cos_i: f32, eta: f32) -> Rgb {
 
 /// Smith's G1 for GGX, zero for a facet seen from behind (Mitsuba's `smith_g1`), with α
 /// along v's azimuth when anisotropic.
-pub(super) fn smith_g1(v: Vec3, wh: Vec3, ggx: Ggx) -> f32 {
+pub(super) fn smith_g1(v: Vec3, wh: Vec3, ggx: Microfacet) -> f32 {
     if v.dot(wh) * v.z <= 0.0 {
         return 0.0;
     }
@@ -80,13 +80,17 @@ pub(super) fn smith_g1(v: Vec3, wh: Vec3, ggx: Ggx) -> f32 {
 
 /// Mitsuba's `calc_dist_params` (Burley 2012): α = max(10⁻³, roughness²) stretched along
 /// the tangent by 1 / aspect and shrunk across it by aspect, aspect = √(1 − 0.9 anisotropic).
-pub(super) fn dist_params(roughness: f32, anisotropic: f32) -> Ggx {
+pub(super) fn dist_params(roughness: f32, anisotropic: f32) -> Microfacet {
     let r2 = roughness * roughness;
     if anisotropic == 0.0 {
-        return Ggx::new(r2.max(1e-3));
+        return Microfacet::ggx(r2.max(1e-3));
     }
     let aspect = (1.0 - 0.9 * anisotropic).max(0.0).sqrt();
-    Ggx::anisotropic((r2 / aspect).max(1e-3), (r2 * aspect).max(1e-3))
+    Microfacet::new(
+        Distribution::Ggx,
+        (r2 / aspect).max(1e-3),
+        (r2 * aspect).max(1e-3),
+    )
 }
 
 /// Burley's GTR1 distribution of the clearcoat (normalised over projected area).
@@ -152,7 +156,7 @@ struct Pair {
 }
 
 impl Principled {
-    fn ggx(&self) -> Ggx {
+    fn ggx(&self) -> Microfacet {
         dist_params(self.roughness, self.anisotropic)
     }
     fn brdf(&self) -> f32 {
@@ -278,7 +282,8 @@ impl Bsdf for Principled {
             if compatible && self.clearcoat > 0.0 {
                 let fcc = schlick(Rgb::splat(0.04), om, self.eta).x;
                 let dcc = gtr1(wh.z, self.clearcoat_alpha());
-                let gcc = smith_g1(wo, wh, Ggx::new(0.25)) * smith_g1(wi, wh, Ggx::new(0.25));
+                let gcc = smith_g1(wo, wh, Microfacet::ggx(0.25))
+                    * smith_g1(wi, wh, Microfacet::ggx(0.25));
                 f += Rgb::splat(0.25 * self.clearcoat * fcc * dcc * gcc);
             }
             if self.brdf() > 0.0 || self.sheen > 0.0 {
@@ -299,7 +304,7 @@ impl Bsdf for Principled {
         };
         let [pr, pt, pc, pd] = self.lobes(wo);
         let ggx = self.ggx();
-        let visible = ggx.pdf_visible(wo * wo.z.signum(), wh);
+        let visible = ggx.pdf_wm(wo * wo.z.signum(), wh);
         let om = wo.dot(wh).abs();
         let mut pdf = 0.0;
         if reflect {

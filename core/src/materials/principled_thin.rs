@@ -17,7 +17,7 @@
 //! Mitsuba's probabilities (spec_trans / 2 each, then the diffuse pair) and `pdf` is its
 //! exact density.
 
-use super::microfacet::Ggx;
+use super::microfacet::Microfacet;
 use super::principled::{burley_diffuse, dist_params, luminance, schlick, sheen, smith_g1};
 use super::{reflect, Bsdf, BsdfSample, TransportMode};
 use crate::materials::fresnel::fresnel_dielectric;
@@ -43,10 +43,10 @@ pub struct PrincipledThin {
 }
 
 impl PrincipledThin {
-    fn reflection(&self) -> Ggx {
+    fn reflection(&self) -> Microfacet {
         dist_params(self.roughness, self.anisotropic)
     }
-    fn transmission(&self) -> Ggx {
+    fn transmission(&self) -> Microfacet {
         dist_params((0.65 * self.eta - 0.35) * self.roughness, self.anisotropic)
     }
     /// (wo, wi) mirrored to wo's side, the reflected wi and the half vector.
@@ -129,9 +129,9 @@ impl Bsdf for PrincipledThin {
         let mut pdf = 0.0;
         if compatible {
             pdf += if reflected {
-                psr * self.reflection().pdf_visible(wo, wh)
+                psr * self.reflection().pdf_wm(wo, wh)
             } else {
-                pst * self.transmission().pdf_visible(wo, wh)
+                pst * self.transmission().pdf_wm(wo, wh)
             } * jacobian;
         }
         pdf + if reflected { pdr } else { pdt } * wi.z.abs() * INV_PI

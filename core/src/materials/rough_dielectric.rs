@@ -13,7 +13,7 @@
 //! G is the height-correlated Smith term (Mitsuba's is separable, G1 G1).
 
 use super::fresnel::{fresnel_dielectric, refract};
-use super::microfacet::Ggx;
+use super::microfacet::{Distribution, Microfacet};
 use super::{reflect, Bsdf, BsdfSample, TransportMode};
 use crate::Rgb;
 use glam::{Vec2, Vec3};
@@ -25,6 +25,7 @@ pub struct RoughDielectric {
     /// GGX α along the shading frame's x (the tangent) and along its y.
     pub alpha: f32,
     pub alpha_v: f32,
+    pub distribution: Distribution,
     /// Tints of the reflected and of the transmitted light (Mitsuba's
     /// `specular_reflectance`, `specular_transmittance`).
     pub reflect_tint: Rgb,
@@ -41,8 +42,8 @@ struct Pair {
 }
 
 impl RoughDielectric {
-    fn ggx(&self) -> Ggx {
-        Ggx::anisotropic(self.alpha, self.alpha_v)
+    fn microfacet(&self) -> Microfacet {
+        Microfacet::new(self.distribution, self.alpha, self.alpha_v)
     }
 
     /// The generalised half vector of (wo, wi), or None where no microfacet joins them
@@ -82,12 +83,12 @@ impl RoughDielectric {
             eta,
             reflection,
         } = self.pair(wo, wi)?;
-        let ggx = self.ggx();
+        let ggx = self.microfacet();
         let d = ggx.d(wm);
         let g = ggx.g(wo, wi);
         let fr = fresnel_dielectric(wo.dot(wm), self.ior);
         // Visible normals are sampled from wo's side, mirrored to the exterior.
-        let pdf_m = ggx.pdf_visible(wo * wo.z.signum(), wm);
+        let pdf_m = ggx.pdf_wm(wo * wo.z.signum(), wm);
         let (cos_o, cos_i) = (wo.z.abs(), wi.z.abs());
         if reflection {
             let f = self.reflect_tint * (fr * d * g / (4.0 * cos_o * cos_i));
@@ -121,7 +122,7 @@ impl Bsdf for RoughDielectric {
             return None;
         }
         let side = wo.z.signum();
-        let wm = self.ggx().sample_wm(wo * side, u);
+        let wm = self.microfacet().sample_wm(wo * side, u);
         let fr = fresnel_dielectric(wo.dot(wm), self.ior);
         let reflected = u_lobe < fr;
         let (wi, eta) = if reflected {

@@ -17,7 +17,7 @@
 //! w = mean(s) / (mean(ρ) + mean(s)). f is symmetric, so both transport modes share it.
 
 use super::fresnel::{fresnel_dielectric, refract};
-use super::microfacet::Ggx;
+use super::microfacet::{Distribution, Microfacet};
 use super::{reflect, sample_from, Bsdf, BsdfSample, TransportMode};
 use crate::math::{cosine_hemisphere_pdf, sample_cosine_hemisphere, INV_PI};
 use crate::Rgb;
@@ -34,6 +34,7 @@ pub struct RoughPlastic {
     /// Interior over exterior index.
     pub eta: f32,
     pub alpha: f32,
+    pub distribution: Distribution,
     pub nonlinear: bool,
     /// The coat's tables for (η, α): `CoatTables::new`.
     pub coat: Arc<CoatTables>,
@@ -73,8 +74,8 @@ fn gauss_legendre(n: usize) -> Vec<(f64, f64)> {
 }
 
 impl CoatTables {
-    pub fn new(eta: f32, alpha: f32) -> CoatTables {
-        let ggx = Ggx::new(alpha);
+    pub fn new(eta: f32, alpha: f32, distribution: Distribution) -> CoatTables {
+        let ggx = Microfacet::new(distribution, alpha, alpha);
         // E over visible normals seen from wi of `g(wi, m)`, by quadrature on the square.
         let expect = |wi: Vec3, n: usize, g: &dyn Fn(Vec3, Vec3) -> f32| -> f32 {
             let nodes = gauss_legendre(n);
@@ -82,7 +83,7 @@ impl CoatTables {
             for &(x, wx) in &nodes {
                 for &(y, wy) in &nodes {
                     let m = ggx.sample_wm(wi, Vec2::new(x as f32, y as f32));
-                    sum += wx * wy * g(wi, m) as f64;
+                    sum += wx * wy * (g(wi, m) * ggx.visible_weight(wi, m)) as f64;
                 }
             }
             sum as f32
@@ -124,8 +125,8 @@ impl CoatTables {
 }
 
 impl RoughPlastic {
-    fn ggx(&self) -> Ggx {
-        Ggx::new(self.alpha)
+    fn microfacet(&self) -> Microfacet {
+        Microfacet::new(self.distribution, self.alpha, self.alpha)
     }
 
     /// Probability of the coat lobe at incidence cosine `cos`.
@@ -165,7 +166,7 @@ impl Bsdf for RoughPlastic {
             self.base() * (self.coat.t(wo.z) * self.coat.t(wi.z) * INV_PI / (self.eta * self.eta));
         let h = (wo + wi).normalize_or_zero();
         if h != Vec3::ZERO {
-            let ggx = self.ggx();
+            let ggx = self.microfacet();
             let g = ggx.g1(wo) * ggx.g1(wi);
             let fr = fresnel_dielectric(wo.dot(h), self.eta);
             f += self.specular * (fr * ggx.d(h) * g / (4.0 * wo.z * wi.z));
@@ -177,7 +178,10 @@ impl Bsdf for RoughPlastic {
             return 0.0;
         }
         let ps = self.specular_probability(wo.z);
-        let spec = self.ggx().reflection(wo, wi).map_or(0.0, |(_, pdf, _)| pdf);
+        let spec = self
+            .microfacet()
+            .reflection(wo, wi)
+            .map_or(0.0, |(_, pdf, _)| pdf);
         ps * spec + (1.0 - ps) * cosine_hemisphere_pdf(wi.z)
     }
     fn sample(&self, wo: Vec3, u_lobe: f32, u: Vec2, mode: TransportMode) -> Option<BsdfSample> {
@@ -185,7 +189,7 @@ impl Bsdf for RoughPlastic {
             return None;
         }
         let wi = if u_lobe < self.specular_probability(wo.z) {
-            reflect(wo, self.ggx().sample_wm(wo, u))
+            reflect(wo, self.microfacet().sample_wm(wo, u))
         } else {
             sample_cosine_hemisphere(u)
         };
@@ -214,7 +218,7 @@ mod tests {
     #[test]
     fn a_smooth_coat_transmits_one_minus_fresnel() {
         // α → 0: every visible normal is the macro normal, G1 → 1.
-        let c = CoatTables::new(1.5, 1e-3);
+        let c = CoatTables::new(1.5, 1e-3, Default::default());
         for k in [8, 32, 63] {
             let mu = k as f32 / 63.0;
             let want = 1.0 - fresnel_dielectric(mu, 1.5);
@@ -243,14 +247,14 @@ mod tests {
 
     #[test]
     fn a_rough_coat_reflects_more_at_grazing_angles_than_it_transmits() {
-        let c = CoatTables::new(1.5, 0.3);
+        let c = CoatTables::new(1.5, 0.3, Default::default());
         assert!(c.t(1.0) > 0.9 && c.t(1.0) < 0.97, "{}", c.t(1.0));
         assert!(c.t(0.05) < c.t(0.5));
         // Energy: T plus the rough reflectance (integrated independently, by a midpoint rule
         // over the hemisphere) stays ≤ 1 and, at α 0.3, within a few percent of 1 at normal
         // incidence (what is lost is G's multiple scattering).
         let wo = Vec3::Z;
-        let ggx = Ggx::new(0.3);
+        let ggx = Microfacet::ggx(0.3);
         let n = 256;
         let mut r = 0.0f64;
         for i in 0..n {
@@ -285,8 +289,9 @@ mod mitsuba_values {
             specular: Rgb::new(1.0, 0.8, 0.5),
             eta: 1.7,
             alpha: 0.4,
+            distribution: Default::default(),
             nonlinear: true,
-            coat: Arc::new(CoatTables::new(1.7, 0.4)),
+            coat: Arc::new(CoatTables::new(1.7, 0.4, Default::default())),
         };
         let cases = [
             (

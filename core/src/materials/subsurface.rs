@@ -21,7 +21,7 @@
 
 use super::diffusion::{Medium, Model, Profile, Single};
 use super::fresnel::fresnel_dielectric;
-use super::microfacet::Ggx;
+use super::microfacet::Microfacet;
 use super::{reflect, sample_from, Bsdf, BsdfSample, TransportMode};
 use crate::math::{cosine_hemisphere_pdf, sample_cosine_hemisphere, INV_PI};
 use crate::Rgb;
@@ -145,7 +145,7 @@ impl Subsurface {
                 fresnel_dielectric(wo.z, self.ior),
             ));
         }
-        let ggx = Ggx::new(self.alpha);
+        let ggx = Microfacet::ggx(self.alpha);
         let wi = reflect(wo, ggx.sample_wm(wo, u));
         let (f, pdf, wm) = ggx.reflection(wo, wi)?;
         (pdf > 0.0).then(|| {
@@ -161,7 +161,7 @@ impl Subsurface {
         if self.alpha <= 0.0 {
             return 0.0;
         }
-        (Ggx::new(self.alpha))
+        (Microfacet::ggx(self.alpha))
             .reflection(wo, wi)
             .map_or(0.0, |(f, _, wm)| {
                 fresnel_dielectric(wo.dot(wm), self.ior) * f
@@ -178,7 +178,7 @@ impl Subsurface {
 /// stratified 64 × 64 grid per cosine (deterministic, so every machine builds the same
 /// material).
 fn rough_reflectance(ior: f32, alpha: f32) -> Vec<f32> {
-    let ggx = Ggx::new(alpha);
+    let ggx = Microfacet::ggx(alpha);
     let k = 64;
     (0..REFLECTANCE_POINTS)
         .map(|p| {
@@ -218,7 +218,7 @@ impl Bsdf for Subsurface {
             return (1.0 - fresnel_dielectric(wo.z, self.ior)) * cosine_hemisphere_pdf(wi.z);
         }
         let ps = self.reflection_prob(wo.z);
-        let spec = (Ggx::new(self.alpha))
+        let spec = (Microfacet::ggx(self.alpha))
             .reflection(wo, wi)
             .map_or(0.0, |(_, pdf, _)| pdf);
         ps * spec + (1.0 - ps) * cosine_hemisphere_pdf(wi.z)
@@ -229,7 +229,7 @@ impl Bsdf for Subsurface {
         }
         if self.alpha > 0.0 {
             let wi = if u_lobe < self.reflection_prob(wo.z) {
-                reflect(wo, (Ggx::new(self.alpha)).sample_wm(wo, u))
+                reflect(wo, (Microfacet::ggx(self.alpha)).sample_wm(wo, u))
             } else {
                 sample_cosine_hemisphere(u)
             };

@@ -16,18 +16,21 @@ fn glossy() -> Vec<Material> {
             f0: Rgb::new(0.9, 0.6, 0.3),
             alpha: 0.3,
             alpha_v: 0.1,
+            distribution: Default::default(),
             eta_k: None,
         }),
         Material::Conductor(Conductor {
             f0: Rgb::ONE,
             alpha: 0.2,
             alpha_v: 0.2,
+            distribution: Default::default(),
             eta_k: Some((Rgb::new(0.143, 0.375, 1.442), Rgb::new(3.983, 2.386, 1.603))),
         }),
         Material::Conductor(Conductor {
             f0: Rgb::splat(0.9),
             alpha: 0.05,
             alpha_v: 0.05,
+            distribution: Default::default(),
             eta_k: None,
         }),
         Material::Plastic(Plastic {
@@ -59,8 +62,9 @@ fn glossy() -> Vec<Material> {
             specular: Rgb::new(1.0, 0.8, 0.5),
             eta: 1.5,
             alpha: 0.25,
+            distribution: Default::default(),
             nonlinear: true,
-            coat: std::sync::Arc::new(CoatTables::new(1.5, 0.25)),
+            coat: std::sync::Arc::new(CoatTables::new(1.5, 0.25, Default::default())),
         }),
         Material::Phong(Phong {
             kd: Rgb::splat(0.3),
@@ -71,6 +75,7 @@ fn glossy() -> Vec<Material> {
             ior: 1.5,
             alpha: 0.3,
             alpha_v: 0.12,
+            distribution: Default::default(),
             reflect_tint: Rgb::ONE,
             transmit_tint: Rgb::new(0.9, 0.8, 0.7),
         }),
@@ -78,6 +83,7 @@ fn glossy() -> Vec<Material> {
             ior: 1.33,
             alpha: 0.08,
             alpha_v: 0.08,
+            distribution: Default::default(),
             reflect_tint: Rgb::splat(0.8),
             transmit_tint: Rgb::ONE,
         }),
@@ -93,6 +99,7 @@ fn glossy() -> Vec<Material> {
     ]
     .into_iter()
     .chain(blends())
+    .chain(beckmann())
     .collect()
 }
 
@@ -142,6 +149,7 @@ fn blends() -> Vec<Material> {
                     f0: Rgb::new(0.9, 0.7, 0.4),
                     alpha: 0.15,
                     alpha_v: 0.15,
+                    distribution: Default::default(),
                     eta_k: None,
                 }),
             ],
@@ -153,6 +161,7 @@ fn blends() -> Vec<Material> {
                     ior: 1.4,
                     alpha: 0.25,
                     alpha_v: 0.25,
+                    distribution: Default::default(),
                     reflect_tint: Rgb::ONE,
                     transmit_tint: Rgb::new(0.8, 0.9, 1.0),
                 }),
@@ -160,10 +169,41 @@ fn blends() -> Vec<Material> {
                     f0: Rgb::splat(0.8),
                     alpha: 0.4,
                     alpha_v: 0.4,
+                    distribution: Default::default(),
                     eta_k: None,
                 }),
             ],
         })),
+    ]
+}
+
+/// Beckmann lobes (Mitsuba's default distribution), sampled from D cos θm.
+fn beckmann() -> Vec<Material> {
+    vec![
+        Material::RoughPlastic(RoughPlastic {
+            diffuse: Rgb::new(0.3, 0.5, 0.2),
+            specular: Rgb::ONE,
+            eta: 1.6,
+            alpha: 0.2,
+            distribution: Distribution::Beckmann,
+            nonlinear: false,
+            coat: std::sync::Arc::new(CoatTables::new(1.6, 0.2, Distribution::Beckmann)),
+        }),
+        Material::Conductor(Conductor {
+            f0: Rgb::new(0.9, 0.6, 0.3),
+            alpha: 0.35,
+            alpha_v: 0.12,
+            eta_k: None,
+            distribution: Distribution::Beckmann,
+        }),
+        Material::RoughDielectric(RoughDielectric {
+            ior: 1.5,
+            alpha: 0.25,
+            alpha_v: 0.1,
+            distribution: Distribution::Beckmann,
+            reflect_tint: Rgb::ONE,
+            transmit_tint: Rgb::new(0.9, 0.8, 0.7),
+        }),
     ]
 }
 
@@ -430,6 +470,7 @@ fn dielectric_follows_fresnel_snell_and_the_radiance_scaling() {
     let glass = Dielectric {
         ior,
         tint: Rgb::ONE,
+        reflect_tint: Rgb::ONE,
     };
     let mut rng = Rng::new(1, Domain::Test, 2, 0);
     for wo in [
@@ -509,6 +550,7 @@ fn delta_lobes_agree_about_their_pdf() {
     let glass = Dielectric {
         ior: 1.33,
         tint: Rgb::ONE,
+        reflect_tint: Rgb::ONE,
     };
     let mut rng = Rng::new(2, Domain::Test, 3, 0);
     for _ in 0..1000 {
@@ -543,6 +585,7 @@ fn thin_dielectric_sums_its_inner_reflections_and_passes_light_straight_through(
     let sheet = ThinDielectric {
         ior: 1.5,
         tint: Rgb::ONE,
+        reflect_tint: Rgb::ONE,
     };
     let mut rng = Rng::new(4, Domain::Test, 5, 0);
     for wo in [

@@ -12,7 +12,10 @@ use glam::{Vec2, Vec3};
 #[derive(Clone, Debug, PartialEq)]
 pub struct ThinDielectric {
     pub ior: f32,
+    /// Multiplies the transmitted light (Mitsuba's `specular_transmittance`).
     pub tint: Rgb,
+    /// Multiplies the reflected light (Mitsuba's `specular_reflectance`).
+    pub reflect_tint: Rgb,
 }
 
 impl ThinDielectric {
@@ -39,13 +42,13 @@ impl Bsdf for ThinDielectric {
             return None;
         }
         let r = self.reflectance(wo.z);
-        let (wi, pdf) = if u_lobe < r {
-            (Vec3::new(-wo.x, -wo.y, wo.z), r)
+        let (wi, pdf, tint) = if u_lobe < r {
+            (Vec3::new(-wo.x, -wo.y, wo.z), r, self.reflect_tint)
         } else {
-            (-wo, 1.0 - r)
+            (-wo, 1.0 - r, self.tint)
         };
         (pdf > 0.0).then(|| BsdfSample {
-            f: self.tint * (pdf / wi.z.abs()),
+            f: tint * (pdf / wi.z.abs()),
             wi,
             pdf,
             delta: true,

@@ -3,6 +3,7 @@
 //! render-ready [`crate::scene::Scene`]. See docs/scene-format.md.
 
 use crate::integrators::registry;
+use crate::materials::Distribution;
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -405,16 +406,23 @@ pub enum MaterialDesc {
         #[serde(default, skip_serializing_if = "Option::is_none")]
         k: Option<Vec3>,
     },
+    /// Smooth glass: `tint` on the transmitted light, and on the reflected unless
+    /// `reflect_tint` is given.
     Dielectric {
         ior: f32,
         #[serde(default = "one3")]
         tint: Vec3,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        reflect_tint: Option<Vec3>,
     },
-    /// Both faces of a thin sheet of glass: reflection, or light straight through.
+    /// Both faces of a thin sheet of glass: reflection, or light straight through (tints as
+    /// the dielectric's).
     ThinDielectric {
         ior: f32,
         #[serde(default = "one3")]
         tint: Vec3,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        reflect_tint: Option<Vec3>,
     },
     /// Frosted glass: a rough interface (GGX α = roughness²) that reflects and refracts,
     /// `tint` on the transmitted light and `reflect_tint` on the reflected.
@@ -429,6 +437,10 @@ pub enum MaterialDesc {
         tint: Vec3,
         #[serde(default = "one3", skip_serializing_if = "is_one3")]
         reflect_tint: Vec3,
+        /// The facets' distribution: `"ggx"` (the default) or `"beckmann"` (Mitsuba's
+        /// default for its rough BSDFs), with the same α.
+        #[serde(default, skip_serializing_if = "Distribution::is_ggx")]
+        distribution: Distribution,
     },
     Conductor {
         /// Reflectance at normal incidence (Schlick), or with `eta` and `k` the tint that
@@ -443,6 +455,10 @@ pub enum MaterialDesc {
         eta: Option<Vec3>,
         #[serde(default, skip_serializing_if = "Option::is_none")]
         k: Option<Vec3>,
+        /// The facets' distribution: `"ggx"` (the default) or `"beckmann"` (Mitsuba's
+        /// default for its rough BSDFs), with the same α.
+        #[serde(default, skip_serializing_if = "Distribution::is_ggx")]
+        distribution: Distribution,
     },
     Plastic {
         diffuse: Albedo,
@@ -475,6 +491,10 @@ pub enum MaterialDesc {
         roughness: f32,
         #[serde(default)]
         nonlinear: bool,
+        /// The facets' distribution: `"ggx"` (the default) or `"beckmann"` (Mitsuba's
+        /// default for its rough BSDFs), with the same α.
+        #[serde(default, skip_serializing_if = "Distribution::is_ggx")]
+        distribution: Distribution,
     },
     Phong {
         kd: Vec3,

@@ -63,9 +63,11 @@ impl Scene {
             sp.ns = -sp.ns;
         }
         let uv = self.uv_at(p, &rec, sp.p);
-        let colour = match self.vertex_colours.get(p.uv as usize) {
-            Some(c) => c[0] * (1.0 - rec.b.x - rec.b.y) + c[1] * rec.b.x + c[2] * rec.b.y,
-            None => Rgb::ONE,
+        let colour = match (&p.shape, self.vertex_colours.get(p.uv as usize)) {
+            (crate::geometry::Shape::Triangle { .. }, Some(c)) => {
+                c[0] * (1.0 - rec.b.x - rec.b.y) + c[1] * rec.b.x + c[2] * rec.b.y
+            }
+            _ => Rgb::ONE,
         };
         Some(Intersection {
             sp,
@@ -96,7 +98,7 @@ impl Scene {
                 t[0] * (1.0 - rec.b.x - rec.b.y) + t[1] * rec.b.x + t[2] * rec.b.y
             }
             crate::geometry::Shape::Sphere { center, .. } => {
-                let d = (pos - center).normalize_or_zero();
+                let d = self.sphere_local(p, (pos - center).normalize_or_zero());
                 let u = d.y.atan2(d.x) * (0.5 * std::f32::consts::FRAC_1_PI);
                 glam::Vec2::new(
                     if u < 0.0 { u + 1.0 } else { u },
@@ -195,10 +197,23 @@ impl Scene {
                 Some(e1)
             }
             crate::geometry::Shape::Sphere { center, .. } => {
-                let d = hit.sp.p - center;
+                let d = self.sphere_local(p, hit.sp.p - center);
                 let t = Vec3::new(-d.y, d.x, 0.0);
+                let t = match self.sphere_axes.get(p.uv as usize) {
+                    Some(axes) => *axes * t,
+                    None => t,
+                };
                 (t != Vec3::ZERO).then_some(t)
             }
+        }
+    }
+
+    /// `d` (from a sphere's centre) in the sphere's own axes: its transform's rotation
+    /// (and mirror), or the world's.
+    fn sphere_local(&self, p: &crate::geometry::Primitive, d: Vec3) -> Vec3 {
+        match self.sphere_axes.get(p.uv as usize) {
+            Some(axes) => axes.transpose() * d,
+            None => d,
         }
     }
     /// False only if the ray (t ≥ 0, unbounded) misses every area light's box, so that it

@@ -106,6 +106,9 @@ pub struct Scene {
     pub uvs: Vec<[glam::Vec2; 3]>,
     /// Vertex colours (glTF's COLOR_0), parallel to `uvs`; empty when no mesh has any.
     pub vertex_colours: Vec<[Rgb; 3]>,
+    /// Rotated (or mirrored) spheres' axes, as the columns of an orthonormal matrix: their
+    /// texture coordinates and tangents follow them (`Primitive::uv` indexes this).
+    pub sphere_axes: Vec<glam::Mat3>,
     pub textures: Vec<crate::texture::Texture>,
     /// Per material: the textures it reads at hits.
     pub material_maps: Vec<MaterialMaps>,
@@ -127,15 +130,37 @@ pub struct MaterialMaps {
     pub metallic_roughness: Option<(TexSlot, f32, f32)>,
     /// The shading normal's map.
     pub normal: Option<NormalMap>,
-    /// GGX α from the texel's luminance (conductor, rough dielectric, plastic).
+    /// α from the texel's luminance (conductor, rough dielectric, plastic): along and
+    /// across the tangent, along it only, across it only.
     pub alpha: Option<TexSlot>,
-    /// Multiplies the specular colour (conductor, mirror, rough dielectric, plastics).
+    pub alpha_u: Option<TexSlot>,
+    pub alpha_v: Option<TexSlot>,
+    /// Multiplies the specular colour (conductor, mirror, dielectrics, plastics).
     pub specular: Option<TexSlot>,
+    /// Multiplies a dielectric's transmitted light.
+    pub transmission: Option<TexSlot>,
+    /// A conductor's η and k (colours), or a thin principled sheet's η (luminance).
+    pub eta: Option<TexSlot>,
+    pub k: Option<TexSlot>,
     pub cutout: Option<Cutout>,
     /// Scalar parameters from textures' luminance (the principled BSDFs' weights).
     pub params: Vec<(ScalarParam, TexSlot)>,
     /// A blend's weight texture and its two materials' maps.
     pub blend: Option<Box<BlendMaps>>,
+}
+
+impl MaterialMaps {
+    /// Whether any parameter besides the base colour comes from a texture.
+    fn has_parameters(&self) -> bool {
+        self.alpha.is_some()
+            || self.alpha_u.is_some()
+            || self.alpha_v.is_some()
+            || self.specular.is_some()
+            || self.transmission.is_some()
+            || self.eta.is_some()
+            || self.k.is_some()
+            || !self.params.is_empty()
+    }
 }
 
 #[derive(Clone, Debug, Default)]
@@ -238,9 +263,7 @@ impl Scene {
         }
         if maps.base.is_none()
             && maps.metallic_roughness.is_none()
-            && maps.alpha.is_none()
-            && maps.specular.is_none()
-            && maps.params.is_empty()
+            && !maps.has_parameters()
             && colour == Rgb::ONE
         {
             return Cow::Borrowed(m);
@@ -250,7 +273,7 @@ impl Scene {
             None => colour,
         };
         let tinted = self.tinted(m, maps, uv, tint);
-        if maps.alpha.is_none() && maps.specular.is_none() && maps.params.is_empty() {
+        if !maps.has_parameters() {
             return tinted;
         }
         Cow::Owned(self.textured_parameters(tinted.into_owned(), maps, uv))
@@ -312,39 +335,67 @@ impl Scene {
         }
     }
 
-    /// `m` with its texture-driven α and specular colour at `uv`.
+    /// `m` with its texture-driven parameters (α, tints, complex index, weights) at `uv`.
     fn textured_parameters(
         &self,
         mut m: Material,
         maps: &MaterialMaps,
         uv: glam::Vec2,
     ) -> Material {
-        let alpha = maps.alpha.map(|s| {
-            s.lookup(&self.textures, uv)
-                .x
-                .clamp(crate::materials::MIN_ALPHA, 1.0)
-        });
-        let spec = maps
-            .specular
-            .map_or(Rgb::ONE, |s| s.lookup(&self.textures, uv));
+        use crate::materials::MIN_ALPHA;
+        let texel = |s: Option<TexSlot>| s.map(|s| s.lookup(&self.textures, uv));
+        let alpha = |s: Option<TexSlot>| texel(s).map(|t| t.x.clamp(MIN_ALPHA, 1.0));
+        let (a_u, a_v) = (
+            alpha(maps.alpha_u).or(alpha(maps.alpha)),
+            alpha(maps.alpha_v).or(alpha(maps.alpha)),
+        );
+        let spec = texel(maps.specular).unwrap_or(Rgb::ONE);
+        let trans = texel(maps.transmission).unwrap_or(Rgb::ONE);
+        let (eta, k) = (texel(maps.eta), texel(maps.k));
+        // A textured η or k completes the other from the material's (Mitsuba's 0 and 1).
+        let complex = |eta_k: &mut Option<(Rgb, Rgb)>| {
+            if eta.is_some() || k.is_some() {
+                let (e0, k0) = eta_k.unwrap_or((Rgb::ZERO, Rgb::ONE));
+                *eta_k = Some((eta.unwrap_or(e0), k.unwrap_or(k0)));
+            }
+        };
         match &mut m {
             Material::Conductor(c) => {
-                c.alpha = alpha.unwrap_or(c.alpha);
-                c.alpha_v = alpha.unwrap_or(c.alpha_v);
+                c.alpha = a_u.unwrap_or(c.alpha);
+                c.alpha_v = a_v.unwrap_or(c.alpha_v);
                 c.f0 *= spec;
+                complex(&mut c.eta_k);
             }
-            Material::Mirror(c) => c.reflectance *= spec,
-            Material::RoughDielectric(d) => {
-                d.alpha = alpha.unwrap_or(d.alpha);
-                d.alpha_v = alpha.unwrap_or(d.alpha_v);
+            Material::Mirror(c) => {
+                c.reflectance *= spec;
+                complex(&mut c.eta_k);
+            }
+            Material::Dielectric(d) => {
                 d.reflect_tint *= spec;
+                d.tint *= trans;
+            }
+            Material::ThinDielectric(d) => {
+                d.reflect_tint *= spec;
+                d.tint *= trans;
+            }
+            Material::RoughDielectric(d) => {
+                d.alpha = a_u.unwrap_or(d.alpha);
+                d.alpha_v = a_v.unwrap_or(d.alpha_v);
+                d.reflect_tint *= spec;
+                d.transmit_tint *= trans;
             }
             Material::Plastic(p) => {
-                p.alpha = alpha.unwrap_or(p.alpha);
+                p.alpha = a_u.unwrap_or(p.alpha);
                 p.specular *= spec;
             }
             Material::SmoothPlastic(p) => p.specular *= spec,
             Material::RoughPlastic(p) => p.specular *= spec,
+            // Mitsuba's principledthin reads its η as a scalar (the texel's luminance).
+            Material::PrincipledThin(p) => {
+                if let Some(e) = eta.filter(|e| e.x.is_finite()) {
+                    p.eta = e.x.max(1e-3);
+                }
+            }
             _ => {}
         }
         for (param, slot) in &maps.params {

@@ -14,7 +14,8 @@ pub(super) fn instances(
     material_index: &BTreeMap<String, u32>,
     origin: DVec3,
     loader: &mut TextureLoader,
-    (objects, uvs, colours): (&mut Vec<Object>, &mut Vec<[Vec2; 3]>, &mut Vec<[Rgb; 3]>),
+    objects: &mut Vec<Object>,
+    side: &mut SideTables,
 ) -> Result<Instances, SceneError> {
     let mut names = Vec::new();
     let mut groups = Vec::new();
@@ -45,7 +46,7 @@ pub(super) fn instances(
                 object,
                 &local,
                 loader.gltf,
-                (&mut prims, uvs, colours),
+                (&mut prims, side),
             )?;
             objects.push(Object {
                 name: o.name.clone().unwrap_or_else(|| format!("{name}[{i}]")),

@@ -105,6 +105,7 @@ pub(super) fn rough_plastic(
     ctx: &Ctx,
     field: &str,
     (diffuse, specular, ior, roughness, nonlinear): (Vec3, Vec3, f32, f32, bool),
+    distribution: crate::materials::Distribution,
 ) -> Result<Material, SceneError> {
     let f = format!("{field}.rough_plastic");
     let eta = ctx.positive(&format!("{f}.ior"), ior, "ior")?;
@@ -114,8 +115,9 @@ pub(super) fn rough_plastic(
         specular: ctx.reflectance(&format!("{f}.specular"), specular)?,
         eta,
         alpha,
+        distribution,
         nonlinear,
-        coat: std::sync::Arc::new(CoatTables::new(eta, alpha)),
+        coat: std::sync::Arc::new(CoatTables::new(eta, alpha, distribution)),
     }))
 }
 

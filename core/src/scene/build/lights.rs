@@ -32,9 +32,13 @@ pub(super) fn area_lights(
         let texture = texture.map(|slot| {
             let uvs: Vec<[Vec2; 3]> = ids
                 .iter()
-                .map(|&i| match bvh.prims[i as usize].uv {
-                    crate::geometry::NO_UV => [Vec2::ZERO; 3],
-                    k => uvs[k as usize],
+                .map(|&i| match bvh.prims[i as usize] {
+                    Primitive {
+                        shape: Shape::Triangle { .. },
+                        uv,
+                        ..
+                    } if uv != crate::geometry::NO_UV => uvs[uv as usize],
+                    _ => [Vec2::ZERO; 3],
                 })
                 .collect();
             emission_texture(&textures[slot.texture as usize], slot, uvs, &areas)

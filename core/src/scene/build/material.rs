@@ -17,6 +17,8 @@ pub(super) enum Texels {
     Alpha,
     /// The Rec. 709 luminance of the sRGB-decoded colour, in all three components.
     Luminance,
+    /// As `Luminance`, any non-negative value (an index of refraction).
+    Scalar,
 }
 
 /// The scene's images, each decoded once per way it is read.
@@ -104,7 +106,7 @@ impl<'a> TextureLoader<'a> {
         let srgb = !t.raw
             && matches!(
                 texels,
-                Texels::Reflectance | Texels::Colour | Texels::Luminance
+                Texels::Reflectance | Texels::Colour | Texels::Luminance | Texels::Scalar
             );
         let (w, h, rgb, alpha) = crate::image_io::decode(&bytes, srgb)
             .map_err(|e| ctx.err(format!("{f}.texture"), format!("{name}: {e}")))?;
@@ -116,7 +118,7 @@ impl<'a> TextureLoader<'a> {
         }
         let texels_of = match texels {
             Texels::Alpha => alpha.iter().map(|&a| Rgb::splat(a)).collect(),
-            Texels::Luminance => rgb
+            Texels::Luminance | Texels::Scalar => rgb
                 .iter()
                 .map(|c| Rgb::splat(crate::math::luminance(*c)))
                 .collect(),
@@ -128,7 +130,7 @@ impl<'a> TextureLoader<'a> {
                 || c.min_element() < 0.0
                 || match texels {
                     Texels::Reflectance => (*c * scale).max_element() > 1.0,
-                    Texels::Colour => false,
+                    Texels::Colour | Texels::Scalar => false,
                     Texels::Data | Texels::Alpha | Texels::Luminance => c.max_element() > 1.0,
                 }
         };
@@ -137,7 +139,9 @@ impl<'a> TextureLoader<'a> {
                 Texels::Reflectance => {
                     format!("times scale {scale} is not a reflectance in [0, 1]")
                 }
-                Texels::Colour => "is not a finite non-negative colour".to_string(),
+                Texels::Colour | Texels::Scalar => {
+                    "is not a finite non-negative colour".to_string()
+                }
                 Texels::Data | Texels::Alpha | Texels::Luminance => "is not in [0, 1]".to_string(),
             };
             return Err(ctx.err(
@@ -253,7 +257,7 @@ pub(super) fn material(
             };
             return mapped(ctx, &f, &n.material, map, loader);
         }
-        MaterialDesc::Textured(t) => return textured(ctx, field, t, loader),
+        MaterialDesc::Textured(t) => return super::textured::textured(ctx, field, t, loader),
         MaterialDesc::Blend(b) => return blend(ctx, field, b, loader),
         MaterialDesc::BumpMapped(b) => {
             let f = format!("{field}.bump_mapped");
@@ -321,42 +325,6 @@ fn blend(
         materials: [m0, m1],
     };
     Ok((Material::Blend(Box::new(blend)), maps))
-}
-
-/// A material with its α or specular colour from textures.
-fn textured(
-    ctx: &Ctx,
-    field: &str,
-    t: &TexturedDesc,
-    loader: &mut TextureLoader,
-) -> Result<(Material, MaterialMaps), SceneError> {
-    let f = format!("{field}.textured");
-    let (m, mut maps) = material(ctx, &format!("{f}.material"), &t.material, loader)?;
-    let takes_alpha = matches!(
-        m,
-        Material::Conductor(_) | Material::RoughDielectric(_) | Material::Plastic(_)
-    );
-    let takes_specular = takes_alpha
-        || matches!(
-            m,
-            Material::Mirror(_) | Material::SmoothPlastic(_) | Material::RoughPlastic(_)
-        );
-    if t.alpha.is_some() && !takes_alpha {
-        return Err(ctx.err(
-            format!("{f}.alpha"),
-            "only a conductor, rough dielectric or plastic has an α to texture",
-        ));
-    }
-    if t.specular.is_some() && !takes_specular {
-        return Err(ctx.err(format!("{f}.specular"), "only a conductor, mirror, rough dielectric or plastic has a specular colour to texture"));
-    }
-    if let Some(a) = &t.alpha {
-        maps.alpha = Some(loader.load(ctx, &format!("{f}.alpha"), a, Texels::Luminance)?);
-    }
-    if let Some(s) = &t.specular {
-        maps.specular = Some(loader.load(ctx, &format!("{f}.specular"), s, Texels::Reflectance)?);
-    }
-    Ok((m, maps))
 }
 
 /// The material inside a normal- or bump-mapped one, with `map` as its shading normal.
@@ -519,23 +487,16 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             reflectance: ctx.reflectance(&format!("{field}.mirror.reflectance"), *reflectance)?,
             eta_k: complex_ior(ctx, &format!("{field}.mirror"), *eta, *k)?,
         }),
-        MaterialDesc::Dielectric { ior, tint } => {
-            let f = format!("{field}.dielectric.ior");
-            Material::Dielectric(Dielectric {
-                ior: ctx.positive(&f, *ior, "ior")?,
-                tint: ctx.reflectance(&format!("{field}.dielectric.tint"), *tint)?,
-            })
+        MaterialDesc::Dielectric { .. } | MaterialDesc::ThinDielectric { .. } => {
+            dielectric(ctx, field, m)?
         }
-        MaterialDesc::ThinDielectric { ior, tint } => Material::ThinDielectric(ThinDielectric {
-            ior: ctx.positive(&format!("{field}.thin_dielectric.ior"), *ior, "ior")?,
-            tint: ctx.reflectance(&format!("{field}.thin_dielectric.tint"), *tint)?,
-        }),
         MaterialDesc::RoughDielectric {
             ior,
             roughness,
             roughness_v,
             tint,
             reflect_tint,
+            distribution,
         } => {
             let f = format!("{field}.rough_dielectric");
             Material::RoughDielectric(RoughDielectric {
@@ -547,6 +508,7 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
                 )?,
                 transmit_tint: ctx.reflectance(&format!("{f}.tint"), *tint)?,
                 reflect_tint: ctx.reflectance(&format!("{f}.reflect_tint"), *reflect_tint)?,
+                distribution: *distribution,
             })
         }
         MaterialDesc::Conductor {
@@ -555,11 +517,13 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             roughness_v,
             eta,
             k,
+            distribution,
         } => Material::Conductor(Conductor {
             f0: ctx.reflectance(&format!("{field}.conductor.f0"), *f0)?,
             alpha: alpha("conductor.roughness", *roughness)?,
             alpha_v: alpha("conductor.roughness_v", roughness_v.unwrap_or(*roughness))?,
             eta_k: complex_ior(ctx, &format!("{field}.conductor"), *eta, *k)?,
+            distribution: *distribution,
         }),
         MaterialDesc::Plastic {
             diffuse: Albedo::Colour(diffuse),
@@ -584,15 +548,60 @@ fn material_plain(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, 
             ior,
             roughness,
             nonlinear,
+            distribution,
         } => rough_plastic(
             ctx,
             field,
             (*diffuse, *specular, *ior, *roughness, *nonlinear),
+            *distribution,
         )?,
         MaterialDesc::Subsurface { .. } => subsurface(ctx, field, m)?,
         MaterialDesc::Phong { kd, ks, exponent } => phong(ctx, field, *kd, *ks, *exponent)?,
         // Textured colours and the wrappers (pbr, cutout, maps, textured, blend).
         _ => unreachable!("textured materials are built by `material`"),
+    })
+}
+
+/// A smooth or thin dielectric: its index, transmission tint and reflection tint (`tint`
+/// unless given).
+fn dielectric(ctx: &Ctx, field: &str, m: &MaterialDesc) -> Result<Material, SceneError> {
+    let (thin, ior, tint, reflect_tint) = match m {
+        MaterialDesc::Dielectric {
+            ior,
+            tint,
+            reflect_tint,
+        } => (false, ior, tint, reflect_tint),
+        MaterialDesc::ThinDielectric {
+            ior,
+            tint,
+            reflect_tint,
+        } => (true, ior, tint, reflect_tint),
+        _ => unreachable!("the caller matched a dielectric"),
+    };
+    let f = format!(
+        "{field}.{}",
+        if thin {
+            "thin_dielectric"
+        } else {
+            "dielectric"
+        }
+    );
+    let ior = ctx.positive(&format!("{f}.ior"), *ior, "ior")?;
+    let reflect_tint = reflect_tint.unwrap_or(*tint);
+    let tint = ctx.reflectance(&format!("{f}.tint"), *tint)?;
+    let reflect_tint = ctx.reflectance(&format!("{f}.reflect_tint"), reflect_tint)?;
+    Ok(if thin {
+        Material::ThinDielectric(ThinDielectric {
+            ior,
+            tint,
+            reflect_tint,
+        })
+    } else {
+        Material::Dielectric(Dielectric {
+            ior,
+            tint,
+            reflect_tint,
+        })
     })
 }
 

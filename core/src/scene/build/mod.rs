@@ -7,6 +7,7 @@ mod layered;
 mod lights;
 mod material;
 mod shapes;
+mod textured;
 
 use super::check::*;
 use super::format::*;
@@ -108,8 +109,12 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     // Objects → world-space primitives.
     let Built {
         prims,
-        uvs,
-        mut vertex_colours,
+        side:
+            SideTables {
+                uvs,
+                colours: mut vertex_colours,
+                sphere_axes,
+            },
         mut objects,
         emissions,
         instances,
@@ -147,19 +152,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
     let background = ctx.colour("background", desc.background.unwrap_or(Vec3::ZERO))?;
 
     let emitter_bounds = emitter_bounds(&bvh, &lights);
-    let environments: Vec<usize> = (0..lights.len())
-        .filter(|&k| matches!(lights[k], Light::Environment { .. }))
-        .collect();
-    if environments.len() > 1 {
-        return Err(ctx.err("lights", "more than one environment light"));
-    }
-    let environment = environments.first().map(|&k| k as u32);
-    if environment.is_some() && background != Vec3::ZERO {
-        return Err(ctx.err(
-            "background",
-            "an environment light is what escaped rays see; remove `background`",
-        ));
-    }
+    let environment = environment(&ctx, &lights, background)?;
     Ok(Scene {
         camera,
         materials,
@@ -174,6 +167,7 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         has_cutouts: material_maps.iter().any(|m| m.cutout.is_some()),
         uvs,
         vertex_colours,
+        sphere_axes,
         textures,
         material_maps,
         background,
@@ -181,6 +175,24 @@ pub fn build(desc: &SceneDesc, file: &str, assets: &dyn AssetSource) -> Result<S
         bvh_build_seconds,
         world_origin: origin,
     })
+}
+
+/// The index of the scene's one environment light, if any (then without a `background`).
+fn environment(ctx: &Ctx, lights: &[Light], background: Rgb) -> Result<Option<u32>, SceneError> {
+    let environments: Vec<usize> = (0..lights.len())
+        .filter(|&k| matches!(lights[k], Light::Environment { .. }))
+        .collect();
+    if environments.len() > 1 {
+        return Err(ctx.err("lights", "more than one environment light"));
+    }
+    let environment = environments.first().map(|&k| k as u32);
+    if environment.is_some() && background != Vec3::ZERO {
+        return Err(ctx.err(
+            "background",
+            "an environment light is what escaped rays see; remove `background`",
+        ));
+    }
+    Ok(environment)
 }
 
 /// The box around every primitive, instances included (empty scenes: the origin).
@@ -213,13 +225,21 @@ fn prim_bounds(prims: &[Primitive]) -> (Vec3, Vec3) {
 /// texture coordinates, the objects and each one's emission.
 struct Built {
     prims: Vec<Primitive>,
-    uvs: Vec<[Vec2; 3]>,
-    vertex_colours: Vec<[Rgb; 3]>,
+    side: SideTables,
     objects: Vec<Object>,
     /// Each object's emitted radiance and the texture that multiplies it.
     emissions: Vec<Option<(Rgb, Option<TexSlot>)>>,
     /// The groups (their objects after the others) and the instances that place them.
     instances: crate::instance::Instances,
+}
+
+/// Per-primitive tables that `Primitive::uv` indexes: texture coordinates and vertex
+/// colours (parallel), and rotated spheres' axes.
+#[derive(Default)]
+pub(super) struct SideTables {
+    pub uvs: Vec<[Vec2; 3]>,
+    pub colours: Vec<[Rgb; 3]>,
+    pub sphere_axes: Vec<Mat3>,
 }
 
 /// The scene file's objects as render-space primitives, each checked (its material known,
@@ -233,8 +253,7 @@ fn objects(
 ) -> Result<Built, SceneError> {
     let to_render = |p: DVec3| (p - origin).as_vec3();
     let mut prims = Vec::new();
-    let mut uvs = Vec::new();
-    let mut vertex_colours = Vec::new();
+    let mut side = SideTables::default();
     let mut objects = Vec::new();
     let mut emissions = Vec::new();
     for (i, o) in desc.objects.iter().enumerate() {
@@ -258,7 +277,7 @@ fn objects(
             object,
             &to_render,
             loader.gltf,
-            (&mut prims, &mut uvs, &mut vertex_colours),
+            (&mut prims, &mut side),
         )?;
         let texture = match (&o.emission_texture, o.emission) {
             (Some(t), Some(_)) => {
@@ -295,12 +314,12 @@ fn objects(
         material_index,
         origin,
         loader,
-        (&mut objects, &mut uvs, &mut vertex_colours),
+        &mut objects,
+        &mut side,
     )?;
     Ok(Built {
         prims,
-        uvs,
-        vertex_colours,
+        side,
         objects,
         emissions,
         instances,

@@ -82,20 +82,36 @@ impl TextureRef {
     }
 }
 
-/// Any material with parameters read from textures at each hit (Mitsuba's textured `alpha`
-/// and `specular_reflectance`): `{"textured": {"alpha": {...}, "specular": {...},
+/// Any material with parameters read from textures at each hit (Mitsuba's textured `alpha`,
+/// `specular_reflectance`, …): `{"textured": {"alpha": {...}, "specular": {...},
 /// "material": {...}}}`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TexturedDesc {
-    /// GGX α itself (the texel's luminance; Mitsuba's parameter, not a perceptual
-    /// roughness), replacing the material's roughness.
+    /// α itself (the texel's luminance; Mitsuba's parameter, not a perceptual roughness),
+    /// replacing the material's roughness along and across the tangent.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub alpha: Option<TextureRef>,
+    /// α along the tangent ∂p/∂u only (Mitsuba's `alpha_u`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_u: Option<TextureRef>,
+    /// α across the tangent only (Mitsuba's `alpha_v`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub alpha_v: Option<TextureRef>,
     /// Multiplies the specular colour: a conductor's or mirror's tint, a plastic's coat, a
-    /// rough dielectric's reflection.
+    /// dielectric's reflection.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub specular: Option<TextureRef>,
+    /// Multiplies a dielectric's transmitted light (Mitsuba's `specular_transmittance`).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub transmission: Option<TextureRef>,
+    /// A conductor's η per channel (the texel's colour), or a thin principled sheet's η (its
+    /// luminance), replacing the material's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub eta: Option<TextureRef>,
+    /// A conductor's k per channel, replacing the material's.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub k: Option<TextureRef>,
     pub material: MaterialDesc,
 }
 

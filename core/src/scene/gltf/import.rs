@@ -386,9 +386,17 @@ impl Importer<'_> {
             ));
         }
         if volume.is_some_and(|v| v.thickness_factor() > 0.0) {
-            MaterialDesc::Dielectric { ior, tint }
+            MaterialDesc::Dielectric {
+                ior,
+                tint,
+                reflect_tint: None,
+            }
         } else {
-            MaterialDesc::ThinDielectric { ior, tint }
+            MaterialDesc::ThinDielectric {
+                ior,
+                tint,
+                reflect_tint: None,
+            }
         }
     }
 

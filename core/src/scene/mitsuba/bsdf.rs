@@ -1,6 +1,7 @@
 //! Mitsuba's BSDFs into photonfarm's materials, with the named IORs and metals.
 
 use super::*;
+use crate::materials::Distribution;
 
 impl Importer {
     /// A BSDF element: its material's name in `desc.materials` and whether it is two-sided.
@@ -27,12 +28,28 @@ impl Importer {
         // Parameters read from a texture at each hit (the material's own value stays the
         // default): `textured` around the material.
         let textures = match kind.as_str() {
-            "conductor" | "plastic" => p.take_textures(&["specular_reflectance"]),
-            "roughconductor" | "roughdielectric" => {
-                p.take_textures(&["alpha", "specular_reflectance"])
+            "conductor" => p.take_textures(&["specular_reflectance", "eta", "k"]),
+            "roughconductor" => p.take_textures(&[
+                "alpha",
+                "alpha_u",
+                "alpha_v",
+                "specular_reflectance",
+                "eta",
+                "k",
+            ]),
+            "dielectric" | "thindielectric" => {
+                p.take_textures(&["specular_reflectance", "specular_transmittance"])
             }
+            "roughdielectric" => p.take_textures(&[
+                "alpha",
+                "alpha_u",
+                "alpha_v",
+                "specular_reflectance",
+                "specular_transmittance",
+            ]),
             // Its α is a float in Mitsuba too: the coat's tables depend on it.
-            "roughplastic" => p.take_textures(&["specular_reflectance"]),
+            "plastic" | "roughplastic" => p.take_textures(&["specular_reflectance"]),
+            "principledthin" => p.take_textures(&["eta"]),
             _ => Vec::new(),
         };
         let colour = |p: &Props, im: &mut Importer, name: &str, default: f32| -> R<Vec3> {
@@ -113,7 +130,7 @@ impl Importer {
                 ],
             ));
         }
-        let (alpha, alpha_v) = self.alpha(file, doc, node, p, kind)?;
+        let (alpha, alpha_v, distribution) = self.alpha(file, doc, node, p, kind)?;
         if alpha != alpha_v {
             return Err(self.err(
                 file,
@@ -128,6 +145,7 @@ impl Importer {
             ior: int / ext,
             roughness: alpha.sqrt(),
             nonlinear,
+            distribution,
         };
         Ok((
             material,
@@ -163,20 +181,20 @@ impl Importer {
                 let r = colour(self, "specular_reflectance")?;
                 let t = colour(self, "specular_transmittance")?;
                 let thin = kind == "thindielectric";
-                if r != t {
-                    let what = if thin {
-                        "thin dielectric"
-                    } else {
-                        "dielectric"
-                    };
-                    self.warn(file, doc, node, &format!("photonfarm's {what} tints reflection and transmission alike; specular_transmittance used for both"));
-                }
-                let (ior, tint) = (int / ext, t);
+                let (ior, tint, reflect_tint) = (int / ext, t, (r != t).then_some(r));
                 (
                     if thin {
-                        MaterialDesc::ThinDielectric { ior, tint }
+                        MaterialDesc::ThinDielectric {
+                            ior,
+                            tint,
+                            reflect_tint,
+                        }
                     } else {
-                        MaterialDesc::Dielectric { ior, tint }
+                        MaterialDesc::Dielectric {
+                            ior,
+                            tint,
+                            reflect_tint,
+                        }
                     },
                     &[
                         "int_ior",
@@ -189,7 +207,7 @@ impl Importer {
             "roughdielectric" => {
                 let int = self.ior(file, doc, node, p, "int_ior", 1.5046)?;
                 let ext = self.ior(file, doc, node, p, "ext_ior", 1.000277)?;
-                let (alpha, alpha_v) = self.alpha(file, doc, node, p, kind)?;
+                let (alpha, alpha_v, distribution) = self.alpha(file, doc, node, p, kind)?;
                 (
                     MaterialDesc::RoughDielectric {
                         ior: int / ext,
@@ -197,6 +215,7 @@ impl Importer {
                         roughness_v: (alpha_v != alpha).then(|| alpha_v.sqrt()),
                         tint: colour(self, "specular_transmittance")?,
                         reflect_tint: colour(self, "specular_reflectance")?,
+                        distribution,
                     },
                     &[
                         "int_ior",
@@ -239,14 +258,16 @@ impl Importer {
                 &["material", "eta", "k", "specular_reflectance"],
             ));
         }
-        let (alpha, alpha_v) = self.alpha(file, doc, node, p, kind)?;
+        let (alpha, alpha_v, distribution) = self.alpha(file, doc, node, p, kind)?;
+        // Mitsuba's `none` is η = 0, k = 1: F = 1 at every angle, times the tint.
         Ok((
             MaterialDesc::Conductor {
                 f0: tint,
                 roughness: alpha.sqrt(),
                 roughness_v: (alpha_v != alpha).then(|| alpha_v.sqrt()),
-                eta,
-                k,
+                eta: Some(eta.unwrap_or(Vec3::ZERO)),
+                k: Some(k.unwrap_or(Vec3::ONE)),
+                distribution,
             },
             &[
                 "material",
@@ -518,8 +539,9 @@ impl Importer {
         })
     }
 
-    /// A rough microfacet's α along the tangent and across it (GGX; Beckmann substituted):
-    /// `alpha`, or both of `alpha_u` and `alpha_v` as Mitsuba requires.
+    /// A rough microfacet's α along the tangent and across it, and its distribution:
+    /// `alpha`, or both of `alpha_u` and `alpha_v` as Mitsuba requires. A textured α (read at
+    /// hits) stands in here as the other's number, or Mitsuba's default 0.1.
     pub(super) fn alpha(
         &mut self,
         file: &str,
@@ -527,23 +549,25 @@ impl Importer {
         node: Node,
         p: &Props,
         kind: &str,
-    ) -> R<(f32, f32)> {
-        let dist = p
-            .string("distribution")
-            .unwrap_or_else(|| "beckmann".into());
-        if dist != "ggx" {
-            self.warn(
-                file,
-                doc,
-                node,
-                &format!("{kind}: the `{dist}` distribution is rendered as GGX with the same α"),
-            );
-        }
-        let a = p.float(self, file, doc, "alpha")?;
-        let (au, av) = (
-            p.float(self, file, doc, "alpha_u")?,
-            p.float(self, file, doc, "alpha_v")?,
-        );
+    ) -> R<(f32, f32, Distribution)> {
+        let distribution = match p.string("distribution").as_deref() {
+            None | Some("beckmann") => Distribution::Beckmann,
+            Some("ggx") => Distribution::Ggx,
+            Some(other) => {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    format!("{kind}: unknown distribution `{other}` (beckmann, ggx)"),
+                ))
+            }
+        };
+        let textured = |name: &str| p.is_textured(name).then_some(f32::NAN);
+        let value = |im: &mut Importer, name: &str| -> R<Option<f32>> {
+            Ok(textured(name).or(p.float(im, file, doc, name)?))
+        };
+        let a = value(self, "alpha")?;
+        let (au, av) = (value(self, "alpha_u")?, value(self, "alpha_v")?);
         let (u, v) = match (a, au, av) {
             (Some(_), Some(_), _) | (Some(_), _, Some(_)) => {
                 return Err(self.err(
@@ -565,12 +589,19 @@ impl Importer {
                 ))
             }
         };
+        // A texture's stand-in (NaN): the other α's number, else 0.1.
+        let stand_in = |x: f32, other: f32| match (x.is_nan(), other.is_nan()) {
+            (false, _) => x,
+            (true, false) => other,
+            (true, true) => 0.1,
+        };
+        let (u, v) = (stand_in(u, v), stand_in(v, u));
         for alpha in [u, v] {
             if !(alpha.is_finite() && (0.0..=1.0).contains(&alpha)) {
                 return Err(self.err(file, doc, node, format!("alpha {alpha} must be in [0, 1]")));
             }
         }
-        Ok((u, v))
+        Ok((u, v, distribution))
     }
 
     /// A conductor's reflectance at normal incidence, from its named metal or `eta`/`k`.
@@ -583,39 +614,41 @@ impl Importer {
         node: Node,
         p: &Props,
     ) -> R<Option<(Vec3, Vec3)>> {
-        Ok(
-            match (
-                p.colour(self, file, doc, "eta")?,
-                p.colour(self, file, doc, "k")?,
-            ) {
-                (Some(eta), Some(k)) => Some((eta, k)),
-                (Some(_), None) | (None, Some(_)) => {
-                    return Err(self.err(
-                        file,
-                        doc,
-                        node,
-                        "give both `eta` and `k`, or a `material`",
-                    ))
-                }
-                (None, None) => {
-                    let name = p.string("material").unwrap_or_else(|| "none".into());
-                    if name == "none" {
-                        return Ok(None);
-                    }
-                    let metals = crate::materials::metals::METALS;
-                    match metals.iter().find(|m| m.0 == name) {
-                        Some((_, eta, k)) => Some((Vec3::from(*eta), Vec3::from(*k))),
-                        None => {
-                            let known: Vec<&str> = metals.iter().map(|m| m.0).collect();
-                            return Err(self.err(file, doc, node, format!(
-                            "conductor material `{name}` is not one of Mitsuba's (none, {}); give `eta` and `k` instead",
-                            known.join(", ")
-                        )));
-                        }
-                    }
-                }
-            },
-        )
+        let eta = p.colour(self, file, doc, "eta")?;
+        let k = p.colour(self, file, doc, "k")?;
+        let name = p.string("material");
+        if eta.is_some() || k.is_some() || p.is_textured("eta") || p.is_textured("k") {
+            if name.as_deref().is_some_and(|n| n != "none") {
+                return Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    "give either `eta` and `k` or a `material`, not both (as Mitsuba)",
+                ));
+            }
+            // Mitsuba's defaults when either is given: η = 0, k = 1.
+            return Ok(Some((eta.unwrap_or(Vec3::ZERO), k.unwrap_or(Vec3::ONE))));
+        }
+        let name = name.unwrap_or_else(|| "none".into());
+        if name == "none" {
+            return Ok(None);
+        }
+        let metals = crate::materials::metals::METALS;
+        match metals.iter().find(|m| m.0 == name) {
+            Some((_, eta, k)) => Ok(Some((Vec3::from(*eta), Vec3::from(*k)))),
+            None => {
+                let known: Vec<&str> = metals.iter().map(|m| m.0).collect();
+                Err(self.err(
+                    file,
+                    doc,
+                    node,
+                    format!(
+                        "conductor material `{name}` is not one of Mitsuba's (none, {}); give `eta` and `k` instead",
+                        known.join(", ")
+                    ),
+                ))
+            }
+        }
     }
 }
 
@@ -633,9 +666,16 @@ fn with_textures(
             .find(|(n, _)| n == name)
             .map(|(_, t)| t.clone())
     };
+    // A principled sheet's η is a scalar (`eval_1`); a conductor's is a colour (`eval`).
+    let thin = matches!(material, MaterialDesc::PrincipledThin(_));
     MaterialDesc::Textured(Box::new(crate::scene::format::TexturedDesc {
         alpha: get("alpha").map(scalar),
+        alpha_u: get("alpha_u").map(scalar),
+        alpha_v: get("alpha_v").map(scalar),
         specular: get("specular_reflectance"),
+        transmission: get("specular_transmittance"),
+        eta: get("eta").map(|t| if thin { scalar(t) } else { t }),
+        k: get("k"),
         material,
     }))
 }

@@ -75,6 +75,7 @@ impl Importer {
         Ok(Props {
             values,
             used: Default::default(),
+            taken: Vec::new(),
         })
     }
 
@@ -423,6 +424,8 @@ pub(super) enum Value {
 pub(super) struct Props {
     values: Vec<(String, Value, roxmltree::NodeId)>,
     used: std::cell::RefCell<Vec<String>>,
+    /// Names whose textures `take_textures` took out (read at hits, not as numbers).
+    taken: Vec<String>,
 }
 
 impl Props {
@@ -445,7 +448,13 @@ impl Props {
             }
             _ => true,
         });
+        self.taken.extend(out.iter().map(|(n, _)| n.clone()));
         out
+    }
+
+    /// Whether `name` was a texture that `take_textures` took.
+    pub(super) fn is_textured(&self, name: &str) -> bool {
+        self.taken.iter().any(|n| n == name)
     }
 
     /// Every texture among the properties, with its name (marked read).

@@ -12,7 +12,18 @@ impl Importer {
         }
         let p = self.props(file, doc, node)?;
         let mut transform = p.transform("to_world");
-        let (shape, used) = self.shape_desc(file, doc, node, &kind, &p)?;
+        let (mut shape, used) = self.shape_desc(file, doc, node, &kind, &p)?;
+        if let ShapeDesc::Sphere { center, .. } = &mut shape {
+            // Mitsuba's sphere lays its texture out about its own axes, v = θ / π down from
+            // +z; photonfarm's v runs up (v ↦ 1 − v on import): the sphere's z is mirrored,
+            // its centre moved into the transform first.
+            transform = Some(
+                transform.unwrap_or(Mat4::IDENTITY)
+                    * Mat4::from_translation(*center)
+                    * Mat4::from_scale(Vec3::new(1.0, 1.0, -1.0)),
+            );
+            *center = Vec3::ZERO;
+        }
         if matches!(kind.as_str(), "rectangle" | "disk")
             && p.bool(self, file, doc, "flip_normals")?.unwrap_or(false)
         {
@@ -54,12 +65,6 @@ impl Importer {
                 _ => {}
             }
         }
-        if let Some((name, _)) = &material {
-            let textured = self.desc.materials.get(name).is_some_and(reads_textures);
-            if textured && !matches!(kind.as_str(), "obj" | "ply" | "serialized" | "rectangle") {
-                self.warn(file, doc, node, "this shape's texture coordinates differ from Mitsuba's (photonfarm matches them on obj and rectangle); the texture lands elsewhere");
-            }
-        }
         let (material, two_sided) = match material {
             Some(m) => m,
             None => {
@@ -76,7 +81,6 @@ impl Importer {
                 (name, false)
             }
         };
-        let mut shape = shape;
         if let Some(&face) = self.vertex_colour_materials.get(&material) {
             self.read_vertex_colours(file, doc, node, &mut shape, face)?;
         }
@@ -124,12 +128,22 @@ impl Importer {
             }
         }
         let axis = p.string("fov_axis").unwrap_or_else(|| "x".into());
-        if axis != "x" && image.is_some() {
-            return Err(self.err(file, doc, node, format!("a projector's fov_axis `{axis}`: only x is supported with a bitmap (its aspect is read later)")));
-        }
+        // The image's width over height: Mitsuba's film for the projector is the bitmap.
+        let aspect = match (&image, axis.as_str()) {
+            (Some(name), a) if a != "x" => {
+                let path = self.dir.join(name);
+                let size = std::fs::read(&path)
+                    .map_err(|e| e.to_string())
+                    .and_then(|bytes| crate::image_io::decode(&bytes, false))
+                    .map_err(|e| self.err(file, doc, node, format!("{}: {e}", path.display())))?;
+                size.0 as f32 / size.1.max(1) as f32
+            }
+            _ => 1.0,
+        };
         let fov = match (p.float(self, file, doc, "fov")?, p.string("focal_length")) {
-            (Some(f), _) => super::sensor::vertical_tan(f, &axis, 1.0)
-                .map(|t| 2.0 * t.atan().to_degrees())
+            // photonfarm's `fov_deg` spans the image's x.
+            (Some(f), _) => super::sensor::vertical_tan(f, &axis, aspect)
+                .map(|t| 2.0 * (t * aspect).atan().to_degrees())
                 .ok_or_else(|| {
                     self.err(
                         file,
@@ -458,39 +472,5 @@ impl Importer {
         p.warn_unused(self, file, doc, used);
         self.desc.lights.push(light);
         Ok(())
-    }
-}
-
-/// Whether a material reads textures at the surface's texture coordinates.
-fn reads_textures(m: &MaterialDesc) -> bool {
-    use crate::scene::format::Albedo;
-    match m {
-        MaterialDesc::Diffuse { albedo }
-        | MaterialDesc::Plastic {
-            diffuse: albedo, ..
-        }
-        | MaterialDesc::SmoothPlastic {
-            diffuse: albedo, ..
-        }
-        | MaterialDesc::RoughPlastic {
-            diffuse: albedo, ..
-        } => matches!(albedo, Albedo::Texture(_)),
-        MaterialDesc::Textured(_) | MaterialDesc::NormalMapped(_) | MaterialDesc::BumpMapped(_) => {
-            true
-        }
-        MaterialDesc::Cutout(c) => c.alpha.texture.is_some() || reads_textures(&c.material),
-        MaterialDesc::Principled(p) => {
-            matches!(p.base_colour, Albedo::Texture(_))
-                || !crate::scene::format::principled_textures(m).is_empty()
-        }
-        MaterialDesc::PrincipledThin(p) => {
-            matches!(p.base_colour, Albedo::Texture(_))
-                || !crate::scene::format::principled_textures(m).is_empty()
-        }
-        MaterialDesc::Blend(b) => {
-            matches!(b.weight, crate::scene::format::Weight::Texture(_))
-                || b.materials.iter().any(reads_textures)
-        }
-        _ => false,
     }
 }

@@ -158,6 +158,7 @@ fn glossy_roughness_0_and_1() {
                     alpha: 1.0,
                     alpha_v: 1.0,
                     eta_k: None,
+                    distribution: Default::default(),
                 })
                 .eval(n, wi, TransportMode::Radiance)
                 .x
