@@ -434,7 +434,8 @@ impl Light {
                 None
             }
             Light::Projector(pr) => {
-                let (w, beta, pdf_dir) = pr.sample_dir(rng.vec2())?;
+                let u = rng.vec2();
+                let (w, beta, pdf_dir) = pr.sample_dir(u, rng)?;
                 Some(EmissionSample::from_point(pr.p, w, beta, 1.0, pdf_dir).delta_pos())
             }
             Light::Area(a) => {
@@ -524,7 +525,7 @@ impl EmissionSample {
 }
 
 mod projector;
-pub use projector::Projector;
+pub use projector::{Profile, Projector};
 
 #[cfg(test)]
 mod tests;

@@ -548,3 +548,14 @@ fn shape_texture_coordinates() {
 fn projector_field_of_view_along_y() {
     assert_passes("projector-y", 256, None);
 }
+
+/// A spot light's `texture` (Mitsuba: intensity × texel × falloff, the image spread over the
+/// cone's square, u along the spot's x, v down its y), one over a floor and a wall, one at
+/// a grazing angle; under pt, pm (photons drawn by the texels, rejected outside the cone)
+/// and bpt. The texture ignored, as before (a warning): 14.5%.
+#[test]
+fn textured_spot_lights() {
+    assert_passes("spot-texture", 256, None);
+    assert_passes("spot-texture", 256, Some("pm"));
+    assert_passes("spot-texture", 256, Some("bpt"));
+}

@@ -4,15 +4,20 @@ use crate::math::luminance;
 use crate::rng::Domain;
 use crate::scene::format::SpotFalloff;
 
-/// A projector of a 4 × 3 image (one black texel, a bright one), 50° × 39° wide, turned.
-fn test_projector() -> Light {
-    let texels = (0..12)
+/// A 4 × 3 image: one black texel, a bright one.
+fn test_texels() -> Vec<Rgb> {
+    (0..12)
         .map(|k| match k {
             5 => Rgb::ZERO,
             2 => Rgb::new(4.0, 3.0, 1.0),
             k => Rgb::new(0.2 + 0.05 * k as f32, 0.5, 0.9 - 0.04 * k as f32),
         })
-        .collect();
+        .collect()
+}
+
+/// A projector of the test image, 50° × 39° wide, turned.
+fn test_projector() -> Light {
+    let texels = test_texels();
     let tan_x = 25f32.to_radians().tan();
     let frame = Frame::from_z_turned(Vec3::new(0.2, -0.3, 0.9).normalize(), 0.6);
     Light::Projector(Box::new(
@@ -23,6 +28,27 @@ fn test_projector() -> Light {
             Rgb::splat(2.0),
         )
         .with_image(4, 3, texels),
+    ))
+}
+
+/// A spot of the same image (Mitsuba's `spot` with a `texture`): 35° cone, linear falloff
+/// from 20°, turned.
+fn test_textured_spot() -> Light {
+    let frame = Frame::from_z_turned(Vec3::new(-0.3, 0.2, 0.8).normalize(), 1.1);
+    let tan = 35f32.to_radians().tan();
+    Light::Projector(Box::new(
+        Projector::new(
+            Vec3::new(0.2, -0.1, 0.3),
+            frame,
+            (tan, tan),
+            Rgb::new(3.0, 2.0, 1.0),
+        )
+        .with_image(4, 3, test_texels())
+        .with_profile(Profile::Spot {
+            cos_total: 35f32.to_radians().cos(),
+            cos_falloff_start: 20f32.to_radians().cos(),
+            falloff: SpotFalloff::Linear,
+        }),
     ))
 }
 
@@ -53,13 +79,14 @@ fn point_and_spot_phi_match_numeric_integral() {
         intensity: Rgb::new(1.0, 2.0, 3.0),
     };
     assert!(close(point.phi(), integrate_intensity(&point), 1e-4));
-    let projector = test_projector();
-    let num = integrate_intensity(&projector);
-    assert!(
-        close(projector.phi(), num, 1e-3),
-        "projector phi {} vs numeric {num}",
-        projector.phi()
-    );
+    for projector in [test_projector(), test_textured_spot()] {
+        let num = integrate_intensity(&projector);
+        assert!(
+            close(projector.phi(), num, 1e-3),
+            "projector phi {} vs numeric {num}",
+            projector.phi()
+        );
+    }
     for (falloff, start) in [
         (SpotFalloff::Smoothstep, 25f32),
         (SpotFalloff::Linear, 25.0),
@@ -170,6 +197,7 @@ fn lights() -> (Vec<Light>, Vec<Primitive>) {
             falloff: SpotFalloff::Linear,
         },
         test_projector(),
+        test_textured_spot(),
         area(false),
         area(true),
         Light::Directional {

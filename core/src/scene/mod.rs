@@ -582,7 +582,7 @@ fn material_files<'a>(prefix: &str, m: &'a format::MaterialDesc, out: &mut Vec<(
         }
         MaterialDesc::Textured(t) => {
             let f = format!("{prefix}.textured");
-            for (what, tex) in [("alpha", &t.alpha), ("specular", &t.specular)] {
+            for (what, tex) in t.slots() {
                 if let Some(tex) = tex {
                     out.push((format!("{f}.{what}.texture"), tex.texture.as_str()));
                 }
@@ -645,6 +645,9 @@ impl SceneDesc {
                 }
                 LightDesc::Projector { image: Some(m), .. } => {
                     out.push((format!("lights[{i}].projector.image"), m.as_str()))
+                }
+                LightDesc::Spot { image: Some(m), .. } => {
+                    out.push((format!("lights[{i}].spot.image"), m.as_str()))
                 }
                 _ => {}
             }

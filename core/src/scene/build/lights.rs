@@ -130,39 +130,7 @@ pub(super) fn light(
             ),
             intensity: ctx.colour(&format!("{f}.point.intensity"), *intensity)?,
         },
-        LightDesc::Spot {
-            position,
-            target,
-            intensity,
-            cone_deg,
-            falloff_start_deg,
-            falloff,
-        } => {
-            let p = ctx.finite(&format!("{f}.spot.position"), *position)?;
-            let t = ctx.finite(&format!("{f}.spot.target"), *target)?;
-            let dir = ctx.direction(&format!("{f}.spot.target"), t - p)?;
-            let p = to_render(p.as_dvec3());
-            if !(*cone_deg > 0.0 && *cone_deg <= 180.0) {
-                return Err(ctx.err(
-                    format!("{f}.spot.cone_deg"),
-                    format!("cone half-angle must be in (0, 180] (got {cone_deg})"),
-                ));
-            }
-            if !(*falloff_start_deg >= 0.0 && falloff_start_deg <= cone_deg) {
-                return Err(ctx.err(
-                    format!("{f}.spot.falloff_start_deg"),
-                    "falloff start must be in [0, cone_deg]",
-                ));
-            }
-            Light::Spot {
-                p,
-                frame: Frame::from_z(dir),
-                intensity: ctx.colour(&format!("{f}.spot.intensity"), *intensity)?,
-                cos_total: cone_deg.to_radians().cos(),
-                cos_falloff_start: falloff_start_deg.to_radians().cos(),
-                falloff: *falloff,
-            }
-        }
+        LightDesc::Spot { .. } => spot(ctx, f, l, to_render, assets)?,
         LightDesc::Projector { .. } => projector(ctx, f, l, &to_render, assets)?,
         LightDesc::Directional {
             direction,
@@ -249,6 +217,82 @@ fn environment(
     })
 }
 
+/// A spot light; with an image, the textured pinhole (`Projector` with `Profile::Spot`).
+fn spot(
+    ctx: &Ctx,
+    f: &str,
+    l: &LightDesc,
+    to_render: &impl Fn(DVec3) -> Vec3,
+    assets: &dyn AssetSource,
+) -> Result<Light, SceneError> {
+    let LightDesc::Spot {
+        position,
+        target,
+        intensity,
+        cone_deg,
+        falloff_start_deg,
+        falloff,
+        image,
+        raw,
+        up,
+    } = l
+    else {
+        unreachable!("the caller matched a spot")
+    };
+    let p = ctx.finite(&format!("{f}.spot.position"), *position)?;
+    let t = ctx.finite(&format!("{f}.spot.target"), *target)?;
+    let dir = ctx.direction(&format!("{f}.spot.target"), t - p)?;
+    let p = to_render(p.as_dvec3());
+    if !(*cone_deg > 0.0 && *cone_deg <= 180.0) {
+        return Err(ctx.err(
+            format!("{f}.spot.cone_deg"),
+            format!("cone half-angle must be in (0, 180] (got {cone_deg})"),
+        ));
+    }
+    if !(*falloff_start_deg >= 0.0 && falloff_start_deg <= cone_deg) {
+        return Err(ctx.err(
+            format!("{f}.spot.falloff_start_deg"),
+            "falloff start must be in [0, cone_deg]",
+        ));
+    }
+    let intensity = ctx.colour(&format!("{f}.spot.intensity"), *intensity)?;
+    let (cos_total, cos_falloff_start) = (
+        cone_deg.to_radians().cos(),
+        falloff_start_deg.to_radians().cos(),
+    );
+    let profile = crate::light::Profile::Spot {
+        cos_total,
+        cos_falloff_start,
+        falloff: *falloff,
+    };
+    Ok(match image {
+        Some(file) => {
+            let f = format!("{f}.spot");
+            let frame = image_frame(ctx, &format!("{f}.up"), dir, *up)?;
+            if *cone_deg >= 90.0 {
+                return Err(ctx.err(
+                    format!("{f}.cone_deg"),
+                    "a spot with an image needs a cone narrower than 90°",
+                ));
+            }
+            let tan = cone_deg.to_radians().tan();
+            let (w, h, texels) = image_texels(ctx, &format!("{f}.image"), file, *raw, assets)?;
+            let spot = Projector::new(p, frame, (tan, tan), intensity)
+                .with_image(w, h, texels)
+                .with_profile(profile);
+            Light::Projector(Box::new(spot))
+        }
+        None => Light::Spot {
+            p,
+            frame: Frame::from_z(dir),
+            intensity,
+            cos_total,
+            cos_falloff_start,
+            falloff: *falloff,
+        },
+    })
+}
+
 /// A projector, its image decoded and checked.
 fn projector(
     ctx: &Ctx,
@@ -273,23 +317,13 @@ fn projector(
     let p = ctx.finite(&format!("{f}.position"), *position)?;
     let t = ctx.finite(&format!("{f}.target"), *target)?;
     let forward = ctx.direction(&format!("{f}.target"), t - p)?;
-    let right = forward.cross(*up).try_normalize().ok_or_else(|| {
-        ctx.err(
-            format!("{f}.up"),
-            "`up` is parallel to the projector's axis",
-        )
-    })?;
+    let frame = image_frame(ctx, &format!("{f}.up"), forward, *up)?;
     if !(*fov_deg > 0.0 && *fov_deg < 180.0) {
         return Err(ctx.err(
             format!("{f}.fov_deg"),
             format!("the field of view must be in (0, 180) degrees (got {fov_deg})"),
         ));
     }
-    let frame = Frame {
-        x: right,
-        y: right.cross(forward),
-        z: forward,
-    };
     let scale = ctx.colour(&format!("{f}.scale"), *scale)?;
     let tan_x = (fov_deg.to_radians() * 0.5).tan();
     let light = |aspect: f32| {
@@ -303,18 +337,41 @@ fn projector(
     let Some(file) = image else {
         return Ok(Light::Projector(Box::new(light(1.0))));
     };
-    let field = format!("{f}.image");
-    let bytes = assets.read(file).map_err(|e| ctx.err(&field, e))?;
+    let (w, h, texels) = image_texels(ctx, &format!("{f}.image"), file, *raw, assets)?;
+    Ok(Light::Projector(Box::new(
+        light(w as f32 / h as f32).with_image(w, h, texels),
+    )))
+}
+
+/// An image's frame: z along `forward`, x toward its right, y toward its top (`up`).
+fn image_frame(ctx: &Ctx, field: &str, forward: Vec3, up: Vec3) -> Result<Frame, SceneError> {
+    let right = forward
+        .cross(up)
+        .try_normalize()
+        .ok_or_else(|| ctx.err(field, "`up` is parallel to the light's axis"))?;
+    Ok(Frame {
+        x: right,
+        y: right.cross(forward),
+        z: forward,
+    })
+}
+
+/// A light's image as linear texels (sRGB-decoded unless `raw`), checked finite and ≥ 0.
+fn image_texels(
+    ctx: &Ctx,
+    field: &str,
+    file: &str,
+    raw: bool,
+    assets: &dyn AssetSource,
+) -> Result<(usize, usize, Vec<Rgb>), SceneError> {
+    let bytes = assets.read(file).map_err(|e| ctx.err(field, e))?;
     let (w, h, texels, _) = crate::image_io::decode(&bytes, !raw)
-        .map_err(|e| ctx.err(&field, format!("{file}: {e}")))?;
+        .map_err(|e| ctx.err(field, format!("{file}: {e}")))?;
     if texels
         .iter()
         .any(|c| !c.is_finite() || c.min_element() < 0.0)
     {
-        return Err(ctx.err(&field, format!("{file}: texels must be finite and ≥ 0")));
+        return Err(ctx.err(field, format!("{file}: texels must be finite and ≥ 0")));
     }
-    let (w, h) = (w as usize, h as usize);
-    Ok(Light::Projector(Box::new(
-        light(w as f32 / h as f32).with_image(w, h, texels),
-    )))
+    Ok((w as usize, h as usize, texels))
 }

@@ -21,6 +21,15 @@ pub enum LightDesc {
         /// cos θ (the default, pbrt's) or `"linear"` in θ (Mitsuba's).
         #[serde(default, skip_serializing_if = "SpotFalloff::is_smoothstep")]
         falloff: SpotFalloff,
+        /// An image that multiplies the intensity, spread over the square of half-width
+        /// tan(cone_deg) on the plane at distance 1 (cone_deg < 90), its top toward `up`
+        /// (Mitsuba's spot `texture`); sRGB-decoded unless `raw`.
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        image: Option<String>,
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        raw: bool,
+        #[serde(default = "up_y")]
+        up: Vec3,
     },
     /// Distant light travelling along `direction`; `irradiance` in W·m⁻² on a surface facing it.
     Directional { direction: Vec3, irradiance: Vec3 },

@@ -115,6 +115,21 @@ pub struct TexturedDesc {
     pub material: MaterialDesc,
 }
 
+impl TexturedDesc {
+    /// Every texture field by its name (the scene's files are gathered from these).
+    pub fn slots(&self) -> [(&'static str, &Option<TextureRef>); 7] {
+        [
+            ("alpha", &self.alpha),
+            ("alpha_u", &self.alpha_u),
+            ("alpha_v", &self.alpha_v),
+            ("specular", &self.specular),
+            ("transmission", &self.transmission),
+            ("eta", &self.eta),
+            ("k", &self.k),
+        ]
+    }
+}
+
 /// A normal map's texels n = 2c − 1 in the frame (t, n × t, n), t = ∂p/∂u made orthogonal
 /// to the shading normal n (Mitsuba's frame; glTF's `pbr` takes the bitangent's sign from
 /// the texture coordinates instead). The texels are sRGB-decoded unless the texture is `raw`,

@@ -283,6 +283,9 @@ impl Importer<'_> {
                 cone_deg: outer_cone_angle.to_degrees(),
                 falloff_start_deg: inner_cone_angle.to_degrees(),
                 falloff: Default::default(),
+                image: None,
+                raw: false,
+                up: Vec3::Y,
             },
         };
         self.desc.lights.push(l);

@@ -420,6 +420,17 @@ impl Importer {
                 let cutoff = p.float(self, file, doc, "cutoff_angle")?.unwrap_or(20.0);
                 let beam = p.float(self, file, doc, "beam_width")?.unwrap_or(cutoff * 0.75);
                 let position = m.transform_point3(Vec3::ZERO);
+                // Mitsuba's spot `texture` has u along its local x and v (down) along its
+                // local y: the image's top is toward −y.
+                let (image, raw) = match p.get("texture") {
+                    Some(Value::Texture(t)) if t.checkerboard.is_none() && t.transform.is_none() => {
+                        (Some(t.texture.clone()), t.raw)
+                    }
+                    Some(_) => {
+                        return Err(self.err(file, doc, node, "a spot's texture must be a bitmap without `to_uv`"))
+                    }
+                    None => (None, false),
+                };
                 (
                     LightDesc::Spot {
                         position,
@@ -428,8 +439,11 @@ impl Importer {
                         cone_deg: cutoff,
                         falloff_start_deg: beam.min(cutoff),
                         falloff: crate::scene::format::SpotFalloff::Linear,
+                        image,
+                        raw,
+                        up: -m.transform_vector3(Vec3::Y),
                     },
-                    &["to_world", "intensity", "cutoff_angle", "beam_width"],
+                    &["to_world", "intensity", "cutoff_angle", "beam_width", "texture"],
                 )
             }
             "directional" => {
