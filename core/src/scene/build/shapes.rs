@@ -197,18 +197,27 @@ fn box_triangles(ctx: &Ctx, sf: &str, min: Vec3, max: Vec3) -> Result<Vec<Tri>, 
     }
     let v =
         |x: usize, y: usize, z: usize| Vec3::new([lo.x, hi.x][x], [lo.y, hi.y][y], [lo.z, hi.z][z]);
-    // Faces counter-clockwise seen from outside, each starting where Mitsuba's cube
-    // does, so that the quads' (0, 0), (1, 0), (1, 1), (0, 1) are its texture
-    // coordinates (v turned up).
+    // Faces counter-clockwise seen from outside, each with the index of its corner where
+    // Mitsuba's cube starts the face: the corners from there get (0, 0), (1, 0), (1, 1),
+    // (0, 1), Mitsuba's texture coordinates with v turned up.
     let faces = [
-        [v(1, 0, 0), v(1, 0, 1), v(0, 0, 1), v(0, 0, 0)], // -y
-        [v(1, 1, 0), v(0, 1, 0), v(0, 1, 1), v(1, 1, 1)], // +y
-        [v(1, 0, 0), v(1, 1, 0), v(1, 1, 1), v(1, 0, 1)], // +x
-        [v(1, 0, 1), v(1, 1, 1), v(0, 1, 1), v(0, 0, 1)], // +z
-        [v(0, 0, 1), v(0, 1, 1), v(0, 1, 0), v(0, 0, 0)], // -x
-        [v(1, 1, 0), v(1, 0, 0), v(0, 0, 0), v(0, 1, 0)], // -z
+        ([v(1, 0, 0), v(1, 1, 0), v(1, 1, 1), v(1, 0, 1)], 0), // +x
+        ([v(0, 0, 0), v(0, 0, 1), v(0, 1, 1), v(0, 1, 0)], 1), // -x
+        ([v(0, 1, 0), v(0, 1, 1), v(1, 1, 1), v(1, 1, 0)], 3), // +y
+        ([v(0, 0, 0), v(1, 0, 0), v(1, 0, 1), v(0, 0, 1)], 1), // -y
+        ([v(0, 0, 1), v(1, 0, 1), v(1, 1, 1), v(0, 1, 1)], 1), // +z
+        ([v(0, 0, 0), v(0, 1, 0), v(1, 1, 0), v(1, 0, 0)], 2), // -z
     ];
-    Ok(faces.into_iter().flat_map(quad).collect())
+    let square = [Vec2::ZERO, Vec2::X, Vec2::ONE, Vec2::Y];
+    let mut tris = Vec::new();
+    for (corners, start) in faces {
+        let t: [Vec2; 4] = std::array::from_fn(|c| square[(c + 4 - start) % 4]);
+        let mut q = quad(corners);
+        q[0].2 = Some([t[0], t[1], t[2]]);
+        q[1].2 = Some([t[0], t[2], t[3]]);
+        tris.extend(q);
+    }
+    Ok(tris)
 }
 
 /// A disk as a fan of `segments` triangles.
