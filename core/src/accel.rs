@@ -27,6 +27,9 @@ impl Boundable for PrimBounds {
 /// 2^40: obvhs's ray parameter per unit of ours.
 const T_SCALE: f32 = (1u64 << 40) as f32;
 
+/// Most primitives in a BVH2 leaf.
+const BVH2_LEAF: u32 = 2;
+
 /// Scenes with at least this many primitives get the CWBVH.
 pub const CWBVH_FROM: usize = 100_000;
 
@@ -57,6 +60,12 @@ impl Tree {
         let params = BvhBuildParams::medium_build();
         match kind {
             TreeKind::Bvh2 => {
+                // Leaves of at most 2: the default 8 made closest-hit rays in the Cornell box
+                // test 1.5× as slow (docs/PERFORMANCE.md, `cargo bench --bench trace`).
+                let params = BvhBuildParams {
+                    max_prims_per_leaf: BVH2_LEAF,
+                    ..params
+                };
                 let b = obvhs::bvh2::builder::build_bvh2(&bounds, params, &mut t);
                 let order = b.primitive_indices.clone();
                 (Tree::Bvh2(b), order)

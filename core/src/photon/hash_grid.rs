@@ -4,6 +4,12 @@
 //! contiguously. Build is O(n) with two passes; a query visits the 8 buckets (deduplicated, so
 //! a hash collision among them never counts a point twice) and checks distances. Points come
 //! out of a bucket in index order, so sums over a query are deterministic.
+//!
+//! The grid keeps its own copy of the points in bucket order (a "slot" is a position in that
+//! order), so a query's distance tests read contiguous memory: indexing the caller's array
+//! through a permutation made every candidate a cache miss (35% of vcm's time on cornell-box).
+//! Callers that need more than the position per hit lay their records out in slot order too
+//! ([`HashGrid::order`]).
 
 use glam::Vec3;
 
@@ -12,9 +18,12 @@ pub struct HashGrid {
     inv_cell: f32,
     min: Vec3,
     mask: u32,
-    /// Bucket b holds `indices[starts[b]..starts[b + 1]]`.
+    /// Bucket b holds slots `starts[b]..starts[b + 1]`.
     starts: Vec<u32>,
-    indices: Vec<u32>,
+    /// The caller's index of the point in each slot.
+    order: Vec<u32>,
+    /// The point in each slot.
+    points: Vec<Vec3>,
 }
 
 impl HashGrid {
@@ -30,7 +39,8 @@ impl HashGrid {
             min: if min.is_finite() { min } else { Vec3::ZERO },
             mask: buckets - 1,
             starts: vec![0; buckets as usize + 1],
-            indices: vec![0; points.len()],
+            order: vec![0; points.len()],
+            points: Vec::new(),
         };
         let keys: Vec<u32> = points.iter().map(|p| grid.bucket_of(*p)).collect();
         for &k in &keys {
@@ -41,9 +51,10 @@ impl HashGrid {
         }
         let mut fill = grid.starts.clone();
         for (i, &k) in keys.iter().enumerate() {
-            grid.indices[fill[k as usize] as usize] = i as u32;
+            grid.order[fill[k as usize] as usize] = i as u32;
             fill[k as usize] += 1;
         }
+        grid.points = grid.order.iter().map(|&i| points[i as usize]).collect();
         grid
     }
 
@@ -51,15 +62,22 @@ impl HashGrid {
         self.radius
     }
 
+    /// The caller's index of the point in each slot: records laid out as
+    /// `order.iter().map(|&i| records[i])` are indexed by the slots `query` reports.
+    pub fn order(&self) -> &[u32] {
+        &self.order
+    }
+
     fn cell_of(&self, p: Vec3) -> [i32; 3] {
         let c = ((p - self.min) * self.inv_cell).floor();
         [c.x as i32, c.y as i32, c.z as i32]
     }
 
+    /// Linear in z: the cells (x, y, z) and (x, y, z + 1) of a query are neighbouring
+    /// buckets, whose slots are one contiguous range (4 random reads a query instead of 8).
     fn hash(&self, c: [i32; 3]) -> u32 {
-        let h = (c[0] as u32).wrapping_mul(73_856_093)
-            ^ (c[1] as u32).wrapping_mul(19_349_663)
-            ^ (c[2] as u32).wrapping_mul(83_492_791);
+        let h = ((c[0] as u32).wrapping_mul(73_856_093) ^ (c[1] as u32).wrapping_mul(19_349_663))
+            .wrapping_add(c[2] as u32);
         h & self.mask
     }
 
@@ -67,9 +85,9 @@ impl HashGrid {
         self.hash(self.cell_of(p))
     }
 
-    /// Calls `visit(index)` for every point within the radius of `p` (in `points`, the slice
-    /// the grid was built from), bucket by bucket.
-    pub fn query(&self, points: &[Vec3], p: Vec3, mut visit: impl FnMut(u32)) {
+    /// Calls `visit(slot)` for every point within the radius of `p`, bucket by bucket (the
+    /// point's index in the slice the grid was built from is `order()[slot]`).
+    pub fn query(&self, p: Vec3, mut visit: impl FnMut(u32)) {
         let r2 = self.radius * self.radius;
         let lo = self.cell_of(p - Vec3::splat(self.radius));
         let hi = self.cell_of(p + Vec3::splat(self.radius));
@@ -88,11 +106,21 @@ impl HashGrid {
             }
         }
         buckets[..n].sort_unstable();
-        for &b in &buckets[..n] {
-            let range = self.starts[b as usize] as usize..self.starts[b as usize + 1] as usize;
-            for &i in &self.indices[range] {
-                if points[i as usize].distance_squared(p) <= r2 {
-                    visit(i);
+        // Runs of consecutive buckets are one range of slots.
+        let mut k = 0;
+        while k < n {
+            let first = buckets[k];
+            while k + 1 < n && buckets[k + 1] == buckets[k] + 1 {
+                k += 1;
+            }
+            let (a, z) = (
+                self.starts[first as usize],
+                self.starts[buckets[k] as usize + 1],
+            );
+            k += 1;
+            for (slot, q) in (a..z).zip(&self.points[a as usize..z as usize]) {
+                if q.distance_squared(p) <= r2 {
+                    visit(slot);
                 }
             }
         }
@@ -122,7 +150,7 @@ mod tests {
             for _ in 0..200 {
                 let q = Vec3::new(rng.f32() * 1.2 - 0.1, rng.f32(), rng.f32() * 0.1);
                 let mut got = Vec::new();
-                grid.query(&points, q, |i| got.push(i));
+                grid.query(q, |s| got.push(grid.order()[s as usize]));
                 got.sort_unstable();
                 let want: Vec<u32> = (0..n as u32)
                     .filter(|&i| points[i as usize].distance_squared(q) <= radius * radius)
@@ -137,7 +165,7 @@ mod tests {
         let grid = HashGrid::build(&points, 0.1);
         for q in &points {
             let mut got = Vec::new();
-            grid.query(&points, *q, |i| got.push(i));
+            grid.query(*q, |s| got.push(grid.order()[s as usize]));
             got.sort_unstable();
             let want: Vec<u32> = (0..512u32)
                 .filter(|&i| points[i as usize].distance_squared(*q) <= 0.1 * 0.1)

@@ -85,7 +85,7 @@ const NORMAL_COMPAT: f32 = 0.7;
 fn merge(
     scene: &Scene,
     data: &VcmData,
-    grid: &HashGrid,
+    (grid, slots): &(HashGrid, Vec<MergeVertex>),
     sh: &Shading,
     cam: &SubpathMis,
     bounces: u32,
@@ -95,13 +95,13 @@ fn merge(
     stats.photon_lookups += 1;
     let mut sum = Rgb::ZERO;
     let f = &data.factors;
-    grid.query(&data.positions, sh.sp.p, |i| {
-        let lv = &data.vertices[i as usize];
+    grid.query(sh.sp.p, |slot| {
+        let lv = &slots[slot as usize];
         if bounces + lv.bounces + 1 > max_depth || lv.object as usize >= scene.objects.len() {
             return;
         }
-        let wi = Vec3::from(lv.wo);
-        if Vec3::from(lv.ng).dot(sh.sp.ng) < NORMAL_COMPAT || !sh.arrives_on_shaded_side(wi) {
+        let wi = lv.wo;
+        if lv.ng.dot(sh.sp.ng) < NORMAL_COMPAT || !sh.arrives_on_shaded_side(wi) {
             return;
         }
         let wi_l = sh.frame.to_local(wi);
@@ -111,7 +111,7 @@ fn merge(
             return;
         }
         let w = weight_merge(sh, cam, wi, &lv.mis(), f);
-        sum += fv * Rgb::from(lv.beta) * w;
+        sum += fv * lv.beta * w;
     });
     let r = data.radius;
     sum / (PI * r * r * data.light_paths as f32)

@@ -106,6 +106,44 @@ impl LightVertex {
     }
 }
 
+/// What a merge reads of a light vertex, laid out in the merge grid's slot order so that
+/// a query's hits are read from memory near each other (one cache line each).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+pub struct MergeVertex {
+    pub wo: Vec3,
+    pub ng: Vec3,
+    pub beta: Rgb,
+    pub d_vcm: f32,
+    pub d_vm: f32,
+    pub bounces: u32,
+    pub object: u32,
+}
+
+const _: () = assert!(std::mem::size_of::<MergeVertex>() == 64);
+
+impl MergeVertex {
+    pub fn new(v: &LightVertex) -> MergeVertex {
+        MergeVertex {
+            wo: v.wo.into(),
+            ng: v.ng.into(),
+            beta: v.beta.into(),
+            d_vcm: v.d_vcm,
+            d_vm: v.d_vm,
+            bounces: v.bounces,
+            object: v.object,
+        }
+    }
+
+    pub fn mis(&self) -> SubpathMis {
+        SubpathMis {
+            d_vcm: self.d_vcm,
+            d_vc: 0.0,
+            d_vm: self.d_vm,
+        }
+    }
+}
+
 /// The previous vertex of a walk, for the MIS update at the next one.
 pub enum Prev<'a> {
     /// The path's start: the eye or the light's point; `infinite` for a directional light.

@@ -391,8 +391,8 @@ pub struct VcmData {
     pub path_starts: Vec<u32>,
     /// Light tracing's splats (empty for `bpm`).
     pub splats: Vec<DVec3>,
-    positions: Vec<Vec3>,
-    grid: Option<HashGrid>,
+    /// The merge grid over the vertices, and what merges read of them in its slot order.
+    grid: Option<(HashGrid, Vec<MergeVertex>)>,
 }
 
 impl VcmData {
@@ -406,11 +406,16 @@ impl VcmData {
         splats: Vec<DVec3>,
     ) -> VcmData {
         let radius = settings.radius_at(iteration);
-        let positions: Vec<Vec3> = vertices.iter().map(|v| Vec3::from(v.p)).collect();
-        let grid = settings
-            .mode
-            .merges()
-            .then(|| HashGrid::build(&positions, radius));
+        let grid = settings.mode.merges().then(|| {
+            let positions: Vec<Vec3> = vertices.iter().map(|v| Vec3::from(v.p)).collect();
+            let grid = HashGrid::build(&positions, radius);
+            let slots = grid
+                .order()
+                .iter()
+                .map(|&i| MergeVertex::new(&vertices[i as usize]))
+                .collect();
+            (grid, slots)
+        });
         VcmData {
             factors: MisFactors::new(
                 radius,
@@ -424,7 +429,6 @@ impl VcmData {
             vertices,
             path_starts,
             splats,
-            positions,
             grid,
         }
     }
