@@ -181,11 +181,11 @@ fn trace(
     iteration: u32,
     index: u64,
     max_depth: u32,
+    out: &mut Vec<(u32, Rgb)>,
     stats: &mut TileStats,
-) -> Vec<(u32, Rgb)> {
-    let mut out = Vec::new();
+) {
     let Some((mut rng, light, pmf, e)) = start_light_path(scene, seed, iteration, index) else {
-        return out;
+        return;
     };
     let cam = &scene.camera;
     let splat = |out: &mut Vec<(u32, Rgb)>,
@@ -209,11 +209,11 @@ fn trace(
         if let Some(cs) = cam.sample_wi(e.p.p, lens_sample(cam, &mut rng)) {
             let le_cos = a.le(e.p.ng, cs.wi, e.uv) * e.p.ng.dot(cs.wi).abs() / e.pdf_pos;
             let l = le_cos * (cs.we / (cs.pdf * pmf));
-            splat(&mut out, &e.p, l, &cs, stats);
+            splat(out, &e.p, l, &cs, stats);
         }
     }
     if max_depth == 0 {
-        return out;
+        return;
     }
     let cfg = Walk {
         mode: TransportMode::Importance,
@@ -244,7 +244,7 @@ fn trace(
                     if let Some(cs) = cam.sample_wi(sh.sp.p, lens_sample(cam, rng)) {
                         let f = sh.f_cos_mode(cs.wi, TransportMode::Importance);
                         let l = v.beta * f * (cs.we / cs.pdf);
-                        splat(&mut out, &sh.sp, l, &cs, stats);
+                        splat(out, &sh.sp, l, &cs, stats);
                     }
                 }
                 if v.bounces + 1 >= max_depth {
@@ -255,29 +255,39 @@ fn trace(
             }
         },
     );
-    out
 }
 
-/// Traces paths 0..`paths` in parallel batches and hands each result, with its ray counts,
-/// to `apply` in path order: what keeps a light pass the same for any thread count.
-pub(crate) fn in_path_order<T: Send>(
+/// Consecutive paths one task traces into one accumulator: per-path vectors and a serial
+/// hand-over per path cost a third of bpt's light pass on cornell-box.
+const CHUNK: u64 = 64;
+
+/// Traces paths 0..`paths` in parallel batches, chunks of [`CHUNK`] consecutive paths each
+/// into an accumulator made by `new` (in path order), and hands each chunk, with its ray
+/// counts, to `apply` in path order: what keeps a light pass the same for any thread count.
+pub(crate) fn in_path_order<C: Send>(
     paths: u64,
-    trace: impl Fn(u64, &mut TileStats) -> T + Sync,
-    mut apply: impl FnMut(T, TileStats),
+    new: impl Fn() -> C + Sync,
+    trace: impl Fn(u64, &mut C, &mut TileStats) + Sync,
+    mut apply: impl FnMut(C, TileStats),
 ) {
     let mut next = 0u64;
     while next < paths {
         let end = (next + BATCH).min(paths);
-        let batch: Vec<(T, TileStats)> = (next..end)
+        let chunks: Vec<(C, TileStats)> = (next..end)
+            .step_by(CHUNK as usize)
+            .collect::<Vec<u64>>()
             .into_par_iter()
-            .map(|i| {
+            .map(|start| {
                 let mut stats = TileStats::default();
-                let t = trace(i, &mut stats);
-                (t, stats)
+                let mut chunk = new();
+                for i in start..(start + CHUNK).min(end) {
+                    trace(i, &mut chunk, &mut stats);
+                }
+                (chunk, stats)
             })
             .collect();
-        for (t, stats) in batch {
-            apply(t, stats);
+        for (chunk, stats) in chunks {
+            apply(chunk, stats);
         }
         next = end;
     }
@@ -324,7 +334,8 @@ pub fn prepare(
     };
     in_path_order(
         paths,
-        |i, stats| trace(scene, seed, iteration, i, max_depth, stats),
+        Vec::new,
+        |i, list, stats| trace(scene, seed, iteration, i, max_depth, list, stats),
         |list, stats| {
             report.shadow_rays += stats.shadow_rays;
             report.bounce_rays += stats.bounce_rays;

@@ -213,10 +213,12 @@ pub(super) fn leave(
     true
 }
 
-/// What tracing one light path left: its vertices and its splats (pixel, contribution).
+/// What tracing consecutive light paths left: their vertices, each path's end in them, and
+/// their splats (pixel, contribution).
 #[derive(Default)]
-struct LightPath {
+struct LightPaths {
     vertices: Vec<LightVertex>,
+    ends: Vec<u32>,
     splats: Vec<(u32, Rgb)>,
 }
 
@@ -229,18 +231,35 @@ fn trace_light(
     iteration: u32,
     index: u64,
     max_depth: u32,
+    out: &mut LightPaths,
     stats: &mut TileStats,
-) -> LightPath {
-    let mut out = LightPath::default();
+) {
+    trace_light_vertices(scene, s, f, seed, iteration, index, max_depth, out, stats);
+    out.ends.push(out.vertices.len() as u32);
+}
+
+/// `trace_light`'s path, its vertices and splats appended to `out`.
+#[allow(clippy::too_many_arguments)]
+fn trace_light_vertices(
+    scene: &Scene,
+    s: &VcmSettings,
+    f: &MisFactors,
+    seed: u64,
+    iteration: u32,
+    index: u64,
+    max_depth: u32,
+    out: &mut LightPaths,
+    stats: &mut TileStats,
+) {
     if max_depth == 0 {
-        return out;
+        return;
     }
     let Some((mut rng, light, pmf, e)) = start_light_path(scene, seed, iteration, index) else {
-        return out;
+        return;
     };
     let emission = emission(light, pmf, &e.p, e.ray.d.normalize());
     if !(emission.pdf_emit > 0.0 && emission.pdf_direct > 0.0) {
-        return out;
+        return;
     }
     let mut state = SubpathMis::light(&emission, f);
     let mut prev = Prev::Start {
@@ -308,7 +327,6 @@ fn trace_light(
             }
         },
     );
-    out
 }
 
 /// The light pass of `iteration`.
@@ -340,13 +358,15 @@ pub fn prepare(
     };
     in_path_order(
         paths,
-        |i, stats| trace_light(scene, s, &f, seed, iteration, i, max_depth, stats),
-        |path, stats| {
+        LightPaths::default,
+        |i, out, stats| trace_light(scene, s, &f, seed, iteration, i, max_depth, out, stats),
+        |paths, stats| {
             report.shadow_rays += stats.shadow_rays;
             report.bounce_rays += stats.bounce_rays;
-            vertices.extend_from_slice(&path.vertices);
-            path_starts.push(vertices.len() as u32);
-            let (landed, rejected) = add_splats(&mut splats, &path.splats);
+            let base = vertices.len() as u32;
+            vertices.extend_from_slice(&paths.vertices);
+            path_starts.extend(paths.ends.iter().map(|&e| base + e));
+            let (landed, rejected) = add_splats(&mut splats, &paths.splats);
             report.splats += landed;
             report.rejected += rejected;
         },
