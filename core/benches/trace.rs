@@ -157,3 +157,73 @@ fn closest_hit_terrain_1m(bencher: divan::Bencher, kind: TreeKind) {
         .counter(ItemsCount::new(RAYS))
         .bench(|| rays.iter().filter(|r| b.intersect(r).is_some()).count());
 }
+
+/// Points on the Cornell box's surfaces, as bidirectional paths have them: the hits of
+/// `box_rays`.
+fn box_surface_points() -> Vec<photonfarm_core::geometry::SurfacePoint> {
+    let s = cornell();
+    box_rays()
+        .iter()
+        .filter_map(|r| s.intersect(r).map(|h| h.sp))
+        .collect()
+}
+
+/// Bounce rays: from surface points into the hemisphere of their normal (cosine-weighted),
+/// as every bounce of a camera or light path leaves.
+fn bounce_rays() -> Vec<Ray> {
+    let mut rng = Rng::new(3, Domain::Test, 0, 0);
+    box_surface_points()
+        .iter()
+        .map(|sp| {
+            let local = photonfarm_core::math::sample_cosine_hemisphere(rng.vec2());
+            let w = photonfarm_core::math::Frame::from_z(sp.ng).to_world(local);
+            sp.spawn_ray(w)
+        })
+        .collect()
+}
+
+/// Connection rays: between surface points, as bpt's and vcm's shadow rays run.
+fn connection_rays() -> Vec<Ray> {
+    let pts = box_surface_points();
+    let n = pts.len();
+    (0..n)
+        .map(|i| pts[i].spawn_ray_to(&pts[(i * 7919 + 13) % n]))
+        .collect()
+}
+
+#[divan::bench]
+fn bounce_cornell(bencher: divan::Bencher) {
+    let s = cornell();
+    let rays = bounce_rays();
+    bencher
+        .counter(ItemsCount::new(rays.len()))
+        .bench(|| rays.iter().filter(|r| s.intersect(r).is_some()).count());
+}
+
+#[divan::bench]
+fn connection_cornell(bencher: divan::Bencher) {
+    let s = cornell();
+    let rays = connection_rays();
+    bencher
+        .counter(ItemsCount::new(rays.len()))
+        .bench(|| rays.iter().filter(|r| s.occluded(r)).count());
+}
+
+/// Every primitive tested, no tree: what the tree saves on a scene this small.
+#[divan::bench]
+fn bounce_cornell_brute(bencher: divan::Bencher) {
+    let s = cornell();
+    let rays = bounce_rays();
+    bencher.counter(ItemsCount::new(rays.len())).bench(|| {
+        rays.iter()
+            .filter(|r| {
+                let tri = photonfarm_core::geometry::TriangleRay::new(r);
+                s.bvh
+                    .prims
+                    .iter()
+                    .filter_map(|p| p.shape.intersect_with(r, &tri))
+                    .any(|h| h.t < r.t_max)
+            })
+            .count()
+    });
+}

@@ -128,6 +128,35 @@ impl TriangleRay {
         t
     }
 
+    /// The permutation's axes (kx, ky, kz), for tests of several triangles at once.
+    #[inline]
+    pub fn axes(&self) -> (usize, usize, usize) {
+        match self.kz {
+            0 => (1, 2, 0),
+            1 => (2, 0, 1),
+            _ => (0, 1, 2),
+        }
+    }
+
+    #[inline]
+    pub fn origin(&self) -> Vec3 {
+        self.o
+    }
+
+    /// The shear (sx, sy) and the scale sz of the permuted direction.
+    #[inline]
+    pub fn sx(&self) -> f32 {
+        self.sx
+    }
+    #[inline]
+    pub fn sy(&self) -> f32 {
+        self.sy
+    }
+    #[inline]
+    pub fn sz(&self) -> f32 {
+        self.sz
+    }
+
     /// (v[kx], v[ky], v[kz]) with kx = kz + 1, ky = kx + 1 (mod 3).
     #[inline]
     fn perm(&self, v: Vec3) -> Vec3 {

@@ -11,10 +11,14 @@
 //! factor, so the clamp acts at 1e-4 · 2^-40 ≈ 9e-17 of a unit direction, below the f32
 //! spacing of any coordinate ≥ 1e-9. Primitive tests run on the unscaled ray.
 
-use crate::geometry::{HitRecord, Primitive, Ray, TriangleRay};
+mod tri4;
+
+use crate::geometry::{HitRecord, Primitive, Ray, Shape, TriangleRay};
 use glam::Vec3A;
+use obvhs::bvh2::node::Bvh2Node;
 use obvhs::{aabb::Aabb, bvh2::Bvh2, cwbvh::CwBvh, Boundable, BvhBuildParams};
 use std::time::Duration;
+use tri4::Tri4;
 
 struct PrimBounds(Aabb);
 
@@ -27,8 +31,8 @@ impl Boundable for PrimBounds {
 /// 2^40: obvhs's ray parameter per unit of ours.
 const T_SCALE: f32 = (1u64 << 40) as f32;
 
-/// Most primitives in a BVH2 leaf.
-const BVH2_LEAF: u32 = 2;
+/// Most primitives in a BVH2 leaf (two packs of four triangles).
+const BVH2_LEAF: u32 = 8;
 
 /// Scenes with at least this many primitives get the CWBVH.
 pub const CWBVH_FROM: usize = 100_000;
@@ -60,8 +64,8 @@ impl Tree {
         let params = BvhBuildParams::medium_build();
         match kind {
             TreeKind::Bvh2 => {
-                // Leaves of at most 2: the default 8 made closest-hit rays in the Cornell box
-                // test 1.5× as slow (docs/PERFORMANCE.md, `cargo bench --bench trace`).
+                // Leaves of up to 8, tested as packs of four triangles (`tri4`): with one
+                // triangle at a time, leaves of 2 were faster (docs/PERFORMANCE.md).
                 let params = BvhBuildParams {
                     max_prims_per_leaf: BVH2_LEAF,
                     ..params
@@ -112,11 +116,123 @@ impl Tree {
     }
 }
 
+impl Tree {
+    /// Closest-hit traversal of a BVH2 by whole leaves: `leaf(first, count, t_max)` tests
+    /// primitives `first..first + count` against the ray cut at `t_max` and returns the
+    /// closest hit's t, if any. False if the tree is no BVH2 (nothing traversed).
+    fn closest_leaves(
+        &self,
+        unit: &Ray,
+        mut leaf: impl FnMut(usize, usize, f32) -> Option<f32>,
+    ) -> bool {
+        let Tree::Bvh2(b) = self else {
+            return false;
+        };
+        let mut hit = obvhs::ray::RayHit::none();
+        let ray = Bvh::obvhs_ray(unit, 1.0);
+        let mut test =
+            |node: &Bvh2Node, ray: &mut obvhs::ray::Ray, hit: &mut obvhs::ray::RayHit| {
+                if let Some(t) = leaf(
+                    node.first_index as usize,
+                    node.prim_count as usize,
+                    ray.tmax,
+                ) {
+                    ray.tmax = t;
+                    hit.t = t;
+                }
+                true
+            };
+        obvhs::fast_stack!(u32, (96, 192), b.max_depth, stack, {
+            b.ray_traverse_dynamic(&mut stack, ray, &mut hit, &mut test)
+        });
+        true
+    }
+
+    /// Any-hit traversal of a BVH2 by whole leaves: stops at the first leaf for which
+    /// `leaf(first, count)` is true. None if the tree is no BVH2.
+    fn any_leaves(&self, unit: &Ray, mut leaf: impl FnMut(usize, usize) -> bool) -> Option<bool> {
+        let Tree::Bvh2(b) = self else {
+            return None;
+        };
+        let mut hit = obvhs::ray::RayHit::none();
+        let ray = Bvh::obvhs_ray(unit, 1.0);
+        let mut found = false;
+        let mut test = |node: &Bvh2Node, _: &mut obvhs::ray::Ray, _: &mut obvhs::ray::RayHit| {
+            found = leaf(node.first_index as usize, node.prim_count as usize);
+            !found
+        };
+        obvhs::fast_stack!(u32, (96, 192), b.max_depth, stack, {
+            b.ray_traverse_dynamic(&mut stack, ray, &mut hit, &mut test)
+        });
+        Some(found)
+    }
+}
+
+/// A BVH2's leaves as packs of four triangles ([`Tri4`]) and the rest (spheres).
+#[derive(Default)]
+struct Leaves {
+    /// By a leaf's first primitive: where its packs and its other primitives are.
+    entry: Vec<LeafEntry>,
+    packs: Vec<Tri4>,
+    others: Vec<u32>,
+}
+
+#[derive(Clone, Copy, Default)]
+struct LeafEntry {
+    packs: u32,
+    others: u32,
+    n_packs: u16,
+    n_others: u16,
+}
+
+impl Leaves {
+    fn build(tree: &Tree, prims: &[Primitive]) -> Option<Leaves> {
+        let Tree::Bvh2(b) = tree else {
+            return None;
+        };
+        let mut l = Leaves {
+            entry: vec![LeafEntry::default(); prims.len()],
+            ..Default::default()
+        };
+        for node in b.nodes.iter().filter(|n| n.is_leaf()) {
+            let first = node.first_index as usize;
+            let range = first..first + node.prim_count as usize;
+            let mut tris = Vec::new();
+            let others = l.others.len();
+            for id in range {
+                match prims[id].shape {
+                    Shape::Triangle { p, .. } => tris.push((p, id as u32)),
+                    Shape::Sphere { .. } => l.others.push(id as u32),
+                }
+            }
+            let packs = l.packs.len();
+            l.packs.extend(tris.chunks(4).map(Tri4::new));
+            l.entry[first] = LeafEntry {
+                packs: packs as u32,
+                others: others as u32,
+                n_packs: (l.packs.len() - packs) as u16,
+                n_others: (l.others.len() - others) as u16,
+            };
+        }
+        Some(l)
+    }
+
+    fn of(&self, first: usize) -> (&[Tri4], &[u32]) {
+        let e = self.entry[first];
+        (
+            &self.packs[e.packs as usize..e.packs as usize + e.n_packs as usize],
+            &self.others[e.others as usize..e.others as usize + e.n_others as usize],
+        )
+    }
+}
+
 /// A BVH over primitives (in BVH leaf order).
 pub struct Bvh {
     bvh: Option<Tree>,
     /// Primitives in BVH leaf order.
     pub prims: Vec<Primitive>,
+    /// The BVH2's leaves in packs, for tests of four triangles at once.
+    leaves: Option<Leaves>,
 }
 
 /// `Hit::instance` of a hit on the scene's own primitives.
@@ -146,12 +262,17 @@ impl Bvh {
     /// grazing a box face is not culled by the box test's rounding.
     pub fn build_kind(prims: Vec<Primitive>, kind: TreeKind) -> Bvh {
         if prims.is_empty() {
-            return Bvh { bvh: None, prims };
+            return Bvh {
+                bvh: None,
+                prims,
+                leaves: None,
+            };
         }
         let bounds: Vec<_> = prims.iter().map(|p| p.shape.bounds()).collect();
         let (tree, order) = Tree::build(&bounds, kind);
         let reordered: Vec<Primitive> = order.iter().map(|&i| prims[i as usize]).collect();
         Bvh {
+            leaves: Leaves::build(&tree, &reordered),
             bvh: Some(tree),
             prims: reordered,
         }
@@ -205,9 +326,8 @@ impl Bvh {
         let (unit, len) = Self::unit(ray)?;
         let mut best: Option<Hit> = None;
         let tri = TriangleRay::new(&unit);
-        tree.closest(&unit, |id, t_max| {
-            let local = Ray { t_max, ..unit };
-            let rec = self.prims[id].shape.intersect_with(&local, &tri)?;
+        // A candidate `rec` on primitive `id`, kept if closer than `t_max` and accepted.
+        let mut take = |id: usize, rec: HitRecord, t_max: f32| {
             let seen = HitRecord {
                 t: rec.t / len,
                 ..rec
@@ -220,7 +340,50 @@ impl Bvh {
                 });
                 rec.t
             })
+        };
+        let scalar = |id: usize, t_max: f32| {
+            let local = Ray { t_max, ..unit };
+            self.prims[id].shape.intersect_with(&local, &tri)
+        };
+        let by_leaves = self.leaves.as_ref().is_some_and(|leaves| {
+            tree.closest_leaves(&unit, |first, _, t_max| {
+                let (packs, others) = leaves.of(first);
+                let mut t_best = t_max;
+                let mut found = None;
+                for pack in packs {
+                    let h = pack.intersect(&tri, t_best);
+                    let mut lanes = h.hits | h.scalar;
+                    while lanes != 0 {
+                        let lane = lanes.trailing_zeros() as usize;
+                        lanes &= lanes - 1;
+                        let id = pack.prim[lane] as usize;
+                        let rec = if h.scalar >> lane & 1 == 1 {
+                            scalar(id, t_best)
+                        } else {
+                            Some(h.record(lane))
+                        };
+                        if let Some(t) = rec.and_then(|rec| take(id, rec, t_best)) {
+                            t_best = t;
+                            found = Some(t);
+                        }
+                    }
+                }
+                for &id in others {
+                    if let Some(t) =
+                        scalar(id as usize, t_best).and_then(|r| take(id as usize, r, t_best))
+                    {
+                        t_best = t;
+                        found = Some(t);
+                    }
+                }
+                found
+            })
         });
+        if !by_leaves {
+            tree.closest(&unit, |id, t_max| {
+                scalar(id, t_max).and_then(|rec| take(id, rec, t_max))
+            });
+        }
         best.map(|mut h| {
             h.rec.t /= len;
             h
@@ -241,13 +404,48 @@ impl Bvh {
             return false;
         };
         let tri = TriangleRay::new(&unit);
+        let blocks = |id: usize, rec: Option<HitRecord>| {
+            rec.is_some_and(|rec| {
+                accept(
+                    id as u32,
+                    &HitRecord {
+                        t: rec.t / len,
+                        ..rec
+                    },
+                )
+            })
+        };
+        let scalar = |id: usize| self.prims[id].shape.intersect_with(&unit, &tri);
+        if let Some(leaves) = &self.leaves {
+            if let Some(found) = tree.any_leaves(&unit, |first, _| {
+                let (packs, others) = leaves.of(first);
+                packs.iter().any(|pack| {
+                    let h = pack.intersect(&tri, unit.t_max);
+                    let mut lanes = h.hits | h.scalar;
+                    while lanes != 0 {
+                        let lane = lanes.trailing_zeros() as usize;
+                        lanes &= lanes - 1;
+                        let id = pack.prim[lane] as usize;
+                        let rec = if h.scalar >> lane & 1 == 1 {
+                            scalar(id)
+                        } else {
+                            Some(h.record(lane))
+                        };
+                        if blocks(id, rec) {
+                            return true;
+                        }
+                    }
+                    false
+                }) || others
+                    .iter()
+                    .any(|&id| blocks(id as usize, scalar(id as usize)))
+            }) {
+                return found;
+            }
+        }
         tree.any(&unit, |id| {
-            let rec = self.prims[id].shape.intersect_with(&unit, &tri)?;
-            let seen = HitRecord {
-                t: rec.t / len,
-                ..rec
-            };
-            accept(id as u32, &seen).then_some(rec.t)
+            let rec = scalar(id)?;
+            blocks(id, Some(rec)).then_some(rec.t)
         })
     }
 }

@@ -1,0 +1,212 @@
+//! Four triangles tested against one ray at once: the watertight test of
+//! `geometry::intersect_triangle_with` with its arithmetic repeated lane by lane in 4-wide
+//! SSE vectors (glam's `Vec4`). Every lane performs the scalar test's operations in the same
+//! order on the same f32 values (IEEE-754 arithmetic is the same in a vector lane; Rust does
+//! not contract a·b + c into a fused multiply-add), so a lane's hit, t and barycentrics are
+//! bit for bit the scalar test's. The one branch the scalar test takes per triangle, the f64
+//! fallback where an edge function is exactly 0, is left to the scalar test: such lanes are
+//! reported as `scalar` for the caller to test alone.
+//!
+//! Why: in the bundled scenes (tens of primitives, large walls whose boxes every ray enters)
+//! a bounce ray tests most of the scene's triangles; one at a time, the tests were a quarter
+//! of bpt's time on cornell-box.
+
+use crate::geometry::{HitRecord, TriangleRay};
+use crate::math::gamma;
+use glam::{BVec4A, Vec2, Vec3, Vec4};
+
+/// Up to four triangles in SoA: `p[k][axis]` holds vertex k's coordinate on `axis` for each
+/// lane. Empty lanes are degenerate (all vertices at 0) and masked off by `lanes`.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Tri4 {
+    p: [[Vec4; 3]; 3],
+    /// Bit i set: lane i holds a triangle.
+    lanes: u32,
+    /// The primitive index of each lane.
+    pub prim: [u32; 4],
+}
+
+/// What one ray made of a pack.
+pub(crate) struct Tri4Hits {
+    /// Bit i: lane i hits within t_max.
+    pub hits: u32,
+    /// Bit i: lane i must be tested by the scalar test (an edge function exactly 0).
+    pub scalar: u32,
+    pub t: Vec4,
+    pub b1: Vec4,
+    pub b2: Vec4,
+}
+
+impl Tri4Hits {
+    pub fn record(&self, lane: usize) -> HitRecord {
+        HitRecord {
+            t: self.t[lane],
+            b: Vec2::new(self.b1[lane], self.b2[lane]),
+        }
+    }
+}
+
+fn mask_bits(m: BVec4A) -> u32 {
+    m.bitmask()
+}
+
+fn abs_max3(a: Vec4, b: Vec4, c: Vec4) -> Vec4 {
+    // Vec3::max_element's order: max(max(x, y), z).
+    a.abs().max(b.abs()).max(c.abs())
+}
+
+impl Tri4 {
+    /// A pack of `tris` (at most 4), with their primitive indices.
+    pub fn new(tris: &[([Vec3; 3], u32)]) -> Tri4 {
+        assert!(tris.len() <= 4);
+        let mut p = [[Vec4::ZERO; 3]; 3];
+        let mut prim = [u32::MAX; 4];
+        for (lane, (v, id)) in tris.iter().enumerate() {
+            for k in 0..3 {
+                for axis in 0..3 {
+                    p[k][axis][lane] = v[k][axis];
+                }
+            }
+            prim[lane] = *id;
+        }
+        Tri4 {
+            p,
+            lanes: (1u32 << tris.len()) - 1,
+            prim,
+        }
+    }
+
+    /// The watertight test of every lane against the ray set up in `tri`, cut at `t_max`.
+    #[inline]
+    pub fn intersect(&self, tri: &TriangleRay, t_max: f32) -> Tri4Hits {
+        let (kx, ky, kz) = tri.axes();
+        let o = tri.origin();
+        let (sx, sy, sz) = (
+            Vec4::splat(tri.sx()),
+            Vec4::splat(tri.sy()),
+            Vec4::splat(tri.sz()),
+        );
+        // Vertex k translated to the ray's origin, permuted and sheared.
+        let vertex = |k: usize| {
+            let x = self.p[k][kx] - Vec4::splat(o[kx]);
+            let y = self.p[k][ky] - Vec4::splat(o[ky]);
+            let z = self.p[k][kz] - Vec4::splat(o[kz]);
+            (x + sx * z, y + sy * z, z)
+        };
+        let (p0x, p0y, p0z) = vertex(0);
+        let (p1x, p1y, p1z) = vertex(1);
+        let (p2x, p2y, p2z) = vertex(2);
+        let e0 = p1x * p2y - p1y * p2x;
+        let e1 = p2x * p0y - p2y * p0x;
+        let e2 = p0x * p1y - p0y * p1x;
+        let zero = Vec4::ZERO;
+        let scalar = mask_bits(e0.cmpeq(zero) | e1.cmpeq(zero) | e2.cmpeq(zero)) & self.lanes;
+        let any_neg = e0.cmplt(zero) | e1.cmplt(zero) | e2.cmplt(zero);
+        let any_pos = e0.cmpgt(zero) | e1.cmpgt(zero) | e2.cmpgt(zero);
+        let det = e0 + e1 + e2;
+        let (p0z, p1z, p2z) = (p0z * sz, p1z * sz, p2z * sz);
+        let t_scaled = e0 * p0z + e1 * p1z + e2 * p2z;
+        let t_max_det = Vec4::splat(t_max) * det;
+        let neg_bad = det.cmplt(zero) & (t_scaled.cmpge(zero) | t_scaled.cmplt(t_max_det));
+        let pos_bad = det.cmpgt(zero) & (t_scaled.cmple(zero) | t_scaled.cmpgt(t_max_det));
+        let inv_det = Vec4::ONE / det;
+        let b1 = e1 * inv_det;
+        let b2 = e2 * inv_det;
+        let t = t_scaled * inv_det;
+        let finite = t.is_finite_mask();
+        // The scalar test's conservative bound on t's error.
+        let max_zt = abs_max3(p0z, p1z, p2z);
+        let delta_z = Vec4::splat(gamma(3)) * max_zt;
+        let max_xt = abs_max3(p0x, p1x, p2x);
+        let max_yt = abs_max3(p0y, p1y, p2y);
+        let delta_x = Vec4::splat(gamma(5)) * (max_xt + max_zt);
+        let delta_y = Vec4::splat(gamma(5)) * (max_yt + max_zt);
+        let delta_e = Vec4::splat(2.0)
+            * (Vec4::splat(gamma(2)) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+        let max_e = abs_max3(e0, e1, e2);
+        let delta_t = Vec4::splat(3.0)
+            * (Vec4::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
+            * inv_det.abs();
+        let miss = (any_neg & any_pos) | det.cmpeq(zero) | neg_bad | pos_bad | !finite;
+        let hits = mask_bits(!miss & t.cmpgt(delta_t)) & self.lanes & !scalar;
+        Tri4Hits {
+            hits,
+            scalar,
+            t,
+            b1,
+            b2,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::geometry::{intersect_triangle_with, Ray};
+    use crate::rng::{Domain, Rng};
+
+    /// Every lane gives the scalar test's answer bit for bit (hit or not, t, barycentrics),
+    /// over random triangles and rays at several scales, with rays aimed at vertices and
+    /// edges (where the scalar test's f64 fallback acts, reported as `scalar`).
+    #[test]
+    fn lanes_repeat_the_scalar_test_bit_for_bit() {
+        let mut rng = Rng::new(11, Domain::Test, 0, 0);
+        let mut v3 = |rng: &mut Rng| Vec3::new(rng.f32(), rng.f32(), rng.f32()) * 2.0 - 1.0;
+        let (mut hits, mut fallbacks) = (0, 0);
+        for scale in [1.0f32, 1e-4, 1e4] {
+            for _ in 0..4000 {
+                let tris: Vec<([Vec3; 3], u32)> = (0..1 + (rng.f32() * 4.0) as usize % 4)
+                    .map(|i| {
+                        (
+                            [
+                                v3(&mut rng) * scale,
+                                v3(&mut rng) * scale,
+                                v3(&mut rng) * scale,
+                            ],
+                            i as u32,
+                        )
+                    })
+                    .collect();
+                let o = v3(&mut rng) * (3.0 * scale);
+                // Aim at a random point of the first triangle, at one of its vertices, or
+                // along the axis (an edge function exactly 0 is likelier then).
+                let [a, b, c] = tris[0].0;
+                let target = match (rng.f32() * 3.0) as u32 {
+                    0 => a + (b - a) * rng.f32() * 0.5 + (c - a) * rng.f32() * 0.5,
+                    1 => a,
+                    _ => Vec3::new(o.x, o.y, a.z),
+                };
+                let mut ray = Ray::new(o, target - o);
+                ray.t_max = if rng.f32() < 0.5 {
+                    f32::INFINITY
+                } else {
+                    rng.f32() * 2.0
+                };
+                let tri = TriangleRay::new(&ray);
+                let h = Tri4::new(&tris).intersect(&tri, ray.t_max);
+                for (lane, (p, _)) in tris.iter().enumerate() {
+                    let want = intersect_triangle_with(&tri, ray.t_max, *p);
+                    if h.scalar >> lane & 1 == 1 {
+                        fallbacks += 1;
+                        continue;
+                    }
+                    let got = (h.hits >> lane & 1 == 1).then(|| h.record(lane));
+                    match (got, want) {
+                        (Some(g), Some(w)) => {
+                            assert_eq!(g.t.to_bits(), w.t.to_bits(), "t, lane {lane}");
+                            assert_eq!(g.b.x.to_bits(), w.b.x.to_bits());
+                            assert_eq!(g.b.y.to_bits(), w.b.y.to_bits());
+                            hits += 1;
+                        }
+                        (None, None) => {}
+                        (g, w) => panic!("lane {lane} at scale {scale}: {g:?} vs {w:?}"),
+                    }
+                }
+                // Empty lanes never report anything.
+                assert_eq!((h.hits | h.scalar) >> tris.len(), 0);
+            }
+        }
+        assert!(hits > 3000, "{hits} hits");
+        assert!(fallbacks > 0, "no lane took the scalar fallback");
+    }
+}
