@@ -346,3 +346,45 @@ fn cached_image_matches_uncached_final_gathering() {
         );
     }
 }
+
+/// A budgeted pre-pass (`PhotonSettings::ic_budget_seconds`) records the rays it chose, and
+/// the unbudgeted pre-pass with that count gives the same records bit for bit (what makes a
+/// `--time` render repeatable from its recorded settings). A budget no probe fits keeps the
+/// probe's 32 rays; an ample one stops at the rays asked for.
+#[test]
+fn a_budgeted_pre_pass_is_repeated_by_its_recorded_rays() {
+    use photonfarm_core::integrators::pm::{PmData, PmSettings};
+    let mut desc = bundled("cornell-box.json", 48);
+    pm(&mut desc).irradiance_cache = photonfarm_core::scene::format::Toggle::On;
+    pm(&mut desc).photons = 20_000;
+    pm(&mut desc).ic_rays = 96;
+    let s = scene(&desc);
+    let run = |budget: Option<f32>, rays: Option<u32>| {
+        let mut st = settings(&desc, &s);
+        st.update_integrator::<PmSettings>(|pm| {
+            pm.photons.ic_budget_seconds = budget;
+            if let Some(r) = rays {
+                pm.photons.ic.rays = r;
+            }
+        });
+        let (prepared, report) = photonfarm_core::integrators::prepare(&s, &st, 0);
+        let pm = prepared.settings.integrator_as::<PmSettings>().unwrap();
+        assert_eq!(pm.photons.ic_budget_seconds, None, "the budget is spent");
+        let rays = pm.photons.ic.rays;
+        let d = prepared.data_as::<PmData>().unwrap();
+        let records: Vec<[f32; 3]> = d.records.iter().map(|r| r.p).collect();
+        let figures = report
+            .get::<photonfarm_core::integrators::pm::PmReport>()
+            .and_then(|r| r.irradiance_cache.clone())
+            .expect("the cache ran");
+        (rays, records, figures)
+    };
+    let (tiny, tiny_records, tiny_report) = run(Some(1e-9), None);
+    assert_eq!(tiny, 32, "no budget fits more than the probe");
+    assert_eq!(tiny_report.budget.as_ref().unwrap().probe_rays, 32);
+    assert_eq!(tiny_records, run(None, Some(32)).1);
+    let (ample, ample_records, _) = run(Some(1e6), None);
+    assert_eq!(ample, 96, "an ample budget stops at the rays asked for");
+    assert_eq!(ample_records, run(None, Some(96)).1);
+    assert!(!ample_records.is_empty());
+}

@@ -45,8 +45,21 @@ impl Inner {
                 pm.photons = budget::photons_for(seconds, pm.photons).min(max.max(pm.photons));
                 pm.ic_rays = budget::ic_rays_for(seconds, pm.ic_rays);
             });
-            let (scene, settings) = job(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
+            let (scene, mut settings) = job(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
+            settings.update_integrator::<photonfarm_core::integrators::pm::PmSettings>(|pm| {
+                pm.photons.ic_budget_seconds = budget::ic_seconds_for(seconds);
+            });
             let (mut prepared, report) = prepare(&scene, &settings, 0);
+            // The rays the pre-pass's budget gave the records, so that a re-run repeats them.
+            if let Some(pm) = prepared
+                .settings
+                .integrator_as::<photonfarm_core::integrators::pm::PmSettings>()
+            {
+                let rays = pm.photons.ic.rays;
+                desc.render
+                    .integrator
+                    .update::<PmDesc>(|d| d.ic_rays = rays);
+            }
             // This light pass is the job's first iteration's (the plan changes only sampling),
             // so what is left is the tiles' time; 5% stays for shipping.
             let left = (0.95 * (seconds - t0.elapsed().as_secs_f64())).max(0.05 * seconds);

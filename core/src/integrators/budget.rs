@@ -90,6 +90,19 @@ pub fn ic_rays_for(seconds: f64, scene_rays: u32) -> u32 {
     ((seconds * 64.0).min(4096.0) as u32).max(scene_rays)
 }
 
+/// The share of a budget the irradiance cache's pre-pass may take. Its rays are sized to fit
+/// (`PhotonSettings::ic_budget_seconds`): unbounded, a scene whose gather rays are dear (a
+/// large mirror ball under an area light, 0.7 M gather rays/s) spent 11.2 s of a 15 s budget
+/// there and left the camera samples 1.7 s.
+const IC_SHARE: f64 = 0.2;
+
+/// Wall seconds the irradiance cache's pre-pass may take in a render of `seconds`.
+pub fn ic_seconds_for(seconds: f64) -> Option<f32> {
+    seconds
+        .is_finite()
+        .then_some((IC_SHARE * seconds.max(0.0)) as f32)
+}
+
 /// Gather-ray counts the pilot measures.
 const PILOT_GATHER: [u32; 4] = [1, 2, 4, 8];
 /// Samples per pixel of each pilot render: enough that clamping acts on means as in the render.

@@ -357,6 +357,21 @@ pub struct IcReport {
     pub candidates: u64,
     pub gather_rays: u64,
     pub seconds: f64,
+    /// How a time budget sized the records' rays, when one did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub budget: Option<IcBudgetReport>,
+}
+
+/// A budgeted pre-pass: its budget, the probe that measured it, and the prediction for the
+/// pre-pass proper (0 when the probe's records were kept).
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct IcBudgetReport {
+    pub seconds: f64,
+    pub probe_rays: u32,
+    pub probe_seconds: f64,
+    /// The records' rays chosen.
+    pub rays: u32,
+    pub predicted_seconds: f64,
 }
 
 /// One record at a Lambertian hit: a stratified gather, its gradients, its clamped radius.

@@ -47,6 +47,12 @@ pub struct PhotonSettings {
     /// flag (a time budget sets it, see `integrators::budget`).
     #[serde(default)]
     pub choose_caustic_k: bool,
+    /// Wall seconds the irradiance cache's pre-pass may take: the light pass then measures a
+    /// probe pre-pass at few rays and gives the records the rays that fit (at most `ic.rays`),
+    /// records the count in `ic.rays` and clears this (a time budget sets it, see
+    /// `integrators::budget::ic_seconds_for`).
+    #[serde(default)]
+    pub ic_budget_seconds: Option<f32>,
     /// Irradiance points over all translucent objects' surfaces (0: no subsurface pass).
     #[serde(default)]
     pub subsurface_points: usize,

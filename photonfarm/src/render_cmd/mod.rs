@@ -281,6 +281,7 @@ fn pm_settings(args: &RenderArgs, settings: &mut RenderSettings) -> (Option<u32>
             if args.edits.ic_rays.is_none() {
                 let n = budget::ic_rays_for(seconds, pm.photons.ic.rays);
                 pm.photons.ic.rays = n;
+                pm.photons.ic_budget_seconds = budget::ic_seconds_for(seconds);
                 ic_rays = Some(n);
             }
             pm.photons.choose_caustic_k = args.edits.caustic_k.is_none();
@@ -325,6 +326,13 @@ impl Progress for LocalProgress<'_> {
             .get::<PmReport>()
             .cloned()
             .map(PhotonStats::from_report);
+        if self.budget_ic_rays.is_some() {
+            // The rays the pre-pass's budget gave the records.
+            self.budget_ic_rays = prepared
+                .settings
+                .integrator_as::<PmSettings>()
+                .map(|pm| pm.photons.ic.rays);
+        }
         if let Some(seconds) = self.args.time.filter(|_| self.iterate_for.is_none()) {
             let left = seconds - self.t0.elapsed().as_secs_f64();
             let plan = budget::plan(scene, prepared, left, self.args.edits.gather_rays);

@@ -329,6 +329,17 @@ fn print_photons(p: &photonfarm_core::integrators::pm::PmReport, lookups: u64, i
             c.seconds,
             ic_misses
         );
+        if let Some(b) = &c.budget {
+            println!(
+                "           its rays sized to {:.1} s of the budget: a probe at {} rays per record took {:.3} s; predicted {:.3} s for {} rays, took {:.3} s",
+                b.seconds,
+                b.probe_rays,
+                b.probe_seconds,
+                b.predicted_seconds,
+                b.rays,
+                c.seconds
+            );
+        }
     }
     if p.subsurface_points > 0 {
         println!(

@@ -4,7 +4,7 @@
 use super::{KChoiceReport, PmData, PmReport, PmSettings};
 use crate::effects::{self, Decision};
 use crate::photon::bandwidth;
-use crate::photon::irradiance_cache::IcSettings;
+use crate::photon::irradiance_cache::{IcBudgetReport, IcReport, IcSettings, IrradianceCache};
 use crate::photon::record::Photon;
 use crate::photon::subsurface::{self, Cloud, CloudArray};
 use crate::photon::{shoot_maps_iteration, PhotonMaps, PhotonPass, PhotonSettings};
@@ -68,14 +68,22 @@ pub fn prepare(
     report.precomputed_photons = precomputed.len() as u64;
     let mut records = Vec::new();
     if ps.ic.enabled && !maps.global.is_empty() {
-        let (cache, ic) = super::gather::build_irradiance_cache(
-            scene,
-            &maps,
-            ps.ic,
-            seed,
-            iteration,
-            max_depth.saturating_sub(1),
-        );
+        let build = |ic: IcSettings| {
+            super::gather::build_irradiance_cache(
+                scene,
+                &maps,
+                ic,
+                seed,
+                iteration,
+                max_depth.saturating_sub(1),
+            )
+        };
+        let (cache, ic) = match ps.ic_budget_seconds.take() {
+            Some(seconds) => budgeted_cache(&mut ps, seconds as f64, build),
+            None => build(ps.ic),
+        };
+        settings.photons = ps;
+        maps.settings = ps;
         records = cache.records.clone();
         maps.cache = Some(cache);
         report.irradiance_cache = Some(ic);
@@ -99,6 +107,52 @@ pub fn prepare(
         subsurface: clouds,
     };
     (data, decisions, Some(report))
+}
+
+/// Gather rays of the probe pre-pass that sizes a budgeted cache.
+const IC_PROBE_RAYS: u32 = 32;
+
+/// The irradiance cache within `seconds`: a probe pre-pass at [`IC_PROBE_RAYS`] rays per
+/// record measures what a ray costs here (the records' gathers are nearly all of the
+/// pre-pass, and their count hardly depends on the rays), and the records get the rays that
+/// fit, at most the `ps.ic.rays` asked for (recorded in `ps.ic.rays`). When no more than the
+/// probe's rays fit, the probe is the cache. Deterministic given the recorded count.
+fn budgeted_cache(
+    ps: &mut PhotonSettings,
+    seconds: f64,
+    build: impl Fn(IcSettings) -> (IrradianceCache, IcReport),
+) -> (IrradianceCache, IcReport) {
+    let most = ps.ic.rays;
+    let probe_rays = IC_PROBE_RAYS.min(most);
+    let probe = build(IcSettings {
+        rays: probe_rays,
+        ..ps.ic
+    });
+    let probe_seconds = probe.1.seconds;
+    let per_ray = probe_seconds / probe_rays as f64;
+    let left = seconds - probe_seconds;
+    let rays = ((left / per_ray.max(1e-12)).floor().min(most as f64) as u32).max(probe_rays);
+    let predicted = per_ray * rays as f64;
+    // Within 10% of the probe's rays the probe serves.
+    let (cache, mut report) = if rays as f64 <= probe_rays as f64 * 1.1 {
+        ps.ic.rays = probe_rays;
+        probe
+    } else {
+        ps.ic.rays = rays;
+        build(ps.ic)
+    };
+    report.budget = Some(IcBudgetReport {
+        seconds,
+        probe_rays,
+        probe_seconds,
+        rays: ps.ic.rays,
+        predicted_seconds: if ps.ic.rays == probe_rays {
+            0.0
+        } else {
+            predicted
+        },
+    });
+    (cache, report)
 }
 
 /// The hierarchies over shipped clouds: built from the arrays as shipped, here and on every
@@ -136,6 +190,7 @@ impl PhotonSettings {
                 ..Default::default()
             },
             choose_caustic_k: false,
+            ic_budget_seconds: None,
             // The scene analysis turns the pass on where a translucent material is seen.
             subsurface_points: r.subsurface_points as usize,
             subsurface_error: r.subsurface_error,
