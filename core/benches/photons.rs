@@ -133,7 +133,7 @@ fn merge_iteration_grid(bencher: divan::Bencher) {
         let grid = HashGrid::build(points, *r);
         let mut n = 0usize;
         for q in queries {
-            grid.query(points, *q, |_| n += 1);
+            grid.query(*q, |_| n += 1);
         }
         n
     });

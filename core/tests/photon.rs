@@ -348,6 +348,7 @@ fn k_nearest_irradiance_is_unbiased_on_uniform_photons() {
             caustic_projection: false,
             ic: Default::default(),
             choose_caustic_k: false,
+            ic_budget_seconds: None,
             subsurface_points: 0,
             subsurface_error: 0.0,
         };

@@ -151,7 +151,7 @@ mod tests {
     #[test]
     fn lanes_repeat_the_scalar_test_bit_for_bit() {
         let mut rng = Rng::new(11, Domain::Test, 0, 0);
-        let mut v3 = |rng: &mut Rng| Vec3::new(rng.f32(), rng.f32(), rng.f32()) * 2.0 - 1.0;
+        let v3 = |rng: &mut Rng| Vec3::new(rng.f32(), rng.f32(), rng.f32()) * 2.0 - 1.0;
         let (mut hits, mut fallbacks) = (0, 0);
         for scale in [1.0f32, 1e-4, 1e4] {
             for _ in 0..4000 {
