@@ -35,21 +35,27 @@ def strip(line, in_block):
 
 
 def functions(lines):
-    in_block, stack, depth = False, [], 0
+    # `parens` counts open ( and [: a `;` inside them (an array type `[T; N]` in a
+    # signature) ends no declaration.
+    in_block, stack, depth, parens = False, [], 0, 0
     for n, raw in enumerate(lines, 1):
         m = FN.match(raw)
         code, in_block = strip(raw, in_block)
         if m:
             stack.append((m.group(5), n, depth))
         for ch in code:
-            if ch == '{':
+            if ch in '([':
+                parens += 1
+            elif ch in ')]':
+                parens = max(parens - 1, 0)
+            elif ch == '{':
                 depth += 1
             elif ch == '}':
                 depth -= 1
                 while stack and stack[-1][2] == depth and stack[-1][1] <= n:
                     name, start, _ = stack.pop()
                     yield name, start, n - start + 1
-            elif ch == ';' and stack and stack[-1][2] == depth:
+            elif ch == ';' and parens == 0 and stack and stack[-1][2] == depth:
                 stack.pop()  # a declaration without a body
 
 

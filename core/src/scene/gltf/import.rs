@@ -461,41 +461,8 @@ impl Importer<'_> {
             ),
             None => (None, 1.0),
         };
-        let (specular, specular_colour) = match m.specular() {
-            Some(s) => {
-                if s.specular_texture().is_some() || s.specular_color_texture().is_some() {
-                    self.warn(format!(
-                        "{what}: KHR_materials_specular's textures are ignored (its factors are used)"
-                    ));
-                }
-                (s.specular_factor(), Vec3::from(s.specular_color_factor()))
-            }
-            None => (1.0, Vec3::ONE),
-        };
-        let number = |v: &serde_json::Value, key: &str, default: f64| {
-            v.get(key).and_then(|x| x.as_f64()).unwrap_or(default) as f32
-        };
-        let (clearcoat, clearcoat_roughness) = match &clearcoat {
-            Some(c) => {
-                if [
-                    "clearcoatTexture",
-                    "clearcoatRoughnessTexture",
-                    "clearcoatNormalTexture",
-                ]
-                .iter()
-                .any(|k| c.get(k).is_some())
-                {
-                    self.warn(format!(
-                        "{what}: KHR_materials_clearcoat's textures are ignored (its factors are used)"
-                    ));
-                }
-                (
-                    number(c, "clearcoatFactor", 0.0).clamp(0.0, 1.0),
-                    number(c, "clearcoatRoughnessFactor", 0.0).clamp(0.0, 1.0),
-                )
-            }
-            None => (0.0, 0.0),
-        };
+        let (specular, specular_colour) = self.specular(m, what);
+        let (clearcoat, clearcoat_roughness) = self.clearcoat(clearcoat.as_ref(), what);
         Ok(MaterialDesc::Pbr(Box::new(PbrDesc {
             base_colour: match base_tex {
                 Some(t) => Albedo::Texture(t),
@@ -513,6 +480,48 @@ impl Importer<'_> {
             clearcoat_roughness,
             alpha,
         })))
+    }
+
+    /// KHR_materials_specular's factors (its textures are warned about and ignored).
+    fn specular(&mut self, m: &gltf::Material, what: &str) -> (f32, Vec3) {
+        match m.specular() {
+            Some(s) => {
+                if s.specular_texture().is_some() || s.specular_color_texture().is_some() {
+                    self.warn(format!(
+                        "{what}: KHR_materials_specular's textures are ignored (its factors are used)"
+                    ));
+                }
+                (s.specular_factor(), Vec3::from(s.specular_color_factor()))
+            }
+            None => (1.0, Vec3::ONE),
+        }
+    }
+
+    /// KHR_materials_clearcoat's factor and roughness (its textures are warned about and
+    /// ignored).
+    fn clearcoat(&mut self, clearcoat: Option<&serde_json::Value>, what: &str) -> (f32, f32) {
+        let number = |v: &serde_json::Value, key: &str, default: f64| {
+            v.get(key).and_then(|x| x.as_f64()).unwrap_or(default) as f32
+        };
+        let Some(c) = clearcoat else {
+            return (0.0, 0.0);
+        };
+        if [
+            "clearcoatTexture",
+            "clearcoatRoughnessTexture",
+            "clearcoatNormalTexture",
+        ]
+        .iter()
+        .any(|k| c.get(k).is_some())
+        {
+            self.warn(format!(
+                "{what}: KHR_materials_clearcoat's textures are ignored (its factors are used)"
+            ));
+        }
+        (
+            number(c, "clearcoatFactor", 0.0).clamp(0.0, 1.0),
+            number(c, "clearcoatRoughnessFactor", 0.0).clamp(0.0, 1.0),
+        )
     }
 
     /// A texture reference: the image (by file, or inside the glTF file), its scale, and
