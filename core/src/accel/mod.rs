@@ -352,16 +352,8 @@ impl Bvh {
                 let mut found = None;
                 for pack in packs {
                     let h = pack.intersect(&tri, t_best);
-                    let mut lanes = h.hits | h.scalar;
-                    while lanes != 0 {
-                        let lane = lanes.trailing_zeros() as usize;
-                        lanes &= lanes - 1;
-                        let id = pack.prim[lane] as usize;
-                        let rec = if h.scalar >> lane & 1 == 1 {
-                            scalar(id, t_best)
-                        } else {
-                            Some(h.record(lane))
-                        };
+                    for (id, rec) in h.candidates(pack) {
+                        let rec = rec.or_else(|| scalar(id, t_best));
                         if let Some(t) = rec.and_then(|rec| take(id, rec, t_best)) {
                             t_best = t;
                             found = Some(t);
@@ -421,21 +413,10 @@ impl Bvh {
                 let (packs, others) = leaves.of(first);
                 packs.iter().any(|pack| {
                     let h = pack.intersect(&tri, unit.t_max);
-                    let mut lanes = h.hits | h.scalar;
-                    while lanes != 0 {
-                        let lane = lanes.trailing_zeros() as usize;
-                        lanes &= lanes - 1;
-                        let id = pack.prim[lane] as usize;
-                        let rec = if h.scalar >> lane & 1 == 1 {
-                            scalar(id)
-                        } else {
-                            Some(h.record(lane))
-                        };
-                        if blocks(id, rec) {
-                            return true;
-                        }
-                    }
-                    false
+                    let blocked = h
+                        .candidates(pack)
+                        .any(|(id, rec)| blocks(id, rec.or_else(|| scalar(id))));
+                    blocked
                 }) || others
                     .iter()
                     .any(|&id| blocks(id as usize, scalar(id as usize)))

@@ -44,6 +44,23 @@ impl Tri4Hits {
             b: Vec2::new(self.b1[lane], self.b2[lane]),
         }
     }
+
+    /// In lane order, each lane of `pack` that hit or that the scalar test must decide: its
+    /// primitive and its record (None: test it alone).
+    pub fn candidates<'a>(
+        &'a self,
+        pack: &'a Tri4,
+    ) -> impl Iterator<Item = (usize, Option<HitRecord>)> + 'a {
+        let mut lanes = self.hits | self.scalar;
+        std::iter::from_fn(move || {
+            (lanes != 0).then(|| {
+                let lane = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                let rec = (self.scalar >> lane & 1 == 0).then(|| self.record(lane));
+                (pack.prim[lane] as usize, rec)
+            })
+        })
+    }
 }
 
 fn mask_bits(m: BVec4A) -> u32 {

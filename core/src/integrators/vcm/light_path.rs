@@ -222,25 +222,9 @@ struct LightPaths {
     splats: Vec<(u32, Rgb)>,
 }
 
+/// Light path `index`: its vertices and splats appended to `out` (its end is the caller's).
 #[allow(clippy::too_many_arguments)]
 fn trace_light(
-    scene: &Scene,
-    s: &VcmSettings,
-    f: &MisFactors,
-    seed: u64,
-    iteration: u32,
-    index: u64,
-    max_depth: u32,
-    out: &mut LightPaths,
-    stats: &mut TileStats,
-) {
-    trace_light_vertices(scene, s, f, seed, iteration, index, max_depth, out, stats);
-    out.ends.push(out.vertices.len() as u32);
-}
-
-/// `trace_light`'s path, its vertices and splats appended to `out`.
-#[allow(clippy::too_many_arguments)]
-fn trace_light_vertices(
     scene: &Scene,
     s: &VcmSettings,
     f: &MisFactors,
@@ -359,7 +343,10 @@ pub fn prepare(
     in_path_order(
         paths,
         LightPaths::default,
-        |i, out, stats| trace_light(scene, s, &f, seed, iteration, i, max_depth, out, stats),
+        |i, out, stats| {
+            trace_light(scene, s, &f, seed, iteration, i, max_depth, out, stats);
+            out.ends.push(out.vertices.len() as u32);
+        },
         |paths, stats| {
             report.shadow_rays += stats.shadow_rays;
             report.bounce_rays += stats.bounce_rays;
