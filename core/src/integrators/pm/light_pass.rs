@@ -67,6 +67,10 @@ pub fn prepare(
     report.precompute_seconds = maps.precompute_seconds;
     report.precomputed_photons = precomputed.len() as u64;
     let mut records = Vec::new();
+    // Spent here whether or not the cache runs, so recorded settings never carry it.
+    let ic_budget = ps.ic_budget_seconds.take();
+    settings.photons = ps;
+    maps.settings = ps;
     if ps.ic.enabled && !maps.global.is_empty() {
         let build = |ic: IcSettings| {
             super::gather::build_irradiance_cache(
@@ -78,7 +82,7 @@ pub fn prepare(
                 max_depth.saturating_sub(1),
             )
         };
-        let (cache, ic) = match ps.ic_budget_seconds.take() {
+        let (cache, ic) = match ic_budget {
             Some(seconds) => budgeted_cache(&mut ps, seconds as f64, build),
             None => build(ps.ic),
         };
@@ -132,25 +136,21 @@ fn budgeted_cache(
     let per_ray = probe_seconds / probe_rays as f64;
     let left = seconds - probe_seconds;
     let rays = ((left / per_ray.max(1e-12)).floor().min(most as f64) as u32).max(probe_rays);
-    let predicted = per_ray * rays as f64;
     // Within 10% of the probe's rays the probe serves.
-    let (cache, mut report) = if rays as f64 <= probe_rays as f64 * 1.1 {
+    let (cache, mut report, predicted_seconds) = if rays as f64 <= probe_rays as f64 * 1.1 {
         ps.ic.rays = probe_rays;
-        probe
+        (probe.0, probe.1, 0.0)
     } else {
         ps.ic.rays = rays;
-        build(ps.ic)
+        let (cache, report) = build(ps.ic);
+        (cache, report, per_ray * rays as f64)
     };
     report.budget = Some(IcBudgetReport {
         seconds,
         probe_rays,
         probe_seconds,
         rays: ps.ic.rays,
-        predicted_seconds: if ps.ic.rays == probe_rays {
-            0.0
-        } else {
-            predicted
-        },
+        predicted_seconds,
     });
     (cache, report)
 }
