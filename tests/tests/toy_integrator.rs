@@ -58,6 +58,7 @@ static AO: Registration = Registration {
     iterates: true,
     light_path_per_sample: false,
     connects_to_camera: false,
+    unbiased: false,
     parse: registry::parse_params::<AoDesc>,
     defaults: registry::default_params::<AoDesc>,
     resolve: |params, _scene| {

@@ -52,6 +52,7 @@ pub static REGISTRATION: Registration = Registration {
     iterates: true,
     light_path_per_sample: false,
     connects_to_camera: true,
+    unbiased: true,
     parse: registry::parse_params::<LtDesc>,
     defaults: registry::default_params::<LtDesc>,
     resolve: |_, _| Ok(Arc::new(LtSettings {})),

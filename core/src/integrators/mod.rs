@@ -14,6 +14,7 @@
 //!    function; tiles (and, for integrators that splat, the light pass's splat image) merge
 //!    into a [`Film`](crate::film::Film) in a fixed order ([`driver`]).
 
+pub mod auto;
 pub mod budget;
 pub mod driver;
 pub mod lt;

@@ -131,6 +131,7 @@ pub static REGISTRATION: Registration = Registration {
     iterates: true,
     light_path_per_sample: false,
     connects_to_camera: false,
+    unbiased: false,
     parse: registry::parse_params::<PpmDesc>,
     defaults: registry::default_params::<PpmDesc>,
     resolve: |params, scene| {

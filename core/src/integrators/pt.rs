@@ -41,6 +41,7 @@ pub static REGISTRATION: Registration = Registration {
     iterates: false,
     light_path_per_sample: false,
     connects_to_camera: false,
+    unbiased: true,
     parse: registry::parse_params::<PtDesc>,
     defaults: registry::default_params::<PtDesc>,
     resolve: |_, _| Ok(Arc::new(PtSettings {})),

@@ -14,7 +14,7 @@
 //! CLI, the sweep and the coordinator all look names up here.
 
 use super::sections::{SectionReader, SectionWriter};
-use super::{lt, pm, ppm, pt, vcm, RenderSettings};
+use super::{auto, lt, pm, ppm, pt, vcm, RenderSettings};
 use crate::effects::Decision;
 use crate::film::{PixelAccumulator, TileStats};
 use crate::geometry::Ray;
@@ -68,6 +68,9 @@ pub struct Registration {
     /// Whether light paths connect to the camera (its importance `We`, `sample_wi`): such an
     /// integrator cannot render through a camera whose direction is a delta (orthographic).
     pub connects_to_camera: bool,
+    /// Whether the estimate's expectation is the image at any effort (no merge radius, no
+    /// density estimate): `auto`'s pilot measures the others' bias against such integrators.
+    pub unbiased: bool,
     /// Reads the scene file's parameters (typed, so errors keep line, column and field) into
     /// canonical JSON, defaults filled in: use [`parse_params`]`::<YourDesc>`.
     pub parse: fn(&mut dyn erased_serde::Deserializer) -> Result<Value, erased_serde::Error>,
@@ -233,8 +236,9 @@ impl PixelContext<'_> {
     }
 }
 
-/// The built-in integrators, `pm` (the default) first.
-pub static BUILTIN: [&Registration; 7] = [
+/// The built-in integrators, `pm` (the default) first; `auto` (last) is no integrator of its
+/// own but the choice of one for a time budget, and resolves only through `auto::choose`.
+pub static BUILTIN: [&Registration; 8] = [
     &pm::REGISTRATION,
     &pt::REGISTRATION,
     &lt::REGISTRATION,
@@ -242,6 +246,7 @@ pub static BUILTIN: [&Registration; 7] = [
     &vcm::BPT,
     &vcm::BPM,
     &vcm::VCM,
+    &auto::REGISTRATION,
 ];
 
 static EXTRA: RwLock<Vec<&'static Registration>> = RwLock::new(Vec::new());

@@ -4,7 +4,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use photonfarm_core::image_io;
-use photonfarm_core::integrators::budget;
+use photonfarm_core::integrators::{auto, budget};
 use photonfarm_core::integrators::lt::LtReport;
 use photonfarm_core::integrators::pm::{PmReport, PmSettings, Terms};
 use photonfarm_core::integrators::ppm::PpmReport;
@@ -92,9 +92,19 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let dir = args.scene.parent().map(PathBuf::from).unwrap_or_default();
     let file = args.scene.display().to_string();
     let assets = photonfarm_core::scene::DirAssets(dir);
-    let (scene, settings) =
-        pool.install(|| photonfarm_core::integrators::job(&desc, &file, &assets))?;
+    // core's `job`, with `auto`'s choice between the build and the settings.
+    let scene = pool.install(|| photonfarm_core::scene::build(&desc, &file, &assets))?;
     let scene_load_seconds = t0.elapsed().as_secs_f64();
+    let auto_report = match args.time.filter(|_| auto::is_auto(&desc)) {
+        Some(seconds) => {
+            let (report, winner) =
+                pool.install(|| auto::choose(&scene, &desc, &file, seconds, t0))?;
+            desc = winner;
+            Some(report)
+        }
+        None => None,
+    };
+    let settings = RenderSettings::from_desc(&desc.render, &scene, &file)?;
     let iterates = desc.render.integrator.iterates();
     let local = pool.install(|| render_locally(&args, &scene, settings, iterates, t0));
     let (w, h) = (scene.camera.width, scene.camera.height);
@@ -103,7 +113,9 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(png) = &args.png {
         image_io::write_png(png, w, h, &pixels, args.exposure)?;
     }
-    let stats = summary::render_stats(&args, &scene, local, &pixels, threads, scene_load_seconds);
+    let mut stats =
+        summary::render_stats(&args, &scene, local, &pixels, threads, scene_load_seconds);
+    stats.auto = auto_report;
     summary::print_summary(&stats, &args);
     if let Some(path) = &args.stats_json {
         let json = serde_json::to_string_pretty(&stats)?;
@@ -121,6 +133,14 @@ fn apply_edits(
 ) -> Result<()> {
     args.edits.apply(desc, args.iterations, &args.scene)?;
     let name = desc.render.integrator.name();
+    if name == auto::REGISTRATION.name {
+        if args.time.is_none() {
+            bail!("{}", auto::NEEDS_BUDGET);
+        }
+        if args.edits.spp.is_some() {
+            bail!("--spp and --integrator auto: the winner's spp comes with it; drop --spp");
+        }
+    }
     if args.term.is_some() && desc.render.integrator.pm().is_none() {
         bail!("--term is a setting of pm (two-pass photon mapping); this render uses --integrator {name}");
     }
@@ -261,7 +281,11 @@ fn spinner(quiet: bool) -> ProgressBar {
 /// `pm` with `--term` renders one term alone; with `--time` the global map and the
 /// irradiance cache's rays grow with the budget (unless given), and the caustic k comes from
 /// the caustic map itself (photon::bandwidth). Returns the photons and rays the budget chose.
-fn pm_settings(args: &RenderArgs, settings: &mut RenderSettings) -> (Option<u32>, Option<u32>) {
+fn pm_settings(
+    args: &RenderArgs,
+    time_left: Option<f64>,
+    settings: &mut RenderSettings,
+) -> (Option<u32>, Option<u32>) {
     settings.update_integrator::<PmSettings>(|pm| {
         pm.terms = match args.term.as_deref() {
             Some("direct") => Terms::DIRECT,
@@ -271,7 +295,7 @@ fn pm_settings(args: &RenderArgs, settings: &mut RenderSettings) -> (Option<u32>
         };
     });
     let (mut photons, mut ic_rays) = (None, None);
-    if let Some(seconds) = args.time {
+    if let Some(seconds) = time_left {
         settings.update_integrator::<PmSettings>(|pm| {
             if args.edits.photons.is_none() {
                 let n = budget::photons_for(seconds, pm.photons.global_photons as u32);
@@ -386,7 +410,9 @@ fn render_locally(
     iterates: bool,
     t0: Instant,
 ) -> LocalRender {
-    let (budget_photons, budget_ic_rays) = pm_settings(args, &mut settings);
+    // What `auto`'s pilot left of the budget.
+    let time_left = args.time.map(|t| (t - t0.elapsed().as_secs_f64()).max(0.0));
+    let (budget_photons, budget_ic_rays) = pm_settings(args, time_left, &mut settings);
     let mut progress = LocalProgress {
         args,
         name: settings.integrator.name(),

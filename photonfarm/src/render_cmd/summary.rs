@@ -56,6 +56,9 @@ pub struct RenderStats {
     pub effects: Vec<photonfarm_core::effects::Decision>,
     /// What `--time` measured and chose.
     pub budget: Option<photonfarm_core::integrators::budget::Plan>,
+    /// `--integrator auto`: each candidate's pilot figures and predicted error, and the winner.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub auto: Option<photonfarm_core::integrators::auto::AutoReport>,
 }
 
 /// `pm`'s light-pass figures (keys in docs/cli.md) and what the tile pass adds to them.
@@ -147,6 +150,9 @@ pub(super) fn print_summary(s: &RenderStats, args: &RenderArgs) {
         "load       {:.3} s (BVH build {:.3} s)",
         s.scene_load_seconds, s.bvh_build_seconds
     );
+    if let Some(a) = &s.auto {
+        print_auto(a);
+    }
     if let Some(b) = &s.budget {
         print_budget(b, args.time.unwrap_or(0.0));
     }
@@ -237,6 +243,37 @@ fn print_light_vertices(v: &photonfarm_core::integrators::vcm::VcmReport, s: &Re
         v.splats,
         v.rejected
     );
+}
+
+/// The `auto` lines: the winner, why, and every candidate's prediction.
+fn print_auto(a: &photonfarm_core::integrators::auto::AutoReport) {
+    println!(
+        "auto       chose {} after a {:.2} s pilot ({:.0}% of {:.1} s): {}",
+        a.winner,
+        a.pilot_seconds,
+        100.0 * a.pilot_share,
+        a.budget_seconds,
+        a.reason
+    );
+    for p in &a.candidates {
+        let e = &p.estimate;
+        println!(
+            "           {:<4} predicted RMSE[0,1] {:.4} = √({:.4}² noise + {:.4}² bias){} after {:.0} {} of {:.3} s; pilot {} × 2 in {:.2} s",
+            e.integrator,
+            p.rmse,
+            p.noise_rmse,
+            p.bias_rmse,
+            if e.bias_measured { "" } else { " (unbiased)" },
+            p.units,
+            if e.iterates { "iterations" } else { "passes" },
+            e.seconds_per_unit,
+            e.pilot_units,
+            e.pilot_seconds
+        );
+    }
+    for l in &a.left_out {
+        println!("           {:<4} left out: {}", l.integrator, l.reason);
+    }
 }
 
 /// The `budget` line: what `--time` measured and chose.
@@ -408,5 +445,6 @@ pub(super) fn render_stats(
         light_vertices: vcm,
         effects,
         budget,
+        auto: None,
     }
 }

@@ -157,6 +157,7 @@ pub static REGISTRATION: Registration = Registration {
     iterates: false,
     light_path_per_sample: false,
     connects_to_camera: false,
+    unbiased: false,
     parse: registry::parse_params::<PmDesc>,
     defaults: registry::default_params::<PmDesc>,
     resolve: |params, scene| {
