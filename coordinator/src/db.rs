@@ -289,6 +289,15 @@ impl Db {
         tx.commit()
     }
 
+    /// The submitted scene replaced by a chosen one (`auto`'s winner), the budget kept.
+    pub fn set_bundle(&self, id: i64, bundle: &[u8]) -> rusqlite::Result<()> {
+        self.c().execute(
+            "UPDATE bundles SET data = ?2 WHERE job = ?1",
+            params![id, bundle],
+        )?;
+        Ok(())
+    }
+
     pub fn bundle(&self, id: i64) -> rusqlite::Result<Vec<u8>> {
         self.c().query_row(
             "SELECT data FROM bundles WHERE job = ?1",

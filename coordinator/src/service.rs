@@ -2,6 +2,7 @@
 //! database; the runner does the work.
 
 use crate::runner::check_limits;
+use photonfarm_core::integrators::auto;
 use crate::*;
 
 fn db_err(e: rusqlite::Error) -> Status {
@@ -158,8 +159,25 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         // Validate before any work; an invalid scene becomes a failed job with the parser's message.
         let bytes = data.clone();
         let check = tokio::task::spawn_blocking(move || {
-            photonfarm_proto::convert::job_from_bundle(&bytes, &limits.bundle)
-                .and_then(|(scene, settings)| check_limits(&scene, &settings, &limits))
+            let b = SceneBundle::decode(&bytes, &limits.bundle).map_err(|e| e.to_string())?;
+            let desc = photonfarm_core::scene::parse(&b.scene_json, &b.scene_name)
+                .map_err(|e| e.to_string())?;
+            if !auto::is_auto(&desc) {
+                let (scene, settings) = photonfarm_core::integrators::job(&desc, &b.scene_name, &b)
+                    .map_err(|e| e.to_string())?;
+                return check_limits(&scene, &settings, &limits);
+            }
+            // auto: every candidate must be one this coordinator would render.
+            if time_seconds <= 0.0 {
+                return Err(auto::NEEDS_BUDGET.to_string());
+            }
+            let scene = photonfarm_core::scene::build(&desc, &b.scene_name, &b)
+                .map_err(|e| e.to_string())?;
+            let (candidates, _) =
+                auto::candidates(&desc, &scene, &b.scene_name).map_err(|e| e.to_string())?;
+            candidates
+                .iter()
+                .try_for_each(|c| check_limits(&scene, &c.settings, &limits))
         })
         .await
         .map_err(|e| Status::internal(e.to_string()))?;

@@ -446,7 +446,11 @@ pub fn submit(a: SubmitArgs) -> Result<()> {
     let bundle = client::bundle_file(&a.scene, |d| {
         a.edits
             .apply(d, None, &a.scene)
-            .map_err(|e| format!("{e:#}"))
+            .map_err(|e| format!("{e:#}"))?;
+        if photonfarm_core::integrators::auto::is_auto(d) && a.time.is_none() {
+            return Err(photonfarm_core::integrators::auto::NEEDS_BUDGET.to_string());
+        }
+        Ok(())
     })
     .map_err(|e| anyhow!(e))?;
     runtime()?.block_on(async {

@@ -220,6 +220,53 @@ async fn a_pm_time_budget_plans_spp_and_renders_once() {
     farm.stop().await;
 }
 
+/// `auto` on the farm: the coordinator's pilot chooses, the job's stored scene becomes the
+/// winner's (so a resumed job renders it), an iterating winner spends the rest of the budget
+/// on iterations, and the image is the winner's for that many iterations, bit for bit. Without
+/// a time budget the job is refused with the reason.
+#[tokio::test(flavor = "multi_thread", worker_threads = 4)]
+async fn auto_chooses_on_the_farm_and_renders_the_winner() {
+    use photonfarm_core::integrators::auto::{self, AutoDesc};
+    use photonfarm_core::scene::format::IntegratorDesc;
+    let dir = temp_dir("prog-auto");
+    let mut d = progressive_scene(16, "pm");
+    let candidates = AutoDesc {
+        candidates: vec!["vcm".into(), "bpt".into()],
+        ..Default::default()
+    };
+    d.render.integrator = IntegratorDesc::new("auto", &candidates);
+    let b = bundle_of(&d);
+    let farm = LocalFarm::start(2, 1, None, &dir).await.unwrap();
+    let mut c = connect(&farm).await;
+    let refused = client::submit(&mut c, &b, 0).await.unwrap();
+    assert_eq!(refused.state, "failed");
+    assert!(refused.error.contains("time budget"), "{}", refused.error);
+    let budget = Budget {
+        time_seconds: 2.0,
+        ..Default::default()
+    };
+    let job = client::submit_with(&mut c, &b, 0, budget).await.unwrap();
+    assert_eq!(job.state, "queued", "{}", job.error);
+    let end = finish(&mut c, &job.id).await;
+    let phases: serde_json::Value = serde_json::from_str(&end.phase_seconds_json).unwrap();
+    let report = &phases["budget"]["auto"];
+    let winner = report["winner"]
+        .as_str()
+        .unwrap_or_else(|| panic!("no auto report in {phases}"));
+    assert!(["vcm", "bpt"].contains(&winner), "{winner}");
+    assert_eq!(end.integrator, winner);
+    assert_eq!(report["candidates"].as_array().map(Vec::len), Some(2));
+    let n = end.iterations_done;
+    assert!(n >= 1);
+    let chosen = auto::switched(&d, winner).unwrap();
+    let got = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
+    assert!(
+        got == reference_iterations(&bundle_of(&chosen), n),
+        "the farm's image is not {winner}'s for {n} iterations"
+    );
+    farm.stop().await;
+}
+
 /// A running job's image can be fetched (the estimate after its last completed iteration);
 /// a cancelled one keeps its iterations: state cancelled, image fetchable.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]

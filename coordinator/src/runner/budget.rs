@@ -7,12 +7,13 @@ use super::*;
 /// and its seconds.
 pub(super) type ReadyPass = (Prepared, photonfarm_core::integrators::PrepareReport, f64);
 
-/// What a pm/pt time budget was planned into: the rewritten bundle, the plan's figures, and
-/// iteration 0's light pass, which the plan ran.
+/// What a time budget was planned into: the rewritten bundle, the plan's figures, and, for
+/// pm/pt, iteration 0's light pass, which the plan ran (the job then has one iteration);
+/// without it the job (`auto`'s winner iterates) keeps spending its budget on iterations.
 pub(super) struct Planned {
     pub(super) bundle: Vec<u8>,
     pub(super) figures: serde_json::Value,
-    pub(super) first: ReadyPass,
+    pub(super) first: Option<ReadyPass>,
 }
 
 impl Inner {
@@ -31,23 +32,51 @@ impl Inner {
         let farm_cores: u32 = self.registry.up_workers().iter().map(|w| w.2).sum();
         let t0 = Instant::now();
         let planned = tokio::task::spawn_blocking(move || -> Result<Option<Planned>, String> {
-            use photonfarm_core::integrators::{budget, job};
+            use photonfarm_core::integrators::{auto, budget, job};
             use photonfarm_core::scene::format::PmDesc;
             let b =
                 convert::SceneBundle::decode(&bundle, &limits.bundle).map_err(|e| e.to_string())?;
             let mut desc = photonfarm_core::scene::parse(&b.scene_json, &b.scene_name)
                 .map_err(|e| e.to_string())?;
+            let speedup = farm_cores.max(1) as f64 / rayon::current_num_threads() as f64;
+            let mut auto_figures = None;
+            if auto::is_auto(&desc) {
+                // The pilot runs here and predicts for the farm's cores.
+                let scene = photonfarm_core::scene::build(&desc, &b.scene_name, &b)
+                    .map_err(|e| e.to_string())?;
+                let (report, winner) =
+                    auto::choose(&scene, &desc, &b.scene_name, seconds, t0, speedup)
+                        .map_err(|e| e.to_string())?;
+                tracing::info!(
+                    "auto chose {} in a {:.2} s pilot: {}",
+                    report.winner,
+                    report.pilot_seconds,
+                    report.reason
+                );
+                desc = winner;
+                auto_figures = Some(serde_json::to_value(&report).map_err(|e| e.to_string())?);
+                if desc.render.integrator.iterates() {
+                    let scene_json = serde_json::to_string(&desc).map_err(|e| e.to_string())?;
+                    return Ok(Some(Planned {
+                        bundle: convert::SceneBundle { scene_json, ..b }.encode(),
+                        figures: serde_json::json!({ "auto": auto_figures }),
+                        first: None,
+                    }));
+                }
+            }
             if desc.render.integrator.iterates() {
                 return Ok(None);
             }
+            // The maps are sized to what auto's pilot left.
+            let remaining = (seconds - t0.elapsed().as_secs_f64()).max(0.05 * seconds);
             desc.render.integrator.update::<PmDesc>(|pm| {
                 let max = limits.max_photons.min(u32::MAX as u64) as u32;
-                pm.photons = budget::photons_for(seconds, pm.photons).min(max.max(pm.photons));
-                pm.ic_rays = budget::ic_rays_for(seconds, pm.ic_rays);
+                pm.photons = budget::photons_for(remaining, pm.photons).min(max.max(pm.photons));
+                pm.ic_rays = budget::ic_rays_for(remaining, pm.ic_rays);
             });
             let (scene, mut settings) = job(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
             settings.update_integrator::<photonfarm_core::integrators::pm::PmSettings>(|pm| {
-                pm.photons.ic_budget_seconds = budget::ic_seconds_for(seconds);
+                pm.photons.ic_budget_seconds = budget::ic_seconds_for(remaining);
             });
             let (mut prepared, report) = prepare(&scene, &settings, 0);
             // The rays the pre-pass's budget gave the records, so that a re-run repeats them.
@@ -63,7 +92,6 @@ impl Inner {
             // This light pass is the job's first iteration's (the plan changes only sampling),
             // so what is left is the tiles' time; 5% stays for shipping.
             let left = (0.95 * (seconds - t0.elapsed().as_secs_f64())).max(0.05 * seconds);
-            let speedup = farm_cores.max(1) as f64 / rayon::current_num_threads() as f64;
             let plan = budget::plan(&scene, &mut prepared, left * speedup, None);
             tracing::info!(
                 "time budget {seconds:.1} s: {} spp, {} gather rays ({})",
@@ -79,7 +107,7 @@ impl Inner {
                 .integrator
                 .update::<PmDesc>(|pm| pm.gather_rays = gather_rays);
             prepared.set_sampling(desc.render.spp, gather_rays);
-            let figures = serde_json::json!({
+            let mut figures = serde_json::json!({
                 "seconds": seconds,
                 "spp": desc.render.spp,
                 "gather_rays": gather_rays,
@@ -88,11 +116,14 @@ impl Inner {
                 "predicted_seconds": plan.predicted_seconds,
                 "reason": plan.reason,
             });
+            if let Some(a) = auto_figures {
+                figures["auto"] = a;
+            }
             let scene_json = serde_json::to_string(&desc).map_err(|e| e.to_string())?;
             Ok(Some(Planned {
                 bundle: convert::SceneBundle { scene_json, ..b }.encode(),
                 figures,
-                first: (prepared, report, t0.elapsed().as_secs_f64()),
+                first: Some((prepared, report, t0.elapsed().as_secs_f64())),
             }))
         })
         .await?

@@ -576,9 +576,14 @@ impl Inner {
             if let Some(p) = self.plan_time_budget(bundle.clone(), time_budget).await? {
                 bundle = p.bundle;
                 plan = Some(p.figures);
-                first = Some(p.first);
-                (time_budget, iterations_total) = (0.0, 1);
-                self.db.replan(id, &bundle)?;
+                if let Some(pass) = p.first {
+                    first = Some(pass);
+                    (time_budget, iterations_total) = (0.0, 1);
+                    self.db.replan(id, &bundle)?;
+                } else {
+                    // auto chose an integrator that iterates: the budget stays.
+                    self.db.set_bundle(id, &bundle)?;
+                }
             }
         }
         let bundle = Arc::new(bundle);

@@ -654,13 +654,15 @@ pub fn predict(estimates: Vec<Estimate>, seconds: f64) -> Vec<Prediction> {
 }
 
 /// The pilot for a budget of `seconds` (counted from `t0`, the command's start) and the
-/// choice; the winner's description is `Candidate::desc` of the returned name.
+/// choice, with the winner's description. `speedup`: how much faster than this machine's
+/// pool the render will run (a farm's cores over the pilot's threads; 1 locally).
 pub fn choose(
     scene: &Scene,
     desc: &SceneDesc,
     file: &str,
     seconds: f64,
     t0: Instant,
+    speedup: f64,
 ) -> Result<(AutoReport, SceneDesc), SceneError> {
     let p = params(desc, file)?;
     let (candidates, left_out) = candidates(desc, scene, file)?;
@@ -677,7 +679,10 @@ pub fn choose(
         .collect();
     let pilot_seconds = t_pilot.elapsed().as_secs_f64();
     let seconds_left = (seconds - t0.elapsed().as_secs_f64()).max(0.0);
-    let predictions = predict(estimates(&measurements), seconds_left.max(1e-3));
+    let predictions = predict(
+        estimates(&measurements),
+        (seconds_left * speedup.max(1e-3)).max(1e-3),
+    );
     let winner = predictions[0].estimate.integrator.clone();
     let reason = reason(&predictions, measurements.iter().any(|m| m.unbiased));
     let desc = candidates

@@ -98,7 +98,7 @@ pub fn run(args: RenderArgs) -> Result<()> {
     let auto_report = match args.time.filter(|_| auto::is_auto(&desc)) {
         Some(seconds) => {
             let (report, winner) =
-                pool.install(|| auto::choose(&scene, &desc, &file, seconds, t0))?;
+                pool.install(|| auto::choose(&scene, &desc, &file, seconds, t0, 1.0))?;
             desc = winner;
             Some(report)
         }
