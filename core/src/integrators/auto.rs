@@ -233,10 +233,23 @@ pub struct Measurement {
     /// The variance of one unit within a half (its camera samples alone, where the half's
     /// units share a light pass), unclamped.
     camera_variance: f64,
+    /// β of Var ∝ N^−β for the camera passes (1 for the integrators that iterate).
+    camera_rate: f64,
     /// Pixels per patch, in order: the blocks of the bias estimate.
     blocks: Vec<usize>,
     /// Half A's merge radius per iteration (merging integrators).
     radii: Vec<f32>,
+}
+
+impl Measurement {
+    /// The pilot's estimate per patch pixel (both halves), patches in order.
+    pub fn pixels(&self) -> Vec<[f32; 3]> {
+        self.halves[0]
+            .iter()
+            .zip(&self.halves[1])
+            .map(|(a, b)| [0, 1, 2].map(|c| 0.5 * (a[c] + b[c])))
+            .collect()
+    }
 }
 
 /// The pilot patches: 4×4 pixels every 16 (budget.rs's grid).
@@ -290,13 +303,16 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
     });
     let mut sums = [vec![[0.0f64; 3]; n_px], vec![[0.0f64; 3]; n_px]];
     let mut squares = [vec![[0.0f64; 3]; n_px], vec![[0.0f64; 3]; n_px]];
+    // Units 0 + 1 minus units 2 + 3, per half: the spread of two-unit means.
+    let mut pairs = [vec![[0.0f64; 3]; n_px], vec![[0.0f64; 3]; n_px]];
     // A candidate that does not iterate: one light pass per half, its units camera passes.
     let mut shared: [Option<Prepared>; 2] = [None, None];
     let (mut prep_seconds, mut tile_seconds, mut light_pass_seconds) = (0.0, 0.0, 0.0);
     let mut radii = Vec::new();
     let mut units = 0u32;
     // Two units at least where the camera's own variance is read within a half.
-    let min_units = if c.iterates { 1 } else { 2 };
+    // (and four, for the spread of two-unit means beside one-unit ones).
+    let min_units = if c.iterates { 1 } else { 4 };
     loop {
         let t_unit = Instant::now();
         for h in 0..2 {
@@ -322,10 +338,21 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
             let t = Instant::now();
             let values = render_patches(scene, prepared, patches);
             tile_seconds += t.elapsed().as_secs_f64();
-            for ((acc, sq), v) in sums[h].iter_mut().zip(&mut squares[h]).zip(&values) {
+            let sign = match units {
+                0 | 1 => 1.0,
+                2 | 3 => -1.0,
+                _ => 0.0,
+            };
+            for (((acc, sq), pair), v) in sums[h]
+                .iter_mut()
+                .zip(&mut squares[h])
+                .zip(&mut pairs[h])
+                .zip(&values)
+            {
                 for ch in 0..3 {
                     acc[ch] += v[ch] as f64;
                     sq[ch] += (v[ch] as f64).powi(2);
+                    pair[ch] += sign * v[ch] as f64;
                 }
             }
         }
@@ -365,6 +392,30 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
         })
         .sum::<f64>()
         / (2.0 * n_px.max(1) as f64);
+    // Var of a two-unit mean: ((u0 + u1) − (u2 + u3))² / 8, where the pixel's mean is below 1.
+    let pair_variance = (0..2)
+        .map(|h| {
+            sums[h]
+                .iter()
+                .zip(&pairs[h])
+                .map(|(s, d)| {
+                    (0..3)
+                        .filter(|&ch| s[ch] / n < 1.0)
+                        .map(|ch| d[ch] * d[ch] / 8.0)
+                        .sum::<f64>()
+                        / 3.0
+                })
+                .sum::<f64>()
+        })
+        .sum::<f64>()
+        / (2.0 * n_px.max(1) as f64);
+    // Camera passes over one light pass draw consecutive stretches of each pixel's Sobol
+    // sequence, whose mean converges faster than 1/N: Var ∝ N^−β, β from one- and two-unit means.
+    let camera_rate = if c.iterates || units < 4 || pair_variance <= 0.0 {
+        1.0
+    } else {
+        (camera_variance / pair_variance).log2().clamp(1.0, 2.0)
+    };
     Measurement {
         name: c.name.clone(),
         unbiased: c.unbiased,
@@ -375,6 +426,7 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
         seconds: t0.elapsed().as_secs_f64(),
         halves,
         camera_variance,
+        camera_rate,
         blocks,
         radii,
     }
@@ -394,6 +446,8 @@ pub struct Estimate {
     /// The variance of a pixel that a pilot-sized light pass adds however many units use it
     /// (pm's map and cache); it falls as the light pass grows.
     pub light_pass_variance: f64,
+    /// β: the variance after N units is `variance_per_unit` · N^−β.
+    pub variance_rate: f64,
     /// Mean squared block bias at the pilot's effort (0 for an unbiased integrator).
     pub bias2: f64,
     /// The pilots' own noise subtracted from the block differences' mean square (how far
@@ -442,7 +496,7 @@ impl Estimate {
     /// The predicted mean squared error after `units` units whose light passes are
     /// `light_pass_ratio` times the pilot's in length (1 for the iterating candidates).
     pub fn mse_at(&self, units: f64, light_pass_ratio: f64) -> f64 {
-        self.variance_per_unit / units.max(1.0)
+        self.variance_per_unit * units.max(1.0).powf(-self.variance_rate)
             + self.light_pass_variance / light_pass_ratio.max(1e-9)
             + self.bias2_at(units, light_pass_ratio)
     }
@@ -471,20 +525,16 @@ impl Estimate {
     }
 }
 
-fn clamp01(v: [f32; 3]) -> [f64; 3] {
-    v.map(|x| x.clamp(0.0, 1.0) as f64)
-}
-
-/// Block means of clamped pixels.
-fn block_means(pixels: &[[f32; 3]], blocks: &[usize]) -> Vec<[f64; 3]> {
+/// Block means over the pixels `keep` admits (a block with none reads 0 for every pilot).
+fn block_means(pixels: &[[f32; 3]], blocks: &[usize], keep: &[bool]) -> Vec<[f64; 3]> {
     let mut out = Vec::with_capacity(blocks.len());
     let mut i = 0;
     for &n in blocks {
         let mut m = [0.0; 3];
-        for p in &pixels[i..i + n] {
-            let c = clamp01(*p);
+        let kept = keep[i..i + n].iter().filter(|&&k| k).count().max(1) as f64;
+        for (p, _) in pixels[i..i + n].iter().zip(&keep[i..i + n]).filter(|(_, &k)| k) {
             for ch in 0..3 {
-                m[ch] += c[ch] / n as f64;
+                m[ch] += p[ch] as f64 / kept;
             }
         }
         out.push(m);
@@ -508,11 +558,27 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
         /// Noise variance of a block mean of the pilot (both halves).
         noise: f64,
     }
+    let refs: Vec<usize> = (0..ms.len()).filter(|&i| ms[i].unbiased).collect();
+    // Pixels the final clamp saturates (the unbiased pilots read 1 or more) are left out;
+    // the others are compared unclamped: clamping a noisy pixel lowers its mean, and by
+    // more the noisier the pilot, which would read as bias.
+    let n_px = ms.first().map_or(0, |m| m.halves[0].len());
+    let keep: Vec<bool> = (0..n_px)
+        .map(|p| {
+            (0..3).all(|ch| {
+                let sum: f64 = refs
+                    .iter()
+                    .map(|&i| 0.5 * (ms[i].halves[0][p][ch] + ms[i].halves[1][p][ch]) as f64)
+                    .sum();
+                sum < refs.len().max(1) as f64
+            })
+        })
+        .collect();
     let blocks: Vec<Blocks> = ms
         .iter()
         .map(|m| {
-            let a = block_means(&m.halves[0], &m.blocks);
-            let b = block_means(&m.halves[1], &m.blocks);
+            let a = block_means(&m.halves[0], &m.blocks, &keep);
+            let b = block_means(&m.halves[1], &m.blocks, &keep);
             let noise = mean_sq_diff(&a, &b) / 4.0;
             let mean = a
                 .iter()
@@ -522,28 +588,6 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
             Blocks { mean, noise }
         })
         .collect();
-    // The unbiased reference: the unbiased pilots' block means weighted by inverse noise.
-    let refs: Vec<usize> = (0..ms.len()).filter(|&i| ms[i].unbiased).collect();
-    let weights: Vec<f64> = refs
-        .iter()
-        .map(|&i| 1.0 / blocks[i].noise.max(1e-30))
-        .collect();
-    let total: f64 = weights.iter().sum();
-    let reference: Option<(Vec<[f64; 3]>, f64)> = (!refs.is_empty()).then(|| {
-        let n = blocks[refs[0]].mean.len();
-        let mut mean = vec![[0.0; 3]; n];
-        let mut noise = 0.0;
-        for (&i, &w) in refs.iter().zip(&weights) {
-            let w = w / total;
-            noise += w * w * blocks[i].noise;
-            for (m, x) in mean.iter_mut().zip(&blocks[i].mean) {
-                for c in 0..3 {
-                    m[c] += w * x[c];
-                }
-            }
-        }
-        (mean, noise)
-    });
     ms.iter()
         .zip(&blocks)
         .map(|(m, b)| {
@@ -568,15 +612,26 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
             let (variance_per_unit, light_pass_variance) = if m.iterates {
                 (half_variance * units, 0.0)
             } else {
-                let camera = m.camera_variance.min(half_variance * units);
-                (camera, (half_variance - camera / units).max(0.0))
+                let camera = m.camera_variance;
+                let after_n = camera * units.powf(-m.camera_rate);
+                (camera, (half_variance - after_n).max(0.0))
             };
-            let (bias2, bias2_noise, bias_measured) = match (&reference, m.unbiased) {
-                (Some((r, r_noise)), false) => {
-                    let noise = b.noise + r_noise;
-                    ((mean_sq_diff(&b.mean, r) - noise).max(0.0), noise, true)
-                }
-                _ => (0.0, 0.0, false),
+            // Against each unbiased pilot, the smallest kept: a heavy-tailed pilot's typical
+            // run misses its rare large samples in the same blocks in both halves, which
+            // reads as bias in the others (bpt's S-D-S paths on cornell-spheres: 3× pm's
+            // true block error).
+            let against = refs
+                .iter()
+                .filter(|_| !m.unbiased)
+                .map(|&r| {
+                    let noise = b.noise + blocks[r].noise;
+                    let bias2 = (mean_sq_diff(&b.mean, &blocks[r].mean) - noise).max(0.0);
+                    (bias2, noise)
+                })
+                .min_by(|x, y| x.0.total_cmp(&y.0));
+            let (bias2, bias2_noise, bias_measured) = match against {
+                Some((bias2, noise)) => (bias2, noise, true),
+                None => (0.0, 0.0, false),
             };
             let bias_decay = match m.radii.as_slice() {
                 [r0, r1, ..] if *r0 > 0.0 && *r1 > 0.0 && r1 < r0 => {
@@ -592,6 +647,7 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
                 light_pass_seconds: m.light_pass_seconds,
                 variance_per_unit,
                 light_pass_variance,
+                variance_rate: m.camera_rate,
                 bias2,
                 bias2_noise,
                 bias_decay,
@@ -708,7 +764,7 @@ pub fn choose(
 /// pm's pilot maps: photons as a budget of the pilot's share would have them (64k per
 /// second, the caustic map scaled alike), the irradiance records gathering
 /// `PILOT_IC_RAYS` rays each (a budgeted pre-pass's probe alone would outlast the share).
-fn pilot_light_pass(settings: &mut RenderSettings, share: f64) {
+pub fn pilot_light_pass(settings: &mut RenderSettings, share: f64) {
     settings.update_integrator::<super::pm::PmSettings>(|pm| {
         let p = &mut pm.photons;
         let n = (PILOT_PHOTONS_PER_SECOND * share).max(MIN_PILOT_PHOTONS);

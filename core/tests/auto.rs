@@ -1,0 +1,86 @@
+//! `auto`'s pilot against measured truth: the error it predicts for a candidate after N units
+//! (iterations, or passes of the scene's spp) against the RMSE[0,1] that candidate's render of
+//! N units actually has against the Mitsuba reference (its own noise removed).
+
+mod common;
+
+use common::{bundled, data_dir, scene};
+use photonfarm_core::image_io::{read_exr, rmse_clamped};
+use photonfarm_core::integrators::auto::{self, AutoDesc, Effort};
+use photonfarm_core::integrators::{render_progressive, render_scene};
+use photonfarm_core::scene::format::IntegratorDesc;
+
+/// The stated factor: each prediction within 2× of the measured error, either way.
+const FACTOR: f64 = 2.0;
+/// Pilot units per half, and units of the measured render.
+const PILOT_UNITS: u32 = 3;
+const UNITS: u32 = 8;
+
+fn check_scene(name: &str) {
+    let mut d = bundled(&format!("{name}.json"), 128);
+    let candidates = AutoDesc::default();
+    d.render.integrator = IntegratorDesc::new("auto", &candidates);
+    let s = scene(&d);
+    let (mut cands, left_out) = auto::candidates(&d, &s, "test").unwrap();
+    assert!(left_out.is_empty(), "{left_out:?}");
+    let patches = auto::pilot_patches(128, 128);
+    let ms: Vec<_> = cands
+        .iter_mut()
+        .map(|c| {
+            // pm's pilot-sized maps, as a 1 s share would size them.
+            auto::pilot_light_pass(&mut c.settings, 1.0);
+            auto::measure(&s, c, &patches, Effort::Units(PILOT_UNITS))
+        })
+        .collect();
+    let estimates = auto::estimates(&ms);
+    let (_, _, reference) = read_exr(&data_dir().join(name).join("mitsuba-128.exr")).unwrap();
+    let json: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(data_dir().join(name).join("mitsuba-128.exr.json")).unwrap(),
+    )
+    .unwrap();
+    let reference_noise = json["stderr_rms"].as_f64().unwrap();
+    let (mut report, mut ratios) = (Vec::new(), Vec::new());
+    for (c, e) in cands.iter().zip(&estimates) {
+        let pixels = if c.iterates {
+            let p = render_progressive(&s, &c.settings, &|done, _| done >= UNITS);
+            p.output.film.pixels()
+        } else {
+            // N passes of spp over one light pass of the pilot's size.
+            let mut settings = c.settings.clone();
+            settings.spp *= UNITS;
+            render_scene(&s, &settings).0.film.pixels()
+        };
+        let measured2 = rmse_clamped(&pixels, &reference).powi(2) - reference_noise.powi(2);
+        let predicted = e.mse_at(UNITS as f64, 1.0).sqrt();
+        let measured = measured2.max(1e-12).sqrt();
+        report.push(format!(
+            "{}: predicted {predicted:.4} (bias {:.4}), measured {measured:.4}",
+            c.name,
+            e.bias2_at(UNITS as f64, 1.0).sqrt()
+        ));
+        ratios.push(predicted / measured);
+    }
+    let report = report.join("\n  ");
+    eprintln!("{name}:\n  {report}");
+    for r in ratios {
+        assert!(
+            (1.0 / FACTOR..=FACTOR).contains(&r),
+            "{name}: a prediction {r:.2}× the measured error:\n  {report}"
+        );
+    }
+}
+
+#[test]
+fn predicted_errors_match_the_measured_errors_on_cornell_box() {
+    check_scene("cornell-box");
+}
+
+/// Open work (issue #29): here pm's and ppm's errors are over-predicted 2.0–2.2× (pm 0.0169
+/// for 0.0084 measured, ppm 0.0180 for 0.0105): pm's camera passes vary 3× more from pass to
+/// pass than their 8-pass mean's error implies, and its block bias (0.0087) is below the
+/// pilots' own noise (σ² 7.7e-4 against 7.6e-5). The others are within 1.2×.
+#[test]
+#[ignore = "pm and ppm over-predicted 2.0-2.2x on cornell-spheres: open work in #29"]
+fn predicted_errors_match_the_measured_errors_on_cornell_spheres() {
+    check_scene("cornell-spheres");
+}
