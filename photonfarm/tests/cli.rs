@@ -441,3 +441,57 @@ fn progressive_time_budget_reports_iterations_that_repeat_the_image() {
     assert_eq!(lt["light_paths"]["paths"], 3 * 16 * 16);
     std::fs::remove_dir_all(&dir).ok();
 }
+
+/// `--integrator auto --time`: the summary and `--stats-json` say what won and what each
+/// candidate was predicted to reach; the image repeats from the winner's recorded settings
+/// (here both candidates iterate, so `--integrator W --iterations N`). A scene may ask for
+/// auto itself, with its candidates.
+#[test]
+fn auto_reports_its_choice_and_repeats_from_the_recorded_settings() {
+    let dir = fresh_dir("cli-auto");
+    let mut d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(scene()).unwrap()).unwrap();
+    d["render"]["integrator"] = serde_json::json!({"auto": {"candidates": ["vcm", "bpt"]}});
+    let file = dir.join("auto.json");
+    std::fs::write(&file, serde_json::to_string(&d).unwrap()).unwrap();
+    let render = |extra: &[&str], name: &str| {
+        let out = bin()
+            .args(["render", file.to_str().unwrap(), "-o"])
+            .arg(dir.join(format!("{name}.exr")))
+            .arg("--stats-json")
+            .arg(dir.join(format!("{name}.json")))
+            .args(["--width", "24", "--height", "24"])
+            .args(extra)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let stats: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(dir.join(format!("{name}.json"))).unwrap())
+                .unwrap();
+        (
+            std::fs::read(dir.join(format!("{name}.exr"))).unwrap(),
+            stats,
+            String::from_utf8_lossy(&out.stdout).to_string(),
+        )
+    };
+    let (timed, stats, summary) = render(&["--time", "2"], "timed");
+    let winner = stats["auto"]["winner"].as_str().expect("an auto report");
+    assert!(["vcm", "bpt"].contains(&winner), "{winner}");
+    assert_eq!(stats["integrator"], winner);
+    assert!(summary.contains(&format!("auto       chose {winner}")), "{summary}");
+    let predictions = stats["auto"]["candidates"].as_array().unwrap();
+    assert_eq!(predictions.len(), 2);
+    for p in predictions {
+        let rmse = p["rmse"].as_f64().unwrap();
+        assert!(rmse.is_finite() && rmse > 0.0, "{p}");
+    }
+    assert_eq!(predictions[0]["integrator"], winner, "best first");
+    let n = stats["iterations"].as_u64().unwrap().to_string();
+    let (again, _, _) = render(&["--integrator", winner, "--iterations", &n], "again");
+    assert_eq!(timed, again, "{winner} × {n} iterations must repeat auto's image");
+    std::fs::remove_dir_all(&dir).ok();
+}

@@ -104,3 +104,18 @@ fn client_commands_say_why_the_coordinator_cannot_be_reached() {
         "--join `farm-without-port` is not HOST:PORT",
     );
 }
+
+#[test]
+fn auto_without_a_time_budget_is_refused() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let box_ = root.join("scenes/cornell-box.json");
+    let box_ = box_.to_str().unwrap();
+    fails_with(
+        &["render", box_, "--integrator", "auto", "-o", "/tmp/x.exr"],
+        "auto chooses an integrator for a time budget",
+    );
+    fails_with(
+        &["render", box_, "--integrator", "auto", "--time", "5", "--spp", "4", "-o", "/tmp/x.exr"],
+        "drop --spp",
+    );
+}
