@@ -2,8 +2,8 @@
 //! database; the runner does the work.
 
 use crate::runner::check_limits;
-use photonfarm_core::integrators::auto;
 use crate::*;
+use photonfarm_core::integrators::auto;
 
 fn db_err(e: rusqlite::Error) -> Status {
     Status::internal(format!("job database: {e}"))

@@ -482,7 +482,10 @@ fn auto_reports_its_choice_and_repeats_from_the_recorded_settings() {
     let winner = stats["auto"]["winner"].as_str().expect("an auto report");
     assert!(["vcm", "bpt"].contains(&winner), "{winner}");
     assert_eq!(stats["integrator"], winner);
-    assert!(summary.contains(&format!("auto       chose {winner}")), "{summary}");
+    assert!(
+        summary.contains(&format!("auto       chose {winner}")),
+        "{summary}"
+    );
     let predictions = stats["auto"]["candidates"].as_array().unwrap();
     assert_eq!(predictions.len(), 2);
     for p in predictions {
@@ -492,6 +495,9 @@ fn auto_reports_its_choice_and_repeats_from_the_recorded_settings() {
     assert_eq!(predictions[0]["integrator"], winner, "best first");
     let n = stats["iterations"].as_u64().unwrap().to_string();
     let (again, _, _) = render(&["--integrator", winner, "--iterations", &n], "again");
-    assert_eq!(timed, again, "{winner} × {n} iterations must repeat auto's image");
+    assert_eq!(
+        timed, again,
+        "{winner} × {n} iterations must repeat auto's image"
+    );
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -115,7 +115,18 @@ fn auto_without_a_time_budget_is_refused() {
         "auto chooses an integrator for a time budget",
     );
     fails_with(
-        &["render", box_, "--integrator", "auto", "--time", "5", "--spp", "4", "-o", "/tmp/x.exr"],
+        &[
+            "render",
+            box_,
+            "--integrator",
+            "auto",
+            "--time",
+            "5",
+            "--spp",
+            "4",
+            "-o",
+            "/tmp/x.exr",
+        ],
         "drop --spp",
     );
 }

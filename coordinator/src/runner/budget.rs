@@ -41,28 +41,17 @@ impl Inner {
             let speedup = farm_cores.max(1) as f64 / rayon::current_num_threads() as f64;
             let mut auto_figures = None;
             if auto::is_auto(&desc) {
-                // The pilot runs here and predicts for the farm's cores.
-                let scene = photonfarm_core::scene::build(&desc, &b.scene_name, &b)
-                    .map_err(|e| e.to_string())?;
-                let (report, winner) =
-                    auto::choose(&scene, &desc, &b.scene_name, seconds, t0, speedup)
-                        .map_err(|e| e.to_string())?;
-                tracing::info!(
-                    "auto chose {} in a {:.2} s pilot: {}",
-                    report.winner,
-                    report.pilot_seconds,
-                    report.reason
-                );
+                let (winner, report) = choose_auto(&desc, &b, seconds, t0, speedup)?;
                 desc = winner;
-                auto_figures = Some(serde_json::to_value(&report).map_err(|e| e.to_string())?);
                 if desc.render.integrator.iterates() {
                     let scene_json = serde_json::to_string(&desc).map_err(|e| e.to_string())?;
                     return Ok(Some(Planned {
                         bundle: convert::SceneBundle { scene_json, ..b }.encode(),
-                        figures: serde_json::json!({ "auto": auto_figures }),
+                        figures: serde_json::json!({ "auto": report }),
                         first: None,
                     }));
                 }
+                auto_figures = Some(report);
             }
             if desc.render.integrator.iterates() {
                 return Ok(None);
@@ -130,4 +119,29 @@ impl Inner {
         .map_err(JobError::Failed)?;
         Ok(planned)
     }
+}
+
+/// `auto`'s pilot on this machine, predicting for the farm (`speedup`): the winner's scene
+/// and the report.
+fn choose_auto(
+    desc: &photonfarm_core::scene::format::SceneDesc,
+    b: &convert::SceneBundle,
+    seconds: f64,
+    t0: Instant,
+    speedup: f64,
+) -> Result<(photonfarm_core::scene::format::SceneDesc, serde_json::Value), String> {
+    use photonfarm_core::integrators::auto;
+    let scene = photonfarm_core::scene::build(desc, &b.scene_name, b).map_err(|e| e.to_string())?;
+    let (report, winner) = auto::choose(&scene, desc, &b.scene_name, seconds, t0, speedup)
+        .map_err(|e| e.to_string())?;
+    tracing::info!(
+        "auto chose {} in a {:.2} s pilot: {}",
+        report.winner,
+        report.pilot_seconds,
+        report.reason
+    );
+    Ok((
+        winner,
+        serde_json::to_value(&report).map_err(|e| e.to_string())?,
+    ))
 }

@@ -4,11 +4,11 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use photonfarm_core::image_io;
-use photonfarm_core::integrators::{auto, budget};
 use photonfarm_core::integrators::lt::LtReport;
 use photonfarm_core::integrators::pm::{PmReport, PmSettings, Terms};
 use photonfarm_core::integrators::ppm::PpmReport;
 use photonfarm_core::integrators::vcm::VcmReport;
+use photonfarm_core::integrators::{auto, budget};
 use photonfarm_core::integrators::{
     render_progressive_with, PrepareReport, Prepared, Progress, RenderOutput, RenderSettings,
 };

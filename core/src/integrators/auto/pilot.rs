@@ -1,0 +1,265 @@
+//! `auto`'s pilot of one candidate: two independent halves on the pilot patches.
+
+use super::Candidate;
+use crate::film::{tiles, TileRect};
+use crate::integrators::{prepare, render_tile, Prepared, RenderSettings};
+use crate::scene::Scene;
+use rayon::prelude::*;
+use std::time::Instant;
+
+/// How long a pilot runs.
+#[derive(Clone, Copy, Debug)]
+pub enum Effort {
+    /// Units per half until this many wall seconds have passed (at least one).
+    Seconds(f64),
+    /// Exactly this many units per half.
+    Units(u32),
+}
+
+/// Units per half at most, however short a unit.
+const MAX_PILOT_UNITS: u32 = 64;
+
+/// One candidate's pilot: its two halves on the pilot patches, and what they cost.
+#[derive(Clone, Debug)]
+pub struct Measurement {
+    pub name: String,
+    pub unbiased: bool,
+    pub iterates: bool,
+    /// Units in each half.
+    pub units: u32,
+    /// Wall seconds of one unit over the whole image.
+    pub seconds_per_unit: f64,
+    /// The light pass of each half of a candidate that does not iterate.
+    pub light_pass_seconds: f64,
+    /// Wall seconds the pilot took.
+    pub seconds: f64,
+    /// Each half's mean over its units, per patch pixel (patches in order).
+    pub(super) halves: [Vec<[f32; 3]>; 2],
+    /// The variance of one unit within a half (its camera samples alone, where the half's
+    /// units share a light pass), unclamped.
+    pub(super) camera_variance: f64,
+    /// β of Var ∝ N^−β for the camera passes (1 for the integrators that iterate).
+    pub(super) camera_rate: f64,
+    /// Pixels per patch, in order: the blocks of the bias estimate.
+    pub(super) blocks: Vec<usize>,
+    /// Half A's merge radius per iteration (merging integrators).
+    pub(super) radii: Vec<f32>,
+}
+
+impl Measurement {
+    /// The pilot's estimate per patch pixel (both halves), patches in order.
+    pub fn pixels(&self) -> Vec<[f32; 3]> {
+        self.halves[0]
+            .iter()
+            .zip(&self.halves[1])
+            .map(|(a, b)| [0, 1, 2].map(|c| 0.5 * (a[c] + b[c])))
+            .collect()
+    }
+}
+
+/// The pilot patches: 4×4 pixels every 16 (budget.rs's grid).
+pub fn pilot_patches(width: u32, height: u32) -> Vec<TileRect> {
+    tiles(width, height, 16)
+        .into_iter()
+        .map(|r| TileRect {
+            width: r.width.min(4),
+            height: r.height.min(4),
+            ..r
+        })
+        .collect()
+}
+
+fn pilot_seed(seed: u64, half: usize) -> u64 {
+    // Streams no final render uses with this scene's seed (distinct from budget.rs's).
+    seed ^ 0xd1b5_4a32_d192_ed03u64.rotate_left(7 * half as u32 + 3)
+}
+
+/// The patches' pixel values of one unit: tile means plus the light pass's splats.
+fn render_patches(scene: &Scene, prepared: &Prepared, patches: &[TileRect]) -> Vec<[f32; 3]> {
+    let width = scene.camera.width as usize;
+    let splats = prepared.data.light_image();
+    let spp = prepared.settings.spp as f64;
+    patches
+        .par_iter()
+        .with_max_len(1)
+        .flat_map_iter(|&r| {
+            let tile = render_tile(scene, prepared, r);
+            let mut out = Vec::with_capacity(r.pixel_count());
+            for (k, (s, w)) in tile.sums.iter().zip(&tile.weights).enumerate() {
+                let (x, y) = (
+                    r.x0 as usize + k % r.width as usize,
+                    r.y0 as usize + k / r.width as usize,
+                );
+                let splat = splats.map_or(glam::DVec3::ZERO, |l| l[y * width + x] / spp);
+                let mean = |c: usize| if *w > 0.0 { s[c] / *w } else { 0.0 };
+                out.push([0, 1, 2].map(|c| (mean(c) as f64 + splat[c]) as f32));
+            }
+            out
+        })
+        .collect()
+}
+
+/// Runs one candidate's pilot on `patches`.
+pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effort) -> Measurement {
+    let t0 = Instant::now();
+    let blocks: Vec<usize> = patches.iter().map(|r| r.pixel_count()).collect();
+    let n_px: usize = blocks.iter().sum();
+    let scale = (scene.camera.width as f64 * scene.camera.height as f64) / n_px.max(1) as f64;
+    let settings = [0, 1].map(|h| RenderSettings {
+        seed: pilot_seed(c.settings.seed, h),
+        ..c.settings.clone()
+    });
+    let mut sums = [vec![[0.0f64; 3]; n_px], vec![[0.0f64; 3]; n_px]];
+    let mut squares = [vec![[0.0f64; 3]; n_px], vec![[0.0f64; 3]; n_px]];
+    // Units 0 + 1 minus units 2 + 3, per half: the spread of two-unit means.
+    let mut pairs = [vec![[0.0f64; 3]; n_px], vec![[0.0f64; 3]; n_px]];
+    // A candidate that does not iterate: one light pass per half, its units camera passes.
+    let mut shared: [Option<Prepared>; 2] = [None, None];
+    let (mut prep_seconds, mut tile_seconds, mut light_pass_seconds) = (0.0, 0.0, 0.0);
+    let mut radii = Vec::new();
+    let mut units = 0u32;
+    // Two units at least where the camera's own variance is read within a half.
+    // (and four, for the spread of two-unit means beside one-unit ones).
+    let min_units = if c.iterates { 1 } else { 4 };
+    loop {
+        let t_unit = Instant::now();
+        for h in 0..2 {
+            let owned;
+            let prepared: &Prepared = if c.iterates {
+                let t = Instant::now();
+                owned = prepare(scene, &settings[h], units).0;
+                prep_seconds += t.elapsed().as_secs_f64();
+                if h == 0 {
+                    radii.push(owned.data.merge_radius().unwrap_or(0.0));
+                }
+                &owned
+            } else {
+                let p = shared[h].get_or_insert_with(|| {
+                    let t = Instant::now();
+                    let p = prepare(scene, &settings[h], 0).0;
+                    light_pass_seconds += 0.5 * t.elapsed().as_secs_f64();
+                    p
+                });
+                p.iteration = units;
+                &*p
+            };
+            let t = Instant::now();
+            let values = render_patches(scene, prepared, patches);
+            tile_seconds += t.elapsed().as_secs_f64();
+            add_unit(
+                [&mut sums[h], &mut squares[h], &mut pairs[h]],
+                &values,
+                units,
+            );
+        }
+        units += 1;
+        let unit_seconds = t_unit.elapsed().as_secs_f64();
+        let done = units >= min_units
+            && match effort {
+                Effort::Units(n) => units >= n,
+                // Stop before a unit that would end past the share.
+                Effort::Seconds(s) => {
+                    t0.elapsed().as_secs_f64() + unit_seconds > s || units >= MAX_PILOT_UNITS
+                }
+            };
+        if done {
+            break;
+        }
+    }
+    let n = units as f64;
+    let halves = sums.clone().map(|s| {
+        s.iter()
+            .map(|v| v.map(|x| (x / n) as f32))
+            .collect::<Vec<_>>()
+    });
+    let (camera_variance, pair_variance) = within_half(&sums, &squares, &pairs, n);
+    // Camera passes over one light pass draw consecutive stretches of each pixel's Sobol
+    // sequence, whose mean converges faster than 1/N: Var ∝ N^−β, β from one- and two-unit means.
+    let camera_rate = if c.iterates || units < 4 || pair_variance <= 0.0 {
+        1.0
+    } else {
+        (camera_variance / pair_variance).log2().clamp(1.0, 2.0)
+    };
+    Measurement {
+        name: c.name.clone(),
+        unbiased: c.unbiased,
+        iterates: c.iterates,
+        units,
+        seconds_per_unit: (prep_seconds + tile_seconds * scale) / (2.0 * n),
+        light_pass_seconds,
+        seconds: t0.elapsed().as_secs_f64(),
+        halves,
+        camera_variance,
+        camera_rate,
+        blocks,
+        radii,
+    }
+}
+
+type Halves = [Vec<[f64; 3]>; 2];
+
+/// The variance of one unit within a half, and of a two-unit mean (units 0 + 1 against
+/// 2 + 3), averaged over both halves, pixels and channels; a channel whose mean is 1 or more
+/// counts 0 (the final clamp removes its spread).
+fn within_half(sums: &Halves, squares: &Halves, pairs: &Halves, n: f64) -> (f64, f64) {
+    let n_px = sums[0].len();
+    // Within-half sample variance of one unit, averaged over both halves and channels.
+    let camera_variance = (0..2)
+        .map(|h| {
+            sums[h]
+                .iter()
+                .zip(&squares[h])
+                .map(|(s, q)| {
+                    // The final clamp removes the spread of a pixel whose value is above 1.
+                    (0..3)
+                        .filter(|&ch| s[ch] / n < 1.0)
+                        .map(|ch| ((q[ch] - s[ch] * s[ch] / n) / (n - 1.0).max(1.0)).max(0.0))
+                        .sum::<f64>()
+                        / 3.0
+                })
+                .sum::<f64>()
+        })
+        .sum::<f64>()
+        / (2.0 * n_px.max(1) as f64);
+    // Var of a two-unit mean: ((u0 + u1) − (u2 + u3))² / 8, where the pixel's mean is below 1.
+    let pair_variance = (0..2)
+        .map(|h| {
+            sums[h]
+                .iter()
+                .zip(&pairs[h])
+                .map(|(s, d)| {
+                    (0..3)
+                        .filter(|&ch| s[ch] / n < 1.0)
+                        .map(|ch| d[ch] * d[ch] / 8.0)
+                        .sum::<f64>()
+                        / 3.0
+                })
+                .sum::<f64>()
+        })
+        .sum::<f64>()
+        / (2.0 * n_px.max(1) as f64);
+    (camera_variance, pair_variance)
+}
+
+/// Adds one unit's pixel values to a half's sums, squares and two-unit difference.
+fn add_unit(acc: [&mut Vec<[f64; 3]>; 3], values: &[[f32; 3]], units: u32) {
+    let sign = match units {
+        0 | 1 => 1.0,
+        2 | 3 => -1.0,
+        _ => 0.0,
+    };
+    let [sums, squares, pairs] = acc;
+    for (((s, q), d), v) in sums
+        .iter_mut()
+        .zip(squares.iter_mut())
+        .zip(pairs.iter_mut())
+        .zip(values)
+    {
+        for ch in 0..3 {
+            let x = v[ch] as f64;
+            s[ch] += x;
+            q[ch] += x * x;
+            d[ch] += sign * x;
+        }
+    }
+}
