@@ -148,14 +148,37 @@ pub fn encode_prepared(p: &Prepared) -> (Vec<u8>, u64) {
 /// Largest prepared-data image a worker accepts.
 pub const MAX_PREPARED_BYTES: u64 = 4 << 30;
 
+/// Most bytes one received byte may decompress to. Prepared data (photons, light vertices,
+/// cache records: floats, mostly) compresses 1.1–3× at zstd level 1 (every integrator's is
+/// measured by `every_prepared_image_compresses_within_the_bound` below); a frame announcing
+/// more is refused before any decompression, and decompression streams into a buffer that
+/// grows with what actually comes out, so a small message cannot make a worker allocate what
+/// its header announces (a 128 KiB frame of zeros announcing 4 GiB is refused outright).
+pub const MAX_EXPANSION: u64 = 32;
+/// Below this, any expansion is accepted (a settings-only image of a few hundred bytes).
+const EXPANSION_FLOOR: u64 = 1 << 20;
+
+/// The most raw bytes `compressed` bytes on the wire may announce.
+pub fn raw_bound(compressed: u64) -> u64 {
+    compressed
+        .saturating_mul(MAX_EXPANSION)
+        .max(EXPANSION_FLOOR)
+        .min(MAX_PREPARED_BYTES)
+}
+
 /// Decodes and rebuilds prepared data (search structures included).
 pub fn decode_prepared(data: &[u8], raw_bytes: u64) -> Result<Prepared, WireError> {
-    if raw_bytes > MAX_PREPARED_BYTES {
+    let bound = raw_bound(data.len() as u64);
+    if raw_bytes > bound {
         return Err(WireError::Prepared(format!(
-            "{raw_bytes} bytes exceed the 4 GiB limit"
+            "{raw_bytes} bytes announced from {} on the wire: more than the {MAX_EXPANSION}× prepared data can expand by (at most {bound})",
+            data.len()
         )));
     }
-    let raw = zstd::bulk::decompress(data, raw_bytes as usize)
+    use std::io::Read;
+    let mut raw = Vec::new();
+    zstd::stream::read::Decoder::new(data)
+        .and_then(|d| d.take(raw_bytes + 1).read_to_end(&mut raw))
         .map_err(|e| WireError::Prepared(format!("zstd: {e}")))?;
     if raw.len() as u64 != raw_bytes {
         return Err(WireError::Prepared(format!(
@@ -266,6 +289,47 @@ mod tests {
         ] {
             assert!(check_asset_path(bad).is_err(), "{bad}");
         }
+    }
+
+    /// Every integrator's prepared data expands from the wire by well under
+    /// [`MAX_EXPANSION`] (a quarter of it, so the bound has room), and a frame announcing more
+    /// than the bound is refused before decompression.
+    #[test]
+    fn every_prepared_image_compresses_within_the_bound() {
+        use photonfarm_core::integrators::{prepare, RenderSettings};
+        let src = r#"{ "camera": { "eye": [0, 0, 0.9], "target": [0, 0, 0], "fov_deg": 60, "width": 32, "height": 32 },
+            "render": { "spp": 1 },
+            "materials": { "w": { "diffuse": { "albedo": [0.5, 0.5, 0.5] } }, "g": { "dielectric": { "ior": 1.5 } } },
+            "objects": [ { "shape": { "box": {} }, "material": "w", "transform": { "scale": [-1, 1, 1] } },
+                         { "shape": { "sphere": { "radius": 0.3 } }, "material": "g" } ],
+            "lights": [ { "point": { "position": [0, 0.5, 0], "intensity": [1, 1, 1] } } ] }"#;
+        for name in ["pm", "pt", "lt", "ppm", "bpt", "bpm", "vcm"] {
+            let mut desc = photonfarm_core::scene::parse(src, "t").unwrap();
+            desc.render.integrator.switch_to(name).unwrap();
+            let dir = photonfarm_core::scene::DirAssets(".".into());
+            let scene = photonfarm_core::scene::build(&desc, "t", &dir).unwrap();
+            let settings = RenderSettings::from_desc(&desc.render, &scene, "t").unwrap();
+            let (p, _) = prepare(&scene, &settings, 0);
+            let (blob, raw) = encode_prepared(&p);
+            let ratio = raw as f64 / blob.len() as f64;
+            eprintln!(
+                "{name}: {raw} bytes raw, {} on the wire: {ratio:.2}×",
+                blob.len()
+            );
+            if raw > EXPANSION_FLOOR {
+                assert!(
+                    ratio <= MAX_EXPANSION as f64 / 4.0,
+                    "{name}: {ratio:.2}× leaves the bound no room"
+                );
+            }
+            assert!(decode_prepared(&blob, raw).is_ok());
+        }
+        let zeros = zstd::bulk::compress(&vec![0u8; 8 << 20], 1).unwrap();
+        let e = decode_prepared(&zeros, 8 << 20)
+            .err()
+            .expect("refused")
+            .to_string();
+        assert!(e.contains("can expand by"), "{e}");
     }
 
     /// Compressed prepared data decodes to the same tiles; damaged bytes are refused.

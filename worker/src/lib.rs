@@ -20,6 +20,9 @@ use tonic::{Request, Response, Status, Streaming};
 const SCENE_CACHE: usize = 4;
 const JOB_CACHE: usize = 2;
 
+/// At most this much is reserved up front for a prepared-data stream.
+const PREALLOCATE_BYTES: usize = 64 << 20;
+
 #[derive(Clone, Debug)]
 pub struct WorkerConfig {
     pub threads: usize,
@@ -237,7 +240,16 @@ impl v1::worker_server::Worker for WorkerService {
         if h.compressed_bytes > convert::MAX_PREPARED_BYTES {
             return Err(Status::resource_exhausted("prepared data over 4 GiB"));
         }
-        let mut data = Vec::with_capacity(h.compressed_bytes as usize);
+        if h.raw_bytes > convert::raw_bound(h.compressed_bytes) {
+            return Err(Status::invalid_argument(format!(
+                "prepared data announces {} bytes from {} compressed: more than the {}× it can expand by",
+                h.raw_bytes,
+                h.compressed_bytes,
+                convert::MAX_EXPANSION
+            )));
+        }
+        // Grown with what arrives: the header's count is only a claim.
+        let mut data = Vec::with_capacity((h.compressed_bytes as usize).min(PREALLOCATE_BYTES));
         data.extend_from_slice(&first.data);
         while let Some(c) = s.next().await {
             data.extend_from_slice(&c?.data);
