@@ -526,6 +526,17 @@ impl Inner {
             }
             running = Some(total);
             tally.write(phases, iteration, first, t_start)?;
+            tracing::info!(
+                job = id,
+                "iteration {} of {} done at {:.1} s",
+                iteration + 1,
+                if time_budget > 0.0 {
+                    format!("a {time_budget:.0} s budget")
+                } else {
+                    target.to_string()
+                },
+                elapsed(t_start)
+            );
             if spent {
                 break;
             }
