@@ -517,8 +517,7 @@ impl Inner {
                 (w, h),
                 &mut tally,
             );
-            let pixels = Arc::new(total.pixels());
-            lock(&self.latest).insert(id, (iteration, w, h, pixels));
+            lock(&self.latest).insert(id, (iteration, w, h, Arc::new(total.pixels())));
             let spent = budget_spent(iteration, target, time_budget, elapsed(t_start));
             if !spent && !self.cancelled(id) {
                 self.checkpoint_if_due(id, iteration, &total, elapsed(t_start))
@@ -526,17 +525,7 @@ impl Inner {
             }
             running = Some(total);
             tally.write(phases, iteration, first, t_start)?;
-            tracing::info!(
-                job = id,
-                "iteration {} of {} done at {:.1} s",
-                iteration + 1,
-                if time_budget > 0.0 {
-                    format!("a {time_budget:.0} s budget")
-                } else {
-                    target.to_string()
-                },
-                elapsed(t_start)
-            );
+            tally::log_iteration(id, iteration, target, time_budget, elapsed(t_start));
             if spent {
                 break;
             }

@@ -129,3 +129,17 @@ impl Tally {
         Ok(())
     }
 }
+
+/// One info line per iteration, with the job's clock.
+pub(super) fn log_iteration(id: i64, iteration: u32, target: u32, time_budget: f64, seconds: f64) {
+    let of = if time_budget > 0.0 {
+        format!("a {time_budget:.0} s budget")
+    } else {
+        target.to_string()
+    };
+    tracing::info!(
+        job = id,
+        "iteration {} of {of} done at {seconds:.1} s",
+        iteration + 1
+    );
+}

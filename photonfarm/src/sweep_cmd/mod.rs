@@ -285,9 +285,21 @@ fn write_run_images(
     Ok(())
 }
 
+/// The sweep renders at fixed effort; `auto` chooses for a time budget.
+fn refuse_auto(a: &SweepArgs, desc: &photonfarm_core::scene::format::SceneDesc) -> Result<()> {
+    let auto = photonfarm_core::integrators::auto::REGISTRATION.name;
+    if a.integrator.iter().any(|i| i == auto)
+        || (a.integrator.is_empty() && desc.render.integrator.name() == auto)
+    {
+        bail!("the sweep renders at fixed effort (spp, iterations) and auto chooses for a time budget: compare auto at equal time with `render --integrator auto --time S` against the integrators' own `--time` renders (docs/PERFORMANCE.md)");
+    }
+    Ok(())
+}
+
 pub fn run(a: SweepArgs) -> Result<()> {
     let name = a.scene.display().to_string();
     let mut desc = photonfarm_core::scene::load_file(&a.scene)?.desc;
+    refuse_auto(&a, &desc)?;
     let (rw, rh, reference, ref_terms) = load_reference(&a, &mut desc, &name)?;
     let configs = grid(&a, &desc.render)?;
     std::fs::create_dir_all(&a.output)

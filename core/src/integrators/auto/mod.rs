@@ -38,7 +38,8 @@
 //! is then the winner's ordinary `--time` pipeline for what is left, so the image is a pure
 //! function of the winner's recorded settings.
 //!
-//! The pilot takes `pilot_share` of the budget (default 0.2), split evenly between the
+//! The pilot takes `pilot_share` of the budget (default 0.1: at 0.2 the winner's shorter
+//! render cost 1.1–1.3× in error on the bundled scenes, docs/PERFORMANCE.md), split evenly between the
 //! candidates; each runs units until its share is spent (one at least: pm's light pass
 //! alone may take more than its share on a short budget).
 
@@ -69,7 +70,7 @@ impl Default for AutoDesc {
     fn default() -> Self {
         AutoDesc {
             candidates: ["pm", "vcm", "bpt", "pt", "ppm"].map(String::from).to_vec(),
-            pilot_share: 0.2,
+            pilot_share: 0.1,
         }
     }
 }
