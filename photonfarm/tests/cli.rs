@@ -396,28 +396,11 @@ fn bidirectional_integrators_default_to_one_spp_per_iteration() {
 #[test]
 fn progressive_time_budget_reports_iterations_that_repeat_the_image() {
     let dir = fresh_dir("cli-progressive");
+    let small = ["--width", "16", "--height", "16", "--spp", "1"];
     let render = |extra: &[&str], name: &str| {
-        let out = bin()
-            .args(["render", scene().to_str().unwrap(), "-q", "-o"])
-            .arg(dir.join(format!("{name}.exr")))
-            .arg("--stats-json")
-            .arg(dir.join(format!("{name}.json")))
-            .args(["--width", "16", "--height", "16", "--spp", "1"])
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let stats: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(dir.join(format!("{name}.json"))).unwrap())
-                .unwrap();
-        (
-            std::fs::read(dir.join(format!("{name}.exr"))).unwrap(),
-            stats,
-        )
+        let (exr, stats, _) =
+            render_with_stats(&scene(), &dir, &[&small[..], extra].concat(), name);
+        (exr, stats)
     };
     let ppm = ["--integrator", "ppm", "--photons", "2000"];
     let (timed, stats) = render(&[&ppm[..], &["--time", "1"]].concat(), "timed");
@@ -455,27 +438,11 @@ fn auto_reports_its_choice_and_repeats_from_the_recorded_settings() {
     let file = dir.join("auto.json");
     std::fs::write(&file, serde_json::to_string(&d).unwrap()).unwrap();
     let render = |extra: &[&str], name: &str| {
-        let out = bin()
-            .args(["render", file.to_str().unwrap(), "-o"])
-            .arg(dir.join(format!("{name}.exr")))
-            .arg("--stats-json")
-            .arg(dir.join(format!("{name}.json")))
-            .args(["--width", "24", "--height", "24"])
-            .args(extra)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        let stats: serde_json::Value =
-            serde_json::from_slice(&std::fs::read(dir.join(format!("{name}.json"))).unwrap())
-                .unwrap();
-        (
-            std::fs::read(dir.join(format!("{name}.exr"))).unwrap(),
-            stats,
-            String::from_utf8_lossy(&out.stdout).to_string(),
+        render_with_stats(
+            &file,
+            &dir,
+            &[&["--width", "24", "--height", "24"], extra].concat(),
+            name,
         )
     };
     let (timed, stats, summary) = render(&["--time", "2"], "timed");
@@ -500,4 +467,34 @@ fn auto_reports_its_choice_and_repeats_from_the_recorded_settings() {
         "{winner} × {n} iterations must repeat auto's image"
     );
     std::fs::remove_dir_all(&dir).ok();
+}
+
+/// `render SCENE -q -o DIR/NAME.exr --stats-json DIR/NAME.json ARGS`: the EXR's bytes, the
+/// stats and the printed summary (`-q` hides only the progress bar).
+fn render_with_stats(
+    scene: &Path,
+    dir: &Path,
+    args: &[&str],
+    name: &str,
+) -> (Vec<u8>, serde_json::Value, String) {
+    let out = bin()
+        .args(["render", scene.to_str().unwrap(), "-q", "-o"])
+        .arg(dir.join(format!("{name}.exr")))
+        .arg("--stats-json")
+        .arg(dir.join(format!("{name}.json")))
+        .args(args)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let stats: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join(format!("{name}.json"))).unwrap()).unwrap();
+    (
+        std::fs::read(dir.join(format!("{name}.exr"))).unwrap(),
+        stats,
+        String::from_utf8_lossy(&out.stdout).to_string(),
+    )
 }

@@ -5,7 +5,7 @@ use photonfarm_core::integrators::{prepare, RenderSettings};
 use photonfarm_core::scene::{build, parse};
 use photonfarm_proto::convert;
 use photonfarm_proto::v1;
-use photonfarm_tests::pm;
+use photonfarm_tests::{pm, put_scene, worker_client};
 use std::time::Instant;
 
 #[tokio::main]
@@ -28,24 +28,8 @@ async fn main() {
         blob.len(), blob.len() as f64 / n as f64, encode_s);
 
     let w = photonfarm_local::start_worker(2, None).await.unwrap();
-    let ch = tonic::transport::Channel::from_shared(format!("http://{}", w.addr))
-        .unwrap()
-        .connect()
-        .await
-        .unwrap();
-    let mut c = v1::worker_client::WorkerClient::new(ch)
-        .max_decoding_message_size(photonfarm_proto::MAX_MESSAGE_BYTES);
-    let bundle = b.encode();
-    let hash = convert::sha256_hex(&bundle);
-    let chunks: Vec<v1::DataChunk> = convert::chunks(&bundle)
-        .enumerate()
-        .map(|(i, d)| v1::DataChunk {
-            hash: if i == 0 { hash.clone() } else { String::new() },
-            total_bytes: if i == 0 { bundle.len() as u64 } else { 0 },
-            data: d.to_vec().into(),
-        })
-        .collect();
-    c.put_scene(tokio_stream::iter(chunks)).await.unwrap();
+    let mut c = worker_client(w.addr).await;
+    let hash = put_scene(&mut c, &b.encode()).await;
     for run in 0..3 {
         let t = Instant::now();
         let mut chunks: Vec<v1::PreparedChunk> = convert::chunks(&blob)

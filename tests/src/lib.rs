@@ -94,3 +94,35 @@ pub fn progressive_scene(res: u32, integrator: &str) -> SceneDesc {
     }
     d
 }
+
+/// A client of the worker at `addr`, as the coordinator connects one.
+pub async fn worker_client(
+    addr: impl std::fmt::Display,
+) -> photonfarm_proto::v1::worker_client::WorkerClient<tonic::transport::Channel> {
+    let ch = tonic::transport::Channel::from_shared(format!("http://{addr}"))
+        .unwrap()
+        .connect()
+        .await
+        .unwrap();
+    photonfarm_proto::v1::worker_client::WorkerClient::new(ch)
+        .max_decoding_message_size(photonfarm_proto::MAX_MESSAGE_BYTES)
+}
+
+/// Loads a scene bundle's bytes on a worker, as the coordinator does; returns its hash.
+pub async fn put_scene(
+    c: &mut photonfarm_proto::v1::worker_client::WorkerClient<tonic::transport::Channel>,
+    bundle: &[u8],
+) -> String {
+    use photonfarm_proto::{convert, v1};
+    let hash = convert::sha256_hex(bundle);
+    let chunks: Vec<v1::DataChunk> = convert::chunks(bundle)
+        .enumerate()
+        .map(|(i, d)| v1::DataChunk {
+            hash: if i == 0 { hash.clone() } else { String::new() },
+            total_bytes: if i == 0 { bundle.len() as u64 } else { 0 },
+            data: d.to_vec().into(),
+        })
+        .collect();
+    c.put_scene(tokio_stream::iter(chunks)).await.unwrap();
+    hash
+}

@@ -32,28 +32,8 @@ fn bomb() -> (Vec<u8>, u64) {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_4_gib_bomb_is_refused_without_the_allocation() {
     let w = photonfarm_local::start_worker(1, None).await.unwrap();
-    let ch = tonic::transport::Channel::from_shared(format!("http://{}", w.addr))
-        .unwrap()
-        .connect()
-        .await
-        .unwrap();
-    let mut c = v1::worker_client::WorkerClient::new(ch)
-        .max_decoding_message_size(photonfarm_proto::MAX_MESSAGE_BYTES);
-    let bundle = bundle_of(&small_scene(8)).encode();
-    let scene_hash = convert::sha256_hex(&bundle);
-    let chunks: Vec<v1::DataChunk> = convert::chunks(&bundle)
-        .enumerate()
-        .map(|(i, d)| v1::DataChunk {
-            hash: if i == 0 {
-                scene_hash.clone()
-            } else {
-                String::new()
-            },
-            total_bytes: if i == 0 { bundle.len() as u64 } else { 0 },
-            data: d.to_vec().into(),
-        })
-        .collect();
-    c.put_scene(tokio_stream::iter(chunks)).await.unwrap();
+    let mut c = worker_client(w.addr).await;
+    let scene_hash = put_scene(&mut c, &bundle_of(&small_scene(8)).encode()).await;
 
     let (blob, raw_bytes) = bomb();
     assert!(blob.len() < 1 << 20, "the bomb is {} bytes", blob.len());

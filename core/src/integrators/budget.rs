@@ -111,6 +111,38 @@ const PILOT_SPP: u32 = 4;
 const PILOT_PATCH: u32 = 4;
 const PILOT_GRID: u32 = 16;
 
+/// The pilot patches: PILOT_PATCH² pixels every PILOT_GRID, on a regular grid over the whole
+/// image (a few whole tiles can miss the light: every 8th tile in raster order was one column
+/// of an 8-tile-wide image). `auto`'s pilot uses them too.
+pub fn pilot_patches(width: u32, height: u32) -> Vec<TileRect> {
+    tiles(width, height, PILOT_GRID)
+        .into_iter()
+        .map(|r| TileRect {
+            width: r.width.min(PILOT_PATCH),
+            height: r.height.min(PILOT_PATCH),
+            ..r
+        })
+        .collect()
+}
+
+/// The mean over pixels and channels of (a − b)², as the final clamp to [0, 1] will see it:
+/// where the pixel's value is below 1 the clamp will not act on its mean, so the spread
+/// counts in full; where it is above, the clamp removes it.
+pub(crate) fn clamped_spread(a: &[[f32; 3]], b: &[[f32; 3]]) -> f64 {
+    let spread = |a: f32, b: f32| {
+        if 0.5 * (a + b) < 1.0 {
+            ((a - b) as f64).powi(2)
+        } else {
+            ((a.clamp(0.0, 1.0) - b.clamp(0.0, 1.0)) as f64).powi(2)
+        }
+    };
+    a.iter()
+        .zip(b)
+        .map(|(a, b)| (0..3).map(|c| spread(a[c], b[c])).sum::<f64>() / 3.0)
+        .sum::<f64>()
+        / a.len().max(1) as f64
+}
+
 /// One gather-ray count's pilot: two renders of the pilot patches with independent seeds
 /// give the variance per sample (after the final clamp) and the time per sample.
 fn pilot_candidate(
@@ -147,22 +179,7 @@ fn pilot_candidate(
         })
         .collect();
     let samples = 2.0 * pixels * PILOT_SPP as f64;
-    // Where the pixel's value is below 1 the final clamp will not act on its mean, so
-    // its spread counts in full; where it is above, the clamp removes it.
-    let spread = |a: f32, b: f32| {
-        if 0.5 * (a + b) < 1.0 {
-            ((a - b) as f64).powi(2)
-        } else {
-            ((a.clamp(0.0, 1.0) - b.clamp(0.0, 1.0)) as f64).powi(2)
-        }
-    };
-    let variance = runs[0]
-        .iter()
-        .zip(&runs[1])
-        .map(|(a, b)| (0..3).map(|c| spread(a[c], b[c])).sum::<f64>() / 3.0)
-        .sum::<f64>()
-        / (2.0 * pixels)
-        * PILOT_SPP as f64;
+    let variance = clamped_spread(&runs[0], &runs[1]) / 2.0 * PILOT_SPP as f64;
     Candidate {
         gather_rays: g,
         variance,
@@ -185,16 +202,7 @@ pub fn plan(
     let gathers = prepared
         .data_as::<PmData>()
         .is_some_and(|d| d.maps.as_ref().is_some_and(|m| !m.global.is_empty()));
-    // Small patches on a regular grid over the whole image (a few whole tiles can miss the
-    // light: every 8th tile in raster order was one column of an 8-tile-wide image).
-    let pilot: Vec<TileRect> = tiles(scene.camera.width, scene.camera.height, PILOT_GRID)
-        .into_iter()
-        .map(|r| TileRect {
-            width: r.width.min(PILOT_PATCH),
-            height: r.height.min(PILOT_PATCH),
-            ..r
-        })
-        .collect();
+    let pilot = pilot_patches(scene.camera.width, scene.camera.height);
     let pixels = pilot
         .iter()
         .map(|r| r.pixel_count() as f64)

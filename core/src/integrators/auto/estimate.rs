@@ -1,6 +1,7 @@
 //! What `auto`'s pilots say: each candidate's noise, cost and bias (module header of `auto`).
 
 use super::Measurement;
+use crate::integrators::budget::clamped_spread;
 use serde::Serialize;
 
 /// What a pilot says about one candidate, in clamped pixel values.
@@ -152,23 +153,9 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
     ms.iter()
         .zip(&blocks)
         .map(|(m, b)| {
-            let spread = |x: f32, y: f32| {
-                if 0.5 * (x + y) < 1.0 {
-                    ((x - y) as f64).powi(2)
-                } else {
-                    ((x.clamp(0.0, 1.0) - y.clamp(0.0, 1.0)) as f64).powi(2)
-                }
-            };
-            let n_px = m.halves[0].len().max(1) as f64;
             // Var(A) of a half's mean: every unit's noise, and the light pass's where the
             // units share one.
-            let half_variance = m.halves[0]
-                .iter()
-                .zip(&m.halves[1])
-                .map(|(x, y)| (0..3).map(|c| spread(x[c], y[c])).sum::<f64>() / 3.0)
-                .sum::<f64>()
-                / n_px
-                / 2.0;
+            let half_variance = clamped_spread(&m.halves[0], &m.halves[1]) / 2.0;
             let units = m.units as f64;
             let (variance_per_unit, light_pass_variance) = if m.iterates {
                 (half_variance * units, 0.0)

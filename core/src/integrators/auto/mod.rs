@@ -53,8 +53,9 @@ use std::time::Instant;
 mod estimate;
 mod pilot;
 
+pub use super::budget::pilot_patches;
 pub use estimate::{estimates, Estimate};
-pub use pilot::{measure, pilot_patches, Effort, Measurement};
+pub use pilot::{measure, Effort, Measurement};
 
 /// Parameters of `auto`: `"integrator": {"auto": {"candidates": ["pm", "vcm"]}}`.
 #[derive(Clone, Debug, Serialize, Deserialize, PartialEq)]

@@ -1,7 +1,7 @@
 //! `auto`'s pilot of one candidate: two independent halves on the pilot patches.
 
 use super::Candidate;
-use crate::film::{tiles, TileRect};
+use crate::film::TileRect;
 use crate::integrators::{prepare, render_tile, Prepared, RenderSettings};
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -55,18 +55,6 @@ impl Measurement {
             .map(|(a, b)| [0, 1, 2].map(|c| 0.5 * (a[c] + b[c])))
             .collect()
     }
-}
-
-/// The pilot patches: 4×4 pixels every 16 (budget.rs's grid).
-pub fn pilot_patches(width: u32, height: u32) -> Vec<TileRect> {
-    tiles(width, height, 16)
-        .into_iter()
-        .map(|r| TileRect {
-            width: r.width.min(4),
-            height: r.height.min(4),
-            ..r
-        })
-        .collect()
 }
 
 fn pilot_seed(seed: u64, half: usize) -> u64 {
@@ -197,47 +185,38 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
 }
 
 type Halves = [Vec<[f64; 3]>; 2];
+/// A pixel's term from its sum, another per-pixel figure and the channel.
+type PixelTerm<'a> = dyn Fn(&[f64; 3], &[f64; 3], usize) -> f64 + 'a;
 
 /// The variance of one unit within a half, and of a two-unit mean (units 0 + 1 against
 /// 2 + 3), averaged over both halves, pixels and channels; a channel whose mean is 1 or more
 /// counts 0 (the final clamp removes its spread).
 fn within_half(sums: &Halves, squares: &Halves, pairs: &Halves, n: f64) -> (f64, f64) {
     let n_px = sums[0].len();
-    // Within-half sample variance of one unit, averaged over both halves and channels.
-    let camera_variance = (0..2)
-        .map(|h| {
-            sums[h]
-                .iter()
-                .zip(&squares[h])
-                .map(|(s, q)| {
-                    // The final clamp removes the spread of a pixel whose value is above 1.
-                    (0..3)
-                        .filter(|&ch| s[ch] / n < 1.0)
-                        .map(|ch| ((q[ch] - s[ch] * s[ch] / n) / (n - 1.0).max(1.0)).max(0.0))
-                        .sum::<f64>()
-                        / 3.0
-                })
-                .sum::<f64>()
-        })
-        .sum::<f64>()
-        / (2.0 * n_px.max(1) as f64);
-    // Var of a two-unit mean: ((u0 + u1) − (u2 + u3))² / 8, where the pixel's mean is below 1.
-    let pair_variance = (0..2)
-        .map(|h| {
-            sums[h]
-                .iter()
-                .zip(&pairs[h])
-                .map(|(s, d)| {
-                    (0..3)
-                        .filter(|&ch| s[ch] / n < 1.0)
-                        .map(|ch| d[ch] * d[ch] / 8.0)
-                        .sum::<f64>()
-                        / 3.0
-                })
-                .sum::<f64>()
-        })
-        .sum::<f64>()
-        / (2.0 * n_px.max(1) as f64);
+    // The mean over halves, pixels and channels below 1 of `f(sum, other, channel)`.
+    let mean = |other: &Halves, f: &PixelTerm<'_>| {
+        (0..2)
+            .map(|h| {
+                sums[h]
+                    .iter()
+                    .zip(&other[h])
+                    .map(|(s, o)| {
+                        (0..3)
+                            .filter(|&ch| s[ch] / n < 1.0)
+                            .map(|ch| f(s, o, ch))
+                            .sum::<f64>()
+                            / 3.0
+                    })
+                    .sum::<f64>()
+            })
+            .sum::<f64>()
+            / (2.0 * n_px.max(1) as f64)
+    };
+    // The sample variance of one unit, and Var of a two-unit mean: ((u0 + u1) − (u2 + u3))² / 8.
+    let camera_variance = mean(squares, &|s, q, ch| {
+        ((q[ch] - s[ch] * s[ch] / n) / (n - 1.0).max(1.0)).max(0.0)
+    });
+    let pair_variance = mean(pairs, &|_, d, ch| d[ch] * d[ch] / 8.0);
     (camera_variance, pair_variance)
 }
 
