@@ -64,6 +64,12 @@ impl TileBoard {
             self.queue.push_front(t);
         }
     }
+    /// The image's size: the far corner of its tiles.
+    pub fn extent(&self) -> (u32, u32) {
+        self.rects.iter().fold((0, 0), |(w, h), r| {
+            (w.max(r.x0 + r.width), h.max(r.y0 + r.height))
+        })
+    }
     pub fn finished(&self) -> bool {
         self.done.len() == self.rects.len()
     }

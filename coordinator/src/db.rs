@@ -73,6 +73,8 @@ pub struct JobRow {
     /// Seconds of rendering spent so far, across restarts (what a time budget counts).
     pub elapsed: f64,
     pub radius: f64,
+    /// The user who submitted it ("" without authentication).
+    pub owner: String,
 }
 
 pub struct Db {
@@ -87,7 +89,7 @@ pub fn now() -> f64 {
         .map_or(0.0, |d| d.as_secs_f64())
 }
 
-const COLUMNS: &str = "id, name, priority, state, error, tiles_done, tiles_total, created, updated, phase_seconds, effects, output_exr, output_png, integrator, iterations_done, iterations_total, time_budget, elapsed, radius";
+const COLUMNS: &str = "id, name, priority, state, error, tiles_done, tiles_total, created, updated, phase_seconds, effects, output_exr, output_png, integrator, iterations_done, iterations_total, time_budget, elapsed, radius, owner";
 
 /// Columns added after the first release, with their definitions: added to older databases.
 const ADDED_COLUMNS: &[(&str, &str)] = &[
@@ -97,6 +99,7 @@ const ADDED_COLUMNS: &[(&str, &str)] = &[
     ("time_budget", "REAL NOT NULL DEFAULT 0"),
     ("elapsed", "REAL NOT NULL DEFAULT 0"),
     ("radius", "REAL NOT NULL DEFAULT 0"),
+    ("owner", "TEXT NOT NULL DEFAULT ''"),
 ];
 
 /// A job's last checkpoint: its running film after `iterations_done` iterations.
@@ -127,6 +130,7 @@ fn row(r: &rusqlite::Row) -> rusqlite::Result<JobRow> {
         time_budget: r.get(16)?,
         elapsed: r.get(17)?,
         radius: r.get(18)?,
+        owner: r.get(19)?,
     })
 }
 
@@ -236,13 +240,14 @@ impl Db {
         error: &str,
         iterations: u32,
         time_budget: f64,
+        owner: &str,
     ) -> rusqlite::Result<i64> {
         let id = {
             let mut c = self.c();
             let tx = c.transaction()?;
             tx.execute(
-                "INSERT INTO jobs (name, priority, state, error, created, updated, bundle, iterations_total, time_budget) VALUES (?1, ?2, ?3, ?4, ?5, ?5, X'', ?6, ?7)",
-                params![name, priority, state.as_str(), error, now(), iterations, time_budget],
+                "INSERT INTO jobs (name, priority, state, error, created, updated, bundle, iterations_total, time_budget, owner) VALUES (?1, ?2, ?3, ?4, ?5, ?5, X'', ?6, ?7, ?8)",
+                params![name, priority, state.as_str(), error, now(), iterations, time_budget, owner],
             )?;
             let id = tx.last_insert_rowid();
             tx.execute(
@@ -315,6 +320,15 @@ impl Db {
                 |r| r.get(0),
             )
             .optional()
+    }
+
+    /// A job's priority; only a queued job's order changes with it.
+    pub fn set_priority(&self, id: i64, priority: i32) -> rusqlite::Result<()> {
+        self.write(
+            "UPDATE jobs SET priority = ?2, updated = ?3 WHERE id = ?1",
+            params![id, priority, now()],
+        )?;
+        Ok(())
     }
 
     pub fn set_state(&self, id: i64, state: JobState, error: &str) -> rusqlite::Result<()> {
@@ -537,7 +551,7 @@ mod tests {
             rx.borrow_and_update();
         }
         let id = db
-            .insert("a", 0, b"bundle", JobState::Queued, "", 0, 0.0)
+            .insert("a", 0, b"bundle", JobState::Queued, "", 0, 0.0, "")
             .unwrap();
         seen(&mut rx, "insert");
         db.get(id).unwrap();
@@ -576,7 +590,7 @@ mod tests {
         let path = dir.join("jobs.sqlite");
         let db = Db::open_limited(&path, Some(256 << 10)).unwrap();
         let id = db
-            .insert("a", 0, b"bundle", JobState::Queued, "", 4, 0.0)
+            .insert("a", 0, b"bundle", JobState::Queued, "", 4, 0.0, "")
             .unwrap();
         db.checkpoint(id, 1, 1.5, &[7u8; 1000]).unwrap();
         db.store_batch(id, 1, &[(0, vec![1u8; 100]), (3, vec![2u8; 100])], 2)

@@ -11,6 +11,10 @@
 mod board;
 pub mod client;
 pub mod db;
+mod http;
+mod jobs;
+mod metrics;
+mod preview;
 mod registry;
 mod runner;
 mod service;
@@ -23,7 +27,7 @@ use photonfarm_core::image_io;
 use photonfarm_core::integrators::{accumulate, iteration_film, prepare, Prepared, RenderSettings};
 use photonfarm_core::scene::Scene;
 use photonfarm_core::Rgb;
-use photonfarm_proto::auth::{RequireToken, SendToken};
+use photonfarm_proto::auth::{Authenticate, Credentials, Role, SendToken};
 use photonfarm_proto::convert::{self, BundleLimits, SceneBundle};
 use photonfarm_proto::v1::{
     self, coordinator_server::CoordinatorServer, worker_client::WorkerClient,
@@ -68,7 +72,14 @@ pub struct CoordinatorConfig {
     pub output_dir: PathBuf,
     /// Worker addresses, `host:port`.
     pub workers: Vec<String>,
+    /// One shared token (`--token-file`): its holder is the admin user, and, without a
+    /// `cluster_token`, the cluster credential too (roles not separated).
     pub token: Option<String>,
+    /// Users with roles (`--users`).
+    pub users: photonfarm_proto::auth::Credentials,
+    /// What workers and the coordinator show each other, and what `--join` needs; no user
+    /// credential is accepted for it.
+    pub cluster_token: Option<String>,
     pub limits: Limits,
     /// A tile not answered within this time is given to another worker.
     pub tile_timeout: Duration,
@@ -93,6 +104,33 @@ pub struct CoordinatorConfig {
 }
 
 impl CoordinatorConfig {
+    /// The token sent to workers and required of `--join`.
+    pub fn cluster_token(&self) -> Option<&str> {
+        self.cluster_token.as_deref().or(self.token.as_deref())
+    }
+    /// Every credential the job service accepts, and whether the cluster's is a user's too.
+    pub fn credentials(&self) -> Result<(Credentials, bool), String> {
+        let mut c = self.users.clone();
+        let users = !c.is_open() || self.token.is_some();
+        if let Some(t) = &self.token {
+            c.add(t, "admin", Role::Admin)?;
+        }
+        match &self.cluster_token {
+            Some(t) if users => c.add(t, "cluster", Role::Cluster)?,
+            Some(_) => {
+                return Err(
+                    "a cluster token without user credentials would refuse every user: give --users or --token-file too".into(),
+                )
+            }
+            None if !self.users.is_open() => {
+                return Err(
+                    "--users needs --cluster-token-file: the workers' credential must not be a user's".into(),
+                )
+            }
+            None => {}
+        }
+        Ok((c, self.token.is_some() && self.cluster_token.is_none()))
+    }
     pub fn new(
         db: PathBuf,
         output_dir: PathBuf,
@@ -104,6 +142,8 @@ impl CoordinatorConfig {
             output_dir,
             workers,
             token,
+            users: photonfarm_proto::auth::Credentials::open(),
+            cluster_token: None,
             limits: Limits::default(),
             tile_timeout: Duration::from_secs(120),
             max_worker_failures: 3,
@@ -129,6 +169,11 @@ struct Inner {
     wake: tokio::sync::Notify,
     cancel: Mutex<HashSet<i64>>,
     registry: Registry,
+    /// Whether an admin may register workers: the one shared token is the cluster's too, or
+    /// there are no credentials at all (everyone is an anonymous admin).
+    admin_registers: bool,
+    metrics: metrics::Metrics,
+    previews: preview::Previews,
     latest: Mutex<HashMap<i64, Latest>>,
     last_checkpoint: Mutex<HashMap<i64, Instant>>,
     /// Running jobs' clocks: when this run started, and the rendering seconds before it.
@@ -146,17 +191,31 @@ pub async fn serve(
     cfg: CoordinatorConfig,
     shutdown: impl std::future::Future<Output = ()> + Send + 'static,
 ) -> Result<(), String> {
+    serve_with_http(listener, None, cfg, shutdown).await
+}
+
+/// [`serve`], and the dashboard, JSON API and `/metrics` on `http` (over TLS when the job
+/// service is).
+pub async fn serve_with_http(
+    listener: tokio::net::TcpListener,
+    http: Option<tokio::net::TcpListener>,
+    cfg: CoordinatorConfig,
+    shutdown: impl std::future::Future<Output = ()> + Send + 'static,
+) -> Result<(), String> {
     std::fs::create_dir_all(&cfg.output_dir)
         .map_err(|e| format!("cannot create {}: {e}", cfg.output_dir.display()))?;
     let db = Db::open_limited(&cfg.db, cfg.db_max_bytes)
         .map_err(|e| format!("cannot open job database {}: {e}", cfg.db.display()))?;
-    let token = cfg.token.clone().map(|t| Arc::<str>::from(t.as_str()));
+    let (creds, shared_token) = cfg.credentials()?;
     let server_tls = cfg.tls.clone();
     let inner = Arc::new(Inner {
         db,
         wake: tokio::sync::Notify::new(),
         cancel: Mutex::new(HashSet::new()),
         registry: Registry::new(&cfg.workers),
+        admin_registers: shared_token || creds.is_open(),
+        metrics: metrics::Metrics::new(),
+        previews: preview::Previews::default(),
         latest: Mutex::new(HashMap::new()),
         last_checkpoint: Mutex::new(HashMap::new()),
         clocks: Mutex::new(HashMap::new()),
@@ -184,6 +243,25 @@ pub async fn serve(
     reporter
         .set_serving::<CoordinatorServer<CoordinatorService>>()
         .await;
+    let (stop_tx, stop_rx) = tokio::sync::watch::channel(false);
+    let stopped = move || {
+        let mut rx = stop_rx.clone();
+        async move {
+            let _ = rx.wait_for(|s| *s).await;
+        }
+    };
+    tokio::spawn(async move {
+        shutdown.await;
+        let _ = stop_tx.send(true);
+    });
+    let dashboard = http.map(|l| {
+        let (inner, creds, stop) = (inner.clone(), Arc::new(creds.clone()), stopped());
+        tokio::spawn(async move {
+            if let Err(e) = http::serve(inner, creds, l, stop).await {
+                tracing::error!("dashboard: {e}");
+            }
+        })
+    });
     let svc = CoordinatorServer::new(CoordinatorService { inner })
         .max_decoding_message_size(MAX_MESSAGE_BYTES)
         .max_encoding_message_size(MAX_MESSAGE_BYTES);
@@ -195,12 +273,15 @@ pub async fn serve(
     }
     let result = builder
         .add_service(health)
-        .add_service(InterceptedService::new(svc, RequireToken(token)))
-        .serve_with_incoming_shutdown(photonfarm_proto::net::incoming(listener), shutdown)
+        .add_service(InterceptedService::new(svc, Authenticate(Arc::new(creds))))
+        .serve_with_incoming_shutdown(photonfarm_proto::net::incoming(listener), stopped())
         .await
         .map_err(|e| e.to_string());
     runner.abort();
     health_checks.abort();
+    if let Some(d) = dashboard {
+        d.abort();
+    }
     let _ = runner.await;
     result
 }

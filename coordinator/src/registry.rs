@@ -235,7 +235,7 @@ async fn check_on(
                 .connect()
                 .await
                 .map_err(|e| format!("{addr}: {e}"))?;
-            WorkerClient::with_interceptor(ch, SendToken::new(cfg.token.as_deref())?)
+            WorkerClient::with_interceptor(ch, SendToken::new(cfg.cluster_token())?)
                 .max_decoding_message_size(MAX_MESSAGE_BYTES)
                 .max_encoding_message_size(MAX_MESSAGE_BYTES)
         }

@@ -1,9 +1,25 @@
 //! The client-facing gRPC service: submit, list, get, watch, cancel and fetch over the job
 //! database; the runner does the work.
 
-use crate::runner::check_limits;
 use crate::*;
-use photonfarm_core::integrators::auto;
+use photonfarm_proto::auth::{caller, principal};
+
+/// A job as submitted, by gRPC or HTTP.
+#[derive(Default)]
+pub(crate) struct Submission {
+    pub priority: i32,
+    pub name: String,
+    pub bundle: Vec<u8>,
+    pub iterations: u32,
+    pub time_seconds: f64,
+}
+
+pub(crate) fn too_big(limits: &Limits) -> Status {
+    Status::resource_exhausted(format!(
+        "bundle exceeds this coordinator's limit of {} bytes",
+        limits.bundle.max_bytes
+    ))
+}
 
 fn db_err(e: rusqlite::Error) -> Status {
     Status::internal(format!("job database: {e}"))
@@ -33,10 +49,42 @@ fn info_at(r: &JobRow, elapsed: Option<f64>) -> v1::JobInfo {
             0.0
         },
         radius: r.radius,
+        owner: r.owner.clone(),
     }
 }
 
 impl Inner {
+    /// A job's image file: a running job's estimate after its last completed iteration, or
+    /// a finished (or cancelled) job's output.
+    pub(crate) async fn image(&self, row: &JobRow, png: bool) -> Result<Vec<u8>, Status> {
+        let id = row.id;
+        let latest = lock(&self.latest).get(&id).cloned();
+        Ok(match (row.state, latest) {
+            (JobState::Preparing | JobState::Rendering, Some((_, w, h, pixels))) => {
+                tokio::task::spawn_blocking(move || encode_image(w, h, &pixels, png))
+                    .await
+                    .map_err(|e| Status::internal(e.to_string()))?
+                    .map_err(Status::internal)?
+            }
+            (JobState::Done | JobState::Cancelled, _) if !row.output_exr.is_empty() => {
+                let path = if png {
+                    &row.output_png
+                } else {
+                    &row.output_exr
+                };
+                tokio::fs::read(path)
+                    .await
+                    .map_err(|e| Status::internal(format!("cannot read {path}: {e}")))?
+            }
+            (state, _) => {
+                return Err(Status::failed_precondition(format!(
+                    "job {id} is {} and has no image yet",
+                    state.as_str()
+                )))
+            }
+        })
+    }
+
     pub(crate) fn info(&self, r: &JobRow) -> v1::JobInfo {
         let live = lock(&self.clocks)
             .get(&r.id)
@@ -45,7 +93,7 @@ impl Inner {
     }
 }
 
-fn parse_id(s: &str) -> Result<i64, Status> {
+pub(crate) fn parse_id(s: &str) -> Result<i64, Status> {
     s.trim()
         .parse()
         .map_err(|_| Status::invalid_argument(format!("`{s}` is not a job id")))
@@ -57,11 +105,7 @@ pub struct CoordinatorService {
 
 impl CoordinatorService {
     fn row(&self, id: i64) -> Result<JobRow, Status> {
-        self.inner
-            .db
-            .get(id)
-            .map_err(db_err)?
-            .ok_or_else(|| Status::not_found(format!("no job {id}")))
+        self.inner.row(id)
     }
 }
 
@@ -97,6 +141,15 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         &self,
         req: Request<v1::RegisterRequest>,
     ) -> Result<Response<v1::RegisterReply>, Status> {
+        let p = caller(&req)?;
+        // Only the cluster credential registers workers (or, with one shared token or none, an admin).
+        if !(p.role == Role::Cluster || self.inner.admin_registers && p.role == Role::Admin) {
+            return Err(Status::permission_denied(format!(
+                "{} `{}` may not register workers: that needs the cluster credential",
+                p.role.as_str(),
+                p.name
+            )));
+        }
         self.inner
             .registry
             .register(&self.inner.cfg, req.get_ref())
@@ -108,8 +161,9 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
 
     async fn workers(
         &self,
-        _: Request<v1::WorkersRequest>,
+        req: Request<v1::WorkersRequest>,
     ) -> Result<Response<v1::WorkersReply>, Status> {
+        principal(&req, Role::Viewer)?;
         Ok(Response::new(v1::WorkersReply {
             workers: self.inner.registry.list(),
         }))
@@ -119,101 +173,31 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         &self,
         req: Request<Streaming<v1::SubmitChunk>>,
     ) -> Result<Response<v1::JobInfo>, Status> {
+        let p = principal(&req, Role::Submitter)?;
         let limits = self.inner.cfg.limits;
         let mut s = req.into_inner();
-        let (mut priority, mut name, mut data) = (0, String::new(), Vec::new());
-        let (mut iterations, mut time_seconds) = (0, 0.0);
+        let mut job = Submission::default();
         let mut first = true;
         while let Some(c) = s.next().await {
             let c = c?;
             if first {
-                priority = c.priority;
-                name = c.name.clone();
-                iterations = c.iterations;
-                time_seconds = c.time_seconds;
+                job.priority = c.priority;
+                job.name = c.name.clone();
+                job.iterations = c.iterations;
+                job.time_seconds = c.time_seconds;
                 first = false;
             }
-            data.extend_from_slice(&c.data);
-            if data.len() > limits.bundle.max_bytes {
-                return Err(Status::resource_exhausted(format!(
-                    "bundle exceeds this coordinator's limit of {} bytes",
-                    limits.bundle.max_bytes
-                )));
+            job.bundle.extend_from_slice(&c.data);
+            if job.bundle.len() > limits.bundle.max_bytes {
+                return Err(too_big(&limits));
             }
         }
-        if !(time_seconds.is_finite() && time_seconds >= 0.0) {
-            return Err(Status::invalid_argument(format!(
-                "time budget {time_seconds} s is not a duration"
-            )));
-        }
-        if iterations > 0 && time_seconds > 0.0 {
-            return Err(Status::invalid_argument(
-                "a job has an iteration budget or a time budget, not both",
-            ));
-        }
-        let bundle = SceneBundle::decode(&data, &limits.bundle)
-            .map_err(|e| Status::invalid_argument(e.to_string()))?;
-        if name.is_empty() {
-            name = bundle.scene_name.clone();
-        }
-        // Validate before any work; an invalid scene becomes a failed job with the parser's message.
-        let bytes = data.clone();
-        let check = tokio::task::spawn_blocking(move || {
-            let b = SceneBundle::decode(&bytes, &limits.bundle).map_err(|e| e.to_string())?;
-            let desc = photonfarm_core::scene::parse(&b.scene_json, &b.scene_name)
-                .map_err(|e| e.to_string())?;
-            if !auto::is_auto(&desc) {
-                let (scene, settings) = photonfarm_core::integrators::job(&desc, &b.scene_name, &b)
-                    .map_err(|e| e.to_string())?;
-                return check_limits(&scene, &settings, &limits);
-            }
-            // auto: every candidate must be one this coordinator would render.
-            if time_seconds <= 0.0 {
-                return Err(auto::NEEDS_BUDGET.to_string());
-            }
-            let scene = photonfarm_core::scene::build(&desc, &b.scene_name, &b)
-                .map_err(|e| e.to_string())?;
-            let (candidates, _) =
-                auto::candidates(&desc, &scene, &b.scene_name).map_err(|e| e.to_string())?;
-            candidates
-                .iter()
-                .try_for_each(|c| check_limits(&scene, &c.settings, &limits))
-        })
-        .await
-        .map_err(|e| Status::internal(e.to_string()))?;
-        let (state, error) = match check {
-            Ok(()) => (JobState::Queued, String::new()),
-            Err(e) => (JobState::Failed, e),
-        };
-        let id = self
-            .inner
-            .db
-            .insert(
-                &name,
-                priority,
-                &data,
-                state,
-                &error,
-                iterations,
-                time_seconds,
-            )
-            .map_err(db_err)?;
-        if error.is_empty() {
-            tracing::info!(job = id, "submitted: {name}, priority {priority}");
-        } else {
-            tracing::warn!(job = id, "submitted and refused: {error}");
-        }
-        self.inner.wake.notify_one();
-        let row = self
-            .inner
-            .db
-            .get(id)
-            .map_err(db_err)?
-            .ok_or_else(|| Status::internal("job vanished"))?;
+        let row = self.inner.submit(&p, job).await?;
         Ok(Response::new(self.inner.info(&row)))
     }
 
-    async fn list(&self, _: Request<v1::ListRequest>) -> Result<Response<v1::ListReply>, Status> {
+    async fn list(&self, req: Request<v1::ListRequest>) -> Result<Response<v1::ListReply>, Status> {
+        principal(&req, Role::Viewer)?;
         let jobs = self
             .inner
             .db
@@ -226,6 +210,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
     }
 
     async fn get(&self, req: Request<v1::JobRef>) -> Result<Response<v1::JobInfo>, Status> {
+        principal(&req, Role::Viewer)?;
         let id = parse_id(&req.get_ref().id)?;
         let row = self.row(id)?;
         Ok(Response::new(self.inner.info(&row)))
@@ -234,6 +219,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
     type WatchStream = tokio_stream::wrappers::ReceiverStream<Result<v1::JobInfo, Status>>;
 
     async fn watch(&self, req: Request<v1::JobRef>) -> Result<Response<Self::WatchStream>, Status> {
+        principal(&req, Role::Viewer)?;
         let id = parse_id(&req.get_ref().id)?;
         self.row(id)?;
         let (tx, rx) = tokio::sync::mpsc::channel(16);
@@ -269,23 +255,19 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
     }
 
     async fn cancel(&self, req: Request<v1::JobRef>) -> Result<Response<v1::JobInfo>, Status> {
+        let p = principal(&req, Role::Submitter)?;
         let id = parse_id(&req.get_ref().id)?;
-        let db = &self.inner.db;
-        let row = self.row(id)?;
-        if row.state.is_terminal() {
-            return Err(Status::failed_precondition(format!(
-                "job {id} is already {}: nothing to cancel",
-                row.state.as_str()
-            )));
-        }
-        let queued_cancelled = !row.state.is_terminal()
-            && db
-                .transition(id, &[JobState::Queued], JobState::Cancelled)
-                .map_err(db_err)?;
-        if !row.state.is_terminal() && !queued_cancelled {
-            lock(&self.inner.cancel).insert(id);
-        }
-        let row = self.row(id)?;
+        let row = self.inner.cancel(&p, id)?;
+        Ok(Response::new(self.inner.info(&row)))
+    }
+
+    async fn set_priority(
+        &self,
+        req: Request<v1::PriorityRequest>,
+    ) -> Result<Response<v1::JobInfo>, Status> {
+        let p = principal(&req, Role::Admin)?;
+        let id = parse_id(&req.get_ref().id)?;
+        let row = self.inner.set_priority(&p, id, req.get_ref().priority)?;
         Ok(Response::new(self.inner.info(&row)))
     }
 
@@ -295,31 +277,11 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         &self,
         req: Request<v1::FetchRequest>,
     ) -> Result<Response<Self::FetchStream>, Status> {
+        principal(&req, Role::Viewer)?;
         let id = parse_id(&req.get_ref().id)?;
         let row = self.row(id)?;
         let png = req.get_ref().format == "png";
-        let latest = lock(&self.inner.latest).get(&id).cloned();
-        let data = match (row.state, latest) {
-            // A running job: the estimate after its last completed iteration.
-            (JobState::Preparing | JobState::Rendering, Some((_, w, h, pixels))) => {
-                tokio::task::spawn_blocking(move || encode_image(w, h, &pixels, png))
-                    .await
-                    .map_err(|e| Status::internal(e.to_string()))?
-                    .map_err(Status::internal)?
-            }
-            (JobState::Done | JobState::Cancelled, _) if !row.output_exr.is_empty() => {
-                let path = if png { row.output_png } else { row.output_exr };
-                tokio::fs::read(&path)
-                    .await
-                    .map_err(|e| Status::internal(format!("cannot read {path}: {e}")))?
-            }
-            (state, _) => {
-                return Err(Status::failed_precondition(format!(
-                    "job {id} is {} and has no image yet",
-                    state.as_str()
-                )))
-            }
-        };
+        let data = self.inner.image(&row, png).await?;
         let (tx, rx) = tokio::sync::mpsc::channel(4);
         tokio::spawn(async move {
             let total = data.len() as u64;

@@ -198,16 +198,40 @@ pub fn write_png(
     pixels: &[Rgb],
     exposure: f32,
 ) -> Result<(), ImageError> {
+    let bytes = srgb8(pixels, exposure);
+    image::save_buffer(path, &bytes, width, height, image::ColorType::Rgb8)
+        .map_err(|e| io_err(path, e))
+}
+
+fn srgb8(pixels: &[Rgb], exposure: f32) -> Vec<u8> {
     let scale = 2f32.powf(exposure);
-    let bytes: Vec<u8> = pixels
+    pixels
         .iter()
         .flat_map(|p| {
             let q = *p * scale;
             [srgb_encode(q.x), srgb_encode(q.y), srgb_encode(q.z)]
         })
-        .collect();
-    image::save_buffer(path, &bytes, width, height, image::ColorType::Rgb8)
-        .map_err(|e| io_err(path, e))
+        .collect()
+}
+
+/// The PNG preview's bytes, as [`write_png`] would write them.
+pub fn encode_png(
+    width: u32,
+    height: u32,
+    pixels: &[Rgb],
+    exposure: f32,
+) -> Result<Vec<u8>, String> {
+    let mut out = std::io::Cursor::new(Vec::new());
+    image::write_buffer_with_format(
+        &mut out,
+        &srgb8(pixels, exposure),
+        width,
+        height,
+        image::ColorType::Rgb8,
+        image::ImageFormat::Png,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(out.into_inner())
 }
 
 /// Root-mean-square difference over all pixels and channels.

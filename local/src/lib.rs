@@ -160,6 +160,38 @@ pub fn start_coordinator_on(
     })
 }
 
+/// A loopback coordinator with its dashboard, JSON API and metrics on a second loopback
+/// port; returns the handle and the HTTP address.
+pub async fn start_coordinator_with_http(
+    cfg: CoordinatorConfig,
+) -> Result<(Handle, SocketAddr), String> {
+    let bind = || async {
+        tokio::net::TcpListener::bind("127.0.0.1:0")
+            .await
+            .map_err(|e| e.to_string())
+    };
+    let (l, h) = (bind().await?, bind().await?);
+    let (addr, http) = (
+        l.local_addr().map_err(|e| e.to_string())?,
+        h.local_addr().map_err(|e| e.to_string())?,
+    );
+    let (tx, rx) = oneshot::channel();
+    let task = tokio::spawn(photonfarm_coordinator::serve_with_http(
+        l,
+        Some(h),
+        cfg,
+        async {
+            let _ = rx.await;
+        },
+    ));
+    let handle = Handle {
+        addr,
+        stop: Some(tx),
+        runner: Runner::Task(task),
+    };
+    Ok((handle, http))
+}
+
 pub struct LocalFarm {
     pub coordinator: Handle,
     pub workers: Vec<Handle>,

@@ -7,48 +7,12 @@ use indicatif::{ProgressBar, ProgressStyle};
 use photonfarm_coordinator::client;
 use photonfarm_coordinator::{CoordinatorConfig, Limits};
 use photonfarm_core::image_io;
-use photonfarm_proto::auth::load_token;
 use photonfarm_proto::v1::JobInfo;
 use photonfarm_worker::WorkerConfig;
 use std::path::PathBuf;
 use std::time::Duration;
 
-const TOKEN_ENV: &str = "PHOTONFARM_TOKEN";
-
-#[derive(Args, Debug, Clone)]
-pub struct TokenArgs {
-    /// File holding the shared bearer token (else $PHOTONFARM_TOKEN; neither: no authentication).
-    #[arg(long, global = true)]
-    pub token_file: Option<PathBuf>,
-}
-
-impl TokenArgs {
-    fn token(&self) -> Result<Option<String>> {
-        load_token(self.token_file.as_deref(), TOKEN_ENV).map_err(|e| anyhow!(e))
-    }
-}
-
-/// A server certificate: both flags or neither.
-#[derive(Args, Debug, Clone)]
-pub struct ServerTlsArgs {
-    /// Serve over TLS with this certificate chain (PEM); needs --tls-key.
-    #[arg(long, requires = "tls_key")]
-    pub tls_cert: Option<PathBuf>,
-    /// Private key (PEM) of --tls-cert.
-    #[arg(long, requires = "tls_cert")]
-    pub tls_key: Option<PathBuf>,
-}
-
-impl ServerTlsArgs {
-    fn load(&self) -> Result<Option<photonfarm_proto::tls::ServerTls>> {
-        match (&self.tls_cert, &self.tls_key) {
-            (Some(c), Some(k)) => Ok(Some(
-                photonfarm_proto::tls::ServerTls::load(c, k).map_err(|e| anyhow!(e))?,
-            )),
-            _ => Ok(None),
-        }
-    }
-}
+use crate::credentials::{ClusterTokenArgs, ServerTlsArgs, TokenArgs};
 
 #[derive(Args, Debug)]
 pub struct WorkerArgs {
@@ -71,6 +35,8 @@ pub struct WorkerArgs {
     pub join_ca: Option<PathBuf>,
     #[command(flatten)]
     pub token: TokenArgs,
+    #[command(flatten)]
+    pub cluster: ClusterTokenArgs,
     #[command(flatten)]
     pub tls: ServerTlsArgs,
 }
@@ -116,8 +82,18 @@ pub struct CoordinatorArgs {
     /// Seconds before an unanswered tile goes to another worker.
     #[arg(long, default_value_t = 120)]
     pub tile_timeout: u64,
+    /// Serve the web dashboard, the JSON API (docs/http.md) and /metrics here (host:port);
+    /// over TLS when --tls-cert is given.
+    #[arg(long)]
+    pub http: Option<String>,
+    /// Users and their roles: one `name role token` per line, role viewer, submitter or
+    /// admin (docs/farm.md). Needs --cluster-token-file.
+    #[arg(long)]
+    pub users: Option<PathBuf>,
     #[command(flatten)]
     pub token: TokenArgs,
+    #[command(flatten)]
+    pub cluster: ClusterTokenArgs,
     #[command(flatten)]
     pub tls: ServerTlsArgs,
     /// Connect to workers over TLS, trusting this CA certificate (PEM).
@@ -212,6 +188,16 @@ pub struct JobArgs {
 }
 
 #[derive(Args, Debug)]
+pub struct PriorityArgs {
+    pub job: String,
+    /// Higher runs first (admin only).
+    #[arg(allow_hyphen_values = true)]
+    pub priority: i32,
+    #[command(flatten)]
+    pub client: ClientArgs,
+}
+
+#[derive(Args, Debug)]
 pub struct FetchArgs {
     pub job: String,
     /// Output file: `.exr` fetches the image, `.png` its preview (other extensions are refused).
@@ -251,7 +237,12 @@ pub fn worker(a: WorkerArgs) -> Result<()> {
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let mut cfg = WorkerConfig::new(threads, a.token.token()?);
+    // A worker knows only the cluster credential (the shared token when there is no other).
+    let token = match a.cluster.token()? {
+        Some(t) => Some(t),
+        None => a.token.token()?,
+    };
+    let mut cfg = WorkerConfig::new(threads, token);
     cfg.tls = a.tls.load()?;
     runtime()?.block_on(async {
         let l = tokio::net::TcpListener::bind(&a.listen)
@@ -319,6 +310,20 @@ pub fn coordinator(a: CoordinatorArgs) -> Result<()> {
     cfg.checkpoint_every = Duration::from_secs_f64(a.checkpoint_every);
     cfg.db_max_bytes = a.max_db_mib.map(|m| m << 20);
     cfg.tls = a.tls.load()?;
+    cfg.cluster_token = a.cluster.token()?;
+    if let Some(path) = &a.users {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("cannot read the users file {}", path.display()))?;
+        cfg.users
+            .parse_users(&text, &path.display().to_string())
+            .map_err(|e| anyhow!(e))?;
+    }
+    let (creds, shared) = cfg.credentials().map_err(|e| anyhow!(e))?;
+    if shared {
+        tracing::warn!("one token is every user's and the workers' credential: give --users and --cluster-token-file to separate them (docs/farm.md)");
+    } else if creds.is_open() {
+        tracing::warn!("no credentials: anyone who reaches this coordinator may do anything");
+    }
     if let Some(ca) = &a.worker_ca {
         cfg.worker_tls = Some(
             photonfarm_proto::tls::ClientTls::load(ca, a.worker_tls_domain.clone())
@@ -335,7 +340,18 @@ pub fn coordinator(a: CoordinatorArgs) -> Result<()> {
             a.workers,
             a.db.display()
         );
-        photonfarm_coordinator::serve(l, cfg, shutdown_signal())
+        let http = match &a.http {
+            Some(addr) => {
+                let h = tokio::net::TcpListener::bind(addr)
+                    .await
+                    .with_context(|| format!("--http: cannot listen on {addr}"))?;
+                let scheme = if cfg.tls.is_some() { "https" } else { "http" };
+                tracing::info!("dashboard at {scheme}://{}/", h.local_addr()?);
+                Some(h)
+            }
+            None => None,
+        };
+        photonfarm_coordinator::serve_with_http(l, http, cfg, shutdown_signal())
             .await
             .map_err(|e| anyhow!(e))
     })
@@ -494,7 +510,7 @@ async fn fetch_to(c: &mut client::Client, id: &str, out: &std::path::Path) -> Re
 fn job_json(j: &JobInfo) -> serde_json::Value {
     serde_json::json!({
         "id": j.id, "name": j.name, "priority": j.priority, "state": j.state, "error": j.error,
-        "tiles_done": j.tiles_done, "tiles_total": j.tiles_total,
+        "owner": j.owner, "tiles_done": j.tiles_done, "tiles_total": j.tiles_total,
         "created_unix": j.created_unix, "updated_unix": j.updated_unix,
         "integrator": j.integrator, "iterations_done": j.iterations_done,
         "iterations_total": j.iterations_total, "time_budget_seconds": j.time_budget_seconds,
@@ -559,9 +575,15 @@ pub fn status(a: StatusArgs) -> Result<()> {
                 } else {
                     "-".into()
                 };
+                // Tiles are known once the job is planned; before, there is nothing to count.
+                let tiles = if j.tiles_total > 0 {
+                    format!("{:>5}/{:<5}", j.tiles_done, j.tiles_total)
+                } else {
+                    "-".into()
+                };
                 println!(
-                    "{:>5}  {:>4}  {:<10}  {:<4}  {:>5}/{:<5}  {iter:>9}  {left:>8}  {radius:>9}  {detail}",
-                    j.id, j.priority, j.state, j.integrator, j.tiles_done, j.tiles_total
+                    "{:>5}  {:>4}  {:<10}  {:<4}  {tiles:>11}  {iter:>9}  {left:>8}  {radius:>9}  {detail}",
+                    j.id, j.priority, j.state, j.integrator
                 );
             }
         }
@@ -621,6 +643,22 @@ pub fn watch(a: JobArgs) -> Result<()> {
         let end = follow(&mut c, &a.job, true, Lines::Stdout).await?;
         println!("job {} {}", end.id, end.state);
         ended(&end)
+    })
+}
+
+pub fn priority(a: PriorityArgs) -> Result<()> {
+    runtime()?.block_on(async {
+        let mut c = connect(&a.client).await?;
+        let j = c
+            .set_priority(photonfarm_proto::v1::PriorityRequest {
+                id: a.job.clone(),
+                priority: a.priority,
+            })
+            .await
+            .map_err(|e| anyhow!("{}", e.message()))?
+            .into_inner();
+        println!("job {} priority {} ({})", j.id, j.priority, j.state);
+        Ok(())
     })
 }
 

@@ -1,5 +1,6 @@
 //! `photonfarm`: one binary for every role (render locally, coordinator, worker, client).
 
+mod credentials;
 mod export_cmd;
 mod farm_cmd;
 mod output_paths;
@@ -37,6 +38,8 @@ enum Command {
     Watch(farm_cmd::JobArgs),
     /// Cancel a queued or running job.
     Cancel(farm_cmd::JobArgs),
+    /// Change a job's priority (admin): a queued job moves in the queue.
+    Priority(farm_cmd::PriorityArgs),
     /// Download a job's image (a running progressive job's: after its last iteration).
     Fetch(farm_cmd::FetchArgs),
     /// List the coordinator's workers: address, state, cores, tiles done, failures.
@@ -62,6 +65,7 @@ fn main() -> ExitCode {
         Command::Status(a) => farm_cmd::status(a),
         Command::Watch(a) => farm_cmd::watch(a),
         Command::Cancel(a) => farm_cmd::cancel(a),
+        Command::Priority(a) => farm_cmd::priority(a),
         Command::Fetch(a) => farm_cmd::fetch(a),
         Command::Workers(a) => farm_cmd::workers(a),
         Command::Sweep(a) => sweep_cmd::run(*a),

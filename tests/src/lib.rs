@@ -8,6 +8,7 @@ use photonfarm_core::Rgb;
 use photonfarm_proto::convert::SceneBundle;
 use std::path::{Path, PathBuf};
 
+pub mod http;
 pub mod proxy;
 
 pub fn root() -> PathBuf {
@@ -125,4 +126,18 @@ pub async fn put_scene(
         .collect();
     c.put_scene(tokio_stream::iter(chunks)).await.unwrap();
     hash
+}
+
+/// A CA, and a certificate for `localhost` it signed, with its key (all PEM).
+pub fn test_certificates() -> (String, String, String) {
+    use rcgen::{BasicConstraints, CertificateParams, CertifiedIssuer, IsCa, KeyPair};
+    let mut ca_params = CertificateParams::new(Vec::<String>::new()).unwrap();
+    ca_params.is_ca = IsCa::Ca(BasicConstraints::Unconstrained);
+    let ca = CertifiedIssuer::self_signed(ca_params, KeyPair::generate().unwrap()).unwrap();
+    let key = KeyPair::generate().unwrap();
+    let cert = CertificateParams::new(vec!["localhost".to_string()])
+        .unwrap()
+        .signed_by(&key, &ca)
+        .unwrap();
+    (ca.pem(), cert.pem(), key.serialize_pem())
 }

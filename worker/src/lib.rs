@@ -163,7 +163,9 @@ async fn collect_chunks(
                 )));
             }
             total = Some(c.total_bytes as usize);
-            data.reserve(c.total_bytes as usize);
+            // The announcement is a claim: reserve what a first chunk plausibly starts, and
+            // let the rest grow with what arrives.
+            data.reserve((c.total_bytes as usize).min(PREALLOCATE_BYTES));
         }
         data.extend_from_slice(&c.data);
         if data.len() > total.unwrap_or(0) {
@@ -429,9 +431,14 @@ async fn join_loop(
                         let beat = rep.into_inner().heartbeat_seconds.clamp(0.2, 60.0);
                         tokio::time::sleep(std::time::Duration::from_secs_f64(beat)).await;
                     }
-                    Err(s) if s.code() == tonic::Code::Unauthenticated => {
+                    Err(s)
+                        if matches!(
+                            s.code(),
+                            tonic::Code::Unauthenticated | tonic::Code::PermissionDenied
+                        ) =>
+                    {
                         return Ok(Err(format!(
-                            "the coordinator at {} refused this worker's token ({}): give the worker the coordinator's --token-file",
+                            "the coordinator at {} refused this worker's token ({}): give the worker the coordinator's --cluster-token-file (or, without one, its --token-file)",
                             j.coordinator,
                             s.message()
                         )));

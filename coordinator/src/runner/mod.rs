@@ -6,12 +6,14 @@
 //! assembled in (iteration, tile) order and added to the running sums, which are checkpointed.
 
 mod budget;
+mod ship;
 mod tally;
 mod tiles;
 
 use crate::board::TileBoard;
 use crate::*;
 use budget::ReadyPass;
+use ship::{is_lost, load_worker};
 use tally::{LoadedJob, Tally};
 
 /// Why a job did not finish.
@@ -75,6 +77,8 @@ struct LoadedWorker {
 struct JobCommon {
     bundle: Arc<Vec<u8>>,
     bundle_hash: String,
+    /// The metrics' shipped-bytes counter.
+    shipped: prometheus_client::metrics::counter::Counter,
 }
 
 /// One iteration's prepared data, encoded once.
@@ -232,65 +236,6 @@ impl LoadedWorker {
     }
 }
 
-/// Ships the scene (unless the worker has it) and the iteration's prepared data.
-async fn load_worker(
-    client: &mut Client,
-    addr: &str,
-    c: &JobCommon,
-    p: &IterationPayload,
-) -> Result<(), String> {
-    let has = client
-        .has_scene(v1::SceneRef {
-            hash: c.bundle_hash.clone(),
-        })
-        .await
-        .map_err(|e| format!("{addr}: {}", e.message()))?;
-    if !has.into_inner().present {
-        let chunks: Vec<v1::DataChunk> = convert::chunks(&c.bundle)
-            .enumerate()
-            .map(|(i, d)| v1::DataChunk {
-                hash: if i == 0 {
-                    c.bundle_hash.clone()
-                } else {
-                    String::new()
-                },
-                total_bytes: if i == 0 { c.bundle.len() as u64 } else { 0 },
-                data: d.to_vec().into(),
-            })
-            .collect();
-        client
-            .put_scene(tokio_stream::iter(chunks))
-            .await
-            .map_err(|e| format!("{addr}: scene: {}", e.message()))?;
-    }
-    let mut chunks: Vec<v1::PreparedChunk> = convert::chunks(&p.prepared)
-        .map(|d| v1::PreparedChunk {
-            header: None,
-            data: d.to_vec().into(),
-        })
-        .collect();
-    if chunks.is_empty() {
-        chunks.push(v1::PreparedChunk::default());
-    }
-    chunks[0].header = Some(p.header.clone());
-    client
-        .put_prepared(tokio_stream::iter(chunks))
-        .await
-        .map_err(|e| format!("{addr}: prepared data: {}", e.message()))?;
-    Ok(())
-}
-
-/// Whether a failed tile means the worker stopped answering (rather than refusing the tile).
-fn is_lost(status: Option<&Status>) -> bool {
-    match status {
-        None => true, // deadline
-        Some(s) => matches!(
-            s.code(),
-            tonic::Code::Unavailable | tonic::Code::Cancelled | tonic::Code::Unknown
-        ),
-    }
-}
-
 /// What one iteration's tile phase measured.
 #[derive(Default)]
 struct PhaseStats {
@@ -419,7 +364,7 @@ impl Inner {
         let t0 = Instant::now();
         let mut phases = serde_json::Map::new();
         let result = self.execute(id, &mut phases).await;
-        let phases = serde_json::Value::Object(phases).to_string();
+        let phases = self.observe_phases(phases);
         let outcome = match result {
             Ok(()) => {
                 tracing::info!(job = id, "done in {:.1} s", t0.elapsed().as_secs_f64());
@@ -437,9 +382,7 @@ impl Inner {
         if let Err(e) = outcome {
             tracing::error!(job = id, "cannot record job outcome: {e}");
         }
-        lock(&self.cancel).remove(&id);
-        lock(&self.latest).remove(&id);
-        lock(&self.clocks).remove(&id);
+        self.end_run(id);
     }
 
     /// One job from its bundle (or its checkpoint) to its images: light passes pipelined with
@@ -517,7 +460,7 @@ impl Inner {
                 (w, h),
                 &mut tally,
             );
-            lock(&self.latest).insert(id, (iteration, w, h, Arc::new(total.pixels())));
+            self.set_latest(id, iteration, (w, h), total.pixels());
             let spent = budget_spent(iteration, target, time_budget, elapsed(t_start));
             if !spent && !self.cancelled(id) {
                 self.checkpoint_if_due(id, iteration, &total, elapsed(t_start))
@@ -615,6 +558,7 @@ impl Inner {
             common: Arc::new(JobCommon {
                 bundle,
                 bundle_hash,
+                shipped: self.metrics.bytes_shipped.clone(),
             }),
             plan,
             first: Mutex::new(first),

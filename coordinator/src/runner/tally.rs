@@ -29,6 +29,8 @@ pub(super) struct Tally {
     pub(super) by_worker: BTreeMap<String, u32>,
     pub(super) wire_bytes: Vec<u64>,
     pub(super) rejected: u64,
+    /// Rays, samples and photon lookups of the kept tiles.
+    pub(super) work: photonfarm_core::film::TileStats,
     pub(super) records: (String, usize),
     pub(super) prev_phase_end: Option<Instant>,
 }
@@ -83,11 +85,10 @@ impl Tally {
         for (k, v) in &b.by_worker {
             *self.by_worker.entry(k.clone()).or_default() += v;
         }
-        self.rejected += b
-            .done
-            .values()
-            .map(|t| t.stats.rejected_samples)
-            .sum::<u64>();
+        for t in b.done.values() {
+            self.rejected += t.stats.rejected_samples;
+            self.work.add(&t.stats);
+        }
     }
 
     pub(super) fn write(
@@ -122,6 +123,16 @@ impl Tally {
                 "records",
                 serde_json::json!({"kind": self.records.0, "count": self.records.1}),
             ),
+            (
+                "work",
+                serde_json::json!({
+                    "camera_rays": self.work.camera_rays,
+                    "shadow_rays": self.work.shadow_rays,
+                    "bounce_rays": self.work.bounce_rays,
+                    "samples": self.work.samples,
+                    "photon_lookups": self.work.photon_lookups,
+                }),
+            ),
         ];
         for (k, v) in figures {
             phases.insert(k.into(), v);
@@ -137,9 +148,38 @@ pub(super) fn log_iteration(id: i64, iteration: u32, target: u32, time_budget: f
     } else {
         target.to_string()
     };
+    // `iteration` counts the iterations done.
     tracing::info!(
         job = id,
-        "iteration {} of {of} done at {seconds:.1} s",
-        iteration + 1
+        "iteration {iteration} of {of} done at {seconds:.1} s"
     );
+}
+
+impl Inner {
+    /// A completed iteration's image: what `fetch` returns while the job runs, and the
+    /// dashboard's preview.
+    pub(super) fn set_latest(&self, id: i64, iteration: u32, (w, h): (u32, u32), pixels: Vec<Rgb>) {
+        let pixels = Arc::new(pixels);
+        self.previews.iteration(id, w, h, pixels.clone());
+        self.metrics.iterations.inc();
+        lock(&self.latest).insert(id, (iteration, w, h, pixels));
+    }
+
+    /// A job's run ended: what it kept in memory goes.
+    pub(super) fn end_run(&self, id: i64) {
+        lock(&self.cancel).remove(&id);
+        lock(&self.latest).remove(&id);
+        self.previews.remove(id);
+        lock(&self.clocks).remove(&id);
+    }
+
+    /// A job's phase seconds, into the metrics and as the JSON it stores.
+    pub(super) fn observe_phases(
+        &self,
+        phases: serde_json::Map<String, serde_json::Value>,
+    ) -> String {
+        let phases = serde_json::Value::Object(phases);
+        self.metrics.observe_phases(&phases);
+        phases.to_string()
+    }
 }

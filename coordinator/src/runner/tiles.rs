@@ -167,10 +167,15 @@ impl Inner {
                     let (done, fresh) = {
                         let mut b = lock(&phase.board);
                         let fresh = !b.done.contains_key(&index);
+                        if fresh {
+                            self.previews
+                                .tile(phase.id, phase.iteration, b.extent(), &t);
+                        }
                         b.complete(index, t, &w.addr);
                         (b.done.len(), fresh)
                     };
                     self.registry.tile_done(&w.addr);
+                    self.count_tile(&w.addr, fresh);
                     if let Some(store) = lock(&phase.store).as_ref() {
                         if fresh && phase.store_tiles {
                             let bytes = prost::Message::encode_to_vec(&reply);
@@ -184,6 +189,12 @@ impl Inner {
                     phase.failures.fetch_add(1, Ordering::Relaxed);
                     tracing::warn!(job = phase.id, worker = %w.addr, failures = n, "tile {rect:?} failed: {e}");
                     self.registry.tile_failed(&w.addr, lost, &e);
+                    self.metrics
+                        .worker_failures
+                        .get_or_create(&crate::metrics::WorkerLabel {
+                            worker: w.addr.clone(),
+                        })
+                        .inc();
                     lock(&phase.board).fail(index);
                     if lost {
                         return;
