@@ -64,6 +64,10 @@ impl TileBoard {
             self.queue.push_front(t);
         }
     }
+    /// How many tiles the image has.
+    pub fn tile_count(&self) -> usize {
+        self.rects.len()
+    }
     /// The image's size: the far corner of its tiles.
     pub fn extent(&self) -> (u32, u32) {
         self.rects.iter().fold((0, 0), |(w, h), r| {

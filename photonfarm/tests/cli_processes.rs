@@ -106,7 +106,13 @@ fn real_processes_coordinator_two_workers_and_submit_wait() {
     );
     // The coordinator's log names the job's events, in plain text.
     let logged = std::fs::read_to_string(&log).unwrap();
-    for event in ["submitted: ", "started: ", "done in "] {
+    for event in [
+        "submitted: ",
+        "started: ",
+        "tiles 5/9",
+        "tiles 9/9",
+        "done in ",
+    ] {
         assert!(logged.contains(event), "no `{event}` in the log:\n{logged}");
     }
     assert!(

@@ -155,6 +155,13 @@ pub(super) fn log_iteration(id: i64, iteration: u32, target: u32, time_budget: f
     );
 }
 
+/// A one-iteration job's tiles, logged at every tenth of them (its iterations are one).
+pub(super) fn log_tiles(id: i64, done: usize, total: usize) {
+    if total > 0 && done * 10 / total != (done - 1) * 10 / total {
+        tracing::info!(job = id, "tiles {done}/{total}");
+    }
+}
+
 impl Inner {
     /// A completed iteration's image: what `fetch` returns while the job runs, and the
     /// dashboard's preview.

@@ -174,6 +174,9 @@ impl Inner {
                         b.complete(index, t, &w.addr);
                         (b.done.len(), fresh)
                     };
+                    if fresh && phase.store_tiles {
+                        tally::log_tiles(phase.id, done, lock(&phase.board).tile_count());
+                    }
                     self.registry.tile_done(&w.addr);
                     self.count_tile(&w.addr, fresh);
                     if let Some(store) = lock(&phase.store).as_ref() {
