@@ -31,22 +31,6 @@ const LIT_FRACTION: &str = r#"(() => {
   return { lit: lit / (d.length / 4), src: img.getAttribute('src') };
 })()"#;
 
-fn status(cp: u16, id: &str, token: &std::path::Path) -> serde_json::Value {
-    let out = bin()
-        .args(["status", id, "--json", "--coordinator"])
-        .arg(format!("127.0.0.1:{cp}"))
-        .arg("--token-file")
-        .arg(token)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    serde_json::from_slice(&out.stdout).unwrap()
-}
-
 #[test]
 fn the_dashboard_shows_the_farm_live_in_a_real_browser() {
     let Some(chromium) = browser::find() else {
@@ -129,21 +113,14 @@ fn the_dashboard_shows_the_farm_live_in_a_real_browser() {
 
     // Two jobs from the CLI: the first renders for a while, the second waits behind it.
     let submit = |spp: &str| {
-        let out = bin()
-            .arg("submit")
+        let mut cmd = bin();
+        cmd.arg("submit")
             .arg(scene().with_file_name("cornell-box.json"))
             .args(["--spp", spp, "--coordinator"])
             .arg(format!("127.0.0.1:{cp}"))
             .arg("--token-file")
-            .arg(&sam)
-            .output()
-            .unwrap();
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        String::from_utf8(out.stdout).unwrap().trim().to_string()
+            .arg(&sam);
+        stdout_of(&mut cmd).trim().to_string()
     };
     let first = submit("64");
     let second = submit("4");
@@ -203,7 +180,7 @@ fn the_dashboard_shows_the_farm_live_in_a_real_browser() {
         .unwrap();
     let refused = b.eval("document.body.innerText").unwrap();
     assert!(refused.as_str().unwrap().contains("error"), "{refused}");
-    let state = status(cp, &second, &sam)["state"].clone();
+    let state = job_status_as(cp, &second, Some(&sam))["state"].clone();
     assert_ne!(state, "cancelled", "the forged cancel did nothing");
     b.goto(&format!("{base}/")).unwrap();
 
@@ -219,7 +196,7 @@ fn the_dashboard_shows_the_farm_live_in_a_real_browser() {
         long,
     )
     .unwrap();
-    assert_eq!(status(cp, &second, &sam)["state"], "cancelled");
+    assert_eq!(job_status_as(cp, &second, Some(&sam))["state"], "cancelled");
 
     // The workers page.
     b.eval("location.hash = '#/workers'").unwrap();

@@ -7,6 +7,15 @@ use std::sync::Arc;
 use subtle::ConstantTimeEq;
 use tonic::{metadata::MetadataValue, Request, Status};
 
+/// The request's bearer token ("" when there is none).
+fn bearer(req: &Request<()>) -> &str {
+    req.metadata()
+        .get("authorization")
+        .and_then(|v| v.to_str().ok())
+        .and_then(|v| v.strip_prefix("Bearer "))
+        .unwrap_or("")
+}
+
 /// Server-side check. `None` disables authentication (local, in-process farms only).
 #[derive(Clone)]
 pub struct RequireToken(pub Option<Arc<str>>);
@@ -14,12 +23,7 @@ pub struct RequireToken(pub Option<Arc<str>>);
 impl tonic::service::Interceptor for RequireToken {
     fn call(&mut self, req: Request<()>) -> Result<Request<()>, Status> {
         let Some(token) = &self.0 else { return Ok(req) };
-        let given = req
-            .metadata()
-            .get("authorization")
-            .and_then(|v| v.to_str().ok())
-            .unwrap_or("");
-        let given = given.strip_prefix("Bearer ").unwrap_or("");
+        let given = bearer(&req);
         // Compare equal-length digests' worth of bytes without early exit.
         let ok = given.len() == token.len() && bool::from(given.as_bytes().ct_eq(token.as_bytes()));
         if ok {
@@ -258,13 +262,7 @@ pub struct Authenticate(pub Arc<Credentials>);
 
 impl tonic::service::Interceptor for Authenticate {
     fn call(&mut self, mut req: Request<()>) -> Result<Request<()>, Status> {
-        let given = req
-            .metadata()
-            .get("authorization")
-            .and_then(|v| v.to_str().ok())
-            .unwrap_or("");
-        let given = given.strip_prefix("Bearer ").unwrap_or("");
-        match self.0.check(given) {
+        match self.0.check(bearer(&req)) {
             Some(p) => {
                 req.extensions_mut().insert(p);
                 Ok(req)

@@ -74,24 +74,31 @@ pub fn fresh_dir(name: &str) -> std::path::PathBuf {
     dir
 }
 
+/// Runs a command of the binary, which must succeed; its stdout.
+pub fn stdout_of(cmd: &mut Command) -> String {
+    let out = cmd.output().unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    String::from_utf8(out.stdout).unwrap()
+}
+
 /// `status --json` of one job, parsed.
 pub fn job_status(cp: u16, id: &str) -> serde_json::Value {
-    let st = bin()
-        .args([
-            "status",
-            id,
-            "--json",
-            "--coordinator",
-            &format!("127.0.0.1:{cp}"),
-        ])
-        .output()
-        .unwrap();
-    assert!(
-        st.status.success(),
-        "{}",
-        String::from_utf8_lossy(&st.stderr)
-    );
-    serde_json::from_slice(&st.stdout).unwrap()
+    job_status_as(cp, id, None)
+}
+
+/// `status --json` of one job with a token file, parsed.
+pub fn job_status_as(cp: u16, id: &str, token: Option<&Path>) -> serde_json::Value {
+    let mut cmd = bin();
+    cmd.args(["status", id, "--json", "--coordinator"])
+        .arg(format!("127.0.0.1:{cp}"));
+    if let Some(t) = token {
+        cmd.arg("--token-file").arg(t);
+    }
+    serde_json::from_str(&stdout_of(&mut cmd)).unwrap()
 }
 
 pub fn poll_status(
