@@ -437,12 +437,17 @@ async fn metrics_parse_and_move_when_a_job_runs_submitted_over_http() {
     assert_eq!(counter(&after, "photonfarm_jobs_submitted_total"), 1.0);
     assert_eq!(counter(&after, "photonfarm_iterations_total"), 1.0);
     assert!(counter(&after, "photonfarm_shipped_bytes_total") > 1000.0);
+    // Per worker, every tile answered counts (a straggler's duplicate too), as `workers` shows.
     let by_worker = samples(&after, "photonfarm_worker_tiles_total");
-    assert_eq!(
-        by_worker.get(&format!("worker={}", f.worker)),
-        Some(&4.0),
-        "{by_worker:?}"
-    );
+    let answered = by_worker.get(&format!("worker={}", f.worker)).copied();
+    assert!(answered.is_some_and(|n| n >= 4.0), "{by_worker:?}");
+    let f3 = f.clone();
+    let listed = tokio::task::spawn_blocking(move || {
+        get(&f3, "/api/workers", &[("Authorization", &bearer(VIEWER))]).json()
+    })
+    .await
+    .unwrap();
+    assert_eq!(answered, listed[0]["tiles_done"].as_f64(), "{listed}");
     let jobs = samples(&after, "photonfarm_jobs");
     assert_eq!(jobs.get("state=done"), Some(&1.0), "{jobs:?}");
     assert_eq!(
