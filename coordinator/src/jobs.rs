@@ -2,13 +2,29 @@
 //! cancel, reprioritise. Each checks the caller's role here, once.
 
 use crate::runner::check_limits;
-use crate::service::Submission;
 use crate::*;
 use photonfarm_core::integrators::auto;
 use photonfarm_proto::auth::Principal;
 
-fn db_err(e: rusqlite::Error) -> Status {
+pub(crate) fn db_err(e: rusqlite::Error) -> Status {
     Status::internal(format!("job database: {e}"))
+}
+
+/// A job as submitted, by gRPC or HTTP.
+#[derive(Default)]
+pub(crate) struct Submission {
+    pub priority: i32,
+    pub name: String,
+    pub bundle: Vec<u8>,
+    pub iterations: u32,
+    pub time_seconds: f64,
+}
+
+pub(crate) fn too_big(limits: &Limits) -> Status {
+    Status::resource_exhausted(format!(
+        "bundle exceeds this coordinator's limit of {} bytes",
+        limits.bundle.max_bytes
+    ))
 }
 
 impl Inner {
@@ -24,7 +40,7 @@ impl Inner {
         p.may(Role::Submitter)?;
         let limits = self.cfg.limits;
         if job.bundle.len() > limits.bundle.max_bytes {
-            return Err(crate::service::too_big(&limits));
+            return Err(too_big(&limits));
         }
         let Submission {
             priority,
@@ -49,8 +65,7 @@ impl Inner {
             name = bundle.scene_name.clone();
         }
         // Validate before any work; an invalid scene becomes a failed job with the parser's message.
-        let bytes = data.clone();
-        let check = tokio::task::spawn_blocking(move || validate(&bytes, &limits, time_seconds))
+        let check = tokio::task::spawn_blocking(move || validate(&bundle, &limits, time_seconds))
             .await
             .map_err(|e| Status::internal(e.to_string()))?;
         let (state, error) = match check {
@@ -133,12 +148,11 @@ impl Inner {
 }
 
 /// A submitted bundle's scene parsed, built and checked against this coordinator's limits.
-fn validate(bytes: &[u8], limits: &Limits, time_seconds: f64) -> Result<(), String> {
-    let b = SceneBundle::decode(bytes, &limits.bundle).map_err(|e| e.to_string())?;
+fn validate(b: &SceneBundle, limits: &Limits, time_seconds: f64) -> Result<(), String> {
     let desc =
         photonfarm_core::scene::parse(&b.scene_json, &b.scene_name).map_err(|e| e.to_string())?;
     if !auto::is_auto(&desc) {
-        let (scene, settings) = photonfarm_core::integrators::job(&desc, &b.scene_name, &b)
+        let (scene, settings) = photonfarm_core::integrators::job(&desc, &b.scene_name, b)
             .map_err(|e| e.to_string())?;
         return check_limits(&scene, &settings, limits);
     }
@@ -147,7 +161,7 @@ fn validate(bytes: &[u8], limits: &Limits, time_seconds: f64) -> Result<(), Stri
         return Err(auto::NEEDS_BUDGET.to_string());
     }
     let scene =
-        photonfarm_core::scene::build(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
+        photonfarm_core::scene::build(&desc, &b.scene_name, b).map_err(|e| e.to_string())?;
     let (candidates, _) =
         auto::candidates(&desc, &scene, &b.scene_name).map_err(|e| e.to_string())?;
     candidates

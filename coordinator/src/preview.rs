@@ -87,6 +87,14 @@ impl Previews {
         }
     }
 
+    /// Every job with a preview, and its version.
+    pub fn versions(&self) -> Vec<(i64, u64)> {
+        lock(&self.map)
+            .iter()
+            .map(|(id, p)| (*id, p.version))
+            .collect()
+    }
+
     pub fn version(&self, id: i64) -> Option<u64> {
         lock(&self.map).get(&id).map(|p| p.version)
     }

@@ -1,29 +1,9 @@
 //! The client-facing gRPC service: submit, list, get, watch, cancel and fetch over the job
 //! database; the runner does the work.
 
+use crate::jobs::{db_err, too_big, Submission};
 use crate::*;
 use photonfarm_proto::auth::{caller, principal};
-
-/// A job as submitted, by gRPC or HTTP.
-#[derive(Default)]
-pub(crate) struct Submission {
-    pub priority: i32,
-    pub name: String,
-    pub bundle: Vec<u8>,
-    pub iterations: u32,
-    pub time_seconds: f64,
-}
-
-pub(crate) fn too_big(limits: &Limits) -> Status {
-    Status::resource_exhausted(format!(
-        "bundle exceeds this coordinator's limit of {} bytes",
-        limits.bundle.max_bytes
-    ))
-}
-
-fn db_err(e: rusqlite::Error) -> Status {
-    Status::internal(format!("job database: {e}"))
-}
 
 /// A job's row as the wire shows it; `elapsed` is its rendering time so far when running.
 fn info_at(r: &JobRow, elapsed: Option<f64>) -> v1::JobInfo {
@@ -109,26 +89,21 @@ impl CoordinatorService {
     }
 }
 
-/// An image file's bytes, written through a temporary file (the image writers take paths).
+/// An image file's bytes: PNG encoded in memory, EXR through a temporary file (its writer takes a path).
 fn encode_image(
     w: u32,
     h: u32,
     pixels: &[photonfarm_core::Rgb],
     png: bool,
 ) -> Result<Vec<u8>, String> {
+    if png {
+        return image_io::encode_png(w, h, pixels, 0.0);
+    }
     static NEXT: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(0);
     let n = NEXT.fetch_add(1, Ordering::Relaxed);
-    let path = std::env::temp_dir().join(format!(
-        "photonfarm-fetch-{}-{n}.{}",
-        std::process::id(),
-        if png { "png" } else { "exr" }
-    ));
-    let written = if png {
-        image_io::write_png(&path, w, h, pixels, 0.0)
-    } else {
-        image_io::write_exr(&path, w, h, pixels)
-    };
-    let r = written
+    let path =
+        std::env::temp_dir().join(format!("photonfarm-fetch-{}-{n}.exr", std::process::id()));
+    let r = image_io::write_exr(&path, w, h, pixels)
         .map_err(|e| e.to_string())
         .and_then(|()| std::fs::read(&path).map_err(|e| e.to_string()));
     let _ = std::fs::remove_file(&path);
@@ -173,6 +148,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         &self,
         req: Request<Streaming<v1::SubmitChunk>>,
     ) -> Result<Response<v1::JobInfo>, Status> {
+        // Checked before the stream is read (Inner::submit checks again, for HTTP's sake).
         let p = principal(&req, Role::Submitter)?;
         let limits = self.inner.cfg.limits;
         let mut s = req.into_inner();
@@ -255,7 +231,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
     }
 
     async fn cancel(&self, req: Request<v1::JobRef>) -> Result<Response<v1::JobInfo>, Status> {
-        let p = principal(&req, Role::Submitter)?;
+        let p = caller(&req)?;
         let id = parse_id(&req.get_ref().id)?;
         let row = self.inner.cancel(&p, id)?;
         Ok(Response::new(self.inner.info(&row)))
@@ -265,7 +241,7 @@ impl v1::coordinator_server::Coordinator for CoordinatorService {
         &self,
         req: Request<v1::PriorityRequest>,
     ) -> Result<Response<v1::JobInfo>, Status> {
-        let p = principal(&req, Role::Admin)?;
+        let p = caller(&req)?;
         let id = parse_id(&req.get_ref().id)?;
         let row = self.inner.set_priority(&p, id, req.get_ref().priority)?;
         Ok(Response::new(self.inner.info(&row)))

@@ -477,24 +477,19 @@ fn render_with_stats(
     args: &[&str],
     name: &str,
 ) -> (Vec<u8>, serde_json::Value, String) {
-    let out = bin()
-        .args(["render", scene.to_str().unwrap(), "-q", "-o"])
-        .arg(dir.join(format!("{name}.exr")))
-        .arg("--stats-json")
-        .arg(dir.join(format!("{name}.json")))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let stdout = stdout_of(
+        bin()
+            .args(["render", scene.to_str().unwrap(), "-q", "-o"])
+            .arg(dir.join(format!("{name}.exr")))
+            .arg("--stats-json")
+            .arg(dir.join(format!("{name}.json")))
+            .args(args),
     );
     let stats: serde_json::Value =
         serde_json::from_slice(&std::fs::read(dir.join(format!("{name}.json"))).unwrap()).unwrap();
     (
         std::fs::read(dir.join(format!("{name}.exr"))).unwrap(),
         stats,
-        String::from_utf8_lossy(&out.stdout).to_string(),
+        stdout,
     )
 }

@@ -3,7 +3,8 @@
 
 use super::session::Caller;
 use super::{error, status_error, AppState};
-use crate::service::{parse_id, Submission};
+use crate::jobs::{db_err, Submission};
+use crate::service::parse_id;
 use crate::*;
 use axum::body::Bytes;
 use axum::extract::{Path, Query, State};
@@ -42,10 +43,7 @@ pub(crate) fn job_json(inner: &Inner, r: &JobRow) -> Value {
 }
 
 pub(crate) fn jobs_json(inner: &Inner) -> Result<Value, Status> {
-    let rows = inner
-        .db
-        .list()
-        .map_err(|e| Status::internal(format!("job database: {e}")))?;
+    let rows = inner.db.list().map_err(db_err)?;
     Ok(Value::Array(
         rows.iter().rev().map(|r| job_json(inner, r)).collect(),
     ))
@@ -94,14 +92,17 @@ pub(crate) async fn jobs(State(st): State<AppState>, c: Caller) -> Response {
     }
 }
 
+/// The job a viewer asks for by the id in its path.
+fn viewed_job(st: &AppState, c: &Caller, id: &str) -> Result<JobRow, Response> {
+    c.may(Role::Viewer)?;
+    st.inner.row(id_of(id)?).map_err(status_error)
+}
+
 pub(crate) async fn job(State(st): State<AppState>, c: Caller, Path(id): Path<String>) -> Response {
-    let r = (|| {
-        c.may(Role::Viewer)?;
-        let id = id_of(&id)?;
-        let row = st.inner.row(id).map_err(status_error)?;
-        Ok::<_, Response>(Json(job_json(&st.inner, &row)).into_response())
-    })();
-    r.unwrap_or_else(|e| e)
+    match viewed_job(&st, &c, &id) {
+        Ok(row) => Json(job_json(&st.inner, &row)).into_response(),
+        Err(e) => e,
+    }
 }
 
 pub(crate) async fn workers(State(st): State<AppState>, c: Caller) -> Response {
@@ -212,17 +213,14 @@ pub(crate) async fn image(
     c: Caller,
     Path((id, format)): Path<(String, String)>,
 ) -> Response {
-    if let Err(r) = c.may(Role::Viewer) {
-        return r;
-    }
+    let row = match viewed_job(&st, &c, &id) {
+        Ok(r) => r,
+        Err(e) => return e,
+    };
     let png = match format.as_str() {
         "png" => true,
         "exr" => false,
         _ => return error(StatusCode::NOT_FOUND, "images are .exr or .png"),
-    };
-    let row = match id_of(&id).and_then(|id| st.inner.row(id).map_err(status_error)) {
-        Ok(r) => r,
-        Err(e) => return e,
     };
     match st.inner.image(&row, png).await {
         Ok(bytes) => {

@@ -16,15 +16,12 @@ use serde_json::Value;
 use std::convert::Infallible;
 
 fn previews_json(inner: &Inner) -> Value {
-    let rows = inner.db.list().unwrap_or_default();
     Value::Object(
-        rows.iter()
-            .filter_map(|r| {
-                inner
-                    .previews
-                    .version(r.id)
-                    .map(|v| (r.id.to_string(), Value::from(v)))
-            })
+        inner
+            .previews
+            .versions()
+            .into_iter()
+            .map(|(id, v)| (id.to_string(), Value::from(v)))
             .collect(),
     )
 }

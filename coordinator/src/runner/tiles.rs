@@ -164,7 +164,7 @@ impl Inner {
                     phase
                         .busy_micros
                         .fetch_add((t.stats.seconds * 1e6) as u64, Ordering::Relaxed);
-                    let (done, fresh) = {
+                    let (done, fresh, total) = {
                         let mut b = lock(&phase.board);
                         let fresh = !b.done.contains_key(&index);
                         if fresh {
@@ -172,10 +172,10 @@ impl Inner {
                                 .tile(phase.id, phase.iteration, b.extent(), &t);
                         }
                         b.complete(index, t, &w.addr);
-                        (b.done.len(), fresh)
+                        (b.done.len(), fresh, b.tile_count())
                     };
                     if fresh && phase.store_tiles {
-                        tally::log_tiles(phase.id, done, lock(&phase.board).tile_count());
+                        tally::log_tiles(phase.id, done, total);
                     }
                     self.registry.tile_done(&w.addr);
                     self.count_tile(&w.addr, fresh);
