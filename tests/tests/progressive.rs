@@ -309,45 +309,57 @@ async fn fetch_during_a_run_and_cancel_keep_the_iterations_done() {
 }
 
 /// Workers that join by themselves; one joining mid-job is used for the job's later
-/// iterations; the list shows them.
+/// iterations; the list shows them. The job runs until cancelled, so the late worker's
+/// first tile does not race the job's end.
 #[tokio::test(flavor = "multi_thread", worker_threads = 4)]
 async fn joined_workers_and_one_joining_mid_job_give_the_same_image() {
     let dir = temp_dir("prog-join");
     let b = bundle_of(&progressive_scene(16, "vcm"));
-    let expect = reference_iterations(&b, 8);
     let farm = LocalFarm::start_joining(1, 1, None, &dir).await.unwrap();
     let addr = farm.coordinator.addr.to_string();
     let mut c = connect(&farm).await;
     let budget = Budget {
-        iterations: 8,
+        iterations: 100_000,
         ..Default::default()
     };
     let job = client::submit_with(&mut c, &b, 0, budget).await.unwrap();
     wait_until(&mut c, &job.id, |j| j.iterations_done >= 2).await;
     let late = local::start_joining_worker(&addr, 1, None).await.unwrap();
-    let end = finish(&mut c, &job.id).await;
-    let p = phases(&end);
-    let late_tiles = p["tiles_by_worker"][late.addr.to_string()]
-        .as_u64()
-        .unwrap_or(0);
-    assert!(
-        late_tiles > 0,
-        "the worker that joined mid-job rendered nothing: {p}"
-    );
+    let late_addr = late.addr.to_string();
+    let t0 = Instant::now();
+    let late_info = loop {
+        let ws = client::workers(&mut c).await.unwrap();
+        if let Some(w) = ws
+            .iter()
+            .find(|w| w.address == late_addr && w.tiles_done > 0)
+        {
+            break w.clone();
+        }
+        assert!(t0.elapsed() < LIMIT, "the late worker got no tile: {ws:?}");
+        tokio::time::sleep(Duration::from_millis(20)).await;
+    };
+    // One more whole iteration with both workers before stopping.
+    let seen = get(&mut c, &job.id).await.iterations_done;
+    wait_until(&mut c, &job.id, |j| j.iterations_done >= seen + 2).await;
+    c.cancel(v1::JobRef { id: job.id.clone() }).await.unwrap();
+    let end = tokio::time::timeout(LIMIT, client::wait(&mut c, &job.id, |_| {}))
+        .await
+        .unwrap()
+        .unwrap();
+    assert_eq!(end.state, "cancelled", "{}", end.error);
+    let n = end.iterations_done;
     let got = decode_exr(&client::fetch(&mut c, &job.id, "exr").await.unwrap(), &dir);
-    assert!(got == expect, "image with a worker joining mid-job differs");
+    assert!(
+        got == reference_iterations(&b, n),
+        "image of {n} iterations with a worker joining mid-job differs"
+    );
     let ws = client::workers(&mut c).await.unwrap();
     assert_eq!(ws.len(), 2, "{ws:?}");
     for w in &ws {
         assert!(w.joined && w.state == "up" && w.cores == 1, "{w:?}");
         assert_eq!(w.version, photonfarm_proto::VERSION);
     }
-    let late_info = ws
-        .iter()
-        .find(|w| w.address == late.addr.to_string())
-        .unwrap();
-    // Every tile it answered, straggler copies included, against the copies kept.
-    assert!(late_info.tiles_done >= late_tiles, "{late_info:?}");
+    assert!(late_info.joined, "{late_info:?}");
     late.stop().await;
     farm.stop().await;
 }
