@@ -67,12 +67,13 @@ fn camera_vertices<'a>(scene: &'a Scene, rng: &mut Rng, max: u32) -> (Vec3, Vec<
 
 /// The weights of every strategy of `mode` for the path (z_k … z_1 in `cam_verts`, z_0
 /// from light sampling at z_1), as the integrator computes them and as the oracle does, in
-/// the order of [`Oracle::weights`]; None if the path is degenerate (no light sample).
+/// the order of [`Oracle::weights`], with `share` light paths per camera sample; None if the
+/// path is degenerate (no light sample).
 fn weights(
     scene: &Scene,
     p_lens: Vec3,
     cam_verts: &[PathVertex],
-    mode: Mode,
+    (mode, share): (Mode, f32),
     rng: &mut Rng,
 ) -> Option<(Vec<f32>, Vec<f64>)> {
     let k = cam_verts.len();
@@ -117,7 +118,7 @@ fn weights(
     // Camera states at z_k … z_0.
     let cam = &scene.camera;
     let mut cam_st = vec![SubpathMis::default(); k + 1];
-    let mut st = SubpathMis::camera(cam.pdf_dir(z(k).p() - p_lens));
+    let mut st = SubpathMis::camera(cam.pdf_dir(z(k).p() - p_lens), share);
     let mut prev = Prev::Start {
         p: p_lens,
         infinite: false,
@@ -186,6 +187,7 @@ fn weights(
             p_lens,
             &light_st[k],
             &f,
+            share,
         ));
     }
     if mode.merges() {
@@ -202,7 +204,7 @@ fn weights(
         }
     }
     let oracle = Oracle::new(scene, p_lens, cam_verts, light, pmf, &ls, &light_sh);
-    Some((w, oracle.weights(mode, e.hittable)))
+    Some((w, oracle.weights(mode, e.hittable, share as f64)))
 }
 
 /// The path's strategies' densities written out from their definitions (Veach's path
@@ -298,13 +300,15 @@ impl Oracle {
 
     /// The power heuristic's weights of `mode`'s strategies: hitting the light (if it can be
     /// hit), light sampling, connections with 2 … k light vertices, light tracing, then
-    /// merges at x_1 … x_k.
-    fn weights(&self, mode: Mode, hittable: bool) -> Vec<f64> {
+    /// merges at x_1 … x_k. Light tracing runs `share` times per camera sample, every other
+    /// strategy once (merging's η counts the light paths).
+    fn weights(&self, mode: Mode, hittable: bool, share: f64) -> Vec<f64> {
         let k = self.cam.len() - 1;
         let mut p = Vec::new();
         if mode.connects() {
             let first = if hittable { 0 } else { 1 };
-            p.extend((first..=k + 1).map(|n| self.connect(n)));
+            let count = |n: usize| if n == k + 1 { share } else { 1.0 };
+            p.extend((first..=k + 1).map(|n| count(n) * self.connect(n)));
         }
         if mode.merges() {
             p.extend((1..=k).map(|j| self.merge(j)));
@@ -335,14 +339,20 @@ fn weights_sum_to_one_and_match_the_power_heuristic_of_explicit_densities() {
             if verts.is_empty() {
                 continue;
             }
-            for mode in [Mode::Bpt, Mode::Bpm, Mode::Vcm] {
-                let Some((w, oracle)) = weights(&s, p_lens, &verts, mode, &mut rng.clone()) else {
+            for (mode, share) in [Mode::Bpt, Mode::Bpm, Mode::Vcm]
+                .into_iter()
+                .flat_map(|m| [(m, 1.0), (m, 0.25)])
+            {
+                let Some((w, oracle)) =
+                    weights(&s, p_lens, &verts, (mode, share), &mut rng.clone())
+                else {
                     continue;
                 };
                 let sum: f32 = w.iter().sum();
                 assert!(
                     (sum - 1.0).abs() < 1e-3,
-                    "{name} {mode:?}: {} strategies of a path with {} vertices sum to {sum}",
+                    "{name} {mode:?} (share {share}): {} strategies of a path with {} vertices \
+                     sum to {sum}",
                     w.len(),
                     verts.len()
                 );
@@ -350,7 +360,8 @@ fn weights_sum_to_one_and_match_the_power_heuristic_of_explicit_densities() {
                 for (i, (a, b)) in w.iter().zip(&oracle).enumerate() {
                     assert!(
                         (*a as f64 - b).abs() < 2e-3,
-                        "{name} {mode:?}, path of {} vertices: strategy {i} weighs {a}, the \
+                        "{name} {mode:?} (share {share}), path of {} vertices: strategy {i} \
+                         weighs {a}, the \
                          oracle's densities give {b} (all: {w:?} vs {oracle:?})",
                         verts.len()
                     );

@@ -379,6 +379,57 @@ fn bpt_matches_mitsuba() {
     }
 }
 
+/// `bpt` and `vcm` with a quarter of the light paths (camera sample k connects to light path
+/// k mod N, and light tracing counts N samples against the camera's in MIS) stay unbiased:
+/// the same z-test, on the two diffuse-and-glossy scenes where bpt converges at 16 spp. vcm's
+/// merges are biased, so vcm is checked at a radius small enough to hide it (r₁ = 0.002).
+#[test]
+fn a_quarter_of_the_light_paths_still_matches_mitsuba() {
+    use photonfarm_core::integrators::vcm::{BptDesc, VcmDesc};
+    use photonfarm_core::scene::format::IntegratorDesc;
+    for (name, integrator) in [
+        (
+            "cornell-box",
+            IntegratorDesc::new(
+                "bpt",
+                &BptDesc {
+                    light_paths: Some(0.25),
+                },
+            ),
+        ),
+        (
+            "glossy-floor",
+            IntegratorDesc::new(
+                "bpt",
+                &BptDesc {
+                    light_paths: Some(0.25),
+                },
+            ),
+        ),
+        (
+            "cornell-box",
+            IntegratorDesc::new(
+                "vcm",
+                &VcmDesc {
+                    light_paths: Some(0.25),
+                    radius: Some(0.002),
+                    ..VcmDesc::default()
+                },
+            ),
+        ),
+    ] {
+        let mut desc = bundled(&format!("{name}.json"), RES);
+        let label = format!(
+            "{name} ({}, a quarter of the light paths)",
+            integrator.name()
+        );
+        desc.render.integrator = integrator;
+        desc.render.max_depth = 64;
+        let ours = ours(&desc, 16, 8);
+        assert_matches(&label, &ours, &reference(name, None));
+    }
+}
+
 /// A thin lens (aperture radius 0.12, focused 3.6 ahead: between the boxes' fronts and the
 /// back wall) against Mitsuba's `thinlens` sensor with the same settings
 /// (`mitsuba-128-thinlens.exr`, 16384 spp): pt through `generate_ray`'s lens points, lt through

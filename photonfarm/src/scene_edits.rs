@@ -44,6 +44,9 @@ pub struct SceneEdits {
     /// ppm, bpm, vcm: α of the radius schedule rᵢ = r₁ · i^((α−1)/2), in (0, 1).
     #[arg(long)]
     pub alpha: Option<f32>,
+    /// bpt, bpm, vcm: light paths per iteration per camera sample, in (0, 1] (default 1).
+    #[arg(long)]
+    pub light_paths: Option<f32>,
     /// Maximum number of scattering events per camera path.
     #[arg(long)]
     pub max_depth: Option<u32>,
@@ -207,6 +210,7 @@ impl SceneEdits {
             photons: self.photons,
             radius: self.radius,
             alpha: self.alpha,
+            light_paths: self.light_paths,
             sky,
             sun: self.sun,
             pm: PmOverrides {

@@ -21,9 +21,12 @@
 //! left out of the densities: the weights still sum to one over the strategies, so the
 //! estimate stays unbiased.
 //!
-//! The camera's densities are those of `Camera::pdf_we` (normalised over the whole image) and
-//! every iteration traces one light path per camera sample, so light tracing's sample count
-//! and the camera's cancel in the light-tracing weights.
+//! The camera's densities are those of `Camera::pdf_we` (normalised over the whole image).
+//! An iteration traces N_L light paths for N_cam camera samples; every strategy but light
+//! tracing runs once per camera sample, light tracing once per light path, so with the share
+//! s = N_L / N_cam light tracing's density counts s times (the power heuristic over n_i p_i):
+//! the camera's image density enters divided by s, at the camera path's start and in light
+//! tracing's weight. Merging's η already counts the N_L light paths.
 
 /// The power heuristic's exponent 2.
 #[inline]
@@ -75,10 +78,11 @@ pub struct Emission {
 }
 
 impl SubpathMis {
-    /// A camera path leaving the eye in a direction of image density `pdf_camera`.
-    pub fn camera(pdf_camera: f32) -> SubpathMis {
+    /// A camera path leaving the eye in a direction of image density `pdf_camera`, with
+    /// `light_share` light paths per camera sample.
+    pub fn camera(pdf_camera: f32, light_share: f32) -> SubpathMis {
         SubpathMis {
-            d_vcm: mis(1.0 / pdf_camera),
+            d_vcm: mis(light_share / pdf_camera),
             d_vc: 0.0,
             d_vm: 0.0,
         }
@@ -171,9 +175,17 @@ pub fn connect_weight(
 }
 
 /// Connects a light vertex to the eye (light tracing). `camera_pdf_a`: the camera's image
-/// density of the vertex per area there; `light_rev`: the vertex's reverse solid-angle density.
-pub fn camera_weight(light: &SubpathMis, camera_pdf_a: f32, light_rev: f32, f: &MisFactors) -> f32 {
-    let w_light = mis(camera_pdf_a) * (f.vm + light.d_vcm + light.d_vc * mis(light_rev));
+/// density of the vertex per area there; `light_rev`: the vertex's reverse solid-angle density;
+/// `light_share`: light paths per camera sample.
+pub fn camera_weight(
+    light: &SubpathMis,
+    camera_pdf_a: f32,
+    light_rev: f32,
+    light_share: f32,
+    f: &MisFactors,
+) -> f32 {
+    let w_light =
+        mis(camera_pdf_a / light_share) * (f.vm + light.d_vcm + light.d_vc * mis(light_rev));
     1.0 / (w_light + 1.0)
 }
 

@@ -7,7 +7,7 @@
 //! back as an [`Unused`], which the command line refuses and the sweep ignores.
 
 use crate::rng::SamplerKind;
-use crate::scene::format::{LightDesc, PmDesc, PpmDesc, SceneDesc, Toggle, VcmDesc};
+use crate::scene::format::{BptDesc, LightDesc, PmDesc, PpmDesc, SceneDesc, Toggle, VcmDesc};
 use glam::Vec3;
 
 /// Settings to put over a scene's; `None` keeps the scene's.
@@ -31,6 +31,8 @@ pub struct Overrides {
     /// The merging integrators' (ppm, bpm, vcm) first radius and α.
     pub radius: Option<f32>,
     pub alpha: Option<f32>,
+    /// The bidirectional integrators' (bpt, bpm, vcm) light paths per camera sample.
+    pub light_paths: Option<f32>,
     /// Replaces the scene's environment light (a radiance of 0 removes it).
     pub sky: Option<Sky>,
     /// Adds a distant light.
@@ -94,6 +96,7 @@ impl std::fmt::Display for Unused {
 
 const PM: &str = "pm (two-pass photon mapping)";
 const MERGING: &str = "the merging integrators (ppm, bpm, vcm)";
+const BIDIRECTIONAL: &str = "the bidirectional integrators (bpt, bpm, vcm)";
 
 impl PmOverrides {
     /// The settings given, by flag name.
@@ -199,8 +202,20 @@ impl Overrides {
             }
         });
         let vcm = !ppm
-            && r.integrator
-                .update::<VcmDesc>(|p| merging(&mut p.radius, &mut p.alpha));
+            && r.integrator.update::<VcmDesc>(|p| {
+                merging(&mut p.radius, &mut p.alpha);
+                if self.light_paths.is_some() {
+                    p.light_paths = self.light_paths;
+                }
+            });
+        let bpt = r.integrator.update::<BptDesc>(|p| {
+            if self.light_paths.is_some() {
+                p.light_paths = self.light_paths;
+            }
+        });
+        if !(vcm || bpt) && self.light_paths.is_some() {
+            refuse("light-paths", BIDIRECTIONAL);
+        }
         if !pm {
             if self.photons.is_some() && !ppm {
                 refuse("photons", PM);

@@ -61,7 +61,7 @@ pub struct Registration {
     pub summary: &'static str,
     /// Whether `--time` repeats iterations (a fresh light pass each) rather than adding samples.
     pub iterates: bool,
-    /// Whether each iteration traces one light path per camera sample and connects or merges
+    /// Whether each iteration traces light paths in proportion to its camera samples and connects or merges
     /// against all of them, so that its cost grows with the square of its spp: chosen on the
     /// command line, such an integrator renders 1 spp per iteration unless told otherwise.
     pub light_path_per_sample: bool,

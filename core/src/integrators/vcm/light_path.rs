@@ -227,7 +227,7 @@ struct LightPaths {
 fn trace_light(
     scene: &Scene,
     s: &VcmSettings,
-    f: &MisFactors,
+    (f, share): (&MisFactors, f32),
     seed: u64,
     iteration: u32,
     index: u64,
@@ -288,10 +288,12 @@ fn trace_light(
                     if let Some(cs) = cam.sample_wi(sh.sp.p, lens_sample(cam, rng)) {
                         let fc = sh.f_cos_mode(cs.wi, TransportMode::Importance);
                         if fc != Rgb::ZERO {
-                            let w = weight_camera(cam, sh, cs.p_lens, &state, f);
+                            let w = weight_camera(cam, sh, cs.p_lens, &state, f, share);
+                            // The film scales splats for one light path per camera sample.
                             let l = v.beta
                                 * fc
-                                * (cs.we / cs.pdf * w * s.strategies.keep(Strategies::CAMERA));
+                                * (cs.we / cs.pdf * w * s.strategies.keep(Strategies::CAMERA)
+                                    / share);
                             stats.shadow_rays += 1;
                             let ray = sh
                                 .sp
@@ -323,7 +325,8 @@ pub fn prepare(
     iteration: u32,
 ) -> (VcmData, VcmReport) {
     let t0 = Instant::now();
-    let paths = light_paths(scene, spp);
+    let paths = light_paths(scene, spp, s.light_paths);
+    let share = light_share(paths, camera_samples(scene, spp));
     let radius = s.radius_at(iteration);
     let f = MisFactors::new(radius, paths, s.mode.connects(), s.mode.merges());
     let n_px = scene.camera.width as usize * scene.camera.height as usize;
@@ -344,7 +347,17 @@ pub fn prepare(
         paths,
         LightPaths::default,
         |i, out, stats| {
-            trace_light(scene, s, &f, seed, iteration, i, max_depth, out, stats);
+            trace_light(
+                scene,
+                s,
+                (&f, share),
+                seed,
+                iteration,
+                i,
+                max_depth,
+                out,
+                stats,
+            );
             out.ends.push(out.vertices.len() as u32);
         },
         |paths, stats| {

@@ -5,7 +5,7 @@
 //! modes, as in SmallVCM; the weights are `mis.rs`'s recursive ones.
 //!
 //! An iteration i:
-//! - light pass (`prepare`): one light path per camera sample (spp × pixels), path j drawing
+//! - light pass (`prepare`): N = `light_paths` × spp × pixels light paths, path j drawing
 //!   only from `Rng::keyed(seed, LightPaths, i, j)`. Every non-specular vertex is stored as a
 //!   [`LightVertex`] (flat, in path order, with each path's start) and, when connecting,
 //!   joined to the eye by a shadow ray (light tracing); those splats go into an image in path
@@ -13,7 +13,7 @@
 //!   (`HashGrid`, cell 2rᵢ).
 //! - camera pass (tiles): camera sample s of pixel p follows its path; at each non-specular
 //!   vertex it samples a light (connecting), connects to every vertex of light path
-//!   p·spp + s (connecting) and merges with the vertices within rᵢ (merging), each
+//!   (p·spp + s) mod N (connecting) and merges with the vertices within rᵢ (merging), each
 //!   contribution weighted by its MIS weight. Emission a camera path finds is weighted
 //!   against light sampling and connections; in `bpm`, which has neither, only purely
 //!   specular camera paths (E S* L) count what they find, the rest is merging's.
@@ -82,6 +82,18 @@ impl Mode {
             Mode::Vcm => "vcm",
         }
     }
+
+    /// Light paths per camera sample unless the scene says: at 15 s on cornell-box,
+    /// cornell-spheres, mirror-ball and glass-point, a quarter cut vcm's RMSE by 17–30% on
+    /// every one, and half cut bpt's by 6–12% on three, costing 9% on glass-point, whose
+    /// caustics only light tracing finds (docs/PERFORMANCE.md). bpm is not measured: 1.
+    pub fn default_light_paths(self) -> f32 {
+        match self {
+            Mode::Bpt => 0.5,
+            Mode::Bpm => every_sample(),
+            Mode::Vcm => 0.25,
+        }
+    }
 }
 
 /// Parameters of `bpm` and `vcm`.
@@ -93,6 +105,9 @@ pub struct VcmDesc {
     pub radius: Option<f32>,
     /// The radius schedule's α in (0, 1): rᵢ = r₁ · i^((α−1)/2).
     pub alpha: f32,
+    /// Light paths per iteration per camera sample, in (0, 1]; default
+    /// [`Mode::default_light_paths`].
+    pub light_paths: Option<f32>,
 }
 
 impl Default for VcmDesc {
@@ -100,14 +115,19 @@ impl Default for VcmDesc {
         VcmDesc {
             radius: None,
             alpha: 0.75,
+            light_paths: None,
         }
     }
 }
 
-/// Parameters of `bpt` (none yet: `"integrator": {"bpt": {}}`).
+/// Parameters of `bpt`.
 #[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize, PartialEq)]
 #[serde(deny_unknown_fields, default)]
-pub struct BptDesc {}
+pub struct BptDesc {
+    /// Light paths per iteration per camera sample, in (0, 1]; default
+    /// [`Mode::default_light_paths`].
+    pub light_paths: Option<f32>,
+}
 
 /// Resolved parameters of `bpt`, `bpm` and `vcm`.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
@@ -120,6 +140,13 @@ pub struct VcmSettings {
     /// are still computed, so the random numbers and the weights do not change.
     #[serde(default)]
     pub strategies: Strategies,
+    /// Light paths per iteration per camera sample, in (0, 1] (see [`light_paths`]).
+    #[serde(default = "every_sample")]
+    pub light_paths: f32,
+}
+
+fn every_sample() -> f32 {
+    1.0
 }
 
 /// A set of strategies, for rendering each one's weighted contribution alone.
@@ -190,6 +217,7 @@ impl VcmSettings {
             radius,
             alpha: d.alpha,
             strategies: Strategies::ALL,
+            light_paths: d.light_paths.unwrap_or(mode.default_light_paths()),
         }
     }
 
@@ -206,11 +234,20 @@ fn resolve(
 ) -> Result<Arc<dyn Integrator>, ParamError> {
     let p: VcmDesc = match mode {
         Mode::Bpt => {
-            let _: BptDesc = registry::typed_params(params)?;
-            VcmDesc::default()
+            let b: BptDesc = registry::typed_params(params)?;
+            VcmDesc {
+                light_paths: b.light_paths,
+                ..VcmDesc::default()
+            }
         }
         _ => registry::typed_params(params)?,
     };
+    if let Some(v) = p.light_paths.filter(|v| !(*v > 0.0 && *v <= 1.0)) {
+        return Err(ParamError::new(
+            "light_paths",
+            format!("light paths per camera sample must lie in (0, 1] (got {v})"),
+        ));
+    }
     if let Some(v) = p.radius.filter(|v| !(v.is_finite() && *v > 0.0)) {
         return Err(ParamError::new(
             "radius",
@@ -377,9 +414,29 @@ impl IterationData for VcmData {
     }
 }
 
-/// Light paths per iteration: one per camera sample.
-pub fn light_paths(scene: &Scene, spp: u32) -> u64 {
+/// Camera samples per iteration.
+pub fn camera_samples(scene: &Scene, spp: u32) -> u64 {
     spp as u64 * scene.camera.width as u64 * scene.camera.height as u64
+}
+
+/// Light paths per iteration: `per_sample` of the camera samples (at least one). Camera sample
+/// k connects to light path k mod N, so fewer paths are shared by several camera paths; the
+/// light pass and the merges get cheaper, and MIS counts light tracing's N samples against the
+/// camera's (see [`light_share`]).
+pub fn light_paths(scene: &Scene, spp: u32, per_sample: f32) -> u64 {
+    let n = camera_samples(scene, spp);
+    ((n as f64 * per_sample.clamp(0.0, 1.0) as f64).round() as u64).clamp(1, n.max(1))
+}
+
+/// N_L / N_cam: light tracing's samples per camera sample. The camera's image density enters
+/// the weights divided by it, and light tracing's splats are scaled by its inverse, as in
+/// Georgiev et al.'s weights with unequal sample counts.
+pub fn light_share(light_paths: u64, camera_samples: u64) -> f32 {
+    if camera_samples == 0 {
+        1.0
+    } else {
+        (light_paths as f64 / camera_samples as f64) as f32
+    }
 }
 
 /// One iteration's light pass, ready for tiles.

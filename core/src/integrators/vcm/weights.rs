@@ -79,13 +79,15 @@ pub fn weight_connect(
     )
 }
 
-/// Light vertex `sh` (state `light`) connected to lens point `p_lens`.
+/// Light vertex `sh` (state `light`) connected to lens point `p_lens`, with `share` light
+/// paths per camera sample.
 pub fn weight_camera(
     camera: &crate::camera::Camera,
     sh: &Shading,
     p_lens: Vec3,
     light: &SubpathMis,
     f: &MisFactors,
+    share: f32,
 ) -> f32 {
     let d = p_lens - sh.sp.p;
     let d2 = d.length_squared();
@@ -96,7 +98,7 @@ pub fn weight_camera(
         TransportMode::Importance,
     );
     let pdf_cam = camera.pdf_dir(-wi) * sh.sp.ng.dot(wi).abs() / d2;
-    mis::camera_weight(light, pdf_cam, rev, f)
+    mis::camera_weight(light, pdf_cam, rev, share, f)
 }
 
 /// A light vertex that arrived from direction `wi` (state `light`) merged at camera vertex `sh`.
