@@ -133,10 +133,9 @@ pub fn li(
     let mode = data.settings.mode;
     let keep = |s: Strategies| data.settings.strategies.keep(s);
     let f = &data.factors;
-    let share = light_share(data.light_paths, camera_samples(scene, spp));
-    let light_path = data.path((pixel * spp as u64 + sample as u64) % data.light_paths.max(1));
+    let light_path = data.path(pixel * spp as u64 + sample as u64);
     let mut l = Rgb::ZERO;
-    let mut state = SubpathMis::camera(scene.camera.pdf_dir(ray.d), share);
+    let mut state = data.camera_start(scene, spp, ray.d);
     let mut prev = Prev::Start {
         p: ray.o,
         infinite: false,

@@ -493,7 +493,15 @@ impl VcmData {
         }
     }
 
-    fn path(&self, j: u64) -> &[LightVertex] {
+    /// The MIS state of a camera path leaving the eye along `d`.
+    fn camera_start(&self, scene: &Scene, spp: u32, d: Vec3) -> SubpathMis {
+        let share = light_share(self.light_paths, camera_samples(scene, spp));
+        SubpathMis::camera(scene.camera.pdf_dir(d), share)
+    }
+
+    /// The light path camera sample `k` connects to: k mod N.
+    fn path(&self, k: u64) -> &[LightVertex] {
+        let j = k % self.light_paths.max(1);
         match (
             self.path_starts.get(j as usize),
             self.path_starts.get(j as usize + 1),
