@@ -1,8 +1,9 @@
 //! A hashed uniform grid for fixed-radius queries (vertex merging at one radius per
 //! iteration). Cells are 2r wide, so a query's ball of radius r overlaps 2 cells per axis (3
 //! where rounding lands on a cell's edge): 8 cells, looked up by a spatial hash into buckets that a counting sort lays out
-//! contiguously. Build is O(n) with two passes; a query visits the 8 buckets (deduplicated, so
-//! a hash collision among them never counts a point twice) and checks distances. Points come
+//! contiguously. Build is O(n) with two passes; a query visits the 8 buckets as 4 ranges
+//! (merged where they overlap, so a hash collision among them never counts a point twice)
+//! and checks distances. Points come
 //! out of a bucket in index order, so sums over a query are deterministic.
 //!
 //! The grid keeps its own copy of the points in bucket order (a "slot" is a position in that
@@ -91,33 +92,42 @@ impl HashGrid {
         let r2 = self.radius * self.radius;
         let lo = self.cell_of(p - Vec3::splat(self.radius));
         let hi = self.cell_of(p + Vec3::splat(self.radius));
-        // 2 cells per axis, 3 where rounding puts p ± r on a cell's edge.
-        let mut buckets = [u32::MAX; 27];
+        // 2 cells per axis, 3 where rounding puts p ± r on a cell's edge. Each (x, y) column's
+        // cells are consecutive buckets (two ranges where the mask wraps).
+        let nz = (hi[2] - lo[2] + 1) as u32;
+        let mut ranges = [(0u32, 0u32); 18];
         let mut n = 0;
         for x in lo[0]..=hi[0] {
             for y in lo[1]..=hi[1] {
-                for z in lo[2]..=hi[2] {
-                    let b = self.hash([x, y, z]);
-                    if !buckets[..n].contains(&b) {
-                        buckets[n] = b;
-                        n += 1;
-                    }
+                let b = self.hash([x, y, lo[2]]);
+                if b + nz - 1 <= self.mask {
+                    ranges[n] = (b, b + nz);
+                    n += 1;
+                } else {
+                    ranges[n] = (b, self.mask + 1);
+                    ranges[n + 1] = (0, b + nz - (self.mask + 1));
+                    n += 2;
                 }
             }
         }
-        buckets[..n].sort_unstable();
-        // Runs of consecutive buckets are one range of slots.
+        // Columns whose hashes collide overlap: sorted and merged, no bucket is read twice.
+        let ranges = &mut ranges[..n];
+        for i in 1..ranges.len() {
+            let mut j = i;
+            while j > 0 && ranges[j - 1].0 > ranges[j].0 {
+                ranges.swap(j - 1, j);
+                j -= 1;
+            }
+        }
         let mut k = 0;
         while k < n {
-            let first = buckets[k];
-            while k + 1 < n && buckets[k + 1] == buckets[k] + 1 {
+            let (first, mut end) = ranges[k];
+            while k + 1 < n && ranges[k + 1].0 <= end {
+                end = end.max(ranges[k + 1].1);
                 k += 1;
             }
-            let (a, z) = (
-                self.starts[first as usize],
-                self.starts[buckets[k] as usize + 1],
-            );
             k += 1;
+            let (a, z) = (self.starts[first as usize], self.starts[end as usize]);
             for (slot, q) in (a..z).zip(&self.points[a as usize..z as usize]) {
                 if q.distance_squared(p) <= r2 {
                     visit(slot);
