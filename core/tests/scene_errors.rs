@@ -571,3 +571,28 @@ fn bad_groups_and_instances_are_refused() {
     .unwrap();
     assert_eq!((ok.instances.list.len(), ok.instances.groups.len()), (2, 1));
 }
+
+/// A bidirectional integrator's light-path share outside (0, 1] is refused, naming the field.
+#[test]
+fn light_paths_outside_zero_one_are_refused() {
+    use photonfarm_core::integrators::RenderSettings;
+    for (integrator, share) in [("vcm", "0"), ("bpt", "1.5"), ("bpm", "-0.25")] {
+        let src = GOOD.replace(
+            r#""width": 8, "height": 8 },"#,
+            &format!(
+                r#""width": 8, "height": 8 }},
+                   "render": {{ "integrator": {{ "{integrator}": {{ "light_paths": {share} }} }} }},"#
+            ),
+        );
+        let desc = parse(&src, "test.json").unwrap();
+        let scene = build(&desc, "test.json", &DirAssets(std::env::temp_dir())).unwrap();
+        let e = RenderSettings::from_desc(&desc.render, &scene, "test.json")
+            .err()
+            .unwrap_or_else(|| panic!("{integrator} light_paths {share} accepted"))
+            .to_string();
+        assert!(
+            e.contains("light_paths") && e.contains("(0, 1]") && e.contains(share),
+            "{e}"
+        );
+    }
+}

@@ -317,6 +317,41 @@ mod tests {
         assert_eq!((before.render.spp, d.render.spp), (16, 1));
     }
 
+    /// `--light-paths` sets bpt's, bpm's and vcm's share and is refused for the others.
+    #[test]
+    fn light_paths_apply_to_the_bidirectional_integrators_only() {
+        use crate::scene::format::BptDesc;
+        for (name, applied) in [("bpt", true), ("vcm", true), ("bpm", true), ("pm", false)] {
+            let mut d = desc();
+            let o = Overrides {
+                integrator: Some(name.into()),
+                light_paths: Some(0.5),
+                ..Default::default()
+            };
+            let unused = o.apply(&mut d).unwrap();
+            let share = match name {
+                "bpt" => {
+                    d.render
+                        .integrator
+                        .params_as::<BptDesc>()
+                        .unwrap()
+                        .light_paths
+                }
+                "pm" => None,
+                _ => {
+                    d.render
+                        .integrator
+                        .params_as::<VcmDesc>()
+                        .unwrap()
+                        .light_paths
+                }
+            };
+            assert_eq!(share, applied.then_some(0.5), "{name}");
+            let refused: Vec<_> = unused.iter().map(|u| u.setting).collect();
+            assert_eq!(refused.is_empty(), applied, "{name}: {refused:?}");
+        }
+    }
+
     #[test]
     fn pm_settings_apply_to_pm_and_an_explicit_spp_wins() {
         let mut d = desc();
