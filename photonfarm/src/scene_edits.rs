@@ -44,7 +44,8 @@ pub struct SceneEdits {
     /// ppm, bpm, vcm: α of the radius schedule rᵢ = r₁ · i^((α−1)/2), in (0, 1).
     #[arg(long)]
     pub alpha: Option<f32>,
-    /// bpt, bpm, vcm: light paths per iteration per camera sample, in (0, 1] (default 1).
+    /// bpt, bpm, vcm: light paths per iteration per camera sample, in (0, 1] (default: vcm
+    /// 0.25, bpt 0.5, bpm 1).
     #[arg(long)]
     pub light_paths: Option<f32>,
     /// Maximum number of scattering events per camera path.
