@@ -321,7 +321,15 @@ mod tests {
     #[test]
     fn light_paths_apply_to_the_bidirectional_integrators_only() {
         use crate::scene::format::BptDesc;
-        for (name, applied) in [("bpt", true), ("vcm", true), ("bpm", true), ("pm", false)] {
+        for (name, applied) in [
+            ("bpt", true),
+            ("vcm", true),
+            ("bpm", true),
+            ("pm", false),
+            ("pt", false),
+            ("lt", false),
+            ("ppm", false),
+        ] {
             let mut d = desc();
             let o = Overrides {
                 integrator: Some(name.into()),
@@ -337,14 +345,14 @@ mod tests {
                         .unwrap()
                         .light_paths
                 }
-                "pm" => None,
-                _ => {
+                "bpm" | "vcm" => {
                     d.render
                         .integrator
                         .params_as::<VcmDesc>()
                         .unwrap()
                         .light_paths
                 }
+                _ => None,
             };
             assert_eq!(share, applied.then_some(0.5), "{name}");
             let refused: Vec<_> = unused.iter().map(|u| u.setting).collect();

@@ -61,9 +61,10 @@ pub struct Registration {
     pub summary: &'static str,
     /// Whether `--time` repeats iterations (a fresh light pass each) rather than adding samples.
     pub iterates: bool,
-    /// Whether each iteration traces light paths in proportion to its camera samples and connects or merges
-    /// against all of them, so that its cost grows with the square of its spp: chosen on the
-    /// command line, such an integrator renders 1 spp per iteration unless told otherwise.
+    /// Whether each iteration traces light paths in proportion to its camera samples and
+    /// connects or merges against all of them, so that its cost grows with the square of its
+    /// spp: chosen on the command line, such an integrator renders 1 spp per iteration unless
+    /// told otherwise.
     pub light_path_per_sample: bool,
     /// Whether light paths connect to the camera (its importance `We`, `sample_wi`): such an
     /// integrator cannot render through a camera whose direction is a delta (orthographic).

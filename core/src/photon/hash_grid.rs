@@ -1,10 +1,10 @@
 //! A hashed uniform grid for fixed-radius queries (vertex merging at one radius per
 //! iteration). Cells are 2r wide, so a query's ball of radius r overlaps 2 cells per axis (3
-//! where rounding lands on a cell's edge): 8 cells, looked up by a spatial hash into buckets that a counting sort lays out
-//! contiguously. Build is O(n) with two passes; a query visits the 8 buckets as 4 ranges
-//! (merged where they overlap, so a hash collision among them never counts a point twice)
-//! and checks distances. Points come
-//! out of a bucket in index order, so sums over a query are deterministic.
+//! where rounding lands on a cell's edge): 8 cells, looked up by a spatial hash into buckets
+//! that a counting sort lays out contiguously. Build is O(n) with two passes; a query visits
+//! the 8 buckets as 4 ranges (merged where they overlap, so a hash collision among them never
+//! counts a point twice) and checks distances. Points come out of a bucket in index order, so
+//! sums over a query are deterministic.
 //!
 //! The grid keeps its own copy of the points in bucket order (a "slot" is a position in that
 //! order), so a query's distance tests read contiguous memory: indexing the caller's array

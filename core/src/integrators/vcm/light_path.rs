@@ -227,7 +227,8 @@ struct LightPaths {
 fn trace_light(
     scene: &Scene,
     s: &VcmSettings,
-    (f, share): (&MisFactors, f32),
+    f: &MisFactors,
+    share: f32,
     seed: u64,
     iteration: u32,
     index: u64,
@@ -348,15 +349,7 @@ pub fn prepare(
         LightPaths::default,
         |i, out, stats| {
             trace_light(
-                scene,
-                s,
-                (&f, share),
-                seed,
-                iteration,
-                i,
-                max_depth,
-                out,
-                stats,
+                scene, s, &f, share, seed, iteration, i, max_depth, out, stats,
             );
             out.ends.push(out.vertices.len() as u32);
         },
