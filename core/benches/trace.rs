@@ -227,3 +227,60 @@ fn bounce_cornell_brute(bencher: divan::Bencher) {
             .count()
     });
 }
+
+/// Points on the 1M-triangle terrain: the hits of `terrain_rays` (the tree kind does not
+/// change them).
+fn terrain_surface_points() -> Vec<photonfarm_core::geometry::SurfacePoint> {
+    let b = terrain_bvh(TreeKind::Cwbvh);
+    terrain_rays()
+        .iter()
+        .filter_map(|r| {
+            let h = b.intersect(r)?;
+            Some(photonfarm_core::geometry::surface_point(
+                &b.prims[h.prim as usize].shape,
+                r,
+                &h.rec,
+            ))
+        })
+        .collect()
+}
+
+/// Bounce rays leaving the terrain (cosine-weighted about the normal facing up).
+fn terrain_bounce_rays() -> Vec<Ray> {
+    let mut rng = Rng::new(4, Domain::Test, 0, 0);
+    terrain_surface_points()
+        .iter()
+        .map(|sp| {
+            let n = if sp.ng.y < 0.0 { -sp.ng } else { sp.ng };
+            let local = photonfarm_core::math::sample_cosine_hemisphere(rng.vec2());
+            sp.spawn_ray(photonfarm_core::math::Frame::from_z(n).to_world(local))
+        })
+        .collect()
+}
+
+/// Connections between terrain points (hills in between block some).
+fn terrain_connection_rays() -> Vec<Ray> {
+    let pts = terrain_surface_points();
+    let n = pts.len();
+    (0..n)
+        .map(|i| pts[i].spawn_ray_to(&pts[(i * 7919 + 13) % n]))
+        .collect()
+}
+
+#[divan::bench(sample_count = 10, args = KINDS)]
+fn bounce_terrain_1m(bencher: divan::Bencher, kind: TreeKind) {
+    let b = terrain_bvh(kind);
+    let rays = terrain_bounce_rays();
+    bencher
+        .counter(ItemsCount::new(rays.len()))
+        .bench(|| rays.iter().filter(|r| b.intersect(r).is_some()).count());
+}
+
+#[divan::bench(sample_count = 10, args = KINDS)]
+fn connection_terrain_1m(bencher: divan::Bencher, kind: TreeKind) {
+    let b = terrain_bvh(kind);
+    let rays = terrain_connection_rays();
+    bencher
+        .counter(ItemsCount::new(rays.len()))
+        .bench(|| rays.iter().filter(|r| b.occluded(r)).count());
+}

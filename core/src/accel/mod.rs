@@ -13,8 +13,8 @@
 
 mod tri4;
 
-use crate::geometry::{HitRecord, Primitive, Ray, Shape, TriangleRay};
-use glam::Vec3A;
+use crate::geometry::{intersect_triangle_with, HitRecord, Primitive, Ray, Shape, TriangleRay};
+use glam::{Vec3, Vec3A};
 use obvhs::bvh2::node::Bvh2Node;
 use obvhs::{aabb::Aabb, bvh2::Bvh2, cwbvh::CwBvh, Boundable, BvhBuildParams};
 use std::time::Duration;
@@ -233,7 +233,14 @@ pub struct Bvh {
     pub prims: Vec<Primitive>,
     /// The BVH2's leaves in packs, for tests of four triangles at once.
     leaves: Option<Leaves>,
+    /// The CWBVH's primitives as bare vertices in leaf order (36 bytes; a `Primitive` is 88),
+    /// so that its leaf tests, one primitive at a time, read less memory; a sphere's slot is
+    /// [`NOT_A_TRIANGLE`]. Empty for a BVH2.
+    vertices: Vec<[Vec3; 3]>,
 }
+
+/// `Bvh::vertices` of a primitive that is no triangle.
+const NOT_A_TRIANGLE: [Vec3; 3] = [Vec3::NAN; 3];
 
 /// `Hit::instance` of a hit on the scene's own primitives.
 pub const NO_INSTANCE: u32 = u32::MAX;
@@ -266,15 +273,27 @@ impl Bvh {
                 bvh: None,
                 prims,
                 leaves: None,
+                vertices: Vec::new(),
             };
         }
         let bounds: Vec<_> = prims.iter().map(|p| p.shape.bounds()).collect();
         let (tree, order) = Tree::build(&bounds, kind);
         let reordered: Vec<Primitive> = order.iter().map(|&i| prims[i as usize]).collect();
+        let vertices = match tree {
+            Tree::Cwbvh(_) => reordered
+                .iter()
+                .map(|p| match p.shape {
+                    Shape::Triangle { p, .. } => p,
+                    Shape::Sphere { .. } => NOT_A_TRIANGLE,
+                })
+                .collect(),
+            Tree::Bvh2(_) => Vec::new(),
+        };
         Bvh {
             leaves: Leaves::build(&tree, &reordered),
             bvh: Some(tree),
             prims: reordered,
+            vertices,
         }
     }
 
@@ -341,9 +360,12 @@ impl Bvh {
                 rec.t
             })
         };
-        let scalar = |id: usize, t_max: f32| {
-            let local = Ray { t_max, ..unit };
-            self.prims[id].shape.intersect_with(&local, &tri)
+        let scalar = |id: usize, t_max: f32| match self.vertices.get(id) {
+            Some(p) if !p[0].x.is_nan() => intersect_triangle_with(&tri, t_max, *p),
+            _ => {
+                let local = Ray { t_max, ..unit };
+                self.prims[id].shape.intersect_with(&local, &tri)
+            }
         };
         let by_leaves = self.leaves.as_ref().is_some_and(|leaves| {
             tree.closest_leaves(&unit, |first, _, t_max| {
@@ -407,7 +429,10 @@ impl Bvh {
                 )
             })
         };
-        let scalar = |id: usize| self.prims[id].shape.intersect_with(&unit, &tri);
+        let scalar = |id: usize| match self.vertices.get(id) {
+            Some(p) if !p[0].x.is_nan() => intersect_triangle_with(&tri, unit.t_max, *p),
+            _ => self.prims[id].shape.intersect_with(&unit, &tri),
+        };
         if let Some(leaves) = &self.leaves {
             if let Some(found) = tree.any_leaves(&unit, |first, _| {
                 let (packs, others) = leaves.of(first);
@@ -436,7 +461,6 @@ mod tests {
     use super::*;
     use crate::geometry::Shape;
     use crate::rng::{Domain, Rng};
-    use glam::Vec3;
 
     /// A closed box of 12 triangles and a few spheres, at `scale`.
     fn room(scale: f32) -> Vec<Primitive> {
