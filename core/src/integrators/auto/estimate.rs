@@ -30,6 +30,18 @@ pub struct Estimate {
     pub iterates: bool,
     /// Whether `bias2` was measured (an unbiased candidate, or none to measure against: not).
     pub bias_measured: bool,
+    /// An iterating candidate's |A − B| per pixel and channel with the headroom the final
+    /// clamp leaves it (1 − the smaller half); empty for the others.
+    #[serde(skip)]
+    spreads: Vec<Spread>,
+}
+
+/// One pixel channel of an iterating candidate's pilot: its halves' difference, and how far
+/// the smaller half lies below the clamp at 1.
+#[derive(Clone, Copy, Debug)]
+struct Spread {
+    d: f32,
+    headroom: f32,
 }
 
 impl Estimate {
@@ -68,9 +80,33 @@ impl Estimate {
     /// The predicted mean squared error after `units` units whose light passes are
     /// `light_pass_ratio` times the pilot's in length (1 for the iterating candidates).
     pub fn mse_at(&self, units: f64, light_pass_ratio: f64) -> f64 {
-        self.variance_per_unit * units.max(1.0).powf(-self.variance_rate)
+        self.noise2_at(units)
             + self.light_pass_variance / light_pass_ratio.max(1e-9)
             + self.bias2_at(units, light_pass_ratio)
+    }
+
+    /// The camera's (or, iterating, the whole unit's) noise variance after `units` units.
+    fn noise2_at(&self, units: f64) -> f64 {
+        let units = units.max(1.0);
+        if self.spreads.is_empty() {
+            return self.variance_per_unit * units.powf(-self.variance_rate);
+        }
+        // A half's difference d comes from unit deviations of about n·d, which move the
+        // final mean of N units by n·d / N, and the clamp at 1 lets the pixel rise by its
+        // headroom at most: d counts up to (N / n)·headroom. (Clamping the short halves
+        // themselves at 1 would drop the fireflies of dark pixels that a long render keeps.)
+        let n = self.pilot_units.max(1) as f64;
+        let mean = self
+            .spreads
+            .iter()
+            .map(|s| {
+                (s.d as f64)
+                    .min(units / n * s.headroom.max(0.0) as f64)
+                    .powi(2)
+            })
+            .sum::<f64>()
+            / self.spreads.len() as f64;
+        mean / 2.0 * n / units
     }
 
     /// Whether this candidate's one light pass did work (pm's maps; pt's is nothing).
@@ -155,11 +191,17 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
         .map(|(m, b)| {
             // Var(A) of a half's mean: every unit's noise, and the light pass's where the
             // units share one.
-            let half_variance = clamped_spread(&m.halves[0], &m.halves[1]) / 2.0;
             let units = m.units as f64;
-            let (variance_per_unit, light_pass_variance) = if m.iterates {
-                (half_variance * units, 0.0)
+            let spreads = if m.iterates {
+                final_spreads(&m.halves[0], &m.halves[1])
             } else {
+                Vec::new()
+            };
+            let (variance_per_unit, light_pass_variance) = if m.iterates {
+                // Set below: the noise the pilot's own n units have, clamped.
+                (0.0, 0.0)
+            } else {
+                let half_variance = clamped_spread(&m.halves[0], &m.halves[1]) / 2.0;
                 let camera = m.camera_variance;
                 let after_n = camera * units.powf(-m.camera_rate);
                 (camera, (half_variance - after_n).max(0.0))
@@ -187,7 +229,7 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
                 }
                 _ => 0.0,
             };
-            Estimate {
+            let mut e = Estimate {
                 integrator: m.name.clone(),
                 pilot_units: m.units,
                 pilot_seconds: m.seconds,
@@ -201,7 +243,25 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
                 bias_decay,
                 iterates: m.iterates,
                 bias_measured,
+                spreads,
+            };
+            if m.iterates {
+                e.variance_per_unit = e.noise2_at(units) * units;
             }
+            e
+        })
+        .collect()
+}
+
+/// Each pixel channel's |A − B| and headroom below the clamp (1 − the smaller half).
+fn final_spreads(a: &[[f32; 3]], b: &[[f32; 3]]) -> Vec<Spread> {
+    a.iter()
+        .zip(b)
+        .flat_map(|(a, b)| {
+            (0..3).map(|c| Spread {
+                d: (a[c] - b[c]).abs(),
+                headroom: 1.0 - a[c].min(b[c]),
+            })
         })
         .collect()
 }
@@ -223,4 +283,57 @@ fn unsaturated(ms: &[Measurement], refs: &[usize]) -> Vec<bool> {
             })
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// An iterating candidate's estimate from halves of `n` units.
+    fn iterating(halves: [Vec<[f32; 3]>; 2], n: u32) -> Estimate {
+        let blocks = vec![halves[0].len()];
+        let m = Measurement {
+            name: "bpt".into(),
+            unbiased: true,
+            iterates: true,
+            units: n,
+            seconds_per_unit: 1.0,
+            light_pass_seconds: 0.0,
+            seconds: 1.0,
+            halves,
+            camera_variance: 0.0,
+            camera_rate: 1.0,
+            blocks,
+            radii: Vec::new(),
+        };
+        estimates(&[m]).remove(0)
+    }
+
+    /// A dark pixel whose half A caught a firefly: a long render's mean keeps it (up to the
+    /// clamp of N units), so it counts beyond 1 for large N, and by the cap for small N.
+    #[test]
+    fn a_firefly_counts_as_the_final_clamp_sees_it() {
+        let (n, dark, spike) = (4u32, 0.1f32, 5.0f32);
+        let mut a = vec![[dark; 3]; 100];
+        let b = a.clone();
+        a[0] = [spike; 3];
+        let e = iterating([a, b], n);
+        let d2 = ((spike - dark) as f64).powi(2);
+        // Per pixel and channel, the mean of d² over the 100 pixels, /2 · n per unit.
+        let full = d2 / 100.0 / 2.0 * n as f64;
+        for units in [100.0, 1000.0] {
+            let got = e.mse_at(units, 1.0);
+            assert!((got - full / units).abs() < 1e-9 * full, "{got} at {units}");
+        }
+        // N = 8: d counts up to (N / n)·headroom = 2 · 0.9.
+        let capped = 1.8f64.powi(2) / 100.0 / 2.0 * n as f64 / 8.0;
+        let got = e.mse_at(8.0, 1.0);
+        assert!(
+            (got - capped).abs() < 1e-6 * capped,
+            "{got} against {capped}"
+        );
+        // A pixel bright in both halves is clamped: no spread.
+        let e = iterating([vec![[3.0; 3]; 10], vec![[2.0; 3]; 10]], n);
+        assert_eq!(e.mse_at(100.0, 1.0), 0.0);
+    }
 }

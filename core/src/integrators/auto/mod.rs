@@ -8,8 +8,14 @@
 //! iterate, a pass of the scene's spp over the half's own light pass for those that do not
 //! (pm, pt). From the halves:
 //!
-//! - **noise**: Var(A) = E[(A − B)²] / 2 per pixel (clamped as budget.rs clamps: in full
-//!   where the pixel's value is below 1), times n: the variance of one unit, Var/N after N.
+//! - **noise**: Var(A) = E[(A − B)²] / 2 per pixel, times n: the variance of one unit, Var/N
+//!   after N. The clamp to [0, 1] is applied as the final image will see it. For the
+//!   integrators that iterate, a pixel counts in full where its smaller half is below 1, a
+//!   half's difference d being capped at N / n: d comes from unit deviations of about n·d,
+//!   which move a mean of N units by n·d / N ≤ 1. Clamping a short half at 1 instead would
+//!   drop the fireflies a long render keeps (glass-point's point-light caustics: bpt's noise
+//!   was under-predicted 1.4–1.8×). For pm and pt, a pixel counts in full where its mean is
+//!   below 1, as budget.rs clamps.
 //!   Where the units share a light pass (pm) the camera's part is read within each half
 //!   (with its Sobol rate β, Var ∝ N^−β, from one- and two-unit means) and the rest is the
 //!   light pass's, which falls with the pass's length.
