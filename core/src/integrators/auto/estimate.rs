@@ -13,7 +13,8 @@ pub struct Estimate {
     pub seconds_per_unit: f64,
     pub light_pass_seconds: f64,
     /// Variance of a pixel after one unit (for a candidate that does not iterate, of its
-    /// camera samples over one light pass).
+    /// camera samples over one light pass; for one that iterates, as the pilot's own n units
+    /// read it through the clamp, times n: the prediction for N units uses `spreads`).
     pub variance_per_unit: f64,
     /// The variance of a pixel that a pilot-sized light pass adds however many units use it
     /// (pm's map and cache); it falls as the light pass grows.
