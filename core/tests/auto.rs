@@ -84,3 +84,26 @@ fn predicted_errors_match_the_measured_errors_on_cornell_box() {
 fn predicted_errors_match_the_measured_errors_on_cornell_spheres() {
     check_scene("cornell-spheres");
 }
+
+/// A pilot of one unit reads one merge radius: the bias decay comes from the schedule the
+/// settings state (γ = 1 − α for r² ∝ i^(α−1)), not 0 (a bias that never shrinks).
+#[test]
+fn a_one_unit_pilot_takes_the_radius_schedule_from_the_settings() {
+    let mut d = bundled("cornell-box.json", 32);
+    d.render.integrator = IntegratorDesc::new("auto", &AutoDesc::default());
+    let s = scene(&d);
+    let (cands, _) = auto::candidates(&d, &s, "test").unwrap();
+    let patches = auto::pilot_patches(32, 32);
+    for name in ["ppm", "vcm"] {
+        let mut c = cands.iter().find(|c| c.name == name).unwrap().clone();
+        auto::pilot_light_pass(&mut c.settings, 0.1);
+        let m = auto::measure(&s, &c, &patches, Effort::Units(1));
+        let e = auto::estimates(&[m]).remove(0);
+        // Both default to α = 0.75 (docs/scene-format.md).
+        assert!(
+            (e.bias_decay - 0.25).abs() < 1e-4,
+            "{name}: bias decay {} from a one-unit pilot",
+            e.bias_decay
+        );
+    }
+}

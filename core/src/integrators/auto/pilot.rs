@@ -154,6 +154,11 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
             break;
         }
     }
+    // One unit reads one radius; the schedule the settings state gives the next, so the
+    // bias still shrinks as the render's iterations will shrink it.
+    if radii.len() == 1 {
+        radii.extend(scheduled_radius(&c.settings, 1));
+    }
     let n = units as f64;
     let halves = sums.clone().map(|s| {
         s.iter()
@@ -182,6 +187,19 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
         blocks,
         radii,
     }
+}
+
+/// The merge radius of iteration `iteration` by the candidate's schedule (ppm, or a merging
+/// vcm or bpm); None for the others.
+fn scheduled_radius(s: &RenderSettings, iteration: u32) -> Option<f32> {
+    use crate::integrators::{ppm::PpmSettings, vcm::VcmSettings};
+    s.integrator_as::<PpmSettings>()
+        .map(|p| p.radius_at(iteration))
+        .or_else(|| {
+            s.integrator_as::<VcmSettings>()
+                .filter(|v| v.mode.merges())
+                .map(|v| v.radius_at(iteration))
+        })
 }
 
 type Halves = [Vec<[f64; 3]>; 2];
