@@ -4,7 +4,7 @@
 use divan::counter::ItemsCount;
 use glam::Vec3;
 use photonfarm_core::accel::{Bvh, TreeKind};
-use photonfarm_core::geometry::{Primitive, Ray, Shape};
+use photonfarm_core::geometry::{Primitive, Ray, Shape, SurfacePoint};
 use photonfarm_core::math::sample_uniform_sphere;
 use photonfarm_core::rng::{Domain, Rng};
 use photonfarm_core::scene::Scene;
@@ -160,7 +160,7 @@ fn closest_hit_terrain_1m(bencher: divan::Bencher, kind: TreeKind) {
 
 /// Points on the Cornell box's surfaces, as bidirectional paths have them: the hits of
 /// `box_rays`.
-fn box_surface_points() -> Vec<photonfarm_core::geometry::SurfacePoint> {
+fn box_surface_points() -> Vec<SurfacePoint> {
     let s = cornell();
     box_rays()
         .iter()
@@ -171,12 +171,20 @@ fn box_surface_points() -> Vec<photonfarm_core::geometry::SurfacePoint> {
 /// Bounce rays: from surface points into the hemisphere of their normal (cosine-weighted),
 /// as every bounce of a camera or light path leaves.
 fn bounce_rays() -> Vec<Ray> {
-    let mut rng = Rng::new(3, Domain::Test, 0, 0);
-    box_surface_points()
-        .iter()
+    bounces_from(&box_surface_points(), 3, |sp| sp.ng)
+}
+
+/// A cosine-weighted ray from each point about `normal(point)`, seeded by `seed`.
+fn bounces_from(
+    pts: &[SurfacePoint],
+    seed: u64,
+    normal: impl Fn(&SurfacePoint) -> Vec3,
+) -> Vec<Ray> {
+    let mut rng = Rng::new(seed, Domain::Test, 0, 0);
+    pts.iter()
         .map(|sp| {
             let local = photonfarm_core::math::sample_cosine_hemisphere(rng.vec2());
-            let w = photonfarm_core::math::Frame::from_z(sp.ng).to_world(local);
+            let w = photonfarm_core::math::Frame::from_z(normal(sp)).to_world(local);
             sp.spawn_ray(w)
         })
         .collect()
@@ -184,7 +192,11 @@ fn bounce_rays() -> Vec<Ray> {
 
 /// Connection rays: between surface points, as bpt's and vcm's shadow rays run.
 fn connection_rays() -> Vec<Ray> {
-    let pts = box_surface_points();
+    connections_between(&box_surface_points())
+}
+
+/// A shadow ray from each point to another, picked by a fixed stride.
+fn connections_between(pts: &[SurfacePoint]) -> Vec<Ray> {
     let n = pts.len();
     (0..n)
         .map(|i| pts[i].spawn_ray_to(&pts[(i * 7919 + 13) % n]))
@@ -230,7 +242,7 @@ fn bounce_cornell_brute(bencher: divan::Bencher) {
 
 /// Points on the 1M-triangle terrain: the hits of `terrain_rays` (the tree kind does not
 /// change them).
-fn terrain_surface_points() -> Vec<photonfarm_core::geometry::SurfacePoint> {
+fn terrain_surface_points() -> Vec<SurfacePoint> {
     let b = terrain_bvh(TreeKind::Cwbvh);
     terrain_rays()
         .iter()
@@ -247,24 +259,13 @@ fn terrain_surface_points() -> Vec<photonfarm_core::geometry::SurfacePoint> {
 
 /// Bounce rays leaving the terrain (cosine-weighted about the normal facing up).
 fn terrain_bounce_rays() -> Vec<Ray> {
-    let mut rng = Rng::new(4, Domain::Test, 0, 0);
-    terrain_surface_points()
-        .iter()
-        .map(|sp| {
-            let n = if sp.ng.y < 0.0 { -sp.ng } else { sp.ng };
-            let local = photonfarm_core::math::sample_cosine_hemisphere(rng.vec2());
-            sp.spawn_ray(photonfarm_core::math::Frame::from_z(n).to_world(local))
-        })
-        .collect()
+    let up = |sp: &SurfacePoint| if sp.ng.y < 0.0 { -sp.ng } else { sp.ng };
+    bounces_from(&terrain_surface_points(), 4, up)
 }
 
 /// Connections between terrain points (hills in between block some).
 fn terrain_connection_rays() -> Vec<Ray> {
-    let pts = terrain_surface_points();
-    let n = pts.len();
-    (0..n)
-        .map(|i| pts[i].spawn_ray_to(&pts[(i * 7919 + 13) % n]))
-        .collect()
+    connections_between(&terrain_surface_points())
 }
 
 #[divan::bench(sample_count = 10, args = KINDS)]
