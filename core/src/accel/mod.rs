@@ -329,6 +329,18 @@ impl Bvh {
         r
     }
 
+    /// Primitive `id` against the unit ray cut at `t_max`: from the bare vertices where the
+    /// CWBVH keeps them, else from the primitive.
+    #[inline]
+    fn test_one(&self, id: usize, unit: &Ray, tri: &TriangleRay, t_max: f32) -> Option<HitRecord> {
+        match self.vertices.get(id) {
+            Some(p) if !p[0].x.is_nan() => intersect_triangle_with(tri, t_max, *p),
+            _ => self.prims[id]
+                .shape
+                .intersect_with(&Ray { t_max, ..*unit }, tri),
+        }
+    }
+
     /// Closest hit along the ray within `ray.t_max` (t in the ray's own parameter).
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         self.intersect_filtered(ray, |_, _| true)
@@ -360,13 +372,7 @@ impl Bvh {
                 rec.t
             })
         };
-        let scalar = |id: usize, t_max: f32| match self.vertices.get(id) {
-            Some(p) if !p[0].x.is_nan() => intersect_triangle_with(&tri, t_max, *p),
-            _ => {
-                let local = Ray { t_max, ..unit };
-                self.prims[id].shape.intersect_with(&local, &tri)
-            }
-        };
+        let scalar = |id: usize, t_max: f32| self.test_one(id, &unit, &tri, t_max);
         let by_leaves = self.leaves.as_ref().is_some_and(|leaves| {
             tree.closest_leaves(&unit, |first, _, t_max| {
                 let (packs, others) = leaves.of(first);
@@ -429,10 +435,7 @@ impl Bvh {
                 )
             })
         };
-        let scalar = |id: usize| match self.vertices.get(id) {
-            Some(p) if !p[0].x.is_nan() => intersect_triangle_with(&tri, unit.t_max, *p),
-            _ => self.prims[id].shape.intersect_with(&unit, &tri),
-        };
+        let scalar = |id: usize| self.test_one(id, &unit, &tri, unit.t_max);
         if let Some(leaves) = &self.leaves {
             if let Some(found) = tree.any_leaves(&unit, |first, _| {
                 let (packs, others) = leaves.of(first);

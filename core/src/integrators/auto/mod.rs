@@ -10,9 +10,10 @@
 //!
 //! - **noise**: Var(A) = E[(A − B)²] / 2 per pixel, times n: the variance of one unit, Var/N
 //!   after N. The clamp to [0, 1] is applied as the final image will see it. For the
-//!   integrators that iterate, a pixel counts in full where its smaller half is below 1, a
-//!   half's difference d being capped at N / n: d comes from unit deviations of about n·d,
-//!   which move a mean of N units by n·d / N ≤ 1. Clamping a short half at 1 instead would
+//!   integrators that iterate, a half's difference d counts up to (N / n)·(1 − the smaller
+//!   half): d comes from unit deviations of about n·d, which move a mean of N units by
+//!   n·d / N, and the clamp lets the pixel rise by its headroom at most (a pixel bright in
+//!   both halves counts 0). Clamping a short half at 1 instead would
 //!   drop the fireflies a long render keeps (glass-point's point-light caustics: bpt's noise
 //!   was under-predicted 1.4–1.8×). For pm and pt, a pixel counts in full where its mean is
 //!   below 1, as budget.rs clamps.
@@ -32,7 +33,8 @@
 //!   bias averaged over 16 pixels, so sharp bias (a blurred edge) is underestimated.
 //!   The merging integrators'
 //!   bias follows their radius (bias ∝ r², r_i² = r₁² (i + 1)^(α−1)): the pilot reads each
-//!   iteration's radius (`IterationData::merge_radius`) and scales the bias by the mean r²
+//!   iteration's radius (`IterationData::merge_radius`; after one unit, the next from the
+//!   settings' schedule) and scales the bias by the mean r²
 //!   over N iterations against the mean over the pilot's n. pm's (its density estimates',
 //!   first order in their radius near edges, r² ∝ k/N) falls as 1/N photons, with the light
 //!   pass's length.
