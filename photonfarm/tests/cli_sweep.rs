@@ -217,3 +217,94 @@ fn sweep_reports_a_known_perturbation_of_its_reference() {
     close("rel_mse", rel);
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// `--integrator …,auto --time S`: auto's row runs `render --integrator auto --time S` (its
+/// image repeats from the winner and the iterations it ran, which the row records), comes
+/// last, and sweep.md compares it with the fixed-effort rows' Pareto front. Without a budget
+/// or other rows to take one from, auto is refused; so is `--time` without auto.
+#[test]
+fn sweep_renders_auto_for_a_budget_and_compares_it_with_the_front() {
+    use photonfarm_core::image_io::read_exr;
+    let dir = fresh_dir("sweep-auto");
+    let mut d: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(scene()).unwrap()).unwrap();
+    d["render"]["integrator"] = serde_json::json!({"auto": {"candidates": ["vcm", "bpt"]}});
+    let file = dir.join("auto.json");
+    std::fs::write(&file, serde_json::to_string(&d).unwrap()).unwrap();
+    let size = ["--width", "16", "--height", "16"];
+    let reference = dir.join("ref.exr");
+    let r = bin()
+        .args(["render", file.to_str().unwrap(), "-q", "-o"])
+        .arg(&reference)
+        .args(["--integrator", "pt", "--spp", "64"])
+        .args(size)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let sweep = |out: &Path, grid: &[&str]| {
+        bin()
+            .args(["sweep", file.to_str().unwrap(), "--reference"])
+            .arg(&reference)
+            .arg("-o")
+            .arg(out)
+            .args(grid)
+            .output()
+            .unwrap()
+    };
+    let out = dir.join("sweep");
+    let s = sweep(
+        &out,
+        &[
+            "--integrator",
+            "auto,pt",
+            "--iterations",
+            "1,2",
+            "--time",
+            "1",
+        ],
+    );
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let (header, rows) = read_sweep_csv(&out);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    assert_eq!(rows.len(), 3, "pt × 1, pt × 2, then auto");
+    let auto = &rows[2];
+    assert_eq!(auto[col("integrator")], "auto");
+    assert_eq!(auto[col("time_budget_s")].parse::<f64>().unwrap(), 1.0);
+    let winner = auto[col("chosen")].as_str();
+    assert!(["vcm", "bpt"].contains(&winner), "{winner}");
+    assert!(rows[..2].iter().all(|r| r[col("chosen")].is_empty()));
+    let n = auto[col("iterations")].clone();
+    assert!(n.parse::<u32>().unwrap() >= 1, "{n}");
+    // The row's image is auto's: the winner at the iterations it ran repeats it.
+    let again = dir.join("again.exr");
+    let r = bin()
+        .args(["render", file.to_str().unwrap(), "-q", "-o"])
+        .arg(&again)
+        .args(["--integrator", winner, "--iterations", &n])
+        .args(size)
+        .output()
+        .unwrap();
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let row_image = read_exr(&out.join(format!("run{:03}.exr", 2))).unwrap().2;
+    assert!(row_image == read_exr(&again).unwrap().2, "{winner} × {n}");
+    let md = std::fs::read_to_string(out.join("sweep.md")).unwrap();
+    assert!(
+        md.contains("auto against the best choice in hindsight"),
+        "{md}"
+    );
+    assert!(
+        md.contains(&format!("auto (1.00 s) → {winner} × {n}")),
+        "{md}"
+    );
+    // No budget: refused, saying how to give one; a budget without auto: refused.
+    let s = sweep(&dir.join("no-budget"), &["--integrator", "auto"]);
+    let stderr = String::from_utf8_lossy(&s.stderr);
+    assert!(!s.status.success() && stderr.contains("--time"), "{stderr}");
+    let s = sweep(&dir.join("no-auto"), &["--integrator", "pt", "--time", "1"]);
+    let stderr = String::from_utf8_lossy(&s.stderr);
+    assert!(
+        !s.status.success() && stderr.contains("add auto"),
+        "{stderr}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -19,6 +19,7 @@ mod summary;
 
 use std::time::Instant;
 pub use summary::PhotonStats;
+pub(crate) use summary::RenderStats;
 
 #[derive(Args, Debug)]
 pub struct RenderArgs {
@@ -89,10 +90,33 @@ pub fn run(args: RenderArgs) -> Result<()> {
     if let Some(workers) = args.workers {
         return render_on_farm(&args, &desc, workers, threads);
     }
+    let (pixels, stats) = render_local(&args, desc, &pool, t0)?;
+    let (w, h) = (stats.width, stats.height);
+    image_io::write_image(&args.output, w, h, &pixels, args.exposure)?;
+    if let Some(png) = &args.png {
+        image_io::write_png(png, w, h, &pixels, args.exposure)?;
+    }
+    summary::print_summary(&stats, &args);
+    if let Some(path) = &args.stats_json {
+        let json = serde_json::to_string_pretty(&stats)?;
+        std::fs::write(path, json + "\n")
+            .with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// A loaded and edited scene rendered on `pool` as `render` does it locally (`auto`'s choice
+/// between the build and the settings, `--time`'s plan): its pixels and figures. `t0` is the
+/// command's start, from which `--time` counts.
+pub(crate) fn render_local(
+    args: &RenderArgs,
+    mut desc: photonfarm_core::scene::format::SceneDesc,
+    pool: &rayon::ThreadPool,
+    t0: Instant,
+) -> Result<(Vec<photonfarm_core::Rgb>, RenderStats)> {
     let dir = args.scene.parent().map(PathBuf::from).unwrap_or_default();
     let file = args.scene.display().to_string();
     let assets = photonfarm_core::scene::DirAssets(dir);
-    // core's `job`, with `auto`'s choice between the build and the settings.
     let scene = pool.install(|| photonfarm_core::scene::build(&desc, &file, &assets))?;
     let scene_load_seconds = t0.elapsed().as_secs_f64();
     let auto_report = match args.time.filter(|_| auto::is_auto(&desc)) {
@@ -106,23 +130,13 @@ pub fn run(args: RenderArgs) -> Result<()> {
     };
     let settings = RenderSettings::from_desc(&desc.render, &scene, &file)?;
     let iterates = desc.render.integrator.iterates();
-    let local = pool.install(|| render_locally(&args, &scene, settings, iterates, t0));
-    let (w, h) = (scene.camera.width, scene.camera.height);
+    let local = pool.install(|| render_locally(args, &scene, settings, iterates, t0));
     let pixels = local.out.film.pixels();
-    image_io::write_image(&args.output, w, h, &pixels, args.exposure)?;
-    if let Some(png) = &args.png {
-        image_io::write_png(png, w, h, &pixels, args.exposure)?;
-    }
+    let threads = pool.current_num_threads();
     let mut stats =
-        summary::render_stats(&args, &scene, local, &pixels, threads, scene_load_seconds);
+        summary::render_stats(args, &scene, local, &pixels, threads, scene_load_seconds);
     stats.auto = auto_report;
-    summary::print_summary(&stats, &args);
-    if let Some(path) = &args.stats_json {
-        let json = serde_json::to_string_pretty(&stats)?;
-        std::fs::write(path, json + "\n")
-            .with_context(|| format!("cannot write {}", path.display()))?;
-    }
-    Ok(())
+    Ok((pixels, stats))
 }
 
 /// The command line's edits and the checks that are render's own: `--term` is pm's, and

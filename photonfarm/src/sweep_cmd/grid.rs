@@ -58,7 +58,8 @@ pub(super) fn grid(
 ) -> Result<Vec<Config>> {
     let x = axes(a, render)?;
     let mut out = Vec::new();
-    for integrator in &x.integrators {
+    let auto = photonfarm_core::integrators::auto::REGISTRATION.name;
+    for integrator in x.integrators.iter().filter(|i| *i != auto) {
         for &n in &x.iterations {
             if integrator == "pm" {
                 pm_configs(&x, n, &mut out);
@@ -83,9 +84,33 @@ pub(super) fn grid(
                         spp: s,
                         irradiance_cache: false,
                         ic_error: 0.0,
+                        time_budget: 0.0,
                     });
                 }
             }
+        }
+    }
+    // auto's rows last: without --time their budget is the median of the rows before them.
+    if x.integrators.iter().any(|i| i == auto) {
+        let budgets = if a.time.is_empty() {
+            vec![f64::NAN]
+        } else {
+            a.time.clone()
+        };
+        for t in budgets {
+            out.push(Config {
+                integrator: auto.into(),
+                iterations: 0,
+                photons: 0,
+                caustic_photons: 0,
+                k: 0,
+                gather_rays: 0,
+                precomputed: false,
+                spp: 0,
+                irradiance_cache: false,
+                ic_error: 0.0,
+                time_budget: t,
+            });
         }
     }
     Ok(out)
@@ -111,6 +136,7 @@ pub(super) fn pm_configs(x: &Axes, iterations: u32, out: &mut Vec<Config>) {
                                     spp: s,
                                     irradiance_cache: on,
                                     ic_error: e,
+                                    time_budget: 0.0,
                                 });
                             }
                         }

@@ -86,6 +86,12 @@ pub struct SweepArgs {
     /// Iterations, comma-separated (each a fresh light pass; local only above 1).
     #[arg(long, value_delimiter = ',')]
     pub iterations: Vec<u32>,
+    /// Time budgets of `auto`'s rows, comma-separated (`2`, `90s`, `1m`): one row each, run as
+    /// `render --integrator auto --time S` runs (pilot, choice, render), once (its choice
+    /// depends on measured time: repeat a budget to repeat it). The other integrators render
+    /// at fixed effort. Default: one row at the median time of the other rows.
+    #[arg(long, value_delimiter = ',', value_parser = crate::farm_cmd::parse_duration)]
+    pub time: Vec<f64>,
 }
 
 #[derive(Clone, Debug)]
@@ -100,6 +106,15 @@ struct Config {
     spp: u32,
     irradiance_cache: bool,
     ic_error: f32,
+    /// `auto`'s budget in seconds (NaN until the median of the other rows is known); 0 for
+    /// the fixed-effort rows.
+    time_budget: f64,
+}
+
+impl Config {
+    fn is_auto(&self) -> bool {
+        self.integrator == photonfarm_core::integrators::auto::REGISTRATION.name
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -120,6 +135,10 @@ pub struct Run {
     ic_records: u64,
     caustic: Option<TermError>,
     indirect: Option<TermError>,
+    /// `auto`'s pilot, in seconds (0 for the fixed-effort rows).
+    pilot: f64,
+    /// What `auto` chose and ran.
+    chosen: Option<Chosen>,
 }
 
 /// One term rendered alone against the reference's same term.
@@ -189,6 +208,15 @@ fn config_desc(
     use photonfarm_core::integrators::{Overrides, PmOverrides};
     use photonfarm_core::scene::format::Toggle;
     let mut d = desc.clone();
+    if cfg.is_auto() {
+        // auto takes its candidates' own settings; the budget comes with the render.
+        let overrides = Overrides {
+            integrator: Some(cfg.integrator.clone()),
+            ..Default::default()
+        };
+        let _unused = overrides.apply(&mut d).map_err(anyhow::Error::msg)?;
+        return Ok(d);
+    }
     let overrides = Overrides {
         integrator: Some(cfg.integrator.clone()),
         spp: Some(cfg.spp),
@@ -232,6 +260,32 @@ fn term_errors_of(mut local: Local, ref_terms: &[Option<Vec<Rgb>>; 2]) -> [Optio
         }
     }
     errors
+}
+
+/// A pm run's caustic and indirect terms against the reference's. Terms render locally (the
+/// farm renders whole images), from the run's own maps or, after a farm run, the same maps
+/// made again (same seeds).
+fn terms_of_run(
+    local: Option<Local>,
+    d: &photonfarm_core::scene::format::SceneDesc,
+    name: &str,
+    dir: &Path,
+    ref_terms: &[Option<Vec<Rgb>>; 2],
+) -> Result<[Option<TermError>; 2]> {
+    let local = match local {
+        Some(l) => l,
+        None => render_config(d, name, dir)?
+            .local
+            .expect("a local render keeps its maps"),
+    };
+    Ok(term_errors_of(local, ref_terms))
+}
+
+fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("creating thread pool")
 }
 
 /// The reference image (its size the render's, unless --width/--height say otherwise; then
@@ -285,41 +339,55 @@ fn write_run_images(
     Ok(())
 }
 
-/// The sweep renders at fixed effort; `auto` chooses for a time budget.
-fn refuse_auto(a: &SweepArgs, desc: &photonfarm_core::scene::format::SceneDesc) -> Result<()> {
-    let auto = photonfarm_core::integrators::auto::REGISTRATION.name;
-    if a.integrator.iter().any(|i| i == auto)
-        || (a.integrator.is_empty() && desc.render.integrator.name() == auto)
-    {
-        bail!("the sweep renders at fixed effort (spp, iterations) and auto chooses for a time budget: compare auto at equal time with `render --integrator auto --time S` against the integrators' own `--time` renders (docs/PERFORMANCE.md)");
+/// `auto`'s rows need a budget: `--time`, or other rows whose median time sets it.
+fn check_auto(a: &SweepArgs, configs: &[Config]) -> Result<()> {
+    let autos = configs.iter().filter(|c| c.is_auto()).count();
+    if autos == 0 && !a.time.is_empty() {
+        bail!("--time sets the budgets of auto's rows: add auto to --integrator (the other integrators render at fixed effort)");
+    }
+    if autos == configs.len() && a.time.is_empty() {
+        bail!("auto renders for a time budget: give --time S[,S...], or other integrators whose median time sets it");
+    }
+    if let Some(t) = a.time.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
+        bail!("--time takes positive durations, not {t}");
     }
     Ok(())
+}
+
+/// The median total time of the fixed-effort rows so far: auto's default budget.
+fn median_total(runs: &[Run]) -> f64 {
+    let mut t: Vec<f64> = runs
+        .iter()
+        .filter(|r| !r.cfg.is_auto())
+        .map(|r| r.total)
+        .collect();
+    t.sort_by(f64::total_cmp);
+    t.get(t.len() / 2).copied().unwrap_or(1.0)
 }
 
 pub fn run(a: SweepArgs) -> Result<()> {
     let name = a.scene.display().to_string();
     let mut desc = photonfarm_core::scene::load_file(&a.scene)?.desc;
-    refuse_auto(&a, &desc)?;
     let (rw, rh, reference, ref_terms) = load_reference(&a, &mut desc, &name)?;
     let configs = grid(&a, &desc.render)?;
+    check_auto(&a, &configs)?;
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
     let threads = a
         .threads
         .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .context("creating thread pool")?;
+    let pool = thread_pool(threads)?;
     let mut farm = a.workers.map(|n| Farm::start(n, threads)).transpose()?;
     let dir = a.scene.parent().map(Path::to_path_buf).unwrap_or_default();
     let mut runs = Vec::new();
-    eprintln!(
-        "sweep: {} configurations × {} repeats",
-        configs.len(),
-        a.repeat.max(1)
-    );
+    let n = configs.len();
+    eprintln!("sweep: {n} configurations × {} repeats", a.repeat.max(1));
     for (ci, cfg) in configs.iter().enumerate() {
+        let mut cfg = cfg.clone();
+        if cfg.time_budget.is_nan() {
+            cfg.time_budget = median_total(&runs);
+        }
+        let cfg = &cfg;
         let mut term_errors = [None, None];
         // The first render also pays for page faults and the thread pool's start: it is done
         // once more, untimed, before the timed runs.
@@ -328,10 +396,12 @@ pub fn run(a: SweepArgs) -> Result<()> {
             bail!("--iterations above 1 renders locally only (the farm runs one iteration); drop --workers");
         }
         let d = config_desc(&desc, cfg)?;
-        for pass_index in 0..a.repeat.max(1) + warmup {
-            let timed = match &mut farm {
-                Some(f) => f.render(&a.scene, &d, &a.output)?,
-                None => pool.install(|| render_config(&d, &name, &dir))?,
+        let repeats = if cfg.is_auto() { 1 } else { a.repeat.max(1) };
+        for pass_index in 0..repeats + warmup {
+            let timed = match (&mut farm, cfg.is_auto()) {
+                (Some(f), _) => f.render(&a.scene, &d, &a.output, cfg.time_budget)?,
+                (None, true) => render_auto(&d, &a.scene, cfg.time_budget, &pool)?,
+                (None, false) => pool.install(|| render_config(&d, &name, &dir))?,
             };
             let Some(rep) = pass_index.checked_sub(warmup) else {
                 continue;
@@ -345,6 +415,8 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 gather,
                 render,
                 total,
+                pilot,
+                ref chosen,
                 ..
             } = timed;
             let err = ErrorFigures::new(&px, &reference);
@@ -352,27 +424,21 @@ pub fn run(a: SweepArgs) -> Result<()> {
             let block_rmse = image_io::block_rmse_clamped(&px, &reference, rw as usize, 8);
             // Images are identical across repeats (determinism): terms are measured once.
             if rep == 0 && cfg.integrator == "pm" && ref_terms.iter().any(Option::is_some) {
-                // Terms render locally (the farm renders whole images); same maps, same seeds.
-                let local = match timed.local {
-                    Some(l) => l,
-                    None => pool
-                        .install(|| render_config(&d, &name, &dir))?
-                        .local
-                        .expect("a local render keeps its maps"),
-                };
-                term_errors = pool.install(|| term_errors_of(local, &ref_terms));
+                let local = timed.local;
+                term_errors = pool.install(|| terms_of_run(local, &d, &name, &dir, &ref_terms))?;
             }
             if rep == 0 {
                 write_run_images(&a.output, ci, (rw, rh), &px, &reference)?;
             }
-            eprintln!(
-                "  run {ci:3}.{rep}: {:<3} × {:>3} photons {:>8} k {:>4} gather {:>4} pre {:<3} cache {:<3} spp {:>4}: {:.3} s, rmse {:.5}",
-                cfg.integrator, cfg.iterations, cfg.photons, cfg.k, cfg.gather_rays, if cfg.precomputed { "on" } else { "off" },
-                if cfg.irradiance_cache { format!("{}", cfg.ic_error) } else { "off".into() }, cfg.spp, total, err.rmse
-            );
+            log_run(ci, rep, cfg, chosen.as_ref(), total, err.rmse);
+            // auto's row records what the winner ran.
+            let mut ran = cfg.clone();
+            if let Some(c) = chosen {
+                (ran.iterations, ran.spp) = (c.iterations, c.spp);
+            }
             runs.push(Run {
                 config_index: ci,
-                cfg: cfg.clone(),
+                cfg: ran,
                 shoot,
                 build: build_s,
                 ship,
@@ -385,6 +451,8 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 ic_records,
                 caustic: term_errors[0],
                 indirect: term_errors[1],
+                pilot,
+                chosen: chosen.clone(),
             });
         }
     }

@@ -23,6 +23,29 @@ pub(super) fn false_colour(a: &[Rgb], b: &[Rgb], scale: f32) -> Vec<Rgb> {
         .collect()
 }
 
+/// One line per run on stderr, as the sweep goes.
+pub(super) fn log_run(
+    ci: usize,
+    rep: u32,
+    cfg: &Config,
+    chosen: Option<&Chosen>,
+    total: f64,
+    rmse: f64,
+) {
+    if let Some(c) = chosen {
+        eprintln!(
+            "  run {ci:3}.{rep}: auto for {:.2} s chose {} × {} (spp {}): {total:.3} s, rmse {rmse:.5}",
+            cfg.time_budget, c.integrator, c.iterations, c.spp
+        );
+        return;
+    }
+    eprintln!(
+        "  run {ci:3}.{rep}: {:<3} × {:>3} photons {:>8} k {:>4} gather {:>4} pre {:<3} cache {:<3} spp {:>4}: {total:.3} s, rmse {rmse:.5}",
+        cfg.integrator, cfg.iterations, cfg.photons, cfg.k, cfg.gather_rays, if cfg.precomputed { "on" } else { "off" },
+        if cfg.irradiance_cache { format!("{}", cfg.ic_error) } else { "off".into() }, cfg.spp
+    );
+}
+
 /// Per-configuration means over repeats.
 pub(super) fn summarise(runs: &[Run]) -> Vec<Run> {
     let mut out: Vec<Run> = Vec::new();
@@ -62,9 +85,12 @@ pub(super) fn plotted_error(r: &Run) -> f64 {
     r.rmse_clamped
 }
 
-/// Indices of runs that no other run beats in both time and error.
+/// Indices of the fixed-effort runs that no other beats in both time and error (`auto`'s
+/// rows are measured against this front, not part of it).
 pub(super) fn pareto(runs: &[Run]) -> Vec<usize> {
-    let mut idx: Vec<usize> = (0..runs.len()).collect();
+    let mut idx: Vec<usize> = (0..runs.len())
+        .filter(|&i| !runs[i].cfg.is_auto())
+        .collect();
     idx.sort_by(|&a, &b| runs[a].total.total_cmp(&runs[b].total));
     let mut best = f64::INFINITY;
     let mut front = Vec::new();
@@ -77,18 +103,72 @@ pub(super) fn pareto(runs: &[Run]) -> Vec<usize> {
     front
 }
 
+/// The front's error at `seconds`: log error interpolated linearly in log time between the
+/// front's neighbouring runs (an integrator's own error falls as a power of its time, so
+/// between two runs of one integrator this is its curve). None outside the front's times.
+pub(super) fn front_at(points: &[(f64, f64)], seconds: f64) -> Option<f64> {
+    let mut p = points.to_vec();
+    p.sort_by(|a, b| a.0.total_cmp(&b.0));
+    if !(p.first()?.0..=p.last()?.0).contains(&seconds) {
+        return None;
+    }
+    // The last run no slower than `seconds` (there is one: the first is not) and the next.
+    let i = p.partition_point(|q| q.0 <= seconds);
+    let (t0, e0) = p[i - 1];
+    let Some(&(t1, e1)) = p.get(i) else {
+        return Some(e0);
+    };
+    let f = (seconds / t0).ln() / (t1 / t0).ln();
+    if e0 <= 0.0 || e1 <= 0.0 {
+        return Some(e0 + f * (e1 - e0));
+    }
+    Some((e0.ln() + f * (e1 / e0).ln()).exp())
+}
+
+/// sweep.md's section on auto: each auto row's error against the best fixed-effort choice in
+/// hindsight at the time auto took.
+fn auto_section(s: &[Run], front: &[usize]) -> String {
+    let points: Vec<(f64, f64)> = front
+        .iter()
+        .map(|&i| (s[i].total, plotted_error(&s[i])))
+        .collect();
+    let mut md = String::from(
+        "\n## auto against the best choice in hindsight\n\nThe Pareto front of the fixed-effort rows (★), its RMSE [0,1] read at the time auto took (log-log between the front's neighbouring runs).\n\n| run | budget s | took s | pilot s | chose | RMSE [0,1] | front at that time | auto ÷ front |\n|---|---|---|---|---|---|---|---|\n",
+    );
+    for r in s.iter().filter(|r| r.cfg.is_auto()) {
+        let chose = r.chosen.as_ref().map_or_else(String::new, |c| {
+            format!("{} × {} (spp {})", c.integrator, c.iterations, c.spp)
+        });
+        let (best, ratio) = match front_at(&points, r.total) {
+            Some(e) => (format!("{e:.5}"), format!("{:.2}×", plotted_error(r) / e)),
+            None => ("outside the rows' times".into(), "–".into()),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {:.2} | {:.2} | {:.2} | {chose} | {:.5} | {best} | {ratio} |",
+            r.config_index,
+            r.cfg.time_budget,
+            r.total,
+            r.pilot,
+            plotted_error(r)
+        );
+    }
+    md
+}
+
 pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
     let mut csv = String::from(
-        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias,irradiance_cache,ic_error,integrator,iterations,block_rmse,ic_records\n",
+        "config,photons,caustic_photons,k,gather_rays,precomputed,spp,shoot_s,build_s,ship_s,gather_thread_s,render_s,total_s,rmse,rmse_clamped,rel_mse,bias_r,bias_g,bias_b,caustic_rmse,caustic_rel_bias,indirect_rmse,indirect_rel_bias,irradiance_cache,ic_error,integrator,iterations,block_rmse,ic_records,time_budget_s,pilot_s,chosen\n",
     );
     for r in runs {
         let c = &r.cfg;
         let _ = writeln!(
             csv,
-            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{:.6},{}",
+            "{},{},{},{},{},{},{},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{:.6},{},{},{},{},{},{},{:.6},{},{:.3},{:.6},{}",
             r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build, r.ship,
             r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
-            term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error, c.integrator, c.iterations, r.block_rmse, r.ic_records
+            term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error, c.integrator, c.iterations, r.block_rmse, r.ic_records,
+            c.time_budget, r.pilot, r.chosen.as_ref().map_or("", |c| c.integrator.as_str())
         );
     }
     std::fs::write(dir.join("sweep.csv"), csv)?;
@@ -99,15 +179,25 @@ pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
     );
     for (i, r) in s.iter().enumerate() {
         let c = &r.cfg;
+        let label = match &r.chosen {
+            Some(ch) => format!(
+                "auto ({:.2} s) → {} × {}",
+                c.time_budget, ch.integrator, ch.iterations
+            ),
+            None => format!("{} × {}", c.integrator, c.iterations),
+        };
         let _ = writeln!(
             md,
-            "| {} | {} × {} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
-            r.config_index, c.integrator, c.iterations, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" },
+            "| {} | {label} | {} | {} | {} | {} | {} | {} | {} | {:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.5} | {:.5} | {:.5} | {:+.4}, {:+.4}, {:+.4} | {} | {} | {} |",
+            r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, if c.precomputed { "on" } else { "off" },
             if c.irradiance_cache { format!("on ({}, {} records)", c.ic_error, r.ic_records) } else { "off".into() }, c.spp,
             r.shoot, r.build, r.ship, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
             term_md(r.caustic), term_md(r.indirect),
             if front.contains(&i) { "★" } else { "" }
         );
+    }
+    if s.iter().any(|r| r.cfg.is_auto()) {
+        md += &auto_section(&s, &front);
     }
     std::fs::write(dir.join("sweep.md"), md)?;
     std::fs::write(dir.join("sweep.svg"), svg(&s, &front))?;
@@ -184,23 +274,35 @@ pub(super) fn svg(runs: &[Run], front: &[usize]) -> String {
         line.join(" ")
     );
     for (i, r) in runs.iter().enumerate() {
-        let colour = if front.contains(&i) {
-            "crimson"
-        } else {
-            "steelblue"
+        let (x, y) = (px(xs[i]), py(ys[i]));
+        let label = match &r.chosen {
+            // auto: a diamond, named by its choice.
+            Some(c) => {
+                let _ = writeln!(
+                    s,
+                    r#"<path d="M{x:.1},{:.1} l5,5 l-5,5 l-5,-5 z" fill="darkorange"/>"#,
+                    y - 5.0
+                );
+                format!("{} auto→{}", r.config_index, c.integrator)
+            }
+            None => {
+                let colour = if front.contains(&i) {
+                    "crimson"
+                } else {
+                    "steelblue"
+                };
+                let _ = writeln!(
+                    s,
+                    r#"<circle cx="{x:.1}" cy="{y:.1}" r="4" fill="{colour}"/>"#
+                );
+                r.config_index.to_string()
+            }
         };
         let _ = writeln!(
             s,
-            r#"<circle cx="{:.1}" cy="{:.1}" r="4" fill="{colour}"/>"#,
-            px(xs[i]),
-            py(ys[i])
-        );
-        let _ = writeln!(
-            s,
-            r#"<text x="{:.1}" y="{:.1}" fill="dimgray">{}</text>"#,
-            px(xs[i]) + 6.0,
-            py(ys[i]) - 6.0,
-            r.config_index
+            r#"<text x="{:.1}" y="{:.1}" fill="dimgray">{label}</text>"#,
+            x + 6.0,
+            y - 6.0
         );
     }
     let _ = writeln!(
@@ -219,5 +321,24 @@ pub(super) fn bounds(v: &[f64]) -> (f64, f64) {
     } else {
         let pad = 0.05 * (hi - lo);
         (lo - pad, hi + pad)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::front_at;
+
+    #[test]
+    fn the_front_is_read_along_a_power_law_between_its_runs() {
+        // e = t^-1/2 through (1, 1) and (4, 1/2): at 2 s, 2^-1/2.
+        let front = [(4.0, 0.5), (1.0, 1.0), (16.0, 0.3)];
+        let e = front_at(&front, 2.0).unwrap();
+        assert!((e - 0.5f64.sqrt()).abs() < 1e-12, "{e}");
+        assert_eq!(front_at(&front, 4.0), Some(0.5));
+        assert_eq!(front_at(&front, 16.0), Some(0.3));
+        // Outside the runs' times there is nothing to compare with.
+        assert_eq!(front_at(&front, 0.5), None);
+        assert_eq!(front_at(&front, 17.0), None);
+        assert_eq!(front_at(&[], 1.0), None);
     }
 }

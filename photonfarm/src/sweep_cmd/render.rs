@@ -21,6 +21,18 @@ pub(super) struct Timed {
     pub(super) local: Option<Local>,
     /// Irradiance-cache records (local only).
     pub(super) ic_records: u64,
+    /// `auto`'s pilot (local only; 0 for the other integrators).
+    pub(super) pilot: f64,
+    /// What `auto` chose and ran.
+    pub(super) chosen: Option<Chosen>,
+}
+
+/// The integrator `auto` chose, and the iterations and spp it ran.
+#[derive(Clone, Debug)]
+pub(super) struct Chosen {
+    pub(super) integrator: String,
+    pub(super) iterations: u32,
+    pub(super) spp: u32,
 }
 
 pub(super) struct Local {
@@ -76,6 +88,53 @@ pub(super) fn render_config(
         total: t0.elapsed().as_secs_f64(),
         local: Some(Local { scene, prepared }),
         ic_records,
+        pilot: 0.0,
+        chosen: None,
+    })
+}
+
+/// `auto` for `seconds`, as `render --integrator auto --time S` renders locally: the pilot,
+/// the choice, then the winner's own `--time` pipeline for what is left.
+pub(super) fn render_auto(
+    d: &photonfarm_core::scene::format::SceneDesc,
+    scene: &Path,
+    seconds: f64,
+    pool: &rayon::ThreadPool,
+) -> Result<Timed> {
+    let args = crate::render_cmd::RenderArgs {
+        scene: scene.to_path_buf(),
+        // Not written: the sweep writes its runs' images itself.
+        output: PathBuf::from("auto.exr"),
+        define: Vec::new(),
+        png: None,
+        exposure: 0.0,
+        iterations: None,
+        time: Some(seconds),
+        threads: None,
+        term: None,
+        edits: Default::default(),
+        workers: None,
+        stats_json: None,
+        quiet: true,
+    };
+    let t0 = Instant::now();
+    let (px, stats) = crate::render_cmd::render_local(&args, d.clone(), pool, t0)?;
+    Ok(Timed {
+        px,
+        shoot: 0.0,
+        build: 0.0,
+        ship: 0.0,
+        gather: 0.0,
+        render: stats.render_seconds,
+        total: t0.elapsed().as_secs_f64(),
+        local: None,
+        ic_records: 0,
+        pilot: stats.auto.as_ref().map_or(0.0, |a| a.pilot_seconds),
+        chosen: Some(Chosen {
+            integrator: stats.integrator.to_string(),
+            iterations: stats.iterations,
+            spp: stats.spp,
+        }),
     })
 }
 
@@ -119,6 +178,7 @@ impl Farm {
         scene: &Path,
         d: &photonfarm_core::scene::format::SceneDesc,
         out_dir: &Path,
+        time_budget: f64,
     ) -> Result<Timed> {
         use photonfarm_coordinator::client;
         let dir = scene.parent().map(Path::to_path_buf).unwrap_or_default();
@@ -126,7 +186,11 @@ impl Farm {
             .map_err(|e| anyhow::anyhow!(e))?;
         let c = &mut self.client;
         let (job, bytes) = self.rt.block_on(async {
-            let job = client::submit(c, &bundle, 0)
+            let budget = client::Budget {
+                time_seconds: time_budget,
+                ..Default::default()
+            };
+            let job = client::submit_with(c, &bundle, 0, budget)
                 .await
                 .map_err(|e| anyhow::anyhow!(e))?;
             let end = client::wait(c, &job.id, |_| {})
@@ -147,6 +211,13 @@ impl Farm {
         let phases: serde_json::Value = serde_json::from_str(&job.phase_seconds_json)
             .with_context(|| format!("job {} has no phase times", job.id))?;
         let phase = |k: &str| phases[k].as_f64().unwrap_or(0.0);
+        let chosen = (time_budget > 0.0).then(|| Chosen {
+            integrator: job.integrator.clone(),
+            iterations: job.iterations_done,
+            spp: phases["budget"]["spp"]
+                .as_u64()
+                .map_or(d.render.spp, |s| s as u32),
+        });
         Ok(Timed {
             px,
             shoot: phase("prepare"),
@@ -157,6 +228,8 @@ impl Farm {
             total: phase("total"),
             local: None,
             ic_records: 0,
+            pilot: 0.0,
+            chosen,
         })
     }
 }
