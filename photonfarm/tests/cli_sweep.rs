@@ -219,9 +219,11 @@ fn sweep_reports_a_known_perturbation_of_its_reference() {
 }
 
 /// `--integrator …,auto --time S`: auto's row runs `render --integrator auto --time S` (its
-/// image repeats from the winner and the iterations it ran, which the row records), comes
-/// last, and sweep.md compares it with the fixed-effort rows' Pareto front. Without a budget
-/// or other rows to take one from, auto is refused; so is `--time` without auto.
+/// image repeats from the winner and the iterations it ran, which the row records), after
+/// the fixed-effort rows and before each candidate's own row for the same budget; sweep.md
+/// compares auto with the best of those and with the fixed-effort rows' Pareto front.
+/// Without a budget or other rows to take one from, auto is refused; so is `--time` without
+/// auto.
 #[test]
 fn sweep_renders_auto_for_a_budget_and_compares_it_with_the_front() {
     use photonfarm_core::image_io::read_exr;
@@ -266,13 +268,19 @@ fn sweep_renders_auto_for_a_budget_and_compares_it_with_the_front() {
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
     let (header, rows) = read_sweep_csv(&out);
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();
-    assert_eq!(rows.len(), 3, "pt × 1, pt × 2, then auto");
+    let integrators: Vec<&str> = rows.iter().map(|r| r[col("integrator")].as_str()).collect();
+    assert_eq!(integrators, ["pt", "pt", "auto", "vcm", "bpt"]);
+    let budgets: Vec<f64> = rows
+        .iter()
+        .map(|r| r[col("time_budget_s")].parse().unwrap())
+        .collect();
+    assert_eq!(budgets, [0.0, 0.0, 1.0, 1.0, 1.0]);
     let auto = &rows[2];
-    assert_eq!(auto[col("integrator")], "auto");
-    assert_eq!(auto[col("time_budget_s")].parse::<f64>().unwrap(), 1.0);
     let winner = auto[col("chosen")].as_str();
     assert!(["vcm", "bpt"].contains(&winner), "{winner}");
-    assert!(rows[..2].iter().all(|r| r[col("chosen")].is_empty()));
+    for (i, r) in rows.iter().enumerate().filter(|(i, _)| *i != 2) {
+        assert!(r[col("chosen")].is_empty(), "row {i}");
+    }
     let n = auto[col("iterations")].clone();
     assert!(n.parse::<u32>().unwrap() >= 1, "{n}");
     // The row's image is auto's: the winner at the iterations it ran repeats it.
@@ -296,6 +304,11 @@ fn sweep_renders_auto_for_a_budget_and_compares_it_with_the_front() {
         md.contains(&format!("auto (1.00 s) → {winner} × {n}")),
         "{md}"
     );
+    // Its row names the best of the two candidates' own renders for the budget.
+    let rmse = |i: usize| rows[i][col("rmse_clamped")].parse::<f64>().unwrap();
+    let (best, other) = if rmse(3) <= rmse(4) { (3, 4) } else { (4, 3) };
+    let named = |i: usize| md.contains(&format!("| {} 0.", integrators[i]));
+    assert!(named(best) && !named(other), "{md}");
     // No budget: refused, saying how to give one; a budget without auto: refused.
     let s = sweep(&dir.join("no-budget"), &["--integrator", "auto"]);
     let stderr = String::from_utf8_lossy(&s.stderr);

@@ -55,6 +55,7 @@ pub(super) struct Axes {
 pub(super) fn grid(
     a: &SweepArgs,
     render: &photonfarm_core::scene::format::RenderDesc,
+    candidates: &[String],
 ) -> Result<Vec<Config>> {
     let x = axes(a, render)?;
     let mut out = Vec::new();
@@ -90,16 +91,21 @@ pub(super) fn grid(
             }
         }
     }
-    // auto's rows last: without --time their budget is the median of the rows before them.
+    // auto's rows last, each followed by its candidates' for the same budget (the best
+    // choice in hindsight); without --time the budget is the median of the rows before them.
     if x.integrators.iter().any(|i| i == auto) {
         let budgets = if a.time.is_empty() {
             vec![f64::NAN]
         } else {
             a.time.clone()
         };
-        for t in budgets {
+        for (t, integrator) in budgets.into_iter().flat_map(|t| {
+            std::iter::once(auto)
+                .chain(candidates.iter().map(String::as_str))
+                .map(move |i| (t, i))
+        }) {
             out.push(Config {
-                integrator: auto.into(),
+                integrator: integrator.into(),
                 iterations: 0,
                 photons: 0,
                 caustic_photons: 0,

@@ -106,14 +106,19 @@ struct Config {
     spp: u32,
     irradiance_cache: bool,
     ic_error: f32,
-    /// `auto`'s budget in seconds (NaN until the median of the other rows is known); 0 for
-    /// the fixed-effort rows.
+    /// The budget of auto's rows and of its candidates' equal-time rows, in seconds (NaN
+    /// until the median of the fixed-effort rows is known); 0 for the fixed-effort rows.
     time_budget: f64,
 }
 
 impl Config {
     fn is_auto(&self) -> bool {
         self.integrator == photonfarm_core::integrators::auto::REGISTRATION.name
+    }
+
+    /// Rendered for a time budget (`render --time`), not at fixed effort.
+    fn is_timed(&self) -> bool {
+        self.time_budget != 0.0
     }
 }
 
@@ -137,8 +142,8 @@ pub struct Run {
     indirect: Option<TermError>,
     /// `auto`'s pilot, in seconds (0 for the fixed-effort rows).
     pilot: f64,
-    /// What `auto` chose and ran.
-    chosen: Option<Chosen>,
+    /// What a row with a time budget ran (auto's choice).
+    ran: Option<Ran>,
 }
 
 /// One term rendered alone against the reference's same term.
@@ -208,14 +213,15 @@ fn config_desc(
     use photonfarm_core::integrators::{Overrides, PmOverrides};
     use photonfarm_core::scene::format::Toggle;
     let mut d = desc.clone();
-    if cfg.is_auto() {
-        // auto takes its candidates' own settings; the budget comes with the render.
-        let overrides = Overrides {
-            integrator: Some(cfg.integrator.clone()),
-            ..Default::default()
-        };
-        let _unused = overrides.apply(&mut d).map_err(anyhow::Error::msg)?;
-        return Ok(d);
+    if cfg.is_timed() {
+        // auto, and each candidate as auto would render it if it won: their own settings,
+        // the budget from the render.
+        use photonfarm_core::integrators::auto;
+        let a = auto::switched(desc, auto::REGISTRATION.name).map_err(anyhow::Error::msg)?;
+        if cfg.is_auto() {
+            return Ok(a);
+        }
+        return auto::switched(&a, &cfg.integrator).map_err(anyhow::Error::msg);
     }
     let overrides = Overrides {
         integrator: Some(cfg.integrator.clone()),
@@ -339,13 +345,27 @@ fn write_run_images(
     Ok(())
 }
 
+/// auto's candidates, when the sweep has auto's rows: each also renders for auto's budgets.
+fn auto_candidates(
+    a: &SweepArgs,
+    desc: &photonfarm_core::scene::format::SceneDesc,
+    name: &str,
+) -> Result<Vec<String>> {
+    use photonfarm_core::integrators::auto;
+    if !a.integrator.iter().any(|i| i == auto::REGISTRATION.name) {
+        return Ok(Vec::new());
+    }
+    let d = auto::switched(desc, auto::REGISTRATION.name).map_err(anyhow::Error::msg)?;
+    Ok(auto::params(&d, name)?.candidates)
+}
+
 /// `auto`'s rows need a budget: `--time`, or other rows whose median time sets it.
 fn check_auto(a: &SweepArgs, configs: &[Config]) -> Result<()> {
     let autos = configs.iter().filter(|c| c.is_auto()).count();
     if autos == 0 && !a.time.is_empty() {
         bail!("--time sets the budgets of auto's rows: add auto to --integrator (the other integrators render at fixed effort)");
     }
-    if autos == configs.len() && a.time.is_empty() {
+    if configs.iter().all(Config::is_timed) && a.time.is_empty() {
         bail!("auto renders for a time budget: give --time S[,S...], or other integrators whose median time sets it");
     }
     if let Some(t) = a.time.iter().find(|t| !(t.is_finite() && **t > 0.0)) {
@@ -358,7 +378,7 @@ fn check_auto(a: &SweepArgs, configs: &[Config]) -> Result<()> {
 fn median_total(runs: &[Run]) -> f64 {
     let mut t: Vec<f64> = runs
         .iter()
-        .filter(|r| !r.cfg.is_auto())
+        .filter(|r| !r.cfg.is_timed())
         .map(|r| r.total)
         .collect();
     t.sort_by(f64::total_cmp);
@@ -369,7 +389,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
     let name = a.scene.display().to_string();
     let mut desc = photonfarm_core::scene::load_file(&a.scene)?.desc;
     let (rw, rh, reference, ref_terms) = load_reference(&a, &mut desc, &name)?;
-    let configs = grid(&a, &desc.render)?;
+    let configs = grid(&a, &desc.render, &auto_candidates(&a, &desc, &name)?)?;
     check_auto(&a, &configs)?;
     std::fs::create_dir_all(&a.output)
         .with_context(|| format!("cannot create {}", a.output.display()))?;
@@ -382,25 +402,27 @@ pub fn run(a: SweepArgs) -> Result<()> {
     let mut runs = Vec::new();
     let n = configs.len();
     eprintln!("sweep: {n} configurations × {} repeats", a.repeat.max(1));
+    let mut default_budget = None;
     for (ci, cfg) in configs.iter().enumerate() {
         let mut cfg = cfg.clone();
         if cfg.time_budget.is_nan() {
-            cfg.time_budget = median_total(&runs);
+            cfg.time_budget = *default_budget.get_or_insert_with(|| median_total(&runs));
         }
         let cfg = &cfg;
         let mut term_errors = [None, None];
         // The first render also pays for page faults and the thread pool's start: it is done
         // once more, untimed, before the timed runs.
-        let warmup = u32::from(ci == 0);
+        // (Not for a budget's row: that runs cold, as the command would.)
+        let warmup = u32::from(ci == 0 && !cfg.is_timed());
         if cfg.iterations > 1 && farm.is_some() {
             bail!("--iterations above 1 renders locally only (the farm runs one iteration); drop --workers");
         }
         let d = config_desc(&desc, cfg)?;
-        let repeats = if cfg.is_auto() { 1 } else { a.repeat.max(1) };
+        let repeats = if cfg.is_timed() { 1 } else { a.repeat.max(1) };
         for pass_index in 0..repeats + warmup {
-            let timed = match (&mut farm, cfg.is_auto()) {
+            let timed = match (&mut farm, cfg.is_timed()) {
                 (Some(f), _) => f.render(&a.scene, &d, &a.output, cfg.time_budget)?,
-                (None, true) => render_auto(&d, &a.scene, cfg.time_budget, &pool)?,
+                (None, true) => render_timed(&d, &a.scene, cfg.time_budget, &pool)?,
                 (None, false) => pool.install(|| render_config(&d, &name, &dir))?,
             };
             let Some(rep) = pass_index.checked_sub(warmup) else {
@@ -416,7 +438,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 render,
                 total,
                 pilot,
-                ref chosen,
+                ref ran,
                 ..
             } = timed;
             let err = ErrorFigures::new(&px, &reference);
@@ -430,15 +452,15 @@ pub fn run(a: SweepArgs) -> Result<()> {
             if rep == 0 {
                 write_run_images(&a.output, ci, (rw, rh), &px, &reference)?;
             }
-            log_run(ci, rep, cfg, chosen.as_ref(), total, err.rmse);
-            // auto's row records what the winner ran.
-            let mut ran = cfg.clone();
-            if let Some(c) = chosen {
-                (ran.iterations, ran.spp) = (c.iterations, c.spp);
+            log_run(ci, rep, cfg, ran.as_ref(), total, err.rmse);
+            // A budget's row records what it ran (auto: what the winner ran).
+            let mut recorded = cfg.clone();
+            if let Some(c) = ran {
+                (recorded.iterations, recorded.spp) = (c.iterations, c.spp);
             }
             runs.push(Run {
                 config_index: ci,
-                cfg: ran,
+                cfg: recorded,
                 shoot,
                 build: build_s,
                 ship,
@@ -452,7 +474,7 @@ pub fn run(a: SweepArgs) -> Result<()> {
                 caustic: term_errors[0],
                 indirect: term_errors[1],
                 pilot,
-                chosen: chosen.clone(),
+                ran: ran.clone(),
             });
         }
     }

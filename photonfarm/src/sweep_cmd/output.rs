@@ -24,18 +24,11 @@ pub(super) fn false_colour(a: &[Rgb], b: &[Rgb], scale: f32) -> Vec<Rgb> {
 }
 
 /// One line per run on stderr, as the sweep goes.
-pub(super) fn log_run(
-    ci: usize,
-    rep: u32,
-    cfg: &Config,
-    chosen: Option<&Chosen>,
-    total: f64,
-    rmse: f64,
-) {
-    if let Some(c) = chosen {
+pub(super) fn log_run(ci: usize, rep: u32, cfg: &Config, ran: Option<&Ran>, total: f64, rmse: f64) {
+    if let Some(c) = ran {
         eprintln!(
-            "  run {ci:3}.{rep}: auto for {:.2} s chose {} × {} (spp {}): {total:.3} s, rmse {rmse:.5}",
-            cfg.time_budget, c.integrator, c.iterations, c.spp
+            "  run {ci:3}.{rep}: {:<4} for {:.2} s ran {} × {} (spp {}): {total:.3} s, rmse {rmse:.5}",
+            cfg.integrator, cfg.time_budget, c.integrator, c.iterations, c.spp
         );
         return;
     }
@@ -85,11 +78,11 @@ pub(super) fn plotted_error(r: &Run) -> f64 {
     r.rmse_clamped
 }
 
-/// Indices of the fixed-effort runs that no other beats in both time and error (`auto`'s
-/// rows are measured against this front, not part of it).
+/// Indices of the fixed-effort runs that no other beats in both time and error (the rows
+/// with a time budget are measured against this front, not part of it).
 pub(super) fn pareto(runs: &[Run]) -> Vec<usize> {
     let mut idx: Vec<usize> = (0..runs.len())
-        .filter(|&i| !runs[i].cfg.is_auto())
+        .filter(|&i| !runs[i].cfg.is_timed())
         .collect();
     idx.sort_by(|&a, &b| runs[a].total.total_cmp(&runs[b].total));
     let mut best = f64::INFINITY;
@@ -125,32 +118,44 @@ pub(super) fn front_at(points: &[(f64, f64)], seconds: f64) -> Option<f64> {
     Some((e0.ln() + f * (e1 / e0).ln()).exp())
 }
 
-/// sweep.md's section on auto: each auto row's error against the best fixed-effort choice in
-/// hindsight at the time auto took.
+/// sweep.md's section on auto: each auto row's error against its candidates' rendered alone
+/// for the same budget (the best choice in hindsight), and against the fixed-effort rows'
+/// front at the time auto took.
 fn auto_section(s: &[Run], front: &[usize]) -> String {
     let points: Vec<(f64, f64)> = front
         .iter()
         .map(|&i| (s[i].total, plotted_error(&s[i])))
         .collect();
     let mut md = String::from(
-        "\n## auto against the best choice in hindsight\n\nThe Pareto front of the fixed-effort rows (★), its RMSE [0,1] read at the time auto took (log-log between the front's neighbouring runs).\n\n| run | budget s | took s | pilot s | chose | RMSE [0,1] | front at that time | auto ÷ front |\n|---|---|---|---|---|---|---|---|\n",
+        "\n## auto against the best choice in hindsight\n\nRMSE [0,1]. **Best candidate**: the lowest of auto's candidates each rendered alone for the same budget (`render --integrator C --time S`, set up as auto would render it). **Front**: the fixed-effort rows' Pareto front (★) read at the time auto took (log error linear in log time between its neighbouring runs).\n\n| run | budget s | took s | pilot s | chose | RMSE [0,1] | best candidate | auto ÷ best | front | auto ÷ front |\n|---|---|---|---|---|---|---|---|---|---|\n",
     );
     for r in s.iter().filter(|r| r.cfg.is_auto()) {
-        let chose = r.chosen.as_ref().map_or_else(String::new, |c| {
+        let chose = r.ran.as_ref().map_or_else(String::new, |c| {
             format!("{} × {} (spp {})", c.integrator, c.iterations, c.spp)
         });
-        let (best, ratio) = match front_at(&points, r.total) {
-            Some(e) => (format!("{e:.5}"), format!("{:.2}×", plotted_error(r) / e)),
+        let e = plotted_error(r);
+        let same_budget = |c: &&Run| {
+            c.cfg.is_timed() && !c.cfg.is_auto() && c.cfg.time_budget == r.cfg.time_budget
+        };
+        let best = s
+            .iter()
+            .filter(same_budget)
+            .min_by(|a, b| plotted_error(a).total_cmp(&plotted_error(b)));
+        let (best, best_ratio) = match best {
+            Some(b) => (
+                format!("{} {:.5}", b.cfg.integrator, plotted_error(b)),
+                format!("{:.2}×", e / plotted_error(b)),
+            ),
+            None => ("–".into(), "–".into()),
+        };
+        let (front, front_ratio) = match front_at(&points, r.total) {
+            Some(f) => (format!("{f:.5}"), format!("{:.2}×", e / f)),
             None => ("outside the rows' times".into(), "–".into()),
         };
         let _ = writeln!(
             md,
-            "| {} | {:.2} | {:.2} | {:.2} | {chose} | {:.5} | {best} | {ratio} |",
-            r.config_index,
-            r.cfg.time_budget,
-            r.total,
-            r.pilot,
-            plotted_error(r)
+            "| {} | {:.2} | {:.2} | {:.2} | {chose} | {e:.5} | {best} | {best_ratio} | {front} | {front_ratio} |",
+            r.config_index, r.cfg.time_budget, r.total, r.pilot
         );
     }
     md
@@ -168,7 +173,7 @@ pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
             r.config_index, c.photons, c.caustic_photons, c.k, c.gather_rays, c.precomputed, c.spp, r.shoot, r.build, r.ship,
             r.gather, r.render, r.total, r.err.rmse, r.rmse_clamped, r.err.rel_mse, r.err.bias[0], r.err.bias[1], r.err.bias[2],
             term_csv(r.caustic), term_csv(r.indirect), c.irradiance_cache, c.ic_error, c.integrator, c.iterations, r.block_rmse, r.ic_records,
-            c.time_budget, r.pilot, r.chosen.as_ref().map_or("", |c| c.integrator.as_str())
+            c.time_budget, r.pilot, r.ran.as_ref().filter(|_| c.is_auto()).map_or("", |c| c.integrator.as_str())
         );
     }
     std::fs::write(dir.join("sweep.csv"), csv)?;
@@ -179,10 +184,14 @@ pub fn write_outputs(dir: &Path, runs: &[Run]) -> Result<()> {
     );
     for (i, r) in s.iter().enumerate() {
         let c = &r.cfg;
-        let label = match &r.chosen {
-            Some(ch) => format!(
+        let label = match &r.ran {
+            Some(ch) if c.is_auto() => format!(
                 "auto ({:.2} s) → {} × {}",
                 c.time_budget, ch.integrator, ch.iterations
+            ),
+            Some(_) => format!(
+                "{} ({:.2} s) × {}",
+                c.integrator, c.time_budget, c.iterations
             ),
             None => format!("{} × {}", c.integrator, c.iterations),
         };
@@ -275,7 +284,7 @@ pub(super) fn svg(runs: &[Run], front: &[usize]) -> String {
     );
     for (i, r) in runs.iter().enumerate() {
         let (x, y) = (px(xs[i]), py(ys[i]));
-        let label = match &r.chosen {
+        let label = match r.ran.as_ref().filter(|_| r.cfg.is_auto()) {
             // auto: a diamond, named by its choice.
             Some(c) => {
                 let _ = writeln!(
@@ -288,6 +297,9 @@ pub(super) fn svg(runs: &[Run], front: &[usize]) -> String {
             None => {
                 let colour = if front.contains(&i) {
                     "crimson"
+                } else if r.cfg.is_timed() {
+                    // A candidate rendered for auto's budget.
+                    "seagreen"
                 } else {
                     "steelblue"
                 };

@@ -23,13 +23,13 @@ pub(super) struct Timed {
     pub(super) ic_records: u64,
     /// `auto`'s pilot (local only; 0 for the other integrators).
     pub(super) pilot: f64,
-    /// What `auto` chose and ran.
-    pub(super) chosen: Option<Chosen>,
+    /// What a row with a time budget ran (for auto: what it chose).
+    pub(super) ran: Option<Ran>,
 }
 
-/// The integrator `auto` chose, and the iterations and spp it ran.
+/// The integrator a row with a time budget ran (auto's choice), and its iterations and spp.
 #[derive(Clone, Debug)]
-pub(super) struct Chosen {
+pub(super) struct Ran {
     pub(super) integrator: String,
     pub(super) iterations: u32,
     pub(super) spp: u32,
@@ -89,13 +89,13 @@ pub(super) fn render_config(
         local: Some(Local { scene, prepared }),
         ic_records,
         pilot: 0.0,
-        chosen: None,
+        ran: None,
     })
 }
 
-/// `auto` for `seconds`, as `render --integrator auto --time S` renders locally: the pilot,
-/// the choice, then the winner's own `--time` pipeline for what is left.
-pub(super) fn render_auto(
+/// A time budget's row, as `render --time S` renders locally; for auto the pilot, the
+/// choice, then the winner's own `--time` pipeline for what is left.
+pub(super) fn render_timed(
     d: &photonfarm_core::scene::format::SceneDesc,
     scene: &Path,
     seconds: f64,
@@ -130,7 +130,7 @@ pub(super) fn render_auto(
         local: None,
         ic_records: 0,
         pilot: stats.auto.as_ref().map_or(0.0, |a| a.pilot_seconds),
-        chosen: Some(Chosen {
+        ran: Some(Ran {
             integrator: stats.integrator.to_string(),
             iterations: stats.iterations,
             spp: stats.spp,
@@ -211,7 +211,7 @@ impl Farm {
         let phases: serde_json::Value = serde_json::from_str(&job.phase_seconds_json)
             .with_context(|| format!("job {} has no phase times", job.id))?;
         let phase = |k: &str| phases[k].as_f64().unwrap_or(0.0);
-        let chosen = (time_budget > 0.0).then(|| Chosen {
+        let ran = (time_budget > 0.0).then(|| Ran {
             integrator: job.integrator.clone(),
             iterations: job.iterations_done,
             spp: phases["budget"]["spp"]
@@ -229,7 +229,7 @@ impl Farm {
             local: None,
             ic_records: 0,
             pilot: 0.0,
-            chosen,
+            ran,
         })
     }
 }
