@@ -7,11 +7,15 @@
 //! per-sample variance: clamping single samples cuts tails that averaging keeps, and
 //! unclamped samples count a light's edge at full radiance. So the pilot measures what the
 //! render will be judged by: for each candidate g, two independent renders of the pilot tiles
-//! at `PILOT_SPP` samples, Var = mean (a − b)² / 2 scaled to one sample (× PILOT_SPP), counted
-//! in full where the pixel's value is below 1 (the final clamp will not act on its mean) and
-//! clamped where above, and wall seconds per pixel-sample. The plan picks the g with the smallest
-//! variance × cost (the error at a fixed time is proportional to it) and the spp that fills
-//! the budget. The maps' own error is the same for every (spp, g) and the pilot shares them.
+//! at s₀ and s₁ samples (`PILOT_SPP`), Var = mean (a − b)² / (1/s₀ + 1/s₁) scaled to one
+//! sample, counted in full where the pixel's value is below 1 (the final clamp will not act on
+//! its mean) and clamped where above, and the wall seconds of a pixel-sample: the slope
+//! (t₁ − t₀) / (s₁ − s₀) between the two renders, beside what a pixel costs whatever its spp
+//! (t₀ less s₀ samples). At one spp level alone (4 spp) that fixed part was read as sample cost
+//! and the render was over-predicted 1.43–1.45× (sds-lamp, cornell-spheres, 256², 15 s).
+//! The plan picks the g with the smallest variance × cost per sample (the error at a fixed time
+//! is proportional to it) and the spp that fills the budget. The maps' own error is the same for
+//! every (spp, g) and the pilot shares them.
 //!
 //! Fitting V = a + b/g through two 1-spp points instead was wrong by 3–7× on cornell-box, and
 //! picking every 8th tile in raster order picked one column of an 8-tile-wide image.
@@ -39,6 +43,8 @@ pub struct Candidate {
     pub variance: f64,
     /// Wall seconds per pixel-sample on this pool.
     pub seconds_per_sample: f64,
+    /// Wall seconds per pixel whatever its spp (camera set-up, the tile's buffers).
+    pub seconds_per_pixel: f64,
 }
 
 /// What the pilot measured and the choice made from it.
@@ -105,8 +111,9 @@ pub fn ic_seconds_for(seconds: f64) -> Option<f32> {
 
 /// Gather-ray counts the pilot measures.
 const PILOT_GATHER: [u32; 4] = [1, 2, 4, 8];
-/// Samples per pixel of each pilot render: enough that clamping acts on means as in the render.
-const PILOT_SPP: u32 = 4;
+/// Samples per pixel of the two pilot renders: enough that clamping acts on means as in the
+/// render, and far enough apart that the slope of their times is the cost of a sample.
+const PILOT_SPP: [u32; 2] = [4, 16];
 /// Pilot patches of PILOT_PATCH² pixels every PILOT_GRID pixels: 1/16 of the image.
 const PILOT_PATCH: u32 = 4;
 const PILOT_GRID: u32 = 16;
@@ -153,18 +160,20 @@ fn pilot_candidate(
     g: u32,
     seed0: u64,
 ) -> Candidate {
-    prepared.set_sampling(PILOT_SPP, g);
+    prepared.set_sampling(PILOT_SPP[0], g);
     // Warm-up (thread pool, caches) outside the timing.
     pilot.par_iter().take(2).for_each(|&r| {
         render_tile(scene, prepared, r);
     });
-    let t = Instant::now();
-    let runs: Vec<Vec<[f32; 3]>> = (0..2u64)
+    let mut seconds = [0.0; 2];
+    let runs: Vec<Vec<[f32; 3]>> = (0..2usize)
         .map(|k| {
+            prepared.set_sampling(PILOT_SPP[k], g);
             // Pilot streams: seeds no final render uses with this scene's seed.
             prepared.settings.seed = seed0 ^ 0x9e37_79b9_7f4a_7c15u64.rotate_left(k as u32 + 1);
             let p = &*prepared;
-            pilot
+            let t = Instant::now();
+            let run = pilot
                 .par_iter()
                 .with_max_len(1)
                 .flat_map_iter(|&r| {
@@ -175,15 +184,25 @@ fn pilot_candidate(
                         .map(|(s, w)| s.map(|c| if w > 0.0 { c / w } else { 0.0 }))
                         .collect::<Vec<_>>()
                 })
-                .collect()
+                .collect();
+            seconds[k] = t.elapsed().as_secs_f64();
+            run
         })
         .collect();
-    let samples = 2.0 * pixels * PILOT_SPP as f64;
-    let variance = clamped_spread(&runs[0], &runs[1]) / 2.0 * PILOT_SPP as f64;
+    let [s0, s1] = PILOT_SPP.map(f64::from);
+    let variance = clamped_spread(&runs[0], &runs[1]) / (1.0 / s0 + 1.0 / s1);
+    let slope = (seconds[1] - seconds[0]) / (pixels * (s1 - s0));
+    // Timing noise can undo the slope; the mean cost at s₁ then stands for it.
+    let (seconds_per_sample, seconds_per_pixel) = if slope > 0.0 {
+        (slope, (seconds[0] / pixels - s0 * slope).max(0.0))
+    } else {
+        (seconds[1] / (pixels * s1), 0.0)
+    };
     Candidate {
         gather_rays: g,
         variance,
-        seconds_per_sample: t.elapsed().as_secs_f64() / samples,
+        seconds_per_sample,
+        seconds_per_pixel,
     }
 }
 
@@ -231,8 +250,9 @@ pub fn plan(
     let n_px = scene.camera.width as f64 * scene.camera.height as f64;
     let left = (seconds - pilot_seconds).max(0.0);
     let per_spp = n_px * best.seconds_per_sample;
-    let spp = ((left / per_spp).floor() as u32).max(1);
-    let reason = if left < per_spp {
+    let fixed = n_px * best.seconds_per_pixel;
+    let spp = (((left - fixed) / per_spp).floor() as u32).max(1);
+    let reason = if left < fixed + per_spp {
         format!("{reason}; the light pass and pilot left no time for more than 1 spp")
     } else {
         reason
@@ -244,7 +264,7 @@ pub fn plan(
         ic_rays: None,
         candidates,
         pilot_seconds,
-        predicted_seconds: spp as f64 * per_spp,
+        predicted_seconds: fixed + spp as f64 * per_spp,
         reason,
     }
 }
