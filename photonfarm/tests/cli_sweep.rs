@@ -309,6 +309,19 @@ fn sweep_renders_auto_for_a_budget_and_compares_it_with_the_front() {
     let (best, other) = if rmse(3) <= rmse(4) { (3, 4) } else { (4, 3) };
     let named = |i: usize| md.contains(&format!("| {} 0.", integrators[i]));
     assert!(named(best) && !named(other), "{md}");
+    // On the loopback farm auto's row is a job with a time budget, its choice and pilot the
+    // coordinator's.
+    let farm_out = dir.join("sweep-farm");
+    let s = sweep(
+        &farm_out,
+        &["--integrator", "auto", "--time", "1", "--workers", "2"],
+    );
+    assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
+    let (header, rows) = read_sweep_csv(&farm_out);
+    let col = |name: &str| header.iter().position(|h| h == name).unwrap();
+    assert_eq!(rows.len(), 3, "auto, vcm, bpt");
+    assert!(["vcm", "bpt"].contains(&rows[0][col("chosen")].as_str()));
+    assert!(rows[0][col("pilot_s")].parse::<f64>().unwrap() > 0.0);
     // No budget: refused, saying how to give one; a budget without auto: refused.
     let s = sweep(&dir.join("no-budget"), &["--integrator", "auto"]);
     let stderr = String::from_utf8_lossy(&s.stderr);

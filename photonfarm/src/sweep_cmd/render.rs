@@ -21,7 +21,7 @@ pub(super) struct Timed {
     pub(super) local: Option<Local>,
     /// Irradiance-cache records (local only).
     pub(super) ic_records: u64,
-    /// `auto`'s pilot (local only; 0 for the other integrators).
+    /// `auto`'s pilot (on the farm as the coordinator's plan records it; 0 for the others).
     pub(super) pilot: f64,
     /// What a row with a time budget ran (for auto: what it chose).
     pub(super) ran: Option<Ran>,
@@ -228,7 +228,9 @@ impl Farm {
             total: phase("total"),
             local: None,
             ic_records: 0,
-            pilot: 0.0,
+            pilot: phases["budget"]["auto"]["pilot_seconds"]
+                .as_f64()
+                .unwrap_or(0.0),
             ran,
         })
     }
