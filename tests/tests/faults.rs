@@ -95,7 +95,11 @@ async fn latency_stalls_and_resets_still_give_the_identical_image() {
         // Prepared data of this scene is ~30-60 kB per iteration, tiles ~1.5 kB: faults
         // strike while maps ship and while tiles come back.
         max_bytes_before_fault: 200_000,
-        seed: 20261214,
+        // A connection's fault strikes only once its bytes pass the drawn count, and a job
+        // this small leaves many counts unreached (20261214 once struck no stall). This
+        // seed's first worker proxy stalls its first connection after 2.5 kB and resets its
+        // second after 3.6 kB, so both kinds strike in every run; the rest stay random.
+        seed: 20261788,
     };
     let (faulty_s, counts, faulty) = run("faults-on", &b, budget, faults).await;
     println!(
