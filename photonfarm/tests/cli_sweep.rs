@@ -310,12 +310,9 @@ fn sweep_renders_auto_for_a_budget_and_compares_it_with_the_front() {
     let named = |i: usize| md.contains(&format!("| {} 0.", integrators[i]));
     assert!(named(best) && !named(other), "{md}");
     // On the loopback farm auto's row is a job with a time budget, its choice and pilot the
-    // coordinator's.
+    // coordinator's. Without --integrator the scene's own auto, with its candidates, is swept.
     let farm_out = dir.join("sweep-farm");
-    let s = sweep(
-        &farm_out,
-        &["--integrator", "auto", "--time", "1", "--workers", "2"],
-    );
+    let s = sweep(&farm_out, &["--time", "1", "--workers", "2"]);
     assert!(s.status.success(), "{}", String::from_utf8_lossy(&s.stderr));
     let (header, rows) = read_sweep_csv(&farm_out);
     let col = |name: &str| header.iter().position(|h| h == name).unwrap();

@@ -41,7 +41,7 @@ pub struct Candidate {
     pub gather_rays: u32,
     /// Variance of a clamped pixel mean, scaled to one sample.
     pub variance: f64,
-    /// Wall seconds per pixel-sample on this pool.
+    /// Wall seconds a pixel-sample adds on this pool (the slope between the pilot's two spp).
     pub seconds_per_sample: f64,
     /// Wall seconds per pixel whatever its spp (camera set-up, the tile's buffers).
     pub seconds_per_pixel: f64,

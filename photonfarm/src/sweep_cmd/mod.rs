@@ -345,14 +345,19 @@ fn write_run_images(
     Ok(())
 }
 
-/// auto's candidates, when the sweep has auto's rows: each also renders for auto's budgets.
+/// auto's candidates, when the sweep has auto's rows (`--integrator auto`, or a scene that
+/// asks for auto and no `--integrator`): each also renders for auto's budgets.
 fn auto_candidates(
     a: &SweepArgs,
     desc: &photonfarm_core::scene::format::SceneDesc,
     name: &str,
 ) -> Result<Vec<String>> {
     use photonfarm_core::integrators::auto;
-    if !a.integrator.iter().any(|i| i == auto::REGISTRATION.name) {
+    let has_auto = match a.integrator.is_empty() {
+        true => auto::is_auto(desc),
+        false => a.integrator.iter().any(|i| i == auto::REGISTRATION.name),
+    };
+    if !has_auto {
         return Ok(Vec::new());
     }
     let d = auto::switched(desc, auto::REGISTRATION.name).map_err(anyhow::Error::msg)?;
@@ -444,8 +449,11 @@ pub fn run(a: SweepArgs) -> Result<()> {
             let err = ErrorFigures::new(&px, &reference);
             let rmse_clamped = image_io::rmse_clamped(&px, &reference);
             let block_rmse = image_io::block_rmse_clamped(&px, &reference, rw as usize, 8);
-            // Images are identical across repeats (determinism): terms are measured once.
-            if rep == 0 && cfg.integrator == "pm" && ref_terms.iter().any(Option::is_some) {
+            // Images are identical across repeats (determinism): terms are measured once. A
+            // budget's pm row chose its maps and spp for the time: no fixed-effort render
+            // repeats them, so it has no terms.
+            let terms = cfg.integrator == "pm" && !cfg.is_timed();
+            if rep == 0 && terms && ref_terms.iter().any(Option::is_some) {
                 let local = timed.local;
                 term_errors = pool.install(|| terms_of_run(local, &d, &name, &dir, &ref_terms))?;
             }
