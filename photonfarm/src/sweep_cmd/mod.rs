@@ -287,6 +287,12 @@ fn terms_of_run(
     Ok(term_errors_of(local, ref_terms))
 }
 
+/// Whether a run's terms are rendered: pm at fixed effort. A budget's pm row chose its maps
+/// and spp for the time, and no fixed-effort render repeats them.
+fn has_terms(cfg: &Config) -> bool {
+    cfg.integrator == "pm" && !cfg.is_timed()
+}
+
 fn thread_pool(threads: usize) -> Result<rayon::ThreadPool> {
     rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -449,11 +455,8 @@ pub fn run(a: SweepArgs) -> Result<()> {
             let err = ErrorFigures::new(&px, &reference);
             let rmse_clamped = image_io::rmse_clamped(&px, &reference);
             let block_rmse = image_io::block_rmse_clamped(&px, &reference, rw as usize, 8);
-            // Images are identical across repeats (determinism): terms are measured once. A
-            // budget's pm row chose its maps and spp for the time: no fixed-effort render
-            // repeats them, so it has no terms.
-            let terms = cfg.integrator == "pm" && !cfg.is_timed();
-            if rep == 0 && terms && ref_terms.iter().any(Option::is_some) {
+            // Images are identical across repeats (determinism): terms are measured once.
+            if rep == 0 && has_terms(cfg) && ref_terms.iter().any(Option::is_some) {
                 let local = timed.local;
                 term_errors = pool.install(|| terms_of_run(local, &d, &name, &dir, &ref_terms))?;
             }
