@@ -349,6 +349,7 @@ fn k_nearest_irradiance_is_unbiased_on_uniform_photons() {
             ic: Default::default(),
             choose_caustic_k: false,
             ic_budget_seconds: None,
+            light_budget_seconds: None,
             subsurface_points: 0,
             subsurface_error: 0.0,
         };
@@ -370,4 +371,50 @@ fn k_nearest_irradiance_is_unbiased_on_uniform_photons() {
             k as f64 / (k as f64 - 1.0)
         );
     }
+}
+
+/// A budgeted light pass (`PhotonSettings::light_budget_seconds`) records the global photons
+/// it gave the map, and the unbudgeted pass with that count shoots the same map bit for bit
+/// (what makes a `--time` render repeatable from its recorded settings). A budget nothing fits
+/// keeps the probe's map (a sixteenth of the photons asked for, at least 20k); an ample one
+/// stops at the photons asked for and says what it predicted.
+#[test]
+fn a_budgeted_light_pass_is_repeated_by_its_recorded_photons() {
+    use photonfarm_core::integrators::pm::{PmReport, PmSettings};
+    let mut desc = bundled("cornell-box.json", 16);
+    pm(&mut desc).photons = 480_000;
+    pm(&mut desc).irradiance_cache = photonfarm_core::scene::format::Toggle::Off;
+    let s = scene(&desc);
+    let run = |budget: Option<f32>, photons: Option<usize>| {
+        let mut st = settings(&desc, &s);
+        st.update_integrator::<PmSettings>(|pm| {
+            pm.photons.light_budget_seconds = budget;
+            if let Some(n) = photons {
+                pm.photons.global_photons = n;
+            }
+        });
+        let (prepared, report) = photonfarm_core::integrators::prepare(&s, &st, 0);
+        let pm = prepared.settings.integrator_as::<PmSettings>().unwrap();
+        assert_eq!(pm.photons.light_budget_seconds, None, "the budget is spent");
+        let map: Vec<u8> = bytemuck::cast_slice(&pm_data(&prepared).global).to_vec();
+        let budget = report.get::<PmReport>().unwrap().light_budget.clone();
+        (pm.photons.global_photons, map, budget)
+    };
+    let (tiny, tiny_map, tiny_report) = run(Some(1e-9), None);
+    assert_eq!(tiny, 30_000, "no budget fits more than the probe");
+    let tiny_report = tiny_report.expect("a budget report");
+    assert_eq!(
+        (tiny_report.probe_photons, tiny_report.most_photons),
+        (30_000, 480_000)
+    );
+    assert_eq!(tiny_map, run(None, Some(30_000)).1);
+    let (ample, ample_map, ample_report) = run(Some(1e6), None);
+    assert_eq!(
+        ample, 480_000,
+        "an ample budget stops at the photons asked for"
+    );
+    assert_eq!(ample_map, run(None, Some(480_000)).1);
+    assert!(ample_report.unwrap().predicted_seconds > 0.0);
+    assert!(ample_map.len() > tiny_map.len());
+    assert!(run(None, None).2.is_none(), "no budget, no report");
 }

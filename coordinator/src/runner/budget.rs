@@ -66,17 +66,20 @@ impl Inner {
             let (scene, mut settings) = job(&desc, &b.scene_name, &b).map_err(|e| e.to_string())?;
             settings.update_integrator::<photonfarm_core::integrators::pm::PmSettings>(|pm| {
                 pm.photons.ic_budget_seconds = budget::ic_seconds_for(remaining);
+                pm.photons.light_budget_seconds = budget::light_seconds_for(remaining);
             });
             let (mut prepared, report) = prepare(&scene, &settings, 0);
-            // The rays the pre-pass's budget gave the records, so that a re-run repeats them.
+            // The rays the pre-pass's budget gave the records and the photons the light pass's gave
+            // the global map, so that a re-run repeats them.
             if let Some(pm) = prepared
                 .settings
                 .integrator_as::<photonfarm_core::integrators::pm::PmSettings>()
             {
-                let rays = pm.photons.ic.rays;
-                desc.render
-                    .integrator
-                    .update::<PmDesc>(|d| d.ic_rays = rays);
+                let (rays, photons) = (pm.photons.ic.rays, pm.photons.global_photons as u32);
+                desc.render.integrator.update::<PmDesc>(|d| {
+                    d.ic_rays = rays;
+                    d.photons = photons;
+                });
             }
             // This light pass is the job's first iteration's (the plan changes only sampling),
             // so what is left is the tiles' time; 5% stays for shipping.

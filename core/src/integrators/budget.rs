@@ -70,18 +70,30 @@ pub struct Plan {
 const PHOTONS_PER_SECOND: f64 = 64_000.0;
 const MAX_BUDGET_PHOTONS: f64 = 4_000_000.0;
 
-/// Global photons for a render of `seconds`. With the irradiance cache and Sobol sampling the
-/// sampling noise of a long render falls below the map's own error (the map-to-map spread of
-/// the image and the density estimates' bias), so the map grows with the budget: 64k photons
-/// per second, which keeps the light pass near a tenth of the budget (1M photons shoot and
-/// precompute in ≈ 1.4 s on the project's 2-core machine), never below the scene's own count
-/// and at most 4M. A scene with 0 photons (no gathering) keeps 0.
+/// Global photons for a render of `seconds`, at most: with the irradiance cache and Sobol
+/// sampling the sampling noise of a long render falls below the map's own error (the
+/// map-to-map spread of the image and the density estimates' bias), so the map grows with the
+/// budget: 64k photons per second, never below the scene's own count and at most 4M. The light
+/// pass then gives the map what fits a tenth of the budget (`light_seconds_for`): on the
+/// project's 2-core machine 1M photons shoot and precompute in ≈ 1.4–1.6 s, so 64k a second
+/// sits at that edge and the probe decides. A scene with 0 photons (no gathering) keeps 0.
 pub fn photons_for(seconds: f64, scene_photons: u32) -> u32 {
     if scene_photons == 0 || !seconds.is_finite() {
         return scene_photons;
     }
     let n = (seconds * PHOTONS_PER_SECOND).min(MAX_BUDGET_PHOTONS) as u32;
     n.max(scene_photons)
+}
+
+/// The share of a budget the light pass (shooting, trees, precomputed irradiance) may take.
+const LIGHT_SHARE: f64 = 0.1;
+
+/// Wall seconds the light pass may take in a render of `seconds`
+/// (`PhotonSettings::light_budget_seconds`): the pass times a probe map and shoots what fits.
+pub fn light_seconds_for(seconds: f64) -> Option<f32> {
+    seconds
+        .is_finite()
+        .then_some((LIGHT_SHARE * seconds.max(0.0)) as f32)
 }
 
 /// Gather rays per irradiance record for a render of `seconds`: record noise shows as smooth

@@ -53,6 +53,12 @@ pub struct PhotonSettings {
     /// `integrators::budget::ic_seconds_for`).
     #[serde(default)]
     pub ic_budget_seconds: Option<f32>,
+    /// Wall seconds the light pass may take (shooting, the maps' trees, the precomputed
+    /// irradiance): the light pass then times a probe map of a sixteenth of `global_photons`
+    /// and shoots the global photons that fit (at most `global_photons`), records the count
+    /// there and clears this (a time budget sets it, see `integrators::budget::light_seconds_for`).
+    #[serde(default)]
+    pub light_budget_seconds: Option<f32>,
     /// Irradiance points over all translucent objects' surfaces (0: no subsurface pass).
     #[serde(default)]
     pub subsurface_points: usize,
@@ -339,33 +345,57 @@ pub fn shoot_maps_iteration(
     iteration: u32,
     max_depth: u32,
 ) -> PhotonPass {
-    let (global, global_stats) = shoot::shoot_iteration(
-        scene,
-        shoot::MapKind::Global,
-        shoot::Emission::Full,
-        settings.global_photons,
-        seed,
-        iteration,
-        max_depth.saturating_sub(1),
-    );
-    let caustic_emission = if settings.caustic_projection {
-        shoot::Emission::Projected
-    } else {
-        shoot::Emission::Full
-    };
-    let (caustic, caustic_stats) = shoot::shoot_iteration(
-        scene,
-        shoot::MapKind::Caustic,
-        caustic_emission,
-        settings.caustic_photons,
-        seed,
-        iteration,
-        max_depth,
-    );
+    let (global, global_stats) =
+        shoot_global(scene, settings.global_photons, seed, iteration, max_depth);
+    let (caustic, caustic_stats) = shoot_caustic(scene, settings, seed, iteration, max_depth);
     PhotonPass {
         global,
         caustic,
         global_stats,
         caustic_stats,
     }
+}
+
+/// The global map of `shoot_maps_iteration` with `count` photons: each path is keyed by its
+/// index, so a map of fewer photons is the start of a map of more.
+pub fn shoot_global(
+    scene: &Scene,
+    count: usize,
+    seed: u64,
+    iteration: u32,
+    max_depth: u32,
+) -> (Vec<Photon>, shoot::ShootStats) {
+    shoot::shoot_iteration(
+        scene,
+        shoot::MapKind::Global,
+        shoot::Emission::Full,
+        count,
+        seed,
+        iteration,
+        max_depth.saturating_sub(1),
+    )
+}
+
+/// The caustic map of `shoot_maps_iteration`.
+pub fn shoot_caustic(
+    scene: &Scene,
+    settings: &PhotonSettings,
+    seed: u64,
+    iteration: u32,
+    max_depth: u32,
+) -> (Vec<Photon>, shoot::ShootStats) {
+    let emission = if settings.caustic_projection {
+        shoot::Emission::Projected
+    } else {
+        shoot::Emission::Full
+    };
+    shoot::shoot_iteration(
+        scene,
+        shoot::MapKind::Caustic,
+        emission,
+        settings.caustic_photons,
+        seed,
+        iteration,
+        max_depth,
+    )
 }

@@ -314,6 +314,7 @@ fn pm_settings(
             if args.edits.photons.is_none() {
                 let n = budget::photons_for(seconds, pm.photons.global_photons as u32);
                 pm.photons.global_photons = n as usize;
+                pm.photons.light_budget_seconds = budget::light_seconds_for(seconds);
                 photons = Some(n);
             }
             if args.edits.ic_rays.is_none() {
@@ -364,12 +365,14 @@ impl Progress for LocalProgress<'_> {
             .get::<PmReport>()
             .cloned()
             .map(PhotonStats::from_report);
+        let pm = prepared.settings.integrator_as::<PmSettings>();
         if self.budget_ic_rays.is_some() {
             // The rays the pre-pass's budget gave the records.
-            self.budget_ic_rays = prepared
-                .settings
-                .integrator_as::<PmSettings>()
-                .map(|pm| pm.photons.ic.rays);
+            self.budget_ic_rays = pm.map(|pm| pm.photons.ic.rays);
+        }
+        if self.budget_photons.is_some() {
+            // The photons the light pass's budget gave the global map.
+            self.budget_photons = pm.map(|pm| pm.photons.global_photons as u32);
         }
         if let Some(seconds) = self.args.time.filter(|_| self.iterate_for.is_none()) {
             let left = seconds - self.t0.elapsed().as_secs_f64();

@@ -335,6 +335,7 @@ pub fn pilot_light_pass(settings: &mut RenderSettings, share: f64) {
         p.caustic_photons = (p.caustic_photons as f64 * f) as usize;
         p.ic.rays = p.ic.rays.min(PILOT_IC_RAYS);
         p.ic_budget_seconds = None;
+        p.light_budget_seconds = None;
     });
 }
 

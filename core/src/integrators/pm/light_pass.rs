@@ -1,13 +1,15 @@
 //! `pm`'s light pass: the scene analysis, shooting the maps, the precomputed irradiance,
 //! the irradiance cache's records and the subsurface clouds.
 
-use super::{KChoiceReport, PmData, PmReport, PmSettings};
+use super::{KChoiceReport, LightBudgetReport, PmData, PmReport, PmSettings};
 use crate::effects::{self, Decision};
 use crate::photon::bandwidth;
 use crate::photon::irradiance_cache::{IcBudgetReport, IcReport, IcSettings, IrradianceCache};
 use crate::photon::record::Photon;
 use crate::photon::subsurface::{self, Cloud, CloudArray};
-use crate::photon::{shoot_maps_iteration, PhotonMaps, PhotonPass, PhotonSettings};
+use crate::photon::{
+    shoot_caustic, shoot_global, shoot_maps_iteration, PhotonMaps, PhotonPass, PhotonSettings,
+};
 use crate::scene::format::EffectOverrides;
 use crate::scene::Scene;
 use std::time::Instant;
@@ -39,9 +41,10 @@ pub fn prepare(
         return (data, decisions, None);
     }
     let t = Instant::now();
-    let pass = shoot_maps_iteration(scene, &ps, seed, iteration, max_depth);
+    let (pass, light_budget) = shoot_pass(scene, &mut ps, seed, iteration, max_depth);
     effects::note_caustic_yield(&mut decisions, &pass.caustic_stats);
     let mut report = pass_report(&pass, &ps, t.elapsed().as_secs_f64());
+    report.light_budget = light_budget;
     let mut maps = PhotonMaps::from_parts(
         pass.global.clone(),
         pass.caustic.clone(),
@@ -111,6 +114,106 @@ pub fn prepare(
         subsurface: clouds,
     };
     (data, decisions, Some(report))
+}
+
+/// Both maps, within the light pass's budget when it has one.
+fn shoot_pass(
+    scene: &Scene,
+    ps: &mut PhotonSettings,
+    seed: u64,
+    iteration: u32,
+    max_depth: u32,
+) -> (PhotonPass, Option<LightBudgetReport>) {
+    match ps.light_budget_seconds.take() {
+        Some(seconds) => {
+            let (pass, b) = budgeted_pass(scene, ps, seconds as f64, seed, iteration, max_depth);
+            (pass, Some(b))
+        }
+        None => (
+            shoot_maps_iteration(scene, ps, seed, iteration, max_depth),
+            None,
+        ),
+    }
+}
+
+/// A budgeted light pass's probe map holds this share of the global photons asked for…
+const LIGHT_PROBE_SHARE: usize = 16;
+/// …and at least this many (fewer time too coarsely), but never more than asked.
+const LIGHT_PROBE_MIN: usize = 20_000;
+
+/// The photon pass within `seconds`: the caustic map is shot in full (the scene sets its
+/// count), then a probe global map of a sixteenth of `ps.global_photons` is shot, its trees
+/// built and its irradiance precomputed, and the global map gets the photons whose shooting,
+/// trees and precomputed irradiance fit what is left, at most `ps.global_photons` (recorded
+/// there). Shooting is linear in the photons; a tree's build and its k-nearest queries add a
+/// log factor, so that part scales by (n ln n) / (n₀ ln n₀). The probe's photons are the start
+/// of the global map (paths are keyed by index): when no more than 10% above them fit, the
+/// probe is the map. Deterministic given the recorded count.
+fn budgeted_pass(
+    scene: &Scene,
+    ps: &mut PhotonSettings,
+    seconds: f64,
+    seed: u64,
+    iteration: u32,
+    max_depth: u32,
+) -> (PhotonPass, LightBudgetReport) {
+    let t0 = Instant::now();
+    let (caustic, caustic_stats) = shoot_caustic(scene, ps, seed, iteration, max_depth);
+    let caustic_seconds = t0.elapsed().as_secs_f64();
+    let most = ps.global_photons;
+    let n0 = (most / LIGHT_PROBE_SHARE).max(LIGHT_PROBE_MIN).min(most);
+    let t1 = Instant::now();
+    let (probe, probe_stats) = shoot_global(scene, n0, seed, iteration, max_depth);
+    let shoot0 = t1.elapsed().as_secs_f64();
+    let mut maps =
+        PhotonMaps::from_parts(probe.clone(), Vec::new(), Some(Vec::new()), *ps, max_depth);
+    maps.precompute();
+    let built0 = maps.build_seconds + maps.precompute_seconds;
+    let probe_seconds = t1.elapsed().as_secs_f64();
+    let stored0 = probe.len().max(1) as f64;
+    let cost = |n: f64| {
+        let r = n / stored0;
+        shoot0 * r + built0 * r * n.max(2.0).ln() / stored0.max(2.0).ln()
+    };
+    let left = seconds - t0.elapsed().as_secs_f64();
+    let fits = if cost(most as f64) <= left {
+        most
+    } else {
+        // cost grows with n: bisect for the most photons that fit.
+        let (mut lo, mut hi) = (0usize, most);
+        while hi - lo > most / 1000 + 1 {
+            let mid = lo + (hi - lo) / 2;
+            if cost(mid as f64) <= left {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        lo
+    };
+    let (global, global_stats, photons, predicted_seconds) = if fits as f64 <= n0 as f64 * 1.1 {
+        (probe, probe_stats, n0, 0.0)
+    } else {
+        let (g, s) = shoot_global(scene, fits, seed, iteration, max_depth);
+        (g, s, fits, cost(fits as f64))
+    };
+    ps.global_photons = photons;
+    let report = LightBudgetReport {
+        seconds,
+        probe_photons: n0 as u64,
+        probe_seconds,
+        caustic_seconds,
+        most_photons: most as u64,
+        photons: photons as u64,
+        predicted_seconds,
+    };
+    let pass = PhotonPass {
+        global,
+        caustic,
+        global_stats,
+        caustic_stats,
+    };
+    (pass, report)
 }
 
 /// Gather rays of the probe pre-pass that sizes a budgeted cache.
@@ -191,6 +294,7 @@ impl PhotonSettings {
             },
             choose_caustic_k: false,
             ic_budget_seconds: None,
+            light_budget_seconds: None,
             // The scene analysis turns the pass on where a translucent material is seen.
             subsurface_points: r.subsurface_points as usize,
             subsurface_error: r.subsurface_error,

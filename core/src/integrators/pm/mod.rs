@@ -436,6 +436,9 @@ pub struct PmReport {
     pub precomputed_radiance: bool,
     /// The irradiance cache's pre-pass, when it ran.
     pub irradiance_cache: Option<IcReport>,
+    /// How a time budget sized the global map, when one did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub light_budget: Option<LightBudgetReport>,
     /// How the caustic k was chosen from the map, when the light pass chose it.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub k_choice: Option<KChoiceReport>,
@@ -443,6 +446,24 @@ pub struct PmReport {
     /// Irradiance points of the subsurface pass and the seconds it took.
     pub subsurface_points: u64,
     pub subsurface_seconds: f64,
+}
+
+/// The light pass within a budget (`light_pass::budgeted_pass`).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct LightBudgetReport {
+    /// What the light pass might take, the probe included.
+    pub seconds: f64,
+    pub probe_photons: u64,
+    /// The probe map's shooting, trees and precomputed irradiance.
+    pub probe_seconds: f64,
+    /// The caustic map's shooting (its count is the scene's, not the budget's).
+    pub caustic_seconds: f64,
+    /// Global photons asked for and given.
+    pub most_photons: u64,
+    pub photons: u64,
+    /// Seconds the global map's shooting, the trees and the precomputed irradiance were
+    /// predicted to take (0 when the probe's map served).
+    pub predicted_seconds: f64,
 }
 
 /// The caustic map's k, chosen from the map (`bandwidth::choose`). The global map's k is not

@@ -26,6 +26,7 @@ pub(super) fn maps_of(global: Vec<Photon>, radius: f32) -> PhotonMaps {
         ic: Default::default(),
         choose_caustic_k: false,
         ic_budget_seconds: None,
+        light_budget_seconds: None,
         subsurface_points: 0,
         subsurface_error: 0.0,
     };
