@@ -31,6 +31,9 @@ pub struct Estimate {
     pub iterates: bool,
     /// Whether `bias2` was measured (an unbiased candidate, or none to measure against: not).
     pub bias_measured: bool,
+    /// How many times the render's caustic map outgrows the pilot's (pm with one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub caustic_growth: Option<f64>,
     /// An iterating candidate's |A − B| per pixel and channel with the headroom the final
     /// clamp leaves it (1 − the smaller half); empty for the others.
     #[serde(skip)]
@@ -118,12 +121,15 @@ impl Estimate {
     /// Units that fit in `seconds` of render, and the light pass's length against the
     /// pilot's. A light pass that matters (pm's) grows with the budget: a tenth for the
     /// photons and at most a fifth for the irradiance cache (`budget::photons_for`,
-    /// `ic_seconds_for`), so 0.7 of it renders samples.
+    /// `ic_seconds_for`), so 0.7 of it renders samples. Its caustic map, though, keeps the
+    /// scene's count, so where there is one its growth bounds the ratio: on sds-lamp, whose
+    /// error is the caustics', the pass's time ratio (≈ 20) predicted 0.0089 for pm's 0.0134.
     pub fn units_for(&self, seconds: f64) -> (f64, f64) {
         let (render, ratio) = if self.light_pass_matters() {
             (
                 0.7 * seconds,
-                0.3 * seconds / self.light_pass_seconds.max(1e-9),
+                (0.3 * seconds / self.light_pass_seconds.max(1e-9))
+                    .min(self.caustic_growth.unwrap_or(f64::INFINITY)),
             )
         } else if self.iterates {
             (seconds, 1.0)
@@ -173,6 +179,7 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
     }
     let refs: Vec<usize> = (0..ms.len()).filter(|&i| ms[i].unbiased).collect();
     let keep = unsaturated(ms, &refs);
+    let consensus = consensus(ms);
     let blocks: Vec<Blocks> = ms
         .iter()
         .map(|m| {
@@ -194,7 +201,7 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
             // units share one.
             let units = m.units as f64;
             let spreads = if m.iterates {
-                final_spreads(&m.halves[0], &m.halves[1])
+                final_spreads(&m.halves[0], &m.halves[1], consensus.as_deref())
             } else {
                 Vec::new()
             };
@@ -244,6 +251,7 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
                 bias_decay,
                 iterates: m.iterates,
                 bias_measured,
+                caustic_growth: m.caustic_growth,
                 spreads,
             };
             if m.iterates {
@@ -254,17 +262,57 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
         .collect()
 }
 
-/// Each pixel channel's |A − B| and headroom below the clamp (1 − the smaller half).
-fn final_spreads(a: &[[f32; 3]], b: &[[f32; 3]]) -> Vec<Spread> {
+/// Each pixel channel's |A − B| and headroom below the clamp: 1 − the pixel's value, read
+/// from `consensus` where there is one, else from the smaller half.
+fn final_spreads(a: &[[f32; 3]], b: &[[f32; 3]], consensus: Option<&[[f32; 3]]>) -> Vec<Spread> {
     a.iter()
         .zip(b)
-        .flat_map(|(a, b)| {
-            (0..3).map(|c| Spread {
+        .enumerate()
+        .flat_map(|(p, (a, b))| {
+            (0..3).map(move |c| Spread {
                 d: (a[c] - b[c]).abs(),
-                headroom: 1.0 - a[c].min(b[c]),
+                headroom: 1.0 - consensus.map_or(a[c].min(b[c]), |m| m[p][c]),
             })
         })
         .collect()
+}
+
+/// Candidates below which the pilots' median is no consensus.
+const CONSENSUS_MIN: usize = 3;
+
+/// Per pixel and channel, the median over the candidates of their pilot means: what the
+/// pixel converges to, as robust to one pilot's firefly as to another's missing it. A
+/// firefly adds its mean to the pixel (a half of n units reading X/n moves the pixel by about
+/// X/2n over a long render), which can saturate it; the smaller half, which missed it, reads
+/// the pixel without that and counted its spread in full where the clamp will remove it.
+fn consensus(ms: &[Measurement]) -> Option<Vec<[f32; 3]>> {
+    if ms.len() < CONSENSUS_MIN {
+        return None;
+    }
+    let pixels: Vec<Vec<[f32; 3]>> = ms.iter().map(|m| m.pixels()).collect();
+    let n_px = pixels[0].len();
+    if pixels.iter().any(|p| p.len() != n_px) {
+        return None;
+    }
+    let mut v = vec![0.0f32; ms.len()];
+    Some(
+        (0..n_px)
+            .map(|p| {
+                [0, 1, 2].map(|c| {
+                    for (k, px) in pixels.iter().enumerate() {
+                        v[k] = px[p][c];
+                    }
+                    v.sort_by(f32::total_cmp);
+                    let m = v.len() / 2;
+                    if v.len() % 2 == 1 {
+                        v[m]
+                    } else {
+                        0.5 * (v[m - 1] + v[m])
+                    }
+                })
+            })
+            .collect(),
+    )
 }
 
 /// The pixels compared for bias.
@@ -306,8 +354,67 @@ mod tests {
             camera_rate: 1.0,
             blocks,
             radii: Vec::new(),
+            caustic_growth: None,
+            caustic_map: false,
         };
         estimates(&[m]).remove(0)
+    }
+
+    /// pm's light pass grows with the budget, its caustic map no further than the scene's
+    /// count: the caustic map's growth bounds the light pass's ratio.
+    #[test]
+    fn the_caustic_map_bounds_how_far_the_light_pass_grows() {
+        let mut e = iterating([vec![[0.1; 3]; 4], vec![[0.1; 3]; 4]], 4);
+        e.iterates = false;
+        e.light_pass_seconds = 1.0;
+        e.seconds_per_unit = 0.5;
+        // 0.3 of 100 s over a 1 s pilot pass; 0.7 of them render 140 units.
+        assert_eq!(e.units_for(100.0), (140.0, 30.0));
+        e.caustic_growth = Some(10.0);
+        assert_eq!(e.units_for(100.0), (140.0, 10.0));
+        e.caustic_growth = Some(50.0);
+        assert_eq!(e.units_for(100.0), (140.0, 30.0));
+    }
+
+    /// With three pilots or more the headroom is read from their median: a firefly in a
+    /// pixel the others read as saturated counts nothing (the final clamp removes it), one in
+    /// a pixel the others read as dark counts as if the smaller half had said so.
+    #[test]
+    fn the_pilots_median_says_where_the_clamp_will_act() {
+        let n = 4u32;
+        let with = |others: f32| {
+            let mut a = vec![[0.1f32; 3]; 100];
+            a[0] = [5.0; 3];
+            let firefly = Measurement {
+                name: "bpt".into(),
+                unbiased: true,
+                iterates: true,
+                units: n,
+                seconds_per_unit: 1.0,
+                light_pass_seconds: 0.0,
+                seconds: 1.0,
+                halves: [a, vec![[0.1f32; 3]; 100]],
+                camera_variance: 0.0,
+                camera_rate: 1.0,
+                blocks: vec![100],
+                radii: Vec::new(),
+                caustic_growth: None,
+                caustic_map: false,
+            };
+            let mut calm = vec![[0.1f32; 3]; 100];
+            calm[0] = [others; 3];
+            let other = |name: &str| Measurement {
+                name: name.into(),
+                halves: [calm.clone(), calm.clone()],
+                ..firefly.clone()
+            };
+            let ms = [firefly.clone(), other("pt"), other("vcm")];
+            estimates(&ms).remove(0).mse_at(1000.0, 1.0)
+        };
+        assert_eq!(with(1.5), 0.0, "a saturated pixel keeps no spread");
+        let full = (4.9f64).powi(2) / 100.0 / 2.0 * n as f64 / 1000.0;
+        let got = with(0.1);
+        assert!((got - full).abs() < 1e-6 * full, "{got} against {full}");
     }
 
     /// A dark pixel whose half A caught a firefly: a long render's mean keeps it (up to the

@@ -10,10 +10,14 @@
 //!
 //! - **noise**: Var(A) = E[(A − B)²] / 2 per pixel, times n: the variance of one unit, Var/N
 //!   after N. The clamp to [0, 1] is applied as the final image will see it. For the
-//!   integrators that iterate, a half's difference d counts up to (N / n)·(1 − the smaller
-//!   half): d comes from unit deviations of about n·d, which move a mean of N units by
+//!   integrators that iterate, a half's difference d counts up to (N / n)·(1 − the pixel's
+//!   value): d comes from unit deviations of about n·d, which move a mean of N units by
 //!   n·d / N, and the clamp lets the pixel rise by its headroom at most (a pixel bright in
-//!   both halves counts 0). Clamping a short half at 1 instead would
+//!   both halves counts 0). The pixel's value is the median of every candidate's pilot mean
+//!   (with three or more; else the smaller half): a firefly also adds its mean to the pixel,
+//!   and where that saturates it the final clamp removes the spread, which the half that
+//!   missed the firefly cannot tell (vcm and bpt were over-predicted 1.5× on cornell-spheres
+//!   by the smaller half, vcm 3.5× on sds-lamp). Clamping a short half at 1 instead would
 //!   drop the fireflies a long render keeps (glass-point's point-light caustics: bpt's noise
 //!   was under-predicted 1.4–1.8×). For pm and pt, a pixel counts in full where its mean is
 //!   below 1, as budget.rs clamps.
@@ -42,7 +46,9 @@
 //! The predicted error after the rest of the budget T is √(noise² + bias²) with N = T / cost
 //! (for a candidate with a light pass that runs once and matters, pm's, 0.7 T renders: a
 //! budget gives about a tenth to the photons and at most a fifth to the irradiance cache's
-//! pre-pass, `budget::photons_for`, `budget::ic_seconds_for`). The smallest wins; the render
+//! pre-pass, `budget::photons_for`, `budget::ic_seconds_for`; its map's error falls with the
+//! pass's length, but no further than its caustic map grows, which a budget leaves at the
+//! scene's count). The smallest wins; the render
 //! is then the winner's ordinary `--time` pipeline for what is left, so the image is a pure
 //! function of the winner's recorded settings.
 //!
@@ -291,8 +297,8 @@ pub fn choose(
         .iter()
         .map(|c| {
             let mut c = c.clone();
-            pilot_light_pass(&mut c.settings, share);
-            measure(scene, &c, &patches, Effort::Seconds(share))
+            let growth = pilot_light_pass(&mut c.settings, share);
+            measure(scene, &c, &patches, Effort::Seconds(share)).with_caustic_growth(growth)
         })
         .collect();
     let pilot_seconds = t_pilot.elapsed().as_secs_f64();
@@ -326,17 +332,23 @@ pub fn choose(
 /// pm's pilot maps: photons as a budget of the pilot's share would have them (64k per
 /// second, the caustic map scaled alike), the irradiance records gathering
 /// `PILOT_IC_RAYS` rays each (a budgeted pre-pass's probe alone would outlast the share).
-pub fn pilot_light_pass(settings: &mut RenderSettings, share: f64) {
+/// Returns how many times larger the render's caustic map will be (a budget grows the
+/// global map only), for settings that have one.
+pub fn pilot_light_pass(settings: &mut RenderSettings, share: f64) -> Option<f64> {
+    let mut growth = None;
     settings.update_integrator::<super::pm::PmSettings>(|pm| {
         let p = &mut pm.photons;
         let n = (PILOT_PHOTONS_PER_SECOND * share).max(MIN_PILOT_PHOTONS);
         let f = (n / p.global_photons.max(1) as f64).min(1.0);
         p.global_photons = (p.global_photons as f64 * f) as usize;
-        p.caustic_photons = (p.caustic_photons as f64 * f) as usize;
+        let caustic = (p.caustic_photons as f64 * f) as usize;
+        growth = (caustic > 0).then(|| p.caustic_photons as f64 / caustic as f64);
+        p.caustic_photons = caustic;
         p.ic.rays = p.ic.rays.min(PILOT_IC_RAYS);
         p.ic_budget_seconds = None;
         p.light_budget_seconds = None;
     });
+    growth
 }
 
 const PILOT_PHOTONS_PER_SECOND: f64 = 64_000.0;

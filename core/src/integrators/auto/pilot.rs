@@ -44,9 +44,21 @@ pub struct Measurement {
     pub(super) blocks: Vec<usize>,
     /// Half A's merge radius per iteration (merging integrators).
     pub(super) radii: Vec<f32>,
+    /// How many times the render's caustic map will outgrow the pilot's: pm's with a caustic
+    /// map (set where the pilot's maps are sized, `auto::pilot_light_pass`); None otherwise.
+    pub caustic_growth: Option<f64>,
+    /// The pilot's light pass stored caustic photons.
+    pub(super) caustic_map: bool,
 }
 
 impl Measurement {
+    /// `self` with the render's caustic map `growth` times the pilot's, where the pilot
+    /// stored one.
+    pub fn with_caustic_growth(mut self, growth: Option<f64>) -> Measurement {
+        self.caustic_growth = growth.filter(|_| self.caustic_map);
+        self
+    }
+
     /// The pilot's estimate per patch pixel (both halves), patches in order.
     pub fn pixels(&self) -> Vec<[f32; 3]> {
         self.halves[0]
@@ -106,6 +118,7 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
     let (mut prep_seconds, mut tile_seconds, mut light_pass_seconds) = (0.0, 0.0, 0.0);
     let mut radii = Vec::new();
     let mut units = 0u32;
+    let mut caustic_map = false;
     // Two units at least where the camera's own variance is read within a half.
     // (and four, for the spread of two-unit means beside one-unit ones).
     let min_units = if c.iterates { 1 } else { 4 };
@@ -126,6 +139,7 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
                     let t = Instant::now();
                     let p = prepare(scene, &settings[h], 0).0;
                     light_pass_seconds += 0.5 * t.elapsed().as_secs_f64();
+                    caustic_map |= has_caustic_map(&p);
                     p
                 });
                 p.iteration = units;
@@ -160,11 +174,7 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
         radii.extend(scheduled_radius(&c.settings, 1));
     }
     let n = units as f64;
-    let halves = sums.clone().map(|s| {
-        s.iter()
-            .map(|v| v.map(|x| (x / n) as f32))
-            .collect::<Vec<_>>()
-    });
+    let halves = sums.clone().map(|s| means(&s, n));
     let (camera_variance, pair_variance) = within_half(&sums, &squares, &pairs, n);
     // Camera passes over one light pass draw consecutive stretches of each pixel's Sobol
     // sequence, whose mean converges faster than 1/N: Var ∝ N^−β, β from one- and two-unit means.
@@ -186,7 +196,20 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
         camera_rate,
         blocks,
         radii,
+        caustic_growth: None,
+        caustic_map,
     }
+}
+
+/// A half's sums over `n` units as per-pixel means.
+fn means(sums: &[[f64; 3]], n: f64) -> Vec<[f32; 3]> {
+    sums.iter().map(|v| v.map(|x| (x / n) as f32)).collect()
+}
+
+/// Whether a light pass stored caustic photons (pm's).
+fn has_caustic_map(p: &Prepared) -> bool {
+    p.data_as::<crate::integrators::pm::PmData>()
+        .is_some_and(|d| !d.caustic.is_empty())
 }
 
 /// The merge radius of iteration `iteration` by the candidate's schedule (ppm, or a merging
