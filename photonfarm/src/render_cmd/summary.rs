@@ -284,7 +284,7 @@ fn print_budget(b: &photonfarm_core::integrators::budget::Plan, seconds: f64) {
         String::new()
     };
     if let Some(n) = b.photons {
-        gather += &format!(", {n} global photons (64k per second of budget)");
+        gather += &format!(", {n} global photons (64k per second of budget at most)");
     }
     if let Some(n) = b.ic_rays {
         gather += &format!(", {n} rays per irradiance record");
@@ -326,6 +326,16 @@ fn print_photons(p: &photonfarm_core::integrators::pm::PmReport, lookups: u64, i
         "           shoot {:.3} s, kD-trees {:.3} s, precompute {:.3} s ({} radiance photons), {} lookups",
         p.shoot_seconds, p.kdtree_build_seconds, p.precompute_seconds, p.precomputed_photons, lookups
     );
+    if let Some(b) = &p.light_budget {
+        // What the prediction covers: the global map's shooting, the trees, the precompute.
+        let rest = p.shoot_seconds + p.kdtree_build_seconds + p.precompute_seconds
+            - b.probe_seconds
+            - b.caustic_seconds;
+        println!(
+            "           the pass sized to {:.1} s of the budget: a probe map of {} photons took {:.3} s; {} of {} photons fit, predicted {:.3} s, took {:.3} s",
+            b.seconds, b.probe_photons, b.probe_seconds, b.photons, b.most_photons, b.predicted_seconds, rest
+        );
+    }
     // k of a map that was not built means nothing: name only the maps there are.
     let mut ks = Vec::new();
     if p.global_stored > 0 {
