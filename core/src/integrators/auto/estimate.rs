@@ -338,10 +338,9 @@ fn unsaturated(ms: &[Measurement], refs: &[usize]) -> Vec<bool> {
 mod tests {
     use super::*;
 
-    /// An iterating candidate's estimate from halves of `n` units.
-    fn iterating(halves: [Vec<[f32; 3]>; 2], n: u32) -> Estimate {
-        let blocks = vec![halves[0].len()];
-        let m = Measurement {
+    /// An unbiased iterating candidate's pilot: halves of `n` units, one block.
+    fn pilot(halves: [Vec<[f32; 3]>; 2], n: u32) -> Measurement {
+        Measurement {
             name: "bpt".into(),
             unbiased: true,
             iterates: true,
@@ -349,15 +348,19 @@ mod tests {
             seconds_per_unit: 1.0,
             light_pass_seconds: 0.0,
             seconds: 1.0,
+            blocks: vec![halves[0].len()],
             halves,
             camera_variance: 0.0,
             camera_rate: 1.0,
-            blocks,
             radii: Vec::new(),
             caustic_growth: None,
             caustic_map: false,
-        };
-        estimates(&[m]).remove(0)
+        }
+    }
+
+    /// Its estimate.
+    fn iterating(halves: [Vec<[f32; 3]>; 2], n: u32) -> Estimate {
+        estimates(&[pilot(halves, n)]).remove(0)
     }
 
     /// pm's light pass grows with the budget, its caustic map no further than the scene's
@@ -385,22 +388,7 @@ mod tests {
         let with = |others: f32| {
             let mut a = vec![[0.1f32; 3]; 100];
             a[0] = [5.0; 3];
-            let firefly = Measurement {
-                name: "bpt".into(),
-                unbiased: true,
-                iterates: true,
-                units: n,
-                seconds_per_unit: 1.0,
-                light_pass_seconds: 0.0,
-                seconds: 1.0,
-                halves: [a, vec![[0.1f32; 3]; 100]],
-                camera_variance: 0.0,
-                camera_rate: 1.0,
-                blocks: vec![100],
-                radii: Vec::new(),
-                caustic_growth: None,
-                caustic_map: false,
-            };
+            let firefly = pilot([a, vec![[0.1f32; 3]; 100]], n);
             let mut calm = vec![[0.1f32; 3]; 100];
             calm[0] = [others; 3];
             let other = |name: &str| Measurement {
