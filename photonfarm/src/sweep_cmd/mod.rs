@@ -359,9 +359,10 @@ fn auto_candidates(
     name: &str,
 ) -> Result<Vec<String>> {
     use photonfarm_core::integrators::auto;
-    let has_auto = match a.integrator.is_empty() {
-        true => auto::is_auto(desc),
-        false => a.integrator.iter().any(|i| i == auto::REGISTRATION.name),
+    let has_auto = if a.integrator.is_empty() {
+        auto::is_auto(desc)
+    } else {
+        a.integrator.iter().any(|i| i == auto::REGISTRATION.name)
     };
     if !has_auto {
         return Ok(Vec::new());

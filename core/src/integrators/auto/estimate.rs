@@ -35,7 +35,7 @@ pub struct Estimate {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub caustic_growth: Option<f64>,
     /// An iterating candidate's |A − B| per pixel and channel with the headroom the final
-    /// clamp leaves it (1 − the smaller half); empty for the others.
+    /// clamp leaves it (1 − the pilots' median, `final_spreads`); empty for the others.
     #[serde(skip)]
     spreads: Vec<Spread>,
 }

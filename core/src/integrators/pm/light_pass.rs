@@ -147,8 +147,8 @@ const LIGHT_PROBE_MIN: usize = 20_000;
 /// trees and precomputed irradiance fit what is left, at most `ps.global_photons` (recorded
 /// there). Shooting is linear in the photons; a tree's build and its k-nearest queries add a
 /// log factor, so that part scales by (n ln n) / (n₀ ln n₀). The probe's photons are the start
-/// of the global map (paths are keyed by index): when no more than 10% above them fit, the
-/// probe is the map. Deterministic given the recorded count.
+/// of the global map (paths are keyed by index): when no more than 10% above them fit (or
+/// fewer: the probe is the floor), the probe is the map. Deterministic given the recorded count.
 fn budgeted_pass(
     scene: &Scene,
     ps: &mut PhotonSettings,
