@@ -3,6 +3,8 @@
 //! compressed wide BVH (CWBVH: 8-wide nodes with quantised child boxes) from
 //! [`CWBVH_FROM`] primitives on, where it is 2.2× faster (docs/PERFORMANCE.md). Primitives are
 //! reordered once by the builder's index mapping so leaves index the primitive array directly.
+//! The BVH2 is traversed as 4-wide nodes ([`bvh4`]) with its leaves' triangles in packs of four
+//! ([`tri4`]); the CWBVH and the instances' tree by obvhs's own traversal.
 //!
 //! obvhs's CWBVH node test clamps a child's entry distance to an absolute 1e-4, which culls
 //! geometry closer than that along a ray (photons escaped through the corners of a scene
@@ -11,11 +13,12 @@
 //! factor, so the clamp acts at 1e-4 · 2^-40 ≈ 9e-17 of a unit direction, below the f32
 //! spacing of any coordinate ≥ 1e-9. Primitive tests run on the unscaled ray.
 
+mod bvh4;
 mod tri4;
 
 use crate::geometry::{intersect_triangle_with, HitRecord, Primitive, Ray, Shape, TriangleRay};
+use bvh4::{BoxRay, Bvh4};
 use glam::{Vec3, Vec3A};
-use obvhs::bvh2::node::Bvh2Node;
 use obvhs::{aabb::Aabb, bvh2::Bvh2, cwbvh::CwBvh, Boundable, BvhBuildParams};
 use std::time::Duration;
 use tri4::Tri4;
@@ -116,58 +119,6 @@ impl Tree {
     }
 }
 
-impl Tree {
-    /// Closest-hit traversal of a BVH2 by whole leaves: `leaf(first, count, t_max)` tests
-    /// primitives `first..first + count` against the ray cut at `t_max` and returns the
-    /// closest hit's t, if any. False if the tree is no BVH2 (nothing traversed).
-    fn closest_leaves(
-        &self,
-        unit: &Ray,
-        mut leaf: impl FnMut(usize, usize, f32) -> Option<f32>,
-    ) -> bool {
-        let Tree::Bvh2(b) = self else {
-            return false;
-        };
-        let mut hit = obvhs::ray::RayHit::none();
-        let ray = Bvh::obvhs_ray(unit, 1.0);
-        let mut test =
-            |node: &Bvh2Node, ray: &mut obvhs::ray::Ray, hit: &mut obvhs::ray::RayHit| {
-                if let Some(t) = leaf(
-                    node.first_index as usize,
-                    node.prim_count as usize,
-                    ray.tmax,
-                ) {
-                    ray.tmax = t;
-                    hit.t = t;
-                }
-                true
-            };
-        obvhs::fast_stack!(u32, (96, 192), b.max_depth, stack, {
-            b.ray_traverse_dynamic(&mut stack, ray, &mut hit, &mut test)
-        });
-        true
-    }
-
-    /// Any-hit traversal of a BVH2 by whole leaves: stops at the first leaf for which
-    /// `leaf(first, count)` is true. None if the tree is no BVH2.
-    fn any_leaves(&self, unit: &Ray, mut leaf: impl FnMut(usize, usize) -> bool) -> Option<bool> {
-        let Tree::Bvh2(b) = self else {
-            return None;
-        };
-        let mut hit = obvhs::ray::RayHit::none();
-        let ray = Bvh::obvhs_ray(unit, 1.0);
-        let mut found = false;
-        let mut test = |node: &Bvh2Node, _: &mut obvhs::ray::Ray, _: &mut obvhs::ray::RayHit| {
-            found = leaf(node.first_index as usize, node.prim_count as usize);
-            !found
-        };
-        obvhs::fast_stack!(u32, (96, 192), b.max_depth, stack, {
-            b.ray_traverse_dynamic(&mut stack, ray, &mut hit, &mut test)
-        });
-        Some(found)
-    }
-}
-
 /// A BVH2's leaves as packs of four triangles ([`Tri4`]) and the rest (spheres).
 #[derive(Default)]
 struct Leaves {
@@ -231,8 +182,9 @@ pub struct Bvh {
     bvh: Option<Tree>,
     /// Primitives in BVH leaf order.
     pub prims: Vec<Primitive>,
-    /// The BVH2's leaves in packs, for tests of four triangles at once.
-    leaves: Option<Leaves>,
+    /// The BVH2 collapsed to 4-wide nodes and its leaves in packs, for tests of four boxes
+    /// and four triangles at once; None for a CWBVH, or a BVH2 too deep to collapse.
+    wide: Option<(Bvh4, Leaves)>,
     /// The CWBVH's primitives as bare vertices in leaf order (36 bytes; a `Primitive` is 88),
     /// so that its leaf tests, one primitive at a time, read less memory; a sphere's slot is
     /// [`NOT_A_TRIANGLE`]. Empty for a BVH2.
@@ -272,7 +224,7 @@ impl Bvh {
             return Bvh {
                 bvh: None,
                 prims,
-                leaves: None,
+                wide: None,
                 vertices: Vec::new(),
             };
         }
@@ -289,8 +241,12 @@ impl Bvh {
                 .collect(),
             Tree::Bvh2(_) => Vec::new(),
         };
+        let wide = match &tree {
+            Tree::Bvh2(b) => Bvh4::from_bvh2(b).zip(Leaves::build(&tree, &reordered)),
+            Tree::Cwbvh(_) => None,
+        };
         Bvh {
-            leaves: Leaves::build(&tree, &reordered),
+            wide,
             bvh: Some(tree),
             prims: reordered,
             vertices,
@@ -373,8 +329,8 @@ impl Bvh {
             })
         };
         let scalar = |id: usize, t_max: f32| self.test_one(id, &unit, &tri, t_max);
-        let by_leaves = self.leaves.as_ref().is_some_and(|leaves| {
-            tree.closest_leaves(&unit, |first, _, t_max| {
+        if let Some((wide, leaves)) = &self.wide {
+            wide.closest(&BoxRay::new(unit.o, unit.d), unit.t_max, |first, t_max| {
                 let (packs, others) = leaves.of(first);
                 let mut t_best = t_max;
                 let mut found = None;
@@ -397,9 +353,8 @@ impl Bvh {
                     }
                 }
                 found
-            })
-        });
-        if !by_leaves {
+            });
+        } else {
             tree.closest(&unit, |id, t_max| {
                 scalar(id, t_max).and_then(|rec| take(id, rec, t_max))
             });
@@ -436,8 +391,8 @@ impl Bvh {
             })
         };
         let scalar = |id: usize| self.test_one(id, &unit, &tri, unit.t_max);
-        if let Some(leaves) = &self.leaves {
-            if let Some(found) = tree.any_leaves(&unit, |first, _| {
+        if let Some((wide, leaves)) = &self.wide {
+            return wide.any(&BoxRay::new(unit.o, unit.d), unit.t_max, |first| {
                 let (packs, others) = leaves.of(first);
                 packs.iter().any(|pack| {
                     let h = pack.intersect(&tri, unit.t_max);
@@ -448,9 +403,7 @@ impl Bvh {
                 }) || others
                     .iter()
                     .any(|&id| blocks(id as usize, scalar(id as usize)))
-            }) {
-                return found;
-            }
+            });
         }
         tree.any(&unit, |id| {
             let rec = scalar(id)?;
@@ -538,6 +491,37 @@ mod tests {
             .filter_map(|p| p.shape.intersect(ray).map(|r| r.t))
             .filter(|&t| t < ray.t_max)
             .min_by(f32::total_cmp)
+    }
+
+    /// A tree of one leaf (the 4-wide root holds it in one lane, the other three empty):
+    /// rays at the triangle hit it, rays beside it or pointing away miss.
+    #[test]
+    fn a_single_triangle_is_hit_and_missed_as_it_should() {
+        let tri = Primitive {
+            shape: Shape::Triangle {
+                p: [Vec3::ZERO, Vec3::X, Vec3::Y],
+                n: None,
+            },
+            object: 0,
+            uv: crate::geometry::NO_UV,
+        };
+        let bvh = Bvh::build_kind(vec![tri], TreeKind::Bvh2);
+        assert!(bvh.wide.is_some());
+        let at = |x: f32, y: f32, dz: f32| Ray::new(Vec3::new(x, y, 1.0), Vec3::new(0.0, 0.0, dz));
+        let hit = bvh.intersect(&at(0.25, 0.25, -1.0)).map(|h| h.rec.t);
+        assert!(hit.is_some_and(|t| (t - 1.0).abs() < 1e-6), "{hit:?}");
+        assert!(bvh.occluded(&at(0.25, 0.25, -1.0)));
+        for ray in [
+            at(0.75, 0.75, -1.0),
+            at(0.25, 0.25, 1.0),
+            at(-0.1, 0.5, -1.0),
+        ] {
+            assert!(bvh.intersect(&ray).is_none(), "{ray:?}");
+            assert!(!bvh.occluded(&ray), "{ray:?}");
+        }
+        let mut short = at(0.25, 0.25, -1.0);
+        short.t_max = 0.5;
+        assert!(bvh.intersect(&short).is_none() && !bvh.occluded(&short));
     }
 
     /// Both trees give the brute-force closest hit and occlusion, at scale 1 and at 1e-4 where

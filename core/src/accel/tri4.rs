@@ -121,11 +121,27 @@ impl Tri4 {
         let any_neg = e0.cmplt(zero) | e1.cmplt(zero) | e2.cmplt(zero);
         let any_pos = e0.cmpgt(zero) | e1.cmpgt(zero) | e2.cmpgt(zero);
         let det = e0 + e1 + e2;
+        let none = Tri4Hits {
+            hits: 0,
+            scalar,
+            t: zero,
+            b1: zero,
+            b2: zero,
+        };
+        // Most packs a ray meets miss on the edge functions' signs: stop before the division
+        // and the error bounds, which decide nothing then (every lane is a miss either way).
+        let inside = !((any_neg & any_pos) | det.cmpeq(zero));
+        if mask_bits(inside) & self.lanes & !scalar == 0 {
+            return none;
+        }
         let (p0z, p1z, p2z) = (p0z * sz, p1z * sz, p2z * sz);
         let t_scaled = e0 * p0z + e1 * p1z + e2 * p2z;
         let t_max_det = Vec4::splat(t_max) * det;
         let neg_bad = det.cmplt(zero) & (t_scaled.cmpge(zero) | t_scaled.cmplt(t_max_det));
         let pos_bad = det.cmpgt(zero) & (t_scaled.cmple(zero) | t_scaled.cmpgt(t_max_det));
+        if mask_bits(inside & !(neg_bad | pos_bad)) & self.lanes & !scalar == 0 {
+            return none;
+        }
         let inv_det = Vec4::ONE / det;
         let b1 = e1 * inv_det;
         let b2 = e2 * inv_det;
