@@ -75,12 +75,11 @@ fn predicted_errors_match_the_measured_errors_on_cornell_box() {
     check_scene("cornell-box");
 }
 
-/// Open work (issue #29): here pm's error is over-predicted 2.0× (0.0169 for 0.0084
-/// measured; ppm's 1.7×): pm's camera passes vary 3× more from pass to pass than their
-/// 8-pass mean's error implies, and its block bias (0.0087) is below the pilots' own noise
-/// (σ² 7.7e-4 against 7.6e-5). vcm, bpt and pt are within 1.2×.
+/// pm is the least well predicted here, 1.73× over (0.0145 for 0.0084 measured): its camera
+/// passes vary more from pass to pass than their 8-pass mean's error implies. bpt's S-D-S
+/// paths are seen as its missed tail (1.22× over), which no longer reads as bias in the
+/// others (pm was 2.0× over while it did).
 #[test]
-#[ignore = "pm over-predicted 2.0x on cornell-spheres: open work in #29"]
 fn predicted_errors_match_the_measured_errors_on_cornell_spheres() {
     check_scene("cornell-spheres");
 }

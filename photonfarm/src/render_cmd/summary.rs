@@ -258,11 +258,12 @@ fn print_auto(a: &photonfarm_core::integrators::auto::AutoReport) {
     for p in &a.candidates {
         let e = &p.estimate;
         println!(
-            "           {:<4} predicted RMSE[0,1] {:.4} = √({:.4}² noise + {:.4}² bias){} after {:.0} {} of {:.3} s; pilot {} × 2 in {:.2} s",
+            "           {:<4} predicted RMSE[0,1] {:.4} = √({:.4}² noise + {:.4}² {}){} after {:.0} {} of {:.3} s; pilot {} × 2 in {:.2} s",
             e.integrator,
             p.rmse,
             p.noise_rmse,
             p.bias_rmse,
+            if e.tail { "missed tail" } else { "bias" },
             if e.bias_measured { "" } else { " (unbiased)" },
             p.units,
             if e.iterates { "iterations" } else { "passes" },

@@ -21,7 +21,8 @@ pub struct Estimate {
     pub light_pass_variance: f64,
     /// β: the variance after N units is `variance_per_unit` · N^−β.
     pub variance_rate: f64,
-    /// Mean squared block bias at the pilot's effort (0 for an unbiased integrator).
+    /// Mean squared block bias at the pilot's effort. For an unbiased integrator, its
+    /// missed tail instead (`tail`): how far its blocks fall below the biased candidates'.
     pub bias2: f64,
     /// The pilots' own noise subtracted from the block differences' mean square (how far
     /// `bias2` can be trusted: a bias² well below it is not resolved).
@@ -31,6 +32,8 @@ pub struct Estimate {
     pub iterates: bool,
     /// Whether `bias2` was measured (an unbiased candidate, or none to measure against: not).
     pub bias_measured: bool,
+    /// Whether `bias2` is an unbiased candidate's missed tail ([`missed_tail2`]).
+    pub tail: bool,
     /// How many times the render's caustic map outgrows the pilot's (pm with one).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub caustic_growth: Option<f64>,
@@ -170,33 +173,90 @@ fn mean_sq_diff(a: &[[f64; 3]], b: &[[f64; 3]]) -> f64 {
         / a.len().max(1) as f64
 }
 
-/// Noise, cost and bias of every measured candidate; the bias against the unbiased ones.
-pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
-    struct Blocks {
-        mean: Vec<[f64; 3]>,
-        /// Noise variance of a block mean of the pilot (both halves).
-        noise: f64,
+/// A pilot's block means (both halves) and their noise.
+struct Blocks {
+    mean: Vec<[f64; 3]>,
+    /// Noise variance of a block mean of the pilot (both halves).
+    noise: f64,
+}
+
+impl Blocks {
+    /// `m`'s block means over the pixels `keep` admits.
+    fn of(m: &Measurement, keep: &[bool]) -> Blocks {
+        let a = block_means(&m.halves[0], &m.blocks, keep);
+        let b = block_means(&m.halves[1], &m.blocks, keep);
+        let noise = mean_sq_diff(&a, &b) / 4.0;
+        let mean = a
+            .iter()
+            .zip(&b)
+            .map(|(x, y)| [0, 1, 2].map(|c| 0.5 * (x[c] + y[c])))
+            .collect();
+        Blocks { mean, noise }
     }
+}
+
+/// Biased candidates below which their lower median is no reference for a missed tail.
+const TAIL_REFERENCES: usize = 2;
+
+/// An unbiased pilot's missed tail: the mean square of how far its block means fall below
+/// the biased candidates' lower median, less what both pilots' noise gives that one-sided
+/// mean square (half of each noise variance: E[max(0, X)²] = σ²/2 for X ~ N(0, σ²)); with
+/// that noise. None with fewer than [`TAIL_REFERENCES`] biased candidates.
+///
+/// Why: an unbiased estimator whose energy arrives in rare, large samples (S-D-S paths for a
+/// path tracer or bpt) reads low in a typical short run, and its halves agree, so its noise
+/// reads small. The biased candidates, which blur such light but keep its energy, show what
+/// it missed. On sds-lamp bpt's blocks fell 0.025 rms below theirs (its own noise 0.0125);
+/// its noise alone predicted 0.011–0.012 and the render it won reached 0.055. The deficit is
+/// kept at the pilot's size for the whole budget: the missed paths arrive later as fireflies.
+fn missed_tail2(u: &Blocks, biased: &[&Blocks]) -> Option<(f64, f64)> {
+    if biased.len() < TAIL_REFERENCES {
+        return None;
+    }
+    let mut v = vec![0.0; biased.len()];
+    let lower_median = |v: &mut Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        v[(v.len() - 1) / 2]
+    };
+    for (k, b) in biased.iter().enumerate() {
+        v[k] = b.noise;
+    }
+    let noise = 0.5 * (u.noise + lower_median(&mut v));
+    let mut sum = 0.0;
+    for (k, mu) in u.mean.iter().enumerate() {
+        for (c, &u_c) in mu.iter().enumerate() {
+            for (j, b) in biased.iter().enumerate() {
+                v[j] = b.mean[k][c];
+            }
+            sum += (lower_median(&mut v) - u_c).max(0.0).powi(2);
+        }
+    }
+    let deficit2 = sum / (3 * u.mean.len()).max(1) as f64;
+    Some(((deficit2 - noise).max(0.0), noise))
+}
+
+/// Noise, cost and bias of every measured candidate; the bias against the unbiased ones,
+/// and the unbiased ones' missed tail against the biased ones.
+pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
     let refs: Vec<usize> = (0..ms.len()).filter(|&i| ms[i].unbiased).collect();
     let keep = unsaturated(ms, &refs);
     let consensus = consensus(ms);
-    let blocks: Vec<Blocks> = ms
+    let blocks: Vec<Blocks> = ms.iter().map(|m| Blocks::of(m, &keep)).collect();
+    let biased: Vec<&Blocks> = ms
         .iter()
-        .map(|m| {
-            let a = block_means(&m.halves[0], &m.blocks, &keep);
-            let b = block_means(&m.halves[1], &m.blocks, &keep);
-            let noise = mean_sq_diff(&a, &b) / 4.0;
-            let mean = a
-                .iter()
-                .zip(&b)
-                .map(|(x, y)| [0, 1, 2].map(|c| 0.5 * (x[c] + y[c])))
-                .collect();
-            Blocks { mean, noise }
-        })
+        .zip(&blocks)
+        .filter(|(m, _)| !m.unbiased)
+        .map(|(_, b)| b)
+        .collect();
+    let tails: Vec<Option<(f64, f64)>> = ms
+        .iter()
+        .zip(&blocks)
+        .map(|(m, b)| m.unbiased.then(|| missed_tail2(b, &biased)).flatten())
         .collect();
     ms.iter()
         .zip(&blocks)
-        .map(|(m, b)| {
+        .enumerate()
+        .map(|(i, (m, b))| {
             // Var(A) of a half's mean: every unit's noise, and the light pass's where the
             // units share one.
             let units = m.units as f64;
@@ -218,11 +278,13 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
             // run misses its rare large samples in the same blocks in both halves, which
             // reads as bias in the others (bpt's S-D-S paths on cornell-spheres: 3× pm's
             // true block error).
+            // A reference's own missed tail is in the difference too (one-sided, as far as
+            // the biased candidates agree): it is taken off with the noise.
             let against = refs
                 .iter()
                 .filter(|_| !m.unbiased)
                 .map(|&r| {
-                    let noise = b.noise + blocks[r].noise;
+                    let noise = b.noise + blocks[r].noise + tails[r].map_or(0.0, |t| t.0);
                     let bias2 = (mean_sq_diff(&b.mean, &blocks[r].mean) - noise).max(0.0);
                     (bias2, noise)
                 })
@@ -231,6 +293,8 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
                 Some((bias2, noise)) => (bias2, noise, true),
                 None => (0.0, 0.0, false),
             };
+            let tail = tails[i];
+            let (bias2, bias2_noise) = tail.unwrap_or((bias2, bias2_noise));
             let bias_decay = match m.radii.as_slice() {
                 [r0, r1, ..] if *r0 > 0.0 && *r1 > 0.0 && r1 < r0 => {
                     ((r0 * r0) as f64 / (r1 * r1) as f64).log2()
@@ -251,6 +315,7 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
                 bias_decay,
                 iterates: m.iterates,
                 bias_measured,
+                tail: tail.is_some_and(|(t, _)| t > 0.0),
                 caustic_growth: m.caustic_growth,
                 spreads,
             };
@@ -377,6 +442,34 @@ mod tests {
         assert_eq!(e.units_for(100.0), (140.0, 10.0));
         e.caustic_growth = Some(50.0);
         assert_eq!(e.units_for(100.0), (140.0, 30.0));
+    }
+
+    /// An unbiased pilot whose blocks all read 0.1 below three biased ones that agree has a
+    /// missed tail of 0.1² (its halves agree: no noise to take off), and that deficit is
+    /// not read as the biased ones' bias. Reading above them is no tail (one-sided), and
+    /// with one biased candidate there is no reference for a tail: its bias is the 0.1².
+    #[test]
+    fn an_unbiased_pilot_that_reads_low_has_a_missed_tail_not_read_as_the_others_bias() {
+        let at = |v: f32, name: &str, unbiased: bool| Measurement {
+            name: name.into(),
+            unbiased,
+            blocks: vec![16; 10],
+            ..pilot([vec![[v; 3]; 160], vec![[v; 3]; 160]], 4)
+        };
+        let biased = |v: f32| [at(v, "ppm", false), at(v, "vcm", false), at(v, "pm", false)];
+        let close = |x: f64, want: f64| (x - want).abs() < 1e-6 * want.max(1e-6);
+        let mut ms = vec![at(0.4, "bpt", true)];
+        ms.extend(biased(0.5));
+        let es = estimates(&ms);
+        assert!(es[0].tail && close(es[0].bias2, 0.01), "{:?}", es[0]);
+        assert!(es[1..].iter().all(|e| e.bias2 < 1e-12 && !e.tail), "{es:?}");
+        let mut ms = vec![at(0.6, "bpt", true)];
+        ms.extend(biased(0.5));
+        let es = estimates(&ms);
+        assert!(!es[0].tail && es[0].bias2 == 0.0, "{:?}", es[0]);
+        assert!(es[1..].iter().all(|e| close(e.bias2, 0.01)), "{es:?}");
+        let es = estimates(&[at(0.4, "bpt", true), at(0.5, "ppm", false)]);
+        assert!(!es[0].tail && close(es[1].bias2, 0.01), "{es:?}");
     }
 
     /// With three pilots or more the headroom is read from their median: a firefly in a

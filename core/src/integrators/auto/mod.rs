@@ -35,6 +35,14 @@
 //!   known from the halves (E[(A_b − B_b)²]/4 each, averaged over blocks) and subtracted:
 //!   bias² = mean_b (P_b − U_b)² − σ²_P − σ²_U, floored at 0. A block's bias is a pixel
 //!   bias averaged over 16 pixels, so sharp bias (a blurred edge) is underestimated.
+//! - **missed tail**, for the unbiased candidates: an estimator whose light arrives in rare,
+//!   large samples (S-D-S paths for pt and bpt) reads low in a short run with halves that
+//!   agree, so its noise reads small. Its block means against the lower median of the
+//!   biased candidates' (two or more; they blur such light but keep its energy) show it:
+//!   tail² = mean_b max(0, M_b − U_b)² − (σ²_U + σ²_M)/2 (the one-sided square of noise
+//!   alone averages half its variance), floored at 0. It counts as an error that stays
+//!   for the whole budget (the missed paths arrive later, as fireflies), and it is taken off
+//!   the difference with which that candidate serves as the others' bias reference.
 //!   The merging integrators'
 //!   bias follows their radius (bias ∝ r², r_i² = r₁² (i + 1)^(α−1)): the pilot reads each
 //!   iteration's radius (`IterationData::merge_radius`; after one unit, the next from the
@@ -43,7 +51,8 @@
 //!   first order in their radius near edges, r² ∝ k/N) falls as 1/N photons, with the light
 //!   pass's length.
 //!
-//! The predicted error after the rest of the budget T is √(noise² + bias²) with N = T / cost
+//! The predicted error after the rest of the budget T is √(noise² + bias²) (bias: the missed
+//! tail for an unbiased candidate) with N = T / cost
 //! (for a candidate with a light pass that runs once and matters, pm's, 0.7 T renders: a
 //! budget gives about a tenth to the photons and at most a fifth to the irradiance cache's
 //! pre-pass, `budget::photons_for`, `budget::ic_seconds_for`; its map's error falls with the
