@@ -106,3 +106,34 @@ fn a_one_unit_pilot_takes_the_radius_schedule_from_the_settings() {
         );
     }
 }
+
+/// With translucent objects only pm renders their diffusion profile; the others converge to
+/// another image (the profile's local limit), so they are left out, and with one candidate
+/// left no pilot runs: the whole budget is pm's. Without translucent objects every candidate
+/// stays.
+#[test]
+fn a_translucent_scene_leaves_the_candidates_without_the_profile_out() {
+    let mut d = bundled("subsurface.json", 32);
+    d.render.integrator = IntegratorDesc::new("auto", &AutoDesc::default());
+    let s = scene(&d);
+    let (cands, left_out) = auto::candidates(&d, &s, "test").unwrap();
+    let names: Vec<&str> = cands.iter().map(|c| c.name.as_str()).collect();
+    assert_eq!(names, ["pm"]);
+    let out: Vec<&str> = left_out.iter().map(|l| l.integrator.as_str()).collect();
+    assert_eq!(out, ["vcm", "bpt", "pt", "ppm"]);
+    assert!(left_out
+        .iter()
+        .all(|l| l.reason == auto::NO_SUBSURFACE_PROFILE));
+    let t0 = std::time::Instant::now();
+    let (report, winner) = auto::choose(&s, &d, "test", 30.0, t0, 1.0).unwrap();
+    assert_eq!(report.winner, "pm");
+    assert_eq!(winner.render.integrator.name(), "pm");
+    assert!(report.candidates.is_empty() && report.pilot_seconds == 0.0);
+    assert!(t0.elapsed().as_secs_f64() < 5.0, "no pilot should have run");
+
+    let mut d = bundled("cornell-spheres.json", 32);
+    d.render.integrator = IntegratorDesc::new("auto", &AutoDesc::default());
+    let (cands, left_out) = auto::candidates(&d, &scene(&d), "test").unwrap();
+    assert_eq!(cands.len(), 5);
+    assert!(left_out.is_empty(), "{left_out:?}");
+}

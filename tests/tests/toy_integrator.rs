@@ -59,6 +59,7 @@ static AO: Registration = Registration {
     light_path_per_sample: false,
     connects_to_camera: false,
     unbiased: false,
+    subsurface_profile: false,
     parse: registry::parse_params::<AoDesc>,
     defaults: registry::default_params::<AoDesc>,
     resolve: |params, _scene| {

@@ -53,6 +53,7 @@ pub static REGISTRATION: Registration = Registration {
     light_path_per_sample: false,
     connects_to_camera: true,
     unbiased: true,
+    subsurface_profile: false,
     parse: registry::parse_params::<LtDesc>,
     defaults: registry::default_params::<LtDesc>,
     resolve: |_, _| Ok(Arc::new(LtSettings {})),

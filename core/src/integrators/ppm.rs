@@ -132,6 +132,7 @@ pub static REGISTRATION: Registration = Registration {
     light_path_per_sample: false,
     connects_to_camera: false,
     unbiased: false,
+    subsurface_profile: false,
     parse: registry::parse_params::<PpmDesc>,
     defaults: registry::default_params::<PpmDesc>,
     resolve: |params, scene| {

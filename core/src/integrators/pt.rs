@@ -42,6 +42,7 @@ pub static REGISTRATION: Registration = Registration {
     light_path_per_sample: false,
     connects_to_camera: false,
     unbiased: true,
+    subsurface_profile: false,
     parse: registry::parse_params::<PtDesc>,
     defaults: registry::default_params::<PtDesc>,
     resolve: |_, _| Ok(Arc::new(PtSettings {})),

@@ -72,6 +72,11 @@ pub struct Registration {
     /// Whether the estimate's expectation is the image at any effort (no merge radius, no
     /// density estimate): `auto`'s pilot measures the others' bias against such integrators.
     pub unbiased: bool,
+    /// Whether translucent (`subsurface`) surfaces are rendered with their diffusion profile;
+    /// the others render its local limit (a diffuse lobe at the entry point), another image:
+    /// `auto` leaves them out of a scene with translucent objects when one of these is a
+    /// candidate.
+    pub subsurface_profile: bool,
     /// Reads the scene file's parameters (typed, so errors keep line, column and field) into
     /// canonical JSON, defaults filled in: use [`parse_params`]`::<YourDesc>`.
     pub parse: fn(&mut dyn erased_serde::Deserializer) -> Result<Value, erased_serde::Error>,

@@ -247,14 +247,21 @@ fn print_light_vertices(v: &photonfarm_core::integrators::vcm::VcmReport, s: &Re
 
 /// The `auto` lines: the winner, why, and every candidate's prediction.
 fn print_auto(a: &photonfarm_core::integrators::auto::AutoReport) {
-    println!(
-        "auto       chose {} after a {:.2} s pilot ({:.0}% of {:.1} s): {}",
-        a.winner,
-        a.pilot_seconds,
-        100.0 * a.pilot_share,
-        a.budget_seconds,
-        a.reason
-    );
+    if a.candidates.is_empty() {
+        println!(
+            "auto       chose {} without a pilot: {}",
+            a.winner, a.reason
+        );
+    } else {
+        println!(
+            "auto       chose {} after a {:.2} s pilot ({:.0}% of {:.1} s): {}",
+            a.winner,
+            a.pilot_seconds,
+            100.0 * a.pilot_share,
+            a.budget_seconds,
+            a.reason
+        );
+    }
     for p in &a.candidates {
         let e = &p.estimate;
         println!(

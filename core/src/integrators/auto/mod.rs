@@ -110,6 +110,7 @@ pub static REGISTRATION: Registration = Registration {
     light_path_per_sample: false,
     connects_to_camera: false,
     unbiased: false,
+    subsurface_profile: false,
     parse: registry::parse_params::<AutoDesc>,
     defaults: registry::default_params::<AutoDesc>,
     resolve: |_, _| Err(ParamError::new("", NEEDS_BUDGET)),
@@ -231,8 +232,36 @@ pub fn candidates(
     }
     match (ok.is_empty(), first_error) {
         (true, Some(e)) => Err(e),
-        _ => Ok((ok, left_out)),
+        _ => {
+            let (ok, mut other) = by_subsurface_profile(ok, scene);
+            left_out.append(&mut other);
+            Ok((ok, left_out))
+        }
     }
+}
+
+/// Why a candidate without the diffusion profile is left out of a translucent scene.
+pub const NO_SUBSURFACE_PROFILE: &str = "renders the translucent surfaces as the diffusion \
+    profile's local limit, another image than a candidate with the profile renders (pm)";
+
+/// With translucent objects and a candidate that renders their diffusion profile, the
+/// candidates that do not: they converge to another image (the profile's local limit), so
+/// their pilots could neither win fairly nor serve as the others' bias reference (on
+/// subsurface pt, bpt and vcm all ended 0.024 from pm's converged image, whatever their time).
+fn by_subsurface_profile(ok: Vec<Candidate>, scene: &Scene) -> (Vec<Candidate>, Vec<LeftOut>) {
+    let profile = |c: &Candidate| registry::lookup(&c.name).is_some_and(|r| r.subsurface_profile);
+    if crate::photon::subsurface::translucent_objects(scene).is_empty() || !ok.iter().any(profile) {
+        return (ok, Vec::new());
+    }
+    let (keep, out): (Vec<_>, Vec<_>) = ok.into_iter().partition(profile);
+    let out = out
+        .into_iter()
+        .map(|c| LeftOut {
+            integrator: c.name,
+            reason: NO_SUBSURFACE_PROFILE.to_string(),
+        })
+        .collect();
+    (keep, out)
 }
 
 /// One candidate's prediction for the rest of the budget.
@@ -299,6 +328,15 @@ pub fn choose(
 ) -> Result<(AutoReport, SceneDesc), SceneError> {
     let p = params(desc, file)?;
     let (candidates, left_out) = candidates(desc, scene, file)?;
+    if let [only] = candidates.as_slice() {
+        return Ok(without_pilot(
+            only.clone(),
+            left_out,
+            seconds,
+            p.pilot_share,
+            t0,
+        ));
+    }
     let share = seconds * p.pilot_share as f64 / candidates.len() as f64;
     let patches = pilot_patches(scene.camera.width, scene.camera.height);
     let t_pilot = Instant::now();
@@ -336,6 +374,30 @@ pub fn choose(
         },
         desc,
     ))
+}
+
+/// The choice where one candidate is left: no pilot, the whole budget is its.
+fn without_pilot(
+    only: Candidate,
+    left_out: Vec<LeftOut>,
+    seconds: f64,
+    pilot_share: f32,
+    t0: Instant,
+) -> (AutoReport, SceneDesc) {
+    let report = AutoReport {
+        winner: only.name.clone(),
+        budget_seconds: seconds,
+        pilot_share,
+        pilot_seconds: 0.0,
+        seconds_left: (seconds - t0.elapsed().as_secs_f64()).max(0.0),
+        candidates: Vec::new(),
+        reason: format!(
+            "the only candidate left ({} left out), so no pilot ran",
+            left_out.len()
+        ),
+        left_out,
+    };
+    (report, only.desc)
 }
 
 /// pm's pilot maps: photons as a budget of the pilot's share would have them (64k per

@@ -158,6 +158,7 @@ pub static REGISTRATION: Registration = Registration {
     light_path_per_sample: false,
     connects_to_camera: false,
     unbiased: false,
+    subsurface_profile: true,
     parse: registry::parse_params::<PmDesc>,
     defaults: registry::default_params::<PmDesc>,
     resolve: |params, scene| {
