@@ -160,6 +160,49 @@ fn a_time_budget_changes_only_spp_and_gather_rays() {
     assert_ne!(changed, before);
 }
 
+/// `--time` renders its samples in rounds to the budget's end (`rounds`): cut at the
+/// integrator's span, the rounds must give one pass's image at the spp that ran, bit for bit
+/// (pm's caustic memo restarts at spans; pt cuts anywhere), and record that spp.
+#[test]
+fn a_render_in_rounds_is_one_pass_at_the_spp_that_ran() {
+    use photonfarm_core::integrators::{render_image, rounds};
+    use photonfarm_core::scene::format::IntegratorDesc;
+    for (name, cuts) in [("pm", vec![16, 16, 5]), ("pt", vec![3, 1, 2])] {
+        let mut d = bundled("cornell-spheres.json", 24);
+        if name == "pm" {
+            pm(&mut d).photons = 20_000;
+            pm(&mut d).caustic_photons = 20_000;
+            pm(&mut d).gather_rays = 1;
+        } else {
+            d.render.integrator = IntegratorDesc::named("pt").unwrap();
+        }
+        let s = scene(&d);
+        let (mut p, _) = prepare(&s, &settings(&d, &s), 0);
+        let mut left = cuts.clone().into_iter();
+        let (out, ran) = rounds::render_rounds(&s, &mut p, &|| {}, |_, _| left.next().unwrap_or(0))
+            .expect("the integrator's samples can be cut");
+        let spp: u32 = cuts.iter().sum();
+        assert_eq!(ran.iter().map(|r| r.samples).collect::<Vec<_>>(), cuts);
+        assert_eq!(p.settings.spp, spp, "{name}: the spp that ran is recorded");
+        let mut one = d.clone();
+        one.render.spp = spp;
+        let (q, _) = prepare(&s, &settings(&one, &s), 0);
+        let pass = render_image(&s, &q, &|| {});
+        let (a, b) = (out.film.pixels(), pass.film.pixels());
+        let differ = a.iter().zip(&b).filter(|(x, y)| x != y).count();
+        assert_eq!(differ, 0, "{name}: pixels unlike one pass's");
+        assert_eq!(out.stats.samples, pass.stats.samples, "{name}");
+        // A cut off the span ends the render (pm's memo would not restart there).
+        if name == "pm" {
+            let mut left = [5, 11].into_iter();
+            let (_, ran) =
+                rounds::render_rounds(&s, &mut p, &|| {}, |_, _| left.next().unwrap_or(0)).unwrap();
+            assert_eq!(ran.len(), 1, "{ran:?}");
+            assert_eq!(p.settings.spp, 5);
+        }
+    }
+}
+
 /// Direct lighting skips tracing a BSDF-sampled ray that misses every area light's box: the
 /// test must never skip a ray that hits an emitter. Brute force over random rays from random
 /// points of every bundled scene (axis-parallel directions included), against the scene's own

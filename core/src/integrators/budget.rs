@@ -50,7 +50,11 @@ pub struct Candidate {
 /// What the pilot measured and the choice made from it.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct Plan {
+    /// The spp planned (a render in rounds to the deadline ran the sum of `rounds`).
     pub spp: u32,
+    /// That render's rounds (`rounds::render_until`); empty if it ran in one pass.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub rounds: Vec<super::rounds::Round>,
     pub gather_rays: u32,
     /// Global photons chosen for the budget (by [`photons_for`]), when the caller let it choose.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -271,6 +275,7 @@ pub fn plan(
     };
     Plan {
         spp,
+        rounds: Vec::new(),
         gather_rays: best.gather_rays,
         photons: None,
         ic_rays: None,

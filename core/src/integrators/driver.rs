@@ -2,11 +2,13 @@
 //! that add iterations in order. No integrator is named here.
 
 use super::registry::PixelContext;
+use super::rounds::{render_until, Round};
 use super::{prepare, PrepareReport, Prepared, RenderSettings};
-use crate::film::{tiles, Film, Tile, TileRect, TileStats};
+use crate::film::{tiles, Film, PixelAccumulator, Tile, TileRect, TileStats};
 use crate::scene::format::SceneDesc;
 use crate::scene::{AssetSource, Scene, SceneError};
 use rayon::prelude::*;
+use std::ops::Range;
 use std::time::Instant;
 
 /// Steps 1 and 2 for every caller (the CLI's render and sweep, the worker, the coordinator,
@@ -28,28 +30,51 @@ pub fn job(
 pub fn render_tile(scene: &Scene, prepared: &Prepared, rect: TileRect) -> Tile {
     let t0 = Instant::now();
     let mut stats = TileStats::default();
-    let mut sums = Vec::with_capacity(rect.pixel_count());
-    let mut weights = Vec::with_capacity(rect.pixel_count());
-    let width = scene.camera.width as u64;
-    for y in rect.y0..rect.y0 + rect.height {
-        for x in rect.x0..rect.x0 + rect.width {
-            let px = PixelContext {
-                settings: &prepared.settings,
-                iteration: prepared.iteration,
-                x,
-                y,
-                pixel: y as u64 * width + x as u64,
-            };
-            let acc = prepared.data.render_pixel(scene, &px, &mut stats);
-            sums.push(acc.sum());
-            weights.push(acc.weight());
-        }
-    }
+    let mut accs = vec![PixelAccumulator::default(); rect.pixel_count()];
+    render_pixels(
+        scene,
+        prepared,
+        rect,
+        0..prepared.settings.spp,
+        &mut accs,
+        &mut stats,
+    );
     stats.seconds = t0.elapsed().as_secs_f64();
+    tile_of(rect, &accs, stats)
+}
+
+/// Samples `samples` of every pixel of `rect` (row by row), each continuing its accumulator.
+pub(super) fn render_pixels(
+    scene: &Scene,
+    prepared: &Prepared,
+    rect: TileRect,
+    samples: Range<u32>,
+    accs: &mut [PixelAccumulator],
+    stats: &mut TileStats,
+) {
+    let width = scene.camera.width as u64;
+    let pixels = (rect.y0..rect.y0 + rect.height)
+        .flat_map(|y| (rect.x0..rect.x0 + rect.width).map(move |x| (x, y)));
+    for ((x, y), acc) in pixels.zip(accs.iter_mut()) {
+        let px = PixelContext {
+            settings: &prepared.settings,
+            iteration: prepared.iteration,
+            x,
+            y,
+            pixel: y as u64 * width + x as u64,
+            samples: samples.clone(),
+            start: *acc,
+        };
+        *acc = prepared.data.render_pixel(scene, &px, stats);
+    }
+}
+
+/// A tile from its pixels' accumulators (row by row).
+pub(super) fn tile_of(rect: TileRect, accs: &[PixelAccumulator], stats: TileStats) -> Tile {
     Tile {
         rect,
-        sums,
-        weights,
+        sums: accs.iter().map(|a| a.sum()).collect(),
+        weights: accs.iter().map(|a| a.weight()).collect(),
         stats,
     }
 }
@@ -86,24 +111,31 @@ pub fn render_image(
             t
         })
         .collect();
-    let seconds = t0.elapsed().as_secs_f64();
-    let mut stats = TileStats::default();
-    for t in &rendered {
-        stats.add(&t.stats);
-    }
-    let film = iteration_film(
-        scene.camera.width,
-        scene.camera.height,
-        prepared,
-        rendered.iter().enumerate(),
-    );
-    let threads = rayon::current_num_threads() as f64;
-    RenderOutput {
-        film,
-        stats,
-        seconds,
-        tiles: rendered.len(),
-        idle_thread_seconds: (threads * seconds - stats.seconds).max(0.0),
+    RenderOutput::of_tiles(scene, prepared, rendered, t0.elapsed().as_secs_f64())
+}
+
+impl RenderOutput {
+    /// The output of an iteration's tiles (in tile order) rendered in `seconds` of wall time
+    /// on the current pool.
+    pub fn of_tiles(scene: &Scene, prepared: &Prepared, rendered: Vec<Tile>, seconds: f64) -> Self {
+        let mut stats = TileStats::default();
+        for t in &rendered {
+            stats.add(&t.stats);
+        }
+        let film = iteration_film(
+            scene.camera.width,
+            scene.camera.height,
+            prepared,
+            rendered.iter().enumerate(),
+        );
+        let threads = rayon::current_num_threads() as f64;
+        RenderOutput {
+            film,
+            stats,
+            seconds,
+            tiles: rendered.len(),
+            idle_thread_seconds: (threads * seconds - stats.seconds).max(0.0),
+        }
     }
 }
 
@@ -158,7 +190,15 @@ pub trait Progress: Sync {
     /// After the light pass, before the tiles: the caller may change the iteration's
     /// sampling (`--time`'s plan for pm and pt does, on iteration 0).
     fn prepared(&mut self, _scene: &Scene, _prepared: &mut Prepared, _report: &PrepareReport) {}
-    /// After each tile, from the pool's threads.
+    /// When iteration 0's samples must end: the driver then renders them in rounds to that
+    /// instant, and its spp becomes what fit ([`render_until`]; for integrators whose
+    /// samples can be cut, `IterationData::sample_span`). None renders the planned spp.
+    fn deadline(&self) -> Option<Instant> {
+        None
+    }
+    /// The rounds of a render to a deadline, once it is done.
+    fn rounds(&mut self, _rounds: Vec<Round>) {}
+    /// After each tile (of each round), from the pool's threads.
     fn tile_done(&self) {}
     /// The iteration's prepared data once its tiles are done; dropped unless kept here.
     fn rendered(&mut self, _prepared: Prepared) {}
@@ -204,7 +244,17 @@ pub fn render_progressive_with(
         progress.prepared(scene, &mut prepared, &report);
         reports.push(report);
         let progress_ref: &dyn Progress = progress;
-        let o = render_image(scene, &prepared, &|| progress_ref.tile_done());
+        let tile_done = || progress_ref.tile_done();
+        let until = progress_ref
+            .deadline()
+            .and_then(|d| render_until(scene, &mut prepared, d, &tile_done));
+        let o = match until {
+            Some((o, rounds)) => {
+                progress.rounds(rounds);
+                o
+            }
+            None => render_image(scene, &prepared, &tile_done),
+        };
         match &mut output {
             None => output = Some(o),
             Some(out) => {

@@ -25,6 +25,7 @@ pub mod ppm;
 mod prepared;
 pub mod pt;
 pub mod registry;
+pub mod rounds;
 pub mod sections;
 pub mod subsurface;
 pub mod vcm;

@@ -87,6 +87,9 @@ impl IterationData for PtData {
             li(scene, ray, depths, rng, stats)
         })
     }
+    fn sample_span(&self) -> Option<u32> {
+        Some(1)
+    }
     fn encode(&self, _: &mut SectionWriter, _: bool) {}
     fn as_any(&self) -> &dyn Any {
         self

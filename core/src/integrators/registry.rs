@@ -191,6 +191,13 @@ pub trait IterationData: Send + Sync + Any {
     fn merge_radius(&self) -> Option<f32> {
         None
     }
+    /// Where a pixel's samples may be cut into rounds that continue its accumulator and
+    /// leave it bit for bit as one pass would: at multiples of this many samples (None: not
+    /// at all, as for an integrator whose pixel keeps state across its samples that a cut
+    /// would lose). `--time`'s render in rounds ([`rounds`](super::rounds)) needs it.
+    fn sample_span(&self) -> Option<u32> {
+        None
+    }
     fn as_any(&self) -> &dyn Any;
     fn as_any_mut(&mut self) -> &mut dyn Any;
 }
@@ -214,12 +221,17 @@ pub struct PixelContext<'a> {
     pub y: u32,
     /// y · width + x.
     pub pixel: u64,
+    /// The samples to take now: all of them (0..spp) but for a render in rounds.
+    pub samples: std::ops::Range<u32>,
+    /// The accumulator the samples continue (empty but for a render in rounds).
+    pub start: PixelAccumulator,
 }
 
 impl PixelContext<'_> {
-    /// The pixel's `spp` samples: sample s draws from [`Rng::camera`] of (sampler, seed,
-    /// iteration, pixel, s) and starts with the camera ray; `li(ray, rng, s, stats)` is its
-    /// radiance. Non-finite or negative results are counted and left out.
+    /// The pixel's samples (`samples`, added to `start`): sample s draws from
+    /// [`Rng::camera`] of (sampler, seed, iteration, pixel, s) and starts with the camera
+    /// ray; `li(ray, rng, s, stats)` is its radiance. Non-finite or negative results are
+    /// counted and left out.
     pub fn samples(
         &self,
         scene: &Scene,
@@ -227,8 +239,8 @@ impl PixelContext<'_> {
         mut li: impl FnMut(Ray, &mut Rng, u32, &mut TileStats) -> Rgb,
     ) -> PixelAccumulator {
         let s = self.settings;
-        let mut acc = PixelAccumulator::default();
-        for sample in 0..s.spp {
+        let mut acc = self.start;
+        for sample in self.samples.clone() {
             let mut rng = Rng::camera(s.sampler, s.seed, self.iteration, self.pixel, sample, s.spp);
             let (ray, weight) = super::primary_ray(&scene.camera, self.x, self.y, &mut rng);
             stats.camera_rays += 1;

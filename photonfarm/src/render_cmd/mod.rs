@@ -7,6 +7,7 @@ use photonfarm_core::image_io;
 use photonfarm_core::integrators::lt::LtReport;
 use photonfarm_core::integrators::pm::{PmReport, PmSettings, Terms};
 use photonfarm_core::integrators::ppm::PpmReport;
+use photonfarm_core::integrators::rounds::Round;
 use photonfarm_core::integrators::vcm::VcmReport;
 use photonfarm_core::integrators::{auto, budget};
 use photonfarm_core::integrators::{
@@ -396,8 +397,27 @@ impl Progress for LocalProgress<'_> {
         self.bar = tile_bar(self.args.quiet, scene, prepared);
     }
 
+    fn deadline(&self) -> Option<Instant> {
+        // pm and pt under `--time`: the plan's spp is rendered in rounds to the budget's end.
+        let seconds = self.args.time.filter(|_| self.budget.is_some())?;
+        Some(self.t0 + std::time::Duration::from_secs_f64(seconds))
+    }
+
+    fn rounds(&mut self, rounds: Vec<Round>) {
+        if let Some(plan) = &mut self.budget {
+            plan.rounds = rounds;
+        }
+    }
+
     fn tile_done(&self) {
         self.bar.inc(1);
+    }
+
+    fn rendered(&mut self, prepared: Prepared) {
+        if prepared.iteration == 0 {
+            // The spp a render to the deadline took.
+            self.settings = Some(prepared.settings.clone());
+        }
     }
 
     fn stop(&mut self, done: u32, _seconds: f64) -> bool {

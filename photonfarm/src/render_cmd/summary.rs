@@ -301,6 +301,18 @@ fn print_budget(b: &photonfarm_core::integrators::budget::Plan, seconds: f64) {
         "budget     {:.1} s: chose {} spp{gather} (predicted render {:.1} s; pilot {:.2} s); {}",
         seconds, b.spp, b.predicted_seconds, b.pilot_seconds, b.reason
     );
+    if !b.rounds.is_empty() {
+        let spp: u32 = b.rounds.iter().map(|r| r.samples).sum();
+        let list: Vec<String> = b
+            .rounds
+            .iter()
+            .map(|r| format!("{} in {:.2} s", r.samples, r.seconds))
+            .collect();
+        println!(
+            "           rendered {spp} spp in rounds to the budget's end: {}",
+            list.join(", ")
+        );
+    }
 }
 
 /// "1 light", "2 lights".

@@ -309,6 +309,9 @@ struct CloudMeta {
     point_area: f32,
 }
 
+/// Camera samples of a pixel that share one caustic memo (its reuse of the last estimate).
+const CAUSTIC_MEMO_SPAN: u32 = 16;
+
 impl IterationData for PmData {
     fn render_pixel(
         &self,
@@ -319,7 +322,12 @@ impl IterationData for PmData {
         let max_depth = px.settings.max_depth;
         let terms = self.settings.terms;
         let mut memo = CausticMemo::default();
-        px.samples(scene, stats, |ray, rng, _, stats| {
+        px.samples(scene, stats, |ray, rng, sample, stats| {
+            // The memo starts afresh every span, so a render in rounds cut at spans
+            // repeats one pass.
+            if sample % CAUSTIC_MEMO_SPAN == 0 {
+                memo = CausticMemo::default();
+            }
             li(
                 scene,
                 self.estimates(),
@@ -348,6 +356,9 @@ impl IterationData for PmData {
                 &c.points,
             );
         }
+    }
+    fn sample_span(&self) -> Option<u32> {
+        Some(CAUSTIC_MEMO_SPAN)
     }
     fn records(&self) -> (&'static str, usize) {
         (
