@@ -137,21 +137,3 @@ fn a_translucent_scene_leaves_the_candidates_without_the_profile_out() {
     assert_eq!(cands.len(), 5);
     assert!(left_out.is_empty(), "{left_out:?}");
 }
-
-#[test]
-fn candidates_that_iterate_take_one_sample_per_iteration() {
-    let mut d = bundled("sds-lamp.json", 32);
-    d.render.integrator = IntegratorDesc::new("auto", &AutoDesc::default());
-    assert_eq!(d.render.spp, 16, "the scene's own spp");
-    let (cands, _) = auto::candidates(&d, &scene(&d), "test").unwrap();
-    for c in &cands {
-        let want = if c.iterates { 1 } else { 16 };
-        assert_eq!(c.settings.spp, want, "{}", c.name);
-        assert_eq!(
-            c.desc.render.spp, want,
-            "{}: the winner's description",
-            c.name
-        );
-    }
-    assert!(cands.iter().any(|c| c.name == "ppm" && c.iterates));
-}

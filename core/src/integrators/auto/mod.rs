@@ -205,16 +205,6 @@ pub fn candidates(
     for name in &p.candidates {
         let r = registry::lookup(name).expect("checked by params");
         let resolved = switched(desc, name)
-            .map(|mut d| {
-                // One sample per iteration for every candidate that iterates, as
-                // `--integrator vcm` sets it for the bidirectional family: a scene's spp is
-                // written for a one-pass render, and ppm at the bundled scenes' 16 spp per
-                // iteration ended 1.33× ppm's error at 1 spp on sds-lamp (PERFORMANCE.md).
-                if r.iterates {
-                    d.render.spp = 1;
-                }
-                d
-            })
             .map_err(|e| SceneError {
                 file: file.to_string(),
                 line: None,
