@@ -47,7 +47,7 @@ pub fn next_round(
     seconds_left: f64,
 ) -> u32 {
     let span = span.max(1);
-    if done % span != 0 {
+    if !done.is_multiple_of(span) {
         // The round before was cut off the span: it was the last.
         return 0;
     }
@@ -123,7 +123,7 @@ pub fn render_rounds(
         if n == 0 && done > 0 {
             break;
         }
-        if done % span != 0 {
+        if !done.is_multiple_of(span) {
             break;
         }
         let n = n.max(1);

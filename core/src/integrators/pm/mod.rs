@@ -325,7 +325,7 @@ impl IterationData for PmData {
         px.samples(scene, stats, |ray, rng, sample, stats| {
             // The memo starts afresh every span, so a render in rounds cut at spans
             // repeats one pass.
-            if sample % CAUSTIC_MEMO_SPAN == 0 {
+            if sample.is_multiple_of(CAUSTIC_MEMO_SPAN) {
                 memo = CausticMemo::default();
             }
             li(
