@@ -58,9 +58,6 @@ pub fn next_round(
             n.min((u32::MAX - done) as f64) as u32
         }
     };
-    if done == 0 && fits == 0 {
-        return 1;
-    }
     let last = (planned / 4).max(span);
     if fits <= last {
         return fits;
@@ -118,12 +115,9 @@ pub fn render_rounds(
         })
         .collect();
     let (mut done, mut rate, mut rounds) = (0u32, None, Vec::new());
-    loop {
+    while done.is_multiple_of(span) {
         let n = next(done, rate);
         if n == 0 && done > 0 {
-            break;
-        }
-        if !done.is_multiple_of(span) {
             break;
         }
         let n = n.max(1);

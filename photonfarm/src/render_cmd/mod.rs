@@ -394,7 +394,11 @@ impl Progress for LocalProgress<'_> {
             }
         }
         self.settings = Some(prepared.settings.clone());
-        self.bar = tile_bar(self.args.quiet, scene, prepared);
+        self.bar = match self.deadline() {
+            // Rounds pass over the tiles more than once: the bar follows the clock instead.
+            Some(end) => deadline_bar(self.args.quiet, end - Instant::now()),
+            None => tile_bar(self.args.quiet, scene, prepared),
+        };
     }
 
     fn deadline(&self) -> Option<Instant> {
@@ -410,7 +414,14 @@ impl Progress for LocalProgress<'_> {
     }
 
     fn tile_done(&self) {
-        self.bar.inc(1);
+        match self.deadline() {
+            Some(end) => {
+                let left = end.saturating_duration_since(Instant::now()).as_millis() as u64;
+                self.bar
+                    .set_position(self.bar.length().unwrap_or(0).saturating_sub(left));
+            }
+            None => self.bar.inc(1),
+        }
     }
 
     fn rendered(&mut self, prepared: Prepared) {
@@ -499,6 +510,23 @@ fn tile_bar(quiet: bool, scene: &Scene, prepared: &Prepared) -> ProgressBar {
     bar.set_style(
         ProgressStyle::with_template(
             "{spinner} render [{bar:40}] {pos}/{len} tiles {elapsed} (eta {eta})",
+        )
+        .expect("static template")
+        .progress_chars("=> "),
+    );
+    bar
+}
+
+/// A bar over the render's time to the budget's end (a render in rounds to a deadline).
+fn deadline_bar(quiet: bool, left: std::time::Duration) -> ProgressBar {
+    let bar = if quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(left.as_millis() as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} render [{bar:40}] in rounds to the budget's end {elapsed} (eta {eta})",
         )
         .expect("static template")
         .progress_chars("=> "),
