@@ -136,4 +136,13 @@ fn a_translucent_scene_leaves_the_candidates_without_the_profile_out() {
     let (cands, left_out) = auto::candidates(&d, &scene(&d), "test").unwrap();
     assert_eq!(cands.len(), 5);
     assert!(left_out.is_empty(), "{left_out:?}");
+    // ppm's pilot runs the scene's spp per iteration, its render (if it wins) 1, as
+    // `render --integrator ppm --time` would; the others render what their pilot ran.
+    assert!(d.render.spp > 1);
+    for c in &cands {
+        let render_spp = if c.name == "ppm" { 1 } else { c.settings.spp };
+        assert_eq!(c.desc.render.spp, render_spp, "{}", c.name);
+    }
+    let ppm = cands.iter().find(|c| c.name == "ppm").unwrap();
+    assert_eq!(ppm.settings.spp, d.render.spp);
 }

@@ -461,7 +461,7 @@ pub fn submit(a: SubmitArgs) -> Result<()> {
     // The scene's iterations are edited through the job's budget (below), not the scene.
     let bundle = client::bundle_file(&a.scene, |d| {
         a.edits
-            .apply(d, None, &a.scene)
+            .apply(d, None, a.time.is_some(), &a.scene)
             .map_err(|e| format!("{e:#}"))?;
         if photonfarm_core::integrators::auto::is_auto(d) && a.time.is_none() {
             return Err(photonfarm_core::integrators::auto::NEEDS_BUDGET.to_string());

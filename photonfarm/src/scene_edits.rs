@@ -182,7 +182,12 @@ fn toggle(s: &Option<String>) -> Option<Toggle> {
 impl SceneEdits {
     /// The flags as core's overrides; `iterations` is the command's own flag, `scene` the
     /// scene file (a sky map is named relative to its folder, where its assets are read).
-    pub fn overrides(&self, iterations: Option<u32>, scene: &Path) -> Result<Overrides> {
+    pub fn overrides(
+        &self,
+        iterations: Option<u32>,
+        time_budget: bool,
+        scene: &Path,
+    ) -> Result<Overrides> {
         let on = |s: &Option<String>| s.as_deref().map(|s| s == "on");
         let sky = self.sky.as_deref().map(|s| sky(s, scene)).transpose()?;
         Ok(Overrides {
@@ -230,14 +235,21 @@ impl SceneEdits {
                 subsurface_error: self.subsurface_error,
                 no_photons: self.no_photons,
             },
+            time_budget,
         })
     }
 
-    /// Applies the flags to `d`; a flag of another integrator than the one in use is an
-    /// error naming both.
-    pub fn apply(&self, d: &mut SceneDesc, iterations: Option<u32>, scene: &Path) -> Result<()> {
+    /// Applies the flags to `d` (`time_budget`: the render has `--time`); a flag of another
+    /// integrator than the one in use is an error naming both.
+    pub fn apply(
+        &self,
+        d: &mut SceneDesc,
+        iterations: Option<u32>,
+        time_budget: bool,
+        scene: &Path,
+    ) -> Result<()> {
         let unused = self
-            .overrides(iterations, scene)?
+            .overrides(iterations, time_budget, scene)?
             .apply(d)
             .map_err(anyhow::Error::msg)?;
         if let Some(u) = unused.first() {

@@ -38,6 +38,9 @@ pub struct Overrides {
     /// Adds a distant light.
     pub sun: Option<Sun>,
     pub pm: PmOverrides,
+    /// The render runs to a time budget, so an iterating integrator's iterations are the
+    /// clock's: switched to ppm, it then takes 1 spp per iteration unless spp is given.
+    pub time_budget: bool,
 }
 
 /// The light from every direction: constant, or an equirectangular map (a path the scene's
@@ -162,10 +165,20 @@ impl Overrides {
         // per iteration unless spp is given too.
         let per_sample =
             |name: &str| registry::lookup(name).is_some_and(|r| r.light_path_per_sample);
+        // ppm under a time budget: each iteration shrinks the radius and adds a photon pass,
+        // so more iterations of fewer samples each cut both bias and photon noise. At 15 s
+        // (256², 1 spp against the scene's 16 per iteration) its RMSE [0,1] fell 1.28–1.46×
+        // on sds-lamp, cornell-spheres, cornell-box and glass-point (docs/PERFORMANCE.md).
+        let to_ppm = |name: &str| {
+            self.time_budget
+                && name == super::ppm::REGISTRATION.name
+                && d.render.integrator.name() != name
+        };
         if let Some(name) = &self.integrator {
-            let to_bidirectional = per_sample(name) && !per_sample(d.render.integrator.name());
+            let one_spp =
+                (per_sample(name) && !per_sample(d.render.integrator.name())) || to_ppm(name);
             d.render.integrator.switch_to(name)?;
-            if to_bidirectional {
+            if one_spp {
                 d.render.spp = 1;
             }
         }
@@ -315,6 +328,37 @@ mod tests {
         );
         // Switched to a per-sample-light-path integrator: 1 spp unless told.
         assert_eq!((before.render.spp, d.render.spp), (16, 1));
+    }
+
+    /// Switched to ppm with a time budget, 1 spp per iteration unless spp is given; without a
+    /// budget, or in a scene that is ppm already, the scene's.
+    #[test]
+    fn ppm_under_a_time_budget_takes_one_spp_per_iteration_unless_told() {
+        let spp_of = |o: Overrides, d: &mut SceneDesc| {
+            o.apply(d).unwrap();
+            d.render.spp
+        };
+        let switch = |time_budget, spp| Overrides {
+            integrator: Some("ppm".into()),
+            spp,
+            time_budget,
+            ..Default::default()
+        };
+        assert_eq!(desc().render.spp, 16);
+        assert_eq!(spp_of(switch(true, None), &mut desc()), 1);
+        assert_eq!(spp_of(switch(true, Some(4)), &mut desc()), 4);
+        assert_eq!(spp_of(switch(false, None), &mut desc()), 16);
+        // A ppm scene keeps its own spp under a budget.
+        let mut ppm = desc();
+        spp_of(switch(false, None), &mut ppm);
+        assert_eq!(spp_of(switch(true, None), &mut ppm), 16);
+        // pm, which does not iterate, keeps the scene's under a budget (its plan picks spp).
+        let pm = Overrides {
+            integrator: Some("pm".into()),
+            time_budget: true,
+            ..Default::default()
+        };
+        assert_eq!(spp_of(pm, &mut desc()), 16);
     }
 
     /// `--light-paths` sets bpt's, bpm's and vcm's share and is refused for the others.

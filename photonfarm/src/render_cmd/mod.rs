@@ -146,7 +146,8 @@ fn apply_edits(
     desc: &mut photonfarm_core::scene::format::SceneDesc,
     args: &RenderArgs,
 ) -> Result<()> {
-    args.edits.apply(desc, args.iterations, &args.scene)?;
+    args.edits
+        .apply(desc, args.iterations, args.time.is_some(), &args.scene)?;
     let name = desc.render.integrator.name();
     if name == auto::REGISTRATION.name {
         if args.time.is_none() {

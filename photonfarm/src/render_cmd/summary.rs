@@ -264,8 +264,15 @@ fn print_auto(a: &photonfarm_core::integrators::auto::AutoReport) {
     }
     for p in &a.candidates {
         let e = &p.estimate;
+        let spp = match p.render_spp {
+            Some(n) => format!(
+                "; pilot at {} spp per iteration, the render at {n}",
+                p.pilot_spp
+            ),
+            None => String::new(),
+        };
         println!(
-            "           {:<4} predicted RMSE[0,1] {:.4} = √({:.4}² noise + {:.4}² {}){} after {:.0} {} of {:.3} s; pilot {} × 2 in {:.2} s",
+            "           {:<4} predicted RMSE[0,1] {:.4} = √({:.4}² noise + {:.4}² {}){} after {:.0} {} of {:.3} s; pilot {} × 2 in {:.2} s{spp}",
             e.integrator,
             p.rmse,
             p.noise_rmse,

@@ -6,7 +6,9 @@
 //! halves A and B (seeds no final render uses), each of n *units* of the candidate's own
 //! pipeline: an iteration (a fresh light pass and the patches) for the integrators that
 //! iterate, a pass of the scene's spp over the half's own light pass for those that do not
-//! (pm, pt). From the halves:
+//! (pm, pt). An iteration holds the spp `--integrator NAME` without a budget would give it
+//! (1 for bpt and vcm, the scene's for ppm, whose render under a budget then takes 1 spp per
+//! iteration: see [`candidates`]). From the halves:
 //!
 //! - **noise**: Var(A) = E[(A − B)²] / 2 per pixel, times n: the variance of one unit, Var/N
 //!   after N. The clamp to [0, 1] is applied as the final image will see it. For the
@@ -140,11 +142,17 @@ pub struct LeftOut {
     pub reason: String,
 }
 
-/// The description switched to `name` as `--integrator name` would switch it.
+/// The description switched to `name` as `--integrator name --time …` would switch it:
+/// what the render runs if `name` wins.
 pub fn switched(desc: &SceneDesc, name: &str) -> Result<SceneDesc, String> {
+    switch(desc, name, true)
+}
+
+fn switch(desc: &SceneDesc, name: &str, time_budget: bool) -> Result<SceneDesc, String> {
     let mut d = desc.clone();
     Overrides {
         integrator: Some(name.to_string()),
+        time_budget,
         ..Default::default()
     }
     .apply(&mut d)?;
@@ -204,15 +212,22 @@ pub fn candidates(
     let mut first_error = None;
     for name in &p.candidates {
         let r = registry::lookup(name).expect("checked by params");
-        let resolved = switched(desc, name)
-            .map_err(|e| SceneError {
-                file: file.to_string(),
-                line: None,
-                column: None,
-                field: "render.integrator".into(),
-                message: e,
-            })
-            .and_then(|d| RenderSettings::from_desc(&d.render, scene, file).map(|s| (d, s)));
+        // The pilot runs the spp per iteration `--integrator name` alone would (the
+        // scene's, for ppm): with ppm's 1 spp under a budget its share holds two iterations
+        // per half on cornell-spheres, too few to read its noise (it was then predicted
+        // level with pm and measured 1.5× worse). The prediction is thus for that spp, and
+        // ppm's render at 1 spp per iteration does better than predicted.
+        let err = |e: String| SceneError {
+            file: file.to_string(),
+            line: None,
+            column: None,
+            field: "render.integrator".into(),
+            message: e,
+        };
+        let resolved = switched(desc, name).map_err(err).and_then(|d| {
+            let pilot = switch(desc, name, false).map_err(err)?;
+            RenderSettings::from_desc(&pilot.render, scene, file).map(|s| (d, s))
+        });
         match resolved {
             Ok((desc, settings)) => ok.push(Candidate {
                 name: name.clone(),
@@ -275,6 +290,12 @@ pub struct Prediction {
     pub rmse: f64,
     pub noise_rmse: f64,
     pub bias_rmse: f64,
+    /// The pilot's spp per iteration (or per pass).
+    pub pilot_spp: u32,
+    /// The render's spp per iteration where it is not the pilot's (ppm: 1 under a budget);
+    /// the prediction is for the pilot's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub render_spp: Option<u32>,
 }
 
 /// What `auto` measured and chose.
@@ -307,6 +328,8 @@ pub fn predict(estimates: Vec<Estimate>, seconds: f64) -> Vec<Prediction> {
                 bias_rmse: bias2.sqrt(),
                 units,
                 estimate: e,
+                pilot_spp: 0,
+                render_spp: None,
             }
         })
         .collect();
@@ -350,10 +373,16 @@ pub fn choose(
         .collect();
     let pilot_seconds = t_pilot.elapsed().as_secs_f64();
     let seconds_left = (seconds - t0.elapsed().as_secs_f64()).max(0.0);
-    let predictions = predict(
+    let mut predictions = predict(
         estimates(&measurements),
         (seconds_left * speedup.max(1e-3)).max(1e-3),
     );
+    for p in &mut predictions {
+        if let Some(c) = candidates.iter().find(|c| c.name == p.estimate.integrator) {
+            p.pilot_spp = c.settings.spp;
+            p.render_spp = (c.desc.render.spp != c.settings.spp).then_some(c.desc.render.spp);
+        }
+    }
     let winner = predictions[0].estimate.integrator.clone();
     let reason = reason(&predictions, measurements.iter().any(|m| m.unbiased));
     let desc = candidates
