@@ -155,28 +155,27 @@ impl PmOverrides {
 }
 
 impl Overrides {
+    /// Whether switching from integrator `from` to `to` sets 1 spp per iteration (unless spp
+    /// is given, which `apply` sets after). A scene's spp is meant for its own integrator.
+    /// bpt, bpm and vcm trace one light path per camera sample and merge against all of an
+    /// iteration's paths, so an iteration's cost grows with the square of its spp. ppm under
+    /// a time budget: each iteration shrinks the radius and adds a photon pass, so more
+    /// iterations of fewer samples each cut both bias and photon noise; at 15 s (256², 1 spp
+    /// against the scene's 16 per iteration) its RMSE [0,1] fell 1.28–1.46× on sds-lamp,
+    /// cornell-spheres, cornell-box and glass-point (docs/PERFORMANCE.md).
+    fn switch_takes_one_spp(&self, from: &str, to: &str) -> bool {
+        use super::registry;
+        let per_sample =
+            |name: &str| registry::lookup(name).is_some_and(|r| r.light_path_per_sample);
+        let to_ppm = self.time_budget && to == super::ppm::REGISTRATION.name && from != to;
+        (per_sample(to) && !per_sample(from)) || to_ppm
+    }
+
     /// Applies every setting that the (possibly switched) integrator takes; returns the
     /// others, in flag order. An unknown integrator name is an error.
     pub fn apply(&self, d: &mut SceneDesc) -> Result<Vec<Unused>, String> {
-        use super::registry;
-        // A scene's spp is meant for its own integrator. bpt, bpm and vcm trace one light
-        // path per camera sample and merge against all of an iteration's paths, so an
-        // iteration's cost grows with the square of its spp: switched to, they take 1 spp
-        // per iteration unless spp is given too.
-        let per_sample =
-            |name: &str| registry::lookup(name).is_some_and(|r| r.light_path_per_sample);
-        // ppm under a time budget: each iteration shrinks the radius and adds a photon pass,
-        // so more iterations of fewer samples each cut both bias and photon noise. At 15 s
-        // (256², 1 spp against the scene's 16 per iteration) its RMSE [0,1] fell 1.28–1.46×
-        // on sds-lamp, cornell-spheres, cornell-box and glass-point (docs/PERFORMANCE.md).
-        let to_ppm = |name: &str| {
-            self.time_budget
-                && name == super::ppm::REGISTRATION.name
-                && d.render.integrator.name() != name
-        };
         if let Some(name) = &self.integrator {
-            let one_spp =
-                (per_sample(name) && !per_sample(d.render.integrator.name())) || to_ppm(name);
+            let one_spp = self.switch_takes_one_spp(d.render.integrator.name(), name);
             d.render.integrator.switch_to(name)?;
             if one_spp {
                 d.render.spp = 1;
