@@ -314,22 +314,30 @@ pub struct AutoReport {
     pub reason: String,
 }
 
-/// Predictions for `seconds` of render, best first.
-pub fn predict(estimates: Vec<Estimate>, seconds: f64) -> Vec<Prediction> {
+/// Predictions for `seconds` of render, best first; `candidates` give each its spp (the
+/// pilot's, and the render's where it differs).
+pub fn predict(
+    estimates: Vec<Estimate>,
+    seconds: f64,
+    candidates: &[Candidate],
+) -> Vec<Prediction> {
     let mut p: Vec<Prediction> = estimates
         .into_iter()
         .map(|e| {
             let (units, ratio) = e.units_for(seconds);
             let bias2 = e.bias2_at(units, ratio);
             let noise2 = e.mse_at(units, ratio) - bias2;
+            let c = candidates.iter().find(|c| c.name == e.integrator);
+            let pilot_spp = c.map_or(0, |c| c.settings.spp);
+            let render_spp = c.map(|c| c.desc.render.spp).filter(|&n| n != pilot_spp);
             Prediction {
                 rmse: (noise2 + bias2).sqrt(),
                 noise_rmse: noise2.sqrt(),
                 bias_rmse: bias2.sqrt(),
                 units,
                 estimate: e,
-                pilot_spp: 0,
-                render_spp: None,
+                pilot_spp,
+                render_spp,
             }
         })
         .collect();
@@ -373,16 +381,11 @@ pub fn choose(
         .collect();
     let pilot_seconds = t_pilot.elapsed().as_secs_f64();
     let seconds_left = (seconds - t0.elapsed().as_secs_f64()).max(0.0);
-    let mut predictions = predict(
+    let predictions = predict(
         estimates(&measurements),
         (seconds_left * speedup.max(1e-3)).max(1e-3),
+        &candidates,
     );
-    for p in &mut predictions {
-        if let Some(c) = candidates.iter().find(|c| c.name == p.estimate.integrator) {
-            p.pilot_spp = c.settings.spp;
-            p.render_spp = (c.desc.render.spp != c.settings.spp).then_some(c.desc.render.spp);
-        }
-    }
     let winner = predictions[0].estimate.integrator.clone();
     let reason = reason(&predictions, measurements.iter().any(|m| m.unbiased));
     let desc = candidates
