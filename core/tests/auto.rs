@@ -84,6 +84,55 @@ fn predicted_errors_match_the_measured_errors_on_cornell_spheres() {
     check_scene("cornell-spheres");
 }
 
+/// pm's pilot reads the part of its light pass's variance that the caustic map adds (what
+/// a budget's bigger pass shrinks no further than the scene's caustic count allows): against
+/// the caustic term alone rendered over two independent maps of the pilot's size at 4× a
+/// pilot unit's samples, within the stated factor. On cornell-spheres the caustics are a
+/// small part of the pass's variance (the global map and the cache are most of it), so
+/// reading all of it, or none, fails.
+#[test]
+fn the_pilot_reads_the_caustic_maps_part_of_the_light_pass_variance() {
+    use photonfarm_core::integrators::pm::{PmSettings, Terms};
+    let mut d = bundled("cornell-spheres.json", 128);
+    d.render.integrator = IntegratorDesc::new("auto", &AutoDesc::default());
+    let s = scene(&d);
+    let (cands, _) = auto::candidates(&d, &s, "test").unwrap();
+    let mut c = cands.into_iter().find(|c| c.name == "pm").unwrap();
+    let growth = auto::pilot_light_pass(&mut c.settings, 1.0);
+    let m = auto::measure(
+        &s,
+        &c,
+        &auto::pilot_patches(128, 128),
+        Effort::Units(PILOT_UNITS),
+    )
+    .with_caustic_growth(growth);
+    let e = auto::estimates(&[m]).remove(0);
+    let [a, b] = [11u64, 12].map(|seed| {
+        let mut settings = c.settings.clone();
+        settings.seed = seed;
+        settings.spp *= 4;
+        settings.update_integrator::<PmSettings>(|p| p.terms = Terms::CAUSTIC);
+        render_scene(&s, &settings).0.film.pixels()
+    });
+    // Var of one map's term: half the mean square difference of two (values below 1 here).
+    let truth = a
+        .iter()
+        .zip(&b)
+        .map(|(x, y)| (0..3).map(|k| ((x[k] - y[k]) as f64).powi(2)).sum::<f64>() / 3.0)
+        .sum::<f64>()
+        / (2.0 * a.len() as f64);
+    let (read, all) = (e.caustic_pass_variance, e.light_pass_variance);
+    eprintln!("caustic map's variance: pilot {read:.3e}, truth {truth:.3e}; the pass's {all:.3e}");
+    assert!(
+        (truth / FACTOR..=truth * FACTOR).contains(&read),
+        "the pilot read {read:.3e} for {truth:.3e} (the whole pass {all:.3e})"
+    );
+    assert!(
+        all > FACTOR * truth,
+        "the caustics are most of the pass here: {all:.3e}"
+    );
+}
+
 /// A pilot of one unit reads one merge radius: the bias decay comes from the schedule the
 /// settings state (γ = 1 − α for r² ∝ i^(α−1)), not 0 (a bias that never shrinks).
 #[test]

@@ -253,13 +253,17 @@ fn print_auto(a: &photonfarm_core::integrators::auto::AutoReport) {
             a.winner, a.reason
         );
     } else {
+        let share = 100.0 * a.pilot_share as f64;
+        let took = 100.0 * a.pilot_seconds / a.budget_seconds.max(1e-9);
+        // The share is a target: each candidate runs its minimum units whatever they cost.
+        let past = if took > share * 1.05 {
+            format!(", past its {share:.0}% share: every candidate runs its minimum units")
+        } else {
+            String::new()
+        };
         println!(
-            "auto       chose {} after a {:.2} s pilot ({:.0}% of {:.1} s): {}",
-            a.winner,
-            a.pilot_seconds,
-            100.0 * a.pilot_share,
-            a.budget_seconds,
-            a.reason
+            "auto       chose {} after a {:.2} s pilot ({took:.0}% of {:.1} s{past}): {}",
+            a.winner, a.pilot_seconds, a.budget_seconds, a.reason
         );
     }
     for p in &a.candidates {

@@ -19,6 +19,10 @@ pub struct Estimate {
     /// The variance of a pixel that a pilot-sized light pass adds however many units use it
     /// (pm's map and cache); it falls as the light pass grows.
     pub light_pass_variance: f64,
+    /// The caustic map's part of `light_pass_variance` (its term rendered alone; 0 without a
+    /// caustic map): it falls no further than that map grows (`caustic_growth`), the rest
+    /// (global map, irradiance cache) as the whole pass does.
+    pub caustic_pass_variance: f64,
     /// β: the variance after N units is `variance_per_unit` · N^−β.
     pub variance_rate: f64,
     /// Mean squared block bias at the pilot's effort. For an unbiased integrator, its
@@ -79,16 +83,26 @@ impl Estimate {
     /// pilot's in length. A merging integrator's bias follows its mean r² over the
     /// iterations; pm's is its density estimates', at least first order in their radius
     /// near edges, with r² ∝ k / N: so bias² ∝ 1 / N photons, the light pass's length.
+    /// The caustic map's growth bounds pm's bias as it bounds its caustic noise: the bias of
+    /// both maps is not told apart, so it is taken to fall as the slower one does.
     pub fn bias2_at(&self, units: f64, light_pass_ratio: f64) -> f64 {
         let r = self.mean_r2(units) / self.mean_r2(self.pilot_units as f64);
-        self.bias2 * r * r / light_pass_ratio.max(1e-9)
+        self.bias2 * r * r / self.caustic_ratio(light_pass_ratio).max(1e-9)
+    }
+
+    /// How many times the render's caustic map outgrows the pilot's when the whole light
+    /// pass grows `light_pass_ratio` times: no further than the scene's count allows.
+    fn caustic_ratio(&self, light_pass_ratio: f64) -> f64 {
+        light_pass_ratio.min(self.caustic_growth.unwrap_or(f64::INFINITY))
     }
 
     /// The predicted mean squared error after `units` units whose light passes are
     /// `light_pass_ratio` times the pilot's in length (1 for the iterating candidates).
     pub fn mse_at(&self, units: f64, light_pass_ratio: f64) -> f64 {
+        let caustic = self.caustic_pass_variance.min(self.light_pass_variance);
         self.noise2_at(units)
-            + self.light_pass_variance / light_pass_ratio.max(1e-9)
+            + (self.light_pass_variance - caustic) / light_pass_ratio.max(1e-9)
+            + caustic / self.caustic_ratio(light_pass_ratio).max(1e-9)
             + self.bias2_at(units, light_pass_ratio)
     }
 
@@ -125,14 +139,14 @@ impl Estimate {
     /// pilot's. A light pass that matters (pm's) grows with the budget: a tenth for the
     /// photons and at most a fifth for the irradiance cache (`budget::photons_for`,
     /// `ic_seconds_for`), so 0.7 of it renders samples. Its caustic map, though, keeps the
-    /// scene's count, so where there is one its growth bounds the ratio: on sds-lamp, whose
-    /// error is the caustics', the pass's time ratio (≈ 20) predicted 0.0089 for pm's 0.0134.
+    /// scene's count, so its growth bounds the caustic part of the pass's variance and the
+    /// bias (`caustic_ratio`): on sds-lamp, whose error is the caustics', the pass's time
+    /// ratio (≈ 20) for all of it predicted 0.0089 for pm's 0.0134.
     pub fn units_for(&self, seconds: f64) -> (f64, f64) {
         let (render, ratio) = if self.light_pass_matters() {
             (
                 0.7 * seconds,
-                (0.3 * seconds / self.light_pass_seconds.max(1e-9))
-                    .min(self.caustic_growth.unwrap_or(f64::INFINITY)),
+                0.3 * seconds / self.light_pass_seconds.max(1e-9),
             )
         } else if self.iterates {
             (seconds, 1.0)
@@ -309,6 +323,12 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
                 light_pass_seconds: m.light_pass_seconds,
                 variance_per_unit,
                 light_pass_variance,
+                // A pilot that did not read its caustic map's part counts all of it as that.
+                caustic_pass_variance: match (m.caustic_growth, m.caustic_variance) {
+                    (Some(_), Some(v)) => v.min(light_pass_variance),
+                    (Some(_), None) => light_pass_variance,
+                    (None, _) => 0.0,
+                },
                 variance_rate: m.camera_rate,
                 bias2,
                 bias2_noise,
@@ -420,6 +440,7 @@ mod tests {
             radii: Vec::new(),
             caustic_growth: None,
             caustic_map: false,
+            caustic_variance: None,
         }
     }
 
@@ -429,19 +450,31 @@ mod tests {
     }
 
     /// pm's light pass grows with the budget, its caustic map no further than the scene's
-    /// count: the caustic map's growth bounds the light pass's ratio.
+    /// count: the caustic map's growth bounds how far the caustic part of the pass's variance
+    /// (and the bias) falls, the rest falls with the whole pass.
     #[test]
-    fn the_caustic_map_bounds_how_far_the_light_pass_grows() {
+    fn the_caustic_map_bounds_how_far_its_part_of_the_light_pass_falls() {
         let mut e = iterating([vec![[0.1; 3]; 4], vec![[0.1; 3]; 4]], 4);
         e.iterates = false;
         e.light_pass_seconds = 1.0;
         e.seconds_per_unit = 0.5;
         // 0.3 of 100 s over a 1 s pilot pass; 0.7 of them render 140 units.
         assert_eq!(e.units_for(100.0), (140.0, 30.0));
+        e.light_pass_variance = 3.0;
+        e.bias2 = 1.0;
+        let close = |x: f64, want: f64| (x - want).abs() < 1e-12;
+        // No caustic map: all of it falls 30×.
+        assert!(close(e.mse_at(140.0, 30.0), 3.0 / 30.0 + 1.0 / 30.0));
+        // A caustic map that grows 10× holding a third of the variance.
         e.caustic_growth = Some(10.0);
-        assert_eq!(e.units_for(100.0), (140.0, 10.0));
+        e.caustic_pass_variance = 1.0;
+        assert!(close(
+            e.mse_at(140.0, 30.0),
+            2.0 / 30.0 + 1.0 / 10.0 + 1.0 / 10.0
+        ));
+        // One that could grow 50× grows as the pass does.
         e.caustic_growth = Some(50.0);
-        assert_eq!(e.units_for(100.0), (140.0, 30.0));
+        assert!(close(e.mse_at(140.0, 30.0), 3.0 / 30.0 + 1.0 / 30.0));
     }
 
     /// An unbiased pilot whose blocks all read 0.1 below three biased ones that agree has a

@@ -57,9 +57,12 @@
 //! tail for an unbiased candidate) with N = T / cost
 //! (for a candidate with a light pass that runs once and matters, pm's, 0.7 T renders: a
 //! budget gives about a tenth to the photons and at most a fifth to the irradiance cache's
-//! pre-pass, `budget::photons_for`, `budget::ic_seconds_for`; its map's error falls with the
-//! pass's length, but no further than its caustic map grows, which a budget leaves at the
-//! scene's count). The smallest wins; the render
+//! pre-pass, `budget::photons_for`, `budget::ic_seconds_for`; the variance its maps and cache
+//! add falls with the pass's length, but the caustic map's part, read from the caustic term
+//! rendered alone over each half's map (`pilot::caustic_variance`), and the bias fall no
+//! further than the caustic map grows, which a budget leaves at the scene's count: on
+//! glass-point the caustics were 0.2% of that variance and bounding all of it by their growth
+//! made pm's prediction 1.2× pessimistic, which chose bpt). The smallest wins; the render
 //! is then the winner's ordinary `--time` pipeline for what is left, so the image is a pure
 //! function of the winner's recorded settings.
 //!

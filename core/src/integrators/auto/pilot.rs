@@ -2,6 +2,7 @@
 
 use super::Candidate;
 use crate::film::TileRect;
+use crate::integrators::budget::clamped_spread;
 use crate::integrators::{prepare, render_tile, Prepared, RenderSettings};
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -49,6 +50,9 @@ pub struct Measurement {
     pub caustic_growth: Option<f64>,
     /// The pilot's light pass stored caustic photons.
     pub(super) caustic_map: bool,
+    /// The variance a half's caustic map adds to a pixel, from its term rendered alone
+    /// ([`caustic_variance`]); None without a caustic map or for an iterating candidate.
+    pub(super) caustic_variance: Option<f64>,
 }
 
 impl Measurement {
@@ -168,6 +172,8 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
             break;
         }
     }
+    let caustic_variance =
+        (caustic_map && !c.iterates).then(|| caustic_variance(scene, &mut shared, patches, units));
     // One unit reads one radius; the schedule the settings state gives the next, so the
     // bias still shrinks as the render's iterations will shrink it.
     if radii.len() == 1 {
@@ -176,13 +182,7 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
     let n = units as f64;
     let halves = sums.clone().map(|s| means(&s, n));
     let (camera_variance, pair_variance) = within_half(&sums, &squares, &pairs, n);
-    // Camera passes over one light pass draw consecutive stretches of each pixel's Sobol
-    // sequence, whose mean converges faster than 1/N: Var ∝ N^−β, β from one- and two-unit means.
-    let camera_rate = if c.iterates || units < 4 || pair_variance <= 0.0 {
-        1.0
-    } else {
-        (camera_variance / pair_variance).log2().clamp(1.0, 2.0)
-    };
+    let camera_rate = camera_rate(c.iterates, units, camera_variance, pair_variance);
     Measurement {
         name: c.name.clone(),
         unbiased: c.unbiased,
@@ -198,7 +198,52 @@ pub fn measure(scene: &Scene, c: &Candidate, patches: &[TileRect], effort: Effor
         radii,
         caustic_growth: None,
         caustic_map,
+        caustic_variance,
     }
+}
+
+/// β of the camera passes' Var ∝ N^−β from one- and two-unit means: passes over one light
+/// pass draw consecutive stretches of each pixel's Sobol sequence, whose mean converges
+/// faster than 1/N. 1 for the candidates that iterate.
+fn camera_rate(iterates: bool, units: u32, one: f64, two: f64) -> f64 {
+    if iterates || units < 4 || two <= 0.0 {
+        1.0
+    } else {
+        (one / two).log2().clamp(1.0, 2.0)
+    }
+}
+
+/// The variance a half's caustic map adds to a pixel: the caustic term alone, two camera
+/// units per half over the half's own maps; the halves' spread (map and camera) less the
+/// camera's part, which the two units of one half read. Clamped as the whole estimate is
+/// (`clamped_spread`), on the term's own values: it can only read high.
+fn caustic_variance(
+    scene: &Scene,
+    shared: &mut [Option<Prepared>; 2],
+    patches: &[TileRect],
+    first_unit: u32,
+) -> f64 {
+    let mut renders = Vec::with_capacity(2);
+    for p in shared.iter_mut().flatten() {
+        p.set_terms(crate::integrators::pm::Terms::CAUSTIC);
+        renders.push([0, 1].map(|k| {
+            p.iteration = first_unit + k;
+            render_patches(scene, p, patches)
+        }));
+    }
+    let [a, b] = renders.as_slice() else {
+        return 0.0;
+    };
+    let mean = |r: &[Vec<[f32; 3]>; 2]| -> Vec<[f32; 3]> {
+        r[0].iter()
+            .zip(&r[1])
+            .map(|(x, y)| [0, 1, 2].map(|c| 0.5 * (x[c] + y[c])))
+            .collect()
+    };
+    // Var of a half's two-unit mean (map + camera / 2), and of one unit's camera samples.
+    let half = clamped_spread(&mean(a), &mean(b)) / 2.0;
+    let camera = (clamped_spread(&a[0], &a[1]) + clamped_spread(&b[0], &b[1])) / 4.0;
+    (half - camera / 2.0).max(0.0)
 }
 
 /// A half's sums over `n` units as per-pixel means.
