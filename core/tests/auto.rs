@@ -8,7 +8,8 @@ use common::{bundled, data_dir, scene};
 use photonfarm_core::image_io::{read_exr, rmse_clamped};
 use photonfarm_core::integrators::auto::{self, AutoDesc, Effort};
 use photonfarm_core::integrators::{render_progressive, render_scene};
-use photonfarm_core::scene::format::IntegratorDesc;
+use photonfarm_core::scene::format::{IntegratorDesc, SceneDesc};
+use photonfarm_core::scene::Scene;
 
 /// The stated factor: each prediction within 2× of the measured error, either way.
 const FACTOR: f64 = 2.0;
@@ -16,11 +17,16 @@ const FACTOR: f64 = 2.0;
 const PILOT_UNITS: u32 = 3;
 const UNITS: u32 = 8;
 
-fn check_scene(name: &str) {
-    let mut d = bundled(&format!("{name}.json"), 128);
-    let candidates = AutoDesc::default();
-    d.render.integrator = IntegratorDesc::new("auto", &candidates);
+/// Bundled scene `file` at `res`², its integrator `auto` with the default candidates.
+fn auto_scene(file: &str, res: u32) -> (SceneDesc, Scene) {
+    let mut d = bundled(file, res);
+    d.render.integrator = IntegratorDesc::new("auto", &AutoDesc::default());
     let s = scene(&d);
+    (d, s)
+}
+
+fn check_scene(name: &str) {
+    let (d, s) = auto_scene(&format!("{name}.json"), 128);
     let (mut cands, left_out) = auto::candidates(&d, &s, "test").unwrap();
     assert!(left_out.is_empty(), "{left_out:?}");
     let patches = auto::pilot_patches(128, 128);
@@ -93,9 +99,7 @@ fn predicted_errors_match_the_measured_errors_on_cornell_spheres() {
 #[test]
 fn the_pilot_reads_the_caustic_maps_part_of_the_light_pass_variance() {
     use photonfarm_core::integrators::pm::{PmSettings, Terms};
-    let mut d = bundled("cornell-spheres.json", 128);
-    d.render.integrator = IntegratorDesc::new("auto", &AutoDesc::default());
-    let s = scene(&d);
+    let (d, s) = auto_scene("cornell-spheres.json", 128);
     let (cands, _) = auto::candidates(&d, &s, "test").unwrap();
     let mut c = cands.into_iter().find(|c| c.name == "pm").unwrap();
     let growth = auto::pilot_light_pass(&mut c.settings, 1.0);
@@ -137,9 +141,7 @@ fn the_pilot_reads_the_caustic_maps_part_of_the_light_pass_variance() {
 /// settings state (γ = 1 − α for r² ∝ i^(α−1)), not 0 (a bias that never shrinks).
 #[test]
 fn a_one_unit_pilot_takes_the_radius_schedule_from_the_settings() {
-    let mut d = bundled("cornell-box.json", 32);
-    d.render.integrator = IntegratorDesc::new("auto", &AutoDesc::default());
-    let s = scene(&d);
+    let (d, s) = auto_scene("cornell-box.json", 32);
     let (cands, _) = auto::candidates(&d, &s, "test").unwrap();
     let patches = auto::pilot_patches(32, 32);
     for name in ["ppm", "vcm"] {
@@ -162,9 +164,7 @@ fn a_one_unit_pilot_takes_the_radius_schedule_from_the_settings() {
 /// stays.
 #[test]
 fn a_translucent_scene_leaves_the_candidates_without_the_profile_out() {
-    let mut d = bundled("subsurface.json", 32);
-    d.render.integrator = IntegratorDesc::new("auto", &AutoDesc::default());
-    let s = scene(&d);
+    let (d, s) = auto_scene("subsurface.json", 32);
     let (cands, left_out) = auto::candidates(&d, &s, "test").unwrap();
     let names: Vec<&str> = cands.iter().map(|c| c.name.as_str()).collect();
     assert_eq!(names, ["pm"]);
@@ -180,9 +180,8 @@ fn a_translucent_scene_leaves_the_candidates_without_the_profile_out() {
     assert!(report.candidates.is_empty() && report.pilot_seconds == 0.0);
     assert!(t0.elapsed().as_secs_f64() < 5.0, "no pilot should have run");
 
-    let mut d = bundled("cornell-spheres.json", 32);
-    d.render.integrator = IntegratorDesc::new("auto", &AutoDesc::default());
-    let (cands, left_out) = auto::candidates(&d, &scene(&d), "test").unwrap();
+    let (d, s) = auto_scene("cornell-spheres.json", 32);
+    let (cands, left_out) = auto::candidates(&d, &s, "test").unwrap();
     assert_eq!(cands.len(), 5);
     assert!(left_out.is_empty(), "{left_out:?}");
     // ppm's pilot runs the scene's spp per iteration, its render (if it wins) 1, as

@@ -19,8 +19,8 @@ pub struct Estimate {
     /// The variance of a pixel that a pilot-sized light pass adds however many units use it
     /// (pm's map and cache); it falls as the light pass grows.
     pub light_pass_variance: f64,
-    /// The caustic map's part of `light_pass_variance` (its term rendered alone; 0 without a
-    /// caustic map): it falls no further than that map grows (`caustic_growth`), the rest
+    /// The caustic map's part of `light_pass_variance`, at most all of it (its term rendered
+    /// alone; 0 without a caustic map): it falls no further than that map grows (`caustic_growth`), the rest
     /// (global map, irradiance cache) as the whole pass does.
     pub caustic_pass_variance: f64,
     /// β: the variance after N units is `variance_per_unit` · N^−β.
@@ -99,7 +99,7 @@ impl Estimate {
     /// The predicted mean squared error after `units` units whose light passes are
     /// `light_pass_ratio` times the pilot's in length (1 for the iterating candidates).
     pub fn mse_at(&self, units: f64, light_pass_ratio: f64) -> f64 {
-        let caustic = self.caustic_pass_variance.min(self.light_pass_variance);
+        let caustic = self.caustic_pass_variance;
         self.noise2_at(units)
             + (self.light_pass_variance - caustic) / light_pass_ratio.max(1e-9)
             + caustic / self.caustic_ratio(light_pass_ratio).max(1e-9)
@@ -323,12 +323,9 @@ pub fn estimates(ms: &[Measurement]) -> Vec<Estimate> {
                 light_pass_seconds: m.light_pass_seconds,
                 variance_per_unit,
                 light_pass_variance,
-                // A pilot that did not read its caustic map's part counts all of it as that.
-                caustic_pass_variance: match (m.caustic_growth, m.caustic_variance) {
-                    (Some(_), Some(v)) => v.min(light_pass_variance),
-                    (Some(_), None) => light_pass_variance,
-                    (None, _) => 0.0,
-                },
+                caustic_pass_variance: m
+                    .caustic_variance
+                    .map_or(0.0, |v| v.min(light_pass_variance)),
                 variance_rate: m.camera_rate,
                 bias2,
                 bias2_noise,
