@@ -70,8 +70,8 @@ impl HashGrid {
     }
 
     fn cell_of(&self, p: Vec3) -> [i32; 3] {
-        let c = ((p - self.min) * self.inv_cell).floor();
-        [c.x as i32, c.y as i32, c.z as i32]
+        let c = (p - self.min) * self.inv_cell;
+        [floor_i32(c.x), floor_i32(c.y), floor_i32(c.z)]
     }
 
     /// Linear in z: the cells (x, y, z) and (x, y, z + 1) of a query are neighbouring
@@ -89,6 +89,14 @@ impl HashGrid {
     /// Calls `visit(slot)` for every point within the radius of `p`, bucket by bucket (the
     /// point's index in the slice the grid was built from is `order()[slot]`).
     pub fn query(&self, p: Vec3, mut visit: impl FnMut(u32)) {
+        self.query_chunks(p, &[(); 0], |slots| slots.iter().for_each(|&s| visit(s)));
+    }
+
+    /// `query`'s slots, in its order, handed over in chunks of at most [`CHUNK`], with the
+    /// caller's `records` (laid out in slot order) prefetched as each slot is found: a merge's
+    /// first record is a cache miss, which then overlaps the rest of the scan (the load of
+    /// the record was half of vcm's merge time on cornell-box).
+    pub fn query_chunks<T>(&self, p: Vec3, records: &[T], mut visit: impl FnMut(&[u32])) {
         let r2 = self.radius * self.radius;
         let lo = self.cell_of(p - Vec3::splat(self.radius));
         let hi = self.cell_of(p + Vec3::splat(self.radius));
@@ -119,7 +127,10 @@ impl HashGrid {
                 j -= 1;
             }
         }
-        let mut k = 0;
+        // The merged ranges as slot ranges, every one's first points prefetched before any
+        // is scanned (each is a random read).
+        let mut slot_ranges = [(0u32, 0u32); 18];
+        let (mut k, mut m) = (0, 0);
         while k < n {
             let (first, mut end) = ranges[k];
             while k + 1 < n && ranges[k + 1].0 <= end {
@@ -128,19 +139,89 @@ impl HashGrid {
             }
             k += 1;
             let (a, z) = (self.starts[first as usize], self.starts[end as usize]);
+            if a < z {
+                prefetch(&self.points[a as usize]);
+                slot_ranges[m] = (a, z);
+                m += 1;
+            }
+        }
+        let mut hits = [0u32; CHUNK];
+        let mut h = 0;
+        for &(a, z) in &slot_ranges[..m] {
             for (slot, q) in (a..z).zip(&self.points[a as usize..z as usize]) {
                 if q.distance_squared(p) <= r2 {
-                    visit(slot);
+                    if let Some(r) = records.get(slot as usize) {
+                        prefetch(r);
+                    }
+                    hits[h] = slot;
+                    h += 1;
+                    if h == CHUNK {
+                        visit(&hits);
+                        h = 0;
+                    }
                 }
             }
         }
+        if h > 0 {
+            visit(&hits[..h]);
+        }
     }
+}
+
+/// `x.floor() as i32`, without the call to libm's `floorf` that x86-64's baseline (no SSE4.1
+/// rounding) makes of `floor` (1% of vcm's time): the same value for every f32, NaN included.
+#[inline(always)]
+fn floor_i32(x: f32) -> i32 {
+    let i = x as i32;
+    i.saturating_sub((x < i as f32) as i32)
+}
+
+/// Most slots [`HashGrid::query_chunks`] hands over at once.
+pub const CHUNK: usize = 32;
+
+/// Asks the CPU to start loading `r`'s cache line (no effect on other targets).
+#[inline(always)]
+pub fn prefetch<T>(r: &T) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};
+        // SAFETY: a prefetch reads nothing and faults on no address; SSE is in every
+        // x86_64 target.
+        unsafe { _mm_prefetch::<_MM_HINT_T0>((r as *const T).cast::<i8>()) };
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = r;
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::rng::{Domain, Rng};
+
+    #[test]
+    fn floor_i32_is_floor_then_cast() {
+        let mut xs = vec![0.0f32, -0.0, 0.5, -0.5, 1.0, -1.0, 2.5e9, -2.5e9, f32::NAN];
+        xs.extend([
+            f32::INFINITY,
+            f32::NEG_INFINITY,
+            f32::MAX,
+            f32::MIN,
+            -2147483648.0,
+        ]);
+        xs.extend([
+            8388607.5,
+            -8388607.5,
+            1e-40,
+            -1e-40,
+            2147483520.0,
+            -2147483904.0,
+        ]);
+        let mut rng = Rng::new(3, Domain::Test, 0, 0);
+        xs.extend((0..10_000).map(|_| (rng.f32() - 0.5) * 1e4));
+        for x in xs {
+            assert_eq!(floor_i32(x), x.floor() as i32, "x = {x}");
+        }
+    }
 
     /// Every query returns exactly the points a brute-force scan finds, each once.
     #[test]

@@ -95,23 +95,25 @@ fn merge(
     stats.photon_lookups += 1;
     let mut sum = Rgb::ZERO;
     let f = &data.factors;
-    grid.query(sh.sp.p, |slot| {
-        let lv = &slots[slot as usize];
-        if bounces + lv.bounces + 1 > max_depth || lv.object as usize >= scene.objects.len() {
-            return;
+    grid.query_chunks(sh.sp.p, slots, |chunk| {
+        for &slot in chunk {
+            let lv = &slots[slot as usize];
+            if bounces + lv.bounces + 1 > max_depth || lv.object as usize >= scene.objects.len() {
+                continue;
+            }
+            let wi = lv.wo;
+            if lv.ng.dot(sh.sp.ng) < NORMAL_COMPAT || !sh.arrives_on_shaded_side(wi) {
+                continue;
+            }
+            let wi_l = sh.frame.to_local(wi);
+            let fv = sh.material.eval(sh.wo_local, wi_l, TransportMode::Radiance)
+                * sh.bump_shadowing(wi);
+            if fv == Rgb::ZERO {
+                continue;
+            }
+            let w = weight_merge(sh, cam, wi, &lv.mis(), f);
+            sum += fv * lv.beta * w;
         }
-        let wi = lv.wo;
-        if lv.ng.dot(sh.sp.ng) < NORMAL_COMPAT || !sh.arrives_on_shaded_side(wi) {
-            return;
-        }
-        let wi_l = sh.frame.to_local(wi);
-        let fv =
-            sh.material.eval(sh.wo_local, wi_l, TransportMode::Radiance) * sh.bump_shadowing(wi);
-        if fv == Rgb::ZERO {
-            return;
-        }
-        let w = weight_merge(sh, cam, wi, &lv.mis(), f);
-        sum += fv * lv.beta * w;
     });
     let r = data.radius;
     sum / (PI * r * r * data.light_paths as f32)
