@@ -261,7 +261,7 @@ fn trace(
 
 /// Consecutive paths one task traces into one accumulator: per-path vectors and a serial
 /// hand-over per path cost a third of bpt's light pass on cornell-box.
-const CHUNK: u64 = 64;
+pub(crate) const CHUNK: u64 = 64;
 
 /// Traces paths 0..`paths` in parallel batches, chunks of [`CHUNK`] consecutive paths each
 /// into an accumulator made by `new` (in path order), and hands each chunk, with its ray

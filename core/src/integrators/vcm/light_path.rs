@@ -215,11 +215,23 @@ pub(super) fn leave(
 
 /// What tracing consecutive light paths left: their vertices, each path's end in them, and
 /// their splats (pixel, contribution).
-#[derive(Default)]
 struct LightPaths {
     vertices: Vec<LightVertex>,
     ends: Vec<u32>,
     splats: Vec<(u32, Rgb)>,
+}
+
+impl LightPaths {
+    /// Room for a chunk's paths at about two vertices and splats each: grown from empty, a
+    /// chunk's vectors were reallocated some twenty times.
+    fn for_chunk() -> LightPaths {
+        let n = super::super::lt::CHUNK as usize;
+        LightPaths {
+            vertices: Vec::with_capacity(2 * n),
+            ends: Vec::with_capacity(n),
+            splats: Vec::with_capacity(2 * n),
+        }
+    }
 }
 
 /// Light path `index`: its vertices and splats appended to `out` (its end is the caller's).
@@ -336,7 +348,9 @@ pub fn prepare(
     } else {
         Vec::new()
     };
-    let mut vertices = Vec::new();
+    // One and a half vertices a path ahead: the cornell scenes store 1.6, and a vector grown
+    // from empty copies itself as it doubles, on the one thread that gathers the chunks.
+    let mut vertices = Vec::with_capacity(paths as usize + paths as usize / 2);
     let mut path_starts = Vec::with_capacity(paths as usize + 1);
     path_starts.push(0u32);
     let mut report = VcmReport {
@@ -346,7 +360,7 @@ pub fn prepare(
     };
     in_path_order(
         paths,
-        LightPaths::default,
+        LightPaths::for_chunk,
         |i, out, stats| {
             trace_light(
                 scene, s, &f, share, seed, iteration, i, max_depth, out, stats,
