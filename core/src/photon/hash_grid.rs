@@ -177,11 +177,11 @@ fn floor_i32(x: f32) -> i32 {
 }
 
 /// Most slots [`HashGrid::query_chunks`] hands over at once.
-pub const CHUNK: usize = 32;
+const CHUNK: usize = 32;
 
 /// Asks the CPU to start loading `r`'s cache line (no effect on other targets).
 #[inline(always)]
-pub fn prefetch<T>(r: &T) {
+fn prefetch<T>(r: &T) {
     #[cfg(target_arch = "x86_64")]
     {
         use std::arch::x86_64::{_mm_prefetch, _MM_HINT_T0};

@@ -225,7 +225,7 @@ impl LightPaths {
     /// Room for a chunk's paths at about two vertices and splats each: grown from empty, a
     /// chunk's vectors were reallocated some twenty times.
     fn for_chunk() -> LightPaths {
-        let n = super::super::lt::CHUNK as usize;
+        let n = crate::integrators::lt::CHUNK as usize;
         LightPaths {
             vertices: Vec::with_capacity(2 * n),
             ends: Vec::with_capacity(n),
