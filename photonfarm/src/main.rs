@@ -1,5 +1,6 @@
 //! `photonfarm`: one binary for every role (render locally, coordinator, worker, client).
 
+mod cpu_check;
 mod credentials;
 mod export_cmd;
 mod farm_cmd;
@@ -56,6 +57,11 @@ enum Command {
 }
 
 fn main() -> ExitCode {
+    // Before anything that could run an instruction this CPU lacks.
+    if let Some(why) = cpu_check::check() {
+        eprintln!("error: {why}");
+        return ExitCode::FAILURE;
+    }
     let cli = Cli::parse();
     let result = match cli.command {
         Command::Render(args) => render_cmd::run(*args),

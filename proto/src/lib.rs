@@ -20,4 +20,10 @@ pub mod tls;
 // 3: light vertices carry texture coordinates (100 bytes).
 pub const WIRE_VERSION: u32 = 3;
 /// The build's version, announced by workers; a coordinator refuses workers of another.
+/// `+fma` marks a build that may fuse multiply-adds (x86-64-v3, `.cargo/config.toml`): it can
+/// round differently from one that does not, and the two could not promise a bit-identical image.
+#[cfg(target_feature = "fma")]
+pub const VERSION: &str = concat!(env!("CARGO_PKG_VERSION"), "+fma");
+/// The build's version, announced by workers; a coordinator refuses workers of another.
+#[cfg(not(target_feature = "fma"))]
 pub const VERSION: &str = env!("CARGO_PKG_VERSION");

@@ -120,7 +120,7 @@ async fn each_role_is_refused_what_it_may_not_do_on_grpc() {
     let reg = v1::RegisterRequest {
         address: "127.0.0.1:1".into(),
         cores: 1,
-        version: env!("CARGO_PKG_VERSION").into(),
+        version: photonfarm_proto::VERSION.into(),
         wire_version: photonfarm_proto::WIRE_VERSION,
     };
     let e = ada.register(reg.clone()).await.unwrap_err();
