@@ -125,7 +125,7 @@ impl AreaLight {
         u_prim: f32,
         u: Vec2,
     ) -> Option<(SurfacePoint, Vec2)> {
-        let (i, _, _) = self.distr.sample(u_prim)?;
+        let i = self.distr.sample_index(u_prim)?;
         let prim = &prims[self.prims[i] as usize];
         Some(match prim.shape {
             Shape::Triangle { p, n } => {

@@ -206,6 +206,8 @@ pub fn smoothstep(a: f32, b: f32, x: f32) -> f32 {
 pub struct Distribution1D {
     cdf: Vec<f64>,
     weights: Vec<f32>,
+    /// `pmf(i)`, computed once: it is asked for at every light sample and MIS weight.
+    pmf: Vec<f32>,
     total: f64,
 }
 
@@ -217,9 +219,20 @@ impl Distribution1D {
             acc += w.max(0.0) as f64;
             cdf.push(acc);
         }
+        let pmf = weights
+            .iter()
+            .map(|&w| {
+                if acc > 0.0 {
+                    (w.max(0.0) as f64 / acc) as f32
+                } else {
+                    0.0
+                }
+            })
+            .collect();
         Distribution1D {
             cdf,
             weights: weights.to_vec(),
+            pmf,
             total: acc,
         }
     }
@@ -233,11 +246,21 @@ impl Distribution1D {
         self.total <= 0.0
     }
     /// Probability of index i.
+    #[inline]
     pub fn pmf(&self, i: usize) -> f32 {
-        if self.total <= 0.0 {
-            return 0.0;
-        }
-        (self.weights[i].max(0.0) as f64 / self.total) as f32
+        self.pmf[i]
+    }
+    /// The bucket `target` (in [0, total)) falls in.
+    #[inline]
+    fn bucket(&self, target: f64) -> usize {
+        let i = self
+            .cdf
+            .partition_point(|&c| c <= target)
+            .min(self.cdf.len() - 1);
+        // Skip zero-weight buckets that partition_point may land on at the end.
+        (i..self.cdf.len())
+            .find(|&j| self.weights[j] > 0.0)
+            .unwrap_or(i)
     }
     /// Samples an index; returns (index, pmf, u remapped to [0,1) within the bucket).
     pub fn sample(&self, u: f32) -> Option<(usize, f32, f32)> {
@@ -245,14 +268,7 @@ impl Distribution1D {
             return None;
         }
         let target = u as f64 * self.total;
-        let i = self
-            .cdf
-            .partition_point(|&c| c <= target)
-            .min(self.cdf.len() - 1);
-        // Skip zero-weight buckets that partition_point may land on at the end.
-        let i = (i..self.cdf.len())
-            .find(|&j| self.weights[j] > 0.0)
-            .unwrap_or(i);
+        let i = self.bucket(target);
         let lo = if i == 0 { 0.0 } else { self.cdf[i - 1] };
         let w = self.cdf[i] - lo;
         let u_rem = if w > 0.0 {
@@ -261,6 +277,17 @@ impl Distribution1D {
             0.0
         };
         Some((i, self.pmf(i), u_rem))
+    }
+    /// The index `sample(u)` returns, without its pmf and remapped u.
+    #[inline]
+    pub fn sample_index(&self, u: f32) -> Option<usize> {
+        (self.total > 0.0).then(|| self.bucket(u as f64 * self.total))
+    }
+    /// The index and pmf `sample(u)` returns, without the remapped u.
+    #[inline]
+    pub fn sample_pmf(&self, u: f32) -> Option<(usize, f32)> {
+        let i = self.sample_index(u)?;
+        Some((i, self.pmf[i]))
     }
 }
 
@@ -292,6 +319,16 @@ mod tests {
         assert_eq!(d.sample(0.999).unwrap().0, 2);
         assert!((d.pmf(2) - 0.75).abs() < 1e-6);
         assert!(Distribution1D::new(&[0.0]).sample(0.5).is_none());
+        assert!(Distribution1D::new(&[0.0]).sample_pmf(0.5).is_none());
+        // The shortcuts return what `sample` returns, at every bucket edge too.
+        let d = Distribution1D::new(&[0.2, 0.0, 1.7, 0.0, 0.4, 0.0]);
+        for k in 0..=1000 {
+            let u = (k as f32 / 1000.0).min(0.999_999_94);
+            let (i, pmf, _) = d.sample(u).unwrap();
+            assert_eq!(d.sample_index(u), Some(i));
+            assert_eq!(d.sample_pmf(u), Some((i, pmf)));
+            assert!(d.pmf(i) > 0.0, "{u}");
+        }
     }
 
     #[test]

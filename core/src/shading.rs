@@ -187,7 +187,7 @@ pub fn light_sample_mis(
     stats: &mut TileStats,
 ) -> (Rgb, Option<usize>) {
     let mut l = Rgb::ZERO;
-    let Some((li, pmf, _)) = scene.light_distr.sample(u_sel) else {
+    let Some((li, pmf)) = scene.light_distr.sample_pmf(u_sel) else {
         return (l, None);
     };
     let light = &scene.lights[li];

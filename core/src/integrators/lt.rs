@@ -158,7 +158,7 @@ pub(crate) fn start_light_path(
     index: u64,
 ) -> Option<(Rng, &Light, f32, crate::light::EmissionSample)> {
     let mut rng = Rng::keyed(seed, Domain::LightPaths, iteration, index, 0);
-    let (li, pmf, _) = scene.light_distr.sample(rng.f32())?;
+    let (li, pmf) = scene.light_distr.sample_pmf(rng.f32())?;
     let light = &scene.lights[li];
     let e = light.sample_le(&mut rng, &scene.bvh.prims)?;
     Some((rng, light, pmf, e))

@@ -64,7 +64,7 @@ pub fn single_scattering(
         _ => return Rgb::ZERO,
     }
     let x = inward.at(s);
-    let Some((li, pmf, _)) = scene.light_distr.sample(u_sel) else {
+    let Some((li, pmf)) = scene.light_distr.sample_pmf(u_sel) else {
         return Rgb::ZERO;
     };
     let at = SurfacePoint {

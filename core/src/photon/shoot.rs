@@ -81,7 +81,7 @@ fn trace_path(
 ) {
     let mut rng = Rng::keyed(seed, kind.domain(), iteration, index, 0);
     let distr = projection.map_or(&scene.light_distr, |p| &p.light_distr);
-    let Some((li, pmf, _)) = distr.sample(rng.f32()) else {
+    let Some((li, pmf)) = distr.sample_pmf(rng.f32()) else {
         return;
     };
     let light = &scene.lights[li];

@@ -14,7 +14,7 @@ fn direct(
 ) -> Rgb {
     rng.begin_event();
     let (u_sel, u_prim, u) = (rng.f32(), rng.f32(), rng.vec2());
-    let Some((li, pmf, _)) = scene.light_distr.sample(u_sel) else {
+    let Some((li, pmf)) = scene.light_distr.sample_pmf(u_sel) else {
         return Rgb::ZERO;
     };
     let light = &scene.lights[li];
