@@ -3,8 +3,8 @@
 //! compressed wide BVH (CWBVH: 8-wide nodes with quantised child boxes) from
 //! [`CWBVH_FROM`] primitives on, where it is 2.2× faster (docs/PERFORMANCE.md). Primitives are
 //! reordered once by the builder's index mapping so leaves index the primitive array directly.
-//! The BVH2 is traversed as 4-wide nodes ([`bvh4`]) with its leaves' triangles in packs of four
-//! ([`tri4`]); the CWBVH and the instances' tree by obvhs's own traversal.
+//! The BVH2 is traversed as 4-wide nodes ([`bvh4`]) with its leaves' triangles in packs of eight
+//! ([`tri8`]); the CWBVH and the instances' tree by obvhs's own traversal.
 //!
 //! obvhs's CWBVH node test clamps a child's entry distance to an absolute 1e-4, which culls
 //! geometry closer than that along a ray (photons escaped through the corners of a scene
@@ -14,14 +14,14 @@
 //! spacing of any coordinate ≥ 1e-9. Primitive tests run on the unscaled ray.
 
 mod bvh4;
-mod tri4;
+mod tri8;
 
 use crate::geometry::{intersect_triangle_with, HitRecord, Primitive, Ray, Shape, TriangleRay};
 use bvh4::{BoxRay, Bvh4};
 use glam::{Vec3, Vec3A};
 use obvhs::{aabb::Aabb, bvh2::Bvh2, cwbvh::CwBvh, Boundable, BvhBuildParams};
 use std::time::Duration;
-use tri4::Tri4;
+use tri8::Tri8;
 
 struct PrimBounds(Aabb);
 
@@ -34,7 +34,7 @@ impl Boundable for PrimBounds {
 /// 2^40: obvhs's ray parameter per unit of ours.
 const T_SCALE: f32 = (1u64 << 40) as f32;
 
-/// Most primitives in a BVH2 leaf (two packs of four triangles).
+/// Most primitives in a BVH2 leaf (one pack of eight triangles).
 const BVH2_LEAF: u32 = 8;
 
 /// Scenes with at least this many primitives get the CWBVH.
@@ -67,7 +67,7 @@ impl Tree {
         let params = BvhBuildParams::medium_build();
         match kind {
             TreeKind::Bvh2 => {
-                // Leaves of up to 8, tested as packs of four triangles (`tri4`): with one
+                // Leaves of up to 8, tested as one pack of triangles (`tri8`): with one
                 // triangle at a time, leaves of 2 were faster (docs/PERFORMANCE.md).
                 let params = BvhBuildParams {
                     max_prims_per_leaf: BVH2_LEAF,
@@ -119,12 +119,12 @@ impl Tree {
     }
 }
 
-/// A BVH2's leaves as packs of four triangles ([`Tri4`]) and the rest (spheres).
+/// A BVH2's leaves as packs of eight triangles ([`Tri8`]) and the rest (spheres).
 #[derive(Default)]
 struct Leaves {
     /// By a leaf's first primitive: where its packs and its other primitives are.
     entry: Vec<LeafEntry>,
-    packs: Vec<Tri4>,
+    packs: Vec<Tri8>,
     others: Vec<u32>,
 }
 
@@ -157,7 +157,7 @@ impl Leaves {
                 }
             }
             let packs = l.packs.len();
-            l.packs.extend(tris.chunks(4).map(Tri4::new));
+            l.packs.extend(tris.chunks(tri8::LANES).map(Tri8::new));
             l.entry[first] = LeafEntry {
                 packs: packs as u32,
                 others: others as u32,
@@ -168,7 +168,7 @@ impl Leaves {
         Some(l)
     }
 
-    fn of(&self, first: usize) -> (&[Tri4], &[u32]) {
+    fn of(&self, first: usize) -> (&[Tri8], &[u32]) {
         let e = self.entry[first];
         (
             &self.packs[e.packs as usize..e.packs as usize + e.n_packs as usize],
@@ -183,7 +183,7 @@ pub struct Bvh {
     /// Primitives in BVH leaf order.
     pub prims: Vec<Primitive>,
     /// The BVH2 collapsed to 4-wide nodes and its leaves in packs, for tests of four boxes
-    /// and four triangles at once; None for a CWBVH, or a BVH2 too deep to collapse.
+    /// and eight triangles at once; None for a CWBVH, or a BVH2 too deep to collapse.
     wide: Option<(Bvh4, Leaves)>,
     /// The CWBVH's primitives as bare vertices in leaf order (36 bytes; a `Primitive` is 88),
     /// so that its leaf tests, one primitive at a time, read less memory; a sphere's slot is

@@ -1,6 +1,6 @@
-//! Four triangles tested against one ray at once: the watertight test of
-//! `geometry::intersect_triangle_with` with its arithmetic repeated lane by lane in 4-wide
-//! SSE vectors (glam's `Vec4`). Every lane performs the scalar test's operations in the same
+//! Eight triangles tested against one ray at once: the watertight test of
+//! `geometry::intersect_triangle_with` with its arithmetic repeated lane by lane in 8-wide
+//! vectors (`wide::f32x8`: one AVX register on x86-64-v3, two SSE registers without AVX). Every lane performs the scalar test's operations in the same
 //! order on the same f32 values (IEEE-754 arithmetic is the same in a vector lane; Rust does
 //! not contract a·b + c into a fused multiply-add), so a lane's hit, t and barycentrics are
 //! bit for bit the scalar test's. The one branch the scalar test takes per triangle, the f64
@@ -9,39 +9,44 @@
 //!
 //! Why: in the bundled scenes (tens of primitives, large walls whose boxes every ray enters)
 //! a bounce ray tests most of the scene's triangles; one at a time, the tests were a quarter
-//! of bpt's time on cornell-box.
+//! of bpt's time on cornell-box. A BVH2 leaf (up to 8 triangles) is one pack: with AVX one
+//! test costs what a 4-wide one did, and a leaf of 5 to 8 triangles needs one instead of two.
 
 use crate::geometry::{HitRecord, TriangleRay};
 use crate::math::gamma;
-use glam::{BVec4A, Vec2, Vec3, Vec4};
+use glam::{Vec2, Vec3};
+use wide::f32x8;
 
-/// Up to four triangles in SoA: `p[k][axis]` holds vertex k's coordinate on `axis` for each
+/// Lanes per pack.
+pub(crate) const LANES: usize = 8;
+
+/// Up to eight triangles in SoA: `p[k][axis]` holds vertex k's coordinate on `axis` for each
 /// lane. Empty lanes are degenerate (all vertices at 0) and masked off by `lanes`.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Tri4 {
-    p: [[Vec4; 3]; 3],
+pub(crate) struct Tri8 {
+    p: [[f32x8; 3]; 3],
     /// Bit i set: lane i holds a triangle.
     lanes: u32,
     /// The primitive index of each lane.
-    pub prim: [u32; 4],
+    pub prim: [u32; LANES],
 }
 
 /// What one ray made of a pack.
-pub(crate) struct Tri4Hits {
+pub(crate) struct Tri8Hits {
     /// Bit i: lane i hits within t_max.
     pub hits: u32,
     /// Bit i: lane i must be tested by the scalar test (an edge function exactly 0).
     pub scalar: u32,
-    pub t: Vec4,
-    pub b1: Vec4,
-    pub b2: Vec4,
+    pub t: f32x8,
+    pub b1: f32x8,
+    pub b2: f32x8,
 }
 
-impl Tri4Hits {
+impl Tri8Hits {
     pub fn record(&self, lane: usize) -> HitRecord {
         HitRecord {
-            t: self.t[lane],
-            b: Vec2::new(self.b1[lane], self.b2[lane]),
+            t: self.t.as_array()[lane],
+            b: Vec2::new(self.b1.as_array()[lane], self.b2.as_array()[lane]),
         }
     }
 
@@ -49,7 +54,7 @@ impl Tri4Hits {
     /// primitive and its record (None: test it alone).
     pub fn candidates<'a>(
         &'a self,
-        pack: &'a Tri4,
+        pack: &'a Tri8,
     ) -> impl Iterator<Item = (usize, Option<HitRecord>)> + 'a {
         let mut lanes = self.hits | self.scalar;
         std::iter::from_fn(move || {
@@ -63,21 +68,21 @@ impl Tri4Hits {
     }
 }
 
-fn mask_bits(m: BVec4A) -> u32 {
-    m.bitmask()
+fn mask_bits(m: f32x8) -> u32 {
+    m.to_bitmask()
 }
 
-fn abs_max3(a: Vec4, b: Vec4, c: Vec4) -> Vec4 {
-    // Vec3::max_element's order: max(max(x, y), z).
-    a.abs().max(b.abs()).max(c.abs())
+fn abs_max3(a: f32x8, b: f32x8, c: f32x8) -> f32x8 {
+    // Vec3::max_element's order: max(max(x, y), z); `fast_max` is MAXPS, as glam's was.
+    a.abs().fast_max(b.abs()).fast_max(c.abs())
 }
 
-impl Tri4 {
-    /// A pack of `tris` (at most 4), with their primitive indices.
-    pub fn new(tris: &[([Vec3; 3], u32)]) -> Tri4 {
-        assert!(tris.len() <= 4);
-        let mut p = [[Vec4::ZERO; 3]; 3];
-        let mut prim = [u32::MAX; 4];
+impl Tri8 {
+    /// A pack of `tris` (at most [`LANES`]), with their primitive indices.
+    pub fn new(tris: &[([Vec3; 3], u32)]) -> Tri8 {
+        assert!(tris.len() <= LANES);
+        let mut p = [[[0.0f32; LANES]; 3]; 3];
+        let mut prim = [u32::MAX; LANES];
         for (lane, (v, id)) in tris.iter().enumerate() {
             for k in 0..3 {
                 for axis in 0..3 {
@@ -86,8 +91,8 @@ impl Tri4 {
             }
             prim[lane] = *id;
         }
-        Tri4 {
-            p,
+        Tri8 {
+            p: p.map(|v| v.map(f32x8::from_array)),
             lanes: (1u32 << tris.len()) - 1,
             prim,
         }
@@ -95,19 +100,19 @@ impl Tri4 {
 
     /// The watertight test of every lane against the ray set up in `tri`, cut at `t_max`.
     #[inline]
-    pub fn intersect(&self, tri: &TriangleRay, t_max: f32) -> Tri4Hits {
+    pub fn intersect(&self, tri: &TriangleRay, t_max: f32) -> Tri8Hits {
         let (kx, ky, kz) = tri.axes();
         let o = tri.origin();
         let (sx, sy, sz) = (
-            Vec4::splat(tri.sx()),
-            Vec4::splat(tri.sy()),
-            Vec4::splat(tri.sz()),
+            f32x8::splat(tri.sx()),
+            f32x8::splat(tri.sy()),
+            f32x8::splat(tri.sz()),
         );
         // Vertex k translated to the ray's origin, permuted and sheared.
         let vertex = |k: usize| {
-            let x = self.p[k][kx] - Vec4::splat(o[kx]);
-            let y = self.p[k][ky] - Vec4::splat(o[ky]);
-            let z = self.p[k][kz] - Vec4::splat(o[kz]);
+            let x = self.p[k][kx] - f32x8::splat(o[kx]);
+            let y = self.p[k][ky] - f32x8::splat(o[ky]);
+            let z = self.p[k][kz] - f32x8::splat(o[kz]);
             (x + sx * z, y + sy * z, z)
         };
         let (p0x, p0y, p0z) = vertex(0);
@@ -116,12 +121,12 @@ impl Tri4 {
         let e0 = p1x * p2y - p1y * p2x;
         let e1 = p2x * p0y - p2y * p0x;
         let e2 = p0x * p1y - p0y * p1x;
-        let zero = Vec4::ZERO;
-        let scalar = mask_bits(e0.cmpeq(zero) | e1.cmpeq(zero) | e2.cmpeq(zero)) & self.lanes;
-        let any_neg = e0.cmplt(zero) | e1.cmplt(zero) | e2.cmplt(zero);
-        let any_pos = e0.cmpgt(zero) | e1.cmpgt(zero) | e2.cmpgt(zero);
+        let zero = f32x8::ZERO;
+        let scalar = mask_bits(e0.simd_eq(zero) | e1.simd_eq(zero) | e2.simd_eq(zero)) & self.lanes;
+        let any_neg = e0.simd_lt(zero) | e1.simd_lt(zero) | e2.simd_lt(zero);
+        let any_pos = e0.simd_gt(zero) | e1.simd_gt(zero) | e2.simd_gt(zero);
         let det = e0 + e1 + e2;
-        let none = Tri4Hits {
+        let none = Tri8Hits {
             hits: 0,
             scalar,
             t: zero,
@@ -130,39 +135,39 @@ impl Tri4 {
         };
         // Most packs a ray meets miss on the edge functions' signs: stop before the division
         // and the error bounds, which decide nothing then (every lane is a miss either way).
-        let inside = !((any_neg & any_pos) | det.cmpeq(zero));
+        let inside = !((any_neg & any_pos) | det.simd_eq(zero));
         if mask_bits(inside) & self.lanes & !scalar == 0 {
             return none;
         }
         let (p0z, p1z, p2z) = (p0z * sz, p1z * sz, p2z * sz);
         let t_scaled = e0 * p0z + e1 * p1z + e2 * p2z;
-        let t_max_det = Vec4::splat(t_max) * det;
-        let neg_bad = det.cmplt(zero) & (t_scaled.cmpge(zero) | t_scaled.cmplt(t_max_det));
-        let pos_bad = det.cmpgt(zero) & (t_scaled.cmple(zero) | t_scaled.cmpgt(t_max_det));
+        let t_max_det = f32x8::splat(t_max) * det;
+        let neg_bad = det.simd_lt(zero) & (t_scaled.simd_ge(zero) | t_scaled.simd_lt(t_max_det));
+        let pos_bad = det.simd_gt(zero) & (t_scaled.simd_le(zero) | t_scaled.simd_gt(t_max_det));
         if mask_bits(inside & !(neg_bad | pos_bad)) & self.lanes & !scalar == 0 {
             return none;
         }
-        let inv_det = Vec4::ONE / det;
+        let inv_det = f32x8::ONE / det;
         let b1 = e1 * inv_det;
         let b2 = e2 * inv_det;
         let t = t_scaled * inv_det;
-        let finite = t.is_finite_mask();
+        let finite = t.is_finite();
         // The scalar test's conservative bound on t's error.
         let max_zt = abs_max3(p0z, p1z, p2z);
-        let delta_z = Vec4::splat(gamma(3)) * max_zt;
+        let delta_z = f32x8::splat(gamma(3)) * max_zt;
         let max_xt = abs_max3(p0x, p1x, p2x);
         let max_yt = abs_max3(p0y, p1y, p2y);
-        let delta_x = Vec4::splat(gamma(5)) * (max_xt + max_zt);
-        let delta_y = Vec4::splat(gamma(5)) * (max_yt + max_zt);
-        let delta_e = Vec4::splat(2.0)
-            * (Vec4::splat(gamma(2)) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+        let delta_x = f32x8::splat(gamma(5)) * (max_xt + max_zt);
+        let delta_y = f32x8::splat(gamma(5)) * (max_yt + max_zt);
+        let delta_e = f32x8::splat(2.0)
+            * (f32x8::splat(gamma(2)) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
         let max_e = abs_max3(e0, e1, e2);
-        let delta_t = Vec4::splat(3.0)
-            * (Vec4::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
+        let delta_t = f32x8::splat(3.0)
+            * (f32x8::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
             * inv_det.abs();
-        let miss = (any_neg & any_pos) | det.cmpeq(zero) | neg_bad | pos_bad | !finite;
-        let hits = mask_bits(!miss & t.cmpgt(delta_t)) & self.lanes & !scalar;
-        Tri4Hits {
+        let miss = (any_neg & any_pos) | det.simd_eq(zero) | neg_bad | pos_bad | !finite;
+        let hits = mask_bits(!miss & t.simd_gt(delta_t)) & self.lanes & !scalar;
+        Tri8Hits {
             hits,
             scalar,
             t,
@@ -188,7 +193,8 @@ mod tests {
         let (mut hits, mut fallbacks) = (0, 0);
         for scale in [1.0f32, 1e-4, 1e4] {
             for _ in 0..4000 {
-                let tris: Vec<([Vec3; 3], u32)> = (0..1 + (rng.f32() * 4.0) as usize % 4)
+                let tris: Vec<([Vec3; 3], u32)> = (0..1
+                    + (rng.f32() * LANES as f32) as usize % LANES)
                     .map(|i| {
                         (
                             [
@@ -216,7 +222,7 @@ mod tests {
                     rng.f32() * 2.0
                 };
                 let tri = TriangleRay::new(&ray);
-                let h = Tri4::new(&tris).intersect(&tri, ray.t_max);
+                let h = Tri8::new(&tris).intersect(&tri, ray.t_max);
                 for (lane, (p, _)) in tris.iter().enumerate() {
                     let want = intersect_triangle_with(&tri, ray.t_max, *p);
                     if h.scalar >> lane & 1 == 1 {
