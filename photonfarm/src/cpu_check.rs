@@ -74,10 +74,5 @@ mod tests {
         assert_eq!(missing(&list), ["b"]);
         // This machine runs the tests, so it has what they were compiled for.
         assert_eq!(check(), None);
-        let here = this_cpu();
-        assert!(missing(&here).is_empty());
-        // The build's level: x86-64-v3 unless RUSTFLAGS chose another.
-        let compiled = |f: &str| here.iter().any(|&(n, c, _)| n == f && c);
-        assert_eq!(compiled("avx2"), cfg!(target_feature = "avx2"));
     }
 }

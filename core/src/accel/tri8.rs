@@ -1,11 +1,12 @@
 //! Eight triangles tested against one ray at once: the watertight test of
 //! `geometry::intersect_triangle_with` with its arithmetic repeated lane by lane in 8-wide
-//! vectors (`wide::f32x8`: one AVX register on x86-64-v3, two SSE registers without AVX). Every lane performs the scalar test's operations in the same
-//! order on the same f32 values (IEEE-754 arithmetic is the same in a vector lane; Rust does
-//! not contract a·b + c into a fused multiply-add), so a lane's hit, t and barycentrics are
-//! bit for bit the scalar test's. The one branch the scalar test takes per triangle, the f64
-//! fallback where an edge function is exactly 0, is left to the scalar test: such lanes are
-//! reported as `scalar` for the caller to test alone.
+//! vectors (`wide::f32x8`: one AVX register on x86-64-v3, two SSE registers without AVX).
+//! Every lane performs the scalar test's operations in the same order on the same f32 values
+//! (IEEE-754 arithmetic is the same in a vector lane; Rust does not contract a·b + c into a
+//! fused multiply-add), so a lane's hit, t and barycentrics are bit for bit the scalar test's.
+//! The one branch the scalar test takes per triangle, the f64 fallback where an edge function
+//! is exactly 0, is left to the scalar test: such lanes are reported as `scalar` for the
+//! caller to test alone.
 //!
 //! Why: in the bundled scenes (tens of primitives, large walls whose boxes every ray enters)
 //! a bounce ray tests most of the scene's triangles; one at a time, the tests were a quarter
